@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# flarerig entry point: installs what is missing, builds, and runs the demo, the tests or the benchmarks.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+cd "$here"
+
+packages=(build-essential cmake ninja-build pkg-config
+  libgphoto2-dev libusb-1.0-0-dev libopencv-dev libserialport-dev libsqlite3-dev sqlite3
+  libraw-dev libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev libssl-dev libsystemd-dev
+  libgtest-dev libgmock-dev libbenchmark-dev gphoto2)
+
+install_missing() {
+  local missing=()
+  for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  echo "== installing: ${missing[*]}"
+  local sudo=""; [ "$(id -u)" -ne 0 ] && sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}"
+}
+
+build() {
+  install_missing
+  cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE="${BUILD_TYPE:-RelWithDebInfo}" ${CMAKE_ARGS:-} >/dev/null
+  cmake --build build -j"$(nproc)"
+}
+
+usage() {
+  cat <<TXT
+usage: ./run.sh demo|test|bench|build
+  demo   build, then run a scripted capture on the simulated rig into a temporary dataset root
+  test   build, then run every unit and integration test (ctest)
+  bench  build, then print the speed-against-error tables (see bench/RESULTS.md)
+  build  install missing Debian packages and build into build/bin/
+TXT
+}
+
+cmd="${1:-}"; shift || true
+case "$cmd" in
+  build) build ;;
+  demo)  build; exec scripts/demo.sh "$@" ;;
+  test)  build; cd build && ctest --output-on-failure -j"$(nproc)" "$@" ;;
+  bench) build; exec scripts/bench.sh "$@" ;;
+  *) usage; [ -z "$cmd" ] && exit 0 || exit 2 ;;
+esac

@@ -1,0 +1,13 @@
+# Writes a C++ source holding every schema/NNNN_*.sql migration, in order, as raw string literals.
+file(GLOB sql_files "${SCHEMA_DIR}/[0-9][0-9][0-9][0-9]_*.sql")
+list(SORT sql_files)
+set(body "")
+foreach(f IN LISTS sql_files)
+  get_filename_component(name "${f}" NAME)
+  string(SUBSTRING "${name}" 0 4 number)
+  math(EXPR version "${number}")
+  file(READ "${f}" sql)
+  string(APPEND body "  {${version}, \"${name}\", R\"flarerig_sql(${sql})flarerig_sql\"},\n")
+endforeach()
+file(WRITE "${OUTPUT}.tmp" "// Generated from schema/*.sql by schema/embed_migrations.cmake. Do not edit.\n#include \"daemon/catalog/migrations.h\"\nnamespace flarerig {\nconst std::vector<Migration>& embedded_migrations() {\n  static const std::vector<Migration> all = {\n${body}  };\n  return all;\n}\n}  // namespace flarerig\n")
+file(COPY_FILE "${OUTPUT}.tmp" "${OUTPUT}" ONLY_IF_DIFFERENT)
