@@ -1,0 +1,14 @@
+# Libraries of the daemon that the CLI reuses: catalogue, analysis, capture (and later the flarerigd binary).
+add_library(flarerig_catalog STATIC
+  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp ${FLARERIG_MIGRATIONS_CPP})
+add_dependencies(flarerig_catalog flarerig_schema)
+target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 PRIVATE flarerig_warnings)
+
+add_library(flarerig_analysis STATIC
+  analysis/light_sources.cpp analysis/subpixel_shift.cpp analysis/scene_change.cpp analysis/static_check.cpp
+  analysis/overlay.cpp)
+target_link_libraries(flarerig_analysis PUBLIC flarerig_core PRIVATE flarerig_warnings)
+
+add_library(flarerig_capture STATIC capture/shot_recorder.cpp capture/scripted_session.cpp)
+target_link_libraries(flarerig_capture PUBLIC flarerig_catalog flarerig_analysis flarerig_drivers nlohmann_json::nlohmann_json
+  spdlog::spdlog PRIVATE flarerig_warnings)

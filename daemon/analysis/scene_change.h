@@ -1,0 +1,27 @@
+// Scene change: local structure that differs between the aligned GT and flare frames outside the flare
+// region (a car, a person). Compared on band-passed gradients so haze and halved contrast do not count.
+#pragma once
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace flarerig {
+
+struct SceneChangeInput {
+  cv::Mat gt, flare;                 // linear luminance, same size
+  cv::Mat gt_ignore, flare_ignore;   // CV_8U, each in its own frame's coordinates
+  double dx = 0, dy = 0, theta = 0;  // flare = GT moved by (dx, dy) and rotated by theta (rad) about the centre
+  double smooth_sigma = 1.0;
+  int cell = 16;
+};
+
+struct SceneChange {
+  bool changed = false;
+  double changed_fraction = 0;       // changed cells / compared cells
+  int cells_compared = 0, cells_changed = 0;
+  std::vector<cv::Rect> regions;     // bounding boxes of connected changed cells, GT coordinates
+};
+
+SceneChange detect_scene_change(const SceneChangeInput& input);
+
+}  // namespace flarerig

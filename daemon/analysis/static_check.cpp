@@ -1,0 +1,305 @@
+// Pipeline: masks -> coarse global shift on a reduced level -> sub-pixel shifts on textured tiles at full
+// resolution -> robust fit of translation + rotation -> scene-change cells -> confidence -> verdict.
+#include "daemon/analysis/static_check.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cmath>
+#include <fmt/format.h>
+#include <numbers>
+
+#include <opencv2/imgproc.hpp>
+
+#include "daemon/analysis/scene_change.h"
+#include "daemon/analysis/subpixel_shift.h"
+#include "drivers/core/image_io.h"
+
+namespace flarerig {
+namespace {
+
+struct TileShift {
+  cv::Point2d centre;  // GT pixel coordinates
+  cv::Point2d shift;
+  double weight;
+};
+
+struct Motion {
+  double tx = 0, ty = 0, theta = 0;  // theta in radians, about the frame centre
+  double residual = 0;
+  int inliers = 0;
+};
+
+cv::Mat ignore_mask(const cv::Mat& lum, const std::vector<LightSource>& sources, double scale) {
+  cv::Mat mask = saturation_mask(lum, 0.98, static_cast<int>(std::lround(4 * scale)) + 2);
+  mask |= flare_region_mask(lum.size(), sources, 10 * scale, 3.0);
+  return mask;
+}
+
+// Weighted least squares for d_i = t + theta * J (p_i - c), with iterative outlier rejection.
+Motion fit_motion(const std::vector<TileShift>& tiles, cv::Point2d c, bool with_rotation) {
+  Motion m;
+  std::vector<bool> use(tiles.size(), true);
+  for (int iter = 0; iter < 4; ++iter) {
+    cv::Mat A(0, with_rotation ? 3 : 2, CV_64F), rhs(0, 1, CV_64F);
+    for (size_t i = 0; i < tiles.size(); ++i) {
+      if (!use[i]) continue;
+      const double w = std::sqrt(tiles[i].weight);
+      const double px = tiles[i].centre.x - c.x, py = tiles[i].centre.y - c.y;
+      cv::Mat rx = (cv::Mat_<double>(1, 3) << w, 0, -w * py), ry = (cv::Mat_<double>(1, 3) << 0, w, w * px);
+      A.push_back(with_rotation ? rx : rx.colRange(0, 2));
+      A.push_back(with_rotation ? ry : ry.colRange(0, 2));
+      rhs.push_back(w * tiles[i].shift.x);
+      rhs.push_back(w * tiles[i].shift.y);
+    }
+    if (A.rows < A.cols) break;
+    cv::Mat x;
+    cv::solve(A, rhs, x, cv::DECOMP_SVD);
+    m.tx = x.at<double>(0);
+    m.ty = x.at<double>(1);
+    m.theta = with_rotation ? x.at<double>(2) : 0;
+    std::vector<double> res;
+    for (size_t i = 0; i < tiles.size(); ++i) {
+      const double px = tiles[i].centre.x - c.x, py = tiles[i].centre.y - c.y;
+      res.push_back(std::hypot(tiles[i].shift.x - (m.tx - m.theta * py), tiles[i].shift.y - (m.ty + m.theta * px)));
+    }
+    std::vector<double> sorted;
+    for (size_t i = 0; i < tiles.size(); ++i) if (use[i]) sorted.push_back(res[i]);
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double limit = std::max(0.05, 3.0 * 1.4826 * sorted[sorted.size() / 2]);
+    bool changed = false;
+    double sum2 = 0;
+    int n = 0;
+    for (size_t i = 0; i < tiles.size(); ++i) {
+      bool keep = res[i] <= limit;
+      if (keep != use[i]) changed = true;
+      use[i] = keep;
+      if (keep) { sum2 += res[i] * res[i]; ++n; }
+    }
+    m.inliers = n;
+    m.residual = n ? std::sqrt(sum2 / n) : 0;
+    if (!changed) break;
+  }
+  return m;
+}
+
+// Where the flare frame (moved back by the coarse shift) is clearly brighter than the GT, in regions
+// connected to a GT light source: glare, streaks, ghosts made brighter by the degradation.
+cv::Mat added_light_region(const cv::Mat& gt, const cv::Mat& fl, double dx, double dy, const std::vector<LightSource>& sources,
+                           int factor) {
+  cv::Mat back;
+  cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, -dx, 0, 1, -dy);
+  cv::warpAffine(fl, back, m, fl.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+  cv::Mat g, f;
+  cv::GaussianBlur(gt, g, cv::Size(), 3, 3, cv::BORDER_REFLECT);
+  cv::GaussianBlur(back, f, cv::Size(), 3, 3, cv::BORDER_REFLECT);
+  cv::Mat d = f - g;
+  cv::Scalar mean, sd;
+  cv::meanStdDev(d, mean, sd);
+  cv::Mat added = (d > 0.2 * g + 1.5 * sd[0]) & (d > 0);
+  // Seeds: discs around the sources; keep the added-light components that touch them, but never further
+  // from a source than its glare can reach (uniform veiling glare must not mask the whole frame).
+  cv::Mat seeds(gt.size(), CV_8U, cv::Scalar(0)), reach(gt.size(), CV_8U, cv::Scalar(0));
+  for (const auto& s : sources) {
+    const cv::Point at(static_cast<int>(s.x_px / factor), static_cast<int>(s.y_px / factor));
+    cv::circle(seeds, at, static_cast<int>(4 + std::sqrt(s.area_px) / factor), cv::Scalar(255), cv::FILLED);
+    cv::circle(reach, at, static_cast<int>((24 + 6 * std::sqrt(s.area_px)) / factor), cv::Scalar(255), cv::FILLED);
+  }
+  added &= reach;
+  added |= seeds;
+  cv::Mat labels;
+  const int n = cv::connectedComponents(added, labels, 8, CV_32S);
+  std::vector<uchar> keep(static_cast<size_t>(n), 0);
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    const uchar* sd8 = seeds.ptr<uchar>(y);
+    for (int x = 0; x < labels.cols; ++x) if (sd8[x] && l[x] > 0) keep[static_cast<size_t>(l[x])] = 255;
+  }
+  cv::Mat out(gt.size(), CV_8U);
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* o = out.ptr<uchar>(y);
+    for (int x = 0; x < labels.cols; ++x) o[x] = keep[static_cast<size_t>(l[x])];
+  }
+  cv::dilate(out, out, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(9, 9)));
+  return out;
+}
+
+cv::Mat downsample(const cv::Mat& img, int factor) {
+  if (factor <= 1) return img;
+  cv::Mat out;
+  cv::resize(img, out, cv::Size(img.cols / factor, img.rows / factor), 0, 0, cv::INTER_AREA);
+  return out;
+}
+
+}  // namespace
+
+std::string describe_settings_difference(const ExposureSettings& a, const ExposureSettings& b) {
+  std::string out;
+  auto add = [&](const std::string& s) { out += (out.empty() ? "" : ", ") + s; };
+  if (a.iso != b.iso) add(fmt::format("ISO {} -> {}", a.iso, b.iso));
+  if (std::abs(a.shutter_s - b.shutter_s) > 1e-9 * std::max(a.shutter_s, b.shutter_s)) add(fmt::format("shutter {:g}s -> {:g}s", a.shutter_s, b.shutter_s));
+  if (std::abs(a.aperture_f - b.aperture_f) > 1e-6) add(fmt::format("aperture f/{:g} -> f/{:g}", a.aperture_f, b.aperture_f));
+  if (std::abs(a.focal_length_mm - b.focal_length_mm) > 1e-6) add(fmt::format("focal length {:g}mm -> {:g}mm", a.focal_length_mm, b.focal_length_mm));
+  if (a.white_balance != b.white_balance) add("white balance " + a.white_balance + " -> " + b.white_balance);
+  return out;
+}
+
+Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& flare_img, const StaticCheckOptions& o,
+                                       const ExposureSettings* gt_settings, const ExposureSettings* flare_settings) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (gt_img.empty() || flare_img.empty()) return fail(ErrorCode::BadInput, "empty image");
+  if (gt_img.size() != flare_img.size())
+    return fail(ErrorCode::BadInput, fmt::format("size mismatch: GT is {}x{}, flare is {}x{}", gt_img.cols, gt_img.rows,
+                                                 flare_img.cols, flare_img.rows));
+  if (std::min(gt_img.cols, gt_img.rows) < 64) return fail(ErrorCode::BadInput, "images smaller than 64 px cannot be checked");
+  StaticCheckResult r;
+  const cv::Mat gt = to_luminance(gt_img), fl = to_luminance(flare_img);
+  double gt_max = 0, fl_max = 0;
+  cv::minMaxLoc(gt, nullptr, &gt_max);
+  cv::minMaxLoc(fl, nullptr, &fl_max);
+  if (!(gt_max > 1e-5)) return fail(ErrorCode::BadInput, "the GT frame is all dark: nothing to align");
+  if (!(fl_max > 1e-5)) return fail(ErrorCode::BadInput, "the flare frame is all dark: nothing to align");
+
+  const double scale = std::max(1.0, std::min(gt.cols, gt.rows) / 700.0);
+  r.gt_sources = detect_light_sources(gt);
+  const std::vector<LightSource> fl_sources = detect_light_sources(fl);
+  cv::Mat gt_ignore = ignore_mask(gt, r.gt_sources, scale);
+  cv::Mat fl_ignore = ignore_mask(fl, fl_sources, scale);
+  r.flare_mask = gt_ignore.clone();
+
+  // Very noisy night frames: smooth more before taking gradients.
+  double sigma = o.smooth_sigma;
+  const double noise_gt = gradient_noise(gt, sigma);
+  const double noise_fl = gradient_noise(fl, sigma);
+
+  // 1. Coarse global shift on a reduced level (the whole shift range, any size up to ~1/4 frame).
+  int factor = 1;
+  while (std::max(gt.cols, gt.rows) / factor > o.coarse_max_side) factor *= 2;
+  const cv::Mat gt_c = downsample(gt, factor), fl_c = downsample(fl, factor);
+  cv::Mat gt_ign_c = downsample(gt_ignore, factor) > 0, fl_ign_c = downsample(fl_ignore, factor) > 0;
+  const double sigma_c = factor > 1 ? 1.0 : sigma;
+  const cv::Mat sa_c = structure_image(gt_c, gt_ign_c, sigma_c, gradient_noise(gt_c, sigma_c), o.highpass_sigma);
+  const cv::Mat sb_c = structure_image(fl_c, fl_ign_c, sigma_c, gradient_noise(fl_c, sigma_c), o.highpass_sigma);
+  const ShiftEstimate coarse = estimate_shift(sa_c, sb_c, 10, std::min(gt_c.cols, gt_c.rows) / 4);
+  if (!coarse.valid || coarse.peak < 0.02)
+    return fail(ErrorCode::BadInput, "no common structure between the frames (all dark, or a different scene)");
+  const cv::Point2d global(coarse.dx * factor, coarse.dy * factor);
+  if (std::getenv("FLARERIG_DEBUG")) std::fprintf(stderr, "coarse %g %g peak %g ratio %g factor %d\n", global.x, global.y, coarse.peak, coarse.peak_ratio, factor);
+  const cv::Point offset(static_cast<int>(std::lround(global.x)), static_cast<int>(std::lround(global.y)));
+
+  // Glare and streaks reach far beyond the clipped cores: ignore the light the flare frame adds around
+  // the sources, in both frames (each in its own coordinates).
+  {
+    cv::Mat added = added_light_region(gt_c, fl_c, coarse.dx, coarse.dy, r.gt_sources, factor);
+    cv::Mat added_full;
+    cv::resize(added, added_full, gt.size(), 0, 0, cv::INTER_NEAREST);
+    gt_ignore |= added_full;
+    cv::Mat shifted;
+    cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, offset.x, 0, 1, offset.y);
+    cv::warpAffine(added_full, shifted, m, gt.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    fl_ignore |= shifted;
+    gt_ign_c |= added;
+    cv::Mat shifted_c;
+    cv::Mat mc = (cv::Mat_<double>(2, 3) << 1, 0, coarse.dx, 0, 1, coarse.dy);
+    cv::warpAffine(added, shifted_c, mc, added.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    fl_ign_c |= shifted_c;
+    r.flare_mask = gt_ignore.clone();
+  }
+
+  // 2. Textured tiles at full resolution, one per cell of a grid, refined around the coarse shift.
+  const int tile = o.tile_size > 0 ? o.tile_size : (std::max(gt.cols, gt.rows) > 1024 ? 256 : 128);
+  const int cells = std::max(2, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(o.max_tiles)))));
+  const int margin = 8;
+  std::vector<TileShift> tiles;
+  cv::Mat tex;  // texture score on the reduced level is enough to choose tiles
+  {
+    cv::Mat gx, gy;
+    cv::Sobel(gt_c, gx, CV_32F, 1, 0);
+    cv::Sobel(gt_c, gy, CV_32F, 0, 1);
+    tex = gx.mul(gx) + gy.mul(gy);
+    tex.setTo(0, gt_ign_c);
+  }
+  const cv::Rect frame(0, 0, gt.cols, gt.rows);
+  for (int cy = 0; cy < cells; ++cy)
+    for (int cx = 0; cx < cells; ++cx) {
+      const cv::Rect cell(cx * gt.cols / cells, cy * gt.rows / cells, gt.cols / cells, gt.rows / cells);
+      double best = 0;
+      cv::Rect best_tile;
+      const int stride = std::max(16, tile / 4);
+      for (int y = cell.y; y + tile <= cell.y + cell.height + tile / 2; y += stride)
+        for (int x = cell.x; x + tile <= cell.x + cell.width + tile / 2; x += stride) {
+          cv::Rect t(x, y, tile, tile);
+          cv::Rect padded(t.x - margin, t.y - margin, t.width + 2 * margin, t.height + 2 * margin);
+          if ((padded & frame) != padded || ((padded + offset) & frame) != padded + offset) continue;
+          cv::Rect tc(t.x / factor, t.y / factor, std::max(1, t.width / factor), std::max(1, t.height / factor));
+          tc &= cv::Rect(0, 0, tex.cols, tex.rows);
+          const double score = cv::sum(tex(tc))[0] * (1.0 - cv::countNonZero(gt_ign_c(tc)) / static_cast<double>(tc.area()));
+          if (score > best) { best = score; best_tile = t; }
+        }
+      if (best <= 0) continue;
+      cv::Rect padded(best_tile.x - margin, best_tile.y - margin, tile + 2 * margin, tile + 2 * margin);
+      cv::Rect crop(margin, margin, tile, tile);
+      cv::Mat sa = structure_image(gt(padded), gt_ignore(padded), sigma, noise_gt, o.highpass_sigma)(crop).clone();
+      cv::Mat sb = structure_image(fl(padded + offset), fl_ignore(padded + offset), sigma, noise_fl, o.highpass_sigma)(crop).clone();
+      ShiftEstimate e = estimate_shift(sa, sb, o.upsample, 3 + factor);
+      if (!e.valid || e.peak < 0.05) continue;
+      if (std::getenv("FLARERIG_DEBUG")) std::fprintf(stderr, "tile %d,%d shift %g %g peak %g\n", best_tile.x, best_tile.y, offset.x + e.dx, offset.y + e.dy, e.peak);
+      tiles.push_back({cv::Point2d(best_tile.x + tile / 2.0 - 0.5, best_tile.y + tile / 2.0 - 0.5),
+                       cv::Point2d(offset.x + e.dx, offset.y + e.dy), e.peak * e.peak});
+    }
+
+  // 3. Motion: translation + rotation about the frame centre when enough tiles agree.
+  const cv::Point2d centre((gt.cols - 1) / 2.0, (gt.rows - 1) / 2.0);
+  Motion motion;
+  if (tiles.size() >= 4) {
+    motion = fit_motion(tiles, centre, true);
+  } else if (!tiles.empty()) {
+    motion = fit_motion(tiles, centre, false);
+  } else {
+    motion.tx = global.x;
+    motion.ty = global.y;
+  }
+  r.dx = motion.tx;
+  r.dy = motion.ty;
+  r.rotation_deg = motion.theta * 180.0 / std::numbers::pi;
+  r.tiles_used = motion.inliers;
+  r.residual_px = motion.residual;
+
+  // 4. Scene change: structure that differs outside the flare region after alignment.
+  if (o.detect_scene_change) {
+    SceneChangeInput in{gt_c, fl_c, gt_ign_c, fl_ign_c, r.dx / factor, r.dy / factor, motion.theta, sigma_c};
+    SceneChange sc = detect_scene_change(in);
+    r.scene_change = sc.changed;
+    r.changed_fraction = sc.changed_fraction;
+    for (const auto& box : sc.regions)
+      r.changed_regions.emplace_back(box.x * factor, box.y * factor, box.width * factor, box.height * factor);
+  }
+
+  // 5. Confidence: correlation quality, agreement of the tiles, uniqueness of the peak.
+  const double agreement = tiles.empty() ? 0.3 : std::exp(-motion.residual / 0.05);
+  const double coverage = std::min(1.0, motion.inliers / 6.0);
+  const double uniqueness = std::clamp((coarse.peak_ratio - 1.0) / 0.5, 0.0, 1.0);
+  const double strength = std::clamp(coarse.peak / 0.3, 0.0, 1.0);
+  r.confidence = std::clamp(agreement * (0.4 + 0.6 * coverage) * (0.5 + 0.5 * uniqueness) * (0.5 + 0.5 * strength), 0.0, 1.0);
+
+  // 6. Verdict.
+  if (gt_settings && flare_settings && !(*gt_settings == *flare_settings)) {
+    r.settings_match = false;
+  }
+  std::string why;
+  auto add = [&](const std::string& s) { why += (why.empty() ? "" : "; ") + s; };
+  const double shift = std::hypot(r.dx, r.dy);
+  if (shift > o.max_shift_px) add(fmt::format("camera moved {:.3f} px (limit {:g})", shift, o.max_shift_px));
+  if (std::abs(r.rotation_deg) > o.max_rotation_deg) add(fmt::format("camera rotated {:.4f} deg (limit {:g})", r.rotation_deg, o.max_rotation_deg));
+  if (r.scene_change) add(fmt::format("scene changed in {:.1f}% of the frame", 100 * r.changed_fraction));
+  if (!r.settings_match) add("exposure settings changed: " + describe_settings_difference(*gt_settings, *flare_settings));
+  if (r.confidence < o.min_confidence) add(fmt::format("alignment confidence {:.2f} below {:g}", r.confidence, o.min_confidence));
+  r.is_static = why.empty();
+  r.reason = why;
+  r.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace flarerig

@@ -1,0 +1,53 @@
+// Static check: did the camera move, did the scene change, did the exposure settings change, between a
+// GT frame and a flare frame? Works on structure (gradients), never on intensity, so flare is not motion.
+#pragma once
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "daemon/analysis/light_sources.h"
+#include "drivers/core/error.h"
+#include "drivers/core/frame.h"
+
+namespace flarerig {
+
+struct StaticCheckOptions {
+  double max_shift_px = 0.25;
+  double max_rotation_deg = 0.01;
+  double min_confidence = 0.3;
+  // Quality knobs (the bench varies them): DFT upsampling factor, tiles, coarse level size.
+  int upsample = 100;
+  int max_tiles = 16;
+  int tile_size = 0;          // 0: 128 px up to 1024 px frames, 256 px above
+  int coarse_max_side = 1024;
+  double smooth_sigma = 1.0;  // pre-smoothing before gradients
+  double highpass_sigma = 4.0;  // band-pass: structure finer than this, so glare halos do not count
+  bool detect_scene_change = true;
+};
+
+struct StaticCheckResult {
+  double dx = 0, dy = 0, rotation_deg = 0;
+  double confidence = 0;
+  bool scene_change = false;
+  bool settings_match = true;
+  bool is_static = false;
+  std::string reason;             // why it is not static ("" when static)
+  int tiles_used = 0;
+  double residual_px = 0;         // RMS of tile shifts about the fitted motion
+  double changed_fraction = 0;    // of the compared (non-flare) area
+  std::vector<cv::Rect> changed_regions;  // GT pixel coordinates
+  std::vector<LightSource> gt_sources;
+  cv::Mat flare_mask;             // CV_8U, GT coordinates: where flare is expected and ignored
+  double elapsed_ms = 0;
+};
+
+// Both images linear (CV_32FC1 or CV_32FC3), 1.0 = white level, same size.
+// Errors: BadInput for a size mismatch, an empty image, or a frame with no structure to align (all dark).
+Result<StaticCheckResult> check_static(const cv::Mat& gt, const cv::Mat& flare, const StaticCheckOptions& options = {},
+                                       const ExposureSettings* gt_settings = nullptr,
+                                       const ExposureSettings* flare_settings = nullptr);
+
+std::string describe_settings_difference(const ExposureSettings& a, const ExposureSettings& b);
+
+}  // namespace flarerig

@@ -1,0 +1,62 @@
+// The DESIGN.md order for every shot; a crash between any two steps loses nothing that is committed.
+#include "daemon/capture/shot_recorder.h"
+
+#include <system_error>
+
+#include "drivers/core/durable_file.h"
+#include "drivers/core/sha256.h"
+
+namespace flarerig {
+
+Result<DurableShot> take_durable_shot(Camera& camera, const std::filesystem::path& root, const std::string& relative_stem) {
+  const std::string relative = relative_stem + camera.file_extension();
+  const std::filesystem::path final_path = root / relative;
+  std::error_code ec;
+  std::filesystem::create_directories(final_path.parent_path(), ec);
+  if (ec) return fail(ErrorCode::Io, "cannot create " + final_path.parent_path().string() + ": " + ec.message());
+  if (std::filesystem::exists(final_path, ec)) return fail(ErrorCode::Io, "refusing to overwrite " + final_path.string());
+  const std::filesystem::path temp = temp_path_for(final_path);
+  std::filesystem::remove(temp, ec);  // a leftover from a crash before rename: never catalogued
+  auto frame = camera.capture(temp);
+  if (!frame) return std::unexpected(frame.error());
+  if (auto s = make_durable(temp, final_path); !s) return std::unexpected(s.error());
+  frame->path = final_path;
+  auto hash = sha256_file(final_path);
+  if (!hash) return std::unexpected(hash.error());
+  DurableShot shot;
+  shot.frame = std::move(*frame);
+  shot.relative_path = relative;
+  shot.sha256 = *hash;
+  shot.bytes = static_cast<std::int64_t>(std::filesystem::file_size(final_path, ec));
+  return shot;
+}
+
+std::vector<LightSourceRow> to_rows(const std::vector<LightSource>& sources) {
+  std::vector<LightSourceRow> rows;
+  for (const auto& s : sources) rows.push_back({s.x_px, s.y_px, s.area_px, s.peak, s.saturated});
+  return rows;
+}
+
+Result<RowId> commit_shot(Catalog& catalog, const DurableShot& shot, CaptureRow row, const std::vector<LightSource>& sources,
+                          const std::function<Status(RowId)>& more) {
+  row.path = shot.relative_path;
+  row.sha256 = shot.sha256;
+  row.bytes = shot.bytes;
+  row.width = shot.frame.linear.cols;
+  row.height = shot.frame.linear.rows;
+  row.exposure = shot.frame.metadata.exposure;
+  row.camera_serial = shot.frame.metadata.camera_serial;
+  if (row.captured_at.empty()) row.captured_at = utc_now_iso8601();
+  auto tx = Transaction::begin(catalog.db());
+  if (!tx) return std::unexpected(tx.error());
+  auto id = catalog.insert_capture(row);
+  if (!id) return std::unexpected(id.error());
+  if (auto s = catalog.insert_light_sources(*id, to_rows(sources)); !s) return std::unexpected(s.error());
+  if (more) {
+    if (auto s = more(*id); !s) return std::unexpected(s.error());
+  }
+  if (auto s = tx->commit(); !s) return std::unexpected(s.error());
+  return *id;
+}
+
+}  // namespace flarerig

@@ -1,0 +1,136 @@
+// sqlite3 wrapper: error translation, busy timeout, binding, transactions.
+#include "daemon/catalog/sqlite.h"
+
+namespace flarerig {
+
+void Statement::check_bind(int rc) {
+  if (rc != SQLITE_OK && !bind_failed_) {
+    bind_failed_ = true;
+    bind_error_ = Error{ErrorCode::Internal, std::string("bind: ") + sqlite3_errmsg(db_), false};
+  }
+}
+
+Statement& Statement::bind(int index, std::int64_t v) { check_bind(sqlite3_bind_int64(stmt_, index, v)); return *this; }
+Statement& Statement::bind(int index, double v) { check_bind(sqlite3_bind_double(stmt_, index, v)); return *this; }
+Statement& Statement::bind(int index, std::string_view v) {
+  check_bind(sqlite3_bind_text(stmt_, index, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+  return *this;
+}
+Statement& Statement::bind(int index, std::nullptr_t) { check_bind(sqlite3_bind_null(stmt_, index)); return *this; }
+
+Result<bool> Statement::step() {
+  if (bind_failed_) return std::unexpected(bind_error_);
+  int rc = sqlite3_step(stmt_);
+  if (rc == SQLITE_ROW) return true;
+  if (rc == SQLITE_DONE) return false;
+  ErrorCode code = (rc == SQLITE_BUSY || rc == SQLITE_LOCKED) ? ErrorCode::Busy
+                   : (rc == SQLITE_CONSTRAINT)               ? ErrorCode::BadInput
+                   : (rc == SQLITE_READONLY)                 ? ErrorCode::BadInput
+                   : (rc == SQLITE_FULL || rc == SQLITE_IOERR) ? ErrorCode::Io
+                                                               : ErrorCode::Internal;
+  return fail(code, sqlite3_errmsg(db_), code == ErrorCode::Busy);
+}
+
+Status Statement::run() {
+  for (;;) {
+    auto r = step();
+    if (!r) return std::unexpected(r.error());
+    if (!*r) return {};
+  }
+}
+
+void Statement::reset() {
+  sqlite3_reset(stmt_);
+  sqlite3_clear_bindings(stmt_);
+  bind_failed_ = false;
+}
+
+std::string Statement::column_text(int col) const {
+  const unsigned char* t = sqlite3_column_text(stmt_, col);
+  return t ? std::string(reinterpret_cast<const char*>(t), sqlite3_column_bytes(stmt_, col)) : std::string();
+}
+
+SqlValue Statement::column_value(int col) const {
+  switch (sqlite3_column_type(stmt_, col)) {
+    case SQLITE_INTEGER: return column_int(col);
+    case SQLITE_FLOAT: return column_double(col);
+    case SQLITE_NULL: return nullptr;
+    default: return column_text(col);
+  }
+}
+
+Result<Database> Database::open(const std::filesystem::path& path, Mode mode) {
+  sqlite3* db = nullptr;
+  int flags = mode == Mode::ReadOnly ? SQLITE_OPEN_READONLY : (SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  int rc = sqlite3_open_v2(path.c_str(), &db, flags | SQLITE_OPEN_NOMUTEX, nullptr);
+  if (rc != SQLITE_OK) {
+    std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
+    sqlite3_close(db);
+    return fail(rc == SQLITE_CANTOPEN ? ErrorCode::NotFound : ErrorCode::Io, "cannot open " + path.string() + ": " + msg);
+  }
+  sqlite3_busy_timeout(db, 5000);
+  sqlite3_extended_result_codes(db, 0);
+  return Database(db);
+}
+
+Database& Database::operator=(Database&& other) noexcept {
+  if (this != &other) {
+    sqlite3_close(db_);
+    db_ = other.db_;
+    other.db_ = nullptr;
+  }
+  return *this;
+}
+
+Database::~Database() { sqlite3_close(db_); }
+
+Error Database::last_error(std::string_view context) const {
+  return Error{ErrorCode::Internal, std::string(context) + ": " + sqlite3_errmsg(db_), false};
+}
+
+Result<Statement> Database::prepare(std::string_view sql) {
+  sqlite3_stmt* stmt = nullptr;
+  int rc = sqlite3_prepare_v2(db_, sql.data(), static_cast<int>(sql.size()), &stmt, nullptr);
+  if (rc != SQLITE_OK) return fail(ErrorCode::BadInput, std::string("SQL error: ") + sqlite3_errmsg(db_));
+  if (!stmt) return fail(ErrorCode::BadInput, "empty SQL statement");
+  return Statement(db_, stmt);
+}
+
+Status Database::exec(std::string_view sql) {
+  char* err = nullptr;
+  std::string text(sql);
+  int rc = sqlite3_exec(db_, text.c_str(), nullptr, nullptr, &err);
+  if (rc != SQLITE_OK) {
+    std::string msg = err ? err : sqlite3_errmsg(db_);
+    sqlite3_free(err);
+    return fail(rc == SQLITE_BUSY ? ErrorCode::Busy : ErrorCode::Internal, msg, rc == SQLITE_BUSY);
+  }
+  return {};
+}
+
+Result<std::int64_t> Database::query_int(std::string_view sql) {
+  auto st = prepare(sql);
+  if (!st) return std::unexpected(st.error());
+  auto row = st->step();
+  if (!row) return std::unexpected(row.error());
+  if (!*row) return fail(ErrorCode::NotFound, "query returned no row");
+  return st->column_int(0);
+}
+
+Result<Transaction> Transaction::begin(Database& db) {
+  if (auto s = db.exec("BEGIN IMMEDIATE"); !s) return std::unexpected(s.error());
+  return Transaction(db);
+}
+
+Transaction::~Transaction() {
+  if (open_) (void)db_->exec("ROLLBACK");
+}
+
+Status Transaction::commit() {
+  if (!open_) return fail(ErrorCode::Internal, "transaction already finished");
+  auto s = db_->exec("COMMIT");
+  if (s) open_ = false;
+  return s;
+}
+
+}  // namespace flarerig
