@@ -1,0 +1,216 @@
+// Splat renderer and its full-FFT reference; both share the scene layers and the ghost layer.
+#include "mocks/sim/renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <opencv2/imgproc.hpp>
+
+namespace flarerig::sim {
+namespace {
+
+struct PlacedSource {
+  cv::Point2d at;
+  double radius;
+  cv::Vec3d flux;
+};
+
+struct SceneLayers {
+  cv::Mat background;                 // CV_32FC3, in image coordinates
+  std::vector<PlacedSource> sources;  // in image coordinates
+};
+
+SceneLayers scene_layers(const SimWorld& world, const SceneFaults& f) {
+  SceneLayers out;
+  cv::Mat bg = world.background;
+  if (f.moving_object) {
+    bg = world.background.clone();
+    cv::Point2d tl = f.object_top_left;
+    if (tl.x < 0) tl = {0.06 * bg.cols, 0.78 * bg.rows};
+    draw_moving_object(bg, f.object_area, tl, world.seed);
+  }
+  const cv::Point2d c = world.centre();
+  if (f.pose.identity()) {
+    out.background = bg;
+  } else {
+    cv::Mat m = cv::getRotationMatrix2D(c, -f.pose.rotation_deg, 1.0);  // OpenCV angle is counter-clockwise
+    m.at<double>(0, 2) += f.pose.dx;
+    m.at<double>(1, 2) += f.pose.dy;
+    cv::warpAffine(bg, out.background, m, bg.size(), cv::INTER_LANCZOS4, cv::BORDER_REFLECT);
+  }
+  for (const auto& s : world.sources)
+    out.sources.push_back({apply_pose(f.pose, {s.x, s.y}, c), s.radius, s.flux * f.source_flicker});
+  return out;
+}
+
+// Anti-aliased emitting disc with unit total, as a small patch; `origin` is the patch's top-left pixel.
+cv::Mat source_footprint(const PlacedSource& s, cv::Point& origin) {
+  const int r = static_cast<int>(std::ceil(s.radius)) + 2;
+  origin = {static_cast<int>(std::floor(s.at.x)) - r, static_cast<int>(std::floor(s.at.y)) - r};
+  cv::Mat patch(2 * r + 1, 2 * r + 1, CV_32F, cv::Scalar(0));
+  constexpr int kSub = 4;  // 4x4 supersampling of each pixel
+  for (int y = 0; y < patch.rows; ++y)
+    for (int x = 0; x < patch.cols; ++x) {
+      int inside = 0;
+      for (int sy = 0; sy < kSub; ++sy)
+        for (int sx = 0; sx < kSub; ++sx) {
+          double px = origin.x + x + (sx + 0.5) / kSub - 0.5 - s.at.x;
+          double py = origin.y + y + (sy + 0.5) / kSub - 0.5 - s.at.y;
+          inside += (px * px + py * py <= s.radius * s.radius) ? 1 : 0;
+        }
+      patch.at<float>(y, x) = static_cast<float>(inside);
+    }
+  double total = cv::sum(patch)[0];
+  if (total <= 0) {  // sub-pixel source: put it on the nearest pixel
+    patch.at<float>(r + static_cast<int>(std::lround(s.at.y - std::floor(s.at.y))),
+                    r + static_cast<int>(std::lround(s.at.x - std::floor(s.at.x)))) = 1.0f;
+    total = 1.0;
+  }
+  return patch / total;
+}
+
+// Adds `patch` (whose top-left is at `origin`) into `dst` band `b`, clipped to the frame.
+void add_patch(cv::Mat& dst, int band, const cv::Mat& patch, cv::Point origin, double scale) {
+  cv::Rect target(origin, patch.size());
+  cv::Rect clipped = target & cv::Rect(0, 0, dst.cols, dst.rows);
+  for (int y = clipped.y; y < clipped.y + clipped.height; ++y) {
+    auto* out = dst.ptr<cv::Vec3f>(y);
+    const float* in = patch.ptr<float>(y - origin.y);
+    for (int x = clipped.x; x < clipped.x + clipped.width; ++x)
+      out[x][band] += static_cast<float>(scale * in[x - origin.x]);
+  }
+}
+
+// Reflective ghosts: blurred tinted discs on the line through each source and the optical centre.
+void add_ghosts(cv::Mat& img, const SimWorld& world, const std::vector<PlacedSource>& sources) {
+  const cv::Point2d c = world.centre();
+  for (const auto& s : sources)
+    for (const auto& g : world.ghosts) {
+      cv::Point2d at = c - g.k * (s.at - c);
+      const int r = static_cast<int>(std::ceil(g.radius_px + 3 * g.blur_px)) + 1;
+      cv::Point origin(static_cast<int>(at.x) - r, static_cast<int>(at.y) - r);
+      if (!(cv::Rect(origin, cv::Size(2 * r + 1, 2 * r + 1)) & cv::Rect(0, 0, img.cols, img.rows)).area()) continue;
+      cv::Mat disc(2 * r + 1, 2 * r + 1, CV_32F);
+      for (int y = 0; y < disc.rows; ++y)
+        for (int x = 0; x < disc.cols; ++x) {
+          double d = std::hypot(origin.x + x - at.x, origin.y + y - at.y);
+          disc.at<float>(y, x) = static_cast<float>(std::clamp(g.radius_px + 0.5 - d, 0.0, 1.0));
+        }
+      cv::GaussianBlur(disc, disc, cv::Size(), g.blur_px, g.blur_px, cv::BORDER_CONSTANT);
+      double total = cv::sum(disc)[0];
+      if (total <= 0) continue;
+      for (int b = 0; b < 3; ++b) add_patch(img, b, disc, origin, s.flux[b] * g.fraction * g.tint[b] / total);
+    }
+}
+
+// Linear convolution of a small patch with the kernel, full output size (patch + kernel - 1).
+cv::Mat fft_convolve_full(const cv::Mat& patch, const cv::Mat& kernel) {
+  const cv::Size full(patch.cols + kernel.cols - 1, patch.rows + kernel.rows - 1);
+  const cv::Size dft(cv::getOptimalDFTSize(full.width), cv::getOptimalDFTSize(full.height));
+  cv::Mat a(dft, CV_32F, cv::Scalar(0)), k(dft, CV_32F, cv::Scalar(0));
+  patch.copyTo(a(cv::Rect(0, 0, patch.cols, patch.rows)));
+  kernel.copyTo(k(cv::Rect(0, 0, kernel.cols, kernel.rows)));
+  cv::dft(a, a, 0, patch.rows);
+  cv::dft(k, k, 0, kernel.rows);
+  cv::mulSpectrums(a, k, a, 0);
+  cv::dft(a, a, cv::DFT_INVERSE | cv::DFT_SCALE, full.height);
+  return a(cv::Rect(0, 0, full.width, full.height)).clone();
+}
+
+// Background through the PSF core (separable, full resolution) plus the tail (reduced resolution).
+cv::Mat background_through_lens(const cv::Mat& bg_band, const cv::Mat& psf, const RenderOptions& o) {
+  const int n = psf.rows, c = n / 2, rc = std::min(o.core_radius, c - 1);
+  cv::Rect core_rect(c - rc, c - rc, 2 * rc + 1, 2 * rc + 1);
+  cv::Mat core = psf(core_rect).clone();
+  cv::Mat tail = psf.clone();
+  tail(core_rect).setTo(0);
+
+  // Core: rank-limited separable filtering (sepFilter2D correlates, so kernels are flipped).
+  cv::Mat w, u, vt;
+  cv::SVD::compute(core, w, u, vt);
+  cv::Mat out(bg_band.size(), CV_32F, cv::Scalar(0)), part;
+  for (int i = 0; i < std::min(o.core_rank, core.rows); ++i) {
+    float s = std::sqrt(w.at<float>(i));
+    cv::Mat ky = u.col(i) * s, kx = vt.row(i).t() * s;
+    cv::flip(ky, ky, 0);
+    cv::flip(kx, kx, 0);
+    cv::sepFilter2D(bg_band, part, CV_32F, kx, ky, cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
+    out += part;
+  }
+  // Tail: the background is dim and the tail smooth, so 1/f resolution is enough.
+  const int f = std::max(1, o.tail_factor);
+  if (f == 1) return out + fft_convolve(bg_band, tail);
+  // Block M of the reduced tail sums the displacements [f*M - h, f*M - h + f - 1] (h = f/2), so the
+  // PSF centre sits in the middle of block 0 (to within half a pixel when f is even).
+  const int h = f / 2, blocks = c / f + 1;
+  const int side = (2 * blocks + 1) * f;
+  cv::Mat padded(side, side, CV_32F, cv::Scalar(0));
+  const int offset = blocks * f + h - c;
+  tail.copyTo(padded(cv::Rect(offset, offset, n, n) & cv::Rect(0, 0, side, side)));
+  cv::Mat tail_small;
+  cv::resize(padded, tail_small, cv::Size(side / f, side / f), 0, 0, cv::INTER_AREA);
+  tail_small *= static_cast<float>(f * f);  // block sums, not averages
+  // Background: pad to a multiple of f with zeros, block-average, convolve, interpolate back.
+  const cv::Size padded_size((bg_band.cols + f - 1) / f * f, (bg_band.rows + f - 1) / f * f);
+  cv::Mat bg_padded(padded_size, CV_32F, cv::Scalar(0));
+  bg_band.copyTo(bg_padded(cv::Rect(0, 0, bg_band.cols, bg_band.rows)));
+  cv::Mat bg_small, lit_small, lit;
+  cv::resize(bg_padded, bg_small, cv::Size(padded_size.width / f, padded_size.height / f), 0, 0, cv::INTER_AREA);
+  lit_small = fft_convolve(bg_small, tail_small);
+  cv::resize(lit_small, lit, padded_size, 0, 0, cv::INTER_LINEAR);
+  out += lit(cv::Rect(0, 0, bg_band.cols, bg_band.rows));
+  return out;
+}
+
+}  // namespace
+
+cv::Point2d apply_pose(const Pose& pose, cv::Point2d p, cv::Point2d centre) {
+  const double a = pose.rotation_deg * std::numbers::pi / 180.0;
+  const double ca = std::cos(a), sa = std::sin(a);
+  cv::Point2d d = p - centre;
+  return {centre.x + ca * d.x - sa * d.y + pose.dx, centre.y + sa * d.x + ca * d.y + pose.dy};
+}
+
+cv::Mat fft_convolve(const cv::Mat& image, const cv::Mat& kernel) {
+  cv::Mat full = fft_convolve_full(image, kernel);
+  return full(cv::Rect(kernel.cols / 2, kernel.rows / 2, image.cols, image.rows)).clone();
+}
+
+cv::Mat render_splat(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults, const RenderOptions& o) {
+  SceneLayers layers = scene_layers(world, faults);
+  std::vector<cv::Mat> bg_bands;
+  cv::split(layers.background, bg_bands);
+  std::vector<cv::Mat> lit(3);
+  for (int b = 0; b < 3; ++b) lit[b] = background_through_lens(bg_bands[b], psf.band[b], o);
+  cv::Mat img;
+  cv::merge(lit, img);
+  const int half = psf.size() / 2;
+  for (const auto& s : layers.sources) {
+    cv::Point origin;
+    cv::Mat fp = source_footprint(s, origin);
+    for (int b = 0; b < 3; ++b)
+      add_patch(img, b, fft_convolve_full(fp, psf.band[b]), origin - cv::Point(half, half), s.flux[b]);
+  }
+  add_ghosts(img, world, layers.sources);
+  return img;
+}
+
+cv::Mat render_reference(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults) {
+  SceneLayers layers = scene_layers(world, faults);
+  cv::Mat radiance = layers.background.clone();
+  for (const auto& s : layers.sources) {
+    cv::Point origin;
+    cv::Mat fp = source_footprint(s, origin);
+    for (int b = 0; b < 3; ++b) add_patch(radiance, b, fp, origin, s.flux[b]);
+  }
+  std::vector<cv::Mat> bands;
+  cv::split(radiance, bands);
+  for (int b = 0; b < 3; ++b) bands[b] = fft_convolve(bands[b], psf.band[b]);
+  cv::Mat img;
+  cv::merge(bands, img);
+  add_ghosts(img, world, layers.sources);
+  return img;
+}
+
+}  // namespace flarerig::sim

@@ -1,0 +1,42 @@
+// Image formation: scene radiance through the lens onto the sensor plane.
+// splat: bright sources get the full PSF (shifted copies, cost ~ number of sources); the dim background
+// gets the PSF core at full resolution plus the PSF tail at reduced resolution.
+// reference: one full-frame FFT convolution of everything with the full PSF, to measure the shortcut.
+#pragma once
+#include <opencv2/core.hpp>
+
+#include "mocks/sim/night_scene.h"
+#include "mocks/sim/pupil_psf.h"
+
+namespace flarerig::sim {
+
+// Camera pose relative to the GT pose: image = R(rotation) (world - c) + c + (dx, dy).
+struct Pose {
+  double dx = 0, dy = 0, rotation_deg = 0;
+  bool identity() const { return dx == 0 && dy == 0 && rotation_deg == 0; }
+};
+
+struct SceneFaults {
+  Pose pose;
+  double source_flicker = 1.0;     // multiplies the light sources' flux
+  bool moving_object = false;      // a car covering `object_area` of the frame
+  double object_area = 0.05;
+  cv::Point2d object_top_left{-1, -1};  // < 0: lower left of the frame
+};
+
+struct RenderOptions {
+  int core_radius = 6;   // background PSF core half-width, px (quality knob)
+  int tail_factor = 4;   // background PSF tail is applied at 1/tail_factor resolution (quality knob)
+  int core_rank = 3;     // separable rank of the core filter
+};
+
+// Linear zero-padded convolution (same size as `image`), kernel centred at (cols/2, rows/2), via DFT.
+cv::Mat fft_convolve(const cv::Mat& image, const cv::Mat& kernel);
+
+cv::Mat render_splat(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults, const RenderOptions& options = {});
+cv::Mat render_reference(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults);
+
+// Where a world point lands in the image for a pose.
+cv::Point2d apply_pose(const Pose& pose, cv::Point2d world_point, cv::Point2d centre);
+
+}  // namespace flarerig::sim

@@ -1,0 +1,23 @@
+// Sensor model: exposure, ISO gain, shot + read noise, saturation, quantisation.
+#pragma once
+#include <cstdint>
+
+#include <opencv2/core.hpp>
+
+#include "drivers/core/frame.h"
+
+namespace flarerig::sim {
+
+struct SensorModel {
+  double full_well_e = 30000;   // electrons at saturation, base ISO 100
+  double read_noise_e = 3.0;
+  int bit_depth = 16;
+};
+
+// Irradiance (radiance units of night_scene.h) -> linear DN in [0, 1], quantised to bit_depth.
+cv::Mat expose(const cv::Mat& irradiance, const ExposureSettings& settings, const SensorModel& sensor, std::uint64_t seed);
+
+// Electrons per unit radiance for these settings (shutter, aperture).
+double electrons_per_radiance(const ExposureSettings& settings, const SensorModel& sensor);
+
+}  // namespace flarerig::sim

@@ -1,0 +1,139 @@
+// SimCamera: settings, fault schedule, render -> expose -> write a 16-bit PNG like a download would.
+#include "mocks/sim/sim_camera.h"
+
+#include <charconv>
+#include <sstream>
+
+#include "drivers/core/image_io.h"
+
+namespace flarerig::sim {
+namespace {
+
+Result<double> parse_number(const std::string& text) {
+  double v = 0;
+  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || p != text.data() + text.size()) return fail(ErrorCode::BadInput, "not a number: '" + text + "'");
+  return v;
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, sep);) out.push_back(item);
+  return out;
+}
+
+}  // namespace
+
+Result<std::vector<ScheduledFault>> parse_faults(const std::string& spec) {
+  std::vector<ScheduledFault> out;
+  if (spec.empty()) return out;
+  for (const auto& item : split(spec, ',')) {
+    auto at = item.find('@');
+    if (at == std::string::npos) return fail(ErrorCode::BadInput, "fault '" + item + "' needs @SHOT, e.g. bump@3");
+    std::string name = item.substr(0, at);
+    auto fields = split(item.substr(at + 1), ':');
+    if (fields.empty()) return fail(ErrorCode::BadInput, "fault '" + item + "' needs a shot number");
+    auto shot = parse_number(fields[0]);
+    if (!shot || *shot < 1) return fail(ErrorCode::BadInput, "fault '" + item + "': shot must be a number >= 1");
+    ScheduledFault f{ScheduledFault::Kind::Bump, static_cast<int>(*shot), {2.5, -1.5, 0.05}, 0.6};
+    if (name == "bump") {
+      double* targets[] = {&f.bump.dx, &f.bump.dy, &f.bump.rotation_deg};
+      for (size_t i = 1; i < fields.size() && i <= 3; ++i) {
+        auto v = parse_number(fields[i]);
+        if (!v) return fail(ErrorCode::BadInput, "fault '" + item + "': " + v.error().message);
+        *targets[i - 1] = *v;
+      }
+    } else if (name == "object") {
+      f.kind = ScheduledFault::Kind::MovingObject;
+    } else if (name == "flicker") {
+      f.kind = ScheduledFault::Kind::Flicker;
+    } else if (name == "drop") {
+      f.kind = ScheduledFault::Kind::DroppedFrame;
+    } else if (name == "disconnect") {
+      f.kind = ScheduledFault::Kind::Disconnect;
+    } else {
+      return fail(ErrorCode::BadInput, "unknown fault '" + name + "' (known: bump, object, flicker, drop, disconnect)");
+    }
+    out.push_back(f);
+  }
+  return out;
+}
+
+SimCamera::SimCamera(std::shared_ptr<SimWorld> world, SimCameraOptions options)
+    : world_(std::move(world)), options_(std::move(options)) {
+  settings_.iso = 400;
+  settings_.shutter_s = 0.25;
+  settings_.aperture_f = 8.0;
+  settings_.focal_length_mm = 35.0;
+  settings_.white_balance = "daylight";
+}
+
+Status SimCamera::open() {
+  disconnected_ = false;  // a disconnect fault is transient: the operator has plugged the cable back in
+  open_ = true;
+  return {};
+}
+
+Result<CameraInfo> SimCamera::info() {
+  if (!open_) return fail(ErrorCode::Disconnected, "sim camera is not open", true);
+  return CameraInfo{"flarerig SimCam", options_.serial, "sim"};
+}
+
+Result<ExposureSettings> SimCamera::settings() {
+  if (!open_) return fail(ErrorCode::Disconnected, "sim camera is not open", true);
+  return settings_;
+}
+
+Status SimCamera::lock(const ExposureSettings& s) {
+  if (!open_) return fail(ErrorCode::Disconnected, "sim camera is not open", true);
+  if (s.iso < 50 || s.iso > 102400) return fail(ErrorCode::BadInput, "ISO out of range");
+  if (s.shutter_s <= 0 || s.shutter_s > 60) return fail(ErrorCode::BadInput, "shutter out of range");
+  if (s.aperture_f < 1 || s.aperture_f > 32) return fail(ErrorCode::BadInput, "aperture out of range");
+  settings_ = s;
+  return {};
+}
+
+const PsfSet& SimCamera::current_psf() {
+  const LensState& lens = world_->lens;
+  std::ostringstream key;
+  key << lens.name << '/' << lens.seed << '/' << settings_.aperture_f << '/' << lens.dust.size() << '/' << lens.oil.coverage;
+  auto it = psf_cache_.find(key.str());
+  if (it != psf_cache_.end()) return it->second;
+  PupilGrid grid = options_.grid;
+  grid.oversampling = options_.grid.oversampling * settings_.aperture_f / 8.0;  // diffraction grows with N
+  return psf_cache_.emplace(key.str(), make_psf_set(lens, grid)).first->second;
+}
+
+Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
+  if (disconnected_ || !open_) return fail(ErrorCode::Disconnected, "sim camera is not connected", true);
+  const int shot = ++shots_;
+  SceneFaults faults;
+  for (const auto& f : options_.faults) {
+    if (f.at_shot != shot) continue;
+    switch (f.kind) {
+      case ScheduledFault::Kind::Bump: pose_ = f.bump; break;
+      case ScheduledFault::Kind::MovingObject: faults.moving_object = true; break;
+      case ScheduledFault::Kind::Flicker: faults.source_flicker = f.flicker; break;
+      case ScheduledFault::Kind::DroppedFrame: return fail(ErrorCode::Io, "sim camera dropped frame " + std::to_string(shot), true);
+      case ScheduledFault::Kind::Disconnect:
+        disconnected_ = true;
+        open_ = false;
+        return fail(ErrorCode::Disconnected, "sim camera disconnected during shot " + std::to_string(shot), true);
+    }
+  }
+  faults.pose = pose_;
+  cv::Mat irradiance = render_splat(*world_, current_psf(), faults, options_.render);
+  Frame frame;
+  const std::uint64_t base = options_.noise_seed ? options_.noise_seed : world_->seed * 7919;
+  frame.linear = expose(irradiance, settings_, options_.sensor, base * 1000003 + static_cast<std::uint64_t>(shot));
+  frame.path = download_path;
+  frame.metadata.exposure = settings_;
+  frame.metadata.camera_model = "flarerig SimCam";
+  frame.metadata.camera_serial = options_.serial;
+  frame.metadata.lens_model = "SimLens 35mm";
+  if (auto s = write_png16(download_path, frame.linear); !s) return std::unexpected(s.error());
+  return frame;
+}
+
+}  // namespace flarerig::sim

@@ -1,0 +1,65 @@
+// The simulated camera: renders the sim world through the current lens state, with injected faults.
+#pragma once
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "drivers/camera.h"
+#include "mocks/sim/night_scene.h"
+#include "mocks/sim/pupil_psf.h"
+#include "mocks/sim/renderer.h"
+#include "mocks/sim/sensor.h"
+
+namespace flarerig::sim {
+
+// One scheduled fault, applied at the Nth capture (1-based) of this camera.
+struct ScheduledFault {
+  enum class Kind { Bump, MovingObject, Flicker, DroppedFrame, Disconnect } kind;
+  int at_shot = 1;
+  Pose bump;              // Bump: the camera stays moved from this shot on
+  double flicker = 0.6;   // Flicker: source flux factor for that shot
+};
+
+// Parses "bump@3,object@4,flicker@5,drop@6,disconnect@7"; bump takes ":DX:DY[:ROT]" (default 2.5:-1.5:0.05).
+Result<std::vector<ScheduledFault>> parse_faults(const std::string& spec);
+
+struct SimCameraOptions {
+  PupilGrid grid;
+  RenderOptions render;
+  SensorModel sensor;
+  std::vector<ScheduledFault> faults;
+  std::string serial = "SIM0001";
+  std::uint64_t noise_seed = 0;  // 0: derived from the world seed; the shot number is always mixed in
+};
+
+class SimCamera : public Camera {
+ public:
+  SimCamera(std::shared_ptr<SimWorld> world, SimCameraOptions options);
+
+  Status open() override;
+  void close() override { open_ = false; }
+  Result<CameraInfo> info() override;
+  Result<ExposureSettings> settings() override;
+  Status lock(const ExposureSettings& settings) override;
+  Result<Frame> capture(const std::filesystem::path& download_path) override;
+  std::string file_extension() const override { return ".png"; }
+
+  int shots_taken() const { return shots_; }
+  const Pose& pose() const { return pose_; }
+  SimWorld& world() { return *world_; }
+  // The PSF for the world's current lens state at the current aperture (cached).
+  const PsfSet& current_psf();
+
+ private:
+  std::shared_ptr<SimWorld> world_;
+  SimCameraOptions options_;
+  ExposureSettings settings_;
+  Pose pose_;
+  bool open_ = false;
+  bool disconnected_ = false;
+  int shots_ = 0;
+  std::map<std::string, PsfSet> psf_cache_;
+};
+
+}  // namespace flarerig::sim
