@@ -1,0 +1,52 @@
+// `flarerig catalog stats`: what a dataset root holds.
+#include <cstdio>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/commands.h"
+#include "daemon/catalog/catalog.h"
+
+namespace flarerig::cli {
+namespace {
+
+struct StatsArgs {
+  std::string root;
+  bool json = false;
+};
+
+int run_stats(const StatsArgs& a) {
+  auto cat = Catalog::open_read_only(a.root);
+  if (!cat) return report_error(cat.error());
+  auto s = cat->stats();
+  if (!s) return report_error(s.error());
+  if (a.json) {
+    nlohmann::json j = {{"sessions", s->sessions}, {"scenes", s->scenes}, {"degradations", s->degradations},
+                        {"captures", s->captures_by_kind},
+                        {"pairs", {{"accepted", s->pairs_accepted}, {"rejected", s->pairs_rejected}}},
+                        {"pairs_by_degradation", s->pairs_by_degradation}, {"bytes", s->bytes}};
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::printf("sessions %lld  scenes %lld  degradations %lld\n", static_cast<long long>(s->sessions),
+              static_cast<long long>(s->scenes), static_cast<long long>(s->degradations));
+  std::printf("captures:");
+  for (const auto& [k, v] : s->captures_by_kind) std::printf("  %s %lld", k.c_str(), static_cast<long long>(v));
+  std::printf("\npairs: accepted %lld  rejected %lld\n", static_cast<long long>(s->pairs_accepted), static_cast<long long>(s->pairs_rejected));
+  std::printf("on disk: %.1f MB\n", s->bytes / 1e6);
+  return 0;
+}
+
+}  // namespace
+
+void add_catalog_commands(CLI::App& app, Action& action) {
+  auto* cat = app.add_subcommand("catalog", "Query a dataset catalogue (read-only)");
+  cat->require_subcommand(1);
+  auto a = std::make_shared<StatsArgs>();
+  auto* st = cat->add_subcommand("stats", "Counts: sessions, scenes, captures by kind, pairs accepted and rejected, bytes");
+  st->add_option("--root", a->root, "Dataset root (holds catalog.sqlite)")->required();
+  st->add_flag("--json", a->json, "JSON output");
+  st->callback([&action, a] { action = [a] { return run_stats(*a); }; });
+}
+
+}  // namespace flarerig::cli

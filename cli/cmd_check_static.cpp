@@ -1,0 +1,80 @@
+// `flarerig check-static GT FLARE`: did the camera move or the scene change between the two frames?
+#include <cstdio>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "cli/commands.h"
+#include "daemon/analysis/overlay.h"
+#include "daemon/analysis/static_check.h"
+#include "drivers/core/image_io.h"
+
+namespace flarerig::cli {
+namespace {
+
+struct CheckArgs {
+  std::string gt, flare, overlay;
+  bool json = false;
+  StaticCheckOptions options;
+};
+
+nlohmann::json to_json(const StaticCheckResult& r) {
+  nlohmann::json regions = nlohmann::json::array();
+  for (const auto& b : r.changed_regions) regions.push_back({{"x", b.x}, {"y", b.y}, {"width", b.width}, {"height", b.height}});
+  nlohmann::json sources = nlohmann::json::array();
+  for (const auto& s : r.gt_sources)
+    sources.push_back({{"x", s.x_px}, {"y", s.y_px}, {"area_px", s.area_px}, {"peak", s.peak}, {"saturated", s.saturated}});
+  return {{"dx", r.dx}, {"dy", r.dy}, {"shift_px", std::hypot(r.dx, r.dy)}, {"rotation_deg", r.rotation_deg},
+          {"confidence", r.confidence}, {"scene_change", r.scene_change}, {"changed_fraction", r.changed_fraction},
+          {"changed_regions", regions}, {"settings_match", r.settings_match}, {"static", r.is_static},
+          {"reason", r.reason}, {"tiles_used", r.tiles_used}, {"residual_px", r.residual_px},
+          {"light_sources", sources}, {"elapsed_ms", r.elapsed_ms}};
+}
+
+int run_check(const CheckArgs& a) {
+  auto gt = load_linear_image(a.gt);
+  if (!gt) return report_error(gt.error());
+  auto fl = load_linear_image(a.flare);
+  if (!fl) return report_error(fl.error());
+  auto r = check_static(gt->linear, fl->linear, a.options);
+  if (!r) return report_error(r.error());
+  if (!a.overlay.empty()) {
+    cv::Mat img = render_static_overlay(gt->linear, fl->linear, *r);
+    if (!cv::imwrite(a.overlay, img)) return report_error({ErrorCode::Io, "cannot write overlay " + a.overlay, false});
+  }
+  if (a.json) {
+    std::printf("%s\n", to_json(*r).dump(2).c_str());
+  } else {
+    std::printf("%s  dx %+.3f px  dy %+.3f px  rotation %+.4f deg  confidence %.2f  scene change %s  (%.0f ms)\n",
+                r->is_static ? "STATIC" : "NOT STATIC", r->dx, r->dy, r->rotation_deg, r->confidence,
+                r->scene_change ? "yes" : "no", r->elapsed_ms);
+    if (!r->is_static) std::printf("  why: %s\n", r->reason.c_str());
+    std::printf("  %zu light sources in the GT, %d tiles agreed (residual %.3f px)\n", r->gt_sources.size(), r->tiles_used, r->residual_px);
+  }
+  return r->is_static ? 0 : 10;
+}
+
+}  // namespace
+
+void add_check_static_command(CLI::App& app, Action& action) {
+  auto a = std::make_shared<CheckArgs>();
+  auto* c = app.add_subcommand("check-static",
+                               "Check that a flare shot stayed static against its GT: camera motion (sub-pixel shift and\n"
+                               "rotation), scene change outside the flare, and a verdict. Exit 0 static, 10 not static.");
+  c->add_option("GT", a->gt, "Ground-truth frame (PNG/TIFF/JPEG, 8/16-bit, or camera RAW)")->required();
+  c->add_option("FLARE", a->flare, "Flare frame of the same scene")->required();
+  c->add_flag("--json", a->json, "Print one JSON object (dx, dy, rotation_deg, confidence, scene_change, static, elapsed_ms, ...)");
+  c->add_option("--overlay", a->overlay, "Write a PNG showing the aligned difference, flare region and scene changes");
+  c->add_option("--max-shift", a->options.max_shift_px, "Largest shift still called static, px")->capture_default_str();
+  c->add_option("--max-rotation", a->options.max_rotation_deg, "Largest rotation still called static, deg")->capture_default_str();
+  c->add_option("--min-confidence", a->options.min_confidence, "Lowest alignment confidence accepted")->capture_default_str();
+  c->add_option("--upsample", a->options.upsample, "Sub-pixel resolution 1/N px of the DFT refinement (quality knob)")
+      ->capture_default_str()->check(CLI::Range(1, 1000));
+  c->add_option("--tiles", a->options.max_tiles, "Textured tiles refined at full resolution (quality knob)")
+      ->capture_default_str()->check(CLI::Range(1, 256));
+  c->add_option("--tile-size", a->options.tile_size, "Tile side in px (0 = automatic)")->capture_default_str();
+  c->callback([&action, a] { action = [a] { return run_check(*a); }; });
+}
+
+}  // namespace flarerig::cli

@@ -1,0 +1,24 @@
+// Subcommand registration: each cmd_*.cpp adds its subcommands to the app and sets what runs.
+#pragma once
+#include <functional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "drivers/core/error.h"
+
+namespace flarerig::cli {
+
+// The action chosen by the parsed command line; returns the process exit code.
+using Action = std::function<int()>;
+
+void add_sim_commands(CLI::App& app, Action& action);
+void add_check_static_command(CLI::App& app, Action& action);
+void add_demo_command(CLI::App& app, Action& action);
+void add_catalog_commands(CLI::App& app, Action& action);
+
+// Prints "flarerig: <message>" to stderr; returns the exit code for the error kind
+// (2 bad input, 3 not found, 4 device busy/claimed/disconnected, 1 anything else).
+int report_error(const Error& error);
+
+}  // namespace flarerig::cli

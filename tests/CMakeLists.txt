@@ -1,0 +1,11 @@
+# Unit tests (GoogleTest) mirror the tree; integration tests run the real binaries on the sims.
+find_package(GTest REQUIRED)
+add_executable(flarerig_unit_tests
+  unit/test_catalog.cpp unit/test_pupil_psf.cpp unit/test_renderer.cpp unit/test_image_io.cpp
+  unit/test_static_check.cpp unit/test_shot_recorder.cpp unit/test_registry.cpp unit/sim_fixtures.cpp)
+target_link_libraries(flarerig_unit_tests PRIVATE flarerig_capture flarerig_sim GTest::gtest_main flarerig_warnings)
+include(GoogleTest)
+gtest_discover_tests(flarerig_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+add_test(NAME cli_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh $<TARGET_FILE:flarerig>)
+set_tests_properties(cli_integration PROPERTIES TIMEOUT 300)

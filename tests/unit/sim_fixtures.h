@@ -1,0 +1,32 @@
+// Shared sim scenes for the analysis tests: a GT and a flare frame rendered with known camera motion.
+#pragma once
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "mocks/sim/renderer.h"
+#include "mocks/sim/sensor.h"
+
+namespace flarerig::testing {
+
+struct SimPairSpec {
+  cv::Size size{512, 512};
+  std::uint64_t seed = 11;
+  std::string gt_lens = "clean";
+  std::string flare_lens = "oil";
+  sim::Pose pose;                 // camera motion of the flare frame
+  double brightness = 1.0;        // background radiance factor (low = night frames with SNR < 5)
+  double source_flux = 2e4;
+  int light_sources = 4;
+  bool moving_object = false;
+  bool repetitive_facade = true;
+  double veiling_glare = 0;       // uniform haze added to the flare frame, as a fraction of the mean level
+};
+
+struct SimPair {
+  cv::Mat gt, flare;  // linear CV_32FC3, sensor output
+};
+
+SimPair render_pair(const SimPairSpec& spec);
+
+}  // namespace flarerig::testing

@@ -1,0 +1,169 @@
+// Catalogue: migrations from 0, pragmas, constraints, append-only event log, transactions.
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "daemon/catalog/catalog.h"
+#include "daemon/catalog/migrations.h"
+
+namespace flarerig {
+namespace {
+
+class CatalogTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = std::filesystem::temp_directory_path() / ("flarerig-cat-" + std::to_string(::getpid()) + "-" +
+                                                      ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(root_);
+    auto c = Catalog::open(root_);
+    ASSERT_TRUE(c) << c.error().message;
+    cat_.emplace(std::move(*c));
+  }
+  void TearDown() override { cat_.reset(); std::filesystem::remove_all(root_); }
+
+  CaptureRow capture(RowId scene, std::optional<RowId> deg, const std::string& kind, const std::string& path) {
+    CaptureRow r;
+    r.scene_id = scene;
+    r.degradation_id = deg;
+    r.kind = kind;
+    r.path = path;
+    r.sha256 = std::string(64, 'a');
+    r.bytes = 10;
+    r.width = 4;
+    r.height = 4;
+    r.captured_at = utc_now_iso8601();
+    return r;
+  }
+
+  std::filesystem::path root_;
+  std::optional<Catalog> cat_;
+};
+
+TEST_F(CatalogTest, MigratesFromZeroWithPragmas) {
+  auto& db = cat_->db();
+  EXPECT_EQ(*db.query_int("PRAGMA user_version"), embedded_migrations().back().version);
+  EXPECT_EQ(*db.query_int("PRAGMA application_id"), kCatalogApplicationId);
+  EXPECT_EQ(*db.query_int("PRAGMA foreign_keys"), 1);
+  auto mode = db.prepare("PRAGMA journal_mode");
+  ASSERT_TRUE(mode);
+  ASSERT_TRUE(*mode->step());
+  EXPECT_EQ(mode->column_text(0), "wal");
+  // Re-opening applies nothing and keeps the data.
+  ASSERT_TRUE(cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt));
+  cat_.reset();
+  auto again = Catalog::open(root_);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(*again->db().query_int("SELECT count(*) FROM session"), 1);
+}
+
+TEST_F(CatalogTest, RefusesANewerSchemaAndForeignFiles) {
+  ASSERT_TRUE(cat_->db().exec("PRAGMA user_version = 999"));
+  cat_.reset();
+  auto newer = Catalog::open(root_);
+  ASSERT_FALSE(newer);
+  EXPECT_NE(newer.error().message.find("newer"), std::string::npos);
+
+  auto other = root_ / "other";
+  std::filesystem::create_directories(other);
+  {
+    auto db = Database::open(other / Catalog::kFileName);
+    ASSERT_TRUE(db);
+    ASSERT_TRUE(db->exec("CREATE TABLE t(x)"));
+  }
+  auto foreign = Catalog::open(other);
+  ASSERT_FALSE(foreign);
+  EXPECT_NE(foreign.error().message.find("not a flarerig catalogue"), std::string::npos);
+}
+
+TEST_F(CatalogTest, ConstraintViolationsAreRejected) {
+  auto session = cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt);
+  ASSERT_TRUE(session);
+  EXPECT_FALSE(cat_->create_session("", "", "{}", std::nullopt, std::nullopt)) << "operator is required";
+  auto scene = cat_->add_scene(*session, 0, "");
+  ASSERT_TRUE(scene);
+  EXPECT_FALSE(cat_->add_scene(*session, 0, "")) << "scene index unique per session";
+  EXPECT_FALSE(cat_->add_scene(4242, 0, "")) << "foreign key";
+  EXPECT_FALSE(cat_->add_degradation(*scene, 0, "jam", "")) << "unknown degradation kind";
+  auto deg = cat_->add_degradation(*scene, 0, "oil", "thumb smear");
+  ASSERT_TRUE(deg);
+
+  EXPECT_FALSE(cat_->insert_capture(capture(*scene, std::nullopt, "flare", "a.png"))) << "flare needs a degradation";
+  EXPECT_FALSE(cat_->insert_capture(capture(*scene, *deg, "gt", "a.png"))) << "gt has no degradation";
+  EXPECT_FALSE(cat_->insert_capture(capture(*scene, std::nullopt, "gt", "../etc/passwd"))) << "no escaping the root";
+  EXPECT_FALSE(cat_->insert_capture(capture(*scene, std::nullopt, "gt", "/abs.png"))) << "paths are relative";
+  auto bad_hash = capture(*scene, std::nullopt, "gt", "b.png");
+  bad_hash.sha256 = "abc";
+  EXPECT_FALSE(cat_->insert_capture(bad_hash));
+
+  auto gt = cat_->insert_capture(capture(*scene, std::nullopt, "gt", "gt.png"));
+  auto f1 = cat_->insert_capture(capture(*scene, *deg, "flare", "f1.png"));
+  auto f2 = cat_->insert_capture(capture(*scene, *deg, "flare", "f2.png"));
+  ASSERT_TRUE(gt && f1 && f2);
+  EXPECT_FALSE(cat_->insert_capture(capture(*scene, std::nullopt, "gt", "gt.png"))) << "paths are unique";
+  PairRow p{*gt, *f1, 0.01, 0.02, 0, 0.9, false, true, "accepted", "", ""};
+  ASSERT_TRUE(cat_->insert_pair(p));
+  p.flare_capture_id = *f2;
+  ASSERT_TRUE(cat_->insert_pair(p)) << "one GT, many flare shots";
+  EXPECT_FALSE(cat_->insert_pair(p)) << "a flare shot pairs once";
+  PairRow swapped{*f1, *gt, 0, 0, 0, 0.9, false, true, "accepted", "", ""};
+  EXPECT_FALSE(cat_->insert_pair(swapped)) << "gt/flare kinds enforced";
+  PairRow verdict{*gt, *f2, 0, 0, 0, 0.9, false, true, "maybe", "", ""};
+  EXPECT_FALSE(cat_->insert_pair(verdict));
+}
+
+TEST_F(CatalogTest, EventLogIsAppendOnly) {
+  auto e = cat_->append_event(std::nullopt, "hello", "{}");
+  ASSERT_TRUE(e);
+  EXPECT_FALSE(cat_->db().exec("UPDATE event SET kind = 'x'"));
+  EXPECT_FALSE(cat_->db().exec("DELETE FROM event"));
+  EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM event"), 1);
+}
+
+TEST_F(CatalogTest, TransactionRollsBackUnlessCommitted) {
+  {
+    auto tx = Transaction::begin(cat_->db());
+    ASSERT_TRUE(tx);
+    ASSERT_TRUE(cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt));
+  }
+  EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM session"), 0);
+  {
+    auto tx = Transaction::begin(cat_->db());
+    ASSERT_TRUE(cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt));
+    ASSERT_TRUE(tx->commit());
+  }
+  EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM session"), 1);
+}
+
+TEST_F(CatalogTest, ReadOnlyOpenRefusesWrites) {
+  cat_.reset();
+  auto ro = Catalog::open_read_only(root_);
+  ASSERT_TRUE(ro);
+  auto w = ro->create_session("ana", "", "{}", std::nullopt, std::nullopt);
+  ASSERT_FALSE(w);
+  EXPECT_EQ(w.error().code, ErrorCode::BadInput);
+  auto missing = Catalog::open_read_only(root_ / "nowhere");
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.error().code, ErrorCode::NotFound);
+}
+
+TEST_F(CatalogTest, StatsCountByKindAndVerdict) {
+  auto session = cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt);
+  auto scene = cat_->add_scene(*session, 0, "");
+  auto deg = cat_->add_degradation(*scene, 0, "dust", "");
+  auto gt = cat_->insert_capture(capture(*scene, std::nullopt, "gt", "gt.png"));
+  auto f1 = cat_->insert_capture(capture(*scene, *deg, "flare", "f1.png"));
+  ASSERT_TRUE(cat_->insert_pair({*gt, *f1, 3, 0, 0, 0.9, false, true, "rejected", "moved", ""}));
+  auto s = cat_->stats();
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->sessions, 1);
+  EXPECT_EQ(s->captures_by_kind["gt"], 1);
+  EXPECT_EQ(s->captures_by_kind["flare"], 1);
+  EXPECT_EQ(s->captures_by_kind["psf"], 0);
+  EXPECT_EQ(s->pairs_rejected, 1);
+  EXPECT_EQ(s->pairs_accepted, 0);
+  EXPECT_EQ(s->pairs_by_degradation["dust"], 1);
+  EXPECT_EQ(s->bytes, 20);
+}
+
+}  // namespace
+}  // namespace flarerig
