@@ -4,8 +4,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <fmt/format.h>
 #include <numbers>
@@ -30,12 +28,6 @@ struct Motion {
   double residual = 0;
   int inliers = 0;
 };
-
-cv::Mat ignore_mask(const cv::Mat& lum, const std::vector<LightSource>& sources, double scale) {
-  cv::Mat mask = saturation_mask(lum, 0.98, static_cast<int>(std::lround(4 * scale)) + 2);
-  mask |= flare_region_mask(lum.size(), sources, 10 * scale, 3.0);
-  return mask;
-}
 
 // Weighted least squares for d_i = t + theta * J (p_i - c), with iterative outlier rejection.
 Motion fit_motion(const std::vector<TileShift>& tiles, cv::Point2d c, bool with_rotation) {
@@ -95,6 +87,11 @@ cv::Mat added_light_region(const cv::Mat& gt, const cv::Mat& fl, double dx, doub
   cv::GaussianBlur(gt, g, cv::Size(), 3, 3, cv::BORDER_REFLECT);
   cv::GaussianBlur(back, f, cv::Size(), 3, 3, cv::BORDER_REFLECT);
   cv::Mat d = f - g;
+  // Uniform haze (veiling glare) is a global offset, not flare near a source: measure from its median.
+  std::vector<float> sample;
+  for (size_t i = 0; i < d.total(); i += std::max<size_t>(1, d.total() / 100000)) sample.push_back(d.ptr<float>()[i]);
+  std::nth_element(sample.begin(), sample.begin() + static_cast<long>(sample.size() / 2), sample.end());
+  d -= sample[sample.size() / 2];
   cv::Scalar mean, sd;
   cv::meanStdDev(d, mean, sd);
   cv::Mat added = (d > 0.2 * g + 1.5 * sd[0]) & (d > 0);
@@ -163,48 +160,50 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
   if (!(fl_max > 1e-5)) return fail(ErrorCode::BadInput, "the flare frame is all dark: nothing to align");
 
   const double scale = std::max(1.0, std::min(gt.cols, gt.rows) / 700.0);
+  // Light sources are a property of the scene: found in the GT. Clipping is a property of each frame.
   r.gt_sources = detect_light_sources(gt);
-  const std::vector<LightSource> fl_sources = detect_light_sources(fl);
-  cv::Mat gt_ignore = ignore_mask(gt, r.gt_sources, scale);
-  cv::Mat fl_ignore = ignore_mask(fl, fl_sources, scale);
-  r.flare_mask = gt_ignore.clone();
+  const int sat_margin = static_cast<int>(std::lround(4 * scale)) + 2;
+  const cv::Mat gt_sat = saturation_mask(gt, 0.98, sat_margin), fl_sat = saturation_mask(fl, 0.98, sat_margin);
+  const cv::Mat gt_region = flare_region_mask(gt.size(), r.gt_sources, 10 * scale, 3.0);
 
   // Very noisy night frames: smooth more before taking gradients.
   double sigma = o.smooth_sigma;
   const double noise_gt = gradient_noise(gt, sigma);
   const double noise_fl = gradient_noise(fl, sigma);
 
-  // 1. Coarse global shift on a reduced level (the whole shift range, any size up to ~1/4 frame).
+  // 1. Coarse global shift on a reduced level (the whole shift range, any size up to ~1/4 frame). Both
+  //    frames get the same mask, so the mask itself carries no shift.
   int factor = 1;
   while (std::max(gt.cols, gt.rows) / factor > o.coarse_max_side) factor *= 2;
   const cv::Mat gt_c = downsample(gt, factor), fl_c = downsample(fl, factor);
-  cv::Mat gt_ign_c = downsample(gt_ignore, factor) > 0, fl_ign_c = downsample(fl_ignore, factor) > 0;
+  const cv::Mat coarse_mask = downsample(gt_sat | fl_sat | gt_region, factor) > 0;
   const double sigma_c = factor > 1 ? 1.0 : sigma;
-  const cv::Mat sa_c = structure_image(gt_c, gt_ign_c, sigma_c, gradient_noise(gt_c, sigma_c), o.highpass_sigma);
-  const cv::Mat sb_c = structure_image(fl_c, fl_ign_c, sigma_c, gradient_noise(fl_c, sigma_c), o.highpass_sigma);
+  const cv::Mat sa_c = structure_image(gt_c, coarse_mask, sigma_c, gradient_noise(gt_c, sigma_c), o.highpass_sigma);
+  const cv::Mat sb_c = structure_image(fl_c, coarse_mask, sigma_c, gradient_noise(fl_c, sigma_c), o.highpass_sigma);
   const ShiftEstimate coarse = estimate_shift(sa_c, sb_c, 10, std::min(gt_c.cols, gt_c.rows) / 4);
   if (!coarse.valid || coarse.peak < 0.02)
     return fail(ErrorCode::BadInput, "no common structure between the frames (all dark, or a different scene)");
   const cv::Point2d global(coarse.dx * factor, coarse.dy * factor);
-  if (std::getenv("FLARERIG_DEBUG")) std::fprintf(stderr, "coarse %g %g peak %g ratio %g factor %d\n", global.x, global.y, coarse.peak, coarse.peak_ratio, factor);
   const cv::Point offset(static_cast<int>(std::lround(global.x)), static_cast<int>(std::lround(global.y)));
 
-  // Glare and streaks reach far beyond the clipped cores: ignore the light the flare frame adds around
-  // the sources, in both frames (each in its own coordinates).
+  // One ignore mask in scene (GT) coordinates: GT clipping, the region around the GT sources, the light
+  // the flare frame adds around them (glare, streaks, brighter ghosts), and the flare frame's clipping
+  // moved back by the coarse shift. The flare frame gets the same mask moved forward.
+  auto translate = [](const cv::Mat& m, double dx, double dy) {
+    cv::Mat out;
+    const cv::Mat t = (cv::Mat_<double>(2, 3) << 1, 0, dx, 0, 1, dy);
+    cv::warpAffine(m, out, t, m.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    return out;
+  };
+  cv::Mat gt_ignore, fl_ignore, gt_ign_c, fl_ign_c;
   {
     cv::Mat added = added_light_region(gt_c, fl_c, coarse.dx, coarse.dy, r.gt_sources, factor);
     cv::Mat added_full;
     cv::resize(added, added_full, gt.size(), 0, 0, cv::INTER_NEAREST);
-    gt_ignore |= added_full;
-    cv::Mat shifted;
-    cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, offset.x, 0, 1, offset.y);
-    cv::warpAffine(added_full, shifted, m, gt.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
-    fl_ignore |= shifted;
-    gt_ign_c |= added;
-    cv::Mat shifted_c;
-    cv::Mat mc = (cv::Mat_<double>(2, 3) << 1, 0, coarse.dx, 0, 1, coarse.dy);
-    cv::warpAffine(added, shifted_c, mc, added.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
-    fl_ign_c |= shifted_c;
+    gt_ignore = gt_sat | gt_region | added_full | translate(fl_sat, -offset.x, -offset.y);
+    fl_ignore = translate(gt_ignore, offset.x, offset.y);
+    gt_ign_c = downsample(gt_ignore, factor) > 0;
+    fl_ign_c = translate(gt_ign_c, coarse.dx, coarse.dy);
     r.flare_mask = gt_ignore.clone();
   }
 
@@ -245,7 +244,6 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
       cv::Mat sb = structure_image(fl(padded + offset), fl_ignore(padded + offset), sigma, noise_fl, o.highpass_sigma)(crop).clone();
       ShiftEstimate e = estimate_shift(sa, sb, o.upsample, 3 + factor);
       if (!e.valid || e.peak < 0.05) continue;
-      if (std::getenv("FLARERIG_DEBUG")) std::fprintf(stderr, "tile %d,%d shift %g %g peak %g\n", best_tile.x, best_tile.y, offset.x + e.dx, offset.y + e.dy, e.peak);
       tiles.push_back({cv::Point2d(best_tile.x + tile / 2.0 - 0.5, best_tile.y + tile / 2.0 - 0.5),
                        cv::Point2d(offset.x + e.dx, offset.y + e.dy), e.peak * e.peak});
     }

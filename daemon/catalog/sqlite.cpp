@@ -75,14 +75,14 @@ Result<Database> Database::open(const std::filesystem::path& path, Mode mode) {
 
 Database& Database::operator=(Database&& other) noexcept {
   if (this != &other) {
-    sqlite3_close(db_);
+    sqlite3_close_v2(db_);
     db_ = other.db_;
     other.db_ = nullptr;
   }
   return *this;
 }
 
-Database::~Database() { sqlite3_close(db_); }
+Database::~Database() { sqlite3_close_v2(db_); }  // v2: never leaks a connection with live statements
 
 Error Database::last_error(std::string_view context) const {
   return Error{ErrorCode::Internal, std::string(context) + ": " + sqlite3_errmsg(db_), false};

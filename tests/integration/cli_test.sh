@@ -8,13 +8,12 @@ trap 'rm -rf "$work"' EXIT
 cd "$work"
 pass=0; failed=0
 check() { if eval "$2"; then pass=$((pass+1)); else echo "FAIL: $1"; failed=$((failed+1)); fi; }
-jq_get() { python3 -c "import json,sys; d=json.load(open('$1')); print(eval('d$2'))"; }
 
 "$bin" --help | grep -q "check-static" ; check "help lists check-static" true
 "$bin" sim render --out gt.png --lens clean --seed 4 --size 640x480 >/dev/null
 "$bin" sim render --out flare.png --lens oil --seed 4 --size 640x480 >/dev/null
 "$bin" sim render --out bumped.png --lens oil --seed 4 --size 640x480 --shift 3 -1 --json > render.json
-check "render json lists light sources" "[ \$(jq_get render.json \"['light_sources'].__len__()\") -gt 0 ]"
+check "render json lists light sources" "[ \$(jq '.light_sources | length' render.json) -gt 0 ]"
 
 set +e
 "$bin" check-static gt.png flare.png --json --overlay ov.png > static.json; rc_static=$?
@@ -27,26 +26,24 @@ echo "garbage" > corrupt.png
 "$bin" sim render --out x.png --size 12x12 2> size_arg.err; rc_size_arg=$?
 set -e
 check "static pair exits 0" "[ $rc_static -eq 0 ]"
-check "static json says static" "[ \$(jq_get static.json \"['static']\") = True ]"
+check "static json says static" "[ \$(jq .static static.json) = true ]"
 for key in dx dy rotation_deg confidence scene_change static elapsed_ms; do
-  check "json has $key" "python3 -c \"import json; assert '$key' in json.load(open('static.json'))\""
+  check "json has $key" "jq -e 'has(\"$key\")' static.json >/dev/null"
 done
 check "overlay written" "[ -s ov.png ]"
 check "bumped pair exits 10" "[ $rc_bumped -eq 10 ]"
-check "bumped dx measured" "python3 -c \"import json; d=json.load(open('bumped.json')); assert abs(d['dx']-3)<0.1 and abs(d['dy']+1)<0.1, d\""
+check "bumped dx measured" "jq -e '((.dx - 3) | fabs) < 0.1 and ((.dy + 1) | fabs) < 0.1' bumped.json >/dev/null"
 check "missing file: exit 3 and one line" "[ $rc_missing -eq 3 ] && [ \$(wc -l < missing.err) -eq 1 ] && grep -q 'no such file' missing.err"
 check "corrupt file: exit 2" "[ $rc_corrupt -eq 2 ] && grep -q 'not an image' corrupt.err"
 check "size mismatch: exit 2" "[ $rc_size -eq 2 ] && grep -q 'size mismatch' size.err"
 check "bad --size: clear error" "[ $rc_size_arg -ne 0 ] && grep -q 'WxH' size_arg.err"
 
 "$bin" demo --root ds --size 640x427 --json > demo.json
-check "demo: 6 pairs" "python3 -c \"import json; d=json.load(open('demo.json')); assert d['pairs']['accepted']+d['pairs']['rejected']==6, d['pairs']\""
-check "demo: bumped shot (5) and after are rejected, earlier accepted" "python3 -c \"
-import json; s=json.load(open('demo.json'))['shots']
-v=[x['accepted'] for x in s if x['kind']=='flare']
-assert v==[True,True,True,False,False,False], v\""
+check "demo: 6 pairs" "jq -e '.pairs.accepted + .pairs.rejected == 6' demo.json >/dev/null"
+check "demo: bumped shot (5) and after are rejected, earlier accepted" \
+  "[ \"\$(jq -c '[.shots[] | select(.kind == \"flare\") | .accepted]' demo.json)\" = '[true,true,true,false,false,false]' ]"
 "$bin" catalog stats --root ds --json > stats.json
-check "stats: captures by kind" "python3 -c \"import json; d=json.load(open('stats.json')); assert d['captures']['gt']==1 and d['captures']['flare']==6, d\""
+check "stats: captures by kind" "jq -e '.captures.gt == 1 and .captures.flare == 6' stats.json >/dev/null"
 check "catalogue integrity" "[ \$(sqlite3 ds/catalog.sqlite 'PRAGMA integrity_check') = ok ]"
 check "files on disk match rows" "[ \$(find ds/sessions -name '*.png' | wc -l) -eq \$(sqlite3 ds/catalog.sqlite 'SELECT count(*) FROM capture') ]"
 set +e; "$bin" catalog stats --root nowhere 2> nocat.err; rc_nocat=$?; set -e

@@ -44,10 +44,12 @@ TEST_F(CatalogTest, MigratesFromZeroWithPragmas) {
   EXPECT_EQ(*db.query_int("PRAGMA user_version"), embedded_migrations().back().version);
   EXPECT_EQ(*db.query_int("PRAGMA application_id"), kCatalogApplicationId);
   EXPECT_EQ(*db.query_int("PRAGMA foreign_keys"), 1);
-  auto mode = db.prepare("PRAGMA journal_mode");
-  ASSERT_TRUE(mode);
-  ASSERT_TRUE(*mode->step());
-  EXPECT_EQ(mode->column_text(0), "wal");
+  {
+    auto mode = db.prepare("PRAGMA journal_mode");
+    ASSERT_TRUE(mode);
+    ASSERT_TRUE(*mode->step());
+    EXPECT_EQ(mode->column_text(0), "wal");
+  }  // a live read statement would hold the implicit transaction open
   // Re-opening applies nothing and keeps the data.
   ASSERT_TRUE(cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt));
   cat_.reset();
