@@ -33,7 +33,7 @@ int run_stats(const StatsArgs& a) {
   std::printf("captures:");
   for (const auto& [k, v] : s->captures_by_kind) std::printf("  %s %lld", k.c_str(), static_cast<long long>(v));
   std::printf("\npairs: accepted %lld  rejected %lld\n", static_cast<long long>(s->pairs_accepted), static_cast<long long>(s->pairs_rejected));
-  std::printf("on disk: %.1f MB\n", s->bytes / 1e6);
+  std::printf("on disk: %.1f MB\n", static_cast<double>(s->bytes) / 1e6);
   return 0;
 }
 

@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   flarerig::cli::add_sim_commands(app, action);
   flarerig::cli::add_demo_command(app, action);
   flarerig::cli::add_catalog_commands(app, action);
+  flarerig::cli::add_devices_command(app, action);
   app.footer(
       "Examples:\n"
       "  flarerig sim render --out gt.png --lens clean\n"

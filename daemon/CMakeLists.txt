@@ -12,3 +12,7 @@ target_link_libraries(flarerig_analysis PUBLIC flarerig_core PRIVATE flarerig_wa
 add_library(flarerig_capture STATIC capture/shot_recorder.cpp capture/scripted_session.cpp)
 target_link_libraries(flarerig_capture PUBLIC flarerig_catalog flarerig_analysis flarerig_drivers nlohmann_json::nlohmann_json
   spdlog::spdlog PRIVATE flarerig_warnings)
+
+# Backend wiring: the registry of real drivers and sims that the CLI and (later) flarerigd use.
+add_library(flarerig_backends STATIC backends.cpp)
+target_link_libraries(flarerig_backends PUBLIC flarerig_drivers flarerig_sim PRIVATE flarerig_warnings)

@@ -63,7 +63,9 @@ Result<LoadedImage> load_raw(const std::filesystem::path& path) {
 Result<LoadedImage> load_linear_image(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) return fail(ErrorCode::NotFound, "no such file: " + path.string());
-  if (is_raw_extension(path.extension().string())) return load_raw(path);
+  // A temporary download ".x.nef.part" is judged by the extension it will have.
+  const auto ext = path.extension() == ".part" ? path.stem().extension() : path.extension();
+  if (is_raw_extension(ext.string())) return load_raw(path);
 
   cv::Mat img;
   try {

@@ -132,7 +132,7 @@ Result<SimWorld> world_from_background(const std::filesystem::path& image, const
 }
 
 void draw_moving_object(cv::Mat& background, double area_fraction, cv::Point2d top_left, std::uint64_t seed) {
-  const double area = area_fraction * background.total();
+  const double area = area_fraction * static_cast<double>(background.total());
   const int ow = static_cast<int>(std::sqrt(area * 2.0)), oh = static_cast<int>(area / std::max(1, ow));
   cv::Rect r(static_cast<int>(top_left.x), static_cast<int>(top_left.y), ow, oh);
   r &= cv::Rect(0, 0, background.cols, background.rows);

@@ -1,0 +1,11 @@
+// The one place that knows every backend: fills a DeviceRegistry with the real drivers and the sims.
+#pragma once
+#include "drivers/registry.h"
+
+namespace flarerig {
+
+// Cameras: "sim[:faults]" (a sim night scene; faults as for `flarerig demo --faults`), "gphoto2[:PORT]".
+// Plates arrive with the devices issue.
+DeviceRegistry make_default_registry();
+
+}  // namespace flarerig

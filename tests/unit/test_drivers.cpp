@@ -1,0 +1,133 @@
+// Driver seams without hardware: gphoto2 error translation and value parsing, the pty serial link
+// against a real pseudo-terminal, the libserialport refusal of ptys, USB id parsing.
+#include <pty.h>
+#include <unistd.h>
+
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <libserialport.h>
+
+#include "drivers/gphoto2/gphoto2_camera.h"
+#include "drivers/gphoto2/gphoto2_errors.h"
+#include "drivers/gphoto2/gphoto2_values.h"
+#include "drivers/serial/libserialport_link.h"
+#include "drivers/serial_link.h"
+#include "drivers/usb/usb_devices.h"
+
+namespace flarerig {
+namespace {
+
+using namespace std::chrono_literals;
+
+TEST(GPhoto2Errors, KnownTrapsGetTheirOwnCodeAndHint) {
+  Error claimed = translate_gphoto2_error(-53, "open camera");
+  EXPECT_EQ(claimed.code, ErrorCode::Claimed);
+  EXPECT_NE(claimed.message.find("gvfs"), std::string::npos);
+  Error busy = translate_gphoto2_error(-110, "capture");
+  EXPECT_EQ(busy.code, ErrorCode::Busy);
+  EXPECT_TRUE(busy.retryable);
+  EXPECT_EQ(translate_gphoto2_error(-105, "open").code, ErrorCode::NotFound);
+  EXPECT_EQ(translate_gphoto2_error(-10, "capture").code, ErrorCode::Timeout);
+  EXPECT_NE(translate_gphoto2_error(-7, "x").message.find("gphoto2 -7"), std::string::npos);
+}
+
+TEST(GPhoto2Values, ShutterApertureAndChoices) {
+  EXPECT_NEAR(*parse_shutter_text("1/60"), 1.0 / 60, 1e-12);
+  EXPECT_NEAR(*parse_shutter_text("2.5"), 2.5, 1e-12);
+  EXPECT_NEAR(*parse_shutter_text("30\""), 30.0, 1e-12);
+  EXPECT_FALSE(parse_shutter_text("bulb"));
+  EXPECT_NEAR(*parse_aperture_text("f/8"), 8.0, 1e-12);
+  EXPECT_NEAR(*parse_aperture_text("F5.6"), 5.6, 1e-12);
+  EXPECT_NEAR(*parse_aperture_text("11"), 11.0, 1e-12);
+  EXPECT_FALSE(parse_number_text("Auto"));
+  const std::vector<std::string> shutters{"bulb", "30", "1/50", "1/60", "1/80"};
+  EXPECT_EQ(choose_value(shutters, 1.0 / 60, parse_shutter_text), "1/60");
+  EXPECT_FALSE(choose_value(shutters, 1.0 / 70, parse_shutter_text)) << "no silent rounding to a neighbour";
+}
+
+TEST(GPhoto2Camera, NoCameraIsNotFoundNotACrash) {
+  auto cams = detect_gphoto2_cameras();
+  ASSERT_TRUE(cams) << cams.error().message;
+  if (!cams->empty()) GTEST_SKIP() << "a real camera is attached";
+  GPhoto2Camera cam("");
+  auto s = cam.open();
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.error().code, ErrorCode::NotFound);
+  EXPECT_FALSE(cam.settings());
+  cam.close();
+  cam.close();  // idempotent
+}
+
+struct Pty {
+  int master = -1, slave = -1;
+  std::string path;
+  Pty() {
+    char name[256];
+    if (::openpty(&master, &slave, name, nullptr, nullptr) == 0) path = name;
+  }
+  ~Pty() { if (master >= 0) ::close(master); if (slave >= 0) ::close(slave); }
+};
+
+TEST(SerialLink, PtyIsRecognisedAndLibserialportRefusesIt) {
+  Pty pty;
+  ASSERT_FALSE(pty.path.empty());
+  EXPECT_TRUE(is_pseudo_terminal(pty.path));
+  EXPECT_FALSE(is_pseudo_terminal("/dev/null"));
+  // The trap this seam exists for: libserialport does not accept a pseudo-terminal.
+  sp_port* port = nullptr;
+  const sp_return r = sp_get_port_by_name(pty.path.c_str(), &port);
+  bool refused = r != SP_OK;
+  if (!refused) {
+    refused = sp_open(port, SP_MODE_READ_WRITE) != SP_OK;
+    sp_close(port);
+  }
+  if (port) sp_free_port(port);
+  EXPECT_TRUE(refused);
+}
+
+TEST(SerialLink, LinesBothWaysOverAPty) {
+  Pty pty;
+  ASSERT_FALSE(pty.path.empty());
+  auto link = open_serial_link(pty.path, 115200);
+  ASSERT_TRUE(link) << link.error().message;
+  ASSERT_TRUE((*link)->write("ID?\n"));
+  char buf[16] = {};
+  ASSERT_EQ(::read(pty.master, buf, 4), 4);
+  EXPECT_EQ(std::string(buf, 4), "ID?\n");
+  // Firmware replies in pieces, with CRLF, and two lines in one write.
+  ASSERT_EQ(::write(pty.master, "PSFP 1 ", 7), 7);
+  std::thread later([&] { std::this_thread::sleep_for(20ms); (void)!::write(pty.master, "sim S1\r\nEVT x\n", 14); });
+  auto line = (*link)->read_line(1000ms);
+  later.join();
+  ASSERT_TRUE(line) << line.error().message;
+  EXPECT_EQ(*line, "PSFP 1 sim S1");
+  EXPECT_EQ(*(*link)->read_line(100ms), "EVT x");
+  auto none = (*link)->read_line(50ms);
+  ASSERT_FALSE(none);
+  EXPECT_EQ(none.error().code, ErrorCode::Timeout);
+  EXPECT_TRUE(none.error().retryable);
+}
+
+TEST(SerialLink, MissingPortIsNotFound) {
+  auto link = open_serial_link("/dev/does-not-exist-flarerig", 115200);
+  ASSERT_FALSE(link);
+  EXPECT_EQ(link.error().code, ErrorCode::NotFound);
+}
+
+TEST(Usb, VidPidParsingAndEnumeration) {
+  auto ok = parse_vid_pid("16c0:05DC");
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->first, 0x16c0);
+  EXPECT_EQ(ok->second, 0x05dc);
+  EXPECT_FALSE(parse_vid_pid("16c0"));
+  EXPECT_FALSE(parse_vid_pid("16c0:05dc:1"));
+  EXPECT_FALSE(parse_vid_pid("123456:1"));
+  auto list = list_usb_devices();
+  // A container may have no USB bus at all; enumeration must then be an error value or empty, never a crash.
+  if (list)
+    for (const auto& d : *list) EXPECT_GT(d.bus, 0) << "bus numbers start at 1";
+}
+
+}  // namespace
+}  // namespace flarerig
