@@ -70,15 +70,15 @@ int run_demo(const DemoArgs& a) {
     std::printf("flarerig demo: sim rig, %d scene(s), degradations", a.scenes);
     for (const auto& d : a.degradations) std::printf(" %s", d.c_str());
     std::printf(", %d shot(s) each, faults '%s'\n\n", a.shots, a.faults.c_str());
-    std::printf("%-5s %-6s %-12s %-44s %8s %8s %9s %5s  %s\n", "scene", "kind", "degradation", "file", "dx px", "dy px", "rot deg",
+    std::printf("%-5s %-6s %-12s %-54s %8s %8s %9s %5s  %s\n", "scene", "kind", "degradation", "file", "dx px", "dy px", "rot deg",
                 "conf", "verdict");
   }
   auto result = run_scripted_session(*catalog, camera, op, plan, [&](const ShotOutcome& s) {
     if (a.json) return;
     if (s.kind == "gt") {
-      std::printf("%-5d %-6s %-12s %-44s %8s %8s %9s %5s  %s\n", s.scene + 1, "gt", "-", s.path.c_str(), "", "", "", "", "ground truth");
+      std::printf("%-5d %-6s %-12s %-54s %8s %8s %9s %5s  %s\n", s.scene + 1, "gt", "-", s.path.c_str(), "", "", "", "", "ground truth");
     } else {
-      std::printf("%-5d %-6s %-12s %-44s %+8.3f %+8.3f %+9.4f %5.2f  %s\n", s.scene + 1, "flare", s.degradation.c_str(), s.path.c_str(),
+      std::printf("%-5d %-6s %-12s %-54s %+8.3f %+8.3f %+9.4f %5.2f  %s\n", s.scene + 1, "flare", s.degradation.c_str(), s.path.c_str(),
                   s.check.dx, s.check.dy, s.check.rotation_deg, s.check.confidence,
                   s.accepted ? "accepted" : ("REJECTED: " + s.check.reason).c_str());
     }
@@ -100,7 +100,16 @@ int run_demo(const DemoArgs& a) {
     std::printf("\npairs: %lld accepted, %lld rejected\n", static_cast<long long>(stats->pairs_accepted),
                 static_cast<long long>(stats->pairs_rejected));
     std::printf("dataset: %s (catalog.sqlite, sessions/s%04lld/)\n", a.root.c_str(), static_cast<long long>(result->session_id));
-    std::printf("look at a pair: flarerig check-static %s/<gt> %s/<flare> --overlay check.png\n", a.root.c_str(), a.root.c_str());
+    // A concrete command for the first rejected pair (or the first pair): what the check saw.
+    const ShotOutcome* gt = nullptr;
+    const ShotOutcome* pick = nullptr;
+    for (const auto& s : result->shots) {
+      if (s.kind == "gt" && !gt) gt = &s;
+      if (s.kind != "gt" && (!pick || (pick->accepted && !s.accepted))) pick = &s;
+    }
+    if (gt && pick)
+      std::printf("look at a pair:\n  build/bin/flarerig check-static %s/%s %s/%s --overlay %s/check.png\n", a.root.c_str(), gt->path.c_str(),
+                  a.root.c_str(), pick->path.c_str(), a.root.c_str());
   }
   return 0;
 }

@@ -125,8 +125,9 @@ TEST(Usb, VidPidParsingAndEnumeration) {
   EXPECT_FALSE(parse_vid_pid("123456:1"));
   auto list = list_usb_devices();
   // A container may have no USB bus at all; enumeration must then be an error value or empty, never a crash.
-  if (list)
+  if (list) {
     for (const auto& d : *list) EXPECT_GT(d.bus, 0) << "bus numbers start at 1";
+  }
 }
 
 }  // namespace
