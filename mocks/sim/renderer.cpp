@@ -10,6 +10,8 @@
 namespace flarerig::sim {
 namespace {
 
+constexpr double kOlpfSigmaPx = 0.5;
+
 struct PlacedSource {
   cv::Point2d at;
   double radius;
@@ -30,15 +32,21 @@ SceneLayers scene_layers(const SimWorld& world, const SceneFaults& f) {
     if (tl.x < 0) tl = {0.06 * bg.cols, 0.78 * bg.rows};
     draw_moving_object(bg, f.object_area, tl, world.seed);
   }
+  // The sensor's optical low-pass filter, applied before the pose: the procedural world has hard edges
+  // that alias on the pixel grid, and a sub-pixel warp of aliased content is not a shift (it would make
+  // the true camera motion itself uncertain by ~0.05 px).
+  cv::Mat filtered;  // never in place: `bg` may share the world's pixels
+  cv::GaussianBlur(bg, filtered, cv::Size(), kOlpfSigmaPx, kOlpfSigmaPx, cv::BORDER_REFLECT);
+  bg = filtered;
   const cv::Point2d c = world.centre();
-  if (f.pose.identity()) {
-    out.background = bg;
-  } else {
-    cv::Mat m = cv::getRotationMatrix2D(c, -f.pose.rotation_deg, 1.0);  // OpenCV angle is counter-clockwise
-    m.at<double>(0, 2) += f.pose.dx;
-    m.at<double>(1, 2) += f.pose.dy;
+  out.background = bg;
+  if (f.pose.rotation_deg != 0) {
+    const cv::Mat m = cv::getRotationMatrix2D(c, -f.pose.rotation_deg, 1.0);  // OpenCV angle is counter-clockwise
     cv::warpAffine(bg, out.background, m, bg.size(), cv::INTER_LANCZOS4, cv::BORDER_REFLECT);
   }
+  // Translation exactly (a Lanczos warp of pixel-scale texture is off by up to 0.03 px, more than the
+  // static check's own error, so the sim would not know its own truth).
+  if (f.pose.dx != 0 || f.pose.dy != 0) out.background = translate_band_limited(out.background, f.pose.dx, f.pose.dy);
   for (const auto& s : world.sources)
     out.sources.push_back({apply_pose(f.pose, {s.x, s.y}, c), s.radius, s.flux * f.source_flicker});
   return out;
@@ -164,6 +172,46 @@ cv::Mat background_through_lens(const cv::Mat& bg_band, const cv::Mat& psf, cons
 }
 
 }  // namespace
+
+cv::Mat translate_band_limited(const cv::Mat& image, double dx, double dy) {
+  // Reflect-pad so the periodic DFT does not wrap one border onto the other, shift, crop.
+  const int pad = 32 + static_cast<int>(std::ceil(std::max(std::abs(dx), std::abs(dy))));
+  cv::Mat padded;
+  cv::copyMakeBorder(image, padded, pad, pad, pad, pad, cv::BORDER_REFLECT);
+  const int m = cv::getOptimalDFTSize(padded.rows), n = cv::getOptimalDFTSize(padded.cols);
+  cv::copyMakeBorder(padded, padded, 0, m - padded.rows, 0, n - padded.cols, cv::BORDER_REFLECT);
+  std::vector<cv::Vec2f> ramp_x(static_cast<size_t>(n)), ramp_y(static_cast<size_t>(m));
+  for (int u = 0; u < n; ++u) {
+    const double k = u <= n / 2 ? u : u - n;
+    const double a = -2 * std::numbers::pi * k * dx / n;
+    ramp_x[static_cast<size_t>(u)] = {static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a))};
+  }
+  for (int v = 0; v < m; ++v) {
+    const double k = v <= m / 2 ? v : v - m;
+    const double a = -2 * std::numbers::pi * k * dy / m;
+    ramp_y[static_cast<size_t>(v)] = {static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a))};
+  }
+  std::vector<cv::Mat> channels;
+  cv::split(padded, channels);
+  for (auto& ch : channels) {
+    cv::Mat spec;
+    cv::dft(ch, spec, cv::DFT_COMPLEX_OUTPUT);
+    for (int v = 0; v < m; ++v) {
+      auto* row = spec.ptr<cv::Vec2f>(v);
+      const cv::Vec2f ry = ramp_y[static_cast<size_t>(v)];
+      for (int u = 0; u < n; ++u) {
+        const cv::Vec2f r = ramp_x[static_cast<size_t>(u)];
+        const float pr = r[0] * ry[0] - r[1] * ry[1], pi = r[0] * ry[1] + r[1] * ry[0];
+        const cv::Vec2f z = row[u];
+        row[u] = {z[0] * pr - z[1] * pi, z[0] * pi + z[1] * pr};
+      }
+    }
+    cv::dft(spec, ch, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+  }
+  cv::Mat out;
+  cv::merge(channels, out);
+  return out(cv::Rect(pad, pad, image.cols, image.rows)).clone();
+}
 
 cv::Point2d apply_pose(const Pose& pose, cv::Point2d p, cv::Point2d centre) {
   const double a = pose.rotation_deg * std::numbers::pi / 180.0;

@@ -36,6 +36,10 @@ cv::Mat fft_convolve(const cv::Mat& image, const cv::Mat& kernel);
 cv::Mat render_splat(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults, const RenderOptions& options = {});
 cv::Mat render_reference(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults);
 
+// Exact sub-pixel translation of a sampled image (band-limited interpretation, reflect-padded DFT phase
+// ramp): out(x) = image(x - (dx, dy)).
+cv::Mat translate_band_limited(const cv::Mat& image, double dx, double dy);
+
 // Where a world point lands in the image for a pose.
 cv::Point2d apply_pose(const Pose& pose, cv::Point2d world_point, cv::Point2d centre);
 

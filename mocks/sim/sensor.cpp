@@ -26,7 +26,7 @@ cv::Mat expose(const cv::Mat& irradiance, const ExposureSettings& s, const Senso
   for (int i = 0; i < n; ++i) {
     double e = std::max(0.0, static_cast<double>(in[i]) * e_per);
     double sigma = std::sqrt(e + sensor.read_noise_e * sensor.read_noise_e);
-    double dn = (e + sigma * z[i]) * gain / sensor.full_well_e;
+    double dn = (e + sensor.noise_scale * sigma * z[i]) * gain / sensor.full_well_e;
     dn = std::clamp(dn, 0.0, 1.0);
     dst[i] = static_cast<float>(std::round(dn * levels) / levels);
   }

@@ -12,6 +12,7 @@ struct SensorModel {
   double full_well_e = 30000;   // electrons at saturation, base ISO 100
   double read_noise_e = 3.0;
   int bit_depth = 16;
+  double noise_scale = 1.0;     // 0: noiseless (diagnostics: separates noise from model error)
 };
 
 // Irradiance (radiance units of night_scene.h) -> linear DN in [0, 1], quantised to bit_depth.

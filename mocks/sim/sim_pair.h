@@ -1,4 +1,4 @@
-// Shared sim scenes for the analysis tests: a GT and a flare frame rendered with known camera motion.
+// Sim GT/flare pairs for the analysis tests and the bench: a GT and a flare frame rendered with known camera motion.
 #pragma once
 #include <string>
 
@@ -7,19 +7,20 @@
 #include "mocks/sim/renderer.h"
 #include "mocks/sim/sensor.h"
 
-namespace flarerig::testing {
+namespace flarerig::sim {
 
 struct SimPairSpec {
   cv::Size size{512, 512};
   std::uint64_t seed = 11;
   std::string gt_lens = "clean";
   std::string flare_lens = "oil";
-  sim::Pose pose;                 // camera motion of the flare frame
+  Pose pose;                 // camera motion of the flare frame
   double brightness = 1.0;        // background radiance factor (low = night frames with SNR < 5)
   double source_flux = 2e4;
   int light_sources = 4;
   bool moving_object = false;
   bool repetitive_facade = true;
+  double noise_scale = 1.0;       // sensor noise multiplier (0 = noiseless)
   double veiling_glare = 0;       // uniform haze added to the flare frame, as a fraction of the mean level
 };
 
@@ -29,4 +30,4 @@ struct SimPair {
 
 SimPair render_pair(const SimPairSpec& spec);
 
-}  // namespace flarerig::testing
+}  // namespace flarerig::sim

@@ -1,0 +1,255 @@
+// flarerig_bench: speed against error, printed as Markdown tables (bench/RESULTS.md records a run).
+//   static check (three quality settings) vs OpenCV phaseCorrelate (Hanning) and findTransformECC,
+//   on 512² sim pairs with moderate and heavy flare, and on a 24 MP pair;
+//   sim rendering: splat (quality knobs) vs the full-frame FFT reference.
+// Every pair has a known camera shift; error = |estimated - true| in pixels.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "daemon/analysis/static_check.h"
+#include "drivers/core/image_io.h"
+#include "mocks/sim/sim_pair.h"
+
+namespace {
+
+using namespace flarerig;
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+struct Estimate { double dx = 0, dy = 0; bool ok = false; };
+using Method = std::function<Estimate(const cv::Mat& gt, const cv::Mat& flare)>;
+
+struct NamedMethod { std::string name; Method run; };
+
+Method ours(StaticCheckOptions o) {
+  return [o](const cv::Mat& gt, const cv::Mat& fl) {
+    auto r = check_static(gt, fl, o);
+    return r ? Estimate{r->dx, r->dy, true} : Estimate{};
+  };
+}
+
+// OpenCV baselines on the same linear luminance (log-compressed: on raw linear values the clipped
+// sources dominate both of them completely).
+cv::Mat baseline_input(const cv::Mat& img) {
+  cv::Mat l = to_luminance(img), out;
+  cv::log(l + 1e-3f, out);
+  return out;
+}
+
+Estimate phase_correlate(const cv::Mat& gt, const cv::Mat& fl) {
+  const cv::Mat a = baseline_input(gt), b = baseline_input(fl);
+  cv::Mat window;
+  cv::createHanningWindow(window, a.size(), CV_32F);
+  const cv::Point2d s = cv::phaseCorrelate(a, b, window);
+  return {s.x, s.y, true};
+}
+
+Estimate ecc(const cv::Mat& gt, const cv::Mat& fl) {
+  const cv::Mat a = baseline_input(gt), b = baseline_input(fl);
+  cv::Mat warp = cv::Mat::eye(2, 3, CV_32F);
+  try {
+    cv::findTransformECC(a, b, warp, cv::MOTION_EUCLIDEAN, cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-6),
+                         cv::noArray(), 5);
+  } catch (const cv::Exception&) {
+    return {};
+  }
+  return {warp.at<float>(0, 2), warp.at<float>(1, 2), true};
+}
+
+struct Row { std::string method; double mean_err = 0, max_err = 0, mean_ms = 0; int failed = 0; int n = 0; };
+
+Row evaluate(const NamedMethod& m, const std::vector<sim::SimPair>& pairs, const std::vector<sim::Pose>& truth) {
+  Row r;
+  r.method = m.name;
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    const auto t0 = Clock::now();
+    Estimate e = m.run(pairs[i].gt, pairs[i].flare);
+    r.mean_ms += ms_since(t0);
+    if (!e.ok) { ++r.failed; continue; }
+    const double err = std::hypot(e.dx - truth[i].dx, e.dy - truth[i].dy);
+    r.mean_err += err;
+    r.max_err = std::max(r.max_err, err);
+    ++r.n;
+  }
+  r.mean_ms /= static_cast<double>(pairs.size());
+  if (r.n) r.mean_err /= r.n;
+  return r;
+}
+
+void print_rows(const std::vector<Row>& rows) {
+  std::printf("| method | mean error px | max error px | mean time ms | failed |\n|---|---:|---:|---:|---:|\n");
+  for (const auto& r : rows)
+    std::printf("| %s | %.4f | %.4f | %.1f | %d |\n", r.method.c_str(), r.mean_err, r.max_err, r.mean_ms, r.failed);
+  std::fflush(stdout);
+}
+
+std::vector<NamedMethod> methods(bool with_ecc) {
+  StaticCheckOptions fast, def, precise;
+  fast.upsample = 20;
+  fast.max_tiles = 4;
+  fast.coarse_max_side = 512;
+  fast.detect_scene_change = false;
+  precise.upsample = 200;
+  precise.max_tiles = 36;
+  std::vector<NamedMethod> m{{"flarerig static check, fast (up 20, 4 tiles)", ours(fast)},
+                             {"flarerig static check, default (up 100, 16 tiles)", ours(def)},
+                             {"flarerig static check, precise (up 200, 36 tiles)", ours(precise)},
+                             {"OpenCV phaseCorrelate + Hanning, full frame", phase_correlate}};
+  if (with_ecc) m.push_back({"OpenCV findTransformECC (Euclidean), full frame", ecc});
+  return m;
+}
+
+void bench_static(cv::Size size, const std::string& flare_lens, int n_pairs, bool with_ecc) {
+  std::mt19937_64 rng(1234);
+  std::uniform_real_distribution<double> sub(-0.6, 0.6);
+  std::vector<sim::SimPair> pairs;
+  std::vector<sim::Pose> truth;
+  const auto t0 = Clock::now();
+  for (int i = 0; i < n_pairs; ++i) {
+    sim::SimPairSpec s;
+    s.size = size;
+    s.seed = 100 + static_cast<std::uint64_t>(i);
+    s.flare_lens = flare_lens;
+    s.pose = {sub(rng), sub(rng), 0};
+    pairs.push_back(sim::render_pair(s));
+    truth.push_back(s.pose);
+  }
+  std::fprintf(stderr, "  rendered %d %dx%d pairs in %.1f s\n", n_pairs, size.width, size.height, ms_since(t0) / 1000);
+  std::printf("\n### Static check, %dx%d, clean GT -> %s lens, %d pairs, sub-pixel shifts in [-0.6, 0.6] px\n\n", size.width,
+              size.height, flare_lens.c_str(), n_pairs);
+  std::vector<Row> rows;
+  for (const auto& m : methods(with_ecc)) {
+    std::fprintf(stderr, "  %s\n", m.name.c_str());
+    rows.push_back(evaluate(m, pairs, truth));
+  }
+  print_rows(rows);
+}
+
+double rel_l1(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_L1) / cv::norm(b, cv::NORM_L1); }
+
+void bench_render(const std::vector<cv::Size>& sizes) {
+  std::printf("\n### Sim rendering: splat vs full-frame FFT reference (oil lens, 6 sources)\n\n");
+  std::printf("| frame | renderer | time ms | speed-up | relative L1 error |\n|---|---|---:|---:|---:|\n");
+  for (const cv::Size size : sizes) {
+    sim::SceneOptions so;
+    so.size = size;
+    so.seed = 5;
+    sim::SimWorld world = sim::make_night_scene(so);
+    world.lens = *sim::lens_preset("oil", 5);
+    const sim::PsfSet psf = sim::make_psf_set(world.lens, {});
+    auto t0 = Clock::now();
+    const cv::Mat ref = sim::render_reference(world, psf, {});
+    const double ref_ms = ms_since(t0);
+    std::printf("| %dx%d | full FFT (reference) | %.0f | 1.0 | 0 |\n", size.width, size.height, ref_ms);
+    struct Knob { const char* name; sim::RenderOptions o; };
+    const Knob knobs[] = {{"splat, core r6 rank 3, tail 1/4 (default)", {6, 4, 3}},
+                          {"splat, core r4 rank 2, tail 1/8 (fast)", {4, 8, 2}},
+                          {"splat, core r10 rank 5, tail 1/2 (fine)", {10, 2, 5}}};
+    for (const auto& k : knobs) {
+      double best = 1e300;
+      cv::Mat out;
+      for (int rep = 0; rep < 3; ++rep) {
+        t0 = Clock::now();
+        out = sim::render_splat(world, psf, {}, k.o);
+        best = std::min(best, ms_since(t0));
+      }
+      std::printf("| %dx%d | %s | %.0f | %.1f | %.2e |\n", size.width, size.height, k.name, best, ref_ms / best, rel_l1(out, ref));
+      std::fflush(stdout);
+    }
+  }
+}
+
+// Which part of the error comes from noise, light-source halos, and the lens change (--only diagnose).
+void diagnose() {
+  {
+    sim::SimPairSpec s;
+    s.flare_lens = "clean";
+    s.light_sources = 0;
+    s.noise_scale = 0;
+    auto p = sim::render_pair(s);
+    std::printf("\n### Fourier-shifted GT (exact shift): estimator alone\n\n| true dx | ours dx | ECC dx |\n|---:|---:|---:|\n");
+    for (double dx : {0.1, 0.2, 0.3, 0.4, 0.7}) {
+      cv::Mat b = sim::translate_band_limited(p.gt, dx, 0);
+      auto r = check_static(p.gt, b);
+      auto e = ecc(p.gt, b);
+      std::printf("| %.2f | %.4f | %.4f |\n", dx, r ? r->dx : -99, e.dx);
+    }
+  }
+  std::printf("\n### Pixel locking: clean lens, no sources, no noise\n\n| true dx | ours dx | ours dy | ECC dx |\n|---:|---:|---:|---:|\n");
+  for (double dx : {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0}) {
+    sim::SimPairSpec s;
+    s.flare_lens = "clean";
+    s.light_sources = 0;
+    s.noise_scale = 0;
+    s.pose = {dx, 0, 0};
+    auto p = sim::render_pair(s);
+    auto r = check_static(p.gt, p.flare);
+    auto e = ecc(p.gt, p.flare);
+    if (dx == 0) {
+      auto self = check_static(p.gt, p.gt);
+      std::printf("| self | %.5f | %.5f | max|gt-flare| %.3g |\n", self->dx, self->dy, cv::norm(p.gt, p.flare, cv::NORM_INF));
+    }
+    std::printf("| %.2f | %.4f | %.4f | %.4f |\n", dx, r ? r->dx : -99, r ? r->dy : -99, e.dx);
+  }
+  std::printf("\n### Error budget of the default static check, 512x512, 6 pairs each\n\n| flare lens | sources | noise | mean error px | max error px |\n|---|---:|---|---:|---:|\n");
+  for (const char* lens : {"clean", "oil", "heavy"})
+    for (int sources : {0, 4})
+      for (double noise : {0.0, 1.0}) {
+        std::mt19937_64 rng(99);
+        std::uniform_real_distribution<double> sub(-0.6, 0.6);
+        double sum = 0, mx = 0;
+        for (int i = 0; i < 6; ++i) {
+          sim::SimPairSpec s;
+          s.seed = 200 + static_cast<std::uint64_t>(i);
+          s.flare_lens = lens;
+          s.light_sources = sources;
+          s.noise_scale = noise;
+          s.pose = {sub(rng), sub(rng), 0};
+          auto p = sim::render_pair(s);
+          auto r = check_static(p.gt, p.flare);
+          const double e = r ? std::hypot(r->dx - s.pose.dx, r->dy - s.pose.dy) : 99;
+          sum += e;
+          mx = std::max(mx, e);
+        }
+        std::printf("| %s | %d | %s | %.4f | %.4f |\n", lens, sources, noise > 0 ? "yes" : "no", sum / 6, mx);
+        std::fflush(stdout);
+      }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"flarerig_bench: speed against error of the static check and the sim renderer (Markdown tables)"};
+  int pairs = 12;
+  bool quick = false, skip_24mp = false;
+  std::string only;
+  app.add_option("--pairs", pairs, "Sim pairs per 512² condition")->check(CLI::Range(1, 200));
+  app.add_flag("--quick", quick, "Few pairs, no 24 MP frame, small render sizes (a smoke run)");
+  app.add_flag("--no-24mp", skip_24mp, "Skip the 24 MP static-check run");
+  app.add_option("--only", only, "Run one section: static | render")->check(CLI::IsMember({"static", "render", "diagnose"}));
+  CLI11_PARSE(app, argc, argv);
+  if (quick) { pairs = std::min(pairs, 3); skip_24mp = true; }
+  cv::setNumThreads(cv::getNumberOfCPUs());
+  std::printf("## flarerig bench (%d OpenCV threads)\n", cv::getNumThreads());
+  if (only.empty() || only == "static") {
+    bench_static({512, 512}, "clean", pairs, true);
+    bench_static({512, 512}, "oil", pairs, true);
+    bench_static({512, 512}, "heavy", pairs, true);
+    if (!skip_24mp) bench_static({6000, 4000}, "oil", 2, true);
+  }
+  if (only == "diagnose") diagnose();
+  if (only.empty() || only == "render")
+    bench_render(quick ? std::vector<cv::Size>{{512, 512}} : std::vector<cv::Size>{{512, 512}, {1024, 683}, {2048, 1365}});
+  return 0;
+}

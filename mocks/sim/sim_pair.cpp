@@ -1,0 +1,33 @@
+// Renders GT/flare pairs through the same sim camera pipeline the demo and the daemon use (tests, bench).
+#include "mocks/sim/sim_pair.h"
+
+#include "mocks/sim/pupil_psf.h"
+
+namespace flarerig::sim {
+
+SimPair render_pair(const SimPairSpec& s) {
+  SceneOptions so;
+  so.size = s.size;
+  so.seed = s.seed;
+  so.brightness = s.brightness;
+  so.source_flux = s.source_flux;
+  so.light_sources = s.light_sources;
+  so.repetitive_facade = s.repetitive_facade;
+  SimWorld world = make_night_scene(so);
+  ExposureSettings es{400, 0.25, 8.0, 35.0, "daylight"};
+  SensorModel sensor;
+  sensor.noise_scale = s.noise_scale;
+  SimPair out;
+  world.lens = *lens_preset(s.gt_lens, s.seed);
+  out.gt = expose(render_splat(world, make_psf_set(world.lens, {}), {}), es, sensor, s.seed * 3 + 1);
+  world.lens = *lens_preset(s.flare_lens, s.seed + 1);
+  SceneFaults f;
+  f.pose = s.pose;
+  f.moving_object = s.moving_object;
+  cv::Mat irr = render_splat(world, make_psf_set(world.lens, {}), f);
+  if (s.veiling_glare > 0) irr += cv::mean(irr) * s.veiling_glare;
+  out.flare = expose(irr, es, sensor, s.seed * 3 + 2);
+  return out;
+}
+
+}  // namespace flarerig::sim
