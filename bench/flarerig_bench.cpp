@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <random>
 #include <string>
@@ -152,6 +153,13 @@ void bench_render(const std::vector<cv::Size>& sizes) {
     const cv::Mat ref = sim::render_reference(world, psf, {});
     const double ref_ms = ms_since(t0);
     std::printf("| %dx%d | full FFT (reference) | %.0f | 1.0 | 0 |\n", size.width, size.height, ref_ms);
+    if (std::getenv("FLARERIG_BENCH_PARTS")) {
+      sim::SimWorld bg_only = world;
+      bg_only.sources.clear();
+      t0 = Clock::now();
+      sim::render_splat(bg_only, psf, {});
+      std::printf("| %dx%d | (background only) | %.0f | | |\n", size.width, size.height, ms_since(t0));
+    }
     struct Knob { const char* name; sim::RenderOptions o; };
     const Knob knobs[] = {{"splat, core r6 rank 3, tail 1/4 (default)", {6, 4, 3}},
                           {"splat, core r4 rank 2, tail 1/8 (fast)", {4, 8, 2}},
