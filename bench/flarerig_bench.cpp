@@ -71,6 +71,7 @@ Estimate ecc(const cv::Mat& gt, const cv::Mat& fl) {
 struct Row { std::string method; double mean_err = 0, max_err = 0, mean_ms = 0; int failed = 0; int n = 0; };
 
 Row evaluate(const NamedMethod& m, const std::vector<sim::SimPair>& pairs, const std::vector<sim::Pose>& truth) {
+  const bool verbose = std::getenv("FLARERIG_BENCH_VERBOSE") != nullptr;
   Row r;
   r.method = m.name;
   for (size_t i = 0; i < pairs.size(); ++i) {
@@ -79,6 +80,7 @@ Row evaluate(const NamedMethod& m, const std::vector<sim::SimPair>& pairs, const
     r.mean_ms += ms_since(t0);
     if (!e.ok) { ++r.failed; continue; }
     const double err = std::hypot(e.dx - truth[i].dx, e.dy - truth[i].dy);
+    if (verbose) std::fprintf(stderr, "    pair %zu true (%.3f, %.3f) error %.4f\n", i, truth[i].dx, truth[i].dy, err);
     r.mean_err += err;
     r.max_err = std::max(r.max_err, err);
     ++r.n;
@@ -103,6 +105,7 @@ std::vector<NamedMethod> methods(bool with_ecc) {
   fast.detect_scene_change = false;
   precise.upsample = 200;
   precise.max_tiles = 36;
+
   std::vector<NamedMethod> m{{"flarerig static check, fast (up 20, 4 tiles)", ours(fast)},
                              {"flarerig static check, default (up 100, 16 tiles)", ours(def)},
                              {"flarerig static check, precise (up 200, 36 tiles)", ours(precise)},
@@ -210,10 +213,12 @@ void diagnose() {
     }
     std::printf("| %.2f | %.4f | %.4f | %.4f |\n", dx, r ? r->dx : -99, r ? r->dy : -99, e.dx);
   }
-  std::printf("\n### Error budget of the default static check, 512x512, 6 pairs each\n\n| flare lens | sources | noise | mean error px | max error px |\n|---|---:|---|---:|---:|\n");
+  std::printf("\n### Error budget of the default static check, 512x512, 6 pairs each\n\n| flare lens | sources | ghosts | noise | mean error px | max error px |\n|---|---:|---|---|---:|---:|\n");
   for (const char* lens : {"clean", "oil", "heavy"})
     for (int sources : {0, 4})
+      for (bool ghosts : {false, true})
       for (double noise : {0.0, 1.0}) {
+        if (sources == 0 && ghosts) continue;
         std::mt19937_64 rng(99);
         std::uniform_real_distribution<double> sub(-0.6, 0.6);
         double sum = 0, mx = 0;
@@ -223,6 +228,7 @@ void diagnose() {
           s.flare_lens = lens;
           s.light_sources = sources;
           s.noise_scale = noise;
+          s.ghosts = ghosts;
           s.pose = {sub(rng), sub(rng), 0};
           auto p = sim::render_pair(s);
           auto r = check_static(p.gt, p.flare);
@@ -230,7 +236,7 @@ void diagnose() {
           sum += e;
           mx = std::max(mx, e);
         }
-        std::printf("| %s | %d | %s | %.4f | %.4f |\n", lens, sources, noise > 0 ? "yes" : "no", sum / 6, mx);
+        std::printf("| %s | %d | %s | %s | %.4f | %.4f |\n", lens, sources, ghosts ? "yes" : "no", noise > 0 ? "yes" : "no", sum / 6, mx);
         std::fflush(stdout);
       }
 }

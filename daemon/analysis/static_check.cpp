@@ -29,15 +29,19 @@ struct Motion {
   int inliers = 0;
 };
 
-// Weighted least squares for d_i = t + theta * J (p_i - c), with iterative outlier rejection.
+// Robust weighted fit of d_i = t + theta * J (p_i - c): iteratively reweighted least squares with Tukey's
+// biweight on residuals normalised by each tile's precision. Tiles disagree for real reasons — a ghost
+// moves against the scene, a car moves on its own, an oil film bends one region — and those tiles must
+// get zero weight, not a share of the answer.
 Motion fit_motion(const std::vector<TileShift>& tiles, cv::Point2d c, bool with_rotation) {
   Motion m;
-  std::vector<bool> use(tiles.size(), true);
-  for (int iter = 0; iter < 4; ++iter) {
+  const size_t n = tiles.size();
+  std::vector<double> robust(n, 1.0), res(n, 0.0);
+  auto solve = [&]() -> bool {
     cv::Mat A(0, with_rotation ? 3 : 2, CV_64F), rhs(0, 1, CV_64F);
-    for (size_t i = 0; i < tiles.size(); ++i) {
-      if (!use[i]) continue;
-      const double w = std::sqrt(tiles[i].weight);
+    for (size_t i = 0; i < n; ++i) {
+      const double w = std::sqrt(tiles[i].weight * robust[i]);
+      if (w <= 0) continue;
       const double px = tiles[i].centre.x - c.x, py = tiles[i].centre.y - c.y;
       cv::Mat rx = (cv::Mat_<double>(1, 3) << w, 0, -w * py), ry = (cv::Mat_<double>(1, 3) << 0, w, w * px);
       A.push_back(with_rotation ? rx : rx.colRange(0, 2));
@@ -45,34 +49,69 @@ Motion fit_motion(const std::vector<TileShift>& tiles, cv::Point2d c, bool with_
       rhs.push_back(w * tiles[i].shift.x);
       rhs.push_back(w * tiles[i].shift.y);
     }
-    if (A.rows < A.cols) break;
+    if (A.rows < A.cols + (with_rotation ? 1 : 0)) return false;
     cv::Mat x;
     cv::solve(A, rhs, x, cv::DECOMP_SVD);
     m.tx = x.at<double>(0);
     m.ty = x.at<double>(1);
     m.theta = with_rotation ? x.at<double>(2) : 0;
-    std::vector<double> res;
-    for (size_t i = 0; i < tiles.size(); ++i) {
+    for (size_t i = 0; i < n; ++i) {
       const double px = tiles[i].centre.x - c.x, py = tiles[i].centre.y - c.y;
-      res.push_back(std::hypot(tiles[i].shift.x - (m.tx - m.theta * py), tiles[i].shift.y - (m.ty + m.theta * px)));
+      res[i] = std::hypot(tiles[i].shift.x - (m.tx - m.theta * py), tiles[i].shift.y - (m.ty + m.theta * px));
     }
-    std::vector<double> sorted;
-    for (size_t i = 0; i < tiles.size(); ++i) if (use[i]) sorted.push_back(res[i]);
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double limit = std::max(0.05, 3.0 * 1.4826 * sorted[sorted.size() / 2]);
-    bool changed = false;
-    double sum2 = 0;
-    int n = 0;
-    for (size_t i = 0; i < tiles.size(); ++i) {
-      bool keep = res[i] <= limit;
-      if (keep != use[i]) changed = true;
-      use[i] = keep;
-      if (keep) { sum2 += res[i] * res[i]; ++n; }
-    }
-    m.inliers = n;
-    m.residual = n ? std::sqrt(sum2 / n) : 0;
-    if (!changed) break;
+    return true;
+  };
+  // Start from the median shift (robust; least squares would let one wild tile set the scale).
+  {
+    std::vector<double> xs, ys;
+    for (const auto& t : tiles) { xs.push_back(t.shift.x); ys.push_back(t.shift.y); }
+    std::nth_element(xs.begin(), xs.begin() + static_cast<long>(n / 2), xs.end());
+    std::nth_element(ys.begin(), ys.begin() + static_cast<long>(n / 2), ys.end());
+    m.tx = xs[n / 2];
+    m.ty = ys[n / 2];
+    for (size_t i = 0; i < n; ++i) res[i] = std::hypot(tiles[i].shift.x - m.tx, tiles[i].shift.y - m.ty);
   }
+  for (int iter = 0; iter < 10; ++iter) {
+    // Scale: median of precision-normalised residuals, never below what a 0.004 px tile would give.
+    std::vector<double> z;
+    double w_median = 0;
+    {
+      std::vector<double> ws;
+      for (const auto& t : tiles) ws.push_back(t.weight);
+      std::nth_element(ws.begin(), ws.begin() + static_cast<long>(ws.size() / 2), ws.end());
+      w_median = ws[ws.size() / 2];
+    }
+    for (size_t i = 0; i < n; ++i) z.push_back(res[i] * std::sqrt(tiles[i].weight));
+    std::vector<double> zs = z;
+    std::nth_element(zs.begin(), zs.begin() + static_cast<long>(zs.size() / 2), zs.end());
+    const double scale = std::max(1.4826 * zs[zs.size() / 2], 0.004 * std::sqrt(w_median));
+    const double cut = 4.685 * scale;
+    std::vector<double> before = robust;
+    for (size_t i = 0; i < n; ++i) {
+      const double u = z[i] / cut;
+      robust[i] = u < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
+    }
+    if (!solve()) break;
+    double change = 0;
+    for (size_t i = 0; i < n; ++i) change = std::max(change, std::abs(robust[i] - before[i]));
+    if (change < 1e-3) break;
+  }
+  // Report what the fit rests on: tiles that kept their robust weight and carry real weight (a tile with
+  // a weak correlation peak informs little and does not count), and their weighted RMS residual.
+  std::vector<double> ws;
+  for (const auto& t : tiles) ws.push_back(t.weight);
+  std::nth_element(ws.begin(), ws.begin() + static_cast<long>(n / 2), ws.end());
+  const double w_min = 0.1 * ws[n / 2];
+  double sum2 = 0, sum_w = 0;
+  int inliers = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double w = tiles[i].weight * robust[i];
+    sum2 += w * res[i] * res[i];
+    sum_w += w;
+    if (robust[i] > 0.5 && tiles[i].weight >= w_min) ++inliers;
+  }
+  m.residual = sum_w > 0 ? std::sqrt(sum2 / sum_w) : 0;
+  m.inliers = inliers;
   return m;
 }
 
@@ -245,7 +284,7 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
       ShiftEstimate e = estimate_shift(sa, sb, o.upsample, 3 + factor);
       if (!e.valid || e.peak < 0.05) continue;
       tiles.push_back({cv::Point2d(best_tile.x + tile / 2.0 - 0.5, best_tile.y + tile / 2.0 - 0.5),
-                       cv::Point2d(offset.x + e.dx, offset.y + e.dy), e.peak * e.peak});
+                       cv::Point2d(offset.x + e.dx, offset.y + e.dy), std::min(e.peak, 0.995) / (1.0 - std::min(e.peak, 0.995))});
     }
 
   // 3. Motion: translation + rotation about the frame centre when enough tiles agree.

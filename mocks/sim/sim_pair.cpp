@@ -14,6 +14,7 @@ SimPair render_pair(const SimPairSpec& s) {
   so.light_sources = s.light_sources;
   so.repetitive_facade = s.repetitive_facade;
   SimWorld world = make_night_scene(so);
+  if (!s.ghosts) world.ghosts.clear();
   ExposureSettings es{400, 0.25, 8.0, 35.0, "daylight"};
   SensorModel sensor;
   sensor.noise_scale = s.noise_scale;

@@ -20,6 +20,7 @@ struct SimPairSpec {
   int light_sources = 4;
   bool moving_object = false;
   bool repetitive_facade = true;
+  bool ghosts = true;             // reflective ghosts (they move against the scene when the camera moves)
   double noise_scale = 1.0;       // sensor noise multiplier (0 = noiseless)
   double veiling_glare = 0;       // uniform haze added to the flare frame, as a fraction of the mean level
 };
