@@ -4,6 +4,8 @@
 #include <cmath>
 #include <fmt/format.h>
 #include <numbers>
+#include <string>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -53,11 +55,27 @@ cv::Mat render_static_overlay(const cv::Mat& gt_img, const cv::Mat& flare_img, c
   const double font = std::max(0.5, gt.cols / 1400.0);
   const int thick = std::max(1, static_cast<int>(font * 2));
   const std::string line1 = fmt::format("dx {:+.3f}  dy {:+.3f} px  rot {:+.4f} deg  conf {:.2f}", r.dx, r.dy, r.rotation_deg, r.confidence);
-  const std::string line2 = r.is_static ? "STATIC: pair accepted" : "NOT STATIC: " + r.reason;
+  // One line per reason, so a long verdict is never cut at the frame edge.
+  std::vector<std::string> lines;
+  if (r.is_static) {
+    lines.push_back("STATIC: pair accepted");
+  } else {
+    std::string rest = r.reason;
+    std::string prefix = "NOT STATIC: ";
+    for (size_t at; (at = rest.find("; ")) != std::string::npos; rest = rest.substr(at + 2)) {
+      lines.push_back(prefix + rest.substr(0, at));
+      prefix = "  ";
+    }
+    lines.push_back(prefix + rest);
+  }
   const cv::Scalar colour = r.is_static ? cv::Scalar(80, 230, 80) : cv::Scalar(60, 60, 255);
-  cv::rectangle(out, cv::Rect(0, 0, out.cols, static_cast<int>(62 * font)), cv::Scalar(0, 0, 0), cv::FILLED);
+  const int line_h = static_cast<int>(26 * font);
+  cv::rectangle(out, cv::Rect(0, 0, out.cols, static_cast<int>(36 * font) + line_h * static_cast<int>(lines.size())), cv::Scalar(0, 0, 0),
+                cv::FILLED);
   cv::putText(out, line1, cv::Point(8, static_cast<int>(24 * font)), cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
-  cv::putText(out, line2, cv::Point(8, static_cast<int>(52 * font)), cv::FONT_HERSHEY_SIMPLEX, font * 0.9, colour, thick, cv::LINE_AA);
+  for (size_t i = 0; i < lines.size(); ++i)
+    cv::putText(out, lines[i], cv::Point(8, static_cast<int>(24 * font) + line_h * static_cast<int>(i + 1)), cv::FONT_HERSHEY_SIMPLEX,
+                font * 0.9, colour, thick, cv::LINE_AA);
   return out;
 }
 

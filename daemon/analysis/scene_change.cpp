@@ -65,28 +65,48 @@ SceneChange detect_scene_change(const SceneChangeInput& in) {
   cv::Mat changed(gh, gw, CV_8U, cv::Scalar(0));
   for (int gy = 0; gy < gh; ++gy)
     for (int gx = 0; gx < gw; ++gx) {
-      double sab = 0, saa = 0, sbb = 0;
-      int n = 0, skipped = 0;
+      double sab = 0, saa = 0, sbb = 0, jxx = 0, jxy = 0, jyy = 0;
+      int n = 0;
       for (int y = gy * cs; y < (gy + 1) * cs; ++y) {
         const uchar* ig = ignore.ptr<uchar>(y);
         const float *pax = ax.ptr<float>(y), *pay = ay.ptr<float>(y), *pbx = bx.ptr<float>(y), *pby = by.ptr<float>(y);
         for (int x = gx * cs; x < (gx + 1) * cs; ++x) {
-          if (ig[x]) { ++skipped; continue; }
+          if (ig[x]) continue;
           sab += pax[x] * pbx[x] + pay[x] * pby[x];
           saa += pax[x] * pax[x] + pay[x] * pay[x];
           sbb += pbx[x] * pbx[x] + pby[x] * pby[x];
+          // Structure tensor of what the flare frame has beyond the GT.
+          const double dxv = pbx[x] - pax[x], dyv = pby[x] - pay[x];
+          jxx += dxv * dxv; jxy += dxv * dyv; jyy += dyv * dyv;
           ++n;
         }
       }
       if (n < cs * cs / 2) continue;
       const double ea = saa / n, eb = sbb / n;
-      // Signal fraction of each cell's gradient energy; noise alone gives rho ~ 0.
+      // Signal fraction of each cell's gradient energy; noise alone gives ~0.
       const double ra = ea > 0 ? std::max(0.0, 1.0 - na / ea) : 0, rb = eb > 0 ? std::max(0.0, 1.0 - nb / eb) : 0;
       ++out.cells_compared;
-      const double expected = std::sqrt(ra * rb);
-      const double ncc = (saa > 0 && sbb > 0) ? sab / std::sqrt(saa * sbb) : 0;
-      const bool lost = expected > 0.6 && ncc < 0.3 * expected;                  // structure replaced
-      const bool appeared = (ra < 0.15 && rb > 0.85) || (rb < 0.15 && ra > 0.85);  // structure on a flat area
+      // How much of the GT's structure the flare frame still carries (its contrast may be lower: T ~ 0.8).
+      const double retained = saa > 0 ? sab / saa : 0;
+      const bool lost = ra > 0.6 && retained < 0.3 * ra;
+      bool appeared = (ra < 0.15 && rb > 0.85) || (rb < 0.15 && ra > 0.85);
+      if (appeared && ra < 0.15 && !in.sources.empty()) {
+        // New structure on a flat area: a streak if it is a line pointing at a light source.
+        const double tr = jxx + jyy, det = jxx * jyy - jxy * jxy;
+        const double disc = std::sqrt(std::max(0.0, tr * tr / 4 - det));
+        const double l1 = tr / 2 + disc, l2 = tr / 2 - disc;
+        const double coherence = l1 + l2 > 0 ? (l1 - l2) / (l1 + l2) : 0;
+        const double gdir = 0.5 * std::atan2(2 * jxy, jxx - jyy);  // dominant gradient direction
+        const cv::Point2d centre((gx + 0.5) * cs, (gy + 0.5) * cs);
+        for (const auto& s : in.sources) {
+          const cv::Point2d radial = centre - s;
+          const double rn = std::hypot(radial.x, radial.y);
+          if (rn < 1) continue;
+          // A radial line has its gradient perpendicular to the radial direction.
+          const double along = std::abs(std::cos(gdir) * radial.x + std::sin(gdir) * radial.y) / rn;
+          if (coherence > 0.5 && along < 0.2) { appeared = false; break; }
+        }
+      }
       if (lost || appeared) changed.at<uchar>(gy, gx) = 255;
     }
   // Isolated cells are noise: keep changes that span at least 3 connected cells.

@@ -1,5 +1,8 @@
 // Scene change: local structure that differs between the aligned GT and flare frames outside the flare
 // region (a car, a person). Compared on band-passed gradients so haze and halved contrast do not count.
+// Flare only ever adds light: it lowers the contrast of the GT's structure but never removes it, and the
+// structure it adds (streaks) is radial to a light source. A change is GT structure that is gone, or new
+// structure that no light source explains.
 #pragma once
 #include <vector>
 
@@ -13,6 +16,7 @@ struct SceneChangeInput {
   double dx = 0, dy = 0, theta = 0;  // flare = GT moved by (dx, dy) and rotated by theta (rad) about the centre
   double smooth_sigma = 1.0;
   int cell = 16;
+  std::vector<cv::Point2d> sources;  // GT light sources, in the coordinates of `gt`: streaks radiate from them
 };
 
 struct SceneChange {

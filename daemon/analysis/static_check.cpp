@@ -306,7 +306,8 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
 
   // 4. Scene change: structure that differs outside the flare region after alignment.
   if (o.detect_scene_change) {
-    SceneChangeInput in{gt_c, fl_c, gt_ign_c, fl_ign_c, r.dx / factor, r.dy / factor, motion.theta, sigma_c};
+    SceneChangeInput in{gt_c, fl_c, gt_ign_c, fl_ign_c, r.dx / factor, r.dy / factor, motion.theta, sigma_c, 16, {}};
+    for (const auto& s : r.gt_sources) in.sources.emplace_back(s.x_px / factor, s.y_px / factor);
     SceneChange sc = detect_scene_change(in);
     r.scene_change = sc.changed;
     r.changed_fraction = sc.changed_fraction;
@@ -327,12 +328,15 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
   }
   std::string why;
   auto add = [&](const std::string& s) { why += (why.empty() ? "" : "; ") + s; };
+  // Low confidence first: when the frames carry little usable structure the numbers after it are weak.
+  if (r.confidence < o.min_confidence)
+    add(fmt::format("alignment confidence {:.2f} below {:g} (little shared structure outside the flare)", r.confidence, o.min_confidence));
   const double shift = std::hypot(r.dx, r.dy);
   if (shift > o.max_shift_px) add(fmt::format("camera moved {:.3f} px (limit {:g})", shift, o.max_shift_px));
   if (std::abs(r.rotation_deg) > o.max_rotation_deg) add(fmt::format("camera rotated {:.4f} deg (limit {:g})", r.rotation_deg, o.max_rotation_deg));
   if (r.scene_change) add(fmt::format("scene changed in {:.1f}% of the frame", 100 * r.changed_fraction));
   if (!r.settings_match) add("exposure settings changed: " + describe_settings_difference(*gt_settings, *flare_settings));
-  if (r.confidence < o.min_confidence) add(fmt::format("alignment confidence {:.2f} below {:g}", r.confidence, o.min_confidence));
+
   r.is_static = why.empty();
   r.reason = why;
   r.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
