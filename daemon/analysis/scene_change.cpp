@@ -65,7 +65,7 @@ SceneChange detect_scene_change(const SceneChangeInput& in) {
   cv::Mat changed(gh, gw, CV_8U, cv::Scalar(0));
   for (int gy = 0; gy < gh; ++gy)
     for (int gx = 0; gx < gw; ++gx) {
-      double sab = 0, saa = 0, sbb = 0, jxx = 0, jxy = 0, jyy = 0;
+      double sab = 0, saa = 0, sbb = 0, jxx = 0, jxy = 0, jyy = 0, la = 0, lb = 0;
       int n = 0;
       for (int y = gy * cs; y < (gy + 1) * cs; ++y) {
         const uchar* ig = ignore.ptr<uchar>(y);
@@ -78,6 +78,8 @@ SceneChange detect_scene_change(const SceneChangeInput& in) {
           // Structure tensor of what the flare frame has beyond the GT.
           const double dxv = pbx[x] - pax[x], dyv = pby[x] - pay[x];
           jxx += dxv * dxv; jxy += dxv * dyv; jyy += dyv * dyv;
+          la += in.gt.ptr<float>(y)[x];
+          lb += fl.ptr<float>(y)[x];
           ++n;
         }
       }
@@ -90,6 +92,15 @@ SceneChange detect_scene_change(const SceneChangeInput& in) {
       const double retained = saa > 0 ? sab / saa : 0;
       const bool lost = ra > 0.6 && retained < 0.3 * ra;
       bool appeared = (ra < 0.15 && rb > 0.85) || (rb < 0.15 && ra > 0.85);
+      if (appeared && ra < 0.15) {
+        // New structure where the flare frame got brighter, inside a source's halo: glare speckle.
+        const cv::Point2d centre((gx + 0.5) * cs, (gy + 0.5) * cs);
+        for (size_t k = 0; k < in.sources.size() && k < in.halo_radius.size(); ++k)
+          if (lb > 1.05 * la && std::hypot(centre.x - in.sources[k].x, centre.y - in.sources[k].y) < in.halo_radius[k]) {
+            appeared = false;
+            break;
+          }
+      }
       if (appeared && ra < 0.15 && !in.sources.empty()) {
         // New structure on a flat area: a streak if it is a line pointing at a light source.
         const double tr = jxx + jyy, det = jxx * jyy - jxy * jxy;

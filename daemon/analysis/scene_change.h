@@ -16,7 +16,9 @@ struct SceneChangeInput {
   double dx = 0, dy = 0, theta = 0;  // flare = GT moved by (dx, dy) and rotated by theta (rad) about the centre
   double smooth_sigma = 1.0;
   int cell = 16;
-  std::vector<cv::Point2d> sources;  // GT light sources, in the coordinates of `gt`: streaks radiate from them
+  // GT light sources, in the coordinates of `gt`: streaks radiate from them, halos surround them.
+  std::vector<cv::Point2d> sources;
+  std::vector<double> halo_radius;   // per source: how far its glare may add structure (same units)
 };
 
 struct SceneChange {

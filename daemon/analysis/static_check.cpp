@@ -306,8 +306,11 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
 
   // 4. Scene change: structure that differs outside the flare region after alignment.
   if (o.detect_scene_change) {
-    SceneChangeInput in{gt_c, fl_c, gt_ign_c, fl_ign_c, r.dx / factor, r.dy / factor, motion.theta, sigma_c, 16, {}};
-    for (const auto& s : r.gt_sources) in.sources.emplace_back(s.x_px / factor, s.y_px / factor);
+    SceneChangeInput in{gt_c, fl_c, gt_ign_c, fl_ign_c, r.dx / factor, r.dy / factor, motion.theta, sigma_c, 16, {}, {}};
+    for (const auto& s : r.gt_sources) {
+      in.sources.emplace_back(s.x_px / factor, s.y_px / factor);
+      in.halo_radius.push_back(2.5 * (10 * scale + 3.0 * std::sqrt(s.area_px)) / factor);  // 2.5x the flare mask
+    }
     SceneChange sc = detect_scene_change(in);
     r.scene_change = sc.changed;
     r.changed_fraction = sc.changed_fraction;

@@ -1,6 +1,7 @@
 // Fraunhofer model: the far field of the entrance pupil is its Fourier transform (OpenCV's DFT).
 #include "mocks/sim/pupil_psf.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -180,10 +181,26 @@ cv::Mat centred_psf(const LensState& lens, const PupilGrid& grid, double wavelen
   return psf;
 }
 
+// Radial raised-cosine taper to zero at the edge of the PSF support. The real tail goes on; a square
+// cut-off would splat a square of added light around every bright source, with hard edges that look
+// like scene structure.
+cv::Mat support_taper(int n) {
+  cv::Mat w(n, n, CV_64F);
+  const double c = n / 2.0, r0 = 0.34 * n, r1 = 0.5 * n;
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const double r = std::hypot(x - c, y - c);
+      const double t = std::clamp((r - r0) / (r1 - r0), 0.0, 1.0);
+      w.at<double>(y, x) = 0.5 * (1 + std::cos(std::numbers::pi * t));
+    }
+  return w;
+}
+
 PsfSet make_psf_set(const LensState& lens, const PupilGrid& grid) {
   PsfSet set;
+  const cv::Mat taper = support_taper(grid.size);
   for (size_t b = 0; b < 3; ++b) {
-    cv::Mat psf = centred_psf(lens, grid, kBandWavelengthsNm[b]);
+    cv::Mat psf = centred_psf(lens, grid, kBandWavelengthsNm[b]).mul(taper);
     psf.convertTo(set.band[b], CV_32F);
     double s = cv::sum(set.band[b])[0];  // renormalise after the float conversion
     set.band[b] /= s;

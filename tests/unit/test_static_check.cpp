@@ -157,3 +157,25 @@ TEST(LightSources, FindsTheClippedLamps) {
 
 }  // namespace
 }  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+TEST(StaticCheck, ScratchStreaksAreFlareNotASceneChange) {
+  // A scratched protective glass throws long streaks across the frame, far beyond the flare mask; they
+  // are radial to the sources and only add light, so they must not read as a car or a person.
+  for (const char* lens : {"scratch", "heavy"}) {
+    sim::SimPairSpec s;
+    s.flare_lens = lens;
+    s.size = {1024, 683};
+    s.source_flux = 6e4;
+    auto p = sim::render_pair(s);
+    auto r = check_static(p.gt, p.flare);
+    ASSERT_TRUE(r) << r.error().message;
+    EXPECT_FALSE(r->scene_change) << lens << ": " << r->reason;
+    EXPECT_LT(std::hypot(r->dx, r->dy), 0.05) << lens;
+  }
+}
+
+}  // namespace
+}  // namespace flarerig
