@@ -4,8 +4,6 @@
 
 #include "drivers/serial/pty_link.h"
 
-#include <sys/stat.h>
-#include <sys/sysmacros.h>
 
 namespace flarerig {
 namespace {
@@ -27,13 +25,6 @@ Error sp_error(sp_return r, const std::string& what) {
 }
 
 }  // namespace
-
-bool is_pseudo_terminal(const std::string& path) {
-  struct stat st{};
-  if (::stat(path.c_str(), &st) != 0 || !S_ISCHR(st.st_mode)) return false;
-  const unsigned m = major(st.st_rdev);
-  return m >= 136 && m <= 143;  // Unix98 pty slaves (Documentation/admin-guide/devices.txt)
-}
 
 Result<std::unique_ptr<SerialLink>> open_serial_link(const std::string& path, int baud) {
   if (is_pseudo_terminal(path)) {

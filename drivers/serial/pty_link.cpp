@@ -5,6 +5,8 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -23,6 +25,13 @@ speed_t to_speed(int baud) {
 }
 
 }  // namespace
+
+bool is_pseudo_terminal(const std::string& path) {
+  struct stat st{};
+  if (::stat(path.c_str(), &st) != 0 || !S_ISCHR(st.st_mode)) return false;
+  const unsigned m = major(st.st_rdev);
+  return m >= 136 && m <= 143;  // Unix98 pty slaves (Documentation/admin-guide/devices.txt)
+}
 
 Result<std::unique_ptr<PtyLink>> PtyLink::open(const std::string& path, int baud) {
   const int fd = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_CLOEXEC | O_NONBLOCK);
