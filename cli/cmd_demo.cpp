@@ -8,6 +8,7 @@
 #include "cli/commands.h"
 #include "daemon/capture/scripted_session.h"
 #include "mocks/sim/sim_camera.h"
+#include "mocks/sim/sim_lens_operator.h"
 
 namespace flarerig::cli {
 namespace {
@@ -21,26 +22,6 @@ struct DemoArgs {
   std::string size = "1024x683";
   std::uint64_t seed = 7;
   bool json = false;
-};
-
-// The "operator" of the demo: cleans the sim lens and applies degradations to it.
-class SimLensOperator : public LensOperator {
- public:
-  SimLensOperator(std::shared_ptr<sim::SimWorld> world, sim::SceneOptions scene) : world_(std::move(world)), scene_(scene) {}
-  void start_scene(int index) override {
-    sim::SceneOptions o = scene_;
-    o.seed = scene_.seed + 101 * static_cast<std::uint64_t>(index);
-    *world_ = sim::make_night_scene(o);
-  }
-  void clean_lens() override { world_->lens = *sim::lens_preset("clean", world_->seed); }
-  void apply_degradation(const std::string& kind, int index) override {
-    auto lens = sim::lens_preset(kind == "other" ? "heavy" : kind, world_->seed * 13 + static_cast<std::uint64_t>(index));
-    world_->lens = lens ? *lens : *sim::lens_preset("heavy", world_->seed);
-  }
-
- private:
-  std::shared_ptr<sim::SimWorld> world_;
-  sim::SceneOptions scene_;
 };
 
 int run_demo(const DemoArgs& a) {
@@ -59,7 +40,7 @@ int run_demo(const DemoArgs& a) {
   sim::SimCameraOptions options;
   options.faults = *faults;
   sim::SimCamera camera(world, options);
-  SimLensOperator op(world, scene);
+  sim::SimLensOperator op(world, scene);
   ScriptedPlan plan;
   plan.scenes = a.scenes;
   plan.degradations = a.degradations;

@@ -1,6 +1,6 @@
 # Libraries of the daemon that the CLI reuses: catalogue, analysis, capture (and later the flarerigd binary).
 add_library(flarerig_catalog STATIC
-  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp ${FLARERIG_MIGRATIONS_CPP})
+  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp ${FLARERIG_MIGRATIONS_CPP})
 add_dependencies(flarerig_catalog flarerig_schema)
 target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 PRIVATE flarerig_warnings)
 
@@ -16,3 +16,8 @@ target_link_libraries(flarerig_capture PUBLIC flarerig_catalog flarerig_analysis
 # Backend wiring: the registry of real drivers and sims that the CLI and (later) flarerigd use.
 add_library(flarerig_backends STATIC backends.cpp)
 target_link_libraries(flarerig_backends PUBLIC flarerig_drivers flarerig_sim PRIVATE flarerig_warnings)
+
+# The capture protocol engine (flarerigd runs it; unit tests drive it directly).
+add_library(flarerig_engine STATIC engine/plan.cpp engine/engine.cpp engine/engine_shoot.cpp engine/engine_status.cpp
+  engine/reconcile.cpp)
+target_link_libraries(flarerig_engine PUBLIC flarerig_capture PRIVATE flarerig_warnings)

@@ -9,17 +9,11 @@
 #include "daemon/analysis/static_check.h"
 #include "daemon/catalog/catalog.h"
 #include "drivers/camera.h"
+#include "drivers/lens_operator.h"
 
 namespace flarerig {
 
 // What the operator does to the lens between shots (the sim world implements it for the demo).
-class LensOperator {
- public:
-  virtual ~LensOperator() = default;
-  virtual void start_scene(int scene_index) = 0;
-  virtual void clean_lens() = 0;
-  virtual void apply_degradation(const std::string& kind, int index) = 0;
-};
 
 struct ScriptedPlan {
   std::string operator_name = "demo";

@@ -3,6 +3,7 @@
 
 #include <system_error>
 
+#include "drivers/core/crash_point.h"
 #include "drivers/core/durable_file.h"
 #include "drivers/core/sha256.h"
 
@@ -19,10 +20,13 @@ Result<DurableShot> take_durable_shot(Camera& camera, const std::filesystem::pat
   std::filesystem::remove(temp, ec);  // a leftover from a crash before rename: never catalogued
   auto frame = camera.capture(temp);
   if (!frame) return std::unexpected(frame.error());
+  crash_point("shot-downloaded");
   if (auto s = make_durable(temp, final_path); !s) return std::unexpected(s.error());
+  crash_point("shot-linked");
   frame->path = final_path;
   auto hash = sha256_file(final_path);
   if (!hash) return std::unexpected(hash.error());
+  crash_point("shot-hashed");
   DurableShot shot;
   shot.frame = std::move(*frame);
   shot.relative_path = relative;
@@ -55,7 +59,9 @@ Result<RowId> commit_shot(Catalog& catalog, const DurableShot& shot, CaptureRow 
   if (more) {
     if (auto s = more(*id); !s) return std::unexpected(s.error());
   }
+  crash_point("shot-in-transaction");
   if (auto s = tx->commit(); !s) return std::unexpected(s.error());
+  crash_point("shot-committed");
   return *id;
 }
 

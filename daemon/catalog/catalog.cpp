@@ -104,13 +104,13 @@ Result<RowId> Catalog::add_degradation(RowId scene_id, int idx, const std::strin
 Result<RowId> Catalog::insert_capture(const CaptureRow& r) {
   auto st = db_.prepare(
       "INSERT INTO capture(scene_id, degradation_id, kind, seq, path, sha256, bytes, width, height, iso, shutter_s,"
-      " aperture_f, focal_length_mm, white_balance, camera_serial, captured_at, status)"
-      " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)");
+      " aperture_f, focal_length_mm, white_balance, camera_serial, captured_at, status, take)"
+      " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18)");
   if (!st) return std::unexpected(st.error());
   st->bind(1, r.scene_id).bind(2, r.degradation_id).bind(3, r.kind).bind(4, r.seq).bind(5, r.path).bind(6, r.sha256)
       .bind(7, r.bytes).bind(8, r.width).bind(9, r.height).bind(10, r.exposure.iso).bind(11, r.exposure.shutter_s)
       .bind(12, r.exposure.aperture_f).bind(13, r.exposure.focal_length_mm).bind(14, r.exposure.white_balance)
-      .bind(15, r.camera_serial).bind(16, r.captured_at).bind(17, r.status);
+      .bind(15, r.camera_serial).bind(16, r.captured_at).bind(17, r.status).bind(18, r.take);
   return insert_returning_id(db_, *st);
 }
 

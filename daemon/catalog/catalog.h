@@ -27,6 +27,7 @@ struct CaptureRow {
   std::string camera_serial;
   std::string captured_at;   // ISO 8601 UTC
   std::string status = "ok";
+  int take = 1;              // 2, 3, ... for retakes of the same planned shot
 };
 
 struct LightSourceRow {

@@ -1,0 +1,16 @@
+// What the operator does to the rig between shots. The capture engine tells it every step it confirms;
+// the sim applies it to the sim lens and scene, a real rig has nothing to do (the operator's hands did it).
+#pragma once
+#include <string>
+
+namespace flarerig {
+
+class LensOperator {
+ public:
+  virtual ~LensOperator() = default;
+  virtual void start_scene(int scene_index) = 0;
+  virtual void clean_lens() = 0;
+  virtual void apply_degradation(const std::string& kind, int index) = 0;
+};
+
+}  // namespace flarerig

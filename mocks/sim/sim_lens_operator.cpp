@@ -1,0 +1,22 @@
+#include "mocks/sim/sim_lens_operator.h"
+
+#include "mocks/sim/lens_state.h"
+
+namespace flarerig::sim {
+
+void SimLensOperator::start_scene(int index) {
+  SceneOptions o = scene_;
+  o.seed = scene_.seed + 101 * static_cast<std::uint64_t>(index);
+  const LensState lens = world_->lens;
+  *world_ = make_night_scene(o);
+  world_->lens = lens;
+}
+
+void SimLensOperator::clean_lens() { world_->lens = *lens_preset("clean", world_->seed); }
+
+void SimLensOperator::apply_degradation(const std::string& kind, int index) {
+  auto lens = lens_preset(kind == "other" ? "heavy" : kind, world_->seed * 13 + static_cast<std::uint64_t>(index));
+  world_->lens = lens ? *lens : *lens_preset("heavy", world_->seed);
+}
+
+}  // namespace flarerig::sim

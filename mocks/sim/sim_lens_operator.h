@@ -1,0 +1,30 @@
+// The operator's hands on the simulated rig: cleaning and degrading the sim lens, choosing the scene.
+#pragma once
+#include <memory>
+
+#include "drivers/lens_operator.h"
+#include "mocks/sim/night_scene.h"
+
+namespace flarerig::sim {
+
+class SimLensOperator final : public LensOperator {
+ public:
+  SimLensOperator(std::shared_ptr<SimWorld> world, SceneOptions scene) : world_(std::move(world)), scene_(scene) {}
+  void start_scene(int index) override;
+  void clean_lens() override;
+  void apply_degradation(const std::string& kind, int index) override;
+
+ private:
+  std::shared_ptr<SimWorld> world_;
+  SceneOptions scene_;
+};
+
+// A real rig: the operator's hands are their own; nothing to simulate.
+class NoLensOperator final : public LensOperator {
+ public:
+  void start_scene(int) override {}
+  void clean_lens() override {}
+  void apply_degradation(const std::string&, int) override {}
+};
+
+}  // namespace flarerig::sim

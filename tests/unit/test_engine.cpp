@@ -1,0 +1,292 @@
+// Capture engine on the sim rig: every transition, the illegal ones, faults, pause, restore after a restart.
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "daemon/catalog/progress.h"
+#include "daemon/engine/engine.h"
+#include "daemon/engine/reconcile.h"
+#include "mocks/sim/sim_camera.h"
+#include "mocks/sim/sim_lens_operator.h"
+
+namespace flarerig {
+namespace {
+
+class Rig {
+ public:
+  Rig(const std::filesystem::path& root, const std::string& faults) : catalog_(*Catalog::open(root)) {
+    sim::SceneOptions scene;
+    scene.size = {512, 384};
+    scene.seed = 3;
+    world_ = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
+    sim::SimCameraOptions o;
+    o.faults = *sim::parse_faults(faults);
+    camera_ = std::make_unique<sim::SimCamera>(world_, o);
+    lens_ = std::make_unique<sim::SimLensOperator>(world_, scene);
+    engine_ = std::make_unique<CaptureEngine>(catalog_, *camera_, *lens_, [this](const nlohmann::json& e) { events.push_back(e); });
+  }
+  CaptureEngine& engine() { return *engine_; }
+  Catalog& catalog() { return catalog_; }
+  void drive() {
+    for (int i = 0; i < 100 && engine_->wants_work(); ++i) engine_->step();
+  }
+  std::string prompt_kind() const {
+    const auto p = engine_->status()["prompt"];
+    return p.is_null() ? "" : p["kind"].get<std::string>();
+  }
+  std::int64_t count(const char* sql) { return *catalog_.db().query_int(sql); }
+  std::vector<nlohmann::json> events;
+
+ private:
+  Catalog catalog_;
+  std::shared_ptr<sim::SimWorld> world_;
+  std::unique_ptr<sim::SimCamera> camera_;
+  std::unique_ptr<sim::SimLensOperator> lens_;
+  std::unique_ptr<CaptureEngine> engine_;
+};
+
+class EngineTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = std::filesystem::temp_directory_path() /
+            ("flarerig-engine-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(root_);
+  }
+  void TearDown() override { std::filesystem::remove_all(root_); }
+  SessionPlan plan(int scenes = 1, int degradations = 2, int shots = 2) {
+    SessionPlan p;
+    p.operator_name = "ana";
+    p.scenes = scenes;
+    p.degradations = degradations;
+    p.shots = shots;
+    return p;
+  }
+  std::filesystem::path root_;
+};
+
+TEST_F(EngineTest, WholeSessionFollowsTheProtocol) {
+  Rig rig(root_, "");
+  auto& e = rig.engine();
+  EXPECT_EQ(e.state(), EngineState::Idle);
+  ASSERT_TRUE(e.start(plan(2, 2, 2)));
+  for (int scene = 0; scene < 2; ++scene) {
+    EXPECT_EQ(rig.prompt_kind(), "clean");
+    ASSERT_TRUE(e.confirm({}));
+    EXPECT_EQ(rig.prompt_kind(), "position");
+    ASSERT_TRUE(e.confirm({}));
+    EXPECT_EQ(e.state(), EngineState::Running);
+    rig.drive();
+    for (const char* kind : {"oil", "dust"}) {
+      EXPECT_EQ(rig.prompt_kind(), "degrade");
+      ASSERT_TRUE(e.confirm({kind, std::string("a thumb of ") + kind}));
+      rig.drive();
+    }
+  }
+  EXPECT_EQ(e.state(), EngineState::Done);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'gt'"), 2);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare'"), 8);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM pair WHERE verdict = 'accepted'"), 8);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM degradation WHERE description LIKE 'a thumb of %'"), 4);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM session WHERE status = 'done' AND ended_at IS NOT NULL"), 1);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM session_progress WHERE state = 'done'"), 1);
+  // Every pair joins a flare shot to the GT of its own scene.
+  EXPECT_EQ(rig.count("SELECT count(*) FROM pair p JOIN capture g ON g.id = p.gt_capture_id JOIN capture f ON f.id = p.flare_capture_id "
+                      "WHERE g.scene_id = f.scene_id AND g.kind = 'gt'"), 8);
+}
+
+TEST_F(EngineTest, IllegalTransitionsAreErrorsAndChangeNothing) {
+  Rig rig(root_, "");
+  auto& e = rig.engine();
+  EXPECT_FALSE(e.confirm({}));
+  EXPECT_FALSE(e.resume());
+  EXPECT_FALSE(e.pause(true));
+  EXPECT_FALSE(e.abort("x"));
+  ASSERT_TRUE(e.start(plan()));
+  auto again = e.start(plan());
+  ASSERT_FALSE(again);
+  EXPECT_NE(again.error().message.find("cannot start"), std::string::npos);
+  EXPECT_FALSE(e.retake()) << "nothing was rejected";
+  EXPECT_FALSE(e.skip());
+  EXPECT_FALSE(e.regt());
+  ASSERT_TRUE(e.confirm({}));
+  ASSERT_TRUE(e.confirm({}));
+  auto running = e.confirm({});
+  ASSERT_FALSE(running) << "confirm while running";
+  EXPECT_NE(running.error().message.find("running"), std::string::npos);
+  EXPECT_FALSE(e.resume()) << "resume while running";
+  rig.drive();
+  auto no_kind = e.confirm({});
+  ASSERT_FALSE(no_kind);
+  EXPECT_NE(no_kind.error().message.find("degradation kind"), std::string::npos);
+  EXPECT_FALSE(e.confirm({"butter", ""}));
+  EXPECT_FALSE(e.abort("")) << "an abort needs a reason";
+  EXPECT_EQ(rig.prompt_kind(), "degrade");
+  EXPECT_EQ(rig.count("SELECT count(*) FROM degradation"), 0);
+}
+
+TEST_F(EngineTest, BumpedShotIsRejectedThenRetakeOrNewGt) {
+  Rig rig(root_, "bump@3");  // capture 1 = GT, 2 = first flare, 3 = second flare: the tripod moved
+  auto& e = rig.engine();
+  ASSERT_TRUE(e.start(plan(1, 1, 3)));
+  ASSERT_TRUE(e.confirm({}));
+  ASSERT_TRUE(e.confirm({}));
+  rig.drive();
+  ASSERT_TRUE(e.confirm({"oil", ""}));
+  rig.drive();
+  ASSERT_EQ(e.state(), EngineState::AwaitingOperator);
+  ASSERT_EQ(rig.prompt_kind(), "rejected");
+  EXPECT_NE(e.status()["prompt"]["text"].get<std::string>().find("camera moved"), std::string::npos);
+  EXPECT_FALSE(e.confirm({})) << "a rejected shot needs retake, skip or regt";
+  ASSERT_TRUE(e.retake());
+  rig.drive();
+  EXPECT_EQ(rig.prompt_kind(), "rejected") << "the bump is permanent: a retake is still moved";
+  ASSERT_TRUE(e.regt());
+  EXPECT_EQ(rig.prompt_kind(), "clean");
+  ASSERT_TRUE(e.confirm({}));
+  ASSERT_TRUE(e.confirm({}));
+  rig.drive();
+  EXPECT_EQ(rig.prompt_kind(), "degrade") << "re-apply the same degradation";
+  ASSERT_TRUE(e.confirm({}));  // kind is known from the degradation row
+  rig.drive();
+  EXPECT_EQ(e.state(), EngineState::Done);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'gt'"), 2);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM pair WHERE verdict = 'rejected'"), 2);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM pair WHERE verdict = 'accepted'"), 3);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND take = 2"), 1);
+  // Shots after the new GT pair with it; the first shot still pairs with the first GT.
+  EXPECT_EQ(rig.count("SELECT count(DISTINCT gt_capture_id) FROM pair WHERE verdict = 'accepted'"), 2);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM degradation"), 1);
+}
+
+TEST_F(EngineTest, SkipGoesOnWithoutTheShot) {
+  Rig rig(root_, "object@2");
+  auto& e = rig.engine();
+  ASSERT_TRUE(e.start(plan(1, 1, 2)));
+  ASSERT_TRUE(e.confirm({}));
+  ASSERT_TRUE(e.confirm({}));
+  rig.drive();
+  ASSERT_TRUE(e.confirm({"dust", ""}));
+  rig.drive();
+  ASSERT_EQ(rig.prompt_kind(), "rejected");
+  EXPECT_NE(e.status()["prompt"]["text"].get<std::string>().find("scene changed"), std::string::npos);
+  ASSERT_TRUE(e.skip());
+  rig.drive();
+  EXPECT_EQ(e.state(), EngineState::Done);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM pair WHERE verdict = 'accepted'"), 1);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE status = 'rejected'"), 1);
+}
+
+TEST_F(EngineTest, DisconnectSuspendsAndResumeRetriesTheSameShot) {
+  Rig rig(root_, "disconnect@2");
+  auto& e = rig.engine();
+  ASSERT_TRUE(e.start(plan(1, 1, 2)));
+  ASSERT_TRUE(e.confirm({}));
+  ASSERT_TRUE(e.confirm({}));
+  rig.drive();
+  ASSERT_TRUE(e.confirm({"oil", ""}));
+  rig.drive();
+  ASSERT_EQ(e.state(), EngineState::Suspended);
+  EXPECT_EQ(rig.prompt_kind(), "fault");
+  EXPECT_NE(e.status()["fault"].get<std::string>().find("disconnected"), std::string::npos);
+  EXPECT_FALSE(e.confirm({}));
+  ASSERT_TRUE(e.resume());
+  EXPECT_EQ(e.state(), EngineState::Running);
+  rig.drive();
+  EXPECT_EQ(e.state(), EngineState::Done);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare'"), 2) << "no lost and no duplicated shot";
+  EXPECT_EQ(rig.count("SELECT count(*) FROM event WHERE kind = 'suspended'"), 1);
+}
+
+TEST_F(EngineTest, DeferredPauseWaitsForTheSeriesImmediatePauseDoesNot) {
+  Rig rig(root_, "");
+  auto& e = rig.engine();
+  ASSERT_TRUE(e.start(plan(1, 2, 3)));
+  ASSERT_TRUE(e.confirm({}));
+  ASSERT_TRUE(e.confirm({}));
+  rig.drive();
+  ASSERT_TRUE(e.confirm({"oil", ""}));
+  e.step();  // one of three shots
+  ASSERT_TRUE(e.pause(false));
+  EXPECT_EQ(e.state(), EngineState::Running) << "deferred: the series goes on";
+  rig.drive();
+  EXPECT_EQ(e.state(), EngineState::Paused);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare'"), 3);
+  ASSERT_TRUE(e.resume());
+  EXPECT_EQ(rig.prompt_kind(), "degrade");
+  ASSERT_TRUE(e.confirm({"dust", ""}));
+  e.step();
+  ASSERT_TRUE(e.pause(true));
+  EXPECT_EQ(e.state(), EngineState::Paused);
+  EXPECT_FALSE(e.wants_work());
+  ASSERT_TRUE(e.resume());
+  EXPECT_EQ(e.state(), EngineState::Running);
+  rig.drive();
+  EXPECT_EQ(e.state(), EngineState::Done);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare'"), 6);
+}
+
+TEST_F(EngineTest, AbortKeepsEveryShotAndTheReason) {
+  Rig rig(root_, "");
+  auto& e = rig.engine();
+  ASSERT_TRUE(e.start(plan(2, 1, 2)));
+  ASSERT_TRUE(e.confirm({}));
+  ASSERT_TRUE(e.confirm({}));
+  rig.drive();
+  ASSERT_TRUE(e.abort("rain"));
+  EXPECT_EQ(e.state(), EngineState::Aborted);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture"), 1);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM session WHERE status = 'aborted' AND abort_reason = 'rain'"), 1);
+  ASSERT_TRUE(e.start(plan())) << "a new session may start after an abort";
+}
+
+TEST_F(EngineTest, RestartResumesExactlyWhereTheSessionWas) {
+  {
+    Rig rig(root_, "");
+    auto& e = rig.engine();
+    ASSERT_TRUE(e.start(plan(1, 2, 2)));
+    ASSERT_TRUE(e.confirm({}));
+    ASSERT_TRUE(e.confirm({}));
+    rig.drive();
+    ASSERT_TRUE(e.confirm({"oil", ""}));
+    e.step();  // one flare shot of two, then the "daemon" goes away
+  }
+  Rig rig(root_, "");
+  auto report = reconcile_dataset(rig.catalog());
+  ASSERT_TRUE(report);
+  EXPECT_TRUE(report->quarantined.empty());
+  auto& e = rig.engine();
+  ASSERT_TRUE(e.restore());
+  EXPECT_EQ(e.state(), EngineState::Running);
+  EXPECT_EQ(e.status()["cursor"]["shot"], 1);
+  rig.drive();
+  ASSERT_TRUE(e.confirm({"dust", ""}));
+  rig.drive();
+  EXPECT_EQ(e.state(), EngineState::Done);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare'"), 4);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM pair WHERE verdict = 'accepted'"), 4);
+}
+
+TEST_F(EngineTest, ReconcileQuarantinesOrphansAndFlagsMissingFiles) {
+  Rig rig(root_, "");
+  auto& e = rig.engine();
+  ASSERT_TRUE(e.start(plan(1, 1, 1)));
+  ASSERT_TRUE(e.confirm({}));
+  ASSERT_TRUE(e.confirm({}));
+  rig.drive();
+  const auto dir = root_ / "sessions/s0001/scene-01";
+  { std::ofstream(dir / "flare-d01-oil-01.png") << "orphan"; }   // renamed, never committed
+  { std::ofstream(dir / ".flare-d01-oil-02.png.part") << "x"; }  // a download cut short
+  std::filesystem::remove(dir / "gt-01.png");
+  auto report = reconcile_dataset(rig.catalog());
+  ASSERT_TRUE(report) << report.error().message;
+  EXPECT_EQ(report->quarantined.size(), 2u);
+  EXPECT_EQ(report->missing, std::vector<std::string>{"sessions/s0001/scene-01/gt-01.png"});
+  EXPECT_FALSE(std::filesystem::exists(dir / "flare-d01-oil-01.png"));
+  EXPECT_TRUE(std::filesystem::exists(root_ / report->quarantine_dir / "sessions/s0001/scene-01/flare-d01-oil-01.png"));
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE status = 'missing'"), 1);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM event WHERE kind = 'quarantined'"), 2);
+}
+
+}  // namespace
+}  // namespace flarerig
