@@ -17,6 +17,8 @@ void add_check_static_command(CLI::App& app, Action& action);
 void add_demo_command(CLI::App& app, Action& action);
 void add_catalog_commands(CLI::App& app, Action& action);
 void add_devices_command(CLI::App& app, Action& action);
+// `socket` is the global --socket option (empty: $FLARERIG_SOCKET or $XDG_RUNTIME_DIR/flarerigd.sock).
+void add_operator_commands(CLI::App& app, Action& action, const std::string& socket);
 
 // Prints "flarerig: <message>" to stderr; returns the exit code for the error kind
 // (2 bad input, 3 not found, 4 device busy/claimed/disconnected, 1 anything else).

@@ -26,18 +26,24 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "flarerig 0.1.0");
   flarerig::cli::Action action;
+  std::string socket;
+  app.add_option("--socket", socket, "flarerigd socket (default: $FLARERIG_SOCKET, else $XDG_RUNTIME_DIR/flarerigd.sock)");
   flarerig::cli::add_check_static_command(app, action);
   flarerig::cli::add_sim_commands(app, action);
   flarerig::cli::add_demo_command(app, action);
   flarerig::cli::add_catalog_commands(app, action);
   flarerig::cli::add_devices_command(app, action);
+  flarerig::cli::add_operator_commands(app, action, socket);
   app.footer(
       "Examples:\n"
       "  flarerig sim render --out gt.png --lens clean\n"
       "  flarerig sim render --out flare.png --lens oil --shift 0.3 0\n"
       "  flarerig check-static gt.png flare.png --json --overlay check.png\n"
       "  flarerig demo --root /tmp/dataset\n"
-      "  flarerig catalog stats --root /tmp/dataset --json");
+      "  flarerig catalog stats --root /tmp/dataset --json\n"
+      "Operator (with flarerigd --root DIR --sim --socket S running):\n"
+      "  flarerig --socket S session run --operator ana --scenes 2 --degradations 3 --shots 2\n"
+      "  flarerig --socket S status | confirm --degradation oil --note \"thumb\" | retake | pause | watch");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -21,3 +21,14 @@ target_link_libraries(flarerig_backends PUBLIC flarerig_drivers flarerig_sim PRI
 add_library(flarerig_engine STATIC engine/plan.cpp engine/engine.cpp engine/engine_shoot.cpp engine/engine_status.cpp
   engine/reconcile.cpp)
 target_link_libraries(flarerig_engine PUBLIC flarerig_capture PRIVATE flarerig_warnings)
+
+# The socket API and the flarerigd binary.
+add_library(flarerig_api STATIC api/json_line_server.cpp api/engine_api.cpp)
+target_link_libraries(flarerig_api PUBLIC flarerig_engine nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
+
+add_executable(flarerigd flarerigd/main.cpp)
+target_link_libraries(flarerigd PRIVATE flarerig_api flarerig_backends CLI11::CLI11 spdlog::spdlog flarerig_warnings)
+if(SYSTEMD_FOUND)
+  target_link_libraries(flarerigd PRIVATE PkgConfig::SYSTEMD)
+  target_compile_definitions(flarerigd PRIVATE FLARERIG_WITH_SYSTEMD=1)
+endif()

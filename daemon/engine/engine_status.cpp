@@ -10,6 +10,8 @@ nlohmann::json CaptureEngine::progress() const {
   const int scene = std::min(cursor_.scene + 1, plan_->scenes);
   const int deg = std::min(cursor_.degradation + 1, plan_->degradations);
   const int shot = std::min(cursor_.shot + 1, plan_->shots);
+  if (cursor_.phase == Phase::Done)
+    return {{"scene", plan_->scenes}, {"scenes", plan_->scenes}, {"phase", "done"}, {"line", fmt::format("all {} scene(s) done", plan_->scenes)}};
   return {{"scene", scene}, {"scenes", plan_->scenes}, {"degradation", deg}, {"degradations", plan_->degradations},
           {"shot", shot}, {"shots", plan_->shots}, {"phase", to_string(cursor_.phase)},
           {"line", fmt::format("scene {}/{} · degradation {}/{} · shot {}/{}", scene, plan_->scenes, deg, plan_->degradations, shot,

@@ -22,7 +22,7 @@ Result<ReconcileReport> reconcile_dataset(Catalog& catalog) {
   const fs::path root = catalog.root();
   std::error_code ec;
   std::vector<std::string> orphans;
-  if (fs::is_directory(root / "sessions", ec)) {
+  if (std::error_code none; fs::is_directory(root / "sessions", none)) {
     for (auto it = fs::recursive_directory_iterator(root / "sessions", ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
       if (!it->is_regular_file(ec)) continue;
       const std::string rel = fs::relative(it->path(), root, ec).generic_string();

@@ -1,0 +1,121 @@
+// flarerigd: the capture daemon. Foreground, logs to stderr, sd_notify READY when built with libsystemd,
+// clean shutdown on SIGTERM / SIGINT. On start it reconciles disk and catalogue and resumes an open session.
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <memory>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#ifdef FLARERIG_WITH_SYSTEMD
+#include <systemd/sd-daemon.h>
+#endif
+
+#include "daemon/api/engine_api.h"
+#include "daemon/api/json_line_server.h"
+#include "daemon/backends.h"
+#include "daemon/engine/reconcile.h"
+#include "mocks/sim/sim_camera.h"
+#include "mocks/sim/sim_lens_operator.h"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; }
+
+void notify([[maybe_unused]] const char* state) {
+#ifdef FLARERIG_WITH_SYSTEMD
+  sd_notify(0, state);
+#endif
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace flarerig;
+  CLI::App app{"flarerigd: the flarerig capture daemon. Walks an operator through clean -> GT -> degrade -> shoot,\n"
+               "static-checks every shot, catalogues every pair, survives crashes. Drive it with `flarerig`."};
+  std::string root, socket, camera_spec, sim_faults, size = "1024x683";
+  bool sim = false;
+  std::uint64_t seed = 7;
+  app.add_option("--root", root, "Dataset root (catalog.sqlite + sessions/)")->required();
+  app.add_option("--socket", socket, "Unix socket to serve (default: $XDG_RUNTIME_DIR/flarerigd.sock, else ROOT/flarerigd.sock)");
+  app.add_flag("--sim", sim, "Use the simulated rig (sim camera and sim lens)");
+  app.add_option("--sim-faults", sim_faults, "Faults for --sim, e.g. bump@3,disconnect@5 (shot numbers count captures)");
+  app.add_option("--sim-size", size, "Sim frame size WxH");
+  app.add_option("--sim-seed", seed, "Sim scene seed");
+  app.add_option("--camera", camera_spec, "Camera backend: gphoto2[:PORT] (see `flarerig devices`)");
+  app.footer("Examples:\n  flarerigd --root /data/flare --sim\n  flarerigd --root /data/flare --camera gphoto2 --socket /run/flarerig.sock");
+  CLI11_PARSE(app, argc, argv);
+
+  auto log = spdlog::stderr_color_mt("flarerigd");
+  spdlog::set_default_logger(log);
+  spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
+  if (sim == !camera_spec.empty()) {
+    spdlog::error("choose exactly one of --sim and --camera SPEC");
+    return 2;
+  }
+  if (socket.empty()) socket = default_socket_path(root);
+
+  auto catalog = Catalog::open(root);
+  if (!catalog) { spdlog::error("{}", catalog.error().message); return 3; }
+  auto report = reconcile_dataset(*catalog);
+  if (!report) { spdlog::error("reconcile: {}", report.error().message); return 1; }
+  for (const auto& q : report->quarantined) spdlog::warn("quarantined {} -> {} (a file without a catalogue row)", q, report->quarantine_dir);
+  for (const auto& m : report->missing) spdlog::warn("capture {} is missing on disk; marked 'missing'", m);
+
+  std::unique_ptr<Camera> camera;
+  std::unique_ptr<LensOperator> lens;
+  if (sim) {
+    int w = 0, h = 0;
+    if (std::sscanf(size.c_str(), "%dx%d", &w, &h) != 2 || w < 128 || h < 128) { spdlog::error("--sim-size wants WxH, got '{}'", size); return 2; }
+    auto faults = sim::parse_faults(sim_faults);
+    if (!faults) { spdlog::error("{}", faults.error().message); return 2; }
+    sim::SceneOptions scene;
+    scene.size = {w, h};
+    scene.seed = seed;
+    auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
+    sim::SimCameraOptions o;
+    o.faults = *faults;
+    camera = std::make_unique<sim::SimCamera>(world, o);
+    lens = std::make_unique<sim::SimLensOperator>(world, scene);
+  } else {
+    auto c = make_default_registry().make_camera(camera_spec);
+    if (!c) { spdlog::error("{}", c.error().message); return 2; }
+    camera = std::move(*c);
+    lens = std::make_unique<sim::NoLensOperator>();
+  }
+
+  JsonLineServer* server_ptr = nullptr;
+  CaptureEngine engine(*catalog, *camera, *lens, [&](const nlohmann::json& event) {
+    if (event.value("event", "") == "state") spdlog::info("state {} {}", event.value("state", ""), event.contains("prompt") && !event["prompt"].is_null() ? event["prompt"].value("text", "") : "");
+    if (event.value("event", "") == "shot") spdlog::info("shot {}", event["shot"].dump());
+    if (server_ptr) server_ptr->broadcast(event);
+  });
+  if (auto s = engine.restore(); !s) { spdlog::error("cannot resume the open session: {}", s.error().message); return 1; }
+  if (engine.state() != EngineState::Idle) spdlog::info("resumed session {} in state {}", engine.status()["session_id"].dump(), to_string(engine.state()));
+
+  auto server = JsonLineServer::listen(socket, [&](const std::string& method, const nlohmann::json& params, bool& subscribe) {
+    return handle_request(engine, method, params, subscribe);
+  });
+  if (!server) { spdlog::error("{}", server.error().message); return server.error().code == ErrorCode::Claimed ? 4 : 1; }
+  server_ptr = &*server;
+
+  struct sigaction sa{};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: poll() returns at once
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGINT, &sa, nullptr);
+
+  spdlog::info("serving {} on {} ({})", root, socket, sim ? "sim rig" : camera_spec);
+  notify("READY=1");
+  while (!g_stop) {
+    server->poll_once(engine.wants_work() ? 0 : 250);
+    if (!g_stop && engine.wants_work()) engine.step();
+  }
+  notify("STOPPING=1");
+  spdlog::info("shutting down (state {}); the session resumes on the next start", to_string(engine.state()));
+  return 0;
+}
