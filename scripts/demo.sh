@@ -16,7 +16,7 @@ for _ in $(seq 100); do [ -S "$sock" ] && break; sleep 0.1; done
 F=("$bin/flarerig" --socket "$sock")
 
 echo "== flarerigd --sim on $root (log: $root/flarerigd.log)"
-"${F[@]}" watch | grep -v '^state: idle' &  # live prompts, shots and verdicts, as an operator would see them
+"${F[@]}" watch | grep --line-buffered -v '^state: idle' &  # live prompts, shots and verdicts, as an operator would see them
 watcher=$!
 sleep 0.3
 "${F[@]}" session start --operator demo --scenes 2 --degradations 3 --shots 2 --notes "run.sh demo" > /dev/null

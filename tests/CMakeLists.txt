@@ -12,3 +12,6 @@ gtest_discover_tests(flarerig_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT
 
 add_test(NAME cli_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh $<TARGET_FILE:flarerig>)
 set_tests_properties(cli_integration PROPERTIES TIMEOUT 300)
+
+add_test(NAME daemon_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/daemon_test.sh $<TARGET_FILE_DIR:flarerig>)
+set_tests_properties(daemon_integration PROPERTIES TIMEOUT 600)

@@ -1,0 +1,168 @@
+#!/usr/bin/env bash
+# Integration: the real flarerigd --sim driven by the real flarerig over its socket — a full session,
+# pause/resume, abort, retake and a new GT after a bump, suspend/resume on a disconnect, bad requests,
+# and crash safety: SIGKILL at 12 points of a session (including between rename and commit), restart,
+# finish, and every shot is in the catalogue exactly once with every file accounted for.
+set -uo pipefail
+bin="$1"
+work=$(mktemp -d)
+daemon=
+cleanup() { [ -n "$daemon" ] && kill "$daemon" 2>/dev/null; rm -rf "$work"; }
+trap cleanup EXIT
+pass=0; failed=0
+check() { if eval "$2"; then pass=$((pass+1)); else echo "FAIL: $1"; failed=$((failed+1)); fi; }
+
+# start_daemon ROOT [extra flarerigd args...]; env FLARERIG_CRASH_AT passes through.
+start_daemon() {
+  local root=$1; shift
+  mkdir -p "$root"
+  sock="$root/d.sock"
+  "$bin/flarerigd" --root "$root" --sim --sim-size 384x256 --socket "$sock" "$@" 2>> "$root/flarerigd.log" &
+  daemon=$!
+  for _ in $(seq 100); do [ -S "$sock" ] && return 0; kill -0 $daemon 2>/dev/null || return 1; sleep 0.05; done
+  return 1
+}
+stop_daemon() { kill "$daemon" 2>/dev/null; wait "$daemon" 2>/dev/null; daemon=; }
+F() { "$bin/flarerig" --socket "$sock" "$@"; }
+state() { F status --json 2>/dev/null | jq -r .state; }
+sql() { sqlite3 "$1/catalog.sqlite" "$2"; }
+
+# drive ROOT POLICY: answer every prompt until done/aborted or the daemon is gone. POLICY for a rejected
+# shot: retake | regt-then-retake. Returns 0 when done, 1 when the daemon died, 2 on a stuck session.
+drive() {
+  local policy=${2:-retake} regt=0 kinds=(oil dust fingerprint scratch other) s st
+  for _ in $(seq 600); do
+    kill -0 "$daemon" 2>/dev/null || return 1
+    s=$(F status --json 2>/dev/null) || { kill -0 "$daemon" 2>/dev/null || return 1; sleep 0.05; continue; }
+    st=$(jq -r .state <<<"$s")
+    case "$st" in
+      done) return 0 ;;
+      aborted|idle) return 2 ;;
+      running) sleep 0.05 ;;
+      suspended|paused) F resume > /dev/null 2>&1 ;;
+      awaiting_operator)
+        case $(jq -r .prompt.kind <<<"$s") in
+          degrade) F confirm --degradation "${kinds[$(( $(jq -r .progress.degradation <<<"$s") - 1 ))]}" --note "it" > /dev/null 2>&1 ;;
+          rejected)
+            if [ "$policy" = regt-then-retake ] && [ $regt -eq 0 ]; then regt=1; F regt > /dev/null 2>&1; else F retake > /dev/null 2>&1; fi ;;
+          *) F confirm > /dev/null 2>&1 ;;
+        esac ;;
+    esac
+  done
+  return 2
+}
+files_match_rows() {  # every file under sessions/ has a row and every row that is not 'missing' has its file
+  local root=$1
+  [ "$(find "$root/sessions" -type f | wc -l)" -eq "$(sql "$root" "SELECT count(*) FROM capture WHERE status <> 'missing'")" ]
+}
+
+# 1. A full session.
+r=$work/full
+start_daemon "$r"
+check "status with no session: idle" "[ \"\$(state)\" = idle ]"
+F session start --operator ana --scenes 2 --degradations 2 --shots 2 > "$work/start.txt"
+check "start prints the first prompt" "grep -q 'wipe the lens protective glass' '$work/start.txt'"
+F status --json > "$work/status.json"
+check "status --json: state, prompt, position" "jq -e '.state == \"awaiting_operator\" and .prompt.kind == \"clean\" and .progress.scene == 1 and .progress.scenes == 2' '$work/status.json' > /dev/null"
+drive "$r"; rc=$?
+check "full session finishes" "[ $rc -eq 0 ]"
+check "full: 2 GT, 8 flare, 8 accepted" "[ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='gt'\")/\$(sql $r \"SELECT count(*) FROM capture WHERE kind='flare'\")/\$(sql $r \"SELECT count(*) FROM pair WHERE verdict='accepted'\")\" = 2/8/8 ]"
+check "full: session done" "[ \"\$(sql $r \"SELECT status FROM session\")\" = done ]"
+check "full: files match rows" "files_match_rows $r"
+F session start --operator bo --scenes 1 > /dev/null 2>&1
+check "a second session may start after the first is done" "[ \"\$(state)\" = awaiting_operator ]"
+"$bin/flarerig" catalog stats --root "$r" --json > "$work/stats.json"
+check "catalog stats --json: sessions, scenes, captures by kind, pairs" "jq -e '.sessions == 2 and .scenes == 2 and .captures.gt == 2 and .captures.flare == 8 and .pairs.accepted == 8 and .pairs.rejected == 0' '$work/stats.json' > /dev/null"
+stop_daemon
+
+# 2. Bad requests: error replies, the daemon keeps serving.
+r=$work/bad
+start_daemon "$r"
+out=$(F rpc 'this is not json'); rc=$?
+check "invalid JSON: error reply, exit 2" "[ $rc -eq 2 ] && jq -e '.ok == false and (.error.message | test(\"invalid JSON\"))' <<<'$out' > /dev/null"
+out=$(F rpc '{"id":7,"method":"fly"}')
+check "unknown method: error names the known ones" "jq -e '.id == 7 and .ok == false and (.error.message | test(\"unknown method\"))' <<<'$out' > /dev/null"
+out=$(F rpc '{"id":8,"method":"abort","params":{"reason":42}}')
+check "wrong parameter type: error" "jq -e '.ok == false and (.error.message | test(\"must be a string\"))' <<<'$out' > /dev/null"
+out=$(F rpc '{"id":9,"method":"start","params":{"plan":{"operator":"x","scenes":0}}}')
+check "invalid plan: error" "jq -e '.ok == false and (.error.message | test(\"scenes\"))' <<<'$out' > /dev/null"
+out=$(F rpc "$(head -c 70000 /dev/zero | tr '\0' 'x')")
+check "oversize line: error reply" "jq -e '.ok == false and (.error.message | test(\"64 KiB\"))' <<<'$out' > /dev/null"
+check "the daemon still serves after all that" "[ \"\$(state)\" = idle ]"
+F confirm 2> "$work/confirm.err"; rc=$?
+check "confirm while idle: exit 2, clear message" "[ $rc -eq 2 ] && grep -q 'cannot confirm while the engine is idle' '$work/confirm.err'"
+F abort 2> /dev/null; rc=$?
+check "abort without --reason is refused by the CLI" "[ $rc -ne 0 ]"
+stop_daemon
+"$bin/flarerig" --socket "$work/nowhere.sock" status 2> "$work/nodaemon.err"; rc=$?
+check "no daemon: exit 3 with a hint how to start it" "[ $rc -eq 3 ] && grep -q 'flarerigd --root' '$work/nodaemon.err'"
+
+# 3. Pause (deferred and immediate) and resume; abort keeps the shots.
+r=$work/pause
+start_daemon "$r"
+F session start --operator ana --scenes 1 --degradations 2 --shots 3 > /dev/null
+F confirm > /dev/null; F confirm > /dev/null
+for _ in $(seq 100); do [ "$(state)" = awaiting_operator ] && break; sleep 0.05; done
+F confirm --degradation oil > /dev/null
+F pause > /dev/null
+for _ in $(seq 200); do [ "$(state)" = paused ] && break; sleep 0.05; done
+check "deferred pause lands after the series of 3 shots" "[ \"\$(state)\" = paused ] && [ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='flare'\")\" = 3 ]"
+F resume > /dev/null
+check "resume returns to the DEGRADE prompt" "[ \"\$(F status --json | jq -r .prompt.kind)\" = degrade ]"
+F pause --now > /dev/null
+check "immediate pause while awaiting the operator" "[ \"\$(state)\" = paused ]"
+F abort --reason "clouds" > /dev/null
+check "abort: session aborted with its reason, shots kept" "[ \"\$(sql $r \"SELECT status || ':' || abort_reason FROM session\")\" = aborted:clouds ] && [ \"\$(sql $r 'SELECT count(*) FROM capture')\" = 4 ]"
+stop_daemon
+
+# 4. A bump: the shot is rejected; retake is still moved; a new GT fixes the rest of the scene.
+r=$work/bump
+start_daemon "$r" --sim-faults bump@3
+F session start --operator ana --scenes 1 --degradations 2 --shots 2 > /dev/null
+drive "$r" regt-then-retake; rc=$?
+check "bumped session finishes" "[ $rc -eq 0 ]"
+check "bump: one rejected pair with the reason 'camera moved'" "[ \"\$(sql $r \"SELECT count(*) FROM pair WHERE verdict='rejected' AND reason LIKE '%camera moved%'\")\" = 1 ]"
+check "bump: a second GT was shot, 4 accepted pairs" "[ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='gt'\")\" = 2 ] && [ \"\$(sql $r \"SELECT count(*) FROM pair WHERE verdict='accepted'\")\" = 4 ]"
+check "bump: the rejected shot is kept as rejected" "[ \"\$(sql $r \"SELECT count(*) FROM capture WHERE status='rejected'\")\" = 1 ]"
+stop_daemon
+
+# 5. A disconnect suspends; resume shoots the same step again.
+r=$work/disc
+start_daemon "$r" --sim-faults disconnect@3
+F session start --operator ana --scenes 1 --degradations 2 --shots 2 > /dev/null
+F confirm > /dev/null; F confirm > /dev/null
+for _ in $(seq 100); do [ "$(state)" = awaiting_operator ] && break; sleep 0.05; done
+F confirm --degradation dust > /dev/null
+for _ in $(seq 200); do [ "$(state)" = suspended ] && break; sleep 0.05; done
+check "disconnect: suspended with the fault in the prompt" "F status --json | jq -e '.state == \"suspended\" and .prompt.kind == \"fault\" and (.fault | test(\"disconnected\"))' > /dev/null"
+drive "$r"; rc=$?
+check "disconnect: resumed and finished, 4 flare shots, no duplicate" "[ $rc -eq 0 ] && [ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='flare'\")\" = 4 ]"
+stop_daemon
+
+# 6. Crash safety: SIGKILL at 12 points, restart, finish, count.
+planned=4  # 1 scene x 2 degradations x 2 shots
+for point in shot-downloaded:1 shot-downloaded:3 shot-linked:1 shot-linked:2 shot-linked:4 shot-hashed:3 \
+             shot-in-transaction:1 shot-in-transaction:3 shot-in-transaction:5 shot-committed:1 shot-committed:2 shot-committed:4; do
+  r=$work/crash-${point/:/-}
+  FLARERIG_CRASH_AT=$point start_daemon "$r"
+  F session start --operator ana --scenes 1 --degradations 2 --shots 2 > /dev/null
+  drive "$r"; rc=$?
+  wait "$daemon" 2>/dev/null; code=$?; daemon=
+  ok_kill=$([ $rc -eq 1 ] && [ $code -eq 137 ] && echo yes || echo no)
+  start_daemon "$r"
+  drive "$r"; rc2=$?
+  stop_daemon
+  dup=$(sql "$r" "SELECT count(*) FROM (SELECT degradation_id, seq FROM capture WHERE kind='flare' AND status='ok' GROUP BY 1, 2 HAVING count(*) > 1)")
+  got=$(sql "$r" "SELECT count(*) FROM capture WHERE kind='flare' AND status='ok'")
+  gts=$(sql "$r" "SELECT count(*) FROM capture WHERE kind='gt'")
+  integrity=$(sql "$r" "PRAGMA integrity_check")
+  check "crash at $point: killed, restarted, finished; $planned flare shots once each, 1 GT, files match, integrity ok" \
+    "[ $ok_kill = yes ] && [ $rc2 -eq 0 ] && [ $dup = 0 ] && [ $got = $planned ] && [ $gts = 1 ] && files_match_rows $r && [ $integrity = ok ]"
+done
+# A kill between rename and commit leaves a file without a row: it must be quarantined, not lost or reused.
+r=$work/crash-shot-linked-2
+check "crash after rename: the orphan file is in quarantine/ and logged" \
+  "[ \$(find $r/quarantine -type f | wc -l) -eq 1 ] && [ \"\$(sql $r \"SELECT count(*) FROM event WHERE kind='quarantined'\")\" = 1 ]"
+
+echo "daemon: $pass passed, $failed failed"
+[ "$failed" -eq 0 ]
