@@ -113,6 +113,16 @@ int run_interactive(const std::string& socket, const PlanArgs* plan) {
   }
   std::printf("flarerig session run: Enter answers the prompt; Ctrl-D leaves (the daemon keeps the session).\n");
   for (;;) {
+    // Show the shots that happened since the last prompt, in order, before the next prompt.
+    bool changed = false;
+    for (;;) {
+      auto pending = events->next_event(0);
+      if (!pending) break;
+      if (pending->value("event", "") == "shot") print_shot((*pending)["shot"]);
+      if (pending->value("event", "") == "state") changed = true;
+    }
+    if (changed) status = client->call("status");
+    if (!status) return report_error(status.error());
     const std::string state = status->value("state", "");
     if (state == "done" || state == "aborted" || state == "idle") {
       print_status(*status);
@@ -153,7 +163,8 @@ int run_interactive(const std::string& socket, const PlanArgs* plan) {
     auto e = events->next_event(-1);
     if (!e) return report_error(e.error());
     if (e->value("event", "") == "shot") print_shot((*e)["shot"]);
-    if (e->value("event", "") == "state") status = *e;
+    if (e->value("event", "") == "state") status = client->call("status");  // events may be stale; status is not
+    if (!status) return report_error(status.error());
   }
 }
 

@@ -139,7 +139,16 @@ drive "$r"; rc=$?
 check "disconnect: resumed and finished, 4 flare shots, no duplicate" "[ $rc -eq 0 ] && [ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='flare'\")\" = 4 ]"
 stop_daemon
 
-# 6. Crash safety: SIGKILL at 12 points, restart, finish, count.
+# 6. The interactive mode, answered from a pipe: Enter, Enter, kind + note, Enter (closing GT).
+r=$work/run
+start_daemon "$r"
+printf '\n\ndust\nthumb\n\n' | timeout 120 "$bin/flarerig" --socket "$sock" session run --operator ana --scenes 1 --degradations 1 --shots 2 --closing-gt > "$work/run.txt" 2>&1; rc=$?
+check "session run: finished from the prompts alone" "[ $rc -eq 0 ] && grep -q 'all 1 scene(s) done' '$work/run.txt'"
+check "session run: shots and verdicts shown" "[ \$(grep -c 'accepted' '$work/run.txt') -ge 2 ]"
+check "session run: degradation with its note, closing GT logged" "[ \"\$(sql $r \"SELECT kind || ':' || description FROM degradation\")\" = dust:thumb ] && [ \"\$(sql $r \"SELECT count(*) FROM event WHERE kind='closing_gt'\")\" = 1 ]"
+stop_daemon
+
+# 7. Crash safety: SIGKILL at 12 points, restart, finish, count.
 planned=4  # 1 scene x 2 degradations x 2 shots
 for point in shot-downloaded:1 shot-downloaded:3 shot-linked:1 shot-linked:2 shot-linked:4 shot-hashed:3 \
              shot-in-transaction:1 shot-in-transaction:3 shot-in-transaction:5 shot-committed:1 shot-committed:2 shot-committed:4; do

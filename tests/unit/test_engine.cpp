@@ -290,3 +290,59 @@ TEST_F(EngineTest, ReconcileQuarantinesOrphansAndFlagsMissingFiles) {
 
 }  // namespace
 }  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+TEST_F(EngineTest, ClosingGtChecksTheSceneStayedTheSame) {
+  Rig rig(root_, "object@4");  // the closing GT (capture 4) has a car in it: the scene changed
+  auto& e = rig.engine();
+  SessionPlan p = plan(1, 1, 2);
+  p.closing_gt = true;
+  ASSERT_TRUE(e.start(p));
+  ASSERT_TRUE(e.confirm({}));
+  ASSERT_TRUE(e.confirm({}));
+  rig.drive();
+  ASSERT_TRUE(e.confirm({"oil", ""}));
+  rig.drive();
+  EXPECT_EQ(rig.prompt_kind(), "closing_clean");
+  ASSERT_TRUE(e.confirm({}));
+  rig.drive();
+  EXPECT_EQ(e.state(), EngineState::Done);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'gt' AND status = 'rejected' AND path LIKE '%gt-closing%'"), 1);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM event WHERE kind = 'closing_gt' AND json_extract(payload, '$.scene_unchanged') = 0"), 1);
+}
+
+TEST_F(EngineTest, PausedAndSuspendedSurviveARestart) {
+  {
+    Rig rig(root_, "disconnect@2");
+    auto& e = rig.engine();
+    ASSERT_TRUE(e.start(plan(1, 1, 2)));
+    ASSERT_TRUE(e.confirm({}));
+    ASSERT_TRUE(e.confirm({}));
+    rig.drive();
+    ASSERT_TRUE(e.confirm({"oil", ""}));
+    rig.drive();
+    ASSERT_EQ(e.state(), EngineState::Suspended);
+  }
+  {
+    Rig rig(root_, "");
+    auto& e = rig.engine();
+    ASSERT_TRUE(e.restore());
+    EXPECT_EQ(e.state(), EngineState::Suspended) << "a restart does not pretend the fault cleared";
+    ASSERT_TRUE(e.resume());
+    ASSERT_TRUE(e.pause(true));
+  }
+  Rig rig(root_, "");
+  auto& e = rig.engine();
+  ASSERT_TRUE(e.restore());
+  EXPECT_EQ(e.state(), EngineState::Paused);
+  ASSERT_TRUE(e.resume());
+  EXPECT_EQ(e.state(), EngineState::Running);
+  rig.drive();
+  EXPECT_EQ(e.state(), EngineState::Done);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare'"), 2);
+}
+
+}  // namespace
+}  // namespace flarerig
