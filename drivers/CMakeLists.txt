@@ -4,7 +4,7 @@ add_library(flarerig_core STATIC
 target_link_libraries(flarerig_core PUBLIC fmt::fmt ${OpenCV_LIBS} PkgConfig::LIBRAW OpenSSL::Crypto PRIVATE flarerig_warnings)
 target_include_directories(flarerig_core PUBLIC ${OpenCV_INCLUDE_DIRS})
 
-add_library(flarerig_drivers STATIC registry.cpp serial/pty_link.cpp)
+add_library(flarerig_drivers STATIC registry.cpp serial/pty_link.cpp plate/grbl_codes.cpp plate/grbl_plate.cpp plate/psfp_plate.cpp)
 target_link_libraries(flarerig_drivers PUBLIC flarerig_core PRIVATE flarerig_warnings)
 
 if(WITH_GPHOTO2)

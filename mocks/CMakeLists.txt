@@ -2,3 +2,7 @@
 add_library(flarerig_sim STATIC
   sim/lens_state.cpp sim/pupil_psf.cpp sim/night_scene.cpp sim/renderer.cpp sim/sensor.cpp sim/sim_camera.cpp sim/sim_pair.cpp sim/sim_lens_operator.cpp)
 target_link_libraries(flarerig_sim PUBLIC flarerig_drivers PRIVATE flarerig_warnings)
+
+# Plate firmware simulators behind a pseudo-terminal (the real drivers and line protocols run against them).
+add_library(flarerig_firmware_sim STATIC firmware/pty_firmware.cpp firmware/grbl_firmware.cpp firmware/psfp_firmware.cpp)
+target_link_libraries(flarerig_firmware_sim PUBLIC Threads::Threads PRIVATE util flarerig_warnings)

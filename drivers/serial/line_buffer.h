@@ -7,7 +7,12 @@ namespace flarerig {
 
 class LineBuffer {
  public:
-  void append(const char* data, size_t n) { buf_.append(data, n); }
+  static constexpr size_t kMaxLine = 4096;
+  void append(const char* data, size_t n) {
+    buf_.append(data, n);
+    // A line this long is noise (wrong baud rate, a babbling board): drop it rather than grow forever.
+    if (buf_.size() > kMaxLine && buf_.find('\n') == std::string::npos) buf_.clear();
+  }
   std::optional<std::string> take_line() {
     const auto nl = buf_.find('\n');
     if (nl == std::string::npos) return std::nullopt;

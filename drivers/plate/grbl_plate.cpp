@@ -1,0 +1,231 @@
+#include "drivers/plate/grbl_plate.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "drivers/plate/grbl_codes.h"
+
+namespace flarerig {
+namespace {
+
+constexpr size_t kRxBuffer = 127;  // GRBL's 128-byte serial receive buffer, minus one
+
+bool starts_with(const std::string& s, const char* p) { return s.rfind(p, 0) == 0; }
+
+// "<Idle|MPos:1.000,2.000,0.000|FS:0,0|WCO:0.000,0.000,0.000>"
+bool parse_report(const std::string& line, std::string& state, double& mx, double& my, double& wx, double& wy, bool& has_wco) {
+  if (line.size() < 3 || line.front() != '<' || line.back() != '>') return false;
+  const std::string body = line.substr(1, line.size() - 2);
+  size_t bar = body.find('|');
+  state = body.substr(0, bar);
+  if (auto colon = state.find(':'); colon != std::string::npos) state = state.substr(0, colon);  // "Hold:0"
+  has_wco = false;
+  bool has_pos = false;
+  while (bar != std::string::npos) {
+    const size_t next = body.find('|', bar + 1);
+    const std::string field = body.substr(bar + 1, next == std::string::npos ? std::string::npos : next - bar - 1);
+    if (starts_with(field, "MPos:")) has_pos = std::sscanf(field.c_str() + 5, "%lf,%lf", &mx, &my) == 2;
+    if (starts_with(field, "WCO:")) has_wco = std::sscanf(field.c_str() + 4, "%lf,%lf", &wx, &wy) == 2;
+    bar = next;
+  }
+  return has_pos;
+}
+
+}  // namespace
+
+Status GrblPlate::require_open() const {
+  if (!link_) return fail(ErrorCode::Disconnected, "GRBL plate on " + path_ + " is not open");
+  return {};
+}
+
+Status GrblPlate::on_pushed(const std::string& line) {
+  if (starts_with(line, "ALARM:")) {
+    last_alarm_ = std::atoi(line.c_str() + 6);
+    state_ = "Alarm";
+    return fail(ErrorCode::Alarm, fmt::format("GRBL ALARM:{}: {}", last_alarm_, grbl_alarm_text(last_alarm_)));
+  }
+  if (starts_with(line, "Grbl ")) {
+    reset_seen_ = true;
+    version_ = line.substr(0, line.find(' ', 5));
+    in_flight_.clear();
+    return fail(ErrorCode::Protocol, "the GRBL controller reset (" + line + "): position is lost, home again");
+  }
+  if (line.front() == '<') {
+    bool has_wco = false;
+    double wx = wco_x_, wy = wco_y_;
+    if (parse_report(line, state_, mpos_x_, mpos_y_, wx, wy, has_wco) && has_wco) { wco_x_ = wx; wco_y_ = wy; }
+    return {};
+  }
+  return {};  // [MSG:...], [GC:...], settings echo, garbage from a noisy line: nothing to act on
+}
+
+Status GrblPlate::wait_for_banner() {
+  const auto deadline = std::chrono::steady_clock::now() + o_.banner_timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto line = link_->read_line(std::chrono::milliseconds(100));
+    if (!line) {
+      if (line.error().code == ErrorCode::Timeout) continue;
+      return std::unexpected(line.error());
+    }
+    if (starts_with(*line, "Grbl ")) {
+      version_ = line->substr(0, line->find(' ', 5));
+      in_flight_.clear();
+      return {};
+    }
+  }
+  return fail(ErrorCode::Timeout, "no GRBL banner on " + path_ + " within " + std::to_string(o_.banner_timeout.count()) +
+                                      " ms after a reset (wrong port or baud rate, or not a GRBL board?)", true);
+}
+
+Status GrblPlate::open() {
+  if (link_) return {};
+  auto link = open_serial_link(path_, o_.baud);
+  if (!link) return std::unexpected(link.error());
+  link_ = std::move(*link);
+  // Opening a real port resets the board (DTR); a pty does not. A soft reset gives every case a banner.
+  if (auto s = link_->write(std::string(1, '\x18')); !s) { close(); return s; }
+  if (auto s = wait_for_banner(); !s) { close(); return s; }
+  reset_seen_ = false;
+  // Settings: homing ($22), travel ($130/$131), max rate ($110).
+  if (auto s = link_->write("$$\n"); !s) { close(); return s; }
+  const auto deadline = std::chrono::steady_clock::now() + o_.reply_timeout;
+  for (;;) {
+    auto line = link_->read_line(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()));
+    if (!line) { close(); return fail(ErrorCode::Timeout, "GRBL did not list its settings ($$) on " + path_, true); }
+    if (*line == "ok") break;
+    if (starts_with(*line, "error:")) { close(); return fail(ErrorCode::Protocol, "GRBL refused $$: " + grbl_error_text(std::atoi(line->c_str() + 6))); }
+    int key = 0;
+    double value = 0;
+    if (std::sscanf(line->c_str(), "$%d=%lf", &key, &value) == 2) {
+      if (key == 22) homing_enabled_ = value != 0;
+      if (key == 110) max_rate_mm_min_ = value;
+      if (key == 130) max_x_ = value;
+      if (key == 131) max_y_ = value;
+    }
+  }
+  return refresh_status();
+}
+
+void GrblPlate::close() {
+  if (link_) link_->close();
+  link_.reset();
+}
+
+Status GrblPlate::command(const std::string& line, std::chrono::milliseconds timeout) {
+  if (auto s = require_open(); !s) return s;
+  const size_t len = line.size() + 1;
+  if (len > kRxBuffer) return fail(ErrorCode::BadInput, "line longer than GRBL's receive buffer: " + line);
+  // Character counting: never more unacknowledged bytes in flight than GRBL can buffer.
+  size_t used = 0;
+  for (size_t n : in_flight_) used += n;
+  if (used + len > kRxBuffer) return fail(ErrorCode::Busy, "GRBL receive buffer full", true);
+  if (auto s = link_->write(line + "\n"); !s) return s;
+  in_flight_.push_back(len);
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      in_flight_.clear();  // unknown state: the next reset or banner resynchronises
+      return fail(ErrorCode::Timeout, fmt::format("GRBL did not answer '{}' within {} ms", line, timeout.count()), true);
+    }
+    auto reply = link_->read_line(left);
+    if (!reply) {
+      if (reply.error().code == ErrorCode::Timeout) continue;
+      return std::unexpected(reply.error());
+    }
+    if (*reply == "ok") { in_flight_.pop_front(); return {}; }
+    if (starts_with(*reply, "error:")) {
+      in_flight_.pop_front();
+      const int code = std::atoi(reply->c_str() + 6);
+      return fail(code == 9 ? ErrorCode::Alarm : ErrorCode::Protocol, fmt::format("GRBL error:{} on '{}': {}", code, line, grbl_error_text(code)));
+    }
+    if (auto s = on_pushed(*reply); !s) return s;
+  }
+}
+
+Status GrblPlate::refresh_status() {
+  if (auto s = require_open(); !s) return s;
+  if (auto s = link_->write("?"); !s) return s;  // real-time byte: no newline, no ok
+  const auto deadline = std::chrono::steady_clock::now() + o_.reply_timeout;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) return fail(ErrorCode::Timeout, "GRBL sent no status report on " + path_, true);
+    auto line = link_->read_line(left);
+    if (!line) {
+      if (line.error().code == ErrorCode::Timeout) continue;
+      return std::unexpected(line.error());
+    }
+    if (!line->empty() && line->front() == '<') return on_pushed(*line);
+    if (auto s = on_pushed(*line); !s) return s;
+  }
+}
+
+Result<PlateInfo> GrblPlate::info() {
+  if (auto s = require_open(); !s) return std::unexpected(s.error());
+  return PlateInfo{version_, path_, 1, 1, 0.0, true};
+}
+
+Status GrblPlate::home() {
+  if (auto s = require_open(); !s) return s;
+  reset_seen_ = false;
+  if (homing_enabled_) {
+    if (auto s = command("$H", o_.homing_timeout); !s) return s;
+  } else {
+    // No homing switches: unlock and take the current position as it is.
+    if (auto s = command("$X", o_.reply_timeout); !s) return s;
+  }
+  last_alarm_ = 0;
+  return refresh_status();
+}
+
+Status GrblPlate::move_to(double x, double y) {
+  if (auto s = refresh_status(); !s) return s;
+  if (state_ == "Alarm")
+    return fail(ErrorCode::Alarm, last_alarm_ ? fmt::format("the stage is in Alarm ({}): home it first", grbl_alarm_text(last_alarm_))
+                                              : std::string("the stage is in Alarm (not homed since power-on): home it first"));
+  if ((max_x_ > 0 && std::abs(x) > max_x_) || (max_y_ > 0 && std::abs(y) > max_y_))
+    return fail(ErrorCode::BadInput, fmt::format("({:g}, {:g}) mm is outside the stage travel ({:g} x {:g} mm, $130/$131)", x, y, max_x_, max_y_));
+  reset_seen_ = false;
+  if (auto s = command(fmt::format("G90 G0 X{:.3f} Y{:.3f}", x, y), o_.reply_timeout); !s) return s;
+  const double distance = std::hypot(x - (mpos_x_ - wco_x_), y - (mpos_y_ - wco_y_));
+  const auto limit = std::chrono::steady_clock::now() + o_.reply_timeout +
+                     std::chrono::milliseconds(static_cast<long>(3000.0 * 60.0 * distance / std::max(1.0, max_rate_mm_min_)) + 5000);
+  while (std::chrono::steady_clock::now() < limit) {
+    std::this_thread::sleep_for(o_.poll_interval);
+    if (auto s = refresh_status(); !s) return s;
+    if (state_ == "Alarm") return fail(ErrorCode::Alarm, fmt::format("the stage went into Alarm during the move ({})", grbl_alarm_text(last_alarm_)));
+    const double wx = mpos_x_ - wco_x_, wy = mpos_y_ - wco_y_;
+    if (state_ == "Idle") {
+      if (std::hypot(wx - x, wy - y) <= o_.tolerance_mm) return {};
+      return fail(ErrorCode::Protocol, fmt::format("GRBL is idle at ({:.3f}, {:.3f}), not at the target ({:.3f}, {:.3f})", wx, wy, x, y));
+    }
+  }
+  return fail(ErrorCode::Timeout, fmt::format("the stage did not arrive at ({:g}, {:g}) in time (state {})", x, y, state_), true);
+}
+
+Result<PlatePosition> GrblPlate::position() {
+  if (auto s = refresh_status(); !s) return std::unexpected(s.error());
+  return PlatePosition{mpos_x_ - wco_x_, mpos_y_ - wco_y_};
+}
+
+Status GrblPlate::set_source(int index, double level) {
+  if (index > 0) return fail(ErrorCode::BadInput, "a GRBL plate has one source (index 0 or all)");
+  if (!(level >= 0 && level <= 1)) return fail(ErrorCode::BadInput, "source level must be 0..1");
+  if (level == 0) return command("M5", o_.reply_timeout);
+  return command(fmt::format("M3 S{}", static_cast<int>(std::lround(level * 1000))), o_.reply_timeout);
+}
+
+Status GrblPlate::stop() {
+  if (auto s = require_open(); !s) return s;
+  if (auto s = link_->write("!"); !s) return s;  // feed hold: decelerate
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  if (auto s = link_->write(std::string(1, '\x18')); !s) return s;  // soft reset: flush the planner
+  if (auto s = wait_for_banner(); !s) return s;
+  return refresh_status();
+}
+
+}  // namespace flarerig

@@ -1,0 +1,128 @@
+#include "drivers/plate/psfp_plate.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+
+#include <fmt/format.h>
+
+namespace flarerig {
+namespace {
+
+ErrorCode code_for_err(int err) {
+  switch (err) {
+    case 2: case 3: return ErrorCode::BadInput;
+    case 4: case 5: return ErrorCode::Alarm;
+    case 6: return ErrorCode::Busy;
+    default: return ErrorCode::Protocol;
+  }
+}
+
+}  // namespace
+
+Result<std::string> PsfpPlate::request(const std::string& line, std::chrono::milliseconds timeout) {
+  if (!link_) return fail(ErrorCode::Disconnected, "PSFP plate on " + path_ + " is not open");
+  if (auto s = link_->write(line + "\n"); !s) return std::unexpected(s.error());
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) return fail(ErrorCode::Timeout, fmt::format("the plate did not answer '{}' within {} ms", line, timeout.count()), true);
+    auto reply = link_->read_line(left);
+    if (!reply) {
+      if (reply.error().code == ErrorCode::Timeout) continue;
+      return std::unexpected(reply.error());
+    }
+    if (reply->rfind("EVT ", 0) == 0) {
+      if (reply->find("RESET") != std::string::npos)
+        return fail(ErrorCode::Protocol, "the plate restarted (" + *reply + ") while waiting for '" + line + "': home it again");
+      continue;
+    }
+    if (reply->rfind("ERR ", 0) == 0) {
+      const int err = std::atoi(reply->c_str() + 4);
+      return fail(code_for_err(err), fmt::format("the plate refused '{}': {}", line, reply->substr(4)), err == 6);
+    }
+    if (reply->rfind("OK", 0) == 0 || reply->rfind("POS ", 0) == 0 || reply->rfind("STAT ", 0) == 0 || reply->rfind("PSFP ", 0) == 0)
+      return *reply;
+    // Anything else is line noise (a garbled byte burst): skip it and keep waiting for the reply.
+  }
+}
+
+Status PsfpPlate::open() {
+  if (link_) return {};
+  auto link = open_serial_link(path_, o_.baud);
+  if (!link) return std::unexpected(link.error());
+  link_ = std::move(*link);
+  auto id = request("ID?", o_.reply_timeout);
+  if (!id) { close(); return std::unexpected(id.error()); }
+  // PSFP 1 <model> <serial> <cols>x<rows> <pitch_mm>
+  std::istringstream in(*id);
+  std::string magic, model, serial, grid;
+  int version = 0;
+  double pitch = 0;
+  in >> magic >> version >> model >> serial >> grid >> pitch;
+  int cols = 0, rows = 0;
+  if (magic != "PSFP" || std::sscanf(grid.c_str(), "%dx%d", &cols, &rows) != 2 || cols < 1 || rows < 1) {
+    close();
+    return fail(ErrorCode::Protocol, "not a PSFP plate on " + path_ + " (ID? answered '" + *id + "')");
+  }
+  if (version != 1) {
+    close();
+    return fail(ErrorCode::Unsupported, fmt::format("PSFP version {} on {}; this flarerig speaks version 1", version, path_));
+  }
+  info_ = PlateInfo{model, serial, cols, rows, pitch, true};
+  return {};
+}
+
+void PsfpPlate::close() {
+  if (link_) link_->close();
+  link_.reset();
+}
+
+Result<PlateInfo> PsfpPlate::info() {
+  if (!link_) return fail(ErrorCode::Disconnected, "PSFP plate on " + path_ + " is not open");
+  return info_;
+}
+
+Status PsfpPlate::home() {
+  auto r = request("HOME", o_.move_timeout);
+  if (!r) return std::unexpected(r.error());
+  return {};
+}
+
+Status PsfpPlate::move_to(double x, double y) {
+  auto r = request(fmt::format("MOVE {:.3f} {:.3f}", x, y), o_.move_timeout);  // OK only once arrived
+  if (!r) return std::unexpected(r.error());
+  auto p = position();
+  if (!p) return std::unexpected(p.error());
+  if (std::hypot(p->x_mm - x, p->y_mm - y) > 0.01)
+    return fail(ErrorCode::Protocol, fmt::format("the plate said OK but reports ({:.3f}, {:.3f}), not ({:.3f}, {:.3f})", p->x_mm, p->y_mm, x, y));
+  return {};
+}
+
+Result<PlatePosition> PsfpPlate::position() {
+  auto r = request("POS?", o_.reply_timeout);
+  if (!r) return std::unexpected(r.error());
+  PlatePosition p;
+  if (std::sscanf(r->c_str(), "POS %lf %lf", &p.x_mm, &p.y_mm) != 2) return fail(ErrorCode::Protocol, "unreadable position: " + *r);
+  return p;
+}
+
+Status PsfpPlate::set_source(int index, double level) {
+  if (!(level >= 0 && level <= 1)) return fail(ErrorCode::BadInput, "source level must be 0..1");
+  const int count = info_.led_columns * info_.led_rows;
+  if (index >= count) return fail(ErrorCode::BadInput, fmt::format("LED {} does not exist (the plate has {} x {})", index, info_.led_columns, info_.led_rows));
+  const int dn = static_cast<int>(std::lround(level * 4095));
+  const std::string cmd = index < 0 ? (dn == 0 ? std::string("LED OFF") : fmt::format("LED ALL {}", dn)) : fmt::format("LED {} {}", index, dn);
+  auto r = request(cmd, o_.reply_timeout);
+  if (!r) return std::unexpected(r.error());
+  return {};
+}
+
+Status PsfpPlate::stop() {
+  auto r = request("STOP", o_.reply_timeout);  // stops the stage and switches every LED off
+  if (!r) return std::unexpected(r.error());
+  return {};
+}
+
+}  // namespace flarerig

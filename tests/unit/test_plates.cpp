@@ -1,0 +1,250 @@
+// Plate drivers against their firmware simulators over a real pty: the driver code and the line protocol
+// that run here are the ones that run in the lab.
+#include <chrono>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "drivers/plate/grbl_codes.h"
+#include "drivers/plate/grbl_plate.h"
+#include "drivers/plate/psfp_plate.h"
+#include "mocks/firmware/grbl_firmware.h"
+#include "mocks/firmware/psfp_firmware.h"
+
+namespace flarerig {
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+GrblPlate::Options fast_grbl() {
+  GrblPlate::Options o;
+  o.reply_timeout = 600ms;
+  o.poll_interval = 50ms;
+  return o;
+}
+
+TEST(GrblPlate, BootsInAlarmRefusesToMoveUntilHomed) {
+  sim::GrblFirmware fw;
+  ASSERT_TRUE(fw.start());
+  GrblPlate plate(fw.pty_path(), fast_grbl());
+  ASSERT_TRUE(plate.open()) << "banner after the soft reset, settings read";
+  EXPECT_EQ(plate.state(), "Alarm");
+  auto refused = plate.move_to(10, 5);
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().code, ErrorCode::Alarm);
+  EXPECT_NE(refused.error().message.find("home it first"), std::string::npos);
+  ASSERT_TRUE(plate.home());
+  EXPECT_EQ(plate.state(), "Idle");
+  const auto* sent_home = "$H";
+  auto rx = fw.received();
+  EXPECT_NE(std::find(rx.begin(), rx.end(), sent_home), rx.end());
+}
+
+TEST(GrblPlate, MoveReturnsOnlyWhenIdleAtTheTarget) {
+  sim::GrblFirmware fw;
+  ASSERT_TRUE(fw.start());
+  GrblPlate plate(fw.pty_path(), fast_grbl());
+  ASSERT_TRUE(plate.open());
+  ASSERT_TRUE(plate.home());
+  const auto t0 = Clock::now();
+  ASSERT_TRUE(plate.move_to(20, 10));
+  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  EXPECT_GT(s, 0.5) << "22 mm at 40 mm/s: `ok` came at once, arrival much later";
+  auto p = plate.position();
+  ASSERT_TRUE(p);
+  EXPECT_NEAR(p->x_mm, 20, 0.01);
+  EXPECT_NEAR(p->y_mm, 10, 0.01);
+  EXPECT_EQ(fw.state_name(), "Idle");
+  auto rx = fw.received();
+  EXPECT_GE(std::count(rx.begin(), rx.end(), "<0x3f>"), 3) << "arrival was polled with ?";
+}
+
+TEST(GrblPlate, LedIsTheSpindlePwm) {
+  sim::GrblFirmware fw;
+  ASSERT_TRUE(fw.start());
+  GrblPlate plate(fw.pty_path(), fast_grbl());
+  ASSERT_TRUE(plate.open());
+  ASSERT_TRUE(plate.home());
+  ASSERT_TRUE(plate.set_source(0, 0.5));
+  EXPECT_EQ(fw.spindle(), 500);
+  ASSERT_TRUE(plate.set_source(-1, 0));
+  EXPECT_EQ(fw.spindle(), 0);
+  EXPECT_FALSE(plate.set_source(3, 0.5)) << "one source only";
+  EXPECT_FALSE(plate.set_source(0, 1.5));
+}
+
+TEST(GrblPlate, TravelLimitsAndWorkCoordinates) {
+  sim::GrblOptions o;
+  o.wco_x = 5;
+  o.wco_y = 2;
+  sim::GrblFirmware fw(o);
+  ASSERT_TRUE(fw.start());
+  GrblPlate plate(fw.pty_path(), fast_grbl());
+  ASSERT_TRUE(plate.open());
+  ASSERT_TRUE(plate.home());
+  auto outside = plate.move_to(500, 0);
+  ASSERT_FALSE(outside);
+  EXPECT_EQ(outside.error().code, ErrorCode::BadInput);
+  EXPECT_NE(outside.error().message.find("travel"), std::string::npos);
+  ASSERT_TRUE(plate.move_to(3, 4));
+  auto p = plate.position();
+  ASSERT_TRUE(p);
+  EXPECT_NEAR(p->x_mm, 3, 0.01) << "work position = machine position - WCO";
+  EXPECT_NEAR(p->y_mm, 4, 0.01);
+}
+
+TEST(GrblPlate, AlarmDuringAMoveIsAnErrorWithItsMeaning) {
+  sim::GrblFirmware fw;
+  ASSERT_TRUE(fw.start());
+  GrblPlate plate(fw.pty_path(), fast_grbl());
+  ASSERT_TRUE(plate.open());
+  ASSERT_TRUE(plate.home());
+  std::thread later([&] { std::this_thread::sleep_for(150ms); fw.push_alarm(1); });
+  auto r = plate.move_to(100, 50);
+  later.join();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::Alarm);
+  EXPECT_NE(r.error().message.find("hard limit"), std::string::npos);
+}
+
+TEST(GrblPlate, ResetMidMoveMeansPositionLost) {
+  sim::GrblFirmware fw;
+  ASSERT_TRUE(fw.start());
+  GrblPlate plate(fw.pty_path(), fast_grbl());
+  ASSERT_TRUE(plate.open());
+  ASSERT_TRUE(plate.home());
+  std::thread later([&] { std::this_thread::sleep_for(150ms); fw.reset_mid_move(); });
+  auto r = plate.move_to(100, 50);
+  later.join();
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("home again"), std::string::npos) << r.error().message;
+}
+
+TEST(GrblPlate, LinkFaultsNoReplyGarbageSplitSlow) {
+  sim::GrblFirmware fw;
+  ASSERT_TRUE(fw.start());
+  GrblPlate plate(fw.pty_path(), fast_grbl());
+  ASSERT_TRUE(plate.open());
+  ASSERT_TRUE(plate.home());
+  fw.inject({0, 2, 2, {}});  // garbage before and replies split across reads
+  EXPECT_TRUE(plate.set_source(0, 0.2));
+  EXPECT_TRUE(plate.set_source(0, 0.3));
+  EXPECT_EQ(fw.spindle(), 300);
+  fw.inject({1, 0, 0, {}});  // the next reply never comes
+  auto lost = plate.set_source(0, 0.4);
+  ASSERT_FALSE(lost);
+  EXPECT_EQ(lost.error().code, ErrorCode::Timeout);
+  EXPECT_TRUE(lost.error().retryable);
+  fw.inject({0, 0, 0, 300us});  // a slow link still works
+  EXPECT_TRUE(plate.set_source(0, 0.1));
+  EXPECT_TRUE(plate.move_to(1, 1));
+}
+
+TEST(GrblPlate, StopIsHoldThenSoftReset) {
+  sim::GrblFirmware fw;
+  ASSERT_TRUE(fw.start());
+  GrblPlate plate(fw.pty_path(), fast_grbl());
+  ASSERT_TRUE(plate.open());
+  ASSERT_TRUE(plate.home());
+  ASSERT_TRUE(plate.stop());
+  auto rx = fw.received();
+  auto hold = std::find(rx.begin(), rx.end(), "<0x21>");
+  ASSERT_NE(hold, rx.end());
+  EXPECT_NE(std::find(hold, rx.end(), "<0x18>"), rx.end()) << "feed hold, then soft reset";
+  EXPECT_EQ(plate.state(), "Alarm") << "after a reset with homing enabled the stage must be homed again";
+}
+
+TEST(GrblPlate, NotAGrblBoardIsAClearError) {
+  sim::PsfpFirmware fw;  // a PSFP plate on the port instead
+  ASSERT_TRUE(fw.start());
+  GrblPlate::Options o = fast_grbl();
+  o.banner_timeout = 500ms;
+  GrblPlate plate(fw.pty_path(), o);
+  auto r = plate.open();
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("GRBL banner"), std::string::npos);
+}
+
+TEST(GrblCodes, EveryErrorAndAlarmHasAMeaning) {
+  for (int e : {1, 2, 3, 9, 15, 20, 22, 33, 38}) EXPECT_NE(grbl_error_text(e), "unknown GRBL error") << e;
+  for (int a = 1; a <= 10; ++a) EXPECT_NE(grbl_alarm_text(a), "unknown GRBL alarm") << a;
+  EXPECT_EQ(grbl_error_text(99), "unknown GRBL error");
+}
+
+PsfpPlate::Options fast_psfp() {
+  PsfpPlate::Options o;
+  o.reply_timeout = 500ms;
+  o.move_timeout = 5000ms;
+  return o;
+}
+
+TEST(PsfpPlate, IdentifiesItselfAndLightsLedsByIndex) {
+  sim::PsfpFirmware fw;
+  ASSERT_TRUE(fw.start());
+  PsfpPlate plate(fw.pty_path(), fast_psfp());
+  ASSERT_TRUE(plate.open());
+  auto info = plate.info();
+  ASSERT_TRUE(info);
+  EXPECT_EQ(info->led_columns, 8);
+  EXPECT_EQ(info->led_rows, 6);
+  EXPECT_DOUBLE_EQ(info->led_pitch_mm, 10.0);
+  EXPECT_EQ(info->serial, "PSFP0001");
+  ASSERT_TRUE(plate.set_source(13, 1.0));
+  EXPECT_EQ(fw.leds()[13], 4095);
+  auto out = plate.set_source(48, 1.0);
+  ASSERT_FALSE(out);
+  EXPECT_NE(out.error().message.find("does not exist"), std::string::npos);
+  ASSERT_TRUE(plate.set_source(-1, 0));
+  EXPECT_EQ(fw.leds()[13], 0);
+}
+
+TEST(PsfpPlate, MoveAnswersWhenArrivedAndNeedsHoming) {
+  sim::PsfpFirmware fw;
+  ASSERT_TRUE(fw.start());
+  PsfpPlate plate(fw.pty_path(), fast_psfp());
+  ASSERT_TRUE(plate.open());
+  auto not_homed = plate.move_to(10, 10);
+  ASSERT_FALSE(not_homed);
+  EXPECT_EQ(not_homed.error().code, ErrorCode::Alarm);
+  EXPECT_NE(not_homed.error().message.find("HOME"), std::string::npos);
+  ASSERT_TRUE(plate.home());
+  ASSERT_TRUE(plate.move_to(30, 20));
+  auto p = plate.position();
+  ASSERT_TRUE(p);
+  EXPECT_NEAR(p->x_mm, 30, 1e-3);
+  EXPECT_NEAR(p->y_mm, 20, 1e-3);
+  auto outside = plate.move_to(400, 0);
+  ASSERT_FALSE(outside);
+  EXPECT_EQ(outside.error().code, ErrorCode::BadInput);
+}
+
+TEST(PsfpPlate, FaultsStallResetEventsAndLineNoise) {
+  sim::PsfpFirmware fw;
+  ASSERT_TRUE(fw.start());
+  PsfpPlate plate(fw.pty_path(), fast_psfp());
+  ASSERT_TRUE(plate.open());
+  ASSERT_TRUE(plate.home());
+  fw.push_event("TEMP 41C");  // unsolicited lines are skipped
+  fw.inject({0, 1, 1, {}});
+  EXPECT_TRUE(plate.set_source(2, 0.5));
+  std::thread stall([&] { std::this_thread::sleep_for(100ms); fw.fault_motion(12); });
+  auto r = plate.move_to(100, 80);
+  stall.join();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::Alarm);
+  EXPECT_NE(r.error().message.find("motion fault 12"), std::string::npos);
+  ASSERT_TRUE(plate.home()) << "HOME clears the fault";
+  std::thread reset([&] { std::this_thread::sleep_for(100ms); fw.reset_mid_move(); });
+  auto lost = plate.move_to(100, 80);
+  reset.join();
+  ASSERT_FALSE(lost);
+  EXPECT_NE(lost.error().message.find("restarted"), std::string::npos);
+  fw.inject({1, 0, 0, {}});
+  auto silent = plate.position();
+  ASSERT_FALSE(silent);
+  EXPECT_EQ(silent.error().code, ErrorCode::Timeout);
+}
+
+}  // namespace
+}  // namespace flarerig
