@@ -15,7 +15,7 @@ target_link_libraries(flarerig_capture PUBLIC flarerig_catalog flarerig_analysis
 
 # Backend wiring: the registry of real drivers and sims that the CLI and (later) flarerigd use.
 add_library(flarerig_backends STATIC backends.cpp)
-target_link_libraries(flarerig_backends PUBLIC flarerig_drivers flarerig_sim PRIVATE flarerig_warnings)
+target_link_libraries(flarerig_backends PUBLIC flarerig_drivers flarerig_sim flarerig_firmware_sim PRIVATE flarerig_warnings)
 
 # The capture protocol engine (flarerigd runs it; unit tests drive it directly).
 add_library(flarerig_engine STATIC engine/plan.cpp engine/engine.cpp engine/engine_shoot.cpp engine/engine_status.cpp

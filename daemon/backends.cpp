@@ -2,6 +2,9 @@
 
 #include <memory>
 
+#include "drivers/plate/grbl_plate.h"
+#include "drivers/plate/psfp_plate.h"
+#include "mocks/firmware/sim_plate.h"
 #include "mocks/sim/sim_camera.h"
 #ifdef FLARERIG_WITH_GPHOTO2
 #include "drivers/gphoto2/gphoto2_camera.h"
@@ -24,6 +27,19 @@ DeviceRegistry make_default_registry() {
     return std::unique_ptr<Camera>(std::make_unique<GPhoto2Camera>(arg));
   });
 #endif
+  auto need_path = [](const std::string& kind, const std::string& arg) -> Status {
+    if (arg.empty()) return fail(ErrorCode::BadInput, kind + " plate needs a port: " + kind + ":/dev/ttyUSB0 (see `flarerig devices`)");
+    return {};
+  };
+  r.add_plate("grbl", [need_path](const std::string& arg) -> Result<std::unique_ptr<Plate>> {
+    if (auto s = need_path("grbl", arg); !s) return std::unexpected(s.error());
+    return std::unique_ptr<Plate>(std::make_unique<GrblPlate>(arg));
+  });
+  r.add_plate("psfp", [need_path](const std::string& arg) -> Result<std::unique_ptr<Plate>> {
+    if (auto s = need_path("psfp", arg); !s) return std::unexpected(s.error());
+    return std::unique_ptr<Plate>(std::make_unique<PsfpPlate>(arg));
+  });
+  r.add_plate("sim", [](const std::string&) { return sim::make_sim_plate(); });
   return r;
 }
 

@@ -1,5 +1,7 @@
 #include "drivers/serial/libserialport_link.h"
 
+#include <filesystem>
+
 #include <libserialport.h>
 
 #include "drivers/serial/pty_link.h"
@@ -27,6 +29,8 @@ Error sp_error(sp_return r, const std::string& what) {
 }  // namespace
 
 Result<std::unique_ptr<SerialLink>> open_serial_link(const std::string& path, int baud) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return fail(ErrorCode::NotFound, "no serial port " + path + " (is it plugged in? see `flarerig devices`)");
   if (is_pseudo_terminal(path)) {
     auto p = PtyLink::open(path, baud);
     if (!p) return std::unexpected(p.error());

@@ -49,5 +49,26 @@ check "files on disk match rows" "[ \$(find ds/sessions -name '*.png' | wc -l) -
 set +e; "$bin" catalog stats --root nowhere 2> nocat.err; rc_nocat=$?; set -e
 check "stats on a missing root: exit 3" "[ $rc_nocat -eq 3 ] && grep -q 'no catalogue' nocat.err"
 
+# Plates: the real drivers against the firmware simulators on a pty, through `flarerig plate`.
+fwsim="$(dirname "$bin")/flarerig-firmware-sim"
+"$fwsim" grbl > grbl.pty & grbl_pid=$!
+"$fwsim" psfp > psfp.pty & psfp_pid=$!
+for _ in $(seq 50); do [ -s grbl.pty ] && [ -s psfp.pty ] && break; sleep 0.05; done
+"$bin" plate --device "grbl:$(cat grbl.pty)" move 10 5 --json > grbl.json 2> grbl.err
+check "plate grbl: move homes first, then returns idle at (10, 5)" "jq -e '.x_mm == 10 and .y_mm == 5' grbl.json > /dev/null && grep -q 'homing first' grbl.err"
+set +e; "$bin" plate --device "grbl:$(cat grbl.pty)" move 900 0 2> travel.err; rc_travel=$?; set -e
+check "plate grbl: outside the travel is a clear error" "[ $rc_travel -eq 2 ] && grep -q 'outside the stage travel' travel.err"
+"$bin" plate --device "psfp:$(cat psfp.pty)" status --json > psfp.json 2> /dev/null
+check "plate psfp: identity and LED grid from ID?" "jq -e '.model == \"simplate\" and .leds.columns == 8 and .leds.rows == 6' psfp.json > /dev/null"
+"$bin" plate --device "psfp:$(cat psfp.pty)" led 13 0.5 > /dev/null 2>&1; rc_led=$?
+check "plate psfp: LED by index" "[ $rc_led -eq 0 ]"
+set +e; "$bin" plate --device "psfp:$(cat psfp.pty)" led 99 0.5 2> led.err; rc_led99=$?; set -e
+check "plate psfp: a missing LED is a clear error" "[ $rc_led99 -eq 2 ] && grep -q 'does not exist' led.err"
+set +e; "$bin" plate --device grbl:/dev/ttyUSB-none status 2> none.err; rc_none=$?; set -e
+check "plate: an absent port is 'not found' with a hint" "[ $rc_none -eq 3 ] && grep -q 'flarerig devices' none.err"
+set +e; "$bin" plate --device "grbl:$(cat psfp.pty)" status 2> wrong.err; rc_wrong=$?; set -e
+check "plate: a PSFP board opened as GRBL says so" "[ $rc_wrong -ne 0 ] && grep -q 'GRBL banner' wrong.err"
+kill $grbl_pid $psfp_pid 2>/dev/null || true
+
 echo "cli: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]
