@@ -4,6 +4,10 @@
 
 #include "drivers/plate/grbl_plate.h"
 #include "drivers/plate/psfp_plate.h"
+#ifdef FLARERIG_WITH_LIBUSB
+#include "drivers/plate/usb_plate.h"
+#include "drivers/usb/usb_devices.h"
+#endif
 #include "mocks/firmware/sim_plate.h"
 #include "mocks/sim/sim_camera.h"
 #ifdef FLARERIG_WITH_GPHOTO2
@@ -40,6 +44,15 @@ DeviceRegistry make_default_registry() {
     return std::unique_ptr<Plate>(std::make_unique<PsfpPlate>(arg));
   });
   r.add_plate("sim", [](const std::string&) { return sim::make_sim_plate(); });
+#ifdef FLARERIG_WITH_LIBUSB
+  r.add_plate("usb", [](const std::string& arg) -> Result<std::unique_ptr<Plate>> {
+    // VID:PID[:SERIAL]
+    const auto second = arg.find(':', arg.find(':') + 1);
+    auto ids = parse_vid_pid(arg.substr(0, second));
+    if (!ids) return std::unexpected(ids.error());
+    return std::unique_ptr<Plate>(UsbPlate::for_device(ids->first, ids->second, second == std::string::npos ? "" : arg.substr(second + 1)));
+  });
+#endif
   return r;
 }
 

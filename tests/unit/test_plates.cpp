@@ -248,3 +248,89 @@ TEST(PsfpPlate, FaultsStallResetEventsAndLineNoise) {
 
 }  // namespace
 }  // namespace flarerig
+
+#include "drivers/plate/usb_plate.h"
+#include "drivers/plate/usb_plate_protocol.h"
+#include "mocks/usb/fake_usb_plate.h"
+
+namespace flarerig {
+namespace {
+
+struct UsbRig {
+  std::shared_ptr<sim::FakeUsbPlateState> state = std::make_shared<sim::FakeUsbPlateState>();
+  UsbPlate plate{[s = state]() -> Result<std::unique_ptr<UsbTransport>> { return std::unique_ptr<UsbTransport>(std::make_unique<sim::FakeUsbPlate>(s)); },
+                 UsbPlate::Options{std::chrono::milliseconds(200), std::chrono::milliseconds(5000), std::chrono::milliseconds(10)}};
+};
+
+TEST(UsbPlate, InfoLedsHomingAndMoves) {
+  UsbRig rig;
+  ASSERT_TRUE(rig.plate.open());
+  auto info = rig.plate.info();
+  ASSERT_TRUE(info);
+  EXPECT_EQ(info->led_columns, 8);
+  EXPECT_EQ(info->led_rows, 4);
+  EXPECT_DOUBLE_EQ(info->led_pitch_mm, 12.5);
+  EXPECT_EQ(info->serial, "FAKEUSB1");
+  ASSERT_TRUE(rig.plate.set_source(5, 0.5));
+  EXPECT_EQ(rig.state->leds[5], 2048);
+  EXPECT_FALSE(rig.plate.set_source(32, 0.5));
+  auto unhomed = rig.plate.move_to(10, 10);
+  ASSERT_FALSE(unhomed);
+  EXPECT_EQ(unhomed.error().code, ErrorCode::Alarm);
+  ASSERT_TRUE(rig.plate.home());
+  ASSERT_TRUE(rig.plate.move_to(25.5, 12.25));
+  auto p = rig.plate.position();
+  ASSERT_TRUE(p);
+  EXPECT_NEAR(p->x_mm, 25.5, 1e-3);
+  EXPECT_NEAR(p->y_mm, 12.25, 1e-3);
+  EXPECT_GT(std::count(rig.state->requests.begin(), rig.state->requests.end(), usb_plate::kGetStatus), 3) << "arrival is polled";
+  EXPECT_FALSE(rig.plate.move_to(500, 0)) << "outside the travel";
+}
+
+TEST(UsbPlate, UnplugTimeoutAndStallAreErrorsNotHangs) {
+  UsbRig rig;
+  ASSERT_TRUE(rig.plate.open());
+  ASSERT_TRUE(rig.plate.home());
+  rig.state->timeouts = 1;
+  auto t = rig.plate.set_source(0, 1);
+  ASSERT_FALSE(t);
+  EXPECT_EQ(t.error().code, ErrorCode::Timeout);
+  EXPECT_TRUE(t.error().retryable);
+  {
+    std::lock_guard lock(rig.state->mutex);
+    rig.state->fault = 7;
+  }
+  auto stall = rig.plate.move_to(50, 50);
+  ASSERT_FALSE(stall);
+  EXPECT_EQ(stall.error().code, ErrorCode::Alarm);
+  EXPECT_NE(stall.error().message.find("fault 7"), std::string::npos);
+  ASSERT_TRUE(rig.plate.home());
+  std::thread unplug([&] {
+    std::this_thread::sleep_for(100ms);
+    std::lock_guard lock(rig.state->mutex);
+    rig.state->unplugged = true;
+  });
+  auto gone = rig.plate.move_to(100, 70);
+  unplug.join();
+  ASSERT_FALSE(gone);
+  EXPECT_EQ(gone.error().code, ErrorCode::Disconnected);
+  EXPECT_NE(gone.error().message.find("unplugged"), std::string::npos);
+}
+
+TEST(UsbPlate, NoDeviceOnTheBusIsNotFound) {
+  auto plate = UsbPlate::for_device(0x1209, 0xf1a2, "");
+  auto r = plate->open();
+  ASSERT_FALSE(r);
+  EXPECT_TRUE(r.error().code == ErrorCode::NotFound || r.error().code == ErrorCode::Io) << r.error().describe();
+}
+
+TEST(UsbPlate, LibusbCodesMapToProjectErrors) {
+  EXPECT_EQ(translate_libusb_error(-4, "x").code, ErrorCode::Disconnected);
+  EXPECT_EQ(translate_libusb_error(-7, "x").code, ErrorCode::Timeout);
+  EXPECT_EQ(translate_libusb_error(-3, "x").code, ErrorCode::Claimed);
+  EXPECT_NE(translate_libusb_error(-3, "x").message.find("udev"), std::string::npos);
+  EXPECT_EQ(translate_libusb_error(-9, "x").code, ErrorCode::Protocol);
+}
+
+}  // namespace
+}  // namespace flarerig
