@@ -4,7 +4,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <chrono>
+#include <functional>
 #include <optional>
+#include <thread>
 
 #include <fmt/format.h>
 #include <gphoto2/gphoto2.h>
@@ -64,20 +67,10 @@ Result<std::vector<DetectedCamera>> detect_gphoto2_cameras() {
   return out;
 }
 
-GPhoto2Camera::GPhoto2Camera(std::string port) : port_(std::move(port)) {}
+GPhoto2Camera::GPhoto2Camera(std::string where) : where_(std::move(where)) {}
 GPhoto2Camera::~GPhoto2Camera() { close(); }
 
-Status GPhoto2Camera::open() {
-  if (camera_) return {};
-  auto detected = detect_gphoto2_cameras();
-  if (!detected) return std::unexpected(detected.error());
-  auto it = std::find_if(detected->begin(), detected->end(), [&](const DetectedCamera& c) { return port_.empty() || c.port == port_; });
-  if (it == detected->end() && port_.rfind("ptpip:", 0) != 0)
-    return fail(ErrorCode::NotFound, port_.empty() ? "no camera found by libgphoto2 (is it on, in PTP mode, and the cable data-capable?)"
-                                                   : "no camera on gphoto2 port " + port_ + " (see `flarerig devices`)");
-  const std::string port = it != detected->end() ? it->port : port_;
-  model_ = it != detected->end() ? it->model : "PTP/IP Camera";
-
+Status GPhoto2Camera::open_port(const std::string& model, const std::string& port) {
   context_ = gp_context_new();
   gp_camera_new(&camera_);
   CameraAbilitiesList* abilities = nullptr;
@@ -85,7 +78,7 @@ Status GPhoto2Camera::open() {
   int r = gp_abilities_list_new(&abilities);
   if (r >= GP_OK) r = gp_abilities_list_load(abilities, context_);
   if (r >= GP_OK) {
-    const int m = gp_abilities_list_lookup_model(abilities, model_.c_str());
+    const int m = gp_abilities_list_lookup_model(abilities, model.c_str());
     if (m >= GP_OK) {
       CameraAbilities a;
       gp_abilities_list_get_abilities(abilities, m, &a);
@@ -108,11 +101,47 @@ Status GPhoto2Camera::open() {
   if (ports) gp_port_info_list_free(ports);
   if (abilities) gp_abilities_list_free(abilities);
   if (r < GP_OK) {
-    Error e = translate_gphoto2_error(r, "open camera " + model_ + " on " + port);
+    Error e = translate_gphoto2_error(r, "open camera " + model + " on " + port);
     close();
     return std::unexpected(e);
   }
+  model_ = model;
   port_ = port;
+  return {};
+}
+
+Status GPhoto2Camera::open() {
+  if (camera_) return {};
+  if (where_.rfind("disk:", 0) == 0) {
+    if (auto s = open_port("Directory Browse", where_); !s) return s;
+  } else {
+    auto detected = detect_gphoto2_cameras();
+    if (!detected) return std::unexpected(detected.error());
+    if (where_.rfind("serial=", 0) == 0) {
+      // Try every camera until one has this serial number.
+      const std::string want = where_.substr(7);
+      for (const auto& c : *detected) {
+        if (!open_port(c.model, c.port)) continue;
+        auto i = info();
+        if (i && i->serial == want) break;
+        close();
+      }
+      if (!camera_) return fail(ErrorCode::NotFound, "no connected camera has serial number " + want + " (see `flarerig devices`)");
+    } else if (where_.rfind("ptpip:", 0) == 0) {
+      if (auto s = open_port("PTP/IP Camera", where_); !s) return s;
+    } else {
+      auto it = std::find_if(detected->begin(), detected->end(), [&](const DetectedCamera& c) { return where_.empty() || c.port == where_; });
+      if (it == detected->end())
+        return fail(ErrorCode::NotFound, where_.empty() ? "no camera found by libgphoto2 (is it on, in PTP mode, and the cable data-capable?)"
+                                                        : "no camera on gphoto2 port " + where_ + " (see `flarerig devices`)");
+      if (auto s = open_port(it->model, it->port); !s) return s;
+    }
+  }
+  if (auto i = info(); i) serial_ = i->serial;
+  // Set the capture target on every connect: a body remembers the last one, often "card".
+  if (WidgetGuard g; gp_camera_get_single_config(camera_, "capturetarget", &g.w, context_) == GP_OK) {
+    if (gp_widget_set_value(g.w, capture_target_.c_str()) >= GP_OK) (void)gp_camera_set_single_config(camera_, "capturetarget", g.w, context_);
+  }
   return drain_events(50);
 }
 
@@ -134,6 +163,7 @@ Status GPhoto2Camera::drain_events(int timeout_ms) {
     void* data = nullptr;
     const int r = gp_camera_wait_for_event(camera_, timeout_ms, &type, &data, context_);
     std::free(data);
+    if (r == GP_ERROR_NOT_SUPPORTED) return {};  // a camera without events (Directory Browse) has none to drain
     if (r < GP_OK) return std::unexpected(translate_gphoto2_error(r, "drain camera events"));
     if (type == GP_EVENT_TIMEOUT) return {};
   }
@@ -181,7 +211,7 @@ Status GPhoto2Camera::write_choice(const char* name, double value, std::optional
 
 Result<CameraInfo> GPhoto2Camera::info() {
   if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
-  CameraInfo i{model_, "", port_};
+  CameraInfo i{model_, serial_, port_};
   if (const char* n = first_existing(camera_, context_, kSerial)) {
     if (auto s = read_text(n)) i.serial = *s;
   }
@@ -191,10 +221,13 @@ Result<CameraInfo> GPhoto2Camera::info() {
 Result<ExposureSettings> GPhoto2Camera::settings() {
   if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
   ExposureSettings s;
+  int found = 0;
   auto number = [&](const char* name, std::optional<double> (*parse)(const std::string&)) -> std::optional<double> {
     if (!name) return std::nullopt;
     auto t = read_text(name);
-    return t ? parse(*t) : std::nullopt;
+    auto v = t ? parse(*t) : std::nullopt;
+    if (v) ++found;
+    return v;
   };
   if (auto v = number(first_existing(camera_, context_, kIso), parse_number_text)) s.iso = static_cast<int>(std::lround(*v));
   if (auto v = number(first_existing(camera_, context_, kShutter), parse_shutter_text)) s.shutter_s = *v;
@@ -203,6 +236,8 @@ Result<ExposureSettings> GPhoto2Camera::settings() {
   if (const char* n = first_existing(camera_, context_, kWb)) {
     if (auto t = read_text(n)) s.white_balance = lower(*t);
   }
+  // Defaults are not settings: a body that exposes none of them cannot have its exposure locked.
+  if (found == 0) return fail(ErrorCode::Unsupported, model_ + " exposes no exposure settings (ISO, shutter, aperture) through libgphoto2");
   return s;
 }
 
@@ -226,35 +261,132 @@ Status GPhoto2Camera::lock(const ExposureSettings& want) {
 }
 
 Result<Frame> GPhoto2Camera::capture(const std::filesystem::path& download_path) {
+  using Clock = std::chrono::steady_clock;
+  auto ms = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
   if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
+  timings_ = {};
   CameraFilePath path;
-  int r = gp_camera_capture(camera_, GP_CAPTURE_IMAGE, &path, context_);
+  auto t = Clock::now();
+  int r = GP_OK;
+  // -110 busy: drain what the body still has to say, back off, try again (3 times: 0.2, 0.4, 0.8 s).
+  for (int attempt = 0;; ++attempt) {
+    r = gp_camera_capture(camera_, GP_CAPTURE_IMAGE, &path, context_);
+    if (r != GP_ERROR_CAMERA_BUSY || attempt == 3) break;
+    ++timings_.busy_retries;
+    (void)drain_events(100);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200 << attempt));
+  }
+  timings_.capture_ms = ms(t);
   if (r < GP_OK) {
     (void)drain_events(100);  // a busy body stays busy until its queue is empty
     return std::unexpected(translate_gphoto2_error(r, "capture"));
   }
+  t = Clock::now();
+  // RAW+JPEG bodies announce the second file as an event; drain until the capture is complete.
+  if (auto d = drain_events(200); !d) return std::unexpected(d.error());
+  timings_.events_ms = ms(t);
+  t = Clock::now();
   CameraFile* file = nullptr;
   gp_file_new(&file);
   r = gp_camera_file_get(camera_, path.folder, path.name, GP_FILE_TYPE_NORMAL, file, context_);
   if (r >= GP_OK) r = gp_file_save(file, download_path.c_str());
   gp_file_unref(file);
-  if (auto d = drain_events(100); !d && r >= GP_OK) return std::unexpected(d.error());
+  timings_.download_ms = ms(t);
   if (r < GP_OK) return std::unexpected(translate_gphoto2_error(r, fmt::format("download {}/{}", path.folder, path.name)));
   extension_ = lower(std::filesystem::path(path.name).extension().string());
 
+  t = Clock::now();
   auto decoded = load_linear_image(download_path);
+  timings_.decode_ms = ms(t);
   if (!decoded) return std::unexpected(decoded.error());
   Frame f;
   f.path = download_path;
   f.linear = decoded->linear;
   auto s = settings();
   if (s) f.metadata.exposure = *s;
-  auto i = info();
-  if (i) {
-    f.metadata.camera_model = i->model;
-    f.metadata.camera_serial = i->serial;
-  }
+  f.metadata.camera_model = model_;
+  f.metadata.camera_serial = serial_;
   return f;
+}
+
+Result<std::vector<std::string>> GPhoto2Camera::list_files() {
+  if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
+  std::vector<std::string> out, folders{"/"};
+  CameraList* list = nullptr;
+  gp_list_new(&list);
+  for (size_t i = 0; i < folders.size() && i < 10000; ++i) {
+    const std::string folder = folders[i];
+    gp_list_reset(list);
+    if (int r = gp_camera_folder_list_files(camera_, folder.c_str(), list, context_); r < GP_OK) {
+      gp_list_free(list);
+      return std::unexpected(translate_gphoto2_error(r, "list files in " + folder));
+    }
+    for (int k = 0; k < gp_list_count(list); ++k) {
+      const char* name = nullptr;
+      gp_list_get_name(list, k, &name);
+      out.push_back((folder == "/" ? "" : folder) + "/" + name);
+    }
+    gp_list_reset(list);
+    if (int r = gp_camera_folder_list_folders(camera_, folder.c_str(), list, context_); r < GP_OK) continue;
+    for (int k = 0; k < gp_list_count(list); ++k) {
+      const char* name = nullptr;
+      gp_list_get_name(list, k, &name);
+      folders.push_back((folder == "/" ? "" : folder) + "/" + name);
+    }
+  }
+  gp_list_free(list);
+  return out;
+}
+
+Status GPhoto2Camera::download(const std::string& camera_path, const std::filesystem::path& local_path) {
+  if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
+  const auto slash = camera_path.rfind('/');
+  const std::string folder = slash == 0 ? "/" : camera_path.substr(0, slash), name = camera_path.substr(slash + 1);
+  CameraFile* file = nullptr;
+  gp_file_new(&file);
+  int r = gp_camera_file_get(camera_, folder.c_str(), name.c_str(), GP_FILE_TYPE_NORMAL, file, context_);
+  if (r >= GP_OK) r = gp_file_save(file, local_path.c_str());
+  gp_file_unref(file);
+  if (r < GP_OK) return std::unexpected(translate_gphoto2_error(r, "download " + camera_path));
+  return {};
+}
+
+Result<std::vector<std::string>> GPhoto2Camera::config_lines() {
+  if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
+  CameraWidget* root = nullptr;
+  if (int r = gp_camera_get_config(camera_, &root, context_); r < GP_OK) return std::unexpected(translate_gphoto2_error(r, "read the config tree"));
+  std::vector<std::string> out;
+  std::function<void(CameraWidget*)> walk = [&](CameraWidget* w) {
+    CameraWidgetType type;
+    gp_widget_get_type(w, &type);
+    const char* name = nullptr;
+    gp_widget_get_name(w, &name);
+    if (type == GP_WIDGET_WINDOW || type == GP_WIDGET_SECTION) {
+      const char* label = nullptr;
+      gp_widget_get_label(w, &label);
+      if (type == GP_WIDGET_SECTION) out.push_back(std::string("[") + (label ? label : name) + "]");
+      for (int i = 0, n = gp_widget_count_children(w); i < n; ++i) {
+        CameraWidget* child = nullptr;
+        if (gp_widget_get_child(w, i, &child) == GP_OK) walk(child);
+      }
+      return;
+    }
+    std::string value;
+    if (type == GP_WIDGET_TEXT || type == GP_WIDGET_RADIO || type == GP_WIDGET_MENU) {
+      const char* v = nullptr;
+      if (gp_widget_get_value(w, &v) == GP_OK && v) value = v;
+    } else if (type == GP_WIDGET_RANGE) {
+      float v = 0;
+      if (gp_widget_get_value(w, &v) == GP_OK) value = fmt::format("{:g}", v);
+    } else if (type == GP_WIDGET_TOGGLE || type == GP_WIDGET_DATE) {
+      int v = 0;
+      if (gp_widget_get_value(w, &v) == GP_OK) value = std::to_string(v);
+    }
+    out.push_back(std::string(name ? name : "?") + " = " + value);
+  };
+  walk(root);
+  gp_widget_free(root);
+  return out;
 }
 
 }  // namespace flarerig

@@ -19,10 +19,17 @@ struct DetectedCamera {
 // Cameras libgphoto2 can see right now (may be empty; an error only if libgphoto2 itself fails).
 Result<std::vector<DetectedCamera>> detect_gphoto2_cameras();
 
+struct CaptureTimings {
+  double capture_ms = 0, events_ms = 0, download_ms = 0, decode_ms = 0;
+  int busy_retries = 0;
+};
+
 class GPhoto2Camera final : public Camera {
  public:
-  // port "" = the first camera autodetected; otherwise a gphoto2 port path ("usb:001,004", "ptpip:HOST").
-  explicit GPhoto2Camera(std::string port);
+  // `where`: "" = the first camera autodetected; a gphoto2 port ("usb:001,004", "ptpip:HOST",
+  // "disk:/path" = libgphoto2's Directory Browse camera); or "serial=XYZ" = the camera with that serial
+  // number, wherever it is plugged in (survives re-enumeration after a USB reset).
+  explicit GPhoto2Camera(std::string where);
   ~GPhoto2Camera() override;
   GPhoto2Camera(const GPhoto2Camera&) = delete;
   GPhoto2Camera& operator=(const GPhoto2Camera&) = delete;
@@ -35,13 +42,30 @@ class GPhoto2Camera final : public Camera {
   Result<Frame> capture(const std::filesystem::path& download_path) override;
   std::string file_extension() const override { return extension_; }
 
+  // Where captures go: "Internal RAM" (default: nothing accumulates on the card) or "Memory card".
+  // Set explicitly on every connect when the body has the setting.
+  void set_capture_target(std::string target) { capture_target_ = std::move(target); }
+  // Every file on the camera, as "/folder/name".
+  Result<std::vector<std::string>> list_files();
+  Status download(const std::string& camera_path, const std::filesystem::path& local_path);
+  // The config tree as "name = value" lines (sections as "[label]").
+  Result<std::vector<std::string>> config_lines();
+  const CaptureTimings& last_timings() const { return timings_; }
+  const std::string& model() const { return model_; }
+  const std::string& port() const { return port_; }
+
  private:
+  Status open_port(const std::string& model, const std::string& port);
   Status drain_events(int timeout_ms);
   Result<std::string> read_text(const char* name);
   Status write_choice(const char* name, double value, std::optional<double> (*parse)(const std::string&), const std::string& shown);
 
+  std::string where_;
   std::string port_;
   std::string model_;
+  std::string serial_;
+  std::string capture_target_ = "Internal RAM";
+  CaptureTimings timings_;
   std::string extension_ = ".jpg";  // learnt from the first captured file's name
   _Camera* camera_ = nullptr;
   _GPContext* context_ = nullptr;

@@ -3,6 +3,8 @@
 #include <pty.h>
 #include <unistd.h>
 
+#include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -128,6 +130,52 @@ TEST(Usb, VidPidParsingAndEnumeration) {
   if (list) {
     for (const auto& d : *list) EXPECT_GT(d.bus, 0) << "bus numbers start at 1";
   }
+}
+
+}  // namespace
+}  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+// libgphoto2's "Directory Browse" camera (port disk:PATH) runs opening, folder listing and download
+// through the real library without hardware; it has no config and no capture, which is also tested.
+TEST(GPhoto2Camera, DirectoryBrowseThroughTheRealLibrary) {
+  const auto dir = std::filesystem::temp_directory_path() / ("flarerig-gp2-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir / "DCIM/100FLARE");
+  { std::ofstream(dir / "DCIM/100FLARE/IMG_0001.JPG", std::ios::binary) << std::string(4096, 'j'); }
+  { std::ofstream(dir / "DCIM/100FLARE/IMG_0001.NEF", std::ios::binary) << std::string(8192, 'r'); }
+  GPhoto2Camera cam("disk:" + dir.string());
+  auto opened = cam.open();
+  ASSERT_TRUE(opened) << opened.error().message;
+  EXPECT_EQ(cam.model(), "Directory Browse");
+  auto files = cam.list_files();
+  ASSERT_TRUE(files) << files.error().message;
+  EXPECT_EQ(files->size(), 2u);
+  EXPECT_NE(std::find(files->begin(), files->end(), "/DCIM/100FLARE/IMG_0001.NEF"), files->end());
+  const auto local = dir / "copy.nef";
+  ASSERT_TRUE(cam.download("/DCIM/100FLARE/IMG_0001.NEF", local));
+  EXPECT_EQ(std::filesystem::file_size(local), 8192u);
+  auto missing = cam.download("/DCIM/100FLARE/NOPE.NEF", dir / "x");
+  ASSERT_FALSE(missing);
+  EXPECT_TRUE(missing.error().code == ErrorCode::NotFound || missing.error().code == ErrorCode::Io) << missing.error().describe();
+  auto shot = cam.capture(dir / ".shot.part");
+  ASSERT_FALSE(shot);
+  EXPECT_EQ(shot.error().code, ErrorCode::Unsupported) << shot.error().message;
+  EXPECT_NE(shot.error().message.find("gphoto2 -6"), std::string::npos) << "the library's own code is kept";
+  auto settings = cam.settings();
+  ASSERT_FALSE(settings) << "no exposure settings must not read as defaults";
+  EXPECT_EQ(settings.error().code, ErrorCode::Unsupported);
+  cam.close();
+  std::filesystem::remove_all(dir);
+}
+
+TEST(GPhoto2Camera, UnknownSerialIsNotFound) {
+  GPhoto2Camera cam("serial=NO-SUCH-BODY");
+  auto s = cam.open();
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.error().code, ErrorCode::NotFound);
+  EXPECT_NE(s.error().message.find("NO-SUCH-BODY"), std::string::npos);
 }
 
 }  // namespace
