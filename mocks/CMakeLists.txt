@@ -5,6 +5,6 @@ target_link_libraries(flarerig_sim PUBLIC flarerig_drivers PRIVATE flarerig_warn
 
 # Plate firmware simulators behind a pseudo-terminal (the real drivers and line protocols run against them).
 add_library(flarerig_firmware_sim STATIC firmware/pty_firmware.cpp firmware/grbl_firmware.cpp firmware/psfp_firmware.cpp firmware/sim_plate.cpp usb/fake_usb_plate.cpp)
-target_link_libraries(flarerig_firmware_sim PUBLIC flarerig_drivers Threads::Threads PRIVATE util flarerig_warnings)
+target_link_libraries(flarerig_firmware_sim PUBLIC flarerig_drivers flarerig_sim Threads::Threads PRIVATE util flarerig_warnings)
 add_executable(flarerig-firmware-sim firmware/firmware_sim_main.cpp)
 target_link_libraries(flarerig-firmware-sim PRIVATE flarerig_firmware_sim flarerig_warnings)

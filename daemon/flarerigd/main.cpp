@@ -16,6 +16,7 @@
 #include "daemon/api/json_line_server.h"
 #include "daemon/backends.h"
 #include "daemon/engine/reconcile.h"
+#include "mocks/firmware/sim_plate.h"
 #include "mocks/sim/sim_camera.h"
 #include "mocks/sim/sim_lens_operator.h"
 
@@ -36,7 +37,7 @@ int main(int argc, char** argv) {
   using namespace flarerig;
   CLI::App app{"flarerigd: the flarerig capture daemon. Walks an operator through clean -> GT -> degrade -> shoot,\n"
                "static-checks every shot, catalogues every pair, survives crashes. Drive it with `flarerig`."};
-  std::string root, socket, camera_spec, sim_faults, size = "1024x683";
+  std::string root, socket, camera_spec, plate_spec, sim_faults, size = "1024x683";
   bool sim = false;
   std::uint64_t seed = 7;
   app.add_option("--root", root, "Dataset root (catalog.sqlite + sessions/)")->required();
@@ -46,6 +47,8 @@ int main(int argc, char** argv) {
   app.add_option("--sim-size", size, "Sim frame size WxH");
   app.add_option("--sim-seed", seed, "Sim scene seed");
   app.add_option("--camera", camera_spec, "Camera backend: gphoto2[:PORT] (see `flarerig devices`)");
+  app.add_option("--plate", plate_spec, "Point-source plate: grbl:PATH, psfp:PATH, usb:VID:PID[:SERIAL], sim (with --sim: the sim plate "
+                                        "is in front of the sim camera by default)");
   app.footer("Examples:\n  flarerigd --root /data/flare --sim\n  flarerigd --root /data/flare --camera gphoto2 --socket /run/flarerig.sock");
   CLI11_PARSE(app, argc, argv);
 
@@ -67,6 +70,7 @@ int main(int argc, char** argv) {
 
   std::unique_ptr<Camera> camera;
   std::unique_ptr<LensOperator> lens;
+  std::unique_ptr<Plate> plate;
   if (sim) {
     int w = 0, h = 0;
     if (std::sscanf(size.c_str(), "%dx%d", &w, &h) != 2 || w < 128 || h < 128) { spdlog::error("--sim-size wants WxH, got '{}'", size); return 2; }
@@ -78,6 +82,13 @@ int main(int argc, char** argv) {
     auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
     sim::SimCameraOptions o;
     o.faults = *faults;
+    if (plate_spec.empty() || plate_spec == "sim") {
+      // The sim plate stands in front of the sim camera: what the plate driver lights and moves shows up in frames.
+      auto coupled = sim::make_coupled_sim_plate({});
+      if (!coupled) { spdlog::error("{}", coupled.error().message); return 1; }
+      plate = std::move(coupled->plate);
+      o.extra_sources = coupled->sources;
+    }
     camera = std::make_unique<sim::SimCamera>(world, o);
     lens = std::make_unique<sim::SimLensOperator>(world, scene);
   } else {
@@ -85,6 +96,17 @@ int main(int argc, char** argv) {
     if (!c) { spdlog::error("{}", c.error().message); return 2; }
     camera = std::move(*c);
     lens = std::make_unique<sim::NoLensOperator>();
+  }
+
+  if (!plate && !plate_spec.empty()) {
+    auto p = make_default_registry().make_plate(plate_spec);
+    if (!p) { spdlog::error("{}", p.error().message); return 2; }
+    plate = std::move(*p);
+  }
+  if (plate) {
+    if (auto s = plate->open(); !s) { spdlog::error("plate: {}", s.error().message); return s.error().code == ErrorCode::NotFound ? 3 : 4; }
+    if (auto i = plate->info(); i) spdlog::info("plate {} {}: LEDs {}x{}, pitch {} mm", i->model, i->serial, i->led_columns, i->led_rows, i->led_pitch_mm);
+    (void)plate->set_source(-1, 0);  // every source off: capture sessions shoot the scene, not the plate
   }
 
   JsonLineServer* server_ptr = nullptr;

@@ -67,6 +67,7 @@ Result<std::unique_ptr<LibSerialPortLink>> LibSerialPortLink::open(const std::st
   if (r == SP_OK) r = sp_set_parity(port, SP_PARITY_NONE);
   if (r == SP_OK) r = sp_set_stopbits(port, 1);
   if (r == SP_OK) r = sp_set_flowcontrol(port, SP_FLOWCONTROL_NONE);
+  if (r == SP_OK) r = sp_flush(port, SP_BUF_BOTH);  // stale bytes from before the open are not replies
   if (r != SP_OK) {
     Error e = sp_error(r, "open serial port " + path);
     sp_close(port);

@@ -56,6 +56,7 @@ Result<std::unique_ptr<PtyLink>> PtyLink::open(const std::string& path, int baud
     ::close(fd);
     return fail(ErrorCode::Io, "configure " + path + ": " + std::strerror(e));
   }
+  ::tcflush(fd, TCIOFLUSH);  // whatever a previous session left in the buffers is not for us
   return std::unique_ptr<PtyLink>(new PtyLink(path, fd));
 }
 

@@ -10,6 +10,11 @@ std::vector<int> PsfpFirmware::leds() {
   return leds_;
 }
 
+std::pair<double, double> PsfpFirmware::stage() {
+  std::lock_guard lock(state_mutex());
+  return {m_.x, m_.y};
+}
+
 void PsfpFirmware::fault_motion(int code) {
   std::lock_guard lock(state_mutex());
   pending_fault_ = code;

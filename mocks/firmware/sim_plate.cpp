@@ -25,6 +25,47 @@ class SimPlate final : public Plate {
 
 }  // namespace
 
+Result<CoupledSimPlate> make_coupled_sim_plate(const PlateOptics& optics) {
+  PsfpOptions o;
+  o.model = "simplate";
+  o.serial = "SIMPLATE1";
+  o.cols = 4;
+  o.rows = 3;
+  o.pitch_mm = 20.0;
+  auto fw = std::make_shared<PsfpFirmware>(o);
+  if (!fw->start()) return fail(ErrorCode::Io, "cannot open a pseudo-terminal for the sim plate");
+  CoupledSimPlate out;
+  // The camera reads the firmware's own state: what the driver really made the plate do.
+  out.sources = [fw, optics] {
+    std::vector<LightSource> lit;
+    const auto [sx, sy] = fw->stage();
+    const auto levels = fw->leds();
+    const auto& po = fw->options();
+    for (int i = 0; i < static_cast<int>(levels.size()); ++i) {
+      if (levels[static_cast<size_t>(i)] <= 0) continue;
+      const double mx = sx + (i % po.cols) * po.pitch_mm, my = sy + (i / po.cols) * po.pitch_mm;
+      const double f = optics.flux_at_full * levels[static_cast<size_t>(i)] / 4095.0;
+      lit.push_back({optics.origin_x_px + mx * optics.px_per_mm, optics.origin_y_px + my * optics.px_per_mm, optics.radius_px, cv::Vec3d(f, f, f)});
+    }
+    return lit;
+  };
+  struct Shared final : public Plate {
+    Shared(std::shared_ptr<PsfpFirmware> f) : fw(std::move(f)), plate(fw->pty_path()) {}
+    Status open() override { return plate.open(); }
+    void close() override { plate.close(); }
+    Result<PlateInfo> info() override { return plate.info(); }
+    Status home() override { return plate.home(); }
+    Status move_to(double x, double y) override { return plate.move_to(x, y); }
+    Result<PlatePosition> position() override { return plate.position(); }
+    Status set_source(int index, double level) override { return plate.set_source(index, level); }
+    Status stop() override { return plate.stop(); }
+    std::shared_ptr<PsfpFirmware> fw;
+    PsfpPlate plate;
+  };
+  out.plate = std::make_unique<Shared>(fw);
+  return out;
+}
+
 Result<std::unique_ptr<Plate>> make_sim_plate() {
   PsfpOptions o;
   o.model = "simplate";

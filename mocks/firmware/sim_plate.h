@@ -4,9 +4,29 @@
 #include <memory>
 
 #include "drivers/plate.h"
+#include "mocks/sim/night_scene.h"
+
+#include <functional>
+#include <vector>
 
 namespace flarerig::sim {
 
 Result<std::unique_ptr<Plate>> make_sim_plate();
+
+// How the sim camera sees the plate: plate millimetres to image pixels, LED level to flux.
+struct PlateOptics {
+  double px_per_mm = 4.0;
+  double origin_x_px = 200, origin_y_px = 150;  // image position of plate (0, 0)
+  double flux_at_full = 3e4;                    // total flux of one LED at level 4095
+  double radius_px = 1.5;
+};
+
+struct CoupledSimPlate {
+  std::unique_ptr<Plate> plate;                          // the real PSFP driver on the simulator's pty
+  std::function<std::vector<LightSource>()> sources;     // lit LEDs, for SimCameraOptions::extra_sources
+};
+
+// A sim plate whose lit LEDs appear in the sim camera's frames where the stage has carried them.
+Result<CoupledSimPlate> make_coupled_sim_plate(const PlateOptics& optics);
 
 }  // namespace flarerig::sim

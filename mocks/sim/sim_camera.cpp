@@ -123,7 +123,14 @@ Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
     }
   }
   faults.pose = pose_;
-  cv::Mat irradiance = render_splat(*world_, current_psf(), faults, options_.render);
+  cv::Mat irradiance;
+  if (options_.extra_sources) {
+    SimWorld world = *world_;  // shares the background pixels; only the source list differs
+    for (const auto& s : options_.extra_sources()) world.sources.push_back(s);
+    irradiance = render_splat(world, current_psf(), faults, options_.render);
+  } else {
+    irradiance = render_splat(*world_, current_psf(), faults, options_.render);
+  }
   Frame frame;
   const std::uint64_t base = options_.noise_seed ? options_.noise_seed : world_->seed * 7919;
   frame.linear = expose(irradiance, settings_, options_.sensor, base * 1000003 + static_cast<std::uint64_t>(shot));

@@ -1,5 +1,6 @@
 // The simulated camera: renders the sim world through the current lens state, with injected faults.
 #pragma once
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -31,6 +32,9 @@ struct SimCameraOptions {
   std::vector<ScheduledFault> faults;
   std::string serial = "SIM0001";
   std::uint64_t noise_seed = 0;  // 0: derived from the world seed; the shot number is always mixed in
+  // Light sources that are not part of the scene but are in front of the camera at capture time: the
+  // point sources of a (simulated) plate. Called for every capture.
+  std::function<std::vector<LightSource>()> extra_sources;
 };
 
 class SimCamera : public Camera {

@@ -334,3 +334,54 @@ TEST(UsbPlate, LibusbCodesMapToProjectErrors) {
 
 }  // namespace
 }  // namespace flarerig
+
+#include "daemon/analysis/light_sources.h"
+#include "drivers/core/image_io.h"
+#include "mocks/firmware/sim_plate.h"
+#include "mocks/sim/sim_camera.h"
+
+namespace flarerig {
+namespace {
+
+TEST(SimPlate, APointSourceMovedByThePlateAppearsWhereTheStageCarriedIt) {
+  sim::PlateOptics optics;
+  auto coupled = sim::make_coupled_sim_plate(optics);
+  ASSERT_TRUE(coupled);
+  auto& plate = *coupled->plate;
+  ASSERT_TRUE(plate.open());
+  ASSERT_TRUE(plate.home());
+  sim::SceneOptions scene;
+  scene.size = {640, 480};
+  scene.light_sources = 0;
+  scene.brightness = 0.02;  // a dark lab
+  auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
+  sim::SimCameraOptions o;
+  o.extra_sources = coupled->sources;
+  sim::SimCamera cam(world, o);
+  ASSERT_TRUE(cam.open());
+  const auto dir = std::filesystem::temp_directory_path();
+  auto brightest = [&](const char* name) {
+    auto f = cam.capture(dir / name);
+    EXPECT_TRUE(f);
+    auto s = detect_light_sources(to_luminance(f->linear));
+    std::filesystem::remove(dir / name);
+    return s;
+  };
+  const auto dark = brightest("plate-dark.png");
+  const double dark_peak = dark.empty() ? 0.0 : dark[0].peak;
+  ASSERT_TRUE(plate.move_to(30, 20));
+  ASSERT_TRUE(plate.set_source(0, 1.0));
+  auto a = brightest("plate-a.png");
+  ASSERT_FALSE(a.empty());
+  EXPECT_GT(a[0].peak, 10 * dark_peak) << "the lit LED outshines the dark lab";
+  EXPECT_NEAR(a[0].x_px, optics.origin_x_px + 30 * optics.px_per_mm, 0.5);
+  EXPECT_NEAR(a[0].y_px, optics.origin_y_px + 20 * optics.px_per_mm, 0.5);
+  ASSERT_TRUE(plate.move_to(50, 10));
+  auto b = brightest("plate-b.png");
+  ASSERT_FALSE(b.empty());
+  EXPECT_NEAR(b[0].x_px - a[0].x_px, 20 * optics.px_per_mm, 0.5);
+  EXPECT_NEAR(b[0].y_px - a[0].y_px, -10 * optics.px_per_mm, 0.5);
+}
+
+}  // namespace
+}  // namespace flarerig
