@@ -8,7 +8,7 @@ add_library(flarerig_drivers STATIC registry.cpp serial/pty_link.cpp plate/grbl_
 target_link_libraries(flarerig_drivers PUBLIC flarerig_core PRIVATE flarerig_warnings)
 
 if(WITH_GPHOTO2)
-  target_sources(flarerig_drivers PRIVATE gphoto2/gphoto2_camera.cpp gphoto2/gphoto2_errors.cpp gphoto2/gphoto2_values.cpp)
+  target_sources(flarerig_drivers PRIVATE gphoto2/gphoto2_camera.cpp gphoto2/gphoto2_errors.cpp gphoto2/gphoto2_values.cpp gphoto2/capture_sequence.cpp)
   target_link_libraries(flarerig_drivers PRIVATE PkgConfig::GPHOTO2)
   target_compile_definitions(flarerig_drivers PUBLIC FLARERIG_WITH_GPHOTO2=1)
 endif()

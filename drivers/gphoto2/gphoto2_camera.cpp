@@ -13,6 +13,7 @@
 #include <gphoto2/gphoto2.h>
 
 #include "drivers/core/image_io.h"
+#include "drivers/gphoto2/capture_sequence.h"
 #include "drivers/gphoto2/gphoto2_errors.h"
 #include "drivers/gphoto2/gphoto2_values.h"
 
@@ -260,50 +261,85 @@ Status GPhoto2Camera::lock(const ExposureSettings& want) {
   return {};
 }
 
+namespace {
+
+// The capture sequence's steps on the real library.
+class LibCaptureIo final : public CaptureIo {
+ public:
+  LibCaptureIo(GPhoto2Camera& owner, ::Camera*& cam, ::GPContext*& ctx) : owner_(owner), cam_(cam), ctx_(ctx) {}
+  int trigger(std::string& camera_path) override {
+    CameraFilePath p;
+    const int r = gp_camera_capture(cam_, GP_CAPTURE_IMAGE, &p, ctx_);
+    if (r >= GP_OK) camera_path = std::string(p.folder) + (std::string(p.folder) == "/" ? "" : "/") + p.name;
+    return r;
+  }
+  int next_event(int timeout_ms, Event& event, std::string& camera_path) override {
+    CameraEventType type;
+    void* data = nullptr;
+    const int r = gp_camera_wait_for_event(cam_, timeout_ms, &type, &data, ctx_);
+    event = Event::Other;
+    if (r == GP_ERROR_NOT_SUPPORTED) event = Event::Timeout;
+    else if (r >= GP_OK && type == GP_EVENT_TIMEOUT) event = Event::Timeout;
+    else if (r >= GP_OK && type == GP_EVENT_CAPTURE_COMPLETE) event = Event::CaptureComplete;
+    else if (r >= GP_OK && type == GP_EVENT_FILE_ADDED && data) {
+      auto* p = static_cast<CameraFilePath*>(data);
+      camera_path = std::string(p->folder) + (std::string(p->folder) == "/" ? "" : "/") + p->name;
+      event = Event::FileAdded;
+    }
+    std::free(data);
+    return r == GP_ERROR_NOT_SUPPORTED ? GP_OK : r;
+  }
+  int download(const std::string& camera_path, const std::filesystem::path& to) override {
+    const auto slash = camera_path.rfind('/');
+    const std::string folder = slash == 0 ? "/" : camera_path.substr(0, slash), name = camera_path.substr(slash + 1);
+    CameraFile* file = nullptr;
+    gp_file_new(&file);
+    int r = gp_camera_file_get(cam_, folder.c_str(), name.c_str(), GP_FILE_TYPE_NORMAL, file, ctx_);
+    if (r >= GP_OK) r = gp_file_save(file, to.c_str());
+    gp_file_unref(file);
+    return r;
+  }
+  int remove(const std::string& camera_path) override {
+    const auto slash = camera_path.rfind('/');
+    const std::string folder = slash == 0 ? "/" : camera_path.substr(0, slash), name = camera_path.substr(slash + 1);
+    return gp_camera_file_delete(cam_, folder.c_str(), name.c_str(), ctx_);
+  }
+  Status reconnect() override {
+    owner_.close();
+    return owner_.open();
+  }
+
+ private:
+  GPhoto2Camera& owner_;
+  ::Camera*& cam_;
+  ::GPContext*& ctx_;
+};
+
+}  // namespace
+
 Result<Frame> GPhoto2Camera::capture(const std::filesystem::path& download_path) {
   using Clock = std::chrono::steady_clock;
-  auto ms = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
   if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
   timings_ = {};
-  CameraFilePath path;
-  auto t = Clock::now();
-  int r = GP_OK;
-  // -110 busy: drain what the body still has to say, back off, try again (3 times: 0.2, 0.4, 0.8 s).
-  for (int attempt = 0;; ++attempt) {
-    r = gp_camera_capture(camera_, GP_CAPTURE_IMAGE, &path, context_);
-    if (r != GP_ERROR_CAMERA_BUSY || attempt == 3) break;
-    ++timings_.busy_retries;
-    (void)drain_events(100);
-    std::this_thread::sleep_for(std::chrono::milliseconds(200 << attempt));
-  }
-  timings_.capture_ms = ms(t);
-  if (r < GP_OK) {
-    (void)drain_events(100);  // a busy body stays busy until its queue is empty
-    return std::unexpected(translate_gphoto2_error(r, "capture"));
-  }
-  t = Clock::now();
-  // RAW+JPEG bodies announce the second file as an event; drain until the capture is complete.
-  if (auto d = drain_events(200); !d) return std::unexpected(d.error());
-  timings_.events_ms = ms(t);
-  t = Clock::now();
-  CameraFile* file = nullptr;
-  gp_file_new(&file);
-  r = gp_camera_file_get(camera_, path.folder, path.name, GP_FILE_TYPE_NORMAL, file, context_);
-  if (r >= GP_OK) r = gp_file_save(file, download_path.c_str());
-  gp_file_unref(file);
-  timings_.download_ms = ms(t);
-  if (r < GP_OK) return std::unexpected(translate_gphoto2_error(r, fmt::format("download {}/{}", path.folder, path.name)));
-  extension_ = lower(std::filesystem::path(path.name).extension().string());
-
-  t = Clock::now();
+  if (!serial_.empty()) where_ = "serial=" + serial_;  // a reconnect finds the body again after a USB reset
+  LibCaptureIo io(*this, camera_, context_);
+  CaptureSequenceOptions o;
+  o.delete_from_card = delete_from_card_ && capture_target_ != "Internal RAM";
+  auto shot = run_capture_sequence(io, o, download_path);
+  if (!shot) return std::unexpected(shot.error());
+  timings_.capture_ms = shot->trigger_ms;
+  timings_.events_ms = shot->events_ms;
+  timings_.download_ms = shot->download_ms;
+  timings_.busy_retries = shot->busy_retries;
+  extension_ = lower(std::filesystem::path(shot->primary).extension().string());
+  const auto t = Clock::now();
   auto decoded = load_linear_image(download_path);
-  timings_.decode_ms = ms(t);
+  timings_.decode_ms = std::chrono::duration<double, std::milli>(Clock::now() - t).count();
   if (!decoded) return std::unexpected(decoded.error());
   Frame f;
   f.path = download_path;
   f.linear = decoded->linear;
-  auto s = settings();
-  if (s) f.metadata.exposure = *s;
+  if (auto s = settings(); s) f.metadata.exposure = *s;
   f.metadata.camera_model = model_;
   f.metadata.camera_serial = serial_;
   return f;

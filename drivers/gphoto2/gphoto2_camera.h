@@ -45,6 +45,8 @@ class GPhoto2Camera final : public Camera {
   // Where captures go: "Internal RAM" (default: nothing accumulates on the card) or "Memory card".
   // Set explicitly on every connect when the body has the setting.
   void set_capture_target(std::string target) { capture_target_ = std::move(target); }
+  // With the card as target: delete the shot's files from the card after the download (default: keep).
+  void set_delete_from_card(bool yes) { delete_from_card_ = yes; }
   // Every file on the camera, as "/folder/name".
   Result<std::vector<std::string>> list_files();
   Status download(const std::string& camera_path, const std::filesystem::path& local_path);
@@ -65,6 +67,7 @@ class GPhoto2Camera final : public Camera {
   std::string model_;
   std::string serial_;
   std::string capture_target_ = "Internal RAM";
+  bool delete_from_card_ = false;
   CaptureTimings timings_;
   std::string extension_ = ".jpg";  // learnt from the first captured file's name
   _Camera* camera_ = nullptr;

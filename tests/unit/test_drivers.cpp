@@ -180,3 +180,134 @@ TEST(GPhoto2Camera, UnknownSerialIsNotFound) {
 
 }  // namespace
 }  // namespace flarerig
+
+#include <deque>
+
+#include "drivers/gphoto2/capture_sequence.h"
+
+namespace flarerig {
+namespace {
+
+// A camera body as the capture sequence sees it: scripted trigger results and events; it records
+// what it was asked (downloads, deletes, reconnects).
+struct ScriptedBody : CaptureIo {
+  std::deque<int> trigger_results;             // gphoto2 results of successive triggers
+  std::string first = "/store_00010001/DCIM/100D7500/DSC_0001.JPG";
+  std::deque<std::pair<Event, std::string>> events;
+  int download_result = 0;
+  int reconnect_failures = 0;
+  std::vector<std::string> downloaded, removed;
+  int reconnects = 0, drained = 0;
+
+  int trigger(std::string& path) override {
+    const int r = trigger_results.empty() ? 0 : trigger_results.front();
+    if (!trigger_results.empty()) trigger_results.pop_front();
+    if (r >= 0) path = first;
+    return r;
+  }
+  int next_event(int, Event& e, std::string& path) override {
+    ++drained;
+    if (events.empty()) { e = Event::Timeout; return 0; }
+    std::tie(e, path) = events.front();
+    events.pop_front();
+    return 0;
+  }
+  int download(const std::string& path, const std::filesystem::path&) override {
+    downloaded.push_back(path);
+    return download_result;
+  }
+  int remove(const std::string& path) override {
+    removed.push_back(path);
+    return 0;
+  }
+  Status reconnect() override {
+    ++reconnects;
+    if (reconnect_failures-- > 0) return fail(ErrorCode::NotFound, "no connected camera has serial number 3001234");
+    return {};
+  }
+};
+
+CaptureSequenceOptions quick() {
+  CaptureSequenceOptions o;
+  o.backoff_ms = 1;
+  return o;
+}
+
+TEST(CaptureSequence, BusyIsDrainedAndRetriedWithBackoff) {
+  ScriptedBody body;
+  body.trigger_results = {-110, -110, 0};
+  body.events = {{CaptureIo::Event::Other, ""}};
+  auto r = run_capture_sequence(body, quick(), "/tmp/x");
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->busy_retries, 2);
+  EXPECT_GE(body.drained, 2) << "events are drained before every retry";
+  EXPECT_EQ(body.downloaded.size(), 1u);
+}
+
+TEST(CaptureSequence, BusyForeverIsBusyWithItsRetries) {
+  ScriptedBody body;
+  body.trigger_results = {-110, -110, -110, -110, -110};
+  auto r = run_capture_sequence(body, quick(), "/tmp/x");
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::Busy);
+  EXPECT_TRUE(r.error().retryable);
+  EXPECT_NE(r.error().message.find("3 busy retries"), std::string::npos);
+}
+
+TEST(CaptureSequence, RawPlusJpegDownloadsTheRawAndKnowsBoth) {
+  ScriptedBody body;
+  body.events = {{CaptureIo::Event::FileAdded, "/store_00010001/DCIM/100D7500/DSC_0001.NEF"}, {CaptureIo::Event::CaptureComplete, ""}};
+  auto r = run_capture_sequence(body, quick(), "/tmp/x");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->primary, "/store_00010001/DCIM/100D7500/DSC_0001.NEF");
+  EXPECT_EQ(r->files.size(), 2u);
+  EXPECT_EQ(body.downloaded, std::vector<std::string>{r->primary});
+  EXPECT_TRUE(body.removed.empty()) << "nothing is deleted from the card unless asked";
+  CaptureSequenceOptions del = quick();
+  del.delete_from_card = true;
+  ScriptedBody again;
+  again.events = body.events = {{CaptureIo::Event::FileAdded, "/store_00010001/DCIM/100D7500/DSC_0002.NEF"}};
+  ASSERT_TRUE(run_capture_sequence(again, del, "/tmp/x"));
+  EXPECT_EQ(again.removed.size(), 2u);
+}
+
+TEST(CaptureSequence, LostLinkReconnectsOnceThenFails) {
+  for (int code : {-52, -7, -10}) {
+    ScriptedBody body;
+    body.trigger_results = {code, 0};
+    auto r = run_capture_sequence(body, quick(), "/tmp/x");
+    ASSERT_TRUE(r) << code;
+    EXPECT_TRUE(r->reconnected);
+    EXPECT_EQ(body.reconnects, 1);
+  }
+  ScriptedBody twice;
+  twice.trigger_results = {-7, -7};
+  auto r = run_capture_sequence(twice, quick(), "/tmp/x");
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::Disconnected);
+  EXPECT_EQ(twice.reconnects, 1) << "one reconnect, then the session suspends";
+  ScriptedBody gone;
+  gone.trigger_results = {-52};
+  gone.reconnect_failures = 1;
+  auto g = run_capture_sequence(gone, quick(), "/tmp/x");
+  ASSERT_FALSE(g);
+  EXPECT_EQ(g.error().code, ErrorCode::NotFound);
+}
+
+TEST(CaptureSequence, ClaimedAndDownloadFailuresKeepGphotoText) {
+  ScriptedBody claimed;
+  claimed.trigger_results = {-53};
+  auto c = run_capture_sequence(claimed, quick(), "/tmp/x");
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.error().code, ErrorCode::Claimed);
+  EXPECT_NE(c.error().message.find("gvfs"), std::string::npos);
+  ScriptedBody dl;
+  dl.download_result = -108;
+  auto d = run_capture_sequence(dl, quick(), "/tmp/x");
+  ASSERT_FALSE(d);
+  EXPECT_EQ(d.error().code, ErrorCode::NotFound);
+  EXPECT_NE(d.error().message.find("gphoto2 -108"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace flarerig
