@@ -242,8 +242,54 @@ Result<ExposureSettings> GPhoto2Camera::settings() {
   return s;
 }
 
+Status GPhoto2Camera::set_choice_matching(const char* name, const std::vector<std::string>& wanted_words, const std::string& what) {
+  WidgetGuard g;
+  if (gp_camera_get_single_config(camera_, name, &g.w, context_) != GP_OK) return {};  // the body does not expose it
+  int readonly = 0;
+  gp_widget_get_readonly(g.w, &readonly);
+  const char* current = nullptr;
+  gp_widget_get_value(g.w, &current);
+  // Words of 3+ letters match inside a choice ("manual" in "Manual"); short ones only as a whole token
+  // ("m" is "M", not the m of "Program").
+  auto matches = [&](std::string choice) {
+    choice = lower(choice);
+    std::vector<std::string> tokens(1);
+    for (char c : choice) {
+      if (std::isalnum(static_cast<unsigned char>(c))) tokens.back() += c;
+      else if (!tokens.back().empty()) tokens.emplace_back();
+    }
+    for (const auto& w : wanted_words) {
+      if (w.size() >= 3 && choice.find(w) != std::string::npos) return true;
+      if (std::find(tokens.begin(), tokens.end(), w) != tokens.end()) return true;
+    }
+    return false;
+  };
+  if (current && matches(current)) return {};
+  if (readonly)
+    return fail(ErrorCode::BadInput, fmt::format("{} is '{}' and this body does not let software change it: set it on the camera ({})", name,
+                                                 current ? current : "?", what));
+  for (int i = 0, n = gp_widget_count_choices(g.w); i < n; ++i) {
+    const char* c = nullptr;
+    if (gp_widget_get_choice(g.w, i, &c) != GP_OK || !c || !matches(c)) continue;
+    int r = gp_widget_set_value(g.w, c);
+    if (r >= GP_OK) r = gp_camera_set_single_config(camera_, name, g.w, context_);
+    if (r < GP_OK) return std::unexpected(translate_gphoto2_error(r, fmt::format("set {} to {}", name, c)));
+    return {};
+  }
+  return fail(ErrorCode::BadInput, fmt::format("{} offers no choice for {}", name, what));
+}
+
 Status GPhoto2Camera::lock(const ExposureSettings& want) {
   if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
+  // Manual everything: a GT and its flare shots must differ in nothing but the glass.
+  for (const char* mode : {"expprogram", "autoexposuremode", "exposuremode"})
+    if (auto s = set_choice_matching(mode, {"manual", "m"}, "manual exposure (mode dial on M)"); !s) return s;
+  for (const char* focus : {"focusmode", "focusmode2"})
+    if (auto s = set_choice_matching(focus, {"manual", "mf"}, "manual focus (AF off)"); !s) return s;
+  for (const char* format : {"imageformat", "imagequality"})
+    if (auto s = set_choice_matching(format, {"raw", "nef", "cr2", "cr3", "arw"}, "a RAW image format"); !s) return s;
+  // White balance is metadata for RAW: set it when the body has the name, never fail a session over it.
+  if (const char* n = first_existing(camera_, context_, kWb)) (void)set_choice_matching(n, {lower(want.white_balance)}, "white balance");
   if (const char* n = first_existing(camera_, context_, kIso))
     if (auto s = write_choice(n, want.iso, parse_number_text, std::to_string(want.iso)); !s) return s;
   if (const char* n = first_existing(camera_, context_, kShutter))
