@@ -31,7 +31,18 @@ int run_devices(bool json) {
     out[name] = list;
   };
 #ifdef FLARERIG_WITH_GPHOTO2
-  section("cameras", detect_gphoto2_cameras(), [](const DetectedCamera& c) { return nlohmann::json{{"model", c.model}, {"port", c.port}}; });
+  section("cameras", detect_gphoto2_cameras(), [](const DetectedCamera& c) {
+    nlohmann::json j{{"model", c.model}, {"port", c.port}};
+    // The serial survives re-enumeration (gphoto2:serial=...); reading it needs a short open.
+    GPhoto2Camera cam(c.port);
+    if (auto s = cam.open(); s) {
+      if (auto i = cam.info(); i && !i->serial.empty()) j["serial"] = i->serial;
+      cam.close();
+    } else {
+      j["error"] = s.error().message;  // e.g. -53: gvfs holds it
+    }
+    return j;
+  });
 #endif
 #ifdef FLARERIG_WITH_SERIALPORT
   section("serial_ports", list_serial_ports(), [](const SerialPortInfo& p) {
