@@ -240,6 +240,12 @@ TEST(PsfpPlate, FaultsStallResetEventsAndLineNoise) {
   reset.join();
   ASSERT_FALSE(lost);
   EXPECT_NE(lost.error().message.find("restarted"), std::string::npos);
+  ASSERT_TRUE(plate.home());
+  fw.inject({0, 0, 0, 400us});  // a slow link: every byte 0.4 ms
+  ASSERT_TRUE(plate.move_to(5, 5));
+  auto slow = plate.position();
+  ASSERT_TRUE(slow);
+  EXPECT_NEAR(slow->x_mm, 5, 1e-3);
   fw.inject({1, 0, 0, {}});
   auto silent = plate.position();
   ASSERT_FALSE(silent);
