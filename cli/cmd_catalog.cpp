@@ -47,6 +47,7 @@ void add_catalog_commands(CLI::App& app, Action& action) {
   st->add_option("--root", a->root, "Dataset root (holds catalog.sqlite)")->required();
   st->add_flag("--json", a->json, "JSON output");
   st->callback([&action, a] { action = [a] { return run_stats(*a); }; });
+  add_catalog_query_commands(cat, action);
 }
 
 }  // namespace flarerig::cli

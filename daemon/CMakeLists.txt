@@ -1,6 +1,6 @@
 # Libraries of the daemon that the CLI reuses: catalogue, analysis, capture (and later the flarerigd binary).
 add_library(flarerig_catalog STATIC
-  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp ${FLARERIG_MIGRATIONS_CPP})
+  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp ${FLARERIG_MIGRATIONS_CPP})
 add_dependencies(flarerig_catalog flarerig_schema)
 target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 PRIVATE flarerig_warnings)
 

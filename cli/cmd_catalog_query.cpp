@@ -1,0 +1,161 @@
+// `flarerig catalog sessions|scenes|captures|pairs|show|sql|verify`: find, inspect and check pairs.
+// Everything opens the catalogue read-only, so it runs while flarerigd is capturing (WAL).
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <thread>
+
+#include <unistd.h>
+
+#include "cli/catalog_args.h"
+#include "cli/commands.h"
+#include "daemon/catalog/queries.h"
+#include "daemon/catalog/verify.h"
+
+namespace flarerig::cli {
+namespace {
+
+struct OutputArgs {
+  std::string root;
+  bool json = false, csv = false;
+};
+
+void add_output(CLI::App* cmd, OutputArgs& o) {
+  cmd->add_option("--root", o.root, "Dataset root (holds catalog.sqlite)")->required();
+  auto* j = cmd->add_flag("--json", o.json, "JSON array of objects");
+  auto* c = cmd->add_flag("--csv", o.csv, "CSV with a header line");
+  j->excludes(c);
+}
+
+int print_table(const OutputArgs& o, const Result<Table>& t) {
+  if (!t) return report_error(t.error());
+  if (o.json) std::printf("%s\n", table_to_json(*t).dump(2).c_str());
+  else if (o.csv) std::fputs(table_to_csv(*t).c_str(), stdout);
+  else std::fputs(table_to_text(*t).c_str(), stdout);
+  return 0;
+}
+
+template <typename F>
+int with_catalog(const std::string& root, F f) {
+  auto cat = Catalog::open_read_only(root);
+  if (!cat) return report_error(cat.error());
+  return f(*cat);
+}
+
+}  // namespace
+
+void add_catalog_query_commands(CLI::App* cat, Action& action) {
+  auto o = std::make_shared<OutputArgs>();
+  auto* sessions = cat->add_subcommand("sessions", "Sessions: operator, status, scenes, captures, accepted pairs");
+  add_output(sessions, *o);
+  sessions->callback([&action, o] { action = [o] { return with_catalog(o->root, [&](Catalog& c) { return print_table(*o, query_sessions(c)); }); }; });
+
+  auto so = std::make_shared<OutputArgs>();
+  auto session = std::make_shared<std::int64_t>(0);
+  auto* scenes = cat->add_subcommand("scenes", "Scenes of all sessions or one");
+  add_output(scenes, *so);
+  scenes->add_option("--session", *session, "Session id");
+  scenes->callback([&action, so, session] {
+    action = [so, session] {
+      return with_catalog(so->root, [&](Catalog& c) { return print_table(*so, query_scenes(c, *session ? std::optional<RowId>(*session) : std::nullopt)); });
+    };
+  });
+
+  auto co = std::make_shared<OutputArgs>();
+  auto kind = std::make_shared<std::string>();
+  auto csession = std::make_shared<std::int64_t>(0);
+  auto limit = std::make_shared<int>(0);
+  auto* captures = cat->add_subcommand("captures", "Captured files: kind, status, path, exposure, SHA-256");
+  add_output(captures, *co);
+  captures->add_option("--kind", *kind, "gt, flare, dark or psf")->check(CLI::IsMember({"gt", "flare", "dark", "psf"}));
+  captures->add_option("--session", *csession, "Session id");
+  captures->add_option("--limit", *limit, "At most this many rows");
+  captures->callback([&action, co, kind, csession, limit] {
+    action = [co, kind, csession, limit] {
+      return with_catalog(co->root, [&](Catalog& c) {
+        return print_table(*co, query_captures(c, kind->empty() ? std::nullopt : std::optional<std::string>(*kind),
+                                               *csession ? std::optional<RowId>(*csession) : std::nullopt, *limit));
+      });
+    };
+  });
+
+  auto po = std::make_shared<OutputArgs>();
+  auto filter = std::make_shared<PairFilterArgs>();
+  auto* pairs = cat->add_subcommand("pairs", "GT/flare pairs with their static-check numbers, filtered and sorted");
+  add_output(pairs, *po);
+  add_pair_filter_options(pairs, *filter);
+  pairs->footer("Examples:\n  flarerig catalog pairs --root DS --degradation oil --max-shift 0.1 --sort confidence --desc --limit 20\n"
+                "  flarerig catalog pairs --root DS --verdict rejected --csv > rejected.csv");
+  pairs->callback([&action, po, filter] {
+    action = [po, filter] {
+      auto f = filter->to_filter();
+      if (!f) return report_error(f.error());
+      return with_catalog(po->root, [&](Catalog& c) { return print_table(*po, query_pairs(c, *f)); });
+    };
+  });
+
+  auto shroot = std::make_shared<std::string>();
+  auto id = std::make_shared<std::int64_t>(0);
+  auto is_pair = std::make_shared<bool>(false);
+  auto* show = cat->add_subcommand("show", "Everything known about one capture (or --pair: one pair), as JSON");
+  show->add_option("--root", *shroot, "Dataset root")->required();
+  show->add_option("id", *id, "Capture id (or pair id with --pair)")->required();
+  show->add_flag("--pair", *is_pair, "The id is a pair id");
+  show->callback([&action, shroot, id, is_pair] {
+    action = [shroot, id, is_pair] {
+      return with_catalog(*shroot, [&](Catalog& c) {
+        auto j = *is_pair ? show_pair(c, *id) : show_capture(c, *id);
+        if (!j) return report_error(j.error());
+        std::printf("%s\n", j->dump(2).c_str());
+        return 0;
+      });
+    };
+  });
+
+  auto qo = std::make_shared<OutputArgs>();
+  auto sql = std::make_shared<std::string>();
+  auto timeout = std::make_shared<int>(5000);
+  auto* q = cat->add_subcommand("sql", "A read-only SQL query for power users (schema: schema/*.sql)");
+  add_output(q, *qo);
+  q->add_option("query", *sql, "SELECT ...")->required();
+  q->add_option("--timeout-ms", *timeout, "Interrupt a query running longer than this")->check(CLI::Range(1, 3600000));
+  q->callback([&action, qo, sql, timeout] {
+    action = [qo, sql, timeout] { return with_catalog(qo->root, [&](Catalog& c) { return print_table(*qo, run_sql(c, *sql, std::chrono::milliseconds(*timeout))); }); };
+  });
+
+  auto vroot = std::make_shared<std::string>();
+  auto report = std::make_shared<std::string>();
+  auto vjson = std::make_shared<bool>(false);
+  auto* verify = cat->add_subcommand("verify", "Re-hash every file; report missing, altered and orphan files and database problems "
+                                               "(exit 5 when anything is wrong). Changes nothing.");
+  verify->add_option("--root", *vroot, "Dataset root")->required();
+  verify->add_option("--fix-report", *report, "Write the full report as JSON to this file");
+  verify->add_flag("--json", *vjson, "Print the report as JSON");
+  verify->callback([&action, vroot, report, vjson] {
+    action = [vroot, report, vjson] {
+      return with_catalog(*vroot, [&](Catalog& c) {
+        const bool tty = isatty(fileno(stderr));
+        auto r = verify_dataset(c, std::max(1u, std::thread::hardware_concurrency()), [tty](std::int64_t done, std::int64_t total, std::int64_t bytes) {
+          if (tty) std::fprintf(stderr, "\rverify: %lld/%lld files, %.1f MB", static_cast<long long>(done), static_cast<long long>(total), static_cast<double>(bytes) / 1e6);
+        });
+        if (tty) std::fprintf(stderr, "\n");
+        if (!r) return report_error(r.error());
+        if (!report->empty()) std::ofstream(*report) << r->to_json().dump(2) << "\n";
+        if (*vjson) {
+          std::printf("%s\n", r->to_json().dump(2).c_str());
+        } else {
+          std::printf("%lld files, %.1f MB hashed in %.2f s (%.0f MB/s)\n", static_cast<long long>(r->files_checked),
+                      static_cast<double>(r->bytes_hashed) / 1e6, r->seconds, static_cast<double>(r->bytes_hashed) / 1e6 / std::max(1e-9, r->seconds));
+          for (const auto& m : r->missing) std::printf("MISSING  %s\n", m.c_str());
+          for (const auto& m : r->altered) std::printf("ALTERED  %s\n", m.c_str());
+          for (const auto& m : r->orphans) std::printf("ORPHAN   %s\n", m.c_str());
+          for (const auto& m : r->database) std::printf("DATABASE %s\n", m.c_str());
+          std::printf("%s\n", r->ok() ? "ok: every file is present and unaltered" : "PROBLEMS FOUND (nothing was changed)");
+        }
+        return r->ok() ? 0 : 5;
+      });
+    };
+  });
+}
+
+}  // namespace flarerig::cli

@@ -1,0 +1,235 @@
+#include "daemon/catalog/queries.h"
+
+#include <algorithm>
+#include <map>
+
+#include <fmt/format.h>
+#include <sqlite3.h>
+
+namespace flarerig {
+namespace {
+
+nlohmann::json to_json(const SqlValue& v) {
+  return std::visit([](const auto& x) -> nlohmann::json {
+    if constexpr (std::is_same_v<std::decay_t<decltype(x)>, std::nullptr_t>) return nullptr;
+    else return x;
+  }, v);
+}
+
+std::string to_text(const SqlValue& v) {
+  return std::visit([](const auto& x) -> std::string {
+    using T = std::decay_t<decltype(x)>;
+    if constexpr (std::is_same_v<T, std::nullptr_t>) return "";
+    else if constexpr (std::is_same_v<T, double>) return fmt::format("{:.6g}", x);
+    else if constexpr (std::is_same_v<T, std::int64_t>) return std::to_string(x);
+    else return x;
+  }, v);
+}
+
+Result<Table> collect(Statement& st) {
+  Table t;
+  for (int c = 0; c < st.column_count(); ++c) t.columns.push_back(st.column_name(c));
+  for (;;) {
+    auto row = st.step();
+    if (!row) return std::unexpected(row.error());
+    if (!*row) break;
+    std::vector<SqlValue> r;
+    for (int c = 0; c < st.column_count(); ++c) r.push_back(st.column_value(c));
+    t.rows.push_back(std::move(r));
+  }
+  return t;
+}
+
+// One row per pair with everything a filter or a training loader wants.
+constexpr const char* kPairs = R"SQL(
+WITH p AS (
+  SELECT pr.id AS pair_id, s.id AS session_id, s.operator AS operator, sc.id AS scene_id, sc.idx + 1 AS scene,
+         d.kind AS degradation, d.idx + 1 AS degradation_index, d.description AS degradation_note,
+         cam.model AS camera_model, cam.serial AS camera_serial,
+         g.id AS gt_capture_id, g.path AS gt_path, f.id AS flare_capture_id, f.path AS flare_path,
+         f.captured_at AS captured_at, f.iso AS iso, f.shutter_s AS shutter_s, f.aperture_f AS aperture_f,
+         pr.dx_px AS dx_px, pr.dy_px AS dy_px, pr.rotation_deg AS rotation_deg,
+         sqrt(pr.dx_px * pr.dx_px + pr.dy_px * pr.dy_px) AS shift_px, pr.confidence AS confidence,
+         pr.scene_change AS scene_change, pr.verdict AS verdict, pr.reason AS reason,
+         (SELECT count(*) FROM light_source ls WHERE ls.capture_id = g.id) AS light_sources,
+         g.sha256 AS gt_sha256, f.sha256 AS flare_sha256
+  FROM pair pr
+  JOIN capture f ON f.id = pr.flare_capture_id
+  JOIN capture g ON g.id = pr.gt_capture_id
+  JOIN scene sc ON sc.id = f.scene_id
+  JOIN session s ON s.id = sc.session_id
+  JOIN degradation d ON d.id = f.degradation_id
+  LEFT JOIN camera cam ON cam.id = s.camera_id
+)
+SELECT * FROM p
+WHERE (?1 IS NULL OR degradation = ?1)
+  AND (?2 IS NULL OR session_id = ?2)
+  AND (?3 IS NULL OR scene_id = ?3)
+  AND (?4 IS NULL OR operator = ?4)
+  AND (?5 IS NULL OR camera_model = ?5 OR camera_serial = ?5)
+  AND (?6 IS NULL OR captured_at >= ?6)
+  AND (?7 IS NULL OR captured_at < ?7)
+  AND (?8 = 'all' OR verdict = ?8)
+  AND (?9 IS NULL OR shift_px <= ?9)
+  AND (?10 IS NULL OR confidence >= ?10)
+  AND (?11 IS NULL OR light_sources >= ?11)
+  AND (?12 IS NULL OR light_sources <= ?12)
+)SQL";
+
+}  // namespace
+
+nlohmann::json table_to_json(const Table& t) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& r : t.rows) {
+    nlohmann::json o = nlohmann::json::object();
+    for (size_t c = 0; c < t.columns.size(); ++c) o[t.columns[c]] = to_json(r[c]);
+    out.push_back(std::move(o));
+  }
+  return out;
+}
+
+std::string table_to_csv(const Table& t) {
+  auto field = [](const std::string& s) {
+    if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+    std::string q = "\"";
+    for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return q + "\"";
+  };
+  std::string out;
+  for (size_t c = 0; c < t.columns.size(); ++c) out += (c ? "," : "") + field(t.columns[c]);
+  out += "\n";
+  for (const auto& r : t.rows) {
+    for (size_t c = 0; c < r.size(); ++c) out += (c ? "," : "") + field(to_text(r[c]));
+    out += "\n";
+  }
+  return out;
+}
+
+std::string table_to_text(const Table& t) {
+  std::vector<size_t> w(t.columns.size());
+  for (size_t c = 0; c < t.columns.size(); ++c) w[c] = t.columns[c].size();
+  for (const auto& r : t.rows)
+    for (size_t c = 0; c < r.size(); ++c) w[c] = std::min<size_t>(60, std::max(w[c], to_text(r[c]).size()));
+  std::string out;
+  auto line = [&](auto get) {
+    for (size_t c = 0; c < t.columns.size(); ++c) {
+      std::string s = get(c);
+      if (s.size() > 60) s = s.substr(0, 57) + "...";
+      out += s + std::string(w[c] - std::min(w[c], s.size()) + 2, ' ');
+    }
+    out += "\n";
+  };
+  line([&](size_t c) { return t.columns[c]; });
+  for (const auto& r : t.rows) line([&](size_t c) { return to_text(r[c]); });
+  out += fmt::format("({} row{})\n", t.rows.size(), t.rows.size() == 1 ? "" : "s");
+  return out;
+}
+
+Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
+  static const std::map<std::string, std::string> kSort = {{"id", "pair_id"}, {"shift", "shift_px"}, {"confidence", "confidence"},
+                                                           {"captured_at", "captured_at"}, {"light_sources", "light_sources"}};
+  auto sort = kSort.find(f.sort);
+  if (sort == kSort.end()) return fail(ErrorCode::BadInput, "sort by id, shift, confidence, captured_at or light_sources, not '" + f.sort + "'");
+  if (f.verdict != "accepted" && f.verdict != "rejected" && f.verdict != "all")
+    return fail(ErrorCode::BadInput, "verdict is accepted, rejected or all, not '" + f.verdict + "'");
+  // The ORDER BY column comes from the fixed map above, never from the user's text.
+  const std::string sql = std::string(kPairs) + " ORDER BY " + sort->second + (f.descending ? " DESC" : " ASC") + ", pair_id" +
+                          (f.limit > 0 ? " LIMIT " + std::to_string(f.limit) : "");
+  auto st = catalog.db().prepare(sql);
+  if (!st) return std::unexpected(st.error());
+  st->bind(1, f.degradation).bind(2, f.session).bind(3, f.scene).bind(4, f.operator_name).bind(5, f.camera).bind(6, f.since)
+      .bind(7, f.until).bind(8, f.verdict).bind(9, f.max_shift_px).bind(10, f.min_confidence).bind(11, f.min_light_sources)
+      .bind(12, f.max_light_sources);
+  return collect(*st);
+}
+
+Result<Table> query_sessions(Catalog& catalog) {
+  auto st = catalog.db().prepare(
+      "SELECT s.id AS session_id, s.operator, s.status, s.started_at, s.ended_at, s.abort_reason, cam.model AS camera_model,"
+      " (SELECT count(*) FROM scene sc WHERE sc.session_id = s.id) AS scenes,"
+      " (SELECT count(*) FROM capture c JOIN scene sc ON sc.id = c.scene_id WHERE sc.session_id = s.id) AS captures,"
+      " (SELECT count(*) FROM pair p JOIN capture c ON c.id = p.flare_capture_id JOIN scene sc ON sc.id = c.scene_id"
+      "   WHERE sc.session_id = s.id AND p.verdict = 'accepted') AS pairs_accepted, s.notes"
+      " FROM session s LEFT JOIN camera cam ON cam.id = s.camera_id ORDER BY s.id");
+  if (!st) return std::unexpected(st.error());
+  return collect(*st);
+}
+
+Result<Table> query_scenes(Catalog& catalog, std::optional<RowId> session) {
+  auto st = catalog.db().prepare(
+      "SELECT sc.id AS scene_id, sc.session_id, sc.idx + 1 AS scene, sc.description,"
+      " (SELECT count(*) FROM degradation d WHERE d.scene_id = sc.id) AS degradations,"
+      " (SELECT count(*) FROM capture c WHERE c.scene_id = sc.id AND c.kind = 'gt') AS gt,"
+      " (SELECT count(*) FROM capture c WHERE c.scene_id = sc.id AND c.kind = 'flare') AS flare"
+      " FROM scene sc WHERE (?1 IS NULL OR sc.session_id = ?1) ORDER BY sc.id");
+  if (!st) return std::unexpected(st.error());
+  st->bind(1, session);
+  return collect(*st);
+}
+
+Result<Table> query_captures(Catalog& catalog, std::optional<std::string> kind, std::optional<RowId> session, int limit) {
+  auto st = catalog.db().prepare(
+      "SELECT c.id AS capture_id, c.kind, c.status, c.path, c.width, c.height, c.iso, c.shutter_s, c.aperture_f, c.captured_at,"
+      " c.take, d.kind AS degradation, sc.session_id, c.sha256"
+      " FROM capture c LEFT JOIN scene sc ON sc.id = c.scene_id LEFT JOIN degradation d ON d.id = c.degradation_id"
+      " WHERE (?1 IS NULL OR c.kind = ?1) AND (?2 IS NULL OR sc.session_id = ?2) ORDER BY c.id LIMIT ?3");
+  if (!st) return std::unexpected(st.error());
+  st->bind(1, kind).bind(2, session).bind(3, limit > 0 ? static_cast<std::int64_t>(limit) : std::int64_t{-1});
+  return collect(*st);
+}
+
+Result<nlohmann::json> show_capture(Catalog& catalog, RowId id) {
+  auto st = catalog.db().prepare("SELECT * FROM capture WHERE id = ?1");
+  if (!st) return std::unexpected(st.error());
+  st->bind(1, id);
+  auto t = collect(*st);
+  if (!t) return std::unexpected(t.error());
+  if (t->rows.empty()) return fail(ErrorCode::NotFound, "no capture " + std::to_string(id));
+  nlohmann::json j = table_to_json(*t)[0];
+  auto ls = catalog.db().prepare("SELECT idx, x_px, y_px, area_px, peak, saturated FROM light_source WHERE capture_id = ?1 ORDER BY idx");
+  if (!ls) return std::unexpected(ls.error());
+  ls->bind(1, id);
+  auto lt = collect(*ls);
+  if (!lt) return std::unexpected(lt.error());
+  j["light_sources"] = table_to_json(*lt);
+  auto pr = catalog.db().prepare("SELECT id AS pair_id, gt_capture_id, flare_capture_id, verdict, reason FROM pair WHERE gt_capture_id = ?1 OR flare_capture_id = ?1");
+  if (!pr) return std::unexpected(pr.error());
+  pr->bind(1, id);
+  auto pt = collect(*pr);
+  if (!pt) return std::unexpected(pt.error());
+  j["pairs"] = table_to_json(*pt);
+  return j;
+}
+
+Result<nlohmann::json> show_pair(Catalog& catalog, RowId id) {
+  auto st = catalog.db().prepare(std::string(kPairs) + " AND pair_id = ?13");
+  if (!st) return std::unexpected(st.error());
+  st->bind(8, "all").bind(13, id);
+  auto t = collect(*st);
+  if (!t) return std::unexpected(t.error());
+  if (t->rows.empty()) return fail(ErrorCode::NotFound, "no pair " + std::to_string(id));
+  nlohmann::json j = table_to_json(*t)[0];
+  auto gt = show_capture(catalog, j["gt_capture_id"].get<RowId>());
+  auto fl = show_capture(catalog, j["flare_capture_id"].get<RowId>());
+  if (gt) j["gt"] = *gt;
+  if (fl) j["flare"] = *fl;
+  return j;
+}
+
+Result<Table> run_sql(Catalog& catalog, const std::string& sql, std::chrono::milliseconds limit) {
+  sqlite3* db = catalog.db().handle();
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  sqlite3_progress_handler(db, 10000, [](void* p) -> int {
+    return std::chrono::steady_clock::now() > *static_cast<const std::chrono::steady_clock::time_point*>(p) ? 1 : 0;
+  }, const_cast<std::chrono::steady_clock::time_point*>(&deadline));
+  auto st = catalog.db().prepare(sql);
+  Result<Table> out = st ? collect(*st) : Result<Table>(std::unexpected(st.error()));
+  sqlite3_progress_handler(db, 0, nullptr, nullptr);
+  if (!out && std::chrono::steady_clock::now() > deadline)
+    return fail(ErrorCode::Timeout, fmt::format("the query ran longer than {} ms and was interrupted (--timeout-ms)", limit.count()));
+  if (!out && out.error().message.find("readonly") != std::string::npos)
+    return fail(ErrorCode::BadInput, "the catalogue is opened read-only: `catalog sql` cannot change it (" + out.error().message + ")");
+  return out;
+}
+
+}  // namespace flarerig

@@ -1,0 +1,92 @@
+#include "daemon/catalog/verify.h"
+
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "daemon/catalog/progress.h"
+#include "drivers/core/sha256.h"
+
+namespace flarerig {
+
+nlohmann::json VerifyReport::to_json() const {
+  return {{"ok", ok()}, {"files_checked", files_checked}, {"bytes_hashed", bytes_hashed}, {"seconds", seconds}, {"missing", missing},
+          {"altered", altered}, {"orphans", orphans}, {"database", database}};
+}
+
+Result<VerifyReport> verify_dataset(Catalog& catalog, unsigned threads, const std::function<void(std::int64_t, std::int64_t, std::int64_t)>& progress) {
+  namespace fs = std::filesystem;
+  const auto t0 = std::chrono::steady_clock::now();
+  VerifyReport report;
+  // The database itself first.
+  for (const char* pragma : {"PRAGMA integrity_check", "PRAGMA foreign_key_check"}) {
+    auto st = catalog.db().prepare(pragma);
+    if (!st) return std::unexpected(st.error());
+    for (;;) {
+      auto row = st->step();
+      if (!row) return std::unexpected(row.error());
+      if (!*row) break;
+      std::string line;
+      for (int c = 0; c < st->column_count(); ++c) line += (c ? " " : "") + st->column_text(c);
+      if (line != "ok") report.database.push_back(std::string(pragma + 7) + ": " + line);
+    }
+  }
+  struct Item { std::string path, sha; };
+  std::vector<Item> items;
+  {
+    auto st = catalog.db().prepare("SELECT path, sha256 FROM capture WHERE status <> 'missing' ORDER BY id");
+    if (!st) return std::unexpected(st.error());
+    for (;;) {
+      auto row = st->step();
+      if (!row) return std::unexpected(row.error());
+      if (!*row) break;
+      items.push_back({st->column_text(0), st->column_text(1)});
+    }
+  }
+  std::set<std::string> known;
+  for (const auto& i : items) known.insert(i.path);
+  std::error_code ec;
+  if (std::error_code none; fs::is_directory(catalog.root() / "sessions", none))
+    for (auto it = fs::recursive_directory_iterator(catalog.root() / "sessions", ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+      if (it->is_regular_file(ec)) {
+        const std::string rel = fs::relative(it->path(), catalog.root(), ec).generic_string();
+        if (!known.contains(rel)) report.orphans.push_back(rel);
+      }
+
+  std::atomic<size_t> next{0};
+  std::atomic<std::int64_t> done{0}, bytes{0};
+  std::mutex m;
+  auto worker = [&] {
+    for (size_t i; (i = next.fetch_add(1)) < items.size();) {
+      const fs::path p = catalog.root() / items[i].path;
+      std::error_code e;
+      if (!fs::exists(p, e)) {
+        std::lock_guard lock(m);
+        report.missing.push_back(items[i].path);
+      } else if (auto h = sha256_file(p); !h || *h != items[i].sha) {
+        std::lock_guard lock(m);
+        report.altered.push_back(items[i].path);
+      }
+      bytes += static_cast<std::int64_t>(fs::file_size(p, e));
+      ++done;
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned t = 0; t < std::max(1u, threads); ++t) pool.emplace_back(worker);
+  while (done < static_cast<std::int64_t>(items.size())) {
+    if (progress) progress(done, static_cast<std::int64_t>(items.size()), bytes);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  for (auto& t : pool) t.join();
+  if (progress) progress(done, static_cast<std::int64_t>(items.size()), bytes);
+  std::sort(report.missing.begin(), report.missing.end());
+  std::sort(report.altered.begin(), report.altered.end());
+  report.files_checked = done;
+  report.bytes_hashed = bytes;
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return report;
+}
+
+}  // namespace flarerig
