@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   flarerig::cli::add_devices_command(app, action);
   flarerig::cli::add_plate_command(app, action);
   flarerig::cli::add_camera_command(app, action);
+  flarerig::cli::add_dataset_commands(app, action);
   flarerig::cli::add_operator_commands(app, action, socket);
   app.footer(
       "Examples:\n"

@@ -32,3 +32,7 @@ if(SYSTEMD_FOUND)
   target_link_libraries(flarerigd PRIVATE PkgConfig::SYSTEMD)
   target_compile_definitions(flarerigd PRIVATE FLARERIG_WITH_SYSTEMD=1)
 endif()
+
+# Dataset tools on top of the catalogue: export for training, metrics on pairs.
+add_library(flarerig_dataset STATIC dataset/export.cpp dataset/pair_metrics.cpp)
+target_link_libraries(flarerig_dataset PUBLIC flarerig_catalog flarerig_analysis PRIVATE flarerig_warnings)

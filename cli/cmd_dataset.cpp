@@ -1,0 +1,105 @@
+// `flarerig export` (pairs for training) and `flarerig eval` (score a flare-removal model on real pairs).
+#include <cstdio>
+#include <memory>
+
+#include "cli/catalog_args.h"
+#include "cli/commands.h"
+#include "daemon/dataset/export.h"
+#include "daemon/dataset/pair_metrics.h"
+
+namespace flarerig::cli {
+namespace {
+
+struct ExportArgs {
+  std::string root, out, layout = "flare7k", format = "png16";
+  bool copy = false, link = false, json = false;
+  int crop = 0, stride = 0;
+  PairFilterArgs filter;
+};
+
+int run_export(const ExportArgs& a) {
+  auto cat = Catalog::open_read_only(a.root);
+  if (!cat) return report_error(cat.error());
+  auto f = a.filter.to_filter();
+  if (!f) return report_error(f.error());
+  ExportOptions o{a.layout, a.out, *f, a.copy, a.format, a.crop, a.stride};
+  auto r = export_pairs(*cat, o);
+  if (!r) return report_error(r.error());
+  if (a.json) {
+    std::printf("%s\n", nlohmann::json{{"pairs", r->pairs}, {"linked", r->files_linked}, {"written", r->files_written},
+                                       {"unchanged", r->files_unchanged}, {"manifest", r->manifest.string()}}.dump(2).c_str());
+  } else {
+    std::printf("exported %d pair(s) to %s: %d linked, %d written, %d unchanged; manifest %s\n", r->pairs, a.out.c_str(), r->files_linked,
+                r->files_written, r->files_unchanged, r->manifest.c_str());
+  }
+  return 0;
+}
+
+struct EvalArgs {
+  std::string root, pred;
+  bool baseline = false, json = false;
+  PairFilterArgs filter;
+};
+
+int run_eval(const EvalArgs& a) {
+  if (a.pred.empty() && !a.baseline) return report_error({ErrorCode::BadInput, "give --pred DIR (the model's outputs) or --baseline", false});
+  auto cat = Catalog::open_read_only(a.root);
+  if (!cat) return report_error(cat.error());
+  auto f = a.filter.to_filter();
+  if (!f) return report_error(f.error());
+  auto r = evaluate_pairs(*cat, {a.pred, *f, a.baseline});
+  if (!r) return report_error(r.error());
+  if (a.json) {
+    std::printf("%s\n", nlohmann::json{{"mean", r->mean}, {"pairs", r->per_pair}, {"missing", r->missing}}.dump(2).c_str());
+  } else {
+    auto num = [](const nlohmann::json& v, const char* fmt) {
+      char b[32];
+      if (v.is_null()) return std::string("-");
+      std::snprintf(b, sizeof b, fmt, v.get<double>());
+      return std::string(b);
+    };
+    std::printf("%-40s %8s %7s %12s %12s %10s %10s\n", "pair", "PSNR", "SSIM", "PSNR source", "SSIM source", "PSNR glare", "SSIM glare");
+    for (const auto& p : r->per_pair)
+      std::printf("%-40s %8s %7s %12s %12s %10s %10s\n", p["name"].get<std::string>().c_str(), num(p["psnr"], "%.2f").c_str(),
+                  num(p["ssim"], "%.4f").c_str(), num(p["psnr_sources"], "%.2f").c_str(), num(p["ssim_sources"], "%.4f").c_str(),
+                  num(p["psnr_glare"], "%.2f").c_str(), num(p["ssim_glare"], "%.4f").c_str());
+    const auto& m = r->mean;
+    std::printf("%-40s %8s %7s %12s %12s %10s %10s\n", a.baseline ? "mean (baseline: no removal)" : "mean", num(m["psnr"], "%.2f").c_str(),
+                num(m["ssim"], "%.4f").c_str(), num(m["psnr_sources"], "%.2f").c_str(), num(m["ssim_sources"], "%.4f").c_str(),
+                num(m["psnr_glare"], "%.2f").c_str(), num(m["ssim_glare"], "%.4f").c_str());
+    for (const auto& n : r->missing) std::printf("no prediction for %s\n", n.c_str());
+  }
+  return r->missing.empty() ? 0 : 5;
+}
+
+}  // namespace
+
+void add_dataset_commands(CLI::App& app, Action& action) {
+  auto e = std::make_shared<ExportArgs>();
+  auto* ex = app.add_subcommand("export", "Export pairs for training: input/ + gt/ (Flare7K/BasicSR style) or pairs.csv, with manifest.json");
+  ex->add_option("--root", e->root, "Dataset root")->required();
+  ex->add_option("--out", e->out, "Export directory (outside the dataset root)")->required();
+  ex->add_option("--layout", e->layout, "flare7k (input/ and gt/, matching names) or pairs-csv")->check(CLI::IsMember({"flare7k", "pairs-csv"}));
+  ex->add_option("--format", e->format, "png16 (linear), png8 (sRGB) or tiff (16-bit linear)")->check(CLI::IsMember({"png16", "png8", "tiff"}));
+  auto* copy = ex->add_flag("--copy", e->copy, "Copy files (default: hard links when on the same filesystem)");
+  auto* link = ex->add_flag("--link", e->link, "Hard links where possible (the default)");
+  copy->excludes(link);
+  ex->add_option("--crop", e->crop, "Cut pairs into CROP x CROP tiles");
+  ex->add_option("--stride", e->stride, "Tile step (default: CROP)");
+  ex->add_flag("--json", e->json, "Print a JSON summary");
+  add_pair_filter_options(ex, e->filter);
+  ex->footer("Re-running with the same options changes nothing. Hard-linked files share bytes with the dataset: "
+             "use --copy if training code might write into the export.");
+  ex->callback([&action, e] { action = [e] { return run_export(*e); }; });
+
+  auto v = std::make_shared<EvalArgs>();
+  auto* ev = app.add_subcommand("eval", "PSNR / SSIM of a flare-removal model's outputs against the GT, whole frame and masked");
+  ev->add_option("--root", v->root, "Dataset root")->required();
+  ev->add_option("--pred", v->pred, "Directory of predictions named like the export (<name>.png)");
+  ev->add_flag("--baseline", v->baseline, "Score the flare inputs themselves (no removal)");
+  ev->add_flag("--json", v->json, "Per pair and mean, as JSON");
+  add_pair_filter_options(ev, v->filter);
+  ev->callback([&action, v] { action = [v] { return run_eval(*v); }; });
+}
+
+}  // namespace flarerig::cli

@@ -1,0 +1,165 @@
+#include "daemon/dataset/export.h"
+
+#include <fstream>
+#include <map>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "drivers/core/durable_file.h"
+#include "drivers/core/image_io.h"
+
+namespace flarerig {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string sanitise(const std::string& s) {
+  std::string out;
+  for (char c : s) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '_';
+  return out.empty() ? "_" : out;
+}
+
+// The same bytes are already there (a hard link to the source, or this export's earlier output).
+bool same_inode(const fs::path& a, const fs::path& b) {
+  std::error_code ec;
+  return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
+}
+
+Status place(const fs::path& src, const fs::path& dst, bool copy, ExportReport& r) {
+  std::error_code ec;
+  fs::create_directories(dst.parent_path(), ec);
+  if (same_inode(src, dst)) { ++r.files_unchanged; return {}; }
+  const fs::path tmp = temp_path_for(dst);
+  fs::remove(tmp, ec);
+  bool linked = false;
+  if (!copy) linked = (fs::create_hard_link(src, tmp, ec), !ec);
+  if (!linked) {
+    ec.clear();
+    fs::copy_file(src, tmp, fs::copy_options::overwrite_existing, ec);
+    if (ec) return fail(ErrorCode::Io, "copy " + src.string() + " -> " + tmp.string() + ": " + ec.message());
+  }
+  fs::rename(tmp, dst, ec);
+  if (ec) return fail(ErrorCode::Io, "rename into " + dst.string() + ": " + ec.message());
+  linked ? ++r.files_linked : ++r.files_written;
+  return {};
+}
+
+Status write_image(const cv::Mat& linear, const fs::path& dst, const std::string& format) {
+  std::error_code ec;
+  fs::create_directories(dst.parent_path(), ec);
+  const fs::path tmp = temp_path_for(dst);
+  Status s;
+  if (format == "png16") {
+    s = write_png16(tmp, linear);
+  } else if (format == "png8") {
+    s = write_png8_srgb(tmp, linear);
+  } else {
+    cv::Mat u16;
+    linear.convertTo(u16, CV_16U, 65535.0);
+    std::vector<uchar> bytes;
+    if (!cv::imencode(".tiff", u16, bytes)) return fail(ErrorCode::Io, "cannot encode TIFF for " + dst.string());
+    std::ofstream(tmp, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  }
+  if (!s) return s;
+  fs::rename(tmp, dst, ec);
+  if (ec) return fail(ErrorCode::Io, "rename into " + dst.string() + ": " + ec.message());
+  return {};
+}
+
+}  // namespace
+
+std::string export_name(const nlohmann::json& p) {
+  return sanitise(fmt::format("s{:04d}_sc{:02d}_d{:02d}_{}_{:06d}", p.value("session_id", 0), p.value("scene", 0), p.value("degradation_index", 0),
+                              p.value("degradation", std::string("x")), p.value("flare_capture_id", 0)));
+}
+
+Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
+  if (o.layout != "flare7k" && o.layout != "pairs-csv") return fail(ErrorCode::BadInput, "layout is flare7k or pairs-csv, not '" + o.layout + "'");
+  if (o.format != "png16" && o.format != "png8" && o.format != "tiff") return fail(ErrorCode::BadInput, "format is png16, png8 or tiff");
+  if (o.crop < 0 || o.stride < 0 || (o.crop > 0 && o.crop < 16)) return fail(ErrorCode::BadInput, "--crop wants at least 16 px");
+  std::error_code ec;
+  const fs::path root = fs::weakly_canonical(catalog.root(), ec);
+  const fs::path out = fs::weakly_canonical(o.out, ec);
+  if (out == root || out.string().rfind(root.string() + "/", 0) == 0)
+    return fail(ErrorCode::BadInput, "the export must go outside the dataset root (" + root.string() + ")");
+  auto pairs = query_pairs(catalog, o.filter);
+  if (!pairs) return std::unexpected(pairs.error());
+  const nlohmann::json rows = table_to_json(*pairs);
+  fs::create_directories(out, ec);
+  if (ec) return fail(ErrorCode::Io, "cannot create " + out.string() + ": " + ec.message());
+
+  ExportReport r;
+  nlohmann::json entries = nlohmann::json::array();
+  const std::string ext = o.format == "tiff" ? ".tiff" : ".png";
+  const bool convert = o.format != "png16" || o.crop > 0;
+  std::string csv = "name,gt,flare,degradation,dx_px,dy_px,rotation_deg,confidence,shift_px,light_sources,iso,shutter_s,aperture_f,gt_sha256,flare_sha256\n";
+  std::map<std::string, cv::Mat> gt_cache;  // one GT serves many flare shots
+  for (const auto& p : rows) {
+    const std::string name = export_name(p);
+    const fs::path gt_src = root / p["gt_path"].get<std::string>(), fl_src = root / p["flare_path"].get<std::string>();
+    nlohmann::json e = {{"name", name}, {"pair_id", p["pair_id"]}, {"gt_capture_id", p["gt_capture_id"]}, {"flare_capture_id", p["flare_capture_id"]},
+                        {"gt_sha256", p["gt_sha256"]}, {"flare_sha256", p["flare_sha256"]}, {"degradation", p["degradation"]},
+                        {"degradation_note", p["degradation_note"]}, {"dx_px", p["dx_px"]}, {"dy_px", p["dy_px"]}, {"rotation_deg", p["rotation_deg"]},
+                        {"confidence", p["confidence"]}, {"iso", p["iso"]}, {"shutter_s", p["shutter_s"]}, {"aperture_f", p["aperture_f"]}};
+    if (o.layout == "pairs-csv") {
+      auto q = [](const std::string& s) { return "\"" + s + "\""; };
+      csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", name, q(gt_src.string()), q(fl_src.string()), p["degradation"].get<std::string>(),
+                         p["dx_px"].dump(), p["dy_px"].dump(), p["rotation_deg"].dump(), p["confidence"].dump(), p["shift_px"].dump(),
+                         p["light_sources"].dump(), p["iso"].dump(), p["shutter_s"].dump(), p["aperture_f"].dump(),
+                         p["gt_sha256"].get<std::string>(), p["flare_sha256"].get<std::string>());
+    } else if (!convert && gt_src.extension() == ".png" && fl_src.extension() == ".png") {
+      if (auto s = place(gt_src, out / "gt" / (name + ext), o.copy, r); !s) return std::unexpected(s.error());
+      if (auto s = place(fl_src, out / "input" / (name + ext), o.copy, r); !s) return std::unexpected(s.error());
+      e["files"] = {"gt/" + name + ext, "input/" + name + ext};
+    } else {
+      auto& gt = gt_cache[gt_src.string()];
+      if (gt.empty()) {
+        auto g = load_linear_image(gt_src);
+        if (!g) return std::unexpected(g.error());
+        gt = g->linear;
+      }
+      auto fl = load_linear_image(fl_src);
+      if (!fl) return std::unexpected(fl.error());
+      std::vector<cv::Rect> tiles;
+      if (o.crop > 0) {
+        const int step = o.stride > 0 ? o.stride : o.crop;
+        for (int y = 0; y + o.crop <= gt.rows; y += step)
+          for (int x = 0; x + o.crop <= gt.cols; x += step) tiles.emplace_back(x, y, o.crop, o.crop);
+      } else {
+        tiles.emplace_back(0, 0, gt.cols, gt.rows);
+      }
+      nlohmann::json files = nlohmann::json::array();
+      for (const auto& t : tiles) {
+        const std::string tile_name = o.crop > 0 ? fmt::format("{}_y{:05d}_x{:05d}", name, t.y, t.x) : name;
+        for (auto [dir, img] : {std::pair{"gt", &gt}, std::pair{"input", &fl->linear}}) {
+          const fs::path dst = out / dir / (tile_name + ext);
+          if (fs::exists(dst, ec)) { ++r.files_unchanged; files.push_back(std::string(dir) + "/" + tile_name + ext); continue; }
+          if (auto s = write_image((*img)(t), dst, o.format); !s) return std::unexpected(s.error());
+          ++r.files_written;
+          files.push_back(std::string(dir) + "/" + tile_name + ext);
+        }
+      }
+      e["files"] = files;
+      if (fl->was_raw) e["raw_develop"] = {{"library", "LibRaw"}, {"gamma", {1, 1}}, {"no_auto_bright", 1}, {"output_bps", 16}, {"use_camera_wb", 1}};
+    }
+    entries.push_back(e);
+    ++r.pairs;
+  }
+  if (o.layout == "pairs-csv") {
+    const fs::path csv_path = out / "pairs.csv", tmp = temp_path_for(csv_path);
+    std::ofstream(tmp) << csv;
+    fs::rename(tmp, csv_path, ec);
+    ++r.files_written;
+  }
+  nlohmann::json manifest = {{"flarerig_export", 1}, {"layout", o.layout}, {"format", o.format}, {"crop", o.crop}, {"stride", o.stride},
+                             {"source_root", root.string()}, {"verdict", o.filter.verdict}, {"pairs", r.pairs}, {"entries", entries}};
+  r.manifest = out / "manifest.json";
+  const fs::path tmp = temp_path_for(r.manifest);
+  std::ofstream(tmp) << manifest.dump(2) << "\n";
+  fs::rename(tmp, r.manifest, ec);
+  if (ec) return fail(ErrorCode::Io, "cannot write " + r.manifest.string() + ": " + ec.message());
+  return r;
+}
+
+}  // namespace flarerig
