@@ -87,14 +87,14 @@ Status Catalog::end_session(RowId session_id, const std::string& status, const s
 }
 
 Result<RowId> Catalog::add_scene(RowId session_id, int idx, const std::string& description) {
-  auto st = db_.prepare("INSERT INTO scene(session_id, idx, description) VALUES (?1, ?2, ?3)");
+  auto st = db_.prepare_cached("INSERT INTO scene(session_id, idx, description) VALUES (?1, ?2, ?3)");
   if (!st) return std::unexpected(st.error());
   st->bind(1, session_id).bind(2, idx).bind(3, description);
   return insert_returning_id(db_, *st);
 }
 
 Result<RowId> Catalog::add_degradation(RowId scene_id, int idx, const std::string& kind, const std::string& description) {
-  auto st = db_.prepare(
+  auto st = db_.prepare_cached(
       "INSERT INTO degradation(scene_id, idx, kind, description, applied_at) VALUES (?1, ?2, ?3, ?4, ?5)");
   if (!st) return std::unexpected(st.error());
   st->bind(1, scene_id).bind(2, idx).bind(3, kind).bind(4, description).bind(5, utc_now_iso8601());
@@ -102,7 +102,7 @@ Result<RowId> Catalog::add_degradation(RowId scene_id, int idx, const std::strin
 }
 
 Result<RowId> Catalog::insert_capture(const CaptureRow& r) {
-  auto st = db_.prepare(
+  auto st = db_.prepare_cached(
       "INSERT INTO capture(scene_id, degradation_id, kind, seq, path, sha256, bytes, width, height, iso, shutter_s,"
       " aperture_f, focal_length_mm, white_balance, camera_serial, captured_at, status, take)"
       " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18)");
@@ -115,7 +115,7 @@ Result<RowId> Catalog::insert_capture(const CaptureRow& r) {
 }
 
 Status Catalog::insert_light_sources(RowId capture_id, const std::vector<LightSourceRow>& sources) {
-  auto st = db_.prepare(
+  auto st = db_.prepare_cached(
       "INSERT INTO light_source(capture_id, idx, x_px, y_px, area_px, peak, saturated) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)");
   if (!st) return std::unexpected(st.error());
   for (size_t i = 0; i < sources.size(); ++i) {
@@ -129,7 +129,7 @@ Status Catalog::insert_light_sources(RowId capture_id, const std::vector<LightSo
 }
 
 Result<RowId> Catalog::insert_pair(const PairRow& r) {
-  auto st = db_.prepare(
+  auto st = db_.prepare_cached(
       "INSERT INTO pair(gt_capture_id, flare_capture_id, dx_px, dy_px, rotation_deg, confidence, scene_change,"
       " settings_match, verdict, reason, checked_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)");
   if (!st) return std::unexpected(st.error());
@@ -140,7 +140,7 @@ Result<RowId> Catalog::insert_pair(const PairRow& r) {
 }
 
 Result<RowId> Catalog::append_event(std::optional<RowId> session_id, const std::string& kind, const std::string& payload_json) {
-  auto st = db_.prepare("INSERT INTO event(at, session_id, kind, payload) VALUES (?1, ?2, ?3, ?4)");
+  auto st = db_.prepare_cached("INSERT INTO event(at, session_id, kind, payload) VALUES (?1, ?2, ?3, ?4)");
   if (!st) return std::unexpected(st.error());
   st->bind(1, utc_now_iso8601()).bind(2, session_id).bind(3, kind).bind(4, payload_json);
   return insert_returning_id(db_, *st);

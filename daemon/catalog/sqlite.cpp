@@ -73,16 +73,38 @@ Result<Database> Database::open(const std::filesystem::path& path, Mode mode) {
   return Database(db);
 }
 
+void Database::finalize_cache() {
+  for (auto& [_, st] : cache_) sqlite3_finalize(st);
+  cache_.clear();
+}
+
 Database& Database::operator=(Database&& other) noexcept {
   if (this != &other) {
+    finalize_cache();
     sqlite3_close_v2(db_);
     db_ = other.db_;
+    cache_ = std::move(other.cache_);
     other.db_ = nullptr;
+    other.cache_.clear();
   }
   return *this;
 }
 
-Database::~Database() { sqlite3_close_v2(db_); }  // v2: never leaks a connection with live statements
+Database::~Database() {
+  finalize_cache();
+  sqlite3_close_v2(db_);  // v2: never leaks a connection with live statements
+}
+
+Result<Statement> Database::prepare_cached(const char* sql) {
+  auto it = cache_.find(sql);
+  if (it == cache_.end()) {
+    sqlite3_stmt* stmt = nullptr;
+    if (sqlite3_prepare_v3(db_, sql, -1, SQLITE_PREPARE_PERSISTENT, &stmt, nullptr) != SQLITE_OK || !stmt)
+      return fail(ErrorCode::BadInput, std::string("SQL error: ") + sqlite3_errmsg(db_));
+    it = cache_.emplace(sql, stmt).first;
+  }
+  return Statement(db_, it->second, false);
+}
 
 Error Database::last_error(std::string_view context) const {
   return Error{ErrorCode::Internal, std::string(context) + ": " + sqlite3_errmsg(db_), false};

@@ -1,6 +1,7 @@
 // Thin RAII over sqlite3: a connection, prepared statements with bound parameters, and transactions
 // that roll back unless committed. SQL text is always a constant; values only ever go through bind().
 #pragma once
+#include <map>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -18,11 +19,14 @@ using SqlValue = std::variant<std::nullptr_t, std::int64_t, double, std::string>
 
 class Statement {
  public:
-  Statement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
-  Statement(Statement&& other) noexcept : db_(other.db_), stmt_(other.stmt_) { other.stmt_ = nullptr; }
+  Statement(sqlite3* db, sqlite3_stmt* stmt, bool owned = true) : db_(db), stmt_(stmt), owned_(owned) {}
+  Statement(Statement&& other) noexcept : db_(other.db_), stmt_(other.stmt_), owned_(other.owned_) { other.stmt_ = nullptr; }
   Statement& operator=(Statement&&) = delete;
   Statement(const Statement&) = delete;
-  ~Statement() { sqlite3_finalize(stmt_); }
+  ~Statement() {
+    if (owned_) sqlite3_finalize(stmt_);
+    else if (stmt_) { sqlite3_reset(stmt_); sqlite3_clear_bindings(stmt_); }  // back into the cache, idle
+  }
 
   Statement& bind(int index, std::int64_t v);
   Statement& bind(int index, int v) { return bind(index, static_cast<std::int64_t>(v)); }
@@ -52,6 +56,7 @@ class Statement {
  private:
   sqlite3* db_;
   sqlite3_stmt* stmt_;
+  bool owned_ = true;
   Error bind_error_;
   bool bind_failed_ = false;
   void check_bind(int rc);
@@ -61,12 +66,15 @@ class Database {
  public:
   enum class Mode { ReadWrite, ReadOnly };
   static Result<Database> open(const std::filesystem::path& path, Mode mode = Mode::ReadWrite);
-  Database(Database&& other) noexcept : db_(other.db_) { other.db_ = nullptr; }
+  Database(Database&& other) noexcept : db_(other.db_), cache_(std::move(other.cache_)) { other.db_ = nullptr; other.cache_.clear(); }
   Database& operator=(Database&& other) noexcept;
   Database(const Database&) = delete;
   ~Database();
 
   Result<Statement> prepare(std::string_view sql);
+  // For the hot INSERTs of the catalogue: compiled once per connection, reset after every use.
+  // Constant SQL only; one live use of a given statement at a time.
+  Result<Statement> prepare_cached(const char* sql);
   Status exec(std::string_view sql);  // constant SQL only (DDL, pragmas)
   Result<std::int64_t> query_int(std::string_view sql);
   std::int64_t last_insert_id() const { return sqlite3_last_insert_rowid(db_); }
@@ -75,7 +83,9 @@ class Database {
 
  private:
   explicit Database(sqlite3* db) : db_(db) {}
+  void finalize_cache();
   sqlite3* db_ = nullptr;
+  std::map<const char*, sqlite3_stmt*> cache_;  // keyed by the literal's address
 };
 
 // BEGIN IMMEDIATE on construction; rolls back in the destructor unless commit() succeeded.
