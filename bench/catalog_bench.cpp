@@ -45,7 +45,7 @@ double generate(Catalog& cat, int flare_rows, std::mt19937_64& rng) {
       gt.bytes = 1;
       gt.width = 6000;
       gt.height = 4000;
-      gt.captured_at = fmt::format("2026-{:02d}-{:02d}T12:00:00Z", 1 + scene_idx % 12, 1 + scene_idx % 28);
+      gt.captured_at = fmt::format("2026-{:02d}-{:02d}T12:00:00Z", 1 + (scene_idx / 28) % 12, 1 + scene_idx % 28);
       auto gt_id = cat.insert_capture(gt);
       std::vector<LightSourceRow> ls(static_cast<size_t>(sources(rng)));
       (void)cat.insert_light_sources(*gt_id, ls);

@@ -1,6 +1,7 @@
 #include "daemon/catalog/queries.h"
 
 #include <algorithm>
+#include <functional>
 #include <map>
 
 #include <fmt/format.h>
@@ -61,19 +62,7 @@ WITH p AS (
   JOIN degradation d ON d.id = f.degradation_id
   LEFT JOIN camera cam ON cam.id = s.camera_id
 )
-SELECT * FROM p
-WHERE (?1 IS NULL OR degradation = ?1)
-  AND (?2 IS NULL OR session_id = ?2)
-  AND (?3 IS NULL OR scene_id = ?3)
-  AND (?4 IS NULL OR operator = ?4)
-  AND (?5 IS NULL OR camera_model = ?5 OR camera_serial = ?5)
-  AND (?6 IS NULL OR captured_at >= ?6)
-  AND (?7 IS NULL OR captured_at < ?7)
-  AND (?8 = 'all' OR verdict = ?8)
-  AND (?9 IS NULL OR shift_px <= ?9)
-  AND (?10 IS NULL OR confidence >= ?10)
-  AND (?11 IS NULL OR light_sources >= ?11)
-  AND (?12 IS NULL OR light_sources <= ?12)
+SELECT * FROM p WHERE 1
 )SQL";
 
 }  // namespace
@@ -132,14 +121,30 @@ Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
   if (sort == kSort.end()) return fail(ErrorCode::BadInput, "sort by id, shift, confidence, captured_at or light_sources, not '" + f.sort + "'");
   if (f.verdict != "accepted" && f.verdict != "rejected" && f.verdict != "all")
     return fail(ErrorCode::BadInput, "verdict is accepted, rejected or all, not '" + f.verdict + "'");
-  // The ORDER BY column comes from the fixed map above, never from the user's text.
-  const std::string sql = std::string(kPairs) + " ORDER BY " + sort->second + (f.descending ? " DESC" : " ASC") + ", pair_id" +
-                          (f.limit > 0 ? " LIMIT " + std::to_string(f.limit) : "");
+  // Only the filters that are set, each a constant fragment with a bound value (an "?N IS NULL OR ..."
+  // form would keep SQLite from using the indexes). The ORDER BY column comes from the fixed map above.
+  std::string sql = kPairs;
+  std::vector<std::function<void(Statement&, int)>> binds;
+  auto add = [&](const char* fragment, auto value) {
+    sql += fragment;
+    binds.push_back([value](Statement& st, int i) { st.bind(i, value); });
+  };
+  if (f.degradation) add(" AND degradation = ?", *f.degradation);
+  if (f.session) add(" AND session_id = ?", *f.session);
+  if (f.scene) add(" AND scene_id = ?", *f.scene);
+  if (f.operator_name) add(" AND operator = ?", *f.operator_name);
+  if (f.camera) { add(" AND (camera_model = ?", *f.camera); add(" OR camera_serial = ?)", *f.camera); }
+  if (f.since) add(" AND captured_at >= ?", *f.since);
+  if (f.until) add(" AND captured_at < ?", *f.until);
+  if (f.verdict != "all") add(" AND verdict = ?", f.verdict);
+  if (f.max_shift_px) add(" AND shift_px <= ?", *f.max_shift_px);
+  if (f.min_confidence) add(" AND confidence >= ?", *f.min_confidence);
+  if (f.min_light_sources) add(" AND light_sources >= ?", static_cast<std::int64_t>(*f.min_light_sources));
+  if (f.max_light_sources) add(" AND light_sources <= ?", static_cast<std::int64_t>(*f.max_light_sources));
+  sql += " ORDER BY " + sort->second + (f.descending ? " DESC" : " ASC") + ", pair_id" + (f.limit > 0 ? " LIMIT " + std::to_string(f.limit) : "");
   auto st = catalog.db().prepare(sql);
   if (!st) return std::unexpected(st.error());
-  st->bind(1, f.degradation).bind(2, f.session).bind(3, f.scene).bind(4, f.operator_name).bind(5, f.camera).bind(6, f.since)
-      .bind(7, f.until).bind(8, f.verdict).bind(9, f.max_shift_px).bind(10, f.min_confidence).bind(11, f.min_light_sources)
-      .bind(12, f.max_light_sources);
+  for (size_t i = 0; i < binds.size(); ++i) binds[i](*st, static_cast<int>(i + 1));
   return collect(*st);
 }
 
@@ -202,9 +207,9 @@ Result<nlohmann::json> show_capture(Catalog& catalog, RowId id) {
 }
 
 Result<nlohmann::json> show_pair(Catalog& catalog, RowId id) {
-  auto st = catalog.db().prepare(std::string(kPairs) + " AND pair_id = ?13");
+  auto st = catalog.db().prepare(std::string(kPairs) + " AND pair_id = ?1");
   if (!st) return std::unexpected(st.error());
-  st->bind(8, "all").bind(13, id);
+  st->bind(1, id);
   auto t = collect(*st);
   if (!t) return std::unexpected(t.error());
   if (t->rows.empty()) return fail(ErrorCode::NotFound, "no pair " + std::to_string(id));
