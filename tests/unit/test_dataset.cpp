@@ -226,3 +226,32 @@ TEST_F(DatasetTest, EvalScoresPredictionsAndTheBaseline) {
 
 }  // namespace
 }  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+TEST(CatalogConcurrency, QueriesRunWhileTheDaemonWrites) {
+  const auto root = std::filesystem::temp_directory_path() / ("flarerig-wal-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(root);
+  auto writer = Catalog::open(root);
+  ASSERT_TRUE(writer);
+  auto session = writer->create_session("ana", "", "{}", std::nullopt, std::nullopt);
+  ASSERT_TRUE(session);
+  auto tx = Transaction::begin(writer->db());  // a capture transaction is open (BEGIN IMMEDIATE)...
+  ASSERT_TRUE(tx);
+  ASSERT_TRUE(writer->add_scene(*session, 0, "in flight"));
+  auto reader = Catalog::open_read_only(root);  // ...and a user queries at the same time
+  ASSERT_TRUE(reader);
+  const auto t0 = std::chrono::steady_clock::now();
+  auto sessions = query_sessions(*reader);
+  ASSERT_TRUE(sessions) << sessions.error().message;
+  EXPECT_EQ(sessions->rows.size(), 1u);
+  EXPECT_EQ(*reader->db().query_int("SELECT count(*) FROM scene"), 0) << "the reader sees the last commit, not the open transaction";
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1)) << "WAL: the reader is not blocked by the writer";
+  ASSERT_TRUE(tx->commit());
+  EXPECT_EQ(*reader->db().query_int("SELECT count(*) FROM scene"), 1);
+  std::filesystem::remove_all(root);
+}
+
+}  // namespace
+}  // namespace flarerig
