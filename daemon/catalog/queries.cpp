@@ -50,7 +50,7 @@ WITH p AS (
          g.id AS gt_capture_id, g.path AS gt_path, f.id AS flare_capture_id, f.path AS flare_path,
          f.captured_at AS captured_at, f.iso AS iso, f.shutter_s AS shutter_s, f.aperture_f AS aperture_f,
          pr.dx_px AS dx_px, pr.dy_px AS dy_px, pr.rotation_deg AS rotation_deg,
-         sqrt(pr.dx_px * pr.dx_px + pr.dy_px * pr.dy_px) AS shift_px, pr.confidence AS confidence,
+         pr.shift_px AS shift_px, pr.confidence AS confidence,
          pr.scene_change AS scene_change, pr.verdict AS verdict, pr.reason AS reason,
          (SELECT count(*) FROM light_source ls WHERE ls.capture_id = g.id) AS light_sources,
          g.sha256 AS gt_sha256, f.sha256 AS flare_sha256
@@ -129,16 +129,18 @@ Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
     sql += fragment;
     binds.push_back([value](Statement& st, int i) { st.bind(i, value); });
   };
-  if (f.degradation) add(" AND degradation = ?", *f.degradation);
+  // Terms on columns with few distinct values or wide ranges carry a "+": they filter rows, but the index
+  // walk follows the sort order (or a selective term: session, scene, dates), which ends after LIMIT.
+  if (f.degradation) add(" AND +degradation = ?", *f.degradation);
   if (f.session) add(" AND session_id = ?", *f.session);
   if (f.scene) add(" AND scene_id = ?", *f.scene);
   if (f.operator_name) add(" AND operator = ?", *f.operator_name);
   if (f.camera) { add(" AND (camera_model = ?", *f.camera); add(" OR camera_serial = ?)", *f.camera); }
   if (f.since) add(" AND captured_at >= ?", *f.since);
   if (f.until) add(" AND captured_at < ?", *f.until);
-  if (f.verdict != "all") add(" AND verdict = ?", f.verdict);
-  if (f.max_shift_px) add(" AND shift_px <= ?", *f.max_shift_px);
-  if (f.min_confidence) add(" AND confidence >= ?", *f.min_confidence);
+  if (f.verdict != "all") add(" AND +verdict = ?", f.verdict);
+  if (f.max_shift_px) add(" AND +shift_px <= ?", *f.max_shift_px);
+  if (f.min_confidence) add(" AND +confidence >= ?", *f.min_confidence);
   if (f.min_light_sources) add(" AND light_sources >= ?", static_cast<std::int64_t>(*f.min_light_sources));
   if (f.max_light_sources) add(" AND light_sources <= ?", static_cast<std::int64_t>(*f.max_light_sources));
   sql += " ORDER BY " + sort->second + (f.descending ? " DESC" : " ASC") + ", pair_id" + (f.limit > 0 ? " LIMIT " + std::to_string(f.limit) : "");
