@@ -309,6 +309,22 @@ Status GPhoto2Camera::lock(const ExposureSettings& want) {
 
 namespace {
 
+// "/folder/name" -> folder, name (the root folder is "/").
+std::pair<std::string, std::string> split_camera_path(const std::string& camera_path) {
+  const auto slash = camera_path.rfind('/');
+  return {slash == 0 || slash == std::string::npos ? "/" : camera_path.substr(0, slash), camera_path.substr(slash + 1)};
+}
+
+int download_file(::Camera* cam, ::GPContext* ctx, const std::string& camera_path, const std::filesystem::path& to) {
+  const auto [folder, name] = split_camera_path(camera_path);
+  CameraFile* file = nullptr;
+  gp_file_new(&file);
+  int r = gp_camera_file_get(cam, folder.c_str(), name.c_str(), GP_FILE_TYPE_NORMAL, file, ctx);
+  if (r >= GP_OK) r = gp_file_save(file, to.c_str());
+  gp_file_unref(file);
+  return r;
+}
+
 // The capture sequence's steps on the real library.
 class LibCaptureIo final : public CaptureIo {
  public:
@@ -335,19 +351,9 @@ class LibCaptureIo final : public CaptureIo {
     std::free(data);
     return r == GP_ERROR_NOT_SUPPORTED ? GP_OK : r;
   }
-  int download(const std::string& camera_path, const std::filesystem::path& to) override {
-    const auto slash = camera_path.rfind('/');
-    const std::string folder = slash == 0 ? "/" : camera_path.substr(0, slash), name = camera_path.substr(slash + 1);
-    CameraFile* file = nullptr;
-    gp_file_new(&file);
-    int r = gp_camera_file_get(cam_, folder.c_str(), name.c_str(), GP_FILE_TYPE_NORMAL, file, ctx_);
-    if (r >= GP_OK) r = gp_file_save(file, to.c_str());
-    gp_file_unref(file);
-    return r;
-  }
+  int download(const std::string& camera_path, const std::filesystem::path& to) override { return download_file(cam_, ctx_, camera_path, to); }
   int remove(const std::string& camera_path) override {
-    const auto slash = camera_path.rfind('/');
-    const std::string folder = slash == 0 ? "/" : camera_path.substr(0, slash), name = camera_path.substr(slash + 1);
+    const auto [folder, name] = split_camera_path(camera_path);
     return gp_camera_file_delete(cam_, folder.c_str(), name.c_str(), ctx_);
   }
   Status reconnect() override {
@@ -422,14 +428,7 @@ Result<std::vector<std::string>> GPhoto2Camera::list_files() {
 
 Status GPhoto2Camera::download(const std::string& camera_path, const std::filesystem::path& local_path) {
   if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
-  const auto slash = camera_path.rfind('/');
-  const std::string folder = slash == 0 ? "/" : camera_path.substr(0, slash), name = camera_path.substr(slash + 1);
-  CameraFile* file = nullptr;
-  gp_file_new(&file);
-  int r = gp_camera_file_get(camera_, folder.c_str(), name.c_str(), GP_FILE_TYPE_NORMAL, file, context_);
-  if (r >= GP_OK) r = gp_file_save(file, local_path.c_str());
-  gp_file_unref(file);
-  if (r < GP_OK) return std::unexpected(translate_gphoto2_error(r, "download " + camera_path));
+  if (int r = download_file(camera_, context_, camera_path, local_path); r < GP_OK) return std::unexpected(translate_gphoto2_error(r, "download " + camera_path));
   return {};
 }
 

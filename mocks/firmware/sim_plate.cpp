@@ -6,9 +6,10 @@
 namespace flarerig::sim {
 namespace {
 
-class SimPlate final : public Plate {
+// The real PSFP driver talking to a simulator it keeps alive.
+class FirmwarePlate final : public Plate {
  public:
-  SimPlate(std::unique_ptr<PsfpFirmware> fw) : fw_(std::move(fw)), plate_(fw_->pty_path()) {}
+  explicit FirmwarePlate(std::shared_ptr<PsfpFirmware> fw) : fw_(std::move(fw)), plate_(fw_->pty_path()) {}
   Status open() override { return plate_.open(); }
   void close() override { plate_.close(); }
   Result<PlateInfo> info() override { return plate_.info(); }
@@ -19,7 +20,7 @@ class SimPlate final : public Plate {
   Status stop() override { return plate_.stop(); }
 
  private:
-  std::unique_ptr<PsfpFirmware> fw_;  // declared first: outlives the driver talking to it
+  std::shared_ptr<PsfpFirmware> fw_;  // declared first: outlives the driver talking to it
   PsfpPlate plate_;
 };
 
@@ -49,20 +50,7 @@ Result<CoupledSimPlate> make_coupled_sim_plate(const PlateOptics& optics) {
     }
     return lit;
   };
-  struct Shared final : public Plate {
-    Shared(std::shared_ptr<PsfpFirmware> f) : fw(std::move(f)), plate(fw->pty_path()) {}
-    Status open() override { return plate.open(); }
-    void close() override { plate.close(); }
-    Result<PlateInfo> info() override { return plate.info(); }
-    Status home() override { return plate.home(); }
-    Status move_to(double x, double y) override { return plate.move_to(x, y); }
-    Result<PlatePosition> position() override { return plate.position(); }
-    Status set_source(int index, double level) override { return plate.set_source(index, level); }
-    Status stop() override { return plate.stop(); }
-    std::shared_ptr<PsfpFirmware> fw;
-    PsfpPlate plate;
-  };
-  out.plate = std::make_unique<Shared>(fw);
+  out.plate = std::make_unique<FirmwarePlate>(fw);
   return out;
 }
 
@@ -71,9 +59,9 @@ Result<std::unique_ptr<Plate>> make_sim_plate() {
   o.model = "simplate";
   o.serial = "SIMPLATE1";
   o.needs_home = false;  // a fresh sim per command line: do not make every CLI call home first
-  auto fw = std::make_unique<PsfpFirmware>(o);
+  auto fw = std::make_shared<PsfpFirmware>(o);
   if (!fw->start()) return fail(ErrorCode::Io, "cannot open a pseudo-terminal for the sim plate");
-  return std::unique_ptr<Plate>(std::make_unique<SimPlate>(std::move(fw)));
+  return std::unique_ptr<Plate>(std::make_unique<FirmwarePlate>(std::move(fw)));
 }
 
 }  // namespace flarerig::sim
