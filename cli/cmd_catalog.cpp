@@ -1,5 +1,6 @@
 // `flarerig catalog stats`: what a dataset root holds.
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include <nlohmann/json.hpp>
@@ -48,6 +49,20 @@ void add_catalog_commands(CLI::App& app, Action& action) {
   st->add_flag("--json", a->json, "JSON output");
   st->callback([&action, a] { action = [a] { return run_stats(*a); }; });
   add_catalog_query_commands(cat, action);
+  auto mroot = std::make_shared<std::string>();
+  auto* mig = cat->add_subcommand("migrate", "Upgrade a catalogue written by an older flarerig to this schema version (append-only migrations)");
+  mig->add_option("--root", *mroot, "Dataset root")->required();
+  mig->callback([&action, mroot] {
+    action = [mroot] {
+      if (!std::filesystem::exists(std::filesystem::path(*mroot) / Catalog::kFileName))
+        return report_error({ErrorCode::NotFound, "no catalogue at " + (std::filesystem::path(*mroot) / Catalog::kFileName).string(), false});
+      auto c = Catalog::open(*mroot);
+      if (!c) return report_error(c.error());
+      std::printf("%s is at schema version %lld\n", (std::filesystem::path(*mroot) / Catalog::kFileName).c_str(),
+                  static_cast<long long>(*c->db().query_int("PRAGMA user_version")));
+      return 0;
+    };
+  });
 }
 
 }  // namespace flarerig::cli

@@ -32,6 +32,17 @@ Result<Catalog> Catalog::open_read_only(const std::filesystem::path& root) {
   auto app = db->query_int("PRAGMA application_id");
   if (!app) return std::unexpected(app.error());
   if (*app != kCatalogApplicationId) return fail(ErrorCode::BadInput, (root / kFileName).string() + " is not a flarerig catalogue");
+  // A read-only open cannot migrate: an older catalogue gets told how to upgrade, a newer one is refused.
+  auto version = db->query_int("PRAGMA user_version");
+  if (!version) return std::unexpected(version.error());
+  const std::int64_t latest = embedded_migrations().back().version;
+  if (*version < latest)
+    return fail(ErrorCode::BadInput, fmt::format("{} has schema version {}, this flarerig reads version {}: upgrade it once with "
+                                                 "`flarerig catalog migrate --root {}` (starting flarerigd on it does the same)",
+                                                 (root / kFileName).string(), *version, latest, root.string()));
+  if (*version > latest)
+    return fail(ErrorCode::BadInput, fmt::format("{} has schema version {}, newer than this flarerig ({}): use a newer flarerig",
+                                                 (root / kFileName).string(), *version, latest));
   return Catalog(std::move(*db), root);
 }
 

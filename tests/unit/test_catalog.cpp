@@ -169,3 +169,35 @@ TEST_F(CatalogTest, StatsCountByKindAndVerdict) {
 
 }  // namespace
 }  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+TEST(CatalogUpgrade, AnOlderCatalogueIsMigratedByAWriterAndExplainedToAReader) {
+  const auto root = std::filesystem::temp_directory_path() / ("flarerig-upgrade-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(root);
+  std::filesystem::create_directories(root);
+  {
+    // A catalogue as an older flarerig left it: only the first two migrations.
+    auto db = Database::open(root / Catalog::kFileName);
+    ASSERT_TRUE(db);
+    const auto& all = embedded_migrations();
+    ASSERT_GE(all.size(), 3u);
+    ASSERT_TRUE(migrate(*db, std::vector<Migration>(all.begin(), all.begin() + 2)));
+    ASSERT_TRUE(db->exec("INSERT INTO session(operator, started_at) VALUES ('old', '2026-01-01T00:00:00Z')"));
+  }
+  auto reader = Catalog::open_read_only(root);
+  ASSERT_FALSE(reader);
+  EXPECT_NE(reader.error().message.find("catalog migrate"), std::string::npos) << reader.error().message;
+  {
+    auto writer = Catalog::open(root);
+    ASSERT_TRUE(writer) << writer.error().message;
+    EXPECT_EQ(*writer->db().query_int("PRAGMA user_version"), embedded_migrations().back().version);
+    EXPECT_EQ(*writer->db().query_int("SELECT count(*) FROM session WHERE operator = 'old'"), 1) << "data survives the upgrade";
+  }
+  EXPECT_TRUE(Catalog::open_read_only(root));
+  std::filesystem::remove_all(root);
+}
+
+}  // namespace
+}  // namespace flarerig
