@@ -1,0 +1,120 @@
+// PSF similarity on the sim: one degraded pupil across the field scores high, a different pupil lower; a
+// PSF cut by the border is flagged, not called dissimilar; HDR recovers 1e6 of dynamic range; an empty
+// patch has a reason.
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "daemon/analysis/psf_similarity.h"
+#include "drivers/core/image_io.h"
+#include "mocks/sim/renderer.h"
+
+namespace flarerig {
+namespace {
+
+// Radiance of one point source at (x, y) through `lens`, on a black 1024x683 frame.
+HdrResult point_source(const sim::LensState& lens, double x, double y) {
+  sim::SimWorld w;
+  w.background = cv::Mat::zeros(683, 1024, CV_32FC3);
+  w.sources.push_back({x, y, 1.0, cv::Vec3d(1e4, 1e4, 1e4)});
+  w.lens = lens;
+  cv::Mat irr = sim::render_splat(w, sim::make_psf_set(lens, {}), {});
+  HdrResult h;
+  to_luminance(irr).convertTo(h.radiance, CV_64F);
+  h.unresolved = cv::Mat::zeros(h.radiance.size(), CV_8U);
+  return h;
+}
+
+TEST(PsfSimilarity, OneDegradedPupilKeepsItsShapeAcrossTheField) {
+  const auto oil = *sim::lens_preset("oil", 5);
+  const PsfPatch centre = extract_psf(point_source(oil, 512.3, 341.7), {512, 342}, 60);
+  ASSERT_TRUE(centre.ok) << centre.reason;
+  EXPECT_FALSE(centre.truncated);
+  EXPECT_GT(centre.ee80, centre.ee50);
+  EXPECT_GE(centre.ee95, centre.ee80);
+  for (cv::Point2d at : {cv::Point2d(120.6, 110.2), cv::Point2d(900.1, 130.9), cv::Point2d(200.4, 560.5), cv::Point2d(880.8, 590.3)}) {
+    const PsfPatch p = extract_psf(point_source(oil, at.x, at.y), at, 60);
+    ASSERT_TRUE(p.ok) << p.reason;
+    EXPECT_NEAR(p.centroid.x, at.x, 0.2);
+    EXPECT_NEAR(p.centroid.y, at.y, 0.2);
+    const PsfSimilarity s = compare_psfs(centre, p);
+    ASSERT_TRUE(s.comparable) << s.reason;
+    EXPECT_GT(s.log_ncc, 0.97) << at;
+    EXPECT_GT(s.spectrum, 0.99) << at;
+    EXPECT_NEAR(s.ee80_ratio, 1.0, 0.1);
+  }
+}
+
+TEST(PsfSimilarity, ADifferentPupilOrACleanLensScoresClearlyLower) {
+  const auto oil = *sim::lens_preset("oil", 5);
+  const PsfPatch a = extract_psf(point_source(oil, 512.3, 341.7), {512, 342}, 60);
+  const PsfPatch same = extract_psf(point_source(oil, 300.2, 200.9), {300, 201}, 60);
+  const PsfPatch other = extract_psf(point_source(*sim::lens_preset("dust", 9), 300.2, 200.9), {300, 201}, 60);
+  const PsfPatch clean = extract_psf(point_source(*sim::lens_preset("clean", 1), 300.2, 200.9), {300, 201}, 60);
+  const double s_same = compare_psfs(a, same).log_ncc, s_other = compare_psfs(a, other).log_ncc, s_clean = compare_psfs(a, clean).log_ncc;
+  EXPECT_GT(s_same - s_other, 0.05) << s_same << " vs " << s_other;
+  EXPECT_GT(s_same - s_clean, 0.05) << s_same << " vs " << s_clean;
+}
+
+TEST(PsfSimilarity, BorderTruncationIsFlaggedNotScored) {
+  const auto oil = *sim::lens_preset("oil", 5);
+  const PsfPatch centre = extract_psf(point_source(oil, 512.3, 341.7), {512, 342}, 60);
+  const PsfPatch edge = extract_psf(point_source(oil, 14.2, 300.5), {14, 300}, 60);
+  ASSERT_TRUE(edge.ok) << edge.reason;
+  EXPECT_TRUE(edge.truncated);
+  const PsfSimilarity s = compare_psfs(centre, edge);
+  EXPECT_FALSE(s.comparable);
+  EXPECT_NE(s.reason.find("truncated"), std::string::npos);
+}
+
+TEST(PsfSimilarity, EmptyPatchHasAReason) {
+  HdrResult dark{cv::Mat(200, 200, CV_64F, cv::Scalar(1e-3)), cv::Mat::zeros(200, 200, CV_8U)};
+  const PsfPatch p = extract_psf(dark, {100, 100}, 40);
+  EXPECT_FALSE(p.ok);
+  EXPECT_NE(p.reason.find("no source"), std::string::npos);
+  const PsfSimilarity s = compare_psfs(p, p);
+  EXPECT_FALSE(s.comparable);
+  EXPECT_FALSE(std::isnan(s.log_ncc));
+}
+
+TEST(PsfSimilarity, HdrMergeRecoversSixDecades) {
+  // A PSF-like radiance from 1e6 (core) down to 1 (tail), exposed at 5 shutter times 10x apart, each
+  // clipped at 1.0 and quantised to 16 bits.
+  cv::Mat truth(129, 129, CV_64F);
+  for (int y = 0; y < truth.rows; ++y)
+    for (int x = 0; x < truth.cols; ++x) {
+      const double r = std::hypot(x - 64, y - 64);
+      truth.at<double>(y, x) = std::max(1.0, 1e6 / (1 + std::pow(r, 3.0) * 16));  // 1e6 : 1
+    }
+  double tmin = 0, tmax = 0;
+  cv::minMaxLoc(truth, &tmin, &tmax);
+  ASSERT_NEAR(tmax / tmin, 1e6, 1.0);
+  std::vector<BracketFrame> bracket;
+  for (double t : {1e-7, 1e-6, 1e-5, 1e-4, 1e-3}) {
+    cv::Mat v = truth * t;
+    cv::Mat clipped = cv::min(v, 1.0);
+    cv::Mat q;
+    clipped.convertTo(q, CV_16U, 65535.0);
+    BracketFrame f;
+    q.convertTo(f.linear, CV_32F, 1.0 / 65535.0);
+    f.exposure_s = t;
+    bracket.push_back(f);
+  }
+  auto hdr = merge_hdr(bracket);
+  ASSERT_TRUE(hdr) << hdr.error().message;
+  EXPECT_EQ(cv::countNonZero(hdr->unresolved), 0) << "the shortest exposure resolves the core";
+  double worst = 0;
+  for (int y = 0; y < truth.rows; ++y)
+    for (int x = 0; x < truth.cols; ++x)
+      worst = std::max(worst, std::abs(hdr->radiance.at<double>(y, x) / truth.at<double>(y, x) - 1));
+  EXPECT_LT(worst, 0.01) << "relative error over " << tmax / tmin << " of dynamic range";
+  // With only the long exposures the core is clipped everywhere: flagged, not invented.
+  auto clipped = merge_hdr({bracket[3], bracket[4]});
+  ASSERT_TRUE(clipped);
+  EXPECT_GT(cv::countNonZero(clipped->unresolved), 0);
+  EXPECT_FALSE(merge_hdr({}));
+}
+
+}  // namespace
+}  // namespace flarerig
