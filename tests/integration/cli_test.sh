@@ -70,5 +70,14 @@ set +e; "$bin" plate --device "grbl:$(cat psfp.pty)" status 2> wrong.err; rc_wro
 check "plate: a PSFP board opened as GRBL says so" "[ $rc_wrong -ne 0 ] && grep -q 'GRBL banner' wrong.err"
 kill $grbl_pid $psfp_pid 2>/dev/null || true
 
+# PSF similarity: bracketed point-source frames from the sim, analysed like frames from a lab.
+"$bin" psf simulate --out psf --lens oil --grid 3x2 --size 512x384 > /dev/null
+"$bin" psf analyze --frames psf --positions psf/positions.csv --out psf/result --json > psf.json
+check "psf analyze: every position scored, similarity high for one oil pupil" "jq -e '.scored == 6 and .min_log_ncc > 0.97' psf.json > /dev/null"
+check "psf analyze: similarity.json, heatmap and contact sheet written" "[ -s psf/result/similarity.json ] && [ -s psf/result/heatmap.png ] && [ -s psf/result/contact_sheet.png ]"
+printf 'file,exposure_s,x_px,y_px\np0000-e0.png,0.0001,3.0,3.0\n' > psf/edge.csv
+set +e; "$bin" psf analyze --frames psf --positions psf/edge.csv --out psf/edge 2> edge.err; rc_edge=$?; set -e
+check "psf analyze: a field with no usable PSF is a clear error" "[ $rc_edge -eq 2 ] && grep -q 'no usable PSF' edge.err"
+
 echo "cli: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]

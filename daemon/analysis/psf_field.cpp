@@ -1,0 +1,118 @@
+#include "daemon/analysis/psf_field.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+namespace flarerig {
+namespace {
+
+cv::Mat log_tile(const PsfPatch& p, int side) {
+  cv::Mat tile(side, side, CV_8UC3, cv::Scalar(40, 40, 40));
+  if (!p.ok) return tile;
+  cv::Mat l;
+  cv::log(p.psf + 1e-7, l);
+  l = (l - std::log(1e-7)) / (std::log(1.0) - std::log(1e-7)) * 255.0;  // 1e-7 .. 1 -> 0 .. 255
+  cv::Mat u8, big;
+  l.convertTo(u8, CV_8U);
+  cv::resize(u8, big, cv::Size(side, side), 0, 0, cv::INTER_NEAREST);
+  cv::applyColorMap(big, tile, cv::COLORMAP_INFERNO);
+  return tile;
+}
+
+}  // namespace
+
+Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius) {
+  if (points.empty()) return fail(ErrorCode::BadInput, "no source positions to analyse");
+  std::vector<PsfPatch> psfs;
+  for (const auto& pt : points) {
+    auto hdr = merge_hdr(pt.bracket, pt.dark_per_s);
+    if (!hdr) return std::unexpected(hdr.error());
+    psfs.push_back(extract_psf(*hdr, pt.expected, max_radius));
+  }
+  // Reference: the usable, untruncated PSF nearest the frame centre.
+  const cv::Point2d c((frame.width - 1) / 2.0, (frame.height - 1) / 2.0);
+  int ref = -1;
+  for (size_t i = 0; i < psfs.size(); ++i) {
+    if (!psfs[i].ok || psfs[i].truncated) continue;
+    if (ref < 0 || cv::norm(points[i].expected - c) < cv::norm(points[static_cast<size_t>(ref)].expected - c)) ref = static_cast<int>(i);
+  }
+  if (ref < 0) return fail(ErrorCode::BadInput, "no usable PSF in the field (every patch is empty or truncated)");
+  FieldResult out;
+  nlohmann::json list = nlohmann::json::array();
+  std::vector<double> scores;
+  int worst = -1;
+  std::vector<PsfSimilarity> sims;
+  for (size_t i = 0; i < psfs.size(); ++i) {
+    const auto& p = psfs[i];
+    const PsfSimilarity s = compare_psfs(psfs[static_cast<size_t>(ref)], p);
+    sims.push_back(s);
+    nlohmann::json j = {{"x_px", points[i].expected.x}, {"y_px", points[i].expected.y}, {"ok", p.ok}, {"truncated", p.truncated},
+                        {"clipped", p.clipped}, {"reason", !p.reason.empty() ? p.reason : s.reason}, {"comparable", s.comparable}};
+    if (p.ok) j.update({{"centroid_x", p.centroid.x}, {"centroid_y", p.centroid.y}, {"radius", p.radius}, {"ee50", p.ee50}, {"ee80", p.ee80}, {"ee95", p.ee95}});
+    if (s.comparable) {
+      j.update({{"log_ncc", s.log_ncc}, {"spectrum", s.spectrum}, {"ee80_ratio", s.ee80_ratio}});
+      scores.push_back(s.log_ncc);
+      if (worst < 0 || s.log_ncc < sims[static_cast<size_t>(worst)].log_ncc) worst = static_cast<int>(i);
+    }
+    list.push_back(j);
+  }
+  std::vector<double> sorted = scores;
+  std::sort(sorted.begin(), sorted.end());
+  out.report = {{"reference", {{"x_px", points[static_cast<size_t>(ref)].expected.x}, {"y_px", points[static_cast<size_t>(ref)].expected.y}}},
+                {"points", list},
+                {"summary", {{"scored", scores.size()}, {"flagged", psfs.size() - scores.size()},
+                             {"min_log_ncc", sorted.empty() ? nlohmann::json(nullptr) : nlohmann::json(sorted.front())},
+                             {"median_log_ncc", sorted.empty() ? nlohmann::json(nullptr) : nlohmann::json(sorted[sorted.size() / 2])},
+                             {"worst_point", worst < 0 ? nlohmann::json(nullptr) : list[static_cast<size_t>(worst)]}}}};
+
+  // Heatmap: every pixel takes the score of its nearest source position (grey where not scored).
+  const double scale = std::min(1.0, 800.0 / frame.width);
+  const cv::Size hs(static_cast<int>(frame.width * scale), static_cast<int>(frame.height * scale));
+  cv::Mat value(hs, CV_8U), valid(hs, CV_8U);
+  for (int y = 0; y < hs.height; ++y)
+    for (int x = 0; x < hs.width; ++x) {
+      size_t best = 0;
+      double bd = 1e300;
+      for (size_t i = 0; i < points.size(); ++i) {
+        const double d = std::hypot(points[i].expected.x * scale - x, points[i].expected.y * scale - y);
+        if (d < bd) { bd = d; best = i; }
+      }
+      const bool ok = sims[best].comparable;
+      valid.at<uchar>(y, x) = ok ? 255 : 0;
+      value.at<uchar>(y, x) = ok ? cv::saturate_cast<uchar>((sims[best].log_ncc - 0.8) / 0.2 * 255) : 0;  // 0.8 .. 1.0
+    }
+  cv::applyColorMap(value, out.heatmap, cv::COLORMAP_VIRIDIS);
+  out.heatmap.setTo(cv::Scalar(90, 90, 90), valid == 0);
+  for (size_t i = 0; i < points.size(); ++i) {
+    const cv::Point at(static_cast<int>(points[i].expected.x * scale), static_cast<int>(points[i].expected.y * scale));
+    cv::circle(out.heatmap, at, 4, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    const std::string label = sims[i].comparable ? fmt::format("{:.3f}", sims[i].log_ncc) : (psfs[i].truncated ? "border" : "n/a");
+    cv::putText(out.heatmap, label, at + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  }
+  cv::putText(out.heatmap, "log-PSF similarity to the centre (0.8 .. 1.0)", {8, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+
+  // Contact sheet: PSFs in field order (rows by y, then x), log-scaled 1e-7 .. 1.
+  std::vector<size_t> order(points.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    const auto& pa = points[a].expected; const auto& pb = points[b].expected;
+    return std::abs(pa.y - pb.y) > 20 ? pa.y < pb.y : pa.x < pb.x;
+  });
+  const int side = 128, cols = std::max(1, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(points.size()) * frame.width / frame.height))));
+  const int rows = static_cast<int>((points.size() + static_cast<size_t>(cols) - 1) / static_cast<size_t>(cols));
+  out.contact_sheet = cv::Mat(rows * (side + 18), cols * side, CV_8UC3, cv::Scalar(0, 0, 0));
+  for (size_t k = 0; k < order.size(); ++k) {
+    const size_t i = order[k];
+    const int r = static_cast<int>(k) / cols, cc = static_cast<int>(k) % cols;
+    log_tile(psfs[i], side).copyTo(out.contact_sheet(cv::Rect(cc * side, r * (side + 18), side, side)));
+    const std::string label = fmt::format("({:.0f},{:.0f}) {}", points[i].expected.x, points[i].expected.y,
+                                          sims[i].comparable ? fmt::format("{:.3f}", sims[i].log_ncc) : psfs[i].truncated ? "border" : "n/a");
+    cv::putText(out.contact_sheet, label, {cc * side + 3, r * (side + 18) + side + 13}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(220, 220, 220), 1, cv::LINE_AA);
+  }
+  return out;
+}
+
+}  // namespace flarerig

@@ -1,0 +1,26 @@
+// A field of PSFs (one per source position, each an HDR bracket) against the reference nearest the frame
+// centre: the per-point metrics, a summary, and two pictures — a heatmap of similarity over the field and
+// a contact sheet of the log-scaled PSFs.
+#pragma once
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "daemon/analysis/psf_similarity.h"
+
+namespace flarerig {
+
+struct FieldPoint {
+  cv::Point2d expected;             // where the source should be, frame px
+  std::vector<BracketFrame> bracket;
+  cv::Mat dark_per_s;               // optional
+};
+
+struct FieldResult {
+  nlohmann::json report;            // similarity.json
+  cv::Mat heatmap, contact_sheet;   // CV_8UC3
+};
+
+Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius);
+
+}  // namespace flarerig
