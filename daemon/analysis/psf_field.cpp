@@ -27,10 +27,30 @@ cv::Mat log_tile(const PsfPatch& p, int side) {
 Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius) {
   if (points.empty()) return fail(ErrorCode::BadInput, "no source positions to analyse");
   std::vector<PsfPatch> psfs;
+  const cv::Rect whole(0, 0, frame.width, frame.height);
   for (const auto& pt : points) {
-    auto hdr = merge_hdr(pt.bracket, pt.dark_per_s);
+    // Merge only the window the PSF can occupy: the rest of the frame cannot change the result. The
+    // window is clipped by the frame only where the frame ends, so truncation is still seen.
+    const int reach = max_radius + 16;
+    const cv::Rect win = cv::Rect(static_cast<int>(pt.expected.x) - reach, static_cast<int>(pt.expected.y) - reach, 2 * reach + 1, 2 * reach + 1) & whole;
+    if (win.empty()) { psfs.push_back({}); psfs.back().reason = "the position is outside the frame"; continue; }
+    std::vector<BracketFrame> cut;
+    for (const auto& b : pt.bracket) {
+      if (b.linear.size() != frame) return fail(ErrorCode::BadInput, "every frame of a field must have the same size");
+      cut.push_back({b.linear(win).clone(), b.exposure_s});
+    }
+    auto hdr = merge_hdr(cut, pt.dark_per_s.empty() ? cv::Mat() : cv::Mat(pt.dark_per_s(win)));
     if (!hdr) return std::unexpected(hdr.error());
-    psfs.push_back(extract_psf(*hdr, pt.expected, max_radius));
+    // extract_psf judges truncation against the window; move the window edges that are inside the frame
+    // out of reach by padding them (the padding holds no light).
+    const int left = win.x > 0 ? reach : 0, top = win.y > 0 ? reach : 0;
+    const int right = win.br().x < frame.width ? reach : 0, bottom = win.br().y < frame.height ? reach : 0;
+    cv::copyMakeBorder(hdr->radiance, hdr->radiance, top, bottom, left, right, cv::BORDER_CONSTANT, 0);
+    cv::copyMakeBorder(hdr->unresolved, hdr->unresolved, top, bottom, left, right, cv::BORDER_CONSTANT, 0);
+    const cv::Point2d origin(win.x - left, win.y - top);
+    PsfPatch p = extract_psf(*hdr, pt.expected - origin, max_radius);
+    p.centroid += origin;
+    psfs.push_back(p);
   }
   // Reference: the usable, untruncated PSF nearest the frame centre.
   const cv::Point2d c((frame.width - 1) / 2.0, (frame.height - 1) / 2.0);
@@ -71,19 +91,25 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
   // Heatmap: every pixel takes the score of its nearest source position (grey where not scored).
   const double scale = std::min(1.0, 800.0 / frame.width);
   const cv::Size hs(static_cast<int>(frame.width * scale), static_cast<int>(frame.height * scale));
-  cv::Mat value(hs, CV_8U), valid(hs, CV_8U);
-  for (int y = 0; y < hs.height; ++y)
-    for (int x = 0; x < hs.width; ++x) {
+  // The nearest-position fill is computed at 1/4 of the picture size and scaled up (cells are large).
+  const cv::Size small(std::max(1, hs.width / 4), std::max(1, hs.height / 4));
+  cv::Mat value_s(small, CV_8U), valid_s(small, CV_8U);
+  const double fx = static_cast<double>(frame.width) / small.width, fy = static_cast<double>(frame.height) / small.height;
+  for (int y = 0; y < small.height; ++y)
+    for (int x = 0; x < small.width; ++x) {
       size_t best = 0;
       double bd = 1e300;
       for (size_t i = 0; i < points.size(); ++i) {
-        const double d = std::hypot(points[i].expected.x * scale - x, points[i].expected.y * scale - y);
+        const double d = std::hypot(points[i].expected.x - (x + 0.5) * fx, points[i].expected.y - (y + 0.5) * fy);
         if (d < bd) { bd = d; best = i; }
       }
       const bool ok = sims[best].comparable;
-      valid.at<uchar>(y, x) = ok ? 255 : 0;
-      value.at<uchar>(y, x) = ok ? cv::saturate_cast<uchar>((sims[best].log_ncc - 0.8) / 0.2 * 255) : 0;  // 0.8 .. 1.0
+      valid_s.at<uchar>(y, x) = ok ? 255 : 0;
+      value_s.at<uchar>(y, x) = ok ? cv::saturate_cast<uchar>((sims[best].log_ncc - 0.8) / 0.2 * 255) : 0;  // 0.8 .. 1.0
     }
+  cv::Mat value, valid;
+  cv::resize(value_s, value, hs, 0, 0, cv::INTER_NEAREST);
+  cv::resize(valid_s, valid, hs, 0, 0, cv::INTER_NEAREST);
   cv::applyColorMap(value, out.heatmap, cv::COLORMAP_VIRIDIS);
   out.heatmap.setTo(cv::Scalar(90, 90, 90), valid == 0);
   for (size_t i = 0; i < points.size(); ++i) {

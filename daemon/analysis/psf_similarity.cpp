@@ -113,8 +113,9 @@ PsfPatch extract_psf(const HdrResult& hdr, cv::Point2d approx, int max_radius, i
   cv::minMaxLoc(img(search), nullptr, &peak, nullptr, &at);
   at += search.tl();
   // Noise: robust spread of the frame far from the source.
-  cv::Mat sample = img.reshape(1, 1).clone();
-  std::vector<double> v(sample.begin<double>(), sample.end<double>());
+  std::vector<double> v;  // background level from a subsample: the median of a few thousand pixels is plenty
+  const size_t step = std::max<size_t>(1, img.total() / 4096);
+  for (size_t i = 0; i < img.total(); i += step) v.push_back(img.ptr<double>()[i]);
   std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
   const double median = v[v.size() / 2];
   if (!(peak > 50 * std::max(median, 1e-12))) {
