@@ -79,5 +79,10 @@ printf 'file,exposure_s,x_px,y_px\np0000-e0.png,0.0001,3.0,3.0\n' > psf/edge.csv
 set +e; "$bin" psf analyze --frames psf --positions psf/edge.csv --out psf/edge 2> edge.err; rc_edge=$?; set -e
 check "psf analyze: a field with no usable PSF is a clear error" "[ $rc_edge -eq 2 ] && grep -q 'no usable PSF' edge.err"
 
+# A calibration run on the sim lab: plate grid x bracket, catalogued, homography fitted, field analysed.
+"$bin" calibrate --root cal --sim --grid 2x2 --settle-ms 0 --json > cal.json 2> /dev/null
+check "calibrate --sim: similarity holds for one oil pupil, homography fits" "jq -e '.summary.scored == 4 and .summary.median_log_ncc > 0.9 and .homography_rms_px < 0.5' cal.json > /dev/null"
+check "calibrate: 4 x (6 exposures + dark) frames catalogued as psf / dark" "[ \"\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM capture WHERE kind='psf'\")/\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM capture WHERE kind='dark'\")\" = 24/4 ]"
+
 echo "cli: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]
