@@ -2,30 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 
 namespace flarerig {
 namespace {
-
-// Exact sub-pixel translation of a small patch by a DFT phase ramp: out(x) = in(x - d).
-cv::Mat shift_patch(const cv::Mat& in, double dx, double dy) {
-  cv::Mat spec;
-  cv::dft(in, spec, cv::DFT_COMPLEX_OUTPUT);
-  const int m = spec.rows, n = spec.cols;
-  for (int v = 0; v < m; ++v)
-    for (int u = 0; u < n; ++u) {
-      const double ku = u <= n / 2 ? u : u - n, kv = v <= m / 2 ? v : v - m;
-      const double a = -2 * std::numbers::pi * (ku * dx / n + kv * dy / m);
-      auto& z = spec.at<cv::Vec2d>(v, u);
-      z = {z[0] * std::cos(a) - z[1] * std::sin(a), z[0] * std::sin(a) + z[1] * std::cos(a)};
-    }
-  cv::Mat out;
-  cv::dft(spec, out, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
-  return out;
-}
 
 double ncc(const cv::Mat& a, const cv::Mat& b) {
   cv::Scalar ma, sa, mb, sb;
@@ -145,8 +127,14 @@ PsfPatch extract_psf(const HdrResult& hdr, cv::Point2d approx, int max_radius, i
   p.radius = radius;
   const cv::Rect crop(max_radius - radius, max_radius - radius, 2 * radius + 1, 2 * radius + 1);
   cv::Mat psf = region(crop).clone();
-  // Centre the centroid exactly on the middle pixel.
-  psf = shift_patch(psf, cx - p.centroid.x, cy - p.centroid.y);
+  // Centre the centroid on the middle pixel. Linear interpolation, not a DFT shift: a noisy patch with
+  // a clipped core rings under a Fourier shift, and the negative lobes read as holes in the log domain.
+  {
+    const cv::Mat t = (cv::Mat_<double>(2, 3) << 1, 0, cx - p.centroid.x, 0, 1, cy - p.centroid.y);
+    cv::Mat moved;
+    cv::warpAffine(psf, moved, t, psf.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+    psf = moved;
+  }
   psf = cv::max(psf, 0.0);
   const double e = cv::sum(psf)[0];
   if (!(e > 0)) { p.reason = "empty patch after cropping"; return p; }
