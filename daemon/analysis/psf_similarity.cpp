@@ -14,7 +14,7 @@ double ncc(const cv::Mat& a, const cv::Mat& b) {
   cv::meanStdDev(a, ma, sa);
   cv::meanStdDev(b, mb, sb);
   if (sa[0] <= 0 || sb[0] <= 0) return 0;
-  return cv::mean((a - ma[0]).mul(b - mb[0]))[0] / (sa[0] * sb[0]);
+  return std::clamp(cv::mean((a - ma[0]).mul(b - mb[0]))[0] / (sa[0] * sb[0]), -1.0, 1.0);  // rounding can pass 1
 }
 
 double ee_radius(const cv::Mat& psf, double fraction) {
