@@ -41,7 +41,7 @@ int run_stats(const StatsArgs& a) {
 }  // namespace
 
 void add_catalog_commands(CLI::App& app, Action& action) {
-  auto* cat = app.add_subcommand("catalog", "Query a dataset catalogue (read-only)");
+  auto* cat = app.add_subcommand("catalog", "Query and verify a dataset catalogue (read-only; `migrate` upgrades an old one)");
   cat->require_subcommand(1);
   auto a = std::make_shared<StatsArgs>();
   auto* st = cat->add_subcommand("stats", "Counts: sessions, scenes, captures by kind, pairs accepted and rejected, bytes");
