@@ -31,6 +31,13 @@ class Rig {
   void drive() {
     for (int i = 0; i < 100 && engine_->wants_work(); ++i) engine_->step();
   }
+  // CLEAN -> POSITION -> the GT series: the session then waits at the DEGRADE prompt.
+  void shoot_gt() {
+    ASSERT_TRUE(engine_->confirm({}));
+    ASSERT_TRUE(engine_->confirm({}));
+    drive();
+    ASSERT_EQ(prompt_kind(), "degrade");
+  }
   std::string prompt_kind() const {
     const auto p = engine_->status()["prompt"];
     return p.is_null() ? "" : p["kind"].get<std::string>();
@@ -129,9 +136,7 @@ TEST_F(EngineTest, BumpedShotIsRejectedThenRetakeOrNewGt) {
   Rig rig(root_, "bump@3");  // capture 1 = GT, 2 = first flare, 3 = second flare: the tripod moved
   auto& e = rig.engine();
   ASSERT_TRUE(e.start(plan(1, 1, 3)));
-  ASSERT_TRUE(e.confirm({}));
-  ASSERT_TRUE(e.confirm({}));
-  rig.drive();
+  rig.shoot_gt();
   ASSERT_TRUE(e.confirm({"oil", ""}));
   rig.drive();
   ASSERT_EQ(e.state(), EngineState::AwaitingOperator);
@@ -143,9 +148,7 @@ TEST_F(EngineTest, BumpedShotIsRejectedThenRetakeOrNewGt) {
   EXPECT_EQ(rig.prompt_kind(), "rejected") << "the bump is permanent: a retake is still moved";
   ASSERT_TRUE(e.regt());
   EXPECT_EQ(rig.prompt_kind(), "clean");
-  ASSERT_TRUE(e.confirm({}));
-  ASSERT_TRUE(e.confirm({}));
-  rig.drive();
+  rig.shoot_gt();
   EXPECT_EQ(rig.prompt_kind(), "degrade") << "re-apply the same degradation";
   ASSERT_TRUE(e.confirm({}));  // kind is known from the degradation row
   rig.drive();
@@ -163,9 +166,7 @@ TEST_F(EngineTest, SkipGoesOnWithoutTheShot) {
   Rig rig(root_, "object@2");
   auto& e = rig.engine();
   ASSERT_TRUE(e.start(plan(1, 1, 2)));
-  ASSERT_TRUE(e.confirm({}));
-  ASSERT_TRUE(e.confirm({}));
-  rig.drive();
+  rig.shoot_gt();
   ASSERT_TRUE(e.confirm({"dust", ""}));
   rig.drive();
   ASSERT_EQ(rig.prompt_kind(), "rejected");
@@ -181,9 +182,7 @@ TEST_F(EngineTest, DisconnectSuspendsAndResumeRetriesTheSameShot) {
   Rig rig(root_, "disconnect@2");
   auto& e = rig.engine();
   ASSERT_TRUE(e.start(plan(1, 1, 2)));
-  ASSERT_TRUE(e.confirm({}));
-  ASSERT_TRUE(e.confirm({}));
-  rig.drive();
+  rig.shoot_gt();
   ASSERT_TRUE(e.confirm({"oil", ""}));
   rig.drive();
   ASSERT_EQ(e.state(), EngineState::Suspended);
@@ -202,9 +201,7 @@ TEST_F(EngineTest, DeferredPauseWaitsForTheSeriesImmediatePauseDoesNot) {
   Rig rig(root_, "");
   auto& e = rig.engine();
   ASSERT_TRUE(e.start(plan(1, 2, 3)));
-  ASSERT_TRUE(e.confirm({}));
-  ASSERT_TRUE(e.confirm({}));
-  rig.drive();
+  rig.shoot_gt();
   ASSERT_TRUE(e.confirm({"oil", ""}));
   e.step();  // one of three shots
   ASSERT_TRUE(e.pause(false));
@@ -230,9 +227,7 @@ TEST_F(EngineTest, AbortKeepsEveryShotAndTheReason) {
   Rig rig(root_, "");
   auto& e = rig.engine();
   ASSERT_TRUE(e.start(plan(2, 1, 2)));
-  ASSERT_TRUE(e.confirm({}));
-  ASSERT_TRUE(e.confirm({}));
-  rig.drive();
+  rig.shoot_gt();
   ASSERT_TRUE(e.abort("rain"));
   EXPECT_EQ(e.state(), EngineState::Aborted);
   EXPECT_EQ(rig.count("SELECT count(*) FROM capture"), 1);
@@ -271,9 +266,7 @@ TEST_F(EngineTest, ReconcileQuarantinesOrphansAndFlagsMissingFiles) {
   Rig rig(root_, "");
   auto& e = rig.engine();
   ASSERT_TRUE(e.start(plan(1, 1, 1)));
-  ASSERT_TRUE(e.confirm({}));
-  ASSERT_TRUE(e.confirm({}));
-  rig.drive();
+  rig.shoot_gt();
   const auto dir = root_ / "sessions/s0001/scene-01";
   { std::ofstream(dir / "flare-d01-oil-01.png") << "orphan"; }   // renamed, never committed
   { std::ofstream(dir / ".flare-d01-oil-02.png.part") << "x"; }  // a download cut short
@@ -300,9 +293,7 @@ TEST_F(EngineTest, ClosingGtChecksTheSceneStayedTheSame) {
   SessionPlan p = plan(1, 1, 2);
   p.closing_gt = true;
   ASSERT_TRUE(e.start(p));
-  ASSERT_TRUE(e.confirm({}));
-  ASSERT_TRUE(e.confirm({}));
-  rig.drive();
+  rig.shoot_gt();
   ASSERT_TRUE(e.confirm({"oil", ""}));
   rig.drive();
   EXPECT_EQ(rig.prompt_kind(), "closing_clean");
