@@ -71,9 +71,11 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
     sims.push_back(s);
     nlohmann::json j = {{"x_px", points[i].expected.x}, {"y_px", points[i].expected.y}, {"ok", p.ok}, {"truncated", p.truncated},
                         {"clipped", p.clipped}, {"reason", !p.reason.empty() ? p.reason : s.reason}, {"comparable", s.comparable}};
-    if (p.ok) j.update({{"centroid_x", p.centroid.x}, {"centroid_y", p.centroid.y}, {"radius", p.radius}, {"ee50", p.ee50}, {"ee80", p.ee80}, {"ee95", p.ee95}});
+    if (p.ok) j.update({{"centroid_x", p.centroid.x}, {"centroid_y", p.centroid.y}, {"radius", p.radius}, {"ee50", p.ee50}, {"ee80", p.ee80}, {"ee95", p.ee95},
+                          {"streak_deg", p.streak_deg}, {"streak_coherence", p.streak_coherence}});
     if (s.comparable) {
-      j.update({{"log_ncc", s.log_ncc}, {"spectrum", s.spectrum}, {"ee80_ratio", s.ee80_ratio}});
+      j.update({{"log_ncc", s.log_ncc}, {"spectrum", s.spectrum}, {"ee80_ratio", s.ee80_ratio},
+                {"streak_angle_diff_deg", s.streak_defined ? nlohmann::json(s.streak_angle_diff_deg) : nlohmann::json(nullptr)}});
       scores.push_back(s.log_ncc);
       if (worst < 0 || s.log_ncc < sims[static_cast<size_t>(worst)].log_ncc) worst = static_cast<int>(i);
     }
@@ -81,11 +83,21 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
   }
   std::vector<double> sorted = scores;
   std::sort(sorted.begin(), sorted.end());
+  // Pairwise: every comparable pair, not only against the centre (the reference could be the odd one).
+  std::vector<double> pairwise;
+  for (size_t i = 0; i < psfs.size(); ++i)
+    for (size_t k = i + 1; k < psfs.size(); ++k)
+      if (const PsfSimilarity s = compare_psfs(psfs[i], psfs[k]); s.comparable) pairwise.push_back(s.log_ncc);
+  std::sort(pairwise.begin(), pairwise.end());
+  auto or_null = [](const std::vector<double>& v, size_t i) { return v.empty() ? nlohmann::json(nullptr) : nlohmann::json(v[i]); };
   out.report = {{"reference", {{"x_px", points[static_cast<size_t>(ref)].expected.x}, {"y_px", points[static_cast<size_t>(ref)].expected.y}}},
                 {"points", list},
                 {"summary", {{"scored", scores.size()}, {"flagged", psfs.size() - scores.size()},
                              {"min_log_ncc", sorted.empty() ? nlohmann::json(nullptr) : nlohmann::json(sorted.front())},
                              {"median_log_ncc", sorted.empty() ? nlohmann::json(nullptr) : nlohmann::json(sorted[sorted.size() / 2])},
+                             {"pairs", pairwise.size()},
+                             {"pairwise_min_log_ncc", or_null(pairwise, 0)},
+                             {"pairwise_median_log_ncc", or_null(pairwise, pairwise.size() / 2)},
                              {"worst_point", worst < 0 ? nlohmann::json(nullptr) : list[static_cast<size_t>(worst)]}}}};
 
   // Heatmap: every pixel takes the score of its nearest source position (grey where not scored).

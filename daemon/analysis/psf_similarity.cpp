@@ -35,6 +35,29 @@ double ee_radius(const cv::Mat& psf, double fraction) {
   return static_cast<double>(ring.size());
 }
 
+// Structure tensor of the log PSF over the tails (EE50 .. crop edge, above the 1e-6 floor). The dominant
+// gradient direction is across the streak; the streak runs perpendicular to it.
+void streak_orientation(PsfPatch& p) {
+  cv::Mat l, gx, gy;
+  cv::log(p.psf + 1e-7, l);
+  cv::Sobel(l, gx, CV_64F, 1, 0, 3);
+  cv::Sobel(l, gy, CV_64F, 0, 1, 3);
+  const int r = p.psf.rows / 2;
+  double jxx = 0, jyy = 0, jxy = 0;
+  for (int y = 1; y < p.psf.rows - 1; ++y)
+    for (int x = 1; x < p.psf.cols - 1; ++x) {
+      const double d = std::hypot(x - r, y - r);
+      if (d < p.ee50 || d > r - 1 || p.psf.at<double>(y, x) < 1e-6) continue;
+      const double a = gx.at<double>(y, x), b = gy.at<double>(y, x);
+      jxx += a * a; jyy += b * b; jxy += a * b;
+    }
+  const double trace = jxx + jyy;
+  if (!(trace > 0)) return;  // no tail above the floor: coherence 0, no orientation
+  p.streak_coherence = std::clamp(std::sqrt((jxx - jyy) * (jxx - jyy) + 4 * jxy * jxy) / trace, 0.0, 1.0);
+  const double gradient_deg = 0.5 * std::atan2(2 * jxy, jxx - jyy) * 180.0 / CV_PI;
+  p.streak_deg = std::fmod(gradient_deg + 90.0 + 360.0, 180.0);
+}
+
 }  // namespace
 
 Result<HdrResult> merge_hdr(const std::vector<BracketFrame>& bracket, const cv::Mat& dark, const HdrOptions& o) {
@@ -147,6 +170,7 @@ PsfPatch extract_psf(const HdrResult& hdr, cv::Point2d approx, int max_radius, i
   p.ee50 = ee_radius(p.psf, 0.5);
   p.ee80 = ee_radius(p.psf, 0.8);
   p.ee95 = ee_radius(p.psf, 0.95);
+  streak_orientation(p);
   p.ok = true;
   if (p.truncated) p.reason = "truncated at the frame border: the tail beyond it is missing";
   else if (p.clipped) p.reason = "clipped in every exposure near the core: add a shorter exposure to the bracket";
@@ -173,6 +197,11 @@ PsfSimilarity compare_psfs(const PsfPatch& a, const PsfPatch& b) {
   };
   s.spectrum = ncc(magnitude(pa), magnitude(pb));
   s.ee80_ratio = a.ee80 > 0 ? b.ee80 / a.ee80 : 0;
+  s.streak_defined = a.streak_coherence >= kStreakCoherence && b.streak_coherence >= kStreakCoherence;
+  if (s.streak_defined) {
+    const double d = std::fmod(std::abs(a.streak_deg - b.streak_deg), 180.0);
+    s.streak_angle_diff_deg = std::min(d, 180.0 - d);
+  }
   s.comparable = true;
   if (a.clipped || b.clipped) s.reason = "a core is clipped in every exposure: the core is a lower bound";
   return s;

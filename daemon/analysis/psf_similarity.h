@@ -39,6 +39,10 @@ struct PsfPatch {
   cv::Point2d centroid;      // frame pixels
   int radius = 0;            // crop half-size, px
   double ee50 = 0, ee80 = 0, ee95 = 0;  // encircled-energy radii, px
+  // Streak orientation of the tails (beyond EE50): the structure tensor of the log PSF. A streak (a
+  // scratch, a wiped smear) has gradients across it, so the tensor is anisotropic; a round PSF is not.
+  double streak_deg = 0;         // direction of the streak, degrees in [0, 180), x to the right, y down
+  double streak_coherence = 0;   // 0 (no preferred direction) .. 1 (one straight streak)
   cv::Mat psf;               // CV_64FC1, (2 radius + 1)^2, unit energy, centroid at the centre pixel
 };
 
@@ -52,7 +56,11 @@ struct PsfSimilarity {
   double log_ncc = 0;        // NCC of log10(psf + 1e-7) after sub-pixel alignment, on the common crop
   double spectrum = 0;       // NCC of the magnitude spectra
   double ee80_ratio = 0;     // b.ee80 / a.ee80
+  bool streak_defined = false;     // both PSFs have a streak (coherence >= kStreakCoherence)
+  double streak_angle_diff_deg = 0;  // 0 .. 90, only when streak_defined
 };
+
+inline constexpr double kStreakCoherence = 0.15;  // below: no streak worth an orientation
 
 PsfSimilarity compare_psfs(const PsfPatch& a, const PsfPatch& b);
 

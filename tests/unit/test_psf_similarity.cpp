@@ -116,5 +116,30 @@ TEST(PsfSimilarity, HdrMergeRecoversSixDecades) {
   EXPECT_FALSE(merge_hdr({}));
 }
 
+// A scratch across the pupil diffracts light perpendicular to itself: the PSF gets a streak whose
+// orientation the descriptor must find; a clean (round) pupil has none.
+TEST(PsfSimilarity, StreakOrientationFollowsAScratch) {
+  auto scratched = [](double deg) {
+    sim::LensState s = *sim::lens_preset("clean", 1);
+    const double a = deg * CV_PI / 180, l = 0.9;  // pupil coordinates: the unit disc
+    s.scratches.push_back({-l * std::cos(a), -l * std::sin(a), l * std::cos(a), l * std::sin(a), 0.03});
+    return s;
+  };
+  const PsfPatch clean = extract_psf(point_source(*sim::lens_preset("clean", 1), 512.3, 341.7), {512, 342}, 60);
+  const PsfPatch s30 = extract_psf(point_source(scratched(30), 512.3, 341.7), {512, 342}, 60);
+  const PsfPatch s30b = extract_psf(point_source(scratched(30), 250.6, 180.2), {251, 180}, 60);
+  const PsfPatch s100 = extract_psf(point_source(scratched(100), 512.3, 341.7), {512, 342}, 60);
+  ASSERT_TRUE(clean.ok && s30.ok && s30b.ok && s100.ok);
+  EXPECT_LT(clean.streak_coherence, kStreakCoherence) << clean.streak_coherence;
+  EXPECT_GT(s30.streak_coherence, kStreakCoherence) << s30.streak_coherence;
+  EXPECT_FALSE(compare_psfs(clean, s30).streak_defined);
+  const PsfSimilarity same = compare_psfs(s30, s30b), turned = compare_psfs(s30, s100);
+  ASSERT_TRUE(same.streak_defined && turned.streak_defined);
+  EXPECT_LT(same.streak_angle_diff_deg, 3) << same.streak_angle_diff_deg;
+  EXPECT_NEAR(turned.streak_angle_diff_deg, 70, 8) << turned.streak_angle_diff_deg;
+  std::printf("streak: clean coherence %.3f, scratch@30 %.3f at %.1f deg, scratch@100 at %.1f deg\n", clean.streak_coherence, s30.streak_coherence,
+              s30.streak_deg, s100.streak_deg);
+}
+
 }  // namespace
 }  // namespace flarerig
