@@ -49,6 +49,7 @@ class Statement {
   double column_double(int col) const { return sqlite3_column_double(stmt_, col); }
   std::string column_text(int col) const;
   bool column_is_null(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
+  int column_type(int col) const { return sqlite3_column_type(stmt_, col); }  // SQLITE_INTEGER, SQLITE_FLOAT, ...
   SqlValue column_value(int col) const;
   int column_count() const { return sqlite3_column_count(stmt_); }
   std::string column_name(int col) const { return sqlite3_column_name(stmt_, col); }
