@@ -1,0 +1,132 @@
+#include "daemon/engine/calibration_plan.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <sstream>
+
+namespace flarerig {
+namespace {
+
+template <typename T>
+Status read_field(const nlohmann::json& j, const char* key, T& out) {
+  if (!j.contains(key)) return {};
+  try {
+    out = j.at(key).get<T>();
+  } catch (const nlohmann::json::exception&) {
+    return fail(ErrorCode::BadInput, std::string("calibration plan field '") + key + "' has the wrong type");
+  }
+  return {};
+}
+
+}  // namespace
+
+Result<std::vector<double>> parse_brackets(const std::string& s) {
+  std::vector<double> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');) {
+    double v = 0;
+    char* end = nullptr;
+    if (item.find('/') != std::string::npos) {
+      double a = 0, b = 0;
+      char tail = 0;
+      if (std::sscanf(item.c_str(), "%lf/%lf%c", &a, &b, &tail) != 2 || b <= 0) return fail(ErrorCode::BadInput, "bad bracket time '" + item + "' (want e.g. 1/1000)");
+      v = a / b;
+    } else {
+      v = std::strtod(item.c_str(), &end);
+      if (end == item.c_str() || *end != '\0') return fail(ErrorCode::BadInput, "bad bracket time '" + item + "' (want seconds, e.g. 0.01, or 1/100)");
+    }
+    if (!(v > 0) || v > 3600) return fail(ErrorCode::BadInput, "bracket times must be in (0, 3600] s, got '" + item + "'");
+    out.push_back(v);
+  }
+  if (out.empty()) return fail(ErrorCode::BadInput, "--brackets wants shutter times, e.g. 1/1000,1/100,1/10");
+  std::sort(out.begin(), out.end());
+  if (std::adjacent_find(out.begin(), out.end()) != out.end()) return fail(ErrorCode::BadInput, "the bracket repeats a shutter time");
+  return out;
+}
+
+Result<std::pair<int, int>> parse_grid(const std::string& s) {
+  int gx = 0, gy = 0;
+  char tail = 0;
+  if (std::sscanf(s.c_str(), "%dx%d%c", &gx, &gy, &tail) != 2 || gx < 1 || gy < 1 || gx * gy < 2 || gx > 100 || gy > 100)
+    return fail(ErrorCode::BadInput, "--grid wants NxM with at least two points, e.g. 7x5 (got '" + s + "')");
+  return std::pair{gx, gy};
+}
+
+Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j) {
+  if (!j.is_object()) return fail(ErrorCode::BadInput, "a calibration plan is a JSON object");
+  CalibrationPlan p;
+  for (auto s : {read_field(j, "lens_state", p.lens_state), read_field(j, "notes", p.notes), read_field(j, "grid_x", p.grid_x),
+                 read_field(j, "grid_y", p.grid_y), read_field(j, "origin_x_mm", p.origin_x_mm), read_field(j, "origin_y_mm", p.origin_y_mm),
+                 read_field(j, "span_x_mm", p.span_x_mm), read_field(j, "span_y_mm", p.span_y_mm), read_field(j, "brackets_s", p.brackets_s),
+                 read_field(j, "dark", p.dark), read_field(j, "settle_ms", p.settle_ms), read_field(j, "source", p.source),
+                 read_field(j, "level", p.level), read_field(j, "max_radius", p.max_radius)})
+    if (!s) return std::unexpected(s.error());
+  if (j.contains("points")) {
+    if (!j["points"].is_array()) return fail(ErrorCode::BadInput, "calibration plan 'points' is a list of [x_mm, y_mm]");
+    for (const auto& pt : j["points"]) {
+      if (!pt.is_array() || pt.size() != 2 || !pt[0].is_number() || !pt[1].is_number())
+        return fail(ErrorCode::BadInput, "calibration plan 'points' is a list of [x_mm, y_mm]");
+      p.points.push_back({pt[0].get<double>(), pt[1].get<double>()});
+    }
+  }
+  if (j.contains("settings")) {
+    ExposureSettings e;
+    const auto& s = j["settings"];
+    for (auto r : {read_field(s, "iso", e.iso), read_field(s, "shutter_s", e.shutter_s), read_field(s, "aperture_f", e.aperture_f),
+                   read_field(s, "focal_length_mm", e.focal_length_mm), read_field(s, "white_balance", e.white_balance)})
+      if (!r) return std::unexpected(r.error());
+    p.settings = e;
+  }
+  if (p.lens_state.empty()) return fail(ErrorCode::BadInput, "the calibration plan needs a lens_state label (clean, oil, dust, ... what is on the lens?)");
+  if (p.points.empty() && (p.grid_x < 1 || p.grid_y < 1 || p.grid_x * p.grid_y < 2 || p.grid_x > 100 || p.grid_y > 100))
+    return fail(ErrorCode::BadInput, "the grid needs at least two points and at most 100 per side");
+  if (p.points.size() == 1) return fail(ErrorCode::BadInput, "one point has nothing to be similar to: give at least two");
+  if (p.brackets_s.empty()) return fail(ErrorCode::BadInput, "the calibration plan needs an exposure bracket (brackets_s)");
+  std::sort(p.brackets_s.begin(), p.brackets_s.end());
+  if (!(p.brackets_s.front() > 0)) return fail(ErrorCode::BadInput, "bracket times must be > 0 s");
+  if (p.settle_ms < 0 || p.settle_ms > 60000) return fail(ErrorCode::BadInput, "settle_ms must be 0..60000");
+  if (!(p.level > 0 && p.level <= 1)) return fail(ErrorCode::BadInput, "the source level must be in (0, 1]");
+  if (p.source < 0) return fail(ErrorCode::BadInput, "the source index must be >= 0");
+  if (p.max_radius < 8 || p.max_radius > 1000) return fail(ErrorCode::BadInput, "max_radius must be 8..1000 px");
+  return p;
+}
+
+nlohmann::json calibration_plan_to_json(const CalibrationPlan& p) {
+  nlohmann::json j = {{"lens_state", p.lens_state}, {"notes", p.notes}, {"grid_x", p.grid_x}, {"grid_y", p.grid_y},
+                      {"origin_x_mm", p.origin_x_mm}, {"origin_y_mm", p.origin_y_mm}, {"span_x_mm", p.span_x_mm}, {"span_y_mm", p.span_y_mm},
+                      {"brackets_s", p.brackets_s}, {"dark", p.dark}, {"settle_ms", p.settle_ms}, {"source", p.source}, {"level", p.level},
+                      {"max_radius", p.max_radius}};
+  if (!p.points.empty()) {
+    j["points"] = nlohmann::json::array();
+    for (const auto& pt : p.points) j["points"].push_back({pt.x_mm, pt.y_mm});
+  }
+  if (p.settings)
+    j["settings"] = {{"iso", p.settings->iso}, {"shutter_s", p.settings->shutter_s}, {"aperture_f", p.settings->aperture_f},
+                     {"focal_length_mm", p.settings->focal_length_mm}, {"white_balance", p.settings->white_balance}};
+  return j;
+}
+
+std::vector<PlatePoint> plan_positions(const CalibrationPlan& p) {
+  if (!p.points.empty()) return p.points;
+  std::vector<PlatePoint> out;
+  for (int j = 0; j < p.grid_y; ++j)
+    for (int i = 0; i < p.grid_x; ++i)
+      out.push_back({p.origin_x_mm + (p.grid_x > 1 ? p.span_x_mm * i / (p.grid_x - 1) : 0.0),
+                     p.origin_y_mm + (p.grid_y > 1 ? p.span_y_mm * j / (p.grid_y - 1) : 0.0)});
+  return out;
+}
+
+int frames_per_point(const CalibrationPlan& p) { return static_cast<int>(p.brackets_s.size()) + (p.dark ? 1 : 0); }
+
+nlohmann::json calibration_cursor_to_json(const CalibrationCursor& c) { return {{"point", c.point}, {"slot", c.slot}}; }
+
+Result<CalibrationCursor> calibration_cursor_from_json(const nlohmann::json& j) {
+  CalibrationCursor c;
+  if (!j.is_object()) return fail(ErrorCode::BadInput, "a calibration cursor is a JSON object");
+  for (auto s : {read_field(j, "point", c.point), read_field(j, "slot", c.slot)})
+    if (!s) return std::unexpected(s.error());
+  if (c.point < 0 || c.slot < 0) return fail(ErrorCode::BadInput, "a calibration cursor cannot be negative");
+  return c;
+}
+
+}  // namespace flarerig
