@@ -24,22 +24,31 @@ cv::Mat log_tile(const PsfPatch& p, int side) {
 
 }  // namespace
 
+cv::Rect field_window(cv::Point2d expected, cv::Size frame, int max_radius) {
+  const int reach = max_radius + 16;
+  return cv::Rect(static_cast<int>(expected.x) - reach, static_cast<int>(expected.y) - reach, 2 * reach + 1, 2 * reach + 1) &
+         cv::Rect(0, 0, frame.width, frame.height);
+}
+
 Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius) {
   if (points.empty()) return fail(ErrorCode::BadInput, "no source positions to analyse");
   std::vector<PsfPatch> psfs;
-  const cv::Rect whole(0, 0, frame.width, frame.height);
   for (const auto& pt : points) {
     // Merge only the window the PSF can occupy: the rest of the frame cannot change the result. The
     // window is clipped by the frame only where the frame ends, so truncation is still seen.
     const int reach = max_radius + 16;
-    const cv::Rect win = cv::Rect(static_cast<int>(pt.expected.x) - reach, static_cast<int>(pt.expected.y) - reach, 2 * reach + 1, 2 * reach + 1) & whole;
+    const cv::Rect win = field_window(pt.expected, frame, max_radius);
     if (win.empty()) { psfs.push_back({}); psfs.back().reason = "the position is outside the frame"; continue; }
+    const cv::Rect local = win - pt.offset;
     std::vector<BracketFrame> cut;
     for (const auto& b : pt.bracket) {
-      if (b.linear.size() != frame) return fail(ErrorCode::BadInput, "every frame of a field must have the same size");
-      cut.push_back({b.linear(win).clone(), b.exposure_s});
+      if ((local & cv::Rect(0, 0, b.linear.cols, b.linear.rows)) != local)
+        return fail(ErrorCode::BadInput, pt.offset == cv::Point(0, 0) ? "every frame of a field must have the same size" : "a cut-out bracket does not cover its analysis window");
+      cut.push_back({b.linear(local).clone(), b.exposure_s});
     }
-    auto hdr = merge_hdr(cut, pt.dark_per_s.empty() ? cv::Mat() : cv::Mat(pt.dark_per_s(win)));
+    if (!pt.dark_per_s.empty() && (local & cv::Rect(0, 0, pt.dark_per_s.cols, pt.dark_per_s.rows)) != local)
+      return fail(ErrorCode::BadInput, "the dark frame does not cover the analysis window");
+    auto hdr = merge_hdr(cut, pt.dark_per_s.empty() ? cv::Mat() : cv::Mat(pt.dark_per_s(local)));
     if (!hdr) return std::unexpected(hdr.error());
     // extract_psf judges truncation against the window; move the window edges that are inside the frame
     // out of reach by padding them (the padding holds no light).

@@ -14,7 +14,13 @@ struct FieldPoint {
   cv::Point2d expected;             // where the source should be, frame px
   std::vector<BracketFrame> bracket;
   cv::Mat dark_per_s;               // optional
+  // The bracket (and dark) may be a cut-out of the frame to save memory: `offset` is its top-left in the
+  // frame. It must cover field_window(expected, frame, max_radius).
+  cv::Point offset{0, 0};
 };
+
+// The part of the frame the analysis reads around a source position.
+cv::Rect field_window(cv::Point2d expected, cv::Size frame, int max_radius);
 
 struct FieldResult {
   nlohmann::json report;            // similarity.json
