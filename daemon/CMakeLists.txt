@@ -1,8 +1,8 @@
 # Libraries of the daemon that the CLI reuses: catalogue, analysis, capture (and later the flarerigd binary).
 add_library(flarerig_catalog STATIC
-  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp ${FLARERIG_MIGRATIONS_CPP})
+  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/calibration_store.cpp ${FLARERIG_MIGRATIONS_CPP})
 add_dependencies(flarerig_catalog flarerig_schema)
-target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 PRIVATE flarerig_warnings)
+target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
 
 add_library(flarerig_analysis STATIC
   analysis/light_sources.cpp analysis/subpixel_shift.cpp analysis/scene_change.cpp analysis/static_check.cpp
@@ -19,7 +19,7 @@ target_link_libraries(flarerig_backends PUBLIC flarerig_drivers flarerig_sim fla
 
 # The capture protocol engine (flarerigd runs it; unit tests drive it directly).
 add_library(flarerig_engine STATIC engine/plan.cpp engine/engine.cpp engine/engine_shoot.cpp engine/engine_status.cpp
-  engine/reconcile.cpp)
+  engine/reconcile.cpp engine/calibration_plan.cpp engine/calibration_engine.cpp engine/calibration_analysis.cpp)
 target_link_libraries(flarerig_engine PUBLIC flarerig_capture PRIVATE flarerig_warnings)
 
 # The socket API and the flarerigd binary.

@@ -21,6 +21,19 @@ struct PlateOptics {
   double radius_px = 1.5;
 };
 
+// The sim lab of calibration runs (flarerigd --sim, flarerig calibrate --sim): a 140 x 90 mm grid from
+// plate (0, 0) covers the middle of a 1024 x 683 frame, with margins for the PSF tails.
+inline constexpr PlateOptics kLabPlateOptics{2.8, 288, 180, 1e4, 1.0};
+// The same lab for another frame size: the grid covers the same part of the field.
+inline PlateOptics lab_plate_optics(int width, int height) {
+  PlateOptics o = kLabPlateOptics;
+  const double s = width / 1024.0;
+  o.px_per_mm *= s;
+  o.origin_x_px *= s;
+  o.origin_y_px *= height / 683.0;
+  return o;
+}
+
 struct CoupledSimPlate {
   std::unique_ptr<Plate> plate;                          // the real PSFP driver on the simulator's pty
   std::function<std::vector<LightSource>()> sources;     // lit LEDs, for SimCameraOptions::extra_sources

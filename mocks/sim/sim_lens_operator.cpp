@@ -19,4 +19,20 @@ void SimLensOperator::apply_degradation(const std::string& kind, int index) {
   world_->lens = lens ? *lens : *lens_preset("heavy", world_->seed);
 }
 
+void SimLensOperator::enter_calibration_lab(const std::string& lens_state) {
+  if (!saved_) saved_ = *world_;
+  world_->background = cv::Mat::zeros(world_->background.size(), CV_32FC3);
+  world_->sources.clear();
+  world_->ghosts.clear();
+  if (auto lens = lens_preset(lens_state, 5)) world_->lens = *lens;
+}
+
+void SimLensOperator::leave_calibration_lab() {
+  if (!saved_) return;
+  const LensState lens = world_->lens;
+  *world_ = *saved_;
+  world_->lens = lens;
+  saved_.reset();
+}
+
 }  // namespace flarerig::sim

@@ -1,6 +1,7 @@
 // The operator's hands on the simulated rig: cleaning and degrading the sim lens, choosing the scene.
 #pragma once
 #include <memory>
+#include <optional>
 
 #include "drivers/lens_operator.h"
 #include "mocks/sim/night_scene.h"
@@ -13,10 +14,15 @@ class SimLensOperator final : public LensOperator {
   void start_scene(int index) override;
   void clean_lens() override;
   void apply_degradation(const std::string& kind, int index) override;
+  // Black background, no scene sources or ghosts (only the plate's LEDs light the frame); the lens takes
+  // the preset named by lens_state when there is one. leave_calibration_lab() restores the scene.
+  void enter_calibration_lab(const std::string& lens_state) override;
+  void leave_calibration_lab() override;
 
  private:
   std::shared_ptr<SimWorld> world_;
   SceneOptions scene_;
+  std::optional<SimWorld> saved_;
 };
 
 // A real rig: the operator's hands are their own; nothing to simulate.
