@@ -1,204 +1,320 @@
-// `flarerig calibrate`: a PSF similarity calibration run driven from the command line — the plate moves
-// the point source over a grid, the camera shoots an exposure bracket (and a dark frame) at every point,
-// every frame is written crash-safely and catalogued (kind psf / dark), the plate-mm -> image-px
-// homography is fitted from the detected sources, and the field analysis is written next to the frames.
+// `flarerig calibrate`: a PSF similarity calibration run — the plate moves the point source over a grid,
+// the camera shoots a dark frame and an exposure bracket at every point, every frame is written
+// crash-safely and catalogued, the plate-mm -> image-px homography is fitted from the detected sources,
+// and the field analysis is written into the run's folder and the catalogue.
+//
+// Two ways to run it, one engine (CalibrationEngine) either way:
+//   on flarerigd (default): the daemon's camera and plate; pause / resume / abort from any terminal.
+//   standalone (--sim, or --camera SPEC --plate SPEC): in this process; an interrupted run resumes when
+//   the same command is given again on the same root.
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <memory>
 #include <sstream>
-#include <thread>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
-#include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
 
+#include "cli/client.h"
 #include "cli/commands.h"
-#include "daemon/analysis/light_sources.h"
-#include "daemon/analysis/psf_field.h"
 #include "daemon/backends.h"
-#include "daemon/capture/shot_recorder.h"
-#include "drivers/core/image_io.h"
+#include "daemon/catalog/calibration_store.h"
+#include "daemon/engine/calibration_engine.h"
 #include "mocks/firmware/sim_plate.h"
 #include "mocks/sim/sim_camera.h"
+#include "mocks/sim/sim_lens_operator.h"
 
 namespace flarerig::cli {
 namespace {
 
 struct CalibrateArgs {
-  std::string root, camera, plate, grid = "5x3", brackets = "1/100000,1/10000,1/1000,1/100,1/10,1", sim_lens = "oil", label;
-  double span_x = 140, span_y = 90;  // mm covered by the grid
-  bool sim = false, dark = true, json = false;
-  int settle_ms = 100, max_radius = 60;
+  std::string root, camera, plate, grid = "5x3", brackets = "1/100000,1/10000,1/1000,1/100,1/10,1", lens_state, notes, points_file, origin;
+  double span_x = 140, span_y = 90, level = 1.0;
+  bool sim = false, no_dark = false, json = false, detach = false;
+  int settle_ms = 100, max_radius = 60, source = 0, iso = 0;
+  double aperture = 0;
 };
 
-Result<std::vector<double>> parse_brackets(const std::string& s) {
-  std::vector<double> out;
-  std::stringstream ss(s);
-  for (std::string item; std::getline(ss, item, ',');) {
-    double v = 0;
-    if (item.find('/') != std::string::npos) {
-      double a = 0, b = 0;
-      if (std::sscanf(item.c_str(), "%lf/%lf", &a, &b) != 2 || b <= 0) return fail(ErrorCode::BadInput, "bad bracket time '" + item + "'");
-      v = a / b;
-    } else {
-      v = std::strtod(item.c_str(), nullptr);
-    }
-    if (!(v > 0)) return fail(ErrorCode::BadInput, "bracket times must be > 0 s, got '" + item + "'");
-    out.push_back(v);
+std::atomic<bool> g_interrupted{false};
+
+Result<std::vector<PlatePoint>> read_points(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return fail(ErrorCode::NotFound, "cannot read " + path);
+  std::vector<PlatePoint> out;
+  int n = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++n;
+    if (line.empty() || line[0] == '#' || line.starts_with("x_mm")) continue;
+    PlatePoint p;
+    if (std::sscanf(line.c_str(), "%lf,%lf", &p.x_mm, &p.y_mm) != 2) return fail(ErrorCode::BadInput, fmt::format("{}:{}: want x_mm,y_mm", path, n));
+    out.push_back(p);
   }
-  if (out.empty()) return fail(ErrorCode::BadInput, "--brackets wants shutter times, e.g. 1/1000,1/100,1/10");
-  std::sort(out.begin(), out.end());
+  if (out.size() < 2) return fail(ErrorCode::BadInput, path + ": give at least two points");
   return out;
 }
 
-int run_calibrate(const CalibrateArgs& a) {
-  int gx = 0, gy = 0;
-  if (std::sscanf(a.grid.c_str(), "%dx%d", &gx, &gy) != 2 || gx < 2 || gy < 2) return report_error({ErrorCode::BadInput, "--grid wants NxM (at least 2x2)", false});
+Result<CalibrationPlan> build_plan(const CalibrateArgs& a) {
+  CalibrationPlan p;
+  p.lens_state = a.lens_state.empty() && a.sim ? "oil" : a.lens_state;
+  if (p.lens_state.empty()) return fail(ErrorCode::BadInput, "say what is on the lens: --lens-state clean | oil | dust | ... (stored with the run)");
+  p.notes = a.notes;
+  auto grid = parse_grid(a.grid);
+  if (!grid) return std::unexpected(grid.error());
+  std::tie(p.grid_x, p.grid_y) = *grid;
+  p.span_x_mm = a.span_x;
+  p.span_y_mm = a.span_y;
+  if (!a.origin.empty() && std::sscanf(a.origin.c_str(), "%lf,%lf", &p.origin_x_mm, &p.origin_y_mm) != 2)
+    return fail(ErrorCode::BadInput, "--origin wants X,Y in mm");
+  if (!a.points_file.empty()) {
+    auto pts = read_points(a.points_file);
+    if (!pts) return std::unexpected(pts.error());
+    p.points = *pts;
+  }
   auto times = parse_brackets(a.brackets);
-  if (!times) return report_error(times.error());
-  if (a.sim == !a.camera.empty()) return report_error({ErrorCode::BadInput, "choose --sim, or --camera SPEC with --plate SPEC", false});
+  if (!times) return std::unexpected(times.error());
+  p.brackets_s = *times;
+  p.dark = !a.no_dark;
+  p.settle_ms = a.settle_ms;
+  p.source = a.source;
+  p.level = a.level;
+  p.max_radius = a.max_radius;
+  // Validate exactly as the daemon will.
+  auto checked = calibration_plan_from_json(calibration_plan_to_json(p));
+  if (!checked) return checked;
+  if (a.iso > 0 || a.aperture > 0) {
+    ExposureSettings e;
+    if (a.iso > 0) e.iso = a.iso;
+    if (a.aperture > 0) e.aperture_f = a.aperture;
+    checked->settings = e;
+  }
+  return checked;
+}
+
+void print_progress(const nlohmann::json& p) {
+  if (!p.is_object()) return;
+  if (p.value("frames_done", 0) >= p.value("frames", 1)) {
+    std::fprintf(stderr, "\rcalibrate: all %d frames shot; analysing                        ", p.value("frames", 0));
+    std::fflush(stderr);
+    return;
+  }
+  std::fprintf(stderr, "\rcalibrate: point %d/%d  frame %d/%d  (%d of %d frames)   ", p.value("point", 0), p.value("points", 0),
+               std::min(p.value("frame", 0) + 1, p.value("frames_per_point", 0)), p.value("frames_per_point", 0), p.value("frames_done", 0), p.value("frames", 0));
+  std::fflush(stderr);
+}
+
+int print_result(const nlohmann::json& status, bool json) {
+  std::fprintf(stderr, "\n");
+  const std::string state = status.value("state", "");
+  if (json) std::printf("%s\n", status.dump(2).c_str());
+  if (state == "aborted") {
+    if (!json) std::printf("calibration run %s aborted: %s\n", status["calibration_run_id"].dump().c_str(), status.value("reason", "").c_str());
+    return 1;
+  }
+  if (state == "suspended") {
+    if (!json)
+      std::printf("calibration run %s suspended: %s\nthe frames so far are safe; fix the device and resume (`flarerig resume`, or run the same command again)\n",
+                  status["calibration_run_id"].dump().c_str(), status.value("fault", "").c_str());
+    return 4;
+  }
+  const auto& r = status["result"];
+  if (r.is_object() && r.contains("error")) {
+    if (!json) std::printf("calibration run %s: frames catalogued, analysis failed: %s\n", status["calibration_run_id"].dump().c_str(), r["error"].get<std::string>().c_str());
+    return 1;
+  }
+  if (!json && r.is_object()) {
+    const auto& s = r["summary"];
+    std::printf("calibration run %s (%s): %s points scored, %s flagged; log-PSF similarity to the centre min %s, median %s; pairwise min %s; "
+                "plate->pixel homography RMS %.2f px\n",
+                status["calibration_run_id"].dump().c_str(), status.value("lens_state", "").c_str(), s["scored"].dump().c_str(), s["flagged"].dump().c_str(),
+                s["min_log_ncc"].dump().c_str(), s["median_log_ncc"].dump().c_str(), s["pairwise_min_log_ncc"].dump().c_str(), r.value("homography_rms_px", 0.0));
+    std::printf("wrote %s/{similarity.json, heatmap.png, contact_sheet.png}; %s frames catalogued (flarerig catalog calibration %s)\n",
+                r.value("report_dir", "").c_str(), r["frames"].dump().c_str(), status["calibration_run_id"].dump().c_str());
+  }
+  return 0;
+}
+
+int run_standalone(const CalibrateArgs& a) {
+  auto plan = build_plan(a);
+  if (!plan) return report_error(plan.error());
   auto catalog = Catalog::open(a.root);
   if (!catalog) return report_error(catalog.error());
-
-  // The rig: a sim lab (black, the sim plate in front of the sim camera with a degraded lens) or real devices.
   std::unique_ptr<Camera> camera;
   std::unique_ptr<Plate> plate;
+  std::unique_ptr<LensOperator> lens;
   if (a.sim) {
     sim::SceneOptions scene;
     scene.size = {1024, 683};
     auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
-    world->background = cv::Mat::zeros(world->background.size(), CV_32FC3);  // a dark lab
-    world->sources.clear();
-    world->ghosts.clear();
-    auto lens = sim::lens_preset(a.sim_lens, 5);
-    if (!lens) return report_error(lens.error());
-    world->lens = *lens;
-    auto coupled = sim::make_coupled_sim_plate({2.8, 288, 180, 1e4, 1.0});
+    auto coupled = sim::make_coupled_sim_plate(sim::kLabPlateOptics);
     if (!coupled) return report_error(coupled.error());
     plate = std::move(coupled->plate);
     sim::SimCameraOptions o;
     o.extra_sources = coupled->sources;
     camera = std::make_unique<sim::SimCamera>(world, o);
+    lens = std::make_unique<sim::SimLensOperator>(world, scene);
   } else {
     auto c = make_default_registry().make_camera(a.camera);
     if (!c) return report_error(c.error());
     camera = std::move(*c);
-    auto p = make_default_registry().make_plate(a.plate.empty() ? "sim" : a.plate);
+    auto p = make_default_registry().make_plate(a.plate);
     if (!p) return report_error(p.error());
     plate = std::move(*p);
+    lens = std::make_unique<sim::NoLensOperator>();
   }
-  if (auto s = camera->open(); !s) return report_error(s.error());
-  if (auto s = plate->open(); !s) return report_error(s.error());
-  if (auto s = plate->home(); !s) return report_error(s.error());
-  auto base = camera->settings();
-  if (!base) return report_error(base.error());
-
-  auto session = catalog->create_session("calibration", "PSF similarity: " + (a.label.empty() ? a.sim_lens : a.label), "{}", std::nullopt, std::nullopt);
-  if (!session) return report_error(session.error());
-  const std::string dir = fmt::format("calibrations/c{:04d}", *session);
-  std::vector<FieldPoint> field;
-  std::vector<cv::Point2f> plate_pts, px_pts;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int j = 0; j < gy; ++j)
-    for (int i = 0; i < gx; ++i) {
-      const double x = a.span_x * i / (gx - 1), y = a.span_y * j / (gy - 1);
-      std::fprintf(stderr, "\rcalibrate: point %d/%d at (%.1f, %.1f) mm", j * gx + i + 1, gx * gy, x, y);
-      if (auto s = plate->move_to(x, y); !s) return report_error(s.error());
-      std::this_thread::sleep_for(std::chrono::milliseconds(a.settle_ms));
-      FieldPoint pt;
-      auto shoot = [&](const std::string& kind, double t, const std::string& stem) -> Result<Frame> {
-        ExposureSettings e = *base;
-        e.shutter_s = t;
-        if (auto s = camera->lock(e); !s) return std::unexpected(s.error());
-        auto shot = take_durable_shot(*camera, catalog->root(), stem);
-        if (!shot) return std::unexpected(shot.error());
-        CaptureRow row;
-        row.kind = kind;
-        row.seq = j * gx + i;
-        auto id = commit_shot(*catalog, *shot, row, {});
-        if (!id) return std::unexpected(id.error());
-        return shot->frame;
-      };
-      if (a.dark) {
-        if (auto s = plate->set_source(-1, 0); !s) return report_error(s.error());
-        auto d = shoot("dark", times->back(), fmt::format("{}/p{:02d}{:02d}-dark", dir, j, i));
-        if (!d) return report_error(d.error());
-        pt.dark_per_s = to_luminance(d->linear) / times->back();
-      }
-      if (auto s = plate->set_source(0, 1.0); !s) return report_error(s.error());
-      for (size_t k = 0; k < times->size(); ++k) {
-        auto f = shoot("psf", (*times)[k], fmt::format("{}/p{:02d}{:02d}-e{}", dir, j, i, k));
-        if (!f) return report_error(f.error());
-        pt.bracket.push_back({to_luminance(f->linear), (*times)[k]});
-      }
-      // Where the source landed: the brightest blob of the shortest exposure.
-      auto sources = detect_light_sources(pt.bracket.front().linear);
-      if (sources.empty()) return report_error({ErrorCode::BadInput, fmt::format("no point source seen at plate ({:.1f}, {:.1f}) mm: is the LED in the field of view?", x, y), false});
-      pt.expected = {sources[0].x_px, sources[0].y_px};
-      plate_pts.emplace_back(static_cast<float>(x), static_cast<float>(y));
-      px_pts.emplace_back(static_cast<float>(sources[0].x_px), static_cast<float>(sources[0].y_px));
-      field.push_back(std::move(pt));
+  CalibrationEngine engine(*catalog, *camera, plate.get(), *lens, [&](const nlohmann::json& e) {
+    if (e.contains("progress")) print_progress(e["progress"]);
+  });
+  if (auto s = engine.restore(); !s) return report_error(s.error());
+  if (engine.active()) {
+    std::fprintf(stderr, "calibrate: resuming calibration run %s (state %s); the new options are not used\n",
+                 engine.status()["calibration_run_id"].dump().c_str(), to_string(engine.state()).c_str());
+    if (engine.state() != EngineState::Running)
+      if (auto s = engine.resume(); !s) return report_error(s.error());
+  } else if (auto s = engine.start(*plan); !s) {
+    return report_error(s.error());
+  }
+  std::signal(SIGINT, [](int) { g_interrupted = true; });
+  while (engine.wants_work()) {
+    if (g_interrupted) {
+      (void)engine.pause(true);
+      std::fprintf(stderr, "\ncalibrate: interrupted; run the same command again to resume\n");
+      return 130;
     }
-  std::fprintf(stderr, "\n");
-  (void)plate->set_source(-1, 0);
-  const cv::Mat H = cv::findHomography(plate_pts, px_pts);
-  double rms = 0;
-  if (!H.empty()) {
-    std::vector<cv::Point2f> proj;
-    cv::perspectiveTransform(plate_pts, proj, H);
-    for (size_t k = 0; k < proj.size(); ++k) rms += std::pow(cv::norm(proj[k] - px_pts[k]), 2);
-    rms = std::sqrt(rms / static_cast<double>(proj.size()));
+    engine.step();
   }
-  auto r = analyze_psf_field(field, field.front().bracket.front().linear.size(), a.max_radius);
-  if (!r) return report_error(r.error());
-  nlohmann::json h = nlohmann::json::array();
-  for (int k = 0; k < 9 && !H.empty(); ++k) h.push_back(H.at<double>(k / 3, k % 3));
-  r->report["homography_plate_mm_to_px"] = {{"matrix", h}, {"rms_px", rms}};
-  r->report["run"] = {{"session_id", *session}, {"grid", a.grid}, {"brackets_s", *times}, {"dark", a.dark}, {"lens", a.label.empty() ? a.sim_lens : a.label},
-                      {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
-  const auto out = catalog->root() / dir;
-  std::ofstream(out / "similarity.json") << r->report.dump(2) << "\n";
-  cv::imwrite((out / "heatmap.png").string(), r->heatmap);
-  cv::imwrite((out / "contact_sheet.png").string(), r->contact_sheet);
-  (void)catalog->append_event(*session, "calibration", r->report["summary"].dump());
-  (void)catalog->end_session(*session, "done", "");
-  if (a.json) {
-    std::printf("%s\n", nlohmann::json{{"summary", r->report["summary"]}, {"homography_rms_px", rms}, {"dir", out.string()}}.dump(2).c_str());
-  } else {
-    const auto& s = r->report["summary"];
-    std::printf("%d x %d points, %zu exposures each%s: log-PSF similarity to the centre min %s, median %s; plate->pixel homography RMS %.2f px\n",
-                gx, gy, times->size(), a.dark ? " + dark" : "", s["min_log_ncc"].dump().c_str(), s["median_log_ncc"].dump().c_str(), rms);
-    std::printf("wrote %s/{similarity.json, heatmap.png, contact_sheet.png} and %d catalogued frames\n", out.c_str(),
-                gx * gy * static_cast<int>(times->size() + (a.dark ? 1 : 0)));
+  return print_result(engine.status(), a.json);
+}
+
+int run_on_daemon(const CalibrateArgs& a, const std::string& socket) {
+  auto plan = build_plan(a);
+  if (!plan) return report_error(plan.error());
+  std::string path = resolve_socket(socket);
+  if (path.empty() && !a.root.empty()) path = a.root + "/flarerigd.sock";  // where flarerigd --root puts it without XDG_RUNTIME_DIR
+  if (path.empty()) return report_error({ErrorCode::BadInput, "which flarerigd? give --socket PATH or --root DIR (or run standalone: --sim / --camera --plate)", false});
+  auto events = DaemonClient::connect(path);
+  if (!events) {
+    return report_error({events.error().code, events.error().message + "\n  (is flarerigd running? or run standalone: --sim, or --camera SPEC --plate SPEC with --root DIR)", false});
   }
-  return 0;
+  if (auto s = events->call("subscribe"); !s) return report_error(s.error());
+  auto client = DaemonClient::connect(path);
+  if (!client) return report_error(client.error());
+  auto started = client->call("calibrate", {{"plan", calibration_plan_to_json(*plan)}});
+  if (!started) return report_error(started.error());
+  const auto run_id = (*started)["calibration"]["calibration_run_id"];
+  if (a.detach) {
+    if (a.json) std::printf("%s\n", (*started)["calibration"].dump(2).c_str());
+    else std::printf("calibration run %s started on flarerigd; follow it with `flarerig watch`\n", run_id.dump().c_str());
+    return 0;
+  }
+  for (;;) {
+    auto e = events->next_event(-1);
+    if (!e) return report_error(e.error());
+    if (e->value("mode", "") != "calibration" || (*e)["calibration_run_id"] != run_id) continue;
+    if (e->contains("progress")) print_progress((*e)["progress"]);
+    const std::string kind = e->value("event", ""), state = e->value("state", "");
+    if (kind == "state" && (state == "done" || state == "aborted" || state == "suspended")) {
+      auto st = client->call("status");
+      if (!st) return report_error(st.error());
+      return print_result((*st)["calibration"], a.json);
+    }
+    if (kind == "state" && state == "paused" && !a.json) std::fprintf(stderr, "\ncalibrate: paused (flarerig resume continues it)\n");
+  }
 }
 
 }  // namespace
 
-void add_calibrate_command(CLI::App& app, Action& action) {
+void add_calibrate_command(CLI::App& app, Action& action, const std::string& socket) {
   auto a = std::make_shared<CalibrateArgs>();
   auto* c = app.add_subcommand("calibrate", "PSF similarity calibration run: plate grid x exposure bracket, catalogued, analysed");
-  c->add_option("--root", a->root, "Dataset root (frames go to calibrations/cNNNN/)")->required();
-  c->add_flag("--sim", a->sim, "Sim lab: sim plate in front of the sim camera");
-  c->add_option("--sim-lens", a->sim_lens, "Sim lens state: clean oil dust fingerprint scratch heavy");
-  c->add_option("--camera", a->camera, "Camera backend (gphoto2[:PORT])");
-  c->add_option("--plate", a->plate, "Plate backend (grbl:PATH, psfp:PATH, usb:VID:PID)");
+  c->add_option("--root", a->root, "Dataset root (frames go to calibrations/cNNNN/frames/); standalone: required");
+  c->add_flag("--sim", a->sim, "Standalone, sim lab: sim plate in front of the sim camera, dark room");
+  c->add_option("--camera", a->camera, "Standalone with real devices: camera backend (gphoto2[:PORT])");
+  c->add_option("--plate", a->plate, "Standalone with real devices: plate backend (grbl:PATH, psfp:PATH, usb:VID:PID)");
+  c->add_option("--lens-state,--label,--sim-lens", a->lens_state, "What is on the lens (clean, oil, dust, fingerprint, scratch, heavy, or your id); "
+                                                                   "with --sim it also sets the sim lens (default oil)");
+  c->add_option("--notes", a->notes, "Free text stored with the run");
   c->add_option("--grid", a->grid, "Grid of source positions NxM");
+  c->add_option("--origin", a->origin, "Plate position of the first grid point, X,Y mm (default 0,0)");
   c->add_option("--span", a->span_x, "Plate travel covered by the grid in X, mm");
   c->add_option("--span-y", a->span_y, "Plate travel covered by the grid in Y, mm");
+  c->add_option("--points", a->points_file, "Explicit positions instead of the grid: a file of x_mm,y_mm lines");
   c->add_option("--brackets", a->brackets, "Shutter times, e.g. 1/1000,1/100,1/10 or 0.001,0.01");
-  c->add_option("--settle-ms", a->settle_ms, "Wait after each move");
+  c->add_option("--settle-ms", a->settle_ms, "Wait after each move before the first frame");
+  c->add_option("--source", a->source, "Which LED of the plate is the point source");
+  c->add_option("--level", a->level, "LED level, 0..1");
+  c->add_option("--iso", a->iso, "ISO for every frame (default: the camera's)");
+  c->add_option("--aperture", a->aperture, "f-number for every frame (default: the camera's)");
   c->add_option("--max-radius", a->max_radius, "Largest PSF crop half-size, px");
-  c->add_option("--label", a->label, "Lens state label stored with the run (clean / degradation)");
-  auto nodark = std::make_shared<bool>(false);
-  c->add_flag("--no-dark", *nodark, "No dark frame per point");
-  c->add_flag("--json", a->json, "Print the summary as JSON");
-  c->footer("Example:\n  flarerig calibrate --root /tmp/ds --sim --sim-lens oil --grid 5x3\nThe bracket must reach the faint tails (the default spans 1/100000 s to 1 s): too short a bracket scores noise.");
-  c->callback([&action, a, nodark] {
-    a->dark = !*nodark;
-    action = [a] { return run_calibrate(*a); };
+  c->add_flag("--no-dark", a->no_dark, "No dark frame per point");
+  c->add_flag("--detach", a->detach, "On flarerigd: start the run and return (follow with flarerig watch)");
+  c->add_flag("--json", a->json, "Print the run's final status as JSON");
+  c->footer("Examples:\n"
+            "  flarerig calibrate --root /tmp/ds --sim --lens-state oil --grid 5x3          # standalone sim lab\n"
+            "  flarerigd --root /data/ds --camera gphoto2 --plate grbl:/dev/ttyUSB0 &\n"
+            "  flarerig calibrate --root /data/ds --lens-state oil-03 --grid 7x5 --brackets 1/4000,1/500,1/60,1/8,1\n"
+            "The bracket must reach the faint tails (the default spans 1/100000 s to 1 s): too short a bracket scores noise.\n"
+            "pause / resume / abort --reason work on a run on flarerigd as on a capture session.");
+  c->callback([&action, &socket, a] {
+    action = [a, &socket] {
+      if (a->sim && !a->camera.empty()) return report_error({ErrorCode::BadInput, "choose --sim or --camera SPEC, not both", false});
+      if (a->sim || !a->camera.empty()) {
+        if (a->root.empty()) return report_error({ErrorCode::BadInput, "a standalone run needs --root DIR", false});
+        if (!a->sim && a->plate.empty()) return report_error({ErrorCode::BadInput, "--camera needs --plate SPEC too (the point source)", false});
+        return run_standalone(*a);
+      }
+      if (!a->plate.empty()) return report_error({ErrorCode::BadInput, "--plate is for a standalone run (with --camera); flarerigd uses its own --plate", false});
+      return run_on_daemon(*a, socket);
+    };
+  });
+}
+
+// Catalogue queries for calibration runs.
+void add_calibration_queries(CLI::App* catalog, Action& action) {
+  auto root = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  auto* list = catalog->add_subcommand("calibrations", "PSF similarity calibration runs: lens state, points, frames, worst similarity");
+  list->add_option("--root", *root, "Dataset root")->required();
+  list->add_flag("--json", *json, "JSON array");
+  list->callback([&action, root, json] {
+    action = [root, json] {
+      auto cat = Catalog::open_read_only(*root);
+      if (!cat) return report_error(cat.error());
+      auto runs = list_calibrations(*cat);
+      if (!runs) return report_error(runs.error());
+      if (*json) { std::printf("%s\n", runs->dump(2).c_str()); return 0; }
+      std::printf("%-4s %-16s %-9s %6s %6s %10s %9s  %s\n", "run", "lens state", "state", "points", "frames", "min ncc", "H rms px", "report");
+      for (const auto& r : *runs)
+        std::printf("%-4s %-16s %-9s %6s %6s %10s %9s  %s\n", r["id"].dump().c_str(), r.value("lens_state", "").c_str(), r.value("state", "").c_str(),
+                    r["points"].dump().c_str(), r["frames"].dump().c_str(), r["min_log_ncc"].is_number() ? fmt::format("{:.4f}", r["min_log_ncc"].get<double>()).c_str() : "-",
+                    r["homography_rms_px"].is_number() ? fmt::format("{:.3f}", r["homography_rms_px"].get<double>()).c_str() : "-",
+                    r["report_dir"].is_string() ? r["report_dir"].get<std::string>().c_str() : "-");
+      return 0;
+    };
+  });
+  auto id = std::make_shared<std::int64_t>(0);
+  auto* one = catalog->add_subcommand("calibration", "One calibration run's grid points: plate position, where the source landed, metrics");
+  one->add_option("RUN", *id, "Calibration run id (see catalog calibrations)")->required();
+  one->add_option("--root", *root, "Dataset root")->required();
+  one->add_flag("--json", *json, "JSON array");
+  one->callback([&action, root, json, id] {
+    action = [root, json, id] {
+      auto cat = Catalog::open_read_only(*root);
+      if (!cat) return report_error(cat.error());
+      auto pts = calibration_points(*cat, *id);
+      if (!pts) return report_error(pts.error());
+      if (*json) { std::printf("%s\n", pts->dump(2).c_str()); return 0; }
+      std::printf("%-4s %8s %8s %8s %8s %8s %8s %6s %6s %7s %6s  %s\n", "idx", "plate x", "plate y", "x px", "y px", "log ncc", "spectrum", "EE50", "EE80", "streak", "coh", "reason");
+      auto num = [](const nlohmann::json& v, const char* f) { return v.is_number() ? fmt::format(fmt::runtime(f), v.get<double>()) : std::string("-"); };
+      for (const auto& p : *pts)
+        std::printf("%-4s %8s %8s %8s %8s %8s %8s %6s %6s %7s %6s  %s\n", p["idx"].dump().c_str(), num(p["plate_x_mm"], "{:.1f}").c_str(), num(p["plate_y_mm"], "{:.1f}").c_str(),
+                    num(p["x_px"], "{:.2f}").c_str(), num(p["y_px"], "{:.2f}").c_str(), num(p["log_ncc"], "{:.4f}").c_str(), num(p["spectrum_ncc"], "{:.4f}").c_str(),
+                    num(p["ee50_px"], "{:.0f}").c_str(), num(p["ee80_px"], "{:.0f}").c_str(), num(p["streak_deg"], "{:.0f}").c_str(),
+                    num(p["streak_coherence"], "{:.2f}").c_str(), p.value("reason", "").c_str());
+      return 0;
+    };
   });
 }
 

@@ -1,5 +1,7 @@
 // `flarerig psf simulate` (bracketed point-source frames from the sim, for trying the analysis) and
 // `flarerig psf analyze` (the similarity of the PSF across the field, from frames captured anywhere).
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -7,10 +9,12 @@
 #include <sstream>
 
 #include <fmt/format.h>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "cli/commands.h"
+#include "daemon/analysis/light_sources.h"
 #include "daemon/analysis/psf_field.h"
 #include "drivers/core/image_io.h"
 #include "mocks/sim/renderer.h"
@@ -63,41 +67,126 @@ struct AnalyzeArgs {
   bool json = false;
 };
 
+// Column positions of the positions CSV, from its header (file,exposure_s and either x_px,y_px or
+// plate_x_mm,plate_y_mm; dark_file optional). Without a header: file,exposure_s,x_px,y_px[,dark_file].
+struct CsvColumns {
+  int file = 0, exposure = 1, x = 2, y = 3, dark = 4;
+  bool plate = false;  // x, y are plate millimetres: the source is found in the frames
+};
+
+Result<CsvColumns> parse_header(const std::string& line) {
+  std::vector<std::string> h;
+  std::stringstream ss(line);
+  for (std::string c; std::getline(ss, c, ',');) h.push_back(c);
+  auto col = [&](const std::string& name) {
+    const auto it = std::find(h.begin(), h.end(), name);
+    return it == h.end() ? -1 : static_cast<int>(it - h.begin());
+  };
+  CsvColumns c;
+  c.file = col("file");
+  c.exposure = col("exposure_s");
+  c.dark = col("dark_file");
+  c.x = col("x_px");
+  c.y = col("y_px");
+  if (c.x < 0 && c.y < 0) {
+    c.x = col("plate_x_mm");
+    c.y = col("plate_y_mm");
+    c.plate = true;
+  }
+  if (c.file < 0 || c.exposure < 0 || c.x < 0 || c.y < 0)
+    return fail(ErrorCode::BadInput, "the positions header needs file,exposure_s and x_px,y_px or plate_x_mm,plate_y_mm (dark_file optional), got '" + line + "'");
+  return c;
+}
+
 int run_analyze(const AnalyzeArgs& a) {
   std::ifstream in(a.positions);
   if (!in) return report_error({ErrorCode::NotFound, "cannot read " + a.positions, false});
   std::string line;
-  std::getline(in, line);  // header: file,exposure_s,x_px,y_px[,dark_file]
-  std::map<std::pair<long, long>, FieldPoint> points;  // keyed by position to 1/1000 px
+  std::getline(in, line);
+  CsvColumns cols;
+  if (line.starts_with("file")) {
+    auto c = parse_header(line);
+    if (!c) return report_error(c.error());
+    cols = *c;
+  } else {
+    in.seekg(0);  // no header: the default columns
+  }
+  // Frames are cut to the analysis window as they are read when the position is in pixels (a large
+  // field does not have to fit in memory); with plate positions the whole frames wait for the source
+  // to be found.
+  std::map<std::pair<long, long>, FieldPoint> points;  // keyed by position to 1/1000 (px or mm)
   cv::Size frame;
-  int n = 1;
+  int n = 0;
   while (std::getline(in, line)) {
     ++n;
-    if (line.empty()) continue;
+    if (line.empty() || line[0] == '#') continue;
     std::vector<std::string> f;
     std::stringstream ss(line);
     for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
-    if (f.size() < 4) return report_error({ErrorCode::BadInput, fmt::format("{} line {}: want file,exposure_s,x_px,y_px[,dark_file]", a.positions, n), false});
+    const int need = std::max({cols.file, cols.exposure, cols.x, cols.y}) + 1;
+    if (static_cast<int>(f.size()) < need)
+      return report_error({ErrorCode::BadInput, fmt::format("{} line {}: want {} columns, got {}", a.positions, n + (cols.file >= 0 ? 1 : 0), need, f.size()), false});
     char* end = nullptr;
-    const double t = std::strtod(f[1].c_str(), &end), x = std::strtod(f[2].c_str(), nullptr), y = std::strtod(f[3].c_str(), nullptr);
-    if (!(t > 0)) return report_error({ErrorCode::BadInput, fmt::format("{} line {}: exposure must be > 0 s", a.positions, n), false});
-    auto img = load_linear_image(std::filesystem::path(a.frames) / f[0]);
+    const auto& fe = f[static_cast<size_t>(cols.exposure)];
+    const double t = std::strtod(fe.c_str(), &end);
+    if (end == fe.c_str() || !(t > 0)) return report_error({ErrorCode::BadInput, fmt::format("{} line {}: exposure must be > 0 s, got '{}'", a.positions, n + 1, fe), false});
+    const double x = std::strtod(f[static_cast<size_t>(cols.x)].c_str(), nullptr), y = std::strtod(f[static_cast<size_t>(cols.y)].c_str(), nullptr);
+    auto img = load_linear_image(std::filesystem::path(a.frames) / f[static_cast<size_t>(cols.file)]);
     if (!img) return report_error(img.error());
     BracketFrame b{to_luminance(img->linear), t};
-    if (f.size() >= 5 && !f[4].empty()) {
-      auto dark = load_linear_image(std::filesystem::path(a.frames) / f[4]);
+    if (cols.dark >= 0 && static_cast<int>(f.size()) > cols.dark && !f[static_cast<size_t>(cols.dark)].empty()) {
+      auto dark = load_linear_image(std::filesystem::path(a.frames) / f[static_cast<size_t>(cols.dark)]);
       if (!dark) return report_error(dark.error());
       b.linear = cv::max(b.linear - to_luminance(dark->linear), 0.0f);
     }
+    if (!frame.empty() && b.linear.size() != frame) return report_error({ErrorCode::BadInput, "every frame of a field must have the same size", false});
     frame = b.linear.size();
     auto& p = points[{std::lround(x * 1000), std::lround(y * 1000)}];
-    p.expected = {x, y};
+    if (!cols.plate) {
+      p.expected = {x, y};
+      const cv::Rect win = field_window(p.expected, frame, a.max_radius);
+      if (win.empty()) return report_error({ErrorCode::BadInput, fmt::format("{} line {}: ({}, {}) px is outside the {}x{} frame", a.positions, n + 1, x, y, frame.width, frame.height), false});
+      p.offset = win.tl();
+      b.linear = b.linear(win).clone();
+    } else {
+      p.expected = {x, y};  // plate mm until the source is found
+    }
     p.bracket.push_back(b);
+  }
+  nlohmann::json homography = nullptr;
+  if (cols.plate) {
+    // Find each source in its shortest exposure; fit plate mm -> px from the points where it was seen.
+    std::vector<cv::Point2f> mm, px;
+    for (auto& [_, p] : points) {
+      std::sort(p.bracket.begin(), p.bracket.end(), [](const auto& l, const auto& r) { return l.exposure_s < r.exposure_s; });
+      const auto found = detect_light_sources(p.bracket.front().linear);
+      const cv::Point2d plate_mm = p.expected;
+      if (found.empty()) {
+        p.expected = {-1e6, -1e6};  // reported as outside the frame
+        continue;
+      }
+      p.expected = {found[0].x_px, found[0].y_px};
+      mm.emplace_back(static_cast<float>(plate_mm.x), static_cast<float>(plate_mm.y));
+      px.emplace_back(static_cast<float>(p.expected.x), static_cast<float>(p.expected.y));
+    }
+    if (mm.size() >= 4) {
+      const cv::Mat H = cv::findHomography(mm, px);
+      if (!H.empty()) {
+        std::vector<cv::Point2f> proj;
+        cv::perspectiveTransform(mm, proj, H);
+        double ss = 0;
+        for (size_t k = 0; k < proj.size(); ++k) ss += std::pow(cv::norm(proj[k] - px[k]), 2);
+        homography = {{"matrix", nlohmann::json::array()}, {"rms_px", std::sqrt(ss / static_cast<double>(proj.size()))}, {"points", mm.size()}};
+        for (int k = 0; k < 9; ++k) homography["matrix"].push_back(H.at<double>(k / 3, k % 3));
+      }
+    }
   }
   std::vector<FieldPoint> list;
   for (auto& [_, p] : points) list.push_back(std::move(p));
+  if (list.empty()) return report_error({ErrorCode::BadInput, a.positions + " lists no frames", false});
   auto r = analyze_psf_field(list, frame, a.max_radius);
   if (!r) return report_error(r.error());
+  if (cols.plate) r->report["homography_plate_mm_to_px"] = homography;
   std::filesystem::create_directories(a.out);
   const auto dir = std::filesystem::path(a.out);
   std::ofstream(dir / "similarity.json") << r->report.dump(2) << "\n";
@@ -131,7 +220,7 @@ void add_psf_commands(CLI::App& app, Action& action) {
   auto a = std::make_shared<AnalyzeArgs>();
   auto* an = psf->add_subcommand("analyze", "HDR-merge each position's bracket, extract the PSFs, compare them to the centre one");
   an->add_option("--frames", a->frames, "Directory of the frames")->required();
-  an->add_option("--positions", a->positions, "CSV: file,exposure_s,x_px,y_px[,dark_file] (one row per exposure)")->required();
+  an->add_option("--positions", a->positions, "CSV with a header, one row per exposure: file,exposure_s,x_px,y_px[,dark_file], or plate_x_mm,plate_y_mm instead of x_px,y_px (the source is found in the frames and the plate->pixel homography fitted)")->required();
   an->add_option("--out", a->out, "Where similarity.json, heatmap.png and contact_sheet.png go")->required();
   an->add_option("--max-radius", a->max_radius, "Largest PSF crop half-size, px")->check(CLI::Range(8, 1024));
   an->add_flag("--json", a->json, "Print the summary as JSON");

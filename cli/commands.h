@@ -22,7 +22,8 @@ void add_plate_command(CLI::App& app, Action& action);
 void add_camera_command(CLI::App& app, Action& action);
 void add_dataset_commands(CLI::App& app, Action& action);
 void add_psf_commands(CLI::App& app, Action& action);
-void add_calibrate_command(CLI::App& app, Action& action);
+void add_calibrate_command(CLI::App& app, Action& action, const std::string& socket);
+void add_calibration_queries(CLI::App* catalog, Action& action);
 // `socket` is the global --socket option (empty: $FLARERIG_SOCKET or $XDG_RUNTIME_DIR/flarerigd.sock).
 void add_operator_commands(CLI::App& app, Action& action, const std::string& socket);
 

@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
   flarerig::cli::add_camera_command(app, action);
   flarerig::cli::add_dataset_commands(app, action);
   flarerig::cli::add_psf_commands(app, action);
-  flarerig::cli::add_calibrate_command(app, action);
+  flarerig::cli::add_calibrate_command(app, action, socket);
   flarerig::cli::add_operator_commands(app, action, socket);
   app.footer(
       "Examples:\n"

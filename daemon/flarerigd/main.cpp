@@ -84,7 +84,7 @@ int main(int argc, char** argv) {
     o.faults = *faults;
     if (plate_spec.empty() || plate_spec == "sim") {
       // The sim plate stands in front of the sim camera: what the plate driver lights and moves shows up in frames.
-      auto coupled = sim::make_coupled_sim_plate({});
+      auto coupled = sim::make_coupled_sim_plate(sim::lab_plate_optics(w, h));
       if (!coupled) { spdlog::error("{}", coupled.error().message); return 1; }
       plate = std::move(coupled->plate);
       o.extra_sources = coupled->sources;
@@ -117,9 +117,19 @@ int main(int argc, char** argv) {
   });
   if (auto s = engine.restore(); !s) { spdlog::error("cannot resume the open session: {}", s.error().message); return 1; }
   if (engine.state() != EngineState::Idle) spdlog::info("resumed session {} in state {}", engine.status()["session_id"].dump(), to_string(engine.state()));
+  CalibrationEngine calibration(*catalog, *camera, plate.get(), *lens, [&](const nlohmann::json& event) {
+    const std::string kind = event.value("event", "");
+    if (kind == "state") spdlog::info("calibration {} {}", event.value("state", ""), event.contains("fault") && event["fault"].is_string() ? event["fault"].get<std::string>() : "");
+    if (kind == "calibration_frame") spdlog::info("calibration frame {}", event["frame"].dump());
+    if (kind == "calibration_done") spdlog::info("calibration done {}", event["result"].dump());
+    if (server_ptr) server_ptr->broadcast(event);
+  });
+  if (auto s = calibration.restore(); !s) { spdlog::error("cannot resume the open calibration run: {}", s.error().message); return 1; }
+  if (calibration.active()) spdlog::info("resumed calibration run {} in state {}", calibration.status()["calibration_run_id"].dump(), to_string(calibration.state()));
+  Engines engines{engine, calibration};
 
   auto server = JsonLineServer::listen(socket, [&](const std::string& method, const nlohmann::json& params, bool& subscribe) {
-    return handle_request(engine, method, params, subscribe);
+    return handle_request(engines, method, params, subscribe);
   });
   if (!server) { spdlog::error("{}", server.error().message); return server.error().code == ErrorCode::Claimed ? 4 : 1; }
   server_ptr = &*server;
@@ -134,10 +144,13 @@ int main(int argc, char** argv) {
   spdlog::info("serving {} on {} ({})", root, socket, sim ? "sim rig" : camera_spec);
   notify("READY=1");
   while (!g_stop) {
-    server->poll_once(engine.wants_work() ? 0 : 250);
+    const bool work = engine.wants_work() || calibration.wants_work();
+    server->poll_once(work ? 0 : 250);
     if (!g_stop && engine.wants_work()) engine.step();
+    if (!g_stop && calibration.wants_work()) calibration.step();
   }
   notify("STOPPING=1");
-  spdlog::info("shutting down (state {}); the session resumes on the next start", to_string(engine.state()));
+  spdlog::info("shutting down (state {}{}); an open session or run resumes on the next start", to_string(engine.state()),
+               calibration.active() ? ", calibration " + to_string(calibration.state()) : std::string());
   return 0;
 }

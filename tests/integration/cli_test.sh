@@ -75,14 +75,34 @@ kill $grbl_pid $psfp_pid 2>/dev/null || true
 "$bin" psf analyze --frames psf --positions psf/positions.csv --out psf/result --json > psf.json
 check "psf analyze: every position scored, similarity high for one oil pupil" "jq -e '.scored == 6 and .min_log_ncc > 0.97' psf.json > /dev/null"
 check "psf analyze: similarity.json, heatmap and contact sheet written" "[ -s psf/result/similarity.json ] && [ -s psf/result/heatmap.png ] && [ -s psf/result/contact_sheet.png ]"
+# The same frames with plate positions (mm = (px - 40) / 3.5, a made-up stage): sources found, homography fitted.
+awk -F, 'NR == 1 { print "file,exposure_s,plate_x_mm,plate_y_mm"; next } { printf "%s,%s,%.4f,%.4f\n", $1, $2, ($3 - 40) / 3.5, ($4 - 40) / 3.5 }' psf/positions.csv > psf/plate.csv
+"$bin" psf analyze --frames psf --positions psf/plate.csv --out psf/plate > /dev/null
+check "psf analyze with plate_x_mm,plate_y_mm: same scores, homography RMS < 0.1 px" \
+  "jq -e '.summary.scored == 6 and .summary.min_log_ncc > 0.97 and .homography_plate_mm_to_px.rms_px < 0.1 and .homography_plate_mm_to_px.points == 6' psf/plate/similarity.json > /dev/null"
+printf 'file,exposure_s,where\n' > psf/badhdr.csv
+set +e; "$bin" psf analyze --frames psf --positions psf/badhdr.csv --out psf/bad 2> badhdr.err; rc_hdr=$?; set -e
+check "psf analyze: a header without positions is a clear error" "[ $rc_hdr -eq 2 ] && grep -q 'plate_x_mm' badhdr.err"
 printf 'file,exposure_s,x_px,y_px\np0000-e0.png,0.0001,3.0,3.0\n' > psf/edge.csv
 set +e; "$bin" psf analyze --frames psf --positions psf/edge.csv --out psf/edge 2> edge.err; rc_edge=$?; set -e
 check "psf analyze: a field with no usable PSF is a clear error" "[ $rc_edge -eq 2 ] && grep -q 'no usable PSF' edge.err"
 
 # A calibration run on the sim lab: plate grid x bracket, catalogued, homography fitted, field analysed.
 "$bin" calibrate --root cal --sim --grid 2x2 --settle-ms 0 --json > cal.json 2> /dev/null
-check "calibrate --sim: similarity holds for one oil pupil, homography fits" "jq -e '.summary.scored == 4 and .summary.median_log_ncc > 0.9 and .homography_rms_px < 0.5' cal.json > /dev/null"
+check "calibrate --sim: similarity holds for one oil pupil, homography fits" "jq -e '.state == \"done\" and .result.summary.scored == 4 and .result.summary.median_log_ncc > 0.9 and .result.homography_rms_px < 0.5' cal.json > /dev/null"
 check "calibrate: 4 x (6 exposures + dark) frames catalogued as psf / dark" "[ \"\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM capture WHERE kind='psf'\")/\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM capture WHERE kind='dark'\")\" = 24/4 ]"
+"$bin" catalog calibration 1 --root cal --json > calpts.json
+check "catalog calibration: points with plate and image positions and metrics" "jq -e 'length == 4 and all(.[]; .log_ncc > 0.9 and .ee80_px > 0 and (.x_px | type) == \"number\" and .plate_x_mm >= 0)' calpts.json > /dev/null"
+# Interrupted standalone run (killed after the 3rd committed frame): the same command resumes it.
+FLARERIG_CRASH_AT=shot-committed:3 "$bin" calibrate --root calk --sim --grid 2x2 --brackets 1/10000,1/100,1 --settle-ms 0 > /dev/null 2>&1 && rc_kill=0 || rc_kill=$?
+"$bin" calibrate --root calk --sim --grid 2x2 --brackets 1/10000,1/100,1 --settle-ms 0 > calk.txt 2> calk.err && rc=0 || rc=$?
+check "calibrate: a killed standalone run resumes on the same command and finishes, 16 frames once each" \
+  "[ $rc_kill -eq 137 ] && [ $rc -eq 0 ] && grep -q 'resuming calibration run 1' calk.err && [ \"\$(sqlite3 calk/catalog.sqlite 'SELECT count(*) || \"/\" || count(DISTINCT point_id || \":\" || exposure_idx) FROM calibration_frame')\" = 16/16 ] && grep -q '4 points scored' calk.txt"
+"$bin" calibrate --root calb --sim --grid 1x1 > /dev/null 2> calb.err && rc1=0 || rc1=$?
+"$bin" calibrate --root calb --sim --brackets 1/100,fast > /dev/null 2> calb2.err && rc2=0 || rc2=$?
+"$bin" --socket "$PWD/none.sock" calibrate --lens-state oil > /dev/null 2> calb3.err && rc3=0 || rc3=$?
+check "calibrate: bad grid / bracket / no daemon are clear errors" \
+  "[ $rc1 -eq 2 ] && grep -q 'NxM' calb.err && [ $rc2 -eq 2 ] && grep -q \"bad bracket time 'fast'\" calb2.err && [ $rc3 -ne 0 ] && grep -q 'standalone' calb3.err"
 
 echo "cli: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]

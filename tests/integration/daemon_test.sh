@@ -17,7 +17,7 @@ start_daemon() {
   local root=$1; shift
   mkdir -p "$root"
   sock="$root/d.sock"
-  "$bin/flarerigd" --root "$root" --sim --sim-size 384x256 --socket "$sock" "$@" 2>> "$root/flarerigd.log" &
+  "$bin/flarerigd" --root "$root" --sim --sim-size "${SIM_SIZE:-384x256}" --socket "$sock" "$@" 2>> "$root/flarerigd.log" &
   daemon=$!
   for _ in $(seq 100); do [ -S "$sock" ] && return 0; kill -0 $daemon 2>/dev/null || return 1; sleep 0.05; done
   return 1
@@ -172,6 +172,58 @@ done
 r=$work/crash-shot-linked-2
 check "crash after rename: the orphan file is in quarantine/ and logged" \
   "[ \$(find $r/quarantine -type f | wc -l) -eq 1 ] && [ \"\$(sql $r \"SELECT count(*) FROM event WHERE kind='quarantined'\")\" = 1 ]"
+
+# 8. Calibration runs on the daemon: same engine rules, same catalogue, same crash safety.
+cal_frames_match() {  # every file under calibrations/*/frames has a row, every ok row its file
+  [ "$(find "$1/calibrations" -path '*/frames/*' -type f | wc -l)" -eq "$(sql "$1" "SELECT count(*) FROM capture WHERE kind IN ('psf','dark') AND status <> 'missing'")" ]
+}
+calstate() { F status --json 2>/dev/null | jq -r '.calibration.state // "none"'; }
+wait_cal() {  # wait_cal STATE...: until the calibration run is in one of the states (or the daemon died)
+  for _ in $(seq 1200); do
+    kill -0 "$daemon" 2>/dev/null || return 1
+    case " $* " in *" $(calstate) "*) return 0 ;; esac
+    sleep 0.05
+  done
+  return 2
+}
+CAL=(--lens-state oil --grid 2x2 --brackets 1/10000,1/100,1 --settle-ms 0)
+r=$work/cal
+SIM_SIZE=640x427 start_daemon "$r"
+timeout 300 "$bin/flarerig" --socket "$sock" calibrate "${CAL[@]}" --json > "$work/cal.json" 2> "$work/cal.err"; rc=$?
+check "calibrate on flarerigd: done, 4 points scored, similarity holds for one oil pupil" \
+  "[ $rc -eq 0 ] && jq -e '.state == \"done\" and .result.summary.scored == 4 and .result.summary.min_log_ncc > 0.98' '$work/cal.json' > /dev/null"
+check "calibrate: a progress line on stderr" "grep -q 'point 2/4' '$work/cal.err'"
+check "calibrate: run, 4 points with metrics, 16 frames linked (4 dark + 12 psf), homography stored" \
+  "[ \"\$(sql $r \"SELECT state || '/' || (SELECT count(*) FROM calibration_point WHERE log_ncc IS NOT NULL) || '/' || (SELECT count(*) FROM calibration_frame) || '/' || (SELECT count(*) FROM capture WHERE kind='dark') || '/' || (homography_json IS NOT NULL) FROM calibration_run\")\" = done/4/16/4/1 ]"
+check "calibrate: similarity.json, heatmap and contact sheet in the run folder" \
+  "jq -e '.points | length == 4' $r/calibrations/c0001/similarity.json > /dev/null && [ -s $r/calibrations/c0001/heatmap.png ] && [ -s $r/calibrations/c0001/contact_sheet.png ]"
+"$bin/flarerig" catalog calibrations --root "$r" --json > "$work/cals.json"
+check "catalog calibrations: the run is queryable" "jq -e '.[0].lens_state == \"oil\" and .[0].points == 4 and .[0].frames == 16 and .[0].min_log_ncc > 0.98' '$work/cals.json' > /dev/null"
+F calibrate --lens-state oil --grid 3x2 --brackets 1/10000,1/100,1 --settle-ms 300 --detach > /dev/null
+check "during a calibration run a capture session is refused" "! F session start --operator ana > /dev/null 2>&1"
+F pause --now > /dev/null
+check "pause --now: the run pauses, status says calibration" "wait_cal paused && [ \"\$(F status --json | jq -r .mode)\" = calibration ]"
+n1=$(sql "$r" "SELECT count(*) FROM calibration_frame")
+sleep 1
+check "a paused run shoots nothing" "[ \"\$(sql $r 'SELECT count(*) FROM calibration_frame')\" = $n1 ]"
+F resume > /dev/null
+F abort --reason "wrong LED" > /dev/null
+check "abort: the run and its session end with the reason" \
+  "wait_cal aborted && [ \"\$(sql $r \"SELECT c.state || ':' || s.abort_reason FROM calibration_run c JOIN session s ON s.id = c.session_id WHERE c.id = 2\")\" = 'aborted:wrong LED' ]"
+stop_daemon
+for point in shot-in-transaction:6 shot-linked:3; do
+  r=$work/calcrash-${point/:/-}
+  FLARERIG_CRASH_AT=$point SIM_SIZE=640x427 start_daemon "$r"
+  F calibrate "${CAL[@]}" --detach > /dev/null
+  wait_cal done; rc=$?
+  wait "$daemon" 2>/dev/null; code=$?; daemon=
+  SIM_SIZE=640x427 start_daemon "$r"
+  wait_cal done; rc2=$?
+  dup=$(sql "$r" "SELECT count(*) FROM (SELECT point_id, exposure_idx FROM calibration_frame GROUP BY 1, 2 HAVING count(*) > 1)")
+  check "calibration crash at $point: killed, resumed by the restart, 16 frames once each, files match, analysed" \
+    "[ $rc -eq 1 ] && [ $code -eq 137 ] && [ $rc2 -eq 0 ] && [ $dup = 0 ] && [ \"\$(sql $r 'SELECT count(*) FROM calibration_frame')\" = 16 ] && cal_frames_match $r && [ -s $r/calibrations/c0001/similarity.json ] && [ \"\$(sql $r \"SELECT count(*) FROM event WHERE kind='calibration_restored'\")\" = 1 ]"
+  stop_daemon
+done
 
 echo "daemon: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]
