@@ -72,6 +72,7 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
   FieldResult out;
   nlohmann::json list = nlohmann::json::array();
   std::vector<double> scores;
+  size_t scored = 0;  // comparable points, the reference included
   int worst = -1;
   std::vector<PsfSimilarity> sims;
   for (size_t i = 0; i < psfs.size(); ++i) {
@@ -85,9 +86,15 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
     if (s.comparable) {
       j.update({{"log_ncc", s.log_ncc}, {"spectrum", s.spectrum}, {"ee80_ratio", s.ee80_ratio},
                 {"streak_angle_diff_deg", s.streak_defined ? nlohmann::json(s.streak_angle_diff_deg) : nlohmann::json(nullptr)}});
-      scores.push_back(s.log_ncc);
-      if (worst < 0 || s.log_ncc < sims[static_cast<size_t>(worst)].log_ncc) worst = static_cast<int>(i);
+      ++scored;
+      // The reference against itself scores 1 by construction: it is not evidence, so min / median /
+      // worst are over the other points.
+      if (static_cast<int>(i) != ref) {
+        scores.push_back(s.log_ncc);
+        if (worst < 0 || s.log_ncc < sims[static_cast<size_t>(worst)].log_ncc) worst = static_cast<int>(i);
+      }
     }
+    j["reference"] = static_cast<int>(i) == ref;
     list.push_back(j);
   }
   std::vector<double> sorted = scores;
@@ -101,7 +108,7 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
   auto or_null = [](const std::vector<double>& v, size_t i) { return v.empty() ? nlohmann::json(nullptr) : nlohmann::json(v[i]); };
   out.report = {{"reference", {{"x_px", points[static_cast<size_t>(ref)].expected.x}, {"y_px", points[static_cast<size_t>(ref)].expected.y}}},
                 {"points", list},
-                {"summary", {{"scored", scores.size()}, {"flagged", psfs.size() - scores.size()},
+                {"summary", {{"scored", scored}, {"flagged", psfs.size() - scored},
                              {"min_log_ncc", sorted.empty() ? nlohmann::json(nullptr) : nlohmann::json(sorted.front())},
                              {"median_log_ncc", sorted.empty() ? nlohmann::json(nullptr) : nlohmann::json(sorted[sorted.size() / 2])},
                              {"pairs", pairwise.size()},

@@ -36,6 +36,7 @@ void CalibrationEngine::emit(nlohmann::json event) {
   event["mode"] = "calibration";
   event["session_id"] = session_id_;
   event["calibration_run_id"] = run_id_;
+  if (plan_) event["lens_state"] = plan_->lens_state;
   event["at"] = utc_now_iso8601();
   if (sink_) sink_(event);
 }
