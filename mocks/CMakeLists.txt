@@ -8,3 +8,9 @@ add_library(flarerig_firmware_sim STATIC firmware/pty_firmware.cpp firmware/grbl
 target_link_libraries(flarerig_firmware_sim PUBLIC flarerig_drivers flarerig_sim Threads::Threads PRIVATE util flarerig_warnings)
 add_executable(flarerig-firmware-sim firmware/firmware_sim_main.cpp)
 target_link_libraries(flarerig-firmware-sim PRIVATE flarerig_firmware_sim flarerig_warnings)
+
+# The PTP/IP camera simulator: the real libgphoto2 and the stock gphoto2 CLI drive a simulated camera.
+add_library(flarerig_ptpip_sim STATIC ptpip/ptp_codec.cpp ptpip/ptp_properties.cpp ptpip/ptpip_camera.cpp)
+target_link_libraries(flarerig_ptpip_sim PUBLIC flarerig_sim Threads::Threads PRIVATE flarerig_warnings)
+add_executable(flarerig-ptpip-camera ptpip/ptpip_camera_main.cpp)
+target_link_libraries(flarerig-ptpip-camera PRIVATE flarerig_ptpip_sim CLI11::CLI11 flarerig_warnings)

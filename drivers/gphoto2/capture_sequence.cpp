@@ -5,6 +5,8 @@
 #include <chrono>
 #include <thread>
 
+#include <fmt/format.h>
+
 #include <gphoto2/gphoto2-port-result.h>
 #include <gphoto2/gphoto2-result.h>
 
@@ -19,12 +21,14 @@ double ms_since(Clock::time_point t) { return std::chrono::duration<double, std:
 bool link_lost(int r) { return r == GP_ERROR_IO_USB_FIND || r == GP_ERROR_IO || r == GP_ERROR_TIMEOUT || r == GP_ERROR_IO_READ || r == GP_ERROR_IO_WRITE; }
 
 // Reads events until the camera has been quiet for timeout_ms (or 100 events); collects added files.
-void drain(CaptureIo& io, int timeout_ms, std::vector<std::string>* added) {
+// With `until_complete`, CaptureComplete ends it too: the shot's files are all announced by then.
+void drain(CaptureIo& io, int timeout_ms, std::vector<std::string>* added, bool until_complete = false) {
   for (int i = 0; i < 100; ++i) {
     CaptureIo::Event e = CaptureIo::Event::Timeout;
     std::string path;
     if (io.next_event(timeout_ms, e, path) < GP_OK || e == CaptureIo::Event::Timeout) return;
     if (e == CaptureIo::Event::FileAdded && added && std::find(added->begin(), added->end(), path) == added->end()) added->push_back(path);
+    if (until_complete && e == CaptureIo::Event::CaptureComplete) return;
   }
 }
 
@@ -64,8 +68,24 @@ Result<CaptureSequenceResult> run_capture_sequence(CaptureIo& io, const CaptureS
     return std::unexpected(translate_gphoto2_error(r, out.busy_retries ? "capture (after " + std::to_string(out.busy_retries) + " busy retries)" : "capture"));
   }
   t = Clock::now();
+  if (first.empty()) {
+    // Event-driven: wait (bounded) for the body to announce the file; CaptureComplete without a file
+    // is a failed capture, silence past the deadline a stuck one.
+    // (A CaptureComplete seen here may be the previous shot's, late: it does not end the wait.)
+    const auto deadline = Clock::now() + std::chrono::milliseconds(o.capture_timeout_ms);
+    while (first.empty() && Clock::now() < deadline) {
+      CaptureIo::Event e = CaptureIo::Event::Timeout;
+      std::string path;
+      const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
+      if (int er = io.next_event(std::clamp(left, 1, 500), e, path); er < GP_OK) return std::unexpected(translate_gphoto2_error(er, "wait for the captured file"));
+      if (e == CaptureIo::Event::FileAdded) first = path;
+    }
+    if (first.empty())
+      return fail(ErrorCode::Timeout, fmt::format("the camera announced no file within {} s of the trigger (the capture never completed)",
+                                                  o.capture_timeout_ms / 1000.0), true);
+  }
   out.files.push_back(first);
-  drain(io, o.event_timeout_ms, &out.files);
+  drain(io, o.event_timeout_ms, &out.files, true);
   out.events_ms = ms_since(t);
   // The RAW file is the data; a JPEG companion is a preview.
   auto raw = std::find_if(out.files.begin(), out.files.end(), is_raw_camera_file);

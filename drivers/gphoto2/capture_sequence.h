@@ -16,7 +16,9 @@ class CaptureIo {
  public:
   enum class Event { Timeout, FileAdded, CaptureComplete, Other };
   virtual ~CaptureIo() = default;
-  virtual int trigger(std::string& camera_path) = 0;  // gphoto2 result; camera_path = "/folder/name"
+  // gphoto2 result; camera_path = "/folder/name", or empty when the file will be announced by an event
+  // (an event-driven trigger: InitiateCapture returns at once, FileAdded follows).
+  virtual int trigger(std::string& camera_path) = 0;
   virtual int next_event(int timeout_ms, Event& event, std::string& camera_path) = 0;
   virtual int download(const std::string& camera_path, const std::filesystem::path& to) = 0;
   virtual int remove(const std::string& camera_path) = 0;
@@ -28,6 +30,7 @@ struct CaptureSequenceOptions {
   int backoff_ms = 200;              // doubles every retry
   bool delete_from_card = false;     // only meaningful when the capture target is the card
   int event_timeout_ms = 300;        // quiet time that ends the event drain
+  int capture_timeout_ms = 30000;    // event-driven trigger: the longest wait for the first FileAdded
 };
 
 struct CaptureSequenceResult {

@@ -68,11 +68,22 @@ Result<std::vector<DetectedCamera>> detect_gphoto2_cameras() {
   return out;
 }
 
+// libgphoto2 asks the context's cancel function inside its long loops; past the deadline we say cancel.
+struct GPhoto2CancelHook {
+  static GPContextFeedback ask(GPContext*, void* data) {
+    auto* self = static_cast<GPhoto2Camera*>(data);
+    if (std::chrono::steady_clock::now() < self->deadline_) return GP_CONTEXT_FEEDBACK_OK;
+    self->cancelled_ = true;
+    return GP_CONTEXT_FEEDBACK_CANCEL;
+  }
+};
+
 GPhoto2Camera::GPhoto2Camera(std::string where) : where_(std::move(where)) {}
 GPhoto2Camera::~GPhoto2Camera() { close(); }
 
 Status GPhoto2Camera::open_port(const std::string& model, const std::string& port) {
   context_ = gp_context_new();
+  gp_context_set_cancel_func(context_, &GPhoto2CancelHook::ask, this);
   gp_camera_new(&camera_);
   CameraAbilitiesList* abilities = nullptr;
   GPPortInfoList* ports = nullptr;
@@ -206,6 +217,9 @@ Status GPhoto2Camera::write_choice(const char* name, double value, std::optional
   }
   r = gp_widget_set_value(g.w, chosen->c_str());
   if (r >= GP_OK) r = gp_camera_set_single_config(camera_, name, g.w, context_);
+  // The value is one the body offers: "bad parameters" here is the body refusing for now (libgphoto2
+  // reports a DeviceBusy during its property lookup this way), not a bad value.
+  if (r == GP_ERROR_BAD_PARAMETERS) return fail(ErrorCode::Busy, fmt::format("set {} to {}: the camera refused for now (busy?)", name, *chosen), true);
   if (r < GP_OK) return std::unexpected(translate_gphoto2_error(r, fmt::format("set {} to {}", name, *chosen)));
   return {};
 }
@@ -280,6 +294,18 @@ Status GPhoto2Camera::set_choice_matching(const char* name, const std::vector<st
 }
 
 Status GPhoto2Camera::lock(const ExposureSettings& want) {
+  // A busy body (DeviceBusy while it settles) gets three tries with back-off; everything else fails at once.
+  Status s;
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    s = lock_once(want);
+    if (s || s.error().code != ErrorCode::Busy) return s;
+    (void)drain_events(100);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200 << attempt));
+  }
+  return s;
+}
+
+Status GPhoto2Camera::lock_once(const ExposureSettings& want) {
   if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
   // Manual everything: a GT and its flare shots must differ in nothing but the glass.
   for (const char* mode : {"expprogram", "autoexposuremode", "exposuremode"})
@@ -329,11 +355,18 @@ int download_file(::Camera* cam, ::GPContext* ctx, const std::string& camera_pat
 class LibCaptureIo final : public CaptureIo {
  public:
   LibCaptureIo(GPhoto2Camera& owner, ::Camera*& cam, ::GPContext*& ctx) : owner_(owner), cam_(cam), ctx_(ctx) {}
+  // Event-driven: InitiateCapture returns at once and the file comes as a FileAdded event, so every wait
+  // is bounded by us. (gp_camera_capture waits inside libgphoto2, and a generic PTP body that never sends
+  // CaptureComplete — or answers the trigger with DeviceBusy — keeps it waiting for ever.) Bodies
+  // without trigger_capture fall back to gp_camera_capture.
   int trigger(std::string& camera_path) override {
+    camera_path.clear();
+    const int r = gp_camera_trigger_capture(cam_, ctx_);
+    if (r != GP_ERROR_NOT_SUPPORTED) return r;
     CameraFilePath p;
-    const int r = gp_camera_capture(cam_, GP_CAPTURE_IMAGE, &p, ctx_);
-    if (r >= GP_OK) camera_path = std::string(p.folder) + (std::string(p.folder) == "/" ? "" : "/") + p.name;
-    return r;
+    const int c = gp_camera_capture(cam_, GP_CAPTURE_IMAGE, &p, ctx_);
+    if (c >= GP_OK) camera_path = std::string(p.folder) + (std::string(p.folder) == "/" ? "" : "/") + p.name;
+    return c;
   }
   int next_event(int timeout_ms, Event& event, std::string& camera_path) override {
     CameraEventType type;
@@ -373,16 +406,29 @@ Result<Frame> GPhoto2Camera::capture(const std::filesystem::path& download_path)
   using Clock = std::chrono::steady_clock;
   if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
   timings_ = {};
-  if (!serial_.empty()) where_ = "serial=" + serial_;  // a reconnect finds the body again after a USB reset
+  // A reconnect finds a USB body again after a reset (it may come back on another bus address); network
+  // and disk "cameras" keep their port.
+  if (!serial_.empty() && port_.rfind("usb:", 0) == 0) where_ = "serial=" + serial_;
   LibCaptureIo io(*this, camera_, context_);
   CaptureSequenceOptions o;
   o.delete_from_card = delete_from_card_ && capture_target_ != "Internal RAM";
+  o.capture_timeout_ms = static_cast<int>(capture_timeout_.count());
+  deadline_ = std::chrono::steady_clock::now() + capture_timeout_ + std::chrono::seconds(5);  // libgphoto2's own loops: a backstop
+  cancelled_ = false;
   auto shot = run_capture_sequence(io, o, download_path);
+  deadline_ = std::chrono::steady_clock::time_point::max();
+  if (cancelled_) {
+    // libgphoto2 gave up on our word: the camera never finished. Its session is in an unknown state.
+    close();
+    return fail(ErrorCode::Timeout, fmt::format("the camera did not finish the capture within {} s (no CaptureComplete); "
+                                                "closed the connection, open it again to retry", capture_timeout_.count() / 1000.0), true);
+  }
   if (!shot) return std::unexpected(shot.error());
   timings_.capture_ms = shot->trigger_ms;
   timings_.events_ms = shot->events_ms;
   timings_.download_ms = shot->download_ms;
   timings_.busy_retries = shot->busy_retries;
+  timings_.reconnected = shot->reconnected;
   extension_ = lower(std::filesystem::path(shot->primary).extension().string());
   const auto t = Clock::now();
   auto decoded = load_linear_image(download_path);

@@ -1,5 +1,6 @@
 // GPhoto2Camera: a tethered camera through libgphoto2 (USB PTP, and PTP/IP with a "ptpip:HOST" port).
 #pragma once
+#include <chrono>
 #include <optional>
 #include <string>
 #include <vector>
@@ -22,6 +23,7 @@ Result<std::vector<DetectedCamera>> detect_gphoto2_cameras();
 struct CaptureTimings {
   double capture_ms = 0, events_ms = 0, download_ms = 0, decode_ms = 0;
   int busy_retries = 0;
+  bool reconnected = false;  // the link was lost and re-opened during this capture
 };
 
 class GPhoto2Camera final : public Camera {
@@ -53,12 +55,16 @@ class GPhoto2Camera final : public Camera {
   // The config tree as "name = value" lines (sections as "[label]").
   Result<std::vector<std::string>> config_lines();
   const CaptureTimings& last_timings() const { return timings_; }
+  // The longest a capture may take before libgphoto2 is told to cancel (a body that never reports
+  // CaptureComplete would otherwise keep libgphoto2's generic capture loop spinning for ever).
+  void set_capture_timeout(std::chrono::milliseconds t) { capture_timeout_ = t; }
   const std::string& model() const { return model_; }
   const std::string& port() const { return port_; }
 
  private:
   Status open_port(const std::string& model, const std::string& port);
   Status drain_events(int timeout_ms);
+  Status lock_once(const ExposureSettings& settings);
   Result<std::string> read_text(const char* name);
   // Sets a menu config to the first choice containing one of `wanted_words` (lower case); absent configs
   // are fine, read-only ones that are not already right are an error naming what to set by hand.
@@ -73,6 +79,10 @@ class GPhoto2Camera final : public Camera {
   bool delete_from_card_ = false;
   CaptureTimings timings_;
   std::string extension_ = ".jpg";  // learnt from the first captured file's name
+  std::chrono::milliseconds capture_timeout_{30000};
+  std::chrono::steady_clock::time_point deadline_ = std::chrono::steady_clock::time_point::max();
+  bool cancelled_ = false;  // the deadline passed during the current call
+  friend struct GPhoto2CancelHook;
   _Camera* camera_ = nullptr;
   _GPContext* context_ = nullptr;
 };
