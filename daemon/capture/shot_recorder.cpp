@@ -10,16 +10,23 @@
 namespace flarerig {
 
 Result<DurableShot> take_durable_shot(Camera& camera, const std::filesystem::path& root, const std::string& relative_stem) {
-  const std::string relative = relative_stem + camera.file_extension();
-  const std::filesystem::path final_path = root / relative;
+  // The extension is the camera's after the capture: a tethered body tells what it writes (TIF, NEF,
+  // JPG) only with the first file.
+  const std::filesystem::path planned = root / (relative_stem + camera.file_extension());
   std::error_code ec;
-  std::filesystem::create_directories(final_path.parent_path(), ec);
-  if (ec) return fail(ErrorCode::Io, "cannot create " + final_path.parent_path().string() + ": " + ec.message());
-  if (std::filesystem::exists(final_path, ec)) return fail(ErrorCode::Io, "refusing to overwrite " + final_path.string());
-  const std::filesystem::path temp = temp_path_for(final_path);
+  std::filesystem::create_directories(planned.parent_path(), ec);
+  if (ec) return fail(ErrorCode::Io, "cannot create " + planned.parent_path().string() + ": " + ec.message());
+  if (std::filesystem::exists(planned, ec)) return fail(ErrorCode::Io, "refusing to overwrite " + planned.string());
+  const std::filesystem::path temp = temp_path_for(planned);
   std::filesystem::remove(temp, ec);  // a leftover from a crash before rename: never catalogued
   auto frame = camera.capture(temp);
   if (!frame) return std::unexpected(frame.error());
+  const std::string relative = relative_stem + camera.file_extension();
+  const std::filesystem::path final_path = root / relative;
+  if (final_path != planned && std::filesystem::exists(final_path, ec)) {
+    std::filesystem::remove(temp, ec);
+    return fail(ErrorCode::Io, "refusing to overwrite " + final_path.string());
+  }
   crash_point("shot-downloaded");
   if (auto s = make_durable(temp, final_path); !s) return std::unexpected(s.error());
   crash_point("shot-linked");
