@@ -12,6 +12,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -214,8 +215,19 @@ struct PtpIpCamera::Impl {
     return w.take();
   }
 
+  std::optional<Object> fixed;  // options.fixed_frame: the one frame every capture returns
+
   // Renders a frame with the current properties and stores it as a new object.
   Result<std::uint32_t> capture_object() {
+    if (fixed) {
+      Object o = *fixed;
+      ++image_counter;
+      o.name = fmt::format("IMG_{:04d}{}", image_counter, options.format == "jpeg" ? ".JPG" : ".TIF");
+      o.date = utc_stamp();
+      const std::uint32_t h = next_handle++;
+      objects[h] = std::move(o);
+      return h;
+    }
     ExposureSettings e = props.exposure();
     e.white_balance = "daylight";
     if (auto s = sensor->lock(e); !s) return std::unexpected(s.error());
@@ -513,6 +525,13 @@ Result<std::unique_ptr<PtpIpCamera>> PtpIpCamera::start(const PtpIpCameraOptions
   so.serial = options.serial;
   impl->sensor = std::make_unique<sim::SimCamera>(impl->world, so);
   if (auto s = impl->sensor->open(); !s) return std::unexpected(s.error());
+  if (options.fixed_frame) {
+    auto h = impl->capture_object();
+    if (!h) return std::unexpected(h.error());
+    impl->fixed = impl->objects[*h];
+    impl->objects.clear();
+    impl->image_counter = 0;
+  }
 
   const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return fail(ErrorCode::Io, std::string("socket: ") + std::strerror(errno));

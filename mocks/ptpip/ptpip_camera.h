@@ -41,6 +41,9 @@ struct PtpIpCameraOptions {
   std::string format = "tiff";       // tiff | jpeg
   std::filesystem::path root;        // when set, a copy of every captured file goes here
   std::string serial = "FRPTPIP0001";
+  // Benchmarks: render one frame at start and serve its bytes for every capture (a camera whose own
+  // render time would otherwise hide the capture loop's). The properties still change and read back.
+  bool fixed_frame = false;
   PtpIpFaults faults;
 };
 
