@@ -93,6 +93,13 @@ Result<CaptureSequenceResult> run_capture_sequence(CaptureIo& io, const CaptureS
   out.primary = out.files.front();
   t = Clock::now();
   r = io.download(out.primary, to);
+  // libgphoto2's PTP/IP reports a connection dropped mid-transfer as a plain GP_ERROR (-1).
+  if ((link_lost(r) || r == GP_ERROR) && !out.reconnected) {
+    // The link dropped mid-transfer; the file is still on the camera: reconnect and fetch it again.
+    out.reconnected = true;
+    if (auto s = io.reconnect(); !s) return std::unexpected(s.error());
+    r = io.download(out.primary, to);
+  }
   out.download_ms = ms_since(t);
   if (r < GP_OK) return std::unexpected(translate_gphoto2_error(r, "download " + out.primary));
   if (o.delete_from_card)

@@ -159,15 +159,11 @@ TEST_F(PtpIp, DroppedConnectionMidDownloadReconnectsAndRecovers) {
   auto& cam = connect();
   sim_->set_faults(faults_with([](PtpIpFaults& f) { f.drop_download_at = 1; }));
   auto f = shoot("drop.tif");
-  if (f) {
-    EXPECT_TRUE(cam.last_timings().reconnected);  // re-downloaded after a reconnect
-  } else {
-    EXPECT_TRUE(f.error().code == ErrorCode::Disconnected || f.error().code == ErrorCode::Io || f.error().code == ErrorCode::Timeout) << f.error().describe();
-    cam.close();
-    auto reopened = cam.open();
-    ASSERT_TRUE(reopened) << reopened.error().describe();
-  }
+  ASSERT_TRUE(f) << f.error().describe();
+  EXPECT_TRUE(cam.last_timings().reconnected) << "re-downloaded after a reconnect";
   EXPECT_EQ(sim_->stats().drops, 1);
+  EXPECT_EQ(sim_->stats().sessions, 2);
+  EXPECT_EQ(f->linear.cols, 320);
   auto again = shoot("after.tif");
   ASSERT_TRUE(again) << again.error().message;
 }
