@@ -60,7 +60,7 @@ bool start_sim(Sim& sim, const std::string& size, const std::string& format, con
 }
 
 struct Split {
-  double trigger = 0, events = 0, download = 0, decode = 0, durable = 0, catalogue = 0, analysis = 0, cpu = 0, cpu_no_decode = 0, wall = 0;
+  double trigger = 0, events = 0, download = 0, decode = 0, durable = 0, catalogue = 0, analysis = 0, cpu = 0, wall = 0;
 };
 
 }  // namespace
@@ -148,17 +148,16 @@ void capture_loop_bench(bool quick) {
     std::printf("| %s | `gphoto2 --capture-image-and-download` per shot (%d of %d ok) | %.0f | 1 |\n", c.label, ok, c.shots, g_rate);
     const double n = c.shots;
     sum.trigger /= n; sum.events /= n; sum.download /= n; sum.decode /= n; sum.durable /= n; sum.catalogue /= n; sum.analysis /= n; sum.cpu /= n;
-    sum.cpu_no_decode = sum.cpu - sum.decode;
     sum.wall = rig_ms / n;
     splits.emplace_back(c.label, sum);
     fs::remove_all(dir);
   }
   std::printf("\nPer shot, flarerig's loop (ms; analysis runs on a second thread while the next shot is taken):\n\n");
-  std::printf("| frames | trigger | events | download | decode | fsync + rename + hash | catalogue | static check | wall per shot | rig CPU (main thread) | rig CPU without decode |\n");
+  std::printf("| frames | trigger | events (camera) | download | decode | fsync + rename + hash | catalogue | static check | wall per shot | rig I/O: trigger + download + fsync/hash + catalogue | main-thread CPU (incl. decode) |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const auto& [label, s] : splits)
     std::printf("| %s | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.0f | %.1f | %.1f |\n", label.c_str(), s.trigger, s.events, s.download, s.decode, s.durable,
-                s.catalogue, s.analysis, s.wall, s.cpu, s.cpu_no_decode);
+                s.catalogue, s.analysis, s.wall, s.trigger + s.download + s.durable + s.catalogue, s.cpu);
 }
 
 }  // namespace flarerig::bench
