@@ -421,7 +421,7 @@ Result<Frame> GPhoto2Camera::capture(const std::filesystem::path& download_path)
     // libgphoto2 gave up on our word: the camera never finished. Its session is in an unknown state.
     close();
     return fail(ErrorCode::Timeout, fmt::format("the camera did not finish the capture within {} s (no CaptureComplete); "
-                                                "closed the connection, open it again to retry", capture_timeout_.count() / 1000.0), true);
+                                                "closed the connection, open it again to retry", static_cast<double>(capture_timeout_.count()) / 1000.0), true);
   }
   if (!shot) return std::unexpected(shot.error());
   timings_.capture_ms = shot->trigger_ms;
