@@ -65,7 +65,7 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
   const cv::Point2d c((frame.width - 1) / 2.0, (frame.height - 1) / 2.0);
   int ref = -1;
   for (size_t i = 0; i < psfs.size(); ++i) {
-    if (!psfs[i].ok || psfs[i].truncated) continue;
+    if (!psfs[i].ok || psfs[i].truncated || psfs[i].overlapping) continue;
     if (ref < 0 || cv::norm(points[i].expected - c) < cv::norm(points[static_cast<size_t>(ref)].expected - c)) ref = static_cast<int>(i);
   }
   if (ref < 0) return fail(ErrorCode::BadInput, "no usable PSF in the field (every patch is empty or truncated)");
@@ -80,7 +80,7 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
     const PsfSimilarity s = compare_psfs(psfs[static_cast<size_t>(ref)], p);
     sims.push_back(s);
     nlohmann::json j = {{"x_px", points[i].expected.x}, {"y_px", points[i].expected.y}, {"ok", p.ok}, {"truncated", p.truncated},
-                        {"clipped", p.clipped}, {"reason", !p.reason.empty() ? p.reason : s.reason}, {"comparable", s.comparable}};
+                        {"clipped", p.clipped}, {"overlapping", p.overlapping}, {"reason", !p.reason.empty() ? p.reason : s.reason}, {"comparable", s.comparable}};
     if (p.ok) j.update({{"centroid_x", p.centroid.x}, {"centroid_y", p.centroid.y}, {"radius", p.radius}, {"ee50", p.ee50}, {"ee80", p.ee80}, {"ee95", p.ee95},
                           {"streak_deg", p.streak_deg}, {"streak_coherence", p.streak_coherence}});
     if (s.comparable) {

@@ -171,8 +171,28 @@ PsfPatch extract_psf(const HdrResult& hdr, cv::Point2d approx, int max_radius, i
   p.ee80 = ee_radius(p.psf, 0.8);
   p.ee95 = ee_radius(p.psf, 0.95);
   streak_orientation(p);
+  {
+    // Another source in the patch: a local maximum far from the core and far brighter than any flare
+    // tail (tails sit 1e-3 .. 1e-6 below the peak; a second LED or lamp is within a decade or two).
+    double core = 0;
+    cv::minMaxLoc(p.psf, nullptr, &core);
+    cv::Mat dil;
+    cv::dilate(p.psf, dil, cv::Mat::ones(5, 5, CV_8U));
+    const double rmin = std::max(8.0, 4.0 * p.ee50);  // EE50, not EE80: a second source drags EE80 out to itself
+    double best = 0;
+    for (int y = 0; y < p.psf.rows; ++y)
+      for (int x = 0; x < p.psf.cols; ++x) {
+        const double here = p.psf.at<double>(y, x);
+        if (here < 0.05 * core || here < dil.at<double>(y, x) || std::hypot(x - radius, y - radius) < rmin || here <= best) continue;
+        best = here;
+        p.overlapping = true;
+        p.other_source = p.centroid + cv::Point2d(x - radius, y - radius);
+      }
+  }
   p.ok = true;
-  if (p.truncated) p.reason = "truncated at the frame border: the tail beyond it is missing";
+  if (p.overlapping)
+    p.reason = fmt::format("another source overlaps the patch at ({:.0f}, {:.0f}): the tails are mixed, not scored", p.other_source.x, p.other_source.y);
+  else if (p.truncated) p.reason = "truncated at the frame border: the tail beyond it is missing";
   else if (p.clipped) p.reason = "clipped in every exposure near the core: add a shorter exposure to the bracket";
   return p;
 }
@@ -181,6 +201,7 @@ PsfSimilarity compare_psfs(const PsfPatch& a, const PsfPatch& b) {
   PsfSimilarity s;
   if (!a.ok || !b.ok) { s.reason = !a.ok ? "first PSF: " + a.reason : "second PSF: " + b.reason; return s; }
   if (a.truncated || b.truncated) { s.reason = "a PSF is truncated at the frame border: not scored (it is not dissimilar, it is incomplete)"; return s; }
+  if (a.overlapping || b.overlapping) { s.reason = "another source overlaps a patch: not scored (its light is not this PSF's)"; return s; }
   const int r = std::min(a.radius, b.radius);
   const cv::Rect ca(a.radius - r, a.radius - r, 2 * r + 1, 2 * r + 1), cb(b.radius - r, b.radius - r, 2 * r + 1, 2 * r + 1);
   cv::Mat pa = a.psf(ca) / cv::sum(a.psf(ca))[0], pb = b.psf(cb) / cv::sum(b.psf(cb))[0];

@@ -36,6 +36,8 @@ struct PsfPatch {
   std::string reason;        // why not ok, or a warning ("truncated at the border")
   bool truncated = false;    // the crop reached the frame border
   bool clipped = false;      // unresolved (clipped) pixels inside the crop
+  bool overlapping = false;  // another source (a compact peak >= 5 % of this one) inside the crop
+  cv::Point2d other_source;  // where, frame pixels (when overlapping)
   cv::Point2d centroid;      // frame pixels
   int radius = 0;            // crop half-size, px
   double ee50 = 0, ee80 = 0, ee95 = 0;  // encircled-energy radii, px

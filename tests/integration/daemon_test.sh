@@ -211,6 +211,17 @@ F abort --reason "wrong LED" > /dev/null
 check "abort: the run and its session end with the reason" \
   "wait_cal aborted && [ \"\$(sql $r \"SELECT c.state || ':' || s.abort_reason FROM calibration_run c JOIN session s ON s.id = c.session_id WHERE c.id = 2\")\" = 'aborted:wrong LED' ]"
 stop_daemon
+# A camera that drops off the bus mid-run: the run suspends with the fault, resume re-opens, re-homes,
+# moves back and shoots the same frame; nothing is lost or doubled.
+r=$work/calfault
+SIM_SIZE=640x427 start_daemon "$r" --sim-faults disconnect@6
+F calibrate "${CAL[@]}" --json > "$work/calfault.json" 2> /dev/null; rc=$?
+check "calibration fault: the run suspends with the fault (exit 4)" \
+  "[ $rc -eq 4 ] && jq -e '.state == \"suspended\" and (.fault | test(\"disconnected\"))' '$work/calfault.json' > /dev/null"
+F resume > /dev/null
+check "calibration fault: resumed, finished, 16 frames once each" \
+  "wait_cal done && [ \"\$(sql $r 'SELECT count(*) || \"/\" || count(DISTINCT point_id || \":\" || exposure_idx) FROM calibration_frame')\" = 16/16 ] && [ \"\$(sql $r \"SELECT count(*) FROM event WHERE kind='suspended'\")\" = 1 ]"
+stop_daemon
 for point in shot-in-transaction:6 shot-linked:3; do
   r=$work/calcrash-${point/:/-}
   FLARERIG_CRASH_AT=$point SIM_SIZE=640x427 start_daemon "$r"

@@ -68,6 +68,28 @@ TEST(PsfSimilarity, BorderTruncationIsFlaggedNotScored) {
   EXPECT_NE(s.reason.find("truncated"), std::string::npos);
 }
 
+// Two sources 30 px apart: the patch of either holds both; it is flagged and not scored, never blended.
+TEST(PsfSimilarity, OverlappingSourcesAreFlaggedNotScored) {
+  const auto oil = *sim::lens_preset("oil", 5);
+  HdrResult two = point_source(oil, 512.3, 341.7);
+  two.radiance += point_source(oil, 542.1, 350.2).radiance * 0.5;
+  const PsfPatch p = extract_psf(two, {512, 342}, 60);
+  ASSERT_TRUE(p.ok) << p.reason;
+  EXPECT_TRUE(p.overlapping);
+  EXPECT_NEAR(p.other_source.x, 542, 2);
+  EXPECT_NEAR(p.other_source.y, 350, 2);
+  EXPECT_NE(p.reason.find("another source"), std::string::npos);
+  const PsfPatch alone = extract_psf(point_source(oil, 300.2, 200.9), {300, 201}, 60);
+  EXPECT_FALSE(alone.overlapping) << "a lone PSF's own tails are not a second source";
+  const PsfSimilarity s = compare_psfs(alone, p);
+  EXPECT_FALSE(s.comparable);
+  EXPECT_FALSE(std::isnan(s.log_ncc));
+  for (const char* lens : {"clean", "dust", "fingerprint", "scratch", "heavy"}) {
+    const PsfPatch q = extract_psf(point_source(*sim::lens_preset(lens, 5), 512.3, 341.7), {512, 342}, 60);
+    EXPECT_FALSE(q.overlapping) << lens << ": " << q.reason;
+  }
+}
+
 TEST(PsfSimilarity, EmptyPatchHasAReason) {
   HdrResult dark{cv::Mat(200, 200, CV_64F, cv::Scalar(1e-3)), cv::Mat::zeros(200, 200, CV_8U)};
   const PsfPatch p = extract_psf(dark, {100, 100}, 40);
