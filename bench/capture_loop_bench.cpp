@@ -17,6 +17,7 @@
 #include "daemon/analysis/static_check.h"
 #include "daemon/capture/shot_recorder.h"
 #include "daemon/catalog/catalog.h"
+#include "drivers/core/image_io.h"
 #include "drivers/gphoto2/gphoto2_camera.h"
 
 namespace flarerig::bench {
@@ -93,8 +94,10 @@ void capture_loop_bench(bool quick) {
     auto gt = take_durable_shot(cam, catalog->root(), "gt");
     if (!gt) { std::printf("| %s | capture failed: %s | | |\n", c.label, gt.error().message.c_str()); continue; }
     const cv::Mat gt_linear = gt->frame.linear;
+    // From here on the driver hands frames over undecoded: decoding is analysis, on the second thread.
+    cam.set_decode(false);
     auto run = [&](bool analyse, const std::string& prefix, Split& sum) -> double {
-      std::future<double> analysis;
+      std::future<std::pair<double, double>> analysis;
       const auto t_loop = Clock::now();
       for (int i = 0; i < c.shots; ++i) {
         const double cpu0 = thread_cpu_ms();
@@ -106,8 +109,7 @@ void capture_loop_bench(bool quick) {
         sum.trigger += tm.capture_ms;
         sum.events += tm.events_ms;
         sum.download += tm.download_ms;
-        sum.decode += tm.decode_ms;
-        sum.durable += shot_ms - tm.capture_ms - tm.events_ms - tm.download_ms - tm.decode_ms;
+        sum.durable += shot_ms - tm.capture_ms - tm.events_ms - tm.download_ms;
         const auto t1 = Clock::now();
         CaptureRow row;
         row.kind = "psf";
@@ -116,14 +118,25 @@ void capture_loop_bench(bool quick) {
         sum.catalogue += ms_since(t1);
         sum.cpu += thread_cpu_ms() - cpu0;
         if (!analyse) continue;
-        if (analysis.valid()) sum.analysis += analysis.get();  // the previous shot's, done while this one was taken
-        analysis = std::async(std::launch::async, [&gt_linear, frame = shot->frame.linear] {
+        if (analysis.valid()) {  // the previous shot's, done while this one was taken
+          const auto [dec, chk] = analysis.get();
+          sum.decode += dec;
+          sum.analysis += chk;
+        }
+        analysis = std::async(std::launch::async, [&gt_linear, path = shot->frame.path] {
           const auto ta = Clock::now();
-          (void)check_static(gt_linear, frame);
-          return ms_since(ta);
+          auto img = load_linear_image(path);
+          const double dec = ms_since(ta);
+          const auto tc = Clock::now();
+          if (img) (void)check_static(gt_linear, img->linear);
+          return std::pair{dec, ms_since(tc)};
         });
       }
-      if (analysis.valid()) sum.analysis += analysis.get();
+      if (analysis.valid()) {
+        const auto [dec, chk] = analysis.get();
+        sum.decode += dec;
+        sum.analysis += chk;
+      }
       return ms_since(t_loop);
     };
     Split sum, bare;
@@ -152,12 +165,12 @@ void capture_loop_bench(bool quick) {
     splits.emplace_back(c.label, sum);
     fs::remove_all(dir);
   }
-  std::printf("\nPer shot, flarerig's loop (ms; analysis runs on a second thread while the next shot is taken):\n\n");
-  std::printf("| frames | trigger | events (camera) | download | decode | fsync + rename + hash | catalogue | static check | wall per shot | rig I/O: trigger + download + fsync/hash + catalogue | main-thread CPU (incl. decode) |\n");
+  std::printf("\nPer shot, flarerig's loop (ms; decode + static check run on a second thread while the next shot is taken):\n\n");
+  std::printf("| frames | trigger | events (camera) | download | fsync + rename + hash | catalogue | decode (2nd thread) | static check (2nd thread) | wall per shot | rig I/O: trigger + download + fsync/hash + catalogue | capture-thread CPU |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const auto& [label, s] : splits)
-    std::printf("| %s | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.0f | %.1f | %.1f |\n", label.c_str(), s.trigger, s.events, s.download, s.decode, s.durable,
-                s.catalogue, s.analysis, s.wall, s.trigger + s.download + s.durable + s.catalogue, s.cpu);
+    std::printf("| %s | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.0f | %.1f | %.1f |\n", label.c_str(), s.trigger, s.events, s.download, s.durable,
+                s.catalogue, s.decode, s.analysis, s.wall, s.trigger + s.download + s.durable + s.catalogue, s.cpu);
 }
 
 }  // namespace flarerig::bench

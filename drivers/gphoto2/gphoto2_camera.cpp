@@ -430,13 +430,15 @@ Result<Frame> GPhoto2Camera::capture(const std::filesystem::path& download_path)
   timings_.busy_retries = shot->busy_retries;
   timings_.reconnected = shot->reconnected;
   extension_ = lower(std::filesystem::path(shot->primary).extension().string());
-  const auto t = Clock::now();
-  auto decoded = load_linear_image(download_path);
-  timings_.decode_ms = std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-  if (!decoded) return std::unexpected(decoded.error());
   Frame f;
   f.path = download_path;
-  f.linear = decoded->linear;
+  if (decode_) {
+    const auto t = Clock::now();
+    auto decoded = load_linear_image(download_path);
+    timings_.decode_ms = std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+    if (!decoded) return std::unexpected(decoded.error());
+    f.linear = decoded->linear;
+  }
   if (auto s = settings(); s) f.metadata.exposure = *s;
   f.metadata.camera_model = model_;
   f.metadata.camera_serial = serial_;

@@ -58,6 +58,9 @@ class GPhoto2Camera final : public Camera {
   // The longest a capture may take before libgphoto2 is told to cancel (a body that never reports
   // CaptureComplete would otherwise keep libgphoto2's generic capture loop spinning for ever).
   void set_capture_timeout(std::chrono::milliseconds t) { capture_timeout_ = t; }
+  // Off: capture() returns the frame undecoded (empty `linear`, the file at `path`), so a pipelined
+  // caller can decode on its analysis thread while the next shot is taken.
+  void set_decode(bool yes) { decode_ = yes; }
   const std::string& model() const { return model_; }
   const std::string& port() const { return port_; }
 
@@ -81,7 +84,8 @@ class GPhoto2Camera final : public Camera {
   std::string extension_ = ".jpg";  // learnt from the first captured file's name
   std::chrono::milliseconds capture_timeout_{30000};
   std::chrono::steady_clock::time_point deadline_ = std::chrono::steady_clock::time_point::max();
-  bool cancelled_ = false;  // the deadline passed during the current call
+  bool cancelled_ = false;
+  bool decode_ = true;  // the deadline passed during the current call
   friend struct GPhoto2CancelHook;
   _Camera* camera_ = nullptr;
   _GPContext* context_ = nullptr;
