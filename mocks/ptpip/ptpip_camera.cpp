@@ -517,6 +517,7 @@ Result<std::unique_ptr<PtpIpCamera>> PtpIpCamera::start(const PtpIpCameraOptions
   sim::SceneOptions scene;
   scene.size = options.size;
   scene.seed = options.seed;
+  scene.source_flux = options.source_flux;
   impl->world = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
   auto lens = sim::lens_preset(options.lens, options.seed);
   if (!lens) return std::unexpected(lens.error());

@@ -38,6 +38,7 @@ struct PtpIpCameraOptions {
   cv::Size size{640, 427};
   std::uint64_t seed = 7;
   std::string lens = "oil";          // sim lens preset
+  double source_flux = 2e4;          // typical total flux of the scene's light sources (lower: unclipped cores)
   std::string format = "tiff";       // tiff | jpeg
   std::filesystem::path root;        // when set, a copy of every captured file goes here
   std::string serial = "FRPTPIP0001";

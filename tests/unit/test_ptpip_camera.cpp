@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "drivers/core/image_io.h"
 #include "drivers/gphoto2/gphoto2_camera.h"
@@ -121,6 +122,60 @@ TEST_F(PtpIp, SeveralShotsInOneSessionFollowTheExposure) {
   EXPECT_NEAR(mb / ma, 5.0, 0.6) << ma << " " << mb;
   EXPECT_EQ(sim_->stats().captures, 3);
   EXPECT_EQ(sim_->stats().sessions, 1) << "one session for the whole series";
+}
+
+// A camera that behaves like a camera: the f-number sets the pupil (a smaller pupil, a wider PSF) and
+// ISO the gain (more noise at the same exposure).
+TEST_F(PtpIp, FNumberChangesThePsfAndIsoTheNoise) {
+  PtpIpCameraOptions o;
+  o.source_flux = 300;  // dim lamps: unclipped cores at the shortest exposures
+  auto& cam = connect(o);
+  // Spread of the brightest point source: energy 3..12 px out over energy within 3 px (background removed).
+  auto spread = [](const cv::Mat& linear) {
+    cv::Mat l;
+    cv::extractChannel(linear, l, 1);
+    double peak = 0;
+    cv::Point at;
+    cv::minMaxLoc(l, nullptr, &peak, nullptr, &at);
+    cv::Mat sorted = l.reshape(1, 1).clone();
+    cv::sort(sorted, sorted, cv::SORT_ASCENDING);
+    const double bg = sorted.at<float>(0, sorted.cols / 2);
+    double in = 0, out = 0;
+    for (int y = std::max(0, at.y - 12); y <= std::min(l.rows - 1, at.y + 12); ++y)
+      for (int x = std::max(0, at.x - 12); x <= std::min(l.cols - 1, at.x + 12); ++x) {
+        const double v = std::max(0.0, l.at<float>(y, x) - bg);
+        (std::hypot(x - at.x, y - at.y) <= 3 ? in : out) += v;
+      }
+    return std::pair{out / std::max(in, 1e-12), peak};
+  };
+  ASSERT_TRUE(cam.lock(manual(100, 1.0 / 10000, 4)));
+  auto wide = shoot("f4.tif");
+  ASSERT_TRUE(cam.lock(manual(100, 1.0 / 500, 16)));  // about the same exposure: 20x the time for 1/16 the area
+  auto narrow = shoot("f16.tif");
+  ASSERT_TRUE(wide && narrow);
+  const auto [s4, p4] = spread(wide->linear);
+  const auto [s16, p16] = spread(narrow->linear);
+  std::printf("spread 3..12 px / core: f/4 %.3f (peak %.3f), f/16 %.3f (peak %.3f)\n", s4, p4, s16, p16);
+  EXPECT_LT(p4, 0.95) << "unclipped, or the spread means nothing";
+  EXPECT_LT(p16, 0.95);
+  EXPECT_GT(s16, 1.5 * s4) << "f/16 diffracts wider than f/4";
+
+  // Noise, temporal (two frames, same settings: the scene cancels): ISO 6400 at 1/64 of the exposure has
+  // the same signal from 64x fewer electrons, so ~8x the relative shot noise.
+  auto temporal_noise = [&](int iso, double t) {
+    EXPECT_TRUE(cam.lock(manual(iso, t, 8)));
+    auto a = shoot("n1.tif"), b = shoot("n2.tif");
+    EXPECT_TRUE(a && b);
+    cv::Mat la, lb;
+    cv::extractChannel(a->linear, la, 1);
+    cv::extractChannel(b->linear, lb, 1);
+    cv::Scalar m, sd;
+    cv::meanStdDev(la - lb, m, sd, la < 0.5);
+    return sd[0] / std::sqrt(2.0);
+  };
+  const double n100 = temporal_noise(100, 0.25), n6400 = temporal_noise(6400, 40.0 / 10000);
+  std::printf("temporal noise: ISO 100 %.5f, ISO 6400 %.5f\n", n100, n6400);
+  EXPECT_GT(n6400, 4 * n100);
 }
 
 TEST_F(PtpIp, DeviceBusyIsRetriedByTheCaptureSequence) {
