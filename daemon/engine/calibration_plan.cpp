@@ -4,19 +4,12 @@
 #include <cstdio>
 #include <sstream>
 
+#include "daemon/engine/json_fields.h"
+
 namespace flarerig {
 namespace {
 
-template <typename T>
-Status read_field(const nlohmann::json& j, const char* key, T& out) {
-  if (!j.contains(key)) return {};
-  try {
-    out = j.at(key).get<T>();
-  } catch (const nlohmann::json::exception&) {
-    return fail(ErrorCode::BadInput, std::string("calibration plan field '") + key + "' has the wrong type");
-  }
-  return {};
-}
+constexpr const char* kWhat = "calibration plan";
 
 }  // namespace
 
@@ -55,11 +48,11 @@ Result<std::pair<int, int>> parse_grid(const std::string& s) {
 Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j) {
   if (!j.is_object()) return fail(ErrorCode::BadInput, "a calibration plan is a JSON object");
   CalibrationPlan p;
-  for (auto s : {read_field(j, "lens_state", p.lens_state), read_field(j, "notes", p.notes), read_field(j, "grid_x", p.grid_x),
-                 read_field(j, "grid_y", p.grid_y), read_field(j, "origin_x_mm", p.origin_x_mm), read_field(j, "origin_y_mm", p.origin_y_mm),
-                 read_field(j, "span_x_mm", p.span_x_mm), read_field(j, "span_y_mm", p.span_y_mm), read_field(j, "brackets_s", p.brackets_s),
-                 read_field(j, "dark", p.dark), read_field(j, "settle_ms", p.settle_ms), read_field(j, "source", p.source),
-                 read_field(j, "level", p.level), read_field(j, "max_radius", p.max_radius)})
+  for (auto s : {read_field(j, "lens_state", p.lens_state, kWhat), read_field(j, "notes", p.notes, kWhat), read_field(j, "grid_x", p.grid_x, kWhat),
+                 read_field(j, "grid_y", p.grid_y, kWhat), read_field(j, "origin_x_mm", p.origin_x_mm, kWhat), read_field(j, "origin_y_mm", p.origin_y_mm, kWhat),
+                 read_field(j, "span_x_mm", p.span_x_mm, kWhat), read_field(j, "span_y_mm", p.span_y_mm, kWhat), read_field(j, "brackets_s", p.brackets_s, kWhat),
+                 read_field(j, "dark", p.dark, kWhat), read_field(j, "settle_ms", p.settle_ms, kWhat), read_field(j, "source", p.source, kWhat),
+                 read_field(j, "level", p.level, kWhat), read_field(j, "max_radius", p.max_radius, kWhat)})
     if (!s) return std::unexpected(s.error());
   if (j.contains("points")) {
     if (!j["points"].is_array()) return fail(ErrorCode::BadInput, "calibration plan 'points' is a list of [x_mm, y_mm]");
@@ -70,12 +63,9 @@ Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j) {
     }
   }
   if (j.contains("settings")) {
-    ExposureSettings e;
-    const auto& s = j["settings"];
-    for (auto r : {read_field(s, "iso", e.iso), read_field(s, "shutter_s", e.shutter_s), read_field(s, "aperture_f", e.aperture_f),
-                   read_field(s, "focal_length_mm", e.focal_length_mm), read_field(s, "white_balance", e.white_balance)})
-      if (!r) return std::unexpected(r.error());
-    p.settings = e;
+    auto e = settings_from_json(j["settings"]);
+    if (!e) return std::unexpected(e.error());
+    p.settings = *e;
   }
   if (p.lens_state.empty()) return fail(ErrorCode::BadInput, "the calibration plan needs a lens_state label (clean, oil, dust, ... what is on the lens?)");
   if (p.points.empty() && (p.grid_x < 1 || p.grid_y < 1 || p.grid_x * p.grid_y < 2 || p.grid_x > 100 || p.grid_y > 100))
@@ -100,9 +90,7 @@ nlohmann::json calibration_plan_to_json(const CalibrationPlan& p) {
     j["points"] = nlohmann::json::array();
     for (const auto& pt : p.points) j["points"].push_back({pt.x_mm, pt.y_mm});
   }
-  if (p.settings)
-    j["settings"] = {{"iso", p.settings->iso}, {"shutter_s", p.settings->shutter_s}, {"aperture_f", p.settings->aperture_f},
-                     {"focal_length_mm", p.settings->focal_length_mm}, {"white_balance", p.settings->white_balance}};
+  if (p.settings) j["settings"] = settings_to_json(*p.settings);
   return j;
 }
 
@@ -123,7 +111,7 @@ nlohmann::json calibration_cursor_to_json(const CalibrationCursor& c) { return {
 Result<CalibrationCursor> calibration_cursor_from_json(const nlohmann::json& j) {
   CalibrationCursor c;
   if (!j.is_object()) return fail(ErrorCode::BadInput, "a calibration cursor is a JSON object");
-  for (auto s : {read_field(j, "point", c.point), read_field(j, "slot", c.slot)})
+  for (auto s : {read_field(j, "point", c.point, kWhat), read_field(j, "slot", c.slot, kWhat)})
     if (!s) return std::unexpected(s.error());
   if (c.point < 0 || c.slot < 0) return fail(ErrorCode::BadInput, "a calibration cursor cannot be negative");
   return c;

@@ -1,22 +1,13 @@
 #include "daemon/engine/plan.h"
 
+#include "daemon/engine/json_fields.h"
+
 #include <array>
 
 namespace flarerig {
 namespace {
 
 constexpr std::array<const char*, 8> kPhaseNames = {"clean", "position", "gt", "degrade", "shoot", "closing_clean", "closing_gt", "done"};
-
-template <typename T>
-Status read_field(const nlohmann::json& j, const char* key, T& out) {
-  if (!j.contains(key)) return {};
-  try {
-    out = j.at(key).get<T>();
-  } catch (const nlohmann::json::exception&) {
-    return fail(ErrorCode::BadInput, std::string("plan field '") + key + "' has the wrong type");
-  }
-  return {};
-}
 
 }  // namespace
 
@@ -41,12 +32,9 @@ Result<SessionPlan> plan_from_json(const nlohmann::json& j) {
                  read_field(j, "max_rotation_deg", p.check.max_rotation_deg), read_field(j, "min_confidence", p.check.min_confidence)})
     if (!s) return std::unexpected(s.error());
   if (j.contains("settings")) {
-    ExposureSettings e;
-    const auto& s = j["settings"];
-    for (auto r : {read_field(s, "iso", e.iso), read_field(s, "shutter_s", e.shutter_s), read_field(s, "aperture_f", e.aperture_f),
-                   read_field(s, "focal_length_mm", e.focal_length_mm), read_field(s, "white_balance", e.white_balance)})
-      if (!r) return std::unexpected(r.error());
-    p.settings = e;
+    auto e = settings_from_json(j["settings"]);
+    if (!e) return std::unexpected(e.error());
+    p.settings = *e;
   }
   if (p.operator_name.empty()) return fail(ErrorCode::BadInput, "the plan needs an operator name (who is at the rig?)");
   if (p.scenes < 1 || p.scenes > 1000) return fail(ErrorCode::BadInput, "scenes must be 1..1000");
@@ -61,10 +49,20 @@ nlohmann::json plan_to_json(const SessionPlan& p) {
                       {"degradations", p.degradations}, {"shots", p.shots}, {"closing_gt", p.closing_gt},
                       {"max_shift_px", p.check.max_shift_px}, {"max_rotation_deg", p.check.max_rotation_deg},
                       {"min_confidence", p.check.min_confidence}};
-  if (p.settings)
-    j["settings"] = {{"iso", p.settings->iso}, {"shutter_s", p.settings->shutter_s}, {"aperture_f", p.settings->aperture_f},
-                     {"focal_length_mm", p.settings->focal_length_mm}, {"white_balance", p.settings->white_balance}};
+  if (p.settings) j["settings"] = settings_to_json(*p.settings);
   return j;
+}
+
+Result<ExposureSettings> settings_from_json(const nlohmann::json& s) {
+  ExposureSettings e;
+  for (auto r : {read_field(s, "iso", e.iso), read_field(s, "shutter_s", e.shutter_s), read_field(s, "aperture_f", e.aperture_f),
+                 read_field(s, "focal_length_mm", e.focal_length_mm), read_field(s, "white_balance", e.white_balance)})
+    if (!r) return std::unexpected(r.error());
+  return e;
+}
+
+nlohmann::json settings_to_json(const ExposureSettings& e) {
+  return {{"iso", e.iso}, {"shutter_s", e.shutter_s}, {"aperture_f", e.aperture_f}, {"focal_length_mm", e.focal_length_mm}, {"white_balance", e.white_balance}};
 }
 
 nlohmann::json cursor_to_json(const Cursor& c) {
