@@ -142,11 +142,32 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
   out.heatmap.setTo(cv::Scalar(90, 90, 90), valid == 0);
   for (size_t i = 0; i < points.size(); ++i) {
     const cv::Point at(static_cast<int>(points[i].expected.x * scale), static_cast<int>(points[i].expected.y * scale));
-    cv::circle(out.heatmap, at, 4, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-    const std::string label = sims[i].comparable ? fmt::format("{:.3f}", sims[i].log_ncc) : (psfs[i].truncated ? "border" : "n/a");
+    const bool is_ref = static_cast<int>(i) == ref;
+    cv::circle(out.heatmap, at, 4, cv::Scalar(255, 255, 255), is_ref ? cv::FILLED : 1, cv::LINE_AA);
+    // Four decimals: a lens that keeps its PSF scores 0.999x everywhere and three would all read 1.000.
+    const std::string label = is_ref ? "reference"
+                              : sims[i].comparable ? fmt::format("{:.4f}", sims[i].log_ncc)
+                              : psfs[i].truncated  ? "border"
+                              : psfs[i].overlapping ? "overlap"
+                                                    : "n/a";
     cv::putText(out.heatmap, label, at + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   }
-  cv::putText(out.heatmap, "log-PSF similarity to the centre (0.8 .. 1.0)", {8, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  cv::putText(out.heatmap, "log-PSF similarity to the reference (filled dot)", {8, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  // Colour bar: 0.8 .. 1.0, bottom left.
+  {
+    const int w = std::min(200, out.heatmap.cols - 60), h = 10, x0 = 8, y0 = out.heatmap.rows - 24;
+    if (w > 20 && y0 > 30) {
+      cv::Mat ramp(1, w, CV_8U);
+      for (int x = 0; x < w; ++x) ramp.at<uchar>(0, x) = cv::saturate_cast<uchar>(255.0 * x / (w - 1));
+      cv::Mat bar;
+      cv::resize(ramp, ramp, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
+      cv::applyColorMap(ramp, bar, cv::COLORMAP_VIRIDIS);
+      bar.copyTo(out.heatmap(cv::Rect(x0, y0, w, h)));
+      cv::putText(out.heatmap, "0.8", {x0, y0 + h + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+      cv::putText(out.heatmap, "1.0", {x0 + w - 18, y0 + h + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+      cv::putText(out.heatmap, "grey: not scored", {x0 + w + 10, y0 + h}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    }
+  }
 
   // Contact sheet: PSFs in field order (rows by y, then x), log-scaled 1e-7 .. 1.
   std::vector<size_t> order(points.size());
@@ -163,7 +184,7 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
     const int r = static_cast<int>(k) / cols, cc = static_cast<int>(k) % cols;
     log_tile(psfs[i], side).copyTo(out.contact_sheet(cv::Rect(cc * side, r * (side + 18), side, side)));
     const std::string label = fmt::format("({:.0f},{:.0f}) {}", points[i].expected.x, points[i].expected.y,
-                                          sims[i].comparable ? fmt::format("{:.3f}", sims[i].log_ncc) : psfs[i].truncated ? "border" : "n/a");
+                                          static_cast<int>(i) == ref ? std::string("reference") : sims[i].comparable ? fmt::format("{:.4f}", sims[i].log_ncc) : psfs[i].truncated ? "border" : psfs[i].overlapping ? "overlap" : "n/a");
     cv::putText(out.contact_sheet, label, {cc * side + 3, r * (side + 18) + side + 13}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(220, 220, 220), 1, cv::LINE_AA);
   }
   return out;
