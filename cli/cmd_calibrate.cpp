@@ -15,6 +15,8 @@
 #include <memory>
 #include <sstream>
 
+#include <unistd.h>
+
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
@@ -93,9 +95,21 @@ Result<CalibrationPlan> build_plan(const CalibrateArgs& a) {
   return checked;
 }
 
+// On a terminal one line rewritten in place; into a file or pipe one line per grid point.
 void print_progress(const nlohmann::json& p) {
   if (!p.is_object()) return;
-  if (p.value("frames_done", 0) >= p.value("frames", 1)) {
+  static const bool tty = ::isatty(2) != 0;
+  static int last_point = -1;
+  const bool all = p.value("frames_done", 0) >= p.value("frames", 1);
+  if (!tty) {
+    const int point = all ? p.value("points", 0) + 1 : p.value("point", 0);
+    if (point == last_point) return;
+    last_point = point;
+    if (all) std::fprintf(stderr, "calibrate: all %d frames shot; analysing\n", p.value("frames", 0));
+    else std::fprintf(stderr, "calibrate: point %d/%d\n", point, p.value("points", 0));
+    return;
+  }
+  if (all) {
     std::fprintf(stderr, "\rcalibrate: all %d frames shot; analysing                        ", p.value("frames", 0));
     std::fflush(stderr);
     return;
@@ -105,8 +119,10 @@ void print_progress(const nlohmann::json& p) {
   std::fflush(stderr);
 }
 
+std::string num4(const nlohmann::json& v) { return v.is_number() ? fmt::format("{:.4f}", v.get<double>()) : std::string("n/a"); }
+
 int print_result(const nlohmann::json& status, bool json) {
-  std::fprintf(stderr, "\n");
+  if (::isatty(2)) std::fprintf(stderr, "\n");
   const std::string state = status.value("state", "");
   if (json) std::printf("%s\n", status.dump(2).c_str());
   if (state == "aborted") {
@@ -126,10 +142,10 @@ int print_result(const nlohmann::json& status, bool json) {
   }
   if (!json && r.is_object()) {
     const auto& s = r["summary"];
-    std::printf("calibration run %s (%s): %s points scored, %s flagged; log-PSF similarity to the centre min %s, median %s; pairwise min %s; "
+    std::printf("calibration run %s (%s): %s points scored, %s flagged; log-PSF similarity to the reference min %s, median %s; pairwise min %s; "
                 "plate->pixel homography RMS %.2f px\n",
                 status["calibration_run_id"].dump().c_str(), status.value("lens_state", "").c_str(), s["scored"].dump().c_str(), s["flagged"].dump().c_str(),
-                s["min_log_ncc"].dump().c_str(), s["median_log_ncc"].dump().c_str(), s["pairwise_min_log_ncc"].dump().c_str(), r.value("homography_rms_px", 0.0));
+                num4(s["min_log_ncc"]).c_str(), num4(s["median_log_ncc"]).c_str(), num4(s["pairwise_min_log_ncc"]).c_str(), r.value("homography_rms_px", 0.0));
     std::printf("wrote %s/{similarity.json, heatmap.png, contact_sheet.png}; %s frames catalogued (flarerig catalog calibration %s)\n",
                 r.value("report_dir", "").c_str(), r["frames"].dump().c_str(), status["calibration_run_id"].dump().c_str());
   }

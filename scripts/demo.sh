@@ -50,6 +50,12 @@ done
 sleep 0.3
 kill $watcher 2>/dev/null || true
 echo
+echo "== PSF similarity calibration run on the same daemon: the sim plate moves a point source over a"
+echo "   3x2 grid, dark + 3-exposure bracket at each point, oil on the lens"
+"${F[@]}" calibrate --lens-state oil --grid 3x2 --brackets 1/10000,1/100,1 --settle-ms 0
+"$bin/flarerig" catalog calibrations --root "$root"
+echo "   heatmap and contact sheet: $root/calibrations/c0001/{heatmap,contact_sheet}.png"
+echo
 echo "== catalogue"
 "$bin/flarerig" catalog stats --root "$root"
 echo
