@@ -44,6 +44,7 @@ struct Sim {
 bool start_sim(Sim& sim, const std::string& size, const std::string& format, const fs::path& dir) {
   const fs::path exe = fs::read_symlink("/proc/self/exe").parent_path() / "flarerig-ptpip-camera";
   const fs::path out = dir / "sim.out";
+  std::fflush(stdout);  // or the child flushes our buffered lines a second time
   sim.pid = fork();
   if (sim.pid == 0) {
     std::freopen(out.c_str(), "w", stdout);
@@ -96,7 +97,7 @@ void capture_loop_bench(bool quick) {
     const cv::Mat gt_linear = gt->frame.linear;
     // From here on the driver hands frames over undecoded: decoding is analysis, on the second thread.
     cam.set_decode(false);
-    auto run = [&](bool analyse, const std::string& prefix, Split& sum) -> double {
+    auto run = [&](bool analyse, const std::string& prefix, Split& sum, StaticCheckOptions check = {}) -> double {
       std::future<std::pair<double, double>> analysis;
       const auto t_loop = Clock::now();
       for (int i = 0; i < c.shots; ++i) {
@@ -123,12 +124,12 @@ void capture_loop_bench(bool quick) {
           sum.decode += dec;
           sum.analysis += chk;
         }
-        analysis = std::async(std::launch::async, [&gt_linear, path = shot->frame.path] {
+        analysis = std::async(std::launch::async, [&gt_linear, path = shot->frame.path, check] {
           const auto ta = Clock::now();
           auto img = load_linear_image(path);
           const double dec = ms_since(ta);
           const auto tc = Clock::now();
-          if (img) (void)check_static(gt_linear, img->linear);
+          if (img) (void)check_static(gt_linear, img->linear, check);
           return std::pair{dec, ms_since(tc)};
         });
       }
@@ -139,10 +140,15 @@ void capture_loop_bench(bool quick) {
       }
       return ms_since(t_loop);
     };
-    Split sum, bare;
+    Split sum, bare, quick_split;
+    StaticCheckOptions quick_check;  // the quality knob: coarser upsampling, fewer tiles, scene change still checked
+    quick_check.upsample = 20;
+    quick_check.max_tiles = 4;
+    quick_check.coarse_max_side = 512;
     const double rig_ms = run(true, "flare", sum);
+    const double quick_ms = run(true, "quick", quick_split, quick_check);
     const double bare_ms = run(false, "bare", bare);
-    if (rig_ms < 0 || bare_ms < 0) continue;
+    if (rig_ms < 0 || bare_ms < 0 || quick_ms < 0) continue;
     cam.close();
     // A user's script: one gphoto2 process per shot.
     const auto t_g = Clock::now();
@@ -153,9 +159,12 @@ void capture_loop_bench(bool quick) {
       if (std::system(cmd.c_str()) == 0) ++ok;
     }
     const double g_ms = ms_since(t_g);
+    const double quick_rate = c.shots / (quick_ms / 60000.0);
     const double rig_rate = c.shots / (rig_ms / 60000.0), bare_rate = c.shots / (bare_ms / 60000.0), g_rate = ok / (g_ms / 60000.0);
     std::printf("| %s | flarerig: locked once, event-driven, durable + hash + catalogue, static check pipelined | %.0f | %.2f |\n", c.label, rig_rate,
                 g_rate > 0 ? rig_rate / g_rate : 0.0);
+    std::printf("| %s | flarerig, quick static check (upsample 20, 4 tiles) pipelined; %.0f ms per check | %.0f | %.2f |\n", c.label,
+                quick_split.analysis / c.shots, quick_rate, g_rate > 0 ? quick_rate / g_rate : 0.0);
     std::printf("| %s | flarerig without the static check (what the gphoto2 loop does, plus fsync, hash, catalogue) | %.0f | %.2f |\n", c.label, bare_rate,
                 g_rate > 0 ? bare_rate / g_rate : 0.0);
     std::printf("| %s | `gphoto2 --capture-image-and-download` per shot (%d of %d ok) | %.0f | 1 |\n", c.label, ok, c.shots, g_rate);
