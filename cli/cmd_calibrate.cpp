@@ -24,6 +24,7 @@
 #include "cli/commands.h"
 #include "daemon/backends.h"
 #include "daemon/catalog/calibration_store.h"
+#include "daemon/engine/calibration_analysis.h"
 #include "daemon/engine/calibration_engine.h"
 #include "mocks/firmware/sim_plate.h"
 #include "mocks/sim/sim_camera.h"
@@ -33,6 +34,7 @@ namespace flarerig::cli {
 namespace {
 
 struct CalibrateArgs {
+  std::int64_t reanalyse = 0;
   std::string root, camera, plate, grid = "5x3", brackets = "1/100000,1/10000,1/1000,1/100,1/10,1", lens_state, notes, points_file, origin;
   double span_x = 140, span_y = 90, level = 1.0;
   bool sim = false, no_dark = false, json = false, detach = false;
@@ -152,6 +154,25 @@ int print_result(const nlohmann::json& status, bool json) {
   return 0;
 }
 
+// Analyses a finished run again from its catalogued frames (another --max-radius, or after a failed
+// analysis): rewrites its report files and its points' metrics.
+int run_reanalyse(const CalibrateArgs& a, bool max_radius_given) {
+  auto catalog = Catalog::open(a.root);
+  if (!catalog) return report_error(catalog.error());
+  auto run = load_calibration_run(*catalog, a.reanalyse);
+  if (!run) return report_error(run.error());
+  if (run->state != "done") return report_error({ErrorCode::BadInput, fmt::format("calibration run {} is {}: only a finished run is re-analysed", a.reanalyse, run->state), false});
+  auto plan = calibration_plan_from_json(nlohmann::json::parse(run->plan_json, nullptr, false));
+  if (!plan) return report_error(plan.error());
+  if (max_radius_given) plan->max_radius = a.max_radius;
+  auto out = analyse_calibration_run(*catalog, run->id, *plan, fmt::format("calibrations/c{:04d}", run->id));
+  if (!out) return report_error(out.error());
+  (void)catalog->append_event(run->session_id, "calibration_reanalysed", nlohmann::json{{"max_radius", plan->max_radius}, {"summary", out->summary}}.dump());
+  const nlohmann::json status = {{"state", "done"}, {"calibration_run_id", run->id}, {"lens_state", run->lens_state},
+                                 {"result", {{"summary", out->summary}, {"homography_rms_px", out->homography_rms_px}, {"report_dir", out->report_dir}, {"frames", out->frames}}}};
+  return print_result(status, a.json);
+}
+
 int run_standalone(const CalibrateArgs& a) {
   auto plan = build_plan(a);
   if (!plan) return report_error(plan.error());
@@ -267,14 +288,22 @@ void add_calibrate_command(CLI::App& app, Action& action, const std::string& soc
   c->add_flag("--no-dark", a->no_dark, "No dark frame per point");
   c->add_flag("--detach", a->detach, "On flarerigd: start the run and return (follow with flarerig watch)");
   c->add_flag("--json", a->json, "Print the run's final status as JSON");
+  c->add_option("--reanalyse", a->reanalyse, "Analyse finished run RUN again from its catalogued frames (with --root; --max-radius may change)");
   c->footer("Examples:\n"
             "  flarerig calibrate --root /tmp/ds --sim --lens-state oil --grid 5x3          # standalone sim lab\n"
             "  flarerigd --root /data/ds --camera gphoto2 --plate grbl:/dev/ttyUSB0 &\n"
             "  flarerig calibrate --root /data/ds --lens-state oil-03 --grid 7x5 --brackets 1/4000,1/500,1/60,1/8,1\n"
             "The bracket must reach the faint tails (the default spans 1/100000 s to 1 s): too short a bracket scores noise.\n"
-            "pause / resume / abort --reason work on a run on flarerigd as on a capture session.");
-  c->callback([&action, &socket, a] {
-    action = [a, &socket] {
+            "pause / resume / abort --reason work on a run on flarerigd as on a capture session.\n"
+            "  flarerig calibrate --root /data/ds --reanalyse 3 --max-radius 90              # a finished run, analysed again");
+  auto* max_radius_opt = c->get_option("--max-radius");
+  c->callback([&action, &socket, a, max_radius_opt] {
+    const bool max_radius_given = max_radius_opt->count() > 0;
+    action = [a, &socket, max_radius_given] {
+      if (a->reanalyse > 0) {
+        if (a->root.empty()) return report_error({ErrorCode::BadInput, "--reanalyse needs --root DIR", false});
+        return run_reanalyse(*a, max_radius_given);
+      }
       if (a->sim && !a->camera.empty()) return report_error({ErrorCode::BadInput, "choose --sim or --camera SPEC, not both", false});
       if (a->sim || !a->camera.empty()) {
         if (a->root.empty()) return report_error({ErrorCode::BadInput, "a standalone run needs --root DIR", false});

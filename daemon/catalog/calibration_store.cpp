@@ -72,6 +72,16 @@ Result<std::optional<CalibrationRunRow>> load_open_calibration(Catalog& catalog)
       CalibrationRunRow{st->column_int(0), st->column_int(1), st->column_text(2), st->column_text(3), st->column_text(4), st->column_text(5)}};
 }
 
+Result<CalibrationRunRow> load_calibration_run(Catalog& catalog, RowId run_id) {
+  auto st = catalog.db().prepare("SELECT id, session_id, lens_state, plan_json, state, cursor_json FROM calibration_run WHERE id = ?1");
+  if (!st) return std::unexpected(st.error());
+  st->bind(1, run_id);
+  auto row = st->step();
+  if (!row) return std::unexpected(row.error());
+  if (!*row) return fail(ErrorCode::NotFound, "no calibration run " + std::to_string(run_id) + " (see `flarerig catalog calibrations`)");
+  return CalibrationRunRow{st->column_int(0), st->column_int(1), st->column_text(2), st->column_text(3), st->column_text(4), st->column_text(5)};
+}
+
 Result<RowId> calibration_point_id(Catalog& catalog, RowId run_id, int idx) {
   auto st = catalog.db().prepare("SELECT id FROM calibration_point WHERE run_id = ?1 AND idx = ?2");
   if (!st) return std::unexpected(st.error());

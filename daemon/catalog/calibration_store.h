@@ -26,6 +26,8 @@ Result<RowId> create_calibration_run(Catalog& catalog, RowId session_id, const s
 Status save_calibration_state(Catalog& catalog, RowId run_id, const std::string& state, const std::string& cursor_json);
 // The run whose session is still open (at most one per dataset root), if any.
 Result<std::optional<CalibrationRunRow>> load_open_calibration(Catalog& catalog);
+// One run by id (any state).
+Result<CalibrationRunRow> load_calibration_run(Catalog& catalog, RowId run_id);
 Result<RowId> calibration_point_id(Catalog& catalog, RowId run_id, int idx);
 Status link_calibration_frame(Catalog& catalog, RowId capture_id, RowId point_id, int exposure_idx);
 

@@ -93,6 +93,9 @@ check "calibrate --sim: similarity holds for one oil pupil, homography fits" "jq
 check "calibrate: 4 x (6 exposures + dark) frames catalogued as psf / dark" "[ \"\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM capture WHERE kind='psf'\")/\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM capture WHERE kind='dark'\")\" = 24/4 ]"
 "$bin" catalog calibration 1 --root cal --json > calpts.json
 check "catalog calibration: points with plate and image positions and metrics" "jq -e 'length == 4 and all(.[]; .log_ncc > 0.9 and .ee80_px > 0 and (.x_px | type) == \"number\" and .plate_x_mm >= 0)' calpts.json > /dev/null"
+"$bin" calibrate --root cal --reanalyse 1 --max-radius 40 --json > calre.json 2> /dev/null
+check "calibrate --reanalyse: a finished run analysed again from its frames with another crop" \
+  "jq -e '.result.summary.scored == 4' calre.json > /dev/null && jq -e '.run.plan.max_radius == 40' cal/calibrations/c0001/similarity.json > /dev/null && [ \"\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM event WHERE kind='calibration_reanalysed'\")\" = 1 ]"
 # Interrupted standalone run (killed after the 3rd committed frame): the same command resumes it.
 FLARERIG_CRASH_AT=shot-committed:3 "$bin" calibrate --root calk --sim --grid 2x2 --brackets 1/10000,1/100,1 --settle-ms 0 > /dev/null 2>&1 && rc_kill=0 || rc_kill=$?
 "$bin" calibrate --root calk --sim --grid 2x2 --brackets 1/10000,1/100,1 --settle-ms 0 > calk.txt 2> calk.err && rc=0 || rc=$?
