@@ -273,18 +273,18 @@ void add_calibrate_command(CLI::App& app, Action& action, const std::string& soc
   c->add_option("--lens-state,--label,--sim-lens", a->lens_state, "What is on the lens (clean, oil, dust, fingerprint, scratch, heavy, or your id); "
                                                                    "with --sim it also sets the sim lens (default oil)");
   c->add_option("--notes", a->notes, "Free text stored with the run");
-  c->add_option("--grid", a->grid, "Grid of source positions NxM");
+  c->add_option("--grid", a->grid, "Grid of source positions NxM")->capture_default_str();
   c->add_option("--origin", a->origin, "Plate position of the first grid point, X,Y mm (default 0,0)");
-  c->add_option("--span", a->span_x, "Plate travel covered by the grid in X, mm");
-  c->add_option("--span-y", a->span_y, "Plate travel covered by the grid in Y, mm");
+  c->add_option("--span", a->span_x, "Plate travel covered by the grid in X, mm")->capture_default_str();
+  c->add_option("--span-y", a->span_y, "Plate travel covered by the grid in Y, mm")->capture_default_str();
   c->add_option("--points", a->points_file, "Explicit positions instead of the grid: a file of x_mm,y_mm lines");
-  c->add_option("--brackets", a->brackets, "Shutter times, e.g. 1/1000,1/100,1/10 or 0.001,0.01");
-  c->add_option("--settle-ms", a->settle_ms, "Wait after each move before the first frame");
-  c->add_option("--source", a->source, "Which LED of the plate is the point source");
-  c->add_option("--level", a->level, "LED level, 0..1");
+  c->add_option("--brackets", a->brackets, "Shutter times, e.g. 1/1000,1/100,1/10 or 0.001,0.01")->capture_default_str();
+  c->add_option("--settle-ms", a->settle_ms, "Wait after each move before the first frame")->capture_default_str();
+  c->add_option("--source", a->source, "Which LED of the plate is the point source")->capture_default_str();
+  c->add_option("--level", a->level, "LED level, 0..1")->capture_default_str();
   c->add_option("--iso", a->iso, "ISO for every frame (default: the camera's)");
   c->add_option("--aperture", a->aperture, "f-number for every frame (default: the camera's)");
-  c->add_option("--max-radius", a->max_radius, "Largest PSF crop half-size, px");
+  c->add_option("--max-radius", a->max_radius, "Largest PSF crop half-size, px")->capture_default_str();
   c->add_flag("--no-dark", a->no_dark, "No dark frame per point");
   c->add_flag("--detach", a->detach, "On flarerigd: start the run and return (follow with flarerig watch)");
   c->add_flag("--json", a->json, "Print the run's final status as JSON");
@@ -293,9 +293,9 @@ void add_calibrate_command(CLI::App& app, Action& action, const std::string& soc
             "  flarerig calibrate --root /tmp/ds --sim --lens-state oil --grid 5x3          # standalone sim lab\n"
             "  flarerigd --root /data/ds --camera gphoto2 --plate grbl:/dev/ttyUSB0 &\n"
             "  flarerig calibrate --root /data/ds --lens-state oil-03 --grid 7x5 --brackets 1/4000,1/500,1/60,1/8,1\n"
+            "  flarerig calibrate --root /data/ds --reanalyse 3 --max-radius 90              # a finished run, analysed again\n"
             "The bracket must reach the faint tails (the default spans 1/100000 s to 1 s): too short a bracket scores noise.\n"
-            "pause / resume / abort --reason work on a run on flarerigd as on a capture session.\n"
-            "  flarerig calibrate --root /data/ds --reanalyse 3 --max-radius 90              # a finished run, analysed again");
+            "pause / resume / abort --reason work on a run on flarerigd as on a capture session.");
   auto* max_radius_opt = c->get_option("--max-radius");
   c->callback([&action, &socket, a, max_radius_opt] {
     const bool max_radius_given = max_radius_opt->count() > 0;

@@ -36,7 +36,8 @@ void notify([[maybe_unused]] const char* state) {
 int main(int argc, char** argv) {
   using namespace flarerig;
   CLI::App app{"flarerigd: the flarerig capture daemon. Walks an operator through clean -> GT -> degrade -> shoot,\n"
-               "static-checks every shot, catalogues every pair, survives crashes. Drive it with `flarerig`."};
+               "static-checks every shot, catalogues every pair, survives crashes; runs PSF similarity calibration runs\n"
+               "(plate grid x exposure bracket, `flarerig calibrate`). Drive it with `flarerig`."};
   std::string root, socket, camera_spec, plate_spec, sim_faults, size = "1024x683";
   bool sim = false;
   std::uint64_t seed = 7;
@@ -49,7 +50,8 @@ int main(int argc, char** argv) {
   app.add_option("--camera", camera_spec, "Camera backend: gphoto2[:PORT] (see `flarerig devices`)");
   app.add_option("--plate", plate_spec, "Point-source plate: grbl:PATH, psfp:PATH, usb:VID:PID[:SERIAL], sim (with --sim: the sim plate "
                                         "is in front of the sim camera by default)");
-  app.footer("Examples:\n  flarerigd --root /data/flare --sim\n  flarerigd --root /data/flare --camera gphoto2 --socket /run/flarerig.sock");
+  app.footer("Examples:\n  flarerigd --root /data/flare --sim\n  flarerigd --root /data/flare --camera gphoto2 --plate grbl:/dev/ttyUSB0 --socket /run/flarerig.sock\n"
+             "  flarerigd --root /tmp/ds --camera gphoto2:ptpip:127.0.0.1:15740:15740     # the PTP/IP camera simulator");
   CLI11_PARSE(app, argc, argv);
 
   auto log = spdlog::stderr_color_mt("flarerigd");
