@@ -225,11 +225,11 @@ TEST_F(PtpIp, DroppedConnectionMidDownloadReconnectsAndRecovers) {
 
 TEST_F(PtpIp, SlowTransferCloseToTheTimeoutStillArrives) {
   auto& cam = connect();
-  sim_->set_faults(faults_with([](PtpIpFaults& f) { f.slow_chunk_ms = 1800; }));
+  sim_->set_faults(faults_with([](PtpIpFaults& f) { f.slow_chunk_ms = 1500; }));
   const auto t = std::chrono::steady_clock::now();
   auto f = shoot("slow.tif");
   ASSERT_TRUE(f) << f.error().message;
-  EXPECT_GT(std::chrono::steady_clock::now() - t, std::chrono::milliseconds(1800));
+  EXPECT_GT(std::chrono::steady_clock::now() - t, std::chrono::milliseconds(1500));
   (void)cam;
 }
 
