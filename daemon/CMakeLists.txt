@@ -19,7 +19,7 @@ target_link_libraries(flarerig_backends PUBLIC flarerig_drivers flarerig_sim fla
 
 # The capture protocol engine (flarerigd runs it; unit tests drive it directly).
 add_library(flarerig_engine STATIC engine/plan.cpp engine/engine.cpp engine/engine_shoot.cpp engine/engine_status.cpp
-  engine/reconcile.cpp engine/calibration_plan.cpp engine/calibration_engine.cpp engine/calibration_analysis.cpp)
+  engine/reconcile.cpp engine/calibration_plan.cpp engine/calibration_engine.cpp engine/calibration_analysis.cpp engine/session_log.cpp)
 target_link_libraries(flarerig_engine PUBLIC flarerig_capture PRIVATE flarerig_warnings)
 
 # The socket API and the flarerigd binary.

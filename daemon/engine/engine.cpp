@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include "daemon/catalog/progress.h"
+#include "daemon/engine/session_log.h"
 #include "drivers/core/image_io.h"
 
 namespace flarerig {
@@ -291,14 +292,13 @@ Status CaptureEngine::abort(const std::string& reason) {
   if (state_ == EngineState::Idle || state_ == EngineState::Done || state_ == EngineState::Aborted)
     return std::unexpected(illegal("abort", state_));
   if (reason.empty()) return fail(ErrorCode::BadInput, "an abort needs a reason (it is stored with the session)");
-  auto tx = Transaction::begin(catalog_.db());
-  if (!tx) return std::unexpected(tx.error());
-  if (auto s = catalog_.end_session(session_id_, "aborted", reason); !s) return s;
-  state_ = EngineState::Aborted;
+  const EngineState before = state_;
+  state_ = EngineState::Aborted;  // what save() writes inside the abort's transaction
+  if (auto s = commit_abort(catalog_, session_id_, reason, [&] { return save(); }); !s) {
+    state_ = before;  // nothing was written: the session is still open
+    return s;
+  }
   end_reason_ = reason;
-  if (auto s = save(); !s) return s;
-  if (auto e = catalog_.append_event(session_id_, "aborted", nlohmann::json{{"reason", reason}}.dump()); !e) return std::unexpected(e.error());
-  if (auto c = tx->commit(); !c) return c;
   emit({{"event", "state"}, {"state", to_string(state_)}, {"reason", reason}, {"progress", progress()}});
   return {};
 }
@@ -306,8 +306,7 @@ Status CaptureEngine::abort(const std::string& reason) {
 void CaptureEngine::suspend(const Error& e) {
   fault_ = e.message;
   state_ = EngineState::Suspended;
-  (void)save();
-  (void)catalog_.append_event(session_id_, "suspended", nlohmann::json{{"error", e.describe()}}.dump());
+  record_suspend(catalog_, session_id_, e, [&] { return save(); });
   emit({{"event", "state"}, {"state", to_string(state_)}, {"prompt", prompt()}, {"fault", fault_}, {"progress", progress()}});
 }
 
