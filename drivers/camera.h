@@ -5,6 +5,7 @@
 
 #include "drivers/core/error.h"
 #include "drivers/core/frame.h"
+#include "drivers/core/interrupt.h"
 
 namespace flarerig {
 
@@ -14,9 +15,9 @@ struct CameraInfo {
   std::string port;
 };
 
-class Camera {
+// A capture wait watches the interrupt (watch()): raised, it ends with ErrorCode::Interrupted and no file.
+class Camera : public Interruptible {
  public:
-  virtual ~Camera() = default;
   virtual Status open() = 0;
   virtual void close() = 0;  // idempotent
   virtual Result<CameraInfo> info() = 0;

@@ -3,6 +3,7 @@
 #include <string>
 
 #include "drivers/core/error.h"
+#include "drivers/core/interrupt.h"
 
 namespace flarerig {
 
@@ -20,9 +21,10 @@ struct PlateInfo {
   bool can_move = true;
 };
 
-class Plate {
+// home() and move_to() watch the interrupt (watch()): raised, the driver stops the stage (stop()) and
+// returns ErrorCode::Interrupted; the position is then unknown until the next move.
+class Plate : public Interruptible {
  public:
-  virtual ~Plate() = default;
   virtual Status open() = 0;
   virtual void close() = 0;  // idempotent
   virtual Result<PlateInfo> info() = 0;

@@ -15,6 +15,7 @@ std::string_view to_string(ErrorCode code) {
     case ErrorCode::Io: return "io";
     case ErrorCode::BadInput: return "bad-input";
     case ErrorCode::Unsupported: return "unsupported";
+    case ErrorCode::Interrupted: return "interrupted";
     case ErrorCode::Internal: return "internal";
   }
   return "internal";

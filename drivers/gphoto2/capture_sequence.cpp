@@ -74,10 +74,11 @@ Result<CaptureSequenceResult> run_capture_sequence(CaptureIo& io, const CaptureS
     // (A CaptureComplete seen here may be the previous shot's, late: it does not end the wait.)
     const auto deadline = Clock::now() + std::chrono::milliseconds(o.capture_timeout_ms);
     while (first.empty() && Clock::now() < deadline) {
+      if (o.interrupted && o.interrupted()) return fail(ErrorCode::Interrupted, "the capture was interrupted before the camera announced its file");
       CaptureIo::Event e = CaptureIo::Event::Timeout;
       std::string path;
       const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
-      if (int er = io.next_event(std::clamp(left, 1, 500), e, path); er < GP_OK) return std::unexpected(translate_gphoto2_error(er, "wait for the captured file"));
+      if (int er = io.next_event(std::clamp(left, 1, o.interrupted ? 50 : 500), e, path); er < GP_OK) return std::unexpected(translate_gphoto2_error(er, "wait for the captured file"));
       if (e == CaptureIo::Event::FileAdded) first = path;
     }
     if (first.empty())

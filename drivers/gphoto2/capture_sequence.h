@@ -5,6 +5,7 @@
 // the sequence and every error code can be tested without a camera.
 #pragma once
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,7 @@ struct CaptureSequenceOptions {
   bool delete_from_card = false;     // only meaningful when the capture target is the card
   int event_timeout_ms = 300;        // quiet time that ends the event drain
   int capture_timeout_ms = 30000;    // event-driven trigger: the longest wait for the first FileAdded
+  std::function<bool()> interrupted; // raised during the wait for the file: Interrupted, nothing downloaded
 };
 
 struct CaptureSequenceResult {

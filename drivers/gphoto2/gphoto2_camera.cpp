@@ -413,6 +413,7 @@ Result<Frame> GPhoto2Camera::capture(const std::filesystem::path& download_path)
   CaptureSequenceOptions o;
   o.delete_from_card = delete_from_card_ && capture_target_ != "Internal RAM";
   o.capture_timeout_ms = static_cast<int>(capture_timeout_.count());
+  o.interrupted = [this] { return interrupted(); };
   deadline_ = std::chrono::steady_clock::now() + capture_timeout_ + std::chrono::seconds(5);  // libgphoto2's own loops: a backstop
   cancelled_ = false;
   auto shot = run_capture_sequence(io, o, download_path);

@@ -196,6 +196,10 @@ Status GrblPlate::move_to(double x, double y) {
                      std::chrono::milliseconds(static_cast<long>(3000.0 * 60.0 * distance / std::max(1.0, max_rate_mm_min_)) + 5000);
   while (std::chrono::steady_clock::now() < limit) {
     std::this_thread::sleep_for(o_.poll_interval);
+    if (interrupted()) {
+      if (auto s = stop(); !s) return s;  // feed hold + soft reset: the planner is empty, the stage still
+      return fail(ErrorCode::Interrupted, fmt::format("the move to ({:g}, {:g}) was interrupted: the stage stopped", x, y));
+    }
     if (auto s = refresh_status(); !s) return s;
     if (state_ == "Alarm") return fail(ErrorCode::Alarm, fmt::format("the stage went into Alarm during the move ({})", grbl_alarm_text(last_alarm_)));
     const double wx = mpos_x_ - wco_x_, wy = mpos_y_ - wco_y_;

@@ -21,14 +21,18 @@ ErrorCode code_for_err(int err) {
 
 }  // namespace
 
-Result<std::string> PsfpPlate::request(const std::string& line, std::chrono::milliseconds timeout) {
+Result<std::string> PsfpPlate::request(const std::string& line, std::chrono::milliseconds timeout, bool interruptible) {
   if (!link_) return fail(ErrorCode::Disconnected, "PSFP plate on " + path_ + " is not open");
   if (auto s = link_->write(line + "\n"); !s) return std::unexpected(s.error());
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   for (;;) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) return fail(ErrorCode::Timeout, fmt::format("the plate did not answer '{}' within {} ms", line, timeout.count()), true);
-    auto reply = link_->read_line(left);
+    if (interruptible && interrupted()) {
+      if (auto s = stop_after_interrupt(line); !s) return std::unexpected(s.error());
+      return fail(ErrorCode::Interrupted, "'" + line + "' was interrupted: the plate stopped");
+    }
+    auto reply = link_->read_line(interruptible ? std::min(left, std::chrono::milliseconds(20)) : left);
     if (!reply) {
       if (reply.error().code == ErrorCode::Timeout) continue;
       return std::unexpected(reply.error());
@@ -84,14 +88,35 @@ Result<PlateInfo> PsfpPlate::info() {
   return info_;
 }
 
+// STOP ends the pending MOVE / HOME with `ERR 7 stopped` and is itself answered `OK`.
+Status PsfpPlate::stop_after_interrupt(const std::string& line) {
+  if (auto s = link_->write("STOP\n"); !s) return s;
+  // A move that arrived just before STOP was answered OK already: then two OKs come, else ERR 7 + OK.
+  int oks_wanted = 0;
+  const auto deadline = std::chrono::steady_clock::now() + o_.reply_timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto reply = link_->read_line(o_.reply_timeout);
+    if (!reply) {
+      if (reply.error().code == ErrorCode::Timeout) continue;
+      return std::unexpected(reply.error());
+    }
+    if (reply->rfind("ERR 7", 0) == 0) { oks_wanted = 1; continue; }
+    if (reply->rfind("OK", 0) == 0) {
+      if (oks_wanted == 0) { oks_wanted = 1; continue; }  // the move's own OK
+      return {};
+    }
+  }
+  return fail(ErrorCode::Timeout, "the plate did not confirm STOP after interrupting '" + line + "'", true);
+}
+
 Status PsfpPlate::home() {
-  auto r = request("HOME", o_.move_timeout);
+  auto r = request("HOME", o_.move_timeout, true);
   if (!r) return std::unexpected(r.error());
   return {};
 }
 
 Status PsfpPlate::move_to(double x, double y) {
-  auto r = request(fmt::format("MOVE {:.3f} {:.3f}", x, y), o_.move_timeout);  // OK only once arrived
+  auto r = request(fmt::format("MOVE {:.3f} {:.3f}", x, y), o_.move_timeout, true);  // OK only once arrived
   if (!r) return std::unexpected(r.error());
   auto p = position();
   if (!p) return std::unexpected(p.error());

@@ -30,7 +30,9 @@ class PsfpPlate final : public Plate {
 
  private:
   // Sends one command and returns its one reply line (EVT lines are logged and skipped; ERR is an error).
-  Result<std::string> request(const std::string& line, std::chrono::milliseconds timeout);
+  // `interruptible`: a MOVE / HOME wait that an Interrupt may cut short (STOP is sent, Interrupted returned).
+  Result<std::string> request(const std::string& line, std::chrono::milliseconds timeout, bool interruptible = false);
+  Status stop_after_interrupt(const std::string& line);
 
   std::string path_;
   Options o_;

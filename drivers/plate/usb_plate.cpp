@@ -70,6 +70,10 @@ Status UsbPlate::wait_idle(double x, double y, bool check_target) {
         return fail(ErrorCode::Protocol, fmt::format("the USB plate stopped at ({:.3f}, {:.3f}), not at ({:.3f}, {:.3f})", s->x, s->y, x, y));
       return {};
     }
+    if (interrupted()) {
+      if (auto st = stop(); !st) return st;
+      return fail(ErrorCode::Interrupted, "the USB plate's move was interrupted: it stopped");
+    }
     std::this_thread::sleep_for(o_.poll_interval);
   }
   return fail(ErrorCode::Timeout, "the USB plate did not come to rest in time", true);

@@ -18,6 +18,7 @@ class FirmwarePlate final : public Plate {
   Result<PlatePosition> position() override { return plate_.position(); }
   Status set_source(int index, double level) override { return plate_.set_source(index, level); }
   Status stop() override { return plate_.stop(); }
+  void watch(const Interrupt* interrupt) override { plate_.watch(interrupt); }
 
  private:
   std::shared_ptr<PsfpFirmware> fw_;  // declared first: outlives the driver talking to it

@@ -1,6 +1,9 @@
 // SimCamera: settings, fault schedule, render -> expose -> write a 16-bit PNG like a download would.
 #include "mocks/sim/sim_camera.h"
 
+#include <chrono>
+#include <thread>
+
 #include <charconv>
 #include <sstream>
 
@@ -107,6 +110,10 @@ const PsfSet& SimCamera::current_psf() {
 
 Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
   if (disconnected_ || !open_) return fail(ErrorCode::Disconnected, "sim camera is not connected", true);
+  for (auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.capture_ms); std::chrono::steady_clock::now() < end;) {
+    if (interrupted()) return fail(ErrorCode::Interrupted, "the capture was interrupted before the camera delivered its file");
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   const int shot = ++shots_;
   SceneFaults faults;
   for (const auto& f : options_.faults) {

@@ -35,6 +35,8 @@ struct SimCameraOptions {
   // Light sources that are not part of the scene but are in front of the camera at capture time: the
   // point sources of a (simulated) plate. Called for every capture.
   std::function<std::vector<LightSource>()> extra_sources;
+  // How long a capture takes (exposure + readout + download of a real body); an Interrupt ends the wait.
+  int capture_ms = 0;
 };
 
 class SimCamera : public Camera {
