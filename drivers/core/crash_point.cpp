@@ -6,16 +6,39 @@
 #include <string>
 
 namespace flarerig {
+namespace {
+
+struct Armed {
+  std::string name;
+  int n = 0, count = 0;
+};
+
+Armed& armed() {
+  static Armed a = [] {
+    Armed out;
+    if (const char* spec = std::getenv("FLARERIG_CRASH_AT")) {
+      const char* colon = std::strrchr(spec, ':');
+      out.name = colon ? std::string(spec, static_cast<size_t>(colon - spec)) : std::string(spec);
+      out.n = colon ? std::atoi(colon + 1) : 1;
+    }
+    return out;
+  }();
+  return a;
+}
+
+}  // namespace
 
 void crash_point(const char* name) {
-  static const char* spec = std::getenv("FLARERIG_CRASH_AT");
-  if (!spec) return;
-  static int count = 0;
-  const char* colon = std::strrchr(spec, ':');
-  const size_t len = colon ? static_cast<size_t>(colon - spec) : std::strlen(spec);
-  if (std::strlen(name) != len || std::strncmp(spec, name, len) != 0) return;
-  const int n = colon ? std::atoi(colon + 1) : 1;
-  if (++count == n) std::raise(SIGKILL);
+  Armed& a = armed();
+  if (a.n <= 0 || a.name != name) return;
+  if (++a.count == a.n) std::raise(SIGKILL);
+}
+
+void arm_crash_point(const char* name, int n) {
+  Armed& a = armed();
+  a.name = name;
+  a.n = n;
+  a.count = 0;
 }
 
 }  // namespace flarerig
