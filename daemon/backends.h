@@ -1,12 +1,44 @@
-// The one place that knows every backend: fills a DeviceRegistry with the real drivers and the sims.
+// The one place that knows every backend: fills a DeviceRegistry with the real drivers and the sims,
+// and assembles a whole rig (camera + plate + the operator's hands) from one description.
 #pragma once
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "drivers/camera.h"
+#include "drivers/lens_operator.h"
+#include "drivers/plate.h"
 #include "drivers/registry.h"
 
 namespace flarerig {
 
-// Cameras: "sim[:faults]" (a sim night scene; faults as for `flarerig demo --faults`), "gphoto2[:PORT]".
+// Cameras: "sim[:faults]" (the sim rig's camera; faults as for `flarerig demo --faults`), "gphoto2[:PORT]".
 // Plates: "grbl:PATH", "psfp:PATH", "usb:VID:PID[:SERIAL]", "sim" (a PSFP simulator on a pty, driven by
 // the real PSFP driver).
 DeviceRegistry make_default_registry();
+
+// What an engine drives. On a real rig the lens operator is a no-op (the operator's hands did it); on the
+// sim rig it cleans and degrades the sim lens, and the sim plate's lit LEDs show up in the sim frames.
+struct Rig {
+  std::unique_ptr<Camera> camera;
+  std::unique_ptr<Plate> plate;  // may be null: a rig without a point-source plate
+  std::unique_ptr<LensOperator> lens;
+  std::string description;
+};
+
+struct SimRigOptions {
+  int width = 1024, height = 683;
+  std::uint64_t seed = 7;
+  std::string faults;        // "bump@3,disconnect@5", see sim::parse_faults
+  bool plate = true;         // the sim plate stands in front of the sim camera (calibration runs)
+  int capture_ms = 0;        // how long a sim capture takes (a real body: exposure + readout + download)
+};
+
+// The sim rig, built here and nowhere else: flarerigd --sim / --camera sim, flarerig calibrate --sim,
+// flarerig demo and the tests.
+Result<Rig> make_sim_rig(const SimRigOptions& options);
+// A rig from device specs: camera "sim[:faults]" is the sim rig (then plate "" or "sim" is its coupled
+// plate); any other camera is a real one with the manual lens operator, plate "" = none.
+Result<Rig> make_rig(const std::string& camera_spec, const std::string& plate_spec, SimRigOptions sim = {});
 
 }  // namespace flarerig

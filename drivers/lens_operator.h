@@ -17,4 +17,12 @@ class LensOperator {
   virtual void leave_calibration_lab() {}
 };
 
+// A real rig: the operator's hands did it; nothing to simulate.
+class ManualLensOperator final : public LensOperator {
+ public:
+  void start_scene(int) override {}
+  void clean_lens() override {}
+  void apply_degradation(const std::string&, int) override {}
+};
+
 }  // namespace flarerig

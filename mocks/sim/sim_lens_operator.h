@@ -25,12 +25,4 @@ class SimLensOperator final : public LensOperator {
   std::optional<SimWorld> saved_;
 };
 
-// A real rig: the operator's hands are their own; nothing to simulate.
-class NoLensOperator final : public LensOperator {
- public:
-  void start_scene(int) override {}
-  void clean_lens() override {}
-  void apply_degradation(const std::string&, int) override {}
-};
-
 }  // namespace flarerig::sim
