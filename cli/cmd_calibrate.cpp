@@ -3,7 +3,7 @@
 // crash-safely and catalogued, the plate-mm -> image-px homography is fitted from the detected sources,
 // and the field analysis is written into the run's folder and the catalogue.
 //
-// Two ways to run it, one engine (CalibrationEngine) either way:
+// Two ways to run it, one engine (EngineCore with the calibration kind) either way:
 //   on flarerigd (default): the daemon's camera and plate; pause / resume / abort from any terminal.
 //   standalone (--sim, or --camera SPEC --plate SPEC): in this process; an interrupted run resumes when
 //   the same command is given again on the same root.
@@ -25,10 +25,7 @@
 #include "daemon/backends.h"
 #include "daemon/catalog/calibration_store.h"
 #include "daemon/engine/calibration_analysis.h"
-#include "daemon/engine/calibration_engine.h"
-#include "mocks/firmware/sim_plate.h"
-#include "mocks/sim/sim_camera.h"
-#include "mocks/sim/sim_lens_operator.h"
+#include "daemon/engine/session_start.h"
 
 namespace flarerig::cli {
 namespace {
@@ -88,12 +85,8 @@ Result<CalibrationPlan> build_plan(const CalibrateArgs& a) {
   // Validate exactly as the daemon will.
   auto checked = calibration_plan_from_json(calibration_plan_to_json(p));
   if (!checked) return checked;
-  if (a.iso > 0 || a.aperture > 0) {
-    ExposureSettings e;
-    if (a.iso > 0) e.iso = a.iso;
-    if (a.aperture > 0) e.aperture_f = a.aperture;
-    checked->settings = e;
-  }
+  if (a.iso > 0) checked->requested.iso = a.iso;  // the rest as the camera is set
+  if (a.aperture > 0) checked->requested.aperture_f = a.aperture;
   return checked;
 }
 
@@ -167,7 +160,14 @@ int run_reanalyse(const CalibrateArgs& a, bool max_radius_given) {
   if (max_radius_given) plan->max_radius = a.max_radius;
   auto out = analyse_calibration_run(*catalog, run->id, *plan, fmt::format("calibrations/c{:04d}", run->id));
   if (!out) return report_error(out.error());
-  (void)catalog->append_event(run->session_id, "calibration_reanalysed", nlohmann::json{{"max_radius", plan->max_radius}, {"summary", out->summary}}.dump());
+  {
+    auto tx = Transaction::begin(catalog->db());
+    if (!tx) return report_error(tx.error());
+    if (auto s = store_calibration_outcome(*catalog, run->id, *out); !s) return report_error(s.error());
+    if (auto e = catalog->append_event(run->session_id, "calibration_reanalysed", nlohmann::json{{"max_radius", plan->max_radius}, {"summary", out->summary}}.dump()); !e)
+      return report_error(e.error());
+    if (auto c = tx->commit(); !c) return report_error(c.error());
+  }
   const nlohmann::json status = {{"state", "done"}, {"calibration_run_id", run->id}, {"lens_state", run->lens_state},
                                  {"result", {{"summary", out->summary}, {"homography_rms_px", out->homography_rms_px}, {"report_dir", out->report_dir}, {"frames", out->frames}}}};
   return print_result(status, a.json);
@@ -178,50 +178,40 @@ int run_standalone(const CalibrateArgs& a) {
   if (!plan) return report_error(plan.error());
   auto catalog = Catalog::open(a.root);
   if (!catalog) return report_error(catalog.error());
-  std::unique_ptr<Camera> camera;
-  std::unique_ptr<Plate> plate;
-  std::unique_ptr<LensOperator> lens;
-  if (a.sim) {
-    sim::SceneOptions scene;
-    scene.size = {1024, 683};
-    auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
-    auto coupled = sim::make_coupled_sim_plate(sim::kLabPlateOptics);
-    if (!coupled) return report_error(coupled.error());
-    plate = std::move(coupled->plate);
-    sim::SimCameraOptions o;
-    o.extra_sources = coupled->sources;
-    camera = std::make_unique<sim::SimCamera>(world, o);
-    lens = std::make_unique<sim::SimLensOperator>(world, scene);
-  } else {
-    auto c = make_default_registry().make_camera(a.camera);
-    if (!c) return report_error(c.error());
-    camera = std::move(*c);
-    auto p = make_default_registry().make_plate(a.plate);
-    if (!p) return report_error(p.error());
-    plate = std::move(*p);
-    lens = std::make_unique<sim::NoLensOperator>();
-  }
-  CalibrationEngine engine(*catalog, *camera, plate.get(), *lens, [&](const nlohmann::json& e) {
+  SimRigOptions so;  // the sim lab: the plate in front of a 1024 x 683 sim camera
+  auto rig = a.sim ? make_sim_rig(so) : make_rig(a.camera, a.plate);
+  if (!rig) return report_error(rig.error());
+  // Same engine as flarerigd, on this thread: nothing else has to answer while it waits on a device.
+  EngineCore engine(*catalog, [&](const nlohmann::json& e) {
     if (e.contains("progress")) print_progress(e["progress"]);
   });
-  if (auto s = engine.restore(); !s) return report_error(s.error());
-  if (engine.active()) {
+  if (auto s = restore_open_session(engine, *catalog, *rig); !s) return report_error(s.error());
+  if (engine.open() && engine.kind()->name() != "calibration")
+    return report_error({ErrorCode::BadInput, "a capture session of this dataset is still open: finish or abort it first", false});
+  if (engine.open()) {
     std::fprintf(stderr, "calibrate: resuming calibration run %s (state %s); the new options are not used\n",
                  engine.status()["calibration_run_id"].dump().c_str(), to_string(engine.state()).c_str());
     if (engine.state() != EngineState::Running)
       if (auto s = engine.resume(); !s) return report_error(s.error());
-  } else if (auto s = engine.start(*plan); !s) {
+  } else if (auto s = start_calibration(engine, *catalog, *rig, *plan); !s) {
     return report_error(s.error());
   }
-  std::signal(SIGINT, [](int) { g_interrupted = true; });
+  static EngineCore* interruptible = nullptr;
+  interruptible = &engine;
+  std::signal(SIGINT, [](int) {
+    g_interrupted = true;
+    if (interruptible) interruptible->interrupt();  // an atomic store: cuts a plate move or capture short
+  });
   while (engine.wants_work()) {
     if (g_interrupted) {
+      engine.clear_interrupt();
       (void)engine.pause(true);
       std::fprintf(stderr, "\ncalibrate: interrupted; run the same command again to resume\n");
       return 130;
     }
     engine.step();
   }
+  interruptible = nullptr;
   return print_result(engine.status(), a.json);
 }
 

@@ -6,9 +6,8 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
-#include "daemon/capture/scripted_session.h"
-#include "mocks/sim/sim_camera.h"
-#include "mocks/sim/sim_lens_operator.h"
+#include "daemon/backends.h"
+#include "daemon/engine/scripted_session.h"
 
 namespace flarerig::cli {
 namespace {
@@ -28,19 +27,17 @@ int run_demo(const DemoArgs& a) {
   int w = 0, h = 0;
   if (std::sscanf(a.size.c_str(), "%dx%d", &w, &h) != 2 || w < 128 || h < 128)
     return report_error({ErrorCode::BadInput, "--size wants WxH (at least 128x128), got '" + a.size + "'", false});
-  auto faults = sim::parse_faults(a.faults);
-  if (!faults) return report_error(faults.error());
   auto catalog = Catalog::open(a.root);
   if (!catalog) return report_error(catalog.error());
 
-  sim::SceneOptions scene;
-  scene.size = {w, h};
-  scene.seed = a.seed;
-  auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
-  sim::SimCameraOptions options;
-  options.faults = *faults;
-  sim::SimCamera camera(world, options);
-  sim::SimLensOperator op(world, scene);
+  SimRigOptions so;
+  so.width = w;
+  so.height = h;
+  so.seed = a.seed;
+  so.faults = a.faults;
+  so.plate = false;
+  auto rig = make_sim_rig(so);
+  if (!rig) return report_error(rig.error());
   ScriptedPlan plan;
   plan.scenes = a.scenes;
   plan.degradations = a.degradations;
@@ -54,7 +51,7 @@ int run_demo(const DemoArgs& a) {
     std::printf("%-5s %-6s %-12s %-54s %8s %8s %9s %5s  %s\n", "scene", "kind", "degradation", "file", "dx px", "dy px", "rot deg",
                 "conf", "verdict");
   }
-  auto result = run_scripted_session(*catalog, camera, op, plan, [&](const ShotOutcome& s) {
+  auto result = run_scripted_session(*catalog, *rig, plan, [&](const ShotOutcome& s) {
     if (a.json) return;
     if (s.kind == "gt") {
       std::printf("%-5d %-6s %-12s %-54s %8s %8s %9s %5s  %s\n", s.scene + 1, "gt", "-", s.path.c_str(), "", "", "", "", "ground truth");

@@ -30,16 +30,19 @@ void add_plan_options(CLI::App* cmd, PlanArgs& a) {
   cmd->add_flag("--closing-gt", a.closing_gt, "Re-clean and re-shoot the GT at the end of each scene");
   cmd->add_option("--notes", a.notes, "Free text stored with the session");
   cmd->add_option("--iso", a.iso, "Lock ISO (default: what the camera is set to)");
-  cmd->add_option("--shutter", a.shutter, "Lock shutter time, s");
-  cmd->add_option("--aperture", a.aperture, "Lock f-number");
+  cmd->add_option("--shutter", a.shutter, "Lock shutter time, s (default: what the camera is set to)");
+  cmd->add_option("--aperture", a.aperture, "Lock f-number (default: what the camera is set to)");
 }
 
 nlohmann::json plan_json(const PlanArgs& a) {
   nlohmann::json p = {{"operator", a.operator_name}, {"notes", a.notes}, {"scenes", a.scenes}, {"degradations", a.degradations},
                       {"shots", a.shots}, {"gt_shots", a.gt_shots}, {"closing_gt", a.closing_gt}};
-  if (a.iso || a.shutter > 0 || a.aperture > 0)
-    p["settings"] = {{"iso", a.iso ? a.iso : 400}, {"shutter_s", a.shutter > 0 ? a.shutter : 0.25}, {"aperture_f", a.aperture > 0 ? a.aperture : 8.0},
-                     {"focal_length_mm", 35.0}, {"white_balance", "daylight"}};
+  // Only what was asked: the daemon locks the camera's own values for the rest.
+  nlohmann::json settings = nlohmann::json::object();
+  if (a.iso) settings["iso"] = a.iso;
+  if (a.shutter > 0) settings["shutter_s"] = a.shutter;
+  if (a.aperture > 0) settings["aperture_f"] = a.aperture;
+  if (!settings.empty()) p["settings"] = settings;
   return p;
 }
 

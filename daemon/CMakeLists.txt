@@ -9,7 +9,7 @@ add_library(flarerig_analysis STATIC
   analysis/overlay.cpp analysis/psf_similarity.cpp analysis/psf_field.cpp)
 target_link_libraries(flarerig_analysis PUBLIC flarerig_core PRIVATE flarerig_warnings)
 
-add_library(flarerig_capture STATIC capture/shot_recorder.cpp capture/scripted_session.cpp)
+add_library(flarerig_capture STATIC capture/shot_recorder.cpp)
 target_link_libraries(flarerig_capture PUBLIC flarerig_catalog flarerig_analysis flarerig_drivers nlohmann_json::nlohmann_json
   spdlog::spdlog PRIVATE flarerig_warnings)
 
@@ -18,9 +18,12 @@ add_library(flarerig_backends STATIC backends.cpp)
 target_link_libraries(flarerig_backends PUBLIC flarerig_drivers flarerig_sim flarerig_firmware_sim PRIVATE flarerig_warnings)
 
 # The capture protocol engine (flarerigd runs it; unit tests drive it directly).
-add_library(flarerig_engine STATIC engine/plan.cpp engine/engine.cpp engine/engine_shoot.cpp engine/engine_status.cpp
-  engine/reconcile.cpp engine/calibration_plan.cpp engine/calibration_engine.cpp engine/calibration_analysis.cpp engine/session_log.cpp)
-target_link_libraries(flarerig_engine PUBLIC flarerig_capture PRIVATE flarerig_warnings)
+# The engine core, its session kinds (capture, calibration) and the worker that runs it (flarerigd, the
+# standalone calibrate and the demo use it; unit tests drive the core directly).
+add_library(flarerig_engine STATIC engine/plan.cpp engine/capture_protocol.cpp engine/camera_lock.cpp engine/engine_core.cpp
+  engine/capture_kind.cpp engine/capture_shoot.cpp engine/capture_status.cpp engine/calibration_plan.cpp engine/calibration_kind.cpp
+  engine/calibration_analysis.cpp engine/session_start.cpp engine/engine_host.cpp engine/scripted_session.cpp engine/reconcile.cpp)
+target_link_libraries(flarerig_engine PUBLIC flarerig_capture flarerig_backends PRIVATE flarerig_warnings)
 
 # The socket API and the flarerigd binary.
 add_library(flarerig_api STATIC api/json_line_server.cpp api/engine_api.cpp)

@@ -55,9 +55,20 @@ Result<JsonLineServer> JsonLineServer::listen(const std::string& path, Handler h
   return JsonLineServer(fd, path, std::move(handler));
 }
 
+JsonLineServer::JsonLineServer(int fd, std::string path, Handler handler)
+    : listen_fd_(fd), path_(std::move(path)), handler_(std::move(handler)), outbox_(std::make_shared<Outbox>()) {
+  int p[2];
+  if (::pipe2(p, O_CLOEXEC | O_NONBLOCK) == 0) {
+    wake_read_ = p[0];
+    outbox_->wake_write = p[1];
+  }
+}
+
 JsonLineServer::JsonLineServer(JsonLineServer&& o) noexcept
-    : listen_fd_(o.listen_fd_), path_(std::move(o.path_)), handler_(std::move(o.handler_)), clients_(std::move(o.clients_)) {
+    : listen_fd_(o.listen_fd_), wake_read_(o.wake_read_), path_(std::move(o.path_)), handler_(std::move(o.handler_)),
+      clients_(std::move(o.clients_)), next_client_(o.next_client_), outbox_(std::move(o.outbox_)) {
   o.listen_fd_ = -1;
+  o.wake_read_ = -1;
   o.clients_.clear();
 }
 
@@ -66,6 +77,41 @@ JsonLineServer::~JsonLineServer() {
   if (listen_fd_ >= 0) {
     ::close(listen_fd_);
     ::unlink(path_.c_str());
+  }
+  if (wake_read_ >= 0) ::close(wake_read_);
+  if (outbox_) {
+    std::lock_guard lock(outbox_->mutex);
+    if (outbox_->wake_write >= 0) ::close(outbox_->wake_write);
+    outbox_->wake_write = -1;  // a reply arriving after shutdown is dropped
+  }
+}
+
+void JsonLineServer::Outbox::push(Outgoing o) {
+  std::lock_guard lock(mutex);
+  if (wake_write < 0) return;
+  lines.push_back(std::move(o));
+  const char byte = 1;
+  (void)!::write(wake_write, &byte, 1);  // a full pipe already means "wake up"
+}
+
+void JsonLineServer::flush_outbox() {
+  char buf[256];
+  while (::read(wake_read_, buf, sizeof buf) > 0) {}
+  std::vector<Outgoing> lines;
+  {
+    std::lock_guard lock(outbox_->mutex);
+    lines.swap(outbox_->lines);
+  }
+  for (const auto& o : lines) {
+    for (auto it = clients_.begin(); it != clients_.end();) {
+      const bool to_it = o.client == 0 ? it->second.subscribed : it->second.id == o.client;
+      if (to_it && !send_line(it->first, o.line)) {
+        ::close(it->first);
+        it = clients_.erase(it);
+      } else {
+        ++it;
+      }
+    }
   }
 }
 
@@ -90,11 +136,13 @@ void JsonLineServer::accept_clients() {
   for (;;) {
     const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
     if (fd < 0) return;
-    clients_[fd] = Client{};
+    Client c;
+    c.id = next_client_++;
+    clients_[fd] = std::move(c);
   }
 }
 
-nlohmann::json JsonLineServer::handle_line(const std::string& line, Client& c) {
+std::optional<nlohmann::json> JsonLineServer::handle_line(const std::string& line, Client& c) {
   const nlohmann::json req = nlohmann::json::parse(line, nullptr, false);
   if (req.is_discarded()) return error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "invalid JSON");
   if (!req.is_object()) return error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "a request is a JSON object");
@@ -103,10 +151,18 @@ nlohmann::json JsonLineServer::handle_line(const std::string& line, Client& c) {
   const nlohmann::json params = req.value("params", nlohmann::json::object());
   if (!params.is_object()) return error_reply(id, std::string(to_string(ErrorCode::BadInput)), "'params' must be an object");
   bool subscribe = false;
-  auto result = handler_(req["method"].get<std::string>(), params, subscribe);
-  if (!result) return error_reply(id, std::string(to_string(result.error().code)), result.error().message);
+  auto reply_line = [id](const Result<nlohmann::json>& r) -> nlohmann::json {
+    if (!r) return error_reply(id, std::string(to_string(r.error().code)), r.error().message);
+    return {{"id", id}, {"ok", true}, {"result", *r}};
+  };
+  std::weak_ptr<Outbox> outbox = outbox_;
+  Respond later = [outbox, client = c.id, reply_line](Result<nlohmann::json> r) {
+    if (auto o = outbox.lock()) o->push({client, reply_line(r).dump()});
+  };
+  auto result = handler_(req["method"].get<std::string>(), params, subscribe, std::move(later));
   if (subscribe) c.subscribed = true;
-  return {{"id", id}, {"ok", true}, {"result", *result}};
+  if (!result) return std::nullopt;  // answered later
+  return reply_line(*result);
 }
 
 bool JsonLineServer::serve(int fd, Client& c) {
@@ -133,18 +189,18 @@ bool JsonLineServer::serve(int fd, Client& c) {
       send_line(fd, error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "request line longer than 64 KiB").dump());
       return false;
     }
-    if (!send_line(fd, handle_line(line, c).dump())) return false;
+    if (auto reply = handle_line(line, c); reply && !send_line(fd, reply->dump())) return false;
   }
   return true;
 }
 
 bool JsonLineServer::poll_once(int timeout_ms) {
-  std::vector<pollfd> fds{{listen_fd_, POLLIN, 0}};
+  std::vector<pollfd> fds{{listen_fd_, POLLIN, 0}, {wake_read_, POLLIN, 0}};
   for (const auto& [fd, _] : clients_) fds.push_back({fd, POLLIN, 0});
   const int r = ::poll(fds.data(), fds.size(), timeout_ms);
   if (r < 0) return errno != EINTR;
   if (fds[0].revents & POLLIN) accept_clients();
-  for (size_t i = 1; i < fds.size(); ++i) {
+  for (size_t i = 2; i < fds.size(); ++i) {
     if (!fds[i].revents) continue;
     auto it = clients_.find(fds[i].fd);
     if (it == clients_.end()) continue;
@@ -153,19 +209,10 @@ bool JsonLineServer::poll_once(int timeout_ms) {
       clients_.erase(it);
     }
   }
+  flush_outbox();  // replies answered later and events, whether or not the pipe woke us
   return true;
 }
 
-void JsonLineServer::broadcast(const nlohmann::json& event) {
-  const std::string line = event.dump();
-  for (auto it = clients_.begin(); it != clients_.end();) {
-    if (it->second.subscribed && !send_line(it->first, line)) {
-      ::close(it->first);
-      it = clients_.erase(it);
-    } else {
-      ++it;
-    }
-  }
-}
+void JsonLineServer::broadcast(const nlohmann::json& event) { outbox_->push({0, event.dump()}); }
 
 }  // namespace flarerig

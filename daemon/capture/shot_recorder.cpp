@@ -48,8 +48,7 @@ std::vector<LightSourceRow> to_rows(const std::vector<LightSource>& sources) {
   return rows;
 }
 
-Result<RowId> commit_shot(Catalog& catalog, const DurableShot& shot, CaptureRow row, const std::vector<LightSource>& sources,
-                          const std::function<Status(RowId)>& more) {
+Result<RowId> insert_shot_rows(Catalog& catalog, const DurableShot& shot, CaptureRow row, const std::vector<LightSource>& sources) {
   row.path = shot.relative_path;
   row.sha256 = shot.sha256;
   row.bytes = shot.bytes;
@@ -58,11 +57,18 @@ Result<RowId> commit_shot(Catalog& catalog, const DurableShot& shot, CaptureRow 
   row.exposure = shot.frame.metadata.exposure;
   row.camera_serial = shot.frame.metadata.camera_serial;
   if (row.captured_at.empty()) row.captured_at = utc_now_iso8601();
-  auto tx = Transaction::begin(catalog.db());
-  if (!tx) return std::unexpected(tx.error());
   auto id = catalog.insert_capture(row);
   if (!id) return std::unexpected(id.error());
   if (auto s = catalog.insert_light_sources(*id, to_rows(sources)); !s) return std::unexpected(s.error());
+  return *id;
+}
+
+Result<RowId> commit_shot(Catalog& catalog, const DurableShot& shot, CaptureRow row, const std::vector<LightSource>& sources,
+                          const std::function<Status(RowId)>& more) {
+  auto tx = Transaction::begin(catalog.db());
+  if (!tx) return std::unexpected(tx.error());
+  auto id = insert_shot_rows(catalog, shot, std::move(row), sources);
+  if (!id) return std::unexpected(id.error());
   if (more) {
     if (auto s = more(*id); !s) return std::unexpected(s.error());
   }

@@ -24,6 +24,9 @@ Result<DurableShot> take_durable_shot(Camera& camera, const std::filesystem::pat
 
 std::vector<LightSourceRow> to_rows(const std::vector<LightSource>& sources);
 
+// Inserts the capture row and its light sources inside the caller's transaction; returns the capture id.
+Result<RowId> insert_shot_rows(Catalog& catalog, const DurableShot& shot, CaptureRow row, const std::vector<LightSource>& sources);
+
 // Inserts the capture row and its light sources, calls `more` (pairs, step advance, events) inside the
 // same transaction, and commits. Returns the capture id.
 Result<RowId> commit_shot(Catalog& catalog, const DurableShot& shot, CaptureRow row, const std::vector<LightSource>& sources,

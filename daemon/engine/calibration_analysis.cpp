@@ -104,15 +104,16 @@ Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_i
   std::filesystem::rename(dir / "similarity.json.tmp", dir / "similarity.json");
   if (!cv::imwrite((dir / "heatmap.png").string(), r->heatmap) || !cv::imwrite((dir / "contact_sheet.png").string(), r->contact_sheet))
     return fail(ErrorCode::Io, "cannot write the heatmap / contact sheet into " + dir.string());
-  auto tx = Transaction::begin(catalog.db());
-  if (!tx) return std::unexpected(tx.error());
-  if (auto s = store_calibration_results(catalog, run_id, points, homography, out.homography_rms_px, r->report["summary"], report_dir); !s)
-    return std::unexpected(s.error());
-  if (auto s = tx->commit(); !s) return std::unexpected(s.error());
+  out.points = points;
+  out.homography = homography;
   out.summary = r->report["summary"];
   out.report_dir = report_dir;
   out.frames = static_cast<int>(frames->size());
   return out;
+}
+
+Status store_calibration_outcome(Catalog& catalog, RowId run_id, const CalibrationOutcome& o) {
+  return store_calibration_results(catalog, run_id, o.points, o.homography, o.homography_rms_px, o.summary, o.report_dir);
 }
 
 }  // namespace flarerig

@@ -62,10 +62,18 @@ Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j) {
       p.points.push_back({pt[0].get<double>(), pt[1].get<double>()});
     }
   }
+  int version = 1;
+  if (auto v = read_field(j, "version", version, kWhat); !v) return std::unexpected(v.error());
+  if (version > kPlanVersion) return fail(ErrorCode::Unsupported, "the calibration plan was written by a newer flarerig (version " + std::to_string(version) + ")");
   if (j.contains("settings")) {
-    auto e = settings_from_json(j["settings"]);
+    auto r = settings_request_from_json(j["settings"]);
+    if (!r) return std::unexpected(r.error());
+    p.requested = *r;
+  }
+  if (j.contains("locked_settings") || (version < 2 && j.contains("settings"))) {
+    auto e = settings_from_json(j.contains("locked_settings") ? j["locked_settings"] : j["settings"]);
     if (!e) return std::unexpected(e.error());
-    p.settings = *e;
+    p.locked = *e;
   }
   if (p.lens_state.empty()) return fail(ErrorCode::BadInput, "the calibration plan needs a lens_state label (clean, oil, dust, ... what is on the lens?)");
   if (p.points.empty() && (p.grid_x < 1 || p.grid_y < 1 || p.grid_x * p.grid_y < 2 || p.grid_x > 100 || p.grid_y > 100))
@@ -82,7 +90,7 @@ Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j) {
 }
 
 nlohmann::json calibration_plan_to_json(const CalibrationPlan& p) {
-  nlohmann::json j = {{"lens_state", p.lens_state}, {"notes", p.notes}, {"grid_x", p.grid_x}, {"grid_y", p.grid_y},
+  nlohmann::json j = {{"version", kPlanVersion}, {"lens_state", p.lens_state}, {"notes", p.notes}, {"grid_x", p.grid_x}, {"grid_y", p.grid_y},
                       {"origin_x_mm", p.origin_x_mm}, {"origin_y_mm", p.origin_y_mm}, {"span_x_mm", p.span_x_mm}, {"span_y_mm", p.span_y_mm},
                       {"brackets_s", p.brackets_s}, {"dark", p.dark}, {"settle_ms", p.settle_ms}, {"source", p.source}, {"level", p.level},
                       {"max_radius", p.max_radius}};
@@ -90,7 +98,8 @@ nlohmann::json calibration_plan_to_json(const CalibrationPlan& p) {
     j["points"] = nlohmann::json::array();
     for (const auto& pt : p.points) j["points"].push_back({pt.x_mm, pt.y_mm});
   }
-  if (p.settings) j["settings"] = settings_to_json(*p.settings);
+  if (!p.requested.empty()) j["settings"] = settings_request_to_json(p.requested);
+  if (p.locked) j["locked_settings"] = settings_to_json(*p.locked);
   return j;
 }
 
@@ -106,13 +115,18 @@ std::vector<PlatePoint> plan_positions(const CalibrationPlan& p) {
 
 int frames_per_point(const CalibrationPlan& p) { return static_cast<int>(p.brackets_s.size()) + (p.dark ? 1 : 0); }
 
-nlohmann::json calibration_cursor_to_json(const CalibrationCursor& c) { return {{"point", c.point}, {"slot", c.slot}}; }
+nlohmann::json calibration_cursor_to_json(const CalibrationCursor& c) {
+  return {{"version", kCalibrationCursorVersion}, {"point", c.point}, {"slot", c.slot}, {"analysed", c.analysed}};
+}
 
 Result<CalibrationCursor> calibration_cursor_from_json(const nlohmann::json& j) {
   CalibrationCursor c;
   if (!j.is_object()) return fail(ErrorCode::BadInput, "a calibration cursor is a JSON object");
-  for (auto s : {read_field(j, "point", c.point, kWhat), read_field(j, "slot", c.slot, kWhat)})
+  int version = 1;
+  for (auto s : {read_field(j, "version", version, kWhat), read_field(j, "point", c.point, kWhat), read_field(j, "slot", c.slot, kWhat),
+                 read_field(j, "analysed", c.analysed, kWhat)})
     if (!s) return std::unexpected(s.error());
+  if (version > kCalibrationCursorVersion) return fail(ErrorCode::Unsupported, "the calibration cursor was written by a newer flarerig");
   if (c.point < 0 || c.slot < 0) return fail(ErrorCode::BadInput, "a calibration cursor cannot be negative");
   return c;
 }

@@ -9,6 +9,8 @@
 #include <nlohmann/json.hpp>
 
 #include "drivers/core/error.h"
+#include "daemon/engine/plan.h"
+#include "drivers/core/error.h"
 #include "drivers/core/frame.h"
 
 namespace flarerig {
@@ -29,7 +31,8 @@ struct CalibrationPlan {
   int source = 0;                  // which LED of the plate is the point source
   double level = 1.0;              // its level, 0..1
   int max_radius = 60;             // largest PSF crop half-size, px (analysis)
-  std::optional<ExposureSettings> settings;  // ISO / aperture / WB for every frame (shutter from the bracket)
+  SettingsRequest requested;                // ISO / aperture / WB asked for (the rest: as the camera is)
+  std::optional<ExposureSettings> locked;   // what the run locked (the shutter follows the bracket)
 };
 
 Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j);
@@ -45,9 +48,11 @@ Result<std::vector<double>> parse_brackets(const std::string& s);
 Result<std::pair<int, int>> parse_grid(const std::string& s);
 
 struct CalibrationCursor {
-  int point = 0;  // next grid point
-  int slot = 0;   // next frame of that point (0 .. frames_per_point - 1)
+  int point = 0;          // next grid point
+  int slot = 0;           // next frame of that point (0 .. frames_per_point - 1)
+  bool analysed = false;  // the analysis step committed (version 2; version 1 ended with the state 'done')
 };
+inline constexpr int kCalibrationCursorVersion = 2;
 
 nlohmann::json calibration_cursor_to_json(const CalibrationCursor& c);
 Result<CalibrationCursor> calibration_cursor_from_json(const nlohmann::json& j);

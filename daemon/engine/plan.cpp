@@ -1,8 +1,10 @@
 #include "daemon/engine/plan.h"
 
-#include "daemon/engine/json_fields.h"
-
 #include <array>
+
+#include <fmt/format.h>
+
+#include "daemon/engine/json_fields.h"
 
 namespace flarerig {
 namespace {
@@ -23,18 +25,64 @@ bool phase_needs_operator(Phase p) {
   return p == Phase::Clean || p == Phase::Position || p == Phase::Degrade || p == Phase::ClosingClean;
 }
 
+ExposureSettings apply_request(const SettingsRequest& r, ExposureSettings e) {
+  if (r.iso) e.iso = *r.iso;
+  if (r.shutter_s) e.shutter_s = *r.shutter_s;
+  if (r.aperture_f) e.aperture_f = *r.aperture_f;
+  if (r.white_balance) e.white_balance = *r.white_balance;
+  return e;
+}
+
+Result<SettingsRequest> settings_request_from_json(const nlohmann::json& j) {
+  if (!j.is_object()) return fail(ErrorCode::BadInput, "plan 'settings' is an object (iso, shutter_s, aperture_f, white_balance)");
+  SettingsRequest r;
+  try {
+    if (j.contains("iso")) r.iso = j["iso"].get<int>();
+    if (j.contains("shutter_s")) r.shutter_s = j["shutter_s"].get<double>();
+    if (j.contains("aperture_f")) r.aperture_f = j["aperture_f"].get<double>();
+    if (j.contains("white_balance")) r.white_balance = j["white_balance"].get<std::string>();
+  } catch (const nlohmann::json::exception&) {
+    return fail(ErrorCode::BadInput, "plan 'settings' has a field of the wrong type (iso: integer; shutter_s, aperture_f: numbers; white_balance: text)");
+  }
+  if (r.iso && (*r.iso < 25 || *r.iso > 409600)) return fail(ErrorCode::BadInput, "ISO must be 25..409600");
+  if (r.shutter_s && !(*r.shutter_s > 0 && *r.shutter_s <= 3600)) return fail(ErrorCode::BadInput, "the shutter time must be in (0, 3600] s");
+  if (r.aperture_f && !(*r.aperture_f >= 0.7 && *r.aperture_f <= 128)) return fail(ErrorCode::BadInput, "the aperture must be f/0.7..f/128");
+  return r;
+}
+
+nlohmann::json settings_request_to_json(const SettingsRequest& r) {
+  nlohmann::json j = nlohmann::json::object();
+  if (r.iso) j["iso"] = *r.iso;
+  if (r.shutter_s) j["shutter_s"] = *r.shutter_s;
+  if (r.aperture_f) j["aperture_f"] = *r.aperture_f;
+  if (r.white_balance) j["white_balance"] = *r.white_balance;
+  return j;
+}
+
 Result<SessionPlan> plan_from_json(const nlohmann::json& j) {
   if (!j.is_object()) return fail(ErrorCode::BadInput, "a plan is a JSON object");
   SessionPlan p;
-  for (auto s : {read_field(j, "operator", p.operator_name), read_field(j, "notes", p.notes), read_field(j, "scenes", p.scenes),
-                 read_field(j, "gt_shots", p.gt_shots), read_field(j, "degradations", p.degradations), read_field(j, "shots", p.shots),
-                 read_field(j, "closing_gt", p.closing_gt), read_field(j, "max_shift_px", p.check.max_shift_px),
+  int version = 1;
+  for (auto s : {read_field(j, "version", version), read_field(j, "operator", p.operator_name), read_field(j, "notes", p.notes),
+                 read_field(j, "scenes", p.scenes), read_field(j, "gt_shots", p.gt_shots), read_field(j, "degradations", p.degradations),
+                 read_field(j, "shots", p.shots), read_field(j, "closing_gt", p.closing_gt), read_field(j, "max_shift_px", p.check.max_shift_px),
                  read_field(j, "max_rotation_deg", p.check.max_rotation_deg), read_field(j, "min_confidence", p.check.min_confidence)})
     if (!s) return std::unexpected(s.error());
+  if (version > kPlanVersion) return fail(ErrorCode::Unsupported, fmt::format("the plan was written by a newer flarerig (plan version {}, this one reads up to {})", version, kPlanVersion));
   if (j.contains("settings")) {
+    auto r = settings_request_from_json(j["settings"]);
+    if (!r) return std::unexpected(r.error());
+    p.requested = *r;
+  }
+  if (j.contains("locked_settings")) {
+    auto e = settings_from_json(j["locked_settings"]);
+    if (!e) return std::unexpected(e.error());
+    p.locked = *e;
+  } else if (version < 2 && j.contains("settings")) {
+    // Version 1 stored the settings it locked, every field, as "settings".
     auto e = settings_from_json(j["settings"]);
     if (!e) return std::unexpected(e.error());
-    p.settings = *e;
+    p.locked = *e;
   }
   if (p.operator_name.empty()) return fail(ErrorCode::BadInput, "the plan needs an operator name (who is at the rig?)");
   if (p.scenes < 1 || p.scenes > 1000) return fail(ErrorCode::BadInput, "scenes must be 1..1000");
@@ -45,11 +93,12 @@ Result<SessionPlan> plan_from_json(const nlohmann::json& j) {
 }
 
 nlohmann::json plan_to_json(const SessionPlan& p) {
-  nlohmann::json j = {{"operator", p.operator_name}, {"notes", p.notes}, {"scenes", p.scenes}, {"gt_shots", p.gt_shots},
-                      {"degradations", p.degradations}, {"shots", p.shots}, {"closing_gt", p.closing_gt},
+  nlohmann::json j = {{"version", kPlanVersion}, {"operator", p.operator_name}, {"notes", p.notes}, {"scenes", p.scenes},
+                      {"gt_shots", p.gt_shots}, {"degradations", p.degradations}, {"shots", p.shots}, {"closing_gt", p.closing_gt},
                       {"max_shift_px", p.check.max_shift_px}, {"max_rotation_deg", p.check.max_rotation_deg},
                       {"min_confidence", p.check.min_confidence}};
-  if (p.settings) j["settings"] = settings_to_json(*p.settings);
+  if (!p.requested.empty()) j["settings"] = settings_request_to_json(p.requested);
+  if (p.locked) j["locked_settings"] = settings_to_json(*p.locked);
   return j;
 }
 
@@ -66,33 +115,34 @@ nlohmann::json settings_to_json(const ExposureSettings& e) {
 }
 
 nlohmann::json cursor_to_json(const Cursor& c) {
-  return {{"phase", to_string(c.phase)}, {"scene", c.scene}, {"gt_shot", c.gt_shot}, {"degradation", c.degradation},
-          {"shot", c.shot}, {"take", c.take}, {"gt_take", c.gt_take}, {"scene_id", c.scene_id},
+  return {{"version", kCursorVersion}, {"phase", to_string(c.phase)}, {"scene", c.scene}, {"gt_shot", c.gt_shot},
+          {"degradation", c.degradation}, {"shot", c.shot}, {"take", c.take}, {"gt_take", c.gt_take}, {"scene_id", c.scene_id},
           {"gt_capture_id", c.gt_capture_id}, {"degradation_id", c.degradation_id}, {"degradation_kind", c.degradation_kind},
-          {"awaiting_decision", c.awaiting_decision}, {"rejected_reason", c.rejected_reason}};
+          {"awaiting_decision", c.awaiting_decision}, {"rejected_reason", c.rejected_reason}, {"same_motion_rejects", c.same_motion_rejects},
+          {"last_reject_dx", c.last_reject_dx}, {"last_reject_dy", c.last_reject_dy}};
 }
 
+// Every field has its default: a cursor of an older version (fewer fields) reads as it was meant.
 Result<Cursor> cursor_from_json(const nlohmann::json& j) {
+  if (!j.is_object()) return fail(ErrorCode::Protocol, "stored session cursor is not a JSON object");
   Cursor c;
-  try {
-    auto phase = phase_from_string(j.at("phase").get<std::string>());
-    if (!phase) return std::unexpected(phase.error());
-    c.phase = *phase;
-    c.scene = j.at("scene").get<int>();
-    c.gt_shot = j.at("gt_shot").get<int>();
-    c.degradation = j.at("degradation").get<int>();
-    c.shot = j.at("shot").get<int>();
-    c.take = j.at("take").get<int>();
-    c.gt_take = j.at("gt_take").get<int>();
-    c.scene_id = j.at("scene_id").get<std::int64_t>();
-    c.gt_capture_id = j.at("gt_capture_id").get<std::int64_t>();
-    c.degradation_id = j.at("degradation_id").get<std::int64_t>();
-    c.degradation_kind = j.at("degradation_kind").get<std::string>();
-    c.awaiting_decision = j.at("awaiting_decision").get<bool>();
-    c.rejected_reason = j.at("rejected_reason").get<std::string>();
-  } catch (const nlohmann::json::exception& e) {
-    return fail(ErrorCode::Protocol, std::string("stored session cursor is unreadable: ") + e.what());
-  }
+  int version = 1;
+  std::string phase = "clean";
+  constexpr const char* kWhat = "session cursor";
+  for (auto s : {read_field(j, "version", version, kWhat), read_field(j, "phase", phase, kWhat), read_field(j, "scene", c.scene, kWhat),
+                 read_field(j, "gt_shot", c.gt_shot, kWhat), read_field(j, "degradation", c.degradation, kWhat), read_field(j, "shot", c.shot, kWhat),
+                 read_field(j, "take", c.take, kWhat), read_field(j, "gt_take", c.gt_take, kWhat), read_field(j, "scene_id", c.scene_id, kWhat),
+                 read_field(j, "gt_capture_id", c.gt_capture_id, kWhat), read_field(j, "degradation_id", c.degradation_id, kWhat),
+                 read_field(j, "degradation_kind", c.degradation_kind, kWhat), read_field(j, "awaiting_decision", c.awaiting_decision, kWhat),
+                 read_field(j, "rejected_reason", c.rejected_reason, kWhat), read_field(j, "same_motion_rejects", c.same_motion_rejects, kWhat),
+                 read_field(j, "last_reject_dx", c.last_reject_dx, kWhat), read_field(j, "last_reject_dy", c.last_reject_dy, kWhat)})
+    if (!s) return fail(ErrorCode::Protocol, "stored " + s.error().message);
+  if (version > kCursorVersion)
+    return fail(ErrorCode::Unsupported, fmt::format("the session was written by a newer flarerig (cursor version {}, this one reads up to {})", version, kCursorVersion));
+  auto p = phase_from_string(phase);
+  if (!p) return std::unexpected(p.error());
+  c.phase = *p;
+  if (c.scene < 0 || c.gt_shot < 0 || c.degradation < 0 || c.shot < 0 || c.take < 1) return fail(ErrorCode::Protocol, "stored session cursor has a negative index");
   return c;
 }
 

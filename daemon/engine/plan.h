@@ -1,6 +1,8 @@
 // A session plan (what the operator asked for) and the cursor (where the session stands in it); both
 // round-trip through JSON because the catalogue stores them and the socket API carries them.
 #pragma once
+#include <cstdint>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -11,6 +13,22 @@
 
 namespace flarerig {
 
+// What the operator asked to lock; a field left out keeps what the camera is set to.
+struct SettingsRequest {
+  std::optional<int> iso;
+  std::optional<double> shutter_s, aperture_f;
+  std::optional<std::string> white_balance;
+  bool empty() const { return !iso && !shutter_s && !aperture_f && !white_balance; }
+};
+ExposureSettings apply_request(const SettingsRequest& request, ExposureSettings camera);
+Result<SettingsRequest> settings_request_from_json(const nlohmann::json& j);
+nlohmann::json settings_request_to_json(const SettingsRequest& r);
+
+// Plans and cursors carry a version; readers take every field a later version added with its default,
+// so a session left open by one version resumes under the next.
+inline constexpr int kPlanVersion = 2;
+inline constexpr int kCursorVersion = 2;
+
 struct SessionPlan {
   std::string operator_name;
   std::string notes;
@@ -19,7 +37,8 @@ struct SessionPlan {
   int degradations = 3;      // K per scene
   int shots = 2;             // M per degradation
   bool closing_gt = false;   // re-clean and re-shoot the GT at the end of each scene
-  std::optional<ExposureSettings> settings;  // none: lock whatever the camera is set to
+  SettingsRequest requested;                // what the operator asked for (the rest: as the camera is)
+  std::optional<ExposureSettings> locked;   // what start() locked: the camera's settings + the request
   StaticCheckOptions check;
 };
 
@@ -44,7 +63,16 @@ struct Cursor {
   std::string degradation_kind;
   bool awaiting_decision = false;  // a rejected shot waits for retake / skip / regt
   std::string rejected_reason;
+  // Consecutive rejections of this shot that measured the same motion (a real bump: regt is the way on).
+  int same_motion_rejects = 0;
+  double last_reject_dx = 0, last_reject_dy = 0;
 };
+
+// The protocol's arithmetic, pure functions of plan and cursor (every phase change happens here).
+Cursor after_gt_shot(const SessionPlan& plan, Cursor c, std::int64_t capture_id);
+Cursor after_flare_shot(const SessionPlan& plan, Cursor c, bool accepted, const std::string& reason, double dx, double dy);
+Cursor after_closing_gt(const SessionPlan& plan, Cursor c);
+Cursor after_skip(const SessionPlan& plan, Cursor c);
 
 nlohmann::json cursor_to_json(const Cursor& c);
 Result<Cursor> cursor_from_json(const nlohmann::json& j);

@@ -1,19 +1,17 @@
-// A scripted (non-interactive) capture session: clean -> GT -> for each degradation: degrade -> shots,
-// every flare shot static-checked against its GT and catalogued as a pair. The capture daemon replaces the
-// script with an operator; the shot path, the check and the catalogue rows are the same.
+// A scripted (non-interactive) capture session: a script answers the real engine's prompts (clean,
+// position, degrade with the next kind of the list, closing clean; a rejected shot is skipped, retaken
+// or answered with a new GT as the plan says). The shots, checks, rows and crash safety are the engine's
+// own: `flarerig demo` and the tests run exactly what flarerigd runs.
 #pragma once
 #include <functional>
 #include <string>
 #include <vector>
 
 #include "daemon/analysis/static_check.h"
+#include "daemon/backends.h"
 #include "daemon/catalog/catalog.h"
-#include "drivers/camera.h"
-#include "drivers/lens_operator.h"
 
 namespace flarerig {
-
-// What the operator does to the lens between shots (the sim world implements it for the demo).
 
 struct ScriptedPlan {
   std::string operator_name = "demo";
@@ -22,6 +20,7 @@ struct ScriptedPlan {
   std::vector<std::string> degradations{"oil", "dust", "fingerprint"};
   int gt_shots = 1;
   int shots_per_degradation = 2;
+  std::string on_reject = "skip";  // skip | retake (then skip after 2 takes) | regt
   StaticCheckOptions check;
 };
 
@@ -32,7 +31,7 @@ struct ShotOutcome {
   std::string path;         // relative to the root
   RowId capture_id = 0;
   bool accepted = true;
-  StaticCheckResult check;  // flare shots only
+  StaticCheckResult check;  // flare shots only: dx, dy, rotation, confidence, reason
 };
 
 struct ScriptedSessionResult {
@@ -40,7 +39,7 @@ struct ScriptedSessionResult {
   std::vector<ShotOutcome> shots;
 };
 
-Result<ScriptedSessionResult> run_scripted_session(Catalog& catalog, Camera& camera, LensOperator& lens, const ScriptedPlan& plan,
+Result<ScriptedSessionResult> run_scripted_session(Catalog& catalog, Rig& rig, const ScriptedPlan& plan,
                                                    const std::function<void(const ShotOutcome&)>& on_shot = {});
 
 }  // namespace flarerig

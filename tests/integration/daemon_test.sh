@@ -90,7 +90,7 @@ out=$(F rpc "$(head -c 70000 /dev/zero | tr '\0' 'x')")
 check "oversize line: error reply" "jq -e '.ok == false and (.error.message | test(\"64 KiB\"))' <<<'$out' > /dev/null"
 check "the daemon still serves after all that" "[ \"\$(state)\" = idle ]"
 F confirm 2> "$work/confirm.err"; rc=$?
-check "confirm while idle: exit 2, clear message" "[ $rc -eq 2 ] && grep -q 'cannot confirm while the engine is idle' '$work/confirm.err'"
+check "confirm while idle: exit 2, clear message" "[ $rc -eq 2 ] && grep -q 'cannot confirm while the session is idle' '$work/confirm.err'"
 F abort 2> /dev/null; rc=$?
 check "abort without --reason is refused by the CLI" "[ $rc -ne 0 ]"
 stop_daemon

@@ -47,15 +47,18 @@ TEST(CalibrationPlan, JsonRoundTripAndRefusals) {
   p.brackets_s = {0.001, 0.1};
   p.dark = false;
   p.points = {{0, 0}, {20, 10}, {40, 20}};
-  p.settings = ExposureSettings{400, 0.01, 5.6, 35, "daylight"};
+  p.requested.iso = 400;  // only what was asked: the aperture stays the camera's
+  p.locked = ExposureSettings{400, 0.01, 5.6, 35, "daylight"};
   auto back = calibration_plan_from_json(calibration_plan_to_json(p));
   ASSERT_TRUE(back) << back.error().message;
   EXPECT_EQ(back->lens_state, "oil-03");
   EXPECT_EQ(back->points.size(), 3u);
   EXPECT_FALSE(back->dark);
   EXPECT_EQ(frames_per_point(*back), 2);
-  ASSERT_TRUE(back->settings);
-  EXPECT_EQ(back->settings->iso, 400);
+  EXPECT_EQ(back->requested.iso, 400);
+  EXPECT_FALSE(back->requested.aperture_f);
+  ASSERT_TRUE(back->locked);
+  EXPECT_EQ(back->locked->aperture_f, 5.6);
 
   auto refused = [&](nlohmann::json j, const std::string& says) {
     auto r = calibration_plan_from_json(j);

@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "daemon/capture/scripted_session.h"
+#include "daemon/engine/scripted_session.h"
 #include "daemon/catalog/queries.h"
 #include "daemon/catalog/verify.h"
 #include "daemon/dataset/export.h"
@@ -27,18 +27,19 @@ class DatasetTest : public ::testing::Test {
     fs::remove_all(root_);
     auto cat = Catalog::open(root_);
     ASSERT_TRUE(cat);
-    sim::SceneOptions scene;
-    scene.size = {384, 256};
-    auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
-    sim::SimCameraOptions o;
-    o.faults = *sim::parse_faults("bump@5");
-    sim::SimCamera cam(world, o);
-    sim::SimLensOperator lens(world, scene);
+    SimRigOptions o;
+    o.width = 384;
+    o.height = 256;
+    o.seed = sim::SceneOptions{}.seed;
+    o.faults = "bump@5";
+    o.plate = false;
+    auto rig = make_sim_rig(o);
+    ASSERT_TRUE(rig);
     ScriptedPlan plan;
     plan.degradations = {"oil", "dust"};
     plan.shots_per_degradation = 2;
     plan.operator_name = "ana";
-    ASSERT_TRUE(run_scripted_session(*cat, cam, lens, plan));
+    ASSERT_TRUE(run_scripted_session(*cat, *rig, plan));
     // A degradation note that tries to escape: it must never reach a file name.
     ASSERT_TRUE(cat->db().exec("UPDATE degradation SET description = '../../etc/passwd' WHERE kind = 'dust'"));
   }

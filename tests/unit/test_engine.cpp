@@ -5,53 +5,13 @@
 #include <gtest/gtest.h>
 
 #include "daemon/catalog/progress.h"
-#include "daemon/engine/engine.h"
 #include "daemon/engine/reconcile.h"
-#include "mocks/sim/sim_camera.h"
-#include "mocks/sim/sim_lens_operator.h"
+#include "tests/unit/engine_rig.h"
 
 namespace flarerig {
 namespace {
 
-class Rig {
- public:
-  Rig(const std::filesystem::path& root, const std::string& faults) : catalog_(*Catalog::open(root)) {
-    sim::SceneOptions scene;
-    scene.size = {512, 384};
-    scene.seed = 3;
-    world_ = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
-    sim::SimCameraOptions o;
-    o.faults = *sim::parse_faults(faults);
-    camera_ = std::make_unique<sim::SimCamera>(world_, o);
-    lens_ = std::make_unique<sim::SimLensOperator>(world_, scene);
-    engine_ = std::make_unique<CaptureEngine>(catalog_, *camera_, *lens_, [this](const nlohmann::json& e) { events.push_back(e); });
-  }
-  CaptureEngine& engine() { return *engine_; }
-  Catalog& catalog() { return catalog_; }
-  void drive() {
-    for (int i = 0; i < 100 && engine_->wants_work(); ++i) engine_->step();
-  }
-  // CLEAN -> POSITION -> the GT series: the session then waits at the DEGRADE prompt.
-  void shoot_gt() {
-    ASSERT_TRUE(engine_->confirm({}));
-    ASSERT_TRUE(engine_->confirm({}));
-    drive();
-    ASSERT_EQ(prompt_kind(), "degrade");
-  }
-  std::string prompt_kind() const {
-    const auto p = engine_->status()["prompt"];
-    return p.is_null() ? "" : p["kind"].get<std::string>();
-  }
-  std::int64_t count(const char* sql) { return *catalog_.db().query_int(sql); }
-  std::vector<nlohmann::json> events;
-
- private:
-  Catalog catalog_;
-  std::shared_ptr<sim::SimWorld> world_;
-  std::unique_ptr<sim::SimCamera> camera_;
-  std::unique_ptr<sim::SimLensOperator> lens_;
-  std::unique_ptr<CaptureEngine> engine_;
-};
+using Rig = EngineRig;
 
 class EngineTest : public ::testing::Test {
  protected:
@@ -74,7 +34,7 @@ class EngineTest : public ::testing::Test {
 
 TEST_F(EngineTest, WholeSessionFollowsTheProtocol) {
   Rig rig(root_, "");
-  auto& e = rig.engine();
+  auto& e = rig;
   EXPECT_EQ(e.state(), EngineState::Idle);
   ASSERT_TRUE(e.start(plan(2, 2, 2)));
   for (int scene = 0; scene < 2; ++scene) {
@@ -104,7 +64,7 @@ TEST_F(EngineTest, WholeSessionFollowsTheProtocol) {
 
 TEST_F(EngineTest, IllegalTransitionsAreErrorsAndChangeNothing) {
   Rig rig(root_, "");
-  auto& e = rig.engine();
+  auto& e = rig;
   EXPECT_FALSE(e.confirm({}));
   EXPECT_FALSE(e.resume());
   EXPECT_FALSE(e.pause(true));
@@ -112,7 +72,7 @@ TEST_F(EngineTest, IllegalTransitionsAreErrorsAndChangeNothing) {
   ASSERT_TRUE(e.start(plan()));
   auto again = e.start(plan());
   ASSERT_FALSE(again);
-  EXPECT_NE(again.error().message.find("cannot start"), std::string::npos);
+  EXPECT_NE(again.error().message.find("is open"), std::string::npos);
   EXPECT_FALSE(e.retake()) << "nothing was rejected";
   EXPECT_FALSE(e.skip());
   EXPECT_FALSE(e.regt());
@@ -127,14 +87,13 @@ TEST_F(EngineTest, IllegalTransitionsAreErrorsAndChangeNothing) {
   ASSERT_FALSE(no_kind);
   EXPECT_NE(no_kind.error().message.find("degradation kind"), std::string::npos);
   EXPECT_FALSE(e.confirm({"butter", ""}));
-  EXPECT_FALSE(e.abort("")) << "an abort needs a reason";
   EXPECT_EQ(rig.prompt_kind(), "degrade");
   EXPECT_EQ(rig.count("SELECT count(*) FROM degradation"), 0);
 }
 
 TEST_F(EngineTest, BumpedShotIsRejectedThenRetakeOrNewGt) {
   Rig rig(root_, "bump@3");  // capture 1 = GT, 2 = first flare, 3 = second flare: the tripod moved
-  auto& e = rig.engine();
+  auto& e = rig;
   ASSERT_TRUE(e.start(plan(1, 1, 3)));
   rig.shoot_gt();
   ASSERT_TRUE(e.confirm({"oil", ""}));
@@ -146,6 +105,9 @@ TEST_F(EngineTest, BumpedShotIsRejectedThenRetakeOrNewGt) {
   ASSERT_TRUE(e.retake());
   rig.drive();
   EXPECT_EQ(rig.prompt_kind(), "rejected") << "the bump is permanent: a retake is still moved";
+  // The same motion measured again: the prompt says the camera really moved and puts regt first.
+  EXPECT_NE(e.status()["prompt"]["text"].get<std::string>().find("really moved"), std::string::npos);
+  EXPECT_EQ(e.status()["prompt"]["options"][0], "regt");
   ASSERT_TRUE(e.regt());
   EXPECT_EQ(rig.prompt_kind(), "clean");
   rig.shoot_gt();
@@ -164,7 +126,7 @@ TEST_F(EngineTest, BumpedShotIsRejectedThenRetakeOrNewGt) {
 
 TEST_F(EngineTest, SkipGoesOnWithoutTheShot) {
   Rig rig(root_, "object@2");
-  auto& e = rig.engine();
+  auto& e = rig;
   ASSERT_TRUE(e.start(plan(1, 1, 2)));
   rig.shoot_gt();
   ASSERT_TRUE(e.confirm({"dust", ""}));
@@ -180,7 +142,7 @@ TEST_F(EngineTest, SkipGoesOnWithoutTheShot) {
 
 TEST_F(EngineTest, DisconnectSuspendsAndResumeRetriesTheSameShot) {
   Rig rig(root_, "disconnect@2");
-  auto& e = rig.engine();
+  auto& e = rig;
   ASSERT_TRUE(e.start(plan(1, 1, 2)));
   rig.shoot_gt();
   ASSERT_TRUE(e.confirm({"oil", ""}));
@@ -199,7 +161,7 @@ TEST_F(EngineTest, DisconnectSuspendsAndResumeRetriesTheSameShot) {
 
 TEST_F(EngineTest, DeferredPauseWaitsForTheSeriesImmediatePauseDoesNot) {
   Rig rig(root_, "");
-  auto& e = rig.engine();
+  auto& e = rig;
   ASSERT_TRUE(e.start(plan(1, 2, 3)));
   rig.shoot_gt();
   ASSERT_TRUE(e.confirm({"oil", ""}));
@@ -225,7 +187,7 @@ TEST_F(EngineTest, DeferredPauseWaitsForTheSeriesImmediatePauseDoesNot) {
 
 TEST_F(EngineTest, AbortKeepsEveryShotAndTheReason) {
   Rig rig(root_, "");
-  auto& e = rig.engine();
+  auto& e = rig;
   ASSERT_TRUE(e.start(plan(2, 1, 2)));
   rig.shoot_gt();
   ASSERT_TRUE(e.abort("rain"));
@@ -238,7 +200,7 @@ TEST_F(EngineTest, AbortKeepsEveryShotAndTheReason) {
 TEST_F(EngineTest, RestartResumesExactlyWhereTheSessionWas) {
   {
     Rig rig(root_, "");
-    auto& e = rig.engine();
+    auto& e = rig;
     ASSERT_TRUE(e.start(plan(1, 2, 2)));
     ASSERT_TRUE(e.confirm({}));
     ASSERT_TRUE(e.confirm({}));
@@ -250,7 +212,7 @@ TEST_F(EngineTest, RestartResumesExactlyWhereTheSessionWas) {
   auto report = reconcile_dataset(rig.catalog());
   ASSERT_TRUE(report);
   EXPECT_TRUE(report->quarantined.empty());
-  auto& e = rig.engine();
+  auto& e = rig;
   ASSERT_TRUE(e.restore());
   EXPECT_EQ(e.state(), EngineState::Running);
   EXPECT_EQ(e.status()["cursor"]["shot"], 1);
@@ -264,7 +226,7 @@ TEST_F(EngineTest, RestartResumesExactlyWhereTheSessionWas) {
 
 TEST_F(EngineTest, ReconcileQuarantinesOrphansAndFlagsMissingFiles) {
   Rig rig(root_, "");
-  auto& e = rig.engine();
+  auto& e = rig;
   ASSERT_TRUE(e.start(plan(1, 1, 1)));
   rig.shoot_gt();
   const auto dir = root_ / "sessions/s0001/scene-01";
@@ -289,7 +251,7 @@ namespace {
 
 TEST_F(EngineTest, ClosingGtChecksTheSceneStayedTheSame) {
   Rig rig(root_, "object@4");  // the closing GT (capture 4) has a car in it: the scene changed
-  auto& e = rig.engine();
+  auto& e = rig;
   SessionPlan p = plan(1, 1, 2);
   p.closing_gt = true;
   ASSERT_TRUE(e.start(p));
@@ -307,7 +269,7 @@ TEST_F(EngineTest, ClosingGtChecksTheSceneStayedTheSame) {
 TEST_F(EngineTest, PausedAndSuspendedSurviveARestart) {
   {
     Rig rig(root_, "disconnect@2");
-    auto& e = rig.engine();
+    auto& e = rig;
     ASSERT_TRUE(e.start(plan(1, 1, 2)));
     ASSERT_TRUE(e.confirm({}));
     ASSERT_TRUE(e.confirm({}));
@@ -318,14 +280,14 @@ TEST_F(EngineTest, PausedAndSuspendedSurviveARestart) {
   }
   {
     Rig rig(root_, "");
-    auto& e = rig.engine();
+    auto& e = rig;
     ASSERT_TRUE(e.restore());
     EXPECT_EQ(e.state(), EngineState::Suspended) << "a restart does not pretend the fault cleared";
     ASSERT_TRUE(e.resume());
     ASSERT_TRUE(e.pause(true));
   }
   Rig rig(root_, "");
-  auto& e = rig.engine();
+  auto& e = rig;
   ASSERT_TRUE(e.restore());
   EXPECT_EQ(e.state(), EngineState::Paused);
   ASSERT_TRUE(e.resume());

@@ -3,8 +3,8 @@
 
 #include <gtest/gtest.h>
 
-#include "daemon/capture/scripted_session.h"
 #include "daemon/capture/shot_recorder.h"
+#include "daemon/engine/scripted_session.h"
 #include "drivers/core/sha256.h"
 #include "mocks/sim/sim_camera.h"
 
@@ -74,12 +74,14 @@ TEST_F(Recording, ScriptedSessionPairsEveryFlareShotAndFlagsTheBump) {
   ASSERT_TRUE(cat);
   sim::SimCameraOptions opt;
   opt.faults = *sim::parse_faults("bump@4");  // shot 1 = GT, 2-3 oil, 4-5 dust
-  sim::SimCamera cam(world_, opt);
-  DemoLens lens(world_);
+  Rig rig;
+  rig.camera = std::make_unique<sim::SimCamera>(world_, opt);
+  rig.lens = std::make_unique<DemoLens>(world_);
+  const auto& lens = static_cast<const DemoLens&>(*rig.lens);
   ScriptedPlan plan;
   plan.degradations = {"oil", "dust"};
-  plan.shots_per_degradation = 2;
-  auto r = run_scripted_session(*cat, cam, lens, plan);
+  plan.shots_per_degradation = 2;  // a rejected shot is skipped (the script's default)
+  auto r = run_scripted_session(*cat, rig, plan);
   ASSERT_TRUE(r) << r.error().message;
   ASSERT_EQ(r->shots.size(), 5u);
   EXPECT_EQ(lens.applied, (std::vector<std::string>{"oil", "dust"}));

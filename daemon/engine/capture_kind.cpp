@@ -1,0 +1,203 @@
+// The capture kind's start, restore, durable record and the operator's answers.
+#include "daemon/engine/capture_kind.h"
+
+#include <fmt/format.h>
+
+#include "daemon/engine/camera_lock.h"
+#include "drivers/core/image_io.h"
+
+namespace flarerig {
+namespace {
+
+bool valid_kind(const std::string& k) { return k == "oil" || k == "dust" || k == "fingerprint" || k == "scratch" || k == "other"; }
+
+Result<std::string> string_param(const nlohmann::json& p, const char* key) {
+  if (!p.contains(key)) return std::string();
+  if (!p[key].is_string()) return fail(ErrorCode::BadInput, std::string("parameter '") + key + "' must be a string");
+  return p[key].get<std::string>();
+}
+
+}  // namespace
+
+Activity CaptureKind::activity_of(const Cursor& c) {
+  if (c.phase == Phase::Done) return Activity::Finished;
+  if (c.awaiting_decision || phase_needs_operator(c.phase)) return Activity::Operator;
+  return Activity::Work;
+}
+
+Result<std::pair<std::unique_ptr<CaptureKind>, Step>> CaptureKind::begin(Catalog& catalog, Camera& camera, LensOperator& lens, const SessionPlan& plan) {
+  auto open = load_open_session(catalog);
+  if (!open) return std::unexpected(open.error());
+  if (*open) return fail(ErrorCode::BadInput, fmt::format("session {} of this dataset is still open: resume or abort it first", (*open)->session_id));
+  if (auto s = camera.open(); !s) return std::unexpected(s.error());
+  auto info = camera.info();
+  if (!info) return std::unexpected(info.error());
+  auto current = camera.settings();
+  if (!current) return std::unexpected(current.error());
+  const ExposureSettings settings = apply_request(plan.requested, *current);  // the camera's own values by default
+  if (auto s = open_and_lock(camera, settings); !s) return std::unexpected(s.error());
+  auto camera_id = catalog.ensure_camera(info->model, info->serial);
+  if (!camera_id) return std::unexpected(camera_id.error());
+
+  std::unique_ptr<CaptureKind> kind(new CaptureKind(catalog, camera, lens, plan));
+  kind->plan_.locked = settings;
+  kind->settings_ = settings;
+  kind->settings_checked_ = true;
+  CaptureKind* k = kind.get();
+  const nlohmann::json plan_json = plan_to_json(k->plan_);
+  Step first;
+  first.cursor = cursor_to_json(Cursor{});
+  first.activity = Activity::Operator;
+  first.write = [k, plan_json, id = *camera_id](Catalog& c, Step&) -> Status {
+    auto session = c.create_session(k->plan_.operator_name, k->plan_.notes, plan_json.dump(), id, std::nullopt);
+    if (!session) return std::unexpected(session.error());
+    k->session_id_ = *session;  // the kind is dropped if the start does not commit
+    return {};
+  };
+  first.log.emplace_back("session_started", plan_json);
+  first.adopt = [k](const nlohmann::json& c) { k->cursor_ = *cursor_from_json(c); };
+  return std::pair{std::move(kind), std::move(first)};
+}
+
+Result<std::unique_ptr<CaptureKind>> CaptureKind::restore(Catalog& catalog, Camera& camera, LensOperator& lens, const SessionProgress& open) {
+  auto plan = plan_from_json(nlohmann::json::parse(open.plan_json, nullptr, false));
+  if (!plan) return fail(plan.error().code, fmt::format("session {}: {}", open.session_id, plan.error().message));
+  auto cursor = cursor_from_json(nlohmann::json::parse(open.cursor_json, nullptr, false));
+  if (!cursor) return fail(cursor.error().code, fmt::format("session {}: {}", open.session_id, cursor.error().message));
+  std::unique_ptr<CaptureKind> kind(new CaptureKind(catalog, camera, lens, *plan));
+  kind->cursor_ = *cursor;
+  kind->session_id_ = open.session_id;
+  kind->settings_ = plan->locked.value_or(apply_request(plan->requested, ExposureSettings{}));
+  if (auto s = kind->load_gt(); !s) return std::unexpected(s.error());
+  // Sim lens: what the operator had done in this scene (a real rig: nothing to replay).
+  lens.start_scene(cursor->scene);
+  lens.clean_lens();
+  if (cursor->phase == Phase::Shoot && !cursor->degradation_kind.empty()) lens.apply_degradation(cursor->degradation_kind, cursor->degradation);
+  return kind;
+}
+
+Status CaptureKind::persist(Catalog& catalog, const std::string& state, const nlohmann::json& cursor) {
+  return save_progress(catalog, session_id_, state, cursor.dump());
+}
+
+Status CaptureKind::prepare_devices() {
+  if (auto s = open_and_lock(camera_, settings_); !s) return s;
+  settings_checked_ = true;
+  return {};
+}
+
+Status CaptureKind::load_gt() {
+  if (cursor_.gt_capture_id == 0) return {};
+  auto stored = load_capture(catalog_, cursor_.gt_capture_id);
+  if (!stored) return std::unexpected(stored.error());
+  auto img = load_linear_image(catalog_.root() / stored->path);
+  if (!img) return std::unexpected(img.error());
+  gt_linear_ = img->linear;
+  gt_exposure_ = stored->exposure;
+  return {};
+}
+
+Step CaptureKind::advance_to(const Cursor& next) {
+  Step s;
+  s.cursor = cursor_to_json(next);
+  s.activity = activity_of(next);
+  s.adopt = [this](const nlohmann::json& c) { cursor_ = *cursor_from_json(c); };
+  return s;
+}
+
+Result<Step> CaptureKind::answer(const std::string& method, const nlohmann::json& params) {
+  if (method == "confirm") return confirm(params);
+  if (!cursor_.awaiting_decision) return fail(ErrorCode::BadInput, "nothing to " + method + ": no shot is waiting for a decision");
+  Cursor next = cursor_;
+  if (method == "retake") {
+    next.awaiting_decision = false;
+    next.take += 1;
+  } else if (method == "skip") {
+    next = after_skip(plan_, cursor_);
+  } else if (method == "regt") {
+    // The camera moved: earlier pairs of this scene stay valid, later shots pair with a new GT. The glass
+    // has to be clean for it; the degradation is applied again afterwards.
+    next.awaiting_decision = false;
+    next.same_motion_rejects = 0;
+    next.take += 1;  // the shot is taken again after the new GT; its earlier takes keep their files
+    next.phase = Phase::Clean;
+  } else {
+    return fail(ErrorCode::BadInput, "unknown answer '" + method + "' (confirm, retake, skip, regt)");
+  }
+  Step s = advance_to(next);
+  s.log.emplace_back(method, nlohmann::json{{"shot", cursor_.shot + 1}, {"take", cursor_.take}, {"reason", cursor_.rejected_reason}});
+  return s;
+}
+
+Result<Step> CaptureKind::confirm(const nlohmann::json& params) {
+  if (cursor_.awaiting_decision) return fail(ErrorCode::BadInput, "the last shot was rejected: answer with retake, skip or regt, not confirm");
+  auto kind_param = string_param(params, "degradation");
+  if (!kind_param) return std::unexpected(kind_param.error());
+  auto note = string_param(params, "note");
+  if (!note) return std::unexpected(note.error());
+  Cursor next = cursor_;
+  nlohmann::json ev = {{"phase", to_string(cursor_.phase)}, {"scene", cursor_.scene + 1}};
+  std::function<Status(Catalog&, Step&)> write;
+  std::function<void()> hands;  // what the operator's hands did, for the sim lens (after the commit)
+  switch (cursor_.phase) {
+    case Phase::Clean: {
+      const bool new_scene = next.scene_id == 0;
+      if (new_scene)
+        write = [this, scene = next.scene](Catalog& c, Step& st) -> Status {
+          auto id = c.add_scene(session_id_, scene, fmt::format("scene {}", scene + 1));
+          if (!id) return std::unexpected(id.error());
+          st.cursor["scene_id"] = *id;
+          return {};
+        };
+      hands = [this, new_scene, scene = next.scene] {
+        if (new_scene) lens_.start_scene(scene);
+        lens_.clean_lens();
+      };
+      next.phase = Phase::Position;
+      break;
+    }
+    case Phase::Position:
+      next.phase = Phase::Gt;  // the GT series starts by locking and reading back the settings
+      next.gt_shot = 0;
+      next.gt_take += 1;
+      hands = [this] { settings_checked_ = false; };
+      break;
+    case Phase::Degrade: {
+      const bool again = next.degradation_id != 0;
+      const std::string kind = again && kind_param->empty() ? next.degradation_kind : *kind_param;
+      if (!valid_kind(kind))
+        return fail(ErrorCode::BadInput, kind.empty() ? "say what you applied: confirm with a degradation kind (oil, dust, fingerprint, scratch, other)"
+                                                      : "unknown degradation kind '" + kind + "' (oil, dust, fingerprint, scratch, other)");
+      if (!again) {
+        next.degradation_kind = kind;
+        write = [this, scene_id = next.scene_id, idx = next.degradation, kind, n = *note](Catalog& c, Step& st) -> Status {
+          auto id = c.add_degradation(scene_id, idx, kind, n);
+          if (!id) return std::unexpected(id.error());
+          st.cursor["degradation_id"] = *id;
+          return {};
+        };
+      }
+      hands = [this, kind = next.degradation_kind, idx = next.degradation] { lens_.apply_degradation(kind, idx); };
+      ev["degradation"] = next.degradation_kind;
+      ev["note"] = *note;
+      next.phase = Phase::Shoot;
+      break;
+    }
+    case Phase::ClosingClean:
+      hands = [this] { lens_.clean_lens(); };
+      next.phase = Phase::ClosingGt;
+      break;
+    default:
+      return fail(ErrorCode::BadInput, "nothing to confirm: the session is shooting");
+  }
+  Step s = advance_to(next);
+  s.write = write;
+  s.log.emplace_back("confirmed", ev);
+  s.adopt = [this, hands](const nlohmann::json& c) {
+    cursor_ = *cursor_from_json(c);
+    if (hands) hands();
+  };
+  return s;
+}
+
+}  // namespace flarerig

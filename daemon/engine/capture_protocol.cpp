@@ -1,0 +1,70 @@
+// The capture protocol's arithmetic: where the cursor goes after each step. Every phase change of a
+// capture session is made here, as a pure function, so it is always part of the step's committed cursor.
+#include <cmath>
+
+#include "daemon/engine/plan.h"
+
+namespace flarerig {
+namespace {
+
+Cursor next_scene_or_done(const SessionPlan& plan, const Cursor& c) {
+  Cursor n;
+  n.scene = c.scene + 1;
+  if (n.scene >= plan.scenes) n.phase = Phase::Done;
+  return n;
+}
+
+Cursor end_of_degradation(const SessionPlan& plan, Cursor c) {
+  c.degradation += 1;
+  c.shot = 0;
+  c.take = 1;
+  c.degradation_id = 0;
+  c.degradation_kind.clear();
+  c.same_motion_rejects = 0;
+  if (c.degradation < plan.degradations) c.phase = Phase::Degrade;
+  else if (plan.closing_gt) c.phase = Phase::ClosingClean;
+  else return next_scene_or_done(plan, c);
+  return c;
+}
+
+}  // namespace
+
+Cursor after_gt_shot(const SessionPlan& plan, Cursor c, std::int64_t capture_id) {
+  if (c.gt_shot == 0) c.gt_capture_id = capture_id;  // the first GT of a series is the reference
+  c.gt_shot += 1;
+  if (c.gt_shot >= plan.gt_shots) c.phase = Phase::Degrade;  // a regt mid-degradation: re-apply it next
+  return c;
+}
+
+Cursor after_flare_shot(const SessionPlan& plan, Cursor c, bool accepted, const std::string& reason, double dx, double dy) {
+  if (!accepted) {
+    // The same motion again (within 0.1 px) on a re-shot frame: the camera really moved.
+    const bool same = c.same_motion_rejects > 0 && std::hypot(dx - c.last_reject_dx, dy - c.last_reject_dy) < 0.1 &&
+                      std::hypot(dx, dy) > 0;
+    c.same_motion_rejects = same ? c.same_motion_rejects + 1 : 1;
+    c.last_reject_dx = dx;
+    c.last_reject_dy = dy;
+    c.awaiting_decision = true;
+    c.rejected_reason = reason;
+    return c;
+  }
+  c.awaiting_decision = false;
+  c.rejected_reason.clear();
+  c.same_motion_rejects = 0;
+  c.shot += 1;
+  c.take = 1;
+  return c.shot >= plan.shots ? end_of_degradation(plan, c) : c;
+}
+
+Cursor after_closing_gt(const SessionPlan& plan, Cursor c) { return next_scene_or_done(plan, c); }
+
+Cursor after_skip(const SessionPlan& plan, Cursor c) {
+  c.awaiting_decision = false;
+  c.rejected_reason.clear();
+  c.same_motion_rejects = 0;
+  c.take = 1;
+  c.shot += 1;
+  return c.shot >= plan.shots ? end_of_degradation(plan, c) : c;
+}
+
+}  // namespace flarerig
