@@ -26,6 +26,7 @@
 #include "daemon/catalog/calibration_store.h"
 #include "daemon/engine/calibration_analysis.h"
 #include "daemon/engine/calibration_engine.h"
+#include "drivers/core/csv.h"
 #include "mocks/firmware/sim_plate.h"
 #include "mocks/sim/sim_camera.h"
 #include "mocks/sim/sim_lens_operator.h"
@@ -44,17 +45,19 @@ struct CalibrateArgs {
 
 std::atomic<bool> g_interrupted{false};
 
+// x_mm,y_mm per line (header optional), as any CSV writer writes it (drivers/core/csv.h).
 Result<std::vector<PlatePoint>> read_points(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return fail(ErrorCode::NotFound, "cannot read " + path);
+  auto records = read_csv_file(path);
+  if (!records) return std::unexpected(records.error());
   std::vector<PlatePoint> out;
-  int n = 0;
-  for (std::string line; std::getline(in, line);) {
-    ++n;
-    if (line.empty() || line[0] == '#' || line.starts_with("x_mm")) continue;
-    PlatePoint p;
-    if (std::sscanf(line.c_str(), "%lf,%lf", &p.x_mm, &p.y_mm) != 2) return fail(ErrorCode::BadInput, fmt::format("{}:{}: want x_mm,y_mm", path, n));
-    out.push_back(p);
+  for (const auto& rec : *records) {
+    if (rec.fields[0] == "x_mm") continue;
+    if (rec.fields.size() < 2) return fail(ErrorCode::BadInput, fmt::format("{} line {}: want x_mm,y_mm, got {} field(s)", path, rec.line, rec.fields.size()));
+    auto x = csv_number(rec, 0, path, "x_mm");
+    if (!x) return std::unexpected(x.error());
+    auto y = csv_number(rec, 1, path, "y_mm");
+    if (!y) return std::unexpected(y.error());
+    out.push_back({*x, *y});
   }
   if (out.size() < 2) return fail(ErrorCode::BadInput, path + ": give at least two points");
   return out;

@@ -6,7 +6,6 @@
 #include <fstream>
 #include <map>
 #include <memory>
-#include <sstream>
 
 #include <fmt/format.h>
 #include <opencv2/calib3d.hpp>
@@ -16,6 +15,7 @@
 #include "cli/commands.h"
 #include "daemon/analysis/light_sources.h"
 #include "daemon/analysis/psf_field.h"
+#include "drivers/core/csv.h"
 #include "drivers/core/image_io.h"
 #include "mocks/sim/renderer.h"
 
@@ -74,10 +74,8 @@ struct CsvColumns {
   bool plate = false;  // x, y are plate millimetres: the source is found in the frames
 };
 
-Result<CsvColumns> parse_header(const std::string& line) {
-  std::vector<std::string> h;
-  std::stringstream ss(line);
-  for (std::string c; std::getline(ss, c, ',');) h.push_back(c);
+Result<CsvColumns> parse_header(const CsvRecord& header, const std::string& source) {
+  const auto& h = header.fields;
   auto col = [&](const std::string& name) {
     const auto it = std::find(h.begin(), h.end(), name);
     return it == h.end() ? -1 : static_cast<int>(it - h.begin());
@@ -93,47 +91,49 @@ Result<CsvColumns> parse_header(const std::string& line) {
     c.y = col("plate_y_mm");
     c.plate = true;
   }
-  if (c.file < 0 || c.exposure < 0 || c.x < 0 || c.y < 0)
-    return fail(ErrorCode::BadInput, "the positions header needs file,exposure_s and x_px,y_px or plate_x_mm,plate_y_mm (dark_file optional), got '" + line + "'");
+  if (c.file < 0 || c.exposure < 0 || c.x < 0 || c.y < 0) {
+    std::string got;
+    for (const auto& f : h) got += (got.empty() ? "" : ",") + f;
+    return fail(ErrorCode::BadInput, fmt::format("{} line {}: the positions header needs file,exposure_s and x_px,y_px or plate_x_mm,plate_y_mm "
+                                                 "(dark_file optional), got '{}'", source, header.line, got));
+  }
   return c;
 }
 
 int run_analyze(const AnalyzeArgs& a) {
-  std::ifstream in(a.positions);
-  if (!in) return report_error({ErrorCode::NotFound, "cannot read " + a.positions, false});
-  std::string line;
-  std::getline(in, line);
+  auto records = read_csv_file(a.positions);
+  if (!records) return report_error(records.error());
   CsvColumns cols;
-  if (line.starts_with("file")) {
-    auto c = parse_header(line);
+  size_t first_row = 0;
+  if (!records->empty() && std::ranges::find(records->front().fields, "file") != records->front().fields.end()) {
+    auto c = parse_header(records->front(), a.positions);
     if (!c) return report_error(c.error());
     cols = *c;
-  } else {
-    in.seekg(0);  // no header: the default columns
+    first_row = 1;  // without a header: the default columns
   }
   // Frames are cut to the analysis window as they are read when the position is in pixels (a large
   // field does not have to fit in memory); with plate positions the whole frames wait for the source
   // to be found.
   std::map<std::pair<long, long>, FieldPoint> points;  // keyed by position to 1/1000 (px or mm)
   cv::Size frame;
-  int n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> f;
-    std::stringstream ss(line);
-    for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
+  for (size_t row = first_row; row < records->size(); ++row) {
+    const CsvRecord& rec = (*records)[row];
+    const auto& f = rec.fields;
+    const int n = rec.line;
     const int need = std::max({cols.file, cols.exposure, cols.x, cols.y}) + 1;
     if (static_cast<int>(f.size()) < need)
-      return report_error({ErrorCode::BadInput, fmt::format("{} line {}: want {} columns, got {}", a.positions, n + (cols.file >= 0 ? 1 : 0), need, f.size()), false});
-    char* end = nullptr;
-    const auto& fe = f[static_cast<size_t>(cols.exposure)];
-    const double t = std::strtod(fe.c_str(), &end);
-    if (end == fe.c_str() || !(t > 0)) return report_error({ErrorCode::BadInput, fmt::format("{} line {}: exposure must be > 0 s, got '{}'", a.positions, n + 1, fe), false});
-    const double x = std::strtod(f[static_cast<size_t>(cols.x)].c_str(), nullptr), y = std::strtod(f[static_cast<size_t>(cols.y)].c_str(), nullptr);
+      return report_error({ErrorCode::BadInput, fmt::format("{} line {}: want {} columns, got {}", a.positions, n, need, f.size()), false});
+    auto t = csv_number(rec, static_cast<size_t>(cols.exposure), a.positions, "exposure_s");
+    if (!t) return report_error(t.error());
+    if (!(*t > 0)) return report_error({ErrorCode::BadInput, fmt::format("{} line {}: exposure must be > 0 s, got '{}'", a.positions, n, *t), false});
+    auto xs = csv_number(rec, static_cast<size_t>(cols.x), a.positions, cols.plate ? "plate_x_mm" : "x_px");
+    if (!xs) return report_error(xs.error());
+    auto ys = csv_number(rec, static_cast<size_t>(cols.y), a.positions, cols.plate ? "plate_y_mm" : "y_px");
+    if (!ys) return report_error(ys.error());
+    const double x = *xs, y = *ys;
     auto img = load_linear_image(std::filesystem::path(a.frames) / f[static_cast<size_t>(cols.file)]);
     if (!img) return report_error(img.error());
-    BracketFrame b{to_luminance(img->linear), t};
+    BracketFrame b{to_luminance(img->linear), *t};
     if (cols.dark >= 0 && static_cast<int>(f.size()) > cols.dark && !f[static_cast<size_t>(cols.dark)].empty()) {
       auto dark = load_linear_image(std::filesystem::path(a.frames) / f[static_cast<size_t>(cols.dark)]);
       if (!dark) return report_error(dark.error());
@@ -145,7 +145,7 @@ int run_analyze(const AnalyzeArgs& a) {
     if (!cols.plate) {
       p.expected = {x, y};
       const cv::Rect win = field_window(p.expected, frame, a.max_radius);
-      if (win.empty()) return report_error({ErrorCode::BadInput, fmt::format("{} line {}: ({}, {}) px is outside the {}x{} frame", a.positions, n + 1, x, y, frame.width, frame.height), false});
+      if (win.empty()) return report_error({ErrorCode::BadInput, fmt::format("{} line {}: ({}, {}) px is outside the {}x{} frame", a.positions, n, x, y, frame.width, frame.height), false});
       p.offset = win.tl();
       b.linear = b.linear(win).clone();
     } else {

@@ -80,6 +80,13 @@ awk -F, 'NR == 1 { print "file,exposure_s,plate_x_mm,plate_y_mm"; next } { print
 "$bin" psf analyze --frames psf --positions psf/plate.csv --out psf/plate > /dev/null
 check "psf analyze with plate_x_mm,plate_y_mm: same scores, homography RMS < 0.1 px" \
   "jq -e '.summary.scored == 6 and .summary.min_log_ncc > 0.97 and .homography_plate_mm_to_px.rms_px < 0.1 and .homography_plate_mm_to_px.points == 6' psf/plate/similarity.json > /dev/null"
+# What Python's csv module or a spreadsheet writes: BOM, CRLF, quoted file names, a blank trailing line.
+{ printf '\357\273\277'; awk -F, 'NR == 1 { printf "%s\r\n", $0; next } { printf "\"%s\",%s,%s,%s\r\n", $1, $2, $3, $4 }' psf/positions.csv; printf '\r\n'; } > psf/crlf.csv
+"$bin" psf analyze --frames psf --positions psf/crlf.csv --out psf/crlf --json > psf_crlf.json 2> psf_crlf.err || cat psf_crlf.err
+check "psf analyze: a CRLF / BOM / quoted positions CSV reads like the plain one" "jq -e '.scored == 6' psf_crlf.json > /dev/null"
+printf 'file,exposure_s,x_px,y_px\r\n"p0000-e0.png,0.0001,3.0,3.0\r\n' > psf/openquote.csv
+set +e; "$bin" psf analyze --frames psf --positions psf/openquote.csv --out psf/oq 2> oq.err; rc_oq=$?; set -e
+check "psf analyze: an unclosed quote is bad input with its line" "[ $rc_oq -eq 2 ] && grep -q 'openquote.csv line 2' oq.err"
 printf 'file,exposure_s,where\n' > psf/badhdr.csv
 set +e; "$bin" psf analyze --frames psf --positions psf/badhdr.csv --out psf/bad 2> badhdr.err; rc_hdr=$?; set -e
 check "psf analyze: a header without positions is a clear error" "[ $rc_hdr -eq 2 ] && grep -q 'plate_x_mm' badhdr.err"
@@ -101,6 +108,13 @@ FLARERIG_CRASH_AT=shot-committed:3 "$bin" calibrate --root calk --sim --grid 2x2
 "$bin" calibrate --root calk --sim --grid 2x2 --brackets 1/10000,1/100,1 --settle-ms 0 > calk.txt 2> calk.err && rc=0 || rc=$?
 check "calibrate: a killed standalone run resumes on the same command and finishes, 16 frames once each" \
   "[ $rc_kill -eq 137 ] && [ $rc -eq 0 ] && grep -q 'resuming calibration run 1' calk.err && [ \"\$(sqlite3 calk/catalog.sqlite 'SELECT count(*) || \"/\" || count(DISTINCT point_id || \":\" || exposure_idx) FROM calibration_frame')\" = 16/16 ] && grep -q '4 points scored' calk.txt"
+# --points as a spreadsheet saves it: BOM, CRLF, quoted numbers, a blank trailing line.
+printf '\357\273\277x_mm,y_mm\r\n20,20\r\n"120",20\r\n20,70\r\n120,"70"\r\n\r\n' > pts.csv
+"$bin" calibrate --root calp --sim --points pts.csv --brackets 1/10000,1/100,1 --settle-ms 0 --json > calp.json 2> calp.err || cat calp.err
+check "calibrate --points: a CRLF / BOM / quoted points file gives its 4 points" "jq -e '.state == \"done\" and .result.summary.scored == 4' calp.json > /dev/null"
+printf 'x_mm,y_mm\r\n20,20\r\n30,abc\r\n' > badpts.csv
+"$bin" calibrate --root calq --sim --points badpts.csv > /dev/null 2> calq.err && rc_pts=0 || rc_pts=$?
+check "calibrate --points: a bad number is bad input with its line" "[ $rc_pts -eq 2 ] && grep -q 'badpts.csv line 3: y_mm must be a number' calq.err"
 "$bin" calibrate --root calb --sim --grid 1x1 > /dev/null 2> calb.err && rc1=0 || rc1=$?
 "$bin" calibrate --root calb --sim --brackets 1/100,fast > /dev/null 2> calb2.err && rc2=0 || rc2=$?
 "$bin" --socket "$PWD/none.sock" calibrate --lens-state oil > /dev/null 2> calb3.err && rc3=0 || rc3=$?
