@@ -12,7 +12,7 @@ namespace {
 
 struct ExportArgs {
   std::string root, out, layout = "flare7k", format = "png16";
-  bool copy = false, link = false, json = false;
+  bool copy = false, link = false, json = false, force = false;
   int crop = 0, stride = 0;
   PairFilterArgs filter;
 };
@@ -22,7 +22,7 @@ int run_export(const ExportArgs& a) {
   if (!cat) return report_error(cat.error());
   auto f = a.filter.to_filter();
   if (!f) return report_error(f.error());
-  ExportOptions o{a.layout, a.out, *f, a.copy, a.format, a.crop, a.stride};
+  ExportOptions o{a.layout, a.out, *f, a.copy, a.format, a.crop, a.stride, a.force};
   auto r = export_pairs(*cat, o);
   if (!r) return report_error(r.error());
   if (a.json) {
@@ -86,9 +86,11 @@ void add_dataset_commands(CLI::App& app, Action& action) {
   copy->excludes(link);
   ex->add_option("--crop", e->crop, "Cut pairs into CROP x CROP tiles");
   ex->add_option("--stride", e->stride, "Tile step (default: CROP)");
+  ex->add_flag("--force", e->force, "Export into a folder that holds other files than a previous flarerig export (they are left alone)");
   ex->add_flag("--json", e->json, "Print a JSON summary");
   add_pair_filter_options(ex, e->filter);
-  ex->footer("Re-running with the same options changes nothing. Hard-linked files share bytes with the dataset: "
+  ex->footer("--out must be empty, new, or a previous flarerig export (it has manifest.json). "
+             "Re-running with the same options changes nothing. Hard-linked files share bytes with the dataset: "
              "use --copy if training code might write into the export.");
   ex->callback([&action, e] { action = [e] { return run_export(*e); }; });
 

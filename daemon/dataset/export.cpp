@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "daemon/dataset/export_folder.h"
 #include "drivers/core/durable_file.h"
 #include "drivers/core/image_io.h"
 
@@ -86,6 +87,14 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
   auto pairs = query_pairs(catalog, o.filter);
   if (!pairs) return std::unexpected(pairs.error());
   const nlohmann::json rows = table_to_json(*pairs);
+  auto folder = inspect_export_folder(out);
+  if (!folder) return std::unexpected(folder.error());
+  if (!folder->empty && !folder->previous_export && !o.force) {
+    std::string listing;
+    for (const auto& n : folder->unrelated) listing += (listing.empty() ? "" : ", ") + n;
+    return fail(ErrorCode::BadInput, fmt::format("{} is not empty ({}{}) and holds no flarerig export (no manifest.json of one): export into an empty "
+                                                 "or new folder, or add --force to merge into it", out.string(), listing, folder->unrelated.size() >= 5 ? ", ..." : ""));
+  }
   fs::create_directories(out, ec);
   if (ec) return fail(ErrorCode::Io, "cannot create " + out.string() + ": " + ec.message());
 

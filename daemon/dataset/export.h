@@ -16,6 +16,7 @@ struct ExportOptions {
   bool copy = false;                // default: hard links where possible (same filesystem), else copies
   std::string format = "png16";     // png16 (linear) | png8 (sRGB) | tiff (16-bit linear)
   int crop = 0, stride = 0;         // crop > 0: tiles of crop x crop every stride px (stride 0 = crop)
+  bool force = false;               // write into a folder that holds other files than a flarerig export
 };
 
 struct ExportReport {

@@ -49,6 +49,13 @@ check "files on disk match rows" "[ \$(find ds/sessions -name '*.png' | wc -l) -
 set +e; "$bin" catalog stats --root nowhere 2> nocat.err; rc_nocat=$?; set -e
 check "stats on a missing root: exit 3" "[ $rc_nocat -eq 3 ] && grep -q 'no catalogue' nocat.err"
 
+# Export: never merges silently into a folder of unrelated files.
+mkdir -p exp_other && echo mine > exp_other/notes.txt
+"$bin" export --root ds --out exp_other > /dev/null 2> exp_other.err && rc_other=0 || rc_other=$?
+check "export into a folder of unrelated files: exit 2 naming them, nothing written" \
+  "[ $rc_other -eq 2 ] && grep -q 'notes.txt' exp_other.err && grep -q -- '--force' exp_other.err && [ ! -e exp_other/manifest.json ]"
+"$bin" export --root ds --out exp_other --force > /dev/null
+check "export --force into it: merged, its own file kept" "[ -s exp_other/manifest.json ] && [ -s exp_other/notes.txt ]"
 # Plates: the real drivers against the firmware simulators on a pty, through `flarerig plate`.
 fwsim="$(dirname "$bin")/flarerig-firmware-sim"
 "$fwsim" grbl > grbl.pty & grbl_pid=$!
