@@ -27,10 +27,10 @@ int run_export(const ExportArgs& a) {
   if (!r) return report_error(r.error());
   if (a.json) {
     std::printf("%s\n", nlohmann::json{{"pairs", r->pairs}, {"linked", r->files_linked}, {"written", r->files_written},
-                                       {"unchanged", r->files_unchanged}, {"manifest", r->manifest.string()}}.dump(2).c_str());
+                                       {"unchanged", r->files_unchanged}, {"removed", r->files_removed}, {"manifest", r->manifest.string()}}.dump(2).c_str());
   } else {
-    std::printf("exported %d pair(s) to %s: %d linked, %d written, %d unchanged; manifest %s\n", r->pairs, a.out.c_str(), r->files_linked,
-                r->files_written, r->files_unchanged, r->manifest.c_str());
+    std::printf("exported %d pair(s) to %s: %d linked, %d written, %d unchanged, %d removed (of the previous export); manifest %s\n", r->pairs,
+                a.out.c_str(), r->files_linked, r->files_written, r->files_unchanged, r->files_removed, r->manifest.c_str());
   }
   return 0;
 }
@@ -86,11 +86,13 @@ void add_dataset_commands(CLI::App& app, Action& action) {
   copy->excludes(link);
   ex->add_option("--crop", e->crop, "Cut pairs into CROP x CROP tiles");
   ex->add_option("--stride", e->stride, "Tile step (default: CROP)");
-  ex->add_flag("--force", e->force, "Export into a folder that holds other files than a previous flarerig export (they are left alone)");
+  ex->add_flag("--force", e->force, "Export into a folder that holds other files than a previous flarerig export (they are left alone), "
+                                    "or re-encode a previous export made with another --format / --layout / --crop");
   ex->add_flag("--json", e->json, "Print a JSON summary");
   add_pair_filter_options(ex, e->filter);
   ex->footer("--out must be empty, new, or a previous flarerig export (it has manifest.json). "
-             "Re-running with the same options changes nothing. Hard-linked files share bytes with the dataset: "
+             "Re-running with the same options changes nothing; other options need --force and re-encode every file "
+             "(a new file renamed over the old one, never written through a hard link into the dataset). Hard-linked files share bytes with the dataset: "
              "use --copy if training code might write into the export.");
   ex->callback([&action, e] { action = [e] { return run_export(*e); }; });
 

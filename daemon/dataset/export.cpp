@@ -2,6 +2,7 @@
 
 #include <fstream>
 #include <map>
+#include <set>
 
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
@@ -49,7 +50,10 @@ Status place(const fs::path& src, const fs::path& dst, bool copy, ExportReport& 
 Status write_image(const cv::Mat& linear, const fs::path& dst, const std::string& format) {
   std::error_code ec;
   fs::create_directories(dst.parent_path(), ec);
+  // Always a new file renamed over dst: dst (or a leftover temporary) may be a hard link into the dataset,
+  // and writing through it would change the dataset's own, hashed bytes.
   const fs::path tmp = temp_path_for(dst);
+  fs::remove(tmp, ec);
   Status s;
   if (format == "png16") {
     s = write_png16(tmp, linear);
@@ -60,7 +64,9 @@ Status write_image(const cv::Mat& linear, const fs::path& dst, const std::string
     linear.convertTo(u16, CV_16U, 65535.0);
     std::vector<uchar> bytes;
     if (!cv::imencode(".tiff", u16, bytes)) return fail(ErrorCode::Io, "cannot encode TIFF for " + dst.string());
-    std::ofstream(tmp, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    std::ofstream f(tmp, std::ios::binary);
+    f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    if (!f) return fail(ErrorCode::Io, "cannot write " + tmp.string());
   }
   if (!s) return s;
   fs::rename(tmp, dst, ec);
@@ -95,10 +101,22 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
     return fail(ErrorCode::BadInput, fmt::format("{} is not empty ({}{}) and holds no flarerig export (no manifest.json of one): export into an empty "
                                                  "or new folder, or add --force to merge into it", out.string(), listing, folder->unrelated.size() >= 5 ? ", ..." : ""));
   }
+  // The files of an export must always be what its manifest says: other settings mean other bytes.
+  const nlohmann::json settings = {{"layout", o.layout}, {"format", o.format}, {"crop", o.crop}, {"stride", o.stride}};
+  const bool same_settings = folder->previous_export && folder->previous_settings == settings;
+  if (folder->previous_export && folder->previous_complete && !same_settings && !o.force)
+    return fail(ErrorCode::BadInput, fmt::format("{} holds an export made as {}; this one is {}, so its files would change: add --force to re-encode "
+                                                 "them (files the new manifest does not list are removed), or export into a new folder",
+                                                 out.string(), describe_settings(folder->previous_settings), describe_settings(settings)));
+  const bool reuse_files = same_settings && folder->previous_complete;
   fs::create_directories(out, ec);
   if (ec) return fail(ErrorCode::Io, "cannot create " + out.string() + ": " + ec.message());
+  // Until the end, the manifest says the folder is being rewritten (an interrupted export is redone in full).
+  if (auto s = write_manifest(out, {{"flarerig_export", 1}, {"complete", false}, {"settings", settings}, {"previous_files", folder->previous_files}}); !s)
+    return std::unexpected(s.error());
 
   ExportReport r;
+  std::set<std::string> current_files;
   nlohmann::json entries = nlohmann::json::array();
   const std::string ext = o.format == "tiff" ? ".tiff" : ".png";
   const bool convert = o.format != "png16" || o.crop > 0;
@@ -143,7 +161,7 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
         const std::string tile_name = o.crop > 0 ? fmt::format("{}_y{:05d}_x{:05d}", name, t.y, t.x) : name;
         for (auto [dir, img] : {std::pair{"gt", &gt}, std::pair{"input", &fl->linear}}) {
           const fs::path dst = out / dir / (tile_name + ext);
-          if (fs::exists(dst, ec)) { ++r.files_unchanged; files.push_back(std::string(dir) + "/" + tile_name + ext); continue; }
+          if (reuse_files && fs::exists(dst, ec)) { ++r.files_unchanged; files.push_back(std::string(dir) + "/" + tile_name + ext); continue; }
           if (auto s = write_image((*img)(t), dst, o.format); !s) return std::unexpected(s.error());
           ++r.files_written;
           files.push_back(std::string(dir) + "/" + tile_name + ext);
@@ -152,6 +170,7 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
       e["files"] = files;
       if (fl->was_raw) e["raw_develop"] = {{"library", "LibRaw"}, {"gamma", {1, 1}}, {"no_auto_bright", 1}, {"output_bps", 16}, {"use_camera_wb", 1}};
     }
+    for (const auto& f : e.value("files", nlohmann::json::array())) current_files.insert(f.get<std::string>());
     entries.push_back(e);
     ++r.pairs;
   }
@@ -159,15 +178,16 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
     const fs::path csv_path = out / "pairs.csv", tmp = temp_path_for(csv_path);
     std::ofstream(tmp) << csv;
     fs::rename(tmp, csv_path, ec);
+    if (ec) return fail(ErrorCode::Io, "cannot write " + csv_path.string() + ": " + ec.message());
     ++r.files_written;
+    current_files.insert("pairs.csv");
   }
-  nlohmann::json manifest = {{"flarerig_export", 1}, {"layout", o.layout}, {"format", o.format}, {"crop", o.crop}, {"stride", o.stride},
+  r.files_removed = remove_stale_files(out, folder->previous_files, current_files);
+  nlohmann::json manifest = {{"flarerig_export", 1}, {"complete", true}, {"settings", settings}, {"layout", o.layout}, {"format", o.format}, {"crop", o.crop}, {"stride", o.stride},
                              {"source_root", root.string()}, {"verdict", o.filter.verdict}, {"pairs", r.pairs}, {"entries", entries}};
+  if (o.layout == "pairs-csv") manifest["files"] = {"pairs.csv"};
   r.manifest = out / "manifest.json";
-  const fs::path tmp = temp_path_for(r.manifest);
-  std::ofstream(tmp) << manifest.dump(2) << "\n";
-  fs::rename(tmp, r.manifest, ec);
-  if (ec) return fail(ErrorCode::Io, "cannot write " + r.manifest.string() + ": " + ec.message());
+  if (auto s = write_manifest(out, manifest); !s) return std::unexpected(s.error());
   return r;
 }
 

@@ -56,6 +56,17 @@ check "export into a folder of unrelated files: exit 2 naming them, nothing writ
   "[ $rc_other -eq 2 ] && grep -q 'notes.txt' exp_other.err && grep -q -- '--force' exp_other.err && [ ! -e exp_other/manifest.json ]"
 "$bin" export --root ds --out exp_other --force > /dev/null
 check "export --force into it: merged, its own file kept" "[ -s exp_other/manifest.json ] && [ -s exp_other/notes.txt ]"
+# Another --format into a previous export: refused, then re-encoded with --force; the dataset still verifies.
+png_depth() { od -An -tu1 -j24 -N1 "$1" | tr -d ' '; }
+"$bin" export --root ds --out exp > /dev/null
+"$bin" export --root ds --out exp --format png8 > /dev/null 2> exp2.err && rc_fmt=0 || rc_fmt=$?
+check "export --format png8 into a png16 export: exit 2, says --force, manifest and files untouched" \
+  "[ $rc_fmt -eq 2 ] && grep -q 'png16' exp2.err && grep -q -- '--force' exp2.err && jq -e '.format == \"png16\"' exp/manifest.json > /dev/null && [ \"\$(png_depth \"\$(ls exp/input/*.png | head -1)\")\" = 16 ]"
+"$bin" export --root ds --out exp --format png8 --force --json > exp3.json
+check "export --format png8 --force: every file re-encoded to 8 bits, manifest png8" \
+  "jq -e '.written == 6 and .unchanged == 0' exp3.json > /dev/null && jq -e '.format == \"png8\" and .complete' exp/manifest.json > /dev/null && [ \"\$(for f in exp/input/*.png exp/gt/*.png; do png_depth \"\$f\"; done | sort -u)\" = 8 ]"
+"$bin" catalog verify --root ds > verify_after_export.txt 2>&1 && rc_ver=0 || rc_ver=$?
+check "catalog verify after the re-export: the dataset's own files (hard-linked by the first export) still verify" "[ $rc_ver -eq 0 ]"
 # Plates: the real drivers against the firmware simulators on a pty, through `flarerig plate`.
 fwsim="$(dirname "$bin")/flarerig-firmware-sim"
 "$fwsim" grbl > grbl.pty & grbl_pid=$!

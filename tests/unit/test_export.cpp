@@ -9,6 +9,7 @@
 #include "daemon/capture/scripted_session.h"
 #include "daemon/catalog/verify.h"
 #include "daemon/dataset/export.h"
+#include "drivers/core/durable_file.h"
 #include "mocks/sim/sim_camera.h"
 #include "mocks/sim/sim_lens_operator.h"
 
@@ -87,6 +88,76 @@ TEST_F(ExportTest, RefusesAFolderOfUnrelatedFilesUnlessForced) {
   std::ofstream(out_ / "b" / "manifest.json") << R"({"name": "someone else's"})";
   o.out = out_ / "b";
   EXPECT_FALSE(export_pairs(c, o)) << "a manifest.json that is not a flarerig export's does not count";
+}
+
+int depth_of(const fs::path& png) { return cv::imread(png.string(), cv::IMREAD_UNCHANGED).depth(); }
+
+TEST_F(ExportTest, AnotherFormatReencodesNeverThroughTheLinksIntoTheDataset) {
+  auto c = ro();
+  auto first = export_pairs(c, options());
+  ASSERT_TRUE(first) << first.error().message;
+  EXPECT_EQ(first->files_linked, 8) << "png16 from png16 frames: hard links by default";
+  const auto m16 = manifest();
+  const fs::path input0 = out_ / m16["entries"][0]["files"][1].get<std::string>();
+  ASSERT_EQ(depth_of(input0), CV_16U);
+  // A leftover temporary of an interrupted run that is itself a hard link into the dataset.
+  const fs::path gt0 = out_ / m16["entries"][0]["files"][0].get<std::string>();
+  fs::create_hard_link(gt0, gt0.parent_path() / ("." + gt0.filename().string() + ".part"));
+
+  auto o = options();
+  o.format = "png8";
+  auto refused = export_pairs(c, o);
+  ASSERT_FALSE(refused) << "other settings into a previous export: refused without --force";
+  EXPECT_EQ(refused.error().code, ErrorCode::BadInput);
+  EXPECT_NE(refused.error().message.find("png16"), std::string::npos) << refused.error().message;
+  EXPECT_NE(refused.error().message.find("--force"), std::string::npos) << refused.error().message;
+  EXPECT_EQ(manifest()["format"], "png16") << "the manifest is untouched when refused";
+  EXPECT_EQ(depth_of(input0), CV_16U);
+
+  o.force = true;
+  auto re = export_pairs(c, o);
+  ASSERT_TRUE(re) << re.error().message;
+  EXPECT_EQ(re->files_written, 8);
+  EXPECT_EQ(re->files_unchanged, 0) << "the 16-bit files are not 'unchanged' png8 files";
+  EXPECT_EQ(manifest()["format"], "png8");
+  EXPECT_EQ(manifest()["complete"], true);
+  for (const auto& e : manifest()["entries"])
+    for (const auto& f : e["files"]) EXPECT_EQ(depth_of(out_ / f.get<std::string>()), CV_8U) << f;
+  // The dataset's own files were never written through: every SHA-256 still verifies, still 16-bit.
+  auto v = verify_dataset(c, 2);
+  ASSERT_TRUE(v);
+  EXPECT_TRUE(v->ok()) << v->to_json().dump();
+  EXPECT_EQ(v->files_checked, 5);
+  EXPECT_EQ(depth_of(root_ / "sessions/s0001/scene-01/gt-01.png"), CV_16U);
+
+  auto again = export_pairs(c, o);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->files_unchanged, 8) << "same settings again: nothing changes";
+  // Back to png16 and to another extension: links again, and the files no manifest lists are gone.
+  o.format = "tiff";
+  auto tiff = export_pairs(c, o);
+  ASSERT_TRUE(tiff) << tiff.error().message;
+  EXPECT_EQ(tiff->files_removed, 8) << "the png8 files of the previous export";
+  EXPECT_FALSE(fs::exists(input0));
+  int images = 0;
+  for (const auto& e : fs::recursive_directory_iterator(out_)) images += e.path().extension() == ".tiff";
+  EXPECT_EQ(images, 8);
+}
+
+TEST_F(ExportTest, AnInterruptedExportIsRedoneInFull) {
+  auto c = ro();
+  auto o = options();
+  o.format = "png8";
+  ASSERT_TRUE(export_pairs(c, o));
+  // As the manifest stands while files change: the next run may not trust any file.
+  auto m = manifest();
+  m["complete"] = false;
+  std::ofstream(out_ / "manifest.json") << m.dump();
+  auto redo = export_pairs(c, o);
+  ASSERT_TRUE(redo) << redo.error().message;
+  EXPECT_EQ(redo->files_written, 8);
+  EXPECT_EQ(redo->files_unchanged, 0);
+  EXPECT_EQ(manifest()["complete"], true);
 }
 
 }  // namespace
