@@ -5,13 +5,14 @@
 #include "cli/catalog_args.h"
 #include "cli/commands.h"
 #include "daemon/dataset/export.h"
+#include "daemon/dataset/export_tiles.h"
 #include "daemon/dataset/pair_metrics.h"
 
 namespace flarerig::cli {
 namespace {
 
 struct ExportArgs {
-  std::string root, out, layout = "flare7k", format = "png16";
+  std::string root, out, layout = "flare7k", format = "png16", crop_policy = "cover";
   bool copy = false, link = false, json = false, force = false;
   int crop = 0, stride = 0;
   PairFilterArgs filter;
@@ -22,15 +23,16 @@ int run_export(const ExportArgs& a) {
   if (!cat) return report_error(cat.error());
   auto f = a.filter.to_filter();
   if (!f) return report_error(f.error());
-  ExportOptions o{a.layout, a.out, *f, a.copy, a.format, a.crop, a.stride, a.force};
+  ExportOptions o{a.layout, a.out, *f, a.copy, a.format, a.crop, a.stride, a.crop_policy, a.force};
   auto r = export_pairs(*cat, o);
   if (!r) return report_error(r.error());
   if (a.json) {
     std::printf("%s\n", nlohmann::json{{"pairs", r->pairs}, {"linked", r->files_linked}, {"written", r->files_written},
-                                       {"unchanged", r->files_unchanged}, {"removed", r->files_removed}, {"manifest", r->manifest.string()}}.dump(2).c_str());
+                                       {"unchanged", r->files_unchanged}, {"removed", r->files_removed}, {"crop_tiles", r->crop_notes}, {"manifest", r->manifest.string()}}.dump(2).c_str());
   } else {
     std::printf("exported %d pair(s) to %s: %d linked, %d written, %d unchanged, %d removed (of the previous export); manifest %s\n", r->pairs,
                 a.out.c_str(), r->files_linked, r->files_written, r->files_unchanged, r->files_removed, r->manifest.c_str());
+    for (const auto& note : r->crop_notes) std::printf("crop %d (%s): %s\n", a.crop, a.crop_policy.c_str(), note.c_str());
   }
   return 0;
 }
@@ -84,7 +86,10 @@ void add_dataset_commands(CLI::App& app, Action& action) {
   auto* copy = ex->add_flag("--copy", e->copy, "Copy files (default: hard links when on the same filesystem)");
   auto* link = ex->add_flag("--link", e->link, "Hard links where possible (the default)");
   copy->excludes(link);
-  ex->add_option("--crop", e->crop, "Cut pairs into CROP x CROP tiles");
+  ex->add_option("--crop", e->crop, "Cut pairs into CROP x CROP tiles (see --crop-policy for the remainder)");
+  ex->add_option("--crop-policy", e->crop_policy, std::string("When CROP does not divide the frame: ") + kCropPolicies)
+      ->check(CLI::IsMember({"cover", "drop"}))
+      ->capture_default_str();
   ex->add_option("--stride", e->stride, "Tile step (default: CROP)");
   ex->add_flag("--force", e->force, "Export into a folder that holds other files than a previous flarerig export (they are left alone), "
                                     "or re-encode a previous export made with another --format / --layout / --crop");

@@ -1,5 +1,6 @@
 #include "daemon/dataset/export.h"
 
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <set>
@@ -8,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "daemon/dataset/export_folder.h"
+#include "daemon/dataset/export_tiles.h"
 #include "drivers/core/durable_file.h"
 #include "drivers/core/image_io.h"
 
@@ -85,6 +87,8 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
   if (o.layout != "flare7k" && o.layout != "pairs-csv") return fail(ErrorCode::BadInput, "layout is flare7k or pairs-csv, not '" + o.layout + "'");
   if (o.format != "png16" && o.format != "png8" && o.format != "tiff") return fail(ErrorCode::BadInput, "format is png16, png8 or tiff");
   if (o.crop < 0 || o.stride < 0 || (o.crop > 0 && o.crop < 16)) return fail(ErrorCode::BadInput, "--crop wants at least 16 px");
+  if (o.crop > 0 && o.crop_policy != "cover" && o.crop_policy != "drop")
+    return fail(ErrorCode::BadInput, "--crop-policy is " + std::string(kCropPolicies) + ", not '" + o.crop_policy + "'");
   std::error_code ec;
   const fs::path root = fs::weakly_canonical(catalog.root(), ec);
   const fs::path out = fs::weakly_canonical(o.out, ec);
@@ -102,7 +106,8 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
                                                  "or new folder, or add --force to merge into it", out.string(), listing, folder->unrelated.size() >= 5 ? ", ..." : ""));
   }
   // The files of an export must always be what its manifest says: other settings mean other bytes.
-  const nlohmann::json settings = {{"layout", o.layout}, {"format", o.format}, {"crop", o.crop}, {"stride", o.stride}};
+  nlohmann::json settings = {{"layout", o.layout}, {"format", o.format}, {"crop", o.crop}, {"stride", o.stride}};
+  if (o.crop > 0) settings["crop_policy"] = o.crop_policy;
   const bool same_settings = folder->previous_export && folder->previous_settings == settings;
   if (folder->previous_export && folder->previous_complete && !same_settings && !o.force)
     return fail(ErrorCode::BadInput, fmt::format("{} holds an export made as {}; this one is {}, so its files would change: add --force to re-encode "
@@ -148,13 +153,15 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
       }
       auto fl = load_linear_image(fl_src);
       if (!fl) return std::unexpected(fl.error());
-      std::vector<cv::Rect> tiles;
+      std::vector<cv::Rect> tiles{cv::Rect(0, 0, gt.cols, gt.rows)};
       if (o.crop > 0) {
-        const int step = o.stride > 0 ? o.stride : o.crop;
-        for (int y = 0; y + o.crop <= gt.rows; y += step)
-          for (int x = 0; x + o.crop <= gt.cols; x += step) tiles.emplace_back(x, y, o.crop, o.crop);
-      } else {
-        tiles.emplace_back(0, 0, gt.cols, gt.rows);
+        auto plan = plan_tiles(gt.size(), o.crop, o.stride, o.crop_policy);
+        if (!plan) return std::unexpected(plan.error());
+        tiles = plan->tiles;
+        e["tiles"] = {{"columns", plan->columns}, {"rows", plan->rows}, {"overlap_x_px", plan->overlap_x_px}, {"overlap_y_px", plan->overlap_y_px},
+                      {"dropped_right_px", plan->dropped_right_px}, {"dropped_bottom_px", plan->dropped_bottom_px}};
+        const std::string d = describe_tile_plan(gt.size(), o.crop, *plan);
+        if (std::find(r.crop_notes.begin(), r.crop_notes.end(), d) == r.crop_notes.end()) r.crop_notes.push_back(d);
       }
       nlohmann::json files = nlohmann::json::array();
       for (const auto& t : tiles) {
@@ -184,7 +191,9 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
   }
   r.files_removed = remove_stale_files(out, folder->previous_files, current_files);
   nlohmann::json manifest = {{"flarerig_export", 1}, {"complete", true}, {"settings", settings}, {"layout", o.layout}, {"format", o.format}, {"crop", o.crop}, {"stride", o.stride},
-                             {"source_root", root.string()}, {"verdict", o.filter.verdict}, {"pairs", r.pairs}, {"entries", entries}};
+                             {"crop_policy", o.crop > 0 ? nlohmann::json(o.crop_policy) : nlohmann::json(nullptr)},
+                             {"crop_policy_means", o.crop > 0 ? nlohmann::json(kCropPolicies) : nlohmann::json(nullptr)},
+                             {"crop_tiles", r.crop_notes}, {"source_root", root.string()}, {"verdict", o.filter.verdict}, {"pairs", r.pairs}, {"entries", entries}};
   if (o.layout == "pairs-csv") manifest["files"] = {"pairs.csv"};
   r.manifest = out / "manifest.json";
   if (auto s = write_manifest(out, manifest); !s) return std::unexpected(s.error());

@@ -4,6 +4,7 @@
 #pragma once
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "daemon/catalog/queries.h"
 
@@ -16,6 +17,7 @@ struct ExportOptions {
   bool copy = false;                // default: hard links where possible (same filesystem), else copies
   std::string format = "png16";     // png16 (linear) | png8 (sRGB) | tiff (16-bit linear)
   int crop = 0, stride = 0;         // crop > 0: tiles of crop x crop every stride px (stride 0 = crop)
+  std::string crop_policy = "cover"; // cover | drop: what happens to the remainder (export_tiles.h)
   bool force = false;               // write into a folder that holds other files than a flarerig export, or
                                     // re-encode a previous export made with other settings (format, crop...)
 };
@@ -23,6 +25,7 @@ struct ExportOptions {
 struct ExportReport {
   int pairs = 0, files_linked = 0, files_written = 0, files_unchanged = 0;
   int files_removed = 0;            // listed by the previous export's manifest, not by this one
+  std::vector<std::string> crop_notes;  // per frame size: tiles, overlap or px dropped
   std::filesystem::path manifest;
 };
 

@@ -32,6 +32,8 @@ Result<ExportFolder> inspect_export_folder(const fs::path& out) {
   f.previous_settings = m.contains("settings") ? m["settings"]
                                                : nlohmann::json{{"layout", m.value("layout", "flare7k")}, {"format", m.value("format", "png16")},
                                                                 {"crop", m.value("crop", 0)}, {"stride", m.value("stride", 0)}};
+  if (f.previous_settings.value("crop", 0) > 0 && !f.previous_settings.contains("crop_policy"))
+    f.previous_settings["crop_policy"] = "drop";  // what --crop did before there was a policy
   for (const auto& e : m.value("entries", nlohmann::json::array()))
     for (const auto& file : e.value("files", nlohmann::json::array())) f.previous_files.insert(file.get<std::string>());
   for (const auto& file : m.value("files", nlohmann::json::array())) f.previous_files.insert(file.get<std::string>());

@@ -67,6 +67,15 @@ check "export --format png8 --force: every file re-encoded to 8 bits, manifest p
   "jq -e '.written == 6 and .unchanged == 0' exp3.json > /dev/null && jq -e '.format == \"png8\" and .complete' exp/manifest.json > /dev/null && [ \"\$(for f in exp/input/*.png exp/gt/*.png; do png_depth \"\$f\"; done | sort -u)\" = 8 ]"
 "$bin" catalog verify --root ds > verify_after_export.txt 2>&1 && rc_ver=0 || rc_ver=$?
 check "catalog verify after the re-export: the dataset's own files (hard-linked by the first export) still verify" "[ $rc_ver -eq 0 ]"
+# --crop on frames it does not divide: cover (default) overlaps the last row/column and says so; drop counts.
+"$bin" export --root ds --out expc --crop 256 > expc.txt
+check "export --crop 256 on 640x427: cover, the last row overlaps, said out loud and in the manifest" \
+  "grep -q 'last row overlaps by 85 px' expc.txt && jq -e '.crop_policy == \"cover\" and .entries[0].tiles.rows == 2 and .entries[0].tiles.columns == 3' expc/manifest.json > /dev/null"
+"$bin" export --root ds --out expd --crop 256 --crop-policy drop > expd.txt
+check "export --crop-policy drop: the px dropped are printed and in the manifest" \
+  "grep -q '128 px at the right dropped, 171 px at the bottom dropped' expd.txt && jq -e '.entries[0].tiles.dropped_bottom_px == 171' expd/manifest.json > /dev/null"
+check "export --help explains the crop policy" "\"\$bin\" export --help | grep -q overlaps"
+
 # Plates: the real drivers against the firmware simulators on a pty, through `flarerig plate`.
 fwsim="$(dirname "$bin")/flarerig-firmware-sim"
 "$fwsim" grbl > grbl.pty & grbl_pid=$!

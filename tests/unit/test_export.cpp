@@ -9,6 +9,7 @@
 #include "daemon/capture/scripted_session.h"
 #include "daemon/catalog/verify.h"
 #include "daemon/dataset/export.h"
+#include "daemon/dataset/export_tiles.h"
 #include "drivers/core/durable_file.h"
 #include "mocks/sim/sim_camera.h"
 #include "mocks/sim/sim_lens_operator.h"
@@ -158,6 +159,63 @@ TEST_F(ExportTest, AnInterruptedExportIsRedoneInFull) {
   EXPECT_EQ(redo->files_written, 8);
   EXPECT_EQ(redo->files_unchanged, 0);
   EXPECT_EQ(manifest()["complete"], true);
+}
+
+TEST(ExportTiles, CoverOverlapsTheLastRowDropCountsWhatItLeavesOut) {
+  // The user's case: --crop 512 on 1024x683 frames.
+  auto cover = plan_tiles({1024, 683}, 512, 0, "cover");
+  ASSERT_TRUE(cover);
+  EXPECT_EQ(cover->columns, 2);
+  EXPECT_EQ(cover->rows, 2);
+  EXPECT_EQ(cover->tiles.back(), cv::Rect(512, 171, 512, 512)) << "the last row is flush with the bottom edge";
+  EXPECT_EQ(cover->overlap_y_px, 341);
+  EXPECT_EQ(cover->dropped_bottom_px, 0);
+  cv::Mat covered = cv::Mat::zeros(683, 1024, CV_8U);
+  for (const auto& t : cover->tiles) covered(t).setTo(1);
+  EXPECT_EQ(cv::countNonZero(covered), 1024 * 683) << "every pixel is in a tile";
+  EXPECT_NE(describe_tile_plan({1024, 683}, 512, *cover).find("last row overlaps by 341 px"), std::string::npos);
+  auto drop = plan_tiles({1024, 683}, 512, 0, "drop");
+  ASSERT_TRUE(drop);
+  EXPECT_EQ(drop->tiles.size(), 2u);
+  EXPECT_EQ(drop->dropped_bottom_px, 171);
+  EXPECT_EQ(drop->dropped_right_px, 0);
+  EXPECT_NE(describe_tile_plan({1024, 683}, 512, *drop).find("171 px at the bottom dropped"), std::string::npos);
+  auto strided = plan_tiles({1000, 600}, 400, 300, "cover");
+  ASSERT_TRUE(strided);
+  std::vector<int> xs;
+  for (const auto& t : strided->tiles)
+    if (t.y == 0) xs.push_back(t.x);
+  EXPECT_EQ(xs, (std::vector<int>{0, 300, 600}));
+  EXPECT_FALSE(plan_tiles({1024, 683}, 700, 0, "cover")) << "a crop larger than the frame is bad input";
+  EXPECT_FALSE(plan_tiles({1024, 683}, 512, 0, "shrink"));
+}
+
+TEST_F(ExportTest, CropCoversTheWholeFrameAndTheManifestSaysHow) {
+  auto c = ro();
+  auto o = options();
+  o.crop = 100;  // 384x256 frames: 84 px right and 56 px bottom left over
+  auto r = export_pairs(c, o);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->files_written, 4 * 2 * 4 * 3) << "4 pairs x (gt + input) x 4 x 3 tiles";
+  ASSERT_EQ(r->crop_notes.size(), 1u);
+  EXPECT_NE(r->crop_notes[0].find("last column overlaps by 16 px"), std::string::npos) << r->crop_notes[0];
+  auto m = manifest();
+  EXPECT_EQ(m["crop_policy"], "cover");
+  EXPECT_EQ(m["entries"][0]["tiles"]["rows"], 3);
+  EXPECT_TRUE(fs::exists(out_ / "gt" / (m["entries"][0]["name"].get<std::string>() + "_y00156_x00284.png"))) << "the last tile is flush with the corner";
+  o.crop_policy = "drop";
+  EXPECT_FALSE(export_pairs(c, o)) << "another policy is another export: --force";
+  o.force = true;
+  auto d = export_pairs(c, o);
+  ASSERT_TRUE(d) << d.error().message;
+  EXPECT_EQ(manifest()["entries"][0]["tiles"]["dropped_right_px"], 84);
+  EXPECT_EQ(manifest()["entries"][0]["tiles"]["dropped_bottom_px"], 56);
+  EXPECT_EQ(d->files_removed, 4 * 2 * (12 - 6)) << "the overlapping tiles of the cover export are gone";
+  EXPECT_NE(d->crop_notes[0].find("84 px at the right dropped, 56 px at the bottom dropped"), std::string::npos) << d->crop_notes[0];
+  o.crop = 300;
+  auto too_big = export_pairs(c, o);
+  ASSERT_FALSE(too_big);
+  EXPECT_NE(too_big.error().message.find("larger than the 384x256 frames"), std::string::npos) << too_big.error().message;
 }
 
 }  // namespace
