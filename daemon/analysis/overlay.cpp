@@ -12,6 +12,63 @@
 #include "drivers/core/image_io.h"
 
 namespace flarerig {
+namespace {
+
+const cv::Scalar kUsed(80, 230, 80), kOutlier(255, 80, 255), kNoPeak(150, 150, 150), kFlare(0, 230, 255), kChanged(40, 40, 255);
+
+// 1, 2 or 5 x 10^k so that the largest shift draws about `target_px` long (a 0.02 px shift must be seen).
+double arrow_scale(const std::vector<TileMeasurement>& tiles, double target_px) {
+  double largest = 0;
+  for (const auto& t : tiles)
+    if (t.verdict != TileVerdict::NoPeak) largest = std::max(largest, std::hypot(t.shift.x, t.shift.y));
+  if (largest <= 1e-9) return 100;
+  const double raw = std::clamp(target_px / largest, 1.0, 1e4);
+  const double decade = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {5.0, 2.0, 1.0})
+    if (m * decade <= raw) return m * decade;
+  return decade;
+}
+
+void draw_tiles(cv::Mat& out, const std::vector<TileMeasurement>& tiles, double scale, int thick) {
+  for (const auto& t : tiles) {
+    const cv::Scalar colour = t.verdict == TileVerdict::Used ? kUsed : t.verdict == TileVerdict::Outlier ? kOutlier : kNoPeak;
+    cv::rectangle(out, t.rect, colour, t.verdict == TileVerdict::NoPeak ? 1 : thick, cv::LINE_AA);
+    if (t.verdict == TileVerdict::NoPeak) continue;
+    const cv::Point2d c(t.rect.x + t.rect.width / 2.0, t.rect.y + t.rect.height / 2.0);
+    const cv::Point2d tip = c + t.shift * scale;
+    cv::circle(out, c, thick + 1, colour, cv::FILLED, cv::LINE_AA);
+    if (cv::norm(tip - c) >= 2) cv::arrowedLine(out, c, tip, cv::Scalar(0, 0, 0), thick + 2, cv::LINE_AA, 0, 0.25);  // dark outline
+    if (cv::norm(tip - c) >= 2) cv::arrowedLine(out, c, tip, colour, thick, cv::LINE_AA, 0, 0.25);
+  }
+}
+
+// Bottom-left box: what each colour means, the tile counts and the arrow scale.
+void draw_legend(cv::Mat& out, const StaticCheckResult& r, double scale, double font, int thick) {
+  int used = 0, outliers = 0, no_peak = 0;
+  for (const auto& t : r.tiles) (t.verdict == TileVerdict::Used ? used : t.verdict == TileVerdict::Outlier ? outliers : no_peak)++;
+  const std::vector<std::pair<cv::Scalar, std::string>> rows = {
+      {kUsed, fmt::format("tile used in the fit ({}), arrow = its shift x{:g}", used, scale)},
+      {kOutlier, fmt::format("tile rejected: disagrees with the fit ({})", outliers)},
+      {kNoPeak, fmt::format("tile without a correlation peak ({})", no_peak)},
+      {kFlare, "flare region (ignored)"},
+      {kChanged, fmt::format("scene change ({} region(s))", r.changed_regions.size())},
+      {cv::Scalar(40, 150, 255), "orange: light the flare frame adds"},
+      {cv::Scalar(255, 220, 60), "cyan: light it lost"}};
+  const double f = font * 0.75;
+  const int line_h = static_cast<int>(22 * f) + 4, sw = static_cast<int>(14 * f) + 2;
+  int width = 0;
+  for (const auto& [_, text] : rows) width = std::max(width, cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, f, thick, nullptr).width);
+  const cv::Rect box(0, out.rows - line_h * static_cast<int>(rows.size()) - 10, std::min(out.cols, width + sw + 24), line_h * static_cast<int>(rows.size()) + 10);
+  cv::Mat roi = out(box & cv::Rect(0, 0, out.cols, out.rows));
+  roi *= 0.25;  // darken, keep a hint of the picture
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const int y = box.y + 6 + line_h * static_cast<int>(i);
+    cv::rectangle(out, cv::Rect(8, y + 2, sw, sw), rows[i].first, cv::FILLED);
+    cv::putText(out, rows[i].second, cv::Point(8 + sw + 8, y + sw), cv::FONT_HERSHEY_SIMPLEX, f, cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
+  }
+}
+
+}  // namespace
 
 cv::Mat render_static_overlay(const cv::Mat& gt_img, const cv::Mat& flare_img, const StaticCheckResult& r) {
   cv::Mat gt = to_luminance(gt_img), fl = to_luminance(flare_img);
@@ -51,10 +108,15 @@ cv::Mat render_static_overlay(const cv::Mat& gt_img, const cv::Mat& flare_img, c
     cv::findContours(r.flare_mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
     cv::drawContours(out, contours, -1, cv::Scalar(0, 230, 255), 1, cv::LINE_AA);
   }
-  for (const auto& box : r.changed_regions) cv::rectangle(out, box, cv::Scalar(40, 40, 255), 2, cv::LINE_AA);
+  for (const auto& box : r.changed_regions) cv::rectangle(out, box, kChanged, 2, cv::LINE_AA);
   const double font = std::max(0.5, gt.cols / 1400.0);
   const int thick = std::max(1, static_cast<int>(font * 2));
-  const std::string line1 = fmt::format("dx {:+.3f}  dy {:+.3f} px  rot {:+.4f} deg  conf {:.2f}", r.dx, r.dy, r.rotation_deg, r.confidence);
+  const int tile_side = r.tiles.empty() ? 128 : r.tiles.front().rect.width;
+  const double scale = arrow_scale(r.tiles, 0.45 * tile_side);
+  draw_tiles(out, r.tiles, scale, thick);
+  draw_legend(out, r, scale, font, thick);
+  const std::string line1 = fmt::format("dx {:+.3f}  dy {:+.3f} px  rot {:+.4f} deg  conf {:.2f}  tiles {} used  arrows x{:g}", r.dx, r.dy,
+                                        r.rotation_deg, r.confidence, r.tiles_used, scale);
   // One line per reason, so a long verdict is never cut at the frame edge.
   std::vector<std::string> lines;
   if (r.is_static) {

@@ -1,5 +1,6 @@
 // A PNG a person reads at a glance: the aligned GT/flare difference, flare region and scene-change
-// regions outlined, the measured motion and the verdict written on it.
+// regions outlined, every tile with its own shift as an exaggerated arrow (used / rejected / no peak), a
+// legend, the measured motion and the verdict written on it.
 #pragma once
 #include <opencv2/core.hpp>
 

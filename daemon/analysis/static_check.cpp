@@ -27,6 +27,7 @@ struct Motion {
   double tx = 0, ty = 0, theta = 0;  // theta in radians, about the frame centre
   double residual = 0;
   int inliers = 0;
+  std::vector<bool> inlier;  // per tile: counted in `inliers`
 };
 
 // Robust weighted fit of d_i = t + theta * J (p_i - c): iteratively reweighted least squares with Tukey's
@@ -108,7 +109,9 @@ Motion fit_motion(const std::vector<TileShift>& tiles, cv::Point2d c, bool with_
     const double w = tiles[i].weight * robust[i];
     sum2 += w * res[i] * res[i];
     sum_w += w;
-    if (robust[i] > 0.5 && tiles[i].weight >= w_min) ++inliers;
+    const bool used = robust[i] > 0.5 && tiles[i].weight >= w_min;
+    m.inlier.push_back(used);
+    if (used) ++inliers;
   }
   m.residual = sum_w > 0 ? std::sqrt(sum2 / sum_w) : 0;
   m.inliers = inliers;
@@ -282,7 +285,11 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
       cv::Mat sa = structure_image(gt(padded), gt_ignore(padded), sigma, noise_gt, o.highpass_sigma)(crop).clone();
       cv::Mat sb = structure_image(fl(padded + offset), fl_ignore(padded + offset), sigma, noise_fl, o.highpass_sigma)(crop).clone();
       ShiftEstimate e = estimate_shift(sa, sb, o.upsample, 3 + factor);
-      if (!e.valid || e.peak < 0.05) continue;
+      if (!e.valid || e.peak < 0.05) {
+        r.tiles.push_back({best_tile, {}, e.valid ? e.peak : 0.0, TileVerdict::NoPeak});
+        continue;
+      }
+      r.tiles.push_back({best_tile, cv::Point2d(offset.x + e.dx, offset.y + e.dy), e.peak, TileVerdict::Used});
       tiles.push_back({cv::Point2d(best_tile.x + tile / 2.0 - 0.5, best_tile.y + tile / 2.0 - 0.5),
                        cv::Point2d(offset.x + e.dx, offset.y + e.dy), std::min(e.peak, 0.995) / (1.0 - std::min(e.peak, 0.995))});
     }
@@ -302,6 +309,11 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
   r.dy = motion.ty;
   r.rotation_deg = motion.theta * 180.0 / std::numbers::pi;
   r.tiles_used = motion.inliers;
+  for (size_t i = 0, k = 0; i < r.tiles.size(); ++i) {  // the measured tiles, in the order `tiles` has them
+    if (r.tiles[i].verdict == TileVerdict::NoPeak) continue;
+    if (k < motion.inlier.size() && !motion.inlier[k]) r.tiles[i].verdict = TileVerdict::Outlier;
+    ++k;
+  }
   r.residual_px = motion.residual;
 
   // 4. Scene change: structure that differs outside the flare region after alignment.

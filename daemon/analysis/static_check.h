@@ -26,6 +26,19 @@ struct StaticCheckOptions {
   bool detect_scene_change = true;
 };
 
+enum class TileVerdict {
+  Used,     // its shift carries the motion fit
+  Outlier,  // measured, but disagrees with the fit (or too weak a peak to count): zero weight
+  NoPeak,   // no usable correlation peak: not measured
+};
+
+struct TileMeasurement {
+  cv::Rect rect;          // GT pixel coordinates
+  cv::Point2d shift;      // flare relative to GT, px (zero when NoPeak)
+  double peak = 0;        // correlation peak height
+  TileVerdict verdict = TileVerdict::Used;
+};
+
 struct StaticCheckResult {
   double dx = 0, dy = 0, rotation_deg = 0;
   double confidence = 0;
@@ -33,7 +46,8 @@ struct StaticCheckResult {
   bool settings_match = true;
   bool is_static = false;
   std::string reason;             // why it is not static ("" when static)
-  int tiles_used = 0;
+  int tiles_used = 0;             // tiles with verdict Used
+  std::vector<TileMeasurement> tiles;  // every tile tried, with its own shift and verdict
   double residual_px = 0;         // RMS of tile shifts about the fitted motion
   double changed_fraction = 0;    // of the compared (non-flare) area
   std::vector<cv::Rect> changed_regions;  // GT pixel coordinates
