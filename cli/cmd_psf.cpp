@@ -154,6 +154,7 @@ int run_analyze(const AnalyzeArgs& a) {
     p.bracket.push_back(b);
   }
   nlohmann::json homography = nullptr;
+  cv::Mat plate_mm_to_px;
   if (cols.plate) {
     // Find each source in its shortest exposure; fit plate mm -> px from the points where it was seen.
     std::vector<cv::Point2f> mm, px;
@@ -172,6 +173,7 @@ int run_analyze(const AnalyzeArgs& a) {
     if (mm.size() >= 4) {
       const cv::Mat H = cv::findHomography(mm, px);
       if (!H.empty()) {
+        plate_mm_to_px = H;
         std::vector<cv::Point2f> proj;
         cv::perspectiveTransform(mm, proj, H);
         double ss = 0;
@@ -184,7 +186,7 @@ int run_analyze(const AnalyzeArgs& a) {
   std::vector<FieldPoint> list;
   for (auto& [_, p] : points) list.push_back(std::move(p));
   if (list.empty()) return report_error({ErrorCode::BadInput, a.positions + " lists no frames", false});
-  auto r = analyze_psf_field(list, frame, a.max_radius);
+  auto r = analyze_psf_field(list, frame, a.max_radius, plate_mm_to_px);
   if (!r) return report_error(r.error());
   if (cols.plate) r->report["homography_plate_mm_to_px"] = homography;
   std::filesystem::create_directories(a.out);

@@ -1,3 +1,4 @@
+// PSF field analysis: per-point metrics against the reference, the summary, heatmap and contact sheet.
 #include "daemon/analysis/psf_field.h"
 
 #include <algorithm>
@@ -5,6 +6,8 @@
 
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
+
+#include "daemon/analysis/psf_heatmap.h"
 
 namespace flarerig {
 namespace {
@@ -30,7 +33,7 @@ cv::Rect field_window(cv::Point2d expected, cv::Size frame, int max_radius) {
          cv::Rect(0, 0, frame.width, frame.height);
 }
 
-Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius) {
+Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius, const cv::Mat& plate_mm_to_px) {
   if (points.empty()) return fail(ErrorCode::BadInput, "no source positions to analyse");
   std::vector<PsfPatch> psfs;
   for (const auto& pt : points) {
@@ -116,58 +119,19 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
                              {"pairwise_median_log_ncc", or_null(pairwise, pairwise.size() / 2)},
                              {"worst_point", worst < 0 ? nlohmann::json(nullptr) : list[static_cast<size_t>(worst)]}}}};
 
-  // Heatmap: every pixel takes the score of its nearest source position (grey where not scored).
-  const double scale = std::min(1.0, 800.0 / frame.width);
-  const cv::Size hs(static_cast<int>(frame.width * scale), static_cast<int>(frame.height * scale));
-  // The nearest-position fill is computed at 1/4 of the picture size and scaled up (cells are large).
-  const cv::Size small(std::max(1, hs.width / 4), std::max(1, hs.height / 4));
-  cv::Mat value_s(small, CV_8U), valid_s(small, CV_8U);
-  const double fx = static_cast<double>(frame.width) / small.width, fy = static_cast<double>(frame.height) / small.height;
-  for (int y = 0; y < small.height; ++y)
-    for (int x = 0; x < small.width; ++x) {
-      size_t best = 0;
-      double bd = 1e300;
-      for (size_t i = 0; i < points.size(); ++i) {
-        const double d = std::hypot(points[i].expected.x - (x + 0.5) * fx, points[i].expected.y - (y + 0.5) * fy);
-        if (d < bd) { bd = d; best = i; }
-      }
-      const bool ok = sims[best].comparable;
-      valid_s.at<uchar>(y, x) = ok ? 255 : 0;
-      value_s.at<uchar>(y, x) = ok ? cv::saturate_cast<uchar>((sims[best].log_ncc - 0.8) / 0.2 * 255) : 0;  // 0.8 .. 1.0
-    }
-  cv::Mat value, valid;
-  cv::resize(value_s, value, hs, 0, 0, cv::INTER_NEAREST);
-  cv::resize(valid_s, valid, hs, 0, 0, cv::INTER_NEAREST);
-  cv::applyColorMap(value, out.heatmap, cv::COLORMAP_VIRIDIS);
-  out.heatmap.setTo(cv::Scalar(90, 90, 90), valid == 0);
+  // Heatmap: colours scaled to the scores, each point labelled (psf_heatmap.h).
+  std::vector<HeatmapPoint> marks;
   for (size_t i = 0; i < points.size(); ++i) {
-    const cv::Point at(static_cast<int>(points[i].expected.x * scale), static_cast<int>(points[i].expected.y * scale));
     const bool is_ref = static_cast<int>(i) == ref;
-    cv::circle(out.heatmap, at, 4, cv::Scalar(255, 255, 255), is_ref ? cv::FILLED : 1, cv::LINE_AA);
     // Four decimals: a lens that keeps its PSF scores 0.999x everywhere and three would all read 1.000.
     const std::string label = is_ref ? "reference"
                               : sims[i].comparable ? fmt::format("{:.4f}", sims[i].log_ncc)
                               : psfs[i].truncated  ? "border"
                               : psfs[i].overlapping ? "overlap"
                                                     : "n/a";
-    cv::putText(out.heatmap, label, at + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    marks.push_back({points[i].expected, sims[i].comparable ? std::optional<double>(sims[i].log_ncc) : std::nullopt, label, is_ref});
   }
-  cv::putText(out.heatmap, "log-PSF similarity to the reference (filled dot)", {8, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-  // Colour bar: 0.8 .. 1.0, bottom left.
-  {
-    const int w = std::min(200, out.heatmap.cols - 60), h = 10, x0 = 8, y0 = out.heatmap.rows - 24;
-    if (w > 20 && y0 > 30) {
-      cv::Mat ramp(1, w, CV_8U);
-      for (int x = 0; x < w; ++x) ramp.at<uchar>(0, x) = cv::saturate_cast<uchar>(255.0 * x / (w - 1));
-      cv::Mat bar;
-      cv::resize(ramp, ramp, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
-      cv::applyColorMap(ramp, bar, cv::COLORMAP_VIRIDIS);
-      bar.copyTo(out.heatmap(cv::Rect(x0, y0, w, h)));
-      cv::putText(out.heatmap, "0.8", {x0, y0 + h + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-      cv::putText(out.heatmap, "1.0", {x0 + w - 18, y0 + h + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-      cv::putText(out.heatmap, "grey: not scored", {x0 + w + 10, y0 + h}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-    }
-  }
+  out.heatmap = render_similarity_heatmap(marks, frame, plate_mm_to_px).image;
 
   // Contact sheet: PSFs in field order (rows by y, then x), log-scaled 1e-7 .. 1.
   std::vector<size_t> order(points.size());

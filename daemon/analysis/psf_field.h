@@ -27,6 +27,7 @@ struct FieldResult {
   cv::Mat heatmap, contact_sheet;   // CV_8UC3
 };
 
-Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius);
+// plate_mm_to_px (3x3, optional): the heatmap's axes also read in plate millimetres.
+Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius, const cv::Mat& plate_mm_to_px = {});
 
 }  // namespace flarerig

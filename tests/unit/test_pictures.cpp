@@ -1,9 +1,10 @@
 // The pictures a person reads: the check-static overlay shows every tile with its own shift (used /
-// rejected / no peak) without changing the check's numbers.
+// rejected / no peak) without changing the check's numbers; the PSF heatmap's colours are data-scaled.
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
 #include "daemon/analysis/overlay.h"
+#include "daemon/analysis/psf_heatmap.h"
 #include "daemon/analysis/static_check.h"
 #include "mocks/sim/sim_pair.h"
 
@@ -31,6 +32,21 @@ TEST(StaticCheckTiles, EveryTileHasItsShiftAndVerdictAndTheCountsAgree) {
   cv::Mat green;
   cv::inRange(overlay, cv::Scalar(80, 230, 80), cv::Scalar(80, 230, 80), green);
   EXPECT_GT(cv::countNonZero(green), 100) << "used tiles and their arrows are drawn";
+}
+
+TEST(PsfHeatmap, ColoursAreScaledToTheScoresNotAFixedBar) {
+  // A lens that keeps its PSF: 0.997 and 0.9999 must not land on one colour.
+  const std::vector<HeatmapPoint> points = {{{400, 60}, 1.0, "reference", true}, {{200, 250}, 0.997, "0.9970", false}, {{600, 250}, 0.9999, "0.9999", false}};
+  const HeatmapScale s = heatmap_scale_for(points);
+  EXPECT_LT(s.low, 0.997);
+  EXPECT_GT(s.high, 0.9999);
+  EXPECT_LT(s.high - s.low, 0.01) << "the bar spans the data, not 0.8 .. 1.0";
+  const Heatmap m = render_similarity_heatmap(points, {800, 400});
+  auto cell = [&](double x, double y) { return m.image.at<cv::Vec3b>(m.plot.y + static_cast<int>(y * m.zoom), m.plot.x + static_cast<int>(x * m.zoom)); };
+  const cv::Vec3b low = cell(150, 350), high = cell(650, 350);
+  EXPECT_GT(cv::norm(cv::Vec3d(low) - cv::Vec3d(high)), 150) << "low " << low << " high " << high;
+  EXPECT_GT(high[1], 150) << "the highest score takes the light end of viridis";
+  EXPECT_LT(low[1] + low[2], 120) << "the lowest the dark end";
 }
 
 }  // namespace
