@@ -11,7 +11,7 @@ namespace flarerig {
 namespace {
 
 const cv::Scalar kText(235, 235, 235), kNotScored(90, 90, 90), kBackground(32, 32, 32);
-constexpr int kLeft = 64, kTop = 30, kBottom = 62, kRight = 130;
+constexpr int kLeft = 64, kTop = 46, kBottom = 62, kRight = 130;
 
 // 1, 2, 2.5 or 5 x 10^k: about `ticks` steps over `range`.
 double nice_step(double range, int ticks) {
@@ -22,9 +22,13 @@ double nice_step(double range, int ticks) {
 }
 
 cv::Vec3b viridis(double t) {
-  cv::Mat v(1, 1, CV_8U, cv::Scalar(cv::saturate_cast<uchar>(std::clamp(t, 0.0, 1.0) * 255.0))), c;
-  cv::applyColorMap(v, c, cv::COLORMAP_VIRIDIS);
-  return c.at<cv::Vec3b>(0, 0);
+  static const cv::Mat lut = [] {
+    cv::Mat ramp(1, 256, CV_8U), c;
+    for (int i = 0; i < 256; ++i) ramp.at<uchar>(0, i) = static_cast<uchar>(i);
+    cv::applyColorMap(ramp, c, cv::COLORMAP_VIRIDIS);
+    return c;
+  }();
+  return lut.at<cv::Vec3b>(0, cv::saturate_cast<uchar>(std::clamp(t, 0.0, 1.0) * 255.0));
 }
 
 // Black on light cells, white on dark ones.
@@ -60,7 +64,7 @@ void draw_axes(Heatmap& m, cv::Size frame, const cv::Mat& plate_mm_to_px) {
     if (!px_to_mm.empty()) text(m.image, fmt::format("{:.1f}", map_point(px_to_mm, {frame.width / 2.0, y}).y), {p.x - 40, v + 16}, 0.33);
   }
   text(m.image, px_to_mm.empty() ? "x px" : "x px (plate x mm below, at the centre row)", {p.x, p.br().y + (px_to_mm.empty() ? 36 : 52)}, 0.4);
-  text(m.image, "y px", {6, p.y - 8}, 0.4);
+  text(m.image, "y px", {p.x - 40, p.y - 10}, 0.4);
   cv::rectangle(m.image, p, kText, 1);
 }
 
@@ -134,7 +138,7 @@ Heatmap render_similarity_heatmap(const std::vector<HeatmapPoint>& points, cv::S
     const cv::Point label_at = at.x + 8 + width < m.plot.br().x ? at + cv::Point(8, -6) : at + cv::Point(-8 - width, -6);
     cv::putText(m.image, p.label, label_at, cv::FONT_HERSHEY_SIMPLEX, 0.45, ink, 1, cv::LINE_AA);
   }
-  text(m.image, "log-PSF similarity to the reference (filled dot); colours scaled to the scores", {8, 20}, 0.5);
+  text(m.image, "log-PSF similarity to the reference (filled dot); colours scaled to the scores", {8, 18}, 0.5);
   draw_axes(m, frame, plate_mm_to_px);
   draw_colour_bar(m, s, minimum);
   return m;

@@ -30,7 +30,7 @@ TEST(StaticCheckTiles, EveryTileHasItsShiftAndVerdictAndTheCountsAgree) {
   const cv::Mat overlay = render_static_overlay(p.gt, p.flare, *r);
   ASSERT_EQ(overlay.size(), p.gt.size());
   cv::Mat green;
-  cv::inRange(overlay, cv::Scalar(80, 230, 80), cv::Scalar(80, 230, 80), green);
+  cv::inRange(overlay, cv::Scalar(50, 190, 50), cv::Scalar(110, 255, 110), green);  // the used-tile green, antialiased
   EXPECT_GT(cv::countNonZero(green), 100) << "used tiles and their arrows are drawn";
 }
 
