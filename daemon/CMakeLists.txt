@@ -6,7 +6,7 @@ target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nloh
 
 add_library(flarerig_analysis STATIC
   analysis/light_sources.cpp analysis/subpixel_shift.cpp analysis/scene_change.cpp analysis/static_check.cpp
-  analysis/overlay.cpp analysis/psf_similarity.cpp analysis/psf_field.cpp)
+  analysis/overlay.cpp analysis/psf_similarity.cpp analysis/psf_field.cpp analysis/psf_heatmap.cpp)
 target_link_libraries(flarerig_analysis PUBLIC flarerig_core PRIVATE flarerig_warnings)
 
 add_library(flarerig_capture STATIC capture/shot_recorder.cpp)
@@ -37,5 +37,5 @@ if(SYSTEMD_FOUND)
 endif()
 
 # Dataset tools on top of the catalogue: export for training, metrics on pairs.
-add_library(flarerig_dataset STATIC dataset/export.cpp dataset/pair_metrics.cpp)
+add_library(flarerig_dataset STATIC dataset/export.cpp dataset/export_folder.cpp dataset/export_tiles.cpp dataset/pair_metrics.cpp)
 target_link_libraries(flarerig_dataset PUBLIC flarerig_catalog flarerig_analysis PRIVATE flarerig_warnings)

@@ -49,6 +49,33 @@ check "files on disk match rows" "[ \$(find ds/sessions -name '*.png' | wc -l) -
 set +e; "$bin" catalog stats --root nowhere 2> nocat.err; rc_nocat=$?; set -e
 check "stats on a missing root: exit 3" "[ $rc_nocat -eq 3 ] && grep -q 'no catalogue' nocat.err"
 
+# Export: never merges silently into a folder of unrelated files.
+mkdir -p exp_other && echo mine > exp_other/notes.txt
+"$bin" export --root ds --out exp_other > /dev/null 2> exp_other.err && rc_other=0 || rc_other=$?
+check "export into a folder of unrelated files: exit 2 naming them, nothing written" \
+  "[ $rc_other -eq 2 ] && grep -q 'notes.txt' exp_other.err && grep -q -- '--force' exp_other.err && [ ! -e exp_other/manifest.json ]"
+"$bin" export --root ds --out exp_other --force > /dev/null
+check "export --force into it: merged, its own file kept" "[ -s exp_other/manifest.json ] && [ -s exp_other/notes.txt ]"
+# Another --format into a previous export: refused, then re-encoded with --force; the dataset still verifies.
+png_depth() { od -An -tu1 -j24 -N1 "$1" | tr -d ' '; }
+"$bin" export --root ds --out exp > /dev/null
+"$bin" export --root ds --out exp --format png8 > /dev/null 2> exp2.err && rc_fmt=0 || rc_fmt=$?
+check "export --format png8 into a png16 export: exit 2, says --force, manifest and files untouched" \
+  "[ $rc_fmt -eq 2 ] && grep -q 'png16' exp2.err && grep -q -- '--force' exp2.err && jq -e '.format == \"png16\"' exp/manifest.json > /dev/null && [ \"\$(png_depth \"\$(ls exp/input/*.png | head -1)\")\" = 16 ]"
+"$bin" export --root ds --out exp --format png8 --force --json > exp3.json
+check "export --format png8 --force: every file re-encoded to 8 bits, manifest png8" \
+  "jq -e '.written == 6 and .unchanged == 0' exp3.json > /dev/null && jq -e '.format == \"png8\" and .complete' exp/manifest.json > /dev/null && [ \"\$(for f in exp/input/*.png exp/gt/*.png; do png_depth \"\$f\"; done | sort -u)\" = 8 ]"
+"$bin" catalog verify --root ds > verify_after_export.txt 2>&1 && rc_ver=0 || rc_ver=$?
+check "catalog verify after the re-export: the dataset's own files (hard-linked by the first export) still verify" "[ $rc_ver -eq 0 ]"
+# --crop on frames it does not divide: cover (default) overlaps the last row/column and says so; drop counts.
+"$bin" export --root ds --out expc --crop 256 > expc.txt
+check "export --crop 256 on 640x427: cover, the last row overlaps, said out loud and in the manifest" \
+  "grep -q 'last row overlaps by 85 px' expc.txt && jq -e '.crop_policy == \"cover\" and .entries[0].tiles.rows == 2 and .entries[0].tiles.columns == 3' expc/manifest.json > /dev/null"
+"$bin" export --root ds --out expd --crop 256 --crop-policy drop > expd.txt
+check "export --crop-policy drop: the px dropped are printed and in the manifest" \
+  "grep -q '128 px at the right dropped, 171 px at the bottom dropped' expd.txt && jq -e '.entries[0].tiles.dropped_bottom_px == 171' expd/manifest.json > /dev/null"
+check "export --help explains the crop policy" "\"\$bin\" export --help | grep -q overlaps"
+
 # Plates: the real drivers against the firmware simulators on a pty, through `flarerig plate`.
 fwsim="$(dirname "$bin")/flarerig-firmware-sim"
 "$fwsim" grbl > grbl.pty & grbl_pid=$!
@@ -80,6 +107,13 @@ awk -F, 'NR == 1 { print "file,exposure_s,plate_x_mm,plate_y_mm"; next } { print
 "$bin" psf analyze --frames psf --positions psf/plate.csv --out psf/plate > /dev/null
 check "psf analyze with plate_x_mm,plate_y_mm: same scores, homography RMS < 0.1 px" \
   "jq -e '.summary.scored == 6 and .summary.min_log_ncc > 0.97 and .homography_plate_mm_to_px.rms_px < 0.1 and .homography_plate_mm_to_px.points == 6' psf/plate/similarity.json > /dev/null"
+# What Python's csv module or a spreadsheet writes: BOM, CRLF, quoted file names, a blank trailing line.
+{ printf '\357\273\277'; awk -F, 'NR == 1 { printf "%s\r\n", $0; next } { printf "\"%s\",%s,%s,%s\r\n", $1, $2, $3, $4 }' psf/positions.csv; printf '\r\n'; } > psf/crlf.csv
+"$bin" psf analyze --frames psf --positions psf/crlf.csv --out psf/crlf --json > psf_crlf.json 2> psf_crlf.err || cat psf_crlf.err
+check "psf analyze: a CRLF / BOM / quoted positions CSV reads like the plain one" "jq -e '.scored == 6' psf_crlf.json > /dev/null"
+printf 'file,exposure_s,x_px,y_px\r\n"p0000-e0.png,0.0001,3.0,3.0\r\n' > psf/openquote.csv
+set +e; "$bin" psf analyze --frames psf --positions psf/openquote.csv --out psf/oq 2> oq.err; rc_oq=$?; set -e
+check "psf analyze: an unclosed quote is bad input with its line" "[ $rc_oq -eq 2 ] && grep -q 'openquote.csv line 2' oq.err"
 printf 'file,exposure_s,where\n' > psf/badhdr.csv
 set +e; "$bin" psf analyze --frames psf --positions psf/badhdr.csv --out psf/bad 2> badhdr.err; rc_hdr=$?; set -e
 check "psf analyze: a header without positions is a clear error" "[ $rc_hdr -eq 2 ] && grep -q 'plate_x_mm' badhdr.err"
@@ -101,6 +135,13 @@ FLARERIG_CRASH_AT=shot-committed:3 "$bin" calibrate --root calk --sim --grid 2x2
 "$bin" calibrate --root calk --sim --grid 2x2 --brackets 1/10000,1/100,1 --settle-ms 0 > calk.txt 2> calk.err && rc=0 || rc=$?
 check "calibrate: a killed standalone run resumes on the same command and finishes, 16 frames once each" \
   "[ $rc_kill -eq 137 ] && [ $rc -eq 0 ] && grep -q 'resuming calibration run 1' calk.err && [ \"\$(sqlite3 calk/catalog.sqlite 'SELECT count(*) || \"/\" || count(DISTINCT point_id || \":\" || exposure_idx) FROM calibration_frame')\" = 16/16 ] && grep -q '4 points scored' calk.txt"
+# --points as a spreadsheet saves it: BOM, CRLF, quoted numbers, a blank trailing line.
+printf '\357\273\277x_mm,y_mm\r\n20,20\r\n"120",20\r\n20,70\r\n120,"70"\r\n\r\n' > pts.csv
+"$bin" calibrate --root calp --sim --points pts.csv --brackets 1/10000,1/100,1 --settle-ms 0 --json > calp.json 2> calp.err || cat calp.err
+check "calibrate --points: a CRLF / BOM / quoted points file gives its 4 points" "jq -e '.state == \"done\" and .result.summary.scored == 4' calp.json > /dev/null"
+printf 'x_mm,y_mm\r\n20,20\r\n30,abc\r\n' > badpts.csv
+"$bin" calibrate --root calq --sim --points badpts.csv > /dev/null 2> calq.err && rc_pts=0 || rc_pts=$?
+check "calibrate --points: a bad number is bad input with its line" "[ $rc_pts -eq 2 ] && grep -q 'badpts.csv line 3: y_mm must be a number' calq.err"
 "$bin" calibrate --root calb --sim --grid 1x1 > /dev/null 2> calb.err && rc1=0 || rc1=$?
 "$bin" calibrate --root calb --sim --brackets 1/100,fast > /dev/null 2> calb2.err && rc2=0 || rc2=$?
 "$bin" --socket "$PWD/none.sock" calibrate --lens-state oil > /dev/null 2> calb3.err && rc3=0 || rc3=$?
