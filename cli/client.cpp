@@ -1,8 +1,11 @@
+// The CLI's side of the daemon socket: finding it, requests and replies, event lines.
 #include "cli/client.h"
 
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <vector>
 
 #include <poll.h>
 #include <sys/socket.h>
@@ -21,17 +24,28 @@ ErrorCode code_from_string(const std::string& s) {
 
 }  // namespace
 
-std::string resolve_socket(const std::string& option) {
-  if (!option.empty()) return option;
-  if (const char* s = std::getenv("FLARERIG_SOCKET"); s && *s) return s;
-  if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg && *xdg) return std::string(xdg) + "/flarerigd.sock";
-  return "";
+std::string resolve_socket(const DaemonAddress& where) {
+  if (!where.socket.empty()) return where.socket;
+  std::vector<std::string> candidates;  // in flarerigd's order (default_socket_path)
+  if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg && *xdg) candidates.push_back(std::string(xdg) + "/flarerigd.sock");
+  if (!where.root.empty()) candidates.push_back(where.root + "/flarerigd.sock");
+  for (const auto& c : candidates)
+    if (std::error_code ec; std::filesystem::exists(c, ec)) return c;
+  return candidates.empty() ? std::string() : candidates.front();
+}
+
+Result<DaemonClient> DaemonClient::connect(const DaemonAddress& where) {
+  const std::string path = resolve_socket(where);
+  if (path.empty())
+    return fail(ErrorCode::BadInput, "which flarerigd? XDG_RUNTIME_DIR is not set, so pass --socket PATH (or set FLARERIG_SOCKET), "
+                                     "or --root DIR (or set FLARERIG_ROOT) for the DIR/flarerigd.sock that `flarerigd --root DIR` serves");
+  return connect(path);
 }
 
 Result<DaemonClient> DaemonClient::connect(const std::string& path) {
   const std::string hint = " — is flarerigd running? Start it with `flarerigd --root DIR --sim` (or --camera gphoto2), "
                            "and pass the socket it prints with --socket.";
-  if (path.empty()) return fail(ErrorCode::NotFound, "no daemon socket: XDG_RUNTIME_DIR is not set, pass --socket PATH" + hint);
+  if (path.empty()) return fail(ErrorCode::BadInput, "no daemon socket: pass --socket PATH" + hint);
   sockaddr_un addr{};
   if (path.size() >= sizeof addr.sun_path) return fail(ErrorCode::BadInput, "socket path too long: " + path);
   const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);

@@ -225,11 +225,12 @@ int run_standalone(const CalibrateArgs& a) {
   return print_result(engine.status(), a.json);
 }
 
-int run_on_daemon(const CalibrateArgs& a, const std::string& socket) {
+int run_on_daemon(const CalibrateArgs& a, const DaemonAddress& daemon) {
   auto plan = build_plan(a);
   if (!plan) return report_error(plan.error());
-  std::string path = resolve_socket(socket);
-  if (path.empty() && !a.root.empty()) path = a.root + "/flarerigd.sock";  // where flarerigd --root puts it without XDG_RUNTIME_DIR
+  // calibrate's own --root also says where flarerigd --root puts its socket without XDG_RUNTIME_DIR.
+  const std::string root = a.root.empty() ? daemon.root : a.root;
+  const std::string path = resolve_socket({daemon.socket, root});
   if (path.empty()) return report_error({ErrorCode::BadInput, "which flarerigd? give --socket PATH or --root DIR (or run standalone: --sim / --camera --plate)", false});
   auto events = DaemonClient::connect(path);
   if (!events) {
@@ -263,7 +264,7 @@ int run_on_daemon(const CalibrateArgs& a, const std::string& socket) {
 
 }  // namespace
 
-void add_calibrate_command(CLI::App& app, Action& action, const std::string& socket) {
+void add_calibrate_command(CLI::App& app, Action& action, const DaemonAddress& daemon) {
   auto a = std::make_shared<CalibrateArgs>();
   auto* c = app.add_subcommand("calibrate", "PSF similarity calibration run: plate grid x exposure bracket, catalogued, analysed");
   c->add_option("--root", a->root, "Dataset root (frames go to calibrations/cNNNN/frames/); standalone: required");
@@ -297,9 +298,9 @@ void add_calibrate_command(CLI::App& app, Action& action, const std::string& soc
             "The bracket must reach the faint tails (the default spans 1/100000 s to 1 s): too short a bracket scores noise.\n"
             "pause / resume / abort --reason work on a run on flarerigd as on a capture session.");
   auto* max_radius_opt = c->get_option("--max-radius");
-  c->callback([&action, &socket, a, max_radius_opt] {
+  c->callback([&action, &daemon, a, max_radius_opt] {
     const bool max_radius_given = max_radius_opt->count() > 0;
-    action = [a, &socket, max_radius_given] {
+    action = [a, &daemon, max_radius_given] {
       if (a->reanalyse > 0) {
         if (a->root.empty()) return report_error({ErrorCode::BadInput, "--reanalyse needs --root DIR", false});
         return run_reanalyse(*a, max_radius_given);
@@ -311,7 +312,7 @@ void add_calibrate_command(CLI::App& app, Action& action, const std::string& soc
         return run_standalone(*a);
       }
       if (!a->plate.empty()) return report_error({ErrorCode::BadInput, "--plate is for a standalone run (with --camera); flarerigd uses its own --plate", false});
-      return run_on_daemon(*a, socket);
+      return run_on_daemon(*a, daemon);
     };
   });
 }

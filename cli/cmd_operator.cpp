@@ -98,8 +98,8 @@ void print_event(const nlohmann::json& e) {
 }
 
 // One request, printed for a person or as JSON; the exit code follows the error kind.
-int simple_call(const std::string& socket, const std::string& method, const nlohmann::json& params, bool json) {
-  auto client = DaemonClient::connect(resolve_socket(socket));
+int simple_call(const DaemonAddress& daemon, const std::string& method, const nlohmann::json& params, bool json) {
+  auto client = DaemonClient::connect(daemon);
   if (!client) return report_error(client.error());
   auto r = client->call(method, params);
   if (!r) return report_error(r.error());
@@ -117,10 +117,10 @@ std::string ask(const std::string& question) {
 }
 
 // Interactive: start (or attach), show each prompt, read the answer, show every shot as it comes.
-int run_interactive(const std::string& socket, const PlanArgs* plan) {
-  auto client = DaemonClient::connect(resolve_socket(socket));
+int run_interactive(const DaemonAddress& daemon, const PlanArgs* plan) {
+  auto client = DaemonClient::connect(daemon);
   if (!client) return report_error(client.error());
-  auto events = DaemonClient::connect(resolve_socket(socket));
+  auto events = DaemonClient::connect(daemon);
   if (!events) return report_error(events.error());
   auto status = events->call("subscribe");
   if (!status) return report_error(status.error());
@@ -186,8 +186,8 @@ int run_interactive(const std::string& socket, const PlanArgs* plan) {
   }
 }
 
-int watch(const std::string& socket, bool json) {
-  auto client = DaemonClient::connect(resolve_socket(socket));
+int watch(const DaemonAddress& daemon, bool json) {
+  auto client = DaemonClient::connect(daemon);
   if (!client) return report_error(client.error());
   auto s = client->call("subscribe");
   if (!s) return report_error(s.error());
@@ -204,15 +204,15 @@ int watch(const std::string& socket, bool json) {
 
 }  // namespace
 
-void add_operator_commands(CLI::App& app, Action& action, const std::string& socket) {
+void add_operator_commands(CLI::App& app, Action& action, const DaemonAddress& daemon) {
   auto* session = app.add_subcommand("session", "Start or run a capture session on flarerigd");
   session->require_subcommand(1);
   auto start_args = std::make_shared<PlanArgs>();
   auto* start = session->add_subcommand("start", "Start a session; then answer the prompts with confirm / retake / ...");
   add_plan_options(start, *start_args);
   start->add_flag("--json", start_args->json, "Print the daemon's status as JSON");
-  start->callback([&action, &socket, start_args] {
-    action = [&socket, start_args] { return simple_call(socket, "start", {{"plan", plan_json(*start_args)}}, start_args->json); };
+  start->callback([&action, &daemon, start_args] {
+    action = [&daemon, start_args] { return simple_call(daemon, "start", {{"plan", plan_json(*start_args)}}, start_args->json); };
   });
   auto run_args = std::make_shared<PlanArgs>();
   auto attach = std::make_shared<bool>(false);
@@ -220,28 +220,28 @@ void add_operator_commands(CLI::App& app, Action& action, const std::string& soc
   run->add_flag("--attach", *attach, "Attach to the open session instead of starting one (no plan options needed)");
   add_plan_options(run, *run_args);
   run->get_option("--operator")->required(false);
-  run->callback([&action, &socket, run_args, attach] {
-    action = [&socket, run_args, attach] {
+  run->callback([&action, &daemon, run_args, attach] {
+    action = [&daemon, run_args, attach] {
       if (!*attach && run_args->operator_name.empty()) return report_error({ErrorCode::BadInput, "--operator is required (or --attach)", false});
-      return run_interactive(socket, *attach ? nullptr : run_args.get());
+      return run_interactive(daemon, *attach ? nullptr : run_args.get());
     };
   });
 
   auto json = std::make_shared<bool>(false);
   auto* status = app.add_subcommand("status", "Where the session stands: state, position in the plan, the pending prompt");
   status->add_flag("--json", *json, "Print one JSON object (state, prompt, progress, plan, cursor, last_shot)");
-  status->callback([&action, &socket, json] { action = [&socket, json] { return simple_call(socket, "status", {}, *json); }; });
+  status->callback([&action, &daemon, json] { action = [&daemon, json] { return simple_call(daemon, "status", {}, *json); }; });
 
   auto deg = std::make_shared<std::string>(), note = std::make_shared<std::string>();
   auto* confirm = app.add_subcommand("confirm", "Confirm the pending prompt (cleaned, positioned, degradation applied)");
   confirm->add_option("--degradation", *deg, "What you applied (DEGRADE prompt): oil, dust, fingerprint, scratch, other");
   confirm->add_option("--note", *note, "Free text stored with the degradation");
-  confirm->callback([&action, &socket, deg, note] {
-    action = [&socket, deg, note] {
+  confirm->callback([&action, &daemon, deg, note] {
+    action = [&daemon, deg, note] {
       nlohmann::json p = nlohmann::json::object();
       if (!deg->empty()) p["degradation"] = *deg;
       if (!note->empty()) p["note"] = *note;
-      return simple_call(socket, "confirm", p, false);
+      return simple_call(daemon, "confirm", p, false);
     };
   });
   for (auto [name, help] : {std::pair{"retake", "Shoot the rejected shot again"}, std::pair{"skip", "Go on without the rejected shot"},
@@ -249,22 +249,22 @@ void add_operator_commands(CLI::App& app, Action& action, const std::string& soc
                             std::pair{"resume", "Resume a paused or suspended session"}}) {
     auto* cmd = app.add_subcommand(name, help);
     const std::string method = name;
-    cmd->callback([&action, &socket, method] { action = [&socket, method] { return simple_call(socket, method, {}, false); }; });
+    cmd->callback([&action, &daemon, method] { action = [&daemon, method] { return simple_call(daemon, method, {}, false); }; });
   }
   auto now = std::make_shared<bool>(false);
   auto* pause = app.add_subcommand("pause", "Pause when the current series of shots is done (--now: right away)");
   pause->add_flag("--now", *now, "Pause right away, between two shots");
-  pause->callback([&action, &socket, now] { action = [&socket, now] { return simple_call(socket, "pause", {{"immediate", *now}}, false); }; });
+  pause->callback([&action, &daemon, now] { action = [&daemon, now] { return simple_call(daemon, "pause", {{"immediate", *now}}, false); }; });
   auto reason = std::make_shared<std::string>();
   auto* abort = app.add_subcommand("abort", "End the session early; every shot taken so far is kept");
   abort->add_option("--reason", *reason, "Why (stored with the session)")->required();
-  abort->callback([&action, &socket, reason] { action = [&socket, reason] { return simple_call(socket, "abort", {{"reason", *reason}}, false); }; });
+  abort->callback([&action, &daemon, reason] { action = [&daemon, reason] { return simple_call(daemon, "abort", {{"reason", *reason}}, false); }; });
   auto raw_line = std::make_shared<std::string>();
   auto* rpc = app.add_subcommand("rpc", "Send one raw request line to flarerigd and print its reply (protocol debugging)");
   rpc->add_option("line", *raw_line, "The request, e.g. '{\"id\":1,\"method\":\"status\"}'")->required();
-  rpc->callback([&action, &socket, raw_line] {
-    action = [&socket, raw_line] {
-      auto client = DaemonClient::connect(resolve_socket(socket));
+  rpc->callback([&action, &daemon, raw_line] {
+    action = [&daemon, raw_line] {
+      auto client = DaemonClient::connect(daemon);
       if (!client) return report_error(client.error());
       auto r = client->raw(*raw_line);
       if (!r) return report_error(r.error());
@@ -275,7 +275,7 @@ void add_operator_commands(CLI::App& app, Action& action, const std::string& soc
   auto wjson = std::make_shared<bool>(false);
   auto* w = app.add_subcommand("watch", "Follow the session live: prompts, shots and verdicts as they happen");
   w->add_flag("--json", *wjson, "One JSON event per line");
-  w->callback([&action, &socket, wjson] { action = [&socket, wjson] { return watch(socket, *wjson); }; });
+  w->callback([&action, &daemon, wjson] { action = [&daemon, wjson] { return watch(daemon, *wjson); }; });
 }
 
 }  // namespace flarerig::cli

@@ -22,10 +22,11 @@ void add_plate_command(CLI::App& app, Action& action);
 void add_camera_command(CLI::App& app, Action& action);
 void add_dataset_commands(CLI::App& app, Action& action);
 void add_psf_commands(CLI::App& app, Action& action);
-void add_calibrate_command(CLI::App& app, Action& action, const std::string& socket);
+struct DaemonAddress;
+// `daemon` is the global --socket / --root (see client.h); it is read when the action runs.
+void add_calibrate_command(CLI::App& app, Action& action, const DaemonAddress& daemon);
 void add_calibration_queries(CLI::App* catalog, Action& action);
-// `socket` is the global --socket option (empty: $FLARERIG_SOCKET or $XDG_RUNTIME_DIR/flarerigd.sock).
-void add_operator_commands(CLI::App& app, Action& action, const std::string& socket);
+void add_operator_commands(CLI::App& app, Action& action, const DaemonAddress& daemon);
 
 // Prints "flarerig: <message>" to stderr; returns the exit code for the error kind
 // (2 bad input, 3 not found, 4 device busy/claimed/disconnected, 1 anything else).

@@ -49,6 +49,46 @@ check "files on disk match rows" "[ \$(find ds/sessions -name '*.png' | wc -l) -
 set +e; "$bin" catalog stats --root nowhere 2> nocat.err; rc_nocat=$?; set -e
 check "stats on a missing root: exit 3" "[ $rc_nocat -eq 3 ] && grep -q 'no catalogue' nocat.err"
 
+# Command-line mistakes exit 2 (not CLI11's 106/109), a mistyped subcommand gets a suggestion, --help is 0.
+set +e
+"$bin" sesion start --operator ana > /dev/null 2> typo.err; rc_typo=$?
+"$bin" confrim > /dev/null 2> typo2.err; rc_typo2=$?
+"$bin" catalog pair --root ds > /dev/null 2> typo3.err; rc_typo3=$?
+"$bin" catalog pairs --root ds --no-such-option > /dev/null 2> badopt.err; rc_badopt=$?
+"$bin" check-static gt.png > /dev/null 2> missing_arg.err; rc_missing_arg=$?
+"$bin" catalog pairs --root ds --sort nowhere > /dev/null 2> badsort.err; rc_badsort=$?
+"$bin" --help > /dev/null; rc_help=$?
+"$bin" session start --help > start_help.txt; rc_start_help=$?
+"$bin" session run --help > run_help.txt; rc_run_help=$?
+set -e
+check "mistyped subcommand: exit 2, did you mean session" "[ $rc_typo -eq 2 ] && grep -q \"did you mean 'flarerig session'\" typo.err"
+check "confrim: exit 2, did you mean confirm" "[ $rc_typo2 -eq 2 ] && grep -q \"did you mean 'flarerig confirm'\" typo2.err"
+check "catalog pair: did you mean catalog pairs" "[ $rc_typo3 -eq 2 ] && grep -q \"did you mean 'flarerig catalog pairs'\" typo3.err"
+check "unknown option, missing argument, bad choice: exit 2" "[ $rc_badopt -eq 2 ] && [ $rc_missing_arg -eq 2 ] && [ $rc_badsort -eq 2 ] && ! grep -q 'did you mean' badopt.err"
+check "--help exits 0" "[ $rc_help -eq 0 ] && [ $rc_start_help -eq 0 ] && [ $rc_run_help -eq 0 ]"
+# --socket and --root before or after the subcommand; FLARERIG_ROOT / FLARERIG_SOCKET; ROOT/flarerigd.sock
+# without XDG_RUNTIME_DIR (no daemon runs here: "cannot reach" at the right path proves the parse).
+set +e
+"$bin" status --socket "$PWD/none.sock" 2> sock_after.err; rc_sock_after=$?
+"$bin" --socket "$PWD/none.sock" status 2> sock_before.err; rc_sock_before=$?
+"$bin" session start --operator ana --socket "$PWD/none.sock" 2> sock_nested.err; rc_sock_nested=$?
+FLARERIG_SOCKET="$PWD/env.sock" "$bin" status 2> sock_env.err; rc_sock_env=$?
+env -u XDG_RUNTIME_DIR -u FLARERIG_SOCKET "$bin" status --root "$PWD/ds" 2> sock_root.err; rc_sock_root=$?
+env -u XDG_RUNTIME_DIR -u FLARERIG_SOCKET FLARERIG_ROOT="$PWD/ds" "$bin" pause 2> sock_root_env.err; rc_sock_root_env=$?
+env -u XDG_RUNTIME_DIR -u FLARERIG_SOCKET -u FLARERIG_ROOT "$bin" status 2> sock_none.err; rc_sock_none=$?
+FLARERIG_ROOT=ds "$bin" catalog stats --json > stats_env.json; rc_root_env=$?
+"$bin" --root ds catalog stats --json > stats_before.json; rc_root_before=$?
+set -e
+check "--socket after the subcommand" "[ $rc_sock_after -eq 3 ] && grep -q 'cannot reach flarerigd at $PWD/none.sock' sock_after.err"
+check "--socket before the subcommand" "[ $rc_sock_before -eq 3 ] && grep -q 'cannot reach flarerigd at $PWD/none.sock' sock_before.err"
+check "--socket after a nested subcommand" "[ $rc_sock_nested -eq 3 ] && grep -q 'none.sock' sock_nested.err"
+check "FLARERIG_SOCKET is --socket's default" "[ $rc_sock_env -eq 3 ] && grep -q 'env.sock' sock_env.err"
+check "no XDG_RUNTIME_DIR: --root DIR finds DIR/flarerigd.sock" "[ $rc_sock_root -eq 3 ] && grep -q 'at $PWD/ds/flarerigd.sock' sock_root.err"
+check "no XDG_RUNTIME_DIR: FLARERIG_ROOT finds it too" "[ $rc_sock_root_env -eq 3 ] && grep -q 'at $PWD/ds/flarerigd.sock' sock_root_env.err"
+check "no way to find the daemon: exit 2 saying what to pass" "[ $rc_sock_none -eq 2 ] && grep -q -- '--socket PATH' sock_none.err && grep -q -- '--root DIR' sock_none.err"
+check "FLARERIG_ROOT is every --root's default" "[ $rc_root_env -eq 0 ] && jq -e '.captures.flare == 6' stats_env.json > /dev/null"
+check "--root before the subcommand" "[ $rc_root_before -eq 0 ] && jq -e '.captures.flare == 6' stats_before.json > /dev/null"
+
 # Plates: the real drivers against the firmware simulators on a pty, through `flarerig plate`.
 fwsim="$(dirname "$bin")/flarerig-firmware-sim"
 "$fwsim" grbl > grbl.pty & grbl_pid=$!
