@@ -9,7 +9,7 @@ namespace flarerig::cli {
 struct PairFilterArgs {
   std::string degradation, operator_name, camera, since, until, verdict = "accepted", sort = "id";
   std::int64_t session = 0, scene = 0;
-  double max_shift = -1, min_confidence = -1;
+  double min_shift = -1, max_shift = -1, min_confidence = -1;
   int min_sources = -1, max_sources = -1, limit = 0;
   bool desc = false;
 
@@ -22,6 +22,7 @@ struct PairFilterArgs {
     if (!until.empty()) f.until = until;
     if (session) f.session = session;
     if (scene) f.scene = scene;
+    if (min_shift >= 0) f.min_shift_px = min_shift;
     if (max_shift >= 0) f.max_shift_px = max_shift;
     if (min_confidence >= 0) f.min_confidence = min_confidence;
     if (min_sources >= 0) f.min_light_sources = min_sources;
@@ -44,7 +45,8 @@ inline void add_pair_filter_options(CLI::App* cmd, PairFilterArgs& a) {
   cmd->add_option("--since", a.since, "Flare shots captured at or after (ISO 8601, e.g. 2026-12-01)");
   cmd->add_option("--until", a.until, "Flare shots captured before (ISO 8601)");
   cmd->add_option("--verdict", a.verdict, "accepted (default), rejected or all")->check(CLI::IsMember({"accepted", "rejected", "all"}));
-  cmd->add_option("--max-shift", a.max_shift, "Only pairs with |shift| <= PX");
+  cmd->add_option("--min-shift", a.min_shift, "Only pairs with |shift| >= PX (the ones that moved)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-shift", a.max_shift, "Only pairs with |shift| <= PX")->check(CLI::NonNegativeNumber);
   cmd->add_option("--min-confidence", a.min_confidence, "Only pairs with confidence >= C");
   cmd->add_option("--min-sources", a.min_sources, "GT has at least N light sources");
   cmd->add_option("--max-sources", a.max_sources, "GT has at most N light sources");

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <memory>
 #include <thread>
+#include <vector>
 
 #include <unistd.h>
 
@@ -19,6 +20,10 @@ struct OutputArgs {
   std::string root;
   bool json = false, csv = false;
 };
+
+// `catalog pairs` on a terminal without --columns: what tells pairs apart, within 100 characters.
+// (At most 92 characters: numbers print with 6 significant digits, degradation kinds are <= 11 letters.)
+const std::vector<std::string> kCompactPairColumns = {"pair_id", "session_id", "scene", "degradation", "shift_px", "confidence", "verdict", "light_sources"};
 
 void add_output(CLI::App* cmd, OutputArgs& o) {
   cmd->add_option("--root", o.root, "Dataset root (holds catalog.sqlite)")->required();
@@ -81,16 +86,27 @@ void add_catalog_query_commands(CLI::App* cat, Action& action) {
 
   auto po = std::make_shared<OutputArgs>();
   auto filter = std::make_shared<PairFilterArgs>();
+  auto columns = std::make_shared<std::vector<std::string>>();
   auto* pairs = cat->add_subcommand("pairs", "GT/flare pairs with their static-check numbers, filtered and sorted");
   add_output(pairs, *po);
   add_pair_filter_options(pairs, *filter);
+  pairs->add_option("--columns", *columns, "Which columns, in order, e.g. pair_id,shift_px,flare_path (all: every column; an unknown "
+                                           "name lists them). Default: a compact table, every column with --json / --csv")
+      ->delimiter(',');
   pairs->footer("Examples:\n  flarerig catalog pairs --root DS --degradation oil --max-shift 0.1 --sort confidence --desc --limit 20\n"
+                "  flarerig catalog pairs --root DS --min-shift 0.3 --verdict all --columns pair_id,shift_px,reason,flare_path\n"
                 "  flarerig catalog pairs --root DS --verdict rejected --csv > rejected.csv");
-  pairs->callback([&action, po, filter] {
-    action = [po, filter] {
+  pairs->callback([&action, po, filter, columns] {
+    action = [po, filter, columns] {
       auto f = filter->to_filter();
       if (!f) return report_error(f.error());
-      return with_catalog(po->root, [&](Catalog& c) { return print_table(*po, query_pairs(c, *f)); });
+      return with_catalog(po->root, [&](Catalog& c) {
+        auto t = query_pairs(c, *f);
+        if (!t) return report_error(t.error());
+        const bool all = !columns->empty() ? *columns == std::vector<std::string>{"all"} : po->json || po->csv;
+        if (all) return print_table(*po, t);
+        return print_table(*po, select_columns(*t, columns->empty() ? kCompactPairColumns : *columns));
+      });
     };
   });
 

@@ -5,6 +5,7 @@
 #include <map>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <sqlite3.h>
 
 namespace flarerig {
@@ -114,6 +115,24 @@ std::string table_to_text(const Table& t) {
   return out;
 }
 
+Result<Table> select_columns(const Table& t, const std::vector<std::string>& columns) {
+  std::vector<size_t> picked;
+  for (const auto& name : columns) {
+    auto at = std::find(t.columns.begin(), t.columns.end(), name);
+    if (at == t.columns.end())
+      return fail(ErrorCode::BadInput, fmt::format("no column '{}'; the columns are: {}", name, fmt::join(t.columns, ", ")));
+    picked.push_back(static_cast<size_t>(at - t.columns.begin()));
+  }
+  Table out;
+  for (size_t c : picked) out.columns.push_back(t.columns[c]);
+  for (const auto& r : t.rows) {
+    std::vector<SqlValue> row;
+    for (size_t c : picked) row.push_back(r[c]);
+    out.rows.push_back(std::move(row));
+  }
+  return out;
+}
+
 Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
   static const std::map<std::string, std::string> kSort = {{"id", "pair_id"}, {"shift", "shift_px"}, {"confidence", "confidence"},
                                                            {"captured_at", "captured_at"}, {"light_sources", "light_sources"}};
@@ -139,6 +158,7 @@ Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
   if (f.since) add(" AND captured_at >= ?", *f.since);
   if (f.until) add(" AND captured_at < ?", *f.until);
   if (f.verdict != "all") add(" AND +verdict = ?", f.verdict);
+  if (f.min_shift_px) add(" AND +shift_px >= ?", *f.min_shift_px);
   if (f.max_shift_px) add(" AND +shift_px <= ?", *f.max_shift_px);
   if (f.min_confidence) add(" AND +confidence >= ?", *f.min_confidence);
   if (f.min_light_sources) add(" AND light_sources >= ?", static_cast<std::int64_t>(*f.min_light_sources));

@@ -20,6 +20,8 @@ struct Table {
 nlohmann::json table_to_json(const Table& t);  // array of objects
 std::string table_to_csv(const Table& t);      // RFC 4180, header line first
 std::string table_to_text(const Table& t);     // aligned columns for a terminal
+// Only `columns`, in that order; BadInput listing the table's columns when one of them is not there.
+Result<Table> select_columns(const Table& t, const std::vector<std::string>& columns);
 
 struct PairFilter {
   std::optional<std::string> degradation;       // oil | dust | fingerprint | scratch | other
@@ -27,7 +29,7 @@ struct PairFilter {
   std::optional<std::string> operator_name, camera;  // camera: model or serial
   std::optional<std::string> since, until;       // ISO 8601 date or time, on the flare capture
   std::string verdict = "accepted";              // accepted | rejected | all
-  std::optional<double> max_shift_px, min_confidence;
+  std::optional<double> min_shift_px, max_shift_px, min_confidence;
   std::optional<int> min_light_sources, max_light_sources;  // of the GT
   std::string sort = "id";                       // id | shift | confidence | captured_at | light_sources
   bool descending = false;

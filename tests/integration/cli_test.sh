@@ -89,6 +89,20 @@ check "no way to find the daemon: exit 2 saying what to pass" "[ $rc_sock_none -
 check "FLARERIG_ROOT is every --root's default" "[ $rc_root_env -eq 0 ] && jq -e '.captures.flare == 6' stats_env.json > /dev/null"
 check "--root before the subcommand" "[ $rc_root_before -eq 0 ] && jq -e '.captures.flare == 6' stats_before.json > /dev/null"
 
+# catalog pairs: --min-shift, --columns, a compact default table.
+"$bin" catalog pairs --root ds --verdict all --min-shift 1 --json > moved.json
+check "pairs --min-shift: only the bumped shots (3), all >= 1 px" "jq -e 'length == 3 and all(.[]; .shift_px >= 1)' moved.json > /dev/null"
+"$bin" catalog pairs --root ds --verdict all --min-shift 1 --max-shift 0.5 --json > empty.json
+check "pairs --min-shift with --max-shift: the range between" "jq -e 'length == 0' empty.json > /dev/null"
+"$bin" catalog pairs --root ds --verdict all --columns shift_px,pair_id --csv > cols.csv
+check "pairs --columns: those columns in that order" "[ \"\$(head -1 cols.csv)\" = shift_px,pair_id ] && [ \$(wc -l < cols.csv) -eq 7 ]"
+set +e; "$bin" catalog pairs --root ds --columns pair_id,nope 2> cols.err; rc_cols=$?; set -e
+check "pairs --columns with an unknown name: exit 2 listing the known ones" "[ $rc_cols -eq 2 ] && grep -q \"no column 'nope'\" cols.err && grep -q 'flare_path' cols.err"
+"$bin" catalog pairs --root ds --verdict all > pairs.txt
+check "pairs: compact default, at most 100 characters wide" "[ \$(awk 'length > 100' pairs.txt | wc -l) -eq 0 ] && head -1 pairs.txt | grep -q 'shift_px' && grep -q '(6 rows)' pairs.txt"
+"$bin" catalog pairs --root ds --json > pairs_all.json
+check "pairs --json: still every column" "jq -e '.[0] | has(\"flare_path\") and has(\"gt_sha256\")' pairs_all.json > /dev/null"
+
 # Plates: the real drivers against the firmware simulators on a pty, through `flarerig plate`.
 fwsim="$(dirname "$bin")/flarerig-firmware-sim"
 "$fwsim" grbl > grbl.pty & grbl_pid=$!

@@ -69,6 +69,14 @@ TEST_F(DatasetTest, PairFiltersSelectWhatTheySay) {
   f.operator_name = "bo";
   EXPECT_EQ(query_pairs(c, f)->rows.size(), 0u);
   f = {};
+  f.verdict = "all";
+  f.min_shift_px = 1.0;
+  auto moved = table_to_json(*query_pairs(c, f));
+  ASSERT_EQ(moved.size(), 1u) << "only the bumped shot moved more than 1 px";
+  EXPECT_EQ(moved[0]["verdict"], "rejected");
+  f.max_shift_px = 0.5;
+  EXPECT_EQ(query_pairs(c, f)->rows.size(), 0u) << "min and max together: an empty range";
+  f = {};
   f.min_confidence = 1.01;
   EXPECT_EQ(query_pairs(c, f)->rows.size(), 0u);
   f = {};
@@ -88,6 +96,18 @@ TEST_F(DatasetTest, PairFiltersSelectWhatTheySay) {
   EXPECT_EQ(top[0]["verdict"], "rejected") << "largest shift first";
   f.sort = "x; DROP TABLE pair";
   EXPECT_FALSE(query_pairs(c, f)) << "sort keys come from a fixed list";
+}
+
+TEST_F(DatasetTest, SelectColumnsPicksAndOrdersOrNamesTheKnownOnes) {
+  Table t{{"a", "b", "c"}, {{std::int64_t{1}, std::string("x"), 2.5}}};
+  auto picked = select_columns(t, {"c", "a"});
+  ASSERT_TRUE(picked);
+  EXPECT_EQ(picked->columns, (std::vector<std::string>{"c", "a"}));
+  EXPECT_EQ(table_to_csv(*picked), "c,a\n2.5,1\n");
+  auto unknown = select_columns(t, {"a", "shift"});
+  ASSERT_FALSE(unknown);
+  EXPECT_EQ(unknown.error().code, ErrorCode::BadInput);
+  EXPECT_NE(unknown.error().message.find("no column 'shift'; the columns are: a, b, c"), std::string::npos) << unknown.error().message;
 }
 
 TEST_F(DatasetTest, CsvAndJsonShapes) {
