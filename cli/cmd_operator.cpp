@@ -1,13 +1,14 @@
 // Operator commands: talk to flarerigd over its socket. session start / run, status, confirm, retake,
 // skip, regt, pause, resume, abort, watch.
 #include <cstdio>
-#include <iostream>
 #include <memory>
 
 #include <nlohmann/json.hpp>
 
 #include "cli/client.h"
 #include "cli/commands.h"
+#include "cli/operator_print.h"
+#include "cli/session_run.h"
 
 namespace flarerig::cli {
 namespace {
@@ -43,60 +44,6 @@ nlohmann::json plan_json(const PlanArgs& a) {
   return p;
 }
 
-void print_calibration(const nlohmann::json& c) {
-  std::printf("calibration run %s (%s): %s", c["calibration_run_id"].dump().c_str(), c.value("lens_state", "").c_str(), c.value("state", "?").c_str());
-  if (const auto& p = c["progress"]; p.is_object())
-    std::printf("   point %d/%d, %d of %d frames", p.value("point", 0), p.value("points", 0), p.value("frames_done", 0), p.value("frames", 0));
-  std::printf("\n");
-  if (c.contains("fault") && c["fault"].is_string()) std::printf("  fault: %s\n", c["fault"].get<std::string>().c_str());
-}
-
-void print_status(const nlohmann::json& s) {
-  if (s.value("mode", "") == "calibration") {  // a calibration event, or the daemon while a run is open
-    print_calibration(s.contains("calibration") ? s["calibration"] : s);
-    return;
-  }
-  std::printf("state: %s", s.value("state", "?").c_str());
-  if (!s["session_id"].is_null()) std::printf("   session %s", s["session_id"].dump().c_str());
-  if (s.contains("progress") && !s["progress"].is_null()) std::printf("   %s", s["progress"].value("line", "").c_str());
-  std::printf("\n");
-  if (s.contains("prompt") && !s["prompt"].is_null()) {
-    std::printf("> %s\n", s["prompt"].value("text", "").c_str());
-    std::string opts;
-    for (const auto& o : s["prompt"]["options"]) opts += (opts.empty() ? "" : " | ") + std::string("flarerig ") + o.get<std::string>();
-    std::printf("  answer: %s\n", opts.c_str());
-  }
-  if (s.contains("fault") && s["fault"].is_string()) std::printf("  fault: %s\n", s["fault"].get<std::string>().c_str());
-  if (s.contains("calibration") && s["calibration"].is_object()) print_calibration(s["calibration"]);
-}
-
-void print_shot(const nlohmann::json& shot) {
-  const std::string kind = shot.value("kind", "");
-  if (kind == "flare") {
-    std::printf("  shot %-12s %-52s dx %+.3f dy %+.3f  %s\n", shot.value("degradation", "").c_str(), shot.value("path", "").c_str(),
-                shot.value("dx", 0.0), shot.value("dy", 0.0),
-                shot.value("accepted", false) ? "accepted" : ("REJECTED: " + shot.value("reason", "")).c_str());
-  } else if (kind == "closing_gt") {
-    std::printf("  closing GT  %-52s %s\n", shot.value("path", "").c_str(), shot.value("scene_unchanged", false) ? "scene unchanged" : ("SCENE CHANGED: " + shot.value("reason", "")).c_str());
-  } else {
-    std::printf("  shot GT     %-52s %d light source(s)\n", shot.value("path", "").c_str(), shot.value("light_sources", 0));
-  }
-  std::fflush(stdout);
-}
-
-void print_event(const nlohmann::json& e) {
-  const std::string kind = e.value("event", "");
-  if (kind == "shot") print_shot(e["shot"]);
-  else if (kind == "state") print_status(e);
-  else if (kind == "pause_requested") std::printf("  pause requested: pauses when this series (or calibration point) is done\n");
-  else if (kind == "calibration_frame")
-    std::printf("  frame %-5s %-44s point %d, %g s\n", e["frame"].value("kind", "").c_str(), e["frame"].value("path", "").c_str(), e["frame"].value("point", 0),
-                e["frame"].value("exposure_s", 0.0));
-  else if (kind == "calibration_analysing") std::printf("  all frames shot: analysing\n");
-  else if (kind == "calibration_done") std::printf("  calibration done: %s\n", e["result"].dump().c_str());
-  std::fflush(stdout);
-}
-
 // One request, printed for a person or as JSON; the exit code follows the error kind.
 int simple_call(const DaemonAddress& daemon, const std::string& method, const nlohmann::json& params, bool json) {
   auto client = DaemonClient::connect(daemon);
@@ -106,84 +53,6 @@ int simple_call(const DaemonAddress& daemon, const std::string& method, const nl
   if (json) std::printf("%s\n", r->dump(2).c_str());
   else print_status(*r);
   return 0;
-}
-
-std::string ask(const std::string& question) {
-  std::printf("%s", question.c_str());
-  std::fflush(stdout);
-  std::string line;
-  if (!std::getline(std::cin, line)) return "\x04";
-  return line;
-}
-
-// Interactive: start (or attach), show each prompt, read the answer, show every shot as it comes.
-int run_interactive(const DaemonAddress& daemon, const PlanArgs* plan) {
-  auto client = DaemonClient::connect(daemon);
-  if (!client) return report_error(client.error());
-  auto events = DaemonClient::connect(daemon);
-  if (!events) return report_error(events.error());
-  auto status = events->call("subscribe");
-  if (!status) return report_error(status.error());
-  if (plan) {
-    auto started = client->call("start", {{"plan", plan_json(*plan)}});
-    if (!started) return report_error(started.error());
-    status = started;
-  }
-  std::printf("flarerig session run: Enter answers the prompt; Ctrl-D leaves (the daemon keeps the session).\n");
-  for (;;) {
-    // Show the shots that happened since the last prompt, in order, before the next prompt.
-    bool changed = false;
-    for (;;) {
-      auto pending = events->next_event(0);
-      if (!pending) break;
-      if (pending->value("event", "") == "shot") print_shot((*pending)["shot"]);
-      if (pending->value("event", "") == "state") changed = true;
-    }
-    if (changed) status = client->call("status");
-    if (!status) return report_error(status.error());
-    const std::string state = status->value("state", "");
-    if (state == "done" || state == "aborted" || state == "idle") {
-      print_status(*status);
-      return state == "idle" ? 2 : 0;
-    }
-    if (state == "awaiting_operator" || state == "suspended" || state == "paused") {
-      print_status(*status);
-      const std::string kind = (*status)["prompt"].value("kind", "");
-      Result<nlohmann::json> r = nlohmann::json();
-      if (kind == "degrade") {
-        std::string k = ask("  degradation kind (oil, dust, fingerprint, scratch, other) [oil]: ");
-        if (k == "\x04") return 0;
-        std::string note = ask("  note: ");
-        if (note == "\x04") return 0;
-        r = client->call("confirm", {{"degradation", k.empty() ? "oil" : k}, {"note", note}});
-      } else if (kind == "rejected") {
-        std::string k = ask("  retake, skip or regt [retake]: ");
-        if (k == "\x04") return 0;
-        r = client->call(k.empty() ? "retake" : k);
-      } else if (kind == "fault" || kind == "paused") {
-        std::string k = ask("  Enter to resume, or type abort: ");
-        if (k == "\x04") return 0;
-        r = k == "abort" ? client->call("abort", {{"reason", ask("  reason: ")}}) : client->call("resume");
-      } else {
-        if (ask("  Enter when done: ") == "\x04") return 0;
-        r = client->call("confirm");
-      }
-      if (!r) {
-        std::fprintf(stderr, "flarerig: %s\n", r.error().message.c_str());
-        status = client->call("status");
-      } else {
-        status = r;
-      }
-      if (!status) return report_error(status.error());
-      continue;
-    }
-    // Running: show the shots until the daemon needs us again.
-    auto e = events->next_event(-1);
-    if (!e) return report_error(e.error());
-    if (e->value("event", "") == "shot") print_shot((*e)["shot"]);
-    if (e->value("event", "") == "state") status = client->call("status");  // events may be stale; status is not
-    if (!status) return report_error(status.error());
-  }
 }
 
 int watch(const DaemonAddress& daemon, bool json) {
@@ -223,7 +92,7 @@ void add_operator_commands(CLI::App& app, Action& action, const DaemonAddress& d
   run->callback([&action, &daemon, run_args, attach] {
     action = [&daemon, run_args, attach] {
       if (!*attach && run_args->operator_name.empty()) return report_error({ErrorCode::BadInput, "--operator is required (or --attach)", false});
-      return run_interactive(daemon, *attach ? nullptr : run_args.get());
+      return run_session_interactive(daemon, *attach ? std::nullopt : std::optional<nlohmann::json>(plan_json(*run_args)));
     };
   });
 

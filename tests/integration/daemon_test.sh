@@ -16,7 +16,7 @@ check() { if eval "$2"; then pass=$((pass+1)); else echo "FAIL: $1"; failed=$((f
 start_daemon() {
   local root=$1; shift
   mkdir -p "$root"
-  sock="$root/d.sock"
+  sock="$root/${SOCK_NAME:-d.sock}"
   "$bin/flarerigd" --root "$root" --sim --sim-size "${SIM_SIZE:-384x256}" --socket "$sock" "$@" 2>> "$root/flarerigd.log" &
   daemon=$!
   for _ in $(seq 100); do [ -S "$sock" ] && return 0; kill -0 $daemon 2>/dev/null || return 1; sleep 0.05; done
@@ -139,13 +139,28 @@ drive "$r"; rc=$?
 check "disconnect: resumed and finished, 4 flare shots, no duplicate" "[ $rc -eq 0 ] && [ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='flare'\")\" = 4 ]"
 stop_daemon
 
-# 6. The interactive mode, answered from a pipe: Enter, Enter, kind + note, Enter (closing GT).
+# 6. The interactive mode, answered from a pipe: Enter, Enter, a bad kind, kind + note, Enter (closing GT).
+# The pause before the kind leaves the GT shot to happen while the question waits: its verdict must show
+# right then, before the next answer. The socket is found as ROOT/flarerigd.sock without XDG_RUNTIME_DIR.
 r=$work/run
-start_daemon "$r"
-printf '\n\ndust\nthumb\n\n' | timeout 120 "$bin/flarerig" --socket "$sock" session run --operator ana --scenes 1 --degradations 1 --shots 2 --closing-gt > "$work/run.txt" 2>&1; rc=$?
+SOCK_NAME=flarerigd.sock start_daemon "$r"
+{ printf '\n\n'; sleep 3; printf 'mud\ndust\nthumb\n\n'; } |
+  env -u XDG_RUNTIME_DIR -u FLARERIG_SOCKET timeout 120 "$bin/flarerig" session run --root "$r" --operator ana --scenes 1 --degradations 1 --shots 2 --closing-gt > "$work/run.txt" 2>&1; rc=$?
 check "session run: finished from the prompts alone" "[ $rc -eq 0 ] && grep -q 'all 1 scene(s) done' '$work/run.txt'"
-check "session run: shots and verdicts shown" "[ \$(grep -c 'accepted' '$work/run.txt') -ge 2 ]"
+check "session run: every shot's verdict printed (GT, 2 flare, closing GT)" \
+  "[ \$(grep -c '^  shot GT ' '$work/run.txt') -eq 1 ] && [ \$(grep -c '^  shot dust .*accepted' '$work/run.txt') -eq 2 ] && [ \$(grep -c '^  closing GT .*scene unchanged' '$work/run.txt') -eq 1 ]"
+check "session run: the GT verdict shows while the kind question waits, not after the next answer" \
+  "[ \$(grep -n '^  shot GT ' '$work/run.txt' | cut -d: -f1) -lt \$(grep -n 'note: ' '$work/run.txt' | head -1 | cut -d: -f1) ]"
+check "session run: a bad degradation kind is refused right away and asked again" \
+  "grep -q \"'mud' is not one of: oil, dust, fingerprint, scratch, other\" '$work/run.txt' && [ \$(grep -c 'note: ' '$work/run.txt') -eq 1 ]"
+check "session run: no 'answer: flarerig ...' hints inside the interactive loop" "! grep -q 'answer: flarerig' '$work/run.txt'"
 check "session run: degradation with its note, closing GT logged" "[ \"\$(sql $r \"SELECT kind || ':' || description FROM degradation\")\" = dust:thumb ] && [ \"\$(sql $r \"SELECT count(*) FROM event WHERE kind='closing_gt'\")\" = 1 ]"
+# Answers that end early: the shots already under way are still printed, then it leaves at the prompt.
+printf '\n\n' | env -u XDG_RUNTIME_DIR timeout 60 "$bin/flarerig" session run --operator bo --degradations 1 --shots 1 --root "$r" > "$work/run2.txt" 2>&1; rc=$?
+check "session run: out of answers: GT verdict printed, leaves at the next prompt, session kept" \
+  "[ $rc -eq 0 ] && grep -q '^  shot GT ' '$work/run2.txt' && grep -q 'leaving at this prompt' '$work/run2.txt' && [ \"\$(F status --json | jq -r .prompt.kind)\" = degrade ]"
+check "status --socket after the subcommand" "[ \"\$(\"$bin/flarerig\" status --json --socket \"$sock\" | jq -r .state)\" = awaiting_operator ]"
+F abort --reason test > /dev/null
 stop_daemon
 
 # 7. Crash safety: SIGKILL at 12 points, restart, finish, count.
