@@ -24,10 +24,10 @@ struct PlanArgs {
 
 void add_plan_options(CLI::App* cmd, PlanArgs& a) {
   cmd->add_option("--operator", a.operator_name, "Who is at the rig (stored with the session)")->required();
-  cmd->add_option("--scenes", a.scenes, "Scenes S")->check(CLI::Range(1, 1000));
-  cmd->add_option("--degradations", a.degradations, "Degradations K per scene")->check(CLI::Range(1, 100));
-  cmd->add_option("--shots", a.shots, "Flare shots M per degradation")->check(CLI::Range(1, 1000));
-  cmd->add_option("--gt-shots", a.gt_shots, "GT shots N per scene")->check(CLI::Range(1, 100));
+  cmd->add_option("--scenes", a.scenes, "Scenes S")->check(CLI::Range(1, 1000))->capture_default_str();
+  cmd->add_option("--degradations", a.degradations, "Degradations K per scene")->check(CLI::Range(1, 100))->capture_default_str();
+  cmd->add_option("--shots", a.shots, "Flare shots M per degradation")->check(CLI::Range(1, 1000))->capture_default_str();
+  cmd->add_option("--gt-shots", a.gt_shots, "GT shots N per scene")->check(CLI::Range(1, 100))->capture_default_str();
   cmd->add_flag("--closing-gt", a.closing_gt, "Re-clean and re-shoot the GT at the end of each scene");
   cmd->add_option("--notes", a.notes, "Free text stored with the session");
   cmd->add_option("--iso", a.iso, "Lock ISO (default: what the camera is set to)");
@@ -80,6 +80,11 @@ void add_operator_commands(CLI::App& app, Action& action, const DaemonAddress& d
   auto* start = session->add_subcommand("start", "Start a session; then answer the prompts with confirm / retake / ...");
   add_plan_options(start, *start_args);
   start->add_flag("--json", start_args->json, "Print the daemon's status as JSON");
+  start->footer("Example (then answer each prompt: flarerig status shows it):\n"
+                "  flarerig session start --operator ana --scenes 2 --degradations 3 --shots 2 --closing-gt\n"
+                "  flarerig confirm                                    # cleaned, positioned\n"
+                "  flarerig confirm --degradation oil --note \"thumb smear\"\n"
+                "A session is S scenes x (N GT shots + K degradations x M flare shots); every flare shot pairs with its scene's GT.");
   start->callback([&action, &daemon, start_args] {
     action = [&daemon, start_args] { return simple_call(daemon, "start", {{"plan", plan_json(*start_args)}}, start_args->json); };
   });
@@ -89,6 +94,12 @@ void add_operator_commands(CLI::App& app, Action& action, const DaemonAddress& d
   run->add_flag("--attach", *attach, "Attach to the open session instead of starting one (no plan options needed)");
   add_plan_options(run, *run_args);
   run->get_option("--operator")->required(false);
+  run->footer("Examples:\n"
+              "  flarerig session run --operator ana --scenes 2 --degradations 3 --shots 2\n"
+              "  flarerig session run --attach                       # go on with the open session\n"
+              "  printf '\\n\\ndust\\nthumb\\n' | flarerig session run --operator ana --degradations 1   # answers from a script\n"
+              "Each prompt waits for Enter (or its answer); shots and verdicts print as they happen. Ctrl-D leaves at the next\n"
+              "prompt; the daemon keeps the session.");
   run->callback([&action, &daemon, run_args, attach] {
     action = [&daemon, run_args, attach] {
       if (!*attach && run_args->operator_name.empty()) return report_error({ErrorCode::BadInput, "--operator is required (or --attach)", false});

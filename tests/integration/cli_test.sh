@@ -66,6 +66,10 @@ check "confrim: exit 2, did you mean confirm" "[ $rc_typo2 -eq 2 ] && grep -q \"
 check "catalog pair: did you mean catalog pairs" "[ $rc_typo3 -eq 2 ] && grep -q \"did you mean 'flarerig catalog pairs'\" typo3.err"
 check "unknown option, missing argument, bad choice: exit 2" "[ $rc_badopt -eq 2 ] && [ $rc_missing_arg -eq 2 ] && [ $rc_badsort -eq 2 ] && ! grep -q 'did you mean' badopt.err"
 check "--help exits 0" "[ $rc_help -eq 0 ] && [ $rc_start_help -eq 0 ] && [ $rc_run_help -eq 0 ]"
+check "session start --help: plan defaults and an example" \
+  "grep -Eq -- '--degradations .*=3' start_help.txt && grep -Eq -- '--shots .*=2' start_help.txt && grep -q 'flarerig session start --operator ana' start_help.txt"
+check "session run --help: plan defaults and an example" "grep -Eq -- '--scenes .*=1' run_help.txt && grep -q 'flarerig session run --operator ana' run_help.txt"
+
 # --socket and --root before or after the subcommand; FLARERIG_ROOT / FLARERIG_SOCKET; ROOT/flarerigd.sock
 # without XDG_RUNTIME_DIR (no daemon runs here: "cannot reach" at the right path proves the parse).
 set +e
