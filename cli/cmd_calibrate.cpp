@@ -20,6 +20,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "cli/calibrate_print.h"
 #include "cli/client.h"
 #include "cli/commands.h"
 #include "daemon/backends.h"
@@ -97,63 +98,6 @@ Result<CalibrationPlan> build_plan(const CalibrateArgs& a) {
   return checked;
 }
 
-// On a terminal one line rewritten in place; into a file or pipe one line per grid point.
-void print_progress(const nlohmann::json& p) {
-  if (!p.is_object()) return;
-  static const bool tty = ::isatty(2) != 0;
-  static int last_point = -1;
-  const bool all = p.value("frames_done", 0) >= p.value("frames", 1);
-  if (!tty) {
-    const int point = all ? p.value("points", 0) + 1 : p.value("point", 0);
-    if (point == last_point) return;
-    last_point = point;
-    if (all) std::fprintf(stderr, "calibrate: all %d frames shot; analysing\n", p.value("frames", 0));
-    else std::fprintf(stderr, "calibrate: point %d/%d\n", point, p.value("points", 0));
-    return;
-  }
-  if (all) {
-    std::fprintf(stderr, "\rcalibrate: all %d frames shot; analysing                        ", p.value("frames", 0));
-    std::fflush(stderr);
-    return;
-  }
-  std::fprintf(stderr, "\rcalibrate: point %d/%d  frame %d/%d  (%d of %d frames)   ", p.value("point", 0), p.value("points", 0),
-               std::min(p.value("frame", 0) + 1, p.value("frames_per_point", 0)), p.value("frames_per_point", 0), p.value("frames_done", 0), p.value("frames", 0));
-  std::fflush(stderr);
-}
-
-std::string num4(const nlohmann::json& v) { return v.is_number() ? fmt::format("{:.4f}", v.get<double>()) : std::string("n/a"); }
-
-int print_result(const nlohmann::json& status, bool json) {
-  if (::isatty(2)) std::fprintf(stderr, "\n");
-  const std::string state = status.value("state", "");
-  if (json) std::printf("%s\n", status.dump(2).c_str());
-  if (state == "aborted") {
-    if (!json) std::printf("calibration run %s aborted: %s\n", status["calibration_run_id"].dump().c_str(), status.value("reason", "").c_str());
-    return 1;
-  }
-  if (state == "suspended") {
-    if (!json)
-      std::printf("calibration run %s suspended: %s\nthe frames so far are safe; fix the device and resume (`flarerig resume`, or run the same command again)\n",
-                  status["calibration_run_id"].dump().c_str(), status.value("fault", "").c_str());
-    return 4;
-  }
-  const auto& r = status["result"];
-  if (r.is_object() && r.contains("error")) {
-    if (!json) std::printf("calibration run %s: frames catalogued, analysis failed: %s\n", status["calibration_run_id"].dump().c_str(), r["error"].get<std::string>().c_str());
-    return 1;
-  }
-  if (!json && r.is_object()) {
-    const auto& s = r["summary"];
-    std::printf("calibration run %s (%s): %s points scored, %s flagged; log-PSF similarity to the reference min %s, median %s; pairwise min %s; "
-                "plate->pixel homography RMS %.2f px\n",
-                status["calibration_run_id"].dump().c_str(), status.value("lens_state", "").c_str(), s["scored"].dump().c_str(), s["flagged"].dump().c_str(),
-                num4(s["min_log_ncc"]).c_str(), num4(s["median_log_ncc"]).c_str(), num4(s["pairwise_min_log_ncc"]).c_str(), r.value("homography_rms_px", 0.0));
-    std::printf("wrote %s/{similarity.json, heatmap.png, contact_sheet.png}; %s frames catalogued (flarerig catalog calibration %s)\n",
-                r.value("report_dir", "").c_str(), r["frames"].dump().c_str(), status["calibration_run_id"].dump().c_str());
-  }
-  return 0;
-}
-
 // Analyses a finished run again from its catalogued frames (another --max-radius, or after a failed
 // analysis): rewrites its report files and its points' metrics.
 int run_reanalyse(const CalibrateArgs& a, bool max_radius_given) {
@@ -170,7 +114,7 @@ int run_reanalyse(const CalibrateArgs& a, bool max_radius_given) {
   (void)catalog->append_event(run->session_id, "calibration_reanalysed", nlohmann::json{{"max_radius", plan->max_radius}, {"summary", out->summary}}.dump());
   const nlohmann::json status = {{"state", "done"}, {"calibration_run_id", run->id}, {"lens_state", run->lens_state},
                                  {"result", {{"summary", out->summary}, {"homography_rms_px", out->homography_rms_px}, {"report_dir", out->report_dir}, {"frames", out->frames}}}};
-  return print_result(status, a.json);
+  return print_calibration_result(status, a.json, a.root);
 }
 
 int run_standalone(const CalibrateArgs& a) {
@@ -201,8 +145,9 @@ int run_standalone(const CalibrateArgs& a) {
     plate = std::move(*p);
     lens = std::make_unique<sim::NoLensOperator>();
   }
+  CalibrationProgress progress;
   CalibrationEngine engine(*catalog, *camera, plate.get(), *lens, [&](const nlohmann::json& e) {
-    if (e.contains("progress")) print_progress(e["progress"]);
+    if (e.contains("progress")) progress.update(e["progress"]);
   });
   if (auto s = engine.restore(); !s) return report_error(s.error());
   if (engine.active()) {
@@ -222,7 +167,7 @@ int run_standalone(const CalibrateArgs& a) {
     }
     engine.step();
   }
-  return print_result(engine.status(), a.json);
+  return print_calibration_result(engine.status(), a.json, a.root);
 }
 
 int run_on_daemon(const CalibrateArgs& a, const DaemonAddress& daemon) {
@@ -247,16 +192,17 @@ int run_on_daemon(const CalibrateArgs& a, const DaemonAddress& daemon) {
     else std::printf("calibration run %s started on flarerigd; follow it with `flarerig watch`\n", run_id.dump().c_str());
     return 0;
   }
+  CalibrationProgress progress;
   for (;;) {
     auto e = events->next_event(-1);
     if (!e) return report_error(e.error());
     if (e->value("mode", "") != "calibration" || (*e)["calibration_run_id"] != run_id) continue;
-    if (e->contains("progress")) print_progress((*e)["progress"]);
+    if (e->contains("progress")) progress.update((*e)["progress"]);
     const std::string kind = e->value("event", ""), state = e->value("state", "");
     if (kind == "state" && (state == "done" || state == "aborted" || state == "suspended")) {
       auto st = client->call("status");
       if (!st) return report_error(st.error());
-      return print_result((*st)["calibration"], a.json);
+      return print_calibration_result((*st)["calibration"], a.json, root);
     }
     if (kind == "state" && state == "paused" && !a.json) std::fprintf(stderr, "\ncalibrate: paused (flarerig resume continues it)\n");
   }

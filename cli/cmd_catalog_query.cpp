@@ -51,7 +51,8 @@ int with_catalog(const std::string& root, F f) {
 
 void add_catalog_query_commands(CLI::App* cat, Action& action) {
   auto o = std::make_shared<OutputArgs>();
-  auto* sessions = cat->add_subcommand("sessions", "Sessions: operator, status, scenes, captures, accepted pairs");
+  auto* sessions = cat->add_subcommand("sessions", "Capture sessions: operator, status, scenes, captures, accepted pairs "
+                                                   "(calibration runs: catalog calibrations)");
   add_output(sessions, *o);
   sessions->callback([&action, o] { action = [o] { return with_catalog(o->root, [&](Catalog& c) { return print_table(*o, query_sessions(c)); }); }; });
 

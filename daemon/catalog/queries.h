@@ -37,6 +37,7 @@ struct PairFilter {
 };
 
 Result<Table> query_pairs(Catalog& catalog, const PairFilter& filter);
+// Capture sessions (a calibration run's session row is not one: see calibration_store.h).
 Result<Table> query_sessions(Catalog& catalog);
 Result<Table> query_scenes(Catalog& catalog, std::optional<RowId> session);
 Result<Table> query_captures(Catalog& catalog, std::optional<std::string> kind, std::optional<RowId> session, int limit);

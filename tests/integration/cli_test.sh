@@ -157,6 +157,10 @@ check "calibrate --reanalyse: a finished run analysed again from its frames with
 # Interrupted standalone run (killed after the 3rd committed frame): the same command resumes it.
 FLARERIG_CRASH_AT=shot-committed:3 "$bin" calibrate --root calk --sim --grid 2x2 --brackets 1/10000,1/100,1 --settle-ms 0 > /dev/null 2>&1 && rc_kill=0 || rc_kill=$?
 "$bin" calibrate --root calk --sim --grid 2x2 --brackets 1/10000,1/100,1 --settle-ms 0 > calk.txt 2> calk.err && rc=0 || rc=$?
+check "calibrate: scores of every point and absolute paths when done, an ETA while shooting" \
+  "[ \$(grep -Ec '^  point .*log-NCC (0\\.9|1\\.0)' calk.txt) -eq 4 ] && grep -q \"wrote $PWD/calk/calibrations/c0001/\" calk.txt && grep -q 'ETA' calk.err"
+"$bin" catalog sessions --root calk --json > calsessions.json
+check "catalog sessions: a calibration run is not an operator session" "jq -e 'length == 0' calsessions.json > /dev/null && [ \"\$(sqlite3 calk/catalog.sqlite 'SELECT count(*) FROM session')\" = 1 ]"
 check "calibrate: a killed standalone run resumes on the same command and finishes, 16 frames once each" \
   "[ $rc_kill -eq 137 ] && [ $rc -eq 0 ] && grep -q 'resuming calibration run 1' calk.err && [ \"\$(sqlite3 calk/catalog.sqlite 'SELECT count(*) || \"/\" || count(DISTINCT point_id || \":\" || exposure_idx) FROM calibration_frame')\" = 16/16 ] && grep -q '4 points scored' calk.txt"
 "$bin" calibrate --root calb --sim --grid 1x1 > /dev/null 2> calb.err && rc1=0 || rc1=$?
