@@ -20,6 +20,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "cli/calibrate_print.h"
 #include "cli/client.h"
 #include "cli/commands.h"
 #include "daemon/backends.h"
@@ -93,63 +94,6 @@ Result<CalibrationPlan> build_plan(const CalibrateArgs& a) {
   return checked;
 }
 
-// On a terminal one line rewritten in place; into a file or pipe one line per grid point.
-void print_progress(const nlohmann::json& p) {
-  if (!p.is_object()) return;
-  static const bool tty = ::isatty(2) != 0;
-  static int last_point = -1;
-  const bool all = p.value("frames_done", 0) >= p.value("frames", 1);
-  if (!tty) {
-    const int point = all ? p.value("points", 0) + 1 : p.value("point", 0);
-    if (point == last_point) return;
-    last_point = point;
-    if (all) std::fprintf(stderr, "calibrate: all %d frames shot; analysing\n", p.value("frames", 0));
-    else std::fprintf(stderr, "calibrate: point %d/%d\n", point, p.value("points", 0));
-    return;
-  }
-  if (all) {
-    std::fprintf(stderr, "\rcalibrate: all %d frames shot; analysing                        ", p.value("frames", 0));
-    std::fflush(stderr);
-    return;
-  }
-  std::fprintf(stderr, "\rcalibrate: point %d/%d  frame %d/%d  (%d of %d frames)   ", p.value("point", 0), p.value("points", 0),
-               std::min(p.value("frame", 0) + 1, p.value("frames_per_point", 0)), p.value("frames_per_point", 0), p.value("frames_done", 0), p.value("frames", 0));
-  std::fflush(stderr);
-}
-
-std::string num4(const nlohmann::json& v) { return v.is_number() ? fmt::format("{:.4f}", v.get<double>()) : std::string("n/a"); }
-
-int print_result(const nlohmann::json& status, bool json) {
-  if (::isatty(2)) std::fprintf(stderr, "\n");
-  const std::string state = status.value("state", "");
-  if (json) std::printf("%s\n", status.dump(2).c_str());
-  if (state == "aborted") {
-    if (!json) std::printf("calibration run %s aborted: %s\n", status["calibration_run_id"].dump().c_str(), status.value("reason", "").c_str());
-    return 1;
-  }
-  if (state == "suspended") {
-    if (!json)
-      std::printf("calibration run %s suspended: %s\nthe frames so far are safe; fix the device and resume (`flarerig resume`, or run the same command again)\n",
-                  status["calibration_run_id"].dump().c_str(), status.value("fault", "").c_str());
-    return 4;
-  }
-  const auto& r = status["result"];
-  if (r.is_object() && r.contains("error")) {
-    if (!json) std::printf("calibration run %s: frames catalogued, analysis failed: %s\n", status["calibration_run_id"].dump().c_str(), r["error"].get<std::string>().c_str());
-    return 1;
-  }
-  if (!json && r.is_object()) {
-    const auto& s = r["summary"];
-    std::printf("calibration run %s (%s): %s points scored, %s flagged; log-PSF similarity to the reference min %s, median %s; pairwise min %s; "
-                "plate->pixel homography RMS %.2f px\n",
-                status["calibration_run_id"].dump().c_str(), status.value("lens_state", "").c_str(), s["scored"].dump().c_str(), s["flagged"].dump().c_str(),
-                num4(s["min_log_ncc"]).c_str(), num4(s["median_log_ncc"]).c_str(), num4(s["pairwise_min_log_ncc"]).c_str(), r.value("homography_rms_px", 0.0));
-    std::printf("wrote %s/{similarity.json, heatmap.png, contact_sheet.png}; %s frames catalogued (flarerig catalog calibration %s)\n",
-                r.value("report_dir", "").c_str(), r["frames"].dump().c_str(), status["calibration_run_id"].dump().c_str());
-  }
-  return 0;
-}
-
 // Analyses a finished run again from its catalogued frames (another --max-radius, or after a failed
 // analysis): rewrites its report files and its points' metrics.
 int run_reanalyse(const CalibrateArgs& a, bool max_radius_given) {
@@ -173,7 +117,7 @@ int run_reanalyse(const CalibrateArgs& a, bool max_radius_given) {
   }
   const nlohmann::json status = {{"state", "done"}, {"calibration_run_id", run->id}, {"lens_state", run->lens_state},
                                  {"result", {{"summary", out->summary}, {"homography_rms_px", out->homography_rms_px}, {"report_dir", out->report_dir}, {"frames", out->frames}}}};
-  return print_result(status, a.json);
+  return print_calibration_result(status, a.json, a.root);
 }
 
 int run_standalone(const CalibrateArgs& a) {
@@ -185,8 +129,9 @@ int run_standalone(const CalibrateArgs& a) {
   auto rig = a.sim ? make_sim_rig(so) : make_rig(a.camera, a.plate);
   if (!rig) return report_error(rig.error());
   // Same engine as flarerigd, on this thread: nothing else has to answer while it waits on a device.
+  CalibrationProgress progress;
   EngineCore engine(*catalog, [&](const nlohmann::json& e) {
-    if (e.contains("progress")) print_progress(e["progress"]);
+    if (e.contains("progress")) progress.update(e["progress"]);
   });
   if (auto s = restore_open_session(engine, *catalog, *rig); !s) return report_error(s.error());
   if (engine.open() && engine.kind()->name() != "calibration")
@@ -215,14 +160,15 @@ int run_standalone(const CalibrateArgs& a) {
     engine.step();
   }
   interruptible = nullptr;
-  return print_result(engine.status(), a.json);
+  return print_calibration_result(engine.status(), a.json, a.root);
 }
 
-int run_on_daemon(const CalibrateArgs& a, const std::string& socket) {
+int run_on_daemon(const CalibrateArgs& a, const DaemonAddress& daemon) {
   auto plan = build_plan(a);
   if (!plan) return report_error(plan.error());
-  std::string path = resolve_socket(socket);
-  if (path.empty() && !a.root.empty()) path = a.root + "/flarerigd.sock";  // where flarerigd --root puts it without XDG_RUNTIME_DIR
+  // calibrate's own --root also says where flarerigd --root puts its socket without XDG_RUNTIME_DIR.
+  const std::string root = a.root.empty() ? daemon.root : a.root;
+  const std::string path = resolve_socket({daemon.socket, root});
   if (path.empty()) return report_error({ErrorCode::BadInput, "which flarerigd? give --socket PATH or --root DIR (or run standalone: --sim / --camera --plate)", false});
   auto events = DaemonClient::connect(path);
   if (!events) {
@@ -239,16 +185,17 @@ int run_on_daemon(const CalibrateArgs& a, const std::string& socket) {
     else std::printf("calibration run %s started on flarerigd; follow it with `flarerig watch`\n", run_id.dump().c_str());
     return 0;
   }
+  CalibrationProgress progress;
   for (;;) {
     auto e = events->next_event(-1);
     if (!e) return report_error(e.error());
     if (e->value("mode", "") != "calibration" || (*e)["calibration_run_id"] != run_id) continue;
-    if (e->contains("progress")) print_progress((*e)["progress"]);
+    if (e->contains("progress")) progress.update((*e)["progress"]);
     const std::string kind = e->value("event", ""), state = e->value("state", "");
     if (kind == "state" && (state == "done" || state == "aborted" || state == "suspended")) {
       auto st = client->call("status");
       if (!st) return report_error(st.error());
-      return print_result((*st)["calibration"], a.json);
+      return print_calibration_result((*st)["calibration"], a.json, root);
     }
     if (kind == "state" && state == "paused" && !a.json) std::fprintf(stderr, "\ncalibrate: paused (flarerig resume continues it)\n");
   }
@@ -256,7 +203,7 @@ int run_on_daemon(const CalibrateArgs& a, const std::string& socket) {
 
 }  // namespace
 
-void add_calibrate_command(CLI::App& app, Action& action, const std::string& socket) {
+void add_calibrate_command(CLI::App& app, Action& action, const DaemonAddress& daemon) {
   auto a = std::make_shared<CalibrateArgs>();
   auto* c = app.add_subcommand("calibrate", "PSF similarity calibration run: plate grid x exposure bracket, catalogued, analysed");
   c->add_option("--root", a->root, "Dataset root (frames go to calibrations/cNNNN/frames/); standalone: required");
@@ -290,9 +237,9 @@ void add_calibrate_command(CLI::App& app, Action& action, const std::string& soc
             "The bracket must reach the faint tails (the default spans 1/100000 s to 1 s): too short a bracket scores noise.\n"
             "pause / resume / abort --reason work on a run on flarerigd as on a capture session.");
   auto* max_radius_opt = c->get_option("--max-radius");
-  c->callback([&action, &socket, a, max_radius_opt] {
+  c->callback([&action, &daemon, a, max_radius_opt] {
     const bool max_radius_given = max_radius_opt->count() > 0;
-    action = [a, &socket, max_radius_given] {
+    action = [a, &daemon, max_radius_given] {
       if (a->reanalyse > 0) {
         if (a->root.empty()) return report_error({ErrorCode::BadInput, "--reanalyse needs --root DIR", false});
         return run_reanalyse(*a, max_radius_given);
@@ -304,7 +251,7 @@ void add_calibrate_command(CLI::App& app, Action& action, const std::string& soc
         return run_standalone(*a);
       }
       if (!a->plate.empty()) return report_error({ErrorCode::BadInput, "--plate is for a standalone run (with --camera); flarerigd uses its own --plate", false});
-      return run_on_daemon(*a, socket);
+      return run_on_daemon(*a, daemon);
     };
   });
 }

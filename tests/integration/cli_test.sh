@@ -76,6 +76,64 @@ check "export --crop-policy drop: the px dropped are printed and in the manifest
   "grep -q '128 px at the right dropped, 171 px at the bottom dropped' expd.txt && jq -e '.entries[0].tiles.dropped_bottom_px == 171' expd/manifest.json > /dev/null"
 check "export --help explains the crop policy" "\"\$bin\" export --help | grep -q overlaps"
 
+# Command-line mistakes exit 2 (not CLI11's 106/109), a mistyped subcommand gets a suggestion, --help is 0.
+set +e
+"$bin" sesion start --operator ana > /dev/null 2> typo.err; rc_typo=$?
+"$bin" confrim > /dev/null 2> typo2.err; rc_typo2=$?
+"$bin" catalog pair --root ds > /dev/null 2> typo3.err; rc_typo3=$?
+"$bin" catalog pairs --root ds --no-such-option > /dev/null 2> badopt.err; rc_badopt=$?
+"$bin" check-static gt.png > /dev/null 2> missing_arg.err; rc_missing_arg=$?
+"$bin" catalog pairs --root ds --sort nowhere > /dev/null 2> badsort.err; rc_badsort=$?
+"$bin" --help > /dev/null; rc_help=$?
+"$bin" session start --help > start_help.txt; rc_start_help=$?
+"$bin" session run --help > run_help.txt; rc_run_help=$?
+set -e
+check "mistyped subcommand: exit 2, did you mean session" "[ $rc_typo -eq 2 ] && grep -q \"did you mean 'flarerig session'\" typo.err"
+check "confrim: exit 2, did you mean confirm" "[ $rc_typo2 -eq 2 ] && grep -q \"did you mean 'flarerig confirm'\" typo2.err"
+check "catalog pair: did you mean catalog pairs" "[ $rc_typo3 -eq 2 ] && grep -q \"did you mean 'flarerig catalog pairs'\" typo3.err"
+check "unknown option, missing argument, bad choice: exit 2" "[ $rc_badopt -eq 2 ] && [ $rc_missing_arg -eq 2 ] && [ $rc_badsort -eq 2 ] && ! grep -q 'did you mean' badopt.err"
+check "--help exits 0" "[ $rc_help -eq 0 ] && [ $rc_start_help -eq 0 ] && [ $rc_run_help -eq 0 ]"
+check "session start --help: plan defaults and an example" \
+  "grep -Eq -- '--degradations .*=3' start_help.txt && grep -Eq -- '--shots .*=2' start_help.txt && grep -q 'flarerig session start --operator ana' start_help.txt"
+check "session run --help: plan defaults and an example" "grep -Eq -- '--scenes .*=1' run_help.txt && grep -q 'flarerig session run --operator ana' run_help.txt"
+
+# --socket and --root before or after the subcommand; FLARERIG_ROOT / FLARERIG_SOCKET; ROOT/flarerigd.sock
+# without XDG_RUNTIME_DIR (no daemon runs here: "cannot reach" at the right path proves the parse).
+set +e
+"$bin" status --socket "$PWD/none.sock" 2> sock_after.err; rc_sock_after=$?
+"$bin" --socket "$PWD/none.sock" status 2> sock_before.err; rc_sock_before=$?
+"$bin" session start --operator ana --socket "$PWD/none.sock" 2> sock_nested.err; rc_sock_nested=$?
+FLARERIG_SOCKET="$PWD/env.sock" "$bin" status 2> sock_env.err; rc_sock_env=$?
+env -u XDG_RUNTIME_DIR -u FLARERIG_SOCKET "$bin" status --root "$PWD/ds" 2> sock_root.err; rc_sock_root=$?
+env -u XDG_RUNTIME_DIR -u FLARERIG_SOCKET FLARERIG_ROOT="$PWD/ds" "$bin" pause 2> sock_root_env.err; rc_sock_root_env=$?
+env -u XDG_RUNTIME_DIR -u FLARERIG_SOCKET -u FLARERIG_ROOT "$bin" status 2> sock_none.err; rc_sock_none=$?
+FLARERIG_ROOT=ds "$bin" catalog stats --json > stats_env.json; rc_root_env=$?
+"$bin" --root ds catalog stats --json > stats_before.json; rc_root_before=$?
+set -e
+check "--socket after the subcommand" "[ $rc_sock_after -eq 3 ] && grep -q 'cannot reach flarerigd at $PWD/none.sock' sock_after.err"
+check "--socket before the subcommand" "[ $rc_sock_before -eq 3 ] && grep -q 'cannot reach flarerigd at $PWD/none.sock' sock_before.err"
+check "--socket after a nested subcommand" "[ $rc_sock_nested -eq 3 ] && grep -q 'none.sock' sock_nested.err"
+check "FLARERIG_SOCKET is --socket's default" "[ $rc_sock_env -eq 3 ] && grep -q 'env.sock' sock_env.err"
+check "no XDG_RUNTIME_DIR: --root DIR finds DIR/flarerigd.sock" "[ $rc_sock_root -eq 3 ] && grep -q 'at $PWD/ds/flarerigd.sock' sock_root.err"
+check "no XDG_RUNTIME_DIR: FLARERIG_ROOT finds it too" "[ $rc_sock_root_env -eq 3 ] && grep -q 'at $PWD/ds/flarerigd.sock' sock_root_env.err"
+check "no way to find the daemon: exit 2 saying what to pass" "[ $rc_sock_none -eq 2 ] && grep -q -- '--socket PATH' sock_none.err && grep -q -- '--root DIR' sock_none.err"
+check "FLARERIG_ROOT is every --root's default" "[ $rc_root_env -eq 0 ] && jq -e '.captures.flare == 6' stats_env.json > /dev/null"
+check "--root before the subcommand" "[ $rc_root_before -eq 0 ] && jq -e '.captures.flare == 6' stats_before.json > /dev/null"
+
+# catalog pairs: --min-shift, --columns, a compact default table.
+"$bin" catalog pairs --root ds --verdict all --min-shift 1 --json > moved.json
+check "pairs --min-shift: only the bumped shots (3), all >= 1 px" "jq -e 'length == 3 and all(.[]; .shift_px >= 1)' moved.json > /dev/null"
+"$bin" catalog pairs --root ds --verdict all --min-shift 1 --max-shift 0.5 --json > empty.json
+check "pairs --min-shift with --max-shift: the range between" "jq -e 'length == 0' empty.json > /dev/null"
+"$bin" catalog pairs --root ds --verdict all --columns shift_px,pair_id --csv > cols.csv
+check "pairs --columns: those columns in that order" "[ \"\$(head -1 cols.csv)\" = shift_px,pair_id ] && [ \$(wc -l < cols.csv) -eq 7 ]"
+set +e; "$bin" catalog pairs --root ds --columns pair_id,nope 2> cols.err; rc_cols=$?; set -e
+check "pairs --columns with an unknown name: exit 2 listing the known ones" "[ $rc_cols -eq 2 ] && grep -q \"no column 'nope'\" cols.err && grep -q 'flare_path' cols.err"
+"$bin" catalog pairs --root ds --verdict all > pairs.txt
+check "pairs: compact default, at most 100 characters wide" "[ \$(awk 'length > 100' pairs.txt | wc -l) -eq 0 ] && head -1 pairs.txt | grep -q 'shift_px' && grep -q '(6 rows)' pairs.txt"
+"$bin" catalog pairs --root ds --json > pairs_all.json
+check "pairs --json: still every column" "jq -e '.[0] | has(\"flare_path\") and has(\"gt_sha256\")' pairs_all.json > /dev/null"
+
 # Plates: the real drivers against the firmware simulators on a pty, through `flarerig plate`.
 fwsim="$(dirname "$bin")/flarerig-firmware-sim"
 "$fwsim" grbl > grbl.pty & grbl_pid=$!
@@ -133,6 +191,10 @@ check "calibrate --reanalyse: a finished run analysed again from its frames with
 # Interrupted standalone run (killed after the 3rd committed frame): the same command resumes it.
 FLARERIG_CRASH_AT=shot-committed:3 "$bin" calibrate --root calk --sim --grid 2x2 --brackets 1/10000,1/100,1 --settle-ms 0 > /dev/null 2>&1 && rc_kill=0 || rc_kill=$?
 "$bin" calibrate --root calk --sim --grid 2x2 --brackets 1/10000,1/100,1 --settle-ms 0 > calk.txt 2> calk.err && rc=0 || rc=$?
+check "calibrate: scores of every point and absolute paths when done, an ETA while shooting" \
+  "[ \$(grep -Ec '^  point .*log-NCC (0\\.9|1\\.0)' calk.txt) -eq 4 ] && grep -q \"wrote $PWD/calk/calibrations/c0001/\" calk.txt && grep -q 'ETA' calk.err"
+"$bin" catalog sessions --root calk --json > calsessions.json
+check "catalog sessions: a calibration run is not an operator session" "jq -e 'length == 0' calsessions.json > /dev/null && [ \"\$(sqlite3 calk/catalog.sqlite 'SELECT count(*) FROM session')\" = 1 ]"
 check "calibrate: a killed standalone run resumes on the same command and finishes, 16 frames once each" \
   "[ $rc_kill -eq 137 ] && [ $rc -eq 0 ] && grep -q 'resuming calibration run 1' calk.err && [ \"\$(sqlite3 calk/catalog.sqlite 'SELECT count(*) || \"/\" || count(DISTINCT point_id || \":\" || exposure_idx) FROM calibration_frame')\" = 16/16 ] && grep -q '4 points scored' calk.txt"
 # --points as a spreadsheet saves it: BOM, CRLF, quoted numbers, a blank trailing line.
