@@ -136,11 +136,11 @@ void add_operator_commands(CLI::App& app, Action& action, const DaemonAddress& d
   }
   auto now = std::make_shared<bool>(false);
   auto* pause = app.add_subcommand("pause", "Pause when the current series of shots is done (--now: right away)");
-  pause->add_flag("--now", *now, "Pause right away, between two shots");
+  pause->add_flag("--now", *now, "Pause right away: a capture or plate move in progress is cut short (nothing half-catalogued) and done again on resume");
   pause->callback([&action, &daemon, now] { action = [&daemon, now] { return simple_call(daemon, "pause", {{"immediate", *now}}, false); }; });
   auto reason = std::make_shared<std::string>();
   auto* abort = app.add_subcommand("abort", "End the session early; every shot taken so far is kept");
-  abort->add_option("--reason", *reason, "Why (stored with the session)")->required();
+  abort->add_option("--reason", *reason, "Why (optional; stored with the session)");
   abort->callback([&action, &daemon, reason] { action = [&daemon, reason] { return simple_call(daemon, "abort", {{"reason", *reason}}, false); }; });
   auto raw_line = std::make_shared<std::string>();
   auto* rpc = app.add_subcommand("rpc", "Send one raw request line to flarerigd and print its reply (protocol debugging)");

@@ -15,6 +15,7 @@
 #include "cli/commands.h"
 #include "daemon/analysis/light_sources.h"
 #include "daemon/analysis/psf_field.h"
+#include "daemon/analysis/psf_field_input.h"
 #include "drivers/core/csv.h"
 #include "drivers/core/image_io.h"
 #include "mocks/sim/renderer.h"
@@ -111,10 +112,15 @@ int run_analyze(const AnalyzeArgs& a) {
     cols = *c;
     first_row = 1;  // without a header: the default columns
   }
-  // Frames are cut to the analysis window as they are read when the position is in pixels (a large
-  // field does not have to fit in memory); with plate positions the whole frames wait for the source
-  // to be found.
-  std::map<std::pair<long, long>, FieldPoint> points;  // keyed by position to 1/1000 (px or mm)
+  // Each position's bracket (and dark rate) is gathered, then made into a field point by the same code a
+  // calibration run uses (daemon/analysis/psf_field_input.h: the source, the window, the dark model).
+  struct Gathered {
+    cv::Point2d at;                 // px, or plate mm
+    std::vector<BracketFrame> bracket;
+    cv::Mat dark_per_s;
+    double dark_exposure_s = 0;     // the longest-exposed dark wins (best signal to noise)
+  };
+  std::map<std::pair<long, long>, Gathered> points;  // keyed by position to 1/1000 (px or mm)
   cv::Size frame;
   for (size_t row = first_row; row < records->size(); ++row) {
     const CsvRecord& rec = (*records)[row];
@@ -130,62 +136,46 @@ int run_analyze(const AnalyzeArgs& a) {
     if (!xs) return report_error(xs.error());
     auto ys = csv_number(rec, static_cast<size_t>(cols.y), a.positions, cols.plate ? "plate_y_mm" : "y_px");
     if (!ys) return report_error(ys.error());
-    const double x = *xs, y = *ys;
     auto img = load_linear_image(std::filesystem::path(a.frames) / f[static_cast<size_t>(cols.file)]);
     if (!img) return report_error(img.error());
-    BracketFrame b{to_luminance(img->linear), *t};
-    if (cols.dark >= 0 && static_cast<int>(f.size()) > cols.dark && !f[static_cast<size_t>(cols.dark)].empty()) {
+    cv::Mat lum = to_luminance(img->linear);
+    if (!frame.empty() && lum.size() != frame) return report_error({ErrorCode::BadInput, "every frame of a field must have the same size", false});
+    frame = lum.size();
+    if (!cols.plate && (*xs < 0 || *ys < 0 || *xs >= frame.width || *ys >= frame.height))
+      return report_error({ErrorCode::BadInput, fmt::format("{} line {}: ({}, {}) px is outside the {}x{} frame", a.positions, n, *xs, *ys, frame.width, frame.height), false});
+    auto& g = points[{std::lround(*xs * 1000), std::lround(*ys * 1000)}];
+    g.at = {*xs, *ys};
+    g.bracket.push_back({lum, *t});
+    if (cols.dark >= 0 && static_cast<int>(f.size()) > cols.dark && !f[static_cast<size_t>(cols.dark)].empty() && *t > g.dark_exposure_s) {
+      // A row's dark frame is shot at that row's exposure (source off).
       auto dark = load_linear_image(std::filesystem::path(a.frames) / f[static_cast<size_t>(cols.dark)]);
       if (!dark) return report_error(dark.error());
-      b.linear = cv::max(b.linear - to_luminance(dark->linear), 0.0f);
-    }
-    if (!frame.empty() && b.linear.size() != frame) return report_error({ErrorCode::BadInput, "every frame of a field must have the same size", false});
-    frame = b.linear.size();
-    auto& p = points[{std::lround(x * 1000), std::lround(y * 1000)}];
-    if (!cols.plate) {
-      p.expected = {x, y};
-      const cv::Rect win = field_window(p.expected, frame, a.max_radius);
-      if (win.empty()) return report_error({ErrorCode::BadInput, fmt::format("{} line {}: ({}, {}) px is outside the {}x{} frame", a.positions, n, x, y, frame.width, frame.height), false});
-      p.offset = win.tl();
-      b.linear = b.linear(win).clone();
-    } else {
-      p.expected = {x, y};  // plate mm until the source is found
-    }
-    p.bracket.push_back(b);
-  }
-  nlohmann::json homography = nullptr;
-  cv::Mat plate_mm_to_px;
-  if (cols.plate) {
-    // Find each source in its shortest exposure; fit plate mm -> px from the points where it was seen.
-    std::vector<cv::Point2f> mm, px;
-    for (auto& [_, p] : points) {
-      std::sort(p.bracket.begin(), p.bracket.end(), [](const auto& l, const auto& r) { return l.exposure_s < r.exposure_s; });
-      const auto found = detect_light_sources(p.bracket.front().linear);
-      const cv::Point2d plate_mm = p.expected;
-      if (found.empty()) {
-        p.expected = {-1e6, -1e6};  // reported as outside the frame
-        continue;
-      }
-      p.expected = {found[0].x_px, found[0].y_px};
-      mm.emplace_back(static_cast<float>(plate_mm.x), static_cast<float>(plate_mm.y));
-      px.emplace_back(static_cast<float>(p.expected.x), static_cast<float>(p.expected.y));
-    }
-    if (mm.size() >= 4) {
-      const cv::Mat H = cv::findHomography(mm, px);
-      if (!H.empty()) {
-        plate_mm_to_px = H;
-        std::vector<cv::Point2f> proj;
-        cv::perspectiveTransform(mm, proj, H);
-        double ss = 0;
-        for (size_t k = 0; k < proj.size(); ++k) ss += std::pow(cv::norm(proj[k] - px[k]), 2);
-        homography = {{"matrix", nlohmann::json::array()}, {"rms_px", std::sqrt(ss / static_cast<double>(proj.size()))}, {"points", mm.size()}};
-        for (int k = 0; k < 9; ++k) homography["matrix"].push_back(H.at<double>(k / 3, k % 3));
-      }
+      g.dark_per_s = dark_rate(to_luminance(dark->linear), *t);
+      g.dark_exposure_s = *t;
     }
   }
   std::vector<FieldPoint> list;
-  for (auto& [_, p] : points) list.push_back(std::move(p));
+  std::vector<cv::Point2f> mm, px;
+  for (auto& [_, g] : points) {
+    const std::optional<cv::Point2d> where = cols.plate ? std::nullopt : std::optional<cv::Point2d>(g.at);
+    auto pt = make_field_point(std::move(g.bracket), g.dark_per_s, where, a.max_radius);
+    if (!pt) return report_error(pt.error());
+    if (!*pt) {
+      FieldPoint unseen;  // reported as outside the frame
+      unseen.expected = {-1e6, -1e6};
+      list.push_back(std::move(unseen));
+      continue;
+    }
+    if (cols.plate) {
+      mm.emplace_back(static_cast<float>(g.at.x), static_cast<float>(g.at.y));
+      px.emplace_back(static_cast<float>((*pt)->expected.x), static_cast<float>((*pt)->expected.y));
+    }
+    list.push_back(std::move(**pt));
+  }
   if (list.empty()) return report_error({ErrorCode::BadInput, a.positions + " lists no frames", false});
+  const PlateHomography fit = cols.plate ? fit_plate_homography(mm, px) : PlateHomography{};
+  const nlohmann::json homography = fit.matrix.empty() ? nlohmann::json(nullptr) : fit.to_json();
+  const cv::Mat plate_mm_to_px = fit.matrix;
   auto r = analyze_psf_field(list, frame, a.max_radius, plate_mm_to_px);
   if (!r) return report_error(r.error());
   if (cols.plate) r->report["homography_plate_mm_to_px"] = homography;

@@ -1,12 +1,12 @@
 # Libraries of the daemon that the CLI reuses: catalogue, analysis, capture (and later the flarerigd binary).
 add_library(flarerig_catalog STATIC
-  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/calibration_store.cpp ${FLARERIG_MIGRATIONS_CPP})
+  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp ${FLARERIG_MIGRATIONS_CPP})
 add_dependencies(flarerig_catalog flarerig_schema)
 target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
 
 add_library(flarerig_analysis STATIC
   analysis/light_sources.cpp analysis/subpixel_shift.cpp analysis/scene_change.cpp analysis/static_check.cpp
-  analysis/overlay.cpp analysis/psf_similarity.cpp analysis/psf_field.cpp analysis/psf_heatmap.cpp)
+  analysis/overlay.cpp analysis/psf_similarity.cpp analysis/psf_field.cpp analysis/psf_field_input.cpp analysis/psf_heatmap.cpp)
 target_link_libraries(flarerig_analysis PUBLIC flarerig_core PRIVATE flarerig_warnings)
 
 add_library(flarerig_capture STATIC capture/shot_recorder.cpp)

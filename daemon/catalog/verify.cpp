@@ -6,6 +6,7 @@
 #include <set>
 #include <thread>
 
+#include "daemon/catalog/dataset_files.h"
 #include "daemon/catalog/progress.h"
 #include "drivers/core/sha256.h"
 
@@ -47,13 +48,10 @@ Result<VerifyReport> verify_dataset(Catalog& catalog, unsigned threads, const st
   }
   std::set<std::string> known;
   for (const auto& i : items) known.insert(i.path);
-  std::error_code ec;
-  if (std::error_code none; fs::is_directory(catalog.root() / "sessions", none))
-    for (auto it = fs::recursive_directory_iterator(catalog.root() / "sessions", ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
-      if (it->is_regular_file(ec)) {
-        const std::string rel = fs::relative(it->path(), catalog.root(), ec).generic_string();
-        if (!known.contains(rel)) report.orphans.push_back(rel);
-      }
+  auto on_disk = capture_files_on_disk(catalog.root());  // the same folders reconcile scans
+  if (!on_disk) return std::unexpected(on_disk.error());
+  for (const auto& rel : *on_disk)
+    if (!known.contains(rel)) report.orphans.push_back(rel);
 
   std::atomic<size_t> next{0};
   std::atomic<std::int64_t> done{0}, bytes{0};

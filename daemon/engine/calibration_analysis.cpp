@@ -10,6 +10,7 @@
 
 #include "daemon/analysis/light_sources.h"
 #include "daemon/analysis/psf_field.h"
+#include "daemon/analysis/psf_field_input.h"
 #include "daemon/catalog/calibration_store.h"
 #include "drivers/core/image_io.h"
 
@@ -32,8 +33,7 @@ Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_i
   for (int idx = 0; idx < static_cast<int>(positions.size()); ++idx) {
     const auto it = by_point.find(idx);
     if (it == by_point.end()) continue;
-    FieldPoint pt;
-    std::vector<BracketFrame> full;
+    std::vector<BracketFrame> bracket;
     cv::Mat dark;
     for (const auto* f : it->second) {
       auto img = load_linear_image(catalog.root() / f->path);
@@ -41,42 +41,29 @@ Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_i
       cv::Mat lum = to_luminance(img->linear);
       if (frame_size.empty()) frame_size = lum.size();
       if (lum.size() != frame_size) return fail(ErrorCode::BadInput, "calibration frame " + f->path + " has a different size from the others");
-      if (f->exposure_idx < 0) dark = lum / f->shutter_s;
-      else full.push_back({lum, f->shutter_s});
+      if (f->exposure_idx < 0) dark = dark_rate(lum, f->shutter_s);
+      else bracket.push_back({lum, f->shutter_s});
     }
-    if (full.empty()) continue;
-    std::sort(full.begin(), full.end(), [](const auto& a, const auto& b) { return a.exposure_s < b.exposure_s; });
-    auto sources = detect_light_sources(full.front().linear);
-    if (sources.empty()) {
-      unseen.push_back({{"idx", idx}, {"plate_x_mm", positions[static_cast<size_t>(idx)].x_mm}, {"plate_y_mm", positions[static_cast<size_t>(idx)].y_mm}});
+    if (bracket.empty()) continue;
+    const auto& where = positions[static_cast<size_t>(idx)];
+    auto pt = make_field_point(std::move(bracket), dark, std::nullopt, plan.max_radius);
+    if (!pt) return fail(pt.error().code, fmt::format("calibration point {}: {}", idx + 1, pt.error().message));
+    if (!*pt) {
+      unseen.push_back({{"idx", idx}, {"plate_x_mm", where.x_mm}, {"plate_y_mm", where.y_mm}});
       continue;
     }
-    pt.expected = {sources[0].x_px, sources[0].y_px};
-    const cv::Rect win = field_window(pt.expected, frame_size, plan.max_radius);
-    pt.offset = win.tl();
-    for (auto& b : full) pt.bracket.push_back({b.linear(win).clone(), b.exposure_s});
-    if (!dark.empty()) pt.dark_per_s = dark(win).clone();
-    plate_pts.emplace_back(static_cast<float>(positions[static_cast<size_t>(idx)].x_mm), static_cast<float>(positions[static_cast<size_t>(idx)].y_mm));
-    px_pts.emplace_back(static_cast<float>(pt.expected.x), static_cast<float>(pt.expected.y));
-    field.push_back(std::move(pt));
+    plate_pts.emplace_back(static_cast<float>(where.x_mm), static_cast<float>(where.y_mm));
+    px_pts.emplace_back(static_cast<float>((*pt)->expected.x), static_cast<float>((*pt)->expected.y));
+    field.push_back(std::move(**pt));
     field_idx.push_back(idx);
   }
   if (field.empty()) return fail(ErrorCode::BadInput, "no point source was seen in any calibration frame: is the LED in the field of view, is the bracket long enough?");
 
   CalibrationOutcome out;
-  cv::Mat H;
-  if (plate_pts.size() >= 4) H = cv::findHomography(plate_pts, px_pts);
-  nlohmann::json homography = nullptr;
-  if (!H.empty()) {
-    std::vector<cv::Point2f> proj;
-    cv::perspectiveTransform(plate_pts, proj, H);
-    double ss = 0;
-    for (size_t k = 0; k < proj.size(); ++k) ss += std::pow(cv::norm(proj[k] - px_pts[k]), 2);
-    out.homography_rms_px = std::sqrt(ss / static_cast<double>(proj.size()));
-    homography = nlohmann::json::array();
-    for (int k = 0; k < 9; ++k) homography.push_back(H.at<double>(k / 3, k % 3));
-  }
-  auto r = analyze_psf_field(field, frame_size, plan.max_radius);
+  const PlateHomography fit = fit_plate_homography(plate_pts, px_pts);
+  out.homography_rms_px = fit.rms_px;
+  const nlohmann::json homography = fit.to_json()["matrix"];
+  auto r = analyze_psf_field(field, frame_size, plan.max_radius, fit.matrix);  // the heatmap gets plate-mm axes
   if (!r) return std::unexpected(r.error());
   // Per-point rows in plan order; points never seen get a reason, not a score.
   nlohmann::json points = nlohmann::json::array();

@@ -21,7 +21,9 @@ nlohmann::json CaptureKind::prompt(EngineState state, const std::string& fault) 
   const int s = cursor_.scene + 1, d = cursor_.degradation + 1;
   if (state == EngineState::Suspended)
     return {{"kind", "fault"}, {"text", "Device problem: " + fault + ". Fix it (cable, power, disk space), then resume."}, {"options", {"resume", "abort"}}};
-  if (state == EngineState::Paused) return {{"kind", "paused"}, {"text", "Paused. Resume when ready."}, {"options", {"resume", "abort"}}};
+  if (state == EngineState::Paused)
+    return {{"kind", "paused"}, {"text", "Paused: nothing is being shot (a shot cut short by pause --now is shot again on resume). Resume when ready."},
+            {"options", {"resume", "abort"}}};
   if (state != EngineState::AwaitingOperator) return nullptr;
   if (cursor_.awaiting_decision && cursor_.same_motion_rejects > 1)
     return {{"kind", "rejected"},

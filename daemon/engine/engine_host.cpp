@@ -10,7 +10,8 @@ nlohmann::json daemon_status_of(const nlohmann::json& s) {
   return out;
 }
 
-EngineHost::EngineHost(Catalog& catalog, Rig& rig, EngineCore::EventSink sink) : catalog_(catalog), rig_(rig), core_(catalog, std::move(sink)) {
+EngineHost::EngineHost(Catalog& catalog, Rig& rig, EngineCore::EventSink sink)
+    : catalog_(catalog), rig_(rig), core_(catalog, [this](const nlohmann::json& e) { held_.push_back(e); }), sink_(std::move(sink)) {
   snapshot_ = daemon_status_of(core_.status());
 }
 
@@ -70,6 +71,11 @@ void EngineHost::publish() {
     snapshot_ = std::move(s);
   }
   changed_.notify_all();
+  // Events go out only now: a client that asks for the status after an event never gets an older one.
+  std::vector<nlohmann::json> events;
+  events.swap(held_);
+  if (sink_)
+    for (const auto& e : events) sink_(e);
 }
 
 Result<nlohmann::json> EngineHost::execute(const std::string& method, const nlohmann::json& p) {

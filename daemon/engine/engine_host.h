@@ -12,6 +12,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -59,6 +60,8 @@ class EngineHost {
   mutable std::condition_variable changed_;
   std::deque<Request> queue_;
   nlohmann::json snapshot_;
+  std::vector<nlohmann::json> held_;  // the core's events, sent after the snapshot that includes them
+  EngineCore::EventSink sink_;
   bool stopping_ = false;
   std::thread worker_;
 };

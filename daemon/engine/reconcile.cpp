@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "daemon/catalog/dataset_files.h"
 #include "daemon/catalog/progress.h"
 
 namespace flarerig {
@@ -22,20 +23,10 @@ Result<ReconcileReport> reconcile_dataset(Catalog& catalog) {
   const fs::path root = catalog.root();
   std::error_code ec;
   std::vector<std::string> orphans;
-  // Captures live under sessions/ and calibrations/cNNNN/frames/ (a run's reports sit beside frames/).
-  auto scan = [&](const fs::path& dir, bool frames_only) -> Status {
-    if (std::error_code none; !fs::is_directory(dir, none)) return {};
-    for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
-      if (!it->is_regular_file(ec)) continue;
-      if (frames_only && it->path().parent_path().filename() != "frames") continue;
-      const std::string rel = fs::relative(it->path(), root, ec).generic_string();
-      if (!known.contains(rel)) orphans.push_back(rel);
-    }
-    if (ec) return fail(ErrorCode::Io, "cannot scan " + dir.string() + ": " + ec.message());
-    return {};
-  };
-  if (auto s = scan(root / "sessions", false); !s) return std::unexpected(s.error());
-  if (auto s = scan(root / "calibrations", true); !s) return std::unexpected(s.error());
+  auto on_disk = capture_files_on_disk(root);
+  if (!on_disk) return std::unexpected(on_disk.error());
+  for (const auto& rel : *on_disk)
+    if (!known.contains(rel)) orphans.push_back(rel);
 
   if (!orphans.empty()) {
     report.quarantine_dir = fmt::format("quarantine/{:%Y%m%dT%H%M%S}", fmt::gmtime(std::time(nullptr)));

@@ -299,3 +299,74 @@ TEST_F(EngineTest, PausedAndSuspendedSurviveARestart) {
 
 }  // namespace
 }  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+// A session left open by the previous version (plan and cursor without "version", settings stored in
+// full as "settings", none of the cursor fields added since) resumes and finishes under this one.
+TEST_F(EngineTest, ASessionWrittenByThePreviousFormatResumes) {
+  {
+    Rig rig(root_, "");
+    ASSERT_TRUE(rig.start(plan(1, 2, 2)));
+    rig.shoot_gt();
+    ASSERT_TRUE(rig.confirm({"oil", ""}));
+    rig.step();  // one flare shot of two
+    const auto cursor = rig.status()["cursor"];
+    const nlohmann::json v1_cursor = {{"phase", "shoot"}, {"scene", 0}, {"gt_shot", 1}, {"degradation", 0}, {"shot", 1}, {"take", 1}, {"gt_take", 1},
+                                      {"scene_id", cursor["scene_id"]}, {"gt_capture_id", cursor["gt_capture_id"]},
+                                      {"degradation_id", cursor["degradation_id"]}, {"degradation_kind", "oil"}, {"awaiting_decision", false},
+                                      {"rejected_reason", ""}};
+    // Version 1 wrote the plan without a version and the locked settings, every field, as "settings".
+    nlohmann::json v1_plan = rig.status()["plan"];
+    v1_plan["settings"] = v1_plan["locked_settings"];
+    v1_plan.erase("locked_settings");
+    v1_plan.erase("version");
+    auto& db = rig.catalog().db();
+    auto up = db.prepare("UPDATE session_progress SET cursor_json = ?1, state = 'running'");
+    ASSERT_TRUE(up);
+    up->bind(1, v1_cursor.dump());
+    ASSERT_TRUE(up->run());
+    auto plan_up = db.prepare("UPDATE session SET plan_json = ?1");
+    ASSERT_TRUE(plan_up);
+    plan_up->bind(1, v1_plan.dump());
+    ASSERT_TRUE(plan_up->run());
+  }
+  Rig rig(root_, "");
+  ASSERT_TRUE(rig.restore());
+  EXPECT_EQ(rig.state(), EngineState::Running);
+  EXPECT_EQ(rig.status()["cursor"]["version"], kCursorVersion) << "read as v1, written back as the current version";
+  EXPECT_EQ(rig.status()["cursor"]["same_motion_rejects"], 0) << "a field v1 did not have takes its default";
+  rig.drive();
+  ASSERT_EQ(rig.prompt_kind(), "degrade");
+  ASSERT_TRUE(rig.confirm({"dust", ""}));
+  rig.drive();
+  EXPECT_EQ(rig.state(), EngineState::Done);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND status = 'ok'"), 4);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM session_progress WHERE json_extract(cursor_json, '$.version') = 2"), 1);
+}
+
+// Explicit settings lock only what was asked; the rest stays what the camera is set to (#12.1).
+TEST_F(EngineTest, OnlyTheRequestedSettingsAreLockedTheRestIsTheCameras) {
+  Rig rig(root_, "");
+  ASSERT_TRUE(rig.rig().camera->open());
+  // The body is set to something other than the defaults of ExposureSettings: those must not leak in.
+  ASSERT_TRUE(rig.rig().camera->lock({200, 1.0 / 600, 5.6, 24, "tungsten"}));
+  auto before = rig.rig().camera->settings();
+  ASSERT_TRUE(before);
+  SessionPlan p = plan(1, 1, 1);
+  p.requested.iso = 400;
+  ASSERT_TRUE(rig.start(p));
+  auto after = rig.rig().camera->settings();
+  ASSERT_TRUE(after);
+  EXPECT_EQ(after->iso, 400);
+  EXPECT_EQ(after->shutter_s, before->shutter_s) << "the camera's own shutter, not a default";
+  EXPECT_EQ(after->aperture_f, before->aperture_f);
+  EXPECT_EQ(after->focal_length_mm, before->focal_length_mm);
+  const auto stored = rig.status()["plan"];
+  EXPECT_EQ(stored["settings"], (nlohmann::json{{"iso", 400}})) << "what was asked";
+  EXPECT_EQ(stored["locked_settings"]["shutter_s"], before->shutter_s) << "what was locked";
+}
+
+}  // namespace
+}  // namespace flarerig

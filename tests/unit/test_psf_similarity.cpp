@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "daemon/analysis/psf_field_input.h"
 #include "daemon/analysis/psf_similarity.h"
 #include "drivers/core/image_io.h"
 #include "mocks/sim/renderer.h"
@@ -161,6 +162,56 @@ TEST(PsfSimilarity, StreakOrientationFollowsAScratch) {
   EXPECT_NEAR(turned.streak_angle_diff_deg, 70, 8) << turned.streak_angle_diff_deg;
   std::printf("streak: clean coherence %.3f, scratch@30 %.3f at %.1f deg, scratch@100 at %.1f deg\n", clean.streak_coherence, s30.streak_coherence,
               s30.streak_deg, s100.streak_deg);
+}
+
+}  // namespace
+}  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+// The one dark model (psf analyze and calibration runs): a dark frame becomes a rate and comes off every
+// exposure in proportion to its time. Stray light of 0.05 / s, a spot of 100 / s, darks at the longest
+// exposure: the merged background is ~0 at every pixel, the spot keeps its rate.
+TEST(PsfFieldInput, ADarkFrameIsARateSubtractedFromEveryExposure) {
+  cv::Mat spot(96, 96, CV_32F, cv::Scalar(0));
+  cv::circle(spot, {48, 48}, 2, cv::Scalar(100.0), cv::FILLED);
+  const float stray = 0.05f;
+  std::vector<BracketFrame> bracket;
+  for (double t : {0.1, 0.001, 0.01}) {  // any order
+    cv::Mat f = (spot + stray) * t;
+    bracket.push_back({cv::min(f, 1.0f), t});
+  }
+  const cv::Mat dark(96, 96, CV_32F, cv::Scalar(stray * 0.1));
+  auto pt = make_field_point(bracket, dark_rate(dark, 0.1), std::nullopt, 30);
+  ASSERT_TRUE(pt) << pt.error().message;
+  ASSERT_TRUE(*pt) << "the spot is found in the shortest exposure";
+  EXPECT_NEAR((*pt)->expected.x, 48, 0.5);
+  EXPECT_NEAR((*pt)->bracket.front().exposure_s, 0.001, 1e-12) << "sorted by exposure";
+  auto hdr = merge_hdr((*pt)->bracket, (*pt)->dark_per_s);
+  ASSERT_TRUE(hdr);
+  const cv::Point c{48 - (*pt)->offset.x, 48 - (*pt)->offset.y};
+  EXPECT_NEAR(hdr->radiance.at<double>(c), 100.0, 1.0);
+  double lo = 0, hi = 0;
+  cv::Mat background = hdr->radiance.clone();
+  cv::circle(background, c, 4, cv::Scalar(0), cv::FILLED);
+  cv::minMaxLoc(background, &lo, &hi);
+  EXPECT_LT(std::max(std::abs(lo), std::abs(hi)), 1e-3) << "stray light removed at every exposure, none over-subtracted";
+
+  auto none = make_field_point({{cv::Mat(96, 96, CV_32F, cv::Scalar(0)), 0.01}}, {}, std::nullopt, 30);
+  ASSERT_TRUE(none);
+  EXPECT_FALSE(*none) << "an all-dark bracket has no source: reported, not scored";
+  EXPECT_FALSE(make_field_point({}, {}, std::nullopt, 30)) << "an empty bracket is bad input";
+}
+
+TEST(PsfFieldInput, PlateHomographyNeedsFourPointsAndReportsItsError) {
+  std::vector<cv::Point2f> mm{{0, 0}, {10, 0}, {0, 10}, {10, 10}, {5, 5}}, px;
+  for (const auto& p : mm) px.emplace_back(100 + 2.8f * p.x, 50 + 2.8f * p.y);
+  const auto fit = fit_plate_homography(mm, px);
+  ASSERT_FALSE(fit.matrix.empty());
+  EXPECT_LT(fit.rms_px, 1e-3);
+  EXPECT_EQ(fit.to_json()["points"], 5);
+  EXPECT_TRUE(fit_plate_homography({{0, 0}, {1, 1}}, {{0, 0}, {1, 1}}).matrix.empty());
 }
 
 }  // namespace
