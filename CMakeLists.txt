@@ -17,6 +17,11 @@ option(WITH_LIBUSB "Build the libusb plate driver" ON)
 option(WITH_SERIALPORT "Build the libserialport link" ON)
 option(FLARERIG_TESTS "Build the tests" ON)
 option(FLARERIG_BENCH "Build the benchmarks" ON)
+option(FLARERIG_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer (./run.sh test runs the unit tests so)" OFF)
+if(FLARERIG_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Warnings as an INTERFACE target (ccache style): every flarerig target links it.
 add_library(flarerig_warnings INTERFACE)

@@ -27,11 +27,22 @@ build() {
   cmake --build build -j"$(nproc)"
 }
 
+# The unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer (own build dir). The slowest
+# test (every crash point of a calibration run) and the integration scripts run in the normal build only.
+sanitized_tests() {
+  echo "== unit tests under ASan + UBSan (build-asan/)"
+  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLARERIG_SANITIZE=ON -DFLARERIG_BENCH=OFF >/dev/null
+  cmake --build build-asan -j"$(nproc)" --target flarerig_unit_tests
+  (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:suppressions="$here/tests/asan.supp" \
+     LSAN_OPTIONS=suppressions="$here/tests/lsan.supp" UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+     ctest --output-on-failure -j"$(nproc)" -E '_integration$|EveryCrashPoint.*Calibration' "$@")
+}
+
 usage() {
   cat <<TXT
 usage: ./run.sh demo|test|bench|build
   demo   build, then run a scripted capture on the simulated rig into a temporary dataset root
-  test   build, then run every unit and integration test (ctest)
+  test   build, then run every unit and integration test (ctest), then the unit tests under ASan + UBSan
   bench  build, then print the speed-against-error tables (see bench/RESULTS.md)
   build  install missing Debian packages and build into build/bin/
 TXT
@@ -41,7 +52,7 @@ cmd="${1:-}"; shift || true
 case "$cmd" in
   build) build ;;
   demo)  build; exec scripts/demo.sh "$@" ;;
-  test)  build; cd build && ctest --output-on-failure -j"$(nproc)" "$@" ;;
+  test)  build; (cd build && ctest --output-on-failure -j"$(nproc)" "$@"); sanitized_tests ;;
   bench) build; exec scripts/bench.sh "$@" ;;
   *) usage; [ -z "$cmd" ] && exit 0 || exit 2 ;;
 esac

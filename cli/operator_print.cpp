@@ -32,7 +32,22 @@ void print_status(const nlohmann::json& s, bool answer_hint) {
     if (answer_hint) std::printf("  answer: %s\n", opts.c_str());
   }
   if (s.contains("fault") && s["fault"].is_string()) std::printf("  fault: %s\n", s["fault"].get<std::string>().c_str());
+  if (s.contains("last_shot") && s["last_shot"].is_object() && !s.contains("event")) {
+    std::printf("  last");
+    print_shot(s["last_shot"]);
+  }
+  if (s.contains("summary") && s["summary"].is_object()) print_summary(s["summary"]);
   if (s.contains("calibration") && s["calibration"].is_object()) print_calibration(s["calibration"]);
+}
+
+// The end of a session: what it produced, what was refused and why, and what to do next.
+void print_summary(const nlohmann::json& m) {
+  std::printf("summary: %d pair(s) accepted, %d rejected; worst accepted shift %.3f px; %lld file(s), %.1f MB\n", m.value("accepted", 0),
+              m.value("rejected", 0), m.value("worst_accepted_shift_px", 0.0), static_cast<long long>(m.value("files", 0)),
+              static_cast<double>(m.value("bytes", 0LL)) / 1e6);
+  if (m.contains("rejected_reasons"))
+    for (const auto& [reason, n] : m["rejected_reasons"].items()) std::printf("  rejected %sx: %s\n", n.dump().c_str(), reason.c_str());
+  if (m.contains("next")) std::printf("next: %s\n", m.value("next", "").c_str());
 }
 
 void print_shot(const nlohmann::json& shot) {

@@ -9,6 +9,7 @@ namespace flarerig::cli {
 void print_status(const nlohmann::json& status, bool answer_hint = true);
 // One shot's verdict line (GT, flare with its shift and verdict, closing GT).
 void print_shot(const nlohmann::json& shot);
+void print_summary(const nlohmann::json& summary);
 // Any event line of `watch`.
 void print_event(const nlohmann::json& event);
 

@@ -42,6 +42,14 @@ Status mark_capture_missing(Catalog& catalog, RowId capture_id) {
   return st->run();
 }
 
+Status set_capture_status(Catalog& catalog, RowId capture_id, const std::string& status) {
+  auto st = catalog.db().prepare("UPDATE capture SET status = ?2 WHERE id = ?1");
+  if (!st) return std::unexpected(st.error());
+  st->bind(1, capture_id);
+  st->bind(2, status);
+  return st->run();
+}
+
 Result<StoredCapture> load_capture(Catalog& catalog, RowId capture_id) {
   auto st = catalog.db().prepare("SELECT path, iso, shutter_s, aperture_f, focal_length_mm, white_balance FROM capture WHERE id = ?1");
   if (!st) return std::unexpected(st.error());

@@ -28,6 +28,7 @@ struct CaptureFile {
 };
 Result<std::vector<CaptureFile>> all_capture_files(Catalog& catalog);
 Status mark_capture_missing(Catalog& catalog, RowId capture_id);
+Status set_capture_status(Catalog& catalog, RowId capture_id, const std::string& status);  // ok | rejected | missing
 
 struct StoredCapture {
   std::string path;

@@ -49,6 +49,7 @@ class CaptureKind final : public SessionKind {
   Result<Step> confirm(const nlohmann::json& params);
   Result<Step> shoot_gt();
   Result<Step> shoot_flare();
+  StaticCheckResult check_pending() const;  // the pending frame against the GT (another thread may run it)
   Result<Step> shoot_closing_gt();
   Step advance_to(const Cursor& next);  // a step with the cursor, its activity and the announcements
   Status load_gt();
@@ -65,6 +66,10 @@ class CaptureKind final : public SessionKind {
   bool settings_checked_ = false;  // locked and read back for this GT series
   cv::Mat gt_linear_;
   ExposureSettings gt_exposure_;
+  // The pending shot's frame (pipelining), by capture id; read back from disk after a restart.
+  std::int64_t pending_cached_id_ = 0;
+  cv::Mat pending_linear_;
+  ExposureSettings pending_exposure_;
   nlohmann::json last_shot_ = nullptr;
   // The session's tally, for the summary at the end (counted from the catalogue when asked).
   nlohmann::json summary() const;

@@ -21,6 +21,8 @@ Cursor end_of_degradation(const SessionPlan& plan, Cursor c) {
   c.degradation_id = 0;
   c.degradation_kind.clear();
   c.same_motion_rejects = 0;
+  c.pending_capture_id = 0;
+  c.next_shot_take = 0;
   if (c.degradation < plan.degradations) c.phase = Phase::Degrade;
   else if (plan.closing_gt) c.phase = Phase::ClosingClean;
   else return next_scene_or_done(plan, c);
@@ -36,24 +38,37 @@ Cursor after_gt_shot(const SessionPlan& plan, Cursor c, std::int64_t capture_id)
   return c;
 }
 
-Cursor after_flare_shot(const SessionPlan& plan, Cursor c, bool accepted, const std::string& reason, double dx, double dy) {
-  if (!accepted) {
-    // The same motion again (within 0.1 px) on a re-shot frame: the camera really moved.
-    const bool same = c.same_motion_rejects > 0 && std::hypot(dx - c.last_reject_dx, dy - c.last_reject_dy) < 0.1 &&
-                      std::hypot(dx, dy) > 0;
-    c.same_motion_rejects = same ? c.same_motion_rejects + 1 : 1;
-    c.last_reject_dx = dx;
-    c.last_reject_dy = dy;
-    c.awaiting_decision = true;
-    c.rejected_reason = reason;
-    return c;
+Cursor after_flare_step(const SessionPlan& plan, Cursor c, const std::optional<ShotVerdict>& checked, std::int64_t captured) {
+  const bool rejected = checked && !checked->accepted;
+  if (checked) {
+    if (rejected) {
+      // The same motion again (within 0.1 px) on a re-shot frame: the camera really moved.
+      const bool same = c.same_motion_rejects > 0 && std::hypot(checked->dx - c.last_reject_dx, checked->dy - c.last_reject_dy) < 0.1 &&
+                        std::hypot(checked->dx, checked->dy) > 0;
+      c.same_motion_rejects = same ? c.same_motion_rejects + 1 : 1;
+      c.last_reject_dx = checked->dx;
+      c.last_reject_dy = checked->dy;
+      c.awaiting_decision = true;
+      c.rejected_reason = checked->reason;
+      if (captured) c.next_shot_take = std::max(c.next_shot_take, c.take) + 1;  // that file keeps its name
+      c.shot = c.pending_shot;
+      c.take = c.pending_take;
+    } else {
+      c.same_motion_rejects = 0;
+      c.rejected_reason.clear();
+    }
+    c.pending_capture_id = 0;
   }
-  c.awaiting_decision = false;
-  c.rejected_reason.clear();
-  c.same_motion_rejects = 0;
-  c.shot += 1;
-  c.take = 1;
-  return c.shot >= plan.shots ? end_of_degradation(plan, c) : c;
+  if (captured && !rejected) {
+    c.pending_capture_id = captured;
+    c.pending_shot = c.shot;
+    c.pending_take = c.take;
+    c.shot += 1;
+    c.take = c.next_shot_take > 0 ? c.next_shot_take : 1;
+    c.next_shot_take = 0;
+  }
+  if (!c.awaiting_decision && c.pending_capture_id == 0 && c.shot >= plan.shots) return end_of_degradation(plan, c);
+  return c;
 }
 
 Cursor after_closing_gt(const SessionPlan& plan, Cursor c) { return next_scene_or_done(plan, c); }
@@ -62,8 +77,9 @@ Cursor after_skip(const SessionPlan& plan, Cursor c) {
   c.awaiting_decision = false;
   c.rejected_reason.clear();
   c.same_motion_rejects = 0;
-  c.take = 1;
   c.shot += 1;
+  c.take = c.next_shot_take > 0 ? c.next_shot_take : 1;
+  c.next_shot_take = 0;
   return c.shot >= plan.shots ? end_of_degradation(plan, c) : c;
 }
 

@@ -1,8 +1,11 @@
 // The capture kind's shooting steps: the shot is durable on disk before its step exists, and its row,
 // pair, event and the advanced cursor commit in one transaction (a crash leaves the step to be shot again).
+#include <future>
+
 #include <fmt/format.h>
 
 #include "daemon/capture/shot_recorder.h"
+#include "daemon/catalog/progress.h"
 #include "daemon/engine/capture_kind.h"
 #include "drivers/core/image_io.h"
 
@@ -64,55 +67,108 @@ Result<Step> CaptureKind::shoot_gt() {
   return s;
 }
 
+// Pipelined: the pending shot (captured by the previous step) is checked on its own thread while this
+// step captures the next one; both results commit together, in shot order. A rejected pending shot sends
+// the cursor back to it, and the shot captured meanwhile is kept as rejected (never paired, shot again).
 Result<Step> CaptureKind::shoot_flare() {
   const Cursor c = cursor_;
-  const std::string stem = fmt::format("{}/flare-d{:02d}-{}-{:02d}{}", scene_dir(c), c.degradation + 1, c.degradation_kind, c.shot + 1, take_suffix(c.take));
-  auto taken = take_durable_shot(camera_, catalog_.root(), stem);
-  if (!taken) return std::unexpected(taken.error());
-  auto shot = std::make_shared<DurableShot>(std::move(*taken));
-  auto check = check_static(gt_linear_, shot->frame.linear, plan_.check, &gt_exposure_, &shot->frame.metadata.exposure);
-  StaticCheckResult result;
-  if (check) {
-    result = *check;
-  } else {
-    result.is_static = false;  // an unreadable or all-dark frame is kept and rejected, never paired as good
-    result.reason = "static check failed: " + check.error().message;
+  const bool checking = c.pending_capture_id != 0;
+  const bool capturing = c.shot < plan_.shots;
+  std::string pending_path;
+  if (checking) {
+    auto stored = load_capture(catalog_, c.pending_capture_id);
+    if (!stored) return std::unexpected(stored.error());
+    pending_path = stored->path;
+    if (pending_cached_id_ != c.pending_capture_id) {  // after a restart: the frame from disk
+      auto img = load_linear_image(catalog_.root() / stored->path);
+      if (!img) return std::unexpected(img.error());
+      pending_cached_id_ = c.pending_capture_id;
+      pending_linear_ = img->linear;
+      pending_exposure_ = stored->exposure;
+    }
   }
-  auto sources = detect_light_sources(to_luminance(shot->frame.linear));
-  auto shown = std::make_shared<nlohmann::json>();
+  // Reads only the GT and the pending frame, which nothing changes until this step has committed.
+  auto check = checking ? std::optional(std::async(std::launch::async, [this] { return check_pending(); })) : std::nullopt;
+  std::shared_ptr<DurableShot> shot;
+  std::vector<LightSource> sources;
+  if (capturing) {
+    const std::string stem = fmt::format("{}/flare-d{:02d}-{}-{:02d}{}", scene_dir(c), c.degradation + 1, c.degradation_kind, c.shot + 1, take_suffix(c.take));
+    auto taken = take_durable_shot(camera_, catalog_.root(), stem);
+    if (!taken) return std::unexpected(taken.error());  // the check's thread is joined by the future
+    shot = std::make_shared<DurableShot>(std::move(*taken));
+    sources = detect_light_sources(to_luminance(shot->frame.linear));
+  }
+  std::optional<ShotVerdict> verdict;
+  StaticCheckResult checked;
+  if (check) {
+    checked = check->get();
+    verdict = ShotVerdict{checked.is_static, checked.reason, checked.dx, checked.dy};
+  }
+  auto shown = std::make_shared<std::vector<nlohmann::json>>();
   Step s;
-  s.shot = true;
-  s.write = [this, c, shot, sources, result, shown](Catalog& cat, Step& st) -> Status {
-    CaptureRow row;
-    row.scene_id = c.scene_id;
-    row.degradation_id = c.degradation_id;
-    row.kind = "flare";
-    row.seq = c.shot;
-    row.take = c.take;
-    row.status = result.is_static ? "ok" : "rejected";
-    auto id = insert_shot_rows(cat, *shot, row, sources);
-    if (!id) return std::unexpected(id.error());
-    PairRow pair{c.gt_capture_id, *id, result.dx, result.dy, result.rotation_deg, std::clamp(result.confidence, 0.0, 1.0),
-                 result.scene_change, result.settings_match, result.is_static ? "accepted" : "rejected", result.reason, ""};
-    auto p = cat.insert_pair(pair);
-    if (!p) return std::unexpected(p.error());
-    const Cursor next = after_flare_shot(plan_, c, result.is_static, result.reason, result.dx, result.dy);
+  s.shot = capturing;
+  s.write = [this, c, shot, sources, verdict, checked, pending_path, shown](Catalog& cat, Step& st) -> Status {
+    RowId captured = 0;
+    if (shot) {
+      CaptureRow row;
+      row.scene_id = c.scene_id;
+      row.degradation_id = c.degradation_id;
+      row.kind = "flare";
+      row.seq = c.shot;
+      row.take = c.take;
+      auto id = insert_shot_rows(cat, *shot, row, sources);  // no pair yet: its check runs during the next capture
+      if (!id) return std::unexpected(id.error());
+      captured = *id;
+    }
+    if (verdict) {
+      const auto& r = checked;
+      PairRow pair{c.gt_capture_id, c.pending_capture_id, r.dx, r.dy, r.rotation_deg, std::clamp(r.confidence, 0.0, 1.0), r.scene_change,
+                   r.settings_match, verdict->accepted ? "accepted" : "rejected", verdict->reason, ""};
+      auto p = cat.insert_pair(pair);
+      if (!p) return std::unexpected(p.error());
+      if (!verdict->accepted)
+        if (auto u = set_capture_status(cat, c.pending_capture_id, "rejected"); !u) return u;
+      const Cursor next_for_count = after_flare_step(plan_, c, verdict, captured);
+      shown->push_back({{"kind", "flare"}, {"path", pending_path}, {"capture_id", c.pending_capture_id}, {"pair_id", *p},
+                        {"degradation", c.degradation_kind}, {"accepted", verdict->accepted}, {"dx", r.dx}, {"dy", r.dy},
+                        {"rotation_deg", r.rotation_deg}, {"confidence", r.confidence}, {"scene_change", r.scene_change},
+                        {"reason", verdict->reason}, {"same_motion_again", next_for_count.same_motion_rejects > 1}});
+      st.log.emplace_back("shot", nlohmann::json{{"capture_id", c.pending_capture_id}, {"pair_id", *p}, {"kind", "flare"},
+                                                 {"verdict", pair.verdict}, {"reason", pair.reason}});
+      if (!verdict->accepted && captured) {
+        if (auto u = set_capture_status(cat, captured, "rejected"); !u) return u;
+        const std::string why = fmt::format("taken while shot {} was checked; that shot was rejected, so this one is shot again after it", c.pending_shot + 1);
+        shown->push_back({{"kind", "flare"}, {"path", shot->relative_path}, {"capture_id", captured}, {"degradation", c.degradation_kind},
+                          {"accepted", false}, {"reason", why}, {"invalidated", true}});
+        st.log.emplace_back("shot_invalidated", nlohmann::json{{"capture_id", captured}, {"reason", why}});
+      }
+    }
+    const Cursor next = after_flare_step(plan_, c, verdict, captured);
     st.cursor = cursor_to_json(next);
     st.activity = activity_of(next);
-    st.boundary = result.is_static && next.phase != Phase::Shoot;
-    *shown = {{"kind", "flare"}, {"path", shot->relative_path}, {"capture_id", *id}, {"pair_id", *p}, {"degradation", c.degradation_kind},
-              {"accepted", result.is_static}, {"dx", result.dx}, {"dy", result.dy}, {"rotation_deg", result.rotation_deg},
-              {"confidence", result.confidence}, {"scene_change", result.scene_change}, {"reason", result.reason},
-              {"same_motion_again", next.same_motion_rejects > 1}};
-    st.log.emplace_back("shot", nlohmann::json{{"capture_id", *id}, {"pair_id", *p}, {"kind", "flare"}, {"verdict", pair.verdict}, {"reason", pair.reason}});
-    st.announce.push_back({{"event", "shot"}, {"shot", *shown}, {"progress", progress_of(next)}});
+    st.boundary = next.phase != Phase::Shoot;
+    for (const auto& e : *shown) st.announce.push_back({{"event", "shot"}, {"shot", e}, {"progress", progress_of(next)}});
     return {};
   };
-  s.adopt = [this, shown](const nlohmann::json& committed) {
+  s.adopt = [this, shot, shown](const nlohmann::json& committed) {
     cursor_ = *cursor_from_json(committed);
-    last_shot_ = *shown;
+    if (shot && cursor_.pending_capture_id != 0) {  // the frame just captured is the next one to check
+      pending_cached_id_ = cursor_.pending_capture_id;
+      pending_linear_ = shot->frame.linear;
+      pending_exposure_ = shot->frame.metadata.exposure;
+    }
+    if (!shown->empty()) last_shot_ = shown->front();
   };
   return s;
+}
+
+StaticCheckResult CaptureKind::check_pending() const {
+  auto check = check_static(gt_linear_, pending_linear_, plan_.check, &gt_exposure_, &pending_exposure_);
+  if (check) return *check;
+  StaticCheckResult r;
+  r.is_static = false;  // an unreadable or all-dark frame is kept and rejected, never paired as good
+  r.reason = "static check failed: " + check.error().message;
+  return r;
 }
 
 Result<Step> CaptureKind::shoot_closing_gt() {

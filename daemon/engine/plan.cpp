@@ -119,7 +119,8 @@ nlohmann::json cursor_to_json(const Cursor& c) {
           {"degradation", c.degradation}, {"shot", c.shot}, {"take", c.take}, {"gt_take", c.gt_take}, {"scene_id", c.scene_id},
           {"gt_capture_id", c.gt_capture_id}, {"degradation_id", c.degradation_id}, {"degradation_kind", c.degradation_kind},
           {"awaiting_decision", c.awaiting_decision}, {"rejected_reason", c.rejected_reason}, {"same_motion_rejects", c.same_motion_rejects},
-          {"last_reject_dx", c.last_reject_dx}, {"last_reject_dy", c.last_reject_dy}};
+          {"last_reject_dx", c.last_reject_dx}, {"last_reject_dy", c.last_reject_dy}, {"pending_capture_id", c.pending_capture_id},
+          {"pending_shot", c.pending_shot}, {"pending_take", c.pending_take}, {"next_shot_take", c.next_shot_take}};
 }
 
 // Every field has its default: a cursor of an older version (fewer fields) reads as it was meant.
@@ -135,7 +136,9 @@ Result<Cursor> cursor_from_json(const nlohmann::json& j) {
                  read_field(j, "gt_capture_id", c.gt_capture_id, kWhat), read_field(j, "degradation_id", c.degradation_id, kWhat),
                  read_field(j, "degradation_kind", c.degradation_kind, kWhat), read_field(j, "awaiting_decision", c.awaiting_decision, kWhat),
                  read_field(j, "rejected_reason", c.rejected_reason, kWhat), read_field(j, "same_motion_rejects", c.same_motion_rejects, kWhat),
-                 read_field(j, "last_reject_dx", c.last_reject_dx, kWhat), read_field(j, "last_reject_dy", c.last_reject_dy, kWhat)})
+                 read_field(j, "last_reject_dx", c.last_reject_dx, kWhat), read_field(j, "last_reject_dy", c.last_reject_dy, kWhat),
+                 read_field(j, "pending_capture_id", c.pending_capture_id, kWhat), read_field(j, "pending_shot", c.pending_shot, kWhat),
+                 read_field(j, "pending_take", c.pending_take, kWhat), read_field(j, "next_shot_take", c.next_shot_take, kWhat)})
     if (!s) return fail(ErrorCode::Protocol, "stored " + s.error().message);
   if (version > kCursorVersion)
     return fail(ErrorCode::Unsupported, fmt::format("the session was written by a newer flarerig (cursor version {}, this one reads up to {})", version, kCursorVersion));

@@ -66,11 +66,26 @@ struct Cursor {
   // Consecutive rejections of this shot that measured the same motion (a real bump: regt is the way on).
   int same_motion_rejects = 0;
   double last_reject_dx = 0, last_reject_dy = 0;
+  // Pipelining: the flare shot captured and committed, whose static check runs while the next shot is
+  // captured (0: none). `shot` / `take` are then those of the next capture.
+  std::int64_t pending_capture_id = 0;
+  int pending_shot = 0, pending_take = 1;
+  int next_shot_take = 0;  // the take of shot+1 when a capture of it was invalidated (0: take 1)
+};
+
+// What the static check said of the pending shot.
+struct ShotVerdict {
+  bool accepted = false;
+  std::string reason;
+  double dx = 0, dy = 0;
 };
 
 // The protocol's arithmetic, pure functions of plan and cursor (every phase change happens here).
 Cursor after_gt_shot(const SessionPlan& plan, Cursor c, std::int64_t capture_id);
-Cursor after_flare_shot(const SessionPlan& plan, Cursor c, bool accepted, const std::string& reason, double dx, double dy);
+// One pipelined flare step: the verdict of the pending shot (if there was one) and the id of the shot
+// captured in this step (0: none). A rejected pending shot sends the cursor back to it; a shot captured
+// meanwhile is invalidated (the caller marks it) and shot again later under the next take.
+Cursor after_flare_step(const SessionPlan& plan, Cursor c, const std::optional<ShotVerdict>& checked, std::int64_t captured);
 Cursor after_closing_gt(const SessionPlan& plan, Cursor c);
 Cursor after_skip(const SessionPlan& plan, Cursor c);
 

@@ -69,6 +69,9 @@ check "full session finishes" "[ $rc -eq 0 ]"
 check "full: 2 GT, 8 flare, 8 accepted" "[ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='gt'\")/\$(sql $r \"SELECT count(*) FROM capture WHERE kind='flare'\")/\$(sql $r \"SELECT count(*) FROM pair WHERE verdict='accepted'\")\" = 2/8/8 ]"
 check "full: session done" "[ \"\$(sql $r \"SELECT status FROM session\")\" = done ]"
 check "full: files match rows" "files_match_rows $r"
+F status > "$work/done.txt"
+check "a finished session's status: the summary, the last shot and the next step" \
+  "grep -q 'summary: 8 pair(s) accepted, 0 rejected' '$work/done.txt' && grep -q 'last  shot' '$work/done.txt' && grep -q 'next: flarerig export --root' '$work/done.txt'"
 F session start --operator bo --scenes 1 > /dev/null 2>&1
 check "a second session may start after the first is done" "[ \"\$(state)\" = awaiting_operator ]"
 "$bin/flarerig" catalog stats --root "$r" --json > "$work/stats.json"
@@ -92,7 +95,7 @@ check "the daemon still serves after all that" "[ \"\$(state)\" = idle ]"
 F confirm 2> "$work/confirm.err"; rc=$?
 check "confirm while idle: exit 2, clear message" "[ $rc -eq 2 ] && grep -q 'cannot confirm while the session is idle' '$work/confirm.err'"
 F abort 2> /dev/null; rc=$?
-check "abort without --reason is refused by the CLI" "[ $rc -ne 0 ]"
+check "abort with no session open: refused" "[ $rc -eq 2 ]"
 stop_daemon
 "$bin/flarerig" --socket "$work/nowhere.sock" status 2> "$work/nodaemon.err"; rc=$?
 check "no daemon: exit 3 with a hint how to start it" "[ $rc -eq 3 ] && grep -q 'flarerigd --root' '$work/nodaemon.err'"
@@ -160,7 +163,8 @@ printf '\n\n' | env -u XDG_RUNTIME_DIR timeout 60 "$bin/flarerig" session run --
 check "session run: out of answers: GT verdict printed, leaves at the next prompt, session kept" \
   "[ $rc -eq 0 ] && grep -q '^  shot GT ' '$work/run2.txt' && grep -q 'leaving at this prompt' '$work/run2.txt' && [ \"\$(F status --json | jq -r .prompt.kind)\" = degrade ]"
 check "status --socket after the subcommand" "[ \"\$(\"$bin/flarerig\" status --json --socket \"$sock\" | jq -r .state)\" = awaiting_operator ]"
-F abort --reason test > /dev/null
+F abort > /dev/null; rc=$?
+check "abort without --reason (optional): the session ends aborted" "[ $rc -eq 0 ] && [ \"\$(sql $r 'SELECT status FROM session ORDER BY id DESC LIMIT 1')\" = aborted ]"
 stop_daemon
 
 # 7. Crash safety: SIGKILL at 12 points, restart, finish, count.

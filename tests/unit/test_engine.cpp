@@ -118,7 +118,13 @@ TEST_F(EngineTest, BumpedShotIsRejectedThenRetakeOrNewGt) {
   EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'gt'"), 2);
   EXPECT_EQ(rig.count("SELECT count(*) FROM pair WHERE verdict = 'rejected'"), 2);
   EXPECT_EQ(rig.count("SELECT count(*) FROM pair WHERE verdict = 'accepted'"), 3);
-  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND take = 2"), 1);
+  // Pipelined: shot 3 was captured while shot 2 was checked; each time shot 2 was rejected, that capture
+  // of shot 3 was kept as rejected (never paired) and shot 3 was taken again under the next take.
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND status = 'rejected'"), 4);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM event WHERE kind = 'shot_invalidated'"), 2);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND seq = 2 AND take = 3 AND status = 'ok'"), 1);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture c WHERE kind = 'flare' AND status = 'ok' AND NOT EXISTS "
+                      "(SELECT 1 FROM pair p WHERE p.flare_capture_id = c.id)"), 0) << "no shot is silently accepted";
   // Shots after the new GT pair with it; the first shot still pairs with the first GT.
   EXPECT_EQ(rig.count("SELECT count(DISTINCT gt_capture_id) FROM pair WHERE verdict = 'accepted'"), 2);
   EXPECT_EQ(rig.count("SELECT count(*) FROM degradation"), 1);
@@ -137,7 +143,9 @@ TEST_F(EngineTest, SkipGoesOnWithoutTheShot) {
   rig.drive();
   EXPECT_EQ(e.state(), EngineState::Done);
   EXPECT_EQ(rig.count("SELECT count(*) FROM pair WHERE verdict = 'accepted'"), 1);
-  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE status = 'rejected'"), 1);
+  // The rejected shot, and shot 2's first take (captured while shot 1 was checked, never paired).
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE status = 'rejected'"), 2);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE seq = 1 AND take = 2 AND status = 'ok'"), 1);
 }
 
 TEST_F(EngineTest, DisconnectSuspendsAndResumeRetriesTheSameShot) {

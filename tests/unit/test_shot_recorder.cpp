@@ -83,7 +83,8 @@ TEST_F(Recording, ScriptedSessionPairsEveryFlareShotAndFlagsTheBump) {
   plan.shots_per_degradation = 2;  // a rejected shot is skipped (the script's default)
   auto r = run_scripted_session(*cat, rig, plan);
   ASSERT_TRUE(r) << r.error().message;
-  ASSERT_EQ(r->shots.size(), 5u);
+  // GT, oil 1-2, dust 1 (rejected), dust 2 captured while dust 1 was checked (invalidated), dust 2 again.
+  ASSERT_EQ(r->shots.size(), 6u);
   EXPECT_EQ(lens.applied, (std::vector<std::string>{"oil", "dust"}));
   EXPECT_TRUE(r->shots[1].accepted) << r->shots[1].check.reason;
   EXPECT_TRUE(r->shots[2].accepted) << r->shots[2].check.reason;
@@ -95,8 +96,9 @@ TEST_F(Recording, ScriptedSessionPairsEveryFlareShotAndFlagsTheBump) {
   EXPECT_EQ(s->pairs_accepted, 2);
   EXPECT_EQ(s->pairs_rejected, 2);
   EXPECT_EQ(s->captures_by_kind["gt"], 1);
-  EXPECT_EQ(s->captures_by_kind["flare"], 4);
-  EXPECT_EQ(*cat->db().query_int("SELECT count(*) FROM capture WHERE status = 'rejected'"), 2);
+  EXPECT_EQ(s->captures_by_kind["flare"], 5);
+  EXPECT_EQ(*cat->db().query_int("SELECT count(*) FROM capture WHERE status = 'rejected'"), 3);
+  EXPECT_FALSE(r->shots[4].accepted) << "captured while a rejected shot was checked: never paired";
   EXPECT_GT(*cat->db().query_int("SELECT count(*) FROM light_source"), 0);
   EXPECT_EQ(*cat->db().query_int("SELECT count(*) FROM session WHERE status = 'done'"), 1);
   // Every catalogued file exists and hashes to its row.
