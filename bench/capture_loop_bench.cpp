@@ -1,4 +1,5 @@
 #include "bench/capture_loop_bench.h"
+#include "bench/ptpip_sim_process.h"
 
 #include <signal.h>
 #include <sys/wait.h>
@@ -32,35 +33,6 @@ double thread_cpu_ms() {
   return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) / 1e6;
 }
 
-struct Sim {
-  pid_t pid = -1;
-  std::string port;
-  ~Sim() {
-    if (pid > 0) { kill(pid, SIGTERM); waitpid(pid, nullptr, 0); }
-  }
-};
-
-// Starts flarerig-ptpip-camera (beside this binary) and reads the port it prints.
-bool start_sim(Sim& sim, const std::string& size, const std::string& format, const fs::path& dir) {
-  const fs::path exe = fs::read_symlink("/proc/self/exe").parent_path() / "flarerig-ptpip-camera";
-  const fs::path out = dir / "sim.out";
-  std::fflush(stdout);  // or the child flushes our buffered lines a second time
-  sim.pid = fork();
-  if (sim.pid == 0) {
-    std::freopen(out.c_str(), "w", stdout);
-    std::freopen("/dev/null", "w", stderr);
-    execl(exe.c_str(), exe.c_str(), "--port", "0", "--size", size.c_str(), "--format", format.c_str(), "--fixed-frame", nullptr);
-    _exit(127);
-  }
-  for (int i = 0; i < 1200; ++i) {  // a 24 MP frame takes a while to render
-    std::ifstream f(out);
-    std::string line;
-    if (std::getline(f, line) && line.rfind("listening on ", 0) == 0) { sim.port = line.substr(13); return true; }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return false;
-}
-
 struct Split {
   double trigger = 0, events = 0, download = 0, decode = 0, durable = 0, catalogue = 0, analysis = 0, cpu = 0, wall = 0;
 };
@@ -79,8 +51,8 @@ void capture_loop_bench(bool quick) {
     fs::remove_all(dir);
     fs::create_directories(dir / "home");
     setenv("HOME", (dir / "home").c_str(), 1);
-    Sim sim;
-    if (!start_sim(sim, c.size, c.format, dir)) { std::printf("| %s | simulator did not start | | |\n", c.label); continue; }
+    PtpIpSimProcess sim;
+    if (!start_ptpip_sim(sim, c.size, c.format, dir)) { std::printf("| %s | simulator did not start | | |\n", c.label); continue; }
 
     // flarerig: one session, locked once, durable + catalogued; analysis pipelined (or none).
     GPhoto2Camera cam(sim.port);

@@ -19,6 +19,7 @@
 
 #include "bench/catalog_bench.h"
 #include "bench/capture_loop_bench.h"
+#include "bench/engine_session_bench.h"
 #include "bench/psf_bench.h"
 #include "daemon/analysis/static_check.h"
 #include "drivers/core/image_io.h"
@@ -254,7 +255,7 @@ int main(int argc, char** argv) {
   app.add_option("--pairs", pairs, "Sim pairs per 512² condition")->check(CLI::Range(1, 200));
   app.add_flag("--quick", quick, "Few pairs, no 24 MP frame, small render sizes (a smoke run)");
   app.add_flag("--no-24mp", skip_24mp, "Skip the 24 MP static-check run");
-  app.add_option("--only", only, "Run one section: static | render")->check(CLI::IsMember({"static", "render", "diagnose", "catalog", "psf", "capture"}));
+  app.add_option("--only", only, "Run one section: static | render")->check(CLI::IsMember({"static", "render", "diagnose", "catalog", "psf", "capture", "session"}));
   int rows = 1000000;
   app.add_option("--rows", rows, "Flare captures in the synthetic catalogue (--only catalog)")->check(CLI::Range(1000, 10000000));
   CLI11_PARSE(app, argc, argv);
@@ -270,6 +271,7 @@ int main(int argc, char** argv) {
   if (only == "diagnose") diagnose();
   if (only.empty() || only == "psf") flarerig::bench::psf_bench();
   if (only.empty() || only == "capture") flarerig::bench::capture_loop_bench(quick);
+  if (only.empty() || only == "session") flarerig::bench::engine_session_bench(quick);
   if (only.empty() || only == "catalog") flarerig::bench::catalog_bench(quick ? 20000 : rows);
   if (only.empty() || only == "render")
     bench_render(quick ? std::vector<cv::Size>{{512, 512}} : std::vector<cv::Size>{{512, 512}, {1024, 683}, {2048, 1365}});

@@ -162,7 +162,7 @@ struct PtpIpCamera::Impl {
   }
 
   // StartData, Data chunks, EndData (the last chunk). Returns false when the connection was dropped.
-  bool send_data(Conn& c, std::uint32_t tid, const Bytes& data, int slow_ms, bool drop_half_way) {
+  bool send_data(Conn& c, std::uint32_t tid, const Bytes& data, int slow_ms, bool drop_half_way, double mb_s = 0) {
     Writer start;
     start.u32(tid).u64(data.size());
     if (!write_all(c.fd, packet(kStartData, start.data()))) return false;
@@ -175,6 +175,7 @@ struct PtpIpCamera::Impl {
         return false;
       }
       if (slow_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(slow_ms));
+      if (mb_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(static_cast<double>(n) / (mb_s * 1e6)));
       Writer w;
       w.u32(tid);
       Bytes chunk = w.take();
@@ -329,7 +330,7 @@ struct PtpIpCamera::Impl {
         if (it == objects.end()) { respond(c, kInvalidObjectHandle, tid); return; }
         bool drop = false;
         if (faults.drop_download_at > 0 && --faults.drop_download_at == 0) drop = true;
-        if (send_data(c, tid, it->second.data, faults.slow_chunk_ms, drop)) {
+        if (send_data(c, tid, it->second.data, faults.slow_chunk_ms, drop, options.download_mb_s)) {
           ++stats.downloads;
           respond(c, kOk, tid);
         }
@@ -347,7 +348,7 @@ struct PtpIpCamera::Impl {
         const bool stall = faults.stall_capture_at > 0 && --faults.stall_capture_at == 0;
         if (!stall) {
           // A body announces the new object and then the end of the capture, ~100 ms later.
-          const auto due = Clock::now() + std::chrono::milliseconds(80);
+          const auto due = Clock::now() + std::chrono::milliseconds(options.object_added_ms);
           events.push_back({due, c.session, 0x4002, tid, *h, true});
           events.push_back({due + std::chrono::milliseconds(20), c.session, 0x400D, tid, 0, false});
         }

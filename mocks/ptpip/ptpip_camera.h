@@ -45,6 +45,10 @@ struct PtpIpCameraOptions {
   // Benchmarks: render one frame at start and serve its bytes for every capture (a camera whose own
   // render time would otherwise hide the capture loop's). The properties still change and read back.
   bool fixed_frame = false;
+  // The body's own pace: trigger -> ObjectAdded, and the download rate (0: as fast as the socket goes;
+  // a USB-2 body is ~35 MB/s).
+  int object_added_ms = 80;
+  double download_mb_s = 0;
   PtpIpFaults faults;
 };
 

@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   app.add_option("--seed", o.seed, "Sim scene seed");
   app.add_option("--format", o.format, "tiff (16-bit linear) or jpeg (8-bit sRGB)");
   app.add_option("--serial", o.serial, "Serial number the body reports");
+  app.add_option("--object-added-ms", o.object_added_ms, "Trigger to ObjectAdded, ms (a real body: exposure + readout, ~1000)")->capture_default_str();
+  app.add_option("--download-mb-s", o.download_mb_s, "Download rate, MB/s (0: unlimited; USB 2 is ~35)")->capture_default_str();
   app.add_flag("--fixed-frame", o.fixed_frame, "Render one frame at start and serve it for every capture (benchmarks)");
   app.add_option("--faults", faults, "busy=N, drop-download@N, slow-ms=MS, stall-capture@N, stuck=iso|shutterspeed|f-number|...");
   app.footer("Example:\n  flarerig-ptpip-camera --port 15740 &\n  HOME=$(mktemp -d) gphoto2 --port ptpip:127.0.0.1:15740:15740 --camera 'PTP/IP Camera' --summary");
