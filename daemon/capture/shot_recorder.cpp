@@ -20,7 +20,10 @@ Result<DurableShot> take_durable_shot(Camera& camera, const std::filesystem::pat
   const std::filesystem::path temp = temp_path_for(planned);
   std::filesystem::remove(temp, ec);  // a leftover from a crash before rename: never catalogued
   auto frame = camera.capture(temp);
-  if (!frame) return std::unexpected(frame.error());
+  if (!frame) {
+    std::filesystem::remove(temp, ec);  // a download cut short (disk full, link lost) leaves nothing behind
+    return std::unexpected(frame.error());
+  }
   const std::string relative = relative_stem + camera.file_extension();
   const std::filesystem::path final_path = root / relative;
   if (final_path != planned && std::filesystem::exists(final_path, ec)) {
@@ -28,7 +31,10 @@ Result<DurableShot> take_durable_shot(Camera& camera, const std::filesystem::pat
     return fail(ErrorCode::Io, "refusing to overwrite " + final_path.string());
   }
   crash_point("shot-downloaded");
-  if (auto s = make_durable(temp, final_path); !s) return std::unexpected(s.error());
+  if (auto s = make_durable(temp, final_path); !s) {
+    std::filesystem::remove(temp, ec);
+    return std::unexpected(s.error());
+  }
   crash_point("shot-linked");
   frame->path = final_path;
   auto hash = sha256_file(final_path);

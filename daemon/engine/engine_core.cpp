@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include "daemon/engine/reconcile.h"
 #include "drivers/core/crash_point.h"
 
 namespace flarerig {
@@ -62,6 +63,18 @@ Result<EngineState> write_step(Catalog& catalog, SessionKind& k, Step& step, std
   return next;
 }
 
+// The reason a suspended session was suspended with, from its last "suspended" event.
+std::string last_fault(Catalog& catalog, RowId session_id) {
+  const std::string fallback = "the daemon restarted while the session was suspended";
+  auto st = catalog.db().prepare("SELECT payload FROM event WHERE session_id = ?1 AND kind = 'suspended' ORDER BY id DESC LIMIT 1");
+  if (!st) return fallback;
+  st->bind(1, session_id);
+  auto row = st->step();
+  if (!row || !*row) return fallback;
+  const auto j = nlohmann::json::parse(st->column_text(0), nullptr, false);
+  return j.is_object() && j.contains("error") ? j.value("error", fallback) + " (before the daemon restarted)" : fallback;
+}
+
 }  // namespace
 
 std::string to_string(EngineState s) { return kStateNames[static_cast<int>(s)]; }
@@ -107,7 +120,7 @@ void EngineCore::restore(std::unique_ptr<SessionKind> kind, const std::string& p
   if (persisted == "paused") overlay_ = EngineState::Paused;
   if (persisted == "suspended") {
     overlay_ = EngineState::Suspended;
-    fault_ = "the daemon restarted while the session was suspended";
+    fault_ = last_fault(catalog_, kind_->session_id());
   }
   devices_ready_ = false;  // the first step (or resume) opens them
   pause_requested_ = false;
@@ -171,6 +184,12 @@ Status EngineCore::resume() {
   const auto s = state();
   if (s != EngineState::Paused && s != EngineState::Suspended) return std::unexpected(illegal("resume", s));
   if (s == EngineState::Suspended) {
+    // A step that failed after its file was in place (a commit refused: disk full, a lock held too long)
+    // left a file without a row: quarantine it now, as a restart would, so the step is shot again.
+    if (auto r = reconcile_dataset(catalog_); !r) {
+      fault_ = r.error().message;
+      return fail(r.error().code, "still failing: " + r.error().message, r.error().retryable);
+    }
     kind_->release_devices();
     if (auto p = kind_->prepare_devices(); !p) {
       fault_ = p.error().message;

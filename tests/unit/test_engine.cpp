@@ -291,6 +291,7 @@ TEST_F(EngineTest, PausedAndSuspendedSurviveARestart) {
     auto& e = rig;
     ASSERT_TRUE(e.restore());
     EXPECT_EQ(e.state(), EngineState::Suspended) << "a restart does not pretend the fault cleared";
+    EXPECT_NE(e.status()["fault"].get<std::string>().find("disconnected"), std::string::npos) << "and keeps its reason (#16.2)";
     ASSERT_TRUE(e.resume());
     ASSERT_TRUE(e.pause(true));
   }

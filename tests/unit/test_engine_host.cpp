@@ -194,3 +194,53 @@ TEST_F(EngineHostTest, StatusAnswersDuringAPlateMovePauseNowAndAbortStopIt) {
 
 }  // namespace
 }  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+// #16.1 / 16.3: another process holds the catalogue locked while a shot commits. The daemon keeps
+// answering; the commit fails after SQLite's busy timeout and the session suspends; resume quarantines
+// the file the failed step left (as a restart would) and shoots the step again: no restart needed.
+TEST_F(EngineHostTest, AFailedCommitSuspendsAndResumeRecoversWithoutARestart) {
+  SimRigOptions o;
+  o.width = 384;
+  o.height = 256;
+  o.plate = false;
+  o.capture_ms = 800;
+  Daemon d(root_, o);
+  Client c(d.socket());
+  ASSERT_TRUE(c.call("start", {{"plan", {{"operator", "ana"}, {"scenes", 1}, {"degradations", 1}, {"shots", 1}}}}).value("ok", false));
+  ASSERT_TRUE(c.call("confirm").value("ok", false));
+  ASSERT_TRUE(c.call("confirm").value("ok", false));  // the GT capture starts (800 ms)
+  auto other = Database::open(root_ / "catalog.sqlite");
+  ASSERT_TRUE(other);
+  ASSERT_TRUE(other->exec("BEGIN EXCLUSIVE"));  // held across the GT's commit
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const double worst = slowest_status_ms(c, 10);
+  EXPECT_LT(worst, 100) << "status answers while the worker waits on the lock";
+  nlohmann::json st;
+  for (int i = 0; i < 200; ++i) {
+    st = c.call("status")["result"];
+    if (st.value("state", "") == "suspended") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_EQ(st.value("state", ""), "suspended") << st.dump();
+  EXPECT_NE(st.value("fault", "").find("lock"), std::string::npos) << st.dump();
+  ASSERT_TRUE(other->exec("ROLLBACK"));
+  EXPECT_TRUE(fs::exists(root_ / "sessions/s0001/scene-01/gt-01.png")) << "the file is in place, without its row";
+  auto resumed = c.call("resume");
+  ASSERT_TRUE(resumed.value("ok", false)) << resumed.dump();
+  for (int i = 0; i < 200; ++i) {
+    st = c.call("status")["result"];
+    if (!st["prompt"].is_null() && st["prompt"].value("kind", "") == "degrade") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_EQ(st["prompt"].value("kind", ""), "degrade") << "the GT was shot again and committed: " << st.dump();
+  d.host().stop();
+  EXPECT_EQ(d.count("SELECT count(*) FROM capture WHERE kind = 'gt'"), 1);
+  EXPECT_EQ(d.count("SELECT count(*) FROM event WHERE kind = 'quarantined'"), 1);
+  std::printf("status while the catalogue was locked by another process: slowest of 10 round trips %.2f ms\n", worst);
+}
+
+}  // namespace
+}  // namespace flarerig
