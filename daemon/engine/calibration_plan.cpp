@@ -48,6 +48,11 @@ Result<std::pair<int, int>> parse_grid(const std::string& s) {
 Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j) {
   if (!j.is_object()) return fail(ErrorCode::BadInput, "a calibration plan is a JSON object");
   CalibrationPlan p;
+  if (auto k = only_known_keys(j, {"version", "lens_state", "notes", "grid_x", "grid_y", "origin_x_mm", "origin_y_mm", "span_x_mm", "span_y_mm",
+                                   "brackets_s", "dark", "settle_ms", "source", "level", "max_radius", "points", "settings", "locked_settings"},
+                               kWhat);
+      !k)
+    return std::unexpected(k.error());
   for (auto s : {read_field(j, "lens_state", p.lens_state, kWhat), read_field(j, "notes", p.notes, kWhat), read_field(j, "grid_x", p.grid_x, kWhat),
                  read_field(j, "grid_y", p.grid_y, kWhat), read_field(j, "origin_x_mm", p.origin_x_mm, kWhat), read_field(j, "origin_y_mm", p.origin_y_mm, kWhat),
                  read_field(j, "span_x_mm", p.span_x_mm, kWhat), read_field(j, "span_y_mm", p.span_y_mm, kWhat), read_field(j, "brackets_s", p.brackets_s, kWhat),
@@ -75,6 +80,8 @@ Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j) {
     if (!e) return std::unexpected(e.error());
     p.locked = *e;
   }
+  for (auto t : {plain_text(p.lens_state, "lens_state", kWhat), plain_text(p.notes, "notes", kWhat)})
+    if (!t) return std::unexpected(t.error());
   if (p.lens_state.empty()) return fail(ErrorCode::BadInput, "the calibration plan needs a lens_state label (clean, oil, dust, ... what is on the lens?)");
   if (p.points.empty() && (p.grid_x < 1 || p.grid_y < 1 || p.grid_x * p.grid_y < 2 || p.grid_x > 100 || p.grid_y > 100))
     return fail(ErrorCode::BadInput, "the grid needs at least two points and at most 100 per side");

@@ -35,6 +35,9 @@ ExposureSettings apply_request(const SettingsRequest& r, ExposureSettings e) {
 
 Result<SettingsRequest> settings_request_from_json(const nlohmann::json& j) {
   if (!j.is_object()) return fail(ErrorCode::BadInput, "plan 'settings' is an object (iso, shutter_s, aperture_f, white_balance)");
+  // focal_length_mm: version 1 stored it with the settings; the lens sets it, nothing locks it.
+  if (auto k = only_known_keys(j, {"iso", "shutter_s", "aperture_f", "white_balance", "focal_length_mm"}, "plan 'settings'"); !k)
+    return std::unexpected(k.error());
   SettingsRequest r;
   try {
     if (j.contains("iso")) r.iso = j["iso"].get<int>();
@@ -63,6 +66,10 @@ Result<SessionPlan> plan_from_json(const nlohmann::json& j) {
   if (!j.is_object()) return fail(ErrorCode::BadInput, "a plan is a JSON object");
   SessionPlan p;
   int version = 1;
+  if (auto k = only_known_keys(j, {"version", "operator", "notes", "scenes", "gt_shots", "degradations", "shots", "closing_gt", "max_shift_px",
+                                   "max_rotation_deg", "min_confidence", "settings", "locked_settings"});
+      !k)
+    return std::unexpected(k.error());
   for (auto s : {read_field(j, "version", version), read_field(j, "operator", p.operator_name), read_field(j, "notes", p.notes),
                  read_field(j, "scenes", p.scenes), read_field(j, "gt_shots", p.gt_shots), read_field(j, "degradations", p.degradations),
                  read_field(j, "shots", p.shots), read_field(j, "closing_gt", p.closing_gt), read_field(j, "max_shift_px", p.check.max_shift_px),
@@ -85,6 +92,11 @@ Result<SessionPlan> plan_from_json(const nlohmann::json& j) {
     p.locked = *e;
   }
   if (p.operator_name.empty()) return fail(ErrorCode::BadInput, "the plan needs an operator name (who is at the rig?)");
+  for (auto t : {plain_text(p.operator_name, "operator"), plain_text(p.notes, "notes")})
+    if (!t) return std::unexpected(t.error());
+  if (!(p.check.max_shift_px > 0 && p.check.max_shift_px <= 100)) return fail(ErrorCode::BadInput, "max_shift_px must be in (0, 100] px");
+  if (!(p.check.max_rotation_deg > 0 && p.check.max_rotation_deg <= 10)) return fail(ErrorCode::BadInput, "max_rotation_deg must be in (0, 10] degrees");
+  if (!(p.check.min_confidence >= 0 && p.check.min_confidence <= 1)) return fail(ErrorCode::BadInput, "min_confidence must be in [0, 1]");
   if (p.scenes < 1 || p.scenes > 1000) return fail(ErrorCode::BadInput, "scenes must be 1..1000");
   if (p.gt_shots < 1 || p.gt_shots > 100) return fail(ErrorCode::BadInput, "gt_shots must be 1..100");
   if (p.degradations < 1 || p.degradations > 100) return fail(ErrorCode::BadInput, "degradations must be 1..100");

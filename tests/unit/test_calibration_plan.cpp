@@ -88,3 +88,31 @@ TEST(CalibrationPlan, CursorRoundTrip) {
 
 }  // namespace
 }  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+// #16.8: a plan is read exactly: counts are integers, unknown keys are typos, ranges hold, text is plain.
+TEST(SessionPlanJson, RefusesWhatWouldBeSilentlyChanged) {
+  const nlohmann::json good = {{"operator", "ana"}, {"scenes", 2}};
+  ASSERT_TRUE(plan_from_json(good));
+  auto refused = [](nlohmann::json j, const std::string& says) {
+    auto r = plan_from_json(j);
+    ASSERT_FALSE(r) << j.dump();
+    EXPECT_NE(r.error().message.find(says), std::string::npos) << r.error().message;
+  };
+  refused({{"operator", "ana"}, {"scenes", 1.5}}, "'scenes' has the wrong type");
+  refused({{"operator", "ana"}, {"shots", 1000.9}}, "'shots' has the wrong type");
+  refused({{"operator", "ana"}, {"closing_gt", 1}}, "'closing_gt' has the wrong type");
+  refused({{"operator", "ana"}, {"scences", 2}}, "no field 'scences'");
+  refused({{"operator", "ana"}, {"max_shift_px", -1}}, "max_shift_px");
+  refused({{"operator", "ana"}, {"min_confidence", 5}}, "min_confidence");
+  refused({{"operator", std::string("an\0a", 4)}}, "control character");
+  refused({{"operator", "ana"}, {"settings", {{"isoo", 400}}}}, "no field 'isoo'");
+  auto cal = calibration_plan_from_json({{"lens_state", "oil"}, {"brackets_s", {0.01}}, {"grid_x", 2.5}});
+  ASSERT_FALSE(cal);
+  EXPECT_NE(cal.error().message.find("grid_x"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace flarerig
