@@ -152,6 +152,7 @@ int run_standalone(const CalibrateArgs& a) {
   });
   while (engine.wants_work()) {
     if (g_interrupted) {
+      interruptible = nullptr;  // the engine goes away with this function
       engine.clear_interrupt();
       (void)engine.pause(true);
       std::fprintf(stderr, "\ncalibrate: interrupted; run the same command again to resume\n");

@@ -78,12 +78,12 @@ JsonLineServer::~JsonLineServer() {
     ::close(listen_fd_);
     ::unlink(path_.c_str());
   }
-  if (wake_read_ >= 0) ::close(wake_read_);
   if (outbox_) {
     std::lock_guard lock(outbox_->mutex);
     if (outbox_->wake_write >= 0) ::close(outbox_->wake_write);
-    outbox_->wake_write = -1;  // a reply arriving after shutdown is dropped
+    outbox_->wake_write = -1;  // a reply arriving after shutdown is dropped, never written to a closed pipe
   }
+  if (wake_read_ >= 0) ::close(wake_read_);
 }
 
 void JsonLineServer::Outbox::push(Outgoing o) {

@@ -16,6 +16,10 @@ namespace flarerig {
 CalibrationKind::CalibrationKind(Catalog& catalog, Camera& camera, Plate* plate, LensOperator& lens, CalibrationPlan plan)
     : catalog_(catalog), camera_(camera), plate_(plate), lens_(lens), plan_(std::move(plan)), positions_(plan_positions(plan_)) {}
 
+CalibrationKind::~CalibrationKind() {
+  if (in_lab_) lens_.leave_calibration_lab();  // a start that never committed, or a restored run shut down
+}
+
 std::string CalibrationKind::run_dir() const { return fmt::format("calibrations/c{:04d}", run_id_); }
 
 nlohmann::json CalibrationKind::event_tags() const {
@@ -36,10 +40,8 @@ Result<std::pair<std::unique_ptr<CalibrationKind>, Step>> CalibrationKind::begin
   kind->base_ = apply_request(plan.requested, *current);
   kind->plan_.locked = kind->base_;
   lens.enter_calibration_lab(plan.lens_state);
-  if (auto s = kind->prepare_devices(); !s) {
-    lens.leave_calibration_lab();
-    return std::unexpected(s.error());
-  }
+  kind->in_lab_ = true;  // the destructor leaves the lab if this start goes no further
+  if (auto s = kind->prepare_devices(); !s) return std::unexpected(s.error());
   auto camera_id = catalog.ensure_camera(info->model, info->serial);
   if (!camera_id) return std::unexpected(camera_id.error());
   CalibrationKind* k = kind.get();
@@ -77,6 +79,7 @@ Result<std::unique_ptr<CalibrationKind>> CalibrationKind::restore(Catalog& catal
   kind->session_id_ = open.session_id;
   kind->base_ = plan->locked.value_or(apply_request(plan->requested, ExposureSettings{}));
   lens.enter_calibration_lab(plan->lens_state);
+  kind->in_lab_ = true;
   return kind;
 }
 
@@ -115,7 +118,8 @@ Result<Step> CalibrationKind::answer(const std::string& method, const nlohmann::
 
 void CalibrationKind::on_end() {
   if (plate_) (void)plate_->set_source(-1, 0);
-  lens_.leave_calibration_lab();
+  if (in_lab_) lens_.leave_calibration_lab();
+  in_lab_ = false;
 }
 
 Result<Step> CalibrationKind::work() {

@@ -28,6 +28,7 @@ class CalibrationKind final : public SessionKind {
   static Result<std::unique_ptr<CalibrationKind>> restore(Catalog& catalog, Camera& camera, Plate* plate, LensOperator& lens,
                                                           const CalibrationRunRow& open);
 
+  ~CalibrationKind() override;
   std::string name() const override { return "calibration"; }
   RowId session_id() const override { return session_id_; }
   Status persist(Catalog& catalog, const std::string& state, const nlohmann::json& cursor) override;
@@ -62,6 +63,7 @@ class CalibrationKind final : public SessionKind {
   ExposureSettings base_;
   bool positioned_ = false;  // device state: the plate is at positions_[cursor_.point] and settled
   int lit_ = -1;             // device state: -1 unknown, 0 off, 1 on
+  bool in_lab_ = false;      // the sim lens is in the calibration lab (left on end, or when dropped)
   nlohmann::json last_frame_ = nullptr, result_ = nullptr;
 };
 

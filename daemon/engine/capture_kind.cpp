@@ -105,6 +105,17 @@ Step CaptureKind::advance_to(const Cursor& next) {
   return s;
 }
 
+std::function<Status(Catalog&, Step&)> CaptureKind::abort_write() {
+  const RowId pending = cursor_.pending_capture_id;
+  if (pending == 0) return {};
+  return [pending](Catalog& c, Step& st) -> Status {
+    // Shot, committed, never checked against its GT: it must not look like a good frame.
+    if (auto s = set_capture_status(c, pending, "rejected"); !s) return s;
+    st.log.emplace_back("shot_unchecked", nlohmann::json{{"capture_id", pending}, {"reason", "the session was aborted before its static check"}});
+    return {};
+  };
+}
+
 Result<Step> CaptureKind::answer(const std::string& method, const nlohmann::json& params) {
   if (method == "confirm") return confirm(params);
   if (!cursor_.awaiting_decision) return fail(ErrorCode::BadInput, "nothing to " + method + ": no shot is waiting for a decision");

@@ -37,6 +37,7 @@ class CaptureKind final : public SessionKind {
   void watch(const Interrupt* interrupt) override { camera_.watch(interrupt); }
   Result<Step> work() override;
   Result<Step> answer(const std::string& method, const nlohmann::json& params) override;
+  std::function<Status(Catalog&, Step&)> abort_write() override;
   nlohmann::json prompt(EngineState state, const std::string& fault) const override;
   nlohmann::json progress() const override { return progress_of(cursor_); }
   nlohmann::json status() const override;

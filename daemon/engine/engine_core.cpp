@@ -37,18 +37,21 @@ Step standstill(const SessionKind& k, const std::string& event, nlohmann::json d
 // events, the session's end. `forced`: paused / suspended / aborted, kept beside the cursor; otherwise the
 // state is derived from the step's cursor, and a deferred pause lands on a boundary step. Returns the
 // state that committed; nothing in memory has changed when this returns.
-Result<EngineState> write_step(Catalog& catalog, SessionKind& k, Step& step, std::optional<EngineState> forced, bool pause_at_boundary = false,
+// `pause_requested`: a deferred pause is pending; it is persisted with the cursor until it lands.
+Result<EngineState> write_step(Catalog& catalog, SessionKind& k, Step& step, std::optional<EngineState> forced, bool pause_requested = false,
                                const std::string& reason = "") {
   auto tx = Transaction::begin(catalog.db());
   if (!tx) return std::unexpected(tx.error());
   if (step.write)
     if (auto s = step.write(catalog, step); !s) return std::unexpected(s.error());
   EngineState next = forced ? *forced : derived(step.activity);
-  if (!forced && pause_at_boundary && step.boundary && next != EngineState::Done) {
+  if (!forced && pause_requested && step.boundary && next != EngineState::Done) {
     next = EngineState::Paused;
     step.log.emplace_back("paused", nlohmann::json::object());
   }
-  if (auto s = k.persist(catalog, persisted_state_name(next), step.cursor); !s) return std::unexpected(s.error());
+  nlohmann::json durable = step.cursor;  // the kind's cursor, plus the one decision the core keeps in it
+  if (pause_requested && next != EngineState::Paused && next != EngineState::Aborted && next != EngineState::Done) durable["pause_requested"] = true;
+  if (auto s = k.persist(catalog, persisted_state_name(next), durable); !s) return std::unexpected(s.error());
   for (const auto& [kind, detail] : step.log)
     if (auto e = catalog.append_event(k.session_id(), kind, detail.dump()); !e) return std::unexpected(e.error());
   if (next == EngineState::Done || next == EngineState::Aborted) {
@@ -113,7 +116,7 @@ void EngineCore::emit_state(nlohmann::json extra) const {
   emit(std::move(e));
 }
 
-void EngineCore::restore(std::unique_ptr<SessionKind> kind, const std::string& persisted) {
+void EngineCore::restore(std::unique_ptr<SessionKind> kind, const std::string& persisted, const nlohmann::json& durable_cursor) {
   kind_ = std::move(kind);
   kind_->watch(&interrupt_);
   overlay_.reset();
@@ -123,7 +126,7 @@ void EngineCore::restore(std::unique_ptr<SessionKind> kind, const std::string& p
     fault_ = last_fault(catalog_, kind_->session_id());
   }
   devices_ready_ = false;  // the first step (or resume) opens them
-  pause_requested_ = false;
+  pause_requested_ = durable_cursor.is_object() && durable_cursor.value("pause_requested", false);
   (void)catalog_.append_event(kind_->session_id(), kind_->name() == "capture" ? "session_restored" : "calibration_restored",
                               nlohmann::json{{"state", to_string(state())}, {"cursor", kind_->cursor()}}.dump());
   emit_state({{"restored", true}});
@@ -170,6 +173,8 @@ Status EngineCore::pause(bool immediate) {
   const auto s = state();
   if (s != EngineState::Running && s != EngineState::AwaitingOperator) return std::unexpected(illegal("pause", s));
   if (!immediate && s == EngineState::Running) {
+    Step still = standstill(*kind_, "pause_requested");  // acknowledged only once it is durable
+    if (auto w = write_step(catalog_, *kind_, still, std::nullopt, true); !w) return std::unexpected(w.error());
     pause_requested_ = true;
     emit({{"event", "pause_requested"}, {"progress", kind_->progress()}});
     return {};
@@ -197,10 +202,12 @@ Status EngineCore::resume() {
     }
     devices_ready_ = true;
   }
+  // A deferred pause survives a fault and its resume; a paused session's resume ends it.
+  const bool keep_request = s == EngineState::Suspended && pause_requested_;
   Step still = standstill(*kind_, "resumed");
-  if (auto w = write_step(catalog_, *kind_, still, std::nullopt); !w) return std::unexpected(w.error());
+  if (auto w = write_step(catalog_, *kind_, still, std::nullopt, keep_request); !w) return std::unexpected(w.error());
   overlay_.reset();
-  pause_requested_ = false;
+  pause_requested_ = keep_request;
   fault_.clear();
   emit_state();
   return {};
@@ -209,6 +216,7 @@ Status EngineCore::resume() {
 Status EngineCore::abort(const std::string& reason) {
   if (!open()) return std::unexpected(illegal("abort", state()));
   Step still = standstill(*kind_, "");
+  still.write = kind_->abort_write();  // e.g. a pipelined shot that will never be checked
   if (auto s = write_step(catalog_, *kind_, still, EngineState::Aborted, false, reason); !s) return std::unexpected(s.error());
   overlay_ = EngineState::Aborted;  // nothing changes in memory unless the abort committed
   end_reason_ = reason;
@@ -223,7 +231,7 @@ void EngineCore::suspend(const Error& e) {
   // Best effort: the fault may be the catalogue's own. Memory says suspended either way, and a restart
   // derives the state from the durable cursor, which the failed step never advanced.
   Step still = standstill(*kind_, "suspended", {{"error", e.describe()}});
-  (void)write_step(catalog_, *kind_, still, EngineState::Suspended);
+  (void)write_step(catalog_, *kind_, still, EngineState::Suspended, pause_requested_);
   overlay_ = EngineState::Suspended;
   emit_state();
 }

@@ -33,8 +33,8 @@ class EngineCore {
 
   EngineCore(Catalog& catalog, EventSink sink = {});
 
-  // Adopts a kind restored from the catalogue (its durable record says `persisted_state`).
-  void restore(std::unique_ptr<SessionKind> kind, const std::string& persisted_state);
+  // Adopts a kind restored from the catalogue (its durable record: `persisted_state`, `durable_cursor`).
+  void restore(std::unique_ptr<SessionKind> kind, const std::string& persisted_state, const nlohmann::json& durable_cursor);
   // Starts a new session of `kind`: `first` is its opening step (session rows + first cursor).
   Status start(std::unique_ptr<SessionKind> kind, Step first);
 
@@ -65,7 +65,7 @@ class EngineCore {
   EventSink sink_;
   std::unique_ptr<SessionKind> kind_;
   std::optional<EngineState> overlay_;   // paused | suspended | aborted: kept beside the cursor
-  bool pause_requested_ = false;         // deferred pause: lands at the next step boundary
+  bool pause_requested_ = false;         // deferred pause: lands at the next step boundary (persisted)
   bool devices_ready_ = false;
   std::string fault_, end_reason_;
   Interrupt interrupt_;

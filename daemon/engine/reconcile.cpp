@@ -29,7 +29,10 @@ Result<ReconcileReport> reconcile_dataset(Catalog& catalog) {
     if (!known.contains(rel)) orphans.push_back(rel);
 
   if (!orphans.empty()) {
-    report.quarantine_dir = fmt::format("quarantine/{:%Y%m%dT%H%M%S}", fmt::gmtime(std::time(nullptr)));
+    // A folder per reconcile, never shared: two in the same second must not replace each other's files.
+    const std::string stamp = fmt::format("quarantine/{:%Y%m%dT%H%M%S}", fmt::gmtime(std::time(nullptr)));
+    report.quarantine_dir = stamp;
+    for (int n = 2; fs::exists(root / report.quarantine_dir, ec); ++n) report.quarantine_dir = fmt::format("{}-{}", stamp, n);
     for (const auto& rel : orphans) {
       const fs::path to = root / report.quarantine_dir / rel;
       fs::create_directories(to.parent_path(), ec);

@@ -56,6 +56,8 @@ class SessionKind {
   virtual Result<Step> answer(const std::string& method, const nlohmann::json& params) = 0;
   // The session ended (done or aborted): LEDs off, the sim leaves its lab.
   virtual void on_end() {}
+  // Rows an abort writes in its own transaction (a shot committed but never checked is marked so).
+  virtual std::function<Status(Catalog&, Step&)> abort_write() { return {}; }
 
   virtual nlohmann::json prompt(EngineState state, const std::string& fault) const = 0;
   virtual nlohmann::json progress() const = 0;

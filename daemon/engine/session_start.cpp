@@ -27,7 +27,7 @@ Status restore_open_session(EngineCore& core, Catalog& catalog, Rig& rig) {
   if (*capture) {
     auto kind = CaptureKind::restore(catalog, *rig.camera, *rig.lens, **capture);
     if (!kind) return std::unexpected(kind.error());
-    core.restore(std::move(*kind), (*capture)->state);
+    core.restore(std::move(*kind), (*capture)->state, nlohmann::json::parse((*capture)->cursor_json, nullptr, false));
     return {};
   }
   auto run = load_open_calibration(catalog);
@@ -35,7 +35,7 @@ Status restore_open_session(EngineCore& core, Catalog& catalog, Rig& rig) {
   if (*run) {
     auto kind = CalibrationKind::restore(catalog, *rig.camera, rig.plate.get(), *rig.lens, **run);
     if (!kind) return std::unexpected(kind.error());
-    core.restore(std::move(*kind), (*run)->state);
+    core.restore(std::move(*kind), (*run)->state, nlohmann::json::parse((*run)->cursor_json, nullptr, false));
   }
   return {};
 }

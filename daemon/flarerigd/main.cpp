@@ -113,7 +113,18 @@ int main(int argc, char** argv) {
   });
   if (!server) { spdlog::error("{}", server.error().message); return server.error().code == ErrorCode::Claimed ? 4 : 1; }
   server_ptr = &*server;
-  host.start();  // the engine's worker: devices and analysis never run on this thread
+  {
+    // SIGTERM / SIGINT reach this thread only: a device call on the worker is never cut by EINTR (which
+    // would suspend the session on a clean shutdown). The worker and its threads inherit the mask.
+    sigset_t block;
+    sigemptyset(&block);
+    sigaddset(&block, SIGTERM);
+    sigaddset(&block, SIGINT);
+    pthread_sigmask(SIG_BLOCK, &block, nullptr);
+    host.start();  // the engine's worker: devices and analysis never run on this thread
+    pthread_sigmask(SIG_UNBLOCK, &block, nullptr);
+  }
+  std::signal(SIGPIPE, SIG_IGN);
 
   struct sigaction sa{};
   sa.sa_handler = on_signal;

@@ -424,7 +424,12 @@ Result<Frame> GPhoto2Camera::capture(const std::filesystem::path& download_path)
     return fail(ErrorCode::Timeout, fmt::format("the camera did not finish the capture within {} s (no CaptureComplete); "
                                                 "closed the connection, open it again to retry", static_cast<double>(capture_timeout_.count()) / 1000.0), true);
   }
-  if (!shot) return std::unexpected(shot.error());
+  if (!shot) {
+    // Interrupted after the trigger: the body still exposes and announces a file. Close the session so
+    // no later capture can take that file for its own (the engine re-opens before the next step).
+    if (shot.error().code == ErrorCode::Interrupted) close();
+    return std::unexpected(shot.error());
+  }
   timings_.capture_ms = shot->trigger_ms;
   timings_.events_ms = shot->events_ms;
   timings_.download_ms = shot->download_ms;

@@ -40,10 +40,12 @@ check "bad --size: clear error" "[ $rc_size_arg -ne 0 ] && grep -q 'WxH' size_ar
 
 "$bin" demo --root ds --size 640x427 --json > demo.json
 check "demo: 6 pairs" "jq -e '.pairs.accepted + .pairs.rejected == 6' demo.json >/dev/null"
+# The fingerprint series: its shot 2 was captured while the bumped shot 1 was checked, so it is kept as
+# rejected and never paired (the script then skips shot 1), and shot 2 is shot again (still bumped).
 check "demo: bumped shot (5) and after are rejected, earlier accepted" \
-  "[ \"\$(jq -c '[.shots[] | select(.kind == \"flare\") | .accepted]' demo.json)\" = '[true,true,true,false,false,false]' ]"
+  "[ \"\$(jq -c '[.shots[] | select(.kind == \"flare\") | .accepted]' demo.json)\" = '[true,true,true,false,false,false,false]' ]"
 "$bin" catalog stats --root ds --json > stats.json
-check "stats: captures by kind" "jq -e '.captures.gt == 1 and .captures.flare == 6' stats.json >/dev/null"
+check "stats: captures by kind" "jq -e '.captures.gt == 1 and .captures.flare == 7' stats.json >/dev/null"
 check "catalogue integrity" "[ \$(sqlite3 ds/catalog.sqlite 'PRAGMA integrity_check') = ok ]"
 check "files on disk match rows" "[ \$(find ds/sessions -name '*.png' | wc -l) -eq \$(sqlite3 ds/catalog.sqlite 'SELECT count(*) FROM capture') ]"
 set +e; "$bin" catalog stats --root nowhere 2> nocat.err; rc_nocat=$?; set -e
@@ -117,8 +119,8 @@ check "FLARERIG_SOCKET is --socket's default" "[ $rc_sock_env -eq 3 ] && grep -q
 check "no XDG_RUNTIME_DIR: --root DIR finds DIR/flarerigd.sock" "[ $rc_sock_root -eq 3 ] && grep -q 'at $PWD/ds/flarerigd.sock' sock_root.err"
 check "no XDG_RUNTIME_DIR: FLARERIG_ROOT finds it too" "[ $rc_sock_root_env -eq 3 ] && grep -q 'at $PWD/ds/flarerigd.sock' sock_root_env.err"
 check "no way to find the daemon: exit 2 saying what to pass" "[ $rc_sock_none -eq 2 ] && grep -q -- '--socket PATH' sock_none.err && grep -q -- '--root DIR' sock_none.err"
-check "FLARERIG_ROOT is every --root's default" "[ $rc_root_env -eq 0 ] && jq -e '.captures.flare == 6' stats_env.json > /dev/null"
-check "--root before the subcommand" "[ $rc_root_before -eq 0 ] && jq -e '.captures.flare == 6' stats_before.json > /dev/null"
+check "FLARERIG_ROOT is every --root's default" "[ $rc_root_env -eq 0 ] && jq -e '.captures.flare == 7' stats_env.json > /dev/null"
+check "--root before the subcommand" "[ $rc_root_before -eq 0 ] && jq -e '.captures.flare == 7' stats_before.json > /dev/null"
 
 # catalog pairs: --min-shift, --columns, a compact default table.
 "$bin" catalog pairs --root ds --verdict all --min-shift 1 --json > moved.json

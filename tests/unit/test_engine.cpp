@@ -379,3 +379,44 @@ TEST_F(EngineTest, OnlyTheRequestedSettingsAreLockedTheRestIsTheCameras) {
 
 }  // namespace
 }  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+// A deferred pause is durable: acknowledged, then the daemon dies; the restarted session still pauses
+// at the end of the series instead of shooting past it.
+TEST_F(EngineTest, ADeferredPauseSurvivesARestart) {
+  {
+    Rig rig(root_, "");
+    ASSERT_TRUE(rig.start(plan(1, 2, 3)));
+    rig.shoot_gt();
+    ASSERT_TRUE(rig.confirm({"oil", ""}));
+    rig.step();
+    ASSERT_TRUE(rig.pause(false));
+    EXPECT_EQ(rig.state(), EngineState::Running);
+  }
+  Rig rig(root_, "");
+  ASSERT_TRUE(rig.restore());
+  EXPECT_TRUE(rig.status()["pause_requested"].get<bool>());
+  rig.drive();
+  EXPECT_EQ(rig.state(), EngineState::Paused) << "paused at the end of the oil series, as asked before the restart";
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare'"), 3);
+}
+
+// Abort with a pipelined shot still unchecked: it is marked rejected, never left looking good.
+TEST_F(EngineTest, AbortMarksAnUncheckedShot) {
+  Rig rig(root_, "");
+  ASSERT_TRUE(rig.start(plan(1, 1, 3)));
+  rig.shoot_gt();
+  ASSERT_TRUE(rig.confirm({"oil", ""}));
+  rig.step();  // shot 1 captured; its check runs with shot 2's capture
+  ASSERT_NE(rig.status()["cursor"]["pending_capture_id"], 0);
+  ASSERT_TRUE(rig.pause(true));
+  ASSERT_TRUE(rig.abort(""));
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture c WHERE kind = 'flare' AND status = 'ok' AND NOT EXISTS "
+                      "(SELECT 1 FROM pair p WHERE p.flare_capture_id = c.id)"), 0);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM event WHERE kind = 'shot_unchecked'"), 1);
+}
+
+}  // namespace
+}  // namespace flarerig
