@@ -18,6 +18,7 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "bench/catalog_bench.h"
+#include "bench/hard_case_bench.h"
 #include "bench/capture_loop_bench.h"
 #include "bench/psf_bench.h"
 #include "daemon/analysis/static_check.h"
@@ -94,14 +95,28 @@ Row evaluate(const NamedMethod& m, const std::vector<sim::SimPair>& pairs, const
 }
 
 void print_rows(const std::vector<Row>& rows) {
-  std::printf("| method | mean error px | max error px | mean time ms | failed |\n|---|---:|---:|---:|---:|\n");
+  // Time and error as ratios against the OpenCV baselines measured in the same run.
+  double ecc_ms = 0, ecc_err = 0, pc_ms = 0, pc_err = 0;
+  for (const auto& r : rows) {
+    if (r.method.find("ECC") != std::string::npos) { ecc_ms = r.mean_ms; ecc_err = r.mean_err; }
+    if (r.method.find("phaseCorrelate") != std::string::npos) { pc_ms = r.mean_ms; pc_err = r.mean_err; }
+  }
+  std::printf("| method | mean error px | max error px | mean time ms | time / ECC | error / ECC | time / phaseCorr | error / phaseCorr | failed |\n"
+              "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
   for (const auto& r : rows)
-    std::printf("| %s | %.4f | %.4f | %.1f | %d |\n", r.method.c_str(), r.mean_err, r.max_err, r.mean_ms, r.failed);
+    std::printf("| %s | %.4f | %.4f | %.1f | %.3f | %.2f | %.2f | %.2f | %d |\n", r.method.c_str(), r.mean_err, r.max_err, r.mean_ms,
+                ratio(r.mean_ms, ecc_ms), ratio(r.mean_err, ecc_err), ratio(r.mean_ms, pc_ms), ratio(r.mean_err, pc_err), r.failed);
   std::fflush(stdout);
 }
 
 std::vector<NamedMethod> methods(bool with_ecc) {
-  StaticCheckOptions fast, def, precise;
+  StaticCheckOptions quick, fast, def, precise;
+  quick.upsample = 20;
+  quick.max_tiles = 9;
+  quick.coarse_max_side = 256;
+  quick.tile_size = 96;
+  quick.detect_scene_change = false;
   fast.upsample = 20;
   fast.max_tiles = 4;
   fast.coarse_max_side = 512;
@@ -109,7 +124,8 @@ std::vector<NamedMethod> methods(bool with_ecc) {
   precise.upsample = 200;
   precise.max_tiles = 36;
 
-  std::vector<NamedMethod> m{{"flarerig static check, fast (up 20, 4 tiles)", ours(fast)},
+  std::vector<NamedMethod> m{{"flarerig static check, quick (up 20, 9 tiles of 96 px, level 256, no scene check)", ours(quick)},
+                             {"flarerig static check, fast (up 20, 4 tiles, level 512, no scene check)", ours(fast)},
                              {"flarerig static check, default (up 100, 16 tiles)", ours(def)},
                              {"flarerig static check, precise (up 200, 36 tiles)", ours(precise)},
                              {"OpenCV phaseCorrelate + Hanning, full frame", phase_correlate}};
@@ -254,20 +270,27 @@ int main(int argc, char** argv) {
   app.add_option("--pairs", pairs, "Sim pairs per 512² condition")->check(CLI::Range(1, 200));
   app.add_flag("--quick", quick, "Few pairs, no 24 MP frame, small render sizes (a smoke run)");
   app.add_flag("--no-24mp", skip_24mp, "Skip the 24 MP static-check run");
-  app.add_option("--only", only, "Run one section: static | render")->check(CLI::IsMember({"static", "render", "diagnose", "catalog", "psf", "capture"}));
-  int rows = 1000000;
+  bool large_only = false;
+  app.add_flag("--large-only", large_only, "Static section: only the 1 MP and 24 MP frames");
+  app.add_option("--only", only, "Run one section: static | render | diagnose | hard | catalog | psf | capture")->check(CLI::IsMember({"static", "render", "diagnose", "catalog", "psf", "capture", "hard"}));
+  int rows = 1000000, hard_shifts = 50;
+  app.add_option("--hard-shifts", hard_shifts, "Random shifts per hard case (--only hard)")->check(CLI::Range(1, 1000));
   app.add_option("--rows", rows, "Flare captures in the synthetic catalogue (--only catalog)")->check(CLI::Range(1000, 10000000));
   CLI11_PARSE(app, argc, argv);
   if (quick) { pairs = std::min(pairs, 3); skip_24mp = true; }
   cv::setNumThreads(cv::getNumberOfCPUs());
   std::printf("## flarerig bench (%d OpenCV threads)\n", cv::getNumThreads());
   if (only.empty() || only == "static") {
-    bench_static({512, 512}, "clean", pairs, true);
-    bench_static({512, 512}, "oil", pairs, true);
-    bench_static({512, 512}, "heavy", pairs, true);
+    if (!large_only) {
+      bench_static({512, 512}, "clean", pairs, true);
+      bench_static({512, 512}, "oil", pairs, true);
+      bench_static({512, 512}, "heavy", pairs, true);
+    }
+    bench_static({1024, 1024}, "oil", std::max(2, pairs / 3), true);
     if (!skip_24mp) bench_static({6000, 4000}, "oil", 2, true);
   }
   if (only == "diagnose") diagnose();
+  if (only.empty() || only == "hard") flarerig::bench::hard_case_bench(quick ? 6 : hard_shifts);
   if (only.empty() || only == "psf") flarerig::bench::psf_bench();
   if (only.empty() || only == "capture") flarerig::bench::capture_loop_bench(quick);
   if (only.empty() || only == "catalog") flarerig::bench::catalog_bench(quick ? 20000 : rows);

@@ -28,7 +28,8 @@ nlohmann::json to_json(const StaticCheckResult& r) {
   return {{"dx", r.dx}, {"dy", r.dy}, {"shift_px", std::hypot(r.dx, r.dy)}, {"rotation_deg", r.rotation_deg},
           {"confidence", r.confidence}, {"scene_change", r.scene_change}, {"changed_fraction", r.changed_fraction},
           {"changed_regions", regions}, {"settings_match", r.settings_match}, {"static", r.is_static},
-          {"reason", r.reason}, {"tiles_used", r.tiles_used}, {"residual_px", r.residual_px},
+          {"verdict", to_string(r.verdict)}, {"motion_verdict", to_string(r.motion_verdict)}, {"sigma_px", r.sigma_px},
+          {"sigma_rotation_deg", r.sigma_rotation_deg}, {"reason", r.reason}, {"advice", r.advice}, {"tiles_used", r.tiles_used}, {"residual_px", r.residual_px},
           {"light_sources", sources}, {"elapsed_ms", r.elapsed_ms}};
 }
 
@@ -46,13 +47,14 @@ int run_check(const CheckArgs& a) {
   if (a.json) {
     std::printf("%s\n", to_json(*r).dump(2).c_str());
   } else {
-    std::printf("%s  dx %+.3f px  dy %+.3f px  rotation %+.4f deg  confidence %.2f  scene change %s  (%.0f ms)\n",
-                r->is_static ? "STATIC" : "NOT STATIC", r->dx, r->dy, r->rotation_deg, r->confidence,
-                r->scene_change ? "yes" : "no", r->elapsed_ms);
+    const char* verdict = r->verdict == StaticVerdict::Static ? "STATIC" : r->verdict == StaticVerdict::Moved ? "MOVED" : "UNDETERMINED";
+    std::printf("%s  dx %+.3f px  dy %+.3f px  sigma %.3f px  rotation %+.4f deg  scene change %s  (%.0f ms)\n", verdict,
+                r->dx, r->dy, r->sigma_px, r->rotation_deg, r->scene_change ? "yes" : "no", r->elapsed_ms);
     if (!r->is_static) std::printf("  why: %s\n", r->reason.c_str());
+    if (!r->advice.empty()) std::printf("  what to do: %s\n", r->advice.c_str());
     std::printf("  %zu light sources in the GT, %d tiles agreed (residual %.3f px)\n", r->gt_sources.size(), r->tiles_used, r->residual_px);
   }
-  return r->is_static ? 0 : 10;
+  return r->verdict == StaticVerdict::Static ? 0 : r->verdict == StaticVerdict::Moved ? 10 : 11;
 }
 
 }  // namespace
@@ -61,14 +63,19 @@ void add_check_static_command(CLI::App& app, Action& action) {
   auto a = std::make_shared<CheckArgs>();
   auto* c = app.add_subcommand("check-static",
                                "Check that a flare shot stayed static against its GT: camera motion (sub-pixel shift and\n"
-                               "rotation), scene change outside the flare, and a verdict. Exit 0 static, 10 not static.");
+                               "rotation) with its standard error sigma, scene change outside the flare, and a verdict:\n"
+                               "static when |shift| + k*sigma is below the limit, moved when |shift| - k*sigma is above it\n"
+                               "(or the scene / exposure settings changed), undetermined otherwise (with what to do).\n"
+                               "Exit 0 static, 10 moved, 11 undetermined; 2/3 bad input.");
   c->add_option("GT", a->gt, "Ground-truth frame (PNG/TIFF/JPEG, 8/16-bit, or camera RAW)")->required();
   c->add_option("FLARE", a->flare, "Flare frame of the same scene")->required();
-  c->add_flag("--json", a->json, "Print one JSON object (dx, dy, rotation_deg, confidence, scene_change, static, elapsed_ms, ...)");
+  c->add_flag("--json", a->json, "Print one JSON object (verdict, dx, dy, sigma_px, rotation_deg, scene_change, reason, advice, ...)");
   c->add_option("--overlay", a->overlay, "Write a PNG showing the aligned difference, flare region and scene changes");
   c->add_option("--max-shift", a->options.max_shift_px, "Largest shift still called static, px")->capture_default_str();
   c->add_option("--max-rotation", a->options.max_rotation_deg, "Largest rotation still called static, deg")->capture_default_str();
-  c->add_option("--min-confidence", a->options.min_confidence, "Lowest alignment confidence accepted")->capture_default_str();
+  c->add_option("--k-sigma", a->options.k_sigma, "Standard errors between the shift and the limit for a sure verdict")
+      ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
+  c->add_option("--min-confidence", a->options.min_confidence, "Ignored (the verdict uses sigma now); kept for old scripts")->group("");
   c->add_option("--upsample", a->options.upsample, "Sub-pixel resolution 1/N px of the DFT refinement (quality knob)")
       ->capture_default_str()->check(CLI::Range(1, 1000));
   c->add_option("--tiles", a->options.max_tiles, "Textured tiles refined at full resolution (quality knob)")

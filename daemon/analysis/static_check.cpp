@@ -1,5 +1,5 @@
 // Pipeline: masks -> coarse global shift on a reduced level -> sub-pixel shifts on textured tiles at full
-// resolution -> robust fit of translation + rotation -> scene-change cells -> confidence -> verdict.
+// resolution -> robust fit of translation + rotation -> scene-change cells -> confidence -> verdict (sigma).
 #include "daemon/analysis/static_check.h"
 
 #include <algorithm>
@@ -10,113 +10,14 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "daemon/analysis/motion_fit.h"
 #include "daemon/analysis/scene_change.h"
+#include "daemon/analysis/static_verdict.h"
 #include "daemon/analysis/subpixel_shift.h"
 #include "drivers/core/image_io.h"
 
 namespace flarerig {
 namespace {
-
-struct TileShift {
-  cv::Point2d centre;  // GT pixel coordinates
-  cv::Point2d shift;
-  double weight;
-};
-
-struct Motion {
-  double tx = 0, ty = 0, theta = 0;  // theta in radians, about the frame centre
-  double residual = 0;
-  int inliers = 0;
-  std::vector<bool> inlier;  // per tile: counted in `inliers`
-};
-
-// Robust weighted fit of d_i = t + theta * J (p_i - c): iteratively reweighted least squares with Tukey's
-// biweight on residuals normalised by each tile's precision. Tiles disagree for real reasons — a ghost
-// moves against the scene, a car moves on its own, an oil film bends one region — and those tiles must
-// get zero weight, not a share of the answer.
-Motion fit_motion(const std::vector<TileShift>& tiles, cv::Point2d c, bool with_rotation) {
-  Motion m;
-  const size_t n = tiles.size();
-  std::vector<double> robust(n, 1.0), res(n, 0.0);
-  auto solve = [&]() -> bool {
-    cv::Mat A(0, with_rotation ? 3 : 2, CV_64F), rhs(0, 1, CV_64F);
-    for (size_t i = 0; i < n; ++i) {
-      const double w = std::sqrt(tiles[i].weight * robust[i]);
-      if (w <= 0) continue;
-      const double px = tiles[i].centre.x - c.x, py = tiles[i].centre.y - c.y;
-      cv::Mat rx = (cv::Mat_<double>(1, 3) << w, 0, -w * py), ry = (cv::Mat_<double>(1, 3) << 0, w, w * px);
-      A.push_back(with_rotation ? rx : rx.colRange(0, 2));
-      A.push_back(with_rotation ? ry : ry.colRange(0, 2));
-      rhs.push_back(w * tiles[i].shift.x);
-      rhs.push_back(w * tiles[i].shift.y);
-    }
-    if (A.rows < A.cols + (with_rotation ? 1 : 0)) return false;
-    cv::Mat x;
-    cv::solve(A, rhs, x, cv::DECOMP_SVD);
-    m.tx = x.at<double>(0);
-    m.ty = x.at<double>(1);
-    m.theta = with_rotation ? x.at<double>(2) : 0;
-    for (size_t i = 0; i < n; ++i) {
-      const double px = tiles[i].centre.x - c.x, py = tiles[i].centre.y - c.y;
-      res[i] = std::hypot(tiles[i].shift.x - (m.tx - m.theta * py), tiles[i].shift.y - (m.ty + m.theta * px));
-    }
-    return true;
-  };
-  // Start from the median shift (robust; least squares would let one wild tile set the scale).
-  {
-    std::vector<double> xs, ys;
-    for (const auto& t : tiles) { xs.push_back(t.shift.x); ys.push_back(t.shift.y); }
-    std::nth_element(xs.begin(), xs.begin() + static_cast<long>(n / 2), xs.end());
-    std::nth_element(ys.begin(), ys.begin() + static_cast<long>(n / 2), ys.end());
-    m.tx = xs[n / 2];
-    m.ty = ys[n / 2];
-    for (size_t i = 0; i < n; ++i) res[i] = std::hypot(tiles[i].shift.x - m.tx, tiles[i].shift.y - m.ty);
-  }
-  for (int iter = 0; iter < 10; ++iter) {
-    // Scale: median of precision-normalised residuals, never below what a 0.004 px tile would give.
-    std::vector<double> z;
-    double w_median = 0;
-    {
-      std::vector<double> ws;
-      for (const auto& t : tiles) ws.push_back(t.weight);
-      std::nth_element(ws.begin(), ws.begin() + static_cast<long>(ws.size() / 2), ws.end());
-      w_median = ws[ws.size() / 2];
-    }
-    for (size_t i = 0; i < n; ++i) z.push_back(res[i] * std::sqrt(tiles[i].weight));
-    std::vector<double> zs = z;
-    std::nth_element(zs.begin(), zs.begin() + static_cast<long>(zs.size() / 2), zs.end());
-    const double scale = std::max(1.4826 * zs[zs.size() / 2], 0.004 * std::sqrt(w_median));
-    const double cut = 4.685 * scale;
-    std::vector<double> before = robust;
-    for (size_t i = 0; i < n; ++i) {
-      const double u = z[i] / cut;
-      robust[i] = u < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
-    }
-    if (!solve()) break;
-    double change = 0;
-    for (size_t i = 0; i < n; ++i) change = std::max(change, std::abs(robust[i] - before[i]));
-    if (change < 1e-3) break;
-  }
-  // Report what the fit rests on: tiles that kept their robust weight and carry real weight (a tile with
-  // a weak correlation peak informs little and does not count), and their weighted RMS residual.
-  std::vector<double> ws;
-  for (const auto& t : tiles) ws.push_back(t.weight);
-  std::nth_element(ws.begin(), ws.begin() + static_cast<long>(n / 2), ws.end());
-  const double w_min = 0.1 * ws[n / 2];
-  double sum2 = 0, sum_w = 0;
-  int inliers = 0;
-  for (size_t i = 0; i < n; ++i) {
-    const double w = tiles[i].weight * robust[i];
-    sum2 += w * res[i] * res[i];
-    sum_w += w;
-    const bool used = robust[i] > 0.5 && tiles[i].weight >= w_min;
-    m.inlier.push_back(used);
-    if (used) ++inliers;
-  }
-  m.residual = sum_w > 0 ? std::sqrt(sum2 / sum_w) : 0;
-  m.inliers = inliers;
-  return m;
-}
 
 // Where the flare frame (moved back by the coarse shift) is clearly brighter than the GT, in regions
 // connected to a GT light source: glare, streaks, ghosts made brighter by the degradation.
@@ -296,7 +197,7 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
 
   // 3. Motion: translation + rotation about the frame centre when enough tiles agree.
   const cv::Point2d centre((gt.cols - 1) / 2.0, (gt.rows - 1) / 2.0);
-  Motion motion;
+  MotionFit motion;
   if (tiles.size() >= 4) {
     motion = fit_motion(tiles, centre, true);
   } else if (!tiles.empty()) {
@@ -337,23 +238,17 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
   const double strength = std::clamp(coarse.peak / 0.3, 0.0, 1.0);
   r.confidence = std::clamp(agreement * (0.4 + 0.6 * coverage) * (0.5 + 0.5 * uniqueness) * (0.5 + 0.5 * strength), 0.0, 1.0);
 
-  // 6. Verdict.
-  if (gt_settings && flare_settings && !(*gt_settings == *flare_settings)) {
-    r.settings_match = false;
+  // 6. Verdict: the motion's uncertainty interval against the limits.
+  VerdictEvidence evidence{motion, tiles.size() >= 4, coarse.peak_ratio, 0.0};
+  {
+    std::vector<double> peaks;
+    for (const auto& t : r.tiles) if (t.verdict != TileVerdict::NoPeak) peaks.push_back(t.peak);
+    if (!peaks.empty()) {
+      std::nth_element(peaks.begin(), peaks.begin() + static_cast<long>(peaks.size() / 2), peaks.end());
+      evidence.median_tile_peak = peaks[peaks.size() / 2];
+    }
   }
-  std::string why;
-  auto add = [&](const std::string& s) { why += (why.empty() ? "" : "; ") + s; };
-  // Low confidence first: when the frames carry little usable structure the numbers after it are weak.
-  if (r.confidence < o.min_confidence)
-    add(fmt::format("alignment confidence {:.2f} below {:g} (little shared structure outside the flare)", r.confidence, o.min_confidence));
-  const double shift = std::hypot(r.dx, r.dy);
-  if (shift > o.max_shift_px) add(fmt::format("camera moved {:.3f} px (limit {:g})", shift, o.max_shift_px));
-  if (std::abs(r.rotation_deg) > o.max_rotation_deg) add(fmt::format("camera rotated {:.4f} deg (limit {:g})", r.rotation_deg, o.max_rotation_deg));
-  if (r.scene_change) add(fmt::format("scene changed in {:.1f}% of the frame", 100 * r.changed_fraction));
-  if (!r.settings_match) add("exposure settings changed: " + describe_settings_difference(*gt_settings, *flare_settings));
-
-  r.is_static = why.empty();
-  r.reason = why;
+  decide_verdict(r, o, evidence, gt_settings, flare_settings);
   r.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }

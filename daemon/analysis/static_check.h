@@ -15,7 +15,15 @@ namespace flarerig {
 struct StaticCheckOptions {
   double max_shift_px = 0.25;
   double max_rotation_deg = 0.01;
-  double min_confidence = 0.3;
+  // The verdict compares the measured motion with the limits at k_sigma standard errors: static when
+  // |shift| + k sigma < max_shift_px (and the same for rotation), moved when |shift| - k sigma >
+  // max_shift_px, undetermined otherwise. k = 2: measured false-accept / false-reject rates in
+  // bench/RESULTS.md ("Hard cases"). sigma_floor_px is added in quadrature to the statistical error: the
+  // part of the error no tile scatter shows (a lens change between the frames moves the image "position"
+  // by 0.01-0.03 px, docs/static-check.md).
+  double k_sigma = 2.0;
+  double sigma_floor_px = 0.01;
+  double min_confidence = 0.3;  // no longer part of the verdict (kept so old plans still read); see k_sigma
   // Quality knobs (the bench varies them): DFT upsampling factor, tiles, coarse level size.
   int upsample = 100;
   int max_tiles = 16;
@@ -32,6 +40,14 @@ enum class TileVerdict {
   NoPeak,   // no usable correlation peak: not measured
 };
 
+enum class StaticVerdict {
+  Static,        // the whole uncertainty interval is inside the limits, nothing changed
+  Moved,         // the camera moved beyond a limit for sure, or the scene / exposure settings changed
+  Undetermined,  // the interval straddles a limit: the measurement cannot tell (see `advice`)
+};
+
+const char* to_string(StaticVerdict verdict);  // "static", "moved", "undetermined"
+
 struct TileMeasurement {
   cv::Rect rect;          // GT pixel coordinates
   cv::Point2d shift;      // flare relative to GT, px (zero when NoPeak)
@@ -44,8 +60,13 @@ struct StaticCheckResult {
   double confidence = 0;
   bool scene_change = false;
   bool settings_match = true;
-  bool is_static = false;
-  std::string reason;             // why it is not static ("" when static)
+  StaticVerdict verdict = StaticVerdict::Undetermined;
+  StaticVerdict motion_verdict = StaticVerdict::Undetermined;  // camera motion alone (no scene / settings)
+  bool is_static = false;         // verdict == Static
+  double sigma_px = 0;            // standard error of the translation (larger axis), px
+  double sigma_rotation_deg = 0;  // standard error of the rotation
+  std::string reason;             // why it is moved or undetermined ("" when static)
+  std::string advice;             // what to do when undetermined ("" otherwise)
   int tiles_used = 0;             // tiles with verdict Used
   std::vector<TileMeasurement> tiles;  // every tile tried, with its own shift and verdict
   double residual_px = 0;         // RMS of tile shifts about the fitted motion

@@ -60,6 +60,7 @@ SimWorld make_night_scene(const SceneOptions& o) {
   }
   // Buildings: silhouettes with facade texture and window grids (repetitive texture).
   cv::Mat facade_tex = noise_field(o.size, 1.5 * scale, o.seed + 2);
+  if (!o.facade_texture) facade_tex.setTo(0);
   int x = 0;
   const int horizon = static_cast<int>(h * 0.82);
   while (x < w) {
@@ -89,6 +90,7 @@ SimWorld make_night_scene(const SceneOptions& o) {
   }
   // Ground: textured road with lane markings.
   cv::Mat ground_tex = noise_field(o.size, 2.0 * scale, o.seed + 3);
+  if (!o.facade_texture) ground_tex.setTo(0);
   for (int y = horizon; y < h; ++y) {
     auto* row = bg.ptr<cv::Vec3f>(y);
     const float* t = ground_tex.ptr<float>(y);

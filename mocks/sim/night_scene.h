@@ -45,6 +45,7 @@ struct SceneOptions {
   double brightness = 1.0;       // scales the background radiance (lower for SNR < 5 frames)
   double source_flux = 2e4;      // typical total flux of a light source
   bool repetitive_facade = true; // window grids: the aliasing hard case
+  bool facade_texture = true;    // fine noise texture on facades and road (false: only the window grids repeat)
 };
 
 SimWorld make_night_scene(const SceneOptions& options);

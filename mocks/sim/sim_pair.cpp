@@ -1,6 +1,8 @@
 // Renders GT/flare pairs through the same sim camera pipeline the demo and the daemon use (tests, bench).
 #include "mocks/sim/sim_pair.h"
 
+#include <opencv2/imgproc.hpp>
+
 #include "mocks/sim/pupil_psf.h"
 
 namespace flarerig::sim {
@@ -13,8 +15,17 @@ SimPair render_pair(const SimPairSpec& s) {
   so.source_flux = s.source_flux;
   so.light_sources = s.light_sources;
   so.repetitive_facade = s.repetitive_facade;
+  so.facade_texture = s.facade_texture;
   SimWorld world = make_night_scene(so);
   if (!s.ghosts) world.ghosts.clear();
+  if (s.textured_region.area() > 0) {
+    // One textured region only: everywhere else the scene keeps its light but loses its structure.
+    cv::Mat smooth;
+    cv::GaussianBlur(world.background, smooth, cv::Size(), 40, 40, cv::BORDER_REFLECT);
+    const cv::Rect keep = s.textured_region & cv::Rect(0, 0, smooth.cols, smooth.rows);
+    world.background(keep).copyTo(smooth(keep));
+    world.background = smooth;
+  }
   ExposureSettings es{400, 0.25, 8.0, 35.0, "daylight"};
   SensorModel sensor;
   sensor.noise_scale = s.noise_scale;
@@ -27,6 +38,7 @@ SimPair render_pair(const SimPairSpec& s) {
   f.moving_object = s.moving_object;
   cv::Mat irr = render_splat(world, make_psf_set(world.lens, {}), f);
   if (s.veiling_glare > 0) irr += cv::mean(irr) * s.veiling_glare;
+  if (s.exposure_gain != 1.0) irr *= s.exposure_gain;
   out.flare = expose(irr, es, sensor, s.seed * 3 + 2);
   return out;
 }

@@ -18,6 +18,7 @@ check "render json lists light sources" "[ \$(jq '.light_sources | length' rende
 set +e
 "$bin" check-static gt.png flare.png --json --overlay ov.png > static.json; rc_static=$?
 "$bin" check-static gt.png bumped.png --json > bumped.json; rc_bumped=$?
+"$bin" check-static gt.png flare.png --json --k-sigma 100 > undetermined.json; rc_undetermined=$?
 "$bin" check-static gt.png missing.png 2> missing.err; rc_missing=$?
 echo "garbage" > corrupt.png
 "$bin" check-static gt.png corrupt.png 2> corrupt.err; rc_corrupt=$?
@@ -27,10 +28,13 @@ echo "garbage" > corrupt.png
 set -e
 check "static pair exits 0" "[ $rc_static -eq 0 ]"
 check "static json says static" "[ \$(jq .static static.json) = true ]"
-for key in dx dy rotation_deg confidence scene_change static elapsed_ms; do
+for key in dx dy rotation_deg confidence scene_change static verdict sigma_px advice elapsed_ms; do
   check "json has $key" "jq -e 'has(\"$key\")' static.json >/dev/null"
 done
 check "overlay written" "[ -s ov.png ]"
+check "static json: verdict static, sigma measured" "jq -e '.verdict == \"static\" and .sigma_px > 0 and .sigma_px < 0.1' static.json >/dev/null"
+check "undetermined (k sigma wider than the limit) exits 11 with advice" "[ $rc_undetermined -eq 11 ] && jq -e '.verdict == \"undetermined\" and (.advice | length) > 0' undetermined.json >/dev/null"
+check "bumped json says moved" "[ \$(jq -r .verdict bumped.json) = moved ]"
 check "bumped pair exits 10" "[ $rc_bumped -eq 10 ]"
 check "bumped dx measured" "jq -e '((.dx - 3) | fabs) < 0.1 and ((.dy + 1) | fabs) < 0.1' bumped.json >/dev/null"
 check "missing file: exit 3 and one line" "[ $rc_missing -eq 3 ] && [ \$(wc -l < missing.err) -eq 1 ] && grep -q 'no such file' missing.err"

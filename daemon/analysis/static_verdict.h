@@ -1,0 +1,20 @@
+// The three-way verdict of the static check: the measured motion and its uncertainty against the limits.
+#pragma once
+#include "daemon/analysis/motion_fit.h"
+#include "daemon/analysis/static_check.h"
+
+namespace flarerig {
+
+struct VerdictEvidence {
+  MotionFit motion;
+  bool rotation_fitted = false;  // enough tiles to fit a rotation
+  double coarse_peak_ratio = 0;  // uniqueness of the coarse peak (repetitive texture aliases near 1)
+  double median_tile_peak = 0;   // correlation of the median tile (low: noise-limited, i.e. too little light)
+};
+
+// Fills r.sigma_px, r.sigma_rotation_deg, r.motion_verdict, r.verdict, r.is_static, r.reason, r.advice
+// from r's motion, scene-change and settings fields.
+void decide_verdict(StaticCheckResult& r, const StaticCheckOptions& options, const VerdictEvidence& evidence,
+                    const ExposureSettings* gt_settings, const ExposureSettings* flare_settings);
+
+}  // namespace flarerig
