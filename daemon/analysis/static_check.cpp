@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "daemon/analysis/motion_fit.h"
+#include "daemon/analysis/reduced_level.h"
 #include "daemon/analysis/scene_change.h"
 #include "daemon/analysis/static_verdict.h"
 #include "daemon/analysis/subpixel_shift.h"
@@ -66,11 +67,28 @@ cv::Mat added_light_region(const cv::Mat& gt, const cv::Mat& fl, double dx, doub
   return out;
 }
 
-cv::Mat downsample(const cv::Mat& img, int factor) {
-  if (factor <= 1) return img;
-  cv::Mat out;
-  cv::resize(img, out, cv::Size(img.cols / factor, img.rows / factor), 0, 0, cv::INTER_AREA);
+// Full-resolution window of a reduced-level mask (nearest block), without building the full mask.
+cv::Mat mask_window(const cv::Mat& mask_c, int factor, cv::Rect window) {
+  cv::Mat out(window.size(), CV_8U);
+  for (int y = 0; y < window.height; ++y) {
+    const uchar* in = mask_c.ptr<uchar>(std::min((window.y + y) / factor, mask_c.rows - 1));
+    uchar* o = out.ptr<uchar>(y);
+    for (int x = 0; x < window.width; ++x) o[x] = in[std::min((window.x + x) / factor, mask_c.cols - 1)];
+  }
   return out;
+}
+
+// Gradient noise at full resolution from a few horizontal strips (the median over strips), so that a
+// 24 MP frame is not smoothed and differentiated whole just to learn its noise level.
+double strip_noise(const cv::Mat& image, double sigma) {
+  const int strips = 8, height = std::min(64, image.rows);
+  std::vector<double> noise;
+  for (int i = 0; i < strips; ++i) {
+    const int y = (image.rows - height) * i / (strips - 1);
+    noise.push_back(gradient_noise(luminance_window(image, cv::Rect(0, y, image.cols, height)), sigma));
+  }
+  std::nth_element(noise.begin(), noise.begin() + strips / 2, noise.end());
+  return noise[strips / 2];
 }
 
 }  // namespace
@@ -95,31 +113,44 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
                                                  flare_img.cols, flare_img.rows));
   if (std::min(gt_img.cols, gt_img.rows) < 64) return fail(ErrorCode::BadInput, "images smaller than 64 px cannot be checked");
   StaticCheckResult r;
-  const cv::Mat gt = to_luminance(gt_img), fl = to_luminance(flare_img);
+  // Everything but the tiles runs on a reduced level (<= coarse_max_side): masks, sources, coarse shift,
+  // tile choice, scene change. Full resolution is read only inside the chosen tiles (and a few noise strips).
+  int factor = 1;
+  while (std::max(gt_img.cols, gt_img.rows) / factor > o.coarse_max_side) factor *= 2;
+  const ReducedLevel gt_level = reduce_level(gt_img, factor), fl_level = reduce_level(flare_img, factor);
+  const cv::Mat &gt_c = gt_level.mean, &fl_c = fl_level.mean;
   double gt_max = 0, fl_max = 0;
-  cv::minMaxLoc(gt, nullptr, &gt_max);
-  cv::minMaxLoc(fl, nullptr, &fl_max);
+  cv::minMaxLoc(gt_level.max, nullptr, &gt_max);
+  cv::minMaxLoc(fl_level.max, nullptr, &fl_max);
   if (!(gt_max > 1e-5)) return fail(ErrorCode::BadInput, "the GT frame is all dark: nothing to align");
   if (!(fl_max > 1e-5)) return fail(ErrorCode::BadInput, "the flare frame is all dark: nothing to align");
 
-  const double scale = std::max(1.0, std::min(gt.cols, gt.rows) / 700.0);
-  // Light sources are a property of the scene: found in the GT. Clipping is a property of each frame.
-  r.gt_sources = detect_light_sources(gt);
-  const int sat_margin = static_cast<int>(std::lround(4 * scale)) + 2;
-  const cv::Mat gt_sat = saturation_mask(gt, 0.98, sat_margin), fl_sat = saturation_mask(fl, 0.98, sat_margin);
-  const cv::Mat gt_region = flare_region_mask(gt.size(), r.gt_sources, 10 * scale, 3.0);
+  const double scale = std::max(1.0, std::min(gt_img.cols, gt_img.rows) / 700.0);
+  // Light sources are a property of the scene: found in the GT (reported in full-resolution pixels, the
+  // peak and clipping from the block maxima). Clipping is a property of each frame.
+  const std::vector<LightSource> sources_c = detect_light_sources(gt_c);
+  for (LightSource s : sources_c) {
+    const cv::Rect b = s.bounds & cv::Rect(0, 0, gt_c.cols, gt_c.rows);
+    if (b.area() > 0) cv::minMaxLoc(gt_level.max(b), nullptr, &s.peak);
+    s.saturated = s.saturated || s.peak >= 0.98;
+    s.x_px = (s.x_px + 0.5) * factor - 0.5;
+    s.y_px = (s.y_px + 0.5) * factor - 0.5;
+    s.area_px *= factor * factor;
+    s.bounds = cv::Rect(s.bounds.x * factor, s.bounds.y * factor, s.bounds.width * factor, s.bounds.height * factor);
+    r.gt_sources.push_back(s);
+  }
+  const int sat_margin_c = (static_cast<int>(std::lround(4 * scale)) + 2 + factor - 1) / factor;
+  const cv::Mat gt_sat_c = saturation_mask(gt_level.max, 0.98, sat_margin_c), fl_sat_c = saturation_mask(fl_level.max, 0.98, sat_margin_c);
+  const cv::Mat gt_region_c = flare_region_mask(gt_c.size(), sources_c, 10 * scale / factor, 3.0);
 
   // Very noisy night frames: smooth more before taking gradients.
-  double sigma = o.smooth_sigma;
-  const double noise_gt = gradient_noise(gt, sigma);
-  const double noise_fl = gradient_noise(fl, sigma);
+  const double sigma = o.smooth_sigma;
+  const double noise_gt = factor == 1 ? gradient_noise(gt_c, sigma) : strip_noise(gt_img, sigma);
+  const double noise_fl = factor == 1 ? gradient_noise(fl_c, sigma) : strip_noise(flare_img, sigma);
 
-  // 1. Coarse global shift on a reduced level (the whole shift range, any size up to ~1/4 frame). Both
+  // 1. Coarse global shift on the reduced level (the whole shift range, any size up to ~1/4 frame). Both
   //    frames get the same mask, so the mask itself carries no shift.
-  int factor = 1;
-  while (std::max(gt.cols, gt.rows) / factor > o.coarse_max_side) factor *= 2;
-  const cv::Mat gt_c = downsample(gt, factor), fl_c = downsample(fl, factor);
-  const cv::Mat coarse_mask = downsample(gt_sat | fl_sat | gt_region, factor) > 0;
+  const cv::Mat coarse_mask = gt_sat_c | fl_sat_c | gt_region_c;
   const double sigma_c = factor > 1 ? 1.0 : sigma;
   const cv::Mat sa_c = structure_image(gt_c, coarse_mask, sigma_c, gradient_noise(gt_c, sigma_c), o.highpass_sigma);
   const cv::Mat sb_c = structure_image(fl_c, coarse_mask, sigma_c, gradient_noise(fl_c, sigma_c), o.highpass_sigma);
@@ -138,20 +169,14 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
     cv::warpAffine(m, out, t, m.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
     return out;
   };
-  cv::Mat gt_ignore, fl_ignore, gt_ign_c, fl_ign_c;
-  {
-    cv::Mat added = added_light_region(gt_c, fl_c, coarse.dx, coarse.dy, r.gt_sources, factor);
-    cv::Mat added_full;
-    cv::resize(added, added_full, gt.size(), 0, 0, cv::INTER_NEAREST);
-    gt_ignore = gt_sat | gt_region | added_full | translate(fl_sat, -offset.x, -offset.y);
-    fl_ignore = translate(gt_ignore, offset.x, offset.y);
-    gt_ign_c = downsample(gt_ignore, factor) > 0;
-    fl_ign_c = translate(gt_ign_c, coarse.dx, coarse.dy);
-    r.flare_mask = gt_ignore.clone();
-  }
+  const cv::Mat added = added_light_region(gt_c, fl_c, coarse.dx, coarse.dy, r.gt_sources, factor);
+  const cv::Mat gt_ign_c = gt_sat_c | gt_region_c | added | translate(fl_sat_c, -coarse.dx, -coarse.dy);
+  const cv::Mat fl_ign_c = translate(gt_ign_c, coarse.dx, coarse.dy);
+  if (factor == 1) r.flare_mask = gt_ign_c.clone();
+  else cv::resize(gt_ign_c, r.flare_mask, gt_img.size(), 0, 0, cv::INTER_NEAREST);
 
   // 2. Textured tiles at full resolution, one per cell of a grid, refined around the coarse shift.
-  const int tile = o.tile_size > 0 ? o.tile_size : (std::max(gt.cols, gt.rows) > 1024 ? 256 : 128);
+  const int tile = o.tile_size > 0 ? o.tile_size : (std::max(gt_img.cols, gt_img.rows) > 1024 ? 256 : 128);
   const int cells = std::max(2, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(o.max_tiles)))));
   const int margin = 8;
   std::vector<TileShift> tiles;
@@ -163,10 +188,10 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
     tex = gx.mul(gx) + gy.mul(gy);
     tex.setTo(0, gt_ign_c);
   }
-  const cv::Rect frame(0, 0, gt.cols, gt.rows);
+  const cv::Rect frame(0, 0, gt_img.cols, gt_img.rows);
   for (int cy = 0; cy < cells; ++cy)
     for (int cx = 0; cx < cells; ++cx) {
-      const cv::Rect cell(cx * gt.cols / cells, cy * gt.rows / cells, gt.cols / cells, gt.rows / cells);
+      const cv::Rect cell(cx * gt_img.cols / cells, cy * gt_img.rows / cells, gt_img.cols / cells, gt_img.rows / cells);
       double best = 0;
       cv::Rect best_tile;
       const int stride = std::max(16, tile / 4);
@@ -183,8 +208,10 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
       if (best <= 0) continue;
       cv::Rect padded(best_tile.x - margin, best_tile.y - margin, tile + 2 * margin, tile + 2 * margin);
       cv::Rect crop(margin, margin, tile, tile);
-      cv::Mat sa = structure_image(gt(padded), gt_ignore(padded), sigma, noise_gt, o.highpass_sigma)(crop).clone();
-      cv::Mat sb = structure_image(fl(padded + offset), fl_ignore(padded + offset), sigma, noise_fl, o.highpass_sigma)(crop).clone();
+      // The flare frame's mask is the GT's moved by the integer offset: the same window of it.
+      const cv::Mat ignore = mask_window(gt_ign_c, factor, padded);
+      cv::Mat sa = structure_image(luminance_window(gt_img, padded), ignore, sigma, noise_gt, o.highpass_sigma)(crop).clone();
+      cv::Mat sb = structure_image(luminance_window(flare_img, padded + offset), ignore, sigma, noise_fl, o.highpass_sigma)(crop).clone();
       ShiftEstimate e = estimate_shift(sa, sb, o.upsample, 3 + factor);
       if (!e.valid || e.peak < 0.05) {
         r.tiles.push_back({best_tile, {}, e.valid ? e.peak : 0.0, TileVerdict::NoPeak});
@@ -196,7 +223,7 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
     }
 
   // 3. Motion: translation + rotation about the frame centre when enough tiles agree.
-  const cv::Point2d centre((gt.cols - 1) / 2.0, (gt.rows - 1) / 2.0);
+  const cv::Point2d centre((gt_img.cols - 1) / 2.0, (gt_img.rows - 1) / 2.0);
   MotionFit motion;
   if (tiles.size() >= 4) {
     motion = fit_motion(tiles, centre, true);
