@@ -39,3 +39,9 @@ endif()
 # Dataset tools on top of the catalogue: export for training, metrics on pairs.
 add_library(flarerig_dataset STATIC dataset/export.cpp dataset/export_folder.cpp dataset/export_tiles.cpp dataset/pair_metrics.cpp)
 target_link_libraries(flarerig_dataset PUBLIC flarerig_catalog flarerig_analysis PRIVATE flarerig_warnings)
+
+# Flare data generation the paper's way (`flarerig synth`): templates (Flare7K folder or the physics sim),
+# variants base / r / rp / mr / mrp, composition in linear light with Flare7K's augmentations.
+add_library(flarerig_synth STATIC synth/synth_types.cpp synth/templates_folder.cpp synth/templates_sim.cpp synth/layout.cpp
+  synth/compose.cpp synth/synth_context.cpp synth/synth_run.cpp synth/preview.cpp)
+target_link_libraries(flarerig_synth PUBLIC flarerig_core flarerig_sim nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)

@@ -1,0 +1,110 @@
+// `flarerig synth`: synthetic flare pairs the paper's way (variants base, r, rp, mr, mrp), and --preview.
+#include <cstdio>
+#include <memory>
+#include <regex>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/commands.h"
+#include "daemon/synth/synth_run.h"
+
+namespace flarerig::cli {
+namespace {
+
+struct SynthArgs {
+  std::string backgrounds, scattering, reflective, variant = "base", light_source = "keep", shard, centre, out, format = "png8", transfer = "gamma";
+  int count = 0, size = 512, cache_mb = 512;
+  std::uint64_t seed = 0;
+  bool json = false, preview = false, quiet = false;
+};
+
+Result<synth::SynthOptions> to_options(const SynthArgs& a) {
+  synth::SynthOptions o;
+  auto v = synth::parse_variant(a.variant);
+  if (!v) return std::unexpected(v.error());
+  o.variant = *v;
+  o.backgrounds = a.backgrounds;
+  o.scattering = a.scattering;
+  o.reflective = a.reflective;
+  o.keep_light_source = a.light_source == "keep";
+  o.count = a.preview ? 1 : a.count;
+  o.size = a.size;
+  o.seed = a.seed;
+  o.out = a.out;
+  o.png16 = a.format == "png16";
+  o.srgb = a.transfer == "srgb";
+  o.cache_bytes = static_cast<size_t>(a.cache_mb) << 20;
+  o.progress = !a.quiet;
+  std::smatch m;
+  if (!a.shard.empty()) {
+    if (!std::regex_match(a.shard, m, std::regex(R"((\d+)/(\d+))"))) return fail(ErrorCode::BadInput, "--shard takes i/N, e.g. 0/4");
+    o.shard_index = std::stoi(m[1]);
+    o.shard_count = std::stoi(m[2]);
+  }
+  if (!a.centre.empty()) {
+    if (!std::regex_match(a.centre, m, std::regex(R"((-?[0-9.]+),(-?[0-9.]+))"))) return fail(ErrorCode::BadInput, "--centre takes x,y in output pixels");
+    o.centre = cv::Point2d(std::stod(m[1]), std::stod(m[2]));
+  }
+  return o;
+}
+
+int run_synth_command(const SynthArgs& a) {
+  auto o = to_options(a);
+  if (!o) return report_error(o.error());
+  if (a.preview) {
+    if (auto s = synth::write_preview(*o, a.out); !s) return report_error(s.error());
+    std::printf("preview written to %s\n", a.out.c_str());
+    return 0;
+  }
+  if (a.count < 1) return report_error({ErrorCode::BadInput, "--count N is required (N >= 1)", false});
+  auto r = synth::run_synth(*o);
+  if (!r) return report_error(r.error());
+  const double floor_s = r->decode_seconds + r->encode_seconds;
+  if (a.json) {
+    nlohmann::json skipped = nlohmann::json::array();
+    for (const auto& s : r->skipped) skipped.push_back({{"file", s.file}, {"reason", s.reason}});
+    std::printf("%s\n", nlohmann::json{{"written", r->written}, {"already_complete", r->already_complete}, {"skipped", skipped},
+                                       {"seconds", r->seconds}, {"pairs_per_second", r->written > 0 ? r->written / r->seconds : 0.0},
+                                       {"decode_seconds", r->decode_seconds}, {"encode_seconds", r->encode_seconds},
+                                       {"compose_seconds", r->compose_seconds}, {"manifest", r->manifest.string()}}
+                            .dump(2)
+                            .c_str());
+  } else {
+    std::printf("%d pair(s) written, %d already complete, %zu file(s) skipped; %.2f s (decode + encode %.2f s, compose %.2f s); manifest %s\n",
+                r->written, r->already_complete, r->skipped.size(), r->seconds, floor_s, r->compose_seconds, r->manifest.c_str());
+    for (const auto& s : r->skipped) std::printf("skipped %s: %s\n", s.file.c_str(), s.reason.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_synth_command(CLI::App& app, Action& action) {
+  auto a = std::make_shared<SynthArgs>();
+  auto* s = app.add_subcommand("synth", "Synthetic flare pairs the paper's way: backgrounds + scattering / reflective templates, variants base|r|rp|mr|mrp");
+  s->add_option("--backgrounds", a->backgrounds, "Folder of background images (flare-free)")->required();
+  s->add_option("--scattering", a->scattering, "Scattering templates: a folder in Flare7K's layout, or sim")->required();
+  s->add_option("--reflective", a->reflective, "Reflective templates: a folder in Flare7K's layout, or sim (needed by r, rp, mr, mrp)");
+  s->add_option("--variant", a->variant, "base | r | rp | mr | mrp (docs/synthesis.md)")->check(CLI::IsMember({"base", "r", "rp", "mr", "mrp"}))->capture_default_str();
+  s->add_option("--light-source", a->light_source, "keep the light source in the GT, or remove it (w/oL)")->check(CLI::IsMember({"keep", "remove"}))->capture_default_str();
+  s->add_option("--count", a->count, "Number of pairs (items 0..N-1)");
+  s->add_option("--size", a->size, "Output size (square crops of the backgrounds)")->capture_default_str();
+  s->add_option("--seed", a->seed, "Seed: item k depends only on (seed, k)")->required();
+  s->add_option("--shard", a->shard, "i/N: write only the items k with k mod N == i");
+  s->add_option("--centre", a->centre, "Optical centre x,y in output pixels (default: the image centre)");
+  s->add_option("--out", a->out, "Output folder (with --preview: the sheet PNG)")->required();
+  s->add_option("--format", a->format, "png8 (encoded with the pair's transfer curve) or png16 (linear)")->check(CLI::IsMember({"png8", "png16"}))->capture_default_str();
+  s->add_option("--transfer", a->transfer, "gamma (Flare7K: random gamma in [1.8, 2.2]) or srgb")->check(CLI::IsMember({"gamma", "srgb"}))->capture_default_str();
+  s->add_option("--cache-mb", a->cache_mb, "Memory budget for decoded templates")->check(CLI::Range(16, 65536))->capture_default_str();
+  s->add_flag("--preview", a->preview, "Write one sheet with every variant on one background to --out");
+  s->add_flag("--quiet", a->quiet, "No progress line on stderr");
+  s->add_flag("--json", a->json, "Print a JSON summary");
+  s->footer("Examples:\n"
+            "  flarerig synth --backgrounds bg/ --scattering Flare7K --reflective Flare7K --variant rp --count 1000 --seed 7 --out synth/\n"
+            "  flarerig synth --backgrounds bg/ --scattering sim --reflective sim --variant mrp --count 100 --seed 7 --shard 0/4 --out synth/\n"
+            "  flarerig synth --backgrounds bg/ --scattering sim --reflective sim --seed 7 --preview --out sheet.png\n"
+            "Re-running skips items already complete (their meta/NAME.json exists). Each shard writes its own manifest.");
+  s->callback([&action, a] { action = [a] { return run_synth_command(*a); }; });
+}
+
+}  // namespace flarerig::cli

@@ -1,0 +1,185 @@
+// Opening a synth run (every up-front check) and making one pair from its plan.
+#include "daemon/synth/synth_context.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace flarerig::synth {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::vector<fs::path> list_backgrounds(const fs::path& dir) {
+  std::vector<fs::path> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    std::string ext = e.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    if (e.is_regular_file(ec) && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff")) out.push_back(e.path());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+cv::Mat read_background(const fs::path& p) {
+  try {
+    cv::Mat img = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
+    if (img.empty() || (img.depth() != CV_8U && img.depth() != CV_16U)) return {};
+    if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2BGR);
+    return img;
+  } catch (const cv::Exception&) {
+    return {};
+  }
+}
+
+}  // namespace
+
+Result<std::unique_ptr<SynthContext>> SynthContext::open(const SynthOptions& o) {
+  if (o.count < 1) return fail(ErrorCode::BadInput, "--count must be at least 1");
+  if (o.size < 64 || o.size > 8192) return fail(ErrorCode::BadInput, "--size must be in [64, 8192]");
+  if (o.shard_count < 1 || o.shard_index < 0 || o.shard_index >= o.shard_count)
+    return fail(ErrorCode::BadInput, "--shard i/N needs 0 <= i < N");
+  if (needs_reflective(o.variant) && o.reflective.empty())
+    return fail(ErrorCode::BadInput, "variant " + to_string(o.variant) + " needs reflective templates: give --reflective DIR or --reflective sim");
+  std::unique_ptr<SynthContext> ctx(new SynthContext());
+  ctx->options_ = o;
+  std::error_code ec;
+  if (!fs::is_directory(o.backgrounds, ec)) return fail(ErrorCode::NotFound, "no backgrounds folder " + o.backgrounds.string());
+  ctx->backgrounds_ = list_backgrounds(o.backgrounds);
+  if (ctx->backgrounds_.empty()) return fail(ErrorCode::BadInput, "no background images (png, jpg, tif) in " + o.backgrounds.string());
+  auto scattering = open_template_source(o.scattering, o.cache_bytes, true, false);
+  if (!scattering) return std::unexpected(scattering.error());
+  ctx->scattering_source_ = std::move(*scattering);
+  if (needs_reflective(o.variant)) {
+    auto reflective = open_template_source(o.reflective, o.cache_bytes, false, true);
+    if (!reflective) return std::unexpected(reflective.error());
+    ctx->reflective_source_ = std::move(*reflective);
+  }
+  // The first readable background decides whether --size fits.
+  for (const auto& p : ctx->backgrounds_) {
+    const cv::Mat img = read_background(p);
+    if (img.empty()) continue;
+    if (img.cols < o.size || img.rows < o.size)
+      return fail(ErrorCode::BadInput, "--size " + std::to_string(o.size) + " is larger than the backgrounds (" + p.filename().string() + " is " +
+                                           std::to_string(img.cols) + "x" + std::to_string(img.rows) + ")");
+    return ctx;
+  }
+  return fail(ErrorCode::BadInput, "no readable background image in " + o.backgrounds.string());
+}
+
+void SynthContext::skip(const std::string& file, const std::string& reason, SynthReport& report) {
+  if (skipped_.insert(file).second) report.skipped.push_back({file, reason});
+}
+
+Result<std::pair<size_t, cv::Mat>> SynthContext::background(size_t index, SynthReport& report) {
+  const auto t0 = Clock::now();
+  for (size_t tries = 0; tries < backgrounds_.size(); ++tries, index = (index + 1) % backgrounds_.size()) {
+    if (bad_backgrounds_.contains(index)) continue;
+    cv::Mat img = read_background(backgrounds_[index]);
+    const bool fits = !img.empty() && img.cols >= options_.size && img.rows >= options_.size;
+    if (fits) {
+      decode_seconds_ += since(t0);
+      return std::pair{index, img};
+    }
+    bad_backgrounds_.insert(index);
+    skip(backgrounds_[index].string(), img.empty() ? "unreadable" : "smaller than --size", report);
+  }
+  return fail(ErrorCode::BadInput, "no usable background left in " + options_.backgrounds.string());
+}
+
+Result<std::pair<size_t, ScatteringPtr>> SynthContext::scattering(size_t index, SynthReport& report) {
+  const size_t n = scattering_source_->scattering_count();
+  for (size_t tries = 0; tries < n; ++tries, index = (index + 1) % n) {
+    if (bad_scattering_.contains(index)) continue;
+    auto t = scattering_source_->scattering(index);
+    if (t) return std::pair{index, *t};
+    bad_scattering_.insert(index);
+    skip(t.error().message, "unreadable scattering template", report);
+  }
+  return fail(ErrorCode::BadInput, "no readable scattering template in " + scattering_source_->describe());
+}
+
+Result<std::pair<size_t, ReflectivePtr>> SynthContext::reflective(size_t index, SynthReport& report) {
+  const size_t n = reflective_source_->reflective_count();
+  for (size_t tries = 0; tries < n; ++tries, index = (index + 1) % n) {
+    if (bad_reflective_.contains(index)) continue;
+    auto t = reflective_source_->reflective(index);
+    if (t) return std::pair{index, *t};
+    bad_reflective_.insert(index);
+    skip(t.error().message, "unreadable reflective template", report);
+  }
+  return fail(ErrorCode::BadInput, "no readable reflective template in " + reflective_source_->describe());
+}
+
+Result<MadePair> SynthContext::make_pair(size_t item, SynthReport& report) { return make_pair(item, options_.variant, report); }
+
+Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthReport& report) {
+  LayoutOptions lo{variant, options_.size, scattering_source_->scattering_count(),
+                   reflective_source_ ? reflective_source_->reflective_count() : 0, backgrounds_.size(), options_.srgb};
+  MadePair made;
+  made.plan = plan_pair(lo, options_.seed, item);
+  PairPlan& plan = made.plan;
+  auto bg = background(plan.background, report);
+  if (!bg) return std::unexpected(bg.error());
+  plan.background = bg->first;
+  const auto t0 = Clock::now();
+  ComposeInputs in;
+  in.plan = &plan;
+  in.background = bg->second;
+  in.size = options_.size;
+  in.centre = options_.centre.value_or(cv::Point2d((options_.size - 1) / 2.0, (options_.size - 1) / 2.0));
+  in.keep_light_source = options_.keep_light_source;
+  nlohmann::json templates = nlohmann::json::array();
+  for (auto& s : plan.sources) {
+    auto t = scattering(s.scattering, report);
+    if (!t) return std::unexpected(t.error());
+    s.scattering = t->first;
+    in.scattering.push_back(t->second);
+    templates.push_back({{"kind", "scattering"}, {"id", t->second->id}, {"sha256", t->second->hash}, {"light_source_sha256", t->second->light_source_hash}});
+  }
+  for (auto& r : plan.reflectives) {
+    auto t = reflective(r.reflective, report);
+    if (!t) return std::unexpected(t.error());
+    r.reflective = t->first;
+    in.reflective.push_back(t->second);
+    templates.push_back({{"kind", "reflective"}, {"id", t->second->id}, {"sha256", t->second->hash}, {"source", r.source}});
+  }
+  auto composed = compose_pair(in);
+  if (!composed) return std::unexpected(composed.error());
+  compose_seconds_ += since(t0);
+  made.composed = std::move(*composed);
+  made.transfer = plan.augment.transfer;
+  made.meta = describe_pair(plan, made.composed);
+  made.meta["item"] = item;
+  made.meta["seed"] = options_.seed;
+  made.meta["variant"] = to_string(variant);
+  made.meta["light_source_in_gt"] = options_.keep_light_source;
+  made.meta["background"] = {{"file", backgrounds_[bg->first].filename().string()}};
+  made.meta["optical_centre"] = {in.centre.x, in.centre.y};
+  made.meta["templates"] = templates;
+  return made;
+}
+
+nlohmann::json SynthContext::describe_run() const {
+  const auto& o = options_;
+  return {{"tool", "flarerig synth"},
+          {"variant", to_string(o.variant)},
+          {"light_source", o.keep_light_source ? "keep" : "remove"},
+          {"count", o.count},
+          {"size", o.size},
+          {"seed", o.seed},
+          {"shard", {{"index", o.shard_index}, {"count", o.shard_count}}},
+          {"backgrounds", o.backgrounds.string()},
+          {"background_files", backgrounds_.size()},
+          {"scattering", scattering_source_->describe()},
+          {"reflective", reflective_source_ ? nlohmann::json(reflective_source_->describe()) : nlohmann::json(nullptr)},
+          {"format", o.png16 ? "png16-linear" : (o.srgb ? "png8-srgb" : "png8-gamma")},
+          {"layout", {"input/", "gt/", "flare/", "mask/", "meta/"}}};
+}
+
+}  // namespace flarerig::synth
