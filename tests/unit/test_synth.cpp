@@ -1,0 +1,275 @@
+// flarerig synth: each variant's rule on black backgrounds (flare layer = output), w/oL GTs, determinism,
+// shard-union identity, a tiny folder in Flare7K's layout, and the bad inputs refused before any work.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "daemon/synth/synth_context.h"
+
+namespace flarerig::synth {
+namespace fs = std::filesystem;
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("flarerig_synth_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+fs::path black_backgrounds(const std::string& name, int side = 560) {
+  const fs::path d = fresh_dir(name);
+  cv::imwrite((d / "black.png").string(), cv::Mat(side, side, CV_8UC3, cv::Scalar::all(0)));
+  return d;
+}
+
+SynthOptions sim_options(const fs::path& bg, Variant v) {
+  SynthOptions o;
+  o.backgrounds = bg;
+  o.scattering = "sim";
+  o.reflective = "sim";
+  o.variant = v;
+  o.count = 8;
+  o.seed = 11;
+  o.progress = false;
+  return o;
+}
+
+std::unique_ptr<SynthContext> open_context(const SynthOptions& o) {
+  auto ctx = SynthContext::open(o);
+  EXPECT_TRUE(ctx.has_value()) << (ctx ? "" : ctx.error().message);
+  return ctx ? std::move(*ctx) : nullptr;
+}
+
+double distance_to_line(cv::Point2d p, cv::Point2d a, cv::Point2d b) {
+  const cv::Point2d d = b - a;
+  return std::abs(d.x * (p.y - a.y) - d.y * (p.x - a.x)) / cv::norm(d);
+}
+
+TEST(Synth, RpGhostCentroidsLieOnTheSourceCentreLineAtTheirRatios) {
+  auto ctx = open_context(sim_options(black_backgrounds("rp"), Variant::Rp));
+  auto sim = make_sim_template_source(64 << 20);
+  const cv::Point2d c(255.5, 255.5);
+  int measured = 0;
+  for (size_t item = 0; item < 8; ++item) {
+    SynthReport report;
+    auto made = ctx->make_pair(item, report);
+    ASSERT_TRUE(made.has_value());
+    const auto& p = made->composed;
+    const auto& r = made->plan.reflectives[0];
+    auto strip = sim->reflective(r.reflective);
+    ASSERT_TRUE(strip.has_value());
+    const cv::Point2d s = p.sources[0].at;
+    ASSERT_EQ(p.ghosts.size(), (*strip)->ghosts.size());
+    // Each ghost's footprint: its sprite's half-size at the placement's scale.
+    std::vector<cv::Rect> footprint;
+    for (size_t i = 0; i < p.ghosts.size(); ++i) {
+      const double half = ((*strip)->ghosts[i].patch.cols / 2.0) * r.scale + 2;
+      footprint.emplace_back(int(std::floor(p.ghosts[i].at.x - half)), int(std::floor(p.ghosts[i].at.y - half)), int(2 * half + 2), int(2 * half + 2));
+    }
+    for (size_t i = 0; i < p.ghosts.size(); ++i) {
+      const auto& g = p.ghosts[i];
+      ASSERT_TRUE(g.centrosymmetric);
+      EXPECT_LT(cv::norm(g.at - (c + g.k * (c - s))), 1e-6);  // the record says what the rule says
+      bool alone = (footprint[i] & cv::Rect(0, 0, 512, 512)) == footprint[i];
+      for (size_t j = 0; j < p.ghosts.size(); ++j) alone = alone && (j == i || (footprint[i] & footprint[j]).area() == 0);
+      if (!alone) continue;  // overlapping ghosts (a source near the centre) have no centroid of their own
+      cv::Mat y;
+      cv::transform(p.reflective(footprint[i]), y, cv::Matx13f(1, 1, 1));
+      const cv::Moments m = cv::moments(y, false);
+      ASSERT_GT(m.m00, 0);
+      const cv::Point2d centroid(footprint[i].x + m.m10 / m.m00, footprint[i].y + m.m01 / m.m00);
+      EXPECT_LT(distance_to_line(centroid, s, c), 1.0) << "item " << item << " ghost " << i;
+      EXPECT_LT(cv::norm(centroid - g.at), 1.0) << "item " << item << " ghost " << i << " k " << g.k;
+      ++measured;
+    }
+  }
+  EXPECT_GE(measured, 6);
+}
+
+// Log-domain NCC of the scattering layer around two sources, each resampled to template scale.
+double flare_similarity(const ComposedPair& p, const PairPlan& plan, size_t a, size_t b) {
+  auto normalised = [&](size_t i) {
+    const auto& s = plan.sources[i];
+    const double f = 1.0 / s.scale;  // template px per image px
+    const cv::Matx23d m(f, 0, 24 - f * s.at.x, 0, f, 24 - f * s.at.y);
+    cv::Mat w, y;
+    cv::warpAffine(p.scattering / s.intensity, w, m, cv::Size(48, 48), cv::INTER_AREA);
+    cv::transform(w, y, cv::Matx13f(0.0722f, 0.7152f, 0.2126f));
+    cv::log(y + 1e-4, y);
+    cv::Mat smooth;  // the speckle and streaks, not the blob's overall shape (every sim flare is a round blob)
+    cv::GaussianBlur(y, smooth, cv::Size(), 2.0);
+    y -= smooth;
+    cv::Scalar mean, sd;
+    cv::meanStdDev(y, mean, sd);
+    return cv::Mat((y - mean[0]) / sd[0]);
+  };
+  return cv::mean(normalised(a).mul(normalised(b)))[0];
+}
+
+std::vector<double> similarities(Variant v) {
+  auto ctx = open_context(sim_options(black_backgrounds(to_string(v)), v));
+  std::vector<double> out;
+  for (size_t item = 0; item < 8; ++item) {
+    SynthReport report;
+    auto made = ctx->make_pair(item, report);
+    EXPECT_TRUE(made.has_value());
+    const auto& plan = made->plan;
+    for (size_t a = 0; a < plan.sources.size(); ++a)
+      for (size_t b = a + 1; b < plan.sources.size(); ++b) {
+        const auto in = [&](size_t i) {
+          const double r = 24 * plan.sources[i].scale;
+          return plan.sources[i].at.x > r && plan.sources[i].at.y > r && plan.sources[i].at.x < 512 - r && plan.sources[i].at.y < 512 - r;
+        };
+        if (in(a) && in(b)) out.push_back(flare_similarity(made->composed, plan, a, b));
+      }
+  }
+  return out;
+}
+
+TEST(Synth, MrpFlaresShareOneTemplateMrFlaresDoNot) {
+  const auto mrp = similarities(Variant::Mrp), mr = similarities(Variant::Mr);
+  ASSERT_GE(mrp.size(), 3u);
+  ASSERT_GE(mr.size(), 3u);
+  for (double r : mrp) EXPECT_GE(r, 0.95);
+  int dissimilar = 0;
+  for (double r : mr) dissimilar += r < 0.95 ? 1 : 0;
+  EXPECT_GE(dissimilar, static_cast<int>(mr.size()) - 1);  // two draws of one template at one rotation are the rare exception
+}
+
+TEST(Synth, WithoutLightSourceTheGtHoldsNoSourcePixels) {
+  for (bool keep : {false, true}) {
+    auto o = sim_options(black_backgrounds(keep ? "keep" : "wol"), Variant::Mr);
+    o.keep_light_source = keep;
+    auto ctx = open_context(o);
+    SynthReport report;
+    auto made = ctx->make_pair(3, report);
+    ASSERT_TRUE(made.has_value());
+    const auto& p = made->composed;
+    ASSERT_GT(cv::countNonZero(p.mask), 10);
+    cv::Mat added;
+    cv::transform(cv::Mat(p.gt - p.background), added, cv::Matx13f(1, 1, 1));
+    if (keep) {
+      EXPECT_GT(cv::mean(added, p.mask)[0], 0.3);
+    } else {
+      double worst = 0;
+      cv::minMaxLoc(cv::abs(added), nullptr, &worst);
+      EXPECT_EQ(worst, 0.0);
+    }
+  }
+}
+
+std::map<std::string, std::string> item_files(const fs::path& root) {
+  std::map<std::string, std::string> out;
+  for (const char* dir : {"input", "gt", "flare", "mask", "meta"})
+    for (const auto& e : fs::directory_iterator(root / dir)) {
+      std::ifstream f(e.path(), std::ios::binary);
+      out[std::string(dir) + "/" + e.path().filename().string()] = std::string(std::istreambuf_iterator<char>(f), {});
+    }
+  return out;
+}
+
+TEST(Synth, RunsAreDeterministicAndShardsUnionToTheWholeRun) {
+  const fs::path bg = black_backgrounds("shards", 600);
+  cv::Mat texture(600, 640, CV_8UC3);
+  cv::randu(texture, 0, 60);
+  cv::imwrite((bg / "texture.png").string(), texture);
+  auto o = sim_options(bg, Variant::Mrp);
+  o.count = 6;
+  o.out = fresh_dir("whole_a");
+  ASSERT_TRUE(run_synth(o).has_value());
+  const auto whole = item_files(o.out);
+  EXPECT_EQ(whole.size(), 30u);
+  o.out = fresh_dir("whole_b");
+  ASSERT_TRUE(run_synth(o).has_value());
+  EXPECT_EQ(item_files(o.out), whole);
+  o.out = fresh_dir("sharded");
+  o.shard_count = 4;
+  for (int i = 0; i < 4; ++i) {
+    o.shard_index = i;
+    ASSERT_TRUE(run_synth(o).has_value());
+  }
+  EXPECT_EQ(item_files(o.out), whole);
+  auto again = run_synth(o);  // resuming a complete shard writes nothing
+  ASSERT_TRUE(again.has_value());
+  EXPECT_EQ(again->written, 0);
+  EXPECT_EQ(again->already_complete, 1);
+}
+
+fs::path tiny_flare7k() {
+  const fs::path root = fresh_dir("flare7k");
+  fs::create_directories(root / "Scattering_Flare" / "Compound_Flare");
+  fs::create_directories(root / "Scattering_Flare" / "Light_Source");
+  fs::create_directories(root / "Reflective_Flare");
+  for (int i = 0; i < 2; ++i) {
+    cv::Mat compound(200, 200, CV_8UC3, cv::Scalar::all(0)), light = compound.clone();
+    cv::GaussianBlur(cv::Mat(compound.size(), CV_8UC3, cv::Scalar::all(0)), compound, cv::Size(), 1);
+    cv::circle(compound, {100, 100}, 40 + 10 * i, cv::Scalar(60, 80, 120), -1, cv::LINE_AA);
+    cv::GaussianBlur(compound, compound, cv::Size(), 12);
+    cv::line(compound, {20, 100}, {180, 100}, cv::Scalar(90, 90, 90), 2, cv::LINE_AA);
+    cv::circle(light, {100, 100}, 6, cv::Scalar::all(255), -1, cv::LINE_AA);
+    compound = cv::max(compound, light);
+    const std::string name = "flare_" + std::to_string(i) + ".png";
+    cv::imwrite((root / "Scattering_Flare" / "Compound_Flare" / name).string(), compound);
+    cv::imwrite((root / "Scattering_Flare" / "Light_Source" / name).string(), light);
+  }
+  std::ofstream(root / "Scattering_Flare" / "Compound_Flare" / "broken.png") << "not a png";
+  cv::Mat strip(60, 300, CV_8UC3, cv::Scalar::all(0));
+  for (int x : {60, 150, 240}) cv::circle(strip, {x, 30}, 9, cv::Scalar(120, 200, 90), -1, cv::LINE_AA);
+  cv::imwrite((root / "Reflective_Flare" / "ghosts.png").string(), strip);
+  return root;
+}
+
+TEST(Synth, Flare7kFolderTemplatesPlaceCentrosymmetricallyAndSkipBrokenFiles) {
+  const fs::path folder = tiny_flare7k();
+  auto o = sim_options(black_backgrounds("folder"), Variant::Rp);
+  o.scattering = o.reflective = folder.string();
+  o.count = 6;
+  o.out = fresh_dir("folder_out");
+  auto r = run_synth(o);
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_EQ(r->written, 6);
+  ASSERT_EQ(r->skipped.size(), 1u);  // broken.png, once, whichever item met it
+  EXPECT_NE(r->skipped[0].file.find("broken.png"), std::string::npos);
+  auto ctx = open_context(o);
+  for (size_t item = 0; item < 6; ++item) {
+    SynthReport report;
+    auto made = ctx->make_pair(item, report);
+    ASSERT_TRUE(made.has_value());
+    const auto& p = made->composed;
+    ASSERT_EQ(p.ghosts.size(), 1u);  // a folder strip: its centroid, placed at c + k0 (c - s)
+    EXPECT_LT(distance_to_line(p.ghosts[0].at, p.sources[0].at, {255.5, 255.5}), 1e-6);
+    EXPECT_GE(p.ghosts[0].k, 0.4);
+    EXPECT_LE(p.ghosts[0].k, 1.0);
+    EXPECT_NE(made->meta["templates"][0]["sha256"].get<std::string>().size(), 0u);
+  }
+}
+
+TEST(Synth, BadInputIsRefusedBeforeAnyWork) {
+  const fs::path empty = fresh_dir("empty");
+  auto o = sim_options(empty, Variant::Base);
+  o.out = fresh_dir("bad_out") / "never";
+  auto r = run_synth(o);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, ErrorCode::BadInput);
+  o.backgrounds = black_backgrounds("small", 300);
+  r = run_synth(o);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().message.find("larger than the backgrounds"), std::string::npos);
+  o.size = 256;
+  o.variant = Variant::Rp;
+  o.reflective.clear();
+  r = run_synth(o);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().message.find("needs reflective templates"), std::string::npos);
+  EXPECT_FALSE(fs::exists(o.out));
+}
+
+}  // namespace
+}  // namespace flarerig::synth
