@@ -49,6 +49,25 @@ check "files on disk match rows" "[ \$(find ds/sessions -name '*.png' | wc -l) -
 set +e; "$bin" catalog stats --root nowhere 2> nocat.err; rc_nocat=$?; set -e
 check "stats on a missing root: exit 3" "[ $rc_nocat -eq 3 ] && grep -q 'no catalogue' nocat.err"
 
+
+# synth: sim templates on sim-rendered backgrounds; bad input refused with exit 2 before any work.
+mkdir -p syn_bg syn_empty && cp gt.png syn_bg/a.png && echo junk > syn_bg/z.png
+"$bin" synth --backgrounds syn_bg --scattering sim --reflective sim --variant rp --count 3 --size 256 --seed 5 --out syn --json --quiet > syn.json
+check "synth: 3 pairs, every folder filled, junk background listed" \
+  "jq -e '.written == 3' syn.json >/dev/null && [ \$(ls syn/input syn/gt syn/flare syn/mask | grep -c png) -eq 12 ] && jq -e '.skipped[0].file | endswith(\"z.png\")' syn/manifest.json >/dev/null"
+check "synth: meta records ghosts with ratios and template hashes" "jq -e '(.ghosts | length) > 0 and (.ghosts[0].k != null) and (.templates[0].sha256 | length) == 64' syn/meta/000000.json >/dev/null"
+"$bin" synth --backgrounds syn_bg --scattering sim --reflective sim --variant rp --count 3 --size 256 --seed 5 --out syn --json --quiet > syn2.json
+check "synth: re-run resumes (nothing rewritten)" "jq -e '.written == 0 and .already_complete == 3' syn2.json >/dev/null"
+set +e
+"$bin" synth --backgrounds syn_empty --scattering sim --count 1 --seed 1 --out syn_x 2> syn_empty.err; rc_syn_empty=$?
+"$bin" synth --backgrounds syn_bg --scattering sim --count 1 --size 4096 --seed 1 --out syn_x 2> syn_size.err; rc_syn_size=$?
+"$bin" synth --backgrounds syn_bg --scattering sim --variant mrp --count 1 --seed 1 --out syn_x 2> syn_refl.err; rc_syn_refl=$?
+set -e
+check "synth: empty folder, size too large, no reflective for mrp: exit 2, nothing written" \
+  "[ $rc_syn_empty -eq 2 ] && [ $rc_syn_size -eq 2 ] && [ $rc_syn_refl -eq 2 ] && grep -q 'larger than the backgrounds' syn_size.err && grep -q 'needs reflective' syn_refl.err && [ ! -e syn_x ]"
+"$bin" synth --backgrounds syn_bg --scattering sim --reflective sim --size 256 --seed 5 --preview --out sheet.png > /dev/null
+check "synth --preview writes a sheet" "[ -s sheet.png ]"
+
 # Export: never merges silently into a folder of unrelated files.
 mkdir -p exp_other && echo mine > exp_other/notes.txt
 "$bin" export --root ds --out exp_other > /dev/null 2> exp_other.err && rc_other=0 || rc_other=$?
