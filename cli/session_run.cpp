@@ -148,7 +148,7 @@ Result<SessionRun::Outcome> SessionRun::answer_prompt() {
     if ((ok = asked("  degradation kind (oil, dust, fingerprint, scratch, other) [oil]: ", {"oil", "dust", "fingerprint", "scratch", "other"}, a)) && *ok &&
         (ok = asked("  note: ", {}, b)) && *ok)
       reply = client_.call("confirm", {{"degradation", a}, {"note", b}});
-  } else if (kind == "rejected") {
+  } else if (kind == "rejected" || kind == "undetermined") {
     if ((ok = asked("  retake, skip or regt [retake]: ", {"retake", "skip", "regt"}, a)) && *ok) reply = client_.call(a);
   } else if (kind == "fault" || kind == "paused") {
     if ((ok = asked("  Enter to resume, or type abort: ", {"resume", "abort"}, a)) && *ok) {

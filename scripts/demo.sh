@@ -36,6 +36,7 @@ while :; do
         degrade)
           echo "   [operator] applied ${kinds[$((deg - 1))]}"
           "${F[@]}" confirm --degradation "${kinds[$((deg - 1))]}" --note "demo: ${kinds[$((deg - 1))]} smear" > /dev/null ;;
+        undetermined) echo "   [operator] the check could not tell: retake"; "${F[@]}" retake > /dev/null ;;
         rejected)
           if [ $regt_done -eq 0 ]; then
             echo "   [operator] the tripod was bumped: re-shoot the GT"; regt_done=1; "${F[@]}" regt > /dev/null

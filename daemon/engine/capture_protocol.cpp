@@ -50,12 +50,16 @@ Cursor after_flare_step(const SessionPlan& plan, Cursor c, const std::optional<S
       c.last_reject_dy = checked->dy;
       c.awaiting_decision = true;
       c.rejected_reason = checked->reason;
+      c.undetermined = checked->undetermined;
+      c.advice = checked->advice;
       if (captured) c.next_shot_take = std::max(c.next_shot_take, c.take) + 1;  // that file keeps its name
       c.shot = c.pending_shot;
       c.take = c.pending_take;
     } else {
       c.same_motion_rejects = 0;
       c.rejected_reason.clear();
+      c.undetermined = false;
+      c.advice.clear();
     }
     c.pending_capture_id = 0;
   }
@@ -75,6 +79,8 @@ Cursor after_closing_gt(const SessionPlan& plan, Cursor c) { return next_scene_o
 
 Cursor after_skip(const SessionPlan& plan, Cursor c) {
   c.awaiting_decision = false;
+  c.undetermined = false;
+  c.advice.clear();
   c.rejected_reason.clear();
   c.same_motion_rejects = 0;
   c.shot += 1;

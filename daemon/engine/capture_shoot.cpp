@@ -102,7 +102,9 @@ Result<Step> CaptureKind::shoot_flare() {
   StaticCheckResult checked;
   if (check) {
     checked = check->get();
-    verdict = ShotVerdict{checked.is_static, checked.reason, checked.dx, checked.dy};
+    const bool undetermined = checked.verdict == StaticVerdict::Undetermined;
+    verdict = ShotVerdict{checked.is_static, undetermined, undetermined ? "undetermined: " + checked.reason : checked.reason, checked.advice, checked.dx,
+                          checked.dy};
   }
   auto shown = std::make_shared<std::vector<nlohmann::json>>();
   Step s;
@@ -132,7 +134,8 @@ Result<Step> CaptureKind::shoot_flare() {
       shown->push_back({{"kind", "flare"}, {"path", pending_path}, {"capture_id", c.pending_capture_id}, {"pair_id", *p},
                         {"degradation", c.degradation_kind}, {"accepted", verdict->accepted}, {"dx", r.dx}, {"dy", r.dy},
                         {"rotation_deg", r.rotation_deg}, {"confidence", r.confidence}, {"scene_change", r.scene_change},
-                        {"reason", verdict->reason}, {"same_motion_again", next_for_count.same_motion_rejects > 1}});
+                        {"reason", verdict->reason}, {"same_motion_again", next_for_count.same_motion_rejects > 1},
+                        {"verdict", to_string(r.verdict)}, {"sigma_px", r.sigma_px}, {"advice", r.advice}});
       st.log.emplace_back("shot", nlohmann::json{{"capture_id", c.pending_capture_id}, {"pair_id", *p}, {"kind", "flare"},
                                                  {"verdict", pair.verdict}, {"reason", pair.reason}});
       if (!verdict->accepted && captured) {
@@ -165,9 +168,13 @@ Result<Step> CaptureKind::shoot_flare() {
 StaticCheckResult CaptureKind::check_pending() const {
   auto check = check_static(gt_linear_, pending_linear_, plan_.check, &gt_exposure_, &pending_exposure_);
   if (check) return *check;
+  // No measurement (no common structure under heavy flare, an all-dark frame): the check cannot tell,
+  // which is not the same as "moved". The frame is kept, never paired as good, and the operator asked.
   StaticCheckResult r;
-  r.is_static = false;  // an unreadable or all-dark frame is kept and rejected, never paired as good
-  r.reason = "static check failed: " + check.error().message;
+  r.is_static = false;
+  r.verdict = StaticVerdict::Undetermined;
+  r.reason = "no measurement: " + check.error().message;
+  r.advice = "retake; if it happens again, frame more texture (facades, windows) or expose longer";
   return r;
 }
 

@@ -32,6 +32,13 @@ nlohmann::json CaptureKind::prompt(EngineState state, const std::string& fault) 
                                  "so far stay paired with the old one); skip = go on without this shot.",
                                  cursor_.shot + 1, plan_.shots, d, cursor_.last_reject_dx, cursor_.last_reject_dy)},
             {"options", {"regt", "skip", "retake"}}, {"camera_moved", true}};
+  if (cursor_.awaiting_decision && cursor_.undetermined)
+    return {{"kind", "undetermined"},
+            {"text", fmt::format("Shot {}/{} of degradation {}: the static check could not tell whether the camera moved ({}). {}. "
+                                 "retake = shoot it again; skip = go on without it; regt = re-clean and re-shoot the GT.",
+                                 cursor_.shot + 1, plan_.shots, d, cursor_.rejected_reason,
+                                 cursor_.advice.empty() ? std::string("Retake it") : cursor_.advice)},
+            {"options", {"retake", "skip", "regt"}}, {"advice", cursor_.advice}};
   if (cursor_.awaiting_decision)
     return {{"kind", "rejected"},
             {"text", fmt::format("Shot {}/{} of degradation {} was rejected: {}. retake = shoot it again; skip = go on without it; "

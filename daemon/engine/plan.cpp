@@ -67,13 +67,13 @@ Result<SessionPlan> plan_from_json(const nlohmann::json& j) {
   SessionPlan p;
   int version = 1;
   if (auto k = only_known_keys(j, {"version", "operator", "notes", "scenes", "gt_shots", "degradations", "shots", "closing_gt", "max_shift_px",
-                                   "max_rotation_deg", "min_confidence", "settings", "locked_settings"});
+                                   "max_rotation_deg", "min_confidence", "k_sigma", "settings", "locked_settings"});
       !k)
     return std::unexpected(k.error());
   for (auto s : {read_field(j, "version", version), read_field(j, "operator", p.operator_name), read_field(j, "notes", p.notes),
                  read_field(j, "scenes", p.scenes), read_field(j, "gt_shots", p.gt_shots), read_field(j, "degradations", p.degradations),
                  read_field(j, "shots", p.shots), read_field(j, "closing_gt", p.closing_gt), read_field(j, "max_shift_px", p.check.max_shift_px),
-                 read_field(j, "max_rotation_deg", p.check.max_rotation_deg), read_field(j, "min_confidence", p.check.min_confidence)})
+                 read_field(j, "max_rotation_deg", p.check.max_rotation_deg), read_field(j, "min_confidence", p.check.min_confidence), read_field(j, "k_sigma", p.check.k_sigma)})
     if (!s) return std::unexpected(s.error());
   if (version > kPlanVersion) return fail(ErrorCode::Unsupported, fmt::format("the plan was written by a newer flarerig (plan version {}, this one reads up to {})", version, kPlanVersion));
   if (j.contains("settings")) {
@@ -97,6 +97,7 @@ Result<SessionPlan> plan_from_json(const nlohmann::json& j) {
   if (!(p.check.max_shift_px > 0 && p.check.max_shift_px <= 100)) return fail(ErrorCode::BadInput, "max_shift_px must be in (0, 100] px");
   if (!(p.check.max_rotation_deg > 0 && p.check.max_rotation_deg <= 10)) return fail(ErrorCode::BadInput, "max_rotation_deg must be in (0, 10] degrees");
   if (!(p.check.min_confidence >= 0 && p.check.min_confidence <= 1)) return fail(ErrorCode::BadInput, "min_confidence must be in [0, 1]");
+  if (!(p.check.k_sigma > 0 && p.check.k_sigma <= 10)) return fail(ErrorCode::BadInput, "k_sigma must be in (0, 10] standard errors");
   if (p.scenes < 1 || p.scenes > 1000) return fail(ErrorCode::BadInput, "scenes must be 1..1000");
   if (p.gt_shots < 1 || p.gt_shots > 100) return fail(ErrorCode::BadInput, "gt_shots must be 1..100");
   if (p.degradations < 1 || p.degradations > 100) return fail(ErrorCode::BadInput, "degradations must be 1..100");
@@ -108,7 +109,7 @@ nlohmann::json plan_to_json(const SessionPlan& p) {
   nlohmann::json j = {{"version", kPlanVersion}, {"operator", p.operator_name}, {"notes", p.notes}, {"scenes", p.scenes},
                       {"gt_shots", p.gt_shots}, {"degradations", p.degradations}, {"shots", p.shots}, {"closing_gt", p.closing_gt},
                       {"max_shift_px", p.check.max_shift_px}, {"max_rotation_deg", p.check.max_rotation_deg},
-                      {"min_confidence", p.check.min_confidence}};
+                      {"min_confidence", p.check.min_confidence}, {"k_sigma", p.check.k_sigma}};
   if (!p.requested.empty()) j["settings"] = settings_request_to_json(p.requested);
   if (p.locked) j["locked_settings"] = settings_to_json(*p.locked);
   return j;
@@ -132,7 +133,8 @@ nlohmann::json cursor_to_json(const Cursor& c) {
           {"gt_capture_id", c.gt_capture_id}, {"degradation_id", c.degradation_id}, {"degradation_kind", c.degradation_kind},
           {"awaiting_decision", c.awaiting_decision}, {"rejected_reason", c.rejected_reason}, {"same_motion_rejects", c.same_motion_rejects},
           {"last_reject_dx", c.last_reject_dx}, {"last_reject_dy", c.last_reject_dy}, {"pending_capture_id", c.pending_capture_id},
-          {"pending_shot", c.pending_shot}, {"pending_take", c.pending_take}, {"next_shot_take", c.next_shot_take}};
+          {"pending_shot", c.pending_shot}, {"pending_take", c.pending_take}, {"next_shot_take", c.next_shot_take},
+          {"undetermined", c.undetermined}, {"advice", c.advice}};
 }
 
 // Every field has its default: a cursor of an older version (fewer fields) reads as it was meant.
@@ -150,7 +152,8 @@ Result<Cursor> cursor_from_json(const nlohmann::json& j) {
                  read_field(j, "rejected_reason", c.rejected_reason, kWhat), read_field(j, "same_motion_rejects", c.same_motion_rejects, kWhat),
                  read_field(j, "last_reject_dx", c.last_reject_dx, kWhat), read_field(j, "last_reject_dy", c.last_reject_dy, kWhat),
                  read_field(j, "pending_capture_id", c.pending_capture_id, kWhat), read_field(j, "pending_shot", c.pending_shot, kWhat),
-                 read_field(j, "pending_take", c.pending_take, kWhat), read_field(j, "next_shot_take", c.next_shot_take, kWhat)})
+                 read_field(j, "pending_take", c.pending_take, kWhat), read_field(j, "next_shot_take", c.next_shot_take, kWhat),
+                 read_field(j, "undetermined", c.undetermined, kWhat), read_field(j, "advice", c.advice, kWhat)})
     if (!s) return fail(ErrorCode::Protocol, "stored " + s.error().message);
   if (version > kCursorVersion)
     return fail(ErrorCode::Unsupported, fmt::format("the session was written by a newer flarerig (cursor version {}, this one reads up to {})", version, kCursorVersion));

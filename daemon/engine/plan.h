@@ -71,12 +71,16 @@ struct Cursor {
   std::int64_t pending_capture_id = 0;
   int pending_shot = 0, pending_take = 1;
   int next_shot_take = 0;  // the take of shot+1 when a capture of it was invalidated (0: take 1)
+  // The waiting shot's check could not decide (not a rejection of the shot: of the measurement).
+  bool undetermined = false;
+  std::string advice;
 };
 
 // What the static check said of the pending shot.
 struct ShotVerdict {
   bool accepted = false;
-  std::string reason;
+  bool undetermined = false;  // the check could not tell static from moved: its own prompt, with advice
+  std::string reason, advice;
   double dx = 0, dy = 0;
 };
 

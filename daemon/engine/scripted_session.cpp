@@ -64,7 +64,7 @@ Result<ScriptedSessionResult> run_scripted_session(Catalog& catalog, Rig& rig, c
     if (prompt == "degrade") {
       const auto idx = static_cast<size_t>(cursor.value("degradation", 0));
       answered = core.answer("confirm", {{"degradation", script.degradations[idx]}, {"note", "scripted " + script.degradations[idx]}});
-    } else if (prompt == "rejected") {
+    } else if (prompt == "rejected" || prompt == "undetermined") {
       std::string answer = script.on_reject;
       if (answer == "retake" && cursor.value("take", 1) >= 2) answer = "skip";
       answered = core.answer(answer, nlohmann::json::object());

@@ -43,7 +43,7 @@ drive() {
       awaiting_operator)
         case $(jq -r .prompt.kind <<<"$s") in
           degrade) F confirm --degradation "${kinds[$(( $(jq -r .progress.degradation <<<"$s") - 1 ))]}" --note "it" > /dev/null 2>&1 ;;
-          rejected)
+          rejected|undetermined)
             if [ "$policy" = regt-then-retake ] && [ $regt -eq 0 ]; then regt=1; F regt > /dev/null 2>&1; else F retake > /dev/null 2>&1; fi ;;
           *) F confirm > /dev/null 2>&1 ;;
         esac ;;

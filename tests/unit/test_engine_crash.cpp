@@ -76,7 +76,7 @@ EngineState drive_to_end(EngineRig& r, bool calibration) {
       continue;
     }
     if (prompt == "degrade") (void)r.confirm({st["cursor"].value("degradation", 0) == 0 ? "oil" : "dust", "crash test"});
-    else if (prompt == "rejected") (void)r.retake();
+    else if (prompt == "rejected" || prompt == "undetermined") (void)r.retake();
     else (void)r.confirm({});
   }
   return r.state();
