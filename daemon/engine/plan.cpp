@@ -97,7 +97,7 @@ Result<SessionPlan> plan_from_json(const nlohmann::json& j) {
   if (!(p.check.max_shift_px > 0 && p.check.max_shift_px <= 100)) return fail(ErrorCode::BadInput, "max_shift_px must be in (0, 100] px");
   if (!(p.check.max_rotation_deg > 0 && p.check.max_rotation_deg <= 10)) return fail(ErrorCode::BadInput, "max_rotation_deg must be in (0, 10] degrees");
   if (!(p.check.min_confidence >= 0 && p.check.min_confidence <= 1)) return fail(ErrorCode::BadInput, "min_confidence must be in [0, 1]");
-  if (!(p.check.k_sigma > 0 && p.check.k_sigma <= 10)) return fail(ErrorCode::BadInput, "k_sigma must be in (0, 10] standard errors");
+  if (!(p.check.k_sigma > 0 && p.check.k_sigma <= 100)) return fail(ErrorCode::BadInput, "k_sigma must be in (0, 100] standard errors");
   if (p.scenes < 1 || p.scenes > 1000) return fail(ErrorCode::BadInput, "scenes must be 1..1000");
   if (p.gt_shots < 1 || p.gt_shots > 100) return fail(ErrorCode::BadInput, "gt_shots must be 1..100");
   if (p.degradations < 1 || p.degradations > 100) return fail(ErrorCode::BadInput, "degradations must be 1..100");

@@ -420,3 +420,30 @@ TEST_F(EngineTest, AbortMarksAnUncheckedShot) {
 
 }  // namespace
 }  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+// #13.1: a check that cannot tell (here: k_sigma so large that every interval straddles the limit) is
+// its own prompt with the check's advice — not a rejection of the shot, and never an acceptance.
+TEST_F(EngineTest, AnUndeterminedCheckIsItsOwnPromptWithAdvice) {
+  Rig rig(root_, "");
+  SessionPlan p = plan(1, 1, 1);
+  p.check.k_sigma = 100;
+  ASSERT_TRUE(rig.start(p));
+  rig.shoot_gt();
+  ASSERT_TRUE(rig.confirm({"oil", ""}));
+  rig.drive();
+  ASSERT_EQ(rig.prompt_kind(), "undetermined") << rig.status().dump();
+  const auto prompt = rig.status()["prompt"];
+  EXPECT_FALSE(prompt.value("advice", "").empty());
+  EXPECT_NE(prompt.value("text", "").find("could not tell"), std::string::npos);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM pair WHERE verdict = 'accepted'"), 0);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM pair WHERE reason LIKE 'undetermined:%'"), 1);
+  ASSERT_TRUE(rig.skip());
+  rig.drive();
+  EXPECT_EQ(rig.state(), EngineState::Done);
+}
+
+}  // namespace
+}  // namespace flarerig
