@@ -6,13 +6,12 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "daemon/engine/scripted_session.h"
 #include "daemon/catalog/queries.h"
 #include "daemon/catalog/verify.h"
 #include "daemon/dataset/export.h"
 #include "daemon/dataset/pair_metrics.h"
 #include "mocks/sim/sim_camera.h"
-#include "mocks/sim/sim_lens_operator.h"
+#include "tests/unit/sim_dataset.h"
 
 namespace flarerig {
 namespace {
@@ -25,21 +24,9 @@ class DatasetTest : public ::testing::Test {
   static void SetUpTestSuite() {
     root_ = fs::temp_directory_path() / ("flarerig-dataset-" + std::to_string(::getpid()));
     fs::remove_all(root_);
+    ASSERT_TRUE(make_sim_dataset(root_, "bump@5"));
     auto cat = Catalog::open(root_);
     ASSERT_TRUE(cat);
-    SimRigOptions o;
-    o.width = 384;
-    o.height = 256;
-    o.seed = sim::SceneOptions{}.seed;
-    o.faults = "bump@5";
-    o.plate = false;
-    auto rig = make_sim_rig(o);
-    ASSERT_TRUE(rig);
-    ScriptedPlan plan;
-    plan.degradations = {"oil", "dust"};
-    plan.shots_per_degradation = 2;
-    plan.operator_name = "ana";
-    ASSERT_TRUE(run_scripted_session(*cat, *rig, plan));
     // A degradation note that tries to escape: it must never reach a file name.
     ASSERT_TRUE(cat->db().exec("UPDATE degradation SET description = '../../etc/passwd' WHERE kind = 'dust'"));
   }

@@ -6,13 +6,12 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "daemon/engine/scripted_session.h"
 #include "daemon/catalog/verify.h"
 #include "daemon/dataset/export.h"
 #include "daemon/dataset/export_tiles.h"
 #include "drivers/core/durable_file.h"
 #include "mocks/sim/sim_camera.h"
-#include "mocks/sim/sim_lens_operator.h"
+#include "tests/unit/sim_dataset.h"
 
 namespace flarerig {
 namespace {
@@ -25,20 +24,7 @@ class ExportTest : public ::testing::Test {
   static void SetUpTestSuite() {
     root_ = fs::temp_directory_path() / ("flarerig-export-ds-" + std::to_string(::getpid()));
     fs::remove_all(root_);
-    auto cat = Catalog::open(root_);
-    ASSERT_TRUE(cat);
-    SimRigOptions o;
-    o.width = 384;
-    o.height = 256;
-    o.seed = sim::SceneOptions{}.seed;
-    o.plate = false;
-    auto rig = make_sim_rig(o);
-    ASSERT_TRUE(rig);
-    ScriptedPlan plan;
-    plan.degradations = {"oil", "dust"};
-    plan.shots_per_degradation = 2;
-    plan.operator_name = "ana";
-    ASSERT_TRUE(run_scripted_session(*cat, *rig, plan));
+    ASSERT_TRUE(make_sim_dataset(root_, ""));
   }
   static void TearDownTestSuite() { fs::remove_all(root_); }
   void SetUp() override {

@@ -1,0 +1,33 @@
+// Test helper: a small catalogued dataset made the way a user makes one — the scripted operator on the
+// sim rig (384x256, 1 scene, GT + oil x2 + dust x2), with optional sim faults.
+#pragma once
+#include <filesystem>
+#include <string>
+
+#include "daemon/backends.h"
+#include "daemon/engine/scripted_session.h"
+#include "mocks/sim/night_scene.h"
+
+namespace flarerig {
+
+inline Status make_sim_dataset(const std::filesystem::path& root, const std::string& faults) {
+  auto cat = Catalog::open(root);
+  if (!cat) return std::unexpected(cat.error());
+  SimRigOptions o;
+  o.width = 384;
+  o.height = 256;
+  o.seed = sim::SceneOptions{}.seed;
+  o.faults = faults;
+  o.plate = false;
+  auto rig = make_sim_rig(o);
+  if (!rig) return std::unexpected(rig.error());
+  ScriptedPlan plan;
+  plan.degradations = {"oil", "dust"};
+  plan.shots_per_degradation = 2;
+  plan.operator_name = "ana";
+  auto r = run_scripted_session(*cat, *rig, plan);
+  if (!r) return std::unexpected(r.error());
+  return {};
+}
+
+}  // namespace flarerig
