@@ -9,7 +9,8 @@ cd "$work"
 pass=0; failed=0
 check() { if eval "$2"; then pass=$((pass+1)); else echo "FAIL: $1"; failed=$((failed+1)); fi; }
 
-"$bin" --help | grep -q "check-static" ; check "help lists check-static" true
+"$bin" --help > help.txt  # into a file: `| grep -q` would SIGPIPE the writer, and pipefail stop the script
+check "help lists check-static" "grep -q check-static help.txt"
 "$bin" sim render --out gt.png --lens clean --seed 4 --size 640x480 >/dev/null
 "$bin" sim render --out flare.png --lens oil --seed 4 --size 640x480 >/dev/null
 "$bin" sim render --out bumped.png --lens oil --seed 4 --size 640x480 --shift 3 -1 --json > render.json
@@ -99,7 +100,7 @@ check "export --crop 256 on 640x427: cover, the last row overlaps, said out loud
 "$bin" export --root ds --out expd --crop 256 --crop-policy drop > expd.txt
 check "export --crop-policy drop: the px dropped are printed and in the manifest" \
   "grep -q '128 px at the right dropped, 171 px at the bottom dropped' expd.txt && jq -e '.entries[0].tiles.dropped_bottom_px == 171' expd/manifest.json > /dev/null"
-check "export --help explains the crop policy" "\"\$bin\" export --help | grep -q overlaps"
+check "export --help explains the crop policy" "\"\$bin\" export --help | grep overlaps > /dev/null"
 
 # Command-line mistakes exit 2 (not CLI11's 106/109), a mistyped subcommand gets a suggestion, --help is 0.
 set +e
