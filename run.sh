@@ -33,9 +33,13 @@ sanitized_tests() {
   echo "== unit tests under ASan + UBSan (build-asan/)"
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLARERIG_SANITIZE=ON -DFLARERIG_BENCH=OFF >/dev/null
   cmake --build build-asan -j"$(nproc)" --target flarerig_unit_tests
-  (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:suppressions="$here/tests/asan.supp" \
-     LSAN_OPTIONS=suppressions="$here/tests/lsan.supp" UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-     ctest --output-on-failure -j"$(nproc)" -E '_integration$|EveryCrashPoint.*Calibration' "$@")
+  local asan=abort_on_error=1 ubsan=print_stacktrace=1:halt_on_error=1
+  # Memory errors everywhere; leaks everywhere except in the tests that load libgphoto2's camera and port
+  # modules, which it dlcloses with allocations of libusb's device list still live (not ours to free).
+  (cd build-asan && ASAN_OPTIONS=$asan:detect_leaks=1 UBSAN_OPTIONS=$ubsan \
+     ctest --output-on-failure -j"$(nproc)" -E '_integration$|EveryCrashPoint.*Calibration|PtpIp|GPhoto2Camera' "$@")
+  (cd build-asan && ASAN_OPTIONS=$asan:detect_leaks=0 UBSAN_OPTIONS=$ubsan \
+     ctest --output-on-failure -j"$(nproc)" -R 'PtpIp|GPhoto2Camera' "$@")
 }
 
 usage() {

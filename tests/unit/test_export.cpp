@@ -110,7 +110,8 @@ TEST_F(ExportTest, AnotherFormatReencodesNeverThroughTheLinksIntoTheDataset) {
   EXPECT_EQ(re->files_unchanged, 0) << "the 16-bit files are not 'unchanged' png8 files";
   EXPECT_EQ(manifest()["format"], "png8");
   EXPECT_EQ(manifest()["complete"], true);
-  for (const auto& e : manifest()["entries"])
+  const auto written = manifest();  // named: a range over a temporary's member would dangle
+  for (const auto& e : written["entries"])
     for (const auto& f : e["files"]) EXPECT_EQ(depth_of(out_ / f.get<std::string>()), CV_8U) << f;
   // The dataset's own files were never written through: every SHA-256 still verifies, still 16-bit.
   auto v = verify_dataset(c, 2);
