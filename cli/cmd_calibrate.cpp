@@ -196,7 +196,9 @@ int run_on_daemon(const CalibrateArgs& a, const DaemonAddress& daemon) {
     if (kind == "state" && (state == "done" || state == "aborted" || state == "suspended")) {
       auto st = client->call("status");
       if (!st) return report_error(st.error());
-      return print_calibration_result((*st)["calibration"], a.json, root);
+      // The daemon says where its dataset is: paths come out absolute without --root too.
+      const std::string where = root.empty() ? (*st)["calibration"].value("root", "") : root;
+      return print_calibration_result((*st)["calibration"], a.json, where);
     }
     if (kind == "state" && state == "paused" && !a.json) std::fprintf(stderr, "\ncalibrate: paused (flarerig resume continues it)\n");
   }

@@ -1,6 +1,8 @@
 // The engine core's transitions and the one place that commits: write_step() is the crash-safety order.
 #include "daemon/engine/engine_core.h"
 
+#include <filesystem>
+
 #include <fmt/format.h>
 
 #include "daemon/engine/reconcile.h"
@@ -273,7 +275,8 @@ nlohmann::json EngineCore::status() const {
   nlohmann::json j = {{"state", to_string(state())}, {"mode", kind_ ? kind_->name() : "capture"},
                       {"session_id", kind_ ? nlohmann::json(kind_->session_id()) : nlohmann::json(nullptr)},
                       {"prompt", kind_ ? kind_->prompt(state(), fault_) : nullptr}, {"progress", kind_ ? kind_->progress() : nullptr},
-                      {"pause_requested", pause_requested_}, {"fault", fault_.empty() ? nlohmann::json(nullptr) : nlohmann::json(fault_)}};
+                      {"pause_requested", pause_requested_}, {"fault", fault_.empty() ? nlohmann::json(nullptr) : nlohmann::json(fault_)},
+                      {"root", std::filesystem::absolute(catalog_.root()).lexically_normal().string()}};
   if (kind_) {
     const auto own = kind_->status(), tags = kind_->event_tags();  // named: items() of a temporary would dangle
     for (const auto& [k, v] : own.items()) j[k] = v;
