@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
   app.add_option("--sim-seed", seed, "Sim scene seed");
   app.add_option("--sim-capture-ms", capture_ms, "How long a sim capture takes, ms (a real body: exposure + readout + download)");
   app.add_flag("--crash-points", list_crash_points, "Print the crash points FLARERIG_CRASH_AT=NAME:N can kill at, one per line, and exit");
-  app.add_option("--camera", camera_spec, "Camera backend: gphoto2[:PORT] (see `flarerig devices`)");
+  app.add_option("--camera", camera_spec, "Camera backend: gphoto2[:PORT] (see `flarerig devices`), or sim[:FAULTS] (the same sim rig as --sim)");
   app.add_option("--plate", plate_spec, "Point-source plate: grbl:PATH, psfp:PATH, usb:VID:PID[:SERIAL], sim (with --sim: the sim plate "
                                         "is in front of the sim camera by default)");
   app.footer("Examples:\n  flarerigd --root /data/flare --sim\n  flarerigd --root /data/flare --camera gphoto2 --plate grbl:/dev/ttyUSB0 --socket /run/flarerig.sock\n"
