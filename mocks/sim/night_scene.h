@@ -34,8 +34,10 @@ struct SimWorld {
   std::vector<GhostSpec> ghosts;
   LensState lens;
   std::uint64_t seed = 1;
+  cv::Point2d ghost_centre_offset{0, 0};  // decentred lens: the ghosts' optical centre = centre() + this
   cv::Size size() const { return background.size(); }
   cv::Point2d centre() const { return {(background.cols - 1) / 2.0, (background.rows - 1) / 2.0}; }
+  cv::Point2d ghost_centre() const { return centre() + ghost_centre_offset; }
 };
 
 struct SceneOptions {

@@ -92,7 +92,7 @@ void add_patch(cv::Mat& dst, int band, const cv::Mat& patch, cv::Point origin, d
 
 // Reflective ghosts: blurred tinted discs on the line through each source and the optical centre.
 void add_ghosts(cv::Mat& img, const SimWorld& world, const std::vector<PlacedSource>& sources) {
-  const cv::Point2d c = world.centre();
+  const cv::Point2d c = world.ghost_centre();
   for (const auto& s : sources)
     for (const auto& g : world.ghosts) {
       cv::Point2d at = c - g.k * (s.at - c);
