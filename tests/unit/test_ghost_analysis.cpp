@@ -1,0 +1,230 @@
+// Ghost analysis on sim frames with known ghosts and a decentred optical centre: recall, line distance,
+// fitted centre (issue #15 part 1), in whole frames and in a pair's flare layer; bad input.
+#include <cmath>
+#include <filesystem>
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include "daemon/analysis/ghost_analysis.h"
+#include "daemon/analysis/ghost_overlay.h"
+#include "daemon/catalog/ghost_store.h"
+#include "mocks/sim/multiview_ghosts.h"
+#include "mocks/sim/pupil_psf.h"
+#include "mocks/sim/renderer.h"
+#include "mocks/sim/sensor.h"
+
+namespace flarerig {
+namespace {
+
+// ISO 400, 1/4 s, f/8: one radiance unit is one full well per second at ISO 100, so 1.0 here.
+const ExposureSettings kSettings{400, 0.25, 8.0, 35.0, "daylight"};
+constexpr double kVisibleContrast = 0.003;  // ghosts fainter than this (of the white level) are not "known"
+
+struct SimFrame {
+  sim::SimWorld world;
+  cv::Mat image, ghost_free;
+};
+
+SimFrame render(std::uint64_t seed, cv::Point2d decentre, double source_flux = 6e4, int sources = 6) {
+  sim::SceneOptions so;
+  so.seed = seed;
+  so.light_sources = sources;
+  so.source_flux = source_flux;
+  SimFrame f;
+  f.world = sim::make_night_scene(so);
+  f.world.ghost_centre_offset = decentre;
+  f.world.lens = *sim::lens_preset("clean", seed);
+  const sim::PsfSet psf = sim::make_psf_set(f.world.lens, {});
+  f.image = sim::expose(sim::render_splat(f.world, psf, {}), kSettings, {}, seed * 7 + 1);
+  sim::SimWorld bare = f.world;
+  bare.ghosts.clear();
+  f.ghost_free = sim::expose(sim::render_splat(bare, psf, {}), kSettings, {}, seed * 7 + 2);
+  return f;
+}
+
+struct Score {
+  int known = 0, found = 0;
+  double worst_line_px = 0;         // ghosts of >= 2 % of white
+  double worst_line_faint_px = 0;   // fainter known ghosts (0.3-2 %): their centroids carry more noise
+  double centre_error_px = 0;
+};
+
+// Every visible, bright-enough truth ghost must be found, assigned to the detected source of its own sim source.
+Score score(const SimFrame& f, const GhostAnalysis& a) {
+  Score s;
+  s.centre_error_px = cv::norm(a.fit.centre - f.world.ghost_centre());
+  std::vector<int> detected_of(f.world.sources.size(), -1);
+  for (size_t i = 0; i < f.world.sources.size(); ++i)
+    for (size_t d = 0; d < a.sources.size(); ++d)
+      if (std::hypot(a.sources[d].x_px - f.world.sources[i].x, a.sources[d].y_px - f.world.sources[i].y) < 3) detected_of[i] = static_cast<int>(d);
+  for (const auto& t : sim::ghost_truth(f.world)) {
+    if (!t.visible || t.radiance < kVisibleContrast) continue;
+    ++s.known;
+    for (const auto& g : a.fit.ghosts) {
+      const auto& c = a.candidates[static_cast<size_t>(g.candidate)];
+      if (std::hypot(c.x_px - t.at.x, c.y_px - t.at.y) > std::max(3.0, 0.3 * t.radius_px)) continue;
+      if (g.source != detected_of[static_cast<size_t>(t.source)]) continue;
+      ++s.found;
+      double& worst = t.radiance >= 0.02 ? s.worst_line_px : s.worst_line_faint_px;
+      worst = std::max(worst, g.line_distance_px);
+      EXPECT_NEAR(g.k, t.k, 0.03) << "ghost of source " << t.source << " at " << t.at;
+      break;
+    }
+  }
+  return s;
+}
+
+const cv::Point2d kDecentres[] = {{31, -22}, {-40, 18}, {12, 35}, {-26, -29}};
+
+// The pair's flare layer (flare frame minus a ghost-free GT of the same scene): the ghosts and noise.
+TEST(GhostAnalysis, DecentredPairsRecallLineDistanceAndCentre) {
+  int known = 0, found = 0;
+  for (int i = 0; i < 4; ++i) {
+    const SimFrame f = render(static_cast<std::uint64_t>(21 + i), kDecentres[i]);
+    auto a = analyze_ghosts_pair(f.ghost_free, f.image);
+    ASSERT_TRUE(a.has_value());
+    ASSERT_EQ(a->fit.constraint, CentreConstraint::Point) << a->fit.note;
+    const Score s = score(f, *a);
+    EXPECT_LE(s.centre_error_px, 2.0) << "frame " << i << ": fitted " << a->fit.centre << ", true " << f.world.ghost_centre();
+    EXPECT_LE(s.worst_line_px, 1.0) << "frame " << i;
+    EXPECT_LE(s.worst_line_faint_px, 2.0) << "frame " << i;
+    // The flare layer holds the ghosts and noise: a good part of its blob energy is explained by the model.
+    EXPECT_GT(a->fit.centrosymmetry, 0.3) << "frame " << i;
+    known += s.known;
+    found += s.found;
+  }
+  ASSERT_GE(known, 12);
+  EXPECT_GE(found, 0.95 * known) << found << " of " << known << " known ghosts";
+}
+
+TEST(GhostAnalysis, GhostFreeFrameHasNoGhostFamilies) {
+  const SimFrame f = render(41, {20, 10});
+  auto a = analyze_ghosts_pair(f.ghost_free, f.ghost_free);
+  ASSERT_TRUE(a.has_value());
+  EXPECT_TRUE(a->fit.ghosts.empty());
+  EXPECT_EQ(a->fit.constraint, CentreConstraint::None);
+}
+
+TEST(GhostAnalysis, NoLightSourceIsSaidPlainly) {
+  cv::Mat black(300, 400, CV_32FC3, cv::Scalar::all(0));  // lens cap on
+  auto a = analyze_ghosts_image(black);
+  ASSERT_TRUE(a.has_value());
+  EXPECT_EQ(a->fit.constraint, CentreConstraint::None);
+  EXPECT_NE(a->fit.note.find("no light source"), std::string::npos) << a->fit.note;
+  EXPECT_TRUE(to_json(*a)["centre"].is_null());
+}
+
+GhostCandidate candidate_at(cv::Point2d p, double snr = 50) {
+  GhostCandidate g;
+  g.x_px = p.x;
+  g.y_px = p.y;
+  g.radius_px = 10;
+  g.energy = 1;
+  g.snr = snr;
+  return g;
+}
+
+TEST(GhostModel, OneSourceConstrainsTheCentreToItsLine) {
+  const cv::Point2d c(530, 320), s(200, 150);
+  std::vector<GhostCandidate> cands{candidate_at(c + 0.55 * (c - s)), candidate_at(c + 1.1 * (c - s)), candidate_at({100, 600}, 10)};
+  const GhostModelFit fit = fit_ghost_model({s}, cands, {1024, 683});
+  ASSERT_EQ(fit.constraint, CentreConstraint::Line) << fit.note;
+  EXPECT_LE(ghost_line_distance(c, s, s + fit.line_direction), 0.01);
+  EXPECT_EQ(fit.ghosts.size(), 2u);
+}
+
+TEST(GhostModel, TwoSourcesFixTheCentreExactlyAndOutliersStayUnexplained) {
+  const cv::Point2d c(490, 365);
+  const std::vector<cv::Point2d> sources{{200, 150}, {800, 200}, {300, 500}};
+  std::vector<GhostCandidate> cands;
+  for (const auto& s : sources)
+    for (double k : {0.55, 1.1, -0.25}) cands.push_back(candidate_at(c + k * (c - s)));
+  for (int i = 0; i < 30; ++i) cands.push_back(candidate_at({static_cast<double>(37 * i % 1000), static_cast<double>(13 * i * i % 680)}, 20));  // scene blobs
+  const GhostModelFit fit = fit_ghost_model(sources, cands, {1024, 683});
+  ASSERT_EQ(fit.constraint, CentreConstraint::Point) << fit.note;
+  EXPECT_LE(cv::norm(fit.centre - c), 1e-3);
+  int assigned_true = 0;
+  for (const auto& g : fit.ghosts)
+    if (g.candidate < 9) {
+      ++assigned_true;
+      EXPECT_EQ(g.source, g.candidate / 3);
+    }
+  EXPECT_EQ(assigned_true, 9);
+}
+
+TEST(GhostAnalysis, MismatchedPairIsBadInput) {
+  cv::Mat a(100, 100, CV_32FC3, cv::Scalar::all(0.1)), b(100, 120, CV_32FC3, cv::Scalar::all(0.1));
+  auto r = analyze_ghosts_pair(a, b);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, ErrorCode::BadInput);
+}
+
+TEST(GhostAnalysis, OverlayMarksTheFittedCentre) {
+  const SimFrame f = render(21, kDecentres[0]);
+  auto a = analyze_ghosts_pair(f.ghost_free, f.image);
+  ASSERT_TRUE(a.has_value());
+  ASSERT_EQ(a->fit.constraint, CentreConstraint::Point);
+  const cv::Mat o = render_ghost_overlay(f.image, *a);
+  ASSERT_EQ(o.size(), f.image.size());
+  ASSERT_EQ(o.type(), CV_8UC3);
+  // The centre cross is white; the frame there is a dark sky or facade.
+  const cv::Point c(static_cast<int>(std::lround(a->fit.centre.x)), static_cast<int>(std::lround(a->fit.centre.y)));
+  const cv::Vec3b centre = o.at<cv::Vec3b>(c.y, c.x + 5);
+  EXPECT_EQ(centre, cv::Vec3b(255, 255, 255));
+}
+
+TEST(GhostStore, StoresPerCaptureAndReplacesOnReanalysis) {
+  const auto root = std::filesystem::temp_directory_path() / ("flarerig-ghosts-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(root);
+  std::filesystem::create_directories(root);
+  auto opened = Catalog::open(root);
+  ASSERT_TRUE(opened.has_value()) << opened.error().message;
+  std::optional<Catalog> cat(std::move(*opened));
+  auto session = cat->create_session("ana", "", "{}", std::nullopt, std::nullopt);
+  ASSERT_TRUE(session.has_value());
+  auto scene = cat->add_scene(*session, 0, "");
+  ASSERT_TRUE(scene.has_value());
+  CaptureRow row;
+  row.scene_id = *scene;
+  row.kind = "gt";
+  row.path = "sessions/1/0/gt-01.tif";
+  row.sha256 = std::string(64, 'a');
+  row.bytes = 10;
+  row.width = 1024;
+  row.height = 683;
+  row.captured_at = utc_now_iso8601();
+  auto capture = cat->insert_capture(row);
+  ASSERT_TRUE(capture.has_value()) << capture.error().message;
+
+  const SimFrame f = render(21, kDecentres[0]);
+  auto a = analyze_ghosts_pair(f.ghost_free, f.image);
+  ASSERT_TRUE(a.has_value());
+  ASSERT_TRUE(store_ghost_analysis(*cat, *capture, std::nullopt, *a).has_value());
+  auto loaded = load_ghost_analysis(*cat, *capture);
+  ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
+  EXPECT_EQ((*loaded)["centre_constraint"], "point");
+  EXPECT_NEAR((*loaded)["centre"]["x"].get<double>(), a->fit.centre.x, 1e-9);
+  EXPECT_EQ((*loaded)["ghosts"].size(), a->fit.ghosts.size());
+  EXPECT_EQ((*loaded)["candidates"].get<int>(), static_cast<int>(a->candidates.size()));
+
+  // Re-analysed (here: a frame without light), the capture holds the new analysis only.
+  cv::Mat dark(683, 1024, CV_32FC3, cv::Scalar::all(0.01));
+  auto none = analyze_ghosts_image(dark);
+  ASSERT_TRUE(none.has_value());
+  ASSERT_TRUE(store_ghost_analysis(*cat, *capture, std::nullopt, *none).has_value());
+  loaded = load_ghost_analysis(*cat, *capture);
+  ASSERT_TRUE(loaded.has_value());
+  EXPECT_TRUE((*loaded)["centre"].is_null());
+  EXPECT_TRUE((*loaded)["ghosts"].empty());
+  auto rows = cat->db().query_int("SELECT count(*) FROM ghost");
+  ASSERT_TRUE(rows.has_value());
+  EXPECT_EQ(*rows, static_cast<std::int64_t>(none->candidates.size()));
+  EXPECT_EQ(load_ghost_analysis(*cat, *capture + 1).error().code, ErrorCode::NotFound);
+  cat.reset();
+  std::filesystem::remove_all(root);
+}
+
+}  // namespace
+}  // namespace flarerig
