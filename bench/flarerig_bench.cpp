@@ -19,6 +19,7 @@
 
 #include "bench/catalog_bench.h"
 #include "bench/hard_case_bench.h"
+#include "bench/ghost_bench.h"
 #include "bench/capture_loop_bench.h"
 #include "bench/engine_session_bench.h"
 #include "bench/psf_bench.h"
@@ -273,8 +274,8 @@ int main(int argc, char** argv) {
   app.add_flag("--no-24mp", skip_24mp, "Skip the 24 MP static-check run");
   bool large_only = false;
   app.add_flag("--large-only", large_only, "Static section: only the 1 MP and 24 MP frames");
-  app.add_option("--only", only, "Run one section: static | render | diagnose | hard | catalog | psf | capture | session")
-      ->check(CLI::IsMember({"static", "render", "diagnose", "catalog", "psf", "capture", "hard", "session"}));
+  app.add_option("--only", only, "Run one section: static | render | diagnose | hard | catalog | psf | capture | session | ghosts")
+      ->check(CLI::IsMember({"static", "render", "diagnose", "catalog", "psf", "capture", "hard", "session", "ghosts"}));
   int rows = 1000000, hard_shifts = 50;
   app.add_option("--hard-shifts", hard_shifts, "Random shifts per hard case (--only hard)")->check(CLI::Range(1, 1000));
   app.add_option("--rows", rows, "Flare captures in the synthetic catalogue (--only catalog)")->check(CLI::Range(1000, 10000000));
@@ -294,6 +295,7 @@ int main(int argc, char** argv) {
   if (only == "diagnose") diagnose();
   if (only.empty() || only == "hard") flarerig::bench::hard_case_bench(quick ? 6 : hard_shifts);
   if (only.empty() || only == "psf") flarerig::bench::psf_bench();
+  if (only.empty() || only == "ghosts") flarerig::bench::ghost_bench(quick ? 3 : 12, !quick && !skip_24mp);
   if (only.empty() || only == "capture") flarerig::bench::capture_loop_bench(quick);
   if (only.empty() || only == "session") flarerig::bench::engine_session_bench(quick);
   if (only.empty() || only == "catalog") flarerig::bench::catalog_bench(quick ? 20000 : rows);

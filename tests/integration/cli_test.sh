@@ -236,5 +236,17 @@ check "calibrate --points: a bad number is bad input with its line" "[ $rc_pts -
 check "calibrate: bad grid / bracket / no daemon are clear errors" \
   "[ $rc1 -eq 2 ] && grep -q 'NxM' calb.err && [ $rc2 -eq 2 ] && grep -q \"bad bracket time 'fast'\" calb2.err && [ $rc3 -ne 0 ] && grep -q 'standalone' calb3.err"
 
+# ghosts analyze: a file (printed only), a catalogued pair (stored on its flare capture), bad input.
+"$bin" ghosts analyze gt.png --json --overlay ghosts_ov.png > ghosts.json
+check "ghosts analyze IMAGE: JSON with sources, a centre constraint and an overlay" \
+  "jq -e '(.light_sources | length) > 0 and (.centre_constraint | IN(\"point\", \"line\", \"none\")) and .stored == false' ghosts.json >/dev/null && [ -s ghosts_ov.png ]"
+"$bin" ghosts analyze --pair 1 --root ds --json > ghosts_pair.json
+"$bin" catalog sql --root ds --json 'SELECT count(*) AS n FROM ghost_analysis WHERE pair_id = 1' > ghosts_rows.json
+check "ghosts analyze --pair: stored on the pair's flare capture" \
+  "jq -e '.stored == true and .mode == \"pair\"' ghosts_pair.json >/dev/null && jq -e '.[0].n == 1' ghosts_rows.json >/dev/null"
+"$bin" ghosts analyze > /dev/null 2> ghosts_none.err && rc_g1=0 || rc_g1=$?
+"$bin" ghosts analyze --pair 999 --root ds > /dev/null 2> ghosts_999.err && rc_g2=0 || rc_g2=$?
+check "ghosts analyze: no input is exit 2, an unknown pair exit 3" "[ $rc_g1 -eq 2 ] && grep -q 'exactly one of' ghosts_none.err && [ $rc_g2 -eq 3 ]"
+
 echo "cli: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]
