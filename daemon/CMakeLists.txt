@@ -45,3 +45,20 @@ target_link_libraries(flarerig_dataset PUBLIC flarerig_catalog flarerig_analysis
 add_library(flarerig_synth STATIC synth/synth_types.cpp synth/templates_folder.cpp synth/templates_sim.cpp synth/layout.cpp
   synth/compose.cpp synth/synth_context.cpp synth/synth_run.cpp synth/preview.cpp)
 target_link_libraries(flarerig_synth PUBLIC flarerig_core flarerig_sim nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
+
+# flarerigd --http: the operator page (web/, embedded at build time) and the HTTP API over the same handler.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+set(FLARERIG_WEB_FILES index.html app.js app.css)
+list(TRANSFORM FLARERIG_WEB_FILES PREPEND ${CMAKE_SOURCE_DIR}/web/ OUTPUT_VARIABLE FLARERIG_WEB_DEPS)
+string(REPLACE ";" "," FLARERIG_WEB_LIST "${FLARERIG_WEB_FILES}")
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp
+  COMMAND ${CMAKE_COMMAND} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp -DDIR=${CMAKE_SOURCE_DIR}/web
+    -DFILES=${FLARERIG_WEB_LIST} -P ${CMAKE_SOURCE_DIR}/web/embed_assets.cmake
+  DEPENDS ${FLARERIG_WEB_DEPS} ${CMAKE_SOURCE_DIR}/web/embed_assets.cmake
+  COMMENT "Embedding the operator page (web/)" VERBATIM)
+# Thumbnails (ROOT/.cache/thumbs) and the session report: the page and `flarerig report` share them.
+add_library(flarerig_web_report STATIC http/thumbnails.cpp http/report_html.cpp)
+target_link_libraries(flarerig_web_report PUBLIC flarerig_catalog flarerig_analysis OpenSSL::Crypto fmt::fmt PRIVATE flarerig_warnings)
+add_library(flarerig_http STATIC http/http_auth.cpp http/event_hub.cpp http/http_server.cpp ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
+target_link_libraries(flarerig_http PUBLIC flarerig_api flarerig_web_report PkgConfig::HTTPLIB OpenSSL::Crypto fmt::fmt PRIVATE flarerig_warnings)
+target_link_libraries(flarerigd PRIVATE flarerig_http)

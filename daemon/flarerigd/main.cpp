@@ -3,6 +3,7 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include <CLI/CLI.hpp>
@@ -17,6 +18,7 @@
 #include "daemon/backends.h"
 #include "daemon/engine/engine_host.h"
 #include "daemon/engine/reconcile.h"
+#include "daemon/http/http_server.h"
 #include "drivers/core/crash_point.h"
 
 namespace {
@@ -38,7 +40,8 @@ int main(int argc, char** argv) {
                "static-checks every shot, catalogues every pair, survives crashes; runs PSF similarity calibration runs\n"
                "(plate grid x exposure bracket, `flarerig calibrate`). Drive it with `flarerig`."};
   std::string root, socket, camera_spec, plate_spec, sim_faults, size = "1024x683";
-  bool sim = false, list_crash_points = false;
+  std::string http;
+  bool sim = false, list_crash_points = false, http_expose = false;
   std::uint64_t seed = 7;
   int capture_ms = 0;
   auto* root_opt = app.add_option("--root", root, "Dataset root (catalog.sqlite + sessions/)");
@@ -48,11 +51,16 @@ int main(int argc, char** argv) {
   app.add_option("--sim-size", size, "Sim frame size WxH");
   app.add_option("--sim-seed", seed, "Sim scene seed");
   app.add_option("--sim-capture-ms", capture_ms, "How long a sim capture takes, ms (a real body: exposure + readout + download)");
+  app.add_option("--http", http, "Serve the operator page and its HTTP API on HOST:PORT (e.g. 127.0.0.1:8080; port 0: any free one). The URL "
+                                 "with its access token is printed; the token is also written 0600 next to the socket (flarerigd-http.token)");
+  app.add_flag("--http-expose", http_expose, "Allow --http on an address other than loopback: anyone on that network who gets the token can run "
+                                             "and abort sessions, over plain HTTP");
   app.add_flag("--crash-points", list_crash_points, "Print the crash points FLARERIG_CRASH_AT=NAME:N can kill at, one per line, and exit");
   app.add_option("--camera", camera_spec, "Camera backend: gphoto2[:PORT] (see `flarerig devices`), or sim[:FAULTS] (the same sim rig as --sim)");
   app.add_option("--plate", plate_spec, "Point-source plate: grbl:PATH, psfp:PATH, usb:VID:PID[:SERIAL], sim (with --sim: the sim plate "
                                         "is in front of the sim camera by default)");
   app.footer("Examples:\n  flarerigd --root /data/flare --sim\n  flarerigd --root /data/flare --camera gphoto2 --plate grbl:/dev/ttyUSB0 --socket /run/flarerig.sock\n"
+             "  flarerigd --root /data/flare --sim --http 127.0.0.1:8080      # then open the printed URL in a browser\n"
              "  flarerigd --root /tmp/ds --camera gphoto2:ptpip:127.0.0.1:15740:15740     # the PTP/IP camera simulator");
   CLI11_PARSE(app, argc, argv);
   if (list_crash_points) {
@@ -72,6 +80,25 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (socket.empty()) socket = default_socket_path(root);
+  HttpOptions http_options;
+  if (!http.empty()) {
+    const auto colon = http.rfind(':');
+    http_options.host = colon == std::string::npos ? "" : http.substr(0, colon);
+    if (http_options.host.size() > 2 && http_options.host.front() == '[' && http_options.host.back() == ']')
+      http_options.host = http_options.host.substr(1, http_options.host.size() - 2);
+    if (colon == std::string::npos || http_options.host.empty() || std::sscanf(http.c_str() + colon + 1, "%d", &http_options.port) != 1 ||
+        http_options.port < 0 || http_options.port > 65535) {
+      spdlog::error("--http wants HOST:PORT (e.g. 127.0.0.1:8080), got '{}'", http);
+      return 2;
+    }
+    if (!is_loopback_host(http_options.host) && !http_expose) {
+      spdlog::error("--http {}: not a loopback address. Serving there lets anyone on that network who has the token start, pause and "
+                    "abort sessions and see every image, over plain HTTP; add --http-expose if that is what you want", http);
+      return 2;
+    }
+    http_options.root = root;
+    http_options.token_file = std::filesystem::path(socket).parent_path() / "flarerigd-http.token";
+  }
 
   auto catalog = Catalog::open(root);
   if (!catalog) { spdlog::error("{}", catalog.error().message); return 3; }
@@ -94,6 +121,7 @@ int main(int argc, char** argv) {
   }
 
   JsonLineServer* server_ptr = nullptr;
+  std::atomic<HttpServer*> http_ptr{nullptr};
   EngineHost host(*catalog, *rig, [&](const nlohmann::json& event) {
     const std::string kind = event.value("event", "");
     if (kind == "state")
@@ -103,6 +131,7 @@ int main(int argc, char** argv) {
     if (kind == "calibration_frame") spdlog::info("calibration frame {}", event["frame"].dump());
     if (kind == "calibration_done") spdlog::info("calibration done {}", event["result"].dump());
     if (server_ptr) server_ptr->broadcast(event);  // any thread: queued for the socket thread
+    if (auto* h = http_ptr.load()) h->publish(event);  // queued for the page's event streams
   });
   if (auto s = host.restore(); !s) { spdlog::error("cannot resume the open session: {}", s.error().message); return 1; }
   if (const auto st = host.status(); st.value("state", "idle") != "idle")
@@ -113,6 +142,21 @@ int main(int argc, char** argv) {
   });
   if (!server) { spdlog::error("{}", server.error().message); return server.error().code == ErrorCode::Claimed ? 4 : 1; }
   server_ptr = &*server;
+  std::unique_ptr<HttpServer> http_server;
+  if (!http.empty()) {
+    auto started = HttpServer::start(http_options, [&](const std::string& method, const nlohmann::json& params, bool& subscribe, JsonLineServer::Respond later) {
+      return handle_request(host, method, params, subscribe, std::move(later));
+    });
+    if (!started) { spdlog::error("--http: {}", started.error().message); return 1; }
+    http_server = std::move(*started);
+    http_ptr = http_server.get();
+    if (!is_loopback_host(http_options.host))
+      spdlog::warn("the operator page is served on {}:{}, beyond this machine: anyone on that network with the token can drive the rig, "
+                   "and the token travels in plain HTTP", http_options.host, http_server->port());
+    spdlog::info("operator page: {} (token also in {})", http_server->url(), http_options.token_file.string());
+    std::printf("open the operator page: %s\n", http_server->url().c_str());
+    std::fflush(stdout);
+  }
   {
     // SIGTERM / SIGINT reach this thread only: a device call on the worker is never cut by EINTR (which
     // would suspend the session on a clean shutdown). The worker and its threads inherit the mask.
@@ -138,6 +182,8 @@ int main(int argc, char** argv) {
   while (!g_stop) server->poll_once(250);
   notify("STOPPING=1");
   host.stop();  // a step in progress is interrupted and commits nothing
+  http_ptr = nullptr;
+  if (http_server) http_server->stop();
   server->poll_once(0);
   server_ptr = nullptr;
   spdlog::info("shutting down (state {}); an open session or run resumes on the next start", host.status().value("state", "?"));
