@@ -20,7 +20,7 @@ function el(tag, attrs = {}, ...children) {
   return e;
 }
 const $ = (id) => document.getElementById(id);
-const fmt = (v, d = 3) => (typeof v === 'number' ? v.toFixed(d) : v ?? '');
+const fmt = (v, d = 3) => (typeof v === 'number' ? (Number.isInteger(v) ? String(v) : v.toFixed(d)) : v ?? '');
 
 async function getJson(url) {
   const r = await fetch(url, { credentials: 'same-origin' });
@@ -182,7 +182,8 @@ async function renderShot(shot) {
 function pairImages(pair, flareId) {
   const figs = [];
   if (pair) figs.push(captureFigure(pair.gt_capture_id, `GT · capture ${pair.gt_capture_id}`, pair.gt));
-  figs.push(captureFigure(flareId, `flare · capture ${flareId}`, pair ? pair.flare : undefined));
+  // The flare frame is marked with the GT's light sources: its own detections include the flare itself.
+  figs.push(captureFigure(flareId, `flare · capture ${flareId} (GT's sources)`, pair ? pair.gt : undefined));
   if (pair) {
     figs.push(el('figure', {}, el('img', { src: `/img/pair/${pair.pair_id}/check.jpg`, alt: 'static check', class: 'check-image' }),
       el('figcaption', {}, 'difference (orange: light added, cyan: lost), tiles with their shifts, the motion')));

@@ -54,31 +54,34 @@ std::string jpeg_data_uri(ThumbnailCache* thumbs, RowId capture_id) {
 // Shifts of accepted and rejected pairs, binned on a scale that shows the limit region; an inline SVG.
 std::string shift_histogram_svg(const std::vector<std::pair<double, bool>>& shifts) {
   if (shifts.empty()) return "<p>No pairs yet.</p>";
-  double top = 0.3;
-  for (const auto& [s, _] : shifts) top = std::max(top, s);
-  top = std::min(top, 5.0);  // a gross move is counted in the last bin
+  double top_px = 0.3, largest = 0;
+  for (const auto& [s, _] : shifts) largest = std::max(largest, s);
+  top_px = std::min(std::max(top_px, largest), 5.0);  // a gross move is counted in the last bin
+  const bool clipped = largest > top_px;
   constexpr int kBins = 15;
   std::vector<int> acc(kBins, 0), rej(kBins, 0);
   for (const auto& [s, accepted] : shifts) {
-    const int b = std::clamp(static_cast<int>(s / top * kBins), 0, kBins - 1);
+    const int b = std::clamp(static_cast<int>(s / top_px * kBins), 0, kBins - 1);
     (accepted ? acc : rej)[b]++;
   }
   int most = 1;
   for (int b = 0; b < kBins; ++b) most = std::max(most, acc[b] + rej[b]);
-  const int w = 600, h = 200, left = 40, bottom = 30, bw = (w - left - 10) / kBins;
+  const int w = 600, h = 230, left = 40, top = 26, bottom = 46, bw = (w - left - 20) / kBins, plot_h = h - top - bottom;
   std::string svg = fmt::format("<svg class='hist' viewBox='0 0 {} {}' width='{}' height='{}' role='img' aria-label='shift histogram'>", w, h, w, h);
+  svg += fmt::format("<text x='{}' y='14' fill='#c9d1d9' font-size='12'>pairs per bin (tallest: {}) · green accepted, red rejected</text>", left, most);
   for (int b = 0; b < kBins; ++b) {
-    const double ha = (h - bottom - 10) * acc[b] / static_cast<double>(most), hr = (h - bottom - 10) * rej[b] / static_cast<double>(most);
+    const double ha = plot_h * acc[b] / static_cast<double>(most), hr = plot_h * rej[b] / static_cast<double>(most);
     const int x = left + b * bw;
-    svg += fmt::format("<rect x='{}' y='{:.1f}' width='{}' height='{:.1f}' fill='#3fb950'><title>{} accepted</title></rect>", x, h - bottom - ha, bw - 2, ha, acc[b]);
-    svg += fmt::format("<rect x='{}' y='{:.1f}' width='{}' height='{:.1f}' fill='#f85149'><title>{} rejected</title></rect>", x, h - bottom - ha - hr, bw - 2, hr, rej[b]);
+    svg += fmt::format("<rect x='{}' y='{:.1f}' width='{}' height='{:.1f}' fill='#3fb950'><title>{} accepted</title></rect>", x, top + plot_h - ha, bw - 2, ha, acc[b]);
+    svg += fmt::format("<rect x='{}' y='{:.1f}' width='{}' height='{:.1f}' fill='#f85149'><title>{} rejected</title></rect>", x, top + plot_h - ha - hr, bw - 2, hr, rej[b]);
   }
+  svg += fmt::format("<line x1='{}' y1='{}' x2='{}' y2='{}' stroke='#8b949e'/>", left, top + plot_h, left + kBins * bw, top + plot_h);
   for (int t = 0; t <= 5; ++t) {
     const int x = left + t * (kBins * bw) / 5;
-    svg += fmt::format("<text x='{}' y='{}' fill='#c9d1d9' font-size='12' text-anchor='middle'>{:.2f}</text>", x, h - 10, top * t / 5);
+    svg += fmt::format("<text x='{}' y='{}' fill='#c9d1d9' font-size='12' text-anchor='middle'>{:.2f}</text>", x, top + plot_h + 16, top_px * t / 5);
   }
-  svg += fmt::format("<text x='{}' y='14' fill='#c9d1d9' font-size='12'>pairs (max {})</text>", left, most);
-  svg += fmt::format("<text x='{}' y='{}' fill='#c9d1d9' font-size='12' text-anchor='end'>shift px</text></svg>", w - 10, h - 10);
+  svg += fmt::format("<text x='{}' y='{}' fill='#c9d1d9' font-size='12' text-anchor='middle'>measured shift, px{}</text></svg>", left + kBins * bw / 2, h - 6,
+                     clipped ? " (the last bin holds everything beyond)" : "");
   return svg;
 }
 
@@ -118,7 +121,9 @@ Result<std::string> session_report_html(Catalog& catalog, RowId session_id, Thum
     } else {
       ++rejected;
       std::string reason = p.value("reason", "");
-      if (const auto cut = reason.find_first_of(";("); cut != std::string::npos) reason = reason.substr(0, cut);
+      // The kind, not the numbers ("camera moved 2.893 +- 0.012 px (limit 0.25); ..." -> "camera moved").
+      if (const auto cut = reason.find_first_of(";(0123456789"); cut != std::string::npos) reason = reason.substr(0, cut);
+      while (!reason.empty() && (reason.back() == ' ' || reason.back() == ':' || reason.back() == ',')) reason.pop_back();
       reasons[reason.empty() ? "(no reason recorded)" : reason]++;
     }
   }

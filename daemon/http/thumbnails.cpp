@@ -70,7 +70,7 @@ std::filesystem::path thumbnail_dir(const std::filesystem::path& root) { return 
 
 Result<std::filesystem::path> ThumbnailCache::capture_thumbnail(RowId capture_id) {
   const auto out = thumbnail_dir(root_) / ("c" + std::to_string(capture_id) + ".jpg");
-  std::lock_guard lock(mutex_);
+  std::lock_guard lock(thumb_mutex_);
   if (std::error_code ec; std::filesystem::exists(out, ec)) return out;
   auto catalog = Catalog::open_read_only(root_);
   if (!catalog) return std::unexpected(catalog.error());
@@ -84,7 +84,7 @@ Result<std::filesystem::path> ThumbnailCache::capture_thumbnail(RowId capture_id
 
 Result<std::filesystem::path> ThumbnailCache::pair_check_image(RowId pair_id) {
   const auto out = thumbnail_dir(root_) / ("p" + std::to_string(pair_id) + "-check.jpg");
-  std::lock_guard lock(mutex_);
+  std::lock_guard lock(check_mutex_);
   if (std::error_code ec; std::filesystem::exists(out, ec)) return out;
   auto catalog = Catalog::open_read_only(root_);
   if (!catalog) return std::unexpected(catalog.error());

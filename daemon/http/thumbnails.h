@@ -27,7 +27,9 @@ class ThumbnailCache {
 
  private:
   std::filesystem::path root_;
-  std::mutex mutex_;  // one maker at a time: a thumbnail is never made twice by two requests
+  // One maker of each kind at a time (a file is never made twice by two requests); a slow check picture
+  // never holds up the thumbnails.
+  std::mutex thumb_mutex_, check_mutex_;
 };
 
 }  // namespace flarerig

@@ -122,6 +122,13 @@ try {
     await page.bringToFront();
   }
 
+  async function allImagesLoaded(p, scope, what) {
+    await p.waitForFunction((sel) => [...document.querySelectorAll(`${sel} img`)].every((i) => i.complete), { polling: 100, timeout: 30000 }, scope);
+    const imgs = await p.$$eval(`${scope} img`, (is) => is.map((i) => ({ src: i.getAttribute('src').slice(0, 60), w: i.naturalWidth, h: i.naturalHeight })));
+    const bad = imgs.filter((i) => !(i.w > 0 && i.h > 0));
+    check(imgs.length > 0 && bad.length === 0, `${what}: ${imgs.length} picture(s) loaded${bad.length ? `, broken: ${JSON.stringify(bad)}` : ''}`);
+    return imgs;
+  }
   // Start a 1 scene x 2 degradations x 2 shots session from the form.
   await page.waitForSelector('#start-form:not([hidden])');
   await page.$eval('#start-operator', (e) => { e.value = 'night-owl'; });
@@ -172,6 +179,8 @@ try {
       await page.click('#answer-confirm');
     } else if (kind === 'rejected' || kind === 'undetermined') {
       await page.waitForSelector('#shot-view [data-verdict]');
+      await page.waitForSelector('#shot-view .check-image');
+      await allImagesLoaded(page, '#shot-view', `the ${kind} shot`);
       await screenshot(page, `web-05-${kind}-${retook ? 'again' : 'first'}.png`);
       if (!retook) { retook = true; await page.click('#answer-retake'); } else { regt = true; await page.click('#answer-regt'); }
     } else {
@@ -185,6 +194,8 @@ try {
   check(retook && regt, 'a rejected shot was answered retake, then regt');
   await sameInSecondTab('at the end');
   await page.waitForSelector('#summary-counts');
+  await page.waitForSelector('#shot-view .check-image');
+  const shotImgs = await allImagesLoaded(page, '#shot-view', 'last shot (GT, flare, check)');
   await screenshot(page, 'web-06-done.png', true);
 
   // The grid: each pair a cell coloured by its verdict.
@@ -199,14 +210,6 @@ try {
     'the grid shows every catalogued pair with its verdict');
   check(seenVerdicts.has('static') || seenVerdicts.has('moved'), `last-shot verdicts shown on the way: ${[...seenVerdicts].join(', ')}`);
 
-  async function allImagesLoaded(p, scope, what) {
-    await p.waitForFunction((sel) => [...document.querySelectorAll(`${sel} img`)].every((i) => i.complete), { polling: 100, timeout: 30000 }, scope);
-    const imgs = await p.$$eval(`${scope} img`, (is) => is.map((i) => ({ src: i.getAttribute('src').slice(0, 60), w: i.naturalWidth, h: i.naturalHeight })));
-    const bad = imgs.filter((i) => !(i.w > 0 && i.h > 0));
-    check(imgs.length > 0 && bad.length === 0, `${what}: ${imgs.length} picture(s) loaded${bad.length ? `, broken: ${JSON.stringify(bad)}` : ''}`);
-    return imgs;
-  }
-  const shotImgs = await allImagesLoaded(page, '#shot-view', 'last shot (GT, flare, check)');
   check(shotImgs.length === 3, `a flare shot shows GT, flare and the check (${shotImgs.length})`);
   check(shotImgs.every((i) => Math.max(i.w, i.h) <= 1280) && shotImgs.slice(0, 2).every((i) => Math.max(i.w, i.h) <= 640), 'thumbnails are at most 640 px');
   check((await page.$$('#shot-view svg.marks circle')).length > 0, 'light sources are circled on the last shot');
