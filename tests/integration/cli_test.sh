@@ -55,6 +55,14 @@ check "catalogue integrity" "[ \$(sqlite3 ds/catalog.sqlite 'PRAGMA integrity_ch
 check "files on disk match rows" "[ \$(find ds/sessions -name '*.png' | wc -l) -eq \$(sqlite3 ds/catalog.sqlite 'SELECT count(*) FROM capture') ]"
 set +e; "$bin" catalog stats --root nowhere 2> nocat.err; rc_nocat=$?; set -e
 check "stats on a missing root: exit 3" "[ $rc_nocat -eq 3 ] && grep -q 'no catalogue' nocat.err"
+# report: one HTML file with the counts and every pair's pictures inlined; its thumbnail cache (ROOT/.cache)
+# is invisible to verify.
+"$bin" report --root ds --session 1 --out report.html > report.out
+check "report: counts as the demo, GT + flare of every pair inlined, nothing to fetch" \
+  "grep -q \"\$(jq .pairs.accepted demo.json) accepted\" report.html && [ \$(grep -o \"src='data:image/jpeg;base64,\" report.html | wc -l) -eq 12 ] && ! grep -q \"src='/\" report.html"
+check "report: thumbnails cached, verify still clean" "ls ds/.cache/thumbs/*.jpg > /dev/null && \"$bin\" catalog verify --root ds > /dev/null"
+set +e; "$bin" report --root ds --session 9 --out r9.html 2> r9.err; rc_r9=$?; set -e
+check "report: an unknown session is exit 3, nothing written" "[ $rc_r9 -eq 3 ] && grep -q 'no capture session 9' r9.err && [ ! -e r9.html ]"
 
 
 # synth: sim templates on sim-rendered backgrounds; bad input refused with exit 2 before any work.
