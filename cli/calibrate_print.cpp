@@ -41,6 +41,23 @@ void print_point_scores(const std::string& root, const nlohmann::json& run_id) {
 
 }  // namespace
 
+std::string field_similarity_line(const nlohmann::json& f) {
+  if (!f.is_object()) return "field similarity: not analysed (a run analysed before #19: --reanalyse RUN)";
+  auto n = [](const nlohmann::json& v, const char* fmt_) { return v.is_number() ? fmt::format(fmt::runtime(fmt_), v.get<double>()) : std::string(); };
+  const double threshold = f.value("threshold", 0.95);
+  std::string line = f["radius_px"].is_number()
+                         ? fmt::format("field similarity: >= {:.2f} within {} px of the reference{}", threshold, n(f["radius_px"], "{:.0f}"),
+                                       f["radius_mm"].is_number() ? " (" + n(f["radius_mm"], "{:.2f}") + " mm on the sensor)" : "")
+                         : fmt::format("field similarity: >= {:.2f} over the whole measured field", threshold);
+  if (f.value("declines", false))
+    line += fmt::format("; footprint shift {} pupil px/deg, fitted d {}{}", f["shift_px_per_deg"].is_number() ? n(f["shift_px_per_deg"], "{:.2f}") : "n/a",
+                        f["fitted_d_mm"].is_number() ? n(f["fitted_d_mm"], "{:.1f}") + " mm" : "n/a", f.value("knee_observed", false) ? "" : " (extrapolated)");
+  else
+    line += "; no decline with distance (d ~ 0)";
+  if (f.value("flagged", false) && f["flag"].is_string()) line += "\n  FLAGGED: " + f["flag"].get<std::string>();
+  return line;
+}
+
 std::string format_duration(double seconds) {
   const long s = std::lround(std::max(0.0, seconds));
   if (s < 60) return fmt::format("{} s", s);
@@ -113,9 +130,10 @@ int print_calibration_result(const nlohmann::json& status, bool json, const std:
                 "plate->pixel homography RMS %.2f px\n",
                 run.c_str(), status.value("lens_state", "").c_str(), s["scored"].dump().c_str(), s["flagged"].dump().c_str(), num4(s["min_log_ncc"]).c_str(),
                 num4(s["median_log_ncc"]).c_str(), num4(s["pairwise_min_log_ncc"]).c_str(), r.value("homography_rms_px", 0.0));
+    std::printf("%s\n", field_similarity_line(s.contains("field_similarity") ? s["field_similarity"] : nlohmann::json(nullptr)).c_str());
     if (!root.empty()) print_point_scores(root, status["calibration_run_id"]);
     const std::string dir = absolute_under(root, r.value("report_dir", ""));
-    std::printf("wrote %s/{similarity.json, heatmap.png, contact_sheet.png}%s; %s frames catalogued (flarerig catalog calibration %s%s)\n", dir.c_str(),
+    std::printf("wrote %s/{similarity.json, heatmap.png, field_curve.png, contact_sheet.png}%s; %s frames catalogued (flarerig catalog calibration %s%s)\n", dir.c_str(),
                 root.empty() ? " under flarerigd's --root" : "", r["frames"].dump().c_str(), run.c_str(),
                 root.empty() ? " --root DIR" : (" --root " + absolute_under(root, "")).c_str());
   }

@@ -23,6 +23,10 @@ class CalibrationProgress {
 // "42 s", "3 min 05 s", "1 h 12 min".
 std::string format_duration(double seconds);
 
+// One or two lines on similarity against field distance (summary "field_similarity"): the radius within
+// which it stays above the threshold, the fitted footprint shift and d, the flag.
+std::string field_similarity_line(const nlohmann::json& field);
+
 // The run's final status (`result` as CalibrationEngine reports it). `root` is the dataset root when
 // known: paths are printed absolute and each grid point's score is read from the catalogue; empty when
 // only the daemon knows it. Returns the exit code (0 done, 1 aborted or analysis failed, 4 suspended).

@@ -38,6 +38,7 @@ struct CalibrateArgs {
   double span_x = 140, span_y = 90, level = 1.0;
   bool sim = false, no_dark = false, json = false, detach = false;
   int settle_ms = 100, max_radius = 60, source = 0, iso = 0;
+  double similarity_threshold = 0.95, pixel_pitch_um = 0;
   double aperture = 0;
 };
 
@@ -86,6 +87,8 @@ Result<CalibrationPlan> build_plan(const CalibrateArgs& a) {
   p.source = a.source;
   p.level = a.level;
   p.max_radius = a.max_radius;
+  p.similarity_threshold = a.similarity_threshold;
+  p.pixel_pitch_um = a.pixel_pitch_um;
   // Validate exactly as the daemon will.
   auto checked = calibration_plan_from_json(calibration_plan_to_json(p));
   if (!checked) return checked;
@@ -96,7 +99,9 @@ Result<CalibrationPlan> build_plan(const CalibrateArgs& a) {
 
 // Analyses a finished run again from its catalogued frames (another --max-radius, or after a failed
 // analysis): rewrites its report files and its points' metrics.
-int run_reanalyse(const CalibrateArgs& a, bool max_radius_given) {
+struct GivenOptions { bool max_radius = false, threshold = false, pitch = false; };
+
+int run_reanalyse(const CalibrateArgs& a, GivenOptions given) {
   auto catalog = Catalog::open(a.root);
   if (!catalog) return report_error(catalog.error());
   auto run = load_calibration_run(*catalog, a.reanalyse);
@@ -104,14 +109,17 @@ int run_reanalyse(const CalibrateArgs& a, bool max_radius_given) {
   if (run->state != "done") return report_error({ErrorCode::BadInput, fmt::format("calibration run {} is {}: only a finished run is re-analysed", a.reanalyse, run->state), false});
   auto plan = calibration_plan_from_json(nlohmann::json::parse(run->plan_json, nullptr, false));
   if (!plan) return report_error(plan.error());
-  if (max_radius_given) plan->max_radius = a.max_radius;
+  if (given.max_radius) plan->max_radius = a.max_radius;
+  if (given.threshold) plan->similarity_threshold = a.similarity_threshold;
+  if (given.pitch) plan->pixel_pitch_um = a.pixel_pitch_um;
+  if (auto checked = calibration_plan_from_json(calibration_plan_to_json(*plan)); !checked) return report_error(checked.error());
   auto out = analyse_calibration_run(*catalog, run->id, *plan, fmt::format("calibrations/c{:04d}", run->id));
   if (!out) return report_error(out.error());
   {
     auto tx = Transaction::begin(catalog->db());
     if (!tx) return report_error(tx.error());
     if (auto s = store_calibration_outcome(*catalog, run->id, *out); !s) return report_error(s.error());
-    if (auto e = catalog->append_event(run->session_id, "calibration_reanalysed", nlohmann::json{{"max_radius", plan->max_radius}, {"summary", out->summary}}.dump()); !e)
+    if (auto e = catalog->append_event(run->session_id, "calibration_reanalysed", nlohmann::json{{"max_radius", plan->max_radius}, {"similarity_threshold", plan->similarity_threshold}, {"pixel_pitch_um", plan->pixel_pitch_um}, {"summary", out->summary}}.dump()); !e)
       return report_error(e.error());
     if (auto c = tx->commit(); !c) return report_error(c.error());
   }
@@ -214,7 +222,7 @@ void add_calibrate_command(CLI::App& app, Action& action, const DaemonAddress& d
   c->add_option("--camera", a->camera, "Standalone with real devices: camera backend (gphoto2[:PORT])");
   c->add_option("--plate", a->plate, "Standalone with real devices: plate backend (grbl:PATH, psfp:PATH, usb:VID:PID)");
   c->add_option("--lens-state,--label,--sim-lens", a->lens_state, "What is on the lens (clean, oil, dust, fingerprint, scratch, heavy, or your id); "
-                                                                   "with --sim it also sets the sim lens (default oil)");
+                                                                   "with --sim it also sets the sim lens (default oil; oil:d=MM puts it MM before the stop, glass=MM its radius)");
   c->add_option("--notes", a->notes, "Free text stored with the run");
   c->add_option("--grid", a->grid, "Grid of source positions NxM")->capture_default_str();
   c->add_option("--origin", a->origin, "Plate position of the first grid point, X,Y mm (default 0,0)");
@@ -228,24 +236,33 @@ void add_calibrate_command(CLI::App& app, Action& action, const DaemonAddress& d
   c->add_option("--iso", a->iso, "ISO for every frame (default: the camera's)");
   c->add_option("--aperture", a->aperture, "f-number for every frame (default: the camera's)");
   c->add_option("--max-radius", a->max_radius, "Largest PSF crop half-size, px")->capture_default_str();
+  c->add_option("--similarity-threshold", a->similarity_threshold,
+                "Field radius: the distance from the reference at which the log-PSF similarity first falls below this")->capture_default_str();
+  c->add_option("--pixel-pitch-um", a->pixel_pitch_um,
+                "Sensor pixel pitch, for field angles and the contamination's distance d (default: a 36 mm wide sensor is assumed)");
   c->add_flag("--no-dark", a->no_dark, "No dark frame per point");
   c->add_flag("--detach", a->detach, "On flarerigd: start the run and return (follow with flarerig watch)");
   c->add_flag("--json", a->json, "Print the run's final status as JSON");
-  c->add_option("--reanalyse", a->reanalyse, "Analyse finished run RUN again from its catalogued frames (with --root; --max-radius may change)");
+  c->add_option("--reanalyse", a->reanalyse, "Analyse finished run RUN again from its catalogued frames (with --root; --max-radius, --similarity-threshold, --pixel-pitch-um may change)");
   c->footer("Examples:\n"
             "  flarerig calibrate --root /tmp/ds --sim --lens-state oil --grid 5x3          # standalone sim lab\n"
+            "  flarerig calibrate --root /tmp/ds --sim --lens-state oil:d=20 --grid 7x5     # sim oil 20 mm before the stop\n"
             "  flarerigd --root /data/ds --camera gphoto2 --plate grbl:/dev/ttyUSB0 &\n"
             "  flarerig calibrate --root /data/ds --lens-state oil-03 --grid 7x5 --brackets 1/4000,1/500,1/60,1/8,1\n"
             "  flarerig calibrate --root /data/ds --reanalyse 3 --max-radius 90              # a finished run, analysed again\n"
+            "The report gives similarity against distance from the reference (field_curve.png), the radius within which it stays\n"
+            ">= --similarity-threshold (drawn on heatmap.png) and the fitted distance d of the contamination from the stop.\n"
             "The bracket must reach the faint tails (the default spans 1/100000 s to 1 s): too short a bracket scores noise.\n"
             "pause / resume / abort --reason work on a run on flarerigd as on a capture session.");
   auto* max_radius_opt = c->get_option("--max-radius");
-  c->callback([&action, &daemon, a, max_radius_opt] {
-    const bool max_radius_given = max_radius_opt->count() > 0;
-    action = [a, &daemon, max_radius_given] {
+  auto* threshold_opt = c->get_option("--similarity-threshold");
+  auto* pitch_opt = c->get_option("--pixel-pitch-um");
+  c->callback([&action, &daemon, a, max_radius_opt, threshold_opt, pitch_opt] {
+    const GivenOptions given{max_radius_opt->count() > 0, threshold_opt->count() > 0, pitch_opt->count() > 0};
+    action = [a, &daemon, given] {
       if (a->reanalyse > 0) {
         if (a->root.empty()) return report_error({ErrorCode::BadInput, "--reanalyse needs --root DIR", false});
-        return run_reanalyse(*a, max_radius_given);
+        return run_reanalyse(*a, given);
       }
       if (a->sim && !a->camera.empty()) return report_error({ErrorCode::BadInput, "choose --sim or --camera SPEC, not both", false});
       if (a->sim || !a->camera.empty()) {
@@ -283,17 +300,26 @@ void add_calibration_queries(CLI::App* catalog, Action& action) {
     };
   });
   auto id = std::make_shared<std::int64_t>(0);
-  auto* one = catalog->add_subcommand("calibration", "One calibration run's grid points: plate position, where the source landed, metrics");
+  auto* one = catalog->add_subcommand("calibration", "One calibration run: the field radius and fitted d, then each grid point (plate position, where the source landed, metrics)");
   one->add_option("RUN", *id, "Calibration run id (see catalog calibrations)")->required();
   one->add_option("--root", *root, "Dataset root")->required();
-  one->add_flag("--json", *json, "JSON array");
+  one->add_flag("--json", *json, "JSON object: calibration_run_id, lens_state, state, field_similarity, points");
   one->callback([&action, root, json, id] {
     action = [root, json, id] {
       auto cat = Catalog::open_read_only(*root);
       if (!cat) return report_error(cat.error());
       auto pts = calibration_points(*cat, *id);
       if (!pts) return report_error(pts.error());
-      if (*json) { std::printf("%s\n", pts->dump(2).c_str()); return 0; }
+      auto run = calibration_run_json(*cat, *id);
+      if (!run) return report_error(run.error());
+      const nlohmann::json field = (*run)["summary"].is_object() && (*run)["summary"].contains("field_similarity") ? (*run)["summary"]["field_similarity"] : nlohmann::json(nullptr);
+      if (*json) {
+        std::printf("%s\n", nlohmann::json{{"calibration_run_id", *id}, {"lens_state", (*run)["lens_state"]}, {"state", (*run)["state"]},
+                                           {"field_similarity", field}, {"points", *pts}}.dump(2).c_str());
+        return 0;
+      }
+      std::printf("calibration run %lld (%s, %s)\n%s\n", static_cast<long long>(*id), (*run).value("lens_state", "").c_str(), (*run).value("state", "").c_str(),
+                  field_similarity_line(field).c_str());
       std::printf("%-4s %8s %8s %8s %8s %8s %8s %6s %6s %7s %6s  %s\n", "idx", "plate x", "plate y", "x px", "y px", "log ncc", "spectrum", "EE50", "EE80", "streak", "coh", "reason");
       auto num = [](const nlohmann::json& v, const char* f) { return v.is_number() ? fmt::format(fmt::runtime(f), v.get<double>()) : std::string("-"); };
       for (const auto& p : *pts)

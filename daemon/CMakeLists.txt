@@ -6,7 +6,7 @@ target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nloh
 
 add_library(flarerig_analysis STATIC
   analysis/light_sources.cpp analysis/subpixel_shift.cpp analysis/scene_change.cpp analysis/static_check.cpp analysis/motion_fit.cpp analysis/static_verdict.cpp analysis/reduced_level.cpp
-  analysis/overlay.cpp analysis/psf_similarity.cpp analysis/psf_field.cpp analysis/psf_field_input.cpp analysis/psf_heatmap.cpp)
+  analysis/overlay.cpp analysis/psf_similarity.cpp analysis/psf_field.cpp analysis/psf_field_curve.cpp analysis/psf_field_input.cpp analysis/psf_heatmap.cpp)
 target_link_libraries(flarerig_analysis PUBLIC flarerig_core PRIVATE flarerig_warnings)
 
 add_library(flarerig_capture STATIC capture/shot_recorder.cpp)

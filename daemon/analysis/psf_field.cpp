@@ -33,7 +33,8 @@ cv::Rect field_window(cv::Point2d expected, cv::Size frame, int max_radius) {
          cv::Rect(0, 0, frame.width, frame.height);
 }
 
-Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius, const cv::Mat& plate_mm_to_px) {
+Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius, const cv::Mat& plate_mm_to_px,
+                                      const FieldFitOptions& fit_options) {
   if (points.empty()) return fail(ErrorCode::BadInput, "no source positions to analyse");
   std::vector<PsfPatch> psfs;
   for (const auto& pt : points) {
@@ -108,6 +109,11 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
     for (size_t k = i + 1; k < psfs.size(); ++k)
       if (const PsfSimilarity s = compare_psfs(psfs[i], psfs[k]); s.comparable) pairwise.push_back(s.log_ncc);
   std::sort(pairwise.begin(), pairwise.end());
+  // Similarity against distance from the reference: the curve, its fit, the threshold radius.
+  std::vector<std::pair<double, double>> by_distance;
+  for (size_t i = 0; i < psfs.size(); ++i)
+    if (sims[i].comparable && static_cast<int>(i) != ref) by_distance.emplace_back(cv::norm(points[i].expected - points[static_cast<size_t>(ref)].expected), sims[i].log_ncc);
+  out.fit = fit_field_similarity(by_distance, frame.width, fit_options);
   auto or_null = [](const std::vector<double>& v, size_t i) { return v.empty() ? nlohmann::json(nullptr) : nlohmann::json(v[i]); };
   out.report = {{"reference", {{"x_px", points[static_cast<size_t>(ref)].expected.x}, {"y_px", points[static_cast<size_t>(ref)].expected.y}}},
                 {"points", list},
@@ -117,7 +123,10 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
                              {"pairs", pairwise.size()},
                              {"pairwise_min_log_ncc", or_null(pairwise, 0)},
                              {"pairwise_median_log_ncc", or_null(pairwise, pairwise.size() / 2)},
-                             {"worst_point", worst < 0 ? nlohmann::json(nullptr) : list[static_cast<size_t>(worst)]}}}};
+                             {"worst_point", worst < 0 ? nlohmann::json(nullptr) : list[static_cast<size_t>(worst)]},
+                             {"field_similarity", out.fit.to_json()}}}};
+  out.report["field_similarity"] = out.fit.to_json();
+  out.field_curve = render_field_curve(out.fit);
 
   // Heatmap: colours scaled to the scores, each point labelled (psf_heatmap.h).
   std::vector<HeatmapPoint> marks;
@@ -131,7 +140,9 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
                                                     : "n/a";
     marks.push_back({points[i].expected, sims[i].comparable ? std::optional<double>(sims[i].log_ncc) : std::nullopt, label, is_ref});
   }
-  out.heatmap = render_similarity_heatmap(marks, frame, plate_mm_to_px).image;
+  std::optional<HeatmapRadius> circle;
+  if (out.fit.radius_px) circle = HeatmapRadius{points[static_cast<size_t>(ref)].expected, *out.fit.radius_px, out.fit.threshold};
+  out.heatmap = render_similarity_heatmap(marks, frame, plate_mm_to_px, circle).image;
 
   // Contact sheet: PSFs in field order (rows by y, then x), log-scaled 1e-7 .. 1.
   std::vector<size_t> order(points.size());

@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "daemon/analysis/psf_field_curve.h"
 #include "daemon/analysis/psf_similarity.h"
 
 namespace flarerig {
@@ -23,11 +24,15 @@ struct FieldPoint {
 cv::Rect field_window(cv::Point2d expected, cv::Size frame, int max_radius);
 
 struct FieldResult {
-  nlohmann::json report;            // similarity.json
+  nlohmann::json report;            // similarity.json; report["summary"]["field_similarity"] is the curve fit
   cv::Mat heatmap, contact_sheet;   // CV_8UC3
+  cv::Mat field_curve;              // CV_8UC3: similarity against distance from the reference
+  FieldFit fit;
 };
 
-// plate_mm_to_px (3x3, optional): the heatmap's axes also read in plate millimetres.
-Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius, const cv::Mat& plate_mm_to_px = {});
+// plate_mm_to_px (3x3, optional): the heatmap's axes also read in plate millimetres. `fit`: the
+// threshold and the optics for similarity against field distance (psf_field_curve.h).
+Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv::Size frame, int max_radius, const cv::Mat& plate_mm_to_px = {},
+                                      const FieldFitOptions& fit = {});
 
 }  // namespace flarerig

@@ -104,7 +104,8 @@ HeatmapScale heatmap_scale_for(const std::vector<HeatmapPoint>& points) {
   return {mid - span / 2 - pad, mid + span / 2 + pad};
 }
 
-Heatmap render_similarity_heatmap(const std::vector<HeatmapPoint>& points, cv::Size frame, const cv::Mat& plate_mm_to_px) {
+Heatmap render_similarity_heatmap(const std::vector<HeatmapPoint>& points, cv::Size frame, const cv::Mat& plate_mm_to_px,
+                                  const std::optional<HeatmapRadius>& radius) {
   Heatmap m;
   m.zoom = std::min(1.0, 800.0 / frame.width);
   const cv::Size hs(static_cast<int>(frame.width * m.zoom), static_cast<int>(frame.height * m.zoom));
@@ -127,6 +128,15 @@ Heatmap render_similarity_heatmap(const std::vector<HeatmapPoint>& points, cv::S
   cv::Mat plot;
   cv::resize(cells, plot, hs, 0, 0, cv::INTER_NEAREST);
   plot.copyTo(m.image(m.plot));
+  if (radius) {
+    // Inside the circle the similarity stays >= the threshold: sources there share one flare template.
+    const cv::Point c(m.plot.x + static_cast<int>(radius->centre_px.x * m.zoom), m.plot.y + static_cast<int>(radius->centre_px.y * m.zoom));
+    cv::Mat layer = m.image.clone();
+    cv::circle(layer, c, static_cast<int>(std::lround(radius->radius_px * m.zoom)), cv::Scalar(60, 60, 255), 2, cv::LINE_AA);
+    layer(m.plot).copyTo(m.image(m.plot));  // clipped to the plot
+    text(m.image, fmt::format("red circle: similarity >= {:.2f} within {:.0f} px", radius->threshold, radius->radius_px), {8, m.image.rows - 8}, 0.4,
+         cv::Scalar(110, 110, 255));
+  }
   std::optional<double> minimum;
   for (const auto& p : points) {
     if (p.score && !p.reference) minimum = minimum ? std::min(*minimum, *p.score) : *p.score;

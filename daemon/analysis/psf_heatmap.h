@@ -31,7 +31,16 @@ struct Heatmap {
   double zoom = 1;  // image px per frame px inside `plot`
 };
 
+// The field radius within which the similarity stays above a threshold (psf_field_curve.h), drawn as a
+// circle around the reference.
+struct HeatmapRadius {
+  cv::Point2d centre_px;
+  double radius_px = 0;
+  double threshold = 0.95;
+};
+
 // plate_mm_to_px: 3x3 homography (CV_64F), or empty when positions are not plate millimetres.
-Heatmap render_similarity_heatmap(const std::vector<HeatmapPoint>& points, cv::Size frame, const cv::Mat& plate_mm_to_px = {});
+Heatmap render_similarity_heatmap(const std::vector<HeatmapPoint>& points, cv::Size frame, const cv::Mat& plate_mm_to_px = {},
+                                  const std::optional<HeatmapRadius>& radius = std::nullopt);
 
 }  // namespace flarerig

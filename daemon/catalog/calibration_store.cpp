@@ -101,7 +101,7 @@ Status link_calibration_frame(Catalog& catalog, RowId capture_id, RowId point_id
 
 Result<std::vector<CalibrationFrameRef>> calibration_frames(Catalog& catalog, RowId run_id) {
   auto st = catalog.db().prepare(
-      "SELECT p.idx, f.exposure_idx, c.path, c.shutter_s FROM calibration_frame f JOIN calibration_point p ON p.id = f.point_id "
+      "SELECT p.idx, f.exposure_idx, c.path, c.shutter_s, c.focal_length_mm, c.aperture_f FROM calibration_frame f JOIN calibration_point p ON p.id = f.point_id "
       "JOIN capture c ON c.id = f.capture_id WHERE p.run_id = ?1 AND c.status = 'ok' ORDER BY p.idx, f.exposure_idx");
   if (!st) return std::unexpected(st.error());
   st->bind(1, run_id);
@@ -110,7 +110,8 @@ Result<std::vector<CalibrationFrameRef>> calibration_frames(Catalog& catalog, Ro
     auto row = st->step();
     if (!row) return std::unexpected(row.error());
     if (!*row) break;
-    out.push_back({static_cast<int>(st->column_int(0)), static_cast<int>(st->column_int(1)), st->column_text(2), st->column_double(3)});
+    out.push_back({static_cast<int>(st->column_int(0)), static_cast<int>(st->column_int(1)), st->column_text(2), st->column_double(3),
+                   st->column_double(4), st->column_double(5)});
   }
   return out;
 }
@@ -149,6 +150,17 @@ Result<nlohmann::json> list_calibrations(Catalog& catalog) {
       "FROM calibration_run c JOIN session s ON s.id = c.session_id ORDER BY c.id DESC");
   if (!st) return std::unexpected(st.error());
   return rows_as_json(*st);
+}
+
+Result<nlohmann::json> calibration_run_json(Catalog& catalog, RowId run_id) {
+  auto st = catalog.db().prepare(
+      "SELECT c.id, c.session_id, c.lens_state, c.state, c.homography_rms_px, c.report_dir, c.summary_json FROM calibration_run c WHERE c.id = ?1");
+  if (!st) return std::unexpected(st.error());
+  st->bind(1, run_id);
+  auto rows = rows_as_json(*st);
+  if (!rows) return std::unexpected(rows.error());
+  if (rows->empty()) return fail(ErrorCode::NotFound, "no calibration run " + std::to_string(run_id) + " (see `flarerig catalog calibrations`)");
+  return (*rows)[0];
 }
 
 Result<nlohmann::json> calibration_points(Catalog& catalog, RowId run_id) {

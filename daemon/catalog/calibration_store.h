@@ -36,6 +36,7 @@ struct CalibrationFrameRef {
   int exposure_idx = 0;  // -1: dark
   std::string path;
   double shutter_s = 0;
+  double focal_length_mm = 0, aperture_f = 0;  // as the camera reported them
 };
 Result<std::vector<CalibrationFrameRef>> calibration_frames(Catalog& catalog, RowId run_id);
 
@@ -44,8 +45,9 @@ Result<std::vector<CalibrationFrameRef>> calibration_frames(Catalog& catalog, Ro
 Status store_calibration_results(Catalog& catalog, RowId run_id, const nlohmann::json& points, const nlohmann::json& homography,
                                  double homography_rms_px, const nlohmann::json& summary, const std::string& report_dir);
 
-// Queries: every run (newest first), and one run's points.
+// Queries: every run (newest first), one run (its row with "summary" parsed), and one run's points.
 Result<nlohmann::json> list_calibrations(Catalog& catalog);
+Result<nlohmann::json> calibration_run_json(Catalog& catalog, RowId run_id);
 Result<nlohmann::json> calibration_points(Catalog& catalog, RowId run_id);
 
 }  // namespace flarerig

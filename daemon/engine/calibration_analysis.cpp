@@ -63,7 +63,14 @@ Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_i
   const PlateHomography fit = fit_plate_homography(plate_pts, px_pts);
   out.homography_rms_px = fit.rms_px;
   const nlohmann::json homography = fit.to_json()["matrix"];
-  auto r = analyze_psf_field(field, frame_size, plan.max_radius, fit.matrix);  // the heatmap gets plate-mm axes
+  // Similarity against field distance needs the optics: focal length and f-number as the camera reported
+  // them with the frames, the pixel pitch from the plan (or a 36 mm wide sensor, said so in the report).
+  FieldFitOptions fo;
+  fo.threshold = plan.similarity_threshold;
+  if (!frames->empty() && frames->front().focal_length_mm > 0) fo.focal_length_mm = frames->front().focal_length_mm;
+  if (!frames->empty() && frames->front().aperture_f > 0) fo.f_number = frames->front().aperture_f;
+  if (plan.pixel_pitch_um > 0) fo.pixel_pitch_mm = plan.pixel_pitch_um / 1000.0;
+  auto r = analyze_psf_field(field, frame_size, plan.max_radius, fit.matrix, fo);  // the heatmap gets plate-mm axes
   if (!r) return std::unexpected(r.error());
   // Per-point rows in plan order; points never seen get a reason, not a score.
   nlohmann::json points = nlohmann::json::array();
@@ -89,8 +96,9 @@ Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_i
     if (!f) return fail(ErrorCode::Io, "cannot write " + (dir / "similarity.json").string());
   }
   std::filesystem::rename(dir / "similarity.json.tmp", dir / "similarity.json");
-  if (!cv::imwrite((dir / "heatmap.png").string(), r->heatmap) || !cv::imwrite((dir / "contact_sheet.png").string(), r->contact_sheet))
-    return fail(ErrorCode::Io, "cannot write the heatmap / contact sheet into " + dir.string());
+  if (!cv::imwrite((dir / "heatmap.png").string(), r->heatmap) || !cv::imwrite((dir / "contact_sheet.png").string(), r->contact_sheet) ||
+      !cv::imwrite((dir / "field_curve.png").string(), r->field_curve))
+    return fail(ErrorCode::Io, "cannot write the heatmap / contact sheet / field curve into " + dir.string());
   out.points = points;
   out.homography = homography;
   out.summary = r->report["summary"];

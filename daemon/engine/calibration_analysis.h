@@ -1,6 +1,6 @@
 // The analysis at the end of a calibration run: reads the run's frames back from the catalogue (so a run
 // resumed after a crash is analysed exactly like one that never stopped), finds each source, fits the
-// plate-mm -> image-px homography, scores the field, writes similarity.json + heatmap.png +
+// plate-mm -> image-px homography, scores the field, writes similarity.json + heatmap.png + field_curve.png +
 // contact_sheet.png into the run's folder; store_calibration_outcome() puts points, metrics and summary in
 // the catalogue.
 #pragma once

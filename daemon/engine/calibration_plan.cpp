@@ -49,7 +49,8 @@ Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j) {
   if (!j.is_object()) return fail(ErrorCode::BadInput, "a calibration plan is a JSON object");
   CalibrationPlan p;
   if (auto k = only_known_keys(j, {"version", "lens_state", "notes", "grid_x", "grid_y", "origin_x_mm", "origin_y_mm", "span_x_mm", "span_y_mm",
-                                   "brackets_s", "dark", "settle_ms", "source", "level", "max_radius", "points", "settings", "locked_settings"},
+                                   "brackets_s", "dark", "settle_ms", "source", "level", "max_radius", "points", "settings", "locked_settings",
+                                   "similarity_threshold", "pixel_pitch_um"},
                                kWhat);
       !k)
     return std::unexpected(k.error());
@@ -57,7 +58,8 @@ Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j) {
                  read_field(j, "grid_y", p.grid_y, kWhat), read_field(j, "origin_x_mm", p.origin_x_mm, kWhat), read_field(j, "origin_y_mm", p.origin_y_mm, kWhat),
                  read_field(j, "span_x_mm", p.span_x_mm, kWhat), read_field(j, "span_y_mm", p.span_y_mm, kWhat), read_field(j, "brackets_s", p.brackets_s, kWhat),
                  read_field(j, "dark", p.dark, kWhat), read_field(j, "settle_ms", p.settle_ms, kWhat), read_field(j, "source", p.source, kWhat),
-                 read_field(j, "level", p.level, kWhat), read_field(j, "max_radius", p.max_radius, kWhat)})
+                 read_field(j, "level", p.level, kWhat), read_field(j, "max_radius", p.max_radius, kWhat),
+                 read_field(j, "similarity_threshold", p.similarity_threshold, kWhat), read_field(j, "pixel_pitch_um", p.pixel_pitch_um, kWhat)})
     if (!s) return std::unexpected(s.error());
   if (j.contains("points")) {
     if (!j["points"].is_array()) return fail(ErrorCode::BadInput, "calibration plan 'points' is a list of [x_mm, y_mm]");
@@ -93,6 +95,8 @@ Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j) {
   if (!(p.level > 0 && p.level <= 1)) return fail(ErrorCode::BadInput, "the source level must be in (0, 1]");
   if (p.source < 0) return fail(ErrorCode::BadInput, "the source index must be >= 0");
   if (p.max_radius < 8 || p.max_radius > 1000) return fail(ErrorCode::BadInput, "max_radius must be 8..1000 px");
+  if (!(p.similarity_threshold > 0 && p.similarity_threshold < 1)) return fail(ErrorCode::BadInput, "similarity_threshold must be in (0, 1), e.g. 0.95");
+  if (!(p.pixel_pitch_um >= 0 && p.pixel_pitch_um <= 100)) return fail(ErrorCode::BadInput, "pixel_pitch_um must be 0 (unknown) .. 100 µm");
   return p;
 }
 
@@ -100,7 +104,7 @@ nlohmann::json calibration_plan_to_json(const CalibrationPlan& p) {
   nlohmann::json j = {{"version", kPlanVersion}, {"lens_state", p.lens_state}, {"notes", p.notes}, {"grid_x", p.grid_x}, {"grid_y", p.grid_y},
                       {"origin_x_mm", p.origin_x_mm}, {"origin_y_mm", p.origin_y_mm}, {"span_x_mm", p.span_x_mm}, {"span_y_mm", p.span_y_mm},
                       {"brackets_s", p.brackets_s}, {"dark", p.dark}, {"settle_ms", p.settle_ms}, {"source", p.source}, {"level", p.level},
-                      {"max_radius", p.max_radius}};
+                      {"max_radius", p.max_radius}, {"similarity_threshold", p.similarity_threshold}, {"pixel_pitch_um", p.pixel_pitch_um}};
   if (!p.points.empty()) {
     j["points"] = nlohmann::json::array();
     for (const auto& pt : p.points) j["points"].push_back({pt.x_mm, pt.y_mm});

@@ -31,6 +31,8 @@ struct CalibrationPlan {
   int source = 0;                  // which LED of the plate is the point source
   double level = 1.0;              // its level, 0..1
   int max_radius = 60;             // largest PSF crop half-size, px (analysis)
+  double similarity_threshold = 0.95;  // the field radius is where the similarity first falls below this
+  double pixel_pitch_um = 0;       // sensor pixel pitch for field angles and d; 0: a 36 mm wide sensor is assumed
   SettingsRequest requested;                // ISO / aperture / WB asked for (the rest: as the camera is)
   std::optional<ExposureSettings> locked;   // what the run locked (the shutter follows the bracket)
 };

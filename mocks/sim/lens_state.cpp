@@ -1,7 +1,9 @@
 // Lens-state presets, reproducible from a seed.
 #include "mocks/sim/lens_state.h"
 
+#include <charconv>
 #include <cmath>
+#include <sstream>
 #include <numbers>
 #include <random>
 
@@ -14,18 +16,23 @@ const std::vector<std::string>& lens_preset_names() {
 
 namespace {
 
+// `count` is per aperture area; the specks cover the glass (extent e, in aperture radii) at that density.
 void add_dust(LensState& s, std::mt19937_64& rng, int count, double rmin, double rmax) {
-  std::uniform_real_distribution<double> pos(-1.0, 1.0), rad(rmin, rmax);
+  const double e = s.glass.extent();
+  count = static_cast<int>(std::lround(count * e * e));
+  std::uniform_real_distribution<double> pos(-e, e), rad(rmin, rmax);
   while (count > 0) {
     double u = pos(rng), v = pos(rng);
-    if (u * u + v * v > 1.0) continue;
+    if (u * u + v * v > e * e) continue;
     s.dust.push_back({u, v, rad(rng)});
     --count;
   }
 }
 
 void add_scratches(LensState& s, std::mt19937_64& rng, int count) {
-  std::uniform_real_distribution<double> pos(-0.8, 0.8), ang(0, std::numbers::pi), len(0.5, 1.4);
+  const double e = s.glass.extent();
+  count = static_cast<int>(std::lround(count * e * e));
+  std::uniform_real_distribution<double> pos(-0.8 * e, 0.8 * e), ang(0, std::numbers::pi), len(0.5, 1.4);
   for (int i = 0; i < count; ++i) {
     double cu = pos(rng), cv = pos(rng), a = ang(rng), l = len(rng) / 2;
     s.scratches.push_back({cu - l * std::cos(a), cv - l * std::sin(a), cu + l * std::cos(a), cv + l * std::sin(a), 0.012});
@@ -34,10 +41,11 @@ void add_scratches(LensState& s, std::mt19937_64& rng, int count) {
 
 }  // namespace
 
-Result<LensState> lens_preset(const std::string& name, std::uint64_t seed) {
+Result<LensState> lens_preset(const std::string& name, std::uint64_t seed, const GlassGeometry& glass) {
   LensState s;
   s.name = name;
   s.seed = seed;
+  s.glass = glass;
   std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 7);
   if (name == "clean") return s;
   if (name == "oil") {
@@ -59,6 +67,30 @@ Result<LensState> lens_preset(const std::string& name, std::uint64_t seed) {
     return fail(ErrorCode::BadInput, "unknown lens preset '" + name + "' (known: " + known + ")");
   }
   return s;
+}
+
+Result<LensState> lens_from_spec(const std::string& spec, std::uint64_t seed) {
+  std::vector<std::string> parts;
+  std::stringstream ss(spec);
+  for (std::string item; std::getline(ss, item, ':');) parts.push_back(item);
+  if (parts.empty()) return fail(ErrorCode::BadInput, "an empty lens state (e.g. oil, or oil:d=12)");
+  GlassGeometry glass;
+  for (size_t i = 1; i < parts.size(); ++i) {
+    const auto eq = parts[i].find('=');
+    const std::string key = parts[i].substr(0, eq), text = eq == std::string::npos ? "" : parts[i].substr(eq + 1);
+    double v = 0;
+    auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (eq == std::string::npos || ec != std::errc() || p != text.data() + text.size() || !(v >= 0) || v > 1000)
+      return fail(ErrorCode::BadInput, "lens state '" + spec + "': '" + parts[i] + "' must be d=MM or glass=MM (a number of mm, 0..1000)");
+    if (key == "d") glass.distance_mm = v;
+    else if (key == "glass") glass.radius_mm = v;
+    else return fail(ErrorCode::BadInput, "lens state '" + spec + "': unknown option '" + key + "' (known: d=MM, the contamination's distance from the stop; glass=MM, the glass radius)");
+  }
+  if (glass.radius_mm < glass.footprint_radius_mm)
+    return fail(ErrorCode::BadInput, "lens state '" + spec + "': the glass radius must be at least the beam footprint's (" + std::to_string(glass.footprint_radius_mm) + " mm)");
+  auto lens = lens_preset(parts[0], seed, glass);
+  if (lens) lens->name = spec;
+  return lens;
 }
 
 }  // namespace flarerig::sim

@@ -162,16 +162,13 @@ cv::Point2d phase_slope_shift(const cv::Mat& psf, const cv::Mat& ref) {
   return {-px * n / (2 * std::numbers::pi), -py * n / (2 * std::numbers::pi)};
 }
 
-cv::Mat centred_psf(const LensState& lens, const PupilGrid& grid, double wavelength_nm) {
-  // A random oil film contains a tilt (a weak prism) and asymmetric aberrations that move the image a
-  // little. The sim promises "the camera did not move => the image did not move", so the PSF is
-  // registered to the clean lens's PSF with the shift theorem (exact for any sub-pixel amount).
-  cv::Mat pupil = make_pupil(lens, grid, wavelength_nm);
+// A random oil film contains a tilt (a weak prism) and asymmetric aberrations that move the image a
+// little. The sim promises "the camera did not move => the image did not move", so the PSF is registered
+// to the PSF of the same aperture without contamination (`clean_pupil`) with the shift theorem (exact for
+// any sub-pixel amount).
+cv::Mat register_to_clean(cv::Mat pupil, const cv::Mat& clean_pupil) {
   cv::Mat psf = psf_from_pupil(pupil);
-  if (lens.oil.coverage <= 0 && lens.dust.empty() && lens.scratches.empty()) return psf;
-  LensState clean;
-  clean.defocus_waves = lens.defocus_waves;
-  const cv::Mat ref = psf_from_pupil(make_pupil(clean, grid, wavelength_nm));
+  const cv::Mat ref = psf_from_pupil(clean_pupil);
   for (int iter = 0; iter < 3; ++iter) {
     const cv::Point2d s = phase_slope_shift(psf, ref);
     if (std::hypot(s.x, s.y) < 1e-5) break;
@@ -179,6 +176,16 @@ cv::Mat centred_psf(const LensState& lens, const PupilGrid& grid, double wavelen
     psf = psf_from_pupil(pupil);
   }
   return psf;
+}
+
+bool contaminated(const LensState& lens) { return lens.oil.coverage > 0 || !lens.dust.empty() || !lens.scratches.empty(); }
+
+cv::Mat centred_psf(const LensState& lens, const PupilGrid& grid, double wavelength_nm) {
+  cv::Mat pupil = make_pupil(lens, grid, wavelength_nm);
+  if (!contaminated(lens)) return psf_from_pupil(pupil);
+  LensState clean;
+  clean.defocus_waves = lens.defocus_waves;
+  return register_to_clean(pupil, make_pupil(clean, grid, wavelength_nm));
 }
 
 // Radial raised-cosine taper to zero at the edge of the PSF support. The real tail goes on; a square
@@ -196,6 +203,98 @@ cv::Mat support_taper(int n) {
   return w;
 }
 
+
+GlassLayer make_glass_layer(const LensState& lens, const PupilGrid& grid, double wavelength_nm) {
+  GlassLayer g;
+  g.wavelength_nm = wavelength_nm;
+  g.radius_samples = grid.size / (2.0 * grid.oversampling) * (kReferenceWavelengthNm / wavelength_nm);
+  const OilFilm& oil = lens.oil;
+  if (oil.coverage <= 0) return g;
+  // The same fields as make_pupil's, drawn over the whole glass (extent in footprint radii) instead of
+  // the aperture's square.
+  const int m = 2 * static_cast<int>(std::ceil(lens.glass.extent() * g.radius_samples)) + 4;
+  g.phase = smooth_noise(m, oil.correlation * g.radius_samples, lens.seed * 31 + 1);
+  g.film = smooth_noise(m, 0.25 * g.radius_samples, lens.seed * 31 + 2);
+  if (oil.ridge_period > 0) g.ridge = smooth_noise(m, 0.4 * g.radius_samples, lens.seed * 31 + 3);
+  g.film_threshold = normal_quantile(1.0 - oil.coverage);
+  return g;
+}
+
+namespace {
+
+// Bilinear read of a glass field at sample coordinates (x, y) from its top-left.
+double sample(const cv::Mat& f, double x, double y) {
+  const int x0 = std::clamp(static_cast<int>(std::floor(x)), 0, f.cols - 2), y0 = std::clamp(static_cast<int>(std::floor(y)), 0, f.rows - 2);
+  const double a = std::clamp(x - x0, 0.0, 1.0), b = std::clamp(y - y0, 0.0, 1.0);
+  const double* r0 = f.ptr<double>(y0);
+  const double* r1 = f.ptr<double>(y0 + 1);
+  return (1 - b) * ((1 - a) * r0[x0] + a * r0[x0 + 1]) + b * ((1 - a) * r1[x0] + a * r1[x0 + 1]);
+}
+
+}  // namespace
+
+cv::Mat make_pupil(const LensState& lens, const GlassLayer& layer, const PupilGrid& grid, cv::Point2d shift_radii) {
+  const int n = grid.size;
+  const double radius = layer.radius_samples, c = n / 2.0;
+  // Whole glass samples: an interpolated read of a phase screen correlated over ~2 samples would smooth
+  // it (less scatter at half-sample shifts than at whole ones), a change of the PSF that is not the
+  // footprint's. One sample is 1/64 of the footprint radius at the default grid.
+  const cv::Point2d shift(std::round(shift_radii.x * radius) / radius, std::round(shift_radii.y * radius) / radius);
+  const double wave_scale = kReferenceWavelengthNm / layer.wavelength_nm;
+  const double rim2 = lens.glass.extent() * lens.glass.extent();
+  const OilFilm& oil = lens.oil;
+  const bool film = oil.coverage > 0 && !layer.film.empty();
+  const double gc = layer.film.empty() ? 0 : layer.film.cols / 2.0;
+  cv::Mat pupil(n, n, CV_64FC2, cv::Scalar(0, 0));
+  for (int y = 0; y < n; ++y) {
+    auto* row = pupil.ptr<cv::Vec2d>(y);
+    for (int x = 0; x < n; ++x) {
+      const double u = (x - c) / radius, v = (y - c) / radius;  // footprint coordinates (the stop)
+      const double r2 = u * u + v * v;
+      if (r2 > 1.0) continue;
+      const double gu = u + shift.x, gv = v + shift.y;          // glass coordinates
+      if (gu * gu + gv * gv > rim2) continue;                   // beyond the glass: the cat's eye
+      double amplitude = 1.0;
+      for (const auto& d : lens.dust) {
+        const double du = gu - d.u, dv = gv - d.v;
+        if (du * du + dv * dv < d.radius * d.radius) { amplitude = 0; break; }
+      }
+      if (amplitude == 0) continue;
+      for (const auto& s : lens.scratches) {
+        if (segment_distance(gu, gv, s) < s.width / 2) { amplitude = 0.05; break; }
+      }
+      double phase = 2 * std::numbers::pi * lens.defocus_waves * wave_scale * (2 * r2 - 1);  // the lens's own, on the stop
+      if (film) {
+        const double sx = gc + gu * radius, sy = gc + gv * radius;
+        if (sample(layer.film, sx, sy) > layer.film_threshold) {
+          amplitude *= oil.transmission;
+          double p = oil.phase_rms_rad * sample(layer.phase, sx, sy);
+          if (oil.ridge_period > 0) {
+            const double warp = 0.15 * sample(layer.ridge, sx, sy);
+            p += 0.6 * std::sin(2 * std::numbers::pi * (gu * 0.8 + gv * 0.6 + warp) / oil.ridge_period);
+          }
+          phase += p * wave_scale;
+        }
+      }
+      row[x] = cv::Vec2d(amplitude * std::cos(phase), amplitude * std::sin(phase));
+    }
+  }
+  return pupil;
+}
+
+double footprint_inside_glass(const LensState& lens, cv::Point2d shift) {
+  // Area of the unit disc inside the rim disc (radius e) whose centre is |shift| away.
+  const double e = lens.glass.extent(), s = std::hypot(shift.x, shift.y);
+  if (s + 1 <= e) return 1.0;
+  if (s >= e + 1) return 0.0;
+  // Lens (two-circle intersection) area, radii 1 and e, centres s apart.
+  const double a1 = std::acos(std::clamp((s * s + 1 - e * e) / (2 * s), -1.0, 1.0));
+  const double a2 = std::acos(std::clamp((s * s + e * e - 1) / (2 * s * e), -1.0, 1.0));
+  const double k = std::max(0.0, (-s + 1 + e) * (s + 1 - e) * (s - 1 + e) * (s + 1 + e));
+  const double area = a1 + e * e * a2 - 0.5 * std::sqrt(k);
+  return std::clamp(area / std::numbers::pi, 0.0, 1.0);
+}
+
 PsfSet make_psf_set(const LensState& lens, const PupilGrid& grid) {
   PsfSet set;
   const cv::Mat taper = support_taper(grid.size);
@@ -205,6 +304,26 @@ PsfSet make_psf_set(const LensState& lens, const PupilGrid& grid) {
     double s = cv::sum(set.band[b])[0];  // renormalise after the float conversion
     set.band[b] /= s;
   }
+  return set;
+}
+
+PsfSet make_psf_set(const LensState& lens, const std::array<GlassLayer, 3>& layers, const PupilGrid& grid, cv::Point2d shift) {
+  PsfSet set;
+  const cv::Mat taper = support_taper(grid.size);
+  LensState clean;
+  clean.defocus_waves = lens.defocus_waves;
+  clean.glass = lens.glass;  // the same cat's eye, no contamination: the registration target
+  const GlassLayer bare;
+  for (size_t b = 0; b < 3; ++b) {
+    GlassLayer none = bare;
+    none.wavelength_nm = layers[b].wavelength_nm;
+    none.radius_samples = layers[b].radius_samples;
+    const cv::Mat pupil = make_pupil(lens, layers[b], grid, shift);
+    const cv::Mat psf64 = (contaminated(lens) ? register_to_clean(pupil, make_pupil(clean, none, grid, shift)) : psf_from_pupil(pupil)).mul(taper);
+    psf64.convertTo(set.band[b], CV_32F);
+    set.band[b] /= cv::sum(set.band[b])[0];
+  }
+  set.throughput = footprint_inside_glass(lens, shift);
   return set;
 }
 

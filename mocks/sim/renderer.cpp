@@ -225,23 +225,49 @@ cv::Mat fft_convolve(const cv::Mat& image, const cv::Mat& kernel) {
   return full(cv::Rect(kernel.cols / 2, kernel.rows / 2, image.cols, image.rows)).clone();
 }
 
-cv::Mat render_splat(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults, const RenderOptions& o) {
+namespace {
+
+cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const SourcePsf* source_psf, const SceneFaults& faults, const RenderOptions& o) {
   SceneLayers layers = scene_layers(world, faults);
+  if (source_psf) {
+    // Natural vignetting of the background: cos^4 of each pixel's field angle (the sim's 35 mm lens on
+    // a 36 mm wide sensor, as field_psf.h).
+    const cv::Size size = layers.background.size();
+    const double k = 36.0 / size.width / 35.0, cx = (size.width - 1) / 2.0, cy = (size.height - 1) / 2.0;
+    for (int y = 0; y < size.height; ++y) {
+      auto* row = layers.background.ptr<cv::Vec3f>(y);
+      for (int x = 0; x < size.width; ++x) {
+        const double t2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) * k * k, c2 = 1 / (1 + t2);
+        row[x] *= static_cast<float>(c2 * c2);
+      }
+    }
+  }
   std::vector<cv::Mat> bg_bands;
   cv::split(layers.background, bg_bands);
   std::vector<cv::Mat> lit(3);
   for (int b = 0; b < 3; ++b) lit[b] = background_through_lens(bg_bands[b], psf.band[b], o);
   cv::Mat img;
   cv::merge(lit, img);
-  const int half = psf.size() / 2;
   for (const auto& s : layers.sources) {
+    const PsfSet& here = source_psf ? (*source_psf)(s.at) : psf;
+    const int half = here.size() / 2;
     cv::Point origin;
     cv::Mat fp = source_footprint(s, origin);
     for (int b = 0; b < 3; ++b)
-      add_patch(img, b, fft_convolve_full(fp, psf.band[b]), origin - cv::Point(half, half), s.flux[b]);
+      add_patch(img, b, fft_convolve_full(fp, here.band[b]), origin - cv::Point(half, half), s.flux[b] * here.throughput);
   }
   add_ghosts(img, world, layers.sources);
   return img;
+}
+
+}  // namespace
+
+cv::Mat render_splat(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults, const RenderOptions& o) {
+  return render_splat_impl(world, psf, nullptr, faults, o);
+}
+
+cv::Mat render_splat(const SimWorld& world, const PsfSet& background_psf, const SourcePsf& source_psf, const SceneFaults& faults, const RenderOptions& o) {
+  return render_splat_impl(world, background_psf, &source_psf, faults, o);
 }
 
 cv::Mat render_reference(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults) {

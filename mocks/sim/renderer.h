@@ -3,6 +3,8 @@
 // gets the PSF core at full resolution plus the PSF tail at reduced resolution.
 // reference: one full-frame FFT convolution of everything with the full PSF, to measure the shortcut.
 #pragma once
+#include <functional>
+
 #include <opencv2/core.hpp>
 
 #include "mocks/sim/night_scene.h"
@@ -34,6 +36,12 @@ struct RenderOptions {
 cv::Mat fft_convolve(const cv::Mat& image, const cv::Mat& kernel);
 
 cv::Mat render_splat(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults, const RenderOptions& options = {});
+// A field-dependent lens: each light source gets the PSF of its image position (field_psf.h), its flux
+// scaled by that PSF's throughput (cos^4, the cat's eye); the dim background gets `background_psf` and
+// the cos^4 falloff.
+using SourcePsf = std::function<const PsfSet&(cv::Point2d image_px)>;
+cv::Mat render_splat(const SimWorld& world, const PsfSet& background_psf, const SourcePsf& source_psf, const SceneFaults& faults,
+                     const RenderOptions& options = {});
 cv::Mat render_reference(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults);
 
 // Exact sub-pixel translation of a sampled image (band-limited interpretation, reflect-padded DFT phase

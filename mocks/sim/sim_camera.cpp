@@ -97,15 +97,31 @@ Status SimCamera::lock(const ExposureSettings& s) {
   return {};
 }
 
-const PsfSet& SimCamera::current_psf() {
+std::string SimCamera::psf_key() const {
   const LensState& lens = world_->lens;
   std::ostringstream key;
-  key << lens.name << '/' << lens.seed << '/' << settings_.aperture_f << '/' << lens.dust.size() << '/' << lens.oil.coverage;
-  auto it = psf_cache_.find(key.str());
+  key << lens.name << '/' << lens.seed << '/' << settings_.aperture_f << '/' << lens.dust.size() << '/' << lens.oil.coverage << '/'
+      << lens.glass.distance_mm << '/' << lens.glass.radius_mm;
+  return key.str();
+}
+
+const PsfSet& SimCamera::current_psf() {
+  const std::string key = psf_key();
+  auto it = psf_cache_.find(key);
   if (it != psf_cache_.end()) return it->second;
+  if (world_->lens.glass.field_dependent()) return psf_cache_.emplace(key, current_field_psf().at_shift({0, 0})).first->second;
   PupilGrid grid = options_.grid;
   grid.oversampling = options_.grid.oversampling * settings_.aperture_f / 8.0;  // diffraction grows with N
-  return psf_cache_.emplace(key.str(), make_psf_set(lens, grid)).first->second;
+  return psf_cache_.emplace(key, make_psf_set(world_->lens, grid)).first->second;
+}
+
+FieldPsf& SimCamera::current_field_psf() {
+  const std::string key = psf_key();
+  auto it = field_cache_.find(key);
+  if (it != field_cache_.end()) return *it->second;
+  PupilGrid grid = options_.grid;
+  grid.oversampling = options_.grid.oversampling * settings_.aperture_f / 8.0;
+  return *field_cache_.emplace(key, std::make_unique<FieldPsf>(world_->lens, grid)).first->second;
 }
 
 Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
@@ -131,12 +147,20 @@ Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
   }
   faults.pose = pose_;
   cv::Mat irradiance;
+  const SimWorld* scene = world_.get();
+  SimWorld with_extra;
   if (options_.extra_sources) {
-    SimWorld world = *world_;  // shares the background pixels; only the source list differs
-    for (const auto& s : options_.extra_sources()) world.sources.push_back(s);
-    irradiance = render_splat(world, current_psf(), faults, options_.render);
+    with_extra = *world_;  // shares the background pixels; only the source list differs
+    for (const auto& s : options_.extra_sources()) with_extra.sources.push_back(s);
+    scene = &with_extra;
+  }
+  if (world_->lens.glass.field_dependent()) {
+    FieldPsf& field = current_field_psf();
+    const cv::Size size = scene->size();
+    const SourcePsf at = [&field, size](cv::Point2d p) -> const PsfSet& { return field.at_pixel(p, size); };
+    irradiance = render_splat(*scene, current_psf(), at, faults, options_.render);
   } else {
-    irradiance = render_splat(*world_, current_psf(), faults, options_.render);
+    irradiance = render_splat(*scene, current_psf(), faults, options_.render);
   }
   Frame frame;
   const std::uint64_t base = options_.noise_seed ? options_.noise_seed : world_->seed * 7919;

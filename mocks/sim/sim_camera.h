@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "drivers/camera.h"
+#include "mocks/sim/field_psf.h"
 #include "mocks/sim/night_scene.h"
 #include "mocks/sim/pupil_psf.h"
 #include "mocks/sim/renderer.h"
@@ -56,6 +57,8 @@ class SimCamera : public Camera {
   SimWorld& world() { return *world_; }
   // The PSF for the world's current lens state at the current aperture (cached).
   const PsfSet& current_psf();
+  // The field-dependent PSFs of the current lens state (a lens with d > 0) at the current aperture.
+  FieldPsf& current_field_psf();
 
  private:
   std::shared_ptr<SimWorld> world_;
@@ -65,7 +68,9 @@ class SimCamera : public Camera {
   bool open_ = false;
   bool disconnected_ = false;
   int shots_ = 0;
+  std::string psf_key() const;
   std::map<std::string, PsfSet> psf_cache_;
+  std::map<std::string, std::unique_ptr<FieldPsf>> field_cache_;
 };
 
 }  // namespace flarerig::sim

@@ -24,7 +24,7 @@ void SimLensOperator::enter_calibration_lab(const std::string& lens_state) {
   world_->background = cv::Mat::zeros(world_->background.size(), CV_32FC3);
   world_->sources.clear();
   world_->ghosts.clear();
-  if (auto lens = lens_preset(lens_state, 5)) world_->lens = *lens;
+  if (auto lens = lens_from_spec(lens_state, 5)) world_->lens = *lens;  // "oil", "oil:d=12", ...
 }
 
 void SimLensOperator::leave_calibration_lab() {

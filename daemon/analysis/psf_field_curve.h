@@ -1,0 +1,62 @@
+// Similarity against field distance (#19): where the similarity effect holds and how fast it fades.
+//
+// The contamination sits a distance d in front of the stop, so two sources r px apart see beam footprints
+// on it shifted by s = d * r * pitch / f (docs/psf-similarity.md, "Geometry"). Their scattered fields
+// correlate as the two footprints overlap: the overlap fraction of two discs of diameter D = f / N whose
+// centres are s apart, ov(s / D) = (2/pi) (acos x - x sqrt(1 - x^2)), which reaches 0 at s = D. The
+// log-PSF similarity follows it linearly above a step at the smallest shifts (the log weights the speckle's
+// dark parts, which move first):
+//
+//   sim(r) = floor + A * ov(r / r0),   r0 = D f / (d pitch)   (the distance at which the footprints part)
+//
+// floor and A are fitted by least squares for each r0, r0 by a search; d = D f / (r0 pitch).
+#pragma once
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+namespace flarerig {
+
+struct FieldFitOptions {
+  double threshold = 0.95;                 // the radius is where the similarity first falls below this
+  std::optional<double> focal_length_mm;   // from the frames' metadata: needed for degrees
+  std::optional<double> f_number;          // footprint diameter D = f / N: needed for d
+  std::optional<double> pixel_pitch_mm;    // unset: a 36 mm wide (full-frame) sensor is assumed
+  int pupil_px_per_radius = 64;            // the unit of shift_px_per_deg: the sim's pupil grid (PupilGrid{})
+};
+
+struct FieldFit {
+  double threshold = 0.95;
+  std::vector<std::pair<double, double>> curve;  // (distance from the reference px, log-NCC), by distance
+  std::optional<double> radius_px, radius_mm;    // similarity >= threshold within; null: never below
+  bool declines = false;          // the similarity measurably falls with distance
+  std::optional<double> r0_px;    // where the footprints part (fit), when it declines
+  double floor = 1, amplitude = 0, rms = 0;
+  bool knee_observed = false;     // r0 inside the measured distances (else the fit extrapolates)
+  std::optional<double> shift_px_per_deg;  // footprint shift per degree of field angle, pupil px
+  std::optional<double> fitted_d_mm;
+  double pixel_pitch_mm = 0;
+  bool pitch_assumed = false;
+  bool flagged = false;           // the similarity falls below the threshold inside the measured field
+  std::string flag;               // why it is flagged (empty when not)
+  std::string note;               // how the fit went
+  // sim(r) of the fit (floor + A ov(r / r0)); 1 when it does not decline.
+  double model(double r) const;
+  // The "field_similarity" object (docs/psf-similarity.md lists the keys).
+  nlohmann::json to_json() const;
+};
+
+// Footprint overlap fraction of two equal discs whose centres are x diameters apart.
+double footprint_overlap(double x);
+
+// `points`: (distance from the reference px, log-NCC) of every scored point but the reference; frame
+// width for the assumed pixel pitch.
+FieldFit fit_field_similarity(std::vector<std::pair<double, double>> points, int frame_width, const FieldFitOptions& options = {});
+
+// The curve as a picture: points, the fit, the threshold and the radius.
+cv::Mat render_field_curve(const FieldFit& fit);
+
+}  // namespace flarerig
