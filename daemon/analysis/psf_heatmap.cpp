@@ -134,7 +134,7 @@ Heatmap render_similarity_heatmap(const std::vector<HeatmapPoint>& points, cv::S
     cv::Mat layer = m.image.clone();
     cv::circle(layer, c, static_cast<int>(std::lround(radius->radius_px * m.zoom)), cv::Scalar(60, 60, 255), 2, cv::LINE_AA);
     layer(m.plot).copyTo(m.image(m.plot));  // clipped to the plot
-    text(m.image, fmt::format("red circle: similarity >= {:.2f} within {:.0f} px", radius->threshold, radius->radius_px), {8, m.image.rows - 8}, 0.4,
+    text(m.image, fmt::format("red circle: similarity >= {:.2f} within {:.0f} px", radius->threshold, radius->radius_px), {90, 36}, 0.4,
          cv::Scalar(110, 110, 255));
   }
   std::optional<double> minimum;

@@ -309,6 +309,11 @@ PsfSet make_psf_set(const LensState& lens, const PupilGrid& grid) {
 
 PsfSet make_psf_set(const LensState& lens, const std::array<GlassLayer, 3>& layers, const PupilGrid& grid, cv::Point2d shift) {
   PsfSet set;
+  set.throughput = footprint_inside_glass(lens, shift);
+  if (set.throughput <= 0) {  // the footprint is past the glass's rim: no light at all
+    for (auto& b : set.band) b = cv::Mat::zeros(grid.size, grid.size, CV_32F);
+    return set;
+  }
   const cv::Mat taper = support_taper(grid.size);
   LensState clean;
   clean.defocus_waves = lens.defocus_waves;
@@ -323,7 +328,6 @@ PsfSet make_psf_set(const LensState& lens, const std::array<GlassLayer, 3>& laye
     psf64.convertTo(set.band[b], CV_32F);
     set.band[b] /= cv::sum(set.band[b])[0];
   }
-  set.throughput = footprint_inside_glass(lens, shift);
   return set;
 }
 

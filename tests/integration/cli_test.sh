@@ -210,7 +210,14 @@ check "psf analyze: a field with no usable PSF is a clear error" "[ $rc_edge -eq
 check "calibrate --sim: similarity holds for one oil pupil, homography fits" "jq -e '.state == \"done\" and .result.summary.scored == 4 and .result.summary.median_log_ncc > 0.9 and .result.homography_rms_px < 0.5' cal.json > /dev/null"
 check "calibrate: 4 x (6 exposures + dark) frames catalogued as psf / dark" "[ \"\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM capture WHERE kind='psf'\")/\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM capture WHERE kind='dark'\")\" = 24/4 ]"
 "$bin" catalog calibration 1 --root cal --json > calpts.json
-check "catalog calibration: points with plate and image positions and metrics" "jq -e 'length == 4 and all(.[]; .log_ncc > 0.9 and .ee80_px > 0 and (.x_px | type) == \"number\" and .plate_x_mm >= 0)' calpts.json > /dev/null"
+check "catalog calibration: points with plate and image positions and metrics" "jq -e '.points | length == 4 and all(.[]; .log_ncc > 0.9 and .ee80_px > 0 and (.x_px | type) == \"number\" and .plate_x_mm >= 0)' calpts.json > /dev/null"
+check "catalog calibration: the field similarity of an oil film on the stop: no decline, no radius (#19)" \
+  "jq -e '.field_similarity.threshold == 0.95 and .field_similarity.radius_px == null and .field_similarity.shift_px_per_deg == 0 and (.field_similarity.curve | length) == 3' calpts.json > /dev/null"
+# #19: the oil 20 mm in front of the stop: the similarity fades across the lab's grid, d is fitted, the radius flagged.
+"$bin" calibrate --root cald --sim --lens-state oil:d=20 --grid 3x2 --brackets 1/10000,1/100,1 --settle-ms 0 > cald.txt 2> cald.err || cat cald.err
+"$bin" catalog calibration 1 --root cald --json > caldpts.json
+check "calibrate --sim oil:d=20: similarity falls with distance, d fitted, the radius flagged and drawn (accuracy: test_psf_field)" \
+  "jq -e '.field_similarity.flagged and .field_similarity.radius_px > 0 and .field_similarity.fitted_d_mm > 0 and .field_similarity.shift_px_per_deg > 0' caldpts.json > /dev/null && grep -q 'FLAGGED' cald.txt && grep -q 'fitted d' cald.txt && [ -s cald/calibrations/c0001/field_curve.png ]"
 "$bin" calibrate --root cal --reanalyse 1 --max-radius 40 --json > calre.json 2> /dev/null
 check "calibrate --reanalyse: a finished run analysed again from its frames with another crop" \
   "jq -e '.result.summary.scored == 4' calre.json > /dev/null && jq -e '.run.plan.max_radius == 40' cal/calibrations/c0001/similarity.json > /dev/null && [ \"\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM event WHERE kind='calibration_reanalysed'\")\" = 1 ]"

@@ -1,4 +1,5 @@
-// PSF similarity on the sim: one degraded pupil across the field scores high, a different pupil lower; a
+// PSF similarity on the sim: a field-dependent pupil scores high nearby and low across the frame (one on
+// the stop high everywhere), a different pupil lower; a
 // PSF cut by the border is flagged, not called dissimilar; HDR recovers 1e6 of dynamic range; an empty
 // patch has a reason.
 #include <cmath>
@@ -9,6 +10,7 @@
 #include "daemon/analysis/psf_field_input.h"
 #include "daemon/analysis/psf_similarity.h"
 #include "drivers/core/image_io.h"
+#include "mocks/sim/field_psf.h"
 #include "mocks/sim/renderer.h"
 
 namespace flarerig {
@@ -27,24 +29,51 @@ HdrResult point_source(const sim::LensState& lens, double x, double y) {
   return h;
 }
 
-TEST(PsfSimilarity, OneDegradedPupilKeepsItsShapeAcrossTheField) {
-  const auto oil = *sim::lens_preset("oil", 5);
-  const PsfPatch centre = extract_psf(point_source(oil, 512.3, 341.7), {512, 342}, 60);
+// The same point source through a field-dependent lens (the oil d mm in front of the stop): each position
+// gets the PSF of its own footprint on the glass.
+HdrResult point_source_at_field(sim::FieldPsf& field, double x, double y) {
+  sim::SimWorld w;
+  w.background = cv::Mat::zeros(683, 1024, CV_32FC3);
+  w.sources.push_back({x, y, 1.0, cv::Vec3d(1e4, 1e4, 1e4)});
+  const sim::SourcePsf psf = [&](cv::Point2d p) -> const sim::PsfSet& { return field.at_pixel(p, w.background.size()); };
+  cv::Mat irr = sim::render_splat(w, field.at_shift({0, 0}), psf, {});
+  HdrResult h;
+  to_luminance(irr).convertTo(h.radiance, CV_64F);
+  h.unresolved = cv::Mat::zeros(h.radiance.size(), CV_8U);
+  return h;
+}
+
+// Not true by construction: with the oil 15 mm in front of the stop the PSFs differ across the field, and
+// the similarity must say where — high next to the reference, clearly lower across the frame. The
+// extraction still finds every source where it is.
+TEST(PsfSimilarity, AFieldDependentPupilIsSimilarNearbyAndNotAcrossTheFrame) {
+  sim::GlassGeometry g;
+  g.distance_mm = 15;
+  sim::FieldPsf field(*sim::lens_preset("oil", 5, g), {});
+  const PsfPatch centre = extract_psf(point_source_at_field(field, 512.3, 341.7), {512, 342}, 60);
   ASSERT_TRUE(centre.ok) << centre.reason;
   EXPECT_FALSE(centre.truncated);
   EXPECT_GT(centre.ee80, centre.ee50);
   EXPECT_GE(centre.ee95, centre.ee80);
-  for (cv::Point2d at : {cv::Point2d(120.6, 110.2), cv::Point2d(900.1, 130.9), cv::Point2d(200.4, 560.5), cv::Point2d(880.8, 590.3)}) {
-    const PsfPatch p = extract_psf(point_source(oil, at.x, at.y), at, 60);
-    ASSERT_TRUE(p.ok) << p.reason;
+  auto score = [&](cv::Point2d at) {
+    const PsfPatch p = extract_psf(point_source_at_field(field, at.x, at.y), at, 60);
+    EXPECT_TRUE(p.ok) << p.reason;
     EXPECT_NEAR(p.centroid.x, at.x, 0.2);
     EXPECT_NEAR(p.centroid.y, at.y, 0.2);
     const PsfSimilarity s = compare_psfs(centre, p);
-    ASSERT_TRUE(s.comparable) << s.reason;
-    EXPECT_GT(s.log_ncc, 0.97) << at;
-    EXPECT_GT(s.spectrum, 0.99) << at;
-    EXPECT_NEAR(s.ee80_ratio, 1.0, 0.1);
-  }
+    EXPECT_TRUE(s.comparable) << s.reason;
+    return s.log_ncc;
+  };
+  const double near = score({530.6, 350.2}), far1 = score({120.6, 110.2}), far2 = score({900.1, 590.3});
+  EXPECT_GT(near, 0.95) << "20 px from the reference the footprints overlap almost fully";
+  EXPECT_LT(far1, near - 0.02);
+  EXPECT_LT(far2, near - 0.02);
+  EXPECT_LT(std::max(far1, far2), 0.95) << "across the frame the footprints have parted";
+  // The same lens with the oil on the stop: one PSF, similar everywhere.
+  sim::FieldPsf on_stop(*sim::lens_preset("oil", 5), {});
+  const PsfPatch c0 = extract_psf(point_source_at_field(on_stop, 512.3, 341.7), {512, 342}, 60);
+  const PsfPatch f0 = extract_psf(point_source_at_field(on_stop, 900.1, 590.3), {900, 590}, 60);
+  EXPECT_GT(compare_psfs(c0, f0).log_ncc, 0.99);
 }
 
 TEST(PsfSimilarity, ADifferentPupilOrACleanLensScoresClearlyLower) {

@@ -1,0 +1,122 @@
+// The sim's field-dependent lens (#19): d = 0 is today's one PSF exactly; d > 0 moves the footprint by
+// d tan(theta) across the glass (the PSF changes, its registration does not move it); cos^4 and the cat's
+// eye at the field's edge; lens specs.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "mocks/sim/field_psf.h"
+#include "mocks/sim/renderer.h"
+#include "mocks/sim/sim_camera.h"
+
+namespace flarerig::sim {
+namespace {
+
+double l1(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_L1); }
+
+TEST(FieldPsf, OnTheStopEveryPositionGetsTheShiftInvariantPsfExactly) {
+  const LensState oil = *lens_preset("oil", 5);
+  ASSERT_FALSE(oil.glass.field_dependent());
+  const PsfSet one = make_psf_set(oil, {});
+  FieldPsf field(oil, {});
+  for (cv::Point2d p : {cv::Point2d(10, 10), cv::Point2d(1000, 600), cv::Point2d(512, 341)}) {
+    const PsfSet& here = field.at_pixel(p, {1024, 683});
+    for (int b = 0; b < 3; ++b) EXPECT_EQ(l1(here.band[b], one.band[b]), 0.0);
+    EXPECT_EQ(here.throughput, 1.0);
+  }
+  // lens_from_spec without options is the preset.
+  const LensState spec = *lens_from_spec("dust", 3), preset = *lens_preset("dust", 3);
+  ASSERT_EQ(spec.dust.size(), preset.dust.size());
+  EXPECT_EQ(spec.dust[0].u, preset.dust[0].u);
+}
+
+TEST(FieldPsf, AFootprintShiftChangesThePsfInProportionToTheShift) {
+  GlassGeometry g;
+  g.distance_mm = 15;
+  const LensState oil = *lens_preset("oil", 5, g);
+  FieldPsf field(oil, {});
+  const PsfSet axis = field.at_shift({0, 0});
+  double last = 0;
+  for (double s : {0.05, 0.2, 0.6, 1.5}) {
+    const PsfSet moved = field.at_shift({s, 0});
+    const double change = l1(moved.band[1], axis.band[1]);
+    EXPECT_GT(change, last) << "shift " << s;
+    last = change;
+    // Registered: the core does not move with the footprint (the camera did not move).
+    cv::Point peak_a, peak_b;
+    cv::minMaxLoc(axis.band[1], nullptr, nullptr, nullptr, &peak_a);
+    cv::minMaxLoc(moved.band[1], nullptr, nullptr, nullptr, &peak_b);
+    EXPECT_LE(cv::norm(peak_a - peak_b), 1.0);
+    EXPECT_NEAR(cv::sum(moved.band[1])[0], 1.0, 1e-4);
+  }
+  // The same shift twice is the same PSF; a clean glass at d > 0 stays the clean PSF anywhere.
+  EXPECT_EQ(l1(field.at_shift({0.3, 0.1}).band[0], field.at_shift({0.3, 0.1}).band[0]), 0.0);
+  const LensState clean = *lens_preset("clean", 1, g);
+  FieldPsf cf(clean, {});
+  EXPECT_LT(l1(cf.at_shift({0.8, 0.3}).band[1], make_psf_set(*lens_preset("clean", 1), {}).band[1]), 1e-5);
+}
+
+TEST(FieldPsf, FieldAngleGeometryCos4AndTheCatsEye) {
+  const FieldOptics optics;
+  const cv::Size frame(1024, 683);
+  const cv::Point2d t = field_tangent({1023, 341}, frame, optics);
+  EXPECT_NEAR(t.x, 511.5 * 36.0 / 1024 / 35.0, 1e-12);
+  EXPECT_NEAR(t.y, 0.0, 1e-12);  // row 341 is the middle of 683 rows
+  GlassGeometry g;
+  g.distance_mm = 20;
+  g.radius_mm = 6;  // a small window: the footprint leaves it at the field's edge
+  const LensState oil = *lens_preset("oil", 5, g);
+  const cv::Point2d s = footprint_shift(oil, t);
+  EXPECT_NEAR(s.x, 20 * t.x / (35.0 / 16), 1e-12);
+  EXPECT_NEAR(footprint_inside_glass(oil, {0, 0}), 1.0, 1e-12);
+  const double e = g.radius_mm / g.footprint_radius_mm;
+  EXPECT_NEAR(footprint_inside_glass(oil, {e - 1, 0}), 1.0, 1e-9);
+  EXPECT_NEAR(footprint_inside_glass(oil, {e + 1, 0}), 0.0, 1e-9);
+  const double mid = footprint_inside_glass(oil, {e, 0});
+  EXPECT_GT(mid, 0.3);
+  EXPECT_LT(mid, 0.55);
+  FieldPsf field(oil, {});
+  // 298 px from the centre the footprint is shifted by e radii: about half of it is past the rim.
+  const cv::Point2d te = field_tangent({511.5 + 298, 341}, frame, optics);
+  const PsfSet edge = field.at_angle(te), axis = field.at_angle({0, 0});
+  EXPECT_NEAR(axis.throughput, 1.0, 1e-12);
+  const double c4 = std::pow(1 + te.x * te.x + te.y * te.y, -2);
+  EXPECT_NEAR(edge.throughput, c4 * footprint_inside_glass(oil, footprint_shift(oil, te)), 1e-9);
+  EXPECT_LT(edge.throughput, 0.8 * c4) << "the cat's eye cuts the corner footprint";
+  // The cut footprint is a smaller aperture: a wider core.
+  EXPECT_LT(edge.band[1].at<float>(128, 128), axis.band[1].at<float>(128, 128));
+  // At the frame's edge the footprint is past the rim: no light, no NaN.
+  const PsfSet gone = field.at_angle(t);
+  EXPECT_EQ(gone.throughput, 0.0);
+  EXPECT_EQ(cv::countNonZero(gone.band[1]), 0);
+}
+
+TEST(FieldPsf, LensSpecsAndTheSimCamera) {
+  auto l = lens_from_spec("oil:d=12:glass=20", 5);
+  ASSERT_TRUE(l) << l.error().message;
+  EXPECT_EQ(l->glass.distance_mm, 12);
+  EXPECT_EQ(l->glass.radius_mm, 20);
+  EXPECT_EQ(l->name, "oil:d=12:glass=20");
+  // Dust covers the whole glass at the aperture's density.
+  auto dusty = *lens_from_spec("dust:d=12:glass=20", 5);
+  const double e = 20 / (35.0 / 16);
+  EXPECT_NEAR(static_cast<double>(dusty.dust.size()), 40 * e * e, 1);
+  for (const char* bad : {"oil:d=", "oil:x=3", "oil:d=-1", "oil:glass=1", "butter:d=3"}) EXPECT_FALSE(lens_from_spec(bad, 1)) << bad;
+  // The sim camera renders a field-dependent lens per source: two sources far apart get different PSFs.
+  auto world = std::make_shared<SimWorld>();
+  world->background = cv::Mat::zeros(683, 1024, CV_32FC3);
+  world->lens = *l;
+  world->sources = {{200.2, 200.3, 1.0, cv::Vec3d(1e3, 1e3, 1e3)}, {800.4, 480.1, 1.0, cv::Vec3d(1e3, 1e3, 1e3)}};
+  SimCamera cam(world, {});
+  ASSERT_TRUE(cam.open());
+  FieldPsf& f = cam.current_field_psf();
+  const PsfSet& a = f.at_pixel({200.2, 200.3}, {1024, 683});
+  const PsfSet& b = f.at_pixel({800.4, 480.1}, {1024, 683});
+  EXPECT_GT(l1(a.band[1], b.band[1]), 0.05);
+  auto frame = cam.capture(std::filesystem::temp_directory_path() / "flarerig-field-psf-test.png");
+  ASSERT_TRUE(frame) << frame.error().message;
+  std::filesystem::remove(std::filesystem::temp_directory_path() / "flarerig-field-psf-test.png");
+}
+
+}  // namespace
+}  // namespace flarerig::sim
