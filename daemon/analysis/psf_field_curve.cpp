@@ -89,6 +89,17 @@ FieldFit fit_field_similarity(std::vector<std::pair<double, double>> pts, int fr
   // of a shift-invariant lens (0.999x everywhere).
   const double explained = best.amplitude * (footprint_overlap(rmin / best_r0) - footprint_overlap(rmax / best_r0));
   f.declines = explained > 0.002;
+  double mean = 0;
+  for (const auto& pt : pts) mean += pt.second / static_cast<double>(pts.size());
+  // Flat but well below the reference's 1: the footprints had parted before the nearest point. The knee
+  // is at most the nearest distance, so d is at least what that gives.
+  const bool parted_early = !f.declines && 1 - mean > 0.01;
+  if (parted_early) {
+    f.declines = true;
+    f.floor = mean;
+    f.amplitude = 0;
+    best_r0 = rmin;
+  }
   if (!f.declines) {
     f.shift_px_per_deg = 0.0;
     f.note = fmt::format("no decline with field distance (at most {:.4f} over {:.0f}..{:.0f} px): the footprint does not move measurably, "
@@ -103,6 +114,10 @@ FieldFit fit_field_similarity(std::vector<std::pair<double, double>> pts, int fr
       f.shift_px_per_deg = 2.0 / best_r0 * px_per_deg * o.pupil_px_per_radius;
       if (o.f_number && *o.f_number > 0) f.fitted_d_mm = (*o.focal_length_mm / *o.f_number) * *o.focal_length_mm / (best_r0 * f.pixel_pitch_mm);
     }
+    if (parted_early) {
+      f.knee_observed = false;
+      f.note = fmt::format("flat at {:.4f} from the nearest point ({:.0f} px) on: the footprints had parted before it, d is a lower bound", mean, rmin);
+    } else
     f.note = f.knee_observed ? fmt::format("the footprints part at {:.0f} px from the reference (similarity {:.4f} beyond)", best_r0, best.floor)
                              : fmt::format("the similarity still falls at the edge of the measured field ({:.0f} px): d extrapolated from the curve's start", rmax);
   }
