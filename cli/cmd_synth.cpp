@@ -12,10 +12,12 @@ namespace flarerig::cli {
 namespace {
 
 struct SynthArgs {
-  std::string backgrounds, scattering, reflective, variant = "base", light_source = "keep", shard, centre, out, format = "png8", transfer = "gamma";
+  std::string backgrounds, scattering, reflective, variant = "base", light_source = "keep", shard, centre, out, format = "png8", transfer = "gamma", root;
   int count = 0, size = 512, cache_mb = 512;
   std::uint64_t seed = 0;
-  bool json = false, preview = false, quiet = false;
+  double share_radius = 0;
+  std::int64_t calibration = 0;
+  bool json = false, preview = false, quiet = false, isp = false;
 };
 
 Result<synth::SynthOptions> to_options(const SynthArgs& a) {
@@ -35,6 +37,10 @@ Result<synth::SynthOptions> to_options(const SynthArgs& a) {
   o.srgb = a.transfer == "srgb";
   o.cache_bytes = static_cast<size_t>(a.cache_mb) << 20;
   o.progress = !a.quiet;
+  o.isp = a.isp;
+  if (a.share_radius > 0) o.share_radius_px = a.share_radius;
+  if (a.calibration > 0) o.calibration = a.calibration;
+  o.root = a.root;
   std::smatch m;
   if (!a.shard.empty()) {
     if (!std::regex_match(a.shard, m, std::regex(R"((\d+)/(\d+))"))) return fail(ErrorCode::BadInput, "--shard takes i/N, e.g. 0/4");
@@ -66,7 +72,7 @@ int run_synth_command(const SynthArgs& a) {
     std::printf("%s\n", nlohmann::json{{"written", r->written}, {"already_complete", r->already_complete}, {"skipped", skipped},
                                        {"seconds", r->seconds}, {"pairs_per_second", r->written > 0 ? r->written / r->seconds : 0.0},
                                        {"decode_seconds", r->decode_seconds}, {"encode_seconds", r->encode_seconds},
-                                       {"compose_seconds", r->compose_seconds}, {"manifest", r->manifest.string()}}
+                                       {"compose_seconds", r->compose_seconds}, {"template_seconds", r->template_seconds}, {"manifest", r->manifest.string()}}
                             .dump(2)
                             .c_str());
   } else {
@@ -83,8 +89,9 @@ void add_synth_command(CLI::App& app, Action& action) {
   auto a = std::make_shared<SynthArgs>();
   auto* s = app.add_subcommand("synth", "Synthetic flare pairs the paper's way: backgrounds + scattering / reflective templates, variants base|r|rp|mr|mrp");
   s->add_option("--backgrounds", a->backgrounds, "Folder of background images (flare-free)")->required();
-  s->add_option("--scattering", a->scattering, "Scattering templates: a folder in Flare7K's layout, or sim")->required();
-  s->add_option("--reflective", a->reflective, "Reflective templates: a folder in Flare7K's layout, or sim (needed by r, rp, mr, mrp)");
+  s->add_option("--scattering", a->scattering,
+                "Scattering templates: a folder in Flare7K's layout, sim, or catalog:ROOT (real flare layers from ROOT's accepted pairs)")->required();
+  s->add_option("--reflective", a->reflective, "Reflective templates: a folder in Flare7K's layout, or sim (needed by r, rp, mr, mrp; catalog:ROOT has none)");
   s->add_option("--variant", a->variant, "base | r | rp | mr | mrp (docs/synthesis.md)")->check(CLI::IsMember({"base", "r", "rp", "mr", "mrp"}))->capture_default_str();
   s->add_option("--light-source", a->light_source, "keep the light source in the GT, or remove it (w/oL)")->check(CLI::IsMember({"keep", "remove"}))->capture_default_str();
   s->add_option("--count", a->count, "Number of pairs (items 0..N-1)");
@@ -96,12 +103,21 @@ void add_synth_command(CLI::App& app, Action& action) {
   s->add_option("--format", a->format, "png8 (encoded with the pair's transfer curve) or png16 (linear)")->check(CLI::IsMember({"png8", "png16"}))->capture_default_str();
   s->add_option("--transfer", a->transfer, "gamma (Flare7K: random gamma in [1.8, 2.2]) or srgb")->check(CLI::IsMember({"gamma", "srgb"}))->capture_default_str();
   s->add_option("--cache-mb", a->cache_mb, "Memory budget for decoded templates")->check(CLI::Range(16, 65536))->capture_default_str();
+  s->add_flag("--isp", a->isp, "ISP-aware composition (Zhou et al. 2023): auto exposure and tone curve applied after the flare is added");
+  s->add_option("--share-radius", a->share_radius,
+                "mrp: sources share one scattering template only within PX (px at --size 512; default: no limit, the paper's MRP)")
+      ->check(CLI::PositiveNumber);
+  s->add_option("--calibration", a->calibration, "mrp: take the share radius from this calibration run's field similarity (in --root's catalogue)")
+      ->check(CLI::PositiveNumber);
+  s->add_option("--root", a->root, "Dataset root whose catalogue holds --calibration RUN (default: the catalog:ROOT of --scattering)");
   s->add_flag("--preview", a->preview, "Write one sheet with every variant on one background to --out");
   s->add_flag("--quiet", a->quiet, "No progress line on stderr");
   s->add_flag("--json", a->json, "Print a JSON summary");
   s->footer("Examples:\n"
             "  flarerig synth --backgrounds bg/ --scattering Flare7K --reflective Flare7K --variant rp --count 1000 --seed 7 --out synth/\n"
             "  flarerig synth --backgrounds bg/ --scattering sim --reflective sim --variant mrp --count 100 --seed 7 --shard 0/4 --out synth/\n"
+            "  flarerig synth --backgrounds bg/ --scattering catalog:/data/rig --reflective sim --variant mrp --calibration 3 --count 100 --seed 7 --out synth/\n"
+            "  flarerig synth --backgrounds bg/ --scattering sim --reflective sim --variant rp --isp --count 100 --seed 7 --out synth/\n"
             "  flarerig synth --backgrounds bg/ --scattering sim --reflective sim --seed 7 --preview --out sheet.png\n"
             "Re-running skips items already complete (their meta/NAME.json exists). Each shard writes its own manifest.");
   s->callback([&action, a] { action = [a] { return run_synth_command(*a); }; });

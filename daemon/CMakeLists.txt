@@ -1,6 +1,6 @@
 # Libraries of the daemon that the CLI reuses: catalogue, analysis, capture (and later the flarerigd binary).
 add_library(flarerig_catalog STATIC
-  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp ${FLARERIG_MIGRATIONS_CPP})
+  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp catalog/synth_queries.cpp ${FLARERIG_MIGRATIONS_CPP})
 add_dependencies(flarerig_catalog flarerig_schema)
 target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
 
@@ -43,5 +43,5 @@ target_link_libraries(flarerig_dataset PUBLIC flarerig_catalog flarerig_analysis
 # Flare data generation the paper's way (`flarerig synth`): templates (Flare7K folder or the physics sim),
 # variants base / r / rp / mr / mrp, composition in linear light with Flare7K's augmentations.
 add_library(flarerig_synth STATIC synth/synth_types.cpp synth/templates_folder.cpp synth/templates_sim.cpp synth/layout.cpp
-  synth/compose.cpp synth/synth_context.cpp synth/synth_run.cpp synth/preview.cpp)
-target_link_libraries(flarerig_synth PUBLIC flarerig_core flarerig_sim nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
+  synth/templates_catalog.cpp synth/share_radius.cpp synth/compose.cpp synth/synth_context.cpp synth/synth_run.cpp synth/preview.cpp)
+target_link_libraries(flarerig_synth PUBLIC flarerig_core flarerig_catalog flarerig_sim nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)

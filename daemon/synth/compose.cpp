@@ -2,6 +2,7 @@
 // their placement, summed, colour-shifted, blurred, offset, clipped and added to the background.
 #include "daemon/synth/compose.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -26,29 +27,40 @@ cv::Point2d apply(const cv::Matx23d& m, cv::Point2d p) {
 }
 
 // Adds gain * template (decoded to linear) warped by `m` into `dst` (size x size, CV_32FC3). Only the
-// template region that can land in the frame is decoded.
-void add_warped(cv::Mat& dst, const cv::Mat& tmpl, bool linear, const Transfer& transfer, const cv::Matx23d& m, double gain) {
+// template region that can land in the frame (and inside `within`, the template's non-zero part when
+// known) is decoded, and only the frame rectangle it lands on is warped.
+void add_warped(cv::Mat& dst, const cv::Mat& tmpl, bool linear, const Transfer& transfer, const cv::Matx23d& m, double gain,
+                cv::Rect within = {}) {
   cv::Matx23d inverse;
   cv::invertAffineTransform(m, inverse);
   std::vector<cv::Point2f> corners;
   for (cv::Point2d p : {cv::Point2d(0, 0), cv::Point2d(dst.cols, 0), cv::Point2d(0, dst.rows), cv::Point2d(dst.cols, dst.rows)})
     corners.emplace_back(apply(inverse, p));
-  const cv::Rect region = (cv::boundingRect(corners) + cv::Size(2, 2) - cv::Point(1, 1)) & cv::Rect(0, 0, tmpl.cols, tmpl.rows);
+  cv::Rect region = (cv::boundingRect(corners) + cv::Size(2, 2) - cv::Point(1, 1)) & cv::Rect(0, 0, tmpl.cols, tmpl.rows);
+  if (within.area() > 0) region &= within + cv::Size(2, 2) - cv::Point(1, 1);
   if (region.area() == 0) return;
+  // Where the region lands: its corners mapped forward, one pixel of margin for the interpolation.
+  std::vector<cv::Point2f> landed;
+  for (cv::Point2d p : {cv::Point2d(region.x, region.y), cv::Point2d(region.br().x, region.y), cv::Point2d(region.x, region.br().y),
+                        cv::Point2d(region.br().x, region.br().y)})
+    landed.emplace_back(apply(m, p));
+  const cv::Rect roi = (cv::boundingRect(landed) + cv::Size(2, 2) - cv::Point(1, 1)) & cv::Rect(0, 0, dst.cols, dst.rows);
+  if (roi.area() == 0) return;
   const cv::Mat part = linear ? tmpl(region) : decode_to_linear(tmpl(region), transfer);
   cv::Matx23d shifted = m;
-  shifted(0, 2) += m(0, 0) * region.x + m(0, 1) * region.y;
-  shifted(1, 2) += m(1, 0) * region.x + m(1, 1) * region.y;
+  shifted(0, 2) += m(0, 0) * region.x + m(0, 1) * region.y - roi.x;
+  shifted(1, 2) += m(1, 0) * region.x + m(1, 1) * region.y - roi.y;
   cv::Mat warped;
-  cv::warpAffine(part, warped, shifted, dst.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
-  cv::scaleAdd(warped, gain, dst, dst);
+  cv::warpAffine(part, warped, shifted, roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  cv::Mat target = dst(roi);
+  cv::scaleAdd(warped, gain, target, target);
 }
 
-cv::Mat prepare_background(const cv::Mat& encoded, const AugmentPlan& a, int size, cv::Point& origin) {
+cv::Mat prepare_background(const cv::Mat& encoded, const AugmentPlan& a, const Transfer& transfer, int size, cv::Point& origin) {
   origin = {static_cast<int>(std::floor(a.crop_x * (encoded.cols - size + 1))), static_cast<int>(std::floor(a.crop_y * (encoded.rows - size + 1)))};
   origin.x = std::min(origin.x, encoded.cols - size);
   origin.y = std::min(origin.y, encoded.rows - size);
-  cv::Mat bg = decode_to_linear(encoded(cv::Rect(origin, cv::Size(size, size))), a.transfer);
+  cv::Mat bg = decode_to_linear(encoded(cv::Rect(origin, cv::Size(size, size))), transfer);
   if (a.flip_horizontal) cv::flip(bg, bg, 1);
   if (a.flip_vertical) cv::flip(bg, bg, 0);
   bg *= a.background_gain;
@@ -61,13 +73,26 @@ cv::Mat prepare_background(const cv::Mat& encoded, const AugmentPlan& a, int siz
   return cv::min(cv::max(bg, 0.0), 1.0);
 }
 
-// Colour shift, blur, DC offset (the flare only), clip.
-cv::Mat finish_flare(const cv::Mat& layer, const AugmentPlan& a, double offset) {
+// Colour shift, blur, DC offset (the flare only), clip (at white too unless the sensor clips later: ISP).
+cv::Mat finish_flare(const cv::Mat& layer, const AugmentPlan& a, double offset, bool clip_white = true) {
   cv::Mat out;
   cv::multiply(layer, cv::Scalar(a.colour_gain[0], a.colour_gain[1], a.colour_gain[2]), out);
   cv::GaussianBlur(out, out, cv::Size(), a.blur_sigma, a.blur_sigma, cv::BORDER_CONSTANT);
   if (offset != 0) out += cv::Scalar::all(offset);
-  return cv::min(cv::max(out, 0.0), 1.0);
+  out = cv::max(out, 0.0);
+  return clip_white ? cv::Mat(cv::min(out, 1.0)) : out;
+}
+
+double mean_luminance(const cv::Mat& linear) {
+  const cv::Scalar m = cv::mean(linear);
+  return 0.0722 * m[0] + 0.7152 * m[1] + 0.2126 * m[2];
+}
+
+// The camera after the sensor: e x light clipped at white, then the tone curve (once).
+cv::Mat expose_and_tone(const cv::Mat& scene, double exposure) {
+  const cv::Mat x = cv::min(scene * exposure, 1.0);
+  cv::Mat y = 3.0 - 2.0 * x;
+  return x.mul(x).mul(y);  // smoothstep (tone_curve in synth_types.h)
 }
 
 void place_reflective(ComposedPair& out, const ReflectivePlan& r, const ReflectiveTemplate& t, const SourcePlan& s,
@@ -107,7 +132,9 @@ Result<ComposedPair> compose_pair(const ComposeInputs& in) {
   if (in.scattering.size() != plan.sources.size() || in.reflective.size() != plan.reflectives.size())
     return fail(ErrorCode::Internal, "compose: templates do not match the plan");
   ComposedPair out;
-  out.background = prepare_background(in.background, a, in.size, out.crop_origin);
+  Transfer background_transfer = a.transfer;
+  background_transfer.unprocess = in.isp;
+  out.background = prepare_background(in.background, a, background_transfer, in.size, out.crop_origin);
   const cv::Size frame(in.size, in.size);
   out.scattering = cv::Mat(frame, CV_32FC3, cv::Scalar::all(0));
   out.light_source = out.scattering.clone();
@@ -117,12 +144,17 @@ Result<ComposedPair> compose_pair(const ComposeInputs& in) {
     const ScatteringTemplate& t = *in.scattering[i];
     const cv::Matx23d m = placement(t.source_at, s.at, s.scale, s.rotation_deg, s.shear_deg);
     add_warped(out.scattering, t.compound, t.linear, a.transfer, m, s.intensity);
-    add_warped(out.light_source, t.light_source, t.linear, a.transfer, m, s.intensity);
+    add_warped(out.light_source, t.light_source, t.linear, a.transfer, m, s.intensity, t.light_bounds);
     out.sources.push_back({s.at, t.source_radius * s.scale, s.intensity});
   }
   for (size_t i = 0; i < plan.reflectives.size(); ++i) {
     const ReflectivePlan& r = plan.reflectives[i];
     place_reflective(out, r, *in.reflective[i], plan.sources[r.source], in.centre, a.transfer);
+  }
+  if (in.isp) {
+    apply_isp(out, finish_flare(out.scattering + out.reflective, a, a.dc_offset, false), finish_flare(out.light_source, a, 0, false),
+              in.keep_light_source);
+    return out;
   }
   out.flare = finish_flare(out.scattering + out.reflective, a, a.dc_offset);
   const cv::Mat light = finish_flare(out.light_source, a, 0);
@@ -134,6 +166,24 @@ Result<ComposedPair> compose_pair(const ComposeInputs& in) {
   return out;
 }
 
+void apply_isp(ComposedPair& out, const cv::Mat& flare, const cv::Mat& light, bool keep_light_source) {
+  const cv::Mat scene = out.background + flare;
+  IspRecord& r = out.isp;
+  r.applied = true;
+  r.metered_background = mean_luminance(cv::min(out.background, 1.0));
+  r.metered_with_flare = mean_luminance(cv::min(scene, 1.0));
+  r.exposure = std::clamp(std::max(r.metered_background, IspLaws::kDarkMean) / std::max(r.metered_with_flare, IspLaws::kDarkMean),
+                          IspLaws::kMinExposure, 1.0);
+  out.input = expose_and_tone(scene, r.exposure);
+  const cv::Mat background = expose_and_tone(out.background, r.exposure);
+  out.gt = keep_light_source ? expose_and_tone(out.background + light, r.exposure) : background.clone();
+  out.flare = cv::max(out.input - background, 0.0);  // what the lens added, as the camera's output shows it
+  out.background = background;
+  cv::Mat y;
+  cv::transform(light, y, cv::Matx13f(0.0722f, 0.7152f, 0.2126f));
+  out.mask = y > kMaskLevel;
+}
+
 nlohmann::json describe_pair(const PairPlan& plan, const ComposedPair& pair) {
   using nlohmann::json;
   json sources = json::array(), ghosts = json::array(), reflectives = json::array();
@@ -142,7 +192,7 @@ nlohmann::json describe_pair(const PairPlan& plan, const ComposedPair& pair) {
     const auto& r = pair.sources[i];
     sources.push_back({{"x", r.at.x}, {"y", r.at.y}, {"radius", r.radius}, {"intensity", r.intensity}, {"relative_size", s.relative_size},
                        {"affine", {{"scale", s.affine_scale}, {"rotation_deg", s.rotation_deg}, {"shear_deg", s.shear_deg}}},
-                       {"template_scale", s.scale}});
+                       {"template_scale", s.scale}, {"cluster", s.cluster}});
   }
   for (const auto& g : pair.ghosts)
     ghosts.push_back({{"source", g.source}, {"x", g.at.x}, {"y", g.at.y}, {"k", g.centrosymmetric ? json(g.k) : json(nullptr)},
@@ -153,7 +203,11 @@ nlohmann::json describe_pair(const PairPlan& plan, const ComposedPair& pair) {
                            {"anchor_at", r.centrosymmetric ? json(nullptr) : json{r.anchor_at.x, r.anchor_at.y}},
                            {"rotation_deg", r.centrosymmetric ? json(nullptr) : json(r.rotation_deg)}});
   return {{"light_sources", sources}, {"ghosts", ghosts}, {"reflective_placements", reflectives},
-          {"background_crop", {pair.crop_origin.x, pair.crop_origin.y}}, {"augmentation", augment_json(plan.augment)}};
+          {"background_crop", {pair.crop_origin.x, pair.crop_origin.y}}, {"augmentation", augment_json(plan.augment)},
+          {"isp", pair.isp.applied ? json{{"exposure", pair.isp.exposure}, {"metered_background", pair.isp.metered_background},
+                                          {"metered_with_flare", pair.isp.metered_with_flare}, {"tone_curve", "smoothstep 3x^2-2x^3, after the addition"},
+                                          {"min_exposure", IspLaws::kMinExposure}, {"dark_mean", IspLaws::kDarkMean}}
+                                   : json(nullptr)}};
 }
 
 }  // namespace flarerig::synth

@@ -1,6 +1,7 @@
 // Draws a pair's layout. The order of draws is part of the output format: changing it changes every item.
 #include "daemon/synth/layout.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace flarerig::synth {
@@ -33,6 +34,19 @@ double size_law(const SourcePlan& s, int size) {
 
 }  // namespace
 
+std::vector<std::vector<size_t>> similarity_clusters(const std::vector<cv::Point2d>& positions, double radius) {
+  std::vector<std::vector<size_t>> clusters;
+  for (size_t i = 0; i < positions.size(); ++i) {
+    auto fits = [&](const std::vector<size_t>& c) {
+      return std::all_of(c.begin(), c.end(), [&](size_t j) { return cv::norm(positions[i] - positions[j]) <= radius; });
+    };
+    auto home = std::find_if(clusters.begin(), clusters.end(), fits);
+    if (home == clusters.end()) clusters.push_back({i});
+    else home->push_back(i);
+  }
+  return clusters;
+}
+
 PairPlan plan_pair(const LayoutOptions& o, std::uint64_t seed, size_t item) {
   ItemRandom rng(seed, item);
   PairPlan p;
@@ -61,16 +75,33 @@ PairPlan plan_pair(const LayoutOptions& o, std::uint64_t seed, size_t item) {
   const size_t shared_template = static_cast<size_t>(rng.next() % std::max<size_t>(o.scattering_templates, 1));
   const double shared_rotation = rng.uniform(0, 360), shared_shear = rng.uniform(-20, 20), shared_scale = rng.uniform(0.8, 1.5);
   const size_t shared_reflective = static_cast<size_t>(rng.next() % std::max<size_t>(o.reflective_templates, 1));
+  // mrp with a similarity radius: cluster 0 takes the draws above, every further cluster its own (drawn
+  // only when there is more than one cluster, so an unlimited radius keeps the paper's MRP byte for byte).
+  struct Shared { size_t scattering; double rotation, shear, scale; };
+  std::vector<Shared> per_cluster = {{shared_template, shared_rotation, shared_shear, shared_scale}};
+  std::vector<size_t> cluster_of(static_cast<size_t>(count), 0);
+  if (o.variant == Variant::Mrp) {
+    p.clusters = similarity_clusters(positions, o.share_radius_px);
+    for (size_t c = 0; c < p.clusters.size(); ++c) {
+      for (size_t i : p.clusters[c]) cluster_of[i] = c;
+      if (c == 0) continue;
+      const size_t t = static_cast<size_t>(rng.next() % std::max<size_t>(o.scattering_templates, 1));
+      const double rotation = rng.uniform(0, 360), shear = rng.uniform(-20, 20), scale = rng.uniform(0.8, 1.5);
+      per_cluster.push_back({t, rotation, shear, scale});
+    }
+  }
   for (int i = 0; i < count; ++i) {
     SourcePlan s;
     s.at = positions[static_cast<size_t>(i)];
     s.relative_size = rng.log_uniform(0.5, 2.0);
     s.intensity = rng.uniform(0.8, 3.0);
     const bool shared = o.variant == Variant::Mrp || i == 0;
-    s.scattering = shared ? shared_template : static_cast<size_t>(rng.next() % std::max<size_t>(o.scattering_templates, 1));
-    s.rotation_deg = shared ? shared_rotation : rng.uniform(0, 360);
-    s.shear_deg = shared ? shared_shear : rng.uniform(-20, 20);
-    s.affine_scale = shared ? shared_scale : rng.uniform(0.8, 1.5);
+    s.cluster = cluster_of[static_cast<size_t>(i)];
+    const Shared& mine = per_cluster[s.cluster];
+    s.scattering = shared ? mine.scattering : static_cast<size_t>(rng.next() % std::max<size_t>(o.scattering_templates, 1));
+    s.rotation_deg = shared ? mine.rotation : rng.uniform(0, 360);
+    s.shear_deg = shared ? mine.shear : rng.uniform(-20, 20);
+    s.affine_scale = shared ? mine.scale : rng.uniform(0.8, 1.5);
     s.scale = size_law(s, o.size);
     p.sources.push_back(s);
   }

@@ -3,6 +3,7 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -17,6 +18,8 @@ struct LayoutOptions {
   int size = 512;
   size_t scattering_templates = 0, reflective_templates = 0, backgrounds = 0;
   bool srgb = false;  // sRGB transfer instead of Flare7K's random gamma
+  // mrp: sources share one scattering template only within this distance (output px; infinity: all share).
+  double share_radius_px = std::numeric_limits<double>::infinity();
 };
 
 struct SourcePlan {
@@ -26,6 +29,7 @@ struct SourcePlan {
   size_t scattering = 0;       // template index
   double affine_scale = 1, rotation_deg = 0, shear_deg = 0;
   double scale = 1;            // total template scale: size law x affine scale (layout.cpp)
+  size_t cluster = 0;          // mrp: the similarity cluster (sources of one cluster share the template)
 };
 
 struct ReflectivePlan {
@@ -54,9 +58,14 @@ struct PairPlan {
   std::vector<SourcePlan> sources;
   std::vector<ReflectivePlan> reflectives;
   AugmentPlan augment;
+  std::vector<std::vector<size_t>> clusters;  // mrp: source indices per cluster (one template each)
 };
 
 PairPlan plan_pair(const LayoutOptions& options, std::uint64_t seed, size_t item);
+
+// mrp's clusters: in source order, a source joins the first cluster whose every member lies within
+// `radius` of it, else it starts a new one. Sources further apart than `radius` never share a cluster.
+std::vector<std::vector<size_t>> similarity_clusters(const std::vector<cv::Point2d>& positions, double radius);
 
 // The laws' constants, also written into docs/synthesis.md.
 struct LayoutLaws {

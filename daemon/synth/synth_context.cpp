@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -48,6 +49,20 @@ Result<std::unique_ptr<SynthContext>> SynthContext::open(const SynthOptions& o) 
     return fail(ErrorCode::BadInput, "variant " + to_string(o.variant) + " needs reflective templates: give --reflective DIR or --reflective sim");
   std::unique_ptr<SynthContext> ctx(new SynthContext());
   ctx->options_ = o;
+  if (o.share_radius_px && o.calibration) return fail(ErrorCode::BadInput, "give --share-radius PX or --calibration RUN, not both");
+  if (o.share_radius_px) {
+    if (!(*o.share_radius_px > 0)) return fail(ErrorCode::BadInput, "--share-radius must be a positive number of pixels");
+    ctx->share_.px = *o.share_radius_px;
+    ctx->share_.from = "--share-radius";
+  }
+  if (o.calibration) {
+    fs::path root = o.root;
+    if (root.empty() && o.scattering.starts_with("catalog:")) root = o.scattering.substr(8);
+    if (root.empty()) return fail(ErrorCode::BadInput, "--calibration RUN reads the run from a dataset's catalogue: give --root DIR");
+    auto share = share_radius_from_calibration(root, *o.calibration);
+    if (!share) return std::unexpected(share.error());
+    ctx->share_ = *share;
+  }
   std::error_code ec;
   if (!fs::is_directory(o.backgrounds, ec)) return fail(ErrorCode::NotFound, "no backgrounds folder " + o.backgrounds.string());
   ctx->backgrounds_ = list_backgrounds(o.backgrounds);
@@ -121,6 +136,7 @@ Result<MadePair> SynthContext::make_pair(size_t item, SynthReport& report) { ret
 Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthReport& report) {
   LayoutOptions lo{variant, options_.size, scattering_source_->scattering_count(),
                    reflective_source_ ? reflective_source_->reflective_count() : 0, backgrounds_.size(), options_.srgb};
+  lo.share_radius_px = share_.px * options_.size / LayoutLaws::kReferenceSize;
   MadePair made;
   made.plan = plan_pair(lo, options_.seed, item);
   PairPlan& plan = made.plan;
@@ -134,13 +150,16 @@ Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthRepo
   in.size = options_.size;
   in.centre = options_.centre.value_or(cv::Point2d((options_.size - 1) / 2.0, (options_.size - 1) / 2.0));
   in.keep_light_source = options_.keep_light_source;
+  in.isp = options_.isp;
   nlohmann::json templates = nlohmann::json::array();
   for (auto& s : plan.sources) {
     auto t = scattering(s.scattering, report);
     if (!t) return std::unexpected(t.error());
     s.scattering = t->first;
     in.scattering.push_back(t->second);
-    templates.push_back({{"kind", "scattering"}, {"id", t->second->id}, {"sha256", t->second->hash}, {"light_source_sha256", t->second->light_source_hash}});
+    nlohmann::json entry = {{"kind", "scattering"}, {"id", t->second->id}, {"sha256", t->second->hash}, {"light_source_sha256", t->second->light_source_hash}};
+    if (!t->second->origin.is_null()) entry["origin"] = t->second->origin;  // catalog:ROOT: the pair and its files
+    templates.push_back(std::move(entry));
   }
   for (auto& r : plan.reflectives) {
     auto t = reflective(r.reflective, report);
@@ -149,9 +168,11 @@ Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthRepo
     in.reflective.push_back(t->second);
     templates.push_back({{"kind", "reflective"}, {"id", t->second->id}, {"sha256", t->second->hash}, {"source", r.source}});
   }
+  template_seconds_ += since(t0);
+  const auto t1 = Clock::now();
   auto composed = compose_pair(in);
   if (!composed) return std::unexpected(composed.error());
-  compose_seconds_ += since(t0);
+  compose_seconds_ += since(t1);
   made.composed = std::move(*composed);
   made.transfer = plan.augment.transfer;
   made.meta = describe_pair(plan, made.composed);
@@ -162,6 +183,12 @@ Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthRepo
   made.meta["background"] = {{"file", backgrounds_[bg->first].filename().string()}};
   made.meta["optical_centre"] = {in.centre.x, in.centre.y};
   made.meta["templates"] = templates;
+  if (variant == Variant::Mrp) {
+    nlohmann::json similarity = share_.to_json();
+    similarity["share_radius_output_px"] = std::isfinite(lo.share_radius_px) ? nlohmann::json(lo.share_radius_px) : nlohmann::json(nullptr);
+    similarity["clusters"] = plan.clusters;  // source indices; one scattering template per cluster
+    made.meta["similarity"] = similarity;
+  }
   return made;
 }
 
@@ -178,6 +205,8 @@ nlohmann::json SynthContext::describe_run() const {
           {"background_files", backgrounds_.size()},
           {"scattering", scattering_source_->describe()},
           {"reflective", reflective_source_ ? nlohmann::json(reflective_source_->describe()) : nlohmann::json(nullptr)},
+          {"isp", o.isp},
+          {"similarity", share_.to_json()},
           {"format", o.png16 ? "png16-linear" : (o.srgb ? "png8-srgb" : "png8-gamma")},
           {"layout", {"input/", "gt/", "flare/", "mask/", "meta/"}}};
 }

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "daemon/synth/compose.h"
+#include "daemon/synth/share_radius.h"
 #include "daemon/synth/synth_run.h"
 
 namespace flarerig::synth {
@@ -28,8 +29,10 @@ class SynthContext {
   // Same, with the variant replaced (the preview shows every variant on one background).
   Result<MadePair> make_pair(size_t item, Variant variant, SynthReport& report);
   nlohmann::json describe_run() const;
+  const ShareRadius& share_radius() const { return share_; }
   double decode_seconds() const { return decode_seconds_; }
   double compose_seconds() const { return compose_seconds_; }
+  double template_seconds() const { return template_seconds_; }  // fetching templates: file decode (folder, catalog) or rendering (sim)
 
  private:
   SynthContext() = default;
@@ -39,11 +42,12 @@ class SynthContext {
   void skip(const std::string& file, const std::string& reason, SynthReport& report);
 
   SynthOptions options_;
+  ShareRadius share_;
   std::vector<std::filesystem::path> backgrounds_;
   std::unique_ptr<TemplateSource> scattering_source_, reflective_source_;
   std::set<size_t> bad_backgrounds_, bad_scattering_, bad_reflective_;
   std::set<std::string> skipped_;
-  double decode_seconds_ = 0, compose_seconds_ = 0;
+  double decode_seconds_ = 0, compose_seconds_ = 0, template_seconds_ = 0;
 };
 
 }  // namespace flarerig::synth

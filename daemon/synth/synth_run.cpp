@@ -103,6 +103,7 @@ Result<SynthReport> run_synth(const SynthOptions& o) {
   report.seconds = since(start);
   report.decode_seconds = ctx.decode_seconds();
   report.compose_seconds = ctx.compose_seconds();
+  report.template_seconds = ctx.template_seconds();
   if (o.progress) print_progress(report.written + report.already_complete, total, report.seconds, true);
 
   nlohmann::json skipped = nlohmann::json::array();

@@ -16,7 +16,7 @@ namespace flarerig::synth {
 
 struct SynthOptions {
   std::filesystem::path backgrounds, out;
-  std::string scattering, reflective;        // "sim" or a Flare7K-layout folder; reflective may be empty for base
+  std::string scattering, reflective;        // "sim", "catalog:ROOT" (scattering only) or a Flare7K-layout folder; reflective may be empty for base
   Variant variant = Variant::Base;
   bool keep_light_source = true;
   int count = 0, size = 512;
@@ -27,6 +27,10 @@ struct SynthOptions {
   bool srgb = false;                         // sRGB transfer instead of Flare7K's random gamma
   size_t cache_bytes = size_t{512} << 20;
   bool progress = true;                      // progress line with rate and ETA on stderr
+  bool isp = false;                          // ISP-aware composition (compose.h)
+  std::optional<double> share_radius_px;     // mrp: --share-radius (reference px)
+  std::optional<std::int64_t> calibration;   // mrp: the radius from this calibration run of `root`
+  std::filesystem::path root;                // dataset root for --calibration (default: a catalog:ROOT template source)
 };
 
 struct SynthReport {
@@ -34,6 +38,7 @@ struct SynthReport {
   std::vector<SkippedFile> skipped;
   double seconds = 0;
   double decode_seconds = 0, encode_seconds = 0, compose_seconds = 0;  // backgrounds in + outputs out = the I/O floor
+  double template_seconds = 0;  // fetching templates (file decode + hash for folders and catalogues, rendering for sim)
   std::filesystem::path manifest;
 };
 

@@ -1,6 +1,7 @@
 // Variant names, the splitmix64 item stream and the transfer-curve lookup tables.
 #include "daemon/synth/synth_types.h"
 
+#include <algorithm>
 #include <array>
 #include <numbers>
 #include <vector>
@@ -61,11 +62,21 @@ double ItemRandom::normal() {  // Box-Muller
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * std::numbers::pi * u2);
 }
 
+double tone_curve(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * (3 - 2 * x);
+}
+
+double inverse_tone_curve(double y) {
+  y = std::clamp(y, 0.0, 1.0);
+  return 0.5 - std::sin(std::asin(1 - 2 * y) / 3);
+}
+
 namespace {
 
 double to_linear(double v, const Transfer& t) {
-  if (!t.srgb) return std::pow(v, t.gamma);
-  return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
+  const double display = !t.srgb ? std::pow(v, t.gamma) : v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
+  return t.unprocess ? inverse_tone_curve(display) : display;
 }
 
 double from_linear(double v, const Transfer& t) {

@@ -42,9 +42,14 @@ class ItemRandom {
 struct Transfer {
   bool srgb = false;
   double gamma = 2.2;
+  bool unprocess = false;  // decoding only: then through the inverse tone curve (ISP-aware composition, compose.h)
 };
 
-// Encoded image (8U/16U/32F, 1 or 3 channels) -> linear CV_32FC3.
+// The ISP's tone curve, smoothstep 3x^2 - 2x^3 on [0, 1] (Brooks et al., "Unprocessing images"), and its inverse.
+double tone_curve(double x);
+double inverse_tone_curve(double y);
+
+// Encoded image (8U/16U/32F, 1 or 3 channels) -> linear CV_32FC3 (8U/16U: with `unprocess`, scene-linear).
 cv::Mat decode_to_linear(const cv::Mat& encoded, const Transfer& transfer);
 // Linear CV_32FC3 -> 8-bit encoded with the transfer curve (values clipped to [0, 1]).
 cv::Mat encode_8bit(const cv::Mat& linear, const Transfer& transfer);

@@ -1,4 +1,5 @@
-// Flare templates and where they come from: a folder in Flare7K's layout, or the project's physics sim.
+// Flare templates and where they come from: a folder in Flare7K's layout, the project's physics sim, or
+// real flare layers extracted from a catalogue's accepted pairs (catalog:ROOT, scattering only).
 // Templates are decoded on demand and kept in an LRU cache bounded in bytes (a folder is never loaded whole).
 #pragma once
 #include <cstddef>
@@ -9,7 +10,9 @@
 #include <unordered_map>
 #include <vector>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "drivers/core/error.h"
 
@@ -23,6 +26,8 @@ struct ScatteringTemplate {
   bool linear = false;
   cv::Point2d source_at;            // light-source centroid in template pixels (where the flare is anchored)
   double source_radius = 1;         // equivalent radius of the light source (pixels above half its peak)
+  cv::Rect light_bounds;            // the light source's non-zero pixels (empty: unknown, the whole template)
+  nlohmann::json origin;            // catalog:ROOT: pair id, light source, both files with their SHA-256 (null otherwise)
 };
 
 // One ghost of a reflective template, known when the template comes from the ghost model.
@@ -59,12 +64,14 @@ class TemplateSource {
   virtual Result<ReflectivePtr> reflective(size_t index) = 0;
 };
 
-// "sim" or a Flare7K-layout folder; `cache_bytes` bounds the decoded templates kept in memory.
+// "sim", "catalog:ROOT" or a Flare7K-layout folder; `cache_bytes` bounds the decoded templates kept in memory.
 // `need_scattering` / `need_reflective`: which half of the folder must exist. Errors: BadInput, NotFound.
 Result<std::unique_ptr<TemplateSource>> open_template_source(const std::string& spec, size_t cache_bytes,
                                                              bool need_scattering, bool need_reflective);
 
 std::unique_ptr<TemplateSource> make_sim_template_source(size_t cache_bytes);
+// Errors: BadInput (reflective templates asked for, no accepted pair with a light source), NotFound.
+Result<std::unique_ptr<TemplateSource>> open_catalog_template_source(const std::string& root, size_t cache_bytes, bool need_reflective);
 
 // Least-recently-used cache of decoded templates, bounded by their pixel bytes.
 template <typename T>
@@ -98,5 +105,15 @@ class TemplateCache {
 };
 
 inline size_t mat_bytes(const cv::Mat& m) { return m.total() * m.elemSize(); }
+
+// Bounding box of the non-zero pixels of any image (empty when it is black).
+inline cv::Rect nonzero_bounds(const cv::Mat& image) {
+  const cv::Mat m = image.isContinuous() ? image : image.clone();
+  cv::Mat flat = m.channels() == 1 ? m : m.reshape(1, m.rows * m.cols);
+  cv::Mat any;
+  if (m.channels() == 1) any = m != 0;
+  else cv::reduce(cv::Mat(flat != 0), any, 1, cv::REDUCE_MAX);
+  return cv::boundingRect(any.reshape(1, m.rows));
+}
 
 }  // namespace flarerig::synth

@@ -77,6 +77,7 @@ class FolderSource final : public TemplateSource {
     t->light_source_hash = *h2;
     t->compound = *compound;
     t->light_source = *light;
+    t->light_bounds = nonzero_bounds(*light);
     const cv::Mat y = luminance_of(*light);
     double peak = 0;
     cv::Point peak_at;
@@ -124,7 +125,7 @@ class FolderSource final : public TemplateSource {
 Result<std::unique_ptr<TemplateSource>> open_template_source(const std::string& spec, size_t cache_bytes, bool need_scattering,
                                                              bool need_reflective) {
   if (spec == "sim") return make_sim_template_source(cache_bytes);
-  if (spec.starts_with("catalog:")) return fail(ErrorCode::Unsupported, "template source catalog:ROOT is not implemented yet (use a Flare7K folder or sim)");
+  if (spec.starts_with("catalog:")) return open_catalog_template_source(spec.substr(8), cache_bytes, need_reflective);
   const fs::path root(spec);
   std::error_code ec;
   if (!fs::is_directory(root, ec)) return fail(ErrorCode::NotFound, "no template folder " + spec + " (give a folder in Flare7K's layout or sim)");

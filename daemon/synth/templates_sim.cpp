@@ -66,6 +66,7 @@ Result<ScatteringPtr> render_scattering(size_t index) {
   auto t = std::make_shared<ScatteringTemplate>();
   t->compound = compound * flux;
   t->light_source = light_source * flux;
+  t->light_bounds = nonzero_bounds(t->light_source);
   t->linear = true;
   t->id = "sim:scattering:" + lens_name + ":" + std::to_string(seed);
   t->hash = pixel_hash(t->compound);

@@ -74,6 +74,13 @@ check "synth: empty folder, size too large, no reflective for mrp: exit 2, nothi
   "[ $rc_syn_empty -eq 2 ] && [ $rc_syn_size -eq 2 ] && [ $rc_syn_refl -eq 2 ] && grep -q 'larger than the backgrounds' syn_size.err && grep -q 'needs reflective' syn_refl.err && [ ! -e syn_x ]"
 "$bin" synth --backgrounds syn_bg --scattering sim --reflective sim --size 256 --seed 5 --preview --out sheet.png > /dev/null
 check "synth --preview writes a sheet" "[ -s sheet.png ]"
+"$bin" synth --backgrounds syn_bg --scattering catalog:ds --reflective sim --variant mrp --isp --count 2 --size 256 --seed 5 --out syn_cat --json --quiet > syn_cat.json
+check "synth --scattering catalog:ROOT: real flare templates with pair id and hashes; --isp recorded" \
+  "jq -e '.written == 2' syn_cat.json >/dev/null && jq -e '(.templates[0].id | startswith(\"catalog:pair:\")) and (.templates[0].origin.pair_id | type) == \"number\" and (.templates[0].origin.flare.sha256 | length) == 64 and .isp.exposure > 0' syn_cat/meta/000000.json >/dev/null"
+set +e
+"$bin" synth --backgrounds syn_bg --scattering catalog:ds --reflective catalog:ds --variant rp --count 1 --size 256 --seed 1 --out syn_x 2> syn_catrefl.err; rc_syn_catrefl=$?
+set -e
+check "synth: --reflective catalog:ROOT is exit 2 before any work" "[ $rc_syn_catrefl -eq 2 ] && grep -q 'scattering templates only' syn_catrefl.err && [ ! -e syn_x ]"
 
 # Export: never merges silently into a folder of unrelated files.
 mkdir -p exp_other && echo mine > exp_other/notes.txt

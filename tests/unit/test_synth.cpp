@@ -11,41 +11,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "daemon/synth/synth_context.h"
+#include "tests/unit/test_synth_helpers.h"
 
 namespace flarerig::synth {
 namespace fs = std::filesystem;
 namespace {
-
-fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("flarerig_synth_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-fs::path black_backgrounds(const std::string& name, int side = 560) {
-  const fs::path d = fresh_dir(name);
-  cv::imwrite((d / "black.png").string(), cv::Mat(side, side, CV_8UC3, cv::Scalar::all(0)));
-  return d;
-}
-
-SynthOptions sim_options(const fs::path& bg, Variant v) {
-  SynthOptions o;
-  o.backgrounds = bg;
-  o.scattering = "sim";
-  o.reflective = "sim";
-  o.variant = v;
-  o.count = 8;
-  o.seed = 11;
-  o.progress = false;
-  return o;
-}
-
-std::unique_ptr<SynthContext> open_context(const SynthOptions& o) {
-  auto ctx = SynthContext::open(o);
-  EXPECT_TRUE(ctx.has_value()) << (ctx ? "" : ctx.error().message);
-  return ctx ? std::move(*ctx) : nullptr;
-}
+using namespace synth_test;
 
 double distance_to_line(cv::Point2d p, cv::Point2d a, cv::Point2d b) {
   const cv::Point2d d = b - a;
@@ -93,26 +64,6 @@ TEST(Synth, RpGhostCentroidsLieOnTheSourceCentreLineAtTheirRatios) {
   EXPECT_GE(measured, 6);
 }
 
-// Log-domain NCC of the scattering layer around two sources, each resampled to template scale.
-double flare_similarity(const ComposedPair& p, const PairPlan& plan, size_t a, size_t b) {
-  auto normalised = [&](size_t i) {
-    const auto& s = plan.sources[i];
-    const double f = 1.0 / s.scale;  // template px per image px
-    const cv::Matx23d m(f, 0, 24 - f * s.at.x, 0, f, 24 - f * s.at.y);
-    cv::Mat w, y;
-    cv::warpAffine(p.scattering / s.intensity, w, m, cv::Size(48, 48), cv::INTER_AREA);
-    cv::transform(w, y, cv::Matx13f(0.0722f, 0.7152f, 0.2126f));
-    cv::log(y + 1e-4, y);
-    cv::Mat smooth;  // the speckle and streaks, not the blob's overall shape (every sim flare is a round blob)
-    cv::GaussianBlur(y, smooth, cv::Size(), 2.0);
-    y -= smooth;
-    cv::Scalar mean, sd;
-    cv::meanStdDev(y, mean, sd);
-    return cv::Mat((y - mean[0]) / sd[0]);
-  };
-  return cv::mean(normalised(a).mul(normalised(b)))[0];
-}
-
 std::vector<double> similarities(Variant v) {
   auto ctx = open_context(sim_options(black_backgrounds(to_string(v)), v));
   std::vector<double> out;
@@ -123,11 +74,7 @@ std::vector<double> similarities(Variant v) {
     const auto& plan = made->plan;
     for (size_t a = 0; a < plan.sources.size(); ++a)
       for (size_t b = a + 1; b < plan.sources.size(); ++b) {
-        const auto in = [&](size_t i) {
-          const double r = 24 * plan.sources[i].scale;
-          return plan.sources[i].at.x > r && plan.sources[i].at.y > r && plan.sources[i].at.x < 512 - r && plan.sources[i].at.y < 512 - r;
-        };
-        if (in(a) && in(b)) out.push_back(flare_similarity(made->composed, plan, a, b));
+        if (both_inside(plan, a, b)) out.push_back(flare_similarity(made->composed, plan, a, b));
       }
   }
   return out;

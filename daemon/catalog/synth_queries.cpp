@@ -1,0 +1,49 @@
+#include "daemon/catalog/synth_queries.h"
+
+namespace flarerig {
+
+Result<std::vector<PairLightSource>> accepted_pair_light_sources(Catalog& catalog) {
+  auto st = catalog.db().prepare(
+      "SELECT pr.id, d.kind, g.path, g.sha256, f.path, f.sha256, ls.idx, ls.x_px, ls.y_px, ls.area_px, ls.peak, ls.saturated "
+      "FROM pair pr JOIN capture g ON g.id = pr.gt_capture_id JOIN capture f ON f.id = pr.flare_capture_id "
+      "JOIN degradation d ON d.id = f.degradation_id JOIN light_source ls ON ls.capture_id = g.id "
+      "WHERE pr.verdict = 'accepted' AND g.status = 'ok' AND f.status = 'ok' ORDER BY pr.id, ls.idx");
+  if (!st) return std::unexpected(st.error());
+  std::vector<PairLightSource> out;
+  for (;;) {
+    auto row = st->step();
+    if (!row) return std::unexpected(row.error());
+    if (!*row) break;
+    PairLightSource p;
+    p.pair_id = st->column_int(0);
+    p.degradation = st->column_text(1);
+    p.gt_path = st->column_text(2);
+    p.gt_sha256 = st->column_text(3);
+    p.flare_path = st->column_text(4);
+    p.flare_sha256 = st->column_text(5);
+    p.source_idx = static_cast<int>(st->column_int(6));
+    p.x_px = st->column_double(7);
+    p.y_px = st->column_double(8);
+    p.area_px = st->column_double(9);
+    p.peak = st->column_double(10);
+    p.saturated = st->column_int(11) != 0;
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+Result<nlohmann::json> calibration_summary(Catalog& catalog, RowId run_id) {
+  auto st = catalog.db().prepare("SELECT summary_json FROM calibration_run WHERE id = ?1");
+  if (!st) return std::unexpected(st.error());
+  st->bind(1, run_id);
+  auto row = st->step();
+  if (!row) return std::unexpected(row.error());
+  if (!*row) return fail(ErrorCode::NotFound, "no calibration run " + std::to_string(run_id) + " in " + catalog.root().string() +
+                                                  " (see `flarerig catalog calibrations`)");
+  if (st->column_is_null(0)) return fail(ErrorCode::NotFound, "calibration run " + std::to_string(run_id) + " has no analysis yet (no summary)");
+  auto summary = nlohmann::json::parse(st->column_text(0), nullptr, false);
+  if (summary.is_discarded()) return fail(ErrorCode::BadInput, "calibration run " + std::to_string(run_id) + ": its stored summary is not JSON");
+  return summary;
+}
+
+}  // namespace flarerig

@@ -1,0 +1,271 @@
+// flarerig synth from the captured dataset: scattering templates extracted from a sim session's
+// catalogue (catalog:ROOT), every variant rendered from them, the refusal when reflective templates are
+// asked of a catalogue, and mrp's share radius read from a calibration run's field similarity (#19).
+#include <cmath>
+#include <filesystem>
+#include <map>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "daemon/catalog/calibration_store.h"
+#include "daemon/catalog/queries.h"
+#include "drivers/core/image_io.h"
+#include "tests/unit/sim_dataset.h"
+#include "tests/unit/test_synth_helpers.h"
+
+namespace flarerig::synth {
+namespace fs = std::filesystem;
+namespace {
+using namespace synth_test;
+
+class SynthCatalog : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = new fs::path(fresh_dir("catalog_root"));
+    ASSERT_TRUE(make_sim_dataset(*root_, ""));
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*root_);
+    delete root_;
+  }
+  static std::string spec() { return "catalog:" + root_->string(); }
+  static fs::path* root_;
+};
+fs::path* SynthCatalog::root_ = nullptr;
+
+cv::Mat three(const cv::Mat& m) {
+  if (m.channels() == 3) return m;
+  cv::Mat out;
+  cv::cvtColor(m, out, cv::COLOR_GRAY2BGR);
+  return out;
+}
+
+cv::Mat luminance_of_template(const cv::Mat& bgr) {
+  cv::Mat y;
+  cv::transform(bgr, y, cv::Matx13f(0.0722f, 0.7152f, 0.2126f));
+  return y;
+}
+
+TEST_F(SynthCatalog, TemplatesAreTheFlareMinusGtAroundEachSourceOfAcceptedPairs) {
+  auto source = open_template_source(spec(), 256 << 20, true, false);
+  ASSERT_TRUE(source.has_value()) << source.error().message;
+  auto cat = Catalog::open_read_only(*root_);
+  ASSERT_TRUE(cat);
+  auto pairs = query_pairs(*cat, PairFilter{});
+  ASSERT_TRUE(pairs);
+  const auto rows = table_to_json(*pairs);
+  ASSERT_GE(rows.size(), 2u);
+  std::map<std::int64_t, nlohmann::json> accepted;
+  for (const auto& r : rows) accepted[r["pair_id"].get<std::int64_t>()] = r;
+  const std::int64_t sources = *cat->db().query_int(
+      "SELECT count(*) FROM pair p JOIN light_source ls ON ls.capture_id = p.gt_capture_id WHERE p.verdict = 'accepted'");
+  ASSERT_EQ(static_cast<std::int64_t>((*source)->scattering_count()), sources);
+  EXPECT_EQ((*source)->reflective_count(), 0u);
+
+  std::map<std::int64_t, cv::Mat> painted;  // per pair: every template's flare layer put back in its window
+  for (size_t i = 0; i < (*source)->scattering_count(); ++i) {
+    auto t = (*source)->scattering(i);
+    ASSERT_TRUE(t.has_value()) << t.error().message;
+    const ScatteringTemplate& s = **t;
+    const auto pair_id = s.origin["pair_id"].get<std::int64_t>();
+    ASSERT_TRUE(accepted.contains(pair_id)) << "template from a pair that is not accepted: " << s.id;
+    const auto& row = accepted[pair_id];
+    EXPECT_EQ(s.hash, row["flare_sha256"].get<std::string>());
+    EXPECT_EQ(s.light_source_hash, row["gt_sha256"].get<std::string>());
+    EXPECT_EQ(s.origin["flare"]["sha256"], row["flare_sha256"]);
+    EXPECT_EQ(s.origin["gt"]["path"], row["gt_path"]);
+    EXPECT_TRUE(s.linear);
+    const auto w = s.origin["window"];
+    const cv::Rect window(w[0].get<int>(), w[1].get<int>(), w[2].get<int>(), w[3].get<int>());
+    ASSERT_EQ(window.size(), s.compound.size());
+
+    const cv::Mat gt = three(load_linear_image(*root_ / row["gt_path"].get<std::string>())->linear);
+    const cv::Mat fl = three(load_linear_image(*root_ / row["flare_path"].get<std::string>())->linear);
+    const cv::Mat added = cv::max(fl - gt, 0.0);
+    const cv::Mat layer = s.compound - s.light_source;
+    double below = 0, above = 0;
+    cv::minMaxLoc(layer.reshape(1), &below, nullptr);
+    cv::minMaxLoc(cv::Mat(layer - added(window)).reshape(1), nullptr, &above);
+    EXPECT_GE(below, 0.0) << s.id << ": negatives are clipped";
+    EXPECT_LE(above, 1e-5) << s.id << ": a template holds no more than flare - GT";
+    if (!painted.contains(pair_id)) painted[pair_id] = cv::Mat(gt.size(), CV_32FC3, cv::Scalar::all(0));
+    painted[pair_id](window) += layer;
+    // Its own source dominates near it: most of flare - GT within 6 px is this template's.
+    cv::Mat near(window.size(), CV_8U, cv::Scalar(0));
+    cv::circle(near, cv::Point(cvRound(s.source_at.x), cvRound(s.source_at.y)), 6, cv::Scalar(255), cv::FILLED);
+    const double own = cv::sum(cv::mean(layer, near))[0], all = cv::sum(cv::mean(added(window), near))[0];
+    EXPECT_GT(own, 0.5 * all) << s.id;
+    EXPECT_GT(cv::sum(layer)[0], 0.0) << s.id << ": the degraded lens added light";
+    // The light-source counterpart: the GT's core, centred on the detection, nothing far from it.
+    const cv::Moments m = cv::moments(luminance_of_template(s.light_source), false);
+    ASSERT_GT(m.m00, 0) << s.id;
+    EXPECT_LT(cv::norm(cv::Point2d(m.m10 / m.m00, m.m01 / m.m00) - s.source_at), 1.0) << s.id;
+    cv::Mat far(window.size(), CV_8U, cv::Scalar(255));
+    const double detected_radius = std::max(1.0, std::sqrt(s.origin["light_source"]["area_px"].get<double>() / CV_PI));
+    cv::circle(far, cv::Point(cvRound(s.source_at.x), cvRound(s.source_at.y)), cvCeil(3 * detected_radius + 4), cv::Scalar(0), cv::FILLED);
+    EXPECT_EQ(cv::sum(cv::mean(s.light_source, far))[0], 0.0) << s.id;
+  }
+  // The sources' shares partition flare - GT: painted back together they never exceed it.
+  for (const auto& [pair_id, sum] : painted) {
+    const auto& row = accepted[pair_id];
+    const cv::Mat gt = three(load_linear_image(*root_ / row["gt_path"].get<std::string>())->linear);
+    const cv::Mat fl = three(load_linear_image(*root_ / row["flare_path"].get<std::string>())->linear);
+    double worst = 0;
+    cv::minMaxLoc(cv::Mat(sum - cv::max(fl - gt, 0.0)).reshape(1), nullptr, &worst);
+    EXPECT_LE(worst, 1e-5) << "pair " << pair_id;
+  }
+}
+
+TEST_F(SynthCatalog, AllTenVariantsRenderFromCatalogTemplatesWithTheirProvenance) {
+  const fs::path bg = fresh_dir("catalog_bg");
+  cv::Mat texture(560, 600, CV_8UC3);
+  cv::randu(texture, 0, 50);
+  cv::imwrite((bg / "night.png").string(), texture);
+  for (Variant v : {Variant::Base, Variant::R, Variant::Rp, Variant::Mr, Variant::Mrp})
+    for (bool keep : {true, false}) {
+      auto o = sim_options(bg, v);
+      o.scattering = spec();
+      o.keep_light_source = keep;
+      o.count = 2;
+      o.out = fresh_dir("catalog_out_" + to_string(v) + (keep ? "_keep" : "_wol"));
+      auto r = run_synth(o);
+      ASSERT_TRUE(r.has_value()) << to_string(v) << ": " << r.error().message;
+      EXPECT_EQ(r->written, 2);
+      EXPECT_TRUE(r->skipped.empty());
+      auto ctx = open_context(o);
+      SynthReport report;
+      auto made = ctx->make_pair(1, report);
+      ASSERT_TRUE(made.has_value());
+      const auto& meta = made->meta;
+      ASSERT_TRUE(meta["templates"][0]["id"].get<std::string>().starts_with("catalog:pair:")) << meta["templates"][0].dump();
+      EXPECT_TRUE(meta["templates"][0]["origin"]["pair_id"].is_number_integer());
+      EXPECT_EQ(meta["templates"][0]["origin"]["flare"]["sha256"].get<std::string>().size(), 64u);
+      const auto& p = made->composed;
+      EXPECT_GT(cv::sum(p.flare)[0], 1.0) << to_string(v) << ": the real flare shows";
+      EXPECT_GT(cv::countNonZero(p.mask), 0) << to_string(v);
+      cv::Mat added;
+      cv::transform(cv::Mat(p.gt - p.background), added, cv::Matx13f(1, 1, 1));
+      if (keep) EXPECT_GT(cv::mean(added, p.mask)[0], 0.05) << to_string(v);
+      else EXPECT_EQ(cv::countNonZero(cv::abs(added) > 0), 0) << to_string(v);
+      EXPECT_EQ(meta["ghosts"].empty(), v == Variant::Base) << to_string(v);
+    }
+}
+
+TEST_F(SynthCatalog, ReflectiveTemplatesFromACatalogueAreRefusedBeforeAnyWork) {
+  auto o = sim_options(black_backgrounds("catalog_refl"), Variant::Rp);
+  o.scattering = spec();
+  o.reflective = spec();
+  o.out = fresh_dir("catalog_refl_out") / "never";
+  auto r = run_synth(o);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, ErrorCode::BadInput);
+  EXPECT_NE(r.error().message.find("scattering templates only"), std::string::npos) << r.error().message;
+  EXPECT_FALSE(fs::exists(o.out));
+  o.variant = Variant::Base;  // base needs no reflective templates: the same catalogue is fine
+  o.reflective.clear();
+  o.count = 1;
+  EXPECT_TRUE(run_synth(o).has_value());
+  o.scattering = "catalog:" + (*root_ / "nowhere").string();
+  r = run_synth(o);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, ErrorCode::NotFound);
+}
+
+// A calibration run with the summary another part of #19 stores: field_similarity with radius_px.
+RowId insert_calibration(Catalog& cat, const nlohmann::json& summary) {
+  auto tx = Transaction::begin(cat.db());
+  auto session = cat.create_session("ana", "", "{}", std::nullopt, std::nullopt);
+  auto run = create_calibration_run(cat, *session, "oil", "{}", {{0, 0}});
+  EXPECT_TRUE(tx->commit());
+  EXPECT_TRUE(store_calibration_results(cat, *run, nlohmann::json::array({nlohmann::json::object()}), nlohmann::json::array(), 0.1, summary, "c1"));
+  return *run;
+}
+
+TEST(SynthShare, TheShareRadiusComesFromACalibrationRunsFieldSimilarity) {
+  const fs::path root = fresh_dir("share_root");
+  RowId with_radius = 0, unlimited = 0, old = 0;
+  {
+    auto cat = Catalog::open(root);
+    ASSERT_TRUE(cat);
+    with_radius = insert_calibration(*cat, {{"min_log_ncc", 0.9},
+                                            {"field_similarity", {{"threshold", 0.95}, {"radius_px", 180.0}, {"radius_mm", 2.1},
+                                                                  {"shift_px_per_deg", 12.0}, {"fitted_d_mm", 3.0},
+                                                                  {"curve", nlohmann::json::array({{{"field_px", 0}, {"similarity", 1.0}}})}}}});
+    unlimited = insert_calibration(*cat, {{"field_similarity", {{"threshold", 0.95}, {"radius_px", nullptr}}}});
+    old = insert_calibration(*cat, {{"min_log_ncc", 0.99}});
+  }
+  auto o = sim_options(black_backgrounds("share_bg"), Variant::Mrp);
+  o.root = root;
+  o.calibration = with_radius;
+  auto ctx = open_context(o);
+  ASSERT_TRUE(ctx);
+  EXPECT_EQ(ctx->share_radius().px, 180.0);
+  EXPECT_EQ(ctx->share_radius().from, "calibration");
+  SynthReport report;
+  auto made = ctx->make_pair(0, report);
+  ASSERT_TRUE(made.has_value());
+  EXPECT_EQ(made->meta["similarity"]["share_radius_px"], 180.0);
+  EXPECT_EQ(made->meta["similarity"]["calibration"]["run"], with_radius);
+  EXPECT_EQ(made->meta["similarity"]["calibration"]["field_similarity"]["fitted_d_mm"], 3.0);
+  o.calibration = unlimited;
+  ctx = open_context(o);
+  ASSERT_TRUE(ctx);
+  EXPECT_TRUE(std::isinf(ctx->share_radius().px));
+  o.calibration = old;
+  auto bad = SynthContext::open(o);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_EQ(bad.error().code, ErrorCode::BadInput);
+  EXPECT_NE(bad.error().message.find("field_similarity"), std::string::npos);
+  o.calibration = 99;
+  bad = SynthContext::open(o);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_EQ(bad.error().code, ErrorCode::NotFound);
+  o.calibration = with_radius;
+  o.share_radius_px = 100;
+  bad = SynthContext::open(o);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_NE(bad.error().message.find("not both"), std::string::npos);
+  EXPECT_FALSE(share_radius_from_summary({{"field_similarity", {{"radius_px", -3}}}}, 1).has_value());
+}
+
+TEST(SynthShare, ClustersHoldOnlySourcesWithinTheRadiusOfEachOther) {
+  const std::vector<cv::Point2d> line = {{0, 0}, {100, 0}, {200, 0}, {1000, 0}};
+  EXPECT_EQ(similarity_clusters(line, 150), (std::vector<std::vector<size_t>>{{0, 1}, {2}, {3}}));
+  EXPECT_EQ(similarity_clusters(line, 250), (std::vector<std::vector<size_t>>{{0, 1, 2}, {3}}));
+  EXPECT_EQ(similarity_clusters(line, 50), (std::vector<std::vector<size_t>>{{0}, {1}, {2}, {3}}));
+  EXPECT_EQ(similarity_clusters(line, std::numeric_limits<double>::infinity()).size(), 1u);
+}
+
+TEST(SynthShare, MrpSourcesWithinTheRadiusShareATemplateSourcesBeyondDoNot) {
+  auto o = sim_options(black_backgrounds("share_mrp"), Variant::Mrp);
+  o.share_radius_px = 260;
+  o.count = 24;
+  auto ctx = open_context(o);
+  std::vector<double> within, beyond;
+  for (size_t item = 0; item < 24; ++item) {
+    SynthReport report;
+    auto made = ctx->make_pair(item, report);
+    ASSERT_TRUE(made.has_value());
+    const auto& plan = made->plan;
+    for (size_t a = 0; a < plan.sources.size(); ++a)
+      for (size_t b = a + 1; b < plan.sources.size(); ++b) {
+        const double d = cv::norm(plan.sources[a].at - plan.sources[b].at);
+        const bool together = plan.sources[a].cluster == plan.sources[b].cluster;
+        if (together) EXPECT_LE(d, 260.0) << "item " << item;
+        if (d > 260) EXPECT_FALSE(together) << "item " << item;
+        if (!both_inside(plan, a, b)) continue;
+        (together ? within : beyond).push_back(flare_similarity(made->composed, plan, a, b));
+      }
+    EXPECT_EQ(made->meta["similarity"]["clusters"].size(), plan.clusters.size());
+  }
+  ASSERT_GE(within.size(), 3u);
+  ASSERT_GE(beyond.size(), 3u);
+  for (double r : within) EXPECT_GE(r, 0.95);
+  int dissimilar = 0;
+  for (double r : beyond) dissimilar += r < 0.95 ? 1 : 0;
+  EXPECT_GE(dissimilar, static_cast<int>(beyond.size()) - 1);  // one template drawn twice at one rotation is the rare exception
+}
+
+}  // namespace
+}  // namespace flarerig::synth
