@@ -29,8 +29,9 @@ cv::Point2d apply(const cv::Matx23d& m, cv::Point2d p) {
 // Adds gain * template (decoded to linear) warped by `m` into `dst` (size x size, CV_32FC3). Only the
 // template region that can land in the frame (and inside `within`, the template's non-zero part when
 // known) is decoded, and only the frame rectangle it lands on is warped.
-void add_warped(cv::Mat& dst, const cv::Mat& tmpl, bool linear, const Transfer& transfer, const cv::Matx23d& m, double gain,
-                cv::Rect within = {}) {
+// Returns the frame rectangle it wrote to (empty when the template missed the frame).
+cv::Rect add_warped(cv::Mat& dst, const cv::Mat& tmpl, bool linear, const Transfer& transfer, const cv::Matx23d& m, double gain,
+                    cv::Rect within = {}) {
   cv::Matx23d inverse;
   cv::invertAffineTransform(m, inverse);
   std::vector<cv::Point2f> corners;
@@ -38,14 +39,14 @@ void add_warped(cv::Mat& dst, const cv::Mat& tmpl, bool linear, const Transfer& 
     corners.emplace_back(apply(inverse, p));
   cv::Rect region = (cv::boundingRect(corners) + cv::Size(2, 2) - cv::Point(1, 1)) & cv::Rect(0, 0, tmpl.cols, tmpl.rows);
   if (within.area() > 0) region &= within + cv::Size(2, 2) - cv::Point(1, 1);
-  if (region.area() == 0) return;
+  if (region.area() == 0) return {};
   // Where the region lands: its corners mapped forward, one pixel of margin for the interpolation.
   std::vector<cv::Point2f> landed;
   for (cv::Point2d p : {cv::Point2d(region.x, region.y), cv::Point2d(region.br().x, region.y), cv::Point2d(region.x, region.br().y),
                         cv::Point2d(region.br().x, region.br().y)})
     landed.emplace_back(apply(m, p));
   const cv::Rect roi = (cv::boundingRect(landed) + cv::Size(2, 2) - cv::Point(1, 1)) & cv::Rect(0, 0, dst.cols, dst.rows);
-  if (roi.area() == 0) return;
+  if (roi.area() == 0) return {};
   const cv::Mat part = linear ? tmpl(region) : decode_to_linear(tmpl(region), transfer);
   cv::Matx23d shifted = m;
   shifted(0, 2) += m(0, 0) * region.x + m(0, 1) * region.y - roi.x;
@@ -54,6 +55,7 @@ void add_warped(cv::Mat& dst, const cv::Mat& tmpl, bool linear, const Transfer& 
   cv::warpAffine(part, warped, shifted, roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
   cv::Mat target = dst(roi);
   cv::scaleAdd(warped, gain, target, target);
+  return roi;
 }
 
 cv::Mat prepare_background(const cv::Mat& encoded, const AugmentPlan& a, const Transfer& transfer, int size, cv::Point& origin) {
@@ -83,6 +85,22 @@ cv::Mat finish_flare(const cv::Mat& layer, const AugmentPlan& a, double offset, 
   return clip_white ? cv::Mat(cv::min(out, 1.0)) : out;
 }
 
+// finish_flare for a layer that is zero outside `touched`: the work is done on that rectangle plus the
+// blur's reach only (the light sources cover a few hundred pixels of the frame).
+cv::Mat finish_sparse(const cv::Mat& layer, cv::Rect touched, const AugmentPlan& a, bool clip_white) {
+  cv::Mat out(layer.size(), layer.type(), cv::Scalar::all(0));
+  if (touched.area() == 0) return out;
+  const int reach = static_cast<int>(std::ceil(4 * a.blur_sigma)) + 2;
+  const cv::Rect area = (touched + cv::Size(2 * reach, 2 * reach) - cv::Point(reach, reach)) & cv::Rect(0, 0, layer.cols, layer.rows);
+  cv::Mat part;
+  cv::multiply(layer(area), cv::Scalar(a.colour_gain[0], a.colour_gain[1], a.colour_gain[2]), part);
+  cv::GaussianBlur(part, part, cv::Size(), a.blur_sigma, a.blur_sigma, cv::BORDER_CONSTANT | cv::BORDER_ISOLATED);
+  part = cv::max(part, 0.0);
+  if (clip_white) part = cv::min(part, 1.0);
+  part.copyTo(out(area));
+  return out;
+}
+
 double mean_luminance(const cv::Mat& linear) {
   const cv::Scalar m = cv::mean(linear);
   return 0.0722 * m[0] + 0.7152 * m[1] + 0.2126 * m[2];
@@ -91,7 +109,8 @@ double mean_luminance(const cv::Mat& linear) {
 // The camera after the sensor: e x light clipped at white, then the tone curve (once).
 cv::Mat expose_and_tone(const cv::Mat& scene, double exposure) {
   const cv::Mat x = cv::min(scene * exposure, 1.0);
-  cv::Mat y = 3.0 - 2.0 * x;
+  cv::Mat y;
+  x.convertTo(y, -1, -2.0, 3.0);  // 3 - 2x
   return x.mul(x).mul(y);  // smoothstep (tone_curve in synth_types.h)
 }
 
@@ -139,12 +158,13 @@ Result<ComposedPair> compose_pair(const ComposeInputs& in) {
   out.scattering = cv::Mat(frame, CV_32FC3, cv::Scalar::all(0));
   out.light_source = out.scattering.clone();
   out.reflective = out.scattering.clone();
+  cv::Rect light_touched;  // where the light sources landed (their layer is zero elsewhere)
   for (size_t i = 0; i < plan.sources.size(); ++i) {
     const SourcePlan& s = plan.sources[i];
     const ScatteringTemplate& t = *in.scattering[i];
     const cv::Matx23d m = placement(t.source_at, s.at, s.scale, s.rotation_deg, s.shear_deg);
     add_warped(out.scattering, t.compound, t.linear, a.transfer, m, s.intensity);
-    add_warped(out.light_source, t.light_source, t.linear, a.transfer, m, s.intensity, t.light_bounds);
+    light_touched |= add_warped(out.light_source, t.light_source, t.linear, a.transfer, m, s.intensity, t.light_bounds);
     out.sources.push_back({s.at, t.source_radius * s.scale, s.intensity});
   }
   for (size_t i = 0; i < plan.reflectives.size(); ++i) {
@@ -152,12 +172,12 @@ Result<ComposedPair> compose_pair(const ComposeInputs& in) {
     place_reflective(out, r, *in.reflective[i], plan.sources[r.source], in.centre, a.transfer);
   }
   if (in.isp) {
-    apply_isp(out, finish_flare(out.scattering + out.reflective, a, a.dc_offset, false), finish_flare(out.light_source, a, 0, false),
+    apply_isp(out, finish_flare(out.scattering + out.reflective, a, a.dc_offset, false), finish_sparse(out.light_source, light_touched, a, false),
               in.keep_light_source);
     return out;
   }
   out.flare = finish_flare(out.scattering + out.reflective, a, a.dc_offset);
-  const cv::Mat light = finish_flare(out.light_source, a, 0);
+  const cv::Mat light = finish_sparse(out.light_source, light_touched, a, true);
   out.input = cv::min(out.background + out.flare, 1.0);
   out.gt = in.keep_light_source ? cv::Mat(cv::min(out.background + light, 1.0)) : out.background.clone();
   cv::Mat y;

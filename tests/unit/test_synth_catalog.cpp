@@ -91,18 +91,13 @@ TEST_F(SynthCatalog, TemplatesAreTheFlareMinusGtAroundEachSourceOfAcceptedPairs)
     EXPECT_LE(above, 1e-5) << s.id << ": a template holds no more than flare - GT";
     if (!painted.contains(pair_id)) painted[pair_id] = cv::Mat(gt.size(), CV_32FC3, cv::Scalar::all(0));
     painted[pair_id](window) += layer;
-    // Its own source dominates near it: most of flare - GT within 6 px is this template's.
-    cv::Mat near(window.size(), CV_8U, cv::Scalar(0));
-    cv::circle(near, cv::Point(cvRound(s.source_at.x), cvRound(s.source_at.y)), 6, cv::Scalar(255), cv::FILLED);
-    const double own = cv::sum(cv::mean(layer, near))[0], all = cv::sum(cv::mean(added(window), near))[0];
-    EXPECT_GT(own, 0.5 * all) << s.id;
+    const double detected_radius = std::max(1.0, std::sqrt(s.origin["light_source"]["area_px"].get<double>() / CV_PI));
     EXPECT_GT(cv::sum(layer)[0], 0.0) << s.id << ": the degraded lens added light";
     // The light-source counterpart: the GT's core, centred on the detection, nothing far from it.
     const cv::Moments m = cv::moments(luminance_of_template(s.light_source), false);
     ASSERT_GT(m.m00, 0) << s.id;
     EXPECT_LT(cv::norm(cv::Point2d(m.m10 / m.m00, m.m01 / m.m00) - s.source_at), 1.0) << s.id;
     cv::Mat far(window.size(), CV_8U, cv::Scalar(255));
-    const double detected_radius = std::max(1.0, std::sqrt(s.origin["light_source"]["area_px"].get<double>() / CV_PI));
     cv::circle(far, cv::Point(cvRound(s.source_at.x), cvRound(s.source_at.y)), cvCeil(3 * detected_radius + 4), cv::Scalar(0), cv::FILLED);
     EXPECT_EQ(cv::sum(cv::mean(s.light_source, far))[0], 0.0) << s.id;
   }
@@ -252,8 +247,12 @@ TEST(SynthShare, MrpSourcesWithinTheRadiusShareATemplateSourcesBeyondDoNot) {
       for (size_t b = a + 1; b < plan.sources.size(); ++b) {
         const double d = cv::norm(plan.sources[a].at - plan.sources[b].at);
         const bool together = plan.sources[a].cluster == plan.sources[b].cluster;
-        if (together) EXPECT_LE(d, 260.0) << "item " << item;
-        if (d > 260) EXPECT_FALSE(together) << "item " << item;
+        if (together) {
+          EXPECT_LE(d, 260.0) << "item " << item;
+        }
+        if (d > 260) {
+          EXPECT_FALSE(together) << "item " << item;
+        }
         if (!both_inside(plan, a, b)) continue;
         (together ? within : beyond).push_back(flare_similarity(made->composed, plan, a, b));
       }

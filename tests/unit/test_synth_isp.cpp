@@ -50,6 +50,12 @@ Case compose_case(double intensity, double scale, int grey) {
   return c;
 }
 
+cv::Mat smoothstep(const cv::Mat& x) {
+  cv::Mat y;
+  x.convertTo(y, -1, -2.0, 3.0);
+  return x.mul(x).mul(y);
+}
+
 double mean_abs(const cv::Mat& a, const cv::Mat& b) { return cv::sum(cv::mean(cv::abs(a - b)))[0] / 3; }
 
 TEST(SynthIsp, TheToneCurveAndItsInverseRoundTrip) {
@@ -77,17 +83,17 @@ TEST(SynthIsp, AFlareThatRaisesTheMeanPullsTheExposureDownAndTheToneCurveFollows
   EXPECT_NEAR(c.plain.background.at<cv::Vec3f>(4, 4)[1], c.display_background, 1e-6);
   EXPECT_LT(far, c.display_background - 0.01);
   // input = tone(clip(e (bg + flare))): the tone curve once, after the addition ...
-  cv::Mat x = cv::min(scene * r.exposure, 1.0), expected = x.mul(x).mul(3.0 - 2.0 * x);
+  const cv::Mat expected = smoothstep(cv::min(scene * r.exposure, 1.0));
   const double right = mean_abs(c.isp.input, expected);
   EXPECT_LT(right, 1e-3);
   // ... not before it (flare added to the toned background), nor twice.
   const cv::Mat before = cv::min(c.isp.background + flare * r.exposure, 1.0);
-  cv::Mat twice = expected.mul(expected).mul(3.0 - 2.0 * expected);
+  const cv::Mat twice = smoothstep(expected);
   EXPECT_GT(mean_abs(c.isp.input, before), 5 * right + 1e-3);
   EXPECT_GT(mean_abs(c.isp.input, twice), 5 * right + 1e-3);
   // w/oL: the GT is the processed background; the flare output is what the lens added on top of it.
-  EXPECT_EQ(cv::countNonZero(cv::Mat(cv::abs(c.isp.gt - c.isp.background) > 0).reshape(1)), 0);
-  EXPECT_EQ(cv::countNonZero(cv::Mat(cv::abs(c.isp.flare - cv::max(c.isp.input - c.isp.background, 0.0)) > 1e-7).reshape(1)), 0);
+  EXPECT_EQ(cv::countNonZero(cv::Mat(cv::abs(c.isp.gt - c.isp.background)).reshape(1) > 0), 0);
+  EXPECT_EQ(cv::countNonZero(cv::Mat(cv::abs(c.isp.flare - cv::max(c.isp.input - c.isp.background, 0.0))).reshape(1) > 1e-7), 0);
 }
 
 TEST(SynthIsp, ADarkFrameLeavesTheExposureAtTheAeLimit) {
