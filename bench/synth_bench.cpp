@@ -138,7 +138,7 @@ void synth_bench(bool quick) {
   std::printf("\n### Peak memory (mr, 300 pairs, --cache-mb 64; forked child's ru_maxrss)\n\n| templates in the folder | peak RSS MB |\n|---|---|\n");
   for (int n : {100, many}) {
     const fs::path f = make_flare7k(n, 256);
-    std::printf("| %d | %.1f |\n", n, peak_rss_kb(bg, f, quick ? 60 : 300, 64) / 1024.0);
+    std::printf("| %d | %.1f |\n", n, static_cast<double>(peak_rss_kb(bg, f, quick ? 60 : 300, 64)) / 1024.0);
     std::fflush(stdout);
     fs::remove_all(f);
   }
