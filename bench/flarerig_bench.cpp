@@ -277,6 +277,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"static", "render", "diagnose", "catalog", "psf", "capture", "hard", "session"}));
   int rows = 1000000, hard_shifts = 50;
   app.add_option("--hard-shifts", hard_shifts, "Random shifts per hard case (--only hard)")->check(CLI::Range(1, 1000));
+  std::string hard_case;
+  app.add_option("--hard-case", hard_case, "Only the hard cases whose name contains this (--only hard), e.g. \"heavy flare\"");
   app.add_option("--rows", rows, "Flare captures in the synthetic catalogue (--only catalog)")->check(CLI::Range(1000, 10000000));
   CLI11_PARSE(app, argc, argv);
   if (quick) { pairs = std::min(pairs, 3); skip_24mp = true; }
@@ -292,7 +294,7 @@ int main(int argc, char** argv) {
     if (!skip_24mp) bench_static({6000, 4000}, "oil", 2, true);
   }
   if (only == "diagnose") diagnose();
-  if (only.empty() || only == "hard") flarerig::bench::hard_case_bench(quick ? 6 : hard_shifts);
+  if (only.empty() || only == "hard") flarerig::bench::hard_case_bench(quick ? 6 : hard_shifts, hard_case);
   if (only.empty() || only == "psf") flarerig::bench::psf_bench();
   if (only.empty() || only == "capture") flarerig::bench::capture_loop_bench(quick);
   if (only.empty() || only == "session") flarerig::bench::engine_session_bench(quick);

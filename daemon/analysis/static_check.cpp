@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <fmt/format.h>
+#include <limits>
 #include <numbers>
 
 #include <opencv2/imgproc.hpp>
@@ -152,11 +153,28 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
   //    frames get the same mask, so the mask itself carries no shift.
   const cv::Mat coarse_mask = gt_sat_c | fl_sat_c | gt_region_c;
   const double sigma_c = factor > 1 ? 1.0 : sigma;
+  // A frame clipped (nearly) everywhere has nothing left to align: no measurement, and the advice says why.
+  const double flare_clipped = cv::countNonZero(fl_level.mean >= 0.98) / static_cast<double>(fl_c.total());
+  if (cv::countNonZero(coarse_mask) >= 0.99 * static_cast<double>(coarse_mask.total())) {
+    r.flare_mask = cv::Mat(gt_img.size(), CV_8U, cv::Scalar(255));
+    VerdictEvidence none;
+    none.motion.sigma_tx = none.motion.sigma_ty = none.motion.sigma_theta = none.motion.sigma_translation = std::numeric_limits<double>::infinity();
+    none.flare_clipped_fraction = flare_clipped;
+    decide_verdict(r, o, none, gt_settings, flare_settings);
+    r.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  }
   const cv::Mat sa_c = structure_image(gt_c, coarse_mask, sigma_c, gradient_noise(gt_c, sigma_c), o.highpass_sigma);
   const cv::Mat sb_c = structure_image(fl_c, coarse_mask, sigma_c, gradient_noise(fl_c, sigma_c), o.highpass_sigma);
-  const ShiftEstimate coarse = estimate_shift(sa_c, sb_c, 10, std::min(gt_c.cols, gt_c.rows) / 4);
-  if (!coarse.valid || coarse.peak < 0.02)
+  ShiftEstimate coarse = estimate_shift(sa_c, sb_c, 10, std::min(gt_c.cols, gt_c.rows) / 4);
+  if (!coarse.valid)
     return fail(ErrorCode::BadInput, "no common structure between the frames (all dark, or a different scene)");
+  // A weak coarse peak (flare over most of the frame leaves little structure on the reduced level) is no
+  // measurement of the shift: the tiles then search around zero over a wider window, and if they find
+  // nothing either the verdict is undetermined (sigma infinite), never an error.
+  const bool coarse_found = coarse.peak >= 0.02;
+  if (!coarse_found) coarse = ShiftEstimate{0, 0, coarse.peak, 0.0, true};  // peak ratio 0: no coarse uniqueness to judge
+  const int tile_search = coarse_found ? 3 + factor : 4 * (3 + factor);
   const cv::Point2d global(coarse.dx * factor, coarse.dy * factor);
   const cv::Point offset(static_cast<int>(std::lround(global.x)), static_cast<int>(std::lround(global.y)));
 
@@ -212,7 +230,7 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
       const cv::Mat ignore = mask_window(gt_ign_c, factor, padded);
       cv::Mat sa = structure_image(luminance_window(gt_img, padded), ignore, sigma, noise_gt, o.highpass_sigma)(crop).clone();
       cv::Mat sb = structure_image(luminance_window(flare_img, padded + offset), ignore, sigma, noise_fl, o.highpass_sigma)(crop).clone();
-      ShiftEstimate e = estimate_shift(sa, sb, o.upsample, 3 + factor);
+      ShiftEstimate e = estimate_shift(sa, sb, o.upsample, tile_search);
       if (!e.valid || e.peak < 0.05) {
         r.tiles.push_back({best_tile, {}, e.valid ? e.peak : 0.0, TileVerdict::NoPeak});
         continue;
@@ -229,9 +247,10 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
     motion = fit_motion(tiles, centre, true);
   } else if (!tiles.empty()) {
     motion = fit_motion(tiles, centre, false);
-  } else {
+  } else {  // nothing measured at full resolution: the coarse shift, with no uncertainty to claim
     motion.tx = global.x;
     motion.ty = global.y;
+    motion.sigma_tx = motion.sigma_ty = motion.sigma_theta = motion.sigma_translation = std::numeric_limits<double>::infinity();
   }
   r.dx = motion.tx;
   r.dy = motion.ty;
@@ -266,7 +285,7 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
   r.confidence = std::clamp(agreement * (0.4 + 0.6 * coverage) * (0.5 + 0.5 * uniqueness) * (0.5 + 0.5 * strength), 0.0, 1.0);
 
   // 6. Verdict: the motion's uncertainty interval against the limits.
-  VerdictEvidence evidence{motion, tiles.size() >= 4, coarse.peak_ratio, 0.0};
+  VerdictEvidence evidence{motion, tiles.size() >= 4, coarse.peak_ratio, 0.0, flare_clipped};
   {
     std::vector<double> peaks;
     for (const auto& t : r.tiles) if (t.verdict != TileVerdict::NoPeak) peaks.push_back(t.peak);

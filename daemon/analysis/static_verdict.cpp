@@ -46,6 +46,8 @@ void decide_verdict(StaticCheckResult& r, const StaticCheckOptions& o, const Ver
   if (by_shift == StaticVerdict::Undetermined) {
     if (std::isfinite(r.sigma_px))
       add(open, fmt::format("shift {} is within {:g} sigma of the {:g} px limit", shift_text, k, o.max_shift_px));
+    else if (e.flare_clipped_fraction > 0.5)
+      add(open, fmt::format("no measurement: the flare frame is clipped over {:.0f} % of its area", 100 * e.flare_clipped_fraction));
     else
       add(open, "too few textured tiles to measure the shift's uncertainty");
   }
@@ -68,7 +70,11 @@ void decide_verdict(StaticCheckResult& r, const StaticCheckOptions& o, const Ver
     r.verdict = StaticVerdict::Undetermined;
     r.reason = open;
     // What limits the measurement decides what helps.
-    if (e.motion.inliers < 6)
+    if (e.flare_clipped_fraction > 0.5)
+      r.advice = fmt::format("expose shorter: the flare frame is clipped over {:.0f} % of its area, which leaves too little to align; "
+                             "retake the GT and the flare shot at the shorter exposure (their settings must match)",
+                             100 * e.flare_clipped_fraction);
+    else if (e.motion.inliers < 6)
       r.advice = fmt::format("put more texture in frame: only {} textured tiles outside the flare carry the measurement "
                              "(aim at facades, trees, pavement; keep the flare off most of the frame); then retake the flare shot",
                              e.motion.inliers);

@@ -10,6 +10,7 @@ struct VerdictEvidence {
   bool rotation_fitted = false;  // enough tiles to fit a rotation
   double coarse_peak_ratio = 0;  // uniqueness of the coarse peak (repetitive texture aliases near 1)
   double median_tile_peak = 0;   // correlation of the median tile (low: noise-limited, i.e. too little light)
+  double flare_clipped_fraction = 0;  // of the flare frame at the white level (high: overexposed by the flare)
 };
 
 // Fills r.sigma_px, r.sigma_rotation_deg, r.motion_verdict, r.verdict, r.is_static, r.reason, r.advice

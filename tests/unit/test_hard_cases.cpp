@@ -81,15 +81,16 @@ TEST_P(HardCases, NeverTheWrongSureVerdictAndSigmaCoversTheError) {
     const auto hp = sim::hard_case_pair(c, shot.dx, shot.dy, 31);
     const auto pair = sim::render_pair(hp.spec);
     auto r = check_static(pair.gt, pair.flare);
-    if (!r && c == sim::HardCase::HeavyFlare) {
-      // Known limit (bench/RESULTS.md): with flare over most of the frame the coarse level can find no
-      // common structure; that must be said as such, never turned into a verdict.
-      EXPECT_NE(r.error().message.find("no common structure"), std::string::npos) << r.error().message;
-      continue;
-    }
     ASSERT_TRUE(r) << sim::hard_case_name(c) << ": " << r.error().message;
     const std::string what = sim::hard_case_name(c) + " at (" + std::to_string(shot.dx) + ", " + std::to_string(shot.dy) + "): " +
                              to_string(r->motion_verdict) + " " + r->reason;
+    if (!std::isfinite(r->sigma_px) && c == sim::HardCase::HeavyFlare) {
+      // Known limit (bench/RESULTS.md): some heavy-flare frames are clipped (nearly) everywhere. No
+      // measurement is undetermined with the reason and advice, never a sure verdict and never an error.
+      EXPECT_EQ(r->verdict, StaticVerdict::Undetermined) << what;
+      EXPECT_FALSE(r->advice.empty()) << what;
+      continue;
+    }
     ASSERT_TRUE(std::isfinite(r->sigma_px) && r->sigma_px > 0) << what;
     EXPECT_NE(r->motion_verdict, shot.moved ? StaticVerdict::Static : StaticVerdict::Moved) << what;
     // At ~5 e- a pixel sigma is itself noisy (bench/RESULTS.md: 75 % inside 2 sigma): 4 sigma there.
