@@ -155,7 +155,7 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
   const double sigma_c = factor > 1 ? 1.0 : sigma;
   // A frame clipped (nearly) everywhere has nothing left to align: no measurement, and the advice says why.
   const double flare_clipped = cv::countNonZero(fl_level.mean >= 0.98) / static_cast<double>(fl_c.total());
-  if (cv::countNonZero(coarse_mask) >= 0.99 * static_cast<double>(coarse_mask.total())) {
+  if (flare_clipped > 0.5 && cv::countNonZero(coarse_mask) >= 0.99 * static_cast<double>(coarse_mask.total())) {
     r.flare_mask = cv::Mat(gt_img.size(), CV_8U, cv::Scalar(255));
     VerdictEvidence none;
     none.motion.sigma_tx = none.motion.sigma_ty = none.motion.sigma_theta = none.motion.sigma_translation = std::numeric_limits<double>::infinity();
@@ -239,6 +239,9 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
       tiles.push_back({cv::Point2d(best_tile.x + tile / 2.0 - 0.5, best_tile.y + tile / 2.0 - 0.5),
                        cv::Point2d(offset.x + e.dx, offset.y + e.dy), std::min(e.peak, 0.995) / (1.0 - std::min(e.peak, 0.995))});
     }
+
+  if (!coarse_found && tiles.empty())  // neither level found common structure: no measurement to speak of
+    return fail(ErrorCode::BadInput, "no common structure between the frames (all dark, flat, or a different scene)");
 
   // 3. Motion: translation + rotation about the frame centre when enough tiles agree.
   const cv::Point2d centre((gt_img.cols - 1) / 2.0, (gt_img.rows - 1) / 2.0);

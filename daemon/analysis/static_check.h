@@ -20,9 +20,10 @@ struct StaticCheckOptions {
   // max_shift_px, undetermined otherwise. k = 2: measured false-accept / false-reject rates in
   // bench/RESULTS.md ("Hard cases"). sigma_floor_px is added in quadrature to the statistical error: the
   // part of the error no tile scatter shows (a lens change between the frames moves the image "position"
-  // by 0.01-0.03 px, docs/static-check.md).
+  // by 0.01-0.03 px, docs/static-check.md). 0.015 px: the floor sweep of the hard-case bench puts 94 % of
+  // the axis errors inside 2 sigma (0.01 px: 87 %).
   double k_sigma = 2.0;
-  double sigma_floor_px = 0.01;
+  double sigma_floor_px = 0.015;
   double min_confidence = 0.3;  // no longer part of the verdict (kept so old plans still read); see k_sigma
   // Quality knobs (the bench varies them): DFT upsampling factor, tiles, coarse level size.
   int upsample = 100;

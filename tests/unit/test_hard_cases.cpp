@@ -29,7 +29,7 @@ VerdictEvidence evidence(double sigma, int tiles = 12, double peak = 0.8) {
 }
 
 TEST(StaticVerdictRule, IntervalInsideAboveOrAcrossTheLimit) {
-  StaticCheckOptions o;  // limit 0.25 px, k 2, floor 0.01
+  StaticCheckOptions o;  // limit 0.25 px, k 2, floor 0.015
   o.sigma_floor_px = 0;
   auto r = checked(0.20, 0);
   decide_verdict(r, o, evidence(0.02), nullptr, nullptr);  // 0.20 + 0.04 < 0.25
