@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <vector>
 
 #include <poll.h>
@@ -20,6 +21,17 @@ ErrorCode code_from_string(const std::string& s) {
                       ErrorCode::Alarm, ErrorCode::NotFound, ErrorCode::Io, ErrorCode::BadInput, ErrorCode::Unsupported})
     if (s == to_string(c)) return c;
   return ErrorCode::Internal;
+}
+
+// A reply without an id is about the connection, not a request: the daemon refused this user (exit 3,
+// "cannot connect", like no daemon at all) or a line it could not read.
+std::optional<Error> connection_error(const nlohmann::json& reply) {
+  if (!reply.is_object() || reply.contains("event") || !reply.contains("id") || !reply["id"].is_null() || reply.value("ok", true)) return std::nullopt;
+  const auto& e = reply.value("error", nlohmann::json::object());
+  const std::string code = e.is_object() ? e.value("code", "") : "";
+  const std::string message = e.is_object() ? e.value("message", "error") : "error";
+  if (code == "permission-denied") return Error{ErrorCode::NotFound, message, false};
+  return Error{code_from_string(code), message, false};
 }
 
 }  // namespace
@@ -55,8 +67,12 @@ Result<DaemonClient> DaemonClient::connect(const std::string& path) {
   if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
     const int e = errno;
     ::close(fd);
-    return fail(e == ENOENT || e == ECONNREFUSED ? ErrorCode::NotFound : ErrorCode::Io,
-                "cannot reach flarerigd at " + path + ": " + std::strerror(e) + hint);
+    // Every way of not getting through is "cannot connect" (exit 3, docs/daemon.md).
+    if (e == EACCES || e == EPERM)
+      return fail(ErrorCode::NotFound, "cannot reach flarerigd at " + path + ": " + std::strerror(e) +
+                                           " — the socket belongs to another user; flarerigd serves its owner only, unless started with "
+                                           "--allow-group GROUP (then join GROUP)");
+    return fail(ErrorCode::NotFound, "cannot reach flarerigd at " + path + ": " + std::strerror(e) + hint);
   }
   return DaemonClient(fd);
 }
@@ -89,13 +105,19 @@ Result<nlohmann::json> DaemonClient::call(const std::string& method, const nlohm
   const int id = next_id_++;
   const nlohmann::json p = params.is_null() ? nlohmann::json::object() : params;
   const std::string line = nlohmann::json{{"id", id}, {"method", method}, {"params", p}}.dump() + "\n";
-  if (::send(fd_, line.data(), line.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(line.size()))
+  if (::send(fd_, line.data(), line.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(line.size())) {
+    // The daemon may have closed after saying why (a refused user): that line is still readable.
+    auto last = read_line(1000);
+    if (last)
+      if (auto e = connection_error(*last)) return std::unexpected(*e);
     return fail(ErrorCode::Disconnected, "flarerigd closed the connection", true);
+  }
   for (;;) {
     auto reply = read_line(120000);  // a request can wait for the shot in progress
     if (!reply) return reply;
-    if (reply->contains("event")) continue;  // events of an earlier subscribe
-    if (reply->value("id", -1) != id) continue;
+    if (auto e = connection_error(*reply)) return std::unexpected(*e);
+    if (!reply->is_object() || reply->contains("event")) continue;  // events of an earlier subscribe
+    if (const auto rid = reply->find("id"); rid == reply->end() || !rid->is_number_integer() || rid->get<int>() != id) continue;
     if (reply->value("ok", false)) return (*reply)["result"];
     const auto& e = (*reply)["error"];
     return fail(code_from_string(e.value("code", "")), e.value("message", "error"));
@@ -117,6 +139,7 @@ Result<nlohmann::json> DaemonClient::next_event(int timeout_ms) {
   for (;;) {
     auto j = read_line(timeout_ms);
     if (!j || j->contains("event")) return j;
+    if (auto e = connection_error(*j)) return std::unexpected(*e);
   }
 }
 

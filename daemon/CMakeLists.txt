@@ -27,7 +27,7 @@ target_link_libraries(flarerig_engine PUBLIC flarerig_capture flarerig_backends 
 
 # The socket API and the flarerigd binary.
 add_library(flarerig_api STATIC api/json_line_server.cpp api/engine_api.cpp)
-target_link_libraries(flarerig_api PUBLIC flarerig_engine nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
+target_link_libraries(flarerig_api PUBLIC flarerig_engine nlohmann_json::nlohmann_json PRIVATE spdlog::spdlog flarerig_warnings)
 
 add_executable(flarerigd flarerigd/main.cpp)
 target_link_libraries(flarerigd PRIVATE flarerig_api flarerig_backends CLI11::CLI11 spdlog::spdlog flarerig_warnings)
@@ -37,7 +37,7 @@ if(SYSTEMD_FOUND)
 endif()
 
 # Dataset tools on top of the catalogue: export for training, metrics on pairs.
-add_library(flarerig_dataset STATIC dataset/export.cpp dataset/export_folder.cpp dataset/export_tiles.cpp dataset/pair_metrics.cpp)
+add_library(flarerig_dataset STATIC dataset/export.cpp dataset/export_folder.cpp dataset/export_paths.cpp dataset/export_tiles.cpp dataset/pair_metrics.cpp)
 target_link_libraries(flarerig_dataset PUBLIC flarerig_catalog flarerig_analysis PRIVATE flarerig_warnings)
 
 # Flare data generation the paper's way (`flarerig synth`): templates (Flare7K folder or the physics sim),

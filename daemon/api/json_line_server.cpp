@@ -1,18 +1,58 @@
 #include "daemon/api/json_line_server.h"
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <vector>
 
 #include <fcntl.h>
+#include <grp.h>
 #include <poll.h>
+#include <pwd.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <spdlog/spdlog.h>
+
 namespace flarerig {
 namespace {
+
+std::int64_t now_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// Whether the peer on `fd` (uid, primary gid from SO_PEERCRED) is in group `gid`: its primary group, or a
+// supplementary group of the connecting process (SO_PEERGROUPS), else of its user (the group database).
+bool peer_in_group(int fd, uid_t uid, gid_t primary, gid_t gid) {
+  if (primary == gid) return true;
+  std::vector<gid_t> groups(64);
+  socklen_t len = static_cast<socklen_t>(groups.size() * sizeof(gid_t));
+  int r = ::getsockopt(fd, SOL_SOCKET, SO_PEERGROUPS, groups.data(), &len);
+  if (r != 0 && errno == ERANGE) {
+    groups.resize(len / sizeof(gid_t) + 1);
+    len = static_cast<socklen_t>(groups.size() * sizeof(gid_t));
+    r = ::getsockopt(fd, SOL_SOCKET, SO_PEERGROUPS, groups.data(), &len);
+  }
+  if (r == 0) {
+    groups.resize(len / sizeof(gid_t));
+    return std::find(groups.begin(), groups.end(), gid) != groups.end();
+  }
+  std::vector<char> buf(16384);
+  passwd pw{};
+  passwd* found = nullptr;
+  if (::getpwuid_r(uid, &pw, buf.data(), buf.size(), &found) != 0 || !found) return false;
+  groups.assign(64, 0);
+  int n = static_cast<int>(groups.size());
+  if (::getgrouplist(pw.pw_name, pw.pw_gid, groups.data(), &n) < 0) {
+    groups.resize(static_cast<size_t>(n));
+    if (::getgrouplist(pw.pw_name, pw.pw_gid, groups.data(), &n) < 0) return false;
+  }
+  groups.resize(static_cast<size_t>(n));
+  return std::find(groups.begin(), groups.end(), gid) != groups.end();
+}
 
 bool someone_listening(const std::string& path) {
   const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -66,7 +106,8 @@ JsonLineServer::JsonLineServer(int fd, std::string path, Handler handler)
 
 JsonLineServer::JsonLineServer(JsonLineServer&& o) noexcept
     : listen_fd_(o.listen_fd_), wake_read_(o.wake_read_), path_(std::move(o.path_)), handler_(std::move(o.handler_)),
-      clients_(std::move(o.clients_)), next_client_(o.next_client_), outbox_(std::move(o.outbox_)) {
+      clients_(std::move(o.clients_)), next_client_(o.next_client_), outbox_(std::move(o.outbox_)), allowed_gid_(o.allowed_gid_),
+      accept_paused_until_ms_(o.accept_paused_until_ms_), refused_(o.refused_), dropped_slow_(o.dropped_slow_) {
   o.listen_fd_ = -1;
   o.wake_read_ = -1;
   o.clients_.clear();
@@ -94,6 +135,14 @@ void JsonLineServer::Outbox::push(Outgoing o) {
   (void)!::write(wake_write, &byte, 1);  // a full pipe already means "wake up"
 }
 
+Status JsonLineServer::allow_group(gid_t gid) {
+  if (::chown(path_.c_str(), static_cast<uid_t>(-1), gid) != 0)
+    return fail(ErrorCode::Io, "cannot give " + path_ + " to group " + std::to_string(gid) + ": " + std::strerror(errno));
+  if (::chmod(path_.c_str(), 0660) != 0) return fail(ErrorCode::Io, "cannot chmod 0660 " + path_ + ": " + std::strerror(errno));
+  allowed_gid_ = gid;
+  return {};
+}
+
 void JsonLineServer::flush_outbox() {
   char buf[256];
   while (::read(wake_read_, buf, sizeof buf) > 0) {}
@@ -105,9 +154,8 @@ void JsonLineServer::flush_outbox() {
   for (const auto& o : lines) {
     for (auto it = clients_.begin(); it != clients_.end();) {
       const bool to_it = o.client == 0 ? it->second.subscribed : it->second.id == o.client;
-      if (to_it && !send_line(it->first, o.line)) {
-        ::close(it->first);
-        it = clients_.erase(it);
+      if (to_it && !queue_line(it->first, it->second, o.line)) {
+        drop(it++);
       } else {
         ++it;
       }
@@ -115,28 +163,84 @@ void JsonLineServer::flush_outbox() {
   }
 }
 
-bool JsonLineServer::send_line(int fd, const std::string& line) {
-  std::string out = line + "\n";
-  size_t done = 0;
-  while (done < out.size()) {
-    const ssize_t n = ::send(fd, out.data() + done, out.size() - done, MSG_NOSIGNAL);
-    if (n > 0) { done += static_cast<size_t>(n); continue; }
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0 && errno == EAGAIN) {
-      pollfd p{fd, POLLOUT, 0};
-      if (::poll(&p, 1, 1000) <= 0) return false;  // a client that stops reading is dropped
-      continue;
-    }
+bool JsonLineServer::queue_line(int fd, Client& c, const std::string& line) {
+  c.out.append(line).push_back('\n');
+  if (!write_pending(fd, c)) return false;
+  if (c.out.size() > kMaxPendingOut) {
+    spdlog::warn("socket client {} (pid {}) dropped: it stopped reading and {} bytes of replies and events wait for it (limit {})", c.id, c.pid,
+                 c.out.size(), kMaxPendingOut);
+    ++dropped_slow_;
     return false;
   }
   return true;
 }
 
+bool JsonLineServer::write_pending(int fd, Client& c) {
+  size_t done = 0;
+  while (done < c.out.size()) {
+    const ssize_t n = ::send(fd, c.out.data() + done, c.out.size() - done, MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n > 0) { done += static_cast<size_t>(n); continue; }
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;  // the rest goes when poll reports POLLOUT
+    return false;
+  }
+  c.out.erase(0, done);
+  return true;
+}
+
+void JsonLineServer::send_last_line(int fd, const std::string& line) {
+  const std::string out = line + "\n";
+  (void)!::send(fd, out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+}
+
+void JsonLineServer::drop(std::map<int, Client>::iterator it) {
+  ::close(it->first);
+  clients_.erase(it);
+}
+
+bool JsonLineServer::peer_allowed(int fd, Client& c, std::string& why) const {
+  ucred cred{};
+  socklen_t len = sizeof cred;
+  if (::getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &cred, &len) != 0) {
+    why = std::string("flarerigd cannot tell who is connecting (SO_PEERCRED: ") + std::strerror(errno) + ")";
+    return false;
+  }
+  c.uid = cred.uid;
+  c.pid = cred.pid;
+  const uid_t owner = ::geteuid();
+  if (cred.uid == owner || cred.uid == 0) return true;
+  if (allowed_gid_ && peer_in_group(fd, cred.uid, cred.gid, *allowed_gid_)) return true;
+  why = "flarerigd on " + path_ + " serves uid " + std::to_string(owner) + (allowed_gid_ ? " and group " + std::to_string(*allowed_gid_) : "") +
+        " only; uid " + std::to_string(cred.uid) + " is refused. Run flarerig as that user" +
+        (allowed_gid_ ? ", or join the group" : ", or start flarerigd with --allow-group GROUP and join GROUP");
+  return false;
+}
+
 void JsonLineServer::accept_clients() {
   for (;;) {
     const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
-    if (fd < 0) return;
+    if (fd < 0) {
+      if (errno == EINTR || errno == ECONNABORTED) continue;
+      if (errno == EMFILE || errno == ENFILE || errno == ENOBUFS || errno == ENOMEM) {
+        // The pending connection stays in the backlog and keeps the socket readable: stop polling it for a
+        // while instead of spinning on it.
+        if (accept_paused_until_ms_ == 0)  // once per episode, until an accept succeeds again
+          spdlog::warn("cannot accept a connection on {}: {}; accepting again in {} ms (clients are kept waiting, not refused)", path_,
+                       std::strerror(errno), kAcceptBackoffMs);
+        accept_paused_until_ms_ = now_ms() + kAcceptBackoffMs;
+      }
+      return;
+    }
+    accept_paused_until_ms_ = 0;
     Client c;
+    std::string why;
+    if (!peer_allowed(fd, c, why)) {
+      spdlog::warn("refused a connection from uid {} (pid {}): not the socket's owner{}", c.uid, c.pid, allowed_gid_ ? " nor in the allowed group" : "");
+      send_last_line(fd, error_reply(nullptr, kRefusedCode, why).dump());
+      ::close(fd);
+      ++refused_;
+      continue;
+    }
     c.id = next_client_++;
     clients_[fd] = std::move(c);
   }
@@ -176,7 +280,7 @@ bool JsonLineServer::serve(int fd, Client& c) {
     }
     c.in.append(buf, static_cast<size_t>(n));
     if (c.in.size() > kMaxLine && c.in.find('\n') == std::string::npos) {
-      send_line(fd, error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "request line longer than 64 KiB").dump());
+      send_last_line(fd, error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "request line longer than 64 KiB").dump());
       return false;
     }
   }
@@ -186,28 +290,37 @@ bool JsonLineServer::serve(int fd, Client& c) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
     if (line.size() > kMaxLine) {
-      send_line(fd, error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "request line longer than 64 KiB").dump());
+      send_last_line(fd, error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "request line longer than 64 KiB").dump());
       return false;
     }
-    if (auto reply = handle_line(line, c); reply && !send_line(fd, reply->dump())) return false;
+    if (auto reply = handle_line(line, c); reply && !queue_line(fd, c, reply->dump())) return false;
   }
   return true;
 }
 
 bool JsonLineServer::poll_once(int timeout_ms) {
-  std::vector<pollfd> fds{{listen_fd_, POLLIN, 0}, {wake_read_, POLLIN, 0}};
-  for (const auto& [fd, _] : clients_) fds.push_back({fd, POLLIN, 0});
+  std::vector<pollfd> fds{{wake_read_, POLLIN, 0}};
+  const std::int64_t now = now_ms();
+  const bool accepting = now >= accept_paused_until_ms_;  // 0: never paused; kept until an accept succeeds (one warning)
+  if (accepting) {
+    fds.push_back({listen_fd_, POLLIN, 0});
+  } else {
+    const auto wait = static_cast<int>(accept_paused_until_ms_ - now);
+    timeout_ms = timeout_ms < 0 ? wait : std::min(timeout_ms, wait);
+  }
+  const size_t first_client = fds.size();
+  for (const auto& [fd, c] : clients_) fds.push_back({fd, static_cast<short>(POLLIN | (c.out.empty() ? 0 : POLLOUT)), 0});
   const int r = ::poll(fds.data(), fds.size(), timeout_ms);
   if (r < 0) return errno != EINTR;
-  if (fds[0].revents & POLLIN) accept_clients();
-  for (size_t i = 2; i < fds.size(); ++i) {
+  if (accepting && (fds[1].revents & POLLIN)) accept_clients();
+  for (size_t i = first_client; i < fds.size(); ++i) {
     if (!fds[i].revents) continue;
     auto it = clients_.find(fds[i].fd);
     if (it == clients_.end()) continue;
-    if (!serve(it->first, it->second)) {
-      ::close(it->first);
-      clients_.erase(it);
-    }
+    bool ok = true;
+    if (fds[i].revents & POLLOUT) ok = write_pending(it->first, it->second);
+    if (ok && (fds[i].revents & (POLLIN | POLLHUP | POLLERR))) ok = serve(it->first, it->second);
+    if (!ok) drop(it);
   }
   flush_outbox();  // replies answered later and events, whether or not the pipe woke us
   return true;

@@ -4,6 +4,9 @@
 #include <csignal>
 #include <cstdio>
 #include <memory>
+#include <optional>
+
+#include <grp.h>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -37,12 +40,14 @@ int main(int argc, char** argv) {
   CLI::App app{"flarerigd: the flarerig capture daemon. Walks an operator through clean -> GT -> degrade -> shoot,\n"
                "static-checks every shot, catalogues every pair, survives crashes; runs PSF similarity calibration runs\n"
                "(plate grid x exposure bracket, `flarerig calibrate`). Drive it with `flarerig`."};
-  std::string root, socket, camera_spec, plate_spec, sim_faults, size = "1024x683";
+  std::string root, socket, camera_spec, plate_spec, sim_faults, allow_group, size = "1024x683";
   bool sim = false, list_crash_points = false;
   std::uint64_t seed = 7;
   int capture_ms = 0;
   auto* root_opt = app.add_option("--root", root, "Dataset root (catalog.sqlite + sessions/)");
   app.add_option("--socket", socket, "Unix socket to serve (default: $XDG_RUNTIME_DIR/flarerigd.sock, else ROOT/flarerigd.sock)");
+  app.add_option("--allow-group", allow_group, "Also serve the members of this group (a shared lab machine): the socket becomes mode 0660 "
+                                              "in GROUP. Without it only this user (and root) may connect; others are refused with a message");
   app.add_flag("--sim", sim, "Use the simulated rig (sim camera and sim lens)");
   app.add_option("--sim-faults", sim_faults, "Faults for --sim, e.g. bump@3,disconnect@5 (shot numbers count captures)");
   app.add_option("--sim-size", size, "Sim frame size WxH");
@@ -72,6 +77,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (socket.empty()) socket = default_socket_path(root);
+  std::optional<gid_t> allowed_gid;
+  if (!allow_group.empty()) {
+    const group* g = ::getgrnam(allow_group.c_str());
+    if (!g) { spdlog::error("--allow-group: no group named '{}'", allow_group); return 2; }
+    allowed_gid = g->gr_gid;
+  }
 
   auto catalog = Catalog::open(root);
   if (!catalog) { spdlog::error("{}", catalog.error().message); return 3; }
@@ -112,6 +123,9 @@ int main(int argc, char** argv) {
     return handle_request(host, method, params, subscribe, std::move(later));
   });
   if (!server) { spdlog::error("{}", server.error().message); return server.error().code == ErrorCode::Claimed ? 4 : 1; }
+  if (allowed_gid) {
+    if (auto s = server->allow_group(*allowed_gid); !s) { spdlog::error("--allow-group: {}", s.error().message); return 1; }
+  }
   server_ptr = &*server;
   {
     // SIGTERM / SIGINT reach this thread only: a device call on the worker is never cut by EINTR (which
