@@ -62,6 +62,18 @@ Result<std::unique_ptr<LibSerialPortLink>> LibSerialPortLink::open(const std::st
   sp_return r = sp_get_port_by_name(path.c_str(), &port);
   if (r != SP_OK) return std::unexpected(sp_error(r, "find serial port " + path));
   r = sp_open(port, SP_MODE_READ_WRITE);
+  PortLock lock;
+  if (r == SP_OK) {
+    int fd = -1;
+    sp_get_port_handle(port, &fd);
+    auto l = PortLock::acquire(fd, path);  // before touching its settings: they may be another user's
+    if (!l) {
+      sp_close(port);
+      sp_free_port(port);
+      return std::unexpected(l.error());
+    }
+    lock = std::move(*l);
+  }
   if (r == SP_OK) r = sp_set_baudrate(port, baud);
   if (r == SP_OK) r = sp_set_bits(port, 8);
   if (r == SP_OK) r = sp_set_parity(port, SP_PARITY_NONE);
@@ -74,13 +86,14 @@ Result<std::unique_ptr<LibSerialPortLink>> LibSerialPortLink::open(const std::st
     sp_free_port(port);
     return std::unexpected(e);
   }
-  return std::unique_ptr<LibSerialPortLink>(new LibSerialPortLink(path, port));
+  return std::unique_ptr<LibSerialPortLink>(new LibSerialPortLink(path, port, std::move(lock)));
 }
 
 LibSerialPortLink::~LibSerialPortLink() { close(); }
 
 void LibSerialPortLink::close() {
   if (!port_) return;
+  lock_.release();
   sp_close(port_);
   sp_free_port(port_);
   port_ = nullptr;

@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "drivers/serial/line_buffer.h"
+#include "drivers/serial/port_lock.h"
 #include "drivers/serial_link.h"
 
 struct sp_port;
@@ -28,9 +29,10 @@ class LibSerialPortLink final : public SerialLink {
   const std::string& path() const override { return path_; }
 
  private:
-  LibSerialPortLink(std::string path, sp_port* port) : path_(std::move(path)), port_(port) {}
+  LibSerialPortLink(std::string path, sp_port* port, PortLock lock) : path_(std::move(path)), port_(port), lock_(std::move(lock)) {}
   std::string path_;
   sp_port* port_ = nullptr;
+  PortLock lock_;  // one user per port
   LineBuffer lines_;
 };
 

@@ -40,6 +40,11 @@ Result<std::unique_ptr<PtyLink>> PtyLink::open(const std::string& path, int baud
     return fail(e == ENOENT ? ErrorCode::NotFound : e == EBUSY ? ErrorCode::Claimed : ErrorCode::Io,
                 "open " + path + ": " + std::strerror(e));
   }
+  auto lock = PortLock::acquire(fd, path);  // before touching its settings: they may be another user's
+  if (!lock) {
+    ::close(fd);
+    return std::unexpected(lock.error());
+  }
   termios t{};
   if (::tcgetattr(fd, &t) != 0) {
     const int e = errno;
@@ -57,12 +62,13 @@ Result<std::unique_ptr<PtyLink>> PtyLink::open(const std::string& path, int baud
     return fail(ErrorCode::Io, "configure " + path + ": " + std::strerror(e));
   }
   ::tcflush(fd, TCIOFLUSH);  // whatever a previous session left in the buffers is not for us
-  return std::unique_ptr<PtyLink>(new PtyLink(path, fd));
+  return std::unique_ptr<PtyLink>(new PtyLink(path, fd, std::move(*lock)));
 }
 
 PtyLink::~PtyLink() { close(); }
 
 void PtyLink::close() {
+  lock_.release();
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
 }

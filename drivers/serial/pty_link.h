@@ -1,6 +1,7 @@
 // PtyLink: a termios serial link; used for pseudo-terminals (the firmware simulators) and as a fallback.
 #pragma once
 #include "drivers/serial/line_buffer.h"
+#include "drivers/serial/port_lock.h"
 #include "drivers/serial_link.h"
 
 namespace flarerig {
@@ -15,9 +16,10 @@ class PtyLink final : public SerialLink {
   const std::string& path() const override { return path_; }
 
  private:
-  PtyLink(std::string path, int fd) : path_(std::move(path)), fd_(fd) {}
+  PtyLink(std::string path, int fd, PortLock lock) : path_(std::move(path)), fd_(fd), lock_(std::move(lock)) {}
   std::string path_;
   int fd_ = -1;
+  PortLock lock_;  // one user per port
   LineBuffer lines_;
 };
 
