@@ -13,6 +13,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "drivers/core/image_limits.h"
+
 namespace flarerig {
 namespace {
 
@@ -61,8 +63,7 @@ Result<LoadedImage> load_raw(const std::filesystem::path& path) {
 }  // namespace
 
 Result<LoadedImage> load_linear_image(const std::filesystem::path& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) return fail(ErrorCode::NotFound, "no such file: " + path.string());
+  if (auto s = check_image_input(path); !s) return std::unexpected(s.error());  // what it is, and its size from the header
   // A temporary download ".x.nef.part" is judged by the extension it will have.
   const auto ext = path.extension() == ".part" ? path.stem().extension() : path.extension();
   if (is_raw_extension(ext.string())) return load_raw(path);
@@ -93,6 +94,7 @@ Result<LoadedImage> load_linear_image(const std::filesystem::path& path) {
     case CV_32F: img.convertTo(out.linear, type); out.source_bit_depth = 32; break;
     default: return fail(ErrorCode::BadInput, "unsupported pixel depth in " + path.string());
   }
+  if (auto s = check_finite_pixels(out.linear, path); !s) return std::unexpected(s.error());
   return out;
 }
 
