@@ -34,9 +34,37 @@ void add_output(CLI::App* cmd, OutputArgs& o) {
 
 int print_table(const OutputArgs& o, const Result<Table>& t) {
   if (!t) return report_error(t.error());
-  if (o.json) std::printf("%s\n", table_to_json(*t).dump(2).c_str());
+  // Text from the catalogue is not always valid UTF-8 (a camera's own strings): replaced, never a throw.
+  if (o.json) std::printf("%s\n", table_to_json(*t).dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
   else if (o.csv) std::fputs(table_to_csv(*t).c_str(), stdout);
   else std::fputs(table_to_text(*t).c_str(), stdout);
+  return 0;
+}
+
+// `catalog sql --json / --csv`: each row printed as it comes, so a large result never sits in memory.
+int stream_sql_rows(const OutputArgs& o, Catalog& c, const std::string& sql, const SqlLimits& limits) {
+  std::vector<std::string> columns;
+  bool first = true;
+  auto status = stream_sql(
+      c, sql, limits,
+      [&](const std::vector<std::string>& cols) {
+        columns = cols;
+        if (o.json) std::fputs("[", stdout);
+        else std::fputs(table_to_csv(Table{cols, {}}).c_str(), stdout);
+      },
+      [&](const std::vector<SqlValue>& row) {
+        const Table one{columns, {row}};
+        if (o.json) {
+          std::printf("%s\n  %s", first ? "" : ",", table_to_json(one)[0].dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
+        } else {
+          const std::string csv = table_to_csv(one);
+          std::fputs(csv.c_str() + csv.find('\n') + 1, stdout);  // without the header line
+        }
+        first = false;
+      });
+  if (o.json && !columns.empty()) std::fputs(first ? "]\n" : "\n]\n", stdout);
+  std::fflush(stdout);
+  if (!status) return report_error(status.error());
   return 0;
 }
 
@@ -132,12 +160,26 @@ void add_catalog_query_commands(CLI::App* cat, Action& action) {
   auto qo = std::make_shared<OutputArgs>();
   auto sql = std::make_shared<std::string>();
   auto timeout = std::make_shared<int>(5000);
+  auto max_mb = std::make_shared<int>(64);
   auto* q = cat->add_subcommand("sql", "A read-only SQL query for power users (schema: schema/*.sql)");
   add_output(q, *qo);
-  q->add_option("query", *sql, "SELECT ...")->required();
-  q->add_option("--timeout-ms", *timeout, "Interrupt a query running longer than this")->check(CLI::Range(1, 3600000));
-  q->callback([&action, qo, sql, timeout] {
-    action = [qo, sql, timeout] { return with_catalog(qo->root, [&](Catalog& c) { return print_table(*qo, run_sql(c, *sql, std::chrono::milliseconds(*timeout))); }); };
+  q->add_option("query", *sql, "One SELECT / WITH / VALUES statement")->required();
+  q->add_option("--timeout-ms", *timeout, "Interrupt a query (and its output) running longer than this")->check(CLI::Range(1, 3600000));
+  q->add_option("--max-mb", *max_mb, "Refuse a result larger than this many MB (any one value, and all of them)")->check(CLI::Range(1, 4096));
+  q->footer("One read-only statement: ATTACH, PRAGMA, VACUUM [INTO], transactions and writes are refused (exit 2), as is text\n"
+            "after the first ';'. --json and --csv stream rows as they come; BLOBs print as X'hex' (an SQL literal).\n"
+            "A query past --timeout-ms or --max-mb stops with exit 1 / 2 after the rows already printed.\n"
+            "Example: flarerig catalog sql --root DS --csv \"SELECT kind, count(*) AS n FROM capture GROUP BY kind\"");
+  q->callback([&action, qo, sql, timeout, max_mb] {
+    action = [qo, sql, timeout, max_mb] {
+      return with_catalog(qo->root, [&](Catalog& c) {
+        SqlLimits limits;
+        limits.time = std::chrono::milliseconds(*timeout);
+        limits.max_bytes = static_cast<std::int64_t>(*max_mb) * 1024 * 1024;
+        if (!qo->json && !qo->csv) return print_table(*qo, run_sql(c, *sql, limits));  // aligned text needs every row first
+        return stream_sql_rows(*qo, c, *sql, limits);
+      });
+    };
   });
 
   auto vroot = std::make_shared<std::string>();

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <functional>
 #include <map>
+#include <memory>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -244,20 +245,153 @@ Result<nlohmann::json> show_pair(Catalog& catalog, RowId id) {
   return j;
 }
 
-Result<Table> run_sql(Catalog& catalog, const std::string& sql, std::chrono::milliseconds limit) {
-  sqlite3* db = catalog.db().handle();
-  const auto deadline = std::chrono::steady_clock::now() + limit;
-  sqlite3_progress_handler(db, 10000, [](void* p) -> int {
-    return std::chrono::steady_clock::now() > *static_cast<const std::chrono::steady_clock::time_point*>(p) ? 1 : 0;
-  }, const_cast<std::chrono::steady_clock::time_point*>(&deadline));
-  auto st = catalog.db().prepare(sql);
-  Result<Table> out = st ? collect(*st) : Result<Table>(std::unexpected(st.error()));
-  sqlite3_progress_handler(db, 0, nullptr, nullptr);
-  if (!out && std::chrono::steady_clock::now() > deadline)
-    return fail(ErrorCode::Timeout, fmt::format("the query ran longer than {} ms and was interrupted (--timeout-ms)", limit.count()));
-  if (!out && out.error().message.find("readonly") != std::string::npos)
-    return fail(ErrorCode::BadInput, "the catalogue is opened read-only: `catalog sql` cannot change it (" + out.error().message + ")");
+namespace {
+
+// The authorizer of `catalog sql`: reading only. Everything else (ATTACH / DETACH, PRAGMA, transactions,
+// INSERT / UPDATE / DELETE, CREATE / DROP / ALTER, ANALYZE, REINDEX, savepoints) is denied at prepare.
+int read_only_authorizer(void* denied, int action, const char* a, const char*, const char*, const char*) {
+  switch (action) {
+    case SQLITE_SELECT:
+    case SQLITE_READ:
+    case SQLITE_FUNCTION:
+    case SQLITE_RECURSIVE: return SQLITE_OK;
+    default: break;
+  }
+  auto* what = static_cast<std::string*>(denied);
+  if (what->empty()) {
+    switch (action) {
+      case SQLITE_ATTACH: *what = fmt::format("ATTACH '{}'", a ? a : ""); break;
+      case SQLITE_DETACH: *what = "DETACH"; break;
+      case SQLITE_PRAGMA: *what = fmt::format("PRAGMA {}", a ? a : ""); break;
+      case SQLITE_TRANSACTION:
+      case SQLITE_SAVEPOINT: *what = "a transaction statement"; break;
+      default: *what = "a statement that changes the database"; break;
+    }
+  }
+  return SQLITE_DENY;
+}
+
+std::string hex_blob(const void* data, int n) {
+  static const char* digits = "0123456789abcdef";
+  std::string out = "X'";
+  out.reserve(static_cast<size_t>(n) * 2 + 3);
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (int i = 0; i < n; ++i) {
+    out.push_back(digits[p[i] >> 4]);
+    out.push_back(digits[p[i] & 15]);
+  }
+  out.push_back('\'');
   return out;
+}
+
+const char* kReadOnlyHint = "`catalog sql` runs one read-only query (SELECT / WITH / VALUES) on the catalogue, which it opens read-only";
+
+}  // namespace
+
+Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& limits,
+                  const std::function<void(const std::vector<std::string>&)>& on_columns,
+                  const std::function<void(const std::vector<SqlValue>&)>& on_row) {
+  sqlite3* db = catalog.db().handle();
+  using Clock = std::chrono::steady_clock;
+  const auto deadline = Clock::now() + limits.time;
+  const auto timeout = [&] {
+    return fail(ErrorCode::Timeout, fmt::format("the query ran longer than {} ms and was interrupted (--timeout-ms); output included", limits.time.count()));
+  };
+  const int old_length = sqlite3_limit(db, SQLITE_LIMIT_LENGTH, static_cast<int>(std::min<std::int64_t>(limits.max_bytes, 1'000'000'000)));
+  std::string denied;
+  sqlite3_set_authorizer(db, read_only_authorizer, &denied);
+  sqlite3_progress_handler(db, 10000, [](void* p) -> int { return Clock::now() > *static_cast<const Clock::time_point*>(p) ? 1 : 0; },
+                           const_cast<Clock::time_point*>(&deadline));
+  struct Restore {
+    sqlite3* db;
+    int length;
+    ~Restore() {
+      sqlite3_progress_handler(db, 0, nullptr, nullptr);
+      sqlite3_set_authorizer(db, nullptr, nullptr);
+      sqlite3_limit(db, SQLITE_LIMIT_LENGTH, length);
+    }
+  } restore{db, old_length};
+
+  sqlite3_stmt* raw = nullptr;
+  const char* tail = nullptr;
+  const int rc = sqlite3_prepare_v2(db, sql.c_str(), static_cast<int>(sql.size()), &raw, &tail);
+  std::unique_ptr<sqlite3_stmt, int (*)(sqlite3_stmt*)> st(raw, sqlite3_finalize);
+  if (rc != SQLITE_OK) {
+    if (!denied.empty()) return fail(ErrorCode::BadInput, fmt::format("{} is refused: {}", denied, kReadOnlyHint));
+    return fail(ErrorCode::BadInput, std::string("SQL error: ") + sqlite3_errmsg(db));
+  }
+  if (!st) return fail(ErrorCode::BadInput, "empty SQL statement");
+  // Text after the first statement: refused unless it is only whitespace, semicolons and comments.
+  if (tail && *tail) {
+    sqlite3_stmt* next = nullptr;
+    const int rc2 = sqlite3_prepare_v2(db, tail, -1, &next, nullptr);
+    sqlite3_finalize(next);
+    if (rc2 != SQLITE_OK || next)
+      return fail(ErrorCode::BadInput, fmt::format("one statement only: the text after the first ';' ({}) would be ignored, so nothing ran",
+                                                   std::string(tail).substr(0, 60)));
+  }
+  if (!sqlite3_stmt_readonly(st.get()))  // VACUUM [INTO] passes the authorizer (it has no action code)
+    return fail(ErrorCode::BadInput, std::string("this statement is refused (it writes): ") + kReadOnlyHint);
+
+  std::vector<std::string> columns;
+  const int ncol = sqlite3_column_count(st.get());
+  for (int c = 0; c < ncol; ++c) columns.emplace_back(sqlite3_column_name(st.get(), c));
+  on_columns(columns);
+  std::int64_t bytes = 0;
+  std::vector<SqlValue> row(static_cast<size_t>(ncol));
+  for (;;) {
+    const int s = sqlite3_step(st.get());
+    if (s == SQLITE_DONE) return {};
+    if (s != SQLITE_ROW) {
+      if (Clock::now() > deadline || s == SQLITE_INTERRUPT) return timeout();
+      if (s == SQLITE_TOOBIG)
+        return fail(ErrorCode::BadInput, fmt::format("a value is larger than {} bytes (--max-bytes): {}", limits.max_bytes, sqlite3_errmsg(db)));
+      const std::string msg = sqlite3_errmsg(db);
+      if (msg.find("readonly") != std::string::npos) return fail(ErrorCode::BadInput, std::string(kReadOnlyHint) + " (" + msg + ")");
+      return fail(ErrorCode::Internal, "SQL error: " + msg);
+    }
+    for (int c = 0; c < ncol; ++c) {
+      switch (sqlite3_column_type(st.get(), c)) {
+        case SQLITE_INTEGER: row[c] = static_cast<std::int64_t>(sqlite3_column_int64(st.get(), c)); bytes += 8; break;
+        case SQLITE_FLOAT: row[c] = sqlite3_column_double(st.get(), c); bytes += 8; break;
+        case SQLITE_NULL: row[c] = nullptr; break;
+        case SQLITE_BLOB: {
+          const void* data = sqlite3_column_blob(st.get(), c);
+          const int n = sqlite3_column_bytes(st.get(), c);
+          bytes += 2 * static_cast<std::int64_t>(n) + 3;
+          if (bytes > limits.max_bytes) break;
+          row[c] = hex_blob(data, n);
+          break;
+        }
+        default: {
+          const auto* text = reinterpret_cast<const char*>(sqlite3_column_text(st.get(), c));
+          const int n = sqlite3_column_bytes(st.get(), c);
+          bytes += n;
+          if (bytes > limits.max_bytes) break;
+          row[c] = std::string(text ? text : "", static_cast<size_t>(n));
+        }
+      }
+      if (bytes > limits.max_bytes)
+        return fail(ErrorCode::BadInput, fmt::format("the result is larger than {} bytes (--max-bytes): narrow the query (WHERE, LIMIT) "
+                                                     "or raise the cap; the rows before it were printed", limits.max_bytes));
+    }
+    on_row(row);
+    if (Clock::now() > deadline) return timeout();
+  }
+}
+
+Result<Table> run_sql(Catalog& catalog, const std::string& sql, const SqlLimits& limits) {
+  Table t;
+  auto s = stream_sql(catalog, sql, limits, [&](const std::vector<std::string>& c) { t.columns = c; },
+                      [&](const std::vector<SqlValue>& r) { t.rows.push_back(r); });
+  if (!s) return std::unexpected(s.error());
+  return t;
+}
+
+Result<Table> run_sql(Catalog& catalog, const std::string& sql, std::chrono::milliseconds limit) {
+  SqlLimits l;
+  l.time = limit;
+  return run_sql(catalog, sql, l);
 }
 
 }  // namespace flarerig

@@ -3,6 +3,8 @@
 // constant SQL; sort keys come from a fixed list.
 #pragma once
 #include <chrono>
+#include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -44,8 +46,21 @@ Result<Table> query_captures(Catalog& catalog, std::optional<std::string> kind, 
 // Everything known about one capture (with its light sources and pairs) or one pair (with both captures).
 Result<nlohmann::json> show_capture(Catalog& catalog, RowId id);
 Result<nlohmann::json> show_pair(Catalog& catalog, RowId id);
-// For power users; the catalogue must be opened read-only. A query running longer than `limit` is
-// interrupted (Timeout).
+// For power users (`catalog sql`); the catalogue must be opened read-only. Exactly one statement, and an
+// authorizer lets it only read (SELECT / WITH / VALUES over the catalogue's tables and SQL functions):
+// ATTACH, PRAGMA, VACUUM [INTO], transactions and writes are refused before anything runs (BadInput).
+// The time limit covers the whole run, the rows handed to `on_row` (their output) included (Timeout);
+// `max_bytes` caps any one value (SQLite's length limit: zeroblob(1e9) fails at once) and the sum of
+// every value handed on (BadInput naming --max-bytes). BLOBs come as text X'hex' (an SQL literal).
+struct SqlLimits {
+  std::chrono::milliseconds time{5000};
+  std::int64_t max_bytes = 64 * 1024 * 1024;
+};
+Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& limits,
+                  const std::function<void(const std::vector<std::string>& columns)>& on_columns,
+                  const std::function<void(const std::vector<SqlValue>& row)>& on_row);
+// stream_sql collected into a Table.
+Result<Table> run_sql(Catalog& catalog, const std::string& sql, const SqlLimits& limits);
 Result<Table> run_sql(Catalog& catalog, const std::string& sql, std::chrono::milliseconds limit);
 
 }  // namespace flarerig
