@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "daemon/dataset/export_folder.h"
+#include "daemon/dataset/export_paths.h"
 #include "daemon/dataset/export_tiles.h"
 #include "drivers/core/durable_file.h"
 #include "drivers/core/image_io.h"
@@ -87,6 +88,9 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
   if (o.layout != "flare7k" && o.layout != "pairs-csv") return fail(ErrorCode::BadInput, "layout is flare7k or pairs-csv, not '" + o.layout + "'");
   if (o.format != "png16" && o.format != "png8" && o.format != "tiff") return fail(ErrorCode::BadInput, "format is png16, png8 or tiff");
   if (o.crop < 0 || o.stride < 0 || (o.crop > 0 && o.crop < 16)) return fail(ErrorCode::BadInput, "--crop wants at least 16 px");
+  if (o.crop > 0 && o.layout == "pairs-csv")
+    return fail(ErrorCode::BadInput, "--crop cuts tiles in the flare7k layout; pairs-csv points at the dataset's whole files (drop --crop, or use --layout flare7k)");
+  if (o.stride > 0 && o.crop == 0) return fail(ErrorCode::BadInput, "--stride needs --crop");
   if (o.crop > 0 && o.crop_policy != "cover" && o.crop_policy != "drop")
     return fail(ErrorCode::BadInput, "--crop-policy is " + std::string(kCropPolicies) + ", not '" + o.crop_policy + "'");
   std::error_code ec;
@@ -141,6 +145,8 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
                          p["light_sources"].dump(), p["iso"].dump(), p["shutter_s"].dump(), p["aperture_f"].dump(),
                          p["gt_sha256"].get<std::string>(), p["flare_sha256"].get<std::string>());
     } else if (!convert && gt_src.extension() == ".png" && fl_src.extension() == ".png") {
+      if (auto s = check_export_target(out / "gt" / (name + ext), out, root); !s) return std::unexpected(s.error());
+      if (auto s = check_export_target(out / "input" / (name + ext), out, root); !s) return std::unexpected(s.error());
       if (auto s = place(gt_src, out / "gt" / (name + ext), o.copy, r); !s) return std::unexpected(s.error());
       if (auto s = place(fl_src, out / "input" / (name + ext), o.copy, r); !s) return std::unexpected(s.error());
       e["files"] = {"gt/" + name + ext, "input/" + name + ext};
@@ -168,6 +174,7 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
         const std::string tile_name = o.crop > 0 ? fmt::format("{}_y{:05d}_x{:05d}", name, t.y, t.x) : name;
         for (auto [dir, img] : {std::pair{"gt", &gt}, std::pair{"input", &fl->linear}}) {
           const fs::path dst = out / dir / (tile_name + ext);
+          if (auto s = check_export_target(dst, out, root); !s) return std::unexpected(s.error());
           if (reuse_files && fs::exists(dst, ec)) { ++r.files_unchanged; files.push_back(std::string(dir) + "/" + tile_name + ext); continue; }
           if (auto s = write_image((*img)(t), dst, o.format); !s) return std::unexpected(s.error());
           ++r.files_written;
@@ -183,6 +190,7 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
   }
   if (o.layout == "pairs-csv") {
     const fs::path csv_path = out / "pairs.csv", tmp = temp_path_for(csv_path);
+    fs::remove(tmp, ec);  // a leftover temporary may be a link: never written through
     std::ofstream(tmp) << csv;
     fs::rename(tmp, csv_path, ec);
     if (ec) return fail(ErrorCode::Io, "cannot write " + csv_path.string() + ": " + ec.message());
