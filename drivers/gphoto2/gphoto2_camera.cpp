@@ -13,6 +13,7 @@
 #include <gphoto2/gphoto2.h>
 
 #include "drivers/core/image_io.h"
+#include "drivers/core/utf8.h"
 #include "drivers/gphoto2/capture_sequence.h"
 #include "drivers/gphoto2/gphoto2_errors.h"
 #include "drivers/gphoto2/gphoto2_values.h"
@@ -60,7 +61,7 @@ Result<std::vector<DetectedCamera>> detect_gphoto2_cameras() {
     const char* value = nullptr;
     gp_list_get_name(list, i, &name);
     gp_list_get_value(list, i, &value);
-    out.push_back({name ? name : "", value ? value : ""});
+    out.push_back({sanitize_utf8(name ? name : ""), sanitize_utf8(value ? value : "")});  // device strings: valid UTF-8 only
   }
   gp_list_free(list);
   gp_context_unref(ctx);
@@ -117,7 +118,7 @@ Status GPhoto2Camera::open_port(const std::string& model, const std::string& por
     close();
     return std::unexpected(e);
   }
-  model_ = model;
+  model_ = sanitize_utf8(model);
   port_ = port;
   return {};
 }
@@ -196,7 +197,7 @@ Result<std::string> GPhoto2Camera::read_text(const char* name) {
   const char* value = nullptr;
   r = gp_widget_get_value(g.w, &value);
   if (r < GP_OK || !value) return std::unexpected(translate_gphoto2_error(r, fmt::format("read config '{}'", name)));
-  return std::string(value);
+  return sanitize_utf8(value);  // model, serial, property values: whatever bytes the firmware sent
 }
 
 Status GPhoto2Camera::write_choice(const char* name, double value, std::optional<double> (*parse)(const std::string&),
@@ -517,7 +518,7 @@ Result<std::vector<std::string>> GPhoto2Camera::config_lines() {
       int v = 0;
       if (gp_widget_get_value(w, &v) == GP_OK) value = std::to_string(v);
     }
-    out.push_back(std::string(name ? name : "?") + " = " + value);
+    out.push_back(sanitize_utf8(std::string(name ? name : "?") + " = " + value));
   };
   walk(root);
   gp_widget_free(root);
