@@ -7,7 +7,8 @@ cd "$here"
 packages=(build-essential cmake ninja-build pkg-config
   libgphoto2-dev libusb-1.0-0-dev libopencv-dev libserialport-dev libsqlite3-dev sqlite3
   libraw-dev libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev libssl-dev libsystemd-dev
-  libgtest-dev libgmock-dev libbenchmark-dev gphoto2 jq)
+  libgtest-dev libgmock-dev libbenchmark-dev gphoto2 jq
+  libpng-dev libtiff-dev libjpeg-dev libicu-dev clang-16 libclang-rt-16-dev)
 
 install_missing() {
   local missing=()
@@ -42,13 +43,43 @@ sanitized_tests() {
      ctest --output-on-failure -j"$(nproc)" -R 'PtpIp|GPhoto2Camera' "$@")
 }
 
+# libFuzzer targets (fuzz/) in their own build dir with clang: each runs for --seconds S (default 60) on
+# its corpus (build-fuzz/corpus/T) seeded with tests/fuzz-regressions/T; a crash's input lands in
+# build-fuzz/crashes/ (copy it into tests/fuzz-regressions/T/ with the fix: the unit test replays it).
+# clang 16: clang 14 cannot compile libstdc++ 12's <expected>, which every flarerig Result<T> is (fuzz/CMakeLists.txt).
+fuzz() {
+  local seconds=60
+  while [ $# -gt 0 ]; do
+    case "$1" in
+      --seconds) seconds="$2"; shift 2 ;;
+      *) echo "run.sh fuzz: unknown option '$1' (usage: ./run.sh fuzz [--seconds S])" >&2; exit 2 ;;
+    esac
+  done
+  install_missing
+  cmake -S fuzz -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++-16 -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+  cmake --build build-fuzz -j"$(nproc)"
+  mkdir -p build-fuzz/crashes
+  local failed=0
+  for t in csv plan utf8 image_header; do
+    mkdir -p "build-fuzz/corpus/$t" "tests/fuzz-regressions/$t"
+    echo "== fuzz $t for ${seconds} s"
+    if ! build-fuzz/${t}_fuzz -max_total_time="$seconds" -print_final_stats=1 -artifact_prefix="build-fuzz/crashes/$t-" \
+         "build-fuzz/corpus/$t" "tests/fuzz-regressions/$t" > "build-fuzz/$t.log" 2>&1; then
+      failed=1; echo "FINDING in $t: see build-fuzz/$t.log and build-fuzz/crashes/"
+    fi
+    grep -E "stat::number_of_executed_units|stat::peak_rss_mb|^Done" "build-fuzz/$t.log" | sed "s/^/  $t: /"
+  done
+  return $failed
+}
+
 usage() {
   cat <<TXT
-usage: ./run.sh demo|test|bench|build
+usage: ./run.sh demo|test|bench|build|fuzz [--seconds S]
   demo   build, then run a scripted capture on the simulated rig into a temporary dataset root
   test   build, then run every unit and integration test (ctest), then the unit tests under ASan + UBSan
   bench  build, then print the speed-against-error tables (see bench/RESULTS.md)
   build  install missing Debian packages and build into build/bin/
+  fuzz   build the libFuzzer targets (fuzz/, clang, build-fuzz/) and run each for S seconds (default 60)
 TXT
 }
 
@@ -58,5 +89,6 @@ case "$cmd" in
   demo)  build; exec scripts/demo.sh "$@" ;;
   test)  build; (cd build && ctest --output-on-failure -j"$(nproc)" "$@"); sanitized_tests ;;
   bench) build; exec scripts/bench.sh "$@" ;;
+  fuzz)  fuzz "$@" ;;
   *) usage; [ -z "$cmd" ] && exit 0 || exit 2 ;;
 esac
