@@ -1,13 +1,14 @@
 # Unit tests (GoogleTest) mirror the tree; integration tests run the real binaries on the sims.
 find_package(GTest REQUIRED)
 find_package(ZLIB REQUIRED)  # test_image_limits writes a PNG header by hand
+find_package(TIFF REQUIRED)  # ... and a float TIFF with NaN in it
 add_executable(flarerig_unit_tests
   unit/test_catalog.cpp unit/test_pupil_psf.cpp unit/test_renderer.cpp unit/test_image_io.cpp
   unit/test_static_check.cpp unit/test_hard_cases.cpp unit/test_shot_recorder.cpp unit/test_registry.cpp unit/test_drivers.cpp unit/test_engine.cpp unit/test_plates.cpp unit/test_dataset.cpp unit/test_psf_similarity.cpp unit/test_calibration_plan.cpp unit/test_ptpip_camera.cpp
   unit/test_engine_crash.cpp unit/test_engine_host.cpp unit/test_csv.cpp unit/test_export.cpp unit/test_pictures.cpp unit/test_synth.cpp
   unit/test_json_line_server.cpp unit/test_serial_lock.cpp unit/test_image_limits.cpp
   unit/test_catalog_sql.cpp unit/test_export_paths.cpp unit/test_utf8.cpp unit/test_fuzz_regressions.cpp)
-target_link_libraries(flarerig_unit_tests PRIVATE flarerig_ptpip_sim flarerig_synth flarerig_dataset flarerig_api flarerig_engine flarerig_firmware_sim flarerig_capture flarerig_backends flarerig_sim PkgConfig::SERIALPORT GTest::gtest_main ZLIB::ZLIB flarerig_warnings)
+target_link_libraries(flarerig_unit_tests PRIVATE flarerig_ptpip_sim flarerig_synth flarerig_dataset flarerig_api flarerig_engine flarerig_firmware_sim flarerig_capture flarerig_backends flarerig_sim PkgConfig::SERIALPORT GTest::gtest_main ZLIB::ZLIB TIFF::TIFF flarerig_warnings)
 set_source_files_properties(unit/test_fuzz_regressions.cpp PROPERTIES COMPILE_DEFINITIONS FLARERIG_FUZZ_REGRESSIONS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz-regressions")
 if(NOT (WITH_GPHOTO2 AND WITH_SERIALPORT AND WITH_LIBUSB))
   message(FATAL_ERROR "the unit tests need all three real drivers (WITH_GPHOTO2, WITH_SERIALPORT, WITH_LIBUSB)")

@@ -8,9 +8,11 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <tiffio.h>
 #include <zlib.h>
 
 #include "drivers/core/image_io.h"
@@ -106,20 +108,37 @@ TEST_F(ImageLimitsTest, TheLimitIsConfigurableForPngTiffAndJpeg) {
   }
 }
 
+// A 32-bit float RGB TIFF written with libtiff, as HDR tools write them (OpenCV's own TIFF writer turns
+// NaN into 0, so it cannot make the file this test needs).
+void write_float_tiff(const fs::path& p, int w, int h, bool with_bad) {
+  TIFF* t = TIFFOpen(p.c_str(), "w");
+  ASSERT_NE(t, nullptr);
+  TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
+  TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
+  TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 3);
+  TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 32);
+  TIFFSetField(t, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_IEEEFP);
+  TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_RGB);
+  TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+  TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 1);
+  for (int y = 0; y < h; ++y) {
+    std::vector<float> row(static_cast<size_t>(w) * 3, 0.5f);
+    if (with_bad && y == 5) row[7 * 3 + 1] = std::numeric_limits<float>::quiet_NaN();
+    if (with_bad && y == 20) row[30 * 3] = std::numeric_limits<float>::infinity();
+    TIFFWriteScanline(t, row.data(), static_cast<std::uint32_t>(y), 0);
+  }
+  TIFFClose(t);
+}
+
 TEST_F(ImageLimitsTest, NonFinitePixelsInAFloatTiffAreRefused) {
-  cv::Mat f(32, 48, CV_32FC3, cv::Scalar(0.25f, 0.5f, 0.75f));
-  f.at<cv::Vec3f>(5, 7)[1] = std::numeric_limits<float>::quiet_NaN();
-  f.at<cv::Vec3f>(20, 30)[0] = std::numeric_limits<float>::infinity();
   const fs::path p = dir_ / "nan.tif";
-  ASSERT_TRUE(cv::imwrite(p.string(), f));
+  write_float_tiff(p, 48, 32, true);
   auto img = load_linear_image(p);
   ASSERT_FALSE(img);
   EXPECT_EQ(img.error().code, ErrorCode::BadInput);
   EXPECT_NE(img.error().message.find("has 2 non-finite sample(s) (NaN or infinity), the first at x=7, y=5"), std::string::npos) << img.error().message;
 
-  f.at<cv::Vec3f>(5, 7)[1] = 0.5f;
-  f.at<cv::Vec3f>(20, 30)[0] = 0.5f;
-  ASSERT_TRUE(cv::imwrite(p.string(), f));
+  write_float_tiff(p, 48, 32, false);
   EXPECT_TRUE(load_linear_image(p)) << "finite floats load";
 }
 

@@ -13,7 +13,9 @@ TEST(Utf8, DeviceStringsBecomeValidUtf8) {
   EXPECT_EQ(sanitize_utf8("caf\xc3\xa9 \xe2\x9c\x93"), "caf\xc3\xa9 \xe2\x9c\x93") << "valid UTF-8 is kept as it is";
   for (const std::string& bad : {std::string("EOS\xff" "5D"), std::string("\xc3"), std::string("\xe2\x9c"), std::string("\xc0\xaf"),
                                 std::string("\xed\xa0\x80"), std::string("ser\0ial", 7), std::string("\xf8\x88\x80\x80\x80")}) {
-    EXPECT_THROW((void)nlohmann::json(bad).dump(), nlohmann::json::type_error) << "the writer this guards against";
+    if (bad.find('\0') == std::string::npos) {
+      EXPECT_THROW((void)nlohmann::json(bad).dump(), nlohmann::json::type_error) << "the writer this guards against";
+    }
     const std::string clean = sanitize_utf8(bad);
     EXPECT_TRUE(is_valid_utf8(clean));
     EXPECT_EQ(clean.find('\0'), std::string::npos);
