@@ -94,8 +94,9 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
   if (o.crop > 0 && o.crop_policy != "cover" && o.crop_policy != "drop")
     return fail(ErrorCode::BadInput, "--crop-policy is " + std::string(kCropPolicies) + ", not '" + o.crop_policy + "'");
   std::error_code ec;
-  const fs::path root = fs::weakly_canonical(catalog.root(), ec);
-  const fs::path out = fs::weakly_canonical(o.out, ec);
+  // Absolute first: weakly_canonical leaves a relative path that does not exist yet relative.
+  const fs::path root = fs::weakly_canonical(fs::absolute(catalog.root(), ec), ec);
+  const fs::path out = fs::weakly_canonical(fs::absolute(o.out, ec), ec);
   if (out == root || out.string().rfind(root.string() + "/", 0) == 0)
     return fail(ErrorCode::BadInput, "the export must go outside the dataset root (" + root.string() + ")");
   auto pairs = query_pairs(catalog, o.filter);

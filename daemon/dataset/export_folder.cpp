@@ -66,12 +66,12 @@ Status write_manifest(const fs::path& out, const nlohmann::json& manifest) {
 int remove_stale_files(const fs::path& out, const std::set<std::string>& previous, const std::set<std::string>& current) {
   int removed = 0;
   std::error_code ec;
-  const fs::path out_real = fs::weakly_canonical(out, ec);
+  const fs::path out_real = fs::weakly_canonical(fs::absolute(out, ec), ec);
   for (const auto& rel : previous) {
     const fs::path p(rel);
     if (current.contains(rel) || p.is_absolute() || rel.find("..") != std::string::npos || rel == "manifest.json") continue;
     // Never through a symlink out of the folder (OUT/gt pointing into a dataset would delete its files).
-    if (!path_within(fs::weakly_canonical((out / p).parent_path(), ec), out_real)) continue;
+    if (!path_within(fs::weakly_canonical(fs::absolute((out / p).parent_path(), ec), ec), out_real)) continue;
     if (fs::is_regular_file(fs::symlink_status(out / p, ec)) && fs::remove(out / p, ec)) ++removed;
   }
   return removed;

@@ -13,7 +13,7 @@ bool path_within(const fs::path& p, const fs::path& dir) {
 
 Status check_export_target(const fs::path& dst, const fs::path& out, const fs::path& root) {
   std::error_code ec;
-  const fs::path folder = fs::weakly_canonical(dst.parent_path(), ec);
+  const fs::path folder = fs::weakly_canonical(fs::absolute(dst.parent_path(), ec), ec);
   if (ec) return fail(ErrorCode::Io, "cannot resolve " + dst.parent_path().string() + ": " + ec.message());
   if (path_within(folder, root))
     return fail(ErrorCode::BadInput, fmt::format("{} leads into the dataset root ({}) through a symlink: an export never writes into the dataset; "
