@@ -45,3 +45,10 @@ target_link_libraries(flarerig_dataset PUBLIC flarerig_catalog flarerig_analysis
 add_library(flarerig_synth STATIC synth/synth_types.cpp synth/templates_folder.cpp synth/templates_sim.cpp synth/layout.cpp
   synth/compose.cpp synth/synth_context.cpp synth/synth_run.cpp synth/preview.cpp)
 target_link_libraries(flarerig_synth PUBLIC flarerig_core flarerig_sim nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
+
+# The shared (lab) catalogue on PostgreSQL: its schema, `catalog sync` from a rig's SQLite catalogue, pair
+# queries across rigs (docs/lab.md).
+pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET GLOBAL libpqxx)
+add_library(flarerig_shared_catalog STATIC catalog/pg/shared_schema.cpp catalog/pg/shared_catalog.cpp catalog/pg/rig_identity.cpp
+  catalog/pg/shared_sync.cpp catalog/pg/shared_queries.cpp catalog/pg/file_copy.cpp)
+target_link_libraries(flarerig_shared_catalog PUBLIC flarerig_catalog PkgConfig::PQXX PRIVATE flarerig_warnings)

@@ -1,0 +1,289 @@
+// The PostgreSQL dialect of schema/*.sql, written once here: every table keyed by (rig_uid, local id), so
+// the ids a rig's SQLite catalogue hands out stay its own; the same CHECKs, foreign keys and triggers.
+// Dialect differences: BIGINT / DOUBLE PRECISION for INTEGER / REAL, left() / strpos() for substr() /
+// instr(), PL/pgSQL trigger functions for RAISE(ABORT), a STORED generated column for SQLite's VIRTUAL one.
+#include "daemon/catalog/pg/shared_schema.h"
+
+#include <string>
+
+namespace flarerig::shared {
+namespace {
+
+constexpr std::string_view kInit = R"SQL(
+CREATE TABLE rig_root (
+  rig_uid         UUID PRIMARY KEY,
+  host            TEXT NOT NULL DEFAULT '',
+  root            TEXT NOT NULL CHECK (length(root) > 0),
+  first_synced_at TIMESTAMPTZ NOT NULL DEFAULT now(),
+  last_synced_at  TIMESTAMPTZ NOT NULL DEFAULT now()
+);
+
+-- How far each rig's last sync got, per table: committed with the rows it covers, so a cut sync resumes there.
+CREATE TABLE sync_state (
+  rig_uid     UUID NOT NULL REFERENCES rig_root(rig_uid),
+  table_name  TEXT NOT NULL,
+  last_key    BIGINT NOT NULL,
+  PRIMARY KEY (rig_uid, table_name)
+);
+
+CREATE TABLE rig (
+  rig_uid UUID NOT NULL REFERENCES rig_root(rig_uid), id BIGINT NOT NULL,
+  name    TEXT NOT NULL,
+  notes   TEXT NOT NULL DEFAULT '',
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, name)
+);
+
+CREATE TABLE camera (
+  rig_uid UUID NOT NULL REFERENCES rig_root(rig_uid), id BIGINT NOT NULL,
+  model   TEXT NOT NULL,
+  serial  TEXT NOT NULL,
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, model, serial)
+);
+
+CREATE TABLE lens (
+  rig_uid UUID NOT NULL REFERENCES rig_root(rig_uid), id BIGINT NOT NULL,
+  model   TEXT NOT NULL,
+  serial  TEXT NOT NULL DEFAULT '',
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, model, serial)
+);
+
+CREATE TABLE session (
+  rig_uid      UUID NOT NULL REFERENCES rig_root(rig_uid), id BIGINT NOT NULL,
+  rig_id       BIGINT,
+  camera_id    BIGINT,
+  lens_id      BIGINT,
+  operator     TEXT NOT NULL CHECK (length(operator) > 0),
+  notes        TEXT NOT NULL DEFAULT '',
+  plan_json    TEXT NOT NULL DEFAULT '{}',
+  status       TEXT NOT NULL DEFAULT 'open' CHECK (status IN ('open', 'done', 'aborted')),
+  abort_reason TEXT,
+  started_at   TEXT NOT NULL,
+  ended_at     TEXT,
+  PRIMARY KEY (rig_uid, id),
+  FOREIGN KEY (rig_uid, rig_id) REFERENCES rig(rig_uid, id),
+  FOREIGN KEY (rig_uid, camera_id) REFERENCES camera(rig_uid, id),
+  FOREIGN KEY (rig_uid, lens_id) REFERENCES lens(rig_uid, id)
+);
+
+CREATE TABLE scene (
+  rig_uid      UUID NOT NULL, id BIGINT NOT NULL,
+  session_id   BIGINT NOT NULL,
+  idx          BIGINT NOT NULL CHECK (idx >= 0),
+  description  TEXT NOT NULL DEFAULT '',
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, session_id, idx),
+  FOREIGN KEY (rig_uid, session_id) REFERENCES session(rig_uid, id)
+);
+
+CREATE TABLE degradation (
+  rig_uid      UUID NOT NULL, id BIGINT NOT NULL,
+  scene_id     BIGINT NOT NULL,
+  idx          BIGINT NOT NULL CHECK (idx >= 0),
+  kind         TEXT NOT NULL CHECK (kind IN ('oil', 'dust', 'fingerprint', 'scratch', 'other')),
+  description  TEXT NOT NULL DEFAULT '',
+  applied_at   TEXT NOT NULL,
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, scene_id, idx),
+  FOREIGN KEY (rig_uid, scene_id) REFERENCES scene(rig_uid, id)
+);
+
+-- A file: under its rig's root (rig_root.root) at path, content-addressed by sha256.
+CREATE TABLE capture (
+  rig_uid         UUID NOT NULL, id BIGINT NOT NULL,
+  scene_id        BIGINT,
+  degradation_id  BIGINT,
+  kind            TEXT NOT NULL CHECK (kind IN ('gt', 'flare', 'dark', 'psf')),
+  seq             BIGINT NOT NULL DEFAULT 0,
+  path            TEXT NOT NULL CHECK (left(path, 1) <> '/' AND strpos(path, '..') = 0),
+  sha256          TEXT NOT NULL CHECK (length(sha256) = 64),
+  bytes           BIGINT NOT NULL CHECK (bytes > 0),
+  width           BIGINT NOT NULL CHECK (width > 0),
+  height          BIGINT NOT NULL CHECK (height > 0),
+  iso             BIGINT,
+  shutter_s       DOUBLE PRECISION CHECK (shutter_s > 0),
+  aperture_f      DOUBLE PRECISION CHECK (aperture_f > 0),
+  focal_length_mm DOUBLE PRECISION,
+  white_balance   TEXT,
+  camera_serial   TEXT,
+  captured_at     TEXT NOT NULL,
+  status          TEXT NOT NULL DEFAULT 'ok' CHECK (status IN ('ok', 'rejected', 'missing')),
+  take            BIGINT NOT NULL DEFAULT 1 CHECK (take >= 1),
+  CHECK ((kind = 'flare') = (degradation_id IS NOT NULL)),
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, path),
+  FOREIGN KEY (rig_uid, scene_id) REFERENCES scene(rig_uid, id),
+  FOREIGN KEY (rig_uid, degradation_id) REFERENCES degradation(rig_uid, id)
+);
+CREATE INDEX capture_scene ON capture(rig_uid, scene_id, kind);
+CREATE INDEX capture_degradation ON capture(rig_uid, degradation_id);
+CREATE INDEX capture_captured_at ON capture(captured_at);
+CREATE INDEX capture_sha256 ON capture(sha256);
+
+CREATE TABLE light_source (
+  rig_uid     UUID NOT NULL,
+  capture_id  BIGINT NOT NULL,
+  idx         BIGINT NOT NULL,
+  x_px        DOUBLE PRECISION NOT NULL,
+  y_px        DOUBLE PRECISION NOT NULL,
+  area_px     DOUBLE PRECISION NOT NULL,
+  peak        DOUBLE PRECISION NOT NULL,
+  saturated   BIGINT NOT NULL CHECK (saturated IN (0, 1)),
+  PRIMARY KEY (rig_uid, capture_id, idx),
+  FOREIGN KEY (rig_uid, capture_id) REFERENCES capture(rig_uid, id)
+);
+
+CREATE TABLE pair (
+  rig_uid           UUID NOT NULL, id BIGINT NOT NULL,
+  gt_capture_id     BIGINT NOT NULL,
+  flare_capture_id  BIGINT NOT NULL,
+  dx_px             DOUBLE PRECISION NOT NULL,
+  dy_px             DOUBLE PRECISION NOT NULL,
+  rotation_deg      DOUBLE PRECISION NOT NULL,
+  confidence        DOUBLE PRECISION NOT NULL CHECK (confidence >= 0 AND confidence <= 1),
+  scene_change      BIGINT NOT NULL CHECK (scene_change IN (0, 1)),
+  settings_match    BIGINT NOT NULL CHECK (settings_match IN (0, 1)),
+  verdict           TEXT NOT NULL CHECK (verdict IN ('accepted', 'rejected')),
+  reason            TEXT NOT NULL DEFAULT '',
+  checked_at        TEXT NOT NULL,
+  shift_px          DOUBLE PRECISION GENERATED ALWAYS AS (sqrt(dx_px * dx_px + dy_px * dy_px)) STORED,
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, flare_capture_id),
+  FOREIGN KEY (rig_uid, gt_capture_id) REFERENCES capture(rig_uid, id),
+  FOREIGN KEY (rig_uid, flare_capture_id) REFERENCES capture(rig_uid, id)
+);
+CREATE INDEX pair_gt ON pair(rig_uid, gt_capture_id);
+CREATE INDEX pair_verdict ON pair(verdict);
+CREATE INDEX pair_confidence ON pair(confidence);
+CREATE INDEX pair_shift ON pair(shift_px);
+
+CREATE FUNCTION pair_kinds() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+  IF (SELECT kind FROM capture WHERE rig_uid = NEW.rig_uid AND id = NEW.gt_capture_id) IS DISTINCT FROM 'gt'
+     OR (SELECT kind FROM capture WHERE rig_uid = NEW.rig_uid AND id = NEW.flare_capture_id) IS DISTINCT FROM 'flare' THEN
+    RAISE EXCEPTION 'a pair joins a gt capture to a flare capture';
+  END IF;
+  RETURN NEW;
+END $$;
+CREATE TRIGGER pair_kinds BEFORE INSERT ON pair FOR EACH ROW EXECUTE FUNCTION pair_kinds();
+
+CREATE TABLE event (
+  rig_uid     UUID NOT NULL, id BIGINT NOT NULL,
+  at          TEXT NOT NULL,
+  session_id  BIGINT,
+  kind        TEXT NOT NULL,
+  payload     TEXT NOT NULL DEFAULT '{}',
+  PRIMARY KEY (rig_uid, id),
+  FOREIGN KEY (rig_uid, session_id) REFERENCES session(rig_uid, id)
+);
+CREATE FUNCTION event_append_only() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+  RAISE EXCEPTION 'the event log is append-only';
+END $$;
+CREATE TRIGGER event_no_update BEFORE UPDATE OR DELETE ON event FOR EACH ROW EXECUTE FUNCTION event_append_only();
+CREATE TRIGGER event_no_truncate BEFORE TRUNCATE ON event FOR EACH STATEMENT EXECUTE FUNCTION event_append_only();
+
+CREATE TABLE session_progress (
+  rig_uid      UUID NOT NULL,
+  session_id   BIGINT NOT NULL,
+  state        TEXT NOT NULL CHECK (state IN ('running', 'awaiting_operator', 'paused', 'suspended', 'done', 'aborted')),
+  cursor_json  TEXT NOT NULL,
+  updated_at   TEXT NOT NULL,
+  PRIMARY KEY (rig_uid, session_id),
+  FOREIGN KEY (rig_uid, session_id) REFERENCES session(rig_uid, id)
+);
+
+CREATE TABLE calibration_run (
+  rig_uid           UUID NOT NULL, id BIGINT NOT NULL,
+  session_id        BIGINT NOT NULL,
+  lens_state        TEXT NOT NULL CHECK (length(lens_state) > 0),
+  plan_json         TEXT NOT NULL,
+  state             TEXT NOT NULL CHECK (state IN ('running', 'paused', 'suspended', 'done', 'aborted')),
+  cursor_json       TEXT NOT NULL DEFAULT '{}',
+  homography_json   TEXT,
+  homography_rms_px DOUBLE PRECISION CHECK (homography_rms_px >= 0),
+  summary_json      TEXT,
+  report_dir        TEXT,
+  updated_at        TEXT NOT NULL,
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, session_id),
+  FOREIGN KEY (rig_uid, session_id) REFERENCES session(rig_uid, id)
+);
+
+CREATE TABLE calibration_point (
+  rig_uid          UUID NOT NULL, id BIGINT NOT NULL,
+  run_id           BIGINT NOT NULL,
+  idx              BIGINT NOT NULL CHECK (idx >= 0),
+  plate_x_mm       DOUBLE PRECISION NOT NULL,
+  plate_y_mm       DOUBLE PRECISION NOT NULL,
+  x_px             DOUBLE PRECISION,
+  y_px             DOUBLE PRECISION,
+  ok               BIGINT CHECK (ok IN (0, 1)),
+  truncated        BIGINT CHECK (truncated IN (0, 1)),
+  clipped          BIGINT CHECK (clipped IN (0, 1)),
+  log_ncc          DOUBLE PRECISION CHECK (log_ncc BETWEEN -1 AND 1),
+  spectrum_ncc     DOUBLE PRECISION CHECK (spectrum_ncc BETWEEN -1 AND 1),
+  ee50_px          DOUBLE PRECISION,
+  ee80_px          DOUBLE PRECISION,
+  ee95_px          DOUBLE PRECISION,
+  ee80_ratio       DOUBLE PRECISION,
+  streak_deg       DOUBLE PRECISION,
+  streak_coherence DOUBLE PRECISION,
+  reason           TEXT NOT NULL DEFAULT '',
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, run_id, idx),
+  FOREIGN KEY (rig_uid, run_id) REFERENCES calibration_run(rig_uid, id)
+);
+
+CREATE TABLE calibration_frame (
+  rig_uid       UUID NOT NULL,
+  capture_id    BIGINT NOT NULL,
+  point_id      BIGINT NOT NULL,
+  exposure_idx  BIGINT NOT NULL CHECK (exposure_idx >= -1),
+  PRIMARY KEY (rig_uid, capture_id), UNIQUE (rig_uid, point_id, exposure_idx),
+  FOREIGN KEY (rig_uid, capture_id) REFERENCES capture(rig_uid, id),
+  FOREIGN KEY (rig_uid, point_id) REFERENCES calibration_point(rig_uid, id)
+);
+CREATE FUNCTION calibration_frame_kind() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+  IF (SELECT kind FROM capture WHERE rig_uid = NEW.rig_uid AND id = NEW.capture_id) NOT IN ('psf', 'dark') THEN
+    RAISE EXCEPTION 'a calibration frame is a psf or dark capture';
+  END IF;
+  RETURN NEW;
+END $$;
+CREATE TRIGGER calibration_frame_kind BEFORE INSERT ON calibration_frame FOR EACH ROW EXECUTE FUNCTION calibration_frame_kind();
+
+CREATE INDEX degradation_kind ON degradation(kind);
+)SQL";
+
+// Any number will do as long as every flarerig uses the same one: "FLRG".
+constexpr std::int64_t kSchemaLock = 0x464C5247;
+
+}  // namespace
+
+const std::vector<SharedMigration>& shared_migrations() {
+  static const std::vector<SharedMigration> all = {{1, "shared_0001_init", kInit}};
+  return all;
+}
+
+int shared_schema_version() { return shared_migrations().back().version; }
+
+Status migrate_shared(pqxx::connection& conn) {
+  try {
+    pqxx::work tx(conn);
+    // Transaction-scoped: released at commit, so rigs syncing at once apply each migration exactly once.
+    tx.exec_params("SELECT pg_advisory_xact_lock($1)", kSchemaLock);
+    tx.exec("CREATE TABLE IF NOT EXISTS flarerig_schema (version INTEGER PRIMARY KEY, name TEXT NOT NULL,"
+            " applied_at TIMESTAMPTZ NOT NULL DEFAULT now())");
+    const int current = tx.exec("SELECT coalesce(max(version), 0) FROM flarerig_schema")[0][0].as<int>();
+    if (current > shared_schema_version())
+      return fail(ErrorCode::BadInput, "the shared catalogue has schema version " + std::to_string(current) +
+                                           ", newer than this flarerig (" + std::to_string(shared_schema_version()) + "): use a newer flarerig");
+    for (const auto& m : shared_migrations()) {
+      if (m.version <= current) continue;
+      tx.exec(std::string(m.sql));
+      tx.exec_params("INSERT INTO flarerig_schema(version, name) VALUES ($1, $2)", m.version, std::string(m.name));
+    }
+    tx.commit();
+    return {};
+  } catch (const pqxx::broken_connection& e) {
+    return fail(ErrorCode::Disconnected, std::string("shared catalogue: connection lost: ") + e.what(), true);
+  } catch (const std::exception& e) {
+    return fail(ErrorCode::Internal, std::string("shared catalogue schema: ") + e.what());
+  }
+}
+
+}  // namespace flarerig::shared
