@@ -1,0 +1,315 @@
+// The shared (lab) catalogue on a real PostgreSQL server: the integrity rules of schema/*.sql hold there
+// too, sync pushes everything once (idempotent, status changes carried, rigs never collide, resumes after
+// the server dies mid-sync), pair queries answer as on SQLite, files are copied and verified.
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "daemon/catalog/pg/file_copy.h"
+#include "daemon/catalog/pg/rig_identity.h"
+#include "daemon/catalog/pg/shared_queries.h"
+#include "daemon/catalog/pg/shared_schema.h"
+#include "daemon/catalog/pg/shared_sync.h"
+#include "daemon/catalog/progress.h"
+#include "drivers/core/sha256.h"
+#include "tests/support/pg_server.h"
+#include "tests/unit/sim_dataset.h"
+
+namespace flarerig {
+namespace {
+
+namespace fs = std::filesystem;
+using shared::SharedCatalog;
+
+const char* kSyncedTables[] = {"camera", "session", "scene", "degradation", "capture", "light_source", "pair", "event", "session_progress"};
+
+std::int64_t pg_count(SharedCatalog& s, const std::string& table, const std::string& uid) {
+  pqxx::read_transaction tx(s.conn());
+  return tx.exec_params("SELECT count(*) FROM " + tx.quote_name(table) + " WHERE rig_uid = $1::uuid", uid)[0][0].as<std::int64_t>();
+}
+
+std::int64_t local_count(Catalog& c, const std::string& table) { return *c.db().query_int("SELECT count(*) FROM " + table); }
+
+class SharedCatalogTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    auto s = test::PgServer::start();
+    ASSERT_TRUE(s) << s.error().message;
+    server_ = new test::PgServer(std::move(*s));
+    dir_ = fs::temp_directory_path() / ("flarerig-shared-" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    ASSERT_TRUE(make_sim_dataset(dir_ / "rig-a", "bump@5"));
+    ASSERT_TRUE(make_sim_dataset(dir_ / "rig-b", ""));
+  }
+  static void TearDownTestSuite() {
+    delete server_;
+    server_ = nullptr;
+    fs::remove_all(dir_);
+  }
+  // A fresh database per test, so no test sees another's rows.
+  SharedCatalog fresh() {
+    const std::string name = std::string("t_") + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    auto url = server_->create_database(name);
+    EXPECT_TRUE(url) << url.error().message;
+    url_ = *url;
+    auto s = SharedCatalog::open(url_);
+    EXPECT_TRUE(s) << s.error().message;
+    return std::move(*s);
+  }
+  static test::PgServer* server_;
+  static fs::path dir_;
+  std::string url_;
+};
+test::PgServer* SharedCatalogTest::server_ = nullptr;
+fs::path SharedCatalogTest::dir_;
+
+TEST_F(SharedCatalogTest, SchemaIsVersionedAndAppliedOnce) {
+  auto s = fresh();
+  auto again = SharedCatalog::open(url_);
+  ASSERT_TRUE(again) << again.error().message;
+  pqxx::read_transaction tx(again->conn());
+  EXPECT_EQ(tx.exec("SELECT count(*) FROM flarerig_schema")[0][0].as<int>(), shared::shared_schema_version());
+}
+
+TEST_F(SharedCatalogTest, RefusesACatalogueFromANewerFlarerig) {
+  auto s = fresh();
+  ASSERT_TRUE(s.in_transaction("bump", [](pqxx::work& tx) { tx.exec("INSERT INTO flarerig_schema(version, name) VALUES (999, 'future')"); }));
+  auto again = SharedCatalog::open(url_);
+  ASSERT_FALSE(again);
+  EXPECT_EQ(again.error().code, ErrorCode::BadInput);
+  EXPECT_NE(again.error().message.find("newer"), std::string::npos);
+}
+
+TEST_F(SharedCatalogTest, KeepsTheIntegrityRulesOfTheSqliteSchema) {
+  auto s = fresh();
+  auto a = *Catalog::open_read_only(dir_ / "rig-a");
+  ASSERT_TRUE(shared::sync_catalog(a, s));
+  const std::string uid = *shared::rig_uid(a);
+  auto refused = [&](const std::string& sql) {
+    auto r = s.in_transaction("probe", [&](pqxx::work& tx) { tx.exec_params(sql, uid); });
+    return !r;
+  };
+  EXPECT_TRUE(refused("UPDATE event SET kind = 'forged' WHERE rig_uid = $1::uuid")) << "append-only";
+  EXPECT_TRUE(refused("DELETE FROM event WHERE rig_uid = $1::uuid")) << "append-only";
+  EXPECT_TRUE(refused("INSERT INTO capture(rig_uid, id, kind, path, sha256, bytes, width, height, captured_at)"
+                      " VALUES ($1::uuid, 9001, 'gt', '/etc/passwd', repeat('a', 64), 1, 1, 1, 'x')")) << "absolute path";
+  EXPECT_TRUE(refused("INSERT INTO capture(rig_uid, id, kind, path, sha256, bytes, width, height, captured_at)"
+                      " VALUES ($1::uuid, 9001, 'gt', 'a/../../b', repeat('a', 64), 1, 1, 1, 'x')")) << "..";
+  EXPECT_TRUE(refused("INSERT INTO capture(rig_uid, id, kind, path, sha256, bytes, width, height, captured_at)"
+                      " VALUES ($1::uuid, 9001, 'flare', 'x.png', repeat('a', 64), 1, 1, 1, 'x')")) << "a flare names its degradation";
+  EXPECT_TRUE(refused("INSERT INTO scene(rig_uid, id, session_id, idx) VALUES ($1::uuid, 9001, 424242, 0)")) << "foreign key";
+  EXPECT_TRUE(refused("INSERT INTO pair(rig_uid, id, gt_capture_id, flare_capture_id, dx_px, dy_px, rotation_deg, confidence,"
+                      " scene_change, settings_match, verdict, checked_at) SELECT rig_uid, 9001, id, id, 0, 0, 0, 0.5, 0, 1, 'accepted', 'x'"
+                      " FROM capture WHERE rig_uid = $1::uuid AND kind = 'gt' LIMIT 1")) << "a pair joins a gt to a flare";
+  EXPECT_FALSE(refused("SELECT count(*) FROM event WHERE rig_uid = $1::uuid")) << "the probe itself works";
+}
+
+TEST_F(SharedCatalogTest, SyncPushesEveryRowOnceAndARepeatWritesNothing) {
+  auto s = fresh();
+  auto a = *Catalog::open_read_only(dir_ / "rig-a");
+  const std::string uid = *shared::rig_uid(a);
+  auto first = shared::sync_catalog(a, s);
+  ASSERT_TRUE(first) << first.error().message;
+  EXPECT_EQ(first->captures_written, local_count(a, "capture"));
+  for (const char* t : kSyncedTables) EXPECT_EQ(pg_count(s, t, uid), local_count(a, t)) << t;
+  EXPECT_GT(local_count(a, "pair"), 0);
+  auto second = shared::sync_catalog(a, s);
+  ASSERT_TRUE(second) << second.error().message;
+  EXPECT_EQ(second->rows_written, 0) << "nothing new, nothing changed";
+  for (const char* t : kSyncedTables) EXPECT_EQ(pg_count(s, t, uid), local_count(a, t)) << t;
+}
+
+TEST_F(SharedCatalogTest, SyncCarriesWhatSqliteUpdatesInPlace) {
+  auto s = fresh();
+  const fs::path root = dir_ / "rig-status";
+  fs::remove_all(root);
+  fs::copy(dir_ / "rig-b", root, fs::copy_options::recursive);
+  auto c = *Catalog::open(root);
+  const std::string uid = *shared::rig_uid(c);
+  ASSERT_TRUE(shared::sync_catalog(c, s));
+  ASSERT_TRUE(mark_capture_missing(c, 2));
+  auto r = shared::sync_catalog(c, s);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->tables["capture_status"].written, 1);
+  EXPECT_EQ(r->rows_written, 1);
+  pqxx::read_transaction tx(s.conn());
+  EXPECT_EQ(tx.exec_params("SELECT status FROM capture WHERE rig_uid = $1::uuid AND id = 2", uid)[0][0].as<std::string>(), "missing");
+}
+
+TEST_F(SharedCatalogTest, ACopiedDatasetRootIsNotASecondRig) {
+  auto s = fresh();
+  const fs::path copy = dir_ / "rig-a-copy";
+  fs::remove_all(copy);
+  fs::copy(dir_ / "rig-a", copy, fs::copy_options::recursive);
+  auto a = *Catalog::open_read_only(dir_ / "rig-a");
+  auto b = *Catalog::open_read_only(copy);
+  ASSERT_EQ(*shared::rig_uid(a), *shared::rig_uid(b));
+  ASSERT_TRUE(shared::sync_catalog(a, s));
+  auto r = shared::sync_catalog(b, s);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::BadInput);
+  EXPECT_NE(r.error().message.find("--moved"), std::string::npos) << r.error().message;
+  shared::SyncOptions moved;
+  moved.moved = true;
+  ASSERT_TRUE(shared::sync_catalog(b, s, moved));
+  pqxx::read_transaction tx(s.conn());
+  EXPECT_EQ(tx.exec_params("SELECT root FROM rig_root WHERE rig_uid = $1::uuid", *shared::rig_uid(a))[0][0].as<std::string>(),
+            fs::weakly_canonical(copy).string());
+}
+
+TEST_F(SharedCatalogTest, TwoRigsWithTheSameLocalIdsStayApart) {
+  auto s = fresh();
+  auto a = *Catalog::open_read_only(dir_ / "rig-a");
+  auto b = *Catalog::open_read_only(dir_ / "rig-b");
+  ASSERT_NE(*shared::rig_uid(a), *shared::rig_uid(b));
+  ASSERT_TRUE(shared::sync_catalog(a, s));
+  ASSERT_TRUE(shared::sync_catalog(b, s));
+  PairFilter all;
+  all.verdict = "all";
+  auto both = shared::query_shared_pairs(s, all);
+  ASSERT_TRUE(both) << both.error().message;
+  EXPECT_EQ(static_cast<std::int64_t>(both->rows.size()), local_count(a, "pair") + local_count(b, "pair"));
+  auto only_b = shared::query_shared_pairs(s, all, *shared::rig_uid(b));
+  ASSERT_TRUE(only_b);
+  EXPECT_EQ(static_cast<std::int64_t>(only_b->rows.size()), local_count(b, "pair"));
+  auto by_root = shared::query_shared_pairs(s, all, fs::weakly_canonical(dir_ / "rig-a").string());
+  ASSERT_TRUE(by_root);
+  EXPECT_EQ(static_cast<std::int64_t>(by_root->rows.size()), local_count(a, "pair"));
+}
+
+// The same filters on SQLite and on the shared catalogue select the same pairs, with the same numbers.
+TEST_F(SharedCatalogTest, PairQueriesAnswerAsOnSqlite) {
+  auto s = fresh();
+  auto a = *Catalog::open_read_only(dir_ / "rig-a");
+  auto b = *Catalog::open_read_only(dir_ / "rig-b");
+  ASSERT_TRUE(shared::sync_catalog(a, s));
+  ASSERT_TRUE(shared::sync_catalog(b, s));
+  const std::string uid = *shared::rig_uid(a);
+  std::vector<PairFilter> filters(7);
+  filters[1].verdict = "all";
+  filters[2].verdict = "rejected";
+  filters[3].degradation = "oil";
+  filters[4].verdict = "all";
+  filters[4].min_light_sources = 1;
+  filters[4].sort = "shift";
+  filters[4].descending = true;
+  filters[5].since = "2000-01-01";
+  filters[5].until = "2100-01-01";
+  filters[5].max_shift_px = 0.25;
+  filters[6].verdict = "all";
+  filters[6].since = "2100-01-01";
+  for (size_t i = 0; i < filters.size(); ++i) {
+    auto local = query_pairs(a, filters[i]);
+    auto remote = shared::query_shared_pairs(s, filters[i], uid);
+    ASSERT_TRUE(local && remote) << i;
+    auto lj = table_to_json(*local), rj = table_to_json(*remote);
+    ASSERT_EQ(lj.size(), rj.size()) << "filter " << i;
+    for (size_t k = 0; k < lj.size(); ++k) {
+      for (const char* col : {"pair_id", "degradation", "gt_path", "flare_path", "verdict", "light_sources", "flare_sha256", "captured_at"})
+        EXPECT_EQ(lj[k][col], rj[k][col]) << "filter " << i << " row " << k << " " << col;
+      EXPECT_DOUBLE_EQ(lj[k]["shift_px"].get<double>(), rj[k]["shift_px"].get<double>());
+      EXPECT_EQ(rj[k]["rig_uid"], uid);
+    }
+  }
+  EXPECT_GT(query_pairs(a, filters[2])->rows.size(), 0u) << "the bump made a rejected pair to find";
+}
+
+// A rig catalogue big enough for many batches; the server is killed in the middle of the capture table.
+TEST_F(SharedCatalogTest, ResumesWhereACutSyncStoppedWithoutDuplicates) {
+  auto s = fresh();
+  const fs::path root = dir_ / "rig-big";
+  fs::remove_all(root);
+  {
+    auto c = *Catalog::open(root);
+    auto tx = Transaction::begin(c.db());
+    auto session = *c.create_session("ana", "", "{}", std::nullopt, std::nullopt);
+    for (int sc = 0; sc < 100; ++sc) {
+      auto scene = *c.add_scene(session, sc, "");
+      auto deg = *c.add_degradation(scene, 0, "oil", "");
+      CaptureRow gt;
+      gt.scene_id = scene;
+      gt.kind = "gt";
+      gt.path = "sessions/s0001/scene-" + std::to_string(sc) + "/gt-01.png";
+      gt.sha256 = std::string(64, 'a');
+      gt.bytes = gt.width = gt.height = 1;
+      gt.captured_at = "2026-12-01T00:00:00Z";
+      auto g = *c.insert_capture(gt);
+      ASSERT_TRUE(c.insert_light_sources(g, std::vector<LightSourceRow>(3)));
+      for (int k = 0; k < 19; ++k) {
+        CaptureRow f = gt;
+        f.kind = "flare";
+        f.degradation_id = deg;
+        f.seq = k;
+        f.path = "sessions/s0001/scene-" + std::to_string(sc) + "/flare-" + std::to_string(k) + ".png";
+        auto id = *c.insert_capture(f);
+        ASSERT_TRUE(c.insert_pair({g, id, 0.01, 0.02, 0, 0.9, false, true, "accepted", "", "2026-12-01T00:00:00Z"}));
+      }
+    }
+    ASSERT_TRUE(tx->commit());
+  }
+  auto c = *Catalog::open_read_only(root);
+  const std::string uid = *shared::rig_uid(c);
+  shared::SyncOptions o;
+  o.batch_keys = 100;
+  int batches = 0;
+  auto cut = shared::sync_catalog(c, s, o, [&](const std::string& table, std::int64_t, std::int64_t) {
+    if (table == "capture" && ++batches == 5) ASSERT_TRUE(server_->crash());
+  });
+  ASSERT_FALSE(cut);
+  EXPECT_EQ(cut.error().code, ErrorCode::Disconnected) << cut.error().message;
+  ASSERT_TRUE(server_->restart());
+  auto s2 = SharedCatalog::open(url_);
+  ASSERT_TRUE(s2) << s2.error().message;
+  EXPECT_EQ(pg_count(*s2, "capture", uid), 500) << "the five committed batches survived the crash";
+  auto resumed = shared::sync_catalog(c, *s2, o);
+  ASSERT_TRUE(resumed) << resumed.error().message;
+  EXPECT_EQ(resumed->tables["capture"].sent, 2000 - 500) << "started from the resume mark, not from the beginning";
+  for (const char* t : kSyncedTables) EXPECT_EQ(pg_count(*s2, t, uid), local_count(c, t)) << t;
+  pqxx::read_transaction tx(s2->conn());
+  EXPECT_EQ(tx.exec_params("SELECT count(DISTINCT path) FROM capture WHERE rig_uid = $1::uuid", uid)[0][0].as<std::int64_t>(), 2000);
+}
+
+TEST_F(SharedCatalogTest, FilesAreCopiedVerifiedAndNotCopiedTwice) {
+  const fs::path root = dir_ / "rig-files";
+  fs::remove_all(root);
+  fs::copy(dir_ / "rig-b", root, fs::copy_options::recursive);
+  auto c = *Catalog::open_read_only(root);
+  const std::string uid = *shared::rig_uid(c);
+  const fs::path dest = dir_ / "store";
+  fs::remove_all(dest);
+  auto r = shared::copy_files(c, uid, dest);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_TRUE(r->failed.empty());
+  EXPECT_EQ(r->copied, local_count(c, "capture"));
+  auto st = c.db().prepare("SELECT path, sha256 FROM capture");
+  while (*st->step()) {
+    EXPECT_EQ(*sha256_file(dest / uid / st->column_text(0)), st->column_text(1));
+  }
+  auto again = shared::copy_files(c, uid, dest);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->copied, 0);
+  EXPECT_EQ(again->present, local_count(c, "capture"));
+  // A file altered under the rig's root is reported and never placed in the store.
+  auto gt = c.db().prepare("SELECT path FROM capture WHERE kind = 'gt' LIMIT 1");
+  ASSERT_TRUE(*gt->step());
+  const std::string rel = gt->column_text(0);
+  { std::ofstream(root / rel, std::ios::app) << "tampered"; }
+  const fs::path dest2 = dir_ / "store2";
+  fs::remove_all(dest2);
+  auto bad = shared::copy_files(c, uid, dest2);
+  ASSERT_TRUE(bad);
+  ASSERT_EQ(bad->failed.size(), 1u);
+  EXPECT_NE(bad->failed[0].find(rel), std::string::npos);
+  EXPECT_FALSE(fs::exists(dest2 / uid / rel));
+  EXPECT_EQ(bad->copied, local_count(c, "capture") - 1);
+}
+
+TEST_F(SharedCatalogTest, ANonPostgresUrlIsBadInput) {
+  auto s = SharedCatalog::open("/tmp/catalog.sqlite");
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.error().code, ErrorCode::BadInput);
+}
+
+}  // namespace
+}  // namespace flarerig
