@@ -49,6 +49,7 @@ void add_catalog_commands(CLI::App& app, Action& action) {
   st->add_flag("--json", a->json, "JSON output");
   st->callback([&action, a] { action = [a] { return run_stats(*a); }; });
   add_catalog_query_commands(cat, action);
+  add_catalog_sync_command(cat, action);
   add_calibration_queries(cat, action);
   auto mroot = std::make_shared<std::string>();
   auto* mig = cat->add_subcommand("migrate", "Upgrade a catalogue written by an older flarerig to this schema version (append-only migrations)");

@@ -10,6 +10,7 @@
 
 #include "cli/catalog_args.h"
 #include "cli/commands.h"
+#include "daemon/catalog/pg/shared_queries.h"
 #include "daemon/catalog/queries.h"
 #include "daemon/catalog/verify.h"
 
@@ -25,8 +26,9 @@ struct OutputArgs {
 // (At most 92 characters: numbers print with 6 significant digits, degradation kinds are <= 11 letters.)
 const std::vector<std::string> kCompactPairColumns = {"pair_id", "session_id", "scene", "degradation", "shift_px", "confidence", "verdict", "light_sources"};
 
-void add_output(CLI::App* cmd, OutputArgs& o) {
-  cmd->add_option("--root", o.root, "Dataset root (holds catalog.sqlite)")->required();
+void add_output(CLI::App* cmd, OutputArgs& o, bool root_required = true) {
+  auto* root = cmd->add_option("--root", o.root, "Dataset root (holds catalog.sqlite)");
+  if (root_required) root->required();
   auto* j = cmd->add_flag("--json", o.json, "JSON array of objects");
   auto* c = cmd->add_flag("--csv", o.csv, "CSV with a header line");
   j->excludes(c);
@@ -88,26 +90,42 @@ void add_catalog_query_commands(CLI::App* cat, Action& action) {
   auto po = std::make_shared<OutputArgs>();
   auto filter = std::make_shared<PairFilterArgs>();
   auto columns = std::make_shared<std::vector<std::string>>();
+  auto shared_url = std::make_shared<std::string>();
+  auto rig = std::make_shared<std::string>();
   auto* pairs = cat->add_subcommand("pairs", "GT/flare pairs with their static-check numbers, filtered and sorted");
-  add_output(pairs, *po);
+  add_output(pairs, *po, false);
   add_pair_filter_options(pairs, *filter);
+  pairs->add_option("--catalog", *shared_url, "Query the lab's shared catalogue (postgresql://..., filled by `catalog sync`) instead of --root: "
+                                              "every rig's pairs, with rig_uid, rig_host and rig_root");
+  pairs->add_option("--rig", *rig, "With --catalog: only this rig (its uid, host name or dataset root)");
   pairs->add_option("--columns", *columns, "Which columns, in order, e.g. pair_id,shift_px,flare_path (all: every column; an unknown "
                                            "name lists them). Default: a compact table, every column with --json / --csv")
       ->delimiter(',');
   pairs->footer("Examples:\n  flarerig catalog pairs --root DS --degradation oil --max-shift 0.1 --sort confidence --desc --limit 20\n"
                 "  flarerig catalog pairs --root DS --min-shift 0.3 --verdict all --columns pair_id,shift_px,reason,flare_path\n"
-                "  flarerig catalog pairs --root DS --verdict rejected --csv > rejected.csv");
-  pairs->callback([&action, po, filter, columns] {
-    action = [po, filter, columns] {
+                "  flarerig catalog pairs --root DS --verdict rejected --csv > rejected.csv\n"
+                "  flarerig catalog pairs --catalog postgresql://flarerig@labdb/flarerig --degradation oil --min-sources 6 --since 2026-12-01");
+  pairs->callback([&action, po, filter, columns, shared_url, rig] {
+    action = [po, filter, columns, shared_url, rig] {
       auto f = filter->to_filter();
       if (!f) return report_error(f.error());
-      return with_catalog(po->root, [&](Catalog& c) {
-        auto t = query_pairs(c, *f);
+      auto print = [&](const Result<Table>& t, std::vector<std::string> compact) {
         if (!t) return report_error(t.error());
         const bool all = !columns->empty() ? *columns == std::vector<std::string>{"all"} : po->json || po->csv;
         if (all) return print_table(*po, t);
-        return print_table(*po, select_columns(*t, columns->empty() ? kCompactPairColumns : *columns));
-      });
+        return print_table(*po, select_columns(*t, columns->empty() ? compact : *columns));
+      };
+      if (!shared_url->empty()) {
+        if (!po->root.empty()) return report_error({ErrorCode::BadInput, "--root and --catalog: pick one catalogue", false});
+        auto s = shared::SharedCatalog::open(*shared_url);
+        if (!s) return report_error(s.error());
+        auto compact = kCompactPairColumns;
+        compact.insert(compact.begin(), "rig_host");
+        return print(shared::query_shared_pairs(*s, *f, rig->empty() ? std::nullopt : std::optional<std::string>(*rig)), compact);
+      }
+      if (!rig->empty()) return report_error({ErrorCode::BadInput, "--rig selects among the rigs of a shared catalogue: use it with --catalog", false});
+      if (po->root.empty()) return report_error({ErrorCode::BadInput, "which catalogue? --root DATASET or --catalog postgresql://...", false});
+      return with_catalog(po->root, [&](Catalog& c) { return print(query_pairs(c, *f), kCompactPairColumns); });
     };
   });
 

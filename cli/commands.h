@@ -17,6 +17,7 @@ void add_check_static_command(CLI::App& app, Action& action);
 void add_demo_command(CLI::App& app, Action& action);
 void add_catalog_commands(CLI::App& app, Action& action);
 void add_catalog_query_commands(CLI::App* catalog, Action& action);
+void add_catalog_sync_command(CLI::App* catalog, Action& action);
 void add_devices_command(CLI::App& app, Action& action);
 void add_plate_command(CLI::App& app, Action& action);
 void add_camera_command(CLI::App& app, Action& action);

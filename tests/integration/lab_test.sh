@@ -1,0 +1,108 @@
+#!/usr/bin/env bash
+# Integration: the lab's shared catalogue on a real PostgreSQL (tests/support/pg_server.sh). Four sim rigs
+# (flarerig demo) sync into it at once while a reader queries; a repeated sync writes nothing; a sync
+# against a crashed server fails with exit 4 and the next one, after the restart, completes; --files copies
+# and verifies; `catalog pairs --catalog` answers as `--root` does, for one rig or all.
+set -euo pipefail
+bin="$1"
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+# shellcheck source=../support/pg_server.sh
+source "$here/../support/pg_server.sh"
+work=$(mktemp -d)
+chmod 755 "$work"
+trap 'pg_server_stop; rm -rf "$work"' EXIT
+cd "$work"
+pass=0; failed=0
+check() { if eval "$2"; then pass=$((pass+1)); else echo "FAIL: $1"; failed=$((failed+1)); fi; }
+
+pg_server_start "$work/pg"
+url="$PG_URL"
+
+for i in 1 2 3 4; do
+  "$bin" demo --root "rig$i" --size 320x240 --seed "$i" --json > "demo$i.json" &
+done
+wait
+local_pairs=0
+for i in 1 2 3 4; do
+  "$bin" catalog pairs --root "rig$i" --verdict all --json > "local$i.json"
+  local_pairs=$((local_pairs + $(jq length "local$i.json")))
+done
+check "the four rigs have pairs" "[ $local_pairs -gt 4 ]"
+
+"$bin" catalog sync --root rig1 --to "$url" --json > first.json 2> first.err  # creates the schema
+# Four syncs at once (one row per transaction, so they interleave) while a reader polls every rig's pairs.
+rm -f syncing.done
+( while [ ! -f syncing.done ]; do
+    "$bin" catalog pairs --catalog "$url" --verdict all --json > read.json && jq length read.json >> reads.txt
+  done ) &
+reader=$!
+pids=()
+for i in 1 2 3 4; do
+  "$bin" catalog sync --root "rig$i" --to "$url" --batch 1 --json > "sync$i.json" 2> "sync$i.err" & pids+=($!)
+done
+rcs=0
+for p in "${pids[@]}"; do wait "$p" || rcs=$((rcs + 1)); done
+touch syncing.done
+wait "$reader"
+check "four concurrent syncs exit 0" "[ $rcs -eq 0 ]"
+check "sync prints progress on stderr" "grep -q '^sync: capture ' sync2.err"
+check "the reader ran" "[ \$(wc -l < reads.txt) -ge 1 ]"
+check "the reader never saw pairs vanish" "sort -n -c reads.txt"
+"$bin" catalog pairs --catalog "$url" --verdict all --json > all.json
+check "every rig's pairs, none lost or duplicated" "[ \$(jq length all.json) -eq $local_pairs ] && [ \$(jq '[.[] | [.rig_uid, .pair_id]] | unique | length' all.json) -eq $local_pairs ]"
+check "every pair's files resolve under its rig's root with the catalogued hash" \
+  "jq -r '.[] | \"\(.gt_sha256)  \(.rig_root)/\(.gt_path)\n\(.flare_sha256)  \(.rig_root)/\(.flare_path)\"' all.json | sha256sum -c --quiet -"
+check "rig 1 was already complete: the concurrent run wrote nothing" "jq -e '.rows_written == 0' sync1.json >/dev/null"
+check "a new rig's sync wrote its captures" "jq -e '.captures_written > 0 and .tables.pair.written > 0' sync3.json >/dev/null"
+"$bin" catalog sync --root rig3 --to "$url" --json > again.json 2>/dev/null
+check "sync twice: nothing written the second time" "jq -e '.rows_written == 0 and .rows_sent > 0' again.json >/dev/null"
+
+uid2=$(jq -r .rig_uid sync2.json)
+"$bin" catalog pairs --catalog "$url" --rig "$uid2" --verdict all --json > rig2_shared.json
+check "--rig: the same pairs as the rig's own catalogue" \
+  "[ \"\$(jq -c '[.[] | [.pair_id, .flare_path, .verdict]]' rig2_shared.json)\" = \"\$(jq -c '[.[] | [.pair_id, .flare_path, .verdict]]' local2.json)\" ]"
+"$bin" catalog pairs --catalog "$url" --degradation oil --min-sources 1 --since 2000-01-01 --json > oil.json
+"$bin" catalog pairs --root rig4 --degradation oil --min-sources 1 --since 2000-01-01 --json > oil4.json
+check "filters on the shared catalogue (oil, >= 1 source, since)" \
+  "[ \$(jq length oil.json) -gt 0 ] && jq -e 'all(.[]; .degradation == \"oil\" and .light_sources >= 1 and .verdict == \"accepted\")' oil.json >/dev/null"
+check "one rig's share of a filtered query equals its local answer" \
+  "[ \$(jq --arg r \"\$(jq -r .rig_uid sync4.json)\" '[.[] | select(.rig_uid == \$r)] | length' oil.json) -eq \$(jq length oil4.json) ]"
+"$bin" catalog pairs --catalog "$url" --limit 3 > compact.txt
+check "the terminal table names the rig" "head -1 compact.txt | grep -q rig_host"
+
+"$bin" catalog sync --root rig2 --to "$url" --files store --json > files.json 2>/dev/null
+"$bin" catalog captures --root rig2 --json > captures2.json
+check "--files copies every capture" "[ \$(jq .files.copied files.json) -eq \$(jq length captures2.json) ]"
+check "the copies carry the catalogued hashes" \
+  "jq -r --arg d \"store/$uid2\" '.[] | \"\(.flare_sha256)  \(\$d)/\(.flare_path)\"' rig2_shared.json | sha256sum -c --quiet -"
+"$bin" catalog sync --root rig2 --to "$url" --files store --json > files2.json 2>/dev/null
+check "--files again: nothing copied twice" "jq -e '.files.copied == 0 and .files.present > 0' files2.json >/dev/null"
+
+# A cut connection: the server crashes; the sync says how to finish; after the restart it finishes.
+"$bin" demo --root rig5 --size 320x240 --seed 5 >/dev/null
+pg_server_crash
+set +e
+"$bin" catalog sync --root rig5 --to "$url" > cut.out 2> cut.err; rc_cut=$?
+set -e
+check "a sync against a dead server exits 4" "[ $rc_cut -eq 4 ]"
+pg_server_restart
+"$bin" catalog sync --root rig5 --to "$url" --json > resumed.json 2>/dev/null
+check "after the restart the sync completes" "jq -e '.captures_written > 0' resumed.json >/dev/null"
+"$bin" catalog pairs --catalog "$url" --rig "$(jq -r .rig_uid resumed.json)" --verdict all --json > rig5.json
+"$bin" catalog pairs --root rig5 --verdict all --json > local5.json
+check "rig 5 complete in the shared catalogue" "[ \$(jq length rig5.json) -eq \$(jq length local5.json) ]"
+
+cp -a rig1 rig1-copy
+set +e
+"$bin" catalog sync --root rig1-copy --to "$url" 2> copy.err; rc_copy=$?
+"$bin" catalog sync --root rig1 --to "not-a-url" 2> badurl.err; rc_badurl=$?
+"$bin" catalog pairs --catalog "$url" --root rig1 2> both.err; rc_both=$?
+"$bin" catalog pairs --root rig1 --rig x 2> rig.err; rc_rig=$?
+set -e
+check "a copied dataset root is refused (exit 2, says --moved)" "[ $rc_copy -eq 2 ] && grep -q -- --moved copy.err"
+check "--to that is not a URL: exit 2" "[ $rc_badurl -eq 2 ]"
+check "--root with --catalog: exit 2" "[ $rc_both -eq 2 ]"
+check "--rig without --catalog: exit 2" "[ $rc_rig -eq 2 ]"
+
+echo "lab_test: $pass passed, $failed failed"
+[ "$failed" -eq 0 ]
