@@ -3,6 +3,7 @@
 // the server dies mid-sync), pair queries answer as on SQLite, files are copied and verified.
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -303,6 +304,56 @@ TEST_F(SharedCatalogTest, FilesAreCopiedVerifiedAndNotCopiedTwice) {
   EXPECT_NE(bad->failed[0].find(rel), std::string::npos);
   EXPECT_FALSE(fs::exists(dest2 / uid / rel));
   EXPECT_EQ(bad->copied, local_count(c, "capture") - 1);
+}
+
+// The PostgreSQL dialect is written by hand: a column or table added to schema/*.sql and not to
+// daemon/catalog/pg/shared_schema.cpp (and the table list of shared_sync.cpp) fails here.
+TEST_F(SharedCatalogTest, TheSharedSchemaHasEveryTableAndColumnOfTheSqliteOne) {
+  auto s = fresh();
+  auto a = *Catalog::open_read_only(dir_ / "rig-a");
+  auto tables = a.db().prepare("SELECT name FROM sqlite_schema WHERE type = 'table' AND name <> 'rig_identity' ORDER BY name");
+  int checked = 0;
+  while (*tables->step()) {
+    const std::string table = tables->column_text(0);
+    std::set<std::string> local, remote;
+    auto cols = a.db().prepare("SELECT name FROM pragma_table_xinfo(?1)");
+    cols->bind(1, table);
+    while (*cols->step()) local.insert(cols->column_text(0));
+    pqxx::read_transaction tx(s.conn());
+    for (const auto& row : tx.exec_params("SELECT column_name FROM information_schema.columns WHERE table_name = $1", table))
+      remote.insert(row[0].as<std::string>());
+    remote.erase("rig_uid");
+    EXPECT_EQ(local, remote) << "table " << table;
+    ++checked;
+  }
+  EXPECT_GE(checked, 12);
+}
+
+// Every value of every synced row arrives as it is in the rig's catalogue.
+TEST_F(SharedCatalogTest, SyncedRowsEqualTheRigsOwnValueForValue) {
+  auto s = fresh();
+  auto a = *Catalog::open_read_only(dir_ / "rig-a");
+  ASSERT_TRUE(shared::sync_catalog(a, s));
+  const std::string uid = *shared::rig_uid(a);
+  for (const char* t : kSyncedTables) {
+    auto local = run_sql(a, std::string("SELECT * FROM ") + t, std::chrono::seconds(10));
+    ASSERT_TRUE(local) << local.error().message;
+    pqxx::read_transaction tx(s.conn());
+    auto remote = shared::to_table(tx.exec_params("SELECT * FROM " + tx.quote_name(t) + " WHERE rig_uid = $1::uuid", uid));
+    ASSERT_EQ(local->rows.size(), remote.rows.size()) << t;
+    auto lj = table_to_json(*local), rj = table_to_json(remote);
+    auto key = [](const nlohmann::json& r) {
+      if (r.contains("id")) return std::to_string(r["id"].get<std::int64_t>());
+      if (r.contains("idx")) return std::to_string(r["capture_id"].get<std::int64_t>()) + "/" + std::to_string(r["idx"].get<std::int64_t>());
+      return std::to_string(r["session_id"].get<std::int64_t>());
+    };
+    std::map<std::string, nlohmann::json> by_key;
+    for (const auto& r : rj) by_key[key(r)] = r;
+    for (const auto& r : lj) {
+      const nlohmann::json& other = by_key[key(r)];
+      for (const auto& [col, v] : r.items()) EXPECT_EQ(v, other.contains(col) ? other[col] : nlohmann::json("(no such column)")) << t << "." << col << " " << key(r);
+    }
+  }
 }
 
 TEST_F(SharedCatalogTest, ANonPostgresUrlIsBadInput) {
