@@ -22,6 +22,7 @@
 #include "bench/capture_loop_bench.h"
 #include "bench/engine_session_bench.h"
 #include "bench/psf_bench.h"
+#include "bench/shared_catalog_bench.h"
 #include "daemon/analysis/static_check.h"
 #include "drivers/core/image_io.h"
 #include "mocks/sim/sim_pair.h"
@@ -273,11 +274,14 @@ int main(int argc, char** argv) {
   app.add_flag("--no-24mp", skip_24mp, "Skip the 24 MP static-check run");
   bool large_only = false;
   app.add_flag("--large-only", large_only, "Static section: only the 1 MP and 24 MP frames");
-  app.add_option("--only", only, "Run one section: static | render | diagnose | hard | catalog | psf | capture | session")
-      ->check(CLI::IsMember({"static", "render", "diagnose", "catalog", "psf", "capture", "hard", "session"}));
+  app.add_option("--only", only, "Run one section: static | render | diagnose | hard | catalog | psf | capture | session | shared-catalog")
+      ->check(CLI::IsMember({"static", "render", "diagnose", "catalog", "psf", "capture", "hard", "session", "shared-catalog"}));
   int rows = 1000000, hard_shifts = 50;
   app.add_option("--hard-shifts", hard_shifts, "Random shifts per hard case (--only hard)")->check(CLI::Range(1, 1000));
   app.add_option("--rows", rows, "Flare captures in the synthetic catalogue (--only catalog)")->check(CLI::Range(1000, 10000000));
+  int shared_rows = 100000;
+  app.add_option("--shared-rows", shared_rows, "Flare captures in the rig catalogue synced to PostgreSQL (--only shared-catalog)")
+      ->check(CLI::Range(1000, 10000000));
   CLI11_PARSE(app, argc, argv);
   if (quick) { pairs = std::min(pairs, 3); skip_24mp = true; }
   cv::setNumThreads(cv::getNumberOfCPUs());
@@ -297,6 +301,7 @@ int main(int argc, char** argv) {
   if (only.empty() || only == "capture") flarerig::bench::capture_loop_bench(quick);
   if (only.empty() || only == "session") flarerig::bench::engine_session_bench(quick);
   if (only.empty() || only == "catalog") flarerig::bench::catalog_bench(quick ? 20000 : rows);
+  if (only.empty() || only == "shared-catalog") flarerig::bench::shared_catalog_bench(quick ? 20000 : shared_rows);
   if (only.empty() || only == "render")
     bench_render(quick ? std::vector<cv::Size>{{512, 512}} : std::vector<cv::Size>{{512, 512}, {1024, 683}, {2048, 1365}});
   return 0;
