@@ -9,7 +9,8 @@ packages=(build-essential cmake ninja-build pkg-config
   libraw-dev libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev libssl-dev libsystemd-dev
   libgtest-dev libgmock-dev libbenchmark-dev gphoto2 jq
   libcpp-httplib-dev chromium nodejs npm
-  libpng-dev libtiff-dev libjpeg-dev libicu-dev)
+  libpng-dev libtiff-dev libjpeg-dev libicu-dev
+  libpqxx-dev postgresql-15)
 # Only `./run.sh fuzz` needs these (clang 14 cannot compile libstdc++ 12's <expected>).
 fuzz_packages=(clang-16 libclang-rt-16-dev)
 

@@ -66,3 +66,10 @@ target_link_libraries(flarerig_web_report PUBLIC flarerig_catalog flarerig_analy
 add_library(flarerig_http STATIC http/http_auth.cpp http/event_hub.cpp http/http_server.cpp ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
 target_link_libraries(flarerig_http PUBLIC flarerig_api flarerig_web_report PkgConfig::HTTPLIB OpenSSL::Crypto fmt::fmt PRIVATE flarerig_warnings)
 target_link_libraries(flarerigd PRIVATE flarerig_http)
+
+# The shared (lab) catalogue on PostgreSQL: its schema, `catalog sync` from a rig's SQLite catalogue, pair
+# queries across rigs (docs/lab.md).
+pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET GLOBAL libpqxx)
+add_library(flarerig_shared_catalog STATIC catalog/pg/shared_schema.cpp catalog/pg/shared_catalog.cpp catalog/pg/rig_identity.cpp
+  catalog/pg/shared_sync.cpp catalog/pg/shared_queries.cpp catalog/pg/file_copy.cpp)
+target_link_libraries(flarerig_shared_catalog PUBLIC flarerig_catalog PkgConfig::PQXX PRIVATE flarerig_warnings)

@@ -8,8 +8,9 @@ add_executable(flarerig_unit_tests
   unit/test_engine_crash.cpp unit/test_engine_host.cpp unit/test_csv.cpp unit/test_export.cpp unit/test_pictures.cpp unit/test_synth.cpp unit/test_synth_catalog.cpp unit/test_synth_isp.cpp
   unit/test_ghost_analysis.cpp unit/test_web.cpp
   unit/test_json_line_server.cpp unit/test_serial_lock.cpp unit/test_image_limits.cpp
-  unit/test_catalog_sql.cpp unit/test_export_paths.cpp unit/test_utf8.cpp unit/test_fuzz_regressions.cpp)
-target_link_libraries(flarerig_unit_tests PRIVATE flarerig_ghost_store flarerig_http flarerig_ptpip_sim flarerig_synth flarerig_dataset flarerig_api flarerig_engine flarerig_firmware_sim flarerig_capture flarerig_backends flarerig_sim PkgConfig::SERIALPORT GTest::gtest_main ZLIB::ZLIB TIFF::TIFF flarerig_warnings)
+  unit/test_catalog_sql.cpp unit/test_export_paths.cpp unit/test_utf8.cpp unit/test_fuzz_regressions.cpp
+  unit/test_shared_catalog.cpp unit/test_shared_catalog_concurrency.cpp support/pg_server.cpp)
+target_link_libraries(flarerig_unit_tests PRIVATE flarerig_shared_catalog flarerig_ghost_store flarerig_http flarerig_ptpip_sim flarerig_synth flarerig_dataset flarerig_api flarerig_engine flarerig_firmware_sim flarerig_capture flarerig_backends flarerig_sim PkgConfig::SERIALPORT GTest::gtest_main ZLIB::ZLIB TIFF::TIFF flarerig_warnings)
 set_source_files_properties(unit/test_fuzz_regressions.cpp PROPERTIES COMPILE_DEFINITIONS FLARERIG_FUZZ_REGRESSIONS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz-regressions")
 if(NOT (WITH_GPHOTO2 AND WITH_SERIALPORT AND WITH_LIBUSB))
   message(FATAL_ERROR "the unit tests need all three real drivers (WITH_GPHOTO2, WITH_SERIALPORT, WITH_LIBUSB)")
