@@ -131,7 +131,7 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
           ok = ok && r.count("SELECT count(*) FROM calibration_frame") == 6 &&
                r.count("SELECT count(DISTINCT point_id || ':' || exposure_idx) FROM calibration_frame") == 6 &&
                r.count("SELECT count(*) FROM calibration_point WHERE log_ncc IS NOT NULL") == 2 &&
-               files_under(root / "calibrations") == 6 + 3;  // 6 frames + similarity.json, heatmap, contact sheet
+               files_under(root / "calibrations") == 6 + 4;  // 6 frames + similarity.json, heatmap, field curve, contact sheet
           EXPECT_EQ(r.count("SELECT count(*) FROM calibration_frame"), 6) << at;
           EXPECT_EQ(r.count("SELECT count(DISTINCT point_id || ':' || exposure_idx) FROM calibration_frame"), 6) << at;
           EXPECT_EQ(r.count("SELECT count(*) FROM calibration_point WHERE log_ncc IS NOT NULL"), 2) << at;
