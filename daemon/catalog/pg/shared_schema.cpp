@@ -249,13 +249,57 @@ CREATE TRIGGER calibration_frame_kind BEFORE INSERT ON calibration_frame FOR EAC
 CREATE INDEX degradation_kind ON degradation(kind);
 )SQL";
 
+// schema/0006_reflective.sql: the ghost analysis of a capture and its ghosts. A re-analysis replaces a
+// capture's rows on the rig; the sync re-sends them (rows of ghosts the rig no longer has stay here).
+constexpr const char* kReflective = R"SQL(
+CREATE TABLE ghost_analysis (
+  rig_uid              UUID NOT NULL,
+  capture_id           BIGINT NOT NULL,
+  mode                 TEXT NOT NULL CHECK (mode IN ('image', 'pair')),
+  pair_id              BIGINT,
+  centre_constraint    TEXT NOT NULL CHECK (centre_constraint IN ('point', 'line', 'none')),
+  centre_x_px          DOUBLE PRECISION,
+  centre_y_px          DOUBLE PRECISION,
+  centrosymmetry       DOUBLE PRECISION NOT NULL CHECK (centrosymmetry BETWEEN 0 AND 1),
+  rms_line_distance_px DOUBLE PRECISION NOT NULL CHECK (rms_line_distance_px >= 0),
+  light_sources        BIGINT NOT NULL CHECK (light_sources >= 0),
+  candidates           BIGINT NOT NULL CHECK (candidates >= 0),
+  ghosts               BIGINT NOT NULL CHECK (ghosts >= 0),
+  note                 TEXT NOT NULL DEFAULT '',
+  analysed_at          TEXT NOT NULL,
+  CHECK ((centre_constraint = 'none') = (centre_x_px IS NULL)),
+  CHECK (mode = 'pair' OR pair_id IS NULL),
+  PRIMARY KEY (rig_uid, capture_id),
+  FOREIGN KEY (rig_uid, capture_id) REFERENCES capture(rig_uid, id),
+  FOREIGN KEY (rig_uid, pair_id) REFERENCES pair(rig_uid, id)
+);
+
+CREATE TABLE ghost (
+  rig_uid           UUID NOT NULL,
+  capture_id        BIGINT NOT NULL,
+  idx               BIGINT NOT NULL CHECK (idx >= 0),
+  x_px              DOUBLE PRECISION NOT NULL,
+  y_px              DOUBLE PRECISION NOT NULL,
+  radius_px         DOUBLE PRECISION NOT NULL CHECK (radius_px > 0),
+  energy            DOUBLE PRECISION NOT NULL,
+  source_idx        BIGINT,
+  source_x_px       DOUBLE PRECISION,
+  source_y_px       DOUBLE PRECISION,
+  k                 DOUBLE PRECISION,
+  line_distance_px  DOUBLE PRECISION CHECK (line_distance_px >= 0),
+  CHECK ((source_idx IS NULL) = (k IS NULL)),
+  PRIMARY KEY (rig_uid, capture_id, idx),
+  FOREIGN KEY (rig_uid, capture_id) REFERENCES ghost_analysis(rig_uid, capture_id)
+);
+)SQL";
+
 // Any number will do as long as every flarerig uses the same one: "FLRG".
 constexpr std::int64_t kSchemaLock = 0x464C5247;
 
 }  // namespace
 
 const std::vector<SharedMigration>& shared_migrations() {
-  static const std::vector<SharedMigration> all = {{1, "shared_0001_init", kInit}};
+  static const std::vector<SharedMigration> all = {{1, "shared_0001_init", kInit}, {2, "shared_0002_reflective", kReflective}};
   return all;
 }
 

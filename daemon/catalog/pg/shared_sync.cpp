@@ -47,6 +47,11 @@ constexpr TableSpec kTables[] = {
      "id, run_id, idx, plate_x_mm, plate_y_mm, x_px, y_px, ok, truncated, clipped, log_ncc, spectrum_ncc, ee50_px, ee80_px, ee95_px,"
      " ee80_ratio, streak_deg, streak_coherence, reason", "id", false},
     {"calibration_frame", "capture_id", "capture_id, point_id, exposure_idx", "capture_id", true},
+    {"ghost_analysis", "capture_id",
+     "capture_id, mode, pair_id, centre_constraint, centre_x_px, centre_y_px, centrosymmetry, rms_line_distance_px, light_sources,"
+     " candidates, ghosts, note, analysed_at", "capture_id", false},
+    {"ghost", "capture_id", "capture_id, idx, x_px, y_px, radius_px, energy, source_idx, source_x_px, source_y_px, k, line_distance_px",
+     "capture_id, idx", false},
 };
 
 std::vector<std::string> split_columns(const char* list) {
