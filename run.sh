@@ -8,7 +8,7 @@ packages=(build-essential cmake ninja-build pkg-config
   libgphoto2-dev libusb-1.0-0-dev libopencv-dev libserialport-dev libsqlite3-dev sqlite3
   libraw-dev libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev libssl-dev libsystemd-dev
   libgtest-dev libgmock-dev libbenchmark-dev gphoto2 jq
-  libcpp-httplib-dev chromium nodejs npm
+  libcpp-httplib-dev chromium nodejs
   libpng-dev libtiff-dev libjpeg-dev libicu-dev
   libpqxx-dev postgresql-15)
 # Only `./run.sh fuzz` needs these (clang 14 cannot compile libstdc++ 12's <expected>).
@@ -19,6 +19,8 @@ install_missing() {
   for p in "${packages[@]}" "$@"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
+  # npm: Debian's package, unless the machine's Node.js (e.g. NodeSource's) brings its own and conflicts with it.
+  command -v npm >/dev/null 2>&1 || missing+=(npm)
   [ ${#missing[@]} -eq 0 ] && return 0
   echo "== installing: ${missing[*]}"
   local sudo=""; [ "$(id -u)" -ne 0 ] && sudo="sudo"
