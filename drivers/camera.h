@@ -28,6 +28,10 @@ class Camera : public Interruptible {
   virtual Result<Frame> capture(const std::filesystem::path& download_path) = 0;
   // File extension of what capture() writes (".png", ".nef", ...).
   virtual std::string file_extension() const = 0;
+  // Whether capture() decodes the downloaded file into Frame::linear (default: yes). A pipelined caller
+  // turns it off and decodes on its analysis thread; a camera that renders its frames (the sim) has them
+  // in memory anyway and may keep filling `linear`.
+  virtual void set_decode(bool yes) { (void)yes; }
 };
 
 }  // namespace flarerig

@@ -5,6 +5,7 @@
 
 #include "drivers/core/crash_point.h"
 #include "drivers/core/durable_file.h"
+#include "drivers/core/image_size.h"
 #include "drivers/core/sha256.h"
 
 namespace flarerig {
@@ -58,8 +59,15 @@ Result<RowId> insert_shot_rows(Catalog& catalog, const DurableShot& shot, Captur
   row.path = shot.relative_path;
   row.sha256 = shot.sha256;
   row.bytes = shot.bytes;
-  row.width = shot.frame.linear.cols;
-  row.height = shot.frame.linear.rows;
+  if (shot.frame.linear.empty()) {  // handed over undecoded (pipelined): the size from the file's header
+    auto size = image_size_of(shot.frame.path);
+    if (!size) return std::unexpected(size.error());
+    row.width = size->width;
+    row.height = size->height;
+  } else {
+    row.width = shot.frame.linear.cols;
+    row.height = shot.frame.linear.rows;
+  }
   row.exposure = shot.frame.metadata.exposure;
   row.camera_serial = shot.frame.metadata.camera_serial;
   if (row.captured_at.empty()) row.captured_at = utc_now_iso8601();

@@ -6,12 +6,14 @@
 // Every decision reads the cursor; every step hands the core the advanced cursor (plan.h's protocol
 // arithmetic) with its rows, and memory (GT cache, sim lens) follows in adopt() after the commit.
 #pragma once
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
 
 #include <opencv2/core.hpp>
 
+#include "daemon/analysis/light_sources.h"
 #include "daemon/catalog/progress.h"
 #include "daemon/engine/plan.h"
 #include "daemon/engine/session_kind.h"
@@ -50,7 +52,13 @@ class CaptureKind final : public SessionKind {
   Result<Step> confirm(const nlohmann::json& params);
   Result<Step> shoot_gt();
   Result<Step> shoot_flare();
-  StaticCheckResult check_pending() const;  // the pending frame against the GT (another thread may run it)
+  struct PendingCheck {
+    StaticCheckResult result;
+    std::vector<LightSource> sources;
+  };
+  // The pending frame (decoded from `file` when `frame` is empty) against the GT, and its light sources.
+  // Runs on the check's thread: reads only the GT and its arguments.
+  Result<PendingCheck> check_pending(const std::filesystem::path& file, cv::Mat frame, const ExposureSettings& exposure) const;
   Result<Step> shoot_closing_gt();
   Step advance_to(const Cursor& next);  // a step with the cursor, its activity and the announcements
   Status load_gt();
@@ -67,10 +75,10 @@ class CaptureKind final : public SessionKind {
   bool settings_checked_ = false;  // locked and read back for this GT series
   cv::Mat gt_linear_;
   ExposureSettings gt_exposure_;
-  // The pending shot's frame (pipelining), by capture id; read back from disk after a restart.
+  // The pending shot's pixels when the camera handed them over (the sim), by capture id; otherwise the
+  // check's thread decodes the file (always after a restart).
   std::int64_t pending_cached_id_ = 0;
   cv::Mat pending_linear_;
-  ExposureSettings pending_exposure_;
   nlohmann::json last_shot_ = nullptr;
   // The session's tally, for the summary at the end (counted from the catalogue when asked).
   nlohmann::json summary() const;

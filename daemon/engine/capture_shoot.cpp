@@ -67,41 +67,46 @@ Result<Step> CaptureKind::shoot_gt() {
   return s;
 }
 
-// Pipelined: the pending shot (captured by the previous step) is checked on its own thread while this
-// step captures the next one; both results commit together, in shot order. A rejected pending shot sends
-// the cursor back to it, and the shot captured meanwhile is kept as rejected (never paired, shot again).
+// Pipelined: the pending shot (captured by the previous step) is decoded, its light sources found and
+// it is checked on its own thread while this step captures the next one, which the camera hands over
+// undecoded (the capture loop never waits for a decode). Both results commit together, in shot order: the
+// new shot's row, the pending shot's pair and light sources. A rejected pending shot sends the cursor back
+// to it, and the shot captured meanwhile is kept as rejected (never paired, shot again).
 Result<Step> CaptureKind::shoot_flare() {
   const Cursor c = cursor_;
   const bool checking = c.pending_capture_id != 0;
   const bool capturing = c.shot < plan_.shots;
   std::string pending_path;
+  std::optional<std::future<Result<PendingCheck>>> check;
   if (checking) {
     auto stored = load_capture(catalog_, c.pending_capture_id);
     if (!stored) return std::unexpected(stored.error());
     pending_path = stored->path;
-    if (pending_cached_id_ != c.pending_capture_id) {  // after a restart: the frame from disk
-      auto img = load_linear_image(catalog_.root() / stored->path);
-      if (!img) return std::unexpected(img.error());
-      pending_cached_id_ = c.pending_capture_id;
-      pending_linear_ = img->linear;
-      pending_exposure_ = stored->exposure;
-    }
+    // In memory when the camera rendered it (the sim); otherwise decoded from disk on the check's thread
+    // (also after a restart). The task reads only the GT and its arguments, which nothing changes until
+    // this step has committed.
+    cv::Mat in_memory = pending_cached_id_ == c.pending_capture_id ? pending_linear_ : cv::Mat();
+    check = std::async(std::launch::async, [this, file = catalog_.root() / stored->path, in_memory, exposure = stored->exposure] {
+      return check_pending(file, in_memory, exposure);
+    });
   }
-  // Reads only the GT and the pending frame, which nothing changes until this step has committed.
-  auto check = checking ? std::optional(std::async(std::launch::async, [this] { return check_pending(); })) : std::nullopt;
   std::shared_ptr<DurableShot> shot;
-  std::vector<LightSource> sources;
   if (capturing) {
     const std::string stem = fmt::format("{}/flare-d{:02d}-{}-{:02d}{}", scene_dir(c), c.degradation + 1, c.degradation_kind, c.shot + 1, take_suffix(c.take));
+    camera_.set_decode(false);
     auto taken = take_durable_shot(camera_, catalog_.root(), stem);
+    camera_.set_decode(true);
     if (!taken) return std::unexpected(taken.error());  // the check's thread is joined by the future
     shot = std::make_shared<DurableShot>(std::move(*taken));
-    sources = detect_light_sources(to_luminance(shot->frame.linear));
   }
   std::optional<ShotVerdict> verdict;
   StaticCheckResult checked;
+  std::vector<LightSource> pending_sources;
   if (check) {
-    checked = check->get();
+    auto done = check->get();
+    if (!done) return std::unexpected(done.error());  // the pending file cannot be read: nothing commits
+    checked = std::move(done->result);
+    pending_sources = std::move(done->sources);
     const bool undetermined = checked.verdict == StaticVerdict::Undetermined;
     verdict = ShotVerdict{checked.is_static, undetermined, undetermined ? "undetermined: " + checked.reason : checked.reason, checked.advice, checked.dx,
                           checked.dy};
@@ -109,7 +114,7 @@ Result<Step> CaptureKind::shoot_flare() {
   auto shown = std::make_shared<std::vector<nlohmann::json>>();
   Step s;
   s.shot = capturing;
-  s.write = [this, c, shot, sources, verdict, checked, pending_path, shown](Catalog& cat, Step& st) -> Status {
+  s.write = [this, c, shot, pending_sources, verdict, checked, pending_path, shown](Catalog& cat, Step& st) -> Status {
     RowId captured = 0;
     if (shot) {
       CaptureRow row;
@@ -118,12 +123,14 @@ Result<Step> CaptureKind::shoot_flare() {
       row.kind = "flare";
       row.seq = c.shot;
       row.take = c.take;
-      auto id = insert_shot_rows(cat, *shot, row, sources);  // no pair yet: its check runs during the next capture
+      // No pair and no light sources yet: both come with its check, during the next capture.
+      auto id = insert_shot_rows(cat, *shot, row, {});
       if (!id) return std::unexpected(id.error());
       captured = *id;
     }
     if (verdict) {
       const auto& r = checked;
+      if (auto ls = cat.insert_light_sources(c.pending_capture_id, to_rows(pending_sources)); !ls) return ls;
       PairRow pair{c.gt_capture_id, c.pending_capture_id, r.dx, r.dy, r.rotation_deg, std::clamp(r.confidence, 0.0, 1.0), r.scene_change,
                    r.settings_match, verdict->accepted ? "accepted" : "rejected", verdict->reason, ""};
       auto p = cat.insert_pair(pair);
@@ -135,7 +142,8 @@ Result<Step> CaptureKind::shoot_flare() {
                         {"degradation", c.degradation_kind}, {"accepted", verdict->accepted}, {"dx", r.dx}, {"dy", r.dy},
                         {"rotation_deg", r.rotation_deg}, {"confidence", r.confidence}, {"scene_change", r.scene_change},
                         {"reason", verdict->reason}, {"same_motion_again", next_for_count.same_motion_rejects > 1},
-                        {"verdict", to_string(r.verdict)}, {"sigma_px", r.sigma_px}, {"advice", r.advice}});
+                        {"verdict", to_string(r.verdict)}, {"sigma_px", r.sigma_px}, {"advice", r.advice},
+                        {"light_sources", pending_sources.size()}});
       st.log.emplace_back("shot", nlohmann::json{{"capture_id", c.pending_capture_id}, {"pair_id", *p}, {"kind", "flare"},
                                                  {"verdict", pair.verdict}, {"reason", pair.reason}});
       if (!verdict->accepted && captured) {
@@ -155,27 +163,34 @@ Result<Step> CaptureKind::shoot_flare() {
   };
   s.adopt = [this, shot, shown](const nlohmann::json& committed) {
     cursor_ = *cursor_from_json(committed);
-    if (shot && cursor_.pending_capture_id != 0) {  // the frame just captured is the next one to check
-      pending_cached_id_ = cursor_.pending_capture_id;
-      pending_linear_ = shot->frame.linear;
-      pending_exposure_ = shot->frame.metadata.exposure;
-    }
+    // The frame just captured is the next one to check: kept only if the camera handed its pixels over.
+    pending_cached_id_ = shot && cursor_.pending_capture_id != 0 && !shot->frame.linear.empty() ? cursor_.pending_capture_id : 0;
+    pending_linear_ = pending_cached_id_ != 0 ? shot->frame.linear : cv::Mat();
     if (!shown->empty()) last_shot_ = shown->front();
   };
   return s;
 }
 
-StaticCheckResult CaptureKind::check_pending() const {
-  auto check = check_static(gt_linear_, pending_linear_, plan_.check, &gt_exposure_, &pending_exposure_);
-  if (check) return *check;
+Result<CaptureKind::PendingCheck> CaptureKind::check_pending(const std::filesystem::path& file, cv::Mat frame, const ExposureSettings& exposure) const {
+  if (frame.empty()) {
+    auto img = load_linear_image(file);
+    if (!img) return std::unexpected(img.error());
+    frame = img->linear;
+  }
+  PendingCheck out;
+  out.sources = detect_light_sources(to_luminance(frame));
+  auto check = check_static(gt_linear_, frame, plan_.check, &gt_exposure_, &exposure);
+  if (check) {
+    out.result = std::move(*check);
+    return out;
+  }
   // No measurement (no common structure under heavy flare, an all-dark frame): the check cannot tell,
   // which is not the same as "moved". The frame is kept, never paired as good, and the operator asked.
-  StaticCheckResult r;
-  r.is_static = false;
-  r.verdict = StaticVerdict::Undetermined;
-  r.reason = "no measurement: " + check.error().message;
-  r.advice = "retake; if it happens again, frame more texture (facades, windows) or expose longer";
-  return r;
+  out.result.is_static = false;
+  out.result.verdict = StaticVerdict::Undetermined;
+  out.result.reason = "no measurement: " + check.error().message;
+  out.result.advice = "retake; if it happens again, frame more texture (facades, windows) or expose longer";
+  return out;
 }
 
 Result<Step> CaptureKind::shoot_closing_gt() {

@@ -60,7 +60,7 @@ class GPhoto2Camera final : public Camera {
   void set_capture_timeout(std::chrono::milliseconds t) { capture_timeout_ = t; }
   // Off: capture() returns the frame undecoded (empty `linear`, the file at `path`), so a pipelined
   // caller can decode on its analysis thread while the next shot is taken.
-  void set_decode(bool yes) { decode_ = yes; }
+  void set_decode(bool yes) override { decode_ = yes; }
   const std::string& model() const { return model_; }
   const std::string& port() const { return port_; }
 
