@@ -41,15 +41,15 @@ sanitized_tests() {
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLARERIG_SANITIZE=ON -DFLARERIG_BENCH=OFF >/dev/null
   cmake --build build-asan -j"$(nproc)" --target flarerig_unit_tests
   local asan=abort_on_error=1 ubsan=print_stacktrace=1:halt_on_error=1
-  # Memory errors everywhere; leaks everywhere except in the tests that load libgphoto2's camera and port
-  # modules, which it dlcloses with allocations of libusb's device list still live (not ours to free).
-  # Leaks inside third-party libraries only are suppressed (tests/sanitizers/lsan.supp says which and why).
+  # Memory errors and leaks everywhere. Leaks inside third-party libraries only are suppressed
+  # (tests/sanitizers/lsan.supp says which and why); the tests that load libgphoto2's camera and port modules
+  # run apart with the slow unwinder, which sees through the modules libgphoto2 dlcloses to its own frames.
   # The fd-exhaustion test runs in the normal build only: with the fd table full on purpose, UBSan's vptr
   # check cannot read memory through its pipe and reports a false "invalid vptr".
   local lsan="suppressions=$here/tests/sanitizers/lsan.supp"
   (cd build-asan && ASAN_OPTIONS=$asan:detect_leaks=1 LSAN_OPTIONS=$lsan UBSAN_OPTIONS=$ubsan \
      ctest --output-on-failure -j"$(nproc)" -E '_integration$|EveryCrashPoint.*Calibration|PtpIp|GPhoto2Camera|AcceptBacksOffWhenTheFdLimitIsExhausted' "$@")
-  (cd build-asan && ASAN_OPTIONS=$asan:detect_leaks=0 UBSAN_OPTIONS=$ubsan \
+  (cd build-asan && ASAN_OPTIONS=$asan:detect_leaks=1:fast_unwind_on_malloc=0 LSAN_OPTIONS=$lsan UBSAN_OPTIONS=$ubsan \
      ctest --output-on-failure -j"$(nproc)" -R 'PtpIp|GPhoto2Camera' "$@")
 }
 
