@@ -97,6 +97,10 @@ Result<Table> query_shared_pairs(SharedCatalog& shared, const PairFilter& f, con
                           ", pair_id, rig_uid" + (f.limit > 0 ? " LIMIT " + std::to_string(f.limit) : "");
   try {
     pqxx::read_transaction tx(shared.conn());
+    // The joins in the order written (pair first, then its captures, scene, session, degradation): a walk
+    // along a pair index that stops at the LIMIT. Searching all orders of the 8-way join cost 80-200 ms of
+    // planning per query, more than running it (EXPLAIN ANALYZE, 30k pairs; bench/RESULTS.md #18).
+    tx.exec("SET LOCAL join_collapse_limit = 1");
     return to_table(tx.exec_params(sql, pqxx::prepare::make_dynamic_params(ptrs)));
   } catch (const std::exception& e) {
     return std::unexpected(pg_error(e, "querying pairs"));

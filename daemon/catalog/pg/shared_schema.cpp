@@ -293,13 +293,20 @@ CREATE TABLE ghost (
 );
 )SQL";
 
+// The pair queries walk pairs in id order and stop at their LIMIT (shared_queries.cpp); the key is
+// (rig_uid, id), which that order cannot use.
+constexpr const char* kPairOrder = R"SQL(
+CREATE INDEX pair_by_id ON pair(id);
+)SQL";
+
 // Any number will do as long as every flarerig uses the same one: "FLRG".
 constexpr std::int64_t kSchemaLock = 0x464C5247;
 
 }  // namespace
 
 const std::vector<SharedMigration>& shared_migrations() {
-  static const std::vector<SharedMigration> all = {{1, "shared_0001_init", kInit}, {2, "shared_0002_reflective", kReflective}};
+  static const std::vector<SharedMigration> all = {{1, "shared_0001_init", kInit}, {2, "shared_0002_reflective", kReflective},
+                                                     {3, "shared_0003_pair_order", kPairOrder}};
   return all;
 }
 
