@@ -91,7 +91,8 @@ void add_synth_command(CLI::App& app, Action& action) {
   s->add_option("--backgrounds", a->backgrounds, "Folder of background images (flare-free)")->required();
   s->add_option("--scattering", a->scattering,
                 "Scattering templates: a folder in Flare7K's layout, sim, or catalog:ROOT (real flare layers from ROOT's accepted pairs)")->required();
-  s->add_option("--reflective", a->reflective, "Reflective templates: a folder in Flare7K's layout, or sim (needed by r, rp, mr, mrp; catalog:ROOT has none)");
+  s->add_option("--reflective", a->reflective, "Reflective templates: a folder in Flare7K's layout, sim, or catalog:ROOT (the ghosts of ROOT's accepted pairs, from their stored "
+                "`flarerig ghosts analyze --pair` results); needed by r, rp, mr, mrp");
   s->add_option("--variant", a->variant, "base | r | rp | mr | mrp (docs/synthesis.md)")->check(CLI::IsMember({"base", "r", "rp", "mr", "mrp"}))->capture_default_str();
   s->add_option("--light-source", a->light_source, "keep the light source in the GT, or remove it (w/oL)")->check(CLI::IsMember({"keep", "remove"}))->capture_default_str();
   s->add_option("--count", a->count, "Number of pairs (items 0..N-1)");

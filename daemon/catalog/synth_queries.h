@@ -22,6 +22,26 @@ struct PairLightSource {
 // One row per (accepted pair, light source of its GT), ordered by pair id then source idx.
 Result<std::vector<PairLightSource>> accepted_pair_light_sources(Catalog& catalog);
 
+// A ghost of a stored ghost analysis (`flarerig ghosts analyze --capture` / `--pair`) explained by the
+// centrosymmetric model: g = c + k (c - s) with the analysis' fitted centre c and the ghost's source s.
+struct CatalogGhost {
+  RowId capture_id = 0;
+  std::string mode;                     // "image": the ghosts are in the capture's frame; "pair": in flare - GT
+  std::string path, sha256;             // the analysed capture (relative to the dataset root)
+  RowId pair_id = 0;                    // mode "pair": the pair, and its GT (subtracted)
+  std::string gt_path, gt_sha256;
+  double centre_x = 0, centre_y = 0;    // the fitted optical centre
+  int source_idx = 0;
+  double source_x = 0, source_y = 0;
+  int ghost_idx = 0;
+  double x_px = 0, y_px = 0, radius_px = 0, k = 0, line_distance_px = 0;
+};
+
+// Every explained ghost of every analysis with a fitted centre (point or line) of a capture of an
+// accepted pair: image mode on its GT or flare frame, pair mode on the pair itself. Ordered by capture,
+// source idx, ghost idx.
+Result<std::vector<CatalogGhost>> accepted_pair_ghosts(Catalog& catalog);
+
 // The run's summary_json parsed. Errors: NotFound (no such run, or a run not analysed yet).
 Result<nlohmann::json> calibration_summary(Catalog& catalog, RowId run_id);
 

@@ -166,7 +166,9 @@ Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthRepo
     if (!t) return std::unexpected(t.error());
     r.reflective = t->first;
     in.reflective.push_back(t->second);
-    templates.push_back({{"kind", "reflective"}, {"id", t->second->id}, {"sha256", t->second->hash}, {"source", r.source}});
+    nlohmann::json entry = {{"kind", "reflective"}, {"id", t->second->id}, {"sha256", t->second->hash}, {"source", r.source}};
+    if (!t->second->origin.is_null()) entry["origin"] = t->second->origin;  // catalog:ROOT: the pair, its ghosts and files
+    templates.push_back(std::move(entry));
   }
   template_seconds_ += since(t0);
   const auto t1 = Clock::now();

@@ -1,5 +1,6 @@
 // Flare templates and where they come from: a folder in Flare7K's layout, the project's physics sim, or
-// real flare layers extracted from a catalogue's accepted pairs (catalog:ROOT, scattering only).
+// real flare layers extracted from a catalogue's accepted pairs (catalog:ROOT: scattering around every
+// light source, reflective from the pairs' stored ghost analyses).
 // Templates are decoded on demand and kept in an LRU cache bounded in bytes (a folder is never loaded whole).
 #pragma once
 #include <cstddef>
@@ -43,8 +44,9 @@ struct ReflectiveTemplate {
   bool linear = false;
   cv::Point2d anchor;               // folder: intensity centroid; sim: the template's optical centre
   cv::Point2d axis{1, 0};           // unit vector: principal axis (folder) / centre-to-ghost direction (sim)
-  std::vector<GhostSprite> ghosts;  // sim only: placed one by one at c + k (c - s) by the centrosymmetric rule
-  std::vector<cv::Point2d> ghost_centres;  // template pixels of each ghost (sim), or {anchor} (folder)
+  std::vector<GhostSprite> ghosts;  // sim and catalog: placed one by one at c + k (c - s) by the centrosymmetric rule
+  std::vector<cv::Point2d> ghost_centres;  // template pixels of each ghost (sim, catalog), or {anchor} (folder)
+  nlohmann::json origin;            // catalog:ROOT: pair id, source, centre, ghosts, both files with their SHA-256 (null otherwise)
 };
 
 using ScatteringPtr = std::shared_ptr<const ScatteringTemplate>;
@@ -70,8 +72,10 @@ Result<std::unique_ptr<TemplateSource>> open_template_source(const std::string& 
                                                              bool need_scattering, bool need_reflective);
 
 std::unique_ptr<TemplateSource> make_sim_template_source(size_t cache_bytes);
-// Errors: BadInput (reflective templates asked for, no accepted pair with a light source), NotFound.
-Result<std::unique_ptr<TemplateSource>> open_catalog_template_source(const std::string& root, size_t cache_bytes, bool need_reflective);
+// Errors: BadInput (no accepted pair with a light source when scattering templates are needed; no stored
+// ghost analysis of an accepted pair when reflective ones are), NotFound.
+Result<std::unique_ptr<TemplateSource>> open_catalog_template_source(const std::string& root, size_t cache_bytes, bool need_scattering,
+                                                                     bool need_reflective);
 
 // Least-recently-used cache of decoded templates, bounded by their pixel bytes.
 template <typename T>

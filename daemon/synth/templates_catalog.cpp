@@ -1,7 +1,8 @@
 // Templates from the captured dataset: real flare layers extracted from the accepted pairs of a
-// catalogue (catalog:ROOT). A template is one light source of one pair's GT: flare − GT in linear
-// light in a window around it (negatives clipped, the neighbours' share taken out), plus the source core
-// of the GT as its light-source counterpart. Only the catalogue rows are read up front; a pair's two
+// catalogue (catalog:ROOT). A scattering template is one light source of one pair's GT: flare − GT in
+// linear light in a window around it (negatives clipped, the neighbours' share taken out), plus the source
+// core of the GT as its light-source counterpart. A reflective template is the ghosts of one light source
+// of one pair, as the pair's stored ghost analysis found them (catalog_ghosts.cpp). Only the catalogue rows are read up front; a pair's two
 // frames are decoded when one of its templates is first drawn, and every template of that pair goes
 // into the LRU cache at once (a pair is decoded once while its templates stay cached).
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "daemon/catalog/synth_queries.h"
+#include "daemon/synth/catalog_ghosts.h"
 #include "daemon/synth/templates.h"
 #include "drivers/core/image_io.h"
 #include "drivers/core/sha256.h"
@@ -62,13 +64,19 @@ cv::Mat ownership(cv::Rect window, const std::vector<const PairLightSource*>& so
 
 class CatalogSource final : public TemplateSource {
  public:
-  CatalogSource(fs::path root, std::vector<PairLightSource> rows, size_t budget)
-      : root_(std::move(root)), rows_(std::move(rows)), cache_(budget) {
+  CatalogSource(fs::path root, std::vector<PairLightSource> rows, std::vector<CatalogGhost> ghosts, size_t budget)
+      : root_(std::move(root)), rows_(std::move(rows)), ghosts_(std::move(ghosts)), cache_(budget / 2), reflective_cache_(budget / 2) {
     for (size_t i = 0; i < rows_.size(); ++i) pair_rows_[rows_[i].pair_id].push_back(i);
+    for (size_t i = 0; i < ghosts_.size(); ++i) {
+      const bool same = !groups_.empty() && ghosts_[groups_.back().back()].capture_id == ghosts_[i].capture_id &&
+                        ghosts_[groups_.back().back()].source_idx == ghosts_[i].source_idx;
+      if (!same) groups_.emplace_back();
+      groups_.back().push_back(i);
+    }
   }
   std::string describe() const override { return "catalog:" + root_.string(); }
   size_t scattering_count() const override { return rows_.size(); }
-  size_t reflective_count() const override { return 0; }
+  size_t reflective_count() const override { return groups_.size(); }
 
   Result<ScatteringPtr> scattering(size_t i) override {
     const std::string key = std::to_string(i);
@@ -101,8 +109,33 @@ class CatalogSource final : public TemplateSource {
     return wanted;
   }
 
-  Result<ReflectivePtr> reflective(size_t) override {
-    return fail(ErrorCode::BadInput, "catalog:" + root_.string() + " gives scattering templates only");
+  // One (capture, light source) of the stored ghost analyses: the analysed frame (less the pair's GT for a
+  // pair analysis) is decoded again — ghost templates are few against scattering ones, and the LRU keeps
+  // what is drawn often.
+  Result<ReflectivePtr> reflective(size_t i) override {
+    const std::string key = std::to_string(i);
+    if (auto hit = reflective_cache_.find(key)) return hit;
+    std::vector<const CatalogGhost*> group;
+    for (size_t g : groups_.at(i)) group.push_back(&ghosts_[g]);
+    const CatalogGhost& first = *group.front();
+    const std::string what = "capture " + std::to_string(first.capture_id);
+    auto layer = decode_checked(what, first.path, first.sha256);
+    if (!layer) return std::unexpected(layer.error());
+    if (first.mode == "pair") {
+      auto gt = decode_checked(what, first.gt_path, first.gt_sha256);
+      if (!gt) return std::unexpected(gt.error());
+      if (gt->size() != layer->size()) return fail(ErrorCode::BadInput, what + ": its pair's GT and flare frames differ in size");
+      *layer = cv::max(*layer - *gt, 0.0);
+    }
+    std::vector<cv::Point2d> neighbours;
+    for (const auto& g : ghosts_)
+      if (g.capture_id == first.capture_id) neighbours.emplace_back(g.x_px, g.y_px);
+    auto t = reflective_from_ghosts(group, neighbours, *layer);
+    if (!t) return std::unexpected(t.error());
+    size_t bytes = mat_bytes((*t)->image);
+    for (const auto& g : (*t)->ghosts) bytes += mat_bytes(g.patch);
+    reflective_cache_.insert(key, *t, bytes);
+    return *t;
   }
 
  private:
@@ -112,20 +145,25 @@ class CatalogSource final : public TemplateSource {
 
   static size_t bytes_of(const ScatteringTemplate& t) { return mat_bytes(t.compound) + mat_bytes(t.light_source); }
 
+  // One catalogued frame, linear BGR, checked against its catalogued SHA-256 first.
+  Result<cv::Mat> decode_checked(const std::string& what, const std::string& path, const std::string& sha256) {
+    const fs::path file = root_ / path;
+    auto h = sha256_file(file);
+    if (!h) return fail(ErrorCode::BadInput, what + ": cannot read " + file.string() + ": " + h.error().message);
+    if (*h != sha256) return fail(ErrorCode::BadInput, what + ": " + file.string() + " differs from its catalogued SHA-256");
+    auto img = load_linear_image(file);
+    if (!img) return fail(ErrorCode::BadInput, what + ": " + img.error().message);
+    return three_channels(img->linear);
+  }
+
   Result<std::pair<cv::Mat, cv::Mat>> decode_pair(const PairLightSource& row) {
-    std::pair<cv::Mat, cv::Mat> out;
-    for (auto [path, hash, dst] : {std::tuple{&row.gt_path, &row.gt_sha256, &out.first}, std::tuple{&row.flare_path, &row.flare_sha256, &out.second}}) {
-      const fs::path file = root_ / *path;
-      auto h = sha256_file(file);
-      if (!h) return fail(ErrorCode::BadInput, "pair " + std::to_string(row.pair_id) + ": cannot read " + file.string() + ": " + h.error().message);
-      if (*h != *hash) return fail(ErrorCode::BadInput, "pair " + std::to_string(row.pair_id) + ": " + file.string() + " differs from its catalogued SHA-256");
-      auto img = load_linear_image(file);
-      if (!img) return fail(ErrorCode::BadInput, "pair " + std::to_string(row.pair_id) + ": " + img.error().message);
-      *dst = three_channels(img->linear);
-    }
-    if (out.first.size() != out.second.size())
-      return fail(ErrorCode::BadInput, "pair " + std::to_string(row.pair_id) + ": GT and flare frames differ in size");
-    return out;
+    const std::string what = "pair " + std::to_string(row.pair_id);
+    auto gt = decode_checked(what, row.gt_path, row.gt_sha256);
+    if (!gt) return std::unexpected(gt.error());
+    auto flare = decode_checked(what, row.flare_path, row.flare_sha256);
+    if (!flare) return std::unexpected(flare.error());
+    if (gt->size() != flare->size()) return fail(ErrorCode::BadInput, what + ": GT and flare frames differ in size");
+    return std::pair{std::move(*gt), std::move(*flare)};
   }
 
   Result<ScatteringPtr> extract(const PairLightSource& s, const std::vector<const PairLightSource*>& sources, size_t a, const cv::Mat& gt,
@@ -218,25 +256,32 @@ class CatalogSource final : public TemplateSource {
 
   fs::path root_;
   std::vector<PairLightSource> rows_;
+  std::vector<CatalogGhost> ghosts_;
   std::map<RowId, std::vector<size_t>> pair_rows_;
+  std::vector<std::vector<size_t>> groups_;  // indices into ghosts_ of one (capture, light source) each
   TemplateCache<ScatteringTemplate> cache_;
+  TemplateCache<ReflectiveTemplate> reflective_cache_;
 };
 
 }  // namespace
 
-Result<std::unique_ptr<TemplateSource>> open_catalog_template_source(const std::string& root_text, size_t cache_bytes, bool need_reflective) {
+Result<std::unique_ptr<TemplateSource>> open_catalog_template_source(const std::string& root_text, size_t cache_bytes, bool need_scattering,
+                                                                     bool need_reflective) {
   const fs::path root(root_text);
-  if (need_reflective)
-    return fail(ErrorCode::BadInput, "catalog:" + root_text + " gives scattering templates only (real flare layers around light sources, no ghosts): "
-                                     "give --reflective sim or a Flare7K folder");
   if (!fs::exists(root / Catalog::kFileName)) return fail(ErrorCode::NotFound, "no catalogue at " + root_text + " (catalog:ROOT takes a dataset root)");
   auto catalog = Catalog::open_read_only(root);
   if (!catalog) return std::unexpected(catalog.error());
   auto rows = accepted_pair_light_sources(*catalog);
   if (!rows) return std::unexpected(rows.error());
-  if (rows->empty())
+  if (need_scattering && rows->empty())
     return fail(ErrorCode::BadInput, "catalog:" + root_text + " has no accepted pair whose GT has a light source: no template to extract");
-  return std::unique_ptr<TemplateSource>(std::make_unique<CatalogSource>(root, std::move(*rows), cache_bytes));
+  auto ghosts = accepted_pair_ghosts(*catalog);
+  if (!ghosts) return std::unexpected(ghosts.error());
+  if (need_reflective && ghosts->empty())
+    return fail(ErrorCode::BadInput, "catalog:" + root_text + " has no stored ghost analysis (of an accepted pair's capture, with a fitted centre and "
+                                     "explained ghosts): run `flarerig ghosts analyze --capture ID --root " + root_text + "` on its GT captures "
+                                     "(or --pair ID with a ghost-free GT) first, or give --reflective sim or a Flare7K folder");
+  return std::unique_ptr<TemplateSource>(std::make_unique<CatalogSource>(root, std::move(*rows), std::move(*ghosts), cache_bytes));
 }
 
 }  // namespace flarerig::synth

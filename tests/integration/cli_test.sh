@@ -88,7 +88,13 @@ check "synth --scattering catalog:ROOT: real flare templates with pair id and ha
 set +e
 "$bin" synth --backgrounds syn_bg --scattering catalog:ds --reflective catalog:ds --variant rp --count 1 --size 256 --seed 1 --out syn_x 2> syn_catrefl.err; rc_syn_catrefl=$?
 set -e
-check "synth: --reflective catalog:ROOT is exit 2 before any work" "[ $rc_syn_catrefl -eq 2 ] && grep -q 'scattering templates only' syn_catrefl.err && [ ! -e syn_x ]"
+check "synth: --reflective catalog:ROOT without a stored ghost analysis is exit 2 before any work, naming the command" "[ $rc_syn_catrefl -eq 2 ] && grep -q 'ghosts analyze --capture' syn_catrefl.err && [ ! -e syn_x ]"
+for gt in $(sqlite3 ds/catalog.sqlite "SELECT DISTINCT gt_capture_id FROM pair WHERE verdict = 'accepted'"); do
+  "$bin" ghosts analyze --capture "$gt" --root ds --json > /dev/null
+done
+"$bin" synth --backgrounds syn_bg --scattering catalog:ds --reflective catalog:ds --variant rp --count 2 --size 256 --seed 1 --out syn_catg --json --quiet > syn_catg.json
+check "synth --reflective catalog:ROOT after ghosts analyze --capture: ghosts of the catalogue, with their capture and k" \
+  "jq -e '.written == 2' syn_catg.json >/dev/null && jq -e '[.templates[] | select(.kind == \"reflective\")][0] | (.id | startswith(\"catalog:capture:\")) and (.origin.ghosts[0].k | type) == \"number\" and .origin.mode == \"image\"' syn_catg/meta/000000.json >/dev/null"
 
 # Export: never merges silently into a folder of unrelated files.
 mkdir -p exp_other && echo mine > exp_other/notes.txt

@@ -1,14 +1,17 @@
 // flarerig synth from the captured dataset: scattering templates extracted from a sim session's
-// catalogue (catalog:ROOT), every variant rendered from them, the refusal when reflective templates are
-// asked of a catalogue, and mrp's share radius read from a calibration run's field similarity (#19).
+// catalogue (catalog:ROOT), every variant rendered from them, reflective templates from its stored ghost
+// analyses (refused without one), and mrp's share radius read from a calibration run's field similarity (#19).
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <set>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "daemon/analysis/ghost_analysis.h"
 #include "daemon/catalog/calibration_store.h"
+#include "daemon/catalog/ghost_store.h"
 #include "daemon/catalog/queries.h"
 #include "drivers/core/image_io.h"
 #include "tests/unit/sim_dataset.h"
@@ -147,7 +150,7 @@ TEST_F(SynthCatalog, AllTenVariantsRenderFromCatalogTemplatesWithTheirProvenance
     }
 }
 
-TEST_F(SynthCatalog, ReflectiveTemplatesFromACatalogueAreRefusedBeforeAnyWork) {
+TEST_F(SynthCatalog, ReflectiveTemplatesFromACatalogueWithoutGhostAnalysesAreRefusedBeforeAnyWork) {
   auto o = sim_options(black_backgrounds("catalog_refl"), Variant::Rp);
   o.scattering = spec();
   o.reflective = spec();
@@ -155,7 +158,8 @@ TEST_F(SynthCatalog, ReflectiveTemplatesFromACatalogueAreRefusedBeforeAnyWork) {
   auto r = run_synth(o);
   ASSERT_FALSE(r.has_value());
   EXPECT_EQ(r.error().code, ErrorCode::BadInput);
-  EXPECT_NE(r.error().message.find("scattering templates only"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("no stored ghost analysis"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("flarerig ghosts analyze --capture"), std::string::npos) << r.error().message;
   EXPECT_FALSE(fs::exists(o.out));
   o.variant = Variant::Base;  // base needs no reflective templates: the same catalogue is fine
   o.reflective.clear();
@@ -165,6 +169,113 @@ TEST_F(SynthCatalog, ReflectiveTemplatesFromACatalogueAreRefusedBeforeAnyWork) {
   r = run_synth(o);
   ASSERT_FALSE(r.has_value());
   EXPECT_EQ(r.error().code, ErrorCode::NotFound);
+}
+
+double distance_to_line(cv::Point2d p, cv::Point2d a, cv::Point2d b) {
+  const cv::Point2d d = b - a;
+  return std::abs(d.x * (p.y - a.y) - d.y * (p.x - a.x)) / cv::norm(d);
+}
+
+// The user's way: `flarerig ghosts analyze --capture` on the GT of every accepted pair (its ghosts are the
+// lens's own: in the GT as in the flare frames), then --reflective catalog:ROOT.
+TEST(SynthCatalogGhosts, ReflectiveTemplatesAreTheStoredGhostsOfAcceptedPairsPlacedByTheRule) {
+  const fs::path root = fresh_dir("catalog_ghost_root");
+  ASSERT_TRUE(make_sim_dataset(root, ""));
+  std::int64_t explained = 0;
+  std::set<std::pair<std::int64_t, std::int64_t>> groups;  // (capture, source) with ghosts
+  {
+    auto cat = Catalog::open(root);
+    ASSERT_TRUE(cat);
+    auto pairs = query_pairs(*cat, PairFilter{});
+    ASSERT_TRUE(pairs);
+    std::set<std::int64_t> analysed;
+    for (const auto& row : table_to_json(*pairs)) {
+      const auto gt_id = row["gt_capture_id"].get<std::int64_t>();
+      if (!analysed.insert(gt_id).second) continue;
+      auto gt = load_linear_image(root / row["gt_path"].get<std::string>());
+      ASSERT_TRUE(gt);
+      auto analysis = analyze_ghosts_image(gt->linear);
+      ASSERT_TRUE(analysis) << analysis.error().message;
+      ASSERT_TRUE(store_ghost_analysis(*cat, gt_id, std::nullopt, *analysis));
+    }
+    explained = *cat->db().query_int(
+        "SELECT count(*) FROM ghost gh JOIN ghost_analysis ga ON ga.capture_id = gh.capture_id "
+        "WHERE gh.source_idx IS NOT NULL AND ga.centre_constraint != 'none'");
+    auto st = cat->db().prepare(
+        "SELECT DISTINCT ga.capture_id, gh.source_idx FROM ghost gh JOIN ghost_analysis ga ON ga.capture_id = gh.capture_id "
+        "WHERE gh.source_idx IS NOT NULL AND ga.centre_constraint != 'none'");
+    ASSERT_TRUE(st);
+    for (auto r = st->step(); r && *r; r = st->step()) groups.insert({st->column_int(0), st->column_int(1)});
+  }
+  ASSERT_GT(explained, 0) << "the sim lens's ghosts are found in its GT frames";
+  auto source = open_template_source("catalog:" + root.string(), 64 << 20, false, true);
+  ASSERT_TRUE(source) << source.error().message;
+  ASSERT_EQ((*source)->reflective_count(), groups.size());
+  size_t sprites = 0;
+  for (size_t i = 0; i < (*source)->reflective_count(); ++i) {
+    auto t = (*source)->reflective(i);
+    ASSERT_TRUE(t) << t.error().message;
+    const auto& origin = (*t)->origin;
+    ASSERT_TRUE(origin.contains("capture_id"));
+    EXPECT_EQ(origin["mode"], "image");
+    ASSERT_EQ((*t)->ghosts.size(), origin["ghosts"].size());
+    for (size_t g = 0; g < (*t)->ghosts.size(); ++g) {
+      EXPECT_DOUBLE_EQ((*t)->ghosts[g].k, origin["ghosts"][g]["k"].get<double>());  // the measured ratio, as stored
+      EXPECT_GT(cv::sum((*t)->ghosts[g].patch)[1], 0.0) << "a ghost sprite holds the ghost's light";
+      ++sprites;
+    }
+  }
+  EXPECT_EQ(static_cast<std::int64_t>(sprites), explained);
+
+  // rp: every catalogued ghost lands at c + k (c - s) of the new source, and its light is centred there.
+  auto o = sim_options(black_backgrounds("catalog_ghost_bg"), Variant::Rp);
+  o.reflective = "catalog:" + root.string();
+  auto ctx = open_context(o);
+  ASSERT_TRUE(ctx);
+  const cv::Point2d c(255.5, 255.5);
+  int measured = 0;
+  std::vector<double> line_px, placed_px;  // each isolated ghost's light centroid: off the line, off its placement
+  for (size_t item = 0; item < 12; ++item) {
+    SynthReport report;
+    auto made = ctx->make_pair(item, report);
+    ASSERT_TRUE(made) << made.error().message;
+    const auto& p = made->composed;
+    const auto& r = made->plan.reflectives[0];
+    auto strip = (*source)->reflective(r.reflective);
+    ASSERT_TRUE(strip);
+    ASSERT_EQ(p.ghosts.size(), (*strip)->ghosts.size());
+    const cv::Point2d s = p.sources[0].at;
+    for (size_t i = 0; i < p.ghosts.size(); ++i) {
+      const auto& g = p.ghosts[i];
+      EXPECT_LT(cv::norm(g.at - (c + g.k * (c - s))), 1e-6);
+      const double half = ((*strip)->ghosts[i].patch.cols / 2.0) * r.scale + 2;
+      const cv::Rect box(int(std::floor(g.at.x - half)), int(std::floor(g.at.y - half)), int(2 * half + 2), int(2 * half + 2));
+      bool alone = (box & cv::Rect(0, 0, 512, 512)) == box && cv::norm(g.at - s) > 2 * half;
+      for (size_t j = 0; j < p.ghosts.size(); ++j) alone = alone && (j == i || cv::norm(p.ghosts[j].at - g.at) > 2 * half);
+      if (!alone) continue;
+      cv::Mat y;
+      cv::transform(p.reflective(box), y, cv::Matx13f(1, 1, 1));
+      const cv::Moments m = cv::moments(y, false);
+      if (!(m.m00 > 0)) continue;
+      const cv::Point2d centroid(box.x + m.m10 / m.m00, box.y + m.m01 / m.m00);
+      line_px.push_back(distance_to_line(centroid, s, c));
+      placed_px.push_back(cv::norm(centroid - g.at));
+      ++measured;
+    }
+    ASSERT_TRUE(made->meta["templates"].back().contains("origin")) << "a catalogue template records its pair";
+  }
+  EXPECT_GE(measured, 3);
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  // A sprite is what the analysis saw around its detected centre: its light is centred on the placement as
+  // well as the detection is (sim ghosts at 384x256 are often in touching pairs the detector splits).
+  std::printf("catalog ghosts: %d isolated placements, light centroid off the source-centre line median %.2f px, off its placement median %.2f px\n",
+              measured, median(line_px), median(placed_px));
+  EXPECT_LT(median(line_px), 1.0);
+  EXPECT_LT(median(placed_px), 2.0);
+  fs::remove_all(root);
 }
 
 // A calibration run with the summary another part of #19 stores: field_similarity with radius_px.
