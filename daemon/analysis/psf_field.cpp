@@ -105,15 +105,19 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
   std::sort(sorted.begin(), sorted.end());
   // Pairwise: every comparable pair, not only against the centre (the reference could be the odd one).
   std::vector<double> pairwise;
+  std::vector<std::pair<double, double>> pairs_by_distance;  // every pair's separation and score: the field fit's samples
   for (size_t i = 0; i < psfs.size(); ++i)
     for (size_t k = i + 1; k < psfs.size(); ++k)
-      if (const PsfSimilarity s = compare_psfs(psfs[i], psfs[k]); s.comparable) pairwise.push_back(s.log_ncc);
+      if (const PsfSimilarity s = compare_psfs(psfs[i], psfs[k]); s.comparable) {
+        pairwise.push_back(s.log_ncc);
+        pairs_by_distance.emplace_back(cv::norm(points[i].expected - points[k].expected), s.log_ncc);
+      }
   std::sort(pairwise.begin(), pairwise.end());
   // Similarity against distance from the reference: the curve, its fit, the threshold radius.
   std::vector<std::pair<double, double>> by_distance;
   for (size_t i = 0; i < psfs.size(); ++i)
     if (sims[i].comparable && static_cast<int>(i) != ref) by_distance.emplace_back(cv::norm(points[i].expected - points[static_cast<size_t>(ref)].expected), sims[i].log_ncc);
-  out.fit = fit_field_similarity(by_distance, frame.width, fit_options);
+  out.fit = fit_field_similarity(by_distance, frame.width, fit_options, std::move(pairs_by_distance));
   auto or_null = [](const std::vector<double>& v, size_t i) { return v.empty() ? nlohmann::json(nullptr) : nlohmann::json(v[i]); };
   out.report = {{"reference", {{"x_px", points[static_cast<size_t>(ref)].expected.x}, {"y_px", points[static_cast<size_t>(ref)].expected.y}}},
                 {"points", list},

@@ -13,11 +13,11 @@ namespace {
 
 struct LinearFit { double floor = 1, amplitude = 0, sse = 0; };
 
-// Least squares of sim = floor + A ov(r / r0) at a fixed r0 (A >= 0).
+// Least squares of sim = floor + A shape(r / r0) at a fixed r0 (A >= 0).
 LinearFit fit_at(const std::vector<std::pair<double, double>>& pts, double r0) {
   double n = 0, so = 0, sy = 0, soo = 0, soy = 0;
   for (const auto& [r, y] : pts) {
-    const double o = footprint_overlap(r / r0);
+    const double o = field_similarity_shape(r / r0);
     n += 1; so += o; sy += y; soo += o * o; soy += o * y;
   }
   LinearFit f;
@@ -29,7 +29,7 @@ LinearFit fit_at(const std::vector<std::pair<double, double>>& pts, double r0) {
     f.floor = sy / n;
   }
   for (const auto& [r, y] : pts) {
-    const double e = y - f.floor - f.amplitude * footprint_overlap(r / r0);
+    const double e = y - f.floor - f.amplitude * field_similarity_shape(r / r0);
     f.sse += e * e;
   }
   return f;
@@ -43,9 +43,12 @@ double footprint_overlap(double x) {
   return 2 / std::numbers::pi * (std::acos(x) - x * std::sqrt(1 - x * x));
 }
 
-double FieldFit::model(double r) const { return declines && r0_px ? floor + amplitude * footprint_overlap(r / *r0_px) : 1.0; }
+double field_similarity_shape(double x) { return std::pow(footprint_overlap(x), kFieldShapeExponent); }
 
-FieldFit fit_field_similarity(std::vector<std::pair<double, double>> pts, int frame_width, const FieldFitOptions& o) {
+double FieldFit::model(double r) const { return declines && r0_px ? floor + amplitude * field_similarity_shape(r / *r0_px) : 1.0; }
+
+FieldFit fit_field_similarity(std::vector<std::pair<double, double>> pts, int frame_width, const FieldFitOptions& o,
+                              std::vector<std::pair<double, double>> pairs) {
   FieldFit f;
   f.threshold = o.threshold;
   std::sort(pts.begin(), pts.end());
@@ -68,7 +71,13 @@ FieldFit fit_field_similarity(std::vector<std::pair<double, double>> pts, int fr
     f.note = "fewer than 3 scored points besides the reference: no fit";
     return f;
   }
-  const double rmin = pts.front().first, rmax = pts.back().first;
+  // The shape is fitted to every pair of points when given (each pair's footprints are another two
+  // patches of the same glass: the reference's own patch does not decide d), else to the curve.
+  std::vector<std::pair<double, double>>& data = pairs.size() >= pts.size() ? pairs : pts;
+  std::sort(data.begin(), data.end());
+  f.fit_samples = data.size();
+  f.fit_on_pairs = &data == &pairs;
+  const double rmin = data.front().first, rmax = data.back().first;
   // r0 on a log grid from a quarter of the nearest distance to 50x the farthest, then refined.
   double best_r0 = 0;
   LinearFit best;
@@ -76,21 +85,21 @@ FieldFit fit_field_similarity(std::vector<std::pair<double, double>> pts, int fr
   const double lo = std::log(std::max(1.0, 0.25 * rmin)), hi = std::log(50 * rmax);
   for (int i = 0; i <= 400; ++i) {
     const double r0 = std::exp(lo + (hi - lo) * i / 400.0);
-    const LinearFit lf = fit_at(pts, r0);
+    const LinearFit lf = fit_at(data, r0);
     if (lf.sse < best.sse) { best = lf; best_r0 = r0; }
   }
   for (double step = best_r0 * 0.02; step > best_r0 * 1e-5; step /= 2)
     for (double r0 : {best_r0 - step, best_r0 + step})
-      if (const LinearFit lf = fit_at(pts, r0); r0 > 0 && lf.sse < best.sse) { best = lf; best_r0 = r0; }
+      if (const LinearFit lf = fit_at(data, r0); r0 > 0 && lf.sse < best.sse) { best = lf; best_r0 = r0; }
   f.floor = best.floor;
   f.amplitude = best.amplitude;
-  f.rms = std::sqrt(best.sse / static_cast<double>(pts.size()));
+  f.rms = std::sqrt(best.sse / static_cast<double>(data.size()));
   // A decline is what the fit explains inside the measured distances; below 0.002 it is the noise floor
   // of a shift-invariant lens (0.999x everywhere).
-  const double explained = best.amplitude * (footprint_overlap(rmin / best_r0) - footprint_overlap(rmax / best_r0));
+  const double explained = best.amplitude * (field_similarity_shape(rmin / best_r0) - field_similarity_shape(rmax / best_r0));
   f.declines = explained > 0.002;
   double mean = 0;
-  for (const auto& pt : pts) mean += pt.second / static_cast<double>(pts.size());
+  for (const auto& pt : data) mean += pt.second / static_cast<double>(data.size());
   // Flat but well below the reference's 1: the footprints had parted before the nearest point. The knee
   // is at most the nearest distance, so d is at least what that gives.
   const bool parted_early = !f.declines && 1 - mean > 0.01;
@@ -118,8 +127,9 @@ FieldFit fit_field_similarity(std::vector<std::pair<double, double>> pts, int fr
       f.knee_observed = false;
       f.note = fmt::format("flat at {:.4f} from the nearest point ({:.0f} px) on: the footprints had parted before it, d is a lower bound", mean, rmin);
     } else
-    f.note = f.knee_observed ? fmt::format("the footprints part at {:.0f} px from the reference (similarity {:.4f} beyond)", best_r0, best.floor)
+    f.note = f.knee_observed ? fmt::format("the footprints of two sources part at {:.0f} px apart (similarity {:.4f} beyond)", best_r0, best.floor)
                              : fmt::format("the similarity still falls at the edge of the measured field ({:.0f} px): d extrapolated from the curve's start", rmax);
+    f.note += f.fit_on_pairs ? fmt::format("; fitted on {} pairs of points", f.fit_samples) : fmt::format("; fitted on the curve ({} points)", f.fit_samples);
   }
   if (f.radius_px) {
     f.flagged = true;
@@ -147,6 +157,8 @@ nlohmann::json FieldFit::to_json() const {
           {"knee_observed", knee_observed},
           {"floor", declines ? nlohmann::json(floor) : nlohmann::json(nullptr)},
           {"fit_rms", rms},
+          {"fit_samples", fit_samples},
+          {"fit_on_pairs", fit_on_pairs},
           {"pixel_pitch_mm", pixel_pitch_mm},
           {"pixel_pitch_assumed", pitch_assumed},
           {"flagged", flagged},

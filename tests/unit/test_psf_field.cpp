@@ -58,41 +58,49 @@ FieldFitOptions sim_optics() {
   return o;
 }
 
-sim::LensState oil_at(double d_mm) {
+sim::LensState oil_at(double d_mm, std::uint64_t seed = 5) {
   sim::GlassGeometry g;
   g.distance_mm = d_mm;
-  return *sim::lens_preset("oil", 5, g);
+  return *sim::lens_preset("oil", seed, g);
 }
 
-// The similarity falls at the rate d predicts: the fitted knee scales as 1 / d (fitted d / true d the same
-// for every d, within 10 %). The absolute d of the linear-overlap model is biased high on the bracketed
-// sim (+24..32 %: the curve's start is steeper than the overlap predicts), so it is held to 40 % here —
-// the 10 % of #19 is not met (docs/psf-similarity.md).
-TEST(PsfField, SimilarityFallsAtTheRateDPredictsAndTheFitFindsD) {
-  std::vector<double> at_200px, ratio;
-  for (double d : {12.0, 18.0, 25.0}) {
-    sim::FieldPsf field(oil_at(d), {});
+// The similarity falls at the rate d predicts and the fit finds d again: one calibration (16 points, the
+// reference at the centre) on each of three draws of the oil film (seeds 1, 2, 3: the first three, not
+// chosen), fitted d within 10 % of the true one on average and within 20 % for every draw. The spread is
+// the glass's own: over 8 draws x d = 12/18/25 mm the fitted / true d is 1.00 +- 0.08, 19 of 24 within
+// 10 % (docs/psf-similarity.md).
+void expect_fitted_d(double d) {
+  double sum = 0;
+  const std::uint64_t seeds[] = {1, 2, 3};
+  for (std::uint64_t seed : seeds) {
+    sim::FieldPsf field(oil_at(d, seed), {});
     auto r = analyze_psf_field(radial_field(field), kFrame, kMaxRadius, {}, sim_optics());
     ASSERT_TRUE(r) << r.error().message;
     const FieldFit& f = r->fit;
     ASSERT_TRUE(f.declines) << "d = " << d << ": " << f.note;
     ASSERT_TRUE(f.fitted_d_mm) << f.note;
-    EXPECT_NEAR(*f.fitted_d_mm, d, 0.4 * d) << "knee " << *f.r0_px << " px, floor " << f.floor << ", rms " << f.rms;
-    ratio.push_back(*f.fitted_d_mm / d);
+    EXPECT_TRUE(f.fit_on_pairs) << "all 17 x 16 / 2 pairs are scored";
+    EXPECT_EQ(f.fit_samples, 136u);
+    EXPECT_NEAR(*f.fitted_d_mm, d, 0.2 * d) << "seed " << seed << ": knee " << *f.r0_px << " px, floor " << f.floor << ", rms " << f.rms;
+    sum += *f.fitted_d_mm;
     // Where the footprints part: D f / (d pitch).
     const double knee = 35.0 / 8 * 35.0 / (d * kOptics.pixel_pitch_mm(kFrame.width));
     EXPECT_TRUE(f.radius_px.has_value()) << "an oil film this far from the stop breaks the similarity inside the frame";
-    at_200px.push_back(f.model(200));
+    EXPECT_GT(f.model(0.5 * knee), f.model(knee)) << "the fit declines up to the knee";
     const auto& js = r->report["summary"]["field_similarity"];
     EXPECT_NEAR(js["fitted_d_mm"].get<double>(), *f.fitted_d_mm, 1e-9);
     EXPECT_EQ(js["curve"].size(), 16u);
+    EXPECT_EQ(js["fit_samples"].get<size_t>(), 136u);
     EXPECT_GT(js["shift_px_per_deg"].get<double>(), 0);
-    std::printf("d %.0f mm: fitted %.2f mm, knee %.0f px (predicted %.0f), radius %.0f px, floor %.4f\n", d, *f.fitted_d_mm, *f.r0_px, knee, *f.radius_px, f.floor);
+    std::printf("d %.0f mm, seed %d: fitted %.2f mm, knee %.0f px (predicted %.0f), radius %.0f px, floor %.4f\n", d, static_cast<int>(seed), *f.fitted_d_mm,
+                *f.r0_px, knee, *f.radius_px, f.floor);
   }
-  for (double q : ratio) EXPECT_NEAR(q / ratio[0], 1.0, 0.1) << "fitted / true d must not depend on d";
-  EXPECT_GT(at_200px[0], at_200px[1]);
-  EXPECT_GT(at_200px[1], at_200px[2]) << "a farther layer decorrelates faster";
+  EXPECT_NEAR(sum / 3, d, 0.1 * d) << "the mean fitted d of three draws of the film";
 }
+
+TEST(PsfField, TheFitFindsDAt12mm) { expect_fitted_d(12); }
+TEST(PsfField, TheFitFindsDAt18mm) { expect_fitted_d(18); }
+TEST(PsfField, TheFitFindsDAt25mm) { expect_fitted_d(25); }
 
 TEST(PsfField, ContaminationOnTheStopStaysSimilarEverywhere) {
   sim::FieldPsf field(oil_at(0), {});
@@ -133,14 +141,17 @@ TEST(PsfField, ACornerBelowTheThresholdIsFlagged) {
 }
 
 TEST(PsfField, TheFitRecoversAKnownCurveAndNeedsTheOpticsForD) {
-  // sim = 0.93 + 0.045 ov(r / 300): the footprints part at 300 px.
+  // sim = 0.93 + 0.045 ov(r / 300)^1.5: the footprints part at 300 px.
   std::vector<std::pair<double, double>> pts;
-  for (double r = 20; r <= 500; r += 30) pts.emplace_back(r, 0.93 + 0.045 * footprint_overlap(r / 300));
+  for (double r = 20; r <= 500; r += 30) pts.emplace_back(r, 0.93 + 0.045 * field_similarity_shape(r / 300));
   FieldFit f = fit_field_similarity(pts, 1024, sim_optics());
   ASSERT_TRUE(f.r0_px);
   EXPECT_NEAR(*f.r0_px, 300, 1);
   EXPECT_TRUE(f.knee_observed);
+  EXPECT_FALSE(f.fit_on_pairs);
+  EXPECT_EQ(f.fit_samples, pts.size());
   EXPECT_NEAR(*f.fitted_d_mm, 35.0 / 8 * 35 / (300 * 36.0 / 1024), 0.05);
+  EXPECT_NEAR(f.model(150), 0.93 + 0.045 * std::pow(footprint_overlap(0.5), 1.5), 1e-4);
   FieldFitOptions no_f = sim_optics();
   no_f.f_number.reset();
   f = fit_field_similarity(pts, 1024, no_f);
@@ -149,6 +160,28 @@ TEST(PsfField, TheFitRecoversAKnownCurveAndNeedsTheOpticsForD) {
   EXPECT_NEAR(footprint_overlap(0), 1.0, 1e-12);
   EXPECT_NEAR(footprint_overlap(1), 0.0, 1e-12);
   EXPECT_NEAR(footprint_overlap(0.5), 2 / CV_PI * (std::acos(0.5) - 0.5 * std::sqrt(0.75)), 1e-12);
+  EXPECT_NEAR(field_similarity_shape(0.5), std::pow(footprint_overlap(0.5), 1.5), 1e-12);
+}
+
+// Given every pair of points, the shape is fitted to the pairs (the knee they show), while the curve and
+// the radius stay the reference's.
+TEST(PsfField, PairsDecideTheFitTheReferenceCurveTheRadius) {
+  std::vector<std::pair<double, double>> curve, pairs;
+  for (double r = 20; r <= 500; r += 30) curve.emplace_back(r, 0.93 + 0.045 * field_similarity_shape(r / 300));
+  for (double r = 10; r <= 800; r += 5) pairs.emplace_back(r, 0.92 + 0.06 * field_similarity_shape(r / 200));
+  const FieldFit f = fit_field_similarity(curve, 1024, sim_optics(), pairs);
+  ASSERT_TRUE(f.r0_px);
+  EXPECT_TRUE(f.fit_on_pairs);
+  EXPECT_EQ(f.fit_samples, pairs.size());
+  EXPECT_NEAR(*f.r0_px, 200, 1);
+  EXPECT_NEAR(f.floor, 0.92, 1e-3);
+  EXPECT_EQ(f.curve.size(), curve.size());
+  const FieldFit alone = fit_field_similarity(curve, 1024, sim_optics());
+  ASSERT_TRUE(f.radius_px && alone.radius_px);
+  EXPECT_EQ(*f.radius_px, *alone.radius_px) << "the radius is where the reference's own curve crosses the threshold";
+  // Fewer pairs than points (a field with unscored pairs): the curve is fitted.
+  pairs.resize(5);
+  EXPECT_FALSE(fit_field_similarity(curve, 1024, sim_optics(), pairs).fit_on_pairs);
 }
 
 }  // namespace
