@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "daemon/analysis/psf_field_curve.h"
 #include "mocks/sim/field_psf.h"
 #include "mocks/sim/renderer.h"
 #include "mocks/sim/sim_camera.h"
@@ -89,6 +90,41 @@ TEST(FieldPsf, FieldAngleGeometryCos4AndTheCatsEye) {
   const PsfSet gone = field.at_angle(t);
   EXPECT_EQ(gone.throughput, 0.0);
   EXPECT_EQ(cv::countNonZero(gone.band[1]), 0);
+}
+
+// The sim and the analysis share one geometry: two sources r px apart get footprints d r pitch / f mm
+// apart, wherever they are in the frame (measured from the reference, not the optical centre), and they
+// part (one diameter D = f / N, 2 footprint radii, 128 pupil samples) at the r0 from which the field fit
+// computes d = D f / (r0 pitch).
+TEST(FieldPsf, TheSimsFootprintGeometryIsTheFieldFitsGeometry) {
+  const FieldOptics optics;
+  const cv::Size frame(1024, 683);
+  const double d = 18, f = optics.focal_length_mm, n = 8, pitch = optics.pixel_pitch_mm(frame.width);
+  GlassGeometry g;
+  g.distance_mm = d;
+  const LensState oil = *lens_preset("oil", 5, g);
+  EXPECT_NEAR(2 * oil.glass.footprint_radius_mm, f / n, 1e-12) << "the sim's beam footprint is the f/8 entrance pupil";
+  const double r0 = (f / n) * f / (d * pitch);
+  for (cv::Point2d from : {cv::Point2d(511.5, 341), cv::Point2d(300, 200), cv::Point2d(700.3, 500.8)})
+    for (cv::Point2d dir : {cv::Point2d(1, 0), cv::Point2d(-0.8, 0.6)}) {
+      const cv::Point2d a = footprint_shift(oil, field_tangent(from, frame, optics));
+      const cv::Point2d b = footprint_shift(oil, field_tangent(from + dir * r0, frame, optics));
+      EXPECT_NEAR(cv::norm(b - a), 2.0, 1e-9) << "footprint radii apart at r0";
+      EXPECT_NEAR(cv::norm(b - a) * PupilGrid{}.size / (2 * PupilGrid{}.oversampling), 128.0, 1e-6) << "pupil samples (64 per radius)";
+    }
+  // The analysis, given a curve whose footprints part at that r0, reports the sim's d.
+  std::vector<std::pair<double, double>> curve;
+  for (double r = 25; r <= 430; r += 27) curve.emplace_back(r, 0.93 + 0.05 * field_similarity_shape(r / r0));
+  flarerig::FieldFitOptions o;
+  o.focal_length_mm = f;
+  o.f_number = n;
+  o.pixel_pitch_mm = pitch;
+  const flarerig::FieldFit fit = flarerig::fit_field_similarity(curve, frame.width, o);
+  ASSERT_TRUE(fit.fitted_d_mm);
+  EXPECT_NEAR(*fit.fitted_d_mm, d, 0.01 * d);
+  // Its shift per degree is the sim's footprint shift per degree, in pupil samples.
+  const double per_deg = cv::norm(footprint_shift(oil, {std::tan(CV_PI / 180), 0})) * 64;
+  EXPECT_NEAR(*fit.shift_px_per_deg, per_deg, 0.01 * per_deg);
 }
 
 TEST(FieldPsf, LensSpecsAndTheSimCamera) {
