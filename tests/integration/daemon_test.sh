@@ -255,5 +255,24 @@ for point in shot-in-transaction:6 shot-linked:3; do
   stop_daemon
 done
 
+# The wall clock steps back a day in the middle of a session (an NTP step, an RTC reset): libfaketime
+# (Debian's faketime) moves CLOCK_REALTIME only, as NTP does. Every timeout and deadline is monotonic, so
+# the session goes on as if nothing happened; captured_at shows the step, and order stays the row id.
+libfaketime=/usr/lib/x86_64-linux-gnu/faketime/libfaketimeMT.so.1
+r=$work/clockjump
+echo "+0" > "$work/faketime"
+LD_PRELOAD=$libfaketime FAKETIME_TIMESTAMP_FILE=$work/faketime FAKETIME_NO_CACHE=1 DONT_FAKE_MONOTONIC=1 start_daemon "$r"
+F session start --operator ana --scenes 1 --degradations 2 --shots 2 > /dev/null
+(drive "$r"; echo $? > "$work/clockjump.rc") &
+driver=$!
+for _ in $(seq 400); do [ "$(sql "$r" "SELECT count(*) FROM capture WHERE kind = 'flare'" 2>/dev/null)" -ge 1 ] 2>/dev/null && break; sleep 0.05; done
+echo "-1d" > "$work/faketime"
+wait "$driver"
+check "clock jump: the wall clock stepped back a day mid-session and the session finished, every shot paired once" \
+  "[ \"\$(cat $work/clockjump.rc)\" = 0 ] && [ \"\$(sql $r \"SELECT count(*) FROM pair WHERE verdict = 'accepted'\")\" = 4 ] && [ \"\$(sql $r \"SELECT count(*) FROM capture\")\" = 5 ] && files_match_rows $r"
+check "clock jump: captured_at shows the step (a later shot dated a day before the GT), the row order is the shooting order" \
+  "[ \"\$(sql $r \"SELECT count(*) FROM capture f, capture g WHERE g.kind = 'gt' AND f.id > g.id AND julianday(g.captured_at) - julianday(f.captured_at) > 0.9\")\" -ge 1 ]"
+stop_daemon
+
 echo "daemon: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]
