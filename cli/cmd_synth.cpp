@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "daemon/synth/synth_merge.h"
 #include "daemon/synth/synth_run.h"
 
 namespace flarerig::cli {
@@ -17,7 +18,7 @@ struct SynthArgs {
   std::uint64_t seed = 0;
   double share_radius = 0;
   std::int64_t calibration = 0;
-  bool json = false, preview = false, quiet = false, isp = false;
+  bool json = false, preview = false, quiet = false, isp = false, seed_given = false;
 };
 
 Result<synth::SynthOptions> to_options(const SynthArgs& a) {
@@ -55,6 +56,17 @@ Result<synth::SynthOptions> to_options(const SynthArgs& a) {
 }
 
 int run_synth_command(const SynthArgs& a) {
+  // Required unless a subcommand (merge) runs instead, so CLI11 cannot enforce them.
+  std::vector<std::string> missing;
+  if (a.backgrounds.empty()) missing.push_back("--backgrounds DIR");
+  if (a.scattering.empty()) missing.push_back("--scattering SRC");
+  if (!a.seed_given) missing.push_back("--seed S");
+  if (a.out.empty()) missing.push_back("--out DIR");
+  if (!missing.empty()) {
+    std::string list;
+    for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
+    return report_error({ErrorCode::BadInput, "flarerig synth needs " + list + " (see flarerig synth --help)", false});
+  }
   auto o = to_options(a);
   if (!o) return report_error(o.error());
   if (a.preview) {
@@ -88,19 +100,19 @@ int run_synth_command(const SynthArgs& a) {
 void add_synth_command(CLI::App& app, Action& action) {
   auto a = std::make_shared<SynthArgs>();
   auto* s = app.add_subcommand("synth", "Synthetic flare pairs the paper's way: backgrounds + scattering / reflective templates, variants base|r|rp|mr|mrp");
-  s->add_option("--backgrounds", a->backgrounds, "Folder of background images (flare-free)")->required();
+  s->add_option("--backgrounds", a->backgrounds, "Folder of background images (flare-free); required");
   s->add_option("--scattering", a->scattering,
-                "Scattering templates: a folder in Flare7K's layout, sim, or catalog:ROOT (real flare layers from ROOT's accepted pairs)")->required();
-  s->add_option("--reflective", a->reflective, "Reflective templates: a folder in Flare7K's layout, sim, or catalog:ROOT (the ghosts of ROOT's accepted pairs, from their stored "
-                "`flarerig ghosts analyze --pair` results); needed by r, rp, mr, mrp");
+                "Scattering templates: a folder in Flare7K's layout, sim, or catalog:ROOT (real flare layers from ROOT's accepted pairs); required");
+  s->add_option("--reflective", a->reflective, "Reflective templates: a folder in Flare7K's layout, sim, or catalog:ROOT (the ghosts of ROOT's accepted pairs' captures, from "
+                "their stored `flarerig ghosts analyze --capture` results); needed by r, rp, mr, mrp");
   s->add_option("--variant", a->variant, "base | r | rp | mr | mrp (docs/synthesis.md)")->check(CLI::IsMember({"base", "r", "rp", "mr", "mrp"}))->capture_default_str();
   s->add_option("--light-source", a->light_source, "keep the light source in the GT, or remove it (w/oL)")->check(CLI::IsMember({"keep", "remove"}))->capture_default_str();
   s->add_option("--count", a->count, "Number of pairs (items 0..N-1)");
   s->add_option("--size", a->size, "Output size (square crops of the backgrounds)")->capture_default_str();
-  s->add_option("--seed", a->seed, "Seed: item k depends only on (seed, k)")->required();
+  s->add_option_function<std::uint64_t>("--seed", [a](std::uint64_t v) { a->seed = v; a->seed_given = true; }, "Seed: item k depends only on (seed, k); required");
   s->add_option("--shard", a->shard, "i/N: write only the items k with k mod N == i");
   s->add_option("--centre", a->centre, "Optical centre x,y in output pixels (default: the image centre)");
-  s->add_option("--out", a->out, "Output folder (with --preview: the sheet PNG)")->required();
+  s->add_option("--out", a->out, "Output folder (with --preview: the sheet PNG); required");
   s->add_option("--format", a->format, "png8 (encoded with the pair's transfer curve) or png16 (linear)")->check(CLI::IsMember({"png8", "png16"}))->capture_default_str();
   s->add_option("--transfer", a->transfer, "gamma (Flare7K: random gamma in [1.8, 2.2]) or srgb")->check(CLI::IsMember({"gamma", "srgb"}))->capture_default_str();
   s->add_option("--cache-mb", a->cache_mb, "Memory budget for decoded templates")->check(CLI::Range(16, 65536))->capture_default_str();
@@ -120,8 +132,29 @@ void add_synth_command(CLI::App& app, Action& action) {
             "  flarerig synth --backgrounds bg/ --scattering catalog:/data/rig --reflective sim --variant mrp --calibration 3 --count 100 --seed 7 --out synth/\n"
             "  flarerig synth --backgrounds bg/ --scattering sim --reflective sim --variant rp --isp --count 100 --seed 7 --out synth/\n"
             "  flarerig synth --backgrounds bg/ --scattering sim --reflective sim --seed 7 --preview --out sheet.png\n"
-            "Re-running skips items already complete (their meta/NAME.json exists). Each shard writes its own manifest.");
-  s->callback([&action, a] { action = [a] { return run_synth_command(*a); }; });
+            "  flarerig synth merge synth/     # after every --shard i/4 has run into synth/\n"
+            "Re-running skips items already complete (their meta/NAME.json exists). Each shard writes its own manifest;\n"
+            "`flarerig synth merge OUT` checks the shards and joins them into the manifest.json an unsharded run writes.");
+  auto m = std::make_shared<std::pair<std::string, bool>>();
+  auto* merge = s->add_subcommand("merge", "Check the shards of a sharded run in OUT (all present, same options, complete) and join their manifests "
+                                           "into OUT/manifest.json, as one unsharded run writes it");
+  merge->add_option("OUT", m->first, "The --out folder every shard wrote into")->required();
+  merge->add_flag("--json", m->second, "Print a JSON summary");
+  merge->callback([&action, m] {
+    action = [m] {
+      auto r = synth::merge_shards(m->first);
+      if (!r) return report_error(r.error());
+      if (m->second)
+        std::printf("%s\n", nlohmann::json{{"shards", r->shards}, {"items", r->items}, {"skipped", r->skipped}, {"manifest", r->manifest.string()}}.dump(2).c_str());
+      else
+        std::printf("%d shard(s), %d item(s), %d skipped file(s): %s\n", r->shards, r->items, r->skipped, r->manifest.c_str());
+      return 0;
+    };
+  });
+  s->callback([&action, a, s] {
+    if (s->got_subcommand("merge")) return;
+    action = [a] { return run_synth_command(*a); };
+  });
 }
 
 }  // namespace flarerig::cli

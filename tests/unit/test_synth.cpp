@@ -1,8 +1,9 @@
 // flarerig synth: each variant's rule on black backgrounds (flare layer = output), w/oL GTs, determinism,
-// shard-union identity, a tiny folder in Flare7K's layout, and the bad inputs refused before any work.
+// shard-union identity and the merge of shards, a tiny folder in Flare7K's layout, and the bad inputs refused before any work.
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "daemon/synth/synth_context.h"
+#include "daemon/synth/synth_merge.h"
 #include "tests/unit/test_synth_helpers.h"
 
 namespace flarerig::synth {
@@ -147,6 +149,56 @@ TEST(Synth, RunsAreDeterministicAndShardsUnionToTheWholeRun) {
   ASSERT_TRUE(again.has_value());
   EXPECT_EQ(again->written, 0);
   EXPECT_EQ(again->already_complete, 1);
+}
+
+std::string file_text(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+TEST(Synth, MergeJoinsCompleteShardsIntoTheUnshardedManifestAndRefusesAnythingElse) {
+  auto o = sim_options(black_backgrounds("merge", 600), Variant::Rp);
+  o.count = 5;
+  o.out = fresh_dir("merge_whole");
+  ASSERT_TRUE(run_synth(o).has_value());
+  const std::string whole = file_text(o.out / "manifest.json");
+  o.out = fresh_dir("merge_sharded");
+  o.shard_count = 3;
+  for (int i = 0; i < 2; ++i) {
+    o.shard_index = i;
+    ASSERT_TRUE(run_synth(o).has_value());
+  }
+  auto r = merge_shards(o.out);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, ErrorCode::BadInput);
+  EXPECT_NE(r.error().message.find("--shard 2/3"), std::string::npos) << r.error().message;  // what to run
+  EXPECT_FALSE(fs::exists(o.out / "manifest.json"));
+  o.shard_index = 2;
+  ASSERT_TRUE(run_synth(o).has_value());
+  r = merge_shards(o.out);
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_EQ(r->shards, 3);
+  EXPECT_EQ(r->items, 5);
+  EXPECT_EQ(file_text(o.out / "manifest.json"), whole) << "the merge is the unsharded run's manifest, byte for byte";
+  EXPECT_TRUE(merge_shards(o.out).has_value()) << "merging again is the same result";
+  // A shard whose item lost its meta (a crash mid-item) is incomplete: re-run it.
+  fs::remove(o.out / "manifest.json");
+  fs::rename(o.out / "meta" / "000004.json", o.out / "meta-000004.json");
+  r = merge_shards(o.out);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().message.find("000004"), std::string::npos) << r.error().message;
+  fs::rename(o.out / "meta-000004.json", o.out / "meta" / "000004.json");
+  // A shard made with another seed does not belong to this run.
+  auto other = o;
+  other.seed = o.seed + 1;
+  other.shard_index = 1;
+  other.out = fresh_dir("merge_other");
+  ASSERT_TRUE(run_synth(other).has_value());
+  fs::copy_file(other.out / "manifest-shard-1-of-3.json", o.out / "manifest-shard-1-of-3.json", fs::copy_options::overwrite_existing);
+  r = merge_shards(o.out);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().message.find("seed"), std::string::npos) << r.error().message;
+  EXPECT_EQ(merge_shards(fresh_dir("merge_empty")).error().code, ErrorCode::NotFound);
 }
 
 fs::path tiny_flare7k() {
