@@ -30,7 +30,7 @@ add_library(flarerig_engine STATIC engine/plan.cpp engine/capture_protocol.cpp e
 target_link_libraries(flarerig_engine PUBLIC flarerig_capture flarerig_backends PRIVATE flarerig_warnings)
 
 # The socket API and the flarerigd binary.
-add_library(flarerig_api STATIC api/json_line_server.cpp api/engine_api.cpp)
+add_library(flarerig_api STATIC api/json_line_server.cpp api/engine_api.cpp api/request_line.cpp)
 target_link_libraries(flarerig_api PUBLIC flarerig_engine nlohmann_json::nlohmann_json PRIVATE spdlog::spdlog flarerig_warnings)
 
 add_executable(flarerigd flarerigd/main.cpp)

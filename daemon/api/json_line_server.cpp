@@ -17,6 +17,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "daemon/api/request_line.h"
+
 namespace flarerig {
 namespace {
 
@@ -63,10 +65,6 @@ bool someone_listening(const std::string& path) {
   const bool ok = ::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0;
   ::close(fd);
   return ok;
-}
-
-nlohmann::json error_reply(const nlohmann::json& id, const std::string& code, const std::string& message) {
-  return {{"id", id}, {"ok", false}, {"error", {{"code", code}, {"message", message}}}};
 }
 
 }  // namespace
@@ -247,26 +245,17 @@ void JsonLineServer::accept_clients() {
 }
 
 std::optional<nlohmann::json> JsonLineServer::handle_line(const std::string& line, Client& c) {
-  const nlohmann::json req = nlohmann::json::parse(line, nullptr, false);
-  if (req.is_discarded()) return error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "invalid JSON");
-  if (!req.is_object()) return error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "a request is a JSON object");
-  const nlohmann::json id = req.contains("id") ? req["id"] : nlohmann::json(nullptr);
-  if (!req.contains("method") || !req["method"].is_string()) return error_reply(id, std::string(to_string(ErrorCode::BadInput)), "the request needs a string 'method'");
-  const nlohmann::json params = req.value("params", nlohmann::json::object());
-  if (!params.is_object()) return error_reply(id, std::string(to_string(ErrorCode::BadInput)), "'params' must be an object");
+  auto req = parse_request_line(line);
+  if (!req) return error_reply(req.error().id, std::string(to_string(req.error().error.code)), req.error().error.message);
   bool subscribe = false;
-  auto reply_line = [id](const Result<nlohmann::json>& r) -> nlohmann::json {
-    if (!r) return error_reply(id, std::string(to_string(r.error().code)), r.error().message);
-    return {{"id", id}, {"ok", true}, {"result", *r}};
-  };
   std::weak_ptr<Outbox> outbox = outbox_;
-  Respond later = [outbox, client = c.id, reply_line](Result<nlohmann::json> r) {
-    if (auto o = outbox.lock()) o->push({client, reply_line(r).dump()});
+  Respond later = [outbox, client = c.id, id = req->id](Result<nlohmann::json> r) {
+    if (auto o = outbox.lock()) o->push({client, reply_to(id, r).dump()});
   };
-  auto result = handler_(req["method"].get<std::string>(), params, subscribe, std::move(later));
+  auto result = handler_(req->method, req->params, subscribe, std::move(later));
   if (subscribe) c.subscribed = true;
   if (!result) return std::nullopt;  // answered later
-  return reply_line(*result);
+  return reply_to(req->id, *result);
 }
 
 bool JsonLineServer::serve(int fd, Client& c) {

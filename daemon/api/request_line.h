@@ -1,0 +1,43 @@
+// One line a client sends -> the request it names, and a result -> the reply line: the socket API's wire
+// format (JsonLineServer), kept apart from the socket so that the unit tests and a fuzz target
+// (fuzz/request_line_fuzz.cpp) can drive it with any bytes.
+//
+//   request: {"id": any?, "method": string, "params": object?}
+//   reply:   {"id": ..., "ok": true, "result": ...} | {"id": ..., "ok": false, "error": {"code", "message"}}
+#pragma once
+#include <expected>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+#include "drivers/core/error.h"
+
+namespace flarerig {
+
+struct ApiRequest {
+  nlohmann::json id;  // echoed in the reply; null when the request had none
+  std::string method;
+  nlohmann::json params = nlohmann::json::object();
+};
+
+// Why a line is not a request, with the id it carried (null when none could be read).
+struct ApiRequestError {
+  nlohmann::json id;
+  Error error;
+};
+
+// Arrays and objects nested deeper than this are refused before the line becomes a json value: copying,
+// comparing and writing one recurse once per level, and a 64 KiB line of "[" overflows the stack.
+inline constexpr int kMaxRequestDepth = 64;
+
+std::expected<ApiRequest, ApiRequestError> parse_request_line(std::string_view line);
+
+// Whether `params` fit `method` (types of the known parameters); an unknown method is BadInput with the
+// list of methods. status, ping and subscribe take no parameters.
+Status check_request_params(const std::string& method, const nlohmann::json& params);
+
+nlohmann::json error_reply(const nlohmann::json& id, const std::string& code, const std::string& message);
+nlohmann::json reply_to(const nlohmann::json& id, const Result<nlohmann::json>& result);
+
+}  // namespace flarerig
