@@ -9,7 +9,7 @@ find_package(ICU REQUIRED COMPONENTS uc)  # core/utf8: device strings made valid
 target_link_libraries(flarerig_core PUBLIC fmt::fmt ${OpenCV_LIBS} PkgConfig::LIBRAW OpenSSL::Crypto PRIVATE PNG::PNG TIFF::TIFF JPEG::JPEG ICU::uc flarerig_warnings)
 target_include_directories(flarerig_core PUBLIC ${OpenCV_INCLUDE_DIRS})
 
-add_library(flarerig_drivers STATIC registry.cpp serial/pty_link.cpp serial/port_lock.cpp plate/grbl_codes.cpp plate/grbl_plate.cpp plate/psfp_plate.cpp)
+add_library(flarerig_drivers STATIC registry.cpp serial/pty_link.cpp serial/port_lock.cpp plate/grbl_codes.cpp plate/grbl_replies.cpp plate/grbl_plate.cpp plate/psfp_replies.cpp plate/psfp_plate.cpp)
 target_link_libraries(flarerig_drivers PUBLIC flarerig_core PRIVATE flarerig_warnings)
 
 if(WITH_GPHOTO2)

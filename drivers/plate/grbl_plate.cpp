@@ -8,32 +8,12 @@
 #include <fmt/format.h>
 
 #include "drivers/plate/grbl_codes.h"
+#include "drivers/plate/grbl_replies.h"
 
 namespace flarerig {
 namespace {
 
 constexpr size_t kRxBuffer = 127;  // GRBL's 128-byte serial receive buffer, minus one
-
-bool starts_with(const std::string& s, const char* p) { return s.rfind(p, 0) == 0; }
-
-// "<Idle|MPos:1.000,2.000,0.000|FS:0,0|WCO:0.000,0.000,0.000>"
-bool parse_report(const std::string& line, std::string& state, double& mx, double& my, double& wx, double& wy, bool& has_wco) {
-  if (line.size() < 3 || line.front() != '<' || line.back() != '>') return false;
-  const std::string body = line.substr(1, line.size() - 2);
-  size_t bar = body.find('|');
-  state = body.substr(0, bar);
-  if (auto colon = state.find(':'); colon != std::string::npos) state = state.substr(0, colon);  // "Hold:0"
-  has_wco = false;
-  bool has_pos = false;
-  while (bar != std::string::npos) {
-    const size_t next = body.find('|', bar + 1);
-    const std::string field = body.substr(bar + 1, next == std::string::npos ? std::string::npos : next - bar - 1);
-    if (starts_with(field, "MPos:")) has_pos = std::sscanf(field.c_str() + 5, "%lf,%lf", &mx, &my) == 2;
-    if (starts_with(field, "WCO:")) has_wco = std::sscanf(field.c_str() + 4, "%lf,%lf", &wx, &wy) == 2;
-    bar = next;
-  }
-  return has_pos;
-}
 
 }  // namespace
 
@@ -43,24 +23,27 @@ Status GrblPlate::require_open() const {
 }
 
 Status GrblPlate::on_pushed(const std::string& line) {
-  if (starts_with(line, "ALARM:")) {
-    last_alarm_ = std::atoi(line.c_str() + 6);
+  if (auto alarm = parse_grbl_alarm(line)) {
+    last_alarm_ = *alarm;
     state_ = "Alarm";
     return fail(ErrorCode::Alarm, fmt::format("GRBL ALARM:{}: {}", last_alarm_, grbl_alarm_text(last_alarm_)));
   }
-  if (starts_with(line, "Grbl ")) {
+  if (auto banner = parse_grbl_banner(line)) {
     reset_seen_ = true;
-    version_ = line.substr(0, line.find(' ', 5));
+    version_ = *banner;
     in_flight_.clear();
     return fail(ErrorCode::Protocol, "the GRBL controller reset (" + line + "): position is lost, home again");
   }
-  if (line.front() == '<') {
-    bool has_wco = false;
-    double wx = wco_x_, wy = wco_y_;
-    if (parse_report(line, state_, mpos_x_, mpos_y_, wx, wy, has_wco) && has_wco) { wco_x_ = wx; wco_y_ = wy; }
+  if (auto report = parse_grbl_status(line)) {
+    state_ = report->state;
+    if (report->mpos) {
+      mpos_x_ = report->mpos->x;
+      mpos_y_ = report->mpos->y;
+      if (report->wco) { wco_x_ = report->wco->x; wco_y_ = report->wco->y; }
+    }
     return {};
   }
-  return {};  // [MSG:...], [GC:...], settings echo, garbage from a noisy line: nothing to act on
+  return {};  // [MSG:...], [GC:...], settings echo, garbage from a noisy line or a garbled report: nothing to act on
 }
 
 Status GrblPlate::wait_for_banner() {
@@ -71,8 +54,8 @@ Status GrblPlate::wait_for_banner() {
       if (line.error().code == ErrorCode::Timeout) continue;
       return std::unexpected(line.error());
     }
-    if (starts_with(*line, "Grbl ")) {
-      version_ = line->substr(0, line->find(' ', 5));
+    if (auto banner = parse_grbl_banner(*line)) {
+      version_ = *banner;
       in_flight_.clear();
       return {};
     }
@@ -97,14 +80,12 @@ Status GrblPlate::open() {
     auto line = link_->read_line(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()));
     if (!line) { close(); return fail(ErrorCode::Timeout, "GRBL did not list its settings ($$) on " + path_, true); }
     if (*line == "ok") break;
-    if (starts_with(*line, "error:")) { close(); return fail(ErrorCode::Protocol, "GRBL refused $$: " + grbl_error_text(std::atoi(line->c_str() + 6))); }
-    int key = 0;
-    double value = 0;
-    if (std::sscanf(line->c_str(), "$%d=%lf", &key, &value) == 2) {
-      if (key == 22) homing_enabled_ = value != 0;
-      if (key == 110) max_rate_mm_min_ = value;
-      if (key == 130) max_x_ = value;
-      if (key == 131) max_y_ = value;
+    if (auto code = parse_grbl_error(*line)) { close(); return fail(ErrorCode::Protocol, "GRBL refused $$: " + grbl_error_text(*code)); }
+    if (auto setting = parse_grbl_setting(*line)) {
+      if (setting->key == 22) homing_enabled_ = setting->value != 0;
+      if (setting->key == 110) max_rate_mm_min_ = setting->value;
+      if (setting->key == 130) max_x_ = setting->value;
+      if (setting->key == 131) max_y_ = setting->value;
     }
   }
   return refresh_status();
@@ -138,9 +119,9 @@ Status GrblPlate::command(const std::string& line, std::chrono::milliseconds tim
       return std::unexpected(reply.error());
     }
     if (*reply == "ok") { in_flight_.pop_front(); return {}; }
-    if (starts_with(*reply, "error:")) {
+    if (auto error = parse_grbl_error(*reply)) {
       in_flight_.pop_front();
-      const int code = std::atoi(reply->c_str() + 6);
+      const int code = *error;
       return fail(code == 9 ? ErrorCode::Alarm : ErrorCode::Protocol, fmt::format("GRBL error:{} on '{}': {}", code, line, grbl_error_text(code)));
     }
     if (auto s = on_pushed(*reply); !s) return s;
@@ -159,7 +140,7 @@ Status GrblPlate::refresh_status() {
       if (line.error().code == ErrorCode::Timeout) continue;
       return std::unexpected(line.error());
     }
-    if (!line->empty() && line->front() == '<') return on_pushed(*line);
+    if (!line->empty() && line->front() == '<') return on_pushed(*line);  // the report (one garbled is skipped)
     if (auto s = on_pushed(*line); !s) return s;
   }
 }
