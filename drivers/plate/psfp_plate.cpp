@@ -1,11 +1,10 @@
 #include "drivers/plate/psfp_plate.h"
 
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
-#include <sstream>
 
 #include <fmt/format.h>
+
+#include "drivers/plate/psfp_replies.h"
 
 namespace flarerig {
 namespace {
@@ -37,18 +36,12 @@ Result<std::string> PsfpPlate::request(const std::string& line, std::chrono::mil
       if (reply.error().code == ErrorCode::Timeout) continue;
       return std::unexpected(reply.error());
     }
-    if (reply->rfind("EVT ", 0) == 0) {
-      if (reply->find("RESET") != std::string::npos)
-        return fail(ErrorCode::Protocol, "the plate restarted (" + *reply + ") while waiting for '" + line + "': home it again");
-      continue;
-    }
-    if (reply->rfind("ERR ", 0) == 0) {
-      const int err = std::atoi(reply->c_str() + 4);
-      return fail(code_for_err(err), fmt::format("the plate refused '{}': {}", line, reply->substr(4)), err == 6);
-    }
-    if (reply->rfind("OK", 0) == 0 || reply->rfind("POS ", 0) == 0 || reply->rfind("STAT ", 0) == 0 || reply->rfind("PSFP ", 0) == 0)
-      return *reply;
-    // Anything else is line noise (a garbled byte burst): skip it and keep waiting for the reply.
+    const PsfpLine l = classify_psfp_line(*reply);
+    if (l.kind == PsfpLineKind::Reset)
+      return fail(ErrorCode::Protocol, "the plate restarted (" + *reply + ") while waiting for '" + line + "': home it again");
+    if (l.kind == PsfpLineKind::Error) return fail(code_for_err(l.err), fmt::format("the plate refused '{}': {}", line, l.text), l.err == 6);
+    if (l.kind == PsfpLineKind::Reply) return *reply;
+    // EVT lines and line noise (a garbled byte burst): skip them and keep waiting for the reply.
   }
 }
 
@@ -59,22 +52,16 @@ Status PsfpPlate::open() {
   link_ = std::move(*link);
   auto id = request("ID?", o_.reply_timeout);
   if (!id) { close(); return std::unexpected(id.error()); }
-  // PSFP 1 <model> <serial> <cols>x<rows> <pitch_mm>
-  std::istringstream in(*id);
-  std::string magic, model, serial, grid;
-  int version = 0;
-  double pitch = 0;
-  in >> magic >> version >> model >> serial >> grid >> pitch;
-  int cols = 0, rows = 0;
-  if (magic != "PSFP" || std::sscanf(grid.c_str(), "%dx%d", &cols, &rows) != 2 || cols < 1 || rows < 1) {
+  const auto ident = parse_psfp_id(*id);
+  if (!ident) {
     close();
     return fail(ErrorCode::Protocol, "not a PSFP plate on " + path_ + " (ID? answered '" + *id + "')");
   }
-  if (version != 1) {
+  if (ident->version != 1) {
     close();
-    return fail(ErrorCode::Unsupported, fmt::format("PSFP version {} on {}; this flarerig speaks version 1", version, path_));
+    return fail(ErrorCode::Unsupported, fmt::format("PSFP version {} on {}; this flarerig speaks version 1", ident->version, path_));
   }
-  info_ = PlateInfo{model, serial, cols, rows, pitch, true};
+  info_ = PlateInfo{ident->model, ident->serial, ident->cols, ident->rows, ident->pitch_mm, true};
   return {};
 }
 
@@ -128,9 +115,9 @@ Status PsfpPlate::move_to(double x, double y) {
 Result<PlatePosition> PsfpPlate::position() {
   auto r = request("POS?", o_.reply_timeout);
   if (!r) return std::unexpected(r.error());
-  PlatePosition p;
-  if (std::sscanf(r->c_str(), "POS %lf %lf", &p.x_mm, &p.y_mm) != 2) return fail(ErrorCode::Protocol, "unreadable position: " + *r);
-  return p;
+  auto p = parse_psfp_position(*r);
+  if (!p) return fail(ErrorCode::Protocol, "unreadable position: " + *r);
+  return *p;
 }
 
 Status PsfpPlate::set_source(int index, double level) {
