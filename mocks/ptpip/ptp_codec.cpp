@@ -53,4 +53,40 @@ Bytes packet(std::uint32_t type, const Bytes& payload) {
   return w.take();
 }
 
+Result<std::optional<Packet>> take_packet(Bytes& stream) {
+  Reader r(stream);
+  const auto len = r.u32(), type = r.u32();
+  if (!len || !type) return std::optional<Packet>();
+  if (*len < 8 || *len > kMaxPacket) return fail(ErrorCode::Protocol, "PTP/IP packet length " + std::to_string(*len) + " is not 8 .. 64 MiB");
+  if (stream.size() < *len) return std::optional<Packet>();
+  Packet p{*type, Bytes(stream.begin() + 8, stream.begin() + *len)};
+  stream.erase(stream.begin(), stream.begin() + *len);
+  return std::optional<Packet>(std::move(p));
+}
+
+std::optional<CommandRequest> decode_command_request(const Bytes& payload) {
+  Reader r(payload);
+  const auto phase = r.u32();
+  const auto op = r.u16();
+  const auto tid = r.u32();
+  if (!phase || !op || !tid) return std::nullopt;
+  CommandRequest c{*phase, *op, *tid, {}};
+  while (r.remaining() >= 4 && c.params.size() < 5) c.params.push_back(*r.u32());
+  return c;
+}
+
+Bytes encode_command_request(const CommandRequest& c) {
+  Writer w;
+  w.u32(c.phase).u16(c.op).u32(c.tid);
+  for (auto p : c.params) w.u32(p);
+  return w.take();
+}
+
+std::optional<DataChunk> decode_data_chunk(const Bytes& payload) {
+  Reader r(payload);
+  const auto tid = r.u32();
+  if (!tid) return std::nullopt;
+  return DataChunk{*tid, Bytes(payload.begin() + 4, payload.end())};
+}
+
 }  // namespace flarerig::ptpip

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "drivers/core/error.h"
+
 namespace flarerig::ptpip {
 
 using Bytes = std::vector<std::uint8_t>;
@@ -51,5 +53,35 @@ class Reader {
 
 // A PTP/IP packet: header + payload.
 Bytes packet(std::uint32_t type, const Bytes& payload);
+
+// Decoding what a client sends (the simulator's side; the fuzz target fuzz/ptpip_fuzz.cpp feeds any bytes).
+inline constexpr std::uint32_t kMaxPacket = 64u << 20;  // a length beyond this is not a PTP/IP stream
+struct Packet {
+  std::uint32_t type = 0;
+  Bytes payload;
+};
+// Takes the first complete packet off the front of `stream`: nothing while its bytes have not all
+// arrived; a Protocol error (the stream cannot be resynchronised: close it) for a length below the
+// 8-byte header or above kMaxPacket. packet(type, payload) gives back exactly the bytes taken.
+Result<std::optional<Packet>> take_packet(Bytes& stream);
+
+// Operation Request payload: u32 data phase (1 none / in, 2 out) | u16 operation | u32 transaction |
+// up to five u32 parameters (a trailing 1..3 bytes are ignored). Re-encodes to the same bytes when the
+// payload is exactly that long.
+struct CommandRequest {
+  std::uint32_t phase = 1;
+  std::uint16_t op = 0;
+  std::uint32_t tid = 0;
+  std::vector<std::uint32_t> params;
+};
+std::optional<CommandRequest> decode_command_request(const Bytes& payload);
+Bytes encode_command_request(const CommandRequest& r);
+
+// Start Data / Data / End Data payloads: u32 transaction | (Start: u64 total length) | (Data: bytes).
+struct DataChunk {
+  std::uint32_t tid = 0;
+  Bytes data;
+};
+std::optional<DataChunk> decode_data_chunk(const Bytes& payload);
 
 }  // namespace flarerig::ptpip

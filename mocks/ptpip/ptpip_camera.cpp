@@ -402,21 +402,17 @@ struct PtpIpCamera::Impl {
         write_all(c.fd, packet(kProbeResponse, {}));
         return;
       case kCommandRequest: {
-        const auto phase = r.u32();
-        const auto op = r.u16();
-        const auto tid = r.u32();
-        if (!phase || !op || !tid) return;
-        std::vector<std::uint32_t> params;
-        while (r.remaining() >= 4 && params.size() < 5) params.push_back(*r.u32());
-        if (*phase == 2) {  // data-out: the data phase follows
+        const auto req = decode_command_request(body);
+        if (!req) return;
+        if (req->phase == 2) {  // data-out: the data phase follows
           c.pending = true;
-          c.pending_op = *op;
-          c.pending_tid = *tid;
-          c.pending_param = params.empty() ? 0 : params[0];
+          c.pending_op = req->op;
+          c.pending_tid = req->tid;
+          c.pending_param = req->params.empty() ? 0 : req->params[0];
           c.pending_data.clear();
           return;
         }
-        handle_command(c, *op, *tid, params, {});
+        handle_command(c, req->op, req->tid, req->params, {});
         return;
       }
       case kStartData:
@@ -424,7 +420,7 @@ struct PtpIpCamera::Impl {
         return;
       case kData:
       case kEndData:
-        if (body.size() >= 4) c.pending_data.insert(c.pending_data.end(), body.begin() + 4, body.end());
+        if (auto chunk = decode_data_chunk(body)) c.pending_data.insert(c.pending_data.end(), chunk->data.begin(), chunk->data.end());
         if (type == kEndData && c.pending) {
           c.pending = false;
           handle_command(c, c.pending_op, c.pending_tid, {c.pending_param}, c.pending_data);
@@ -444,15 +440,12 @@ struct PtpIpCamera::Impl {
       return;
     }
     c.rx.insert(c.rx.end(), buf, buf + n);
-    while (c.rx.size() >= 8 && c.fd >= 0) {
-      Reader r(c.rx);
-      const std::uint32_t len = *r.u32(), type = *r.u32();
-      if (len < 8 || len > (64u << 20)) { ::close(c.fd); c.fd = -1; return; }
-      if (c.rx.size() < len) break;
-      Bytes body(c.rx.begin() + 8, c.rx.begin() + len);
-      c.rx.erase(c.rx.begin(), c.rx.begin() + len);
+    while (c.fd >= 0) {
+      auto p = take_packet(c.rx);
+      if (!p) { ::close(c.fd); c.fd = -1; return; }
+      if (!*p) break;  // the rest has not arrived yet
       std::lock_guard lock(mu);
-      on_packet(c, type, body);
+      on_packet(c, (*p)->type, (*p)->payload);
     }
   }
 
