@@ -70,7 +70,7 @@ fuzz() {
   cmake --build build-fuzz -j"$(nproc)"
   mkdir -p build-fuzz/crashes
   local failed=0
-  for t in csv plan utf8 image_header; do
+  for t in csv plan utf8 image_header request_line grbl_reply psfp_reply ptpip; do
     mkdir -p "build-fuzz/corpus/$t" "tests/fuzz-regressions/$t"
     echo "== fuzz $t for ${seconds} s"
     if ! build-fuzz/${t}_fuzz -max_total_time="$seconds" -print_final_stats=1 -artifact_prefix="build-fuzz/crashes/$t-" \

@@ -20,12 +20,13 @@ find_package(JPEG REQUIRED)
 find_package(ICU REQUIRED COMPONENTS uc)
 # The code under test, instrumented for coverage; every target links it (fuzz/harnesses.h names them all).
 add_library(fuzz_core STATIC ${root}/drivers/core/csv.cpp ${root}/drivers/core/error.cpp ${root}/daemon/engine/plan.cpp
-  ${root}/drivers/core/utf8.cpp ${root}/drivers/core/image_limits.cpp)
+  ${root}/drivers/core/utf8.cpp ${root}/drivers/core/image_limits.cpp ${root}/daemon/api/request_line.cpp
+  ${root}/drivers/plate/grbl_replies.cpp ${root}/drivers/plate/psfp_replies.cpp ${root}/mocks/ptpip/ptp_codec.cpp ${root}/mocks/ptpip/ptp_properties.cpp)
 target_include_directories(fuzz_core PUBLIC ${root} ${OpenCV_INCLUDE_DIRS})
 target_compile_options(fuzz_core PRIVATE -fsanitize=fuzzer-no-link,address,undefined -g -O1)
 target_link_libraries(fuzz_core PUBLIC nlohmann_json::nlohmann_json fmt::fmt PNG::PNG TIFF::TIFF JPEG::JPEG ICU::uc ${OpenCV_LIBS})
 set(sanitize -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -g -O1)
-foreach(t csv plan utf8 image_header)
+foreach(t csv plan utf8 image_header request_line grbl_reply psfp_reply ptpip)
   add_executable(${t}_fuzz ${t}_fuzz.cpp)
   target_compile_options(${t}_fuzz PRIVATE ${sanitize})
   target_link_options(${t}_fuzz PRIVATE ${sanitize})

@@ -7,7 +7,9 @@
 
 #include "drivers/plate/grbl_codes.h"
 #include "drivers/plate/grbl_plate.h"
+#include "drivers/plate/grbl_replies.h"
 #include "drivers/plate/psfp_plate.h"
+#include "drivers/plate/psfp_replies.h"
 #include "mocks/firmware/grbl_firmware.h"
 #include "mocks/firmware/psfp_firmware.h"
 
@@ -177,6 +179,86 @@ PsfpPlate::Options fast_psfp() {
   o.reply_timeout = 500ms;
   o.move_timeout = 5000ms;
   return o;
+}
+
+// The reply readers on their own (what GrblPlate acts on); fuzz/grbl_reply_fuzz.cpp feeds them any bytes.
+TEST(GrblReplies, StatusReportStatePositionAndOffset) {
+  auto r = parse_grbl_status("<Idle|MPos:1.000,2.500,0.000|FS:0,0|WCO:-0.5,0.25,0.000>");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->state, "Idle");
+  ASSERT_TRUE(r->mpos);
+  EXPECT_DOUBLE_EQ(r->mpos->x, 1.0);
+  EXPECT_DOUBLE_EQ(r->mpos->y, 2.5);
+  ASSERT_TRUE(r->wco);
+  EXPECT_DOUBLE_EQ(r->wco->x, -0.5);
+  auto hold = parse_grbl_status("<Hold:0|MPos:5,6,0|FS:0,0>");
+  ASSERT_TRUE(hold);
+  EXPECT_EQ(hold->state, "Hold");
+  EXPECT_FALSE(hold->wco);
+  EXPECT_FALSE(parse_grbl_status("<Idle|MPos:1.000,2.000,0.000|FS:0,0"));  // split line: not a report
+  EXPECT_FALSE(parse_grbl_status(""));
+  EXPECT_FALSE(parse_grbl_status("<>"));
+}
+
+TEST(GrblReplies, NonFiniteNumbersAndUnknownStatesAreNotAccepted) {
+  EXPECT_FALSE(parse_grbl_status("<Bogus|MPos:1,2,0>"));
+  EXPECT_FALSE(parse_grbl_status("<|MPos:1,2,0>"));
+  auto nan = parse_grbl_status("<Idle|MPos:nan,0,0|WCO:inf,0,0>");
+  ASSERT_TRUE(nan);  // the state is read; the position is not
+  EXPECT_FALSE(nan->mpos);
+  EXPECT_FALSE(nan->wco);
+  EXPECT_FALSE(parse_grbl_status("<Run|MPos:1e999,0,0>")->mpos);
+  EXPECT_FALSE(parse_grbl_setting("$110=nan"));  // would reach a static_cast<long> of NaN in move_to
+  EXPECT_FALSE(parse_grbl_setting("$130=inf"));
+  EXPECT_FALSE(parse_grbl_setting("$99999999999=1"));
+  auto s = parse_grbl_setting("$0=10 (step pulse, usec)");
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->key, 0);
+  EXPECT_DOUBLE_EQ(s->value, 10);
+}
+
+TEST(GrblReplies, CodesAndBanner) {
+  EXPECT_EQ(parse_grbl_error("error:9"), 9);
+  EXPECT_EQ(parse_grbl_alarm("ALARM:1"), 1);
+  EXPECT_EQ(parse_grbl_alarm("ALARM:99999999999999"), 0);  // unknown, not an overflowed atoi
+  EXPECT_EQ(parse_grbl_error("error:-5"), 0);
+  EXPECT_FALSE(parse_grbl_error("ok"));
+  EXPECT_EQ(parse_grbl_banner("Grbl 1.1h ['$' for help]"), "Grbl 1.1h");
+  EXPECT_FALSE(parse_grbl_banner("[MSG:Reset to continue]"));
+}
+
+TEST(PsfpReplies, LineKindsIdentityAndPosition) {
+  EXPECT_EQ(classify_psfp_line("OK").kind, PsfpLineKind::Reply);
+  EXPECT_EQ(classify_psfp_line("EVT RESET").kind, PsfpLineKind::Reset);
+  EXPECT_EQ(classify_psfp_line("EVT MOVED").kind, PsfpLineKind::Event);
+  EXPECT_EQ(classify_psfp_line("#~garbage").kind, PsfpLineKind::Noise);
+  const PsfpLine err = classify_psfp_line("ERR 3 target outside travel");
+  EXPECT_EQ(err.kind, PsfpLineKind::Error);
+  EXPECT_EQ(err.err, 3);
+  EXPECT_EQ(err.text, "3 target outside travel");
+  EXPECT_EQ(classify_psfp_line("ERR 99999999999 x").err, 0);
+  auto id = parse_psfp_id("PSFP 1 FRLED8 SN0042 16x12 2.5");
+  ASSERT_TRUE(id);
+  EXPECT_EQ(id->version, 1);
+  EXPECT_EQ(id->model, "FRLED8");
+  EXPECT_EQ(id->cols * id->rows, 192);
+  EXPECT_DOUBLE_EQ(id->pitch_mm, 2.5);
+  EXPECT_EQ(parse_psfp_id("PSFP 2 m s 1x1")->version, 2);  // read; the driver refuses it as Unsupported
+  auto pos = parse_psfp_position("POS 30.000 20.000");
+  ASSERT_TRUE(pos);
+  EXPECT_DOUBLE_EQ(pos->x_mm, 30);
+  EXPECT_DOUBLE_EQ(pos->y_mm, 20);
+}
+
+TEST(PsfpReplies, OverflowingGridsAndNonFiniteNumbersAreNotAccepted) {
+  EXPECT_FALSE(parse_psfp_id("PSFP 1 m s 100000x100000 1"));  // cols * rows would overflow an int in set_source
+  EXPECT_FALSE(parse_psfp_id("PSFP 1 m s 0x4 1"));
+  EXPECT_FALSE(parse_psfp_id("PSFP 1 m s 4x4 nan"));
+  EXPECT_FALSE(parse_psfp_id("PSFP 1 m s 4x4 -1"));
+  EXPECT_FALSE(parse_psfp_id(" PSFP 1 m s 4x4 1"));  // not a reply line (fuzz-regressions/psfp_reply)
+  EXPECT_FALSE(parse_psfp_position("POS nan 0"));  // would pass move_to's 0.01 mm check
+  EXPECT_FALSE(parse_psfp_position("POS 1e999 0"));
+  EXPECT_FALSE(parse_psfp_position("POS 1"));
 }
 
 TEST(PsfpPlate, IdentifiesItselfAndLightsLedsByIndex) {

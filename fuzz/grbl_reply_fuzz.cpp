@@ -1,0 +1,7 @@
+// libFuzzer target: fuzz::grbl_reply (fuzz/harnesses.h). Built and run by `./run.sh fuzz`.
+#include "fuzz/harnesses.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (!flarerig::fuzz::grbl_reply(data, size)) __builtin_trap();
+  return 0;
+}

@@ -1,0 +1,7 @@
+// libFuzzer target: fuzz::ptpip (fuzz/harnesses.h). Built and run by `./run.sh fuzz`.
+#include "fuzz/harnesses.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (!flarerig::fuzz::ptpip(data, size)) __builtin_trap();
+  return 0;
+}
