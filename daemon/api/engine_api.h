@@ -1,6 +1,7 @@
-// The daemon's methods: what each JSON request does. Types are checked here, so the engine only ever sees
-// well-formed calls; status, ping and subscribe answer at once from the engine's snapshot, everything
-// else is queued for the engine's worker and answered when it has been carried out.
+// The daemon's methods: what each JSON request does. Types are checked first (check_request_params,
+// daemon/api/request_line.h), so the engine only ever sees well-formed calls; status, ping and subscribe
+// answer at once from the engine's snapshot, everything else is queued for the engine's worker and
+// answered when it has been carried out.
 //
 //   status | start {plan} | confirm {degradation?, note?} | retake | skip | regt
 //   calibrate {plan} | pause {immediate?} | resume | abort {reason?} | subscribe | ping
