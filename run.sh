@@ -13,6 +13,8 @@ packages=(build-essential cmake ninja-build pkg-config
   libpqxx-dev postgresql-15)
 # Only `./run.sh fuzz` needs these (clang 14 cannot compile libstdc++ 12's <expected>).
 fuzz_packages=(clang-16 libclang-rt-16-dev)
+# Only `./run.sh test-cluster` needs these.
+cluster_packages=(slurm-wlm munge)
 
 install_missing() {
   local missing=()
@@ -84,12 +86,14 @@ fuzz() {
 
 usage() {
   cat <<TXT
-usage: ./run.sh demo|test|bench|build|fuzz [--seconds S]
+usage: ./run.sh demo|test|bench|build|fuzz [--seconds S]|test-cluster
   demo   build, then run a scripted capture on the simulated rig into a temporary dataset root
   test   build, then run every unit and integration test (ctest), then the unit tests under ASan + UBSan
   bench  build, then print the speed-against-error tables (see bench/RESULTS.md)
   build  install missing Debian packages and build into build/bin/
   fuzz   build the libFuzzer targets (fuzz/, clang, build-fuzz/) and run each for S seconds (default 60)
+  test-cluster  build, start a single-node Slurm (slurm-wlm, munge) here and run flarerig synth as an
+         sbatch array; the merged shards must equal one unsharded run byte for byte (opt-in: not in test)
 TXT
 }
 
@@ -100,5 +104,6 @@ case "$cmd" in
   test)  build; (cd build && ctest --output-on-failure -j"$(nproc)" "$@"); sanitized_tests ;;
   bench) build; exec scripts/bench.sh "$@" ;;
   fuzz)  fuzz "$@" ;;
+  test-cluster) install_missing "${cluster_packages[@]}"; build; exec scripts/test_cluster.sh "$here/build/bin" ;;
   *) usage; [ -z "$cmd" ] && exit 0 || exit 2 ;;
 esac
