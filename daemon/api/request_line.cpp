@@ -64,6 +64,16 @@ std::expected<ApiRequest, ApiRequestError> parse_request_line(std::string_view l
   return r;
 }
 
+Result<nlohmann::json> parse_request_params(std::string_view body) {
+  DepthCheck depth;
+  (void)nlohmann::json::sax_parse(body, &depth);
+  if (depth.too_deep) return fail(ErrorCode::BadInput, "a request nested deeper than " + std::to_string(kMaxRequestDepth) + " levels");
+  nlohmann::json params = nlohmann::json::parse(body, nullptr, false);
+  if (params.is_discarded()) return fail(ErrorCode::BadInput, "invalid JSON");
+  if (!params.is_object()) return fail(ErrorCode::BadInput, "'params' must be an object");
+  return params;
+}
+
 Status check_request_params(const std::string& method, const nlohmann::json& p) {
   if (method == "ping" || method == "status" || method == "subscribe") return {};
   if (method == "start" || method == "calibrate") {

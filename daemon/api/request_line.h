@@ -33,6 +33,10 @@ inline constexpr int kMaxRequestDepth = 64;
 
 std::expected<ApiRequest, ApiRequestError> parse_request_line(std::string_view line);
 
+// The params object of a request that arrives on its own (the body of an HTTP POST /api/METHOD): the same
+// depth limit and the same errors as a line's "params".
+Result<nlohmann::json> parse_request_params(std::string_view body);
+
 // Whether `params` fit `method` (types of the known parameters); an unknown method is BadInput with the
 // list of methods. status, ping and subscribe take no parameters.
 Status check_request_params(const std::string& method, const nlohmann::json& params);

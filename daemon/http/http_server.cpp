@@ -1,5 +1,7 @@
 #include "daemon/http/http_server.h"
 
+#include "daemon/api/request_line.h"
+
 #include <arpa/inet.h>
 
 #include <atomic>
@@ -14,6 +16,7 @@
 #include <fmt/format.h>
 #include <httplib.h>
 
+#include "daemon/api/request_line.h"
 #include "daemon/catalog/calibration_store.h"
 #include "daemon/catalog/queries.h"
 #include "daemon/http/event_hub.h"
@@ -229,9 +232,9 @@ void HttpServer::Impl::routes() {
     const std::string method = req.matches[1];
     nlohmann::json params = nlohmann::json::object();
     if (!req.body.empty()) {
-      params = nlohmann::json::parse(req.body, nullptr, false);
-      if (params.is_discarded()) return reply_json(res, fail(ErrorCode::BadInput, "invalid JSON"));
-      if (!params.is_object()) return reply_json(res, fail(ErrorCode::BadInput, "'params' must be an object"));
+      auto parsed = parse_request_params(req.body);  // the socket API's depth limit and errors
+      if (!parsed) return reply_json(res, std::unexpected(parsed.error()));
+      params = std::move(*parsed);
     }
     if (method == "subscribe") return reply_json(res, fail(ErrorCode::BadInput, "over HTTP, subscribe is GET /api/events (Server-Sent Events)"));
     reply_json(res, call(method, params));

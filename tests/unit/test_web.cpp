@@ -236,6 +236,11 @@ TEST(WebServer, ApiMirrorsTheHandlerAndStreamsEvents) {
   auto bad = c.Post("/api/confirm", auth, R"({"note": 5})", "application/json");
   EXPECT_EQ(bad->status, 400);
   EXPECT_EQ(nlohmann::json::parse(bad->body)["error"]["message"], "parameter 'note' must be a string");
+  // A body nested 1000 deep is refused as the socket refuses such a line (before it becomes a value).
+  auto deep = c.Post("/api/confirm", auth, R"({"note": )" + std::string(1000, '[') + std::string(1000, ']') + "}", "application/json");
+  ASSERT_TRUE(deep);
+  EXPECT_EQ(deep->status, 400);
+  EXPECT_NE(nlohmann::json::parse(deep->body)["error"]["message"].get<std::string>().find("nested deeper than"), std::string::npos);
   auto ok = c.Post("/api/pause", auth, R"({"immediate": true})", "application/json");  // answered later, from another thread
   ASSERT_TRUE(ok);
   EXPECT_EQ(ok->status, 200);
