@@ -173,8 +173,11 @@ Status GrblPlate::move_to(double x, double y) {
   reset_seen_ = false;
   if (auto s = command(fmt::format("G90 G0 X{:.3f} Y{:.3f}", x, y), o_.reply_timeout); !s) return s;
   const double distance = std::hypot(x - (mpos_x_ - wco_x_), y - (mpos_y_ - wco_y_));
+  // Three times the move at the rated speed, plus 5 s; capped at an hour (a stage reporting an absurd
+  // position must not make the wait undefined or endless).
+  const double move_ms = std::min(3000.0 * 60.0 * distance / std::max(1.0, max_rate_mm_min_), 3.6e6);
   const auto limit = std::chrono::steady_clock::now() + o_.reply_timeout +
-                     std::chrono::milliseconds(static_cast<long>(3000.0 * 60.0 * distance / std::max(1.0, max_rate_mm_min_)) + 5000);
+                     std::chrono::milliseconds(static_cast<long>(std::isfinite(move_ms) ? move_ms : 3.6e6) + 5000);
   while (std::chrono::steady_clock::now() < limit) {
     std::this_thread::sleep_for(o_.poll_interval);
     if (interrupted()) {
