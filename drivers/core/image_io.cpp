@@ -35,7 +35,7 @@ cv::Mat srgb_to_linear_lut() {
   return lut;
 }
 
-Result<LoadedImage> load_raw(const std::filesystem::path& path) {
+Result<LoadedImage> load_raw(const std::filesystem::path& path, bool half_size = false) {
   LibRaw raw;
   if (raw.open_file(path.c_str()) != LIBRAW_SUCCESS)
     return fail(ErrorCode::BadInput, "not a camera RAW file LibRaw can read: " + path.string());
@@ -46,6 +46,7 @@ Result<LoadedImage> load_raw(const std::filesystem::path& path) {
   raw.imgdata.params.no_auto_bright = 1;
   raw.imgdata.params.output_bps = 16;
   raw.imgdata.params.use_camera_wb = 1;
+  raw.imgdata.params.half_size = half_size ? 1 : 0;  // one pixel per 2x2 photosites: no demosaicing, 1/4 the work
   if (raw.dcraw_process() != LIBRAW_SUCCESS) return fail(ErrorCode::BadInput, "cannot develop " + path.string());
   int err = 0;
   libraw_processed_image_t* img = raw.dcraw_make_mem_image(&err);
@@ -60,17 +61,38 @@ Result<LoadedImage> load_raw(const std::filesystem::path& path) {
   return out;
 }
 
-}  // namespace
+// JPEG by its first bytes (the only format OpenCV decodes at a reduced size).
+bool is_jpeg(const std::filesystem::path& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  unsigned char magic[3] = {0, 0, 0};
+  const bool ok = std::fread(magic, 1, 3, f) == 3;
+  std::fclose(f);
+  return ok && magic[0] == 0xFF && magic[1] == 0xD8 && magic[2] == 0xFF;
+}
 
-Result<LoadedImage> load_linear_image(const std::filesystem::path& path) {
-  if (auto s = check_image_input(path); !s) return std::unexpected(s.error());  // what it is, and its size from the header
-  // A temporary download ".x.nef.part" is judged by the extension it will have.
-  const auto ext = path.extension() == ".part" ? path.stem().extension() : path.extension();
-  if (is_raw_extension(ext.string())) return load_raw(path);
+int reduced_flag(int reduce, bool gray) {
+  switch (reduce) {
+    case 2: return gray ? cv::IMREAD_REDUCED_GRAYSCALE_2 : cv::IMREAD_REDUCED_COLOR_2;
+    case 4: return gray ? cv::IMREAD_REDUCED_GRAYSCALE_4 : cv::IMREAD_REDUCED_COLOR_4;
+    case 8: return gray ? cv::IMREAD_REDUCED_GRAYSCALE_8 : cv::IMREAD_REDUCED_COLOR_8;
+    default: return gray ? cv::IMREAD_GRAYSCALE : cv::IMREAD_UNCHANGED;
+  }
+}
 
+// Block mean by `factor` (exact for integer factors: INTER_AREA), the rows / columns past a whole block dropped.
+cv::Mat block_mean(const cv::Mat& img, int factor) {
+  if (factor <= 1) return img;
+  cv::Mat out;
+  const cv::Rect whole(0, 0, img.cols / factor * factor, img.rows / factor * factor);
+  cv::resize(img(whole), out, cv::Size(whole.width / factor, whole.height / factor), 0, 0, cv::INTER_AREA);
+  return out;
+}
+
+Result<LoadedImage> decode_linear(const std::filesystem::path& path, int imread_flags) {
   cv::Mat img;
   try {
-    img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+    img = cv::imread(path.string(), imread_flags);
   } catch (const cv::Exception& e) {
     return fail(ErrorCode::BadInput, "cannot decode " + path.string() + ": " + e.what());
   }
@@ -95,6 +117,47 @@ Result<LoadedImage> load_linear_image(const std::filesystem::path& path) {
     default: return fail(ErrorCode::BadInput, "unsupported pixel depth in " + path.string());
   }
   if (auto s = check_finite_pixels(out.linear, path); !s) return std::unexpected(s.error());
+  return out;
+}
+
+}  // namespace
+
+Result<LoadedImage> load_linear_image(const std::filesystem::path& path) {
+  if (auto s = check_image_input(path); !s) return std::unexpected(s.error());  // what it is, and its size from the header
+  // A temporary download ".x.nef.part" is judged by the extension it will have.
+  const auto ext = path.extension() == ".part" ? path.stem().extension() : path.extension();
+  if (is_raw_extension(ext.string())) return load_raw(path);
+  return decode_linear(path, cv::IMREAD_UNCHANGED);
+}
+
+Result<ReducedImage> load_linear_image(const std::filesystem::path& path, const DecodeOptions& options) {
+  if (options.reduce != 1 && options.reduce != 2 && options.reduce != 4 && options.reduce != 8)
+    return fail(ErrorCode::BadInput, "decode reduction must be 1, 2, 4 or 8, got " + std::to_string(options.reduce));
+  if (auto s = check_image_input(path); !s) return std::unexpected(s.error());
+  ReducedImage out;
+  int reduce = options.reduce;
+  if (reduce > 1) {
+    // Never below 64 px on a side (the static check's minimum): fall back to the full size.
+    auto header = read_image_header(path);
+    if (header && *header && std::min((*header)->width, (*header)->height) / static_cast<std::uint64_t>(reduce) < 64) reduce = 1;
+  }
+  const auto ext = path.extension() == ".part" ? path.stem().extension() : path.extension();
+  Result<LoadedImage> img = std::unexpected(Error{ErrorCode::Internal, ""});
+  int left = reduce;  // the part of the reduction the codec did not do
+  if (is_raw_extension(ext.string())) {
+    img = load_raw(path, reduce >= 2);
+    if (reduce >= 2) left = reduce / 2;
+  } else if (reduce > 1 && is_jpeg(path)) {
+    img = decode_linear(path, reduced_flag(reduce, options.gray));
+    left = 1;
+  } else {
+    img = decode_linear(path, options.gray && is_jpeg(path) ? cv::IMREAD_GRAYSCALE : cv::IMREAD_UNCHANGED);
+  }
+  if (!img) return std::unexpected(img.error());
+  out.image = std::move(*img);
+  out.image.linear = block_mean(out.image.linear, left);
+  if (options.gray && out.image.linear.channels() == 3) out.image.linear = to_luminance(out.image.linear);
+  out.reduce = reduce;
   return out;
 }
 
