@@ -9,17 +9,25 @@
 #include <limits>
 #include <numbers>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "daemon/analysis/motion_fit.h"
 #include "daemon/analysis/reduced_level.h"
 #include "daemon/analysis/scene_change.h"
+#include "daemon/analysis/static_check_input.h"
 #include "daemon/analysis/static_verdict.h"
 #include "daemon/analysis/subpixel_shift.h"
 #include "drivers/core/image_io.h"
 
 namespace flarerig {
 namespace {
+
+// The reduced level's band-pass (coarse shift, scene change): smooth, so that noise and aliasing of the
+// reduction do not count; the tiles have their own (StaticCheckOptions::smooth_sigma, highpass_sigma).
+constexpr double kCoarseSmooth = 1.0, kCoarseHighpass = 4.0;
+// A median tile correlation below this: the frames are noise-limited in the tiles' band.
+constexpr double kNoiseLimitedPeak = 0.3;
 
 // Where the flare frame (moved back by the coarse shift) is clearly brighter than the GT, in regions
 // connected to a GT light source: glare, streaks, ghosts made brighter by the degradation.
@@ -82,14 +90,46 @@ cv::Mat mask_window(const cv::Mat& mask_c, int factor, cv::Rect window) {
 // Gradient noise at full resolution from a few horizontal strips (the median over strips), so that a
 // 24 MP frame is not smoothed and differentiated whole just to learn its noise level.
 double strip_noise(const cv::Mat& image, double sigma) {
-  const int strips = 8, height = std::min(64, image.rows);
+  // Eight 64 x 512 px strips from top to bottom, their columns spread over the width: enough pixels for a
+  // median absolute gradient on any frame size (0.26 MP whatever the sensor).
+  const int strips = 8, height = std::min(64, image.rows), width = std::min(512, image.cols);
   std::vector<double> noise;
   for (int i = 0; i < strips; ++i) {
-    const int y = (image.rows - height) * i / (strips - 1);
-    noise.push_back(gradient_noise(luminance_window(image, cv::Rect(0, y, image.cols, height)), sigma));
+    const int y = (image.rows - height) * i / (strips - 1), x = (image.cols - width) * ((3 * i) % strips) / (strips - 1);
+    noise.push_back(gradient_noise(luminance_window(image, cv::Rect(x, y, width, height)), sigma));
   }
   std::nth_element(noise.begin(), noise.begin() + strips / 2, noise.end());
   return noise[strips / 2];
+}
+
+// Every length of the result from the pixels of the frames given to full-resolution pixels (reduce > 1:
+// the frames were decoded at 1/reduce), before the verdict compares them with the limits.
+void to_full_resolution(StaticCheckResult& r, MotionFit& motion, std::vector<LightSource> sources, int reduce) {
+  const double u = reduce;
+  for (auto& s : sources) {
+    s.x_px = (s.x_px + 0.5) * u - 0.5;
+    s.y_px = (s.y_px + 0.5) * u - 0.5;
+    s.area_px *= u * u;
+    s.bounds = cv::Rect(s.bounds.x * reduce, s.bounds.y * reduce, s.bounds.width * reduce, s.bounds.height * reduce);
+  }
+  r.gt_sources = std::move(sources);
+  if (reduce == 1) return;
+  r.dx *= u;
+  r.dy *= u;
+  r.residual_px *= u;
+  motion.tx *= u;
+  motion.ty *= u;
+  motion.residual *= u;
+  motion.sigma_tx *= u;
+  motion.sigma_ty *= u;
+  motion.sigma_translation *= u;
+  for (auto& t : r.tiles) {
+    t.rect = cv::Rect(t.rect.x * reduce, t.rect.y * reduce, t.rect.width * reduce, t.rect.height * reduce);
+    t.shift *= u;
+  }
+  for (auto& b : r.changed_regions) b = cv::Rect(b.x * reduce, b.y * reduce, b.width * reduce, b.height * reduce);
+  if (!r.flare_mask.empty())
+    cv::resize(r.flare_mask, r.flare_mask, cv::Size(r.flare_mask.cols * reduce, r.flare_mask.rows * reduce), 0, 0, cv::INTER_NEAREST);
 }
 
 }  // namespace
@@ -107,7 +147,13 @@ std::string describe_settings_difference(const ExposureSettings& a, const Exposu
 
 Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& flare_img, const StaticCheckOptions& o,
                                        const ExposureSettings* gt_settings, const ExposureSettings* flare_settings) {
+  return check_static_at_reduction(gt_img, flare_img, 1, o, gt_settings, flare_settings);
+}
+
+Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const cv::Mat& flare_img, int reduce, const StaticCheckOptions& o,
+                                                    const ExposureSettings* gt_settings, const ExposureSettings* flare_settings) {
   const auto t0 = std::chrono::steady_clock::now();
+  if (reduce < 1) return fail(ErrorCode::BadInput, fmt::format("decode reduction must be >= 1, got {}", reduce));
   if (gt_img.empty() || flare_img.empty()) return fail(ErrorCode::BadInput, "empty image");
   if (gt_img.size() != flare_img.size())
     return fail(ErrorCode::BadInput, fmt::format("size mismatch: GT is {}x{}, flare is {}x{}", gt_img.cols, gt_img.rows,
@@ -130,6 +176,7 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
   // Light sources are a property of the scene: found in the GT (reported in full-resolution pixels, the
   // peak and clipping from the block maxima). Clipping is a property of each frame.
   const std::vector<LightSource> sources_c = detect_light_sources(gt_c);
+  std::vector<LightSource> gt_sources;  // in the pixels of the frames given (reported in full-resolution pixels)
   for (LightSource s : sources_c) {
     const cv::Rect b = s.bounds & cv::Rect(0, 0, gt_c.cols, gt_c.rows);
     if (b.area() > 0) cv::minMaxLoc(gt_level.max(b), nullptr, &s.peak);
@@ -138,21 +185,17 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
     s.y_px = (s.y_px + 0.5) * factor - 0.5;
     s.area_px *= factor * factor;
     s.bounds = cv::Rect(s.bounds.x * factor, s.bounds.y * factor, s.bounds.width * factor, s.bounds.height * factor);
-    r.gt_sources.push_back(s);
+    gt_sources.push_back(s);
   }
   const int sat_margin_c = (static_cast<int>(std::lround(4 * scale)) + 2 + factor - 1) / factor;
   const cv::Mat gt_sat_c = saturation_mask(gt_level.max, 0.98, sat_margin_c), fl_sat_c = saturation_mask(fl_level.max, 0.98, sat_margin_c);
   const cv::Mat gt_region_c = flare_region_mask(gt_c.size(), sources_c, 10 * scale / factor, 3.0);
 
   // Very noisy night frames: smooth more before taking gradients.
-  const double sigma = o.smooth_sigma;
-  const double noise_gt = factor == 1 ? gradient_noise(gt_c, sigma) : strip_noise(gt_img, sigma);
-  const double noise_fl = factor == 1 ? gradient_noise(fl_c, sigma) : strip_noise(flare_img, sigma);
-
   // 1. Coarse global shift on the reduced level (the whole shift range, any size up to ~1/4 frame). Both
   //    frames get the same mask, so the mask itself carries no shift.
   const cv::Mat coarse_mask = gt_sat_c | fl_sat_c | gt_region_c;
-  const double sigma_c = factor > 1 ? 1.0 : sigma;
+  const double sigma_c = kCoarseSmooth;
   // A frame clipped (nearly) everywhere has nothing left to align: no measurement, and the advice says why.
   const double flare_clipped = cv::countNonZero(fl_level.mean >= 0.98) / static_cast<double>(fl_c.total());
   if (flare_clipped > 0.5 && cv::countNonZero(coarse_mask) >= 0.99 * static_cast<double>(coarse_mask.total())) {
@@ -160,12 +203,13 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
     VerdictEvidence none;
     none.motion.sigma_tx = none.motion.sigma_ty = none.motion.sigma_theta = none.motion.sigma_translation = std::numeric_limits<double>::infinity();
     none.flare_clipped_fraction = flare_clipped;
+    to_full_resolution(r, none.motion, gt_sources, reduce);
     decide_verdict(r, o, none, gt_settings, flare_settings);
     r.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return r;
   }
-  const cv::Mat sa_c = structure_image(gt_c, coarse_mask, sigma_c, gradient_noise(gt_c, sigma_c), o.highpass_sigma);
-  const cv::Mat sb_c = structure_image(fl_c, coarse_mask, sigma_c, gradient_noise(fl_c, sigma_c), o.highpass_sigma);
+  const cv::Mat sa_c = structure_image(gt_c, coarse_mask, sigma_c, gradient_noise(gt_c, sigma_c), kCoarseHighpass);
+  const cv::Mat sb_c = structure_image(fl_c, coarse_mask, sigma_c, gradient_noise(fl_c, sigma_c), kCoarseHighpass);
   ShiftEstimate coarse = estimate_shift(sa_c, sb_c, 10, std::min(gt_c.cols, gt_c.rows) / 4);
   if (!coarse.valid)
     return fail(ErrorCode::BadInput, "no common structure between the frames (all dark, or a different scene)");
@@ -187,14 +231,14 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
     cv::warpAffine(m, out, t, m.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
     return out;
   };
-  const cv::Mat added = added_light_region(gt_c, fl_c, coarse.dx, coarse.dy, r.gt_sources, factor);
+  const cv::Mat added = added_light_region(gt_c, fl_c, coarse.dx, coarse.dy, gt_sources, factor);
   const cv::Mat gt_ign_c = gt_sat_c | gt_region_c | added | translate(fl_sat_c, -coarse.dx, -coarse.dy);
   const cv::Mat fl_ign_c = translate(gt_ign_c, coarse.dx, coarse.dy);
   if (factor == 1) r.flare_mask = gt_ign_c.clone();
   else cv::resize(gt_ign_c, r.flare_mask, gt_img.size(), 0, 0, cv::INTER_NEAREST);
 
   // 2. Textured tiles at full resolution, one per cell of a grid, refined around the coarse shift.
-  const int tile = o.tile_size > 0 ? o.tile_size : (std::max(gt_img.cols, gt_img.rows) > 1024 ? 256 : 128);
+  const int tile = o.tile_size > 0 ? o.tile_size : (std::max(gt_img.cols, gt_img.rows) > 1024 ? 192 : 128);
   const int cells = std::max(2, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(o.max_tiles)))));
   const int margin = 8;
   std::vector<TileShift> tiles;
@@ -207,6 +251,7 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
     tex.setTo(0, gt_ign_c);
   }
   const cv::Rect frame(0, 0, gt_img.cols, gt_img.rows);
+  std::vector<cv::Rect> chosen;  // one tile per cell (cells without texture outside the mask have none)
   for (int cy = 0; cy < cells; ++cy)
     for (int cx = 0; cx < cells; ++cx) {
       const cv::Rect cell(cx * gt_img.cols / cells, cy * gt_img.rows / cells, gt_img.cols / cells, gt_img.rows / cells);
@@ -223,22 +268,51 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
           const double score = cv::sum(tex(tc))[0] * (1.0 - cv::countNonZero(gt_ign_c(tc)) / static_cast<double>(tc.area()));
           if (score > best) { best = score; best_tile = t; }
         }
-      if (best <= 0) continue;
-      cv::Rect padded(best_tile.x - margin, best_tile.y - margin, tile + 2 * margin, tile + 2 * margin);
-      cv::Rect crop(margin, margin, tile, tile);
-      // The flare frame's mask is the GT's moved by the integer offset: the same window of it.
-      const cv::Mat ignore = mask_window(gt_ign_c, factor, padded);
-      cv::Mat sa = structure_image(luminance_window(gt_img, padded), ignore, sigma, noise_gt, o.highpass_sigma)(crop).clone();
-      cv::Mat sb = structure_image(luminance_window(flare_img, padded + offset), ignore, sigma, noise_fl, o.highpass_sigma)(crop).clone();
-      ShiftEstimate e = estimate_shift(sa, sb, o.upsample, tile_search);
-      if (!e.valid || e.peak < 0.05) {
-        r.tiles.push_back({best_tile, {}, e.valid ? e.peak : 0.0, TileVerdict::NoPeak});
-        continue;
-      }
-      r.tiles.push_back({best_tile, cv::Point2d(offset.x + e.dx, offset.y + e.dy), e.peak, TileVerdict::Used});
-      tiles.push_back({cv::Point2d(best_tile.x + tile / 2.0 - 0.5, best_tile.y + tile / 2.0 - 0.5),
-                       cv::Point2d(offset.x + e.dx, offset.y + e.dy), std::min(e.peak, 0.995) / (1.0 - std::min(e.peak, 0.995))});
+      if (best > 0) chosen.push_back(best_tile);
     }
+  // The chosen tiles at full resolution, in parallel (each is independent; the results keep cell order),
+  // in the tiles' band (smooth, highpass); the gradient noise of that band from a few full-resolution strips.
+  auto measure_tiles = [&](double smooth, double highpass) {
+    const double noise_gt = factor == 1 ? gradient_noise(gt_c, smooth) : strip_noise(gt_img, smooth);
+    const double noise_fl = factor == 1 ? gradient_noise(fl_c, smooth) : strip_noise(flare_img, smooth);
+    std::vector<ShiftEstimate> out(chosen.size());
+    cv::parallel_for_(cv::Range(0, static_cast<int>(chosen.size())), [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end; ++i) {
+        const cv::Rect& t = chosen[static_cast<size_t>(i)];
+        const cv::Rect padded(t.x - margin, t.y - margin, tile + 2 * margin, tile + 2 * margin), crop(margin, margin, tile, tile);
+        // The flare frame's mask is the GT's moved by the integer offset: the same window of it.
+        const cv::Mat ignore = mask_window(gt_ign_c, factor, padded);
+        const cv::Mat sa = structure_image(luminance_window(gt_img, padded), ignore, smooth, noise_gt, highpass)(crop).clone();
+        const cv::Mat sb = structure_image(luminance_window(flare_img, padded + offset), ignore, smooth, noise_fl, highpass)(crop).clone();
+        out[static_cast<size_t>(i)] = estimate_shift(sa, sb, o.upsample, tile_search);
+      }
+    });
+    return out;
+  };
+  std::vector<ShiftEstimate> estimates = measure_tiles(o.smooth_sigma, o.highpass_sigma);
+  // Noise-limited frames (few photons: the median tile correlation below 0.3, where the advice says
+  // "longer exposure") are measured in the smooth band instead: the fine band's extra frequencies are
+  // noise there (the few-photon hard case: error 0.13 -> 0.27 px, a false reject).
+  {
+    std::vector<double> peaks;
+    for (const auto& e : estimates) if (e.valid) peaks.push_back(e.peak);
+    const bool fine = o.smooth_sigma != kCoarseSmooth || o.highpass_sigma != kCoarseHighpass;
+    if (fine && !peaks.empty()) {
+      std::nth_element(peaks.begin(), peaks.begin() + static_cast<long>(peaks.size() / 2), peaks.end());
+      if (peaks[peaks.size() / 2] < kNoiseLimitedPeak) estimates = measure_tiles(kCoarseSmooth, kCoarseHighpass);
+    }
+  }
+  for (size_t i = 0; i < chosen.size(); ++i) {
+    const cv::Rect& best_tile = chosen[i];
+    const ShiftEstimate& e = estimates[i];
+    if (!e.valid || e.peak < 0.05) {
+      r.tiles.push_back({best_tile, {}, e.valid ? e.peak : 0.0, TileVerdict::NoPeak});
+      continue;
+    }
+    r.tiles.push_back({best_tile, cv::Point2d(offset.x + e.dx, offset.y + e.dy), e.peak, TileVerdict::Used});
+    tiles.push_back({cv::Point2d(best_tile.x + tile / 2.0 - 0.5, best_tile.y + tile / 2.0 - 0.5),
+                     cv::Point2d(offset.x + e.dx, offset.y + e.dy), std::min(e.peak, 0.995) / (1.0 - std::min(e.peak, 0.995))});
+  }
 
   if (!coarse_found && tiles.empty())  // neither level found common structure: no measurement to speak of
     return fail(ErrorCode::BadInput, "no common structure between the frames (all dark, flat, or a different scene)");
@@ -269,7 +343,7 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
   // 4. Scene change: structure that differs outside the flare region after alignment.
   if (o.detect_scene_change) {
     SceneChangeInput in{gt_c, fl_c, gt_ign_c, fl_ign_c, r.dx / factor, r.dy / factor, motion.theta, sigma_c, 16, {}, {}};
-    for (const auto& s : r.gt_sources) {
+    for (const auto& s : gt_sources) {
       in.sources.emplace_back(s.x_px / factor, s.y_px / factor);
       in.halo_radius.push_back(2.5 * (10 * scale + 3.0 * std::sqrt(s.area_px)) / factor);  // 2.5x the flare mask
     }
@@ -297,6 +371,7 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
       evidence.median_tile_peak = peaks[peaks.size() / 2];
     }
   }
+  to_full_resolution(r, evidence.motion, gt_sources, reduce);
   decide_verdict(r, o, evidence, gt_settings, flare_settings);
   r.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return r;

@@ -28,10 +28,16 @@ struct StaticCheckOptions {
   // Quality knobs (the bench varies them): DFT upsampling factor, tiles, coarse level size.
   int upsample = 100;
   int max_tiles = 16;
-  int tile_size = 0;          // 0: 128 px up to 1024 px frames, 256 px above
-  int coarse_max_side = 1024;
-  double smooth_sigma = 1.0;  // pre-smoothing before gradients
-  double highpass_sigma = 4.0;  // band-pass: structure finer than this, so glare halos do not count
+  int tile_size = 0;          // 0: 128 px up to 1024 px frames, 192 px above
+  int coarse_max_side = 512;  // the reduced level's longer side at most (1024 before #13 part 2: 4x the work, same error)
+  // The tiles' band-pass (full resolution): pre-smoothing before the gradients, minus a blur of
+  // highpass_sigma so glare halos do not count. No pre-smoothing and 1.5 px since #13 part 2 (1.0 and
+  // 4.0 before): an oil film's PSF is asymmetric, its halo moves "the image" by 0.03-0.05 px at
+  // 0.05-0.15 cycles/px and not at all in its core's band (0.15-0.25), which the fine band reads;
+  // 24 MP clean GT -> oil error 0.039 -> 0.013 px (docs/static-check.md, "The lens-change floor").
+  // The reduced level (coarse shift, masks, scene change) keeps 1.0 and 4.0.
+  double smooth_sigma = 0.0;
+  double highpass_sigma = 1.5;
   bool detect_scene_change = true;
 };
 

@@ -161,17 +161,33 @@ ShiftEstimate estimate_shift(const cv::Mat& a, const cv::Mat& b, int upsample, i
   est.dx = bx;
   est.dy = by;
   if (upsample > 1) {
-    const int size = static_cast<int>(std::ceil(1.5 * upsample)) | 1;  // odd, centred on the integer peak
+    // Coarse to fine: the peak on a 1/10 px grid over +-0.75 px around the integer peak, then the
+    // 1/upsample grid over +-1.5 coarse steps around that, then a parabola. The correlation peak is
+    // smooth (the structure images are smoothed), so this finds the same grid maximum as one
+    // 1.5 x upsample square grid at a fraction of its cost (the matrix products grow with the grid side).
     cv::Mat cps64;
     cps.convertTo(cps64, CV_64FC2);
-    cv::Mat up = upsampled_correlation(cps64, by, bx, upsample, size, size);
+    double cy = by, cx = bx;
+    int step = 1;
+    if (upsample > 20) {
+      step = 10;
+      const int size = 15;  // +-0.7 px at 0.1 px
+      cv::Mat up = upsampled_correlation(cps64, cy, cx, step, size, size);
+      cv::Point p;
+      cv::minMaxLoc(up, nullptr, nullptr, nullptr, &p);
+      cy += static_cast<double>(p.y - size / 2) / step;
+      cx += static_cast<double>(p.x - size / 2) / step;
+    }
+    // Fine grid: +-0.75 px when there was no coarse step, else +-1.5 coarse steps.
+    const int size = step == 1 ? static_cast<int>(std::ceil(1.5 * upsample)) | 1 : static_cast<int>(std::ceil(3.0 * upsample / step)) | 1;
+    cv::Mat up = upsampled_correlation(cps64, cy, cx, upsample, size, size);
     cv::Point p;
     cv::minMaxLoc(up, nullptr, nullptr, nullptr, &p);
     double fy = 0, fx = 0;
     if (p.y > 0 && p.y < up.rows - 1) fy = parabolic_offset(up.at<double>(p.y - 1, p.x), up.at<double>(p.y, p.x), up.at<double>(p.y + 1, p.x));
     if (p.x > 0 && p.x < up.cols - 1) fx = parabolic_offset(up.at<double>(p.y, p.x - 1), up.at<double>(p.y, p.x), up.at<double>(p.y, p.x + 1));
-    est.dy = by + (p.y - size / 2 + fy) / upsample;
-    est.dx = bx + (p.x - size / 2 + fx) / upsample;
+    est.dy = cy + (p.y - size / 2 + fy) / upsample;
+    est.dx = cx + (p.x - size / 2 + fx) / upsample;
   } else {
     est.dy = by + parabolic_offset(at(by - 1, bx), best, at(by + 1, bx));
     est.dx = bx + parabolic_offset(at(by, bx - 1), best, at(by, bx + 1));
