@@ -289,46 +289,68 @@ Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const
     });
     return out;
   };
-  std::vector<ShiftEstimate> estimates = measure_tiles(o.smooth_sigma, o.highpass_sigma);
-  // Noise-limited frames (few photons: the median tile correlation below 0.3, where the advice says
-  // "longer exposure") are measured in the smooth band instead: the fine band's extra frequencies are
-  // noise there (the few-photon hard case: error 0.13 -> 0.27 px, a false reject).
-  {
+  // Tile shifts -> TileShift list and r.tiles; then the motion fit: translation + rotation about the frame
+  // centre when enough tiles agree.
+  const cv::Point2d centre((gt_img.cols - 1) / 2.0, (gt_img.rows - 1) / 2.0);
+  auto fit_tiles = [&](const std::vector<ShiftEstimate>& estimates, std::vector<TileMeasurement>& measured) {
+    tiles.clear();
+    measured.clear();
+    for (size_t i = 0; i < chosen.size(); ++i) {
+      const cv::Rect& best_tile = chosen[i];
+      const ShiftEstimate& e = estimates[i];
+      if (!e.valid || e.peak < 0.05) {
+        measured.push_back({best_tile, {}, e.valid ? e.peak : 0.0, TileVerdict::NoPeak});
+        continue;
+      }
+      measured.push_back({best_tile, cv::Point2d(offset.x + e.dx, offset.y + e.dy), e.peak, TileVerdict::Used});
+      tiles.push_back({cv::Point2d(best_tile.x + tile / 2.0 - 0.5, best_tile.y + tile / 2.0 - 0.5),
+                       cv::Point2d(offset.x + e.dx, offset.y + e.dy), std::min(e.peak, 0.995) / (1.0 - std::min(e.peak, 0.995))});
+    }
+    MotionFit m;
+    if (tiles.size() >= 4) {
+      m = fit_motion(tiles, centre, true);
+    } else if (!tiles.empty()) {
+      m = fit_motion(tiles, centre, false);
+    } else {  // nothing measured at full resolution: the coarse shift, with no uncertainty to claim
+      m.tx = global.x;
+      m.ty = global.y;
+      m.sigma_tx = m.sigma_ty = m.sigma_theta = m.sigma_translation = std::numeric_limits<double>::infinity();
+    }
+    return m;
+  };
+  const std::vector<ShiftEstimate> fine_estimates = measure_tiles(o.smooth_sigma, o.highpass_sigma);
+  MotionFit motion = fit_tiles(fine_estimates, r.tiles);
+  // The fine band's extra frequencies can be noise: few photons (the median tile correlation below 0.3,
+  // where the advice says "longer exposure"; the few-photon hard case: error 0.13 -> 0.27 px, a false
+  // reject), or halved contrast under veiling glare (the tiles scatter: rotation +-0.005 deg). Then the
+  // tiles are measured again in the smooth band and the tighter of the two fits is kept.
+  const bool fine = o.smooth_sigma != kCoarseSmooth || o.highpass_sigma != kCoarseHighpass;
+  if (fine) {
     std::vector<double> peaks;
-    for (const auto& e : estimates) if (e.valid) peaks.push_back(e.peak);
-    const bool fine = o.smooth_sigma != kCoarseSmooth || o.highpass_sigma != kCoarseHighpass;
-    if (fine && !peaks.empty()) {
+    for (const auto& e : fine_estimates) if (e.valid) peaks.push_back(e.peak);
+    double median_peak = 0;
+    if (!peaks.empty()) {
       std::nth_element(peaks.begin(), peaks.begin() + static_cast<long>(peaks.size() / 2), peaks.end());
-      if (peaks[peaks.size() / 2] < kNoiseLimitedPeak) estimates = measure_tiles(kCoarseSmooth, kCoarseHighpass);
+      median_peak = peaks[peaks.size() / 2];
     }
-  }
-  for (size_t i = 0; i < chosen.size(); ++i) {
-    const cv::Rect& best_tile = chosen[i];
-    const ShiftEstimate& e = estimates[i];
-    if (!e.valid || e.peak < 0.05) {
-      r.tiles.push_back({best_tile, {}, e.valid ? e.peak : 0.0, TileVerdict::NoPeak});
-      continue;
+    const double sigma_rot_deg = motion.sigma_theta * 180.0 / std::numbers::pi;
+    if (median_peak < kNoiseLimitedPeak || !(motion.sigma_translation < 0.1 * o.max_shift_px) || !(sigma_rot_deg < 0.25 * o.max_rotation_deg)) {
+      std::vector<TileMeasurement> smooth_tiles;
+      std::vector<TileShift> fine_tiles = tiles;
+      MotionFit smooth = fit_tiles(measure_tiles(kCoarseSmooth, kCoarseHighpass), smooth_tiles);
+      const bool noise_limited = median_peak < kNoiseLimitedPeak;
+      if (noise_limited || (smooth.sigma_translation <= motion.sigma_translation && smooth.sigma_theta <= motion.sigma_theta)) {
+        motion = smooth;
+        r.tiles = std::move(smooth_tiles);
+      } else {
+        tiles = std::move(fine_tiles);
+      }
     }
-    r.tiles.push_back({best_tile, cv::Point2d(offset.x + e.dx, offset.y + e.dy), e.peak, TileVerdict::Used});
-    tiles.push_back({cv::Point2d(best_tile.x + tile / 2.0 - 0.5, best_tile.y + tile / 2.0 - 0.5),
-                     cv::Point2d(offset.x + e.dx, offset.y + e.dy), std::min(e.peak, 0.995) / (1.0 - std::min(e.peak, 0.995))});
   }
 
   if (!coarse_found && tiles.empty())  // neither level found common structure: no measurement to speak of
     return fail(ErrorCode::BadInput, "no common structure between the frames (all dark, flat, or a different scene)");
 
-  // 3. Motion: translation + rotation about the frame centre when enough tiles agree.
-  const cv::Point2d centre((gt_img.cols - 1) / 2.0, (gt_img.rows - 1) / 2.0);
-  MotionFit motion;
-  if (tiles.size() >= 4) {
-    motion = fit_motion(tiles, centre, true);
-  } else if (!tiles.empty()) {
-    motion = fit_motion(tiles, centre, false);
-  } else {  // nothing measured at full resolution: the coarse shift, with no uncertainty to claim
-    motion.tx = global.x;
-    motion.ty = global.y;
-    motion.sigma_tx = motion.sigma_ty = motion.sigma_theta = motion.sigma_translation = std::numeric_limits<double>::infinity();
-  }
   r.dx = motion.tx;
   r.dy = motion.ty;
   r.rotation_deg = motion.theta * 180.0 / std::numbers::pi;
