@@ -1,7 +1,8 @@
 // flarerig_bench: speed against error, printed as Markdown tables (bench/RESULTS.md records a run).
 //   static check (three quality settings) vs OpenCV phaseCorrelate (Hanning) and findTransformECC,
 //   on 512² sim pairs with moderate and heavy flare, and on a 24 MP pair;
-//   sim rendering: splat (quality knobs) vs the full-frame FFT reference.
+//   sim rendering: splat (quality knobs) vs the full-frame FFT reference;
+//   --only floor: where the lens-change error comes from; --only decode: the check on reduced decodes.
 // Every pair has a known camera shift; error = |estimated - true| in pixels.
 #include <algorithm>
 #include <chrono>
@@ -19,6 +20,9 @@
 
 #include "bench/catalog_bench.h"
 #include "bench/hard_case_bench.h"
+#include "bench/static_floor_bench.h"
+#include "bench/static_decode_bench.h"
+#include "bench/pair_cache.h"
 #include "bench/ghost_bench.h"
 #include "bench/capture_loop_bench.h"
 #include "bench/engine_session_bench.h"
@@ -127,15 +131,35 @@ std::vector<NamedMethod> methods(bool with_ecc) {
   fast.detect_scene_change = false;
   precise.upsample = 200;
   precise.max_tiles = 36;
+  // The default before #13 part 2, session 6 (band-pass 1 / 4 px, 256 px tiles above 1024 px, level 1024),
+  // so the curve shows what the session changed; and the default with 128 px tiles.
+  StaticCheckOptions before, tiles128;
+  before.smooth_sigma = 1.0;
+  before.highpass_sigma = 4.0;
+  before.coarse_max_side = 1024;
+  tiles128.tile_size = 128;
+  auto ours_before = [before](const cv::Mat& gt, const cv::Mat& fl) {
+    StaticCheckOptions o = before;
+    o.tile_size = std::max(gt.cols, gt.rows) > 1024 ? 256 : 128;
+    return ours(o)(gt, fl);
+  };
 
   std::vector<NamedMethod> m{{"flarerig static check, quick (up 20, 9 tiles of 96 px, level 256, no scene check)", ours(quick)},
                              {"flarerig static check, fast (up 20, 4 tiles, level 512, no scene check)", ours(fast)},
-                             {"flarerig static check, default (up 100, 16 tiles)", ours(def)},
+                             {"flarerig static check, default (up 100, 16 tiles of 128 px, 192 px above 1024 px frames)", ours(def)},
                              {"flarerig static check, precise (up 200, 36 tiles)", ours(precise)},
+                             {"flarerig static check, default with 128 px tiles", ours(tiles128)},
+                             {"flarerig static check, the default's settings before this session (band 1 / 4 px, 256 px tiles above 1024 px, level 1024)", ours_before},
                              {"OpenCV phaseCorrelate + Hanning, full frame", phase_correlate}};
   if (with_ecc) m.push_back({"OpenCV findTransformECC (Euclidean), full frame", ecc});
   return m;
 }
+
+// What the static section runs: which methods (name substring, empty = all).
+struct StaticBenchOptions {
+  std::string method_filter;
+};
+StaticBenchOptions g_static;
 
 void bench_static(cv::Size size, const std::string& flare_lens, int n_pairs, bool with_ecc) {
   std::mt19937_64 rng(1234);
@@ -149,7 +173,7 @@ void bench_static(cv::Size size, const std::string& flare_lens, int n_pairs, boo
     s.seed = 100 + static_cast<std::uint64_t>(i);
     s.flare_lens = flare_lens;
     s.pose = {sub(rng), sub(rng), 0};
-    pairs.push_back(sim::render_pair(s));
+    pairs.push_back(flarerig::bench::cached_pair(s));
     truth.push_back(s.pose);
   }
   std::fprintf(stderr, "  rendered %d %dx%d pairs in %.1f s\n", n_pairs, size.width, size.height, ms_since(t0) / 1000);
@@ -157,6 +181,7 @@ void bench_static(cv::Size size, const std::string& flare_lens, int n_pairs, boo
               size.height, flare_lens.c_str(), n_pairs);
   std::vector<Row> rows;
   for (const auto& m : methods(with_ecc)) {
+    if (!g_static.method_filter.empty() && m.name.find(g_static.method_filter) == std::string::npos) continue;
     std::fprintf(stderr, "  %s\n", m.name.c_str());
     rows.push_back(evaluate(m, pairs, truth));
   }
@@ -276,8 +301,14 @@ int main(int argc, char** argv) {
   app.add_flag("--no-24mp", skip_24mp, "Skip the 24 MP static-check run");
   bool large_only = false;
   app.add_flag("--large-only", large_only, "Static section: only the 1 MP and 24 MP frames");
-  app.add_option("--only", only, "Run one section: static | render | diagnose | hard | catalog | psf | capture | session | ghosts | synth | shared-catalog")
-      ->check(CLI::IsMember({"static", "render", "diagnose", "catalog", "psf", "capture", "hard", "session", "ghosts", "synth", "shared-catalog"}));
+  std::vector<std::string> static_sizes;
+  app.add_option("--static-size", static_sizes, "Static section: only these frame sizes, WxH (e.g. 6000x4000), clean GT -> oil");
+  int static_pairs = 0;
+  app.add_option("--static-pairs", static_pairs, "Pairs per --static-size frame (default: 4 up to 1 MP, 2 above)")->check(CLI::Range(1, 200));
+  app.add_option("--methods", g_static.method_filter, "Static section: only the methods whose name contains this (e.g. \"default\")");
+  app.add_option("--pair-cache", flarerig::bench::pair_cache_dir(), "Keep rendered static-section pairs in this directory (float TIFF) and reuse them");
+  app.add_option("--only", only, "Run one section: static | render | diagnose | floor | decode | hard | catalog | psf | capture | session | ghosts | synth | shared-catalog")
+      ->check(CLI::IsMember({"static", "render", "diagnose", "floor", "decode", "catalog", "psf", "capture", "hard", "session", "ghosts", "synth", "shared-catalog"}));
   int rows = 1000000, hard_shifts = 50;
   app.add_option("--hard-shifts", hard_shifts, "Random shifts per hard case (--only hard)")->check(CLI::Range(1, 1000));
   std::string hard_case;
@@ -290,6 +321,15 @@ int main(int argc, char** argv) {
   if (quick) { pairs = std::min(pairs, 3); skip_24mp = true; }
   cv::setNumThreads(cv::getNumberOfCPUs());
   std::printf("## flarerig bench (%d OpenCV threads)\n", cv::getNumThreads());
+  for (const auto& text : static_sizes) {
+    int w = 0, h = 0;
+    if (std::sscanf(text.c_str(), "%dx%d", &w, &h) != 2 || w < 64 || h < 64) {
+      std::fprintf(stderr, "--static-size: expected WxH with both sides >= 64, got \"%s\"\n", text.c_str());
+      return 2;
+    }
+    bench_static({w, h}, "oil", static_pairs > 0 ? static_pairs : (w * h > 1100000 ? 2 : 4), true);
+  }
+  if (!static_sizes.empty()) return 0;
   if (only.empty() || only == "static") {
     if (!large_only) {
       bench_static({512, 512}, "clean", pairs, true);
@@ -300,6 +340,8 @@ int main(int argc, char** argv) {
     if (!skip_24mp) bench_static({6000, 4000}, "oil", 2, true);
   }
   if (only == "diagnose") diagnose();
+  if (only == "floor") flarerig::bench::static_floor_bench();
+  if (only == "decode") flarerig::bench::static_decode_bench(2);
   if (only.empty() || only == "hard") flarerig::bench::hard_case_bench(quick ? 6 : hard_shifts, hard_case);
   if (only.empty() || only == "psf") flarerig::bench::psf_bench();
   if (only.empty() || only == "ghosts") flarerig::bench::ghost_bench(quick ? 3 : 12, !quick && !skip_24mp);
