@@ -90,9 +90,9 @@ Status CaptureKind::load_gt() {
   if (cursor_.gt_capture_id == 0) return {};
   auto stored = load_capture(catalog_, cursor_.gt_capture_id);
   if (!stored) return std::unexpected(stored.error());
-  auto img = load_linear_image(catalog_.root() / stored->path);
+  auto img = check_input(catalog_.root() / stored->path, cv::Mat());
   if (!img) return std::unexpected(img.error());
-  gt_linear_ = img->linear;
+  gt_linear_ = *img;
   gt_exposure_ = stored->exposure;
   return {};
 }

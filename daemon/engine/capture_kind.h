@@ -60,6 +60,7 @@ class CaptureKind final : public SessionKind {
   // Runs on the check's thread: reads only the GT and its arguments.
   Result<PendingCheck> check_pending(const std::filesystem::path& file, cv::Mat frame, const ExposureSettings& exposure) const;
   Result<Step> shoot_closing_gt();
+  static Result<cv::Mat> check_input(const std::filesystem::path& file, const cv::Mat& in_memory);
   Step advance_to(const Cursor& next);  // a step with the cursor, its activity and the announcements
   Status load_gt();
   nlohmann::json progress_of(const Cursor& c) const;
@@ -73,7 +74,7 @@ class CaptureKind final : public SessionKind {
   RowId session_id_ = 0;
   ExposureSettings settings_;      // the locked settings
   bool settings_checked_ = false;  // locked and read back for this GT series
-  cv::Mat gt_linear_;
+  cv::Mat gt_linear_;              // the series' GT as the check reads it (check_input: luminance)
   ExposureSettings gt_exposure_;
   // The pending shot's pixels when the camera handed them over (the sim), by capture id; otherwise the
   // check's thread decodes the file (always after a restart).

@@ -1,5 +1,6 @@
 // The capture kind's shooting steps: the shot is durable on disk before its step exists, and its row,
 // pair, event and the advanced cursor commit in one transaction (a crash leaves the step to be shot again).
+#include <algorithm>
 #include <future>
 
 #include <fmt/format.h>
@@ -7,6 +8,7 @@
 #include "daemon/capture/shot_recorder.h"
 #include "daemon/catalog/progress.h"
 #include "daemon/engine/capture_kind.h"
+#include "daemon/analysis/static_check_input.h"
 #include "drivers/core/image_io.h"
 
 namespace flarerig {
@@ -14,7 +16,23 @@ namespace {
 
 std::string take_suffix(int take) { return take > 1 ? fmt::format("-t{}", take) : ""; }
 
+bool is_jpeg(const std::filesystem::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".jpg" || ext == ".jpeg";
+}
+
 }  // namespace
+
+// What the static check reads of a shot, the same way for the GT and every flare shot of a camera: a JPEG
+// file decoded as luma only (load_for_static_check: 2.8x faster than a colour decode at 24 MP), anything
+// else as the luminance of its linear pixels (in memory when the camera rendered them, else decoded).
+Result<cv::Mat> CaptureKind::check_input(const std::filesystem::path& file, const cv::Mat& in_memory) {
+  if (!in_memory.empty() && !is_jpeg(file)) return to_luminance(in_memory);
+  auto img = load_for_static_check(file);
+  if (!img) return std::unexpected(img.error());
+  return img->linear;
+}
 
 std::string CaptureKind::scene_dir(const Cursor& c) const { return fmt::format("sessions/s{:04d}/scene-{:02d}", session_id_, c.scene + 1); }
 
@@ -36,6 +54,12 @@ Result<Step> CaptureKind::shoot_gt() {
   if (!taken) return std::unexpected(taken.error());
   auto shot = std::make_shared<DurableShot>(std::move(*taken));
   auto sources = detect_light_sources(to_luminance(shot->frame.linear));
+  cv::Mat reference;  // the first GT of a series is what every check of the series reads
+  if (c.gt_shot == 0) {
+    auto in = check_input(shot->frame.path, shot->frame.linear);
+    if (!in) return std::unexpected(in.error());
+    reference = *in;
+  }
   auto shown = std::make_shared<nlohmann::json>();
   Step s;
   s.shot = true;
@@ -56,10 +80,10 @@ Result<Step> CaptureKind::shoot_gt() {
     st.announce.push_back({{"event", "shot"}, {"shot", *shown}, {"progress", progress_of(next)}});
     return {};
   };
-  s.adopt = [this, c, shot, shown](const nlohmann::json& committed) {
+  s.adopt = [this, c, shot, shown, reference](const nlohmann::json& committed) {
     cursor_ = *cursor_from_json(committed);
     if (c.gt_shot == 0) {
-      gt_linear_ = shot->frame.linear;
+      gt_linear_ = reference;
       gt_exposure_ = shot->frame.metadata.exposure;
     }
     last_shot_ = *shown;
@@ -172,11 +196,9 @@ Result<Step> CaptureKind::shoot_flare() {
 }
 
 Result<CaptureKind::PendingCheck> CaptureKind::check_pending(const std::filesystem::path& file, cv::Mat frame, const ExposureSettings& exposure) const {
-  if (frame.empty()) {
-    auto img = load_linear_image(file);
-    if (!img) return std::unexpected(img.error());
-    frame = img->linear;
-  }
+  auto in = check_input(file, frame);
+  if (!in) return std::unexpected(in.error());
+  frame = *in;
   PendingCheck out;
   out.sources = detect_light_sources(to_luminance(frame));
   auto check = check_static(gt_linear_, frame, plan_.check, &gt_exposure_, &exposure);
@@ -198,7 +220,9 @@ Result<Step> CaptureKind::shoot_closing_gt() {
   auto taken = take_durable_shot(camera_, catalog_.root(), fmt::format("{}/gt-closing{}", scene_dir(c), take_suffix(c.take)));
   if (!taken) return std::unexpected(taken.error());
   auto shot = std::make_shared<DurableShot>(std::move(*taken));
-  auto check = check_static(gt_linear_, shot->frame.linear, plan_.check, &gt_exposure_, &shot->frame.metadata.exposure);
+  auto closing = check_input(shot->frame.path, shot->frame.linear);
+  if (!closing) return std::unexpected(closing.error());
+  auto check = check_static(gt_linear_, *closing, plan_.check, &gt_exposure_, &shot->frame.metadata.exposure);
   const bool same = check && check->is_static;
   auto sources = detect_light_sources(to_luminance(shot->frame.linear));
   auto verdict = std::make_shared<nlohmann::json>(nlohmann::json{
