@@ -2,10 +2,13 @@
 #include "mocks/sim/renderer.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
 #include <opencv2/imgproc.hpp>
+
+#include "mocks/sim/splat_lowrank.h"
 
 namespace flarerig::sim {
 namespace {
@@ -23,7 +26,9 @@ struct SceneLayers {
   std::vector<PlacedSource> sources;  // in image coordinates
 };
 
-SceneLayers scene_layers(const SimWorld& world, const SceneFaults& f) {
+// `olpf` false: the caller folds the optical low-pass filter into the PSF instead (only without a pose:
+// the filter must come before a warp).
+SceneLayers scene_layers(const SimWorld& world, const SceneFaults& f, bool olpf = true) {
   SceneLayers out;
   cv::Mat bg = world.background;
   if (f.moving_object) {
@@ -35,9 +40,11 @@ SceneLayers scene_layers(const SimWorld& world, const SceneFaults& f) {
   // The sensor's optical low-pass filter, applied before the pose: the procedural world has hard edges
   // that alias on the pixel grid, and a sub-pixel warp of aliased content is not a shift (it would make
   // the true camera motion itself uncertain by ~0.05 px).
-  cv::Mat filtered;  // never in place: `bg` may share the world's pixels
-  cv::GaussianBlur(bg, filtered, cv::Size(), kOlpfSigmaPx, kOlpfSigmaPx, cv::BORDER_REFLECT);
-  bg = filtered;
+  if (olpf) {
+    cv::Mat filtered;  // never in place: `bg` may share the world's pixels
+    cv::GaussianBlur(bg, filtered, cv::Size(), kOlpfSigmaPx, kOlpfSigmaPx, cv::BORDER_REFLECT);
+    bg = filtered;
+  }
   const cv::Point2d c = world.centre();
   out.background = bg;
   if (f.pose.rotation_deg != 0) {
@@ -126,51 +133,6 @@ cv::Mat fft_convolve_full(const cv::Mat& patch, const cv::Mat& kernel) {
   return a(cv::Rect(0, 0, full.width, full.height)).clone();
 }
 
-// Background through the PSF core (separable, full resolution) plus the tail (reduced resolution).
-cv::Mat background_through_lens(const cv::Mat& bg_band, const cv::Mat& psf, const RenderOptions& o) {
-  const int n = psf.rows, c = n / 2, rc = std::min(o.core_radius, c - 1);
-  cv::Rect core_rect(c - rc, c - rc, 2 * rc + 1, 2 * rc + 1);
-  cv::Mat core = psf(core_rect).clone();
-  cv::Mat tail = psf.clone();
-  tail(core_rect).setTo(0);
-
-  // Core: rank-limited separable filtering (sepFilter2D correlates, so kernels are flipped).
-  cv::Mat w, u, vt;
-  cv::SVD::compute(core, w, u, vt);
-  cv::Mat out(bg_band.size(), CV_32F, cv::Scalar(0)), part;
-  for (int i = 0; i < std::min(o.core_rank, core.rows); ++i) {
-    float s = std::sqrt(w.at<float>(i));
-    cv::Mat ky = u.col(i) * s, kx = vt.row(i).t() * s;
-    cv::flip(ky, ky, 0);
-    cv::flip(kx, kx, 0);
-    cv::sepFilter2D(bg_band, part, CV_32F, kx, ky, cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
-    out += part;
-  }
-  // Tail: the background is dim and the tail smooth, so 1/f resolution is enough.
-  const int f = std::max(1, o.tail_factor);
-  if (f == 1) return out + fft_convolve(bg_band, tail);
-  // Block M of the reduced tail sums the displacements [f*M - h, f*M - h + f - 1] (h = f/2), so the
-  // PSF centre sits in the middle of block 0 (to within half a pixel when f is even).
-  const int h = f / 2, blocks = c / f + 1;
-  const int side = (2 * blocks + 1) * f;
-  cv::Mat padded(side, side, CV_32F, cv::Scalar(0));
-  const int offset = blocks * f + h - c;
-  tail.copyTo(padded(cv::Rect(offset, offset, n, n) & cv::Rect(0, 0, side, side)));
-  cv::Mat tail_small;
-  cv::resize(padded, tail_small, cv::Size(side / f, side / f), 0, 0, cv::INTER_AREA);
-  tail_small *= static_cast<float>(f * f);  // block sums, not averages
-  // Background: pad to a multiple of f with zeros, block-average, convolve, interpolate back.
-  const cv::Size padded_size((bg_band.cols + f - 1) / f * f, (bg_band.rows + f - 1) / f * f);
-  cv::Mat bg_padded(padded_size, CV_32F, cv::Scalar(0));
-  bg_band.copyTo(bg_padded(cv::Rect(0, 0, bg_band.cols, bg_band.rows)));
-  cv::Mat bg_small, lit_small, lit;
-  cv::resize(bg_padded, bg_small, cv::Size(padded_size.width / f, padded_size.height / f), 0, 0, cv::INTER_AREA);
-  lit_small = fft_convolve(bg_small, tail_small);
-  cv::resize(lit_small, lit, padded_size, 0, 0, cv::INTER_LINEAR);
-  out += lit(cv::Rect(0, 0, bg_band.cols, bg_band.rows));
-  return out;
-}
-
 }  // namespace
 
 cv::Mat translate_band_limited(const cv::Mat& image, double dx, double dy) {
@@ -227,8 +189,42 @@ cv::Mat fft_convolve(const cv::Mat& image, const cv::Mat& kernel) {
 
 namespace {
 
+// One footprint's spectrum at the size shared by all sources of a frame (CCS, CV_32F).
+cv::Mat padded_spectrum(const cv::Mat& patch, cv::Size dft) {
+  cv::Mat s(dft, CV_32F, cv::Scalar(0));
+  patch.copyTo(s(cv::Rect(0, 0, patch.cols, patch.rows)));
+  cv::dft(s, s, 0, patch.rows);
+  return s;
+}
+
+struct Footprint {
+  cv::Mat patch;  // unit sum
+  cv::Point origin;
+};
+
+// The sources' radiance inside the frame as 1/f block means (the input of their far tails).
+cv::Mat sources_block_means(const std::vector<Footprint>& fps, const std::vector<PlacedSource>& sources, cv::Size frame, int f) {
+  cv::Mat small(lowrank_small_size(frame, f), CV_32FC3, cv::Scalar::all(0));
+  for (size_t i = 0; i < fps.size(); ++i) {
+    const cv::Mat& p = fps[i].patch;
+    const cv::Vec3f flux = sources[i].flux / static_cast<double>(f * f);
+    for (int y = 0; y < p.rows; ++y) {
+      const int yy = fps[i].origin.y + y;
+      if (yy < 0 || yy >= frame.height) continue;
+      for (int x = 0; x < p.cols; ++x) {
+        const int xx = fps[i].origin.x + x;
+        if (xx >= 0 && xx < frame.width) small.at<cv::Vec3f>(yy / f, xx / f) += flux * p.at<float>(y, x);
+      }
+    }
+  }
+  return small;
+}
+
 cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const SourcePsf* source_psf, const SceneFaults& faults, const RenderOptions& o) {
-  SceneLayers layers = scene_layers(world, faults);
+  // Without a pose the optical low-pass filter is the same linear operator applied to the PSF (once,
+  // 512^2 px) instead of to the frame; with one it must come before the warp (scene_layers).
+  const bool olpf_in_psf = faults.pose.identity();
+  SceneLayers layers = scene_layers(world, faults, !olpf_in_psf);
   if (source_psf) {
     // Natural vignetting of the background: cos^4 of each pixel's field angle (the sim's 35 mm lens on
     // a 36 mm wide sensor, as field_psf.h).
@@ -242,19 +238,56 @@ cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const Source
       }
     }
   }
-  std::vector<cv::Mat> bg_bands;
-  cv::split(layers.background, bg_bands);
-  std::vector<cv::Mat> lit(3);
-  for (int b = 0; b < 3; ++b) lit[b] = background_through_lens(bg_bands[b], psf.band[b], o);
-  cv::Mat img;
-  cv::merge(lit, img);
+  const cv::Size size = layers.background.size();
+  std::array<cv::Mat, 3> bg_psf;  // fresh matrices: the caller's PSF must not be blurred in place
+  for (int b = 0; b < 3; ++b) {
+    if (olpf_in_psf) cv::GaussianBlur(psf.band[b], bg_psf[b], cv::Size(), kOlpfSigmaPx, kOlpfSigmaPx, cv::BORDER_CONSTANT);
+    else bg_psf[b] = psf.band[b];
+  }
+  const LowRankPsf lens = prepare_lowrank(bg_psf, psf.band, {o.core_radius, o.core_rank, std::max(1, o.tail_factor), o.source_radius});
+  std::vector<Footprint> fps;
   for (const auto& s : layers.sources) {
-    const PsfSet& here = source_psf ? (*source_psf)(s.at) : psf;
-    const int half = here.size() / 2;
-    cv::Point origin;
-    cv::Mat fp = source_footprint(s, origin);
-    for (int b = 0; b < 3; ++b)
-      add_patch(img, b, fft_convolve_full(fp, here.band[b]), origin - cv::Point(half, half), s.flux[b] * here.throughput);
+    Footprint fp;
+    fp.patch = source_footprint(s, fp.origin);
+    fps.push_back(std::move(fp));
+  }
+  // With one PSF for the field, the sources' far tails join the background's low-resolution pass.
+  const bool shared = !source_psf && !fps.empty();
+  const cv::Mat sources_small = shared && !lens.far[0].empty() ? sources_block_means(fps, layers.sources, size, lens.factor) : cv::Mat();
+  cv::Mat img = lowrank_convolve(layers.background, sources_small, lens);
+  layers.background.release();
+  if (shared) {
+    // Near the source, the PSF itself (window W): one DFT size for all sources, one spectrum per band.
+    int largest = 0;
+    for (const auto& fp : fps) largest = std::max(largest, fp.patch.rows);
+    const int side = cv::getOptimalDFTSize(largest + lens.near[0].rows - 1), half = lens.near[0].rows / 2;
+    const cv::Size dft(side, side);
+    std::array<cv::Mat, 3> near;
+    for (int b = 0; b < 3; ++b) near[b] = padded_spectrum(lens.near[b], dft);
+    std::vector<std::array<cv::Mat, 3>> lit(fps.size());
+    cv::parallel_for_(cv::Range(0, static_cast<int>(fps.size())), [&](const cv::Range& r) {
+      for (int i = r.start; i < r.end; ++i) {
+        const cv::Mat spectrum = padded_spectrum(fps[static_cast<size_t>(i)].patch, dft);
+        const int n = fps[static_cast<size_t>(i)].patch.rows + lens.near[0].rows - 1;
+        for (int b = 0; b < 3; ++b) {
+          cv::Mat spec;
+          cv::mulSpectrums(spectrum, near[b], spec, 0);
+          cv::dft(spec, spec, cv::DFT_INVERSE | cv::DFT_SCALE, n);
+          lit[static_cast<size_t>(i)][b] = spec(cv::Rect(0, 0, n, n));
+        }
+      }
+    });
+    for (size_t i = 0; i < fps.size(); ++i)
+      for (int b = 0; b < 3; ++b) add_patch(img, b, lit[i][b], fps[i].origin - cv::Point(half, half), layers.sources[i].flux[b]);
+  } else {
+    // A field-dependent lens: each source gets the whole PSF of its position.
+    for (size_t i = 0; i < fps.size(); ++i) {
+      const PlacedSource& s = layers.sources[i];
+      const PsfSet& here = (*source_psf)(s.at);
+      const int half = here.size() / 2;
+      for (int b = 0; b < 3; ++b)
+        add_patch(img, b, fft_convolve_full(fps[i].patch, here.band[b]), fps[i].origin - cv::Point(half, half), s.flux[b] * here.throughput);
+    }
   }
   add_ghosts(img, world, layers.sources);
   return img;

@@ -1,6 +1,7 @@
 // Image formation: scene radiance through the lens onto the sensor plane.
-// splat: bright sources get the full PSF (shifted copies, cost ~ number of sources); the dim background
-// gets the PSF core at full resolution plus the PSF tail at reduced resolution.
+// splat: bright sources get the PSF at full resolution within `source_radius` (a small FFT per source)
+// and its far tail at reduced resolution; the dim background gets a separable PSF core at full
+// resolution plus the rest of the PSF at reduced resolution (splat_lowrank.h).
 // reference: one full-frame FFT convolution of everything with the full PSF, to measure the shortcut.
 #pragma once
 #include <functional>
@@ -27,9 +28,10 @@ struct SceneFaults {
 };
 
 struct RenderOptions {
-  int core_radius = 6;   // background PSF core half-width, px (quality knob)
-  int tail_factor = 4;   // background PSF tail is applied at 1/tail_factor resolution (quality knob)
-  int core_rank = 3;     // separable rank of the core filter
+  int core_radius = 3;     // background PSF core half-width, px (quality knob)
+  int tail_factor = 4;     // the rest of the PSF is applied at 1/tail_factor resolution (1: exact)
+  int core_rank = 1;       // separable rank of the core filter
+  int source_radius = 192; // light sources get the full-resolution PSF within this radius, px
 };
 
 // Linear zero-padded convolution (same size as `image`), kernel centred at (cols/2, rows/2), via DFT.

@@ -40,6 +40,43 @@ TEST(Renderer, SplatMatchesTheFullFftReference) {
   }
 }
 
+// #13 part 4: the fast path against the FFT reference where it is hardest: a wide PSF (512 px support,
+// the heavy lens: half its energy beyond 6 px, 2 % beyond 64 px), sources at the frame's edges and
+// sources bright enough to saturate the sensor (their far tails dominate the frame), with and without a
+// camera pose (without one the optical low-pass filter is folded into the PSF).
+TEST(Renderer, SplatWithinOneThousandthOfTheFftReferenceForAWidePsf) {
+  SceneOptions o;
+  o.size = {512, 384};
+  o.seed = 21;
+  o.light_sources = 5;
+  SimWorld w = make_night_scene(o);
+  w.lens = *lens_preset("heavy", 21);
+  w.sources.push_back({6.0, 200.0, 2.0, {4e5, 4e5, 4e5}});    // at the left edge, saturating
+  w.sources.push_back({300.0, 4.5, 1.5, {2e4, 3e4, 1e4}});    // at the top edge
+  w.sources.push_back({508.0, 380.0, 1.2, {1e4, 1e4, 2e4}});  // in the bottom-right corner
+  w.sources.push_back({256.0, 190.0, 3.0, {1e6, 8e5, 6e5}});  // saturating, mid-frame
+  PupilGrid wide;
+  wide.size = 512;
+  const PsfSet psf = make_psf_set(w.lens, wide);
+  for (const Pose pose : {Pose{}, Pose{0.3, -0.2, 0}}) {
+    SceneFaults f;
+    f.pose = pose;
+    const cv::Mat ref = render_reference(w, psf, f);
+    const cv::Mat fast = render_splat(w, psf, f);
+    EXPECT_LT(relative_l1(fast, ref), 1e-3) << "pose dx " << pose.dx;
+    // Per band too: no band may carry the error while the others hide it.
+    std::vector<cv::Mat> a, b;
+    cv::split(fast, a);
+    cv::split(ref, b);
+    for (int band = 0; band < 3; ++band) EXPECT_LT(relative_l1(a[band], b[band]), 1e-3) << "band " << band;
+    // The saturating sources do saturate, and the edge sources are in the frame.
+    const cv::Mat raw = expose(fast, ExposureSettings{100, 1.0, 8, 35, "daylight"}, SensorModel{}, 3);
+    EXPECT_EQ(raw.at<cv::Vec3f>(190, 256)[1], 1.0f);
+    EXPECT_EQ(raw.at<cv::Vec3f>(200, 6)[1], 1.0f);
+    EXPECT_GT(ref.at<cv::Vec3f>(4, 300)[1], 100 * ref.at<cv::Vec3f>(60, 300)[1]) << "the top-edge source is lit";
+  }
+}
+
 TEST(Renderer, FftConvolutionConservesEnergyAwayFromBorders) {
   cv::Mat img(128, 128, CV_32F, cv::Scalar(0));
   img.at<float>(64, 64) = 1.0f;
