@@ -1,7 +1,7 @@
 // flarerig_bench: speed against error, printed as Markdown tables (bench/RESULTS.md records a run).
 //   static check (three quality settings) vs OpenCV phaseCorrelate (Hanning) and findTransformECC,
 //   on 512² sim pairs with moderate and heavy flare, and on a 24 MP pair;
-//   sim rendering: splat (quality knobs) vs the full-frame FFT reference.
+//   sim rendering: splat vs the full-frame FFT reference (render_bench.cpp).
 // Every pair has a known camera shift; error = |estimated - true| in pixels.
 #include <algorithm>
 #include <chrono>
@@ -23,6 +23,7 @@
 #include "bench/capture_loop_bench.h"
 #include "bench/engine_session_bench.h"
 #include "bench/psf_bench.h"
+#include "bench/render_bench.h"
 #include "bench/synth_bench.h"
 #include "bench/shared_catalog_bench.h"
 #include "daemon/analysis/static_check.h"
@@ -163,47 +164,6 @@ void bench_static(cv::Size size, const std::string& flare_lens, int n_pairs, boo
   print_rows(rows);
 }
 
-double rel_l1(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_L1) / cv::norm(b, cv::NORM_L1); }
-
-void bench_render(const std::vector<cv::Size>& sizes) {
-  std::printf("\n### Sim rendering: splat vs full-frame FFT reference (oil lens, 6 sources)\n\n");
-  std::printf("| frame | renderer | time ms | speed-up | relative L1 error |\n|---|---|---:|---:|---:|\n");
-  for (const cv::Size size : sizes) {
-    sim::SceneOptions so;
-    so.size = size;
-    so.seed = 5;
-    sim::SimWorld world = sim::make_night_scene(so);
-    world.lens = *sim::lens_preset("oil", 5);
-    const sim::PsfSet psf = sim::make_psf_set(world.lens, {});
-    auto t0 = Clock::now();
-    const cv::Mat ref = sim::render_reference(world, psf, {});
-    const double ref_ms = ms_since(t0);
-    std::printf("| %dx%d | full FFT (reference) | %.0f | 1.0 | 0 |\n", size.width, size.height, ref_ms);
-    if (std::getenv("FLARERIG_BENCH_PARTS")) {
-      sim::SimWorld bg_only = world;
-      bg_only.sources.clear();
-      t0 = Clock::now();
-      sim::render_splat(bg_only, psf, {});
-      std::printf("| %dx%d | (background only) | %.0f | | |\n", size.width, size.height, ms_since(t0));
-    }
-    struct Knob { const char* name; sim::RenderOptions o; };
-    const Knob knobs[] = {{"splat, core r6 rank 3, tail 1/4 (default)", {6, 4, 3}},
-                          {"splat, core r4 rank 2, tail 1/8 (fast)", {4, 8, 2}},
-                          {"splat, core r10 rank 5, tail 1/2 (fine)", {10, 2, 5}}};
-    for (const auto& k : knobs) {
-      double best = 1e300;
-      cv::Mat out;
-      for (int rep = 0; rep < 3; ++rep) {
-        t0 = Clock::now();
-        out = sim::render_splat(world, psf, {}, k.o);
-        best = std::min(best, ms_since(t0));
-      }
-      std::printf("| %dx%d | %s | %.0f | %.1f | %.2e |\n", size.width, size.height, k.name, best, ref_ms / best, rel_l1(out, ref));
-      std::fflush(stdout);
-    }
-  }
-}
-
 // Which part of the error comes from noise, light-source halos, and the lens change (--only diagnose).
 void diagnose() {
   {
@@ -286,9 +246,11 @@ int main(int argc, char** argv) {
   int shared_rows = 100000;
   app.add_option("--shared-rows", shared_rows, "Flare captures in the rig catalogue synced to PostgreSQL (--only shared-catalog)")
       ->check(CLI::Range(1000, 10000000));
+  int threads = 0;
+  app.add_option("--threads", threads, "OpenCV threads (default: one per CPU)")->check(CLI::Range(1, 256));
   CLI11_PARSE(app, argc, argv);
   if (quick) { pairs = std::min(pairs, 3); skip_24mp = true; }
-  cv::setNumThreads(cv::getNumberOfCPUs());
+  cv::setNumThreads(threads > 0 ? threads : cv::getNumberOfCPUs());
   std::printf("## flarerig bench (%d OpenCV threads)\n", cv::getNumThreads());
   if (only.empty() || only == "static") {
     if (!large_only) {
@@ -309,6 +271,6 @@ int main(int argc, char** argv) {
   if (only.empty() || only == "synth") flarerig::bench::synth_bench(quick);
   if (only.empty() || only == "shared-catalog") flarerig::bench::shared_catalog_bench(quick ? 20000 : shared_rows);
   if (only.empty() || only == "render")
-    bench_render(quick ? std::vector<cv::Size>{{512, 512}} : std::vector<cv::Size>{{512, 512}, {1024, 683}, {2048, 1365}});
+    flarerig::bench::render_bench(quick ? std::vector<cv::Size>{{1224, 816}} : std::vector<cv::Size>{{1224, 816}, {3000, 2000}, {6000, 4000}});
   return 0;
 }

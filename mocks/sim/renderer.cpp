@@ -203,9 +203,10 @@ struct Footprint {
 };
 
 // The sources' radiance inside the frame as 1/f block means (the input of their far tails).
-cv::Mat sources_block_means(const std::vector<Footprint>& fps, const std::vector<PlacedSource>& sources, cv::Size frame, int f) {
+cv::Mat sources_block_means(const std::vector<Footprint>& fps, const std::vector<PlacedSource>& sources, const std::vector<size_t>& which, cv::Size frame,
+                            int f) {
   cv::Mat small(lowrank_small_size(frame, f), CV_32FC3, cv::Scalar::all(0));
-  for (size_t i = 0; i < fps.size(); ++i) {
+  for (const size_t i : which) {
     const cv::Mat& p = fps[i].patch;
     const cv::Vec3f flux = sources[i].flux / static_cast<double>(f * f);
     for (int y = 0; y < p.rows; ++y) {
@@ -220,6 +221,38 @@ cv::Mat sources_block_means(const std::vector<Footprint>& fps, const std::vector
   return small;
 }
 
+// Each source in `which` through `kernels` (centred, odd, one size) by one small FFT each, added to `img`.
+void splat_sources(cv::Mat& img, const std::vector<Footprint>& fps, const std::vector<PlacedSource>& sources, const std::vector<size_t>& which,
+                   const std::array<cv::Mat, 3>& kernels) {
+  if (which.empty()) return;
+  int largest = 0;
+  for (const size_t i : which) largest = std::max(largest, fps[i].patch.rows);
+  const int k = kernels[0].rows, side = cv::getOptimalDFTSize(largest + k - 1);
+  const cv::Size dft(side, side);
+  std::array<cv::Mat, 3> kernel_spectra;
+  for (int b = 0; b < 3; ++b) kernel_spectra[b] = padded_spectrum(kernels[b], dft);
+  std::vector<std::array<cv::Mat, 3>> lit(which.size());
+  cv::parallel_for_(cv::Range(0, static_cast<int>(which.size())), [&](const cv::Range& r) {
+    for (int j = r.start; j < r.end; ++j) {
+      const Footprint& fp = fps[which[static_cast<size_t>(j)]];
+      const cv::Mat spectrum = padded_spectrum(fp.patch, dft);
+      const int n = fp.patch.rows + k - 1;
+      for (int b = 0; b < 3; ++b) {
+        cv::Mat spec;
+        cv::mulSpectrums(spectrum, kernel_spectra[b], spec, 0);
+        cv::dft(spec, spec, cv::DFT_INVERSE | cv::DFT_SCALE, n);
+        lit[static_cast<size_t>(j)][b] = spec(cv::Rect(0, 0, n, n));
+      }
+    }
+  });
+  for (size_t j = 0; j < which.size(); ++j)
+    for (int b = 0; b < 3; ++b) add_patch(img, b, lit[j][b], fps[which[j]].origin - cv::Point(k / 2, k / 2), sources[which[j]].flux[b]);
+}
+
+// A source carrying more than this share of the frame's light gets its whole PSF at full resolution: its
+// far tail at 1/f would be most of the frame's error (speckle of a small bright source).
+constexpr double kBrightShare = 0.1;
+
 cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const SourcePsf* source_psf, const SceneFaults& faults, const RenderOptions& o) {
   // Without a pose the optical low-pass filter is the same linear operator applied to the PSF (once,
   // 512^2 px) instead of to the frame; with one it must come before the warp (scene_layers).
@@ -227,7 +260,8 @@ cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const Source
   SceneLayers layers = scene_layers(world, faults, !olpf_in_psf);
   if (source_psf) {
     // Natural vignetting of the background: cos^4 of each pixel's field angle (the sim's 35 mm lens on
-    // a 36 mm wide sensor, as field_psf.h).
+    // a 36 mm wide sensor, as field_psf.h). Never in place on the world's own pixels.
+    if (layers.background.data == world.background.data) layers.background = layers.background.clone();
     const cv::Size size = layers.background.size();
     const double k = 36.0 / size.width / 35.0, cx = (size.width - 1) / 2.0, cy = (size.height - 1) / 2.0;
     for (int y = 0; y < size.height; ++y) {
@@ -251,34 +285,29 @@ cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const Source
     fp.patch = source_footprint(s, fp.origin);
     fps.push_back(std::move(fp));
   }
-  // With one PSF for the field, the sources' far tails join the background's low-resolution pass.
+  // With one PSF for the field, the sources' far tails join the background's low-resolution pass,
+  // except for the bright ones.
   const bool shared = !source_psf && !fps.empty();
-  const cv::Mat sources_small = shared && !lens.far[0].empty() ? sources_block_means(fps, layers.sources, size, lens.factor) : cv::Mat();
+  std::vector<size_t> ordinary, bright;
+  if (shared) {
+    double light = 0;  // the frame's light: the background (every 8th row) and the sources
+    for (int y = 0; y < size.height; y += 8) {
+      const cv::Scalar row = cv::sum(layers.background.row(y));
+      light += 8 * (row[0] + row[1] + row[2]);
+    }
+    for (const auto& s : layers.sources) light += s.flux[0] + s.flux[1] + s.flux[2];
+    for (size_t i = 0; i < fps.size(); ++i) {
+      const cv::Vec3d& flux = layers.sources[i].flux;
+      (lens.far[0].empty() || flux[0] + flux[1] + flux[2] <= kBrightShare * light ? ordinary : bright).push_back(i);
+    }
+  }
+  const cv::Mat sources_small =
+      !ordinary.empty() && !lens.far[0].empty() ? sources_block_means(fps, layers.sources, ordinary, size, lens.factor) : cv::Mat();
   cv::Mat img = lowrank_convolve(layers.background, sources_small, lens);
   layers.background.release();
   if (shared) {
-    // Near the source, the PSF itself (window W): one DFT size for all sources, one spectrum per band.
-    int largest = 0;
-    for (const auto& fp : fps) largest = std::max(largest, fp.patch.rows);
-    const int side = cv::getOptimalDFTSize(largest + lens.near[0].rows - 1), half = lens.near[0].rows / 2;
-    const cv::Size dft(side, side);
-    std::array<cv::Mat, 3> near;
-    for (int b = 0; b < 3; ++b) near[b] = padded_spectrum(lens.near[b], dft);
-    std::vector<std::array<cv::Mat, 3>> lit(fps.size());
-    cv::parallel_for_(cv::Range(0, static_cast<int>(fps.size())), [&](const cv::Range& r) {
-      for (int i = r.start; i < r.end; ++i) {
-        const cv::Mat spectrum = padded_spectrum(fps[static_cast<size_t>(i)].patch, dft);
-        const int n = fps[static_cast<size_t>(i)].patch.rows + lens.near[0].rows - 1;
-        for (int b = 0; b < 3; ++b) {
-          cv::Mat spec;
-          cv::mulSpectrums(spectrum, near[b], spec, 0);
-          cv::dft(spec, spec, cv::DFT_INVERSE | cv::DFT_SCALE, n);
-          lit[static_cast<size_t>(i)][b] = spec(cv::Rect(0, 0, n, n));
-        }
-      }
-    });
-    for (size_t i = 0; i < fps.size(); ++i)
-      for (int b = 0; b < 3; ++b) add_patch(img, b, lit[i][b], fps[i].origin - cv::Point(half, half), layers.sources[i].flux[b]);
+    splat_sources(img, fps, layers.sources, ordinary, lens.near);   // near the source, the PSF itself (window W)
+    splat_sources(img, fps, layers.sources, bright, lens.whole);
   } else {
     // A field-dependent lens: each source gets the whole PSF of its position.
     for (size_t i = 0; i < fps.size(); ++i) {

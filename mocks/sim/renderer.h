@@ -1,6 +1,6 @@
 // Image formation: scene radiance through the lens onto the sensor plane.
-// splat: bright sources get the PSF at full resolution within `source_radius` (a small FFT per source)
-// and its far tail at reduced resolution; the dim background gets a separable PSF core at full
+// splat: light sources get the PSF at full resolution within `source_radius` (a small FFT per source)
+// and its far tail at reduced resolution (one carrying > 10 % of the frame's light: the whole PSF); the dim background gets a separable PSF core at full
 // resolution plus the rest of the PSF at reduced resolution (splat_lowrank.h).
 // reference: one full-frame FFT convolution of everything with the full PSF, to measure the shortcut.
 #pragma once
@@ -31,7 +31,7 @@ struct RenderOptions {
   int core_radius = 3;     // background PSF core half-width, px (quality knob)
   int tail_factor = 4;     // the rest of the PSF is applied at 1/tail_factor resolution (1: exact)
   int core_rank = 1;       // separable rank of the core filter
-  int source_radius = 192; // light sources get the full-resolution PSF within this radius, px
+  int source_radius = 128; // light sources get the full-resolution PSF within this radius, px
 };
 
 // Linear zero-padded convolution (same size as `image`), kernel centred at (cols/2, rows/2), via DFT.

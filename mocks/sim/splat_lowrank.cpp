@@ -134,6 +134,7 @@ LowRankPsf prepare_lowrank(const std::array<cv::Mat, 3>& background, const std::
   const int hn = std::min(c, static_cast<int>(std::ceil(r_out)));
   cv::parallel_for_(cv::Range(0, 3), [&](const cv::Range& r) {
     for (int b = r.start; b < r.end; ++b) {
+      out.whole[b] = src[b];
       cv::Mat tail = psf[b].clone();
       tail(core_rect) -= core_sum;  // what the core leaves out goes into the tail
       if (out.factor == 1) {        // no shortcut: the tail at full resolution, sources get the whole PSF

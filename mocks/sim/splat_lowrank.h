@@ -10,7 +10,8 @@
 // divided by the response of D then U there, so the low-resolution path passes PSF − C's transfer
 // instead of a blurred copy of it. A light source is bright, so it gets the PSF itself within the window
 // W (radius `source_radius`, a raised-cosine edge) by a small FFT per source, and only the far tail
-// outside it at low resolution. Error and speed against the full-frame FFT: bench/RESULTS.md.
+// outside it at low resolution (a source carrying a large share of the frame's light gets the whole PSF:
+// renderer.cpp). Error and speed against the full-frame FFT: bench/RESULTS.md.
 #pragma once
 #include <array>
 #include <vector>
@@ -23,7 +24,7 @@ struct LowRankOptions {
   int core_radius = 3;     // C's half-width, px
   int core_rank = 1;       // C's separable rank
   int factor = 4;          // f: the tail's resolution is 1/f (1: the tail at full resolution, exact)
-  int source_radius = 192; // W's radius: sources get the full-resolution PSF within it
+  int source_radius = 128; // W's radius: sources get the full-resolution PSF within it
 };
 
 // A PSF set (bands B, G, R) prepared for a frame (CV_32F kernels). The core is one for the three bands
@@ -35,6 +36,7 @@ struct LowRankPsf {
   std::array<cv::Mat, 3> tail;  // f > 1: K at 1/f (centred); f = 1: PSF − C at full resolution
   std::array<cv::Mat, 3> near;  // W · PSF (centred, odd size): what a source gets at full resolution
   std::array<cv::Mat, 3> far;   // K_far at 1/f (centred); empty when W covers the whole PSF or f = 1
+  std::array<cv::Mat, 3> whole; // the sources' PSF (centred, odd size): for a source too bright for K_far
 };
 
 // `background` and `sources` may differ (the background's may include the sensor's low-pass filter).

@@ -77,6 +77,23 @@ TEST(Renderer, SplatWithinOneThousandthOfTheFftReferenceForAWidePsf) {
   }
 }
 
+// The fast path folds the sensor's low-pass filter into a copy of the PSF and vignettes a copy of the
+// background: the caller's world and PSF stay as they were, so a second render is the same image.
+TEST(Renderer, SplatLeavesTheWorldAndThePsfUntouched) {
+  SimWorld w = small_world("oil");
+  const PsfSet psf = make_psf_set(w.lens, {});
+  const cv::Mat background = w.background.clone(), band = psf.band[1].clone();
+  const cv::Mat first = render_splat(w, psf, {});
+  GlassGeometry glass;
+  glass.distance_mm = 12;
+  FieldPsf field(*lens_preset("oil", 21, glass), {});
+  const SourcePsf at = [&](cv::Point2d p) -> const PsfSet& { return field.at_pixel(p, w.size()); };
+  render_splat(w, field.at_shift({0, 0}), at, {});
+  EXPECT_EQ(cv::norm(w.background, background, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(psf.band[1], band, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(render_splat(w, psf, {}), first, cv::NORM_INF), 0.0);
+}
+
 TEST(Renderer, FftConvolutionConservesEnergyAwayFromBorders) {
   cv::Mat img(128, 128, CV_32F, cv::Scalar(0));
   img.at<float>(64, 64) = 1.0f;
