@@ -202,23 +202,19 @@ struct Footprint {
   cv::Point origin;
 };
 
-// The sources' radiance inside the frame as 1/f block means (the input of their far tails).
-cv::Mat sources_block_means(const std::vector<Footprint>& fps, const std::vector<PlacedSource>& sources, const std::vector<size_t>& which, cv::Size frame,
-                            int f) {
-  cv::Mat small(lowrank_small_size(frame, f), CV_32FC3, cv::Scalar::all(0));
-  for (const size_t i : which) {
-    const cv::Mat& p = fps[i].patch;
-    const cv::Vec3f flux = sources[i].flux / static_cast<double>(f * f);
-    for (int y = 0; y < p.rows; ++y) {
-      const int yy = fps[i].origin.y + y;
-      if (yy < 0 || yy >= frame.height) continue;
-      for (int x = 0; x < p.cols; ++x) {
-        const int xx = fps[i].origin.x + x;
-        if (xx >= 0 && xx < frame.width) small.at<cv::Vec3f>(yy / f, xx / f) += flux * p.at<float>(y, x);
-      }
-    }
-  }
-  return small;
+// A footprint's part inside the frame as 1/f block means (the input of its far tail).
+SmallSource block_means(const Footprint& fp, const cv::Vec3d& flux, cv::Size frame, int f) {
+  SmallSource out;
+  out.flux = flux;
+  const cv::Rect in_frame = cv::Rect(fp.origin, fp.patch.size()) & cv::Rect(0, 0, frame.width, frame.height);
+  if (in_frame.area() == 0) return out;
+  out.origin = {in_frame.x / f, in_frame.y / f};
+  const cv::Point end((in_frame.br().x - 1) / f, (in_frame.br().y - 1) / f);
+  out.patch = cv::Mat(end.y - out.origin.y + 1, end.x - out.origin.x + 1, CV_32F, cv::Scalar(0));
+  for (int y = in_frame.y; y < in_frame.br().y; ++y)
+    for (int x = in_frame.x; x < in_frame.br().x; ++x)
+      out.patch.at<float>(y / f - out.origin.y, x / f - out.origin.x) += fp.patch.at<float>(y - fp.origin.y, x - fp.origin.x) / static_cast<float>(f * f);
+  return out;
 }
 
 // Each source in `which` through `kernels` (centred, odd, one size) by one small FFT each, added to `img`.
@@ -301,9 +297,13 @@ cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const Source
       (lens.far[0].empty() || flux[0] + flux[1] + flux[2] <= kBrightShare * light ? ordinary : bright).push_back(i);
     }
   }
-  const cv::Mat sources_small =
-      !ordinary.empty() && !lens.far[0].empty() ? sources_block_means(fps, layers.sources, ordinary, size, lens.factor) : cv::Mat();
-  cv::Mat img = lowrank_convolve(layers.background, sources_small, lens);
+  std::vector<SmallSource> far_tails;
+  if (!lens.far[0].empty())
+    for (const size_t i : ordinary) {
+      SmallSource small = block_means(fps[i], layers.sources[i].flux, size, lens.factor);
+      if (!small.patch.empty()) far_tails.push_back(std::move(small));
+    }
+  cv::Mat img = lowrank_convolve(layers.background, far_tails, lens);
   layers.background.release();
   if (shared) {
     splat_sources(img, fps, layers.sources, ordinary, lens.near);   // near the source, the PSF itself (window W)

@@ -151,7 +151,7 @@ LowRankPsf prepare_lowrank(const std::array<cv::Mat, 3>& background, const std::
   return out;
 }
 
-cv::Mat lowrank_convolve(const cv::Mat& bg, const cv::Mat& sources_small, const LowRankPsf& p) {
+cv::Mat lowrank_convolve(const cv::Mat& bg, const std::vector<SmallSource>& sources, const LowRankPsf& p) {
   cv::Mat out, part;
   for (size_t i = 0; i < p.core_x.size(); ++i) {
     cv::sepFilter2D(bg, i == 0 ? out : part, CV_32F, p.core_x[i], p.core_y[i], cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
@@ -177,12 +177,37 @@ cv::Mat lowrank_convolve(const cv::Mat& bg, const cv::Mat& sources_small, const 
     cv::copyMakeBorder(bg, bg_padded, 0, padded.height - bg.rows, 0, padded.width - bg.cols, cv::BORDER_CONSTANT, 0);
     cv::resize(bg_padded, bg_small, small_size, 0, 0, cv::INTER_AREA);
   }
-  std::vector<cv::Mat> src_bands(3);
   cv::split(bg_small, bands);
-  if (!sources_small.empty() && !p.far[0].empty()) cv::split(sources_small, src_bands);
+  cv::Mat none;
   cv::parallel_for_(cv::Range(0, 3), [&](const cv::Range& r) {
-    for (int b = r.start; b < r.end; ++b) bands[b] = fft_convolve_pair(bands[b], p.tail[b], src_bands[b], p.far[b]);
+    for (int b = r.start; b < r.end; ++b) bands[b] = fft_convolve_pair(bands[b], p.tail[b], none, none);
   });
+  // The sources' far tails, each by a small FFT at 1/f (a source is a few blocks; one spectrum per source).
+  if (!sources.empty() && !p.far[0].empty()) {
+    int largest = 0;
+    for (const auto& s : sources) largest = std::max({largest, s.patch.rows, s.patch.cols});
+    const int k = p.far[0].rows, side = cv::getOptimalDFTSize(largest + k - 1);
+    std::array<cv::Mat, 3> far;
+    for (int b = 0; b < 3; ++b) {
+      far[b] = cv::Mat(side, side, CV_32F, cv::Scalar(0));
+      p.far[b].copyTo(far[b](cv::Rect(0, 0, k, k)));
+      cv::dft(far[b], far[b], 0, k);
+    }
+    for (const auto& s : sources) {
+      cv::Mat spectrum(side, side, CV_32F, cv::Scalar(0)), lit_source;
+      s.patch.copyTo(spectrum(cv::Rect(0, 0, s.patch.cols, s.patch.rows)));
+      cv::dft(spectrum, spectrum, 0, s.patch.rows);
+      const cv::Rect full(s.origin - cv::Point(k / 2, k / 2), cv::Size(s.patch.cols + k - 1, s.patch.rows + k - 1));
+      const cv::Rect clipped = full & cv::Rect(0, 0, small_size.width, small_size.height);
+      if (clipped.area() == 0) continue;
+      for (int b = 0; b < 3; ++b) {
+        cv::mulSpectrums(spectrum, far[b], lit_source, 0);
+        cv::dft(lit_source, lit_source, cv::DFT_INVERSE | cv::DFT_SCALE, full.height);
+        cv::Mat roi = bands[b](clipped);
+        cv::scaleAdd(lit_source(clipped - full.tl()), s.flux[b], roi, roi);
+      }
+    }
+  }
   cv::merge(bands, lit_small);
   // U: bilinear, block centre to block centre.
   cv::resize(lit_small, lit, padded, 0, 0, cv::INTER_LINEAR);

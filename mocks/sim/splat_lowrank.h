@@ -42,10 +42,15 @@ struct LowRankPsf {
 // `background` and `sources` may differ (the background's may include the sensor's low-pass filter).
 LowRankPsf prepare_lowrank(const std::array<cv::Mat, 3>& background, const std::array<cv::Mat, 3>& sources, const LowRankOptions& options);
 
-// background ⊛ PSF (CV_32FC3, same size), plus the low-resolution far tails of the sources:
-// `sources_small` is the sources' radiance as 1/f block means (CV_32FC3 of lowrank_small_size; empty:
-// none).
-cv::Mat lowrank_convolve(const cv::Mat& background, const cv::Mat& sources_small, const LowRankPsf& psf);
+// A light source as 1/f block means of its unit-sum footprint (the part inside the frame), for its far tail.
+struct SmallSource {
+  cv::Mat patch;     // CV_32F
+  cv::Point origin;  // top-left, in blocks
+  cv::Vec3d flux;
+};
+
+// background ⊛ PSF (CV_32FC3, same size), plus the far tails (K_far) of `sources`.
+cv::Mat lowrank_convolve(const cv::Mat& background, const std::vector<SmallSource>& sources, const LowRankPsf& psf);
 
 // Size of the 1/f block-mean image of a frame (padded up to a multiple of f).
 cv::Size lowrank_small_size(cv::Size frame, int factor);
