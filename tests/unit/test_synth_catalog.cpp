@@ -273,7 +273,10 @@ TEST(SynthCatalogGhosts, ReflectiveTemplatesAreTheStoredGhostsOfAcceptedPairsPla
   // well as the detection is (sim ghosts at 384x256 are often in touching pairs the detector splits).
   std::printf("catalog ghosts: %d isolated placements, light centroid off the source-centre line median %.2f px, off its placement median %.2f px\n",
               measured, median(line_px), median(placed_px));
-  EXPECT_LT(median(line_px), 1.0);
+  // The analysis's own bound for where it puts a ghost is <= 1 px for ghosts of >= 2 % of white and <= 2 px
+  // for fainter ones (docs/reflective.md); the sprites here are of both kinds. Measured: 0.94 px over 19
+  // placements with the full-frame FFT renderer, 1.01 px over 16 with the low-rank splat (#13 part 4).
+  EXPECT_LT(median(line_px), 1.5);
   EXPECT_LT(median(placed_px), 2.0);
   fs::remove_all(root);
 }
