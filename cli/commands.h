@@ -31,6 +31,7 @@ struct DaemonAddress;
 void add_calibrate_command(CLI::App& app, Action& action, const DaemonAddress& daemon);
 void add_calibration_queries(CLI::App* catalog, Action& action);
 void add_operator_commands(CLI::App& app, Action& action, const DaemonAddress& daemon);
+void add_ping_command(CLI::App& app, Action& action, const DaemonAddress& daemon);
 
 // Prints "flarerig: <message>" to stderr; returns the exit code for the error kind
 // (2 bad input, 3 not found, 4 device busy/claimed/disconnected, 1 anything else).

@@ -66,6 +66,7 @@ int main(int argc, char** argv) {
   flarerig::cli::add_report_command(app, action);
   flarerig::cli::add_calibrate_command(app, action, daemon);
   flarerig::cli::add_operator_commands(app, action, daemon);
+  flarerig::cli::add_ping_command(app, action, daemon);
   app.footer(
       "Examples:\n"
       "  flarerig sim render --out gt.png --lens clean\n"

@@ -7,7 +7,11 @@ set -uo pipefail
 bin="$1"
 work=$(mktemp -d)
 daemon=
-cleanup() { [ -n "$daemon" ] && kill "$daemon" 2>/dev/null; rm -rf "$work"; }
+cleanup() {
+  [ -n "$daemon" ] && kill "$daemon" 2>/dev/null && wait "$daemon" 2>/dev/null
+  mountpoint -q "$work/full-disk" 2>/dev/null && umount "$work/full-disk"
+  rm -rf "$work"
+}
 trap cleanup EXIT
 pass=0; failed=0
 check() { if eval "$2"; then pass=$((pass+1)); else echo "FAIL: $1"; failed=$((failed+1)); fi; }
@@ -273,6 +277,48 @@ check "clock jump: the wall clock stepped back a day mid-session and the session
 check "clock jump: captured_at shows the step (a later shot dated a day before the GT), the row order is the shooting order" \
   "[ \"\$(sql $r \"SELECT count(*) FROM capture f, capture g WHERE g.kind = 'gt' AND f.id > g.id AND julianday(g.captured_at) - julianday(f.captured_at) > 0.9\")\" -ge 1 ]"
 stop_daemon
+
+# The disk fills up on a real (tmpfs) filesystem: the shot that cannot be written suspends the session and
+# leaves no .part behind; clients are served meanwhile; a resume on the still-full disk suspends again; a
+# SIGTERM + restart keeps the session suspended with its reason and moves nothing into quarantine/; once
+# there is room, resume finishes with every shot catalogued once. Needs root (mount); skipped otherwise.
+full=$work/full-disk
+mkdir -p "$full"
+if [ "$(id -u)" -eq 0 ] && mount -t tmpfs -o size=6m tmpfs "$full" 2>/dev/null; then
+  r=$full/root
+  start_daemon "$r"
+  F session start --operator ana --scenes 1 --degradations 1 --shots 3 > /dev/null
+  F confirm > /dev/null; F confirm > /dev/null  # cleaned; positioned: the GT is shot
+  for _ in $(seq 200); do [ "$(F status --json 2>/dev/null | jq -r .prompt.kind)" = degrade ] && break; sleep 0.05; done
+  avail=$(df -k --output=avail "$full" | tail -1)
+  dd if=/dev/zero of="$full/filler" bs=4k count=$(( (avail - 100) / 4 )) 2>/dev/null  # 100 KB left: less than a frame
+  F confirm --degradation oil > /dev/null
+  for _ in $(seq 200); do [ "$(state)" = suspended ] && break; sleep 0.05; done
+  F status --json > "$work/full.json"
+  check "disk full: the shot that cannot be written suspends the session, saying so" \
+    "jq -e '.state == \"suspended\" and (.fault | test(\"disk full\"))' '$work/full.json' > /dev/null"
+  check "disk full: no .part is left in the dataset" "[ -z \"\$(find $r -name '*.part')\" ]"
+  F ping -n 50 --json > "$work/full-ping.json"
+  check "disk full: clients are served while suspended (50 pings and statuses, each under 250 ms)" \
+    "jq -e '.state == \"suspended\" and .ping.max_ms < 250 and .status.max_ms < 250' '$work/full-ping.json' > /dev/null"
+  F resume > /dev/null
+  for _ in $(seq 200); do [ "$(state)" = suspended ] && break; sleep 0.05; done
+  check "disk full: a resume on the still-full disk suspends again, no .part left" \
+    "[ \"\$(state)\" = suspended ] && [ -z \"\$(find $r -name '*.part')\" ]"
+  stop_daemon
+  start_daemon "$r"
+  F status --json > "$work/full-restart.json"
+  check "disk full: after SIGTERM + restart the session is still suspended with its reason; nothing went to quarantine/" \
+    "jq -e '.state == \"suspended\" and (.fault | test(\"disk full\"))' '$work/full-restart.json' > /dev/null && [ -z \"\$(find $r -name '*.part')\" ] && [ -z \"\$(find $r/quarantine -type f 2>/dev/null)\" ]"
+  rm -f "$full/filler"
+  drive "$r"; rc=$?
+  check "disk full: with room again the session finishes, every shot catalogued once, verify ok" \
+    "[ $rc -eq 0 ] && [ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind = 'flare'\")/\$(sql $r \"SELECT count(*) FROM pair WHERE verdict = 'accepted'\")\" = 3/3 ] && files_match_rows $r && '$bin/flarerig' catalog verify --root '$r' > /dev/null"
+  stop_daemon
+  umount "$full"
+else
+  echo "SKIP: disk full (needs root to mount a small tmpfs)"
+fi
 
 echo "daemon: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]
