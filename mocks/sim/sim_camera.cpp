@@ -121,7 +121,12 @@ FieldPsf& SimCamera::current_field_psf() {
   if (it != field_cache_.end()) return *it->second;
   PupilGrid grid = options_.grid;
   grid.oversampling = options_.grid.oversampling * settings_.aperture_f / 8.0;
-  return *field_cache_.emplace(key, std::make_unique<FieldPsf>(world_->lens, grid)).first->second;
+  // The beam's footprint on the glass is the entrance pupil at the locked aperture, f / N across: a source's
+  // footprint shift d tan(theta) is a larger part of it at f/16 than at f/4.
+  LensState lens = world_->lens;
+  lens.glass.footprint_radius_mm = FieldOptics{}.focal_length_mm / (2 * settings_.aperture_f);
+  if (lens.glass.radius_mm < lens.glass.footprint_radius_mm) lens.glass.radius_mm = lens.glass.footprint_radius_mm;
+  return *field_cache_.emplace(key, std::make_unique<FieldPsf>(lens, grid)).first->second;
 }
 
 Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {

@@ -10,6 +10,7 @@
 #include "drivers/core/image_io.h"
 #include "mocks/sim/field_psf.h"
 #include "mocks/sim/renderer.h"
+#include "mocks/sim/sim_camera.h"
 
 namespace flarerig {
 namespace {
@@ -101,6 +102,38 @@ void expect_fitted_d(double d) {
 TEST(PsfField, TheFitFindsDAt12mm) { expect_fitted_d(12); }
 TEST(PsfField, TheFitFindsDAt18mm) { expect_fitted_d(18); }
 TEST(PsfField, TheFitFindsDAt25mm) { expect_fitted_d(25); }
+
+// The sim camera's footprint follows the locked aperture (f / N across), so a calibration at f/4 or f/16
+// fits about the same d as at f/8 (before, the sim kept the f/8 footprint and the fit reported d * 8 / N:
+// 36 mm at f/4, 9 mm at f/16). Not as well as at f/8: the similarity's ov^1.5 shape was measured at f/8,
+// and the mean of three draws is 15.0 mm at f/4 (-17 %) and 19.9 mm at f/16 (+11 %), one draw 12.3 mm.
+TEST(PsfField, TheSimCamerasFootprintFollowsTheApertureAndTheFitFindsDAtF4AndF16) {
+  const double d = 18;
+  for (double n : {4.0, 16.0}) {
+    double sum = 0;
+    for (std::uint64_t seed : {1, 2, 3}) {
+      auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene({}));
+      world->lens = oil_at(d, seed);
+      sim::SimCamera camera(world, {});
+      ASSERT_TRUE(camera.open());
+      ExposureSettings s = *camera.settings();
+      s.aperture_f = n;
+      ASSERT_TRUE(camera.lock(s));
+      sim::FieldPsf& field = camera.current_field_psf();
+      EXPECT_NEAR(2 * field.lens().glass.footprint_radius_mm, kOptics.focal_length_mm / n, 1e-12);
+      FieldFitOptions o = sim_optics();
+      o.f_number = n;
+      auto r = analyze_psf_field(radial_field(field), kFrame, kMaxRadius, {}, o);
+      ASSERT_TRUE(r) << r.error().message;
+      ASSERT_TRUE(r->fit.fitted_d_mm) << "f/" << n << ": " << r->fit.note;
+      std::printf("f/%.0f, d %.0f mm, seed %d: fitted %.2f mm\n", n, d, static_cast<int>(seed), *r->fit.fitted_d_mm);
+      EXPECT_NEAR(*r->fit.fitted_d_mm, d, 0.35 * d) << "f/" << n << ", seed " << seed;
+      sum += *r->fit.fitted_d_mm;
+    }
+    std::printf("f/%.0f: mean fitted d %.2f mm\n", n, sum / 3);
+    EXPECT_NEAR(sum / 3, d, 0.2 * d) << "f/" << n << ": the mean of three draws";
+  }
+}
 
 TEST(PsfField, ContaminationOnTheStopStaysSimilarEverywhere) {
   sim::FieldPsf field(oil_at(0), {});
