@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "mocks/sim/slider_scene.h"
+
 namespace flarerig::sim {
 
 std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources, const std::vector<GhostSpec>& specs, cv::Point2d c, cv::Size size,
@@ -33,7 +35,7 @@ std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources, con
 std::vector<GhostTruth> ghost_truth(const SimWorld& world) {
   std::vector<cv::Point2d> sources;
   std::vector<cv::Vec3d> fluxes;
-  for (const auto& s : world.sources) sources.push_back({s.x, s.y}), fluxes.push_back(s.flux);
+  for (const auto& s : world.sources) sources.push_back(cv::Point2d{s.x, s.y} + parallax_px(world, s.depth_m)), fluxes.push_back(s.flux);
   return ghost_truth(sources, world.ghosts, world.ghost_centre(), world.size(), fluxes);
 }
 

@@ -23,7 +23,7 @@ struct GhostTruth {
 std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources, const std::vector<GhostSpec>& specs, cv::Point2d centre, cv::Size size,
                                     const std::vector<cv::Vec3d>& fluxes = {});
 
-// The world's own sources (GT pose) and its decentred ghost centre.
+// The world's own sources (GT pose, at the world's slider position) and its decentred ghost centre.
 std::vector<GhostTruth> ghost_truth(const SimWorld& world);
 
 }  // namespace flarerig::sim

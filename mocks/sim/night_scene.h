@@ -17,6 +17,16 @@ struct LightSource {
   double x = 0, y = 0;     // world (GT image) pixel coordinates
   double radius = 1.5;     // emitting disc radius, px
   cv::Vec3d flux;          // total per band (B, G, R), radiance units x px^2
+  double depth_m = 0;      // distance from the camera; 0: infinitely far (no parallax on the slider)
+};
+
+// A scene layer at a depth (slider_scene.h): premultiplied radiance and coverage, `margin_px` wider than
+// the frame on the left and right so that a camera translation brings hidden content into view.
+struct DepthLayer {
+  cv::Mat radiance;  // CV_32FC3, premultiplied by alpha, frame width + 2 margin_px
+  cv::Mat alpha;     // CV_32FC1, same size
+  double depth_m = 0;
+  int margin_px = 0;
 };
 
 // A reflective ghost: ghost centre = c - k (s - c), a blurred, tinted disc.
@@ -35,6 +45,12 @@ struct SimWorld {
   LensState lens;
   std::uint64_t seed = 1;
   cv::Point2d ghost_centre_offset{0, 0};  // decentred lens: the ghosts' optical centre = centre() + this
+  // Just enough 3D for a multi-view sequence (slider_scene.h): a pinhole camera of focal length
+  // `focal_px` translated by `slider_mm` along the image x axis sees each layer and source at depth Z
+  // shifted by -focal_px * slider / Z. No layers: `background` is the scene, at any slider position.
+  std::vector<DepthLayer> layers;  // far to near; `background` holds their composite at slider 0
+  double focal_px = 0;
+  double slider_mm = 0;
   cv::Size size() const { return background.size(); }
   cv::Point2d centre() const { return {(background.cols - 1) / 2.0, (background.rows - 1) / 2.0}; }
   cv::Point2d ghost_centre() const { return centre() + ghost_centre_offset; }

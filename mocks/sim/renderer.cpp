@@ -7,6 +7,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "mocks/sim/slider_scene.h"
+
 namespace flarerig::sim {
 namespace {
 
@@ -25,9 +27,9 @@ struct SceneLayers {
 
 SceneLayers scene_layers(const SimWorld& world, const SceneFaults& f) {
   SceneLayers out;
-  cv::Mat bg = world.background;
+  cv::Mat bg = world.layers.empty() ? world.background : composite_layers(world);  // the slider's parallax
   if (f.moving_object) {
-    bg = world.background.clone();
+    bg = bg.clone();
     cv::Point2d tl = f.object_top_left;
     if (tl.x < 0) tl = {0.06 * bg.cols, 0.78 * bg.rows};
     draw_moving_object(bg, f.object_area, tl, world.seed);
@@ -48,7 +50,7 @@ SceneLayers scene_layers(const SimWorld& world, const SceneFaults& f) {
   // static check's own error, so the sim would not know its own truth).
   if (f.pose.dx != 0 || f.pose.dy != 0) out.background = translate_band_limited(out.background, f.pose.dx, f.pose.dy);
   for (const auto& s : world.sources)
-    out.sources.push_back({apply_pose(f.pose, {s.x, s.y}, c), s.radius, s.flux * f.source_flicker});
+    out.sources.push_back({apply_pose(f.pose, cv::Point2d{s.x, s.y} + parallax_px(world, s.depth_m), c), s.radius, s.flux * f.source_flicker});
   return out;
 }
 
