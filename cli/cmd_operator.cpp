@@ -20,7 +20,34 @@ struct PlanArgs {
   int iso = 0;
   double shutter = 0, aperture = 0;
   bool json = false;
+  // session start --kind multiview
+  std::string kind = "capture", slider;
+  int views = 5;
+  double step_mm = 50, sharpness_ratio = 0.6;
 };
+
+void add_multiview_options(CLI::App* cmd, PlanArgs& a) {
+  cmd->add_option("--kind", a.kind, "capture (GT + flare pairs, the default) or multiview (V views of one static scene, for ghosts and reconstruction)")
+      ->check(CLI::IsMember({"capture", "multiview"}))
+      ->capture_default_str();
+  cmd->add_option("--views", a.views, "multiview: views V (at least 3: two views cannot tell a ghost from the scene point it covers)")
+      ->capture_default_str();
+  cmd->add_option("--slider", a.slider, "multiview: who moves the camera between views: omit (you, prompted with the step), sim (the sim rig's slider) or grbl:PORT (a GRBL axis, X)");
+  cmd->add_option("--step-mm", a.step_mm, "multiview: camera translation between views, mm")->capture_default_str();
+  cmd->add_option("--sharpness-ratio", a.sharpness_ratio, "multiview: a take less sharp than this fraction of the first view's is kept as blurred and shot again")
+      ->capture_default_str();
+}
+
+nlohmann::json multiview_plan_json(const PlanArgs& a) {
+  nlohmann::json p = {{"operator", a.operator_name}, {"notes", a.notes}, {"views", a.views}, {"slider", a.slider}, {"step_mm", a.step_mm},
+                      {"sharpness_ratio", a.sharpness_ratio}};
+  nlohmann::json settings = nlohmann::json::object();
+  if (a.iso) settings["iso"] = a.iso;
+  if (a.shutter > 0) settings["shutter_s"] = a.shutter;
+  if (a.aperture > 0) settings["aperture_f"] = a.aperture;
+  if (!settings.empty()) p["settings"] = settings;
+  return p;
+}
 
 void add_plan_options(CLI::App* cmd, PlanArgs& a) {
   cmd->add_option("--operator", a.operator_name, "Who is at the rig (stored with the session)")->required();
@@ -82,14 +109,24 @@ void add_operator_commands(CLI::App& app, Action& action, const DaemonAddress& d
   auto start_args = std::make_shared<PlanArgs>();
   auto* start = session->add_subcommand("start", "Start a session; then answer the prompts with confirm / retake / ...");
   add_plan_options(start, *start_args);
+  add_multiview_options(start, *start_args);
   start->add_flag("--json", start_args->json, "Print the daemon's status as JSON");
   start->footer("Example (then answer each prompt: flarerig status shows it):\n"
                 "  flarerig session start --operator ana --scenes 2 --degradations 3 --shots 2 --closing-gt\n"
                 "  flarerig confirm                                    # cleaned, positioned\n"
                 "  flarerig confirm --degradation oil --note \"thumb smear\"\n"
-                "A session is S scenes x (N GT shots + K degradations x M flare shots); every flare shot pairs with its scene's GT.");
+                "A session is S scenes x (N GT shots + K degradations x M flare shots); every flare shot pairs with its scene's GT.\n\n"
+                "Multi-view sequence (reflective ghosts move against the scene when the camera moves):\n"
+                "  flarerig session start --kind multiview --operator ana --views 5 --step-mm 50             # you move the camera\n"
+                "  flarerig session start --kind multiview --operator ana --views 7 --slider grbl:/dev/ttyUSB0 --step-mm 30\n"
+                "  flarerig confirm                                    # framed (then: moved, after each view)\n"
+                "Each view: the exposure lock is read back, the view is checked for blur against the first one (a blurred\n"
+                "take is kept as rejected and shot again), its ghosts are analysed and stored. --scenes/--shots do not apply.");
   start->callback([&action, &daemon, start_args] {
-    action = [&daemon, start_args] { return simple_call(daemon, "start", {{"plan", plan_json(*start_args)}}, start_args->json); };
+    action = [&daemon, start_args] {
+      if (start_args->kind == "multiview") return simple_call(daemon, "multiview", {{"plan", multiview_plan_json(*start_args)}}, start_args->json);
+      return simple_call(daemon, "start", {{"plan", plan_json(*start_args)}}, start_args->json);
+    };
   });
   auto run_args = std::make_shared<PlanArgs>();
   auto attach = std::make_shared<bool>(false);

@@ -36,6 +36,9 @@ void print_status(const nlohmann::json& s, bool answer_hint) {
     std::printf("  last");
     print_shot(s["last_shot"]);
   }
+  if (s.contains("last_view") && s["last_view"].is_object() && !s.contains("event"))
+    std::printf("  last view %d (take %d): %s%s\n", s["last_view"].value("view", 0), s["last_view"].value("take", 0), s["last_view"].value("path", "").c_str(),
+                s["last_view"].contains("message") ? ("\n    " + s["last_view"].value("message", "")).c_str() : "");
   if (s.contains("summary") && s["summary"].is_object()) print_summary(s["summary"]);
   if (s.contains("calibration") && s["calibration"].is_object()) print_calibration(s["calibration"]);
 }
@@ -72,7 +75,15 @@ void print_event(const nlohmann::json& e) {
   else if (kind == "calibration_frame")
     std::printf("  frame %-5s %-44s point %d, %g s\n", e["frame"].value("kind", "").c_str(), e["frame"].value("path", "").c_str(), e["frame"].value("point", 0),
                 e["frame"].value("exposure_s", 0.0));
-  else if (kind == "calibration_analysing") std::printf("  all frames shot: analysing\n");
+  else if (kind == "view" || kind == "view_blurred") {
+    const auto& v = e["view"];
+    std::printf("  view %d take %d %-40s sharpness %.3g%s", v.value("view", 0), v.value("take", 0), v.value("path", "").c_str(), v.value("sharpness", 0.0),
+                v.value("accepted", false) ? "" : " BLURRED");
+    if (v.contains("slider_mm")) std::printf("  slider %g mm", v.value("slider_mm", 0.0));
+    if (v.contains("ghosts")) std::printf("  %d source(s), %d ghost(s), centre %s", v.value("light_sources", 0), v.value("ghosts", 0), v.value("centre_constraint", "").c_str());
+    std::printf("\n");
+    if (v.contains("message")) std::printf("    %s\n", v.value("message", "").c_str());
+  } else if (kind == "calibration_analysing") std::printf("  all frames shot: analysing\n");
   else if (kind == "calibration_done") std::printf("  calibration done: %s\n", e["result"].dump().c_str());
   std::fflush(stdout);
 }

@@ -1,6 +1,6 @@
 # Libraries of the daemon that the CLI reuses: catalogue, analysis, capture (and later the flarerigd binary).
 add_library(flarerig_catalog STATIC
-  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp catalog/synth_queries.cpp ${FLARERIG_MIGRATIONS_CPP})
+  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp catalog/view_store.cpp catalog/synth_queries.cpp ${FLARERIG_MIGRATIONS_CPP})
 # Ghost analyses per capture (the catalogue side of flarerig_analysis's ghost model).
 add_library(flarerig_ghost_store STATIC catalog/ghost_store.cpp)
 target_link_libraries(flarerig_ghost_store PUBLIC flarerig_catalog flarerig_analysis PRIVATE flarerig_warnings)
@@ -10,7 +10,7 @@ target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nloh
 add_library(flarerig_analysis STATIC
   analysis/light_sources.cpp analysis/subpixel_shift.cpp analysis/scene_change.cpp analysis/static_check.cpp analysis/motion_fit.cpp analysis/static_verdict.cpp analysis/reduced_level.cpp analysis/static_check_input.cpp
   analysis/overlay.cpp analysis/psf_similarity.cpp analysis/psf_field.cpp analysis/psf_field_curve.cpp analysis/psf_field_input.cpp analysis/psf_heatmap.cpp
-  analysis/ghost_candidates.cpp analysis/ghost_model.cpp analysis/ghost_analysis.cpp analysis/ghost_overlay.cpp)
+  analysis/ghost_candidates.cpp analysis/ghost_model.cpp analysis/ghost_analysis.cpp analysis/ghost_overlay.cpp analysis/sharpness.cpp)
 target_link_libraries(flarerig_analysis PUBLIC flarerig_core nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
 
 add_library(flarerig_capture STATIC capture/shot_recorder.cpp)
@@ -26,8 +26,8 @@ target_link_libraries(flarerig_backends PUBLIC flarerig_drivers flarerig_sim fla
 # standalone calibrate and the demo use it; unit tests drive the core directly).
 add_library(flarerig_engine STATIC engine/plan.cpp engine/capture_protocol.cpp engine/camera_lock.cpp engine/engine_core.cpp
   engine/capture_kind.cpp engine/capture_shoot.cpp engine/capture_status.cpp engine/calibration_plan.cpp engine/calibration_kind.cpp
-  engine/calibration_analysis.cpp engine/session_start.cpp engine/engine_host.cpp engine/scripted_session.cpp engine/reconcile.cpp)
-target_link_libraries(flarerig_engine PUBLIC flarerig_capture flarerig_backends PRIVATE flarerig_warnings)
+  engine/calibration_analysis.cpp engine/multiview_plan.cpp engine/multiview_kind.cpp engine/session_start.cpp engine/engine_host.cpp engine/scripted_session.cpp engine/reconcile.cpp)
+target_link_libraries(flarerig_engine PUBLIC flarerig_capture flarerig_ghost_store flarerig_backends PRIVATE flarerig_warnings)
 
 # The socket API and the flarerigd binary.
 add_library(flarerig_api STATIC api/json_line_server.cpp api/engine_api.cpp api/request_line.cpp)

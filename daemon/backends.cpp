@@ -10,6 +10,7 @@
 #endif
 #include "mocks/firmware/sim_plate.h"
 #include "mocks/sim/sim_camera.h"
+#include "mocks/sim/sim_slider.h"
 #include "mocks/sim/sim_lens_operator.h"
 #ifdef FLARERIG_WITH_GPHOTO2
 #include "drivers/gphoto2/gphoto2_camera.h"
@@ -77,6 +78,7 @@ Result<Rig> make_sim_rig(const SimRigOptions& so) {
     o.extra_sources = coupled->sources;
   }
   rig.camera = std::make_unique<sim::SimCamera>(world, o);
+  rig.slider = std::make_unique<sim::SimSlider>(world, scene);
   rig.lens = std::make_unique<sim::SimLensOperator>(world, scene);
   rig.description = "sim rig " + std::to_string(so.width) + "x" + std::to_string(so.height) + (so.faults.empty() ? "" : ", faults " + so.faults);
   return rig;

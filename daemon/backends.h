@@ -22,6 +22,7 @@ DeviceRegistry make_default_registry();
 struct Rig {
   std::unique_ptr<Camera> camera;
   std::unique_ptr<Plate> plate;  // may be null: a rig without a point-source plate
+  std::unique_ptr<Plate> slider; // the sim rig's camera slider (multi-view sequences, `--slider sim`); null on a real rig
   std::unique_ptr<LensOperator> lens;
   std::string description;
 };

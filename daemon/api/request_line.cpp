@@ -76,7 +76,7 @@ Result<nlohmann::json> parse_request_params(std::string_view body) {
 
 Status check_request_params(const std::string& method, const nlohmann::json& p) {
   if (method == "ping" || method == "status" || method == "subscribe") return {};
-  if (method == "start" || method == "calibrate") {
+  if (method == "start" || method == "calibrate" || method == "multiview") {
     if (!p.contains("plan") || !p["plan"].is_object()) return fail(ErrorCode::BadInput, method + " needs a 'plan' object");
     return {};
   }
@@ -91,7 +91,7 @@ Status check_request_params(const std::string& method, const nlohmann::json& p) 
   if (method == "abort") return check_string(p, "reason", false);
   if (method == "retake" || method == "skip" || method == "regt" || method == "resume") return {};
   return fail(ErrorCode::BadInput, "unknown method '" + method +
-                                       "' (status, start, confirm, retake, skip, regt, calibrate, pause, resume, abort, subscribe, ping)");
+                                       "' (status, start, confirm, retake, skip, regt, calibrate, multiview, pause, resume, abort, subscribe, ping)");
 }
 
 nlohmann::json error_reply(const nlohmann::json& id, const std::string& code, const std::string& message) {

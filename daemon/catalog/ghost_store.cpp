@@ -8,6 +8,11 @@ namespace flarerig {
 Status store_ghost_analysis(Catalog& catalog, RowId capture_id, std::optional<RowId> pair_id, const GhostAnalysis& a) {
   auto tx = Transaction::begin(catalog.db());
   if (!tx) return std::unexpected(tx.error());
+  if (auto s = write_ghost_analysis(catalog, capture_id, pair_id, a); !s) return s;
+  return tx->commit();
+}
+
+Status write_ghost_analysis(Catalog& catalog, RowId capture_id, std::optional<RowId> pair_id, const GhostAnalysis& a) {
   for (const char* sql : {"DELETE FROM ghost WHERE capture_id = ?1", "DELETE FROM ghost_analysis WHERE capture_id = ?1"}) {
     auto st = catalog.db().prepare(sql);
     if (!st) return std::unexpected(st.error());
@@ -43,7 +48,7 @@ Status store_ghost_analysis(Catalog& catalog, RowId capture_id, std::optional<Ro
     }
     if (auto s = gs->run(); !s) return s;
   }
-  return tx->commit();
+  return {};
 }
 
 Result<nlohmann::json> load_ghost_analysis(Catalog& catalog, RowId capture_id) {

@@ -88,6 +88,10 @@ Result<nlohmann::json> EngineHost::execute(const std::string& method, const nloh
     auto plan = calibration_plan_from_json(p.value("plan", nlohmann::json()));
     if (!plan) return std::unexpected(plan.error());
     s = start_calibration(core_, catalog_, rig_, *plan);
+  } else if (method == "multiview") {
+    auto plan = multiview_plan_from_json(p.value("plan", nlohmann::json()));
+    if (!plan) return std::unexpected(plan.error());
+    s = start_multiview(core_, catalog_, rig_, *plan);
   } else if (method == "confirm" || method == "retake" || method == "skip" || method == "regt") {
     s = core_.answer(method, p);
   } else if (method == "pause") {

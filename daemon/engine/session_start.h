@@ -4,13 +4,17 @@
 #include "daemon/backends.h"
 #include "daemon/engine/calibration_plan.h"
 #include "daemon/engine/engine_core.h"
+#include "daemon/engine/multiview_plan.h"
 #include "daemon/engine/plan.h"
 
 namespace flarerig {
 
 Status start_capture(EngineCore& core, Catalog& catalog, Rig& rig, const SessionPlan& plan);
 Status start_calibration(EngineCore& core, Catalog& catalog, Rig& rig, const CalibrationPlan& plan);
-// The open capture session or calibration run of the dataset, if any, as it was committed.
+// A multi-view sequence; the plan's slider is "" (the operator moves the camera), "sim" (the sim rig's
+// slider) or "grbl:PORT" (a GRBL axis through the plate driver).
+Status start_multiview(EngineCore& core, Catalog& catalog, Rig& rig, const MultiviewPlan& plan);
+// The open capture session, calibration run or multi-view sequence of the dataset, if any, as it was committed.
 Status restore_open_session(EngineCore& core, Catalog& catalog, Rig& rig);
 
 }  // namespace flarerig

@@ -7,6 +7,8 @@
 #include <charconv>
 #include <sstream>
 
+#include <opencv2/imgproc.hpp>
+
 #include "drivers/core/image_io.h"
 
 namespace flarerig::sim {
@@ -51,12 +53,19 @@ Result<std::vector<ScheduledFault>> parse_faults(const std::string& spec) {
       f.kind = ScheduledFault::Kind::MovingObject;
     } else if (name == "flicker") {
       f.kind = ScheduledFault::Kind::Flicker;
+    } else if (name == "blur") {
+      f.kind = ScheduledFault::Kind::Blur;
+      if (fields.size() > 1) {
+        auto v = parse_number(fields[1]);
+        if (!v || *v <= 0) return fail(ErrorCode::BadInput, "fault '" + item + "': the blur sigma must be a number > 0");
+        f.blur_px = *v;
+      }
     } else if (name == "drop") {
       f.kind = ScheduledFault::Kind::DroppedFrame;
     } else if (name == "disconnect") {
       f.kind = ScheduledFault::Kind::Disconnect;
     } else {
-      return fail(ErrorCode::BadInput, "unknown fault '" + name + "' (known: bump, object, flicker, drop, disconnect)");
+      return fail(ErrorCode::BadInput, "unknown fault '" + name + "' (known: bump, object, flicker, drop, disconnect, blur)");
     }
     out.push_back(f);
   }
@@ -143,9 +152,13 @@ Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
         disconnected_ = true;
         open_ = false;
         return fail(ErrorCode::Disconnected, "sim camera disconnected during shot " + std::to_string(shot), true);
+      case ScheduledFault::Kind::Blur: break;  // applied to the rendered image below
     }
   }
   faults.pose = pose_;
+  double blur_px = 0;
+  for (const auto& f : options_.faults)
+    if (f.at_shot == shot && f.kind == ScheduledFault::Kind::Blur) blur_px = f.blur_px;
   cv::Mat irradiance;
   const SimWorld* scene = world_.get();
   SimWorld with_extra;
@@ -162,6 +175,7 @@ Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
   } else {
     irradiance = render_splat(*scene, current_psf(), faults, options_.render);
   }
+  if (blur_px > 0) cv::GaussianBlur(irradiance, irradiance, cv::Size(), blur_px, blur_px, cv::BORDER_REFLECT);
   Frame frame;
   const std::uint64_t base = options_.noise_seed ? options_.noise_seed : world_->seed * 7919;
   frame.linear = expose(irradiance, settings_, options_.sensor, base * 1000003 + static_cast<std::uint64_t>(shot));

@@ -274,5 +274,18 @@ check "clock jump: captured_at shows the step (a later shot dated a day before t
   "[ \"\$(sql $r \"SELECT count(*) FROM capture f, capture g WHERE g.kind = 'gt' AND f.id > g.id AND julianday(g.captured_at) - julianday(f.captured_at) > 0.9\")\" -ge 1 ]"
 stop_daemon
 
+# 9. A multi-view sequence on the sim slider (issue #15): every view shot, its ghosts analysed, the
+# sequence catalogued; fewer than 3 views refused with the reason.
+r=$work/multiview
+start_daemon "$r" || echo "FAIL: daemon did not start"
+F session start --kind multiview --operator ana --views 2 > "$work/mv2.out" 2> "$work/mv2.err"; rc=$?
+check "multiview: 2 views refused with the reason" "[ $rc -ne 0 ] && grep -q 'at least 3 views' '$work/mv2.err' '$work/mv2.out'"
+F session start --kind multiview --operator ana --views 4 --slider sim --step-mm 40 > /dev/null
+check "multiview: the first prompt asks to frame the scene" "[ \"\$(F status --json | jq -r .prompt.kind)\" = position ]"
+drive "$r"; rc=$?
+check "multiview --slider sim: done, 4 views accepted at 0/40/80/120 mm, each with its ghost analysis, every file with its row" \
+  "[ $rc = 0 ] && [ \"\$(sql $r \"SELECT group_concat(slider_mm, ',') FROM (SELECT slider_mm FROM view_capture WHERE accepted = 1 ORDER BY view_idx)\")\" = '0.0,40.0,80.0,120.0' ] && [ \"\$(sql $r \"SELECT count(*) FROM ghost_analysis\")\" = 4 ] && [ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind = 'view'\")\" = 4 ] && files_match_rows $r"
+stop_daemon
+
 echo "daemon: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]

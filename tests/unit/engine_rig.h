@@ -38,6 +38,7 @@ class EngineRig {
   Status restore() { return restore_open_session(*core_, catalog_, rig_); }
   Status start(const SessionPlan& p) { return start_capture(*core_, catalog_, rig_, p); }
   Status calibrate(const CalibrationPlan& p) { return start_calibration(*core_, catalog_, rig_, p); }
+  Status multiview(const MultiviewPlan& p) { return start_multiview(*core_, catalog_, rig_, p); }
   Status confirm(const ConfirmArgs& a) {
     nlohmann::json p = nlohmann::json::object();
     if (!a.degradation_kind.empty()) p["degradation"] = a.degradation_kind;

@@ -2,8 +2,8 @@
 // session passes it, a forked child runs the session and is SIGKILLed there; the test then restarts on
 // the same dataset root (reconcile, restore) and finishes. Each planned shot must exist exactly once, no
 // file may lack a row or a quarantine record, the catalogue must be intact and the session must end
-// done, never aborted. Capture sessions (with a pause, a resume and a device fault on the way) and
-// calibration runs.
+// done, never aborted. Capture sessions (with a pause, a resume and a device fault on the way),
+// calibration runs and multi-view sequences (on the sim slider, with a blurred take shot again).
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -42,15 +42,27 @@ CalibrationPlan calibration_plan() {
   return p;
 }
 
+MultiviewPlan multiview_plan() {
+  MultiviewPlan p;
+  p.operator_name = "crash";
+  p.views = 3;
+  p.slider = "sim";
+  p.step_mm = 40;
+  return p;
+}
+
+enum class Kind { Capture, Calibration, Multiview };
+
 // Answers every prompt the way an operator would, pausing once and resuming; resumes after faults.
 // Returns the final state.
-EngineState drive_to_end(EngineRig& r, bool calibration) {
+EngineState drive_to_end(EngineRig& r, Kind kind) {
+  const bool calibration = kind == Kind::Calibration;
   if (auto s = r.restore(); !s) ADD_FAILURE() << s.error().message;
   if (!r.core().open()) {
     // Killed after the session's last commit: it is done already. Killed before the start committed: start.
     if (r.count("SELECT count(*) FROM session") > 0)
       return r.count("SELECT count(*) FROM session WHERE status = 'done'") > 0 ? EngineState::Done : EngineState::Aborted;
-    auto s = calibration ? r.calibrate(calibration_plan()) : r.start(capture_plan());
+    auto s = calibration ? r.calibrate(calibration_plan()) : kind == Kind::Multiview ? r.multiview(multiview_plan()) : r.start(capture_plan());
     if (!s) ADD_FAILURE() << s.error().message;
   }
   bool paused_once = false;
@@ -58,7 +70,7 @@ EngineState drive_to_end(EngineRig& r, bool calibration) {
     switch (r.state()) {
       case EngineState::Running:
         r.step();
-        if (calibration && !paused_once && r.status()["cursor"].value("slot", 0) == 1) {
+        if (kind != Kind::Capture && !paused_once && r.status()["cursor"].value(calibration ? "slot" : "view", 0) == 1) {
           paused_once = true;
           (void)r.pause(true);
         }
@@ -76,7 +88,7 @@ EngineState drive_to_end(EngineRig& r, bool calibration) {
       continue;
     }
     if (prompt == "degrade") (void)r.confirm({st["cursor"].value("degradation", 0) == 0 ? "oil" : "dust", "crash test"});
-    else if (prompt == "rejected" || prompt == "undetermined") (void)r.retake();
+    else if (prompt == "rejected" || prompt == "undetermined" || prompt == "blurred") (void)r.retake();
     else (void)r.confirm({});
   }
   return r.state();
@@ -89,11 +101,14 @@ int files_under(const fs::path& dir) {
   return n;
 }
 
-class EveryCrashPoint : public ::testing::TestWithParam<bool> {};
+class EveryCrashPoint : public ::testing::TestWithParam<Kind> {};
 
 TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
-  const bool calibration = GetParam();
-  const fs::path base = fs::temp_directory_path() / ("flarerig-crash-" + std::to_string(::getpid()) + (calibration ? "-cal" : "-cap"));
+  const Kind kind = GetParam();
+  const bool calibration = kind == Kind::Calibration;
+  const char* faults = kind == Kind::Capture ? "disconnect@3" : kind == Kind::Multiview ? "blur@2" : "";
+  const fs::path base = fs::temp_directory_path() /
+                        ("flarerig-crash-" + std::to_string(::getpid()) + (calibration ? "-cal" : kind == Kind::Multiview ? "-mv" : "-cap"));
   int survived = 0, runs = 0;
   for (const char* point : kCrashPoints) {
     for (int n = 1; n < 100; ++n) {
@@ -103,9 +118,9 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
       ASSERT_GE(child, 0);
       if (child == 0) {
         arm_crash_point(point, n);
-        EngineRig r(root, calibration ? "" : "disconnect@3", calibration);
+        EngineRig r(root, faults, calibration);
         (void)reconcile_dataset(r.catalog());
-        std::_Exit(drive_to_end(r, calibration) == EngineState::Done ? 0 : 3);
+        std::_Exit(drive_to_end(r, kind) == EngineState::Done ? 0 : 3);
       }
       int status = 0;
       ::waitpid(child, &status, 0);
@@ -120,7 +135,7 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
         EngineRig r(root, "", calibration);
         auto report = reconcile_dataset(r.catalog());
         ASSERT_TRUE(report) << report.error().message;
-        const EngineState end = drive_to_end(r, calibration);
+        const EngineState end = drive_to_end(r, kind);
         const std::string at = std::string(point) + ":" + std::to_string(n);
         bool ok = end == EngineState::Done;
         EXPECT_EQ(end, EngineState::Done) << at;
@@ -135,6 +150,16 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
           EXPECT_EQ(r.count("SELECT count(*) FROM calibration_frame"), 6) << at;
           EXPECT_EQ(r.count("SELECT count(DISTINCT point_id || ':' || exposure_idx) FROM calibration_frame"), 6) << at;
           EXPECT_EQ(r.count("SELECT count(*) FROM calibration_point WHERE log_ncc IS NOT NULL"), 2) << at;
+        } else if (kind == Kind::Multiview) {
+          const auto views = r.count("SELECT count(*) FROM view_capture WHERE accepted = 1");
+          const auto distinct = r.count("SELECT count(DISTINCT view_idx) FROM view_capture WHERE accepted = 1");
+          const auto analysed = r.count("SELECT count(*) FROM ghost_analysis g JOIN view_capture v ON v.capture_id = g.capture_id WHERE v.accepted = 1");
+          ok = ok && views == 3 && distinct == 3 && analysed == 3 && r.count("SELECT count(*) FROM view_sequence WHERE reference_capture_id IS NOT NULL") == 1 &&
+               files_under(root / "sessions") == r.count("SELECT count(*) FROM capture");
+          EXPECT_EQ(views, 3) << at << ": each view accepted exactly once";
+          EXPECT_EQ(distinct, 3) << at;
+          EXPECT_EQ(analysed, 3) << at << ": every accepted view has its ghost analysis";
+          EXPECT_EQ(files_under(root / "sessions"), r.count("SELECT count(*) FROM capture")) << at << ": every file has its row";
         } else {
           const auto planned = r.count("SELECT count(*) FROM (SELECT DISTINCT degradation_id, seq FROM capture WHERE kind = 'flare' AND status = 'ok')");
           const auto ok_flares = r.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND status = 'ok'");
@@ -155,14 +180,16 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
     }
   }
   fs::remove_all(base);
-  std::printf("%s: %d/%d crash points survived (%zu points, every pass)\n", calibration ? "calibration run" : "capture session", survived, runs,
+  std::printf("%s: %d/%d crash points survived (%zu points, every pass)\n",
+              calibration ? "calibration run" : kind == Kind::Multiview ? "multiview sequence" : "capture session", survived, runs,
               kCrashPoints.size());
   EXPECT_EQ(survived, runs);
   EXPECT_GT(runs, 20) << "the sessions pass the crash points many times";
 }
 
-INSTANTIATE_TEST_SUITE_P(Kinds, EveryCrashPoint, ::testing::Values(false, true),
-                         [](const auto& info) { return info.param ? std::string("Calibration") : std::string("Capture"); });
+INSTANTIATE_TEST_SUITE_P(Kinds, EveryCrashPoint, ::testing::Values(Kind::Capture, Kind::Calibration, Kind::Multiview), [](const auto& info) {
+  return std::string(info.param == Kind::Calibration ? "Calibration" : info.param == Kind::Multiview ? "Multiview" : "Capture");
+});
 
 }  // namespace
 }  // namespace flarerig

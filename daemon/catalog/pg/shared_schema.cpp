@@ -299,6 +299,13 @@ constexpr const char* kPairOrder = R"SQL(
 CREATE INDEX pair_by_id ON pair(id);
 )SQL";
 
+// schema/0008_multiview.sql: a rig's captures may be views of a multi-view sequence; the shared catalogue
+// takes them like any other capture (the sequences themselves stay on the rig for now).
+constexpr const char* kViewCaptures = R"SQL(
+ALTER TABLE capture DROP CONSTRAINT capture_kind_check;
+ALTER TABLE capture ADD CONSTRAINT capture_kind_check CHECK (kind IN ('gt', 'flare', 'dark', 'psf', 'view'));
+)SQL";
+
 // Any number will do as long as every flarerig uses the same one: "FLRG".
 constexpr std::int64_t kSchemaLock = 0x464C5247;
 
@@ -306,7 +313,8 @@ constexpr std::int64_t kSchemaLock = 0x464C5247;
 
 const std::vector<SharedMigration>& shared_migrations() {
   static const std::vector<SharedMigration> all = {{1, "shared_0001_init", kInit}, {2, "shared_0002_reflective", kReflective},
-                                                     {3, "shared_0003_pair_order", kPairOrder}};
+                                                     {3, "shared_0003_pair_order", kPairOrder},
+                                                     {4, "shared_0004_view_captures", kViewCaptures}};
   return all;
 }
 
