@@ -10,7 +10,8 @@ packages=(build-essential cmake ninja-build pkg-config
   libgtest-dev libgmock-dev libbenchmark-dev gphoto2 jq faketime
   libcpp-httplib-dev chromium nodejs
   libpng-dev libtiff-dev libjpeg-dev libicu-dev
-  libpqxx-dev postgresql-15)
+  libpqxx-dev postgresql-15
+  colmap)
 # Only `./run.sh fuzz` needs these (clang 14 cannot compile libstdc++ 12's <expected>).
 fuzz_packages=(clang-16 libclang-rt-16-dev)
 # Only `./run.sh test-cluster` needs these.

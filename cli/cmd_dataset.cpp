@@ -6,6 +6,7 @@
 #include "cli/commands.h"
 #include "daemon/dataset/export.h"
 #include "daemon/dataset/export_tiles.h"
+#include "daemon/dataset/export_views.h"
 #include "daemon/dataset/pair_metrics.h"
 
 namespace flarerig::cli {
@@ -16,11 +17,30 @@ struct ExportArgs {
   bool copy = false, link = false, json = false, force = false;
   int crop = 0, stride = 0;
   PairFilterArgs filter;
+  std::int64_t sequence = 0;
+  double sensor_width_mm = 0;
 };
+
+// --layout colmap | nerfstudio: a multi-view sequence for reconstruction (export_views.h).
+int run_view_export(Catalog& cat, const ExportArgs& a) {
+  auto r = export_view_sequence(cat, {a.layout, a.out, a.sequence, a.sensor_width_mm, a.force});
+  if (!r) return report_error(r.error());
+  if (a.json) {
+    std::printf("%s\n", nlohmann::json{{"sequence", r->sequence_id}, {"views", r->views}, {"focal_px", r->focal_px ? nlohmann::json(*r->focal_px) : nlohmann::json(nullptr)},
+                                       {"note", r->note}}.dump(2).c_str());
+  } else {
+    std::printf("exported view sequence %lld: %d view(s) to %s/images", static_cast<long long>(r->sequence_id), r->views, a.out.c_str());
+    if (r->focal_px) std::printf(", %s with f = %.2f px", a.layout == "colmap" ? "cameras.txt" : "transforms.json", *r->focal_px);
+    std::printf("\n");
+    if (!r->note.empty()) std::printf("note: %s\n", r->note.c_str());
+  }
+  return 0;
+}
 
 int run_export(const ExportArgs& a) {
   auto cat = Catalog::open_read_only(a.root);
   if (!cat) return report_error(cat.error());
+  if (a.layout == "colmap" || a.layout == "nerfstudio") return run_view_export(*cat, a);
   auto f = a.filter.to_filter();
   if (!f) return report_error(f.error());
   ExportOptions o{a.layout, a.out, *f, a.copy, a.format, a.crop, a.stride, a.crop_policy, a.force};
@@ -81,7 +101,13 @@ void add_dataset_commands(CLI::App& app, Action& action) {
   auto* ex = app.add_subcommand("export", "Export pairs for training: input/ + gt/ (Flare7K/BasicSR style) or pairs.csv, with manifest.json");
   ex->add_option("--root", e->root, "Dataset root")->required();
   ex->add_option("--out", e->out, "Export directory (outside the dataset root)")->required();
-  ex->add_option("--layout", e->layout, "flare7k (input/ and gt/, matching names) or pairs-csv")->check(CLI::IsMember({"flare7k", "pairs-csv"}));
+  ex->add_option("--layout", e->layout,
+                 "flare7k (input/ and gt/, matching names), pairs-csv, or for a multi-view sequence colmap (images/ + cameras.txt) / "
+                 "nerfstudio (images/ + transforms.json)")
+      ->check(CLI::IsMember({"flare7k", "pairs-csv", "colmap", "nerfstudio"}));
+  ex->add_option("--sequence", e->sequence, "colmap / nerfstudio: the view sequence id (default: the newest)");
+  ex->add_option("--sensor-width-mm", e->sensor_width_mm,
+                 "colmap / nerfstudio: the sensor width, for the focal length in px (the sim camera's is known; a real body's is not in its metadata)");
   ex->add_option("--format", e->format, "png16 (linear), png8 (sRGB) or tiff (16-bit linear)")->check(CLI::IsMember({"png16", "png8", "tiff"}));
   auto* copy = ex->add_flag("--copy", e->copy, "Copy files (default: hard links when on the same filesystem)");
   auto* link = ex->add_flag("--link", e->link, "Hard links where possible (the default)");
@@ -98,7 +124,12 @@ void add_dataset_commands(CLI::App& app, Action& action) {
   ex->footer("--out must be empty, new, or a previous flarerig export (it has manifest.json). "
              "Re-running with the same options changes nothing; other options need --force and re-encode every file "
              "(a new file renamed over the old one, never written through a hard link into the dataset). Hard-linked files share bytes with the dataset: "
-             "use --copy if training code might write into the export.");
+             "use --copy if training code might write into the export.\n\n"
+             "A multi-view sequence for reconstruction (the accepted views, 8-bit sRGB, in view order):\n"
+             "  flarerig export --root R --out O --layout colmap      # then: colmap feature_extractor --image_path O/images\n"
+             "      --ImageReader.camera_model SIMPLE_PINHOLE --ImageReader.camera_params \"f,cx,cy\" (the values in O/cameras.txt)\n"
+             "  flarerig export --root R --out O --layout nerfstudio  # transforms.json: intrinsics + the slider's nominal poses;\n"
+             "      or ns-process-data images --data O/images to let COLMAP find the poses");
   ex->callback([&action, e] { action = [e] { return run_export(*e); }; });
 
   auto v = std::make_shared<EvalArgs>();

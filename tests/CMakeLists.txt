@@ -24,6 +24,10 @@ set_tests_properties(cli_integration PROPERTIES TIMEOUT 300)
 add_test(NAME daemon_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/daemon_test.sh $<TARGET_FILE_DIR:flarerig>)
 set_tests_properties(daemon_integration PROPERTIES TIMEOUT 600)
 
+# The real COLMAP (CPU) on a sim multi-view sequence exported with --layout colmap: every view registered.
+add_test(NAME colmap_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/colmap_test.sh $<TARGET_FILE_DIR:flarerig>)
+set_tests_properties(colmap_integration PROPERTIES TIMEOUT 600)
+
 add_test(NAME ptpip_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/ptpip_test.sh $<TARGET_FILE_DIR:flarerig>)
 set_tests_properties(ptpip_integration PROPERTIES TIMEOUT 300)
 
