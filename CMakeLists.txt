@@ -29,7 +29,7 @@ target_compile_options(flarerig_warnings INTERFACE -Wall -Wextra -Wpedantic -Wsh
   -Wno-sign-conversion $<$<BOOL:${FLARERIG_DEVELOPER}>:-Werror>)
 
 find_package(PkgConfig REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d video)
 find_package(SQLite3 REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(nlohmann_json REQUIRED)

@@ -2,7 +2,7 @@
 add_library(flarerig_catalog STATIC
   catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp catalog/synth_queries.cpp ${FLARERIG_MIGRATIONS_CPP})
 # Ghost analyses per capture (the catalogue side of flarerig_analysis's ghost model).
-add_library(flarerig_ghost_store STATIC catalog/ghost_store.cpp)
+add_library(flarerig_ghost_store STATIC catalog/ghost_store.cpp catalog/fused_ground_truth.cpp)
 target_link_libraries(flarerig_ghost_store PUBLIC flarerig_catalog flarerig_analysis PRIVATE flarerig_warnings)
 add_dependencies(flarerig_catalog flarerig_schema)
 target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
@@ -10,7 +10,8 @@ target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nloh
 add_library(flarerig_analysis STATIC
   analysis/light_sources.cpp analysis/subpixel_shift.cpp analysis/scene_change.cpp analysis/static_check.cpp analysis/motion_fit.cpp analysis/static_verdict.cpp analysis/reduced_level.cpp analysis/static_check_input.cpp
   analysis/overlay.cpp analysis/psf_similarity.cpp analysis/psf_field.cpp analysis/psf_field_curve.cpp analysis/psf_field_input.cpp analysis/psf_heatmap.cpp
-  analysis/ghost_candidates.cpp analysis/ghost_model.cpp analysis/ghost_analysis.cpp analysis/ghost_overlay.cpp)
+  analysis/ghost_candidates.cpp analysis/ghost_model.cpp analysis/ghost_analysis.cpp analysis/ghost_overlay.cpp
+  analysis/view_registration.cpp analysis/robust_stack.cpp analysis/multiview_fusion.cpp)
 target_link_libraries(flarerig_analysis PUBLIC flarerig_core nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
 
 add_library(flarerig_capture STATIC capture/shot_recorder.cpp)
