@@ -24,6 +24,9 @@ struct SimRenderArgs {
   double brightness = 1.0;
   bool moving_object = false;
   bool json = false;
+  bool no_ghosts = false;
+  std::vector<double> ghost_decentre{0, 0};
+  double source_flux = 2e4;
   int iso = 400;
   double shutter = 0.25;
   double aperture = 8;
@@ -47,6 +50,7 @@ int run_render(const SimRenderArgs& a) {
   so.seed = a.seed;
   so.light_sources = a.sources;
   so.brightness = a.brightness;
+  so.source_flux = a.source_flux;
   auto world = std::make_shared<sim::SimWorld>();
   if (!a.background.empty()) {
     auto w = sim::world_from_background(a.background, so);
@@ -56,6 +60,8 @@ int run_render(const SimRenderArgs& a) {
     *world = sim::make_night_scene(so);
   }
   world->lens = *lens;
+  world->ghost_centre_offset = {a.ghost_decentre[0], a.ghost_decentre[1]};
+  if (a.no_ghosts) world->ghosts.clear();
   sim::SimCameraOptions co;
   co.noise_seed = a.noise_seed ? a.noise_seed : std::hash<std::string>{}(a.out) | 1;
   if (a.shift[0] != 0 || a.shift[1] != 0 || a.rotate != 0 || a.moving_object) {
@@ -100,7 +106,13 @@ void add_sim_commands(CLI::App& app, Action& action) {
   std::string lens_help = "Lens state:";
   for (const auto& n : sim::lens_preset_names()) lens_help += " " + n;
   r->add_option("--lens", args->lens, lens_help)->capture_default_str();
-  r->add_option("--shift", args->shift, "Camera bump in px: DX DY")->expected(2);
+  r->add_option("--shift", args->shift,
+                "Camera pose in px: DX DY (the distant scene and its sources move by it, the ghosts move against\n"
+                "them through the optical centre: render the views of a slider sequence with the same --seed)")->expected(2);
+  r->add_option("--ghost-decentre", args->ghost_decentre, "The lens's optical centre (the ghosts' centre) minus the frame centre, px: DX DY")->expected(2);
+  r->add_flag("--no-ghosts", args->no_ghosts, "Render without reflective ghosts (the ghost-free truth of a view)");
+  r->add_option("--source-flux", args->source_flux, "Typical total flux of a light source (brighter sources, brighter ghosts)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1e9));
   r->add_option("--rotate", args->rotate, "Camera bump rotation in degrees");
   r->add_option("--size", args->size, "Frame size WxH")->capture_default_str();
   r->add_option("--background", args->background, "Use this image as the scene background instead of the procedural city");

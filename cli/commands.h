@@ -25,6 +25,7 @@ void add_dataset_commands(CLI::App& app, Action& action);
 void add_psf_commands(CLI::App& app, Action& action);
 void add_synth_command(CLI::App& app, Action& action);
 void add_ghosts_commands(CLI::App& app, Action& action);
+void add_reflect_commands(CLI::App& app, Action& action);
 void add_report_command(CLI::App& app, Action& action);
 struct DaemonAddress;
 // `daemon` is the global --socket / --root (see client.h); it is read when the action runs.

@@ -63,6 +63,7 @@ int main(int argc, char** argv) {
   flarerig::cli::add_psf_commands(app, action);
   flarerig::cli::add_synth_command(app, action);
   flarerig::cli::add_ghosts_commands(app, action);
+  flarerig::cli::add_reflect_commands(app, action);
   flarerig::cli::add_report_command(app, action);
   flarerig::cli::add_calibrate_command(app, action, daemon);
   flarerig::cli::add_operator_commands(app, action, daemon);

@@ -276,5 +276,26 @@ check "ghosts analyze --pair: stored on the pair's flare capture" \
 "$bin" ghosts analyze --pair 999 --root ds > /dev/null 2> ghosts_999.err && rc_g2=0 || rc_g2=$?
 check "ghosts analyze: no input is exit 2, an unknown pair exit 3" "[ $rc_g1 -eq 2 ] && grep -q 'exactly one of' ghosts_none.err && [ $rc_g2 -eq 3 ]"
 
+# reflect fuse: five sim views along a slider (the ghosts move against the scene), fused into view 2.
+for i in 0 1 2 3 4; do
+  "$bin" sim render --seed 3 --noise-seed $((40 + i)) --shift $(( (i - 2) * 45 )) $(( (i - 2) * 9 )) --ghost-decentre 26 -19 \
+    --source-flux 60000 --out "view$i.png" > /dev/null
+done
+"$bin" reflect fuse --views view0.png view1.png view2.png view3.png view4.png --reference 2 --out fused.tiff --support support.png --json > fuse.json
+check "reflect fuse: five views registered to the reference, the lens fitted, every pixel supported, the files written" \
+  "jq -e '(.views | length) == 5 and .reference == 2 and (.lens.source | startswith(\"fitted\")) and (.lens.ratios | length) > 0 and .unsupported_fraction < 0.01 and ([.views[] | select(.index != 2) | .feature_inliers > 25] | all)' fuse.json >/dev/null && [ -s fused.tiff ] && [ -s support.png ]"
+check "reflect fuse: view 3 is found 45 px right of the reference (the scene at -45, -9 in it)" \
+  "jq -e '(.views[3].shift_px[0] + 45 | fabs) < 0.2 and (.views[3].shift_px[1] + 9 | fabs) < 0.2' fuse.json >/dev/null"
+"$bin" ghosts analyze fused.tiff --json > fused_ghosts.json
+check "reflect fuse: the fused float TIFF reads back as a linear frame" "jq -e '(.light_sources | length) > 0' fused_ghosts.json >/dev/null"
+"$bin" reflect fuse --views view0.png view1.png view2.png view3.png view4.png --out fused_text.png > fuse.txt
+check "reflect fuse: text report, the middle view by default" "grep -q 'into the reference view 2' fuse.txt && grep -q 'support:' fuse.txt && [ -s fused_text.png ]"
+"$bin" reflect fuse --views view0.png view1.png --out x.tiff > /dev/null 2> fuse_two.err && rc_f1=0 || rc_f1=$?
+"$bin" reflect fuse --views view0.png view1.png view2.png --reference 5 --out x.tiff > /dev/null 2> fuse_ref.err && rc_f2=0 || rc_f2=$?
+"$bin" reflect fuse --views view0.png gt.png view2.png --out x.tiff > /dev/null 2> fuse_other.err && rc_f3=0 || rc_f3=$?
+"$bin" reflect fuse --views view0.png view1.png view2.png --out x.jpg > /dev/null 2> fuse_ext.err && rc_f4=0 || rc_f4=$?
+check "reflect fuse: two views, a reference out of range, a view of another scene, a bad --out: exit 2 with the reason, nothing written" \
+  "[ $rc_f1 -eq 2 ] && grep -q 'at least 3 views' fuse_two.err && [ $rc_f2 -eq 2 ] && grep -q 'not one of the 3 views' fuse_ref.err && [ $rc_f3 -eq 2 ] && grep -q 'gt.png' fuse_other.err && [ $rc_f4 -eq 2 ] && grep -q '.tiff' fuse_ext.err && [ ! -e x.tiff ] && [ ! -e x.jpg ]"
+
 echo "cli: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]

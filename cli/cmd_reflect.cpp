@@ -1,0 +1,114 @@
+// `flarerig reflect fuse`: ghost-free ground truth from a multi-view sequence of a static distant scene
+// (issue #15 part 4) — every view registered to the reference, each view's ghosts predicted by the
+// centrosymmetric model and masked, the rest fused per pixel by a median / trimmed mean.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "cli/commands.h"
+#include "daemon/analysis/multiview_fusion.h"
+#include "daemon/catalog/fused_ground_truth.h"
+#include "drivers/core/image_io.h"
+
+namespace flarerig::cli {
+namespace {
+
+struct FuseArgs {
+  std::vector<std::string> views;
+  int reference = -1;
+  std::string out, support, estimator = "median";
+  bool json = false, keep_reference = false;
+  MultiviewFusionOptions options;
+};
+
+void print_text(const MultiviewFusion& f, const FuseArgs& a) {
+  std::printf("fused %zu views into the reference view %d (%s) with the %s, %.0f ms\n", f.views.size(), f.reference,
+              f.views[static_cast<size_t>(f.reference)].name.c_str(), to_string(f.estimator), f.elapsed_ms);
+  std::printf("lens model %s: centre (%.1f, %.1f) px, %zu ghost ratio(s)", f.lens_source.c_str(), f.lens.centre.x, f.lens.centre.y, f.lens.ratios.size());
+  for (const auto& r : f.lens.ratios) std::printf(" k=%+.3f (r %.0f px)", r.k, r.radius_px);
+  std::printf("\n");
+  if (!f.note.empty()) std::printf("  note: %s\n", f.note.c_str());
+  std::printf("  %-5s %-40s %9s %9s %8s %6s %7s %8s\n", "view", "file", "shift x", "shift y", "inliers", "ecc", "ghosts", "masked");
+  for (size_t i = 0; i < f.views.size(); ++i) {
+    const auto& v = f.views[i];
+    std::printf("  %-5zu %-40s %9.2f %9.2f %8d %6.3f %7zu %7.2f%%%s\n", i, v.name.c_str(), v.registration.centre_shift.x, v.registration.centre_shift.y,
+                v.registration.inliers, v.registration.ecc, v.ghosts.size(), 100 * v.masked_fraction,
+                static_cast<int>(i) == f.reference ? "  (reference)" : "");
+  }
+  std::printf("support: mean %.2f views per pixel; %ld pixel(s) (%.3f%%) seen unmasked by no view keep the reference (support 0)\n", f.mean_support,
+              f.unsupported_pixels, 100.0 * static_cast<double>(f.unsupported_pixels) / static_cast<double>(f.support.total()));
+  std::printf("wrote %s%s%s\n", a.out.c_str(), a.support.empty() ? "" : " and ", a.support.c_str());
+}
+
+int run_fuse(FuseArgs a) {
+  if (a.estimator == "median") a.options.estimator = FusionEstimator::Median;
+  else if (a.estimator == "trimmed-mean") a.options.estimator = FusionEstimator::TrimmedMean;
+  else return report_error({ErrorCode::BadInput, "--estimator is median or trimmed-mean, not '" + a.estimator + "'", false});
+  a.options.fuse_everywhere = !a.keep_reference;
+  if (a.views.size() < 3)
+    return report_error({ErrorCode::BadInput, "fusion needs at least 3 views (--views A B C ...), got " + std::to_string(a.views.size()), false});
+  const int reference = a.reference >= 0 ? a.reference : static_cast<int>(a.views.size()) / 2;
+  if (reference >= static_cast<int>(a.views.size()))
+    return report_error({ErrorCode::BadInput, "--reference " + std::to_string(reference) + " is not one of the " + std::to_string(a.views.size()) +
+                                                  " views (numbered from 0 in --views order)", false});
+  if (auto s = check_fused_image_path(a.out); !s) return report_error(s.error());
+  if (!a.support.empty() && std::filesystem::path(a.support).extension() != ".png")
+    return report_error({ErrorCode::BadInput, "--support is written as an 8-bit .png, not '" + a.support + "'", false});
+  std::vector<std::filesystem::path> paths(a.views.begin(), a.views.end());
+  auto f = fuse_view_files(paths, reference, a.options);
+  if (!f) return report_error(f.error());
+  if (auto s = write_fused_image(a.out, f->fused); !s) return report_error(s.error());
+  if (!a.support.empty())
+    if (auto s = write_support_image(a.support, f->support); !s) return report_error(s.error());
+  if (a.json) {
+    nlohmann::json j = to_json(*f);
+    j["out"] = a.out;
+    j["support_image"] = a.support.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.support);
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    print_text(*f, a);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_reflect_commands(CLI::App& app, Action& action) {
+  auto* r = app.add_subcommand("reflect", "Reflective flare across views: ghost-free ground truth from a multi-view sequence");
+  r->require_subcommand(1);
+  auto a = std::make_shared<FuseArgs>();
+  auto* fu = r->add_subcommand(
+      "fuse",
+      "Make the reference view's ghost-free ground truth from V >= 3 views of one static, distant night scene\n"
+      "shot with the same exposure settings from camera positions a few tens of px apart (a slider).\n"
+      "Ghosts lie on the line through their source and the lens's optical centre, g = c + k (c - s), so when\n"
+      "the camera moves they move against the scene; what does not stay put across the views is flare.\n"
+      "  1. every view is registered to the reference (ORB features + RANSAC homography, refined by ECC);\n"
+      "  2. the lens's centre c and ghost ratios k are fitted on the reference's ghost layer (the reference\n"
+      "     minus a plain median of the registered views), and every view's ghosts are predicted from its\n"
+      "     own light sources and masked (a disc of the ghost's radius x 1.3 + --mask-margin);\n"
+      "  3. each pixel is the median (or trimmed mean) of the registered views that are unmasked there.\n"
+      "Pixels no view sees unmasked keep the reference and get support 0 (counted in the report).\n"
+      "Views farther apart than a ghost's diameter / (1 + k) give every ghost pixel support; nearer views\n"
+      "leave holes. A near layer with parallax is not registered by one homography (see docs/reflective.md).\n"
+      "Example:\n"
+      "  flarerig reflect fuse --views v0.tiff v1.tiff v2.tiff v3.tiff v4.tiff --reference 2 \\\n"
+      "      --out fused.tiff --support support.png");
+  fu->add_option("--views", a->views, "The views, in slider order (PNG/TIFF/JPEG/RAW, any bit depth; linearised on load)")
+      ->required()->expected(1, -1)->check(CLI::ExistingFile);
+  fu->add_option("--reference", a->reference, "Index (from 0, in --views order) of the view to clean (default: the middle one)")
+      ->check(CLI::NonNegativeNumber);
+  fu->add_option("--out", a->out, "The fused view: .tif/.tiff = 32-bit float linear, .png = 16-bit linear")->required();
+  fu->add_option("--support", a->support, "Write the per-pixel support (number of views fused) as an 8-bit PNG, values = counts");
+  fu->add_option("--estimator", a->estimator, "median | trimmed-mean")->capture_default_str();
+  fu->add_option("--trim", a->options.trim_fraction, "trimmed-mean: fraction dropped at each end")->capture_default_str()->check(CLI::Range(0.0, 0.49));
+  fu->add_option("--mask-margin", a->options.mask_margin_px, "Margin added to every predicted ghost's disc, px")->capture_default_str()->check(CLI::Range(0.0, 500.0));
+  fu->add_flag("--keep-reference", a->keep_reference, "Keep the reference's own pixels outside its predicted ghosts (fuse only there)");
+  fu->add_flag("--json", a->json, "Print one JSON object (lens model, per-view registration and predicted ghosts, support)");
+  fu->callback([&action, a] { action = [a] { return run_fuse(*a); }; });
+}
+
+}  // namespace flarerig::cli
