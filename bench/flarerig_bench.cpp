@@ -24,6 +24,7 @@
 #include "bench/static_decode_bench.h"
 #include "bench/pair_cache.h"
 #include "bench/ghost_bench.h"
+#include "bench/fusion_bench.h"
 #include "bench/capture_loop_bench.h"
 #include "bench/engine_session_bench.h"
 #include "bench/psf_bench.h"
@@ -307,8 +308,8 @@ int main(int argc, char** argv) {
   app.add_option("--static-pairs", static_pairs, "Pairs per --static-size frame (default: 4 up to 1 MP, 2 above)")->check(CLI::Range(1, 200));
   app.add_option("--methods", g_static.method_filter, "Static section: only the methods whose name contains this (e.g. \"default\")");
   app.add_option("--pair-cache", flarerig::bench::pair_cache_dir(), "Keep rendered static-section pairs in this directory (float TIFF) and reuse them");
-  app.add_option("--only", only, "Run one section: static | render | diagnose | floor | decode | hard | catalog | psf | capture | session | ghosts | synth | shared-catalog")
-      ->check(CLI::IsMember({"static", "render", "diagnose", "floor", "decode", "catalog", "psf", "capture", "hard", "session", "ghosts", "synth", "shared-catalog"}));
+  app.add_option("--only", only, "Run one section: static | render | diagnose | floor | decode | hard | catalog | psf | capture | session | ghosts | fusion | synth | shared-catalog")
+      ->check(CLI::IsMember({"static", "render", "diagnose", "floor", "decode", "catalog", "psf", "capture", "hard", "session", "ghosts", "fusion", "synth", "shared-catalog"}));
   int rows = 1000000, hard_shifts = 50;
   app.add_option("--hard-shifts", hard_shifts, "Random shifts per hard case (--only hard)")->check(CLI::Range(1, 1000));
   std::string hard_case;
@@ -345,6 +346,7 @@ int main(int argc, char** argv) {
   if (only.empty() || only == "hard") flarerig::bench::hard_case_bench(quick ? 6 : hard_shifts, hard_case);
   if (only.empty() || only == "psf") flarerig::bench::psf_bench();
   if (only.empty() || only == "ghosts") flarerig::bench::ghost_bench(quick ? 3 : 12, !quick && !skip_24mp);
+  if (only.empty() || only == "fusion") flarerig::bench::fusion_bench(quick ? 1 : 3, !quick && !skip_24mp);
   if (only.empty() || only == "capture") flarerig::bench::capture_loop_bench(quick);
   if (only.empty() || only == "session") flarerig::bench::engine_session_bench(quick);
   if (only.empty() || only == "catalog") flarerig::bench::catalog_bench(quick ? 20000 : rows);
