@@ -38,8 +38,9 @@ void print_text(const MultiviewFusion& f, const FuseArgs& a) {
                 v.registration.inliers, v.registration.ecc, v.ghosts.size(), 100 * v.masked_fraction,
                 static_cast<int>(i) == f.reference ? "  (reference)" : "");
   }
-  std::printf("support: mean %.2f views per pixel; %ld pixel(s) (%.3f%%) seen unmasked by no view keep the reference (support 0)\n", f.mean_support,
-              f.unsupported_pixels, 100.0 * static_cast<double>(f.unsupported_pixels) / static_cast<double>(f.support.total()));
+  std::printf("support: mean %.2f views per pixel; %ld pixel(s) (%.3f%%) seen unmasked by no view (support 0) %s\n", f.mean_support,
+              f.unsupported_pixels, 100.0 * static_cast<double>(f.unsupported_pixels) / static_cast<double>(f.support.total()),
+              a.options.unsupported_from_plain_stack ? "take the plain median of every view" : "keep the reference");
   std::printf("wrote %s%s%s\n", a.out.c_str(), a.support.empty() ? "" : " and ", a.support.c_str());
 }
 
@@ -91,7 +92,8 @@ void add_reflect_commands(CLI::App& app, Action& action) {
       "     minus a plain median of the registered views), and every view's ghosts are predicted from its\n"
       "     own light sources and masked (a disc of the ghost's radius x 1.3 + --mask-margin);\n"
       "  3. each pixel is the median (or trimmed mean) of the registered views that are unmasked there.\n"
-      "Pixels no view sees unmasked keep the reference and get support 0 (counted in the report).\n"
+      "Pixels no view sees unmasked get support 0 (counted in the report) and the plain median of every\n"
+      "view (--keep-unsupported: the reference's own pixel).\n"
       "Views farther apart than a ghost's diameter / (1 + k) give every ghost pixel support; nearer views\n"
       "leave holes. A near layer with parallax is not registered by one homography (see docs/reflective.md).\n"
       "Example:\n"
@@ -107,6 +109,8 @@ void add_reflect_commands(CLI::App& app, Action& action) {
   fu->add_option("--trim", a->options.trim_fraction, "trimmed-mean: fraction dropped at each end")->capture_default_str()->check(CLI::Range(0.0, 0.49));
   fu->add_option("--mask-margin", a->options.mask_margin_px, "Margin added to every predicted ghost's disc, px")->capture_default_str()->check(CLI::Range(0.0, 500.0));
   fu->add_flag("--keep-reference", a->keep_reference, "Keep the reference's own pixels outside its predicted ghosts (fuse only there)");
+  fu->add_flag_callback("--keep-unsupported", [a] { a->options.unsupported_from_plain_stack = false; },
+               "Support-0 pixels keep the reference (default: the plain median of every registered view)");
   fu->add_flag("--json", a->json, "Print one JSON object (lens model, per-view registration and predicted ghosts, support)");
   fu->callback([&action, a] { action = [a] { return run_fuse(*a); }; });
 }
