@@ -299,11 +299,43 @@ constexpr const char* kPairOrder = R"SQL(
 CREATE INDEX pair_by_id ON pair(id);
 )SQL";
 
-// schema/0008_multiview.sql: a rig's captures may be views of a multi-view sequence; the shared catalogue
-// takes them like any other capture (the sequences themselves stay on the rig for now).
+// schema/0008_multiview.sql: a rig's captures may be views of a multi-view sequence, with the sequence and
+// each take's view index, slider position and sharpness.
 constexpr const char* kViewCaptures = R"SQL(
 ALTER TABLE capture DROP CONSTRAINT capture_kind_check;
 ALTER TABLE capture ADD CONSTRAINT capture_kind_check CHECK (kind IN ('gt', 'flare', 'dark', 'psf', 'view'));
+
+CREATE TABLE view_sequence (
+  rig_uid              UUID NOT NULL, id BIGINT NOT NULL,
+  session_id           BIGINT NOT NULL,
+  scene_id             BIGINT NOT NULL,
+  views                BIGINT NOT NULL CHECK (views >= 3),
+  step_mm              DOUBLE PRECISION NOT NULL,
+  slider               TEXT NOT NULL DEFAULT '',
+  reference_capture_id BIGINT,
+  plan_json            TEXT NOT NULL,
+  state                TEXT NOT NULL CHECK (state IN ('running', 'awaiting_operator', 'paused', 'suspended', 'done', 'aborted')),
+  cursor_json          TEXT NOT NULL DEFAULT '{}',
+  updated_at           TEXT NOT NULL,
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, session_id),
+  FOREIGN KEY (rig_uid, session_id) REFERENCES session(rig_uid, id),
+  FOREIGN KEY (rig_uid, scene_id) REFERENCES scene(rig_uid, id),
+  FOREIGN KEY (rig_uid, reference_capture_id) REFERENCES capture(rig_uid, id)
+);
+
+CREATE TABLE view_capture (
+  rig_uid      UUID NOT NULL,
+  capture_id   BIGINT NOT NULL,
+  sequence_id  BIGINT NOT NULL,
+  view_idx     BIGINT NOT NULL CHECK (view_idx >= 0),
+  take         BIGINT NOT NULL CHECK (take >= 0),
+  slider_mm    DOUBLE PRECISION,
+  sharpness    DOUBLE PRECISION NOT NULL CHECK (sharpness >= 0),
+  accepted     BIGINT NOT NULL CHECK (accepted IN (0, 1)),
+  PRIMARY KEY (rig_uid, capture_id), UNIQUE (rig_uid, sequence_id, view_idx, take),
+  FOREIGN KEY (rig_uid, capture_id) REFERENCES capture(rig_uid, id),
+  FOREIGN KEY (rig_uid, sequence_id) REFERENCES view_sequence(rig_uid, id)
+);
 )SQL";
 
 // Any number will do as long as every flarerig uses the same one: "FLRG".

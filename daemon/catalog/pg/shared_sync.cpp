@@ -52,6 +52,9 @@ constexpr TableSpec kTables[] = {
      " candidates, ghosts, note, analysed_at", "capture_id", false},
     {"ghost", "capture_id", "capture_id, idx, x_px, y_px, radius_px, energy, source_idx, source_x_px, source_y_px, k, line_distance_px",
      "capture_id, idx", false},
+    {"view_sequence", "id", "id, session_id, scene_id, views, step_mm, slider, reference_capture_id, plan_json, state, cursor_json, updated_at", "id",
+     false},
+    {"view_capture", "capture_id", "capture_id, sequence_id, view_idx, take, slider_mm, sharpness, accepted", "capture_id", false},
 };
 
 std::vector<std::string> split_columns(const char* list) {
