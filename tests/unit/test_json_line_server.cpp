@@ -125,8 +125,9 @@ TEST_F(JsonLineServerTest, ASubscriberThatStopsReadingDoesNotDelayOthers) {
     EXPECT_EQ(e.value("blob", "").size(), payload.size());
   }
 
-  // Past the cap it is dropped; the other client is still served.
-  const int events_past_cap = static_cast<int>(JsonLineServer::kMaxPendingOut / payload.size()) + 8;
+  // Past the cap it is dropped; the other client is still served. Twice the cap: the kernel's socket
+  // buffers take some of it first, and how much varies (a margin of 8 events was not always enough).
+  const int events_past_cap = 2 * static_cast<int>(JsonLineServer::kMaxPendingOut / payload.size()) + 8;
   for (int i = 0; i < events_past_cap; ++i) server->broadcast({{"event", "shot"}, {"n", i}, {"blob", payload}});
   ASSERT_TRUE(send_all(other, R"({"id":3,"method":"status"})" "\n"));
   EXPECT_NE(read_line(other, other_buf), "");
