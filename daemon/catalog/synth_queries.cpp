@@ -32,6 +32,26 @@ Result<std::vector<PairLightSource>> accepted_pair_light_sources(Catalog& catalo
   return out;
 }
 
+Result<std::vector<PairGroundTruth>> accepted_pair_ground_truths(Catalog& catalog) {
+  auto st = catalog.db().prepare(
+      "SELECT g.id, g.path, g.sha256, count(*) FROM pair pr JOIN capture g ON g.id = pr.gt_capture_id "
+      "WHERE pr.verdict = 'accepted' AND g.status = 'ok' GROUP BY g.id ORDER BY g.id");
+  if (!st) return std::unexpected(st.error());
+  std::vector<PairGroundTruth> out;
+  for (;;) {
+    auto row = st->step();
+    if (!row) return std::unexpected(row.error());
+    if (!*row) break;
+    PairGroundTruth g;
+    g.capture_id = st->column_int(0);
+    g.path = st->column_text(1);
+    g.sha256 = st->column_text(2);
+    g.pairs = static_cast<int>(st->column_int(3));
+    out.push_back(std::move(g));
+  }
+  return out;
+}
+
 Result<std::vector<CatalogGhost>> accepted_pair_ghosts(Catalog& catalog) {
   auto st = catalog.db().prepare(
       "SELECT ga.capture_id, ga.mode, c.path, c.sha256, COALESCE(ga.pair_id, 0), COALESCE(pg.path, ''), COALESCE(pg.sha256, ''), "

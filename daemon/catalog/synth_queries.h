@@ -1,5 +1,6 @@
 // Catalogue queries `flarerig synth` needs: the light sources of every accepted pair's GT (each one a
-// scattering template of the catalog:ROOT source) and a calibration run's stored summary.
+// scattering template of the catalog:ROOT source), the GT captures themselves (the catalog:ROOT
+// backgrounds) and a calibration run's stored summary.
 #pragma once
 #include <string>
 #include <vector>
@@ -21,6 +22,16 @@ struct PairLightSource {
 
 // One row per (accepted pair, light source of its GT), ordered by pair id then source idx.
 Result<std::vector<PairLightSource>> accepted_pair_light_sources(Catalog& catalog);
+
+// The ground-truth capture of one or more accepted pairs: a flare-free real scene, a background.
+struct PairGroundTruth {
+  RowId capture_id = 0;
+  std::string path, sha256;  // path relative to the dataset root
+  int pairs = 0;             // accepted pairs that share this GT (one background however many)
+};
+
+// Distinct GT captures (status ok) of accepted pairs, ordered by capture id.
+Result<std::vector<PairGroundTruth>> accepted_pair_ground_truths(Catalog& catalog);
 
 // A ghost of a stored ghost analysis (`flarerig ghosts analyze --capture` / `--pair`) explained by the
 // centrosymmetric model: g = c + k (c - s) with the analysis' fitted centre c and the ghost's source s.
