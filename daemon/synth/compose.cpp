@@ -58,11 +58,17 @@ cv::Rect add_warped(cv::Mat& dst, const cv::Mat& tmpl, bool linear, const Transf
   return roi;
 }
 
-cv::Mat prepare_background(const cv::Mat& encoded, const AugmentPlan& a, const Transfer& transfer, int size, cv::Point& origin) {
-  origin = {static_cast<int>(std::floor(a.crop_x * (encoded.cols - size + 1))), static_cast<int>(std::floor(a.crop_y * (encoded.rows - size + 1)))};
-  origin.x = std::min(origin.x, encoded.cols - size);
-  origin.y = std::min(origin.y, encoded.rows - size);
-  cv::Mat bg = decode_to_linear(encoded(cv::Rect(origin, cv::Size(size, size))), transfer);
+// The crop, in linear light: the one place a background's encoding matters. A display-encoded one is
+// decoded with the item's transfer curve (unprocessed too under --isp); a linear one (a catalogued GT,
+// scene-linear as the sensor saw it) is taken as it is — decoding it again would darken it twice.
+cv::Mat prepare_background(const cv::Mat& pixels, PixelEncoding encoding, const AugmentPlan& a, const Transfer& transfer, int size, cv::Point& origin) {
+  origin = {static_cast<int>(std::floor(a.crop_x * (pixels.cols - size + 1))), static_cast<int>(std::floor(a.crop_y * (pixels.rows - size + 1)))};
+  origin.x = std::min(origin.x, pixels.cols - size);
+  origin.y = std::min(origin.y, pixels.rows - size);
+  const cv::Mat crop = pixels(cv::Rect(origin, cv::Size(size, size)));
+  cv::Mat bg;
+  if (encoding == PixelEncoding::Linear) crop.convertTo(bg, CV_32FC3);  // a copy: the source's pixels stay as they are
+  else bg = decode_to_linear(crop, transfer);
   if (a.flip_horizontal) cv::flip(bg, bg, 1);
   if (a.flip_vertical) cv::flip(bg, bg, 0);
   bg *= a.background_gain;
@@ -153,7 +159,7 @@ Result<ComposedPair> compose_pair(const ComposeInputs& in) {
   ComposedPair out;
   Transfer background_transfer = a.transfer;
   background_transfer.unprocess = in.isp;
-  out.background = prepare_background(in.background, a, background_transfer, in.size, out.crop_origin);
+  out.background = prepare_background(in.background, in.background_encoding, a, background_transfer, in.size, out.crop_origin);
   const cv::Size frame(in.size, in.size);
   out.scattering = cv::Mat(frame, CV_32FC3, cv::Scalar::all(0));
   out.light_source = out.scattering.clone();

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "daemon/synth/backgrounds.h"
 #include "daemon/synth/layout.h"
 #include "daemon/synth/templates.h"
 
@@ -14,7 +15,8 @@ namespace flarerig::synth {
 
 struct ComposeInputs {
   const PairPlan* plan = nullptr;
-  cv::Mat background;                      // encoded as read (8U/16U), at least size x size
+  cv::Mat background;                      // at least size x size, as the background source gives it:
+  PixelEncoding background_encoding = PixelEncoding::Display;  // 8U/16U encoded (decoded here) or linear CV_32FC3
   std::vector<ScatteringPtr> scattering;   // one per plan source
   std::vector<ReflectivePtr> reflective;   // one per plan reflective
   cv::Point2d centre;                      // optical centre in output pixels

@@ -1,12 +1,8 @@
 // Opening a synth run (every up-front check) and making one pair from its plan.
 #include "daemon/synth/synth_context.h"
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
-
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 namespace flarerig::synth {
 namespace fs = std::filesystem;
@@ -14,29 +10,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-std::vector<fs::path> list_backgrounds(const fs::path& dir) {
-  std::vector<fs::path> out;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    std::string ext = e.path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-    if (e.is_regular_file(ec) && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff")) out.push_back(e.path());
-  }
-  std::sort(out.begin(), out.end());
-  return out;
-}
-
-cv::Mat read_background(const fs::path& p) {
-  try {
-    cv::Mat img = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
-    if (img.empty() || (img.depth() != CV_8U && img.depth() != CV_16U)) return {};
-    if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2BGR);
-    return img;
-  } catch (const cv::Exception&) {
-    return {};
-  }
-}
 
 }  // namespace
 
@@ -63,10 +36,9 @@ Result<std::unique_ptr<SynthContext>> SynthContext::open(const SynthOptions& o) 
     if (!share) return std::unexpected(share.error());
     ctx->share_ = *share;
   }
-  std::error_code ec;
-  if (!fs::is_directory(o.backgrounds, ec)) return fail(ErrorCode::NotFound, "no backgrounds folder " + o.backgrounds.string());
-  ctx->backgrounds_ = list_backgrounds(o.backgrounds);
-  if (ctx->backgrounds_.empty()) return fail(ErrorCode::BadInput, "no background images (png, jpg, tif) in " + o.backgrounds.string());
+  auto backgrounds = open_background_source(o.backgrounds.string());
+  if (!backgrounds) return std::unexpected(backgrounds.error());
+  ctx->backgrounds_ = std::move(*backgrounds);
   auto scattering = open_template_source(o.scattering, o.cache_bytes, true, false);
   if (!scattering) return std::unexpected(scattering.error());
   ctx->scattering_source_ = std::move(*scattering);
@@ -76,35 +48,38 @@ Result<std::unique_ptr<SynthContext>> SynthContext::open(const SynthOptions& o) 
     ctx->reflective_source_ = std::move(*reflective);
   }
   // The first readable background decides whether --size fits.
-  for (const auto& p : ctx->backgrounds_) {
-    const cv::Mat img = read_background(p);
-    if (img.empty()) continue;
+  const BackgroundSource& bgs = *ctx->backgrounds_;
+  for (size_t i = 0; i < bgs.count(); ++i) {
+    auto bg = bgs.load(i);
+    if (!bg) continue;
+    const cv::Mat& img = bg->pixels;
     if (img.cols < o.size || img.rows < o.size)
-      return fail(ErrorCode::BadInput, "--size " + std::to_string(o.size) + " is larger than the backgrounds (" + p.filename().string() + " is " +
+      return fail(ErrorCode::BadInput, "--size " + std::to_string(o.size) + " is larger than the backgrounds (" + bgs.label(i) + " is " +
                                            std::to_string(img.cols) + "x" + std::to_string(img.rows) + ")");
     return ctx;
   }
-  return fail(ErrorCode::BadInput, "no readable background image in " + o.backgrounds.string());
+  return fail(ErrorCode::BadInput, "no readable background image in " + bgs.describe());
 }
 
 void SynthContext::skip(const std::string& file, const std::string& reason, SynthReport& report) {
   if (skipped_.insert(file).second) report.skipped.push_back({file, reason});
 }
 
-Result<std::pair<size_t, cv::Mat>> SynthContext::background(size_t index, SynthReport& report) {
+Result<std::pair<size_t, Background>> SynthContext::background(size_t index, SynthReport& report) {
   const auto t0 = Clock::now();
-  for (size_t tries = 0; tries < backgrounds_.size(); ++tries, index = (index + 1) % backgrounds_.size()) {
+  const size_t n = backgrounds_->count();
+  for (size_t tries = 0; tries < n; ++tries, index = (index + 1) % n) {
     if (bad_backgrounds_.contains(index)) continue;
-    cv::Mat img = read_background(backgrounds_[index]);
-    const bool fits = !img.empty() && img.cols >= options_.size && img.rows >= options_.size;
+    auto bg = backgrounds_->load(index);
+    const bool fits = bg && bg->pixels.cols >= options_.size && bg->pixels.rows >= options_.size;
     if (fits) {
       decode_seconds_ += since(t0);
-      return std::pair{index, img};
+      return std::pair{index, std::move(*bg)};
     }
     bad_backgrounds_.insert(index);
-    skip(backgrounds_[index].string(), img.empty() ? "unreadable" : "smaller than --size", report);
+    skip(backgrounds_->file(index), bg ? "smaller than --size" : bg.error().message, report);
   }
-  return fail(ErrorCode::BadInput, "no usable background left in " + options_.backgrounds.string());
+  return fail(ErrorCode::BadInput, "no usable background left in " + backgrounds_->describe());
 }
 
 Result<std::pair<size_t, ScatteringPtr>> SynthContext::scattering(size_t index, SynthReport& report) {
@@ -135,7 +110,7 @@ Result<MadePair> SynthContext::make_pair(size_t item, SynthReport& report) { ret
 
 Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthReport& report) {
   LayoutOptions lo{variant, options_.size, scattering_source_->scattering_count(),
-                   reflective_source_ ? reflective_source_->reflective_count() : 0, backgrounds_.size(), options_.srgb};
+                   reflective_source_ ? reflective_source_->reflective_count() : 0, backgrounds_->count(), options_.srgb};
   lo.share_radius_px = share_.px * options_.size / LayoutLaws::kReferenceSize;
   MadePair made;
   made.plan = plan_pair(lo, options_.seed, item);
@@ -146,7 +121,8 @@ Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthRepo
   const auto t0 = Clock::now();
   ComposeInputs in;
   in.plan = &plan;
-  in.background = bg->second;
+  in.background = bg->second.pixels;
+  in.background_encoding = bg->second.encoding;
   in.size = options_.size;
   in.centre = options_.centre.value_or(cv::Point2d((options_.size - 1) / 2.0, (options_.size - 1) / 2.0));
   in.keep_light_source = options_.keep_light_source;
@@ -182,7 +158,7 @@ Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthRepo
   made.meta["seed"] = options_.seed;
   made.meta["variant"] = to_string(variant);
   made.meta["light_source_in_gt"] = options_.keep_light_source;
-  made.meta["background"] = {{"file", backgrounds_[bg->first].filename().string()}};
+  made.meta["background"] = std::move(bg->second.record);  // folder: the file; catalog: capture, path, sha256, encoding, exposure
   made.meta["optical_centre"] = {in.centre.x, in.centre.y};
   made.meta["templates"] = templates;
   if (variant == Variant::Mrp) {
@@ -204,7 +180,7 @@ nlohmann::json SynthContext::describe_run() const {
           {"seed", o.seed},
           {"shard", {{"index", o.shard_index}, {"count", o.shard_count}}},
           {"backgrounds", o.backgrounds.string()},
-          {"background_files", backgrounds_.size()},
+          {"background_files", backgrounds_->count()},
           {"scattering", scattering_source_->describe()},
           {"reflective", reflective_source_ ? nlohmann::json(reflective_source_->describe()) : nlohmann::json(nullptr)},
           {"isp", o.isp},

@@ -1,4 +1,4 @@
-// What a synth run holds between items: the background list, the template sources, the files found
+// What a synth run holds between items: the background source, the template sources, the files found
 // unreadable (each skipped once, deterministically: the next file in name order stands in).
 #pragma once
 #include <memory>
@@ -36,14 +36,14 @@ class SynthContext {
 
  private:
   SynthContext() = default;
-  Result<std::pair<size_t, cv::Mat>> background(size_t index, SynthReport& report);
+  Result<std::pair<size_t, Background>> background(size_t index, SynthReport& report);
   Result<std::pair<size_t, ScatteringPtr>> scattering(size_t index, SynthReport& report);
   Result<std::pair<size_t, ReflectivePtr>> reflective(size_t index, SynthReport& report);
   void skip(const std::string& file, const std::string& reason, SynthReport& report);
 
   SynthOptions options_;
   ShareRadius share_;
-  std::vector<std::filesystem::path> backgrounds_;
+  std::unique_ptr<BackgroundSource> backgrounds_;
   std::unique_ptr<TemplateSource> scattering_source_, reflective_source_;
   std::set<size_t> bad_backgrounds_, bad_scattering_, bad_reflective_;
   std::set<std::string> skipped_;

@@ -15,7 +15,7 @@
 namespace flarerig::synth {
 
 struct SynthOptions {
-  std::filesystem::path backgrounds, out;
+  std::filesystem::path backgrounds, out;      // backgrounds: a folder of images or "catalog:ROOT" (the accepted pairs' GTs; backgrounds.h)
   std::string scattering, reflective;        // "sim", "catalog:ROOT" (scattering only) or a Flare7K-layout folder; reflective may be empty for base
   Variant variant = Variant::Base;
   bool keep_light_source = true;
@@ -42,7 +42,7 @@ struct SynthReport {
   std::filesystem::path manifest;
 };
 
-// Errors (before any item is written): BadInput (empty folder, size larger than the backgrounds, a
+// Errors (before any item is written): BadInput (empty folder, a catalogue without accepted pairs, size larger than the backgrounds, a
 // variant needing reflective templates without them, bad shard), NotFound, Io.
 Result<SynthReport> run_synth(const SynthOptions& options);
 
