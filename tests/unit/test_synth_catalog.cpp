@@ -14,28 +14,14 @@
 #include "daemon/catalog/ghost_store.h"
 #include "daemon/catalog/queries.h"
 #include "drivers/core/image_io.h"
-#include "tests/unit/sim_dataset.h"
-#include "tests/unit/test_synth_helpers.h"
+#include "tests/unit/synth_catalog_fixture.h"
 
 namespace flarerig::synth {
 namespace fs = std::filesystem;
 namespace {
 using namespace synth_test;
 
-class SynthCatalog : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    root_ = new fs::path(fresh_dir("catalog_root"));
-    ASSERT_TRUE(make_sim_dataset(*root_, ""));
-  }
-  static void TearDownTestSuite() {
-    fs::remove_all(*root_);
-    delete root_;
-  }
-  static std::string spec() { return "catalog:" + root_->string(); }
-  static fs::path* root_;
-};
-fs::path* SynthCatalog::root_ = nullptr;
+class SynthCatalog : public SimCatalogSuite {};
 
 cv::Mat three(const cv::Mat& m) {
   if (m.channels() == 3) return m;
