@@ -58,7 +58,7 @@ Result<synth::SynthOptions> to_options(const SynthArgs& a) {
 int run_synth_command(const SynthArgs& a) {
   // Required unless a subcommand (merge) runs instead, so CLI11 cannot enforce them.
   std::vector<std::string> missing;
-  if (a.backgrounds.empty()) missing.push_back("--backgrounds DIR");
+  if (a.backgrounds.empty()) missing.push_back("--backgrounds DIR|catalog:ROOT");
   if (a.scattering.empty()) missing.push_back("--scattering SRC");
   if (!a.seed_given) missing.push_back("--seed S");
   if (a.out.empty()) missing.push_back("--out DIR");
@@ -100,7 +100,7 @@ int run_synth_command(const SynthArgs& a) {
 void add_synth_command(CLI::App& app, Action& action) {
   auto a = std::make_shared<SynthArgs>();
   auto* s = app.add_subcommand("synth", "Synthetic flare pairs the paper's way: backgrounds + scattering / reflective templates, variants base|r|rp|mr|mrp");
-  s->add_option("--backgrounds", a->backgrounds, "Folder of background images (flare-free); required");
+  s->add_option("--backgrounds", a->backgrounds, "Folder of background images, or catalog:ROOT for the accepted pairs' GTs of a dataset root (linear, exposure-normalised); required");
   s->add_option("--scattering", a->scattering,
                 "Scattering templates: a folder in Flare7K's layout, sim, or catalog:ROOT (real flare layers from ROOT's accepted pairs); required");
   s->add_option("--reflective", a->reflective, "Reflective templates: a folder in Flare7K's layout, sim, or catalog:ROOT (the ghosts of ROOT's accepted pairs' captures, from "
@@ -131,6 +131,7 @@ void add_synth_command(CLI::App& app, Action& action) {
             "  flarerig synth --backgrounds bg/ --scattering sim --reflective sim --variant mrp --count 100 --seed 7 --shard 0/4 --out synth/\n"
             "  flarerig synth --backgrounds bg/ --scattering catalog:/data/rig --reflective sim --variant mrp --calibration 3 --count 100 --seed 7 --out synth/\n"
             "  flarerig synth --backgrounds bg/ --scattering sim --reflective sim --variant rp --isp --count 100 --seed 7 --out synth/\n"
+            "  flarerig synth --backgrounds catalog:/data/rig --scattering catalog:/data/rig --reflective sim --variant mrp --count 100 --seed 7 --out synth/\n"
             "  flarerig synth --backgrounds bg/ --scattering sim --reflective sim --seed 7 --preview --out sheet.png\n"
             "  flarerig synth merge synth/     # after every --shard i/4 has run into synth/\n"
             "Re-running skips items already complete (their meta/NAME.json exists). Each shard writes its own manifest;\n"

@@ -96,6 +96,21 @@ done
 check "synth --reflective catalog:ROOT after ghosts analyze --capture: ghosts of the catalogue, with their capture and k" \
   "jq -e '.written == 2' syn_catg.json >/dev/null && jq -e '[.templates[] | select(.kind == \"reflective\")][0] | (.id | startswith(\"catalog:capture:\")) and (.origin.ghosts[0].k | type) == \"number\" and .origin.mode == \"image\"' syn_catg/meta/000000.json >/dev/null"
 
+# synth --backgrounds catalog:ROOT: the accepted pairs' GTs, linear, exposure-normalised, recorded by capture and hash.
+"$bin" synth --backgrounds catalog:ds --scattering catalog:ds --reflective sim --variant rp --light-source remove --count 2 --size 256 --seed 3 --out syn_catbg --json --quiet > syn_catbg.json
+catbg_cap=$(jq .background.capture_id syn_catbg/meta/000000.json)
+catbg_sha=$(jq -r .background.sha256 syn_catbg/meta/000000.json)
+check "synth --backgrounds catalog:ROOT: an accepted pair's GT capture, linear, its catalogued SHA-256 and exposure scale in the meta" \
+  "jq -e '.written == 2' syn_catbg.json >/dev/null && jq -e '.background.encoding == \"linear\" and .background.exposure.scale > 0' syn_catbg/meta/000000.json >/dev/null && jq -e '.backgrounds == \"catalog:ds\"' syn_catbg/manifest.json >/dev/null && [ \"\$(sqlite3 ds/catalog.sqlite \"SELECT count(*) FROM pair p JOIN capture c ON c.id = p.gt_capture_id WHERE p.verdict = 'accepted' AND c.id = $catbg_cap AND c.sha256 = '$catbg_sha'\")\" -gt 0 ]"
+rm -rf ds_noacc && mkdir ds_noacc && cp ds/catalog.sqlite ds_noacc/ && sqlite3 ds_noacc/catalog.sqlite "UPDATE pair SET verdict = 'rejected'"
+set +e
+"$bin" synth --backgrounds catalog:ds_noacc --scattering sim --count 1 --seed 1 --out syn_x 2> syn_catnoacc.err; rc_catnoacc=$?
+"$bin" synth --backgrounds catalog:nowhere --scattering sim --count 1 --seed 1 --out syn_x 2> syn_catnone.err; rc_catnone=$?
+"$bin" synth --scattering sim --count 1 --seed 1 --out syn_x 2> syn_nobg.err; rc_nobg=$?
+set -e
+check "synth --backgrounds catalog:ROOT: no accepted pair is exit 2, no catalogue exit 3, no --backgrounds names DIR|catalog:ROOT; nothing written" \
+  "[ $rc_catnoacc -eq 2 ] && grep -q 'has no accepted pair' syn_catnoacc.err && [ $rc_catnone -eq 3 ] && grep -q 'no catalogue at nowhere' syn_catnone.err && [ $rc_nobg -eq 2 ] && grep -q -- '--backgrounds DIR|catalog:ROOT' syn_nobg.err && [ ! -e syn_x ]"
+
 # Export: never merges silently into a folder of unrelated files.
 mkdir -p exp_other && echo mine > exp_other/notes.txt
 "$bin" export --root ds --out exp_other > /dev/null 2> exp_other.err && rc_other=0 || rc_other=$?
