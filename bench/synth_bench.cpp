@@ -10,6 +10,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "daemon/backends.h"
+#include "daemon/engine/scripted_session.h"
 #include "daemon/synth/synth_run.h"
 
 namespace flarerig::bench {
@@ -67,6 +69,27 @@ fs::path make_flare7k(int count, int side) {
     cv::imwrite((d / "Reflective_Flare" / ("g_" + std::to_string(i) + ".png")).string(), strip);
   }
   return d;
+}
+
+// A dataset root for --backgrounds catalog:ROOT: the scripted operator on the sim rig at 640x560
+// (`scenes` scenes, one oil shot each), so its GTs are 16-bit linear PNGs of the size the folder's are.
+fs::path make_catalog_root(int scenes) {
+  const fs::path root = scratch("catalog");
+  auto cat = Catalog::open(root);
+  if (!cat) return {};
+  SimRigOptions so;
+  so.width = 640;
+  so.height = 560;
+  so.plate = false;
+  auto rig = make_sim_rig(so);
+  if (!rig) return {};
+  ScriptedPlan plan;
+  plan.scenes = scenes;
+  plan.degradations = {"oil"};
+  plan.shots_per_degradation = 1;
+  plan.operator_name = "bench";
+  if (!run_scripted_session(*cat, *rig, plan)) return {};
+  return root;
 }
 
 synth::SynthOptions options(const fs::path& bg, const std::string& templates, synth::Variant v, int count, const fs::path& out) {
@@ -133,6 +156,15 @@ void synth_bench(bool quick) {
   rate_table(bg, folder.string(), "Flare7K-layout folder (400² 8-bit templates)", count, false);
   rate_table(bg, "sim", "sim templates (rendered on first use: counted as synthesis)", count, false);
   if (!quick) rate_table(bg, folder.string(), "Flare7K-layout folder", count, true);
+  // #14: the same folder templates over the accepted pairs' GTs of a dataset (16-bit linear PNG, hashed,
+  // decoded, exposure-normalised per draw: all of it counted in "decode bg").
+  if (const fs::path root = make_catalog_root(4); !root.empty()) {
+    rate_table("catalog:" + root.string(), folder.string(), "catalog:ROOT backgrounds (4 sim GTs, 640x560 16-bit linear) with the Flare7K-layout folder",
+               count, false);
+    fs::remove_all(root);
+  } else {
+    std::printf("\n(catalog:ROOT backgrounds: the sim dataset could not be made)\n");
+  }
 
   const int many = quick ? 1000 : 10000;
   std::printf("\n### Peak memory (mr, 300 pairs, --cache-mb 64; forked child's ru_maxrss)\n\n| templates in the folder | peak RSS MB |\n|---|---|\n");
