@@ -338,6 +338,45 @@ CREATE TABLE view_capture (
 );
 )SQL";
 
+// schema/0009_reflective_pair.sql: a sequence's reference view and its fused ghost-free ground truth, the
+// files under the rig's root (rig_root.root) content-addressed like captures. Written once on the rig.
+constexpr const char* kReflectivePair = R"SQL(
+CREATE TABLE reflective_pair (
+  rig_uid              UUID NOT NULL, id BIGINT NOT NULL,
+  sequence_id          BIGINT NOT NULL,
+  reference_capture_id BIGINT NOT NULL,
+  view_idx             BIGINT NOT NULL CHECK (view_idx >= 0),
+  fused_path           TEXT NOT NULL CHECK (left(fused_path, 1) <> '/' AND strpos(fused_path, '..') = 0),
+  fused_sha256         TEXT NOT NULL CHECK (length(fused_sha256) = 64),
+  support_path         TEXT NOT NULL CHECK (left(support_path, 1) <> '/' AND strpos(support_path, '..') = 0),
+  support_sha256       TEXT NOT NULL CHECK (length(support_sha256) = 64),
+  report_path          TEXT NOT NULL CHECK (left(report_path, 1) <> '/' AND strpos(report_path, '..') = 0),
+  report_sha256        TEXT NOT NULL CHECK (length(report_sha256) = 64),
+  views_fused          BIGINT NOT NULL CHECK (views_fused >= 3),
+  estimator            TEXT NOT NULL CHECK (estimator IN ('median', 'trimmed-mean')),
+  mean_support         DOUBLE PRECISION NOT NULL CHECK (mean_support >= 0),
+  unsupported_pixels   BIGINT NOT NULL CHECK (unsupported_pixels >= 0),
+  centre_x_px          DOUBLE PRECISION,
+  centre_y_px          DOUBLE PRECISION,
+  created_at           TEXT NOT NULL,
+  CHECK ((centre_x_px IS NULL) = (centre_y_px IS NULL)),
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, sequence_id, reference_capture_id),
+  UNIQUE (rig_uid, fused_path), UNIQUE (rig_uid, support_path), UNIQUE (rig_uid, report_path),
+  FOREIGN KEY (rig_uid, sequence_id) REFERENCES view_sequence(rig_uid, id),
+  FOREIGN KEY (rig_uid, reference_capture_id) REFERENCES capture(rig_uid, id)
+);
+
+CREATE FUNCTION reflective_pair_reference() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+  IF NOT EXISTS (SELECT 1 FROM view_capture WHERE rig_uid = NEW.rig_uid AND capture_id = NEW.reference_capture_id
+                 AND sequence_id = NEW.sequence_id AND view_idx = NEW.view_idx AND accepted = 1) THEN
+    RAISE EXCEPTION 'a reflective pair''s reference is an accepted view capture of its sequence';
+  END IF;
+  RETURN NEW;
+END $$;
+CREATE TRIGGER reflective_pair_reference BEFORE INSERT ON reflective_pair FOR EACH ROW EXECUTE FUNCTION reflective_pair_reference();
+)SQL";
+
 // Any number will do as long as every flarerig uses the same one: "FLRG".
 constexpr std::int64_t kSchemaLock = 0x464C5247;
 
@@ -346,7 +385,8 @@ constexpr std::int64_t kSchemaLock = 0x464C5247;
 const std::vector<SharedMigration>& shared_migrations() {
   static const std::vector<SharedMigration> all = {{1, "shared_0001_init", kInit}, {2, "shared_0002_reflective", kReflective},
                                                      {3, "shared_0003_pair_order", kPairOrder},
-                                                     {4, "shared_0004_view_captures", kViewCaptures}};
+                                                     {4, "shared_0004_view_captures", kViewCaptures},
+                                                     {5, "shared_0005_reflective_pair", kReflectivePair}};
   return all;
 }
 

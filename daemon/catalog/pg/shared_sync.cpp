@@ -55,6 +55,10 @@ constexpr TableSpec kTables[] = {
     {"view_sequence", "id", "id, session_id, scene_id, views, step_mm, slider, reference_capture_id, plan_json, state, cursor_json, updated_at", "id",
      false},
     {"view_capture", "capture_id", "capture_id, sequence_id, view_idx, take, slider_mm, sharpness, accepted", "capture_id", false},
+    // After view_capture: the shared trigger checks the reference is an accepted view of the sequence.
+    {"reflective_pair", "id",
+     "id, sequence_id, reference_capture_id, view_idx, fused_path, fused_sha256, support_path, support_sha256, report_path, report_sha256,"
+     " views_fused, estimator, mean_support, unsupported_pixels, centre_x_px, centre_y_px, created_at", "id", true},
 };
 
 std::vector<std::string> split_columns(const char* list) {
