@@ -2,7 +2,7 @@
 add_library(flarerig_catalog STATIC
   catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp catalog/view_store.cpp catalog/synth_queries.cpp ${FLARERIG_MIGRATIONS_CPP})
 # Ghost analyses per capture (the catalogue side of flarerig_analysis's ghost model).
-add_library(flarerig_ghost_store STATIC catalog/ghost_store.cpp catalog/fused_ground_truth.cpp)
+add_library(flarerig_ghost_store STATIC catalog/ghost_store.cpp catalog/fused_ground_truth.cpp catalog/reflective_pair_store.cpp)
 target_link_libraries(flarerig_ghost_store PUBLIC flarerig_catalog flarerig_analysis PRIVATE flarerig_warnings)
 add_dependencies(flarerig_catalog flarerig_schema)
 target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)

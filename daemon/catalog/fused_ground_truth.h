@@ -1,8 +1,7 @@
 // The files of a fused ghost-free ground truth: views loaded from disk and fused, the fused view and its
 // support written (the CLI's --out / --support, or durably under a dataset root with a fusion.json that
-// names the views' captures). The catalogue row — a pair of kind 'reflective' — is not written: the
-// pair table has no kind column and its trigger insists on a 'gt' and a 'flare' capture; that waits for
-// the multi-view schema (issue #15 part 2).
+// names the views' captures). The catalogue row — a reflective pair, not a row of `pair`, whose trigger
+// insists on a 'gt' and a 'flare' capture — is written by reflective_pair_store.h.
 #pragma once
 #include <filesystem>
 #include <optional>
