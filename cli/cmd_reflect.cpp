@@ -1,6 +1,7 @@
 // `flarerig reflect fuse`: ghost-free ground truth from a multi-view sequence of a static distant scene
 // (issue #15 part 4) — every view registered to the reference, each view's ghosts predicted by the
-// centrosymmetric model and masked, the rest fused per pixel by a median / trimmed mean.
+// centrosymmetric model and masked, the rest fused per pixel by a median / trimmed mean. From view files
+// (--views / --out), or from a catalogued sequence (--sequence / --root) into a catalogued reflective pair.
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -11,6 +12,7 @@
 #include "cli/commands.h"
 #include "daemon/analysis/multiview_fusion.h"
 #include "daemon/catalog/fused_ground_truth.h"
+#include "daemon/catalog/reflective_pair_store.h"
 #include "drivers/core/image_io.h"
 
 namespace flarerig::cli {
@@ -19,12 +21,13 @@ namespace {
 struct FuseArgs {
   std::vector<std::string> views;
   int reference = -1;
-  std::string out, support, estimator = "median";
+  std::int64_t sequence = 0;
+  std::string out, support, estimator = "median", root;
   bool json = false, keep_reference = false;
   MultiviewFusionOptions options;
 };
 
-void print_text(const MultiviewFusion& f, const FuseArgs& a) {
+void print_fusion(const MultiviewFusion& f, const FuseArgs& a) {
   std::printf("fused %zu views into the reference view %d (%s) with the %s, %.0f ms\n", f.views.size(), f.reference,
               f.views[static_cast<size_t>(f.reference)].name.c_str(), to_string(f.estimator), f.elapsed_ms);
   std::printf("lens model %s: centre (%.1f, %.1f) px, %zu ghost ratio(s)", f.lens_source.c_str(), f.lens.centre.x, f.lens.centre.y, f.lens.ratios.size());
@@ -41,7 +44,36 @@ void print_text(const MultiviewFusion& f, const FuseArgs& a) {
   std::printf("support: mean %.2f views per pixel; %ld pixel(s) (%.3f%%) seen unmasked by no view (support 0) %s\n", f.mean_support,
               f.unsupported_pixels, 100.0 * static_cast<double>(f.unsupported_pixels) / static_cast<double>(f.support.total()),
               a.options.unsupported_from_plain_stack ? "take the plain median of every view" : "keep the reference");
-  std::printf("wrote %s%s%s\n", a.out.c_str(), a.support.empty() ? "" : " and ", a.support.c_str());
+}
+
+void print_pair(const ReflectivePairRow& p) {
+  std::printf("catalogued reflective pair %lld: sequence %lld, view %d (capture %lld, %s)\n", static_cast<long long>(p.id),
+              static_cast<long long>(p.sequence_id), p.view_idx, static_cast<long long>(p.reference_capture_id), p.reference_path.c_str());
+  std::printf("  fused    %s  sha256 %s\n  support  %s  sha256 %s\n  report   %s  sha256 %s\n", p.fused_path.c_str(), p.fused_sha256.c_str(),
+              p.support_path.c_str(), p.support_sha256.c_str(), p.report_path.c_str(), p.report_sha256.c_str());
+  std::printf("  %d views, %s, mean support %.2f, %lld unsupported pixel(s), ", p.views_fused, p.estimator.c_str(), p.mean_support,
+              static_cast<long long>(p.unsupported_pixels));
+  if (p.centre) std::printf("optical centre (%.1f, %.1f) px\n", p.centre->x, p.centre->y);
+  else std::printf("no lens model (no optical centre)\n");
+}
+
+int run_fuse_sequence(const FuseArgs& a) {
+  const std::filesystem::path root(a.root);
+  if (!std::filesystem::exists(root / Catalog::kFileName))
+    return report_error({ErrorCode::NotFound, "no catalogue at " + (root / Catalog::kFileName).string(), false});
+  auto catalog = Catalog::open(root);
+  if (!catalog) return report_error(catalog.error());
+  auto p = catalog_reflective_pair(*catalog, a.sequence, a.reference >= 0 ? std::optional<int>(a.reference) : std::nullopt, a.options);
+  if (!p) return report_error(p.error());
+  if (a.json) {
+    nlohmann::json j = to_json(p->row);
+    j["fusion"] = to_json(p->fusion);
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    print_fusion(p->fusion, a);
+    print_pair(p->row);
+  }
+  return 0;
 }
 
 int run_fuse(FuseArgs a) {
@@ -49,6 +81,10 @@ int run_fuse(FuseArgs a) {
   else if (a.estimator == "trimmed-mean") a.options.estimator = FusionEstimator::TrimmedMean;
   else return report_error({ErrorCode::BadInput, "--estimator is median or trimmed-mean, not '" + a.estimator + "'", false});
   a.options.fuse_everywhere = !a.keep_reference;
+  if (a.sequence > 0) return run_fuse_sequence(a);
+  if (a.views.empty() || a.out.empty())
+    return report_error({ErrorCode::BadInput, "give the views and the output (--views A B C ... --out F) or a catalogued sequence "
+                                              "(--sequence ID --root R)", false});
   if (a.views.size() < 3)
     return report_error({ErrorCode::BadInput, "fusion needs at least 3 views (--views A B C ...), got " + std::to_string(a.views.size()), false});
   const int reference = a.reference >= 0 ? a.reference : static_cast<int>(a.views.size()) / 2;
@@ -70,8 +106,34 @@ int run_fuse(FuseArgs a) {
     j["support_image"] = a.support.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.support);
     std::printf("%s\n", j.dump(2).c_str());
   } else {
-    print_text(*f, a);
+    print_fusion(*f, a);
+    std::printf("wrote %s%s%s\n", a.out.c_str(), a.support.empty() ? "" : " and ", a.support.c_str());
   }
+  return 0;
+}
+
+struct ListArgs {
+  std::string root;
+  std::int64_t sequence = 0;
+  bool json = false;
+};
+
+int run_list(const ListArgs& a) {
+  auto catalog = Catalog::open_read_only(a.root);
+  if (!catalog) return report_error(catalog.error());
+  auto pairs = list_reflective_pairs(*catalog, a.sequence > 0 ? std::optional<RowId>(a.sequence) : std::nullopt);
+  if (!pairs) return report_error(pairs.error());
+  if (a.json) {
+    nlohmann::json j = nlohmann::json::array();
+    for (const auto& p : *pairs) j.push_back(to_json(p));
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::printf("%-5s %-8s %-5s %-44s %-40s %7s %8s %10s\n", "pair", "sequence", "view", "reference", "fused", "views", "support", "unsupported");
+  for (const auto& p : *pairs)
+    std::printf("%-5lld %-8lld %-5d %-44s %-40s %7d %8.2f %10lld\n", static_cast<long long>(p.id), static_cast<long long>(p.sequence_id), p.view_idx,
+                p.reference_path.c_str(), p.fused_path.c_str(), p.views_fused, p.mean_support, static_cast<long long>(p.unsupported_pixels));
+  std::printf("%zu reflective pair(s)\n", pairs->size());
   return 0;
 }
 
@@ -96,15 +158,25 @@ void add_reflect_commands(CLI::App& app, Action& action) {
       "view (--keep-unsupported: the reference's own pixel).\n"
       "Views farther apart than a ghost's diameter / (1 + k) give every ghost pixel support; nearer views\n"
       "leave holes. A near layer with parallax is not registered by one homography (see docs/reflective.md).\n"
-      "Example:\n"
+      "With --sequence ID --root R (instead of --views / --out) the views are a finished multi-view sequence's\n"
+      "accepted views; the fused view, its support and the fusion report are written under\n"
+      "R/fused/sequence-NNNN/, hashed (SHA-256) and catalogued as a reflective pair: the reference view's\n"
+      "capture with its ghost-free ground truth. A view is fused once; a second fusion of it is refused.\n"
+      "Examples:\n"
       "  flarerig reflect fuse --views v0.tiff v1.tiff v2.tiff v3.tiff v4.tiff --reference 2 \\\n"
-      "      --out fused.tiff --support support.png");
-  fu->add_option("--views", a->views, "The views, in slider order (PNG/TIFF/JPEG/RAW, any bit depth; linearised on load)")
-      ->required()->expected(1, -1)->check(CLI::ExistingFile);
-  fu->add_option("--reference", a->reference, "Index (from 0, in --views order) of the view to clean (default: the middle one)")
+      "      --out fused.tiff --support support.png\n"
+      "  flarerig reflect fuse --sequence 1 --root /data/ds --json      # the middle view of sequence 1\n"
+      "  flarerig reflect list --root /data/ds");
+  auto* views = fu->add_option("--views", a->views, "The views, in slider order (PNG/TIFF/JPEG/RAW, any bit depth; linearised on load)")
+      ->expected(1, -1)->check(CLI::ExistingFile);
+  fu->add_option("--reference", a->reference, "The view to clean: its index from 0 in --views order, or its view index in --sequence\n"
+                                              "(default: the middle one)")
       ->check(CLI::NonNegativeNumber);
-  fu->add_option("--out", a->out, "The fused view: .tif/.tiff = 32-bit float linear, .png = 16-bit linear")->required();
-  fu->add_option("--support", a->support, "Write the per-pixel support (number of views fused) as an 8-bit PNG, values = counts");
+  auto* out = fu->add_option("--out", a->out, "The fused view: .tif/.tiff = 32-bit float linear, .png = 16-bit linear");
+  auto* support = fu->add_option("--support", a->support, "Write the per-pixel support (number of views fused) as an 8-bit PNG, values = counts");
+  auto* root = fu->add_option("--root", a->root, "Dataset root (with --sequence)");
+  fu->add_option("--sequence", a->sequence, "A multi-view sequence's id in the catalogue: fuse its views and catalogue the reflective pair")
+      ->check(CLI::PositiveNumber)->excludes(views)->excludes(out)->excludes(support)->needs(root);
   fu->add_option("--estimator", a->estimator, "median | trimmed-mean")->capture_default_str();
   fu->add_option("--trim", a->options.trim_fraction, "trimmed-mean: fraction dropped at each end")->capture_default_str()->check(CLI::Range(0.0, 0.49));
   fu->add_option("--mask-margin", a->options.mask_margin_px, "Margin added to every predicted ghost's disc, px")->capture_default_str()->check(CLI::Range(0.0, 500.0));
@@ -113,6 +185,14 @@ void add_reflect_commands(CLI::App& app, Action& action) {
                "Support-0 pixels keep the reference (default: the plain median of every registered view)");
   fu->add_flag("--json", a->json, "Print one JSON object (lens model, per-view registration and predicted ghosts, support)");
   fu->callback([&action, a] { action = [a] { return run_fuse(*a); }; });
+
+  auto l = std::make_shared<ListArgs>();
+  auto* li = r->add_subcommand("list", "The catalogued reflective pairs: reference view, fused ground truth, hashes, support, optical centre\n"
+                                       "Example:\n  flarerig reflect list --root /data/ds --json");
+  li->add_option("--root", l->root, "Dataset root")->required();
+  li->add_option("--sequence", l->sequence, "Only this multi-view sequence's pairs")->check(CLI::PositiveNumber);
+  li->add_flag("--json", l->json, "Print one JSON array");
+  li->callback([&action, l] { action = [l] { return run_list(*l); }; });
 }
 
 }  // namespace flarerig::cli
