@@ -129,9 +129,9 @@ int run_list(const ListArgs& a) {
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
-  std::printf("%-5s %-8s %-5s %-44s %-40s %7s %8s %10s\n", "pair", "sequence", "view", "reference", "fused", "views", "support", "unsupported");
+  std::printf("%-5s %-8s %-5s %-44s %-40s %7s %8s %11s\n", "pair", "sequence", "view", "reference", "fused", "views", "support", "unsupported");
   for (const auto& p : *pairs)
-    std::printf("%-5lld %-8lld %-5d %-44s %-40s %7d %8.2f %10lld\n", static_cast<long long>(p.id), static_cast<long long>(p.sequence_id), p.view_idx,
+    std::printf("%-5lld %-8lld %-5d %-44s %-40s %7d %8.2f %11lld\n", static_cast<long long>(p.id), static_cast<long long>(p.sequence_id), p.view_idx,
                 p.reference_path.c_str(), p.fused_path.c_str(), p.views_fused, p.mean_support, static_cast<long long>(p.unsupported_pixels));
   std::printf("%zu reflective pair(s)\n", pairs->size());
   return 0;

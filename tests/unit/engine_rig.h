@@ -66,6 +66,24 @@ class EngineRig {
     drive();
     ASSERT_EQ(prompt_kind(), "degrade");
   }
+  // Runs the open session (a multi-view sequence) to its end, confirming every prompt and retaking a
+  // blurred view; returns the prompt kinds it answered.
+  std::vector<std::string> run_to_end() {
+    std::vector<std::string> prompts;
+    for (int i = 0; i < 100 && core_->open(); ++i) {
+      if (state() == EngineState::Running) {
+        step();
+        continue;
+      }
+      if (state() != EngineState::AwaitingOperator) {
+        ADD_FAILURE() << "the session stopped in state " << to_string(state()) << ": " << status().dump();
+        break;
+      }
+      prompts.push_back(prompt_kind());
+      EXPECT_TRUE(prompts.back() == "blurred" ? retake() : confirm({}));
+    }
+    return prompts;
+  }
   std::string prompt_kind() const {
     const auto p = core_->status()["prompt"];
     return p.is_null() ? "" : p["kind"].get<std::string>();

@@ -34,24 +34,6 @@ MultiviewPlan plan(int views, const std::string& slider, double step_mm = 40) {
   return p;
 }
 
-// Runs the open sequence to its end, confirming every prompt; returns the prompt kinds it answered.
-std::vector<std::string> run_to_end(EngineRig& r) {
-  std::vector<std::string> prompts;
-  for (int i = 0; i < 100 && r.core().open(); ++i) {
-    if (r.state() == EngineState::Running) {
-      r.step();
-      continue;
-    }
-    if (r.state() != EngineState::AwaitingOperator) {
-      ADD_FAILURE() << "the sequence stopped in state " << to_string(r.state()) << ": " << r.status().dump();
-      break;
-    }
-    prompts.push_back(r.prompt_kind());
-    EXPECT_TRUE(prompts.back() == "blurred" ? r.retake() : r.confirm({}));
-  }
-  return prompts;
-}
-
 std::vector<cv::Point2d> sources_of_view(EngineRig& r, int view_idx) {
   auto st = r.catalog().db().prepare(
       "SELECT l.x_px, l.y_px FROM light_source l JOIN view_capture v ON v.capture_id = l.capture_id WHERE v.view_idx = ?1 AND v.accepted = 1");
@@ -66,7 +48,7 @@ TEST(MultiviewSession, SimSliderRunsEveryViewAndTheViewsSeeTheParallax) {
   EngineRig r(root.path, "");
   ASSERT_TRUE(r.multiview(plan(4, "sim")));
   EXPECT_EQ(r.prompt_kind(), "position");
-  const auto prompts = run_to_end(r);
+  const auto prompts = r.run_to_end();
   EXPECT_EQ(prompts, std::vector<std::string>{"position"}) << "the slider moves the camera: one confirm, at the start";
   EXPECT_EQ(r.state(), EngineState::Done);
   EXPECT_EQ(r.count("SELECT count(*) FROM capture WHERE kind = 'view' AND status = 'ok'"), 4);
@@ -100,7 +82,7 @@ TEST(MultiviewSession, TheOperatorIsAskedToMoveBetweenViews) {
   ASSERT_EQ(r.prompt_kind(), "move");
   EXPECT_NE(r.status()["prompt"]["text"].get<std::string>().find("60 mm"), std::string::npos);
   EXPECT_FALSE(r.retake()) << "nothing to retake before a view was blurred";
-  const auto prompts = run_to_end(r);
+  const auto prompts = r.run_to_end();
   EXPECT_EQ(prompts, (std::vector<std::string>{"move", "move"}));
   EXPECT_EQ(r.state(), EngineState::Done);
   EXPECT_EQ(r.count("SELECT count(*) FROM view_capture WHERE accepted = 1 AND slider_mm IS NULL"), 3);
@@ -110,7 +92,7 @@ TEST(MultiviewSession, ABlurredTakeIsKeptAsRejectedAndTheViewShotAgain) {
   TempRoot root;
   EngineRig r(root.path, "blur@2");  // the second capture (view 2, take 1) shakes
   ASSERT_TRUE(r.multiview(plan(3, "sim")));
-  run_to_end(r);
+  r.run_to_end();
   EXPECT_EQ(r.state(), EngineState::Done);
   EXPECT_EQ(r.count("SELECT count(*) FROM view_capture WHERE view_idx = 1 AND take = 0 AND accepted = 0"), 1);
   EXPECT_EQ(r.count("SELECT count(*) FROM view_capture WHERE view_idx = 1 AND take = 1 AND accepted = 1"), 1);
@@ -129,7 +111,7 @@ TEST(MultiviewSession, AViewBlurredEveryTimeAsksTheOperator) {
   r.drive();
   ASSERT_EQ(r.prompt_kind(), "blurred");
   EXPECT_TRUE(r.skip()) << "the operator gives up on view 2";
-  run_to_end(r);
+  r.run_to_end();
   EXPECT_EQ(r.state(), EngineState::Done);
   EXPECT_EQ(r.count("SELECT count(*) FROM view_capture WHERE view_idx = 1 AND accepted = 0"), 3);
   EXPECT_EQ(r.count("SELECT count(*) FROM view_capture WHERE accepted = 1"), 2);
@@ -142,7 +124,7 @@ TEST(MultiviewSession, AViewWithoutALightSourceIsKeptWithAMessage) {
   cam.world().sources.clear();  // and a dark scene: lit windows would be found as light sources
   cam.world().background.setTo(cv::Scalar::all(0));
   ASSERT_TRUE(r.multiview(plan(3, "")));
-  run_to_end(r);
+  r.run_to_end();
   EXPECT_EQ(r.state(), EngineState::Done);
   EXPECT_EQ(r.count("SELECT count(*) FROM view_capture WHERE accepted = 1"), 3);
   EXPECT_EQ(r.count("SELECT count(*) FROM ghost_analysis WHERE light_sources = 0"), 3);
