@@ -37,7 +37,11 @@ Result<VerifyReport> verify_dataset(Catalog& catalog, unsigned threads, const st
   struct Item { std::string path, sha; };
   std::vector<Item> items;
   {
-    auto st = catalog.db().prepare("SELECT path, sha256 FROM capture WHERE status <> 'missing' ORDER BY id");
+    // The captures, then the reflective pairs' files (content-addressed the same way).
+    auto st = catalog.db().prepare(
+        "SELECT path, sha256 FROM (SELECT 0 AS t, id, path, sha256 FROM capture WHERE status <> 'missing' "
+        "UNION ALL SELECT 1, id, fused_path, fused_sha256 FROM reflective_pair UNION ALL SELECT 2, id, support_path, support_sha256 FROM reflective_pair "
+        "UNION ALL SELECT 3, id, report_path, report_sha256 FROM reflective_pair) ORDER BY t > 0, id, t");
     if (!st) return std::unexpected(st.error());
     for (;;) {
       auto row = st->step();
@@ -50,6 +54,9 @@ Result<VerifyReport> verify_dataset(Catalog& catalog, unsigned threads, const st
   for (const auto& i : items) known.insert(i.path);
   auto on_disk = capture_files_on_disk(catalog.root());  // the same folders reconcile scans
   if (!on_disk) return std::unexpected(on_disk.error());
+  auto fused = fused_files_on_disk(catalog.root());
+  if (!fused) return std::unexpected(fused.error());
+  on_disk->insert(on_disk->end(), fused->begin(), fused->end());
   for (const auto& rel : *on_disk)
     if (!known.contains(rel)) report.orphans.push_back(rel);
 

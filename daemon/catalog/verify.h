@@ -16,7 +16,7 @@ struct VerifyReport {
   double seconds = 0;
   std::vector<std::string> missing;   // catalogued, not on disk
   std::vector<std::string> altered;   // on disk, SHA-256 differs from the catalogue
-  std::vector<std::string> orphans;   // under sessions/, not catalogued
+  std::vector<std::string> orphans;   // under sessions/, calibrations/*/frames/ or fused/, not catalogued
   std::vector<std::string> database;  // integrity_check / foreign_key_check findings
   bool ok() const { return missing.empty() && altered.empty() && orphans.empty() && database.empty(); }
   nlohmann::json to_json() const;

@@ -2,6 +2,7 @@
 // view fused and catalogued — the row's hashes are the files', a second fusion is refused — and, on a sim
 // sequence with a ghost-free truth catalogued by hand, the catalogued ground truth measurably ghost-free.
 #include <filesystem>
+#include <fstream>
 
 #include <unistd.h>
 
@@ -9,6 +10,7 @@
 
 #include "daemon/catalog/fused_ground_truth.h"
 #include "daemon/catalog/reflective_pair_store.h"
+#include "daemon/catalog/verify.h"
 #include "daemon/catalog/view_store.h"
 #include "drivers/core/image_io.h"
 #include "drivers/core/sha256.h"
@@ -87,6 +89,18 @@ TEST(ReflectivePair, ASimSequenceIsFusedAndCataloguedOnce) {
   ASSERT_TRUE(other) << other.error().describe();
   EXPECT_EQ(other->row.fused_path, "fused/sequence-0001/fused-00.tiff");
   EXPECT_EQ(r.count("SELECT count(*) FROM reflective_pair"), 2);
+
+  // catalog verify re-hashes the fused files with the captures and names what no row names under fused/.
+  auto clean = verify_dataset(r.catalog(), 1);
+  ASSERT_TRUE(clean) << clean.error().describe();
+  EXPECT_TRUE(clean->ok()) << clean->to_json().dump();
+  EXPECT_EQ(clean->files_checked, 4 + 2 * 3);
+  { std::ofstream(root.path / row.support_path, std::ios::app) << 'x'; }
+  { std::ofstream(root.path / "fused" / "stray.tiff") << 'x'; }
+  auto spoiled = verify_dataset(r.catalog(), 1);
+  ASSERT_TRUE(spoiled);
+  EXPECT_EQ(spoiled->altered, std::vector<std::string>{row.support_path});
+  EXPECT_EQ(spoiled->orphans, std::vector<std::string>{"fused/stray.tiff"});
 }
 
 TEST(ReflectivePair, BadInputIsRefusedBeforeAnyFileIsWritten) {
