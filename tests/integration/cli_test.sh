@@ -53,6 +53,24 @@ check "demo: bumped shot (5) and after are rejected, earlier accepted" \
 check "stats: captures by kind" "jq -e '.captures.gt == 1 and .captures.flare == 7' stats.json >/dev/null"
 check "catalogue integrity" "[ \$(sqlite3 ds/catalog.sqlite 'PRAGMA integrity_check') = ok ]"
 check "files on disk match rows" "[ \$(find ds/sessions -name '*.png' | wc -l) -eq \$(sqlite3 ds/catalog.sqlite 'SELECT count(*) FROM capture') ]"
+# reflect fuse --sequence: a catalogued sequence instead of view files; bad input refused with its reason.
+set +e
+"$bin" reflect fuse --sequence 1 --root ds --views gt.png flare.png bumped.png 2> rf_both.err; rc_rf_both=$?
+"$bin" reflect fuse --sequence 1 --root ds --out x.tiff 2> rf_out.err; rc_rf_out=$?
+"$bin" reflect fuse --sequence 1 2> rf_noroot.err; rc_rf_noroot=$?
+"$bin" reflect fuse --sequence 1 --root ds 2> rf_unknown.err; rc_rf_unknown=$?
+"$bin" reflect fuse --sequence 1 --root nowhere 2> rf_nocat.err; rc_rf_nocat=$?
+"$bin" reflect fuse --reference 1 2> rf_nothing.err; rc_rf_nothing=$?
+set -e
+check "reflect fuse: --sequence with --views or --out is exit 2, naming the clash" \
+  "[ $rc_rf_both -eq 2 ] && grep -q -- '--views excludes --sequence' rf_both.err && [ $rc_rf_out -eq 2 ] && grep -q -- '--out excludes --sequence' rf_out.err"
+check "reflect fuse: --sequence without --root is exit 2" "[ $rc_rf_noroot -eq 2 ] && grep -q 'requires --root' rf_noroot.err"
+check "reflect fuse: an unknown sequence is exit 3 and says what there is, nothing written" \
+  "[ $rc_rf_unknown -eq 3 ] && grep -q 'no multi-view sequence 1 in the catalogue (it has none)' rf_unknown.err && [ ! -e ds/fused ]"
+check "reflect fuse: no catalogue at --root is exit 3" "[ $rc_rf_nocat -eq 3 ] && grep -q 'no catalogue at nowhere' rf_nocat.err && [ ! -e nowhere ]"
+check "reflect fuse: neither views nor a sequence is exit 2 with both ways" "[ $rc_rf_nothing -eq 2 ] && grep -q -- '--sequence ID --root R' rf_nothing.err"
+"$bin" reflect list --root ds --json > rl.json; rc_rl=$?
+check "reflect list on a dataset without sequences: an empty array" "[ $rc_rl -eq 0 ] && jq -e 'length == 0' rl.json > /dev/null"
 set +e; "$bin" catalog stats --root nowhere 2> nocat.err; rc_nocat=$?; set -e
 check "stats on a missing root: exit 3" "[ $rc_nocat -eq 3 ] && grep -q 'no catalogue' nocat.err"
 # report: one HTML file with the counts and every pair's pictures inlined; its thumbnail cache (ROOT/.cache)
