@@ -55,9 +55,14 @@ drive() {
   done
   return 2
 }
-files_match_rows() {  # every file under sessions/ has a row and every row that is not 'missing' has its file
-  local root=$1
-  [ "$(find "$root/sessions" -type f | wc -l)" -eq "$(sql "$root" "SELECT count(*) FROM capture WHERE status <> 'missing'")" ]
+# Every file under sessions/ and fused/ is named by a row — a capture, or a reflective pair's fused view,
+# support or report — and every row (but a capture marked 'missing') names a file that is there.
+files_match_rows() {
+  local root=$1 dirs=()
+  for d in sessions fused; do [ -d "$root/$d" ] && dirs+=("$d"); done
+  diff <(cd "$root" && find "${dirs[@]}" -type f | sort) \
+       <(sql "$root" "SELECT path FROM capture WHERE status <> 'missing' UNION ALL SELECT fused_path FROM reflective_pair
+                      UNION ALL SELECT support_path FROM reflective_pair UNION ALL SELECT report_path FROM reflective_pair" | sort) > /dev/null
 }
 
 # 1. A full session.
@@ -331,6 +336,22 @@ check "multiview: the first prompt asks to frame the scene" "[ \"\$(F status --j
 drive "$r"; rc=$?
 check "multiview --slider sim: done, 4 views accepted at 0/40/80/120 mm, each with its ghost analysis, every file with its row" \
   "[ $rc = 0 ] && [ \"\$(sql $r \"SELECT group_concat(slider_mm, ',') FROM (SELECT slider_mm FROM view_capture WHERE accepted = 1 ORDER BY view_idx)\")\" = '0.0,40.0,80.0,120.0' ] && [ \"\$(sql $r \"SELECT count(*) FROM ghost_analysis\")\" = 4 ] && [ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind = 'view'\")\" = 4 ] && files_match_rows $r"
+# The sequence's ghost-free ground truth, catalogued as a reflective pair (the daemon still running).
+"$bin/flarerig" reflect fuse --sequence 1 --root "$r" --json > "$work/rp.json" 2> "$work/rp.err"; rc=$?
+check "reflect fuse --sequence: the middle view's fused GT catalogued, its sha256 the file's, every file with its row" \
+  "[ $rc = 0 ] && jq -e '.id == 1 and .view_idx == 2 and .views_fused == 4 and .fused_path == \"fused/sequence-0001/fused-02.tiff\"' '$work/rp.json' > /dev/null && [ \"\$(sql $r \"SELECT fused_sha256 FROM reflective_pair WHERE id = 1\")\" = \"\$(sha256sum $r/fused/sequence-0001/fused-02.tiff | cut -d' ' -f1)\" ] && [ \"\$(sql $r \"SELECT support_sha256 FROM reflective_pair WHERE id = 1\")\" = \"\$(sha256sum $r/fused/sequence-0001/support-02.png | cut -d' ' -f1)\" ] && files_match_rows $r"
+"$bin/flarerig" reflect fuse --sequence 1 --root "$r" > /dev/null 2> "$work/rp2.err"; rc=$?
+check "reflect fuse --sequence again: exit 2, refused, nothing replaced" \
+  "[ $rc = 2 ] && grep -q 'already fused: reflective pair 1' '$work/rp2.err' && [ \"\$(sql $r 'SELECT count(*) FROM reflective_pair')\" = 1 ] && [ \"\$(sql $r \"SELECT fused_sha256 FROM reflective_pair\")\" = \"\$(sha256sum $r/fused/sequence-0001/fused-02.tiff | cut -d' ' -f1)\" ]"
+"$bin/flarerig" reflect list --root "$r" --json > "$work/rpl.json"
+check "reflect list --json: the pair with its reference view" \
+  "jq -e 'length == 1 and .[0].id == 1 and (.[0].reference_path | test(\"view-03\"))' '$work/rpl.json' > /dev/null"
+"$bin/flarerig" catalog verify --root "$r" > "$work/rpv.out" 2>&1; rc=$?
+check "catalog verify: the fused files are re-hashed, nothing altered or orphaned" "[ $rc = 0 ]"
+printf x >> "$r/fused/sequence-0001/support-02.png"; touch "$r/fused/sequence-0001/stray.tiff"
+"$bin/flarerig" catalog verify --root "$r" --json > "$work/rpv.json" 2>&1; rc=$?
+check "catalog verify: an altered support image and a stray file under fused/ are named (exit 5)" \
+  "[ $rc = 5 ] && jq -e '(.altered | index(\"fused/sequence-0001/support-02.png\")) != null and (.orphans | index(\"fused/sequence-0001/stray.tiff\")) != null' '$work/rpv.json' > /dev/null"
 stop_daemon
 
 echo "daemon: $pass passed, $failed failed"
