@@ -13,8 +13,10 @@
 #include "daemon/catalog/pg/shared_schema.h"
 #include "daemon/catalog/pg/shared_sync.h"
 #include "daemon/catalog/progress.h"
+#include "daemon/catalog/reflective_pair_store.h"
 #include "drivers/core/sha256.h"
 #include "tests/support/pg_server.h"
+#include "tests/unit/engine_rig.h"
 #include "tests/unit/sim_dataset.h"
 
 namespace flarerig {
@@ -354,6 +356,47 @@ TEST_F(SharedCatalogTest, SyncedRowsEqualTheRigsOwnValueForValue) {
       for (const auto& [col, v] : r.items()) EXPECT_EQ(v, other.contains(col) ? other[col] : nlohmann::json("(no such column)")) << t << "." << col << " " << key(r);
     }
   }
+}
+
+// A multi-view sequence and its reflective pair arrive with their rows; the shared trigger holds the rule
+// that a reflective pair's reference is an accepted view of its sequence.
+TEST_F(SharedCatalogTest, AReflectivePairSyncsAfterItsSequenceAndKeepsItsRule) {
+  auto s = fresh();
+  const fs::path root = dir_ / "rig-mv";
+  EngineRig rig(root, "");
+  MultiviewPlan plan;
+  plan.operator_name = "ana";
+  plan.views = 3;
+  plan.slider = "sim";
+  ASSERT_TRUE(rig.multiview(plan));
+  rig.run_to_end();
+  auto p = catalog_reflective_pair(rig.catalog(), 1, std::nullopt);
+  ASSERT_TRUE(p) << p.error().describe();
+  auto synced = shared::sync_catalog(rig.catalog(), s);
+  ASSERT_TRUE(synced) << synced.error().message;
+  const std::string uid = *shared::rig_uid(rig.catalog());
+  for (const char* t : {"view_sequence", "view_capture", "reflective_pair"}) EXPECT_EQ(pg_count(s, t, uid), local_count(rig.catalog(), t)) << t;
+  {
+    pqxx::read_transaction tx(s.conn());
+    auto row = tx.exec_params("SELECT view_idx, fused_path, fused_sha256, views_fused FROM reflective_pair WHERE rig_uid = $1::uuid", uid);
+    ASSERT_EQ(row.size(), 1u);
+    EXPECT_EQ(row[0][0].as<int>(), 1);
+    EXPECT_EQ(row[0][1].as<std::string>(), p->row.fused_path);
+    EXPECT_EQ(row[0][2].as<std::string>(), p->row.fused_sha256);
+    EXPECT_EQ(row[0][3].as<int>(), 3);
+  }
+  auto wrong_view = s.in_transaction("probe", [&](pqxx::work& tx) {
+    tx.exec_params("INSERT INTO reflective_pair(rig_uid, id, sequence_id, reference_capture_id, view_idx, fused_path, fused_sha256, support_path,"
+                   " support_sha256, report_path, report_sha256, views_fused, estimator, mean_support, unsupported_pixels, created_at)"
+                   " SELECT rig_uid, 9001, sequence_id, capture_id, view_idx + 1, 'fused/x.tiff', repeat('a', 64), 'fused/x.png', repeat('a', 64),"
+                   " 'fused/x.json', repeat('a', 64), 3, 'median', 2.5, 0, 'x' FROM view_capture WHERE rig_uid = $1::uuid AND view_idx = 0",
+                   uid);
+  });
+  ASSERT_FALSE(wrong_view) << "the reference is not view 1 of its sequence";
+  EXPECT_NE(wrong_view.error().message.find("accepted view capture of its sequence"), std::string::npos) << wrong_view.error().message;
+  auto again = shared::sync_catalog(rig.catalog(), s);
+  ASSERT_TRUE(again) << again.error().message;
+  EXPECT_EQ(pg_count(s, "reflective_pair", uid), 1);
 }
 
 TEST_F(SharedCatalogTest, ANonPostgresUrlIsBadInput) {
