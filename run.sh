@@ -37,9 +37,17 @@ build() {
   cmake --build build -j"$(nproc)"
 }
 
-# The unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer (own build dir). The slowest
-# test (every crash point of a calibration run) and the integration scripts run in the normal build only.
+# The unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer (own build dir); the integration
+# scripts run in the normal build only. `./run.sh test` leaves out the repetitions below: each runs code
+# that lighter tests also run under the sanitizers (the engine's steps, the PSF fit, the synth compose, the
+# fusion), only many more times or on bigger frames, and together they were most of the sanitized stage's
+# time (the crash matrices fork a session per crash point; the PSF fits render dozens of HDR brackets).
+# `./run.sh test-sanitized-all` runs every unit test under the sanitizers, these included.
+sanitized_repetitions='EveryCrashPoint|PsfField\.TheFitFindsDAt|PsfField\.TheSimCamerasFootprint|Synth\.RunsAreDeterministic|Synth\.MergeJoins'
+sanitized_repetitions+='|SynthCatalog\.AllTenVariants|FusionSim\.(TrimmedMean|NightFrames|ANoisyView|SaturatedSources|PixelsMaskedInEveryView|KeepingTheReference)'
 sanitized_tests() {
+  local exclude='_integration$|PtpIp|GPhoto2Camera|AcceptBacksOffWhenTheFdLimitIsExhausted'
+  if [ "${1:-}" = --all ]; then shift; else exclude+="|$sanitized_repetitions"; fi
   echo "== unit tests under ASan + UBSan (build-asan/)"
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLARERIG_SANITIZE=ON -DFLARERIG_BENCH=OFF >/dev/null
   cmake --build build-asan -j"$(nproc)" --target flarerig_unit_tests
@@ -51,7 +59,7 @@ sanitized_tests() {
   # check cannot read memory through its pipe and reports a false "invalid vptr".
   local lsan="suppressions=$here/tests/sanitizers/lsan.supp"
   (cd build-asan && ASAN_OPTIONS=$asan:detect_leaks=1 LSAN_OPTIONS=$lsan UBSAN_OPTIONS=$ubsan \
-     ctest --output-on-failure -j"$(nproc)" -E '_integration$|EveryCrashPoint.*Calibration|PtpIp|GPhoto2Camera|AcceptBacksOffWhenTheFdLimitIsExhausted' "$@")
+     ctest --output-on-failure -j"$(nproc)" -E "$exclude" "$@")
   (cd build-asan && ASAN_OPTIONS=$asan:detect_leaks=1:fast_unwind_on_malloc=0 LSAN_OPTIONS=$lsan UBSAN_OPTIONS=$ubsan \
      ctest --output-on-failure -j"$(nproc)" -R 'PtpIp|GPhoto2Camera' "$@")
 }
@@ -87,12 +95,15 @@ fuzz() {
 
 usage() {
   cat <<TXT
-usage: ./run.sh demo|test|bench|build|fuzz [--seconds S]|test-cluster
+usage: ./run.sh demo|test|bench|build|fuzz [--seconds S]|test-sanitized-all|test-cluster
   demo   build, then run a scripted capture on the simulated rig into a temporary dataset root
   test   build, then run every unit and integration test (ctest), then the unit tests under ASan + UBSan
+         (less the long repetitions: see test-sanitized-all)
   bench  build, then print the speed-against-error tables (see bench/RESULTS.md)
   build  install missing Debian packages and build into build/bin/
   fuzz   build the libFuzzer targets (fuzz/, clang, build-fuzz/) and run each for S seconds (default 60)
+  test-sanitized-all  every unit test under ASan + UBSan (build-asan/), the long repetitions that test leaves
+         out included: the three crash matrices, every PSF fit, the synth determinism runs, every fusion case
   test-cluster  build, start a single-node Slurm (slurm-wlm, munge) here and run flarerig synth as an
          sbatch array; the merged shards must equal one unsharded run byte for byte (opt-in: not in test)
 TXT
@@ -105,6 +116,7 @@ case "$cmd" in
   test)  build; (cd build && ctest --output-on-failure -j"$(nproc)" "$@"); sanitized_tests ;;
   bench) build; exec scripts/bench.sh "$@" ;;
   fuzz)  fuzz "$@" ;;
+  test-sanitized-all) install_missing; sanitized_tests --all "$@" ;;
   test-cluster) install_missing "${cluster_packages[@]}"; build; exec scripts/test_cluster.sh "$here/build/bin" ;;
   *) usage; [ -z "$cmd" ] && exit 0 || exit 2 ;;
 esac
