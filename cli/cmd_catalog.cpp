@@ -7,34 +7,80 @@
 
 #include "cli/commands.h"
 #include "daemon/catalog/catalog.h"
+#include "daemon/catalog/pg/shared_stats.h"
 
 namespace flarerig::cli {
 namespace {
 
 struct StatsArgs {
-  std::string root;
+  std::string root, catalog, rig;
   bool json = false;
 };
 
+nlohmann::json stats_json(const CatalogStats& s) {
+  return {{"sessions", s.sessions}, {"scenes", s.scenes}, {"degradations", s.degradations},
+          {"captures", s.captures_by_kind},
+          {"pairs", {{"accepted", s.pairs_accepted}, {"rejected", s.pairs_rejected}}},
+          {"pairs_by_degradation", s.pairs_by_degradation}, {"bytes", s.bytes}};
+}
+
+void print_stats(const CatalogStats& s, const char* indent) {
+  std::printf("%ssessions %lld  scenes %lld  degradations %lld\n", indent, static_cast<long long>(s.sessions),
+              static_cast<long long>(s.scenes), static_cast<long long>(s.degradations));
+  std::printf("%scaptures:", indent);
+  for (const auto& [k, v] : s.captures_by_kind) std::printf("  %s %lld", k.c_str(), static_cast<long long>(v));
+  std::printf("\n%spairs: accepted %lld  rejected %lld\n", indent, static_cast<long long>(s.pairs_accepted), static_cast<long long>(s.pairs_rejected));
+  std::printf("%son disk: %.1f MB\n", indent, static_cast<double>(s.bytes) / 1e6);
+}
+
+// Every rig of the shared catalogue (or --rig's), then the lab's total.
+int run_shared_stats(const StatsArgs& a) {
+  auto shared = shared::SharedCatalog::open(a.catalog);
+  if (!shared) return report_error(shared.error());
+  auto s = shared::shared_stats(*shared, a.rig.empty() ? std::nullopt : std::optional<std::string>(a.rig));
+  if (!s) return report_error(s.error());
+  if (a.json) {
+    nlohmann::json rigs = nlohmann::json::array();
+    for (const auto& r : s->rigs) {
+      nlohmann::json j = stats_json(r.stats);
+      j["rig_uid"] = r.rig_uid;
+      j["host"] = r.host;
+      j["root"] = r.root;
+      j["last_synced_at"] = r.last_synced_at;
+      rigs.push_back(std::move(j));
+    }
+    std::printf("%s\n", nlohmann::json{{"rigs", rigs}, {"total", stats_json(s->total)}}.dump(2).c_str());
+    return 0;
+  }
+  for (const auto& r : s->rigs) {
+    std::printf("rig %s  %s:%s  (last sync %s)\n", r.rig_uid.c_str(), r.host.c_str(), r.root.c_str(), r.last_synced_at.c_str());
+    print_stats(r.stats, "  ");
+  }
+  if (s->rigs.empty()) {
+    std::printf("no rig has synced into this catalogue yet (flarerig catalog sync --root R --to URL)\n");
+    return 0;
+  }
+  std::printf("total over %zu rig(s)\n", s->rigs.size());
+  print_stats(s->total, "  ");
+  return 0;
+}
+
 int run_stats(const StatsArgs& a) {
+  if (!a.catalog.empty()) {
+    if (!a.root.empty()) return report_error({ErrorCode::BadInput, "--root and --catalog: pick one catalogue", false});
+    return run_shared_stats(a);
+  }
+  if (!a.rig.empty()) return report_error({ErrorCode::BadInput, "--rig selects among the rigs of a shared catalogue: use it with --catalog", false});
+  if (a.root.empty()) return report_error({ErrorCode::BadInput, "which catalogue? --root DATASET or --catalog postgresql://...", false});
   auto cat = Catalog::open_read_only(a.root);
   if (!cat) return report_error(cat.error());
   auto s = cat->stats();
   if (!s) return report_error(s.error());
   if (a.json) {
-    nlohmann::json j = {{"sessions", s->sessions}, {"scenes", s->scenes}, {"degradations", s->degradations},
-                        {"captures", s->captures_by_kind},
-                        {"pairs", {{"accepted", s->pairs_accepted}, {"rejected", s->pairs_rejected}}},
-                        {"pairs_by_degradation", s->pairs_by_degradation}, {"bytes", s->bytes}};
-    std::printf("%s\n", j.dump(2).c_str());
+    std::printf("%s\n", stats_json(*s).dump(2).c_str());
     return 0;
   }
-  std::printf("sessions %lld  scenes %lld  degradations %lld\n", static_cast<long long>(s->sessions),
-              static_cast<long long>(s->scenes), static_cast<long long>(s->degradations));
-  std::printf("captures:");
-  for (const auto& [k, v] : s->captures_by_kind) std::printf("  %s %lld", k.c_str(), static_cast<long long>(v));
-  std::printf("\npairs: accepted %lld  rejected %lld\n", static_cast<long long>(s->pairs_accepted), static_cast<long long>(s->pairs_rejected));
-  std::printf("on disk: %.1f MB\n", static_cast<double>(s->bytes) / 1e6);
+  print_stats(*s, "");
   return 0;
 }
 
@@ -45,8 +91,11 @@ void add_catalog_commands(CLI::App& app, Action& action) {
   cat->require_subcommand(1);
   auto a = std::make_shared<StatsArgs>();
   auto* st = cat->add_subcommand("stats", "Counts: sessions, scenes, captures by kind, pairs accepted and rejected, bytes");
-  st->add_option("--root", a->root, "Dataset root (holds catalog.sqlite)")->required();
-  st->add_flag("--json", a->json, "JSON output");
+  st->add_option("--root", a->root, "Dataset root (holds catalog.sqlite)");
+  st->add_option("--catalog", a->catalog, "The lab's shared catalogue instead (postgresql://..., filled by `catalog sync`): each rig's counts, then the total");
+  st->add_option("--rig", a->rig, "With --catalog: only this rig (its uid, host name or dataset root)");
+  st->add_flag("--json", a->json, "JSON output ({\"rigs\": [...], \"total\": {...}} with --catalog)");
+  st->footer("Examples:\n  flarerig catalog stats --root /data/rig-dslr\n  flarerig catalog stats --catalog postgresql://flarerig@labdb/flarerig --json");
   st->callback([&action, a] { action = [a] { return run_stats(*a); }; });
   add_catalog_query_commands(cat, action);
   add_catalog_sync_command(cat, action);

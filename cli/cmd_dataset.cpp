@@ -5,6 +5,7 @@
 #include "cli/catalog_args.h"
 #include "cli/commands.h"
 #include "daemon/dataset/export.h"
+#include "daemon/dataset/export_shared.h"
 #include "daemon/dataset/export_tiles.h"
 #include "daemon/dataset/export_views.h"
 #include "daemon/dataset/pair_metrics.h"
@@ -13,7 +14,7 @@ namespace flarerig::cli {
 namespace {
 
 struct ExportArgs {
-  std::string root, out, layout = "flare7k", format = "png16", crop_policy = "cover";
+  std::string root, out, layout = "flare7k", format = "png16", crop_policy = "cover", catalog, rig, files;
   bool copy = false, link = false, json = false, force = false;
   int crop = 0, stride = 0;
   PairFilterArgs filter;
@@ -37,14 +38,31 @@ int run_view_export(Catalog& cat, const ExportArgs& a) {
   return 0;
 }
 
+Result<ExportReport> export_from_shared(const ExportArgs& a, const ExportOptions& o) {
+  if (!a.root.empty()) return fail(ErrorCode::BadInput, "--root and --catalog: pick one catalogue");
+  if (a.layout == "colmap" || a.layout == "nerfstudio")
+    return fail(ErrorCode::BadInput, "--layout " + a.layout + " exports one rig's view sequence: use --root (the shared catalogue holds pairs across rigs)");
+  auto shared = shared::SharedCatalog::open(a.catalog);
+  if (!shared) return std::unexpected(shared.error());
+  return shared::export_shared_pairs(*shared, {o, a.rig.empty() ? std::nullopt : std::optional<std::string>(a.rig), a.files});
+}
+
 int run_export(const ExportArgs& a) {
-  auto cat = Catalog::open_read_only(a.root);
-  if (!cat) return report_error(cat.error());
-  if (a.layout == "colmap" || a.layout == "nerfstudio") return run_view_export(*cat, a);
   auto f = a.filter.to_filter();
   if (!f) return report_error(f.error());
   ExportOptions o{a.layout, a.out, *f, a.copy, a.format, a.crop, a.stride, a.crop_policy, a.force};
-  auto r = export_pairs(*cat, o);
+  Result<ExportReport> r;
+  if (!a.catalog.empty()) {
+    r = export_from_shared(a, o);
+  } else {
+    if (!a.rig.empty() || !a.files.empty())
+      return report_error({ErrorCode::BadInput, "--rig and --files choose among a shared catalogue's rigs and files: use them with --catalog", false});
+    if (a.root.empty()) return report_error({ErrorCode::BadInput, "which catalogue? --root DATASET or --catalog postgresql://...", false});
+    auto cat = Catalog::open_read_only(a.root);
+    if (!cat) return report_error(cat.error());
+    if (a.layout == "colmap" || a.layout == "nerfstudio") return run_view_export(*cat, a);
+    r = export_pairs(*cat, o);
+  }
   if (!r) return report_error(r.error());
   if (a.json) {
     std::printf("%s\n", nlohmann::json{{"pairs", r->pairs}, {"linked", r->files_linked}, {"written", r->files_written},
@@ -99,7 +117,12 @@ int run_eval(const EvalArgs& a) {
 void add_dataset_commands(CLI::App& app, Action& action) {
   auto e = std::make_shared<ExportArgs>();
   auto* ex = app.add_subcommand("export", "Export pairs for training: input/ + gt/ (Flare7K/BasicSR style) or pairs.csv, with manifest.json");
-  ex->add_option("--root", e->root, "Dataset root")->required();
+  ex->add_option("--root", e->root, "Dataset root");
+  ex->add_option("--catalog", e->catalog, "Export from the lab's shared catalogue instead (postgresql://..., filled by `catalog sync`): "
+                                          "every rig's pairs that match the filters, names prefixed by the rig (r<uid>_...)");
+  ex->add_option("--rig", e->rig, "With --catalog: only this rig (its uid, host name or dataset root)");
+  ex->add_option("--files", e->files, "With --catalog: take the files from the store `catalog sync --files DEST` filled (DEST/<rig uid>/<path>) "
+                                      "instead of each rig's recorded root; either way every file's SHA-256 is checked first");
   ex->add_option("--out", e->out, "Export directory (outside the dataset root)")->required();
   ex->add_option("--layout", e->layout,
                  "flare7k (input/ and gt/, matching names), pairs-csv, or for a multi-view sequence colmap (images/ + cameras.txt) / "
@@ -125,6 +148,9 @@ void add_dataset_commands(CLI::App& app, Action& action) {
              "Re-running with the same options changes nothing; other options need --force and re-encode every file "
              "(a new file renamed over the old one, never written through a hard link into the dataset). Hard-linked files share bytes with the dataset: "
              "use --copy if training code might write into the export.\n\n"
+             "From the lab's shared catalogue (every rig; files from the sync's --files store, hashes checked):\n"
+             "  flarerig export --catalog postgresql://flarerig@labdb/flarerig --files /shared/flarerig-files \\\n"
+             "      --degradation oil --min-sources 6 --since 2026-12-01 --out oil-december/\n\n"
              "A multi-view sequence for reconstruction (the accepted views, 8-bit sRGB, in view order):\n"
              "  flarerig export --root R --out O --layout colmap      # then: colmap feature_extractor --image_path O/images\n"
              "      --ImageReader.camera_model SIMPLE_PINHOLE --ImageReader.camera_params \"f,cx,cy\" (the values in O/cameras.txt)\n"

@@ -85,6 +85,20 @@ std::string export_name(const nlohmann::json& p) {
 }
 
 Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
+  std::error_code ec;
+  // Absolute first: weakly_canonical leaves a relative path that does not exist yet relative.
+  const fs::path root = fs::weakly_canonical(fs::absolute(catalog.root(), ec), ec);
+  PairFileSource source;
+  source.roots = {root};
+  source.resolve = [root](const nlohmann::json& row, const char* path_key) -> Result<fs::path> { return root / row[path_key].get<std::string>(); };
+  source.name = [](const nlohmann::json& row) { return export_name(row); };
+  source.manifest = {{"source_root", root.string()}};
+  auto pairs = query_pairs(catalog, o.filter);
+  if (!pairs) return std::unexpected(pairs.error());
+  return export_pair_rows(table_to_json(*pairs), source, o);
+}
+
+Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFileSource& source, const ExportOptions& o) {
   if (o.layout != "flare7k" && o.layout != "pairs-csv") return fail(ErrorCode::BadInput, "layout is flare7k or pairs-csv, not '" + o.layout + "'");
   if (o.format != "png16" && o.format != "png8" && o.format != "tiff") return fail(ErrorCode::BadInput, "format is png16, png8 or tiff");
   if (o.crop < 0 || o.stride < 0 || (o.crop > 0 && o.crop < 16)) return fail(ErrorCode::BadInput, "--crop wants at least 16 px");
@@ -94,14 +108,16 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
   if (o.crop > 0 && o.crop_policy != "cover" && o.crop_policy != "drop")
     return fail(ErrorCode::BadInput, "--crop-policy is " + std::string(kCropPolicies) + ", not '" + o.crop_policy + "'");
   std::error_code ec;
-  // Absolute first: weakly_canonical leaves a relative path that does not exist yet relative.
-  const fs::path root = fs::weakly_canonical(fs::absolute(catalog.root(), ec), ec);
   const fs::path out = fs::weakly_canonical(fs::absolute(o.out, ec), ec);
-  if (out == root || out.string().rfind(root.string() + "/", 0) == 0)
-    return fail(ErrorCode::BadInput, "the export must go outside the dataset root (" + root.string() + ")");
-  auto pairs = query_pairs(catalog, o.filter);
-  if (!pairs) return std::unexpected(pairs.error());
-  const nlohmann::json rows = table_to_json(*pairs);
+  for (const auto& root : source.roots)
+    if (out == root || out.string().rfind(root.string() + "/", 0) == 0)
+      return fail(ErrorCode::BadInput, "the export must go outside the dataset root (" + root.string() + ")");
+  // Every file the export writes stays inside `out` and outside every source root (export_paths.h).
+  auto check_target = [&](const fs::path& dst) -> Status {
+    for (const auto& root : source.roots)
+      if (auto s = check_export_target(dst, out, root); !s) return s;
+    return {};
+  };
   auto folder = inspect_export_folder(out);
   if (!folder) return std::unexpected(folder.error());
   if (!folder->empty && !folder->previous_export && !o.force) {
@@ -133,8 +149,12 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
   std::string csv = "name,gt,flare,degradation,dx_px,dy_px,rotation_deg,confidence,shift_px,light_sources,iso,shutter_s,aperture_f,gt_sha256,flare_sha256\n";
   std::map<std::string, cv::Mat> gt_cache;  // one GT serves many flare shots
   for (const auto& p : rows) {
-    const std::string name = export_name(p);
-    const fs::path gt_src = root / p["gt_path"].get<std::string>(), fl_src = root / p["flare_path"].get<std::string>();
+    const std::string name = source.name(p);
+    auto gt_file = source.resolve(p, "gt_path");
+    if (!gt_file) return std::unexpected(gt_file.error());
+    auto fl_file = source.resolve(p, "flare_path");
+    if (!fl_file) return std::unexpected(fl_file.error());
+    const fs::path gt_src = *gt_file, fl_src = *fl_file;
     nlohmann::json e = {{"name", name}, {"pair_id", p["pair_id"]}, {"gt_capture_id", p["gt_capture_id"]}, {"flare_capture_id", p["flare_capture_id"]},
                         {"gt_sha256", p["gt_sha256"]}, {"flare_sha256", p["flare_sha256"]}, {"degradation", p["degradation"]},
                         {"degradation_note", p["degradation_note"]}, {"dx_px", p["dx_px"]}, {"dy_px", p["dy_px"]}, {"rotation_deg", p["rotation_deg"]},
@@ -146,8 +166,8 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
                          p["light_sources"].dump(), p["iso"].dump(), p["shutter_s"].dump(), p["aperture_f"].dump(),
                          p["gt_sha256"].get<std::string>(), p["flare_sha256"].get<std::string>());
     } else if (!convert && gt_src.extension() == ".png" && fl_src.extension() == ".png") {
-      if (auto s = check_export_target(out / "gt" / (name + ext), out, root); !s) return std::unexpected(s.error());
-      if (auto s = check_export_target(out / "input" / (name + ext), out, root); !s) return std::unexpected(s.error());
+      if (auto s = check_target(out / "gt" / (name + ext)); !s) return std::unexpected(s.error());
+      if (auto s = check_target(out / "input" / (name + ext)); !s) return std::unexpected(s.error());
       if (auto s = place(gt_src, out / "gt" / (name + ext), o.copy, r); !s) return std::unexpected(s.error());
       if (auto s = place(fl_src, out / "input" / (name + ext), o.copy, r); !s) return std::unexpected(s.error());
       e["files"] = {"gt/" + name + ext, "input/" + name + ext};
@@ -175,7 +195,7 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
         const std::string tile_name = o.crop > 0 ? fmt::format("{}_y{:05d}_x{:05d}", name, t.y, t.x) : name;
         for (auto [dir, img] : {std::pair{"gt", &gt}, std::pair{"input", &fl->linear}}) {
           const fs::path dst = out / dir / (tile_name + ext);
-          if (auto s = check_export_target(dst, out, root); !s) return std::unexpected(s.error());
+          if (auto s = check_target(dst); !s) return std::unexpected(s.error());
           if (reuse_files && fs::exists(dst, ec)) { ++r.files_unchanged; files.push_back(std::string(dir) + "/" + tile_name + ext); continue; }
           if (auto s = write_image((*img)(t), dst, o.format); !s) return std::unexpected(s.error());
           ++r.files_written;
@@ -202,7 +222,8 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
   nlohmann::json manifest = {{"flarerig_export", 1}, {"complete", true}, {"settings", settings}, {"layout", o.layout}, {"format", o.format}, {"crop", o.crop}, {"stride", o.stride},
                              {"crop_policy", o.crop > 0 ? nlohmann::json(o.crop_policy) : nlohmann::json(nullptr)},
                              {"crop_policy_means", o.crop > 0 ? nlohmann::json(kCropPolicies) : nlohmann::json(nullptr)},
-                             {"crop_tiles", r.crop_notes}, {"source_root", root.string()}, {"verdict", o.filter.verdict}, {"pairs", r.pairs}, {"entries", entries}};
+                             {"crop_tiles", r.crop_notes}, {"verdict", o.filter.verdict}, {"pairs", r.pairs}, {"entries", entries}};
+  for (const auto& [k, v] : source.manifest.items()) manifest[k] = v;
   if (o.layout == "pairs-csv") manifest["files"] = {"pairs.csv"};
   r.manifest = out / "manifest.json";
   if (auto s = write_manifest(out, manifest); !s) return std::unexpected(s.error());

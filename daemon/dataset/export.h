@@ -3,6 +3,7 @@
 // plus manifest.json with where every file came from. Idempotent; names never come from free text.
 #pragma once
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,19 @@ struct ExportReport {
 };
 
 Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& options);
+
+// Where the rows' files are: one dataset root (export_pairs) or every rig's, through the shared catalogue
+// (export_shared.h). The export refuses to write inside any of `roots`.
+struct PairFileSource {
+  std::vector<std::filesystem::path> roots;  // absolute, canonical
+  // The file a row's "gt_path" / "flare_path" names; an error (missing, hash mismatch) stops the export.
+  std::function<Result<std::filesystem::path>(const nlohmann::json& row, const char* path_key)> resolve;
+  std::function<std::string(const nlohmann::json& row)> name;  // unique per pair across the rows
+  nlohmann::json manifest = nlohmann::json::object();          // merged into manifest.json: where the pairs came from
+};
+
+// The export of pairs already queried (table_to_json rows of query_pairs / query_shared_pairs).
+Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFileSource& source, const ExportOptions& options);
 
 // s0001_sc02_d01_oil_000123: the name a pair's files get in every export and that `eval` looks for.
 std::string export_name(const nlohmann::json& pair_row);

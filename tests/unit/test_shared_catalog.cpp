@@ -1,19 +1,23 @@
 // The shared (lab) catalogue on a real PostgreSQL server: the integrity rules of schema/*.sql hold there
 // too, sync pushes everything once (idempotent, status changes carried, rigs never collide, resumes after
 // the server dies mid-sync), pair queries answer as on SQLite, files are copied and verified.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <set>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "daemon/catalog/pg/file_copy.h"
 #include "daemon/catalog/pg/rig_identity.h"
 #include "daemon/catalog/pg/shared_queries.h"
 #include "daemon/catalog/pg/shared_schema.h"
+#include "daemon/catalog/pg/shared_stats.h"
 #include "daemon/catalog/pg/shared_sync.h"
 #include "daemon/catalog/progress.h"
 #include "daemon/catalog/reflective_pair_store.h"
+#include "daemon/dataset/export_shared.h"
 #include "drivers/core/sha256.h"
 #include "tests/support/pg_server.h"
 #include "tests/unit/engine_rig.h"
@@ -181,6 +185,62 @@ TEST_F(SharedCatalogTest, TwoRigsWithTheSameLocalIdsStayApart) {
   EXPECT_EQ(static_cast<std::int64_t>(by_root->rows.size()), local_count(a, "pair"));
 }
 
+void expect_same_stats(const CatalogStats& a, const CatalogStats& b, const std::string& what) {
+  EXPECT_EQ(a.sessions, b.sessions) << what;
+  EXPECT_EQ(a.scenes, b.scenes) << what;
+  EXPECT_EQ(a.degradations, b.degradations) << what;
+  EXPECT_EQ(a.pairs_accepted, b.pairs_accepted) << what;
+  EXPECT_EQ(a.pairs_rejected, b.pairs_rejected) << what;
+  EXPECT_EQ(a.bytes, b.bytes) << what;
+  EXPECT_EQ(a.captures_by_kind, b.captures_by_kind) << what;
+  EXPECT_EQ(a.pairs_by_degradation, b.pairs_by_degradation) << what;
+}
+
+// `catalog stats --catalog`: each rig's row is what its own catalogue counts; the total is their sum; a rig
+// asked for by root selects it alone; an unknown one is NotFound naming the rigs there are.
+TEST_F(SharedCatalogTest, StatsPerRigAreEachRigsOwnAndSumToTheTotal) {
+  auto s = fresh();
+  auto none = shared::shared_stats(s);
+  ASSERT_TRUE(none) << none.error().message;
+  EXPECT_TRUE(none->rigs.empty());
+  EXPECT_EQ(none->total.pairs_accepted, 0);
+  auto a = *Catalog::open_read_only(dir_ / "rig-a");
+  auto b = *Catalog::open_read_only(dir_ / "rig-b");
+  ASSERT_TRUE(shared::sync_catalog(a, s));
+  ASSERT_TRUE(shared::sync_catalog(b, s));
+  auto st = shared::shared_stats(s);
+  ASSERT_TRUE(st) << st.error().message;
+  ASSERT_EQ(st->rigs.size(), 2u);
+  CatalogStats sum;
+  for (Catalog* c : {&a, &b}) {
+    const std::string uid = *shared::rig_uid(*c);
+    auto local = c->stats();
+    ASSERT_TRUE(local);
+    const auto it = std::find_if(st->rigs.begin(), st->rigs.end(), [&](const auto& r) { return r.rig_uid == uid; });
+    ASSERT_NE(it, st->rigs.end()) << uid;
+    expect_same_stats(it->stats, *local, "rig " + uid);
+    EXPECT_EQ(it->root, fs::weakly_canonical(c->root()).string());
+    EXPECT_FALSE(it->last_synced_at.empty());
+    sum.sessions += local->sessions;
+    sum.pairs_accepted += local->pairs_accepted;
+    sum.pairs_rejected += local->pairs_rejected;
+    sum.bytes += local->bytes;
+  }
+  EXPECT_GT(st->total.pairs_accepted, 0);
+  EXPECT_EQ(st->total.sessions, sum.sessions);
+  EXPECT_EQ(st->total.pairs_accepted, sum.pairs_accepted);
+  EXPECT_EQ(st->total.pairs_rejected, sum.pairs_rejected);
+  EXPECT_EQ(st->total.bytes, sum.bytes);
+  auto only_a = shared::shared_stats(s, fs::weakly_canonical(dir_ / "rig-a").string());
+  ASSERT_TRUE(only_a) << only_a.error().message;
+  ASSERT_EQ(only_a->rigs.size(), 1u);
+  EXPECT_EQ(only_a->rigs[0].rig_uid, *shared::rig_uid(a));
+  auto unknown = shared::shared_stats(s, "no-such-rig");
+  ASSERT_FALSE(unknown);
+  EXPECT_EQ(unknown.error().code, ErrorCode::NotFound);
+  EXPECT_NE(unknown.error().message.find("rig-b"), std::string::npos) << unknown.error().message;
+}
+
 // The same filters on SQLite and on the shared catalogue select the same pairs, with the same numbers.
 TEST_F(SharedCatalogTest, PairQueriesAnswerAsOnSqlite) {
   auto s = fresh();
@@ -306,6 +366,71 @@ TEST_F(SharedCatalogTest, FilesAreCopiedVerifiedAndNotCopiedTwice) {
   EXPECT_NE(bad->failed[0].find(rel), std::string::npos);
   EXPECT_FALSE(fs::exists(dest2 / uid / rel));
   EXPECT_EQ(bad->copied, local_count(c, "capture") - 1);
+}
+
+// `export --catalog`: every rig's accepted pairs in one export, named by rig so two rigs' session 1 never
+// collide, the files hashed against the catalogue first — from the rigs' roots or from the --files store;
+// a file changed or missing in the store stops the export with the pair, rig and path named.
+TEST_F(SharedCatalogTest, ExportFromTheSharedCatalogueTakesEveryRigsPairsWithCheckedFiles) {
+  auto s = fresh();
+  auto a = *Catalog::open_read_only(dir_ / "rig-a");
+  auto b = *Catalog::open_read_only(dir_ / "rig-b");
+  ASSERT_TRUE(shared::sync_catalog(a, s));
+  ASSERT_TRUE(shared::sync_catalog(b, s));
+  const auto accepted = local_count(a, "pair WHERE verdict = 'accepted'") + local_count(b, "pair WHERE verdict = 'accepted'");
+  ASSERT_GT(accepted, 2);
+  shared::SharedExportOptions o;
+  o.export_options.out = dir_ / "export-shared";
+  o.export_options.copy = true;
+  fs::remove_all(o.export_options.out);
+  auto r = shared::export_shared_pairs(s, o);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->pairs, accepted);
+  nlohmann::json manifest;
+  std::ifstream(o.export_options.out / "manifest.json") >> manifest;
+  EXPECT_EQ(manifest["source_rigs"].size(), 2u);
+  std::set<std::string> names, prefixes;
+  for (const auto& e : manifest["entries"]) {
+    const std::string name = e["name"];
+    names.insert(name);
+    prefixes.insert(name.substr(0, 10));
+    for (const auto& f : e["files"]) EXPECT_TRUE(fs::exists(o.export_options.out / f.get<std::string>())) << f;
+  }
+  EXPECT_EQ(static_cast<std::int64_t>(names.size()), accepted) << "names are unique across rigs";
+  EXPECT_EQ(prefixes, (std::set<std::string>{"r" + shared::rig_uid(a)->substr(0, 8) + "_", "r" + shared::rig_uid(b)->substr(0, 8) + "_"}));
+
+  // From a --files store: rig b's files only (--rig), one of them altered, then removed.
+  const std::string uid = *shared::rig_uid(b);
+  const fs::path store = dir_ / "export-store";
+  fs::remove_all(store);
+  auto copied = shared::copy_files(b, uid, store);
+  ASSERT_TRUE(copied && copied->failed.empty());
+  o.rig = uid;
+  o.files = store;
+  o.export_options.out = dir_ / "export-store-out";
+  fs::remove_all(o.export_options.out);
+  auto from_store = shared::export_shared_pairs(s, o);
+  ASSERT_TRUE(from_store) << from_store.error().message;
+  EXPECT_EQ(from_store->pairs, local_count(b, "pair WHERE verdict = 'accepted'"));
+  auto gt = b.db().prepare("SELECT g.path FROM pair p JOIN capture g ON g.id = p.gt_capture_id WHERE p.verdict = 'accepted' LIMIT 1");
+  ASSERT_TRUE(*gt->step());
+  const std::string rel = gt->column_text(0);
+  { std::ofstream(store / uid / rel, std::ios::app) << "tampered"; }
+  o.export_options.out = dir_ / "export-store-out2";
+  auto changed = shared::export_shared_pairs(s, o);
+  ASSERT_FALSE(changed);
+  EXPECT_EQ(changed.error().code, ErrorCode::BadInput);
+  EXPECT_NE(changed.error().message.find(rel), std::string::npos) << changed.error().message;
+  EXPECT_NE(changed.error().message.find("changed after its sync"), std::string::npos) << changed.error().message;
+  fs::remove(store / uid / rel);
+  auto missing = shared::export_shared_pairs(s, o);
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.error().code, ErrorCode::NotFound);
+  EXPECT_NE(missing.error().message.find("catalog sync --files"), std::string::npos) << missing.error().message;
+  fs::remove_all(store);
+  fs::remove_all(dir_ / "export-shared");
+  fs::remove_all(dir_ / "export-store-out");
+  fs::remove_all(dir_ / "export-store-out2");
 }
 
 // The PostgreSQL dialect is written by hand: a column or table added to schema/*.sql and not to
