@@ -10,7 +10,7 @@ add_executable(flarerig_unit_tests
   unit/test_json_line_server.cpp unit/test_serial_lock.cpp unit/test_image_limits.cpp
   unit/test_catalog_sql.cpp unit/test_export_paths.cpp unit/test_utf8.cpp unit/test_fuzz_regressions.cpp
   unit/test_shared_catalog.cpp unit/test_shared_catalog_concurrency.cpp support/pg_server.cpp)
-target_link_libraries(flarerig_unit_tests PRIVATE flarerig_shared_catalog flarerig_ghost_store flarerig_http flarerig_ptpip_sim flarerig_synth flarerig_dataset flarerig_api flarerig_engine flarerig_firmware_sim flarerig_capture flarerig_backends flarerig_sim PkgConfig::SERIALPORT GTest::gtest_main ZLIB::ZLIB TIFF::TIFF flarerig_warnings)
+target_link_libraries(flarerig_unit_tests PRIVATE flarerig_shared_export flarerig_shared_catalog flarerig_ghost_store flarerig_http flarerig_ptpip_sim flarerig_synth flarerig_dataset flarerig_api flarerig_engine flarerig_firmware_sim flarerig_capture flarerig_backends flarerig_sim PkgConfig::SERIALPORT GTest::gtest_main ZLIB::ZLIB TIFF::TIFF flarerig_warnings)
 set_source_files_properties(unit/test_fuzz_regressions.cpp PROPERTIES COMPILE_DEFINITIONS FLARERIG_FUZZ_REGRESSIONS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz-regressions")
 if(NOT (WITH_GPHOTO2 AND WITH_SERIALPORT AND WITH_LIBUSB))
   message(FATAL_ERROR "the unit tests need all three real drivers (WITH_GPHOTO2, WITH_SERIALPORT, WITH_LIBUSB)")
@@ -27,6 +27,11 @@ set_tests_properties(daemon_integration PROPERTIES TIMEOUT 600)
 # The real COLMAP (CPU) on a sim multi-view sequence exported with --layout colmap: every view registered.
 add_test(NAME colmap_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/colmap_test.sh $<TARGET_FILE_DIR:flarerig>)
 set_tests_properties(colmap_integration PROPERTIES TIMEOUT 600)
+
+# The lab's shared catalogue through the CLI: four sim rigs sync into a real PostgreSQL at once while a
+# reader queries; repeat, cut and resumed syncs; --files; catalog pairs / stats --catalog against --root.
+add_test(NAME lab_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/lab_test.sh $<TARGET_FILE:flarerig>)
+set_tests_properties(lab_integration PROPERTIES TIMEOUT 600)
 
 add_test(NAME ptpip_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/ptpip_test.sh $<TARGET_FILE_DIR:flarerig>)
 set_tests_properties(ptpip_integration PROPERTIES TIMEOUT 300)

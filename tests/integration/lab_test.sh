@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Integration: the lab's shared catalogue on a real PostgreSQL (tests/support/pg_server.sh). Four sim rigs
-# (flarerig demo) sync into it at once while a reader queries; a repeated sync writes nothing; a sync
-# against a crashed server fails with exit 4 and the next one, after the restart, completes; --files copies
-# and verifies; `catalog pairs --catalog` answers as `--root` does, for one rig or all.
+# (flarerig demo at 512x384: at 480x320 and below the static check finds too few textured tiles to measure
+# a shift, so every pair is undetermined) sync into it at once while a reader queries; a repeated sync
+# writes nothing; a sync against a crashed server fails with exit 4 and the next one, after the restart,
+# completes; --files copies and verifies; `catalog pairs` / `catalog stats` / `export` with --catalog
+# answer as with --root, for one rig or all. KEEP=1 keeps the work directory.
 set -euo pipefail
 bin="$1"
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -10,7 +12,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 source "$here/../support/pg_server.sh"
 work=$(mktemp -d)
 chmod 755 "$work"
-trap 'pg_server_stop; rm -rf "$work"' EXIT
+trap 'pg_server_stop; [ -n "${KEEP:-}" ] || rm -rf "$work"' EXIT
 cd "$work"
 pass=0; failed=0
 check() { if eval "$2"; then pass=$((pass+1)); else echo "FAIL: $1"; failed=$((failed+1)); fi; }
@@ -19,7 +21,7 @@ pg_server_start "$work/pg"
 url="$PG_URL"
 
 for i in 1 2 3 4; do
-  "$bin" demo --root "rig$i" --size 320x240 --seed "$i" --json > "demo$i.json" &
+  "$bin" demo --root "rig$i" --size 512x384 --seed "$i" --json > "demo$i.json" &
 done
 wait
 local_pairs=0
@@ -70,6 +72,24 @@ check "one rig's share of a filtered query equals its local answer" \
 "$bin" catalog pairs --catalog "$url" --limit 3 > compact.txt
 check "the terminal table names the rig" "head -1 compact.txt | grep -q rig_host"
 
+# catalog stats --catalog: each rig's counts as its own `catalog stats --root` gives them, and their sum.
+"$bin" catalog stats --catalog "$url" --json > stats.json
+stats_ok=1
+for i in 1 2 3 4; do
+  "$bin" catalog stats --root "rig$i" --json > "stats$i.json"
+  keys='{sessions, scenes, degradations, captures, pairs, pairs_by_degradation, bytes}'
+  [ "$(jq -c --arg r "/rig$i" ".rigs[] | select(.root | endswith(\$r)) | $keys" stats.json)" = "$(jq -c "$keys" "stats$i.json")" ] || stats_ok=0
+done
+check "catalog stats --catalog: four rigs, each equal to its own catalog stats --root" "[ $stats_ok = 1 ] && [ \$(jq '.rigs | length' stats.json) -eq 4 ]"
+check "catalog stats --catalog: the total is the sum over the rigs" \
+  "jq -e '.total.pairs.accepted == ([.rigs[].pairs.accepted] | add) and .total.bytes == ([.rigs[].bytes] | add) and .total.captures.flare == ([.rigs[].captures.flare] | add)' stats.json >/dev/null"
+"$bin" catalog stats --catalog "$url" --rig "$uid2" --json > stats_rig2.json
+check "catalog stats --rig: one rig" "[ \$(jq '.rigs | length' stats_rig2.json) -eq 1 ] && [ \$(jq -r '.rigs[0].rig_uid' stats_rig2.json) = $uid2 ]"
+rc_stats=0; "$bin" catalog stats --catalog "$url" --rig no-such-rig > nostats.out 2> nostats.err || rc_stats=$?
+check "catalog stats --rig unknown: exit 3, naming the rigs there are" "[ $rc_stats -eq 3 ] && grep -q 'its rigs' nostats.err"
+"$bin" catalog stats --catalog "$url" > stats.txt
+check "catalog stats --catalog in the terminal: a block per rig and the total" "[ \$(grep -c '^rig ' stats.txt) -eq 4 ] && grep -q '^total over 4 rig(s)' stats.txt"
+
 "$bin" catalog sync --root rig2 --to "$url" --files store --json > files.json 2>/dev/null
 "$bin" catalog captures --root rig2 --json > captures2.json
 check "--files copies every capture" "[ \$(jq .files.copied files.json) -eq \$(jq length captures2.json) ]"
@@ -78,8 +98,22 @@ check "the copies carry the catalogued hashes" \
 "$bin" catalog sync --root rig2 --to "$url" --files store --json > files2.json 2>/dev/null
 check "--files again: nothing copied twice" "jq -e '.files.copied == 0 and .files.present > 0' files2.json >/dev/null"
 
+# export --catalog: every rig's accepted pairs into one training set (names prefixed by the rig), from the
+# rigs' roots; from the --files store for one rig; a file altered in the store stops it (exit 2).
+"$bin" export --catalog "$url" --out shared_export --json > export_all.json
+check "export --catalog: every rig's accepted pairs, one name each" \
+  "[ \$(jq .pairs export_all.json) -eq \$(jq '[.[] | select(.verdict == \"accepted\")] | length' all.json) ] && [ \$(ls shared_export/input | wc -l) -eq \$(jq .pairs export_all.json) ] && [ \$(jq '.source_rigs | length' shared_export/manifest.json) -eq 4 ]"
+"$bin" export --catalog "$url" --rig "$uid2" --files store --out store_export --json > export_store.json
+check "export --catalog --rig --files: rig 2's accepted pairs from the store, its GTs byte for byte" \
+  "[ \$(jq .pairs export_store.json) -eq \$(jq '[.[] | select(.verdict == \"accepted\")] | length' rig2_shared.json) ] && cmp -s store_export/gt/\$(ls store_export/gt | head -1) store/$uid2/\$(jq -r '[.[] | select(.verdict == \"accepted\")][0].gt_path' rig2_shared.json)"
+gt_rel=$(jq -r '[.[] | select(.verdict == "accepted")][0].gt_path' rig2_shared.json)
+echo tampered >> "store/$uid2/$gt_rel"
+rc_export=0; "$bin" export --catalog "$url" --rig "$uid2" --files store --out store_export2 > export_bad.out 2> export_bad.err || rc_export=$?
+check "export --catalog: a file changed in the store stops the export (exit 2, the file named)" \
+  "[ $rc_export -eq 2 ] && grep -q 'changed after its sync' export_bad.err && grep -qF '$gt_rel' export_bad.err"
+
 # A cut connection: the server crashes; the sync says how to finish; after the restart it finishes.
-"$bin" demo --root rig5 --size 320x240 --seed 5 >/dev/null
+"$bin" demo --root rig5 --size 512x384 --seed 5 >/dev/null
 pg_server_crash
 set +e
 "$bin" catalog sync --root rig5 --to "$url" > cut.out 2> cut.err; rc_cut=$?
