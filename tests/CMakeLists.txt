@@ -11,6 +11,10 @@ add_executable(flarerig_unit_tests
   unit/test_catalog_sql.cpp unit/test_export_paths.cpp unit/test_utf8.cpp unit/test_fuzz_regressions.cpp
   unit/test_shared_catalog.cpp unit/test_shared_catalog_concurrency.cpp support/pg_server.cpp)
 target_link_libraries(flarerig_unit_tests PRIVATE flarerig_shared_export flarerig_shared_catalog flarerig_ghost_store flarerig_http flarerig_ptpip_sim flarerig_synth flarerig_dataset flarerig_api flarerig_engine flarerig_firmware_sim flarerig_capture flarerig_backends flarerig_sim PkgConfig::SERIALPORT GTest::gtest_main ZLIB::ZLIB TIFF::TIFF flarerig_warnings)
+# The tests' own code is glue around the code under test (which keeps its -O2): -O1 here compiles a test
+# file in 0.76x the time of -O2, and 0.63x under the sanitizers (22.7 s -> 14.2 s for test_synth_backgrounds.cpp),
+# the largest part of the sanitized build.
+target_compile_options(flarerig_unit_tests PRIVATE $<$<CONFIG:RelWithDebInfo>:-O1>)
 set_source_files_properties(unit/test_fuzz_regressions.cpp PROPERTIES COMPILE_DEFINITIONS FLARERIG_FUZZ_REGRESSIONS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz-regressions")
 if(NOT (WITH_GPHOTO2 AND WITH_SERIALPORT AND WITH_LIBUSB))
   message(FATAL_ERROR "the unit tests need all three real drivers (WITH_GPHOTO2, WITH_SERIALPORT, WITH_LIBUSB)")

@@ -187,8 +187,8 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
   EXPECT_GT(runs, 20) << "the sessions pass the crash points many times";
 }
 
-INSTANTIATE_TEST_SUITE_P(Kinds, EveryCrashPoint, ::testing::Values(Kind::Capture, Kind::Calibration, Kind::Multiview), [](const auto& info) {
-  return std::string(info.param == Kind::Calibration ? "Calibration" : info.param == Kind::Multiview ? "Multiview" : "Capture");
+INSTANTIATE_TEST_SUITE_P(Kinds, EveryCrashPoint, ::testing::Values(Kind::Capture, Kind::Calibration, Kind::Multiview), [](const auto& param_info) {
+  return std::string(param_info.param == Kind::Calibration ? "Calibration" : param_info.param == Kind::Multiview ? "Multiview" : "Capture");
 });
 
 }  // namespace

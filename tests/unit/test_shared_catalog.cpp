@@ -317,7 +317,9 @@ TEST_F(SharedCatalogTest, ResumesWhereACutSyncStoppedWithoutDuplicates) {
   o.batch_keys = 100;
   int batches = 0;
   auto cut = shared::sync_catalog(c, s, o, [&](const std::string& table, std::int64_t, std::int64_t) {
-    if (table == "capture" && ++batches == 5) ASSERT_TRUE(server_->crash());
+    if (table == "capture" && ++batches == 5) {
+      ASSERT_TRUE(server_->crash());
+    }
   });
   ASSERT_FALSE(cut);
   EXPECT_EQ(cut.error().code, ErrorCode::Disconnected) << cut.error().message;

@@ -162,7 +162,7 @@ TEST_F(SynthBackgrounds, GtOutputIsTheNormalisedCaptureCropEncodedAndTheMetaName
   EXPECT_EQ(manifest["backgrounds"], spec());
   EXPECT_EQ(manifest["background_files"], gts.size());
   for (int k = 0; k < 4; ++k) {
-    char name[16];
+    char name[32];
     std::snprintf(name, sizeof name, "%06d", k);
     const auto meta = read_json(o.out / "meta" / (std::string(name) + ".json"));
     const auto& b = meta["background"];
@@ -304,7 +304,7 @@ TEST_F(SynthBackgrounds, AMissingOrChangedGtIsSkippedAndListedTheNextOneStandsIn
   EXPECT_EQ(manifest["skipped"][0]["file"], (root / gone_path).string());
   std::set<std::int64_t> used;
   for (int k = 0; k < 12; ++k) {
-    char name[16];
+    char name[32];
     std::snprintf(name, sizeof name, "%06d.json", k);
     used.insert(read_json(o.out / "meta" / name)["background"]["capture_id"].get<std::int64_t>());
   }
