@@ -67,7 +67,7 @@ int run_shared_stats(const StatsArgs& a) {
 
 int run_stats(const StatsArgs& a) {
   if (!a.catalog.empty()) {
-    if (!a.root.empty()) return report_error({ErrorCode::BadInput, "--root and --catalog: pick one catalogue", false});
+    if (root_conflicts_with_catalog(a.root)) return report_error({ErrorCode::BadInput, "--root and --catalog: pick one catalogue", false});
     return run_shared_stats(a);
   }
   if (!a.rig.empty()) return report_error({ErrorCode::BadInput, "--rig selects among the rigs of a shared catalogue: use it with --catalog", false});

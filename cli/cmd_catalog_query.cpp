@@ -144,7 +144,7 @@ void add_catalog_query_commands(CLI::App* cat, Action& action) {
         return print_table(*po, select_columns(*t, columns->empty() ? compact : *columns));
       };
       if (!shared_url->empty()) {
-        if (!po->root.empty()) return report_error({ErrorCode::BadInput, "--root and --catalog: pick one catalogue", false});
+        if (root_conflicts_with_catalog(po->root)) return report_error({ErrorCode::BadInput, "--root and --catalog: pick one catalogue", false});
         auto s = shared::SharedCatalog::open(*shared_url);
         if (!s) return report_error(s.error());
         auto compact = kCompactPairColumns;

@@ -39,7 +39,7 @@ int run_view_export(Catalog& cat, const ExportArgs& a) {
 }
 
 Result<ExportReport> export_from_shared(const ExportArgs& a, const ExportOptions& o) {
-  if (!a.root.empty()) return fail(ErrorCode::BadInput, "--root and --catalog: pick one catalogue");
+  if (root_conflicts_with_catalog(a.root)) return fail(ErrorCode::BadInput, "--root and --catalog: pick one catalogue");
   if (a.layout == "colmap" || a.layout == "nerfstudio")
     return fail(ErrorCode::BadInput, "--layout " + a.layout + " exports one rig's view sequence: use --root (the shared catalogue holds pairs across rigs)");
   auto shared = shared::SharedCatalog::open(a.catalog);

@@ -1,5 +1,6 @@
 // Subcommand registration: each cmd_*.cpp adds its subcommands to the app and sets what runs.
 #pragma once
+#include <cstdlib>
 #include <functional>
 #include <string>
 
@@ -37,5 +38,13 @@ void add_ping_command(CLI::App& app, Action& action, const DaemonAddress& daemon
 // Prints "flarerig: <message>" to stderr; returns the exit code for the error kind
 // (2 bad input, 3 not found, 4 device busy/claimed/disconnected, 1 anything else).
 int report_error(const Error& error);
+
+// Whether a --root conflicts with --catalog: every --root defaults to $FLARERIG_ROOT (main.cpp), and a
+// user who keeps that set for the rig must still be able to ask the shared catalogue. So a --root that
+// is just $FLARERIG_ROOT's value gives way to --catalog; one typed differently is a conflict.
+inline bool root_conflicts_with_catalog(const std::string& root) {
+  const char* env = std::getenv("FLARERIG_ROOT");
+  return !root.empty() && (env == nullptr || root != env);
+}
 
 }  // namespace flarerig::cli
