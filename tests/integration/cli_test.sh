@@ -330,5 +330,11 @@ check "reflect fuse: text report, the middle view by default" "grep -q 'into the
 check "reflect fuse: two views, a reference out of range, a view of another scene, a bad --out: exit 2 with the reason, nothing written" \
   "[ $rc_f1 -eq 2 ] && grep -q 'at least 3 views' fuse_two.err && [ $rc_f2 -eq 2 ] && grep -q 'not one of the 3 views' fuse_ref.err && [ $rc_f3 -eq 2 ] && grep -q 'gt.png' fuse_other.err && [ $rc_f4 -eq 2 ] && grep -q '.tiff' fuse_ext.err && [ ! -e x.tiff ] && [ ! -e x.jpg ]"
 
+# --catalog against --root: a typed --root conflicts; $FLARERIG_ROOT's default gives way (the URL is then checked).
+rc_c1=0; "$bin" catalog stats --root "$PWD" --catalog postgresql://x@/y > cat_both.out 2> cat_both.err || rc_c1=$?
+rc_c2=0; FLARERIG_ROOT="$PWD" "$bin" export --catalog notaurl --out shared_out > cat_env.out 2> cat_env.err || rc_c2=$?
+check "--root with --catalog: a typed one is refused, \$FLARERIG_ROOT's default gives way" \
+  "[ $rc_c1 -eq 2 ] && grep -q 'pick one' cat_both.err && [ $rc_c2 -eq 2 ] && grep -q 'postgresql:// URL' cat_env.err && ! grep -q 'pick one' cat_env.err"
+
 echo "cli: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]
