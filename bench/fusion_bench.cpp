@@ -88,6 +88,24 @@ void fusion_bench(int sequences, bool with_large) {
       print_row("1024x683, no ghost masks", views, "median", t);
     }
   }
+  {
+    // Near facades (slider_scene.h: 6 m, 40 mm steps = 6.6 px of parallax per view against the skyline
+    // at 300 m, on top of the 45 px pose): one homography per view against a homography per layer.
+    std::vector<sim::SimSequence> seqs;
+    for (int i = 0; i < sequences; ++i) {
+      sim::SequenceSpec spec = spec_for(5, static_cast<std::uint64_t>(200 + i));
+      spec.slider_step_mm = 40;
+      spec.light_sources = 12;  // the slider scene keeps only the skyline's lamps between the facades
+      seqs.push_back(sim::render_sequence(spec));
+    }
+    for (int layers : {1, ViewRegistrationOptions::kAutoLayers}) {
+      MultiviewFusionOptions o;
+      o.registration.max_layers = layers;
+      Tally t;
+      for (const auto& s : seqs) add(t, s, o);
+      print_row(layers == 1 ? "1024x683 near facades, one homography" : "1024x683 near facades, --layers auto", 5, "median", t);
+    }
+  }
   if (!with_large) return;
   // 24 MP: the first V = 5 sequence upscaled (the registration, masks and stack see 24 MP; the content is 1 MP's).
   sim::SimSequence s = sim::render_sequence(spec_for(5, 200));

@@ -22,7 +22,7 @@ struct FuseArgs {
   std::vector<std::string> views;
   int reference = -1;
   std::int64_t sequence = 0;
-  std::string out, support, estimator = "median", root;
+  std::string out, support, estimator = "median", root, layers = "1";
   bool json = false, keep_reference = false;
   MultiviewFusionOptions options;
 };
@@ -34,12 +34,17 @@ void print_fusion(const MultiviewFusion& f, const FuseArgs& a) {
   for (const auto& r : f.lens.ratios) std::printf(" k=%+.3f (r %.0f px)", r.k, r.radius_px);
   std::printf("\n");
   if (!f.note.empty()) std::printf("  note: %s\n", f.note.c_str());
-  std::printf("  %-5s %-40s %9s %9s %8s %6s %7s %8s\n", "view", "file", "shift x", "shift y", "inliers", "ecc", "ghosts", "masked");
+  std::printf("  %-5s %-40s %9s %9s %8s %6s %7s %8s %6s\n", "view", "file", "shift x", "shift y", "inliers", "ecc", "ghosts", "masked", "layers");
   for (size_t i = 0; i < f.views.size(); ++i) {
     const auto& v = f.views[i];
-    std::printf("  %-5zu %-40s %9.2f %9.2f %8d %6.3f %7zu %7.2f%%%s\n", i, v.name.c_str(), v.registration.centre_shift.x, v.registration.centre_shift.y,
-                v.registration.inliers, v.registration.ecc, v.ghosts.size(), 100 * v.masked_fraction,
+    std::printf("  %-5zu %-40s %9.2f %9.2f %8d %6.3f %7zu %7.2f%% %6d%s\n", i, v.name.c_str(), v.registration.centre_shift.x, v.registration.centre_shift.y,
+                v.registration.inliers, v.registration.ecc, v.ghosts.size(), 100 * v.masked_fraction, v.registration.layer_count(),
                 static_cast<int>(i) == f.reference ? "  (reference)" : "");
+    for (size_t j = 0; j < v.registration.layers.size(); ++j) {
+      const auto& l = v.registration.layers[j];
+      std::printf("        layer %zu%-32s %9.2f %9.2f %8d %6s %7s %7.2f%%  of the frame\n", j, j == 0 ? " (dominant)" : "", l.centre_shift.x, l.centre_shift.y,
+                  l.inliers, l.ecc_refined ? "ecc" : "-", "", 100 * l.frame_fraction);
+    }
   }
   std::printf("support: mean %.2f views per pixel; %ld pixel(s) (%.3f%%) seen unmasked by no view (support 0) %s\n", f.mean_support,
               f.unsupported_pixels, 100.0 * static_cast<double>(f.unsupported_pixels) / static_cast<double>(f.support.total()),
@@ -81,6 +86,9 @@ int run_fuse(FuseArgs a) {
   else if (a.estimator == "trimmed-mean") a.options.estimator = FusionEstimator::TrimmedMean;
   else return report_error({ErrorCode::BadInput, "--estimator is median or trimmed-mean, not '" + a.estimator + "'", false});
   a.options.fuse_everywhere = !a.keep_reference;
+  if (a.layers == "auto") a.options.registration.max_layers = ViewRegistrationOptions::kAutoLayers;
+  else if (a.layers == "1" || a.layers == "2" || a.layers == "3") a.options.registration.max_layers = a.layers[0] - '0';
+  else return report_error({ErrorCode::BadInput, "--layers is auto, 1, 2 or 3, not '" + a.layers + "'", false});
   if (a.sequence > 0) return run_fuse_sequence(a);
   if (a.views.empty() || a.out.empty())
     return report_error({ErrorCode::BadInput, "give the views and the output (--views A B C ... --out F) or a catalogued sequence "
@@ -157,7 +165,8 @@ void add_reflect_commands(CLI::App& app, Action& action) {
       "Pixels no view sees unmasked get support 0 (counted in the report) and the plain median of every\n"
       "view (--keep-unsupported: the reference's own pixel).\n"
       "Views farther apart than a ghost's diameter / (1 + k) give every ghost pixel support; nearer views\n"
-      "leave holes. A near layer with parallax is not registered by one homography (see docs/reflective.md).\n"
+      "leave holes. A near layer with parallax (facades a few metres away while the camera moves along a\n"
+      "slider) is not registered by one homography: --layers auto gives each depth layer its own.\n"
       "With --sequence ID --root R (instead of --views / --out) the views are a finished multi-view sequence's\n"
       "accepted views; the fused view, its support and the fusion report are written under\n"
       "R/fused/sequence-NNNN/, hashed (SHA-256) and catalogued as a reflective pair: the reference view's\n"
@@ -180,6 +189,16 @@ void add_reflect_commands(CLI::App& app, Action& action) {
   fu->add_option("--estimator", a->estimator, "median | trimmed-mean")->capture_default_str();
   fu->add_option("--trim", a->options.trim_fraction, "trimmed-mean: fraction dropped at each end")->capture_default_str()->check(CLI::Range(0.0, 0.49));
   fu->add_option("--mask-margin", a->options.mask_margin_px, "Margin added to every predicted ghost's disc, px")->capture_default_str()->check(CLI::Range(0.0, 500.0));
+  fu->add_option("--layers", a->layers,
+                 "Homographies per view: 1 (a distant scene: everything moves alike) or auto (up to 3 depth layers:\n"
+                 "near facades on a slider move by f t / Z px, more than the skyline). auto fits a homography on the\n"
+                 "matches, another on those it leaves, and labels every pixel with the layer that fits it best;\n"
+                 "where one homography explains the scene it registers exactly as 1. Use auto when part of the\n"
+                 "frame moves against the rest by more than ~1 px between views: f t (1/Z_near - 1/Z_far), f in px\n"
+                 "(a 6000 px wide frame at 35 mm: f = 5800 px; a 50 mm step moves a facade at 6 m by 48 px, the\n"
+                 "skyline at 300 m by 1 px). Occlusion edges and a continuous depth range (a street receding)\n"
+                 "are not modelled (docs/reflective.md)")
+      ->capture_default_str();
   fu->add_flag("--keep-reference", a->keep_reference, "Keep the reference's own pixels outside its predicted ghosts (fuse only there)");
   fu->add_flag_callback("--keep-unsupported", [a] { a->options.unsupported_from_plain_stack = false; },
                "Support-0 pixels keep the reference (default: the plain median of every registered view)");

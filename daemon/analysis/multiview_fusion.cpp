@@ -22,11 +22,6 @@ std::string describe(const ExposureSettings& s) {
   return buf;
 }
 
-cv::Point2d apply(const cv::Matx33d& h, cv::Point2d p) {
-  const cv::Vec3d q = h * cv::Vec3d(p.x, p.y, 1);
-  return {q[0] / q[2], q[1] / q[2]};
-}
-
 // Ratios of the assigned ghosts, grouped by k (within 5 %): one ratio per ghost of the lens, its disc
 // the largest radius measured for it.
 std::vector<GhostRatio> lens_ratios(const GhostAnalysis& a) {
@@ -116,6 +111,7 @@ Result<MultiviewFusion> fuse_views(const std::vector<FusionView>& views, int ref
   MultiviewFusion out;
   out.reference = reference;
   out.estimator = o.estimator;
+  out.max_layers = std::max(1, o.registration.max_layers);
   out.views.resize(views.size());
   std::vector<cv::Mat> warped(views.size()), valid(views.size());
   const cv::Mat ones(size, CV_8U, cv::Scalar(255));
@@ -129,9 +125,9 @@ Result<MultiviewFusion> fuse_views(const std::vector<FusionView>& views, int ref
     auto reg = register_view(lum[static_cast<size_t>(reference)], lum[i], views[i].name, o.registration);
     if (!reg) return std::unexpected(reg.error());
     out.views[i].registration = *reg;
-    const cv::Mat h(reg->view_to_reference);
-    cv::warpPerspective(views[i].linear, warped[i], h, size, cv::INTER_LANCZOS4, cv::BORDER_CONSTANT);
-    cv::warpPerspective(ones, valid[i], h, size, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+    // Per layer when registered so (a near scene): each pixel by its layer's homography.
+    warped[i] = warp_to_reference(views[i].linear, *reg, size, cv::INTER_LANCZOS4);
+    valid[i] = warp_to_reference(ones, *reg, size, cv::INTER_NEAREST);
     // Lanczos reads 4 px around: the band next to the view's edge mixes in the zero border.
     cv::erode(valid[i], valid[i], cv::getStructuringElement(cv::MORPH_RECT, cv::Size(9, 9)));
   }
@@ -169,14 +165,13 @@ Result<MultiviewFusion> fuse_views(const std::vector<FusionView>& views, int ref
     if (static_cast<int>(i) == reference) {
       sources = positions(ref_sources);
     } else {
-      const cv::Matx33d to_view = out.views[i].registration.view_to_reference.inv();
-      for (const auto& s : ref_sources) sources.push_back(apply(to_view, {s.x_px, s.y_px}));
+      for (const auto& s : ref_sources) sources.push_back(reference_to_view(out.views[i].registration, {s.x_px, s.y_px}));
       for (const auto& p : positions(detect_light_sources(lum[i], o.analysis.sources))) sources.push_back(p);  // sources outside the reference
     }
     out.views[i].ghosts = predict_ghosts(out.lens, sources, size);
     cv::Mat mask = ghost_mask(size, out.views[i].ghosts, o);
     if (static_cast<int>(i) != reference)
-      cv::warpPerspective(mask, mask, cv::Mat(out.views[i].registration.view_to_reference), size, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+      mask = warp_to_reference(mask, out.views[i].registration, size, cv::INTER_NEAREST);
     else
       out.reference_mask = mask;
     out.views[i].masked_fraction = cv::countNonZero(mask) / static_cast<double>(size.area());
@@ -197,6 +192,28 @@ Result<MultiviewFusion> fuse_views(const std::vector<FusionView>& views, int ref
   return out;
 }
 
+namespace {
+
+// Per layer of a view registered per layer (one entry, the homography above, otherwise).
+nlohmann::json layer_fits(const ViewRegistration& r) {
+  nlohmann::json out = nlohmann::json::array();
+  if (r.layers.empty()) {
+    out.push_back({{"shift_px", {r.centre_shift.x, r.centre_shift.y}}, {"feature_inliers", r.inliers}, {"ecc_refined", r.ecc_refined}, {"frame_fraction", 1.0}});
+    return out;
+  }
+  for (const auto& l : r.layers) {
+    const auto& h = l.view_to_reference;
+    out.push_back({{"shift_px", {l.centre_shift.x, l.centre_shift.y}},
+                   {"feature_inliers", l.inliers},
+                   {"ecc_refined", l.ecc_refined},
+                   {"frame_fraction", l.frame_fraction},
+                   {"homography", {h(0, 0), h(0, 1), h(0, 2), h(1, 0), h(1, 1), h(1, 2), h(2, 0), h(2, 1), h(2, 2)}}});
+  }
+  return out;
+}
+
+}  // namespace
+
 nlohmann::json to_json(const MultiviewFusion& f) {
   nlohmann::json views = nlohmann::json::array();
   for (size_t i = 0; i < f.views.size(); ++i) {
@@ -210,6 +227,8 @@ nlohmann::json to_json(const MultiviewFusion& f) {
                      {"homography", {h(0, 0), h(0, 1), h(0, 2), h(1, 0), h(1, 1), h(1, 2), h(2, 0), h(2, 1), h(2, 2)}},
                      {"shift_px", {v.registration.centre_shift.x, v.registration.centre_shift.y}},
                      {"feature_inliers", v.registration.inliers},
+                     {"layers", v.registration.layer_count()},
+                     {"layer_fits", layer_fits(v.registration)},
                      {"ecc", v.registration.ecc},
                      {"ecc_refined", v.registration.ecc_refined},
                      {"masked_fraction", v.masked_fraction},
@@ -220,6 +239,7 @@ nlohmann::json to_json(const MultiviewFusion& f) {
   const long pixels = static_cast<long>(f.support.total());
   return {{"reference", f.reference},
           {"estimator", to_string(f.estimator)},
+          {"max_layers", f.max_layers},
           {"lens", {{"source", f.lens_source}, {"centre", {f.lens.centre.x, f.lens.centre.y}}, {"ratios", ratios}, {"note", f.note}}},
           {"views", views},
           {"mean_support", f.mean_support},

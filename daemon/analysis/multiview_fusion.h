@@ -1,6 +1,7 @@
-// Ghost-free ground truth without a NeRF (issue #15 part 4): register every view of a static distant
-// scene to the reference, predict each view's ghosts with the centrosymmetric model g = c + k (c - s)
-// (the lens's centre and ratios, fitted on the sequence or given), mask them, and fuse the registered,
+// Ghost-free ground truth without a NeRF (issue #15 part 4): register every view of a static scene to
+// the reference (one homography for a distant scene, one per depth layer for near ones), predict each
+// view's ghosts with the centrosymmetric model g = c + k (c - s) (the lens's centre and ratios, fitted
+// on the sequence or given), mask them, and fuse the registered,
 // unmasked views per pixel with a robust estimator: the reference view without its reflective ghosts,
 // plus how many views each pixel was fused from.
 #pragma once
@@ -54,6 +55,8 @@ struct MultiviewFusionOptions {
   // Default true: on the sim's V = 3 sequences it leaves 0.8 % of the ghost excess instead of 12 %.
   bool unsupported_from_plain_stack = true;
   std::optional<GhostLensModel> lens;  // known (e.g. from `ghosts analyze` of a ghost-free pair); else fitted
+  // registration.max_layers: 1 (default) one homography per view, right for a distant scene; > 1 a
+  // homography per depth layer where the scene has near layers with parallax (layered_registration.h).
   ViewRegistrationOptions registration;
   GhostAnalysisOptions analysis;       // the fit of the lens model on the sequence
 };
@@ -77,6 +80,7 @@ struct MultiviewFusion {
   cv::Mat reference_mask;  // CV_8U, 255: the reference's predicted ghosts
   int reference = 0;
   FusionEstimator estimator = FusionEstimator::Median;
+  int max_layers = 1;        // the registration's (per view: FusionViewReport::registration.layer_count())
   GhostLensModel lens;
   std::string lens_source;   // "given", "fitted (point)", "fitted (line)", "none"
   std::string note;          // why the lens model is weak or absent

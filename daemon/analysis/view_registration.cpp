@@ -1,6 +1,8 @@
 // ORB + RANSAC homography, ECC refinement; both on a reduced copy, scaled back to full resolution.
 #include "daemon/analysis/view_registration.h"
 
+#include "daemon/analysis/layered_registration.h"
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -95,6 +97,37 @@ Result<ViewRegistration> register_view(const cv::Mat& reference_luminance, const
                                          " feature matches agree on one homography (at least " + std::to_string(o.min_inliers) +
                                          " needed; did the scene or the view change?)");
   cv::Matx33d reduced_h = to_matx(h);
+  const cv::Matx33d to_full = scale_matrix(scale).inv(), to_reduced = scale_matrix(scale);
+  const cv::Vec3d c(view_luminance.cols / 2.0, view_luminance.rows / 2.0, 1);
+  auto shift_of = [&c](const cv::Matx33d& full) {
+    const cv::Vec3d m = full * c;
+    return cv::Point2d(m[0] / m[2] - c[0], m[1] / m[2] - c[1]);
+  };
+
+  if (o.max_layers > 1) {
+    // Near layers: a homography each. One layer found: on to the single-homography path below, exactly
+    // as with max_layers = 1.
+    ReducedLayers layered = fit_layers(ref, view, pv, pr, inlier, reduced_h, ecc_mask(ref), ecc_mask(view), o);
+    if (layered.layers.size() > 1) {
+      for (const auto& l : layered.layers) {
+        RegistrationLayer full;
+        full.view_to_reference = to_full * l.view_to_reference * to_reduced;
+        full.inliers = l.inliers;
+        full.ecc_refined = l.ecc_refined;
+        full.frame_fraction = l.frame_fraction;
+        full.centre_shift = shift_of(full.view_to_reference);
+        out.layers.push_back(full);
+      }
+      if (scale < 1) cv::resize(layered.labels, out.labels, view_luminance.size(), 0, 0, cv::INTER_NEAREST);
+      else out.labels = layered.labels;
+      out.view_to_reference = out.layers[0].view_to_reference;
+      out.inliers = out.layers[0].inliers;
+      out.ecc_refined = out.layers[0].ecc_refined;
+      out.ecc = layered.layers[0].ecc;
+      out.centre_shift = out.layers[0].centre_shift;
+      return out;
+    }
+  }
 
   if (o.refine_ecc) {
     // ECC's warp maps template (reference) coordinates into the input (view): the inverse of ours.
@@ -115,11 +148,32 @@ Result<ViewRegistration> register_view(const cv::Mat& reference_luminance, const
       out.ecc_refined = false;  // did not converge: the feature homography stands
     }
   }
-  out.view_to_reference = scale_matrix(scale).inv() * reduced_h * scale_matrix(scale);
-  const cv::Vec3d c(view_luminance.cols / 2.0, view_luminance.rows / 2.0, 1);
-  const cv::Vec3d m = out.view_to_reference * c;
-  out.centre_shift = {m[0] / m[2] - c[0], m[1] / m[2] - c[1]};
+  out.view_to_reference = to_full * reduced_h * to_reduced;
+  out.centre_shift = shift_of(out.view_to_reference);
   return out;
+}
+
+cv::Mat warp_to_reference(const cv::Mat& view, const ViewRegistration& r, cv::Size size, int interpolation) {
+  cv::Mat out;
+  cv::warpPerspective(view, out, cv::Mat(r.view_to_reference), size, interpolation, cv::BORDER_CONSTANT);
+  if (r.layers.empty() || r.labels.empty()) return out;
+  for (size_t j = 1; j < r.layers.size(); ++j) {
+    cv::Mat layer;
+    cv::warpPerspective(view, layer, cv::Mat(r.layers[j].view_to_reference), size, interpolation, cv::BORDER_CONSTANT);
+    layer.copyTo(out, r.labels == static_cast<int>(j));
+  }
+  return out;
+}
+
+cv::Point2d reference_to_view(const ViewRegistration& r, cv::Point2d p) {
+  cv::Matx33d h = r.view_to_reference;
+  if (!r.layers.empty() && !r.labels.empty()) {
+    const int x = std::clamp(static_cast<int>(std::lround(p.x)), 0, r.labels.cols - 1);
+    const int y = std::clamp(static_cast<int>(std::lround(p.y)), 0, r.labels.rows - 1);
+    h = r.layers[std::min<size_t>(r.labels.at<unsigned char>(y, x), r.layers.size() - 1)].view_to_reference;
+  }
+  const cv::Vec3d q = h.inv() * cv::Vec3d(p.x, p.y, 1);
+  return {q[0] / q[2], q[1] / q[2]};
 }
 
 }  // namespace flarerig

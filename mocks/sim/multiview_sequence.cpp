@@ -9,6 +9,7 @@
 
 #include "mocks/sim/pupil_psf.h"
 #include "mocks/sim/sensor.h"
+#include "mocks/sim/slider_scene.h"
 
 namespace flarerig::sim {
 namespace {
@@ -41,11 +42,20 @@ SimSequence render_sequence(const SequenceSpec& spec) {
   so.source_flux = spec.source_flux;
   so.brightness = spec.brightness;
   SimSequence out;
-  out.world = make_night_scene(so);
+  out.reference = spec.reference >= 0 ? spec.reference : spec.views / 2;
+  const bool slider = spec.slider_step_mm > 0;
+  if (slider) {
+    SliderSceneOptions slider_options;
+    slider_options.near_depth_m = spec.near_depth_m;
+    // The near layer is drawn wide enough for the farthest view from the reference (and a step more).
+    slider_options.max_slider_mm = spec.slider_step_mm * (std::max(out.reference, spec.views - 1 - out.reference) + 1);
+    out.world = make_slider_scene(so, slider_options);
+  } else {
+    out.world = make_night_scene(so);
+  }
   out.world.ghost_centre_offset = spec.decentre;
   out.world.lens = *lens_preset(spec.lens, spec.seed);
   out.settings = {400, 0.25, 8.0, 35.0, "daylight"};
-  out.reference = spec.reference >= 0 ? spec.reference : spec.views / 2;
   const PsfSet psf = make_psf_set(out.world.lens, {});
   for (int i = 0; i < spec.views; ++i) {
     const double dx = (i - out.reference) * spec.step_px;
@@ -55,7 +65,10 @@ SimSequence render_sequence(const SequenceSpec& spec) {
     SceneFaults f;
     f.pose = pose;
     out.poses.push_back(pose);
-    out.views.push_back(expose(render_splat(out.world, psf, f), out.settings, sensor, spec.seed * 101 + static_cast<std::uint64_t>(i)));
+    SimWorld at = out.world;
+    at.slider_mm = slider ? (i - out.reference) * spec.slider_step_mm : 0;  // the reference at 0: its truth is the world as made
+    out.slider_mm.push_back(at.slider_mm);
+    out.views.push_back(expose(render_splat(at, psf, f), out.settings, sensor, spec.seed * 101 + static_cast<std::uint64_t>(i)));
   }
   SimWorld bare = out.world;
   bare.ghosts.clear();

@@ -1,5 +1,5 @@
-// Sim multi-view sequences of a distant night scene for the fusion tests and bench: V views from a
-// camera translated along a slider (the scene and its sources move with the pose, the ghosts through the
+// Sim multi-view sequences of a distant night scene (or, with `slider_step_mm`, one with near facades)
+// for the fusion tests and bench: V views from a camera translated along a slider (the scene and its sources move with the pose, the ghosts through the
 // decentred optical centre move against them), the ghost-free truth of the reference view, and the
 // scores a fusion is held to.
 #pragma once
@@ -29,11 +29,18 @@ struct SequenceSpec {
   int noisy_view = -1;                // >= 0: this view's sensor noise is multiplied by noisy_view_scale
   double noisy_view_scale = 4;
   std::string lens = "clean";
+  // > 0: the slider scene (slider_scene.h: a skyline at 300 m, facades at `near_depth_m` with their
+  // lamps) and the camera also translated this far along the slider per view, so on top of the pose
+  // (the whole frame's shift) each layer moves by a further -f t / Z px: the near one by several px per
+  // view against the skyline (parallax that one homography cannot register).
+  double slider_step_mm = 0;
+  double near_depth_m = 6;
 };
 
 struct SimSequence {
   std::vector<cv::Mat> views;         // linear CV_32FC3, 1.0 = white
   std::vector<Pose> poses;
+  std::vector<double> slider_mm;      // per view (0 everywhere without the slider scene; 0 at the reference)
   int reference = 0;
   ExposureSettings settings;
   SimWorld world;
