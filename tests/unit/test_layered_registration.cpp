@@ -110,7 +110,7 @@ TEST(ViewRegistration, NearFacadesGetAHomographyAndPixelsOfTheirOwn) {
     const size_t near_j = cv::norm(r->layers[1].centre_shift - near_e) < cv::norm(r->layers[0].centre_shift - near_e) ? 1 : 0, far_j = 1 - near_j;
     // The shift of each layer where it is: the skyline at the frame centre (the gap), the facades at the
     // left one's middle (the centre is between the facades: a homography fitted on them extrapolates
-    // there). Measured: the skyline 0.1-0.34 px off, the facades 0.1-1.0 px (worst on the left facade
+    // there). Measured: the skyline 0.09-0.38 px off, the facades 0.1-1.0 px (worst on the left facade
     // in the views left of the reference) — not the 0.03 px of a distant scene, an open problem
     // (docs/reflective.md); 1.2 px still fails a layer that is the other one's (6.6 px per view apart).
     auto shift_at = [](const cv::Matx33d& h, cv::Point2d p) {
