@@ -7,13 +7,14 @@
 
 #include "cli/commands.h"
 #include "daemon/backends.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/engine/scripted_session.h"
 
 namespace flarerig::cli {
 namespace {
 
 struct DemoArgs {
-  std::string root;
+  std::string root, catalog;
   int scenes = 1;
   int shots = 2;
   std::vector<std::string> degradations{"oil", "dust", "fingerprint"};
@@ -27,7 +28,8 @@ int run_demo(const DemoArgs& a) {
   int w = 0, h = 0;
   if (std::sscanf(a.size.c_str(), "%dx%d", &w, &h) != 2 || w < 128 || h < 128)
     return report_error({ErrorCode::BadInput, "--size wants WxH (at least 128x128), got '" + a.size + "'", false});
-  auto catalog = Catalog::open(a.root);
+  const CatalogLocation where{a.root, a.catalog};
+  auto catalog = open_catalog(where);
   if (!catalog) return report_error(catalog.error());
 
   SimRigOptions so;
@@ -71,13 +73,14 @@ int run_demo(const DemoArgs& a) {
       shots.push_back({{"scene", s.scene}, {"kind", s.kind}, {"degradation", s.degradation}, {"path", s.path},
                        {"capture_id", s.capture_id}, {"accepted", s.accepted}, {"dx", s.check.dx}, {"dy", s.check.dy},
                        {"rotation_deg", s.check.rotation_deg}, {"confidence", s.check.confidence}, {"reason", s.check.reason}});
-    nlohmann::json j = {{"root", a.root}, {"session_id", result->session_id}, {"shots", shots},
+    nlohmann::json j = {{"root", a.root}, {"catalogue", where.describe()}, {"session_id", result->session_id}, {"shots", shots},
                         {"pairs", {{"accepted", stats->pairs_accepted}, {"rejected", stats->pairs_rejected}}}};
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     std::printf("\npairs: %lld accepted, %lld rejected\n", static_cast<long long>(stats->pairs_accepted),
                 static_cast<long long>(stats->pairs_rejected));
-    std::printf("dataset: %s (catalog.sqlite, sessions/s%04lld/)\n", a.root.c_str(), static_cast<long long>(result->session_id));
+    std::printf("dataset: %s (sessions/s%04lld/), catalogue %s\n", a.root.c_str(), static_cast<long long>(result->session_id),
+                where.describe().c_str());
     // A concrete command for the first rejected pair (or the first pair): what the check saw.
     const ShotOutcome* gt = nullptr;
     const ShotOutcome* pick = nullptr;
@@ -99,6 +102,8 @@ void add_demo_command(CLI::App& app, Action& action) {
   auto* d = app.add_subcommand("demo", "Scripted capture on the simulated rig: GT, degradations, shots, one camera bump;\n"
                                        "every shot written crash-safely, static-checked and catalogued");
   d->add_option("--root", a->root, "Dataset root to write (created if missing)")->required();
+  d->add_option("--catalog", a->catalog, "Catalogue on the lab's PostgreSQL server (postgresql://...) instead of ROOT/catalog.sqlite: "
+                                         "the rig's rows go straight into the shared catalogue (docs/lab.md)");
   d->add_option("--scenes", a->scenes, "Scenes")->capture_default_str()->check(CLI::Range(1, 50));
   d->add_option("--shots", a->shots, "Flare shots per degradation")->capture_default_str()->check(CLI::Range(1, 50));
   d->add_option("--degradations", a->degradations, "Degradation kinds in order (oil dust fingerprint scratch other)")

@@ -1,11 +1,14 @@
 # Libraries of the daemon that the CLI reuses: catalogue, analysis, capture (and later the flarerigd binary).
 add_library(flarerig_catalog STATIC
-  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp catalog/view_store.cpp catalog/synth_queries.cpp ${FLARERIG_MIGRATIONS_CPP})
+  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp catalog/view_store.cpp catalog/synth_queries.cpp ${FLARERIG_MIGRATIONS_CPP}
+  catalog/pg/pg_connection.cpp catalog/pg/pg_dialect.cpp)
 # Ghost analyses per capture (the catalogue side of flarerig_analysis's ghost model).
 add_library(flarerig_ghost_store STATIC catalog/ghost_store.cpp catalog/fused_ground_truth.cpp catalog/reflective_pair_store.cpp)
 target_link_libraries(flarerig_ghost_store PUBLIC flarerig_catalog flarerig_analysis PRIVATE flarerig_warnings)
 add_dependencies(flarerig_catalog flarerig_schema)
-target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
+# libpq: a rig catalogue on a PostgreSQL server behind the same Database API (catalog/pg/pg_connection.h).
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET GLOBAL libpq)
+target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nlohmann_json::nlohmann_json PRIVATE PkgConfig::LIBPQ flarerig_warnings)
 
 add_library(flarerig_analysis STATIC
   analysis/light_sources.cpp analysis/subpixel_shift.cpp analysis/scene_change.cpp analysis/static_check.cpp analysis/motion_fit.cpp analysis/static_verdict.cpp analysis/reduced_level.cpp analysis/static_check_input.cpp
@@ -63,7 +66,7 @@ add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp
   COMMENT "Embedding the operator page (web/)" VERBATIM)
 # Thumbnails (ROOT/.cache/thumbs) and the session report: the page and `flarerig report` share them.
 add_library(flarerig_web_report STATIC http/thumbnails.cpp http/report_html.cpp)
-target_link_libraries(flarerig_web_report PUBLIC flarerig_catalog flarerig_analysis OpenSSL::Crypto fmt::fmt PRIVATE flarerig_warnings)
+target_link_libraries(flarerig_web_report PUBLIC flarerig_catalog flarerig_shared_catalog flarerig_analysis OpenSSL::Crypto fmt::fmt PRIVATE flarerig_warnings)
 add_library(flarerig_http STATIC http/http_auth.cpp http/event_hub.cpp http/http_server.cpp ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
 target_link_libraries(flarerig_http PUBLIC flarerig_api flarerig_web_report PkgConfig::HTTPLIB OpenSSL::Crypto fmt::fmt PRIVATE flarerig_warnings)
 target_link_libraries(flarerigd PRIVATE flarerig_http)
@@ -72,7 +75,8 @@ target_link_libraries(flarerigd PRIVATE flarerig_http)
 # queries across rigs (docs/lab.md).
 pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET GLOBAL libpqxx)
 add_library(flarerig_shared_catalog STATIC catalog/pg/shared_schema.cpp catalog/pg/shared_catalog.cpp catalog/pg/rig_identity.cpp
-  catalog/pg/shared_sync.cpp catalog/pg/shared_queries.cpp catalog/pg/shared_stats.cpp catalog/pg/file_copy.cpp)
+  catalog/pg/shared_sync.cpp catalog/pg/shared_queries.cpp catalog/pg/shared_stats.cpp catalog/pg/file_copy.cpp
+  catalog/pg/rig_catalog.cpp)
 target_link_libraries(flarerig_shared_catalog PUBLIC flarerig_catalog PkgConfig::PQXX PRIVATE flarerig_warnings)
 # `export --catalog`: the single-root export fed by the shared catalogue's rows.
 add_library(flarerig_shared_export STATIC dataset/export_shared.cpp)

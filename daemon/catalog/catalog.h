@@ -70,6 +70,9 @@ class Catalog {
   // Opens (creating and migrating if needed) <root>/catalog.sqlite.
   static Result<Catalog> open(const std::filesystem::path& root);
   static Result<Catalog> open_read_only(const std::filesystem::path& root);
+  // A catalogue on a database another opener has already made ready (a rig on PostgreSQL:
+  // daemon/catalog/catalog_location.h); the files are under root.
+  static Catalog adopt(Database db, std::filesystem::path root) { return Catalog(std::move(db), std::move(root)); }
 
   Database& db() { return db_; }
   const std::filesystem::path& root() const { return root_; }

@@ -1,7 +1,30 @@
-// sqlite3 wrapper: error translation, busy timeout, binding, transactions.
+// The catalogue database: sqlite3 (error translation, busy timeout, binding, transactions), or the same
+// calls passed to a PostgreSQL connection (pg::Connection / pg::Query).
 #include "daemon/catalog/sqlite.h"
 
+#include "daemon/catalog/pg/pg_connection.h"
+
 namespace flarerig {
+
+Statement::Statement(sqlite3* db, sqlite3_stmt* stmt, bool owned) : db_(db), stmt_(stmt), owned_(owned) {}
+Statement::Statement(std::unique_ptr<pg::Query> query) : pg_(std::move(query)) {}
+
+Statement::Statement(Statement&& other) noexcept
+    : db_(other.db_), stmt_(other.stmt_), pg_(std::move(other.pg_)), owned_(other.owned_) {
+  other.stmt_ = nullptr;
+}
+
+Statement::~Statement() {
+  if (pg_) return;
+  if (owned_) sqlite3_finalize(stmt_);
+  else if (stmt_) { sqlite3_reset(stmt_); sqlite3_clear_bindings(stmt_); }  // back into the cache, idle
+}
+
+std::int64_t Statement::pg_column_int(int col) const { return pg_->column_int(col); }
+double Statement::pg_column_double(int col) const { return pg_->column_double(col); }
+int Statement::pg_column_type(int col) const { return pg_->column_type(col); }
+int Statement::column_count() const { return pg_ ? pg_->column_count() : sqlite3_column_count(stmt_); }
+std::string Statement::column_name(int col) const { return pg_ ? pg_->column_name(col) : sqlite3_column_name(stmt_, col); }
 
 void Statement::check_bind(int rc) {
   if (rc != SQLITE_OK && !bind_failed_) {
@@ -10,15 +33,29 @@ void Statement::check_bind(int rc) {
   }
 }
 
-Statement& Statement::bind(int index, std::int64_t v) { check_bind(sqlite3_bind_int64(stmt_, index, v)); return *this; }
-Statement& Statement::bind(int index, double v) { check_bind(sqlite3_bind_double(stmt_, index, v)); return *this; }
-Statement& Statement::bind(int index, std::string_view v) {
-  check_bind(sqlite3_bind_text(stmt_, index, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+Statement& Statement::bind(int index, std::int64_t v) {
+  if (pg_) pg_->bind_int(index, v);
+  else check_bind(sqlite3_bind_int64(stmt_, index, v));
   return *this;
 }
-Statement& Statement::bind(int index, std::nullptr_t) { check_bind(sqlite3_bind_null(stmt_, index)); return *this; }
+Statement& Statement::bind(int index, double v) {
+  if (pg_) pg_->bind_double(index, v);
+  else check_bind(sqlite3_bind_double(stmt_, index, v));
+  return *this;
+}
+Statement& Statement::bind(int index, std::string_view v) {
+  if (pg_) pg_->bind_text(index, v);
+  else check_bind(sqlite3_bind_text(stmt_, index, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+  return *this;
+}
+Statement& Statement::bind(int index, std::nullptr_t) {
+  if (pg_) pg_->bind_null(index);
+  else check_bind(sqlite3_bind_null(stmt_, index));
+  return *this;
+}
 
 Result<bool> Statement::step() {
+  if (pg_) return pg_->step();
   if (bind_failed_) return std::unexpected(bind_error_);
   int rc = sqlite3_step(stmt_);
   if (rc == SQLITE_ROW) return true;
@@ -40,18 +77,20 @@ Status Statement::run() {
 }
 
 void Statement::reset() {
+  if (pg_) return pg_->reset();
   sqlite3_reset(stmt_);
   sqlite3_clear_bindings(stmt_);
   bind_failed_ = false;
 }
 
 std::string Statement::column_text(int col) const {
+  if (pg_) return pg_->column_text(col);
   const unsigned char* t = sqlite3_column_text(stmt_, col);
   return t ? std::string(reinterpret_cast<const char*>(t), sqlite3_column_bytes(stmt_, col)) : std::string();
 }
 
 SqlValue Statement::column_value(int col) const {
-  switch (sqlite3_column_type(stmt_, col)) {
+  switch (column_type(col)) {
     case SQLITE_INTEGER: return column_int(col);
     case SQLITE_FLOAT: return column_double(col);
     case SQLITE_NULL: return nullptr;
@@ -73,6 +112,25 @@ Result<Database> Database::open(const std::filesystem::path& path, Mode mode) {
   return Database(db);
 }
 
+Result<Database> Database::open_postgres(const std::string& url, Mode mode) {
+  auto c = pg::Connection::connect(url);
+  if (!c) return std::unexpected(c.error());
+  if (mode == Mode::ReadOnly) {
+    if (auto s = (*c)->exec("SET default_transaction_read_only = on"); !s) return std::unexpected(s.error());
+  }
+  return Database(std::move(*c));
+}
+
+Database::Database(sqlite3* db) : db_(db) {}
+Database::Database(std::unique_ptr<pg::Connection> c) : pg_(std::move(c)) {}
+
+Database::Database(Database&& other) noexcept : db_(other.db_), pg_(std::move(other.pg_)), cache_(std::move(other.cache_)) {
+  other.db_ = nullptr;
+  other.cache_.clear();
+}
+
+std::int64_t Database::last_insert_id() const { return pg_ ? pg_->last_insert_id() : sqlite3_last_insert_rowid(db_); }
+
 void Database::finalize_cache() {
   for (auto& [_, st] : cache_) sqlite3_finalize(st);
   cache_.clear();
@@ -83,6 +141,7 @@ Database& Database::operator=(Database&& other) noexcept {
     finalize_cache();
     sqlite3_close_v2(db_);
     db_ = other.db_;
+    pg_ = std::move(other.pg_);
     cache_ = std::move(other.cache_);
     other.db_ = nullptr;
     other.cache_.clear();
@@ -96,6 +155,7 @@ Database::~Database() {
 }
 
 Result<Statement> Database::prepare_cached(const char* sql) {
+  if (pg_) return prepare(sql);
   auto it = cache_.find(sql);
   if (it == cache_.end()) {
     sqlite3_stmt* stmt = nullptr;
@@ -107,10 +167,12 @@ Result<Statement> Database::prepare_cached(const char* sql) {
 }
 
 Error Database::last_error(std::string_view context) const {
+  if (pg_) return Error{ErrorCode::Internal, std::string(context) + ": " + pg_->message(), false};
   return Error{ErrorCode::Internal, std::string(context) + ": " + sqlite3_errmsg(db_), false};
 }
 
 Result<Statement> Database::prepare(std::string_view sql) {
+  if (pg_) return Statement(std::make_unique<pg::Query>(*pg_, sql));
   sqlite3_stmt* stmt = nullptr;
   int rc = sqlite3_prepare_v2(db_, sql.data(), static_cast<int>(sql.size()), &stmt, nullptr);
   if (rc != SQLITE_OK) return fail(ErrorCode::BadInput, std::string("SQL error: ") + sqlite3_errmsg(db_));
@@ -119,6 +181,7 @@ Result<Statement> Database::prepare(std::string_view sql) {
 }
 
 Status Database::exec(std::string_view sql) {
+  if (pg_) return pg_->exec(sql);
   char* err = nullptr;
   std::string text(sql);
   int rc = sqlite3_exec(db_, text.c_str(), nullptr, nullptr, &err);

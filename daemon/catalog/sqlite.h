@@ -1,9 +1,14 @@
-// Thin RAII over sqlite3: a connection, prepared statements with bound parameters, and transactions
-// that roll back unless committed. SQL text is always a constant; values only ever go through bind().
+// Thin RAII over the catalogue's database: a connection, prepared statements with bound parameters, and
+// transactions that roll back unless committed. SQL text is always a constant, written in SQLite's dialect;
+// values only ever go through bind().
+// Two engines behind one API: sqlite3 (the default, embedded, catalog.sqlite in a dataset root) and a
+// PostgreSQL server (Database::open_postgres; libpq in daemon/catalog/pg/pg_connection.h, the SQL turned
+// into PostgreSQL's dialect in one place, daemon/catalog/pg/pg_dialect.h).
 #pragma once
 #include <map>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -15,18 +20,21 @@
 
 namespace flarerig {
 
+namespace pg {
+class Connection;
+class Query;
+}  // namespace pg
+
 using SqlValue = std::variant<std::nullptr_t, std::int64_t, double, std::string>;
 
 class Statement {
  public:
-  Statement(sqlite3* db, sqlite3_stmt* stmt, bool owned = true) : db_(db), stmt_(stmt), owned_(owned) {}
-  Statement(Statement&& other) noexcept : db_(other.db_), stmt_(other.stmt_), owned_(other.owned_) { other.stmt_ = nullptr; }
+  Statement(sqlite3* db, sqlite3_stmt* stmt, bool owned = true);
+  explicit Statement(std::unique_ptr<pg::Query> query);
+  Statement(Statement&& other) noexcept;
   Statement& operator=(Statement&&) = delete;
   Statement(const Statement&) = delete;
-  ~Statement() {
-    if (owned_) sqlite3_finalize(stmt_);
-    else if (stmt_) { sqlite3_reset(stmt_); sqlite3_clear_bindings(stmt_); }  // back into the cache, idle
-  }
+  ~Statement();
 
   Statement& bind(int index, std::int64_t v);
   Statement& bind(int index, int v) { return bind(index, static_cast<std::int64_t>(v)); }
@@ -45,18 +53,22 @@ class Statement {
   Status run();
   void reset();
 
-  std::int64_t column_int(int col) const { return sqlite3_column_int64(stmt_, col); }
-  double column_double(int col) const { return sqlite3_column_double(stmt_, col); }
+  std::int64_t column_int(int col) const { return pg_ ? pg_column_int(col) : sqlite3_column_int64(stmt_, col); }
+  double column_double(int col) const { return pg_ ? pg_column_double(col) : sqlite3_column_double(stmt_, col); }
   std::string column_text(int col) const;
-  bool column_is_null(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
-  int column_type(int col) const { return sqlite3_column_type(stmt_, col); }  // SQLITE_INTEGER, SQLITE_FLOAT, ...
+  bool column_is_null(int col) const { return column_type(col) == SQLITE_NULL; }
+  int column_type(int col) const { return pg_ ? pg_column_type(col) : sqlite3_column_type(stmt_, col); }  // SQLITE_INTEGER, SQLITE_FLOAT, ...
   SqlValue column_value(int col) const;
-  int column_count() const { return sqlite3_column_count(stmt_); }
-  std::string column_name(int col) const { return sqlite3_column_name(stmt_, col); }
+  int column_count() const;
+  std::string column_name(int col) const;
 
  private:
-  sqlite3* db_;
-  sqlite3_stmt* stmt_;
+  std::int64_t pg_column_int(int col) const;
+  double pg_column_double(int col) const;
+  int pg_column_type(int col) const;
+  sqlite3* db_ = nullptr;
+  sqlite3_stmt* stmt_ = nullptr;
+  std::unique_ptr<pg::Query> pg_;
   bool owned_ = true;
   Error bind_error_;
   bool bind_failed_ = false;
@@ -66,8 +78,11 @@ class Statement {
 class Database {
  public:
   enum class Mode { ReadWrite, ReadOnly };
+  enum class Engine { Sqlite, Postgres };
   static Result<Database> open(const std::filesystem::path& path, Mode mode = Mode::ReadWrite);
-  Database(Database&& other) noexcept : db_(other.db_), cache_(std::move(other.cache_)) { other.db_ = nullptr; other.cache_.clear(); }
+  // A connection to a PostgreSQL server (a postgresql:// URL); a ReadOnly one refuses every write.
+  static Result<Database> open_postgres(const std::string& url, Mode mode = Mode::ReadWrite);
+  Database(Database&& other) noexcept;
   Database& operator=(Database&& other) noexcept;
   Database(const Database&) = delete;
   ~Database();
@@ -78,14 +93,19 @@ class Database {
   Result<Statement> prepare_cached(const char* sql);
   Status exec(std::string_view sql);  // constant SQL only (DDL, pragmas)
   Result<std::int64_t> query_int(std::string_view sql);
-  std::int64_t last_insert_id() const { return sqlite3_last_insert_rowid(db_); }
+  std::int64_t last_insert_id() const;
+  Engine engine() const { return pg_ ? Engine::Postgres : Engine::Sqlite; }
+  // The sqlite3 handle; nullptr on PostgreSQL.
   sqlite3* handle() const { return db_; }
+  pg::Connection* postgres() const { return pg_.get(); }
   Error last_error(std::string_view context) const;
 
  private:
-  explicit Database(sqlite3* db) : db_(db) {}
+  explicit Database(sqlite3* db);
+  explicit Database(std::unique_ptr<pg::Connection> c);
   void finalize_cache();
   sqlite3* db_ = nullptr;
+  std::unique_ptr<pg::Connection> pg_;
   std::map<const char*, sqlite3_stmt*> cache_;  // keyed by the literal's address
 };
 

@@ -19,6 +19,7 @@
 #include "daemon/api/engine_api.h"
 #include "daemon/api/json_line_server.h"
 #include "daemon/backends.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/engine/engine_host.h"
 #include "daemon/engine/reconcile.h"
 #include "daemon/http/http_server.h"
@@ -43,11 +44,14 @@ int main(int argc, char** argv) {
                "static-checks every shot, catalogues every pair, survives crashes; runs PSF similarity calibration runs\n"
                "(plate grid x exposure bracket, `flarerig calibrate`). Drive it with `flarerig`."};
   std::string root, socket, camera_spec, plate_spec, sim_faults, allow_group, size = "1024x683";
-  std::string http;
+  std::string http, catalog_url;
   bool sim = false, list_crash_points = false, http_expose = false;
   std::uint64_t seed = 7;
   int capture_ms = 0;
   auto* root_opt = app.add_option("--root", root, "Dataset root (catalog.sqlite + sessions/)");
+  app.add_option("--catalog", catalog_url, "Keep the catalogue on the lab's PostgreSQL server instead of ROOT/catalog.sqlite: a "
+                                           "postgresql:// URL (docs/lab.md). The rig's rows go straight into the shared catalogue; "
+                                           "the files stay under --root")->envname("FLARERIG_CATALOG");
   app.add_option("--socket", socket, "Unix socket to serve (default: $XDG_RUNTIME_DIR/flarerigd.sock, else ROOT/flarerigd.sock)");
   app.add_option("--allow-group", allow_group, "Also serve the members of this group (a shared lab machine): the socket becomes mode 0660 "
                                               "in GROUP. Without it only this user (and root) may connect; others are refused with a message");
@@ -65,6 +69,7 @@ int main(int argc, char** argv) {
   app.add_option("--plate", plate_spec, "Point-source plate: grbl:PATH, psfp:PATH, usb:VID:PID[:SERIAL], sim (with --sim: the sim plate "
                                         "is in front of the sim camera by default)");
   app.footer("Examples:\n  flarerigd --root /data/flare --sim\n  flarerigd --root /data/flare --camera gphoto2 --plate grbl:/dev/ttyUSB0 --socket /run/flarerig.sock\n"
+             "  flarerigd --root /data/flare --sim --catalog postgresql://lab-db/flarerig     # the lab's catalogue\n"
              "  flarerigd --root /data/flare --sim --http 127.0.0.1:8080      # then open the printed URL in a browser\n"
              "  flarerigd --root /tmp/ds --camera gphoto2:ptpip:127.0.0.1:15740:15740     # the PTP/IP camera simulator");
   CLI11_PARSE(app, argc, argv);
@@ -102,6 +107,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     http_options.root = root;
+    http_options.catalog_url = catalog_url;
     http_options.token_file = std::filesystem::path(socket).parent_path() / "flarerigd-http.token";
   }
   std::optional<gid_t> allowed_gid;
@@ -111,8 +117,10 @@ int main(int argc, char** argv) {
     allowed_gid = g->gr_gid;
   }
 
-  auto catalog = Catalog::open(root);
-  if (!catalog) { spdlog::error("{}", catalog.error().message); return 3; }
+  const CatalogLocation where{root, catalog_url};
+  auto catalog = open_catalog(where);
+  if (!catalog) { spdlog::error("{}", catalog.error().message); return catalog.error().code == ErrorCode::BadInput ? 2 : 3; }
+  spdlog::info("catalogue: {}", where.describe());
   auto report = reconcile_dataset(*catalog);
   if (!report) { spdlog::error("reconcile: {}", report.error().message); return 1; }
   for (const auto& q : report->quarantined) spdlog::warn("quarantined {} -> {} (a file without a catalogue row)", q, report->quarantine_dir);

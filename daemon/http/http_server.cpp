@@ -18,6 +18,7 @@
 
 #include "daemon/api/request_line.h"
 #include "daemon/catalog/calibration_store.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/catalog/queries.h"
 #include "daemon/http/event_hub.h"
 #include "daemon/http/http_auth.h"
@@ -147,7 +148,7 @@ struct HttpServer::Impl {
   std::deque<RowId> thumb_queue;
   std::thread thumb_thread;
 
-  explicit Impl(const HttpOptions& o) : options(o), thumbs(o.root) {}
+  explicit Impl(const HttpOptions& o) : options(o), thumbs(o.root, o.catalog_url) {}
 
   std::string display_host() const { return options.host.find(':') != std::string::npos ? "[" + options.host + "]" : options.host; }
 
@@ -267,7 +268,7 @@ void HttpServer::Impl::routes() {
   });
 
   auto with_catalog = [this](httplib::Response& res, const std::function<Result<nlohmann::json>(Catalog&)>& fn) {
-    auto catalog = Catalog::open_read_only(options.root);
+    auto catalog = open_catalog_read_only({options.root, options.catalog_url});
     if (!catalog) return reply_json(res, std::unexpected(catalog.error()));
     reply_json(res, fn(*catalog));
   };
@@ -324,7 +325,7 @@ void HttpServer::Impl::routes() {
     auto session = int_param(req, "session");
     if (!session) return reply_json(res, std::unexpected(session.error()));
     if (!*session) return reply_json(res, fail(ErrorCode::BadInput, "/report needs ?session=N"));
-    auto catalog = Catalog::open_read_only(options.root);
+    auto catalog = open_catalog_read_only({options.root, options.catalog_url});
     if (!catalog) return reply_json(res, std::unexpected(catalog.error()));
     auto html = session_report_html(*catalog, **session, &thumbs);
     if (!html) return reply_json(res, std::unexpected(html.error()));

@@ -29,6 +29,7 @@ struct HttpOptions {
   std::string host = "127.0.0.1";
   int port = 8080;                     // 0: any free port
   std::filesystem::path root;          // dataset root (catalogue, images, ROOT/.cache/thumbs)
+  std::string catalog_url;             // the rig's catalogue on PostgreSQL; empty: ROOT/catalog.sqlite
   std::filesystem::path token_file;    // written 0600 with the access token
   int threads = 32;
 };

@@ -10,6 +10,7 @@
 
 #include "daemon/analysis/overlay.h"
 #include "daemon/analysis/static_check.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/catalog/queries.h"
 #include "drivers/core/image_io.h"
 
@@ -72,7 +73,7 @@ Result<std::filesystem::path> ThumbnailCache::capture_thumbnail(RowId capture_id
   const auto out = thumbnail_dir(root_) / ("c" + std::to_string(capture_id) + ".jpg");
   std::lock_guard lock(thumb_mutex_);
   if (std::error_code ec; std::filesystem::exists(out, ec)) return out;
-  auto catalog = Catalog::open_read_only(root_);
+  auto catalog = open_catalog_read_only({root_, catalog_url_});
   if (!catalog) return std::unexpected(catalog.error());
   auto rel = capture_path(*catalog, capture_id);
   if (!rel) return std::unexpected(rel.error());
@@ -86,7 +87,7 @@ Result<std::filesystem::path> ThumbnailCache::pair_check_image(RowId pair_id) {
   const auto out = thumbnail_dir(root_) / ("p" + std::to_string(pair_id) + "-check.jpg");
   std::lock_guard lock(check_mutex_);
   if (std::error_code ec; std::filesystem::exists(out, ec)) return out;
-  auto catalog = Catalog::open_read_only(root_);
+  auto catalog = open_catalog_read_only({root_, catalog_url_});
   if (!catalog) return std::unexpected(catalog.error());
   auto pair = show_pair(*catalog, pair_id);
   if (!pair) return std::unexpected(pair.error());

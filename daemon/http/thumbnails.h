@@ -19,7 +19,9 @@ std::filesystem::path thumbnail_dir(const std::filesystem::path& root);  // ROOT
 
 class ThumbnailCache {
  public:
-  explicit ThumbnailCache(std::filesystem::path root) : root_(std::move(root)) {}
+  // catalog_url: the rig's catalogue is on PostgreSQL (daemon/catalog/catalog_location.h); empty: ROOT/catalog.sqlite.
+  explicit ThumbnailCache(std::filesystem::path root, std::string catalog_url = {})
+      : root_(std::move(root)), catalog_url_(std::move(catalog_url)) {}
   // The cached file, made now if it is not there. NotFound for an unknown id or a missing capture file.
   Result<std::filesystem::path> capture_thumbnail(RowId capture_id);
   Result<std::filesystem::path> pair_check_image(RowId pair_id);
@@ -27,6 +29,7 @@ class ThumbnailCache {
 
  private:
   std::filesystem::path root_;
+  std::string catalog_url_;
   // One maker of each kind at a time (a file is never made twice by two requests); a slow check picture
   // never holds up the thumbnails.
   std::mutex thumb_mutex_, check_mutex_;

@@ -1,25 +1,51 @@
-// Catalogue: migrations from 0, pragmas, constraints, append-only event log, transactions.
+// Catalogue: migrations from 0, pragmas, constraints, append-only event log, transactions; every test on
+// both engines: catalog.sqlite in a dataset root, and a rig's catalogue on a real PostgreSQL server
+// (Debian's postgresql-15, started here: tests/support/pg_server.h).
 #include <filesystem>
+#include <regex>
 
 #include <gtest/gtest.h>
 
 #include "daemon/catalog/catalog.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/catalog/migrations.h"
+#include "daemon/catalog/pg/rig_identity.h"
+#include "daemon/catalog/pg/shared_schema.h"
+#include "tests/support/pg_server.h"
 
 namespace flarerig {
 namespace {
 
-class CatalogTest : public ::testing::Test {
+enum class Engine { Sqlite, Postgres };
+
+class CatalogTest : public ::testing::TestWithParam<Engine> {
  protected:
+  static void TearDownTestSuite() {
+    delete server_;
+    server_ = nullptr;
+  }
   void SetUp() override {
-    root_ = std::filesystem::temp_directory_path() / ("flarerig-cat-" + std::to_string(::getpid()) + "-" +
-                                                      ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    name = std::regex_replace(name, std::regex("[^A-Za-z0-9]"), "_");
+    root_ = std::filesystem::temp_directory_path() / ("flarerig-cat-" + std::to_string(::getpid()) + "-" + name);
     std::filesystem::remove_all(root_);
-    auto c = Catalog::open(root_);
+    where_.root = root_;
+    if (pg()) {
+      if (!server_) {
+        auto s = test::PgServer::start();
+        ASSERT_TRUE(s) << s.error().message;
+        server_ = new test::PgServer(std::move(*s));
+      }
+      auto url = server_->create_database("t_" + name);
+      ASSERT_TRUE(url) << url.error().message;
+      where_.url = *url;
+    }
+    auto c = open_catalog(where_);
     ASSERT_TRUE(c) << c.error().message;
     cat_.emplace(std::move(*c));
   }
   void TearDown() override { cat_.reset(); std::filesystem::remove_all(root_); }
+  bool pg() const { return GetParam() == Engine::Postgres; }
 
   CaptureRow capture(RowId scene, std::optional<RowId> deg, const std::string& kind, const std::string& path) {
     CaptureRow r;
@@ -35,12 +61,32 @@ class CatalogTest : public ::testing::Test {
     return r;
   }
 
+  static test::PgServer* server_;
   std::filesystem::path root_;
+  CatalogLocation where_;
   std::optional<Catalog> cat_;
 };
+test::PgServer* CatalogTest::server_ = nullptr;
 
-TEST_F(CatalogTest, MigratesFromZeroWithPragmas) {
+INSTANTIATE_TEST_SUITE_P(Engines, CatalogTest, ::testing::Values(Engine::Sqlite, Engine::Postgres),
+                         [](const auto& info) { return info.param == Engine::Sqlite ? "Sqlite" : "Postgres"; });
+
+TEST_P(CatalogTest, MigratesFromZeroAndReopensTheSameCatalogue) {
   auto& db = cat_->db();
+  auto uid = shared::rig_uid(*cat_);
+  ASSERT_TRUE(uid) << uid.error().message;
+  EXPECT_EQ(uid->size(), 36u);
+  if (pg()) {
+    EXPECT_EQ(db.engine(), Database::Engine::Postgres);
+    EXPECT_EQ(*db.query_int("SELECT max(version) FROM flarerig_schema"), shared::shared_schema_version());
+    ASSERT_TRUE(cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt));
+    cat_.reset();
+    auto again = open_catalog(where_);
+    ASSERT_TRUE(again) << again.error().message;
+    EXPECT_EQ(*again->db().query_int("SELECT count(*) FROM session"), 1);
+    EXPECT_EQ(*shared::rig_uid(*again), *uid) << "the root keeps its rig identity";
+    return;
+  }
   EXPECT_EQ(*db.query_int("PRAGMA user_version"), embedded_migrations().back().version);
   EXPECT_EQ(*db.query_int("PRAGMA application_id"), kCatalogApplicationId);
   EXPECT_EQ(*db.query_int("PRAGMA foreign_keys"), 1);
@@ -58,12 +104,14 @@ TEST_F(CatalogTest, MigratesFromZeroWithPragmas) {
   EXPECT_EQ(*again->db().query_int("SELECT count(*) FROM session"), 1);
 }
 
-TEST_F(CatalogTest, RefusesANewerSchemaAndForeignFiles) {
-  ASSERT_TRUE(cat_->db().exec("PRAGMA user_version = 999"));
+TEST_P(CatalogTest, RefusesANewerSchemaAndForeignFiles) {
+  ASSERT_TRUE(cat_->db().exec(pg() ? "INSERT INTO flarerig_schema(version, name) VALUES (999, 'from the future')"
+                                   : "PRAGMA user_version = 999"));
   cat_.reset();
-  auto newer = Catalog::open(root_);
+  auto newer = open_catalog(where_);
   ASSERT_FALSE(newer);
-  EXPECT_NE(newer.error().message.find("newer"), std::string::npos);
+  EXPECT_NE(newer.error().message.find("newer"), std::string::npos) << newer.error().message;
+  if (pg()) return;  // a foreign file is SQLite's case; a foreign URL is below
 
   auto other = root_ / "other";
   std::filesystem::create_directories(other);
@@ -77,7 +125,7 @@ TEST_F(CatalogTest, RefusesANewerSchemaAndForeignFiles) {
   EXPECT_NE(foreign.error().message.find("not a flarerig catalogue"), std::string::npos);
 }
 
-TEST_F(CatalogTest, ConstraintViolationsAreRejected) {
+TEST_P(CatalogTest, ConstraintViolationsAreRejected) {
   auto session = cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt);
   ASSERT_TRUE(session);
   EXPECT_FALSE(cat_->create_session("", "", "{}", std::nullopt, std::nullopt)) << "operator is required";
@@ -113,7 +161,7 @@ TEST_F(CatalogTest, ConstraintViolationsAreRejected) {
   EXPECT_FALSE(cat_->insert_pair(verdict));
 }
 
-TEST_F(CatalogTest, EventLogIsAppendOnly) {
+TEST_P(CatalogTest, EventLogIsAppendOnly) {
   auto e = cat_->append_event(std::nullopt, "hello", "{}");
   ASSERT_TRUE(e);
   EXPECT_FALSE(cat_->db().exec("UPDATE event SET kind = 'x'"));
@@ -121,7 +169,7 @@ TEST_F(CatalogTest, EventLogIsAppendOnly) {
   EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM event"), 1);
 }
 
-TEST_F(CatalogTest, TransactionRollsBackUnlessCommitted) {
+TEST_P(CatalogTest, TransactionRollsBackUnlessCommitted) {
   {
     auto tx = Transaction::begin(cat_->db());
     ASSERT_TRUE(tx);
@@ -136,19 +184,21 @@ TEST_F(CatalogTest, TransactionRollsBackUnlessCommitted) {
   EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM session"), 1);
 }
 
-TEST_F(CatalogTest, ReadOnlyOpenRefusesWrites) {
+TEST_P(CatalogTest, ReadOnlyOpenRefusesWrites) {
   cat_.reset();
-  auto ro = Catalog::open_read_only(root_);
-  ASSERT_TRUE(ro);
+  auto ro = open_catalog_read_only(where_);
+  ASSERT_TRUE(ro) << ro.error().message;
   auto w = ro->create_session("ana", "", "{}", std::nullopt, std::nullopt);
   ASSERT_FALSE(w);
-  EXPECT_EQ(w.error().code, ErrorCode::BadInput);
-  auto missing = Catalog::open_read_only(root_ / "nowhere");
+  EXPECT_EQ(w.error().code, ErrorCode::BadInput) << w.error().message;
+  auto elsewhere = where_;
+  elsewhere.root = root_ / "nowhere";
+  auto missing = open_catalog_read_only(elsewhere);
   ASSERT_FALSE(missing);
-  EXPECT_EQ(missing.error().code, ErrorCode::NotFound);
+  EXPECT_EQ(missing.error().code, ErrorCode::NotFound) << missing.error().message;
 }
 
-TEST_F(CatalogTest, StatsCountByKindAndVerdict) {
+TEST_P(CatalogTest, StatsCountByKindAndVerdict) {
   auto session = cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt);
   auto scene = cat_->add_scene(*session, 0, "");
   auto deg = cat_->add_degradation(*scene, 0, "dust", "");
@@ -197,6 +247,57 @@ TEST(CatalogUpgrade, AnOlderCatalogueIsMigratedByAWriterAndExplainedToAReader) {
   }
   EXPECT_TRUE(Catalog::open_read_only(root));
   std::filesystem::remove_all(root);
+}
+
+}  // namespace
+}  // namespace flarerig
+
+namespace flarerig {
+namespace {
+
+TEST_P(CatalogTest, RigsOnOneServerSeeOnlyTheirOwnRowsAndTheLabSeesAll) {
+  if (!pg()) GTEST_SKIP() << "PostgreSQL only: two rigs' catalogues on one server";
+  auto other_where = where_;
+  other_where.root = root_ / "rig-b";
+  auto b = open_catalog(other_where);
+  ASSERT_TRUE(b) << b.error().message;
+  EXPECT_NE(*shared::rig_uid(*b), *shared::rig_uid(*cat_));
+  auto sa = cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt);
+  auto sb = b->create_session("ben", "", "{}", std::nullopt, std::nullopt);
+  auto sb2 = b->create_session("ben", "", "{}", std::nullopt, std::nullopt);
+  ASSERT_TRUE(sa && sb && sb2);
+  EXPECT_EQ(*sa, 1) << "each rig numbers its own rows, as its SQLite catalogue would";
+  EXPECT_EQ(*sb, 1);
+  EXPECT_EQ(*sb2, 2);
+  EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM session"), 1);
+  EXPECT_EQ(*b->db().query_int("SELECT count(*) FROM session"), 2);
+  EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM public.session"), 3) << "the shared tables hold every rig's rows";
+  EXPECT_FALSE(cat_->add_scene(*sb2, 0, "")) << "rig a cannot hang a scene on rig b's session 2";
+  // A rig's view cannot write another rig's uid.
+  auto foreign = cat_->db().prepare("INSERT INTO event(at, kind, rig_uid) VALUES ('2026-01-01T00:00:00Z', 'x', ?1::uuid)");
+  ASSERT_TRUE(foreign);
+  foreign->bind(1, *shared::rig_uid(*b));
+  EXPECT_FALSE(foreign->run());
+}
+
+TEST_P(CatalogTest, AFailedStatementLeavesNothingOfItsTransaction) {
+  auto session = cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt);
+  ASSERT_TRUE(session);
+  {
+    auto tx = Transaction::begin(cat_->db());
+    ASSERT_TRUE(tx);
+    ASSERT_TRUE(cat_->add_scene(*session, 0, ""));
+    EXPECT_FALSE(cat_->add_scene(*session, 0, "")) << "index unique per session";
+    auto committed = tx->commit();
+    if (pg()) {
+      // PostgreSQL aborts the whole transaction at the first error; its COMMIT is a ROLLBACK, reported as one.
+      ASSERT_FALSE(committed);
+      EXPECT_NE(committed.error().message.find("nothing was committed"), std::string::npos) << committed.error().message;
+    } else {
+      ASSERT_TRUE(committed) << "SQLite undoes only the failed statement";
+    }
+  }
+  EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM scene"), pg() ? 0 : 1);
 }
 
 }  // namespace

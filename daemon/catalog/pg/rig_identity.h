@@ -8,4 +8,7 @@ namespace flarerig::shared {
 
 Result<std::string> rig_uid(Catalog& catalog);
 
+// This machine's host name, as the shared catalogue records it beside each rig's root.
+std::string this_host();
+
 }  // namespace flarerig::shared

@@ -154,12 +154,6 @@ class ReadSnapshot {
 // Held for the whole sync on the session: two syncs of one rig at once would race on its resume marks.
 constexpr int kRigLockSpace = 0x464C5247;
 
-std::string this_host() {
-  char buf[256] = {};
-  if (::gethostname(buf, sizeof buf - 1) != 0) return "";
-  return buf;
-}
-
 Status check_and_record_root(SharedCatalog& shared, const SyncReport& r, bool moved) {
   std::optional<std::pair<std::string, std::string>> prev;
   auto s = shared.in_transaction("reading the rig", [&](pqxx::work& tx) {

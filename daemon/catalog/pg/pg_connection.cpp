@@ -1,0 +1,179 @@
+// libpq: connect, typed parameters, text results, SQLSTATE -> ErrorCode.
+#include "daemon/catalog/pg/pg_connection.h"
+
+#include <cstdlib>
+#include <cstring>
+
+#include <libpq-fe.h>
+#include <sqlite3.h>  // the column type codes Statement::column_type() speaks
+
+#include "daemon/catalog/pg/pg_dialect.h"
+
+namespace flarerig::pg {
+namespace {
+
+// pg_type.h's OIDs (the server headers are not installed).
+constexpr Oid kBool = 16, kInt8 = 20, kInt2 = 21, kInt4 = 23, kText = 25, kOid = 26, kFloat4 = 700, kFloat8 = 701,
+              kNumeric = 1700;
+
+std::string trimmed(const char* s) {
+  std::string m = s ? s : "";
+  while (!m.empty() && (m.back() == '\n' || m.back() == ' ')) m.pop_back();
+  return m;
+}
+
+}  // namespace
+
+Error result_error(const pg_result* r, const std::string& fallback) {
+  const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
+  const std::string sqlstate = state ? state : "";
+  std::string msg = r ? trimmed(PQresultErrorField(r, PG_DIAG_MESSAGE_PRIMARY)) : "";
+  if (msg.empty()) msg = fallback;
+  // 23: integrity constraint; P0001: a trigger's RAISE EXCEPTION (SQLite's RAISE(ABORT)); 22: bad data;
+  // 25006: a write on a read-only connection; 42: the SQL itself (SQLite reports it when preparing).
+  if (sqlstate.starts_with("23") || sqlstate == "P0001" || sqlstate.starts_with("22") || sqlstate == "25006" ||
+      sqlstate.starts_with("42"))
+    return {ErrorCode::BadInput, sqlstate.starts_with("42") ? "SQL error: " + msg : msg, false};
+  if (sqlstate == "40001" || sqlstate == "40P01" || sqlstate == "55P03") return {ErrorCode::Busy, msg, true};
+  if (sqlstate.empty() || sqlstate.starts_with("08") || sqlstate.starts_with("57P"))
+    return {ErrorCode::Disconnected, "the catalogue's PostgreSQL server: " + msg, true};
+  return {ErrorCode::Internal, msg, false};
+}
+
+Result<std::unique_ptr<Connection>> Connection::connect(const std::string& url) {
+  PGconn* c = PQconnectdb(url.c_str());
+  if (!c || PQstatus(c) != CONNECTION_OK) {
+    std::string msg = c ? trimmed(PQerrorMessage(c)) : "out of memory";
+    PQfinish(c);
+    return fail(ErrorCode::Disconnected, "cannot connect to the catalogue's PostgreSQL server: " + msg, true);
+  }
+  // Notices (e.g. "schema already exists, skipping") are not the operator's business.
+  PQsetNoticeProcessor(c, [](void*, const char*) {}, nullptr);
+  return std::unique_ptr<Connection>(new Connection(c));
+}
+
+Connection::~Connection() { PQfinish(conn_); }
+
+std::string Connection::message() const { return trimmed(PQerrorMessage(conn_)); }
+
+Status Connection::exec(std::string_view sqlite_sql) {
+  const TranslatedSql t = to_postgres(sqlite_sql, {});
+  if (t.text.empty()) return {};
+  PGresult* r = PQexec(conn_, t.text.c_str());
+  const ExecStatusType st = PQresultStatus(r);
+  if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) {
+    Error e = result_error(r, message());
+    PQclear(r);
+    return std::unexpected(e);
+  }
+  // COMMIT in an aborted transaction "succeeds" as ROLLBACK: the commit did not happen.
+  const bool committing = t.text == "COMMIT" || t.text == "commit";
+  const bool rolled_back = committing && std::strcmp(PQcmdStatus(r), "ROLLBACK") == 0;
+  PQclear(r);
+  if (rolled_back) return fail(ErrorCode::Internal, "COMMIT: the server had aborted the transaction; nothing was committed");
+  return {};
+}
+
+Query::Query(Connection& c, std::string_view sqlite_sql) : conn_(c) {
+  TranslatedSql t = to_postgres(sqlite_sql, c.id_tables());
+  sql_ = std::move(t.text);
+  returns_id_ = t.returns_id;
+  values_.resize(static_cast<size_t>(t.parameters));
+  types_.assign(static_cast<size_t>(t.parameters), 0);
+}
+
+Query::~Query() { PQclear(result_); }
+
+void Query::slot(int index) {
+  if (index > static_cast<int>(values_.size())) {
+    values_.resize(static_cast<size_t>(index));
+    types_.resize(static_cast<size_t>(index), 0);
+  }
+}
+
+void Query::bind_int(int index, std::int64_t v) { slot(index); values_[index - 1] = std::to_string(v); types_[index - 1] = kInt8; }
+void Query::bind_double(int index, double v) {
+  slot(index);
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  values_[index - 1] = buf;
+  types_[index - 1] = kFloat8;
+}
+void Query::bind_text(int index, std::string_view v) { slot(index); values_[index - 1] = std::string(v); types_[index - 1] = kText; }
+void Query::bind_null(int index) { slot(index); values_[index - 1].reset(); types_[index - 1] = 0; }
+
+Result<bool> Query::step() {
+  if (!result_) {
+    std::vector<const char*> ptrs(values_.size());
+    for (size_t i = 0; i < values_.size(); ++i) ptrs[i] = values_[i] ? values_[i]->c_str() : nullptr;
+    result_ = PQexecParams(conn_.conn_, sql_.c_str(), static_cast<int>(values_.size()), types_.data(), ptrs.data(),
+                           nullptr, nullptr, 0);
+    const ExecStatusType st = PQresultStatus(result_);
+    if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) {
+      Error e = result_error(result_, conn_.message());
+      PQclear(result_);
+      result_ = nullptr;
+      return std::unexpected(e);
+    }
+    rows_ = PQntuples(result_);
+    row_ = -1;
+    if (returns_id_) {  // the appended RETURNING id: the insert id, not a row for the caller
+      if (rows_ > 0) conn_.last_insert_id_ = std::strtoll(PQgetvalue(result_, rows_ - 1, 0), nullptr, 10);
+      rows_ = 0;
+    }
+  }
+  if (row_ + 1 >= rows_) {
+    row_ = rows_;
+    return false;
+  }
+  ++row_;
+  return true;
+}
+
+void Query::reset() {
+  PQclear(result_);
+  result_ = nullptr;
+  row_ = -1;
+  rows_ = 0;
+  for (auto& v : values_) v.reset();
+  std::fill(types_.begin(), types_.end(), 0u);
+}
+
+std::int64_t Query::column_int(int col) const {
+  if (!result_ || PQgetisnull(result_, row_, col)) return 0;
+  const char* v = PQgetvalue(result_, row_, col);
+  if (PQftype(result_, col) == kBool) return v[0] == 't' ? 1 : 0;
+  const Oid type = PQftype(result_, col);
+  if (type == kFloat8 || type == kFloat4 || type == kNumeric) return static_cast<std::int64_t>(std::strtod(v, nullptr));
+  return std::strtoll(v, nullptr, 10);
+}
+
+double Query::column_double(int col) const {
+  if (!result_ || PQgetisnull(result_, row_, col)) return 0.0;
+  const char* v = PQgetvalue(result_, row_, col);
+  if (PQftype(result_, col) == kBool) return v[0] == 't' ? 1.0 : 0.0;
+  return std::strtod(v, nullptr);
+}
+
+std::string Query::column_text(int col) const {
+  if (!result_ || PQgetisnull(result_, row_, col)) return {};
+  if (PQftype(result_, col) == kBool) return PQgetvalue(result_, row_, col)[0] == 't' ? "1" : "0";
+  return std::string(PQgetvalue(result_, row_, col), static_cast<size_t>(PQgetlength(result_, row_, col)));
+}
+
+bool Query::column_is_null(int col) const { return !result_ || PQgetisnull(result_, row_, col); }
+
+int Query::column_type(int col) const {
+  if (column_is_null(col)) return SQLITE_NULL;
+  switch (PQftype(result_, col)) {
+    case kBool: case kInt2: case kInt4: case kInt8: case kOid: return SQLITE_INTEGER;
+    case kFloat4: case kFloat8: return SQLITE_FLOAT;
+    case kNumeric: return std::strpbrk(PQgetvalue(result_, row_, col), ".eEN") ? SQLITE_FLOAT : SQLITE_INTEGER;  // sum(bigint)
+    default: return SQLITE_TEXT;
+  }
+}
+
+int Query::column_count() const { return result_ ? PQnfields(result_) : 0; }
+std::string Query::column_name(int col) const { return result_ ? PQfname(result_, col) : ""; }
+
+}  // namespace flarerig::pg

@@ -1,0 +1,82 @@
+// libpq under Database / Statement (daemon/catalog/sqlite.h) for a rig catalogue on a PostgreSQL server:
+// one connection, parameters sent typed (int8, float8, text; NULL untyped), results read as text, errors
+// mapped by SQLSTATE onto the same codes SQLite's give (a constraint or trigger -> BadInput, a lost server
+// -> Disconnected, a serialisation failure -> Busy).
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "drivers/core/error.h"
+
+struct pg_conn;
+struct pg_result;
+
+namespace flarerig::pg {
+
+class Connection {
+ public:
+  static Result<std::unique_ptr<Connection>> connect(const std::string& url);
+  ~Connection();
+  Connection(const Connection&) = delete;
+  Connection& operator=(const Connection&) = delete;
+
+  // Constant SQL (DDL, SET, BEGIN / COMMIT); COMMIT of a transaction the server already aborted is an error.
+  Status exec(std::string_view sqlite_sql);
+  std::int64_t last_insert_id() const { return last_insert_id_; }
+  // Tables (views) with an id column: their INSERTs return it (pg_dialect.h).
+  std::set<std::string, std::less<>>& id_tables() { return id_tables_; }
+  pg_conn* raw() const { return conn_; }
+  std::string message() const;
+
+ private:
+  friend class Query;
+  explicit Connection(pg_conn* c) : conn_(c) {}
+  pg_conn* conn_;
+  std::int64_t last_insert_id_ = 0;
+  std::set<std::string, std::less<>> id_tables_;
+};
+
+// One statement: bound values, run on the first step(), rows read from the result.
+class Query {
+ public:
+  Query(Connection& c, std::string_view sqlite_sql);
+  ~Query();
+  Query(const Query&) = delete;
+  Query& operator=(const Query&) = delete;
+
+  void bind_int(int index, std::int64_t v);
+  void bind_double(int index, double v);
+  void bind_text(int index, std::string_view v);
+  void bind_null(int index);
+  Result<bool> step();
+  void reset();
+
+  std::int64_t column_int(int col) const;
+  double column_double(int col) const;
+  std::string column_text(int col) const;
+  bool column_is_null(int col) const;
+  int column_type(int col) const;  // SQLITE_INTEGER / SQLITE_FLOAT / SQLITE_TEXT / SQLITE_NULL
+  int column_count() const;
+  std::string column_name(int col) const;
+
+ private:
+  void slot(int index);
+  Connection& conn_;
+  std::string sql_;
+  bool returns_id_ = false;
+  std::vector<std::optional<std::string>> values_;
+  std::vector<unsigned> types_;
+  pg_result* result_ = nullptr;
+  int row_ = -1;
+  int rows_ = 0;
+};
+
+// The Error for a failed libpq result (SQLSTATE -> ErrorCode).
+Error result_error(const pg_result* r, const std::string& fallback);
+
+}  // namespace flarerig::pg

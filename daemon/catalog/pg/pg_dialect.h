@@ -1,0 +1,24 @@
+// The catalogue's SQL is written once, in SQLite's dialect. This is the one place that turns it into
+// PostgreSQL's for a rig catalogue on a PostgreSQL server (docs/lab.md "A rig on PostgreSQL"):
+//   ?N and ?            -> $N (outside string literals and quoted names)
+//   INSERT OR IGNORE    -> INSERT ... ON CONFLICT DO NOTHING
+//   INSERT INTO t(...)  -> ... RETURNING id, when t has an id column: Database::last_insert_id() reads it
+//   group_concat(x, s)  -> string_agg(x::text, s)
+//   BEGIN IMMEDIATE     -> BEGIN
+// Anything else SQLite-only (PRAGMA, sqlite_schema) is refused by the server with its own message.
+#pragma once
+#include <set>
+#include <string>
+#include <string_view>
+
+namespace flarerig::pg {
+
+struct TranslatedSql {
+  std::string text;
+  int parameters = 0;            // the highest $N
+  bool returns_id = false;       // RETURNING id was appended: its row is the insert id, not a result row
+};
+
+TranslatedSql to_postgres(std::string_view sqlite_sql, const std::set<std::string, std::less<>>& id_tables);
+
+}  // namespace flarerig::pg

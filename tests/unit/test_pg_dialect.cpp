@@ -1,0 +1,48 @@
+// The one place the catalogue's SQLite SQL becomes PostgreSQL's (daemon/catalog/pg/pg_dialect.h).
+#include <gtest/gtest.h>
+
+#include "daemon/catalog/pg/pg_dialect.h"
+
+namespace flarerig::pg {
+namespace {
+
+const std::set<std::string, std::less<>> kIds = {"session", "capture", "camera"};
+
+TEST(PgDialect, NumberedAndBarePlaceholdersBecomeDollarsOutsideQuotes) {
+  auto t = to_postgres("SELECT id FROM capture WHERE path = ?2 AND kind = '?1' AND \"odd?name\" = ?1 -- ?9\n AND seq > ?", kIds);
+  EXPECT_EQ(t.text, "SELECT id FROM capture WHERE path = $2 AND kind = '?1' AND \"odd?name\" = $1 -- ?9\n AND seq > $3");
+  EXPECT_EQ(t.parameters, 3);
+  EXPECT_FALSE(t.returns_id);
+  EXPECT_EQ(to_postgres("SELECT 'it''s ?' || ?", kIds).text, "SELECT 'it''s ?' || $1");
+}
+
+TEST(PgDialect, InsertsIntoTablesWithAnIdReturnIt) {
+  auto t = to_postgres("INSERT INTO session(operator, started_at) VALUES (?1, ?2);\n", kIds);
+  EXPECT_EQ(t.text, "INSERT INTO session(operator, started_at) VALUES ($1, $2) RETURNING id");
+  EXPECT_TRUE(t.returns_id);
+  auto ls = to_postgres("INSERT INTO light_source(capture_id, idx) VALUES (?1, ?2)", kIds);
+  EXPECT_FALSE(ls.returns_id) << "light_source has no id column";
+  EXPECT_EQ(ls.text.find("RETURNING"), std::string::npos);
+  auto own = to_postgres("INSERT INTO capture(path) VALUES (?1) RETURNING seq", kIds);
+  EXPECT_FALSE(own.returns_id) << "a RETURNING of its own is the caller's";
+}
+
+TEST(PgDialect, InsertOrIgnoreAndUpsertsKeyOnTheRig) {
+  EXPECT_EQ(to_postgres("INSERT OR IGNORE INTO camera(model, serial) VALUES (?1, ?2)", kIds).text,
+            "INSERT INTO camera(model, serial) VALUES ($1, $2) ON CONFLICT DO NOTHING RETURNING id");
+  EXPECT_EQ(to_postgres("insert into session_progress(session_id, state) VALUES (?1, ?2) "
+                        "ON CONFLICT(session_id) DO UPDATE SET state = excluded.state", kIds).text,
+            "insert into session_progress(session_id, state) VALUES ($1, $2) "
+            "ON CONFLICT (rig_uid, session_id) DO UPDATE SET state = excluded.state");
+}
+
+TEST(PgDialect, GroupConcatAndBeginImmediate) {
+  EXPECT_EQ(to_postgres("SELECT coalesce(group_concat(id, ', '), '') FROM (SELECT id FROM t ORDER BY id)", kIds).text,
+            "SELECT coalesce(string_agg((id)::text, ', '), '') FROM (SELECT id FROM t ORDER BY id)");
+  EXPECT_EQ(to_postgres("SELECT group_concat(lower(kind))", kIds).text, "SELECT string_agg((lower(kind))::text,',')");
+  EXPECT_EQ(to_postgres("BEGIN IMMEDIATE", kIds).text, "BEGIN");
+  EXPECT_EQ(to_postgres("  begin immediate ; ", kIds).text, "BEGIN");
+}
+
+}  // namespace
+}  // namespace flarerig::pg
