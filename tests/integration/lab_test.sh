@@ -4,7 +4,8 @@
 # a shift, so every pair is undetermined) sync into it at once while a reader queries; a repeated sync
 # writes nothing; a sync against a crashed server fails with exit 4 and the next one, after the restart,
 # completes; --files copies and verifies; `catalog pairs` / `catalog stats` / `export` with --catalog
-# answer as with --root, for one rig or all. KEEP=1 keeps the work directory.
+# answer as with --root, for one rig or all. Then rigs that keep their catalogue on the server (demo and
+# flarerigd with --catalog): four at once, and a daemon killed mid-shot. KEEP=1 keeps the work directory.
 set -euo pipefail
 bin="$1"
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -137,6 +138,64 @@ check "a copied dataset root is refused (exit 2, says --moved)" "[ $rc_copy -eq 
 check "--to that is not a URL: exit 2" "[ $rc_badurl -eq 2 ]"
 check "--root with --catalog: exit 2" "[ $rc_both -eq 2 ]"
 check "--rig without --catalog: exit 2" "[ $rc_rig -eq 2 ]"
+
+# Rigs whose catalogue is the PostgreSQL server itself (--catalog): four sim rigs write into it at once
+# while a reader queries every rig's pairs; no row is lost or duplicated and every file resolves.
+rm -f direct.done
+( while [ ! -f direct.done ]; do
+    "$bin" catalog pairs --catalog "$url" --verdict all --json > dread.json && jq length dread.json >> dreads.txt
+  done ) &
+reader=$!
+pids=()
+for i in 1 2 3 4; do
+  "$bin" demo --root "$work/direct$i" --catalog "$url" --size 512x384 --seed "$((10 + i))" --json > "direct$i.json" 2> "direct$i.err" & pids+=($!)
+done
+rcs=0
+for p in "${pids[@]}"; do wait "$p" || rcs=$((rcs + 1)); done
+touch direct.done
+wait "$reader"
+check "four rigs writing straight into PostgreSQL exit 0" "[ $rcs -eq 0 ]"
+check "no catalog.sqlite in a rig that keeps its catalogue on the server" "[ ! -e direct1/catalog.sqlite ]"
+check "the reader never saw pairs vanish while four rigs wrote" "[ \$(wc -l < dreads.txt) -ge 1 ] && sort -n -c dreads.txt"
+direct_ok=yes
+for i in 1 2 3 4; do
+  "$bin" catalog pairs --catalog "$url" --rig "$work/direct$i" --verdict all --json > "dpairs$i.json"
+  made=$(jq '.pairs.accepted + .pairs.rejected' "direct$i.json")
+  [ "$(jq length "dpairs$i.json")" -eq "$made" ] && [ "$made" -gt 0 ] || direct_ok=no
+  [ "$(jq '[.[] | .pair_id] | unique | length' "dpairs$i.json")" -eq "$made" ] || direct_ok=no
+  jq -r '.[] | "\(.gt_sha256)  \(.rig_root)/\(.gt_path)\n\(.flare_sha256)  \(.rig_root)/\(.flare_path)"' "dpairs$i.json" \
+    | sha256sum -c --quiet - || direct_ok=no
+done
+check "each direct rig's pairs, once each, files resolving with the catalogued hash" "[ $direct_ok = yes ]"
+
+# flarerigd --catalog: a session on the daemon, killed inside a shot's transaction and restarted, finishes
+# with every planned shot in the server's catalogue once and every file under the root named by a row.
+FLARERIG_BIN_DIR=$(dirname "$bin")
+# shellcheck source=../support/daemon_drive.sh
+source "$here/../support/daemon_drive.sh"
+trap 'stop_daemon; pg_server_stop; [ -n "${KEEP:-}" ] || rm -rf "$work"' EXIT
+r=$work/daemonpg
+psql_rig() { psql "$url" -At -v ON_ERROR_STOP=1 -c "$1" 2>/dev/null; }
+rig_where="rig_uid = (SELECT rig_uid FROM rig_root WHERE root = '$r')"
+FLARERIG_CRASH_AT=shot-in-transaction:3 start_daemon "$r" --catalog "$url"
+F session start --operator ana --scenes 1 --degradations 2 --shots 2 > /dev/null
+set +e
+drive "$r"; rc_first=$?
+wait "$daemon" 2>/dev/null; code=$?; daemon=
+start_daemon "$r" --catalog "$url"
+drive "$r"; rc_second=$?
+set -e
+stop_daemon
+check "flarerigd --catalog: killed in a shot's transaction (137), restarted, the session finishes" \
+  "[ $rc_first -eq 1 ] && [ $code -eq 137 ] && [ $rc_second -eq 0 ]"
+check "flarerigd --catalog: the log names the catalogue" "grep -q 'catalogue: $r on postgresql://' '$r/flarerigd.log'"
+check "flarerigd --catalog: 4 flare shots once each and 1 GT in the server's catalogue" \
+  "[ \"\$(psql_rig \"SELECT count(*) FILTER (WHERE kind = 'flare' AND status = 'ok') || '/' || count(*) FILTER (WHERE kind = 'gt') FROM capture WHERE $rig_where\")\" = 4/1 ] &&
+   [ -z \"\$(psql_rig \"SELECT degradation_id, seq FROM capture WHERE $rig_where AND kind = 'flare' AND status = 'ok' GROUP BY 1, 2 HAVING count(*) > 1\")\" ]"
+check "flarerigd --catalog: every file under sessions/ is named by a row, every row's file is there" \
+  "diff <(cd '$r' && find sessions -type f | sort) <(psql_rig \"SELECT path FROM capture WHERE $rig_where AND status <> 'missing'\" | sort) > /dev/null"
+"$bin" catalog stats --catalog "$url" --rig "$r" --json > daemonpg_stats.json
+check "catalog stats --catalog --rig counts the daemon's session" "jq -e '.rigs[0].sessions == 1 and .rigs[0].captures.flare >= 4' daemonpg_stats.json > /dev/null"
 
 echo "lab_test: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]
