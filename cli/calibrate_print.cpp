@@ -1,5 +1,6 @@
 // How `flarerig calibrate` reports a run: progress with an ETA, the result and every grid point's score.
 #include "cli/calibrate_print.h"
+#include "daemon/catalog/catalog_location.h"
 
 #include <cmath>
 #include <cstdio>
@@ -26,7 +27,7 @@ std::string absolute_under(const std::string& root, const std::string& relative)
 
 // One line per grid point from the catalogue: where the source was, how alike its PSF is to the reference.
 void print_point_scores(const std::string& root, const nlohmann::json& run_id) {
-  auto catalog = Catalog::open_read_only(root);
+  auto catalog = open_catalog_read_only(rig_catalog_at(root));
   if (!catalog || !run_id.is_number_integer()) return;
   auto points = calibration_points(*catalog, run_id.get<RowId>());
   if (!points) return;

@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/calibrate_print.h"
+#include "daemon/catalog/catalog_location.h"
 #include "cli/client.h"
 #include "cli/commands.h"
 #include "daemon/backends.h"
@@ -102,7 +103,7 @@ Result<CalibrationPlan> build_plan(const CalibrateArgs& a) {
 struct GivenOptions { bool max_radius = false, threshold = false, pitch = false; };
 
 int run_reanalyse(const CalibrateArgs& a, GivenOptions given) {
-  auto catalog = Catalog::open(a.root);
+  auto catalog = open_catalog(rig_catalog_at(a.root));
   if (!catalog) return report_error(catalog.error());
   auto run = load_calibration_run(*catalog, a.reanalyse);
   if (!run) return report_error(run.error());
@@ -131,7 +132,7 @@ int run_reanalyse(const CalibrateArgs& a, GivenOptions given) {
 int run_standalone(const CalibrateArgs& a) {
   auto plan = build_plan(a);
   if (!plan) return report_error(plan.error());
-  auto catalog = Catalog::open(a.root);
+  auto catalog = open_catalog(rig_catalog_at(a.root));
   if (!catalog) return report_error(catalog.error());
   SimRigOptions so;  // the sim lab: the plate in front of a 1024 x 683 sim camera
   auto rig = a.sim ? make_sim_rig(so) : make_rig(a.camera, a.plate);
@@ -285,7 +286,7 @@ void add_calibration_queries(CLI::App* catalog, Action& action) {
   list->add_flag("--json", *json, "JSON array");
   list->callback([&action, root, json] {
     action = [root, json] {
-      auto cat = Catalog::open_read_only(*root);
+      auto cat = open_catalog_read_only(rig_catalog_at(*root));
       if (!cat) return report_error(cat.error());
       auto runs = list_calibrations(*cat);
       if (!runs) return report_error(runs.error());
@@ -306,7 +307,7 @@ void add_calibration_queries(CLI::App* catalog, Action& action) {
   one->add_flag("--json", *json, "JSON object: calibration_run_id, lens_state, state, field_similarity, points");
   one->callback([&action, root, json, id] {
     action = [root, json, id] {
-      auto cat = Catalog::open_read_only(*root);
+      auto cat = open_catalog_read_only(rig_catalog_at(*root));
       if (!cat) return report_error(cat.error());
       auto pts = calibration_points(*cat, *id);
       if (!pts) return report_error(pts.error());

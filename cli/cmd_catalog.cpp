@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/catalog/catalog.h"
 #include "daemon/catalog/pg/shared_stats.h"
 
@@ -72,7 +73,7 @@ int run_stats(const StatsArgs& a) {
   }
   if (!a.rig.empty()) return report_error({ErrorCode::BadInput, "--rig selects among the rigs of a shared catalogue: use it with --catalog", false});
   if (a.root.empty()) return report_error({ErrorCode::BadInput, "which catalogue? --root DATASET or --catalog postgresql://...", false});
-  auto cat = Catalog::open_read_only(a.root);
+  auto cat = open_catalog_read_only(rig_catalog_at(a.root));
   if (!cat) return report_error(cat.error());
   auto s = cat->stats();
   if (!s) return report_error(s.error());
@@ -105,12 +106,15 @@ void add_catalog_commands(CLI::App& app, Action& action) {
   mig->add_option("--root", *mroot, "Dataset root")->required();
   mig->callback([&action, mroot] {
     action = [mroot] {
-      if (!std::filesystem::exists(std::filesystem::path(*mroot) / Catalog::kFileName))
+      const CatalogLocation where = rig_catalog_at(*mroot);
+      if (!where.on_postgres() && !std::filesystem::exists(std::filesystem::path(*mroot) / Catalog::kFileName))
         return report_error({ErrorCode::NotFound, "no catalogue at " + (std::filesystem::path(*mroot) / Catalog::kFileName).string(), false});
-      auto c = Catalog::open(*mroot);
+      auto c = open_catalog(where);
       if (!c) return report_error(c.error());
-      std::printf("%s is at schema version %lld\n", (std::filesystem::path(*mroot) / Catalog::kFileName).c_str(),
-                  static_cast<long long>(*c->db().query_int("PRAGMA user_version")));
+      auto version = c->db().query_int(where.on_postgres() ? "SELECT max(version) FROM flarerig_schema" : "PRAGMA user_version");
+      if (!version) return report_error(version.error());
+      std::printf("%s is at schema version %lld%s\n", where.describe().c_str(), static_cast<long long>(*version),
+                  where.on_postgres() ? " (the shared schema; the rig's views made for it)" : "");
       return 0;
     };
   });

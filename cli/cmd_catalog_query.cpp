@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "cli/catalog_args.h"
+#include "daemon/catalog/catalog_location.h"
 #include "cli/commands.h"
 #include "daemon/catalog/pg/shared_queries.h"
 #include "daemon/catalog/queries.h"
@@ -72,7 +73,7 @@ int stream_sql_rows(const OutputArgs& o, Catalog& c, const std::string& sql, con
 
 template <typename F>
 int with_catalog(const std::string& root, F f) {
-  auto cat = Catalog::open_read_only(root);
+  auto cat = open_catalog_read_only(rig_catalog_at(root));
   if (!cat) return report_error(cat.error());
   return f(*cat);
 }

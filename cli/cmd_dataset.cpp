@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "cli/catalog_args.h"
+#include "daemon/catalog/catalog_location.h"
 #include "cli/commands.h"
 #include "daemon/dataset/export.h"
 #include "daemon/dataset/export_shared.h"
@@ -58,7 +59,7 @@ int run_export(const ExportArgs& a) {
     if (!a.rig.empty() || !a.files.empty())
       return report_error({ErrorCode::BadInput, "--rig and --files choose among a shared catalogue's rigs and files: use them with --catalog", false});
     if (a.root.empty()) return report_error({ErrorCode::BadInput, "which catalogue? --root DATASET or --catalog postgresql://...", false});
-    auto cat = Catalog::open_read_only(a.root);
+    auto cat = open_catalog_read_only(rig_catalog_at(a.root));
     if (!cat) return report_error(cat.error());
     if (a.layout == "colmap" || a.layout == "nerfstudio") return run_view_export(*cat, a);
     r = export_pairs(*cat, o);
@@ -83,7 +84,7 @@ struct EvalArgs {
 
 int run_eval(const EvalArgs& a) {
   if (a.pred.empty() && !a.baseline) return report_error({ErrorCode::BadInput, "give --pred DIR (the model's outputs) or --baseline", false});
-  auto cat = Catalog::open_read_only(a.root);
+  auto cat = open_catalog_read_only(rig_catalog_at(a.root));
   if (!cat) return report_error(cat.error());
   auto f = a.filter.to_filter();
   if (!f) return report_error(f.error());

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cli/commands.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/analysis/ghost_analysis.h"
 #include "daemon/analysis/ghost_overlay.h"
 #include "daemon/catalog/ghost_store.h"
@@ -53,7 +54,7 @@ int run_analyze(const GhostArgs& a) {
   if (!a.root.empty() && inputs == 1 && a.image.empty()) {
     if (!std::filesystem::exists(std::filesystem::path(a.root) / Catalog::kFileName))
       return report_error({ErrorCode::NotFound, "no catalogue at " + (std::filesystem::path(a.root) / Catalog::kFileName).string(), false});
-    auto opened = a.no_store ? Catalog::open_read_only(a.root) : Catalog::open(a.root);
+    auto opened = a.no_store ? open_catalog_read_only(rig_catalog_at(a.root)) : open_catalog(rig_catalog_at(a.root));
     if (!opened) return report_error(opened.error());
     cat.emplace(std::move(*opened));
   }

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cli/commands.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/analysis/multiview_fusion.h"
 #include "daemon/catalog/fused_ground_truth.h"
 #include "daemon/catalog/reflective_pair_store.h"
@@ -66,7 +67,7 @@ int run_fuse_sequence(const FuseArgs& a) {
   const std::filesystem::path root(a.root);
   if (!std::filesystem::exists(root / Catalog::kFileName))
     return report_error({ErrorCode::NotFound, "no catalogue at " + (root / Catalog::kFileName).string(), false});
-  auto catalog = Catalog::open(root);
+  auto catalog = open_catalog(rig_catalog_at(root));
   if (!catalog) return report_error(catalog.error());
   auto p = catalog_reflective_pair(*catalog, a.sequence, a.reference >= 0 ? std::optional<int>(a.reference) : std::nullopt, a.options);
   if (!p) return report_error(p.error());
@@ -127,7 +128,7 @@ struct ListArgs {
 };
 
 int run_list(const ListArgs& a) {
-  auto catalog = Catalog::open_read_only(a.root);
+  auto catalog = open_catalog_read_only(rig_catalog_at(a.root));
   if (!catalog) return report_error(catalog.error());
   auto pairs = list_reflective_pairs(*catalog, a.sequence > 0 ? std::optional<RowId>(a.sequence) : std::nullopt);
   if (!pairs) return report_error(pairs.error());

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "cli/commands.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/http/report_html.h"
 
 namespace flarerig::cli {
@@ -17,7 +18,7 @@ struct ReportArgs {
 };
 
 int run_report(const ReportArgs& a) {
-  auto catalog = Catalog::open_read_only(a.root);
+  auto catalog = open_catalog_read_only(rig_catalog_at(a.root));
   if (!catalog) return report_error(catalog.error());
   // Thumbnails come from (and go to) the root's cache, ROOT/.cache/thumbs, which verify and exports ignore.
   ThumbnailCache thumbs(a.root);

@@ -17,6 +17,11 @@ struct CatalogLocation {
   std::string describe() const;  // "ROOT/catalog.sqlite" or "ROOT on URL (password hidden)"
 };
 
+// The catalogue of the rig at root: on the server named by $FLARERIG_CATALOG when it is set (a lab whose
+// rigs keep their catalogues on PostgreSQL sets it once, as flarerigd's --catalog reads it too), else
+// root/catalog.sqlite. Every command that takes --root opens its catalogue through this.
+CatalogLocation rig_catalog_at(const std::filesystem::path& root);
+
 // Opens the rig's catalogue, creating and migrating it if needed. On PostgreSQL the rig is found by
 // (host, root) in the shared catalogue's rig_root, and registered there on its first open.
 Result<Catalog> open_catalog(const CatalogLocation& where);

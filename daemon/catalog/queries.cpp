@@ -64,7 +64,7 @@ WITH p AS (
   JOIN degradation d ON d.id = f.degradation_id
   LEFT JOIN camera cam ON cam.id = s.camera_id
 )
-SELECT * FROM p WHERE 1
+SELECT * FROM p WHERE TRUE
 )SQL";
 
 }  // namespace
@@ -288,9 +288,48 @@ const char* kReadOnlyHint = "`catalog sql` runs one read-only query (SELECT / WI
 
 }  // namespace
 
+// On PostgreSQL: the connection is read-only (the server refuses a write), one statement only (libpq refuses
+// more in one parameterised call), statement_timeout for the time limit.
+static Status stream_sql_postgres(Database& db, const std::string& sql, const SqlLimits& limits,
+                           const std::function<void(const std::vector<std::string>&)>& on_columns,
+                           const std::function<void(const std::vector<SqlValue>&)>& on_row) {
+  if (auto s = db.exec(fmt::format("SET statement_timeout = {}", limits.time.count())); !s) return s;
+  auto st = db.prepare(sql);
+  if (!st) return std::unexpected(st.error());
+  auto first = st->step();
+  if (!first) {
+    const std::string& msg = first.error().message;
+    if (msg.find("statement timeout") != std::string::npos)
+      return fail(ErrorCode::Timeout, fmt::format("the query ran longer than {} ms and was interrupted (--timeout-ms)", limits.time.count()));
+    if (msg.find("read-only transaction") != std::string::npos) return fail(ErrorCode::BadInput, std::string(kReadOnlyHint) + " (" + msg + ")");
+    if (msg.find("multiple commands") != std::string::npos) return fail(ErrorCode::BadInput, "one statement only: " + msg);
+    return std::unexpected(first.error());
+  }
+  std::vector<std::string> columns;
+  for (int c = 0; c < st->column_count(); ++c) columns.push_back(st->column_name(c));
+  on_columns(columns);
+  std::int64_t bytes = 0;
+  std::vector<SqlValue> row(columns.size());
+  for (bool more = *first; more;) {
+    for (int c = 0; c < static_cast<int>(columns.size()); ++c) {
+      row[c] = st->column_value(c);
+      bytes += std::holds_alternative<std::string>(row[c]) ? static_cast<std::int64_t>(std::get<std::string>(row[c]).size()) : 8;
+    }
+    if (bytes > limits.max_bytes)
+      return fail(ErrorCode::BadInput, fmt::format("the result is larger than {} bytes (--max-bytes): narrow the query (WHERE, LIMIT) "
+                                                   "or raise the cap; the rows before it were printed", limits.max_bytes));
+    on_row(row);
+    auto next = st->step();
+    if (!next) return std::unexpected(next.error());
+    more = *next;
+  }
+  return {};
+}
+
 Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& limits,
                   const std::function<void(const std::vector<std::string>&)>& on_columns,
                   const std::function<void(const std::vector<SqlValue>&)>& on_row) {
+  if (catalog.db().engine() == Database::Engine::Postgres) return stream_sql_postgres(catalog.db(), sql, limits, on_columns, on_row);
   sqlite3* db = catalog.db().handle();
   using Clock = std::chrono::steady_clock;
   const auto deadline = Clock::now() + limits.time;

@@ -25,7 +25,7 @@ Result<SequenceState> load_sequence_state(Catalog& catalog, RowId sequence_id) {
   auto row = st->step();
   if (!row) return std::unexpected(row.error());
   if (*row) return SequenceState{st->column_int(0), st->column_text(1)};
-  auto known = catalog.db().prepare("SELECT coalesce(group_concat(id, ', '), '') FROM (SELECT id FROM view_sequence ORDER BY id)");
+  auto known = catalog.db().prepare("SELECT coalesce(group_concat(id, ', '), '') FROM (SELECT id FROM view_sequence ORDER BY id) AS ids");
   if (!known) return std::unexpected(known.error());
   if (auto k = known->step(); !k) return std::unexpected(k.error());
   const std::string ids = known->column_text(0);

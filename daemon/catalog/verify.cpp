@@ -21,8 +21,11 @@ Result<VerifyReport> verify_dataset(Catalog& catalog, unsigned threads, const st
   namespace fs = std::filesystem;
   const auto t0 = std::chrono::steady_clock::now();
   VerifyReport report;
-  // The database itself first.
+  // The database itself first: SQLite's own checks. A PostgreSQL server enforces its foreign keys as it
+  // writes and checksums its pages itself; there is nothing for a client to re-check.
+  const bool sqlite = catalog.db().engine() == Database::Engine::Sqlite;
   for (const char* pragma : {"PRAGMA integrity_check", "PRAGMA foreign_key_check"}) {
+    if (!sqlite) break;
     auto st = catalog.db().prepare(pragma);
     if (!st) return std::unexpected(st.error());
     for (;;) {
@@ -41,7 +44,7 @@ Result<VerifyReport> verify_dataset(Catalog& catalog, unsigned threads, const st
     auto st = catalog.db().prepare(
         "SELECT path, sha256 FROM (SELECT 0 AS t, id, path, sha256 FROM capture WHERE status <> 'missing' "
         "UNION ALL SELECT 1, id, fused_path, fused_sha256 FROM reflective_pair UNION ALL SELECT 2, id, support_path, support_sha256 FROM reflective_pair "
-        "UNION ALL SELECT 3, id, report_path, report_sha256 FROM reflective_pair) ORDER BY t > 0, id, t");
+        "UNION ALL SELECT 3, id, report_path, report_sha256 FROM reflective_pair) AS files ORDER BY t > 0, id, t");
     if (!st) return std::unexpected(st.error());
     for (;;) {
       auto row = st->step();

@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "daemon/catalog/synth_queries.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/synth/backgrounds.h"
 #include "drivers/core/image_io.h"
 #include "drivers/core/sha256.h"
@@ -81,7 +82,7 @@ Exposure normalising_exposure(const cv::Mat& linear) {
 Result<std::unique_ptr<BackgroundSource>> open_catalog_background_source(const std::string& root_text) {
   const fs::path root(root_text);
   if (!fs::exists(root / Catalog::kFileName)) return fail(ErrorCode::NotFound, "no catalogue at " + root_text + " (catalog:ROOT takes a dataset root)");
-  auto catalog = Catalog::open_read_only(root);
+  auto catalog = open_catalog_read_only(rig_catalog_at(root));
   if (!catalog) return std::unexpected(catalog.error());
   auto rows = accepted_pair_ground_truths(*catalog);
   if (!rows) return std::unexpected(rows.error());

@@ -1,4 +1,5 @@
 #include "daemon/synth/share_radius.h"
+#include "daemon/catalog/catalog_location.h"
 
 #include <cmath>
 
@@ -31,7 +32,7 @@ Result<ShareRadius> share_radius_from_summary(const nlohmann::json& summary, Row
 Result<ShareRadius> share_radius_from_calibration(const std::filesystem::path& root, RowId run_id) {
   if (!std::filesystem::exists(root / Catalog::kFileName))
     return fail(ErrorCode::NotFound, "no catalogue at " + root.string() + " to read --calibration " + std::to_string(run_id) + " from (give --root DIR)");
-  auto catalog = Catalog::open_read_only(root);
+  auto catalog = open_catalog_read_only(rig_catalog_at(root));
   if (!catalog) return std::unexpected(catalog.error());
   auto summary = calibration_summary(*catalog, run_id);
   if (!summary) return std::unexpected(summary.error());

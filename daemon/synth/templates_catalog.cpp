@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "daemon/catalog/synth_queries.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/synth/catalog_ghosts.h"
 #include "daemon/synth/templates.h"
 #include "drivers/core/image_io.h"
@@ -269,7 +270,7 @@ Result<std::unique_ptr<TemplateSource>> open_catalog_template_source(const std::
                                                                      bool need_reflective) {
   const fs::path root(root_text);
   if (!fs::exists(root / Catalog::kFileName)) return fail(ErrorCode::NotFound, "no catalogue at " + root_text + " (catalog:ROOT takes a dataset root)");
-  auto catalog = Catalog::open_read_only(root);
+  auto catalog = open_catalog_read_only(rig_catalog_at(root));
   if (!catalog) return std::unexpected(catalog.error());
   auto rows = accepted_pair_light_sources(*catalog);
   if (!rows) return std::unexpected(rows.error());

@@ -168,6 +168,28 @@ for i in 1 2 3 4; do
 done
 check "each direct rig's pairs, once each, files resolving with the catalogued hash" "[ $direct_ok = yes ]"
 
+# With FLARERIG_CATALOG set (the lab setting flarerigd's --catalog also reads), every --root command finds
+# a direct rig's catalogue on the server: stats, pairs, show, sql (read-only), verify, export, report.
+d1=$work/direct1
+made1=$(jq '.pairs.accepted + .pairs.rejected' direct1.json)
+check "FLARERIG_CATALOG: catalog stats --root counts the rig's pairs" \
+  "FLARERIG_CATALOG='$url' '$bin' catalog stats --root '$d1' --json | jq -e '.pairs.accepted + .pairs.rejected == $made1' > /dev/null"
+check "FLARERIG_CATALOG: catalog pairs --root with filters, sorted" \
+  "[ \"\$(FLARERIG_CATALOG='$url' '$bin' catalog pairs --root '$d1' --verdict all --sort shift --desc --json | jq length)\" -eq $made1 ]"
+check "FLARERIG_CATALOG: catalog show --pair has both captures" \
+  "FLARERIG_CATALOG='$url' '$bin' catalog show --root '$d1' --pair 1 | jq -e '.gt.kind == \"gt\" and .flare.kind == \"flare\" and (.gt.light_sources | length) > 0' > /dev/null"
+check "FLARERIG_CATALOG: catalog sql reads, and refuses a write (exit 2)" \
+  "[ \"\$(FLARERIG_CATALOG='$url' '$bin' catalog sql --root '$d1' --json 'SELECT count(*) AS n FROM pair' | jq '.[0].n')\" -eq $made1 ] &&
+   ! FLARERIG_CATALOG='$url' '$bin' catalog sql --root '$d1' 'DELETE FROM event' 2> sqlw.err && grep -q 'read-only' sqlw.err"
+check "FLARERIG_CATALOG: catalog verify re-hashes every file" "FLARERIG_CATALOG='$url' '$bin' catalog verify --root '$d1' | grep -q 'every file is present and unaltered'"
+check "FLARERIG_CATALOG: export --root writes the accepted pairs" \
+  "FLARERIG_CATALOG='$url' '$bin' export --root '$d1' --out '$work/dexport' > /dev/null && [ \$(jq .pairs '$work/dexport/manifest.json') -eq \$(jq .pairs.accepted direct1.json) ]"
+check "FLARERIG_CATALOG: report --root renders the session" "FLARERIG_CATALOG='$url' '$bin' report --root '$d1' --session 1 --out '$work/d1.html' > /dev/null && grep -q '<html' '$work/d1.html'"
+set +e
+FLARERIG_CATALOG="$url" "$bin" catalog stats --root "$work/never-opened" 2> unknown.err; rc_unknown=$?
+set -e
+check "FLARERIG_CATALOG: a root the server has never seen: exit 3, says how it gets registered" "[ $rc_unknown -eq 3 ] && grep -q 'registers the root' unknown.err"
+
 # flarerigd --catalog: a session on the daemon, killed inside a shot's transaction and restarted, finishes
 # with every planned shot in the server's catalogue once and every file under the root named by a row.
 FLARERIG_BIN_DIR=$(dirname "$bin")

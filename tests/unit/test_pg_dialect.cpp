@@ -36,6 +36,11 @@ TEST(PgDialect, InsertOrIgnoreAndUpsertsKeyOnTheRig) {
             "ON CONFLICT (rig_uid, session_id) DO UPDATE SET state = excluded.state");
 }
 
+TEST(PgDialect, SqliteIndexHintsAreDropped) {
+  EXPECT_EQ(to_postgres("SELECT * FROM p WHERE TRUE AND +verdict = ? AND +shift_px >= ? AND x = a + b", kIds).text,
+            "SELECT * FROM p WHERE TRUE AND verdict = $1 AND shift_px >= $2 AND x = a + b");
+}
+
 TEST(PgDialect, GroupConcatAndBeginImmediate) {
   EXPECT_EQ(to_postgres("SELECT coalesce(group_concat(id, ', '), '') FROM (SELECT id FROM t ORDER BY id)", kIds).text,
             "SELECT coalesce(string_agg((id)::text, ', '), '') FROM (SELECT id FROM t ORDER BY id)");

@@ -102,26 +102,31 @@ void Query::bind_double(int index, double v) {
 void Query::bind_text(int index, std::string_view v) { slot(index); values_[index - 1] = std::string(v); types_[index - 1] = kText; }
 void Query::bind_null(int index) { slot(index); values_[index - 1].reset(); types_[index - 1] = 0; }
 
-Result<bool> Query::step() {
-  if (!result_) {
-    std::vector<const char*> ptrs(values_.size());
-    for (size_t i = 0; i < values_.size(); ++i) ptrs[i] = values_[i] ? values_[i]->c_str() : nullptr;
-    result_ = PQexecParams(conn_.conn_, sql_.c_str(), static_cast<int>(values_.size()), types_.data(), ptrs.data(),
-                           nullptr, nullptr, 0);
-    const ExecStatusType st = PQresultStatus(result_);
-    if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) {
-      Error e = result_error(result_, conn_.message());
-      PQclear(result_);
-      result_ = nullptr;
-      return std::unexpected(e);
-    }
-    rows_ = PQntuples(result_);
-    row_ = -1;
-    if (returns_id_) {  // the appended RETURNING id: the insert id, not a row for the caller
-      if (rows_ > 0) conn_.last_insert_id_ = std::strtoll(PQgetvalue(result_, rows_ - 1, 0), nullptr, 10);
-      rows_ = 0;
-    }
+Status Query::execute() const {
+  if (result_) return {};
+  if (failed_) return std::unexpected(*failed_);
+  std::vector<const char*> ptrs(values_.size());
+  for (size_t i = 0; i < values_.size(); ++i) ptrs[i] = values_[i] ? values_[i]->c_str() : nullptr;
+  result_ = PQexecParams(conn_.conn_, sql_.c_str(), static_cast<int>(values_.size()), types_.data(), ptrs.data(),
+                         nullptr, nullptr, 0);
+  const ExecStatusType st = PQresultStatus(result_);
+  if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) {
+    failed_ = result_error(result_, conn_.message());
+    PQclear(result_);
+    result_ = nullptr;
+    return std::unexpected(*failed_);
   }
+  rows_ = PQntuples(result_);
+  row_ = -1;
+  if (returns_id_) {  // the appended RETURNING id: the insert id, not a row for the caller
+    if (rows_ > 0) conn_.last_insert_id_ = std::strtoll(PQgetvalue(result_, rows_ - 1, 0), nullptr, 10);
+    rows_ = 0;
+  }
+  return {};
+}
+
+Result<bool> Query::step() {
+  if (auto s = execute(); !s) return std::unexpected(s.error());
   if (row_ + 1 >= rows_) {
     row_ = rows_;
     return false;
@@ -133,6 +138,7 @@ Result<bool> Query::step() {
 void Query::reset() {
   PQclear(result_);
   result_ = nullptr;
+  failed_.reset();
   row_ = -1;
   rows_ = 0;
   for (auto& v : values_) v.reset();
@@ -173,7 +179,7 @@ int Query::column_type(int col) const {
   }
 }
 
-int Query::column_count() const { return result_ ? PQnfields(result_) : 0; }
-std::string Query::column_name(int col) const { return result_ ? PQfname(result_, col) : ""; }
+int Query::column_count() const { return execute() ? PQnfields(result_) : 0; }
+std::string Query::column_name(int col) const { return execute() ? PQfname(result_, col) : ""; }
 
 }  // namespace flarerig::pg

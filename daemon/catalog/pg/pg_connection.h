@@ -61,19 +61,23 @@ class Query {
   std::string column_text(int col) const;
   bool column_is_null(int col) const;
   int column_type(int col) const;  // SQLITE_INTEGER / SQLITE_FLOAT / SQLITE_TEXT / SQLITE_NULL
+  // Before the first step(), these run the statement with the values bound so far (SQLite knows its
+  // columns once prepared; PostgreSQL once it has run).
   int column_count() const;
   std::string column_name(int col) const;
 
  private:
   void slot(int index);
+  Status execute() const;
   Connection& conn_;
   std::string sql_;
   bool returns_id_ = false;
   std::vector<std::optional<std::string>> values_;
   std::vector<unsigned> types_;
-  pg_result* result_ = nullptr;
-  int row_ = -1;
-  int rows_ = 0;
+  mutable pg_result* result_ = nullptr;
+  mutable std::optional<Error> failed_;  // execute() failed: step() returns it
+  mutable int row_ = -1;
+  mutable int rows_ = 0;
 };
 
 // The Error for a failed libpq result (SQLSTATE -> ErrorCode).

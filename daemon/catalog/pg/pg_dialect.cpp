@@ -100,6 +100,10 @@ TranslatedSql to_postgres(std::string_view sqlite_sql, const std::set<std::strin
       t.returns_id = true;
     }
   }
+  // SQLite's unary + before a column keeps its planner off that column's index; PostgreSQL has no unary +
+  // for text, and plans on its own.
+  static const std::regex unary_plus(R"(\b(AND|OR|WHERE|ON|NOT)(\s+)\+(?=[A-Za-z_]))", std::regex::icase);
+  s = std::regex_replace(s, unary_plus, "$1$2");
   t.text = rewrite_group_concat(std::move(s));
   return t;
 }

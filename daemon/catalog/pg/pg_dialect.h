@@ -4,6 +4,7 @@
 //   INSERT OR IGNORE    -> INSERT ... ON CONFLICT DO NOTHING
 //   INSERT INTO t(...)  -> ... RETURNING id, when t has an id column: Database::last_insert_id() reads it
 //   group_concat(x, s)  -> string_agg(x::text, s)
+//   AND +column         -> AND column (SQLite's "not this index" hint)
 //   BEGIN IMMEDIATE     -> BEGIN
 // Anything else SQLite-only (PRAGMA, sqlite_schema) is refused by the server with its own message.
 #pragma once

@@ -7,6 +7,7 @@
 // the catalogue code's SQL, every query and every integrity rule (CHECKs, foreign keys, the append-only
 // triggers on the tables underneath) run unchanged, in the dialect pg_dialect.h turns them into.
 #include <algorithm>
+#include <cstdlib>
 #include <map>
 #include <regex>
 #include <set>
@@ -154,6 +155,11 @@ Result<Catalog> open_on_postgres(const CatalogLocation& where, bool read_only) {
 }
 
 }  // namespace
+
+CatalogLocation rig_catalog_at(const std::filesystem::path& root) {
+  const char* url = std::getenv("FLARERIG_CATALOG");
+  return {root, url ? url : ""};
+}
 
 std::string CatalogLocation::describe() const {
   if (!on_postgres()) return (root / Catalog::kFileName).string();
