@@ -4,11 +4,13 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <random>
 
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/catalog/pg/shared_queries.h"
 #include "daemon/catalog/pg/shared_sync.h"
 #include "daemon/catalog/queries.h"
@@ -128,14 +130,38 @@ void shared_catalog_bench(int flare_rows) {
   const double again_s = seconds_since(t1);
   (void)shared->in_transaction("analyze", [](pqxx::work& tx) { tx.exec("ANALYZE"); });
 
+  // A rig whose catalogue is the server (flarerigd --catalog): the same generator through the same Catalog
+  // API, on the rig views of a second database; then the same pair queries through the same code.
+  auto direct_url = server->create_database("bench_direct");
+  std::optional<Catalog> direct;
+  double direct_s = 0;
+  std::int64_t direct_captures = 0;
+  if (direct_url) {
+    auto opened = open_catalog({dir / "direct", *direct_url});
+    if (opened) {
+      direct.emplace(std::move(*opened));
+      std::mt19937_64 rng2(42);
+      const auto t2 = Clock::now();
+      direct_captures = generate(*direct, flare_rows, rng2);
+      direct_s = seconds_since(t2);
+      (void)direct->db().exec("ANALYZE");
+    } else {
+      std::printf("rig catalogue on PostgreSQL: %s\n", opened.error().message.c_str());
+    }
+  }
+
   std::printf("| write path | captures | rows | s | captures/s | rows/s |\n|---|---:|---:|---:|---:|---:|\n");
   std::printf("| SQLite: flarerig Catalog API (scene, degradation, GT + light sources, capture + pair rows), 10k-row transactions | %lld | | %.2f | %.0f | |\n",
               static_cast<long long>(captures), sqlite_s, static_cast<double>(captures) / sqlite_s);
   std::printf("| PostgreSQL: `catalog sync` of that catalogue (2000-id JSON batches, one transaction each, fsync on) | %lld | %lld | %.2f | %.0f | %.0f |\n",
               static_cast<long long>(report->captures_written), static_cast<long long>(report->rows_written), sync_s,
               static_cast<double>(report->captures_written) / sync_s, static_cast<double>(report->rows_written) / sync_s);
-  std::printf("| PostgreSQL: the same sync again (nothing to write: every row read, resume marks at the end) | 0 | %lld | %.2f | | |\n\n",
+  std::printf("| PostgreSQL: the same sync again (nothing to write: every row read, resume marks at the end) | 0 | %lld | %.2f | | |\n",
               static_cast<long long>(again ? again->rows_written : -1), again_s);
+  if (direct)
+    std::printf("| PostgreSQL: flarerig Catalog API on a rig's catalogue on the server (`--catalog`: rig views), 10k-row transactions, fsync on | %lld | | %.2f | %.0f | |\n",
+                static_cast<long long>(direct_captures), direct_s, static_cast<double>(direct_captures) / direct_s);
+  std::printf("\n");
 
   struct Q { const char* name; PairFilter f; };
   std::vector<Q> qs;
@@ -152,12 +178,16 @@ void shared_catalog_bench(int flare_rows) {
   qs.push_back({"accepted oil, >= 6 light sources, this month (no limit)", f});
   f = {}; f.degradation = "dust"; f.limit = 1000; f.sort = "shift";
   qs.push_back({"dust, sorted by shift, limit 1000", f});
-  std::printf("| filtered pair query | rows | SQLite p50 ms | SQLite p95 ms | PostgreSQL p50 ms | PostgreSQL p95 ms |\n|---|---:|---:|---:|---:|---:|\n");
+  std::printf("| filtered pair query | rows | SQLite p50 ms | SQLite p95 ms | PostgreSQL shared p50 ms | PostgreSQL shared p95 ms |"
+              " PostgreSQL rig p50 ms | PostgreSQL rig p95 ms |\n|---|---:|---:|---:|---:|---:|---:|---:|\n");
   for (auto& q : qs) {
     auto lite = time_query([&] { auto r = query_pairs(local, q.f); return r ? r->rows.size() : 0; });
     auto pg = time_query([&] { auto r = shared::query_shared_pairs(*shared, q.f); return r ? r->rows.size() : 0; });
-    std::printf("| %s | %zu%s | %.2f | %.2f | %.2f | %.2f |\n", q.name, lite.rows, lite.rows == pg.rows ? "" : " (PostgreSQL: different!)",
-                lite.p50, lite.p95, pg.p50, pg.p95);
+    Percentiles rig;
+    if (direct) rig = time_query([&] { auto r = query_pairs(*direct, q.f); return r ? r->rows.size() : 0; });
+    const bool same = lite.rows == pg.rows && (!direct || lite.rows == rig.rows);
+    std::printf("| %s | %zu%s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n", q.name, lite.rows, same ? "" : " (PostgreSQL: different!)",
+                lite.p50, lite.p95, pg.p50, pg.p95, rig.p50, rig.p95);
     std::fflush(stdout);
   }
   fs::remove_all(dir);

@@ -155,7 +155,7 @@ Database::~Database() {
 }
 
 Result<Statement> Database::prepare_cached(const char* sql) {
-  if (pg_) return prepare(sql);
+  if (pg_) return Statement(std::make_unique<pg::Query>(*pg_, pg_->translated(sql)));
   auto it = cache_.find(sql);
   if (it == cache_.end()) {
     sqlite3_stmt* stmt = nullptr;

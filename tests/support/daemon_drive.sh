@@ -12,7 +12,8 @@ start_daemon() {
   for _ in $(seq 100); do [ -S "$sock" ] && return 0; kill -0 $daemon 2>/dev/null || return 1; sleep 0.05; done
   return 1
 }
-stop_daemon() { kill "$daemon" 2>/dev/null; wait "$daemon" 2>/dev/null; daemon=; }
+# Safe with no daemon running and under set -e (lab_test.sh calls it from its EXIT trap).
+stop_daemon() { [ -n "$daemon" ] || return 0; kill "$daemon" 2>/dev/null || true; wait "$daemon" 2>/dev/null || true; daemon=; }
 F() { "$FLARERIG_BIN_DIR/flarerig" --socket "$sock" "$@"; }
 state() { F status --json 2>/dev/null | jq -r .state; }
 

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "daemon/backends.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/engine/engine_core.h"
 #include "daemon/engine/session_start.h"
 
@@ -20,7 +21,10 @@ struct ConfirmArgs {
 class EngineRig {
  public:
   EngineRig(const std::filesystem::path& root, const std::string& faults, bool plate = false, int capture_ms = 0)
-      : catalog_(*Catalog::open(root)) {
+      : EngineRig(CatalogLocation{root, ""}, faults, plate, capture_ms) {}
+  // where.url: the rig's catalogue on a PostgreSQL server (daemon/catalog/catalog_location.h).
+  EngineRig(const CatalogLocation& where, const std::string& faults, bool plate = false, int capture_ms = 0)
+      : catalog_(*open_catalog(where)) {
     SimRigOptions o;
     o.width = plate ? 640 : 512;
     o.height = plate ? 427 : 384;
@@ -88,7 +92,11 @@ class EngineRig {
     const auto p = core_->status()["prompt"];
     return p.is_null() ? "" : p["kind"].get<std::string>();
   }
-  std::int64_t count(const char* sql) { return *catalog_.db().query_int(sql); }
+  std::int64_t count(const char* sql) {
+    auto n = catalog_.db().query_int(sql);
+    if (!n) ADD_FAILURE() << sql << ": " << n.error().message;
+    return n ? *n : -1;
+  }
   std::vector<nlohmann::json> events;
 
  private:

@@ -5,13 +5,15 @@
 #include <string>
 
 #include "daemon/backends.h"
+#include "daemon/catalog/catalog_location.h"
 #include "daemon/engine/scripted_session.h"
 #include "mocks/sim/night_scene.h"
 
 namespace flarerig {
 
-inline Status make_sim_dataset(const std::filesystem::path& root, const std::string& faults) {
-  auto cat = Catalog::open(root);
+// where.url set: the dataset's catalogue on that PostgreSQL server (daemon/catalog/catalog_location.h).
+inline Status make_sim_dataset(const CatalogLocation& where, const std::string& faults) {
+  auto cat = open_catalog(where);
   if (!cat) return std::unexpected(cat.error());
   SimRigOptions o;
   o.width = 384;
@@ -28,6 +30,10 @@ inline Status make_sim_dataset(const std::filesystem::path& root, const std::str
   auto r = run_scripted_session(*cat, *rig, plan);
   if (!r) return std::unexpected(r.error());
   return {};
+}
+
+inline Status make_sim_dataset(const std::filesystem::path& root, const std::string& faults) {
+  return make_sim_dataset(CatalogLocation{root, ""}, faults);
 }
 
 }  // namespace flarerig

@@ -2,6 +2,8 @@
 // cannot escape), and the pair metrics against hand-computed values.
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <optional>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -11,6 +13,7 @@
 #include "daemon/dataset/export.h"
 #include "daemon/dataset/pair_metrics.h"
 #include "mocks/sim/sim_camera.h"
+#include "tests/support/pg_server.h"
 #include "tests/unit/sim_dataset.h"
 
 namespace flarerig {
@@ -18,25 +21,55 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class DatasetTest : public ::testing::Test {
+enum class Engine { Sqlite, Postgres };
+
+// One dataset per engine for the suite: 1 scene, GT + oil x2 + dust x2 with a bump at shot 5 (1 rejected
+// pair); its catalogue in ROOT/catalog.sqlite, or on a real PostgreSQL server (tests/support/pg_server.h).
+class DatasetTest : public ::testing::TestWithParam<Engine> {
  protected:
-  // One dataset for the suite: 1 scene, GT + oil x2 + dust x2 with a bump at shot 5 (1 rejected pair).
-  static void SetUpTestSuite() {
-    root_ = fs::temp_directory_path() / ("flarerig-dataset-" + std::to_string(::getpid()));
-    fs::remove_all(root_);
-    ASSERT_TRUE(make_sim_dataset(root_, "bump@5"));
-    auto cat = Catalog::open(root_);
-    ASSERT_TRUE(cat);
+  struct Dataset {
+    CatalogLocation where;
+  };
+  static void TearDownTestSuite() {
+    for (auto& [_, d] : datasets_) fs::remove_all(d.where.root);
+    datasets_.clear();
+    server_.reset();
+  }
+  void SetUp() override {
+    if (datasets_.contains(GetParam())) return;
+    const bool pg = GetParam() == Engine::Postgres;
+    Dataset d;
+    d.where.root = fs::temp_directory_path() / ("flarerig-dataset-" + std::to_string(::getpid()) + (pg ? "-pg" : ""));
+    fs::remove_all(d.where.root);
+    if (pg) {
+      auto s = test::PgServer::start();
+      ASSERT_TRUE(s) << s.error().message;
+      server_.emplace(std::move(*s));
+      auto url = server_->create_database("dataset");
+      ASSERT_TRUE(url) << url.error().message;
+      d.where.url = *url;
+    }
+    ASSERT_TRUE(make_sim_dataset(d.where, "bump@5"));
+    auto cat = open_catalog(d.where);
+    ASSERT_TRUE(cat) << cat.error().message;
     // A degradation note that tries to escape: it must never reach a file name.
     ASSERT_TRUE(cat->db().exec("UPDATE degradation SET description = '../../etc/passwd' WHERE kind = 'dust'"));
+    datasets_.emplace(GetParam(), d);
   }
-  static void TearDownTestSuite() { fs::remove_all(root_); }
-  Catalog ro() { return *Catalog::open_read_only(root_); }
-  static fs::path root_;
+  const CatalogLocation& where() const { return datasets_.at(GetParam()).where; }
+  Catalog ro() {
+    auto c = open_catalog_read_only(where());
+    EXPECT_TRUE(c) << c.error().message;
+    return std::move(*c);
+  }
+  static inline std::map<Engine, Dataset> datasets_;
+  static inline std::optional<test::PgServer> server_;
 };
-fs::path DatasetTest::root_;
 
-TEST_F(DatasetTest, PairFiltersSelectWhatTheySay) {
+INSTANTIATE_TEST_SUITE_P(Engines, DatasetTest, ::testing::Values(Engine::Sqlite, Engine::Postgres),
+                         [](const auto& info) { return info.param == Engine::Sqlite ? "Sqlite" : "Postgres"; });
+
+TEST_P(DatasetTest, PairFiltersSelectWhatTheySay) {
   auto c = ro();
   PairFilter f;
   EXPECT_EQ(query_pairs(c, f)->rows.size(), 3u) << "accepted by default";
@@ -86,7 +119,7 @@ TEST_F(DatasetTest, PairFiltersSelectWhatTheySay) {
   EXPECT_FALSE(query_pairs(c, f)) << "sort keys come from a fixed list";
 }
 
-TEST_F(DatasetTest, SelectColumnsPicksAndOrdersOrNamesTheKnownOnes) {
+TEST(DatasetTables, SelectColumnsPicksAndOrdersOrNamesTheKnownOnes) {
   Table t{{"a", "b", "c"}, {{std::int64_t{1}, std::string("x"), 2.5}}};
   auto picked = select_columns(t, {"c", "a"});
   ASSERT_TRUE(picked);
@@ -98,7 +131,7 @@ TEST_F(DatasetTest, SelectColumnsPicksAndOrdersOrNamesTheKnownOnes) {
   EXPECT_NE(unknown.error().message.find("no column 'shift'; the columns are: a, b, c"), std::string::npos) << unknown.error().message;
 }
 
-TEST_F(DatasetTest, CsvAndJsonShapes) {
+TEST(DatasetTables, CsvAndJsonShapes) {
   Table t{{"a", "b"}, {{std::int64_t{1}, std::string("x,\"y\"")}, {nullptr, 2.5}}};
   EXPECT_EQ(table_to_csv(t), "a,b\n1,\"x,\"\"y\"\"\"\n,2.5\n");
   auto j = table_to_json(t);
@@ -107,7 +140,7 @@ TEST_F(DatasetTest, CsvAndJsonShapes) {
   EXPECT_DOUBLE_EQ(j[1]["b"].get<double>(), 2.5);
 }
 
-TEST_F(DatasetTest, SqlIsReadOnlyAndTimeLimited) {
+TEST_P(DatasetTest, SqlIsReadOnlyAndTimeLimited) {
   auto c = ro();
   auto n = run_sql(c, "SELECT count(*) AS n FROM capture", std::chrono::milliseconds(1000));
   ASSERT_TRUE(n);
@@ -123,7 +156,7 @@ TEST_F(DatasetTest, SqlIsReadOnlyAndTimeLimited) {
   EXPECT_TRUE((*pair)["gt"].contains("light_sources"));
 }
 
-TEST_F(DatasetTest, ExportIsIdempotentAndNamesCannotEscape) {
+TEST_P(DatasetTest, ExportIsIdempotentAndNamesCannotEscape) {
   const fs::path out = fs::temp_directory_path() / ("flarerig-export-" + std::to_string(::getpid()));
   fs::remove_all(out);
   auto c = ro();
@@ -153,27 +186,38 @@ TEST_F(DatasetTest, ExportIsIdempotentAndNamesCannotEscape) {
   // One GT serves every flare shot of its scene: the gt/ files are the same bytes.
   const auto e0 = manifest["entries"][0], e1 = manifest["entries"][1];
   EXPECT_EQ(e0["gt_sha256"], e1["gt_sha256"]);
-  o.out = root_ / "inside";
+  o.out = where().root / "inside";
   EXPECT_FALSE(export_pairs(c, o)) << "an export never writes into the dataset";
   fs::remove_all(out);
 }
 
-TEST_F(DatasetTest, VerifyFindsMissingAlteredAndOrphanFiles) {
-  const fs::path copy = fs::temp_directory_path() / ("flarerig-verify-" + std::to_string(::getpid()));
-  fs::remove_all(copy);
-  fs::copy(root_, copy, fs::copy_options::recursive);
+TEST_P(DatasetTest, VerifyFindsMissingAlteredAndOrphanFiles) {
+  // SQLite: a copy of the dataset root (it carries its catalogue). PostgreSQL: the catalogue is the
+  // server's, so the root itself is altered, and put back at the end.
+  const bool pg = GetParam() == Engine::Postgres;
+  CatalogLocation at = where();
+  if (!pg) {
+    at.root = fs::temp_directory_path() / ("flarerig-verify-" + std::to_string(::getpid()));
+    fs::remove_all(at.root);
+    fs::copy(where().root, at.root, fs::copy_options::recursive);
+  }
   {
-    auto c = *Catalog::open_read_only(copy);
+    auto c = *open_catalog_read_only(at);
     auto clean = verify_dataset(c, 2);
     ASSERT_TRUE(clean);
     EXPECT_TRUE(clean->ok()) << clean->to_json().dump();
     EXPECT_EQ(clean->files_checked, 5);
   }
-  const fs::path scene = copy / "sessions/s0001/scene-01";
+  const fs::path scene = at.root / "sessions/s0001/scene-01";
+  const fs::path keep = fs::temp_directory_path() / ("flarerig-verify-keep-" + std::to_string(::getpid()));
+  fs::remove_all(keep);
+  fs::create_directories(keep);
+  fs::copy_file(scene / "flare-d01-oil-01.png", keep / "1.png");
+  fs::copy_file(scene / "flare-d01-oil-02.png", keep / "2.png");
   fs::remove(scene / "flare-d01-oil-01.png");
   { std::ofstream(scene / "flare-d01-oil-02.png", std::ios::binary | std::ios::app) << "x"; }
   { std::ofstream(scene / "stray.png") << "?"; }
-  auto c = *Catalog::open_read_only(copy);
+  auto c = *open_catalog_read_only(at);
   auto r = verify_dataset(c, 2);
   ASSERT_TRUE(r);
   EXPECT_FALSE(r->ok());
@@ -181,7 +225,14 @@ TEST_F(DatasetTest, VerifyFindsMissingAlteredAndOrphanFiles) {
   EXPECT_EQ(r->altered, std::vector<std::string>{"sessions/s0001/scene-01/flare-d01-oil-02.png"});
   EXPECT_EQ(r->orphans, std::vector<std::string>{"sessions/s0001/scene-01/stray.png"});
   EXPECT_TRUE(fs::exists(scene / "stray.png")) << "verify never deletes";
-  fs::remove_all(copy);
+  if (pg) {
+    fs::remove(scene / "stray.png");
+    fs::copy_file(keep / "1.png", scene / "flare-d01-oil-01.png");
+    fs::copy_file(keep / "2.png", scene / "flare-d01-oil-02.png", fs::copy_options::overwrite_existing);
+  } else {
+    fs::remove_all(at.root);
+  }
+  fs::remove_all(keep);
 }
 
 TEST(PairMetrics, PsnrAndSsimAgainstHandComputedValues) {
@@ -201,7 +252,7 @@ TEST(PairMetrics, PsnrAndSsimAgainstHandComputedValues) {
   EXPECT_NEAR(psnr(half, gt), 10 * std::log10(1 / (0.5 * 0.04)), 1e-5);
 }
 
-TEST_F(DatasetTest, EvalScoresPredictionsAndTheBaseline) {
+TEST_P(DatasetTest, EvalScoresPredictionsAndTheBaseline) {
   auto c = ro();
   EvalOptions o;
   o.baseline = true;

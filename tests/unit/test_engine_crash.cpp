@@ -3,7 +3,9 @@
 // the same dataset root (reconcile, restore) and finishes. Each planned shot must exist exactly once, no
 // file may lack a row or a quarantine record, the catalogue must be intact and the session must end
 // done, never aborted. Capture sessions (with a pause, a resume and a device fault on the way),
-// calibration runs and multi-view sequences (on the sim slider, with a blurred take shot again).
+// calibration runs and multi-view sequences (on the sim slider, with a blurred take shot again). The
+// capture session once more with the catalogue on a real PostgreSQL server (flarerigd --catalog): a
+// SIGKILL there drops the connection and the server rolls the open transaction back.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,6 +16,7 @@
 
 #include "daemon/engine/reconcile.h"
 #include "drivers/core/crash_point.h"
+#include "tests/support/pg_server.h"
 #include "tests/unit/engine_rig.h"
 
 namespace flarerig {
@@ -51,11 +54,12 @@ MultiviewPlan multiview_plan() {
   return p;
 }
 
-enum class Kind { Capture, Calibration, Multiview };
+enum class Kind { Capture, Calibration, Multiview, CaptureOnPostgres };
 
 // Answers every prompt the way an operator would, pausing once and resuming; resumes after faults.
 // Returns the final state.
 EngineState drive_to_end(EngineRig& r, Kind kind) {
+  if (kind == Kind::CaptureOnPostgres) kind = Kind::Capture;
   const bool calibration = kind == Kind::Calibration;
   if (auto s = r.restore(); !s) ADD_FAILURE() << s.error().message;
   if (!r.core().open()) {
@@ -104,11 +108,23 @@ int files_under(const fs::path& dir) {
 class EveryCrashPoint : public ::testing::TestWithParam<Kind> {};
 
 TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
-  const Kind kind = GetParam();
+  const bool on_postgres = GetParam() == Kind::CaptureOnPostgres;
+  const Kind kind = on_postgres ? Kind::Capture : GetParam();
   const bool calibration = kind == Kind::Calibration;
   const char* faults = kind == Kind::Capture ? "disconnect@3" : kind == Kind::Multiview ? "blur@2" : "";
   const fs::path base = fs::temp_directory_path() /
-                        ("flarerig-crash-" + std::to_string(::getpid()) + (calibration ? "-cal" : kind == Kind::Multiview ? "-mv" : "-cap"));
+                        ("flarerig-crash-" + std::to_string(::getpid()) + (calibration ? "-cal" : kind == Kind::Multiview ? "-mv" : on_postgres ? "-pg" : "-cap"));
+  // Each dataset root a rig of its own on the one server (registered by its root on first open).
+  std::optional<test::PgServer> server;
+  std::string url;
+  if (on_postgres) {
+    auto s = test::PgServer::start();
+    ASSERT_TRUE(s) << s.error().message;
+    server.emplace(std::move(*s));
+    auto u = server->create_database("crash");
+    ASSERT_TRUE(u) << u.error().message;
+    url = *u;
+  }
   int survived = 0, runs = 0;
   for (const char* point : kCrashPoints) {
     for (int n = 1; n < 100; ++n) {
@@ -118,7 +134,7 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
       ASSERT_GE(child, 0);
       if (child == 0) {
         arm_crash_point(point, n);
-        EngineRig r(root, faults, calibration);
+        EngineRig r(CatalogLocation{root, url}, faults, calibration);
         (void)reconcile_dataset(r.catalog());
         std::_Exit(drive_to_end(r, kind) == EngineState::Done ? 0 : 3);
       }
@@ -132,7 +148,7 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
       ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << point << ":" << n;
       ++runs;
       {
-        EngineRig r(root, "", calibration);
+        EngineRig r(CatalogLocation{root, url}, "", calibration);
         auto report = reconcile_dataset(r.catalog());
         ASSERT_TRUE(report) << report.error().message;
         const EngineState end = drive_to_end(r, kind);
@@ -141,7 +157,7 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
         EXPECT_EQ(end, EngineState::Done) << at;
         EXPECT_EQ(r.count("SELECT count(*) FROM session WHERE status = 'done'"), 1) << at;
         EXPECT_EQ(r.count("SELECT count(*) FROM event WHERE kind = 'aborted'"), 0) << at;
-        EXPECT_EQ(r.count("SELECT count(*) FROM (SELECT 1 FROM pragma_integrity_check WHERE integrity_check <> 'ok')"), 0) << at;
+        if (!on_postgres) EXPECT_EQ(r.count("SELECT count(*) FROM (SELECT 1 FROM pragma_integrity_check WHERE integrity_check <> 'ok')"), 0) << at;
         if (calibration) {
           ok = ok && r.count("SELECT count(*) FROM calibration_frame") == 6 &&
                r.count("SELECT count(DISTINCT point_id || ':' || exposure_idx) FROM calibration_frame") == 6 &&
@@ -161,7 +177,7 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
           EXPECT_EQ(analysed, 3) << at << ": every accepted view has its ghost analysis";
           EXPECT_EQ(files_under(root / "sessions"), r.count("SELECT count(*) FROM capture")) << at << ": every file has its row";
         } else {
-          const auto planned = r.count("SELECT count(*) FROM (SELECT DISTINCT degradation_id, seq FROM capture WHERE kind = 'flare' AND status = 'ok')");
+          const auto planned = r.count("SELECT count(*) FROM (SELECT DISTINCT degradation_id, seq FROM capture WHERE kind = 'flare' AND status = 'ok') AS planned");
           const auto ok_flares = r.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND status = 'ok'");
           ok = ok && planned == 4 && ok_flares == 4 && r.count("SELECT count(*) FROM capture WHERE kind = 'gt'") == 1 &&
                files_under(root / "sessions") == r.count("SELECT count(*) FROM capture");
@@ -181,15 +197,21 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
   }
   fs::remove_all(base);
   std::printf("%s: %d/%d crash points survived (%zu points, every pass)\n",
-              calibration ? "calibration run" : kind == Kind::Multiview ? "multiview sequence" : "capture session", survived, runs,
+              calibration ? "calibration run" : kind == Kind::Multiview ? "multiview sequence" : on_postgres ? "capture session on PostgreSQL" : "capture session", survived, runs,
               kCrashPoints.size());
   EXPECT_EQ(survived, runs);
   EXPECT_GT(runs, 20) << "the sessions pass the crash points many times";
 }
 
-INSTANTIATE_TEST_SUITE_P(Kinds, EveryCrashPoint, ::testing::Values(Kind::Capture, Kind::Calibration, Kind::Multiview), [](const auto& param_info) {
-  return std::string(param_info.param == Kind::Calibration ? "Calibration" : param_info.param == Kind::Multiview ? "Multiview" : "Capture");
-});
+INSTANTIATE_TEST_SUITE_P(Kinds, EveryCrashPoint, ::testing::Values(Kind::Capture, Kind::Calibration, Kind::Multiview, Kind::CaptureOnPostgres),
+                         [](const auto& param_info) {
+                           switch (param_info.param) {
+                             case Kind::Calibration: return std::string("Calibration");
+                             case Kind::Multiview: return std::string("Multiview");
+                             case Kind::CaptureOnPostgres: return std::string("CaptureOnPostgres");
+                             default: return std::string("Capture");
+                           }
+                         });
 
 }  // namespace
 }  // namespace flarerig

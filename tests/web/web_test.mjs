@@ -102,6 +102,19 @@ try {
     await p.bringToFront();
     await p.screenshot({ path: path.join(artifacts, name), fullPage });
   }
+  // A click on a control the page may re-render at that moment (an event arrived): puppeteer finds the
+  // node, then clicks it; if the page replaced it in between, find it again (a user's second look).
+  async function press(p, selector) {
+    for (let attempt = 1; ; attempt++) {
+      try {
+        await p.click(selector);
+        return;
+      } catch (e) {
+        if (attempt >= 5 || !/detached|not clickable|no node/i.test(String(e))) throw e;
+        await new Promise((r) => setTimeout(r, 100));
+      }
+    }
+  }
   const stateOf = (p) => p.$eval('#state', (e) => e.dataset.state);
   const promptKind = (p) => p.$eval('#prompt-text', (e) => e.dataset.kind);
   async function waitState(p, states, timeout = 30000) {
@@ -150,12 +163,12 @@ try {
     if (s === 'running') {
       if (!pausedOnce && degradations === 1) {
         // Pause now during the first series of shots, then resume: the cut-short shot is shot again.
-        await page.click('#btn-pause-now');
+        await press(page, '#btn-pause-now');
         await waitState(page, ['paused'], 15000);
         pausedOnce = true;
         await sameInSecondTab('while paused');
         await screenshot(page, 'web-04-paused.png');
-        await page.click('#btn-resume');
+        await press(page, '#btn-resume');
         await waitState(page, ['running', 'awaiting_operator', 'done'], 15000);
         continue;
       }
@@ -163,7 +176,7 @@ try {
       continue;
     }
     if (s === 'suspended' || s === 'paused') {
-      await page.click('#btn-resume');
+      await press(page, '#btn-resume');
       await sleep(200);
       continue;
     }
@@ -176,15 +189,15 @@ try {
       await page.select('#degradation', degradations === 1 ? 'oil' : 'fingerprint');
       await page.$eval('#note', (e, n) => { e.value = n; }, `note ${degradations}`);
       if (degradations === 1) await screenshot(page, 'web-03-degrade.png');
-      await page.click('#answer-confirm');
+      await press(page, '#answer-confirm');
     } else if (kind === 'rejected' || kind === 'undetermined') {
       await page.waitForSelector('#shot-view [data-verdict]');
       await page.waitForSelector('#shot-view .check-image');
       await allImagesLoaded(page, '#shot-view', `the ${kind} shot`);
       await screenshot(page, `web-05-${kind}-${retook ? 'again' : 'first'}.png`);
-      if (!retook) { retook = true; await page.click('#answer-retake'); } else { regt = true; await page.click('#answer-regt'); }
+      if (!retook) { retook = true; await press(page, '#answer-retake'); } else { regt = true; await press(page, '#answer-regt'); }
     } else {
-      await page.click('#answer-confirm');
+      await press(page, '#answer-confirm');
     }
     await page.waitForFunction((k) => document.querySelector('#prompt-text').dataset.kind !== k || document.querySelector('#state').dataset.state !== 'awaiting_operator',
       { timeout: 30000 }, kind);

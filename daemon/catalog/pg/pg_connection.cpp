@@ -7,7 +7,6 @@
 #include <libpq-fe.h>
 #include <sqlite3.h>  // the column type codes Statement::column_type() speaks
 
-#include "daemon/catalog/pg/pg_dialect.h"
 
 namespace flarerig::pg {
 namespace {
@@ -74,10 +73,15 @@ Status Connection::exec(std::string_view sqlite_sql) {
   return {};
 }
 
-Query::Query(Connection& c, std::string_view sqlite_sql) : conn_(c) {
-  TranslatedSql t = to_postgres(sqlite_sql, c.id_tables());
-  sql_ = std::move(t.text);
-  returns_id_ = t.returns_id;
+const TranslatedSql& Connection::translated(const char* sqlite_sql) {
+  auto it = translated_.find(sqlite_sql);
+  if (it == translated_.end()) it = translated_.emplace(sqlite_sql, to_postgres(sqlite_sql, id_tables_)).first;
+  return it->second;
+}
+
+Query::Query(Connection& c, std::string_view sqlite_sql) : Query(c, to_postgres(sqlite_sql, c.id_tables())) {}
+
+Query::Query(Connection& c, const TranslatedSql& t) : conn_(c), sql_(t.text), returns_id_(t.returns_id) {
   values_.resize(static_cast<size_t>(t.parameters));
   types_.assign(static_cast<size_t>(t.parameters), 0);
 }

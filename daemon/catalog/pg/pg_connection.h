@@ -4,6 +4,7 @@
 // -> Disconnected, a serialisation failure -> Busy).
 #pragma once
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <set>
@@ -11,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "daemon/catalog/pg/pg_dialect.h"
 #include "drivers/core/error.h"
 
 struct pg_conn;
@@ -30,6 +32,9 @@ class Connection {
   std::int64_t last_insert_id() const { return last_insert_id_; }
   // Tables (views) with an id column: their INSERTs return it (pg_dialect.h).
   std::set<std::string, std::less<>>& id_tables() { return id_tables_; }
+  // The PostgreSQL text of a constant SQL literal, translated once per connection (keyed by its address,
+  // as Database::prepare_cached keys SQLite's statements).
+  const TranslatedSql& translated(const char* sqlite_sql);
   pg_conn* raw() const { return conn_; }
   std::string message() const;
 
@@ -39,12 +44,14 @@ class Connection {
   pg_conn* conn_;
   std::int64_t last_insert_id_ = 0;
   std::set<std::string, std::less<>> id_tables_;
+  std::map<const char*, TranslatedSql> translated_;
 };
 
 // One statement: bound values, run on the first step(), rows read from the result.
 class Query {
  public:
   Query(Connection& c, std::string_view sqlite_sql);
+  Query(Connection& c, const TranslatedSql& sql);
   ~Query();
   Query(const Query&) = delete;
   Query& operator=(const Query&) = delete;
