@@ -116,7 +116,7 @@ Result<Database> Database::open_postgres(const std::string& url, Mode mode) {
   auto c = pg::Connection::connect(url);
   if (!c) return std::unexpected(c.error());
   if (mode == Mode::ReadOnly) {
-    if (auto s = (*c)->exec("SET default_transaction_read_only = on"); !s) return std::unexpected(s.error());
+    if (auto s = (*c)->set_session("SET default_transaction_read_only = on"); !s) return std::unexpected(s.error());
   }
   return Database(std::move(*c));
 }

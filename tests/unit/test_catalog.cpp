@@ -255,8 +255,12 @@ TEST(CatalogUpgrade, AnOlderCatalogueIsMigratedByAWriterAndExplainedToAReader) {
 namespace flarerig {
 namespace {
 
-TEST_P(CatalogTest, RigsOnOneServerSeeOnlyTheirOwnRowsAndTheLabSeesAll) {
-  if (!pg()) GTEST_SKIP() << "PostgreSQL only: two rigs' catalogues on one server";
+// What only a server has: other rigs beside this one, and a server that goes away and comes back.
+class PostgresCatalogTest : public CatalogTest {};
+INSTANTIATE_TEST_SUITE_P(Engines, PostgresCatalogTest, ::testing::Values(Engine::Postgres),
+                         [](const auto&) { return std::string("Postgres"); });
+
+TEST_P(PostgresCatalogTest, RigsOnOneServerSeeOnlyTheirOwnRowsAndTheLabSeesAll) {
   auto other_where = where_;
   other_where.root = root_ / "rig-b";
   auto b = open_catalog(other_where);
@@ -278,6 +282,40 @@ TEST_P(CatalogTest, RigsOnOneServerSeeOnlyTheirOwnRowsAndTheLabSeesAll) {
   ASSERT_TRUE(foreign);
   foreign->bind(1, *shared::rig_uid(*b));
   EXPECT_FALSE(foreign->run());
+}
+
+TEST_P(PostgresCatalogTest, AServerRestartIsSurvivedAndATransactionItCutCommitsNothing) {
+  auto session = cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt);
+  ASSERT_TRUE(session);
+  // Outside a transaction: the statement that meets the dead connection fails (retryable), the next one
+  // reconnects, with the rig's search_path again.
+  ASSERT_TRUE(server_->crash());
+  ASSERT_TRUE(server_->restart());
+  auto first = cat_->db().query_int("SELECT count(*) FROM session");
+  if (!first) {
+    EXPECT_EQ(first.error().code, ErrorCode::Disconnected) << first.error().message;
+    EXPECT_TRUE(first.error().retryable);
+  }
+  auto again = cat_->db().query_int("SELECT count(*) FROM session");
+  ASSERT_TRUE(again) << again.error().message;
+  EXPECT_EQ(*again, 1) << "the committed session survived the crash, and the view is the rig's";
+  // Inside one: everything after the loss fails, the COMMIT too, and nothing of it is on the server.
+  {
+    auto tx = Transaction::begin(cat_->db());
+    ASSERT_TRUE(tx);
+    ASSERT_TRUE(cat_->add_scene(*session, 0, ""));
+    ASSERT_TRUE(server_->crash());
+    ASSERT_TRUE(server_->restart());
+    EXPECT_FALSE(cat_->add_scene(*session, 1, "")) << "the connection is gone";
+    auto later = cat_->add_scene(*session, 2, "");
+    ASSERT_FALSE(later) << "reconnected, but this transaction is lost: no statement may run outside it";
+    EXPECT_NE(later.error().message.find("lost inside a transaction"), std::string::npos) << later.error().message;
+    auto committed = tx->commit();
+    ASSERT_FALSE(committed);
+    EXPECT_NE(committed.error().message.find("nothing of it was committed"), std::string::npos) << committed.error().message;
+  }
+  EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM scene"), 0);
+  EXPECT_TRUE(cat_->add_scene(*session, 0, "")) << "after the rollback the connection works";
 }
 
 TEST_P(CatalogTest, AFailedStatementLeavesNothingOfItsTransaction) {

@@ -55,16 +55,68 @@ Connection::~Connection() { PQfinish(conn_); }
 
 std::string Connection::message() const { return trimmed(PQerrorMessage(conn_)); }
 
+Status Connection::ready() {
+  // libpq does not always mark a connection bad when the server went away mid-request: a statement that
+  // failed as Disconnected marks it here.
+  if (PQstatus(conn_) == CONNECTION_OK && !lost_) {
+    if (transaction_lost_)
+      return fail(ErrorCode::Disconnected, "the connection to the catalogue's PostgreSQL server was lost inside a transaction; "
+                                           "nothing of it was committed", true);
+    return {};
+  }
+  PQreset(conn_);
+  lost_ = false;
+  prepared_.clear();  // a new server session: its prepared statements are gone
+  if (PQstatus(conn_) != CONNECTION_OK)
+    return fail(ErrorCode::Disconnected, "the catalogue's PostgreSQL server: " + message(), true);
+  for (const auto& sql : session_) {
+    PGresult* r = PQexec(conn_, sql.c_str());
+    const bool ok = PQresultStatus(r) == PGRES_COMMAND_OK;
+    Error e = ok ? Error{} : result_error(r, message());
+    PQclear(r);
+    if (!ok) return std::unexpected(e);
+  }
+  if (in_transaction_) {
+    transaction_lost_ = true;
+    return ready();
+  }
+  return {};
+}
+
+void Connection::track_transaction(std::string_view sql) {
+  if (sql == "BEGIN") in_transaction_ = true;
+  if (sql == "COMMIT" || sql == "ROLLBACK") in_transaction_ = transaction_lost_ = false;
+}
+
+Status Connection::set_session(const std::string& sql) {
+  if (auto s = exec(sql); !s) return s;
+  session_.push_back(sql);
+  return {};
+}
+
 Status Connection::exec(std::string_view sqlite_sql) {
   const TranslatedSql t = to_postgres(sqlite_sql, {});
   if (t.text.empty()) return {};
+  if (transaction_lost_ && t.text == "ROLLBACK") {  // the server rolled it back already
+    track_transaction(t.text);
+    return {};
+  }
+  if (transaction_lost_ && t.text == "COMMIT") {
+    track_transaction(t.text);
+    return fail(ErrorCode::Disconnected, "COMMIT: the connection to the catalogue's PostgreSQL server was lost inside the "
+                                         "transaction; nothing of it was committed", true);
+  }
+  if (auto s = ready(); !s) return s;
   PGresult* r = PQexec(conn_, t.text.c_str());
   const ExecStatusType st = PQresultStatus(r);
   if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) {
     Error e = result_error(r, message());
     PQclear(r);
+    lost_ = lost_ || e.code == ErrorCode::Disconnected;
+    if (t.text == "COMMIT" || t.text == "ROLLBACK") track_transaction(t.text);  // either way, it is over
     return std::unexpected(e);
   }
+  track_transaction(t.text);
   // COMMIT in an aborted transaction "succeeds" as ROLLBACK: the commit did not happen.
   const bool committing = t.text == "COMMIT" || t.text == "commit";
   const bool rolled_back = committing && std::strcmp(PQcmdStatus(r), "ROLLBACK") == 0;
@@ -75,13 +127,18 @@ Status Connection::exec(std::string_view sqlite_sql) {
 
 const TranslatedSql& Connection::translated(const char* sqlite_sql) {
   auto it = translated_.find(sqlite_sql);
-  if (it == translated_.end()) it = translated_.emplace(sqlite_sql, to_postgres(sqlite_sql, id_tables_)).first;
+  if (it == translated_.end()) {
+    TranslatedSql t = to_postgres(sqlite_sql, id_tables_);
+    t.prepared_name = "flarerig_" + std::to_string(translated_.size() + 1);
+    it = translated_.emplace(sqlite_sql, std::move(t)).first;
+  }
   return it->second;
 }
 
 Query::Query(Connection& c, std::string_view sqlite_sql) : Query(c, to_postgres(sqlite_sql, c.id_tables())) {}
 
-Query::Query(Connection& c, const TranslatedSql& t) : conn_(c), sql_(t.text), returns_id_(t.returns_id) {
+Query::Query(Connection& c, const TranslatedSql& t)
+    : conn_(c), sql_(t.text), prepared_name_(t.prepared_name), returns_id_(t.returns_id) {
   values_.resize(static_cast<size_t>(t.parameters));
   types_.assign(static_cast<size_t>(t.parameters), 0);
 }
@@ -109,13 +166,29 @@ void Query::bind_null(int index) { slot(index); values_[index - 1].reset(); type
 Status Query::execute() const {
   if (result_) return {};
   if (failed_) return std::unexpected(*failed_);
+  if (auto s = conn_.ready(); !s) {
+    failed_ = s.error();
+    return std::unexpected(*failed_);
+  }
   std::vector<const char*> ptrs(values_.size());
   for (size_t i = 0; i < values_.size(); ++i) ptrs[i] = values_[i] ? values_[i]->c_str() : nullptr;
-  result_ = PQexecParams(conn_.conn_, sql_.c_str(), static_cast<int>(values_.size()), types_.data(), ptrs.data(),
-                         nullptr, nullptr, 0);
+  if (!prepared_name_.empty() && !conn_.prepared_.contains(prepared_name_)) {
+    // Parameter types from the statement itself (the columns they go into), as SQLite binds them.
+    PGresult* p = PQprepare(conn_.conn_, prepared_name_.c_str(), sql_.c_str(), static_cast<int>(values_.size()), nullptr);
+    const bool ok = PQresultStatus(p) == PGRES_COMMAND_OK;
+    if (!ok) failed_ = result_error(p, conn_.message());
+    PQclear(p);
+    if (!ok && failed_->code == ErrorCode::Disconnected) conn_.lost_ = true;
+    if (!ok) return std::unexpected(*failed_);
+    conn_.prepared_.insert(prepared_name_);
+  }
+  result_ = prepared_name_.empty()
+                ? PQexecParams(conn_.conn_, sql_.c_str(), static_cast<int>(values_.size()), types_.data(), ptrs.data(), nullptr, nullptr, 0)
+                : PQexecPrepared(conn_.conn_, prepared_name_.c_str(), static_cast<int>(values_.size()), ptrs.data(), nullptr, nullptr, 0);
   const ExecStatusType st = PQresultStatus(result_);
   if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) {
     failed_ = result_error(result_, conn_.message());
+    if (failed_->code == ErrorCode::Disconnected) conn_.lost_ = true;
     PQclear(result_);
     result_ = nullptr;
     return std::unexpected(*failed_);

@@ -29,11 +29,15 @@ class Connection {
 
   // Constant SQL (DDL, SET, BEGIN / COMMIT); COMMIT of a transaction the server already aborted is an error.
   Status exec(std::string_view sqlite_sql);
+  // A session setting (SET search_path ..., SET default_transaction_read_only ...): run now, and again
+  // after a reconnect.
+  Status set_session(const std::string& sql);
   std::int64_t last_insert_id() const { return last_insert_id_; }
   // Tables (views) with an id column: their INSERTs return it (pg_dialect.h).
   std::set<std::string, std::less<>>& id_tables() { return id_tables_; }
   // The PostgreSQL text of a constant SQL literal, translated once per connection (keyed by its address,
-  // as Database::prepare_cached keys SQLite's statements).
+  // as Database::prepare_cached keys SQLite's statements) and run as a server-side prepared statement:
+  // parsed and planned once, not on every insert.
   const TranslatedSql& translated(const char* sqlite_sql);
   pg_conn* raw() const { return conn_; }
   std::string message() const;
@@ -41,10 +45,19 @@ class Connection {
  private:
   friend class Query;
   explicit Connection(pg_conn* c) : conn_(c) {}
+  // Before each statement. A lost connection (a server restart, a cut network) is opened again and its
+  // session settings replayed, so a daemon resumes without a restart once the server is back. A
+  // transaction open when it was lost is gone on the server: every statement fails until the caller's
+  // ROLLBACK (its COMMIT fails too), so nothing after the loss can run outside the transaction it meant.
+  Status ready();
+  void track_transaction(std::string_view sql);
   pg_conn* conn_;
+  std::vector<std::string> session_;
+  bool in_transaction_ = false, transaction_lost_ = false, lost_ = false;
   std::int64_t last_insert_id_ = 0;
   std::set<std::string, std::less<>> id_tables_;
   std::map<const char*, TranslatedSql> translated_;
+  std::set<std::string, std::less<>> prepared_;  // on the server now (a reconnect forgets them)
 };
 
 // One statement: bound values, run on the first step(), rows read from the result.
@@ -77,7 +90,7 @@ class Query {
   void slot(int index);
   Status execute() const;
   Connection& conn_;
-  std::string sql_;
+  std::string sql_, prepared_name_;
   bool returns_id_ = false;
   std::vector<std::optional<std::string>> values_;
   std::vector<unsigned> types_;

@@ -18,6 +18,7 @@ struct TranslatedSql {
   std::string text;
   int parameters = 0;            // the highest $N
   bool returns_id = false;       // RETURNING id was appended: its row is the insert id, not a result row
+  std::string prepared_name;     // set by Connection::translated(): a server-side prepared statement
 };
 
 TranslatedSql to_postgres(std::string_view sqlite_sql, const std::set<std::string, std::less<>>& id_tables);

@@ -147,7 +147,7 @@ Result<Catalog> open_on_postgres(const CatalogLocation& where, bool read_only) {
   }
   if (auto s = tx->commit(); !s) return std::unexpected(s.error());
 
-  if (auto s = db->exec(fmt::format("SET search_path = {}, public", schema)); !s) return std::unexpected(s.error());
+  if (auto s = db->postgres()->set_session(fmt::format("SET search_path = {}, public", schema)); !s) return std::unexpected(s.error());
   auto with_id = rows_of(*db, "SELECT table_name FROM information_schema.columns WHERE table_schema = ?1 AND column_name = 'id'", schema);
   if (!with_id) return std::unexpected(with_id.error());
   for (const auto& r : *with_id) db->postgres()->id_tables().insert(r[0]);
