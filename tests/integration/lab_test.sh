@@ -219,5 +219,26 @@ check "flarerigd --catalog: every file under sessions/ is named by a row, every 
 "$bin" catalog stats --catalog "$url" --rig "$r" --json > daemonpg_stats.json
 check "catalog stats --catalog --rig counts the daemon's session" "jq -e '.rigs[0].sessions == 1 and .rigs[0].captures.flare >= 4' daemonpg_stats.json > /dev/null"
 
+# The server goes away mid-session and comes back: the answer given meanwhile is refused and changes
+# nothing; after the restart the same daemon (no restart of flarerigd) takes the answers and finishes.
+r=$work/daemonpg-outage
+start_daemon "$r" --catalog "$url"
+F session start --operator ana --scenes 1 --degradations 2 --shots 2 > /dev/null
+F confirm > /dev/null   # the glass is clean: now the GT's position prompt
+before=$(F status --json | jq -c '{state, prompt: .prompt.kind, progress}')
+pg_server_crash
+set +e
+F confirm > outage.out 2> outage.err; rc_outage=$?
+set -e
+after=$(F status --json | jq -c '{state, prompt: .prompt.kind, progress}')
+pg_server_restart
+set +e
+drive "$r"; rc_back=$?
+set -e
+check "server down: the answer is refused (non-zero exit), the session is as it was" "[ $rc_outage -ne 0 ] && [ '$before' = '$after' ]"
+check "server back: the same flarerigd finishes the session, every shot catalogued once" \
+  "[ $rc_back -eq 0 ] && kill -0 $daemon && [ \"\$(psql \"$url\" -At -c \"SELECT count(*) FROM capture WHERE kind = 'flare' AND status = 'ok' AND rig_uid = (SELECT rig_uid FROM rig_root WHERE root = '$r')\")\" = 4 ]"
+stop_daemon
+
 echo "lab_test: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]
