@@ -33,20 +33,24 @@ done
 check "the four rigs have pairs" "[ $local_pairs -gt 4 ]"
 
 "$bin" catalog sync --root rig1 --to "$url" --json > first.json 2> first.err  # creates the schema
+# while_reading COUNTS CMD...: runs CMD i for i = 1..4 at once while a reader polls every rig's pairs on
+# the server, appending each count to COUNTS; sets rcs to the number of runs that failed.
+while_reading() {
+  local counts=$1; shift
+  rm -f "$counts.done"
+  ( while [ ! -f "$counts.done" ]; do
+      "$bin" catalog pairs --catalog "$url" --verdict all --json > "$counts.json" && jq length "$counts.json" >> "$counts"
+    done ) &
+  local reader=$! pids=() i p
+  for i in 1 2 3 4; do "$@" "$i" & pids+=($!); done
+  rcs=0
+  for p in "${pids[@]}"; do wait "$p" || rcs=$((rcs + 1)); done
+  touch "$counts.done"
+  wait "$reader"
+}
 # Four syncs at once (one row per transaction, so they interleave) while a reader polls every rig's pairs.
-rm -f syncing.done
-( while [ ! -f syncing.done ]; do
-    "$bin" catalog pairs --catalog "$url" --verdict all --json > read.json && jq length read.json >> reads.txt
-  done ) &
-reader=$!
-pids=()
-for i in 1 2 3 4; do
-  "$bin" catalog sync --root "rig$i" --to "$url" --batch 1 --json > "sync$i.json" 2> "sync$i.err" & pids+=($!)
-done
-rcs=0
-for p in "${pids[@]}"; do wait "$p" || rcs=$((rcs + 1)); done
-touch syncing.done
-wait "$reader"
+sync_rig() { "$bin" catalog sync --root "rig$1" --to "$url" --batch 1 --json > "sync$1.json" 2> "sync$1.err"; }
+while_reading reads.txt sync_rig
 check "four concurrent syncs exit 0" "[ $rcs -eq 0 ]"
 check "sync prints progress on stderr" "grep -q '^sync: capture ' sync2.err"
 check "the reader ran" "[ \$(wc -l < reads.txt) -ge 1 ]"
@@ -141,19 +145,8 @@ check "--rig without --catalog: exit 2" "[ $rc_rig -eq 2 ]"
 
 # Rigs whose catalogue is the PostgreSQL server itself (--catalog): four sim rigs write into it at once
 # while a reader queries every rig's pairs; no row is lost or duplicated and every file resolves.
-rm -f direct.done
-( while [ ! -f direct.done ]; do
-    "$bin" catalog pairs --catalog "$url" --verdict all --json > dread.json && jq length dread.json >> dreads.txt
-  done ) &
-reader=$!
-pids=()
-for i in 1 2 3 4; do
-  "$bin" demo --root "$work/direct$i" --catalog "$url" --size 512x384 --seed "$((10 + i))" --json > "direct$i.json" 2> "direct$i.err" & pids+=($!)
-done
-rcs=0
-for p in "${pids[@]}"; do wait "$p" || rcs=$((rcs + 1)); done
-touch direct.done
-wait "$reader"
+direct_rig() { "$bin" demo --root "$work/direct$1" --catalog "$url" --size 512x384 --seed "$((10 + $1))" --json > "direct$1.json" 2> "direct$1.err"; }
+while_reading dreads.txt direct_rig
 check "four rigs writing straight into PostgreSQL exit 0" "[ $rcs -eq 0 ]"
 check "no catalog.sqlite in a rig that keeps its catalogue on the server" "[ ! -e direct1/catalog.sqlite ]"
 check "the reader never saw pairs vanish while four rigs wrote" "[ \$(wc -l < dreads.txt) -ge 1 ] && sort -n -c dreads.txt"
