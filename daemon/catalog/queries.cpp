@@ -203,7 +203,8 @@ Result<Table> query_captures(Catalog& catalog, std::optional<std::string> kind, 
       " FROM capture c LEFT JOIN scene sc ON sc.id = c.scene_id LEFT JOIN degradation d ON d.id = c.degradation_id"
       " WHERE (?1 IS NULL OR c.kind = ?1) AND (?2 IS NULL OR sc.session_id = ?2) ORDER BY c.id LIMIT ?3");
   if (!st) return std::unexpected(st.error());
-  st->bind(1, kind).bind(2, session).bind(3, limit > 0 ? static_cast<std::int64_t>(limit) : std::int64_t{-1});
+  // No limit: the largest one (SQLite reads LIMIT -1 as none; PostgreSQL refuses a negative LIMIT).
+  st->bind(1, kind).bind(2, session).bind(3, limit > 0 ? static_cast<std::int64_t>(limit) : std::numeric_limits<std::int64_t>::max());
   return collect(*st);
 }
 
@@ -294,6 +295,10 @@ static Status stream_sql_postgres(Database& db, const std::string& sql, const Sq
                            const std::function<void(const std::vector<std::string>&)>& on_columns,
                            const std::function<void(const std::vector<SqlValue>&)>& on_row) {
   if (auto s = db.exec(fmt::format("SET statement_timeout = {}", limits.time.count())); !s) return s;
+  struct ResetTimeout {
+    Database& db;
+    ~ResetTimeout() { (void)db.exec("SET statement_timeout = 0"); }
+  } reset_timeout{db};
   auto st = db.prepare(sql);
   if (!st) return std::unexpected(st.error());
   auto first = st->step();

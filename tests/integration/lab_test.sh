@@ -53,7 +53,7 @@ sync_rig() { "$bin" catalog sync --root "rig$1" --to "$url" --batch 1 --json > "
 while_reading reads.txt sync_rig
 check "four concurrent syncs exit 0" "[ $rcs -eq 0 ]"
 check "sync prints progress on stderr" "grep -q '^sync: capture ' sync2.err"
-check "the reader ran" "[ \$(wc -l < reads.txt) -ge 1 ]"
+check "the reader ran while they synced" "[ \$(wc -l < reads.txt) -ge 3 ]"
 check "the reader never saw pairs vanish" "sort -n -c reads.txt"
 "$bin" catalog pairs --catalog "$url" --verdict all --json > all.json
 check "every rig's pairs, none lost or duplicated" "[ \$(jq length all.json) -eq $local_pairs ] && [ \$(jq '[.[] | [.rig_uid, .pair_id]] | unique | length' all.json) -eq $local_pairs ]"
@@ -149,7 +149,7 @@ direct_rig() { "$bin" demo --root "$work/direct$1" --catalog "$url" --size 512x3
 while_reading dreads.txt direct_rig
 check "four rigs writing straight into PostgreSQL exit 0" "[ $rcs -eq 0 ]"
 check "no catalog.sqlite in a rig that keeps its catalogue on the server" "[ ! -e direct1/catalog.sqlite ]"
-check "the reader never saw pairs vanish while four rigs wrote" "[ \$(wc -l < dreads.txt) -ge 1 ] && sort -n -c dreads.txt"
+check "the reader never saw pairs vanish while four rigs wrote" "[ \$(wc -l < dreads.txt) -ge 3 ] && sort -n -c dreads.txt"
 direct_ok=yes
 for i in 1 2 3 4; do
   "$bin" catalog pairs --catalog "$url" --rig "$work/direct$i" --verdict all --json > "dpairs$i.json"

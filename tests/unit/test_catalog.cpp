@@ -1,8 +1,11 @@
 // Catalogue: migrations from 0, pragmas, constraints, append-only event log, transactions; every test on
 // both engines: catalog.sqlite in a dataset root, and a rig's catalogue on a real PostgreSQL server
 // (Debian's postgresql-15, started here: tests/support/pg_server.h).
+#include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <regex>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -316,6 +319,46 @@ TEST_P(PostgresCatalogTest, AServerRestartIsSurvivedAndATransactionItCutCommitsN
   }
   EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM scene"), 0);
   EXPECT_TRUE(cat_->add_scene(*session, 0, "")) << "after the rollback the connection works";
+}
+
+TEST_P(PostgresCatalogTest, ATransactionCutByAServerCrashRollsBackAndTheNextOneWorks) {
+  auto session = cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt);
+  ASSERT_TRUE(session);
+  {
+    auto tx = Transaction::begin(cat_->db());
+    ASSERT_TRUE(tx);
+    ASSERT_TRUE(cat_->add_scene(*session, 0, ""));
+    ASSERT_TRUE(server_->crash());
+    ASSERT_TRUE(server_->restart());
+    EXPECT_FALSE(cat_->add_scene(*session, 1, ""));
+  }  // the caller gives up: its Transaction rolls back on the way out, as after any failed step
+  auto next = Transaction::begin(cat_->db());
+  ASSERT_TRUE(next) << next.error().message;
+  ASSERT_TRUE(cat_->add_scene(*session, 0, ""));
+  ASSERT_TRUE(next->commit());
+  EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM scene"), 1);
+}
+
+TEST_P(PostgresCatalogTest, OneWriterOfARigAtATimeAsSqlitesBeginImmediate) {
+  auto second = open_catalog(where_);  // the daemon and a CLI command on the same rig
+  ASSERT_TRUE(second) << second.error().message;
+  auto first = Transaction::begin(cat_->db());
+  ASSERT_TRUE(first);
+  std::atomic<bool> began{false};
+  std::thread other([&] {
+    auto tx = Transaction::begin(second->db());
+    began = static_cast<bool>(tx);
+    if (tx) (void)tx->commit();
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  EXPECT_FALSE(began) << "the second writer waits for the first";
+  ASSERT_TRUE(first->commit());
+  other.join();
+  EXPECT_TRUE(began);
+  EXPECT_FALSE(cat_->db().exec("COMMIT")) << "no COMMIT outside a transaction";
+  auto outer = Transaction::begin(cat_->db());
+  ASSERT_TRUE(outer);
+  EXPECT_FALSE(Transaction::begin(cat_->db())) << "transactions do not nest";
 }
 
 TEST_P(CatalogTest, AFailedStatementLeavesNothingOfItsTransaction) {

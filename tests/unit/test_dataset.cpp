@@ -59,7 +59,7 @@ class DatasetTest : public ::testing::TestWithParam<Engine> {
   const CatalogLocation& where() const { return datasets_.at(GetParam()).where; }
   Catalog ro() {
     auto c = open_catalog_read_only(where());
-    EXPECT_TRUE(c) << c.error().message;
+    if (!c) throw std::runtime_error("read-only open failed: " + c.error().message);  // the test fails, not the suite
     return std::move(*c);
   }
   static inline std::map<Engine, Dataset> datasets_;

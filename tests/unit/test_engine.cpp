@@ -1,11 +1,14 @@
 // Capture engine on the sim rig: every transition, the illegal ones, faults, pause, restore after a restart.
+#include <algorithm>
 #include <filesystem>
+#include <optional>
 #include <fstream>
 
 #include <gtest/gtest.h>
 
 #include "daemon/catalog/progress.h"
 #include "daemon/engine/reconcile.h"
+#include "tests/support/pg_server.h"
 #include "tests/unit/engine_rig.h"
 
 namespace flarerig {
@@ -13,13 +16,32 @@ namespace {
 
 using Rig = EngineRig;
 
-class EngineTest : public ::testing::Test {
+enum class Engine { Sqlite, Postgres };
+
+// Every engine test on both catalogue engines: catalog.sqlite in the root, and the rig's catalogue on a
+// real PostgreSQL server (flarerigd --catalog; a database of its own per test).
+class EngineTest : public ::testing::TestWithParam<Engine> {
  protected:
+  static void TearDownTestSuite() { server_.reset(); }
   void SetUp() override {
-    root_ = std::filesystem::temp_directory_path() /
-            ("flarerig-engine-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::replace(name.begin(), name.end(), '/', '-');
+    root_ = std::filesystem::temp_directory_path() / ("flarerig-engine-" + std::to_string(::getpid()) + "-" + name);
     std::filesystem::remove_all(root_);
+    if (pg()) {
+      if (!server_) {
+        auto s = test::PgServer::start();
+        ASSERT_TRUE(s) << s.error().message;
+        server_.emplace(std::move(*s));
+      }
+      static int databases = 0;
+      auto url = server_->create_database("engine_" + std::to_string(++databases));
+      ASSERT_TRUE(url) << url.error().message;
+      url_ = *url;
+    }
   }
+  bool pg() const { return GetParam() == Engine::Postgres; }
+  CatalogLocation where() const { return {root_, url_}; }
   void TearDown() override { std::filesystem::remove_all(root_); }
   SessionPlan plan(int scenes = 1, int degradations = 2, int shots = 2) {
     SessionPlan p;
@@ -30,10 +52,15 @@ class EngineTest : public ::testing::Test {
     return p;
   }
   std::filesystem::path root_;
+  std::string url_;
+  static inline std::optional<test::PgServer> server_;
 };
 
-TEST_F(EngineTest, WholeSessionFollowsTheProtocol) {
-  Rig rig(root_, "");
+INSTANTIATE_TEST_SUITE_P(Engines, EngineTest, ::testing::Values(Engine::Sqlite, Engine::Postgres),
+                         [](const auto& info) { return info.param == Engine::Sqlite ? "Sqlite" : "Postgres"; });
+
+TEST_P(EngineTest, WholeSessionFollowsTheProtocol) {
+  Rig rig(where(), "");
   auto& e = rig;
   EXPECT_EQ(e.state(), EngineState::Idle);
   ASSERT_TRUE(e.start(plan(2, 2, 2)));
@@ -62,8 +89,8 @@ TEST_F(EngineTest, WholeSessionFollowsTheProtocol) {
                       "WHERE g.scene_id = f.scene_id AND g.kind = 'gt'"), 8);
 }
 
-TEST_F(EngineTest, IllegalTransitionsAreErrorsAndChangeNothing) {
-  Rig rig(root_, "");
+TEST_P(EngineTest, IllegalTransitionsAreErrorsAndChangeNothing) {
+  Rig rig(where(), "");
   auto& e = rig;
   EXPECT_FALSE(e.confirm({}));
   EXPECT_FALSE(e.resume());
@@ -91,8 +118,8 @@ TEST_F(EngineTest, IllegalTransitionsAreErrorsAndChangeNothing) {
   EXPECT_EQ(rig.count("SELECT count(*) FROM degradation"), 0);
 }
 
-TEST_F(EngineTest, BumpedShotIsRejectedThenRetakeOrNewGt) {
-  Rig rig(root_, "bump@3");  // capture 1 = GT, 2 = first flare, 3 = second flare: the tripod moved
+TEST_P(EngineTest, BumpedShotIsRejectedThenRetakeOrNewGt) {
+  Rig rig(where(), "bump@3");  // capture 1 = GT, 2 = first flare, 3 = second flare: the tripod moved
   auto& e = rig;
   ASSERT_TRUE(e.start(plan(1, 1, 3)));
   rig.shoot_gt();
@@ -130,8 +157,8 @@ TEST_F(EngineTest, BumpedShotIsRejectedThenRetakeOrNewGt) {
   EXPECT_EQ(rig.count("SELECT count(*) FROM degradation"), 1);
 }
 
-TEST_F(EngineTest, SkipGoesOnWithoutTheShot) {
-  Rig rig(root_, "object@2");
+TEST_P(EngineTest, SkipGoesOnWithoutTheShot) {
+  Rig rig(where(), "object@2");
   auto& e = rig;
   ASSERT_TRUE(e.start(plan(1, 1, 2)));
   rig.shoot_gt();
@@ -148,8 +175,8 @@ TEST_F(EngineTest, SkipGoesOnWithoutTheShot) {
   EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE seq = 1 AND take = 2 AND status = 'ok'"), 1);
 }
 
-TEST_F(EngineTest, DisconnectSuspendsAndResumeRetriesTheSameShot) {
-  Rig rig(root_, "disconnect@2");
+TEST_P(EngineTest, DisconnectSuspendsAndResumeRetriesTheSameShot) {
+  Rig rig(where(), "disconnect@2");
   auto& e = rig;
   ASSERT_TRUE(e.start(plan(1, 1, 2)));
   rig.shoot_gt();
@@ -167,8 +194,8 @@ TEST_F(EngineTest, DisconnectSuspendsAndResumeRetriesTheSameShot) {
   EXPECT_EQ(rig.count("SELECT count(*) FROM event WHERE kind = 'suspended'"), 1);
 }
 
-TEST_F(EngineTest, DeferredPauseWaitsForTheSeriesImmediatePauseDoesNot) {
-  Rig rig(root_, "");
+TEST_P(EngineTest, DeferredPauseWaitsForTheSeriesImmediatePauseDoesNot) {
+  Rig rig(where(), "");
   auto& e = rig;
   ASSERT_TRUE(e.start(plan(1, 2, 3)));
   rig.shoot_gt();
@@ -193,8 +220,8 @@ TEST_F(EngineTest, DeferredPauseWaitsForTheSeriesImmediatePauseDoesNot) {
   EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare'"), 6);
 }
 
-TEST_F(EngineTest, AbortKeepsEveryShotAndTheReason) {
-  Rig rig(root_, "");
+TEST_P(EngineTest, AbortKeepsEveryShotAndTheReason) {
+  Rig rig(where(), "");
   auto& e = rig;
   ASSERT_TRUE(e.start(plan(2, 1, 2)));
   rig.shoot_gt();
@@ -205,9 +232,9 @@ TEST_F(EngineTest, AbortKeepsEveryShotAndTheReason) {
   ASSERT_TRUE(e.start(plan())) << "a new session may start after an abort";
 }
 
-TEST_F(EngineTest, RestartResumesExactlyWhereTheSessionWas) {
+TEST_P(EngineTest, RestartResumesExactlyWhereTheSessionWas) {
   {
-    Rig rig(root_, "");
+    Rig rig(where(), "");
     auto& e = rig;
     ASSERT_TRUE(e.start(plan(1, 2, 2)));
     ASSERT_TRUE(e.confirm({}));
@@ -216,7 +243,7 @@ TEST_F(EngineTest, RestartResumesExactlyWhereTheSessionWas) {
     ASSERT_TRUE(e.confirm({"oil", ""}));
     e.step();  // one flare shot of two, then the "daemon" goes away
   }
-  Rig rig(root_, "");
+  Rig rig(where(), "");
   auto report = reconcile_dataset(rig.catalog());
   ASSERT_TRUE(report);
   EXPECT_TRUE(report->quarantined.empty());
@@ -232,8 +259,8 @@ TEST_F(EngineTest, RestartResumesExactlyWhereTheSessionWas) {
   EXPECT_EQ(rig.count("SELECT count(*) FROM pair WHERE verdict = 'accepted'"), 4);
 }
 
-TEST_F(EngineTest, ReconcileQuarantinesOrphansAndFlagsMissingFiles) {
-  Rig rig(root_, "");
+TEST_P(EngineTest, ReconcileQuarantinesOrphansAndFlagsMissingFiles) {
+  Rig rig(where(), "");
   auto& e = rig;
   ASSERT_TRUE(e.start(plan(1, 1, 1)));
   rig.shoot_gt();
@@ -257,8 +284,8 @@ TEST_F(EngineTest, ReconcileQuarantinesOrphansAndFlagsMissingFiles) {
 namespace flarerig {
 namespace {
 
-TEST_F(EngineTest, ClosingGtChecksTheSceneStayedTheSame) {
-  Rig rig(root_, "object@4");  // the closing GT (capture 4) has a car in it: the scene changed
+TEST_P(EngineTest, ClosingGtChecksTheSceneStayedTheSame) {
+  Rig rig(where(), "object@4");  // the closing GT (capture 4) has a car in it: the scene changed
   auto& e = rig;
   SessionPlan p = plan(1, 1, 2);
   p.closing_gt = true;
@@ -271,12 +298,14 @@ TEST_F(EngineTest, ClosingGtChecksTheSceneStayedTheSame) {
   rig.drive();
   EXPECT_EQ(e.state(), EngineState::Done);
   EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'gt' AND status = 'rejected' AND path LIKE '%gt-closing%'"), 1);
-  EXPECT_EQ(rig.count("SELECT count(*) FROM event WHERE kind = 'closing_gt' AND json_extract(payload, '$.scene_unchanged') = 0"), 1);
+  EXPECT_EQ(rig.count(pg() ? "SELECT count(*) FROM event WHERE kind = 'closing_gt' AND (payload::json ->> 'scene_unchanged') IN ('false', '0')"
+                            : "SELECT count(*) FROM event WHERE kind = 'closing_gt' AND json_extract(payload, '$.scene_unchanged') = 0"),
+            1);
 }
 
-TEST_F(EngineTest, PausedAndSuspendedSurviveARestart) {
+TEST_P(EngineTest, PausedAndSuspendedSurviveARestart) {
   {
-    Rig rig(root_, "disconnect@2");
+    Rig rig(where(), "disconnect@2");
     auto& e = rig;
     ASSERT_TRUE(e.start(plan(1, 1, 2)));
     ASSERT_TRUE(e.confirm({}));
@@ -287,7 +316,7 @@ TEST_F(EngineTest, PausedAndSuspendedSurviveARestart) {
     ASSERT_EQ(e.state(), EngineState::Suspended);
   }
   {
-    Rig rig(root_, "");
+    Rig rig(where(), "");
     auto& e = rig;
     ASSERT_TRUE(e.restore());
     EXPECT_EQ(e.state(), EngineState::Suspended) << "a restart does not pretend the fault cleared";
@@ -295,7 +324,7 @@ TEST_F(EngineTest, PausedAndSuspendedSurviveARestart) {
     ASSERT_TRUE(e.resume());
     ASSERT_TRUE(e.pause(true));
   }
-  Rig rig(root_, "");
+  Rig rig(where(), "");
   auto& e = rig;
   ASSERT_TRUE(e.restore());
   EXPECT_EQ(e.state(), EngineState::Paused);
@@ -314,9 +343,9 @@ namespace {
 
 // A session left open by the previous version (plan and cursor without "version", settings stored in
 // full as "settings", none of the cursor fields added since) resumes and finishes under this one.
-TEST_F(EngineTest, ASessionWrittenByThePreviousFormatResumes) {
+TEST_P(EngineTest, ASessionWrittenByThePreviousFormatResumes) {
   {
-    Rig rig(root_, "");
+    Rig rig(where(), "");
     ASSERT_TRUE(rig.start(plan(1, 2, 2)));
     rig.shoot_gt();
     ASSERT_TRUE(rig.confirm({"oil", ""}));
@@ -341,7 +370,7 @@ TEST_F(EngineTest, ASessionWrittenByThePreviousFormatResumes) {
     plan_up->bind(1, v1_plan.dump());
     ASSERT_TRUE(plan_up->run());
   }
-  Rig rig(root_, "");
+  Rig rig(where(), "");
   ASSERT_TRUE(rig.restore());
   EXPECT_EQ(rig.state(), EngineState::Running);
   EXPECT_EQ(rig.status()["cursor"]["version"], kCursorVersion) << "read as v1, written back as the current version";
@@ -352,12 +381,14 @@ TEST_F(EngineTest, ASessionWrittenByThePreviousFormatResumes) {
   rig.drive();
   EXPECT_EQ(rig.state(), EngineState::Done);
   EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND status = 'ok'"), 4);
-  EXPECT_EQ(rig.count("SELECT count(*) FROM session_progress WHERE json_extract(cursor_json, '$.version') = 2"), 1);
+  EXPECT_EQ(rig.count(pg() ? "SELECT count(*) FROM session_progress WHERE (cursor_json::json ->> 'version')::int = 2"
+                            : "SELECT count(*) FROM session_progress WHERE json_extract(cursor_json, '$.version') = 2"),
+            1);
 }
 
 // Explicit settings lock only what was asked; the rest stays what the camera is set to (#12.1).
-TEST_F(EngineTest, OnlyTheRequestedSettingsAreLockedTheRestIsTheCameras) {
-  Rig rig(root_, "");
+TEST_P(EngineTest, OnlyTheRequestedSettingsAreLockedTheRestIsTheCameras) {
+  Rig rig(where(), "");
   ASSERT_TRUE(rig.rig().camera->open());
   // The body is set to something other than the defaults of ExposureSettings: those must not leak in.
   ASSERT_TRUE(rig.rig().camera->lock({200, 1.0 / 600, 5.6, 24, "tungsten"}));
@@ -385,9 +416,9 @@ namespace {
 
 // A deferred pause is durable: acknowledged, then the daemon dies; the restarted session still pauses
 // at the end of the series instead of shooting past it.
-TEST_F(EngineTest, ADeferredPauseSurvivesARestart) {
+TEST_P(EngineTest, ADeferredPauseSurvivesARestart) {
   {
-    Rig rig(root_, "");
+    Rig rig(where(), "");
     ASSERT_TRUE(rig.start(plan(1, 2, 3)));
     rig.shoot_gt();
     ASSERT_TRUE(rig.confirm({"oil", ""}));
@@ -395,7 +426,7 @@ TEST_F(EngineTest, ADeferredPauseSurvivesARestart) {
     ASSERT_TRUE(rig.pause(false));
     EXPECT_EQ(rig.state(), EngineState::Running);
   }
-  Rig rig(root_, "");
+  Rig rig(where(), "");
   ASSERT_TRUE(rig.restore());
   EXPECT_TRUE(rig.status()["pause_requested"].get<bool>());
   rig.drive();
@@ -404,8 +435,8 @@ TEST_F(EngineTest, ADeferredPauseSurvivesARestart) {
 }
 
 // Abort with a pipelined shot still unchecked: it is marked rejected, never left looking good.
-TEST_F(EngineTest, AbortMarksAnUncheckedShot) {
-  Rig rig(root_, "");
+TEST_P(EngineTest, AbortMarksAnUncheckedShot) {
+  Rig rig(where(), "");
   ASSERT_TRUE(rig.start(plan(1, 1, 3)));
   rig.shoot_gt();
   ASSERT_TRUE(rig.confirm({"oil", ""}));
@@ -426,8 +457,8 @@ namespace {
 
 // #13.1: a check that cannot tell (here: k_sigma so large that every interval straddles the limit) is
 // its own prompt with the check's advice — not a rejection of the shot, and never an acceptance.
-TEST_F(EngineTest, AnUndeterminedCheckIsItsOwnPromptWithAdvice) {
-  Rig rig(root_, "");
+TEST_P(EngineTest, AnUndeterminedCheckIsItsOwnPromptWithAdvice) {
+  Rig rig(where(), "");
   SessionPlan p = plan(1, 1, 1);
   p.check.k_sigma = 100;
   ASSERT_TRUE(rig.start(p));

@@ -36,6 +36,21 @@ TEST(PgDialect, InsertOrIgnoreAndUpsertsKeyOnTheRig) {
             "ON CONFLICT (rig_uid, session_id) DO UPDATE SET state = excluded.state");
 }
 
+TEST(PgDialect, CommentsKeepTheirQuestionMarksAndClausesStayOutOfThem) {
+  EXPECT_EQ(to_postgres("SELECT /* a = ? isn't bound */ x FROM t WHERE a = ? AND b = ?", kIds).text,
+            "SELECT /* a = ? isn't bound */ x FROM t WHERE a = $1 AND b = $2");
+  EXPECT_EQ(to_postgres("INSERT INTO session(operator) VALUES (?1) -- the operator", kIds).text,
+            "INSERT INTO session(operator) VALUES ($1) -- the operator\nRETURNING id");
+}
+
+TEST(PgDialect, TransactionsAreRecognisedWhateverTheirCase) {
+  EXPECT_TRUE(to_postgres("BEGIN IMMEDIATE", kIds).begin_immediate);
+  EXPECT_FALSE(to_postgres("begin", kIds).begin_immediate);
+  EXPECT_EQ(to_postgres("begin transaction", kIds).text, "BEGIN");
+  EXPECT_EQ(to_postgres("commit;", kIds).text, "COMMIT");
+  EXPECT_EQ(to_postgres("Rollback", kIds).text, "ROLLBACK");
+}
+
 TEST(PgDialect, SqliteIndexHintsAreDropped) {
   EXPECT_EQ(to_postgres("SELECT * FROM p WHERE TRUE AND +verdict = ? AND +shift_px >= ? AND x = a + b", kIds).text,
             "SELECT * FROM p WHERE TRUE AND verdict = $1 AND shift_px >= $2 AND x = a + b");

@@ -4,6 +4,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include <unistd.h>
+
 #include <libpq-fe.h>
 #include <sqlite3.h>  // the column type codes Statement::column_type() speaks
 
@@ -34,13 +36,17 @@ Error result_error(const pg_result* r, const std::string& fallback) {
       sqlstate.starts_with("42"))
     return {ErrorCode::BadInput, sqlstate.starts_with("42") ? "SQL error: " + msg : msg, false};
   if (sqlstate == "40001" || sqlstate == "40P01" || sqlstate == "55P03") return {ErrorCode::Busy, msg, true};
-  if (sqlstate.empty() || sqlstate.starts_with("08") || sqlstate.starts_with("57P"))
+  if (sqlstate.empty() || (sqlstate.starts_with("08") && sqlstate != "08P01") || sqlstate.starts_with("57P"))
     return {ErrorCode::Disconnected, "the catalogue's PostgreSQL server: " + msg, true};
   return {ErrorCode::Internal, msg, false};
 }
 
 Result<std::unique_ptr<Connection>> Connection::connect(const std::string& url) {
-  PGconn* c = PQconnectdb(url.c_str());
+  // Defaults the URL may override: an unreachable server is reported within 10 s, and a dead peer on a
+  // TCP connection is noticed within about a minute, not after the kernel's two hours.
+  const char* keys[] = {"connect_timeout", "keepalives", "keepalives_idle", "keepalives_interval", "keepalives_count", "dbname", nullptr};
+  const char* values[] = {"10", "1", "30", "10", "3", url.c_str(), nullptr};
+  PGconn* c = PQconnectdbParams(keys, values, /*expand_dbname=*/1);
   if (!c || PQstatus(c) != CONNECTION_OK) {
     std::string msg = c ? trimmed(PQerrorMessage(c)) : "out of memory";
     PQfinish(c);
@@ -74,7 +80,10 @@ Status Connection::ready() {
     const bool ok = PQresultStatus(r) == PGRES_COMMAND_OK;
     Error e = ok ? Error{} : result_error(r, message());
     PQclear(r);
-    if (!ok) return std::unexpected(e);
+    if (!ok) {
+      lost_ = true;  // never run on a session without its settings (search_path, read-only): reset again next time
+      return std::unexpected(e);
+    }
   }
   if (in_transaction_) {
     transaction_lost_ = true;
@@ -83,45 +92,123 @@ Status Connection::ready() {
   return {};
 }
 
-void Connection::track_transaction(std::string_view sql) {
-  if (sql == "BEGIN") in_transaction_ = true;
-  if (sql == "COMMIT" || sql == "ROLLBACK") in_transaction_ = transaction_lost_ = false;
-}
-
 Status Connection::set_session(const std::string& sql) {
   if (auto s = exec(sql); !s) return s;
   session_.push_back(sql);
   return {};
 }
 
-Status Connection::exec(std::string_view sqlite_sql) {
-  const TranslatedSql t = to_postgres(sqlite_sql, {});
-  if (t.text.empty()) return {};
-  if (transaction_lost_ && t.text == "ROLLBACK") {  // the server rolled it back already
-    track_transaction(t.text);
-    return {};
+PGresult* Connection::run(const char* sql) {
+  PGresult* r = PQexec(conn_, sql);
+  const ExecStatusType st = PQresultStatus(r);
+  if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK && result_error(r, message()).code == ErrorCode::Disconnected) lost_ = true;
+  return r;
+}
+
+Status Connection::begin(bool immediate) {
+  if (in_transaction_) return fail(ErrorCode::Internal, "BEGIN inside a transaction: flarerig's transactions do not nest");
+  if (auto s = ready(); !s) return s;
+  PGresult* r = run("BEGIN");
+  const bool ok = PQresultStatus(r) == PGRES_COMMAND_OK;
+  Error e = ok ? Error{} : result_error(r, message());
+  PQclear(r);
+  if (!ok) return std::unexpected(e);
+  in_transaction_ = true;
+  if (immediate && writer_lock_) {
+    // SQLite's BEGIN IMMEDIATE: one writer of this rig at a time (the daemon, a CLI command that writes),
+    // so a read-then-write in a transaction stays atomic. Released at COMMIT / ROLLBACK.
+    const std::string lock = "SELECT pg_advisory_xact_lock(" + std::to_string(*writer_lock_) + ")";
+    PGresult* l = run(lock.c_str());
+    const bool locked = PQresultStatus(l) == PGRES_TUPLES_OK;
+    Error le = locked ? Error{} : result_error(l, message());
+    PQclear(l);
+    if (!locked) {
+      (void)rollback();
+      return std::unexpected(le);
+    }
   }
-  if (transaction_lost_ && t.text == "COMMIT") {
-    track_transaction(t.text);
+  return {};
+}
+
+Status Connection::rollback() {
+  if (!in_transaction_) return {};
+  in_transaction_ = false;
+  const bool gone = transaction_lost_ || lost_ || PQstatus(conn_) != CONNECTION_OK;
+  transaction_lost_ = false;
+  if (gone) return {};  // the server dropped the transaction with the connection
+  PGresult* r = run("ROLLBACK");
+  PQclear(r);  // if this fails the connection is gone, and with it the transaction
+  return {};
+}
+
+Status Connection::commit() {
+  if (!in_transaction_) return fail(ErrorCode::Internal, "COMMIT outside a transaction");
+  if (transaction_lost_ || lost_ || PQstatus(conn_) != CONNECTION_OK) {
+    in_transaction_ = transaction_lost_ = false;
     return fail(ErrorCode::Disconnected, "COMMIT: the connection to the catalogue's PostgreSQL server was lost inside the "
                                          "transaction; nothing of it was committed", true);
   }
+  // The transaction's id if it wrote anything: how to learn a COMMIT's outcome if its reply is lost.
+  std::string xid;
+  {
+    PGresult* r = run("SELECT pg_current_xact_id_if_assigned()::text");
+    if (PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1 && !PQgetisnull(r, 0, 0)) xid = PQgetvalue(r, 0, 0);
+    PQclear(r);  // failing here (an aborted transaction) leaves it to COMMIT to say so
+  }
+  PGresult* r = run("COMMIT");
+  in_transaction_ = false;
+  const ExecStatusType st = PQresultStatus(r);
+  if (st == PGRES_COMMAND_OK) {
+    // COMMIT in an aborted transaction "succeeds" as ROLLBACK: the commit did not happen.
+    const bool rolled_back = std::strcmp(PQcmdStatus(r), "ROLLBACK") == 0;
+    PQclear(r);
+    if (rolled_back) return fail(ErrorCode::Internal, "COMMIT: the server had aborted the transaction; nothing was committed");
+    return {};
+  }
+  Error e = result_error(r, message());
+  PQclear(r);
+  if (e.code != ErrorCode::Disconnected || xid.empty()) return std::unexpected(e);
+  return commit_outcome(xid);
+}
+
+Status Connection::commit_outcome(const std::string& xid) {
+  // The reply to COMMIT was lost with the connection: the server may have committed. Ask it, on a new
+  // connection, rather than let the caller retry a step that is already durable.
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    if (auto s = ready(); !s) {
+      ::usleep(200'000);
+      continue;
+    }
+    const std::string q = "SELECT coalesce(pg_xact_status('" + xid + "'::xid8), 'aborted')";
+    PGresult* r = run(q.c_str());
+    const bool ok = PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1;
+    const std::string state = ok ? PQgetvalue(r, 0, 0) : "";
+    PQclear(r);
+    if (state == "committed") return {};
+    if (state == "aborted")
+      return fail(ErrorCode::Disconnected, "COMMIT: the connection to the catalogue's PostgreSQL server was lost at the commit; "
+                                           "the server did not commit it", true);
+  }
+  return fail(ErrorCode::Internal, "COMMIT: the connection to the catalogue's PostgreSQL server was lost at the commit and the server "
+                                   "cannot be asked whether it committed: restart flarerigd once the server is back (it resumes "
+                                   "from the durable cursor)", false);
+}
+
+Status Connection::exec(std::string_view sqlite_sql) {
+  const TranslatedSql t = to_postgres(sqlite_sql, {});
+  if (t.text.empty()) return {};
+  if (t.text == "BEGIN") return begin(t.begin_immediate);
+  if (t.text == "COMMIT") return commit();
+  if (t.text == "ROLLBACK") return rollback();
   if (auto s = ready(); !s) return s;
-  PGresult* r = PQexec(conn_, t.text.c_str());
+  PGresult* r = run(t.text.c_str());
   const ExecStatusType st = PQresultStatus(r);
   if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) {
     Error e = result_error(r, message());
     PQclear(r);
-    lost_ = lost_ || e.code == ErrorCode::Disconnected;
-    if (t.text == "COMMIT" || t.text == "ROLLBACK") track_transaction(t.text);  // either way, it is over
     return std::unexpected(e);
   }
-  track_transaction(t.text);
-  // COMMIT in an aborted transaction "succeeds" as ROLLBACK: the commit did not happen.
-  const bool committing = t.text == "COMMIT" || t.text == "commit";
-  const bool rolled_back = committing && std::strcmp(PQcmdStatus(r), "ROLLBACK") == 0;
   PQclear(r);
-  if (rolled_back) return fail(ErrorCode::Internal, "COMMIT: the server had aborted the transaction; nothing was committed");
   return {};
 }
 

@@ -27,8 +27,13 @@ class Connection {
   Connection(const Connection&) = delete;
   Connection& operator=(const Connection&) = delete;
 
-  // Constant SQL (DDL, SET, BEGIN / COMMIT); COMMIT of a transaction the server already aborted is an error.
+  // Constant SQL (DDL, SET, BEGIN / COMMIT / ROLLBACK). Transactions do not nest. A COMMIT of a
+  // transaction the server aborted is an error; one whose reply is lost with the connection asks the
+  // server (a new connection) whether it committed, and reports what it did.
   Status exec(std::string_view sqlite_sql);
+  // BEGIN IMMEDIATE also takes this advisory lock for the transaction (a writable rig catalogue: one
+  // writer of the rig at a time, as SQLite's BEGIN IMMEDIATE).
+  void set_writer_lock(std::int64_t key) { writer_lock_ = key; }
   // A session setting (SET search_path ..., SET default_transaction_read_only ...): run now, and again
   // after a reconnect.
   Status set_session(const std::string& sql);
@@ -50,8 +55,13 @@ class Connection {
   // transaction open when it was lost is gone on the server: every statement fails until the caller's
   // ROLLBACK (its COMMIT fails too), so nothing after the loss can run outside the transaction it meant.
   Status ready();
-  void track_transaction(std::string_view sql);
+  pg_result* run(const char* sql);  // PQexec; a Disconnected failure marks the connection lost
+  Status begin(bool immediate);
+  Status commit();
+  Status commit_outcome(const std::string& xid);
+  Status rollback();
   pg_conn* conn_;
+  std::optional<std::int64_t> writer_lock_;
   std::vector<std::string> session_;
   bool in_transaction_ = false, transaction_lost_ = false, lost_ = false;
   std::int64_t last_insert_id_ = 0;

@@ -26,6 +26,11 @@ std::string renumber_placeholders(std::string_view in, int& highest) {
       }
       out.append(in.substr(i, j + 1 - i));
       i = j + 1;
+    } else if (c == '/' && i + 1 < in.size() && in[i + 1] == '*') {  // /* ... */, copied whole
+      const size_t j = in.find("*/", i + 2);
+      const size_t end = j == std::string_view::npos ? in.size() : j + 2;
+      out.append(in.substr(i, end - i));
+      i = end;
     } else if (c == '-' && i + 1 < in.size() && in[i + 1] == '-') {
       const size_t j = in.find('\n', i);
       const size_t end = j == std::string_view::npos ? in.size() : j;
@@ -81,7 +86,17 @@ TranslatedSql to_postgres(std::string_view sqlite_sql, const std::set<std::strin
   while (!s.empty() && (std::isspace(static_cast<unsigned char>(s.back())) || s.back() == ';')) s.pop_back();
 
   static const std::regex begin_immediate(R"(^\s*BEGIN\s+IMMEDIATE\s*$)", std::regex::icase);
-  if (std::regex_match(s, begin_immediate)) return {"BEGIN", 0, false};
+  if (std::regex_match(s, begin_immediate)) {
+    t.text = "BEGIN";
+    t.begin_immediate = true;
+    return t;
+  }
+  static const std::regex plain(R"(^\s*(BEGIN|COMMIT|ROLLBACK)(\s+TRANSACTION)?\s*$)", std::regex::icase);
+  if (std::smatch m; std::regex_match(s, m, plain)) {
+    t.text = m[1].str();
+    std::transform(t.text.begin(), t.text.end(), t.text.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+    return t;
+  }
 
   static const std::regex insert_head(R"(^(\s*INSERT\s+)(OR\s+IGNORE\s+)?(INTO\s+)([A-Za-z_][A-Za-z0-9_]*))", std::regex::icase);
   std::smatch m;
@@ -93,10 +108,13 @@ TranslatedSql to_postgres(std::string_view sqlite_sql, const std::set<std::strin
     static const std::regex conflict(R"(\bON\s+CONFLICT\s*\()", std::regex::icase);
     rest = std::regex_replace(rest, conflict, "ON CONFLICT (rig_uid, ");
     s = m[1].str() + m[3].str() + table + rest;
-    if (ignore) s += " ON CONFLICT DO NOTHING";
+    // Clauses go after the statement's text; on a line of their own if its last line ends in a comment.
+    const size_t last_line = s.rfind('\n');
+    const char* sep = s.find("--", last_line == std::string::npos ? 0 : last_line) != std::string::npos ? "\n" : " ";
+    if (ignore) s += std::string(sep) + "ON CONFLICT DO NOTHING";
     static const std::regex returning(R"(\bRETURNING\b)", std::regex::icase);
     if (id_tables.contains(table) && !std::regex_search(s, returning)) {
-      s += " RETURNING id";
+      s += std::string(sep) + "RETURNING id";
       t.returns_id = true;
     }
   }

@@ -7,6 +7,9 @@
 //   AND +column         -> AND column (SQLite's "not this index" hint)
 //   BEGIN IMMEDIATE     -> BEGIN
 // Anything else SQLite-only (PRAGMA, sqlite_schema) is refused by the server with its own message.
+// Placeholders are found outside '...' literals, "..." names and comments; the keyword rewrites (INSERT
+// heads, ON CONFLICT, RETURNING, group_concat, unary +) assume the words do not occur inside literals,
+// which holds for every statement the catalogue runs (PgDialect tests pin them).
 #pragma once
 #include <set>
 #include <string>
@@ -19,6 +22,7 @@ struct TranslatedSql {
   int parameters = 0;            // the highest $N
   bool returns_id = false;       // RETURNING id was appended: its row is the insert id, not a result row
   std::string prepared_name;     // set by Connection::translated(): a server-side prepared statement
+  bool begin_immediate = false;  // "BEGIN" from SQLite's BEGIN IMMEDIATE (the writer's lock: pg_connection.h)
 };
 
 TranslatedSql to_postgres(std::string_view sqlite_sql, const std::set<std::string, std::less<>>& id_tables);

@@ -151,6 +151,8 @@ Result<Catalog> open_on_postgres(const CatalogLocation& where, bool read_only) {
   auto with_id = rows_of(*db, "SELECT table_name FROM information_schema.columns WHERE table_schema = ?1 AND column_name = 'id'", schema);
   if (!with_id) return std::unexpected(with_id.error());
   for (const auto& r : *with_id) db->postgres()->id_tables().insert(r[0]);
+  // One writer of this rig at a time, as SQLite's BEGIN IMMEDIATE on catalog.sqlite: the key from its uid.
+  if (!read_only) db->postgres()->set_writer_lock(static_cast<std::int64_t>(std::stoull(schema.substr(4, 15), nullptr, 16)));
   return Catalog::adopt(std::move(*db), where.root);
 }
 
