@@ -103,7 +103,8 @@ void add_demo_command(CLI::App& app, Action& action) {
                                        "every shot written crash-safely, static-checked and catalogued");
   d->add_option("--root", a->root, "Dataset root to write (created if missing)")->required();
   d->add_option("--catalog", a->catalog, "Catalogue on the lab's PostgreSQL server (postgresql://...) instead of ROOT/catalog.sqlite: "
-                                         "the rig's rows go straight into the shared catalogue (docs/lab.md)");
+                                         "the rig's rows go straight into the shared catalogue (docs/lab.md)")
+      ->envname("FLARERIG_CATALOG");
   d->add_option("--scenes", a->scenes, "Scenes")->capture_default_str()->check(CLI::Range(1, 50));
   d->add_option("--shots", a->shots, "Flare shots per degradation")->capture_default_str()->check(CLI::Range(1, 50));
   d->add_option("--degradations", a->degradations, "Degradation kinds in order (oil dust fingerprint scratch other)")

@@ -80,6 +80,8 @@ int main(int argc, char** argv) {
       "  flarerig --socket S status | confirm --degradation oil --note \"thumb\" | retake | pause | watch\n"
       "  flarerig status --root DIR        # finds DIR/flarerigd.sock when XDG_RUNTIME_DIR is not set\n"
       "Environment: FLARERIG_ROOT and FLARERIG_SOCKET are the defaults of every --root and --socket.\n"
+      "  FLARERIG_CATALOG=postgresql://...: the rigs keep their catalogues on that server (flarerigd --catalog);\n"
+      "  every --root command then opens the root's catalogue there instead of ROOT/catalog.sqlite (docs/lab.md).\n"
       "Exit codes: 0 ok, 2 bad input, 3 not found, 4 device busy/claimed/disconnected, 10 not static, 1 anything else.");
   flarerig::cli::use_environment_defaults(app);
   try {
