@@ -45,6 +45,9 @@ build() {
 # `./run.sh test-sanitized-all` runs every unit test under the sanitizers, these included.
 sanitized_repetitions='EveryCrashPoint|PsfField\.TheFitFindsDAt|PsfField\.TheSimCamerasFootprint|Synth\.RunsAreDeterministic|Synth\.MergeJoins'
 sanitized_repetitions+='|SynthCatalog\.AllTenVariants|FusionSim\.(TrimmedMean|NightFrames|ANoisyView|SaturatedSources|PixelsMaskedInEveryView|KeepingTheReference)'
+# The engine's and the dataset tools' tests a second time on PostgreSQL: the PostgreSQL layer they run
+# through (libpq, the dialect, transactions) stays under the sanitizers in CatalogTest / PostgresCatalogTest.
+sanitized_repetitions+='|Engines/(EngineTest|DatasetTest)\.[A-Za-z]+/Postgres'
 sanitized_tests() {
   local exclude='_integration$|PtpIp|GPhoto2Camera|AcceptBacksOffWhenTheFdLimitIsExhausted'
   if [ "${1:-}" = --all ]; then shift; else exclude+="|$sanitized_repetitions"; fi

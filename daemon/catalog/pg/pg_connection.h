@@ -70,7 +70,12 @@ class Connection {
   std::set<std::string, std::less<>> prepared_;  // on the server now (a reconnect forgets them)
 };
 
-// One statement: bound values, run on the first step(), rows read from the result.
+// One statement: bound values, run on the first step(), rows read from the result. Values go as text:
+// typed int8 / float8 / text for a statement prepared here, or typed by the server from where they go
+// (the column) for the cached, server-side prepared ones; so a double bound into an integer column is
+// rounded by the first kind and refused by the second, where SQLite stores it as it is. The catalogue
+// binds each column's own type. The whole result is read before the first row (no single-row mode), so
+// `catalog sql --max-bytes` bounds what is printed, not what libpq holds.
 class Query {
  public:
   Query(Connection& c, std::string_view sqlite_sql);

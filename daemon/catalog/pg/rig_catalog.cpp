@@ -30,7 +30,7 @@ constexpr std::int64_t kRigViewsLock = 0x464C5256;  // "FLRV"
 const std::set<std::string, std::less<>> kLabTables = {"rig_root", "sync_state"};
 
 std::string url_without_password(const std::string& url) {
-  static const std::regex password(R"(^(postgres(?:ql)?://[^:/@?]*):[^@/?]*@)");
+  static const std::regex password(R"(^(postgres(?:ql)?://[^:/@?]*):[^@]*@)");  // an '@' in a password is %40
   return std::regex_replace(url, password, "$1:***@");
 }
 
