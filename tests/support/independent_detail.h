@@ -33,8 +33,9 @@ struct Box {
   int texture = -1;    // index into Scene::textures or -1
 };
 
-// A Gaussian of peak radiance rgb: a point source (it flares) or, with source = false, a smooth glow / star.
-struct Blob { double cx, cy, sigma; Rgb rgb; bool source = true; };
+// A Gaussian of peak radiance rgb: a point source (it flares) or, with source = false, a smooth glow / star;
+// `under` ones (stars, sky glow) are painted before the boxes, so buildings hide them.
+struct Blob { double cx, cy, sigma; Rgb rgb; bool source = true; bool under = false; };
 
 struct Scene {
   int width = 0, height = 0;

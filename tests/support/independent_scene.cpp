@@ -78,6 +78,22 @@ cv::Mat render(const Scene& sc, const Motion& m, bool with_sources, cv::Mat* ddx
         if (grad) gx.at<cv::Vec3d>(y, x)[c] = d * dt * -sr, gy.at<cv::Vec3d>(y, x)[c] = d * dt * cr;
       }
     }
+  auto moved_blobs = [&](bool under) {
+    std::vector<Blob> moved;
+    for (const Blob& b : sc.blobs) {
+      if ((b.source && !with_sources) || b.under != under) continue;
+      Blob mb = b;
+      const cv::Point2d p = m.forward({b.cx, b.cy});
+      mb.cx = p.x, mb.cy = p.y;
+      moved.push_back(mb);
+    }
+    return moved;
+  };
+  {
+    const std::vector<Blob> under = moved_blobs(true);
+    add_blobs(out, under, 1.0);
+    if (grad) add_blobs(gx, under, 1.0, 1), add_blobs(gy, under, 1.0, 2);
+  }
   const double s = sc.edge_sigma, pad = 6 * s, ks = 1.0 / (s * std::sqrt(2.0)), kp = 1.0 / (s * std::sqrt(2 * CV_PI));
   // coverage of [-half, half] blurred by the Gaussian, and its derivative in u
   auto cov = [&](double u, double half, double& d) {
@@ -155,14 +171,7 @@ cv::Mat render(const Scene& sc, const Motion& m, bool with_sources, cv::Mat* ddx
       }
     }
   }
-  std::vector<Blob> moved;
-  for (const Blob& b : sc.blobs) {
-    if (b.source && !with_sources) continue;
-    Blob mb = b;
-    cv::Point2d p = m.forward({b.cx, b.cy});
-    mb.cx = p.x, mb.cy = p.y;
-    moved.push_back(mb);
-  }
+  const std::vector<Blob> moved = moved_blobs(false);
   add_blobs(out, moved, 1.0);
   if (grad) {
     add_blobs(gx, moved, 1.0, 1);
@@ -183,9 +192,9 @@ Scene make_city(int W, int H, uint64_t seed, double light, int sources, double w
   sc.sky_horizon = e(36, 28, 19, light);  // sodium light pollution
   sc.textures.push_back(make_texture(g, 14, 3.0, 40.0, 0.18, sc.edge_sigma));  // 0: facades
   sc.textures.push_back(make_texture(g, 20, 2.6, 30.0, 0.30, sc.edge_sigma));  // 1: asphalt
-  sc.blobs.push_back({W * uni(g, 0.3, 0.7), ground - H * 0.25, 160 * sz, e(9, 7, 5, light), false});  // sky glow
+  sc.blobs.push_back({W * uni(g, 0.3, 0.7), ground - H * 0.25, 160 * sz, e(9, 7, 5, light), false, true});  // sky glow
   for (int i = 0; i < int(40 * sz * sz + 0.5); ++i)  // stars / aircraft: fine structure in the sky
-    sc.blobs.push_back({uni(g, 0, W), uni(g, 0, ground * 0.5), 0.7, e(1, 1, 1, light * uni(g, 30, 400)), false});
+    sc.blobs.push_back({uni(g, 0, W), uni(g, 0, ground * 0.5), 0.7, e(1, 1, 1, light * uni(g, 30, 400)), false, true});
   for (int layer = 0; layer < 2; ++layer) {  // far row, then near row of buildings
     const double dim = layer == 0 ? 0.55 : 1.0;
     for (double x = -30 * sz; x < W + 30 * sz;) {
@@ -241,11 +250,26 @@ Scene make_city(int W, int H, uint64_t seed, double light, int sources, double w
     xs.push_back(sx);
     sc.boxes.push_back({sx, (sy + ground) / 2 + 2, 1.6 * sz, (ground - sy) / 2, 0, e(2, 2, 2, light)});  // pole
     const bool sodium = uni(g, 0, 1) < 0.5;
-    double peak = uni(g, 60, 400) * light;
+    double peak = uni(g, 300, 2500) * light;  // lamps outshine all windows together
     Rgb c = sodium ? Rgb{1.0, 0.62, 0.22} : Rgb{0.92, 0.97, 1.0};
     sc.blobs.push_back({sx, sy, 1.3 * sz, {c[0] * peak, c[1] * peak, c[2] * peak}, true});
     sc.blobs.push_back({sx, ground + 0.08 * H, 70 * sz, e(45 * c[0], 45 * c[1], 45 * c[2], light), false});  // pool
   }
+  // List only the windows nothing painted later hides in part (near buildings over far windows, poles);
+  // their own mullions and transoms lie inside them.
+  auto extent = [&](const Box& b) { return cv::Rect2d(b.cx - b.hw, b.cy - b.hh, 2 * b.hw, 2 * b.hh); };
+  std::vector<std::size_t> visible;
+  for (std::size_t i : sc.windows) {
+    const cv::Rect2d w = extent(sc.boxes[i]);
+    bool hidden = false;
+    for (std::size_t j = i + 1; j < sc.boxes.size() && !hidden; ++j) {
+      const cv::Rect2d o = extent(sc.boxes[j]);
+      const bool inside = o.x >= w.x - 1e-9 && o.y >= w.y - 1e-9 && o.br().x <= w.br().x + 1e-9 && o.br().y <= w.br().y + 1e-9;
+      hidden = sc.boxes[j].over && (o & w).area() > 0 && !inside;
+    }
+    if (!hidden) visible.push_back(i);
+  }
+  sc.windows = visible;
   return sc;
 }
 
