@@ -196,7 +196,6 @@ Scene make_city(int W, int H, uint64_t seed, double light, int sources, double w
   for (int i = 0; i < int(40 * sz * sz + 0.5); ++i)  // stars / aircraft: fine structure in the sky
     sc.blobs.push_back({uni(g, 0, W), uni(g, 0, ground * 0.5), 0.7, e(1, 1, 1, light * uni(g, 30, 400)), false, true});
   for (int layer = 0; layer < 2; ++layer) {  // far row, then near row of buildings
-    const double dim = layer == 0 ? 0.55 : 1.0;
     for (double x = -30 * sz; x < W + 30 * sz;) {
       double bw = uni(g, 40, 170) * sz * (layer == 0 ? 0.8 : 1.0);
       double top = ground - H * uni(g, layer == 0 ? 0.30 : 0.12, layer == 0 ? 0.62 : 0.5);
@@ -214,7 +213,7 @@ Scene make_city(int W, int H, uint64_t seed, double light, int sources, double w
             continue;
           }
           if (roll > 0.25 + p_lit) continue;
-          const double v = uni(g, wmin, wmax) * dim * light;
+          const double v = uni(g, wmin, wmax) * light;
           const int kind = int(uni(g, 0, 4));
           Rgb col = kind == 0 ? Rgb{1.0, 0.78, 0.50} : kind == 1 ? Rgb{0.95, 0.92, 0.85}
                   : kind == 2 ? Rgb{0.55, 0.70, 1.00} : Rgb{1.0, 0.62, 0.32};
