@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdio>
 
 #include <opencv2/imgproc.hpp>
 
@@ -67,7 +66,6 @@ TEST(IndependentFrames, ZeroShiftPairHasIdenticalSceneBesidesTheFlare) {
   for (cv::Point2d src : p.sources) cv::circle(ring, cv::Point(int(src.x), int(src.y)), 60, 255, -1);
   for (cv::Point2d src : p.sources) cv::circle(ring, cv::Point(int(src.x), int(src.y)), 10, 0, -1);
   const double near = cv::mean(p.flare_layer, ring)[1], far = cv::mean(p.flare_layer, ~p.source_mask)[1];
-  std::printf("flare near %.5f far %.5f\n", near, far);
   EXPECT_GT(near, 5 * far);
   EXPECT_GT(cv::mean(p.flare_layer, ~p.source_mask)[1], 0.0);
   EXPECT_EQ(p.sources.size(), 3u);
@@ -173,7 +171,9 @@ TEST(IndependentFrames, GhostsLieOnTheLineThroughSourceAndCentre) {
   EXPECT_GT(measured, 2);
   for (const auto& a : f.ghosts)
     for (const auto& b : f.ghosts)
-      if (std::abs(a.k) < std::abs(b.k)) EXPECT_LT(a.radius, b.radius);
+      if (std::abs(a.k) < std::abs(b.k)) {
+        EXPECT_LT(a.radius, b.radius);
+      }
   const fi::GhostFrameSpec c = fi::collinear_sources_spec(4, 1.5);
   ASSERT_EQ(c.sources.size(), 2u);
   const cv::Point2d u = c.sources[0] - c.centre, v = c.sources[1] - c.centre;
@@ -189,7 +189,7 @@ TEST(IndependentFrames, DeterministicBySeedAndMovingObjectCoversFivePercent) {
   s.seed = 32;
   const fi::NightPair c = fi::make_night_pair(s);
   EXPECT_GT(cv::norm(a.gt, c.gt, cv::NORM_INF), 0.01);
-  EXPECT_GT(cv::norm(a.gt, a.flare, cv::NORM_L1) / a.gt.total(), 1e-5);  // independent noise in the two frames
+  EXPECT_GT(cv::norm(a.gt, a.flare, cv::NORM_L1) / double(a.gt.total()), 1e-5);  // independent noise in the two frames
   const double area = double(a.moving_object.area()) / (s.width * s.height);
   EXPECT_GT(area, 0.04);
   EXPECT_LT(area, 0.07);
