@@ -43,7 +43,7 @@ struct NightPairSpec {
   double light_scale = 1.0;       // 1 = a normal night (sky/facades ~20 e-/px, windows 10-90 % of white); 1/16 very dark
   double read_noise_scale = 1.0;  // x SensorModel::read_noise_e (and row noise)
   double shift_x = 0, shift_y = 0;  // px, the flare frame's scene relative to the GT's
-  double rotation_deg = 0;          // about the frame centre, counter-clockwise in a y-down image = positive angle
+  double rotation_deg = 0;          // about the frame centre; positive turns +x towards +y (clockwise as displayed)
   int sources = 3;                  // street lights that clip
   double veiling = 0;  // uniform-ish glare pedestal, in units of the frame's mean scene level: 1 halves contrast
   bool moving_object = false;  // a car (~5 % of the frame) in the flare frame only
@@ -105,7 +105,7 @@ struct GhostFrame {
     int family;   // index into ratios
     double k;
     double radius;  // px, circumradius of the aperture polygon
-    double peak;    // fraction of white, in the brightest channel
+    double peak;    // fraction of white in the brightest tint channel, at the rim (the centre is 0.8 x peak)
   };
   std::vector<Ghost> ghosts;      // on-frame ghosts only
   std::vector<cv::Rect> windows;  // lit windows, identical in GT and flare
