@@ -20,6 +20,7 @@
 
 #include "bench/catalog_bench.h"
 #include "bench/hard_case_bench.h"
+#include "bench/night_bench.h"
 #include "bench/static_floor_bench.h"
 #include "bench/static_decode_bench.h"
 #include "bench/pair_cache.h"
@@ -268,9 +269,11 @@ int main(int argc, char** argv) {
   app.add_option("--static-pairs", static_pairs, "Pairs per --static-size frame (default: 4 up to 1 MP, 2 above)")->check(CLI::Range(1, 200));
   app.add_option("--methods", g_static.method_filter, "Static section: only the methods whose name contains this (e.g. \"default\")");
   app.add_option("--pair-cache", flarerig::bench::pair_cache_dir(), "Keep rendered static-section pairs in this directory (float TIFF) and reuse them");
-  app.add_option("--only", only, "Run one section: static | render | diagnose | floor | decode | hard | catalog | psf | capture | session | ghosts | fusion | synth | shared-catalog")
+  app.add_option("--only", only, "Run one section: static | night | render | diagnose | floor | decode | hard | catalog | psf | capture | session | ghosts | fusion | synth | shared-catalog")
       ->check(CLI::IsMember({"static", "render", "diagnose", "floor", "decode", "catalog", "psf", "capture", "hard", "session", "ghosts", "fusion", "synth", "shared-catalog"}));
   int rows = 1000000, hard_shifts = 50;
+  int night_seeds = 4;
+  app.add_option("--night-seeds", night_seeds, "Scenes per light level, each still, near the limit and moved (--only night)")->check(CLI::Range(1, 100));
   app.add_option("--hard-shifts", hard_shifts, "Random shifts per hard case (--only hard)")->check(CLI::Range(1, 1000));
   std::string hard_case;
   app.add_option("--hard-case", hard_case, "Only the hard cases whose name contains this (--only hard), e.g. \"heavy flare\"");
@@ -305,6 +308,7 @@ int main(int argc, char** argv) {
   if (only == "diagnose") diagnose();
   if (only == "floor") flarerig::bench::static_floor_bench();
   if (only == "decode") flarerig::bench::static_decode_bench(2);
+  if (only.empty() || only == "night") flarerig::bench::night_bench(quick ? 1 : night_seeds);
   if (only.empty() || only == "hard") flarerig::bench::hard_case_bench(quick ? 6 : hard_shifts, hard_case);
   if (only.empty() || only == "psf") flarerig::bench::psf_bench();
   if (only.empty() || only == "ghosts") flarerig::bench::ghost_bench(quick ? 3 : 12, !quick && !skip_24mp);

@@ -1,7 +1,9 @@
 // `flarerig check-static GT FLARE`: did the camera move or the scene change between the two frames?
+#include <cmath>
 #include <cstdio>
 #include <memory>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -19,6 +21,13 @@ struct CheckArgs {
   StaticCheckOptions options;
 };
 
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+// The noise model the fit weighted by: var = read_variance + gain * signal (image units, 1.0 = white).
+nlohmann::json noise_json(const SensorNoise& n) {
+  return {{"read_variance", n.read_variance}, {"gain", n.gain}, {"measured", n.measured}};
+}
+
 nlohmann::json to_json(const StaticCheckResult& r) {
   nlohmann::json regions = nlohmann::json::array();
   for (const auto& b : r.changed_regions) regions.push_back({{"x", b.x}, {"y", b.y}, {"width", b.width}, {"height", b.height}});
@@ -30,6 +39,11 @@ nlohmann::json to_json(const StaticCheckResult& r) {
           {"changed_regions", regions}, {"settings_match", r.settings_match}, {"static", r.is_static},
           {"verdict", to_string(r.verdict)}, {"motion_verdict", to_string(r.motion_verdict)}, {"sigma_px", r.sigma_px},
           {"sigma_rotation_deg", r.sigma_rotation_deg}, {"reason", r.reason}, {"advice", r.advice}, {"tiles_used", r.tiles_used}, {"residual_px", r.residual_px},
+          {"crb_px", finite_or_null(r.crb_px)}, {"crb_rotation_deg", finite_or_null(r.crb_rotation_deg)},
+          {"search", {{"locked", r.search_locked}, {"significance", r.search_significance}}},
+          {"noise", {{"gt", noise_json(r.gt_noise)}, {"flare", noise_json(r.flare_noise)}}},
+          {"band", {{"smooth_sigma", r.band_smooth_sigma}, {"highpass_sigma", r.band_highpass_sigma}}},
+          {"pixels_used", r.pixels_used}, {"signal_fraction", r.signal_fraction},
           {"light_sources", sources}, {"elapsed_ms", r.elapsed_ms}};
 }
 
@@ -52,7 +66,8 @@ int run_check(const CheckArgs& a) {
                 r->dx, r->dy, r->sigma_px, r->rotation_deg, r->scene_change ? "yes" : "no", r->elapsed_ms);
     if (!r->is_static) std::printf("  why: %s\n", r->reason.c_str());
     if (!r->advice.empty()) std::printf("  what to do: %s\n", r->advice.c_str());
-    std::printf("  %zu light sources in the GT, %d tiles agreed (residual %.3f px)\n", r->gt_sources.size(), r->tiles_used, r->residual_px);
+    std::printf("  %zu light sources in the GT; %d of %zu blocks agree (%.2f MP used), bound %s px (Cramer-Rao)\n", r->gt_sources.size(), r->tiles_used,
+                r->tiles.size(), r->pixels_used / 1e6, std::isfinite(r->crb_px) ? fmt::format("{:.4f}", r->crb_px).c_str() : "none");
   }
   return r->verdict == StaticVerdict::Static ? 0 : r->verdict == StaticVerdict::Moved ? 10 : 11;
 }
@@ -76,11 +91,17 @@ void add_check_static_command(CLI::App& app, Action& action) {
   c->add_option("--k-sigma", a->options.k_sigma, "Standard errors between the shift and the limit for a sure verdict")
       ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
   c->add_option("--min-confidence", a->options.min_confidence, "Ignored (the verdict uses sigma now); kept for old scripts")->group("");
-  c->add_option("--upsample", a->options.upsample, "Sub-pixel resolution 1/N px of the DFT refinement (quality knob)")
-      ->capture_default_str()->check(CLI::Range(1, 1000));
-  c->add_option("--tiles", a->options.max_tiles, "Textured tiles refined at full resolution (quality knob)")
-      ->capture_default_str()->check(CLI::Range(1, 256));
-  c->add_option("--tile-size", a->options.tile_size, "Tile side in px (0 = automatic)")->capture_default_str();
+  c->add_option("--max-pixels", a->options.max_pixels,
+                "Pixels the full-resolution fit reads at most, an even subset of its blocks above it (0 = all; quality knob:\n"
+                "the statistical sigma grows as 1/sqrt(pixels), the time with them)")
+      ->capture_default_str()->check(CLI::Range(0LL, 1'000'000'000LL));
+  c->add_option("--block-size", a->options.block_size, "Block side in px of the fit (its robustness and covariance unit; 0 = automatic)")
+      ->capture_default_str()->check(CLI::Range(0, 1024));
+  c->add_flag("!--no-night-bands", a->options.night_bands, "Fit the fine band only (by default wider bands are fitted too when noise limits it)");
+  // Kept so old scripts still run: the pooled fit has no DFT grid or tile count.
+  c->add_option("--upsample", a->options.upsample, "Ignored (kept for old scripts)")->group("");
+  c->add_option("--tiles", a->options.max_tiles, "Ignored (kept for old scripts)")->group("");
+  c->add_option("--tile-size", a->options.tile_size, "Ignored (kept for old scripts); see --block-size")->group("");
   c->callback([&action, a] { action = [a] { return run_check(*a); }; });
 }
 

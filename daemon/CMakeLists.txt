@@ -11,7 +11,7 @@ pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET GLOBAL libpq)
 target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nlohmann_json::nlohmann_json PRIVATE PkgConfig::LIBPQ flarerig_warnings)
 
 add_library(flarerig_analysis STATIC
-  analysis/light_sources.cpp analysis/subpixel_shift.cpp analysis/scene_change.cpp analysis/static_check.cpp analysis/motion_fit.cpp analysis/static_verdict.cpp analysis/reduced_level.cpp analysis/static_check_input.cpp
+  analysis/light_sources.cpp analysis/subpixel_shift.cpp analysis/scene_change.cpp analysis/static_check.cpp analysis/static_verdict.cpp analysis/reduced_level.cpp analysis/static_check_input.cpp analysis/noise_model.cpp analysis/masked_search.cpp analysis/alignment_block.cpp analysis/pooled_alignment.cpp analysis/static_motion.cpp analysis/defocused_blobs.cpp
   analysis/overlay.cpp analysis/psf_similarity.cpp analysis/psf_field.cpp analysis/psf_field_curve.cpp analysis/psf_field_input.cpp analysis/psf_heatmap.cpp
   analysis/ghost_candidates.cpp analysis/ghost_model.cpp analysis/ghost_analysis.cpp analysis/ghost_overlay.cpp analysis/sharpness.cpp
   analysis/view_registration.cpp analysis/layered_registration.cpp analysis/robust_stack.cpp analysis/multiview_fusion.cpp)

@@ -1,5 +1,5 @@
-// Pipeline: masks -> coarse global shift on a reduced level -> sub-pixel shifts on textured tiles at full
-// resolution -> robust fit of translation + rotation -> scene-change cells -> confidence -> verdict (sigma).
+// Pipeline: masks -> global search with a significance test on a reduced level -> the pooled, noise-weighted
+// fit of translation + rotation over every usable full-resolution pixel -> scene-change cells -> verdict (sigma).
 #include "daemon/analysis/static_check.h"
 
 #include <algorithm>
@@ -12,22 +12,21 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "daemon/analysis/defocused_blobs.h"
 #include "daemon/analysis/motion_fit.h"
 #include "daemon/analysis/reduced_level.h"
 #include "daemon/analysis/scene_change.h"
 #include "daemon/analysis/static_check_input.h"
+#include "daemon/analysis/static_motion.h"
 #include "daemon/analysis/static_verdict.h"
-#include "daemon/analysis/subpixel_shift.h"
 #include "drivers/core/image_io.h"
 
 namespace flarerig {
 namespace {
 
-// The reduced level's band-pass (coarse shift, scene change): smooth, so that noise and aliasing of the
-// reduction do not count; the tiles have their own (StaticCheckOptions::smooth_sigma, highpass_sigma).
-constexpr double kCoarseSmooth = 1.0, kCoarseHighpass = 4.0;
-// A median tile correlation below this: the frames are noise-limited in the tiles' band.
-constexpr double kNoiseLimitedPeak = 0.3;
+// The reduced level's smoothing for the scene-change cells: noise and aliasing of the reduction do not count.
+constexpr double kCoarseSmooth = 1.0;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Where the flare frame (moved back by the coarse shift) is clearly brighter than the GT, in regions
 // connected to a GT light source: glare, streaks, ghosts made brighter by the degradation.
@@ -76,32 +75,6 @@ cv::Mat added_light_region(const cv::Mat& gt, const cv::Mat& fl, double dx, doub
   return out;
 }
 
-// Full-resolution window of a reduced-level mask (nearest block), without building the full mask.
-cv::Mat mask_window(const cv::Mat& mask_c, int factor, cv::Rect window) {
-  cv::Mat out(window.size(), CV_8U);
-  for (int y = 0; y < window.height; ++y) {
-    const uchar* in = mask_c.ptr<uchar>(std::min((window.y + y) / factor, mask_c.rows - 1));
-    uchar* o = out.ptr<uchar>(y);
-    for (int x = 0; x < window.width; ++x) o[x] = in[std::min((window.x + x) / factor, mask_c.cols - 1)];
-  }
-  return out;
-}
-
-// Gradient noise at full resolution from a few horizontal strips (the median over strips), so that a
-// 24 MP frame is not smoothed and differentiated whole just to learn its noise level.
-double strip_noise(const cv::Mat& image, double sigma) {
-  // Eight 64 x 512 px strips from top to bottom, their columns spread over the width: enough pixels for a
-  // median absolute gradient on any frame size (0.26 MP whatever the sensor).
-  const int strips = 8, height = std::min(64, image.rows), width = std::min(512, image.cols);
-  std::vector<double> noise;
-  for (int i = 0; i < strips; ++i) {
-    const int y = (image.rows - height) * i / (strips - 1), x = (image.cols - width) * ((3 * i) % strips) / (strips - 1);
-    noise.push_back(gradient_noise(luminance_window(image, cv::Rect(x, y, width, height)), sigma));
-  }
-  std::nth_element(noise.begin(), noise.begin() + strips / 2, noise.end());
-  return noise[strips / 2];
-}
-
 // Every length of the result from the pixels of the frames given to full-resolution pixels (reduce > 1:
 // the frames were decoded at 1/reduce), before the verdict compares them with the limits.
 void to_full_resolution(StaticCheckResult& r, MotionFit& motion, std::vector<LightSource> sources, int reduce) {
@@ -117,6 +90,7 @@ void to_full_resolution(StaticCheckResult& r, MotionFit& motion, std::vector<Lig
   r.dx *= u;
   r.dy *= u;
   r.residual_px *= u;
+  r.crb_px *= u;
   motion.tx *= u;
   motion.ty *= u;
   motion.residual *= u;
@@ -189,183 +163,109 @@ Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const
   }
   const int sat_margin_c = (static_cast<int>(std::lround(4 * scale)) + 2 + factor - 1) / factor;
   const cv::Mat gt_sat_c = saturation_mask(gt_level.max, 0.98, sat_margin_c), fl_sat_c = saturation_mask(fl_level.max, 0.98, sat_margin_c);
-  const cv::Mat gt_region_c = flare_region_mask(gt_c.size(), sources_c, 10 * scale / factor, 3.0);
+  // Flare comes from the sources that clip (street lights, lamps): a lit window at half of white is scene,
+  // and masking a disc around every bright window would leave a bright city nothing to align.
+  std::vector<LightSource> flaring_c, flaring;
+  for (size_t i = 0; i < sources_c.size(); ++i)
+    if (gt_sources[i].saturated) {
+      flaring_c.push_back(sources_c[i]);
+      flaring.push_back(gt_sources[i]);
+    }
+  const cv::Mat gt_region_c = flare_region_mask(gt_c.size(), flaring_c, 10 * scale / factor, 3.0);
 
-  // Very noisy night frames: smooth more before taking gradients.
-  // 1. Coarse global shift on the reduced level (the whole shift range, any size up to ~1/4 frame). Both
-  //    frames get the same mask, so the mask itself carries no shift.
+  // 1. Global search on the reduced level (any shift up to ~1/4 frame): masked NCC, each frame masked by
+  //    its own clipping and the region around the GT's sources, with a significance test. No significant
+  //    peak: the frame holds too little structure to search; the fit then starts from zero (a tripod).
   const cv::Mat coarse_mask = gt_sat_c | fl_sat_c | gt_region_c;
-  const double sigma_c = kCoarseSmooth;
-  // A frame clipped (nearly) everywhere has nothing left to align: no measurement, and the advice says why.
   const double flare_clipped = cv::countNonZero(fl_level.mean >= 0.98) / static_cast<double>(fl_c.total());
+  // A frame clipped (nearly) everywhere has nothing left to align: no measurement, and the advice says why.
   if (flare_clipped > 0.5 && cv::countNonZero(coarse_mask) >= 0.99 * static_cast<double>(coarse_mask.total())) {
     r.flare_mask = cv::Mat(gt_img.size(), CV_8U, cv::Scalar(255));
     VerdictEvidence none;
-    none.motion.sigma_tx = none.motion.sigma_ty = none.motion.sigma_theta = none.motion.sigma_translation = std::numeric_limits<double>::infinity();
+    none.motion.sigma_tx = none.motion.sigma_ty = none.motion.sigma_theta = none.motion.sigma_translation = kInf;
     none.flare_clipped_fraction = flare_clipped;
+    r.crb_px = r.crb_rotation_deg = kInf;
     to_full_resolution(r, none.motion, gt_sources, reduce);
     decide_verdict(r, o, none, gt_settings, flare_settings);
     r.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return r;
   }
-  const cv::Mat sa_c = structure_image(gt_c, coarse_mask, sigma_c, gradient_noise(gt_c, sigma_c), kCoarseHighpass);
-  const cv::Mat sb_c = structure_image(fl_c, coarse_mask, sigma_c, gradient_noise(fl_c, sigma_c), kCoarseHighpass);
-  ShiftEstimate coarse = estimate_shift(sa_c, sb_c, 10, std::min(gt_c.cols, gt_c.rows) / 4);
-  if (!coarse.valid)
-    return fail(ErrorCode::BadInput, "no common structure between the frames (all dark, or a different scene)");
-  // A weak coarse peak (flare over most of the frame leaves little structure on the reduced level) is no
-  // measurement of the shift: the tiles then search around zero over a wider window, and if they find
-  // nothing either the verdict is undetermined (sigma infinite), never an error.
-  const bool coarse_found = coarse.peak >= 0.02;
-  if (!coarse_found) coarse = ShiftEstimate{0, 0, coarse.peak, 0.0, true};  // peak ratio 0: no coarse uniqueness to judge
-  const int tile_search = coarse_found ? 3 + factor : 4 * (3 + factor);
-  const cv::Point2d global(coarse.dx * factor, coarse.dy * factor);
-  const cv::Point offset(static_cast<int>(std::lround(global.x)), static_cast<int>(std::lround(global.y)));
+  {  // A frame without any structure at all (flat, or a different exposure of nothing) is bad input.
+    cv::Scalar m, sd;
+    cv::meanStdDev(gt_c, m, sd, coarse_mask == 0);
+    if (!(sd[0] > 1e-5 * (std::abs(m[0]) + 1e-6))) return fail(ErrorCode::BadInput, "no common structure between the frames (the GT is flat)");
+  }
+  // Defocused blobs off the sources (ghosts, bokeh) are in both frames but move against the scene: never
+  // read the camera's motion from them.
+  const cv::Mat blobs_c = defocused_blob_mask(gt_c, gt_sat_c | gt_region_c);
+  const CoarseMotion coarse = estimate_coarse_motion(gt_c, fl_c, (gt_sat_c | gt_region_c | blobs_c) == 0, (fl_sat_c | gt_region_c | blobs_c) == 0);
+  r.search_significance = coarse.search.significance;
+  r.search_locked = coarse.locked;
 
-  // One ignore mask in scene (GT) coordinates: GT clipping, the region around the GT sources, the light
-  // the flare frame adds around them (glare, streaks, brighter ghosts), and the flare frame's clipping
-  // moved back by the coarse shift. The flare frame gets the same mask moved forward.
+  // 2. One ignore mask in scene (GT) coordinates: GT clipping, the region around the GT sources, the light
+  //    the flare frame adds around them (glare, streaks, brighter ghosts), and the flare frame's clipping
+  //    moved back by the coarse shift.
   auto translate = [](const cv::Mat& m, double dx, double dy) {
     cv::Mat out;
     const cv::Mat t = (cv::Mat_<double>(2, 3) << 1, 0, dx, 0, 1, dy);
     cv::warpAffine(m, out, t, m.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
     return out;
   };
-  const cv::Mat added = added_light_region(gt_c, fl_c, coarse.dx, coarse.dy, gt_sources, factor);
-  const cv::Mat gt_ign_c = gt_sat_c | gt_region_c | added | translate(fl_sat_c, -coarse.dx, -coarse.dy);
-  const cv::Mat fl_ign_c = translate(gt_ign_c, coarse.dx, coarse.dy);
-  if (factor == 1) r.flare_mask = gt_ign_c.clone();
-  else cv::resize(gt_ign_c, r.flare_mask, gt_img.size(), 0, 0, cv::INTER_NEAREST);
+  const cv::Mat added = added_light_region(gt_c, fl_c, coarse.shift.x, coarse.shift.y, flaring, factor);
+  // The scene-change cells get it without the defocused blobs: a car's smooth body is a blob too, and its
+  // moving is exactly what they must see (the motion fit must not read it, which is what the blobs are for).
+  const cv::Mat scene_ign_c = gt_sat_c | gt_region_c | added | translate(fl_sat_c, -coarse.shift.x, -coarse.shift.y);
+  const cv::Mat gt_ign_c = scene_ign_c | blobs_c;
+  const cv::Mat fl_ign_c = translate(scene_ign_c, coarse.shift.x, coarse.shift.y);
+  if (factor == 1) r.flare_mask = scene_ign_c.clone();
+  else cv::resize(scene_ign_c, r.flare_mask, gt_img.size(), 0, 0, cv::INTER_NEAREST);
 
-  // 2. Textured tiles at full resolution, one per cell of a grid, refined around the coarse shift.
-  const int tile = o.tile_size > 0 ? o.tile_size : (std::max(gt_img.cols, gt_img.rows) > 1024 ? 192 : 128);
-  const int cells = std::max(2, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(o.max_tiles)))));
-  const int margin = 8;
-  std::vector<TileShift> tiles;
-  cv::Mat tex;  // texture score on the reduced level is enough to choose tiles
-  {
-    cv::Mat gx, gy;
-    cv::Sobel(gt_c, gx, CV_32F, 1, 0);
-    cv::Sobel(gt_c, gy, CV_32F, 0, 1);
-    tex = gx.mul(gx) + gy.mul(gy);
-    tex.setTo(0, gt_ign_c);
+  // 3. The motion from every usable pixel at full resolution, weighted by the sensor noise.
+  const FineMotion fine = estimate_fine_motion(gt_img, flare_img, gt_ign_c, factor, coarse.shift * factor, coarse.theta, coarse.locked, o);
+  const PooledAlignment& fit = fine.fit;
+  r.gt_noise = fine.gt_noise;
+  r.flare_noise = fine.flare_noise;
+  r.band_smooth_sigma = fine.band.smooth_sigma;
+  r.band_highpass_sigma = fine.band.highpass_sigma;
+  MotionFit motion;
+  if (fit.valid) {
+    motion.tx = fit.tx;
+    motion.ty = fit.ty;
+    motion.theta = fit.theta;
+    motion.sigma_tx = fit.sigma_tx;
+    motion.sigma_ty = fit.sigma_ty;
+    motion.sigma_theta = fit.sigma_theta;
+    motion.sigma_translation = fit.sigma_translation;
+    motion.inliers = fit.blocks_used;
+    r.crb_px = fit.crb_translation;
+    r.crb_rotation_deg = fit.crb_theta * 180.0 / std::numbers::pi;
+    r.signal_fraction = fit.signal_fraction;
+    r.pixels_used = fit.pixels_used;
+  } else {  // no measurement: the search's answer (or zero), with no uncertainty to claim
+    motion.tx = coarse.shift.x * factor;
+    motion.ty = coarse.shift.y * factor;
+    motion.sigma_tx = motion.sigma_ty = motion.sigma_theta = motion.sigma_translation = kInf;
+    r.crb_px = r.crb_rotation_deg = kInf;
   }
-  const cv::Rect frame(0, 0, gt_img.cols, gt_img.rows);
-  std::vector<cv::Rect> chosen;  // one tile per cell (cells without texture outside the mask have none)
-  for (int cy = 0; cy < cells; ++cy)
-    for (int cx = 0; cx < cells; ++cx) {
-      const cv::Rect cell(cx * gt_img.cols / cells, cy * gt_img.rows / cells, gt_img.cols / cells, gt_img.rows / cells);
-      double best = 0;
-      cv::Rect best_tile;
-      const int stride = std::max(16, tile / 4);
-      for (int y = cell.y; y + tile <= cell.y + cell.height + tile / 2; y += stride)
-        for (int x = cell.x; x + tile <= cell.x + cell.width + tile / 2; x += stride) {
-          cv::Rect t(x, y, tile, tile);
-          cv::Rect padded(t.x - margin, t.y - margin, t.width + 2 * margin, t.height + 2 * margin);
-          if ((padded & frame) != padded || ((padded + offset) & frame) != padded + offset) continue;
-          cv::Rect tc(t.x / factor, t.y / factor, std::max(1, t.width / factor), std::max(1, t.height / factor));
-          tc &= cv::Rect(0, 0, tex.cols, tex.rows);
-          const double score = cv::sum(tex(tc))[0] * (1.0 - cv::countNonZero(gt_ign_c(tc)) / static_cast<double>(tc.area()));
-          if (score > best) { best = score; best_tile = t; }
-        }
-      if (best > 0) chosen.push_back(best_tile);
-    }
-  // The chosen tiles at full resolution, in parallel (each is independent; the results keep cell order),
-  // in the tiles' band (smooth, highpass); the gradient noise of that band from a few full-resolution strips.
-  auto measure_tiles = [&](double smooth, double highpass) {
-    const double noise_gt = factor == 1 ? gradient_noise(gt_c, smooth) : strip_noise(gt_img, smooth);
-    const double noise_fl = factor == 1 ? gradient_noise(fl_c, smooth) : strip_noise(flare_img, smooth);
-    std::vector<ShiftEstimate> out(chosen.size());
-    cv::parallel_for_(cv::Range(0, static_cast<int>(chosen.size())), [&](const cv::Range& range) {
-      for (int i = range.start; i < range.end; ++i) {
-        const cv::Rect& t = chosen[static_cast<size_t>(i)];
-        const cv::Rect padded(t.x - margin, t.y - margin, tile + 2 * margin, tile + 2 * margin), crop(margin, margin, tile, tile);
-        // The flare frame's mask is the GT's moved by the integer offset: the same window of it.
-        const cv::Mat ignore = mask_window(gt_ign_c, factor, padded);
-        const cv::Mat sa = structure_image(luminance_window(gt_img, padded), ignore, smooth, noise_gt, highpass)(crop).clone();
-        const cv::Mat sb = structure_image(luminance_window(flare_img, padded + offset), ignore, smooth, noise_fl, highpass)(crop).clone();
-        out[static_cast<size_t>(i)] = estimate_shift(sa, sb, o.upsample, tile_search);
-      }
-    });
-    return out;
-  };
-  // Tile shifts -> TileShift list and r.tiles; then the motion fit: translation + rotation about the frame
-  // centre when enough tiles agree.
-  const cv::Point2d centre((gt_img.cols - 1) / 2.0, (gt_img.rows - 1) / 2.0);
-  auto fit_tiles = [&](const std::vector<ShiftEstimate>& estimates, std::vector<TileMeasurement>& measured) {
-    tiles.clear();
-    measured.clear();
-    for (size_t i = 0; i < chosen.size(); ++i) {
-      const cv::Rect& best_tile = chosen[i];
-      const ShiftEstimate& e = estimates[i];
-      if (!e.valid || e.peak < 0.05) {
-        measured.push_back({best_tile, {}, e.valid ? e.peak : 0.0, TileVerdict::NoPeak});
-        continue;
-      }
-      measured.push_back({best_tile, cv::Point2d(offset.x + e.dx, offset.y + e.dy), e.peak, TileVerdict::Used});
-      tiles.push_back({cv::Point2d(best_tile.x + tile / 2.0 - 0.5, best_tile.y + tile / 2.0 - 0.5),
-                       cv::Point2d(offset.x + e.dx, offset.y + e.dy), std::min(e.peak, 0.995) / (1.0 - std::min(e.peak, 0.995))});
-    }
-    MotionFit m;
-    if (tiles.size() >= 4) {
-      m = fit_motion(tiles, centre, true);
-    } else if (!tiles.empty()) {
-      m = fit_motion(tiles, centre, false);
-    } else {  // nothing measured at full resolution: the coarse shift, with no uncertainty to claim
-      m.tx = global.x;
-      m.ty = global.y;
-      m.sigma_tx = m.sigma_ty = m.sigma_theta = m.sigma_translation = std::numeric_limits<double>::infinity();
-    }
-    return m;
-  };
-  const std::vector<ShiftEstimate> fine_estimates = measure_tiles(o.smooth_sigma, o.highpass_sigma);
-  MotionFit motion = fit_tiles(fine_estimates, r.tiles);
-  // The fine band's extra frequencies can be noise: few photons (the median tile correlation below 0.3,
-  // where the advice says "longer exposure"; the few-photon hard case: error 0.13 -> 0.27 px, a false
-  // reject), or halved contrast under veiling glare (the tiles scatter: rotation +-0.005 deg). Then the
-  // tiles are measured again in the smooth band and the tighter of the two fits is kept.
-  const bool fine = o.smooth_sigma != kCoarseSmooth || o.highpass_sigma != kCoarseHighpass;
-  if (fine) {
-    std::vector<double> peaks;
-    for (const auto& e : fine_estimates) if (e.valid) peaks.push_back(e.peak);
-    double median_peak = 0;
-    if (!peaks.empty()) {
-      std::nth_element(peaks.begin(), peaks.begin() + static_cast<long>(peaks.size() / 2), peaks.end());
-      median_peak = peaks[peaks.size() / 2];
-    }
-    const double sigma_rot_deg = motion.sigma_theta * 180.0 / std::numbers::pi;
-    if (median_peak < kNoiseLimitedPeak || !(motion.sigma_translation < 0.1 * o.max_shift_px) || !(sigma_rot_deg < 0.25 * o.max_rotation_deg)) {
-      std::vector<TileMeasurement> smooth_tiles;
-      std::vector<TileShift> fine_tiles = tiles;
-      MotionFit smooth = fit_tiles(measure_tiles(kCoarseSmooth, kCoarseHighpass), smooth_tiles);
-      const bool noise_limited = median_peak < kNoiseLimitedPeak;
-      if (noise_limited || (smooth.sigma_translation <= motion.sigma_translation && smooth.sigma_theta <= motion.sigma_theta)) {
-        motion = smooth;
-        r.tiles = std::move(smooth_tiles);
-      } else {
-        tiles = std::move(fine_tiles);
-      }
-    }
-  }
-
-  if (!coarse_found && tiles.empty())  // neither level found common structure: no measurement to speak of
-    return fail(ErrorCode::BadInput, "no common structure between the frames (all dark, flat, or a different scene)");
-
   r.dx = motion.tx;
   r.dy = motion.ty;
   r.rotation_deg = motion.theta * 180.0 / std::numbers::pi;
-  r.tiles_used = motion.inliers;
-  for (size_t i = 0, k = 0; i < r.tiles.size(); ++i) {  // the measured tiles, in the order `tiles` has them
-    if (r.tiles[i].verdict == TileVerdict::NoPeak) continue;
-    if (k < motion.inlier.size() && !motion.inlier[k]) r.tiles[i].verdict = TileVerdict::Outlier;
-    ++k;
+  double sq = 0;
+  for (const auto& b : fit.blocks) {
+    const bool used = b.robust_weight >= 0.5;
+    const cv::Point2d at(b.rect.x + b.rect.width / 2.0 - (gt_img.cols - 1) / 2.0, b.rect.y + b.rect.height / 2.0 - (gt_img.rows - 1) / 2.0);
+    const cv::Point2d expected(motion.tx - motion.theta * at.y, motion.ty + motion.theta * at.x);
+    r.tiles.push_back({b.rect, b.shift, b.signal_fraction,
+                       used ? TileVerdict::Used : b.robust_weight > 0 || b.signal_fraction > 0.05 ? TileVerdict::Outlier : TileVerdict::NoPeak});
+    r.tiles_used += used;
+    if (used) sq += (b.shift.x - expected.x) * (b.shift.x - expected.x) + (b.shift.y - expected.y) * (b.shift.y - expected.y);
   }
-  r.residual_px = motion.residual;
+  r.residual_px = r.tiles_used > 0 ? std::sqrt(sq / r.tiles_used) : 0.0;
 
   // 4. Scene change: structure that differs outside the flare region after alignment.
   if (o.detect_scene_change) {
-    SceneChangeInput in{gt_c, fl_c, gt_ign_c, fl_ign_c, r.dx / factor, r.dy / factor, motion.theta, sigma_c, 16, {}, {}};
-    for (const auto& s : gt_sources) {
+    SceneChangeInput in{gt_c, fl_c, scene_ign_c, fl_ign_c, r.dx / factor, r.dy / factor, motion.theta, kCoarseSmooth, 16, {}, {}};
+    for (const auto& s : flaring) {
       in.sources.emplace_back(s.x_px / factor, s.y_px / factor);
       in.halo_radius.push_back(2.5 * (10 * scale + 3.0 * std::sqrt(s.area_px)) / factor);  // 2.5x the flare mask
     }
@@ -376,23 +276,22 @@ Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const
       r.changed_regions.emplace_back(box.x * factor, box.y * factor, box.width * factor, box.height * factor);
   }
 
-  // 5. Confidence: correlation quality, agreement of the tiles, uniqueness of the peak.
-  const double agreement = tiles.empty() ? 0.3 : std::exp(-motion.residual / 0.05);
-  const double coverage = std::min(1.0, motion.inliers / 6.0);
-  const double uniqueness = std::clamp((coarse.peak_ratio - 1.0) / 0.5, 0.0, 1.0);
-  const double strength = std::clamp(coarse.peak / 0.3, 0.0, 1.0);
-  r.confidence = std::clamp(agreement * (0.4 + 0.6 * coverage) * (0.5 + 0.5 * uniqueness) * (0.5 + 0.5 * strength), 0.0, 1.0);
+  // 5. Confidence (reported, not gating): how far the search's peak stands out, how many blocks agree,
+  //    how much of their gradient energy is signal.
+  const double strength = std::clamp((coarse.search.significance - o.min_significance) / (2 * o.min_significance), 0.0, 1.0);
+  const double coverage = std::min(1.0, fit.blocks_used / 12.0);
+  const double uniqueness = std::clamp((coarse.search.peak_ratio - 1.0) / 0.5, 0.0, 1.0);
+  r.confidence = fit.valid ? std::clamp((0.4 + 0.6 * strength) * (0.4 + 0.6 * coverage) * (0.5 + 0.5 * uniqueness) *
+                                            (0.3 + 0.7 * r.signal_fraction), 0.0, 1.0)
+                           : 0.0;
 
   // 6. Verdict: the motion's uncertainty interval against the limits.
-  VerdictEvidence evidence{motion, tiles.size() >= 4, coarse.peak_ratio, 0.0, flare_clipped};
-  {
-    std::vector<double> peaks;
-    for (const auto& t : r.tiles) if (t.verdict != TileVerdict::NoPeak) peaks.push_back(t.peak);
-    if (!peaks.empty()) {
-      std::nth_element(peaks.begin(), peaks.begin() + static_cast<long>(peaks.size() / 2), peaks.end());
-      evidence.median_tile_peak = peaks[peaks.size() / 2];
-    }
-  }
+  VerdictEvidence evidence{motion, fit.valid && std::isfinite(fit.sigma_theta), coarse.locked ? coarse.search.peak_ratio : 0.0,
+                           r.signal_fraction, flare_clipped};
+  evidence.search_locked = coarse.locked;
+  evidence.noise_limited = fine.noise_limited;
+  evidence.crb_px = r.crb_px;
+  evidence.floor_px = fine.floor_px * reduce;
   to_full_resolution(r, evidence.motion, gt_sources, reduce);
   decide_verdict(r, o, evidence, gt_settings, flare_settings);
   r.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 
 #include "daemon/analysis/light_sources.h"
+#include "daemon/analysis/noise_model.h"
 #include "drivers/core/error.h"
 #include "drivers/core/frame.h"
 
@@ -25,19 +26,31 @@ struct StaticCheckOptions {
   double k_sigma = 2.0;
   double sigma_floor_px = 0.015;
   double min_confidence = 0.3;  // no longer part of the verdict (kept so old plans still read); see k_sigma
-  // Quality knobs (the bench varies them): DFT upsampling factor, tiles, coarse level size.
-  int upsample = 100;
-  int max_tiles = 16;
-  int tile_size = 0;          // 0: 128 px up to 1024 px frames, 192 px above
-  int coarse_max_side = 512;  // the reduced level's longer side at most (1024 before #13 part 2: 4x the work, same error)
-  // The tiles' band-pass (full resolution): pre-smoothing before the gradients, minus a blur of
-  // highpass_sigma so glare halos do not count. No pre-smoothing and 1.5 px since #13 part 2 (1.0 and
-  // 4.0 before): an oil film's PSF is asymmetric, its halo moves "the image" by 0.03-0.05 px at
-  // 0.05-0.15 cycles/px and not at all in its core's band (0.15-0.25), which the fine band reads;
-  // 24 MP clean GT -> oil error 0.039 -> 0.013 px (docs/static-check.md, "The lens-change floor").
-  // The reduced level (coarse shift, masks, scene change) keeps 1.0 and 4.0.
+  // Quality knobs (the bench varies them). The motion is fitted over every usable pixel (docs/static-check.md,
+  // "The estimator"): max_pixels caps the pixels the full-resolution fit reads (an even subset of its blocks
+  // above it; 0 = all), block_size is the fit's block (0: 64 px up to 4 MP, 128 px above), the unit of its
+  // robustness check and of its covariance.
+  long long max_pixels = 8'000'000;
+  int block_size = 0;
+  // The fine band the fit reads first: pre-smoothing before the gradients, minus a blur of highpass_sigma so
+  // glare halos do not count. No pre-smoothing and 1.5 px (#13 part 2): an oil film's PSF is asymmetric, its
+  // halo moves "the image" by 0.03-0.05 px at 0.05-0.15 cycles/px and not at all in its core's band
+  // (0.15-0.25), which this band reads. When the statistics, not that floor, limit the measurement (night
+  // frames), wider bands (1/3 px, 2/5 px) are fitted too and the smallest sigma is kept.
   double smooth_sigma = 0.0;
   double highpass_sigma = 1.5;
+  bool night_bands = true;  // false: the fine band only (the bench measures each band so)
+  // The global search's peak must stand this many robust standard deviations above its correlation
+  // surface to count; below it the frame holds too little structure to search and the fit starts from zero.
+  double min_significance = 7.0;
+  // The sensor's noise when known (a sensor-calibration session, or the camera's ISO); unset (measured =
+  // false): each frame's own noise is measured from its pixels.
+  SensorNoise sensor_noise;
+  // Kept so old plans and scripts still read; the pooled fit has no DFT grid or tile count.
+  int upsample = 100;
+  int max_tiles = 16;
+  int tile_size = 0;
+  int coarse_max_side = 512;  // the reduced level's longer side at most (masks, sources, search, scene change)
   bool detect_scene_change = true;
 };
 
@@ -55,10 +68,10 @@ enum class StaticVerdict {
 
 const char* to_string(StaticVerdict verdict);  // "static", "moved", "undetermined"
 
-struct TileMeasurement {
+struct TileMeasurement {  // one block of the pooled fit
   cv::Rect rect;          // GT pixel coordinates
   cv::Point2d shift;      // flare relative to GT, px (zero when NoPeak)
-  double peak = 0;        // correlation peak height
+  double peak = 0;        // share of the block's gradient energy that is signal (0..1)
   TileVerdict verdict = TileVerdict::Used;
 };
 
@@ -72,11 +85,21 @@ struct StaticCheckResult {
   bool is_static = false;         // verdict == Static
   double sigma_px = 0;            // standard error of the translation (larger axis), px
   double sigma_rotation_deg = 0;  // standard error of the rotation
+  // The Cramer-Rao bound of the shift (larger axis) and of the rotation over the pixels the fit used, from
+  // the same noise weights (DESIGN.md: 1 / sqrt(sum (dI/dx)^2 / (var_GT + var_flare))); +inf: no information.
+  double crb_px = 0;
+  double crb_rotation_deg = 0;
+  double search_significance = 0; // of the global search's peak (>= min_significance: it locked)
+  bool search_locked = false;
+  SensorNoise gt_noise, flare_noise;  // the noise models the fit weighted by
+  double signal_fraction = 0;     // median block: share of the band's gradient energy that is signal
+  long long pixels_used = 0;
+  double band_smooth_sigma = 0, band_highpass_sigma = 0;  // the band of the answer
   std::string reason;             // why it is moved or undetermined ("" when static)
   std::string advice;             // what to do when undetermined ("" otherwise)
-  int tiles_used = 0;             // tiles with verdict Used
-  std::vector<TileMeasurement> tiles;  // every tile tried, with its own shift and verdict
-  double residual_px = 0;         // RMS of tile shifts about the fitted motion
+  int tiles_used = 0;             // blocks with verdict Used
+  std::vector<TileMeasurement> tiles;  // every block fitted, with its own shift and verdict
+  double residual_px = 0;         // RMS of the used blocks' own shifts about the fitted motion
   double changed_fraction = 0;    // of the compared (non-flare) area
   std::vector<cv::Rect> changed_regions;  // GT pixel coordinates
   std::vector<LightSource> gt_sources;

@@ -28,7 +28,7 @@ const char* to_string(StaticVerdict v) {
 
 void decide_verdict(StaticCheckResult& r, const StaticCheckOptions& o, const VerdictEvidence& e,
                     const ExposureSettings* gt_settings, const ExposureSettings* flare_settings) {
-  const double floor = o.sigma_floor_px;
+  const double floor = e.floor_px >= 0 ? e.floor_px : o.sigma_floor_px;
   r.sigma_px = std::hypot(e.motion.sigma_translation, floor);
   // Rotation about the centre: the floor spread over the tiles' lever arm would be a guess; the
   // statistical error alone (the floor is common to all tiles: a shift, not a rotation).
@@ -48,8 +48,10 @@ void decide_verdict(StaticCheckResult& r, const StaticCheckOptions& o, const Ver
       add(open, fmt::format("shift {} is within {:g} sigma of the {:g} px limit", shift_text, k, o.max_shift_px));
     else if (e.flare_clipped_fraction > 0.5)
       add(open, fmt::format("no measurement: the flare frame is clipped over {:.0f} % of its area", 100 * e.flare_clipped_fraction));
+    else if (!e.search_locked || e.noise_limited)
+      add(open, "no measurement: the frames hold too little structure above their noise to measure the shift");
     else
-      add(open, "too few textured tiles to measure the shift's uncertainty");
+      add(open, "too few textured blocks outside the flare to measure the shift's uncertainty");
   }
   const std::string rot_text = fmt::format("{:.4f} +- {:.4f} deg", std::abs(r.rotation_deg), r.sigma_rotation_deg);
   if (by_rotation == StaticVerdict::Moved) add(moved, fmt::format("camera rotated {} (limit {:g})", rot_text, o.max_rotation_deg));
@@ -74,13 +76,20 @@ void decide_verdict(StaticCheckResult& r, const StaticCheckOptions& o, const Ver
       r.advice = fmt::format("expose shorter: the flare frame is clipped over {:.0f} % of its area, which leaves too little to align; "
                              "retake the GT and the flare shot at the shorter exposure (their settings must match)",
                              100 * e.flare_clipped_fraction);
+    else if (!std::isfinite(r.sigma_px) && (!e.search_locked || e.noise_limited))
+      r.advice = "use a longer exposure (more light per pixel) or aim at more texture: the frames are mostly noise, "
+                 "so no shift can be measured; then retake the GT and the flare shot at the new settings";
     else if (e.motion.inliers < 6)
-      r.advice = fmt::format("put more texture in frame: only {} textured tiles outside the flare carry the measurement "
+      r.advice = fmt::format("put more texture in frame: only {} textured blocks outside the flare carry the measurement "
                              "(aim at facades, trees, pavement; keep the flare off most of the frame); then retake the flare shot",
                              e.motion.inliers);
     else if (e.median_tile_peak < 0.3)
-      r.advice = fmt::format("use a longer exposure (more light per pixel): the tile correlations are noise-limited "
-                             "(median peak {:.2f}); then retake the flare shot", e.median_tile_peak);
+      r.advice = e.crb_px > 0 && std::isfinite(e.crb_px)
+                     ? fmt::format("use a longer exposure (more light per pixel): the frames are noise-limited (median block {:.0f} % "
+                                   "signal; the shift cannot be measured better than +-{:.3f} px at this light); then retake the "
+                                   "GT and the flare shot at the new settings", 100 * e.median_tile_peak, e.crb_px)
+                     : fmt::format("use a longer exposure (more light per pixel): the frames are noise-limited (median block "
+                                   "{:.0f} % signal); then retake the flare shot", 100 * e.median_tile_peak);
     else if (ambiguous)
       r.advice = "include structure that does not repeat (the window grid aliases); then retake the flare shot";
     else

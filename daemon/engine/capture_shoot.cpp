@@ -1,5 +1,6 @@
 // The capture kind's shooting steps: the shot is durable on disk before its step exists, and its row,
 // pair, event and the advanced cursor commit in one transaction (a crash leaves the step to be shot again).
+#include <cmath>
 #include <algorithm>
 #include <future>
 
@@ -167,6 +168,7 @@ Result<Step> CaptureKind::shoot_flare() {
                         {"rotation_deg", r.rotation_deg}, {"confidence", r.confidence}, {"scene_change", r.scene_change},
                         {"reason", verdict->reason}, {"same_motion_again", next_for_count.same_motion_rejects > 1},
                         {"verdict", to_string(r.verdict)}, {"sigma_px", r.sigma_px}, {"advice", r.advice},
+                        {"crb_px", std::isfinite(r.crb_px) ? nlohmann::json(r.crb_px) : nlohmann::json(nullptr)},
                         {"light_sources", pending_sources.size()}});
       st.log.emplace_back("shot", nlohmann::json{{"capture_id", c.pending_capture_id}, {"pair_id", *p}, {"kind", "flare"},
                                                  {"verdict", pair.verdict}, {"reason", pair.reason}});

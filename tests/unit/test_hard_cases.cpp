@@ -84,9 +84,10 @@ TEST_P(HardCases, NeverTheWrongSureVerdictAndSigmaCoversTheError) {
     ASSERT_TRUE(r) << sim::hard_case_name(c) << ": " << r.error().message;
     const std::string what = sim::hard_case_name(c) + " at (" + std::to_string(shot.dx) + ", " + std::to_string(shot.dy) + "): " +
                              to_string(r->motion_verdict) + " " + r->reason;
-    if (!std::isfinite(r->sigma_px) && c == sim::HardCase::HeavyFlare) {
-      // Known limit (bench/RESULTS.md): some heavy-flare frames are clipped (nearly) everywhere. No
-      // measurement is undetermined with the reason and advice, never a sure verdict and never an error.
+    if (!std::isfinite(r->sigma_px) && (c == sim::HardCase::HeavyFlare || c == sim::HardCase::FewPhotons)) {
+      // Known limits (bench/RESULTS.md): some heavy-flare frames are clipped (nearly) everywhere; in the
+      // few-photon frame (~5 e- facades at 512x512, halos over most of it) no band holds more structure than
+      // noise. No measurement is undetermined with the reason and advice, never a sure verdict, never an error.
       EXPECT_EQ(r->verdict, StaticVerdict::Undetermined) << what;
       EXPECT_FALSE(r->advice.empty()) << what;
       continue;
