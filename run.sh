@@ -31,10 +31,15 @@ install_missing() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}"
 }
 
+# What the demo runs (scripts/demo.sh calls nothing else from build/bin): a first `./run.sh demo` builds
+# these two and their libraries, not the unit tests, benches and sims that `test` and `bench` build.
+demo_targets=(flarerig flarerigd)
+
+# build [TARGET...]: every target when none is named.
 build() {
   install_missing
   cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE="${BUILD_TYPE:-RelWithDebInfo}" ${CMAKE_ARGS:-} >/dev/null
-  cmake --build build -j"$(nproc)"
+  if [ $# -eq 0 ]; then cmake --build build -j"$(nproc)"; else cmake --build build -j"$(nproc)" --target "$@"; fi
 }
 
 # The unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer (own build dir); the integration
@@ -99,11 +104,11 @@ fuzz() {
 usage() {
   cat <<TXT
 usage: ./run.sh demo|test|bench|build|fuzz [--seconds S]|test-sanitized-all|test-cluster
-  demo   build, then run a scripted capture on the simulated rig into a temporary dataset root
+  demo   build flarerig and flarerigd (only what the demo runs), then run a scripted capture on the simulated rig into a temporary dataset root
   test   build, then run every unit and integration test (ctest), then the unit tests under ASan + UBSan
          (less the long repetitions: see test-sanitized-all)
   bench  build, then print the speed-against-error tables (see bench/RESULTS.md)
-  build  install missing Debian packages and build into build/bin/
+  build  install missing Debian packages and build everything into build/bin/
   fuzz   build the libFuzzer targets (fuzz/, clang, build-fuzz/) and run each for S seconds (default 60)
   test-sanitized-all  every unit test under ASan + UBSan (build-asan/), the long repetitions that test leaves
          out included: the three crash matrices, every PSF fit, the synth determinism runs, every fusion case
@@ -115,7 +120,7 @@ TXT
 cmd="${1:-}"; shift || true
 case "$cmd" in
   build) build ;;
-  demo)  build; exec scripts/demo.sh "$@" ;;
+  demo)  build "${demo_targets[@]}"; exec scripts/demo.sh "$@" ;;
   test)  build; (cd build && ctest --output-on-failure -j"$(nproc)" "$@"); sanitized_tests ;;
   bench) build; exec scripts/bench.sh "$@" ;;
   fuzz)  fuzz "$@" ;;

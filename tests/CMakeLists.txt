@@ -44,5 +44,9 @@ set_tests_properties(ptpip_integration PROPERTIES TIMEOUT 300)
 add_test(NAME web_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/run.sh $<TARGET_FILE_DIR:flarerigd> ${CMAKE_BINARY_DIR}/test-artifacts)
 set_tests_properties(web_integration PROPERTIES TIMEOUT 300)
 
+# `./run.sh demo` builds only what scripts/demo.sh runs (ninja's command list for the demo's targets).
+add_test(NAME run_sh_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_sh_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(run_sh_integration PROPERTIES TIMEOUT 60)
+
 add_test(NAME socket_access_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/socket_access_test.sh $<TARGET_FILE_DIR:flarerig>)
 set_tests_properties(socket_access_integration PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
