@@ -69,6 +69,7 @@ Result<Rig> make_sim_rig(const SimRigOptions& so) {
   sim::SimCameraOptions o;
   o.faults = *faults;
   o.capture_ms = so.capture_ms;
+  o.state_file = so.state_file;
   Rig rig;
   if (so.plate) {
     // The sim plate stands in front of the sim camera: what the plate driver lights and moves shows up in frames.

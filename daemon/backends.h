@@ -1,6 +1,7 @@
 // The one place that knows every backend: fills a DeviceRegistry with the real drivers and the sims,
 // and assembles a whole rig (camera + plate + the operator's hands) from one description.
 #pragma once
+#include <filesystem>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -33,6 +34,7 @@ struct SimRigOptions {
   std::string faults;        // "bump@3,disconnect@5", see sim::parse_faults
   bool plate = true;         // the sim plate stands in front of the sim camera (calibration runs)
   int capture_ms = 0;        // how long a sim capture takes (a real body: exposure + readout + download)
+  std::filesystem::path state_file;  // the sim camera's shot count and pose across restarts (flarerigd: ROOT/.sim/camera.txt)
 };
 
 // The sim rig, built here and nowhere else: flarerigd --sim / --camera sim, flarerig calibrate --sim,

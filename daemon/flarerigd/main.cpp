@@ -56,7 +56,7 @@ int main(int argc, char** argv) {
   app.add_option("--allow-group", allow_group, "Also serve the members of this group (a shared lab machine): the socket becomes mode 0660 "
                                               "in GROUP. Without it only this user (and root) may connect; others are refused with a message");
   app.add_flag("--sim", sim, "Use the simulated rig (sim camera and sim lens)");
-  app.add_option("--sim-faults", sim_faults, "Faults for --sim, e.g. bump@3,disconnect@5 (shot numbers count captures)");
+  app.add_option("--sim-faults", sim_faults, "Faults for --sim, e.g. bump@3,disconnect@5 (shot numbers count the sim camera's captures on this dataset root, across restarts)");
   app.add_option("--sim-size", size, "Sim frame size WxH");
   app.add_option("--sim-seed", seed, "Sim scene seed");
   app.add_option("--sim-capture-ms", capture_ms, "How long a sim capture takes, ms (a real body: exposure + readout + download)");
@@ -131,6 +131,8 @@ int main(int argc, char** argv) {
   so.seed = seed;
   so.faults = sim_faults;
   so.capture_ms = capture_ms;
+  // The sim camera's world survives a restart like the session does: a fault fires once per dataset.
+  so.state_file = std::filesystem::path(root) / ".sim" / "camera.txt";
   auto rig = make_rig(sim ? "sim" : camera_spec, plate_spec, so);
   if (!rig) { spdlog::error("{}", rig.error().message); return rig.error().code == ErrorCode::BadInput ? 2 : 1; }
   if (rig->plate) {

@@ -2,6 +2,8 @@
 #include "mocks/sim/sim_camera.h"
 
 #include <chrono>
+#include <fstream>
+#include <optional>
 #include <thread>
 
 #include <charconv>
@@ -79,6 +81,36 @@ SimCamera::SimCamera(std::shared_ptr<SimWorld> world, SimCameraOptions options)
   settings_.aperture_f = 8.0;
   settings_.focal_length_mm = 35.0;
   settings_.white_balance = "daylight";
+  load_state();
+}
+
+// One line, "flarerig-sim-camera 1 SHOTS DX DY ROT": a missing or unreadable file is a fresh camera.
+void SimCamera::load_state() {
+  if (options_.state_file.empty()) return;
+  std::ifstream in(options_.state_file);
+  std::string magic;
+  int version = 0, shots = 0;
+  Pose pose;
+  if (in >> magic >> version >> shots >> pose.dx >> pose.dy >> pose.rotation_deg && magic == "flarerig-sim-camera" && version == 1 && shots >= 0) {
+    shots_ = shots;
+    pose_ = pose;
+  }
+}
+
+// Written (temp + rename) when a shot number is taken, before the shot can fail or the process die: a
+// fault that fired stays fired.
+void SimCamera::save_state() const {
+  if (options_.state_file.empty()) return;
+  std::error_code ec;
+  std::filesystem::create_directories(options_.state_file.parent_path(), ec);
+  const auto tmp = std::filesystem::path(options_.state_file.string() + ".tmp");
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out.precision(17);
+    out << "flarerig-sim-camera 1 " << shots_ << ' ' << pose_.dx << ' ' << pose_.dy << ' ' << pose_.rotation_deg << '\n';
+    if (!out) return;
+  }
+  std::filesystem::rename(tmp, options_.state_file, ec);
 }
 
 Status SimCamera::open() {
@@ -146,20 +178,24 @@ Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
   }
   const int shot = ++shots_;
   SceneFaults faults;
+  std::optional<Error> failed;
   for (const auto& f : options_.faults) {
-    if (f.at_shot != shot) continue;
+    if (f.at_shot != shot || failed) continue;
     switch (f.kind) {
       case ScheduledFault::Kind::Bump: pose_ = f.bump; break;
       case ScheduledFault::Kind::MovingObject: faults.moving_object = true; break;
       case ScheduledFault::Kind::Flicker: faults.source_flicker = f.flicker; break;
-      case ScheduledFault::Kind::DroppedFrame: return fail(ErrorCode::Io, "sim camera dropped frame " + std::to_string(shot), true);
+      case ScheduledFault::Kind::DroppedFrame: failed = Error{ErrorCode::Io, "sim camera dropped frame " + std::to_string(shot), true}; break;
       case ScheduledFault::Kind::Disconnect:
         disconnected_ = true;
         open_ = false;
-        return fail(ErrorCode::Disconnected, "sim camera disconnected during shot " + std::to_string(shot), true);
+        failed = Error{ErrorCode::Disconnected, "sim camera disconnected during shot " + std::to_string(shot), true};
+        break;
       case ScheduledFault::Kind::Blur: break;  // applied to the rendered image below
     }
   }
+  save_state();
+  if (failed) return std::unexpected(*failed);
   faults.pose = pose_;
   double blur_px = 0;
   for (const auto& f : options_.faults)

@@ -1,5 +1,6 @@
 // The simulated camera: renders the sim world through the current lens state, with injected faults.
 #pragma once
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <memory>
@@ -40,6 +41,10 @@ struct SimCameraOptions {
   std::function<std::vector<LightSource>()> extra_sources;
   // How long a capture takes (exposure + readout + download of a real body); an Interrupt ends the wait.
   int capture_ms = 0;
+  // Where the camera keeps its world across restarts (flarerigd: ROOT/.sim/camera.txt): how many shots it
+  // has taken — so a fault scheduled at shot N fires once per dataset, not once per process — and its pose
+  // (a bumped tripod stays bumped). Empty: a fresh camera every time (tests, flarerig demo).
+  std::filesystem::path state_file;
 };
 
 class SimCamera : public Camera {
@@ -71,6 +76,8 @@ class SimCamera : public Camera {
   bool disconnected_ = false;
   int shots_ = 0;
   std::string psf_key() const;
+  void load_state();
+  void save_state() const;
   std::map<std::string, PsfSet> psf_cache_;
   std::map<std::string, std::unique_ptr<FieldPsf>> field_cache_;
 };

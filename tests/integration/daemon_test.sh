@@ -104,6 +104,29 @@ check "bump: a second GT was shot, 4 accepted pairs" "[ \"\$(sql $r \"SELECT cou
 check "bump: the rejected shot is kept as rejected" "[ \"\$(sql $r \"SELECT count(*) FROM capture WHERE status='rejected'\")\" = 1 ]"
 stop_daemon
 
+# 4b. The sim camera's world survives a restart (ROOT/.sim/camera.txt): SIGKILL after a bump and its regt
+# (the new GT shot with the camera where the bump left it), restart — the bump neither fires again nor
+# comes undone, so every shot after the regt pairs with the new GT.
+r=$work/bump-restart
+start_daemon "$r" --sim-faults bump@3
+F session start --operator ana --scenes 1 --degradations 1 --shots 3 > /dev/null
+F confirm > /dev/null; F confirm > /dev/null
+for _ in $(seq 200); do [ "$(F status --json | jq -r .prompt.kind)" = degrade ] && break; sleep 0.05; done
+F confirm --degradation oil > /dev/null
+for _ in $(seq 400); do [ "$(F status --json | jq -r .prompt.kind)" = rejected ] && break; sleep 0.05; done
+F regt > /dev/null; F confirm > /dev/null; F confirm > /dev/null
+for _ in $(seq 200); do [ "$(F status --json | jq -r .prompt.kind)" = degrade ] && break; sleep 0.05; done
+rejected_before=$(sql "$r" "SELECT count(*) FROM pair WHERE verdict = 'rejected'")
+kill -9 "$daemon"; wait "$daemon" 2>/dev/null; daemon=
+start_daemon "$r" --sim-faults bump@3
+drive "$r"; rc=$?
+check "sim restart: the bump fired once, the restart kept it: no rejection after the restart, 3 accepted pairs" \
+  "[ $rc -eq 0 ] && [ $rejected_before -eq 1 ] && [ \"\$(sql $r \"SELECT count(*) FROM pair WHERE verdict = 'rejected'\")\" = 1 ] && [ \"\$(sql $r \"SELECT count(*) FROM pair WHERE verdict = 'accepted'\")\" = 3 ]"
+check "sim restart: the camera's state file counts every capture and keeps the bumped pose" \
+  "read -r magic v shots dx dy rot < $r/.sim/camera.txt && [ \$shots -eq \$(sql $r 'SELECT count(*) FROM capture') ] && [ \$dx = 2.5 ] && [ \$dy = -1.5 ]"
+check "sim restart: the state file is not a stray file to verify" "'$bin/flarerig' catalog verify --root '$r' > /dev/null"
+stop_daemon
+
 # 5. A disconnect suspends; resume shoots the same step again.
 r=$work/disc
 start_daemon "$r" --sim-faults disconnect@3
