@@ -36,7 +36,7 @@ class SessionRun {
   bool handle(const nlohmann::json& event);
   Result<bool> drain();
   Status refresh();
-  Result<Outcome> ask(const std::string& question, const std::vector<std::string>& allowed, std::string& answer);
+  Result<Outcome> ask(const std::string& question, const std::vector<std::string>& allowed, std::string& answer, const std::string& enter = "");
   Result<Outcome> answer_prompt();
   Status follow_to_current_state();
   int leave();
@@ -85,16 +85,18 @@ Status SessionRun::refresh() {
   return {};
 }
 
-// Asks until the answer is one of `allowed` (any answer when empty; "" picks allowed[0]). Events keep
-// printing meanwhile; if one shows the prompt was answered elsewhere or went away, the question is dropped.
-Result<SessionRun::Outcome> SessionRun::ask(const std::string& question, const std::vector<std::string>& allowed, std::string& answer) {
+// Asks until the answer is one of `allowed` (any answer when empty; "" picks `enter`, else allowed[0]).
+// Events keep printing meanwhile; if one shows the prompt was answered elsewhere or went away, the question
+// is dropped.
+Result<SessionRun::Outcome> SessionRun::ask(const std::string& question, const std::vector<std::string>& allowed, std::string& answer,
+                                            const std::string& enter) {
   open_question_ = question;
   std::printf("%s", question.c_str());
   std::fflush(stdout);
   for (;;) {
     if (auto line = input_.take()) {
       if (!input_is_terminal_) std::printf("%s\n", line->c_str());  // a terminal echoes what is typed; a pipe does not
-      if (line->empty() && !allowed.empty()) *line = allowed.front();
+      if (line->empty() && !allowed.empty()) *line = enter.empty() ? allowed.front() : enter;
       if (allowed.empty() || std::find(allowed.begin(), allowed.end(), *line) != allowed.end()) {
         open_question_.clear();
         answer = *line;
@@ -133,23 +135,38 @@ Result<SessionRun::Outcome> SessionRun::ask(const std::string& question, const s
   }
 }
 
-// The pending prompt's questions, then the request that answers it.
+// "regt, skip or retake [regt]: " — the prompt's own answers in its order, its recommendation in brackets.
+std::string choice_question(const std::vector<std::string>& options, const std::string& enter) {
+  std::string q = "  ";
+  for (std::size_t i = 0; i < options.size(); ++i) q += (i == 0 ? "" : i + 1 == options.size() ? " or " : ", ") + options[i];
+  return q + " [" + enter + "]: ";
+}
+
+// The pending prompt's questions, then the request that answers it. What Enter picks is what the prompt
+// recommends (its "default", or the kind of the degradation it asks to apply again).
 Result<SessionRun::Outcome> SessionRun::answer_prompt() {
-  const std::string kind = status_["prompt"].value("kind", "");
+  const nlohmann::json& prompt = status_["prompt"];
+  const std::string kind = prompt.value("kind", "");
   std::string a, b;
   Result<nlohmann::json> reply = nlohmann::json();
-  auto asked = [&](const std::string& q, const std::vector<std::string>& allowed, std::string& out) -> Result<bool> {
-    auto o = ask(q, allowed, out);
+  auto asked = [&](const std::string& q, const std::vector<std::string>& allowed, std::string& out, const std::string& enter = "") -> Result<bool> {
+    auto o = ask(q, allowed, out, enter);
     if (!o) return std::unexpected(o.error());
     return *o == Outcome::Answered;
   };
   Result<bool> ok = true;
   if (kind == "degrade") {
-    if ((ok = asked("  degradation kind (oil, dust, fingerprint, scratch, other) [oil]: ", {"oil", "dust", "fingerprint", "scratch", "other"}, a)) && *ok &&
-        (ok = asked("  note: ", {}, b)) && *ok)
+    const std::string enter = prompt.value("degradation", "oil");
+    if ((ok = asked("  degradation kind (oil, dust, fingerprint, scratch, other) [" + enter + "]: ", {"oil", "dust", "fingerprint", "scratch", "other"}, a, enter)) && *ok &&
+        (ok = asked(prompt.value("again", false) ? "  note (this application): " : "  note: ", {}, b)) && *ok)
       reply = client_.call("confirm", {{"degradation", a}, {"note", b}});
   } else if (kind == "rejected" || kind == "undetermined") {
-    if ((ok = asked("  retake, skip or regt [retake]: ", {"retake", "skip", "regt"}, a)) && *ok) reply = client_.call(a);
+    std::vector<std::string> options;
+    for (const auto& o : prompt.value("options", nlohmann::json::array()))
+      if (o.is_string() && (o == "retake" || o == "skip" || o == "regt")) options.push_back(o.get<std::string>());
+    if (options.empty()) options = {"retake", "skip", "regt"};
+    const std::string enter = prompt.value("default", options.front());
+    if ((ok = asked(choice_question(options, enter), options, a, enter)) && *ok) reply = client_.call(a);
   } else if (kind == "fault" || kind == "paused") {
     if ((ok = asked("  Enter to resume, or type abort: ", {"resume", "abort"}, a)) && *ok) {
       if (a == "resume") reply = client_.call("resume");

@@ -176,6 +176,9 @@ Result<Step> CaptureKind::confirm(const nlohmann::json& params) {
     case Phase::Degrade: {
       const bool again = next.degradation_id != 0;
       const std::string kind = again && kind_param->empty() ? next.degradation_kind : *kind_param;
+      if (again && kind != next.degradation_kind)  // the pairs shot so far are of this kind: it is the same degradation, applied again
+        return fail(ErrorCode::BadInput, fmt::format("degradation {} is {}: apply the {} again and confirm (or confirm --degradation {})",
+                                                     next.degradation + 1, next.degradation_kind, next.degradation_kind, next.degradation_kind));
       if (!valid_kind(kind))
         return fail(ErrorCode::BadInput, kind.empty() ? "say what you applied: confirm with a degradation kind (oil, dust, fingerprint, scratch, other)"
                                                       : "unknown degradation kind '" + kind + "' (oil, dust, fingerprint, scratch, other)");

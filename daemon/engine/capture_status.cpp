@@ -31,20 +31,20 @@ nlohmann::json CaptureKind::prompt(EngineState state, const std::string& fault) 
                                  "really moved, so a retake cannot pair with this GT. regt = re-clean and re-shoot the GT (the shots "
                                  "so far stay paired with the old one); skip = go on without this shot.",
                                  cursor_.shot + 1, plan_.shots, d, cursor_.last_reject_dx, cursor_.last_reject_dy)},
-            {"options", {"regt", "skip", "retake"}}, {"camera_moved", true}};
+            {"options", {"regt", "skip", "retake"}}, {"default", "regt"}, {"camera_moved", true}};
   if (cursor_.awaiting_decision && cursor_.undetermined)
     return {{"kind", "undetermined"},
             {"text", fmt::format("Shot {}/{} of degradation {}: the static check could not tell whether the camera moved ({}). {}. "
                                  "retake = shoot it again; skip = go on without it; regt = re-clean and re-shoot the GT.",
                                  cursor_.shot + 1, plan_.shots, d, cursor_.rejected_reason,
                                  cursor_.advice.empty() ? std::string("Retake it") : cursor_.advice)},
-            {"options", {"retake", "skip", "regt"}}, {"advice", cursor_.advice}};
+            {"options", {"retake", "skip", "regt"}}, {"default", "retake"}, {"advice", cursor_.advice}};
   if (cursor_.awaiting_decision)
     return {{"kind", "rejected"},
             {"text", fmt::format("Shot {}/{} of degradation {} was rejected: {}. retake = shoot it again; skip = go on without it; "
                                  "regt = re-clean and re-shoot the GT (the camera moved: later shots need a new GT).",
                                  cursor_.shot + 1, plan_.shots, d, cursor_.rejected_reason)},
-            {"options", {"retake", "skip", "regt"}}};
+            {"options", {"retake", "skip", "regt"}}, {"default", "retake"}};
   switch (cursor_.phase) {
     case Phase::Clean:
       return {{"kind", "clean"},
@@ -59,7 +59,7 @@ nlohmann::json CaptureKind::prompt(EngineState state, const std::string& fault) 
       if (cursor_.degradation_id != 0)
         return {{"kind", "degrade"},
                 {"text", fmt::format("Scene {}: apply the {} degradation {} again (the GT was re-shot), then confirm.", s, cursor_.degradation_kind, d)},
-                {"options", {"confirm"}}};
+                {"options", {"confirm"}}, {"degradation", cursor_.degradation_kind}, {"again", true}};
       return {{"kind", "degrade"},
               {"text", fmt::format("Scene {}: degradation {}/{}: smear oil, dust, a fingerprint or a scratch on the protective glass; "
                                    "confirm with its kind and a note (confirm --degradation oil --note \"...\").", s, d, plan_.degradations)},

@@ -165,6 +165,23 @@ F abort > /dev/null; rc=$?
 check "abort without --reason (optional): the session ends aborted" "[ $rc -eq 0 ] && [ \"\$(sql $r 'SELECT status FROM session ORDER BY id DESC LIMIT 1')\" = aborted ]"
 stop_daemon
 
+# 6b. The prompts' defaults are their recommendations, answered from a pipe: a rejected shot's Enter is
+# retake; after the same motion again ("a retake cannot pair with this GT") Enter is regt; after the regt,
+# "apply the dust degradation 1 again" refuses oil (the pairs so far are dust) and takes Enter as dust.
+# The summary counts the two rejections (2.9xx px, apart by noise) as one cause.
+r=$work/defaults
+start_daemon "$r" --sim-faults bump@2
+{ printf '\n\ndust\nfirst smear\n'; printf '\n\n\n\n'; printf 'oil\nwrong\n\ndust again\n'; } |
+  env -u XDG_RUNTIME_DIR timeout 120 "$bin/flarerig" --socket "$sock" session run --operator ana --scenes 1 --degradations 1 --shots 1 > "$work/defaults.txt" 2>&1; rc=$?
+check "session run defaults: finished after the bump on Enters" "[ $rc -eq 0 ] && grep -q 'all 1 scene(s) done' '$work/defaults.txt'"
+check "session run defaults: a first rejection offers [retake], the same motion again [regt]" \
+  "grep -q 'retake, skip or regt \[retake\]: ' '$work/defaults.txt' && grep -q 'regt, skip or retake \[regt\]: ' '$work/defaults.txt'"
+check "session run defaults: Enter answered retake, then regt (2 GTs; 1 retake, 1 regt logged)" \
+  "[ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='gt'\")/\$(sql $r \"SELECT count(*) FROM event WHERE kind='retake'\")/\$(sql $r \"SELECT count(*) FROM event WHERE kind='regt'\")\" = 2/1/1 ]"
+check "session run defaults: the re-applied degradation offers [dust], refuses oil with the reason, Enter keeps dust" \
+  "grep -q 'degradation kind (oil, dust, fingerprint, scratch, other) \[dust\]: ' '$work/defaults.txt' && grep -q 'degradation 1 is dust: apply the dust again' '$work/defaults.txt' && [ \"\$(sql $r \"SELECT group_concat(kind) FROM degradation\")\" = dust ] && [ \"\$(sql $r \"SELECT count(*) FROM pair WHERE verdict='accepted'\")\" = 1 ]"
+stop_daemon
+
 # 7. Crash safety: SIGKILL at 12 points, restart, finish, count.
 planned=4  # 1 scene x 2 degradations x 2 shots
 for point in shot-downloaded:1 shot-downloaded:3 shot-linked:1 shot-linked:2 shot-linked:4 shot-hashed:3 \
