@@ -2,6 +2,7 @@
 // end a summary counted from the catalogue (accepted / rejected with reasons, worst shift, bytes, next step).
 #include <fmt/format.h>
 
+#include "daemon/catalog/rejection_cause.h"
 #include "daemon/engine/capture_kind.h"
 
 namespace flarerig {
@@ -85,9 +86,8 @@ nlohmann::json CaptureKind::summary() const {
       const std::string verdict = pairs->column_text(0);
       out[verdict] = out[verdict].get<int>() + 1;
       if (verdict == "rejected") {
-        std::string reason = pairs->column_text(1);
-        if (const auto cut = reason.find_first_of(";("); cut != std::string::npos) reason = reason.substr(0, cut);  // the kind, not the numbers
-        out["rejected_reasons"][reason] = out["rejected_reasons"].value(reason, 0) + 1;
+        const std::string cause = rejection_cause(pairs->column_text(1));  // the cause, not the numbers
+        out["rejected_reasons"][cause] = out["rejected_reasons"].value(cause, 0) + 1;
       } else {
         out["worst_accepted_shift_px"] = std::max(out["worst_accepted_shift_px"].get<double>(), pairs->column_double(2));
       }

@@ -11,6 +11,7 @@
 #include <openssl/evp.h>
 
 #include "daemon/catalog/queries.h"
+#include "daemon/catalog/rejection_cause.h"
 
 namespace flarerig {
 namespace {
@@ -120,11 +121,8 @@ Result<std::string> session_report_html(Catalog& catalog, RowId session_id, Thum
       worst = std::max(worst, shift);
     } else {
       ++rejected;
-      std::string reason = p.value("reason", "");
-      // The kind, not the numbers ("camera moved 2.893 +- 0.012 px (limit 0.25); ..." -> "camera moved").
-      if (const auto cut = reason.find_first_of(";(0123456789"); cut != std::string::npos) reason = reason.substr(0, cut);
-      while (!reason.empty() && (reason.back() == ' ' || reason.back() == ':' || reason.back() == ',')) reason.pop_back();
-      reasons[reason.empty() ? "(no reason recorded)" : reason]++;
+      // The cause, not the numbers ("camera moved 2.893 +- 0.012 px (limit 0.25)" -> "camera moved").
+      reasons[rejection_cause(p.value("reason", ""))]++;
     }
   }
 

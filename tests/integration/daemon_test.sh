@@ -180,6 +180,7 @@ check "session run defaults: Enter answered retake, then regt (2 GTs; 1 retake, 
   "[ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='gt'\")/\$(sql $r \"SELECT count(*) FROM event WHERE kind='retake'\")/\$(sql $r \"SELECT count(*) FROM event WHERE kind='regt'\")\" = 2/1/1 ]"
 check "session run defaults: the re-applied degradation offers [dust], refuses oil with the reason, Enter keeps dust" \
   "grep -q 'degradation kind (oil, dust, fingerprint, scratch, other) \[dust\]: ' '$work/defaults.txt' && grep -q 'degradation 1 is dust: apply the dust again' '$work/defaults.txt' && [ \"\$(sql $r \"SELECT group_concat(kind) FROM degradation\")\" = dust ] && [ \"\$(sql $r \"SELECT count(*) FROM pair WHERE verdict='accepted'\")\" = 1 ]"
+check "the summary groups the two rejections by cause, not by their decimals" "grep -q '^  rejected 2x: camera moved\$' '$work/defaults.txt'"
 stop_daemon
 
 # 7. Crash safety: SIGKILL at 12 points, restart, finish, count.
