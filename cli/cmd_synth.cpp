@@ -1,7 +1,11 @@
 // `flarerig synth`: synthetic flare pairs the paper's way (variants base, r, rp, mr, mrp), and --preview.
+#include <atomic>
 #include <cstdio>
 #include <memory>
 #include <regex>
+
+#include <signal.h>
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -55,6 +59,16 @@ Result<synth::SynthOptions> to_options(const SynthArgs& a) {
   return o;
 }
 
+std::atomic<bool> g_stop{false};
+
+// Ctrl-C: the pair being made is finished (its meta, written last, marks it complete), then the run stops
+// and says how far it got; a second Ctrl-C stops at once (SA_RESETHAND).
+void on_interrupt(int) {
+  g_stop.store(true);
+  const char msg[] = "\nsynth: stopping after the pair being made (Ctrl-C again stops at once)\n";
+  [[maybe_unused]] const auto n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
+}
+
 int run_synth_command(const SynthArgs& a) {
   // Required unless a subcommand (merge) runs instead, so CLI11 cannot enforce them.
   std::vector<std::string> missing;
@@ -75,8 +89,20 @@ int run_synth_command(const SynthArgs& a) {
     return 0;
   }
   if (a.count < 1) return report_error({ErrorCode::BadInput, "--count N is required (N >= 1)", false});
+  struct sigaction sa{};
+  sa.sa_handler = on_interrupt;
+  sa.sa_flags = SA_RESETHAND;
+  sigemptyset(&sa.sa_mask);
+  ::sigaction(SIGINT, &sa, nullptr);
+  o->stop = &g_stop;
   auto r = synth::run_synth(*o);
   if (!r) return report_error(r.error());
+  if (r->interrupted) {
+    std::fprintf(stderr, "synth interrupted: %d of %d pair(s) complete in %s (%d written by this run). Run the same command again to resume: "
+                         "complete pairs are kept, the rest are made, then manifest.json is written.\n",
+                 r->complete, r->total, a.out.c_str(), r->written);
+    return 130;
+  }
   const double floor_s = r->decode_seconds + r->encode_seconds;
   if (a.json) {
     nlohmann::json skipped = nlohmann::json::array();

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <poll.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include "cli/commands.h"
@@ -204,7 +205,7 @@ int SessionRun::leave() {
 
 int SessionRun::run(nlohmann::json status) {
   status_ = std::move(status);
-  std::printf("flarerig session run: Enter answers the prompt; Ctrl-D leaves (the daemon keeps the session).\n");
+  std::printf("flarerig session run: Enter answers the prompt; Ctrl-D or Ctrl-C leaves (the daemon keeps the session).\n");
   std::fflush(stdout);
   for (;;) {
     auto changed = drain();
@@ -238,6 +239,30 @@ int SessionRun::run(nlohmann::json status) {
 
 }  // namespace
 
+// Ctrl-C leaves the operator loop, not the session: flarerigd goes on (it finishes the shots under way
+// and waits at the next prompt). The words are made before the handler is installed; the handler only
+// write()s them and exits, so it is safe wherever the loop was blocked.
+static std::string g_interrupt_words;
+
+static void on_interrupt(int) {
+  [[maybe_unused]] const auto n = ::write(STDOUT_FILENO, g_interrupt_words.data(), g_interrupt_words.size());
+  ::_exit(130);
+}
+
+static void leave_on_interrupt(const DaemonAddress& daemon) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // what was printed is out before the handler _exit()s
+  const std::string socket = resolve_socket(daemon);
+  const std::string f = socket.empty() || socket == resolve_socket({}) ? "flarerig" : "flarerig --socket " + socket;
+  g_interrupt_words = "\n^C: session run stops here; the session goes on in flarerigd (it finishes the shots under way, then waits at the next prompt).\n"
+                      "  " + f + " pause            pause after this series (pause --now: at once)\n"
+                      "  " + f + " abort --reason R end the session (its shots are kept)\n"
+                      "  " + f + " session run --attach   answer its prompts again\n";
+  struct sigaction sa{};
+  sa.sa_handler = on_interrupt;
+  sigemptyset(&sa.sa_mask);
+  ::sigaction(SIGINT, &sa, nullptr);
+}
+
 int run_session_interactive(const DaemonAddress& daemon, const std::optional<nlohmann::json>& plan) {
   auto client = DaemonClient::connect(daemon);
   if (!client) return report_error(client.error());
@@ -249,6 +274,7 @@ int run_session_interactive(const DaemonAddress& daemon, const std::optional<nlo
     status = client->call("start", {{"plan", *plan}});
     if (!status) return report_error(status.error());
   }
+  leave_on_interrupt(daemon);
   return SessionRun(*client, *events).run(*status);
 }
 

@@ -72,10 +72,20 @@ Result<SynthReport> run_synth(const SynthOptions& o) {
   for (size_t k = static_cast<size_t>(o.shard_index); k < static_cast<size_t>(o.count); k += static_cast<size_t>(o.shard_count)) mine.push_back(k);
   nlohmann::json items = nlohmann::json::array();
   const int total = static_cast<int>(mine.size());
-  for (size_t k : mine) {
+  report.total = total;
+  for (size_t i = 0; i < mine.size(); ++i) {
+    const size_t k = mine[i];
     const std::string name = item_name(k);
-    items.push_back(name);
     const fs::path meta_path = o.out / "meta" / (name + ".json");
+    if (o.stop && o.stop->load()) {  // interrupted: count what is complete (a re-run resumes there), no manifest
+      report.interrupted = true;
+      report.complete = report.written + report.already_complete;
+      for (size_t j = i; j < mine.size(); ++j) report.complete += fs::exists(o.out / "meta" / (item_name(mine[j]) + ".json")) ? 1 : 0;
+      if (o.progress) std::fprintf(stderr, "\n");
+      report.seconds = since(start);
+      return report;
+    }
+    items.push_back(name);
     if (fs::exists(meta_path)) {  // meta is written last: an item with its meta is complete
       ++report.already_complete;
       continue;
@@ -100,6 +110,7 @@ Result<SynthReport> run_synth(const SynthOptions& o) {
       last_print = Clock::now();
     }
   }
+  report.complete = total;
   report.seconds = since(start);
   report.decode_seconds = ctx.decode_seconds();
   report.compose_seconds = ctx.compose_seconds();

@@ -1,6 +1,7 @@
 // `flarerig synth`: N pairs from backgrounds + flare templates into input/ gt/ flare/ mask/ meta/ and
 // manifest.json; sharded (item k in shard k mod N), resumable, every random draw from (seed, k).
 #pragma once
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -31,6 +32,7 @@ struct SynthOptions {
   std::optional<double> share_radius_px;     // mrp: --share-radius (reference px)
   std::optional<std::int64_t> calibration;   // mrp: the radius from this calibration run of `root`
   std::filesystem::path root;                // dataset root for --calibration (default: a catalog:ROOT template source)
+  const std::atomic<bool>* stop = nullptr;   // set (e.g. by SIGINT): stop after the pair being made, write no manifest
 };
 
 struct SynthReport {
@@ -40,6 +42,8 @@ struct SynthReport {
   double decode_seconds = 0, encode_seconds = 0, compose_seconds = 0;  // backgrounds in + outputs out = the I/O floor
   double template_seconds = 0;  // fetching templates (file decode + hash for folders and catalogues, rendering for sim)
   std::filesystem::path manifest;
+  bool interrupted = false;  // stopped by options.stop: `complete` of `total` items are complete, no manifest written
+  int complete = 0, total = 0;
 };
 
 // Errors (before any item is written): BadInput (empty folder, a catalogue without accepted pairs, size larger than the backgrounds, a

@@ -183,6 +183,18 @@ check "session run defaults: the re-applied degradation offers [dust], refuses o
 check "the summary groups the two rejections by cause, not by their decimals" "grep -q '^  rejected 2x: camera moved\$' '$work/defaults.txt'"
 stop_daemon
 
+# 6c. Ctrl-C in session run leaves the loop, not the session: it says the session goes on in flarerigd
+# and how to pause, abort or attach again; exit 130; the daemon still has the session.
+r=$work/ctrlc
+start_daemon "$r"
+{ printf '\n\n'; sleep 8; } |
+  env -u XDG_RUNTIME_DIR timeout --preserve-status -s INT 4 "$bin/flarerig" --socket "$sock" session run --operator ana --scenes 1 --degradations 1 --shots 2 > "$work/ctrlc.txt" 2>&1; rc=$?
+check "session run Ctrl-C: exit 130, the session goes on in flarerigd, pause / abort / attach named with the socket" \
+  "[ $rc -eq 130 ] && grep -q 'the session goes on in flarerigd' '$work/ctrlc.txt' && grep -q -- \"flarerig --socket $sock pause\" '$work/ctrlc.txt' && grep -q -- 'abort --reason R' '$work/ctrlc.txt' && grep -q -- 'session run --attach' '$work/ctrlc.txt'"
+check "session run Ctrl-C: the daemon kept the session (at the degrade prompt, GT shot)" \
+  "[ \"\$(F status --json | jq -r .prompt.kind)\" = degrade ] && [ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='gt'\")\" = 1 ]"
+stop_daemon
+
 # 7. Crash safety: SIGKILL at 12 points, restart, finish, count.
 planned=4  # 1 scene x 2 degradations x 2 shots
 for point in shot-downloaded:1 shot-downloaded:3 shot-linked:1 shot-linked:2 shot-linked:4 shot-hashed:3 \
