@@ -29,12 +29,14 @@ int run_view_export(Catalog& cat, const ExportArgs& a) {
   if (!r) return report_error(r.error());
   if (a.json) {
     std::printf("%s\n", nlohmann::json{{"sequence", r->sequence_id}, {"views", r->views}, {"focal_px", r->focal_px ? nlohmann::json(*r->focal_px) : nlohmann::json(nullptr)},
-                                       {"note", r->note}}.dump(2).c_str());
+                                       {"note", r->note}, {"script", r->script.empty() ? nlohmann::json(nullptr) : nlohmann::json(r->script.string())}}.dump(2).c_str());
   } else {
     std::printf("exported view sequence %lld: %d view(s) to %s/images", static_cast<long long>(r->sequence_id), r->views, a.out.c_str());
     if (r->focal_px) std::printf(", %s with f = %.2f px", a.layout == "colmap" ? "cameras.txt" : "transforms.json", *r->focal_px);
     std::printf("\n");
     if (!r->note.empty()) std::printf("note: %s\n", r->note.c_str());
+    if (!r->script.empty())
+      std::printf("reconstruct: sh %s   (COLMAP on the CPU with the flags a slider sequence needs; docs/reflective.md)\n", r->script.c_str());
   }
   return 0;
 }
@@ -153,8 +155,9 @@ void add_dataset_commands(CLI::App& app, Action& action) {
              "  flarerig export --catalog postgresql://flarerig@labdb/flarerig --files /shared/flarerig-files \\\n"
              "      --degradation oil --min-sources 6 --since 2026-12-01 --out oil-december/\n\n"
              "A multi-view sequence for reconstruction (the accepted views, 8-bit sRGB, in view order):\n"
-             "  flarerig export --root R --out O --layout colmap      # then: colmap feature_extractor --image_path O/images\n"
-             "      --ImageReader.camera_model SIMPLE_PINHOLE --ImageReader.camera_params \"f,cx,cy\" (the values in O/cameras.txt)\n"
+             "  flarerig export --root R --out O --layout colmap      # images/, cameras.txt and run_colmap.sh; then:\n"
+             "  sh O/run_colmap.sh                                    # COLMAP (CPU) with the exported intrinsics kept fixed and the\n"
+             "      initial-pair angle a slider's short baseline needs (2 deg; COLMAP's default 16 finds no initial pair)\n"
              "  flarerig export --root R --out O --layout nerfstudio  # transforms.json: intrinsics + the slider's nominal poses;\n"
              "      or ns-process-data images --data O/images to let COLMAP find the poses");
   ex->callback([&action, e] { action = [e] { return run_export(*e); }; });

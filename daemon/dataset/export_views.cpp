@@ -28,6 +28,39 @@ Status write_text(const fs::path& path, const std::string& text) {
   return {};
 }
 
+// run_colmap.sh: COLMAP 3.8 on the CPU with the flags a slider sequence needs (tests/integration/colmap_test.sh
+// runs this script). COLMAP's defaults fail on it ("No good initial image pair found"): the baseline is
+// short (0.4 m for facades 6 m away), so the initial pair needs a smaller triangulation angle than the
+// default 16 deg; the intrinsics are known, so they are given and kept fixed.
+std::string colmap_script(const std::optional<double>& focal_px, double cx, double cy) {
+  std::string camera = "--ImageReader.single_camera 1";
+  std::string fixed;
+  if (focal_px) {
+    camera = fmt::format("--ImageReader.camera_model SIMPLE_PINHOLE --ImageReader.camera_params {:.6f},{:.6f},{:.6f} \\\n  --ImageReader.single_camera 1",
+                         *focal_px, cx, cy);
+    fixed = " \\\n  --Mapper.ba_refine_focal_length 0 --Mapper.ba_refine_principal_point 0 --Mapper.ba_refine_extra_params 0";
+  }
+  return fmt::format(
+      "#!/bin/sh\n"
+      "# COLMAP 3.8 on the CPU for this flarerig export: sparse reconstruction of the views in images/.\n"
+      "#   sh run_colmap.sh [WORK_DIR]     (default: reconstruction/ next to this script)\n"
+      "# A slider sequence has a short baseline: the initial pair needs a triangulation angle of 2 deg, not\n"
+      "# COLMAP's default 16 (which fails with \"No good initial image pair found\").{}\n"
+      "set -eu\n"
+      "here=$(cd \"$(dirname \"$0\")\" && pwd)\n"
+      "work=${{1:-$here/reconstruction}}\n"
+      "export QT_QPA_PLATFORM=${{QT_QPA_PLATFORM:-offscreen}}\n"
+      "mkdir -p \"$work/sparse\" \"$work/text\"\n"
+      "colmap feature_extractor --database_path \"$work/database.db\" --image_path \"$here/images\" \\\n  {} --SiftExtraction.use_gpu 0\n"
+      "colmap exhaustive_matcher --database_path \"$work/database.db\" --SiftMatching.use_gpu 0\n"
+      "colmap mapper --database_path \"$work/database.db\" --image_path \"$here/images\" --output_path \"$work/sparse\" \\\n"
+      "  --Mapper.init_min_tri_angle 2{}\n"
+      "colmap model_converter --input_path \"$work/sparse/0\" --output_path \"$work/text\" --output_type TXT\n"
+      "echo \"registered $(grep -v '^#' \"$work/text/images.txt\" | awk 'NR % 2 == 1' | wc -l) of $(ls \"$here/images\" | wc -l) views: $work/text\"\n",
+      focal_px ? " The intrinsics are cameras.txt's,\n# given and kept fixed." : "\n# The camera's focal length was not known: COLMAP estimates the intrinsics.",
+      camera, fixed);
+}
+
 }  // namespace
 
 Result<ViewExportReport> export_view_sequence(Catalog& catalog, const ViewExportOptions& o) {
@@ -87,6 +120,10 @@ Result<ViewExportReport> export_view_sequence(Catalog& catalog, const ViewExport
                                            first.width, first.height, *report.focal_px, cx, cy);
       if (auto s = write_text(o.out / "cameras.txt", text); !s) return std::unexpected(s.error());
     }
+    const fs::path script = o.out / "run_colmap.sh";
+    if (auto s = write_text(script, colmap_script(report.focal_px, cx, cy)); !s) return std::unexpected(s.error());
+    fs::permissions(script, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec, fs::perm_options::add, ec);
+    report.script = script;
   } else {
     nlohmann::json t = {{"camera_model", "OPENCV"}, {"w", first.width}, {"h", first.height}, {"cx", cx}, {"cy", cy},
                         {"k1", 0}, {"k2", 0}, {"p1", 0}, {"p2", 0}, {"frames", frames}};

@@ -2,7 +2,8 @@
 // images/ in view order, plus what the tools read —
 //   colmap:     cameras.txt (COLMAP's text format, one SIMPLE_PINHOLE camera: f cx cy) when the focal
 //               length and the sensor width are known, for `colmap feature_extractor
-//               --ImageReader.camera_model SIMPLE_PINHOLE --ImageReader.camera_params f,cx,cy`;
+//               --ImageReader.camera_model SIMPLE_PINHOLE --ImageReader.camera_params f,cx,cy`, and
+//               run_colmap.sh, which runs COLMAP (CPU) with the flags a slider sequence needs;
 //   nerfstudio: transforms.json (nerfstudio's format: fl_x, fl_y, cx, cy, w, h and a frame per view
 //               with its file_path and the slider's nominal camera-to-world pose, OpenGL axes, metres);
 //               `ns-process-data images --data images/` reads the same images/ folder.
@@ -28,6 +29,7 @@ struct ViewExportReport {
   int views = 0;
   std::optional<double> focal_px;  // written to cameras.txt / transforms.json
   std::string note;                // why no intrinsics were written, when not
+  std::filesystem::path script;    // colmap: run_colmap.sh
 };
 
 Result<ViewExportReport> export_view_sequence(Catalog& catalog, const ViewExportOptions& options);

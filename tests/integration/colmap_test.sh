@@ -43,21 +43,19 @@ read -r _ model width height f cx cy < <(grep -v '^#' "$out/cameras.txt")
 check "cameras.txt: SIMPLE_PINHOLE 1024x683, f = 1024 * 35 / 36 px" \
   "[ $model = SIMPLE_PINHOLE ] && [ $width = 1024 ] && [ $height = 683 ] && awk 'BEGIN { exit !(($f - 1024 * 35 / 36) ^ 2 < 1e-6) }'"
 
-db=$work/db.db
-colmap feature_extractor --database_path "$db" --image_path "$out/images" --ImageReader.camera_model SIMPLE_PINHOLE \
-  --ImageReader.camera_params "$f,$cx,$cy" --ImageReader.single_camera 1 --SiftExtraction.use_gpu 0 > "$work/fe.log" 2>&1
-colmap exhaustive_matcher --database_path "$db" --SiftMatching.use_gpu 0 > "$work/match.log" 2>&1
-mkdir -p "$work/sparse" "$work/txt"
-# A slider sequence has a short baseline (0.4 m for facades 6 m away): the initial pair needs a smaller
-# triangulation angle than COLMAP's default 16 deg. The intrinsics are known: keep them fixed.
-colmap mapper --database_path "$db" --image_path "$out/images" --output_path "$work/sparse" --Mapper.init_min_tri_angle 2 \
-  --Mapper.ba_refine_focal_length 0 --Mapper.ba_refine_principal_point 0 --Mapper.ba_refine_extra_params 0 > "$work/mapper.log" 2>&1
-colmap model_converter --input_path "$work/sparse/0" --output_path "$work/txt" --output_type TXT > "$work/convert.log" 2>&1
+# The export's own run_colmap.sh, as a user runs it: feature_extractor with the exported intrinsics,
+# exhaustive_matcher, mapper with the flags a slider sequence needs (COLMAP's defaults fail on it with
+# "No good initial image pair found"), model_converter to text.
+check "export --layout colmap: run_colmap.sh, executable, with the slider's flags and the exported intrinsics" \
+  "[ -x $out/run_colmap.sh ] && grep -q -- '--Mapper.init_min_tri_angle 2' $out/run_colmap.sh && grep -q -- '--Mapper.ba_refine_focal_length 0' $out/run_colmap.sh && grep -q -- \"--ImageReader.camera_params \$f,\$cx,\$cy\" $out/run_colmap.sh"
+check "export prints the script to run" "grep -q 'run_colmap.sh' '$work/export.txt'"
+(cd "$work" && sh "$out/run_colmap.sh" "$work/recon") > "$work/mapper.log" 2>&1
 # images.txt: two lines per registered image (pose + NAME, then its 2D points).
-registered=$(grep -v '^#' "$work/txt/images.txt" 2>/dev/null | awk 'NR % 2 == 1 { print $10 }' | sort -u | wc -l)
-echo "colmap: $registered of $views views registered; $(grep -c . "$work/txt/points3D.txt" 2>/dev/null) points"
+registered=$(grep -v '^#' "$work/recon/text/images.txt" 2>/dev/null | awk 'NR % 2 == 1 { print $10 }' | sort -u | wc -l)
+echo "colmap: $registered of $views views registered; $(grep -c . "$work/recon/text/points3D.txt" 2>/dev/null) points"
 check "COLMAP registered every exported view ($registered of $views)" "[ $registered = $views ]"
-check "COLMAP kept the exported focal length" "grep -v '^#' $work/txt/cameras.txt | awk '{ exit !((\$5 - $f) ^ 2 < 1e-3) }'"
+check "run_colmap.sh says how many views it registered" "grep -q \"registered $views of $views views\" '$work/mapper.log'"
+check "COLMAP kept the exported focal length" "grep -v '^#' $work/recon/text/cameras.txt | awk '{ exit !((\$5 - $f) ^ 2 < 1e-3) }'"
 [ "$registered" = "$views" ] || tail -20 "$work/mapper.log"
 
 ns=$work/ns
