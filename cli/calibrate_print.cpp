@@ -46,16 +46,19 @@ std::string field_similarity_line(const nlohmann::json& f) {
   if (!f.is_object()) return "field similarity: not analysed (a run analysed before #19: --reanalyse RUN)";
   auto n = [](const nlohmann::json& v, const char* fmt_) { return v.is_number() ? fmt::format(fmt::runtime(fmt_), v.get<double>()) : std::string(); };
   const double threshold = f.value("threshold", 0.95);
-  std::string line = f["radius_px"].is_number()
-                         ? fmt::format("field similarity: >= {:.2f} within {} px of the reference{}", threshold, n(f["radius_px"], "{:.0f}"),
-                                       f["radius_mm"].is_number() ? " (" + n(f["radius_mm"], "{:.2f}") + " mm on the sensor)" : "")
-                         : fmt::format("field similarity: >= {:.2f} over the whole measured field", threshold);
+  std::string line = !f["radius_px"].is_number() ? fmt::format("field similarity: >= {:.2f} over the whole measured field", threshold)
+                     : f.value("radius_is_bound", false)
+                         ? fmt::format("field similarity: radius < {} px (a bound: the nearest point, {} px from the reference, is already below {:.2f}{})",
+                                       n(f["radius_px"], "{:.0f}"), n(f["radius_px"], "{:.0f}"), threshold,
+                                       f["fit_radius_px"].is_number() ? "; the fit crosses it near " + n(f["fit_radius_px"], "{:.0f}") + " px" : "")
+                         : fmt::format("field similarity: >= {:.2f} within {} px of the reference{}", threshold, n(f["radius_px"], "{:.0f}"),
+                                       f["radius_mm"].is_number() ? " (" + n(f["radius_mm"], "{:.2f}") + " mm on the sensor)" : "");
   if (f.value("declines", false))
     line += fmt::format("; footprint shift {} pupil px/deg, fitted d {}{}", f["shift_px_per_deg"].is_number() ? n(f["shift_px_per_deg"], "{:.2f}") : "n/a",
                         f["fitted_d_mm"].is_number() ? n(f["fitted_d_mm"], "{:.1f}") + " mm" : "n/a", f.value("knee_observed", false) ? "" : " (extrapolated)");
   else
     line += "; no decline with distance (d ~ 0)";
-  if (f.value("flagged", false) && f["flag"].is_string()) line += "\n  FLAGGED: " + f["flag"].get<std::string>();
+  if (f.value("flagged", false) && f["flag"].is_string()) line += "\n  FIELD FLAGGED: " + f["flag"].get<std::string>();
   return line;
 }
 
@@ -127,7 +130,7 @@ int print_calibration_result(const nlohmann::json& status, bool json, const std:
   }
   if (!json && r.is_object()) {
     const auto& s = r["summary"];
-    std::printf("calibration run %s (%s): %s points scored, %s flagged; log-PSF similarity to the reference min %s, median %s; pairwise min %s; "
+    std::printf("calibration run %s (%s): %s points scored, %s not scored (border, overlap, empty); log-PSF similarity to the reference min %s, median %s; pairwise min %s; "
                 "plate->pixel homography RMS %.2f px\n",
                 run.c_str(), status.value("lens_state", "").c_str(), s["scored"].dump().c_str(), s["flagged"].dump().c_str(), num4(s["min_log_ncc"]).c_str(),
                 num4(s["median_log_ncc"]).c_str(), num4(s["pairwise_min_log_ncc"]).c_str(), r.value("homography_rms_px", 0.0));

@@ -321,10 +321,11 @@ void add_calibration_queries(CLI::App* catalog, Action& action) {
       }
       std::printf("calibration run %lld (%s, %s)\n%s\n", static_cast<long long>(*id), (*run).value("lens_state", "").c_str(), (*run).value("state", "").c_str(),
                   field_similarity_line(field).c_str());
-      std::printf("%-4s %8s %8s %8s %8s %8s %8s %6s %6s %7s %6s  %s\n", "idx", "plate x", "plate y", "x px", "y px", "log ncc", "spectrum", "EE50", "EE80", "streak", "coh", "reason");
+      // Points are numbered from 1 as `calibrate` prints them (the JSON keeps the 0-based idx).
+      std::printf("%-5s %8s %8s %8s %8s %8s %8s %6s %6s %7s %6s  %s\n", "point", "plate x", "plate y", "x px", "y px", "log ncc", "spectrum", "EE50", "EE80", "streak", "coh", "reason");
       auto num = [](const nlohmann::json& v, const char* f) { return v.is_number() ? fmt::format(fmt::runtime(f), v.get<double>()) : std::string("-"); };
       for (const auto& p : *pts)
-        std::printf("%-4s %8s %8s %8s %8s %8s %8s %6s %6s %7s %6s  %s\n", p["idx"].dump().c_str(), num(p["plate_x_mm"], "{:.1f}").c_str(), num(p["plate_y_mm"], "{:.1f}").c_str(),
+        std::printf("%-5d %8s %8s %8s %8s %8s %8s %6s %6s %7s %6s  %s\n", p.value("idx", 0) + 1, num(p["plate_x_mm"], "{:.1f}").c_str(), num(p["plate_y_mm"], "{:.1f}").c_str(),
                     num(p["x_px"], "{:.2f}").c_str(), num(p["y_px"], "{:.2f}").c_str(), num(p["log_ncc"], "{:.4f}").c_str(), num(p["spectrum_ncc"], "{:.4f}").c_str(),
                     num(p["ee50_px"], "{:.0f}").c_str(), num(p["ee80_px"], "{:.0f}").c_str(), num(p["streak_deg"], "{:.0f}").c_str(),
                     num(p["streak_coherence"], "{:.2f}").c_str(), p.value("reason", "").c_str());

@@ -145,7 +145,7 @@ Result<FieldResult> analyze_psf_field(const std::vector<FieldPoint>& points, cv:
     marks.push_back({points[i].expected, sims[i].comparable ? std::optional<double>(sims[i].log_ncc) : std::nullopt, label, is_ref});
   }
   std::optional<HeatmapRadius> circle;
-  if (out.fit.radius_px) circle = HeatmapRadius{points[static_cast<size_t>(ref)].expected, *out.fit.radius_px, out.fit.threshold};
+  if (out.fit.radius_px) circle = HeatmapRadius{points[static_cast<size_t>(ref)].expected, *out.fit.radius_px, out.fit.threshold, out.fit.radius_is_bound};
   out.heatmap = render_similarity_heatmap(marks, frame, plate_mm_to_px, circle).image;
 
   // Contact sheet: PSFs in field order (rows by y, then x), log-scaled 1e-7 .. 1.

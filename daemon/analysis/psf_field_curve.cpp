@@ -56,15 +56,19 @@ FieldFit fit_field_similarity(std::vector<std::pair<double, double>> pts, int fr
   f.pixel_pitch_mm = o.pixel_pitch_mm.value_or(36.0 / std::max(1, frame_width));
   f.pitch_assumed = !o.pixel_pitch_mm;
   // The radius: the first crossing below the threshold walking outwards, interpolated from the last
-  // point above it (the reference itself, 1 at distance 0, before the first).
+  // measured point above it. When the nearest point is already below, nothing measured the crossing (a
+  // line from the reference's own 1 at distance 0 would invent it): the radius is a bound, below that point.
   double prev_r = 0, prev_s = 1;
+  bool above_measured = false;
   for (const auto& [r, s] : pts) {
     if (s < o.threshold) {
-      f.radius_px = prev_s > s ? prev_r + (r - prev_r) * (prev_s - o.threshold) / (prev_s - s) : r;
+      if (!above_measured) f.radius_is_bound = true;
+      f.radius_px = !above_measured ? r : prev_s > s ? prev_r + (r - prev_r) * (prev_s - o.threshold) / (prev_s - s) : r;
       break;
     }
     prev_r = r;
     prev_s = s;
+    above_measured = true;
   }
   if (f.radius_px) f.radius_mm = *f.radius_px * f.pixel_pitch_mm;
   if (pts.size() < 3) {
@@ -131,11 +135,27 @@ FieldFit fit_field_similarity(std::vector<std::pair<double, double>> pts, int fr
                              : fmt::format("the similarity still falls at the edge of the measured field ({:.0f} px): d extrapolated from the curve's start", rmax);
     f.note += f.fit_on_pairs ? fmt::format("; fitted on {} pairs of points", f.fit_samples) : fmt::format("; fitted on the curve ({} points)", f.fit_samples);
   }
+  // Where the fitted curve crosses the threshold, walking out from the reference (an estimate between points).
+  if (f.declines && f.r0_px && f.model(0) >= o.threshold) {
+    double lo = 0, hi = std::max(rmax, *f.r0_px);
+    if (f.model(hi) < o.threshold) {
+      for (int i = 0; i < 60; ++i) (f.model((lo + hi) / 2) >= o.threshold ? lo : hi) = (lo + hi) / 2;
+      f.fit_radius_px = (lo + hi) / 2;
+    }
+  }
   if (f.radius_px) {
     f.flagged = true;
-    f.flag = fmt::format("similarity falls below {:.2f} at {:.0f} px from the reference (lowest {:.4f}): sources farther apart "
-                         "than that do not share one flare template",
-                          o.threshold, *f.radius_px, std::min_element(pts.begin(), pts.end(), [](auto& a, auto& b) { return a.second < b.second; })->second);
+    const double lowest = std::min_element(pts.begin(), pts.end(), [](auto& a, auto& b) { return a.second < b.second; })->second;
+    if (f.radius_is_bound)
+      f.flag = fmt::format("similarity is below {:.2f} already at the nearest point, {:.0f} px from the reference (lowest {:.4f}): the radius is "
+                           "< {:.0f} px and the grid is too coarse here to measure it{}. Add points within {:.0f} px of the reference (a finer "
+                           "--grid, a smaller --span / --span-y, or --points) for a measured radius",
+                           o.threshold, *f.radius_px, lowest, *f.radius_px,
+                           f.fit_radius_px ? fmt::format(" (the fit crosses {:.2f} near {:.0f} px)", o.threshold, *f.fit_radius_px) : "", *f.radius_px);
+    else
+      f.flag = fmt::format("similarity falls below {:.2f} at {:.0f} px from the reference (lowest {:.4f}): sources farther apart "
+                           "than that do not share one flare template",
+                           o.threshold, *f.radius_px, lowest);
   }
   if (!o.f_number && f.declines) f.note += "; no f-number: d not fitted";
   if (!o.focal_length_mm && f.declines) f.note += "; no focal length: no shift per degree";
@@ -149,6 +169,8 @@ nlohmann::json FieldFit::to_json() const {
   return {{"threshold", threshold},
           {"radius_px", opt(radius_px)},
           {"radius_mm", opt(radius_mm)},
+          {"radius_is_bound", radius_is_bound},
+          {"fit_radius_px", opt(fit_radius_px)},
           {"shift_px_per_deg", opt(shift_px_per_deg)},
           {"fitted_d_mm", opt(fitted_d_mm)},
           {"curve", c},
@@ -194,10 +216,23 @@ cv::Mat render_field_curve(const FieldFit& f) {
     std::vector<cv::Point> line;
     for (int i = 0; i <= 200; ++i) line.push_back({X(rmax * i / 200.0), Y(f.model(rmax * i / 200.0))});
     cv::polylines(img, line, false, cv::Scalar(120, 220, 120), 1, cv::LINE_AA);
-    put(fmt::format("fit: footprints part at {:.0f} px{}", *f.r0_px, f.fitted_d_mm ? fmt::format(", d = {:.1f} mm", *f.fitted_d_mm) : ""),
-        {plot.x + 8, plot.br().y - 10}, 0.4, cv::Scalar(120, 220, 120));
+    // Top right: a declining curve leaves it empty, and no radius line crosses it.
+    const std::string note = fmt::format("fit: footprints part at {:.0f} px{}", *f.r0_px, f.fitted_d_mm ? fmt::format(", d = {:.1f} mm", *f.fitted_d_mm) : "");
+    const int width = cv::getTextSize(note, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, nullptr).width;
+    put(note, {plot.br().x - width - 8, plot.y + 34}, 0.4, cv::Scalar(120, 220, 120));
   }
-  if (f.radius_px) {
+  if (f.radius_px && f.radius_is_bound) {
+    // A bound, not a measurement: dashed at the nearest point, the side the radius lies on shaded.
+    for (int y = plot.y; y < plot.br().y; y += 12) cv::line(img, {X(*f.radius_px), y}, {X(*f.radius_px), std::min(y + 6, plot.br().y)}, cv::Scalar(60, 60, 255), 2, cv::LINE_AA);
+    cv::Mat shade = img.clone();
+    cv::rectangle(shade, cv::Rect(cv::Point(plot.x, plot.y), cv::Point(X(*f.radius_px), plot.br().y)), cv::Scalar(60, 60, 160), cv::FILLED);
+    cv::addWeighted(shade, 0.18, img, 0.82, 0, img);
+    put(fmt::format("radius < {:.0f} px (no point closer)", *f.radius_px), {X(*f.radius_px) + 4, plot.y + 14}, 0.4, cv::Scalar(110, 110, 255));
+    if (f.fit_radius_px) {
+      cv::drawMarker(img, {X(*f.fit_radius_px), Y(f.threshold)}, cv::Scalar(120, 220, 120), cv::MARKER_TILTED_CROSS, 10, 2, cv::LINE_AA);
+      put(fmt::format("fit: ~{:.0f} px", *f.fit_radius_px), {X(*f.fit_radius_px) + 6, Y(f.threshold) + 16}, 0.38, cv::Scalar(120, 220, 120));
+    }
+  } else if (f.radius_px) {
     cv::line(img, {X(*f.radius_px), plot.y}, {X(*f.radius_px), plot.br().y}, cv::Scalar(60, 60, 255), 2, cv::LINE_AA);
     put(fmt::format("radius {:.0f} px", *f.radius_px), {X(*f.radius_px) + 4, plot.y + 14}, 0.4, cv::Scalar(110, 110, 255));
   }

@@ -35,6 +35,10 @@ struct FieldFit {
   double threshold = 0.95;
   std::vector<std::pair<double, double>> curve;  // (distance from the reference px, log-NCC), by distance
   std::optional<double> radius_px, radius_mm;    // similarity >= threshold within; null: never below
+  // The nearest scored point is already below the threshold: no point measured the crossing, radius_px is
+  // that point's distance and the radius is below it (a bound: the grid is too coarse there).
+  bool radius_is_bound = false;
+  std::optional<double> fit_radius_px;           // where the fitted curve crosses the threshold (an estimate)
   bool declines = false;          // the similarity measurably falls with distance
   std::optional<double> r0_px;    // where the footprints part (fit), when it declines
   double floor = 1, amplitude = 0, rms = 0;

@@ -132,10 +132,17 @@ Heatmap render_similarity_heatmap(const std::vector<HeatmapPoint>& points, cv::S
     // Inside the circle the similarity stays >= the threshold: sources there share one flare template.
     const cv::Point c(m.plot.x + static_cast<int>(radius->centre_px.x * m.zoom), m.plot.y + static_cast<int>(radius->centre_px.y * m.zoom));
     cv::Mat layer = m.image.clone();
-    cv::circle(layer, c, static_cast<int>(std::lround(radius->radius_px * m.zoom)), cv::Scalar(60, 60, 255), 2, cv::LINE_AA);
+    const int r = static_cast<int>(std::lround(radius->radius_px * m.zoom));
+    if (radius->bound) {  // a bound: dashed, the radius lies somewhere inside
+      for (int a = 0; a < 360; a += 12) cv::ellipse(layer, c, {r, r}, 0, a, a + 6, cv::Scalar(60, 60, 255), 2, cv::LINE_AA);
+    } else {
+      cv::circle(layer, c, r, cv::Scalar(60, 60, 255), 2, cv::LINE_AA);
+    }
     layer(m.plot).copyTo(m.image(m.plot));  // clipped to the plot
-    text(m.image, fmt::format("red circle: similarity >= {:.2f} within {:.0f} px", radius->threshold, radius->radius_px), {90, 36}, 0.4,
-         cv::Scalar(110, 110, 255));
+    text(m.image, radius->bound ? fmt::format("dashed red circle: below {:.2f} already at the nearest point, {:.0f} px: radius < {:.0f} px (grid too coarse)",
+                                              radius->threshold, radius->radius_px, radius->radius_px)
+                                : fmt::format("red circle: similarity >= {:.2f} within {:.0f} px", radius->threshold, radius->radius_px),
+         {90, 36}, 0.4, cv::Scalar(110, 110, 255));
   }
   std::optional<double> minimum;
   for (const auto& p : points) {
@@ -145,7 +152,10 @@ Heatmap render_similarity_heatmap(const std::vector<HeatmapPoint>& points, cv::S
     const cv::Scalar ink = contrasting(m.image.at<cv::Vec3b>(at));
     cv::circle(m.image, at, 4, ink, p.reference ? cv::FILLED : 1, cv::LINE_AA);
     const int width = cv::getTextSize(p.label, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, nullptr).width;
-    const cv::Point label_at = at.x + 8 + width < m.plot.br().x ? at + cv::Point(8, -6) : at + cv::Point(-8 - width, -6);
+    // Scores go above right of their point; the reference's (longer) word below it, centred, where it
+    // cannot run into the score of the next point on its row.
+    const cv::Point label_at = p.reference ? at + cv::Point(-width / 2, 20)
+                               : at.x + 8 + width < m.plot.br().x ? at + cv::Point(8, -6) : at + cv::Point(-8 - width, -6);
     cv::putText(m.image, p.label, label_at, cv::FONT_HERSHEY_SIMPLEX, 0.45, ink, 1, cv::LINE_AA);
   }
   text(m.image, "log-PSF similarity to the reference (filled dot); colours scaled to the scores", {8, 18}, 0.5);

@@ -37,6 +37,7 @@ struct HeatmapRadius {
   cv::Point2d centre_px;
   double radius_px = 0;
   double threshold = 0.95;
+  bool bound = false;  // the nearest point is already below: the radius is < radius_px (drawn dashed)
 };
 
 // plate_mm_to_px: 3x3 homography (CV_64F), or empty when positions are not plate millimetres.

@@ -1,6 +1,7 @@
 #include "daemon/synth/share_radius.h"
 #include "daemon/catalog/catalog_location.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "daemon/catalog/synth_queries.h"
@@ -26,6 +27,10 @@ Result<ShareRadius> share_radius_from_summary(const nlohmann::json& summary, Row
   if (!f["radius_px"].is_number() || !(f["radius_px"].get<double>() > 0))
     return fail(ErrorCode::BadInput, run + ": field_similarity.radius_px is " + f["radius_px"].dump() + ", not a positive number of pixels");
   r.px = f["radius_px"].get<double>();
+  // A bound (no point measured the crossing: the radius is below radius_px): the fit's crossing when it is
+  // nearer, so that sources sharing a template are no farther apart than the calibration supports.
+  if (f.value("radius_is_bound", false) && f.contains("fit_radius_px") && f["fit_radius_px"].is_number() && f["fit_radius_px"].get<double>() > 0)
+    r.px = std::min(r.px, f["fit_radius_px"].get<double>());
   return r;
 }
 

@@ -281,6 +281,13 @@ check "catalog calibration: the field similarity of an oil film on the stop: no 
 "$bin" catalog calibration 1 --root cald --json > caldpts.json
 check "calibrate --sim oil:d=20: similarity falls with distance, d fitted, the radius flagged and drawn (accuracy: test_psf_field)" \
   "jq -e '.field_similarity.flagged and .field_similarity.radius_px > 0 and .field_similarity.fitted_d_mm > 0 and .field_similarity.shift_px_per_deg > 0' caldpts.json > /dev/null && grep -q 'FLAGGED' cald.txt && grep -q 'fitted d' cald.txt && [ -s cald/calibrations/c0001/field_curve.png ]"
+# The nearest point of that grid is already below 0.95: the radius is reported as a bound, said to be one,
+# and how to measure it; `catalog calibration` numbers the points from 1 as `calibrate` does.
+"$bin" catalog calibration 1 --root cald > caldpts.txt
+check "calibrate: a radius below the nearest point is a bound (< R px), flagged with how to measure it; no invented radius" \
+  "jq -e '.field_similarity.radius_is_bound and (.field_similarity.radius_px == ([.field_similarity.curve[][0]] | min))' caldpts.json > /dev/null && grep -q 'field similarity: radius < ' cald.txt && grep -q 'Add points within' cald.txt && grep -q 'not scored' cald.txt"
+check "catalog calibration: field line first, points numbered from 1 like calibrate's" \
+  "head -2 caldpts.txt | grep -q 'radius < ' && grep -q '^point ' caldpts.txt && [ \"\$(awk '/^point /{getline; print \$1; exit}' caldpts.txt)\" = 1 ] && grep -q '^  point   1 ' cald.txt"
 "$bin" calibrate --root cal --reanalyse 1 --max-radius 40 --json > calre.json 2> /dev/null
 check "calibrate --reanalyse: a finished run analysed again from its frames with another crop" \
   "jq -e '.result.summary.scored == 4' calre.json > /dev/null && jq -e '.run.plan.max_radius == 40' cal/calibrations/c0001/similarity.json > /dev/null && [ \"\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM event WHERE kind='calibration_reanalysed'\")\" = 1 ]"
