@@ -196,6 +196,33 @@ TEST(PsfField, TheFitRecoversAKnownCurveAndNeedsTheOpticsForD) {
   EXPECT_NEAR(field_similarity_shape(0.5), std::pow(footprint_overlap(0.5), 1.5), 1e-12);
 }
 
+// #31: the nearest point (98 px) already below the threshold: no point measured the crossing, so the
+// radius is that point's distance as a bound (not a line drawn from the reference's own 1 at 0 px), the
+// flag says how to measure it, and the fitted curve's crossing is given apart, as an estimate.
+TEST(PsfField, ARadiusBelowTheNearestPointIsABound) {
+  std::vector<std::pair<double, double>> pts;
+  for (double r = 98; r <= 500; r += 40) pts.emplace_back(r, 0.90 + 0.07 * field_similarity_shape(r / 260));
+  ASSERT_LT(pts.front().second, 0.95);
+  const FieldFit f = fit_field_similarity(pts, 1024, sim_optics());
+  ASSERT_TRUE(f.radius_px);
+  EXPECT_TRUE(f.radius_is_bound);
+  EXPECT_EQ(*f.radius_px, 98);
+  EXPECT_TRUE(f.flagged);
+  EXPECT_NE(f.flag.find("the radius is < 98 px"), std::string::npos) << f.flag;
+  EXPECT_NE(f.flag.find("Add points within 98 px"), std::string::npos) << f.flag;
+  ASSERT_TRUE(f.fit_radius_px);
+  EXPECT_LT(*f.fit_radius_px, 98);
+  EXPECT_NEAR(f.model(*f.fit_radius_px), 0.95, 1e-6);
+  EXPECT_TRUE(f.to_json()["radius_is_bound"].get<bool>());
+  // A point above the threshold before the crossing: measured, interpolated, not a bound.
+  pts.insert(pts.begin(), {40, 0.97});
+  const FieldFit m = fit_field_similarity(pts, 1024, sim_optics());
+  ASSERT_TRUE(m.radius_px);
+  EXPECT_FALSE(m.radius_is_bound);
+  EXPECT_GT(*m.radius_px, 40);
+  EXPECT_LT(*m.radius_px, 98);
+}
+
 // Given every pair of points, the shape is fitted to the pairs (the knee they show), while the curve and
 // the radius stay the reference's.
 TEST(PsfField, PairsDecideTheFitTheReferenceCurveTheRadius) {
