@@ -77,11 +77,16 @@ int run_stats(const StatsArgs& a) {
   if (!cat) return report_error(cat.error());
   auto s = cat->stats();
   if (!s) return report_error(s.error());
+  auto runs = cat->db().query_int("SELECT count(*) FROM calibration_run");
+  if (!runs) return report_error(runs.error());
   if (a.json) {
-    std::printf("%s\n", stats_json(*s).dump(2).c_str());
+    nlohmann::json j = stats_json(*s);
+    j["calibration_runs"] = *runs;
+    std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
   print_stats(*s, "");
+  if (*runs > 0) std::printf("calibration runs %lld (flarerig catalog calibrations; not counted as sessions)\n", static_cast<long long>(*runs));
   return 0;
 }
 

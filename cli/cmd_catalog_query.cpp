@@ -8,6 +8,9 @@
 
 #include <unistd.h>
 
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
 #include "cli/catalog_args.h"
 #include "daemon/catalog/catalog_location.h"
 #include "cli/commands.h"
@@ -26,6 +29,64 @@ struct OutputArgs {
 // `catalog pairs` on a terminal without --columns: what tells pairs apart, within 100 characters.
 // (At most 92 characters: numbers print with 6 significant digits, degradation kinds are <= 11 letters.)
 const std::vector<std::string> kCompactPairColumns = {"pair_id", "session_id", "scene", "degradation", "shift_px", "confidence", "verdict", "light_sources"};
+
+// ---- `catalog show` for a reader: the JSON's fields in sentences (--json gives the object) ----
+std::string text_of(const nlohmann::json& v, const char* number_format = "{}") {
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_number_integer()) return std::to_string(v.get<long long>());
+  if (v.is_number()) return fmt::format(fmt::runtime(number_format), v.get<double>());
+  if (v.is_boolean()) return v.get<bool>() ? "yes" : "no";
+  return "-";
+}
+
+std::string shutter_text(const nlohmann::json& v) {
+  if (!v.is_number()) return "-";
+  const double t = v.get<double>();
+  return t < 1 ? fmt::format("1/{:.0f} s", 1 / t) : fmt::format("{:g} s", t);
+}
+
+void print_capture_lines(const nlohmann::json& c, const char* indent) {
+  std::printf("%s%s  (%s x %s, %.1f MB, sha256 %s)\n", indent, text_of(c["path"]).c_str(), text_of(c["width"]).c_str(), text_of(c["height"]).c_str(),
+              c["bytes"].is_number() ? c["bytes"].get<double>() / 1e6 : 0.0, text_of(c["sha256"]).c_str());
+  std::printf("%sISO %s, %s, f/%s, %s mm, white balance %s; camera serial %s; captured %s\n", indent, text_of(c["iso"]).c_str(),
+              shutter_text(c["shutter_s"]).c_str(), text_of(c["aperture_f"], "{:g}").c_str(), text_of(c["focal_length_mm"], "{:g}").c_str(),
+              text_of(c["white_balance"]).c_str(), text_of(c["camera_serial"]).c_str(), text_of(c["captured_at"]).c_str());
+  if (c["light_sources"].is_array()) {
+    int saturated = 0;
+    for (const auto& l : c["light_sources"]) saturated += l.value("saturated", 0);
+    std::printf("%slight sources: %zu (%d saturated)\n", indent, c["light_sources"].size(), saturated);
+  }
+}
+
+void print_shown_capture(const nlohmann::json& c) {
+  std::printf("capture %s: %s, status %s, take %s\n", text_of(c["id"]).c_str(), text_of(c["kind"]).c_str(), text_of(c["status"]).c_str(),
+              text_of(c["take"]).c_str());
+  print_capture_lines(c, "  ");
+  if (c["pairs"].is_array())
+    for (const auto& p : c["pairs"])
+      std::printf("  pair %s: %s%s%s (GT capture %s, flare capture %s)\n", text_of(p["pair_id"]).c_str(), text_of(p["verdict"]).c_str(),
+                  p.value("reason", "").empty() ? "" : ": ", p.value("reason", "").c_str(), text_of(p["gt_capture_id"]).c_str(), text_of(p["flare_capture_id"]).c_str());
+}
+
+void print_shown_pair(const nlohmann::json& p) {
+  std::printf("pair %s: %s%s%s\n", text_of(p["pair_id"]).c_str(), text_of(p["verdict"]).c_str(), p.value("reason", "").empty() ? "" : ": ",
+              p.value("reason", "").c_str());
+  std::printf("  session %s (operator %s), scene %s, degradation %s %s%s\n", text_of(p["session_id"]).c_str(), text_of(p["operator"]).c_str(),
+              text_of(p["scene"]).c_str(), text_of(p["degradation_index"]).c_str(), text_of(p["degradation"]).c_str(),
+              p.value("degradation_note", "").empty() ? "" : (" — note: \"" + p.value("degradation_note", "") + "\"").c_str());
+  std::printf("  static check: shift %s px (dx %s, dy %s), rotation %s deg, confidence %s, scene change %s\n", text_of(p["shift_px"], "{:.3f}").c_str(),
+              text_of(p["dx_px"], "{:+.3f}").c_str(), text_of(p["dy_px"], "{:+.3f}").c_str(), text_of(p["rotation_deg"], "{:+.4f}").c_str(),
+              text_of(p["confidence"], "{:.2f}").c_str(), text_of(p["scene_change"].is_number() ? nlohmann::json(p["scene_change"].get<int>() != 0) : p["scene_change"]).c_str());
+  std::printf("  camera %s %s\n", text_of(p["camera_model"]).c_str(), text_of(p["camera_serial"]).c_str());
+  if (p.contains("gt")) {
+    std::printf("  GT     capture %s\n", text_of(p["gt_capture_id"]).c_str());
+    print_capture_lines(p["gt"], "         ");
+  }
+  if (p.contains("flare")) {
+    std::printf("  flare  capture %s\n", text_of(p["flare_capture_id"]).c_str());
+    print_capture_lines(p["flare"], "         ");
+  }
+}
 
 void add_output(CLI::App* cmd, OutputArgs& o, bool root_required = true) {
   auto* root = cmd->add_option("--root", o.root, "Dataset root (holds catalog.sqlite)");
@@ -161,16 +222,21 @@ void add_catalog_query_commands(CLI::App* cat, Action& action) {
   auto shroot = std::make_shared<std::string>();
   auto id = std::make_shared<std::int64_t>(0);
   auto is_pair = std::make_shared<bool>(false);
-  auto* show = cat->add_subcommand("show", "Everything known about one capture (or --pair: one pair), as JSON");
+  auto show_json = std::make_shared<bool>(false);
+  auto* show = cat->add_subcommand("show", "Everything known about one capture (or --pair: one pair): paths, settings, light sources, verdicts");
   show->add_option("--root", *shroot, "Dataset root")->required();
   show->add_option("id", *id, "Capture id (or pair id with --pair)")->required();
   show->add_flag("--pair", *is_pair, "The id is a pair id");
-  show->callback([&action, shroot, id, is_pair] {
-    action = [shroot, id, is_pair] {
+  show->add_flag("--json", *show_json, "The whole record as one JSON object (every column, each light source)");
+  show->footer("Examples:\n  flarerig catalog show --root /data/ds --pair 5\n  flarerig catalog show --root /data/ds 12 --json | jq .light_sources");
+  show->callback([&action, shroot, id, is_pair, show_json] {
+    action = [shroot, id, is_pair, show_json] {
       return with_catalog(*shroot, [&](Catalog& c) {
         auto j = *is_pair ? show_pair(c, *id) : show_capture(c, *id);
         if (!j) return report_error(j.error());
-        std::printf("%s\n", j->dump(2).c_str());
+        if (*show_json) std::printf("%s\n", j->dump(2).c_str());
+        else if (*is_pair) print_shown_pair(*j);
+        else print_shown_capture(*j);
         return 0;
       });
     };

@@ -2,6 +2,8 @@
 #include <cstdio>
 #include <memory>
 
+#include <fmt/format.h>
+
 #include "cli/catalog_args.h"
 #include "daemon/catalog/catalog_location.h"
 #include "cli/commands.h"
@@ -107,10 +109,15 @@ int run_eval(const EvalArgs& a) {
                   num(p["ssim"], "%.4f").c_str(), num(p["psnr_sources"], "%.2f").c_str(), num(p["ssim_sources"], "%.4f").c_str(),
                   num(p["psnr_glare"], "%.2f").c_str(), num(p["ssim_glare"], "%.4f").c_str());
     const auto& m = r->mean;
-    std::printf("%-40s %8s %7s %12s %12s %10s %10s\n", a.baseline ? "mean (baseline: no removal)" : "mean", num(m["psnr"], "%.2f").c_str(),
+    // The mean says what it is over: with predictions missing it is not the dataset's.
+    const std::string mean_label = fmt::format("mean of {} pair(s){}", r->per_pair.size(), a.baseline ? " (baseline: no removal)" : "");
+    std::printf("%-40s %8s %7s %12s %12s %10s %10s\n", mean_label.c_str(), num(m["psnr"], "%.2f").c_str(),
                 num(m["ssim"], "%.4f").c_str(), num(m["psnr_sources"], "%.2f").c_str(), num(m["ssim_sources"], "%.4f").c_str(),
                 num(m["psnr_glare"], "%.2f").c_str(), num(m["ssim_glare"], "%.4f").c_str());
     for (const auto& n : r->missing) std::printf("no prediction for %s\n", n.c_str());
+    if (!r->missing.empty())
+      std::fprintf(stderr, "flarerig eval: %zu of %zu pair(s) have no prediction in %s: the mean covers only the %zu with one (exit 5: incomplete)\n",
+                   r->missing.size(), r->missing.size() + r->per_pair.size(), a.pred.c_str(), r->per_pair.size());
   }
   return r->missing.empty() ? 0 : 5;
 }

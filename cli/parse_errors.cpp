@@ -58,6 +58,40 @@ std::optional<Typo> find_subcommand_typo(CLI::App& app, int argc, char** argv) {
   return std::nullopt;
 }
 
+struct OptionTypo {
+  std::string path, word, suggestion;
+};
+
+// The first option-like word that no command on the way knows (e.g. `catalog stats --rot ds`), with the
+// nearest option of the command it was given to.
+std::optional<OptionTypo> find_option_typo(CLI::App& app, int argc, char** argv) {
+  CLI::App* at = &app;
+  std::string path = "flarerig";
+  for (int i = 1; i < argc; ++i) {
+    const std::string word = argv[i];
+    if (word == "--") return std::nullopt;
+    if (word.starts_with("-")) {
+      const std::string name = word.substr(0, word.find('='));
+      if (const CLI::Option* o = find_option(at, name)) {
+        if (word.find('=') == std::string::npos) i += std::max(0, o->get_items_expected_min());
+        continue;
+      }
+      std::vector<std::string> names;
+      for (CLI::App* a = at; a; a = a->get_parent())
+        for (const CLI::Option* o : a->get_options())
+          for (const auto& l : o->get_lnames()) names.push_back("--" + l);
+      auto near = closest_name(name, names);
+      if (!near) return std::nullopt;
+      return OptionTypo{path, name, *near};
+    }
+    if (CLI::App* sub = find_subcommand(*at, word)) {
+      at = sub;
+      path += " " + word;
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 std::size_t edit_distance(const std::string& a, const std::string& b) {
@@ -89,6 +123,8 @@ int exit_for_parse_error(CLI::App& app, const CLI::ParseError& error, int argc, 
   if (auto typo = find_subcommand_typo(app, argc, argv))
     std::fprintf(stderr, "flarerig: '%s' is not a command of %s; did you mean '%s %s'?\n", typo->word.c_str(), typo->path.c_str(),
                  typo->path.c_str(), typo->suggestion.c_str());
+  else if (auto opt = find_option_typo(app, argc, argv))
+    std::fprintf(stderr, "flarerig: '%s' is not an option of %s; did you mean '%s'?\n", opt->word.c_str(), opt->path.c_str(), opt->suggestion.c_str());
   else
     std::fprintf(stderr, "flarerig: %s\n", error.what());
   std::fprintf(stderr, "Run with --help for more information.\n");

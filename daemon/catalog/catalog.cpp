@@ -196,7 +196,9 @@ Result<CatalogStats> Catalog::stats() {
     out = *v;
     return {};
   };
-  if (auto r = count("SELECT count(*) FROM session", s.sessions); !r) return std::unexpected(r.error());
+  // The sessions `catalog sessions` lists: a calibration run's session is counted as the run it is.
+  if (auto r = count("SELECT count(*) FROM session s WHERE NOT EXISTS (SELECT 1 FROM calibration_run cr WHERE cr.session_id = s.id)", s.sessions); !r)
+    return std::unexpected(r.error());
   if (auto r = count("SELECT count(*) FROM scene", s.scenes); !r) return std::unexpected(r.error());
   if (auto r = count("SELECT count(*) FROM degradation", s.degradations); !r) return std::unexpected(r.error());
   if (auto r = count("SELECT count(*) FROM pair WHERE verdict = 'accepted'", s.pairs_accepted); !r) return std::unexpected(r.error());

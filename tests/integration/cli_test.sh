@@ -51,6 +51,13 @@ check "demo: bumped shot (5) and after are rejected, earlier accepted" \
   "[ \"\$(jq -c '[.shots[] | select(.kind == \"flare\") | .accepted]' demo.json)\" = '[true,true,true,false,false,false,false]' ]"
 "$bin" catalog stats --root ds --json > stats.json
 check "stats: captures by kind" "jq -e '.captures.gt == 1 and .captures.flare == 7' stats.json >/dev/null"
+# catalog show: sentences by default, the record with --json.
+"$bin" catalog show --root ds --pair 1 > show.txt
+"$bin" catalog show --root ds --pair 1 --json > show.json
+"$bin" catalog show --root ds 1 > show_cap.txt
+check "catalog show --pair: readable lines (verdict, degradation with its note, shift, both captures), --json the record" \
+  "grep -q '^pair 1: accepted' show.txt && grep -q 'degradation 1 oil' show.txt && grep -q 'static check: shift' show.txt && grep -q '^  GT     capture' show.txt && grep -q '^  flare  capture' show.txt && ! grep -q '{' show.txt && jq -e '.pair_id == 1 and .gt.kind == \"gt\"' show.json > /dev/null"
+check "catalog show CAPTURE: its file, settings, light sources and pairs" "grep -q '^capture 1: gt' show_cap.txt && grep -q 'light sources: ' show_cap.txt && grep -q '^  pair 1: accepted' show_cap.txt"
 check "catalogue integrity" "[ \$(sqlite3 ds/catalog.sqlite 'PRAGMA integrity_check') = ok ]"
 check "files on disk match rows" "[ \$(find ds/sessions -name '*.png' | wc -l) -eq \$(sqlite3 ds/catalog.sqlite 'SELECT count(*) FROM capture') ]"
 # reflect fuse --sequence: a catalogued sequence instead of view files; bad input refused with its reason.
@@ -154,6 +161,12 @@ check "export --format png8 into a png16 export: exit 2, says --force, manifest 
 "$bin" export --root ds --out exp --format png8 --force --json > exp3.json
 check "export --format png8 --force: every file re-encoded to 8 bits, manifest png8" \
   "jq -e '.written == 6 and .unchanged == 0' exp3.json > /dev/null && jq -e '.format == \"png8\" and .complete' exp/manifest.json > /dev/null && [ \"\$(for f in exp/input/*.png exp/gt/*.png; do png_depth \"\$f\"; done | sort -u)\" = 8 ]"
+# eval with a prediction for one accepted pair only: the mean says it covers one, the rest are named, exit 5 (README).
+mkdir -p pred && cp "$(ls exp/gt/*.png | head -1)" pred/
+acc=$(jq .pairs.accepted demo.json)
+"$bin" eval --root ds --pred pred > eval.txt 2> eval.err && rc_eval=0 || rc_eval=$?
+check "eval with missing predictions: 'mean of 1 pair(s)', the others named, exit 5 with the reason" \
+  "[ $rc_eval -eq 5 ] && grep -q '^mean of 1 pair(s)' eval.txt && [ \$(grep -c '^no prediction for' eval.txt) -eq $((acc - 1)) ] && grep -q '$((acc - 1)) of $acc pair(s) have no prediction' eval.err"
 "$bin" catalog verify --root ds > verify_after_export.txt 2>&1 && rc_ver=0 || rc_ver=$?
 check "catalog verify after the re-export: the dataset's own files (hard-linked by the first export) still verify" "[ $rc_ver -eq 0 ]"
 # --crop on frames it does not divide: cover (default) overlaps the last row/column and says so; drop counts.
@@ -173,6 +186,7 @@ set +e
 "$bin" catalog pairs --root ds --no-such-option > /dev/null 2> badopt.err; rc_badopt=$?
 "$bin" check-static gt.png > /dev/null 2> missing_arg.err; rc_missing_arg=$?
 "$bin" catalog pairs --root ds --sort nowhere > /dev/null 2> badsort.err; rc_badsort=$?
+"$bin" catalog stats --rot ds > /dev/null 2> rot.err; rc_rot=$?
 "$bin" --help > /dev/null; rc_help=$?
 "$bin" session start --help > start_help.txt; rc_start_help=$?
 "$bin" session run --help > run_help.txt; rc_run_help=$?
@@ -182,6 +196,7 @@ check "confrim: exit 2, did you mean confirm" "[ $rc_typo2 -eq 2 ] && grep -q \"
 check "catalog pair: did you mean catalog pairs" "[ $rc_typo3 -eq 2 ] && grep -q \"did you mean 'flarerig catalog pairs'\" typo3.err"
 check "unknown option, missing argument, bad choice: exit 2" "[ $rc_badopt -eq 2 ] && [ $rc_missing_arg -eq 2 ] && [ $rc_badsort -eq 2 ] && ! grep -q 'did you mean' badopt.err"
 check "--help exits 0" "[ $rc_help -eq 0 ] && [ $rc_start_help -eq 0 ] && [ $rc_run_help -eq 0 ]"
+check "a mistyped option: exit 2, did you mean --root" "[ $rc_rot -eq 2 ] && grep -q \"'--rot' is not an option of flarerig catalog stats; did you mean '--root'?\" rot.err"
 check "session start --help: plan defaults and an example" \
   "grep -Eq -- '--degradations .*=3' start_help.txt && grep -Eq -- '--shots .*=2' start_help.txt && grep -q 'flarerig session start --operator ana' start_help.txt"
 check "session run --help: plan defaults and an example" "grep -Eq -- '--scenes .*=1' run_help.txt && grep -q 'flarerig session run --operator ana' run_help.txt"
@@ -297,6 +312,10 @@ FLARERIG_CRASH_AT=shot-committed:3 "$bin" calibrate --root calk --sim --grid 2x2
 check "calibrate: scores of every point and absolute paths when done, an ETA while shooting" \
   "[ \$(grep -Ec '^  point .*log-NCC (0\\.9|1\\.0)' calk.txt) -eq 4 ] && grep -q \"wrote $PWD/calk/calibrations/c0001/\" calk.txt && grep -q 'ETA' calk.err"
 "$bin" catalog sessions --root calk --json > calsessions.json
+"$bin" catalog stats --root calk --json > calstats.json
+"$bin" catalog stats --root calk > calstats.txt
+check "catalog stats: sessions as catalog sessions lists them, the calibration run counted apart" \
+  "jq -e '.sessions == 0 and .calibration_runs == 1' calstats.json > /dev/null && grep -q '^sessions 0 ' calstats.txt && grep -q '^calibration runs 1' calstats.txt"
 check "catalog sessions: a calibration run is not an operator session" "jq -e 'length == 0' calsessions.json > /dev/null && [ \"\$(sqlite3 calk/catalog.sqlite 'SELECT count(*) FROM session')\" = 1 ]"
 check "calibrate: a killed standalone run resumes on the same command and finishes, 16 frames once each" \
   "[ $rc_kill -eq 137 ] && [ $rc -eq 0 ] && grep -q 'resuming calibration run 1' calk.err && [ \"\$(sqlite3 calk/catalog.sqlite 'SELECT count(*) || \"/\" || count(DISTINCT point_id || \":\" || exposure_idx) FROM calibration_frame')\" = 16/16 ] && grep -q '4 points scored' calk.txt"

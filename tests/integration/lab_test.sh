@@ -170,7 +170,7 @@ check "FLARERIG_CATALOG: catalog stats --root counts the rig's pairs" \
 check "FLARERIG_CATALOG: catalog pairs --root with filters, sorted" \
   "[ \"\$(FLARERIG_CATALOG='$url' '$bin' catalog pairs --root '$d1' --verdict all --sort shift --desc --json | jq length)\" -eq $made1 ]"
 check "FLARERIG_CATALOG: catalog show --pair has both captures" \
-  "FLARERIG_CATALOG='$url' '$bin' catalog show --root '$d1' --pair 1 | jq -e '.gt.kind == \"gt\" and .flare.kind == \"flare\" and (.gt.light_sources | length) > 0' > /dev/null"
+  "FLARERIG_CATALOG='$url' '$bin' catalog show --root '$d1' --pair 1 --json | jq -e '.gt.kind == \"gt\" and .flare.kind == \"flare\" and (.gt.light_sources | length) > 0' > /dev/null"
 check "FLARERIG_CATALOG: catalog sql reads, and refuses a write (exit 2)" \
   "[ \"\$(FLARERIG_CATALOG='$url' '$bin' catalog sql --root '$d1' --json 'SELECT count(*) AS n FROM pair' | jq '.[0].n')\" -eq $made1 ] &&
    ! FLARERIG_CATALOG='$url' '$bin' catalog sql --root '$d1' 'DELETE FROM event' 2> sqlw.err && grep -q 'read-only' sqlw.err"

@@ -11,7 +11,8 @@ namespace {
 // The rigs selected by $1 (NULL: all) with the counts that are one number per rig.
 constexpr const char* kRigs = R"SQL(
 SELECT rr.rig_uid::text, rr.host, rr.root, to_char(rr.last_synced_at AT TIME ZONE 'UTC', 'YYYY-MM-DD"T"HH24:MI:SS"Z"'),
-       (SELECT count(*) FROM session x WHERE x.rig_uid = rr.rig_uid),
+       (SELECT count(*) FROM session x WHERE x.rig_uid = rr.rig_uid
+          AND NOT EXISTS (SELECT 1 FROM calibration_run cr WHERE cr.rig_uid = x.rig_uid AND cr.session_id = x.id)),
        (SELECT count(*) FROM scene x WHERE x.rig_uid = rr.rig_uid),
        (SELECT count(*) FROM degradation x WHERE x.rig_uid = rr.rig_uid),
        (SELECT count(*) FROM pair x WHERE x.rig_uid = rr.rig_uid AND x.verdict = 'accepted'),
