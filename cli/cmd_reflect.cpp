@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <memory>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -28,8 +29,9 @@ struct FuseArgs {
   MultiviewFusionOptions options;
 };
 
-void print_fusion(const MultiviewFusion& f, const FuseArgs& a) {
-  std::printf("fused %zu views into the reference view %d (%s) with the %s, %.0f ms\n", f.views.size(), f.reference,
+// `reference_line`: how the reference is named (its position in --views, or its view number in a sequence).
+void print_fusion(const MultiviewFusion& f, const FuseArgs& a, const std::string& reference_line) {
+  std::printf("fused %zu views into %s (%s) with the %s, %.0f ms\n", f.views.size(), reference_line.c_str(),
               f.views[static_cast<size_t>(f.reference)].name.c_str(), to_string(f.estimator), f.elapsed_ms);
   std::printf("lens model %s: centre (%.1f, %.1f) px, %zu ghost ratio(s)", f.lens_source.c_str(), f.lens.centre.x, f.lens.centre.y, f.lens.ratios.size());
   for (const auto& r : f.lens.ratios) std::printf(" k=%+.3f (r %.0f px)", r.k, r.radius_px);
@@ -52,9 +54,11 @@ void print_fusion(const MultiviewFusion& f, const FuseArgs& a) {
               a.options.unsupported_from_plain_stack ? "take the plain median of every view" : "keep the reference");
 }
 
+// A sequence's views are numbered from 1 wherever a person reads them — view-03-t1.png, "View 3 of 5" in
+// the session's prompts — while the catalogue's view_idx (and the JSON) counts from 0.
 void print_pair(const ReflectivePairRow& p) {
   std::printf("catalogued reflective pair %lld: sequence %lld, view %d (capture %lld, %s)\n", static_cast<long long>(p.id),
-              static_cast<long long>(p.sequence_id), p.view_idx, static_cast<long long>(p.reference_capture_id), p.reference_path.c_str());
+              static_cast<long long>(p.sequence_id), p.view_idx + 1, static_cast<long long>(p.reference_capture_id), p.reference_path.c_str());
   std::printf("  fused    %s  sha256 %s\n  support  %s  sha256 %s\n  report   %s  sha256 %s\n", p.fused_path.c_str(), p.fused_sha256.c_str(),
               p.support_path.c_str(), p.support_sha256.c_str(), p.report_path.c_str(), p.report_sha256.c_str());
   std::printf("  %d views, %s, mean support %.2f, %lld unsupported pixel(s), ", p.views_fused, p.estimator.c_str(), p.mean_support,
@@ -67,16 +71,18 @@ int run_fuse_sequence(const FuseArgs& a) {
   const std::filesystem::path root(a.root);
   if (!std::filesystem::exists(root / Catalog::kFileName))
     return report_error({ErrorCode::NotFound, "no catalogue at " + (root / Catalog::kFileName).string(), false});
+  if (a.reference == 0)
+    return report_error({ErrorCode::BadInput, "--reference with --sequence is a view number, from 1 as in the views' file names (view-01-t1.png)", false});
   auto catalog = open_catalog(rig_catalog_at(root));
   if (!catalog) return report_error(catalog.error());
-  auto p = catalog_reflective_pair(*catalog, a.sequence, a.reference >= 0 ? std::optional<int>(a.reference) : std::nullopt, a.options);
+  auto p = catalog_reflective_pair(*catalog, a.sequence, a.reference > 0 ? std::optional<int>(a.reference - 1) : std::nullopt, a.options);
   if (!p) return report_error(p.error());
   if (a.json) {
     nlohmann::json j = to_json(p->row);
     j["fusion"] = to_json(p->fusion);
     std::printf("%s\n", j.dump(2).c_str());
   } else {
-    print_fusion(p->fusion, a);
+    print_fusion(p->fusion, a, "view " + std::to_string(p->row.view_idx + 1) + " of sequence " + std::to_string(a.sequence));
     print_pair(p->row);
   }
   return 0;
@@ -115,7 +121,7 @@ int run_fuse(FuseArgs a) {
     j["support_image"] = a.support.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.support);
     std::printf("%s\n", j.dump(2).c_str());
   } else {
-    print_fusion(*f, a);
+    print_fusion(*f, a, "--views " + std::to_string(reference) + " (from 0 in --views order)");
     std::printf("wrote %s%s%s\n", a.out.c_str(), a.support.empty() ? "" : " and ", a.support.c_str());
   }
   return 0;
@@ -143,6 +149,26 @@ int run_list(const ListArgs& a) {
     std::printf("%-5lld %-8lld %-5d %-44s %-40s %7d %8.2f %11lld\n", static_cast<long long>(p.id), static_cast<long long>(p.sequence_id), p.view_idx,
                 p.reference_path.c_str(), p.fused_path.c_str(), p.views_fused, p.mean_support, static_cast<long long>(p.unsupported_pixels));
   std::printf("%zu reflective pair(s)\n", pairs->size());
+  // What could be fused: every finished sequence with >= 3 accepted views, and how many of its views are fused.
+  auto seqs = catalog->db().prepare(
+      "SELECT s.id, s.views, (SELECT count(*) FROM view_capture v WHERE v.sequence_id = s.id AND v.accepted = 1), "
+      "(SELECT count(*) FROM reflective_pair p WHERE p.sequence_id = s.id) FROM view_sequence s "
+      "WHERE s.state = 'done' AND (?1 = 0 OR s.id = ?1) ORDER BY s.id");
+  if (!seqs) return report_error(seqs.error());
+  seqs->bind(1, a.sequence);
+  bool header = false;
+  for (;;) {
+    auto row = seqs->step();
+    if (!row) return report_error(row.error());
+    if (!*row) break;
+    const long long id = seqs->column_int(0);
+    const long long accepted = seqs->column_int(2), fused = seqs->column_int(3);
+    if (accepted < 3) continue;
+    if (!header) std::printf("\nsequences that can be fused (flarerig reflect fuse --sequence ID --root %s [--reference VIEW]):\n", a.root.c_str());
+    header = true;
+    std::printf("  sequence %lld: %lld of %lld views accepted, %lld fused\n", id, accepted, static_cast<long long>(seqs->column_int(1)), fused);
+  }
+  if (!header && pairs->empty()) std::printf("no finished multi-view sequence to fuse (flarerig session start --kind multiview)\n");
   return 0;
 }
 
@@ -179,8 +205,8 @@ void add_reflect_commands(CLI::App& app, Action& action) {
       "  flarerig reflect list --root /data/ds");
   auto* views = fu->add_option("--views", a->views, "The views, in slider order (PNG/TIFF/JPEG/RAW, any bit depth; linearised on load)")
       ->expected(1, -1)->check(CLI::ExistingFile);
-  fu->add_option("--reference", a->reference, "The view to clean: its index from 0 in --views order, or its view index in --sequence\n"
-                                              "(default: the middle one)")
+  fu->add_option("--reference", a->reference, "The view to clean: its index from 0 in --views order, or with --sequence its view number\n"
+                                              "from 1, as in the views' file names (view-03-t1.png is view 3) (default: the middle one)")
       ->check(CLI::NonNegativeNumber);
   auto* out = fu->add_option("--out", a->out, "The fused view: .tif/.tiff = 32-bit float linear, .png = 16-bit linear");
   auto* support = fu->add_option("--support", a->support, "Write the per-pixel support (number of views fused) as an 8-bit PNG, values = counts");

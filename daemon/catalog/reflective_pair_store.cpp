@@ -99,13 +99,14 @@ Result<CataloguedReflectivePair> catalog_reflective_pair(Catalog& catalog, RowId
   for (size_t i = 0; i < views->size(); ++i)
     if ((*views)[i].view_idx == wanted) reference = static_cast<int>(i);
   if (reference < 0)
-    return fail(ErrorCode::BadInput, "view " + std::to_string(wanted) + " is not an accepted view of " + seq + " (views " +
-                                         std::to_string(views->front().view_idx) + " to " + std::to_string(views->back().view_idx) + ")");
+    // Views are named from 1 here, as in their file names (view-03-t1.png) and the session's prompts.
+    return fail(ErrorCode::BadInput, "view " + std::to_string(wanted + 1) + " is not an accepted view of " + seq + " (views " +
+                                         std::to_string(views->front().view_idx + 1) + " to " + std::to_string(views->back().view_idx + 1) + ")");
   const ViewRef& ref = (*views)[static_cast<size_t>(reference)];
   auto before = existing_pair(catalog, sequence_id, ref.capture_id);
   if (!before) return std::unexpected(before.error());
   if (*before)
-    return fail(ErrorCode::BadInput, "view " + std::to_string(wanted) + " of " + seq + " is already fused: reflective pair " +
+    return fail(ErrorCode::BadInput, "view " + std::to_string(wanted + 1) + " of " + seq + " is already fused: reflective pair " +
                                          std::to_string((*before)->id) + " (" + (*before)->fused_path + "); a ground truth is never replaced");
 
   FusedGroundTruthRequest request;

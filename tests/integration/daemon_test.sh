@@ -355,16 +355,24 @@ check "multiview: the first prompt asks to frame the scene" "[ \"\$(F status --j
 drive "$r"; rc=$?
 check "multiview --slider sim: done, 4 views accepted at 0/40/80/120 mm, each with its ghost analysis, every file with its row" \
   "[ $rc = 0 ] && [ \"\$(sql $r \"SELECT group_concat(slider_mm, ',') FROM (SELECT slider_mm FROM view_capture WHERE accepted = 1 ORDER BY view_idx)\")\" = '0.0,40.0,80.0,120.0' ] && [ \"\$(sql $r \"SELECT count(*) FROM ghost_analysis\")\" = 4 ] && [ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind = 'view'\")\" = 4 ] && files_match_rows $r"
+"$bin/flarerig" reflect list --root "$r" > "$work/rpl0.txt"
+check "reflect list with no pairs yet: the sequence that can be fused, with its views" \
+  "grep -q '0 reflective pair(s)' '$work/rpl0.txt' && grep -q 'sequences that can be fused' '$work/rpl0.txt' && grep -q '  sequence 1: 4 of 4 views accepted, 0 fused' '$work/rpl0.txt'"
 # The sequence's ghost-free ground truth, catalogued as a reflective pair (the daemon still running).
 "$bin/flarerig" reflect fuse --sequence 1 --root "$r" --json > "$work/rp.json" 2> "$work/rp.err"; rc=$?
 check "reflect fuse --sequence: the middle view's fused GT catalogued, its sha256 the file's, every file with its row" \
   "[ $rc = 0 ] && jq -e '.id == 1 and .view_idx == 2 and .views_fused == 4 and .fused_path == \"fused/sequence-0001/fused-02.tiff\"' '$work/rp.json' > /dev/null && [ \"\$(sql $r \"SELECT fused_sha256 FROM reflective_pair WHERE id = 1\")\" = \"\$(sha256sum $r/fused/sequence-0001/fused-02.tiff | cut -d' ' -f1)\" ] && [ \"\$(sql $r \"SELECT support_sha256 FROM reflective_pair WHERE id = 1\")\" = \"\$(sha256sum $r/fused/sequence-0001/support-02.png | cut -d' ' -f1)\" ] && files_match_rows $r"
 "$bin/flarerig" reflect fuse --sequence 1 --root "$r" > /dev/null 2> "$work/rp2.err"; rc=$?
 check "reflect fuse --sequence again: exit 2, refused, nothing replaced" \
-  "[ $rc = 2 ] && grep -q 'already fused: reflective pair 1' '$work/rp2.err' && [ \"\$(sql $r 'SELECT count(*) FROM reflective_pair')\" = 1 ] && [ \"\$(sql $r \"SELECT fused_sha256 FROM reflective_pair\")\" = \"\$(sha256sum $r/fused/sequence-0001/fused-02.tiff | cut -d' ' -f1)\" ]"
+  "[ $rc = 2 ] && grep -q 'view 3 of sequence 1 is already fused: reflective pair 1' '$work/rp2.err' && [ \"\$(sql $r 'SELECT count(*) FROM reflective_pair')\" = 1 ] && [ \"\$(sql $r \"SELECT fused_sha256 FROM reflective_pair\")\" = \"\$(sha256sum $r/fused/sequence-0001/fused-02.tiff | cut -d' ' -f1)\" ]"
+"$bin/flarerig" reflect fuse --sequence 1 --root "$r" --reference 2 > "$work/rp3.txt" 2>&1; rc=$?
+check "reflect fuse --sequence --reference 2: view 2 as in view-02-t1.png, said so in the text" \
+  "[ $rc = 0 ] && grep -q 'into view 2 of sequence 1 (view-02-' '$work/rp3.txt' && grep -q 'sequence 1, view 2 (capture' '$work/rp3.txt'"
+"$bin/flarerig" reflect fuse --sequence 1 --root "$r" --reference 0 > /dev/null 2> "$work/rp4.err"; rc=$?
+check "reflect fuse --sequence --reference 0: exit 2, views count from 1" "[ $rc = 2 ] && grep -q 'a view number, from 1' '$work/rp4.err'"
 "$bin/flarerig" reflect list --root "$r" --json > "$work/rpl.json"
-check "reflect list --json: the pair with its reference view" \
-  "jq -e 'length == 1 and .[0].id == 1 and (.[0].reference_path | test(\"view-03\"))' '$work/rpl.json' > /dev/null"
+check "reflect list --json: the pairs with their reference views" \
+  "jq -e 'length == 2 and .[0].id == 1 and (.[0].reference_path | test(\"view-03\")) and (.[1].reference_path | test(\"view-02\"))' '$work/rpl.json' > /dev/null"
 "$bin/flarerig" catalog verify --root "$r" > "$work/rpv.out" 2>&1; rc=$?
 check "catalog verify: the fused files are re-hashed, nothing altered or orphaned" "[ $rc = 0 ]"
 printf x >> "$r/fused/sequence-0001/support-02.png"; touch "$r/fused/sequence-0001/stray.tiff"

@@ -122,7 +122,7 @@ TEST(ReflectivePair, BadInputIsRefusedBeforeAnyFileIsWritten) {
   auto out_of_range = catalog_reflective_pair(r.catalog(), 1, 3);
   ASSERT_FALSE(out_of_range);
   EXPECT_EQ(out_of_range.error().code, ErrorCode::BadInput);
-  EXPECT_NE(out_of_range.error().message.find("view 3 is not an accepted view of sequence 1 (views 0 to 2)"), std::string::npos)
+  EXPECT_NE(out_of_range.error().message.find("view 4 is not an accepted view of sequence 1 (views 1 to 3)"), std::string::npos)
       << out_of_range.error().message;
   auto missing = catalog_reflective_pair(r.catalog(), 2, std::nullopt);
   ASSERT_FALSE(missing);
