@@ -29,10 +29,11 @@ struct FuseArgs {
   MultiviewFusionOptions options;
 };
 
-// `reference_line`: how the reference is named (its position in --views, or its view number in a sequence).
-void print_fusion(const MultiviewFusion& f, const FuseArgs& a, const std::string& reference_line) {
-  std::printf("fused %zu views into %s (%s) with the %s, %.0f ms\n", f.views.size(), reference_line.c_str(),
-              f.views[static_cast<size_t>(f.reference)].name.c_str(), to_string(f.estimator), f.elapsed_ms);
+// `reference_line`: how the reference is named (its position in --views, or its view number in a sequence),
+// `numbering`: after its file name, how that number counts.
+void print_fusion(const MultiviewFusion& f, const FuseArgs& a, const std::string& reference_line, const std::string& numbering = "") {
+  std::printf("fused %zu views into %s (%s%s) with the %s, %.0f ms\n", f.views.size(), reference_line.c_str(),
+              f.views[static_cast<size_t>(f.reference)].name.c_str(), numbering.c_str(), to_string(f.estimator), f.elapsed_ms);
   std::printf("lens model %s: centre (%.1f, %.1f) px, %zu ghost ratio(s)", f.lens_source.c_str(), f.lens.centre.x, f.lens.centre.y, f.lens.ratios.size());
   for (const auto& r : f.lens.ratios) std::printf(" k=%+.3f (r %.0f px)", r.k, r.radius_px);
   std::printf("\n");
@@ -121,7 +122,7 @@ int run_fuse(FuseArgs a) {
     j["support_image"] = a.support.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.support);
     std::printf("%s\n", j.dump(2).c_str());
   } else {
-    print_fusion(*f, a, "--views " + std::to_string(reference) + " (from 0 in --views order)");
+    print_fusion(*f, a, "the reference view " + std::to_string(reference), "; counted from 0 in --views order");
     std::printf("wrote %s%s%s\n", a.out.c_str(), a.support.empty() ? "" : " and ", a.support.c_str());
   }
   return 0;
