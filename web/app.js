@@ -73,7 +73,13 @@ function renderStatus(st) {
   const answers = $('answers');
   answers.replaceChildren();
   const options = prompt && prompt.options ? prompt.options.filter((o) => o !== 'abort' && o !== 'resume') : [];
-  for (const o of options) answers.append(el('button', { id: `answer-${o}`, 'data-answer': o, onclick: () => answer(o) }, ANSWER_LABEL[o] || o));
+  // The answer the prompt recommends is the one Enter picks in `session run`: first and marked here too.
+  const recommended = prompt && prompt.default;
+  if (recommended) options.sort((a, b) => (b === recommended) - (a === recommended));
+  for (const o of options) {
+    answers.append(el('button', { id: `answer-${o}`, 'data-answer': o, class: recommended ? (o === recommended ? 'recommended' : 'secondary') : '', onclick: () => answer(o) },
+      ANSWER_LABEL[o] || o, o === recommended ? ' (recommended)' : ''));
+  }
   $('confirm-form').hidden = !(prompt && prompt.kind === 'degrade');
 
   const active = ['running', 'awaiting_operator', 'paused', 'suspended'].includes(s);
@@ -85,6 +91,7 @@ function renderStatus(st) {
 
   renderSummary(st);
   const sid = st.session_id || null;
+  if (!(st.mode === 'capture' && sid) && !state.session) $('grid').replaceChildren(el('p', { class: 'muted' }, 'No capture session yet: its grid shows here once one starts.'));
   if (st.mode === 'capture' && sid && sid !== state.session) {
     state.session = sid;
     refreshGrid();
@@ -236,8 +243,17 @@ async function refreshGrid() {
       }
       const accepted = here.filter((p) => p.verdict === 'accepted').length;
       const isCurrent = cur.scene === s && cur.degradation === d && !['done'].includes(cur.phase);
-      for (let k = accepted; k < shots; ++k)
-        group.append(el('span', { class: `cell v-planned${isCurrent && k === accepted ? ' current' : ''}`, title: 'to shoot' }));
+      // What is left of the plan is "to shoot" only where the session can still shoot it: before the
+      // current position (or in a finished session) a shot with no accepted pair was skipped or not shot.
+      const finished = ['done', 'aborted'].includes(st.state) || cur.phase === 'done';
+      const past = finished || s < cur.scene || (s === cur.scene && d < cur.degradation);
+      // In the current degradation the shots before the current one that have no accepted pair were skipped.
+      const remaining = past ? 0 : isCurrent ? Math.max(1, shots - (cur.shot || 1) + 1) : shots;
+      const skippedHere = Math.max(0, shots - accepted - remaining);
+      for (let k = accepted; k < shots; ++k) {
+        if (k - accepted < skippedHere) group.append(el('span', { class: 'cell v-skipped', title: st.state === 'aborted' ? 'not shot (session aborted)' : 'skipped: no accepted pair' }));
+        else group.append(el('span', { class: `cell v-planned${isCurrent && k === accepted + skippedHere ? ' current' : ''}`, title: 'to shoot' }));
+      }
       row.append(group);
     }
     grid.append(row);
@@ -302,25 +318,60 @@ async function loadPairs(sceneId) {
 }
 
 // ---- calibration ----------------------------------------------------------------------------------------
+// What `flarerig catalog calibration` prints first: the field radius (a bound when no point measured it)
+// and the fitted d, from the run's summary.field_similarity.
+const fieldOf = (run) => (run && run.summary && run.summary.field_similarity) || null;
+function radiusText(f) {
+  if (!f) return 'not analysed';
+  if (typeof f.radius_px !== 'number') return `≥ ${fmt(f.threshold, 2)} over the whole field`;
+  return f.radius_is_bound ? `< ${f.radius_px.toFixed(0)} px (bound)` : `${f.radius_px.toFixed(0)} px`;
+}
+function fieldLine(f) {
+  if (!f) return 'Field similarity: not analysed (flarerig calibrate --reanalyse RUN).';
+  const t = fmt(f.threshold, 2);
+  let line = typeof f.radius_px !== 'number' ? `Field similarity ≥ ${t} over the whole measured field`
+    : f.radius_is_bound ? `Field radius < ${f.radius_px.toFixed(0)} px: a bound — the nearest point, ${f.radius_px.toFixed(0)} px from the reference, is already below ${t}`
+      + (typeof f.fit_radius_px === 'number' ? ` (the fit crosses it near ${f.fit_radius_px.toFixed(0)} px)` : '')
+    : `Field radius ${f.radius_px.toFixed(0)} px: similarity ≥ ${t} within it` + (typeof f.radius_mm === 'number' ? ` (${f.radius_mm.toFixed(2)} mm on the sensor)` : '');
+  line += f.declines ? ` · fitted d ${typeof f.fitted_d_mm === 'number' ? f.fitted_d_mm.toFixed(1) + ' mm' : 'n/a'}${f.knee_observed ? '' : ' (extrapolated)'}`
+    : ' · no decline with distance (d ≈ 0)';
+  return line + '.';
+}
+
 async function loadCalibrations() {
   try {
     const runs = await getJson('/api/catalog/calibrations');
-    const keys = runs.length ? Object.keys(runs[0]).filter((k) => typeof runs[0][k] !== 'object').slice(0, 9) : [];
-    $('calibrations').replaceChildren(runs.length ? table(runs, keys.map((k) => ({ key: k })), (r) => openCalibration(r.run_id ?? r.id))
+    state.calibrations = runs;
+    const columns = [{ key: 'id', title: 'run' }, { key: 'lens_state', title: 'lens state' }, { key: 'state' },
+      { key: 'radius', title: 'field radius', render: (r) => radiusText(fieldOf(r)) },
+      { key: 'fitted_d', title: 'fitted d', render: (r) => { const f = fieldOf(r); return f && typeof f.fitted_d_mm === 'number' ? `${f.fitted_d_mm.toFixed(1)} mm` : '-'; } },
+      { key: 'points' }, { key: 'frames' }, { key: 'min_log_ncc', title: 'min log-NCC', render: (r) => fmt(r.min_log_ncc, 4) },
+      { key: 'homography_rms_px', title: 'H rms px', render: (r) => fmt(r.homography_rms_px, 3) }, { key: 'started_at', title: 'started' }];
+    $('calibrations').replaceChildren(runs.length ? table(runs, columns, (r) => openCalibration(r.id))
       : el('p', { class: 'muted' }, 'No calibration runs yet (flarerig calibrate).'));
   } catch (e) { $('calibrations').replaceChildren(el('p', { class: 'error' }, e.message)); }
 }
 
 async function openCalibration(id) {
   $('calibration-run').hidden = false;
-  $('calibration-title').textContent = `Run ${id}`;
+  const run = (state.calibrations || []).find((r) => r.id === id);
+  const f = fieldOf(run);
+  $('calibration-title').textContent = `Run ${id}` + (run ? ` · ${run.lens_state} · ${run.state}` : '');
+  $('calibration-field').textContent = fieldLine(f);
+  $('calibration-flag').hidden = !(f && f.flagged && f.flag);
+  $('calibration-flag').textContent = f && f.flag ? `Flagged: ${f.flag}` : '';
   $('heatmap').src = `/img/calibration/${id}/heatmap.png`;
   $('contact-sheet').src = `/img/calibration/${id}/contact_sheet.png`;
   try {
     const pts = await getJson(`/api/catalog/calibration/${id}`);
     const list = Array.isArray(pts) ? pts : pts.points || [];
-    const keys = list.length ? Object.keys(list[0]).filter((k) => typeof list[0][k] !== 'object') : [];
-    $('calibration-points').replaceChildren(list.length ? table(list, keys.map((k) => ({ key: k }))) : el('p', { class: 'muted' }, 'No points.'));
+    // The columns of `catalog calibration`, points numbered from 1 as `calibrate` prints them.
+    const n = (k, d) => ({ key: k, render: (r) => fmt(r[k], d) });
+    const columns = [{ key: 'idx', title: 'point', render: (r) => r.idx + 1 }, { ...n('plate_x_mm', 1), title: 'plate x mm' }, { ...n('plate_y_mm', 1), title: 'plate y mm' },
+      { ...n('x_px', 1), title: 'x px' }, { ...n('y_px', 1), title: 'y px' }, { ...n('log_ncc', 4), title: 'log-NCC' }, { ...n('spectrum_ncc', 4), title: 'spectrum' },
+      { ...n('ee50_px', 0), title: 'EE50 px' }, { ...n('ee80_px', 0), title: 'EE80 px' }, { ...n('streak_deg', 0), title: 'streak °' },
+      { ...n('streak_coherence', 2), title: 'coherence' }, { key: 'reason' }];
+    $('calibration-points').replaceChildren(list.length ? table(list, columns) : el('p', { class: 'muted' }, 'No points.'));
   } catch (e) { $('calibration-points').replaceChildren(el('p', { class: 'error' }, e.message)); }
 }
 

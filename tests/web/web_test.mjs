@@ -88,6 +88,10 @@ try {
   const consoleErrors = [];
   page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
   page.on('pageerror', (e) => consoleErrors.push(String(e)));
+  // Before the first status arrives the page says it is connecting, not "No session." (a screenshot
+  // taken at load must not show a dataset with nothing open when a session is running).
+  const served = await (await fetch(`${base}/`, { headers: { Cookie: `flarerig_token=${token}` } })).text();
+  check(served.includes('Connecting to flarerigd') && !served.includes('No session.'), 'the page as served says "Connecting to flarerigd", not "No session."');
   await page.goto(url, { waitUntil: 'networkidle2' });
   check(!page.url().includes('token='), `the token left the address bar (${page.url()})`);
   await page.waitForSelector('#link.up', { timeout: 10000 });
@@ -156,7 +160,7 @@ try {
 
   const seenVerdicts = new Set();
   const seenPrompts = [];
-  let pausedOnce = false, degradations = 0, retook = false, regt = false;
+  let pausedOnce = false, degradations = 0, skipped = false, retook = false, regt = false, recommendedRegt = false;
   for (let step = 0; step < 40; ++step) {
     const s = await waitState(page, ['awaiting_operator', 'done', 'running', 'paused', 'suspended'], 60000);
     if (s === 'done') break;
@@ -195,7 +199,15 @@ try {
       await page.waitForSelector('#shot-view .check-image');
       await allImagesLoaded(page, '#shot-view', `the ${kind} shot`);
       await screenshot(page, `web-05-${kind}-${retook ? 'again' : 'first'}.png`);
-      if (!retook) { retook = true; await press(page, '#answer-retake'); } else { regt = true; await press(page, '#answer-regt'); }
+      // The first rejected shot is skipped (its grid cell must not stay "to shoot"), the next retaken; when
+      // it is rejected again with the same motion the page recommends regt (first, marked), and it is pressed.
+      if (!skipped) { skipped = true; await press(page, '#answer-skip'); }
+      else if (!retook) { retook = true; await press(page, '#answer-retake'); }
+      else {
+        recommendedRegt = await page.$eval('#answers', (a) => a.firstElementChild.id === 'answer-regt' && a.firstElementChild.classList.contains('recommended'));
+        regt = true;
+        await press(page, '#answer-regt');
+      }
     } else {
       await press(page, '#answer-confirm');
     }
@@ -204,7 +216,8 @@ try {
   }
   check((await stateOf(page)) === 'done', `the session ran to done from the page (prompts: ${seenPrompts.join(' ')})`);
   check(pausedOnce, 'pause now and resume were clicked during a series');
-  check(retook && regt, 'a rejected shot was answered retake, then regt');
+  check(skipped && retook && regt, 'rejected shots were answered skip, retake, then regt');
+  check(recommendedRegt, 'after the same motion again the page recommends regt: first and marked');
   await sameInSecondTab('at the end');
   await page.waitForSelector('#summary-counts');
   await page.waitForSelector('#shot-view .check-image');
@@ -215,7 +228,10 @@ try {
   await page.waitForFunction(() => document.querySelectorAll('#grid [data-pair]').length >= 5, { polling: 100, timeout: 10000 });
   const cells = await page.$$eval('#grid [data-pair]', (cs) => cs.map((c) => ({ pair: c.dataset.pair, verdict: c.dataset.verdict, cls: c.className })));
   const accepted = cells.filter((c) => c.verdict === 'accepted').length, rejected = cells.filter((c) => c.verdict === 'rejected').length;
-  check(accepted === 4, `grid: 4 accepted pairs (got ${accepted})`);
+  check(accepted === 3, `grid: 3 accepted pairs, one shot skipped (got ${accepted})`);
+  const leftover = await page.$$eval('#grid .cell', (cs) => ({ planned: cs.filter((c) => c.classList.contains('v-planned')).length,
+    skippedCells: cs.filter((c) => c.classList.contains('v-skipped')).length }));
+  check(leftover.planned === 0 && leftover.skippedCells === 1, `a finished session's grid: the skipped shot is marked skipped, nothing "to shoot" (${JSON.stringify(leftover)})`);
   check(rejected >= 2, `grid: the rejected shots are there too (got ${rejected})`);
   check(cells.every((c) => c.cls.includes(c.verdict === 'accepted' ? 'v-accepted' : 'v-rejected') || c.cls.includes('v-undetermined')), 'grid cells are coloured by verdict');
   const api = await (await fetch(`${base}/api/catalog/pairs?session=1&verdict=all`, { headers: { 'X-Flarerig-Token': token } })).json();
@@ -253,7 +269,7 @@ try {
   const frame = await (await page.waitForSelector('#report-frame')).contentFrame();
   await frame.waitForSelector('#counts');
   const counts = await frame.$eval('#counts', (e) => e.textContent);
-  check(counts.includes('4 accepted') && counts.includes(`${rejected} rejected`), `report counts: ${counts}`);
+  check(counts.includes('3 accepted') && counts.includes(`${rejected} rejected`), `report counts: ${counts}`);
   await screenshot(page, 'web-09-report.png');
 
   // A cross-origin POST from a page elsewhere (another port of the same machine: same-site, so a lax
@@ -289,6 +305,27 @@ try {
   const sessions = await (await fetch(`${base}/api/catalog/sessions`, { headers: { 'X-Flarerig-Token': token } })).json();
   check(sessions.result.some((s) => s.session_id === 2 && s.status === 'aborted' && s.abort_reason === 'clouds'), 'the abort reason is in the catalogue');
   await screenshot(page, 'web-10-aborted.png');
+
+  // A calibration run on the same daemon (the oil 20 mm before the stop: the similarity fades), then the
+  // Calibration tab shows what `catalog calibration` shows first: the field radius and the fitted d, and
+  // the points numbered from 1 in its columns.
+  const cal = spawn(path.join(binDir, 'flarerig'), ['--socket', path.join(root, 'flarerigd.sock'), 'calibrate', '--lens-state', 'oil:d=20', '--grid', '3x2',
+    '--brackets', '1/10000,1/100,1', '--settle-ms', '0'], { stdio: ['ignore', 'pipe', 'pipe'] });
+  const calCode = await new Promise((r) => cal.on('exit', r));
+  check(calCode === 0, `flarerig calibrate on the daemon finished (exit ${calCode})`);
+  await page.click('button[data-tab="calibration"]');
+  await page.waitForSelector('#calibrations tr.clickable');
+  const heads = await page.$$eval('#calibrations th', (ths) => ths.map((t) => t.textContent));
+  check(heads[0] === 'run' && heads.includes('field radius') && heads.includes('fitted d'), `calibration runs: run, field radius, fitted d columns (${heads.join(', ')})`);
+  await page.click('#calibrations tr.clickable');
+  await page.waitForFunction(() => document.querySelectorAll('#calibration-points tr').length > 1, { timeout: 10000 });
+  const field = await page.$eval('#calibration-field', (e) => e.textContent);
+  check(/^Field radius/.test(field) && /fitted d \d/.test(field), `the run opens with its field radius and fitted d: ${field}`);
+  const firstPoint = await page.$eval('#calibration-points tr:nth-child(2) td', (e) => e.textContent);
+  const pointHead = await page.$eval('#calibration-points th', (e) => e.textContent);
+  check(pointHead === 'point' && firstPoint === '1', `calibration points numbered from 1 as calibrate prints them (${pointHead} ${firstPoint})`);
+  await allImagesLoaded(page, '#calibration-run', 'heatmap and contact sheet');
+  await screenshot(page, 'web-11-calibration.png', true);
   check(consoleErrors.length === 0, `no errors in the page's console${consoleErrors.length ? ': ' + consoleErrors.join(' | ') : ''}`);
 
   // The thumbnail cache is outside what verify checks.
