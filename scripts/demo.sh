@@ -7,6 +7,7 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="$here/build/bin"
 root="${FLARERIG_DEMO_ROOT:-$(mktemp -d /tmp/flarerig-demo.XXXXXX)}"
+mkdir -p "$root"  # FLARERIG_DEMO_ROOT may name a folder that does not exist yet
 sock="$root/flarerigd.sock"
 "$bin/flarerigd" --root "$root" --sim --socket "$sock" --sim-faults "disconnect@5,bump@11" 2> "$root/flarerigd.log" &
 daemon=$!
