@@ -73,7 +73,10 @@ void print_shown_pair(const nlohmann::json& p) {
               p.value("reason", "").c_str());
   std::printf("  session %s (operator %s), scene %s, degradation %s %s%s\n", text_of(p["session_id"]).c_str(), text_of(p["operator"]).c_str(),
               text_of(p["scene"]).c_str(), text_of(p["degradation_index"]).c_str(), text_of(p["degradation"]).c_str(),
-              p.value("degradation_note", "").empty() ? "" : (" — note: \"" + p.value("degradation_note", "") + "\"").c_str());
+              p.value("degradation_note", "").empty() ? ""
+              : (" — note: \"" + p.value("degradation_note", "") + "\"" +
+                 (p.contains("degradation_first_note") ? " (applied again; the first smear's note: \"" + p.value("degradation_first_note", "") + "\")" : ""))
+                    .c_str());
   std::printf("  static check: shift %s px (dx %s, dy %s), rotation %s deg, confidence %s, scene change %s\n", text_of(p["shift_px"], "{:.3f}").c_str(),
               text_of(p["dx_px"], "{:+.3f}").c_str(), text_of(p["dy_px"], "{:+.3f}").c_str(), text_of(p["rotation_deg"], "{:+.4f}").c_str(),
               text_of(p["confidence"], "{:.2f}").c_str(), text_of(p["scene_change"].is_number() ? nlohmann::json(p["scene_change"].get<int>() != 0) : p["scene_change"]).c_str());

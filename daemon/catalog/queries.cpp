@@ -231,6 +231,33 @@ Result<nlohmann::json> show_capture(Catalog& catalog, RowId id) {
   return j;
 }
 
+// The note of the smear a pair's flare shot was taken through. A degradation applied again after a regt
+// (the glass re-cleaned for the new GT, then smeared again) keeps its catalogue row — the plan's
+// degradation, its pairs counted together — whose description is the first smear's note; each
+// application's own note is in the event log: the last 'confirmed' degrade event of the scene before the
+// pair's 'shot' event. Empty: no such event, or an application confirmed without a note.
+static Result<std::string> applied_note(Catalog& catalog, RowId session_id, RowId pair_id) {
+  auto st = catalog.db().prepare("SELECT kind, payload FROM event WHERE session_id = ?1 AND kind IN ('confirmed', 'shot') ORDER BY id");
+  if (!st) return std::unexpected(st.error());
+  st->bind(1, session_id);
+  std::map<int, std::string> last_note;  // scene -> the note of its latest degrade confirmation
+  int scene_of_shot = 0;
+  for (;;) {
+    auto row = st->step();
+    if (!row) return std::unexpected(row.error());
+    if (!*row) break;
+    const auto payload = nlohmann::json::parse(st->column_text(1), nullptr, false);
+    if (!payload.is_object()) continue;
+    if (st->column_text(0) == "confirmed") {
+      if (payload.value("phase", "") == "degrade") last_note[payload.value("scene", 0)] = payload.value("note", "");
+      scene_of_shot = payload.value("scene", scene_of_shot);
+    } else if (payload.contains("pair_id") && payload["pair_id"].is_number_integer() && payload["pair_id"].get<RowId>() == pair_id) {
+      return last_note.count(scene_of_shot) ? last_note[scene_of_shot] : std::string();
+    }
+  }
+  return std::string();
+}
+
 Result<nlohmann::json> show_pair(Catalog& catalog, RowId id) {
   auto st = catalog.db().prepare(std::string(kPairs) + " AND pair_id = ?1");
   if (!st) return std::unexpected(st.error());
@@ -239,6 +266,15 @@ Result<nlohmann::json> show_pair(Catalog& catalog, RowId id) {
   if (!t) return std::unexpected(t.error());
   if (t->rows.empty()) return fail(ErrorCode::NotFound, "no pair " + std::to_string(id));
   nlohmann::json j = table_to_json(*t)[0];
+  // The note of this pair's own smear (a re-applied degradation's, not the first application's).
+  if (j["session_id"].is_number_integer()) {
+    auto note = applied_note(catalog, j["session_id"].get<RowId>(), id);
+    if (!note) return std::unexpected(note.error());
+    if (!note->empty() && (!j["degradation_note"].is_string() || *note != j["degradation_note"].get<std::string>())) {
+      j["degradation_first_note"] = j["degradation_note"];
+      j["degradation_note"] = *note;
+    }
+  }
   auto gt = show_capture(catalog, j["gt_capture_id"].get<RowId>());
   auto fl = show_capture(catalog, j["flare_capture_id"].get<RowId>());
   if (gt) j["gt"] = *gt;

@@ -181,6 +181,11 @@ check "session run defaults: Enter answered retake, then regt (2 GTs; 1 retake, 
 check "session run defaults: the re-applied degradation offers [dust], refuses oil with the reason, Enter keeps dust" \
   "grep -q 'degradation kind (oil, dust, fingerprint, scratch, other) \[dust\]: ' '$work/defaults.txt' && grep -q 'degradation 1 is dust: apply the dust again' '$work/defaults.txt' && [ \"\$(sql $r \"SELECT group_concat(kind) FROM degradation\")\" = dust ] && [ \"\$(sql $r \"SELECT count(*) FROM pair WHERE verdict='accepted'\")\" = 1 ]"
 check "the summary groups the two rejections by cause, not by their decimals" "grep -q '^  rejected 2x: camera moved\$' '$work/defaults.txt'"
+acc=$(sql "$r" "SELECT id FROM pair WHERE verdict = 'accepted'")
+"$bin/flarerig" catalog show --root "$r" --pair "$acc" --json > "$work/defaults-show.json"
+"$bin/flarerig" catalog show --root "$r" --pair 1 --json > "$work/defaults-show1.json"
+check "catalog show --pair: the re-applied degradation's pair has its own note, the first smear's pairs theirs" \
+  "jq -e '.degradation_note == \"dust again\" and .degradation_first_note == \"first smear\"' '$work/defaults-show.json' > /dev/null && jq -e '.degradation_note == \"first smear\"' '$work/defaults-show1.json' > /dev/null"
 stop_daemon
 
 # 6c. Ctrl-C in session run leaves the loop, not the session: it says the session goes on in flarerigd
