@@ -2,6 +2,8 @@
 #include <cstdio>
 #include <memory>
 
+#include <fmt/format.h>
+
 #include "cli/catalog_args.h"
 #include "daemon/catalog/catalog_location.h"
 #include "cli/commands.h"
@@ -29,12 +31,14 @@ int run_view_export(Catalog& cat, const ExportArgs& a) {
   if (!r) return report_error(r.error());
   if (a.json) {
     std::printf("%s\n", nlohmann::json{{"sequence", r->sequence_id}, {"views", r->views}, {"focal_px", r->focal_px ? nlohmann::json(*r->focal_px) : nlohmann::json(nullptr)},
-                                       {"note", r->note}}.dump(2).c_str());
+                                       {"note", r->note}, {"script", r->script.empty() ? nlohmann::json(nullptr) : nlohmann::json(r->script.string())}}.dump(2).c_str());
   } else {
     std::printf("exported view sequence %lld: %d view(s) to %s/images", static_cast<long long>(r->sequence_id), r->views, a.out.c_str());
     if (r->focal_px) std::printf(", %s with f = %.2f px", a.layout == "colmap" ? "cameras.txt" : "transforms.json", *r->focal_px);
     std::printf("\n");
     if (!r->note.empty()) std::printf("note: %s\n", r->note.c_str());
+    if (!r->script.empty())
+      std::printf("reconstruct: sh %s   (COLMAP on the CPU with the flags a slider sequence needs; docs/reflective.md)\n", r->script.c_str());
   }
   return 0;
 }
@@ -105,10 +109,15 @@ int run_eval(const EvalArgs& a) {
                   num(p["ssim"], "%.4f").c_str(), num(p["psnr_sources"], "%.2f").c_str(), num(p["ssim_sources"], "%.4f").c_str(),
                   num(p["psnr_glare"], "%.2f").c_str(), num(p["ssim_glare"], "%.4f").c_str());
     const auto& m = r->mean;
-    std::printf("%-40s %8s %7s %12s %12s %10s %10s\n", a.baseline ? "mean (baseline: no removal)" : "mean", num(m["psnr"], "%.2f").c_str(),
+    // The mean says what it is over: with predictions missing it is not the dataset's.
+    const std::string mean_label = fmt::format("mean of {} pair(s){}", r->per_pair.size(), a.baseline ? " (baseline: no removal)" : "");
+    std::printf("%-40s %8s %7s %12s %12s %10s %10s\n", mean_label.c_str(), num(m["psnr"], "%.2f").c_str(),
                 num(m["ssim"], "%.4f").c_str(), num(m["psnr_sources"], "%.2f").c_str(), num(m["ssim_sources"], "%.4f").c_str(),
                 num(m["psnr_glare"], "%.2f").c_str(), num(m["ssim_glare"], "%.4f").c_str());
     for (const auto& n : r->missing) std::printf("no prediction for %s\n", n.c_str());
+    if (!r->missing.empty())
+      std::fprintf(stderr, "flarerig eval: %zu of %zu pair(s) have no prediction in %s: the mean covers only the %zu with one (exit 5: incomplete)\n",
+                   r->missing.size(), r->missing.size() + r->per_pair.size(), a.pred.c_str(), r->per_pair.size());
   }
   return r->missing.empty() ? 0 : 5;
 }
@@ -153,8 +162,9 @@ void add_dataset_commands(CLI::App& app, Action& action) {
              "  flarerig export --catalog postgresql://flarerig@labdb/flarerig --files /shared/flarerig-files \\\n"
              "      --degradation oil --min-sources 6 --since 2026-12-01 --out oil-december/\n\n"
              "A multi-view sequence for reconstruction (the accepted views, 8-bit sRGB, in view order):\n"
-             "  flarerig export --root R --out O --layout colmap      # then: colmap feature_extractor --image_path O/images\n"
-             "      --ImageReader.camera_model SIMPLE_PINHOLE --ImageReader.camera_params \"f,cx,cy\" (the values in O/cameras.txt)\n"
+             "  flarerig export --root R --out O --layout colmap      # images/, cameras.txt and run_colmap.sh; then:\n"
+             "  sh O/run_colmap.sh                                    # COLMAP (CPU) with the exported intrinsics kept fixed and the\n"
+             "      initial-pair angle a slider's short baseline needs (2 deg; COLMAP's default 16 finds no initial pair)\n"
              "  flarerig export --root R --out O --layout nerfstudio  # transforms.json: intrinsics + the slider's nominal poses;\n"
              "      or ns-process-data images --data O/images to let COLMAP find the poses");
   ex->callback([&action, e] { action = [e] { return run_export(*e); }; });

@@ -8,7 +8,7 @@ add_executable(flarerig_unit_tests
   unit/test_engine_crash.cpp unit/test_engine_host.cpp unit/test_csv.cpp unit/test_export.cpp unit/test_pictures.cpp unit/test_synth.cpp unit/test_synth_catalog.cpp unit/test_synth_isp.cpp unit/test_synth_backgrounds.cpp
   unit/test_ghost_analysis.cpp unit/test_slider_scene.cpp unit/test_multiview_session.cpp unit/test_multiview_fusion.cpp unit/test_layered_registration.cpp unit/test_reflective_pair.cpp unit/test_independent_frames.cpp unit/test_static_night.cpp unit/test_web.cpp
   unit/test_json_line_server.cpp unit/test_serial_lock.cpp unit/test_image_limits.cpp
-  unit/test_catalog_sql.cpp unit/test_export_paths.cpp unit/test_utf8.cpp unit/test_fuzz_regressions.cpp
+  unit/test_catalog_sql.cpp unit/test_export_paths.cpp unit/test_utf8.cpp unit/test_fuzz_regressions.cpp unit/test_rejection_cause.cpp
   unit/test_shared_catalog.cpp unit/test_shared_catalog_concurrency.cpp unit/test_pg_dialect.cpp support/pg_server.cpp)
 target_link_libraries(flarerig_unit_tests PRIVATE flarerig_shared_export flarerig_shared_catalog flarerig_ghost_store flarerig_http flarerig_ptpip_sim flarerig_synth flarerig_dataset flarerig_api flarerig_engine flarerig_firmware_sim flarerig_capture flarerig_backends flarerig_sim flarerig_independent_frames PkgConfig::SERIALPORT GTest::gtest_main ZLIB::ZLIB TIFF::TIFF flarerig_warnings)
 # The tests' own code is glue around the code under test (which keeps its -O2): -O1 here compiles a test
@@ -43,6 +43,10 @@ set_tests_properties(ptpip_integration PROPERTIES TIMEOUT 300)
 # The operator page in a real headless Chromium (tests/web: puppeteer-core from npm, Debian's chromium).
 add_test(NAME web_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/run.sh $<TARGET_FILE_DIR:flarerigd> ${CMAKE_BINARY_DIR}/test-artifacts)
 set_tests_properties(web_integration PROPERTIES TIMEOUT 300)
+
+# `./run.sh demo` builds only what scripts/demo.sh runs (ninja's command list for the demo's targets).
+add_test(NAME run_sh_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/run_sh_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(run_sh_integration PROPERTIES TIMEOUT 60)
 
 add_test(NAME socket_access_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/socket_access_test.sh $<TARGET_FILE_DIR:flarerig>)
 set_tests_properties(socket_access_integration PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)

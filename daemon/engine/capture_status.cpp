@@ -2,6 +2,7 @@
 // end a summary counted from the catalogue (accepted / rejected with reasons, worst shift, bytes, next step).
 #include <fmt/format.h>
 
+#include "daemon/catalog/rejection_cause.h"
 #include "daemon/engine/capture_kind.h"
 
 namespace flarerig {
@@ -31,20 +32,20 @@ nlohmann::json CaptureKind::prompt(EngineState state, const std::string& fault) 
                                  "really moved, so a retake cannot pair with this GT. regt = re-clean and re-shoot the GT (the shots "
                                  "so far stay paired with the old one); skip = go on without this shot.",
                                  cursor_.shot + 1, plan_.shots, d, cursor_.last_reject_dx, cursor_.last_reject_dy)},
-            {"options", {"regt", "skip", "retake"}}, {"camera_moved", true}};
+            {"options", {"regt", "skip", "retake"}}, {"default", "regt"}, {"camera_moved", true}};
   if (cursor_.awaiting_decision && cursor_.undetermined)
     return {{"kind", "undetermined"},
             {"text", fmt::format("Shot {}/{} of degradation {}: the static check could not tell whether the camera moved ({}). {}. "
                                  "retake = shoot it again; skip = go on without it; regt = re-clean and re-shoot the GT.",
                                  cursor_.shot + 1, plan_.shots, d, cursor_.rejected_reason,
                                  cursor_.advice.empty() ? std::string("Retake it") : cursor_.advice)},
-            {"options", {"retake", "skip", "regt"}}, {"advice", cursor_.advice}};
+            {"options", {"retake", "skip", "regt"}}, {"default", "retake"}, {"advice", cursor_.advice}};
   if (cursor_.awaiting_decision)
     return {{"kind", "rejected"},
             {"text", fmt::format("Shot {}/{} of degradation {} was rejected: {}. retake = shoot it again; skip = go on without it; "
                                  "regt = re-clean and re-shoot the GT (the camera moved: later shots need a new GT).",
                                  cursor_.shot + 1, plan_.shots, d, cursor_.rejected_reason)},
-            {"options", {"retake", "skip", "regt"}}};
+            {"options", {"retake", "skip", "regt"}}, {"default", "retake"}};
   switch (cursor_.phase) {
     case Phase::Clean:
       return {{"kind", "clean"},
@@ -59,7 +60,7 @@ nlohmann::json CaptureKind::prompt(EngineState state, const std::string& fault) 
       if (cursor_.degradation_id != 0)
         return {{"kind", "degrade"},
                 {"text", fmt::format("Scene {}: apply the {} degradation {} again (the GT was re-shot), then confirm.", s, cursor_.degradation_kind, d)},
-                {"options", {"confirm"}}};
+                {"options", {"confirm"}}, {"degradation", cursor_.degradation_kind}, {"again", true}};
       return {{"kind", "degrade"},
               {"text", fmt::format("Scene {}: degradation {}/{}: smear oil, dust, a fingerprint or a scratch on the protective glass; "
                                    "confirm with its kind and a note (confirm --degradation oil --note \"...\").", s, d, plan_.degradations)},
@@ -85,9 +86,8 @@ nlohmann::json CaptureKind::summary() const {
       const std::string verdict = pairs->column_text(0);
       out[verdict] = out[verdict].get<int>() + 1;
       if (verdict == "rejected") {
-        std::string reason = pairs->column_text(1);
-        if (const auto cut = reason.find_first_of(";("); cut != std::string::npos) reason = reason.substr(0, cut);  // the kind, not the numbers
-        out["rejected_reasons"][reason] = out["rejected_reasons"].value(reason, 0) + 1;
+        const std::string cause = rejection_cause(pairs->column_text(1));  // the cause, not the numbers
+        out["rejected_reasons"][cause] = out["rejected_reasons"].value(cause, 0) + 1;
       } else {
         out["worst_accepted_shift_px"] = std::max(out["worst_accepted_shift_px"].get<double>(), pairs->column_double(2));
       }

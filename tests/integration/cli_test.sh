@@ -51,6 +51,13 @@ check "demo: bumped shot (5) and after are rejected, earlier accepted" \
   "[ \"\$(jq -c '[.shots[] | select(.kind == \"flare\") | .accepted]' demo.json)\" = '[true,true,true,false,false,false,false]' ]"
 "$bin" catalog stats --root ds --json > stats.json
 check "stats: captures by kind" "jq -e '.captures.gt == 1 and .captures.flare == 7' stats.json >/dev/null"
+# catalog show: sentences by default, the record with --json.
+"$bin" catalog show --root ds --pair 1 > show.txt
+"$bin" catalog show --root ds --pair 1 --json > show.json
+"$bin" catalog show --root ds 1 > show_cap.txt
+check "catalog show --pair: readable lines (verdict, degradation with its note, shift, both captures), --json the record" \
+  "grep -q '^pair 1: accepted' show.txt && grep -q 'degradation 1 oil' show.txt && grep -q 'static check: shift' show.txt && grep -q '^  GT     capture' show.txt && grep -q '^  flare  capture' show.txt && ! grep -q '{' show.txt && jq -e '.pair_id == 1 and .gt.kind == \"gt\"' show.json > /dev/null"
+check "catalog show CAPTURE: its file, settings, light sources and pairs" "grep -q '^capture 1: gt' show_cap.txt && grep -q 'light sources: ' show_cap.txt && grep -q '^  pair 1: accepted' show_cap.txt"
 check "catalogue integrity" "[ \$(sqlite3 ds/catalog.sqlite 'PRAGMA integrity_check') = ok ]"
 check "files on disk match rows" "[ \$(find ds/sessions -name '*.png' | wc -l) -eq \$(sqlite3 ds/catalog.sqlite 'SELECT count(*) FROM capture') ]"
 # reflect fuse --sequence: a catalogued sequence instead of view files; bad input refused with its reason.
@@ -98,6 +105,15 @@ set +e
 set -e
 check "synth: empty folder, size too large, no reflective for mrp: exit 2, nothing written" \
   "[ $rc_syn_empty -eq 2 ] && [ $rc_syn_size -eq 2 ] && [ $rc_syn_refl -eq 2 ] && grep -q 'larger than the backgrounds' syn_size.err && grep -q 'needs reflective' syn_refl.err && [ ! -e syn_x ]"
+# Ctrl-C (SIGINT) in a long run: it stops after the pair being made, says how many are complete and that a
+# re-run resumes (exit 130, no manifest yet); the re-run makes only the rest.
+timeout --preserve-status -s INT 3 "$bin" synth --backgrounds syn_bg --scattering sim --variant base --count 400 --size 256 --seed 6 --out syn_int --quiet \
+  > syn_int.out 2> syn_int.err && rc_int=0 || rc_int=$?
+n_int=$( (ls syn_int/meta 2>/dev/null || true) | wc -l)
+check "synth Ctrl-C: exit 130, 'N of 400 pair(s) complete' = the metas written, re-run resumes, no manifest" \
+  "[ $rc_int -eq 130 ] && [ $n_int -gt 0 ] && [ $n_int -lt 400 ] && grep -q \"synth interrupted: $n_int of 400 pair(s) complete\" syn_int.err && grep -q 'Run the same command again to resume' syn_int.err && [ ! -e syn_int/manifest.json ]"
+"$bin" synth --backgrounds syn_bg --scattering sim --variant base --count $((n_int + 2)) --size 256 --seed 6 --out syn_int --quiet --json > syn_int2.json
+check "synth after Ctrl-C: the re-run keeps the $n_int complete pairs and makes the rest" "jq -e '.already_complete == $n_int and .written == 2' syn_int2.json > /dev/null"
 "$bin" synth --backgrounds syn_bg --scattering sim --reflective sim --size 256 --seed 5 --preview --out sheet.png > /dev/null
 check "synth --preview writes a sheet" "[ -s sheet.png ]"
 "$bin" synth --backgrounds syn_bg --scattering catalog:ds --reflective sim --variant mrp --isp --count 2 --size 256 --seed 5 --out syn_cat --json --quiet > syn_cat.json
@@ -145,6 +161,12 @@ check "export --format png8 into a png16 export: exit 2, says --force, manifest 
 "$bin" export --root ds --out exp --format png8 --force --json > exp3.json
 check "export --format png8 --force: every file re-encoded to 8 bits, manifest png8" \
   "jq -e '.written == 6 and .unchanged == 0' exp3.json > /dev/null && jq -e '.format == \"png8\" and .complete' exp/manifest.json > /dev/null && [ \"\$(for f in exp/input/*.png exp/gt/*.png; do png_depth \"\$f\"; done | sort -u)\" = 8 ]"
+# eval with a prediction for one accepted pair only: the mean says it covers one, the rest are named, exit 5 (README).
+mkdir -p pred && cp "$(ls exp/gt/*.png | head -1)" pred/
+acc=$(jq .pairs.accepted demo.json)
+"$bin" eval --root ds --pred pred > eval.txt 2> eval.err && rc_eval=0 || rc_eval=$?
+check "eval with missing predictions: 'mean of 1 pair(s)', the others named, exit 5 with the reason" \
+  "[ $rc_eval -eq 5 ] && grep -q '^mean of 1 pair(s)' eval.txt && [ \$(grep -c '^no prediction for' eval.txt) -eq $((acc - 1)) ] && grep -q '$((acc - 1)) of $acc pair(s) have no prediction' eval.err"
 "$bin" catalog verify --root ds > verify_after_export.txt 2>&1 && rc_ver=0 || rc_ver=$?
 check "catalog verify after the re-export: the dataset's own files (hard-linked by the first export) still verify" "[ $rc_ver -eq 0 ]"
 # --crop on frames it does not divide: cover (default) overlaps the last row/column and says so; drop counts.
@@ -164,6 +186,7 @@ set +e
 "$bin" catalog pairs --root ds --no-such-option > /dev/null 2> badopt.err; rc_badopt=$?
 "$bin" check-static gt.png > /dev/null 2> missing_arg.err; rc_missing_arg=$?
 "$bin" catalog pairs --root ds --sort nowhere > /dev/null 2> badsort.err; rc_badsort=$?
+"$bin" catalog stats --rot ds > /dev/null 2> rot.err; rc_rot=$?
 "$bin" --help > /dev/null; rc_help=$?
 "$bin" session start --help > start_help.txt; rc_start_help=$?
 "$bin" session run --help > run_help.txt; rc_run_help=$?
@@ -173,6 +196,7 @@ check "confrim: exit 2, did you mean confirm" "[ $rc_typo2 -eq 2 ] && grep -q \"
 check "catalog pair: did you mean catalog pairs" "[ $rc_typo3 -eq 2 ] && grep -q \"did you mean 'flarerig catalog pairs'\" typo3.err"
 check "unknown option, missing argument, bad choice: exit 2" "[ $rc_badopt -eq 2 ] && [ $rc_missing_arg -eq 2 ] && [ $rc_badsort -eq 2 ] && ! grep -q 'did you mean' badopt.err"
 check "--help exits 0" "[ $rc_help -eq 0 ] && [ $rc_start_help -eq 0 ] && [ $rc_run_help -eq 0 ]"
+check "a mistyped option: exit 2, did you mean --root" "[ $rc_rot -eq 2 ] && grep -q \"'--rot' is not an option of flarerig catalog stats; did you mean '--root'?\" rot.err"
 check "session start --help: plan defaults and an example" \
   "grep -Eq -- '--degradations .*=3' start_help.txt && grep -Eq -- '--shots .*=2' start_help.txt && grep -q 'flarerig session start --operator ana' start_help.txt"
 check "session run --help: plan defaults and an example" "grep -Eq -- '--scenes .*=1' run_help.txt && grep -q 'flarerig session run --operator ana' run_help.txt"
@@ -272,6 +296,13 @@ check "catalog calibration: the field similarity of an oil film on the stop: no 
 "$bin" catalog calibration 1 --root cald --json > caldpts.json
 check "calibrate --sim oil:d=20: similarity falls with distance, d fitted, the radius flagged and drawn (accuracy: test_psf_field)" \
   "jq -e '.field_similarity.flagged and .field_similarity.radius_px > 0 and .field_similarity.fitted_d_mm > 0 and .field_similarity.shift_px_per_deg > 0' caldpts.json > /dev/null && grep -q 'FLAGGED' cald.txt && grep -q 'fitted d' cald.txt && [ -s cald/calibrations/c0001/field_curve.png ]"
+# The nearest point of that grid is already below 0.95: the radius is reported as a bound, said to be one,
+# and how to measure it; `catalog calibration` numbers the points from 1 as `calibrate` does.
+"$bin" catalog calibration 1 --root cald > caldpts.txt
+check "calibrate: a radius below the nearest point is a bound (< R px), flagged with how to measure it; no invented radius" \
+  "jq -e '.field_similarity.radius_is_bound and (.field_similarity.radius_px == ([.field_similarity.curve[][0]] | min))' caldpts.json > /dev/null && grep -q 'field similarity: radius < ' cald.txt && grep -q 'Add points within' cald.txt && grep -q 'not scored' cald.txt"
+check "catalog calibration: field line first, points numbered from 1 like calibrate's" \
+  "head -2 caldpts.txt | grep -q 'radius < ' && grep -q '^point ' caldpts.txt && [ \"\$(awk '/^point /{getline; print \$1; exit}' caldpts.txt)\" = 1 ] && grep -q '^  point   1 ' cald.txt"
 "$bin" calibrate --root cal --reanalyse 1 --max-radius 40 --json > calre.json 2> /dev/null
 check "calibrate --reanalyse: a finished run analysed again from its frames with another crop" \
   "jq -e '.result.summary.scored == 4' calre.json > /dev/null && jq -e '.run.plan.max_radius == 40' cal/calibrations/c0001/similarity.json > /dev/null && [ \"\$(sqlite3 cal/catalog.sqlite \"SELECT count(*) FROM event WHERE kind='calibration_reanalysed'\")\" = 1 ]"
@@ -281,6 +312,10 @@ FLARERIG_CRASH_AT=shot-committed:3 "$bin" calibrate --root calk --sim --grid 2x2
 check "calibrate: scores of every point and absolute paths when done, an ETA while shooting" \
   "[ \$(grep -Ec '^  point .*log-NCC (0\\.9|1\\.0)' calk.txt) -eq 4 ] && grep -q \"wrote $PWD/calk/calibrations/c0001/\" calk.txt && grep -q 'ETA' calk.err"
 "$bin" catalog sessions --root calk --json > calsessions.json
+"$bin" catalog stats --root calk --json > calstats.json
+"$bin" catalog stats --root calk > calstats.txt
+check "catalog stats: sessions as catalog sessions lists them, the calibration run counted apart" \
+  "jq -e '.sessions == 0 and .calibration_runs == 1' calstats.json > /dev/null && grep -q '^sessions 0 ' calstats.txt && grep -q '^calibration runs 1' calstats.txt"
 check "catalog sessions: a calibration run is not an operator session" "jq -e 'length == 0' calsessions.json > /dev/null && [ \"\$(sqlite3 calk/catalog.sqlite 'SELECT count(*) FROM session')\" = 1 ]"
 check "calibrate: a killed standalone run resumes on the same command and finishes, 16 frames once each" \
   "[ $rc_kill -eq 137 ] && [ $rc -eq 0 ] && grep -q 'resuming calibration run 1' calk.err && [ \"\$(sqlite3 calk/catalog.sqlite 'SELECT count(*) || \"/\" || count(DISTINCT point_id || \":\" || exposure_idx) FROM calibration_frame')\" = 16/16 ] && grep -q '4 points scored' calk.txt"

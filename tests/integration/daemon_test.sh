@@ -104,6 +104,29 @@ check "bump: a second GT was shot, 4 accepted pairs" "[ \"\$(sql $r \"SELECT cou
 check "bump: the rejected shot is kept as rejected" "[ \"\$(sql $r \"SELECT count(*) FROM capture WHERE status='rejected'\")\" = 1 ]"
 stop_daemon
 
+# 4b. The sim camera's world survives a restart (ROOT/.sim/camera.txt): SIGKILL after a bump and its regt
+# (the new GT shot with the camera where the bump left it), restart — the bump neither fires again nor
+# comes undone, so every shot after the regt pairs with the new GT.
+r=$work/bump-restart
+start_daemon "$r" --sim-faults bump@3
+F session start --operator ana --scenes 1 --degradations 1 --shots 3 > /dev/null
+F confirm > /dev/null; F confirm > /dev/null
+for _ in $(seq 200); do [ "$(F status --json | jq -r .prompt.kind)" = degrade ] && break; sleep 0.05; done
+F confirm --degradation oil > /dev/null
+for _ in $(seq 400); do [ "$(F status --json | jq -r .prompt.kind)" = rejected ] && break; sleep 0.05; done
+F regt > /dev/null; F confirm > /dev/null; F confirm > /dev/null
+for _ in $(seq 200); do [ "$(F status --json | jq -r .prompt.kind)" = degrade ] && break; sleep 0.05; done
+rejected_before=$(sql "$r" "SELECT count(*) FROM pair WHERE verdict = 'rejected'")
+kill -9 "$daemon"; wait "$daemon" 2>/dev/null; daemon=
+start_daemon "$r" --sim-faults bump@3
+drive "$r"; rc=$?
+check "sim restart: the bump fired once, the restart kept it: no rejection after the restart, 3 accepted pairs" \
+  "[ $rc -eq 0 ] && [ $rejected_before -eq 1 ] && [ \"\$(sql $r \"SELECT count(*) FROM pair WHERE verdict = 'rejected'\")\" = 1 ] && [ \"\$(sql $r \"SELECT count(*) FROM pair WHERE verdict = 'accepted'\")\" = 3 ]"
+check "sim restart: the camera's state file counts every capture and keeps the bumped pose" \
+  "read -r magic v shots dx dy rot < $r/.sim/camera.txt && [ \$shots -eq \$(sql $r 'SELECT count(*) FROM capture') ] && [ \$dx = 2.5 ] && [ \$dy = -1.5 ]"
+check "sim restart: the state file is not a stray file to verify" "'$bin/flarerig' catalog verify --root '$r' > /dev/null"
+stop_daemon
+
 # 5. A disconnect suspends; resume shoots the same step again.
 r=$work/disc
 start_daemon "$r" --sim-faults disconnect@3
@@ -140,6 +163,41 @@ check "session run: out of answers: GT verdict printed, leaves at the next promp
 check "status --socket after the subcommand" "[ \"\$(\"$bin/flarerig\" status --json --socket \"$sock\" | jq -r .state)\" = awaiting_operator ]"
 F abort > /dev/null; rc=$?
 check "abort without --reason (optional): the session ends aborted" "[ $rc -eq 0 ] && [ \"\$(sql $r 'SELECT status FROM session ORDER BY id DESC LIMIT 1')\" = aborted ]"
+stop_daemon
+
+# 6b. The prompts' defaults are their recommendations, answered from a pipe: a rejected shot's Enter is
+# retake; after the same motion again ("a retake cannot pair with this GT") Enter is regt; after the regt,
+# "apply the dust degradation 1 again" refuses oil (the pairs so far are dust) and takes Enter as dust.
+# The summary counts the two rejections (2.9xx px, apart by noise) as one cause.
+r=$work/defaults
+start_daemon "$r" --sim-faults bump@2
+{ printf '\n\ndust\nfirst smear\n'; printf '\n\n\n\n'; printf 'oil\nwrong\n\ndust again\n'; } |
+  env -u XDG_RUNTIME_DIR timeout 120 "$bin/flarerig" --socket "$sock" session run --operator ana --scenes 1 --degradations 1 --shots 1 > "$work/defaults.txt" 2>&1; rc=$?
+check "session run defaults: finished after the bump on Enters" "[ $rc -eq 0 ] && grep -q 'all 1 scene(s) done' '$work/defaults.txt'"
+check "session run defaults: a first rejection offers [retake], the same motion again [regt]" \
+  "grep -q 'retake, skip or regt \[retake\]: ' '$work/defaults.txt' && grep -q 'regt, skip or retake \[regt\]: ' '$work/defaults.txt'"
+check "session run defaults: Enter answered retake, then regt (2 GTs; 1 retake, 1 regt logged)" \
+  "[ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='gt'\")/\$(sql $r \"SELECT count(*) FROM event WHERE kind='retake'\")/\$(sql $r \"SELECT count(*) FROM event WHERE kind='regt'\")\" = 2/1/1 ]"
+check "session run defaults: the re-applied degradation offers [dust], refuses oil with the reason, Enter keeps dust" \
+  "grep -q 'degradation kind (oil, dust, fingerprint, scratch, other) \[dust\]: ' '$work/defaults.txt' && grep -q 'degradation 1 is dust: apply the dust again' '$work/defaults.txt' && [ \"\$(sql $r \"SELECT group_concat(kind) FROM degradation\")\" = dust ] && [ \"\$(sql $r \"SELECT count(*) FROM pair WHERE verdict='accepted'\")\" = 1 ]"
+check "the summary groups the two rejections by cause, not by their decimals" "grep -q '^  rejected 2x: camera moved\$' '$work/defaults.txt'"
+acc=$(sql "$r" "SELECT id FROM pair WHERE verdict = 'accepted'")
+"$bin/flarerig" catalog show --root "$r" --pair "$acc" --json > "$work/defaults-show.json"
+"$bin/flarerig" catalog show --root "$r" --pair 1 --json > "$work/defaults-show1.json"
+check "catalog show --pair: the re-applied degradation's pair has its own note, the first smear's pairs theirs" \
+  "jq -e '.degradation_note == \"dust again\" and .degradation_first_note == \"first smear\"' '$work/defaults-show.json' > /dev/null && jq -e '.degradation_note == \"first smear\"' '$work/defaults-show1.json' > /dev/null"
+stop_daemon
+
+# 6c. Ctrl-C in session run leaves the loop, not the session: it says the session goes on in flarerigd
+# and how to pause, abort or attach again; exit 130; the daemon still has the session.
+r=$work/ctrlc
+start_daemon "$r"
+{ printf '\n\n'; sleep 8; } |
+  env -u XDG_RUNTIME_DIR timeout --preserve-status -s INT 4 "$bin/flarerig" --socket "$sock" session run --operator ana --scenes 1 --degradations 1 --shots 2 > "$work/ctrlc.txt" 2>&1; rc=$?
+check "session run Ctrl-C: exit 130, the session goes on in flarerigd, pause / abort / attach named with the socket" \
+  "[ $rc -eq 130 ] && grep -q 'the session goes on in flarerigd' '$work/ctrlc.txt' && grep -q -- \"flarerig --socket $sock pause\" '$work/ctrlc.txt' && grep -q -- 'abort --reason R' '$work/ctrlc.txt' && grep -q -- 'session run --attach' '$work/ctrlc.txt'"
+check "session run Ctrl-C: the daemon kept the session (at the degrade prompt, GT shot)" \
+  "[ \"\$(F status --json | jq -r .prompt.kind)\" = degrade ] && [ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind='gt'\")\" = 1 ]"
 stop_daemon
 
 # 7. Crash safety: SIGKILL at 12 points, restart, finish, count.
@@ -302,16 +360,24 @@ check "multiview: the first prompt asks to frame the scene" "[ \"\$(F status --j
 drive "$r"; rc=$?
 check "multiview --slider sim: done, 4 views accepted at 0/40/80/120 mm, each with its ghost analysis, every file with its row" \
   "[ $rc = 0 ] && [ \"\$(sql $r \"SELECT group_concat(slider_mm, ',') FROM (SELECT slider_mm FROM view_capture WHERE accepted = 1 ORDER BY view_idx)\")\" = '0.0,40.0,80.0,120.0' ] && [ \"\$(sql $r \"SELECT count(*) FROM ghost_analysis\")\" = 4 ] && [ \"\$(sql $r \"SELECT count(*) FROM capture WHERE kind = 'view'\")\" = 4 ] && files_match_rows $r"
+"$bin/flarerig" reflect list --root "$r" > "$work/rpl0.txt"
+check "reflect list with no pairs yet: the sequence that can be fused, with its views" \
+  "grep -q '0 reflective pair(s)' '$work/rpl0.txt' && grep -q 'sequences that can be fused' '$work/rpl0.txt' && grep -q '  sequence 1: 4 of 4 views accepted, 0 fused' '$work/rpl0.txt'"
 # The sequence's ghost-free ground truth, catalogued as a reflective pair (the daemon still running).
 "$bin/flarerig" reflect fuse --sequence 1 --root "$r" --json > "$work/rp.json" 2> "$work/rp.err"; rc=$?
 check "reflect fuse --sequence: the middle view's fused GT catalogued, its sha256 the file's, every file with its row" \
   "[ $rc = 0 ] && jq -e '.id == 1 and .view_idx == 2 and .views_fused == 4 and .fused_path == \"fused/sequence-0001/fused-02.tiff\"' '$work/rp.json' > /dev/null && [ \"\$(sql $r \"SELECT fused_sha256 FROM reflective_pair WHERE id = 1\")\" = \"\$(sha256sum $r/fused/sequence-0001/fused-02.tiff | cut -d' ' -f1)\" ] && [ \"\$(sql $r \"SELECT support_sha256 FROM reflective_pair WHERE id = 1\")\" = \"\$(sha256sum $r/fused/sequence-0001/support-02.png | cut -d' ' -f1)\" ] && files_match_rows $r"
 "$bin/flarerig" reflect fuse --sequence 1 --root "$r" > /dev/null 2> "$work/rp2.err"; rc=$?
 check "reflect fuse --sequence again: exit 2, refused, nothing replaced" \
-  "[ $rc = 2 ] && grep -q 'already fused: reflective pair 1' '$work/rp2.err' && [ \"\$(sql $r 'SELECT count(*) FROM reflective_pair')\" = 1 ] && [ \"\$(sql $r \"SELECT fused_sha256 FROM reflective_pair\")\" = \"\$(sha256sum $r/fused/sequence-0001/fused-02.tiff | cut -d' ' -f1)\" ]"
+  "[ $rc = 2 ] && grep -q 'view 3 of sequence 1 is already fused: reflective pair 1' '$work/rp2.err' && [ \"\$(sql $r 'SELECT count(*) FROM reflective_pair')\" = 1 ] && [ \"\$(sql $r \"SELECT fused_sha256 FROM reflective_pair\")\" = \"\$(sha256sum $r/fused/sequence-0001/fused-02.tiff | cut -d' ' -f1)\" ]"
+"$bin/flarerig" reflect fuse --sequence 1 --root "$r" --reference 2 > "$work/rp3.txt" 2>&1; rc=$?
+check "reflect fuse --sequence --reference 2: view 2 as in view-02-t1.png, said so in the text" \
+  "[ $rc = 0 ] && grep -q 'into view 2 of sequence 1 (view-02-' '$work/rp3.txt' && grep -q 'sequence 1, view 2 (capture' '$work/rp3.txt'"
+"$bin/flarerig" reflect fuse --sequence 1 --root "$r" --reference 0 > /dev/null 2> "$work/rp4.err"; rc=$?
+check "reflect fuse --sequence --reference 0: exit 2, views count from 1" "[ $rc = 2 ] && grep -q 'a view number, from 1' '$work/rp4.err'"
 "$bin/flarerig" reflect list --root "$r" --json > "$work/rpl.json"
-check "reflect list --json: the pair with its reference view" \
-  "jq -e 'length == 1 and .[0].id == 1 and (.[0].reference_path | test(\"view-03\"))' '$work/rpl.json' > /dev/null"
+check "reflect list --json: the pairs with their reference views" \
+  "jq -e 'length == 2 and .[0].id == 1 and (.[0].reference_path | test(\"view-03\")) and (.[1].reference_path | test(\"view-02\"))' '$work/rpl.json' > /dev/null"
 "$bin/flarerig" catalog verify --root "$r" > "$work/rpv.out" 2>&1; rc=$?
 check "catalog verify: the fused files are re-hashed, nothing altered or orphaned" "[ $rc = 0 ]"
 printf x >> "$r/fused/sequence-0001/support-02.png"; touch "$r/fused/sequence-0001/stray.tiff"
