@@ -45,7 +45,8 @@ if(SYSTEMD_FOUND)
 endif()
 
 # Dataset tools on top of the catalogue: export for training, metrics on pairs.
-add_library(flarerig_dataset STATIC dataset/export.cpp dataset/export_folder.cpp dataset/export_paths.cpp dataset/export_tiles.cpp dataset/export_views.cpp dataset/pair_metrics.cpp)
+add_library(flarerig_dataset STATIC dataset/export.cpp dataset/export_folder.cpp dataset/export_paths.cpp dataset/export_tiles.cpp dataset/export_views.cpp dataset/pair_metrics.cpp
+  dataset/predictions.cpp dataset/flare7k_metrics.cpp dataset/flare7k_masks.cpp dataset/eval_flare7k.cpp)
 target_link_libraries(flarerig_dataset PUBLIC flarerig_catalog flarerig_analysis PRIVATE flarerig_warnings)
 
 # Flare data generation the paper's way (`flarerig synth`): templates (Flare7K folder or the physics sim),

@@ -6,6 +6,7 @@
 
 #include "daemon/analysis/light_sources.h"
 #include "daemon/dataset/export.h"
+#include "daemon/dataset/predictions.h"
 #include "drivers/core/image_io.h"
 
 namespace flarerig {
@@ -67,38 +68,42 @@ Result<EvalReport> evaluate_pairs(Catalog& catalog, const EvalOptions& o) {
   EvalReport r;
   double sums[6] = {0, 0, 0, 0, 0, 0};
   int counts[6] = {0, 0, 0, 0, 0, 0};
+  const PredictionIndex predictions(o.pred);
   for (const auto& p : table_to_json(*pairs)) {
     const std::string name = export_name(p);
     auto gt_img = load_linear_image(catalog.root() / p["gt_path"].get<std::string>());
     if (!gt_img) return std::unexpected(gt_img.error());
     auto fl_img = load_linear_image(catalog.root() / p["flare_path"].get<std::string>());
     if (!fl_img) return std::unexpected(fl_img.error());
-    cv::Mat pred;
-    if (o.baseline) {
-      pred = to_luminance(fl_img->linear);
-    } else {
-      std::filesystem::path found;
-      for (const char* ext : {".png", ".tif", ".tiff", ".jpg"})
-        if (std::filesystem::exists(o.pred / (name + ext))) { found = o.pred / (name + ext); break; }
-      if (found.empty()) { r.missing.push_back(name); continue; }
-      auto pi = load_linear_image(found);
-      if (!pi) return std::unexpected(pi.error());
-      pred = to_luminance(pi->linear);
+    std::vector<PredictionFile> files{{{}, name, false, {0, 0}}};  // --baseline: the flare input, whole
+    if (!o.baseline) {
+      files = predictions.find(name);  // the whole frame, or the tiles of `export --crop`
+      if (files.empty()) { r.missing.push_back(name); continue; }
     }
     const cv::Mat gt = to_luminance(gt_img->linear), fl = to_luminance(fl_img->linear);
-    if (pred.size() != gt.size())
-      return fail(ErrorCode::BadInput, name + ": prediction is " + std::to_string(pred.cols) + "x" + std::to_string(pred.rows) + ", GT is " +
-                                           std::to_string(gt.cols) + "x" + std::to_string(gt.rows));
     const PairMasks masks = pair_masks(gt, fl);
-    const double v[6] = {psnr(pred, gt), ssim(pred, gt), psnr(pred, gt, masks.sources), ssim(pred, gt, masks.sources),
-                         psnr(pred, gt, masks.glare), ssim(pred, gt, masks.glare)};
-    static const char* keys[6] = {"psnr", "ssim", "psnr_sources", "ssim_sources", "psnr_glare", "ssim_glare"};
-    nlohmann::json row = {{"name", name}, {"pair_id", p["pair_id"]}, {"degradation", p["degradation"]}};
-    for (int k = 0; k < 6; ++k) {
-      row[keys[k]] = std::isfinite(v[k]) ? nlohmann::json(v[k]) : nlohmann::json(nullptr);
-      if (std::isfinite(v[k])) { sums[k] += v[k]; ++counts[k]; }
+    for (const auto& file : files) {
+      cv::Mat pred = fl;
+      if (!o.baseline) {
+        auto pi = load_linear_image(file.path);
+        if (!pi) return std::unexpected(pi.error());
+        pred = to_luminance(pi->linear);
+      }
+      const cv::Rect frame(0, 0, gt.cols, gt.rows), at(file.at, pred.size());
+      if ((!file.tile && pred.size() != gt.size()) || (at & frame) != at)
+        return fail(ErrorCode::BadInput, file.label + ": prediction is " + std::to_string(pred.cols) + "x" + std::to_string(pred.rows) +
+                                             (file.tile ? " at x " + std::to_string(at.x) + " y " + std::to_string(at.y) : "") + ", GT is " +
+                                             std::to_string(gt.cols) + "x" + std::to_string(gt.rows));
+      const cv::Mat g = gt(at), s = masks.sources(at), gl = masks.glare(at);
+      const double v[6] = {psnr(pred, g), ssim(pred, g), psnr(pred, g, s), ssim(pred, g, s), psnr(pred, g, gl), ssim(pred, g, gl)};
+      static const char* keys[6] = {"psnr", "ssim", "psnr_sources", "ssim_sources", "psnr_glare", "ssim_glare"};
+      nlohmann::json row = {{"name", file.label}, {"pair_id", p["pair_id"]}, {"degradation", p["degradation"]}};
+      for (int k = 0; k < 6; ++k) {
+        row[keys[k]] = std::isfinite(v[k]) ? nlohmann::json(v[k]) : nlohmann::json(nullptr);
+        if (std::isfinite(v[k])) { sums[k] += v[k]; ++counts[k]; }
+      }
+      r.per_pair.push_back(row);
     }
-    r.per_pair.push_back(row);
   }
   static const char* keys[6] = {"psnr", "ssim", "psnr_sources", "ssim_sources", "psnr_glare", "ssim_glare"};
   r.mean = nlohmann::json::object();

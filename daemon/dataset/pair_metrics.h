@@ -26,7 +26,8 @@ struct PairMasks {
 PairMasks pair_masks(const cv::Mat& gt_luminance, const cv::Mat& flare_luminance);
 
 struct EvalOptions {
-  std::filesystem::path pred;  // predictions named like the export: <name>.png | .tif | .tiff | .jpg
+  std::filesystem::path pred;  // predictions named like the export: <name>.png (.tif .tiff .jpg .jpeg .bmp), or its
+                               // tiles <name>_y<Y>_x<X>.png (predictions.h): each tile scored against its crop of the pair
   PairFilter filter;
   bool baseline = false;       // score the flare inputs themselves
 };
