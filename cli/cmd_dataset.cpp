@@ -8,6 +8,7 @@
 #include "daemon/dataset/export.h"
 #include "daemon/dataset/export_shared.h"
 #include "daemon/dataset/export_tiles.h"
+#include "daemon/dataset/eval_flare7k.h"
 #include "daemon/dataset/export_views.h"
 #include "daemon/dataset/pair_metrics.h"
 
@@ -15,7 +16,7 @@ namespace flarerig::cli {
 namespace {
 
 struct ExportArgs {
-  std::string root, out, layout = "flare7k", format = "png16", crop_policy = "cover", catalog, rig, files;
+  std::string root, out, layout = "flare7k", format = "png8", crop_policy = "cover", catalog, rig, files;
   bool copy = false, link = false, json = false, force = false;
   int crop = 0, stride = 0;
   PairFilterArgs filter;
@@ -73,14 +74,46 @@ int run_export(const ExportArgs& a) {
                 a.out.c_str(), r->files_linked, r->files_written, r->files_unchanged, r->files_removed, r->manifest.c_str());
     for (const auto& note : r->crop_notes) std::printf("crop %d (%s): %s\n", a.crop, a.crop_policy.c_str(), note.c_str());
   }
+  for (const auto& w : r->warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   return 0;
 }
 
 struct EvalArgs {
-  std::string root, pred;
+  std::string root, pred, metrics = "linear";
   bool baseline = false, json = false;
   PairFilterArgs filter;
 };
+
+std::string number(const nlohmann::json& v, const char* fmt) {
+  char b[32];
+  if (v.is_null()) return "-";
+  std::snprintf(b, sizeof b, fmt, v.get<double>());
+  return b;
+}
+
+// --metrics flare7k: evaluate.py's numbers (eval_flare7k.h).
+int print_flare7k(Catalog& cat, const EvalArgs& a, const PairFilter& f) {
+  auto r = evaluate_pairs_flare7k(cat, {a.pred, f, a.baseline});
+  if (!r) return report_error(r.error());
+  if (a.json) {
+    std::printf("%s\n", nlohmann::json{{"metrics", "flare7k"}, {"mean", r->mean}, {"images", r->per_pair}, {"missing", r->missing}}.dump(2).c_str());
+    return r->missing.empty() ? 0 : 5;
+  }
+  std::printf("%-46s %8s %7s %8s %8s %11s\n", "image", "PSNR", "SSIM", "G-PSNR", "S-PSNR", "Global-PSNR");
+  for (const auto& p : r->per_pair)
+    std::printf("%-46s %8s %7s %8s %8s %11s\n", p["name"].get<std::string>().c_str(), number(p["psnr"], "%.2f").c_str(), number(p["ssim"], "%.4f").c_str(),
+                number(p["g_psnr"], "%.2f").c_str(), number(p["s_psnr"], "%.2f").c_str(), number(p["global_psnr"], "%.2f").c_str());
+  const auto& m = r->mean;
+  std::printf("%-46s %8s %7s %8s %8s %11s\n", a.baseline ? "mean (baseline: no removal)" : "mean", number(m["psnr"], "%.2f").c_str(),
+              number(m["ssim"], "%.4f").c_str(), number(m["g_psnr"], "%.2f").c_str(), number(m["s_psnr"], "%.2f").c_str(),
+              number(m["global_psnr"], "%.2f").c_str());
+  std::printf("score (G-PSNR + S-PSNR + Global-PSNR) / 3: %s\n", number(m["score"], "%.2f").c_str());
+  const auto& py = m["evaluate_py"];
+  std::printf("evaluate.py on the same files (mask areas / 512^2): Score %s, G-PSNR %s, S-PSNR %s, Global-PSNR %s\n", number(py["score"], "%.2f").c_str(),
+              number(py["g_psnr"], "%.2f").c_str(), number(py["s_psnr"], "%.2f").c_str(), number(py["global_psnr"], "%.2f").c_str());
+  for (const auto& n : r->missing) std::printf("no prediction for %s\n", n.c_str());
+  return r->missing.empty() ? 0 : 5;
+}
 
 int run_eval(const EvalArgs& a) {
   if (a.pred.empty() && !a.baseline) return report_error({ErrorCode::BadInput, "give --pred DIR (the model's outputs) or --baseline", false});
@@ -88,6 +121,7 @@ int run_eval(const EvalArgs& a) {
   if (!cat) return report_error(cat.error());
   auto f = a.filter.to_filter();
   if (!f) return report_error(f.error());
+  if (a.metrics == "flare7k") return print_flare7k(*cat, a, *f);
   auto r = evaluate_pairs(*cat, {a.pred, *f, a.baseline});
   if (!r) return report_error(r.error());
   if (a.json) {
@@ -126,13 +160,14 @@ void add_dataset_commands(CLI::App& app, Action& action) {
                                       "instead of each rig's recorded root; either way every file's SHA-256 is checked first");
   ex->add_option("--out", e->out, "Export directory (outside the dataset root)")->required();
   ex->add_option("--layout", e->layout,
-                 "flare7k (input/ and gt/, matching names), pairs-csv, or for a multi-view sequence colmap (images/ + cameras.txt) / "
+                 "flare7k (input/, gt/ and mask/, matching names: what Flare7K's evaluate.py and ImageMask_Pair_Loader read), pairs-csv, "
+                 "or for a multi-view sequence colmap (images/ + cameras.txt) / "
                  "nerfstudio (images/ + transforms.json)")
       ->check(CLI::IsMember({"flare7k", "pairs-csv", "colmap", "nerfstudio"}));
   ex->add_option("--sequence", e->sequence, "colmap / nerfstudio: the view sequence id (default: the newest)");
   ex->add_option("--sensor-width-mm", e->sensor_width_mm,
                  "colmap / nerfstudio: the sensor width, for the focal length in px (the sim camera's is known; a real body's is not in its metadata)");
-  ex->add_option("--format", e->format, "png16 (linear), png8 (sRGB) or tiff (16-bit linear)")->check(CLI::IsMember({"png16", "png8", "tiff"}));
+  ex->add_option("--format", e->format, kExportFormats)->check(CLI::IsMember({"png8", "png16-srgb", "png16", "tiff"}))->capture_default_str();
   auto* copy = ex->add_flag("--copy", e->copy, "Copy files (default: hard links when on the same filesystem)");
   auto* link = ex->add_flag("--link", e->link, "Hard links where possible (the default)");
   copy->excludes(link);
@@ -145,7 +180,12 @@ void add_dataset_commands(CLI::App& app, Action& action) {
                                     "or re-encode a previous export made with another --format / --layout / --crop");
   ex->add_flag("--json", e->json, "Print a JSON summary");
   add_pair_filter_options(ex, e->filter);
-  ex->footer("--out must be empty, new, or a previous flarerig export (it has manifest.json). "
+  ex->footer("For Flare7K's own code (the default --layout flare7k --format png8):\n"
+             "  flarerig export --root R --out F7K            # F7K/input, F7K/gt: 8-bit sRGB; F7K/mask: light source [0,0,255],\n"
+             "                                                # glare [255,255,0], streak [255,0,0] (docs/dataset.md)\n"
+             "  python evaluate.py --input OUT --gt F7K/gt --mask F7K/mask   # the numbers of: flarerig eval --metrics flare7k --pred OUT\n"
+             "  flarerig export --root R --out T --crop 512   # 512x512 tiles <name>_y<Y>_x<X>.png; eval finds predictions by these names\n\n"
+             "--out must be empty, new, or a previous flarerig export (it has manifest.json). "
              "Re-running with the same options changes nothing; other options need --force and re-encode every file "
              "(a new file renamed over the old one, never written through a hard link into the dataset). Hard-linked files share bytes with the dataset: "
              "use --copy if training code might write into the export.\n\n"
@@ -162,9 +202,22 @@ void add_dataset_commands(CLI::App& app, Action& action) {
   auto v = std::make_shared<EvalArgs>();
   auto* ev = app.add_subcommand("eval", "PSNR / SSIM of a flare-removal model's outputs against the GT, whole frame and masked");
   ev->add_option("--root", v->root, "Dataset root")->required();
-  ev->add_option("--pred", v->pred, "Directory of predictions named like the export (<name>.png)");
+  ev->add_option("--pred", v->pred, "Directory of predictions named like the export: <name>.png (or .tif .tiff .jpg .jpeg .bmp), or the "
+                                   "tiles of `export --crop` (<name>_y<Y>_x<X>.png, each scored against its crop of the pair)");
+  ev->add_option("--metrics", v->metrics,
+                 "linear (default: flarerig's own, on linear luminance, data range 1: PSNR, SSIM with an 11x11 Gaussian, inside the light "
+                 "sources and the glare) or flare7k (Flare7K's evaluate.py: PSNR, SSIM (skimage, 7x7 window, per RGB channel), G-PSNR, "
+                 "S-PSNR, Global-PSNR and their mean score, on the 8-bit sRGB files and the mask `export --layout flare7k` writes)")
+      ->check(CLI::IsMember({"linear", "flare7k"}))
+      ->capture_default_str();
   ev->add_flag("--baseline", v->baseline, "Score the flare inputs themselves (no removal)");
   ev->add_flag("--json", v->json, "Per pair and mean, as JSON");
+  ev->footer("--metrics flare7k divides each masked PSNR's squared error by the region's own area. Flare7K's evaluate.py divides by\n"
+             "sum(mask)/(512*512), which is right on its 512x512 test images only: on W x H frames its G-PSNR, S-PSNR and Global-PSNR\n"
+             "read 10*log10(W*H/512^2) dB higher (+4.26 dB on 1024x683, -0.00 on 512x512 tiles). Both are printed; --json has\n"
+             "evaluate_py {g_psnr, s_psnr, global_psnr, score}. PSNR and SSIM need no such correction.\n\n"
+             "  flarerig eval --root R --baseline --metrics flare7k       # the do-nothing model\n"
+             "  flarerig eval --root R --pred OUT --metrics flare7k --json");
   add_pair_filter_options(ev, v->filter);
   ev->callback([&action, v] { action = [v] { return run_eval(*v); }; });
 }

@@ -11,6 +11,8 @@
 #include "daemon/dataset/export_folder.h"
 #include "daemon/dataset/export_paths.h"
 #include "daemon/dataset/export_tiles.h"
+#include "daemon/dataset/flare7k_masks.h"
+#include "daemon/dataset/flare7k_metrics.h"
 #include "drivers/core/durable_file.h"
 #include "drivers/core/image_io.h"
 
@@ -60,7 +62,9 @@ Status write_image(const cv::Mat& linear, const fs::path& dst, const std::string
   Status s;
   if (format == "png16") {
     s = write_png16(tmp, linear);
-  } else if (format == "png8") {
+  } else if (format == "png16-srgb") {
+    s = write_png16(tmp, flare7k::encode_srgb_float(linear));
+  } else if (format == "png8" || format == "mask") {  // a mask is already 8-bit: written as it is
     s = write_png8_srgb(tmp, linear);
   } else {
     cv::Mat u16;
@@ -100,7 +104,8 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
 
 Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFileSource& source, const ExportOptions& o) {
   if (o.layout != "flare7k" && o.layout != "pairs-csv") return fail(ErrorCode::BadInput, "layout is flare7k or pairs-csv, not '" + o.layout + "'");
-  if (o.format != "png16" && o.format != "png8" && o.format != "tiff") return fail(ErrorCode::BadInput, "format is png16, png8 or tiff");
+  if (o.format != "png16" && o.format != "png8" && o.format != "png16-srgb" && o.format != "tiff")
+    return fail(ErrorCode::BadInput, std::string("format is ") + kExportFormats + ", not '" + o.format + "'");
   if (o.crop < 0 || o.stride < 0 || (o.crop > 0 && o.crop < 16)) return fail(ErrorCode::BadInput, "--crop wants at least 16 px");
   if (o.crop > 0 && o.layout == "pairs-csv")
     return fail(ErrorCode::BadInput, "--crop cuts tiles in the flare7k layout; pairs-csv points at the dataset's whole files (drop --crop, or use --layout flare7k)");
@@ -142,12 +147,46 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
     return std::unexpected(s.error());
 
   ExportReport r;
+  const bool flare7k = o.layout == "flare7k";
+  if (flare7k && (o.format == "png16" || o.format == "tiff"))
+    r.warnings.push_back("--format " + o.format + " writes linear light: Flare7K's loaders and evaluate.py expect sRGB-encoded 8-bit images "
+                         "(they would read these as a dark, mis-scaled image); use --format png8 (the default) for Flare7K's code");
+  if (flare7k && o.format == "png16-srgb")
+    r.warnings.push_back("--format png16-srgb: Flare7K's loaders do not read 16-bit files as they are (PIL keeps the high byte, "
+                         "evaluate.py's skimage scores 0..65535 with data range 255); use --format png8 (the default) for Flare7K's code");
   std::set<std::string> current_files;
   nlohmann::json entries = nlohmann::json::array();
   const std::string ext = o.format == "tiff" ? ".tiff" : ".png";
   const bool convert = o.format != "png16" || o.crop > 0;
   std::string csv = "name,gt,flare,degradation,dx_px,dy_px,rotation_deg,confidence,shift_px,light_sources,iso,shutter_s,aperture_f,gt_sha256,flare_sha256\n";
   std::map<std::string, cv::Mat> gt_cache;  // one GT serves many flare shots
+  auto load_gt = [&](const fs::path& src) -> Result<cv::Mat> {
+    auto& gt = gt_cache[src.string()];
+    if (gt.empty()) {
+      auto g = load_linear_image(src);
+      if (!g) return std::unexpected(g.error());
+      gt = g->linear;
+    }
+    return gt;
+  };
+  // mask/<name>.png, always 8-bit PNG (Flare7K's colour code), beside input/ and gt/.
+  auto put_mask = [&](const cv::Mat& colour, const std::string& tile_name, nlohmann::json& files) -> Status {
+    const std::string rel = "mask/" + tile_name + ".png";
+    const fs::path dst = out / rel;
+    if (auto s = check_target(dst); !s) return s;
+    files.push_back(rel);
+    if (reuse_files && fs::exists(dst, ec)) { ++r.files_unchanged; return {}; }
+    if (auto s = write_image(colour, dst, "mask"); !s) return s;
+    ++r.files_written;
+    return {};
+  };
+  auto write_mask = [&](const fs::path& gt_src, const fs::path& fl_src, nlohmann::json& e) -> Status {
+    auto gt = load_gt(gt_src);
+    if (!gt) return std::unexpected(gt.error());
+    auto fl = load_linear_image(fl_src);
+    if (!fl) return std::unexpected(fl.error());
+    return put_mask(flare7k::pair_mask_set(*gt, fl->linear).colour, e["name"].get<std::string>(), e["files"]);
+  };
   for (const auto& p : rows) {
     const std::string name = source.name(p);
     auto gt_file = source.resolve(p, "gt_path");
@@ -171,13 +210,12 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
       if (auto s = place(gt_src, out / "gt" / (name + ext), o.copy, r); !s) return std::unexpected(s.error());
       if (auto s = place(fl_src, out / "input" / (name + ext), o.copy, r); !s) return std::unexpected(s.error());
       e["files"] = {"gt/" + name + ext, "input/" + name + ext};
+      if (flare7k)
+        if (auto s = write_mask(gt_src, fl_src, e); !s) return std::unexpected(s.error());
     } else {
-      auto& gt = gt_cache[gt_src.string()];
-      if (gt.empty()) {
-        auto g = load_linear_image(gt_src);
-        if (!g) return std::unexpected(g.error());
-        gt = g->linear;
-      }
+      auto gt_loaded = load_gt(gt_src);
+      if (!gt_loaded) return std::unexpected(gt_loaded.error());
+      const cv::Mat& gt = *gt_loaded;
       auto fl = load_linear_image(fl_src);
       if (!fl) return std::unexpected(fl.error());
       std::vector<cv::Rect> tiles{cv::Rect(0, 0, gt.cols, gt.rows)};
@@ -191,9 +229,11 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
         if (std::find(r.crop_notes.begin(), r.crop_notes.end(), d) == r.crop_notes.end()) r.crop_notes.push_back(d);
       }
       nlohmann::json files = nlohmann::json::array();
+      cv::Mat mask;
+      if (flare7k) mask = flare7k::pair_mask_set(gt, fl->linear).colour;
       for (const auto& t : tiles) {
         const std::string tile_name = o.crop > 0 ? fmt::format("{}_y{:05d}_x{:05d}", name, t.y, t.x) : name;
-        for (auto [dir, img] : {std::pair{"gt", &gt}, std::pair{"input", &fl->linear}}) {
+        for (auto [dir, img] : {std::pair<const char*, const cv::Mat*>{"gt", &gt}, std::pair<const char*, const cv::Mat*>{"input", &fl->linear}}) {
           const fs::path dst = out / dir / (tile_name + ext);
           if (auto s = check_target(dst); !s) return std::unexpected(s.error());
           if (reuse_files && fs::exists(dst, ec)) { ++r.files_unchanged; files.push_back(std::string(dir) + "/" + tile_name + ext); continue; }
@@ -201,6 +241,8 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
           ++r.files_written;
           files.push_back(std::string(dir) + "/" + tile_name + ext);
         }
+        if (flare7k)
+          if (auto s = put_mask(mask(t), tile_name, files); !s) return std::unexpected(s.error());
       }
       e["files"] = files;
       if (fl->was_raw) e["raw_develop"] = {{"library", "LibRaw"}, {"gamma", {1, 1}}, {"no_auto_bright", 1}, {"output_bps", 16}, {"use_camera_wb", 1}};
@@ -223,6 +265,10 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
                              {"crop_policy", o.crop > 0 ? nlohmann::json(o.crop_policy) : nlohmann::json(nullptr)},
                              {"crop_policy_means", o.crop > 0 ? nlohmann::json(kCropPolicies) : nlohmann::json(nullptr)},
                              {"crop_tiles", r.crop_notes}, {"verdict", o.filter.verdict}, {"pairs", r.pairs}, {"entries", entries}};
+  manifest["format_means"] = kExportFormats;
+  if (flare7k)
+    manifest["mask"] = {{"folder", "mask/"}, {"colours_rgb", {{"light_source", {0, 0, 255}}, {"glare", {255, 255, 0}}, {"streak", {255, 0, 0}}}},
+                        {"defined_in", "docs/dataset.md, \"The mask/ folder\""}};
   for (const auto& [k, v] : source.manifest.items()) manifest[k] = v;
   if (o.layout == "pairs-csv") manifest["files"] = {"pairs.csv"};
   r.manifest = out / "manifest.json";

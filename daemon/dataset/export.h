@@ -11,12 +11,21 @@
 
 namespace flarerig {
 
+// What each --format writes, and who can read it (the --help text and the manifest say the same).
+inline constexpr const char* kExportFormats =
+    "png8 (default: 8-bit sRGB, what Flare7K's loaders and evaluate.py read), png16-srgb (16-bit sRGB: Flare7K's code does not read it "
+    "as it is -- PIL keeps the high byte, skimage scores 0..65535 with data range 255), png16 (16-bit linear light, flarerig's own "
+    "files; hard links when the dataset's frames are PNG), tiff (16-bit linear)";
+
+// The flare7k layout also writes mask/<name>.png: Flare7K's colour code (light source RGB [0,0,255], glare
+// [255,255,0], streak [255,0,0]) from the pair's light-source, glare and streak masks (flare7k_masks.h).
 struct ExportOptions {
   std::string layout = "flare7k";   // flare7k | pairs-csv
   std::filesystem::path out;
   PairFilter filter;                // default: accepted pairs
   bool copy = false;                // default: hard links where possible (same filesystem), else copies
-  std::string format = "png16";     // png16 (linear) | png8 (sRGB) | tiff (16-bit linear)
+  std::string format = "png8";      // png8 (8-bit sRGB, what Flare7K's code reads) | png16-srgb (16-bit sRGB) |
+                                    // png16 (16-bit linear) | tiff (16-bit linear); see kExportFormats
   int crop = 0, stride = 0;         // crop > 0: tiles of crop x crop every stride px (stride 0 = crop)
   std::string crop_policy = "cover"; // cover | drop: what happens to the remainder (export_tiles.h)
   bool force = false;               // write into a folder that holds other files than a flarerig export, or
@@ -27,6 +36,7 @@ struct ExportReport {
   int pairs = 0, files_linked = 0, files_written = 0, files_unchanged = 0;
   int files_removed = 0;            // listed by the previous export's manifest, not by this one
   std::vector<std::string> crop_notes;  // per frame size: tiles, overlap or px dropped
+  std::vector<std::string> warnings;    // e.g. a --format Flare7K's own code misreads
   std::filesystem::path manifest;
 };
 

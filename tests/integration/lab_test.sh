@@ -108,7 +108,7 @@ check "--files again: nothing copied twice" "jq -e '.files.copied == 0 and .file
 "$bin" export --catalog "$url" --out shared_export --json > export_all.json
 check "export --catalog: every rig's accepted pairs, one name each" \
   "[ \$(jq .pairs export_all.json) -eq \$(jq '[.[] | select(.verdict == \"accepted\")] | length' all.json) ] && [ \$(ls shared_export/input | wc -l) -eq \$(jq .pairs export_all.json) ] && [ \$(jq '.source_rigs | length' shared_export/manifest.json) -eq 4 ]"
-"$bin" export --catalog "$url" --rig "$uid2" --files store --out store_export --json > export_store.json
+"$bin" export --catalog "$url" --rig "$uid2" --files store --out store_export --format png16 --json > export_store.json  # png16: the files as they are
 check "export --catalog --rig --files: rig 2's accepted pairs from the store, its GTs byte for byte" \
   "[ \$(jq .pairs export_store.json) -eq \$(jq '[.[] | select(.verdict == \"accepted\")] | length' rig2_shared.json) ] && cmp -s store_export/gt/\$(ls store_export/gt | head -1) store/$uid2/\$(jq -r '[.[] | select(.verdict == \"accepted\")][0].gt_path' rig2_shared.json)"
 gt_rel=$(jq -r '[.[] | select(.verdict == "accepted")][0].gt_path' rig2_shared.json)

@@ -166,10 +166,10 @@ TEST_P(DatasetTest, ExportIsIdempotentAndNamesCannotEscape) {
   auto first = export_pairs(c, o);
   ASSERT_TRUE(first) << first.error().message;
   EXPECT_EQ(first->pairs, 4);
-  EXPECT_EQ(first->files_linked + first->files_written, 8);
+  EXPECT_EQ(first->files_linked + first->files_written, 12) << "4 x (input, gt, mask)";
   auto again = export_pairs(c, o);
   ASSERT_TRUE(again);
-  EXPECT_EQ(again->files_unchanged, 8) << "re-running changes nothing";
+  EXPECT_EQ(again->files_unchanged, 12) << "re-running changes nothing";
   EXPECT_EQ(again->files_linked + again->files_written, 0);
   int files = 0;
   for (const auto& e : fs::recursive_directory_iterator(out)) {
@@ -178,7 +178,7 @@ TEST_P(DatasetTest, ExportIsIdempotentAndNamesCannotEscape) {
     const auto rel = fs::relative(e.path(), out).generic_string();
     EXPECT_EQ(rel.find(".."), std::string::npos) << rel;
   }
-  EXPECT_EQ(files, 9);  // 4 input + 4 gt + manifest
+  EXPECT_EQ(files, 13);  // 4 input + 4 gt + 4 mask + manifest
   EXPECT_FALSE(fs::exists(out / "etc"));
   std::ifstream m(out / "manifest.json");
   auto manifest = nlohmann::json::parse(m);
@@ -266,6 +266,7 @@ TEST_P(DatasetTest, EvalScoresPredictionsAndTheBaseline) {
   ExportOptions x;
   x.out = pred / "export";
   x.copy = true;
+  x.format = "png16";  // the GT's own 16 bits: a perfect linear score
   ASSERT_TRUE(export_pairs(c, x));
   fs::create_directories(pred / "out");
   for (const auto& e : fs::directory_iterator(pred / "export/gt")) fs::copy_file(e.path(), pred / "out" / e.path().filename());

@@ -83,9 +83,13 @@ int depth_of(const fs::path& png) { return cv::imread(png.string(), cv::IMREAD_U
 
 TEST_F(ExportTest, AnotherFormatReencodesNeverThroughTheLinksIntoTheDataset) {
   auto c = ro();
-  auto first = export_pairs(c, options());
+  auto linear = options();
+  linear.format = "png16";
+  auto first = export_pairs(c, linear);
   ASSERT_TRUE(first) << first.error().message;
   EXPECT_EQ(first->files_linked, 8) << "png16 from png16 frames: hard links by default";
+  EXPECT_EQ(first->files_written, 4) << "the masks";
+  EXPECT_EQ(first->warnings.size(), 1u) << "linear light is not what Flare7K's code reads";
   const auto m16 = manifest();
   const fs::path input0 = out_ / m16["entries"][0]["files"][1].get<std::string>();
   ASSERT_EQ(depth_of(input0), CV_16U);
@@ -106,8 +110,9 @@ TEST_F(ExportTest, AnotherFormatReencodesNeverThroughTheLinksIntoTheDataset) {
   o.force = true;
   auto re = export_pairs(c, o);
   ASSERT_TRUE(re) << re.error().message;
-  EXPECT_EQ(re->files_written, 8);
+  EXPECT_EQ(re->files_written, 12) << "4 x (gt, input, mask)";
   EXPECT_EQ(re->files_unchanged, 0) << "the 16-bit files are not 'unchanged' png8 files";
+  EXPECT_TRUE(re->warnings.empty()) << "png8 is what Flare7K reads";
   EXPECT_EQ(manifest()["format"], "png8");
   EXPECT_EQ(manifest()["complete"], true);
   const auto written = manifest();  // named: a range over a temporary's member would dangle
@@ -122,12 +127,12 @@ TEST_F(ExportTest, AnotherFormatReencodesNeverThroughTheLinksIntoTheDataset) {
 
   auto again = export_pairs(c, o);
   ASSERT_TRUE(again);
-  EXPECT_EQ(again->files_unchanged, 8) << "same settings again: nothing changes";
+  EXPECT_EQ(again->files_unchanged, 12) << "same settings again: nothing changes";
   // Back to png16 and to another extension: links again, and the files no manifest lists are gone.
   o.format = "tiff";
   auto tiff = export_pairs(c, o);
   ASSERT_TRUE(tiff) << tiff.error().message;
-  EXPECT_EQ(tiff->files_removed, 8) << "the png8 files of the previous export";
+  EXPECT_EQ(tiff->files_removed, 8) << "the png8 files of the previous export (the masks keep their names)";
   EXPECT_FALSE(fs::exists(input0));
   int images = 0;
   for (const auto& e : fs::recursive_directory_iterator(out_)) images += e.path().extension() == ".tiff";
@@ -145,7 +150,7 @@ TEST_F(ExportTest, AnInterruptedExportIsRedoneInFull) {
   std::ofstream(out_ / "manifest.json") << m.dump();
   auto redo = export_pairs(c, o);
   ASSERT_TRUE(redo) << redo.error().message;
-  EXPECT_EQ(redo->files_written, 8);
+  EXPECT_EQ(redo->files_written, 12);
   EXPECT_EQ(redo->files_unchanged, 0);
   EXPECT_EQ(manifest()["complete"], true);
 }
@@ -185,7 +190,7 @@ TEST_F(ExportTest, CropCoversTheWholeFrameAndTheManifestSaysHow) {
   o.crop = 100;  // 384x256 frames: 84 px right and 56 px bottom left over
   auto r = export_pairs(c, o);
   ASSERT_TRUE(r) << r.error().message;
-  EXPECT_EQ(r->files_written, 4 * 2 * 4 * 3) << "4 pairs x (gt + input) x 4 x 3 tiles";
+  EXPECT_EQ(r->files_written, 4 * 3 * 4 * 3) << "4 pairs x (gt + input + mask) x 4 x 3 tiles";
   ASSERT_EQ(r->crop_notes.size(), 1u);
   EXPECT_NE(r->crop_notes[0].find("last column overlaps by 16 px"), std::string::npos) << r->crop_notes[0];
   auto m = manifest();
