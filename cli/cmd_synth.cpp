@@ -18,7 +18,7 @@ struct SynthArgs {
   std::uint64_t seed = 0;
   double share_radius = 0;
   std::int64_t calibration = 0;
-  bool json = false, preview = false, quiet = false, isp = false, seed_given = false;
+  bool json = false, preview = false, quiet = false, isp = false, seed_given = false, allow_missing = false;
 };
 
 Result<synth::SynthOptions> to_options(const SynthArgs& a) {
@@ -42,6 +42,7 @@ Result<synth::SynthOptions> to_options(const SynthArgs& a) {
   if (a.share_radius > 0) o.share_radius_px = a.share_radius;
   if (a.calibration > 0) o.calibration = a.calibration;
   o.root = a.root;
+  o.allow_missing = a.allow_missing;
   std::smatch m;
   if (!a.shard.empty()) {
     if (!std::regex_match(a.shard, m, std::regex(R"((\d+)/(\d+))"))) return fail(ErrorCode::BadInput, "--shard takes i/N, e.g. 0/4");
@@ -84,7 +85,7 @@ int run_synth_command(const SynthArgs& a) {
     std::printf("%s\n", nlohmann::json{{"written", r->written}, {"already_complete", r->already_complete}, {"skipped", skipped},
                                        {"seconds", r->seconds}, {"pairs_per_second", r->written > 0 ? r->written / r->seconds : 0.0},
                                        {"decode_seconds", r->decode_seconds}, {"encode_seconds", r->encode_seconds},
-                                       {"compose_seconds", r->compose_seconds}, {"template_seconds", r->template_seconds}, {"manifest", r->manifest.string()}}
+                                       {"compose_seconds", r->compose_seconds}, {"template_seconds", r->template_seconds}, {"warnings", r->warnings}, {"manifest", r->manifest.string()}}
                             .dump(2)
                             .c_str());
   } else {
@@ -92,6 +93,7 @@ int run_synth_command(const SynthArgs& a) {
                 r->written, r->already_complete, r->skipped.size(), r->seconds, floor_s, r->compose_seconds, r->manifest.c_str());
     for (const auto& s : r->skipped) std::printf("skipped %s: %s\n", s.file.c_str(), s.reason.c_str());
   }
+  for (const auto& w : r->warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   return 0;
 }
 
@@ -116,6 +118,9 @@ void add_synth_command(CLI::App& app, Action& action) {
   s->add_option("--format", a->format, "png8 (encoded with the pair's transfer curve) or png16 (linear)")->check(CLI::IsMember({"png8", "png16"}))->capture_default_str();
   s->add_option("--transfer", a->transfer, "gamma (Flare7K: random gamma in [1.8, 2.2]) or srgb")->check(CLI::IsMember({"gamma", "srgb"}))->capture_default_str();
   s->add_option("--cache-mb", a->cache_mb, "Memory budget for decoded templates")->check(CLI::Range(16, 65536))->capture_default_str();
+  s->add_flag("--allow-missing", a->allow_missing,
+              "A template folder's compound flares without a light source of the same name (and counts that differ, so Flare7K++'s "
+              "by-index pairing does not apply): leave them out with a warning instead of refusing the folder");
   s->add_flag("--isp", a->isp, "ISP-aware composition (Zhou et al. 2023): auto exposure and tone curve applied after the flare is added");
   s->add_option("--share-radius", a->share_radius,
                 "mrp: sources share one scattering template only within PX (px at --size 512; default: no limit, the paper's MRP)")

@@ -1,6 +1,7 @@
 // Opening a synth run (every up-front check) and making one pair from its plan.
 #include "daemon/synth/synth_context.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -39,11 +40,11 @@ Result<std::unique_ptr<SynthContext>> SynthContext::open(const SynthOptions& o) 
   auto backgrounds = open_background_source(o.backgrounds.string());
   if (!backgrounds) return std::unexpected(backgrounds.error());
   ctx->backgrounds_ = std::move(*backgrounds);
-  auto scattering = open_template_source(o.scattering, o.cache_bytes, true, false);
+  auto scattering = open_template_source(o.scattering, o.cache_bytes, true, false, o.allow_missing);
   if (!scattering) return std::unexpected(scattering.error());
   ctx->scattering_source_ = std::move(*scattering);
   if (needs_reflective(o.variant)) {
-    auto reflective = open_template_source(o.reflective, o.cache_bytes, false, true);
+    auto reflective = open_template_source(o.reflective, o.cache_bytes, false, true, o.allow_missing);
     if (!reflective) return std::unexpected(reflective.error());
     ctx->reflective_source_ = std::move(*reflective);
   }
@@ -186,7 +187,16 @@ nlohmann::json SynthContext::describe_run() const {
           {"isp", o.isp},
           {"similarity", share_.to_json()},
           {"format", o.png16 ? "png16-linear" : (o.srgb ? "png8-srgb" : "png8-gamma")},
-          {"layout", {"input/", "gt/", "flare/", "mask/", "meta/"}}};
+          {"layout", {"input/", "gt/", "flare/", "mask/", "meta/"}},
+          {"template_warnings", warnings()}};
+}
+
+std::vector<std::string> SynthContext::warnings() const {
+  std::vector<std::string> w = scattering_source_->warnings();
+  if (reflective_source_ && reflective_source_.get() != scattering_source_.get())
+    for (const auto& r : reflective_source_->warnings())
+      if (std::find(w.begin(), w.end(), r) == w.end()) w.push_back(r);
+  return w;
 }
 
 }  // namespace flarerig::synth

@@ -29,6 +29,7 @@ class SynthContext {
   // Same, with the variant replaced (the preview shows every variant on one background).
   Result<MadePair> make_pair(size_t item, Variant variant, SynthReport& report);
   nlohmann::json describe_run() const;
+  std::vector<std::string> warnings() const;  // the template sources' (templates.h), each once
   const ShareRadius& share_radius() const { return share_; }
   double decode_seconds() const { return decode_seconds_; }
   double compose_seconds() const { return compose_seconds_; }

@@ -101,6 +101,7 @@ Result<SynthReport> run_synth(const SynthOptions& o) {
     }
   }
   report.seconds = since(start);
+  report.warnings = ctx.warnings();
   report.decode_seconds = ctx.decode_seconds();
   report.compose_seconds = ctx.compose_seconds();
   report.template_seconds = ctx.template_seconds();

@@ -31,11 +31,13 @@ struct SynthOptions {
   std::optional<double> share_radius_px;     // mrp: --share-radius (reference px)
   std::optional<std::int64_t> calibration;   // mrp: the radius from this calibration run of `root`
   std::filesystem::path root;                // dataset root for --calibration (default: a catalog:ROOT template source)
+  bool allow_missing = false;                // a template folder's flares without a light source: left out (a warning), not an error
 };
 
 struct SynthReport {
   int written = 0, already_complete = 0;
   std::vector<SkippedFile> skipped;
+  std::vector<std::string> warnings;          // from opening the template sources (templates.h)
   double seconds = 0;
   double decode_seconds = 0, encode_seconds = 0, compose_seconds = 0;  // backgrounds in + outputs out = the I/O floor
   double template_seconds = 0;  // fetching templates (file decode + hash for folders and catalogues, rendering for sim)

@@ -64,12 +64,17 @@ class TemplateSource {
   // Errors: BadInput (unreadable file; the caller skips it).
   virtual Result<ScatteringPtr> scattering(size_t index) = 0;
   virtual Result<ReflectivePtr> reflective(size_t index) = 0;
+  // What opening the source left out or guessed (a folder: files Flare7K would not read, pairing by index).
+  virtual std::vector<std::string> warnings() const { return {}; }
 };
 
 // "sim", "catalog:ROOT" or a Flare7K-layout folder; `cache_bytes` bounds the decoded templates kept in memory.
-// `need_scattering` / `need_reflective`: which half of the folder must exist. Errors: BadInput, NotFound.
+// `need_scattering` / `need_reflective`: which half of the folder must exist. A folder follows Flare7K's
+// loaders: the extensions they glob (.png .jpeg .jpg .bmp .tif, lower case), each compound flare with the light
+// source of the same name, else by sorted index when the counts match (a warning); a flare without a light
+// source is BadInput naming it, unless `allow_missing` (left out, a warning). Errors: BadInput, NotFound.
 Result<std::unique_ptr<TemplateSource>> open_template_source(const std::string& spec, size_t cache_bytes,
-                                                             bool need_scattering, bool need_reflective);
+                                                             bool need_scattering, bool need_reflective, bool allow_missing = false);
 
 std::unique_ptr<TemplateSource> make_sim_template_source(size_t cache_bytes);
 // Errors: BadInput (no accepted pair with a light source when scattering templates are needed; no stored

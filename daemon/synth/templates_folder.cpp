@@ -2,6 +2,7 @@
 // Reflective_Flare/NAME.png. Only file names are listed up front; pixels are decoded when first drawn.
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -13,19 +14,76 @@ namespace flarerig::synth {
 namespace fs = std::filesystem;
 namespace {
 
-bool is_image_name(const fs::path& p) {
-  std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff";
+// Flare7K's loaders glob '*.png', '*.jpeg', '*.jpg', '*.bmp', '*.tif' (basicsr/data/flare7k*_dataset.py):
+// those extensions exactly, lower case (glob is case-sensitive). A folder read here is the folder Flare7K reads.
+bool is_flare7k_image_name(const fs::path& p) {
+  const std::string ext = p.extension().string();
+  return ext == ".png" || ext == ".jpeg" || ext == ".jpg" || ext == ".bmp" || ext == ".tif";
 }
 
-std::vector<fs::path> list_images(const fs::path& dir) {
-  std::vector<fs::path> out;
+// An image Flare7K's glob would not see (.PNG, .tiff, .JPG...): left out, and said.
+bool looks_like_other_image(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return !is_flare7k_image_name(p) && (ext == ".png" || ext == ".jpeg" || ext == ".jpg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff");
+}
+
+std::vector<fs::path> list_images(const fs::path& dir, std::vector<std::string>& warnings) {
+  std::vector<fs::path> out, ignored;
   std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir, ec))
-    if (e.is_regular_file(ec) && is_image_name(e.path())) out.push_back(e.path());
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (!e.is_regular_file(ec)) continue;
+    if (is_flare7k_image_name(e.path())) out.push_back(e.path());
+    else if (looks_like_other_image(e.path())) ignored.push_back(e.path());
+  }
   std::sort(out.begin(), out.end());  // the index of a template must not depend on directory order
+  std::sort(ignored.begin(), ignored.end());
+  if (!ignored.empty()) {
+    std::string names;
+    for (size_t i = 0; i < ignored.size() && i < 5; ++i) names += (i ? ", " : "") + ignored[i].filename().string();
+    warnings.push_back(std::to_string(ignored.size()) + " file(s) in " + dir.string() + " left out, as Flare7K's loaders leave them out (they read " +
+                       ".png .jpeg .jpg .bmp .tif, lower case): " + names + (ignored.size() > 5 ? ", ..." : ""));
+  }
   return out;
+}
+
+// Compound_Flare/ with its Light_Source/: by name when every flare has a light source of the same name (stem),
+// else by sorted index as Flare7K++ does (basicsr/data/flare7kpp_dataset.py) when the counts match, with a
+// warning; otherwise the flares without a light source are an error naming them (or, allow_missing, left
+// out with a warning: never drawn, so the other templates are not drawn more often in their place).
+Result<std::vector<std::pair<fs::path, fs::path>>> pair_light_sources(const std::vector<fs::path>& compound, const fs::path& light_dir,
+                                                                     bool allow_missing, std::vector<std::string>& warnings) {
+  const std::vector<fs::path> light = list_images(light_dir, warnings);
+  std::map<std::string, fs::path> by_stem;
+  for (const auto& l : light) by_stem.emplace(l.stem().string(), l);
+  std::vector<std::pair<fs::path, fs::path>> pairs;
+  std::vector<fs::path> unmatched;
+  for (const auto& c : compound) {
+    if (auto it = by_stem.find(c.stem().string()); it != by_stem.end()) pairs.emplace_back(c, it->second);
+    else unmatched.push_back(c);
+  }
+  if (unmatched.empty()) return pairs;
+  auto list = [](const std::vector<fs::path>& v) {
+    std::string s;
+    for (size_t i = 0; i < v.size() && i < 5; ++i) s += (i ? ", " : "") + v[i].filename().string();
+    return s + (v.size() > 5 ? ", ..." : "");
+  };
+  if (light.size() == compound.size()) {
+    pairs.clear();
+    for (size_t i = 0; i < compound.size(); ++i) pairs.emplace_back(compound[i], light[i]);
+    warnings.push_back(std::to_string(unmatched.size()) + " compound flare(s) have no light source of the same name (" + list(unmatched) +
+                       "): paired by sorted index, as Flare7K++'s loader pairs them (e.g. " + unmatched.front().filename().string() + " with " +
+                       pairs[static_cast<size_t>(std::find(compound.begin(), compound.end(), unmatched.front()) - compound.begin())].second.filename().string() +
+                       "); rename them to pair by name");
+    return pairs;
+  }
+  const std::string what = std::to_string(unmatched.size()) + " compound flare(s) in " + compound.front().parent_path().string() +
+                           " have no light source in " + light_dir.string() + " (" + std::to_string(compound.size()) + " flares, " +
+                           std::to_string(light.size()) + " light sources): " + list(unmatched);
+  if (!allow_missing)
+    return fail(ErrorCode::BadInput, what + "; Flare7K++'s loader asserts on this. Add the light sources, or --allow-missing to leave those flares out");
+  warnings.push_back(what + "; left out (--allow-missing): the other templates are drawn uniformly");
+  return pairs;
 }
 
 Result<cv::Mat> read_encoded(const fs::path& p) {
@@ -51,18 +109,19 @@ cv::Mat luminance_of(const cv::Mat& encoded) {
 
 class FolderSource final : public TemplateSource {
  public:
-  FolderSource(fs::path root, std::vector<fs::path> scattering, std::vector<fs::path> reflective, size_t budget)
+  FolderSource(fs::path root, std::vector<std::pair<fs::path, fs::path>> scattering, std::vector<fs::path> reflective, size_t budget,
+               std::vector<std::string> warnings)
       : root_(std::move(root)), scattering_(std::move(scattering)), reflective_(std::move(reflective)),
-        scattering_cache_(budget / 2), reflective_cache_(budget / 2) {}
+        scattering_cache_(budget / 2), reflective_cache_(budget / 2), warnings_(std::move(warnings)) {}
+  std::vector<std::string> warnings() const override { return warnings_; }
 
   std::string describe() const override { return root_.string(); }
   size_t scattering_count() const override { return scattering_.size(); }
   size_t reflective_count() const override { return reflective_.size(); }
 
   Result<ScatteringPtr> scattering(size_t i) override {
-    const fs::path& compound_path = scattering_.at(i);
+    const auto& [compound_path, light_path] = scattering_.at(i);
     if (auto hit = scattering_cache_.find(compound_path.string())) return hit;
-    const fs::path light_path = compound_path.parent_path().parent_path() / "Light_Source" / compound_path.filename();
     auto compound = read_encoded(compound_path);
     if (!compound) return std::unexpected(compound.error());
     auto light = read_encoded(light_path);
@@ -115,33 +174,41 @@ class FolderSource final : public TemplateSource {
 
  private:
   fs::path root_;
-  std::vector<fs::path> scattering_, reflective_;
+  std::vector<std::pair<fs::path, fs::path>> scattering_;  // compound flare, its light source
+  std::vector<fs::path> reflective_;
   TemplateCache<ScatteringTemplate> scattering_cache_;
   TemplateCache<ReflectiveTemplate> reflective_cache_;
+  std::vector<std::string> warnings_;
 };
 
 }  // namespace
 
 Result<std::unique_ptr<TemplateSource>> open_template_source(const std::string& spec, size_t cache_bytes, bool need_scattering,
-                                                             bool need_reflective) {
+                                                             bool need_reflective, bool allow_missing) {
   if (spec == "sim") return make_sim_template_source(cache_bytes);
   if (spec.starts_with("catalog:")) return open_catalog_template_source(spec.substr(8), cache_bytes, need_scattering, need_reflective);
   const fs::path root(spec);
   std::error_code ec;
   if (!fs::is_directory(root, ec)) return fail(ErrorCode::NotFound, "no template folder " + spec + " (give a folder in Flare7K's layout or sim)");
-  std::vector<fs::path> scattering, reflective;
+  std::vector<std::pair<fs::path, fs::path>> scattering;
+  std::vector<fs::path> reflective;
+  std::vector<std::string> warnings;
   if (need_scattering) {
     const fs::path dir = root / "Scattering_Flare" / "Compound_Flare";
-    scattering = list_images(dir);
-    if (scattering.empty())
+    const auto compound = list_images(dir, warnings);
+    if (compound.empty())
       return fail(ErrorCode::BadInput, "no scattering templates in " + spec + " (expected " + dir.string() + "/*.png with Light_Source/ of the same names)");
+    auto paired = pair_light_sources(compound, root / "Scattering_Flare" / "Light_Source", allow_missing, warnings);
+    if (!paired) return std::unexpected(paired.error());
+    scattering = std::move(*paired);
+    if (scattering.empty()) return fail(ErrorCode::BadInput, "no scattering template with a light source in " + spec);
   }
   if (need_reflective) {
     const fs::path dir = root / "Reflective_Flare";
-    reflective = list_images(dir);
+    reflective = list_images(dir, warnings);
     if (reflective.empty()) return fail(ErrorCode::BadInput, "no reflective templates in " + spec + " (expected " + dir.string() + "/*.png)");
   }
-  return std::unique_ptr<TemplateSource>(std::make_unique<FolderSource>(root, std::move(scattering), std::move(reflective), cache_bytes));
+  return std::unique_ptr<TemplateSource>(std::make_unique<FolderSource>(root, std::move(scattering), std::move(reflective), cache_bytes, std::move(warnings)));
 }
 
 }  // namespace flarerig::synth

@@ -219,6 +219,7 @@ fs::path tiny_flare7k() {
     cv::imwrite((root / "Scattering_Flare" / "Light_Source" / name).string(), light);
   }
   std::ofstream(root / "Scattering_Flare" / "Compound_Flare" / "broken.png") << "not a png";
+  std::ofstream(root / "Scattering_Flare" / "Light_Source" / "broken.png") << "not a png";  // named, so paired: unreadable at draw time
   cv::Mat strip(60, 300, CV_8UC3, cv::Scalar::all(0));
   for (int x : {60, 150, 240}) cv::circle(strip, {x, 30}, 9, cv::Scalar(120, 200, 90), -1, cv::LINE_AA);
   cv::imwrite((root / "Reflective_Flare" / "ghosts.png").string(), strip);
@@ -248,6 +249,57 @@ TEST(Synth, Flare7kFolderTemplatesPlaceCentrosymmetricallyAndSkipBrokenFiles) {
     EXPECT_LE(p.ghosts[0].k, 1.0);
     EXPECT_NE(made->meta["templates"][0]["sha256"].get<std::string>().size(), 0u);
   }
+}
+
+// A template folder is read as Flare7K's loaders read it (basicsr/data/flare7k*_dataset.py): the same
+// extensions, pairs by name, else by sorted index (Flare7K++) with a warning; a missing light source is an
+// error naming the file, or with allow_missing a warning and the flare is never drawn.
+TEST(Synth, TemplateFoldersPairLikeFlare7kAndNameWhatIsMissing) {
+  const fs::path root = fresh_dir("f7k_rules");
+  const fs::path compound = root / "Scattering_Flare" / "Compound_Flare", light = root / "Scattering_Flare" / "Light_Source";
+  fs::create_directories(compound);
+  fs::create_directories(light);
+  cv::Mat flare(64, 64, CV_8UC3, cv::Scalar::all(0)), source = flare.clone();
+  cv::circle(flare, {32, 32}, 20, cv::Scalar::all(120), -1);
+  cv::circle(source, {32, 32}, 4, cv::Scalar::all(255), -1);
+  for (const char* n : {"f000.png", "f001.bmp", "f002.png"}) cv::imwrite((compound / n).string(), flare);
+  for (const char* n : {"f000.png", "f001.bmp", "f002.png"}) cv::imwrite((light / n).string(), source);
+  cv::imwrite((compound / "upper.PNG").string(), flare);  // Flare7K's glob is lower case: never read
+  cv::imwrite((compound / "wide.tiff").string(), flare);   // .tif only
+  auto by_name = open_template_source(root.string(), 16 << 20, true, false);
+  ASSERT_TRUE(by_name.has_value()) << by_name.error().message;
+  EXPECT_EQ((*by_name)->scattering_count(), 3u) << ".bmp read, .PNG and .tiff left out";
+  ASSERT_EQ((*by_name)->warnings().size(), 1u);
+  EXPECT_NE((*by_name)->warnings()[0].find("upper.PNG"), std::string::npos) << (*by_name)->warnings()[0];
+  EXPECT_NE((*by_name)->warnings()[0].find("wide.tiff"), std::string::npos);
+  fs::remove(compound / "upper.PNG");
+  fs::remove(compound / "wide.tiff");
+
+  // Other names, same count: sorted index, said.
+  for (const char* n : {"f000.png", "f001.bmp", "f002.png"}) fs::remove(light / n);
+  for (const char* n : {"l0.png", "l1.png", "l2.png"}) cv::imwrite((light / n).string(), source);
+  auto by_index = open_template_source(root.string(), 16 << 20, true, false);
+  ASSERT_TRUE(by_index.has_value()) << by_index.error().message;
+  EXPECT_EQ((*by_index)->scattering_count(), 3u);
+  ASSERT_EQ((*by_index)->warnings().size(), 1u);
+  EXPECT_NE((*by_index)->warnings()[0].find("sorted index"), std::string::npos) << (*by_index)->warnings()[0];
+  auto t = (*by_index)->scattering(1);
+  ASSERT_TRUE(t.has_value()) << t.error().message;
+  EXPECT_EQ(t->get()->id, "flare7k:f001.bmp");
+
+  // A light source missing (counts differ): an error naming the flare, or left out with allow_missing.
+  for (const char* n : {"l0.png", "l1.png", "l2.png"}) fs::remove(light / n);
+  for (const char* n : {"f000.png", "f002.png"}) cv::imwrite((light / n).string(), source);
+  auto missing = open_template_source(root.string(), 16 << 20, true, false);
+  ASSERT_FALSE(missing.has_value());
+  EXPECT_EQ(missing.error().code, ErrorCode::BadInput);
+  EXPECT_NE(missing.error().message.find("f001.bmp"), std::string::npos) << missing.error().message;
+  EXPECT_NE(missing.error().message.find("--allow-missing"), std::string::npos) << missing.error().message;
+  auto allowed = open_template_source(root.string(), 16 << 20, true, false, true);
+  ASSERT_TRUE(allowed.has_value()) << allowed.error().message;
+  EXPECT_EQ((*allowed)->scattering_count(), 2u) << "left out, so never drawn in anyone's place";
+  ASSERT_EQ((*allowed)->warnings().size(), 1u);
+  EXPECT_NE((*allowed)->warnings()[0].find("f001.bmp"), std::string::npos);
 }
 
 TEST(Synth, BadInputIsRefusedBeforeAnyWork) {
