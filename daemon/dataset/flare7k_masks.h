@@ -14,14 +14,14 @@ namespace flarerig::flare7k {
 // (luminance, both frames blurred with sigma 1 px, A = max(F - G, 0)) and, for each pixel, its nearest
 // light source s and its distance r to it (1 px rings), a streak pixel is
 //   1. added light: A > 0.1 G + 0.01, outside the light-source mask;
-//   2. brighter than its ring: A > 2 M(s, r) + 0.01, M(s, r) the median of A over the ring r of s's
+//   2. brighter than its ring: A > 1.5 M(s, r) + 0.01, M(s, r) the median of A over the ring r of s's
 //      Voronoi cell (the halo, glare, is smooth in angle; a streak is a narrow peak in angle);
 //   3. part of a radial line: its 8-connected component (>= 12 px) is elongated (major/minor axis of its
 //      second moments >= 3) along the direction from s to the component's centroid (within 20 deg).
 // Rule 3 leaves out ghosts (compact blobs) and the rings of dust diffraction (tangential).
 struct StreakOptions {
   double blur_sigma_px = 1.0;
-  double ring_factor = 2.0, floor = 0.01;
+  double ring_factor = 1.5, floor = 0.01;
   int min_area_px = 12;
   double min_elongation = 3.0, max_angle_deg = 20.0;
 };

@@ -92,7 +92,9 @@ Regions regions_from_mask(const cv::Mat& mask) {
   streak8 = streak8 & 0xFF;
   streak8.convertTo(r.streak, CV_64F, 1.0 / 255);
   bgr[1].convertTo(r.glare, CV_64F, 1.0 / 255);
-  bgr[0].convertTo(r.global, CV_64F, -1.0 / 255, 1.0);
+  cv::Mat not_blue;
+  bgr[0].convertTo(not_blue, CV_64F, -1.0, 255.0);  // (255 - B) exactly, then / 255 as numpy does
+  r.global = not_blue / 255.0;
   return r;
 }
 

@@ -152,7 +152,10 @@ TEST(Predictions, FindWholeFramesFirstElseTheExportsTilesInOrder) {
 // The sim's own streaks: the same scene through a heavy lens (oil + dust + scratches) and through the same
 // lens without its scratches; the scratches' diffraction is the difference. A true streak pixel is one
 // where that difference is most of the light the flare adds.
-TEST(StreakMask, FindsTheSimsScratchStreaksAndLittleElse) {
+struct StreakScore { int tp = 0, fp = 0, fn = 0; double precision() const { return tp / std::max(1.0, double(tp + fp)); }
+                     double recall() const { return tp / std::max(1.0, double(tp + fn)); } };
+
+StreakScore score_streaks(const std::string& preset) {
   int tp = 0, fp = 0, fn = 0;
   for (std::uint64_t seed : {3u, 7u, 11u}) {
     sim::SceneOptions so;
@@ -161,7 +164,7 @@ TEST(StreakMask, FindsTheSimsScratchStreaksAndLittleElse) {
     so.light_sources = 5;
     sim::SimWorld world = sim::make_night_scene(so);
     world.ghosts.clear();
-    sim::ExposureSettings es{400, 0.25, 8.0, 35.0, "daylight"};
+    ExposureSettings es{400, 0.25, 8.0, 35.0, "daylight"};
     sim::SensorModel sensor;
     sensor.noise_scale = 0;
     auto render = [&](const sim::LensState& lens) {
@@ -169,8 +172,8 @@ TEST(StreakMask, FindsTheSimsScratchStreaksAndLittleElse) {
       return to_luminance(sim::expose(sim::render_splat(world, sim::make_psf_set(lens, {}), {}), es, sensor, seed));
     };
     const cv::Mat gt = render(*sim::lens_preset("clean", seed));
-    const sim::LensState heavy = *sim::lens_preset("heavy", seed + 1);
-    ASSERT_FALSE(heavy.scratches.empty());
+    const sim::LensState heavy = *sim::lens_preset(preset, seed + 1);
+    EXPECT_FALSE(heavy.scratches.empty());
     sim::LensState unscratched = heavy;
     unscratched.scratches.clear();
     const cv::Mat fl = render(heavy), fl_no_streaks = render(unscratched);
@@ -181,15 +184,39 @@ TEST(StreakMask, FindsTheSimsScratchStreaksAndLittleElse) {
     const cv::Mat streak_light = f - f0, other_light = cv::max(f0 - g, 0.0);
     const PairMaskSet m = pair_mask_set(gt, fl);
     const cv::Mat truth = (streak_light > other_light) & (streak_light > 0.01) & ~m.sources;
+    if (std::getenv("FLARERIG_DEBUG_STREAK")) {
+      double smax = 0, omax = 0;
+      cv::minMaxLoc(streak_light, nullptr, &smax);
+      cv::minMaxLoc(other_light, nullptr, &omax);
+      std::printf("seed %d: truth %d px, mask %d px, streak light max %.4f, other light max %.4f, sources %d px\n", int(seed), cv::countNonZero(truth),
+                  cv::countNonZero(m.streak), smax, omax, cv::countNonZero(m.sources));
+      cv::Mat vis;
+      cv::merge(std::vector<cv::Mat>{m.streak, truth, m.sources / 4}, vis);
+      cv::imwrite("/tmp/streak_" + std::to_string(seed) + ".png", vis);
+      cv::Mat sl;
+      cv::Mat(cv::min(cv::max(streak_light * 20, 0.0), 1.0)).convertTo(sl, CV_8U, 255);
+      cv::imwrite("/tmp/streaklight_" + std::to_string(seed) + ".png", sl);
+    }
     tp += cv::countNonZero(m.streak & truth);
     fp += cv::countNonZero(m.streak & ~truth);
     fn += cv::countNonZero(truth & ~m.streak);
   }
-  const double precision = tp / std::max(1.0, double(tp + fp)), recall = tp / std::max(1.0, double(tp + fn));
-  std::printf("streak mask on the sim (3 scenes, heavy lens): precision %.3f recall %.3f (%d true, %d false, %d missed px)\n", precision, recall, tp, fp, fn);
-  EXPECT_GT(tp, 0);
-  EXPECT_GT(precision, 0.0);
-  EXPECT_GT(recall, 0.0);
+  return {tp, fp, fn};
+}
+
+TEST(StreakMask, FindsTheSimsScratchStreaksAndLittleElse) {
+  for (const char* preset : {"scratch", "heavy"}) {
+    const StreakScore s = score_streaks(preset);
+    std::printf("streak mask on the sim, lens %s (3 scenes of 512x384, 5 sources): precision %.3f recall %.3f (%d true, %d false, %d missed px)\n",
+                preset, s.precision(), s.recall(), s.tp, s.fp, s.fn);
+    EXPECT_GT(s.tp, 0) << preset;
+    if (std::string(preset) == "scratch") {  // streaks alone: what the mask marks is streak; it keeps their cores, not their faint flanks
+      EXPECT_GT(s.precision(), 0.9);
+      EXPECT_GT(s.recall(), 0.3);
+    }
+    // heavy (oil + dust + 2 scratches): the streaks are a small part of the added light (<= 0.14 against a
+    // halo up to 0.9) and the mask does not isolate them (measured precision 0.08, recall 0.06): docs/dataset.md.
+  }
 }
 
 }  // namespace
