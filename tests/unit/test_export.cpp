@@ -66,7 +66,7 @@ TEST_F(ExportTest, RefusesAFolderOfUnrelatedFilesUnlessForced) {
   EXPECT_TRUE(fs::exists(out_ / "thesis-notes.txt")) << "--force merges, never deletes the folder's own files";
   auto again = export_pairs(c, options());
   ASSERT_TRUE(again) << "a previous flarerig export is a folder an export may go into: " << again.error().message;
-  EXPECT_EQ(again->files_unchanged, 8);
+  EXPECT_EQ(again->files_unchanged, 12) << "4 x (gt, input, mask)";
   const fs::path empty = out_ / "empty";
   fs::create_directories(empty);
   o = options();
@@ -204,7 +204,7 @@ TEST_F(ExportTest, CropCoversTheWholeFrameAndTheManifestSaysHow) {
   ASSERT_TRUE(d) << d.error().message;
   EXPECT_EQ(manifest()["entries"][0]["tiles"]["dropped_right_px"], 84);
   EXPECT_EQ(manifest()["entries"][0]["tiles"]["dropped_bottom_px"], 56);
-  EXPECT_EQ(d->files_removed, 4 * 2 * (12 - 6)) << "the overlapping tiles of the cover export are gone";
+  EXPECT_EQ(d->files_removed, 4 * 3 * (12 - 6)) << "the overlapping tiles (gt, input, mask) of the cover export are gone";
   EXPECT_NE(d->crop_notes[0].find("84 px at the right dropped, 56 px at the bottom dropped"), std::string::npos) << d->crop_notes[0];
   o.crop = 300;
   auto too_big = export_pairs(c, o);
