@@ -214,10 +214,13 @@ void add_dataset_commands(CLI::App& app, Action& action) {
   ev->add_flag("--json", v->json, "Per pair and mean, as JSON");
   ev->footer("--metrics flare7k divides each masked PSNR's squared error by the region's own area. Flare7K's evaluate.py divides by\n"
              "sum(mask)/(512*512), which is right on its 512x512 test images only: on W x H frames its G-PSNR, S-PSNR and Global-PSNR\n"
-             "read 10*log10(W*H/512^2) dB higher (+4.26 dB on 1024x683, -0.00 on 512x512 tiles). Both are printed; --json has\n"
+             "read 10*log10(W*H/512^2) dB higher (+4.26 dB on 1024x683, 0 on 512x512 tiles). Both are printed; --json has\n"
              "evaluate_py {g_psnr, s_psnr, global_psnr, score}. PSNR and SSIM need no such correction.\n\n"
              "  flarerig eval --root R --baseline --metrics flare7k       # the do-nothing model\n"
-             "  flarerig eval --root R --pred OUT --metrics flare7k --json");
+             "  flarerig eval --root R --pred OUT --metrics flare7k --json\n"
+             "  flarerig export --root R --out T --crop 512 && flarerig eval --root R --pred T/input --metrics flare7k   # tiles, by their names\n"
+             "  python evaluate.py --input OUT --gt F7K/gt --mask F7K/mask   # Flare7K's own, on `export --out F7K`: the same PSNR, SSIM and\n"
+             "                                                               # the evaluate.py line's G-/S-/Global-PSNR (docs/dataset.md)");
   add_pair_filter_options(ev, v->filter);
   ev->callback([&action, v] { action = [v] { return run_eval(*v); }; });
 }

@@ -152,8 +152,8 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
     r.warnings.push_back("--format " + o.format + " writes linear light: Flare7K's loaders and evaluate.py expect sRGB-encoded 8-bit images "
                          "(they would read these as a dark, mis-scaled image); use --format png8 (the default) for Flare7K's code");
   if (flare7k && o.format == "png16-srgb")
-    r.warnings.push_back("--format png16-srgb: Flare7K's loaders do not read 16-bit files as they are (PIL keeps the high byte, "
-                         "evaluate.py's skimage scores 0..65535 with data range 255); use --format png8 (the default) for Flare7K's code");
+    r.warnings.push_back("--format png16-srgb: Flare7K's loaders and evaluate.py do not read 16-bit files as they are (through PIL they "
+                         "keep the high byte of each value: truncated, up to 1 below png8); use --format png8 (the default) for Flare7K's code");
   std::set<std::string> current_files;
   nlohmann::json entries = nlohmann::json::array();
   const std::string ext = o.format == "tiff" ? ".tiff" : ".png";

@@ -13,9 +13,9 @@ namespace flarerig {
 
 // What each --format writes, and who can read it (the --help text and the manifest say the same).
 inline constexpr const char* kExportFormats =
-    "png8 (default: 8-bit sRGB, what Flare7K's loaders and evaluate.py read), png16-srgb (16-bit sRGB: Flare7K's code does not read it "
-    "as it is -- PIL keeps the high byte, skimage scores 0..65535 with data range 255), png16 (16-bit linear light, flarerig's own "
-    "files; hard links when the dataset's frames are PNG), tiff (16-bit linear)";
+    "png8 (default: 8-bit sRGB, what Flare7K's loaders and evaluate.py read), png16-srgb (16-bit sRGB: not for Flare7K's code, "
+    "which reads only the high byte of each value through PIL -- truncated, up to 1 below png8), png16 (16-bit linear light, "
+    "flarerig's own files; hard links when the dataset's frames are PNG), tiff (16-bit linear)";
 
 // The flare7k layout also writes mask/<name>.png: Flare7K's colour code (light source RGB [0,0,255], glare
 // [255,255,0], streak [255,0,0]) from the pair's light-source, glare and streak masks (flare7k_masks.h).
