@@ -138,13 +138,14 @@ check "export into a folder of unrelated files: exit 2 naming them, nothing writ
 check "export --force into it: merged, its own file kept" "[ -s exp_other/manifest.json ] && [ -s exp_other/notes.txt ]"
 # Another --format into a previous export: refused, then re-encoded with --force; the dataset still verifies.
 png_depth() { od -An -tu1 -j24 -N1 "$1" | tr -d ' '; }
-"$bin" export --root ds --out exp > /dev/null
+"$bin" export --root ds --out exp --format png16 > /dev/null 2> exp16.err
+check "export --format png16 (linear) in the flare7k layout: warns that Flare7K's code expects sRGB 8-bit" "grep -q 'warning: --format png16 writes linear light' exp16.err"
 "$bin" export --root ds --out exp --format png8 > /dev/null 2> exp2.err && rc_fmt=0 || rc_fmt=$?
 check "export --format png8 into a png16 export: exit 2, says --force, manifest and files untouched" \
   "[ $rc_fmt -eq 2 ] && grep -q 'png16' exp2.err && grep -q -- '--force' exp2.err && jq -e '.format == \"png16\"' exp/manifest.json > /dev/null && [ \"\$(png_depth \"\$(ls exp/input/*.png | head -1)\")\" = 16 ]"
 "$bin" export --root ds --out exp --format png8 --force --json > exp3.json
 check "export --format png8 --force: every file re-encoded to 8 bits, manifest png8" \
-  "jq -e '.written == 6 and .unchanged == 0' exp3.json > /dev/null && jq -e '.format == \"png8\" and .complete' exp/manifest.json > /dev/null && [ \"\$(for f in exp/input/*.png exp/gt/*.png; do png_depth \"\$f\"; done | sort -u)\" = 8 ]"
+  "jq -e '.written == 9 and .unchanged == 0' exp3.json > /dev/null && jq -e '.format == \"png8\" and .complete' exp/manifest.json > /dev/null && [ \"\$(for f in exp/input/*.png exp/gt/*.png; do png_depth \"\$f\"; done | sort -u)\" = 8 ]"
 "$bin" catalog verify --root ds > verify_after_export.txt 2>&1 && rc_ver=0 || rc_ver=$?
 check "catalog verify after the re-export: the dataset's own files (hard-linked by the first export) still verify" "[ $rc_ver -eq 0 ]"
 # --crop on frames it does not divide: cover (default) overlaps the last row/column and says so; drop counts.
@@ -155,6 +156,41 @@ check "export --crop 256 on 640x427: cover, the last row overlaps, said out loud
 check "export --crop-policy drop: the px dropped are printed and in the manifest" \
   "grep -q '128 px at the right dropped, 171 px at the bottom dropped' expd.txt && jq -e '.entries[0].tiles.dropped_bottom_px == 171' expd/manifest.json > /dev/null"
 check "export --help explains the crop policy" "\"\$bin\" export --help | grep overlaps > /dev/null"
+
+# The flare7k layout is what Flare7K's code reads: 8-bit sRGB RGB PNGs by default, mask/ with the same names.
+png_colour_type() { od -An -tu1 -j25 -N1 "$1" | tr -d ' '; }
+"$bin" export --root ds --out f7k > /dev/null 2> f7k.err
+check "export (default): input/ gt/ mask/ with the same names, 8-bit RGB PNGs, no warning, the mask colours in the manifest" \
+  "[ \"\$(ls f7k/input)\" = \"\$(ls f7k/mask)\" ] && [ \"\$(ls f7k/gt)\" = \"\$(ls f7k/mask)\" ] && [ \"\$(for f in f7k/*/*.png; do echo \$(png_depth \$f)-\$(png_colour_type \$f); done | sort -u)\" = 8-2 ] && [ ! -s f7k.err ] && jq -e '.format == \"png8\" and .mask.colours_rgb.streak == [255,0,0] and .mask.colours_rgb.light_source == [0,0,255] and .mask.colours_rgb.glare == [255,255,0]' f7k/manifest.json > /dev/null"
+set +e
+"$bin" eval --root ds --baseline --metrics flare7k --json > f7k_base.json; rc_f7k_base=$?
+"$bin" eval --root ds --baseline --metrics flare7k > f7k_base.txt
+set -e
+# 640x427 frames: evaluate.py's masked PSNRs read 10 log10(640*427/512^2) = 0.1807 dB high.
+check "eval --metrics flare7k --baseline: PSNR, SSIM, G-PSNR, Global-PSNR and evaluate.py's 512^2 readings, 10 log10(W H / 512^2) apart" \
+  "[ $rc_f7k_base -eq 0 ] && jq -e '.metrics == \"flare7k\" and (.images | length) == 3 and .mean.psnr > 10 and .mean.ssim > 0 and .mean.ssim < 1 and .mean.global_psnr > 10 and ([.images[] | select(.g_psnr != null) | ((.evaluate_py.g_psnr - .g_psnr) - 0.18068) | fabs < 0.0001] | all) and ([.images[] | ((.evaluate_py.global_psnr - .global_psnr) - 0.18068) | fabs < 0.0001] | all)' f7k_base.json > /dev/null && grep -q 'evaluate.py on the same files (mask areas / 512^2)' f7k_base.txt"
+check "eval --help says how the masked PSNRs differ from evaluate.py on frames that are not 512x512" "\"\$bin\" eval --help | grep -q '10\*log10(W\*H/512^2)'"
+# Tiles round-trip: predictions named like the tiles of `export --crop` are found and scored per tile.
+mkdir -p tile_pred && cp expc/gt/*.png tile_pred/
+set +e
+"$bin" eval --root ds --pred tile_pred --metrics flare7k --json > tile_f7k.json; rc_tile_f7k=$?
+"$bin" eval --root ds --pred tile_pred --json > tile_lin.json; rc_tile_lin=$?
+set -e
+check "eval finds the tiles of export --crop by their names (both metric sets): 6 tiles x 3 pairs, the GT tiles score as perfect" \
+  "[ $rc_tile_f7k -eq 0 ] && [ $rc_tile_lin -eq 0 ] && jq -e '(.images | length) == 18 and (.missing | length) == 0 and .mean.ssim == 1 and .mean.psnr == 100 and .mean.pairs == 3 and (.images[0].name | test(\"_y00000_x00000$\"))' tile_f7k.json > /dev/null && jq -e '(.pairs | length) == 18 and (.missing | length) == 0 and (.mean.ssim > 0.999)' tile_lin.json > /dev/null"
+
+# Template folders follow Flare7K's loaders: a compound flare without its light source is named (exit 2),
+# left out with a warning under --allow-missing.
+mkdir -p f7k_tpl/Scattering_Flare/Compound_Flare f7k_tpl/Scattering_Flare/Light_Source
+"$bin" sim render --out f7k_tpl/Scattering_Flare/Compound_Flare/a.png --lens oil --seed 2 --size 320x240 > /dev/null
+cp f7k_tpl/Scattering_Flare/Compound_Flare/a.png f7k_tpl/Scattering_Flare/Compound_Flare/b.png
+"$bin" sim render --out f7k_tpl/Scattering_Flare/Light_Source/a.png --lens clean --seed 2 --size 320x240 > /dev/null
+set +e
+"$bin" synth --backgrounds syn_bg --scattering f7k_tpl --count 1 --size 256 --seed 1 --quiet --out syn_tpl 2> syn_tpl.err; rc_tpl=$?
+"$bin" synth --backgrounds syn_bg --scattering f7k_tpl --count 2 --size 256 --seed 1 --quiet --allow-missing --out syn_tpl2 > /dev/null 2> syn_tpl2.err; rc_tpl2=$?
+set -e
+check "synth: a template folder's flare without a light source is exit 2 naming it; --allow-missing leaves it out with a warning" \
+  "[ $rc_tpl -eq 2 ] && grep -q 'b.png' syn_tpl.err && grep -q -- '--allow-missing' syn_tpl.err && [ ! -e syn_tpl ] && [ $rc_tpl2 -eq 0 ] && grep -q 'warning: .*b.png.*left out' syn_tpl2.err && jq -e '.template_warnings | length == 1' syn_tpl2/manifest.json > /dev/null"
 
 # Command-line mistakes exit 2 (not CLI11's 106/109), a mistyped subcommand gets a suggestion, --help is 0.
 set +e
