@@ -62,7 +62,7 @@ Result<PortLock> PortLock::acquire(int fd, const std::string& path) {
     return fail(ErrorCode::Io, "lock " + path + ": " + std::strerror(errno));
   }
   if (file.empty()) return PortLock();  // no writable lock directory: the flock alone guards the port
-  if (auto holder = live_holder(file); holder && *holder != ::getpid()) return std::unexpected(in_use(path, holder));
+  // We hold the flock: whoever the lock file names (a SIGKILLed daemon's zombie, a reused PID) does not.
   // Written next to it and renamed: a reader never sees a half-written PID.
   const std::string tmp = file + "." + std::to_string(::getpid());
   const int lf = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);

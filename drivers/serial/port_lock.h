@@ -1,8 +1,8 @@
-// PortLock: one user per serial port, as serial tools do it. flock(LOCK_EX) on the open port (released by
-// the kernel if the holder dies) and a UUCP-style lock file LCK..NAME holding the holder's PID (in
-// $FLARERIG_LOCK_DIR, else /run/lock, else /var/lock), which names who has it: a second user is refused
-// with "in use by PID N (command)". A lock file whose PID is gone is stale and replaced; a live PID in it
-// (another tool that uses lock files only, e.g. minicom) refuses us too.
+// PortLock: one user per serial port. The truth is flock(LOCK_EX) on the open port, which the kernel
+// releases the moment its holder dies. The UUCP-style lock file LCK..NAME (in $FLARERIG_LOCK_DIR, else
+// /run/lock, else /var/lock) holding the holder's PID is information only: it names who has the port when
+// the flock refuses us ("in use by PID N (command)"), and whatever PID it names — a dead one, a zombie
+// not yet reaped after a SIGKILL, any other process — never refuses a port whose flock we got.
 #pragma once
 #include <string>
 

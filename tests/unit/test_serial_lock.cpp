@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -62,7 +63,7 @@ TEST_F(SerialLockTest, TheSecondPlateOnAPortIsRefusedWithTheHoldersPid) {
   EXPECT_TRUE(second.open()) << "free again once the first user closed it";
 }
 
-TEST_F(SerialLockTest, AStaleLockFileIsReplacedALiveOneRefuses) {
+TEST_F(SerialLockTest, TheLockFileIsInformationTheFlockDecides) {
   const std::string lock_file = PortLock::lock_file_for(fw_.pty_path());
   // A holder that died without cleaning up: its PID is gone.
   const pid_t dead = ::fork();
@@ -73,20 +74,38 @@ TEST_F(SerialLockTest, AStaleLockFileIsReplacedALiveOneRefuses) {
   ASSERT_TRUE(link) << link.error().message;
   (*link)->close();
 
-  // A live process named in the lock file (a tool that uses lock files only, without flock) keeps the port.
+  // #30.5: a daemon SIGKILLed and not yet reaped is a zombie; kill(pid, 0) still succeeds on it. Its flock
+  // went with it, so the restart must get the port (it was refused with "in use by PID N (flarerigd)").
+  const pid_t zombie = ::fork();
+  if (zombie == 0) ::_exit(0);
+  for (int i = 0; i < 200; ++i) {  // until it is a zombie
+    std::ifstream stat("/proc/" + std::to_string(zombie) + "/stat");
+    std::string pid, comm, state;
+    stat >> pid >> comm >> state;
+    if (state == "Z") break;
+    std::this_thread::sleep_for(5ms);
+  }
+  std::ofstream(lock_file) << "      " << zombie << "\n";
+  auto restarted = open_serial_link(fw_.pty_path(), 115200);
+  ::waitpid(zombie, nullptr, 0);
+  ASSERT_TRUE(restarted) << restarted.error().message;
+  long named = 0;
+  std::ifstream(lock_file) >> named;
+  EXPECT_EQ(named, ::getpid()) << "the lock file names the new holder";
+  (*restarted)->close();
+
+  // A live process that does not hold the port's flock does not keep it either.
   const pid_t alive = ::fork();
   if (alive == 0) {
     ::pause();
     ::_exit(0);
   }
   std::ofstream(lock_file) << "      " << alive << "\n";
-  auto refused = open_serial_link(fw_.pty_path(), 115200);
+  auto taken = open_serial_link(fw_.pty_path(), 115200);
   ::kill(alive, SIGKILL);
   ::waitpid(alive, nullptr, 0);
-  ASSERT_FALSE(refused);
-  EXPECT_EQ(refused.error().code, ErrorCode::Claimed);
-  EXPECT_NE(refused.error().message.find("in use by PID " + std::to_string(alive)), std::string::npos) << refused.error().message;
-  EXPECT_TRUE(open_serial_link(fw_.pty_path(), 115200)) << "its holder is gone: the lock is stale now";
+  ASSERT_TRUE(taken) << taken.error().message;
+  (*taken)->close();
 }
 
 }  // namespace
