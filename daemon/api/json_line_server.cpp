@@ -105,7 +105,8 @@ JsonLineServer::JsonLineServer(int fd, std::string path, Handler handler)
 JsonLineServer::JsonLineServer(JsonLineServer&& o) noexcept
     : listen_fd_(o.listen_fd_), wake_read_(o.wake_read_), path_(std::move(o.path_)), handler_(std::move(o.handler_)),
       clients_(std::move(o.clients_)), next_client_(o.next_client_), outbox_(std::move(o.outbox_)), allowed_gid_(o.allowed_gid_),
-      accept_paused_until_ms_(o.accept_paused_until_ms_), refused_(o.refused_), dropped_slow_(o.dropped_slow_) {
+      accept_paused_until_ms_(o.accept_paused_until_ms_), refused_(o.refused_), dropped_slow_(o.dropped_slow_),
+      refusal_log_quiet_until_ms_(o.refusal_log_quiet_until_ms_), refused_unlogged_(o.refused_unlogged_) {
   o.listen_fd_ = -1;
   o.wake_read_ = -1;
   o.clients_.clear();
@@ -233,7 +234,14 @@ void JsonLineServer::accept_clients() {
     Client c;
     std::string why;
     if (!peer_allowed(fd, c, why)) {
-      spdlog::warn("refused a connection from uid {} (pid {}): not the socket's owner{}", c.uid, c.pid, allowed_gid_ ? " nor in the allowed group" : "");
+      if (const std::int64_t now = now_ms(); now >= refusal_log_quiet_until_ms_) {
+        spdlog::warn("refused a connection from uid {} (pid {}): not the socket's owner{}{}", c.uid, c.pid, allowed_gid_ ? " nor in the allowed group" : "",
+                     refused_unlogged_ ? fmt::format(" ({} more refused since the last such warning)", refused_unlogged_) : std::string());
+        refused_unlogged_ = 0;
+        refusal_log_quiet_until_ms_ = now + kRefusalLogEveryMs;
+      } else {
+        ++refused_unlogged_;
+      }
       send_last_line(fd, error_reply(nullptr, kRefusedCode, why).dump());
       ::close(fd);
       ++refused_;

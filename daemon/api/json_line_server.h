@@ -104,6 +104,11 @@ class JsonLineServer {
   std::optional<gid_t> allowed_gid_;
   std::int64_t accept_paused_until_ms_ = 0;  // steady clock; 0: accepting
   std::uint64_t refused_ = 0, dropped_slow_ = 0;
+  // Refusals are logged once per kRefusalLogEveryMs, with a count of those not logged (#30.7: 3,000
+  // refused connects logged 3,000 warnings).
+  static constexpr std::int64_t kRefusalLogEveryMs = 10000;
+  std::int64_t refusal_log_quiet_until_ms_ = 0;
+  std::uint64_t refused_unlogged_ = 0;
 };
 
 }  // namespace flarerig

@@ -18,6 +18,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <spdlog/sinks/ringbuffer_sink.h>
+#include <spdlog/spdlog.h>
 
 #include "daemon/api/json_line_server.h"
 
@@ -260,6 +262,42 @@ TEST_F(JsonLineServerTest, AnotherUidIsRefusedUnlessInTheAllowedGroup) {
   EXPECT_TRUE(served.is_object() && served.value("ok", false)) << served.dump();
   const auto still_refused = nlohmann::json::parse(reply_as(kNobody, {}), nullptr, false);
   EXPECT_TRUE(still_refused.is_object() && !still_refused.value("ok", true)) << still_refused.dump();
+}
+
+// #30.7: 3,000 refused connections logged 3,000 warnings. Now one warning per 10 s, counting the rest.
+TEST_F(JsonLineServerTest, RefusalsAreLoggedAtARate) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to connect as another uid";
+  auto server = JsonLineServer::listen(socket_, ping_handler());
+  ASSERT_TRUE(server) << server.error().message;
+  ASSERT_EQ(::chmod(socket_.c_str(), 0777), 0);
+  auto sink = std::make_shared<spdlog::sinks::ringbuffer_sink_mt>(1000);
+  auto old = spdlog::default_logger();
+  spdlog::set_default_logger(std::make_shared<spdlog::logger>("refusals", sink));
+  constexpr int kConnects = 300;
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (::setgid(65534) != 0 || ::setuid(65534) != 0) ::_exit(2);
+    for (int i = 0; i < kConnects; ++i) {
+      const int fd = connect_to(socket_);
+      if (fd < 0) ::_exit(3);
+      std::string buf;
+      (void)read_line(fd, buf);
+      ::close(fd);
+    }
+    ::_exit(0);
+  }
+  const auto until = Clock::now() + std::chrono::seconds(20);
+  int status = 0;
+  while (Clock::now() < until && ::waitpid(pid, &status, WNOHANG) == 0) server->poll_once(5);
+  server->poll_once(0);
+  spdlog::set_default_logger(old);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "child status " << status;
+  EXPECT_EQ(server->refused_count(), static_cast<std::uint64_t>(kConnects));
+  int warnings = 0;
+  for (const auto& line : sink->last_formatted())
+    if (line.find("refused a connection from uid 65534") != std::string::npos) ++warnings;
+  EXPECT_GE(warnings, 1);
+  EXPECT_LE(warnings, 3) << "one warning per 10 s, not one per connection";
 }
 
 }  // namespace
