@@ -37,7 +37,7 @@ target_link_libraries(flarerig_engine PUBLIC flarerig_capture flarerig_ghost_sto
 add_library(flarerig_api STATIC api/json_line_server.cpp api/engine_api.cpp api/request_line.cpp)
 target_link_libraries(flarerig_api PUBLIC flarerig_engine nlohmann_json::nlohmann_json PRIVATE spdlog::spdlog flarerig_warnings)
 
-add_executable(flarerigd flarerigd/main.cpp)
+add_executable(flarerigd flarerigd/main.cpp flarerigd/root_lock.cpp)
 target_link_libraries(flarerigd PRIVATE flarerig_api flarerig_backends CLI11::CLI11 spdlog::spdlog flarerig_warnings)
 if(SYSTEMD_FOUND)
   target_link_libraries(flarerigd PRIVATE PkgConfig::SYSTEMD)
@@ -55,7 +55,7 @@ add_library(flarerig_synth STATIC synth/synth_types.cpp synth/templates_folder.c
 target_link_libraries(flarerig_synth PUBLIC flarerig_core flarerig_catalog flarerig_shared_catalog flarerig_sim nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
 
 # flarerigd --http: the operator page (web/, embedded at build time) and the HTTP API over the same handler.
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(MICROHTTPD REQUIRED IMPORTED_TARGET libmicrohttpd)
 set(FLARERIG_WEB_FILES index.html app.js app.css)
 list(TRANSFORM FLARERIG_WEB_FILES PREPEND ${CMAKE_SOURCE_DIR}/web/ OUTPUT_VARIABLE FLARERIG_WEB_DEPS)
 string(REPLACE ";" "," FLARERIG_WEB_LIST "${FLARERIG_WEB_FILES}")
@@ -67,8 +67,8 @@ add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp
 # Thumbnails (ROOT/.cache/thumbs) and the session report: the page and `flarerig report` share them.
 add_library(flarerig_web_report STATIC http/thumbnails.cpp http/report_html.cpp)
 target_link_libraries(flarerig_web_report PUBLIC flarerig_catalog flarerig_shared_catalog flarerig_analysis OpenSSL::Crypto fmt::fmt PRIVATE flarerig_warnings)
-add_library(flarerig_http STATIC http/http_auth.cpp http/event_hub.cpp http/http_server.cpp ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
-target_link_libraries(flarerig_http PUBLIC flarerig_api flarerig_web_report PkgConfig::HTTPLIB OpenSSL::Crypto fmt::fmt PRIVATE flarerig_warnings)
+add_library(flarerig_http STATIC http/http_auth.cpp http/event_hub.cpp http/http_transport.cpp http/http_server.cpp ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
+target_link_libraries(flarerig_http PUBLIC flarerig_api flarerig_web_report PkgConfig::MICROHTTPD OpenSSL::Crypto fmt::fmt PRIVATE flarerig_warnings)
 target_link_libraries(flarerigd PRIVATE flarerig_http)
 
 # The shared (lab) catalogue on PostgreSQL: its schema, `catalog sync` from a rig's SQLite catalogue, pair

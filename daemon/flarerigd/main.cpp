@@ -22,6 +22,7 @@
 #include "daemon/catalog/catalog_location.h"
 #include "daemon/engine/engine_host.h"
 #include "daemon/engine/reconcile.h"
+#include "daemon/flarerigd/root_lock.h"
 #include "daemon/http/http_server.h"
 #include "drivers/core/crash_point.h"
 
@@ -117,6 +118,10 @@ int main(int argc, char** argv) {
     allowed_gid = g->gr_gid;
   }
 
+  // Before anything reads the root (reconcile quarantines files): a second daemon here is refused.
+  auto root_lock = RootLock::acquire(root);
+  if (!root_lock) { spdlog::error("{}", root_lock.error().message); return root_lock.error().code == ErrorCode::Claimed ? 4 : 1; }
+
   const CatalogLocation where{root, catalog_url};
   auto catalog = open_catalog(where);
   if (!catalog) { spdlog::error("{}", catalog.error().message); return catalog.error().code == ErrorCode::BadInput ? 2 : 3; }
@@ -175,7 +180,10 @@ int main(int argc, char** argv) {
     if (!is_loopback_host(http_options.host))
       spdlog::warn("the operator page is served on {}:{}, beyond this machine: anyone on that network with the token can drive the rig, "
                    "and the token travels in plain HTTP", http_options.host, http_server->port());
-    spdlog::info("operator page: {} (token also in {})", http_server->url(), http_options.token_file.string());
+    if (http_server->token_file() != http_options.token_file)
+      spdlog::warn("{} belongs to someone else and cannot be replaced (a shared directory?): the token is in {} instead",
+                   http_options.token_file.string(), http_server->token_file().string());
+    spdlog::info("operator page: {} (token also in {})", http_server->url(), http_server->token_file().string());
     std::printf("open the operator page: %s\n", http_server->url().c_str());
     std::fflush(stdout);
   }

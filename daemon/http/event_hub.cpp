@@ -18,6 +18,11 @@ bool EventHub::Stream::closed() const {
   return closed_;
 }
 
+bool EventHub::Stream::ready() const {
+  std::lock_guard lock(mutex_);
+  return closed_ || !queue_.empty();
+}
+
 std::shared_ptr<EventHub::Stream> EventHub::open() {
   auto s = std::make_shared<Stream>();
   std::lock_guard lock(mutex_);

@@ -23,6 +23,7 @@ class EventHub {
     // The next event line, or nothing after `wait` (a heartbeat is due) or when the stream is closed.
     std::optional<std::string> next(std::chrono::milliseconds wait);
     bool closed() const;
+    bool ready() const;  // a line is queued, or the stream is closed: next() would not wait
 
    private:
     friend class EventHub;

@@ -1,6 +1,7 @@
 #include "daemon/http/http_auth.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -31,16 +32,25 @@ Result<std::string> make_access_token() {
   return out;
 }
 
-Status write_token_file(const std::filesystem::path& path, const std::string& token) {
-  std::error_code ec;
-  std::filesystem::remove(path, ec);  // an old file may have a wider mode; O_EXCL below creates ours
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0600);
-  if (fd < 0) return fail(ErrorCode::Io, "cannot write the access token to " + path.string() + ": " + std::strerror(errno));
+Result<std::filesystem::path> write_token_file(const std::filesystem::path& path, const std::string& token) {
+  // A private file of our own (mkstemp: 0600, O_EXCL, a name nobody can plant ahead), then renamed over
+  // `path`. In a shared sticky directory someone else's file at `path` cannot be replaced: the token then
+  // stays in the private file, whose name the caller reports (#30.7: it used to fail with "File exists").
+  std::string tmp = path.string() + ".XXXXXX";
+  const int fd = ::mkstemp(tmp.data());
+  if (fd < 0) return fail(ErrorCode::Io, "cannot write the access token next to " + path.string() + ": " + std::strerror(errno));
   const std::string line = token + "\n";
-  const bool ok = ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size());
+  const bool ok = ::fchmod(fd, 0600) == 0 && ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size());
   const bool closed = ::close(fd) == 0;
-  if (!ok || !closed) return fail(ErrorCode::Io, "cannot write the access token to " + path.string());
-  return {};
+  if (!ok || !closed) {
+    ::unlink(tmp.c_str());
+    return fail(ErrorCode::Io, "cannot write the access token to " + tmp);
+  }
+  if (::rename(tmp.c_str(), path.c_str()) == 0) return path;
+  if (errno == EPERM || errno == EACCES || errno == EISDIR || errno == ENOTEMPTY) return std::filesystem::path(tmp);
+  const std::string why = std::strerror(errno);
+  ::unlink(tmp.c_str());
+  return fail(ErrorCode::Io, "cannot write the access token to " + path.string() + ": " + why);
 }
 
 std::string cookie_value(const std::string& header, const std::string& name) {

@@ -16,8 +16,10 @@ inline constexpr const char* kTokenHeader = "X-Flarerig-Token";
 
 // 32 random bytes (OpenSSL's RAND_bytes) as 64 hex digits.
 Result<std::string> make_access_token();
-// Writes the token and a newline, mode 0600 from creation on (an old file is replaced).
-Status write_token_file(const std::filesystem::path& path, const std::string& token);
+// Writes the token and a newline, mode 0600 from creation on (an old file of ours is replaced). Returns
+// where it is: `path`, or — when someone else's file there cannot be replaced (a shared sticky
+// directory) — a private file next to it, path + ".XXXXXX".
+Result<std::filesystem::path> write_token_file(const std::filesystem::path& path, const std::string& token);
 
 // What the checks need of a request (header values empty when absent).
 struct RequestFacts {

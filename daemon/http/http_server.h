@@ -10,10 +10,13 @@
 //   GET  /img/capture/N.jpg, /img/pair/N/check.jpg, /img/calibration/N/{heatmap,contact_sheet}.png
 //   GET  /report?session=N                         the session report (report_html.h), one HTML file
 // Replies: {"ok": true, "result": ...} or {"ok": false, "error": {"code", "message"}} with 400 bad input,
-// 404 not found, 409 busy, 500 otherwise. Access: http_auth.h. The server runs on its own threads (a
-// pool for requests, one thread per event stream); it never runs on the engine's worker or the socket
-// thread, and the engine's event sink only queues (EventHub::publish).
+// 404 not found, 409 busy, 503 shutting down, 500 otherwise. Access: http_auth.h. The transport
+// (http_transport.h, libmicrohttpd) moves bytes on one event thread and holds no thread per connection: an
+// event stream or a request the engine answers later is a suspended connection; catalogue and image reads
+// run on a small pool. Nothing here runs on the engine's worker or the socket thread, and the engine's
+// event sink only queues (EventHub::publish).
 #pragma once
+#include <chrono>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -31,7 +34,10 @@ struct HttpOptions {
   std::filesystem::path root;          // dataset root (catalogue, images, ROOT/.cache/thumbs)
   std::string catalog_url;             // the rig's catalogue on PostgreSQL; empty: ROOT/catalog.sqlite
   std::filesystem::path token_file;    // written 0600 with the access token
-  int threads = 32;
+  int threads = 4;                              // the pool for catalogue and image reads
+  std::chrono::milliseconds header_deadline{5000};  // a request's headers complete within this of the connect
+  unsigned max_connections = 2048;                  // in all (lowered to fit the fd limit)
+  size_t max_pending = 256;                         // connections still without their headers; the oldest is cut
 };
 
 bool is_loopback_host(const std::string& host);
@@ -50,6 +56,7 @@ class HttpServer {
   int port() const;
   std::string url() const;                    // the page with ?token=
   const std::string& token() const;
+  const std::filesystem::path& token_file() const;  // where the token is (see write_token_file)
 
   struct Impl;
 

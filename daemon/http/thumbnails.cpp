@@ -51,10 +51,18 @@ Status write_jpeg(const std::filesystem::path& path, const cv::Mat& img8) {
     FILE* f = std::fopen(tmp.c_str(), "wb");
     if (!f) return fail(ErrorCode::Io, "cannot write " + tmp);
     const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-    if (std::fclose(f) != 0 || !ok) return fail(ErrorCode::Io, "cannot write " + tmp);
+    if (std::fclose(f) != 0 || !ok) {
+      std::error_code ignored;
+      std::filesystem::remove(tmp, ignored);  // a full disk leaves no 0-byte .tmp behind (#30.7)
+      return fail(ErrorCode::Io, "cannot write " + tmp + " (disk full?)");
+    }
   }
   std::filesystem::rename(tmp, path, ec);
-  if (ec) return fail(ErrorCode::Io, "cannot rename " + tmp + ": " + ec.message());
+  if (ec) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    return fail(ErrorCode::Io, "cannot rename " + tmp + ": " + ec.message());
+  }
   return {};
 }
 

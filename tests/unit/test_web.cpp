@@ -1,11 +1,15 @@
 // The operator page's server side: access checks, the event fan-out, the thumbnail cache (outside what
 // verify and reconcile look at), the session report, and the HTTP server end to end on a free port.
+#include <sys/resource.h>
 #include <sys/stat.h>
 
 #include <atomic>
+#include <csignal>
 #include <chrono>
 #include <fstream>
 #include <thread>
+
+#include <sys/wait.h>
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -92,7 +96,9 @@ TEST(WebAccess, TokenFileIsPrivate) {
   const auto file = dir / "t";
   { std::ofstream(file) << "old"; }
   std::filesystem::permissions(file, std::filesystem::perms::all);
-  ASSERT_TRUE(write_token_file(file, "abc"));
+  auto written = write_token_file(file, "abc");
+  ASSERT_TRUE(written);
+  EXPECT_EQ(*written, file);
   struct stat st{};
   ASSERT_EQ(::stat(file.c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 0777, 0600u);
@@ -180,6 +186,31 @@ TEST_F(WebDataset, ThumbnailsAreMadeOnceSmallAndOutsideVerify) {
   EXPECT_TRUE(report->ok()) << report->to_json().dump();
 }
 
+// #30.7: thumbnails on a full disk left 0-byte .tmp files in .cache/thumbs. A file-size limit of 100 bytes
+// stands in for the full disk (the write fails with EFBIG as it would with ENOSPC).
+TEST_F(WebDataset, AThumbnailThatCannotBeWrittenLeavesNoTmpFile) {
+  ThumbnailCache cache(root_);
+  auto cat = Catalog::open_read_only(root_);
+  ASSERT_TRUE(cat);
+  auto captures = query_captures(*cat, std::nullopt, std::nullopt, 0);
+  ASSERT_TRUE(captures);
+  const auto id = table_to_json(*captures).front()["capture_id"].get<RowId>();
+  rlimit old{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &old), 0);
+  auto* old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit tiny = old;
+  tiny.rlim_cur = 100;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &tiny), 0);
+  auto t = cache.capture_thumbnail(id);
+  ::setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
+  ASSERT_FALSE(t);
+  EXPECT_EQ(t.error().code, ErrorCode::Io);
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(thumbnail_dir(root_), ec)) EXPECT_NE(e.path().extension(), ".tmp") << e.path();
+  EXPECT_TRUE(cache.capture_thumbnail(id)) << "made once there is room";
+}
+
 TEST_F(WebDataset, SessionReportCountsAndInlinesEveryPicture) {
   auto cat = Catalog::open_read_only(root_);
   ASSERT_TRUE(cat);
@@ -201,6 +232,37 @@ TEST_F(WebDataset, SessionReportCountsAndInlinesEveryPicture) {
   EXPECT_EQ(uris, 2 * pairs.size());  // GT and flare of every pair, inlined
   EXPECT_EQ(html->find("src='/"), std::string::npos);  // nothing to fetch: one file
   EXPECT_EQ(session_report_html(*cat, 42, &cache).error().code, ErrorCode::NotFound);
+}
+
+// #30.7: a flarerigd-http.token planted by another user in a shared (sticky) socket directory made --http
+// fail with "File exists". Now the token goes to a private file next to it, and the planted one is left.
+TEST(WebAccess, APlantedTokenFileDoesNotStopTheServer) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to play two users";
+  const auto dir = std::filesystem::temp_directory_path() / ("flarerig-shared-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  ::chmod(dir.c_str(), 01777);  // like /tmp
+  const auto file = dir / "flarerigd-http.token";
+  { std::ofstream(file) << "planted\n"; }  // root's file: another user to the child below
+  const pid_t child = ::fork();
+  if (child == 0) {
+    if (::setgid(65534) != 0 || ::setuid(65534) != 0) ::_exit(3);
+    auto w = write_token_file(file, "abc");
+    if (!w) ::_exit(1);
+    std::ifstream in(*w);
+    std::string line;
+    std::getline(in, line);
+    struct stat st{};
+    ::stat(w->c_str(), &st);
+    ::_exit(*w != file && line == "abc" && (st.st_mode & 0777) == 0600 && st.st_uid == 65534 ? 0 : 2);
+  }
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "child status " << status;
+  std::ifstream planted(file);
+  std::string line;
+  std::getline(planted, line);
+  EXPECT_EQ(line, "planted");
+  std::filesystem::remove_all(dir);
 }
 
 // The server over a fake handler: the real one is exercised with the engine in tests/web/.
@@ -275,6 +337,35 @@ TEST(WebServer, ApiMirrorsTheHandlerAndStreamsEvents) {
   EXPECT_LT(got.find("\"event\":\"status\""), got.find("\"event\":\"shot\"")) << got;
   (*server)->stop();
   for (auto& t : later_threads) t.join();
+  std::filesystem::remove_all(dir);
+}
+
+// #30.4: two daemons bound one port (SO_REUSEPORT) and a valid token got 401 a third of the time. The
+// second server on a port is refused; the first keeps its token.
+TEST(WebServer, APortServesOneServerOnly) {
+  const auto dir = std::filesystem::temp_directory_path() / ("flarerig-port-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  auto handler = [](const std::string&, const nlohmann::json&, bool&, JsonLineServer::Respond) -> std::optional<Result<nlohmann::json>> {
+    return nlohmann::json{{"state", "idle"}};
+  };
+  HttpOptions o;
+  o.port = 0;
+  o.root = dir;
+  o.token_file = dir / "a.token";
+  auto first = HttpServer::start(o, handler);
+  ASSERT_TRUE(first) << first.error().message;
+  o.port = (*first)->port();
+  o.token_file = dir / "b.token";
+  auto second = HttpServer::start(o, handler);
+  ASSERT_FALSE(second);
+  EXPECT_NE(second.error().message.find("in use"), std::string::npos) << second.error().message;
+  httplib::Client c("127.0.0.1", (*first)->port());
+  for (int i = 0; i < 10; ++i) {
+    auto r = c.Get("/api/status", {{kTokenHeader, (*first)->token()}});
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 200);
+  }
+  (*first)->stop();
   std::filesystem::remove_all(dir);
 }
 
