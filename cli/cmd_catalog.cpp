@@ -8,6 +8,7 @@
 #include "cli/commands.h"
 #include "daemon/catalog/catalog_location.h"
 #include "daemon/catalog/catalog.h"
+#include "daemon/catalog/pg/rig_reader.h"
 #include "daemon/catalog/pg/shared_stats.h"
 
 namespace flarerig::cli {
@@ -101,6 +102,25 @@ void add_catalog_commands(CLI::App& app, Action& action) {
   add_catalog_query_commands(cat, action);
   add_catalog_sync_command(cat, action);
   add_calibration_queries(cat, action);
+  // `catalog server init`: the lab admin, once per rig: the rig's read-only role for `catalog sql`.
+  auto* server = cat->add_subcommand("server", "The lab's PostgreSQL server: what its admin sets up (docs/lab.md, \"Roles\")");
+  server->require_subcommand(1);
+  auto iroot = std::make_shared<std::string>();
+  auto* init = server->add_subcommand("init", "Make (or renew) the rig's read-only role that `catalog sql` connects as, and write its URL to "
+                                               "ROOT/.flarerig-sql.url (0600). Run once per rig, with FLARERIG_CATALOG naming a superuser");
+  init->add_option("--root", *iroot, "Dataset root of the rig")->required();
+  init->callback([&action, iroot] {
+    action = [iroot] {
+      const CatalogLocation where = rig_catalog_at(*iroot);
+      if (!where.on_postgres())
+        return report_error({ErrorCode::BadInput, "catalog server init sets up a rig on PostgreSQL: set FLARERIG_CATALOG to the server's URL", false});
+      auto r = init_rig_reader(where);
+      if (!r) return report_error(r.error());
+      std::printf("role %s: reads this rig's catalogue only (read-only transactions, 5 s statements); its URL is in %s\n", r->role.c_str(),
+                  r->url_file.string().c_str());
+      return 0;
+    };
+  });
   auto mroot = std::make_shared<std::string>();
   auto* mig = cat->add_subcommand("migrate", "Upgrade a catalogue written by an older flarerig to this schema version (append-only migrations)");
   mig->add_option("--root", *mroot, "Dataset root")->required();

@@ -11,6 +11,7 @@
 #include "cli/catalog_args.h"
 #include "daemon/catalog/catalog_location.h"
 #include "cli/commands.h"
+#include "daemon/catalog/pg/rig_reader.h"
 #include "daemon/catalog/pg/shared_queries.h"
 #include "daemon/catalog/queries.h"
 #include "daemon/catalog/verify.h"
@@ -191,13 +192,22 @@ void add_catalog_query_commands(CLI::App* cat, Action& action) {
             "Example: flarerig catalog sql --root DS --csv \"SELECT kind, count(*) AS n FROM capture GROUP BY kind\"");
   q->callback([&action, qo, sql, timeout, max_mb] {
     action = [qo, sql, timeout, max_mb] {
-      return with_catalog(qo->root, [&](Catalog& c) {
+      // On PostgreSQL as the rig's read-only role (rig_reader.h), never as the rig's own (writing) role.
+      const CatalogLocation where = rig_catalog_at(qo->root);
+      auto opened = [&]() -> Result<Catalog> {
+        if (!where.on_postgres()) return open_catalog_read_only(where);
+        auto url = rig_reader_url(qo->root);
+        if (!url) return std::unexpected(url.error());
+        return open_catalog_as_reader(qo->root, *url);
+      }();
+      if (!opened) return report_error(opened.error());
+      return [&](Catalog& c) {
         SqlLimits limits;
         limits.time = std::chrono::milliseconds(*timeout);
         limits.max_bytes = static_cast<std::int64_t>(*max_mb) * 1024 * 1024;
         if (!qo->json && !qo->csv) return print_table(*qo, run_sql(c, *sql, limits));  // aligned text needs every row first
         return stream_sql_rows(*qo, c, *sql, limits);
-      });
+      }(*opened);
     };
   });
 

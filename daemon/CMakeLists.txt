@@ -76,7 +76,7 @@ target_link_libraries(flarerigd PRIVATE flarerig_http)
 pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET GLOBAL libpqxx)
 add_library(flarerig_shared_catalog STATIC catalog/pg/shared_schema.cpp catalog/pg/shared_catalog.cpp catalog/pg/rig_identity.cpp
   catalog/pg/shared_sync.cpp catalog/pg/shared_queries.cpp catalog/pg/shared_stats.cpp catalog/pg/file_copy.cpp
-  catalog/pg/rig_catalog.cpp)
+  catalog/pg/rig_catalog.cpp catalog/pg/rig_reader.cpp)
 target_link_libraries(flarerig_shared_catalog PUBLIC flarerig_catalog PkgConfig::PQXX PRIVATE flarerig_warnings)
 # `export --catalog`: the single-root export fed by the shared catalogue's rows.
 add_library(flarerig_shared_export STATIC dataset/export_shared.cpp)

@@ -1,6 +1,8 @@
 #include "daemon/catalog/queries.h"
 
 #include <algorithm>
+#include <cctype>
+#include <cstring>
 #include <functional>
 #include <map>
 #include <memory>
@@ -250,12 +252,19 @@ namespace {
 
 // The authorizer of `catalog sql`: reading only. Everything else (ATTACH / DETACH, PRAGMA, transactions,
 // INSERT / UPDATE / DELETE, CREATE / DROP / ALTER, ANALYZE, REINDEX, savepoints) is denied at prepare.
-int read_only_authorizer(void* denied, int action, const char* a, const char*, const char*, const char*) {
+int read_only_authorizer(void* denied, int action, const char* a, const char* b, const char*, const char*) {
   switch (action) {
     case SQLITE_SELECT:
     case SQLITE_READ:
-    case SQLITE_FUNCTION:
     case SQLITE_RECURSIVE: return SQLITE_OK;
+    case SQLITE_FUNCTION:
+      // fts3_tokenizer('porter') hands out a pointer into the process (and, with an argument, takes one).
+      if (b && (sqlite3_stricmp(b, "fts3_tokenizer") == 0 || sqlite3_stricmp(b, "load_extension") == 0)) {
+        auto* what = static_cast<std::string*>(denied);
+        if (what->empty()) *what = fmt::format("the function {}()", b);
+        return SQLITE_DENY;
+      }
+      return SQLITE_OK;
     default: break;
   }
   auto* what = static_cast<std::string*>(denied);
@@ -285,15 +294,118 @@ std::string hex_blob(const void* data, int n) {
   return out;
 }
 
+// SQLite 3.40's printf() appends a `%.*c` field one character at a time and checks neither the length
+// limit nor the progress handler while it does: printf('%.*c', 2e9, 'x') ran 7.4 s against a 5 s limit.
+// Under `catalog sql`, printf() and format() check every width and precision first and then format on a
+// side connection of their own (the built-in function, which the override hides on this one).
+constexpr std::int64_t kMaxPrintfField = 1'000'000;
+
+bool printf_fields_fit(sqlite3_value** argv, int argc) {
+  const auto* f = reinterpret_cast<const char*>(sqlite3_value_text(argv[0]));
+  if (!f) return true;
+  int next = 1;
+  auto field = [&](const char*& p) {
+    if (*p == '*') {
+      ++p;
+      const std::int64_t v = next < argc ? sqlite3_value_int64(argv[next]) : 0;
+      ++next;
+      return v >= -kMaxPrintfField && v <= kMaxPrintfField;
+    }
+    std::int64_t v = 0;
+    for (; *p >= '0' && *p <= '9'; ++p)
+      if ((v = v * 10 + (*p - '0')) > kMaxPrintfField) return false;
+    return true;
+  };
+  for (const char* p = f; *p; ++p) {
+    if (*p != '%') continue;
+    if (*++p == '%') continue;
+    while (*p && std::strchr("-+ 0#,!", *p)) ++p;
+    if (!field(p)) return false;
+    if (*p == '.' && !field(++p)) return false;
+    while (*p == 'l') ++p;
+    if (!*p) break;
+    ++next;  // the conversion's own argument
+  }
+  return true;
+}
+
+struct PrintfGuard {
+  sqlite3* side = nullptr;
+  std::map<int, sqlite3_stmt*> statements;  // by argument count
+  std::int64_t max_length = 0;
+  ~PrintfGuard() {
+    for (auto& [n, st] : statements) sqlite3_finalize(st);
+    if (side) sqlite3_close(side);
+  }
+};
+
+void guarded_printf(sqlite3_context* ctx, int argc, sqlite3_value** argv) {
+  auto* g = static_cast<PrintfGuard*>(sqlite3_user_data(ctx));
+  if (argc == 0) return sqlite3_result_null(ctx);
+  if (!printf_fields_fit(argv, argc))
+    return sqlite3_result_error(ctx, fmt::format("printf(): a width or precision above {} is refused in `catalog sql`", kMaxPrintfField).c_str(), -1);
+  if (!g->side) {
+    if (sqlite3_open_v2(":memory:", &g->side, SQLITE_OPEN_READWRITE | SQLITE_OPEN_MEMORY, nullptr) != SQLITE_OK) return sqlite3_result_error_nomem(ctx);
+    sqlite3_limit(g->side, SQLITE_LIMIT_LENGTH, static_cast<int>(g->max_length));
+  }
+  sqlite3_stmt*& st = g->statements[argc];
+  if (!st) {
+    std::string sql = "SELECT printf(?";
+    for (int i = 1; i < argc; ++i) sql += ",?";
+    sql += ")";
+    if (sqlite3_prepare_v2(g->side, sql.c_str(), -1, &st, nullptr) != SQLITE_OK) return sqlite3_result_error(ctx, sqlite3_errmsg(g->side), -1);
+  }
+  sqlite3_reset(st);
+  for (int i = 0; i < argc; ++i) sqlite3_bind_value(st, i + 1, argv[i]);
+  const int rc = sqlite3_step(st);
+  if (rc == SQLITE_ROW) return sqlite3_result_value(ctx, sqlite3_column_value(st, 0));
+  if (rc == SQLITE_TOOBIG) return sqlite3_result_error_toobig(ctx);
+  sqlite3_result_error(ctx, sqlite3_errmsg(g->side), -1);
+}
+
+std::string size_text(std::int64_t bytes) {
+  constexpr std::int64_t kMb = 1024 * 1024;
+  return bytes % kMb == 0 ? fmt::format("{} MB", bytes / kMb) : fmt::format("{} bytes", bytes);
+}
+
 const char* kReadOnlyHint = "`catalog sql` runs one read-only query (SELECT / WITH / VALUES) on the catalogue, which it opens read-only";
 
 }  // namespace
 
 // On PostgreSQL: the connection is read-only (the server refuses a write), one statement only (libpq refuses
 // more in one parameterised call), statement_timeout for the time limit.
+// The first keyword of a statement, past comments and opening parentheses, lower-case.
+static std::string first_keyword(const std::string& sql) {
+  size_t i = 0;
+  for (;;) {
+    while (i < sql.size() && (std::isspace(static_cast<unsigned char>(sql[i])) || sql[i] == '(')) ++i;
+    if (sql.compare(i, 2, "--") == 0) {
+      i = sql.find('\n', i);
+      if (i == std::string::npos) return {};
+    } else if (sql.compare(i, 2, "/*") == 0) {
+      int depth = 0;  // PostgreSQL's block comments nest
+      for (; i + 1 < sql.size(); ++i) {
+        if (sql.compare(i, 2, "/*") == 0) ++depth, ++i;
+        else if (sql.compare(i, 2, "*/") == 0 && --depth == 0) break;
+      }
+      i += 2;
+    } else {
+      break;
+    }
+  }
+  std::string word;
+  for (; i < sql.size() && std::isalpha(static_cast<unsigned char>(sql[i])); ++i) word.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(sql[i]))));
+  return word;
+}
+
 static Status stream_sql_postgres(Database& db, const std::string& sql, const SqlLimits& limits,
                            const std::function<void(const std::vector<std::string>&)>& on_columns,
                            const std::function<void(const std::vector<SqlValue>&)>& on_row) {
+  // A query, nothing else: VACUUM (FULL), CLUSTER, REINDEX, LISTEN, COPY, SET, LOCK, DO, CALL ... are
+  // refused here; writes inside a query are refused by the read-only transaction, other rigs' rows and
+  // other backends by the reader role (rig_reader.h).
+  if (const std::string k = first_keyword(sql); k != "select" && k != "with" && k != "values" && k != "table")
+    return fail(ErrorCode::BadInput, fmt::format("{} is refused: {}", k.empty() ? std::string("this statement") : "'" + k + "'", kReadOnlyHint));
   if (auto s = db.exec(fmt::format("SET statement_timeout = {}", limits.time.count())); !s) return s;
   struct ResetTimeout {
     Database& db;
@@ -307,6 +419,8 @@ static Status stream_sql_postgres(Database& db, const std::string& sql, const Sq
     if (msg.find("statement timeout") != std::string::npos)
       return fail(ErrorCode::Timeout, fmt::format("the query ran longer than {} ms and was interrupted (--timeout-ms)", limits.time.count()));
     if (msg.find("read-only transaction") != std::string::npos) return fail(ErrorCode::BadInput, std::string(kReadOnlyHint) + " (" + msg + ")");
+    if (msg.find("permission denied") != std::string::npos)
+      return fail(ErrorCode::BadInput, "the rig's read-only role may not do that (it reads this rig's catalogue only): " + msg);
     if (msg.find("multiple commands") != std::string::npos) return fail(ErrorCode::BadInput, "one statement only: " + msg);
     return std::unexpected(first.error());
   }
@@ -321,8 +435,8 @@ static Status stream_sql_postgres(Database& db, const std::string& sql, const Sq
       bytes += std::holds_alternative<std::string>(row[c]) ? static_cast<std::int64_t>(std::get<std::string>(row[c]).size()) : 8;
     }
     if (bytes > limits.max_bytes)
-      return fail(ErrorCode::BadInput, fmt::format("the result is larger than {} bytes (--max-bytes): narrow the query (WHERE, LIMIT) "
-                                                   "or raise the cap; the rows before it were printed", limits.max_bytes));
+      return fail(ErrorCode::BadInput, fmt::format("the result is larger than {} (--max-mb): narrow the query (WHERE, LIMIT) "
+                                                   "or raise the cap; the rows before it were printed", size_text(limits.max_bytes)));
     on_row(row);
     auto next = st->step();
     if (!next) return std::unexpected(next.error());
@@ -344,12 +458,17 @@ Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& lim
   const int old_length = sqlite3_limit(db, SQLITE_LIMIT_LENGTH, static_cast<int>(std::min<std::int64_t>(limits.max_bytes, 1'000'000'000)));
   std::string denied;
   sqlite3_set_authorizer(db, read_only_authorizer, &denied);
+  PrintfGuard printf_guard;
+  printf_guard.max_length = std::min<std::int64_t>(limits.max_bytes, 1'000'000'000);
+  for (const char* name : {"printf", "format"})
+    sqlite3_create_function(db, name, -1, SQLITE_UTF8 | SQLITE_DETERMINISTIC, &printf_guard, guarded_printf, nullptr, nullptr);
   sqlite3_progress_handler(db, 10000, [](void* p) -> int { return Clock::now() > *static_cast<const Clock::time_point*>(p) ? 1 : 0; },
                            const_cast<Clock::time_point*>(&deadline));
   struct Restore {
     sqlite3* db;
     int length;
     ~Restore() {
+      for (const char* name : {"printf", "format"}) sqlite3_create_function(db, name, -1, SQLITE_UTF8 | SQLITE_DETERMINISTIC, nullptr, nullptr, nullptr, nullptr);
       sqlite3_progress_handler(db, 0, nullptr, nullptr);
       sqlite3_set_authorizer(db, nullptr, nullptr);
       sqlite3_limit(db, SQLITE_LIMIT_LENGTH, length);
@@ -389,9 +508,10 @@ Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& lim
     if (s != SQLITE_ROW) {
       if (Clock::now() > deadline || s == SQLITE_INTERRUPT) return timeout();
       if (s == SQLITE_TOOBIG)
-        return fail(ErrorCode::BadInput, fmt::format("a value is larger than {} bytes (--max-bytes): {}", limits.max_bytes, sqlite3_errmsg(db)));
+        return fail(ErrorCode::BadInput, fmt::format("a value is larger than {} (--max-mb): {}", size_text(limits.max_bytes), sqlite3_errmsg(db)));
       const std::string msg = sqlite3_errmsg(db);
       if (msg.find("readonly") != std::string::npos) return fail(ErrorCode::BadInput, std::string(kReadOnlyHint) + " (" + msg + ")");
+      if (msg.find("is refused in `catalog sql`") != std::string::npos) return fail(ErrorCode::BadInput, msg);
       return fail(ErrorCode::Internal, "SQL error: " + msg);
     }
     for (int c = 0; c < ncol; ++c) {
@@ -416,8 +536,8 @@ Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& lim
         }
       }
       if (bytes > limits.max_bytes)
-        return fail(ErrorCode::BadInput, fmt::format("the result is larger than {} bytes (--max-bytes): narrow the query (WHERE, LIMIT) "
-                                                     "or raise the cap; the rows before it were printed", limits.max_bytes));
+        return fail(ErrorCode::BadInput, fmt::format("the result is larger than {} (--max-mb): narrow the query (WHERE, LIMIT) "
+                                                     "or raise the cap; the rows before it were printed", size_text(limits.max_bytes)));
     }
     on_row(row);
     if (Clock::now() > deadline) return timeout();

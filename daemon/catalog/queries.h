@@ -51,7 +51,7 @@ Result<nlohmann::json> show_pair(Catalog& catalog, RowId id);
 // ATTACH, PRAGMA, VACUUM [INTO], transactions and writes are refused before anything runs (BadInput).
 // The time limit covers the whole run, the rows handed to `on_row` (their output) included (Timeout);
 // `max_bytes` caps any one value (SQLite's length limit: zeroblob(1e9) fails at once) and the sum of
-// every value handed on (BadInput naming --max-bytes). BLOBs come as text X'hex' (an SQL literal).
+// every value handed on (BadInput naming --max-mb). BLOBs come as text X'hex' (an SQL literal).
 struct SqlLimits {
   std::chrono::milliseconds time{5000};
   std::int64_t max_bytes = 64 * 1024 * 1024;

@@ -171,9 +171,46 @@ check "FLARERIG_CATALOG: catalog pairs --root with filters, sorted" \
   "[ \"\$(FLARERIG_CATALOG='$url' '$bin' catalog pairs --root '$d1' --verdict all --sort shift --desc --json | jq length)\" -eq $made1 ]"
 check "FLARERIG_CATALOG: catalog show --pair has both captures" \
   "FLARERIG_CATALOG='$url' '$bin' catalog show --root '$d1' --pair 1 | jq -e '.gt.kind == \"gt\" and .flare.kind == \"flare\" and (.gt.light_sources | length) > 0' > /dev/null"
+# #30.2: `catalog sql` on the server runs as the rig's read-only role, made once by `catalog server init`.
+set +e
+FLARERIG_CATALOG="$url" "$bin" catalog sql --root "$d1" 'SELECT 1' 2> noreader.err; rc_noreader=$?
+set -e
+check "catalog sql on PostgreSQL before server init: exit 2, says to run it" "[ $rc_noreader -eq 2 ] && grep -q 'catalog server init' noreader.err"
+check "catalog server init makes the rig's reader, its URL file 0600" \
+  "FLARERIG_CATALOG='$url' '$bin' catalog server init --root '$d1' > init.out && grep -q 'role flarerig_read_' init.out && [ \"\$(stat -c %a '$d1/.flarerig-sql.url')\" = 600 ]"
 check "FLARERIG_CATALOG: catalog sql reads, and refuses a write (exit 2)" \
   "[ \"\$(FLARERIG_CATALOG='$url' '$bin' catalog sql --root '$d1' --json 'SELECT count(*) AS n FROM pair' | jq '.[0].n')\" -eq $made1 ] &&
    ! FLARERIG_CATALOG='$url' '$bin' catalog sql --root '$d1' 'DELETE FROM event' 2> sqlw.err && grep -q 'read-only' sqlw.err"
+# Rig 2 holds a session on the server meanwhile (pg_terminate_backend must not reach it).
+psql "$url" -At -c "SELECT pg_sleep(30)" > /dev/null 2>&1 & holder=$!
+sleep 0.5
+uid_d2=$(psql "$url" -At -c "SELECT replace(rig_uid::text, '-', '') FROM rig_root WHERE root = '$work/direct2'")
+sql_refused=yes
+while IFS= read -r stmt; do
+  [ -z "$stmt" ] && continue
+  if FLARERIG_CATALOG="$url" "$bin" catalog sql --root "$d1" --json "$stmt" > sqlr.out 2> sqlr.err; then
+    echo "accepted: $stmt -> $(head -c 200 sqlr.out)"; sql_refused=no
+  fi
+done <<STATEMENTS
+select count(distinct rig_uid) from public.capture
+select count(*) from rig_$uid_d2.capture
+select lo_from_bytea(0, decode(repeat('ab', 1000000), 'hex'))
+VACUUM FULL
+vacuum full capture
+CLUSTER capture USING capture_pkey
+REINDEX TABLE capture
+LISTEN flarerig
+select pg_terminate_backend(pid) from pg_stat_activity where pid <> pg_backend_pid()
+/* a comment */ VACUUM
+STATEMENTS
+check "catalog sql as the reader refuses a cross-rig read, lo_from_bytea, VACUUM FULL, CLUSTER, REINDEX, LISTEN, pg_terminate_backend" "[ $sql_refused = yes ]"
+check "... rig 2's session on the server was not terminated" "kill -0 $holder 2>/dev/null"
+check "... no large object was made" "[ \"\$(psql '$url' -At -c 'SELECT count(*) FROM pg_largeobject_metadata')\" = 0 ]"
+kill "$holder" 2>/dev/null; wait "$holder" 2>/dev/null || true
+set +e
+FLARERIG_CATALOG="$url" FLARERIG_CATALOG_READER="$url" "$bin" catalog sql --root "$d1" 'SELECT 1' 2> super.err; rc_super=$?
+set -e
+check "catalog sql refuses to run as a superuser (exit 2)" "[ $rc_super -eq 2 ] && grep -q 'superuser' super.err"
 check "FLARERIG_CATALOG: catalog verify re-hashes every file" "FLARERIG_CATALOG='$url' '$bin' catalog verify --root '$d1' | grep -q 'every file is present and unaltered'"
 check "FLARERIG_CATALOG: export --root writes the accepted pairs" \
   "FLARERIG_CATALOG='$url' '$bin' export --root '$d1' --out '$work/dexport' > /dev/null && [ \$(jq .pairs '$work/dexport/manifest.json') -eq \$(jq .pairs.accepted direct1.json) ]"

@@ -76,7 +76,7 @@ TEST_F(CatalogSqlTest, SizeCapsCoverOneValueAndTheWholeResult) {
   auto big = run_sql(c, "SELECT zeroblob(1000000000)", l);
   ASSERT_FALSE(big);
   EXPECT_EQ(big.error().code, ErrorCode::BadInput);
-  EXPECT_NE(big.error().message.find("larger than 1048576 bytes (--max-bytes)"), std::string::npos) << big.error().message;
+  EXPECT_NE(big.error().message.find("larger than 1 MB (--max-mb)"), std::string::npos) << big.error().message;  // #30.7: the option's own name
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(2)) << "refused before a gigabyte is made";
 
   // 2000 rows of 1 KB against a 1 MB cap: the rows before the cap are streamed, then it stops.
@@ -104,6 +104,33 @@ TEST_F(CatalogSqlTest, TheTimeLimitCoversTheOutput) {
   ASSERT_FALSE(s);
   EXPECT_EQ(s.error().code, ErrorCode::Timeout);
   EXPECT_LT(rows, 100) << "stopped at the limit, not after 1000 rows";
+}
+
+// #30.7: fts3_tokenizer('porter') returned a pointer into the process; printf('%.*c', 2e9, 'x') ran 7.4 s
+// against a 5 s limit (SQLite 3.40 appends the field a character at a time, blind to every limit).
+TEST_F(CatalogSqlTest, NoPointersAndNoFieldsPastTheLimits) {
+  auto c = ro();
+  for (const char* sql : {"SELECT fts3_tokenizer('porter')", "SELECT hex(fts3_tokenizer('simple'))"}) {
+    auto r = run_sql(c, sql, std::chrono::milliseconds(1000));
+    ASSERT_FALSE(r) << sql;
+    EXPECT_EQ(r.error().code, ErrorCode::BadInput);
+    EXPECT_NE(r.error().message.find("fts3_tokenizer"), std::string::npos) << r.error().message;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  SqlLimits l;
+  l.time = std::chrono::milliseconds(5000);
+  for (const char* sql : {"SELECT printf('%.*c', 2e9, 'x')", "SELECT format('%2000000000d', 1)", "SELECT length(printf('%0*d', 2000000000, 7))"}) {
+    auto r = run_sql(c, sql, l);
+    ASSERT_FALSE(r) << sql;
+    EXPECT_NE(r.error().message.find("width or precision"), std::string::npos) << r.error().message;
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1));
+  auto fine = run_sql(c, "SELECT printf('%05d|%.3s|%s|%%|%*d', 42, 'abcdef', NULL, 4, 7) AS p, format('%d', 1) AS f", std::chrono::milliseconds(1000));
+  ASSERT_TRUE(fine) << fine.error().message;
+  EXPECT_EQ(std::get<std::string>(fine->rows[0][0]), "00042|abc||%|   7");
+  EXPECT_EQ(std::get<std::string>(fine->rows[0][1]), "1");
+  auto after = run_sql(c, "SELECT printf('%d', 3)", std::chrono::milliseconds(1000));
+  ASSERT_TRUE(after) << after.error().message;
 }
 
 TEST_F(CatalogSqlTest, BlobsAreHex) {

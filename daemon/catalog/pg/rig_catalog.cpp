@@ -18,6 +18,7 @@
 #include "daemon/catalog/catalog_location.h"
 #include "daemon/catalog/pg/pg_connection.h"
 #include "daemon/catalog/pg/rig_identity.h"
+#include "daemon/catalog/pg/rig_reader.h"
 #include "daemon/catalog/pg/shared_catalog.h"
 #include "daemon/catalog/pg/shared_schema.h"
 
@@ -97,6 +98,12 @@ Status make_rig_views(Database& db, const std::string& schema, const std::string
           schema, uid, views_marker()));
       !s)
     return s;
+  // Views made again (a schema upgrade) lose their grants: the rig's reader (rig_reader.h) gets them back.
+  const std::string reader = reader_role_of(schema);
+  auto has_reader = rows_of(db, "SELECT 1 FROM pg_roles WHERE rolname = ?1", reader);
+  if (!has_reader) return std::unexpected(has_reader.error());
+  if (!has_reader->empty())
+    if (auto s = db.exec(fmt::format("GRANT USAGE ON SCHEMA {0} TO {1}; GRANT SELECT ON ALL TABLES IN SCHEMA {0} TO {1}", schema, reader)); !s) return s;
   return {};
 }
 
