@@ -107,12 +107,14 @@ def slowloris(port, n, stop, cut):
 def streams(port, token, n):
     out = []
     for _ in range(n):
-        s = socket.create_connection(("127.0.0.1", port), timeout=5)
+        s = socket.create_connection(("127.0.0.1", port), timeout=2)
         s.sendall(f"GET /api/events HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nX-Flarerig-Token: {token}\r\n\r\n".encode())
         out.append(s)
     ok = 0
+    deadline = time.monotonic() + 10  # bounded on a daemon that never answers (the one before #30)
     for s in out:
         try:
+            s.settimeout(max(0.05, deadline - time.monotonic()))
             got = b""
             while b'"event":"status"' not in got:
                 c = s.recv(4096)
@@ -200,7 +202,10 @@ def main():
         s = socket.create_connection(("127.0.0.1", port), timeout=5)
         s.sendall(f"POST /api/ping HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nX-Flarerig-Token: {token}\r\nContent-Length: 104857600\r\n\r\n".encode())
         s.settimeout(5)
-        reply = s.recv(4096)
+        try:
+            reply = s.recv(4096)
+        except OSError:
+            reply = b""
         s.close()
         check("#30.3 a 100 MB Content-Length body gets 413", reply.startswith(b"HTTP/1.1 413"), reply[:60])
         st, _, _ = request(port, "/api/ping", token)
