@@ -254,7 +254,10 @@ HttpDispatch HttpServer::Impl::route(HttpRequest& req) {
   const std::string& path = req.path;
   const bool get = req.method == "GET" || req.method == "HEAD";
   // The gate let it through; a valid ?token= gets the cookie, and the page's address loses the token.
-  const bool set_cookie = !req.param("token").empty() && req.param("token") == token;
+  const bool set_cookie = !req.param("token").empty() &&
+                          check_access({req.method, req.header("host"), req.header("origin"), req.header("sec-fetch-site"), req.header("cookie"),
+                                        req.header("x-flarerig-token"), req.param("token")},
+                                       token, hosts).set_cookie;  // constant-time, as the gate
   if (set_cookie) {
     HttpReply cookie;
     cookie.headers.emplace_back("Set-Cookie", std::string(kTokenCookie) + "=" + token + "; Path=/; HttpOnly; SameSite=Strict");
