@@ -3,26 +3,68 @@
 
 #include <chrono>
 
+#include <opencv2/imgproc.hpp>
+
 #include "drivers/core/image_io.h"
 
 namespace flarerig {
 namespace {
 
-std::vector<cv::Point2d> positions(const std::vector<LightSource>& sources) {
-  std::vector<cv::Point2d> out;
-  for (const auto& s : sources) out.push_back({s.x_px, s.y_px});
+// The sources that can make visible ghosts: ghosts are 1e-4..1e-3 of their source's flux, so a lit
+// window (unclipped, a few hundred px of flux) has none; the clipped sources are the lamps.
+std::vector<int> ghost_sources_of(const std::vector<LightSource>& sources, int cap) {
+  std::vector<int> out;
+  for (size_t i = 0; i < sources.size(); ++i)
+    if (sources[i].saturated) out.push_back(static_cast<int>(i));
+  if (out.empty())
+    for (size_t i = 0; i < sources.size(); ++i) out.push_back(static_cast<int>(i));  // sorted brightest first
+  if (static_cast<int>(out.size()) > cap) out.resize(static_cast<size_t>(cap));
   return out;
 }
 
+// The scene's small sharp blobs (lit windows, a few px to ~12 px across) are removed by a median over
+// 11 x 11 px where fewer than half the pixels are lit; a defocused ghost 16 px or more across keeps its
+// interior. On a square-root tone (8 bit: the median of OpenCV is 8-bit only for this size) scaled so
+// that a quarter of white fills it: a ghost of 1 % of white on a 5 % facade is ~10 levels.
+cv::Mat without_small_blobs(const cv::Mat& lum) {
+  constexpr double kTop = 0.25;
+  cv::Mat tone, eight, median, back;
+  cv::sqrt(cv::max(lum, 0.0) * (1.0 / kTop), tone);
+  tone.convertTo(eight, CV_8U, 255.0);
+  cv::medianBlur(eight, median, 11);
+  median.convertTo(back, CV_32F, 1.0 / 255.0);
+  cv::multiply(back, back, back, kTop);
+  return back;
+}
+
 GhostAnalysis analyse(const std::string& mode, const cv::Mat& source_lum, const cv::Mat& ghost_lum, GhostModelOptions model,
-                      const GhostAnalysisOptions& o) {
+                      const GhostAnalysisOptions& o, bool reject_sharp_edged, const cv::Mat& edge_lum = {}) {
   const auto t0 = std::chrono::steady_clock::now();
   GhostAnalysis a;
   a.mode = mode;
   a.size = ghost_lum.size();
   a.sources = detect_light_sources(source_lum, o.sources);
   a.candidates = find_ghost_candidates(ghost_lum, a.sources, o.candidates);
-  a.fit = fit_ghost_model(positions(a.sources), a.candidates, a.size, model);
+  if (!edge_lum.empty())
+    for (auto& c : a.candidates) measure_edge_sharpness(edge_lum, c, o.candidates.max_sharp_blur_px);  // on the frame itself
+  a.ghost_sources = ghost_sources_of(a.sources, o.max_ghost_sources);
+  std::vector<cv::Point2d> positions;
+  for (int i : a.ghost_sources) positions.push_back({a.sources[static_cast<size_t>(i)].x_px, a.sources[static_cast<size_t>(i)].y_px});
+  std::vector<GhostCandidate> given;
+  std::vector<int> index_of;
+  for (size_t j = 0; j < a.candidates.size(); ++j) {
+    if (reject_sharp_edged && a.candidates[j].sharp_edged) {
+      ++a.scene_blobs;
+      continue;
+    }
+    given.push_back(a.candidates[j]);
+    index_of.push_back(static_cast<int>(j));
+  }
+  a.fit = fit_ghost_model(positions, given, a.size, model);
+  for (auto& g : a.fit.ghosts) {
+    g.candidate = index_of[static_cast<size_t>(g.candidate)];
+    g.source = a.ghost_sources[static_cast<size_t>(g.source)];
+  }
   a.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return a;
 }
@@ -32,9 +74,8 @@ GhostAnalysis analyse(const std::string& mode, const cv::Mat& source_lum, const 
 Result<GhostAnalysis> analyze_ghosts_image(const cv::Mat& linear, const GhostAnalysisOptions& o) {
   if (linear.empty()) return fail(ErrorCode::BadInput, "empty image");
   const cv::Mat lum = to_luminance(linear);
-  GhostModelOptions model = o.model;
-  model.require_shared_k = true;  // scene blobs on a source line by chance do not share a lens's ratios
-  return analyse("image", lum, lum, model, o);
+  if (!o.median_prefilter) return analyse("image", lum, lum, o.model, o, o.reject_sharp_edged);
+  return analyse("image", lum, without_small_blobs(lum), o.model, o, o.reject_sharp_edged, lum);
 }
 
 Result<GhostAnalysis> analyze_ghosts_pair(const cv::Mat& gt_linear, const cv::Mat& flare_linear, const GhostAnalysisOptions& o) {
@@ -44,7 +85,9 @@ Result<GhostAnalysis> analyze_ghosts_pair(const cv::Mat& gt_linear, const cv::Ma
                                          " and " + std::to_string(flare_linear.cols) + "x" + std::to_string(flare_linear.rows) + ")");
   const cv::Mat gt = to_luminance(gt_linear), flare = to_luminance(flare_linear);
   cv::Mat layer = cv::max(flare - gt, 0.0);
-  return analyse("pair", flare, layer, o.model, o);
+  // The GT took the scene (windows and all) away: what is left is added light, so no blob is set aside
+  // for its edge (the layer's clipped noise would also bias the edge measure).
+  return analyse("pair", flare, layer, o.model, o, false);
 }
 
 nlohmann::json to_json(const GhostAnalysis& a) {
@@ -56,12 +99,15 @@ nlohmann::json to_json(const GhostAnalysis& a) {
   nlohmann::json ghosts = nlohmann::json::array(), others = nlohmann::json::array();
   for (size_t j = 0; j < a.candidates.size(); ++j) {
     const auto& c = a.candidates[j];
-    nlohmann::json g = {{"x", c.x_px}, {"y", c.y_px}, {"radius_px", c.radius_px}, {"energy", c.energy}, {"snr", c.snr}};
+    nlohmann::json g = {{"x", c.x_px}, {"y", c.y_px}, {"radius_px", c.radius_px}, {"energy", c.energy}, {"snr", c.snr},
+                        {"edge_sharpness", c.edge_sharpness}, {"sharp_edged", c.sharp_edged}};
     if (owner[j] >= 0) {
       const auto& as = a.fit.ghosts[static_cast<size_t>(owner[j])];
       g["source"] = as.source;
       g["k"] = as.k;
       g["line_distance_px"] = as.line_distance_px;
+      g["family"] = as.family;
+      g["residual_px"] = as.residual_px;
       ghosts.push_back(g);
     } else {
       others.push_back(g);
@@ -76,6 +122,21 @@ nlohmann::json to_json(const GhostAnalysis& a) {
                                             : nlohmann::json{{"x", a.fit.centre.x - (a.size.width - 1) / 2.0}, {"y", a.fit.centre.y - (a.size.height - 1) / 2.0}}},
                       {"centrosymmetry", a.fit.centrosymmetry}, {"rms_line_distance_px", a.fit.rms_line_distance_px},
                       {"ghosts", ghosts}, {"unexplained_candidates", others}, {"note", a.fit.note}, {"elapsed_ms", a.elapsed_ms}};
+  nlohmann::json families = nlohmann::json::array();
+  for (const auto& f : a.fit.families) families.push_back({{"k", f.k}, {"sigma_k", f.sigma_k}, {"sources", f.sources}, {"ghosts", f.ghosts}});
+  j["families"] = families;
+  j["ghost_sources"] = a.ghost_sources;
+  j["score"] = {{"candidates", a.candidates.size()}, {"scene_blobs", a.scene_blobs}, {"considered", a.fit.candidates_considered},
+                {"explained", a.fit.explained}, {"unexplained", a.fit.unexplained}, {"explained_fraction", a.fit.explained_fraction},
+                {"rms_residual_px", a.fit.rms_residual_px}, {"weak", a.fit.weak}};
+  if (a.fit.constraint == CentreConstraint::Point) {
+    const auto& cv = a.fit.centre_covariance;
+    j["centre_covariance_px2"] = {{cv(0, 0), cv(0, 1)}, {cv(1, 0), cv(1, 1)}};
+    j["centre_sigma_px"] = a.fit.centre_sigma_px;
+  } else {
+    j["centre_covariance_px2"] = nullptr;
+    j["centre_sigma_px"] = nullptr;
+  }
   if (a.fit.constraint == CentreConstraint::Line) j["centre_line_direction"] = {{"x", a.fit.line_direction.x}, {"y", a.fit.line_direction.y}};
   return j;
 }

@@ -17,6 +17,9 @@ namespace flarerig {
 
 struct GhostAnalysisOptions {
   LightSourceOptions sources;
+  int max_ghost_sources = 12;  // the brightest (clipped first) sources the model gives ghosts to
+  bool reject_sharp_edged = true;  // single frames: sharp-edged blobs (lit windows) are the scene, not ghosts
+  bool median_prefilter = true;    // single frames: candidates are searched after an 11 px median (small lit windows gone)
   GhostCandidateOptions candidates;
   GhostModelOptions model;
 };
@@ -26,12 +29,14 @@ struct GhostAnalysis {
   cv::Size size;
   std::vector<LightSource> sources;
   std::vector<GhostCandidate> candidates;
-  GhostModelFit fit;
+  std::vector<int> ghost_sources;  // indices into `sources`: those bright enough to have ghosts (the clipped ones when any is)
+  int scene_blobs = 0;             // candidates set aside as sharp-edged (lit windows), not given to the model
+  GhostModelFit fit;               // its ghosts' candidate and source indices are into `candidates` and `sources`
   double elapsed_ms = 0;
 };
 
-// A whole frame (linear BGR or grey): ghosts must be explained by the model, so only ghost families
-// shared by two or more sources count when there are three or more sources.
+// A whole frame (linear BGR or grey): candidates are the frame's blobs less the sharp-edged ones (lit
+// windows); ghosts must belong to a family of the joint model shared by two or more sources.
 Result<GhostAnalysis> analyze_ghosts_image(const cv::Mat& linear, const GhostAnalysisOptions& options = {});
 // A pair: candidates come from the flare layer max(flare - gt, 0), sources from the flare frame.
 Result<GhostAnalysis> analyze_ghosts_pair(const cv::Mat& gt_linear, const cv::Mat& flare_linear, const GhostAnalysisOptions& options = {});

@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
+#include <utility>
 
 #include <opencv2/imgproc.hpp>
 
@@ -84,6 +86,96 @@ GhostCandidate refine_ghost_candidate(const cv::Mat& lum, cv::Point2d at, double
   return g;
 }
 
+namespace {
+
+// High-pass energy of a straight step edge blurred by sigma_e, through (1 - Gaussian(sigma_h)), per unit
+// of edge length and contrast squared: the integral of (Phi(x / sigma_e) - Phi(x / sqrt(sigma_e^2 +
+// sigma_h^2)))^2 dx (numerically).
+double step_energy(double sigma_e, double sigma_h) {
+  const double s2 = std::sqrt(sigma_e * sigma_e + sigma_h * sigma_h);
+  double sum = 0;
+  const double dx = 0.01;
+  for (double x = -40; x <= 40; x += dx) {
+    const double d = 0.5 * (std::erf(x / (sigma_e * std::numbers::sqrt2)) - std::erf(x / (s2 * std::numbers::sqrt2)));
+    sum += d * d * dx;
+  }
+  return sum;
+}
+
+// The edge blur sigma_e whose energy ratio E(sigma_e, 1 px) / E(sigma_e, 2 px) is `ratio` (0.5 for a
+// perfect step, falling towards 1/16 as the edge softens): shape, size and contrast cancel in it.
+double edge_blur_of_ratio(double ratio) {
+  static const std::vector<std::pair<double, double>> table = [] {
+    std::vector<std::pair<double, double>> t;
+    for (double se = 0.2; se <= 8.0; se *= 1.05) t.push_back({se, step_energy(se, 1.0) / step_energy(se, 2.0)});
+    return t;
+  }();
+  if (!(ratio < table.front().second)) return table.front().first;
+  for (size_t i = 1; i < table.size(); ++i)
+    if (ratio >= table[i].second) {
+      const auto& [s0, r0] = table[i - 1];
+      const auto& [s1, r1] = table[i];
+      return s0 + (s1 - s0) * (r0 - ratio) / (r0 - r1);
+    }
+  return table.back().first;
+}
+
+}  // namespace
+
+void measure_edge_sharpness(const cv::Mat& lum, GhostCandidate& g, double max_sharp_blur_px) {
+  const double radius = std::max(2.0, g.radius_px);
+  const double ring_in = 1.8 * radius, ring_out = 2.6 * radius;
+  const cv::Rect box = cv::Rect(static_cast<int>(std::floor(g.x_px - ring_out)) - 6, static_cast<int>(std::floor(g.y_px - ring_out)) - 6,
+                                static_cast<int>(2 * ring_out) + 13, static_cast<int>(2 * ring_out) + 13) &
+                       cv::Rect(0, 0, lum.cols, lum.rows);
+  g.edge_blur_px = std::numeric_limits<double>::infinity();
+  g.sharp_edged = false;
+  if (box.width < 8 || box.height < 8) return;
+  const cv::Mat patch = lum(box);
+  // High-pass energy at two scales (the frame minus its 1 px and its 2 px Gaussian blur) in three zones:
+  // the interior (r <= 0.4 R) and the surround carry noise and texture only, the edge zone (0.5-1.5 R)
+  // the edge's own energy too. The noise there is the mean of the two (the blob's shot noise lies
+  // between its interior's and its surround's).
+  double e[2] = {0, 0}, noise[2] = {0, 0};
+  int edge_n = 0, in_n = 0, ring_n = 0;
+  double in_sum[2] = {0, 0}, ring_sum[2] = {0, 0};
+  cv::Mat hf[2];
+  for (int s = 0; s < 2; ++s) {
+    cv::Mat blurred;
+    cv::GaussianBlur(patch, blurred, cv::Size(), 1.0 + s, 1.0 + s, cv::BORDER_REFLECT);
+    hf[s] = patch - blurred;
+  }
+  for (int y = 0; y < patch.rows; ++y)
+    for (int x = 0; x < patch.cols; ++x) {
+      const double r = std::hypot(box.x + x - g.x_px, box.y + y - g.y_px);
+      const int zone = r <= 0.4 * radius ? 0 : (r >= 0.5 * radius && r <= 1.5 * radius) ? 1 : (r >= ring_in && r <= ring_out) ? 2 : -1;
+      if (zone < 0) continue;
+      (zone == 0 ? in_n : zone == 1 ? edge_n : ring_n)++;
+      for (int s = 0; s < 2; ++s) {
+        const double v = hf[s].at<float>(y, x);
+        (zone == 0 ? in_sum[s] : zone == 1 ? e[s] : ring_sum[s]) += v * v;
+      }
+    }
+  if (edge_n < 8 || ring_n < 8) return;
+  double sigma[2];
+  for (int s = 0; s < 2; ++s) {
+    const double ring_mean = ring_sum[s] / ring_n;
+    // A small blob's interior is all edge (the 2 px high-pass reaches ~4 px in): the surround alone then.
+    noise[s] = in_n >= 3 && radius >= 10 ? 0.5 * (in_sum[s] / in_n + ring_mean) : ring_mean;
+    e[s] -= edge_n * noise[s];
+    // High-passed noise is correlated over a few px: about a sixth (1 px) / a twentieth (2 px) of the samples are independent.
+    sigma[s] = noise[s] * edge_n * std::sqrt(2.0 * (s == 0 ? 6.0 : 20.0) / edge_n + 2.0 / std::max(1, in_n) + 2.0 / ring_n);
+  }
+  if (!(e[0] > 2 * sigma[0]) || !(e[1] > 2 * sigma[1])) return;  // no edge above the noise: not measurable, not called sharp
+  const double ratio = e[0] / e[1];
+  const double ratio_sigma = ratio * std::hypot(sigma[0] / e[0], sigma[1] / e[1]);
+  g.edge_sharpness = ratio;
+  g.edge_sharpness_sigma = ratio_sigma;
+  g.edge_blur_px = edge_blur_of_ratio(ratio);
+  // Sharp-edged only when even the softest edge the noise allows (ratio - 2 sigma) is sharper than the limit.
+  g.sharp_edged = edge_blur_of_ratio(ratio - 2 * ratio_sigma) < max_sharp_blur_px;
+}
+
 std::vector<GhostCandidate> find_ghost_candidates(const cv::Mat& lum, const std::vector<LightSource>& sources, const GhostCandidateOptions& o) {
   std::vector<GhostCandidate> out;
   if (lum.empty()) return out;
@@ -114,18 +206,33 @@ std::vector<GhostCandidate> find_ghost_candidates(const cv::Mat& lum, const std:
     cv::GaussianBlur(img, b1, cv::Size(), s1, s1, cv::BORDER_REFLECT);
     cv::GaussianBlur(img, b2, cv::Size(), s2, s2, cv::BORDER_REFLECT);
     const cv::Mat d = b1 - b2;
-    const double noise = robust_sigma(d);
-    if (!(noise > 0)) continue;
+    const double global_noise = robust_sigma(d);
+    if (!(global_noise > 0)) continue;
+    // The noise is local: a city's facades and windows make the detector's response far noisier than the
+    // sky's, and a ghost over the sky must be judged against the sky. Robust sigma per tile (at least
+    // 128 full-resolution px, 24 of this level's), never below a fifth of the frame's.
+    const int tile = std::max(24, static_cast<int>(std::lround(128.0 / f)));
+    const int tiles_x = std::max(1, d.cols / tile), tiles_y = std::max(1, d.rows / tile);
+    cv::Mat noise_of_tile(tiles_y, tiles_x, CV_64F);
+    for (int ty = 0; ty < tiles_y; ++ty)
+      for (int tx = 0; tx < tiles_x; ++tx) {
+        const cv::Rect r(tx * d.cols / tiles_x, ty * d.rows / tiles_y, (tx + 1) * d.cols / tiles_x - tx * d.cols / tiles_x,
+                         (ty + 1) * d.rows / tiles_y - ty * d.rows / tiles_y);
+        const cv::Mat sub = d(r).clone();
+        noise_of_tile.at<double>(ty, tx) = std::max(0.2 * global_noise, robust_sigma(sub));
+      }
     cv::Mat peaks;
     cv::dilate(d, peaks, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
-    const float threshold = static_cast<float>(o.min_snr * noise);
     const int border = 2;
     for (int y = border; y < d.rows - border; ++y) {
       const float* dr = d.ptr<float>(y);
       const float* pr = peaks.ptr<float>(y);
-      for (int x = border; x < d.cols - border; ++x)
-        if (dr[x] > threshold && dr[x] >= pr[x])
-          found.push_back({{(x + 0.5) * f - 0.5, (y + 0.5) * f - 0.5}, std::numbers::sqrt2 * sigma, dr[x] / noise});
+      const int ty = std::min(tiles_y - 1, y * tiles_y / d.rows);
+      for (int x = border; x < d.cols - border; ++x) {
+        if (!(dr[x] > 0) || dr[x] < pr[x]) continue;
+        const double noise = noise_of_tile.at<double>(ty, std::min(tiles_x - 1, x * tiles_x / d.cols));
+        if (dr[x] > o.min_snr * noise) found.push_back({{(x + 0.5) * f - 0.5, (y + 0.5) * f - 0.5}, std::numbers::sqrt2 * sigma, dr[x] / noise});
+      }
     }
   }
   // One blob across scales: the strongest response wins, weaker ones overlapping it are the same blob.
@@ -152,9 +259,17 @@ std::vector<GhostCandidate> find_ghost_candidates(const cv::Mat& lum, const std:
     GhostCandidate g = refine_ghost_candidate(lum, c.at * (1.0 / scale), c.radius / scale);
     g.snr = c.snr;
     if (!(g.energy > 0)) continue;
+    measure_edge_sharpness(lum, g, o.max_sharp_blur_px);
     bool same = false;
-    for (const auto& o : out)
-      if (std::hypot(g.x_px - o.x_px, g.y_px - o.y_px) < 0.5 * std::max(g.radius_px, o.radius_px)) same = true;
+    for (const auto& k : out) {
+      const double d = std::hypot(g.x_px - k.x_px, g.y_px - k.y_px), big = std::max(g.radius_px, k.radius_px), small = std::min(g.radius_px, k.radius_px);
+      // Of one size and converged together: one blob. A smaller, weaker blob inside a stronger large one
+      // is a part of it (a flat ghost disc answers at smaller scales too) -- unless far smaller (a ghost in
+      // a facade's large-scale response). A large weak blob around a strong small one is its own (a ghost
+      // over a lit window).
+      if (d < 0.5 * big && big < 2.1 * small) same = true;
+      if (g.radius_px < k.radius_px && k.radius_px <= 4 * g.radius_px && d < 0.8 * k.radius_px) same = true;
+    }
     if (!same) out.push_back(g);
   }
   return out;

@@ -1,6 +1,8 @@
 // A PNG of a ghost analysis: the frame (or flare layer) tone-mapped, each source's line through the
-// fitted centre in its own colour, its ghosts circled in that colour with their k, candidates the model
-// did not explain in grey, the centre as a cross, and the centre offset / score written on it.
+// fitted centre in its own colour, its ghosts circled in that colour and labelled with their family and
+// the family's shared k (in the family's colour), candidates the model did not explain in grey, sharp-edged
+// scene blobs in dark red, the centre as a cross, and the centre offset, its sigma, the score and one
+// legend line per family (k, sigma, ghosts, sources) written on it.
 #pragma once
 #include <opencv2/core.hpp>
 
