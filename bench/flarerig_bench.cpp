@@ -307,7 +307,11 @@ int main(int argc, char** argv) {
   if (only == "decode") flarerig::bench::static_decode_bench(2);
   if (only.empty() || only == "hard") flarerig::bench::hard_case_bench(quick ? 6 : hard_shifts, hard_case);
   if (only.empty() || only == "psf") flarerig::bench::psf_bench();
-  if (only.empty() || only == "ghosts") flarerig::bench::ghost_bench(quick ? 3 : 12, !quick && !skip_24mp);
+  if (only.empty() || only == "ghosts") {
+    flarerig::bench::ghost_bench(quick ? 3 : 12, !quick && !skip_24mp);
+    flarerig::bench::ghost_scene_bench(quick ? 1 : 3);
+    flarerig::bench::ghost_flow_bench();
+  }
   if (only.empty() || only == "fusion") flarerig::bench::fusion_bench(quick ? 1 : 3, !quick && !skip_24mp);
   if (only.empty() || only == "capture") flarerig::bench::capture_loop_bench(quick);
   if (only.empty() || only == "session") flarerig::bench::engine_session_bench(quick);

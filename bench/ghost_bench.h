@@ -6,4 +6,10 @@ namespace flarerig::bench {
 // `frames` sim frames per condition (1 MP whole frames, 1 MP pair flare layers), then one 24 MP frame.
 void ghost_bench(int frames, bool with_24mp);
 
+// Issue #28: whole textured sim night frames (1-6 sources, near-collinear ones, ghosts 0.3-10 % of
+// white), pairs and single frames: recall, precision, centre error and its sigma, time.
+void ghost_scene_bench(int frames_per_cell);
+// Issue #28 part 5: the ghost flow of Fig. 7b, measured by the analysis on a multi-view sim sequence.
+void ghost_flow_bench();
+
 }  // namespace flarerig::bench

@@ -9,7 +9,7 @@ add_executable(flarerig_unit_tests
   unit/test_ghost_analysis.cpp unit/test_slider_scene.cpp unit/test_multiview_session.cpp unit/test_multiview_fusion.cpp unit/test_layered_registration.cpp unit/test_reflective_pair.cpp unit/test_web.cpp
   unit/test_json_line_server.cpp unit/test_serial_lock.cpp unit/test_image_limits.cpp
   unit/test_catalog_sql.cpp unit/test_export_paths.cpp unit/test_utf8.cpp unit/test_fuzz_regressions.cpp
-  unit/test_shared_catalog.cpp unit/test_shared_catalog_concurrency.cpp unit/test_pg_dialect.cpp support/pg_server.cpp)
+  unit/test_shared_catalog.cpp unit/test_shared_catalog_concurrency.cpp unit/test_pg_dialect.cpp support/pg_server.cpp support/ghost_frames.cpp)
 target_link_libraries(flarerig_unit_tests PRIVATE flarerig_shared_export flarerig_shared_catalog flarerig_ghost_store flarerig_http flarerig_ptpip_sim flarerig_synth flarerig_dataset flarerig_api flarerig_engine flarerig_firmware_sim flarerig_capture flarerig_backends flarerig_sim PkgConfig::SERIALPORT GTest::gtest_main ZLIB::ZLIB TIFF::TIFF flarerig_warnings)
 # The tests' own code is glue around the code under test (which keeps its -O2): -O1 here compiles a test
 # file in 0.76x the time of -O2, and 0.63x under the sanitizers (22.7 s -> 14.2 s for test_synth_backgrounds.cpp),

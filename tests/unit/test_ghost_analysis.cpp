@@ -2,6 +2,7 @@
 // fitted centre (issue #15 part 1), in whole frames and in a pair's flare layer; bad input.
 #include <cmath>
 #include <filesystem>
+#include <random>
 
 #include <unistd.h>
 
@@ -14,6 +15,7 @@
 #include "mocks/sim/pupil_psf.h"
 #include "mocks/sim/renderer.h"
 #include "mocks/sim/sensor.h"
+#include "tests/support/ghost_frames.h"
 
 namespace flarerig {
 namespace {
@@ -152,6 +154,171 @@ TEST(GhostModel, TwoSourcesFixTheCentreExactlyAndOutliersStayUnexplained) {
       EXPECT_EQ(g.source, g.candidate / 3);
     }
   EXPECT_EQ(assigned_true, 9);
+}
+
+// Exact ghosts of a lens with three shared ratios about c, for the model alone.
+std::vector<GhostCandidate> family_ghosts(cv::Point2d c, const std::vector<cv::Point2d>& sources, const std::vector<double>& ks, double noise_px = 0,
+                                          std::uint64_t seed = 1) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n(0, noise_px > 0 ? noise_px : 1);
+  std::vector<GhostCandidate> out;
+  for (const auto& s : sources)
+    for (double k : ks) {
+      cv::Point2d g = c + k * (c - s);
+      if (noise_px > 0) g += cv::Point2d(n(rng), n(rng));
+      out.push_back(candidate_at(g));
+    }
+  return out;
+}
+
+void add_scene_blobs(std::vector<GhostCandidate>& cands, int count, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> x(0, 1023), y(0, 682);
+  for (int i = 0; i < count; ++i) cands.push_back(candidate_at({x(rng), y(rng)}, 20));
+}
+
+// Two sources within a degree of one line through c: their lines cross nowhere useful, but the shared k
+// puts c where both families agree (issue #28).
+TEST(GhostModel, NearCollinearSourcesAreSolvedByTheSharedRatios) {
+  const cv::Point2d c(538.3, 321.7);
+  const cv::Point2d u(std::cos(0.6), std::sin(0.6));
+  const double off = 0.8 * CV_PI / 180;
+  const cv::Point2d v(u.x * std::cos(off) - u.y * std::sin(off), u.x * std::sin(off) + u.y * std::cos(off));
+  for (bool opposite : {false, true}) {
+    const std::vector<cv::Point2d> sources{c + 180 * u, c + (opposite ? -220.0 : 330.0) * v};
+    auto cands = family_ghosts(c, sources, {0.55, 1.1, -0.25});
+    add_scene_blobs(cands, 40, 3);
+    const GhostModelFit fit = fit_ghost_model(sources, cands, {1024, 683});
+    ASSERT_EQ(fit.constraint, CentreConstraint::Point) << fit.note;
+    EXPECT_LE(cv::norm(fit.centre - c), 1e-3) << "opposite " << opposite << ": " << fit.centre;
+    ASSERT_EQ(fit.families.size(), 3u);
+    EXPECT_NEAR(fit.families[0].k, -0.25, 1e-4);
+    EXPECT_NEAR(fit.families[1].k, 0.55, 1e-4);
+    EXPECT_NEAR(fit.families[2].k, 1.1, 1e-4);
+    for (const auto& f : fit.families) EXPECT_EQ(f.sources, 2);
+    int true_ghosts = 0;
+    for (const auto& g : fit.ghosts) true_ghosts += g.candidate < 6 ? 1 : 0;
+    EXPECT_EQ(true_ghosts, 6);
+    EXPECT_LE(fit.ghosts.size(), 7u) << "scene blobs are not ghosts";
+  }
+}
+
+// One set of ratios for every source: a source whose ghosts alone could not place the centre (one
+// ghost) still gets it assigned at the family's k, and a blob on a source line at a ratio the lens
+// does not have stays unexplained.
+TEST(GhostModel, RatiosAreSharedByEverySource) {
+  const cv::Point2d c(490, 365);
+  const std::vector<cv::Point2d> sources{{200, 150}, {800, 200}, {300, 560}, {900, 600}};
+  auto cands = family_ghosts(c, {sources[0], sources[1], sources[2]}, {0.55, 1.1});
+  cands.push_back(candidate_at(c + 0.55 * (c - sources[3])));    // the fourth source's only visible ghost
+  cands.push_back(candidate_at(c + 0.8 * (c - sources[0]), 60));  // on a source line, at a ratio no other source has
+  add_scene_blobs(cands, 30, 5);
+  const GhostModelFit fit = fit_ghost_model(sources, cands, {1024, 683});
+  ASSERT_EQ(fit.constraint, CentreConstraint::Point) << fit.note;
+  EXPECT_LE(cv::norm(fit.centre - c), 1e-3);
+  ASSERT_EQ(fit.families.size(), 2u);
+  bool fourth = false, lone = false;
+  for (const auto& g : fit.ghosts) {
+    if (g.candidate == 6) fourth = g.source == 3 && g.family == 0;
+    if (g.candidate == 7) lone = true;
+  }
+  EXPECT_TRUE(fourth) << "the fourth source's ghost at the shared k";
+  EXPECT_FALSE(lone) << "a ratio only one source has is not a family";
+  EXPECT_EQ(fit.families[0].sources, 4);
+}
+
+// The centre's covariance is the fit's: with 0.5 px of centroid noise the error stays within 3 sigma,
+// and sigma shrinks with more sources.
+TEST(GhostModel, CentreCovarianceMatchesTheScatter) {
+  const cv::Point2d c(530, 320);
+  const std::vector<cv::Point2d> all{{200, 150}, {820, 180}, {300, 560}, {880, 590}, {150, 400}, {700, 90}};
+  int within = 0, trials = 0;
+  double sigma2 = 0, sigma6 = 0;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed)
+    for (int n : {2, 6}) {
+      const std::vector<cv::Point2d> sources(all.begin(), all.begin() + n);
+      auto cands = family_ghosts(c, sources, {0.55, 1.1, -0.25}, 0.5, seed);
+      const GhostModelFit fit = fit_ghost_model(sources, cands, {1024, 683});
+      ASSERT_EQ(fit.constraint, CentreConstraint::Point) << fit.note;
+      ++trials;
+      within += cv::norm(fit.centre - c) <= 3 * fit.centre_sigma_px ? 1 : 0;
+      (n == 2 ? sigma2 : sigma6) += fit.centre_sigma_px / 20;
+    }
+  EXPECT_GE(within, 0.85 * trials);
+  EXPECT_LT(sigma6, sigma2);
+  EXPECT_GT(sigma6, 0.02);
+  EXPECT_LT(sigma2, 1.5);
+}
+
+TEST(GhostModel, WeakFitsSayWhy) {
+  const cv::Point2d c(530, 320), s(200, 150);
+  std::vector<GhostCandidate> cands{candidate_at(c + 0.55 * (c - s)), candidate_at(c + 1.1 * (c - s))};
+  const GhostModelFit line = fit_ghost_model({s}, cands, {1024, 683});
+  EXPECT_EQ(line.constraint, CentreConstraint::Line);
+  EXPECT_TRUE(line.weak);
+  // Two sources, one family, and many blobs the model leaves: the fit stands but says it explains few.
+  const std::vector<cv::Point2d> two{{200, 150}, {800, 200}};
+  auto few = family_ghosts(c, two, {0.55});
+  add_scene_blobs(few, 40, 9);
+  const GhostModelFit weak = fit_ghost_model(two, few, {1024, 683});
+  ASSERT_EQ(weak.constraint, CentreConstraint::Point) << weak.note;
+  EXPECT_TRUE(weak.weak);
+  EXPECT_NE(weak.note.find("explains only"), std::string::npos) << weak.note;
+  EXPECT_EQ(weak.unexplained, static_cast<int>(few.size()) - weak.explained);
+}
+
+// Whole textured night frames of the sim's city (lit windows at 25-90 % of white, facade texture), fixed
+// seeds: the pair's flare layer to the issue's targets, including two near-collinear sources.
+const testing::SimGhostSceneSpec kCityFrames[] = {
+    {2801, 4, false, 0.02, {28, -21}, true},
+    {2802, 2, true, 0.03, {-31, 17}, true},
+    {2803, 6, false, 0.012, {12, 30}, true},
+    {2804, 4, true, 0.05, {-22, -26}, true},
+};
+
+TEST(GhostAnalysis, CityPairsRecallPrecisionAndCentre) {
+  int known = 0, found = 0, reported = 0, correct = 0;
+  for (const auto& spec : kCityFrames) {
+    const testing::KnownFrame f = testing::make_sim_ghost_scene(spec);
+    auto a = analyze_ghosts_pair(f.ghost_free, f.image);
+    ASSERT_TRUE(a.has_value());
+    ASSERT_EQ(a->fit.constraint, CentreConstraint::Point) << "seed " << spec.seed << ": " << a->fit.note;
+    const auto s = testing::score_ghosts(f, *a);
+    EXPECT_LE(s.centre_error_px, 2.0) << "seed " << spec.seed << ": fitted " << a->fit.centre << ", true " << f.centre;
+    EXPECT_LE(s.centre_error_px, 3 * s.centre_sigma_px + 0.3) << "seed " << spec.seed << ": the sigma is honest";
+    EXPECT_FALSE(a->fit.weak) << "seed " << spec.seed << ": " << a->fit.note;
+    known += s.known_bright, found += s.found_bright, reported += s.reported, correct += s.correct;
+  }
+  ASSERT_GE(known, 20);
+  EXPECT_GE(found, 0.95 * known) << found << " of " << known;
+  EXPECT_GE(correct, 0.9 * reported) << correct << " of " << reported;
+}
+
+// The same frames alone (no GT): lit windows are candidates; the sharp-edged ones are set aside, and
+// the rest must not pull the centre. Held to what was measured (docs/reflective.md), with margins.
+TEST(GhostAnalysis, CitySingleFramesWithWindows) {
+  int known = 0, found = 0, reported = 0, correct = 0, points = 0;
+  for (const auto& spec : kCityFrames) {
+    const testing::KnownFrame f = testing::make_sim_ghost_scene(spec);
+    auto a = analyze_ghosts_image(f.image);
+    ASSERT_TRUE(a.has_value());
+    EXPECT_GT(a->scene_blobs, 20) << "seed " << spec.seed << ": lit windows are sharp-edged scene blobs";
+    const auto s = testing::score_ghosts(f, *a);
+    if (s.point) {
+      ++points;
+      EXPECT_LE(s.centre_error_px, 3.0) << "seed " << spec.seed;
+    }
+    known += s.known_bright, found += s.found_bright, reported += s.reported, correct += s.correct;
+    // A true ghost is soft: it is not set aside as a window.
+    for (const auto& t : f.ghosts) {
+      if (!t.visible || t.level < 0.01) continue;
+      for (const auto& c : a->candidates)
+        if (std::hypot(c.x_px - t.at.x, c.y_px - t.at.y) <= std::max(3.0, 0.3 * t.radius_px)) EXPECT_FALSE(c.sharp_edged) << "ghost at " << t.at;
+    }
+  }
+  EXPECT_GE(points, 3);
+  EXPECT_GE(found, 0.8 * known) << found << " of " << known;
+  EXPECT_GE(correct, 0.8 * reported) << correct << " of " << reported;
 }
 
 TEST(GhostAnalysis, MismatchedPairIsBadInput) {

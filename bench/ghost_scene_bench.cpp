@@ -1,0 +1,193 @@
+// Issue #28: the joint ghost model on whole textured night frames (the sim's city scene, and the
+// independent generator's frames), with and without a GT; and the ghost flow of Fig. 7b measured by the
+// analysis on a multi-view sim sequence.
+#include "bench/ghost_bench.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "daemon/analysis/ghost_analysis.h"
+#include "mocks/sim/multiview_ghosts.h"
+#include "mocks/sim/pupil_psf.h"
+#include "mocks/sim/renderer.h"
+#include "mocks/sim/sensor.h"
+#include "mocks/sim/slider_scene.h"
+#include "tests/support/ghost_frames.h"
+
+namespace flarerig::bench {
+namespace {
+
+struct Tally {
+  int frames = 0, kb = 0, fb = 0, kf = 0, ff = 0, reported = 0, correct = 0, points = 0, weak = 0, within_3_sigma = 0;
+  std::vector<double> errors, sigmas;
+  double ms = 0;
+  void add(const testing::GhostScore& s) {
+    ++frames;
+    kb += s.known_bright, fb += s.found_bright, kf += s.known_faint, ff += s.found_faint;
+    reported += s.reported, correct += s.correct, weak += s.weak ? 1 : 0, ms += s.ms;
+    if (s.point) {
+      ++points;
+      errors.push_back(s.centre_error_px);
+      sigmas.push_back(s.centre_sigma_px);
+      within_3_sigma += s.centre_error_px <= 3 * s.centre_sigma_px ? 1 : 0;
+    }
+  }
+};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+std::string ratio(int a, int b) {
+  char buf[48];
+  if (b == 0) return "-";
+  std::snprintf(buf, sizeof buf, "%d/%d = %.2f", a, b, static_cast<double>(a) / b);
+  return buf;
+}
+
+void print_header(const char* first) {
+  std::printf("| input | %s | frames | recall >= 1 %% | recall 0.3-1 %% | precision | centre a point | median / worst centre error px | median sigma px | error <= 3 sigma | weak | ms/frame |\n",
+              first);
+  std::printf("|---|---|---:|---|---|---|---:|---|---:|---:|---:|---:|\n");
+}
+
+void print_row(const std::string& input, const std::string& what, const Tally& t) {
+  const double worst = t.errors.empty() ? NAN : *std::max_element(t.errors.begin(), t.errors.end());
+  std::printf("| %s | %s | %d | %s | %s | %s | %d | %.2f / %.2f | %.2f | %d/%d | %d | %.0f |\n", input.c_str(), what.c_str(), t.frames,
+              ratio(t.fb, t.kb).c_str(), ratio(t.ff, t.kf).c_str(), ratio(t.correct, t.reported).c_str(), t.points, median(t.errors), worst,
+              median(t.sigmas), t.within_3_sigma, t.points, t.weak, t.frames ? t.ms / t.frames : 0.0);
+}
+
+}  // namespace
+
+void ghost_scene_bench(int frames_per_cell) {
+  struct Config {
+    const char* name;
+    int sources;
+    bool collinear;
+  };
+  const Config configs[] = {{"1", 1, false}, {"2", 2, false}, {"2 near-collinear", 2, true}, {"3", 3, false}, {"4 (2 near-collinear)", 4, true}, {"6", 6, false}};
+  const double levels[] = {0.003, 0.01, 0.03, 0.1};
+  std::map<std::string, Tally> by_config, by_level;
+  std::uint64_t seed = 2800;
+  for (const auto& cfg : configs)
+    for (double level : levels)
+      for (int rep = 0; rep < frames_per_cell; ++rep) {
+        testing::SimGhostSceneSpec spec;
+        spec.seed = ++seed;
+        spec.sources = cfg.sources;
+        spec.near_collinear = cfg.collinear;
+        spec.ghost_level = level;
+        spec.decentre = {std::fmod(seed * 37.0, 70.0) - 35, std::fmod(seed * 53.0, 50.0) - 25};
+        const testing::KnownFrame f = testing::make_sim_ghost_scene(spec);
+        char lv[32];
+        std::snprintf(lv, sizeof lv, "%.1f %%", 100 * level);
+        if (auto a = analyze_ghosts_pair(f.ghost_free, f.image)) {
+          const auto s = testing::score_ghosts(f, *a);
+          by_config[std::string("pair|") + cfg.name].add(s);
+          if (cfg.sources >= 2) by_level[std::string("pair|") + lv].add(s);
+        }
+        if (auto a = analyze_ghosts_image(f.image)) {
+          const auto s = testing::score_ghosts(f, *a);
+          by_config[std::string("single frame|") + cfg.name].add(s);
+          if (cfg.sources >= 2) by_level[std::string("single frame|") + lv].add(s);
+        }
+      }
+  std::printf("\n### #28: the joint model on whole textured sim night frames (1024x683 city scene, windows 25-90 %% of white, 3 ghost families, decentred by up to 35 px; %d frame(s) per sources x level cell, levels 0.3 / 1 / 3 / 10 %% of white)\n\n",
+              frames_per_cell);
+  print_header("sources");
+  for (const char* input : {"pair", "single frame"})
+    for (const auto& cfg : configs) print_row(input, cfg.name, by_config[std::string(input) + "|" + cfg.name]);
+  std::printf("\nThe same frames with >= 2 sources, by ghost level:\n\n");
+  print_header("ghost level");
+  for (const char* input : {"pair", "single frame"})
+    for (double level : levels) {
+      char lv[32];
+      std::snprintf(lv, sizeof lv, "%.1f %%", 100 * level);
+      print_row(input, lv, by_level[std::string(input) + "|" + lv]);
+    }
+}
+
+// Fig. 7b from the analysis itself: V views of the slider scene (near lamps at 6 m, the skyline at
+// 300 m), each view's pair analysed; a ghost's displacement from view 0 against -k x its source's.
+void ghost_flow_bench() {
+  sim::SceneOptions so;
+  so.seed = 5;
+  so.light_sources = 5;
+  so.source_flux = 6e4;
+  sim::SimWorld world = sim::make_slider_scene(so, {300, 6, 2, 400});
+  world.ghost_centre_offset = {22, -15};
+  world.lens = *sim::lens_preset("clean", 5);
+  const sim::PsfSet psf = sim::make_psf_set(world.lens, {});
+  const ExposureSettings es{400, 0.25, 8.0, 35.0, "daylight"};
+  const int views = 5;
+  const double step_mm = 40;
+  struct View {
+    std::vector<cv::Point2d> truth_sources;
+    GhostAnalysis a;
+  };
+  std::vector<View> seq;
+  for (int v = 0; v < views; ++v) {
+    sim::SimWorld w = world;
+    w.slider_mm = v * step_mm;
+    sim::SimWorld bare = w;
+    bare.ghosts.clear();
+    const cv::Mat image = sim::expose(sim::render_splat(w, psf, {}), es, {}, 700 + v);
+    const cv::Mat ghost_free = sim::expose(sim::render_splat(bare, psf, {}), es, {}, 800 + v);
+    View view;
+    for (const auto& s : w.sources) view.truth_sources.push_back(cv::Point2d{s.x, s.y} + sim::parallax_px(w, s.depth_m));
+    auto a = analyze_ghosts_pair(ghost_free, image);
+    if (!a) return;
+    view.a = *a;
+    seq.push_back(std::move(view));
+  }
+  auto truth_of = [&](const View& v, int detected) {
+    const cv::Point2d p(v.a.sources[static_cast<size_t>(detected)].x_px, v.a.sources[static_cast<size_t>(detected)].y_px);
+    for (size_t i = 0; i < v.truth_sources.size(); ++i)
+      if (cv::norm(v.truth_sources[i] - p) < 4) return static_cast<int>(i);
+    return -1;
+  };
+  std::printf("\n### #28 part 5: ghost flow (Fig. 7b) measured by `ghosts analyze --pair` on a 5-view slider sequence (1024x683, 40 mm steps, lamps at 6 m and a skyline at 300 m)\n\n");
+  std::printf("Each ghost's displacement from view 0 against -k x its source's (both as the analysis found them; k the family's fitted ratio in that view).\n\n");
+  std::printf("| view | slider mm | source (depth) | family k | source dx px | ghost dx px | -k x source dx | ghost dy px | -k x source dy | miss px |\n|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  double far_sq = 0, near_sq = 0;
+  int far_n = 0, near_n = 0;
+  for (int v = 1; v < views; ++v) {
+    const View& v0 = seq[0];
+    const View& vv = seq[static_cast<size_t>(v)];
+    for (const auto& g : vv.a.fit.ghosts) {
+      const int ts = truth_of(vv, g.source);
+      if (ts < 0 || g.family < 0) continue;
+      const double k = vv.a.fit.families[static_cast<size_t>(g.family)].k;
+      for (const auto& g0 : v0.a.fit.ghosts) {
+        if (g0.family < 0 || truth_of(v0, g0.source) != ts) continue;
+        if (std::abs(v0.a.fit.families[static_cast<size_t>(g0.family)].k - k) > 0.05 * std::max(0.2, std::abs(k))) continue;
+        const auto& c = vv.a.candidates[static_cast<size_t>(g.candidate)];
+        const auto& c0 = v0.a.candidates[static_cast<size_t>(g0.candidate)];
+        const auto& s = vv.a.sources[static_cast<size_t>(g.source)];
+        const auto& s0 = v0.a.sources[static_cast<size_t>(g0.source)];
+        const cv::Point2d ds(s.x_px - s0.x_px, s.y_px - s0.y_px), dg(c.x_px - c0.x_px, c.y_px - c0.y_px);
+        const double miss = cv::norm(dg + k * ds);
+        const double depth = world.sources[static_cast<size_t>(ts)].depth_m;
+        if (depth < 100) {
+          near_sq += miss * miss, ++near_n;
+          std::printf("| %d | %.0f | %d (%.0f m) | %+.3f | %+.2f | %+.2f | %+.2f | %+.2f | %+.2f | %.2f |\n", v, v * step_mm, ts, depth, k, ds.x, dg.x, -k * ds.x, dg.y,
+                      -k * ds.y, miss);
+        } else {
+          far_sq += miss * miss, ++far_n;
+        }
+        break;
+      }
+    }
+  }
+  std::printf("\nNear lamps (6 m): %d ghost displacements, rms miss %.2f px. Skyline sources (300 m, 0.13 px per view): %d, rms miss %.2f px.\n", near_n,
+              near_n ? std::sqrt(near_sq / near_n) : 0.0, far_n, far_n ? std::sqrt(far_sq / far_n) : 0.0);
+}
+
+}  // namespace flarerig::bench
