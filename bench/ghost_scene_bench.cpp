@@ -17,6 +17,7 @@
 #include "mocks/sim/sensor.h"
 #include "mocks/sim/slider_scene.h"
 #include "tests/support/ghost_frames.h"
+#include "tests/support/independent_frames.h"
 
 namespace flarerig::bench {
 namespace {
@@ -74,44 +75,57 @@ void ghost_scene_bench(int frames_per_cell) {
   };
   const Config configs[] = {{"1", 1, false}, {"2", 2, false}, {"2 near-collinear", 2, true}, {"3", 3, false}, {"4 (2 near-collinear)", 4, true}, {"6", 6, false}};
   const double levels[] = {0.003, 0.01, 0.03, 0.1};
-  std::map<std::string, Tally> by_config, by_level;
-  std::uint64_t seed = 2800;
-  for (const auto& cfg : configs)
-    for (double level : levels)
-      for (int rep = 0; rep < frames_per_cell; ++rep) {
-        testing::SimGhostSceneSpec spec;
-        spec.seed = ++seed;
-        spec.sources = cfg.sources;
-        spec.near_collinear = cfg.collinear;
-        spec.ghost_level = level;
-        spec.decentre = {std::fmod(seed * 37.0, 70.0) - 35, std::fmod(seed * 53.0, 50.0) - 25};
-        const testing::KnownFrame f = testing::make_sim_ghost_scene(spec);
+  for (const char* generator : {"sim", "independent"}) {
+    const bool sim = std::string(generator) == "sim";
+    std::map<std::string, Tally> by_config, by_level;
+    std::uint64_t seed = sim ? 2800 : 3800;
+    for (const auto& cfg : configs)
+      for (double level : levels)
+        for (int rep = 0; rep < frames_per_cell; ++rep) {
+          ++seed;
+          const cv::Point2d decentre(static_cast<double>(seed * 37 % 70) - 35, static_cast<double>(seed * 53 % 50) - 25);
+          testing::KnownFrame f;
+          if (sim) {
+            testing::SimGhostSceneSpec spec;
+            spec.seed = seed;
+            spec.sources = cfg.sources;
+            spec.near_collinear = cfg.collinear;
+            spec.ghost_level = level;
+            spec.decentre = decentre;
+            f = testing::make_sim_ghost_scene(spec);
+          } else {
+            f = testing::known_frame_of(independent::make_ghost_frame(testing::independent_spec(seed, cfg.sources, cfg.collinear, level, decentre)));
+          }
+          char lv[32];
+          std::snprintf(lv, sizeof lv, "%.1f %%", 100 * level);
+          if (auto a = analyze_ghosts_pair(f.ghost_free, f.image)) {
+            const auto s = testing::score_ghosts(f, *a);
+            by_config[std::string("pair|") + cfg.name].add(s);
+            if (cfg.sources >= 2) by_level[std::string("pair|") + lv].add(s);
+          }
+          if (auto a = analyze_ghosts_image(f.image)) {
+            const auto s = testing::score_ghosts(f, *a);
+            by_config[std::string("single frame|") + cfg.name].add(s);
+            if (cfg.sources >= 2) by_level[std::string("single frame|") + lv].add(s);
+          }
+        }
+    if (sim)
+      std::printf("\n### #28: the joint model on whole textured night frames of the sim (1024x683 city scene, windows 25-90 %% of white, 3 ghost families, centre decentred by up to 35 px; %d frame(s) per sources x level cell, levels 0.3 / 1 / 3 / 10 %% of white = each family's mean luminance over its disc)\n\n",
+                  frames_per_cell);
+    else
+      std::printf("\n### #28: the same on the independent generator's frames (tests/support/independent_frames.h: its own city, sensor, flare; ratios 0.35 / 0.8 / 1.4, polygonal tinted ghosts; level = the ghosts' peak in the brightest channel)\n\n");
+    print_header("sources");
+    for (const char* input : {"pair", "single frame"})
+      for (const auto& cfg : configs) print_row(input, cfg.name, by_config[std::string(input) + "|" + cfg.name]);
+    std::printf("\nThe same frames with >= 2 sources, by ghost level:\n\n");
+    print_header("ghost level");
+    for (const char* input : {"pair", "single frame"})
+      for (double level : levels) {
         char lv[32];
         std::snprintf(lv, sizeof lv, "%.1f %%", 100 * level);
-        if (auto a = analyze_ghosts_pair(f.ghost_free, f.image)) {
-          const auto s = testing::score_ghosts(f, *a);
-          by_config[std::string("pair|") + cfg.name].add(s);
-          if (cfg.sources >= 2) by_level[std::string("pair|") + lv].add(s);
-        }
-        if (auto a = analyze_ghosts_image(f.image)) {
-          const auto s = testing::score_ghosts(f, *a);
-          by_config[std::string("single frame|") + cfg.name].add(s);
-          if (cfg.sources >= 2) by_level[std::string("single frame|") + lv].add(s);
-        }
+        print_row(input, lv, by_level[std::string(input) + "|" + lv]);
       }
-  std::printf("\n### #28: the joint model on whole textured sim night frames (1024x683 city scene, windows 25-90 %% of white, 3 ghost families, decentred by up to 35 px; %d frame(s) per sources x level cell, levels 0.3 / 1 / 3 / 10 %% of white)\n\n",
-              frames_per_cell);
-  print_header("sources");
-  for (const char* input : {"pair", "single frame"})
-    for (const auto& cfg : configs) print_row(input, cfg.name, by_config[std::string(input) + "|" + cfg.name]);
-  std::printf("\nThe same frames with >= 2 sources, by ghost level:\n\n");
-  print_header("ghost level");
-  for (const char* input : {"pair", "single frame"})
-    for (double level : levels) {
-      char lv[32];
-      std::snprintf(lv, sizeof lv, "%.1f %%", 100 * level);
-      print_row(input, lv, by_level[std::string(input) + "|" + lv]);
-    }
+  }
 }
 
 // Fig. 7b from the analysis itself: V views of the slider scene (near lamps at 6 m, the skyline at

@@ -1,6 +1,7 @@
 // Light sources -> ghost candidates -> centrosymmetric fit, for a frame or a pair's flare layer.
 #include "daemon/analysis/ghost_analysis.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include <opencv2/imgproc.hpp>
@@ -43,11 +44,19 @@ GhostAnalysis analyse(const std::string& mode, const cv::Mat& source_lum, const 
   GhostAnalysis a;
   a.mode = mode;
   a.size = ghost_lum.size();
-  a.sources = detect_light_sources(source_lum, o.sources);
-  a.candidates = find_ghost_candidates(ghost_lum, a.sources, o.candidates);
+  // Every bright blob: a city's lit windows can outnumber and outsize the lamps, so a capped list (the
+  // detector keeps the largest) may hold no lamp at all.
+  LightSourceOptions so = o.sources;
+  so.max_sources = std::max(so.max_sources, 100000);
+  a.sources = detect_light_sources(source_lum, so);
+  a.ghost_sources = ghost_sources_of(a.sources, o.max_ghost_sources);
+  // Candidates are cleared only around the lamps: a lit window is not a source to keep ghosts away from
+  // (a ghost over a facade sits among them), it is a candidate the model or its edge sets aside.
+  std::vector<LightSource> lamps;
+  for (int i : a.ghost_sources) lamps.push_back(a.sources[static_cast<size_t>(i)]);
+  a.candidates = find_ghost_candidates(ghost_lum, lamps, o.candidates);
   if (!edge_lum.empty())
     for (auto& c : a.candidates) measure_edge_sharpness(edge_lum, c, o.candidates.max_sharp_blur_px);  // on the frame itself
-  a.ghost_sources = ghost_sources_of(a.sources, o.max_ghost_sources);
   std::vector<cv::Point2d> positions;
   for (int i : a.ghost_sources) positions.push_back({a.sources[static_cast<size_t>(i)].x_px, a.sources[static_cast<size_t>(i)].y_px});
   std::vector<GhostCandidate> given;

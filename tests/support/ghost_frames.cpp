@@ -4,6 +4,8 @@
 #include <cmath>
 #include <random>
 
+#include <opencv2/imgproc.hpp>
+
 #include "mocks/sim/multiview_ghosts.h"
 #include "mocks/sim/pupil_psf.h"
 #include "mocks/sim/renderer.h"
@@ -81,6 +83,44 @@ KnownFrame make_sim_ghost_scene(const SimGhostSceneSpec& spec) {
   for (const auto& s : world.sources) f.sources.push_back({s.x, s.y});
   for (const auto& t : sim::ghost_truth(world)) f.ghosts.push_back({t.at, t.source, t.k, t.radius_px, t.radiance, t.visible});
   return f;
+}
+
+KnownFrame known_frame_of(const independent::GhostFrame& g) {
+  KnownFrame f;
+  cv::cvtColor(g.flare, f.image, cv::COLOR_RGB2BGR);
+  if (!g.gt.empty()) cv::cvtColor(g.gt, f.ghost_free, cv::COLOR_RGB2BGR);
+  f.centre = g.centre;
+  f.sources = g.sources;
+  const cv::Size size = g.flare.size();
+  for (const auto& t : g.ghosts) {
+    KnownGhost k{t.pos, t.source, t.k, t.radius, t.peak, inside(t.pos, size, t.radius)};
+    for (const auto& s : g.sources)
+      if (cv::norm(t.pos - s) < t.radius + 12) k.visible = false;
+    for (const auto& o : g.ghosts)
+      if (&o != &t && cv::norm(t.pos - o.pos) < t.radius + o.radius) k.visible = false;
+    f.ghosts.push_back(k);
+  }
+  return f;
+}
+
+independent::GhostFrameSpec independent_spec(std::uint64_t seed, int sources, bool near_collinear, double ghost_level, cv::Point2d decentre, bool with_gt) {
+  const cv::Point2d c = cv::Point2d(511.5, 341.0) + decentre;
+  independent::GhostFrameSpec spec = near_collinear ? independent::collinear_sources_spec(seed, 1.0, 180, 330, c) : independent::GhostFrameSpec{};
+  spec.seed = seed;
+  spec.centre = c;
+  spec.ghost_level = ghost_level;
+  spec.with_gt = with_gt;
+  std::mt19937_64 rng(seed * 104729 + 11);
+  auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  if (!near_collinear) spec.sources.clear();
+  while (static_cast<int>(spec.sources.size()) < sources) {
+    const cv::Point2d p(uni(0.06, 0.94) * spec.width, uni(0.08, 0.78) * spec.height);
+    bool ok = cv::norm(p - c) > 60;
+    for (const auto& s : spec.sources) ok = ok && cv::norm(p - s) > 60;
+    if (ok) spec.sources.push_back(p);
+  }
+  spec.sources.resize(static_cast<size_t>(sources));
+  return spec;
 }
 
 GhostScore score_ghosts(const KnownFrame& truth, const GhostAnalysis& a, double scale) {

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "daemon/analysis/ghost_analysis.h"
+#include "tests/support/independent_frames.h"
 
 namespace flarerig::testing {
 
@@ -40,6 +41,15 @@ struct SimGhostSceneSpec {
 };
 
 KnownFrame make_sim_ghost_scene(const SimGhostSceneSpec& spec);
+
+// The independent generator's ghost frame (tests/support/independent_frames.h, RGB) as BGR with its
+// truth; a ghost is visible when wholly inside, clear of every source and of every other ghost.
+KnownFrame known_frame_of(const independent::GhostFrame& frame);
+
+// An independent ghost frame like the sim's above: `sources` random sources (with near_collinear, two
+// within ~1 degree of one line through the centre), a centre decentred by `decentre`.
+independent::GhostFrameSpec independent_spec(std::uint64_t seed, int sources, bool near_collinear, double ghost_level, cv::Point2d decentre,
+                                             bool with_gt = true);
 
 struct GhostScore {
   int known_bright = 0, found_bright = 0;  // visible ghosts >= 1 % of white
