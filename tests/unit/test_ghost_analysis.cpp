@@ -321,6 +321,37 @@ TEST(GhostAnalysis, CitySingleFramesWithWindows) {
   EXPECT_GE(correct, 0.8 * reported) << correct << " of " << reported;
 }
 
+// Frames the project's sim did not make (tests/support/independent_frames.h: its own city, sensor,
+// scattering and polygonal tinted ghosts of ratios 0.35 / 0.8 / 1.4). Held to what was measured, with
+// margins (docs/reflective.md): the centre on pairs, and fits that say when they are weak.
+TEST(GhostAnalysis, IndependentPairsCentreAndHonesty) {
+  struct Case {
+    std::uint64_t seed;
+    int sources;
+    bool collinear;
+    double level;
+    cv::Point2d decentre;
+  };
+  const Case cases[] = {{3801, 3, false, 0.03, {20, -15}}, {3811, 4, false, 0.05, {-25, 12}}, {3821, 2, true, 0.05, {15, 20}}, {3831, 6, false, 0.03, {-18, -22}}};
+  int known = 0, found = 0, reported = 0, correct = 0, good_centres = 0;
+  for (const auto& c : cases) {
+    const testing::KnownFrame f = testing::known_frame_of(independent::make_ghost_frame(testing::independent_spec(c.seed, c.sources, c.collinear, c.level, c.decentre)));
+    auto a = analyze_ghosts_pair(f.ghost_free, f.image);
+    ASSERT_TRUE(a.has_value());
+    const auto s = testing::score_ghosts(f, *a);
+    std::printf("independent seed %llu: centre %s error %.2f px (sigma %.2f), %d/%d ghosts >= 1 %%, %d/%d reported correct, weak %d: %s\n",
+                static_cast<unsigned long long>(c.seed), to_string(a->fit.constraint), s.centre_error_px, s.centre_sigma_px, s.found_bright, s.known_bright,
+                s.correct, s.reported, s.weak ? 1 : 0, a->fit.note.c_str());
+    if (s.point && s.centre_error_px <= 3.0) ++good_centres;
+    // A fit whose centre is far off must not present itself as a good one.
+    if (s.point && s.centre_error_px > 5.0) EXPECT_TRUE(s.weak || s.centre_error_px <= 3 * s.centre_sigma_px) << "seed " << c.seed;
+    known += s.known_bright, found += s.found_bright, reported += s.reported, correct += s.correct;
+  }
+  EXPECT_GE(good_centres, 3);
+  EXPECT_GE(found, 0.6 * known) << found << " of " << known;
+  EXPECT_GE(correct, 0.6 * reported) << correct << " of " << reported;
+}
+
 TEST(GhostAnalysis, MismatchedPairIsBadInput) {
   cv::Mat a(100, 100, CV_32FC3, cv::Scalar::all(0.1)), b(100, 120, CV_32FC3, cv::Scalar::all(0.1));
   auto r = analyze_ghosts_pair(a, b);
