@@ -41,6 +41,7 @@ class CandidateIndex {
       at_.push_back({c.x_px, c.y_px});
       weight_.push_back(std::clamp(c.snr, 1.0, 50.0));  // hundreds of faint noise blobs must not outvote a few clear ghosts
       tolerance_.push_back(o.line_tolerance_px + o.position_tolerance_of_radius * c.radius_px);
+      radius_.push_back(c.radius_px);
       max_tolerance_ = std::max(max_tolerance_, tolerance_.back());
     }
     for (size_t i = 0; i < at_.size(); ++i) cells_[key(at_[i])].push_back(static_cast<int>(i));
@@ -49,6 +50,7 @@ class CandidateIndex {
   cv::Point2d at(int i) const { return at_[static_cast<size_t>(i)]; }
   double weight(int i) const { return weight_[static_cast<size_t>(i)]; }
   double tolerance(int i) const { return tolerance_[static_cast<size_t>(i)]; }
+  double radius(int i) const { return radius_[static_cast<size_t>(i)]; }
   // The nearest candidate within its tolerance of p that `used` does not hold; -1 if none.
   int nearest(cv::Point2d p, const std::vector<char>& used) const {
     int best = -1;
@@ -74,7 +76,7 @@ class CandidateIndex {
   static long key(cv::Point2d p) { return cell(p.x) * 1000003L + cell(p.y); }
   const GhostModelOptions& o_;
   std::vector<cv::Point2d> at_;
-  std::vector<double> weight_, tolerance_;
+  std::vector<double> weight_, tolerance_, radius_;
   double max_tolerance_ = 0;
   std::unordered_map<long, std::vector<int>> cells_;
 };
@@ -102,6 +104,25 @@ Family members_of(double k, cv::Point2d c, const std::vector<cv::Point2d>& sourc
   }
   for (const auto& m : f.members) used[static_cast<size_t>(m.candidate)] = 0;  // the caller decides whether the family is kept
   return f;
+}
+
+// One surface pair defocuses every source's ghost alike: a family's ghosts are of one size. Members more
+// than 3x off the family's median radius are something else on the line (a source's glare, a window).
+Family same_size(const Family& f, const CandidateIndex& idx) {
+  if (f.members.size() < 2) return f;
+  std::vector<double> r;
+  for (const auto& m : f.members) r.push_back(idx.radius(m.candidate));
+  std::nth_element(r.begin(), r.begin() + static_cast<long>(r.size() / 2), r.end());
+  const double median = r[r.size() / 2];
+  Family out;
+  out.k = f.k;
+  for (const auto& m : f.members) {
+    const double ratio = idx.radius(m.candidate) / median;
+    if (ratio > 3.0 || ratio < 1.0 / 3.0) continue;
+    out.members.push_back(m);
+    out.support += idx.weight(m.candidate);
+  }
+  return out;
 }
 
 double mean_k(const Family& f, cv::Point2d c, const std::vector<cv::Point2d>& sources, const CandidateIndex& idx) {
@@ -142,6 +163,7 @@ std::vector<Family> families_about(cv::Point2d c, const std::vector<cv::Point2d>
       Family f = members_of(k, c, sources, idx, used);
       if (distinct_sources(f.members) < need) continue;
       f = members_of(mean_k(f, c, sources, idx), c, sources, idx, used);
+      f = same_size(f, idx);
       if (distinct_sources(f.members) < need) continue;
       if (f.support > best.support) best = std::move(f);
     }

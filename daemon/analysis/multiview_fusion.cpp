@@ -23,18 +23,24 @@ std::string describe(const ExposureSettings& s) {
 }
 
 // Ratios of the assigned ghosts, grouped by k (within 5 %): one ratio per ghost of the lens, its disc
-// the largest radius measured for it.
+// the median radius measured for it (one member measured on a larger scale -- the ghost with its
+// source's glare -- must not widen the mask of every view).
 std::vector<GhostRatio> lens_ratios(const GhostAnalysis& a) {
   std::vector<GhostRatio> found;
   for (const auto& g : a.fit.ghosts) found.push_back({g.k, a.candidates[static_cast<size_t>(g.candidate)].radius_px});
   std::sort(found.begin(), found.end(), [](const GhostRatio& x, const GhostRatio& y) { return x.k < y.k; });
   std::vector<GhostRatio> out;
-  std::vector<double> ks;
+  std::vector<double> ks, radii;
+  auto median = [](std::vector<double>& v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
   auto close_group = [&] {
     if (ks.empty()) return;
-    std::nth_element(ks.begin(), ks.begin() + static_cast<long>(ks.size() / 2), ks.end());
-    out.back().k = ks[ks.size() / 2];
+    out.back().k = median(ks);
+    out.back().radius_px = median(radii);
     ks.clear();
+    radii.clear();
   };
   for (const auto& r : found) {
     if (out.empty() || ks.empty() || std::abs(r.k - ks.front()) > 0.05 * std::abs(ks.front()) + 0.02) {
@@ -42,7 +48,7 @@ std::vector<GhostRatio> lens_ratios(const GhostAnalysis& a) {
       out.push_back(r);
     }
     ks.push_back(r.k);
-    out.back().radius_px = std::max(out.back().radius_px, r.radius_px);
+    radii.push_back(r.radius_px);
   }
   close_group();
   return out;
