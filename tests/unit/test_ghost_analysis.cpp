@@ -322,8 +322,11 @@ TEST(GhostAnalysis, CitySingleFramesWithWindowsSayTheyAreWeak) {
     // A true ghost is soft: it is not set aside as a window.
     for (const auto& t : f.ghosts) {
       if (!t.visible || t.level < 0.01) continue;
-      for (const auto& c : a->candidates)
-        if (std::hypot(c.x_px - t.at.x, c.y_px - t.at.y) <= std::max(3.0, 0.3 * t.radius_px)) EXPECT_FALSE(c.sharp_edged) << "ghost at " << t.at;
+      for (const auto& c : a->candidates) {
+        if (std::hypot(c.x_px - t.at.x, c.y_px - t.at.y) <= std::max(3.0, 0.3 * t.radius_px)) {
+          EXPECT_FALSE(c.sharp_edged) << "ghost at " << t.at;
+        }
+      }
     }
   }
 }
@@ -351,7 +354,9 @@ TEST(GhostAnalysis, IndependentPairsCentreAndHonesty) {
                 s.correct, s.reported, s.weak ? 1 : 0, a->fit.note.c_str());
     if (s.point && s.centre_error_px <= 3.0) ++good_centres;
     // A centre far off must say it is weak (measured: 5.3 px and 111 px off, both weak).
-    if (s.point && s.centre_error_px > 5.0) EXPECT_TRUE(s.weak) << "seed " << c.seed << ": " << s.centre_error_px << " px off";
+    if (s.point && s.centre_error_px > 5.0) {
+      EXPECT_TRUE(s.weak) << "seed " << c.seed << ": " << s.centre_error_px << " px off";
+    }
     known += s.known_bright, found += s.found_bright, reported += s.reported, correct += s.correct;
   }
   // Measured: the centre 0.5 px off on seed 3801, 3.3 px on 3811, 5.3 px on 3831 and 111 px on the
@@ -380,6 +385,25 @@ TEST(GhostAnalysis, OverlayMarksTheFittedCentre) {
   const cv::Point c(static_cast<int>(std::lround(a->fit.centre.x)), static_cast<int>(std::lround(a->fit.centre.y)));
   const cv::Vec3b centre = o.at<cv::Vec3b>(c.y, c.x + 5);
   EXPECT_EQ(centre, cv::Vec3b(255, 255, 255));
+}
+
+// The overlay shows the families with their shared k: a legend line per family in the family's colour
+// (the second family's is yellow, (0, 255, 255) in BGR, anti-aliased), and every ghost labelled with its family.
+TEST(GhostAnalysis, OverlayShowsTheFamiliesWithTheirK) {
+  const testing::KnownFrame f = testing::make_sim_ghost_scene(kCityFrames[0]);
+  auto a = analyze_ghosts_pair(f.ghost_free, f.image);
+  ASSERT_TRUE(a.has_value());
+  ASSERT_GE(a->fit.families.size(), 2u);
+  for (const auto& g : a->fit.ghosts) EXPECT_GE(g.family, 0);
+  const cv::Mat o = render_ghost_overlay(f.image, *a);
+  cv::Mat yellow;
+  cv::inRange(o, cv::Scalar(0, 200, 200), cv::Scalar(60, 255, 255), yellow);
+  EXPECT_GT(cv::countNonZero(yellow), 30) << "the second family's legend and labels";
+  const auto j = to_json(*a);
+  ASSERT_EQ(j["families"].size(), a->fit.families.size());
+  EXPECT_NEAR(j["families"][0]["k"].get<double>(), a->fit.families[0].k, 1e-12);
+  EXPECT_TRUE(j["centre_sigma_px"].is_number());
+  EXPECT_EQ(j["score"]["explained"].get<int>() + j["score"]["unexplained"].get<int>(), j["score"]["considered"].get<int>());
 }
 
 TEST(GhostStore, StoresPerCaptureAndReplacesOnReanalysis) {
