@@ -59,6 +59,8 @@ GhostAnalysis analyse(const std::string& mode, const cv::Mat& source_lum, const 
     for (auto& c : a.candidates) measure_edge_sharpness(edge_lum, c, o.candidates.max_sharp_blur_px);  // on the frame itself
   std::vector<cv::Point2d> positions;
   for (int i : a.ghost_sources) positions.push_back({a.sources[static_cast<size_t>(i)].x_px, a.sources[static_cast<size_t>(i)].y_px});
+  if (!reject_sharp_edged)
+    for (auto& c : a.candidates) c.sharp_edged = false;  // not a criterion here (a pair's layer): not reported as one
   std::vector<GhostCandidate> given;
   std::vector<int> index_of;
   for (size_t j = 0; j < a.candidates.size(); ++j) {
