@@ -53,6 +53,9 @@ sanitized_repetitions+='|SynthCatalog\.AllTenVariants|FusionSim\.(TrimmedMean|Ni
 # The engine's and the dataset tools' tests a second time on PostgreSQL: the PostgreSQL layer they run
 # through (libpq, the dialect, transactions) stays under the sanitizers in CatalogTest / PostgresCatalogTest.
 sanitized_repetitions+='|Engines/(EngineTest|DatasetTest)\.[A-Za-z]+/Postgres'
+# The static check's night sweep and its hundred still shots repeat the fit that StaticNight's other tests
+# and the hard cases run under the sanitizers too, on 18 pairs and 100 frames.
+sanitized_repetitions+='|StaticNight\.(SigmaCoversTheErrorAcrossTheLightSweepOnIndependentFrames|AStillSimCameraIsNeverPromptedInAHundredFlareShots)'
 sanitized_tests() {
   local exclude='_integration$|PtpIp|GPhoto2Camera|AcceptBacksOffWhenTheFdLimitIsExhausted'
   if [ "${1:-}" = --all ]; then shift; else exclude+="|$sanitized_repetitions"; fi

@@ -292,6 +292,7 @@ Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const
   evidence.noise_limited = fine.noise_limited;
   evidence.crb_px = r.crb_px;
   evidence.floor_px = fine.floor_px * reduce;
+  evidence.corner_radius_px = 0.5 * std::hypot(gt_img.cols - 1.0, gt_img.rows - 1.0) * reduce;
   to_full_resolution(r, evidence.motion, gt_sources, reduce);
   decide_verdict(r, o, evidence, gt_settings, flare_settings);
   r.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

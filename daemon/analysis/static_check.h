@@ -15,6 +15,8 @@ namespace flarerig {
 
 struct StaticCheckOptions {
   double max_shift_px = 0.25;
+  // The rotation limit is this or the rotation that moves a corner by max_shift_px, whichever is larger
+  // (static_verdict.cpp): a rotation that keeps every pixel within the shift limit is static.
   double max_rotation_deg = 0.01;
   // The verdict compares the measured motion with the limits at k_sigma standard errors: static when
   // |shift| + k sigma < max_shift_px (and the same for rotation), moved when |shift| - k sigma >
@@ -28,9 +30,9 @@ struct StaticCheckOptions {
   double min_confidence = 0.3;  // no longer part of the verdict (kept so old plans still read); see k_sigma
   // Quality knobs (the bench varies them). The motion is fitted over every usable pixel (docs/static-check.md,
   // "The estimator"): max_pixels caps the pixels the full-resolution fit reads (an even subset of its blocks
-  // above it; 0 = all), block_size is the fit's block (0: 64 px up to 4 MP, 128 px above), the unit of its
+  // above it; 0 = all; the statistical sigma grows as 1 / sqrt(pixels)), block_size is the fit's block (0: 64 px up to 4 MP, 128 px above), the unit of its
   // robustness check and of its covariance.
-  long long max_pixels = 8'000'000;
+  long long max_pixels = 2'000'000;  // 2 MP: at 24 MP the statistics are then ~3x a full frame's, still far below the floor
   int block_size = 0;
   // The fine band the fit reads first: pre-smoothing before the gradients, minus a blur of highpass_sigma so
   // glare halos do not count. No pre-smoothing and 1.5 px (#13 part 2): an oil film's PSF is asymmetric, its

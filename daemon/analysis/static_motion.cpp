@@ -55,7 +55,7 @@ FineMotion estimate_fine_motion(const cv::Mat& gt, const cv::Mat& flare, const c
   // A start good to a few pixels (large reduction factors): first a wide band on part of the pixels.
   if (factor >= 4) {
     in.band = {2.0, 5.0};
-    in.max_pixels = std::min<long long>(o.max_pixels > 0 ? o.max_pixels : 2'000'000, 2'000'000);
+    in.max_pixels = std::min<long long>(o.max_pixels > 0 ? o.max_pixels : 500'000, 500'000);
     const PooledAlignment c = align_pooled(in);
     if (c.valid) {
       in.start = {c.tx, c.ty};

@@ -36,7 +36,13 @@ void decide_verdict(StaticCheckResult& r, const StaticCheckOptions& o, const Ver
   const double k = o.k_sigma;
   const double shift = std::hypot(r.dx, r.dy);
   const StaticVerdict by_shift = against_limit(shift, r.sigma_px, k, o.max_shift_px);
-  const StaticVerdict by_rotation = against_limit(std::abs(r.rotation_deg), r.sigma_rotation_deg, k, o.max_rotation_deg);
+  // A rotation about the centre moves a pixel at radius R by R * theta: one that moves no corner by more
+  // than the shift limit keeps every pixel of the pair inside it, whatever max_rotation_deg says. On a
+  // 1024x683 frame that is 0.023 deg, on 384x256 0.062 deg; at 24 MP the 0.01 deg limit is the tighter.
+  const double rotation_limit = e.corner_radius_px > 0
+                                    ? std::max(o.max_rotation_deg, o.max_shift_px / e.corner_radius_px * 180.0 / std::numbers::pi)
+                                    : o.max_rotation_deg;
+  const StaticVerdict by_rotation = against_limit(std::abs(r.rotation_deg), r.sigma_rotation_deg, k, rotation_limit);
   const bool ambiguous = e.coarse_peak_ratio > 0 && e.coarse_peak_ratio < 1.02;
 
   std::string moved, open;
@@ -54,9 +60,9 @@ void decide_verdict(StaticCheckResult& r, const StaticCheckOptions& o, const Ver
       add(open, "too few textured blocks outside the flare to measure the shift's uncertainty");
   }
   const std::string rot_text = fmt::format("{:.4f} +- {:.4f} deg", std::abs(r.rotation_deg), r.sigma_rotation_deg);
-  if (by_rotation == StaticVerdict::Moved) add(moved, fmt::format("camera rotated {} (limit {:g})", rot_text, o.max_rotation_deg));
+  if (by_rotation == StaticVerdict::Moved) add(moved, fmt::format("camera rotated {} (limit {:.4g})", rot_text, rotation_limit));
   if (by_rotation == StaticVerdict::Undetermined)
-    add(open, fmt::format("rotation {} is within {:g} sigma of the {:g} deg limit", rot_text, k, o.max_rotation_deg));
+    add(open, fmt::format("rotation {} is within {:g} sigma of the {:.4g} deg limit", rot_text, k, rotation_limit));
   if (ambiguous && moved.empty()) add(open, fmt::format("the coarse alignment is ambiguous (peak ratio {:.3f}: repetitive texture)", e.coarse_peak_ratio));
   r.motion_verdict = !moved.empty() ? StaticVerdict::Moved : !open.empty() ? StaticVerdict::Undetermined : StaticVerdict::Static;
 

@@ -14,6 +14,7 @@ struct VerdictEvidence {
   bool search_locked = true;     // the global search found a significant peak
   bool noise_limited = false;    // no measurement: in every band the structure was no stronger than the noise
   double crb_px = 0;             // the frame's Cramer-Rao bound of the shift (0: not known)
+  double corner_radius_px = 0;   // the frame's centre-to-corner distance (0: the rotation limit as given)
   double floor_px = -1;          // the model floor of the band measured (< 0: StaticCheckOptions::sigma_floor_px)
 };
 

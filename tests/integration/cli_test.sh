@@ -107,8 +107,16 @@ check "synth: empty folder, size too large, no reflective for mrp: exit 2, nothi
   "[ $rc_syn_empty -eq 2 ] && [ $rc_syn_size -eq 2 ] && [ $rc_syn_refl -eq 2 ] && grep -q 'larger than the backgrounds' syn_size.err && grep -q 'needs reflective' syn_refl.err && [ ! -e syn_x ]"
 # Ctrl-C (SIGINT) in a long run: it stops after the pair being made, says how many are complete and that a
 # re-run resumes (exit 130, no manifest yet); the re-run makes only the rest.
-timeout --preserve-status -s INT 3 "$bin" synth --backgrounds syn_bg --scattering sim --variant base --count 400 --size 256 --seed 6 --out syn_int --quiet \
-  > syn_int.out 2> syn_int.err && rc_int=0 || rc_int=$?
+# SIGINT once the first pair is on disk (not after a fixed time: a loaded machine may not have made one yet).
+"$bin" synth --backgrounds syn_bg --scattering sim --variant base --count 400 --size 256 --seed 6 --out syn_int --quiet \
+  > syn_int.out 2> syn_int.err &
+syn_pid=$!
+for _ in $(seq 1 600); do
+  [ -n "$( (ls syn_int/meta 2>/dev/null || true) | head -1)" ] && break
+  sleep 0.1
+done
+kill -INT "$syn_pid" 2>/dev/null || true
+wait "$syn_pid" && rc_int=0 || rc_int=$?
 n_int=$( (ls syn_int/meta 2>/dev/null || true) | wc -l)
 check "synth Ctrl-C: exit 130, 'N of 400 pair(s) complete' = the metas written, re-run resumes, no manifest" \
   "[ $rc_int -eq 130 ] && [ $n_int -gt 0 ] && [ $n_int -lt 400 ] && grep -q \"synth interrupted: $n_int of 400 pair(s) complete\" syn_int.err && grep -q 'Run the same command again to resume' syn_int.err && [ ! -e syn_int/manifest.json ]"

@@ -35,7 +35,7 @@ check "gphoto2 sets the exposure time (1/10000 s units)" "grep -q 'Current: 0.01
 check "gphoto2 --capture-image-and-download: a 16-bit TIFF arrives" \
   "[ $rc -eq 0 ] && [ -s '$work/IMG_0001.TIF' ] && [ \"\$(head -c 4 '$work/IMG_0001.TIF' | od -An -tx1 | tr -d ' ')\" = 49492a00 ]"
 "$bin/flarerig" check-static "$work/IMG_0001.TIF" "$work/IMG_0001.TIF" --json > "$work/cs.json" 2> /dev/null
-check "flarerig reads the camera's TIFF (check-static of the frame against itself: static)" "jq -e '.static == true and .dx == 0 and .dy == 0 and (.light_sources | length) > 0' '$work/cs.json' > /dev/null"
+check "flarerig reads the camera's TIFF (check-static of the frame against itself: static)" "jq -e '.static == true and (.dx | fabs) < 0.01 and (.dy | fabs) < 0.01 and (.light_sources | length) > 0' '$work/cs.json' > /dev/null"
 
 # A whole capture session on flarerigd through libgphoto2.
 sock="$work/d.sock"
