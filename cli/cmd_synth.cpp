@@ -22,7 +22,7 @@ struct SynthArgs {
   std::uint64_t seed = 0;
   double share_radius = 0;
   std::int64_t calibration = 0;
-  bool json = false, preview = false, quiet = false, isp = false, seed_given = false, allow_missing = false;
+  bool json = false, preview = false, quiet = false, isp = false, seed_given = false, allow_missing = false, keep_clipped = false;
 };
 
 Result<synth::SynthOptions> to_options(const SynthArgs& a) {
@@ -47,6 +47,7 @@ Result<synth::SynthOptions> to_options(const SynthArgs& a) {
   if (a.calibration > 0) o.calibration = a.calibration;
   o.root = a.root;
   o.allow_missing = a.allow_missing;
+  o.keep_clipped = a.keep_clipped;
   std::smatch m;
   if (!a.shard.empty()) {
     if (!std::regex_match(a.shard, m, std::regex(R"((\d+)/(\d+))"))) return fail(ErrorCode::BadInput, "--shard takes i/N, e.g. 0/4");
@@ -147,6 +148,9 @@ void add_synth_command(CLI::App& app, Action& action) {
   s->add_flag("--allow-missing", a->allow_missing,
               "A template folder's compound flares without a light source of the same name (and counts that differ, so Flare7K++'s "
               "by-index pairing does not apply): leave them out with a warning instead of refusing the folder");
+  s->add_flag("--keep-clipped", a->keep_clipped,
+              "--scattering catalog:ROOT: keep the templates whose flare frame is clipped over them (their brightest flare is cut "
+              "flat; marked flare_clipped_px in the manifest) instead of skipping them");
   s->add_flag("--isp", a->isp, "ISP-aware composition (Zhou et al. 2023): auto exposure and tone curve applied after the flare is added");
   s->add_option("--share-radius", a->share_radius,
                 "mrp: sources share one scattering template only within PX (px at --size 512; default: no limit, the paper's MRP)")

@@ -52,7 +52,7 @@ target_link_libraries(flarerig_dataset PUBLIC flarerig_catalog flarerig_analysis
 # Flare data generation the paper's way (`flarerig synth`): templates (Flare7K folder or the physics sim),
 # variants base / r / rp / mr / mrp, composition in linear light with Flare7K's augmentations.
 add_library(flarerig_synth STATIC synth/synth_types.cpp synth/templates_folder.cpp synth/templates_sim.cpp synth/layout.cpp
-  synth/templates_catalog.cpp synth/catalog_ghosts.cpp synth/backgrounds_folder.cpp synth/backgrounds_catalog.cpp synth/share_radius.cpp synth/compose.cpp synth/synth_context.cpp synth/synth_run.cpp synth/synth_merge.cpp synth/preview.cpp)
+  synth/templates_catalog.cpp synth/template_extraction.cpp synth/catalog_ghosts.cpp synth/backgrounds_folder.cpp synth/backgrounds_catalog.cpp synth/share_radius.cpp synth/compose.cpp synth/synth_context.cpp synth/synth_run.cpp synth/synth_merge.cpp synth/preview.cpp)
 target_link_libraries(flarerig_synth PUBLIC flarerig_core flarerig_catalog flarerig_shared_catalog flarerig_sim nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
 
 # flarerigd --http: the operator page (web/, embedded at build time) and the HTTP API over the same handler.

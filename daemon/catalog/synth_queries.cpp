@@ -4,7 +4,7 @@ namespace flarerig {
 
 Result<std::vector<PairLightSource>> accepted_pair_light_sources(Catalog& catalog) {
   auto st = catalog.db().prepare(
-      "SELECT pr.id, d.kind, g.path, g.sha256, f.path, f.sha256, ls.idx, ls.x_px, ls.y_px, ls.area_px, ls.peak, ls.saturated "
+      "SELECT pr.id, d.kind, g.path, g.sha256, f.path, f.sha256, ls.idx, ls.x_px, ls.y_px, ls.area_px, ls.peak, ls.saturated, pr.dx_px, pr.dy_px, pr.rotation_deg "
       "FROM pair pr JOIN capture g ON g.id = pr.gt_capture_id JOIN capture f ON f.id = pr.flare_capture_id "
       "JOIN degradation d ON d.id = f.degradation_id JOIN light_source ls ON ls.capture_id = g.id "
       "WHERE pr.verdict = 'accepted' AND g.status = 'ok' AND f.status = 'ok' ORDER BY pr.id, ls.idx");
@@ -27,6 +27,9 @@ Result<std::vector<PairLightSource>> accepted_pair_light_sources(Catalog& catalo
     p.area_px = st->column_double(9);
     p.peak = st->column_double(10);
     p.saturated = st->column_int(11) != 0;
+    p.dx_px = st->column_double(12);
+    p.dy_px = st->column_double(13);
+    p.rotation_deg = st->column_double(14);
     out.push_back(std::move(p));
   }
   return out;

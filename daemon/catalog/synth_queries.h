@@ -18,6 +18,7 @@ struct PairLightSource {
   int source_idx = 0;                                         // the GT's light_source.idx
   double x_px = 0, y_px = 0, area_px = 0, peak = 0;
   bool saturated = false;
+  double dx_px = 0, dy_px = 0, rotation_deg = 0;              // the pair's static-check motion (flare relative to GT)
 };
 
 // One row per (accepted pair, light source of its GT), ordered by pair id then source idx.

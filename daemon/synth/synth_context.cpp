@@ -40,7 +40,7 @@ Result<std::unique_ptr<SynthContext>> SynthContext::open(const SynthOptions& o) 
   auto backgrounds = open_background_source(o.backgrounds.string());
   if (!backgrounds) return std::unexpected(backgrounds.error());
   ctx->backgrounds_ = std::move(*backgrounds);
-  auto scattering = open_template_source(o.scattering, o.cache_bytes, true, false, o.allow_missing);
+  auto scattering = open_template_source(o.scattering, o.cache_bytes, true, false, o.allow_missing, o.keep_clipped);
   if (!scattering) return std::unexpected(scattering.error());
   ctx->scattering_source_ = std::move(*scattering);
   if (needs_reflective(o.variant)) {

@@ -34,6 +34,7 @@ struct SynthOptions {
   std::filesystem::path root;                // dataset root for --calibration (default: a catalog:ROOT template source)
   const std::atomic<bool>* stop = nullptr;   // set (e.g. by SIGINT): stop after the pair being made, write no manifest
   bool allow_missing = false;                // a template folder's flares without a light source: left out (a warning), not an error
+  bool keep_clipped = false;                 // catalog:ROOT: keep the templates whose flare frame is clipped over them (marked)
 };
 
 struct SynthReport {

@@ -74,13 +74,15 @@ class TemplateSource {
 // source of the same name, else by sorted index when the counts match (a warning); a flare without a light
 // source is BadInput naming it, unless `allow_missing` (left out, a warning). Errors: BadInput, NotFound.
 Result<std::unique_ptr<TemplateSource>> open_template_source(const std::string& spec, size_t cache_bytes,
-                                                             bool need_scattering, bool need_reflective, bool allow_missing = false);
+                                                             bool need_scattering, bool need_reflective, bool allow_missing = false,
+                                                             bool keep_clipped = false);
 
 std::unique_ptr<TemplateSource> make_sim_template_source(size_t cache_bytes);
 // Errors: BadInput (no accepted pair with a light source when scattering templates are needed; no stored
-// ghost analysis of an accepted pair when reflective ones are), NotFound.
+// ghost analysis of an accepted pair when reflective ones are), NotFound. A template whose flare frame is
+// clipped over it (template_extraction.h) is BadInput when drawn (skipped, named) unless `keep_clipped`.
 Result<std::unique_ptr<TemplateSource>> open_catalog_template_source(const std::string& root, size_t cache_bytes, bool need_scattering,
-                                                                     bool need_reflective);
+                                                                     bool need_reflective, bool keep_clipped = false);
 
 // Least-recently-used cache of decoded templates, bounded by their pixel bytes.
 template <typename T>

@@ -1,7 +1,9 @@
 // Templates from the captured dataset: real flare layers extracted from the accepted pairs of a
 // catalogue (catalog:ROOT). A scattering template is one light source of one pair's GT: flare − GT in
-// linear light in a window around it (negatives clipped, the neighbours' share taken out), plus the source
-// core of the GT as its light-source counterpart. A reflective template is the ghosts of one light source
+// linear light, the flare frame aligned by the pair's stored motion and denoised against both frames'
+// sensor noise (template_extraction.h), in a feathered window around it (the neighbours' share taken out),
+// plus the source core of the GT as its light-source counterpart. A template whose flare frame is clipped
+// over it is skipped (named) unless kept. A reflective template is the ghosts of one light source
 // of one pair, as the pair's stored ghost analysis found them (catalog_ghosts.cpp). Only the catalogue rows are read up front; a pair's two
 // frames are decoded when one of its templates is first drawn, and every template of that pair goes
 // into the LRU cache at once (a pair is decoded once while its templates stay cached).
@@ -14,6 +16,7 @@
 #include "daemon/catalog/synth_queries.h"
 #include "daemon/catalog/catalog_location.h"
 #include "daemon/synth/catalog_ghosts.h"
+#include "daemon/synth/template_extraction.h"
 #include "daemon/synth/templates.h"
 #include "drivers/core/image_io.h"
 #include "drivers/core/sha256.h"
@@ -65,8 +68,9 @@ cv::Mat ownership(cv::Rect window, const std::vector<const PairLightSource*>& so
 
 class CatalogSource final : public TemplateSource {
  public:
-  CatalogSource(fs::path root, std::vector<PairLightSource> rows, std::vector<CatalogGhost> ghosts, size_t budget)
-      : root_(std::move(root)), rows_(std::move(rows)), ghosts_(std::move(ghosts)), cache_(budget / 2), reflective_cache_(budget / 2) {
+  CatalogSource(fs::path root, std::vector<PairLightSource> rows, std::vector<CatalogGhost> ghosts, size_t budget, bool keep_clipped)
+      : root_(std::move(root)), rows_(std::move(rows)), ghosts_(std::move(ghosts)), cache_(budget / 2), reflective_cache_(budget / 2),
+        keep_clipped_(keep_clipped) {
     for (size_t i = 0; i < rows_.size(); ++i) pair_rows_[rows_[i].pair_id].push_back(i);
     for (size_t i = 0; i < ghosts_.size(); ++i) {
       const bool same = !groups_.empty() && ghosts_[groups_.back().back()].capture_id == ghosts_[i].capture_id &&
@@ -86,9 +90,10 @@ class CatalogSource final : public TemplateSource {
     auto frames = decode_pair(row);
     if (!frames) return std::unexpected(frames.error());
     const auto& [gt, flare] = *frames;
-    cv::Mat added = cv::max(flare - gt, 0.0);  // what the degraded lens added; negatives clipped
+    const ExtractedFlare extracted = extract_added_flare(gt, flare, PairMotion{row.dx_px, row.dy_px, row.rotation_deg});
+    const cv::Mat& added = extracted.added;  // what the degraded lens added, without the frames' noise
     const cv::Mat added_lum = luminance(added);
-    // Sensor noise survives the clipping as a positive haze: the reach level stays above it.
+    // What noise survives the shrinkage as a positive haze: the reach level stays above it.
     cv::Mat sorted = added_lum.reshape(1, 1).clone();
     const int mid = sorted.cols / 2;
     std::nth_element(sorted.ptr<float>(), sorted.ptr<float>() + mid, sorted.ptr<float>() + sorted.cols);
@@ -98,7 +103,7 @@ class CatalogSource final : public TemplateSource {
     ScatteringPtr wanted;
     for (size_t a = 0; a < sources.size(); ++a) {
       const size_t index = pair_rows_.at(row.pair_id)[a];
-      auto t = extract(*sources[a], sources, a, gt, added, added_lum, level);
+      auto t = extract(*sources[a], sources, a, gt, extracted, added_lum, level);
       if (!t) {
         if (index == i) return std::unexpected(t.error());
         continue;
@@ -142,6 +147,7 @@ class CatalogSource final : public TemplateSource {
  private:
   static constexpr double kReachLevel = 0.002;  // ring-mean luminance (of white) where a flare ends
   static constexpr int kMinHalf = 16, kMaxHalf = 512;
+  static constexpr int kMaxClippedPx = 4;       // flare-frame clipped pixels a template may hold (a source's own rim)
   static constexpr double kFadeFrom = 0.75;     // fraction of the window's half-size where its edge starts to fade
 
   static size_t bytes_of(const ScatteringTemplate& t) { return mat_bytes(t.compound) + mat_bytes(t.light_source); }
@@ -168,7 +174,8 @@ class CatalogSource final : public TemplateSource {
   }
 
   Result<ScatteringPtr> extract(const PairLightSource& s, const std::vector<const PairLightSource*>& sources, size_t a, const cv::Mat& gt,
-                                const cv::Mat& added, const cv::Mat& added_lum, double level) const {
+                                const ExtractedFlare& extracted, const cv::Mat& added_lum, double level) const {
+    const cv::Mat& added = extracted.added;
     const cv::Rect frame(0, 0, gt.cols, gt.rows);
     const cv::Point2d at(s.x_px, s.y_px);
     if (!frame.contains(cv::Point(static_cast<int>(at.x), static_cast<int>(at.y))))
@@ -193,6 +200,13 @@ class CatalogSource final : public TemplateSource {
     cv::Mat own3;
     cv::merge(std::vector<cv::Mat>(3, own), own3);
     const cv::Mat flare_layer = added(window).mul(own3);
+    // The flare frame clipped where this source's flare is (its share at least half, inside the fade):
+    // the brightest flare there is cut flat, and a template of it teaches a network a plateau.
+    cv::Mat mine = own > 0.5;
+    const int clipped_px = cv::countNonZero(extracted.flare_clipped(window) & mine);
+    if (clipped_px > kMaxClippedPx && !keep_clipped_)
+      return fail(ErrorCode::BadInput, "pair " + std::to_string(s.pair_id) + ": light source " + std::to_string(s.source_idx) + ": its flare frame is clipped over the template (" +
+                                           std::to_string(clipped_px) + " px): skipped (--keep-clipped keeps it)");
     // The source core: GT pixels at or above half the local peak near the detection, dilated by 1 px,
     // less the window's sky (per-channel median).
     const cv::Point2d local = at - cv::Point2d(window.tl());
@@ -233,7 +247,11 @@ class CatalogSource final : public TemplateSource {
     t->origin = {{"pair_id", s.pair_id}, {"light_source_idx", s.source_idx}, {"degradation", s.degradation},
                  {"gt", {{"path", s.gt_path}, {"sha256", s.gt_sha256}}}, {"flare", {{"path", s.flare_path}, {"sha256", s.flare_sha256}}},
                  {"light_source", {{"x_px", s.x_px}, {"y_px", s.y_px}, {"area_px", s.area_px}, {"peak", s.peak}, {"saturated", s.saturated}}},
-                 {"window", {window.x, window.y, window.width, window.height}}};
+                 {"window", {window.x, window.y, window.width, window.height}},
+                 {"motion", {{"dx_px", s.dx_px}, {"dy_px", s.dy_px}, {"rotation_deg", s.rotation_deg}}},
+                 {"flare_clipped_px", clipped_px},
+                 {"noise", {{"gt", {{"read_variance", extracted.gt_noise.read_variance}, {"gain", extracted.gt_noise.gain}}},
+                            {"flare", {{"read_variance", extracted.flare_noise.read_variance}, {"gain", extracted.flare_noise.gain}}}}}};
     return ScatteringPtr(t);
   }
 
@@ -262,12 +280,13 @@ class CatalogSource final : public TemplateSource {
   std::vector<std::vector<size_t>> groups_;  // indices into ghosts_ of one (capture, light source) each
   TemplateCache<ScatteringTemplate> cache_;
   TemplateCache<ReflectiveTemplate> reflective_cache_;
+  bool keep_clipped_ = false;
 };
 
 }  // namespace
 
 Result<std::unique_ptr<TemplateSource>> open_catalog_template_source(const std::string& root_text, size_t cache_bytes, bool need_scattering,
-                                                                     bool need_reflective) {
+                                                                     bool need_reflective, bool keep_clipped) {
   const fs::path root(root_text);
   if (!fs::exists(root / Catalog::kFileName)) return fail(ErrorCode::NotFound, "no catalogue at " + root_text + " (catalog:ROOT takes a dataset root)");
   auto catalog = open_catalog_read_only(rig_catalog_at(root));
@@ -282,7 +301,7 @@ Result<std::unique_ptr<TemplateSource>> open_catalog_template_source(const std::
     return fail(ErrorCode::BadInput, "catalog:" + root_text + " has no stored ghost analysis (of an accepted pair's capture, with a fitted centre and "
                                      "explained ghosts): run `flarerig ghosts analyze --capture ID --root " + root_text + "` on its GT captures "
                                      "(or --pair ID with a ghost-free GT) first, or give --reflective sim or a Flare7K folder");
-  return std::unique_ptr<TemplateSource>(std::make_unique<CatalogSource>(root, std::move(*rows), std::move(*ghosts), cache_bytes));
+  return std::unique_ptr<TemplateSource>(std::make_unique<CatalogSource>(root, std::move(*rows), std::move(*ghosts), cache_bytes, keep_clipped));
 }
 
 }  // namespace flarerig::synth

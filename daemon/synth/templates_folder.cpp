@@ -184,9 +184,9 @@ class FolderSource final : public TemplateSource {
 }  // namespace
 
 Result<std::unique_ptr<TemplateSource>> open_template_source(const std::string& spec, size_t cache_bytes, bool need_scattering,
-                                                             bool need_reflective, bool allow_missing) {
+                                                             bool need_reflective, bool allow_missing, bool keep_clipped) {
   if (spec == "sim") return make_sim_template_source(cache_bytes);
-  if (spec.starts_with("catalog:")) return open_catalog_template_source(spec.substr(8), cache_bytes, need_scattering, need_reflective);
+  if (spec.starts_with("catalog:")) return open_catalog_template_source(spec.substr(8), cache_bytes, need_scattering, need_reflective, keep_clipped);
   const fs::path root(spec);
   std::error_code ec;
   if (!fs::is_directory(root, ec)) return fail(ErrorCode::NotFound, "no template folder " + spec + " (give a folder in Flare7K's layout or sim)");
