@@ -13,6 +13,7 @@
 #include "daemon/catalog/calibration_store.h"
 #include "daemon/catalog/ghost_store.h"
 #include "daemon/catalog/queries.h"
+#include "daemon/synth/template_extraction.h"
 #include "drivers/core/image_io.h"
 #include "tests/unit/synth_catalog_fixture.h"
 
@@ -36,8 +37,15 @@ cv::Mat luminance_of_template(const cv::Mat& bgr) {
   return y;
 }
 
+// The pair's flare layer as the extraction measures it: flare - GT aligned by the stored motion, denoised.
+cv::Mat extracted_of(const fs::path& root, const nlohmann::json& row) {
+  const cv::Mat gt = three(load_linear_image(root / row["gt_path"].get<std::string>())->linear);
+  const cv::Mat fl = three(load_linear_image(root / row["flare_path"].get<std::string>())->linear);
+  return extract_added_flare(gt, fl, PairMotion{row["dx_px"].get<double>(), row["dy_px"].get<double>(), row["rotation_deg"].get<double>()}).added;
+}
+
 TEST_F(SynthCatalog, TemplatesAreTheFlareMinusGtAroundEachSourceOfAcceptedPairs) {
-  auto source = open_template_source(spec(), 256 << 20, true, false);
+  auto source = open_template_source(spec(), 256 << 20, true, false, false, /*keep_clipped=*/true);
   ASSERT_TRUE(source.has_value()) << source.error().message;
   auto cat = Catalog::open_read_only(*root_);
   ASSERT_TRUE(cat);
@@ -69,15 +77,16 @@ TEST_F(SynthCatalog, TemplatesAreTheFlareMinusGtAroundEachSourceOfAcceptedPairs)
     const cv::Rect window(w[0].get<int>(), w[1].get<int>(), w[2].get<int>(), w[3].get<int>());
     ASSERT_EQ(window.size(), s.compound.size());
 
+    const cv::Mat added = extracted_of(*root_, row);
     const cv::Mat gt = three(load_linear_image(*root_ / row["gt_path"].get<std::string>())->linear);
-    const cv::Mat fl = three(load_linear_image(*root_ / row["flare_path"].get<std::string>())->linear);
-    const cv::Mat added = cv::max(fl - gt, 0.0);
+    EXPECT_TRUE(s.origin["flare_clipped_px"].is_number_integer()) << s.id;
+    EXPECT_EQ(s.origin["motion"]["dx_px"].get<double>(), row["dx_px"].get<double>()) << s.id;
     const cv::Mat layer = s.compound - s.light_source;
     double below = 0, above = 0;
     cv::minMaxLoc(layer.reshape(1), &below, nullptr);
     cv::minMaxLoc(cv::Mat(layer - added(window)).reshape(1), nullptr, &above);
     EXPECT_GE(below, 0.0) << s.id << ": negatives are clipped";
-    EXPECT_LE(above, 1e-5) << s.id << ": a template holds no more than flare - GT";
+    EXPECT_LE(above, 1e-5) << s.id << ": a template holds no more than the pair's extracted flare layer";
     if (!painted.contains(pair_id)) painted[pair_id] = cv::Mat(gt.size(), CV_32FC3, cv::Scalar::all(0));
     painted[pair_id](window) += layer;
     const double detected_radius = std::max(1.0, std::sqrt(s.origin["light_source"]["area_px"].get<double>() / CV_PI));
@@ -92,11 +101,8 @@ TEST_F(SynthCatalog, TemplatesAreTheFlareMinusGtAroundEachSourceOfAcceptedPairs)
   }
   // The sources' shares partition flare - GT: painted back together they never exceed it.
   for (const auto& [pair_id, sum] : painted) {
-    const auto& row = accepted[pair_id];
-    const cv::Mat gt = three(load_linear_image(*root_ / row["gt_path"].get<std::string>())->linear);
-    const cv::Mat fl = three(load_linear_image(*root_ / row["flare_path"].get<std::string>())->linear);
     double worst = 0;
-    cv::minMaxLoc(cv::Mat(sum - cv::max(fl - gt, 0.0)).reshape(1), nullptr, &worst);
+    cv::minMaxLoc(cv::Mat(sum - extracted_of(*root_, accepted[pair_id])).reshape(1), nullptr, &worst);
     EXPECT_LE(worst, 1e-5) << "pair " << pair_id;
   }
 }
@@ -111,6 +117,7 @@ TEST_F(SynthCatalog, AllTenVariantsRenderFromCatalogTemplatesWithTheirProvenance
       auto o = sim_options(bg, v);
       o.scattering = spec();
       o.keep_light_source = keep;
+      o.keep_clipped = true;  // the sim session's single exposures clip around every bright source
       o.count = 2;
       o.out = fresh_dir("catalog_out_" + to_string(v) + (keep ? "_keep" : "_wol"));
       auto r = run_synth(o);
