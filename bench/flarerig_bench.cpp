@@ -31,6 +31,7 @@
 #include "bench/psf_bench.h"
 #include "bench/render_bench.h"
 #include "bench/synth_bench.h"
+#include "bench/template_bench.h"
 #include "bench/shared_catalog_bench.h"
 #include "daemon/analysis/static_check.h"
 #include "drivers/core/image_io.h"
@@ -269,8 +270,8 @@ int main(int argc, char** argv) {
   app.add_option("--static-pairs", static_pairs, "Pairs per --static-size frame (default: 4 up to 1 MP, 2 above)")->check(CLI::Range(1, 200));
   app.add_option("--methods", g_static.method_filter, "Static section: only the methods whose name contains this (e.g. \"default\")");
   app.add_option("--pair-cache", flarerig::bench::pair_cache_dir(), "Keep rendered static-section pairs in this directory (float TIFF) and reuse them");
-  app.add_option("--only", only, "Run one section: static | night | render | diagnose | floor | decode | hard | catalog | psf | capture | session | ghosts | fusion | synth | shared-catalog")
-      ->check(CLI::IsMember({"static", "render", "diagnose", "floor", "decode", "catalog", "psf", "capture", "hard", "session", "ghosts", "fusion", "synth", "shared-catalog"}));
+  app.add_option("--only", only, "Run one section: static | night | render | diagnose | floor | decode | hard | catalog | psf | capture | session | ghosts | fusion | synth | templates | shared-catalog")
+      ->check(CLI::IsMember({"static", "render", "diagnose", "floor", "decode", "catalog", "psf", "capture", "hard", "session", "ghosts", "fusion", "synth", "templates", "shared-catalog"}));
   int rows = 1000000, hard_shifts = 50;
   int night_seeds = 4;
   app.add_option("--night-seeds", night_seeds, "Scenes per light level, each still, near the limit and moved (--only night)")->check(CLI::Range(1, 100));
@@ -317,6 +318,7 @@ int main(int argc, char** argv) {
   if (only.empty() || only == "session") flarerig::bench::engine_session_bench(quick);
   if (only.empty() || only == "catalog") flarerig::bench::catalog_bench(quick ? 20000 : rows);
   if (only.empty() || only == "synth") flarerig::bench::synth_bench(quick);
+  if (only.empty() || only == "templates") flarerig::bench::template_bench(quick ? 1 : 2);
   if (only.empty() || only == "shared-catalog") flarerig::bench::shared_catalog_bench(quick ? 20000 : shared_rows);
   if (only.empty() || only == "render")
     flarerig::bench::render_bench(quick ? std::vector<cv::Size>{{1224, 816}} : std::vector<cv::Size>{{1224, 816}, {3000, 2000}, {6000, 4000}});
