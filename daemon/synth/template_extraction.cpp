@@ -61,18 +61,21 @@ cv::Mat b3_smooth(const cv::Mat& in, int step) {
 // Standard deviation of each a trous detail scale for unit white noise (Starck & Murtagh).
 constexpr double kScaleNoise[] = {0.8908, 0.2007, 0.0856, 0.0413, 0.0205, 0.0103, 0.0052};
 
-// Soft-thresholded wavelet reconstruction: detail j shrunk by k * noise_j * sigma(p).
+// Wavelet shrinkage: detail j shrunk against T = k * noise_j * sigma(p).
 cv::Mat shrink(const cv::Mat& y, const cv::Mat& sigma, const ExtractionOptions& o) {
   const int scales = std::clamp(o.scales, 1, 7);
   cv::Mat c = y, out = cv::Mat::zeros(y.size(), CV_32F);
   for (int j = 0; j < scales; ++j) {
     cv::Mat next = b3_smooth(c, 1 << j);
     cv::Mat w = c - next;
+    // Non-negative garrote: w (1 - T^2 / w^2) above T, 0 below -- the noise goes as with soft
+    // thresholding, but a streak far above its noise keeps its height (soft thresholding takes T off
+    // every coefficient, and a thin streak is made of fine-scale ones).
     const cv::Mat t = sigma * static_cast<float>(o.threshold_sigmas * kScaleNoise[j]);
-    cv::Mat mag = cv::max(cv::abs(w) - t, 0.0);
-    cv::Mat sign = cv::Mat::ones(w.size(), CV_32F);
-    sign.setTo(-1.f, w < 0);
-    out += mag.mul(sign);
+    const cv::Mat t2 = t.mul(t), w2 = cv::max(w.mul(w), 1e-30);
+    cv::Mat kept = w.mul(1 - t2 / w2);
+    kept.setTo(0, w2 <= t2);
+    out += kept;
     c = next;
   }
   return cv::max(out + c, 0.0);
