@@ -22,7 +22,7 @@ struct SynthArgs {
   std::uint64_t seed = 0;
   double share_radius = 0;
   std::int64_t calibration = 0;
-  bool json = false, preview = false, quiet = false, isp = false, seed_given = false, allow_missing = false, keep_clipped = false;
+  bool json = false, preview = false, quiet = false, isp = false, seed_given = false, allow_missing = false, keep_clipped = false, variant_given = false;
 };
 
 Result<synth::SynthOptions> to_options(const SynthArgs& a) {
@@ -86,8 +86,13 @@ int run_synth_command(const SynthArgs& a) {
   auto o = to_options(a);
   if (!o) return report_error(o.error());
   if (a.preview) {
+    // The sheet is every variant side by side: a --variant would change nothing, and saying so beats two
+    // byte-identical sheets without a word.
+    if (a.variant_given)
+      std::fprintf(stderr, "--preview: the sheet shows every variant (base r rp mr mrp) on one background whatever --variant says; "
+                           "--variant %s is not used (it is for --count N)\n", a.variant.c_str());
     if (auto s = synth::write_preview(*o, a.out); !s) return report_error(s.error());
-    std::printf("preview written to %s\n", a.out.c_str());
+    std::printf("preview written to %s (every variant: base r rp mr mrp, one background)\n", a.out.c_str());
     return 0;
   }
   if (a.count < 1) return report_error({ErrorCode::BadInput, "--count N is required (N >= 1)", false});
@@ -134,7 +139,10 @@ void add_synth_command(CLI::App& app, Action& action) {
                 "Scattering templates: a folder in Flare7K's layout, sim, or catalog:ROOT (real flare layers from ROOT's accepted pairs); required");
   s->add_option("--reflective", a->reflective, "Reflective templates: a folder in Flare7K's layout, sim, or catalog:ROOT (the ghosts of ROOT's accepted pairs' captures, from "
                 "their stored `flarerig ghosts analyze --capture` results); needed by r, rp, mr, mrp");
-  s->add_option("--variant", a->variant, "base | r | rp | mr | mrp (docs/synthesis.md)")->check(CLI::IsMember({"base", "r", "rp", "mr", "mrp"}))->capture_default_str();
+  s->add_option_function<std::string>("--variant", [a](const std::string& v) { a->variant = v; a->variant_given = true; },
+                                      "base | r | rp | mr | mrp (docs/synthesis.md); not used by --preview, whose sheet shows every variant")
+      ->check(CLI::IsMember({"base", "r", "rp", "mr", "mrp"}))
+      ->default_str("base");
   s->add_option("--light-source", a->light_source, "keep the light source in the GT, or remove it (w/oL)")->check(CLI::IsMember({"keep", "remove"}))->capture_default_str();
   s->add_option("--count", a->count, "Number of pairs (items 0..N-1)");
   s->add_option("--size", a->size, "Output size (square crops of the backgrounds)")->capture_default_str();
@@ -158,7 +166,7 @@ void add_synth_command(CLI::App& app, Action& action) {
   s->add_option("--calibration", a->calibration, "mrp: take the share radius from this calibration run's field similarity (in --root's catalogue)")
       ->check(CLI::PositiveNumber);
   s->add_option("--root", a->root, "Dataset root whose catalogue holds --calibration RUN (default: the catalog:ROOT of --scattering)");
-  s->add_flag("--preview", a->preview, "Write one sheet with every variant on one background to --out");
+  s->add_flag("--preview", a->preview, "Write one sheet with every variant (base r rp mr mrp, whatever --variant says) on one background to --out");
   s->add_flag("--quiet", a->quiet, "No progress line on stderr");
   s->add_flag("--json", a->json, "Print a JSON summary");
   s->footer("Examples:\n"
