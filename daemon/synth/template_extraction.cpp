@@ -138,12 +138,12 @@ ExtractedFlare extract_added_flare(const cv::Mat& gt, const cv::Mat& flare_raw, 
   cv::merge(smooth, smooth_bgr);
   const cv::Mat smooth_y = luminance_of(smooth_bgr);
   const cv::Mat eps = r.sigma * static_cast<float>(2.0 / (2 * std::sqrt(CV_PI) * cs));  // 2 sigma of the smoothed luminance
-  std::vector<cv::Mat> out(3);
-  const cv::Mat den = cv::max(smooth_y, 0.0) + eps;
-  for (int k = 0; k < 3; ++k) {
-    cv::Mat share = (cv::max(smooth[k], 0.0) + eps * mean_colour[k]) / den;
-    out[k] = y_clean.mul(share);
-  }
+  std::vector<cv::Mat> share(3), out(3);
+  for (int k = 0; k < 3; ++k) share[k] = cv::max(smooth[k], 0.0) + eps * mean_colour[k];
+  cv::Mat shares;
+  cv::merge(share, shares);
+  const cv::Mat share_y = cv::max(luminance_of(shares), 1e-12);  // normalised: the shares keep the luminance
+  for (int k = 0; k < 3; ++k) out[k] = y_clean.mul(share[k] / share_y);
   cv::merge(out, r.added);
   return r;
 }
