@@ -90,7 +90,7 @@ Result<std::pair<size_t, ScatteringPtr>> SynthContext::scattering(size_t index, 
     auto t = scattering_source_->scattering(index);
     if (t) return std::pair{index, *t};
     bad_scattering_.insert(index);
-    skip(t.error().message, "unreadable scattering template", report);
+    skip(t.error().message, "scattering template left out (unreadable, changed or clipped: the file field says which)", report);
   }
   return fail(ErrorCode::BadInput, "no readable scattering template in " + scattering_source_->describe());
 }
