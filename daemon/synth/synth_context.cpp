@@ -40,7 +40,7 @@ Result<std::unique_ptr<SynthContext>> SynthContext::open(const SynthOptions& o) 
   auto backgrounds = open_background_source(o.backgrounds.string());
   if (!backgrounds) return std::unexpected(backgrounds.error());
   ctx->backgrounds_ = std::move(*backgrounds);
-  auto scattering = open_template_source(o.scattering, o.cache_bytes, true, false, o.allow_missing);
+  auto scattering = open_template_source(o.scattering, o.cache_bytes, true, false, o.allow_missing, o.keep_clipped);
   if (!scattering) return std::unexpected(scattering.error());
   ctx->scattering_source_ = std::move(*scattering);
   if (needs_reflective(o.variant)) {
@@ -90,7 +90,7 @@ Result<std::pair<size_t, ScatteringPtr>> SynthContext::scattering(size_t index, 
     auto t = scattering_source_->scattering(index);
     if (t) return std::pair{index, *t};
     bad_scattering_.insert(index);
-    skip(t.error().message, "unreadable scattering template", report);
+    skip(t.error().message, "scattering template left out (unreadable, changed or clipped: the file field says which)", report);
   }
   return fail(ErrorCode::BadInput, "no readable scattering template in " + scattering_source_->describe());
 }
