@@ -271,7 +271,7 @@ int main(int argc, char** argv) {
   app.add_option("--methods", g_static.method_filter, "Static section: only the methods whose name contains this (e.g. \"default\")");
   app.add_option("--pair-cache", flarerig::bench::pair_cache_dir(), "Keep rendered static-section pairs in this directory (float TIFF) and reuse them");
   app.add_option("--only", only, "Run one section: static | night | render | diagnose | floor | decode | hard | catalog | psf | capture | session | ghosts | fusion | synth | templates | shared-catalog")
-      ->check(CLI::IsMember({"static", "render", "diagnose", "floor", "decode", "catalog", "psf", "capture", "hard", "session", "ghosts", "fusion", "synth", "templates", "shared-catalog"}));
+      ->check(CLI::IsMember({"static", "night", "render", "diagnose", "floor", "decode", "catalog", "psf", "capture", "hard", "session", "ghosts", "fusion", "synth", "templates", "shared-catalog"}));
   int rows = 1000000, hard_shifts = 50;
   int night_seeds = 4;
   app.add_option("--night-seeds", night_seeds, "Scenes per light level, each still, near the limit and moved (--only night)")->check(CLI::Range(1, 100));

@@ -10,6 +10,7 @@
 #include "cli/commands.h"
 #include "daemon/analysis/overlay.h"
 #include "daemon/analysis/static_check.h"
+#include "daemon/analysis/static_check_input.h"
 #include "drivers/core/image_io.h"
 
 namespace flarerig::cli {
@@ -48,9 +49,11 @@ nlohmann::json to_json(const StaticCheckResult& r) {
 }
 
 int run_check(const CheckArgs& a) {
-  auto gt = load_linear_image(a.gt);
+  // Luminance only, as the daemon reads a shot (static_check_input.h): a frame's worth of float luminance
+  // each, not three channels of it (a 250 MP pair would otherwise need 6 GB before the check starts).
+  auto gt = load_for_static_check(a.gt);
   if (!gt) return report_error(gt.error());
-  auto fl = load_linear_image(a.flare);
+  auto fl = load_for_static_check(a.flare);
   if (!fl) return report_error(fl.error());
   auto r = check_static(gt->linear, fl->linear, a.options);
   if (!r) return report_error(r.error());

@@ -222,11 +222,16 @@ Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const
 
   // 3. The motion from every usable pixel at full resolution, weighted by the sensor noise.
   const FineMotion fine = estimate_fine_motion(gt_img, flare_img, gt_ign_c, factor, coarse.shift * factor, coarse.theta, coarse.locked, o);
-  const PooledAlignment& fit = fine.fit;
+  // No full-resolution band could measure (night frames below a few photons per pixel): the level's own
+  // fit, whose block-averaging is a wider band still, is the measurement, with the widest band's floor.
+  constexpr double kLevelFloorScale = 5.3;
+  const bool from_level = !fine.fit.valid && coarse.locked && coarse.level_fit.valid;
+  const PooledAlignment fit = from_level ? level_fit_at_full_resolution(coarse.level_fit, factor) : fine.fit;
+  const double floor_px = from_level ? kLevelFloorScale * o.sigma_floor_px : fine.floor_px;
   r.gt_noise = fine.gt_noise;
   r.flare_noise = fine.flare_noise;
-  r.band_smooth_sigma = fine.band.smooth_sigma;
-  r.band_highpass_sigma = fine.band.highpass_sigma;
+  r.band_smooth_sigma = from_level ? factor * 1.0 : fine.band.smooth_sigma;
+  r.band_highpass_sigma = from_level ? factor * 3.0 : fine.band.highpass_sigma;
   MotionFit motion;
   if (fit.valid) {
     motion.tx = fit.tx;
@@ -289,9 +294,9 @@ Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const
   VerdictEvidence evidence{motion, fit.valid && std::isfinite(fit.sigma_theta), coarse.locked ? coarse.search.peak_ratio : 0.0,
                            r.signal_fraction, flare_clipped};
   evidence.search_locked = coarse.locked;
-  evidence.noise_limited = fine.noise_limited;
+  evidence.noise_limited = fine.noise_limited && !from_level;
   evidence.crb_px = r.crb_px;
-  evidence.floor_px = fine.floor_px * reduce;
+  evidence.floor_px = floor_px * reduce;
   evidence.corner_radius_px = 0.5 * std::hypot(gt_img.cols - 1.0, gt_img.rows - 1.0) * reduce;
   to_full_resolution(r, evidence.motion, gt_sources, reduce);
   decide_verdict(r, o, evidence, gt_settings, flare_settings);

@@ -27,12 +27,31 @@ CoarseMotion estimate_coarse_motion(const cv::Mat& gt_c, const cv::Mat& fl_c, co
   in.start = out.search.shift;
   in.with_rotation = false;  // few blocks on a level: a rotation there is noise; the full-resolution fit has it
   in.max_travel_px = 2.0 * (1 << out.search.level) + 2;
-  const PooledAlignment f = align_pooled(in);
-  if (f.valid) {
-    out.shift = {f.tx, f.ty};
-    out.theta = f.theta;
+  out.level_fit = align_pooled(in);
+  if (out.level_fit.valid) {
+    out.shift = {out.level_fit.tx, out.level_fit.ty};
+    out.theta = out.level_fit.theta;
   }
   return out;
+}
+
+PooledAlignment level_fit_at_full_resolution(const PooledAlignment& level, int factor) {
+  PooledAlignment f = level;
+  const double u = factor;
+  f.tx *= u;
+  f.ty *= u;
+  f.sigma_tx *= u;
+  f.sigma_ty *= u;
+  f.sigma_translation *= u;
+  f.crb_tx *= u;
+  f.crb_ty *= u;
+  f.crb_translation *= u;
+  f.pixels_used *= factor * factor;
+  for (auto& b : f.blocks) {
+    b.rect = cv::Rect(b.rect.x * factor, b.rect.y * factor, b.rect.width * factor, b.rect.height * factor);
+    b.shift *= u;
+  }
+  return f;
 }
 
 FineMotion estimate_fine_motion(const cv::Mat& gt, const cv::Mat& flare, const cv::Mat& ignore, int factor, cv::Point2d start, double theta,

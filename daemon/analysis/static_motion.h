@@ -15,7 +15,12 @@ struct CoarseMotion {
   bool locked = false;           // the search found a significant peak (else: the tripod's prior, zero)
   cv::Point2d shift{0, 0};       // reduced-level pixels, refined on the level when locked
   double theta = 0;
+  PooledAlignment level_fit;     // the refinement on the level (translation only), in level pixels
 };
+
+// The level's fit as a measurement in full-resolution pixels (for when no full-resolution band can
+// measure): its binning is a wide band of its own, so it gets the widest band's floor.
+PooledAlignment level_fit_at_full_resolution(const PooledAlignment& level, int factor);
 
 // gt_c, fl_c: reduced-level luminance; valid masks per frame (CV_8U, non-zero = usable).
 CoarseMotion estimate_coarse_motion(const cv::Mat& gt_c, const cv::Mat& fl_c, const cv::Mat& gt_valid, const cv::Mat& fl_valid);
