@@ -167,8 +167,10 @@ void run_generator(const char* name, bool independent, int seeds, bool verbose) 
     };
     char oracle[32] = "-";
     if (independent) std::snprintf(oracle, sizeof oracle, "%.4f", row.oracle / (3.0 * seeds));
-    std::printf("| 1/%g | %gx | %.4f | %s | %.4f | %.4f | %.0f %% | %.0f %% | %.4f | %.4f | %.0f | %.0f | %.0f | %s | %s | %s |\n", 1.0 / l.light,
-                l.read_noise, row.finite ? row.crb / row.finite : NAN, oracle, row.flarerig.rms(), row.finite ? row.sigma / row.finite : NAN,
+    char read_noise[16] = "sim's";  // the sim's read noise is its sensor's: light alone varies there
+    if (independent) std::snprintf(read_noise, sizeof read_noise, "%gx", l.read_noise);
+    std::printf("| 1/%g | %s | %.4f | %s | %.4f | %.4f | %.0f %% | %.0f %% | %.4f | %.4f | %.0f | %.0f | %.0f | %s | %s | %s |\n", 1.0 / l.light,
+                read_noise, row.finite ? row.crb / row.finite : NAN, oracle, row.flarerig.rms(), row.finite ? row.sigma / row.finite : NAN,
                 row.axes ? 100.0 * row.in1 / row.axes : NAN, row.axes ? 100.0 * row.in2 / row.axes : NAN, row.pc.rms(), row.ecc.rms(),
                 row.flarerig.mean_ms(), row.pc.mean_ms(), row.ecc.mean_ms(), verdicts(Kind::Still).c_str(), verdicts(Kind::NearLimit).c_str(),
                 verdicts(Kind::Moved).c_str());

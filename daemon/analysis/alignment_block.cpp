@@ -190,7 +190,7 @@ void BlockFit::prepare_flare(const PooledAlignmentInput& in, const BlockMotion& 
     const double x = a0(0, 0) * p.x + a0(0, 1) * p.y + a0(0, 2), y = a0(1, 0) * p.x + a0(1, 1) * p.y + a0(1, 2);
     x0 = std::min(x0, x); x1 = std::max(x1, x); y0 = std::min(y0, y); y1 = std::max(y1, y);
   }
-  const int slack = gains.margin + 5;
+  const int slack = gains.margin + 3;  // the filter margin, and 3 px of travel before the crop is read again
   cv::Rect crop(static_cast<int>(std::floor(x0)) - slack, static_cast<int>(std::floor(y0)) - slack, 0, 0);
   crop.width = static_cast<int>(std::ceil(x1)) + slack + 1 - crop.x;
   crop.height = static_cast<int>(std::ceil(y1)) + slack + 1 - crop.y;

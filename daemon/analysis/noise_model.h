@@ -35,7 +35,7 @@ struct SensorNoise {
 // reduced to luminance): per intensity bin, the MAD of a pixel's difference from the mean of its four
 // neighbours (var = 1.25 var(I) on flat areas; edges are a minority of a bin and the MAD ignores them),
 // then a weighted least-squares line through the bins. Clipped pixels (>= clip) and their neighbours are
-// left out. At most ~`max_samples` pixels are read (rows spread over the frame), so 24 MP costs what 0.15 MP does.
+// left out. At most ~`max_samples` pixels are read (rows spread over the frame), so 24 MP costs what 0.15 MP does (28 bins, ~5000 samples each).
 SensorNoise estimate_sensor_noise(const cv::Mat& image, double clip = 0.98, int max_samples = 150'000);
 
 }  // namespace flarerig

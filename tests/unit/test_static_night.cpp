@@ -20,6 +20,14 @@ namespace {
 
 struct Checked { StaticCheckResult r; double ex, ey, oracle; };
 
+// The check on an independent pair (its frames are RGB; the check reads OpenCV's BGR).
+Result<StaticCheckResult> check_pair(const independent::NightPair& p) {
+  cv::Mat gt, fl;
+  cv::cvtColor(p.gt, gt, cv::COLOR_RGB2BGR);
+  cv::cvtColor(p.flare, fl, cv::COLOR_RGB2BGR);
+  return check_static(gt, fl);
+}
+
 Checked check_independent(double light, double read_noise, double dx, double dy, std::uint64_t seed) {
   independent::NightPairSpec s;
   s.seed = seed;
@@ -28,10 +36,7 @@ Checked check_independent(double light, double read_noise, double dx, double dy,
   s.shift_x = dx;
   s.shift_y = dy;
   const independent::NightPair p = independent::make_night_pair(s);
-  cv::Mat gt, fl;
-  cv::cvtColor(p.gt, gt, cv::COLOR_RGB2BGR);
-  cv::cvtColor(p.flare, fl, cv::COLOR_RGB2BGR);
-  auto r = check_static(gt, fl);
+  auto r = check_pair(p);
   EXPECT_TRUE(r) << r.error().message;
   if (!r) return {};
   return {*r, r->dx - dx, r->dy - dy, independent::oracle_crb_px(p)};
@@ -128,11 +133,7 @@ TEST(StaticNight, FlareOverMostOfTheFrameIsNeverASureVerdictOfNoise) {
   s.sources = 8;
   s.flare_strength = 8;
   s.light_scale = 0.25;
-  const independent::NightPair p = independent::make_night_pair(s);
-  cv::Mat gt, fl;
-  cv::cvtColor(p.gt, gt, cv::COLOR_RGB2BGR);
-  cv::cvtColor(p.flare, fl, cv::COLOR_RGB2BGR);
-  auto r = check_static(gt, fl);
+  auto r = check_pair(independent::make_night_pair(s));
   ASSERT_TRUE(r) << r.error().message;
   EXPECT_NE(r->motion_verdict, StaticVerdict::Moved) << r->reason;
   if (std::isfinite(r->sigma_px)) EXPECT_LT(std::hypot(r->dx, r->dy), 3 * r->sigma_px + 0.02) << r->reason;
