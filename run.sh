@@ -8,7 +8,7 @@ packages=(build-essential cmake ninja-build pkg-config
   libgphoto2-dev libusb-1.0-0-dev libopencv-dev libserialport-dev libsqlite3-dev sqlite3
   libraw-dev libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev libssl-dev libsystemd-dev
   libgtest-dev libgmock-dev libbenchmark-dev gphoto2 jq faketime
-  libmicrohttpd-dev libcpp-httplib-dev chromium nodejs
+  libmicrohttpd-dev libcpp-httplib-dev chromium nodejs python3
   libpng-dev libtiff-dev libjpeg-dev libicu-dev
   libpqxx-dev postgresql-15
   colmap)
