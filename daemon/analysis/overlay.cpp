@@ -47,9 +47,9 @@ void draw_legend(cv::Mat& out, const StaticCheckResult& r, double scale, double 
   int used = 0, outliers = 0, no_peak = 0;
   for (const auto& t : r.tiles) (t.verdict == TileVerdict::Used ? used : t.verdict == TileVerdict::Outlier ? outliers : no_peak)++;
   const std::vector<std::pair<cv::Scalar, std::string>> rows = {
-      {kUsed, fmt::format("tile used in the fit ({}), arrow = its shift x{:g}", used, scale)},
-      {kOutlier, fmt::format("tile rejected: disagrees with the fit ({})", outliers)},
-      {kNoPeak, fmt::format("tile without a correlation peak ({})", no_peak)},
+      {kUsed, fmt::format("block used in the fit ({}), arrow = its own shift x{:g}", used, scale)},
+      {kOutlier, fmt::format("block rejected: disagrees with the fit ({})", outliers)},
+      {kNoPeak, fmt::format("block with no signal above its noise ({})", no_peak)},
       {kFlare, "flare region (ignored)"},
       {kChanged, fmt::format("scene change ({} region(s))", r.changed_regions.size())},
       {cv::Scalar(40, 150, 255), "orange: light the flare frame adds"},
@@ -115,7 +115,7 @@ cv::Mat render_static_overlay(const cv::Mat& gt_img, const cv::Mat& flare_img, c
   const double scale = arrow_scale(r.tiles, 0.45 * tile_side);
   draw_tiles(out, r.tiles, scale, thick);
   draw_legend(out, r, scale, font, thick);
-  const std::string line1 = fmt::format("dx {:+.3f}  dy {:+.3f} px  rot {:+.4f} deg  conf {:.2f}  tiles {} used  arrows x{:g}", r.dx, r.dy,
+  const std::string line1 = fmt::format("dx {:+.3f}  dy {:+.3f} px  rot {:+.4f} deg  conf {:.2f}  blocks {} used  arrows x{:g}", r.dx, r.dy,
                                         r.rotation_deg, r.confidence, r.tiles_used, scale);
   // One line per reason, so a long verdict is never cut at the frame edge.
   std::vector<std::string> lines;
