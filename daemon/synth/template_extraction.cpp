@@ -33,17 +33,17 @@ cv::Mat dilated(const cv::Mat& mask, int radius) {
 // Left-out pixels (weight 0) filled by normalised convolution at the smallest scale that reaches them.
 cv::Mat filled(const cv::Mat& value, const cv::Mat& weight) {
   cv::Mat out = value.clone();
-  cv::Mat todo = weight <= 0;
-  for (double s = 2; cv::countNonZero(todo) > 0 && s <= 256; s *= 2) {
+  cv::Mat unfilled = weight <= 0;
+  for (double s = 2; cv::countNonZero(unfilled) > 0 && s <= 256; s *= 2) {
     cv::Mat num, den;
     cv::GaussianBlur(value.mul(weight), num, cv::Size(), s, s, cv::BORDER_REFLECT);
     cv::GaussianBlur(weight, den, cv::Size(), s, s, cv::BORDER_REFLECT);
-    cv::Mat ready = (den > 0.05) & todo;
+    cv::Mat ready = (den > 0.05) & unfilled;
     cv::Mat estimate = num / cv::max(den, 1e-9);
     estimate.copyTo(out, ready);
-    todo &= ~ready;
+    unfilled &= ~ready;
   }
-  out.setTo(0, todo);
+  out.setTo(0, unfilled);
   return out;
 }
 
