@@ -10,7 +10,7 @@ packages=(build-essential cmake ninja-build pkg-config
   libgtest-dev libgmock-dev libbenchmark-dev gphoto2 jq faketime
   libmicrohttpd-dev libcpp-httplib-dev chromium nodejs python3
   libpng-dev libtiff-dev libjpeg-dev libicu-dev
-  libpqxx-dev postgresql-15
+  libpqxx-dev postgresql-15 clang-format
   colmap)
 # Only `./run.sh fuzz` needs these (clang 14 cannot compile libstdc++ 12's <expected>).
 fuzz_packages=(clang-16 libclang-rt-16-dev)
@@ -106,11 +106,12 @@ fuzz() {
 
 usage() {
   cat <<TXT
-usage: ./run.sh demo|test|bench|build|fuzz [--seconds S]|test-sanitized-all|test-cluster
+usage: ./run.sh demo|test|bench|build|format|fuzz [--seconds S]|test-sanitized-all|test-cluster
   demo   build flarerig and flarerigd (only what the demo runs), then run a scripted capture on the simulated rig into a temporary dataset root
-  test   build, then run every unit and integration test (ctest), then the unit tests under ASan + UBSan
+  test   check the C++ style (.clang-format), build, then run every unit and integration test (ctest), then the unit tests under ASan + UBSan
          (less the long repetitions: see test-sanitized-all)
   bench  build, then print the speed-against-error tables (see bench/RESULTS.md)
+  format apply the C++ style (.clang-format) to every tracked C++ file
   build  install missing Debian packages and build everything into build/bin/
   fuzz   build the libFuzzer targets (fuzz/, clang, build-fuzz/) and run each for S seconds (default 60)
   test-sanitized-all  every unit test under ASan + UBSan (build-asan/), the long repetitions that test leaves
@@ -124,7 +125,8 @@ cmd="${1:-}"; shift || true
 case "$cmd" in
   build) build ;;
   demo)  build "${demo_targets[@]}"; exec scripts/demo.sh "$@" ;;
-  test)  build; (cd build && ctest --output-on-failure -j"$(nproc)" "$@"); sanitized_tests ;;
+  test)  install_missing; scripts/check_format.sh; build; (cd build && ctest --output-on-failure -j"$(nproc)" "$@"); sanitized_tests ;;
+  format) install_missing; exec scripts/check_format.sh --fix ;;
   bench) build; exec scripts/bench.sh "$@" ;;
   fuzz)  fuzz "$@" ;;
   test-sanitized-all) install_missing; sanitized_tests --all "$@" ;;

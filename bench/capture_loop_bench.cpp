@@ -40,7 +40,12 @@ struct Split {
 }  // namespace
 
 void capture_loop_bench(bool quick) {
-  struct Case { const char* size; const char* format; int shots; const char* label; };
+  struct Case {
+    const char* size;
+    const char* format;
+    int shots;
+    const char* label;
+  };
   std::vector<Case> cases = {{"640x427", "tiff", 12, "640x427 16-bit TIFF"}};
   if (!quick) cases.push_back({"6000x4000", "jpeg", 6, "24 MP JPEG"});
   std::printf("\n### Capture loop on the PTP/IP simulator (`flarerig_bench --only capture`)\n\n");
@@ -52,20 +57,32 @@ void capture_loop_bench(bool quick) {
     fs::create_directories(dir / "home");
     setenv("HOME", (dir / "home").c_str(), 1);
     PtpIpSimProcess sim;
-    if (!start_ptpip_sim(sim, c.size, c.format, dir)) { std::printf("| %s | simulator did not start | | |\n", c.label); continue; }
+    if (!start_ptpip_sim(sim, c.size, c.format, dir)) {
+      std::printf("| %s | simulator did not start | | |\n", c.label);
+      continue;
+    }
 
     // flarerig: one session, locked once, durable + catalogued; analysis pipelined (or none).
     GPhoto2Camera cam(sim.port);
-    if (auto s = cam.open(); !s) { std::printf("| %s | open failed: %s | | |\n", c.label, s.error().message.c_str()); continue; }
+    if (auto s = cam.open(); !s) {
+      std::printf("| %s | open failed: %s | | |\n", c.label, s.error().message.c_str());
+      continue;
+    }
     ExposureSettings e;
     e.iso = 400;
     e.shutter_s = 0.01;
     e.aperture_f = 8;
-    if (auto s = cam.lock(e); !s) { std::printf("| %s | lock failed: %s | | |\n", c.label, s.error().message.c_str()); continue; }
+    if (auto s = cam.lock(e); !s) {
+      std::printf("| %s | lock failed: %s | | |\n", c.label, s.error().message.c_str());
+      continue;
+    }
     auto catalog = Catalog::open(dir / "ds");
     if (!catalog) continue;
     auto gt = take_durable_shot(cam, catalog->root(), "gt");
-    if (!gt) { std::printf("| %s | capture failed: %s | | |\n", c.label, gt.error().message.c_str()); continue; }
+    if (!gt) {
+      std::printf("| %s | capture failed: %s | | |\n", c.label, gt.error().message.c_str());
+      continue;
+    }
     const cv::Mat gt_linear = gt->frame.linear;
     // From here on the driver hands frames over undecoded: decoding is analysis, on the second thread.
     cam.set_decode(false);
@@ -76,7 +93,10 @@ void capture_loop_bench(bool quick) {
         const double cpu0 = thread_cpu_ms();
         const auto t0 = Clock::now();
         auto shot = take_durable_shot(cam, catalog->root(), fmt::format("{}-{:03d}", prefix, i));
-        if (!shot) { std::printf("| %s | capture %d failed: %s | | |\n", c.label, i, shot.error().message.c_str()); return -1; }
+        if (!shot) {
+          std::printf("| %s | capture %d failed: %s | | |\n", c.label, i, shot.error().message.c_str());
+          return -1;
+        }
         const double shot_ms = ms_since(t0);
         const auto& tm = cam.last_timings();
         sum.trigger += tm.capture_ms;
@@ -126,32 +146,54 @@ void capture_loop_bench(bool quick) {
     const auto t_g = Clock::now();
     int ok = 0;
     for (int i = 0; i < c.shots; ++i) {
-      const std::string cmd = fmt::format("cd '{}' && gphoto2 --port '{}' --camera 'PTP/IP Camera' --capture-image-and-download --force-overwrite "
-                                          "--filename 'g{:03d}.%C' > /dev/null 2>&1", dir.string(), sim.port, i);
+      const std::string cmd = fmt::format(
+          "cd '{}' && gphoto2 --port '{}' --camera 'PTP/IP Camera' --capture-image-and-download --force-overwrite "
+          "--filename 'g{:03d}.%C' > /dev/null 2>&1",
+          dir.string(), sim.port, i);
       if (std::system(cmd.c_str()) == 0) ++ok;
     }
     const double g_ms = ms_since(t_g);
     const double quick_rate = c.shots / (quick_ms / 60000.0);
-    const double rig_rate = c.shots / (rig_ms / 60000.0), bare_rate = c.shots / (bare_ms / 60000.0), g_rate = ok / (g_ms / 60000.0);
-    std::printf("| %s | flarerig: locked once, event-driven, durable + hash + catalogue, static check pipelined | %.0f | %.2f |\n", c.label, rig_rate,
-                g_rate > 0 ? rig_rate / g_rate : 0.0);
-    std::printf("| %s | flarerig, quick static check (upsample 20, 4 tiles) pipelined; %.0f ms per check | %.0f | %.2f |\n", c.label,
-                quick_split.analysis / c.shots, quick_rate, g_rate > 0 ? quick_rate / g_rate : 0.0);
-    std::printf("| %s | flarerig without the static check (what the gphoto2 loop does, plus fsync, hash, catalogue) | %.0f | %.2f |\n", c.label, bare_rate,
-                g_rate > 0 ? bare_rate / g_rate : 0.0);
-    std::printf("| %s | `gphoto2 --capture-image-and-download` per shot (%d of %d ok) | %.0f | 1 |\n", c.label, ok, c.shots, g_rate);
+    const double rig_rate = c.shots / (rig_ms / 60000.0), bare_rate = c.shots / (bare_ms / 60000.0),
+                 g_rate = ok / (g_ms / 60000.0);
+    std::printf(
+        "| %s | flarerig: locked once, event-driven, durable + hash + catalogue, static check pipelined | %.0f | %.2f "
+        "|\n",
+        c.label, rig_rate, g_rate > 0 ? rig_rate / g_rate : 0.0);
+    std::printf(
+        "| %s | flarerig, quick static check (upsample 20, 4 tiles) pipelined; %.0f ms per check | %.0f | %.2f |\n",
+        c.label, quick_split.analysis / c.shots, quick_rate, g_rate > 0 ? quick_rate / g_rate : 0.0);
+    std::printf(
+        "| %s | flarerig without the static check (what the gphoto2 loop does, plus fsync, hash, catalogue) | %.0f | "
+        "%.2f |\n",
+        c.label, bare_rate, g_rate > 0 ? bare_rate / g_rate : 0.0);
+    std::printf("| %s | `gphoto2 --capture-image-and-download` per shot (%d of %d ok) | %.0f | 1 |\n", c.label, ok,
+                c.shots, g_rate);
     const double n = c.shots;
-    sum.trigger /= n; sum.events /= n; sum.download /= n; sum.decode /= n; sum.durable /= n; sum.catalogue /= n; sum.analysis /= n; sum.cpu /= n;
+    sum.trigger /= n;
+    sum.events /= n;
+    sum.download /= n;
+    sum.decode /= n;
+    sum.durable /= n;
+    sum.catalogue /= n;
+    sum.analysis /= n;
+    sum.cpu /= n;
     sum.wall = rig_ms / n;
     splits.emplace_back(c.label, sum);
     fs::remove_all(dir);
   }
-  std::printf("\nPer shot, flarerig's loop (ms; decode + static check run on a second thread while the next shot is taken):\n\n");
-  std::printf("| frames | trigger | events (camera) | download | fsync + rename + hash | catalogue | decode (2nd thread) | static check (2nd thread) | wall per shot | rig I/O: trigger + download + fsync/hash + catalogue | capture-thread CPU |\n");
+  std::printf(
+      "\nPer shot, flarerig's loop (ms; decode + static check run on a second thread while the next shot is "
+      "taken):\n\n");
+  std::printf(
+      "| frames | trigger | events (camera) | download | fsync + rename + hash | catalogue | decode (2nd thread) | "
+      "static check (2nd thread) | wall per shot | rig I/O: trigger + download + fsync/hash + catalogue | "
+      "capture-thread CPU |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const auto& [label, s] : splits)
-    std::printf("| %s | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.0f | %.1f | %.1f |\n", label.c_str(), s.trigger, s.events, s.download, s.durable,
-                s.catalogue, s.decode, s.analysis, s.wall, s.trigger + s.download + s.durable + s.catalogue, s.cpu);
+    std::printf("| %s | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.0f | %.1f | %.1f |\n", label.c_str(),
+                s.trigger, s.events, s.download, s.durable, s.catalogue, s.decode, s.analysis, s.wall,
+                s.trigger + s.download + s.durable + s.catalogue, s.cpu);
 }
 
 }  // namespace flarerig::bench

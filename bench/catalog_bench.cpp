@@ -58,10 +58,12 @@ double generate(Catalog& cat, int flare_rows, std::mt19937_64& rng) {
           f.seq = k;
           f.path = fmt::format("sessions/s0001/scene-{:05d}/flare-d{:02d}-{:02d}.png", scene_idx, d + 1, k + 1);
           auto id = cat.insert_capture(f);
-          const double dx = shift(rng) * (u(rng) < 0.5 ? -1 : 1) * (u(rng) < 0.02 ? 60 : 1), dy = shift(rng) * (u(rng) < 0.5 ? -1 : 1);
+          const double dx = shift(rng) * (u(rng) < 0.5 ? -1 : 1) * (u(rng) < 0.02 ? 60 : 1),
+                       dy = shift(rng) * (u(rng) < 0.5 ? -1 : 1);
           const double conf = std::clamp(0.9 - 0.3 * u(rng) * u(rng) - 0.05 * std::hypot(dx, dy), 0.0, 1.0);
           const bool ok = std::hypot(dx, dy) <= 0.25 && conf >= 0.3;
-          (void)cat.insert_pair({*gt_id, *id, dx, dy, 0.0, conf, false, true, ok ? "accepted" : "rejected", ok ? "" : "camera moved", "2026-01-01T00:00:00Z"});
+          (void)cat.insert_pair({*gt_id, *id, dx, dy, 0.0, conf, false, true, ok ? "accepted" : "rejected",
+                                 ok ? "" : "camera moved", "2026-01-01T00:00:00Z"});
         }
       }
     }
@@ -92,11 +94,18 @@ double bare_insert(const fs::path& root, int rows) {
   sqlite3_open((root / Catalog::kFileName).c_str(), &db);
   sqlite3_exec(db, "PRAGMA foreign_keys = ON", nullptr, nullptr, nullptr);
   sqlite3_stmt *cap = nullptr, *pair = nullptr;
-  sqlite3_prepare_v2(db, "INSERT INTO capture(scene_id, degradation_id, kind, seq, path, sha256, bytes, width, height, iso, shutter_s,"
-                         " aperture_f, focal_length_mm, white_balance, camera_serial, captured_at, status, take)"
-                         " VALUES (?1,?2,'flare',?3,?4,?5,1,6000,4000,400,0.25,8,35,'daylight','S','2026-01-01T00:00:00Z','ok',1)", -1, &cap, nullptr);
-  sqlite3_prepare_v2(db, "INSERT INTO pair(gt_capture_id, flare_capture_id, dx_px, dy_px, rotation_deg, confidence, scene_change, settings_match,"
-                         " verdict, reason, checked_at) VALUES (?1, ?2, 0.01, 0.02, 0, 0.9, 0, 1, 'accepted', '', '2026-01-01T00:00:00Z')", -1, &pair, nullptr);
+  sqlite3_prepare_v2(
+      db,
+      "INSERT INTO capture(scene_id, degradation_id, kind, seq, path, sha256, bytes, width, height, iso, shutter_s,"
+      " aperture_f, focal_length_mm, white_balance, camera_serial, captured_at, status, take)"
+      " VALUES (?1,?2,'flare',?3,?4,?5,1,6000,4000,400,0.25,8,35,'daylight','S','2026-01-01T00:00:00Z','ok',1)",
+      -1, &cap, nullptr);
+  sqlite3_prepare_v2(
+      db,
+      "INSERT INTO pair(gt_capture_id, flare_capture_id, dx_px, dy_px, rotation_deg, confidence, scene_change, "
+      "settings_match,"
+      " verdict, reason, checked_at) VALUES (?1, ?2, 0.01, 0.02, 0, 0.9, 0, 1, 'accepted', '', '2026-01-01T00:00:00Z')",
+      -1, &pair, nullptr);
   const std::string sha(64, 'a');
   const auto t0 = Clock::now();
   for (int i = 0; i < rows; ++i) {
@@ -136,23 +145,44 @@ void catalog_bench(int flare_rows) {
   }
   const double bare_ms = bare_insert(dir / "bare", flare_rows);
   std::printf("| insert path | flare captures/s | vs bare sqlite3 |\n|---|---:|---:|\n");
-  std::printf("| flarerig Catalog API (scene, degradation, GT + light sources, capture + pair rows), 10k-row transactions | %.0f | %.2fx slower |\n",
-              flare_rows / (gen_ms / 1000), gen_ms / bare_ms);
-  std::printf("| bare sqlite3 loop on the same schema, capture + pair rows, 10k-row transactions | %.0f | 1 |\n\n", flare_rows / (bare_ms / 1000));
+  std::printf(
+      "| flarerig Catalog API (scene, degradation, GT + light sources, capture + pair rows), 10k-row transactions | "
+      "%.0f | %.2fx slower |\n",
+      flare_rows / (gen_ms / 1000), gen_ms / bare_ms);
+  std::printf("| bare sqlite3 loop on the same schema, capture + pair rows, 10k-row transactions | %.0f | 1 |\n\n",
+              flare_rows / (bare_ms / 1000));
 
   auto cat = *Catalog::open_read_only(dir / "big");
-  struct Q { const char* name; PairFilter f; };
+  struct Q {
+    const char* name;
+    PairFilter f;
+  };
   std::vector<Q> qs;
   PairFilter f;
-  f.degradation = "oil"; f.max_shift_px = 0.1; f.limit = 100;
+  f.degradation = "oil";
+  f.max_shift_px = 0.1;
+  f.limit = 100;
   qs.push_back({"oil, |shift| <= 0.1, limit 100", f});
-  f = {}; f.min_confidence = 0.85; f.sort = "confidence"; f.descending = true; f.limit = 50;
+  f = {};
+  f.min_confidence = 0.85;
+  f.sort = "confidence";
+  f.descending = true;
+  f.limit = 50;
   qs.push_back({"confidence >= 0.85, sorted by confidence desc, limit 50", f});
-  f = {}; f.verdict = "rejected"; f.limit = 100;
+  f = {};
+  f.verdict = "rejected";
+  f.limit = 100;
   qs.push_back({"rejected, limit 100", f});
-  f = {}; f.since = "2026-03-01"; f.until = "2026-03-02"; f.min_light_sources = 6; f.limit = 100;
+  f = {};
+  f.since = "2026-03-01";
+  f.until = "2026-03-02";
+  f.min_light_sources = 6;
+  f.limit = 100;
   qs.push_back({"one day, >= 6 light sources, limit 100", f});
-  f = {}; f.degradation = "dust"; f.limit = 1000; f.sort = "shift";
+  f = {};
+  f.degradation = "dust";
+  f.limit = 1000;
+  f.sort = "shift";
   qs.push_back({"dust, sorted by shift, limit 1000", f});
   std::printf("| filtered pair query | rows | p50 ms | p95 ms |\n|---|---:|---:|---:|\n");
   for (auto& q : qs) {

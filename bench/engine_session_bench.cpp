@@ -78,15 +78,20 @@ double session_ms_per_shot(const std::string& port, const fs::path& root, int sh
 double script_ms_per_shot(const std::string& port, const fs::path& dir, int shots) {
   const fs::path flarerig = fs::read_symlink("/proc/self/exe").parent_path() / "flarerig";
   auto shoot = [&](const std::string& name) {
-    return std::system(fmt::format("cd '{}' && gphoto2 --port '{}' --camera 'PTP/IP Camera' --capture-image-and-download --force-overwrite "
-                                   "--filename '{}' > /dev/null 2>&1", dir.string(), port, name).c_str()) == 0;
+    return std::system(fmt::format("cd '{}' && gphoto2 --port '{}' --camera 'PTP/IP Camera' "
+                                   "--capture-image-and-download --force-overwrite "
+                                   "--filename '{}' > /dev/null 2>&1",
+                                   dir.string(), port, name)
+                           .c_str()) == 0;
   };
   if (!shoot("sgt.jpg")) return -1;
   const auto t = Clock::now();
   for (int i = 0; i < shots; ++i) {
     const std::string name = fmt::format("s{:03d}.jpg", i);
     if (!shoot(name)) return -1;
-    (void)std::system(fmt::format("'{}' check-static '{}/sgt.jpg' '{}/{}' > /dev/null 2>&1", flarerig.string(), dir.string(), dir.string(), name).c_str());
+    (void)std::system(fmt::format("'{}' check-static '{}/sgt.jpg' '{}/{}' > /dev/null 2>&1", flarerig.string(),
+                                  dir.string(), dir.string(), name)
+                          .c_str());
   }
   return ms_since(t) / shots;
 }
@@ -94,10 +99,16 @@ double script_ms_per_shot(const std::string& port, const fs::path& dir, int shot
 }  // namespace
 
 void engine_session_bench(bool quick) {
-  struct Case { const char* size; int shots; const char* label; };
+  struct Case {
+    const char* size;
+    int shots;
+    const char* label;
+  };
   std::vector<Case> cases = {{"1024x683", 6, "0.7 MP JPEG"}};
   if (!quick) cases.push_back({"6000x4000", 5, "24 MP JPEG"});
-  std::printf("\n### A capture session's pace (`flarerig_bench --only session`): body with 1 s trigger -> ObjectAdded, 35 MB/s download\n\n");
+  std::printf(
+      "\n### A capture session's pace (`flarerig_bench --only session`): body with 1 s trigger -> ObjectAdded, 35 MB/s "
+      "download\n\n");
   std::printf("| frames | loop | ms per shot | vs the camera's own |\n|---|---|---:|---:|\n");
   for (const auto& c : cases) {
     const fs::path dir = fs::temp_directory_path() / fmt::format("flarerig-session-bench-{}", getpid());
@@ -114,10 +125,12 @@ void engine_session_bench(bool quick) {
     const double session = session_ms_per_shot(sim.port, dir / "ds", c.shots, &check);
     const double script = script_ms_per_shot(sim.port, dir, c.shots);
     std::printf("| %s | the camera's own: trigger, wait, download, fsync + hash | %.0f | 1 |\n", c.label, own);
-    std::printf("| %s | flarerig session (engine): decode, pipelined static check (%.0f ms alone), catalogue | %.0f | %.2f |\n", c.label, check, session,
-                own > 0 ? session / own : 0.0);
-    std::printf("| %s | script: gphoto2 --capture-image-and-download + flarerig check-static per shot | %.0f | %.2f |\n", c.label, script,
-                own > 0 ? script / own : 0.0);
+    std::printf(
+        "| %s | flarerig session (engine): decode, pipelined static check (%.0f ms alone), catalogue | %.0f | %.2f |\n",
+        c.label, check, session, own > 0 ? session / own : 0.0);
+    std::printf(
+        "| %s | script: gphoto2 --capture-image-and-download + flarerig check-static per shot | %.0f | %.2f |\n",
+        c.label, script, own > 0 ? script / own : 0.0);
     fs::remove_all(dir);
   }
 }

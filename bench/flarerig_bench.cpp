@@ -44,10 +44,16 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-struct Estimate { double dx = 0, dy = 0; bool ok = false; };
+struct Estimate {
+  double dx = 0, dy = 0;
+  bool ok = false;
+};
 using Method = std::function<Estimate(const cv::Mat& gt, const cv::Mat& flare)>;
 
-struct NamedMethod { std::string name; Method run; };
+struct NamedMethod {
+  std::string name;
+  Method run;
+};
 
 Method ours(StaticCheckOptions o) {
   return [o](const cv::Mat& gt, const cv::Mat& fl) {
@@ -76,15 +82,20 @@ Estimate ecc(const cv::Mat& gt, const cv::Mat& fl) {
   const cv::Mat a = baseline_input(gt), b = baseline_input(fl);
   cv::Mat warp = cv::Mat::eye(2, 3, CV_32F);
   try {
-    cv::findTransformECC(a, b, warp, cv::MOTION_EUCLIDEAN, cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-6),
-                         cv::noArray(), 5);
+    cv::findTransformECC(a, b, warp, cv::MOTION_EUCLIDEAN,
+                         cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-6), cv::noArray(), 5);
   } catch (const cv::Exception&) {
     return {};
   }
   return {warp.at<float>(0, 2), warp.at<float>(1, 2), true};
 }
 
-struct Row { std::string method; double mean_err = 0, max_err = 0, mean_ms = 0; int failed = 0; int n = 0; };
+struct Row {
+  std::string method;
+  double mean_err = 0, max_err = 0, mean_ms = 0;
+  int failed = 0;
+  int n = 0;
+};
 
 Row evaluate(const NamedMethod& m, const std::vector<sim::SimPair>& pairs, const std::vector<sim::Pose>& truth) {
   const bool verbose = std::getenv("FLARERIG_BENCH_VERBOSE") != nullptr;
@@ -94,7 +105,10 @@ Row evaluate(const NamedMethod& m, const std::vector<sim::SimPair>& pairs, const
     const auto t0 = Clock::now();
     Estimate e = m.run(pairs[i].gt, pairs[i].flare);
     r.mean_ms += ms_since(t0);
-    if (!e.ok) { ++r.failed; continue; }
+    if (!e.ok) {
+      ++r.failed;
+      continue;
+    }
     const double err = std::hypot(e.dx - truth[i].dx, e.dy - truth[i].dy);
     if (verbose) std::fprintf(stderr, "    pair %zu true (%.3f, %.3f) error %.4f\n", i, truth[i].dx, truth[i].dy, err);
     r.mean_err += err;
@@ -110,15 +124,24 @@ void print_rows(const std::vector<Row>& rows) {
   // Time and error as ratios against the OpenCV baselines measured in the same run.
   double ecc_ms = 0, ecc_err = 0, pc_ms = 0, pc_err = 0;
   for (const auto& r : rows) {
-    if (r.method.find("ECC") != std::string::npos) { ecc_ms = r.mean_ms; ecc_err = r.mean_err; }
-    if (r.method.find("phaseCorrelate") != std::string::npos) { pc_ms = r.mean_ms; pc_err = r.mean_err; }
+    if (r.method.find("ECC") != std::string::npos) {
+      ecc_ms = r.mean_ms;
+      ecc_err = r.mean_err;
+    }
+    if (r.method.find("phaseCorrelate") != std::string::npos) {
+      pc_ms = r.mean_ms;
+      pc_err = r.mean_err;
+    }
   }
-  std::printf("| method | mean error px | max error px | mean time ms | time / ECC | error / ECC | time / phaseCorr | error / phaseCorr | failed |\n"
-              "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf(
+      "| method | mean error px | max error px | mean time ms | time / ECC | error / ECC | time / phaseCorr | error / "
+      "phaseCorr | failed |\n"
+      "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
   for (const auto& r : rows)
-    std::printf("| %s | %.4f | %.4f | %.1f | %.3f | %.2f | %.2f | %.2f | %d |\n", r.method.c_str(), r.mean_err, r.max_err, r.mean_ms,
-                ratio(r.mean_ms, ecc_ms), ratio(r.mean_err, ecc_err), ratio(r.mean_ms, pc_ms), ratio(r.mean_err, pc_err), r.failed);
+    std::printf("| %s | %.4f | %.4f | %.1f | %.3f | %.2f | %.2f | %.2f | %d |\n", r.method.c_str(), r.mean_err,
+                r.max_err, r.mean_ms, ratio(r.mean_ms, ecc_ms), ratio(r.mean_err, ecc_err), ratio(r.mean_ms, pc_ms),
+                ratio(r.mean_err, pc_err), r.failed);
   std::fflush(stdout);
 }
 
@@ -148,13 +171,16 @@ std::vector<NamedMethod> methods(bool with_ecc) {
     return ours(o)(gt, fl);
   };
 
-  std::vector<NamedMethod> m{{"flarerig static check, quick (up 20, 9 tiles of 96 px, level 256, no scene check)", ours(quick)},
-                             {"flarerig static check, fast (up 20, 4 tiles, level 512, no scene check)", ours(fast)},
-                             {"flarerig static check, default (up 100, 16 tiles of 128 px, 192 px above 1024 px frames)", ours(def)},
-                             {"flarerig static check, precise (up 200, 36 tiles)", ours(precise)},
-                             {"flarerig static check, default with 128 px tiles", ours(tiles128)},
-                             {"flarerig static check, the default's settings before this session (band 1 / 4 px, 256 px tiles above 1024 px, level 1024)", ours_before},
-                             {"OpenCV phaseCorrelate + Hanning, full frame", phase_correlate}};
+  std::vector<NamedMethod> m{
+      {"flarerig static check, quick (up 20, 9 tiles of 96 px, level 256, no scene check)", ours(quick)},
+      {"flarerig static check, fast (up 20, 4 tiles, level 512, no scene check)", ours(fast)},
+      {"flarerig static check, default (up 100, 16 tiles of 128 px, 192 px above 1024 px frames)", ours(def)},
+      {"flarerig static check, precise (up 200, 36 tiles)", ours(precise)},
+      {"flarerig static check, default with 128 px tiles", ours(tiles128)},
+      {"flarerig static check, the default's settings before this session (band 1 / 4 px, 256 px tiles above 1024 px, "
+       "level 1024)",
+       ours_before},
+      {"OpenCV phaseCorrelate + Hanning, full frame", phase_correlate}};
   if (with_ecc) m.push_back({"OpenCV findTransformECC (Euclidean), full frame", ecc});
   return m;
 }
@@ -181,8 +207,8 @@ void bench_static(cv::Size size, const std::string& flare_lens, int n_pairs, boo
     truth.push_back(s.pose);
   }
   std::fprintf(stderr, "  rendered %d %dx%d pairs in %.1f s\n", n_pairs, size.width, size.height, ms_since(t0) / 1000);
-  std::printf("\n### Static check, %dx%d, clean GT -> %s lens, %d pairs, sub-pixel shifts in [-0.6, 0.6] px\n\n", size.width,
-              size.height, flare_lens.c_str(), n_pairs);
+  std::printf("\n### Static check, %dx%d, clean GT -> %s lens, %d pairs, sub-pixel shifts in [-0.6, 0.6] px\n\n",
+              size.width, size.height, flare_lens.c_str(), n_pairs);
   std::vector<Row> rows;
   for (const auto& m : methods(with_ecc)) {
     if (!g_static.method_filter.empty() && m.name.find(g_static.method_filter) == std::string::npos) continue;
@@ -200,7 +226,9 @@ void diagnose() {
     s.light_sources = 0;
     s.noise_scale = 0;
     auto p = sim::render_pair(s);
-    std::printf("\n### Fourier-shifted GT (exact shift): estimator alone\n\n| true dx | ours dx | ECC dx |\n|---:|---:|---:|\n");
+    std::printf(
+        "\n### Fourier-shifted GT (exact shift): estimator alone\n\n| true dx | ours dx | ECC dx "
+        "|\n|---:|---:|---:|\n");
     for (double dx : {0.1, 0.2, 0.3, 0.4, 0.7}) {
       cv::Mat b = sim::translate_band_limited(p.gt, dx, 0);
       auto r = check_static(p.gt, b);
@@ -208,7 +236,9 @@ void diagnose() {
       std::printf("| %.2f | %.4f | %.4f |\n", dx, r ? r->dx : -99, e.dx);
     }
   }
-  std::printf("\n### Pixel locking: clean lens, no sources, no noise\n\n| true dx | ours dx | ours dy | ECC dx |\n|---:|---:|---:|---:|\n");
+  std::printf(
+      "\n### Pixel locking: clean lens, no sources, no noise\n\n| true dx | ours dx | ours dy | ECC dx "
+      "|\n|---:|---:|---:|---:|\n");
   for (double dx : {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0}) {
     sim::SimPairSpec s;
     s.flare_lens = "clean";
@@ -220,36 +250,40 @@ void diagnose() {
     auto e = ecc(p.gt, p.flare);
     if (dx == 0) {
       auto self = check_static(p.gt, p.gt);
-      std::printf("| self | %.5f | %.5f | max|gt-flare| %.3g |\n", self->dx, self->dy, cv::norm(p.gt, p.flare, cv::NORM_INF));
+      std::printf("| self | %.5f | %.5f | max|gt-flare| %.3g |\n", self->dx, self->dy,
+                  cv::norm(p.gt, p.flare, cv::NORM_INF));
     }
     std::printf("| %.2f | %.4f | %.4f | %.4f |\n", dx, r ? r->dx : -99, r ? r->dy : -99, e.dx);
   }
-  std::printf("\n### Error budget of the default static check, 512x512, 6 pairs each\n\n| flare lens | sources | ghosts | noise | mean error px | max error px |\n|---|---:|---|---|---:|---:|\n");
+  std::printf(
+      "\n### Error budget of the default static check, 512x512, 6 pairs each\n\n| flare lens | sources | ghosts | "
+      "noise | mean error px | max error px |\n|---|---:|---|---|---:|---:|\n");
   for (const char* lens : {"clean", "oil", "heavy"})
     for (int sources : {0, 4})
       for (bool ghosts : {false, true})
-      for (double noise : {0.0, 1.0}) {
-        if (sources == 0 && ghosts) continue;
-        std::mt19937_64 rng(99);
-        std::uniform_real_distribution<double> sub(-0.6, 0.6);
-        double sum = 0, mx = 0;
-        for (int i = 0; i < 6; ++i) {
-          sim::SimPairSpec s;
-          s.seed = 200 + static_cast<std::uint64_t>(i);
-          s.flare_lens = lens;
-          s.light_sources = sources;
-          s.noise_scale = noise;
-          s.ghosts = ghosts;
-          s.pose = {sub(rng), sub(rng), 0};
-          auto p = sim::render_pair(s);
-          auto r = check_static(p.gt, p.flare);
-          const double e = r ? std::hypot(r->dx - s.pose.dx, r->dy - s.pose.dy) : 99;
-          sum += e;
-          mx = std::max(mx, e);
+        for (double noise : {0.0, 1.0}) {
+          if (sources == 0 && ghosts) continue;
+          std::mt19937_64 rng(99);
+          std::uniform_real_distribution<double> sub(-0.6, 0.6);
+          double sum = 0, mx = 0;
+          for (int i = 0; i < 6; ++i) {
+            sim::SimPairSpec s;
+            s.seed = 200 + static_cast<std::uint64_t>(i);
+            s.flare_lens = lens;
+            s.light_sources = sources;
+            s.noise_scale = noise;
+            s.ghosts = ghosts;
+            s.pose = {sub(rng), sub(rng), 0};
+            auto p = sim::render_pair(s);
+            auto r = check_static(p.gt, p.flare);
+            const double e = r ? std::hypot(r->dx - s.pose.dx, r->dy - s.pose.dy) : 99;
+            sum += e;
+            mx = std::max(mx, e);
+          }
+          std::printf("| %s | %d | %s | %s | %.4f | %.4f |\n", lens, sources, ghosts ? "yes" : "no",
+                      noise > 0 ? "yes" : "no", sum / 6, mx);
+          std::fflush(stdout);
         }
-        std::printf("| %s | %d | %s | %s | %.4f | %.4f |\n", lens, sources, ghosts ? "yes" : "no", noise > 0 ? "yes" : "no", sum / 6, mx);
-        std::fflush(stdout);
-      }
 }
 
 }  // namespace
@@ -265,27 +299,42 @@ int main(int argc, char** argv) {
   bool large_only = false;
   app.add_flag("--large-only", large_only, "Static section: only the 1 MP and 24 MP frames");
   std::vector<std::string> static_sizes;
-  app.add_option("--static-size", static_sizes, "Static section: only these frame sizes, WxH (e.g. 6000x4000), clean GT -> oil");
+  app.add_option("--static-size", static_sizes,
+                 "Static section: only these frame sizes, WxH (e.g. 6000x4000), clean GT -> oil");
   int static_pairs = 0;
-  app.add_option("--static-pairs", static_pairs, "Pairs per --static-size frame (default: 4 up to 1 MP, 2 above)")->check(CLI::Range(1, 200));
-  app.add_option("--methods", g_static.method_filter, "Static section: only the methods whose name contains this (e.g. \"default\")");
-  app.add_option("--pair-cache", flarerig::bench::pair_cache_dir(), "Keep rendered static-section pairs in this directory (float TIFF) and reuse them");
-  app.add_option("--only", only, "Run one section: static | night | render | diagnose | floor | decode | hard | catalog | psf | capture | session | ghosts | fusion | synth | templates | shared-catalog")
-      ->check(CLI::IsMember({"static", "night", "render", "diagnose", "floor", "decode", "catalog", "psf", "capture", "hard", "session", "ghosts", "fusion", "synth", "templates", "shared-catalog"}));
+  app.add_option("--static-pairs", static_pairs, "Pairs per --static-size frame (default: 4 up to 1 MP, 2 above)")
+      ->check(CLI::Range(1, 200));
+  app.add_option("--methods", g_static.method_filter,
+                 "Static section: only the methods whose name contains this (e.g. \"default\")");
+  app.add_option("--pair-cache", flarerig::bench::pair_cache_dir(),
+                 "Keep rendered static-section pairs in this directory (float TIFF) and reuse them");
+  app.add_option("--only", only,
+                 "Run one section: static | night | render | diagnose | floor | decode | hard | catalog | psf | "
+                 "capture | session | ghosts | fusion | synth | templates | shared-catalog")
+      ->check(CLI::IsMember({"static", "night", "render", "diagnose", "floor", "decode", "catalog", "psf", "capture",
+                             "hard", "session", "ghosts", "fusion", "synth", "templates", "shared-catalog"}));
   int rows = 1000000, hard_shifts = 50;
   int night_seeds = 4;
-  app.add_option("--night-seeds", night_seeds, "Scenes per light level, each still, near the limit and moved (--only night)")->check(CLI::Range(1, 100));
+  app.add_option("--night-seeds", night_seeds,
+                 "Scenes per light level, each still, near the limit and moved (--only night)")
+      ->check(CLI::Range(1, 100));
   app.add_option("--hard-shifts", hard_shifts, "Random shifts per hard case (--only hard)")->check(CLI::Range(1, 1000));
   std::string hard_case;
-  app.add_option("--hard-case", hard_case, "Only the hard cases whose name contains this (--only hard), e.g. \"heavy flare\"");
-  app.add_option("--rows", rows, "Flare captures in the synthetic catalogue (--only catalog)")->check(CLI::Range(1000, 10000000));
+  app.add_option("--hard-case", hard_case,
+                 "Only the hard cases whose name contains this (--only hard), e.g. \"heavy flare\"");
+  app.add_option("--rows", rows, "Flare captures in the synthetic catalogue (--only catalog)")
+      ->check(CLI::Range(1000, 10000000));
   int shared_rows = 100000;
-  app.add_option("--shared-rows", shared_rows, "Flare captures in the rig catalogue synced to PostgreSQL (--only shared-catalog)")
+  app.add_option("--shared-rows", shared_rows,
+                 "Flare captures in the rig catalogue synced to PostgreSQL (--only shared-catalog)")
       ->check(CLI::Range(1000, 10000000));
   int threads = 0;
   app.add_option("--threads", threads, "OpenCV threads (default: one per CPU)")->check(CLI::Range(1, 256));
   CLI11_PARSE(app, argc, argv);
-  if (quick) { pairs = std::min(pairs, 3); skip_24mp = true; }
+  if (quick) {
+    pairs = std::min(pairs, 3);
+    skip_24mp = true;
+  }
   cv::setNumThreads(threads > 0 ? threads : cv::getNumberOfCPUs());
   std::printf("## flarerig bench (%d OpenCV threads)\n", cv::getNumThreads());
   for (const auto& text : static_sizes) {
@@ -325,6 +374,7 @@ int main(int argc, char** argv) {
   if (only.empty() || only == "templates") flarerig::bench::template_bench(quick ? 1 : 2);
   if (only.empty() || only == "shared-catalog") flarerig::bench::shared_catalog_bench(quick ? 20000 : shared_rows);
   if (only.empty() || only == "render")
-    flarerig::bench::render_bench(quick ? std::vector<cv::Size>{{1224, 816}} : std::vector<cv::Size>{{1224, 816}, {3000, 2000}, {6000, 4000}});
+    flarerig::bench::render_bench(quick ? std::vector<cv::Size>{{1224, 816}}
+                                        : std::vector<cv::Size>{{1224, 816}, {3000, 2000}, {6000, 4000}});
   return 0;
 }

@@ -14,8 +14,8 @@ namespace {
 
 struct Tally {
   int runs = 0, failed = 0;
-  double ms = 0, ghost_before = 0, ghost_after = 0, residual = 0, worst_residual = 0, outside_before = 0, outside_after = 0, outside_vs_ref = 0,
-         worst_outside_drop = -1e9, unsupported = 0;
+  double ms = 0, ghost_before = 0, ghost_after = 0, residual = 0, worst_residual = 0, outside_before = 0,
+         outside_after = 0, outside_vs_ref = 0, worst_outside_drop = -1e9, unsupported = 0;
 };
 
 std::vector<FusionView> views_of(const sim::SimSequence& s) {
@@ -49,9 +49,10 @@ void add(Tally& t, const sim::SimSequence& s, const MultiviewFusionOptions& o) {
 
 void print_row(const char* what, int views, const char* estimator, const Tally& t) {
   const double n = std::max(1, t.runs);
-  std::printf("| %s | %d | %s | %d%s | %.0f | %.1f | %.1f | %+.3f (worst %.3f) | %.2f | %.2f | %.2f | %.2f | %.3f |\n", what, views, estimator, t.runs,
-              t.failed ? " (+failed)" : "", t.ms / n, t.ghost_before / n, t.ghost_after / n, t.residual / n, t.worst_residual, t.outside_before / n,
-              t.outside_after / n, t.worst_outside_drop, t.outside_vs_ref / n, t.unsupported / n);
+  std::printf("| %s | %d | %s | %d%s | %.0f | %.1f | %.1f | %+.3f (worst %.3f) | %.2f | %.2f | %.2f | %.2f | %.3f |\n",
+              what, views, estimator, t.runs, t.failed ? " (+failed)" : "", t.ms / n, t.ghost_before / n,
+              t.ghost_after / n, t.residual / n, t.worst_residual, t.outside_before / n, t.outside_after / n,
+              t.worst_outside_drop, t.outside_vs_ref / n, t.unsupported / n);
 }
 
 sim::SequenceSpec spec_for(int views, std::uint64_t seed) {
@@ -64,15 +65,23 @@ sim::SequenceSpec spec_for(int views, std::uint64_t seed) {
 }  // namespace
 
 void fusion_bench(int sequences, bool with_large) {
-  std::printf("\n### Ghost-free GT by multi-view fusion (1024x683 sim sequences, 6 sources, 3 ghost specs, decentred centre, 45 px slider step)\n\n");
-  std::printf("PSNR in dB against the noise-free ghost-free truth of the reference (peak 1.0); \"ghost\" = the reference's true ghost discs,\n"
-              "\"outside\" = the rest minus a 10 px band around them and an 8 px frame edge; residual = luminance excess left / excess before.\n\n");
-  std::printf("| frames | V | estimator | sequences | ms/sequence | PSNR ghost before | PSNR ghost after | residual ghost energy | PSNR outside before | "
-              "PSNR outside after | worst outside drop dB | outside fused vs reference | unsupported %% |\n");
+  std::printf(
+      "\n### Ghost-free GT by multi-view fusion (1024x683 sim sequences, 6 sources, 3 ghost specs, decentred centre, "
+      "45 px slider step)\n\n");
+  std::printf(
+      "PSNR in dB against the noise-free ghost-free truth of the reference (peak 1.0); \"ghost\" = the reference's "
+      "true ghost discs,\n"
+      "\"outside\" = the rest minus a 10 px band around them and an 8 px frame edge; residual = luminance excess left "
+      "/ excess before.\n\n");
+  std::printf(
+      "| frames | V | estimator | sequences | ms/sequence | PSNR ghost before | PSNR ghost after | residual ghost "
+      "energy | PSNR outside before | "
+      "PSNR outside after | worst outside drop dB | outside fused vs reference | unsupported %% |\n");
   std::printf("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int views : {3, 5, 9}) {
     std::vector<sim::SimSequence> seqs;
-    for (int i = 0; i < sequences; ++i) seqs.push_back(sim::render_sequence(spec_for(views, static_cast<std::uint64_t>(200 + i))));
+    for (int i = 0; i < sequences; ++i)
+      seqs.push_back(sim::render_sequence(spec_for(views, static_cast<std::uint64_t>(200 + i))));
     for (FusionEstimator e : {FusionEstimator::Median, FusionEstimator::TrimmedMean}) {
       MultiviewFusionOptions o;
       o.estimator = e;
@@ -103,7 +112,8 @@ void fusion_bench(int sequences, bool with_large) {
       o.registration.max_layers = layers;
       Tally t;
       for (const auto& s : seqs) add(t, s, o);
-      print_row(layers == 1 ? "1024x683 near facades, one homography" : "1024x683 near facades, --layers auto", 5, "median", t);
+      print_row(layers == 1 ? "1024x683 near facades, one homography" : "1024x683 near facades, --layers auto", 5,
+                "median", t);
     }
   }
   if (!with_large) return;

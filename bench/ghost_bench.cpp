@@ -56,13 +56,16 @@ void score(const Frame& f, const GhostAnalysis& a, double scale, Tally& t) {
   std::vector<int> detected_of(f.world.sources.size(), -1);
   for (size_t i = 0; i < f.world.sources.size(); ++i)
     for (size_t d = 0; d < a.sources.size(); ++d)
-      if (std::hypot(a.sources[d].x_px / scale - f.world.sources[i].x, a.sources[d].y_px / scale - f.world.sources[i].y) < 3) detected_of[i] = static_cast<int>(d);
+      if (std::hypot(a.sources[d].x_px / scale - f.world.sources[i].x,
+                     a.sources[d].y_px / scale - f.world.sources[i].y) < 3)
+        detected_of[i] = static_cast<int>(d);
   for (const auto& truth : sim::ghost_truth(f.world)) {
     if (!truth.visible || truth.radiance < 0.003) continue;
     ++t.known;
     for (const auto& g : a.fit.ghosts) {
       const auto& c = a.candidates[static_cast<size_t>(g.candidate)];
-      if (std::hypot(c.x_px / scale - truth.at.x, c.y_px / scale - truth.at.y) > std::max(3.0, 0.3 * truth.radius_px)) continue;
+      if (std::hypot(c.x_px / scale - truth.at.x, c.y_px / scale - truth.at.y) > std::max(3.0, 0.3 * truth.radius_px))
+        continue;
       if (g.source != detected_of[static_cast<size_t>(truth.source)]) continue;
       ++t.found;
       t.worst_line = std::max(t.worst_line, g.line_distance_px / scale);
@@ -74,15 +77,19 @@ void score(const Frame& f, const GhostAnalysis& a, double scale, Tally& t) {
 
 void print_row(const char* what, const Tally& t) {
   std::printf("| %s | %d | %d/%d = %.1f %% | %.2f | %.2f | %d/%d | %.2f | %.0f |\n", what, t.frames, t.found, t.known,
-              t.known ? 100.0 * t.found / t.known : 0.0, t.found ? t.sum_line / t.found : 0.0, t.worst_line, t.centred, t.frames,
-              t.worst_centre, t.frames ? t.ms / t.frames : 0.0);
+              t.known ? 100.0 * t.found / t.known : 0.0, t.found ? t.sum_line / t.found : 0.0, t.worst_line, t.centred,
+              t.frames, t.worst_centre, t.frames ? t.ms / t.frames : 0.0);
 }
 
 }  // namespace
 
 void ghost_bench(int frames, bool with_24mp) {
-  std::printf("\n### Ghost analysis on decentred sim frames (1024x683, 6 sources, 3 ghost specs; known = visible, >= 0.3 %% of white)\n\n");
-  std::printf("| input | frames | recall | mean line px | worst line px | centre fitted | worst centre error px | ms/frame |\n|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "\n### Ghost analysis on decentred sim frames (1024x683, 6 sources, 3 ghost specs; known = visible, >= 0.3 %% of "
+      "white)\n\n");
+  std::printf(
+      "| input | frames | recall | mean line px | worst line px | centre fitted | worst centre error px | ms/frame "
+      "|\n|---|---|---|---|---|---|---|---|\n");
   std::mt19937_64 rng(15);
   std::uniform_real_distribution<double> offset(-45, 45);
   Tally image, pair;

@@ -53,16 +53,19 @@ std::string ratio(int a, int b) {
 }
 
 void print_header(const char* first) {
-  std::printf("| input | %s | frames | recall >= 1 %% | recall 0.3-1 %% | precision | centre a point | median / worst centre error px | median sigma px | error <= 3 sigma | weak | ms/frame |\n",
-              first);
+  std::printf(
+      "| input | %s | frames | recall >= 1 %% | recall 0.3-1 %% | precision | centre a point | median / worst centre "
+      "error px | median sigma px | error <= 3 sigma | weak | ms/frame |\n",
+      first);
   std::printf("|---|---|---:|---|---|---|---:|---|---:|---:|---:|---:|\n");
 }
 
 void print_row(const std::string& input, const std::string& what, const Tally& t) {
   const double worst = t.errors.empty() ? NAN : *std::max_element(t.errors.begin(), t.errors.end());
-  std::printf("| %s | %s | %d | %s | %s | %s | %d | %.2f / %.2f | %.2f | %d/%d | %d | %.0f |\n", input.c_str(), what.c_str(), t.frames,
-              ratio(t.fb, t.kb).c_str(), ratio(t.ff, t.kf).c_str(), ratio(t.correct, t.reported).c_str(), t.points, median(t.errors), worst,
-              median(t.sigmas), t.within_3_sigma, t.points, t.weak, t.frames ? t.ms / t.frames : 0.0);
+  std::printf("| %s | %s | %d | %s | %s | %s | %d | %.2f / %.2f | %.2f | %d/%d | %d | %.0f |\n", input.c_str(),
+              what.c_str(), t.frames, ratio(t.fb, t.kb).c_str(), ratio(t.ff, t.kf).c_str(),
+              ratio(t.correct, t.reported).c_str(), t.points, median(t.errors), worst, median(t.sigmas),
+              t.within_3_sigma, t.points, t.weak, t.frames ? t.ms / t.frames : 0.0);
 }
 
 }  // namespace
@@ -73,7 +76,12 @@ void ghost_scene_bench(int frames_per_cell) {
     int sources;
     bool collinear;
   };
-  const Config configs[] = {{"1", 1, false}, {"2", 2, false}, {"2 near-collinear", 2, true}, {"3", 3, false}, {"4 (2 near-collinear)", 4, true}, {"6", 6, false}};
+  const Config configs[] = {{"1", 1, false},
+                            {"2", 2, false},
+                            {"2 near-collinear", 2, true},
+                            {"3", 3, false},
+                            {"4 (2 near-collinear)", 4, true},
+                            {"6", 6, false}};
   const double levels[] = {0.003, 0.01, 0.03, 0.1};
   for (const char* generator : {"sim", "independent"}) {
     const bool sim = std::string(generator) == "sim";
@@ -83,7 +91,8 @@ void ghost_scene_bench(int frames_per_cell) {
       for (double level : levels)
         for (int rep = 0; rep < frames_per_cell; ++rep) {
           ++seed;
-          const cv::Point2d decentre(static_cast<double>(seed * 37 % 70) - 35, static_cast<double>(seed * 53 % 50) - 25);
+          const cv::Point2d decentre(static_cast<double>(seed * 37 % 70) - 35,
+                                     static_cast<double>(seed * 53 % 50) - 25);
           testing::KnownFrame f;
           if (sim) {
             testing::SimGhostSceneSpec spec;
@@ -94,7 +103,8 @@ void ghost_scene_bench(int frames_per_cell) {
             spec.decentre = decentre;
             f = testing::make_sim_ghost_scene(spec);
           } else {
-            f = testing::known_frame_of(independent::make_ghost_frame(testing::independent_spec(seed, cfg.sources, cfg.collinear, level, decentre)));
+            f = testing::known_frame_of(independent::make_ghost_frame(
+                testing::independent_spec(seed, cfg.sources, cfg.collinear, level, decentre)));
           }
           char lv[32];
           std::snprintf(lv, sizeof lv, "%.1f %%", 100 * level);
@@ -110,10 +120,16 @@ void ghost_scene_bench(int frames_per_cell) {
           }
         }
     if (sim)
-      std::printf("\n### #28: the joint model on whole textured night frames of the sim (1024x683 city scene, windows 25-90 %% of white, 3 ghost families, centre decentred by up to 35 px; %d frame(s) per sources x level cell, levels 0.3 / 1 / 3 / 10 %% of white = each family's mean luminance over its disc)\n\n",
-                  frames_per_cell);
+      std::printf(
+          "\n### #28: the joint model on whole textured night frames of the sim (1024x683 city scene, windows 25-90 %% "
+          "of white, 3 ghost families, centre decentred by up to 35 px; %d frame(s) per sources x level cell, levels "
+          "0.3 / 1 / 3 / 10 %% of white = each family's mean luminance over its disc)\n\n",
+          frames_per_cell);
     else
-      std::printf("\n### #28: the same on the independent generator's frames (tests/support/independent_frames.h: its own city, sensor, flare; ratios 0.35 / 0.8 / 1.4, polygonal tinted ghosts; level = the ghosts' peak in the brightest channel)\n\n");
+      std::printf(
+          "\n### #28: the same on the independent generator's frames (tests/support/independent_frames.h: its own "
+          "city, sensor, flare; ratios 0.35 / 0.8 / 1.4, polygonal tinted ghosts; level = the ghosts' peak in the "
+          "brightest channel)\n\n");
     print_header("sources");
     for (const char* input : {"pair", "single frame"})
       for (const auto& cfg : configs) print_row(input, cfg.name, by_config[std::string(input) + "|" + cfg.name]);
@@ -155,21 +171,29 @@ void ghost_flow_bench() {
     const cv::Mat image = sim::expose(sim::render_splat(w, psf, {}), es, {}, 700 + v);
     const cv::Mat ghost_free = sim::expose(sim::render_splat(bare, psf, {}), es, {}, 800 + v);
     View view;
-    for (const auto& s : w.sources) view.truth_sources.push_back(cv::Point2d{s.x, s.y} + sim::parallax_px(w, s.depth_m));
+    for (const auto& s : w.sources)
+      view.truth_sources.push_back(cv::Point2d{s.x, s.y} + sim::parallax_px(w, s.depth_m));
     auto a = analyze_ghosts_pair(ghost_free, image);
     if (!a) return;
     view.a = *a;
     seq.push_back(std::move(view));
   }
   auto truth_of = [&](const View& v, int detected) {
-    const cv::Point2d p(v.a.sources[static_cast<size_t>(detected)].x_px, v.a.sources[static_cast<size_t>(detected)].y_px);
+    const cv::Point2d p(v.a.sources[static_cast<size_t>(detected)].x_px,
+                        v.a.sources[static_cast<size_t>(detected)].y_px);
     for (size_t i = 0; i < v.truth_sources.size(); ++i)
       if (cv::norm(v.truth_sources[i] - p) < 4) return static_cast<int>(i);
     return -1;
   };
-  std::printf("\n### #28 part 5: ghost flow (Fig. 7b) measured by `ghosts analyze --pair` on a 5-view slider sequence (1024x683, 40 mm steps, lamps at 6 m and a skyline at 300 m)\n\n");
-  std::printf("Each ghost's displacement from view 0 against -k x its source's (both as the analysis found them; k the family's fitted ratio in that view).\n\n");
-  std::printf("| view | slider mm | source (depth) | family k | source dx px | ghost dx px | -k x source dx | ghost dy px | -k x source dy | miss px |\n|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf(
+      "\n### #28 part 5: ghost flow (Fig. 7b) measured by `ghosts analyze --pair` on a 5-view slider sequence "
+      "(1024x683, 40 mm steps, lamps at 6 m and a skyline at 300 m)\n\n");
+  std::printf(
+      "Each ghost's displacement from view 0 against -k x its source's (both as the analysis found them; k the "
+      "family's fitted ratio in that view).\n\n");
+  std::printf(
+      "| view | slider mm | source (depth) | family k | source dx px | ghost dx px | -k x source dx | ghost dy px | -k "
+      "x source dy | miss px |\n|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
   double far_sq = 0, near_sq = 0;
   int far_n = 0, near_n = 0;
   for (int v = 1; v < views; ++v) {
@@ -181,7 +205,8 @@ void ghost_flow_bench() {
       const double k = vv.a.fit.families[static_cast<size_t>(g.family)].k;
       for (const auto& g0 : v0.a.fit.ghosts) {
         if (g0.family < 0 || truth_of(v0, g0.source) != ts) continue;
-        if (std::abs(v0.a.fit.families[static_cast<size_t>(g0.family)].k - k) > 0.05 * std::max(0.2, std::abs(k))) continue;
+        if (std::abs(v0.a.fit.families[static_cast<size_t>(g0.family)].k - k) > 0.05 * std::max(0.2, std::abs(k)))
+          continue;
         const auto& c = vv.a.candidates[static_cast<size_t>(g.candidate)];
         const auto& c0 = v0.a.candidates[static_cast<size_t>(g0.candidate)];
         const auto& s = vv.a.sources[static_cast<size_t>(g.source)];
@@ -191,8 +216,8 @@ void ghost_flow_bench() {
         const double depth = world.sources[static_cast<size_t>(ts)].depth_m;
         if (depth < 100) {
           near_sq += miss * miss, ++near_n;
-          std::printf("| %d | %.0f | %d (%.0f m) | %+.3f | %+.2f | %+.2f | %+.2f | %+.2f | %+.2f | %.2f |\n", v, v * step_mm, ts, depth, k, ds.x, dg.x, -k * ds.x, dg.y,
-                      -k * ds.y, miss);
+          std::printf("| %d | %.0f | %d (%.0f m) | %+.3f | %+.2f | %+.2f | %+.2f | %+.2f | %+.2f | %.2f |\n", v,
+                      v * step_mm, ts, depth, k, ds.x, dg.x, -k * ds.x, dg.y, -k * ds.y, miss);
         } else {
           far_sq += miss * miss, ++far_n;
         }
@@ -200,8 +225,10 @@ void ghost_flow_bench() {
       }
     }
   }
-  std::printf("\nNear lamps (6 m): %d ghost displacements, rms miss %.2f px. Skyline sources (300 m, 0.13 px per view): %d, rms miss %.2f px.\n", near_n,
-              near_n ? std::sqrt(near_sq / near_n) : 0.0, far_n, far_n ? std::sqrt(far_sq / far_n) : 0.0);
+  std::printf(
+      "\nNear lamps (6 m): %d ghost displacements, rms miss %.2f px. Skyline sources (300 m, 0.13 px per view): %d, "
+      "rms miss %.2f px.\n",
+      near_n, near_n ? std::sqrt(near_sq / near_n) : 0.0, far_n, far_n ? std::sqrt(far_sq / far_n) : 0.0);
 }
 
 }  // namespace flarerig::bench

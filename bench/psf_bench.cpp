@@ -26,7 +26,10 @@ void psf_bench() {
   const sim::PsfSet psf = sim::make_psf_set(lens, {});
   const auto dir = std::filesystem::temp_directory_path() / fmt::format("flarerig-psfbench-{}", ::getpid());
   std::filesystem::create_directories(dir);
-  struct Pos { cv::Point2d at; std::vector<std::pair<std::filesystem::path, double>> files; };
+  struct Pos {
+    cv::Point2d at;
+    std::vector<std::pair<std::filesystem::path, double>> files;
+  };
   std::vector<Pos> field;
   for (int j = 0; j < gy; ++j)
     for (int i = 0; i < gx; ++i) {
@@ -73,7 +76,8 @@ void psf_bench() {
   double ref_ms = 0;
   const auto ref = run(100, max_stops, &ref_ms);
   std::printf("\n### PSF similarity analysis, 5x3 field, oil lens, 1024x683 (reference: radius 100 px, 5 stops)\n\n");
-  std::printf("| crop radius px | HDR stops | analysis ms (15 points) | mean |log-NCC - reference| |\n|---:|---:|---:|---:|\n");
+  std::printf(
+      "| crop radius px | HDR stops | analysis ms (15 points) | mean |log-NCC - reference| |\n|---:|---:|---:|---:|\n");
   for (int radius : {30, 60, 100})
     for (int stops : {2, 3, 5}) {
       double ms = 0;
@@ -82,7 +86,10 @@ void psf_bench() {
       for (size_t i = 0; i < v.size(); ++i) err += std::abs(v[i] - ref[i]);
       std::printf("| %d | %d | %.0f | %.4f |\n", radius, stops, ms, err / static_cast<double>(v.size()));
     }
-  std::printf("\n| whole run (75 frames) | ms |\n|---|---:|\n| decode the frames only | %.0f |\n| analysis after decoding (radius 60, 5 stops) | ", decode_ms);
+  std::printf(
+      "\n| whole run (75 frames) | ms |\n|---|---:|\n| decode the frames only | %.0f |\n| analysis after decoding "
+      "(radius 60, 5 stops) | ",
+      decode_ms);
   double ms = 0;
   run(60, max_stops, &ms);
   std::printf("%.0f |\n| whole run (decode + analysis) / decode only | %.2f |\n", ms, (decode_ms + ms) / decode_ms);

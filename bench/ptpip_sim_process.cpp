@@ -18,8 +18,8 @@ PtpIpSimProcess::~PtpIpSimProcess() {
   }
 }
 
-bool start_ptpip_sim(PtpIpSimProcess& sim, const std::string& size, const std::string& format, const std::filesystem::path& dir,
-                     const std::vector<std::string>& extra) {
+bool start_ptpip_sim(PtpIpSimProcess& sim, const std::string& size, const std::string& format,
+                     const std::filesystem::path& dir, const std::vector<std::string>& extra) {
   namespace fs = std::filesystem;
   const fs::path exe = fs::read_symlink("/proc/self/exe").parent_path() / "flarerig-ptpip-camera";
   const fs::path out = dir / "sim.out";

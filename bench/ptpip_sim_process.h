@@ -18,7 +18,7 @@ struct PtpIpSimProcess {
 };
 
 // --size SIZE --format FORMAT --fixed-frame, plus `extra` arguments; false when it did not come up.
-bool start_ptpip_sim(PtpIpSimProcess& sim, const std::string& size, const std::string& format, const std::filesystem::path& dir,
-                     const std::vector<std::string>& extra = {});
+bool start_ptpip_sim(PtpIpSimProcess& sim, const std::string& size, const std::string& format,
+                     const std::filesystem::path& dir, const std::vector<std::string>& extra = {});
 
 }  // namespace flarerig::bench

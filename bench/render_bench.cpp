@@ -17,7 +17,9 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-double rel_l1(const cv::Mat& a, const cv::Mat& ref) { return cv::norm(a, ref, cv::NORM_L1) / cv::norm(ref, cv::NORM_L1); }
+double rel_l1(const cv::Mat& a, const cv::Mat& ref) {
+  return cv::norm(a, ref, cv::NORM_L1) / cv::norm(ref, cv::NORM_L1);
+}
 
 template <typename F>
 double best_ms(int runs, cv::Mat& out, F render) {
@@ -42,7 +44,9 @@ void render_bench(const std::vector<cv::Size>& sizes) {
   const PsfCase psfs[] = {{"narrow (oil, 256 px support)", "oil", 256}, {"wide (heavy, 512 px support)", "heavy", 512}};
   const int source_counts[] = {6, 50};
   std::printf("\n### Sim rendering: splat vs full-frame FFT reference (%d OpenCV threads)\n\n", cv::getNumThreads());
-  std::printf("| frame | PSF | sources | splat ms | FFT ms | FFT / splat | relative L1 |\n|---|---|---:|---:|---:|---:|---:|\n");
+  std::printf(
+      "| frame | PSF | sources | splat ms | FFT ms | FFT / splat | relative L1 "
+      "|\n|---|---|---:|---:|---:|---:|---:|\n");
   for (const cv::Size size : sizes) {
     // One world per size; the 6-source world is the first 6 of the 50 (make_night_scene draws the
     // sources after the background, so it is the world make_night_scene would give for 6).
@@ -63,8 +67,8 @@ void render_bench(const std::vector<cv::Size>& sizes) {
         cv::Mat ref, fast;
         const double ref_ms = best_ms(2, ref, [&] { return sim::render_reference(world, psf, {}); });
         const double fast_ms = best_ms(3, fast, [&] { return sim::render_splat(world, psf, {}); });
-        std::printf("| %dx%d | %s | %d | %.0f | %.0f | %.1f | %.2e |\n", size.width, size.height, pc.name, n, fast_ms, ref_ms, ref_ms / fast_ms,
-                    rel_l1(fast, ref));
+        std::printf("| %dx%d | %s | %d | %.0f | %.0f | %.1f | %.2e |\n", size.width, size.height, pc.name, n, fast_ms,
+                    ref_ms, ref_ms / fast_ms, rel_l1(fast, ref));
         std::fflush(stdout);
       }
     }

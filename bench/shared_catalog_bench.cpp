@@ -60,11 +60,12 @@ std::int64_t generate(Catalog& cat, int flare_rows, std::mt19937_64& rng) {
           f.seq = k;
           f.path = fmt::format("sessions/s0001/scene-{:05d}/flare-d{:02d}-{:02d}.png", scene_idx, d + 1, k + 1);
           auto id = cat.insert_capture(f);
-          const double dx = shift(rng) * (u(rng) < 0.5 ? -1 : 1) * (u(rng) < 0.02 ? 60 : 1), dy = shift(rng) * (u(rng) < 0.5 ? -1 : 1);
+          const double dx = shift(rng) * (u(rng) < 0.5 ? -1 : 1) * (u(rng) < 0.02 ? 60 : 1),
+                       dy = shift(rng) * (u(rng) < 0.5 ? -1 : 1);
           const double conf = std::clamp(0.9 - 0.3 * u(rng) * u(rng) - 0.05 * std::hypot(dx, dy), 0.0, 1.0);
           const bool ok = std::hypot(dx, dy) <= 0.25 && conf >= 0.3;
-          (void)cat.insert_pair({*gt_id, *id, dx, dy, 0.0, conf, false, true, ok ? "accepted" : "rejected", ok ? "" : "camera moved",
-                                 "2026-01-01T00:00:00Z"});
+          (void)cat.insert_pair({*gt_id, *id, dx, dy, 0.0, conf, false, true, ok ? "accepted" : "rejected",
+                                 ok ? "" : "camera moved", "2026-01-01T00:00:00Z"});
         }
       }
     }
@@ -73,7 +74,10 @@ std::int64_t generate(Catalog& cat, int flare_rows, std::mt19937_64& rng) {
   return captures;
 }
 
-struct Percentiles { double p50 = 0, p95 = 0; size_t rows = 0; };
+struct Percentiles {
+  double p50 = 0, p95 = 0;
+  size_t rows = 0;
+};
 
 template <typename F>
 Percentiles time_query(F run) {
@@ -93,7 +97,9 @@ Percentiles time_query(F run) {
 void shared_catalog_bench(int flare_rows) {
   const fs::path dir = fs::temp_directory_path() / fmt::format("flarerig-sharedbench-{}", ::getpid());
   fs::remove_all(dir);
-  std::printf("\n### Shared catalogue (PostgreSQL 15) beside SQLite: %d flare captures (+ GTs, pairs, light sources)\n\n", flare_rows);
+  std::printf(
+      "\n### Shared catalogue (PostgreSQL 15) beside SQLite: %d flare captures (+ GTs, pairs, light sources)\n\n",
+      flare_rows);
   std::mt19937_64 rng(42);
   std::int64_t captures = 0;
   double sqlite_s = 0;
@@ -151,43 +157,85 @@ void shared_catalog_bench(int flare_rows) {
   }
 
   std::printf("| write path | captures | rows | s | captures/s | rows/s |\n|---|---:|---:|---:|---:|---:|\n");
-  std::printf("| SQLite: flarerig Catalog API (scene, degradation, GT + light sources, capture + pair rows), 10k-row transactions | %lld | | %.2f | %.0f | |\n",
-              static_cast<long long>(captures), sqlite_s, static_cast<double>(captures) / sqlite_s);
-  std::printf("| PostgreSQL: `catalog sync` of that catalogue (2000-id JSON batches, one transaction each, fsync on) | %lld | %lld | %.2f | %.0f | %.0f |\n",
-              static_cast<long long>(report->captures_written), static_cast<long long>(report->rows_written), sync_s,
-              static_cast<double>(report->captures_written) / sync_s, static_cast<double>(report->rows_written) / sync_s);
-  std::printf("| PostgreSQL: the same sync again (nothing to write: every row read, resume marks at the end) | 0 | %lld | %.2f | | |\n",
-              static_cast<long long>(again ? again->rows_written : -1), again_s);
+  std::printf(
+      "| SQLite: flarerig Catalog API (scene, degradation, GT + light sources, capture + pair rows), 10k-row "
+      "transactions | %lld | | %.2f | %.0f | |\n",
+      static_cast<long long>(captures), sqlite_s, static_cast<double>(captures) / sqlite_s);
+  std::printf(
+      "| PostgreSQL: `catalog sync` of that catalogue (2000-id JSON batches, one transaction each, fsync on) | %lld | "
+      "%lld | %.2f | %.0f | %.0f |\n",
+      static_cast<long long>(report->captures_written), static_cast<long long>(report->rows_written), sync_s,
+      static_cast<double>(report->captures_written) / sync_s, static_cast<double>(report->rows_written) / sync_s);
+  std::printf(
+      "| PostgreSQL: the same sync again (nothing to write: every row read, resume marks at the end) | 0 | %lld | %.2f "
+      "| | |\n",
+      static_cast<long long>(again ? again->rows_written : -1), again_s);
   if (direct)
-    std::printf("| PostgreSQL: flarerig Catalog API on a rig's catalogue on the server (`--catalog`: rig views), 10k-row transactions, fsync on | %lld | | %.2f | %.0f | |\n",
-                static_cast<long long>(direct_captures), direct_s, static_cast<double>(direct_captures) / direct_s);
+    std::printf(
+        "| PostgreSQL: flarerig Catalog API on a rig's catalogue on the server (`--catalog`: rig views), 10k-row "
+        "transactions, fsync on | %lld | | %.2f | %.0f | |\n",
+        static_cast<long long>(direct_captures), direct_s, static_cast<double>(direct_captures) / direct_s);
   std::printf("\n");
 
-  struct Q { const char* name; PairFilter f; };
+  struct Q {
+    const char* name;
+    PairFilter f;
+  };
   std::vector<Q> qs;
   PairFilter f;
-  f.degradation = "oil"; f.max_shift_px = 0.1; f.limit = 100;
+  f.degradation = "oil";
+  f.max_shift_px = 0.1;
+  f.limit = 100;
   qs.push_back({"oil, |shift| <= 0.1, limit 100", f});
-  f = {}; f.min_confidence = 0.85; f.sort = "confidence"; f.descending = true; f.limit = 50;
+  f = {};
+  f.min_confidence = 0.85;
+  f.sort = "confidence";
+  f.descending = true;
+  f.limit = 50;
   qs.push_back({"confidence >= 0.85, sorted by confidence desc, limit 50", f});
-  f = {}; f.verdict = "rejected"; f.limit = 100;
+  f = {};
+  f.verdict = "rejected";
+  f.limit = 100;
   qs.push_back({"rejected, limit 100", f});
-  f = {}; f.since = "2026-03-01"; f.until = "2026-03-02"; f.min_light_sources = 6; f.limit = 100;
+  f = {};
+  f.since = "2026-03-01";
+  f.until = "2026-03-02";
+  f.min_light_sources = 6;
+  f.limit = 100;
   qs.push_back({"one day, >= 6 light sources, limit 100", f});
-  f = {}; f.degradation = "oil"; f.since = "2026-12-01"; f.until = "2027-01-01"; f.min_light_sources = 6;
+  f = {};
+  f.degradation = "oil";
+  f.since = "2026-12-01";
+  f.until = "2027-01-01";
+  f.min_light_sources = 6;
   qs.push_back({"accepted oil, >= 6 light sources, this month (no limit)", f});
-  f = {}; f.degradation = "dust"; f.limit = 1000; f.sort = "shift";
+  f = {};
+  f.degradation = "dust";
+  f.limit = 1000;
+  f.sort = "shift";
   qs.push_back({"dust, sorted by shift, limit 1000", f});
-  std::printf("| filtered pair query | rows | SQLite p50 ms | SQLite p95 ms | PostgreSQL shared p50 ms | PostgreSQL shared p95 ms |"
-              " PostgreSQL rig p50 ms | PostgreSQL rig p95 ms |\n|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf(
+      "| filtered pair query | rows | SQLite p50 ms | SQLite p95 ms | PostgreSQL shared p50 ms | PostgreSQL shared p95 "
+      "ms |"
+      " PostgreSQL rig p50 ms | PostgreSQL rig p95 ms |\n|---|---:|---:|---:|---:|---:|---:|---:|\n");
   for (auto& q : qs) {
-    auto lite = time_query([&] { auto r = query_pairs(local, q.f); return r ? r->rows.size() : 0; });
-    auto pg = time_query([&] { auto r = shared::query_shared_pairs(*shared, q.f); return r ? r->rows.size() : 0; });
+    auto lite = time_query([&] {
+      auto r = query_pairs(local, q.f);
+      return r ? r->rows.size() : 0;
+    });
+    auto pg = time_query([&] {
+      auto r = shared::query_shared_pairs(*shared, q.f);
+      return r ? r->rows.size() : 0;
+    });
     Percentiles rig;
-    if (direct) rig = time_query([&] { auto r = query_pairs(*direct, q.f); return r ? r->rows.size() : 0; });
+    if (direct)
+      rig = time_query([&] {
+        auto r = query_pairs(*direct, q.f);
+        return r ? r->rows.size() : 0;
+      });
     const bool same = lite.rows == pg.rows && (!direct || lite.rows == rig.rows);
-    std::printf("| %s | %zu%s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n", q.name, lite.rows, same ? "" : " (PostgreSQL: different!)",
-                lite.p50, lite.p95, pg.p50, pg.p95, rig.p50, rig.p95);
+    std::printf("| %s | %zu%s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n", q.name, lite.rows,
+                same ? "" : " (PostgreSQL: different!)", lite.p50, lite.p95, pg.p50, pg.p95, rig.p50, rig.p95);
     std::fflush(stdout);
   }
   fs::remove_all(dir);

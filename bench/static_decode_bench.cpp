@@ -47,7 +47,10 @@ void static_decode_bench(int pairs) {
   std::filesystem::create_directories(dir);
   std::mt19937_64 rng(1234);  // the static section's 24 MP pairs
   std::uniform_real_distribution<double> sub(-0.6, 0.6);
-  struct Files { std::filesystem::path gt, flare; sim::Pose truth; };
+  struct Files {
+    std::filesystem::path gt, flare;
+    sim::Pose truth;
+  };
   std::vector<Files> files;
   for (int i = 0; i < pairs; ++i) {
     sim::SimPairSpec s;
@@ -61,10 +64,17 @@ void static_decode_bench(int pairs) {
     write_jpeg(f.flare, p.flare);
     files.push_back(f);
   }
-  std::printf("\n### The static check on a reduced decode, 6000x4000 JPEG (sRGB, quality 95), clean GT -> oil, %d pairs\n\n", pairs);
-  std::printf("| decode | decoded size | decode ms (both frames) | check ms | decode + check ms | mean error px (full-resolution px) | max error px | failed |\n"
-              "|---|---|---:|---:|---:|---:|---:|---:|\n");
-  struct Option { const char* name; DecodeOptions o; };
+  std::printf(
+      "\n### The static check on a reduced decode, 6000x4000 JPEG (sRGB, quality 95), clean GT -> oil, %d pairs\n\n",
+      pairs);
+  std::printf(
+      "| decode | decoded size | decode ms (both frames) | check ms | decode + check ms | mean error px "
+      "(full-resolution px) | max error px | failed |\n"
+      "|---|---|---:|---:|---:|---:|---:|---:|\n");
+  struct Option {
+    const char* name;
+    DecodeOptions o;
+  };
   const Option options[] = {{"full, colour (load_linear_image)", {1, false}},
                             {"full, luminance only (load_for_static_check)", {1, true}},
                             {"1/2 (DCT scaling), luminance", {2, true}},
@@ -78,20 +88,26 @@ void static_decode_bench(int pairs) {
       auto gt = load_linear_image(f.gt, opt.o);
       auto fl = load_linear_image(f.flare, opt.o);
       decode_ms += ms_since(t0);
-      if (!gt || !fl) { ++failed; continue; }
+      if (!gt || !fl) {
+        ++failed;
+        continue;
+      }
       decoded = gt->image.linear.size();
       t0 = Clock::now();
       auto r = check_static_at_reduction(gt->image.linear, fl->image.linear, gt->reduce);
       check_ms += ms_since(t0);
-      if (!r) { ++failed; continue; }
+      if (!r) {
+        ++failed;
+        continue;
+      }
       const double e = std::hypot(r->dx - f.truth.dx, r->dy - f.truth.dy);
       sum += e;
       mx = std::max(mx, e);
       ++n;
     }
     const double k = static_cast<double>(files.size());
-    std::printf("| %s | %dx%d | %.0f | %.0f | %.0f | %.4f | %.4f | %d |\n", opt.name, decoded.width, decoded.height, decode_ms / k,
-                check_ms / k, (decode_ms + check_ms) / k, n ? sum / n : 0.0, mx, failed);
+    std::printf("| %s | %dx%d | %.0f | %.0f | %.0f | %.4f | %.4f | %d |\n", opt.name, decoded.width, decoded.height,
+                decode_ms / k, check_ms / k, (decode_ms + check_ms) / k, n ? sum / n : 0.0, mx, failed);
     std::fflush(stdout);
   }
   std::filesystem::remove_all(dir);

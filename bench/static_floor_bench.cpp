@@ -60,14 +60,18 @@ cv::Point2d phase_slope(const cv::Mat& psf, const cv::Mat& ref, double lo, doubl
   double sxx = 0, sxy = 0, syy = 0, bx = 0, by = 0;
   for (int v = 0; v < n; ++v)
     for (int u = 0; u < n; ++u) {
-      const double ku = (u < n / 2 ? u : u - n) / static_cast<double>(n), kv = (v < n / 2 ? v : v - n) / static_cast<double>(n);
+      const double ku = (u < n / 2 ? u : u - n) / static_cast<double>(n),
+                   kv = (v < n / 2 ? v : v - n) / static_cast<double>(n);
       const double k = std::hypot(ku, kv);
       if (k == 0 || k < lo || k >= hi) continue;
       const cv::Vec2d c = cross.at<cv::Vec2d>(v, u);
       const double w = std::hypot(c[0], c[1]) * k * k;
       const double phase = std::atan2(c[1], c[0]);  // = -2 pi (ku sx + kv sy)
-      sxx += w * ku * ku; sxy += w * ku * kv; syy += w * kv * kv;
-      bx += w * ku * phase; by += w * kv * phase;
+      sxx += w * ku * ku;
+      sxy += w * ku * kv;
+      syy += w * kv * kv;
+      bx += w * ku * phase;
+      by += w * kv * phase;
     }
   const double det = sxx * syy - sxy * sxy;
   if (!(std::abs(det) > 0)) return {0, 0};
@@ -80,11 +84,18 @@ std::string vec(cv::Point2d p) { return fmt::format("{:+.4f}, {:+.4f}", p.x, p.y
 
 void static_floor_bench() {
   const StaticCheckOptions o;
-  std::printf("\n### The lens-change floor: clean GT -> oil, default check, error vectors (estimate - truth) and the oil PSF's own displacement, px\n\n");
-  std::printf("| frame | pair | check error, full pair | check error, same scene: no motion, noise, sources, ghosts | PSF centroid shift | "
-              "PSF phase slope, |k| < 0.03 | 0.03-0.08 | 0.08-0.15 | 0.15-0.25 (the sim's registration band) |\n"
-              "|---|---:|---|---|---|---|---|---|---|\n");
-  struct Frame { cv::Size size; int pairs; };
+  std::printf(
+      "\n### The lens-change floor: clean GT -> oil, default check, error vectors (estimate - truth) and the oil PSF's "
+      "own displacement, px\n\n");
+  std::printf(
+      "| frame | pair | check error, full pair | check error, same scene: no motion, noise, sources, ghosts | PSF "
+      "centroid shift | "
+      "PSF phase slope, |k| < 0.03 | 0.03-0.08 | 0.08-0.15 | 0.15-0.25 (the sim's registration band) |\n"
+      "|---|---:|---|---|---|---|---|---|---|\n");
+  struct Frame {
+    cv::Size size;
+    int pairs;
+  };
   for (const Frame f : {Frame{{512, 512}, 6}, Frame{{1024, 1024}, 2}, Frame{{6000, 4000}, 2}}) {
     std::mt19937_64 rng(1234);  // the static section's pairs: the same seeds and shifts
     std::uniform_real_distribution<double> sub(-0.6, 0.6);
@@ -105,11 +116,12 @@ void static_floor_bench() {
       auto rb = check_static(lens_only.gt, lens_only.flare, o);
       const cv::Mat gt_psf = luminance_psf(sim::make_psf_set(*sim::lens_preset(s.gt_lens, s.seed), {}));
       const cv::Mat fl_psf = luminance_psf(sim::make_psf_set(*sim::lens_preset(s.flare_lens, s.seed + 1), {}));
-      std::printf("| %dx%d | %d | %s | %s | %s | %s | %s | %s | %s |\n", f.size.width, f.size.height, i,
-                  r ? vec({r->dx - s.pose.dx, r->dy - s.pose.dy}).c_str() : "failed", rb ? vec({rb->dx, rb->dy}).c_str() : "failed",
-                  vec(centroid(fl_psf) - centroid(gt_psf)).c_str(), vec(phase_slope(fl_psf, gt_psf, 0, 0.03)).c_str(),
-                  vec(phase_slope(fl_psf, gt_psf, 0.03, 0.08)).c_str(), vec(phase_slope(fl_psf, gt_psf, 0.08, 0.15)).c_str(),
-                  vec(phase_slope(fl_psf, gt_psf, 0.15, 0.25)).c_str());
+      std::printf(
+          "| %dx%d | %d | %s | %s | %s | %s | %s | %s | %s |\n", f.size.width, f.size.height, i,
+          r ? vec({r->dx - s.pose.dx, r->dy - s.pose.dy}).c_str() : "failed",
+          rb ? vec({rb->dx, rb->dy}).c_str() : "failed", vec(centroid(fl_psf) - centroid(gt_psf)).c_str(),
+          vec(phase_slope(fl_psf, gt_psf, 0, 0.03)).c_str(), vec(phase_slope(fl_psf, gt_psf, 0.03, 0.08)).c_str(),
+          vec(phase_slope(fl_psf, gt_psf, 0.08, 0.15)).c_str(), vec(phase_slope(fl_psf, gt_psf, 0.15, 0.25)).c_str());
       std::fflush(stdout);
     }
   }

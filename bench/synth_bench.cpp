@@ -34,7 +34,8 @@ fs::path make_backgrounds(int count) {
     cv::GaussianBlur(img, img, cv::Size(), 3);
     cv::RNG rng(static_cast<std::uint64_t>(i) + 1);
     for (int k = 0; k < 40; ++k)
-      cv::rectangle(img, cv::Rect(rng.uniform(0, 620), rng.uniform(0, 540), 8, 12), cv::Scalar::all(rng.uniform(80, 200)), cv::FILLED);
+      cv::rectangle(img, cv::Rect(rng.uniform(0, 620), rng.uniform(0, 540), 8, 12),
+                    cv::Scalar::all(rng.uniform(80, 200)), cv::FILLED);
     cv::imwrite((d / ("bg_" + std::to_string(i) + ".png")).string(), img);
   }
   return d;
@@ -50,7 +51,8 @@ fs::path make_flare7k(int count, int side) {
     cv::RNG rng(static_cast<std::uint64_t>(i) + 7);
     cv::Mat glow(side, side, CV_8UC3, cv::Scalar::all(0)), light = glow.clone();
     const cv::Point c(side / 2, side / 2);
-    cv::circle(glow, c, side / 5 + rng.uniform(0, side / 8), cv::Scalar(rng.uniform(40, 90), rng.uniform(50, 100), rng.uniform(60, 120)), -1);
+    cv::circle(glow, c, side / 5 + rng.uniform(0, side / 8),
+               cv::Scalar(rng.uniform(40, 90), rng.uniform(50, 100), rng.uniform(60, 120)), -1);
     cv::GaussianBlur(glow, glow, cv::Size(), side / 16.0);
     for (int k = 0; k < 6; ++k) {
       const double a = rng.uniform(0.0, CV_PI);
@@ -64,7 +66,9 @@ fs::path make_flare7k(int count, int side) {
   }
   for (int i = 0; i < 8; ++i) {
     cv::Mat strip(160, 900, CV_8UC3, cv::Scalar::all(0));
-    for (int k = 0; k < 4; ++k) cv::circle(strip, {120 + 200 * k, 80}, 12 + 6 * ((i + k) % 4), cv::Scalar(60 + 20 * k, 120, 90 + 10 * i), -1, cv::LINE_AA);
+    for (int k = 0; k < 4; ++k)
+      cv::circle(strip, {120 + 200 * k, 80}, 12 + 6 * ((i + k) % 4), cv::Scalar(60 + 20 * k, 120, 90 + 10 * i), -1,
+                 cv::LINE_AA);
     cv::GaussianBlur(strip, strip, cv::Size(), 2.5);
     cv::imwrite((d / "Reflective_Flare" / ("g_" + std::to_string(i) + ".png")).string(), strip);
   }
@@ -92,7 +96,8 @@ fs::path make_catalog_root(int scenes) {
   return root;
 }
 
-synth::SynthOptions options(const fs::path& bg, const std::string& templates, synth::Variant v, int count, const fs::path& out) {
+synth::SynthOptions options(const fs::path& bg, const std::string& templates, synth::Variant v, int count,
+                            const fs::path& out) {
   synth::SynthOptions o;
   o.backgrounds = bg;
   o.scattering = o.reflective = templates;
@@ -106,9 +111,12 @@ synth::SynthOptions options(const fs::path& bg, const std::string& templates, sy
 
 void rate_table(const fs::path& bg, const std::string& templates, const char* label, int count, bool isp) {
   std::printf("\n### %s, %d pairs per variant%s\n\n", label, count, isp ? ", --isp" : "");
-  std::printf("| variant | pairs/s | total s | decode bg s | templates s | compose s | encode+write s | I/O floor s | total / floor |\n");
+  std::printf(
+      "| variant | pairs/s | total s | decode bg s | templates s | compose s | encode+write s | I/O floor s | total / "
+      "floor |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
-  for (auto v : {synth::Variant::Base, synth::Variant::R, synth::Variant::Rp, synth::Variant::Mr, synth::Variant::Mrp}) {
+  for (auto v :
+       {synth::Variant::Base, synth::Variant::R, synth::Variant::Rp, synth::Variant::Mr, synth::Variant::Mrp}) {
     const fs::path out = scratch("out");
     auto o = options(bg, templates, v, count, out);
     o.isp = isp;
@@ -121,9 +129,9 @@ void rate_table(const fs::path& bg, const std::string& templates, const char* la
     // encoding + writing the outputs, timed inside this very run.
     const bool files = templates != "sim";
     const double floor = r->decode_seconds + r->encode_seconds + (files ? r->template_seconds : 0.0);
-    std::printf("| %s | %.2f | %.2f | %.2f | %.2f%s | %.2f | %.2f | %.2f | %.2f |\n", synth::to_string(v).c_str(), r->written / r->seconds,
-                r->seconds, r->decode_seconds, r->template_seconds, files ? " (in floor)" : " (render)", r->compose_seconds, r->encode_seconds, floor,
-                r->seconds / floor);
+    std::printf("| %s | %.2f | %.2f | %.2f | %.2f%s | %.2f | %.2f | %.2f | %.2f |\n", synth::to_string(v).c_str(),
+                r->written / r->seconds, r->seconds, r->decode_seconds, r->template_seconds,
+                files ? " (in floor)" : " (render)", r->compose_seconds, r->encode_seconds, floor, r->seconds / floor);
     std::fflush(stdout);
     fs::remove_all(out);
   }
@@ -159,15 +167,18 @@ void synth_bench(bool quick) {
   // #14: the same folder templates over the accepted pairs' GTs of a dataset (16-bit linear PNG, hashed,
   // decoded, exposure-normalised per draw: all of it counted in "decode bg").
   if (const fs::path root = make_catalog_root(4); !root.empty()) {
-    rate_table("catalog:" + root.string(), folder.string(), "catalog:ROOT backgrounds (4 sim GTs, 640x560 16-bit linear) with the Flare7K-layout folder",
-               count, false);
+    rate_table("catalog:" + root.string(), folder.string(),
+               "catalog:ROOT backgrounds (4 sim GTs, 640x560 16-bit linear) with the Flare7K-layout folder", count,
+               false);
     fs::remove_all(root);
   } else {
     std::printf("\n(catalog:ROOT backgrounds: the sim dataset could not be made)\n");
   }
 
   const int many = quick ? 1000 : 10000;
-  std::printf("\n### Peak memory (mr, 300 pairs, --cache-mb 64; forked child's ru_maxrss)\n\n| templates in the folder | peak RSS MB |\n|---|---|\n");
+  std::printf(
+      "\n### Peak memory (mr, 300 pairs, --cache-mb 64; forked child's ru_maxrss)\n\n| templates in the folder | peak "
+      "RSS MB |\n|---|---|\n");
   for (int n : {100, many}) {
     const fs::path f = make_flare7k(n, 256);
     std::printf("| %d | %.1f |\n", n, static_cast<double>(peak_rss_kb(bg, f, quick ? 60 : 300, 64)) / 1024.0);

@@ -44,8 +44,10 @@ inline void add_pair_filter_options(CLI::App* cmd, PairFilterArgs& a) {
   cmd->add_option("--camera", a.camera, "Camera model or serial");
   cmd->add_option("--since", a.since, "Flare shots captured at or after (ISO 8601, e.g. 2026-12-01)");
   cmd->add_option("--until", a.until, "Flare shots captured before (ISO 8601)");
-  cmd->add_option("--verdict", a.verdict, "accepted (default), rejected or all")->check(CLI::IsMember({"accepted", "rejected", "all"}));
-  cmd->add_option("--min-shift", a.min_shift, "Only pairs with |shift| >= PX (the ones that moved)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--verdict", a.verdict, "accepted (default), rejected or all")
+      ->check(CLI::IsMember({"accepted", "rejected", "all"}));
+  cmd->add_option("--min-shift", a.min_shift, "Only pairs with |shift| >= PX (the ones that moved)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--max-shift", a.max_shift, "Only pairs with |shift| <= PX")->check(CLI::NonNegativeNumber);
   cmd->add_option("--min-confidence", a.min_confidence, "Only pairs with confidence >= C");
   cmd->add_option("--min-sources", a.min_sources, "GT has at least N light sources");

@@ -17,8 +17,9 @@ namespace flarerig::cli {
 namespace {
 
 ErrorCode code_from_string(const std::string& s) {
-  for (ErrorCode c : {ErrorCode::Timeout, ErrorCode::Disconnected, ErrorCode::Busy, ErrorCode::Claimed, ErrorCode::Protocol,
-                      ErrorCode::Alarm, ErrorCode::NotFound, ErrorCode::Io, ErrorCode::BadInput, ErrorCode::Unsupported})
+  for (ErrorCode c :
+       {ErrorCode::Timeout, ErrorCode::Disconnected, ErrorCode::Busy, ErrorCode::Claimed, ErrorCode::Protocol,
+        ErrorCode::Alarm, ErrorCode::NotFound, ErrorCode::Io, ErrorCode::BadInput, ErrorCode::Unsupported})
     if (s == to_string(c)) return c;
   return ErrorCode::Internal;
 }
@@ -26,7 +27,9 @@ ErrorCode code_from_string(const std::string& s) {
 // A reply without an id is about the connection, not a request: the daemon refused this user (exit 3,
 // "cannot connect", like no daemon at all) or a line it could not read.
 std::optional<Error> connection_error(const nlohmann::json& reply) {
-  if (!reply.is_object() || reply.contains("event") || !reply.contains("id") || !reply["id"].is_null() || reply.value("ok", true)) return std::nullopt;
+  if (!reply.is_object() || reply.contains("event") || !reply.contains("id") || !reply["id"].is_null() ||
+      reply.value("ok", true))
+    return std::nullopt;
   const auto& e = reply.value("error", nlohmann::json::object());
   const std::string code = e.is_object() ? e.value("code", "") : "";
   const std::string message = e.is_object() ? e.value("message", "error") : "error";
@@ -39,7 +42,8 @@ std::optional<Error> connection_error(const nlohmann::json& reply) {
 std::string resolve_socket(const DaemonAddress& where) {
   if (!where.socket.empty()) return where.socket;
   std::vector<std::string> candidates;  // in flarerigd's order (default_socket_path)
-  if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg && *xdg) candidates.push_back(std::string(xdg) + "/flarerigd.sock");
+  if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg && *xdg)
+    candidates.push_back(std::string(xdg) + "/flarerigd.sock");
   if (!where.root.empty()) candidates.push_back(where.root + "/flarerigd.sock");
   for (const auto& c : candidates)
     if (std::error_code ec; std::filesystem::exists(c, ec)) return c;
@@ -49,14 +53,16 @@ std::string resolve_socket(const DaemonAddress& where) {
 Result<DaemonClient> DaemonClient::connect(const DaemonAddress& where) {
   const std::string path = resolve_socket(where);
   if (path.empty())
-    return fail(ErrorCode::BadInput, "which flarerigd? XDG_RUNTIME_DIR is not set, so pass --socket PATH (or set FLARERIG_SOCKET), "
-                                     "or --root DIR (or set FLARERIG_ROOT) for the DIR/flarerigd.sock that `flarerigd --root DIR` serves");
+    return fail(ErrorCode::BadInput,
+                "which flarerigd? XDG_RUNTIME_DIR is not set, so pass --socket PATH (or set FLARERIG_SOCKET), "
+                "or --root DIR (or set FLARERIG_ROOT) for the DIR/flarerigd.sock that `flarerigd --root DIR` serves");
   return connect(path);
 }
 
 Result<DaemonClient> DaemonClient::connect(const std::string& path) {
-  const std::string hint = " — is flarerigd running? Start it with `flarerigd --root DIR --sim` (or --camera gphoto2), "
-                           "and pass the socket it prints with --socket.";
+  const std::string hint =
+      " — is flarerigd running? Start it with `flarerigd --root DIR --sim` (or --camera gphoto2), "
+      "and pass the socket it prints with --socket.";
   if (path.empty()) return fail(ErrorCode::BadInput, "no daemon socket: pass --socket PATH" + hint);
   sockaddr_un addr{};
   if (path.size() >= sizeof addr.sun_path) return fail(ErrorCode::BadInput, "socket path too long: " + path);
@@ -69,9 +75,10 @@ Result<DaemonClient> DaemonClient::connect(const std::string& path) {
     ::close(fd);
     // Every way of not getting through is "cannot connect" (exit 3, docs/daemon.md).
     if (e == EACCES || e == EPERM)
-      return fail(ErrorCode::NotFound, "cannot reach flarerigd at " + path + ": " + std::strerror(e) +
-                                           " — the socket belongs to another user; flarerigd serves its owner only, unless started with "
-                                           "--allow-group GROUP (then join GROUP)");
+      return fail(ErrorCode::NotFound,
+                  "cannot reach flarerigd at " + path + ": " + std::strerror(e) +
+                      " — the socket belongs to another user; flarerigd serves its owner only, unless started with "
+                      "--allow-group GROUP (then join GROUP)");
     return fail(ErrorCode::NotFound, "cannot reach flarerigd at " + path + ": " + std::strerror(e) + hint);
   }
   return DaemonClient(fd);
@@ -117,7 +124,8 @@ Result<nlohmann::json> DaemonClient::call(const std::string& method, const nlohm
     if (!reply) return reply;
     if (auto e = connection_error(*reply)) return std::unexpected(*e);
     if (!reply->is_object() || reply->contains("event")) continue;  // events of an earlier subscribe
-    if (const auto rid = reply->find("id"); rid == reply->end() || !rid->is_number_integer() || rid->get<int>() != id) continue;
+    if (const auto rid = reply->find("id"); rid == reply->end() || !rid->is_number_integer() || rid->get<int>() != id)
+      continue;
     if (reply->value("ok", false)) return (*reply)["result"];
     const auto& e = (*reply)["error"];
     return fail(code_from_string(e.value("code", "")), e.value("message", "error"));

@@ -25,7 +25,10 @@ int run_devices(bool json) {
   out["camera_backends"] = reg.camera_backends();
   out["plate_backends"] = reg.plate_backends();
   auto section = [&](const char* name, const auto& result, auto to_json) {
-    if (!result) { out[name] = {{"error", result.error().message}}; return; }
+    if (!result) {
+      out[name] = {{"error", result.error().message}};
+      return;
+    }
     nlohmann::json list = nlohmann::json::array();
     for (const auto& item : *result) list.push_back(to_json(item));
     out[name] = list;
@@ -46,7 +49,8 @@ int run_devices(bool json) {
 #endif
 #ifdef FLARERIG_WITH_SERIALPORT
   section("serial_ports", list_serial_ports(), [](const SerialPortInfo& p) {
-    return nlohmann::json{{"path", p.path}, {"description", p.description}, {"usb_vid", p.usb_vid}, {"usb_pid", p.usb_pid}};
+    return nlohmann::json{
+        {"path", p.path}, {"description", p.description}, {"usb_vid", p.usb_vid}, {"usb_pid", p.usb_pid}};
   });
 #endif
 #ifdef FLARERIG_WITH_LIBUSB
@@ -63,9 +67,15 @@ int run_devices(bool json) {
   std::printf("camera backends: %s\nplate backends:  %s\n", nlohmann::json(out["camera_backends"]).dump().c_str(),
               out["plate_backends"].dump().c_str());
   for (const char* name : {"cameras", "serial_ports", "usb"}) {
-    if (!out.contains(name)) { std::printf("\n%s: (not built in)\n", name); continue; }
+    if (!out.contains(name)) {
+      std::printf("\n%s: (not built in)\n", name);
+      continue;
+    }
     const auto& s = out[name];
-    if (s.is_object()) { std::printf("\n%s: error: %s\n", name, s["error"].get<std::string>().c_str()); continue; }
+    if (s.is_object()) {
+      std::printf("\n%s: error: %s\n", name, s["error"].get<std::string>().c_str());
+      continue;
+    }
     std::printf("\n%s: %zu\n", name, s.size());
     for (const auto& item : s) std::printf("  %s\n", item.dump().c_str());
   }
@@ -75,11 +85,13 @@ int run_devices(bool json) {
 }  // namespace
 
 void add_devices_command(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("devices", "List the cameras (gphoto2), serial ports and USB devices this computer sees");
+  auto* cmd =
+      app.add_subcommand("devices", "List the cameras (gphoto2), serial ports and USB devices this computer sees");
   auto json = std::make_shared<bool>(false);
   cmd->add_flag("--json", *json, "Print one JSON object");
-  cmd->footer("If a camera is missing: is it on and in PTP mode? If it is listed but cannot be opened with -53, "
-              "gvfs has claimed it (pkill -f gvfs-gphoto2).");
+  cmd->footer(
+      "If a camera is missing: is it on and in PTP mode? If it is listed but cannot be opened with -53, "
+      "gvfs has claimed it (pkill -f gvfs-gphoto2).");
   cmd->callback([&action, json] { action = [json] { return run_devices(*json); }; });
 }
 

@@ -30,7 +30,8 @@ Result<std::pair<double, nlohmann::json>> timed_call(DaemonClient& client, const
   const auto t0 = std::chrono::steady_clock::now();
   auto r = client.call(method);
   if (!r) return std::unexpected(r.error());
-  return std::pair{std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(), std::move(*r)};
+  return std::pair{std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(),
+                   std::move(*r)};
 }
 
 int ping(const DaemonAddress& daemon, int count, bool json) {
@@ -54,7 +55,8 @@ int ping(const DaemonAddress& daemon, int count, bool json) {
   }
   std::printf("flarerigd answers (state %s): %d round trips\n", state.c_str(), count);
   for (const char* what : {"ping", "status"})
-    std::printf("  %-6s median %.2f ms, slowest %.2f ms\n", what, out[what]["median_ms"].get<double>(), out[what]["max_ms"].get<double>());
+    std::printf("  %-6s median %.2f ms, slowest %.2f ms\n", what, out[what]["median_ms"].get<double>(),
+                out[what]["max_ms"].get<double>());
   return 0;
 }
 
@@ -63,7 +65,8 @@ int ping(const DaemonAddress& daemon, int count, bool json) {
 void add_ping_command(CLI::App& app, Action& action, const DaemonAddress& daemon) {
   auto count = std::make_shared<int>(10);
   auto json = std::make_shared<bool>(false);
-  auto* cmd = app.add_subcommand("ping", "Is flarerigd answering? Round-trip times of ping and status on one connection");
+  auto* cmd =
+      app.add_subcommand("ping", "Is flarerigd answering? Round-trip times of ping and status on one connection");
   cmd->add_option("--count,-n", *count, "Round trips of each")->check(CLI::Range(1, 100000))->capture_default_str();
   cmd->add_flag("--json", *json, "One JSON object: state, and per request round_trips, median_ms, max_ms");
   cmd->footer(
@@ -72,7 +75,8 @@ void add_ping_command(CLI::App& app, Action& action, const DaemonAddress& daemon
       "Exit 3 when no daemon answers at the socket.\n"
       "Example:\n"
       "  flarerig ping -n 100 --json | jq .status.max_ms");
-  cmd->callback([&action, &daemon, count, json] { action = [&daemon, count, json] { return ping(daemon, *count, *json); }; });
+  cmd->callback(
+      [&action, &daemon, count, json] { action = [&daemon, count, json] { return ping(daemon, *count, *json); }; });
 }
 
 }  // namespace flarerig::cli

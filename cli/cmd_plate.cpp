@@ -54,12 +54,21 @@ int run_plate(const PlateArgs& a, const std::string& what) {
   auto pos = (*plate)->position();
   if (!pos) return report_error(pos.error());
   if (a.json) {
-    std::printf("%s\n", nlohmann::json{{"device", a.device}, {"model", info->model}, {"serial", info->serial},
-                                       {"leds", {{"columns", info->led_columns}, {"rows", info->led_rows}, {"pitch_mm", info->led_pitch_mm}}},
-                                       {"x_mm", pos->x_mm}, {"y_mm", pos->y_mm}}.dump(2).c_str());
+    std::printf(
+        "%s\n",
+        nlohmann::json{
+            {"device", a.device},
+            {"model", info->model},
+            {"serial", info->serial},
+            {"leds", {{"columns", info->led_columns}, {"rows", info->led_rows}, {"pitch_mm", info->led_pitch_mm}}},
+            {"x_mm", pos->x_mm},
+            {"y_mm", pos->y_mm}}
+            .dump(2)
+            .c_str());
   } else {
-    std::printf("%s %s on %s: LEDs %dx%d (pitch %g mm), at (%.3f, %.3f) mm\n", info->model.c_str(), info->serial.c_str(), a.device.c_str(),
-                info->led_columns, info->led_rows, info->led_pitch_mm, pos->x_mm, pos->y_mm);
+    std::printf("%s %s on %s: LEDs %dx%d (pitch %g mm), at (%.3f, %.3f) mm\n", info->model.c_str(),
+                info->serial.c_str(), a.device.c_str(), info->led_columns, info->led_rows, info->led_pitch_mm,
+                pos->x_mm, pos->y_mm);
   }
   (*plate)->close();
   return 0;
@@ -74,8 +83,10 @@ void add_plate_command(CLI::App& app, Action& action) {
   plate->add_flag("--json", a->json, "Print one JSON object");
   plate->require_subcommand(1);
   plate->fallthrough();  // --device / --json may also come after the action
-  plate->footer("Examples:\n  flarerig plate --device grbl:/dev/ttyUSB0 home\n  flarerig plate --device grbl:/dev/ttyUSB0 move 10 5\n"
-                "  flarerig plate --device psfp:/dev/ttyACM0 led 13 0.5\n  flarerig plate --device sim status --json");
+  plate->footer(
+      "Examples:\n  flarerig plate --device grbl:/dev/ttyUSB0 home\n  flarerig plate --device grbl:/dev/ttyUSB0 move "
+      "10 5\n"
+      "  flarerig plate --device psfp:/dev/ttyACM0 led 13 0.5\n  flarerig plate --device sim status --json");
   auto* status = plate->add_subcommand("status", "Identity, LED grid and reported position");
   auto* home = plate->add_subcommand("home", "Home the stage (GRBL: $H, or unlock when homing is disabled)");
   auto* move = plate->add_subcommand("move", "Move to X Y mm; returns when the plate reports it is idle there");
@@ -85,7 +96,8 @@ void add_plate_command(CLI::App& app, Action& action) {
   led->add_option("index", a->index, "LED index (row-major) or 'all'")->required();
   led->add_option("level", a->level, "0..1")->required()->check(CLI::Range(0.0, 1.0));
   auto* off = plate->add_subcommand("off", "Every LED off");
-  for (auto [cmd, name] : {std::pair{status, "status"}, std::pair{home, "home"}, std::pair{move, "move"}, std::pair{led, "led"}, std::pair{off, "off"}}) {
+  for (auto [cmd, name] : {std::pair{status, "status"}, std::pair{home, "home"}, std::pair{move, "move"},
+                           std::pair{led, "led"}, std::pair{off, "off"}}) {
     const std::string what = name;
     cmd->callback([&action, a, what] { action = [a, what] { return run_plate(*a, what); }; });
   }

@@ -31,8 +31,10 @@ struct SimArgs {
 
 int run_simulate(const SimArgs& a) {
   int gx = 0, gy = 0, w = 0, h = 0;
-  if (std::sscanf(a.grid.c_str(), "%dx%d", &gx, &gy) != 2 || gx < 1 || gy < 1) return report_error({ErrorCode::BadInput, "--grid wants NxM", false});
-  if (std::sscanf(a.size.c_str(), "%dx%d", &w, &h) != 2 || w < 128 || h < 128) return report_error({ErrorCode::BadInput, "--size wants WxH", false});
+  if (std::sscanf(a.grid.c_str(), "%dx%d", &gx, &gy) != 2 || gx < 1 || gy < 1)
+    return report_error({ErrorCode::BadInput, "--grid wants NxM", false});
+  if (std::sscanf(a.size.c_str(), "%dx%d", &w, &h) != 2 || w < 128 || h < 128)
+    return report_error({ErrorCode::BadInput, "--size wants WxH", false});
   auto lens = sim::lens_preset(a.lens, a.seed);
   if (!lens) return report_error(lens.error());
   std::filesystem::create_directories(a.out);
@@ -95,8 +97,11 @@ Result<CsvColumns> parse_header(const CsvRecord& header, const std::string& sour
   if (c.file < 0 || c.exposure < 0 || c.x < 0 || c.y < 0) {
     std::string got;
     for (const auto& f : h) got += (got.empty() ? "" : ",") + f;
-    return fail(ErrorCode::BadInput, fmt::format("{} line {}: the positions header needs file,exposure_s and x_px,y_px or plate_x_mm,plate_y_mm "
-                                                 "(dark_file optional), got '{}'", source, header.line, got));
+    return fail(
+        ErrorCode::BadInput,
+        fmt::format("{} line {}: the positions header needs file,exposure_s and x_px,y_px or plate_x_mm,plate_y_mm "
+                    "(dark_file optional), got '{}'",
+                    source, header.line, got));
   }
   return c;
 }
@@ -115,10 +120,10 @@ int run_analyze(const AnalyzeArgs& a) {
   // Each position's bracket (and dark rate) is gathered, then made into a field point by the same code a
   // calibration run uses (daemon/analysis/psf_field_input.h: the source, the window, the dark model).
   struct Gathered {
-    cv::Point2d at;                 // px, or plate mm
+    cv::Point2d at;  // px, or plate mm
     std::vector<BracketFrame> bracket;
     cv::Mat dark_per_s;
-    double dark_exposure_s = 0;     // the longest-exposed dark wins (best signal to noise)
+    double dark_exposure_s = 0;  // the longest-exposed dark wins (best signal to noise)
   };
   std::map<std::pair<long, long>, Gathered> points;  // keyed by position to 1/1000 (px or mm)
   cv::Size frame;
@@ -128,10 +133,13 @@ int run_analyze(const AnalyzeArgs& a) {
     const int n = rec.line;
     const int need = std::max({cols.file, cols.exposure, cols.x, cols.y}) + 1;
     if (static_cast<int>(f.size()) < need)
-      return report_error({ErrorCode::BadInput, fmt::format("{} line {}: want {} columns, got {}", a.positions, n, need, f.size()), false});
+      return report_error({ErrorCode::BadInput,
+                           fmt::format("{} line {}: want {} columns, got {}", a.positions, n, need, f.size()), false});
     auto t = csv_number(rec, static_cast<size_t>(cols.exposure), a.positions, "exposure_s");
     if (!t) return report_error(t.error());
-    if (!(*t > 0)) return report_error({ErrorCode::BadInput, fmt::format("{} line {}: exposure must be > 0 s, got '{}'", a.positions, n, *t), false});
+    if (!(*t > 0))
+      return report_error({ErrorCode::BadInput,
+                           fmt::format("{} line {}: exposure must be > 0 s, got '{}'", a.positions, n, *t), false});
     auto xs = csv_number(rec, static_cast<size_t>(cols.x), a.positions, cols.plate ? "plate_x_mm" : "x_px");
     if (!xs) return report_error(xs.error());
     auto ys = csv_number(rec, static_cast<size_t>(cols.y), a.positions, cols.plate ? "plate_y_mm" : "y_px");
@@ -139,14 +147,19 @@ int run_analyze(const AnalyzeArgs& a) {
     auto img = load_linear_image(std::filesystem::path(a.frames) / f[static_cast<size_t>(cols.file)]);
     if (!img) return report_error(img.error());
     cv::Mat lum = to_luminance(img->linear);
-    if (!frame.empty() && lum.size() != frame) return report_error({ErrorCode::BadInput, "every frame of a field must have the same size", false});
+    if (!frame.empty() && lum.size() != frame)
+      return report_error({ErrorCode::BadInput, "every frame of a field must have the same size", false});
     frame = lum.size();
     if (!cols.plate && (*xs < 0 || *ys < 0 || *xs >= frame.width || *ys >= frame.height))
-      return report_error({ErrorCode::BadInput, fmt::format("{} line {}: ({}, {}) px is outside the {}x{} frame", a.positions, n, *xs, *ys, frame.width, frame.height), false});
+      return report_error({ErrorCode::BadInput,
+                           fmt::format("{} line {}: ({}, {}) px is outside the {}x{} frame", a.positions, n, *xs, *ys,
+                                       frame.width, frame.height),
+                           false});
     auto& g = points[{std::lround(*xs * 1000), std::lround(*ys * 1000)}];
     g.at = {*xs, *ys};
     g.bracket.push_back({lum, *t});
-    if (cols.dark >= 0 && static_cast<int>(f.size()) > cols.dark && !f[static_cast<size_t>(cols.dark)].empty() && *t > g.dark_exposure_s) {
+    if (cols.dark >= 0 && static_cast<int>(f.size()) > cols.dark && !f[static_cast<size_t>(cols.dark)].empty() &&
+        *t > g.dark_exposure_s) {
       // A row's dark frame is shot at that row's exposure (source off).
       auto dark = load_linear_image(std::filesystem::path(a.frames) / f[static_cast<size_t>(cols.dark)]);
       if (!dark) return report_error(dark.error());
@@ -188,8 +201,9 @@ int run_analyze(const AnalyzeArgs& a) {
     std::printf("%s\n", r->report["summary"].dump(2).c_str());
   } else {
     const auto& s = r->report["summary"];
-    std::printf("%zu positions: %s scored, %s flagged; log-PSF similarity to the centre: min %s, median %s\n", list.size(), s["scored"].dump().c_str(),
-                s["flagged"].dump().c_str(), s["min_log_ncc"].dump().c_str(), s["median_log_ncc"].dump().c_str());
+    std::printf("%zu positions: %s scored, %s flagged; log-PSF similarity to the centre: min %s, median %s\n",
+                list.size(), s["scored"].dump().c_str(), s["flagged"].dump().c_str(), s["min_log_ncc"].dump().c_str(),
+                s["median_log_ncc"].dump().c_str());
     std::printf("wrote %s/similarity.json, heatmap.png, contact_sheet.png\n", a.out.c_str());
   }
   return 0;
@@ -201,7 +215,8 @@ void add_psf_commands(CLI::App& app, Action& action) {
   auto* psf = app.add_subcommand("psf", "PSF similarity across the field: does the scattering flare keep its shape?");
   psf->require_subcommand(1);
   auto s = std::make_shared<SimArgs>();
-  auto* sim = psf->add_subcommand("simulate", "Write bracketed frames of a point source at a grid of positions (sim lens) + positions.csv");
+  auto* sim = psf->add_subcommand(
+      "simulate", "Write bracketed frames of a point source at a grid of positions (sim lens) + positions.csv");
   sim->add_option("--out", s->out, "Directory")->required();
   sim->add_option("--lens", s->lens, "Lens state: clean oil dust fingerprint scratch heavy");
   sim->add_option("--grid", s->grid, "Positions NxM");
@@ -210,14 +225,20 @@ void add_psf_commands(CLI::App& app, Action& action) {
   sim->add_option("--seed", s->seed, "Lens seed");
   sim->callback([&action, s] { action = [s] { return run_simulate(*s); }; });
   auto a = std::make_shared<AnalyzeArgs>();
-  auto* an = psf->add_subcommand("analyze", "HDR-merge each position's bracket, extract the PSFs, compare them to the centre one");
+  auto* an = psf->add_subcommand("analyze",
+                                 "HDR-merge each position's bracket, extract the PSFs, compare them to the centre one");
   an->add_option("--frames", a->frames, "Directory of the frames")->required();
-  an->add_option("--positions", a->positions, "CSV with a header, one row per exposure: file,exposure_s,x_px,y_px[,dark_file], or plate_x_mm,plate_y_mm instead of x_px,y_px (the source is found in the frames and the plate->pixel homography fitted)")->required();
+  an->add_option(
+        "--positions", a->positions,
+        "CSV with a header, one row per exposure: file,exposure_s,x_px,y_px[,dark_file], or plate_x_mm,plate_y_mm "
+        "instead of x_px,y_px (the source is found in the frames and the plate->pixel homography fitted)")
+      ->required();
   an->add_option("--out", a->out, "Where similarity.json, heatmap.png and contact_sheet.png go")->required();
   an->add_option("--max-radius", a->max_radius, "Largest PSF crop half-size, px")->check(CLI::Range(8, 1024));
   an->add_flag("--json", a->json, "Print the summary as JSON");
-  an->footer("Example:\n  flarerig psf simulate --out /tmp/psf --lens oil --grid 5x3\n"
-             "  flarerig psf analyze --frames /tmp/psf --positions /tmp/psf/positions.csv --out /tmp/psf/result");
+  an->footer(
+      "Example:\n  flarerig psf simulate --out /tmp/psf --lens oil --grid 5x3\n"
+      "  flarerig psf analyze --frames /tmp/psf --positions /tmp/psf/positions.csv --out /tmp/psf/result");
   an->callback([&action, a] { action = [a] { return run_analyze(*a); }; });
 }
 

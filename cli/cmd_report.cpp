@@ -32,8 +32,10 @@ int run_report(const ReportArgs& a) {
     f.close();
     if (!f) return report_error({ErrorCode::Io, "cannot write " + tmp, false});
   }
-  if (std::rename(tmp.c_str(), a.out.c_str()) != 0) return report_error({ErrorCode::Io, "cannot rename " + tmp + " to " + a.out, false});
-  std::printf("wrote %s (%zu KiB): session %lld\n", a.out.c_str(), html->size() / 1024, static_cast<long long>(a.session));
+  if (std::rename(tmp.c_str(), a.out.c_str()) != 0)
+    return report_error({ErrorCode::Io, "cannot rename " + tmp + " to " + a.out, false});
+  std::printf("wrote %s (%zu KiB): session %lld\n", a.out.c_str(), html->size() / 1024,
+              static_cast<long long>(a.session));
   return 0;
 }
 
@@ -41,10 +43,14 @@ int run_report(const ReportArgs& a) {
 
 void add_report_command(CLI::App& app, Action& action) {
   auto a = std::make_shared<ReportArgs>();
-  auto* cmd = app.add_subcommand("report", "A capture session's report as one HTML file to share: counts, rejections and reasons, shift "
-                                           "histogram, every pair with thumbnails (images inlined)");
+  auto* cmd =
+      app.add_subcommand("report",
+                         "A capture session's report as one HTML file to share: counts, rejections and reasons, shift "
+                         "histogram, every pair with thumbnails (images inlined)");
   cmd->add_option("--root", a->root, "Dataset root (holds catalog.sqlite)")->required()->envname("FLARERIG_ROOT");
-  cmd->add_option("--session", a->session, "Capture session id (flarerig catalog sessions)")->required()->check(CLI::PositiveNumber);
+  cmd->add_option("--session", a->session, "Capture session id (flarerig catalog sessions)")
+      ->required()
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--out", a->out, "The HTML file to write")->required();
   cmd->footer("Example:\n  flarerig report --root /data/flare --session 3 --out night-3.html");
   cmd->callback([&action, a] { action = [a] { return run_report(*a); }; });

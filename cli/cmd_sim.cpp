@@ -35,7 +35,8 @@ struct SimRenderArgs {
 Result<cv::Size> parse_size(const std::string& s) {
   int w = 0, h = 0;
   char x = 0;
-  if (std::sscanf(s.c_str(), "%d%c%d", &w, &x, &h) != 3 || (x != 'x' && x != 'X') || w < 64 || h < 64 || w > 20000 || h > 20000)
+  if (std::sscanf(s.c_str(), "%d%c%d", &w, &x, &h) != 3 || (x != 'x' && x != 'X') || w < 64 || h < 64 || w > 20000 ||
+      h > 20000)
     return fail(ErrorCode::BadInput, "--size wants WxH between 64 and 20000 px, e.g. 1024x683 (got '" + s + "')");
   return cv::Size(w, h);
 }
@@ -76,9 +77,10 @@ int run_render(const SimRenderArgs& a) {
   auto frame = cam.capture(a.out);
   if (!frame) return report_error(frame.error());
   if (a.json) {
-    nlohmann::json j = {{"out", a.out}, {"width", size->width}, {"height", size->height}, {"seed", a.seed}, {"lens", a.lens},
-                        {"shift", a.shift}, {"rotate_deg", a.rotate}, {"moving_object", a.moving_object},
-                        {"iso", a.iso}, {"shutter_s", a.shutter}, {"aperture_f", a.aperture}};
+    nlohmann::json j = {
+        {"out", a.out},   {"width", size->width},   {"height", size->height},  {"seed", a.seed},
+        {"lens", a.lens}, {"shift", a.shift},       {"rotate_deg", a.rotate},  {"moving_object", a.moving_object},
+        {"iso", a.iso},   {"shutter_s", a.shutter}, {"aperture_f", a.aperture}};
     nlohmann::json src = nlohmann::json::array();
     for (const auto& s : world->sources) {
       auto p = sim::apply_pose({a.shift[0], a.shift[1], a.rotate}, {s.x, s.y}, world->centre());
@@ -87,8 +89,8 @@ int run_render(const SimRenderArgs& a) {
     j["light_sources"] = src;
     std::printf("%s\n", j.dump(2).c_str());
   } else {
-    std::printf("wrote %s (%dx%d, lens %s, %zu light sources)\n", a.out.c_str(), size->width, size->height, a.lens.c_str(),
-                world->sources.size());
+    std::printf("wrote %s (%dx%d, lens %s, %zu light sources)\n", a.out.c_str(), size->width, size->height,
+                a.lens.c_str(), world->sources.size());
   }
   return 0;
 }
@@ -102,21 +104,30 @@ void add_sim_commands(CLI::App& app, Action& action) {
   auto* r = sim->add_subcommand("render", "Render one night frame through a lens state to a 16-bit PNG");
   r->add_option("--out", args->out, "Output PNG (16-bit, linear)")->required();
   r->add_option("--seed", args->seed, "Scene seed (same seed, same scene)");
-  r->add_option("--noise-seed", args->noise_seed, "Sensor noise seed (default: derived from --out, so two files differ)");
+  r->add_option("--noise-seed", args->noise_seed,
+                "Sensor noise seed (default: derived from --out, so two files differ)");
   std::string lens_help = "Lens state:";
   for (const auto& n : sim::lens_preset_names()) lens_help += " " + n;
   r->add_option("--lens", args->lens, lens_help)->capture_default_str();
   r->add_option("--shift", args->shift,
                 "Camera pose in px: DX DY (the distant scene and its sources move by it, the ghosts move against\n"
-                "them through the optical centre: render the views of a slider sequence with the same --seed)")->expected(2);
-  r->add_option("--ghost-decentre", args->ghost_decentre, "The lens's optical centre (the ghosts' centre) minus the frame centre, px: DX DY")->expected(2);
+                "them through the optical centre: render the views of a slider sequence with the same --seed)")
+      ->expected(2);
+  r->add_option("--ghost-decentre", args->ghost_decentre,
+                "The lens's optical centre (the ghosts' centre) minus the frame centre, px: DX DY")
+      ->expected(2);
   r->add_flag("--no-ghosts", args->no_ghosts, "Render without reflective ghosts (the ghost-free truth of a view)");
-  r->add_option("--source-flux", args->source_flux, "Typical total flux of a light source (brighter sources, brighter ghosts)")
-      ->capture_default_str()->check(CLI::Range(0.0, 1e9));
+  r->add_option("--source-flux", args->source_flux,
+                "Typical total flux of a light source (brighter sources, brighter ghosts)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e9));
   r->add_option("--rotate", args->rotate, "Camera bump rotation in degrees");
   r->add_option("--size", args->size, "Frame size WxH")->capture_default_str();
-  r->add_option("--background", args->background, "Use this image as the scene background instead of the procedural city");
-  r->add_option("--sources", args->sources, "Number of light sources")->capture_default_str()->check(CLI::Range(0, 200));
+  r->add_option("--background", args->background,
+                "Use this image as the scene background instead of the procedural city");
+  r->add_option("--sources", args->sources, "Number of light sources")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 200));
   r->add_option("--brightness", args->brightness, "Background brightness factor (0.05 gives SNR < 5 night frames)");
   r->add_flag("--moving-object", args->moving_object, "Put a car (5% of the frame) into the scene");
   r->add_option("--iso", args->iso, "ISO")->capture_default_str();

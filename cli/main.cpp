@@ -11,12 +11,16 @@ namespace flarerig::cli {
 int report_error(const Error& error) {
   std::fprintf(stderr, "flarerig: %s\n", error.message.c_str());
   switch (error.code) {
-    case ErrorCode::BadInput: return 2;
-    case ErrorCode::NotFound: return 3;
+    case ErrorCode::BadInput:
+      return 2;
+    case ErrorCode::NotFound:
+      return 3;
     case ErrorCode::Busy:
     case ErrorCode::Claimed:
-    case ErrorCode::Disconnected: return 4;
-    default: return 1;
+    case ErrorCode::Disconnected:
+      return 4;
+    default:
+      return 1;
   }
 }
 
@@ -45,11 +49,13 @@ int main(int argc, char** argv) {
   app.fallthrough();
   flarerig::cli::Action action;
   flarerig::cli::DaemonAddress daemon;
-  app.add_option("--socket", daemon.socket, "flarerigd socket (default: $XDG_RUNTIME_DIR/flarerigd.sock, else ROOT/flarerigd.sock)");
+  app.add_option("--socket", daemon.socket,
+                 "flarerigd socket (default: $XDG_RUNTIME_DIR/flarerigd.sock, else ROOT/flarerigd.sock)");
   // Before a subcommand it is also that subcommand's own --root, handed on through the option's
   // $FLARERIG_ROOT default (CLI11 reads environment defaults once the whole command line is parsed).
-  app.add_option("--root", daemon.root, "Dataset root: where the operator commands look for flarerigd.sock without XDG_RUNTIME_DIR; "
-                                        "before a subcommand, that subcommand's --root")
+  app.add_option("--root", daemon.root,
+                 "Dataset root: where the operator commands look for flarerigd.sock without XDG_RUNTIME_DIR; "
+                 "before a subcommand, that subcommand's --root")
       ->each([](const std::string& root) { ::setenv("FLARERIG_ROOT", root.c_str(), 1); })
       ->trigger_on_parse();
   flarerig::cli::add_check_static_command(app, action);
@@ -82,7 +88,8 @@ int main(int argc, char** argv) {
       "Environment: FLARERIG_ROOT and FLARERIG_SOCKET are the defaults of every --root and --socket.\n"
       "  FLARERIG_CATALOG=postgresql://...: the rigs keep their catalogues on that server (flarerigd --catalog);\n"
       "  every --root command then opens the root's catalogue there instead of ROOT/catalog.sqlite (docs/lab.md).\n"
-      "Exit codes: 0 ok, 2 bad input, 3 not found, 4 device busy/claimed/disconnected, 10 not static, 1 anything else.");
+      "Exit codes: 0 ok, 2 bad input, 3 not found, 4 device busy/claimed/disconnected, 10 not static, 1 anything "
+      "else.");
   flarerig::cli::use_environment_defaults(app);
   try {
     app.parse(argc, argv);

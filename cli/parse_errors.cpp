@@ -26,7 +26,7 @@ const CLI::Option* find_option(CLI::App* app, const std::string& token) {
 }
 
 struct Typo {
-  std::string path;        // "flarerig session"
+  std::string path;  // "flarerig session"
   std::string word, suggestion;
 };
 
@@ -102,7 +102,8 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
     for (std::size_t j = 1; j <= b.size(); ++j) {
       const std::size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
       d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
-      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
     }
   return d[a.size()][b.size()];
 }
@@ -112,7 +113,10 @@ std::optional<std::string> closest_name(const std::string& word, const std::vect
   std::size_t best_distance = 0;
   for (const auto& c : candidates) {
     const std::size_t d = edit_distance(word, c);
-    if (!best || d < best_distance) { best = c; best_distance = d; }
+    if (!best || d < best_distance) {
+      best = c;
+      best_distance = d;
+    }
   }
   if (!best || best_distance == 0 || best_distance > 2 || 2 * best_distance >= word.size()) return std::nullopt;
   return best;
@@ -121,10 +125,11 @@ std::optional<std::string> closest_name(const std::string& word, const std::vect
 int exit_for_parse_error(CLI::App& app, const CLI::ParseError& error, int argc, char** argv) {
   if (error.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(error);  // --help, --version
   if (auto typo = find_subcommand_typo(app, argc, argv))
-    std::fprintf(stderr, "flarerig: '%s' is not a command of %s; did you mean '%s %s'?\n", typo->word.c_str(), typo->path.c_str(),
-                 typo->path.c_str(), typo->suggestion.c_str());
+    std::fprintf(stderr, "flarerig: '%s' is not a command of %s; did you mean '%s %s'?\n", typo->word.c_str(),
+                 typo->path.c_str(), typo->path.c_str(), typo->suggestion.c_str());
   else if (auto opt = find_option_typo(app, argc, argv))
-    std::fprintf(stderr, "flarerig: '%s' is not an option of %s; did you mean '%s'?\n", opt->word.c_str(), opt->path.c_str(), opt->suggestion.c_str());
+    std::fprintf(stderr, "flarerig: '%s' is not an option of %s; did you mean '%s'?\n", opt->word.c_str(),
+                 opt->path.c_str(), opt->suggestion.c_str());
   else
     std::fprintf(stderr, "flarerig: %s\n", error.what());
   std::fprintf(stderr, "Run with --help for more information.\n");

@@ -24,7 +24,8 @@ constexpr int kFollowMs = 5000;  // at the end: how long to wait for the events 
 
 // The same state and the same pending prompt (a status reply and a state event compare alike).
 bool same_prompt(const nlohmann::json& a, const nlohmann::json& b) {
-  return a.value("state", "") == b.value("state", "") && a.value("prompt", nlohmann::json()) == b.value("prompt", nlohmann::json());
+  return a.value("state", "") == b.value("state", "") &&
+         a.value("prompt", nlohmann::json()) == b.value("prompt", nlohmann::json());
 }
 
 class SessionRun {
@@ -37,7 +38,8 @@ class SessionRun {
   bool handle(const nlohmann::json& event);
   Result<bool> drain();
   Status refresh();
-  Result<Outcome> ask(const std::string& question, const std::vector<std::string>& allowed, std::string& answer, const std::string& enter = "");
+  Result<Outcome> ask(const std::string& question, const std::vector<std::string>& allowed, std::string& answer,
+                      const std::string& enter = "");
   Result<Outcome> answer_prompt();
   Status follow_to_current_state();
   int leave();
@@ -59,8 +61,10 @@ bool SessionRun::handle(const nlohmann::json& e) {
   }
   if (kind != "shot" && kind != "pause_requested") return false;
   if (!open_question_.empty()) std::printf("\n");
-  if (kind == "shot") print_shot(e["shot"]);
-  else std::printf("  pause requested: pauses when this series is done\n");
+  if (kind == "shot")
+    print_shot(e["shot"]);
+  else
+    std::printf("  pause requested: pauses when this series is done\n");
   if (!open_question_.empty()) std::printf("%s", open_question_.c_str());
   std::fflush(stdout);
   return false;
@@ -89,8 +93,8 @@ Status SessionRun::refresh() {
 // Asks until the answer is one of `allowed` (any answer when empty; "" picks `enter`, else allowed[0]).
 // Events keep printing meanwhile; if one shows the prompt was answered elsewhere or went away, the question
 // is dropped.
-Result<SessionRun::Outcome> SessionRun::ask(const std::string& question, const std::vector<std::string>& allowed, std::string& answer,
-                                            const std::string& enter) {
+Result<SessionRun::Outcome> SessionRun::ask(const std::string& question, const std::vector<std::string>& allowed,
+                                            std::string& answer, const std::string& enter) {
   open_question_ = question;
   std::printf("%s", question.c_str());
   std::fflush(stdout);
@@ -139,7 +143,8 @@ Result<SessionRun::Outcome> SessionRun::ask(const std::string& question, const s
 // "regt, skip or retake [regt]: " — the prompt's own answers in its order, its recommendation in brackets.
 std::string choice_question(const std::vector<std::string>& options, const std::string& enter) {
   std::string q = "  ";
-  for (std::size_t i = 0; i < options.size(); ++i) q += (i == 0 ? "" : i + 1 == options.size() ? " or " : ", ") + options[i];
+  for (std::size_t i = 0; i < options.size(); ++i)
+    q += (i == 0 ? "" : i + 1 == options.size() ? " or " : ", ") + options[i];
   return q + " [" + enter + "]: ";
 }
 
@@ -150,7 +155,8 @@ Result<SessionRun::Outcome> SessionRun::answer_prompt() {
   const std::string kind = prompt.value("kind", "");
   std::string a, b;
   Result<nlohmann::json> reply = nlohmann::json();
-  auto asked = [&](const std::string& q, const std::vector<std::string>& allowed, std::string& out, const std::string& enter = "") -> Result<bool> {
+  auto asked = [&](const std::string& q, const std::vector<std::string>& allowed, std::string& out,
+                   const std::string& enter = "") -> Result<bool> {
     auto o = ask(q, allowed, out, enter);
     if (!o) return std::unexpected(o.error());
     return *o == Outcome::Answered;
@@ -158,8 +164,9 @@ Result<SessionRun::Outcome> SessionRun::answer_prompt() {
   Result<bool> ok = true;
   if (kind == "degrade") {
     const std::string enter = prompt.value("degradation", "oil");
-    if ((ok = asked("  degradation kind (oil, dust, fingerprint, scratch, other) [" + enter + "]: ", {"oil", "dust", "fingerprint", "scratch", "other"}, a, enter)) && *ok &&
-        (ok = asked(prompt.value("again", false) ? "  note (this application): " : "  note: ", {}, b)) && *ok)
+    if ((ok = asked("  degradation kind (oil, dust, fingerprint, scratch, other) [" + enter + "]: ",
+                    {"oil", "dust", "fingerprint", "scratch", "other"}, a, enter)) &&
+        *ok && (ok = asked(prompt.value("again", false) ? "  note (this application): " : "  note: ", {}, b)) && *ok)
       reply = client_.call("confirm", {{"degradation", a}, {"note", b}});
   } else if (kind == "rejected" || kind == "undetermined") {
     std::vector<std::string> options;
@@ -170,8 +177,10 @@ Result<SessionRun::Outcome> SessionRun::answer_prompt() {
     if ((ok = asked(choice_question(options, enter), options, a, enter)) && *ok) reply = client_.call(a);
   } else if (kind == "fault" || kind == "paused") {
     if ((ok = asked("  Enter to resume, or type abort: ", {"resume", "abort"}, a)) && *ok) {
-      if (a == "resume") reply = client_.call("resume");
-      else if ((ok = asked("  reason: ", {}, b)) && *ok) reply = client_.call("abort", {{"reason", b}});
+      if (a == "resume")
+        reply = client_.call("resume");
+      else if ((ok = asked("  reason: ", {}, b)) && *ok)
+        reply = client_.call("abort", {{"reason", b}});
     }
   } else if ((ok = asked("  Enter when done: ", {}, a)) && *ok) {
     reply = client_.call("confirm");
@@ -199,13 +208,15 @@ Status SessionRun::follow_to_current_state() {
 
 int SessionRun::leave() {
   if (auto s = follow_to_current_state(); !s) return report_error(s.error());
-  std::printf("no more answers: leaving at this prompt; flarerigd keeps the session (flarerig session run --attach goes on)\n");
+  std::printf(
+      "no more answers: leaving at this prompt; flarerigd keeps the session (flarerig session run --attach goes on)\n");
   return 0;
 }
 
 int SessionRun::run(nlohmann::json status) {
   status_ = std::move(status);
-  std::printf("flarerig session run: Enter answers the prompt; Ctrl-D or Ctrl-C leaves (the daemon keeps the session).\n");
+  std::printf(
+      "flarerig session run: Enter answers the prompt; Ctrl-D or Ctrl-C leaves (the daemon keeps the session).\n");
   std::fflush(stdout);
   for (;;) {
     auto changed = drain();
@@ -220,7 +231,8 @@ int SessionRun::run(nlohmann::json status) {
     }
     if (state == "idle") {
       print_status(status_, false);
-      return report_error({ErrorCode::BadInput, "no session is open on flarerigd: start one with session run --operator NAME", false});
+      return report_error(
+          {ErrorCode::BadInput, "no session is open on flarerigd: start one with session run --operator NAME", false});
     }
     if (state == "awaiting_operator" || state == "suspended" || state == "paused") {
       if (input_.exhausted()) return leave();
@@ -253,11 +265,18 @@ static void leave_on_interrupt(const DaemonAddress& daemon) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // what was printed is out before the handler _exit()s
   const std::string socket = resolve_socket(daemon);
   const std::string f = socket.empty() || socket == resolve_socket({}) ? "flarerig" : "flarerig --socket " + socket;
-  g_interrupt_words = "\n^C: session run stops here; the session goes on in flarerigd (it finishes the shots under way, then waits at the next prompt).\n"
-                      "  " + f + " pause            pause after this series (pause --now: at once)\n"
-                      "  " + f + " abort --reason R end the session (its shots are kept)\n"
-                      "  " + f + " session run --attach   answer its prompts again\n";
-  struct sigaction sa{};
+  g_interrupt_words =
+      "\n^C: session run stops here; the session goes on in flarerigd (it finishes the shots under way, then waits at "
+      "the next prompt).\n"
+      "  " +
+      f +
+      " pause            pause after this series (pause --now: at once)\n"
+      "  " +
+      f +
+      " abort --reason R end the session (its shots are kept)\n"
+      "  " +
+      f + " session run --attach   answer its prompts again\n";
+  struct sigaction sa {};
   sa.sa_handler = on_interrupt;
   sigemptyset(&sa.sa_mask);
   ::sigaction(SIGINT, &sa, nullptr);

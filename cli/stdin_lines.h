@@ -25,8 +25,10 @@ class StdinLines {
     char buf[4096];
     const ssize_t n = ::read(STDIN_FILENO, buf, sizeof buf);
     if (n < 0 && errno == EINTR) return;
-    if (n <= 0) eof_ = true;
-    else buffer_.append(buf, static_cast<size_t>(n));
+    if (n <= 0)
+      eof_ = true;
+    else
+      buffer_.append(buf, static_cast<size_t>(n));
   }
 
  private:

@@ -34,7 +34,9 @@ DeviceRegistry make_default_registry() {
   });
 #endif
   auto need_path = [](const std::string& kind, const std::string& arg) -> Status {
-    if (arg.empty()) return fail(ErrorCode::BadInput, kind + " plate needs a port: " + kind + ":/dev/ttyUSB0 (see `flarerig devices`)");
+    if (arg.empty())
+      return fail(ErrorCode::BadInput,
+                  kind + " plate needs a port: " + kind + ":/dev/ttyUSB0 (see `flarerig devices`)");
     return {};
   };
   r.add_plate("grbl", [need_path](const std::string& arg) -> Result<std::unique_ptr<Plate>> {
@@ -52,7 +54,8 @@ DeviceRegistry make_default_registry() {
     const auto second = arg.find(':', arg.find(':') + 1);
     auto ids = parse_vid_pid(arg.substr(0, second));
     if (!ids) return std::unexpected(ids.error());
-    return std::unique_ptr<Plate>(UsbPlate::for_device(ids->first, ids->second, second == std::string::npos ? "" : arg.substr(second + 1)));
+    return std::unique_ptr<Plate>(
+        UsbPlate::for_device(ids->first, ids->second, second == std::string::npos ? "" : arg.substr(second + 1)));
   });
 #endif
   return r;
@@ -81,7 +84,8 @@ Result<Rig> make_sim_rig(const SimRigOptions& so) {
   rig.camera = std::make_unique<sim::SimCamera>(world, o);
   rig.slider = std::make_unique<sim::SimSlider>(world, scene);
   rig.lens = std::make_unique<sim::SimLensOperator>(world, scene);
-  rig.description = "sim rig " + std::to_string(so.width) + "x" + std::to_string(so.height) + (so.faults.empty() ? "" : ", faults " + so.faults);
+  rig.description = "sim rig " + std::to_string(so.width) + "x" + std::to_string(so.height) +
+                    (so.faults.empty() ? "" : ", faults " + so.faults);
   return rig;
 }
 

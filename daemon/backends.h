@@ -23,7 +23,8 @@ DeviceRegistry make_default_registry();
 struct Rig {
   std::unique_ptr<Camera> camera;
   std::unique_ptr<Plate> plate;  // may be null: a rig without a point-source plate
-  std::unique_ptr<Plate> slider; // the sim rig's camera slider (multi-view sequences, `--slider sim`); null on a real rig
+  std::unique_ptr<Plate>
+      slider;  // the sim rig's camera slider (multi-view sequences, `--slider sim`); null on a real rig
   std::unique_ptr<LensOperator> lens;
   std::string description;
 };
@@ -31,10 +32,11 @@ struct Rig {
 struct SimRigOptions {
   int width = 1024, height = 683;
   std::uint64_t seed = 7;
-  std::string faults;        // "bump@3,disconnect@5", see sim::parse_faults
-  bool plate = true;         // the sim plate stands in front of the sim camera (calibration runs)
-  int capture_ms = 0;        // how long a sim capture takes (a real body: exposure + readout + download)
-  std::filesystem::path state_file;  // the sim camera's shot count and pose across restarts (flarerigd: ROOT/.sim/camera.txt)
+  std::string faults;  // "bump@3,disconnect@5", see sim::parse_faults
+  bool plate = true;   // the sim plate stands in front of the sim camera (calibration runs)
+  int capture_ms = 0;  // how long a sim capture takes (a real body: exposure + readout + download)
+  std::filesystem::path
+      state_file;  // the sim camera's shot count and pose across restarts (flarerigd: ROOT/.sim/camera.txt)
 };
 
 // The sim rig, built here and nowhere else: flarerigd --sim / --camera sim, flarerig calibrate --sim,

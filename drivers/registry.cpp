@@ -23,15 +23,20 @@ Result<DeviceSpec> parse_device_spec(const std::string& spec) {
   return out;
 }
 
-void DeviceRegistry::add_camera(std::string backend, CameraFactory factory) { cameras_[std::move(backend)] = std::move(factory); }
-void DeviceRegistry::add_plate(std::string backend, PlateFactory factory) { plates_[std::move(backend)] = std::move(factory); }
+void DeviceRegistry::add_camera(std::string backend, CameraFactory factory) {
+  cameras_[std::move(backend)] = std::move(factory);
+}
+void DeviceRegistry::add_plate(std::string backend, PlateFactory factory) {
+  plates_[std::move(backend)] = std::move(factory);
+}
 
 Result<std::unique_ptr<Camera>> DeviceRegistry::make_camera(const std::string& spec) const {
   auto parsed = parse_device_spec(spec);
   if (!parsed) return std::unexpected(parsed.error());
   auto it = cameras_.find(parsed->backend);
   if (it == cameras_.end())
-    return fail(ErrorCode::BadInput, "unknown camera backend '" + parsed->backend + "' (known: " + known(cameras_) + ")");
+    return fail(ErrorCode::BadInput,
+                "unknown camera backend '" + parsed->backend + "' (known: " + known(cameras_) + ")");
   return it->second(parsed->argument);
 }
 

@@ -26,7 +26,9 @@
 
 namespace flarerig::fuzz {
 
-inline std::string_view as_text(const std::uint8_t* data, std::size_t size) { return {reinterpret_cast<const char*>(data), size}; }
+inline std::string_view as_text(const std::uint8_t* data, std::size_t size) {
+  return {reinterpret_cast<const char*>(data), size};
+}
 
 // The CSV reader (positions, plate points): errors as values on any bytes.
 inline bool csv(const std::uint8_t* data, std::size_t size) {
@@ -87,16 +89,19 @@ inline bool request_line(const std::uint8_t* data, std::size_t size) {
   } else {
     if (!req->params.is_object()) return false;
     Result<nlohmann::json> result = nlohmann::json{{"pong", true}};
-    if (auto s = check_request_params(req->method, req->params); !s) result = std::unexpected(s.error());
-    else if (req->method != "ping") result = nlohmann::json{{"state", "idle"}, {"queued", req->method}};
+    if (auto s = check_request_params(req->method, req->params); !s)
+      result = std::unexpected(s.error());
+    else if (req->method != "ping")
+      result = nlohmann::json{{"state", "idle"}, {"queued", req->method}};
     reply = reply_to(req->id, result);
     if (reply["id"] != req->id) return false;
   }
-  const std::string line = reply.dump();  // throws on invalid UTF-8
+  const std::string line = reply.dump();                   // throws on invalid UTF-8
   if (line.find('\n') != std::string::npos) return false;  // one reply, one line
   const auto back = nlohmann::json::parse(line, nullptr, false);
   if (back.is_discarded() || back != reply || !back["ok"].is_boolean()) return false;
-  if (!back["ok"].get<bool>() && !(back["error"]["code"].is_string() && back["error"]["message"].is_string())) return false;
+  if (!back["ok"].get<bool>() && !(back["error"]["code"].is_string() && back["error"]["message"].is_string()))
+    return false;
   return true;
 }
 
@@ -134,7 +139,8 @@ inline bool psfp_reply(const std::uint8_t* data, std::size_t size) {
     if (l.err < 0 || l.err > 999 || (l.kind != PsfpLineKind::Error && (l.err != 0 || !l.text.empty()))) return false;
     if (auto id = parse_psfp_id(line)) {
       if (id->cols < 1 || id->rows < 1 || id->cols > kPsfpMaxGridSide || id->rows > kPsfpMaxGridSide) return false;
-      if (!std::isfinite(id->pitch_mm) || id->pitch_mm < 0 || classify_psfp_line(line).kind != PsfpLineKind::Reply) return false;
+      if (!std::isfinite(id->pitch_mm) || id->pitch_mm < 0 || classify_psfp_line(line).kind != PsfpLineKind::Reply)
+        return false;
     }
     if (auto p = parse_psfp_position(line); p && !(std::isfinite(p->x_mm) && std::isfinite(p->y_mm))) return false;
     if (nl == std::string_view::npos) return true;

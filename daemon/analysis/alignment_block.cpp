@@ -14,8 +14,10 @@ namespace {
 // Gaussian pre-smoothing (optional) minus a blur of highpass_sigma; `low` gets the blur (the local mean).
 void band_pass(const cv::Mat& lum, const AlignmentBand& band, cv::Mat& bp, cv::Mat& low) {
   cv::Mat s;
-  if (band.smooth_sigma > 0) cv::GaussianBlur(lum, s, cv::Size(), band.smooth_sigma, band.smooth_sigma, cv::BORDER_REFLECT);
-  else s = lum;
+  if (band.smooth_sigma > 0)
+    cv::GaussianBlur(lum, s, cv::Size(), band.smooth_sigma, band.smooth_sigma, cv::BORDER_REFLECT);
+  else
+    s = lum;
   cv::GaussianBlur(s, low, cv::Size(), band.highpass_sigma, band.highpass_sigma, cv::BORDER_REFLECT);
   bp = s - low;
 }
@@ -53,7 +55,7 @@ cv::Matx23d block_to_crop(const BlockMotion& m, cv::Rect rect, cv::Point origin)
   const double c = std::cos(m.theta), s = std::sin(m.theta);
   const double ox = rect.x - m.centre.x, oy = rect.y - m.centre.y;
   return {c, -s, c * ox - s * oy + m.centre.x + m.t.x - origin.x,
-          s, c, s * ox + c * oy + m.centre.y + m.t.y - origin.y};
+          s, c,  s * ox + c * oy + m.centre.y + m.t.y - origin.y};
 }
 
 // Cubic B-spline interpolation (Unser; Thevenaz, Blu & Unser 2000): the crop is turned into spline
@@ -101,7 +103,8 @@ cv::Mat warp_exact(const cv::Mat& coeff, const cv::Matx23d& a, cv::Size size) {
     double sx = a(0, 1) * y + a(0, 2), sy = a(1, 1) * y + a(1, 2);  // advanced by a column per pixel
     for (int x = 0; x < size.width; ++x, sx += a(0, 0), sy += a(1, 0)) {
       const double fx = std::floor(sx), fy = std::floor(sy);
-      const int ix = std::clamp(static_cast<int>(fx) - 1, 0, coeff.cols - 4), iy = std::clamp(static_cast<int>(fy) - 1, 0, coeff.rows - 4);
+      const int ix = std::clamp(static_cast<int>(fx) - 1, 0, coeff.cols - 4),
+                iy = std::clamp(static_cast<int>(fy) - 1, 0, coeff.rows - 4);
       float wx[4], wy[4];  // positions in double (they reach thousands of px), weights and sums in float
       spline_weights(static_cast<float>(sx - fx), wx);
       spline_weights(static_cast<float>(sy - fy), wy);
@@ -125,11 +128,17 @@ bool corners_inside(const cv::Matx23d& a, cv::Size block, cv::Size crop, double 
 
 // Per pixel: w * noise-structure of the rotation Jacobian column, added to a 3x3 (t_x, t_y, theta*lever).
 inline void add_position_matrix(cv::Matx33d& m, double w, double X, double Y) {
-  m(0, 0) += w; m(1, 1) += w; m(0, 2) -= w * Y; m(1, 2) += w * X; m(2, 2) += w * (X * X + Y * Y);
+  m(0, 0) += w;
+  m(1, 1) += w;
+  m(0, 2) -= w * Y;
+  m(1, 2) += w * X;
+  m(2, 2) += w * (X * X + Y * Y);
 }
 
 inline void symmetrise(cv::Matx33d& m) {
-  m(1, 0) = m(0, 1); m(2, 0) = m(0, 2); m(2, 1) = m(1, 2);
+  m(1, 0) = m(0, 1);
+  m(2, 0) = m(0, 2);
+  m(2, 1) = m(1, 2);
 }
 
 }  // namespace
@@ -173,7 +182,8 @@ bool BlockFit::prepare_gt(const PooledAlignmentInput& in, cv::Rect r, const Band
   // The mask grows by the band-pass's reach: a clipped source's ringing must not enter the fit.
   cv::Mat mask = mask_window(in.ignore, in.ignore_factor, padded);
   const int grow = static_cast<int>(std::ceil(2 * in.band.highpass_sigma + in.band.smooth_sigma));
-  if (grow > 0) cv::dilate(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow + 1, 2 * grow + 1)));
+  if (grow > 0)
+    cv::dilate(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow + 1, 2 * grow + 1)));
   valid_ = mask(inner) == 0;
   usable_ = cv::countNonZero(valid_);
   crb_done_ = false;
@@ -188,7 +198,10 @@ void BlockFit::prepare_flare(const PooledAlignmentInput& in, const BlockMotion& 
   for (const cv::Point2d p : {cv::Point2d(0, 0), cv::Point2d(rect.width - 1, 0), cv::Point2d(0, rect.height - 1),
                               cv::Point2d(rect.width - 1, rect.height - 1)}) {
     const double x = a0(0, 0) * p.x + a0(0, 1) * p.y + a0(0, 2), y = a0(1, 0) * p.x + a0(1, 1) * p.y + a0(1, 2);
-    x0 = std::min(x0, x); x1 = std::max(x1, x); y0 = std::min(y0, y); y1 = std::max(y1, y);
+    x0 = std::min(x0, x);
+    x1 = std::max(x1, x);
+    y0 = std::min(y0, y);
+    y1 = std::max(y1, y);
   }
   const int slack = gains.margin + 3;  // the filter margin, and 3 px of travel before the crop is read again
   cv::Rect crop(static_cast<int>(std::floor(x0)) - slack, static_cast<int>(std::floor(y0)) - slack, 0, 0);
@@ -196,7 +209,10 @@ void BlockFit::prepare_flare(const PooledAlignmentInput& in, const BlockMotion& 
   crop.height = static_cast<int>(std::ceil(y1)) + slack + 1 - crop.y;
   crop &= cv::Rect(0, 0, in.flare.cols, in.flare.rows);
   flare_origin_ = crop.tl();
-  if (crop.width < 8 || crop.height < 8) { flare_bp_.release(); return; }
+  if (crop.width < 8 || crop.height < 8) {
+    flare_bp_.release();
+    return;
+  }
   const cv::Mat lum = luminance_window(in.flare, crop);
   cv::Mat low;
   cv::Mat bp;
@@ -204,8 +220,8 @@ void BlockFit::prepare_flare(const PooledAlignmentInput& in, const BlockMotion& 
   flare_bp_ = spline_coefficients(bp);
   // The flare frame's noise at each block pixel: its local mean, warped once (the motion barely changes it).
   cv::Mat low_w;
-  cv::warpAffine(low, low_w, block_to_crop(m, rect, flare_origin_), rect.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
-                 cv::BORDER_REPLICATE);
+  cv::warpAffine(low, low_w, block_to_crop(m, rect, flare_origin_), rect.size(),
+                 cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
   var_fl_.create(rect.size(), CV_32F);
   for (int y = 0; y < rect.height; ++y) {
     const float* l = low_w.ptr<float>(y);
@@ -215,7 +231,8 @@ void BlockFit::prepare_flare(const PooledAlignmentInput& in, const BlockMotion& 
   if (crb_done_) return;
   // The bound: unfiltered derivatives, their noise energy subtracted pixel by pixel.
   for (int y = 0; y < rect.height; ++y) {
-    const float *gx = raw_gx_.ptr<float>(y), *gy = raw_gy_.ptr<float>(y), *vg = var_gt_.ptr<float>(y), *vf = var_fl_.ptr<float>(y);
+    const float *gx = raw_gx_.ptr<float>(y), *gy = raw_gy_.ptr<float>(y), *vg = var_gt_.ptr<float>(y),
+                *vf = var_fl_.ptr<float>(y);
     const uchar* ok = valid_.ptr<uchar>(y);
     const double Y = (rect.y + y - m.centre.y) / m.lever;
     for (int x = 0; x < rect.width; ++x) {
@@ -223,8 +240,12 @@ void BlockFit::prepare_flare(const PooledAlignmentInput& in, const BlockMotion& 
       const double w = 1.0 / (static_cast<double>(vg[x]) + vf[x]);
       const double X = (rect.x + x - m.centre.x) / m.lever;
       const double jx = gx[x], jy = gy[x], jt = -jx * Y + jy * X;
-      crb_info_(0, 0) += w * jx * jx; crb_info_(0, 1) += w * jx * jy; crb_info_(0, 2) += w * jx * jt;
-      crb_info_(1, 1) += w * jy * jy; crb_info_(1, 2) += w * jy * jt; crb_info_(2, 2) += w * jt * jt;
+      crb_info_(0, 0) += w * jx * jx;
+      crb_info_(0, 1) += w * jx * jy;
+      crb_info_(0, 2) += w * jx * jt;
+      crb_info_(1, 1) += w * jy * jy;
+      crb_info_(1, 2) += w * jy * jt;
+      crb_info_(2, 2) += w * jt * jt;
       cv::Matx33d n = cv::Matx33d::zeros();
       add_position_matrix(n, -w * kDerivativeNoiseGain * vg[x], X, Y);
       crb_info_ += n;
@@ -266,7 +287,8 @@ BlockNormalEquations BlockFit::accumulate(const PooledAlignmentInput&, const Blo
   const double al = alpha_, gg = gains.gradient_gain;
   for (int y = 0; y < rect.height; ++y) {
     const float *f = fw.ptr<float>(y), *g = bp_.ptr<float>(y), *gx = gx_.ptr<float>(y), *gy = gy_.ptr<float>(y);
-    const float *vg = var_gt_.ptr<float>(y), *vf = var_fl_.ptr<float>(y), *dvx = dvx_.ptr<float>(y), *dvy = dvy_.ptr<float>(y);
+    const float *vg = var_gt_.ptr<float>(y), *vf = var_fl_.ptr<float>(y), *dvx = dvx_.ptr<float>(y),
+                *dvy = dvy_.ptr<float>(y);
     const uchar* ok = valid_.ptr<uchar>(y);
     const double Y = (rect.y + y - m.centre.y) / m.lever;
     for (int x = 0; x < rect.width; ++x) {
@@ -274,12 +296,20 @@ BlockNormalEquations BlockFit::accumulate(const PooledAlignmentInput&, const Blo
       const double w = 1.0 / (vg_gain * (static_cast<double>(vf[x]) + al * al * vg[x]));
       const double X = (rect.x + x - m.centre.x) / m.lever;
       const double bx = 0.5 * w * al * al * dvx[x], by = 0.5 * w * al * al * dvy[x];  // minus the self-noise term
-      out.score[0] += bx; out.score[1] += by; out.score[2] += -bx * Y + by * X;
+      out.score[0] += bx;
+      out.score[1] += by;
+      out.score[2] += -bx * Y + by * X;
       const double e = f[x] - al * g[x];
       const double jx = al * gx[x], jy = al * gy[x], jt = -jx * Y + jy * X;
-      out.h(0, 0) += w * jx * jx; out.h(0, 1) += w * jx * jy; out.h(0, 2) += w * jx * jt;
-      out.h(1, 1) += w * jy * jy; out.h(1, 2) += w * jy * jt; out.h(2, 2) += w * jt * jt;
-      out.score[0] += w * jx * e; out.score[1] += w * jy * e; out.score[2] += w * jt * e;
+      out.h(0, 0) += w * jx * jx;
+      out.h(0, 1) += w * jx * jy;
+      out.h(0, 2) += w * jx * jt;
+      out.h(1, 1) += w * jy * jy;
+      out.h(1, 2) += w * jy * jt;
+      out.h(2, 2) += w * jt * jt;
+      out.score[0] += w * jx * e;
+      out.score[1] += w * jy * e;
+      out.score[2] += w * jt * e;
       out.chi2 += w * e * e;
       out.flare_energy += w * (static_cast<double>(f[x]) * f[x] - vg_gain * vf[x]);
       out.gt_energy += w * al * al * (static_cast<double>(g[x]) * g[x] - vg_gain * vg[x]);

@@ -31,7 +31,7 @@ struct BlockNormalEquations {
   double flare_energy = 0, gt_energy = 0;
   double alpha = 1;
   long long pixels = 0;
-  bool ok = false;                             // false: the warp left the flare crop (prepare again)
+  bool ok = false;  // false: the warp left the flare crop (prepare again)
 };
 
 class BlockFit {
@@ -57,7 +57,7 @@ class BlockFit {
   cv::Point flare_origin_;
   cv::Matx33d crb_info_ = cv::Matx33d::zeros();
   bool crb_done_ = false;
-  double alpha_ = 1;                       // the block's contrast ratio, flare / GT
+  double alpha_ = 1;  // the block's contrast ratio, flare / GT
   long long usable_ = 0;
 };
 

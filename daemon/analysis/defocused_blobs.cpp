@@ -41,7 +41,8 @@ cv::Mat defocused_blob_mask(const cv::Mat& lum, const cv::Mat& ignore, const Def
   const cv::Mat local = blur(lum, kBlobOuter);
   const cv::Mat dog = blur(lum, kBlobInner) - local;
   const cv::Mat fine = lum - blur(lum, kFine);
-  const double dog_gain = noise_gain([](const cv::Mat& m) { return cv::Mat(blur(m, kBlobInner) - blur(m, kBlobOuter)); });
+  const double dog_gain =
+      noise_gain([](const cv::Mat& m) { return cv::Mat(blur(m, kBlobInner) - blur(m, kBlobOuter)); });
   const double fine_gain = noise_gain([](const cv::Mat& m) { return cv::Mat(m - blur(m, kFine)); });
   cv::Mat candidate(lum.size(), CV_8U, cv::Scalar(0));
   for (int y = 0; y < lum.rows; ++y) {
@@ -53,9 +54,14 @@ cv::Mat defocused_blob_mask(const cv::Mat& lum, const cv::Mat& ignore, const Def
   }
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(candidate, labels, stats, centroids, 8, CV_32S);
-  struct Blob { int label; double sharpness; int area; };
+  struct Blob {
+    int label;
+    double sharpness;
+    int area;
+  };
   std::vector<Blob> blobs;
-  std::vector<double> fine_energy(static_cast<size_t>(n), 0), blob_energy(static_cast<size_t>(n), 0), noise_energy(static_cast<size_t>(n), 0);
+  std::vector<double> fine_energy(static_cast<size_t>(n), 0), blob_energy(static_cast<size_t>(n), 0),
+      noise_energy(static_cast<size_t>(n), 0);
   for (int y = 0; y < lum.rows; ++y) {
     const int* lb = labels.ptr<int>(y);
     const float *f = fine.ptr<float>(y), *d = dog.ptr<float>(y), *l = local.ptr<float>(y);
@@ -88,7 +94,8 @@ cv::Mat defocused_blob_mask(const cv::Mat& lum, const cv::Mat& ignore, const Def
     uchar* o8 = out.ptr<uchar>(y);
     for (int x = 0; x < lum.cols; ++x) o8[x] = lb[x] > 0 ? keep[static_cast<size_t>(lb[x])] : 0;
   }
-  if (o.grow_px > 0) cv::dilate(out, out, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * o.grow_px + 1, 2 * o.grow_px + 1)));
+  if (o.grow_px > 0)
+    cv::dilate(out, out, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * o.grow_px + 1, 2 * o.grow_px + 1)));
   return out;
 }
 

@@ -38,8 +38,9 @@ cv::Mat without_small_blobs(const cv::Mat& lum) {
   return back;
 }
 
-GhostAnalysis analyse(const std::string& mode, const cv::Mat& source_lum, const cv::Mat& ghost_lum, GhostModelOptions model,
-                      const GhostAnalysisOptions& o, bool reject_sharp_edged, const cv::Mat& edge_lum = {}) {
+GhostAnalysis analyse(const std::string& mode, const cv::Mat& source_lum, const cv::Mat& ghost_lum,
+                      GhostModelOptions model, const GhostAnalysisOptions& o, bool reject_sharp_edged,
+                      const cv::Mat& edge_lum = {}) {
   const auto t0 = std::chrono::steady_clock::now();
   GhostAnalysis a;
   a.mode = mode;
@@ -56,9 +57,11 @@ GhostAnalysis analyse(const std::string& mode, const cv::Mat& source_lum, const 
   for (int i : a.ghost_sources) lamps.push_back(a.sources[static_cast<size_t>(i)]);
   a.candidates = find_ghost_candidates(ghost_lum, lamps, o.candidates);
   if (!edge_lum.empty())
-    for (auto& c : a.candidates) measure_edge_sharpness(edge_lum, c, o.candidates.max_sharp_blur_px);  // on the frame itself
+    for (auto& c : a.candidates)
+      measure_edge_sharpness(edge_lum, c, o.candidates.max_sharp_blur_px);  // on the frame itself
   std::vector<cv::Point2d> positions;
-  for (int i : a.ghost_sources) positions.push_back({a.sources[static_cast<size_t>(i)].x_px, a.sources[static_cast<size_t>(i)].y_px});
+  for (int i : a.ghost_sources)
+    positions.push_back({a.sources[static_cast<size_t>(i)].x_px, a.sources[static_cast<size_t>(i)].y_px});
   if (!reject_sharp_edged)
     for (auto& c : a.candidates) c.sharp_edged = false;  // not a criterion here (a pair's layer): not reported as one
   std::vector<GhostCandidate> given;
@@ -89,11 +92,13 @@ Result<GhostAnalysis> analyze_ghosts_image(const cv::Mat& linear, const GhostAna
   return analyse("image", lum, without_small_blobs(lum), o.model, o, o.reject_sharp_edged, lum);
 }
 
-Result<GhostAnalysis> analyze_ghosts_pair(const cv::Mat& gt_linear, const cv::Mat& flare_linear, const GhostAnalysisOptions& o) {
+Result<GhostAnalysis> analyze_ghosts_pair(const cv::Mat& gt_linear, const cv::Mat& flare_linear,
+                                          const GhostAnalysisOptions& o) {
   if (gt_linear.empty() || flare_linear.empty()) return fail(ErrorCode::BadInput, "empty image");
   if (gt_linear.size() != flare_linear.size())
-    return fail(ErrorCode::BadInput, "the pair's frames differ in size (" + std::to_string(gt_linear.cols) + "x" + std::to_string(gt_linear.rows) +
-                                         " and " + std::to_string(flare_linear.cols) + "x" + std::to_string(flare_linear.rows) + ")");
+    return fail(ErrorCode::BadInput, "the pair's frames differ in size (" + std::to_string(gt_linear.cols) + "x" +
+                                         std::to_string(gt_linear.rows) + " and " + std::to_string(flare_linear.cols) +
+                                         "x" + std::to_string(flare_linear.rows) + ")");
   const cv::Mat gt = to_luminance(gt_linear), flare = to_luminance(flare_linear);
   cv::Mat layer = cv::max(flare - gt, 0.0);
   // The GT took the scene (windows and all) away: what is left is added light, so no blob is set aside
@@ -104,14 +109,21 @@ Result<GhostAnalysis> analyze_ghosts_pair(const cv::Mat& gt_linear, const cv::Ma
 nlohmann::json to_json(const GhostAnalysis& a) {
   nlohmann::json sources = nlohmann::json::array();
   for (const auto& s : a.sources)
-    sources.push_back({{"x", s.x_px}, {"y", s.y_px}, {"area_px", s.area_px}, {"peak", s.peak}, {"saturated", s.saturated}});
+    sources.push_back(
+        {{"x", s.x_px}, {"y", s.y_px}, {"area_px", s.area_px}, {"peak", s.peak}, {"saturated", s.saturated}});
   std::vector<int> owner(a.candidates.size(), -1);
-  for (size_t i = 0; i < a.fit.ghosts.size(); ++i) owner[static_cast<size_t>(a.fit.ghosts[i].candidate)] = static_cast<int>(i);
+  for (size_t i = 0; i < a.fit.ghosts.size(); ++i)
+    owner[static_cast<size_t>(a.fit.ghosts[i].candidate)] = static_cast<int>(i);
   nlohmann::json ghosts = nlohmann::json::array(), others = nlohmann::json::array();
   for (size_t j = 0; j < a.candidates.size(); ++j) {
     const auto& c = a.candidates[j];
-    nlohmann::json g = {{"x", c.x_px}, {"y", c.y_px}, {"radius_px", c.radius_px}, {"energy", c.energy}, {"snr", c.snr},
-                        {"edge_sharpness", c.edge_sharpness}, {"sharp_edged", c.sharp_edged}};
+    nlohmann::json g = {{"x", c.x_px},
+                        {"y", c.y_px},
+                        {"radius_px", c.radius_px},
+                        {"energy", c.energy},
+                        {"snr", c.snr},
+                        {"edge_sharpness", c.edge_sharpness},
+                        {"sharp_edged", c.sharp_edged}};
     if (owner[j] >= 0) {
       const auto& as = a.fit.ghosts[static_cast<size_t>(owner[j])];
       g["source"] = as.source;
@@ -126,20 +138,31 @@ nlohmann::json to_json(const GhostAnalysis& a) {
   }
   nlohmann::json centre = nullptr;
   if (a.fit.constraint != CentreConstraint::None) centre = {{"x", a.fit.centre.x}, {"y", a.fit.centre.y}};
-  nlohmann::json j = {{"mode", a.mode}, {"width", a.size.width}, {"height", a.size.height}, {"light_sources", sources},
-                      {"centre", centre}, {"centre_constraint", to_string(a.fit.constraint)},
+  nlohmann::json j = {{"mode", a.mode},
+                      {"width", a.size.width},
+                      {"height", a.size.height},
+                      {"light_sources", sources},
+                      {"centre", centre},
+                      {"centre_constraint", to_string(a.fit.constraint)},
                       {"centre_offset", a.fit.constraint == CentreConstraint::None
                                             ? nlohmann::json(nullptr)
-                                            : nlohmann::json{{"x", a.fit.centre.x - (a.size.width - 1) / 2.0}, {"y", a.fit.centre.y - (a.size.height - 1) / 2.0}}},
-                      {"centrosymmetry", a.fit.centrosymmetry}, {"rms_line_distance_px", a.fit.rms_line_distance_px},
-                      {"ghosts", ghosts}, {"unexplained_candidates", others}, {"note", a.fit.note}, {"elapsed_ms", a.elapsed_ms}};
+                                            : nlohmann::json{{"x", a.fit.centre.x - (a.size.width - 1) / 2.0},
+                                                             {"y", a.fit.centre.y - (a.size.height - 1) / 2.0}}},
+                      {"centrosymmetry", a.fit.centrosymmetry},
+                      {"rms_line_distance_px", a.fit.rms_line_distance_px},
+                      {"ghosts", ghosts},
+                      {"unexplained_candidates", others},
+                      {"note", a.fit.note},
+                      {"elapsed_ms", a.elapsed_ms}};
   nlohmann::json families = nlohmann::json::array();
-  for (const auto& f : a.fit.families) families.push_back({{"k", f.k}, {"sigma_k", f.sigma_k}, {"sources", f.sources}, {"ghosts", f.ghosts}});
+  for (const auto& f : a.fit.families)
+    families.push_back({{"k", f.k}, {"sigma_k", f.sigma_k}, {"sources", f.sources}, {"ghosts", f.ghosts}});
   j["families"] = families;
   j["ghost_sources"] = a.ghost_sources;
-  j["score"] = {{"candidates", a.candidates.size()}, {"scene_blobs", a.scene_blobs}, {"considered", a.fit.candidates_considered},
-                {"explained", a.fit.explained}, {"unexplained", a.fit.unexplained}, {"explained_fraction", a.fit.explained_fraction},
-                {"rms_residual_px", a.fit.rms_residual_px}, {"weak", a.fit.weak}};
+  j["score"] = {{"candidates", a.candidates.size()},         {"scene_blobs", a.scene_blobs},
+                {"considered", a.fit.candidates_considered}, {"explained", a.fit.explained},
+                {"unexplained", a.fit.unexplained},          {"explained_fraction", a.fit.explained_fraction},
+                {"rms_residual_px", a.fit.rms_residual_px},  {"weak", a.fit.weak}};
   if (a.fit.constraint == CentreConstraint::Point) {
     const auto& cv = a.fit.centre_covariance;
     j["centre_covariance_px2"] = {{cv(0, 0), cv(0, 1)}, {cv(1, 0), cv(1, 1)}};
@@ -148,7 +171,8 @@ nlohmann::json to_json(const GhostAnalysis& a) {
     j["centre_covariance_px2"] = nullptr;
     j["centre_sigma_px"] = nullptr;
   }
-  if (a.fit.constraint == CentreConstraint::Line) j["centre_line_direction"] = {{"x", a.fit.line_direction.x}, {"y", a.fit.line_direction.y}};
+  if (a.fit.constraint == CentreConstraint::Line)
+    j["centre_line_direction"] = {{"x", a.fit.line_direction.x}, {"y", a.fit.line_direction.y}};
   return j;
 }
 

@@ -17,9 +17,10 @@ namespace flarerig {
 
 struct GhostAnalysisOptions {
   LightSourceOptions sources;
-  int max_ghost_sources = 12;  // the brightest (clipped first) sources the model gives ghosts to
+  int max_ghost_sources = 12;      // the brightest (clipped first) sources the model gives ghosts to
   bool reject_sharp_edged = true;  // single frames: sharp-edged blobs (lit windows) are the scene, not ghosts
-  bool median_prefilter = true;    // single frames: candidates are searched after an 11 px median (small lit windows gone)
+  bool median_prefilter =
+      true;  // single frames: candidates are searched after an 11 px median (small lit windows gone)
   GhostCandidateOptions candidates;
   GhostModelOptions model;
 };
@@ -29,9 +30,10 @@ struct GhostAnalysis {
   cv::Size size;
   std::vector<LightSource> sources;
   std::vector<GhostCandidate> candidates;
-  std::vector<int> ghost_sources;  // indices into `sources`: those bright enough to have ghosts (the clipped ones when any is)
-  int scene_blobs = 0;             // candidates set aside as sharp-edged (lit windows), not given to the model
-  GhostModelFit fit;               // its ghosts' candidate and source indices are into `candidates` and `sources`
+  std::vector<int>
+      ghost_sources;    // indices into `sources`: those bright enough to have ghosts (the clipped ones when any is)
+  int scene_blobs = 0;  // candidates set aside as sharp-edged (lit windows), not given to the model
+  GhostModelFit fit;    // its ghosts' candidate and source indices are into `candidates` and `sources`
   double elapsed_ms = 0;
 };
 
@@ -39,7 +41,8 @@ struct GhostAnalysis {
 // windows); ghosts must belong to a family of the joint model shared by two or more sources.
 Result<GhostAnalysis> analyze_ghosts_image(const cv::Mat& linear, const GhostAnalysisOptions& options = {});
 // A pair: candidates come from the flare layer max(flare - gt, 0), sources from the flare frame.
-Result<GhostAnalysis> analyze_ghosts_pair(const cv::Mat& gt_linear, const cv::Mat& flare_linear, const GhostAnalysisOptions& options = {});
+Result<GhostAnalysis> analyze_ghosts_pair(const cv::Mat& gt_linear, const cv::Mat& flare_linear,
+                                          const GhostAnalysisOptions& options = {});
 
 nlohmann::json to_json(const GhostAnalysis& analysis);
 

@@ -70,7 +70,10 @@ GhostCandidate refine_ghost_candidate(const cv::Mat& lum, cv::Point2d at, double
         const double dx = x - g.x_px, dy = y - g.y_px;
         if (dx * dx + dy * dy > inner * inner) continue;
         const double w = std::max(0.0, row[x] - (plane[0] + plane[1] * dx / radius + plane[2] * dy / radius));
-        sw += w; sx += w * x; sy += w * y; sr2 += w * (dx * dx + dy * dy);
+        sw += w;
+        sx += w * x;
+        sy += w * y;
+        sr2 += w * (dx * dx + dy * dy);
         ++inside;
       }
     }
@@ -125,9 +128,10 @@ double edge_blur_of_ratio(double ratio) {
 void measure_edge_sharpness(const cv::Mat& lum, GhostCandidate& g, double max_sharp_blur_px) {
   const double radius = std::max(2.0, g.radius_px);
   const double ring_in = 1.8 * radius, ring_out = 2.6 * radius;
-  const cv::Rect box = cv::Rect(static_cast<int>(std::floor(g.x_px - ring_out)) - 6, static_cast<int>(std::floor(g.y_px - ring_out)) - 6,
-                                static_cast<int>(2 * ring_out) + 13, static_cast<int>(2 * ring_out) + 13) &
-                       cv::Rect(0, 0, lum.cols, lum.rows);
+  const cv::Rect box =
+      cv::Rect(static_cast<int>(std::floor(g.x_px - ring_out)) - 6, static_cast<int>(std::floor(g.y_px - ring_out)) - 6,
+               static_cast<int>(2 * ring_out) + 13, static_cast<int>(2 * ring_out) + 13) &
+      cv::Rect(0, 0, lum.cols, lum.rows);
   g.edge_blur_px = std::numeric_limits<double>::infinity();
   g.sharp_edged = false;
   if (box.width < 8 || box.height < 8) return;
@@ -148,7 +152,10 @@ void measure_edge_sharpness(const cv::Mat& lum, GhostCandidate& g, double max_sh
   for (int y = 0; y < patch.rows; ++y)
     for (int x = 0; x < patch.cols; ++x) {
       const double r = std::hypot(box.x + x - g.x_px, box.y + y - g.y_px);
-      const int zone = r <= 0.4 * radius ? 0 : (r >= 0.5 * radius && r <= 1.5 * radius) ? 1 : (r >= ring_in && r <= ring_out) ? 2 : -1;
+      const int zone = r <= 0.4 * radius                          ? 0
+                       : (r >= 0.5 * radius && r <= 1.5 * radius) ? 1
+                       : (r >= ring_in && r <= ring_out)          ? 2
+                                                                  : -1;
       if (zone < 0) continue;
       (zone == 0 ? in_n : zone == 1 ? edge_n : ring_n)++;
       for (int s = 0; s < 2; ++s) {
@@ -164,9 +171,11 @@ void measure_edge_sharpness(const cv::Mat& lum, GhostCandidate& g, double max_sh
     noise[s] = in_n >= 3 && radius >= 10 ? 0.5 * (in_sum[s] / in_n + ring_mean) : ring_mean;
     e[s] -= edge_n * noise[s];
     // High-passed noise is correlated over a few px: about a sixth (1 px) / a twentieth (2 px) of the samples are independent.
-    sigma[s] = noise[s] * edge_n * std::sqrt(2.0 * (s == 0 ? 6.0 : 20.0) / edge_n + 2.0 / std::max(1, in_n) + 2.0 / ring_n);
+    sigma[s] =
+        noise[s] * edge_n * std::sqrt(2.0 * (s == 0 ? 6.0 : 20.0) / edge_n + 2.0 / std::max(1, in_n) + 2.0 / ring_n);
   }
-  if (!(e[0] > 2 * sigma[0]) || !(e[1] > 2 * sigma[1])) return;  // no edge above the noise: not measurable, not called sharp
+  if (!(e[0] > 2 * sigma[0]) || !(e[1] > 2 * sigma[1]))
+    return;  // no edge above the noise: not measurable, not called sharp
   const double ratio = e[0] / e[1];
   const double ratio_sigma = ratio * std::hypot(sigma[0] / e[0], sigma[1] / e[1]);
   g.edge_sharpness = ratio;
@@ -176,7 +185,8 @@ void measure_edge_sharpness(const cv::Mat& lum, GhostCandidate& g, double max_sh
   g.sharp_edged = edge_blur_of_ratio(ratio - 2 * ratio_sigma) < max_sharp_blur_px;
 }
 
-std::vector<GhostCandidate> find_ghost_candidates(const cv::Mat& lum, const std::vector<LightSource>& sources, const GhostCandidateOptions& o) {
+std::vector<GhostCandidate> find_ghost_candidates(const cv::Mat& lum, const std::vector<LightSource>& sources,
+                                                  const GhostCandidateOptions& o) {
   std::vector<GhostCandidate> out;
   if (lum.empty()) return out;
   const int long_side = std::max(lum.cols, lum.rows);
@@ -216,7 +226,8 @@ std::vector<GhostCandidate> find_ghost_candidates(const cv::Mat& lum, const std:
     cv::Mat noise_of_tile(tiles_y, tiles_x, CV_64F);
     for (int ty = 0; ty < tiles_y; ++ty)
       for (int tx = 0; tx < tiles_x; ++tx) {
-        const cv::Rect r(tx * d.cols / tiles_x, ty * d.rows / tiles_y, (tx + 1) * d.cols / tiles_x - tx * d.cols / tiles_x,
+        const cv::Rect r(tx * d.cols / tiles_x, ty * d.rows / tiles_y,
+                         (tx + 1) * d.cols / tiles_x - tx * d.cols / tiles_x,
                          (ty + 1) * d.rows / tiles_y - ty * d.rows / tiles_y);
         const cv::Mat sub = d(r).clone();
         noise_of_tile.at<double>(ty, tx) = std::max(0.2 * global_noise, robust_sigma(sub));
@@ -231,7 +242,8 @@ std::vector<GhostCandidate> find_ghost_candidates(const cv::Mat& lum, const std:
       for (int x = border; x < d.cols - border; ++x) {
         if (!(dr[x] > 0) || dr[x] < pr[x]) continue;
         const double noise = noise_of_tile.at<double>(ty, std::min(tiles_x - 1, x * tiles_x / d.cols));
-        if (dr[x] > o.min_snr * noise) found.push_back({{(x + 0.5) * f - 0.5, (y + 0.5) * f - 0.5}, std::numbers::sqrt2 * sigma, dr[x] / noise});
+        if (dr[x] > o.min_snr * noise)
+          found.push_back({{(x + 0.5) * f - 0.5, (y + 0.5) * f - 0.5}, std::numbers::sqrt2 * sigma, dr[x] / noise});
       }
     }
   }
@@ -243,13 +255,15 @@ std::vector<GhostCandidate> find_ghost_candidates(const cv::Mat& lum, const std:
     const cv::Point2d full = c.at * (1.0 / scale);
     for (const auto& s : sources) {
       const double rs = std::sqrt(s.area_px / std::numbers::pi);
-      if (std::hypot(full.x - s.x_px, full.y - s.y_px) < 2 * rs + o.source_clearance_px + 0.5 * c.radius / scale) source = true;
+      if (std::hypot(full.x - s.x_px, full.y - s.y_px) < 2 * rs + o.source_clearance_px + 0.5 * c.radius / scale)
+        source = true;
     }
     if (source) continue;
     bool duplicate = false;
     for (const auto& k : kept)
       if (std::hypot(c.at.x - k.at.x, c.at.y - k.at.y) < 0.6 * std::max(c.radius, k.radius) &&
-          std::max(c.radius, k.radius) < 2.1 * std::min(c.radius, k.radius))  // within two scale levels: a ghost on a lit window is its own blob
+          std::max(c.radius, k.radius) <
+              2.1 * std::min(c.radius, k.radius))  // within two scale levels: a ghost on a lit window is its own blob
         duplicate = true;
     if (!duplicate) kept.push_back(c);
     if (static_cast<int>(kept.size()) >= o.max_candidates) break;
@@ -262,7 +276,8 @@ std::vector<GhostCandidate> find_ghost_candidates(const cv::Mat& lum, const std:
     measure_edge_sharpness(lum, g, o.max_sharp_blur_px);
     bool same = false;
     for (const auto& k : out) {
-      const double d = std::hypot(g.x_px - k.x_px, g.y_px - k.y_px), big = std::max(g.radius_px, k.radius_px), small = std::min(g.radius_px, k.radius_px);
+      const double d = std::hypot(g.x_px - k.x_px, g.y_px - k.y_px), big = std::max(g.radius_px, k.radius_px),
+                   small = std::min(g.radius_px, k.radius_px);
       // Of one size and converged together: one blob. A smaller, weaker blob inside a stronger large one
       // is a part of it (a flat ghost disc answers at smaller scales too) -- unless far smaller (a ghost in
       // a facade's large-scale response). A large weak blob around a strong small one is its own (a ghost

@@ -23,17 +23,18 @@ struct GhostCandidate {
   double edge_sharpness = 0;        // the ratio (0 when no edge stands above the noise)
   double edge_sharpness_sigma = 0;  // its 1-sigma from the noise
   double edge_blur_px = 0;          // sigma of the edge (infinity when not measurable)
-  bool sharp_edged = false;         // even at ratio - 2 sigma sharper than the options' limit: a scene blob, not a ghost
+  bool sharp_edged = false;  // even at ratio - 2 sigma sharper than the options' limit: a scene blob, not a ghost
 };
 
 struct GhostCandidateOptions {
-  double min_radius_px = 3;      // smallest ghost disc radius looked for (full resolution)
-  double max_radius_px = 80;     // largest
-  double min_snr = 8;            // detector response over its robust noise level
-  int max_working_side = 2048;   // the search runs on a copy reduced to this long side (24 MP stays fast)
-  int max_candidates = 2000;     // the strongest ones are kept
+  double min_radius_px = 3;        // smallest ghost disc radius looked for (full resolution)
+  double max_radius_px = 80;       // largest
+  double min_snr = 8;              // detector response over its robust noise level
+  int max_working_side = 2048;     // the search runs on a copy reduced to this long side (24 MP stays fast)
+  int max_candidates = 2000;       // the strongest ones are kept
   double source_clearance_px = 4;  // candidates this close to a light source's core (plus its size) are the source
-  double max_sharp_blur_px = 1.3;  // an edge blurred less than this (by 2 sigma) is sharp: the scene, not a defocused ghost
+  double max_sharp_blur_px =
+      1.3;  // an edge blurred less than this (by 2 sigma) is sharp: the scene, not a defocused ghost
 };
 
 // `luminance`: linear CV_32FC1. `sources`: the light sources of the same frame (excluded).

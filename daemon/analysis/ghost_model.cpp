@@ -39,7 +39,8 @@ class CandidateIndex {
   CandidateIndex(const std::vector<GhostCandidate>& cands, const GhostModelOptions& o) : o_(o) {
     for (const auto& c : cands) {
       at_.push_back({c.x_px, c.y_px});
-      weight_.push_back(std::clamp(c.snr, 1.0, 50.0));  // hundreds of faint noise blobs must not outvote a few clear ghosts
+      weight_.push_back(
+          std::clamp(c.snr, 1.0, 50.0));  // hundreds of faint noise blobs must not outvote a few clear ghosts
       tolerance_.push_back(o.line_tolerance_px + o.position_tolerance_of_radius * c.radius_px);
       radius_.push_back(c.radius_px);
       max_tolerance_ = std::max(max_tolerance_, tolerance_.back());
@@ -81,7 +82,9 @@ class CandidateIndex {
   std::unordered_map<long, std::vector<int>> cells_;
 };
 
-bool k_allowed(double k, const GhostModelOptions& o) { return k >= o.min_k && k <= o.max_k && std::abs(k) >= o.min_abs_k; }
+bool k_allowed(double k, const GhostModelOptions& o) {
+  return k >= o.min_k && k <= o.max_k && std::abs(k) >= o.min_abs_k;
+}
 
 int distinct_sources(const std::vector<Member>& members) {
   std::set<int> s;
@@ -91,7 +94,8 @@ int distinct_sources(const std::vector<Member>& members) {
 
 // The members of a family of ratio k about c: for each source, the nearest free candidate to its
 // predicted ghost.
-Family members_of(double k, cv::Point2d c, const std::vector<cv::Point2d>& sources, const CandidateIndex& idx, std::vector<char>& used) {
+Family members_of(double k, cv::Point2d c, const std::vector<cv::Point2d>& sources, const CandidateIndex& idx,
+                  std::vector<char>& used) {
   Family f;
   f.k = k;
   for (size_t j = 0; j < sources.size(); ++j) {
@@ -102,7 +106,8 @@ Family members_of(double k, cv::Point2d c, const std::vector<cv::Point2d>& sourc
     f.members.push_back({static_cast<int>(j), m});
     f.support += idx.weight(m);
   }
-  for (const auto& m : f.members) used[static_cast<size_t>(m.candidate)] = 0;  // the caller decides whether the family is kept
+  for (const auto& m : f.members)
+    used[static_cast<size_t>(m.candidate)] = 0;  // the caller decides whether the family is kept
   return f;
 }
 
@@ -137,7 +142,8 @@ double mean_k(const Family& f, cv::Point2d c, const std::vector<cv::Point2d>& so
 
 // The lens's families about a centre: ratios seeded by every (source, candidate) pair on a
 // source-centre line, the best-supported family taken first, until none is shared by enough sources.
-std::vector<Family> families_about(cv::Point2d c, const std::vector<cv::Point2d>& sources, const CandidateIndex& idx, const GhostModelOptions& o) {
+std::vector<Family> families_about(cv::Point2d c, const std::vector<cv::Point2d>& sources, const CandidateIndex& idx,
+                                   const GhostModelOptions& o) {
   std::vector<double> seeds;
   for (size_t j = 0; j < sources.size(); ++j) {
     if (cv::norm(sources[j] - c) < 10) continue;
@@ -188,7 +194,8 @@ struct JointSolution {
 };
 
 // Weighted Gauss-Newton on c and every k_i: residual g - c - k_i (c - s_j) for every member.
-JointSolution solve_joint(cv::Point2d c, const std::vector<Family>& fs, const std::vector<cv::Point2d>& sources, const CandidateIndex& idx) {
+JointSolution solve_joint(cv::Point2d c, const std::vector<Family>& fs, const std::vector<cv::Point2d>& sources,
+                          const CandidateIndex& idx) {
   JointSolution out;
   out.c = c;
   for (const auto& f : fs) out.k.push_back(f.k);
@@ -240,14 +247,16 @@ JointSolution solve_joint(cv::Point2d c, const std::vector<Family>& fs, const st
   const int dof = rows - p;
   // Too few members to measure the scatter: assume the centroid scatter of a faint ghost, 1 px rms.
   const double scale = dof >= 2 ? chi2 / dof : wsum / std::max(1, rows / 2);
-  out.covariance = cv::Matx22d(hinv.at<double>(0, 0), hinv.at<double>(0, 1), hinv.at<double>(1, 0), hinv.at<double>(1, 1)) * scale;
+  out.covariance =
+      cv::Matx22d(hinv.at<double>(0, 0), hinv.at<double>(0, 1), hinv.at<double>(1, 0), hinv.at<double>(1, 1)) * scale;
   for (int i = 0; i < nf; ++i) out.sigma_k.push_back(std::sqrt(std::max(0.0, hinv.at<double>(2 + i, 2 + i) * scale)));
   out.determined = true;
   return out;
 }
 
-std::vector<GhostAssignment> assign_line(const std::vector<cv::Point2d>& sources, const std::vector<GhostCandidate>& cands, cv::Point2d c,
-                                         double tolerance, const GhostModelOptions& o) {
+std::vector<GhostAssignment> assign_line(const std::vector<cv::Point2d>& sources,
+                                         const std::vector<GhostCandidate>& cands, cv::Point2d c, double tolerance,
+                                         const GhostModelOptions& o) {
   std::vector<GhostAssignment> out;
   for (size_t j = 0; j < cands.size(); ++j) {
     const cv::Point2d g(cands[j].x_px, cands[j].y_px);
@@ -264,9 +273,12 @@ std::vector<GhostAssignment> assign_line(const std::vector<cv::Point2d>& sources
   return out;
 }
 
-GhostModelFit fit_single_source(cv::Point2d s, const std::vector<GhostCandidate>& cands, cv::Size image, const GhostModelOptions& o) {
+GhostModelFit fit_single_source(cv::Point2d s, const std::vector<GhostCandidate>& cands, cv::Size image,
+                                const GhostModelOptions& o) {
   GhostModelFit fit;
-  fit.note = "one light source: the optical centre is only known to lie on its ghost line, and the ratios k only up to where on it";
+  fit.note =
+      "one light source: the optical centre is only known to lie on its ghost line, and the ratios k only up to where "
+      "on it";
   double best_count = 0;
   cv::Point2d best_dir;
   for (const auto& a : cands) {
@@ -274,11 +286,14 @@ GhostModelFit fit_single_source(cv::Point2d s, const std::vector<GhostCandidate>
     if (cv::norm(d) < 1) continue;
     d *= 1.0 / cv::norm(d);
     double count = 0;
-    for (const auto& b : cands) count += std::abs(cross(d, cv::Point2d(b.x_px, b.y_px) - s)) <= o.line_tolerance_px ? std::clamp(b.snr, 1.0, 50.0) : 0;
+    for (const auto& b : cands)
+      count +=
+          std::abs(cross(d, cv::Point2d(b.x_px, b.y_px) - s)) <= o.line_tolerance_px ? std::clamp(b.snr, 1.0, 50.0) : 0;
     if (count > best_count) best_count = count, best_dir = d;
   }
   int on_line = 0;
-  for (const auto& b : cands) on_line += std::abs(cross(best_dir, cv::Point2d(b.x_px, b.y_px) - s)) <= o.line_tolerance_px ? 1 : 0;
+  for (const auto& b : cands)
+    on_line += std::abs(cross(best_dir, cv::Point2d(b.x_px, b.y_px) - s)) <= o.line_tolerance_px ? 1 : 0;
   if (on_line < 2) {
     fit.note = "one light source and no two ghosts on a common line through it: no centre";
     return fit;
@@ -287,7 +302,8 @@ GhostModelFit fit_single_source(cv::Point2d s, const std::vector<GhostCandidate>
   cv::Matx22d scatter = cv::Matx22d::zeros();
   for (const auto& b : cands) {
     const cv::Point2d u = cv::Point2d(b.x_px, b.y_px) - s;
-    if (std::abs(cross(best_dir, u)) <= o.line_tolerance_px) scatter += cv::Matx22d(u.x * u.x, u.x * u.y, u.x * u.y, u.y * u.y);
+    if (std::abs(cross(best_dir, u)) <= o.line_tolerance_px)
+      scatter += cv::Matx22d(u.x * u.x, u.x * u.y, u.x * u.y, u.y * u.y);
   }
   cv::Mat values, vectors;
   cv::eigen(cv::Mat(scatter), values, vectors);
@@ -304,7 +320,8 @@ GhostModelFit fit_single_source(cv::Point2d s, const std::vector<GhostCandidate>
 // Every centre hypothesis: pairs of (source, candidate) pairs of two sources among the strongest
 // candidates, taken as one family (same k: g_p - g_q = -k (s_a - s_b), which needs no line
 // intersection) and, at random among all candidates, as two lines crossing at c.
-std::vector<cv::Point2d> hypotheses(const std::vector<cv::Point2d>& sources, const CandidateIndex& idx, cv::Size image, const GhostModelOptions& o) {
+std::vector<cv::Point2d> hypotheses(const std::vector<cv::Point2d>& sources, const CandidateIndex& idx, cv::Size image,
+                                    const GhostModelOptions& o) {
   const cv::Point2d mid((image.width - 1) / 2.0, (image.height - 1) / 2.0);
   const double reach = o.max_decentre_fraction * std::hypot(image.width, image.height);
   std::vector<cv::Point2d> out{mid};
@@ -329,7 +346,8 @@ std::vector<cv::Point2d> hypotheses(const std::vector<cv::Point2d>& sources, con
           const double k = -dg.dot(ds) / ds2;
           if (!k_allowed(k, o)) continue;
           if (std::abs(cross(dg, ds)) / std::sqrt(ds2) > idx.tolerance(p) + idx.tolerance(q)) continue;
-          add((idx.at(p) + idx.at(q) + k * (sources[static_cast<size_t>(a)] + sources[static_cast<size_t>(b)])) * (0.5 / (1 + k)));
+          add((idx.at(p) + idx.at(q) + k * (sources[static_cast<size_t>(a)] + sources[static_cast<size_t>(b)])) *
+              (0.5 / (1 + k)));
         }
     }
   std::mt19937_64 rng(o.seed);
@@ -337,11 +355,13 @@ std::vector<cv::Point2d> hypotheses(const std::vector<cv::Point2d>& sources, con
   std::bernoulli_distribution prefer_strong(0.7);
   for (int it = 0; it < o.iterations; ++it) {
     const int i = pick_source(rng), j = pick_source(rng);
-    const int a = prefer_strong(rng) ? pick_strong(rng) : pick_any(rng), b = prefer_strong(rng) ? pick_strong(rng) : pick_any(rng);
+    const int a = prefer_strong(rng) ? pick_strong(rng) : pick_any(rng),
+              b = prefer_strong(rng) ? pick_strong(rng) : pick_any(rng);
     if (i == j || a == b) continue;
     cv::Point2d c;
     if (!intersect(sources[static_cast<size_t>(i)], idx.at(a), sources[static_cast<size_t>(j)], idx.at(b), c)) continue;
-    if (!k_allowed(ghost_ratio(idx.at(a), sources[static_cast<size_t>(i)], c), o) || !k_allowed(ghost_ratio(idx.at(b), sources[static_cast<size_t>(j)], c), o))
+    if (!k_allowed(ghost_ratio(idx.at(a), sources[static_cast<size_t>(i)], c), o) ||
+        !k_allowed(ghost_ratio(idx.at(b), sources[static_cast<size_t>(j)], c), o))
       continue;
     add(c);
   }
@@ -375,8 +395,8 @@ void finish_scores(GhostModelFit& fit, const std::vector<GhostCandidate>& cands,
       why.push_back(buf);
     }
     if (fit.centrosymmetry < o.min_explained_fraction) {
-      std::snprintf(buf, sizeof buf, "the model explains only %d of %d candidates (%.0f %% of their energy)", fit.explained, fit.candidates_considered,
-                    100 * fit.centrosymmetry);
+      std::snprintf(buf, sizeof buf, "the model explains only %d of %d candidates (%.0f %% of their energy)",
+                    fit.explained, fit.candidates_considered, 100 * fit.centrosymmetry);
       why.push_back(buf);
     }
   }
@@ -388,9 +408,12 @@ void finish_scores(GhostModelFit& fit, const std::vector<GhostCandidate>& cands,
 
 const char* to_string(CentreConstraint c) {
   switch (c) {
-    case CentreConstraint::Point: return "point";
-    case CentreConstraint::Line: return "line";
-    default: return "none";
+    case CentreConstraint::Point:
+      return "point";
+    case CentreConstraint::Line:
+      return "line";
+    default:
+      return "none";
   }
 }
 
@@ -406,8 +429,8 @@ double ghost_ratio(cv::Point2d g, cv::Point2d s, cv::Point2d c) {
   return len2 > 0 ? -(g - c).dot(d) / len2 : 0.0;
 }
 
-GhostModelFit fit_ghost_model(const std::vector<cv::Point2d>& sources, const std::vector<GhostCandidate>& cands, cv::Size image,
-                              const GhostModelOptions& o) {
+GhostModelFit fit_ghost_model(const std::vector<cv::Point2d>& sources, const std::vector<GhostCandidate>& cands,
+                              cv::Size image, const GhostModelOptions& o) {
   GhostModelFit fit;
   fit.centre_sigma_px = std::numeric_limits<double>::infinity();
   if (sources.empty()) {
@@ -449,7 +472,8 @@ GhostModelFit fit_ghost_model(const std::vector<cv::Point2d>& sources, const std
   }
   if (!families.empty()) sol = solve_joint(c, families, sources, idx);
   if (families.empty() || !sol.determined) {
-    fit.note = families.empty() ? "no ghost family shared by two or more sources: no centre" : "the ghost families do not determine the centre";
+    fit.note = families.empty() ? "no ghost family shared by two or more sources: no centre"
+                                : "the ghost families do not determine the centre";
     finish_scores(fit, cands, o);
     return fit;
   }
@@ -468,20 +492,25 @@ GhostModelFit fit_ghost_model(const std::vector<cv::Point2d>& sources, const std
     fit.families.push_back(f);
     for (const auto& m : families[i].members) {
       const cv::Point2d s = sources[static_cast<size_t>(m.source)], g = idx.at(m.candidate);
-      fit.ghosts.push_back({m.candidate, m.source, ghost_ratio(g, s, fit.centre), ghost_line_distance(g, s, fit.centre), static_cast<int>(i),
-                            cv::norm(g - (fit.centre + f.k * (fit.centre - s)))});
+      fit.ghosts.push_back({m.candidate, m.source, ghost_ratio(g, s, fit.centre), ghost_line_distance(g, s, fit.centre),
+                            static_cast<int>(i), cv::norm(g - (fit.centre + f.k * (fit.centre - s)))});
     }
   }
   // Families in order of k, their ghosts in candidate order (strongest first).
   std::vector<int> order(fit.families.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-  std::sort(order.begin(), order.end(), [&](int a, int b) { return fit.families[static_cast<size_t>(a)].k < fit.families[static_cast<size_t>(b)].k; });
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return fit.families[static_cast<size_t>(a)].k < fit.families[static_cast<size_t>(b)].k;
+  });
   std::vector<int> rank(order.size());
   std::vector<GhostFamily> sorted;
-  for (size_t r = 0; r < order.size(); ++r) rank[static_cast<size_t>(order[r])] = static_cast<int>(r), sorted.push_back(fit.families[static_cast<size_t>(order[r])]);
+  for (size_t r = 0; r < order.size(); ++r)
+    rank[static_cast<size_t>(order[r])] = static_cast<int>(r),
+    sorted.push_back(fit.families[static_cast<size_t>(order[r])]);
   fit.families = sorted;
   for (auto& g : fit.ghosts) g.family = rank[static_cast<size_t>(g.family)];
-  std::sort(fit.ghosts.begin(), fit.ghosts.end(), [](const GhostAssignment& a, const GhostAssignment& b) { return a.candidate < b.candidate; });
+  std::sort(fit.ghosts.begin(), fit.ghosts.end(),
+            [](const GhostAssignment& a, const GhostAssignment& b) { return a.candidate < b.candidate; });
   finish_scores(fit, cands, o);
   return fit;
 }

@@ -27,7 +27,8 @@ cv::Point2d apply(const cv::Matx33d& h, cv::Point2d p) {
 
 bool usable_at(const cv::Mat& mask, cv::Point2f p) {
   if (mask.empty()) return true;
-  const int x = std::clamp(static_cast<int>(std::lround(p.x)), 0, mask.cols - 1), y = std::clamp(static_cast<int>(std::lround(p.y)), 0, mask.rows - 1);
+  const int x = std::clamp(static_cast<int>(std::lround(p.x)), 0, mask.cols - 1),
+            y = std::clamp(static_cast<int>(std::lround(p.y)), 0, mask.rows - 1);
   return mask.at<unsigned char>(y, x) != 0;
 }
 
@@ -44,7 +45,8 @@ double median_disagreement(const cv::Matx33d& a, const cv::Matx33d& b, const std
 
 // ECC (as register_view refines one homography) on the layer's own pixels; kept only when it stays near
 // the feature answer at the layer's centroid (a diverged ECC jumps by pixels).
-void refine_layer(const cv::Mat& ref, const cv::Mat& view, const cv::Mat& mask, ReducedLayer& layer, const ViewRegistrationOptions& o) {
+void refine_layer(const cv::Mat& ref, const cv::Mat& view, const cv::Mat& mask, ReducedLayer& layer,
+                  const ViewRegistrationOptions& o) {
   const cv::Moments m = cv::moments(mask, true);
   if (m.m00 < 0.005 * static_cast<double>(mask.total())) return;  // too few pixels for a stable ECC
   cv::Mat warp;
@@ -89,7 +91,8 @@ void settle_labels(const cv::Mat& ref, const cv::Mat& view, ReducedLayers& r, co
     r.labels = label_layers(ref, view, homographies(r), o);
     size_t smallest = 0;
     for (size_t j = 0; j < r.layers.size(); ++j) {
-      r.layers[j].frame_fraction = cv::countNonZero(r.labels == static_cast<int>(j)) / static_cast<double>(r.labels.total());
+      r.layers[j].frame_fraction =
+          cv::countNonZero(r.labels == static_cast<int>(j)) / static_cast<double>(r.labels.total());
       if (j > 0 && (smallest == 0 || r.layers[j].frame_fraction < r.layers[smallest].frame_fraction)) smallest = j;
     }
     if (r.layers[smallest].frame_fraction >= o.min_layer_fraction) return;
@@ -101,7 +104,8 @@ void settle_labels(const cv::Mat& ref, const cv::Mat& view, ReducedLayers& r, co
 
 }  // namespace
 
-cv::Mat label_layers(const cv::Mat& ref, const cv::Mat& view, const std::vector<cv::Matx33d>& hs, const ViewRegistrationOptions& o) {
+cv::Mat label_layers(const cv::Mat& ref, const cv::Mat& view, const std::vector<cv::Matx33d>& hs,
+                     const ViewRegistrationOptions& o) {
   const cv::Size size = ref.size(), box(o.layer_window_px, o.layer_window_px);
   const cv::Mat ones(view.size(), CV_8U, cv::Scalar(255));
   cv::Mat labels = cv::Mat::zeros(size, CV_8U), best;
@@ -131,16 +135,19 @@ cv::Mat label_layers(const cv::Mat& ref, const cv::Mat& view, const std::vector<
   return labels;
 }
 
-ReducedLayers fit_layers(const cv::Mat& ref, const cv::Mat& view, const std::vector<cv::Point2f>& pv, const std::vector<cv::Point2f>& pr,
-                         const std::vector<unsigned char>& dominant_inliers, const cv::Matx33d& dominant, const cv::Mat& ref_usable,
-                         const cv::Mat& view_usable, const ViewRegistrationOptions& o) {
+ReducedLayers fit_layers(const cv::Mat& ref, const cv::Mat& view, const std::vector<cv::Point2f>& pv,
+                         const std::vector<cv::Point2f>& pr, const std::vector<unsigned char>& dominant_inliers,
+                         const cv::Matx33d& dominant, const cv::Mat& ref_usable, const cv::Mat& view_usable,
+                         const ViewRegistrationOptions& o) {
   ReducedLayers out;
-  out.layers.push_back({dominant, static_cast<int>(std::count(dominant_inliers.begin(), dominant_inliers.end(), 1)), false, 0, 1});
+  out.layers.push_back(
+      {dominant, static_cast<int>(std::count(dominant_inliers.begin(), dominant_inliers.end(), 1)), false, 0, 1});
   std::vector<size_t> rest;
   for (size_t i = 0; i < pv.size() && i < dominant_inliers.size(); ++i)
     if (!dominant_inliers[i] && usable_at(ref_usable, pr[i]) && usable_at(view_usable, pv[i])) rest.push_back(i);
   // Every round takes at least min_inliers matches out, so it ends.
-  while (static_cast<int>(out.layers.size()) < o.max_layers && rest.size() >= static_cast<size_t>(std::max(4, o.min_inliers))) {
+  while (static_cast<int>(out.layers.size()) < o.max_layers &&
+         rest.size() >= static_cast<size_t>(std::max(4, o.min_inliers))) {
     std::vector<cv::Point2f> a, b;
     for (size_t i : rest) a.push_back(pv[i]), b.push_back(pr[i]);
     std::vector<unsigned char> in;
@@ -151,19 +158,23 @@ ReducedLayers fit_layers(const cv::Mat& ref, const cv::Mat& view, const std::vec
     std::vector<cv::Point2f> taken;
     std::vector<size_t> left;
     for (size_t k = 0; k < rest.size(); ++k) {
-      if (in[k]) taken.push_back(a[k]);
-      else left.push_back(rest[k]);
+      if (in[k])
+        taken.push_back(a[k]);
+      else
+        left.push_back(rest[k]);
     }
     rest = std::move(left);
     bool known = false;
-    for (const auto& l : out.layers) known = known || median_disagreement(l.view_to_reference, hm, taken) < 2.0 * std::max(1.0, o.ransac_px);
+    for (const auto& l : out.layers)
+      known = known || median_disagreement(l.view_to_reference, hm, taken) < 2.0 * std::max(1.0, o.ransac_px);
     if (!known) out.layers.push_back({hm, n, false, 0, 0});
   }
   settle_labels(ref, view, out, o);
   if (out.layers.size() == 1) return out;
   // Each layer's homography refined on its own pixels (eroded: the labels' edges are a window wide),
   // then the labels again with the refined homographies.
-  const cv::Mat inner = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * o.layer_window_px + 1, 2 * o.layer_window_px + 1));
+  const cv::Mat inner =
+      cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * o.layer_window_px + 1, 2 * o.layer_window_px + 1));
   if (o.refine_ecc)
     for (size_t j = 0; j < out.layers.size(); ++j) {
       cv::Mat mask = out.labels == static_cast<int>(j);

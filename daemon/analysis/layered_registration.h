@@ -32,9 +32,10 @@ struct ReducedLayers {
 // matches there are not used for further layers (a source and its glare move with their layer, but a
 // ghost crossing one changes it), nor are those pixels used by ECC. A single layer comes back untouched
 // (not refined) so the caller's one-homography path runs as without layers.
-ReducedLayers fit_layers(const cv::Mat& ref_tone, const cv::Mat& view_tone, const std::vector<cv::Point2f>& pv, const std::vector<cv::Point2f>& pr,
-                         const std::vector<unsigned char>& dominant_inliers, const cv::Matx33d& dominant, const cv::Mat& ref_usable,
-                         const cv::Mat& view_usable, const ViewRegistrationOptions& options);
+ReducedLayers fit_layers(const cv::Mat& ref_tone, const cv::Mat& view_tone, const std::vector<cv::Point2f>& pv,
+                         const std::vector<cv::Point2f>& pr, const std::vector<unsigned char>& dominant_inliers,
+                         const cv::Matx33d& dominant, const cv::Mat& ref_usable, const cv::Mat& view_usable,
+                         const ViewRegistrationOptions& options);
 
 // Per reference pixel, the index of the homography whose warp of the view is closest to the reference:
 // |warped - reference| box-filtered over `layer_window_px`; layer j > 0 wins only below (1 - layer_margin)

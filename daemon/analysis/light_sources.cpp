@@ -28,7 +28,8 @@ std::vector<LightSource> detect_light_sources(const cv::Mat& lum, const LightSou
   if (!(max_value > 0)) return out;
   const double median = median_of_sample(lum);
   // Far above the sky, but never above 90 % of the frame maximum (a clipped frame's sources are at the max).
-  const double threshold = std::max(1e-6, std::clamp(o.min_background_ratio * median, o.min_relative_level * max_value, 0.9 * max_value));
+  const double threshold =
+      std::max(1e-6, std::clamp(o.min_background_ratio * median, o.min_relative_level * max_value, 0.9 * max_value));
   cv::Mat above = lum > threshold;
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(above, labels, stats, centroids, 8, CV_32S);
@@ -44,7 +45,9 @@ std::vector<LightSource> detect_light_sources(const cv::Mat& lum, const LightSou
       for (int x = r.x; x < r.x + r.width; ++x) {
         if (l[x] != i) continue;
         const double w = v[x] - threshold;  // weight above threshold: robust to the halo
-        sx += w * x; sy += w * y; sw += w;
+        sx += w * x;
+        sy += w * y;
+        sw += w;
         peak = std::max(peak, static_cast<double>(v[x]));
       }
     }
@@ -57,7 +60,8 @@ std::vector<LightSource> detect_light_sources(const cv::Mat& lum, const LightSou
     s.bounds = r;
     out.push_back(s);
   }
-  std::sort(out.begin(), out.end(), [](const LightSource& a, const LightSource& b) { return a.area_px * a.peak > b.area_px * b.peak; });
+  std::sort(out.begin(), out.end(),
+            [](const LightSource& a, const LightSource& b) { return a.area_px * a.peak > b.area_px * b.peak; });
   if (static_cast<int>(out.size()) > o.max_sources) out.resize(o.max_sources);
   return out;
 }
@@ -71,7 +75,8 @@ cv::Mat saturation_mask(const cv::Mat& lum, double level, int margin_px) {
   return mask;
 }
 
-cv::Mat flare_region_mask(cv::Size size, const std::vector<LightSource>& sources, double base_radius_px, double size_factor) {
+cv::Mat flare_region_mask(cv::Size size, const std::vector<LightSource>& sources, double base_radius_px,
+                          double size_factor) {
   cv::Mat mask(size, CV_8U, cv::Scalar(0));
   for (const auto& s : sources) {
     const double r = base_radius_px + size_factor * std::sqrt(s.area_px);

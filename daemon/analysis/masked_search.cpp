@@ -44,7 +44,9 @@ cv::Mat masked_band_pass(const cv::Mat& image, const cv::Mat& valid) {
   return out;
 }
 
-struct Level { cv::Mat gt, fl, gt_valid, fl_valid; };
+struct Level {
+  cv::Mat gt, fl, gt_valid, fl_valid;
+};
 
 Level half(const Level& l) {
   Level out;
@@ -77,7 +79,10 @@ MaskedSearchResult search_level(const Level& l, int max_search) {
   for (int y = 0; y < s.rows; ++y)
     for (int x = 0; x < s.cols; ++x) {
       const float v = s.at<float>(y, x);
-      if (v > best) { best = v; at = {x, y}; }
+      if (v > best) {
+        best = v;
+        at = {x, y};
+      }
     }
   if (at.x < 0) return r;
   // The surface away from the peak: its median and robust spread (what noise and unrelated structure give).
@@ -113,8 +118,8 @@ MaskedSearchResult search_level(const Level& l, int max_search) {
 
 }  // namespace
 
-cv::Mat masked_ncc_surface(const cv::Mat& f, const cv::Mat& g, const cv::Mat& f_valid, const cv::Mat& g_valid, int max_search,
-                           double min_overlap) {
+cv::Mat masked_ncc_surface(const cv::Mat& f, const cv::Mat& g, const cv::Mat& f_valid, const cv::Mat& g_valid,
+                           int max_search, double min_overlap) {
   cv::Mat mf, mg;
   f_valid.convertTo(mf, CV_32F, 1.0 / 255);
   g_valid.convertTo(mg, CV_32F, 1.0 / 255);
@@ -137,16 +142,18 @@ cv::Mat masked_ncc_surface(const cv::Mat& f, const cv::Mat& g, const cv::Mat& f_
       const double sf = Sf.at<float>(py, px), sg = Sg.at<float>(py, px);
       const double vf = Sff.at<float>(py, px) - sf * sf / n, vg = Sgg.at<float>(py, px) - sg * sg / n;
       if (!(vf > 0) || !(vg > 0)) continue;
-      out.at<float>(dy + max_search, dx + max_search) = static_cast<float>((Sfg.at<float>(py, px) - sf * sg / n) / std::sqrt(vf * vg));
+      out.at<float>(dy + max_search, dx + max_search) =
+          static_cast<float>((Sfg.at<float>(py, px) - sf * sg / n) / std::sqrt(vf * vg));
     }
   }
   return out;
 }
 
-MaskedSearchResult masked_global_search(const cv::Mat& gt, const cv::Mat& flare, const cv::Mat& gt_valid, const cv::Mat& flare_valid,
-                                        int max_search, double min_significance) {
+MaskedSearchResult masked_global_search(const cv::Mat& gt, const cv::Mat& flare, const cv::Mat& gt_valid,
+                                        const cv::Mat& flare_valid, int max_search, double min_significance) {
   std::vector<Level> levels{{gt, flare, gt_valid, flare_valid}};
-  while (std::min(levels.back().gt.cols, levels.back().gt.rows) / 2 >= 64 && levels.size() < 4) levels.push_back(half(levels.back()));
+  while (std::min(levels.back().gt.cols, levels.back().gt.rows) / 2 >= 64 && levels.size() < 4)
+    levels.push_back(half(levels.back()));
   // Coarse to fine: the coarsest level has the most photons per pixel (night frames); stop at the first
   // significant peak (the refinement takes it from there), and keep the most significant one if none is.
   MaskedSearchResult best;

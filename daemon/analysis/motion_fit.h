@@ -13,7 +13,7 @@ struct MotionFit {
   // Standard errors (pooled_alignment.h: the blocks' cluster-robust sandwich, never below the Cramer-Rao
   // bound); +inf when the pixels do not determine the motion.
   double sigma_tx = 0, sigma_ty = 0, sigma_theta = 0;
-  double sigma_translation = 0;      // sqrt of the larger eigenvalue of the (tx, ty) covariance
+  double sigma_translation = 0;  // sqrt of the larger eigenvalue of the (tx, ty) covariance
 };
 
 }  // namespace flarerig

@@ -18,7 +18,8 @@ namespace {
 
 std::string describe(const ExposureSettings& s) {
   char buf[160];
-  std::snprintf(buf, sizeof buf, "ISO %d, %.6g s, f/%.3g, %.4g mm, WB %s", s.iso, s.shutter_s, s.aperture_f, s.focal_length_mm, s.white_balance.c_str());
+  std::snprintf(buf, sizeof buf, "ISO %d, %.6g s, f/%.3g, %.4g mm, WB %s", s.iso, s.shutter_s, s.aperture_f,
+                s.focal_length_mm, s.white_balance.c_str());
   return buf;
 }
 
@@ -54,14 +55,17 @@ std::vector<GhostRatio> lens_ratios(const GhostAnalysis& a) {
   return out;
 }
 
-std::vector<PredictedGhost> predict_ghosts(const GhostLensModel& lens, const std::vector<cv::Point2d>& sources, cv::Size size) {
+std::vector<PredictedGhost> predict_ghosts(const GhostLensModel& lens, const std::vector<cv::Point2d>& sources,
+                                           cv::Size size) {
   std::vector<PredictedGhost> out;
   const cv::Rect2d frame(0, 0, size.width, size.height);
   for (const auto& s : sources)
     for (const auto& r : lens.ratios) {
       const cv::Point2d g = lens.centre + r.k * (lens.centre - s);
       // Kept when its disc reaches into the frame (a ghost touching the edge is still masked).
-      if (g.x + r.radius_px < 0 || g.y + r.radius_px < 0 || g.x - r.radius_px > frame.width || g.y - r.radius_px > frame.height) continue;
+      if (g.x + r.radius_px < 0 || g.y + r.radius_px < 0 || g.x - r.radius_px > frame.width ||
+          g.y - r.radius_px > frame.height)
+        continue;
       out.push_back({g, r.radius_px, r.k});
     }
   return out;
@@ -88,31 +92,37 @@ std::vector<cv::Point2d> positions(const std::vector<LightSource>& sources) {
 
 const char* to_string(FusionEstimator e) { return e == FusionEstimator::Median ? "median" : "trimmed-mean"; }
 
-Result<MultiviewFusion> fuse_views(const std::vector<FusionView>& views, int reference, const MultiviewFusionOptions& o) {
+Result<MultiviewFusion> fuse_views(const std::vector<FusionView>& views, int reference,
+                                   const MultiviewFusionOptions& o) {
   const auto start = std::chrono::steady_clock::now();
-  if (views.size() < 3) return fail(ErrorCode::BadInput, "fusion needs at least 3 views of the scene, got " + std::to_string(views.size()));
+  if (views.size() < 3)
+    return fail(ErrorCode::BadInput, "fusion needs at least 3 views of the scene, got " + std::to_string(views.size()));
   if (reference < 0 || reference >= static_cast<int>(views.size()))
-    return fail(ErrorCode::BadInput, "reference view " + std::to_string(reference) + " is not one of the " + std::to_string(views.size()) +
-                                         " views (they are numbered from 0)");
+    return fail(ErrorCode::BadInput, "reference view " + std::to_string(reference) + " is not one of the " +
+                                         std::to_string(views.size()) + " views (they are numbered from 0)");
   const FusionView& ref = views[static_cast<size_t>(reference)];
   for (const auto& v : views) {
     if (v.linear.empty() || v.linear.depth() != CV_32F || (v.linear.channels() != 1 && v.linear.channels() != 3))
       return fail(ErrorCode::BadInput, "view '" + v.name + "' is not a linear float image (1 or 3 channels)");
     if (v.linear.size() != ref.linear.size() || v.linear.channels() != ref.linear.channels())
-      return fail(ErrorCode::BadInput, "view '" + v.name + "' is " + std::to_string(v.linear.cols) + "x" + std::to_string(v.linear.rows) + "x" +
-                                           std::to_string(v.linear.channels()) + ", the reference '" + ref.name + "' " +
-                                           std::to_string(ref.linear.cols) + "x" + std::to_string(ref.linear.rows) + "x" +
+      return fail(ErrorCode::BadInput, "view '" + v.name + "' is " + std::to_string(v.linear.cols) + "x" +
+                                           std::to_string(v.linear.rows) + "x" + std::to_string(v.linear.channels()) +
+                                           ", the reference '" + ref.name + "' " + std::to_string(ref.linear.cols) +
+                                           "x" + std::to_string(ref.linear.rows) + "x" +
                                            std::to_string(ref.linear.channels()));
     if (v.settings && ref.settings && !(*v.settings == *ref.settings))
-      return fail(ErrorCode::BadInput, "view '" + v.name + "' was shot at " + describe(*v.settings) + ", the reference '" + ref.name + "' at " +
-                                           describe(*ref.settings) + ": the exposure settings must not change within a sequence");
+      return fail(ErrorCode::BadInput, "view '" + v.name + "' was shot at " + describe(*v.settings) +
+                                           ", the reference '" + ref.name + "' at " + describe(*ref.settings) +
+                                           ": the exposure settings must not change within a sequence");
   }
   const cv::Size size = ref.linear.size();
   std::vector<cv::Mat> lum(views.size());
   for (size_t i = 0; i < views.size(); ++i) lum[i] = to_luminance(views[i].linear);
-  const std::vector<LightSource> ref_sources = detect_light_sources(lum[static_cast<size_t>(reference)], o.analysis.sources);
+  const std::vector<LightSource> ref_sources =
+      detect_light_sources(lum[static_cast<size_t>(reference)], o.analysis.sources);
   if (ref_sources.empty())
-    return fail(ErrorCode::BadInput, "no light source in the reference view '" + ref.name + "': there are no ghosts to predict (and none to remove)");
+    return fail(ErrorCode::BadInput, "no light source in the reference view '" + ref.name +
+                                         "': there are no ghosts to predict (and none to remove)");
 
   MultiviewFusion out;
   out.reference = reference;
@@ -155,12 +165,17 @@ Result<MultiviewFusion> fuse_views(const std::vector<FusionView>& views, int ref
     out.note = a->fit.note;
     if (a->fit.constraint == CentreConstraint::None || a->fit.ghosts.empty()) {
       out.lens_source = "none";
-      if (out.note.empty()) out.note = "no ghosts found on the reference's ghost layer: nothing is masked, the robust stack alone removes what moves";
+      if (out.note.empty())
+        out.note =
+            "no ghosts found on the reference's ghost layer: nothing is masked, the robust stack alone removes what "
+            "moves";
     } else {
       out.lens = {a->fit.centre, lens_ratios(*a)};
       out.lens_source = a->fit.constraint == CentreConstraint::Point ? "fitted (point)" : "fitted (line)";
       if (a->fit.constraint == CentreConstraint::Line && out.note.empty())
-        out.note = "one source with ghosts: the centre is only known on its ghost line, the other views' ghosts are predicted approximately";
+        out.note =
+            "one source with ghosts: the centre is only known on its ghost line, the other views' ghosts are predicted "
+            "approximately";
     }
   }
 
@@ -171,8 +186,10 @@ Result<MultiviewFusion> fuse_views(const std::vector<FusionView>& views, int ref
     if (static_cast<int>(i) == reference) {
       sources = positions(ref_sources);
     } else {
-      for (const auto& s : ref_sources) sources.push_back(reference_to_view(out.views[i].registration, {s.x_px, s.y_px}));
-      for (const auto& p : positions(detect_light_sources(lum[i], o.analysis.sources))) sources.push_back(p);  // sources outside the reference
+      for (const auto& s : ref_sources)
+        sources.push_back(reference_to_view(out.views[i].registration, {s.x_px, s.y_px}));
+      for (const auto& p : positions(detect_light_sources(lum[i], o.analysis.sources)))
+        sources.push_back(p);  // sources outside the reference
     }
     out.views[i].ghosts = predict_ghosts(out.lens, sources, size);
     cv::Mat mask = ghost_mask(size, out.views[i].ghosts, o);
@@ -204,7 +221,10 @@ namespace {
 nlohmann::json layer_fits(const ViewRegistration& r) {
   nlohmann::json out = nlohmann::json::array();
   if (r.layers.empty()) {
-    out.push_back({{"shift_px", {r.centre_shift.x, r.centre_shift.y}}, {"feature_inliers", r.inliers}, {"ecc_refined", r.ecc_refined}, {"frame_fraction", 1.0}});
+    out.push_back({{"shift_px", {r.centre_shift.x, r.centre_shift.y}},
+                   {"feature_inliers", r.inliers},
+                   {"ecc_refined", r.ecc_refined},
+                   {"frame_fraction", 1.0}});
     return out;
   }
   for (const auto& l : r.layers) {
@@ -225,7 +245,8 @@ nlohmann::json to_json(const MultiviewFusion& f) {
   for (size_t i = 0; i < f.views.size(); ++i) {
     const auto& v = f.views[i];
     nlohmann::json ghosts = nlohmann::json::array();
-    for (const auto& g : v.ghosts) ghosts.push_back({{"x", g.at.x}, {"y", g.at.y}, {"radius_px", g.radius_px}, {"k", g.k}});
+    for (const auto& g : v.ghosts)
+      ghosts.push_back({{"x", g.at.x}, {"y", g.at.y}, {"radius_px", g.radius_px}, {"k", g.k}});
     const auto& h = v.registration.view_to_reference;
     views.push_back({{"index", i},
                      {"name", v.name},
@@ -243,15 +264,20 @@ nlohmann::json to_json(const MultiviewFusion& f) {
   nlohmann::json ratios = nlohmann::json::array();
   for (const auto& r : f.lens.ratios) ratios.push_back({{"k", r.k}, {"radius_px", r.radius_px}});
   const long pixels = static_cast<long>(f.support.total());
-  return {{"reference", f.reference},
-          {"estimator", to_string(f.estimator)},
-          {"max_layers", f.max_layers},
-          {"lens", {{"source", f.lens_source}, {"centre", {f.lens.centre.x, f.lens.centre.y}}, {"ratios", ratios}, {"note", f.note}}},
-          {"views", views},
-          {"mean_support", f.mean_support},
-          {"unsupported_pixels", f.unsupported_pixels},
-          {"unsupported_fraction", pixels ? static_cast<double>(f.unsupported_pixels) / static_cast<double>(pixels) : 0.0},
-          {"elapsed_ms", f.elapsed_ms}};
+  return {
+      {"reference", f.reference},
+      {"estimator", to_string(f.estimator)},
+      {"max_layers", f.max_layers},
+      {"lens",
+       {{"source", f.lens_source},
+        {"centre", {f.lens.centre.x, f.lens.centre.y}},
+        {"ratios", ratios},
+        {"note", f.note}}},
+      {"views", views},
+      {"mean_support", f.mean_support},
+      {"unsupported_pixels", f.unsupported_pixels},
+      {"unsupported_fraction", pixels ? static_cast<double>(f.unsupported_pixels) / static_cast<double>(pixels) : 0.0},
+      {"elapsed_ms", f.elapsed_ms}};
 }
 
 }  // namespace flarerig

@@ -20,9 +20,9 @@
 namespace flarerig {
 
 struct FusionView {
-  std::string name;                           // names the view in messages (a path, "view 3")
-  cv::Mat linear;                             // CV_32FC1 or CV_32FC3, 1.0 = white level; every view the same size
-  std::optional<ExposureSettings> settings;   // when known, every view's must equal the reference's
+  std::string name;                          // names the view in messages (a path, "view 3")
+  cv::Mat linear;                            // CV_32FC1 or CV_32FC3, 1.0 = white level; every view the same size
+  std::optional<ExposureSettings> settings;  // when known, every view's must equal the reference's
 };
 
 enum class FusionEstimator { Median, TrimmedMean };
@@ -58,11 +58,11 @@ struct MultiviewFusionOptions {
   // registration.max_layers: 1 (default) one homography per view, right for a distant scene; > 1 a
   // homography per depth layer where the scene has near layers with parallax (layered_registration.h).
   ViewRegistrationOptions registration;
-  GhostAnalysisOptions analysis;       // the fit of the lens model on the sequence
+  GhostAnalysisOptions analysis;  // the fit of the lens model on the sequence
 };
 
 struct PredictedGhost {
-  cv::Point2d at;      // in the view's own pixel coordinates
+  cv::Point2d at;  // in the view's own pixel coordinates
   double radius_px = 0;
   double k = 0;
 };
@@ -80,17 +80,18 @@ struct MultiviewFusion {
   cv::Mat reference_mask;  // CV_8U, 255: the reference's predicted ghosts
   int reference = 0;
   FusionEstimator estimator = FusionEstimator::Median;
-  int max_layers = 1;        // the registration's (per view: FusionViewReport::registration.layer_count())
+  int max_layers = 1;  // the registration's (per view: FusionViewReport::registration.layer_count())
   GhostLensModel lens;
-  std::string lens_source;   // "given", "fitted (point)", "fitted (line)", "none"
-  std::string note;          // why the lens model is weak or absent
+  std::string lens_source;  // "given", "fitted (point)", "fitted (line)", "none"
+  std::string note;         // why the lens model is weak or absent
   std::vector<FusionViewReport> views;
   long unsupported_pixels = 0;  // support 0: no view saw the pixel unmasked (reference kept)
   double mean_support = 0;
   double elapsed_ms = 0;
 };
 
-Result<MultiviewFusion> fuse_views(const std::vector<FusionView>& views, int reference, const MultiviewFusionOptions& options = {});
+Result<MultiviewFusion> fuse_views(const std::vector<FusionView>& views, int reference,
+                                   const MultiviewFusionOptions& options = {});
 
 nlohmann::json to_json(const MultiviewFusion& fusion);
 

@@ -39,7 +39,8 @@ SensorNoise estimate_sensor_noise(const cv::Mat& input, double clip, int max_sam
   if (lum.depth() != CV_32F) lum.convertTo(lum, CV_32F);
   if (lum.rows < 3 || lum.cols < 3) return out;
   // Rows spread over the frame, each with its neighbours above and below.
-  const int step = std::max(1, static_cast<int>(static_cast<long long>(lum.rows) * lum.cols / std::max(1, max_samples)));
+  const int step =
+      std::max(1, static_cast<int>(static_cast<long long>(lum.rows) * lum.cols / std::max(1, max_samples)));
   std::array<std::vector<float>, kBins> eh, ev;
   std::array<double, kBins> sum{};
   const float c = static_cast<float>(clip);
@@ -58,7 +59,9 @@ SensorNoise estimate_sensor_noise(const cv::Mat& input, double clip, int max_sam
     }
   }
   // Per bin: the variance of I from the cleaner of the two directions (an edge spoils only one of them).
-  struct Point { double mean, var, n; };
+  struct Point {
+    double mean, var, n;
+  };
   std::vector<Point> pts;
   double all_var = 0, all_n = 0;
   for (int b = 0; b < kBins; ++b) {
@@ -80,13 +83,20 @@ SensorNoise estimate_sensor_noise(const cv::Mat& input, double clip, int max_sam
     for (const auto& p : pts) {
       const double model = pass == 0 ? p.var : std::max(1e-14, a + slope * p.mean);
       const double w = p.n / (model * model);
-      sw += w; sx += w * p.mean; sy += w * p.var; sxx += w * p.mean * p.mean; sxy += w * p.mean * p.var;
+      sw += w;
+      sx += w * p.mean;
+      sy += w * p.var;
+      sxx += w * p.mean * p.mean;
+      sxy += w * p.mean * p.var;
     }
     const double det = sw * sxx - sx * sx;
     if (!(det > 0)) break;
     slope = (sw * sxy - sx * sy) / det;
     a = (sy - slope * sx) / sw;
-    if (slope < 0) { slope = 0; a = sy / sw; }
+    if (slope < 0) {
+      slope = 0;
+      a = sy / sw;
+    }
     if (a < 0) {  // through the origin: pure shot noise
       a = 0;
       slope = sxx > 0 ? sxy / sxx : 0;

@@ -14,7 +14,8 @@
 namespace flarerig {
 namespace {
 
-const cv::Scalar kUsed(80, 230, 80), kOutlier(255, 80, 255), kNoPeak(150, 150, 150), kFlare(0, 230, 255), kChanged(40, 40, 255);
+const cv::Scalar kUsed(80, 230, 80), kOutlier(255, 80, 255), kNoPeak(150, 150, 150), kFlare(0, 230, 255),
+    kChanged(40, 40, 255);
 
 // 1, 2 or 5 x 10^k so that the largest shift draws about `target_px` long (a 0.02 px shift must be seen).
 double arrow_scale(const std::vector<TileMeasurement>& tiles, double target_px) {
@@ -31,13 +32,16 @@ double arrow_scale(const std::vector<TileMeasurement>& tiles, double target_px) 
 
 void draw_tiles(cv::Mat& out, const std::vector<TileMeasurement>& tiles, double scale, int thick) {
   for (const auto& t : tiles) {
-    const cv::Scalar colour = t.verdict == TileVerdict::Used ? kUsed : t.verdict == TileVerdict::Outlier ? kOutlier : kNoPeak;
+    const cv::Scalar colour = t.verdict == TileVerdict::Used      ? kUsed
+                              : t.verdict == TileVerdict::Outlier ? kOutlier
+                                                                  : kNoPeak;
     cv::rectangle(out, t.rect, colour, t.verdict == TileVerdict::NoPeak ? 1 : thick, cv::LINE_AA);
     if (t.verdict == TileVerdict::NoPeak) continue;
     const cv::Point2d c(t.rect.x + t.rect.width / 2.0, t.rect.y + t.rect.height / 2.0);
     const cv::Point2d tip = c + t.shift * scale;
     cv::circle(out, c, thick + 1, colour, cv::FILLED, cv::LINE_AA);
-    if (cv::norm(tip - c) >= 2) cv::arrowedLine(out, c, tip, cv::Scalar(0, 0, 0), thick + 2, cv::LINE_AA, 0, 0.25);  // dark outline
+    if (cv::norm(tip - c) >= 2)
+      cv::arrowedLine(out, c, tip, cv::Scalar(0, 0, 0), thick + 2, cv::LINE_AA, 0, 0.25);  // dark outline
     if (cv::norm(tip - c) >= 2) cv::arrowedLine(out, c, tip, colour, thick, cv::LINE_AA, 0, 0.25);
   }
 }
@@ -45,7 +49,8 @@ void draw_tiles(cv::Mat& out, const std::vector<TileMeasurement>& tiles, double 
 // Bottom-left box: what each colour means, the tile counts and the arrow scale.
 void draw_legend(cv::Mat& out, const StaticCheckResult& r, double scale, double font, int thick) {
   int used = 0, outliers = 0, no_peak = 0;
-  for (const auto& t : r.tiles) (t.verdict == TileVerdict::Used ? used : t.verdict == TileVerdict::Outlier ? outliers : no_peak)++;
+  for (const auto& t : r.tiles)
+    (t.verdict == TileVerdict::Used ? used : t.verdict == TileVerdict::Outlier ? outliers : no_peak)++;
   const std::vector<std::pair<cv::Scalar, std::string>> rows = {
       {kUsed, fmt::format("block used in the fit ({}), arrow = its own shift x{:g}", used, scale)},
       {kOutlier, fmt::format("block rejected: disagrees with the fit ({})", outliers)},
@@ -57,14 +62,17 @@ void draw_legend(cv::Mat& out, const StaticCheckResult& r, double scale, double 
   const double f = font * 0.75;
   const int line_h = static_cast<int>(22 * f) + 4, sw = static_cast<int>(14 * f) + 2;
   int width = 0;
-  for (const auto& [_, text] : rows) width = std::max(width, cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, f, thick, nullptr).width);
-  const cv::Rect box(0, out.rows - line_h * static_cast<int>(rows.size()) - 10, std::min(out.cols, width + sw + 24), line_h * static_cast<int>(rows.size()) + 10);
+  for (const auto& [_, text] : rows)
+    width = std::max(width, cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, f, thick, nullptr).width);
+  const cv::Rect box(0, out.rows - line_h * static_cast<int>(rows.size()) - 10, std::min(out.cols, width + sw + 24),
+                     line_h * static_cast<int>(rows.size()) + 10);
   cv::Mat roi = out(box & cv::Rect(0, 0, out.cols, out.rows));
   roi *= 0.25;  // darken, keep a hint of the picture
   for (size_t i = 0; i < rows.size(); ++i) {
     const int y = box.y + 6 + line_h * static_cast<int>(i);
     cv::rectangle(out, cv::Rect(8, y + 2, sw, sw), rows[i].first, cv::FILLED);
-    cv::putText(out, rows[i].second, cv::Point(8 + sw + 8, y + sw), cv::FONT_HERSHEY_SIMPLEX, f, cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
+    cv::putText(out, rows[i].second, cv::Point(8 + sw + 8, y + sw), cv::FONT_HERSHEY_SIMPLEX, f,
+                cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
   }
 }
 
@@ -74,7 +82,8 @@ cv::Mat render_static_overlay(const cv::Mat& gt_img, const cv::Mat& flare_img, c
   cv::Mat gt = to_luminance(gt_img), fl = to_luminance(flare_img);
   const cv::Point2d c((gt.cols - 1) / 2.0, (gt.rows - 1) / 2.0);
   const double th = r.rotation_deg * std::numbers::pi / 180.0, ca = std::cos(th), sa = std::sin(th);
-  cv::Mat m = (cv::Mat_<double>(2, 3) << ca, -sa, c.x - ca * c.x + sa * c.y + r.dx, sa, ca, c.y - sa * c.x - ca * c.y + r.dy);
+  cv::Mat m =
+      (cv::Mat_<double>(2, 3) << ca, -sa, c.x - ca * c.x + sa * c.y + r.dx, sa, ca, c.y - sa * c.x - ca * c.y + r.dy);
   cv::Mat aligned;
   cv::warpAffine(fl, aligned, m, gt.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REFLECT);
   cv::Mat diff = aligned - gt;
@@ -99,7 +108,8 @@ cv::Mat render_static_overlay(const cv::Mat& gt_img, const cv::Mat& flare_img, c
       const double v = std::asinh(k * d[x]) / std::asinh(k * 0.5 + 1.0);
       const double a = std::clamp(std::abs(v), 0.0, 1.0);
       const cv::Vec3d tint = v > 0 ? cv::Vec3d(40, 150, 255) : cv::Vec3d(255, 220, 60);  // BGR orange / cyan
-      o[x] = cv::Vec3b(cv::saturate_cast<uchar>(b[x] * (1 - a) + tint[0] * a), cv::saturate_cast<uchar>(b[x] * (1 - a) + tint[1] * a),
+      o[x] = cv::Vec3b(cv::saturate_cast<uchar>(b[x] * (1 - a) + tint[0] * a),
+                       cv::saturate_cast<uchar>(b[x] * (1 - a) + tint[1] * a),
                        cv::saturate_cast<uchar>(b[x] * (1 - a) + tint[2] * a));
     }
   }
@@ -115,8 +125,9 @@ cv::Mat render_static_overlay(const cv::Mat& gt_img, const cv::Mat& flare_img, c
   const double scale = arrow_scale(r.tiles, 0.45 * tile_side);
   draw_tiles(out, r.tiles, scale, thick);
   draw_legend(out, r, scale, font, thick);
-  const std::string line1 = fmt::format("dx {:+.3f}  dy {:+.3f} px  rot {:+.4f} deg  conf {:.2f}  blocks {} used  arrows x{:g}", r.dx, r.dy,
-                                        r.rotation_deg, r.confidence, r.tiles_used, scale);
+  const std::string line1 =
+      fmt::format("dx {:+.3f}  dy {:+.3f} px  rot {:+.4f} deg  conf {:.2f}  blocks {} used  arrows x{:g}", r.dx, r.dy,
+                  r.rotation_deg, r.confidence, r.tiles_used, scale);
   // One line per reason, so a long verdict is never cut at the frame edge.
   std::vector<std::string> lines;
   if (r.is_static) {
@@ -132,12 +143,13 @@ cv::Mat render_static_overlay(const cv::Mat& gt_img, const cv::Mat& flare_img, c
   }
   const cv::Scalar colour = r.is_static ? cv::Scalar(80, 230, 80) : cv::Scalar(60, 60, 255);
   const int line_h = static_cast<int>(26 * font);
-  cv::rectangle(out, cv::Rect(0, 0, out.cols, static_cast<int>(36 * font) + line_h * static_cast<int>(lines.size())), cv::Scalar(0, 0, 0),
-                cv::FILLED);
-  cv::putText(out, line1, cv::Point(8, static_cast<int>(24 * font)), cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
+  cv::rectangle(out, cv::Rect(0, 0, out.cols, static_cast<int>(36 * font) + line_h * static_cast<int>(lines.size())),
+                cv::Scalar(0, 0, 0), cv::FILLED);
+  cv::putText(out, line1, cv::Point(8, static_cast<int>(24 * font)), cv::FONT_HERSHEY_SIMPLEX, font,
+              cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
   for (size_t i = 0; i < lines.size(); ++i)
-    cv::putText(out, lines[i], cv::Point(8, static_cast<int>(24 * font) + line_h * static_cast<int>(i + 1)), cv::FONT_HERSHEY_SIMPLEX,
-                font * 0.9, colour, thick, cv::LINE_AA);
+    cv::putText(out, lines[i], cv::Point(8, static_cast<int>(24 * font) + line_h * static_cast<int>(i + 1)),
+                cv::FONT_HERSHEY_SIMPLEX, font * 0.9, colour, thick, cv::LINE_AA);
   return out;
 }
 

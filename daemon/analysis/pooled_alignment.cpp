@@ -24,7 +24,8 @@ std::vector<cv::Rect> block_grid(cv::Size frame, int block, int margin, long lon
   if (nx < 1 || ny < 1) return all;
   const int ox = (frame.width - nx * block) / 2, oy = (frame.height - ny * block) / 2;
   const long long total = static_cast<long long>(nx) * ny * block * block;
-  const int keep_every = max_pixels > 0 && total > max_pixels ? static_cast<int>((total + max_pixels - 1) / max_pixels) : 1;
+  const int keep_every =
+      max_pixels > 0 && total > max_pixels ? static_cast<int>((total + max_pixels - 1) / max_pixels) : 1;
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i)
       if ((i + j * 3) % keep_every == 0) all.emplace_back(ox + i * block, oy + j * block, block, block);
@@ -33,7 +34,10 @@ std::vector<cv::Rect> block_grid(cv::Size frame, int block, int margin, long lon
 
 bool positive_definite(const cv::Matx33d& m, int n) {
   cv::Matx33d a = m;
-  if (n == 2) { a(2, 2) = 1; a(0, 2) = a(1, 2) = a(2, 0) = a(2, 1) = 0; }
+  if (n == 2) {
+    a(2, 2) = 1;
+    a(0, 2) = a(1, 2) = a(2, 0) = a(2, 1) = 0;
+  }
   cv::Vec3d ev;
   cv::eigen(a, ev);
   return ev[2] > 1e-12 * std::max(1.0, ev[0]);
@@ -45,7 +49,10 @@ cv::Matx33d inverse_n(const cv::Matx33d& m, int n) {
   const cv::Matx22d t(m(0, 0), m(0, 1), m(1, 0), m(1, 1));
   const cv::Matx22d i = t.inv(cv::DECOMP_CHOLESKY);
   cv::Matx33d out = cv::Matx33d::zeros();
-  out(0, 0) = i(0, 0); out(0, 1) = i(0, 1); out(1, 0) = i(1, 0); out(1, 1) = i(1, 1);
+  out(0, 0) = i(0, 0);
+  out(0, 1) = i(0, 1);
+  out(1, 0) = i(1, 0);
+  out(1, 1) = i(1, 1);
   return out;
 }
 
@@ -73,7 +80,9 @@ PooledAlignment align_pooled(const PooledAlignmentInput& in) {
   std::vector<BlockFit> blocks(rects.size());
   std::vector<char> usable(rects.size(), 0);
   cv::parallel_for_(cv::Range(0, static_cast<int>(rects.size())), [&](const cv::Range& r) {
-    for (int i = r.start; i < r.end; ++i) usable[static_cast<size_t>(i)] = blocks[static_cast<size_t>(i)].prepare_gt(in, rects[static_cast<size_t>(i)], gains);
+    for (int i = r.start; i < r.end; ++i)
+      usable[static_cast<size_t>(i)] =
+          blocks[static_cast<size_t>(i)].prepare_gt(in, rects[static_cast<size_t>(i)], gains);
   });
   out.blocks_total = static_cast<int>(rects.size());
   BlockMotion m;
@@ -97,7 +106,10 @@ PooledAlignment align_pooled(const PooledAlignmentInput& in) {
       for (int i = r.start; i < r.end; ++i) {
         const auto k = static_cast<size_t>(i);
         if (!usable[k]) continue;
-        if (!prepared[k]) { blocks[k].prepare_flare(in, m, gains); prepared[k] = 1; }
+        if (!prepared[k]) {
+          blocks[k].prepare_flare(in, m, gains);
+          prepared[k] = 1;
+        }
         eq[k] = blocks[k].accumulate(in, m, gains);
         if (!eq[k].ok) {  // the motion left the crop: read the flare again around where the block is now
           blocks[k].prepare_flare(in, m, gains);
@@ -122,7 +134,10 @@ PooledAlignment align_pooled(const PooledAlignmentInput& in) {
         if (!usable[k] || !eq[k].ok) continue;
         const cv::Matx33d hc = eq[k].h - eq[k].h_noise;
         const cv::Matx33d hb = positive_definite(hc, 2) ? hc : eq[k].h;
-        if (!positive_definite(hb, 2)) { q[k] = 0; continue; }
+        if (!positive_definite(hb, 2)) {
+          q[k] = 0;
+          continue;
+        }
         const cv::Matx33d hi = inverse_n(hb, 2);
         q[k] = (eq[k].score.t() * hi * eq[k].score)[0];
         qs.push_back(q[k]);
@@ -134,7 +149,10 @@ PooledAlignment align_pooled(const PooledAlignmentInput& in) {
       }
       constexpr double c2 = 4.685 * 4.685;
       for (size_t k = 0; k < blocks.size(); ++k) {
-        if (q[k] < 0) { robust[k] = 0; continue; }
+        if (q[k] < 0) {
+          robust[k] = 0;
+          continue;
+        }
         const double u = q[k] / scale / c2;
         robust[k] = u < 1 ? (1 - u) * (1 - u) : 0;
       }
@@ -148,7 +166,10 @@ PooledAlignment align_pooled(const PooledAlignmentInput& in) {
     }
     // The noise-corrected Hessian gives the right step (the noisy gradient's energy would shrink it). When
     // it is not positive definite, the band holds no more gradient energy than its noise: nothing to measure.
-    if (!positive_definite(h, n)) { out.noise_limited = true; return out; }
+    if (!positive_definite(h, n)) {
+      out.noise_limited = true;
+      return out;
+    }
     bread = inverse_n(h, n);
     cv::Vec3d d = -(bread * g);
     // A step never jumps more than half a pixel (translation, or rotation at the lever arm): the linearisation
@@ -196,7 +217,10 @@ PooledAlignment align_pooled(const PooledAlignmentInput& in) {
   // Fewer than 8 agreeing blocks: too few independent looks for a covariance to stand by (and for the
   // robust weights to have told a ghost or a bent region from the scene).
   if (out.blocks_used < std::max(8, n + 2)) return out;
-  if (!converged) { out.noise_limited = true; return out; }  // still walking after max_iterations: no answer
+  if (!converged) {
+    out.noise_limited = true;
+    return out;
+  }  // still walking after max_iterations: no answer
   const double dof = out.blocks_used > n ? static_cast<double>(out.blocks_used) / (out.blocks_used - n) : kInf;
   const cv::Matx33d sandwich = (bread * meat * bread) * (dof * few_cluster_widening(out.blocks_used - n));
   cv::Matx33d crb = cv::Matx33d::all(kInf);

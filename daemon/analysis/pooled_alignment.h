@@ -18,24 +18,24 @@ struct AlignmentBand {
 };
 
 struct PooledAlignmentInput {
-  cv::Mat gt, flare;          // linear, CV_32FC1 or CV_32FC3 (BGR), same size
-  cv::Mat ignore;             // CV_8U, GT coordinates at 1 / ignore_factor: pixels the fit may not use
+  cv::Mat gt, flare;  // linear, CV_32FC1 or CV_32FC3 (BGR), same size
+  cv::Mat ignore;     // CV_8U, GT coordinates at 1 / ignore_factor: pixels the fit may not use
   int ignore_factor = 1;
   SensorNoise gt_noise, flare_noise;  // per-pixel variance of each frame (image units)
   AlignmentBand band;
-  cv::Point2d start{0, 0};    // flare relative to GT at the frame centre, px
-  double start_theta = 0;     // rad, about the frame centre
+  cv::Point2d start{0, 0};  // flare relative to GT at the frame centre, px
+  double start_theta = 0;   // rad, about the frame centre
   bool with_rotation = true;
-  int block = 64;             // px; blocks are the clusters of the covariance and the robustness units
-  long long max_pixels = 0;   // 0: every block; else the most textured blocks up to this many pixels
+  int block = 64;            // px; blocks are the clusters of the covariance and the robustness units
+  long long max_pixels = 0;  // 0: every block; else the most textured blocks up to this many pixels
   int max_iterations = 12;
-  double max_travel_px = 4;   // farther from `start` than this: the fit diverged (invalid)
+  double max_travel_px = 4;  // farther from `start` than this: the fit diverged (invalid)
 };
 
 struct AlignmentBlock {
-  cv::Rect rect;            // GT pixel coordinates
-  cv::Point2d shift;        // the block's own translation (flare relative to GT), px
-  double robust_weight = 0; // 1: agrees with the fit; 0: an outlier (ghost, moving object, bent region)
+  cv::Rect rect;               // GT pixel coordinates
+  cv::Point2d shift;           // the block's own translation (flare relative to GT), px
+  double robust_weight = 0;    // 1: agrees with the fit; 0: an outlier (ghost, moving object, bent region)
   double signal_fraction = 0;  // of the block's gradient energy that is signal, not noise (0..1)
 };
 
@@ -49,11 +49,11 @@ struct PooledAlignment {
   // usable pixels, w = 1 / (var_GT + var_flare) from the noise models, dI/dx the GT's gradient with its
   // noise energy subtracted (an estimate of the noiseless gradient).
   double crb_tx = 0, crb_ty = 0, crb_theta = 0, crb_translation = 0;
-  double chi2_per_pixel = 0;     // weighted residual energy per pixel (1 when the noise model explains it)
-  double signal_fraction = 0;    // median over used blocks
+  double chi2_per_pixel = 0;   // weighted residual energy per pixel (1 when the noise model explains it)
+  double signal_fraction = 0;  // median over used blocks
   int blocks_used = 0, blocks_total = 0, iterations = 0;
-  bool noise_limited = false;    // invalid because the band's structure is no stronger than its noise
-  bool converged = false;        // the last step was below 1e-3 px (a fifteenth of the model floor)
+  bool noise_limited = false;  // invalid because the band's structure is no stronger than its noise
+  bool converged = false;      // the last step was below 1e-3 px (a fifteenth of the model floor)
   long long pixels_used = 0;
   std::vector<AlignmentBlock> blocks;
 };

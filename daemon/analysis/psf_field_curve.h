@@ -24,11 +24,11 @@
 namespace flarerig {
 
 struct FieldFitOptions {
-  double threshold = 0.95;                 // the radius is where the similarity first falls below this
-  std::optional<double> focal_length_mm;   // from the frames' metadata: needed for degrees
-  std::optional<double> f_number;          // footprint diameter D = f / N: needed for d
-  std::optional<double> pixel_pitch_mm;    // unset: a 36 mm wide (full-frame) sensor is assumed
-  int pupil_px_per_radius = 64;            // the unit of shift_px_per_deg: the sim's pupil grid (PupilGrid{})
+  double threshold = 0.95;                // the radius is where the similarity first falls below this
+  std::optional<double> focal_length_mm;  // from the frames' metadata: needed for degrees
+  std::optional<double> f_number;         // footprint diameter D = f / N: needed for d
+  std::optional<double> pixel_pitch_mm;   // unset: a 36 mm wide (full-frame) sensor is assumed
+  int pupil_px_per_radius = 64;           // the unit of shift_px_per_deg: the sim's pupil grid (PupilGrid{})
 };
 
 struct FieldFit {
@@ -38,20 +38,20 @@ struct FieldFit {
   // The nearest scored point is already below the threshold: no point measured the crossing, radius_px is
   // that point's distance and the radius is below it (a bound: the grid is too coarse there).
   bool radius_is_bound = false;
-  std::optional<double> fit_radius_px;           // where the fitted curve crosses the threshold (an estimate)
-  bool declines = false;          // the similarity measurably falls with distance
-  std::optional<double> r0_px;    // where the footprints part (fit), when it declines
+  std::optional<double> fit_radius_px;  // where the fitted curve crosses the threshold (an estimate)
+  bool declines = false;                // the similarity measurably falls with distance
+  std::optional<double> r0_px;          // where the footprints part (fit), when it declines
   double floor = 1, amplitude = 0, rms = 0;
-  size_t fit_samples = 0;         // how many (distance, similarity) samples the shape was fitted to
-  bool fit_on_pairs = false;      // those were every pair of points (else the curve against the reference)
-  bool knee_observed = false;     // r0 inside the measured distances (else the fit extrapolates)
+  size_t fit_samples = 0;                  // how many (distance, similarity) samples the shape was fitted to
+  bool fit_on_pairs = false;               // those were every pair of points (else the curve against the reference)
+  bool knee_observed = false;              // r0 inside the measured distances (else the fit extrapolates)
   std::optional<double> shift_px_per_deg;  // footprint shift per degree of field angle, pupil px
   std::optional<double> fitted_d_mm;
   double pixel_pitch_mm = 0;
   bool pitch_assumed = false;
-  bool flagged = false;           // the similarity falls below the threshold inside the measured field
-  std::string flag;               // why it is flagged (empty when not)
-  std::string note;               // how the fit went
+  bool flagged = false;  // the similarity falls below the threshold inside the measured field
+  std::string flag;      // why it is flagged (empty when not)
+  std::string note;      // how the fit went
   // sim(r) of the fit (floor + A ov(r / r0)^1.5); 1 when it does not decline.
   double model(double r) const;
   // The "field_similarity" object (docs/psf-similarity.md lists the keys).
@@ -69,8 +69,8 @@ double field_similarity_shape(double x);
 // and the radius. `pairs` (optional): (distance px, log-NCC) of every scored pair of points, the reference's
 // included: the shape is fitted to them when there are at least as many as points. Frame width for the
 // assumed pixel pitch.
-FieldFit fit_field_similarity(std::vector<std::pair<double, double>> points, int frame_width, const FieldFitOptions& options = {},
-                              std::vector<std::pair<double, double>> pairs = {});
+FieldFit fit_field_similarity(std::vector<std::pair<double, double>> points, int frame_width,
+                              const FieldFitOptions& options = {}, std::vector<std::pair<double, double>> pairs = {});
 
 // The curve as a picture: points, the fit, the threshold and the radius.
 cv::Mat render_field_curve(const FieldFit& fit);

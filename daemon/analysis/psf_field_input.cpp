@@ -16,8 +16,10 @@ Result<std::optional<FieldPoint>> make_field_point(std::vector<BracketFrame> bra
   if (bracket.empty()) return fail(ErrorCode::BadInput, "a field point needs at least one exposure");
   const cv::Size frame = bracket.front().linear.size();
   for (const auto& b : bracket)
-    if (b.linear.size() != frame) return fail(ErrorCode::BadInput, "every exposure of a field point must have the same size");
-  if (!dark_per_s.empty() && dark_per_s.size() != frame) return fail(ErrorCode::BadInput, "the dark frame must have the size of the exposures");
+    if (b.linear.size() != frame)
+      return fail(ErrorCode::BadInput, "every exposure of a field point must have the same size");
+  if (!dark_per_s.empty() && dark_per_s.size() != frame)
+    return fail(ErrorCode::BadInput, "the dark frame must have the size of the exposures");
   std::sort(bracket.begin(), bracket.end(), [](const auto& a, const auto& b) { return a.exposure_s < b.exposure_s; });
   FieldPoint pt;
   if (expected_px) {

@@ -29,8 +29,8 @@ Result<std::optional<FieldPoint>> make_field_point(std::vector<BracketFrame> bra
                                                    std::optional<cv::Point2d> expected_px, int max_radius);
 
 struct PlateHomography {
-  cv::Mat matrix;       // 3x3, empty when fewer than 4 points or the fit failed
-  double rms_px = 0;    // reprojection error over the points
+  cv::Mat matrix;     // 3x3, empty when fewer than 4 points or the fit failed
+  double rms_px = 0;  // reprojection error over the points
   size_t points = 0;
   nlohmann::json to_json() const;  // {"matrix": [9] or null, "rms_px", "points"}
 };

@@ -41,7 +41,8 @@ struct HeatmapRadius {
 };
 
 // plate_mm_to_px: 3x3 homography (CV_64F), or empty when positions are not plate millimetres.
-Heatmap render_similarity_heatmap(const std::vector<HeatmapPoint>& points, cv::Size frame, const cv::Mat& plate_mm_to_px = {},
+Heatmap render_similarity_heatmap(const std::vector<HeatmapPoint>& points, cv::Size frame,
+                                  const cv::Mat& plate_mm_to_px = {},
                                   const std::optional<HeatmapRadius>& radius = std::nullopt);
 
 }  // namespace flarerig

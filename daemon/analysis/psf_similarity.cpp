@@ -49,7 +49,9 @@ void streak_orientation(PsfPatch& p) {
       const double d = std::hypot(x - r, y - r);
       if (d < p.ee50 || d > r - 1 || p.psf.at<double>(y, x) < 1e-6) continue;
       const double a = gx.at<double>(y, x), b = gy.at<double>(y, x);
-      jxx += a * a; jyy += b * b; jxy += a * b;
+      jxx += a * a;
+      jyy += b * b;
+      jxy += a * b;
     }
   const double trace = jxx + jyy;
   if (!(trace > 0)) return;  // no tail above the floor: coherence 0, no orientation
@@ -64,7 +66,8 @@ Result<HdrResult> merge_hdr(const std::vector<BracketFrame>& bracket, const cv::
   if (bracket.empty()) return fail(ErrorCode::BadInput, "an HDR merge needs at least one frame");
   const cv::Size size = bracket[0].linear.size();
   for (const auto& f : bracket) {
-    if (f.linear.size() != size || f.linear.type() != CV_32FC1) return fail(ErrorCode::BadInput, "bracket frames must be CV_32FC1 of one size");
+    if (f.linear.size() != size || f.linear.type() != CV_32FC1)
+      return fail(ErrorCode::BadInput, "bracket frames must be CV_32FC1 of one size");
     if (!(f.exposure_s > 0)) return fail(ErrorCode::BadInput, "bracket exposure times must be > 0");
   }
   cv::Mat num(size, CV_64F, cv::Scalar(0)), den(size, CV_64F, cv::Scalar(0));
@@ -88,11 +91,13 @@ Result<HdrResult> merge_hdr(const std::vector<BracketFrame>& bracket, const cv::
   r.radiance = cv::Mat(size, CV_64F, cv::Scalar(0));
   r.unresolved = cv::Mat(size, CV_8U, cv::Scalar(0));
   // A pixel clipped in every frame is "unresolved"; one below the floor everywhere is dark (0).
-  const BracketFrame* shortest = &*std::min_element(bracket.begin(), bracket.end(), [](const auto& a, const auto& b) { return a.exposure_s < b.exposure_s; });
+  const BracketFrame* shortest = &*std::min_element(
+      bracket.begin(), bracket.end(), [](const auto& a, const auto& b) { return a.exposure_s < b.exposure_s; });
   for (int y = 0; y < size.height; ++y)
     for (int x = 0; x < size.width; ++x) {
       const double d = den.at<double>(y, x);
-      if (d > 0) r.radiance.at<double>(y, x) = num.at<double>(y, x) / d;
+      if (d > 0)
+        r.radiance.at<double>(y, x) = num.at<double>(y, x) / d;
       else if (shortest->linear.at<float>(y, x) >= o.saturation) {
         r.unresolved.at<uchar>(y, x) = 255;
         r.radiance.at<double>(y, x) = o.saturation / shortest->exposure_s;  // a lower bound
@@ -110,9 +115,13 @@ PsfPatch extract_psf(const HdrResult& hdr, cv::Point2d approx, int max_radius, i
   PsfPatch p;
   const cv::Mat& img = hdr.radiance;
   const cv::Rect frame(0, 0, img.cols, img.rows);
-  cv::Rect search(static_cast<int>(approx.x) - search_px, static_cast<int>(approx.y) - search_px, 2 * search_px + 1, 2 * search_px + 1);
+  cv::Rect search(static_cast<int>(approx.x) - search_px, static_cast<int>(approx.y) - search_px, 2 * search_px + 1,
+                  2 * search_px + 1);
   search &= frame;
-  if (search.empty()) { p.reason = "the expected source position is outside the frame"; return p; }
+  if (search.empty()) {
+    p.reason = "the expected source position is outside the frame";
+    return p;
+  }
   double peak = 0;
   cv::Point at;
   cv::minMaxLoc(img(search), nullptr, &peak, nullptr, &at);
@@ -132,7 +141,11 @@ PsfPatch extract_psf(const HdrResult& hdr, cv::Point2d approx, int max_radius, i
   for (int y = std::max(0, at.y - 6); y <= std::min(img.rows - 1, at.y + 6); ++y)
     for (int x = std::max(0, at.x - 6); x <= std::min(img.cols - 1, at.x + 6); ++x) {
       const double w = img.at<double>(y, x) - 0.1 * peak;
-      if (w > 0) { sx += w * x; sy += w * y; sw += w; }
+      if (w > 0) {
+        sx += w * x;
+        sy += w * y;
+        sw += w;
+      }
     }
   p.centroid = {sx / sw, sy / sw};
   const int cx = static_cast<int>(std::lround(p.centroid.x)), cy = static_cast<int>(std::lround(p.centroid.y));
@@ -145,7 +158,10 @@ PsfPatch extract_psf(const HdrResult& hdr, cv::Point2d approx, int max_radius, i
   int radius = max_radius;
   for (int r = 4; r <= max_radius; ++r) {
     const cv::Rect c(max_radius - r, max_radius - r, 2 * r + 1, 2 * r + 1);
-    if (cv::sum(region(c))[0] >= energy_fraction * total) { radius = r; break; }
+    if (cv::sum(region(c))[0] >= energy_fraction * total) {
+      radius = r;
+      break;
+    }
   }
   p.radius = radius;
   const cv::Rect crop(max_radius - radius, max_radius - radius, 2 * radius + 1, 2 * radius + 1);
@@ -160,7 +176,10 @@ PsfPatch extract_psf(const HdrResult& hdr, cv::Point2d approx, int max_radius, i
   }
   psf = cv::max(psf, 0.0);
   const double e = cv::sum(psf)[0];
-  if (!(e > 0)) { p.reason = "empty patch after cropping"; return p; }
+  if (!(e > 0)) {
+    p.reason = "empty patch after cropping";
+    return p;
+  }
   p.psf = psf / e;
   {
     cv::Mat un = cv::Mat::zeros(full.size(), CV_8U);
@@ -183,7 +202,9 @@ PsfPatch extract_psf(const HdrResult& hdr, cv::Point2d approx, int max_radius, i
     for (int y = 0; y < p.psf.rows; ++y)
       for (int x = 0; x < p.psf.cols; ++x) {
         const double here = p.psf.at<double>(y, x);
-        if (here < 0.05 * core || here < dil.at<double>(y, x) || std::hypot(x - radius, y - radius) < rmin || here <= best) continue;
+        if (here < 0.05 * core || here < dil.at<double>(y, x) || std::hypot(x - radius, y - radius) < rmin ||
+            here <= best)
+          continue;
         best = here;
         p.overlapping = true;
         p.other_source = p.centroid + cv::Point2d(x - radius, y - radius);
@@ -191,19 +212,32 @@ PsfPatch extract_psf(const HdrResult& hdr, cv::Point2d approx, int max_radius, i
   }
   p.ok = true;
   if (p.overlapping)
-    p.reason = fmt::format("another source overlaps the patch at ({:.0f}, {:.0f}): the tails are mixed, not scored", p.other_source.x, p.other_source.y);
-  else if (p.truncated) p.reason = "truncated at the frame border: the tail beyond it is missing";
-  else if (p.clipped) p.reason = "clipped in every exposure near the core: add a shorter exposure to the bracket";
+    p.reason = fmt::format("another source overlaps the patch at ({:.0f}, {:.0f}): the tails are mixed, not scored",
+                           p.other_source.x, p.other_source.y);
+  else if (p.truncated)
+    p.reason = "truncated at the frame border: the tail beyond it is missing";
+  else if (p.clipped)
+    p.reason = "clipped in every exposure near the core: add a shorter exposure to the bracket";
   return p;
 }
 
 PsfSimilarity compare_psfs(const PsfPatch& a, const PsfPatch& b) {
   PsfSimilarity s;
-  if (!a.ok || !b.ok) { s.reason = !a.ok ? "first PSF: " + a.reason : "second PSF: " + b.reason; return s; }
-  if (a.truncated || b.truncated) { s.reason = "a PSF is truncated at the frame border: not scored (it is not dissimilar, it is incomplete)"; return s; }
-  if (a.overlapping || b.overlapping) { s.reason = "another source overlaps a patch: not scored (its light is not this PSF's)"; return s; }
+  if (!a.ok || !b.ok) {
+    s.reason = !a.ok ? "first PSF: " + a.reason : "second PSF: " + b.reason;
+    return s;
+  }
+  if (a.truncated || b.truncated) {
+    s.reason = "a PSF is truncated at the frame border: not scored (it is not dissimilar, it is incomplete)";
+    return s;
+  }
+  if (a.overlapping || b.overlapping) {
+    s.reason = "another source overlaps a patch: not scored (its light is not this PSF's)";
+    return s;
+  }
   const int r = std::min(a.radius, b.radius);
-  const cv::Rect ca(a.radius - r, a.radius - r, 2 * r + 1, 2 * r + 1), cb(b.radius - r, b.radius - r, 2 * r + 1, 2 * r + 1);
+  const cv::Rect ca(a.radius - r, a.radius - r, 2 * r + 1, 2 * r + 1),
+      cb(b.radius - r, b.radius - r, 2 * r + 1, 2 * r + 1);
   cv::Mat pa = a.psf(ca) / cv::sum(a.psf(ca))[0], pb = b.psf(cb) / cv::sum(b.psf(cb))[0];
   cv::Mat la, lb;
   cv::log(pa + 1e-7, la);

@@ -51,7 +51,10 @@ ReducedLevel reduce_level(const cv::Mat& input, int factor) {
       }
       float* om = out.mean.ptr<float>(y);
       float* ox = out.max.ptr<float>(y);
-      for (int x = 0; x < w; ++x) { om[x] = sum[static_cast<size_t>(x)] * inv; ox[x] = mx[static_cast<size_t>(x)]; }
+      for (int x = 0; x < w; ++x) {
+        om[x] = sum[static_cast<size_t>(x)] * inv;
+        ox[x] = mx[static_cast<size_t>(x)];
+      }
     }
   });
   return out;

@@ -6,8 +6,8 @@
 
 namespace flarerig {
 
-RobustStack robust_stack(const std::vector<cv::Mat>& images, const std::vector<cv::Mat>& usable, const cv::Mat& fallback,
-                         const RobustStackOptions& o) {
+RobustStack robust_stack(const std::vector<cv::Mat>& images, const std::vector<cv::Mat>& usable,
+                         const cv::Mat& fallback, const RobustStackOptions& o) {
   RobustStack out;
   out.estimate = fallback.clone();
   out.support = cv::Mat::zeros(fallback.size(), CV_8U);

@@ -8,8 +8,8 @@
 namespace flarerig {
 
 struct RobustStackOptions {
-  bool trimmed_mean = false;   // false: median (the mean of the two middle values for an even count)
-  double trim_fraction = 0.25; // trimmed mean: floor(fraction x n) values dropped at each end
+  bool trimmed_mean = false;    // false: median (the mean of the two middle values for an even count)
+  double trim_fraction = 0.25;  // trimmed mean: floor(fraction x n) values dropped at each end
 };
 
 struct RobustStack {
@@ -19,7 +19,7 @@ struct RobustStack {
 
 // `images`: CV_32FC1/CV_32FC3, one size; `usable[i]`: CV_8U, non-zero where images[i] counts;
 // `fallback`: what a pixel with no usable image keeps.
-RobustStack robust_stack(const std::vector<cv::Mat>& images, const std::vector<cv::Mat>& usable, const cv::Mat& fallback,
-                         const RobustStackOptions& options = {});
+RobustStack robust_stack(const std::vector<cv::Mat>& images, const std::vector<cv::Mat>& usable,
+                         const cv::Mat& fallback, const RobustStackOptions& options = {});
 
 }  // namespace flarerig

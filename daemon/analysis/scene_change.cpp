@@ -43,10 +43,12 @@ SceneChange detect_scene_change(const SceneChangeInput& in) {
   const cv::Point2d c((in.gt.cols - 1) / 2.0, (in.gt.rows - 1) / 2.0);
   // Map GT pixel x to flare pixel T(x) = R (x - c) + c + t; warp the flare into GT coordinates.
   const double ca = std::cos(in.theta), sa = std::sin(in.theta);
-  cv::Mat m = (cv::Mat_<double>(2, 3) << ca, -sa, c.x - ca * c.x + sa * c.y + in.dx, sa, ca, c.y - sa * c.x - ca * c.y + in.dy);
+  cv::Mat m =
+      (cv::Mat_<double>(2, 3) << ca, -sa, c.x - ca * c.x + sa * c.y + in.dx, sa, ca, c.y - sa * c.x - ca * c.y + in.dy);
   cv::Mat fl, fl_ignore;
   cv::warpAffine(in.flare, fl, m, in.gt.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REFLECT);
-  cv::warpAffine(in.flare_ignore, fl_ignore, m, in.gt.size(), cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 255);
+  cv::warpAffine(in.flare_ignore, fl_ignore, m, in.gt.size(), cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
+                 cv::BORDER_CONSTANT, 255);
   cv::Mat ignore = in.gt_ignore | fl_ignore;
   cv::dilate(ignore, ignore, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(9, 9)));
   const int border = static_cast<int>(std::ceil(std::hypot(in.dx, in.dy))) + 6;
@@ -77,7 +79,9 @@ SceneChange detect_scene_change(const SceneChangeInput& in) {
           sbb += pbx[x] * pbx[x] + pby[x] * pby[x];
           // Structure tensor of what the flare frame has beyond the GT.
           const double dxv = pbx[x] - pax[x], dyv = pby[x] - pay[x];
-          jxx += dxv * dxv; jxy += dxv * dyv; jyy += dyv * dyv;
+          jxx += dxv * dxv;
+          jxy += dxv * dyv;
+          jyy += dyv * dyv;
           la += in.gt.ptr<float>(y)[x];
           lb += fl.ptr<float>(y)[x];
           ++n;
@@ -96,7 +100,8 @@ SceneChange detect_scene_change(const SceneChangeInput& in) {
         // New structure where the flare frame got brighter, inside a source's halo: glare speckle.
         const cv::Point2d centre((gx + 0.5) * cs, (gy + 0.5) * cs);
         for (size_t k = 0; k < in.sources.size() && k < in.halo_radius.size(); ++k)
-          if (lb > 1.05 * la && std::hypot(centre.x - in.sources[k].x, centre.y - in.sources[k].y) < in.halo_radius[k]) {
+          if (lb > 1.05 * la &&
+              std::hypot(centre.x - in.sources[k].x, centre.y - in.sources[k].y) < in.halo_radius[k]) {
             appeared = false;
             break;
           }
@@ -115,7 +120,10 @@ SceneChange detect_scene_change(const SceneChangeInput& in) {
           if (rn < 1) continue;
           // A radial line has its gradient perpendicular to the radial direction.
           const double along = std::abs(std::cos(gdir) * radial.x + std::sin(gdir) * radial.y) / rn;
-          if (coherence > 0.5 && along < 0.2) { appeared = false; break; }
+          if (coherence > 0.5 && along < 0.2) {
+            appeared = false;
+            break;
+          }
         }
       }
       if (lost || appeared) changed.at<uchar>(gy, gx) = 255;

@@ -18,14 +18,14 @@ struct SceneChangeInput {
   int cell = 16;
   // GT light sources, in the coordinates of `gt`: streaks radiate from them, halos surround them.
   std::vector<cv::Point2d> sources;
-  std::vector<double> halo_radius;   // per source: how far its glare may add structure (same units)
+  std::vector<double> halo_radius;  // per source: how far its glare may add structure (same units)
 };
 
 struct SceneChange {
   bool changed = false;
-  double changed_fraction = 0;       // changed cells / compared cells
+  double changed_fraction = 0;  // changed cells / compared cells
   int cells_compared = 0, cells_changed = 0;
-  std::vector<cv::Rect> regions;     // bounding boxes of connected changed cells, GT coordinates
+  std::vector<cv::Rect> regions;  // bounding boxes of connected changed cells, GT coordinates
 };
 
 SceneChange detect_scene_change(const SceneChangeInput& input);

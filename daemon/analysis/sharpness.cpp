@@ -10,8 +10,10 @@ namespace flarerig {
 double laplacian_sharpness(const cv::Mat& linear) {
   if (linear.empty()) return 0;
   cv::Mat grey;
-  if (linear.channels() == 3) cv::cvtColor(linear, grey, cv::COLOR_BGR2GRAY);
-  else grey = linear;
+  if (linear.channels() == 3)
+    cv::cvtColor(linear, grey, cv::COLOR_BGR2GRAY);
+  else
+    grey = linear;
   grey.convertTo(grey, CV_32F);
   double lo = 0, hi = 0;
   cv::minMaxLoc(grey, &lo, &hi);

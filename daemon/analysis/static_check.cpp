@@ -30,8 +30,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Where the flare frame (moved back by the coarse shift) is clearly brighter than the GT, in regions
 // connected to a GT light source: glare, streaks, ghosts made brighter by the degradation.
-cv::Mat added_light_region(const cv::Mat& gt, const cv::Mat& fl, double dx, double dy, const std::vector<LightSource>& sources,
-                           int factor) {
+cv::Mat added_light_region(const cv::Mat& gt, const cv::Mat& fl, double dx, double dy,
+                           const std::vector<LightSource>& sources, int factor) {
   cv::Mat back;
   cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, -dx, 0, 1, -dy);
   cv::warpAffine(fl, back, m, fl.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
@@ -63,7 +63,8 @@ cv::Mat added_light_region(const cv::Mat& gt, const cv::Mat& fl, double dx, doub
   for (int y = 0; y < labels.rows; ++y) {
     const int* l = labels.ptr<int>(y);
     const uchar* sd8 = seeds.ptr<uchar>(y);
-    for (int x = 0; x < labels.cols; ++x) if (sd8[x] && l[x] > 0) keep[static_cast<size_t>(l[x])] = 255;
+    for (int x = 0; x < labels.cols; ++x)
+      if (sd8[x] && l[x] > 0) keep[static_cast<size_t>(l[x])] = 255;
   }
   cv::Mat out(gt.size(), CV_8U);
   for (int y = 0; y < labels.rows; ++y) {
@@ -103,7 +104,8 @@ void to_full_resolution(StaticCheckResult& r, MotionFit& motion, std::vector<Lig
   }
   for (auto& b : r.changed_regions) b = cv::Rect(b.x * reduce, b.y * reduce, b.width * reduce, b.height * reduce);
   if (!r.flare_mask.empty())
-    cv::resize(r.flare_mask, r.flare_mask, cv::Size(r.flare_mask.cols * reduce, r.flare_mask.rows * reduce), 0, 0, cv::INTER_NEAREST);
+    cv::resize(r.flare_mask, r.flare_mask, cv::Size(r.flare_mask.cols * reduce, r.flare_mask.rows * reduce), 0, 0,
+               cv::INTER_NEAREST);
 }
 
 }  // namespace
@@ -112,9 +114,12 @@ std::string describe_settings_difference(const ExposureSettings& a, const Exposu
   std::string out;
   auto add = [&](const std::string& s) { out += (out.empty() ? "" : ", ") + s; };
   if (a.iso != b.iso) add(fmt::format("ISO {} -> {}", a.iso, b.iso));
-  if (std::abs(a.shutter_s - b.shutter_s) > 1e-9 * std::max(a.shutter_s, b.shutter_s)) add(fmt::format("shutter {:g}s -> {:g}s", a.shutter_s, b.shutter_s));
-  if (std::abs(a.aperture_f - b.aperture_f) > 1e-6) add(fmt::format("aperture f/{:g} -> f/{:g}", a.aperture_f, b.aperture_f));
-  if (std::abs(a.focal_length_mm - b.focal_length_mm) > 1e-6) add(fmt::format("focal length {:g}mm -> {:g}mm", a.focal_length_mm, b.focal_length_mm));
+  if (std::abs(a.shutter_s - b.shutter_s) > 1e-9 * std::max(a.shutter_s, b.shutter_s))
+    add(fmt::format("shutter {:g}s -> {:g}s", a.shutter_s, b.shutter_s));
+  if (std::abs(a.aperture_f - b.aperture_f) > 1e-6)
+    add(fmt::format("aperture f/{:g} -> f/{:g}", a.aperture_f, b.aperture_f));
+  if (std::abs(a.focal_length_mm - b.focal_length_mm) > 1e-6)
+    add(fmt::format("focal length {:g}mm -> {:g}mm", a.focal_length_mm, b.focal_length_mm));
   if (a.white_balance != b.white_balance) add("white balance " + a.white_balance + " -> " + b.white_balance);
   return out;
 }
@@ -124,15 +129,17 @@ Result<StaticCheckResult> check_static(const cv::Mat& gt_img, const cv::Mat& fla
   return check_static_at_reduction(gt_img, flare_img, 1, o, gt_settings, flare_settings);
 }
 
-Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const cv::Mat& flare_img, int reduce, const StaticCheckOptions& o,
-                                                    const ExposureSettings* gt_settings, const ExposureSettings* flare_settings) {
+Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const cv::Mat& flare_img, int reduce,
+                                                    const StaticCheckOptions& o, const ExposureSettings* gt_settings,
+                                                    const ExposureSettings* flare_settings) {
   const auto t0 = std::chrono::steady_clock::now();
   if (reduce < 1) return fail(ErrorCode::BadInput, fmt::format("decode reduction must be >= 1, got {}", reduce));
   if (gt_img.empty() || flare_img.empty()) return fail(ErrorCode::BadInput, "empty image");
   if (gt_img.size() != flare_img.size())
     return fail(ErrorCode::BadInput, fmt::format("size mismatch: GT is {}x{}, flare is {}x{}", gt_img.cols, gt_img.rows,
                                                  flare_img.cols, flare_img.rows));
-  if (std::min(gt_img.cols, gt_img.rows) < 64) return fail(ErrorCode::BadInput, "images smaller than 64 px cannot be checked");
+  if (std::min(gt_img.cols, gt_img.rows) < 64)
+    return fail(ErrorCode::BadInput, "images smaller than 64 px cannot be checked");
   StaticCheckResult r;
   // Everything but the tiles runs on a reduced level (<= coarse_max_side): masks, sources, coarse shift,
   // tile choice, scene change. Full resolution is read only inside the chosen tiles (and a few noise strips).
@@ -162,7 +169,8 @@ Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const
     gt_sources.push_back(s);
   }
   const int sat_margin_c = (static_cast<int>(std::lround(4 * scale)) + 2 + factor - 1) / factor;
-  const cv::Mat gt_sat_c = saturation_mask(gt_level.max, 0.98, sat_margin_c), fl_sat_c = saturation_mask(fl_level.max, 0.98, sat_margin_c);
+  const cv::Mat gt_sat_c = saturation_mask(gt_level.max, 0.98, sat_margin_c),
+                fl_sat_c = saturation_mask(fl_level.max, 0.98, sat_margin_c);
   // Flare comes from the sources that clip (street lights, lamps): a lit window at half of white is scene,
   // and masking a disc around every bright window would leave a bright city nothing to align.
   std::vector<LightSource> flaring_c, flaring;
@@ -193,12 +201,14 @@ Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const
   {  // A frame without any structure at all (flat, or a different exposure of nothing) is bad input.
     cv::Scalar m, sd;
     cv::meanStdDev(gt_c, m, sd, coarse_mask == 0);
-    if (!(sd[0] > 1e-5 * (std::abs(m[0]) + 1e-6))) return fail(ErrorCode::BadInput, "no common structure between the frames (the GT is flat)");
+    if (!(sd[0] > 1e-5 * (std::abs(m[0]) + 1e-6)))
+      return fail(ErrorCode::BadInput, "no common structure between the frames (the GT is flat)");
   }
   // Defocused blobs off the sources (ghosts, bokeh) are in both frames but move against the scene: never
   // read the camera's motion from them.
   const cv::Mat blobs_c = defocused_blob_mask(gt_c, gt_sat_c | gt_region_c);
-  const CoarseMotion coarse = estimate_coarse_motion(gt_c, fl_c, (gt_sat_c | gt_region_c | blobs_c) == 0, (fl_sat_c | gt_region_c | blobs_c) == 0);
+  const CoarseMotion coarse = estimate_coarse_motion(gt_c, fl_c, (gt_sat_c | gt_region_c | blobs_c) == 0,
+                                                     (fl_sat_c | gt_region_c | blobs_c) == 0);
   r.search_significance = coarse.search.significance;
   r.search_locked = coarse.locked;
 
@@ -217,11 +227,14 @@ Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const
   const cv::Mat scene_ign_c = gt_sat_c | gt_region_c | added | translate(fl_sat_c, -coarse.shift.x, -coarse.shift.y);
   const cv::Mat gt_ign_c = scene_ign_c | blobs_c;
   const cv::Mat fl_ign_c = translate(scene_ign_c, coarse.shift.x, coarse.shift.y);
-  if (factor == 1) r.flare_mask = scene_ign_c.clone();
-  else cv::resize(scene_ign_c, r.flare_mask, gt_img.size(), 0, 0, cv::INTER_NEAREST);
+  if (factor == 1)
+    r.flare_mask = scene_ign_c.clone();
+  else
+    cv::resize(scene_ign_c, r.flare_mask, gt_img.size(), 0, 0, cv::INTER_NEAREST);
 
   // 3. The motion from every usable pixel at full resolution, weighted by the sensor noise.
-  const FineMotion fine = estimate_fine_motion(gt_img, flare_img, gt_ign_c, factor, coarse.shift * factor, coarse.theta, coarse.locked, o);
+  const FineMotion fine =
+      estimate_fine_motion(gt_img, flare_img, gt_ign_c, factor, coarse.shift * factor, coarse.theta, coarse.locked, o);
   // No full-resolution band could measure (night frames below a few photons per pixel): the level's own
   // fit, whose block-averaging is a wider band still, is the measurement, with the widest band's floor.
   constexpr double kLevelFloorScale = 5.3;
@@ -258,18 +271,23 @@ Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const
   double sq = 0;
   for (const auto& b : fit.blocks) {
     const bool used = b.robust_weight >= 0.5;
-    const cv::Point2d at(b.rect.x + b.rect.width / 2.0 - (gt_img.cols - 1) / 2.0, b.rect.y + b.rect.height / 2.0 - (gt_img.rows - 1) / 2.0);
+    const cv::Point2d at(b.rect.x + b.rect.width / 2.0 - (gt_img.cols - 1) / 2.0,
+                         b.rect.y + b.rect.height / 2.0 - (gt_img.rows - 1) / 2.0);
     const cv::Point2d expected(motion.tx - motion.theta * at.y, motion.ty + motion.theta * at.x);
     r.tiles.push_back({b.rect, b.shift, b.signal_fraction,
-                       used ? TileVerdict::Used : b.robust_weight > 0 || b.signal_fraction > 0.05 ? TileVerdict::Outlier : TileVerdict::NoPeak});
+                       used                                              ? TileVerdict::Used
+                       : b.robust_weight > 0 || b.signal_fraction > 0.05 ? TileVerdict::Outlier
+                                                                         : TileVerdict::NoPeak});
     r.tiles_used += used;
-    if (used) sq += (b.shift.x - expected.x) * (b.shift.x - expected.x) + (b.shift.y - expected.y) * (b.shift.y - expected.y);
+    if (used)
+      sq += (b.shift.x - expected.x) * (b.shift.x - expected.x) + (b.shift.y - expected.y) * (b.shift.y - expected.y);
   }
   r.residual_px = r.tiles_used > 0 ? std::sqrt(sq / r.tiles_used) : 0.0;
 
   // 4. Scene change: structure that differs outside the flare region after alignment.
   if (o.detect_scene_change) {
-    SceneChangeInput in{gt_c, fl_c, scene_ign_c, fl_ign_c, r.dx / factor, r.dy / factor, motion.theta, kCoarseSmooth, 16, {}, {}};
+    SceneChangeInput in{gt_c,          fl_c, scene_ign_c, fl_ign_c, r.dx / factor, r.dy / factor, motion.theta,
+                        kCoarseSmooth, 16,   {},          {}};
     for (const auto& s : flaring) {
       in.sources.emplace_back(s.x_px / factor, s.y_px / factor);
       in.halo_radius.push_back(2.5 * (10 * scale + 3.0 * std::sqrt(s.area_px)) / factor);  // 2.5x the flare mask
@@ -283,16 +301,18 @@ Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt_img, const
 
   // 5. Confidence (reported, not gating): how far the search's peak stands out, how many blocks agree,
   //    how much of their gradient energy is signal.
-  const double strength = std::clamp((coarse.search.significance - o.min_significance) / (2 * o.min_significance), 0.0, 1.0);
+  const double strength =
+      std::clamp((coarse.search.significance - o.min_significance) / (2 * o.min_significance), 0.0, 1.0);
   const double coverage = std::min(1.0, fit.blocks_used / 12.0);
   const double uniqueness = std::clamp((coarse.search.peak_ratio - 1.0) / 0.5, 0.0, 1.0);
   r.confidence = fit.valid ? std::clamp((0.4 + 0.6 * strength) * (0.4 + 0.6 * coverage) * (0.5 + 0.5 * uniqueness) *
-                                            (0.3 + 0.7 * r.signal_fraction), 0.0, 1.0)
+                                            (0.3 + 0.7 * r.signal_fraction),
+                                        0.0, 1.0)
                            : 0.0;
 
   // 6. Verdict: the motion's uncertainty interval against the limits.
-  VerdictEvidence evidence{motion, fit.valid && std::isfinite(fit.sigma_theta), coarse.locked ? coarse.search.peak_ratio : 0.0,
-                           r.signal_fraction, flare_clipped};
+  VerdictEvidence evidence{motion, fit.valid && std::isfinite(fit.sigma_theta),
+                           coarse.locked ? coarse.search.peak_ratio : 0.0, r.signal_fraction, flare_clipped};
   evidence.search_locked = coarse.locked;
   evidence.noise_limited = fine.noise_limited && !from_level;
   evidence.crb_px = r.crb_px;

@@ -32,7 +32,8 @@ struct StaticCheckOptions {
   // "The estimator"): max_pixels caps the pixels the full-resolution fit reads (an even subset of its blocks
   // above it; 0 = all; the statistical sigma grows as 1 / sqrt(pixels)), block_size is the fit's block (0: 64 px up to 4 MP, 128 px above), the unit of its
   // robustness check and of its covariance.
-  long long max_pixels = 2'000'000;  // 2 MP: at 24 MP the statistics are then ~3x a full frame's, still far below the floor
+  long long max_pixels =
+      2'000'000;  // 2 MP: at 24 MP the statistics are then ~3x a full frame's, still far below the floor
   int block_size = 0;
   // The fine band the fit reads first: pre-smoothing before the gradients, minus a blur of highpass_sigma so
   // glare halos do not count. No pre-smoothing and 1.5 px (#13 part 2): an oil film's PSF is asymmetric, its
@@ -84,28 +85,28 @@ struct StaticCheckResult {
   bool settings_match = true;
   StaticVerdict verdict = StaticVerdict::Undetermined;
   StaticVerdict motion_verdict = StaticVerdict::Undetermined;  // camera motion alone (no scene / settings)
-  bool is_static = false;         // verdict == Static
-  double sigma_px = 0;            // standard error of the translation (larger axis), px
-  double sigma_rotation_deg = 0;  // standard error of the rotation
+  bool is_static = false;                                      // verdict == Static
+  double sigma_px = 0;                                         // standard error of the translation (larger axis), px
+  double sigma_rotation_deg = 0;                               // standard error of the rotation
   // The Cramer-Rao bound of the shift (larger axis) and of the rotation over the pixels the fit used, from
   // the same noise weights (DESIGN.md: 1 / sqrt(sum (dI/dx)^2 / (var_GT + var_flare))); +inf: no information.
   double crb_px = 0;
   double crb_rotation_deg = 0;
-  double search_significance = 0; // of the global search's peak (>= min_significance: it locked)
+  double search_significance = 0;  // of the global search's peak (>= min_significance: it locked)
   bool search_locked = false;
   SensorNoise gt_noise, flare_noise;  // the noise models the fit weighted by
-  double signal_fraction = 0;     // median block: share of the band's gradient energy that is signal
+  double signal_fraction = 0;         // median block: share of the band's gradient energy that is signal
   long long pixels_used = 0;
   double band_smooth_sigma = 0, band_highpass_sigma = 0;  // the band of the answer
-  std::string reason;             // why it is moved or undetermined ("" when static)
-  std::string advice;             // what to do when undetermined ("" otherwise)
-  int tiles_used = 0;             // blocks with verdict Used
-  std::vector<TileMeasurement> tiles;  // every block fitted, with its own shift and verdict
-  double residual_px = 0;         // RMS of the used blocks' own shifts about the fitted motion
-  double changed_fraction = 0;    // of the compared (non-flare) area
-  std::vector<cv::Rect> changed_regions;  // GT pixel coordinates
+  std::string reason;                                     // why it is moved or undetermined ("" when static)
+  std::string advice;                                     // what to do when undetermined ("" otherwise)
+  int tiles_used = 0;                                     // blocks with verdict Used
+  std::vector<TileMeasurement> tiles;                     // every block fitted, with its own shift and verdict
+  double residual_px = 0;                                 // RMS of the used blocks' own shifts about the fitted motion
+  double changed_fraction = 0;                            // of the compared (non-flare) area
+  std::vector<cv::Rect> changed_regions;                  // GT pixel coordinates
   std::vector<LightSource> gt_sources;
-  cv::Mat flare_mask;             // CV_8U, GT coordinates: where flare is expected and ignored
+  cv::Mat flare_mask;  // CV_8U, GT coordinates: where flare is expected and ignored
   double elapsed_ms = 0;
 };
 

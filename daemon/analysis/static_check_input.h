@@ -17,7 +17,8 @@ Result<LoadedImage> load_for_static_check(const std::filesystem::path& path);
 // The check on frames decoded at 1/reduce of the full resolution (load_linear_image(path, {reduce})):
 // every length in the result (shift, sigma, tiles, sources, regions, the flare mask) in full-resolution
 // pixels, the verdict against the limits in full-resolution pixels. check_static() is reduce 1.
-Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt, const cv::Mat& flare, int reduce, const StaticCheckOptions& options = {},
+Result<StaticCheckResult> check_static_at_reduction(const cv::Mat& gt, const cv::Mat& flare, int reduce,
+                                                    const StaticCheckOptions& options = {},
                                                     const ExposureSettings* gt_settings = nullptr,
                                                     const ExposureSettings* flare_settings = nullptr);
 

@@ -9,7 +9,8 @@
 
 namespace flarerig {
 
-CoarseMotion estimate_coarse_motion(const cv::Mat& gt_c, const cv::Mat& fl_c, const cv::Mat& gt_valid, const cv::Mat& fl_valid) {
+CoarseMotion estimate_coarse_motion(const cv::Mat& gt_c, const cv::Mat& fl_c, const cv::Mat& gt_valid,
+                                    const cv::Mat& fl_valid) {
   CoarseMotion out;
   out.search = masked_global_search(gt_c, fl_c, gt_valid, fl_valid, std::min(gt_c.cols, gt_c.rows) / 4);
   out.locked = out.search.found;
@@ -54,8 +55,8 @@ PooledAlignment level_fit_at_full_resolution(const PooledAlignment& level, int f
   return f;
 }
 
-FineMotion estimate_fine_motion(const cv::Mat& gt, const cv::Mat& flare, const cv::Mat& ignore, int factor, cv::Point2d start, double theta,
-                                bool locked, const StaticCheckOptions& o) {
+FineMotion estimate_fine_motion(const cv::Mat& gt, const cv::Mat& flare, const cv::Mat& ignore, int factor,
+                                cv::Point2d start, double theta, bool locked, const StaticCheckOptions& o) {
   FineMotion out;
   out.gt_noise = o.sensor_noise.measured ? o.sensor_noise : estimate_sensor_noise(gt);
   out.flare_noise = o.sensor_noise.measured ? o.sensor_noise : estimate_sensor_noise(flare);
@@ -87,7 +88,10 @@ FineMotion estimate_fine_motion(const cv::Mat& gt, const cv::Mat& flare, const c
   // noiseless sim pairs (clean GT -> oil, dust, heavy; 18 pairs at 1024x683, bench/RESULTS.md "#26") put
   // the per-axis error at 0.006 px in the fine band, 0.019 px at 1/3 px and 0.032 px at 2/5 px, so a
   // band's floor is sigma_floor_px (measured for the fine band) times 1, 3 and 5.3.
-  struct Candidate { AlignmentBand band; double floor_scale; };
+  struct Candidate {
+    AlignmentBand band;
+    double floor_scale;
+  };
   const Candidate bands[] = {{{o.smooth_sigma, o.highpass_sigma}, 1.0}, {{1.0, 3.0}, 3.0}, {{2.0, 5.0}, 5.3}};
   double best_total = std::numeric_limits<double>::infinity();
   for (const Candidate& c : bands) {
@@ -109,13 +113,17 @@ FineMotion estimate_fine_motion(const cv::Mat& gt, const cv::Mat& flare, const c
     // The fine band reads the PSF core, where a lens change moves the image least (docs/static-check.md,
     // "The lens-change floor"): keep it whenever its statistics are already below the floor.
     const double sigma_rot_deg = out.fit.sigma_theta * 180.0 / std::numbers::pi;
-    if (out.fit.valid && out.fit.sigma_translation < 0.5 * o.sigma_floor_px && !(sigma_rot_deg > 0.25 * o.max_rotation_deg)) break;
+    if (out.fit.valid && out.fit.sigma_translation < 0.5 * o.sigma_floor_px &&
+        !(sigma_rot_deg > 0.25 * o.max_rotation_deg))
+      break;
     // A wider band cannot do better than its floor: stop when that alone is above what we have.
     const Candidate* next = &c + 1;
     if (next != std::end(bands) && o.sigma_floor_px * next->floor_scale >= best_total) break;
   }
-  if (!out.fit.valid) out.floor_px = o.sigma_floor_px;
-  else out.noise_limited = false;
+  if (!out.fit.valid)
+    out.floor_px = o.sigma_floor_px;
+  else
+    out.noise_limited = false;
   return out;
 }
 

@@ -11,11 +11,11 @@
 namespace flarerig {
 
 struct CoarseMotion {
-  MaskedSearchResult search;     // shift in reduced-level pixels
-  bool locked = false;           // the search found a significant peak (else: the tripod's prior, zero)
-  cv::Point2d shift{0, 0};       // reduced-level pixels, refined on the level when locked
+  MaskedSearchResult search;  // shift in reduced-level pixels
+  bool locked = false;        // the search found a significant peak (else: the tripod's prior, zero)
+  cv::Point2d shift{0, 0};    // reduced-level pixels, refined on the level when locked
   double theta = 0;
-  PooledAlignment level_fit;     // the refinement on the level (translation only), in level pixels
+  PooledAlignment level_fit;  // the refinement on the level (translation only), in level pixels
 };
 
 // The level's fit as a measurement in full-resolution pixels (for when no full-resolution band can
@@ -23,7 +23,8 @@ struct CoarseMotion {
 PooledAlignment level_fit_at_full_resolution(const PooledAlignment& level, int factor);
 
 // gt_c, fl_c: reduced-level luminance; valid masks per frame (CV_8U, non-zero = usable).
-CoarseMotion estimate_coarse_motion(const cv::Mat& gt_c, const cv::Mat& fl_c, const cv::Mat& gt_valid, const cv::Mat& fl_valid);
+CoarseMotion estimate_coarse_motion(const cv::Mat& gt_c, const cv::Mat& fl_c, const cv::Mat& gt_valid,
+                                    const cv::Mat& fl_valid);
 
 struct FineMotion {
   PooledAlignment fit;
@@ -38,7 +39,7 @@ struct FineMotion {
 // Reads the fine band of `options` first; when the statistics, not the lens-change floor, limit that
 // measurement (sigma above half the floor), also wider night bands, and keeps the band whose total error,
 // statistics and the band's own lens-change floor in quadrature, is smallest.
-FineMotion estimate_fine_motion(const cv::Mat& gt, const cv::Mat& flare, const cv::Mat& ignore, int factor, cv::Point2d start, double theta,
-                                bool locked, const StaticCheckOptions& options);
+FineMotion estimate_fine_motion(const cv::Mat& gt, const cv::Mat& flare, const cv::Mat& ignore, int factor,
+                                cv::Point2d start, double theta, bool locked, const StaticCheckOptions& options);
 
 }  // namespace flarerig

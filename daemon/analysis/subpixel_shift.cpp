@@ -76,8 +76,10 @@ double energy(const cv::Mat& spectrum) {
 
 double gradient_noise(const cv::Mat& luminance, double smooth_sigma) {
   cv::Mat s, gx;
-  if (smooth_sigma > 0) cv::GaussianBlur(luminance, s, cv::Size(), smooth_sigma, smooth_sigma, cv::BORDER_REFLECT);
-  else s = luminance;
+  if (smooth_sigma > 0)
+    cv::GaussianBlur(luminance, s, cv::Size(), smooth_sigma, smooth_sigma, cv::BORDER_REFLECT);
+  else
+    s = luminance;
   cv::Sobel(s, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
   std::vector<float> v;
   const int step = std::max<int>(1, static_cast<int>(gx.total() / 250000));
@@ -91,8 +93,10 @@ double gradient_noise(const cv::Mat& luminance, double smooth_sigma) {
 cv::Mat structure_image(const cv::Mat& luminance, const cv::Mat& ignore, double smooth_sigma, double noise_floor,
                         double highpass_sigma) {
   cv::Mat s, gx, gy;
-  if (smooth_sigma > 0) cv::GaussianBlur(luminance, s, cv::Size(), smooth_sigma, smooth_sigma, cv::BORDER_REFLECT);
-  else s = luminance;
+  if (smooth_sigma > 0)
+    cv::GaussianBlur(luminance, s, cv::Size(), smooth_sigma, smooth_sigma, cv::BORDER_REFLECT);
+  else
+    s = luminance;
   if (highpass_sigma > 0) {
     // Band-pass: glare halos and haze are smooth; their gradients would pull the estimate.
     cv::Mat low;
@@ -145,14 +149,19 @@ ShiftEstimate estimate_shift(const cv::Mat& a, const cv::Mat& b, int upsample, i
   int by = 0, bx = 0;
   for (int dy = -sy; dy <= sy; ++dy)
     for (int dx = -sx; dx <= sx; ++dx)
-      if (double v = at(dy, dx); v > best) { best = v; by = dy; bx = dx; }
+      if (double v = at(dy, dx); v > best) {
+        best = v;
+        by = dy;
+        bx = dx;
+      }
   double second = 0;
   for (int dy = -sy; dy <= sy; ++dy)
     for (int dx = -sx; dx <= sx; ++dx) {
       if (std::abs(dy - by) <= 2 && std::abs(dx - bx) <= 2) continue;
       // local maxima only, so the peak's own shoulder does not count
       double v = at(dy, dx);
-      if (v > second && v >= at(dy - 1, dx) && v >= at(dy + 1, dx) && v >= at(dy, dx - 1) && v >= at(dy, dx + 1)) second = v;
+      if (v > second && v >= at(dy - 1, dx) && v >= at(dy + 1, dx) && v >= at(dy, dx - 1) && v >= at(dy, dx + 1))
+        second = v;
     }
   // Unscaled IDFT = M N sum_x b conj(a); spectral energies = M N sum |x|^2: the M N factors cancel.
   const double scale = 1.0 / std::sqrt(ea * eb);
@@ -179,13 +188,16 @@ ShiftEstimate estimate_shift(const cv::Mat& a, const cv::Mat& b, int upsample, i
       cx += static_cast<double>(p.x - size / 2) / step;
     }
     // Fine grid: +-0.75 px when there was no coarse step, else +-1.5 coarse steps.
-    const int size = step == 1 ? static_cast<int>(std::ceil(1.5 * upsample)) | 1 : static_cast<int>(std::ceil(3.0 * upsample / step)) | 1;
+    const int size = step == 1 ? static_cast<int>(std::ceil(1.5 * upsample)) | 1
+                               : static_cast<int>(std::ceil(3.0 * upsample / step)) | 1;
     cv::Mat up = upsampled_correlation(cps64, cy, cx, upsample, size, size);
     cv::Point p;
     cv::minMaxLoc(up, nullptr, nullptr, nullptr, &p);
     double fy = 0, fx = 0;
-    if (p.y > 0 && p.y < up.rows - 1) fy = parabolic_offset(up.at<double>(p.y - 1, p.x), up.at<double>(p.y, p.x), up.at<double>(p.y + 1, p.x));
-    if (p.x > 0 && p.x < up.cols - 1) fx = parabolic_offset(up.at<double>(p.y, p.x - 1), up.at<double>(p.y, p.x), up.at<double>(p.y, p.x + 1));
+    if (p.y > 0 && p.y < up.rows - 1)
+      fy = parabolic_offset(up.at<double>(p.y - 1, p.x), up.at<double>(p.y, p.x), up.at<double>(p.y + 1, p.x));
+    if (p.x > 0 && p.x < up.cols - 1)
+      fx = parabolic_offset(up.at<double>(p.y, p.x - 1), up.at<double>(p.y, p.x), up.at<double>(p.y, p.x + 1));
     est.dy = cy + (p.y - size / 2 + fy) / upsample;
     est.dx = cx + (p.x - size / 2 + fx) / upsample;
   } else {

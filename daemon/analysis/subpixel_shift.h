@@ -16,9 +16,9 @@ cv::Mat structure_image(const cv::Mat& luminance, const cv::Mat& ignore, double 
                         double highpass_sigma = 0);
 
 struct ShiftEstimate {
-  double dx = 0, dy = 0;    // b(x) ~ a(x - d)
-  double peak = 0;          // correlation at the peak, normalised by sqrt(Ea Eb): 1 = identical structure
-  double peak_ratio = 0;    // peak over the best other peak (> 1; near 1 = ambiguous)
+  double dx = 0, dy = 0;  // b(x) ~ a(x - d)
+  double peak = 0;        // correlation at the peak, normalised by sqrt(Ea Eb): 1 = identical structure
+  double peak_ratio = 0;  // peak over the best other peak (> 1; near 1 = ambiguous)
   bool valid = false;
 };
 

@@ -56,12 +56,15 @@ cv::Mat registration_image(const cv::Mat& luminance, double scale) {
   return tone;
 }
 
-Result<ViewRegistration> register_view(const cv::Mat& reference_luminance, const cv::Mat& view_luminance, const std::string& view_name,
-                                       const ViewRegistrationOptions& o) {
+Result<ViewRegistration> register_view(const cv::Mat& reference_luminance, const cv::Mat& view_luminance,
+                                       const std::string& view_name, const ViewRegistrationOptions& o) {
   if (reference_luminance.size() != view_luminance.size())
-    return fail(ErrorCode::BadInput, "view '" + view_name + "' is " + std::to_string(view_luminance.cols) + "x" + std::to_string(view_luminance.rows) +
-                                         ", the reference " + std::to_string(reference_luminance.cols) + "x" + std::to_string(reference_luminance.rows));
-  const double scale = std::min(1.0, static_cast<double>(o.max_side) / std::max(reference_luminance.cols, reference_luminance.rows));
+    return fail(ErrorCode::BadInput, "view '" + view_name + "' is " + std::to_string(view_luminance.cols) + "x" +
+                                         std::to_string(view_luminance.rows) + ", the reference " +
+                                         std::to_string(reference_luminance.cols) + "x" +
+                                         std::to_string(reference_luminance.rows));
+  const double scale =
+      std::min(1.0, static_cast<double>(o.max_side) / std::max(reference_luminance.cols, reference_luminance.rows));
   const cv::Mat ref = registration_image(reference_luminance, scale), view = registration_image(view_luminance, scale);
 
   // Features on a lightly smoothed copy: night noise otherwise makes ORB's corners of its own.
@@ -74,8 +77,9 @@ Result<ViewRegistration> register_view(const cv::Mat& reference_luminance, const
   orb->detectAndCompute(ref8, cv::noArray(), kr, dr);
   orb->detectAndCompute(view8, cv::noArray(), kv, dv);
   if (kr.size() < 8 || kv.size() < 8)
-    return fail(ErrorCode::BadInput, "view '" + view_name + "' cannot be registered: too little structure (" + std::to_string(kv.size()) +
-                                         " features in the view, " + std::to_string(kr.size()) + " in the reference)");
+    return fail(ErrorCode::BadInput, "view '" + view_name + "' cannot be registered: too little structure (" +
+                                         std::to_string(kv.size()) + " features in the view, " +
+                                         std::to_string(kr.size()) + " in the reference)");
   cv::BFMatcher matcher(cv::NORM_HAMMING);
   std::vector<std::vector<cv::DMatch>> knn;
   matcher.knnMatch(dv, dr, knn, 2);
@@ -87,15 +91,17 @@ Result<ViewRegistration> register_view(const cv::Mat& reference_luminance, const
     }
   if (pv.size() < static_cast<size_t>(o.min_inliers))
     return fail(ErrorCode::BadInput, "view '" + view_name + "' cannot be registered: " + std::to_string(pv.size()) +
-                                         " distinctive feature matches with the reference (at least " + std::to_string(o.min_inliers) + " needed)");
+                                         " distinctive feature matches with the reference (at least " +
+                                         std::to_string(o.min_inliers) + " needed)");
   std::vector<unsigned char> inlier;
   cv::Mat h = cv::findHomography(pv, pr, cv::RANSAC, o.ransac_px, inlier, 4000, 0.999);
   ViewRegistration out;
   out.inliers = static_cast<int>(std::count(inlier.begin(), inlier.end(), 1));
   if (h.empty() || out.inliers < o.min_inliers)
-    return fail(ErrorCode::BadInput, "view '" + view_name + "' cannot be registered: only " + std::to_string(out.inliers) +
-                                         " feature matches agree on one homography (at least " + std::to_string(o.min_inliers) +
-                                         " needed; did the scene or the view change?)");
+    return fail(ErrorCode::BadInput, "view '" + view_name + "' cannot be registered: only " +
+                                         std::to_string(out.inliers) +
+                                         " feature matches agree on one homography (at least " +
+                                         std::to_string(o.min_inliers) + " needed; did the scene or the view change?)");
   cv::Matx33d reduced_h = to_matx(h);
   const cv::Matx33d to_full = scale_matrix(scale).inv(), to_reduced = scale_matrix(scale);
   const cv::Vec3d c(view_luminance.cols / 2.0, view_luminance.rows / 2.0, 1);
@@ -118,8 +124,10 @@ Result<ViewRegistration> register_view(const cv::Mat& reference_luminance, const
         full.centre_shift = shift_of(full.view_to_reference);
         out.layers.push_back(full);
       }
-      if (scale < 1) cv::resize(layered.labels, out.labels, view_luminance.size(), 0, 0, cv::INTER_NEAREST);
-      else out.labels = layered.labels;
+      if (scale < 1)
+        cv::resize(layered.labels, out.labels, view_luminance.size(), 0, 0, cv::INTER_NEAREST);
+      else
+        out.labels = layered.labels;
       out.view_to_reference = out.layers[0].view_to_reference;
       out.inliers = out.layers[0].inliers;
       out.ecc_refined = out.layers[0].ecc_refined;

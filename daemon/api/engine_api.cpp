@@ -11,7 +11,8 @@ std::string default_socket_path(const std::string& root) {
   return root.empty() ? std::string() : root + "/flarerigd.sock";
 }
 
-std::optional<Result<nlohmann::json>> handle_request(EngineHost& host, const std::string& method, const nlohmann::json& p, bool& subscribe,
+std::optional<Result<nlohmann::json>> handle_request(EngineHost& host, const std::string& method,
+                                                     const nlohmann::json& p, bool& subscribe,
                                                      JsonLineServer::Respond later) {
   if (method == "ping") return nlohmann::json{{"pong", true}};
   if (method == "status") return host.status();

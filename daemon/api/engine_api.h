@@ -16,7 +16,8 @@
 
 namespace flarerig {
 
-std::optional<Result<nlohmann::json>> handle_request(EngineHost& host, const std::string& method, const nlohmann::json& params, bool& subscribe,
+std::optional<Result<nlohmann::json>> handle_request(EngineHost& host, const std::string& method,
+                                                     const nlohmann::json& params, bool& subscribe,
                                                      JsonLineServer::Respond later);
 
 // $XDG_RUNTIME_DIR/flarerigd.sock, or <root>/flarerigd.sock when XDG_RUNTIME_DIR is not set

@@ -23,7 +23,8 @@ namespace flarerig {
 namespace {
 
 std::int64_t now_ms() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
 }
 
 // Whether the peer on `fd` (uid, primary gid from SO_PEERCRED) is in group `gid`: its primary group, or a
@@ -71,8 +72,9 @@ bool someone_listening(const std::string& path) {
 
 Result<JsonLineServer> JsonLineServer::listen(const std::string& path, Handler handler) {
   sockaddr_un addr{};
-  if (path.size() >= sizeof addr.sun_path) return fail(ErrorCode::BadInput, "socket path is too long (max 107 bytes): " + path);
-  struct stat st{};
+  if (path.size() >= sizeof addr.sun_path)
+    return fail(ErrorCode::BadInput, "socket path is too long (max 107 bytes): " + path);
+  struct stat st {};
   if (::lstat(path.c_str(), &st) == 0) {
     if (!S_ISSOCK(st.st_mode)) return fail(ErrorCode::BadInput, path + " exists and is not a socket");
     if (someone_listening(path)) return fail(ErrorCode::Claimed, "another flarerigd is already serving " + path);
@@ -103,10 +105,19 @@ JsonLineServer::JsonLineServer(int fd, std::string path, Handler handler)
 }
 
 JsonLineServer::JsonLineServer(JsonLineServer&& o) noexcept
-    : listen_fd_(o.listen_fd_), wake_read_(o.wake_read_), path_(std::move(o.path_)), handler_(std::move(o.handler_)),
-      clients_(std::move(o.clients_)), next_client_(o.next_client_), outbox_(std::move(o.outbox_)), allowed_gid_(o.allowed_gid_),
-      accept_paused_until_ms_(o.accept_paused_until_ms_), refused_(o.refused_), dropped_slow_(o.dropped_slow_),
-      refusal_log_quiet_until_ms_(o.refusal_log_quiet_until_ms_), refused_unlogged_(o.refused_unlogged_) {
+    : listen_fd_(o.listen_fd_),
+      wake_read_(o.wake_read_),
+      path_(std::move(o.path_)),
+      handler_(std::move(o.handler_)),
+      clients_(std::move(o.clients_)),
+      next_client_(o.next_client_),
+      outbox_(std::move(o.outbox_)),
+      allowed_gid_(o.allowed_gid_),
+      accept_paused_until_ms_(o.accept_paused_until_ms_),
+      refused_(o.refused_),
+      dropped_slow_(o.dropped_slow_),
+      refusal_log_quiet_until_ms_(o.refusal_log_quiet_until_ms_),
+      refused_unlogged_(o.refused_unlogged_) {
   o.listen_fd_ = -1;
   o.wake_read_ = -1;
   o.clients_.clear();
@@ -136,8 +147,10 @@ void JsonLineServer::Outbox::push(Outgoing o) {
 
 Status JsonLineServer::allow_group(gid_t gid) {
   if (::chown(path_.c_str(), static_cast<uid_t>(-1), gid) != 0)
-    return fail(ErrorCode::Io, "cannot give " + path_ + " to group " + std::to_string(gid) + ": " + std::strerror(errno));
-  if (::chmod(path_.c_str(), 0660) != 0) return fail(ErrorCode::Io, "cannot chmod 0660 " + path_ + ": " + std::strerror(errno));
+    return fail(ErrorCode::Io,
+                "cannot give " + path_ + " to group " + std::to_string(gid) + ": " + std::strerror(errno));
+  if (::chmod(path_.c_str(), 0660) != 0)
+    return fail(ErrorCode::Io, "cannot chmod 0660 " + path_ + ": " + std::strerror(errno));
   allowed_gid_ = gid;
   return {};
 }
@@ -166,8 +179,10 @@ bool JsonLineServer::queue_line(int fd, Client& c, const std::string& line) {
   c.out.append(line).push_back('\n');
   if (!write_pending(fd, c)) return false;
   if (c.out.size() > kMaxPendingOut) {
-    spdlog::warn("socket client {} (pid {}) dropped: it stopped reading and {} bytes of replies and events wait for it (limit {})", c.id, c.pid,
-                 c.out.size(), kMaxPendingOut);
+    spdlog::warn(
+        "socket client {} (pid {}) dropped: it stopped reading and {} bytes of replies and events wait for it (limit "
+        "{})",
+        c.id, c.pid, c.out.size(), kMaxPendingOut);
     ++dropped_slow_;
     return false;
   }
@@ -178,7 +193,10 @@ bool JsonLineServer::write_pending(int fd, Client& c) {
   size_t done = 0;
   while (done < c.out.size()) {
     const ssize_t n = ::send(fd, c.out.data() + done, c.out.size() - done, MSG_NOSIGNAL | MSG_DONTWAIT);
-    if (n > 0) { done += static_cast<size_t>(n); continue; }
+    if (n > 0) {
+      done += static_cast<size_t>(n);
+      continue;
+    }
     if (n < 0 && errno == EINTR) continue;
     if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;  // the rest goes when poll reports POLLOUT
     return false;
@@ -209,8 +227,9 @@ bool JsonLineServer::peer_allowed(int fd, Client& c, std::string& why) const {
   const uid_t owner = ::geteuid();
   if (cred.uid == owner || cred.uid == 0) return true;
   if (allowed_gid_ && peer_in_group(fd, cred.uid, cred.gid, *allowed_gid_)) return true;
-  why = "flarerigd on " + path_ + " serves uid " + std::to_string(owner) + (allowed_gid_ ? " and group " + std::to_string(*allowed_gid_) : "") +
-        " only; uid " + std::to_string(cred.uid) + " is refused. Run flarerig as that user" +
+  why = "flarerigd on " + path_ + " serves uid " + std::to_string(owner) +
+        (allowed_gid_ ? " and group " + std::to_string(*allowed_gid_) : "") + " only; uid " + std::to_string(cred.uid) +
+        " is refused. Run flarerig as that user" +
         (allowed_gid_ ? ", or join the group" : ", or start flarerigd with --allow-group GROUP and join GROUP");
   return false;
 }
@@ -224,8 +243,9 @@ void JsonLineServer::accept_clients() {
         // The pending connection stays in the backlog and keeps the socket readable: stop polling it for a
         // while instead of spinning on it.
         if (accept_paused_until_ms_ == 0)  // once per episode, until an accept succeeds again
-          spdlog::warn("cannot accept a connection on {}: {}; accepting again in {} ms (clients are kept waiting, not refused)", path_,
-                       std::strerror(errno), kAcceptBackoffMs);
+          spdlog::warn(
+              "cannot accept a connection on {}: {}; accepting again in {} ms (clients are kept waiting, not refused)",
+              path_, std::strerror(errno), kAcceptBackoffMs);
         accept_paused_until_ms_ = now_ms() + kAcceptBackoffMs;
       }
       return;
@@ -235,8 +255,11 @@ void JsonLineServer::accept_clients() {
     std::string why;
     if (!peer_allowed(fd, c, why)) {
       if (const std::int64_t now = now_ms(); now >= refusal_log_quiet_until_ms_) {
-        spdlog::warn("refused a connection from uid {} (pid {}): not the socket's owner{}{}", c.uid, c.pid, allowed_gid_ ? " nor in the allowed group" : "",
-                     refused_unlogged_ ? fmt::format(" ({} more refused since the last such warning)", refused_unlogged_) : std::string());
+        spdlog::warn("refused a connection from uid {} (pid {}): not the socket's owner{}{}", c.uid, c.pid,
+                     allowed_gid_ ? " nor in the allowed group" : "",
+                     refused_unlogged_
+                         ? fmt::format(" ({} more refused since the last such warning)", refused_unlogged_)
+                         : std::string());
         refused_unlogged_ = 0;
         refusal_log_quiet_until_ms_ = now + kRefusalLogEveryMs;
       } else {
@@ -254,7 +277,8 @@ void JsonLineServer::accept_clients() {
 
 std::optional<nlohmann::json> JsonLineServer::handle_line(const std::string& line, Client& c) {
   auto req = parse_request_line(line);
-  if (!req) return error_reply(req.error().id, std::string(to_string(req.error().error.code)), req.error().error.message);
+  if (!req)
+    return error_reply(req.error().id, std::string(to_string(req.error().error.code)), req.error().error.message);
   bool subscribe = false;
   std::weak_ptr<Outbox> outbox = outbox_;
   Respond later = [outbox, client = c.id, id = req->id](Result<nlohmann::json> r) {
@@ -277,7 +301,9 @@ bool JsonLineServer::serve(int fd, Client& c) {
     }
     c.in.append(buf, static_cast<size_t>(n));
     if (c.in.size() > kMaxLine && c.in.find('\n') == std::string::npos) {
-      send_last_line(fd, error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "request line longer than 64 KiB").dump());
+      send_last_line(
+          fd,
+          error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "request line longer than 64 KiB").dump());
       return false;
     }
   }
@@ -287,7 +313,9 @@ bool JsonLineServer::serve(int fd, Client& c) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
     if (line.size() > kMaxLine) {
-      send_last_line(fd, error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "request line longer than 64 KiB").dump());
+      send_last_line(
+          fd,
+          error_reply(nullptr, std::string(to_string(ErrorCode::BadInput)), "request line longer than 64 KiB").dump());
       return false;
     }
     if (auto reply = handle_line(line, c); reply && !queue_line(fd, c, reply->dump())) return false;
@@ -298,7 +326,8 @@ bool JsonLineServer::serve(int fd, Client& c) {
 bool JsonLineServer::poll_once(int timeout_ms) {
   std::vector<pollfd> fds{{wake_read_, POLLIN, 0}};
   const std::int64_t now = now_ms();
-  const bool accepting = now >= accept_paused_until_ms_;  // 0: never paused; kept until an accept succeeds (one warning)
+  const bool accepting =
+      now >= accept_paused_until_ms_;  // 0: never paused; kept until an accept succeeds (one warning)
   if (accepting) {
     fds.push_back({listen_fd_, POLLIN, 0});
   } else {
@@ -306,7 +335,8 @@ bool JsonLineServer::poll_once(int timeout_ms) {
     timeout_ms = timeout_ms < 0 ? wait : std::min(timeout_ms, wait);
   }
   const size_t first_client = fds.size();
-  for (const auto& [fd, c] : clients_) fds.push_back({fd, static_cast<short>(POLLIN | (c.out.empty() ? 0 : POLLOUT)), 0});
+  for (const auto& [fd, c] : clients_)
+    fds.push_back({fd, static_cast<short>(POLLIN | (c.out.empty() ? 0 : POLLOUT)), 0});
   const int r = ::poll(fds.data(), fds.size(), timeout_ms);
   if (r < 0) return errno != EINTR;
   if (accepting && (fds[1].revents & POLLIN)) accept_clients();

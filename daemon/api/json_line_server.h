@@ -43,8 +43,8 @@ class JsonLineServer {
   using Respond = std::function<void(Result<nlohmann::json>)>;
   // Returns the `result` of a reply or an error, or nothing when `later` will be called with it;
   // `subscribe` marks the client as an event subscriber.
-  using Handler = std::function<std::optional<Result<nlohmann::json>>(const std::string& method, const nlohmann::json& params, bool& subscribe,
-                                                                      Respond later)>;
+  using Handler = std::function<std::optional<Result<nlohmann::json>>(
+      const std::string& method, const nlohmann::json& params, bool& subscribe, Respond later)>;
 
   // Binds `path` with mode 0600; a stale socket file (nobody listening) is replaced, a live one is an error.
   static Result<JsonLineServer> listen(const std::string& path, Handler handler);
@@ -90,7 +90,7 @@ class JsonLineServer {
   void flush_outbox();
   // Queues a line for the client and writes what the socket takes now; false: drop the client.
   bool queue_line(int fd, Client& c, const std::string& line);
-  bool write_pending(int fd, Client& c);  // false: the connection is broken
+  bool write_pending(int fd, Client& c);                        // false: the connection is broken
   static void send_last_line(int fd, const std::string& line);  // best effort, just before a close
   void drop(std::map<int, Client>::iterator it);
 

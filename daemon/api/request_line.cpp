@@ -48,7 +48,8 @@ class DepthCheck final : public nlohmann::json_sax<nlohmann::json> {
 std::expected<ApiRequest, ApiRequestError> parse_request_line(std::string_view line) {
   DepthCheck depth;
   (void)nlohmann::json::sax_parse(line, &depth);
-  if (depth.too_deep) return bad(nullptr, "a request nested deeper than " + std::to_string(kMaxRequestDepth) + " levels");
+  if (depth.too_deep)
+    return bad(nullptr, "a request nested deeper than " + std::to_string(kMaxRequestDepth) + " levels");
   nlohmann::json req = nlohmann::json::parse(line, nullptr, false);
   if (req.is_discarded()) return bad(nullptr, "invalid JSON");
   if (!req.is_object()) return bad(nullptr, "a request is a JSON object");
@@ -67,7 +68,8 @@ std::expected<ApiRequest, ApiRequestError> parse_request_line(std::string_view l
 Result<nlohmann::json> parse_request_params(std::string_view body) {
   DepthCheck depth;
   (void)nlohmann::json::sax_parse(body, &depth);
-  if (depth.too_deep) return fail(ErrorCode::BadInput, "a request nested deeper than " + std::to_string(kMaxRequestDepth) + " levels");
+  if (depth.too_deep)
+    return fail(ErrorCode::BadInput, "a request nested deeper than " + std::to_string(kMaxRequestDepth) + " levels");
   nlohmann::json params = nlohmann::json::parse(body, nullptr, false);
   if (params.is_discarded()) return fail(ErrorCode::BadInput, "invalid JSON");
   if (!params.is_object()) return fail(ErrorCode::BadInput, "'params' must be an object");
@@ -77,7 +79,8 @@ Result<nlohmann::json> parse_request_params(std::string_view body) {
 Status check_request_params(const std::string& method, const nlohmann::json& p) {
   if (method == "ping" || method == "status" || method == "subscribe") return {};
   if (method == "start" || method == "calibrate" || method == "multiview") {
-    if (!p.contains("plan") || !p["plan"].is_object()) return fail(ErrorCode::BadInput, method + " needs a 'plan' object");
+    if (!p.contains("plan") || !p["plan"].is_object())
+      return fail(ErrorCode::BadInput, method + " needs a 'plan' object");
     return {};
   }
   if (method == "confirm") {
@@ -85,13 +88,15 @@ Status check_request_params(const std::string& method, const nlohmann::json& p) 
     return check_string(p, "note", false);
   }
   if (method == "pause") {
-    if (p.contains("immediate") && !p["immediate"].is_boolean()) return fail(ErrorCode::BadInput, "parameter 'immediate' must be true or false");
+    if (p.contains("immediate") && !p["immediate"].is_boolean())
+      return fail(ErrorCode::BadInput, "parameter 'immediate' must be true or false");
     return {};
   }
   if (method == "abort") return check_string(p, "reason", false);
   if (method == "retake" || method == "skip" || method == "regt" || method == "resume") return {};
   return fail(ErrorCode::BadInput, "unknown method '" + method +
-                                       "' (status, start, confirm, retake, skip, regt, calibrate, multiview, pause, resume, abort, subscribe, ping)");
+                                       "' (status, start, confirm, retake, skip, regt, calibrate, multiview, pause, "
+                                       "resume, abort, subscribe, ping)");
 }
 
 nlohmann::json error_reply(const nlohmann::json& id, const std::string& code, const std::string& message) {

@@ -10,7 +10,8 @@
 
 namespace flarerig {
 
-Result<DurableShot> take_durable_shot(Camera& camera, const std::filesystem::path& root, const std::string& relative_stem) {
+Result<DurableShot> take_durable_shot(Camera& camera, const std::filesystem::path& root,
+                                      const std::string& relative_stem) {
   // The extension is the camera's after the capture: a tethered body tells what it writes (TIF, NEF,
   // JPG) only with the first file.
   const std::filesystem::path planned = root / (relative_stem + camera.file_extension());
@@ -55,7 +56,8 @@ std::vector<LightSourceRow> to_rows(const std::vector<LightSource>& sources) {
   return rows;
 }
 
-Result<RowId> insert_shot_rows(Catalog& catalog, const DurableShot& shot, CaptureRow row, const std::vector<LightSource>& sources) {
+Result<RowId> insert_shot_rows(Catalog& catalog, const DurableShot& shot, CaptureRow row,
+                               const std::vector<LightSource>& sources) {
   row.path = shot.relative_path;
   row.sha256 = shot.sha256;
   row.bytes = shot.bytes;
@@ -77,8 +79,8 @@ Result<RowId> insert_shot_rows(Catalog& catalog, const DurableShot& shot, Captur
   return *id;
 }
 
-Result<RowId> commit_shot(Catalog& catalog, const DurableShot& shot, CaptureRow row, const std::vector<LightSource>& sources,
-                          const std::function<Status(RowId)>& more) {
+Result<RowId> commit_shot(Catalog& catalog, const DurableShot& shot, CaptureRow row,
+                          const std::vector<LightSource>& sources, const std::function<Status(RowId)>& more) {
   auto tx = Transaction::begin(catalog.db());
   if (!tx) return std::unexpected(tx.error());
   auto id = insert_shot_rows(catalog, shot, std::move(row), sources);

@@ -20,16 +20,19 @@ struct DurableShot {
 };
 
 // Captures into <root>/<relative_stem><ext>; the file is durable under its final name when this returns.
-Result<DurableShot> take_durable_shot(Camera& camera, const std::filesystem::path& root, const std::string& relative_stem);
+Result<DurableShot> take_durable_shot(Camera& camera, const std::filesystem::path& root,
+                                      const std::string& relative_stem);
 
 std::vector<LightSourceRow> to_rows(const std::vector<LightSource>& sources);
 
 // Inserts the capture row and its light sources inside the caller's transaction; returns the capture id.
-Result<RowId> insert_shot_rows(Catalog& catalog, const DurableShot& shot, CaptureRow row, const std::vector<LightSource>& sources);
+Result<RowId> insert_shot_rows(Catalog& catalog, const DurableShot& shot, CaptureRow row,
+                               const std::vector<LightSource>& sources);
 
 // Inserts the capture row and its light sources, calls `more` (pairs, step advance, events) inside the
 // same transaction, and commits. Returns the capture id.
-Result<RowId> commit_shot(Catalog& catalog, const DurableShot& shot, CaptureRow row, const std::vector<LightSource>& sources,
+Result<RowId> commit_shot(Catalog& catalog, const DurableShot& shot, CaptureRow row,
+                          const std::vector<LightSource>& sources,
                           const std::function<Status(RowId capture_id)>& more = {});
 
 }  // namespace flarerig

@@ -21,8 +21,8 @@ struct CalibrationPointXY {
 };
 
 // Inserts the run and one row per grid point (call inside the transaction that creates the session).
-Result<RowId> create_calibration_run(Catalog& catalog, RowId session_id, const std::string& lens_state, const std::string& plan_json,
-                                     const std::vector<CalibrationPointXY>& points);
+Result<RowId> create_calibration_run(Catalog& catalog, RowId session_id, const std::string& lens_state,
+                                     const std::string& plan_json, const std::vector<CalibrationPointXY>& points);
 Status save_calibration_state(Catalog& catalog, RowId run_id, const std::string& state, const std::string& cursor_json);
 // The run whose session is still open (at most one per dataset root), if any.
 Result<std::optional<CalibrationRunRow>> load_open_calibration(Catalog& catalog);
@@ -42,8 +42,9 @@ Result<std::vector<CalibrationFrameRef>> calibration_frames(Catalog& catalog, Ro
 
 // Stores the analysis: per-point metrics from similarity.json "points" (same order as idx), the
 // homography and the summary.
-Status store_calibration_results(Catalog& catalog, RowId run_id, const nlohmann::json& points, const nlohmann::json& homography,
-                                 double homography_rms_px, const nlohmann::json& summary, const std::string& report_dir);
+Status store_calibration_results(Catalog& catalog, RowId run_id, const nlohmann::json& points,
+                                 const nlohmann::json& homography, double homography_rms_px,
+                                 const nlohmann::json& summary, const std::string& report_dir);
 
 // Queries: every run (newest first), one run (its row with "summary" parsed), and one run's points.
 Result<nlohmann::json> list_calibrations(Catalog& catalog);

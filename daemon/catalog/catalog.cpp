@@ -31,18 +31,21 @@ Result<Catalog> Catalog::open_read_only(const std::filesystem::path& root) {
   if (!db) return std::unexpected(db.error());
   auto app = db->query_int("PRAGMA application_id");
   if (!app) return std::unexpected(app.error());
-  if (*app != kCatalogApplicationId) return fail(ErrorCode::BadInput, (root / kFileName).string() + " is not a flarerig catalogue");
+  if (*app != kCatalogApplicationId)
+    return fail(ErrorCode::BadInput, (root / kFileName).string() + " is not a flarerig catalogue");
   // A read-only open cannot migrate: an older catalogue gets told how to upgrade, a newer one is refused.
   auto version = db->query_int("PRAGMA user_version");
   if (!version) return std::unexpected(version.error());
   const std::int64_t latest = embedded_migrations().back().version;
   if (*version < latest)
-    return fail(ErrorCode::BadInput, fmt::format("{} has schema version {}, this flarerig reads version {}: upgrade it once with "
-                                                 "`flarerig catalog migrate --root {}` (starting flarerigd on it does the same)",
-                                                 (root / kFileName).string(), *version, latest, root.string()));
+    return fail(ErrorCode::BadInput,
+                fmt::format("{} has schema version {}, this flarerig reads version {}: upgrade it once with "
+                            "`flarerig catalog migrate --root {}` (starting flarerigd on it does the same)",
+                            (root / kFileName).string(), *version, latest, root.string()));
   if (*version > latest)
-    return fail(ErrorCode::BadInput, fmt::format("{} has schema version {}, newer than this flarerig ({}): use a newer flarerig",
-                                                 (root / kFileName).string(), *version, latest));
+    return fail(ErrorCode::BadInput,
+                fmt::format("{} has schema version {}, newer than this flarerig ({}): use a newer flarerig",
+                            (root / kFileName).string(), *version, latest));
   return Catalog(std::move(*db), root);
 }
 
@@ -53,8 +56,8 @@ Result<RowId> insert_returning_id(Database& db, Statement& st) {
   return db.last_insert_id();
 }
 
-Result<RowId> ensure_named(Database& db, std::string_view insert_sql, std::string_view select_sql,
-                           const std::string& a, const std::string& b) {
+Result<RowId> ensure_named(Database& db, std::string_view insert_sql, std::string_view select_sql, const std::string& a,
+                           const std::string& b) {
   auto ins = db.prepare(insert_sql);
   if (!ins) return std::unexpected(ins.error());
   ins->bind(1, a).bind(2, b);
@@ -84,9 +87,15 @@ Result<RowId> Catalog::create_session(const std::string& operator_name, const st
                                       const std::string& plan_json, std::optional<RowId> camera_id,
                                       std::optional<RowId> lens_id) {
   auto st = db_.prepare(
-      "INSERT INTO session(operator, notes, plan_json, camera_id, lens_id, started_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
+      "INSERT INTO session(operator, notes, plan_json, camera_id, lens_id, started_at) VALUES (?1, ?2, ?3, ?4, ?5, "
+      "?6)");
   if (!st) return std::unexpected(st.error());
-  st->bind(1, operator_name).bind(2, notes).bind(3, plan_json).bind(4, camera_id).bind(5, lens_id).bind(6, utc_now_iso8601());
+  st->bind(1, operator_name)
+      .bind(2, notes)
+      .bind(3, plan_json)
+      .bind(4, camera_id)
+      .bind(5, lens_id)
+      .bind(6, utc_now_iso8601());
   return insert_returning_id(db_, *st);
 }
 
@@ -104,7 +113,8 @@ Result<RowId> Catalog::add_scene(RowId session_id, int idx, const std::string& d
   return insert_returning_id(db_, *st);
 }
 
-Result<RowId> Catalog::add_degradation(RowId scene_id, int idx, const std::string& kind, const std::string& description) {
+Result<RowId> Catalog::add_degradation(RowId scene_id, int idx, const std::string& kind,
+                                       const std::string& description) {
   auto st = db_.prepare_cached(
       "INSERT INTO degradation(scene_id, idx, kind, description, applied_at) VALUES (?1, ?2, ?3, ?4, ?5)");
   if (!st) return std::unexpected(st.error());
@@ -118,22 +128,42 @@ Result<RowId> Catalog::insert_capture(const CaptureRow& r) {
       " aperture_f, focal_length_mm, white_balance, camera_serial, captured_at, status, take)"
       " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18)");
   if (!st) return std::unexpected(st.error());
-  st->bind(1, r.scene_id).bind(2, r.degradation_id).bind(3, r.kind).bind(4, r.seq).bind(5, r.path).bind(6, r.sha256)
-      .bind(7, r.bytes).bind(8, r.width).bind(9, r.height).bind(10, r.exposure.iso).bind(11, r.exposure.shutter_s)
-      .bind(12, r.exposure.aperture_f).bind(13, r.exposure.focal_length_mm).bind(14, r.exposure.white_balance)
-      .bind(15, r.camera_serial).bind(16, r.captured_at).bind(17, r.status).bind(18, r.take);
+  st->bind(1, r.scene_id)
+      .bind(2, r.degradation_id)
+      .bind(3, r.kind)
+      .bind(4, r.seq)
+      .bind(5, r.path)
+      .bind(6, r.sha256)
+      .bind(7, r.bytes)
+      .bind(8, r.width)
+      .bind(9, r.height)
+      .bind(10, r.exposure.iso)
+      .bind(11, r.exposure.shutter_s)
+      .bind(12, r.exposure.aperture_f)
+      .bind(13, r.exposure.focal_length_mm)
+      .bind(14, r.exposure.white_balance)
+      .bind(15, r.camera_serial)
+      .bind(16, r.captured_at)
+      .bind(17, r.status)
+      .bind(18, r.take);
   return insert_returning_id(db_, *st);
 }
 
 Status Catalog::insert_light_sources(RowId capture_id, const std::vector<LightSourceRow>& sources) {
   auto st = db_.prepare_cached(
-      "INSERT INTO light_source(capture_id, idx, x_px, y_px, area_px, peak, saturated) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)");
+      "INSERT INTO light_source(capture_id, idx, x_px, y_px, area_px, peak, saturated) VALUES (?1, ?2, ?3, ?4, ?5, ?6, "
+      "?7)");
   if (!st) return std::unexpected(st.error());
   for (size_t i = 0; i < sources.size(); ++i) {
     const auto& s = sources[i];
     st->reset();
-    st->bind(1, capture_id).bind(2, static_cast<int>(i)).bind(3, s.x_px).bind(4, s.y_px).bind(5, s.area_px)
-        .bind(6, s.peak).bind(7, s.saturated ? 1 : 0);
+    st->bind(1, capture_id)
+        .bind(2, static_cast<int>(i))
+        .bind(3, s.x_px)
+        .bind(4, s.y_px)
+        .bind(5, s.area_px)
+        .bind(6, s.peak)
+        .bind(7, s.saturated ? 1 : 0);
     if (auto r = st->run(); !r) return r;
   }
   return {};
@@ -144,13 +174,22 @@ Result<RowId> Catalog::insert_pair(const PairRow& r) {
       "INSERT INTO pair(gt_capture_id, flare_capture_id, dx_px, dy_px, rotation_deg, confidence, scene_change,"
       " settings_match, verdict, reason, checked_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)");
   if (!st) return std::unexpected(st.error());
-  st->bind(1, r.gt_capture_id).bind(2, r.flare_capture_id).bind(3, r.dx_px).bind(4, r.dy_px).bind(5, r.rotation_deg)
-      .bind(6, r.confidence).bind(7, r.scene_change ? 1 : 0).bind(8, r.settings_match ? 1 : 0).bind(9, r.verdict)
-      .bind(10, r.reason).bind(11, r.checked_at.empty() ? utc_now_iso8601() : r.checked_at);
+  st->bind(1, r.gt_capture_id)
+      .bind(2, r.flare_capture_id)
+      .bind(3, r.dx_px)
+      .bind(4, r.dy_px)
+      .bind(5, r.rotation_deg)
+      .bind(6, r.confidence)
+      .bind(7, r.scene_change ? 1 : 0)
+      .bind(8, r.settings_match ? 1 : 0)
+      .bind(9, r.verdict)
+      .bind(10, r.reason)
+      .bind(11, r.checked_at.empty() ? utc_now_iso8601() : r.checked_at);
   return insert_returning_id(db_, *st);
 }
 
-Result<RowId> Catalog::append_event(std::optional<RowId> session_id, const std::string& kind, const std::string& payload_json) {
+Result<RowId> Catalog::append_event(std::optional<RowId> session_id, const std::string& kind,
+                                    const std::string& payload_json) {
   auto st = db_.prepare_cached("INSERT INTO event(at, session_id, kind, payload) VALUES (?1, ?2, ?3, ?4)");
   if (!st) return std::unexpected(st.error());
   st->bind(1, utc_now_iso8601()).bind(2, session_id).bind(3, kind).bind(4, payload_json);
@@ -197,12 +236,17 @@ Result<CatalogStats> Catalog::stats() {
     return {};
   };
   // The sessions `catalog sessions` lists: a calibration run's session is counted as the run it is.
-  if (auto r = count("SELECT count(*) FROM session s WHERE NOT EXISTS (SELECT 1 FROM calibration_run cr WHERE cr.session_id = s.id)", s.sessions); !r)
+  if (auto r = count("SELECT count(*) FROM session s WHERE NOT EXISTS (SELECT 1 FROM calibration_run cr WHERE "
+                     "cr.session_id = s.id)",
+                     s.sessions);
+      !r)
     return std::unexpected(r.error());
   if (auto r = count("SELECT count(*) FROM scene", s.scenes); !r) return std::unexpected(r.error());
   if (auto r = count("SELECT count(*) FROM degradation", s.degradations); !r) return std::unexpected(r.error());
-  if (auto r = count("SELECT count(*) FROM pair WHERE verdict = 'accepted'", s.pairs_accepted); !r) return std::unexpected(r.error());
-  if (auto r = count("SELECT count(*) FROM pair WHERE verdict = 'rejected'", s.pairs_rejected); !r) return std::unexpected(r.error());
+  if (auto r = count("SELECT count(*) FROM pair WHERE verdict = 'accepted'", s.pairs_accepted); !r)
+    return std::unexpected(r.error());
+  if (auto r = count("SELECT count(*) FROM pair WHERE verdict = 'rejected'", s.pairs_rejected); !r)
+    return std::unexpected(r.error());
   if (auto r = count("SELECT coalesce(sum(bytes), 0) FROM capture", s.bytes); !r) return std::unexpected(r.error());
   for (const char* kind : {"gt", "flare", "dark", "psf"}) s.captures_by_kind[kind] = 0;
   auto kinds = db_.prepare("SELECT kind, count(*) FROM capture GROUP BY kind");

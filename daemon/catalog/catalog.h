@@ -17,17 +17,17 @@ using RowId = std::int64_t;
 struct CaptureRow {
   std::optional<RowId> scene_id;
   std::optional<RowId> degradation_id;
-  std::string kind;          // gt | flare | dark | psf
+  std::string kind;  // gt | flare | dark | psf
   int seq = 0;
-  std::string path;          // relative to the dataset root
+  std::string path;  // relative to the dataset root
   std::string sha256;
   std::int64_t bytes = 0;
   int width = 0, height = 0;
   ExposureSettings exposure;
   std::string camera_serial;
-  std::string captured_at;   // ISO 8601 UTC
+  std::string captured_at;  // ISO 8601 UTC
   std::string status = "ok";
-  int take = 1;              // 2, 3, ... for retakes of the same planned shot
+  int take = 1;  // 2, 3, ... for retakes of the same planned shot
 };
 
 struct LightSourceRow {
@@ -79,9 +79,8 @@ class Catalog {
 
   Result<RowId> ensure_camera(const std::string& model, const std::string& serial);
   Result<RowId> ensure_lens(const std::string& model, const std::string& serial);
-  Result<RowId> create_session(const std::string& operator_name, const std::string& notes,
-                               const std::string& plan_json, std::optional<RowId> camera_id,
-                               std::optional<RowId> lens_id);
+  Result<RowId> create_session(const std::string& operator_name, const std::string& notes, const std::string& plan_json,
+                               std::optional<RowId> camera_id, std::optional<RowId> lens_id);
   Status end_session(RowId session_id, const std::string& status, const std::string& reason);
   Result<RowId> add_scene(RowId session_id, int idx, const std::string& description);
   Result<RowId> add_degradation(RowId scene_id, int idx, const std::string& kind, const std::string& description);

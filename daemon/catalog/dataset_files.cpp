@@ -6,11 +6,13 @@ namespace flarerig {
 
 namespace {
 
-Status scan(const std::filesystem::path& root, const std::filesystem::path& dir, bool frames_only, std::vector<std::string>& out) {
+Status scan(const std::filesystem::path& root, const std::filesystem::path& dir, bool frames_only,
+            std::vector<std::string>& out) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (std::error_code none; !fs::is_directory(dir, none)) return {};
-  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec)) {
     if (!it->is_regular_file(ec)) continue;
     if (frames_only && it->path().parent_path().filename() != "frames") continue;
     out.push_back(fs::relative(it->path(), root, ec).generic_string());

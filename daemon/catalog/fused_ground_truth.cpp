@@ -33,14 +33,16 @@ Result<std::vector<unsigned char>> encode_fused(const std::filesystem::path& pat
     clipped.convertTo(u16, linear.channels() == 3 ? CV_16UC3 : CV_16UC1, 65535.0);
     ok = cv::imencode(".png", u16, bytes);
   } else {
-    return fail(ErrorCode::BadInput, "the fused view is written as .tif/.tiff (32-bit float) or .png (16-bit), not '" + path.string() + "'");
+    return fail(ErrorCode::BadInput,
+                "the fused view is written as .tif/.tiff (32-bit float) or .png (16-bit), not '" + path.string() + "'");
   }
   if (!ok) return fail(ErrorCode::Io, "cannot encode " + path.string());
   return bytes;
 }
 
 Result<std::vector<unsigned char>> encode_support(const std::filesystem::path& path, const cv::Mat& support) {
-  if (lower_extension(path) != ".png") return fail(ErrorCode::BadInput, "the support image is written as .png, not '" + path.string() + "'");
+  if (lower_extension(path) != ".png")
+    return fail(ErrorCode::BadInput, "the support image is written as .png, not '" + path.string() + "'");
   std::vector<unsigned char> bytes;
   if (!cv::imencode(".png", support, bytes)) return fail(ErrorCode::Io, "cannot encode " + path.string());
   return bytes;
@@ -55,7 +57,8 @@ Status write_bytes(const std::filesystem::path& path, const std::vector<unsigned
 }
 
 Status write_durable(const std::filesystem::path& path, const std::vector<unsigned char>& bytes) {
-  if (std::filesystem::exists(path)) return fail(ErrorCode::BadInput, path.string() + " exists: a fused ground truth is never replaced silently");
+  if (std::filesystem::exists(path))
+    return fail(ErrorCode::BadInput, path.string() + " exists: a fused ground truth is never replaced silently");
   const auto temp = temp_path_for(path);
   if (auto s = write_bytes(temp, bytes); !s) return s;
   return make_durable(temp, path);
@@ -63,12 +66,15 @@ Status write_durable(const std::filesystem::path& path, const std::vector<unsign
 
 }  // namespace
 
-Result<MultiviewFusion> fuse_view_files(const std::vector<std::filesystem::path>& paths, int reference, const MultiviewFusionOptions& options,
+Result<MultiviewFusion> fuse_view_files(const std::vector<std::filesystem::path>& paths, int reference,
+                                        const MultiviewFusionOptions& options,
                                         const std::vector<std::optional<ExposureSettings>>& settings) {
   std::vector<FusionView> views;
   for (size_t i = 0; i < paths.size(); ++i) {
     auto img = load_linear_image(paths[i]);
-    if (!img) return fail(img.error().code, "view " + std::to_string(i) + " (" + paths[i].string() + "): " + img.error().message);
+    if (!img)
+      return fail(img.error().code,
+                  "view " + std::to_string(i) + " (" + paths[i].string() + "): " + img.error().message);
     views.push_back({paths[i].filename().string(), img->linear, i < settings.size() ? settings[i] : std::nullopt});
   }
   return fuse_views(views, reference, options);
@@ -77,7 +83,8 @@ Result<MultiviewFusion> fuse_view_files(const std::vector<std::filesystem::path>
 Status check_fused_image_path(const std::filesystem::path& path) {
   const std::string ext = lower_extension(path);
   if (ext == ".tif" || ext == ".tiff" || ext == ".png") return {};
-  return fail(ErrorCode::BadInput, "the fused view is written as .tif/.tiff (32-bit float) or .png (16-bit), not '" + path.string() + "'");
+  return fail(ErrorCode::BadInput,
+              "the fused view is written as .tif/.tiff (32-bit float) or .png (16-bit), not '" + path.string() + "'");
 }
 
 Status write_fused_image(const std::filesystem::path& path, const cv::Mat& linear) {
@@ -92,7 +99,8 @@ Status write_support_image(const std::filesystem::path& path, const cv::Mat& sup
   return write_bytes(path, *bytes);
 }
 
-Result<FusedGroundTruth> write_fused_ground_truth(const std::filesystem::path& root, const FusedGroundTruthRequest& r, const MultiviewFusionOptions& options) {
+Result<FusedGroundTruth> write_fused_ground_truth(const std::filesystem::path& root, const FusedGroundTruthRequest& r,
+                                                  const MultiviewFusionOptions& options) {
   if (r.sequence.empty() || r.sequence.find('/') != std::string::npos || r.sequence.find("..") != std::string::npos)
     return fail(ErrorCode::BadInput, "a sequence name is one path component, not '" + r.sequence + "'");
   std::vector<std::filesystem::path> absolute;
@@ -119,7 +127,8 @@ Result<FusedGroundTruth> write_fused_ground_truth(const std::filesystem::path& r
   nlohmann::json sources = nlohmann::json::array();
   for (size_t i = 0; i < r.view_paths.size(); ++i)
     sources.push_back({{"path", r.view_paths[i].string()},
-                       {"capture_id", i < r.capture_ids.size() && r.capture_ids[i] ? nlohmann::json(*r.capture_ids[i]) : nlohmann::json(nullptr)}});
+                       {"capture_id", i < r.capture_ids.size() && r.capture_ids[i] ? nlohmann::json(*r.capture_ids[i])
+                                                                                   : nlohmann::json(nullptr)}});
   report["view_files"] = sources;
   report["fused_path"] = out.fused_path.string();
   report["support_path"] = out.support_path.string();
@@ -127,7 +136,8 @@ Result<FusedGroundTruth> write_fused_ground_truth(const std::filesystem::path& r
   // The report last: its presence says the images before it are complete.
   if (auto s = write_durable(root / out.fused_path, *fused_bytes); !s) return std::unexpected(s.error());
   if (auto s = write_durable(root / out.support_path, *support_bytes); !s) return std::unexpected(s.error());
-  if (auto s = write_durable(root / out.report_path, std::vector<unsigned char>(text.begin(), text.end())); !s) return std::unexpected(s.error());
+  if (auto s = write_durable(root / out.report_path, std::vector<unsigned char>(text.begin(), text.end())); !s)
+    return std::unexpected(s.error());
   out.fusion = std::move(*fusion);
   return out;
 }

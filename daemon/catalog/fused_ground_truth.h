@@ -15,7 +15,8 @@
 namespace flarerig {
 
 // Loads every view (load_linear_image; a view that does not load is named in the error) and fuses them.
-Result<MultiviewFusion> fuse_view_files(const std::vector<std::filesystem::path>& views, int reference, const MultiviewFusionOptions& options = {},
+Result<MultiviewFusion> fuse_view_files(const std::vector<std::filesystem::path>& views, int reference,
+                                        const MultiviewFusionOptions& options = {},
                                         const std::vector<std::optional<ExposureSettings>>& settings = {});
 
 // BadInput unless `path` ends in .tif / .tiff / .png (checked before any work).
@@ -41,7 +42,8 @@ struct FusedGroundTruth {
 // Writes fused/<sequence>/fused-<ref>.tiff, support-<ref>.png and fusion-<ref>.json under `root`, each
 // to a temporary name, fsynced and renamed (never over an existing file: a second fusion of the same
 // reference is refused, nothing is replaced silently).
-Result<FusedGroundTruth> write_fused_ground_truth(const std::filesystem::path& root, const FusedGroundTruthRequest& request,
+Result<FusedGroundTruth> write_fused_ground_truth(const std::filesystem::path& root,
+                                                  const FusedGroundTruthRequest& request,
                                                   const MultiviewFusionOptions& options = {});
 
 }  // namespace flarerig

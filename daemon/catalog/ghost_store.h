@@ -11,9 +11,11 @@
 namespace flarerig {
 
 // `pair_id`: the pair whose flare layer was analysed (mode "pair"), else none.
-Status store_ghost_analysis(Catalog& catalog, RowId capture_id, std::optional<RowId> pair_id, const GhostAnalysis& analysis);
+Status store_ghost_analysis(Catalog& catalog, RowId capture_id, std::optional<RowId> pair_id,
+                            const GhostAnalysis& analysis);
 // The same rows inside the caller's transaction (a multi-view take: capture row, analysis, cursor commit together).
-Status write_ghost_analysis(Catalog& catalog, RowId capture_id, std::optional<RowId> pair_id, const GhostAnalysis& analysis);
+Status write_ghost_analysis(Catalog& catalog, RowId capture_id, std::optional<RowId> pair_id,
+                            const GhostAnalysis& analysis);
 // The stored analysis of a capture with its ghosts; NotFound when it was never analysed.
 Result<nlohmann::json> load_ghost_analysis(Catalog& catalog, RowId capture_id);
 

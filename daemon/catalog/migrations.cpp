@@ -5,9 +5,7 @@
 
 namespace flarerig {
 
-Status configure_connection(Database& db) {
-  return db.exec("PRAGMA foreign_keys = ON");
-}
+Status configure_connection(Database& db) { return db.exec("PRAGMA foreign_keys = ON"); }
 
 Status migrate(Database& db, const std::vector<Migration>& migrations) {
   if (auto s = configure_connection(db); !s) return s;
@@ -18,8 +16,8 @@ Status migrate(Database& db, const std::vector<Migration>& migrations) {
   auto tables = db.query_int("SELECT count(*) FROM sqlite_schema");
   if (!tables) return std::unexpected(tables.error());
   if (*app != 0 && *app != kCatalogApplicationId)
-    return fail(ErrorCode::BadInput, "this SQLite file belongs to another application (application_id " +
-                                         std::to_string(*app) + ")");
+    return fail(ErrorCode::BadInput,
+                "this SQLite file belongs to another application (application_id " + std::to_string(*app) + ")");
   if (*app == 0 && *tables > 0)
     return fail(ErrorCode::BadInput, "this SQLite file has tables but is not a flarerig catalogue");
   const int latest = migrations.empty() ? 0 : migrations.back().version;

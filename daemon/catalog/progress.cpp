@@ -5,7 +5,8 @@ namespace flarerig {
 Status save_progress(Catalog& catalog, RowId session_id, const std::string& state, const std::string& cursor_json) {
   auto st = catalog.db().prepare(
       "INSERT INTO session_progress(session_id, state, cursor_json, updated_at) VALUES (?1, ?2, ?3, ?4) "
-      "ON CONFLICT(session_id) DO UPDATE SET state = excluded.state, cursor_json = excluded.cursor_json, updated_at = excluded.updated_at");
+      "ON CONFLICT(session_id) DO UPDATE SET state = excluded.state, cursor_json = excluded.cursor_json, updated_at = "
+      "excluded.updated_at");
   if (!st) return std::unexpected(st.error());
   st->bind(1, session_id).bind(2, state).bind(3, cursor_json).bind(4, utc_now_iso8601());
   return st->run();
@@ -19,7 +20,8 @@ Result<std::optional<SessionProgress>> load_open_session(Catalog& catalog) {
   auto row = st->step();
   if (!row) return std::unexpected(row.error());
   if (!*row) return std::optional<SessionProgress>{};
-  return std::optional<SessionProgress>{SessionProgress{st->column_int(0), st->column_text(1), st->column_text(2), st->column_text(3)}};
+  return std::optional<SessionProgress>{
+      SessionProgress{st->column_int(0), st->column_text(1), st->column_text(2), st->column_text(3)}};
 }
 
 Result<std::vector<CaptureFile>> all_capture_files(Catalog& catalog) {
@@ -51,7 +53,8 @@ Status set_capture_status(Catalog& catalog, RowId capture_id, const std::string&
 }
 
 Result<StoredCapture> load_capture(Catalog& catalog, RowId capture_id) {
-  auto st = catalog.db().prepare("SELECT path, iso, shutter_s, aperture_f, focal_length_mm, white_balance FROM capture WHERE id = ?1");
+  auto st = catalog.db().prepare(
+      "SELECT path, iso, shutter_s, aperture_f, focal_length_mm, white_balance FROM capture WHERE id = ?1");
   if (!st) return std::unexpected(st.error());
   st->bind(1, capture_id);
   auto row = st->step();

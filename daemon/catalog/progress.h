@@ -11,7 +11,7 @@ namespace flarerig {
 
 struct SessionProgress {
   RowId session_id = 0;
-  std::string state;        // running | awaiting_operator | paused | suspended | done | aborted
+  std::string state;  // running | awaiting_operator | paused | suspended | done | aborted
   std::string cursor_json;
   std::string plan_json;
 };

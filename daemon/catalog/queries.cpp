@@ -15,20 +15,30 @@ namespace flarerig {
 namespace {
 
 nlohmann::json to_json(const SqlValue& v) {
-  return std::visit([](const auto& x) -> nlohmann::json {
-    if constexpr (std::is_same_v<std::decay_t<decltype(x)>, std::nullptr_t>) return nullptr;
-    else return x;
-  }, v);
+  return std::visit(
+      [](const auto& x) -> nlohmann::json {
+        if constexpr (std::is_same_v<std::decay_t<decltype(x)>, std::nullptr_t>)
+          return nullptr;
+        else
+          return x;
+      },
+      v);
 }
 
 std::string to_text(const SqlValue& v) {
-  return std::visit([](const auto& x) -> std::string {
-    using T = std::decay_t<decltype(x)>;
-    if constexpr (std::is_same_v<T, std::nullptr_t>) return "";
-    else if constexpr (std::is_same_v<T, double>) return fmt::format("{:.6g}", x);
-    else if constexpr (std::is_same_v<T, std::int64_t>) return std::to_string(x);
-    else return x;
-  }, v);
+  return std::visit(
+      [](const auto& x) -> std::string {
+        using T = std::decay_t<decltype(x)>;
+        if constexpr (std::is_same_v<T, std::nullptr_t>)
+          return "";
+        else if constexpr (std::is_same_v<T, double>)
+          return fmt::format("{:.6g}", x);
+        else if constexpr (std::is_same_v<T, std::int64_t>)
+          return std::to_string(x);
+        else
+          return x;
+      },
+      v);
 }
 
 Result<Table> collect(Statement& st) {
@@ -123,7 +133,8 @@ Result<Table> select_columns(const Table& t, const std::vector<std::string>& col
   for (const auto& name : columns) {
     auto at = std::find(t.columns.begin(), t.columns.end(), name);
     if (at == t.columns.end())
-      return fail(ErrorCode::BadInput, fmt::format("no column '{}'; the columns are: {}", name, fmt::join(t.columns, ", ")));
+      return fail(ErrorCode::BadInput,
+                  fmt::format("no column '{}'; the columns are: {}", name, fmt::join(t.columns, ", ")));
     picked.push_back(static_cast<size_t>(at - t.columns.begin()));
   }
   Table out;
@@ -137,10 +148,15 @@ Result<Table> select_columns(const Table& t, const std::vector<std::string>& col
 }
 
 Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
-  static const std::map<std::string, std::string> kSort = {{"id", "pair_id"}, {"shift", "shift_px"}, {"confidence", "confidence"},
-                                                           {"captured_at", "captured_at"}, {"light_sources", "light_sources"}};
+  static const std::map<std::string, std::string> kSort = {{"id", "pair_id"},
+                                                           {"shift", "shift_px"},
+                                                           {"confidence", "confidence"},
+                                                           {"captured_at", "captured_at"},
+                                                           {"light_sources", "light_sources"}};
   auto sort = kSort.find(f.sort);
-  if (sort == kSort.end()) return fail(ErrorCode::BadInput, "sort by id, shift, confidence, captured_at or light_sources, not '" + f.sort + "'");
+  if (sort == kSort.end())
+    return fail(ErrorCode::BadInput,
+                "sort by id, shift, confidence, captured_at or light_sources, not '" + f.sort + "'");
   if (f.verdict != "accepted" && f.verdict != "rejected" && f.verdict != "all")
     return fail(ErrorCode::BadInput, "verdict is accepted, rejected or all, not '" + f.verdict + "'");
   // Only the filters that are set, each a constant fragment with a bound value (an "?N IS NULL OR ..."
@@ -157,7 +173,10 @@ Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
   if (f.session) add(" AND session_id = ?", *f.session);
   if (f.scene) add(" AND scene_id = ?", *f.scene);
   if (f.operator_name) add(" AND operator = ?", *f.operator_name);
-  if (f.camera) { add(" AND (camera_model = ?", *f.camera); add(" OR camera_serial = ?)", *f.camera); }
+  if (f.camera) {
+    add(" AND (camera_model = ?", *f.camera);
+    add(" OR camera_serial = ?)", *f.camera);
+  }
   if (f.since) add(" AND captured_at >= ?", *f.since);
   if (f.until) add(" AND captured_at < ?", *f.until);
   if (f.verdict != "all") add(" AND +verdict = ?", f.verdict);
@@ -166,7 +185,8 @@ Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
   if (f.min_confidence) add(" AND +confidence >= ?", *f.min_confidence);
   if (f.min_light_sources) add(" AND light_sources >= ?", static_cast<std::int64_t>(*f.min_light_sources));
   if (f.max_light_sources) add(" AND light_sources <= ?", static_cast<std::int64_t>(*f.max_light_sources));
-  sql += " ORDER BY " + sort->second + (f.descending ? " DESC" : " ASC") + ", pair_id" + (f.limit > 0 ? " LIMIT " + std::to_string(f.limit) : "");
+  sql += " ORDER BY " + sort->second + (f.descending ? " DESC" : " ASC") + ", pair_id" +
+         (f.limit > 0 ? " LIMIT " + std::to_string(f.limit) : "");
   auto st = catalog.db().prepare(sql);
   if (!st) return std::unexpected(st.error());
   for (size_t i = 0; i < binds.size(); ++i) binds[i](*st, static_cast<int>(i + 1));
@@ -175,7 +195,8 @@ Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
 
 Result<Table> query_sessions(Catalog& catalog) {
   auto st = catalog.db().prepare(
-      "SELECT s.id AS session_id, s.operator, s.status, s.started_at, s.ended_at, s.abort_reason, cam.model AS camera_model,"
+      "SELECT s.id AS session_id, s.operator, s.status, s.started_at, s.ended_at, s.abort_reason, cam.model AS "
+      "camera_model,"
       " (SELECT count(*) FROM scene sc WHERE sc.session_id = s.id) AS scenes,"
       " (SELECT count(*) FROM capture c JOIN scene sc ON sc.id = c.scene_id WHERE sc.session_id = s.id) AS captures,"
       " (SELECT count(*) FROM pair p JOIN capture c ON c.id = p.flare_capture_id JOIN scene sc ON sc.id = c.scene_id"
@@ -198,15 +219,19 @@ Result<Table> query_scenes(Catalog& catalog, std::optional<RowId> session) {
   return collect(*st);
 }
 
-Result<Table> query_captures(Catalog& catalog, std::optional<std::string> kind, std::optional<RowId> session, int limit) {
+Result<Table> query_captures(Catalog& catalog, std::optional<std::string> kind, std::optional<RowId> session,
+                             int limit) {
   auto st = catalog.db().prepare(
-      "SELECT c.id AS capture_id, c.kind, c.status, c.path, c.width, c.height, c.iso, c.shutter_s, c.aperture_f, c.captured_at,"
+      "SELECT c.id AS capture_id, c.kind, c.status, c.path, c.width, c.height, c.iso, c.shutter_s, c.aperture_f, "
+      "c.captured_at,"
       " c.take, d.kind AS degradation, sc.session_id, c.sha256"
       " FROM capture c LEFT JOIN scene sc ON sc.id = c.scene_id LEFT JOIN degradation d ON d.id = c.degradation_id"
       " WHERE (?1 IS NULL OR c.kind = ?1) AND (?2 IS NULL OR sc.session_id = ?2) ORDER BY c.id LIMIT ?3");
   if (!st) return std::unexpected(st.error());
   // No limit: the largest one (SQLite reads LIMIT -1 as none; PostgreSQL refuses a negative LIMIT).
-  st->bind(1, kind).bind(2, session).bind(3, limit > 0 ? static_cast<std::int64_t>(limit) : std::numeric_limits<std::int64_t>::max());
+  st->bind(1, kind)
+      .bind(2, session)
+      .bind(3, limit > 0 ? static_cast<std::int64_t>(limit) : std::numeric_limits<std::int64_t>::max());
   return collect(*st);
 }
 
@@ -218,13 +243,16 @@ Result<nlohmann::json> show_capture(Catalog& catalog, RowId id) {
   if (!t) return std::unexpected(t.error());
   if (t->rows.empty()) return fail(ErrorCode::NotFound, "no capture " + std::to_string(id));
   nlohmann::json j = table_to_json(*t)[0];
-  auto ls = catalog.db().prepare("SELECT idx, x_px, y_px, area_px, peak, saturated FROM light_source WHERE capture_id = ?1 ORDER BY idx");
+  auto ls = catalog.db().prepare(
+      "SELECT idx, x_px, y_px, area_px, peak, saturated FROM light_source WHERE capture_id = ?1 ORDER BY idx");
   if (!ls) return std::unexpected(ls.error());
   ls->bind(1, id);
   auto lt = collect(*ls);
   if (!lt) return std::unexpected(lt.error());
   j["light_sources"] = table_to_json(*lt);
-  auto pr = catalog.db().prepare("SELECT id AS pair_id, gt_capture_id, flare_capture_id, verdict, reason FROM pair WHERE gt_capture_id = ?1 OR flare_capture_id = ?1");
+  auto pr = catalog.db().prepare(
+      "SELECT id AS pair_id, gt_capture_id, flare_capture_id, verdict, reason FROM pair WHERE gt_capture_id = ?1 OR "
+      "flare_capture_id = ?1");
   if (!pr) return std::unexpected(pr.error());
   pr->bind(1, id);
   auto pt = collect(*pr);
@@ -239,7 +267,8 @@ Result<nlohmann::json> show_capture(Catalog& catalog, RowId id) {
 // application's own note is in the event log: the last 'confirmed' degrade event of the scene before the
 // pair's 'shot' event. Empty: no such event, or an application confirmed without a note.
 static Result<std::string> applied_note(Catalog& catalog, RowId session_id, RowId pair_id) {
-  auto st = catalog.db().prepare("SELECT kind, payload FROM event WHERE session_id = ?1 AND kind IN ('confirmed', 'shot') ORDER BY id");
+  auto st = catalog.db().prepare(
+      "SELECT kind, payload FROM event WHERE session_id = ?1 AND kind IN ('confirmed', 'shot') ORDER BY id");
   if (!st) return std::unexpected(st.error());
   st->bind(1, session_id);
   std::map<int, std::string> last_note;  // scene -> the note of its latest degrade confirmation
@@ -253,7 +282,8 @@ static Result<std::string> applied_note(Catalog& catalog, RowId session_id, RowI
     if (st->column_text(0) == "confirmed") {
       if (payload.value("phase", "") == "degrade") last_note[payload.value("scene", 0)] = payload.value("note", "");
       scene_of_shot = payload.value("scene", scene_of_shot);
-    } else if (payload.contains("pair_id") && payload["pair_id"].is_number_integer() && payload["pair_id"].get<RowId>() == pair_id) {
+    } else if (payload.contains("pair_id") && payload["pair_id"].is_number_integer() &&
+               payload["pair_id"].get<RowId>() == pair_id) {
       return last_note.count(scene_of_shot) ? last_note[scene_of_shot] : std::string();
     }
   }
@@ -292,7 +322,8 @@ int read_only_authorizer(void* denied, int action, const char* a, const char* b,
   switch (action) {
     case SQLITE_SELECT:
     case SQLITE_READ:
-    case SQLITE_RECURSIVE: return SQLITE_OK;
+    case SQLITE_RECURSIVE:
+      return SQLITE_OK;
     case SQLITE_FUNCTION:
       // fts3_tokenizer('porter') hands out a pointer into the process (and, with an argument, takes one).
       if (b && (sqlite3_stricmp(b, "fts3_tokenizer") == 0 || sqlite3_stricmp(b, "load_extension") == 0)) {
@@ -301,17 +332,28 @@ int read_only_authorizer(void* denied, int action, const char* a, const char* b,
         return SQLITE_DENY;
       }
       return SQLITE_OK;
-    default: break;
+    default:
+      break;
   }
   auto* what = static_cast<std::string*>(denied);
   if (what->empty()) {
     switch (action) {
-      case SQLITE_ATTACH: *what = fmt::format("ATTACH '{}'", a ? a : ""); break;
-      case SQLITE_DETACH: *what = "DETACH"; break;
-      case SQLITE_PRAGMA: *what = fmt::format("PRAGMA {}", a ? a : ""); break;
+      case SQLITE_ATTACH:
+        *what = fmt::format("ATTACH '{}'", a ? a : "");
+        break;
+      case SQLITE_DETACH:
+        *what = "DETACH";
+        break;
+      case SQLITE_PRAGMA:
+        *what = fmt::format("PRAGMA {}", a ? a : "");
+        break;
       case SQLITE_TRANSACTION:
-      case SQLITE_SAVEPOINT: *what = "a transaction statement"; break;
-      default: *what = "a statement that changes the database"; break;
+      case SQLITE_SAVEPOINT:
+        *what = "a transaction statement";
+        break;
+      default:
+        *what = "a statement that changes the database";
+        break;
     }
   }
   return SQLITE_DENY;
@@ -379,9 +421,13 @@ void guarded_printf(sqlite3_context* ctx, int argc, sqlite3_value** argv) {
   auto* g = static_cast<PrintfGuard*>(sqlite3_user_data(ctx));
   if (argc == 0) return sqlite3_result_null(ctx);
   if (!printf_fields_fit(argv, argc))
-    return sqlite3_result_error(ctx, fmt::format("printf(): a width or precision above {} is refused in `catalog sql`", kMaxPrintfField).c_str(), -1);
+    return sqlite3_result_error(
+        ctx,
+        fmt::format("printf(): a width or precision above {} is refused in `catalog sql`", kMaxPrintfField).c_str(),
+        -1);
   if (!g->side) {
-    if (sqlite3_open_v2(":memory:", &g->side, SQLITE_OPEN_READWRITE | SQLITE_OPEN_MEMORY, nullptr) != SQLITE_OK) return sqlite3_result_error_nomem(ctx);
+    if (sqlite3_open_v2(":memory:", &g->side, SQLITE_OPEN_READWRITE | SQLITE_OPEN_MEMORY, nullptr) != SQLITE_OK)
+      return sqlite3_result_error_nomem(ctx);
     sqlite3_limit(g->side, SQLITE_LIMIT_LENGTH, static_cast<int>(g->max_length));
   }
   sqlite3_stmt*& st = g->statements[argc];
@@ -389,7 +435,8 @@ void guarded_printf(sqlite3_context* ctx, int argc, sqlite3_value** argv) {
     std::string sql = "SELECT printf(?";
     for (int i = 1; i < argc; ++i) sql += ",?";
     sql += ")";
-    if (sqlite3_prepare_v2(g->side, sql.c_str(), -1, &st, nullptr) != SQLITE_OK) return sqlite3_result_error(ctx, sqlite3_errmsg(g->side), -1);
+    if (sqlite3_prepare_v2(g->side, sql.c_str(), -1, &st, nullptr) != SQLITE_OK)
+      return sqlite3_result_error(ctx, sqlite3_errmsg(g->side), -1);
   }
   sqlite3_reset(st);
   for (int i = 0; i < argc; ++i) sqlite3_bind_value(st, i + 1, argv[i]);
@@ -404,7 +451,8 @@ std::string size_text(std::int64_t bytes) {
   return bytes % kMb == 0 ? fmt::format("{} MB", bytes / kMb) : fmt::format("{} bytes", bytes);
 }
 
-const char* kReadOnlyHint = "`catalog sql` runs one read-only query (SELECT / WITH / VALUES) on the catalogue, which it opens read-only";
+const char* kReadOnlyHint =
+    "`catalog sql` runs one read-only query (SELECT / WITH / VALUES) on the catalogue, which it opens read-only";
 
 }  // namespace
 
@@ -421,8 +469,10 @@ static std::string first_keyword(const std::string& sql) {
     } else if (sql.compare(i, 2, "/*") == 0) {
       int depth = 0;  // PostgreSQL's block comments nest
       for (; i + 1 < sql.size(); ++i) {
-        if (sql.compare(i, 2, "/*") == 0) ++depth, ++i;
-        else if (sql.compare(i, 2, "*/") == 0 && --depth == 0) break;
+        if (sql.compare(i, 2, "/*") == 0)
+          ++depth, ++i;
+        else if (sql.compare(i, 2, "*/") == 0 && --depth == 0)
+          break;
       }
       i += 2;
     } else {
@@ -430,18 +480,21 @@ static std::string first_keyword(const std::string& sql) {
     }
   }
   std::string word;
-  for (; i < sql.size() && std::isalpha(static_cast<unsigned char>(sql[i])); ++i) word.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(sql[i]))));
+  for (; i < sql.size() && std::isalpha(static_cast<unsigned char>(sql[i])); ++i)
+    word.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(sql[i]))));
   return word;
 }
 
 static Status stream_sql_postgres(Database& db, const std::string& sql, const SqlLimits& limits,
-                           const std::function<void(const std::vector<std::string>&)>& on_columns,
-                           const std::function<void(const std::vector<SqlValue>&)>& on_row) {
+                                  const std::function<void(const std::vector<std::string>&)>& on_columns,
+                                  const std::function<void(const std::vector<SqlValue>&)>& on_row) {
   // A query, nothing else: VACUUM (FULL), CLUSTER, REINDEX, LISTEN, COPY, SET, LOCK, DO, CALL ... are
   // refused here; writes inside a query are refused by the read-only transaction, other rigs' rows and
   // other backends by the reader role (rig_reader.h).
   if (const std::string k = first_keyword(sql); k != "select" && k != "with" && k != "values" && k != "table")
-    return fail(ErrorCode::BadInput, fmt::format("{} is refused: {}", k.empty() ? std::string("this statement") : "'" + k + "'", kReadOnlyHint));
+    return fail(
+        ErrorCode::BadInput,
+        fmt::format("{} is refused: {}", k.empty() ? std::string("this statement") : "'" + k + "'", kReadOnlyHint));
   if (auto s = db.exec(fmt::format("SET statement_timeout = {}", limits.time.count())); !s) return s;
   struct ResetTimeout {
     Database& db;
@@ -453,11 +506,15 @@ static Status stream_sql_postgres(Database& db, const std::string& sql, const Sq
   if (!first) {
     const std::string& msg = first.error().message;
     if (msg.find("statement timeout") != std::string::npos)
-      return fail(ErrorCode::Timeout, fmt::format("the query ran longer than {} ms and was interrupted (--timeout-ms)", limits.time.count()));
-    if (msg.find("read-only transaction") != std::string::npos) return fail(ErrorCode::BadInput, std::string(kReadOnlyHint) + " (" + msg + ")");
+      return fail(ErrorCode::Timeout, fmt::format("the query ran longer than {} ms and was interrupted (--timeout-ms)",
+                                                  limits.time.count()));
+    if (msg.find("read-only transaction") != std::string::npos)
+      return fail(ErrorCode::BadInput, std::string(kReadOnlyHint) + " (" + msg + ")");
     if (msg.find("permission denied") != std::string::npos)
-      return fail(ErrorCode::BadInput, "the rig's read-only role may not do that (it reads this rig's catalogue only): " + msg);
-    if (msg.find("multiple commands") != std::string::npos) return fail(ErrorCode::BadInput, "one statement only: " + msg);
+      return fail(ErrorCode::BadInput,
+                  "the rig's read-only role may not do that (it reads this rig's catalogue only): " + msg);
+    if (msg.find("multiple commands") != std::string::npos)
+      return fail(ErrorCode::BadInput, "one statement only: " + msg);
     return std::unexpected(first.error());
   }
   std::vector<std::string> columns;
@@ -468,11 +525,15 @@ static Status stream_sql_postgres(Database& db, const std::string& sql, const Sq
   for (bool more = *first; more;) {
     for (int c = 0; c < static_cast<int>(columns.size()); ++c) {
       row[c] = st->column_value(c);
-      bytes += std::holds_alternative<std::string>(row[c]) ? static_cast<std::int64_t>(std::get<std::string>(row[c]).size()) : 8;
+      bytes += std::holds_alternative<std::string>(row[c])
+                   ? static_cast<std::int64_t>(std::get<std::string>(row[c]).size())
+                   : 8;
     }
     if (bytes > limits.max_bytes)
-      return fail(ErrorCode::BadInput, fmt::format("the result is larger than {} (--max-mb): narrow the query (WHERE, LIMIT) "
-                                                   "or raise the cap; the rows before it were printed", size_text(limits.max_bytes)));
+      return fail(ErrorCode::BadInput,
+                  fmt::format("the result is larger than {} (--max-mb): narrow the query (WHERE, LIMIT) "
+                              "or raise the cap; the rows before it were printed",
+                              size_text(limits.max_bytes)));
     on_row(row);
     auto next = st->step();
     if (!next) return std::unexpected(next.error());
@@ -484,27 +545,34 @@ static Status stream_sql_postgres(Database& db, const std::string& sql, const Sq
 Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& limits,
                   const std::function<void(const std::vector<std::string>&)>& on_columns,
                   const std::function<void(const std::vector<SqlValue>&)>& on_row) {
-  if (catalog.db().engine() == Database::Engine::Postgres) return stream_sql_postgres(catalog.db(), sql, limits, on_columns, on_row);
+  if (catalog.db().engine() == Database::Engine::Postgres)
+    return stream_sql_postgres(catalog.db(), sql, limits, on_columns, on_row);
   sqlite3* db = catalog.db().handle();
   using Clock = std::chrono::steady_clock;
   const auto deadline = Clock::now() + limits.time;
   const auto timeout = [&] {
-    return fail(ErrorCode::Timeout, fmt::format("the query ran longer than {} ms and was interrupted (--timeout-ms); output included", limits.time.count()));
+    return fail(ErrorCode::Timeout,
+                fmt::format("the query ran longer than {} ms and was interrupted (--timeout-ms); output included",
+                            limits.time.count()));
   };
-  const int old_length = sqlite3_limit(db, SQLITE_LIMIT_LENGTH, static_cast<int>(std::min<std::int64_t>(limits.max_bytes, 1'000'000'000)));
+  const int old_length =
+      sqlite3_limit(db, SQLITE_LIMIT_LENGTH, static_cast<int>(std::min<std::int64_t>(limits.max_bytes, 1'000'000'000)));
   std::string denied;
   sqlite3_set_authorizer(db, read_only_authorizer, &denied);
   PrintfGuard printf_guard;
   printf_guard.max_length = std::min<std::int64_t>(limits.max_bytes, 1'000'000'000);
   for (const char* name : {"printf", "format"})
-    sqlite3_create_function(db, name, -1, SQLITE_UTF8 | SQLITE_DETERMINISTIC, &printf_guard, guarded_printf, nullptr, nullptr);
-  sqlite3_progress_handler(db, 10000, [](void* p) -> int { return Clock::now() > *static_cast<const Clock::time_point*>(p) ? 1 : 0; },
-                           const_cast<Clock::time_point*>(&deadline));
+    sqlite3_create_function(db, name, -1, SQLITE_UTF8 | SQLITE_DETERMINISTIC, &printf_guard, guarded_printf, nullptr,
+                            nullptr);
+  sqlite3_progress_handler(
+      db, 10000, [](void* p) -> int { return Clock::now() > *static_cast<const Clock::time_point*>(p) ? 1 : 0; },
+      const_cast<Clock::time_point*>(&deadline));
   struct Restore {
     sqlite3* db;
     int length;
     ~Restore() {
-      for (const char* name : {"printf", "format"}) sqlite3_create_function(db, name, -1, SQLITE_UTF8 | SQLITE_DETERMINISTIC, nullptr, nullptr, nullptr, nullptr);
+      for (const char* name : {"printf", "format"})
+        sqlite3_create_function(db, name, -1, SQLITE_UTF8 | SQLITE_DETERMINISTIC, nullptr, nullptr, nullptr, nullptr);
       sqlite3_progress_handler(db, 0, nullptr, nullptr);
       sqlite3_set_authorizer(db, nullptr, nullptr);
       sqlite3_limit(db, SQLITE_LIMIT_LENGTH, length);
@@ -526,8 +594,9 @@ Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& lim
     const int rc2 = sqlite3_prepare_v2(db, tail, -1, &next, nullptr);
     sqlite3_finalize(next);
     if (rc2 != SQLITE_OK || next)
-      return fail(ErrorCode::BadInput, fmt::format("one statement only: the text after the first ';' ({}) would be ignored, so nothing ran",
-                                                   std::string(tail).substr(0, 60)));
+      return fail(ErrorCode::BadInput,
+                  fmt::format("one statement only: the text after the first ';' ({}) would be ignored, so nothing ran",
+                              std::string(tail).substr(0, 60)));
   }
   if (!sqlite3_stmt_readonly(st.get()))  // VACUUM [INTO] passes the authorizer (it has no action code)
     return fail(ErrorCode::BadInput, std::string("this statement is refused (it writes): ") + kReadOnlyHint);
@@ -544,17 +613,27 @@ Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& lim
     if (s != SQLITE_ROW) {
       if (Clock::now() > deadline || s == SQLITE_INTERRUPT) return timeout();
       if (s == SQLITE_TOOBIG)
-        return fail(ErrorCode::BadInput, fmt::format("a value is larger than {} (--max-mb): {}", size_text(limits.max_bytes), sqlite3_errmsg(db)));
+        return fail(ErrorCode::BadInput, fmt::format("a value is larger than {} (--max-mb): {}",
+                                                     size_text(limits.max_bytes), sqlite3_errmsg(db)));
       const std::string msg = sqlite3_errmsg(db);
-      if (msg.find("readonly") != std::string::npos) return fail(ErrorCode::BadInput, std::string(kReadOnlyHint) + " (" + msg + ")");
+      if (msg.find("readonly") != std::string::npos)
+        return fail(ErrorCode::BadInput, std::string(kReadOnlyHint) + " (" + msg + ")");
       if (msg.find("is refused in `catalog sql`") != std::string::npos) return fail(ErrorCode::BadInput, msg);
       return fail(ErrorCode::Internal, "SQL error: " + msg);
     }
     for (int c = 0; c < ncol; ++c) {
       switch (sqlite3_column_type(st.get(), c)) {
-        case SQLITE_INTEGER: row[c] = static_cast<std::int64_t>(sqlite3_column_int64(st.get(), c)); bytes += 8; break;
-        case SQLITE_FLOAT: row[c] = sqlite3_column_double(st.get(), c); bytes += 8; break;
-        case SQLITE_NULL: row[c] = nullptr; break;
+        case SQLITE_INTEGER:
+          row[c] = static_cast<std::int64_t>(sqlite3_column_int64(st.get(), c));
+          bytes += 8;
+          break;
+        case SQLITE_FLOAT:
+          row[c] = sqlite3_column_double(st.get(), c);
+          bytes += 8;
+          break;
+        case SQLITE_NULL:
+          row[c] = nullptr;
+          break;
         case SQLITE_BLOB: {
           const void* data = sqlite3_column_blob(st.get(), c);
           const int n = sqlite3_column_bytes(st.get(), c);
@@ -572,8 +651,10 @@ Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& lim
         }
       }
       if (bytes > limits.max_bytes)
-        return fail(ErrorCode::BadInput, fmt::format("the result is larger than {} (--max-mb): narrow the query (WHERE, LIMIT) "
-                                                     "or raise the cap; the rows before it were printed", size_text(limits.max_bytes)));
+        return fail(ErrorCode::BadInput,
+                    fmt::format("the result is larger than {} (--max-mb): narrow the query (WHERE, LIMIT) "
+                                "or raise the cap; the rows before it were printed",
+                                size_text(limits.max_bytes)));
     }
     on_row(row);
     if (Clock::now() > deadline) return timeout();
@@ -582,8 +663,9 @@ Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& lim
 
 Result<Table> run_sql(Catalog& catalog, const std::string& sql, const SqlLimits& limits) {
   Table t;
-  auto s = stream_sql(catalog, sql, limits, [&](const std::vector<std::string>& c) { t.columns = c; },
-                      [&](const std::vector<SqlValue>& r) { t.rows.push_back(r); });
+  auto s = stream_sql(
+      catalog, sql, limits, [&](const std::vector<std::string>& c) { t.columns = c; },
+      [&](const std::vector<SqlValue>& r) { t.rows.push_back(r); });
   if (!s) return std::unexpected(s.error());
   return t;
 }

@@ -26,23 +26,24 @@ std::string table_to_text(const Table& t);     // aligned columns for a terminal
 Result<Table> select_columns(const Table& t, const std::vector<std::string>& columns);
 
 struct PairFilter {
-  std::optional<std::string> degradation;       // oil | dust | fingerprint | scratch | other
-  std::optional<RowId> session, scene;           // scene = scene row id
+  std::optional<std::string> degradation;            // oil | dust | fingerprint | scratch | other
+  std::optional<RowId> session, scene;               // scene = scene row id
   std::optional<std::string> operator_name, camera;  // camera: model or serial
-  std::optional<std::string> since, until;       // ISO 8601 date or time, on the flare capture
-  std::string verdict = "accepted";              // accepted | rejected | all
+  std::optional<std::string> since, until;           // ISO 8601 date or time, on the flare capture
+  std::string verdict = "accepted";                  // accepted | rejected | all
   std::optional<double> min_shift_px, max_shift_px, min_confidence;
   std::optional<int> min_light_sources, max_light_sources;  // of the GT
-  std::string sort = "id";                       // id | shift | confidence | captured_at | light_sources
+  std::string sort = "id";                                  // id | shift | confidence | captured_at | light_sources
   bool descending = false;
-  int limit = 0;                                 // 0: all
+  int limit = 0;  // 0: all
 };
 
 Result<Table> query_pairs(Catalog& catalog, const PairFilter& filter);
 // Capture sessions (a calibration run's session row is not one: see calibration_store.h).
 Result<Table> query_sessions(Catalog& catalog);
 Result<Table> query_scenes(Catalog& catalog, std::optional<RowId> session);
-Result<Table> query_captures(Catalog& catalog, std::optional<std::string> kind, std::optional<RowId> session, int limit);
+Result<Table> query_captures(Catalog& catalog, std::optional<std::string> kind, std::optional<RowId> session,
+                             int limit);
 // Everything known about one capture (with its light sources and pairs) or one pair (with both captures).
 Result<nlohmann::json> show_capture(Catalog& catalog, RowId id);
 Result<nlohmann::json> show_pair(Catalog& catalog, RowId id);

@@ -25,7 +25,8 @@ Result<SequenceState> load_sequence_state(Catalog& catalog, RowId sequence_id) {
   auto row = st->step();
   if (!row) return std::unexpected(row.error());
   if (*row) return SequenceState{st->column_int(0), st->column_text(1)};
-  auto known = catalog.db().prepare("SELECT coalesce(group_concat(id, ', '), '') FROM (SELECT id FROM view_sequence ORDER BY id) AS ids");
+  auto known = catalog.db().prepare(
+      "SELECT coalesce(group_concat(id, ', '), '') FROM (SELECT id FROM view_sequence ORDER BY id) AS ids");
   if (!known) return std::unexpected(known.error());
   if (auto k = known->step(); !k) return std::unexpected(k.error());
   const std::string ids = known->column_text(0);
@@ -33,7 +34,8 @@ Result<SequenceState> load_sequence_state(Catalog& catalog, RowId sequence_id) {
                                        (ids.empty() ? std::string("it has none") : "its sequences: " + ids) + ")");
 }
 
-Result<std::optional<ReflectivePairRow>> existing_pair(Catalog& catalog, RowId sequence_id, RowId reference_capture_id) {
+Result<std::optional<ReflectivePairRow>> existing_pair(Catalog& catalog, RowId sequence_id,
+                                                       RowId reference_capture_id) {
   auto all = list_reflective_pairs(catalog, sequence_id);
   if (!all) return std::unexpected(all.error());
   for (auto& p : *all)
@@ -45,18 +47,32 @@ Status insert_row(Catalog& catalog, RowId session_id, ReflectivePairRow& r) {
   auto tx = Transaction::begin(catalog.db());
   if (!tx) return std::unexpected(tx.error());
   auto st = catalog.db().prepare(
-      "INSERT INTO reflective_pair(sequence_id, reference_capture_id, view_idx, fused_path, fused_sha256, support_path, support_sha256, "
-      "report_path, report_sha256, views_fused, estimator, mean_support, unsupported_pixels, centre_x_px, centre_y_px, created_at) "
+      "INSERT INTO reflective_pair(sequence_id, reference_capture_id, view_idx, fused_path, fused_sha256, "
+      "support_path, support_sha256, "
+      "report_path, report_sha256, views_fused, estimator, mean_support, unsupported_pixels, centre_x_px, centre_y_px, "
+      "created_at) "
       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)");
   if (!st) return std::unexpected(st.error());
-  st->bind(1, r.sequence_id).bind(2, r.reference_capture_id).bind(3, r.view_idx).bind(4, r.fused_path).bind(5, r.fused_sha256);
-  st->bind(6, r.support_path).bind(7, r.support_sha256).bind(8, r.report_path).bind(9, r.report_sha256).bind(10, r.views_fused);
+  st->bind(1, r.sequence_id)
+      .bind(2, r.reference_capture_id)
+      .bind(3, r.view_idx)
+      .bind(4, r.fused_path)
+      .bind(5, r.fused_sha256);
+  st->bind(6, r.support_path)
+      .bind(7, r.support_sha256)
+      .bind(8, r.report_path)
+      .bind(9, r.report_sha256)
+      .bind(10, r.views_fused);
   st->bind(11, r.estimator).bind(12, r.mean_support).bind(13, r.unsupported_pixels);
-  st->bind(14, r.centre ? std::optional<double>(r.centre->x) : std::nullopt).bind(15, r.centre ? std::optional<double>(r.centre->y) : std::nullopt);
+  st->bind(14, r.centre ? std::optional<double>(r.centre->x) : std::nullopt)
+      .bind(15, r.centre ? std::optional<double>(r.centre->y) : std::nullopt);
   st->bind(16, r.created_at);
   if (auto s = st->run(); !s) return s;
   r.id = catalog.db().last_insert_id();
-  nlohmann::json event = {{"reflective_pair_id", r.id}, {"sequence_id", r.sequence_id}, {"view_idx", r.view_idx}, {"fused_path", r.fused_path}};
+  nlohmann::json event = {{"reflective_pair_id", r.id},
+                          {"sequence_id", r.sequence_id},
+                          {"view_idx", r.view_idx},
+                          {"fused_path", r.fused_path}};
   if (auto e = catalog.append_event(session_id, "reflective_pair", event.dump()); !e) return std::unexpected(e.error());
   return tx->commit();
 }
@@ -70,8 +86,9 @@ Error without_orphans(const std::filesystem::path& root, const std::vector<std::
     std::filesystem::remove(root / p, ec);
     if (ec) left += (left.empty() ? "" : ", ") + (root / p).string();
   }
-  why.message = "the reflective pair was not catalogued: " + why.message +
-                (left.empty() ? "; the files it wrote were removed" : "; these files it wrote could not be removed: " + left);
+  why.message =
+      "the reflective pair was not catalogued: " + why.message +
+      (left.empty() ? "; the files it wrote were removed" : "; these files it wrote could not be removed: " + left);
   return why;
 }
 
@@ -83,31 +100,36 @@ std::string fused_directory_name(RowId sequence_id) {
   return name;
 }
 
-Result<CataloguedReflectivePair> catalog_reflective_pair(Catalog& catalog, RowId sequence_id, std::optional<int> reference_view_idx,
+Result<CataloguedReflectivePair> catalog_reflective_pair(Catalog& catalog, RowId sequence_id,
+                                                         std::optional<int> reference_view_idx,
                                                          const MultiviewFusionOptions& options) {
   const std::string seq = "sequence " + std::to_string(sequence_id);
   auto sequence = load_sequence_state(catalog, sequence_id);
   if (!sequence) return std::unexpected(sequence.error());
   if (sequence->state != "done")
-    return fail(ErrorCode::BadInput, seq + " is " + sequence->state + ", not done: its ground truth is fused once every view is shot");
+    return fail(ErrorCode::BadInput,
+                seq + " is " + sequence->state + ", not done: its ground truth is fused once every view is shot");
   auto views = accepted_views(catalog, sequence_id);
   if (!views) return std::unexpected(views.error());
   if (views->size() < 3)
-    return fail(ErrorCode::BadInput, seq + " has " + std::to_string(views->size()) + " accepted view(s): fusion needs at least 3");
+    return fail(ErrorCode::BadInput,
+                seq + " has " + std::to_string(views->size()) + " accepted view(s): fusion needs at least 3");
   const int wanted = reference_view_idx.value_or(views->at(views->size() / 2).view_idx);
   int reference = -1;
   for (size_t i = 0; i < views->size(); ++i)
     if ((*views)[i].view_idx == wanted) reference = static_cast<int>(i);
   if (reference < 0)
     // Views are named from 1 here, as in their file names (view-03-t1.png) and the session's prompts.
-    return fail(ErrorCode::BadInput, "view " + std::to_string(wanted + 1) + " is not an accepted view of " + seq + " (views " +
-                                         std::to_string(views->front().view_idx + 1) + " to " + std::to_string(views->back().view_idx + 1) + ")");
+    return fail(ErrorCode::BadInput, "view " + std::to_string(wanted + 1) + " is not an accepted view of " + seq +
+                                         " (views " + std::to_string(views->front().view_idx + 1) + " to " +
+                                         std::to_string(views->back().view_idx + 1) + ")");
   const ViewRef& ref = (*views)[static_cast<size_t>(reference)];
   auto before = existing_pair(catalog, sequence_id, ref.capture_id);
   if (!before) return std::unexpected(before.error());
   if (*before)
-    return fail(ErrorCode::BadInput, "view " + std::to_string(wanted + 1) + " of " + seq + " is already fused: reflective pair " +
-                                         std::to_string((*before)->id) + " (" + (*before)->fused_path + "); a ground truth is never replaced");
+    return fail(ErrorCode::BadInput, "view " + std::to_string(wanted + 1) + " of " + seq +
+                                         " is already fused: reflective pair " + std::to_string((*before)->id) + " (" +
+                                         (*before)->fused_path + "); a ground truth is never replaced");
 
   FusedGroundTruthRequest request;
   request.sequence = fused_directory_name(sequence_id);
@@ -145,16 +167,20 @@ Result<CataloguedReflectivePair> catalog_reflective_pair(Catalog& catalog, RowId
   r.unsupported_pixels = f.unsupported_pixels;
   if (f.lens_source != "none") r.centre = f.lens.centre;
   r.created_at = utc_now_iso8601();
-  if (auto s = insert_row(catalog, sequence->session_id, r); !s) return std::unexpected(without_orphans(catalog.root(), files, s.error()));
+  if (auto s = insert_row(catalog, sequence->session_id, r); !s)
+    return std::unexpected(without_orphans(catalog.root(), files, s.error()));
   out.fusion = std::move(written->fusion);
   return out;
 }
 
 Result<std::vector<ReflectivePairRow>> list_reflective_pairs(Catalog& catalog, std::optional<RowId> sequence_id) {
   auto st = catalog.db().prepare(
-      "SELECT p.id, p.sequence_id, p.reference_capture_id, p.view_idx, c.path, p.fused_path, p.fused_sha256, p.support_path, p.support_sha256, "
-      "p.report_path, p.report_sha256, p.views_fused, p.estimator, p.mean_support, p.unsupported_pixels, p.centre_x_px, p.centre_y_px, "
-      "p.created_at FROM reflective_pair p JOIN capture c ON c.id = p.reference_capture_id WHERE ?1 IS NULL OR p.sequence_id = ?1 ORDER BY p.id");
+      "SELECT p.id, p.sequence_id, p.reference_capture_id, p.view_idx, c.path, p.fused_path, p.fused_sha256, "
+      "p.support_path, p.support_sha256, "
+      "p.report_path, p.report_sha256, p.views_fused, p.estimator, p.mean_support, p.unsupported_pixels, "
+      "p.centre_x_px, p.centre_y_px, "
+      "p.created_at FROM reflective_pair p JOIN capture c ON c.id = p.reference_capture_id WHERE ?1 IS NULL OR "
+      "p.sequence_id = ?1 ORDER BY p.id");
   if (!st) return std::unexpected(st.error());
   st->bind(1, sequence_id);
   std::vector<ReflectivePairRow> out;

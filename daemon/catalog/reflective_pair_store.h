@@ -40,11 +40,13 @@ std::string fused_directory_name(RowId sequence_id);
 // row. Refused (BadInput / NotFound, nothing written): an unknown sequence, one not done, fewer than 3
 // accepted views, a view index out of range, a reference already fused (never replaced). If the row
 // cannot be inserted the files just written are removed (or the error names them when they cannot be).
-Result<CataloguedReflectivePair> catalog_reflective_pair(Catalog& catalog, RowId sequence_id, std::optional<int> reference_view_idx,
+Result<CataloguedReflectivePair> catalog_reflective_pair(Catalog& catalog, RowId sequence_id,
+                                                         std::optional<int> reference_view_idx,
                                                          const MultiviewFusionOptions& options = {});
 
 // Every reflective pair, in id order (one sequence's only when given).
-Result<std::vector<ReflectivePairRow>> list_reflective_pairs(Catalog& catalog, std::optional<RowId> sequence_id = std::nullopt);
+Result<std::vector<ReflectivePairRow>> list_reflective_pairs(Catalog& catalog,
+                                                             std::optional<RowId> sequence_id = std::nullopt);
 
 nlohmann::json to_json(const ReflectivePairRow& row);
 

@@ -19,9 +19,12 @@ inline std::string rejection_cause(const std::string& reason) {
     int depth = 0;
     for (std::size_t i = start; i < end; ++i) {
       const char ch = reason[i];
-      if (ch == '(') ++depth;
-      else if (ch == ')' && depth > 0) --depth;
-      else if (depth == 0) clause += ch;
+      if (ch == '(')
+        ++depth;
+      else if (ch == ')' && depth > 0)
+        --depth;
+      else if (depth == 0)
+        clause += ch;
     }
     std::istringstream words(clause);
     for (std::string w; words >> w;) {

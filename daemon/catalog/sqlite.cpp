@@ -16,15 +16,21 @@ Statement::Statement(Statement&& other) noexcept
 
 Statement::~Statement() {
   if (pg_) return;
-  if (owned_) sqlite3_finalize(stmt_);
-  else if (stmt_) { sqlite3_reset(stmt_); sqlite3_clear_bindings(stmt_); }  // back into the cache, idle
+  if (owned_)
+    sqlite3_finalize(stmt_);
+  else if (stmt_) {
+    sqlite3_reset(stmt_);
+    sqlite3_clear_bindings(stmt_);
+  }  // back into the cache, idle
 }
 
 std::int64_t Statement::pg_column_int(int col) const { return pg_->column_int(col); }
 double Statement::pg_column_double(int col) const { return pg_->column_double(col); }
 int Statement::pg_column_type(int col) const { return pg_->column_type(col); }
 int Statement::column_count() const { return pg_ ? pg_->column_count() : sqlite3_column_count(stmt_); }
-std::string Statement::column_name(int col) const { return pg_ ? pg_->column_name(col) : sqlite3_column_name(stmt_, col); }
+std::string Statement::column_name(int col) const {
+  return pg_ ? pg_->column_name(col) : sqlite3_column_name(stmt_, col);
+}
 
 void Statement::check_bind(int rc) {
   if (rc != SQLITE_OK && !bind_failed_) {
@@ -34,23 +40,31 @@ void Statement::check_bind(int rc) {
 }
 
 Statement& Statement::bind(int index, std::int64_t v) {
-  if (pg_) pg_->bind_int(index, v);
-  else check_bind(sqlite3_bind_int64(stmt_, index, v));
+  if (pg_)
+    pg_->bind_int(index, v);
+  else
+    check_bind(sqlite3_bind_int64(stmt_, index, v));
   return *this;
 }
 Statement& Statement::bind(int index, double v) {
-  if (pg_) pg_->bind_double(index, v);
-  else check_bind(sqlite3_bind_double(stmt_, index, v));
+  if (pg_)
+    pg_->bind_double(index, v);
+  else
+    check_bind(sqlite3_bind_double(stmt_, index, v));
   return *this;
 }
 Statement& Statement::bind(int index, std::string_view v) {
-  if (pg_) pg_->bind_text(index, v);
-  else check_bind(sqlite3_bind_text(stmt_, index, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+  if (pg_)
+    pg_->bind_text(index, v);
+  else
+    check_bind(sqlite3_bind_text(stmt_, index, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
   return *this;
 }
 Statement& Statement::bind(int index, std::nullptr_t) {
-  if (pg_) pg_->bind_null(index);
-  else check_bind(sqlite3_bind_null(stmt_, index));
+  if (pg_)
+    pg_->bind_null(index);
+  else
+    check_bind(sqlite3_bind_null(stmt_, index));
   return *this;
 }
 
@@ -60,9 +74,9 @@ Result<bool> Statement::step() {
   int rc = sqlite3_step(stmt_);
   if (rc == SQLITE_ROW) return true;
   if (rc == SQLITE_DONE) return false;
-  ErrorCode code = (rc == SQLITE_BUSY || rc == SQLITE_LOCKED) ? ErrorCode::Busy
-                   : (rc == SQLITE_CONSTRAINT)               ? ErrorCode::BadInput
-                   : (rc == SQLITE_READONLY)                 ? ErrorCode::BadInput
+  ErrorCode code = (rc == SQLITE_BUSY || rc == SQLITE_LOCKED)  ? ErrorCode::Busy
+                   : (rc == SQLITE_CONSTRAINT)                 ? ErrorCode::BadInput
+                   : (rc == SQLITE_READONLY)                   ? ErrorCode::BadInput
                    : (rc == SQLITE_FULL || rc == SQLITE_IOERR) ? ErrorCode::Io
                                                                : ErrorCode::Internal;
   return fail(code, sqlite3_errmsg(db_), code == ErrorCode::Busy);
@@ -91,10 +105,14 @@ std::string Statement::column_text(int col) const {
 
 SqlValue Statement::column_value(int col) const {
   switch (column_type(col)) {
-    case SQLITE_INTEGER: return column_int(col);
-    case SQLITE_FLOAT: return column_double(col);
-    case SQLITE_NULL: return nullptr;
-    default: return column_text(col);
+    case SQLITE_INTEGER:
+      return column_int(col);
+    case SQLITE_FLOAT:
+      return column_double(col);
+    case SQLITE_NULL:
+      return nullptr;
+    default:
+      return column_text(col);
   }
 }
 
@@ -105,7 +123,8 @@ Result<Database> Database::open(const std::filesystem::path& path, Mode mode) {
   if (rc != SQLITE_OK) {
     std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
     sqlite3_close(db);
-    return fail(rc == SQLITE_CANTOPEN ? ErrorCode::NotFound : ErrorCode::Io, "cannot open " + path.string() + ": " + msg);
+    return fail(rc == SQLITE_CANTOPEN ? ErrorCode::NotFound : ErrorCode::Io,
+                "cannot open " + path.string() + ": " + msg);
   }
   sqlite3_busy_timeout(db, 5000);
   sqlite3_extended_result_codes(db, 0);
@@ -124,7 +143,8 @@ Result<Database> Database::open_postgres(const std::string& url, Mode mode) {
 Database::Database(sqlite3* db) : db_(db) {}
 Database::Database(std::unique_ptr<pg::Connection> c) : pg_(std::move(c)) {}
 
-Database::Database(Database&& other) noexcept : db_(other.db_), pg_(std::move(other.pg_)), cache_(std::move(other.cache_)) {
+Database::Database(Database&& other) noexcept
+    : db_(other.db_), pg_(std::move(other.pg_)), cache_(std::move(other.cache_)) {
   other.db_ = nullptr;
   other.cache_.clear();
 }

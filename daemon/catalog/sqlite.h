@@ -57,7 +57,9 @@ class Statement {
   double column_double(int col) const { return pg_ ? pg_column_double(col) : sqlite3_column_double(stmt_, col); }
   std::string column_text(int col) const;
   bool column_is_null(int col) const { return column_type(col) == SQLITE_NULL; }
-  int column_type(int col) const { return pg_ ? pg_column_type(col) : sqlite3_column_type(stmt_, col); }  // SQLITE_INTEGER, SQLITE_FLOAT, ...
+  int column_type(int col) const {
+    return pg_ ? pg_column_type(col) : sqlite3_column_type(stmt_, col);
+  }  // SQLITE_INTEGER, SQLITE_FLOAT, ...
   SqlValue column_value(int col) const;
   int column_count() const;
   std::string column_name(int col) const;

@@ -4,7 +4,8 @@ namespace flarerig {
 
 Result<std::vector<PairLightSource>> accepted_pair_light_sources(Catalog& catalog) {
   auto st = catalog.db().prepare(
-      "SELECT pr.id, d.kind, g.path, g.sha256, f.path, f.sha256, ls.idx, ls.x_px, ls.y_px, ls.area_px, ls.peak, ls.saturated, pr.dx_px, pr.dy_px, pr.rotation_deg "
+      "SELECT pr.id, d.kind, g.path, g.sha256, f.path, f.sha256, ls.idx, ls.x_px, ls.y_px, ls.area_px, ls.peak, "
+      "ls.saturated, pr.dx_px, pr.dy_px, pr.rotation_deg "
       "FROM pair pr JOIN capture g ON g.id = pr.gt_capture_id JOIN capture f ON f.id = pr.flare_capture_id "
       "JOIN degradation d ON d.id = f.degradation_id JOIN light_source ls ON ls.capture_id = g.id "
       "WHERE pr.verdict = 'accepted' AND g.status = 'ok' AND f.status = 'ok' ORDER BY pr.id, ls.idx");
@@ -57,7 +58,8 @@ Result<std::vector<PairGroundTruth>> accepted_pair_ground_truths(Catalog& catalo
 
 Result<std::vector<CatalogGhost>> accepted_pair_ghosts(Catalog& catalog) {
   auto st = catalog.db().prepare(
-      "SELECT ga.capture_id, ga.mode, c.path, c.sha256, COALESCE(ga.pair_id, 0), COALESCE(pg.path, ''), COALESCE(pg.sha256, ''), "
+      "SELECT ga.capture_id, ga.mode, c.path, c.sha256, COALESCE(ga.pair_id, 0), COALESCE(pg.path, ''), "
+      "COALESCE(pg.sha256, ''), "
       "ga.centre_x_px, ga.centre_y_px, gh.source_idx, gh.source_x_px, gh.source_y_px, "
       "gh.idx, gh.x_px, gh.y_px, gh.radius_px, gh.k, COALESCE(gh.line_distance_px, 0) "
       "FROM ghost_analysis ga JOIN capture c ON c.id = ga.capture_id JOIN ghost gh ON gh.capture_id = ga.capture_id "
@@ -103,11 +105,14 @@ Result<nlohmann::json> calibration_summary(Catalog& catalog, RowId run_id) {
   st->bind(1, run_id);
   auto row = st->step();
   if (!row) return std::unexpected(row.error());
-  if (!*row) return fail(ErrorCode::NotFound, "no calibration run " + std::to_string(run_id) + " in " + catalog.root().string() +
-                                                  " (see `flarerig catalog calibrations`)");
-  if (st->column_is_null(0)) return fail(ErrorCode::NotFound, "calibration run " + std::to_string(run_id) + " has no analysis yet (no summary)");
+  if (!*row)
+    return fail(ErrorCode::NotFound, "no calibration run " + std::to_string(run_id) + " in " + catalog.root().string() +
+                                         " (see `flarerig catalog calibrations`)");
+  if (st->column_is_null(0))
+    return fail(ErrorCode::NotFound, "calibration run " + std::to_string(run_id) + " has no analysis yet (no summary)");
   auto summary = nlohmann::json::parse(st->column_text(0), nullptr, false);
-  if (summary.is_discarded()) return fail(ErrorCode::BadInput, "calibration run " + std::to_string(run_id) + ": its stored summary is not JSON");
+  if (summary.is_discarded())
+    return fail(ErrorCode::BadInput, "calibration run " + std::to_string(run_id) + ": its stored summary is not JSON");
   return summary;
 }
 

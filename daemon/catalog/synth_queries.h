@@ -15,10 +15,10 @@ struct PairLightSource {
   RowId pair_id = 0;
   std::string degradation;
   std::string gt_path, gt_sha256, flare_path, flare_sha256;  // paths relative to the dataset root
-  int source_idx = 0;                                         // the GT's light_source.idx
+  int source_idx = 0;                                        // the GT's light_source.idx
   double x_px = 0, y_px = 0, area_px = 0, peak = 0;
   bool saturated = false;
-  double dx_px = 0, dy_px = 0, rotation_deg = 0;              // the pair's static-check motion (flare relative to GT)
+  double dx_px = 0, dy_px = 0, rotation_deg = 0;  // the pair's static-check motion (flare relative to GT)
 };
 
 // One row per (accepted pair, light source of its GT), ordered by pair id then source idx.
@@ -38,11 +38,11 @@ Result<std::vector<PairGroundTruth>> accepted_pair_ground_truths(Catalog& catalo
 // centrosymmetric model: g = c + k (c - s) with the analysis' fitted centre c and the ghost's source s.
 struct CatalogGhost {
   RowId capture_id = 0;
-  std::string mode;                     // "image": the ghosts are in the capture's frame; "pair": in flare - GT
-  std::string path, sha256;             // the analysed capture (relative to the dataset root)
-  RowId pair_id = 0;                    // mode "pair": the pair, and its GT (subtracted)
+  std::string mode;          // "image": the ghosts are in the capture's frame; "pair": in flare - GT
+  std::string path, sha256;  // the analysed capture (relative to the dataset root)
+  RowId pair_id = 0;         // mode "pair": the pair, and its GT (subtracted)
   std::string gt_path, gt_sha256;
-  double centre_x = 0, centre_y = 0;    // the fitted optical centre
+  double centre_x = 0, centre_y = 0;  // the fitted optical centre
   int source_idx = 0;
   double source_x = 0, source_y = 0;
   int ghost_idx = 0;

@@ -13,11 +13,18 @@
 namespace flarerig {
 
 nlohmann::json VerifyReport::to_json() const {
-  return {{"ok", ok()}, {"files_checked", files_checked}, {"bytes_hashed", bytes_hashed}, {"seconds", seconds}, {"missing", missing},
-          {"altered", altered}, {"orphans", orphans}, {"database", database}};
+  return {{"ok", ok()},
+          {"files_checked", files_checked},
+          {"bytes_hashed", bytes_hashed},
+          {"seconds", seconds},
+          {"missing", missing},
+          {"altered", altered},
+          {"orphans", orphans},
+          {"database", database}};
 }
 
-Result<VerifyReport> verify_dataset(Catalog& catalog, unsigned threads, const std::function<void(std::int64_t, std::int64_t, std::int64_t)>& progress) {
+Result<VerifyReport> verify_dataset(Catalog& catalog, unsigned threads,
+                                    const std::function<void(std::int64_t, std::int64_t, std::int64_t)>& progress) {
   namespace fs = std::filesystem;
   const auto t0 = std::chrono::steady_clock::now();
   VerifyReport report;
@@ -37,13 +44,16 @@ Result<VerifyReport> verify_dataset(Catalog& catalog, unsigned threads, const st
       if (line != "ok") report.database.push_back(std::string(pragma + 7) + ": " + line);
     }
   }
-  struct Item { std::string path, sha; };
+  struct Item {
+    std::string path, sha;
+  };
   std::vector<Item> items;
   {
     // The captures, then the reflective pairs' files (content-addressed the same way).
     auto st = catalog.db().prepare(
         "SELECT path, sha256 FROM (SELECT 0 AS t, id, path, sha256 FROM capture WHERE status <> 'missing' "
-        "UNION ALL SELECT 1, id, fused_path, fused_sha256 FROM reflective_pair UNION ALL SELECT 2, id, support_path, support_sha256 FROM reflective_pair "
+        "UNION ALL SELECT 1, id, fused_path, fused_sha256 FROM reflective_pair UNION ALL SELECT 2, id, support_path, "
+        "support_sha256 FROM reflective_pair "
         "UNION ALL SELECT 3, id, report_path, report_sha256 FROM reflective_pair) AS files ORDER BY t > 0, id, t");
     if (!st) return std::unexpected(st.error());
     for (;;) {

@@ -23,9 +23,10 @@ struct ViewTakeRow {
 };
 
 // Inserts the sequence (call inside the transaction that creates its session and scene).
-Result<RowId> create_view_sequence(Catalog& catalog, RowId session_id, RowId scene_id, int views, double step_mm, const std::string& slider,
-                                   const std::string& plan_json);
-Status save_view_sequence_state(Catalog& catalog, RowId sequence_id, const std::string& state, const std::string& cursor_json);
+Result<RowId> create_view_sequence(Catalog& catalog, RowId session_id, RowId scene_id, int views, double step_mm,
+                                   const std::string& slider, const std::string& plan_json);
+Status save_view_sequence_state(Catalog& catalog, RowId sequence_id, const std::string& state,
+                                const std::string& cursor_json);
 // The sequence whose session is still open (at most one per dataset root), if any.
 Result<std::optional<ViewSequenceRow>> load_open_view_sequence(Catalog& catalog);
 // A take of a view; an accepted take of view 0 becomes the sequence's reference view.

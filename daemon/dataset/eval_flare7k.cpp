@@ -30,7 +30,8 @@ Result<cv::Mat> read_prediction8(const fs::path& p) {
   if (img.channels() == 1) cv::cvtColor(img, img, cv::COLOR_GRAY2BGR);
   if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);
   if (img.depth() != CV_8U)
-    return fail(ErrorCode::BadInput, p.string() + ": --metrics flare7k scores 8-bit (or 16-bit) sRGB images, this one is neither");
+    return fail(ErrorCode::BadInput,
+                p.string() + ": --metrics flare7k scores 8-bit (or 16-bit) sRGB images, this one is neither");
   return img;
 }
 
@@ -43,7 +44,10 @@ struct Mean {
   double sum = 0;
   int n = 0;
   void add(const nlohmann::json& v) {
-    if (v.is_number()) { sum += v.get<double>(); ++n; }
+    if (v.is_number()) {
+      sum += v.get<double>();
+      ++n;
+    }
   }
   nlohmann::json value() const { return n ? nlohmann::json(sum / n) : nlohmann::json(nullptr); }
 };
@@ -63,7 +67,10 @@ Result<EvalReport> evaluate_pairs_flare7k(Catalog& catalog, const EvalOptions& o
     std::vector<PredictionFile> files;
     if (!o.baseline) {
       files = predictions.find(name);
-      if (files.empty()) { r.missing.push_back(name); continue; }
+      if (files.empty()) {
+        r.missing.push_back(name);
+        continue;
+      }
     }
     auto gt_img = load_linear_image(catalog.root() / p["gt_path"].get<std::string>());
     if (!gt_img) return std::unexpected(gt_img.error());
@@ -87,16 +94,32 @@ Result<EvalReport> evaluate_pairs_flare7k(Catalog& catalog, const EvalOptions& o
       }
       const cv::Rect frame(0, 0, gt8.cols, gt8.rows), at(file.at, pred.size());
       if ((!file.tile && pred.size() != gt8.size()) || (at & frame) != at)
-        return fail(ErrorCode::BadInput, fmt::format("{}: the prediction is {}x{}{}, the GT is {}x{}", file.path.string(), pred.cols, pred.rows,
-                                                     file.tile ? fmt::format(" at x {} y {}", at.x, at.y) : "", gt8.cols, gt8.rows));
+        return fail(
+            ErrorCode::BadInput,
+            fmt::format("{}: the prediction is {}x{}{}, the GT is {}x{}", file.path.string(), pred.cols, pred.rows,
+                        file.tile ? fmt::format(" at x {} y {}", at.x, at.y) : "", gt8.cols, gt8.rows));
       const cv::Mat g = gt8(at), m = mask(at);
       const auto regions = flare7k::regions_from_mask(m);
-      const auto glare = flare7k::masked_psnr(g, pred, regions.glare), streak = flare7k::masked_psnr(g, pred, regions.streak),
+      const auto glare = flare7k::masked_psnr(g, pred, regions.glare),
+                 streak = flare7k::masked_psnr(g, pred, regions.streak),
                  global = flare7k::masked_psnr(g, pred, regions.global);
-      nlohmann::json row = {{"name", file.label}, {"pair_id", p["pair_id"]}, {"degradation", p["degradation"]}, {"width", at.width}, {"height", at.height},
-                            {"psnr", db(flare7k::psnr(g, pred))}, {"ssim", flare7k::ssim(g, pred)}, {"g_psnr", db(glare.db)}, {"s_psnr", db(streak.db)},
-                            {"global_psnr", db(global.db)}, {"glare_px", glare.area_px}, {"streak_px", streak.area_px}, {"global_px", global.area_px},
-                            {"evaluate_py", {{"g_psnr", db(glare.evaluate_py_db)}, {"s_psnr", db(streak.evaluate_py_db)}, {"global_psnr", db(global.evaluate_py_db)}}}};
+      nlohmann::json row = {{"name", file.label},
+                            {"pair_id", p["pair_id"]},
+                            {"degradation", p["degradation"]},
+                            {"width", at.width},
+                            {"height", at.height},
+                            {"psnr", db(flare7k::psnr(g, pred))},
+                            {"ssim", flare7k::ssim(g, pred)},
+                            {"g_psnr", db(glare.db)},
+                            {"s_psnr", db(streak.db)},
+                            {"global_psnr", db(global.db)},
+                            {"glare_px", glare.area_px},
+                            {"streak_px", streak.area_px},
+                            {"global_px", global.area_px},
+                            {"evaluate_py",
+                             {{"g_psnr", db(glare.evaluate_py_db)},
+                              {"s_psnr", db(streak.evaluate_py_db)},
+                              {"global_psnr", db(global.evaluate_py_db)}}}};
       if (std::isnan(row["ssim"].get<double>())) row["ssim"] = nullptr;
       for (int k = 0; k < 5; ++k) mean[k].add(row[keys[k]]);
       for (int k = 0; k < 3; ++k) mean_py[k].add(row["evaluate_py"][keys[k + 2]]);
@@ -111,7 +134,10 @@ Result<EvalReport> evaluate_pairs_flare7k(Catalog& catalog, const EvalOptions& o
     return nlohmann::json((m[0].value().get<double>() + m[1].value().get<double>() + m[2].value().get<double>()) / 3);
   };
   r.mean["score"] = score(mean + 2);
-  r.mean["evaluate_py"] = {{"g_psnr", mean_py[0].value()}, {"s_psnr", mean_py[1].value()}, {"global_psnr", mean_py[2].value()}, {"score", score(mean_py)}};
+  r.mean["evaluate_py"] = {{"g_psnr", mean_py[0].value()},
+                           {"s_psnr", mean_py[1].value()},
+                           {"global_psnr", mean_py[2].value()},
+                           {"score", score(mean_py)}};
   r.mean["images"] = r.per_pair.size();
   r.mean["pairs"] = pairs_scored;
   return r;

@@ -36,7 +36,10 @@ bool same_inode(const fs::path& a, const fs::path& b) {
 Status place(const fs::path& src, const fs::path& dst, bool copy, ExportReport& r) {
   std::error_code ec;
   fs::create_directories(dst.parent_path(), ec);
-  if (same_inode(src, dst)) { ++r.files_unchanged; return {}; }
+  if (same_inode(src, dst)) {
+    ++r.files_unchanged;
+    return {};
+  }
   const fs::path tmp = temp_path_for(dst);
   fs::remove(tmp, ec);
   bool linked = false;
@@ -84,8 +87,9 @@ Status write_image(const cv::Mat& linear, const fs::path& dst, const std::string
 }  // namespace
 
 std::string export_name(const nlohmann::json& p) {
-  return sanitise(fmt::format("s{:04d}_sc{:02d}_d{:02d}_{}_{:06d}", p.value("session_id", 0), p.value("scene", 0), p.value("degradation_index", 0),
-                              p.value("degradation", std::string("x")), p.value("flare_capture_id", 0)));
+  return sanitise(fmt::format("s{:04d}_sc{:02d}_d{:02d}_{}_{:06d}", p.value("session_id", 0), p.value("scene", 0),
+                              p.value("degradation_index", 0), p.value("degradation", std::string("x")),
+                              p.value("flare_capture_id", 0)));
 }
 
 Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
@@ -94,7 +98,9 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
   const fs::path root = fs::weakly_canonical(fs::absolute(catalog.root(), ec), ec);
   PairFileSource source;
   source.roots = {root};
-  source.resolve = [root](const nlohmann::json& row, const char* path_key) -> Result<fs::path> { return root / row[path_key].get<std::string>(); };
+  source.resolve = [root](const nlohmann::json& row, const char* path_key) -> Result<fs::path> {
+    return root / row[path_key].get<std::string>();
+  };
   source.name = [](const nlohmann::json& row) { return export_name(row); };
   source.manifest = {{"source_root", root.string()}};
   auto pairs = query_pairs(catalog, o.filter);
@@ -102,16 +108,22 @@ Result<ExportReport> export_pairs(Catalog& catalog, const ExportOptions& o) {
   return export_pair_rows(table_to_json(*pairs), source, o);
 }
 
-Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFileSource& source, const ExportOptions& o) {
-  if (o.layout != "flare7k" && o.layout != "pairs-csv") return fail(ErrorCode::BadInput, "layout is flare7k or pairs-csv, not '" + o.layout + "'");
+Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFileSource& source,
+                                      const ExportOptions& o) {
+  if (o.layout != "flare7k" && o.layout != "pairs-csv")
+    return fail(ErrorCode::BadInput, "layout is flare7k or pairs-csv, not '" + o.layout + "'");
   if (o.format != "png16" && o.format != "png8" && o.format != "png16-srgb" && o.format != "tiff")
     return fail(ErrorCode::BadInput, std::string("format is ") + kExportFormats + ", not '" + o.format + "'");
-  if (o.crop < 0 || o.stride < 0 || (o.crop > 0 && o.crop < 16)) return fail(ErrorCode::BadInput, "--crop wants at least 16 px");
+  if (o.crop < 0 || o.stride < 0 || (o.crop > 0 && o.crop < 16))
+    return fail(ErrorCode::BadInput, "--crop wants at least 16 px");
   if (o.crop > 0 && o.layout == "pairs-csv")
-    return fail(ErrorCode::BadInput, "--crop cuts tiles in the flare7k layout; pairs-csv points at the dataset's whole files (drop --crop, or use --layout flare7k)");
+    return fail(ErrorCode::BadInput,
+                "--crop cuts tiles in the flare7k layout; pairs-csv points at the dataset's whole files (drop --crop, "
+                "or use --layout flare7k)");
   if (o.stride > 0 && o.crop == 0) return fail(ErrorCode::BadInput, "--stride needs --crop");
   if (o.crop > 0 && o.crop_policy != "cover" && o.crop_policy != "drop")
-    return fail(ErrorCode::BadInput, "--crop-policy is " + std::string(kCropPolicies) + ", not '" + o.crop_policy + "'");
+    return fail(ErrorCode::BadInput,
+                "--crop-policy is " + std::string(kCropPolicies) + ", not '" + o.crop_policy + "'");
   std::error_code ec;
   const fs::path out = fs::weakly_canonical(fs::absolute(o.out, ec), ec);
   for (const auto& root : source.roots)
@@ -128,37 +140,54 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
   if (!folder->empty && !folder->previous_export && !o.force) {
     std::string listing;
     for (const auto& n : folder->unrelated) listing += (listing.empty() ? "" : ", ") + n;
-    return fail(ErrorCode::BadInput, fmt::format("{} is not empty ({}{}) and holds no flarerig export (no manifest.json of one): export into an empty "
-                                                 "or new folder, or add --force to merge into it", out.string(), listing, folder->unrelated.size() >= 5 ? ", ..." : ""));
+    return fail(
+        ErrorCode::BadInput,
+        fmt::format(
+            "{} is not empty ({}{}) and holds no flarerig export (no manifest.json of one): export into an empty "
+            "or new folder, or add --force to merge into it",
+            out.string(), listing, folder->unrelated.size() >= 5 ? ", ..." : ""));
   }
   // The files of an export must always be what its manifest says: other settings mean other bytes.
   nlohmann::json settings = {{"layout", o.layout}, {"format", o.format}, {"crop", o.crop}, {"stride", o.stride}};
   if (o.crop > 0) settings["crop_policy"] = o.crop_policy;
   const bool same_settings = folder->previous_export && folder->previous_settings == settings;
   if (folder->previous_export && folder->previous_complete && !same_settings && !o.force)
-    return fail(ErrorCode::BadInput, fmt::format("{} holds an export made as {}; this one is {}, so its files would change: add --force to re-encode "
-                                                 "them (files the new manifest does not list are removed), or export into a new folder",
-                                                 out.string(), describe_settings(folder->previous_settings), describe_settings(settings)));
+    return fail(
+        ErrorCode::BadInput,
+        fmt::format(
+            "{} holds an export made as {}; this one is {}, so its files would change: add --force to re-encode "
+            "them (files the new manifest does not list are removed), or export into a new folder",
+            out.string(), describe_settings(folder->previous_settings), describe_settings(settings)));
   const bool reuse_files = same_settings && folder->previous_complete;
   fs::create_directories(out, ec);
   if (ec) return fail(ErrorCode::Io, "cannot create " + out.string() + ": " + ec.message());
   // Until the end, the manifest says the folder is being rewritten (an interrupted export is redone in full).
-  if (auto s = write_manifest(out, {{"flarerig_export", 1}, {"complete", false}, {"settings", settings}, {"previous_files", folder->previous_files}}); !s)
+  if (auto s = write_manifest(out, {{"flarerig_export", 1},
+                                    {"complete", false},
+                                    {"settings", settings},
+                                    {"previous_files", folder->previous_files}});
+      !s)
     return std::unexpected(s.error());
 
   ExportReport r;
   const bool flare7k = o.layout == "flare7k";
   if (flare7k && (o.format == "png16" || o.format == "tiff"))
-    r.warnings.push_back("--format " + o.format + " writes linear light: Flare7K's loaders and evaluate.py expect sRGB-encoded 8-bit images "
-                         "(they would read these as a dark, mis-scaled image); use --format png8 (the default) for Flare7K's code");
+    r.warnings.push_back(
+        "--format " + o.format +
+        " writes linear light: Flare7K's loaders and evaluate.py expect sRGB-encoded 8-bit images "
+        "(they would read these as a dark, mis-scaled image); use --format png8 (the default) for Flare7K's code");
   if (flare7k && o.format == "png16-srgb")
-    r.warnings.push_back("--format png16-srgb: Flare7K's loaders and evaluate.py do not read 16-bit files as they are (through PIL they "
-                         "keep the high byte of each value: truncated, up to 1 below png8); use --format png8 (the default) for Flare7K's code");
+    r.warnings.push_back(
+        "--format png16-srgb: Flare7K's loaders and evaluate.py do not read 16-bit files as they are (through PIL they "
+        "keep the high byte of each value: truncated, up to 1 below png8); use --format png8 (the default) for "
+        "Flare7K's code");
   std::set<std::string> current_files;
   nlohmann::json entries = nlohmann::json::array();
   const std::string ext = o.format == "tiff" ? ".tiff" : ".png";
   const bool convert = o.format != "png16" || o.crop > 0;
-  std::string csv = "name,gt,flare,degradation,dx_px,dy_px,rotation_deg,confidence,shift_px,light_sources,iso,shutter_s,aperture_f,gt_sha256,flare_sha256\n";
+  std::string csv =
+      "name,gt,flare,degradation,dx_px,dy_px,rotation_deg,confidence,shift_px,light_sources,iso,shutter_s,aperture_f,"
+      "gt_sha256,flare_sha256\n";
   std::map<std::string, cv::Mat> gt_cache;  // one GT serves many flare shots
   auto load_gt = [&](const fs::path& src) -> Result<cv::Mat> {
     auto& gt = gt_cache[src.string()];
@@ -175,7 +204,10 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
     const fs::path dst = out / rel;
     if (auto s = check_target(dst); !s) return s;
     files.push_back(rel);
-    if (reuse_files && fs::exists(dst, ec)) { ++r.files_unchanged; return {}; }
+    if (reuse_files && fs::exists(dst, ec)) {
+      ++r.files_unchanged;
+      return {};
+    }
     if (auto s = write_image(colour, dst, "mask"); !s) return s;
     ++r.files_written;
     return {};
@@ -194,14 +226,26 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
     auto fl_file = source.resolve(p, "flare_path");
     if (!fl_file) return std::unexpected(fl_file.error());
     const fs::path gt_src = *gt_file, fl_src = *fl_file;
-    nlohmann::json e = {{"name", name}, {"pair_id", p["pair_id"]}, {"gt_capture_id", p["gt_capture_id"]}, {"flare_capture_id", p["flare_capture_id"]},
-                        {"gt_sha256", p["gt_sha256"]}, {"flare_sha256", p["flare_sha256"]}, {"degradation", p["degradation"]},
-                        {"degradation_note", p["degradation_note"]}, {"dx_px", p["dx_px"]}, {"dy_px", p["dy_px"]}, {"rotation_deg", p["rotation_deg"]},
-                        {"confidence", p["confidence"]}, {"iso", p["iso"]}, {"shutter_s", p["shutter_s"]}, {"aperture_f", p["aperture_f"]}};
+    nlohmann::json e = {{"name", name},
+                        {"pair_id", p["pair_id"]},
+                        {"gt_capture_id", p["gt_capture_id"]},
+                        {"flare_capture_id", p["flare_capture_id"]},
+                        {"gt_sha256", p["gt_sha256"]},
+                        {"flare_sha256", p["flare_sha256"]},
+                        {"degradation", p["degradation"]},
+                        {"degradation_note", p["degradation_note"]},
+                        {"dx_px", p["dx_px"]},
+                        {"dy_px", p["dy_px"]},
+                        {"rotation_deg", p["rotation_deg"]},
+                        {"confidence", p["confidence"]},
+                        {"iso", p["iso"]},
+                        {"shutter_s", p["shutter_s"]},
+                        {"aperture_f", p["aperture_f"]}};
     if (o.layout == "pairs-csv") {
       auto q = [](const std::string& s) { return "\"" + s + "\""; };
-      csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", name, q(gt_src.string()), q(fl_src.string()), p["degradation"].get<std::string>(),
-                         p["dx_px"].dump(), p["dy_px"].dump(), p["rotation_deg"].dump(), p["confidence"].dump(), p["shift_px"].dump(),
+      csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", name, q(gt_src.string()), q(fl_src.string()),
+                         p["degradation"].get<std::string>(), p["dx_px"].dump(), p["dy_px"].dump(),
+                         p["rotation_deg"].dump(), p["confidence"].dump(), p["shift_px"].dump(),
                          p["light_sources"].dump(), p["iso"].dump(), p["shutter_s"].dump(), p["aperture_f"].dump(),
                          p["gt_sha256"].get<std::string>(), p["flare_sha256"].get<std::string>());
     } else if (!convert && gt_src.extension() == ".png" && fl_src.extension() == ".png") {
@@ -223,8 +267,12 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
         auto plan = plan_tiles(gt.size(), o.crop, o.stride, o.crop_policy);
         if (!plan) return std::unexpected(plan.error());
         tiles = plan->tiles;
-        e["tiles"] = {{"columns", plan->columns}, {"rows", plan->rows}, {"overlap_x_px", plan->overlap_x_px}, {"overlap_y_px", plan->overlap_y_px},
-                      {"dropped_right_px", plan->dropped_right_px}, {"dropped_bottom_px", plan->dropped_bottom_px}};
+        e["tiles"] = {{"columns", plan->columns},
+                      {"rows", plan->rows},
+                      {"overlap_x_px", plan->overlap_x_px},
+                      {"overlap_y_px", plan->overlap_y_px},
+                      {"dropped_right_px", plan->dropped_right_px},
+                      {"dropped_bottom_px", plan->dropped_bottom_px}};
         const std::string d = describe_tile_plan(gt.size(), o.crop, *plan);
         if (std::find(r.crop_notes.begin(), r.crop_notes.end(), d) == r.crop_notes.end()) r.crop_notes.push_back(d);
       }
@@ -233,10 +281,15 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
       if (flare7k) mask = flare7k::pair_mask_set(gt, fl->linear).colour;
       for (const auto& t : tiles) {
         const std::string tile_name = o.crop > 0 ? fmt::format("{}_y{:05d}_x{:05d}", name, t.y, t.x) : name;
-        for (auto [dir, img] : {std::pair<const char*, const cv::Mat*>{"gt", &gt}, std::pair<const char*, const cv::Mat*>{"input", &fl->linear}}) {
+        for (auto [dir, img] : {std::pair<const char*, const cv::Mat*>{"gt", &gt},
+                                std::pair<const char*, const cv::Mat*>{"input", &fl->linear}}) {
           const fs::path dst = out / dir / (tile_name + ext);
           if (auto s = check_target(dst); !s) return std::unexpected(s.error());
-          if (reuse_files && fs::exists(dst, ec)) { ++r.files_unchanged; files.push_back(std::string(dir) + "/" + tile_name + ext); continue; }
+          if (reuse_files && fs::exists(dst, ec)) {
+            ++r.files_unchanged;
+            files.push_back(std::string(dir) + "/" + tile_name + ext);
+            continue;
+          }
           if (auto s = write_image((*img)(t), dst, o.format); !s) return std::unexpected(s.error());
           ++r.files_written;
           files.push_back(std::string(dir) + "/" + tile_name + ext);
@@ -245,7 +298,9 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
           if (auto s = put_mask(mask(t), tile_name, files); !s) return std::unexpected(s.error());
       }
       e["files"] = files;
-      if (fl->was_raw) e["raw_develop"] = {{"library", "LibRaw"}, {"gamma", {1, 1}}, {"no_auto_bright", 1}, {"output_bps", 16}, {"use_camera_wb", 1}};
+      if (fl->was_raw)
+        e["raw_develop"] = {
+            {"library", "LibRaw"}, {"gamma", {1, 1}}, {"no_auto_bright", 1}, {"output_bps", 16}, {"use_camera_wb", 1}};
     }
     for (const auto& f : e.value("files", nlohmann::json::array())) current_files.insert(f.get<std::string>());
     entries.push_back(e);
@@ -261,14 +316,26 @@ Result<ExportReport> export_pair_rows(const nlohmann::json& rows, const PairFile
     current_files.insert("pairs.csv");
   }
   r.files_removed = remove_stale_files(out, folder->previous_files, current_files);
-  nlohmann::json manifest = {{"flarerig_export", 1}, {"complete", true}, {"settings", settings}, {"layout", o.layout}, {"format", o.format}, {"crop", o.crop}, {"stride", o.stride},
-                             {"crop_policy", o.crop > 0 ? nlohmann::json(o.crop_policy) : nlohmann::json(nullptr)},
-                             {"crop_policy_means", o.crop > 0 ? nlohmann::json(kCropPolicies) : nlohmann::json(nullptr)},
-                             {"crop_tiles", r.crop_notes}, {"verdict", o.filter.verdict}, {"pairs", r.pairs}, {"entries", entries}};
+  nlohmann::json manifest = {
+      {"flarerig_export", 1},
+      {"complete", true},
+      {"settings", settings},
+      {"layout", o.layout},
+      {"format", o.format},
+      {"crop", o.crop},
+      {"stride", o.stride},
+      {"crop_policy", o.crop > 0 ? nlohmann::json(o.crop_policy) : nlohmann::json(nullptr)},
+      {"crop_policy_means", o.crop > 0 ? nlohmann::json(kCropPolicies) : nlohmann::json(nullptr)},
+      {"crop_tiles", r.crop_notes},
+      {"verdict", o.filter.verdict},
+      {"pairs", r.pairs},
+      {"entries", entries}};
   manifest["format_means"] = kExportFormats;
   if (flare7k)
-    manifest["mask"] = {{"folder", "mask/"}, {"colours_rgb", {{"light_source", {0, 0, 255}}, {"glare", {255, 255, 0}}, {"streak", {255, 0, 0}}}},
-                        {"defined_in", "docs/dataset.md, \"The mask/ folder\""}};
+    manifest["mask"] = {
+        {"folder", "mask/"},
+        {"colours_rgb", {{"light_source", {0, 0, 255}}, {"glare", {255, 255, 0}}, {"streak", {255, 0, 0}}}},
+        {"defined_in", "docs/dataset.md, \"The mask/ folder\""}};
   for (const auto& [k, v] : source.manifest.items()) manifest[k] = v;
   if (o.layout == "pairs-csv") manifest["files"] = {"pairs.csv"};
   r.manifest = out / "manifest.json";

@@ -31,21 +31,26 @@ Result<ExportFolder> inspect_export_folder(const fs::path& out) {
   f.unrelated.clear();
   f.previous_complete = m.value("complete", true);  // exports before the two-step manifest wrote it only at the end
   f.previous_settings = m.contains("settings") ? m["settings"]
-                                               : nlohmann::json{{"layout", m.value("layout", "flare7k")}, {"format", m.value("format", "png16")},
-                                                                {"crop", m.value("crop", 0)}, {"stride", m.value("stride", 0)}};
+                                               : nlohmann::json{{"layout", m.value("layout", "flare7k")},
+                                                                {"format", m.value("format", "png16")},
+                                                                {"crop", m.value("crop", 0)},
+                                                                {"stride", m.value("stride", 0)}};
   if (f.previous_settings.value("crop", 0) > 0 && !f.previous_settings.contains("crop_policy"))
     f.previous_settings["crop_policy"] = "drop";  // what --crop did before there was a policy
   for (const auto& e : m.value("entries", nlohmann::json::array()))
     for (const auto& file : e.value("files", nlohmann::json::array())) f.previous_files.insert(file.get<std::string>());
   for (const auto& file : m.value("files", nlohmann::json::array())) f.previous_files.insert(file.get<std::string>());
-  for (const auto& file : m.value("previous_files", nlohmann::json::array())) f.previous_files.insert(file.get<std::string>());
+  for (const auto& file : m.value("previous_files", nlohmann::json::array()))
+    f.previous_files.insert(file.get<std::string>());
   return f;
 }
 
 std::string describe_settings(const nlohmann::json& s) {
   std::string d = fmt::format("{} {}", s.value("layout", "?"), s.value("format", "?"));
-  if (s.value("crop", 0) > 0) d += fmt::format(", crop {} ({}) stride {}", s.value("crop", 0), s.value("crop_policy", "?"), s.value("stride", 0));
-  else d += ", no crop";
+  if (s.value("crop", 0) > 0)
+    d += fmt::format(", crop {} ({}) stride {}", s.value("crop", 0), s.value("crop_policy", "?"), s.value("stride", 0));
+  else
+    d += ", no crop";
   return d;
 }
 
@@ -63,13 +68,15 @@ Status write_manifest(const fs::path& out, const nlohmann::json& manifest) {
   return {};
 }
 
-int remove_stale_files(const fs::path& out, const std::set<std::string>& previous, const std::set<std::string>& current) {
+int remove_stale_files(const fs::path& out, const std::set<std::string>& previous,
+                       const std::set<std::string>& current) {
   int removed = 0;
   std::error_code ec;
   const fs::path out_real = fs::weakly_canonical(fs::absolute(out, ec), ec);
   for (const auto& rel : previous) {
     const fs::path p(rel);
-    if (current.contains(rel) || p.is_absolute() || rel.find("..") != std::string::npos || rel == "manifest.json") continue;
+    if (current.contains(rel) || p.is_absolute() || rel.find("..") != std::string::npos || rel == "manifest.json")
+      continue;
     // Never through a symlink out of the folder (OUT/gt pointing into a dataset would delete its files).
     if (!path_within(fs::weakly_canonical(fs::absolute((out / p).parent_path(), ec), ec), out_real)) continue;
     if (fs::is_regular_file(fs::symlink_status(out / p, ec)) && fs::remove(out / p, ec)) ++removed;

@@ -13,6 +13,7 @@ bool path_within(const std::filesystem::path& p, const std::filesystem::path& di
 
 // BadInput naming the symlink's target when `dst`'s folder resolves outside `out` or inside `root`
 // (both canonical); `dst` itself is not followed (files are renamed over it, which replaces a link).
-Status check_export_target(const std::filesystem::path& dst, const std::filesystem::path& out, const std::filesystem::path& root);
+Status check_export_target(const std::filesystem::path& dst, const std::filesystem::path& out,
+                           const std::filesystem::path& root);
 
 }  // namespace flarerig

@@ -22,7 +22,8 @@ Result<ExportReport> export_shared_pairs(SharedCatalog& shared, const SharedExpo
   std::error_code ec;
   const fs::path files = o.files.empty() ? fs::path() : fs::weakly_canonical(fs::absolute(o.files, ec), ec);
   if (!files.empty() && !fs::is_directory(files))
-    return fail(ErrorCode::NotFound, "--files " + o.files.string() + " is not a directory (it is the DEST of `catalog sync --files DEST`)");
+    return fail(ErrorCode::NotFound,
+                "--files " + o.files.string() + " is not a directory (it is the DEST of `catalog sync --files DEST`)");
 
   PairFileSource source;
   std::set<fs::path> roots;
@@ -40,25 +41,31 @@ Result<ExportReport> export_shared_pairs(SharedCatalog& shared, const SharedExpo
     const std::string uid = row["rig_uid"].get<std::string>(), rel = row[path_key].get<std::string>();
     const fs::path file = (files.empty() ? fs::path(row["rig_root"].get<std::string>()) : files / uid) / rel;
     const std::string want = row[std::string(path_key) == "gt_path" ? "gt_sha256" : "flare_sha256"].get<std::string>();
-    const std::string where = "pair " + row["pair_id"].dump() + " of rig " + uid + " (" + row["rig_host"].get<std::string>() + "): " + file.string();
+    const std::string where = "pair " + row["pair_id"].dump() + " of rig " + uid + " (" +
+                              row["rig_host"].get<std::string>() + "): " + file.string();
     if (auto it = verified->find(file); it != verified->end()) {
       if (it->second == want) return file;
       return fail(ErrorCode::BadInput, where + " is catalogued with two hashes");
     }
     std::error_code e;
     if (!fs::is_regular_file(file, e))
-      return fail(ErrorCode::NotFound, where + " does not exist here: mount the rig's root at the path it synced from, or copy the files "
-                                               "with `catalog sync --files DEST` and export with --files DEST");
+      return fail(ErrorCode::NotFound,
+                  where +
+                      " does not exist here: mount the rig's root at the path it synced from, or copy the files "
+                      "with `catalog sync --files DEST` and export with --files DEST");
     auto got = sha256_file(file);
     if (!got) return std::unexpected(got.error());
     if (*got != want)
-      return fail(ErrorCode::BadInput, where + " has SHA-256 " + *got + ", the catalogue says " + want +
-                                           ": the file changed after its sync (run `catalog verify --root` on the rig)");
+      return fail(ErrorCode::BadInput,
+                  where + " has SHA-256 " + *got + ", the catalogue says " + want +
+                      ": the file changed after its sync (run `catalog verify --root` on the rig)");
     (*verified)[file] = want;
     return file;
   };
   source.name = [](const nlohmann::json& row) { return rig_prefix(row) + export_name(row); };
-  source.manifest = {{"source_catalog", "postgresql"}, {"source_rigs", rigs}, {"source_files", files.empty() ? "rig roots" : files.string()}};
+  source.manifest = {{"source_catalog", "postgresql"},
+                     {"source_rigs", rigs},
+                     {"source_files", files.empty() ? "rig roots" : files.string()}};
   return export_pair_rows(rows, source, o.export_options);
 }
 

@@ -15,8 +15,8 @@ namespace flarerig::shared {
 
 struct SharedExportOptions {
   ExportOptions export_options;
-  std::optional<std::string> rig;    // a rig uid, host or root; unset: every rig
-  std::filesystem::path files;       // the --files DEST of `catalog sync`; empty: each rig's recorded root
+  std::optional<std::string> rig;  // a rig uid, host or root; unset: every rig
+  std::filesystem::path files;     // the --files DEST of `catalog sync`; empty: each rig's recorded root
 };
 
 // Names are the single-root export's, prefixed by the rig (r<first 8 hex of its uid>_...), so two rigs'

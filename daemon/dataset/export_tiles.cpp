@@ -24,10 +24,11 @@ std::vector<int> starts(int size, int crop, int step, bool cover, int& remainder
 }  // namespace
 
 Result<TilePlan> plan_tiles(cv::Size frame, int crop, int stride, const std::string& policy) {
-  if (policy != "cover" && policy != "drop") return fail(ErrorCode::BadInput, "--crop-policy is " + std::string(kCropPolicies) + ", not '" + policy + "'");
+  if (policy != "cover" && policy != "drop")
+    return fail(ErrorCode::BadInput, "--crop-policy is " + std::string(kCropPolicies) + ", not '" + policy + "'");
   if (crop > frame.width || crop > frame.height)
-    return fail(ErrorCode::BadInput, fmt::format("--crop {} is larger than the {}x{} frames: give at most {}", crop, frame.width, frame.height,
-                                                 std::min(frame.width, frame.height)));
+    return fail(ErrorCode::BadInput, fmt::format("--crop {} is larger than the {}x{} frames: give at most {}", crop,
+                                                 frame.width, frame.height, std::min(frame.width, frame.height)));
   const int step = stride > 0 ? stride : crop;
   const bool cover = policy == "cover";
   TilePlan p;

@@ -13,8 +13,9 @@ namespace flarerig {
 // cover (default): tiles every `stride` px plus, where a remainder is left, one last column / row flush with
 //   the right / bottom edge (it overlaps the one before): every pixel is in at least one tile.
 // drop: tiles every `stride` px only; the remainder at the right and bottom is not exported (counted).
-inline constexpr const char* kCropPolicies = "cover (default: the last row/column of tiles overlaps so the whole frame is covered) "
-                                             "or drop (the right/bottom remainder is left out and counted in the manifest)";
+inline constexpr const char* kCropPolicies =
+    "cover (default: the last row/column of tiles overlaps so the whole frame is covered) "
+    "or drop (the right/bottom remainder is left out and counted in the manifest)";
 
 struct TilePlan {
   std::vector<cv::Rect> tiles;

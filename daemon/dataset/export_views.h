@@ -19,9 +19,9 @@ namespace flarerig {
 struct ViewExportOptions {
   std::string layout = "colmap";  // colmap | nerfstudio
   std::filesystem::path out;
-  RowId sequence_id = 0;          // 0: the newest sequence
-  double sensor_width_mm = 0;     // 0: known for the sim camera (36 mm), else no intrinsics are written
-  bool force = false;             // write into a non-empty folder
+  RowId sequence_id = 0;       // 0: the newest sequence
+  double sensor_width_mm = 0;  // 0: known for the sim camera (36 mm), else no intrinsics are written
+  bool force = false;          // write into a non-empty folder
 };
 
 struct ViewExportReport {

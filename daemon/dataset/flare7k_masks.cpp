@@ -11,8 +11,8 @@
 
 namespace flarerig::flare7k {
 
-cv::Mat streak_mask(const cv::Mat& gt, const cv::Mat& fl, const cv::Mat& sources_mask, const std::vector<LightSource>& sources,
-                    const StreakOptions& o) {
+cv::Mat streak_mask(const cv::Mat& gt, const cv::Mat& fl, const cv::Mat& sources_mask,
+                    const std::vector<LightSource>& sources, const StreakOptions& o) {
   cv::Mat out(gt.size(), CV_8U, cv::Scalar(0));
   if (sources.empty()) return out;
   cv::Mat g, f;
@@ -29,7 +29,10 @@ cv::Mat streak_mask(const cv::Mat& gt, const cv::Mat& fl, const cv::Mat& sources
       double best_d = 1e300;
       for (size_t i = 0; i < sources.size(); ++i) {
         const double d = std::hypot(x - sources[i].x_px, y - sources[i].y_px);
-        if (d < best_d) { best_d = d; best = static_cast<int>(i); }
+        if (d < best_d) {
+          best_d = d;
+          best = static_cast<int>(i);
+        }
       }
       const int r = static_cast<int>(std::lround(best_d));
       nearest.at<int>(y, x) = best;
@@ -57,17 +60,19 @@ cv::Mat streak_mask(const cv::Mat& gt, const cv::Mat& fl, const cv::Mat& sources
   const double cos_max = std::cos(o.max_angle_deg * CV_PI / 180.0);
   for (int c = 1; c < n; ++c) {
     if (stats.at<int>(c, cv::CC_STAT_AREA) < o.min_area_px) continue;
-    const cv::Rect box(stats.at<int>(c, cv::CC_STAT_LEFT), stats.at<int>(c, cv::CC_STAT_TOP), stats.at<int>(c, cv::CC_STAT_WIDTH),
-                       stats.at<int>(c, cv::CC_STAT_HEIGHT));
+    const cv::Rect box(stats.at<int>(c, cv::CC_STAT_LEFT), stats.at<int>(c, cv::CC_STAT_TOP),
+                       stats.at<int>(c, cv::CC_STAT_WIDTH), stats.at<int>(c, cv::CC_STAT_HEIGHT));
     const cv::Mat component = labels(box) == c;
     const cv::Moments m = cv::moments(component, true);
     const double mu20 = m.mu20 / m.m00, mu02 = m.mu02 / m.m00, mu11 = m.mu11 / m.m00;
     const double common = std::sqrt(std::max(0.0, (mu20 - mu02) * (mu20 - mu02) / 4 + mu11 * mu11));
-    const double major = (mu20 + mu02) / 2 + common, minor = std::max((mu20 + mu02) / 2 - common, 1.0 / 12);  // a 1 px wide line: 1/12
+    const double major = (mu20 + mu02) / 2 + common,
+                 minor = std::max((mu20 + mu02) / 2 - common, 1.0 / 12);  // a 1 px wide line: 1/12
     if (std::sqrt(major / minor) < o.min_elongation) continue;
     const double theta = 0.5 * std::atan2(2 * mu11, mu20 - mu02);
     const cv::Point2d centre(centroids.at<double>(c, 0), centroids.at<double>(c, 1));
-    const LightSource& s = sources[static_cast<size_t>(nearest.at<int>(static_cast<int>(centre.y), static_cast<int>(centre.x)))];
+    const LightSource& s =
+        sources[static_cast<size_t>(nearest.at<int>(static_cast<int>(centre.y), static_cast<int>(centre.x)))];
     const cv::Point2d radial = centre - cv::Point2d(s.x_px, s.y_px);
     const double len = std::hypot(radial.x, radial.y);
     if (len < 1e-9) continue;

@@ -57,7 +57,8 @@ double ssim_channel(const cv::Mat& x, const cv::Mat& y) {
     return out;
   };
   const cv::Mat ux = box(x), uy = box(y), uxx = box(x.mul(x)), uyy = box(y.mul(y)), uxy = box(x.mul(y));
-  const cv::Mat vx = cov_norm * (uxx - ux.mul(ux)), vy = cov_norm * (uyy - uy.mul(uy)), vxy = cov_norm * (uxy - ux.mul(uy));
+  const cv::Mat vx = cov_norm * (uxx - ux.mul(ux)), vy = cov_norm * (uyy - uy.mul(uy)),
+                vxy = cov_norm * (uxy - ux.mul(uy));
   const cv::Mat a1 = 2 * ux.mul(uy) + C1, a2 = 2 * vxy + C2, b1 = ux.mul(ux) + uy.mul(uy) + C1, b2 = vx + vy + C2;
   cv::Mat s;
   cv::divide(a1.mul(a2), b1.mul(b2), s);

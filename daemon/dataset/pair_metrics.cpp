@@ -40,7 +40,8 @@ double ssim(const cv::Mat& x, const cv::Mat& y, const cv::Mat& mask) {
     return out;
   };
   const cv::Mat mu_a = blur(a), mu_b = blur(b);
-  const cv::Mat s_aa = blur(a.mul(a)) - mu_a.mul(mu_a), s_bb = blur(b.mul(b)) - mu_b.mul(mu_b), s_ab = blur(a.mul(b)) - mu_a.mul(mu_b);
+  const cv::Mat s_aa = blur(a.mul(a)) - mu_a.mul(mu_a), s_bb = blur(b.mul(b)) - mu_b.mul(mu_b),
+                s_ab = blur(a.mul(b)) - mu_a.mul(mu_b);
   cv::Mat num = (2 * mu_a.mul(mu_b) + C1).mul(2 * s_ab + C2);
   cv::Mat den = (mu_a.mul(mu_a) + mu_b.mul(mu_b) + C1).mul(s_aa + s_bb + C2);
   cv::Mat map;
@@ -78,7 +79,10 @@ Result<EvalReport> evaluate_pairs(Catalog& catalog, const EvalOptions& o) {
     std::vector<PredictionFile> files{{{}, name, false, {0, 0}}};  // --baseline: the flare input, whole
     if (!o.baseline) {
       files = predictions.find(name);  // the whole frame, or the tiles of `export --crop`
-      if (files.empty()) { r.missing.push_back(name); continue; }
+      if (files.empty()) {
+        r.missing.push_back(name);
+        continue;
+      }
     }
     const cv::Mat gt = to_luminance(gt_img->linear), fl = to_luminance(fl_img->linear);
     const PairMasks masks = pair_masks(gt, fl);
@@ -91,23 +95,29 @@ Result<EvalReport> evaluate_pairs(Catalog& catalog, const EvalOptions& o) {
       }
       const cv::Rect frame(0, 0, gt.cols, gt.rows), at(file.at, pred.size());
       if ((!file.tile && pred.size() != gt.size()) || (at & frame) != at)
-        return fail(ErrorCode::BadInput, file.label + ": prediction is " + std::to_string(pred.cols) + "x" + std::to_string(pred.rows) +
-                                             (file.tile ? " at x " + std::to_string(at.x) + " y " + std::to_string(at.y) : "") + ", GT is " +
-                                             std::to_string(gt.cols) + "x" + std::to_string(gt.rows));
+        return fail(ErrorCode::BadInput,
+                    file.label + ": prediction is " + std::to_string(pred.cols) + "x" + std::to_string(pred.rows) +
+                        (file.tile ? " at x " + std::to_string(at.x) + " y " + std::to_string(at.y) : "") + ", GT is " +
+                        std::to_string(gt.cols) + "x" + std::to_string(gt.rows));
       const cv::Mat g = gt(at), s = masks.sources(at), gl = masks.glare(at);
-      const double v[6] = {psnr(pred, g), ssim(pred, g), psnr(pred, g, s), ssim(pred, g, s), psnr(pred, g, gl), ssim(pred, g, gl)};
+      const double v[6] = {psnr(pred, g),    ssim(pred, g),     psnr(pred, g, s),
+                           ssim(pred, g, s), psnr(pred, g, gl), ssim(pred, g, gl)};
       static const char* keys[6] = {"psnr", "ssim", "psnr_sources", "ssim_sources", "psnr_glare", "ssim_glare"};
       nlohmann::json row = {{"name", file.label}, {"pair_id", p["pair_id"]}, {"degradation", p["degradation"]}};
       for (int k = 0; k < 6; ++k) {
         row[keys[k]] = std::isfinite(v[k]) ? nlohmann::json(v[k]) : nlohmann::json(nullptr);
-        if (std::isfinite(v[k])) { sums[k] += v[k]; ++counts[k]; }
+        if (std::isfinite(v[k])) {
+          sums[k] += v[k];
+          ++counts[k];
+        }
       }
       r.per_pair.push_back(row);
     }
   }
   static const char* keys[6] = {"psnr", "ssim", "psnr_sources", "ssim_sources", "psnr_glare", "ssim_glare"};
   r.mean = nlohmann::json::object();
-  for (int k = 0; k < 6; ++k) r.mean[keys[k]] = counts[k] ? nlohmann::json(sums[k] / counts[k]) : nlohmann::json(nullptr);
+  for (int k = 0; k < 6; ++k)
+    r.mean[keys[k]] = counts[k] ? nlohmann::json(sums[k] / counts[k]) : nlohmann::json(nullptr);
   r.mean["pairs"] = r.per_pair.size();
   return r;
 }

@@ -27,15 +27,15 @@ PairMasks pair_masks(const cv::Mat& gt_luminance, const cv::Mat& flare_luminance
 
 struct EvalOptions {
   std::filesystem::path pred;  // predictions named like the export: <name>.png (.tif .tiff .jpg .jpeg .bmp), or its
-                               // tiles <name>_y<Y>_x<X>.png (predictions.h): each tile scored against its crop of the pair
+      // tiles <name>_y<Y>_x<X>.png (predictions.h): each tile scored against its crop of the pair
   PairFilter filter;
-  bool baseline = false;       // score the flare inputs themselves
+  bool baseline = false;  // score the flare inputs themselves
 };
 
 struct EvalReport {
   nlohmann::json per_pair = nlohmann::json::array();
-  nlohmann::json mean;                 // psnr, ssim, psnr_sources, ssim_sources, psnr_glare, ssim_glare
-  std::vector<std::string> missing;    // pairs without a prediction
+  nlohmann::json mean;               // psnr, ssim, psnr_sources, ssim_sources, psnr_glare, ssim_glare
+  std::vector<std::string> missing;  // pairs without a prediction
 };
 
 Result<EvalReport> evaluate_pairs(Catalog& catalog, const EvalOptions& options);

@@ -39,7 +39,9 @@ PredictionIndex::PredictionIndex(const fs::path& dir) {
       return std::tie(a.at.y, a.at.x, a.path) < std::tie(b.at.y, b.at.x, b.path);
     });
     // One file per tile: the best extension, as for whole frames.
-    v.erase(std::unique(v.begin(), v.end(), [](const PredictionFile& a, const PredictionFile& b) { return a.at == b.at; }), v.end());
+    v.erase(
+        std::unique(v.begin(), v.end(), [](const PredictionFile& a, const PredictionFile& b) { return a.at == b.at; }),
+        v.end());
   }
 }
 

@@ -13,9 +13,9 @@ namespace flarerig {
 
 struct PredictionFile {
   std::filesystem::path path;
-  std::string label;        // the file's stem: <name> or <name>_y00000_x00512
+  std::string label;  // the file's stem: <name> or <name>_y00000_x00512
   bool tile = false;
-  cv::Point at{0, 0};       // the tile's top-left corner in the frame (0,0 for a whole frame)
+  cv::Point at{0, 0};  // the tile's top-left corner in the frame (0,0 for a whole frame)
 };
 
 // Extensions read (lower or upper case): png, tif, tiff, jpg, jpeg, bmp.
@@ -28,7 +28,7 @@ class PredictionIndex {
 
  private:
   std::map<std::string, std::vector<std::pair<int, std::filesystem::path>>> whole_;  // by stem: (extension rank, path)
-  std::map<std::string, std::vector<PredictionFile>> tiles_;                        // by pair name
+  std::map<std::string, std::vector<PredictionFile>> tiles_;                         // by pair name
 };
 
 }  // namespace flarerig

@@ -16,7 +16,8 @@
 
 namespace flarerig {
 
-Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_id, const CalibrationPlan& plan, const std::string& report_dir) {
+Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_id, const CalibrationPlan& plan,
+                                                   const std::string& report_dir) {
   auto frames = calibration_frames(catalog, run_id);
   if (!frames) return std::unexpected(frames.error());
   const auto positions = plan_positions(plan);
@@ -40,9 +41,12 @@ Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_i
       if (!img) return fail(img.error().code, "calibration frame " + f->path + ": " + img.error().message);
       cv::Mat lum = to_luminance(img->linear);
       if (frame_size.empty()) frame_size = lum.size();
-      if (lum.size() != frame_size) return fail(ErrorCode::BadInput, "calibration frame " + f->path + " has a different size from the others");
-      if (f->exposure_idx < 0) dark = dark_rate(lum, f->shutter_s);
-      else bracket.push_back({lum, f->shutter_s});
+      if (lum.size() != frame_size)
+        return fail(ErrorCode::BadInput, "calibration frame " + f->path + " has a different size from the others");
+      if (f->exposure_idx < 0)
+        dark = dark_rate(lum, f->shutter_s);
+      else
+        bracket.push_back({lum, f->shutter_s});
     }
     if (bracket.empty()) continue;
     const auto& where = positions[static_cast<size_t>(idx)];
@@ -57,7 +61,10 @@ Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_i
     field.push_back(std::move(**pt));
     field_idx.push_back(idx);
   }
-  if (field.empty()) return fail(ErrorCode::BadInput, "no point source was seen in any calibration frame: is the LED in the field of view, is the bracket long enough?");
+  if (field.empty())
+    return fail(ErrorCode::BadInput,
+                "no point source was seen in any calibration frame: is the LED in the field of view, is the bracket "
+                "long enough?");
 
   CalibrationOutcome out;
   const PlateHomography fit = fit_plate_homography(plate_pts, px_pts);
@@ -76,8 +83,9 @@ Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_i
   nlohmann::json points = nlohmann::json::array();
   for (int idx = 0; idx < static_cast<int>(positions.size()); ++idx) {
     const auto at = std::find(field_idx.begin(), field_idx.end(), idx);
-    nlohmann::json p = at == field_idx.end() ? nlohmann::json{{"ok", false}, {"reason", "no point source seen in the shortest exposure"}}
-                                             : r->report["points"][static_cast<size_t>(at - field_idx.begin())];
+    nlohmann::json p = at == field_idx.end()
+                           ? nlohmann::json{{"ok", false}, {"reason", "no point source seen in the shortest exposure"}}
+                           : r->report["points"][static_cast<size_t>(at - field_idx.begin())];
     p["idx"] = idx;
     p["plate_x_mm"] = positions[static_cast<size_t>(idx)].x_mm;
     p["plate_y_mm"] = positions[static_cast<size_t>(idx)].y_mm;
@@ -85,8 +93,10 @@ Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_i
   }
   r->report["points"] = points;
   r->report["summary"]["unseen"] = unseen.size();
-  r->report["homography_plate_mm_to_px"] = {{"matrix", homography}, {"rms_px", out.homography_rms_px}, {"points", plate_pts.size()}};
-  r->report["run"] = {{"calibration_run_id", run_id}, {"plan", calibration_plan_to_json(plan)}, {"frames", frames->size()}};
+  r->report["homography_plate_mm_to_px"] = {
+      {"matrix", homography}, {"rms_px", out.homography_rms_px}, {"points", plate_pts.size()}};
+  r->report["run"] = {
+      {"calibration_run_id", run_id}, {"plan", calibration_plan_to_json(plan)}, {"frames", frames->size()}};
 
   const auto dir = catalog.root() / report_dir;
   std::filesystem::create_directories(dir);
@@ -96,7 +106,8 @@ Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_i
     if (!f) return fail(ErrorCode::Io, "cannot write " + (dir / "similarity.json").string());
   }
   std::filesystem::rename(dir / "similarity.json.tmp", dir / "similarity.json");
-  if (!cv::imwrite((dir / "heatmap.png").string(), r->heatmap) || !cv::imwrite((dir / "contact_sheet.png").string(), r->contact_sheet) ||
+  if (!cv::imwrite((dir / "heatmap.png").string(), r->heatmap) ||
+      !cv::imwrite((dir / "contact_sheet.png").string(), r->contact_sheet) ||
       !cv::imwrite((dir / "field_curve.png").string(), r->field_curve))
     return fail(ErrorCode::Io, "cannot write the heatmap / contact sheet / field curve into " + dir.string());
   out.points = points;
@@ -108,7 +119,8 @@ Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_i
 }
 
 Status store_calibration_outcome(Catalog& catalog, RowId run_id, const CalibrationOutcome& o) {
-  return store_calibration_results(catalog, run_id, o.points, o.homography, o.homography_rms_px, o.summary, o.report_dir);
+  return store_calibration_results(catalog, run_id, o.points, o.homography, o.homography_rms_px, o.summary,
+                                   o.report_dir);
 }
 
 }  // namespace flarerig

@@ -14,15 +14,16 @@
 namespace flarerig {
 
 struct CalibrationOutcome {
-  nlohmann::json summary;       // similarity.json "summary"
+  nlohmann::json summary;  // similarity.json "summary"
   double homography_rms_px = 0;
-  std::string report_dir;       // relative to the dataset root
+  std::string report_dir;  // relative to the dataset root
   int frames = 0;
   nlohmann::json points, homography;  // per-point rows (plan order) and the plate-mm -> px matrix (or null)
 };
 
 // Reads the frames and writes the report files; the catalogue is not changed (see below).
-Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_id, const CalibrationPlan& plan, const std::string& report_dir);
+Result<CalibrationOutcome> analyse_calibration_run(Catalog& catalog, RowId run_id, const CalibrationPlan& plan,
+                                                   const std::string& report_dir);
 // Stores points, metrics and summary (inside the caller's transaction: the run's last step).
 Status store_calibration_outcome(Catalog& catalog, RowId run_id, const CalibrationOutcome& outcome);
 

@@ -23,10 +23,11 @@ namespace flarerig {
 class CalibrationKind final : public SessionKind {
  public:
   // `plate` may be null: the rig has no plate, and begin() says so.
-  static Result<std::pair<std::unique_ptr<CalibrationKind>, Step>> begin(Catalog& catalog, Camera& camera, Plate* plate, LensOperator& lens,
+  static Result<std::pair<std::unique_ptr<CalibrationKind>, Step>> begin(Catalog& catalog, Camera& camera, Plate* plate,
+                                                                         LensOperator& lens,
                                                                          const CalibrationPlan& plan);
-  static Result<std::unique_ptr<CalibrationKind>> restore(Catalog& catalog, Camera& camera, Plate* plate, LensOperator& lens,
-                                                          const CalibrationRunRow& open);
+  static Result<std::unique_ptr<CalibrationKind>> restore(Catalog& catalog, Camera& camera, Plate* plate,
+                                                          LensOperator& lens, const CalibrationRunRow& open);
 
   ~CalibrationKind() override;
   std::string name() const override { return "calibration"; }

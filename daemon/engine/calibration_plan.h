@@ -20,21 +20,21 @@ struct PlatePoint {
 };
 
 struct CalibrationPlan {
-  std::string lens_state;          // label stored with the run: clean, oil, dust, ... or a degradation id
+  std::string lens_state;  // label stored with the run: clean, oil, dust, ... or a degradation id
   std::string notes;
-  int grid_x = 5, grid_y = 3;      // N x M grid over [origin, origin + span]
+  int grid_x = 5, grid_y = 3;  // N x M grid over [origin, origin + span]
   double origin_x_mm = 0, origin_y_mm = 0, span_x_mm = 140, span_y_mm = 90;
-  std::vector<PlatePoint> points;  // an explicit list instead of the grid (when not empty)
-  std::vector<double> brackets_s;  // shutter times, ascending
-  bool dark = true;                // a dark frame (source off) per point, at the longest exposure
-  int settle_ms = 100;             // wait after each move before the first frame
-  int source = 0;                  // which LED of the plate is the point source
-  double level = 1.0;              // its level, 0..1
-  int max_radius = 60;             // largest PSF crop half-size, px (analysis)
+  std::vector<PlatePoint> points;      // an explicit list instead of the grid (when not empty)
+  std::vector<double> brackets_s;      // shutter times, ascending
+  bool dark = true;                    // a dark frame (source off) per point, at the longest exposure
+  int settle_ms = 100;                 // wait after each move before the first frame
+  int source = 0;                      // which LED of the plate is the point source
+  double level = 1.0;                  // its level, 0..1
+  int max_radius = 60;                 // largest PSF crop half-size, px (analysis)
   double similarity_threshold = 0.95;  // the field radius is where the similarity first falls below this
-  double pixel_pitch_um = 0;       // sensor pixel pitch for field angles and d; 0: a 36 mm wide sensor is assumed
-  SettingsRequest requested;                // ISO / aperture / WB asked for (the rest: as the camera is)
-  std::optional<ExposureSettings> locked;   // what the run locked (the shutter follows the bracket)
+  double pixel_pitch_um = 0;           // sensor pixel pitch for field angles and d; 0: a 36 mm wide sensor is assumed
+  SettingsRequest requested;           // ISO / aperture / WB asked for (the rest: as the camera is)
+  std::optional<ExposureSettings> locked;  // what the run locked (the shutter follows the bracket)
 };
 
 Result<CalibrationPlan> calibration_plan_from_json(const nlohmann::json& j);

@@ -23,7 +23,8 @@ Status open_and_lock(Camera& camera, const ExposureSettings& settings) {
   auto back = camera.settings();
   if (!back) return std::unexpected(back.error());
   if (auto diff = lock_mismatch(settings, *back); !diff.empty())
-    return fail(ErrorCode::Protocol, "the camera did not keep the locked settings: " + diff + " (is the mode dial on M?)");
+    return fail(ErrorCode::Protocol,
+                "the camera did not keep the locked settings: " + diff + " (is the mode dial on M?)");
   return {};
 }
 

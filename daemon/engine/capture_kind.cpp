@@ -9,7 +9,9 @@
 namespace flarerig {
 namespace {
 
-bool valid_kind(const std::string& k) { return k == "oil" || k == "dust" || k == "fingerprint" || k == "scratch" || k == "other"; }
+bool valid_kind(const std::string& k) {
+  return k == "oil" || k == "dust" || k == "fingerprint" || k == "scratch" || k == "other";
+}
 
 Result<std::string> string_param(const nlohmann::json& p, const char* key) {
   if (!p.contains(key)) return std::string();
@@ -25,10 +27,13 @@ Activity CaptureKind::activity_of(const Cursor& c) {
   return Activity::Work;
 }
 
-Result<std::pair<std::unique_ptr<CaptureKind>, Step>> CaptureKind::begin(Catalog& catalog, Camera& camera, LensOperator& lens, const SessionPlan& plan) {
+Result<std::pair<std::unique_ptr<CaptureKind>, Step>> CaptureKind::begin(Catalog& catalog, Camera& camera,
+                                                                         LensOperator& lens, const SessionPlan& plan) {
   auto open = load_open_session(catalog);
   if (!open) return std::unexpected(open.error());
-  if (*open) return fail(ErrorCode::BadInput, fmt::format("session {} of this dataset is still open: resume or abort it first", (*open)->session_id));
+  if (*open)
+    return fail(ErrorCode::BadInput,
+                fmt::format("session {} of this dataset is still open: resume or abort it first", (*open)->session_id));
   if (auto s = camera.open(); !s) return std::unexpected(s.error());
   auto info = camera.info();
   if (!info) return std::unexpected(info.error());
@@ -59,7 +64,8 @@ Result<std::pair<std::unique_ptr<CaptureKind>, Step>> CaptureKind::begin(Catalog
   return std::pair{std::move(kind), std::move(first)};
 }
 
-Result<std::unique_ptr<CaptureKind>> CaptureKind::restore(Catalog& catalog, Camera& camera, LensOperator& lens, const SessionProgress& open) {
+Result<std::unique_ptr<CaptureKind>> CaptureKind::restore(Catalog& catalog, Camera& camera, LensOperator& lens,
+                                                          const SessionProgress& open) {
   auto plan = plan_from_json(nlohmann::json::parse(open.plan_json, nullptr, false));
   if (!plan) return fail(plan.error().code, fmt::format("session {}: {}", open.session_id, plan.error().message));
   auto cursor = cursor_from_json(nlohmann::json::parse(open.cursor_json, nullptr, false));
@@ -72,7 +78,8 @@ Result<std::unique_ptr<CaptureKind>> CaptureKind::restore(Catalog& catalog, Came
   // Sim lens: what the operator had done in this scene (a real rig: nothing to replay).
   lens.start_scene(cursor->scene);
   lens.clean_lens();
-  if (cursor->phase == Phase::Shoot && !cursor->degradation_kind.empty()) lens.apply_degradation(cursor->degradation_kind, cursor->degradation);
+  if (cursor->phase == Phase::Shoot && !cursor->degradation_kind.empty())
+    lens.apply_degradation(cursor->degradation_kind, cursor->degradation);
   return kind;
 }
 
@@ -111,14 +118,17 @@ std::function<Status(Catalog&, Step&)> CaptureKind::abort_write() {
   return [pending](Catalog& c, Step& st) -> Status {
     // Shot, committed, never checked against its GT: it must not look like a good frame.
     if (auto s = set_capture_status(c, pending, "rejected"); !s) return s;
-    st.log.emplace_back("shot_unchecked", nlohmann::json{{"capture_id", pending}, {"reason", "the session was aborted before its static check"}});
+    st.log.emplace_back(
+        "shot_unchecked",
+        nlohmann::json{{"capture_id", pending}, {"reason", "the session was aborted before its static check"}});
     return {};
   };
 }
 
 Result<Step> CaptureKind::answer(const std::string& method, const nlohmann::json& params) {
   if (method == "confirm") return confirm(params);
-  if (!cursor_.awaiting_decision) return fail(ErrorCode::BadInput, "nothing to " + method + ": no shot is waiting for a decision");
+  if (!cursor_.awaiting_decision)
+    return fail(ErrorCode::BadInput, "nothing to " + method + ": no shot is waiting for a decision");
   Cursor next = cursor_;
   if (method == "retake") {
     next.awaiting_decision = false;
@@ -136,12 +146,14 @@ Result<Step> CaptureKind::answer(const std::string& method, const nlohmann::json
     return fail(ErrorCode::BadInput, "unknown answer '" + method + "' (confirm, retake, skip, regt)");
   }
   Step s = advance_to(next);
-  s.log.emplace_back(method, nlohmann::json{{"shot", cursor_.shot + 1}, {"take", cursor_.take}, {"reason", cursor_.rejected_reason}});
+  s.log.emplace_back(
+      method, nlohmann::json{{"shot", cursor_.shot + 1}, {"take", cursor_.take}, {"reason", cursor_.rejected_reason}});
   return s;
 }
 
 Result<Step> CaptureKind::confirm(const nlohmann::json& params) {
-  if (cursor_.awaiting_decision) return fail(ErrorCode::BadInput, "the last shot was rejected: answer with retake, skip or regt, not confirm");
+  if (cursor_.awaiting_decision)
+    return fail(ErrorCode::BadInput, "the last shot was rejected: answer with retake, skip or regt, not confirm");
   auto kind_param = string_param(params, "degradation");
   if (!kind_param) return std::unexpected(kind_param.error());
   auto note = string_param(params, "note");
@@ -176,15 +188,23 @@ Result<Step> CaptureKind::confirm(const nlohmann::json& params) {
     case Phase::Degrade: {
       const bool again = next.degradation_id != 0;
       const std::string kind = again && kind_param->empty() ? next.degradation_kind : *kind_param;
-      if (again && kind != next.degradation_kind)  // the pairs shot so far are of this kind: it is the same degradation, applied again
-        return fail(ErrorCode::BadInput, fmt::format("degradation {} is {}: apply the {} again and confirm (or confirm --degradation {})",
-                                                     next.degradation + 1, next.degradation_kind, next.degradation_kind, next.degradation_kind));
+      if (again &&
+          kind !=
+              next.degradation_kind)  // the pairs shot so far are of this kind: it is the same degradation, applied again
+        return fail(
+            ErrorCode::BadInput,
+            fmt::format("degradation {} is {}: apply the {} again and confirm (or confirm --degradation {})",
+                        next.degradation + 1, next.degradation_kind, next.degradation_kind, next.degradation_kind));
       if (!valid_kind(kind))
-        return fail(ErrorCode::BadInput, kind.empty() ? "say what you applied: confirm with a degradation kind (oil, dust, fingerprint, scratch, other)"
-                                                      : "unknown degradation kind '" + kind + "' (oil, dust, fingerprint, scratch, other)");
+        return fail(
+            ErrorCode::BadInput,
+            kind.empty()
+                ? "say what you applied: confirm with a degradation kind (oil, dust, fingerprint, scratch, other)"
+                : "unknown degradation kind '" + kind + "' (oil, dust, fingerprint, scratch, other)");
       if (!again) {
         next.degradation_kind = kind;
-        write = [this, scene_id = next.scene_id, idx = next.degradation, kind, n = *note](Catalog& c, Step& st) -> Status {
+        write = [this, scene_id = next.scene_id, idx = next.degradation, kind, n = *note](Catalog& c,
+                                                                                          Step& st) -> Status {
           auto id = c.add_degradation(scene_id, idx, kind, n);
           if (!id) return std::unexpected(id.error());
           st.cursor["degradation_id"] = *id;

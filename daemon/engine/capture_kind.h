@@ -25,9 +25,11 @@ namespace flarerig {
 class CaptureKind final : public SessionKind {
  public:
   // Opens and locks the camera and returns the kind with its opening step (session row + first cursor).
-  static Result<std::pair<std::unique_ptr<CaptureKind>, Step>> begin(Catalog& catalog, Camera& camera, LensOperator& lens, const SessionPlan& plan);
+  static Result<std::pair<std::unique_ptr<CaptureKind>, Step>> begin(Catalog& catalog, Camera& camera,
+                                                                     LensOperator& lens, const SessionPlan& plan);
   // The open session of the catalogue, as it was committed (the sim lens replays the scene).
-  static Result<std::unique_ptr<CaptureKind>> restore(Catalog& catalog, Camera& camera, LensOperator& lens, const SessionProgress& open);
+  static Result<std::unique_ptr<CaptureKind>> restore(Catalog& catalog, Camera& camera, LensOperator& lens,
+                                                      const SessionProgress& open);
 
   std::string name() const override { return "capture"; }
   RowId session_id() const override { return session_id_; }
@@ -58,7 +60,8 @@ class CaptureKind final : public SessionKind {
   };
   // The pending frame (decoded from `file` when `frame` is empty) against the GT, and its light sources.
   // Runs on the check's thread: reads only the GT and its arguments.
-  Result<PendingCheck> check_pending(const std::filesystem::path& file, cv::Mat frame, const ExposureSettings& exposure) const;
+  Result<PendingCheck> check_pending(const std::filesystem::path& file, cv::Mat frame,
+                                     const ExposureSettings& exposure) const;
   Result<Step> shoot_closing_gt();
   static Result<cv::Mat> check_input(const std::filesystem::path& file, const cv::Mat& in_memory);
   Step advance_to(const Cursor& next);  // a step with the cursor, its activity and the announcements

@@ -23,9 +23,12 @@ Cursor end_of_degradation(const SessionPlan& plan, Cursor c) {
   c.same_motion_rejects = 0;
   c.pending_capture_id = 0;
   c.next_shot_take = 0;
-  if (c.degradation < plan.degradations) c.phase = Phase::Degrade;
-  else if (plan.closing_gt) c.phase = Phase::ClosingClean;
-  else return next_scene_or_done(plan, c);
+  if (c.degradation < plan.degradations)
+    c.phase = Phase::Degrade;
+  else if (plan.closing_gt)
+    c.phase = Phase::ClosingClean;
+  else
+    return next_scene_or_done(plan, c);
   return c;
 }
 
@@ -38,12 +41,14 @@ Cursor after_gt_shot(const SessionPlan& plan, Cursor c, std::int64_t capture_id)
   return c;
 }
 
-Cursor after_flare_step(const SessionPlan& plan, Cursor c, const std::optional<ShotVerdict>& checked, std::int64_t captured) {
+Cursor after_flare_step(const SessionPlan& plan, Cursor c, const std::optional<ShotVerdict>& checked,
+                        std::int64_t captured) {
   const bool rejected = checked && !checked->accepted;
   if (checked) {
     if (rejected) {
       // The same motion again (within 0.1 px) on a re-shot frame: the camera really moved.
-      const bool same = c.same_motion_rejects > 0 && std::hypot(checked->dx - c.last_reject_dx, checked->dy - c.last_reject_dy) < 0.1 &&
+      const bool same = c.same_motion_rejects > 0 &&
+                        std::hypot(checked->dx - c.last_reject_dx, checked->dy - c.last_reject_dy) < 0.1 &&
                         std::hypot(checked->dx, checked->dy) > 0;
       c.same_motion_rejects = same ? c.same_motion_rejects + 1 : 1;
       c.last_reject_dx = checked->dx;

@@ -35,14 +35,20 @@ Result<cv::Mat> CaptureKind::check_input(const std::filesystem::path& file, cons
   return img->linear;
 }
 
-std::string CaptureKind::scene_dir(const Cursor& c) const { return fmt::format("sessions/s{:04d}/scene-{:02d}", session_id_, c.scene + 1); }
+std::string CaptureKind::scene_dir(const Cursor& c) const {
+  return fmt::format("sessions/s{:04d}/scene-{:02d}", session_id_, c.scene + 1);
+}
 
 Result<Step> CaptureKind::work() {
   switch (cursor_.phase) {
-    case Phase::Gt: return shoot_gt();
-    case Phase::Shoot: return shoot_flare();
-    case Phase::ClosingGt: return shoot_closing_gt();
-    default: return fail(ErrorCode::Internal, "the capture session has nothing to shoot in phase " + to_string(cursor_.phase));
+    case Phase::Gt:
+      return shoot_gt();
+    case Phase::Shoot:
+      return shoot_flare();
+    case Phase::ClosingGt:
+      return shoot_closing_gt();
+    default:
+      return fail(ErrorCode::Internal, "the capture session has nothing to shoot in phase " + to_string(cursor_.phase));
   }
 }
 
@@ -50,7 +56,8 @@ Result<Step> CaptureKind::shoot_gt() {
   if (!settings_checked_)
     if (auto s = prepare_devices(); !s) return std::unexpected(s.error());  // lock + read back before every GT series
   const Cursor c = cursor_;
-  const std::string stem = fmt::format("{}/gt-{:02d}{}", scene_dir(c), c.gt_shot + 1, c.gt_take > 1 ? fmt::format("-v{}", c.gt_take) : "");
+  const std::string stem =
+      fmt::format("{}/gt-{:02d}{}", scene_dir(c), c.gt_shot + 1, c.gt_take > 1 ? fmt::format("-v{}", c.gt_take) : "");
   auto taken = take_durable_shot(camera_, catalog_.root(), stem);
   if (!taken) return std::unexpected(taken.error());
   auto shot = std::make_shared<DurableShot>(std::move(*taken));
@@ -111,13 +118,15 @@ Result<Step> CaptureKind::shoot_flare() {
     // (also after a restart). The task reads only the GT and its arguments, which nothing changes until
     // this step has committed.
     cv::Mat in_memory = pending_cached_id_ == c.pending_capture_id ? pending_linear_ : cv::Mat();
-    check = std::async(std::launch::async, [this, file = catalog_.root() / stored->path, in_memory, exposure = stored->exposure] {
-      return check_pending(file, in_memory, exposure);
-    });
+    check = std::async(std::launch::async,
+                       [this, file = catalog_.root() / stored->path, in_memory, exposure = stored->exposure] {
+                         return check_pending(file, in_memory, exposure);
+                       });
   }
   std::shared_ptr<DurableShot> shot;
   if (capturing) {
-    const std::string stem = fmt::format("{}/flare-d{:02d}-{}-{:02d}{}", scene_dir(c), c.degradation + 1, c.degradation_kind, c.shot + 1, take_suffix(c.take));
+    const std::string stem = fmt::format("{}/flare-d{:02d}-{}-{:02d}{}", scene_dir(c), c.degradation + 1,
+                                         c.degradation_kind, c.shot + 1, take_suffix(c.take));
     camera_.set_decode(false);
     auto taken = take_durable_shot(camera_, catalog_.root(), stem);
     camera_.set_decode(true);
@@ -133,8 +142,9 @@ Result<Step> CaptureKind::shoot_flare() {
     checked = std::move(done->result);
     pending_sources = std::move(done->sources);
     const bool undetermined = checked.verdict == StaticVerdict::Undetermined;
-    verdict = ShotVerdict{checked.is_static, undetermined, undetermined ? "undetermined: " + checked.reason : checked.reason, checked.advice, checked.dx,
-                          checked.dy};
+    verdict =
+        ShotVerdict{checked.is_static, undetermined, undetermined ? "undetermined: " + checked.reason : checked.reason,
+                    checked.advice,    checked.dx,   checked.dy};
   }
   auto shown = std::make_shared<std::vector<nlohmann::json>>();
   Step s;
@@ -156,27 +166,57 @@ Result<Step> CaptureKind::shoot_flare() {
     if (verdict) {
       const auto& r = checked;
       if (auto ls = cat.insert_light_sources(c.pending_capture_id, to_rows(pending_sources)); !ls) return ls;
-      PairRow pair{c.gt_capture_id, c.pending_capture_id, r.dx, r.dy, r.rotation_deg, std::clamp(r.confidence, 0.0, 1.0), r.scene_change,
-                   r.settings_match, verdict->accepted ? "accepted" : "rejected", verdict->reason, ""};
+      PairRow pair{c.gt_capture_id,
+                   c.pending_capture_id,
+                   r.dx,
+                   r.dy,
+                   r.rotation_deg,
+                   std::clamp(r.confidence, 0.0, 1.0),
+                   r.scene_change,
+                   r.settings_match,
+                   verdict->accepted ? "accepted" : "rejected",
+                   verdict->reason,
+                   ""};
       auto p = cat.insert_pair(pair);
       if (!p) return std::unexpected(p.error());
       if (!verdict->accepted)
         if (auto u = set_capture_status(cat, c.pending_capture_id, "rejected"); !u) return u;
       const Cursor next_for_count = after_flare_step(plan_, c, verdict, captured);
-      shown->push_back({{"kind", "flare"}, {"path", pending_path}, {"capture_id", c.pending_capture_id}, {"pair_id", *p},
-                        {"degradation", c.degradation_kind}, {"accepted", verdict->accepted}, {"dx", r.dx}, {"dy", r.dy},
-                        {"rotation_deg", r.rotation_deg}, {"confidence", r.confidence}, {"scene_change", r.scene_change},
-                        {"reason", verdict->reason}, {"same_motion_again", next_for_count.same_motion_rejects > 1},
-                        {"verdict", to_string(r.verdict)}, {"sigma_px", r.sigma_px}, {"advice", r.advice},
+      shown->push_back({{"kind", "flare"},
+                        {"path", pending_path},
+                        {"capture_id", c.pending_capture_id},
+                        {"pair_id", *p},
+                        {"degradation", c.degradation_kind},
+                        {"accepted", verdict->accepted},
+                        {"dx", r.dx},
+                        {"dy", r.dy},
+                        {"rotation_deg", r.rotation_deg},
+                        {"confidence", r.confidence},
+                        {"scene_change", r.scene_change},
+                        {"reason", verdict->reason},
+                        {"same_motion_again", next_for_count.same_motion_rejects > 1},
+                        {"verdict", to_string(r.verdict)},
+                        {"sigma_px", r.sigma_px},
+                        {"advice", r.advice},
                         {"crb_px", std::isfinite(r.crb_px) ? nlohmann::json(r.crb_px) : nlohmann::json(nullptr)},
                         {"light_sources", pending_sources.size()}});
-      st.log.emplace_back("shot", nlohmann::json{{"capture_id", c.pending_capture_id}, {"pair_id", *p}, {"kind", "flare"},
-                                                 {"verdict", pair.verdict}, {"reason", pair.reason}});
+      st.log.emplace_back("shot", nlohmann::json{{"capture_id", c.pending_capture_id},
+                                                 {"pair_id", *p},
+                                                 {"kind", "flare"},
+                                                 {"verdict", pair.verdict},
+                                                 {"reason", pair.reason}});
       if (!verdict->accepted && captured) {
         if (auto u = set_capture_status(cat, captured, "rejected"); !u) return u;
-        const std::string why = fmt::format("taken while shot {} was checked; that shot was rejected, so this one is shot again after it", c.pending_shot + 1);
-        shown->push_back({{"kind", "flare"}, {"path", shot->relative_path}, {"capture_id", captured}, {"degradation", c.degradation_kind},
-                          {"accepted", false}, {"reason", why}, {"invalidated", true}});
+        const std::string why =
+            fmt::format("taken while shot {} was checked; that shot was rejected, so this one is shot again after it",
+                        c.pending_shot + 1);
+        shown->push_back({{"kind", "flare"},
+                          {"path", shot->relative_path},
+                          {"capture_id", captured},
+                          {"degradation", c.degradation_kind},
+                          {"accepted", false},
+                          {"reason", why},
+                          {"invalidated", true}});
         st.log.emplace_back("shot_invalidated", nlohmann::json{{"capture_id", captured}, {"reason", why}});
       }
     }
@@ -184,20 +224,23 @@ Result<Step> CaptureKind::shoot_flare() {
     st.cursor = cursor_to_json(next);
     st.activity = activity_of(next);
     st.boundary = next.phase != Phase::Shoot;
-    for (const auto& e : *shown) st.announce.push_back({{"event", "shot"}, {"shot", e}, {"progress", progress_of(next)}});
+    for (const auto& e : *shown)
+      st.announce.push_back({{"event", "shot"}, {"shot", e}, {"progress", progress_of(next)}});
     return {};
   };
   s.adopt = [this, shot, shown](const nlohmann::json& committed) {
     cursor_ = *cursor_from_json(committed);
     // The frame just captured is the next one to check: kept only if the camera handed its pixels over.
-    pending_cached_id_ = shot && cursor_.pending_capture_id != 0 && !shot->frame.linear.empty() ? cursor_.pending_capture_id : 0;
+    pending_cached_id_ =
+        shot && cursor_.pending_capture_id != 0 && !shot->frame.linear.empty() ? cursor_.pending_capture_id : 0;
     pending_linear_ = pending_cached_id_ != 0 ? shot->frame.linear : cv::Mat();
     if (!shown->empty()) last_shot_ = shown->front();
   };
   return s;
 }
 
-Result<CaptureKind::PendingCheck> CaptureKind::check_pending(const std::filesystem::path& file, cv::Mat frame, const ExposureSettings& exposure) const {
+Result<CaptureKind::PendingCheck> CaptureKind::check_pending(const std::filesystem::path& file, cv::Mat frame,
+                                                             const ExposureSettings& exposure) const {
   auto in = check_input(file, frame);
   if (!in) return std::unexpected(in.error());
   frame = *in;
@@ -219,7 +262,8 @@ Result<CaptureKind::PendingCheck> CaptureKind::check_pending(const std::filesyst
 
 Result<Step> CaptureKind::shoot_closing_gt() {
   const Cursor c = cursor_;
-  auto taken = take_durable_shot(camera_, catalog_.root(), fmt::format("{}/gt-closing{}", scene_dir(c), take_suffix(c.take)));
+  auto taken =
+      take_durable_shot(camera_, catalog_.root(), fmt::format("{}/gt-closing{}", scene_dir(c), take_suffix(c.take)));
   if (!taken) return std::unexpected(taken.error());
   auto shot = std::make_shared<DurableShot>(std::move(*taken));
   auto closing = check_input(shot->frame.path, shot->frame.linear);
@@ -227,8 +271,11 @@ Result<Step> CaptureKind::shoot_closing_gt() {
   auto check = check_static(gt_linear_, *closing, plan_.check, &gt_exposure_, &shot->frame.metadata.exposure);
   const bool same = check && check->is_static;
   auto sources = detect_light_sources(to_luminance(shot->frame.linear));
-  auto verdict = std::make_shared<nlohmann::json>(nlohmann::json{
-      {"kind", "closing_gt"}, {"path", shot->relative_path}, {"scene_unchanged", same}, {"reason", check ? check->reason : check.error().message}});
+  auto verdict =
+      std::make_shared<nlohmann::json>(nlohmann::json{{"kind", "closing_gt"},
+                                                      {"path", shot->relative_path},
+                                                      {"scene_unchanged", same},
+                                                      {"reason", check ? check->reason : check.error().message}});
   if (check) {
     (*verdict)["dx"] = check->dx;
     (*verdict)["dy"] = check->dy;

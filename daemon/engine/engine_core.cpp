@@ -15,9 +15,12 @@ const char* kStateNames[] = {"idle", "running", "awaiting_operator", "paused", "
 
 EngineState derived(Activity a) {
   switch (a) {
-    case Activity::Operator: return EngineState::AwaitingOperator;
-    case Activity::Work: return EngineState::Running;
-    case Activity::Finished: break;
+    case Activity::Operator:
+      return EngineState::AwaitingOperator;
+    case Activity::Work:
+      return EngineState::Running;
+    case Activity::Finished:
+      break;
   }
   return EngineState::Done;
 }
@@ -40,8 +43,8 @@ Step standstill(const SessionKind& k, const std::string& event, nlohmann::json d
 // state is derived from the step's cursor, and a deferred pause lands on a boundary step. Returns the
 // state that committed; nothing in memory has changed when this returns.
 // `pause_requested`: a deferred pause is pending; it is persisted with the cursor until it lands.
-Result<EngineState> write_step(Catalog& catalog, SessionKind& k, Step& step, std::optional<EngineState> forced, bool pause_requested = false,
-                               const std::string& reason = "") {
+Result<EngineState> write_step(Catalog& catalog, SessionKind& k, Step& step, std::optional<EngineState> forced,
+                               bool pause_requested = false, const std::string& reason = "") {
   auto tx = Transaction::begin(catalog.db());
   if (!tx) return std::unexpected(tx.error());
   if (step.write)
@@ -52,15 +55,18 @@ Result<EngineState> write_step(Catalog& catalog, SessionKind& k, Step& step, std
     step.log.emplace_back("paused", nlohmann::json::object());
   }
   nlohmann::json durable = step.cursor;  // the kind's cursor, plus the one decision the core keeps in it
-  if (pause_requested && next != EngineState::Paused && next != EngineState::Aborted && next != EngineState::Done) durable["pause_requested"] = true;
+  if (pause_requested && next != EngineState::Paused && next != EngineState::Aborted && next != EngineState::Done)
+    durable["pause_requested"] = true;
   if (auto s = k.persist(catalog, persisted_state_name(next), durable); !s) return std::unexpected(s.error());
   for (const auto& [kind, detail] : step.log)
     if (auto e = catalog.append_event(k.session_id(), kind, detail.dump()); !e) return std::unexpected(e.error());
   if (next == EngineState::Done || next == EngineState::Aborted) {
     const bool done = next == EngineState::Done;
-    if (auto s = catalog.end_session(k.session_id(), done ? "done" : "aborted", reason); !s) return std::unexpected(s.error());
+    if (auto s = catalog.end_session(k.session_id(), done ? "done" : "aborted", reason); !s)
+      return std::unexpected(s.error());
     const auto detail = done ? nlohmann::json::object() : nlohmann::json{{"reason", reason}};
-    if (auto e = catalog.append_event(k.session_id(), done ? "session_done" : "aborted", detail.dump()); !e) return std::unexpected(e.error());
+    if (auto e = catalog.append_event(k.session_id(), done ? "session_done" : "aborted", detail.dump()); !e)
+      return std::unexpected(e.error());
   }
   crash_point(step.shot ? "shot-in-transaction" : "step-in-transaction");
   if (auto c = tx->commit(); !c) return std::unexpected(c.error());
@@ -71,13 +77,15 @@ Result<EngineState> write_step(Catalog& catalog, SessionKind& k, Step& step, std
 // The reason a suspended session was suspended with, from its last "suspended" event.
 std::string last_fault(Catalog& catalog, RowId session_id) {
   const std::string fallback = "the daemon restarted while the session was suspended";
-  auto st = catalog.db().prepare("SELECT payload FROM event WHERE session_id = ?1 AND kind = 'suspended' ORDER BY id DESC LIMIT 1");
+  auto st = catalog.db().prepare(
+      "SELECT payload FROM event WHERE session_id = ?1 AND kind = 'suspended' ORDER BY id DESC LIMIT 1");
   if (!st) return fallback;
   st->bind(1, session_id);
   auto row = st->step();
   if (!row || !*row) return fallback;
   const auto j = nlohmann::json::parse(st->column_text(0), nullptr, false);
-  return j.is_object() && j.contains("error") ? j.value("error", fallback) + " (before the daemon restarted)" : fallback;
+  return j.is_object() && j.contains("error") ? j.value("error", fallback) + " (before the daemon restarted)"
+                                              : fallback;
 }
 
 }  // namespace
@@ -111,14 +119,17 @@ void EngineCore::emit(nlohmann::json event) const {
 }
 
 void EngineCore::emit_state(nlohmann::json extra) const {
-  nlohmann::json e = {{"event", "state"}, {"state", to_string(state())}, {"prompt", kind_ ? kind_->prompt(state(), fault_) : nullptr},
+  nlohmann::json e = {{"event", "state"},
+                      {"state", to_string(state())},
+                      {"prompt", kind_ ? kind_->prompt(state(), fault_) : nullptr},
                       {"progress", kind_ ? kind_->progress() : nullptr}};
   if (!fault_.empty()) e["fault"] = fault_;
   for (const auto& [k, v] : extra.items()) e[k] = v;
   emit(std::move(e));
 }
 
-void EngineCore::restore(std::unique_ptr<SessionKind> kind, const std::string& persisted, const nlohmann::json& durable_cursor) {
+void EngineCore::restore(std::unique_ptr<SessionKind> kind, const std::string& persisted,
+                         const nlohmann::json& durable_cursor) {
   kind_ = std::move(kind);
   kind_->watch(&interrupt_);
   overlay_.reset();
@@ -129,7 +140,8 @@ void EngineCore::restore(std::unique_ptr<SessionKind> kind, const std::string& p
   }
   devices_ready_ = false;  // the first step (or resume) opens them
   pause_requested_ = durable_cursor.is_object() && durable_cursor.value("pause_requested", false);
-  (void)catalog_.append_event(kind_->session_id(), kind_->name() == "capture" ? "session_restored" : "calibration_restored",
+  (void)catalog_.append_event(kind_->session_id(),
+                              kind_->name() == "capture" ? "session_restored" : "calibration_restored",
                               nlohmann::json{{"state", to_string(state())}, {"cursor", kind_->cursor()}}.dump());
   emit_state({{"restored", true}});
 }
@@ -219,7 +231,8 @@ Status EngineCore::abort(const std::string& reason) {
   if (!open()) return std::unexpected(illegal("abort", state()));
   Step still = standstill(*kind_, "");
   still.write = kind_->abort_write();  // e.g. a pipelined shot that will never be checked
-  if (auto s = write_step(catalog_, *kind_, still, EngineState::Aborted, false, reason); !s) return std::unexpected(s.error());
+  if (auto s = write_step(catalog_, *kind_, still, EngineState::Aborted, false, reason); !s)
+    return std::unexpected(s.error());
   overlay_ = EngineState::Aborted;  // nothing changes in memory unless the abort committed
   end_reason_ = reason;
   kind_->on_end();
@@ -272,10 +285,13 @@ void EngineCore::step() {
 }
 
 nlohmann::json EngineCore::status() const {
-  nlohmann::json j = {{"state", to_string(state())}, {"mode", kind_ ? kind_->name() : "capture"},
+  nlohmann::json j = {{"state", to_string(state())},
+                      {"mode", kind_ ? kind_->name() : "capture"},
                       {"session_id", kind_ ? nlohmann::json(kind_->session_id()) : nlohmann::json(nullptr)},
-                      {"prompt", kind_ ? kind_->prompt(state(), fault_) : nullptr}, {"progress", kind_ ? kind_->progress() : nullptr},
-                      {"pause_requested", pause_requested_}, {"fault", fault_.empty() ? nlohmann::json(nullptr) : nlohmann::json(fault_)},
+                      {"prompt", kind_ ? kind_->prompt(state(), fault_) : nullptr},
+                      {"progress", kind_ ? kind_->progress() : nullptr},
+                      {"pause_requested", pause_requested_},
+                      {"fault", fault_.empty() ? nlohmann::json(nullptr) : nlohmann::json(fault_)},
                       {"root", std::filesystem::absolute(catalog_.root()).lexically_normal().string()}};
   if (kind_) {
     const auto own = kind_->status(), tags = kind_->event_tags();  // named: items() of a temporary would dangle

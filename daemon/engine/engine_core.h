@@ -34,7 +34,8 @@ class EngineCore {
   EngineCore(Catalog& catalog, EventSink sink = {});
 
   // Adopts a kind restored from the catalogue (its durable record: `persisted_state`, `durable_cursor`).
-  void restore(std::unique_ptr<SessionKind> kind, const std::string& persisted_state, const nlohmann::json& durable_cursor);
+  void restore(std::unique_ptr<SessionKind> kind, const std::string& persisted_state,
+               const nlohmann::json& durable_cursor);
   // Starts a new session of `kind`: `first` is its opening step (session rows + first cursor).
   Status start(std::unique_ptr<SessionKind> kind, Step first);
 
@@ -43,9 +44,9 @@ class EngineCore {
   Status resume();
   Status abort(const std::string& reason);
 
-  bool open() const;                      // a session is open (not idle, done or aborted)
+  bool open() const;  // a session is open (not idle, done or aborted)
   bool wants_work() const { return state() == EngineState::Running; }
-  void step();                            // the next step's device work, then its commit
+  void step();  // the next step's device work, then its commit
 
   EngineState state() const;
   const SessionKind* kind() const { return kind_.get(); }
@@ -56,7 +57,8 @@ class EngineCore {
   void clear_interrupt() { interrupt_.clear(); }
 
  private:
-  Status record_overlay(EngineState overlay, const std::string& event, const nlohmann::json& detail = nlohmann::json::object());
+  Status record_overlay(EngineState overlay, const std::string& event,
+                        const nlohmann::json& detail = nlohmann::json::object());
   void suspend(const Error& error);
   void emit(nlohmann::json event) const;
   void emit_state(nlohmann::json extra = nlohmann::json::object()) const;
@@ -64,8 +66,8 @@ class EngineCore {
   Catalog& catalog_;
   EventSink sink_;
   std::unique_ptr<SessionKind> kind_;
-  std::optional<EngineState> overlay_;   // paused | suspended | aborted: kept beside the cursor
-  bool pause_requested_ = false;         // deferred pause: lands at the next step boundary (persisted)
+  std::optional<EngineState> overlay_;  // paused | suspended | aborted: kept beside the cursor
+  bool pause_requested_ = false;        // deferred pause: lands at the next step boundary (persisted)
   bool devices_ready_ = false;
   std::string fault_, end_reason_;
   Interrupt interrupt_;

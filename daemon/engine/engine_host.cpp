@@ -11,7 +11,10 @@ nlohmann::json daemon_status_of(const nlohmann::json& s) {
 }
 
 EngineHost::EngineHost(Catalog& catalog, Rig& rig, EngineCore::EventSink sink)
-    : catalog_(catalog), rig_(rig), core_(catalog, [this](const nlohmann::json& e) { held_.push_back(e); }), sink_(std::move(sink)) {
+    : catalog_(catalog),
+      rig_(rig),
+      core_(catalog, [this](const nlohmann::json& e) { held_.push_back(e); }),
+      sink_(std::move(sink)) {
   snapshot_ = daemon_status_of(core_.status());
 }
 

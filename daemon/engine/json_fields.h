@@ -18,10 +18,14 @@ Status read_field(const nlohmann::json& j, const char* key, T& out, const char* 
   if (!j.contains(key)) return {};
   const auto& v = j.at(key);
   bool ok = true;
-  if constexpr (std::is_same_v<T, bool>) ok = v.is_boolean();
-  else if constexpr (std::is_integral_v<T>) ok = v.is_number_integer();
-  else if constexpr (std::is_floating_point_v<T>) ok = v.is_number();
-  else if constexpr (std::is_same_v<T, std::string>) ok = v.is_string();
+  if constexpr (std::is_same_v<T, bool>)
+    ok = v.is_boolean();
+  else if constexpr (std::is_integral_v<T>)
+    ok = v.is_number_integer();
+  else if constexpr (std::is_floating_point_v<T>)
+    ok = v.is_number();
+  else if constexpr (std::is_same_v<T, std::string>)
+    ok = v.is_string();
   if (!ok) return fail(ErrorCode::BadInput, std::string(what) + " field '" + key + "' has the wrong type: " + v.dump());
   try {
     out = v.get<T>();
@@ -32,7 +36,8 @@ Status read_field(const nlohmann::json& j, const char* key, T& out, const char* 
 }
 
 // A key the reader does not know is a typo the user should hear about, not a silent default.
-inline Status only_known_keys(const nlohmann::json& j, std::initializer_list<const char*> known, const char* what = "plan") {
+inline Status only_known_keys(const nlohmann::json& j, std::initializer_list<const char*> known,
+                              const char* what = "plan") {
   for (const auto& [key, _] : j.items()) {
     bool found = false;
     for (const char* k : known) found = found || key == k;

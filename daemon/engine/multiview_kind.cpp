@@ -16,8 +16,10 @@
 
 namespace flarerig {
 
-Result<std::pair<std::unique_ptr<MultiviewKind>, Step>> MultiviewKind::begin(Catalog& catalog, Camera& camera, Plate* slider,
-                                                                             std::unique_ptr<Plate> owned_slider, const MultiviewPlan& plan) {
+Result<std::pair<std::unique_ptr<MultiviewKind>, Step>> MultiviewKind::begin(Catalog& catalog, Camera& camera,
+                                                                             Plate* slider,
+                                                                             std::unique_ptr<Plate> owned_slider,
+                                                                             const MultiviewPlan& plan) {
   if (auto s = camera.open(); !s) return std::unexpected(s.error());
   auto current = camera.settings();
   if (!current) return std::unexpected(current.error());
@@ -35,9 +37,11 @@ Result<std::pair<std::unique_ptr<MultiviewKind>, Step>> MultiviewKind::begin(Cat
   first.activity = Activity::Operator;
   first.write = [k, plan_json, id = *camera_id](Catalog& c, Step&) -> Status {
     const auto& p = k->plan_;
-    auto session = c.create_session(p.operator_name, p.notes.empty() ? "multi-view sequence" : p.notes, plan_json.dump(), id, std::nullopt);
+    auto session = c.create_session(p.operator_name, p.notes.empty() ? "multi-view sequence" : p.notes,
+                                    plan_json.dump(), id, std::nullopt);
     if (!session) return std::unexpected(session.error());
-    auto scene = c.add_scene(*session, 0, fmt::format("multi-view sequence, {} views, {} mm apart", p.views, p.step_mm));
+    auto scene =
+        c.add_scene(*session, 0, fmt::format("multi-view sequence, {} views, {} mm apart", p.views, p.step_mm));
     if (!scene) return std::unexpected(scene.error());
     auto seq = create_view_sequence(c, *session, *scene, p.views, p.step_mm, p.slider, plan_json.dump());
     if (!seq) return std::unexpected(seq.error());
@@ -51,8 +55,10 @@ Result<std::pair<std::unique_ptr<MultiviewKind>, Step>> MultiviewKind::begin(Cat
   return std::pair{std::move(kind), std::move(first)};
 }
 
-Result<std::unique_ptr<MultiviewKind>> MultiviewKind::restore(Catalog& catalog, Camera& camera, Plate* slider, std::unique_ptr<Plate> owned_slider,
-                                                              const MultiviewPlan& plan, RowId sequence_id, RowId session_id, RowId scene_id,
+Result<std::unique_ptr<MultiviewKind>> MultiviewKind::restore(Catalog& catalog, Camera& camera, Plate* slider,
+                                                              std::unique_ptr<Plate> owned_slider,
+                                                              const MultiviewPlan& plan, RowId sequence_id,
+                                                              RowId session_id, RowId scene_id,
                                                               const nlohmann::json& cursor) {
   auto c = multiview_cursor_from_json(cursor);
   if (!c) return fail(c.error().code, "view sequence " + std::to_string(sequence_id) + ": " + c.error().message);
@@ -104,7 +110,8 @@ Result<Step> MultiviewKind::shoot_view() {
   if (slider_) {
     slider_mm = slider_position_mm(plan_, c.view);
     if (slider_at_view_ != c.view) {
-      if (auto s = slider_->move_to(*slider_mm, 0); !s) return std::unexpected(s.error());  // returns once the axis reports idle there
+      if (auto s = slider_->move_to(*slider_mm, 0); !s)
+        return std::unexpected(s.error());  // returns once the axis reports idle there
       slider_at_view_ = c.view;
     }
   }
@@ -113,7 +120,8 @@ Result<Step> MultiviewKind::shoot_view() {
   auto got = camera_.settings();
   if (!got) return std::unexpected(got.error());
   if (const std::string m = lock_mismatch(*plan_.locked, *got); !m.empty())
-    return fail(ErrorCode::Protocol, "the camera's settings changed since the lock (" + m + "): resume locks them again", true);
+    return fail(ErrorCode::Protocol,
+                "the camera's settings changed since the lock (" + m + "): resume locks them again", true);
   const std::string stem = fmt::format("sessions/s{:04d}/views/view-{:02d}-t{}", session_id_, c.view + 1, c.take + 1);
   // A take shot before a crash but never committed was quarantined by reconcile: the name is free.
   auto taken = take_durable_shot(camera_, catalog_.root(), stem);
@@ -140,8 +148,12 @@ Result<Step> MultiviewKind::shoot_view() {
     ++next.take;
     next.in_place = next.take % plan_.max_takes != 0;  // after max_takes blurred takes, ask the operator
   }
-  nlohmann::json shown = {{"view", c.view + 1}, {"take", c.take + 1}, {"path", shot->relative_path}, {"sharpness", sharpness},
-                          {"reference_sharpness", c.view == 0 ? sharpness : c.reference_sharpness}, {"accepted", accepted}};
+  nlohmann::json shown = {{"view", c.view + 1},
+                          {"take", c.take + 1},
+                          {"path", shot->relative_path},
+                          {"sharpness", sharpness},
+                          {"reference_sharpness", c.view == 0 ? sharpness : c.reference_sharpness},
+                          {"accepted", accepted}};
   if (slider_mm) shown["slider_mm"] = *slider_mm;
   if (accepted && *ghosts) {
     const GhostAnalysis& g = **ghosts;
@@ -149,12 +161,17 @@ Result<Step> MultiviewKind::shoot_view() {
     shown["ghosts"] = g.fit.ghosts.size();
     shown["centre_constraint"] = to_string(g.fit.constraint);
     if (g.sources.empty())
-      shown["message"] = fmt::format("view {} has no light source: it is kept, but it has no ghosts to analyse (frame a lamp for the next views)", c.view + 1);
+      shown["message"] = fmt::format(
+          "view {} has no light source: it is kept, but it has no ghosts to analyse (frame a lamp for the next views)",
+          c.view + 1);
   } else if (accepted) {
-    shown["message"] = fmt::format("view {}: the ghost analysis failed ({}); the view is kept", c.view + 1, ghosts->error().message);
+    shown["message"] =
+        fmt::format("view {}: the ghost analysis failed ({}); the view is kept", c.view + 1, ghosts->error().message);
   } else {
-    shown["message"] = fmt::format("view {} take {} is blurred (sharpness {:.3g}, below {:.0f} % of the first view's {:.3g}): kept as rejected, shooting it again",
-                                   c.view + 1, c.take + 1, sharpness, plan_.sharpness_ratio * 100, c.reference_sharpness);
+    shown["message"] = fmt::format(
+        "view {} take {} is blurred (sharpness {:.3g}, below {:.0f} % of the first view's {:.3g}): kept as rejected, "
+        "shooting it again",
+        c.view + 1, c.take + 1, sharpness, plan_.sharpness_ratio * 100, c.reference_sharpness);
   }
   auto committed_view = std::make_shared<nlohmann::json>(shown);
   Step s;
@@ -163,7 +180,8 @@ Result<Step> MultiviewKind::shoot_view() {
   s.cursor = multiview_cursor_to_json(next);
   s.activity = activity_of(next);
   if (!accepted) s.log.emplace_back("view_blurred", shown);
-  s.write = [this, c, shot, accepted, sharpness, slider_mm, ghosts, committed_view, next](Catalog& cat, Step& st) -> Status {
+  s.write = [this, c, shot, accepted, sharpness, slider_mm, ghosts, committed_view, next](Catalog& cat,
+                                                                                          Step& st) -> Status {
     CaptureRow row;
     row.kind = "view";
     row.scene_id = scene_id_;
@@ -174,12 +192,14 @@ Result<Step> MultiviewKind::shoot_view() {
     if (accepted && *ghosts) sources = (*ghosts)->sources;
     auto id = insert_shot_rows(cat, *shot, row, sources);
     if (!id) return std::unexpected(id.error());
-    if (auto t = insert_view_take(cat, {*id, sequence_id_, c.view, c.take, slider_mm, sharpness, accepted}); !t) return t;
+    if (auto t = insert_view_take(cat, {*id, sequence_id_, c.view, c.take, slider_mm, sharpness, accepted}); !t)
+      return t;
     if (accepted && *ghosts) {
       if (auto g = write_ghost_analysis(cat, *id, std::nullopt, **ghosts); !g) return g;
     }
     (*committed_view)["capture_id"] = *id;
-    st.announce.push_back({{"event", accepted ? "view" : "view_blurred"}, {"view", *committed_view}, {"progress", progress_of(next)}});
+    st.announce.push_back(
+        {{"event", accepted ? "view" : "view_blurred"}, {"view", *committed_view}, {"progress", progress_of(next)}});
     return {};
   };
   s.adopt = [this, committed_view](const nlohmann::json& committed) {
@@ -191,13 +211,16 @@ Result<Step> MultiviewKind::shoot_view() {
 
 Result<Step> MultiviewKind::answer(const std::string& method, const nlohmann::json&) {
   if (activity() != Activity::Operator)
-    return fail(ErrorCode::BadInput, "the multiview sequence is not waiting for you: '" + method + "' has nothing to answer (pause, resume or abort it)");
+    return fail(ErrorCode::BadInput, "the multiview sequence is not waiting for you: '" + method +
+                                         "' has nothing to answer (pause, resume or abort it)");
   MultiviewCursor next = cursor_;
   if (method == "confirm" || method == "retake") {
-    if (method == "retake" && cursor_.take == 0) return fail(ErrorCode::BadInput, "nothing to retake: confirm once the camera is in place");
+    if (method == "retake" && cursor_.take == 0)
+      return fail(ErrorCode::BadInput, "nothing to retake: confirm once the camera is in place");
     next.in_place = true;
   } else if (method == "skip") {
-    if (cursor_.take == 0) return fail(ErrorCode::BadInput, "skip is for a view that stays blurred; confirm once the camera is in place");
+    if (cursor_.take == 0)
+      return fail(ErrorCode::BadInput, "skip is for a view that stays blurred; confirm once the camera is in place");
     ++next.view;  // its blurred takes stay catalogued as rejected
     next.take = 0;
     next.in_place = slider_ != nullptr;
@@ -207,14 +230,19 @@ Result<Step> MultiviewKind::answer(const std::string& method, const nlohmann::js
   Step s;
   s.cursor = multiview_cursor_to_json(next);
   s.activity = activity_of(next);
-  s.log.emplace_back(method == "skip" ? "view_skipped" : "operator_confirmed", nlohmann::json{{"view", cursor_.view + 1}});
+  s.log.emplace_back(method == "skip" ? "view_skipped" : "operator_confirmed",
+                     nlohmann::json{{"view", cursor_.view + 1}});
   s.adopt = [this](const nlohmann::json& committed) { cursor_ = *multiview_cursor_from_json(committed); };
   return s;
 }
 
 nlohmann::json MultiviewKind::progress_of(const MultiviewCursor& c) const {
-  nlohmann::json p = {{"view", std::min(c.view + 1, plan_.views)}, {"views", plan_.views}, {"take", c.take + 1}, {"views_done", std::min(c.view, plan_.views)}};
-  std::string line = c.view >= plan_.views ? fmt::format("{} views shot", plan_.views) : fmt::format("view {}/{} · take {}", c.view + 1, plan_.views, c.take + 1);
+  nlohmann::json p = {{"view", std::min(c.view + 1, plan_.views)},
+                      {"views", plan_.views},
+                      {"take", c.take + 1},
+                      {"views_done", std::min(c.view, plan_.views)}};
+  std::string line = c.view >= plan_.views ? fmt::format("{} views shot", plan_.views)
+                                           : fmt::format("view {}/{} · take {}", c.view + 1, plan_.views, c.take + 1);
   if (slider_ && c.view < plan_.views) {
     p["slider_mm"] = slider_position_mm(plan_, c.view);
     line += fmt::format(" · slider {} mm", slider_position_mm(plan_, c.view));
@@ -225,30 +253,42 @@ nlohmann::json MultiviewKind::progress_of(const MultiviewCursor& c) const {
 
 nlohmann::json MultiviewKind::prompt(EngineState state, const std::string& fault) const {
   if (state == EngineState::Suspended)
-    return {{"kind", "fault"}, {"text", "Device problem: " + fault + ". Fix it (cable, power, slider), then resume: the view is shot again."},
+    return {
+        {"kind", "fault"},
+        {"text", "Device problem: " + fault + ". Fix it (cable, power, slider), then resume: the view is shot again."},
+        {"options", {"resume", "abort"}}};
+  if (state == EngineState::Paused)
+    return {{"kind", "paused"},
+            {"text", "Multiview sequence paused. Resume when ready."},
             {"options", {"resume", "abort"}}};
-  if (state == EngineState::Paused) return {{"kind", "paused"}, {"text", "Multiview sequence paused. Resume when ready."}, {"options", {"resume", "abort"}}};
   if (state != EngineState::AwaitingOperator) return nullptr;
   const int view = cursor_.view + 1;
   if (cursor_.take > 0)
     return {{"kind", "blurred"},
-            {"text", fmt::format("View {} stayed blurred in {} takes (camera shake, wind, focus?). Check the tripod and the focus, then retake — or skip the view.",
+            {"text", fmt::format("View {} stayed blurred in {} takes (camera shake, wind, focus?). Check the tripod "
+                                 "and the focus, then retake — or skip the view.",
                                  view, cursor_.take)},
             {"options", {"retake", "skip", "abort"}}};
   if (cursor_.view == 0)
     return {{"kind", "position"},
-            {"text", "Frame a static night scene with at least one light source, lock the tripod (and the slider at its start), then confirm. "
-                     "Exposure and focus stay locked for every view."},
+            {"text",
+             "Frame a static night scene with at least one light source, lock the tripod (and the slider at its "
+             "start), then confirm. "
+             "Exposure and focus stay locked for every view."},
             {"options", {"confirm", "abort"}}};
   return {{"kind", "move"},
-          {"text", fmt::format("Move the camera {} mm along the same line, in the same direction (view {} of {}, {} mm from the first view), "
+          {"text", fmt::format("Move the camera {} mm along the same line, in the same direction (view {} of {}, {} mm "
+                               "from the first view), "
                                "keep it level, do not touch zoom or focus; then confirm.",
                                plan_.step_mm, view, plan_.views, slider_position_mm(plan_, cursor_.view))},
           {"options", {"confirm", "abort"}}};
 }
 
 nlohmann::json MultiviewKind::status() const {
-  return {{"last_view", last_view_}, {"view_sequence_id", sequence_id_}, {"plan", multiview_plan_to_json(plan_)}, {"cursor", multiview_cursor_to_json(cursor_)}};
+  return {{"last_view", last_view_},
+          {"view_sequence_id", sequence_id_},
+          {"plan", multiview_plan_to_json(plan_)},
+          {"cursor", multiview_cursor_to_json(cursor_)}};
 }
 
 }  // namespace flarerig

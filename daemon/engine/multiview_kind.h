@@ -21,10 +21,12 @@ class MultiviewKind final : public SessionKind {
  public:
   // `slider` (may be null: the operator moves the camera) is the rig's; `owned_slider` one made for the
   // plan's `--slider grbl:PORT` (then `slider` points at it).
-  static Result<std::pair<std::unique_ptr<MultiviewKind>, Step>> begin(Catalog& catalog, Camera& camera, Plate* slider, std::unique_ptr<Plate> owned_slider,
+  static Result<std::pair<std::unique_ptr<MultiviewKind>, Step>> begin(Catalog& catalog, Camera& camera, Plate* slider,
+                                                                       std::unique_ptr<Plate> owned_slider,
                                                                        const MultiviewPlan& plan);
-  static Result<std::unique_ptr<MultiviewKind>> restore(Catalog& catalog, Camera& camera, Plate* slider, std::unique_ptr<Plate> owned_slider,
-                                                        const MultiviewPlan& plan, RowId sequence_id, RowId session_id, RowId scene_id,
+  static Result<std::unique_ptr<MultiviewKind>> restore(Catalog& catalog, Camera& camera, Plate* slider,
+                                                        std::unique_ptr<Plate> owned_slider, const MultiviewPlan& plan,
+                                                        RowId sequence_id, RowId session_id, RowId scene_id,
                                                         const nlohmann::json& cursor);
 
   std::string name() const override { return "multiview"; }

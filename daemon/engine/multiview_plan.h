@@ -15,11 +15,11 @@ namespace flarerig {
 
 struct MultiviewPlan {
   std::string operator_name, notes;
-  int views = 5;                  // V >= 3: fewer views cannot separate a ghost from the scene
-  std::string slider;             // "": the operator moves the camera; "sim" or "grbl:PORT": a slider axis (X)
-  double step_mm = 50;            // camera translation between views
-  double sharpness_ratio = 0.6;   // a take sharper than this fraction of the first view's is kept
-  int max_takes = 3;              // blurred takes of one view before the operator is asked
+  int views = 5;                 // V >= 3: fewer views cannot separate a ghost from the scene
+  std::string slider;            // "": the operator moves the camera; "sim" or "grbl:PORT": a slider axis (X)
+  double step_mm = 50;           // camera translation between views
+  double sharpness_ratio = 0.6;  // a take sharper than this fraction of the first view's is kept
+  int max_takes = 3;             // blurred takes of one view before the operator is asked
   SettingsRequest requested;
   std::optional<ExposureSettings> locked;
 };
@@ -31,9 +31,9 @@ nlohmann::json multiview_plan_to_json(const MultiviewPlan& plan);
 double slider_position_mm(const MultiviewPlan& plan, int view);
 
 struct MultiviewCursor {
-  int view = 0;                  // next view to shoot (== views: finished)
-  int take = 0;                  // next take of that view (a blurred take is kept and shot again)
-  bool in_place = false;         // the operator has confirmed the camera is at this view's position
+  int view = 0;                    // next view to shoot (== views: finished)
+  int take = 0;                    // next take of that view (a blurred take is kept and shot again)
+  bool in_place = false;           // the operator has confirmed the camera is at this view's position
   double reference_sharpness = 0;  // the first view's, once shot
 };
 inline constexpr int kMultiviewCursorVersion = 1;

@@ -33,12 +33,12 @@ struct SessionPlan {
   std::string operator_name;
   std::string notes;
   int scenes = 1;
-  int gt_shots = 1;          // N
-  int degradations = 3;      // K per scene
-  int shots = 2;             // M per degradation
-  bool closing_gt = false;   // re-clean and re-shoot the GT at the end of each scene
-  SettingsRequest requested;                // what the operator asked for (the rest: as the camera is)
-  std::optional<ExposureSettings> locked;   // what start() locked: the camera's settings + the request
+  int gt_shots = 1;                        // N
+  int degradations = 3;                    // K per scene
+  int shots = 2;                           // M per degradation
+  bool closing_gt = false;                 // re-clean and re-shoot the GT at the end of each scene
+  SettingsRequest requested;               // what the operator asked for (the rest: as the camera is)
+  std::optional<ExposureSettings> locked;  // what start() locked: the camera's settings + the request
   StaticCheckOptions check;
 };
 
@@ -53,12 +53,12 @@ bool phase_needs_operator(Phase phase);
 
 struct Cursor {
   Phase phase = Phase::Clean;
-  int scene = 0;            // 0-based
-  int gt_shot = 0;          // next GT shot index
-  int degradation = 0;      // 0-based index within the scene
-  int shot = 0;             // next shot index within the degradation
-  int take = 1;             // take of the current shot (retakes count up)
-  int gt_take = 0;          // how many GTs this scene has had (re-shot GTs count up)
+  int scene = 0;        // 0-based
+  int gt_shot = 0;      // next GT shot index
+  int degradation = 0;  // 0-based index within the scene
+  int shot = 0;         // next shot index within the degradation
+  int take = 1;         // take of the current shot (retakes count up)
+  int gt_take = 0;      // how many GTs this scene has had (re-shot GTs count up)
   std::int64_t scene_id = 0, gt_capture_id = 0, degradation_id = 0;
   std::string degradation_kind;
   bool awaiting_decision = false;  // a rejected shot waits for retake / skip / regt
@@ -89,7 +89,8 @@ Cursor after_gt_shot(const SessionPlan& plan, Cursor c, std::int64_t capture_id)
 // One pipelined flare step: the verdict of the pending shot (if there was one) and the id of the shot
 // captured in this step (0: none). A rejected pending shot sends the cursor back to it; a shot captured
 // meanwhile is invalidated (the caller marks it) and shot again later under the next take.
-Cursor after_flare_step(const SessionPlan& plan, Cursor c, const std::optional<ShotVerdict>& checked, std::int64_t captured);
+Cursor after_flare_step(const SessionPlan& plan, Cursor c, const std::optional<ShotVerdict>& checked,
+                        std::int64_t captured);
 Cursor after_closing_gt(const SessionPlan& plan, Cursor c);
 Cursor after_skip(const SessionPlan& plan, Cursor c);
 

@@ -32,7 +32,8 @@ Result<ReconcileReport> reconcile_dataset(Catalog& catalog) {
     // A folder per reconcile, never shared: two in the same second must not replace each other's files.
     const std::string stamp = fmt::format("quarantine/{:%Y%m%dT%H%M%S}", fmt::gmtime(std::time(nullptr)));
     report.quarantine_dir = stamp;
-    for (int n = 2; fs::exists(root / report.quarantine_dir, ec); ++n) report.quarantine_dir = fmt::format("{}-{}", stamp, n);
+    for (int n = 2; fs::exists(root / report.quarantine_dir, ec); ++n)
+      report.quarantine_dir = fmt::format("{}-{}", stamp, n);
     for (const auto& rel : orphans) {
       const fs::path to = root / report.quarantine_dir / rel;
       fs::create_directories(to.parent_path(), ec);
@@ -41,8 +42,10 @@ Result<ReconcileReport> reconcile_dataset(Catalog& catalog) {
       if (ec) return fail(ErrorCode::Io, "cannot quarantine " + rel + ": " + ec.message());
       report.quarantined.push_back(rel);
       (void)catalog.append_event(std::nullopt, "quarantined",
-                                 nlohmann::json{{"path", rel}, {"to", (fs::path(report.quarantine_dir) / rel).generic_string()},
-                                                {"why", "file without a catalogue row (crash before commit)"}}.dump());
+                                 nlohmann::json{{"path", rel},
+                                                {"to", (fs::path(report.quarantine_dir) / rel).generic_string()},
+                                                {"why", "file without a catalogue row (crash before commit)"}}
+                                     .dump());
     }
   }
   for (const auto& r : *rows) {

@@ -10,7 +10,8 @@ namespace flarerig {
 Result<ScriptedSessionResult> run_scripted_session(Catalog& catalog, Rig& rig, const ScriptedPlan& script,
                                                    const std::function<void(const ShotOutcome&)>& on_shot) {
   if (script.scenes < 1 || script.gt_shots < 1 || script.shots_per_degradation < 1 || script.degradations.empty())
-    return fail(ErrorCode::BadInput, "a plan needs at least one scene, one GT shot, one degradation and one shot per degradation");
+    return fail(ErrorCode::BadInput,
+                "a plan needs at least one scene, one GT shot, one degradation and one shot per degradation");
   ScriptedSessionResult result;
   int scene = 0;
   EngineCore core(catalog, [&](const nlohmann::json& e) {
@@ -49,21 +50,26 @@ Result<ScriptedSessionResult> run_scripted_session(Catalog& catalog, Rig& rig, c
     const auto& cursor = st["cursor"];
     scene = cursor.value("scene", 0);
     switch (core.state()) {
-      case EngineState::Running: core.step(); continue;
+      case EngineState::Running:
+        core.step();
+        continue;
       case EngineState::Suspended:
         if (auto s = core.resume(); !s) return std::unexpected(s.error());  // the sim's faults are transient
         continue;
       case EngineState::Paused:
         if (auto s = core.resume(); !s) return std::unexpected(s.error());
         continue;
-      case EngineState::AwaitingOperator: break;
-      default: continue;
+      case EngineState::AwaitingOperator:
+        break;
+      default:
+        continue;
     }
     const std::string prompt = st["prompt"].value("kind", "");
     Status answered;
     if (prompt == "degrade") {
       const auto idx = static_cast<size_t>(cursor.value("degradation", 0));
-      answered = core.answer("confirm", {{"degradation", script.degradations[idx]}, {"note", "scripted " + script.degradations[idx]}});
+      answered = core.answer(
+          "confirm", {{"degradation", script.degradations[idx]}, {"note", "scripted " + script.degradations[idx]}});
     } else if (prompt == "rejected" || prompt == "undetermined") {
       std::string answer = script.on_reject;
       if (answer == "retake" && cursor.value("take", 1) >= 2) answer = "skip";
@@ -73,7 +79,8 @@ Result<ScriptedSessionResult> run_scripted_session(Catalog& catalog, Rig& rig, c
     }
     if (!answered) return std::unexpected(answered.error());
   }
-  if (core.state() != EngineState::Done) return fail(ErrorCode::Internal, "the scripted session did not finish (state " + to_string(core.state()) + ")");
+  if (core.state() != EngineState::Done)
+    return fail(ErrorCode::Internal, "the scripted session did not finish (state " + to_string(core.state()) + ")");
   return result;
 }
 

@@ -8,7 +8,8 @@
 namespace flarerig {
 
 Status start_capture(EngineCore& core, Catalog& catalog, Rig& rig, const SessionPlan& plan) {
-  if (core.open()) return fail(ErrorCode::BadInput, "a " + core.kind()->name() + " session is open: finish or abort it first");
+  if (core.open())
+    return fail(ErrorCode::BadInput, "a " + core.kind()->name() + " session is open: finish or abort it first");
   auto begun = CaptureKind::begin(catalog, *rig.camera, *rig.lens, plan);
   if (!begun) return std::unexpected(begun.error());
   return core.start(std::move(begun->first), std::move(begun->second));
@@ -16,8 +17,9 @@ Status start_capture(EngineCore& core, Catalog& catalog, Rig& rig, const Session
 
 Status start_calibration(EngineCore& core, Catalog& catalog, Rig& rig, const CalibrationPlan& plan) {
   if (core.open())
-    return fail(ErrorCode::BadInput, core.kind()->name() == "capture" ? "a capture session is open: finish or abort it before a calibration run"
-                                                                     : "a calibration run is open: finish or abort it first");
+    return fail(ErrorCode::BadInput, core.kind()->name() == "capture"
+                                         ? "a capture session is open: finish or abort it before a calibration run"
+                                         : "a calibration run is open: finish or abort it first");
   auto begun = CalibrationKind::begin(catalog, *rig.camera, rig.plate.get(), *rig.lens, plan);
   if (!begun) return std::unexpected(begun.error());
   return core.start(std::move(begun->first), std::move(begun->second));
@@ -29,7 +31,9 @@ namespace {
 Result<std::pair<Plate*, std::unique_ptr<Plate>>> slider_for(Rig& rig, const std::string& spec) {
   if (spec.empty()) return std::pair<Plate*, std::unique_ptr<Plate>>{nullptr, nullptr};
   if (spec == "sim") {
-    if (!rig.slider) return fail(ErrorCode::BadInput, "--slider sim needs the sim rig (flarerigd --sim); on a real rig use --slider grbl:PORT");
+    if (!rig.slider)
+      return fail(ErrorCode::BadInput,
+                  "--slider sim needs the sim rig (flarerigd --sim); on a real rig use --slider grbl:PORT");
     return std::pair<Plate*, std::unique_ptr<Plate>>{rig.slider.get(), nullptr};
   }
   auto plate = make_default_registry().make_plate(spec);
@@ -41,7 +45,9 @@ Result<std::pair<Plate*, std::unique_ptr<Plate>>> slider_for(Rig& rig, const std
 }  // namespace
 
 Status start_multiview(EngineCore& core, Catalog& catalog, Rig& rig, const MultiviewPlan& plan) {
-  if (core.open()) return fail(ErrorCode::BadInput, "a " + core.kind()->name() + " session is open: finish or abort it before a multiview sequence");
+  if (core.open())
+    return fail(ErrorCode::BadInput,
+                "a " + core.kind()->name() + " session is open: finish or abort it before a multiview sequence");
   auto slider = slider_for(rig, plan.slider);
   if (!slider) return std::unexpected(slider.error());
   auto begun = MultiviewKind::begin(catalog, *rig.camera, slider->first, std::move(slider->second), plan);
@@ -73,9 +79,11 @@ Status restore_open_session(EngineCore& core, Catalog& catalog, Rig& rig) {
     auto plan = multiview_plan_from_json(nlohmann::json::parse(row.plan_json, nullptr, false));
     if (!plan) return fail(plan.error().code, "view sequence " + std::to_string(row.id) + ": " + plan.error().message);
     auto slider = slider_for(rig, plan->slider);
-    if (!slider) return fail(slider.error().code, "view sequence " + std::to_string(row.id) + ": " + slider.error().message);
+    if (!slider)
+      return fail(slider.error().code, "view sequence " + std::to_string(row.id) + ": " + slider.error().message);
     const auto cursor = nlohmann::json::parse(row.cursor_json, nullptr, false);
-    auto kind = MultiviewKind::restore(catalog, *rig.camera, slider->first, std::move(slider->second), *plan, row.id, row.session_id, row.scene_id, cursor);
+    auto kind = MultiviewKind::restore(catalog, *rig.camera, slider->first, std::move(slider->second), *plan, row.id,
+                                       row.session_id, row.scene_id, cursor);
     if (!kind) return std::unexpected(kind.error());
     core.restore(std::move(*kind), row.state, cursor);
   }

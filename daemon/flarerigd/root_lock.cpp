@@ -15,7 +15,9 @@ Result<RootLock> RootLock::acquire(const std::filesystem::path& root) {
   std::filesystem::create_directories(root, ec);  // a new root; opening the catalogue reports what fails
   const auto file = file_for(root);
   const int fd = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
-  if (fd < 0) return fail(ErrorCode::Io, "cannot open " + file.string() + " (the lock that keeps one daemon per root): " + std::strerror(errno));
+  if (fd < 0)
+    return fail(ErrorCode::Io,
+                "cannot open " + file.string() + " (the lock that keeps one daemon per root): " + std::strerror(errno));
   if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
     const int err = errno;
     std::string who = "another process";

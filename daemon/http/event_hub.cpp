@@ -26,8 +26,10 @@ bool EventHub::Stream::ready() const {
 std::shared_ptr<EventHub::Stream> EventHub::open() {
   auto s = std::make_shared<Stream>();
   std::lock_guard lock(mutex_);
-  if (closing_) s->closed_ = true;
-  else streams_.push_back(s);
+  if (closing_)
+    s->closed_ = true;
+  else
+    streams_.push_back(s);
   return s;
 }
 
@@ -42,8 +44,10 @@ void EventHub::publish(const std::string& line) {
     {
       std::lock_guard sl(s->mutex_);
       if (s->closed_) continue;
-      if (s->queue_.size() >= kMaxQueued) s->closed_ = true;  // too far behind: the page reconnects
-      else s->queue_.push_back(line);
+      if (s->queue_.size() >= kMaxQueued)
+        s->closed_ = true;  // too far behind: the page reconnects
+      else
+        s->queue_.push_back(line);
     }
     s->ready_.notify_all();
   }

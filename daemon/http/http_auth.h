@@ -33,14 +33,15 @@ struct RequestFacts {
 };
 
 struct AccessDecision {
-  int status = 200;     // 200 allowed, 401 no or wrong token, 403 cross-origin
-  std::string message;  // why not
+  int status = 200;         // 200 allowed, 401 no or wrong token, 403 cross-origin
+  std::string message;      // why not
   bool set_cookie = false;  // the request carried a valid ?token=: give it the cookie
 };
 
 // `hosts`: the Host values the page is served under ("127.0.0.1:8080", "localhost:8080"); empty: any
 // (a wildcard bind). An Origin, when sent, must be "http://" + the request's Host: the page's own.
-AccessDecision check_access(const RequestFacts& request, const std::string& token, const std::vector<std::string>& hosts);
+AccessDecision check_access(const RequestFacts& request, const std::string& token,
+                            const std::vector<std::string>& hosts);
 
 // The value of cookie `name` in a Cookie header, or "".
 std::string cookie_value(const std::string& cookie_header, const std::string& name);

@@ -29,13 +29,19 @@ namespace {
 
 int http_status_of(ErrorCode code) {
   switch (code) {
-    case ErrorCode::BadInput: return 400;
-    case ErrorCode::NotFound: return 404;
+    case ErrorCode::BadInput:
+      return 400;
+    case ErrorCode::NotFound:
+      return 404;
     case ErrorCode::Busy:
-    case ErrorCode::Claimed: return 409;
-    case ErrorCode::Timeout: return 504;
-    case ErrorCode::Interrupted: return 503;
-    default: return 500;
+    case ErrorCode::Claimed:
+      return 409;
+    case ErrorCode::Timeout:
+      return 504;
+    case ErrorCode::Interrupted:
+      return 503;
+    default:
+      return 500;
   }
 }
 
@@ -72,7 +78,8 @@ Result<std::int64_t> parse_integer(const std::string& v, const std::string& what
   std::int64_t out = 0;
   const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), out);
   if (ec == std::errc::result_out_of_range) return fail(ErrorCode::BadInput, what + " is out of range: '" + v + "'");
-  if (ec != std::errc() || end != v.data() + v.size()) return fail(ErrorCode::BadInput, what + " must be an integer, not '" + v + "'");
+  if (ec != std::errc() || end != v.data() + v.size())
+    return fail(ErrorCode::BadInput, what + " must be an integer, not '" + v + "'");
   return out;
 }
 
@@ -89,7 +96,8 @@ Result<std::optional<int>> small_int_param(const HttpRequest& req, const char* k
   auto v = int_param(req, key);
   if (!v) return std::unexpected(v.error());
   if (!*v) return std::optional<int>{};
-  if (**v < INT_MIN || **v > INT_MAX) return fail(ErrorCode::BadInput, fmt::format("parameter '{}' is out of range: {} (at most {})", key, **v, INT_MAX));
+  if (**v < INT_MIN || **v > INT_MAX)
+    return fail(ErrorCode::BadInput, fmt::format("parameter '{}' is out of range: {} (at most {})", key, **v, INT_MAX));
   return std::optional<int>{static_cast<int>(**v)};
 }
 
@@ -98,7 +106,8 @@ Result<std::optional<double>> double_param(const HttpRequest& req, const char* k
   if (v.empty()) return std::optional<double>{};
   double out = 0;
   const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), out);
-  if (ec != std::errc() || end != v.data() + v.size()) return fail(ErrorCode::BadInput, std::string("parameter '") + key + "' must be a number, not '" + v + "'");
+  if (ec != std::errc() || end != v.data() + v.size())
+    return fail(ErrorCode::BadInput, std::string("parameter '") + key + "' must be a number, not '" + v + "'");
   return std::optional<double>{out};
 }
 
@@ -124,12 +133,14 @@ Result<PairFilter> pair_filter_of(const HttpRequest& req) {
     if (!v) return std::unexpected(v.error());
     *dst = *v;
   }
-  for (auto [key, dst] : {std::pair{"min_shift", &f.min_shift_px}, std::pair{"max_shift", &f.max_shift_px}, std::pair{"min_confidence", &f.min_confidence}}) {
+  for (auto [key, dst] : {std::pair{"min_shift", &f.min_shift_px}, std::pair{"max_shift", &f.max_shift_px},
+                          std::pair{"min_confidence", &f.min_confidence}}) {
     auto v = double_param(req, key);
     if (!v) return std::unexpected(v.error());
     *dst = *v;
   }
-  for (auto [key, dst] : {std::pair{"min_light_sources", &f.min_light_sources}, std::pair{"max_light_sources", &f.max_light_sources}}) {
+  for (auto [key, dst] :
+       {std::pair{"min_light_sources", &f.min_light_sources}, std::pair{"max_light_sources", &f.max_light_sources}}) {
     auto v = small_int_param(req, key);
     if (!v) return std::unexpected(v.error());
     if (*v) *dst = **v;
@@ -181,7 +192,8 @@ struct HttpServer::Impl {
   HttpOptions options;
   JsonLineServer::Handler handler;
   std::string token;
-  std::filesystem::path token_file;  // where the token was written (options.token_file, unless someone else's file is there)
+  std::filesystem::path
+      token_file;  // where the token was written (options.token_file, unless someone else's file is there)
   std::vector<std::string> hosts;  // Host values the page answers to (empty: any, a wildcard bind)
   int port = 0;
   std::unique_ptr<HttpTransport> transport;
@@ -196,7 +208,9 @@ struct HttpServer::Impl {
 
   explicit Impl(const HttpOptions& o) : options(o), thumbs(o.root, o.catalog_url) {}
 
-  std::string display_host() const { return options.host.find(':') != std::string::npos ? "[" + options.host + "]" : options.host; }
+  std::string display_host() const {
+    return options.host.find(':') != std::string::npos ? "[" + options.host + "]" : options.host;
+  }
 
   // One request through the socket API's handler: answered at once (the engine's snapshot), or later by
   // the engine's worker; no HTTP thread waits for it.
@@ -205,7 +219,8 @@ struct HttpServer::Impl {
     d.later = [this, method, params](std::function<void(HttpReply)> answer) {
       auto shared = std::make_shared<std::function<void(HttpReply)>>(std::move(answer));
       bool subscribe = false;
-      auto at_once = handler(method, params, subscribe, [shared](Result<nlohmann::json> r) { (*shared)(json_reply(r)); });
+      auto at_once =
+          handler(method, params, subscribe, [shared](Result<nlohmann::json> r) { (*shared)(json_reply(r)); });
       if (at_once) (*shared)(json_reply(*at_once));
     };
     return d;
@@ -238,8 +253,10 @@ struct HttpServer::Impl {
 };
 
 std::optional<HttpReply> HttpServer::Impl::gate(const HttpRequest& req) const {
-  RequestFacts f{req.method, req.header("host"), req.header("origin"), req.header("sec-fetch-site"), req.header("cookie"),
-                 req.header("x-flarerig-token"), req.param("token")};
+  RequestFacts f{req.method,           req.header("host"),
+                 req.header("origin"), req.header("sec-fetch-site"),
+                 req.header("cookie"), req.header("x-flarerig-token"),
+                 req.param("token")};
   const AccessDecision d = check_access(f, token, hosts);
   if (d.status != 200) {
     HttpReply r;
@@ -254,13 +271,16 @@ HttpDispatch HttpServer::Impl::route(HttpRequest& req) {
   const std::string& path = req.path;
   const bool get = req.method == "GET" || req.method == "HEAD";
   // The gate let it through; a valid ?token= gets the cookie, and the page's address loses the token.
-  const bool set_cookie = !req.param("token").empty() &&
-                          check_access({req.method, req.header("host"), req.header("origin"), req.header("sec-fetch-site"), req.header("cookie"),
-                                        req.header("x-flarerig-token"), req.param("token")},
-                                       token, hosts).set_cookie;  // constant-time, as the gate
+  const bool set_cookie =
+      !req.param("token").empty() &&
+      check_access({req.method, req.header("host"), req.header("origin"), req.header("sec-fetch-site"),
+                    req.header("cookie"), req.header("x-flarerig-token"), req.param("token")},
+                   token, hosts)
+          .set_cookie;  // constant-time, as the gate
   if (set_cookie) {
     HttpReply cookie;
-    cookie.headers.emplace_back("Set-Cookie", std::string(kTokenCookie) + "=" + token + "; Path=/; HttpOnly; SameSite=Strict");
+    cookie.headers.emplace_back("Set-Cookie",
+                                std::string(kTokenCookie) + "=" + token + "; Path=/; HttpOnly; SameSite=Strict");
     if (path == "/") {
       cookie.status = 303;
       cookie.content_type.clear();
@@ -269,7 +289,9 @@ HttpDispatch HttpServer::Impl::route(HttpRequest& req) {
     }
   }
   auto with_cookie = [&](HttpDispatch d) {
-    if (set_cookie && d.now) d.now->headers.emplace_back("Set-Cookie", std::string(kTokenCookie) + "=" + token + "; Path=/; HttpOnly; SameSite=Strict");
+    if (set_cookie && d.now)
+      d.now->headers.emplace_back("Set-Cookie",
+                                  std::string(kTokenCookie) + "=" + token + "; Path=/; HttpOnly; SameSite=Strict");
     return d;
   };
   if (get && path == "/") {
@@ -306,7 +328,8 @@ HttpDispatch HttpServer::Impl::route(HttpRequest& req) {
       if (!parsed) return now(std::unexpected(parsed.error()));
       params = std::move(*parsed);
     }
-    if (method == "subscribe") return now(fail(ErrorCode::BadInput, "over HTTP, subscribe is GET /api/events (Server-Sent Events)"));
+    if (method == "subscribe")
+      return now(fail(ErrorCode::BadInput, "over HTTP, subscribe is GET /api/events (Server-Sent Events)"));
     return call(method, params);
   }
   if (get && path == "/api/events") {
@@ -357,9 +380,12 @@ HttpDispatch HttpServer::Impl::catalog_route(const HttpRequest& req) {
   }
   if (path == "/api/catalog/calibrations") return with_catalog([](Catalog& c) { return list_calibrations(c); });
   using Shower = Result<nlohmann::json> (*)(Catalog&, RowId);
-  for (auto [prefix, fn] : {std::pair<const char*, Shower>{"/api/catalog/pair/", [](Catalog& c, RowId id) { return show_pair(c, id); }},
-                            std::pair<const char*, Shower>{"/api/catalog/capture/", [](Catalog& c, RowId id) { return show_capture(c, id); }},
-                            std::pair<const char*, Shower>{"/api/catalog/calibration/", [](Catalog& c, RowId id) { return calibration_points(c, id); }}}) {
+  for (auto [prefix, fn] :
+       {std::pair<const char*, Shower>{"/api/catalog/pair/", [](Catalog&c, RowId id) { return show_pair(c, id); }},
+        std::pair<const char*, Shower>{"/api/catalog/capture/",
+                                       [](Catalog&c, RowId id) { return show_capture(c, id); }},
+        std::pair<const char*, Shower>{"/api/catalog/calibration/",
+                                       [](Catalog&c, RowId id) { return calibration_points(c, id); }}}) {
     if (auto digits = id_in(path, prefix, "")) {
       auto id = id_of(*digits);
       if (!id) return now(std::unexpected(id.error()));
@@ -372,7 +398,8 @@ HttpDispatch HttpServer::Impl::catalog_route(const HttpRequest& req) {
     auto body = read_file(*file);
     if (!body) return json_reply(fail(ErrorCode::Io, "cannot read " + file->string()));
     HttpReply r;
-    r.headers.emplace_back("Cache-Control", "private, max-age=3600");  // a capture never changes; its id is never reused
+    r.headers.emplace_back("Cache-Control",
+                           "private, max-age=3600");  // a capture never changes; its id is never reused
     r.body = std::move(*body);
     r.content_type = type;
     return r;
@@ -393,7 +420,9 @@ HttpDispatch HttpServer::Impl::catalog_route(const HttpRequest& req) {
       if (!id) return now(std::unexpected(id.error()));
       const auto file = options.root / fmt::format("calibrations/c{:04d}", *id) / (std::string(kind) + ".png");
       return blocking([=] {
-        if (std::error_code ec; !std::filesystem::exists(file, ec)) return json_reply(fail(ErrorCode::NotFound, "no " + file.filename().string() + " for this run (not analysed yet?)"));
+        if (std::error_code ec; !std::filesystem::exists(file, ec))
+          return json_reply(
+              fail(ErrorCode::NotFound, "no " + file.filename().string() + " for this run (not analysed yet?)"));
         return send_file(file, "image/png");
       });
     }
@@ -435,11 +464,14 @@ Result<std::unique_ptr<HttpServer>> HttpServer::start(const HttpOptions& options
                       {"Referrer-Policy", "no-referrer"},
                       {"X-Frame-Options", "SAMEORIGIN"},  // the page frames its own report
                       {"Content-Security-Policy",
-                       "default-src 'self'; img-src 'self' data:; style-src 'self' 'unsafe-inline'; script-src 'self'; frame-ancestors 'self'; form-action 'self'"}};
+                       "default-src 'self'; img-src 'self' data:; style-src 'self' 'unsafe-inline'; script-src 'self'; "
+                       "frame-ancestors 'self'; form-action 'self'"}};
   Impl* raw = impl.get();
   auto transport = HttpTransport::start(
       t, [raw](const HttpRequest& req) { return raw->gate(req); }, [raw](HttpRequest& req) { return raw->route(req); });
-  if (!transport) return fail(ErrorCode::Io, fmt::format("{} (in use, or not an address of this machine)", transport.error().message));
+  if (!transport)
+    return fail(ErrorCode::Io,
+                fmt::format("{} (in use, or not an address of this machine)", transport.error().message));
   impl->transport = std::move(*transport);
   impl->port = impl->transport->port();
   const std::string shown = impl->display_host();
@@ -486,6 +518,8 @@ void HttpServer::stop() {
 int HttpServer::port() const { return impl_->port; }
 const std::filesystem::path& HttpServer::token_file() const { return impl_->token_file; }
 const std::string& HttpServer::token() const { return impl_->token; }
-std::string HttpServer::url() const { return fmt::format("http://{}:{}/?token={}", impl_->display_host(), impl_->port, impl_->token); }
+std::string HttpServer::url() const {
+  return fmt::format("http://{}:{}/?token={}", impl_->display_host(), impl_->port, impl_->token);
+}
 
 }  // namespace flarerig

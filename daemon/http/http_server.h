@@ -30,11 +30,11 @@ namespace flarerig {
 
 struct HttpOptions {
   std::string host = "127.0.0.1";
-  int port = 8080;                     // 0: any free port
-  std::filesystem::path root;          // dataset root (catalogue, images, ROOT/.cache/thumbs)
-  std::string catalog_url;             // the rig's catalogue on PostgreSQL; empty: ROOT/catalog.sqlite
-  std::filesystem::path token_file;    // written 0600 with the access token
-  int threads = 4;                              // the pool for catalogue and image reads
+  int port = 8080;                                  // 0: any free port
+  std::filesystem::path root;                       // dataset root (catalogue, images, ROOT/.cache/thumbs)
+  std::string catalog_url;                          // the rig's catalogue on PostgreSQL; empty: ROOT/catalog.sqlite
+  std::filesystem::path token_file;                 // written 0600 with the access token
+  int threads = 4;                                  // the pool for catalogue and image reads
   std::chrono::milliseconds header_deadline{5000};  // a request's headers complete within this of the connect
   unsigned max_connections = 2048;                  // in all (lowered to fit the fd limit)
   size_t max_pending = 256;                         // connections still without their headers; the oldest is cut
@@ -54,7 +54,7 @@ class HttpServer {
   void publish(const nlohmann::json& event);  // any thread, never blocks: to every event stream
   void stop();                                // closes the streams, stops serving, joins its threads
   int port() const;
-  std::string url() const;                    // the page with ?token=
+  std::string url() const;  // the page with ?token=
   const std::string& token() const;
   const std::filesystem::path& token_file() const;  // where the token is (see write_token_file)
 

@@ -37,7 +37,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::int64_t now_ms() { return std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch()).count(); }
+std::int64_t now_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch()).count();
+}
 
 // A connection from accept to close. Until its first request's headers are complete it is "pending": it
 // holds a dup of the socket, so the reaper can shut it down from its own thread without racing the
@@ -134,7 +136,8 @@ struct HttpTransport::Core {
   }
 
   static MHD_Result queue(MHD_Connection* c, const HttpReply& r) {
-    MHD_Response* resp = MHD_create_response_from_buffer(r.body.size(), const_cast<char*>(r.body.data()), MHD_RESPMEM_MUST_COPY);
+    MHD_Response* resp =
+        MHD_create_response_from_buffer(r.body.size(), const_cast<char*>(r.body.data()), MHD_RESPMEM_MUST_COPY);
     if (!resp) return MHD_NO;
     if (!r.content_type.empty()) MHD_add_response_header(resp, "Content-Type", r.content_type.c_str());
     for (const auto& [k, v] : r.headers) MHD_add_response_header(resp, k.c_str(), v.c_str());
@@ -176,7 +179,10 @@ struct HttpTransport::Core {
     if (stopping) {
       s->answered = true;
       lock.unlock();
-      return queue(s->connection, refusal(503, "Interrupted", "the daemon is shutting down; the request may not have been carried out (check the status)"));
+      return queue(
+          s->connection,
+          refusal(503, "Interrupted",
+                  "the daemon is shutting down; the request may not have been carried out (check the status)"));
     }
     s->suspended = true;
     waiting.insert(s.get());
@@ -229,7 +235,8 @@ struct HttpTransport::Core {
   // only once it had a moment to send them: a burst of real clients is accepted before any of their
   // requests is read, and must not cut itself. Called with connection_mutex held.
   void trim_pending(Clock::time_point now) {
-    while (pending.size() > options.max_pending && now - pending.front()->accepted >= options.pending_grace) cut(pending.front());
+    while (pending.size() > options.max_pending && now - pending.front()->accepted >= options.pending_grace)
+      cut(pending.front());
   }
 
   void reap() {
@@ -320,7 +327,8 @@ struct HttpTransport::Core {
     s->out = std::move(d.stream_first);
     s->closed = std::move(d.stream_closed);
     s->last_write_ms = now_ms();
-    MHD_Response* resp = MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 16 * 1024, &Core::read_stream, s, &Core::free_stream);
+    MHD_Response* resp =
+        MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 16 * 1024, &Core::read_stream, s, &Core::free_stream);
     if (!resp) {
       free_stream(s);
       return MHD_NO;
@@ -357,8 +365,8 @@ struct HttpTransport::Core {
     return MHD_YES;
   }
 
-  static MHD_Result on_request(void* cls, MHD_Connection* c, const char* url, const char* method, const char*, const char* upload,
-                               size_t* upload_size, void** request_context) {
+  static MHD_Result on_request(void* cls, MHD_Connection* c, const char* url, const char* method, const char*,
+                               const char* upload, size_t* upload_size, void** request_context) {
     Core* core = static_cast<Core*>(cls);
     auto* holder = static_cast<std::shared_ptr<RequestState>*>(*request_context);
     if (!holder) {  // the headers are complete
@@ -373,7 +381,8 @@ struct HttpTransport::Core {
       MHD_get_connection_values(c, MHD_HEADER_KIND, &Core::collect, &headers);
       for (auto& [k, v] : headers) {
         std::string lower = k;
-        std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+        std::transform(lower.begin(), lower.end(), lower.begin(),
+                       [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
         s.request.headers.emplace(std::move(lower), std::move(v));
       }
       MHD_get_connection_values(c, MHD_GET_ARGUMENT_KIND, &Core::collect, &s.request.params);
@@ -388,7 +397,9 @@ struct HttpTransport::Core {
         const auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), n);
         if (ec != std::errc() || end != length.data() + length.size() || n > core->options.max_body) {
           s.dispatched = true;
-          return queue(c, core->refusal(413, "BadInput", fmt::format("the request body is larger than {} bytes", core->options.max_body)));
+          return queue(c,
+                       core->refusal(413, "BadInput",
+                                     fmt::format("the request body is larger than {} bytes", core->options.max_body)));
         }
       }
       return MHD_YES;
@@ -446,7 +457,8 @@ struct HttpTransport::Core {
   }
 };
 
-Result<std::unique_ptr<HttpTransport>> HttpTransport::start(const HttpTransportOptions& options, Gate gate, Router router) {
+Result<std::unique_ptr<HttpTransport>> HttpTransport::start(const HttpTransportOptions& options, Gate gate,
+                                                            Router router) {
   auto core = std::make_shared<Core>();
   core->self = core;
   core->options = options;
@@ -458,7 +470,8 @@ Result<std::unique_ptr<HttpTransport>> HttpTransport::start(const HttpTransportO
   sockaddr_storage addr{};
   socklen_t len = sizeof addr;
   ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  core->port = ntohs(addr.ss_family == AF_INET6 ? reinterpret_cast<sockaddr_in6*>(&addr)->sin6_port : reinterpret_cast<sockaddr_in*>(&addr)->sin_port);
+  core->port = ntohs(addr.ss_family == AF_INET6 ? reinterpret_cast<sockaddr_in6*>(&addr)->sin6_port
+                                                : reinterpret_cast<sockaddr_in*>(&addr)->sin_port);
   // Each connection costs one fd (two while pending): stay well inside the process's limit.
   unsigned limit = options.max_connections;
   if (rlimit rl{}; ::getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY) {
@@ -466,17 +479,15 @@ Result<std::unique_ptr<HttpTransport>> HttpTransport::start(const HttpTransportO
     limit = static_cast<unsigned>(std::min<rlim_t>(limit, room));
   }
   const unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_ALLOW_SUSPEND_RESUME;
-  core->daemon = MHD_start_daemon(flags, 0, nullptr, nullptr, &Core::on_request, core.get(),
-                                  MHD_OPTION_LISTEN_SOCKET, fd,
-                                  MHD_OPTION_CONNECTION_LIMIT, limit,
-                                  MHD_OPTION_CONNECTION_TIMEOUT, options.idle_timeout_s,
-                                  MHD_OPTION_CONNECTION_MEMORY_LIMIT, static_cast<size_t>(64 * 1024),
-                                  MHD_OPTION_NOTIFY_COMPLETED, &Core::on_completed, core.get(),
-                                  MHD_OPTION_NOTIFY_CONNECTION, &Core::on_connection, core.get(),
-                                  MHD_OPTION_END);
+  core->daemon = MHD_start_daemon(
+      flags, 0, nullptr, nullptr, &Core::on_request, core.get(), MHD_OPTION_LISTEN_SOCKET, fd,
+      MHD_OPTION_CONNECTION_LIMIT, limit, MHD_OPTION_CONNECTION_TIMEOUT, options.idle_timeout_s,
+      MHD_OPTION_CONNECTION_MEMORY_LIMIT, static_cast<size_t>(64 * 1024), MHD_OPTION_NOTIFY_COMPLETED,
+      &Core::on_completed, core.get(), MHD_OPTION_NOTIFY_CONNECTION, &Core::on_connection, core.get(), MHD_OPTION_END);
   if (!core->daemon) {
     ::close(fd);
-    return fail(ErrorCode::Io, fmt::format("cannot serve on {}:{} (libmicrohttpd did not start)", options.host, core->port));
+    return fail(ErrorCode::Io,
+                fmt::format("cannot serve on {}:{} (libmicrohttpd did not start)", options.host, core->port));
   }
   for (int i = 0; i < std::max(1, options.workers); ++i) core->workers.emplace_back([c = core.get()] { c->work(); });
   core->reaper = std::thread([c = core.get()] { c->reap(); });
@@ -501,7 +512,9 @@ void HttpTransport::stop() {
     for (RequestState* s : c.waiting) {  // what the engine has not answered yet gets its answer now
       s->answered = true;
       s->suspended = false;
-      s->answer = c.refusal(503, "Interrupted", "the daemon is shutting down; the request may not have been carried out (check the status)");
+      s->answer =
+          c.refusal(503, "Interrupted",
+                    "the daemon is shutting down; the request may not have been carried out (check the status)");
       MHD_resume_connection(s->connection);
     }
     c.waiting.clear();

@@ -30,8 +30,8 @@
 namespace flarerig {
 
 struct HttpRequest {
-  std::string method;  // GET, POST, HEAD, ...
-  std::string path;    // without the query
+  std::string method;                          // GET, POST, HEAD, ...
+  std::string path;                            // without the query
   std::map<std::string, std::string> headers;  // names lower-case
   std::map<std::string, std::string> params;   // the query, decoded (first of repeated names)
   std::string body;
@@ -50,13 +50,13 @@ struct HttpReply {
 
 // What a route does with a request (exactly one member set).
 struct HttpDispatch {
-  std::optional<HttpReply> now;                 // answered on the event thread (must not block)
-  std::function<HttpReply()> blocking;          // run on the transport's pool
+  std::optional<HttpReply> now;                               // answered on the event thread (must not block)
+  std::function<HttpReply()> blocking;                        // run on the transport's pool
   std::function<void(std::function<void(HttpReply)>)> later;  // started on the event thread; answer once, any thread
-  std::shared_ptr<EventHub::Stream> stream;     // an event stream: `stream_first`, then its lines as `data:`
+  std::shared_ptr<EventHub::Stream> stream;  // an event stream: `stream_first`, then its lines as `data:`
   std::string stream_first;
-  HttpReply stream_head;                        // status and headers of the stream (body unused)
-  std::function<void()> stream_closed;          // when the stream's connection is gone
+  HttpReply stream_head;                // status and headers of the stream (body unused)
+  std::function<void()> stream_closed;  // when the stream's connection is gone
 };
 
 struct HttpTransportOptions {
@@ -64,9 +64,9 @@ struct HttpTransportOptions {
   int port = 0;  // 0: any free port
   size_t max_body = 1 << 20;
   std::chrono::milliseconds header_deadline{5000};
-  unsigned idle_timeout_s = 20;      // a keep-alive connection without traffic (SSE beats every 15 s)
-  unsigned max_connections = 2048;   // lowered to fit the fd limit
-  size_t max_pending = 256;          // connections still without complete headers ...
+  unsigned idle_timeout_s = 20;                   // a keep-alive connection without traffic (SSE beats every 15 s)
+  unsigned max_connections = 2048;                // lowered to fit the fd limit
+  size_t max_pending = 256;                       // connections still without complete headers ...
   std::chrono::milliseconds pending_grace{1000};  // ... beyond which the oldest is cut, once it had this long
   int workers = 4;
   size_t max_queued_jobs = 256;

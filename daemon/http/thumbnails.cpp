@@ -22,8 +22,10 @@ cv::Mat fit_within(const cv::Mat& img, int max_side) {
   if (side <= max_side) return img;
   const double f = static_cast<double>(max_side) / side;
   cv::Mat out;
-  cv::resize(img, out, cv::Size(std::max(1, static_cast<int>(std::lround(img.cols * f))), std::max(1, static_cast<int>(std::lround(img.rows * f)))), 0, 0,
-             cv::INTER_AREA);
+  cv::resize(img, out,
+             cv::Size(std::max(1, static_cast<int>(std::lround(img.cols * f))),
+                      std::max(1, static_cast<int>(std::lround(img.rows * f)))),
+             0, 0, cv::INTER_AREA);
   return out;
 }
 
@@ -42,7 +44,8 @@ cv::Mat to_srgb8(const cv::Mat& linear) {
 
 Status write_jpeg(const std::filesystem::path& path, const cv::Mat& img8) {
   std::vector<uchar> bytes;
-  if (!cv::imencode(".jpg", img8, bytes, {cv::IMWRITE_JPEG_QUALITY, 85})) return fail(ErrorCode::Internal, "cannot encode a JPEG for " + path.string());
+  if (!cv::imencode(".jpg", img8, bytes, {cv::IMWRITE_JPEG_QUALITY, 85}))
+    return fail(ErrorCode::Internal, "cannot encode a JPEG for " + path.string());
   std::error_code ec;
   std::filesystem::create_directories(path.parent_path(), ec);
   if (ec) return fail(ErrorCode::Io, "cannot create " + path.parent_path().string() + ": " + ec.message());
@@ -69,7 +72,8 @@ Status write_jpeg(const std::filesystem::path& path, const cv::Mat& img8) {
 Result<std::string> capture_path(Catalog& catalog, RowId id) {
   auto c = show_capture(catalog, id);
   if (!c) return std::unexpected(c.error());
-  if (!c->contains("path") || !(*c)["path"].is_string()) return fail(ErrorCode::NotFound, "capture " + std::to_string(id) + " has no file");
+  if (!c->contains("path") || !(*c)["path"].is_string())
+    return fail(ErrorCode::NotFound, "capture " + std::to_string(id) + " has no file");
   return (*c)["path"].get<std::string>();
 }
 
@@ -87,7 +91,8 @@ Result<std::filesystem::path> ThumbnailCache::capture_thumbnail(RowId capture_id
   if (!rel) return std::unexpected(rel.error());
   auto img = load_linear_image(root_ / *rel);
   if (!img) return std::unexpected(img.error());
-  if (auto s = write_jpeg(out, to_srgb8(fit_within(img->linear, kThumbnailMaxSide))); !s) return std::unexpected(s.error());
+  if (auto s = write_jpeg(out, to_srgb8(fit_within(img->linear, kThumbnailMaxSide))); !s)
+    return std::unexpected(s.error());
   return out;
 }
 

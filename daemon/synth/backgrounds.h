@@ -29,10 +29,10 @@ struct Background {
 class BackgroundSource {
  public:
   virtual ~BackgroundSource() = default;
-  virtual std::string describe() const = 0;          // the folder, or catalog:ROOT
+  virtual std::string describe() const = 0;  // the folder, or catalog:ROOT
   virtual size_t count() const = 0;
-  virtual std::string file(size_t index) const = 0;  // the name a skipped background is listed by
-  virtual std::string label(size_t index) const = 0; // short, for messages
+  virtual std::string file(size_t index) const = 0;   // the name a skipped background is listed by
+  virtual std::string label(size_t index) const = 0;  // short, for messages
   // Errors: BadInput with the reason as message (unreadable, missing, changed): the caller skips it.
   virtual Result<Background> load(size_t index) const = 0;
 };
@@ -43,10 +43,11 @@ class BackgroundSource {
 // One s per capture (not per crop), so every crop of one scene has one exposure, as the camera shot it.
 // The scaled capture is clipped at 1 (white stays white, as in a folder's image).
 struct ExposureLaw {
-  static constexpr double kPercentile = 0.90;  // the lit tenth of the frame: facades and windows, not the sky or only lamp cores
-  static constexpr double kTarget = 0.18;      // linear; middle grey, where a metered exposure puts a scene's lit part
+  static constexpr double kPercentile =
+      0.90;  // the lit tenth of the frame: facades and windows, not the sky or only lamp cores
+  static constexpr double kTarget = 0.18;  // linear; middle grey, where a metered exposure puts a scene's lit part
   static constexpr double kMinScale = 0.25, kMaxScale = 64;  // at most two stops down, six up (no pure-noise blow-up)
-  static constexpr double kFloor = 1e-6;       // P_q of a black frame: the clamp decides
+  static constexpr double kFloor = 1e-6;                     // P_q of a black frame: the clamp decides
 };
 
 // The scale the law gives for a linear frame, and the percentile it saw.

@@ -28,17 +28,21 @@ nlohmann::json law_json() {
 
 class CatalogBackgrounds final : public BackgroundSource {
  public:
-  CatalogBackgrounds(fs::path root, std::vector<PairGroundTruth> rows) : root_(std::move(root)), rows_(std::move(rows)) {}
+  CatalogBackgrounds(fs::path root, std::vector<PairGroundTruth> rows)
+      : root_(std::move(root)), rows_(std::move(rows)) {}
   std::string describe() const override { return "catalog:" + root_.string(); }
   size_t count() const override { return rows_.size(); }
   std::string file(size_t i) const override { return (root_ / rows_.at(i).path).string(); }
-  std::string label(size_t i) const override { return "capture " + std::to_string(rows_.at(i).capture_id) + " (" + rows_.at(i).path + ")"; }
+  std::string label(size_t i) const override {
+    return "capture " + std::to_string(rows_.at(i).capture_id) + " (" + rows_.at(i).path + ")";
+  }
 
   Result<Background> load(size_t i) const override {
     const PairGroundTruth& row = rows_.at(i);
     const fs::path path = root_ / row.path;
     std::error_code ec;
-    if (!fs::is_regular_file(path, ec)) return fail(ErrorCode::BadInput, "missing (the GT of capture " + std::to_string(row.capture_id) + ")");
+    if (!fs::is_regular_file(path, ec))
+      return fail(ErrorCode::BadInput, "missing (the GT of capture " + std::to_string(row.capture_id) + ")");
     auto hash = sha256_file(path);
     if (!hash) return fail(ErrorCode::BadInput, "unreadable: " + hash.error().message);
     if (*hash != row.sha256) return fail(ErrorCode::BadInput, "differs from its catalogued SHA-256");
@@ -56,8 +60,14 @@ class CatalogBackgrounds final : public BackgroundSource {
     nlohmann::json exposure = law_json();
     exposure["percentile_luminance"] = e.percentile_luminance;
     exposure["scale"] = e.scale;
-    b.record = {{"source", describe()}, {"capture_id", row.capture_id}, {"path", row.path}, {"sha256", row.sha256},
-                {"accepted_pairs", row.pairs}, {"encoding", "linear"}, {"size", {linear.cols, linear.rows}}, {"exposure", exposure}};
+    b.record = {{"source", describe()},
+                {"capture_id", row.capture_id},
+                {"path", row.path},
+                {"sha256", row.sha256},
+                {"accepted_pairs", row.pairs},
+                {"encoding", "linear"},
+                {"size", {linear.cols, linear.rows}},
+                {"exposure", exposure}};
     return b;
   }
 
@@ -75,20 +85,23 @@ Exposure normalising_exposure(const cv::Mat& linear) {
   const int at = std::min(y.cols - 1, static_cast<int>(ExposureLaw::kPercentile * y.cols));
   std::nth_element(y.ptr<float>(), y.ptr<float>() + at, y.ptr<float>() + y.cols);
   e.percentile_luminance = y.at<float>(at);
-  e.scale = std::clamp(ExposureLaw::kTarget / std::max(e.percentile_luminance, ExposureLaw::kFloor), ExposureLaw::kMinScale, ExposureLaw::kMaxScale);
+  e.scale = std::clamp(ExposureLaw::kTarget / std::max(e.percentile_luminance, ExposureLaw::kFloor),
+                       ExposureLaw::kMinScale, ExposureLaw::kMaxScale);
   return e;
 }
 
 Result<std::unique_ptr<BackgroundSource>> open_catalog_background_source(const std::string& root_text) {
   const fs::path root(root_text);
-  if (!fs::exists(root / Catalog::kFileName)) return fail(ErrorCode::NotFound, "no catalogue at " + root_text + " (catalog:ROOT takes a dataset root)");
+  if (!fs::exists(root / Catalog::kFileName))
+    return fail(ErrorCode::NotFound, "no catalogue at " + root_text + " (catalog:ROOT takes a dataset root)");
   auto catalog = open_catalog_read_only(rig_catalog_at(root));
   if (!catalog) return std::unexpected(catalog.error());
   auto rows = accepted_pair_ground_truths(*catalog);
   if (!rows) return std::unexpected(rows.error());
   if (rows->empty())
-    return fail(ErrorCode::BadInput, "catalog:" + root_text + " has no accepted pair: no ground-truth capture to take as a background "
-                                     "(capture a session, or give --backgrounds DIR)");
+    return fail(ErrorCode::BadInput, "catalog:" + root_text +
+                                         " has no accepted pair: no ground-truth capture to take as a background "
+                                         "(capture a session, or give --backgrounds DIR)");
   return std::unique_ptr<BackgroundSource>(std::make_unique<CatalogBackgrounds>(root, std::move(*rows)));
 }
 

@@ -20,7 +20,8 @@ std::vector<fs::path> list_images(const fs::path& dir) {
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     std::string ext = e.path().extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-    if (e.is_regular_file(ec) && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff")) out.push_back(e.path());
+    if (e.is_regular_file(ec) && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff"))
+      out.push_back(e.path());
   }
   std::sort(out.begin(), out.end());
   return out;
@@ -41,7 +42,8 @@ class FolderBackgrounds final : public BackgroundSource {
     } catch (const cv::Exception&) {
       b.pixels.release();
     }
-    if (b.pixels.empty() || (b.pixels.depth() != CV_8U && b.pixels.depth() != CV_16U)) return fail(ErrorCode::BadInput, "unreadable");
+    if (b.pixels.empty() || (b.pixels.depth() != CV_8U && b.pixels.depth() != CV_16U))
+      return fail(ErrorCode::BadInput, "unreadable");
     if (b.pixels.channels() == 4) cv::cvtColor(b.pixels, b.pixels, cv::COLOR_BGRA2BGR);
     b.encoding = PixelEncoding::Display;
     b.record = {{"file", label(i)}};

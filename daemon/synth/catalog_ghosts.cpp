@@ -14,18 +14,21 @@ constexpr double kFadeFrom = 0.75;   // fraction of the reach where the sprite's
 // The ghost at `g` in the template's frame: sprite pixel q shows the layer at g + (q.x - m) u + (q.y - m) v,
 // less the sprite's sky (the scattering flare's smooth tail under the ghost), without the pixels nearer
 // another ghost than this one, faded out towards its edge so no square is cut into the output.
-cv::Mat sprite_of(const cv::Mat& added, cv::Point2d g, cv::Point2d u, cv::Point2d v, int half, const std::vector<cv::Point2d>& neighbours) {
+cv::Mat sprite_of(const cv::Mat& added, cv::Point2d g, cv::Point2d u, cv::Point2d v, int half,
+                  const std::vector<cv::Point2d>& neighbours) {
   const int side = 2 * half + 1;
   const double m = half;
   const cv::Matx23d to_frame(u.x, v.x, g.x - (u.x + v.x) * m, u.y, v.y, g.y - (u.y + v.y) * m);
   cv::Mat patch;
-  cv::warpAffine(added, patch, to_frame, cv::Size(side, side), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  cv::warpAffine(added, patch, to_frame, cv::Size(side, side), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                 cv::BORDER_CONSTANT, cv::Scalar::all(0));
   // The sky under the ghost is the scattering flare's tail, a gradient towards the source: a plane fitted
   // (least squares) to the ring outside the ghost, per band, is taken out.
   std::vector<cv::Point> ring;
   for (int y = 0; y < side; ++y)
     for (int x = 0; x < side; ++x)
-      if (std::hypot(x - m, y - m) / half >= kFadeFrom && std::hypot(x - m, y - m) / half <= 1.0) ring.emplace_back(x, y);
+      if (std::hypot(x - m, y - m) / half >= kFadeFrom && std::hypot(x - m, y - m) / half <= 1.0)
+        ring.emplace_back(x, y);
   cv::Mat a(static_cast<int>(ring.size()), 3, CV_64F);
   for (int i = 0; i < a.rows; ++i) {
     a.at<double>(i, 0) = 1;
@@ -41,7 +44,8 @@ cv::Mat sprite_of(const cv::Mat& added, cv::Point2d g, cv::Point2d u, cv::Point2
     for (int y = 0; y < side; ++y) {
       float* row = b.ptr<float>(y);
       for (int x = 0; x < side; ++x)
-        row[x] = std::max(0.0f, row[x] - static_cast<float>(plane.at<double>(0) + plane.at<double>(1) * (x - m) + plane.at<double>(2) * (y - m)));
+        row[x] = std::max(0.0f, row[x] - static_cast<float>(plane.at<double>(0) + plane.at<double>(1) * (x - m) +
+                                                            plane.at<double>(2) * (y - m)));
     }
   }
   cv::merge(bands, patch);
@@ -49,7 +53,9 @@ cv::Mat sprite_of(const cv::Mat& added, cv::Point2d g, cv::Point2d u, cv::Point2
     auto* row = patch.ptr<cv::Vec3f>(y);
     for (int x = 0; x < side; ++x) {
       const double r = std::hypot(x - m, y - m) / half;
-      double fade = r <= kFadeFrom ? 1.0 : r >= 1.0 ? 0.0 : 0.5 * (1 + std::cos(CV_PI * (r - kFadeFrom) / (1 - kFadeFrom)));
+      double fade = r <= kFadeFrom ? 1.0
+                    : r >= 1.0     ? 0.0
+                                   : 0.5 * (1 + std::cos(CV_PI * (r - kFadeFrom) / (1 - kFadeFrom)));
       const cv::Point2d p = g + (x - m) * u + (y - m) * v;  // where this pixel is in the frame
       const double mine = cv::norm(p - g);
       for (const auto& n : neighbours)
@@ -62,17 +68,22 @@ cv::Mat sprite_of(const cv::Mat& added, cv::Point2d g, cv::Point2d u, cv::Point2
 
 }  // namespace
 
-Result<ReflectivePtr> reflective_from_ghosts(const std::vector<const CatalogGhost*>& ghosts, const std::vector<cv::Point2d>& neighbours,
-                                            const cv::Mat& layer) {
+Result<ReflectivePtr> reflective_from_ghosts(const std::vector<const CatalogGhost*>& ghosts,
+                                             const std::vector<cv::Point2d>& neighbours, const cv::Mat& layer) {
   const CatalogGhost& first = *ghosts.front();
   const cv::Point2d c(first.centre_x, first.centre_y), s(first.source_x, first.source_y);
   const double distance = cv::norm(c - s);
   if (distance < 1)
-    return fail(ErrorCode::BadInput, "capture " + std::to_string(first.capture_id) + ": light source " + std::to_string(first.source_idx) +
+    return fail(ErrorCode::BadInput, "capture " + std::to_string(first.capture_id) + ": light source " +
+                                         std::to_string(first.source_idx) +
                                          " sits on the optical centre: its ghosts have no line");
   const cv::Point2d u = (c - s) / distance, v(-u.y, u.x);
   // The strip: the ghosts where they were, in the template's frame (x along u from the centre, y along v).
-  struct Placed { cv::Point2d at; int half; double k; };
+  struct Placed {
+    cv::Point2d at;
+    int half;
+    double k;
+  };
   std::vector<Placed> placed;
   double reach_x = 0, reach_y = 0;
   for (const auto* g : ghosts) {
@@ -93,20 +104,31 @@ Result<ReflectivePtr> reflective_from_ghosts(const std::vector<const CatalogGhos
     const CatalogGhost& g = *ghosts[i];
     const Placed& p = placed[i];
     cv::Mat sprite = sprite_of(layer, {g.x_px, g.y_px}, u, v, p.half, neighbours);
-    const cv::Point corner(static_cast<int>(std::lround(t->anchor.x + p.at.x)) - p.half, static_cast<int>(std::lround(t->anchor.y + p.at.y)) - p.half);
+    const cv::Point corner(static_cast<int>(std::lround(t->anchor.x + p.at.x)) - p.half,
+                           static_cast<int>(std::lround(t->anchor.y + p.at.y)) - p.half);
     const cv::Rect where(corner, sprite.size());
     const cv::Rect inside = where & cv::Rect(0, 0, t->image.cols, t->image.rows);
     t->image(inside) += sprite(cv::Rect(inside.tl() - where.tl(), inside.size()));
     t->ghosts.push_back({g.k, sprite});
     t->ghost_centres.push_back(cv::Point2d(corner.x + p.half, corner.y + p.half));
-    listed.push_back({{"idx", g.ghost_idx}, {"x_px", g.x_px}, {"y_px", g.y_px}, {"radius_px", g.radius_px}, {"k", g.k},
+    listed.push_back({{"idx", g.ghost_idx},
+                      {"x_px", g.x_px},
+                      {"y_px", g.y_px},
+                      {"radius_px", g.radius_px},
+                      {"k", g.k},
                       {"line_distance_px", g.line_distance_px}});
   }
-  t->id = "catalog:capture:" + std::to_string(first.capture_id) + ":source:" + std::to_string(first.source_idx) + ":ghosts";
+  t->id =
+      "catalog:capture:" + std::to_string(first.capture_id) + ":source:" + std::to_string(first.source_idx) + ":ghosts";
   t->hash = first.sha256;
-  t->origin = {{"capture_id", first.capture_id}, {"mode", first.mode}, {"path", first.path}, {"sha256", first.sha256},
-               {"light_source_idx", first.source_idx}, {"centre", {first.centre_x, first.centre_y}},
-               {"source", {first.source_x, first.source_y}}, {"ghosts", listed}};
+  t->origin = {{"capture_id", first.capture_id},
+               {"mode", first.mode},
+               {"path", first.path},
+               {"sha256", first.sha256},
+               {"light_source_idx", first.source_idx},
+               {"centre", {first.centre_x, first.centre_y}},
+               {"source", {first.source_x, first.source_y}},
+               {"ghosts", listed}};
   if (first.mode == "pair")
     t->origin["pair"] = {{"pair_id", first.pair_id}, {"gt", {{"path", first.gt_path}, {"sha256", first.gt_sha256}}}};
   return ReflectivePtr(t);

@@ -16,7 +16,7 @@ namespace flarerig::synth {
 // `ghosts`: the rows of one (capture, source), all with the same centre and source. `layer`: what was
 // analysed (the frame, or the pair's flare layer), CV_32FC3 linear. `neighbours`: every ghost of that
 // analysis (any source): a sprite keeps only the pixels nearer its own ghost than any other. Errors: BadInput (the source sits on the centre: no line to place ghosts on).
-Result<ReflectivePtr> reflective_from_ghosts(const std::vector<const CatalogGhost*>& ghosts, const std::vector<cv::Point2d>& neighbours,
-                                            const cv::Mat& layer);
+Result<ReflectivePtr> reflective_from_ghosts(const std::vector<const CatalogGhost*>& ghosts,
+                                             const std::vector<cv::Point2d>& neighbours, const cv::Mat& layer);
 
 }  // namespace flarerig::synth

@@ -15,14 +15,14 @@ namespace flarerig::synth {
 
 struct ComposeInputs {
   const PairPlan* plan = nullptr;
-  cv::Mat background;                      // at least size x size, as the background source gives it:
+  cv::Mat background;  // at least size x size, as the background source gives it:
   PixelEncoding background_encoding = PixelEncoding::Display;  // 8U/16U encoded (decoded here) or linear CV_32FC3
-  std::vector<ScatteringPtr> scattering;   // one per plan source
-  std::vector<ReflectivePtr> reflective;   // one per plan reflective
-  cv::Point2d centre;                      // optical centre in output pixels
+  std::vector<ScatteringPtr> scattering;                       // one per plan source
+  std::vector<ReflectivePtr> reflective;                       // one per plan reflective
+  cv::Point2d centre;                                          // optical centre in output pixels
   int size = 512;
   bool keep_light_source = true;
-  bool isp = false;                        // ISP-aware composition (below)
+  bool isp = false;  // ISP-aware composition (below)
 };
 
 // ISP-aware composition (Zhou et al., ICCV 2023): the flare is added to the scene-referred light and
@@ -35,14 +35,13 @@ struct ComposeInputs {
 // (smoothstep, 3x^2 - 2x^3, as in Brooks et al.'s unprocessing) is applied once, to the sum. The GT is the
 // same camera at the same exposure without the flare: tone(clip(e (bg (+ light source)))).
 struct IspLaws {
-  static constexpr double kMinExposure = 0.25;   // the AE pulls down at most two stops
-  static constexpr double kDarkMean = 0.01;      // metered mean (scene-linear) below which the AE is at its limit
+  static constexpr double kMinExposure = 0.25;  // the AE pulls down at most two stops
+  static constexpr double kDarkMean = 0.01;     // metered mean (scene-linear) below which the AE is at its limit
 };
-
 
 struct IspRecord {
   bool applied = false;
-  double exposure = 1;                       // e
+  double exposure = 1;                                    // e
   double metered_background = 0, metered_with_flare = 0;  // mean Y(clip(bg)), mean Y(clip(bg + flare))
 };
 
@@ -61,7 +60,7 @@ struct SourceRecord {
 
 struct ComposedPair {
   // Linear CV_32FC3: the layers before clipping / merging (tests and the preview read them; with ISP the
-// background is the processed one, so a w/oL GT equals it) ...
+  // background is the processed one, so a w/oL GT equals it) ...
   cv::Mat background, scattering, reflective, light_source;
   // ... and the outputs: input = clip(bg + flare), gt = bg (+ light source when kept), flare = what the lens added.
   cv::Mat input, gt, flare;

@@ -28,8 +28,8 @@ std::vector<cv::Point2d> draw_positions(ItemRandom& rng, int size, int count) {
 }
 
 double size_law(const SourcePlan& s, int size) {
-  return s.affine_scale * std::pow(s.relative_size, LayoutLaws::kSizeExponent) * std::pow(s.intensity, LayoutLaws::kIntensityExponent) *
-         size / LayoutLaws::kReferenceSize;
+  return s.affine_scale * std::pow(s.relative_size, LayoutLaws::kSizeExponent) *
+         std::pow(s.intensity, LayoutLaws::kIntensityExponent) * size / LayoutLaws::kReferenceSize;
 }
 
 }  // namespace
@@ -41,8 +41,10 @@ std::vector<std::vector<size_t>> similarity_clusters(const std::vector<cv::Point
       return std::all_of(c.begin(), c.end(), [&](size_t j) { return cv::norm(positions[i] - positions[j]) <= radius; });
     };
     auto home = std::find_if(clusters.begin(), clusters.end(), fits);
-    if (home == clusters.end()) clusters.push_back({i});
-    else home->push_back(i);
+    if (home == clusters.end())
+      clusters.push_back({i});
+    else
+      home->push_back(i);
   }
   return clusters;
 }
@@ -73,11 +75,15 @@ PairPlan plan_pair(const LayoutOptions& o, std::uint64_t seed, size_t item) {
   const auto positions = draw_positions(rng, o.size, count);
   // mrp: one lens, so one scattering template, orientation and affine scale for every source.
   const size_t shared_template = static_cast<size_t>(rng.next() % std::max<size_t>(o.scattering_templates, 1));
-  const double shared_rotation = rng.uniform(0, 360), shared_shear = rng.uniform(-20, 20), shared_scale = rng.uniform(0.8, 1.5);
+  const double shared_rotation = rng.uniform(0, 360), shared_shear = rng.uniform(-20, 20),
+               shared_scale = rng.uniform(0.8, 1.5);
   const size_t shared_reflective = static_cast<size_t>(rng.next() % std::max<size_t>(o.reflective_templates, 1));
   // mrp with a similarity radius: cluster 0 takes the draws above, every further cluster its own (drawn
   // only when there is more than one cluster, so an unlimited radius keeps the paper's MRP byte for byte).
-  struct Shared { size_t scattering; double rotation, shear, scale; };
+  struct Shared {
+    size_t scattering;
+    double rotation, shear, scale;
+  };
   std::vector<Shared> per_cluster = {{shared_template, shared_rotation, shared_shear, shared_scale}};
   std::vector<size_t> cluster_of(static_cast<size_t>(count), 0);
   if (o.variant == Variant::Mrp) {
@@ -98,7 +104,8 @@ PairPlan plan_pair(const LayoutOptions& o, std::uint64_t seed, size_t item) {
     const bool shared = o.variant == Variant::Mrp || i == 0;
     s.cluster = cluster_of[static_cast<size_t>(i)];
     const Shared& mine = per_cluster[s.cluster];
-    s.scattering = shared ? mine.scattering : static_cast<size_t>(rng.next() % std::max<size_t>(o.scattering_templates, 1));
+    s.scattering =
+        shared ? mine.scattering : static_cast<size_t>(rng.next() % std::max<size_t>(o.scattering_templates, 1));
     s.rotation_deg = shared ? mine.rotation : rng.uniform(0, 360);
     s.shear_deg = shared ? mine.shear : rng.uniform(-20, 20);
     s.affine_scale = shared ? mine.scale : rng.uniform(0.8, 1.5);
@@ -114,9 +121,9 @@ PairPlan plan_pair(const LayoutOptions& o, std::uint64_t seed, size_t item) {
       r.source = static_cast<size_t>(i);
       r.centrosymmetric = centrosymmetric;
       r.reflective = (o.variant == Variant::Mrp || i == 0) ? shared_reflective
-                                                            : static_cast<size_t>(rng.next() % o.reflective_templates);
-      r.scale = rng.uniform(0.8, 1.2) * std::pow(p.sources[r.source].relative_size, LayoutLaws::kSizeExponent) * o.size /
-                LayoutLaws::kReferenceSize;
+                                                           : static_cast<size_t>(rng.next() % o.reflective_templates);
+      r.scale = rng.uniform(0.8, 1.2) * std::pow(p.sources[r.source].relative_size, LayoutLaws::kSizeExponent) *
+                o.size / LayoutLaws::kReferenceSize;
       r.anchor_k = rng.uniform(0.4, 1.0);
       r.anchor_at = {rng.uniform(0, o.size), rng.uniform(0, o.size)};
       r.rotation_deg = rng.uniform(0, 360);

@@ -33,13 +33,16 @@ Status write_preview(const SynthOptions& options, const std::filesystem::path& s
     // The optical centre and the source -> ghost lines of the centrosymmetric variants.
     const double f = double(kTile) / o.size;
     const auto& meta = made->meta;
-    const cv::Point2d c(meta["optical_centre"][0].get<double>() * f + x, meta["optical_centre"][1].get<double>() * f + kLabel);
+    const cv::Point2d c(meta["optical_centre"][0].get<double>() * f + x,
+                        meta["optical_centre"][1].get<double>() * f + kLabel);
     cv::drawMarker(out, c, cv::Scalar(0, 255, 255), cv::MARKER_CROSS, 12, 1);
-    std::string label = to_string(variants[static_cast<size_t>(i)]) + "  (" + std::to_string(meta["light_sources"].size()) + " src, " +
+    std::string label = to_string(variants[static_cast<size_t>(i)]) + "  (" +
+                        std::to_string(meta["light_sources"].size()) + " src, " +
                         std::to_string(meta["ghosts"].size()) + " ghosts)";
     cv::putText(out, label, {x + 6, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   }
-  cv::putText(out, "flare", {6, kLabel + kTile + 22}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(200, 200, 200), 1, cv::LINE_AA);
+  cv::putText(out, "flare", {6, kLabel + kTile + 22}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(200, 200, 200), 1,
+              cv::LINE_AA);
   try {
     if (!cv::imwrite(sheet.string(), out)) return fail(ErrorCode::Io, "cannot write " + sheet.string());
   } catch (const cv::Exception& e) {

@@ -20,19 +20,23 @@ Result<std::unique_ptr<SynthContext>> SynthContext::open(const SynthOptions& o) 
   if (o.shard_count < 1 || o.shard_index < 0 || o.shard_index >= o.shard_count)
     return fail(ErrorCode::BadInput, "--shard i/N needs 0 <= i < N");
   if (needs_reflective(o.variant) && o.reflective.empty())
-    return fail(ErrorCode::BadInput, "variant " + to_string(o.variant) + " needs reflective templates: give --reflective DIR or --reflective sim");
+    return fail(ErrorCode::BadInput, "variant " + to_string(o.variant) +
+                                         " needs reflective templates: give --reflective DIR or --reflective sim");
   std::unique_ptr<SynthContext> ctx(new SynthContext());
   ctx->options_ = o;
-  if (o.share_radius_px && o.calibration) return fail(ErrorCode::BadInput, "give --share-radius PX or --calibration RUN, not both");
+  if (o.share_radius_px && o.calibration)
+    return fail(ErrorCode::BadInput, "give --share-radius PX or --calibration RUN, not both");
   if (o.share_radius_px) {
-    if (!(*o.share_radius_px > 0)) return fail(ErrorCode::BadInput, "--share-radius must be a positive number of pixels");
+    if (!(*o.share_radius_px > 0))
+      return fail(ErrorCode::BadInput, "--share-radius must be a positive number of pixels");
     ctx->share_.px = *o.share_radius_px;
     ctx->share_.from = "--share-radius";
   }
   if (o.calibration) {
     fs::path root = o.root;
     if (root.empty() && o.scattering.starts_with("catalog:")) root = o.scattering.substr(8);
-    if (root.empty()) return fail(ErrorCode::BadInput, "--calibration RUN reads the run from a dataset's catalogue: give --root DIR");
+    if (root.empty())
+      return fail(ErrorCode::BadInput, "--calibration RUN reads the run from a dataset's catalogue: give --root DIR");
     auto share = share_radius_from_calibration(root, *o.calibration);
     if (!share) return std::unexpected(share.error());
     ctx->share_ = *share;
@@ -55,8 +59,9 @@ Result<std::unique_ptr<SynthContext>> SynthContext::open(const SynthOptions& o) 
     if (!bg) continue;
     const cv::Mat& img = bg->pixels;
     if (img.cols < o.size || img.rows < o.size)
-      return fail(ErrorCode::BadInput, "--size " + std::to_string(o.size) + " is larger than the backgrounds (" + bgs.label(i) + " is " +
-                                           std::to_string(img.cols) + "x" + std::to_string(img.rows) + ")");
+      return fail(ErrorCode::BadInput, "--size " + std::to_string(o.size) + " is larger than the backgrounds (" +
+                                           bgs.label(i) + " is " + std::to_string(img.cols) + "x" +
+                                           std::to_string(img.rows) + ")");
     return ctx;
   }
   return fail(ErrorCode::BadInput, "no readable background image in " + bgs.describe());
@@ -90,7 +95,8 @@ Result<std::pair<size_t, ScatteringPtr>> SynthContext::scattering(size_t index, 
     auto t = scattering_source_->scattering(index);
     if (t) return std::pair{index, *t};
     bad_scattering_.insert(index);
-    skip(t.error().message, "scattering template left out (unreadable, changed or clipped: the file field says which)", report);
+    skip(t.error().message, "scattering template left out (unreadable, changed or clipped: the file field says which)",
+         report);
   }
   return fail(ErrorCode::BadInput, "no readable scattering template in " + scattering_source_->describe());
 }
@@ -107,11 +113,17 @@ Result<std::pair<size_t, ReflectivePtr>> SynthContext::reflective(size_t index, 
   return fail(ErrorCode::BadInput, "no readable reflective template in " + reflective_source_->describe());
 }
 
-Result<MadePair> SynthContext::make_pair(size_t item, SynthReport& report) { return make_pair(item, options_.variant, report); }
+Result<MadePair> SynthContext::make_pair(size_t item, SynthReport& report) {
+  return make_pair(item, options_.variant, report);
+}
 
 Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthReport& report) {
-  LayoutOptions lo{variant, options_.size, scattering_source_->scattering_count(),
-                   reflective_source_ ? reflective_source_->reflective_count() : 0, backgrounds_->count(), options_.srgb};
+  LayoutOptions lo{variant,
+                   options_.size,
+                   scattering_source_->scattering_count(),
+                   reflective_source_ ? reflective_source_->reflective_count() : 0,
+                   backgrounds_->count(),
+                   options_.srgb};
   lo.share_radius_px = share_.px * options_.size / LayoutLaws::kReferenceSize;
   MadePair made;
   made.plan = plan_pair(lo, options_.seed, item);
@@ -134,7 +146,10 @@ Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthRepo
     if (!t) return std::unexpected(t.error());
     s.scattering = t->first;
     in.scattering.push_back(t->second);
-    nlohmann::json entry = {{"kind", "scattering"}, {"id", t->second->id}, {"sha256", t->second->hash}, {"light_source_sha256", t->second->light_source_hash}};
+    nlohmann::json entry = {{"kind", "scattering"},
+                            {"id", t->second->id},
+                            {"sha256", t->second->hash},
+                            {"light_source_sha256", t->second->light_source_hash}};
     if (!t->second->origin.is_null()) entry["origin"] = t->second->origin;  // catalog:ROOT: the pair and its files
     templates.push_back(std::move(entry));
   }
@@ -143,8 +158,10 @@ Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthRepo
     if (!t) return std::unexpected(t.error());
     r.reflective = t->first;
     in.reflective.push_back(t->second);
-    nlohmann::json entry = {{"kind", "reflective"}, {"id", t->second->id}, {"sha256", t->second->hash}, {"source", r.source}};
-    if (!t->second->origin.is_null()) entry["origin"] = t->second->origin;  // catalog:ROOT: the pair, its ghosts and files
+    nlohmann::json entry = {
+        {"kind", "reflective"}, {"id", t->second->id}, {"sha256", t->second->hash}, {"source", r.source}};
+    if (!t->second->origin.is_null())
+      entry["origin"] = t->second->origin;  // catalog:ROOT: the pair, its ghosts and files
     templates.push_back(std::move(entry));
   }
   template_seconds_ += since(t0);
@@ -159,12 +176,14 @@ Result<MadePair> SynthContext::make_pair(size_t item, Variant variant, SynthRepo
   made.meta["seed"] = options_.seed;
   made.meta["variant"] = to_string(variant);
   made.meta["light_source_in_gt"] = options_.keep_light_source;
-  made.meta["background"] = std::move(bg->second.record);  // folder: the file; catalog: capture, path, sha256, encoding, exposure
+  made.meta["background"] =
+      std::move(bg->second.record);  // folder: the file; catalog: capture, path, sha256, encoding, exposure
   made.meta["optical_centre"] = {in.centre.x, in.centre.y};
   made.meta["templates"] = templates;
   if (variant == Variant::Mrp) {
     nlohmann::json similarity = share_.to_json();
-    similarity["share_radius_output_px"] = std::isfinite(lo.share_radius_px) ? nlohmann::json(lo.share_radius_px) : nlohmann::json(nullptr);
+    similarity["share_radius_output_px"] =
+        std::isfinite(lo.share_radius_px) ? nlohmann::json(lo.share_radius_px) : nlohmann::json(nullptr);
     similarity["clusters"] = plan.clusters;  // source indices; one scattering template per cluster
     made.meta["similarity"] = similarity;
   }

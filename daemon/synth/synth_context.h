@@ -33,7 +33,9 @@ class SynthContext {
   const ShareRadius& share_radius() const { return share_; }
   double decode_seconds() const { return decode_seconds_; }
   double compose_seconds() const { return compose_seconds_; }
-  double template_seconds() const { return template_seconds_; }  // fetching templates: file decode (folder, catalog) or rendering (sim)
+  double template_seconds() const {
+    return template_seconds_;
+  }  // fetching templates: file decode (folder, catalog) or rendering (sim)
 
  private:
   SynthContext() = default;

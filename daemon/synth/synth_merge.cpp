@@ -22,7 +22,8 @@ Result<json> read_json(const fs::path& p) {
   std::ifstream f(p);
   if (!f) return fail(ErrorCode::Io, "cannot read " + p.string());
   auto j = json::parse(f, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) return fail(ErrorCode::BadInput, p.string() + " is not a synth manifest (not a JSON object)");
+  if (j.is_discarded() || !j.is_object())
+    return fail(ErrorCode::BadInput, p.string() + " is not a synth manifest (not a JSON object)");
   return j;
 }
 
@@ -48,13 +49,18 @@ Result<MergeReport> merge_shards(const fs::path& out) {
     if (!std::regex_match(file, m, name)) continue;
     const int i = std::stoi(m[1]), n = std::stoi(m[2]);
     if (count != 0 && n != count)
-      return fail(ErrorCode::BadInput, fmt::format("{} holds shards of {} and of {} parts: one run's shards only", out.string(), count, n));
+      return fail(ErrorCode::BadInput,
+                  fmt::format("{} holds shards of {} and of {} parts: one run's shards only", out.string(), count, n));
     count = n;
     shards[i] = e.path();
   }
-  if (shards.empty()) return fail(ErrorCode::NotFound, "no shard manifest (manifest-shard-i-of-N.json) in " + out.string());
+  if (shards.empty())
+    return fail(ErrorCode::NotFound, "no shard manifest (manifest-shard-i-of-N.json) in " + out.string());
   for (int i = 0; i < count; ++i)
-    if (!shards.contains(i)) return fail(ErrorCode::BadInput, fmt::format("shard {0} of {1} is missing: run the same flarerig synth with --shard {0}/{1}", i, count));
+    if (!shards.contains(i))
+      return fail(
+          ErrorCode::BadInput,
+          fmt::format("shard {0} of {1} is missing: run the same flarerig synth with --shard {0}/{1}", i, count));
   json merged;
   std::set<std::string> items;
   std::map<std::string, json> skipped;  // by file: a background two shards both skipped is listed once
@@ -66,9 +72,13 @@ Result<MergeReport> merge_shards(const fs::path& out) {
     if (run != merged) {
       for (const auto& [key, value] : run.items())
         if (!merged.contains(key) || merged[key] != value)
-          return fail(ErrorCode::BadInput, fmt::format("shard {} of {} was made with another {} ({}) than shard 0 ({}): re-run it with the same options", i, count,
-                                                       key, value.dump(), merged.contains(key) ? merged[key].dump() : "none"));
-      return fail(ErrorCode::BadInput, fmt::format("shard {} of {} was made with other options than shard 0", i, count));
+          return fail(
+              ErrorCode::BadInput,
+              fmt::format(
+                  "shard {} of {} was made with another {} ({}) than shard 0 ({}): re-run it with the same options", i,
+                  count, key, value.dump(), merged.contains(key) ? merged[key].dump() : "none"));
+      return fail(ErrorCode::BadInput,
+                  fmt::format("shard {} of {} was made with other options than shard 0", i, count));
     }
     const int total = run.value("count", 0);
     std::set<std::string> expected;
@@ -78,15 +88,21 @@ Result<MergeReport> merge_shards(const fs::path& out) {
     if (have != expected) {
       std::vector<std::string> missing;
       std::set_difference(expected.begin(), expected.end(), have.begin(), have.end(), std::back_inserter(missing));
-      return fail(ErrorCode::BadInput, fmt::format("shard {0} of {1} is incomplete ({2} of {3} items{4}): re-run it with --shard {0}/{1} (done items are skipped)", i,
-                                                   count, have.size(), expected.size(), missing.empty() ? "" : ", first missing " + missing.front()));
+      return fail(ErrorCode::BadInput, fmt::format("shard {0} of {1} is incomplete ({2} of {3} items{4}): re-run it "
+                                                   "with --shard {0}/{1} (done items are skipped)",
+                                                   i, count, have.size(), expected.size(),
+                                                   missing.empty() ? "" : ", first missing " + missing.front()));
     }
     for (const auto& item : have) {
       for (const char* dir : {"input", "gt", "flare", "mask"})
         if (!fs::is_regular_file(out / dir / (item + ".png"), ec))
-          return fail(ErrorCode::BadInput, fmt::format("item {} of shard {} has no {}/{}.png: re-run the shard with --shard {}/{}", item, i, dir, item, i, count));
+          return fail(ErrorCode::BadInput,
+                      fmt::format("item {} of shard {} has no {}/{}.png: re-run the shard with --shard {}/{}", item, i,
+                                  dir, item, i, count));
       if (!fs::is_regular_file(out / "meta" / (item + ".json"), ec))
-        return fail(ErrorCode::BadInput, fmt::format("item {} of shard {} has no meta: re-run the shard with --shard {}/{}", item, i, i, count));
+        return fail(
+            ErrorCode::BadInput,
+            fmt::format("item {} of shard {} has no meta: re-run the shard with --shard {}/{}", item, i, i, count));
     }
     items.insert(have.begin(), have.end());
     for (const auto& s : (*m)["skipped"]) skipped.emplace(s.value("file", ""), s);
@@ -106,8 +122,10 @@ Result<MergeReport> merge_shards(const fs::path& out) {
     std::ifstream f(r.manifest, std::ios::binary);
     const std::string before((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
     if (before == text) return r;
-    return fail(ErrorCode::BadInput, r.manifest.string() + " exists and differs from these shards' merge (an unsharded run, or other shards): "
-                                     "remove it to merge again");
+    return fail(ErrorCode::BadInput,
+                r.manifest.string() +
+                    " exists and differs from these shards' merge (an unsharded run, or other shards): "
+                    "remove it to merge again");
   }
   const fs::path temp = temp_path_for(r.manifest);
   {

@@ -50,7 +50,8 @@ Status encode_png(const cv::Mat& img, std::vector<uchar>& bytes) {
 void print_progress(int done, int total, double seconds, bool final) {
   const double rate = seconds > 0 ? done / seconds : 0;
   const double eta = rate > 0 ? (total - done) / rate : 0;
-  std::fprintf(stderr, "\rsynth: %d/%d pairs, %.1f pairs/s, ETA %.0f s   %s", done, total, rate, eta, final ? "\n" : "");
+  std::fprintf(stderr, "\rsynth: %d/%d pairs, %.1f pairs/s, ETA %.0f s   %s", done, total, rate, eta,
+               final ? "\n" : "");
   std::fflush(stderr);
 }
 
@@ -69,7 +70,9 @@ Result<SynthReport> run_synth(const SynthOptions& o) {
   const auto start = Clock::now();
   auto last_print = start;
   std::vector<size_t> mine;
-  for (size_t k = static_cast<size_t>(o.shard_index); k < static_cast<size_t>(o.count); k += static_cast<size_t>(o.shard_count)) mine.push_back(k);
+  for (size_t k = static_cast<size_t>(o.shard_index); k < static_cast<size_t>(o.count);
+       k += static_cast<size_t>(o.shard_count))
+    mine.push_back(k);
   nlohmann::json items = nlohmann::json::array();
   const int total = static_cast<int>(mine.size());
   report.total = total;
@@ -80,7 +83,8 @@ Result<SynthReport> run_synth(const SynthOptions& o) {
     if (o.stop && o.stop->load()) {  // interrupted: count what is complete (a re-run resumes there), no manifest
       report.interrupted = true;
       report.complete = report.written + report.already_complete;
-      for (size_t j = i; j < mine.size(); ++j) report.complete += fs::exists(o.out / "meta" / (item_name(mine[j]) + ".json")) ? 1 : 0;
+      for (size_t j = i; j < mine.size(); ++j)
+        report.complete += fs::exists(o.out / "meta" / (item_name(mine[j]) + ".json")) ? 1 : 0;
       if (o.progress) std::fprintf(stderr, "\n");
       report.seconds = since(start);
       return report;
@@ -94,15 +98,20 @@ Result<SynthReport> run_synth(const SynthOptions& o) {
     if (!pair) return std::unexpected(pair.error());
     const auto encode_start = Clock::now();
     std::vector<uchar> bytes;
-    auto out_image = [&](const cv::Mat& m) { return o.png16 ? encode_16bit_linear(m) : encode_8bit(m, pair->transfer); };
-    const std::pair<const char*, cv::Mat> files[] = {{"input", out_image(pair->composed.input)}, {"gt", out_image(pair->composed.gt)},
-                                                     {"flare", out_image(pair->composed.flare)}, {"mask", pair->composed.mask}};
+    auto out_image = [&](const cv::Mat& m) {
+      return o.png16 ? encode_16bit_linear(m) : encode_8bit(m, pair->transfer);
+    };
+    const std::pair<const char*, cv::Mat> files[] = {{"input", out_image(pair->composed.input)},
+                                                     {"gt", out_image(pair->composed.gt)},
+                                                     {"flare", out_image(pair->composed.flare)},
+                                                     {"mask", pair->composed.mask}};
     for (const auto& [dir, img] : files) {
       if (auto s = encode_png(img, bytes); !s) return std::unexpected(s.error());
       if (auto s = write_bytes(o.out / dir / (name + ".png"), bytes); !s) return std::unexpected(s.error());
     }
     const std::string meta = pair->meta.dump(2) + "\n";
-    if (auto s = write_bytes(meta_path, std::vector<uchar>(meta.begin(), meta.end())); !s) return std::unexpected(s.error());
+    if (auto s = write_bytes(meta_path, std::vector<uchar>(meta.begin(), meta.end())); !s)
+      return std::unexpected(s.error());
     report.encode_seconds += since(encode_start);
     ++report.written;
     if (o.progress && since(last_print) > 0.5) {
@@ -123,10 +132,12 @@ Result<SynthReport> run_synth(const SynthOptions& o) {
   nlohmann::json manifest = ctx.describe_run();
   manifest["items"] = items;
   manifest["skipped"] = skipped;
-  report.manifest = o.out / (o.shard_count > 1 ? "manifest-shard-" + std::to_string(o.shard_index) + "-of-" + std::to_string(o.shard_count) + ".json"
+  report.manifest = o.out / (o.shard_count > 1 ? "manifest-shard-" + std::to_string(o.shard_index) + "-of-" +
+                                                     std::to_string(o.shard_count) + ".json"
                                                : std::string("manifest.json"));
   const std::string text = manifest.dump(2) + "\n";
-  if (auto s = write_bytes(report.manifest, std::vector<uchar>(text.begin(), text.end())); !s) return std::unexpected(s.error());
+  if (auto s = write_bytes(report.manifest, std::vector<uchar>(text.begin(), text.end())); !s)
+    return std::unexpected(s.error());
   return report;
 }
 

@@ -16,31 +16,33 @@
 namespace flarerig::synth {
 
 struct SynthOptions {
-  std::filesystem::path backgrounds, out;      // backgrounds: a folder of images or "catalog:ROOT" (the accepted pairs' GTs; backgrounds.h)
-  std::string scattering, reflective;        // "sim", "catalog:ROOT" (scattering only) or a Flare7K-layout folder; reflective may be empty for base
+  std::filesystem::path backgrounds,
+      out;  // backgrounds: a folder of images or "catalog:ROOT" (the accepted pairs' GTs; backgrounds.h)
+  std::string scattering,
+      reflective;  // "sim", "catalog:ROOT" (scattering only) or a Flare7K-layout folder; reflective may be empty for base
   Variant variant = Variant::Base;
   bool keep_light_source = true;
   int count = 0, size = 512;
   std::uint64_t seed = 0;
   int shard_index = 0, shard_count = 1;
-  std::optional<cv::Point2d> centre;         // optical centre; default the image centre
-  bool png16 = false;                        // 16-bit linear PNG instead of 8-bit encoded
-  bool srgb = false;                         // sRGB transfer instead of Flare7K's random gamma
+  std::optional<cv::Point2d> centre;  // optical centre; default the image centre
+  bool png16 = false;                 // 16-bit linear PNG instead of 8-bit encoded
+  bool srgb = false;                  // sRGB transfer instead of Flare7K's random gamma
   size_t cache_bytes = size_t{512} << 20;
-  bool progress = true;                      // progress line with rate and ETA on stderr
-  bool isp = false;                          // ISP-aware composition (compose.h)
-  std::optional<double> share_radius_px;     // mrp: --share-radius (reference px)
-  std::optional<std::int64_t> calibration;   // mrp: the radius from this calibration run of `root`
-  std::filesystem::path root;                // dataset root for --calibration (default: a catalog:ROOT template source)
-  const std::atomic<bool>* stop = nullptr;   // set (e.g. by SIGINT): stop after the pair being made, write no manifest
-  bool allow_missing = false;                // a template folder's flares without a light source: left out (a warning), not an error
-  bool keep_clipped = false;                 // catalog:ROOT: keep the templates whose flare frame is clipped over them (marked)
+  bool progress = true;                     // progress line with rate and ETA on stderr
+  bool isp = false;                         // ISP-aware composition (compose.h)
+  std::optional<double> share_radius_px;    // mrp: --share-radius (reference px)
+  std::optional<std::int64_t> calibration;  // mrp: the radius from this calibration run of `root`
+  std::filesystem::path root;               // dataset root for --calibration (default: a catalog:ROOT template source)
+  const std::atomic<bool>* stop = nullptr;  // set (e.g. by SIGINT): stop after the pair being made, write no manifest
+  bool allow_missing = false;  // a template folder's flares without a light source: left out (a warning), not an error
+  bool keep_clipped = false;   // catalog:ROOT: keep the templates whose flare frame is clipped over them (marked)
 };
 
 struct SynthReport {
   int written = 0, already_complete = 0;
   std::vector<SkippedFile> skipped;
-  std::vector<std::string> warnings;          // from opening the template sources (templates.h)
+  std::vector<std::string> warnings;  // from opening the template sources (templates.h)
   double seconds = 0;
   double decode_seconds = 0, encode_seconds = 0, compose_seconds = 0;  // backgrounds in + outputs out = the I/O floor
   double template_seconds = 0;  // fetching templates (file decode + hash for folders and catalogues, rendering for sim)

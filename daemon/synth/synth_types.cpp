@@ -19,11 +19,16 @@ Result<Variant> parse_variant(const std::string& name) {
 
 std::string to_string(Variant v) {
   switch (v) {
-    case Variant::Base: return "base";
-    case Variant::R: return "r";
-    case Variant::Rp: return "rp";
-    case Variant::Mr: return "mr";
-    case Variant::Mrp: return "mrp";
+    case Variant::Base:
+      return "base";
+    case Variant::R:
+      return "r";
+    case Variant::Rp:
+      return "rp";
+    case Variant::Mr:
+      return "mr";
+    case Variant::Mrp:
+      return "mrp";
   }
   return "?";
 }

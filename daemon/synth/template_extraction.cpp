@@ -90,11 +90,13 @@ cv::Mat align_flare_to_gt(const cv::Mat& flare, const PairMotion& m) {
   // GT pixel p sits at R (p - centre) + centre + t in the flare frame: sample the flare there.
   const cv::Matx23d forward(c, -s, cx + m.dx - (c * cx - s * cy), s, c, cy + m.dy - (s * cx + c * cy));
   cv::Mat out;
-  cv::warpAffine(flare, out, cv::Mat(forward), flare.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+  cv::warpAffine(flare, out, cv::Mat(forward), flare.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                 cv::BORDER_REPLICATE);
   return out;
 }
 
-ExtractedFlare extract_added_flare(const cv::Mat& gt, const cv::Mat& flare_raw, const PairMotion& motion, const ExtractionOptions& o) {
+ExtractedFlare extract_added_flare(const cv::Mat& gt, const cv::Mat& flare_raw, const PairMotion& motion,
+                                   const ExtractionOptions& o) {
   ExtractedFlare r;
   const cv::Mat flare = align_flare_to_gt(flare_raw, motion);
   const cv::Mat gt_y = luminance_of(gt), flare_y = luminance_of(flare);
@@ -137,7 +139,8 @@ ExtractedFlare extract_added_flare(const cv::Mat& gt, const cv::Mat& flare_raw, 
   cv::Mat smooth_bgr;
   cv::merge(smooth, smooth_bgr);
   const cv::Mat smooth_y = luminance_of(smooth_bgr);
-  const cv::Mat eps = r.sigma * static_cast<float>(2.0 / (2 * std::sqrt(CV_PI) * cs));  // 2 sigma of the smoothed luminance
+  const cv::Mat eps =
+      r.sigma * static_cast<float>(2.0 / (2 * std::sqrt(CV_PI) * cs));  // 2 sigma of the smoothed luminance
   std::vector<cv::Mat> share(3), out(3);
   for (int k = 0; k < 3; ++k) share[k] = cv::max(smooth[k], 0.0) + eps * mean_colour[k];
   cv::Mat shares;

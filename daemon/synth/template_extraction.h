@@ -36,6 +36,7 @@ struct ExtractedFlare {
 cv::Mat align_flare_to_gt(const cv::Mat& flare, const PairMotion& motion);
 
 // Both frames linear BGR CV_32FC3 of one size, the flare frame not yet aligned.
-ExtractedFlare extract_added_flare(const cv::Mat& gt, const cv::Mat& flare, const PairMotion& motion, const ExtractionOptions& options = {});
+ExtractedFlare extract_added_flare(const cv::Mat& gt, const cv::Mat& flare, const PairMotion& motion,
+                                   const ExtractionOptions& options = {});
 
 }  // namespace flarerig::synth

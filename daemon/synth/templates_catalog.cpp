@@ -68,8 +68,13 @@ cv::Mat ownership(cv::Rect window, const std::vector<const PairLightSource*>& so
 
 class CatalogSource final : public TemplateSource {
  public:
-  CatalogSource(fs::path root, std::vector<PairLightSource> rows, std::vector<CatalogGhost> ghosts, size_t budget, bool keep_clipped)
-      : root_(std::move(root)), rows_(std::move(rows)), ghosts_(std::move(ghosts)), cache_(budget / 2), reflective_cache_(budget / 2),
+  CatalogSource(fs::path root, std::vector<PairLightSource> rows, std::vector<CatalogGhost> ghosts, size_t budget,
+                bool keep_clipped)
+      : root_(std::move(root)),
+        rows_(std::move(rows)),
+        ghosts_(std::move(ghosts)),
+        cache_(budget / 2),
+        reflective_cache_(budget / 2),
         keep_clipped_(keep_clipped) {
     for (size_t i = 0; i < rows_.size(); ++i) pair_rows_[rows_[i].pair_id].push_back(i);
     for (size_t i = 0; i < ghosts_.size(); ++i) {
@@ -108,7 +113,10 @@ class CatalogSource final : public TemplateSource {
         if (index == i) return std::unexpected(t.error());
         continue;
       }
-      if (index == i) { wanted = *t; continue; }
+      if (index == i) {
+        wanted = *t;
+        continue;
+      }
       if (!cache_.find(std::to_string(index))) cache_.insert(std::to_string(index), *t, bytes_of(**t));
     }
     cache_.insert(key, wanted, bytes_of(*wanted));  // last: the one asked for is the newest
@@ -130,7 +138,8 @@ class CatalogSource final : public TemplateSource {
     if (first.mode == "pair") {
       auto gt = decode_checked(what, first.gt_path, first.gt_sha256);
       if (!gt) return std::unexpected(gt.error());
-      if (gt->size() != layer->size()) return fail(ErrorCode::BadInput, what + ": its pair's GT and flare frames differ in size");
+      if (gt->size() != layer->size())
+        return fail(ErrorCode::BadInput, what + ": its pair's GT and flare frames differ in size");
       *layer = cv::max(*layer - *gt, 0.0);
     }
     std::vector<cv::Point2d> neighbours;
@@ -147,8 +156,8 @@ class CatalogSource final : public TemplateSource {
  private:
   static constexpr double kReachLevel = 0.002;  // ring-mean luminance (of white) where a flare ends
   static constexpr int kMinHalf = 16, kMaxHalf = 512;
-  static constexpr int kMaxClippedPx = 4;       // flare-frame clipped pixels a template may hold (a source's own rim)
-  static constexpr double kFadeFrom = 0.75;     // fraction of the window's half-size where its edge starts to fade
+  static constexpr int kMaxClippedPx = 4;    // flare-frame clipped pixels a template may hold (a source's own rim)
+  static constexpr double kFadeFrom = 0.75;  // fraction of the window's half-size where its edge starts to fade
 
   static size_t bytes_of(const ScatteringTemplate& t) { return mat_bytes(t.compound) + mat_bytes(t.light_source); }
 
@@ -157,7 +166,8 @@ class CatalogSource final : public TemplateSource {
     const fs::path file = root_ / path;
     auto h = sha256_file(file);
     if (!h) return fail(ErrorCode::BadInput, what + ": cannot read " + file.string() + ": " + h.error().message);
-    if (*h != sha256) return fail(ErrorCode::BadInput, what + ": " + file.string() + " differs from its catalogued SHA-256");
+    if (*h != sha256)
+      return fail(ErrorCode::BadInput, what + ": " + file.string() + " differs from its catalogued SHA-256");
     auto img = load_linear_image(file);
     if (!img) return fail(ErrorCode::BadInput, what + ": " + img.error().message);
     return three_channels(img->linear);
@@ -173,19 +183,24 @@ class CatalogSource final : public TemplateSource {
     return std::pair{std::move(*gt), std::move(*flare)};
   }
 
-  Result<ScatteringPtr> extract(const PairLightSource& s, const std::vector<const PairLightSource*>& sources, size_t a, const cv::Mat& gt,
-                                const ExtractedFlare& extracted, const cv::Mat& added_lum, double level) const {
+  Result<ScatteringPtr> extract(const PairLightSource& s, const std::vector<const PairLightSource*>& sources, size_t a,
+                                const cv::Mat& gt, const ExtractedFlare& extracted, const cv::Mat& added_lum,
+                                double level) const {
     const cv::Mat& added = extracted.added;
     const cv::Rect frame(0, 0, gt.cols, gt.rows);
     const cv::Point2d at(s.x_px, s.y_px);
     if (!frame.contains(cv::Point(static_cast<int>(at.x), static_cast<int>(at.y))))
-      return fail(ErrorCode::BadInput, "pair " + std::to_string(s.pair_id) + ": light source " + std::to_string(s.source_idx) + " lies outside the frame");
+      return fail(ErrorCode::BadInput, "pair " + std::to_string(s.pair_id) + ": light source " +
+                                           std::to_string(s.source_idx) + " lies outside the frame");
     // Reach: measured on this source's share of the added light, out to kMaxHalf.
-    const cv::Rect search = cv::Rect(static_cast<int>(at.x) - kMaxHalf, static_cast<int>(at.y) - kMaxHalf, 2 * kMaxHalf + 1, 2 * kMaxHalf + 1) & frame;
+    const cv::Rect search = cv::Rect(static_cast<int>(at.x) - kMaxHalf, static_cast<int>(at.y) - kMaxHalf,
+                                     2 * kMaxHalf + 1, 2 * kMaxHalf + 1) &
+                            frame;
     const cv::Mat own_search = ownership(search, sources, a);
     const cv::Mat share = added_lum(search).mul(own_search);
     const int half = std::clamp(reach(share, at - cv::Point2d(search.tl()), level), kMinHalf, kMaxHalf);
-    const cv::Rect window = cv::Rect(static_cast<int>(at.x) - half, static_cast<int>(at.y) - half, 2 * half + 1, 2 * half + 1) & frame;
+    const cv::Rect window =
+        cv::Rect(static_cast<int>(at.x) - half, static_cast<int>(at.y) - half, 2 * half + 1, 2 * half + 1) & frame;
     const cv::Rect in_search(window.tl() - search.tl(), window.size());
     // The window's edge fades out (cosine from 0.75 h to h from the source): no square cut in the output.
     cv::Mat own = own_search(in_search).clone();
@@ -193,7 +208,9 @@ class CatalogSource final : public TemplateSource {
       float* row = own.ptr<float>(y);
       for (int x = 0; x < own.cols; ++x) {
         const double r = std::hypot(window.x + x - at.x, window.y + y - at.y) / half;
-        const double fade = r <= kFadeFrom ? 1.0 : r >= 1.0 ? 0.0 : 0.5 * (1 + std::cos(CV_PI * (r - kFadeFrom) / (1 - kFadeFrom)));
+        const double fade = r <= kFadeFrom ? 1.0
+                            : r >= 1.0     ? 0.0
+                                           : 0.5 * (1 + std::cos(CV_PI * (r - kFadeFrom) / (1 - kFadeFrom)));
         row[x] = static_cast<float>(row[x] * fade);
       }
     }
@@ -205,7 +222,9 @@ class CatalogSource final : public TemplateSource {
     cv::Mat mine = own > 0.5;
     const int clipped_px = cv::countNonZero(extracted.flare_clipped(window) & mine);
     if (clipped_px > kMaxClippedPx && !keep_clipped_)
-      return fail(ErrorCode::BadInput, "pair " + std::to_string(s.pair_id) + ": light source " + std::to_string(s.source_idx) + ": its flare frame is clipped over the template (" +
+      return fail(ErrorCode::BadInput, "pair " + std::to_string(s.pair_id) + ": light source " +
+                                           std::to_string(s.source_idx) +
+                                           ": its flare frame is clipped over the template (" +
                                            std::to_string(clipped_px) + " px): skipped (--keep-clipped keeps it)");
     // The source core: GT pixels at or above half the local peak near the detection, dilated by 1 px,
     // less the window's sky (per-channel median).
@@ -217,7 +236,9 @@ class CatalogSource final : public TemplateSource {
                static_cast<int>(std::ceil(3 * source_radius_of(s) + 2)), cv::Scalar(255), cv::FILLED);
     double peak = 0;
     cv::minMaxLoc(gt_lum, nullptr, &peak, nullptr, nullptr, near);
-    if (!(peak > 0)) return fail(ErrorCode::BadInput, "pair " + std::to_string(s.pair_id) + ": light source " + std::to_string(s.source_idx) + " is black in the GT");
+    if (!(peak > 0))
+      return fail(ErrorCode::BadInput, "pair " + std::to_string(s.pair_id) + ": light source " +
+                                           std::to_string(s.source_idx) + " is black in the GT");
     cv::Mat core = (gt_lum >= 0.5 * peak) & near;
     const double core_px = cv::countNonZero(core);
     cv::dilate(core, core, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(3, 3)));
@@ -244,14 +265,20 @@ class CatalogSource final : public TemplateSource {
     t->id = "catalog:pair:" + std::to_string(s.pair_id) + ":source:" + std::to_string(s.source_idx);
     t->hash = s.flare_sha256;
     t->light_source_hash = s.gt_sha256;
-    t->origin = {{"pair_id", s.pair_id}, {"light_source_idx", s.source_idx}, {"degradation", s.degradation},
-                 {"gt", {{"path", s.gt_path}, {"sha256", s.gt_sha256}}}, {"flare", {{"path", s.flare_path}, {"sha256", s.flare_sha256}}},
-                 {"light_source", {{"x_px", s.x_px}, {"y_px", s.y_px}, {"area_px", s.area_px}, {"peak", s.peak}, {"saturated", s.saturated}}},
-                 {"window", {window.x, window.y, window.width, window.height}},
-                 {"motion", {{"dx_px", s.dx_px}, {"dy_px", s.dy_px}, {"rotation_deg", s.rotation_deg}}},
-                 {"flare_clipped_px", clipped_px},
-                 {"noise", {{"gt", {{"read_variance", extracted.gt_noise.read_variance}, {"gain", extracted.gt_noise.gain}}},
-                            {"flare", {{"read_variance", extracted.flare_noise.read_variance}, {"gain", extracted.flare_noise.gain}}}}}};
+    t->origin = {
+        {"pair_id", s.pair_id},
+        {"light_source_idx", s.source_idx},
+        {"degradation", s.degradation},
+        {"gt", {{"path", s.gt_path}, {"sha256", s.gt_sha256}}},
+        {"flare", {{"path", s.flare_path}, {"sha256", s.flare_sha256}}},
+        {"light_source",
+         {{"x_px", s.x_px}, {"y_px", s.y_px}, {"area_px", s.area_px}, {"peak", s.peak}, {"saturated", s.saturated}}},
+        {"window", {window.x, window.y, window.width, window.height}},
+        {"motion", {{"dx_px", s.dx_px}, {"dy_px", s.dy_px}, {"rotation_deg", s.rotation_deg}}},
+        {"flare_clipped_px", clipped_px},
+        {"noise",
+         {{"gt", {{"read_variance", extracted.gt_noise.read_variance}, {"gain", extracted.gt_noise.gain}}},
+          {"flare", {{"read_variance", extracted.flare_noise.read_variance}, {"gain", extracted.flare_noise.gain}}}}}};
     return ScatteringPtr(t);
   }
 
@@ -285,23 +312,31 @@ class CatalogSource final : public TemplateSource {
 
 }  // namespace
 
-Result<std::unique_ptr<TemplateSource>> open_catalog_template_source(const std::string& root_text, size_t cache_bytes, bool need_scattering,
-                                                                     bool need_reflective, bool keep_clipped) {
+Result<std::unique_ptr<TemplateSource>> open_catalog_template_source(const std::string& root_text, size_t cache_bytes,
+                                                                     bool need_scattering, bool need_reflective,
+                                                                     bool keep_clipped) {
   const fs::path root(root_text);
-  if (!fs::exists(root / Catalog::kFileName)) return fail(ErrorCode::NotFound, "no catalogue at " + root_text + " (catalog:ROOT takes a dataset root)");
+  if (!fs::exists(root / Catalog::kFileName))
+    return fail(ErrorCode::NotFound, "no catalogue at " + root_text + " (catalog:ROOT takes a dataset root)");
   auto catalog = open_catalog_read_only(rig_catalog_at(root));
   if (!catalog) return std::unexpected(catalog.error());
   auto rows = accepted_pair_light_sources(*catalog);
   if (!rows) return std::unexpected(rows.error());
   if (need_scattering && rows->empty())
-    return fail(ErrorCode::BadInput, "catalog:" + root_text + " has no accepted pair whose GT has a light source: no template to extract");
+    return fail(ErrorCode::BadInput,
+                "catalog:" + root_text + " has no accepted pair whose GT has a light source: no template to extract");
   auto ghosts = accepted_pair_ghosts(*catalog);
   if (!ghosts) return std::unexpected(ghosts.error());
   if (need_reflective && ghosts->empty())
-    return fail(ErrorCode::BadInput, "catalog:" + root_text + " has no stored ghost analysis (of an accepted pair's capture, with a fitted centre and "
-                                     "explained ghosts): run `flarerig ghosts analyze --capture ID --root " + root_text + "` on its GT captures "
-                                     "(or --pair ID with a ghost-free GT) first, or give --reflective sim or a Flare7K folder");
-  return std::unique_ptr<TemplateSource>(std::make_unique<CatalogSource>(root, std::move(*rows), std::move(*ghosts), cache_bytes, keep_clipped));
+    return fail(ErrorCode::BadInput,
+                "catalog:" + root_text +
+                    " has no stored ghost analysis (of an accepted pair's capture, with a fitted centre and "
+                    "explained ghosts): run `flarerig ghosts analyze --capture ID --root " +
+                    root_text +
+                    "` on its GT captures "
+                    "(or --pair ID with a ghost-free GT) first, or give --reflective sim or a Flare7K folder");
+  return std::unique_ptr<TemplateSource>(
+      std::make_unique<CatalogSource>(root, std::move(*rows), std::move(*ghosts), cache_bytes, keep_clipped));
 }
 
 }  // namespace flarerig::synth

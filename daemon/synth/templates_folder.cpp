@@ -25,7 +25,8 @@ bool is_flare7k_image_name(const fs::path& p) {
 bool looks_like_other_image(const fs::path& p) {
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return !is_flare7k_image_name(p) && (ext == ".png" || ext == ".jpeg" || ext == ".jpg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff");
+  return !is_flare7k_image_name(p) &&
+         (ext == ".png" || ext == ".jpeg" || ext == ".jpg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff");
 }
 
 std::vector<fs::path> list_images(const fs::path& dir, std::vector<std::string>& warnings) {
@@ -33,15 +34,18 @@ std::vector<fs::path> list_images(const fs::path& dir, std::vector<std::string>&
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     if (!e.is_regular_file(ec)) continue;
-    if (is_flare7k_image_name(e.path())) out.push_back(e.path());
-    else if (looks_like_other_image(e.path())) ignored.push_back(e.path());
+    if (is_flare7k_image_name(e.path()))
+      out.push_back(e.path());
+    else if (looks_like_other_image(e.path()))
+      ignored.push_back(e.path());
   }
   std::sort(out.begin(), out.end());  // the index of a template must not depend on directory order
   std::sort(ignored.begin(), ignored.end());
   if (!ignored.empty()) {
     std::string names;
     for (size_t i = 0; i < ignored.size() && i < 5; ++i) names += (i ? ", " : "") + ignored[i].filename().string();
-    warnings.push_back(std::to_string(ignored.size()) + " file(s) in " + dir.string() + " left out, as Flare7K's loaders leave them out (they read " +
+    warnings.push_back(std::to_string(ignored.size()) + " file(s) in " + dir.string() +
+                       " left out, as Flare7K's loaders leave them out (they read " +
                        ".png .jpeg .jpg .bmp .tif, lower case): " + names + (ignored.size() > 5 ? ", ..." : ""));
   }
   return out;
@@ -51,16 +55,19 @@ std::vector<fs::path> list_images(const fs::path& dir, std::vector<std::string>&
 // else by sorted index as Flare7K++ does (basicsr/data/flare7kpp_dataset.py) when the counts match, with a
 // warning; otherwise the flares without a light source are an error naming them (or, allow_missing, left
 // out with a warning: never drawn, so the other templates are not drawn more often in their place).
-Result<std::vector<std::pair<fs::path, fs::path>>> pair_light_sources(const std::vector<fs::path>& compound, const fs::path& light_dir,
-                                                                     bool allow_missing, std::vector<std::string>& warnings) {
+Result<std::vector<std::pair<fs::path, fs::path>>> pair_light_sources(const std::vector<fs::path>& compound,
+                                                                      const fs::path& light_dir, bool allow_missing,
+                                                                      std::vector<std::string>& warnings) {
   const std::vector<fs::path> light = list_images(light_dir, warnings);
   std::map<std::string, fs::path> by_stem;
   for (const auto& l : light) by_stem.emplace(l.stem().string(), l);
   std::vector<std::pair<fs::path, fs::path>> pairs;
   std::vector<fs::path> unmatched;
   for (const auto& c : compound) {
-    if (auto it = by_stem.find(c.stem().string()); it != by_stem.end()) pairs.emplace_back(c, it->second);
-    else unmatched.push_back(c);
+    if (auto it = by_stem.find(c.stem().string()); it != by_stem.end())
+      pairs.emplace_back(c, it->second);
+    else
+      unmatched.push_back(c);
   }
   if (unmatched.empty()) return pairs;
   auto list = [](const std::vector<fs::path>& v) {
@@ -71,17 +78,24 @@ Result<std::vector<std::pair<fs::path, fs::path>>> pair_light_sources(const std:
   if (light.size() == compound.size()) {
     pairs.clear();
     for (size_t i = 0; i < compound.size(); ++i) pairs.emplace_back(compound[i], light[i]);
-    warnings.push_back(std::to_string(unmatched.size()) + " compound flare(s) have no light source of the same name (" + list(unmatched) +
-                       "): paired by sorted index, as Flare7K++'s loader pairs them (e.g. " + unmatched.front().filename().string() + " with " +
-                       pairs[static_cast<size_t>(std::find(compound.begin(), compound.end(), unmatched.front()) - compound.begin())].second.filename().string() +
-                       "); rename them to pair by name");
+    warnings.push_back(
+        std::to_string(unmatched.size()) + " compound flare(s) have no light source of the same name (" +
+        list(unmatched) + "): paired by sorted index, as Flare7K++'s loader pairs them (e.g. " +
+        unmatched.front().filename().string() + " with " +
+        pairs[static_cast<size_t>(std::find(compound.begin(), compound.end(), unmatched.front()) - compound.begin())]
+            .second.filename()
+            .string() +
+        "); rename them to pair by name");
     return pairs;
   }
-  const std::string what = std::to_string(unmatched.size()) + " compound flare(s) in " + compound.front().parent_path().string() +
-                           " have no light source in " + light_dir.string() + " (" + std::to_string(compound.size()) + " flares, " +
-                           std::to_string(light.size()) + " light sources): " + list(unmatched);
+  const std::string what = std::to_string(unmatched.size()) + " compound flare(s) in " +
+                           compound.front().parent_path().string() + " have no light source in " + light_dir.string() +
+                           " (" + std::to_string(compound.size()) + " flares, " + std::to_string(light.size()) +
+                           " light sources): " + list(unmatched);
   if (!allow_missing)
-    return fail(ErrorCode::BadInput, what + "; Flare7K++'s loader asserts on this. Add the light sources, or --allow-missing to leave those flares out");
+    return fail(ErrorCode::BadInput, what +
+                                         "; Flare7K++'s loader asserts on this. Add the light sources, or "
+                                         "--allow-missing to leave those flares out");
   warnings.push_back(what + "; left out (--allow-missing): the other templates are drawn uniformly");
   return pairs;
 }
@@ -96,7 +110,8 @@ Result<cv::Mat> read_encoded(const fs::path& p) {
   if (img.empty()) return fail(ErrorCode::BadInput, "not an image OpenCV can read: " + p.string());
   if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2BGR);
   if (img.channels() == 1) cv::cvtColor(img, img, cv::COLOR_GRAY2BGR);
-  if (img.depth() != CV_8U && img.depth() != CV_16U) return fail(ErrorCode::BadInput, "unsupported pixel depth in " + p.string());
+  if (img.depth() != CV_8U && img.depth() != CV_16U)
+    return fail(ErrorCode::BadInput, "unsupported pixel depth in " + p.string());
   return img;
 }
 
@@ -109,10 +124,14 @@ cv::Mat luminance_of(const cv::Mat& encoded) {
 
 class FolderSource final : public TemplateSource {
  public:
-  FolderSource(fs::path root, std::vector<std::pair<fs::path, fs::path>> scattering, std::vector<fs::path> reflective, size_t budget,
-               std::vector<std::string> warnings)
-      : root_(std::move(root)), scattering_(std::move(scattering)), reflective_(std::move(reflective)),
-        scattering_cache_(budget / 2), reflective_cache_(budget / 2), warnings_(std::move(warnings)) {}
+  FolderSource(fs::path root, std::vector<std::pair<fs::path, fs::path>> scattering, std::vector<fs::path> reflective,
+               size_t budget, std::vector<std::string> warnings)
+      : root_(std::move(root)),
+        scattering_(std::move(scattering)),
+        reflective_(std::move(reflective)),
+        scattering_cache_(budget / 2),
+        reflective_cache_(budget / 2),
+        warnings_(std::move(warnings)) {}
   std::vector<std::string> warnings() const override { return warnings_; }
 
   std::string describe() const override { return root_.string(); }
@@ -125,9 +144,12 @@ class FolderSource final : public TemplateSource {
     auto compound = read_encoded(compound_path);
     if (!compound) return std::unexpected(compound.error());
     auto light = read_encoded(light_path);
-    if (!light) return fail(ErrorCode::BadInput, "no readable light source for " + compound_path.string() + ": " + light.error().message);
+    if (!light)
+      return fail(ErrorCode::BadInput,
+                  "no readable light source for " + compound_path.string() + ": " + light.error().message);
     if (light->size() != compound->size() || light->depth() != compound->depth())
-      return fail(ErrorCode::BadInput, "light source " + light_path.string() + " differs in size or depth from its flare");
+      return fail(ErrorCode::BadInput,
+                  "light source " + light_path.string() + " differs in size or depth from its flare");
     auto t = std::make_shared<ScatteringTemplate>();
     t->id = "flare7k:" + compound_path.filename().string();
     auto h1 = sha256_file(compound_path), h2 = sha256_file(light_path);
@@ -183,13 +205,16 @@ class FolderSource final : public TemplateSource {
 
 }  // namespace
 
-Result<std::unique_ptr<TemplateSource>> open_template_source(const std::string& spec, size_t cache_bytes, bool need_scattering,
-                                                             bool need_reflective, bool allow_missing, bool keep_clipped) {
+Result<std::unique_ptr<TemplateSource>> open_template_source(const std::string& spec, size_t cache_bytes,
+                                                             bool need_scattering, bool need_reflective,
+                                                             bool allow_missing, bool keep_clipped) {
   if (spec == "sim") return make_sim_template_source(cache_bytes);
-  if (spec.starts_with("catalog:")) return open_catalog_template_source(spec.substr(8), cache_bytes, need_scattering, need_reflective, keep_clipped);
+  if (spec.starts_with("catalog:"))
+    return open_catalog_template_source(spec.substr(8), cache_bytes, need_scattering, need_reflective, keep_clipped);
   const fs::path root(spec);
   std::error_code ec;
-  if (!fs::is_directory(root, ec)) return fail(ErrorCode::NotFound, "no template folder " + spec + " (give a folder in Flare7K's layout or sim)");
+  if (!fs::is_directory(root, ec))
+    return fail(ErrorCode::NotFound, "no template folder " + spec + " (give a folder in Flare7K's layout or sim)");
   std::vector<std::pair<fs::path, fs::path>> scattering;
   std::vector<fs::path> reflective;
   std::vector<std::string> warnings;
@@ -197,7 +222,8 @@ Result<std::unique_ptr<TemplateSource>> open_template_source(const std::string& 
     const fs::path dir = root / "Scattering_Flare" / "Compound_Flare";
     const auto compound = list_images(dir, warnings);
     if (compound.empty())
-      return fail(ErrorCode::BadInput, "no scattering templates in " + spec + " (expected " + dir.string() + "/*.png with Light_Source/ of the same names)");
+      return fail(ErrorCode::BadInput, "no scattering templates in " + spec + " (expected " + dir.string() +
+                                           "/*.png with Light_Source/ of the same names)");
     auto paired = pair_light_sources(compound, root / "Scattering_Flare" / "Light_Source", allow_missing, warnings);
     if (!paired) return std::unexpected(paired.error());
     scattering = std::move(*paired);
@@ -206,9 +232,11 @@ Result<std::unique_ptr<TemplateSource>> open_template_source(const std::string& 
   if (need_reflective) {
     const fs::path dir = root / "Reflective_Flare";
     reflective = list_images(dir, warnings);
-    if (reflective.empty()) return fail(ErrorCode::BadInput, "no reflective templates in " + spec + " (expected " + dir.string() + "/*.png)");
+    if (reflective.empty())
+      return fail(ErrorCode::BadInput, "no reflective templates in " + spec + " (expected " + dir.string() + "/*.png)");
   }
-  return std::unique_ptr<TemplateSource>(std::make_unique<FolderSource>(root, std::move(scattering), std::move(reflective), cache_bytes, std::move(warnings)));
+  return std::unique_ptr<TemplateSource>(std::make_unique<FolderSource>(
+      root, std::move(scattering), std::move(reflective), cache_bytes, std::move(warnings)));
 }
 
 }  // namespace flarerig::synth

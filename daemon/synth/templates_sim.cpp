@@ -33,7 +33,8 @@ cv::Mat soft_disc(int side, cv::Point2d centre, double radius) {
   cv::Mat disc(side, side, CV_32F);
   for (int y = 0; y < side; ++y)
     for (int x = 0; x < side; ++x)
-      disc.at<float>(y, x) = static_cast<float>(std::clamp(radius + 0.5 - std::hypot(x - centre.x, y - centre.y), 0.0, 1.0));
+      disc.at<float>(y, x) =
+          static_cast<float>(std::clamp(radius + 0.5 - std::hypot(x - centre.x, y - centre.y), 0.0, 1.0));
   return disc;
 }
 
@@ -109,7 +110,8 @@ ReflectivePtr render_reflective(size_t index) {
     const cv::Vec3d tint(rng.uniform(0.4, 1.0), rng.uniform(0.4, 1.0), rng.uniform(0.4, 1.0));
     cv::Mat patch = ghost_patch(radius, blur, tint, rng.uniform(0.04, 0.25));
     const cv::Point2d at = kStripCentre + cv::Point2d(k * kStripReferenceDistance, 0);
-    const cv::Rect where(static_cast<int>(at.x) - patch.cols / 2, static_cast<int>(at.y) - patch.rows / 2, patch.cols, patch.rows);
+    const cv::Rect where(static_cast<int>(at.x) - patch.cols / 2, static_cast<int>(at.y) - patch.rows / 2, patch.cols,
+                         patch.rows);
     const cv::Rect clipped = where & cv::Rect(0, 0, kStripWidth, kStripHeight);
     t->image(clipped) += patch(cv::Rect(clipped.tl() - where.tl(), clipped.size()));
     t->ghosts.push_back({k, patch});
@@ -150,6 +152,8 @@ class SimSource final : public TemplateSource {
 
 }  // namespace
 
-std::unique_ptr<TemplateSource> make_sim_template_source(size_t cache_bytes) { return std::make_unique<SimSource>(cache_bytes); }
+std::unique_ptr<TemplateSource> make_sim_template_source(size_t cache_bytes) {
+  return std::make_unique<SimSource>(cache_bytes);
+}
 
 }  // namespace flarerig::synth

@@ -35,7 +35,10 @@ Result<std::vector<CsvRecord>> parse_csv(std::string_view text, std::string_view
       end_record();
       continue;
     }
-    if (comment) { ++i; continue; }
+    if (comment) {
+      ++i;
+      continue;
+    }
     std::string& field = record.fields.back();
     if (c == ',') {
       record.fields.emplace_back();
@@ -44,9 +47,15 @@ Result<std::vector<CsvRecord>> parse_csv(std::string_view text, std::string_view
       const int opened = line;
       ++i;
       for (;;) {
-        if (i >= text.size()) return fail(ErrorCode::BadInput, fmt::format("{} line {}: a quoted field opened here is never closed", source, opened));
+        if (i >= text.size())
+          return fail(ErrorCode::BadInput,
+                      fmt::format("{} line {}: a quoted field opened here is never closed", source, opened));
         if (text[i] == '"') {
-          if (i + 1 < text.size() && text[i + 1] == '"') { field += '"'; i += 2; continue; }
+          if (i + 1 < text.size() && text[i + 1] == '"') {
+            field += '"';
+            i += 2;
+            continue;
+          }
           ++i;
           break;
         }
@@ -54,11 +63,20 @@ Result<std::vector<CsvRecord>> parse_csv(std::string_view text, std::string_view
         field += text[i++];
       }
       if (i < text.size() && text[i] != ',' && text[i] != '\r' && text[i] != '\n')
-        return fail(ErrorCode::BadInput, fmt::format("{} line {}: text after a closing quote (write a quote inside a quoted field as \"\")", source, line));
+        return fail(ErrorCode::BadInput,
+                    fmt::format("{} line {}: text after a closing quote (write a quote inside a quoted field as \"\")",
+                                source, line));
     } else if (c == '"') {
-      return fail(ErrorCode::BadInput, fmt::format("{} line {}: a quote inside an unquoted field (quote the whole field and double the quote)", source, line));
+      return fail(
+          ErrorCode::BadInput,
+          fmt::format("{} line {}: a quote inside an unquoted field (quote the whole field and double the quote)",
+                      source, line));
     } else {
-      if (c == '#' && options.skip_comments && record.fields.size() == 1 && field.empty()) { comment = true; ++i; continue; }
+      if (c == '#' && options.skip_comments && record.fields.size() == 1 && field.empty()) {
+        comment = true;
+        ++i;
+        continue;
+      }
       field += c;
       ++i;
     }
@@ -77,13 +95,15 @@ Result<std::vector<CsvRecord>> read_csv_file(const std::filesystem::path& path, 
 
 Result<double> csv_number(const CsvRecord& record, size_t column, std::string_view source, std::string_view what) {
   if (column >= record.fields.size())
-    return fail(ErrorCode::BadInput, fmt::format("{} line {}: no {} (want at least {} columns, got {})", source, record.line, what, column + 1, record.fields.size()));
+    return fail(ErrorCode::BadInput, fmt::format("{} line {}: no {} (want at least {} columns, got {})", source,
+                                                 record.line, what, column + 1, record.fields.size()));
   const std::string& s = record.fields[column];
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
   while (end && (*end == ' ' || *end == '\t')) ++end;
   if (s.empty() || end == s.c_str() || *end != '\0' || !std::isfinite(v))
-    return fail(ErrorCode::BadInput, fmt::format("{} line {}: {} must be a number, got '{}'", source, record.line, what, s));
+    return fail(ErrorCode::BadInput,
+                fmt::format("{} line {}: {} must be a number, got '{}'", source, record.line, what, s));
   return v;
 }
 

@@ -7,7 +7,18 @@
 namespace flarerig {
 
 enum class ErrorCode {
-  Timeout, Disconnected, Busy, Claimed, Protocol, Alarm, NotFound, Io, BadInput, Unsupported, Interrupted, Internal
+  Timeout,
+  Disconnected,
+  Busy,
+  Claimed,
+  Protocol,
+  Alarm,
+  NotFound,
+  Io,
+  BadInput,
+  Unsupported,
+  Interrupted,
+  Internal
 };
 
 std::string_view to_string(ErrorCode code);

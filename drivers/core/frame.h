@@ -26,8 +26,8 @@ struct FrameMetadata {
 };
 
 struct Frame {
-  std::filesystem::path path;   // where the camera's file was downloaded to
-  cv::Mat linear;               // CV_32FC1 or CV_32FC3, linear, 1.0 = sensor white level
+  std::filesystem::path path;  // where the camera's file was downloaded to
+  cv::Mat linear;              // CV_32FC1 or CV_32FC3, linear, 1.0 = sensor white level
   FrameMetadata metadata;
 };
 

@@ -21,7 +21,7 @@ namespace {
 bool is_raw_extension(std::string ext) {
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   static const std::array<const char*, 14> raw = {".cr2", ".cr3", ".nef", ".arw", ".dng", ".raf", ".orf",
-                                                   ".rw2", ".pef", ".srw", ".nrw", ".3fr", ".iiq", ".x3f"};
+                                                  ".rw2", ".pef", ".srw", ".nrw", ".3fr", ".iiq", ".x3f"};
   return std::find(raw.begin(), raw.end(), ext) != raw.end();
 }
 
@@ -73,10 +73,14 @@ bool is_jpeg(const std::filesystem::path& path) {
 
 int reduced_flag(int reduce, bool gray) {
   switch (reduce) {
-    case 2: return gray ? cv::IMREAD_REDUCED_GRAYSCALE_2 : cv::IMREAD_REDUCED_COLOR_2;
-    case 4: return gray ? cv::IMREAD_REDUCED_GRAYSCALE_4 : cv::IMREAD_REDUCED_COLOR_4;
-    case 8: return gray ? cv::IMREAD_REDUCED_GRAYSCALE_8 : cv::IMREAD_REDUCED_COLOR_8;
-    default: return gray ? cv::IMREAD_GRAYSCALE : cv::IMREAD_UNCHANGED;
+    case 2:
+      return gray ? cv::IMREAD_REDUCED_GRAYSCALE_2 : cv::IMREAD_REDUCED_COLOR_2;
+    case 4:
+      return gray ? cv::IMREAD_REDUCED_GRAYSCALE_4 : cv::IMREAD_REDUCED_COLOR_4;
+    case 8:
+      return gray ? cv::IMREAD_REDUCED_GRAYSCALE_8 : cv::IMREAD_REDUCED_COLOR_8;
+    default:
+      return gray ? cv::IMREAD_GRAYSCALE : cv::IMREAD_UNCHANGED;
   }
 }
 
@@ -112,9 +116,16 @@ Result<LoadedImage> decode_linear(const std::filesystem::path& path, int imread_
       out.was_srgb_encoded = true;
       break;
     }
-    case CV_16U: img.convertTo(out.linear, type, 1.0 / 65535.0); out.source_bit_depth = 16; break;
-    case CV_32F: img.convertTo(out.linear, type); out.source_bit_depth = 32; break;
-    default: return fail(ErrorCode::BadInput, "unsupported pixel depth in " + path.string());
+    case CV_16U:
+      img.convertTo(out.linear, type, 1.0 / 65535.0);
+      out.source_bit_depth = 16;
+      break;
+    case CV_32F:
+      img.convertTo(out.linear, type);
+      out.source_bit_depth = 32;
+      break;
+    default:
+      return fail(ErrorCode::BadInput, "unsupported pixel depth in " + path.string());
   }
   if (auto s = check_finite_pixels(out.linear, path); !s) return std::unexpected(s.error());
   return out;
@@ -123,7 +134,8 @@ Result<LoadedImage> decode_linear(const std::filesystem::path& path, int imread_
 }  // namespace
 
 Result<LoadedImage> load_linear_image(const std::filesystem::path& path) {
-  if (auto s = check_image_input(path); !s) return std::unexpected(s.error());  // what it is, and its size from the header
+  if (auto s = check_image_input(path); !s)
+    return std::unexpected(s.error());  // what it is, and its size from the header
   // A temporary download ".x.nef.part" is judged by the extension it will have.
   const auto ext = path.extension() == ".part" ? path.stem().extension() : path.extension();
   if (is_raw_extension(ext.string())) return load_raw(path);
@@ -139,7 +151,8 @@ Result<ReducedImage> load_linear_image(const std::filesystem::path& path, const 
   if (reduce > 1) {
     // Never below 64 px on a side (the static check's minimum): fall back to the full size.
     auto header = read_image_header(path);
-    if (header && *header && std::min((*header)->width, (*header)->height) / static_cast<std::uint64_t>(reduce) < 64) reduce = 1;
+    if (header && *header && std::min((*header)->width, (*header)->height) / static_cast<std::uint64_t>(reduce) < 64)
+      reduce = 1;
   }
   const auto ext = path.extension() == ".part" ? path.stem().extension() : path.extension();
   Result<LoadedImage> img = std::unexpected(Error{ErrorCode::Internal, ""});

@@ -9,7 +9,7 @@
 namespace flarerig {
 
 struct LoadedImage {
-  cv::Mat linear;          // CV_32FC1 or CV_32FC3 (BGR), 1.0 = white level of the source format
+  cv::Mat linear;  // CV_32FC1 or CV_32FC3 (BGR), 1.0 = white level of the source format
   int source_bit_depth = 0;
   bool was_raw = false;
   bool was_srgb_encoded = false;  // 8-bit images are assumed sRGB-encoded and are linearised

@@ -29,8 +29,9 @@ Error corrupt(const fs::path& path, const char* format) {
 Result<ImageHeader> png_header(const fs::path& path) {
   File f(std::fopen(path.c_str(), "rb"));
   if (!f) return fail(ErrorCode::Io, "cannot open " + path.string());
-  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, [](png_structp p, png_const_charp) { png_longjmp(p, 1); },
-                                           [](png_structp, png_const_charp) {});
+  png_structp png = png_create_read_struct(
+      PNG_LIBPNG_VER_STRING, nullptr, [](png_structp p, png_const_charp) { png_longjmp(p, 1); },
+      [](png_structp, png_const_charp) {});
   if (!png) return fail(ErrorCode::Internal, "libpng: out of memory");
   png_infop info = png_create_info_struct(png);
   // libpng refuses widths / heights above its own limits (1,000,000 each) while reading the header; ours
@@ -98,12 +99,18 @@ Result<ImageHeader> jpeg_header(const fs::path& path) {
 
 const char* kind_of(fs::file_type t) {
   switch (t) {
-    case fs::file_type::directory: return "a directory";
-    case fs::file_type::character: return "a character device";
-    case fs::file_type::block: return "a block device";
-    case fs::file_type::fifo: return "a FIFO (named pipe)";
-    case fs::file_type::socket: return "a socket";
-    default: return "not a regular file";
+    case fs::file_type::directory:
+      return "a directory";
+    case fs::file_type::character:
+      return "a character device";
+    case fs::file_type::block:
+      return "a block device";
+    case fs::file_type::fifo:
+      return "a FIFO (named pipe)";
+    case fs::file_type::socket:
+      return "a socket";
+    default:
+      return "not a regular file";
   }
 }
 
@@ -144,7 +151,8 @@ Result<std::optional<ImageHeader>> read_image_header(const fs::path& path) {
 Status check_image_input(const fs::path& path) {
   std::error_code ec;
   const auto st = fs::status(path, ec);
-  if (st.type() == fs::file_type::not_found || (ec && st.type() == fs::file_type::none)) return fail(ErrorCode::NotFound, "no such file: " + path.string());
+  if (st.type() == fs::file_type::not_found || (ec && st.type() == fs::file_type::none))
+    return fail(ErrorCode::NotFound, "no such file: " + path.string());
   if (st.type() != fs::file_type::regular)
     return fail(ErrorCode::BadInput, fmt::format("{} is {}, not an image file", path.string(), kind_of(st.type())));
   auto header = read_image_header(path);
@@ -152,12 +160,15 @@ Status check_image_input(const fs::path& path) {
   if (!*header) return {};
   const auto& h = **header;
   const std::uint64_t pixels = h.width * h.height, limit = max_image_pixels();
-  if (h.width == 0 || h.height == 0) return fail(ErrorCode::BadInput, fmt::format("{} says it is {}x{}: an empty image", path.string(), h.width, h.height));
+  if (h.width == 0 || h.height == 0)
+    return fail(ErrorCode::BadInput,
+                fmt::format("{} says it is {}x{}: an empty image", path.string(), h.width, h.height));
   if (pixels > limit)
-    return fail(ErrorCode::BadInput, fmt::format("{} is a {}x{} {} ({:.1f} MP, {} x {}-bit): above the {:.1f} MP limit, not decoded "
-                                                 "(set FLARERIG_MAX_IMAGE_PIXELS to allow larger images)",
-                                                 path.string(), h.width, h.height, h.format, static_cast<double>(pixels) / 1e6, h.channels, h.bits_per_sample,
-                                                 static_cast<double>(limit) / 1e6));
+    return fail(ErrorCode::BadInput,
+                fmt::format("{} is a {}x{} {} ({:.1f} MP, {} x {}-bit): above the {:.1f} MP limit, not decoded "
+                            "(set FLARERIG_MAX_IMAGE_PIXELS to allow larger images)",
+                            path.string(), h.width, h.height, h.format, static_cast<double>(pixels) / 1e6, h.channels,
+                            h.bits_per_sample, static_cast<double>(limit) / 1e6));
   return {};
 }
 
@@ -170,13 +181,17 @@ Status check_finite_pixels(const cv::Mat& image, const fs::path& path) {
     for (int x = 0; x < flat.cols; ++x) {
       const double v = flat.depth() == CV_32F ? static_cast<double>(flat.ptr<float>(y)[x]) : flat.ptr<double>(y)[x];
       if (std::isfinite(v)) continue;
-      if (bad++ == 0) { first_x = x / image.channels(); first_y = y; }
+      if (bad++ == 0) {
+        first_x = x / image.channels();
+        first_y = y;
+      }
     }
   }
   if (bad == 0) return {};
-  return fail(ErrorCode::BadInput, fmt::format("{} has {} non-finite sample(s) (NaN or infinity), the first at x={}, y={}: "
-                                               "not a usable frame (re-export it without NaN, or mask those pixels to 0)",
-                                               path.string(), bad, first_x, first_y));
+  return fail(ErrorCode::BadInput,
+              fmt::format("{} has {} non-finite sample(s) (NaN or infinity), the first at x={}, y={}: "
+                          "not a usable frame (re-export it without NaN, or mask those pixels to 0)",
+                          path.string(), bad, first_x, first_y));
 }
 
 }  // namespace flarerig

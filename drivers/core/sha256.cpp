@@ -32,7 +32,8 @@ std::string to_hex(const unsigned char* digest, unsigned int len) {
 
 Result<std::string> sha256_file(const std::filesystem::path& path) {
   int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return fail(errno == ENOENT ? ErrorCode::NotFound : ErrorCode::Io, path.string() + ": " + std::strerror(errno));
+  if (fd < 0)
+    return fail(errno == ENOENT ? ErrorCode::NotFound : ErrorCode::Io, path.string() + ": " + std::strerror(errno));
   std::unique_ptr<EVP_MD_CTX, DigestDeleter> ctx(EVP_MD_CTX_new());
   EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr);
   std::vector<unsigned char> buf(1 << 20);

@@ -24,7 +24,8 @@ std::string sanitize_utf8(std::string_view s) {
   std::string kept(s);
   kept.erase(std::remove(kept.begin(), kept.end(), '\0'), kept.end());
   std::string out;
-  icu::UnicodeString::fromUTF8(icu::StringPiece(kept.data(), static_cast<int32_t>(kept.size()))).toUTF8String(out);  // ill-formed -> U+FFFD
+  icu::UnicodeString::fromUTF8(icu::StringPiece(kept.data(), static_cast<int32_t>(kept.size())))
+      .toUTF8String(out);  // ill-formed -> U+FFFD
   return out;
 }
 

@@ -18,7 +18,10 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
-bool link_lost(int r) { return r == GP_ERROR_IO_USB_FIND || r == GP_ERROR_IO || r == GP_ERROR_TIMEOUT || r == GP_ERROR_IO_READ || r == GP_ERROR_IO_WRITE; }
+bool link_lost(int r) {
+  return r == GP_ERROR_IO_USB_FIND || r == GP_ERROR_IO || r == GP_ERROR_TIMEOUT || r == GP_ERROR_IO_READ ||
+         r == GP_ERROR_IO_WRITE;
+}
 
 // Reads events until the camera has been quiet for timeout_ms (or 100 events); collects added files.
 // With `until_complete`, CaptureComplete ends it too: the shot's files are all announced by then.
@@ -27,7 +30,8 @@ void drain(CaptureIo& io, int timeout_ms, std::vector<std::string>* added, bool 
     CaptureIo::Event e = CaptureIo::Event::Timeout;
     std::string path;
     if (io.next_event(timeout_ms, e, path) < GP_OK || e == CaptureIo::Event::Timeout) return;
-    if (e == CaptureIo::Event::FileAdded && added && std::find(added->begin(), added->end(), path) == added->end()) added->push_back(path);
+    if (e == CaptureIo::Event::FileAdded && added && std::find(added->begin(), added->end(), path) == added->end())
+      added->push_back(path);
     if (until_complete && e == CaptureIo::Event::CaptureComplete) return;
   }
 }
@@ -36,13 +40,16 @@ void drain(CaptureIo& io, int timeout_ms, std::vector<std::string>* added, bool 
 
 bool is_raw_camera_file(const std::string& name) {
   std::string ext = std::filesystem::path(name).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  for (const char* r : {".cr2", ".cr3", ".nef", ".nrw", ".arw", ".dng", ".raf", ".orf", ".rw2", ".pef", ".srw", ".3fr", ".iiq"})
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  for (const char* r :
+       {".cr2", ".cr3", ".nef", ".nrw", ".arw", ".dng", ".raf", ".orf", ".rw2", ".pef", ".srw", ".3fr", ".iiq"})
     if (ext == r) return true;
   return false;
 }
 
-Result<CaptureSequenceResult> run_capture_sequence(CaptureIo& io, const CaptureSequenceOptions& o, const std::filesystem::path& to) {
+Result<CaptureSequenceResult> run_capture_sequence(CaptureIo& io, const CaptureSequenceOptions& o,
+                                                   const std::filesystem::path& to) {
   CaptureSequenceResult out;
   auto t = Clock::now();
   std::string first;
@@ -65,7 +72,8 @@ Result<CaptureSequenceResult> run_capture_sequence(CaptureIo& io, const CaptureS
   out.trigger_ms = ms_since(t);
   if (r < GP_OK) {
     drain(io, 100, nullptr);
-    return std::unexpected(translate_gphoto2_error(r, out.busy_retries ? "capture (after " + std::to_string(out.busy_retries) + " busy retries)" : "capture"));
+    return std::unexpected(translate_gphoto2_error(
+        r, out.busy_retries ? "capture (after " + std::to_string(out.busy_retries) + " busy retries)" : "capture"));
   }
   t = Clock::now();
   if (first.empty()) {
@@ -74,16 +82,21 @@ Result<CaptureSequenceResult> run_capture_sequence(CaptureIo& io, const CaptureS
     // (A CaptureComplete seen here may be the previous shot's, late: it does not end the wait.)
     const auto deadline = Clock::now() + std::chrono::milliseconds(o.capture_timeout_ms);
     while (first.empty() && Clock::now() < deadline) {
-      if (o.interrupted && o.interrupted()) return fail(ErrorCode::Interrupted, "the capture was interrupted before the camera announced its file");
+      if (o.interrupted && o.interrupted())
+        return fail(ErrorCode::Interrupted, "the capture was interrupted before the camera announced its file");
       CaptureIo::Event e = CaptureIo::Event::Timeout;
       std::string path;
-      const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
-      if (int er = io.next_event(std::clamp(left, 1, o.interrupted ? 50 : 500), e, path); er < GP_OK) return std::unexpected(translate_gphoto2_error(er, "wait for the captured file"));
+      const int left =
+          static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
+      if (int er = io.next_event(std::clamp(left, 1, o.interrupted ? 50 : 500), e, path); er < GP_OK)
+        return std::unexpected(translate_gphoto2_error(er, "wait for the captured file"));
       if (e == CaptureIo::Event::FileAdded) first = path;
     }
     if (first.empty())
-      return fail(ErrorCode::Timeout, fmt::format("the camera announced no file within {} s of the trigger (the capture never completed)",
-                                                  o.capture_timeout_ms / 1000.0), true);
+      return fail(ErrorCode::Timeout,
+                  fmt::format("the camera announced no file within {} s of the trigger (the capture never completed)",
+                              o.capture_timeout_ms / 1000.0),
+                  true);
   }
   out.files.push_back(first);
   drain(io, o.event_timeout_ms, &out.files, true);
@@ -105,7 +118,8 @@ Result<CaptureSequenceResult> run_capture_sequence(CaptureIo& io, const CaptureS
   if (r < GP_OK) return std::unexpected(translate_gphoto2_error(r, "download " + out.primary));
   if (o.delete_from_card)
     for (const auto& f : out.files)
-      if (int d = io.remove(f); d < GP_OK) return std::unexpected(translate_gphoto2_error(d, "delete " + f + " from the card"));
+      if (int d = io.remove(f); d < GP_OK)
+        return std::unexpected(translate_gphoto2_error(d, "delete " + f + " from the card"));
   return out;
 }
 

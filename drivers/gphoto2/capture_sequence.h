@@ -28,16 +28,16 @@ class CaptureIo {
 
 struct CaptureSequenceOptions {
   int max_busy_retries = 3;
-  int backoff_ms = 200;              // doubles every retry
-  bool delete_from_card = false;     // only meaningful when the capture target is the card
-  int event_timeout_ms = 300;        // quiet time that ends the event drain
-  int capture_timeout_ms = 30000;    // event-driven trigger: the longest wait for the first FileAdded
-  std::function<bool()> interrupted; // raised during the wait for the file: Interrupted, nothing downloaded
+  int backoff_ms = 200;               // doubles every retry
+  bool delete_from_card = false;      // only meaningful when the capture target is the card
+  int event_timeout_ms = 300;         // quiet time that ends the event drain
+  int capture_timeout_ms = 30000;     // event-driven trigger: the longest wait for the first FileAdded
+  std::function<bool()> interrupted;  // raised during the wait for the file: Interrupted, nothing downloaded
 };
 
 struct CaptureSequenceResult {
-  std::string primary;                 // the downloaded file, on the camera
-  std::vector<std::string> files;      // every file the shot made (primary first)
+  std::string primary;             // the downloaded file, on the camera
+  std::vector<std::string> files;  // every file the shot made (primary first)
   int busy_retries = 0;
   bool reconnected = false;
   double trigger_ms = 0, events_ms = 0, download_ms = 0;

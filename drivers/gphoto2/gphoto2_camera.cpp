@@ -31,7 +31,9 @@ constexpr const char* kSerial[] = {"serialnumber", "eosserialnumber"};
 
 struct WidgetGuard {
   CameraWidget* w = nullptr;
-  ~WidgetGuard() { if (w) gp_widget_free(w); }
+  ~WidgetGuard() {
+    if (w) gp_widget_free(w);
+  }
 };
 
 template <size_t N>
@@ -61,7 +63,8 @@ Result<std::vector<DetectedCamera>> detect_gphoto2_cameras() {
     const char* value = nullptr;
     gp_list_get_name(list, i, &name);
     gp_list_get_value(list, i, &value);
-    out.push_back({sanitize_utf8(name ? name : ""), sanitize_utf8(value ? value : "")});  // device strings: valid UTF-8 only
+    out.push_back(
+        {sanitize_utf8(name ? name : ""), sanitize_utf8(value ? value : "")});  // device strings: valid UTF-8 only
   }
   gp_list_free(list);
   gp_context_unref(ctx);
@@ -139,21 +142,26 @@ Status GPhoto2Camera::open() {
         if (i && i->serial == want) break;
         close();
       }
-      if (!camera_) return fail(ErrorCode::NotFound, "no connected camera has serial number " + want + " (see `flarerig devices`)");
+      if (!camera_)
+        return fail(ErrorCode::NotFound, "no connected camera has serial number " + want + " (see `flarerig devices`)");
     } else if (where_.rfind("ptpip:", 0) == 0) {
       if (auto s = open_port("PTP/IP Camera", where_); !s) return s;
     } else {
-      auto it = std::find_if(detected->begin(), detected->end(), [&](const DetectedCamera& c) { return where_.empty() || c.port == where_; });
+      auto it = std::find_if(detected->begin(), detected->end(),
+                             [&](const DetectedCamera& c) { return where_.empty() || c.port == where_; });
       if (it == detected->end())
-        return fail(ErrorCode::NotFound, where_.empty() ? "no camera found by libgphoto2 (is it on, in PTP mode, and the cable data-capable?)"
-                                                        : "no camera on gphoto2 port " + where_ + " (see `flarerig devices`)");
+        return fail(ErrorCode::NotFound,
+                    where_.empty()
+                        ? "no camera found by libgphoto2 (is it on, in PTP mode, and the cable data-capable?)"
+                        : "no camera on gphoto2 port " + where_ + " (see `flarerig devices`)");
       if (auto s = open_port(it->model, it->port); !s) return s;
     }
   }
   if (auto i = info(); i) serial_ = i->serial;
   // Set the capture target on every connect: a body remembers the last one, often "card".
   if (WidgetGuard g; gp_camera_get_single_config(camera_, "capturetarget", &g.w, context_) == GP_OK) {
-    if (gp_widget_set_value(g.w, capture_target_.c_str()) >= GP_OK) (void)gp_camera_set_single_config(camera_, "capturetarget", g.w, context_);
+    if (gp_widget_set_value(g.w, capture_target_.c_str()) >= GP_OK)
+      (void)gp_camera_set_single_config(camera_, "capturetarget", g.w, context_);
   }
   return drain_events(50);
 }
@@ -214,13 +222,15 @@ Status GPhoto2Camera::write_choice(const char* name, double value, std::optional
   if (!chosen) {
     std::string list;
     for (const auto& c : choices) list += (list.empty() ? "" : " ") + c;
-    return fail(ErrorCode::BadInput, fmt::format("{} {} is not offered by this camera (it offers: {})", name, shown, list));
+    return fail(ErrorCode::BadInput,
+                fmt::format("{} {} is not offered by this camera (it offers: {})", name, shown, list));
   }
   r = gp_widget_set_value(g.w, chosen->c_str());
   if (r >= GP_OK) r = gp_camera_set_single_config(camera_, name, g.w, context_);
   // The value is one the body offers: "bad parameters" here is the body refusing for now (libgphoto2
   // reports a DeviceBusy during its property lookup this way), not a bad value.
-  if (r == GP_ERROR_BAD_PARAMETERS) return fail(ErrorCode::Busy, fmt::format("set {} to {}: the camera refused for now (busy?)", name, *chosen), true);
+  if (r == GP_ERROR_BAD_PARAMETERS)
+    return fail(ErrorCode::Busy, fmt::format("set {} to {}: the camera refused for now (busy?)", name, *chosen), true);
   if (r < GP_OK) return std::unexpected(translate_gphoto2_error(r, fmt::format("set {} to {}", name, *chosen)));
   return {};
 }
@@ -245,7 +255,8 @@ Result<ExposureSettings> GPhoto2Camera::settings() {
     if (v) ++found;
     return v;
   };
-  if (auto v = number(first_existing(camera_, context_, kIso), parse_number_text)) s.iso = static_cast<int>(std::lround(*v));
+  if (auto v = number(first_existing(camera_, context_, kIso), parse_number_text))
+    s.iso = static_cast<int>(std::lround(*v));
   if (auto v = number(first_existing(camera_, context_, kShutter), parse_shutter_text)) s.shutter_s = *v;
   if (auto v = number(first_existing(camera_, context_, kAperture), parse_aperture_text)) s.aperture_f = *v;
   if (auto v = number(first_existing(camera_, context_, kFocal), parse_number_text)) s.focal_length_mm = *v;
@@ -253,11 +264,14 @@ Result<ExposureSettings> GPhoto2Camera::settings() {
     if (auto t = read_text(n)) s.white_balance = lower(*t);
   }
   // Defaults are not settings: a body that exposes none of them cannot have its exposure locked.
-  if (found == 0) return fail(ErrorCode::Unsupported, model_ + " exposes no exposure settings (ISO, shutter, aperture) through libgphoto2");
+  if (found == 0)
+    return fail(ErrorCode::Unsupported,
+                model_ + " exposes no exposure settings (ISO, shutter, aperture) through libgphoto2");
   return s;
 }
 
-Status GPhoto2Camera::set_choice_matching(const char* name, const std::vector<std::string>& wanted_words, const std::string& what) {
+Status GPhoto2Camera::set_choice_matching(const char* name, const std::vector<std::string>& wanted_words,
+                                          const std::string& what) {
   WidgetGuard g;
   if (gp_camera_get_single_config(camera_, name, &g.w, context_) != GP_OK) return {};  // the body does not expose it
   int readonly = 0;
@@ -270,8 +284,10 @@ Status GPhoto2Camera::set_choice_matching(const char* name, const std::vector<st
     choice = lower(choice);
     std::vector<std::string> tokens(1);
     for (char c : choice) {
-      if (std::isalnum(static_cast<unsigned char>(c))) tokens.back() += c;
-      else if (!tokens.back().empty()) tokens.emplace_back();
+      if (std::isalnum(static_cast<unsigned char>(c)))
+        tokens.back() += c;
+      else if (!tokens.back().empty())
+        tokens.emplace_back();
     }
     for (const auto& w : wanted_words) {
       if (w.size() >= 3 && choice.find(w) != std::string::npos) return true;
@@ -281,8 +297,9 @@ Status GPhoto2Camera::set_choice_matching(const char* name, const std::vector<st
   };
   if (current && matches(current)) return {};
   if (readonly)
-    return fail(ErrorCode::BadInput, fmt::format("{} is '{}' and this body does not let software change it: set it on the camera ({})", name,
-                                                 current ? current : "?", what));
+    return fail(ErrorCode::BadInput,
+                fmt::format("{} is '{}' and this body does not let software change it: set it on the camera ({})", name,
+                            current ? current : "?", what));
   for (int i = 0, n = gp_widget_count_choices(g.w); i < n; ++i) {
     const char* c = nullptr;
     if (gp_widget_get_choice(g.w, i, &c) != GP_OK || !c || !matches(c)) continue;
@@ -316,21 +333,26 @@ Status GPhoto2Camera::lock_once(const ExposureSettings& want) {
   for (const char* format : {"imageformat", "imagequality"})
     if (auto s = set_choice_matching(format, {"raw", "nef", "cr2", "cr3", "arw"}, "a RAW image format"); !s) return s;
   // White balance is metadata for RAW: set it when the body has the name, never fail a session over it.
-  if (const char* n = first_existing(camera_, context_, kWb)) (void)set_choice_matching(n, {lower(want.white_balance)}, "white balance");
+  if (const char* n = first_existing(camera_, context_, kWb))
+    (void)set_choice_matching(n, {lower(want.white_balance)}, "white balance");
   if (const char* n = first_existing(camera_, context_, kIso))
     if (auto s = write_choice(n, want.iso, parse_number_text, std::to_string(want.iso)); !s) return s;
   if (const char* n = first_existing(camera_, context_, kShutter))
-    if (auto s = write_choice(n, want.shutter_s, parse_shutter_text, fmt::format("{:g}s", want.shutter_s)); !s) return s;
+    if (auto s = write_choice(n, want.shutter_s, parse_shutter_text, fmt::format("{:g}s", want.shutter_s)); !s)
+      return s;
   if (const char* n = first_existing(camera_, context_, kAperture))
-    if (auto s = write_choice(n, want.aperture_f, parse_aperture_text, fmt::format("f/{:g}", want.aperture_f)); !s) return s;
+    if (auto s = write_choice(n, want.aperture_f, parse_aperture_text, fmt::format("f/{:g}", want.aperture_f)); !s)
+      return s;
   if (auto d = drain_events(100); !d) return d;
   auto got = settings();
   if (!got) return std::unexpected(got.error());
   auto near = [](double a, double b) { return std::abs(a - b) <= 0.01 * std::max(a, b); };
   if (got->iso != want.iso || !near(got->shutter_s, want.shutter_s) || !near(got->aperture_f, want.aperture_f))
-    return fail(ErrorCode::Protocol, fmt::format("the camera did not keep the settings: asked ISO {} {:g}s f/{:g}, reads back ISO {} {:g}s f/{:g} "
-                                                 "(is the mode dial on M?)", want.iso, want.shutter_s, want.aperture_f, got->iso,
-                                                 got->shutter_s, got->aperture_f));
+    return fail(
+        ErrorCode::Protocol,
+        fmt::format("the camera did not keep the settings: asked ISO {} {:g}s f/{:g}, reads back ISO {} {:g}s f/{:g} "
+                    "(is the mode dial on M?)",
+                    want.iso, want.shutter_s, want.aperture_f, got->iso, got->shutter_s, got->aperture_f));
   return {};
 }
 
@@ -374,9 +396,12 @@ class LibCaptureIo final : public CaptureIo {
     void* data = nullptr;
     const int r = gp_camera_wait_for_event(cam_, timeout_ms, &type, &data, ctx_);
     event = Event::Other;
-    if (r == GP_ERROR_NOT_SUPPORTED) event = Event::Timeout;
-    else if (r >= GP_OK && type == GP_EVENT_TIMEOUT) event = Event::Timeout;
-    else if (r >= GP_OK && type == GP_EVENT_CAPTURE_COMPLETE) event = Event::CaptureComplete;
+    if (r == GP_ERROR_NOT_SUPPORTED)
+      event = Event::Timeout;
+    else if (r >= GP_OK && type == GP_EVENT_TIMEOUT)
+      event = Event::Timeout;
+    else if (r >= GP_OK && type == GP_EVENT_CAPTURE_COMPLETE)
+      event = Event::CaptureComplete;
     else if (r >= GP_OK && type == GP_EVENT_FILE_ADDED && data) {
       auto* p = static_cast<CameraFilePath*>(data);
       camera_path = std::string(p->folder) + (std::string(p->folder) == "/" ? "" : "/") + p->name;
@@ -385,7 +410,9 @@ class LibCaptureIo final : public CaptureIo {
     std::free(data);
     return r == GP_ERROR_NOT_SUPPORTED ? GP_OK : r;
   }
-  int download(const std::string& camera_path, const std::filesystem::path& to) override { return download_file(cam_, ctx_, camera_path, to); }
+  int download(const std::string& camera_path, const std::filesystem::path& to) override {
+    return download_file(cam_, ctx_, camera_path, to);
+  }
   int remove(const std::string& camera_path) override {
     const auto [folder, name] = split_camera_path(camera_path);
     return gp_camera_file_delete(cam_, folder.c_str(), name.c_str(), ctx_);
@@ -415,15 +442,19 @@ Result<Frame> GPhoto2Camera::capture(const std::filesystem::path& download_path)
   o.delete_from_card = delete_from_card_ && capture_target_ != "Internal RAM";
   o.capture_timeout_ms = static_cast<int>(capture_timeout_.count());
   o.interrupted = [this] { return interrupted(); };
-  deadline_ = std::chrono::steady_clock::now() + capture_timeout_ + std::chrono::seconds(5);  // libgphoto2's own loops: a backstop
+  deadline_ = std::chrono::steady_clock::now() + capture_timeout_ +
+              std::chrono::seconds(5);  // libgphoto2's own loops: a backstop
   cancelled_ = false;
   auto shot = run_capture_sequence(io, o, download_path);
   deadline_ = std::chrono::steady_clock::time_point::max();
   if (cancelled_) {
     // libgphoto2 gave up on our word: the camera never finished. Its session is in an unknown state.
     close();
-    return fail(ErrorCode::Timeout, fmt::format("the camera did not finish the capture within {} s (no CaptureComplete); "
-                                                "closed the connection, open it again to retry", static_cast<double>(capture_timeout_.count()) / 1000.0), true);
+    return fail(ErrorCode::Timeout,
+                fmt::format("the camera did not finish the capture within {} s (no CaptureComplete); "
+                            "closed the connection, open it again to retry",
+                            static_cast<double>(capture_timeout_.count()) / 1000.0),
+                true);
   }
   if (!shot) {
     // Interrupted after the trigger: the body still exposes and announces a file. Close the session so
@@ -483,14 +514,16 @@ Result<std::vector<std::string>> GPhoto2Camera::list_files() {
 
 Status GPhoto2Camera::download(const std::string& camera_path, const std::filesystem::path& local_path) {
   if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
-  if (int r = download_file(camera_, context_, camera_path, local_path); r < GP_OK) return std::unexpected(translate_gphoto2_error(r, "download " + camera_path));
+  if (int r = download_file(camera_, context_, camera_path, local_path); r < GP_OK)
+    return std::unexpected(translate_gphoto2_error(r, "download " + camera_path));
   return {};
 }
 
 Result<std::vector<std::string>> GPhoto2Camera::config_lines() {
   if (!camera_) return fail(ErrorCode::Disconnected, "camera is not open");
   CameraWidget* root = nullptr;
-  if (int r = gp_camera_get_config(camera_, &root, context_); r < GP_OK) return std::unexpected(translate_gphoto2_error(r, "read the config tree"));
+  if (int r = gp_camera_get_config(camera_, &root, context_); r < GP_OK)
+    return std::unexpected(translate_gphoto2_error(r, "read the config tree"));
   std::vector<std::string> out;
   std::function<void(CameraWidget*)> walk = [&](CameraWidget* w) {
     CameraWidgetType type;

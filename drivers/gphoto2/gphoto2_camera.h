@@ -72,7 +72,8 @@ class GPhoto2Camera final : public Camera {
   // Sets a menu config to the first choice containing one of `wanted_words` (lower case); absent configs
   // are fine, read-only ones that are not already right are an error naming what to set by hand.
   Status set_choice_matching(const char* name, const std::vector<std::string>& wanted_words, const std::string& what);
-  Status write_choice(const char* name, double value, std::optional<double> (*parse)(const std::string&), const std::string& shown);
+  Status write_choice(const char* name, double value, std::optional<double> (*parse)(const std::string&),
+                      const std::string& shown);
 
   std::string where_;
   std::string port_;

@@ -12,8 +12,9 @@ Error translate_gphoto2_error(int r, const std::string& what) {
   switch (r) {
     case GP_ERROR_IO_USB_CLAIM:
       return {ErrorCode::Claimed,
-              base + "; another process holds the camera — usually gvfs-gphoto2-volume-monitor: "
-                     "run `pkill -f gvfs-gphoto2` or unmount the camera in the file manager",
+              base +
+                  "; another process holds the camera — usually gvfs-gphoto2-volume-monitor: "
+                  "run `pkill -f gvfs-gphoto2` or unmount the camera in the file manager",
               true};
     case GP_ERROR_CAMERA_BUSY:
       return {ErrorCode::Busy, base + "; the camera is still busy (pending events are drained before retrying)", true};

@@ -37,8 +37,10 @@ std::optional<double> parse_shutter_text(const std::string& text) {
 
 std::optional<double> parse_aperture_text(const std::string& text) {
   std::string t = text;
-  if (t.size() > 2 && (t[0] == 'f' || t[0] == 'F') && t[1] == '/') t = t.substr(2);
-  else if (!t.empty() && (t[0] == 'f' || t[0] == 'F')) t = t.substr(1);
+  if (t.size() > 2 && (t[0] == 'f' || t[0] == 'F') && t[1] == '/')
+    t = t.substr(2);
+  else if (!t.empty() && (t[0] == 'f' || t[0] == 'F'))
+    t = t.substr(1);
   return parse_number_text(t);
 }
 
@@ -50,7 +52,10 @@ std::optional<std::string> choose_value(const std::vector<std::string>& choices,
     auto v = parse(c);
     if (!v) continue;
     const double err = std::abs(*v - value) / value;
-    if (err <= best_err) { best_err = err; best = c; }
+    if (err <= best_err) {
+      best_err = err;
+      best = c;
+    }
   }
   return best;
 }

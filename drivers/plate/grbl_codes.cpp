@@ -25,7 +25,8 @@ std::string grbl_error_text(int code) {
       "jog target exceeds machine travel; the jog command was ignored",
       "jog command with no '=' or contains prohibited g-code",
       "laser mode requires PWM output",
-      "", "",
+      "",
+      "",
       "unsupported or invalid g-code command found in block",
       "more than one g-code command from the same modal group found in block",
       "feed rate has not yet been set or is undefined",
@@ -45,7 +46,8 @@ std::string grbl_error_text(int code) {
       "there are unused, leftover G-code words that aren't used by any command in the block",
       "the G43.1 dynamic tool length offset command cannot apply an offset to an axis other than its configured axis",
       "tool number greater than max supported value"};
-  if (code > 0 && code < static_cast<int>(t.size()) && t[static_cast<size_t>(code)][0]) return t[static_cast<size_t>(code)];
+  if (code > 0 && code < static_cast<int>(t.size()) && t[static_cast<size_t>(code)][0])
+    return t[static_cast<size_t>(code)];
   return "unknown GRBL error";
 }
 

@@ -39,7 +39,10 @@ Status GrblPlate::on_pushed(const std::string& line) {
     if (report->mpos) {
       mpos_x_ = report->mpos->x;
       mpos_y_ = report->mpos->y;
-      if (report->wco) { wco_x_ = report->wco->x; wco_y_ = report->wco->y; }
+      if (report->wco) {
+        wco_x_ = report->wco->x;
+        wco_y_ = report->wco->y;
+      }
     }
     return {};
   }
@@ -60,8 +63,10 @@ Status GrblPlate::wait_for_banner() {
       return {};
     }
   }
-  return fail(ErrorCode::Timeout, "no GRBL banner on " + path_ + " within " + std::to_string(o_.banner_timeout.count()) +
-                                      " ms after a reset (wrong port or baud rate, or not a GRBL board?)", true);
+  return fail(ErrorCode::Timeout,
+              "no GRBL banner on " + path_ + " within " + std::to_string(o_.banner_timeout.count()) +
+                  " ms after a reset (wrong port or baud rate, or not a GRBL board?)",
+              true);
 }
 
 Status GrblPlate::open() {
@@ -70,17 +75,33 @@ Status GrblPlate::open() {
   if (!link) return std::unexpected(link.error());
   link_ = std::move(*link);
   // Opening a real port resets the board (DTR); a pty does not. A soft reset gives every case a banner.
-  if (auto s = link_->write(std::string(1, '\x18')); !s) { close(); return s; }
-  if (auto s = wait_for_banner(); !s) { close(); return s; }
+  if (auto s = link_->write(std::string(1, '\x18')); !s) {
+    close();
+    return s;
+  }
+  if (auto s = wait_for_banner(); !s) {
+    close();
+    return s;
+  }
   reset_seen_ = false;
   // Settings: homing ($22), travel ($130/$131), max rate ($110).
-  if (auto s = link_->write("$$\n"); !s) { close(); return s; }
+  if (auto s = link_->write("$$\n"); !s) {
+    close();
+    return s;
+  }
   const auto deadline = std::chrono::steady_clock::now() + o_.reply_timeout;
   for (;;) {
-    auto line = link_->read_line(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()));
-    if (!line) { close(); return fail(ErrorCode::Timeout, "GRBL did not list its settings ($$) on " + path_, true); }
+    auto line = link_->read_line(
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()));
+    if (!line) {
+      close();
+      return fail(ErrorCode::Timeout, "GRBL did not list its settings ($$) on " + path_, true);
+    }
     if (*line == "ok") break;
-    if (auto code = parse_grbl_error(*line)) { close(); return fail(ErrorCode::Protocol, "GRBL refused $$: " + grbl_error_text(*code)); }
+    if (auto code = parse_grbl_error(*line)) {
+      close();
+      return fail(ErrorCode::Protocol, "GRBL refused $$: " + grbl_error_text(*code));
+    }
     if (auto setting = parse_grbl_setting(*line)) {
       if (setting->key == 22) homing_enabled_ = setting->value != 0;
       if (setting->key == 110) max_rate_mm_min_ = setting->value;
@@ -108,21 +129,27 @@ Status GrblPlate::command(const std::string& line, std::chrono::milliseconds tim
   in_flight_.push_back(len);
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   for (;;) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) {
       in_flight_.clear();  // unknown state: the next reset or banner resynchronises
-      return fail(ErrorCode::Timeout, fmt::format("GRBL did not answer '{}' within {} ms", line, timeout.count()), true);
+      return fail(ErrorCode::Timeout, fmt::format("GRBL did not answer '{}' within {} ms", line, timeout.count()),
+                  true);
     }
     auto reply = link_->read_line(left);
     if (!reply) {
       if (reply.error().code == ErrorCode::Timeout) continue;
       return std::unexpected(reply.error());
     }
-    if (*reply == "ok") { in_flight_.pop_front(); return {}; }
+    if (*reply == "ok") {
+      in_flight_.pop_front();
+      return {};
+    }
     if (auto error = parse_grbl_error(*reply)) {
       in_flight_.pop_front();
       const int code = *error;
-      return fail(code == 9 ? ErrorCode::Alarm : ErrorCode::Protocol, fmt::format("GRBL error:{} on '{}': {}", code, line, grbl_error_text(code)));
+      return fail(code == 9 ? ErrorCode::Alarm : ErrorCode::Protocol,
+                  fmt::format("GRBL error:{} on '{}': {}", code, line, grbl_error_text(code)));
     }
     if (auto s = on_pushed(*reply); !s) return s;
   }
@@ -133,7 +160,8 @@ Status GrblPlate::refresh_status() {
   if (auto s = link_->write("?"); !s) return s;  // real-time byte: no newline, no ok
   const auto deadline = std::chrono::steady_clock::now() + o_.reply_timeout;
   for (;;) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) return fail(ErrorCode::Timeout, "GRBL sent no status report on " + path_, true);
     auto line = link_->read_line(left);
     if (!line) {
@@ -166,10 +194,13 @@ Status GrblPlate::home() {
 Status GrblPlate::move_to(double x, double y) {
   if (auto s = refresh_status(); !s) return s;
   if (state_ == "Alarm")
-    return fail(ErrorCode::Alarm, last_alarm_ ? fmt::format("the stage is in Alarm ({}): home it first", grbl_alarm_text(last_alarm_))
-                                              : std::string("the stage is in Alarm (not homed since power-on): home it first"));
+    return fail(ErrorCode::Alarm,
+                last_alarm_ ? fmt::format("the stage is in Alarm ({}): home it first", grbl_alarm_text(last_alarm_))
+                            : std::string("the stage is in Alarm (not homed since power-on): home it first"));
   if ((max_x_ > 0 && std::abs(x) > max_x_) || (max_y_ > 0 && std::abs(y) > max_y_))
-    return fail(ErrorCode::BadInput, fmt::format("({:g}, {:g}) mm is outside the stage travel ({:g} x {:g} mm, $130/$131)", x, y, max_x_, max_y_));
+    return fail(
+        ErrorCode::BadInput,
+        fmt::format("({:g}, {:g}) mm is outside the stage travel ({:g} x {:g} mm, $130/$131)", x, y, max_x_, max_y_));
   reset_seen_ = false;
   if (auto s = command(fmt::format("G90 G0 X{:.3f} Y{:.3f}", x, y), o_.reply_timeout); !s) return s;
   const double distance = std::hypot(x - (mpos_x_ - wco_x_), y - (mpos_y_ - wco_y_));
@@ -182,17 +213,22 @@ Status GrblPlate::move_to(double x, double y) {
     std::this_thread::sleep_for(o_.poll_interval);
     if (interrupted()) {
       if (auto s = stop(); !s) return s;  // feed hold + soft reset: the planner is empty, the stage still
-      return fail(ErrorCode::Interrupted, fmt::format("the move to ({:g}, {:g}) was interrupted: the stage stopped", x, y));
+      return fail(ErrorCode::Interrupted,
+                  fmt::format("the move to ({:g}, {:g}) was interrupted: the stage stopped", x, y));
     }
     if (auto s = refresh_status(); !s) return s;
-    if (state_ == "Alarm") return fail(ErrorCode::Alarm, fmt::format("the stage went into Alarm during the move ({})", grbl_alarm_text(last_alarm_)));
+    if (state_ == "Alarm")
+      return fail(ErrorCode::Alarm,
+                  fmt::format("the stage went into Alarm during the move ({})", grbl_alarm_text(last_alarm_)));
     const double wx = mpos_x_ - wco_x_, wy = mpos_y_ - wco_y_;
     if (state_ == "Idle") {
       if (std::hypot(wx - x, wy - y) <= o_.tolerance_mm) return {};
-      return fail(ErrorCode::Protocol, fmt::format("GRBL is idle at ({:.3f}, {:.3f}), not at the target ({:.3f}, {:.3f})", wx, wy, x, y));
+      return fail(ErrorCode::Protocol,
+                  fmt::format("GRBL is idle at ({:.3f}, {:.3f}), not at the target ({:.3f}, {:.3f})", wx, wy, x, y));
     }
   }
-  return fail(ErrorCode::Timeout, fmt::format("the stage did not arrive at ({:g}, {:g}) in time (state {})", x, y, state_), true);
+  return fail(ErrorCode::Timeout,
+              fmt::format("the stage did not arrive at ({:g}, {:g}) in time (state {})", x, y, state_), true);
 }
 
 Result<PlatePosition> GrblPlate::position() {

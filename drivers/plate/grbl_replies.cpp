@@ -39,7 +39,8 @@ int code_of(std::string_view s) {
 }  // namespace
 
 bool is_grbl_state(std::string_view state) {
-  static constexpr std::array<std::string_view, 9> states = {"Idle", "Run", "Hold", "Jog", "Alarm", "Door", "Check", "Home", "Sleep"};
+  static constexpr std::array<std::string_view, 9> states = {"Idle", "Run",   "Hold", "Jog",  "Alarm",
+                                                             "Door", "Check", "Home", "Sleep"};
   for (auto s : states)
     if (s == state) return true;
   return false;
@@ -56,7 +57,8 @@ std::optional<GrblStatusReport> parse_grbl_status(std::string_view line) {
   r.state = std::string(state);
   while (bar != std::string_view::npos) {
     const size_t next = body.find('|', bar + 1);
-    const std::string_view field = body.substr(bar + 1, next == std::string_view::npos ? std::string_view::npos : next - bar - 1);
+    const std::string_view field =
+        body.substr(bar + 1, next == std::string_view::npos ? std::string_view::npos : next - bar - 1);
     if (starts_with(field, "MPos:")) r.mpos = parse_xy(field.substr(5));
     if (starts_with(field, "WCO:")) r.wco = parse_xy(field.substr(4));
     bar = next;

@@ -11,10 +11,16 @@ namespace {
 
 ErrorCode code_for_err(int err) {
   switch (err) {
-    case 2: case 3: return ErrorCode::BadInput;
-    case 4: case 5: return ErrorCode::Alarm;
-    case 6: return ErrorCode::Busy;
-    default: return ErrorCode::Protocol;
+    case 2:
+    case 3:
+      return ErrorCode::BadInput;
+    case 4:
+    case 5:
+      return ErrorCode::Alarm;
+    case 6:
+      return ErrorCode::Busy;
+    default:
+      return ErrorCode::Protocol;
   }
 }
 
@@ -25,8 +31,11 @@ Result<std::string> PsfpPlate::request(const std::string& line, std::chrono::mil
   if (auto s = link_->write(line + "\n"); !s) return std::unexpected(s.error());
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   for (;;) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
-    if (left.count() <= 0) return fail(ErrorCode::Timeout, fmt::format("the plate did not answer '{}' within {} ms", line, timeout.count()), true);
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0)
+      return fail(ErrorCode::Timeout, fmt::format("the plate did not answer '{}' within {} ms", line, timeout.count()),
+                  true);
     if (interruptible && interrupted()) {
       if (auto s = stop_after_interrupt(line); !s) return std::unexpected(s.error());
       return fail(ErrorCode::Interrupted, "'" + line + "' was interrupted: the plate stopped");
@@ -38,8 +47,10 @@ Result<std::string> PsfpPlate::request(const std::string& line, std::chrono::mil
     }
     const PsfpLine l = classify_psfp_line(*reply);
     if (l.kind == PsfpLineKind::Reset)
-      return fail(ErrorCode::Protocol, "the plate restarted (" + *reply + ") while waiting for '" + line + "': home it again");
-    if (l.kind == PsfpLineKind::Error) return fail(code_for_err(l.err), fmt::format("the plate refused '{}': {}", line, l.text), l.err == 6);
+      return fail(ErrorCode::Protocol,
+                  "the plate restarted (" + *reply + ") while waiting for '" + line + "': home it again");
+    if (l.kind == PsfpLineKind::Error)
+      return fail(code_for_err(l.err), fmt::format("the plate refused '{}': {}", line, l.text), l.err == 6);
     if (l.kind == PsfpLineKind::Reply) return *reply;
     // EVT lines and line noise (a garbled byte burst): skip them and keep waiting for the reply.
   }
@@ -51,7 +62,10 @@ Status PsfpPlate::open() {
   if (!link) return std::unexpected(link.error());
   link_ = std::move(*link);
   auto id = request("ID?", o_.reply_timeout);
-  if (!id) { close(); return std::unexpected(id.error()); }
+  if (!id) {
+    close();
+    return std::unexpected(id.error());
+  }
   const auto ident = parse_psfp_id(*id);
   if (!ident) {
     close();
@@ -59,7 +73,8 @@ Status PsfpPlate::open() {
   }
   if (ident->version != 1) {
     close();
-    return fail(ErrorCode::Unsupported, fmt::format("PSFP version {} on {}; this flarerig speaks version 1", ident->version, path_));
+    return fail(ErrorCode::Unsupported,
+                fmt::format("PSFP version {} on {}; this flarerig speaks version 1", ident->version, path_));
   }
   info_ = PlateInfo{ident->model, ident->serial, ident->cols, ident->rows, ident->pitch_mm, true};
   return {};
@@ -87,9 +102,15 @@ Status PsfpPlate::stop_after_interrupt(const std::string& line) {
       if (reply.error().code == ErrorCode::Timeout) continue;
       return std::unexpected(reply.error());
     }
-    if (reply->rfind("ERR 7", 0) == 0) { oks_wanted = 1; continue; }
+    if (reply->rfind("ERR 7", 0) == 0) {
+      oks_wanted = 1;
+      continue;
+    }
     if (reply->rfind("OK", 0) == 0) {
-      if (oks_wanted == 0) { oks_wanted = 1; continue; }  // the move's own OK
+      if (oks_wanted == 0) {
+        oks_wanted = 1;
+        continue;
+      }  // the move's own OK
       return {};
     }
   }
@@ -108,7 +129,8 @@ Status PsfpPlate::move_to(double x, double y) {
   auto p = position();
   if (!p) return std::unexpected(p.error());
   if (std::hypot(p->x_mm - x, p->y_mm - y) > 0.01)
-    return fail(ErrorCode::Protocol, fmt::format("the plate said OK but reports ({:.3f}, {:.3f}), not ({:.3f}, {:.3f})", p->x_mm, p->y_mm, x, y));
+    return fail(ErrorCode::Protocol, fmt::format("the plate said OK but reports ({:.3f}, {:.3f}), not ({:.3f}, {:.3f})",
+                                                 p->x_mm, p->y_mm, x, y));
   return {};
 }
 
@@ -123,9 +145,12 @@ Result<PlatePosition> PsfpPlate::position() {
 Status PsfpPlate::set_source(int index, double level) {
   if (!(level >= 0 && level <= 1)) return fail(ErrorCode::BadInput, "source level must be 0..1");
   const int count = info_.led_columns * info_.led_rows;
-  if (index >= count) return fail(ErrorCode::BadInput, fmt::format("LED {} does not exist (the plate has {} x {})", index, info_.led_columns, info_.led_rows));
+  if (index >= count)
+    return fail(ErrorCode::BadInput,
+                fmt::format("LED {} does not exist (the plate has {} x {})", index, info_.led_columns, info_.led_rows));
   const int dn = static_cast<int>(std::lround(level * 4095));
-  const std::string cmd = index < 0 ? (dn == 0 ? std::string("LED OFF") : fmt::format("LED ALL {}", dn)) : fmt::format("LED {} {}", index, dn);
+  const std::string cmd = index < 0 ? (dn == 0 ? std::string("LED OFF") : fmt::format("LED ALL {}", dn))
+                                    : fmt::format("LED {} {}", index, dn);
   auto r = request(cmd, o_.reply_timeout);
   if (!r) return std::unexpected(r.error());
   return {};

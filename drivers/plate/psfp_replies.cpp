@@ -43,12 +43,14 @@ PsfpLine classify_psfp_line(std::string_view line) {
   if (starts_with(line, "ERR ")) {
     l.kind = PsfpLineKind::Error;
     l.text = std::string(line.substr(4));
-    const std::string_view code = line.substr(4, line.find(' ', 4) == std::string_view::npos ? std::string_view::npos : line.find(' ', 4) - 4);
+    const std::string_view code =
+        line.substr(4, line.find(' ', 4) == std::string_view::npos ? std::string_view::npos : line.find(' ', 4) - 4);
     const auto n = whole_number<int>(code);
     l.err = n && *n >= 0 && *n <= 999 ? *n : 0;
     return l;
   }
-  if (starts_with(line, "OK") || starts_with(line, "POS ") || starts_with(line, "STAT ") || starts_with(line, "PSFP ")) l.kind = PsfpLineKind::Reply;
+  if (starts_with(line, "OK") || starts_with(line, "POS ") || starts_with(line, "STAT ") || starts_with(line, "PSFP "))
+    l.kind = PsfpLineKind::Reply;
   return l;
 }
 
@@ -65,7 +67,8 @@ std::optional<PsfpIdentity> parse_psfp_id(std::string_view line) {
   const size_t x = w[4].find('x');
   if (x == std::string_view::npos) return std::nullopt;
   const auto cols = whole_number<int>(w[4].substr(0, x)), rows = whole_number<int>(w[4].substr(x + 1));
-  if (!cols || !rows || *cols < 1 || *rows < 1 || *cols > kPsfpMaxGridSide || *rows > kPsfpMaxGridSide) return std::nullopt;
+  if (!cols || !rows || *cols < 1 || *rows < 1 || *cols > kPsfpMaxGridSide || *rows > kPsfpMaxGridSide)
+    return std::nullopt;
   id.cols = *cols;
   id.rows = *rows;
   if (w.size() > 5) {

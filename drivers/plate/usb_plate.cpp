@@ -12,9 +12,12 @@ namespace {
 
 std::int32_t le32(const std::vector<std::uint8_t>& b, size_t at) {
   return static_cast<std::int32_t>(static_cast<std::uint32_t>(b[at]) | static_cast<std::uint32_t>(b[at + 1]) << 8 |
-                                   static_cast<std::uint32_t>(b[at + 2]) << 16 | static_cast<std::uint32_t>(b[at + 3]) << 24);
+                                   static_cast<std::uint32_t>(b[at + 2]) << 16 |
+                                   static_cast<std::uint32_t>(b[at + 3]) << 24);
 }
-std::uint16_t le16(const std::vector<std::uint8_t>& b, size_t at) { return static_cast<std::uint16_t>(b[at] | b[at + 1] << 8); }
+std::uint16_t le16(const std::vector<std::uint8_t>& b, size_t at) {
+  return static_cast<std::uint16_t>(b[at] | b[at + 1] << 8);
+}
 void put32(std::vector<std::uint8_t>& b, std::int32_t v) {
   const auto u = static_cast<std::uint32_t>(v);
   for (int i = 0; i < 4; ++i) b.push_back(static_cast<std::uint8_t>(u >> (8 * i)));
@@ -32,9 +35,18 @@ Status UsbPlate::open() {
   if (!t) return std::unexpected(t.error());
   t_ = std::move(*t);
   auto b = t_->control_in(usb_plate::kGetInfo, 0, 0, usb_plate::kInfoLength, o_.request_timeout);
-  if (!b) { close(); return std::unexpected(b.error()); }
-  if (b->size() < usb_plate::kInfoLength) { close(); return fail(ErrorCode::Protocol, fmt::format("USB plate GET_INFO returned {} bytes, expected 12", b->size())); }
-  if ((*b)[0] != 1) { close(); return fail(ErrorCode::Unsupported, fmt::format("USB plate speaks protocol {}, this flarerig speaks 1", (*b)[0])); }
+  if (!b) {
+    close();
+    return std::unexpected(b.error());
+  }
+  if (b->size() < usb_plate::kInfoLength) {
+    close();
+    return fail(ErrorCode::Protocol, fmt::format("USB plate GET_INFO returned {} bytes, expected 12", b->size()));
+  }
+  if ((*b)[0] != 1) {
+    close();
+    return fail(ErrorCode::Unsupported, fmt::format("USB plate speaks protocol {}, this flarerig speaks 1", (*b)[0]));
+  }
   info_ = PlateInfo{"usb-plate", t_->serial(), (*b)[1], (*b)[2], le16(*b, 4) / 1000.0, ((*b)[3] & 1) != 0};
   travel_x_ = le16(*b, 6);
   travel_y_ = le16(*b, 8);
@@ -55,7 +67,8 @@ Result<UsbPlate::Reading> UsbPlate::status() {
   if (!t_) return fail(ErrorCode::Disconnected, "USB plate is not open");
   auto b = t_->control_in(usb_plate::kGetStatus, 0, 0, usb_plate::kStatusLength, o_.request_timeout);
   if (!b) return std::unexpected(b.error());
-  if (b->size() < usb_plate::kStatusLength) return fail(ErrorCode::Protocol, "short GET_STATUS reply from the USB plate");
+  if (b->size() < usb_plate::kStatusLength)
+    return fail(ErrorCode::Protocol, "short GET_STATUS reply from the USB plate");
   return Reading{(*b)[0], (*b)[1], le32(*b, 4) / 1000.0, le32(*b, 8) / 1000.0};
 }
 
@@ -64,10 +77,13 @@ Status UsbPlate::wait_idle(double x, double y, bool check_target) {
   while (std::chrono::steady_clock::now() < deadline) {
     auto s = status();
     if (!s) return std::unexpected(s.error());
-    if (s->state == usb_plate::kFault) return fail(ErrorCode::Alarm, fmt::format("the USB plate reports motion fault {}: home it again", s->fault));
+    if (s->state == usb_plate::kFault)
+      return fail(ErrorCode::Alarm, fmt::format("the USB plate reports motion fault {}: home it again", s->fault));
     if (s->state == usb_plate::kIdle) {
       if (check_target && std::hypot(s->x - x, s->y - y) > 0.002)
-        return fail(ErrorCode::Protocol, fmt::format("the USB plate stopped at ({:.3f}, {:.3f}), not at ({:.3f}, {:.3f})", s->x, s->y, x, y));
+        return fail(
+            ErrorCode::Protocol,
+            fmt::format("the USB plate stopped at ({:.3f}, {:.3f}), not at ({:.3f}, {:.3f})", s->x, s->y, x, y));
       return {};
     }
     if (interrupted()) {
@@ -89,10 +105,12 @@ Status UsbPlate::move_to(double x, double y) {
   if (!t_) return fail(ErrorCode::Disconnected, "USB plate is not open");
   if (!info_.can_move) return fail(ErrorCode::Unsupported, "this USB plate has no stage");
   if (x < 0 || y < 0 || x > travel_x_ || y > travel_y_)
-    return fail(ErrorCode::BadInput, fmt::format("({:g}, {:g}) mm is outside the plate travel 0..{:g} x 0..{:g} mm", x, y, travel_x_, travel_y_));
+    return fail(ErrorCode::BadInput, fmt::format("({:g}, {:g}) mm is outside the plate travel 0..{:g} x 0..{:g} mm", x,
+                                                 y, travel_x_, travel_y_));
   auto now = status();
   if (!now) return std::unexpected(now.error());
-  if (now->state == usb_plate::kNotHomed) return fail(ErrorCode::Alarm, "the USB plate is not homed since power-on: home it first");
+  if (now->state == usb_plate::kNotHomed)
+    return fail(ErrorCode::Alarm, "the USB plate is not homed since power-on: home it first");
   std::vector<std::uint8_t> data;
   put32(data, static_cast<std::int32_t>(std::lround(x * 1000)));
   put32(data, static_cast<std::int32_t>(std::lround(y * 1000)));
@@ -109,7 +127,8 @@ Result<PlatePosition> UsbPlate::position() {
 Status UsbPlate::set_source(int index, double level) {
   if (!t_) return fail(ErrorCode::Disconnected, "USB plate is not open");
   if (!(level >= 0 && level <= 1)) return fail(ErrorCode::BadInput, "source level must be 0..1");
-  if (index >= info_.led_columns * info_.led_rows) return fail(ErrorCode::BadInput, fmt::format("LED {} does not exist on this plate", index));
+  if (index >= info_.led_columns * info_.led_rows)
+    return fail(ErrorCode::BadInput, fmt::format("LED {} does not exist on this plate", index));
   return t_->control_out(usb_plate::kSetLed, static_cast<std::uint16_t>(std::lround(level * 4095)),
                          index < 0 ? usb_plate::kAllLeds : static_cast<std::uint16_t>(index), {}, o_.request_timeout);
 }

@@ -33,7 +33,10 @@ class UsbPlate final : public Plate {
   Status stop() override;
 
  private:
-  struct Reading { std::uint8_t state = 0, fault = 0; double x = 0, y = 0; };
+  struct Reading {
+    std::uint8_t state = 0, fault = 0;
+    double x = 0, y = 0;
+  };
   Result<Reading> status();
   Status wait_idle(double x, double y, bool check_target);
 

@@ -6,7 +6,6 @@
 
 #include "drivers/serial/pty_link.h"
 
-
 namespace flarerig {
 namespace {
 
@@ -30,7 +29,8 @@ Error sp_error(sp_return r, const std::string& what) {
 
 Result<std::unique_ptr<SerialLink>> open_serial_link(const std::string& path, int baud) {
   std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) return fail(ErrorCode::NotFound, "no serial port " + path + " (is it plugged in? see `flarerig devices`)");
+  if (!std::filesystem::exists(path, ec))
+    return fail(ErrorCode::NotFound, "no serial port " + path + " (is it plugged in? see `flarerig devices`)");
   if (is_pseudo_terminal(path)) {
     auto p = PtyLink::open(path, baud);
     if (!p) return std::unexpected(p.error());
@@ -50,7 +50,8 @@ Result<std::vector<SerialPortInfo>> list_serial_ports() {
     SerialPortInfo info;
     info.path = sp_get_port_name(ports[i]);
     if (const char* d = sp_get_port_description(ports[i])) info.description = d;
-    if (sp_get_port_transport(ports[i]) == SP_TRANSPORT_USB) sp_get_port_usb_vid_pid(ports[i], &info.usb_vid, &info.usb_pid);
+    if (sp_get_port_transport(ports[i]) == SP_TRANSPORT_USB)
+      sp_get_port_usb_vid_pid(ports[i], &info.usb_vid, &info.usb_pid);
     out.push_back(info);
   }
   sp_free_port_list(ports);
@@ -112,8 +113,11 @@ Result<std::string> LibSerialPortLink::read_line(std::chrono::milliseconds timeo
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   for (;;) {
     if (auto line = lines_.take_line()) return *line;
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
-    if (left.count() <= 0) return fail(ErrorCode::Timeout, "no reply on " + path_ + " within " + std::to_string(timeout.count()) + " ms", true);
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0)
+      return fail(ErrorCode::Timeout, "no reply on " + path_ + " within " + std::to_string(timeout.count()) + " ms",
+                  true);
     char buf[256];
     const sp_return r = sp_blocking_read_next(port_, buf, sizeof buf, static_cast<unsigned>(left.count()));
     if (r < 0) return std::unexpected(sp_error(r, "read " + path_));

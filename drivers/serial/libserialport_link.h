@@ -29,7 +29,8 @@ class LibSerialPortLink final : public SerialLink {
   const std::string& path() const override { return path_; }
 
  private:
-  LibSerialPortLink(std::string path, sp_port* port, PortLock lock) : path_(std::move(path)), port_(port), lock_(std::move(lock)) {}
+  LibSerialPortLink(std::string path, sp_port* port, PortLock lock)
+      : path_(std::move(path)), port_(port), lock_(std::move(lock)) {}
   std::string path_;
   sp_port* port_ = nullptr;
   PortLock lock_;  // one user per port

@@ -39,9 +39,13 @@ std::string command_of(pid_t pid) {
 }
 
 Error in_use(const std::string& path, std::optional<pid_t> pid) {
-  if (!pid) return {ErrorCode::Claimed, "serial port " + path + " is in use by another process (it holds the port's lock)", false};
-  return {ErrorCode::Claimed, "serial port " + path + " is in use by PID " + std::to_string(*pid) + command_of(*pid) +
-                                  ": one plate command at a time (stop it, or talk to the plate through the program that has it)", false};
+  if (!pid)
+    return {ErrorCode::Claimed, "serial port " + path + " is in use by another process (it holds the port's lock)",
+            false};
+  return {ErrorCode::Claimed,
+          "serial port " + path + " is in use by PID " + std::to_string(*pid) + command_of(*pid) +
+              ": one plate command at a time (stop it, or talk to the plate through the program that has it)",
+          false};
 }
 
 }  // namespace

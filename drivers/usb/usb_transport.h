@@ -18,8 +18,8 @@ class UsbTransport {
   virtual Result<std::vector<std::uint8_t>> control_in(std::uint8_t request, std::uint16_t value, std::uint16_t index,
                                                        std::uint16_t length, std::chrono::milliseconds timeout) = 0;
   // Host-to-device vendor request with an optional data stage.
-  virtual Status control_out(std::uint8_t request, std::uint16_t value, std::uint16_t index, const std::vector<std::uint8_t>& data,
-                             std::chrono::milliseconds timeout) = 0;
+  virtual Status control_out(std::uint8_t request, std::uint16_t value, std::uint16_t index,
+                             const std::vector<std::uint8_t>& data, std::chrono::milliseconds timeout) = 0;
   virtual std::string serial() const = 0;
   virtual void close() = 0;  // releases the interface; idempotent
 };
@@ -27,7 +27,8 @@ class UsbTransport {
 // Opens the first device with this VID:PID (and serial, if given), claims interface 0.
 // Errors: NotFound (no such device), Claimed (permissions: a udev rule is missing, or another process),
 // Disconnected, Timeout, Io.
-Result<std::unique_ptr<UsbTransport>> open_libusb_transport(std::uint16_t vid, std::uint16_t pid, const std::string& serial);
+Result<std::unique_ptr<UsbTransport>> open_libusb_transport(std::uint16_t vid, std::uint16_t pid,
+                                                            const std::string& serial);
 
 Error translate_libusb_error(int code, const std::string& what);
 

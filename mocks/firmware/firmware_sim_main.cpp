@@ -19,14 +19,20 @@ void on_signal(int) { g_stop = true; }
 int main(int argc, char** argv) {
   const std::string kind = argc > 1 ? argv[1] : "";
   std::unique_ptr<flarerig::sim::PtyFirmware> fw;
-  if (kind == "grbl") fw = std::make_unique<flarerig::sim::GrblFirmware>();
-  else if (kind == "psfp") fw = std::make_unique<flarerig::sim::PsfpFirmware>();
+  if (kind == "grbl")
+    fw = std::make_unique<flarerig::sim::GrblFirmware>();
+  else if (kind == "psfp")
+    fw = std::make_unique<flarerig::sim::PsfpFirmware>();
   else {
-    std::fprintf(stderr, "usage: flarerig-firmware-sim grbl|psfp\n  prints the pseudo-terminal to open, e.g.\n"
-                         "  flarerig plate --device grbl:$(flarerig-firmware-sim grbl & sleep 0.2; ...) status\n");
+    std::fprintf(stderr,
+                 "usage: flarerig-firmware-sim grbl|psfp\n  prints the pseudo-terminal to open, e.g.\n"
+                 "  flarerig plate --device grbl:$(flarerig-firmware-sim grbl & sleep 0.2; ...) status\n");
     return 2;
   }
-  if (!fw->start()) { std::fprintf(stderr, "flarerig-firmware-sim: no pseudo-terminal available\n"); return 1; }
+  if (!fw->start()) {
+    std::fprintf(stderr, "flarerig-firmware-sim: no pseudo-terminal available\n");
+    return 1;
+  }
   std::printf("%s\n", fw->pty_path().c_str());
   std::fflush(stdout);
   std::signal(SIGTERM, on_signal);

@@ -56,8 +56,9 @@ std::string GrblFirmware::state_name() {
 
 void GrblFirmware::status_report() {
   char buf[160];
-  std::snprintf(buf, sizeof buf, "<%s|MPos:%.3f,%.3f,0.000|FS:%.0f,%d|WCO:%.3f,%.3f,0.000>", kStateNames[static_cast<int>(state_)], m_.x,
-                m_.y, m_.v * 60, spindle_on_ ? spindle_ : 0, o_.wco_x, o_.wco_y);
+  std::snprintf(buf, sizeof buf, "<%s|MPos:%.3f,%.3f,0.000|FS:%.0f,%d|WCO:%.3f,%.3f,0.000>",
+                kStateNames[static_cast<int>(state_)], m_.x, m_.y, m_.v * 60, spindle_on_ ? spindle_ : 0, o_.wco_x,
+                o_.wco_y);
   send(buf, false);
 }
 
@@ -77,34 +78,73 @@ void GrblFirmware::reply_settings() {
 void GrblFirmware::on_realtime(char c) {
   if (!booted_) return;
   switch (c) {
-    case '?': status_report(); break;
-    case '!': if (state_ == State::Run) { state_ = State::Hold; m_.v = 0; } break;
-    case '~': if (state_ == State::Hold) state_ = m_.moving() ? State::Run : State::Idle; break;
-    case 0x18: banner(); break;
-    default: break;
+    case '?':
+      status_report();
+      break;
+    case '!':
+      if (state_ == State::Run) {
+        state_ = State::Hold;
+        m_.v = 0;
+      }
+      break;
+    case '~':
+      if (state_ == State::Hold) state_ = m_.moving() ? State::Run : State::Idle;
+      break;
+    case 0x18:
+      banner();
+      break;
+    default:
+      break;
   }
 }
 
 void GrblFirmware::on_line(const std::string& raw) {
   std::string line;
-  for (char ch : raw) if (!std::isspace(static_cast<unsigned char>(ch))) line += static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
-  if (line.empty()) { send("ok"); return; }
-  if (line == "$$") { reply_settings(); return; }
+  for (char ch : raw)
+    if (!std::isspace(static_cast<unsigned char>(ch)))
+      line += static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+  if (line.empty()) {
+    send("ok");
+    return;
+  }
+  if (line == "$$") {
+    reply_settings();
+    return;
+  }
   if (line == "$H") {
-    if (!o_.homing_enabled) { send("error:5"); return; }  // homing not enabled
+    if (!o_.homing_enabled) {
+      send("error:5");
+      return;
+    }  // homing not enabled
     state_ = State::Home;
     homing_left_ = o_.homing_seconds;
     return;  // ok when homing is done
   }
   if (line == "$X") {
-    if (state_ == State::Alarm) { state_ = State::Idle; send("[MSG:Caution: Unlocked]", false); }
+    if (state_ == State::Alarm) {
+      state_ = State::Idle;
+      send("[MSG:Caution: Unlocked]", false);
+    }
     send("ok");
     return;
   }
-  if (line[0] == '$') { send("error:3"); return; }  // unsupported $ command
-  if (state_ == State::Alarm) { send("error:9"); return; }  // G-code locked out during alarm
-  if (state_ == State::Home) { send("error:8"); return; }
-  if (line.rfind("M5", 0) == 0) { spindle_on_ = false; send("ok"); return; }
+  if (line[0] == '$') {
+    send("error:3");
+    return;
+  }  // unsupported $ command
+  if (state_ == State::Alarm) {
+    send("error:9");
+    return;
+  }  // G-code locked out during alarm
+  if (state_ == State::Home) {
+    send("error:8");
+    return;
+  }
+  if (line.rfind("M5", 0) == 0) {
+    spindle_on_ = false;
+    send("ok");
+    return;
+  }
   if (line.rfind("M3", 0) == 0) {
     double s = 0;
     if (word(line.substr(2), 'S', s)) spindle_ = static_cast<int>(s);
@@ -117,7 +157,10 @@ void GrblFirmware::on_line(const std::string& raw) {
     double wx = m_.tx - o_.wco_x, wy = m_.ty - o_.wco_y;
     word(line, 'X', wx);
     word(line, 'Y', wy);
-    if (line.find("G0") == std::string::npos && line.find("G1") == std::string::npos) { send("ok"); return; }  // G90, G21, ...
+    if (line.find("G0") == std::string::npos && line.find("G1") == std::string::npos) {
+      send("ok");
+      return;
+    }  // G90, G21, ...
     const double tx = wx + o_.wco_x, ty = wy + o_.wco_y;
     if (o_.soft_limits && (tx < 0 || ty < 0 || tx > o_.max_travel_x || ty > o_.max_travel_y)) {
       send("ALARM:2", false);  // soft limit: GRBL stops and alarms

@@ -8,8 +8,8 @@
 namespace flarerig::sim {
 
 struct GrblOptions {
-  bool homing_enabled = true;   // $22: boots in Alarm until $H (or $X)
-  bool soft_limits = true;      // $20
+  bool homing_enabled = true;                     // $22: boots in Alarm until $H (or $X)
+  bool soft_limits = true;                        // $20
   double max_travel_x = 200, max_travel_y = 150;  // $130, $131 (mm)
   double homing_seconds = 0.3;
   double wco_x = 0, wco_y = 0;  // work coordinate offset (WPos = MPos - WCO)
@@ -19,9 +19,9 @@ class GrblFirmware final : public PtyFirmware {
  public:
   explicit GrblFirmware(GrblOptions o = {}) : o_(o) {}
   // Faults of the board itself (link faults: inject()).
-  void push_alarm(int code);    // e.g. a limit switch: ALARM:1, motion stops, state Alarm
-  void reset_mid_move();        // the board resets (brown-out): banner, position lost, Alarm
-  int spindle() ;               // last S value while M3 is on, 0 when off
+  void push_alarm(int code);  // e.g. a limit switch: ALARM:1, motion stops, state Alarm
+  void reset_mid_move();      // the board resets (brown-out): banner, position lost, Alarm
+  int spindle();              // last S value while M3 is on, 0 when off
   std::string state_name();
 
  protected:

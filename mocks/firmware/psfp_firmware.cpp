@@ -37,13 +37,18 @@ void PsfpFirmware::on_line(const std::string& line) {
   char buf[160];
   if (cmd.empty()) return;
   if (cmd == "ID?") {
-    std::snprintf(buf, sizeof buf, "PSFP 1 %s %s %dx%d %.3f", o_.model.c_str(), o_.serial.c_str(), o_.cols, o_.rows, o_.pitch_mm);
+    std::snprintf(buf, sizeof buf, "PSFP 1 %s %s %dx%d %.3f", o_.model.c_str(), o_.serial.c_str(), o_.cols, o_.rows,
+                  o_.pitch_mm);
     send(buf);
   } else if (cmd == "POS?") {
     std::snprintf(buf, sizeof buf, "POS %.3f %.3f", m_.x, m_.y);
     send(buf);
   } else if (cmd == "STAT?") {
-    send(std::string("STAT ") + (fault_ ? "FAULT " : moving_ || homing_ ? "MOVING " : "IDLE ") + std::to_string(fault_));
+    send(std::string("STAT ") +
+         (fault_               ? "FAULT "
+          : moving_ || homing_ ? "MOVING "
+                               : "IDLE ") +
+         std::to_string(fault_));
   } else if (cmd == "STOP") {
     if (moving_ || homing_) send("ERR 7 stopped");  // the pending MOVE / HOME ends here
     moving_ = homing_ = false;
@@ -53,34 +58,67 @@ void PsfpFirmware::on_line(const std::string& line) {
   } else if (moving_ || homing_) {
     send("ERR 6 busy: a move is in progress");
   } else if (cmd == "HOME") {
-    if (!o_.has_stage) { homed_ = true; send("OK"); return; }
+    if (!o_.has_stage) {
+      homed_ = true;
+      send("OK");
+      return;
+    }
     fault_ = 0;
     homing_ = true;
     m_.set_target(0, 0);
   } else if (cmd == "MOVE") {
     double x = 0, y = 0;
-    if (!(in >> x >> y)) { send("ERR 2 MOVE wants two numbers: MOVE <x_mm> <y_mm>"); return; }
-    if (!o_.has_stage) { send("ERR 1 this plate has no stage"); return; }
-    if (o_.needs_home && !homed_) { send("ERR 4 not homed: send HOME first"); return; }
+    if (!(in >> x >> y)) {
+      send("ERR 2 MOVE wants two numbers: MOVE <x_mm> <y_mm>");
+      return;
+    }
+    if (!o_.has_stage) {
+      send("ERR 1 this plate has no stage");
+      return;
+    }
+    if (o_.needs_home && !homed_) {
+      send("ERR 4 not homed: send HOME first");
+      return;
+    }
     if (x < 0 || y < 0 || x > o_.travel_x || y > o_.travel_y) {
       std::snprintf(buf, sizeof buf, "ERR 3 target outside travel 0..%.0f x 0..%.0f mm", o_.travel_x, o_.travel_y);
       send(buf);
       return;
     }
-    if (fault_) { send("ERR 5 motion fault " + std::to_string(fault_) + ": HOME to clear"); return; }
+    if (fault_) {
+      send("ERR 5 motion fault " + std::to_string(fault_) + ": HOME to clear");
+      return;
+    }
     m_.set_target(x, y);
     moving_ = true;  // OK when arrived
   } else if (cmd == "LED") {
     std::string which;
     int level = -1;
     in >> which;
-    if (which == "OFF") { std::fill(leds_.begin(), leds_.end(), 0); send("OK"); return; }
-    if (!(in >> level) || level < 0 || level > 4095) { send("ERR 2 LED wants a level 0..4095"); return; }
-    if (which == "ALL") { std::fill(leds_.begin(), leds_.end(), level); send("OK"); return; }
+    if (which == "OFF") {
+      std::fill(leds_.begin(), leds_.end(), 0);
+      send("OK");
+      return;
+    }
+    if (!(in >> level) || level < 0 || level > 4095) {
+      send("ERR 2 LED wants a level 0..4095");
+      return;
+    }
+    if (which == "ALL") {
+      std::fill(leds_.begin(), leds_.end(), level);
+      send("OK");
+      return;
+    }
     char* end = nullptr;
     const long idx = std::strtol(which.c_str(), &end, 10);
-    if (end == which.c_str() || *end) { send("ERR 2 LED wants an index, ALL or OFF"); return; }
-    if (idx < 0 || idx >= static_cast<long>(leds_.size())) { send("ERR 3 LED index outside 0.." + std::to_string(leds_.size() - 1)); return; }
+    if (end == which.c_str() || *end) {
+      send("ERR 2 LED wants an index, ALL or OFF");
+      return;
+    }
+    if (idx < 0 || idx >= static_cast<long>(leds_.size())) {
+      send("ERR 3 LED index outside 0.." + std::to_string(leds_.size() - 1));
+      return;
+    }
     leds_[static_cast<size_t>(idx)] = level;
     send("OK");
   } else {

@@ -20,12 +20,12 @@ struct PsfpOptions {
 class PsfpFirmware final : public PtyFirmware {
  public:
   explicit PsfpFirmware(PsfpOptions o = {}) : o_(o), leds_(static_cast<size_t>(o.cols * o.rows), 0) {}
-  std::vector<int> leds();          // level of every LED, row-major
+  std::vector<int> leds();            // level of every LED, row-major
   std::pair<double, double> stage();  // stage position, mm
   const PsfpOptions& options() const { return o_; }
-  void fault_motion(int code);      // the stage stalls: the pending MOVE answers ERR 5, STAT says FAULT
+  void fault_motion(int code);  // the stage stalls: the pending MOVE answers ERR 5, STAT says FAULT
   void push_event(const std::string& text);
-  void reset_mid_move();            // the board restarts: pending MOVE never answers, EVT RESET, homing lost
+  void reset_mid_move();  // the board restarts: pending MOVE never answers, EVT RESET, homing lost
 
  protected:
   void on_line(const std::string& line) override;

@@ -62,9 +62,18 @@ void PtyFirmware::send(const std::string& line, bool reply) {
   bool drop = false, garbage = false, split = false;
   if (reply) {
     std::lock_guard lock(faults_mutex_);
-    if (faults_.drop_replies > 0) { --faults_.drop_replies; drop = true; }
-    if (faults_.garbage_before > 0) { --faults_.garbage_before; garbage = true; }
-    if (faults_.split_replies > 0) { --faults_.split_replies; split = true; }
+    if (faults_.drop_replies > 0) {
+      --faults_.drop_replies;
+      drop = true;
+    }
+    if (faults_.garbage_before > 0) {
+      --faults_.garbage_before;
+      garbage = true;
+    }
+    if (faults_.split_replies > 0) {
+      --faults_.split_replies;
+      split = true;
+    }
   }
   if (drop) return;
   if (garbage) write_raw(std::string("\x7f\xfe#%\x01garbage\xff", 13) + "\r\n");

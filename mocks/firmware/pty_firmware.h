@@ -12,9 +12,9 @@
 namespace flarerig::sim {
 
 struct LinkFaults {
-  int drop_replies = 0;          // the next N replies are never sent (no reply)
-  int garbage_before = 0;        // the next N replies are preceded by a burst of garbage bytes
-  int split_replies = 0;         // the next N replies arrive in two pieces, 30 ms apart
+  int drop_replies = 0;                   // the next N replies are never sent (no reply)
+  int garbage_before = 0;                 // the next N replies are preceded by a burst of garbage bytes
+  int split_replies = 0;                  // the next N replies arrive in two pieces, 30 ms apart
   std::chrono::microseconds per_byte{0};  // slow link: delay per byte written
 };
 

@@ -47,7 +47,8 @@ Result<CoupledSimPlate> make_coupled_sim_plate(const PlateOptics& optics) {
       if (levels[static_cast<size_t>(i)] <= 0) continue;
       const double mx = sx + (i % po.cols) * po.pitch_mm, my = sy + (i / po.cols) * po.pitch_mm;
       const double f = optics.flux_at_full * levels[static_cast<size_t>(i)] / 4095.0;
-      lit.push_back({optics.origin_x_px + mx * optics.px_per_mm, optics.origin_y_px + my * optics.px_per_mm, optics.radius_px, cv::Vec3d(f, f, f)});
+      lit.push_back({optics.origin_x_px + mx * optics.px_per_mm, optics.origin_y_px + my * optics.px_per_mm,
+                     optics.radius_px, cv::Vec3d(f, f, f)});
     }
     return lit;
   };

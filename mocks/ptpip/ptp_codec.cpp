@@ -57,7 +57,8 @@ Result<std::optional<Packet>> take_packet(Bytes& stream) {
   Reader r(stream);
   const auto len = r.u32(), type = r.u32();
   if (!len || !type) return std::optional<Packet>();
-  if (*len < 8 || *len > kMaxPacket) return fail(ErrorCode::Protocol, "PTP/IP packet length " + std::to_string(*len) + " is not 8 .. 64 MiB");
+  if (*len < 8 || *len > kMaxPacket)
+    return fail(ErrorCode::Protocol, "PTP/IP packet length " + std::to_string(*len) + " is not 8 .. 64 MiB");
   if (stream.size() < *len) return std::optional<Packet>();
   Packet p{*type, Bytes(stream.begin() + 8, stream.begin() + *len)};
   stream.erase(stream.begin(), stream.begin() + *len);

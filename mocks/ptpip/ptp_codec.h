@@ -13,20 +13,37 @@ namespace flarerig::ptpip {
 using Bytes = std::vector<std::uint8_t>;
 
 enum PacketType : std::uint32_t {
-  kInitCommandRequest = 1, kInitCommandAck = 2, kInitEventRequest = 3, kInitEventAck = 4, kInitFail = 5,
-  kCommandRequest = 6, kCommandResponse = 7, kEvent = 8, kStartData = 9, kData = 10, kCancel = 11, kEndData = 12,
-  kProbeRequest = 13, kProbeResponse = 14,
+  kInitCommandRequest = 1,
+  kInitCommandAck = 2,
+  kInitEventRequest = 3,
+  kInitEventAck = 4,
+  kInitFail = 5,
+  kCommandRequest = 6,
+  kCommandResponse = 7,
+  kEvent = 8,
+  kStartData = 9,
+  kData = 10,
+  kCancel = 11,
+  kEndData = 12,
+  kProbeRequest = 13,
+  kProbeResponse = 14,
 };
 
 class Writer {
  public:
-  Writer& u8(std::uint8_t v) { b_.push_back(v); return *this; }
+  Writer& u8(std::uint8_t v) {
+    b_.push_back(v);
+    return *this;
+  }
   Writer& u16(std::uint16_t v) { return u8(static_cast<std::uint8_t>(v & 0xff)).u8(static_cast<std::uint8_t>(v >> 8)); }
   Writer& u32(std::uint32_t v) { return u16(v & 0xffff).u16(static_cast<std::uint16_t>(v >> 16)); }
   Writer& u64(std::uint64_t v) { return u32(v & 0xffffffffu).u32(static_cast<std::uint32_t>(v >> 32)); }
-  Writer& bytes(const Bytes& v) { b_.insert(b_.end(), v.begin(), v.end()); return *this; }
-  Writer& ptp_string(const std::string& ascii);       // PTP string (ASCII text is enough here)
-  Writer& utf16z(const std::string& ascii);            // UTF-16LE with NUL (PTP/IP names)
+  Writer& bytes(const Bytes& v) {
+    b_.insert(b_.end(), v.begin(), v.end());
+    return *this;
+  }
+  Writer& ptp_string(const std::string& ascii);  // PTP string (ASCII text is enough here)
+  Writer& utf16z(const std::string& ascii);      // UTF-16LE with NUL (PTP/IP names)
   Writer& u16_array(const std::vector<std::uint16_t>& v);
   Writer& u32_array(const std::vector<std::uint32_t>& v);
   const Bytes& data() const { return b_; }

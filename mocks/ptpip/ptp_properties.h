@@ -14,7 +14,12 @@
 namespace flarerig::ptpip {
 
 enum PropCode : std::uint16_t {
-  kWhiteBalance = 0x5005, kFNumber = 0x5007, kFocusMode = 0x500A, kExposureTime = 0x500D, kExposureProgram = 0x500E, kIso = 0x500F,
+  kWhiteBalance = 0x5005,
+  kFNumber = 0x5007,
+  kFocusMode = 0x500A,
+  kExposureTime = 0x500D,
+  kExposureProgram = 0x500E,
+  kIso = 0x500F,
 };
 
 struct Property {

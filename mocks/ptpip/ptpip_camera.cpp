@@ -31,13 +31,28 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 enum Op : std::uint16_t {
-  kGetDeviceInfo = 0x1001, kOpenSession = 0x1002, kCloseSession = 0x1003, kGetStorageIDs = 0x1004, kGetStorageInfo = 0x1005,
-  kGetObjectHandles = 0x1007, kGetObjectInfo = 0x1008, kGetObject = 0x1009, kDeleteObject = 0x100B, kInitiateCapture = 0x100E,
-  kGetDevicePropDesc = 0x1014, kGetDevicePropValue = 0x1015, kSetDevicePropValue = 0x1016,
+  kGetDeviceInfo = 0x1001,
+  kOpenSession = 0x1002,
+  kCloseSession = 0x1003,
+  kGetStorageIDs = 0x1004,
+  kGetStorageInfo = 0x1005,
+  kGetObjectHandles = 0x1007,
+  kGetObjectInfo = 0x1008,
+  kGetObject = 0x1009,
+  kDeleteObject = 0x100B,
+  kInitiateCapture = 0x100E,
+  kGetDevicePropDesc = 0x1014,
+  kGetDevicePropValue = 0x1015,
+  kSetDevicePropValue = 0x1016,
 };
 enum Rc : std::uint16_t {
-  kOk = 0x2001, kGeneralError = 0x2002, kSessionNotOpen = 0x2003, kOperationNotSupported = 0x2005, kInvalidObjectHandle = 0x2009,
-  kInvalidStorageId = 0x2008, kDeviceBusy = 0x2019,
+  kOk = 0x2001,
+  kGeneralError = 0x2002,
+  kSessionNotOpen = 0x2003,
+  kOperationNotSupported = 0x2005,
+  kInvalidObjectHandle = 0x2009,
+  kInvalidStorageId = 0x2008,
+  kDeviceBusy = 0x2019,
 };
 constexpr std::uint32_t kStorage = 0x00010001;
 constexpr size_t kChunk = 256 * 1024;
@@ -110,14 +125,20 @@ Result<PtpIpFaults> parse_ptpip_faults(const std::string& spec) {
     if (item.empty()) continue;
     int n = 0;
     char name[64] = {0};
-    if (std::sscanf(item.c_str(), "busy=%d", &n) == 1 && n >= 0) f.busy_ops = n;
-    else if (std::sscanf(item.c_str(), "drop-download@%d", &n) == 1 && n >= 1) f.drop_download_at = n;
-    else if (std::sscanf(item.c_str(), "slow-ms=%d", &n) == 1 && n >= 0 && n < 2500) f.slow_chunk_ms = n;
-    else if (std::sscanf(item.c_str(), "stall-capture@%d", &n) == 1 && n >= 1) f.stall_capture_at = n;
-    else if (std::sscanf(item.c_str(), "stuck=%63s", name) == 1 && property_code(name) != 0) f.stuck_property = name;
+    if (std::sscanf(item.c_str(), "busy=%d", &n) == 1 && n >= 0)
+      f.busy_ops = n;
+    else if (std::sscanf(item.c_str(), "drop-download@%d", &n) == 1 && n >= 1)
+      f.drop_download_at = n;
+    else if (std::sscanf(item.c_str(), "slow-ms=%d", &n) == 1 && n >= 0 && n < 2500)
+      f.slow_chunk_ms = n;
+    else if (std::sscanf(item.c_str(), "stall-capture@%d", &n) == 1 && n >= 1)
+      f.stall_capture_at = n;
+    else if (std::sscanf(item.c_str(), "stuck=%63s", name) == 1 && property_code(name) != 0)
+      f.stuck_property = name;
     else
       return fail(ErrorCode::BadInput, "unknown PTP/IP fault '" + item +
-                                           "' (busy=N, drop-download@N, slow-ms=MS (< 2500), stall-capture@N, stuck=iso|shutterspeed|f-number|whitebalance|focusmode|expprogram)");
+                                           "' (busy=N, drop-download@N, slow-ms=MS (< 2500), stall-capture@N, "
+                                           "stuck=iso|shutterspeed|f-number|whitebalance|focusmode|expprogram)");
   }
   return f;
 }
@@ -149,7 +170,10 @@ struct PtpIpCamera::Impl {
 
   void drop_session(std::uint32_t session) {
     for (auto& c : conns)
-      if (c.session == session && c.fd >= 0) { ::close(c.fd); c.fd = -1; }
+      if (c.session == session && c.fd >= 0) {
+        ::close(c.fd);
+        c.fd = -1;
+      }
     ++stats.drops;
   }
 
@@ -189,8 +213,9 @@ struct PtpIpCamera::Impl {
   Bytes device_info() const {
     Writer w;
     w.u16(100).u32(0).u16(0).ptp_string("").u16(0);
-    w.u16_array({kGetDeviceInfo, kOpenSession, kCloseSession, kGetStorageIDs, kGetStorageInfo, kGetObjectHandles, kGetObjectInfo, kGetObject,
-                 kDeleteObject, kInitiateCapture, kGetDevicePropDesc, kGetDevicePropValue, kSetDevicePropValue});
+    w.u16_array({kGetDeviceInfo, kOpenSession, kCloseSession, kGetStorageIDs, kGetStorageInfo, kGetObjectHandles,
+                 kGetObjectInfo, kGetObject, kDeleteObject, kInitiateCapture, kGetDevicePropDesc, kGetDevicePropValue,
+                 kSetDevicePropValue});
     w.u16_array({0x4002, 0x4003, 0x4006, 0x400D});  // ObjectAdded, ObjectRemoved, DevicePropChanged, CaptureComplete
     w.u16_array(props.codes());
     w.u16_array({options.format == "jpeg" ? std::uint16_t{0x3801} : std::uint16_t{0x380D}});
@@ -204,14 +229,23 @@ struct PtpIpCamera::Impl {
     for (const auto& [_, o] : objects) used += o.data.size();
     const std::uint64_t capacity = 32ull << 30;
     Writer w;
-    w.u16(0x0004).u16(0x0002).u16(0x0000).u64(capacity).u64(capacity - used).u32(0xFFFFFFFF).ptp_string("Sim RAM").ptp_string("FLARERIG");
+    w.u16(0x0004)
+        .u16(0x0002)
+        .u16(0x0000)
+        .u64(capacity)
+        .u64(capacity - used)
+        .u32(0xFFFFFFFF)
+        .ptp_string("Sim RAM")
+        .ptp_string("FLARERIG");
     return w.take();
   }
 
   Bytes object_info(const Object& o) const {
     Writer w;
     w.u32(kStorage).u16(o.format).u16(0).u32(static_cast<std::uint32_t>(o.data.size())).u16(0).u32(0).u32(0).u32(0);
-    w.u32(static_cast<std::uint32_t>(o.width)).u32(static_cast<std::uint32_t>(o.height)).u32(static_cast<std::uint32_t>(o.depth));
+    w.u32(static_cast<std::uint32_t>(o.width))
+        .u32(static_cast<std::uint32_t>(o.height))
+        .u32(static_cast<std::uint32_t>(o.depth));
     w.u32(0).u16(0).u32(0).u32(0).ptp_string(o.name).ptp_string(o.date).ptp_string(o.date).ptp_string("");
     return w.take();
   }
@@ -232,10 +266,14 @@ struct PtpIpCamera::Impl {
     ExposureSettings e = props.exposure();
     e.white_balance = "daylight";
     if (auto s = sensor->lock(e); !s) return std::unexpected(s.error());
-    const auto tmp = std::filesystem::temp_directory_path() / fmt::format("flarerig-ptpip-{}-{}.png", ::getpid(), image_counter);
+    const auto tmp =
+        std::filesystem::temp_directory_path() / fmt::format("flarerig-ptpip-{}-{}.png", ::getpid(), image_counter);
     auto frame = sensor->capture(tmp);
     std::error_code ec;
-    if (!frame) { std::filesystem::remove(tmp, ec); return std::unexpected(frame.error()); }
+    if (!frame) {
+      std::filesystem::remove(tmp, ec);
+      return std::unexpected(frame.error());
+    }
     cv::Mat img = cv::imread(tmp.string(), cv::IMREAD_UNCHANGED);
     std::filesystem::remove(tmp, ec);
     if (img.empty()) return fail(ErrorCode::Io, "the sim sensor wrote no image");
@@ -268,19 +306,26 @@ struct PtpIpCamera::Impl {
     o.data.assign(bytes.begin(), bytes.end());
     if (!options.root.empty()) {
       std::filesystem::create_directories(options.root, ec);
-      std::ofstream(options.root / o.name, std::ios::binary).write(reinterpret_cast<const char*>(o.data.data()), static_cast<long>(o.data.size()));
+      std::ofstream(options.root / o.name, std::ios::binary)
+          .write(reinterpret_cast<const char*>(o.data.data()), static_cast<long>(o.data.size()));
     }
     const std::uint32_t h = next_handle++;
     objects[h] = std::move(o);
     return h;
   }
 
-  void handle_command(Conn& c, std::uint16_t op, std::uint32_t tid, const std::vector<std::uint32_t>& p, const Bytes& data_out) {
+  void handle_command(Conn& c, std::uint16_t op, std::uint32_t tid, const std::vector<std::uint32_t>& p,
+                      const Bytes& data_out) {
     ++stats.operations;
-    if (trace) std::fprintf(stderr, "ptpip-sim: session %u op 0x%04x tid %u p0 0x%x\n", c.session, op, tid, p.empty() ? 0u : p[0]);
+    if (trace)
+      std::fprintf(stderr, "ptpip-sim: session %u op 0x%04x tid %u p0 0x%x\n", c.session, op, tid,
+                   p.empty() ? 0u : p[0]);
     auto param = [&](size_t i) { return i < p.size() ? p[i] : 0u; };
     const bool needs_session = op != kGetDeviceInfo && op != kOpenSession;
-    if (needs_session && !session_open[c.session]) { respond(c, kSessionNotOpen, tid); return; }
+    if (needs_session && !session_open[c.session]) {
+      respond(c, kSessionNotOpen, tid);
+      return;
+    }
     if (faults.busy_ops > 0 && op != kOpenSession && op != kCloseSession && op != kGetDeviceInfo) {
       --faults.busy_ops;
       ++stats.busy_replies;
@@ -307,7 +352,10 @@ struct PtpIpCamera::Impl {
         return;
       }
       case kGetStorageInfo:
-        if (param(0) != kStorage) { respond(c, kInvalidStorageId, tid); return; }
+        if (param(0) != kStorage) {
+          respond(c, kInvalidStorageId, tid);
+          return;
+        }
         if (send_data(c, tid, storage_info(), 0, false)) respond(c, kOk, tid);
         return;
       case kGetObjectHandles: {
@@ -321,13 +369,19 @@ struct PtpIpCamera::Impl {
       }
       case kGetObjectInfo: {
         const auto it = objects.find(param(0));
-        if (it == objects.end()) { respond(c, kInvalidObjectHandle, tid); return; }
+        if (it == objects.end()) {
+          respond(c, kInvalidObjectHandle, tid);
+          return;
+        }
         if (send_data(c, tid, object_info(it->second), 0, false)) respond(c, kOk, tid);
         return;
       }
       case kGetObject: {
         const auto it = objects.find(param(0));
-        if (it == objects.end()) { respond(c, kInvalidObjectHandle, tid); return; }
+        if (it == objects.end()) {
+          respond(c, kInvalidObjectHandle, tid);
+          return;
+        }
         bool drop = false;
         if (faults.drop_download_at > 0 && --faults.drop_download_at == 0) drop = true;
         if (send_data(c, tid, it->second.data, faults.slow_chunk_ms, drop, options.download_mb_s)) {
@@ -337,12 +391,18 @@ struct PtpIpCamera::Impl {
         return;
       }
       case kDeleteObject:
-        if (objects.erase(param(0)) == 0) { respond(c, kInvalidObjectHandle, tid); return; }
+        if (objects.erase(param(0)) == 0) {
+          respond(c, kInvalidObjectHandle, tid);
+          return;
+        }
         respond(c, kOk, tid);
         return;
       case kInitiateCapture: {
         auto h = capture_object();
-        if (!h) { respond(c, kGeneralError, tid); return; }
+        if (!h) {
+          respond(c, kGeneralError, tid);
+          return;
+        }
         ++stats.captures;
         respond(c, kOk, tid);
         const bool stall = faults.stall_capture_at > 0 && --faults.stall_capture_at == 0;
@@ -355,12 +415,18 @@ struct PtpIpCamera::Impl {
         return;
       }
       case kGetDevicePropDesc: {
-        if (!props.find(static_cast<std::uint16_t>(param(0)))) { respond(c, 0x200A, tid); return; }
+        if (!props.find(static_cast<std::uint16_t>(param(0)))) {
+          respond(c, 0x200A, tid);
+          return;
+        }
         if (send_data(c, tid, props.describe(static_cast<std::uint16_t>(param(0))), 0, false)) respond(c, kOk, tid);
         return;
       }
       case kGetDevicePropValue: {
-        if (!props.find(static_cast<std::uint16_t>(param(0)))) { respond(c, 0x200A, tid); return; }
+        if (!props.find(static_cast<std::uint16_t>(param(0)))) {
+          respond(c, 0x200A, tid);
+          return;
+        }
         if (send_data(c, tid, props.value(static_cast<std::uint16_t>(param(0))), 0, false)) respond(c, kOk, tid);
         return;
       }
@@ -420,7 +486,8 @@ struct PtpIpCamera::Impl {
         return;
       case kData:
       case kEndData:
-        if (auto chunk = decode_data_chunk(body)) c.pending_data.insert(c.pending_data.end(), chunk->data.begin(), chunk->data.end());
+        if (auto chunk = decode_data_chunk(body))
+          c.pending_data.insert(c.pending_data.end(), chunk->data.begin(), chunk->data.end());
         if (type == kEndData && c.pending) {
           c.pending = false;
           handle_command(c, c.pending_op, c.pending_tid, {c.pending_param}, c.pending_data);
@@ -442,7 +509,11 @@ struct PtpIpCamera::Impl {
     c.rx.insert(c.rx.end(), buf, buf + n);
     while (c.fd >= 0) {
       auto p = take_packet(c.rx);
-      if (!p) { ::close(c.fd); c.fd = -1; return; }
+      if (!p) {
+        ::close(c.fd);
+        c.fd = -1;
+        return;
+      }
       if (!*p) break;  // the rest has not arrived yet
       std::lock_guard lock(mu);
       on_packet(c, (*p)->type, (*p)->payload);
@@ -453,8 +524,13 @@ struct PtpIpCamera::Impl {
     std::lock_guard lock(mu);
     const auto now = Clock::now();
     for (auto it = events.begin(); it != events.end();) {
-      if (it->due > now) { ++it; continue; }
-      if (trace) std::fprintf(stderr, "ptpip-sim: session %u event 0x%04x%s\n", it->session, it->code, find_event_conn(it->session) ? "" : " (no event connection)");
+      if (it->due > now) {
+        ++it;
+        continue;
+      }
+      if (trace)
+        std::fprintf(stderr, "ptpip-sim: session %u event 0x%04x%s\n", it->session, it->code,
+                     find_event_conn(it->session) ? "" : " (no event connection)");
       if (Conn* e = find_event_conn(it->session)) {
         Writer w;
         w.u16(it->code).u32(it->tid);
@@ -473,7 +549,11 @@ struct PtpIpCamera::Impl {
       {
         std::lock_guard lock(mu);
         for (const auto& e : events)
-          timeout = std::min<int>(timeout, std::max<int>(0, static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(e.due - Clock::now()).count())));
+          timeout = std::min<int>(
+              timeout,
+              std::max<int>(0,
+                            static_cast<int>(
+                                std::chrono::duration_cast<std::chrono::milliseconds>(e.due - Clock::now()).count())));
       }
       if (::poll(fds.data(), fds.size(), timeout) < 0 && errno != EINTR) break;
       if (fds[0].revents & POLLIN) {
@@ -492,7 +572,10 @@ struct PtpIpCamera::Impl {
       for (size_t i = 1; i < fds.size(); ++i)
         if (fds[i].revents & (POLLIN | POLLHUP | POLLERR)) {
           for (auto& c : conns)
-            if (c.fd == fds[i].fd) { on_readable(c); break; }
+            if (c.fd == fds[i].fd) {
+              on_readable(c);
+              break;
+            }
         }
       std::erase_if(conns, [](const Conn& c) { return c.fd < 0; });
       send_due_events();
@@ -504,7 +587,8 @@ struct PtpIpCamera::Impl {
 };
 
 Result<std::unique_ptr<PtpIpCamera>> PtpIpCamera::start(const PtpIpCameraOptions& options) {
-  if (options.format != "tiff" && options.format != "jpeg") return fail(ErrorCode::BadInput, "image format must be tiff or jpeg");
+  if (options.format != "tiff" && options.format != "jpeg")
+    return fail(ErrorCode::BadInput, "image format must be tiff or jpeg");
   auto impl = std::make_unique<Impl>();
   impl->options = options;
   impl->faults = options.faults;
@@ -539,7 +623,8 @@ Result<std::unique_ptr<PtpIpCamera>> PtpIpCamera::start(const PtpIpCameraOptions
   if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) < 0 || ::listen(fd, 8) < 0) {
     const std::string why = std::strerror(errno);
     ::close(fd);
-    return fail(errno == EADDRINUSE ? ErrorCode::Claimed : ErrorCode::Io, fmt::format("cannot listen on 127.0.0.1:{}: {}", options.port, why));
+    return fail(errno == EADDRINUSE ? ErrorCode::Claimed : ErrorCode::Io,
+                fmt::format("cannot listen on 127.0.0.1:{}: {}", options.port, why));
   }
   socklen_t len = sizeof addr;
   ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
@@ -557,7 +642,10 @@ void PtpIpCamera::stop() {
   if (!impl_) return;
   impl_->stop = true;
   if (thread_.joinable()) thread_.join();
-  if (impl_->listen_fd >= 0) { ::close(impl_->listen_fd); impl_->listen_fd = -1; }
+  if (impl_->listen_fd >= 0) {
+    ::close(impl_->listen_fd);
+    impl_->listen_fd = -1;
+  }
 }
 
 void PtpIpCamera::set_faults(const PtpIpFaults& f) {

@@ -34,13 +34,13 @@ struct PtpIpFaults {
 Result<PtpIpFaults> parse_ptpip_faults(const std::string& spec);
 
 struct PtpIpCameraOptions {
-  int port = 0;                      // 0: any free port (see port())
+  int port = 0;  // 0: any free port (see port())
   cv::Size size{640, 427};
   std::uint64_t seed = 7;
-  std::string lens = "oil";          // sim lens preset
-  double source_flux = 2e4;          // typical total flux of the scene's light sources (lower: unclipped cores)
-  std::string format = "tiff";       // tiff | jpeg
-  std::filesystem::path root;        // when set, a copy of every captured file goes here
+  std::string lens = "oil";     // sim lens preset
+  double source_flux = 2e4;     // typical total flux of the scene's light sources (lower: unclipped cores)
+  std::string format = "tiff";  // tiff | jpeg
+  std::filesystem::path root;   // when set, a copy of every captured file goes here
   std::string serial = "FRPTPIP0001";
   // Benchmarks: render one frame at start and serve its bytes for every capture (a camera whose own
   // render time would otherwise hide the capture loop's). The properties still change and read back.
@@ -53,7 +53,8 @@ struct PtpIpCameraOptions {
 };
 
 struct PtpIpStats {
-  int connections = 0, sessions = 0, operations = 0, captures = 0, downloads = 0, busy_replies = 0, drops = 0, refused_values = 0;
+  int connections = 0, sessions = 0, operations = 0, captures = 0, downloads = 0, busy_replies = 0, drops = 0,
+      refused_values = 0;
 };
 
 class PtpIpCamera {

@@ -45,7 +45,10 @@ const PsfSet& FieldPsf::at_pixel(cv::Point2d p, cv::Size frame, const FieldOptic
   const std::pair<int, int> key(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
   auto it = cache_.find(key);
   if (it != cache_.end()) return it->second;
-  return cache_.emplace(key, at_angle(field_tangent({static_cast<double>(key.first), static_cast<double>(key.second)}, frame, optics))).first->second;
+  return cache_
+      .emplace(key, at_angle(field_tangent({static_cast<double>(key.first), static_cast<double>(key.second)}, frame,
+                                           optics)))
+      .first->second;
 }
 
 PsfSet make_psf_set_at_field(const LensState& lens, const PupilGrid& grid, cv::Point2d tan_theta) {

@@ -7,21 +7,28 @@
 namespace flarerig::sim {
 
 const std::vector<HardCase>& all_hard_cases() {
-  static const std::vector<HardCase> cases = {HardCase::HeavyFlare, HardCase::FewPhotons, HardCase::RepetitiveTexture,
-                                              HardCase::OneTexturedRegion, HardCase::OffCentreRotation, HardCase::MovingObject,
-                                              HardCase::ExposureFlicker};
+  static const std::vector<HardCase> cases = {
+      HardCase::HeavyFlare,        HardCase::FewPhotons,   HardCase::RepetitiveTexture, HardCase::OneTexturedRegion,
+      HardCase::OffCentreRotation, HardCase::MovingObject, HardCase::ExposureFlicker};
   return cases;
 }
 
 std::string hard_case_name(HardCase c) {
   switch (c) {
-    case HardCase::HeavyFlare: return "heavy flare over most of the frame";
-    case HardCase::FewPhotons: return "few photons per pixel (~5 e- background)";
-    case HardCase::RepetitiveTexture: return "repetitive texture (window grids only)";
-    case HardCase::OneTexturedRegion: return "one textured region (a quarter of the frame)";
-    case HardCase::OffCentreRotation: return "rotation 0.005 deg about a point off-centre";
-    case HardCase::MovingObject: return "moving object (5 % of the frame)";
-    case HardCase::ExposureFlicker: return "exposure flicker +4 %";
+    case HardCase::HeavyFlare:
+      return "heavy flare over most of the frame";
+    case HardCase::FewPhotons:
+      return "few photons per pixel (~5 e- background)";
+    case HardCase::RepetitiveTexture:
+      return "repetitive texture (window grids only)";
+    case HardCase::OneTexturedRegion:
+      return "one textured region (a quarter of the frame)";
+    case HardCase::OffCentreRotation:
+      return "rotation 0.005 deg about a point off-centre";
+    case HardCase::MovingObject:
+      return "moving object (5 % of the frame)";
+    case HardCase::ExposureFlicker:
+      return "exposure flicker +4 %";
   }
   return "?";
 }

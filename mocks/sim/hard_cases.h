@@ -7,13 +7,21 @@
 
 namespace flarerig::sim {
 
-enum class HardCase { HeavyFlare, FewPhotons, RepetitiveTexture, OneTexturedRegion, OffCentreRotation, MovingObject, ExposureFlicker };
+enum class HardCase {
+  HeavyFlare,
+  FewPhotons,
+  RepetitiveTexture,
+  OneTexturedRegion,
+  OffCentreRotation,
+  MovingObject,
+  ExposureFlicker
+};
 
 const std::vector<HardCase>& all_hard_cases();
 std::string hard_case_name(HardCase c);
 
 struct HardCasePair {
-  SimPairSpec spec;        // spec.pose is the camera motion
+  SimPairSpec spec;                 // spec.pose is the camera motion
   double true_dx = 0, true_dy = 0;  // translation at the frame centre (what the check reports as dx, dy)
   double true_rotation_deg = 0;
 };

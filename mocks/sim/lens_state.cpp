@@ -35,7 +35,8 @@ void add_scratches(LensState& s, std::mt19937_64& rng, int count) {
   std::uniform_real_distribution<double> pos(-0.8 * e, 0.8 * e), ang(0, std::numbers::pi), len(0.5, 1.4);
   for (int i = 0; i < count; ++i) {
     double cu = pos(rng), cv = pos(rng), a = ang(rng), l = len(rng) / 2;
-    s.scratches.push_back({cu - l * std::cos(a), cv - l * std::sin(a), cu + l * std::cos(a), cv + l * std::sin(a), 0.012});
+    s.scratches.push_back(
+        {cu - l * std::cos(a), cv - l * std::sin(a), cu + l * std::cos(a), cv + l * std::sin(a), 0.012});
   }
 }
 
@@ -81,13 +82,21 @@ Result<LensState> lens_from_spec(const std::string& spec, std::uint64_t seed) {
     double v = 0;
     auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
     if (eq == std::string::npos || ec != std::errc() || p != text.data() + text.size() || !(v >= 0) || v > 1000)
-      return fail(ErrorCode::BadInput, "lens state '" + spec + "': '" + parts[i] + "' must be d=MM or glass=MM (a number of mm, 0..1000)");
-    if (key == "d") glass.distance_mm = v;
-    else if (key == "glass") glass.radius_mm = v;
-    else return fail(ErrorCode::BadInput, "lens state '" + spec + "': unknown option '" + key + "' (known: d=MM, the contamination's distance from the stop; glass=MM, the glass radius)");
+      return fail(ErrorCode::BadInput,
+                  "lens state '" + spec + "': '" + parts[i] + "' must be d=MM or glass=MM (a number of mm, 0..1000)");
+    if (key == "d")
+      glass.distance_mm = v;
+    else if (key == "glass")
+      glass.radius_mm = v;
+    else
+      return fail(ErrorCode::BadInput,
+                  "lens state '" + spec + "': unknown option '" + key +
+                      "' (known: d=MM, the contamination's distance from the stop; glass=MM, the glass radius)");
   }
   if (glass.radius_mm < glass.footprint_radius_mm)
-    return fail(ErrorCode::BadInput, "lens state '" + spec + "': the glass radius must be at least the beam footprint's (" + std::to_string(glass.footprint_radius_mm) + " mm)");
+    return fail(ErrorCode::BadInput, "lens state '" + spec +
+                                         "': the glass radius must be at least the beam footprint's (" +
+                                         std::to_string(glass.footprint_radius_mm) + " mm)");
   auto lens = lens_preset(parts[0], seed, glass);
   if (lens) lens->name = spec;
   return lens;

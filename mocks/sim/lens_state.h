@@ -10,8 +10,12 @@
 namespace flarerig::sim {
 
 // Coordinates are in units of the aperture radius, centred on the pupil (|u|,|v| <= 1 inside the aperture).
-struct DustSpeck { double u, v, radius; };
-struct Scratch { double u0, v0, u1, v1, width; };
+struct DustSpeck {
+  double u, v, radius;
+};
+struct Scratch {
+  double u0, v0, u1, v1, width;
+};
 
 struct OilFilm {
   double coverage = 0;        // fraction of the aperture covered by the film
@@ -25,9 +29,9 @@ struct OilFilm {
 // contamination lies on it; a source at field angle theta sends its beam through a footprint shifted by
 // distance_mm * tan(theta), so distance_mm = 0 is the shift-invariant lens (one PSF for the whole field).
 struct GlassGeometry {
-  double distance_mm = 0;                   // d: contaminant layer to the stop
-  double radius_mm = 25.0;                  // clear radius of the glass (a 52 mm filter): a footprint beyond it is cut (cat's eye)
-  double footprint_radius_mm = 35.0 / 16;   // beam footprint radius = entrance pupil radius (35 mm at f/8)
+  double distance_mm = 0;   // d: contaminant layer to the stop
+  double radius_mm = 25.0;  // clear radius of the glass (a 52 mm filter): a footprint beyond it is cut (cat's eye)
+  double footprint_radius_mm = 35.0 / 16;  // beam footprint radius = entrance pupil radius (35 mm at f/8)
   bool field_dependent() const { return distance_mm > 0; }
   // How far the contamination reaches, in footprint radii (the unit of the pupil coordinates): 1 when the
   // footprint never moves.

@@ -7,8 +7,8 @@
 
 namespace flarerig::sim {
 
-std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources, const std::vector<GhostSpec>& specs, cv::Point2d c, cv::Size size,
-                                    const std::vector<cv::Vec3d>& fluxes) {
+std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources, const std::vector<GhostSpec>& specs,
+                                    cv::Point2d c, cv::Size size, const std::vector<cv::Vec3d>& fluxes) {
   std::vector<GhostTruth> out;
   for (size_t i = 0; i < sources.size(); ++i)
     for (size_t j = 0; j < specs.size(); ++j) {
@@ -16,9 +16,11 @@ std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources, con
       double radiance = 0;
       if (i < fluxes.size()) {
         const cv::Vec3d f = fluxes[i];  // B, G, R: Rec. 709 luminance weights
-        radiance = g.fraction * (0.0722 * f[0] * g.tint[0] + 0.7152 * f[1] * g.tint[1] + 0.2126 * f[2] * g.tint[2]) / (CV_PI * g.radius_px * g.radius_px);
+        radiance = g.fraction * (0.0722 * f[0] * g.tint[0] + 0.7152 * f[1] * g.tint[1] + 0.2126 * f[2] * g.tint[2]) /
+                   (CV_PI * g.radius_px * g.radius_px);
       }
-      out.push_back({static_cast<int>(i), static_cast<int>(j), g.k, c + g.k * (c - sources[i]), g.radius_px + 2 * g.blur_px, false, radiance});
+      out.push_back({static_cast<int>(i), static_cast<int>(j), g.k, c + g.k * (c - sources[i]),
+                     g.radius_px + 2 * g.blur_px, false, radiance});
     }
   for (auto& t : out) {
     const double r = t.radius_px;
@@ -35,7 +37,8 @@ std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources, con
 std::vector<GhostTruth> ghost_truth(const SimWorld& world) {
   std::vector<cv::Point2d> sources;
   std::vector<cv::Vec3d> fluxes;
-  for (const auto& s : world.sources) sources.push_back(cv::Point2d{s.x, s.y} + parallax_px(world, s.depth_m)), fluxes.push_back(s.flux);
+  for (const auto& s : world.sources)
+    sources.push_back(cv::Point2d{s.x, s.y} + parallax_px(world, s.depth_m)), fluxes.push_back(s.flux);
   return ghost_truth(sources, world.ghosts, world.ghost_centre(), world.size(), fluxes);
 }
 

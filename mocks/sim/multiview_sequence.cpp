@@ -66,9 +66,11 @@ SimSequence render_sequence(const SequenceSpec& spec) {
     f.pose = pose;
     out.poses.push_back(pose);
     SimWorld at = out.world;
-    at.slider_mm = slider ? (i - out.reference) * spec.slider_step_mm : 0;  // the reference at 0: its truth is the world as made
+    at.slider_mm =
+        slider ? (i - out.reference) * spec.slider_step_mm : 0;  // the reference at 0: its truth is the world as made
     out.slider_mm.push_back(at.slider_mm);
-    out.views.push_back(expose(render_splat(at, psf, f), out.settings, sensor, spec.seed * 101 + static_cast<std::uint64_t>(i)));
+    out.views.push_back(
+        expose(render_splat(at, psf, f), out.settings, sensor, spec.seed * 101 + static_cast<std::uint64_t>(i)));
   }
   SimWorld bare = out.world;
   bare.ghosts.clear();
@@ -81,11 +83,13 @@ SimSequence render_sequence(const SequenceSpec& spec) {
   // The reference's ghosts: its posed sources through the decentred centre (every disc reaching the frame).
   std::vector<cv::Point2d> sources;
   std::vector<cv::Vec3d> fluxes;
-  for (const auto& s : out.world.sources) sources.push_back(apply_pose(ref_pose.pose, {s.x, s.y}, out.world.centre())), fluxes.push_back(s.flux);
+  for (const auto& s : out.world.sources)
+    sources.push_back(apply_pose(ref_pose.pose, {s.x, s.y}, out.world.centre())), fluxes.push_back(s.flux);
   out.reference_ghosts = ghost_truth(sources, out.world.ghosts, out.world.ghost_centre(), spec.size, fluxes);
   out.ghost_region = cv::Mat::zeros(spec.size, CV_8U);
   for (const auto& g : out.reference_ghosts)
-    cv::circle(out.ghost_region, cv::Point(static_cast<int>(std::lround(g.at.x)), static_cast<int>(std::lround(g.at.y))),
+    cv::circle(out.ghost_region,
+               cv::Point(static_cast<int>(std::lround(g.at.x)), static_cast<int>(std::lround(g.at.y))),
                static_cast<int>(std::ceil(g.radius_px + 2)), cv::Scalar(255), cv::FILLED);
   // translate_band_limited pads by reflection, but a view's padded strip maps outside the reference;
   // only the DFT's own edge ringing is left out of the score.

@@ -18,15 +18,15 @@ struct SequenceSpec {
   cv::Size size{1024, 683};
   std::uint64_t seed = 5;
   int views = 5;
-  int reference = -1;                 // < 0: the middle view
-  double step_px = 45;                // camera translation between views along the slider (x), px
-  double slope = 0.2;                 // the slider's y per x (not quite level)
-  cv::Point2d decentre{26, -19};      // the ghosts' optical centre minus the frame centre
+  int reference = -1;             // < 0: the middle view
+  double step_px = 45;            // camera translation between views along the slider (x), px
+  double slope = 0.2;             // the slider's y per x (not quite level)
+  cv::Point2d decentre{26, -19};  // the ghosts' optical centre minus the frame centre
   int light_sources = 6;
   double source_flux = 6e4;
-  double brightness = 1.0;            // background radiance factor (0.1: a night frame with SNR < 5)
+  double brightness = 1.0;  // background radiance factor (0.1: a night frame with SNR < 5)
   double noise_scale = 1.0;
-  int noisy_view = -1;                // >= 0: this view's sensor noise is multiplied by noisy_view_scale
+  int noisy_view = -1;  // >= 0: this view's sensor noise is multiplied by noisy_view_scale
   double noisy_view_scale = 4;
   std::string lens = "clean";
   // > 0: the slider scene (slider_scene.h: a skyline at 300 m, facades at `near_depth_m` with their
@@ -38,26 +38,26 @@ struct SequenceSpec {
 };
 
 struct SimSequence {
-  std::vector<cv::Mat> views;         // linear CV_32FC3, 1.0 = white
+  std::vector<cv::Mat> views;  // linear CV_32FC3, 1.0 = white
   std::vector<Pose> poses;
-  std::vector<double> slider_mm;      // per view (0 everywhere without the slider scene; 0 at the reference)
+  std::vector<double> slider_mm;  // per view (0 everywhere without the slider scene; 0 at the reference)
   int reference = 0;
   ExposureSettings settings;
   SimWorld world;
-  cv::Mat truth;                      // the reference view without ghosts, noise-free
-  cv::Mat ghost_region;               // CV_8U: the reference's true ghost discs (+2 px)
-  cv::Mat scored_region;              // CV_8U: the frame minus an 8 px edge (the sim's DFT shift rings there)
+  cv::Mat truth;          // the reference view without ghosts, noise-free
+  cv::Mat ghost_region;   // CV_8U: the reference's true ghost discs (+2 px)
+  cv::Mat scored_region;  // CV_8U: the frame minus an 8 px edge (the sim's DFT shift rings there)
   std::vector<GhostTruth> reference_ghosts;
 };
 
 SimSequence render_sequence(const SequenceSpec& spec);
 
 struct FusionScore {
-  double psnr_ghost_before = 0;       // reference vs truth inside the ghost region, dB (peak 1.0)
-  double psnr_ghost_after = 0;        // fused vs truth inside the ghost region
-  double residual_ghost_energy = 0;   // luminance excess left: sum(fused - truth) / sum(reference - truth) in the region
-  double psnr_outside_before = 0;     // reference vs truth outside the (dilated) ghost region
-  double psnr_outside_after = 0;      // fused vs truth there
+  double psnr_ghost_before = 0;      // reference vs truth inside the ghost region, dB (peak 1.0)
+  double psnr_ghost_after = 0;       // fused vs truth inside the ghost region
+  double residual_ghost_energy = 0;  // luminance excess left: sum(fused - truth) / sum(reference - truth) in the region
+  double psnr_outside_before = 0;    // reference vs truth outside the (dilated) ghost region
+  double psnr_outside_after = 0;     // fused vs truth there
   double psnr_outside_vs_reference = 0;  // fused vs reference there (what fusion changed)
   long ghost_pixels = 0;
 };

@@ -31,9 +31,9 @@ void fill_rect(cv::Mat& img, cv::Rect r, cv::Vec3f value) {
 
 std::vector<GhostSpec> default_ghosts() {
   return {
-      {0.55, 14, 3e-4, {0.6, 1.0, 0.5}, 2.0},   // greenish ghost between the centre and the opposite side
-      {1.10, 28, 1.5e-4, {1.0, 0.4, 0.9}, 4.0}, // large magenta ghost opposite the source
-      {-0.25, 8, 2e-4, {0.9, 0.9, 1.0}, 1.5},   // small ghost on the source's own side
+      {0.55, 14, 3e-4, {0.6, 1.0, 0.5}, 2.0},    // greenish ghost between the centre and the opposite side
+      {1.10, 28, 1.5e-4, {1.0, 0.4, 0.9}, 4.0},  // large magenta ghost opposite the source
+      {-0.25, 8, 2e-4, {0.9, 0.9, 1.0}, 1.5},    // small ghost on the source's own side
   };
 }
 
@@ -100,7 +100,8 @@ SimWorld make_night_scene(const SceneOptions& o) {
     }
   }
   for (int xx = static_cast<int>(20 * scale); xx < w; xx += static_cast<int>(90 * scale))
-    fill_rect(bg, {xx, horizon + (h - horizon) / 2, static_cast<int>(40 * scale), std::max(2, static_cast<int>(4 * scale))},
+    fill_rect(bg,
+              {xx, horizon + (h - horizon) / 2, static_cast<int>(40 * scale), std::max(2, static_cast<int>(4 * scale))},
               cv::Vec3f(0.12f, 0.12f, 0.12f));
   bg *= o.brightness;
   // Band-limit so that sub-pixel warps (camera bumps) are accurate.

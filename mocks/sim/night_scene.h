@@ -14,10 +14,10 @@ namespace flarerig::sim {
 
 // Radiance unit: fraction of sensor full well per second at ISO 100, f/8.
 struct LightSource {
-  double x = 0, y = 0;     // world (GT image) pixel coordinates
-  double radius = 1.5;     // emitting disc radius, px
-  cv::Vec3d flux;          // total per band (B, G, R), radiance units x px^2
-  double depth_m = 0;      // distance from the camera; 0: infinitely far (no parallax on the slider)
+  double x = 0, y = 0;  // world (GT image) pixel coordinates
+  double radius = 1.5;  // emitting disc radius, px
+  cv::Vec3d flux;       // total per band (B, G, R), radiance units x px^2
+  double depth_m = 0;   // distance from the camera; 0: infinitely far (no parallax on the slider)
 };
 
 // A scene layer at a depth (slider_scene.h): premultiplied radiance and coverage, `margin_px` wider than
@@ -60,10 +60,10 @@ struct SceneOptions {
   cv::Size size{1024, 683};
   std::uint64_t seed = 1;
   int light_sources = 6;
-  double brightness = 1.0;       // scales the background radiance (lower for SNR < 5 frames)
-  double source_flux = 2e4;      // typical total flux of a light source
-  bool repetitive_facade = true; // window grids: the aliasing hard case
-  bool facade_texture = true;    // fine noise texture on facades and road (false: only the window grids repeat)
+  double brightness = 1.0;        // scales the background radiance (lower for SNR < 5 frames)
+  double source_flux = 2e4;       // typical total flux of a light source
+  bool repetitive_facade = true;  // window grids: the aliasing hard case
+  bool facade_texture = true;     // fine noise texture on facades and road (false: only the window grids repeat)
 };
 
 SimWorld make_night_scene(const SceneOptions& options);

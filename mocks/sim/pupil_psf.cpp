@@ -47,8 +47,12 @@ void fftshift(cv::Mat& m) {
   cv::Mat tmp;
   cv::Mat q0(m, cv::Rect(0, 0, cx, cy)), q1(m, cv::Rect(cx, 0, cx, cy));
   cv::Mat q2(m, cv::Rect(0, cy, cx, cy)), q3(m, cv::Rect(cx, cy, cx, cy));
-  q0.copyTo(tmp); q3.copyTo(q0); tmp.copyTo(q3);
-  q1.copyTo(tmp); q2.copyTo(q1); tmp.copyTo(q2);
+  q0.copyTo(tmp);
+  q3.copyTo(q0);
+  tmp.copyTo(q3);
+  q1.copyTo(tmp);
+  q2.copyTo(q1);
+  tmp.copyTo(q2);
 }
 
 }  // namespace
@@ -82,11 +86,17 @@ cv::Mat make_pupil(const LensState& lens, const PupilGrid& grid, double waveleng
       double amplitude = 1.0;
       for (const auto& d : lens.dust) {
         double du = u - d.u, dv = v - d.v;
-        if (du * du + dv * dv < d.radius * d.radius) { amplitude = 0; break; }
+        if (du * du + dv * dv < d.radius * d.radius) {
+          amplitude = 0;
+          break;
+        }
       }
       if (amplitude == 0) continue;
       for (const auto& s : lens.scratches) {
-        if (segment_distance(u, v, s) < s.width / 2) { amplitude = 0.05; break; }
+        if (segment_distance(u, v, s) < s.width / 2) {
+          amplitude = 0.05;
+          break;
+        }
       }
       double phase = 2 * std::numbers::pi * lens.defocus_waves * wave_scale * (2 * r2 - 1);
       if (oil.coverage > 0 && film_field.at<double>(y, x) > film_threshold) {
@@ -153,8 +163,11 @@ cv::Point2d phase_slope_shift(const cv::Mat& psf, const cv::Mat& ref) {
       const cv::Vec2d c = cross.at<cv::Vec2d>(v, u);
       const double w = std::hypot(c[0], c[1]) * k2;
       const double phase = std::atan2(c[1], c[0]);  // = -2 pi (ku sx + kv sy) / n
-      sxx += w * ku * ku; sxy += w * ku * kv; syy += w * kv * kv;
-      bx += w * ku * phase; by += w * kv * phase;
+      sxx += w * ku * ku;
+      sxy += w * ku * kv;
+      syy += w * kv * kv;
+      bx += w * ku * phase;
+      by += w * kv * phase;
     }
   const double det = sxx * syy - sxy * sxy;
   if (!(std::abs(det) > 0)) return {0, 0};
@@ -178,7 +191,9 @@ cv::Mat register_to_clean(cv::Mat pupil, const cv::Mat& clean_pupil) {
   return psf;
 }
 
-bool contaminated(const LensState& lens) { return lens.oil.coverage > 0 || !lens.dust.empty() || !lens.scratches.empty(); }
+bool contaminated(const LensState& lens) {
+  return lens.oil.coverage > 0 || !lens.dust.empty() || !lens.scratches.empty();
+}
 
 cv::Mat centred_psf(const LensState& lens, const PupilGrid& grid, double wavelength_nm) {
   cv::Mat pupil = make_pupil(lens, grid, wavelength_nm);
@@ -203,7 +218,6 @@ cv::Mat support_taper(int n) {
   return w;
 }
 
-
 GlassLayer make_glass_layer(const LensState& lens, const PupilGrid& grid, double wavelength_nm) {
   GlassLayer g;
   g.wavelength_nm = wavelength_nm;
@@ -224,7 +238,8 @@ namespace {
 
 // Bilinear read of a glass field at sample coordinates (x, y) from its top-left.
 double sample(const cv::Mat& f, double x, double y) {
-  const int x0 = std::clamp(static_cast<int>(std::floor(x)), 0, f.cols - 2), y0 = std::clamp(static_cast<int>(std::floor(y)), 0, f.rows - 2);
+  const int x0 = std::clamp(static_cast<int>(std::floor(x)), 0, f.cols - 2),
+            y0 = std::clamp(static_cast<int>(std::floor(y)), 0, f.rows - 2);
   const double a = std::clamp(x - x0, 0.0, 1.0), b = std::clamp(y - y0, 0.0, 1.0);
   const double* r0 = f.ptr<double>(y0);
   const double* r1 = f.ptr<double>(y0 + 1);
@@ -252,18 +267,25 @@ cv::Mat make_pupil(const LensState& lens, const GlassLayer& layer, const PupilGr
       const double u = (x - c) / radius, v = (y - c) / radius;  // footprint coordinates (the stop)
       const double r2 = u * u + v * v;
       if (r2 > 1.0) continue;
-      const double gu = u + shift.x, gv = v + shift.y;          // glass coordinates
-      if (gu * gu + gv * gv > rim2) continue;                   // beyond the glass: the cat's eye
+      const double gu = u + shift.x, gv = v + shift.y;  // glass coordinates
+      if (gu * gu + gv * gv > rim2) continue;           // beyond the glass: the cat's eye
       double amplitude = 1.0;
       for (const auto& d : lens.dust) {
         const double du = gu - d.u, dv = gv - d.v;
-        if (du * du + dv * dv < d.radius * d.radius) { amplitude = 0; break; }
+        if (du * du + dv * dv < d.radius * d.radius) {
+          amplitude = 0;
+          break;
+        }
       }
       if (amplitude == 0) continue;
       for (const auto& s : lens.scratches) {
-        if (segment_distance(gu, gv, s) < s.width / 2) { amplitude = 0.05; break; }
+        if (segment_distance(gu, gv, s) < s.width / 2) {
+          amplitude = 0.05;
+          break;
+        }
       }
-      double phase = 2 * std::numbers::pi * lens.defocus_waves * wave_scale * (2 * r2 - 1);  // the lens's own, on the stop
+      double phase =
+          2 * std::numbers::pi * lens.defocus_waves * wave_scale * (2 * r2 - 1);  // the lens's own, on the stop
       if (film) {
         const double sx = gc + gu * radius, sy = gc + gv * radius;
         if (sample(layer.film, sx, sy) > layer.film_threshold) {
@@ -307,7 +329,8 @@ PsfSet make_psf_set(const LensState& lens, const PupilGrid& grid) {
   return set;
 }
 
-PsfSet make_psf_set(const LensState& lens, const std::array<GlassLayer, 3>& layers, const PupilGrid& grid, cv::Point2d shift) {
+PsfSet make_psf_set(const LensState& lens, const std::array<GlassLayer, 3>& layers, const PupilGrid& grid,
+                    cv::Point2d shift) {
   PsfSet set;
   set.throughput = footprint_inside_glass(lens, shift);
   if (set.throughput <= 0) {  // the footprint is past the glass's rim: no light at all
@@ -324,7 +347,9 @@ PsfSet make_psf_set(const LensState& lens, const std::array<GlassLayer, 3>& laye
     none.wavelength_nm = layers[b].wavelength_nm;
     none.radius_samples = layers[b].radius_samples;
     const cv::Mat pupil = make_pupil(lens, layers[b], grid, shift);
-    const cv::Mat psf64 = (contaminated(lens) ? register_to_clean(pupil, make_pupil(clean, none, grid, shift)) : psf_from_pupil(pupil)).mul(taper);
+    const cv::Mat psf64 =
+        (contaminated(lens) ? register_to_clean(pupil, make_pupil(clean, none, grid, shift)) : psf_from_pupil(pupil))
+            .mul(taper);
     psf64.convertTo(set.band[b], CV_32F);
     set.band[b] /= cv::sum(set.band[b])[0];
   }

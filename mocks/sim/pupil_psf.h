@@ -10,8 +10,8 @@
 namespace flarerig::sim {
 
 struct PupilGrid {
-  int size = 256;            // N x N samples (the PSF has the same support)
-  double oversampling = 2.0; // N / aperture diameter at the reference wavelength: 2 = Nyquist sampling
+  int size = 256;             // N x N samples (the PSF has the same support)
+  double oversampling = 2.0;  // N / aperture diameter at the reference wavelength: 2 = Nyquist sampling
 };
 
 // Reference band centres (nm), in OpenCV channel order B, G, R.
@@ -45,7 +45,7 @@ PsfSet make_psf_set(const LensState& lens, const PupilGrid& grid);
 // glass at one wavelength, sampled at the pupil grid's spacing: drawn once, read through any footprint.
 struct GlassLayer {
   double wavelength_nm = kReferenceWavelengthNm;
-  double radius_samples = 0;   // footprint (aperture) radius in samples at this wavelength
+  double radius_samples = 0;  // footprint (aperture) radius in samples at this wavelength
   double film_threshold = 0;
   cv::Mat phase, film, ridge;  // CV_64F, square, centred on the optical axis (empty when unused)
 };
@@ -58,7 +58,8 @@ cv::Mat make_pupil(const LensState& lens, const GlassLayer& layer, const PupilGr
 // The PSF set of the footprint shifted by `shift` (footprint radii); `layers` from make_glass_layer for
 // the three bands. throughput = the fraction of the footprint inside the glass (cos^4 is the caller's:
 // field_psf.h).
-PsfSet make_psf_set(const LensState& lens, const std::array<GlassLayer, 3>& layers, const PupilGrid& grid, cv::Point2d shift);
+PsfSet make_psf_set(const LensState& lens, const std::array<GlassLayer, 3>& layers, const PupilGrid& grid,
+                    cv::Point2d shift);
 // Fraction of the footprint inside the glass rim (1 unless the cat's eye cuts it).
 double footprint_inside_glass(const LensState& lens, cv::Point2d shift);
 

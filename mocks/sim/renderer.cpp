@@ -56,7 +56,8 @@ SceneLayers scene_layers(const SimWorld& world, const SceneFaults& f, bool olpf 
   // static check's own error, so the sim would not know its own truth).
   if (f.pose.dx != 0 || f.pose.dy != 0) out.background = translate_band_limited(out.background, f.pose.dx, f.pose.dy);
   for (const auto& s : world.sources)
-    out.sources.push_back({apply_pose(f.pose, cv::Point2d{s.x, s.y} + parallax_px(world, s.depth_m), c), s.radius, s.flux * f.source_flicker});
+    out.sources.push_back({apply_pose(f.pose, cv::Point2d{s.x, s.y} + parallax_px(world, s.depth_m), c), s.radius,
+                           s.flux * f.source_flicker});
   return out;
 }
 
@@ -214,13 +215,14 @@ SmallSource block_means(const Footprint& fp, const cv::Vec3d& flux, cv::Size fra
   out.patch = cv::Mat(end.y - out.origin.y + 1, end.x - out.origin.x + 1, CV_32F, cv::Scalar(0));
   for (int y = in_frame.y; y < in_frame.br().y; ++y)
     for (int x = in_frame.x; x < in_frame.br().x; ++x)
-      out.patch.at<float>(y / f - out.origin.y, x / f - out.origin.x) += fp.patch.at<float>(y - fp.origin.y, x - fp.origin.x) / static_cast<float>(f * f);
+      out.patch.at<float>(y / f - out.origin.y, x / f - out.origin.x) +=
+          fp.patch.at<float>(y - fp.origin.y, x - fp.origin.x) / static_cast<float>(f * f);
   return out;
 }
 
 // Each source in `which` through `kernels` (centred, odd, one size) by one small FFT each, added to `img`.
-void splat_sources(cv::Mat& img, const std::vector<Footprint>& fps, const std::vector<PlacedSource>& sources, const std::vector<size_t>& which,
-                   const std::array<cv::Mat, 3>& kernels) {
+void splat_sources(cv::Mat& img, const std::vector<Footprint>& fps, const std::vector<PlacedSource>& sources,
+                   const std::vector<size_t>& which, const std::array<cv::Mat, 3>& kernels) {
   if (which.empty()) return;
   int largest = 0;
   for (const size_t i : which) largest = std::max(largest, fps[i].patch.rows);
@@ -243,14 +245,16 @@ void splat_sources(cv::Mat& img, const std::vector<Footprint>& fps, const std::v
     }
   });
   for (size_t j = 0; j < which.size(); ++j)
-    for (int b = 0; b < 3; ++b) add_patch(img, b, lit[j][b], fps[which[j]].origin - cv::Point(k / 2, k / 2), sources[which[j]].flux[b]);
+    for (int b = 0; b < 3; ++b)
+      add_patch(img, b, lit[j][b], fps[which[j]].origin - cv::Point(k / 2, k / 2), sources[which[j]].flux[b]);
 }
 
 // A source carrying more than this share of the frame's light gets its whole PSF at full resolution: its
 // far tail at 1/f would be most of the frame's error (speckle of a small bright source).
 constexpr double kBrightShare = 0.1;
 
-cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const SourcePsf* source_psf, const SceneFaults& faults, const RenderOptions& o) {
+cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const SourcePsf* source_psf,
+                          const SceneFaults& faults, const RenderOptions& o) {
   // Without a pose the optical low-pass filter is the same linear operator applied to the PSF (once,
   // 512^2 px) instead of to the frame; with one it must come before the warp (scene_layers).
   const bool olpf_in_psf = faults.pose.identity();
@@ -272,10 +276,13 @@ cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const Source
   const cv::Size size = layers.background.size();
   std::array<cv::Mat, 3> bg_psf;  // fresh matrices: the caller's PSF must not be blurred in place
   for (int b = 0; b < 3; ++b) {
-    if (olpf_in_psf) cv::GaussianBlur(psf.band[b], bg_psf[b], cv::Size(), kOlpfSigmaPx, kOlpfSigmaPx, cv::BORDER_CONSTANT);
-    else bg_psf[b] = psf.band[b];
+    if (olpf_in_psf)
+      cv::GaussianBlur(psf.band[b], bg_psf[b], cv::Size(), kOlpfSigmaPx, kOlpfSigmaPx, cv::BORDER_CONSTANT);
+    else
+      bg_psf[b] = psf.band[b];
   }
-  const LowRankPsf lens = prepare_lowrank(bg_psf, psf.band, {o.core_radius, o.core_rank, std::max(1, o.tail_factor), o.source_radius});
+  const LowRankPsf lens =
+      prepare_lowrank(bg_psf, psf.band, {o.core_radius, o.core_rank, std::max(1, o.tail_factor), o.source_radius});
   std::vector<Footprint> fps;
   for (const auto& s : layers.sources) {
     Footprint fp;
@@ -307,7 +314,7 @@ cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const Source
   cv::Mat img = lowrank_convolve(layers.background, far_tails, lens);
   layers.background.release();
   if (shared) {
-    splat_sources(img, fps, layers.sources, ordinary, lens.near);   // near the source, the PSF itself (window W)
+    splat_sources(img, fps, layers.sources, ordinary, lens.near);  // near the source, the PSF itself (window W)
     splat_sources(img, fps, layers.sources, bright, lens.whole);
   } else {
     // A field-dependent lens: each source gets the whole PSF of its position.
@@ -316,7 +323,8 @@ cv::Mat render_splat_impl(const SimWorld& world, const PsfSet& psf, const Source
       const PsfSet& here = (*source_psf)(s.at);
       const int half = here.size() / 2;
       for (int b = 0; b < 3; ++b)
-        add_patch(img, b, fft_convolve_full(fps[i].patch, here.band[b]), fps[i].origin - cv::Point(half, half), s.flux[b] * here.throughput);
+        add_patch(img, b, fft_convolve_full(fps[i].patch, here.band[b]), fps[i].origin - cv::Point(half, half),
+                  s.flux[b] * here.throughput);
     }
   }
   add_ghosts(img, world, layers.sources);
@@ -329,7 +337,8 @@ cv::Mat render_splat(const SimWorld& world, const PsfSet& psf, const SceneFaults
   return render_splat_impl(world, psf, nullptr, faults, o);
 }
 
-cv::Mat render_splat(const SimWorld& world, const PsfSet& background_psf, const SourcePsf& source_psf, const SceneFaults& faults, const RenderOptions& o) {
+cv::Mat render_splat(const SimWorld& world, const PsfSet& background_psf, const SourcePsf& source_psf,
+                     const SceneFaults& faults, const RenderOptions& o) {
   return render_splat_impl(world, background_psf, &source_psf, faults, o);
 }
 

@@ -21,29 +21,30 @@ struct Pose {
 
 struct SceneFaults {
   Pose pose;
-  double source_flicker = 1.0;     // multiplies the light sources' flux
-  bool moving_object = false;      // a car covering `object_area` of the frame
+  double source_flicker = 1.0;  // multiplies the light sources' flux
+  bool moving_object = false;   // a car covering `object_area` of the frame
   double object_area = 0.05;
   cv::Point2d object_top_left{-1, -1};  // < 0: lower left of the frame
 };
 
 struct RenderOptions {
-  int core_radius = 3;     // background PSF core half-width, px (quality knob)
-  int tail_factor = 4;     // the rest of the PSF is applied at 1/tail_factor resolution (1: exact)
-  int core_rank = 1;       // separable rank of the core filter
-  int source_radius = 128; // light sources get the full-resolution PSF within this radius, px
+  int core_radius = 3;      // background PSF core half-width, px (quality knob)
+  int tail_factor = 4;      // the rest of the PSF is applied at 1/tail_factor resolution (1: exact)
+  int core_rank = 1;        // separable rank of the core filter
+  int source_radius = 128;  // light sources get the full-resolution PSF within this radius, px
 };
 
 // Linear zero-padded convolution (same size as `image`), kernel centred at (cols/2, rows/2), via DFT.
 cv::Mat fft_convolve(const cv::Mat& image, const cv::Mat& kernel);
 
-cv::Mat render_splat(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults, const RenderOptions& options = {});
+cv::Mat render_splat(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults,
+                     const RenderOptions& options = {});
 // A field-dependent lens: each light source gets the PSF of its image position (field_psf.h), its flux
 // scaled by that PSF's throughput (cos^4, the cat's eye); the dim background gets `background_psf` and
 // the cos^4 falloff.
 using SourcePsf = std::function<const PsfSet&(cv::Point2d image_px)>;
-cv::Mat render_splat(const SimWorld& world, const PsfSet& background_psf, const SourcePsf& source_psf, const SceneFaults& faults,
-                     const RenderOptions& options = {});
+cv::Mat render_splat(const SimWorld& world, const PsfSet& background_psf, const SourcePsf& source_psf,
+                     const SceneFaults& faults, const RenderOptions& options = {});
 cv::Mat render_reference(const SimWorld& world, const PsfSet& psf, const SceneFaults& faults);
 
 // Exact sub-pixel translation of a sampled image (band-limited interpretation, reflect-padded DFT phase

@@ -9,14 +9,15 @@
 namespace flarerig::sim {
 
 struct SensorModel {
-  double full_well_e = 30000;   // electrons at saturation, base ISO 100
+  double full_well_e = 30000;  // electrons at saturation, base ISO 100
   double read_noise_e = 3.0;
   int bit_depth = 16;
-  double noise_scale = 1.0;     // 0: noiseless (diagnostics: separates noise from model error)
+  double noise_scale = 1.0;  // 0: noiseless (diagnostics: separates noise from model error)
 };
 
 // Irradiance (radiance units of night_scene.h) -> linear DN in [0, 1], quantised to bit_depth.
-cv::Mat expose(const cv::Mat& irradiance, const ExposureSettings& settings, const SensorModel& sensor, std::uint64_t seed);
+cv::Mat expose(const cv::Mat& irradiance, const ExposureSettings& settings, const SensorModel& sensor,
+               std::uint64_t seed);
 
 // Electrons per unit radiance for these settings (shutter, aperture).
 double electrons_per_radiance(const ExposureSettings& settings, const SensorModel& sensor);

@@ -19,7 +19,8 @@ namespace {
 Result<double> parse_number(const std::string& text) {
   double v = 0;
   auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || p != text.data() + text.size()) return fail(ErrorCode::BadInput, "not a number: '" + text + "'");
+  if (ec != std::errc() || p != text.data() + text.size())
+    return fail(ErrorCode::BadInput, "not a number: '" + text + "'");
   return v;
 }
 
@@ -59,7 +60,8 @@ Result<std::vector<ScheduledFault>> parse_faults(const std::string& spec) {
       f.kind = ScheduledFault::Kind::Blur;
       if (fields.size() > 1) {
         auto v = parse_number(fields[1]);
-        if (!v || *v <= 0) return fail(ErrorCode::BadInput, "fault '" + item + "': the blur sigma must be a number > 0");
+        if (!v || *v <= 0)
+          return fail(ErrorCode::BadInput, "fault '" + item + "': the blur sigma must be a number > 0");
         f.blur_px = *v;
       }
     } else if (name == "drop") {
@@ -67,7 +69,8 @@ Result<std::vector<ScheduledFault>> parse_faults(const std::string& spec) {
     } else if (name == "disconnect") {
       f.kind = ScheduledFault::Kind::Disconnect;
     } else {
-      return fail(ErrorCode::BadInput, "unknown fault '" + name + "' (known: bump, object, flicker, drop, disconnect, blur)");
+      return fail(ErrorCode::BadInput,
+                  "unknown fault '" + name + "' (known: bump, object, flicker, drop, disconnect, blur)");
     }
     out.push_back(f);
   }
@@ -91,7 +94,8 @@ void SimCamera::load_state() {
   std::string magic;
   int version = 0, shots = 0;
   Pose pose;
-  if (in >> magic >> version >> shots >> pose.dx >> pose.dy >> pose.rotation_deg && magic == "flarerig-sim-camera" && version == 1 && shots >= 0) {
+  if (in >> magic >> version >> shots >> pose.dx >> pose.dy >> pose.rotation_deg && magic == "flarerig-sim-camera" &&
+      version == 1 && shots >= 0) {
     shots_ = shots;
     pose_ = pose;
   }
@@ -107,7 +111,8 @@ void SimCamera::save_state() const {
   {
     std::ofstream out(tmp, std::ios::trunc);
     out.precision(17);
-    out << "flarerig-sim-camera 1 " << shots_ << ' ' << pose_.dx << ' ' << pose_.dy << ' ' << pose_.rotation_deg << '\n';
+    out << "flarerig-sim-camera 1 " << shots_ << ' ' << pose_.dx << ' ' << pose_.dy << ' ' << pose_.rotation_deg
+        << '\n';
     if (!out) return;
   }
   std::filesystem::rename(tmp, options_.state_file, ec);
@@ -141,8 +146,8 @@ Status SimCamera::lock(const ExposureSettings& s) {
 std::string SimCamera::psf_key() const {
   const LensState& lens = world_->lens;
   std::ostringstream key;
-  key << lens.name << '/' << lens.seed << '/' << settings_.aperture_f << '/' << lens.dust.size() << '/' << lens.oil.coverage << '/'
-      << lens.glass.distance_mm << '/' << lens.glass.radius_mm;
+  key << lens.name << '/' << lens.seed << '/' << settings_.aperture_f << '/' << lens.dust.size() << '/'
+      << lens.oil.coverage << '/' << lens.glass.distance_mm << '/' << lens.glass.radius_mm;
   return key.str();
 }
 
@@ -150,7 +155,8 @@ const PsfSet& SimCamera::current_psf() {
   const std::string key = psf_key();
   auto it = psf_cache_.find(key);
   if (it != psf_cache_.end()) return it->second;
-  if (world_->lens.glass.field_dependent()) return psf_cache_.emplace(key, current_field_psf().at_shift({0, 0})).first->second;
+  if (world_->lens.glass.field_dependent())
+    return psf_cache_.emplace(key, current_field_psf().at_shift({0, 0})).first->second;
   PupilGrid grid = options_.grid;
   grid.oversampling = options_.grid.oversampling * settings_.aperture_f / 8.0;  // diffraction grows with N
   return psf_cache_.emplace(key, make_psf_set(world_->lens, grid)).first->second;
@@ -172,8 +178,10 @@ FieldPsf& SimCamera::current_field_psf() {
 
 Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
   if (disconnected_ || !open_) return fail(ErrorCode::Disconnected, "sim camera is not connected", true);
-  for (auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.capture_ms); std::chrono::steady_clock::now() < end;) {
-    if (interrupted()) return fail(ErrorCode::Interrupted, "the capture was interrupted before the camera delivered its file");
+  for (auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.capture_ms);
+       std::chrono::steady_clock::now() < end;) {
+    if (interrupted())
+      return fail(ErrorCode::Interrupted, "the capture was interrupted before the camera delivered its file");
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   const int shot = ++shots_;
@@ -182,16 +190,25 @@ Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
   for (const auto& f : options_.faults) {
     if (f.at_shot != shot || failed) continue;
     switch (f.kind) {
-      case ScheduledFault::Kind::Bump: pose_ = f.bump; break;
-      case ScheduledFault::Kind::MovingObject: faults.moving_object = true; break;
-      case ScheduledFault::Kind::Flicker: faults.source_flicker = f.flicker; break;
-      case ScheduledFault::Kind::DroppedFrame: failed = Error{ErrorCode::Io, "sim camera dropped frame " + std::to_string(shot), true}; break;
+      case ScheduledFault::Kind::Bump:
+        pose_ = f.bump;
+        break;
+      case ScheduledFault::Kind::MovingObject:
+        faults.moving_object = true;
+        break;
+      case ScheduledFault::Kind::Flicker:
+        faults.source_flicker = f.flicker;
+        break;
+      case ScheduledFault::Kind::DroppedFrame:
+        failed = Error{ErrorCode::Io, "sim camera dropped frame " + std::to_string(shot), true};
+        break;
       case ScheduledFault::Kind::Disconnect:
         disconnected_ = true;
         open_ = false;
         failed = Error{ErrorCode::Disconnected, "sim camera disconnected during shot " + std::to_string(shot), true};
         break;
-      case ScheduledFault::Kind::Blur: break;  // applied to the rendered image below
+      case ScheduledFault::Kind::Blur:
+        break;  // applied to the rendered image below
     }
   }
   save_state();

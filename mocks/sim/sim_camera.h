@@ -20,9 +20,9 @@ namespace flarerig::sim {
 struct ScheduledFault {
   enum class Kind { Bump, MovingObject, Flicker, DroppedFrame, Disconnect, Blur } kind;
   int at_shot = 1;
-  Pose bump;              // Bump: the camera stays moved from this shot on
-  double flicker = 0.6;   // Flicker: source flux factor for that shot
-  double blur_px = 2.5;   // Blur: Gaussian sigma of that shot's image
+  Pose bump;             // Bump: the camera stays moved from this shot on
+  double flicker = 0.6;  // Flicker: source flux factor for that shot
+  double blur_px = 2.5;  // Blur: Gaussian sigma of that shot's image
 };
 
 // Parses "bump@3,object@4,flicker@5,drop@6,disconnect@7,blur@8"; bump takes ":DX:DY[:ROT]" (default 2.5:-1.5:0.05);

@@ -36,7 +36,8 @@ DepthLayer near_facades(const SceneOptions& o, const SliderSceneOptions& so, dou
   const cv::Mat tex = unit_noise(size, 1.2 * scale, o.seed + 11), coarse = unit_noise(size, 9 * scale, o.seed + 12);
   const int m = layer.margin_px, horizon = static_cast<int>(h * 0.86);
   const cv::Rect blocks[] = {{0, static_cast<int>(h * uni(0.2, 0.35)), m + static_cast<int>(w * 0.27), 0},
-                             {m + static_cast<int>(w * 0.73), static_cast<int>(h * uni(0.2, 0.35)), size.width - m - static_cast<int>(w * 0.73), 0}};
+                             {m + static_cast<int>(w * 0.73), static_cast<int>(h * uni(0.2, 0.35)),
+                              size.width - m - static_cast<int>(w * 0.73), 0}};
   for (cv::Rect b : blocks) {
     b.height = horizon - b.y;
     const float base = static_cast<float>(uni(0.05, 0.08));
@@ -51,7 +52,8 @@ DepthLayer near_facades(const SceneOptions& o, const SliderSceneOptions& so, dou
         a[x] = 1;
       }
     }
-    const int pitch_x = std::max(10, static_cast<int>(uni(30, 44) * scale)), pitch_y = std::max(12, static_cast<int>(uni(36, 50) * scale));
+    const int pitch_x = std::max(10, static_cast<int>(uni(30, 44) * scale)),
+              pitch_y = std::max(12, static_cast<int>(uni(36, 50) * scale));
     for (int y = b.y + pitch_y / 2; y + pitch_y / 2 < b.y + b.height - 6; y += pitch_y)
       for (int x = b.x + pitch_x / 3; x + pitch_x / 2 < b.x + b.width - 4; x += pitch_x) {
         const double lit = uni(0, 1);
@@ -97,7 +99,8 @@ SimWorld make_slider_scene(const SceneOptions& o, const SliderSceneOptions& so) 
   // The skyline: the whole procedural scene, opaque; its lamps are far too, and only those in the gap
   // between the near facades are kept (the sim draws no occlusion of a source).
   DepthLayer far{world.background, cv::Mat(world.size(), CV_32F, cv::Scalar(1)), so.far_depth_m, 0};
-  std::erase_if(world.sources, [&](const LightSource& s) { return s.x < 0.36 * o.size.width || s.x > 0.64 * o.size.width; });
+  std::erase_if(world.sources,
+                [&](const LightSource& s) { return s.x < 0.36 * o.size.width || s.x > 0.64 * o.size.width; });
   for (auto& s : world.sources) s.depth_m = so.far_depth_m;
   world.layers.push_back(far);
   world.layers.push_back(near_facades(o, so, world.focal_px, rng));

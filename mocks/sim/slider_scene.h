@@ -10,10 +10,10 @@
 namespace flarerig::sim {
 
 struct SliderSceneOptions {
-  double far_depth_m = 300;   // the skyline (the whole procedural night scene)
-  double near_depth_m = 6;    // facades on both sides of the frame, with their own lamps
+  double far_depth_m = 300;  // the skyline (the whole procedural night scene)
+  double near_depth_m = 6;   // facades on both sides of the frame, with their own lamps
   int near_lamps = 2;
-  double max_slider_mm = 600; // the near layer is wide enough for a camera translation up to this
+  double max_slider_mm = 600;  // the near layer is wide enough for a camera translation up to this
 };
 
 // The image shift of a point at `depth_m` for the world's slider position: (-f t / Z, 0); 0 at depth 0

@@ -58,14 +58,16 @@ cv::Mat design_small_kernel(const cv::Mat& k, int f) {
   cv::dft(grid, spectrum, cv::DFT_COMPLEX_OUTPUT);
   for (int y = 0; y < n; ++y) {
     auto* row = spectrum.ptr<cv::Vec2f>(y);
-    for (int x = 0; x < n; ++x) row[x] *= static_cast<float>(gain[static_cast<size_t>(y)] * gain[static_cast<size_t>(x)]);
+    for (int x = 0; x < n; ++x)
+      row[x] *= static_cast<float>(gain[static_cast<size_t>(y)] * gain[static_cast<size_t>(x)]);
   }
   cv::dft(spectrum, grid, cv::DFT_INVERSE | cv::DFT_SCALE | cv::DFT_REAL_OUTPUT);
   const int half = c / f;
   cv::Mat small(2 * half + 1, 2 * half + 1, CV_32F);
   for (int y = 0; y < small.rows; ++y)
     for (int x = 0; x < small.cols; ++x)
-      small.at<float>(y, x) = static_cast<float>(f * f) * grid.at<float>(((y - half) * f + n) % n, ((x - half) * f + n) % n);
+      small.at<float>(y, x) =
+          static_cast<float>(f * f) * grid.at<float>(((y - half) * f + n) % n, ((x - half) * f + n) % n);
   return small;
 }
 
@@ -100,7 +102,8 @@ cv::Mat fft_convolve_pair(const cv::Mat& a, const cv::Mat& ka, const cv::Mat& b,
 
 cv::Size lowrank_small_size(cv::Size frame, int f) { return {(frame.width + f - 1) / f, (frame.height + f - 1) / f}; }
 
-LowRankPsf prepare_lowrank(const std::array<cv::Mat, 3>& background, const std::array<cv::Mat, 3>& sources, const LowRankOptions& o) {
+LowRankPsf prepare_lowrank(const std::array<cv::Mat, 3>& background, const std::array<cv::Mat, 3>& sources,
+                           const LowRankOptions& o) {
   LowRankPsf out;
   out.factor = std::max(1, o.factor);
   std::array<cv::Mat, 3> psf, src;
@@ -154,7 +157,8 @@ LowRankPsf prepare_lowrank(const std::array<cv::Mat, 3>& background, const std::
 cv::Mat lowrank_convolve(const cv::Mat& bg, const std::vector<SmallSource>& sources, const LowRankPsf& p) {
   cv::Mat out, part;
   for (size_t i = 0; i < p.core_x.size(); ++i) {
-    cv::sepFilter2D(bg, i == 0 ? out : part, CV_32F, p.core_x[i], p.core_y[i], cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
+    cv::sepFilter2D(bg, i == 0 ? out : part, CV_32F, p.core_x[i], p.core_y[i], cv::Point(-1, -1), 0,
+                    cv::BORDER_CONSTANT);
     if (i > 0) out += part;
   }
   if (out.empty()) out = cv::Mat(bg.size(), bg.type(), cv::Scalar::all(0));

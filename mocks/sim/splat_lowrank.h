@@ -21,10 +21,10 @@
 namespace flarerig::sim {
 
 struct LowRankOptions {
-  int core_radius = 3;     // C's half-width, px
-  int core_rank = 1;       // C's separable rank
-  int factor = 4;          // f: the tail's resolution is 1/f (1: the tail at full resolution, exact)
-  int source_radius = 128; // W's radius: sources get the full-resolution PSF within it
+  int core_radius = 3;      // C's half-width, px
+  int core_rank = 1;        // C's separable rank
+  int factor = 4;           // f: the tail's resolution is 1/f (1: the tail at full resolution, exact)
+  int source_radius = 128;  // W's radius: sources get the full-resolution PSF within it
 };
 
 // A PSF set (bands B, G, R) prepared for a frame (CV_32F kernels). The core is one for the three bands
@@ -33,14 +33,15 @@ struct LowRankOptions {
 struct LowRankPsf {
   int factor = 1;
   std::vector<cv::Mat> core_x, core_y;  // sepFilter2D taps (already flipped: sepFilter2D correlates)
-  std::array<cv::Mat, 3> tail;  // f > 1: K at 1/f (centred); f = 1: PSF − C at full resolution
-  std::array<cv::Mat, 3> near;  // W · PSF (centred, odd size): what a source gets at full resolution
-  std::array<cv::Mat, 3> far;   // K_far at 1/f (centred); empty when W covers the whole PSF or f = 1
-  std::array<cv::Mat, 3> whole; // the sources' PSF (centred, odd size): for a source too bright for K_far
+  std::array<cv::Mat, 3> tail;          // f > 1: K at 1/f (centred); f = 1: PSF − C at full resolution
+  std::array<cv::Mat, 3> near;          // W · PSF (centred, odd size): what a source gets at full resolution
+  std::array<cv::Mat, 3> far;           // K_far at 1/f (centred); empty when W covers the whole PSF or f = 1
+  std::array<cv::Mat, 3> whole;         // the sources' PSF (centred, odd size): for a source too bright for K_far
 };
 
 // `background` and `sources` may differ (the background's may include the sensor's low-pass filter).
-LowRankPsf prepare_lowrank(const std::array<cv::Mat, 3>& background, const std::array<cv::Mat, 3>& sources, const LowRankOptions& options);
+LowRankPsf prepare_lowrank(const std::array<cv::Mat, 3>& background, const std::array<cv::Mat, 3>& sources,
+                           const LowRankOptions& options);
 
 // A light source as 1/f block means of its unit-sum footprint (the part inside the frame), for its far tail.
 struct SmallSource {

@@ -16,8 +16,8 @@ struct FakeUsbPlateState {
   std::mutex mutex;
   StageMotion motion;
   bool homed = false, homing = false, unplugged = false;
-  int timeouts = 0;         // the next N requests time out
-  int fault = 0;            // motion fault code (stall)
+  int timeouts = 0;  // the next N requests time out
+  int fault = 0;     // motion fault code (stall)
   int cols = 8, rows = 4;
   std::vector<int> leds = std::vector<int>(32, 0);
   std::vector<int> requests;  // bRequest of every transfer, in order
@@ -27,10 +27,10 @@ struct FakeUsbPlateState {
 class FakeUsbPlate final : public UsbTransport {
  public:
   explicit FakeUsbPlate(std::shared_ptr<FakeUsbPlateState> s) : s_(std::move(s)) {}
-  Result<std::vector<std::uint8_t>> control_in(std::uint8_t request, std::uint16_t value, std::uint16_t index, std::uint16_t length,
-                                               std::chrono::milliseconds timeout) override;
-  Status control_out(std::uint8_t request, std::uint16_t value, std::uint16_t index, const std::vector<std::uint8_t>& data,
-                     std::chrono::milliseconds timeout) override;
+  Result<std::vector<std::uint8_t>> control_in(std::uint8_t request, std::uint16_t value, std::uint16_t index,
+                                               std::uint16_t length, std::chrono::milliseconds timeout) override;
+  Status control_out(std::uint8_t request, std::uint16_t value, std::uint16_t index,
+                     const std::vector<std::uint8_t>& data, std::chrono::milliseconds timeout) override;
   std::string serial() const override { return "FAKEUSB1"; }
   void close() override {}
 

@@ -62,7 +62,8 @@ KnownFrame make_sim_ghost_scene(const SimGhostSceneSpec& spec) {
       world.sources[i].x = p.x, world.sources[i].y = p.y;
       break;
     }
-  for (auto& s : world.sources) s.flux *= 6e4 / luminance(s.flux) * std::pow(10.0, uni(-0.25, 0.25));  // about one luminance flux, any colour
+  for (auto& s : world.sources)
+    s.flux *= 6e4 / luminance(s.flux) * std::pow(10.0, uni(-0.25, 0.25));  // about one luminance flux, any colour
   // Three ghost families: k ~0.55 (greenish), ~1.1 (large, magenta), ~-0.25 (small, the source's side).
   world.ghosts = sim::default_ghosts();
   world.ghosts[0].k = uni(0.42, 0.68);
@@ -81,7 +82,8 @@ KnownFrame make_sim_ghost_scene(const SimGhostSceneSpec& spec) {
   f.ghost_free = sim::expose(sim::render_splat(bare, psf, {}), kSettings, {}, spec.seed * 7 + 2);
   f.centre = c;
   for (const auto& s : world.sources) f.sources.push_back({s.x, s.y});
-  for (const auto& t : sim::ghost_truth(world)) f.ghosts.push_back({t.at, t.source, t.k, t.radius_px, t.radiance, t.visible});
+  for (const auto& t : sim::ghost_truth(world))
+    f.ghosts.push_back({t.at, t.source, t.k, t.radius_px, t.radiance, t.visible});
   return f;
 }
 
@@ -103,9 +105,11 @@ KnownFrame known_frame_of(const independent::GhostFrame& g) {
   return f;
 }
 
-independent::GhostFrameSpec independent_spec(std::uint64_t seed, int sources, bool near_collinear, double ghost_level, cv::Point2d decentre, bool with_gt) {
+independent::GhostFrameSpec independent_spec(std::uint64_t seed, int sources, bool near_collinear, double ghost_level,
+                                             cv::Point2d decentre, bool with_gt) {
   const cv::Point2d c = cv::Point2d(511.5, 341.0) + decentre;
-  independent::GhostFrameSpec spec = near_collinear ? independent::collinear_sources_spec(seed, 1.0, 180, 330, c) : independent::GhostFrameSpec{};
+  independent::GhostFrameSpec spec =
+      near_collinear ? independent::collinear_sources_spec(seed, 1.0, 180, 330, c) : independent::GhostFrameSpec{};
   spec.seed = seed;
   spec.centre = c;
   spec.ghost_level = ghost_level;
@@ -136,7 +140,8 @@ GhostScore score_ghosts(const KnownFrame& truth, const GhostAnalysis& a, double 
   for (size_t i = 0; i < truth.sources.size(); ++i) {
     double best = 4;
     for (size_t d = 0; d < a.sources.size(); ++d) {
-      const double dist = std::hypot(a.sources[d].x_px / scale - truth.sources[i].x, a.sources[d].y_px / scale - truth.sources[i].y);
+      const double dist =
+          std::hypot(a.sources[d].x_px / scale - truth.sources[i].x, a.sources[d].y_px / scale - truth.sources[i].y);
       if (dist < best) best = dist, detected_of[i] = static_cast<int>(d);
     }
   }

@@ -17,7 +17,7 @@ namespace flarerig::testing {
 // The truth a scorer needs, from whichever generator made the frame.
 struct KnownGhost {
   cv::Point2d at;
-  int source = 0;       // index into KnownFrame::sources
+  int source = 0;  // index into KnownFrame::sources
   double k = 0;
   double radius_px = 0;
   double level = 0;     // fraction of white (the sim: mean luminance over the disc; the independent generator: peak)
@@ -37,7 +37,7 @@ struct SimGhostSceneSpec {
   bool near_collinear = false;  // sources 0 and 1 within ~1 degree of one line through the centre
   double ghost_level = 0.02;    // each family's mean level of white (x 0.6-1.6 per family, x the source's flux spread)
   cv::Point2d decentre{28, -21};
-  bool textured = true;         // the city scene with lit windows and facade texture (false: facades without windows)
+  bool textured = true;  // the city scene with lit windows and facade texture (false: facades without windows)
 };
 
 KnownFrame make_sim_ghost_scene(const SimGhostSceneSpec& spec);
@@ -48,8 +48,8 @@ KnownFrame known_frame_of(const independent::GhostFrame& frame);
 
 // An independent ghost frame like the sim's above: `sources` random sources (with near_collinear, two
 // within ~1 degree of one line through the centre), a centre decentred by `decentre`.
-independent::GhostFrameSpec independent_spec(std::uint64_t seed, int sources, bool near_collinear, double ghost_level, cv::Point2d decentre,
-                                             bool with_gt = true);
+independent::GhostFrameSpec independent_spec(std::uint64_t seed, int sources, bool near_collinear, double ghost_level,
+                                             cv::Point2d decentre, bool with_gt = true);
 
 struct GhostScore {
   int known_bright = 0, found_bright = 0;  // visible ghosts >= 1 % of white

@@ -21,7 +21,8 @@ double streak_width(double t, double lam) { return lam * (0.7 + 0.02 * t); }
 double streak_along(double t, double lam) { return std::pow(1 + t / (5 * lam), -kGamma); }
 double streak_norm(double lam) {  // integral over the half-plane of one streak of unit amplitude
   double sum = 0;
-  for (double t = 0.25; t < 4000; t += 0.5) sum += std::sqrt(2 * CV_PI) * streak_width(t, lam) * streak_along(t, lam) * 0.5;
+  for (double t = 0.25; t < 4000; t += 0.5)
+    sum += std::sqrt(2 * CV_PI) * streak_width(t, lam) * streak_along(t, lam) * 0.5;
   return sum;
 }
 }  // namespace

@@ -40,13 +40,13 @@ cv::Mat noise_variance(const cv::Mat& clean, const SensorModel& sensor);
 struct NightPairSpec {
   int width = 1024, height = 683;
   uint64_t seed = 1;
-  double light_scale = 1.0;       // 1 = a normal night (sky/facades ~20 e-/px, windows 10-90 % of white); 1/16 very dark
-  double read_noise_scale = 1.0;  // x SensorModel::read_noise_e (and row noise)
+  double light_scale = 1.0;  // 1 = a normal night (sky/facades ~20 e-/px, windows 10-90 % of white); 1/16 very dark
+  double read_noise_scale = 1.0;    // x SensorModel::read_noise_e (and row noise)
   double shift_x = 0, shift_y = 0;  // px, the flare frame's scene relative to the GT's
   double rotation_deg = 0;          // about the frame centre; positive turns +x towards +y (clockwise as displayed)
   int sources = 3;                  // street lights that clip
   double veiling = 0;  // uniform-ish glare pedestal, in units of the frame's mean scene level: 1 halves contrast
-  bool moving_object = false;  // a car (~5 % of the frame) in the flare frame only
+  bool moving_object = false;   // a car (~5 % of the frame) in the flare frame only
   double flare_strength = 1.0;  // x the scattering flare (tail + streaks + corona + whole-frame veil); 0 = none
 };
 
@@ -61,14 +61,14 @@ struct NightPair {
   std::vector<cv::Rect2d> windows;         // lit windows (GT coordinates, axis-aligned extent)
   // Electrons per 1.0 of image value (= the full well, 12000 by default); NOT per ADC count.
   double gain_e_per_dn = 12000.0;
-  double e_per_adu = 0;        // electrons per 14-bit ADC count (full well / (white - black level))
-  double read_noise = 0;       // per-pixel read noise in image units (read_noise_e / gain_e_per_dn)
-  cv::Point2d true_shift;      // px
+  double e_per_adu = 0;    // electrons per 14-bit ADC count (full well / (white - black level))
+  double read_noise = 0;   // per-pixel read noise in image units (read_noise_e / gain_e_per_dn)
+  cv::Point2d true_shift;  // px
   double true_rotation_deg = 0;
-  cv::Mat source_mask;         // CV_8U 255: clipped in either clean frame, or within 60 px of a source (both frames)
-  cv::Rect moving_object;      // flare-frame pixels of the car, empty without one
-  cv::Mat gt_dx, gt_dy;        // CV_32FC3: exact d(gt_clean)/dx, d/dy from the analytic scene, 0 where clipped
-  SensorModel sensor;          // the sensor both frames went through
+  cv::Mat source_mask;     // CV_8U 255: clipped in either clean frame, or within 60 px of a source (both frames)
+  cv::Rect moving_object;  // flare-frame pixels of the car, empty without one
+  cv::Mat gt_dx, gt_dy;    // CV_32FC3: exact d(gt_clean)/dx, d/dy from the analytic scene, 0 where clipped
+  SensorModel sensor;      // the sensor both frames went through
 };
 
 NightPair make_night_pair(const NightPairSpec& spec);
@@ -76,7 +76,9 @@ NightPair make_night_pair(const NightPairSpec& spec);
 // Cramér–Rao bound of the translation, per axis, from the noiseless frames: sigma = 1/sqrt(sum (dY/dx)^2 /
 // (var_gt + var_flare)) over pixels outside source_mask (unclipped) and outside the moving object, with
 // Y = Rec.709 linear luminance (0.2126 R + 0.7152 G + 0.0722 B) and var = sum_c w_c^2 * noise_variance.
-struct Crb { double x = 0, y = 0; };
+struct Crb {
+  double x = 0, y = 0;
+};
 Crb oracle_crb(const NightPair& pair);
 double oracle_crb_px(const NightPair& pair);  // max(x, y)
 
@@ -87,11 +89,11 @@ struct GhostFrameSpec {
   cv::Point2d centre{511.5, 341.0};  // optical centre, may be decentred by tens of px
   std::vector<cv::Point2d> sources;
   std::vector<double> ratios{0.35, 0.8, 1.4};  // k; g = c + k (c - s); negative allowed
-  double ghost_level = 0.02;   // ghost peak, fraction of white (before per-family factor <= 1)
-  bool textured_scene = true;  // night city with lit windows 25-90 % of white
+  double ghost_level = 0.02;                   // ghost peak, fraction of white (before per-family factor <= 1)
+  bool textured_scene = true;                  // night city with lit windows 25-90 % of white
   bool with_gt = true;
-  double noise_scale = 1;      // x every noise sigma (shot via fewer electrons per white, read); 0 = noiseless
-  double scatter = 0.3;        // x the scattering tail around the sources (0 = ghosts only)
+  double noise_scale = 1;  // x every noise sigma (shot via fewer electrons per white, read); 0 = noiseless
+  double scatter = 0.3;    // x the scattering tail around the sources (0 = ghosts only)
 };
 
 struct GhostFrame {
@@ -101,8 +103,8 @@ struct GhostFrame {
   std::vector<cv::Point2d> sources;
   struct Ghost {
     cv::Point2d pos;
-    int source;   // index into sources
-    int family;   // index into ratios
+    int source;  // index into sources
+    int family;  // index into ratios
     double k;
     double radius;  // px, circumradius of the aperture polygon
     double peak;    // fraction of white in the brightest tint channel, at the rim (the centre is 0.8 x peak)

@@ -52,13 +52,15 @@ GhostFrame make_ghost_frame(const GhostFrameSpec& spec) {
   const cv::Mat gt_rad = detail::render(scene, still, true);
   cv::Mat flare_rad = gt_rad.clone();
   if (spec.scatter > 0)
-    detail::add_source_flare(flare_rad, detail::moved_sources(scene, still), detail::make_lens(spec.seed), spec.scatter);
+    detail::add_source_flare(flare_rad, detail::moved_sources(scene, still), detail::make_lens(spec.seed),
+                             spec.scatter);
 
   auto g = detail::stream(spec.seed, 707);
   const int blade_choices[5] = {0, 5, 6, 7, 9};
   out.blades = blade_choices[int(uni(g, 0, 5)) % 5];
   const double rot = uni(g, 0, 2 * CV_PI);
-  const detail::Rgb palette[5] = {{0.45, 1.0, 0.55}, {0.85, 0.40, 1.0}, {1.0, 0.72, 0.28}, {0.40, 0.85, 1.0}, {1.0, 0.5, 0.7}};
+  const detail::Rgb palette[5] = {
+      {0.45, 1.0, 0.55}, {0.85, 0.40, 1.0}, {1.0, 0.72, 0.28}, {0.40, 0.85, 1.0}, {1.0, 0.5, 0.7}};
   const detail::Rgb chroma_r{1.02, 1.0, 0.98};  // lateral colour of the ghost's size
   const std::size_t first_tint = std::size_t(uni(g, 0, 5));
   for (std::size_t fi = 0; fi < spec.ratios.size(); ++fi) {
@@ -116,7 +118,8 @@ GhostFrameSpec collinear_sources_spec(uint64_t seed, double angle_off_deg, doubl
   GhostFrameSpec spec;
   spec.seed = seed;
   spec.centre = centre;
-  spec.sources = {centre + r1 * cv::Point2d(std::cos(a), std::sin(a)), centre + r2 * cv::Point2d(std::cos(b), std::sin(b))};
+  spec.sources = {centre + r1 * cv::Point2d(std::cos(a), std::sin(a)),
+                  centre + r2 * cv::Point2d(std::cos(b), std::sin(b))};
   return spec;
 }
 

@@ -27,19 +27,25 @@ cv::Rect2d add_car(detail::Scene& sc, uint64_t seed, double light) {
   std::uniform_real_distribution<double> u(0, 1);
   const double W = sc.width, H = sc.height, w = 0.28 * W, h = 0.18 * H;
   const double cx = W * (0.25 + 0.5 * u(g)), cy = std::min(sc.horizon_y + 0.15 * H, H - h / 2 - 2);
-  auto e = [&](double r, double gg, double b) { return detail::Rgb{r * light / 12000, gg * light / 12000, b * light / 12000}; };
+  auto e = [&](double r, double gg, double b) {
+    return detail::Rgb{r * light / 12000, gg * light / 12000, b * light / 12000};
+  };
   Box body{cx, cy + 0.1 * h, w / 2, 0.4 * h, 0, e(14, 12, 12)};
   body.texture = 0, body.gv = -0.3;
   sc.boxes.push_back(body);
-  sc.boxes.push_back({cx, cy - 0.3 * h, 0.33 * w, 0.2 * h, 0, e(10, 10, 12)});         // cabin
+  sc.boxes.push_back({cx, cy - 0.3 * h, 0.33 * w, 0.2 * h, 0, e(10, 10, 12)});           // cabin
   sc.boxes.push_back({cx - 0.12 * w, cy - 0.3 * h, 0.13 * w, 0.15 * h, 0, e(4, 4, 6)});  // rear windows
   sc.boxes.push_back({cx + 0.14 * w, cy - 0.3 * h, 0.13 * w, 0.15 * h, 0, e(4, 4, 6)});
   for (double side : {-1.0, 1.0}) {
-    sc.boxes.push_back({cx + side * 0.42 * w, cy + 0.05 * h, 0.05 * w, 0.06 * h, 0,
-                        {0.45 * light, 0.04 * light, 0.02 * light}});                      // tail lights
+    sc.boxes.push_back({cx + side * 0.42 * w,
+                        cy + 0.05 * h,
+                        0.05 * w,
+                        0.06 * h,
+                        0,
+                        {0.45 * light, 0.04 * light, 0.02 * light}});                             // tail lights
     sc.boxes.push_back({cx + side * 0.3 * w, cy + 0.45 * h, 0.09 * w, 0.06 * h, 0, e(2, 2, 2)});  // wheels
   }
-  sc.boxes.push_back({cx, cy + 0.2 * h, 0.08 * w, 0.04 * h, 0, e(60, 60, 55)});            // plate
+  sc.boxes.push_back({cx, cy + 0.2 * h, 0.08 * w, 0.04 * h, 0, e(60, 60, 55)});  // plate
   return {cx - w / 2, cy - h / 2, w, h};
 }
 }  // namespace
@@ -66,12 +72,14 @@ NightPair make_night_pair(const NightPairSpec& spec) {
   if (spec.moving_object) {
     cv::Rect2d car = add_car(flare_scene, spec.seed, spec.light_scale);
     double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
-    for (cv::Point2d q : {car.tl(), car.br(), cv::Point2d(car.x, car.y + car.height), cv::Point2d(car.x + car.width, car.y)}) {
+    for (cv::Point2d q :
+         {car.tl(), car.br(), cv::Point2d(car.x, car.y + car.height), cv::Point2d(car.x + car.width, car.y)}) {
       cv::Point2d f = m1.forward(q);
       x0 = std::min(x0, f.x), y0 = std::min(y0, f.y), x1 = std::max(x1, f.x), y1 = std::max(y1, f.y);
     }
     p.moving_object = cv::Rect(cv::Point(int(std::floor(x0)) - 2, int(std::floor(y0)) - 2),
-                               cv::Point(int(std::ceil(x1)) + 3, int(std::ceil(y1)) + 3)) & cv::Rect(0, 0, W, H);
+                               cv::Point(int(std::ceil(x1)) + 3, int(std::ceil(y1)) + 3)) &
+                      cv::Rect(0, 0, W, H);
   }
   const cv::Mat flare_base = detail::render(flare_scene, m1, false);
   const std::vector<detail::Blob> lights = detail::moved_sources(flare_scene, m1);
@@ -120,7 +128,8 @@ NightPair make_night_pair(const NightPairSpec& spec) {
   cv::inRange(p.flare_clean, cv::Scalar::all(-1), cv::Scalar::all(0.99999), clip_f);
   p.source_mask = ~(clip_g & clip_f);
   for (const auto* list : {&p.sources, &p.flare_sources})
-    for (cv::Point2d s : *list) cv::circle(p.source_mask, cv::Point(int(std::lround(s.x)), int(std::lround(s.y))), 60, 255, -1);
+    for (cv::Point2d s : *list)
+      cv::circle(p.source_mask, cv::Point(int(std::lround(s.x)), int(std::lround(s.y))), 60, 255, -1);
   return p;
 }
 

@@ -9,7 +9,9 @@ namespace {
 
 constexpr double kFullWell = 12000.0;  // electrons at 1.0, to write radiances in e- at light_scale 1
 double uni(std::mt19937_64& g, double a, double b) { return std::uniform_real_distribution<double>(a, b)(g); }
-Rgb e(double r, double g, double b, double light) { return {r * light / kFullWell, g * light / kFullWell, b * light / kFullWell}; }
+Rgb e(double r, double g, double b, double light) {
+  return {r * light / kFullWell, g * light / kFullWell, b * light / kFullWell};
+}
 
 // Texture of n cosines with wavelengths in [lmin, lmax] px, RMS ~ amp, attenuated by the edge Gaussian's MTF.
 std::vector<Wave> make_texture(std::mt19937_64& g, int n, double lmin, double lmax, double amp, double sigma) {
@@ -189,7 +191,7 @@ Scene make_city(int W, int H, uint64_t seed, double light, int sources, double w
   const double ground = H * uni(g, 0.70, 0.76);
   sc.horizon_y = ground;
   sc.sky_top = e(11, 12, 16, light);
-  sc.sky_horizon = e(36, 28, 19, light);  // sodium light pollution
+  sc.sky_horizon = e(36, 28, 19, light);                                       // sodium light pollution
   sc.textures.push_back(make_texture(g, 14, 3.0, 40.0, 0.18, sc.edge_sigma));  // 0: facades
   sc.textures.push_back(make_texture(g, 20, 2.6, 30.0, 0.30, sc.edge_sigma));  // 1: asphalt
   sc.blobs.push_back({W * uni(g, 0.3, 0.7), ground - H * 0.25, 160 * sz, e(9, 7, 5, light), false, true});  // sky glow
@@ -215,8 +217,10 @@ Scene make_city(int W, int H, uint64_t seed, double light, int sources, double w
           if (roll > 0.25 + p_lit) continue;
           const double v = uni(g, wmin, wmax) * light;
           const int kind = int(uni(g, 0, 4));
-          Rgb col = kind == 0 ? Rgb{1.0, 0.78, 0.50} : kind == 1 ? Rgb{0.95, 0.92, 0.85}
-                  : kind == 2 ? Rgb{0.55, 0.70, 1.00} : Rgb{1.0, 0.62, 0.32};
+          Rgb col = kind == 0   ? Rgb{1.0, 0.78, 0.50}
+                    : kind == 1 ? Rgb{0.95, 0.92, 0.85}
+                    : kind == 2 ? Rgb{0.55, 0.70, 1.00}
+                                : Rgb{1.0, 0.62, 0.32};
           Box win{wx, wy, ww / 2, wh / 2, 0, {col[0] * v, col[1] * v, col[2] * v}};
           const double st = uni(g, 0, 1);
           if (st < 0.2) win.gu = uni(g, -0.6, 0.6);  // a curtain / lamp at one side
@@ -244,7 +248,8 @@ Scene make_city(int W, int H, uint64_t seed, double light, int sources, double w
     double sx = 0, sy = ground - H * uni(g, 0.12, 0.32);
     for (int tries = 0; tries < 50; ++tries) {
       sx = uni(g, std::max(60.0, 0.08 * W), W - std::max(60.0, 0.08 * W));
-      if (std::none_of(xs.begin(), xs.end(), [&](double o) { return std::abs(o - sx) < 0.6 * W / (sources + 1); })) break;
+      if (std::none_of(xs.begin(), xs.end(), [&](double o) { return std::abs(o - sx) < 0.6 * W / (sources + 1); }))
+        break;
     }
     xs.push_back(sx);
     sc.boxes.push_back({sx, (sy + ground) / 2 + 2, 1.6 * sz, (ground - sy) / 2, 0, e(2, 2, 2, light)});  // pole
@@ -263,7 +268,8 @@ Scene make_city(int W, int H, uint64_t seed, double light, int sources, double w
     bool hidden = false;
     for (std::size_t j = i + 1; j < sc.boxes.size() && !hidden; ++j) {
       const cv::Rect2d o = extent(sc.boxes[j]);
-      const bool inside = o.x >= w.x - 1e-9 && o.y >= w.y - 1e-9 && o.br().x <= w.br().x + 1e-9 && o.br().y <= w.br().y + 1e-9;
+      const bool inside =
+          o.x >= w.x - 1e-9 && o.y >= w.y - 1e-9 && o.br().x <= w.br().x + 1e-9 && o.br().y <= w.br().y + 1e-9;
       hidden = sc.boxes[j].over && (o & w).area() > 0 && !inside;
     }
     if (!hidden) visible.push_back(i);

@@ -24,7 +24,8 @@ double poisson(std::mt19937_64& g, double lam) {
     const double k = std::floor((2 * a / us + b) * u + lam + 0.43);
     if (us >= 0.07 && v <= vr) return k;
     if (k < 0 || (us < 0.013 && v > us)) continue;
-    if (std::log(v) + std::log(inv_alpha) - std::log(a / (us * us) + b) <= -lam + k * loglam - std::lgamma(k + 1)) return k;
+    if (std::log(v) + std::log(inv_alpha) - std::log(a / (us * us) + b) <= -lam + k * loglam - std::lgamma(k + 1))
+      return k;
   }
 }
 }  // namespace
@@ -50,8 +51,10 @@ cv::Mat expose(const cv::Mat& radiance, const SensorModel& s, uint64_t noise_see
         const double gain = 1 + s.prnu * std::sqrt(3.0) * (double(h >> 11) * 0x1.0p-52 - 1.0);
         const double lambda = std::max(0.0, in[x][c]) * fw * gain;
         double electrons = 0;
-        if (lambda >= 4 * fw) electrons = fw;  // far beyond the well: no need to sample
-        else if (lambda > 0) electrons = poisson(noise, lambda);
+        if (lambda >= 4 * fw)
+          electrons = fw;  // far beyond the well: no need to sample
+        else if (lambda > 0)
+          electrons = poisson(noise, lambda);
         if (electrons >= fw) {
           o[x][c] = 1.0f;  // the well is full: the ADC reads white
           continue;

@@ -33,17 +33,20 @@ Result<PgServer> PgServer::start(PgServerOptions options) {
   if (::geteuid() == 0) {
     const passwd* nobody = ::getpwnam("nobody");
     if (!nobody) return fail(ErrorCode::NotFound, "running as root and there is no `nobody` user to run PostgreSQL as");
-    if (::chown(tmpl, nobody->pw_uid, nobody->pw_gid) != 0) return fail(ErrorCode::Io, fmt::format("chown {} failed", tmpl));
+    if (::chown(tmpl, nobody->pw_uid, nobody->pw_gid) != 0)
+      return fail(ErrorCode::Io, fmt::format("chown {} failed", tmpl));
   }
-  if (auto s = run(as_server_user(fmt::format("{}/initdb -D {}/data -U flarerig --auth=trust -E UTF8 --no-sync >{}/initdb.log 2>&1",
-                                              kBinDir, server.dir_.string(), server.dir_.string())));
+  if (auto s = run(as_server_user(
+          fmt::format("{}/initdb -D {}/data -U flarerig --auth=trust -E UTF8 --no-sync >{}/initdb.log 2>&1", kBinDir,
+                      server.dir_.string(), server.dir_.string())));
       !s)
     return std::unexpected(s.error());
   if (auto s = server.restart(); !s) return std::unexpected(s.error());
   return server;
 }
 
-PgServer::PgServer(PgServer&& other) noexcept : dir_(std::move(other.dir_)), options_(other.options_), running_(other.running_) {
+PgServer::PgServer(PgServer&& other) noexcept
+    : dir_(std::move(other.dir_)), options_(other.options_), running_(other.running_) {
   other.running_ = false;
   other.dir_.clear();
 }
@@ -56,16 +59,20 @@ PgServer::~PgServer() {
 }
 
 Status PgServer::pg_ctl(const std::string& args) {
-  return run(as_server_user(fmt::format("{}/pg_ctl -D {}/data -l {}/server.log -w {} >/dev/null", kBinDir, dir_.string(), dir_.string(), args)));
+  return run(as_server_user(fmt::format("{}/pg_ctl -D {}/data -l {}/server.log -w {} >/dev/null", kBinDir,
+                                        dir_.string(), dir_.string(), args)));
 }
 
-std::string PgServer::url(const std::string& database) const { return fmt::format("postgresql://flarerig@/{}?host={}", database, dir_.string()); }
+std::string PgServer::url(const std::string& database) const {
+  return fmt::format("postgresql://flarerig@/{}?host={}", database, dir_.string());
+}
 
 Status PgServer::restart() {
   // Without `durable`, no fsync (the tests do not survive a power cut, only a crash of the server, and the OS
   // keeps what was written); commits stay synchronous, so a committed row survives `crash()`.
   const std::string settings = options_.durable ? "" : " -c fsync=off -c full_page_writes=off";
-  auto s = pg_ctl(fmt::format("-o \"-c listen_addresses='' -k {} -c max_connections=60{}\" start", dir_.string(), settings));
+  auto s =
+      pg_ctl(fmt::format("-o \"-c listen_addresses='' -k {} -c max_connections=60{}\" start", dir_.string(), settings));
   if (s) running_ = true;
   return s;
 }

@@ -14,7 +14,8 @@ TEST(CalibrationPlan, BracketsParseFractionsAndSecondsAscending) {
   EXPECT_DOUBLE_EQ((*b)[0], 0.001);
   EXPECT_DOUBLE_EQ((*b)[1], 0.1);
   EXPECT_DOUBLE_EQ((*b)[2], 0.5);
-  for (const char* bad : {"", "fast", "1/0", "-1", "0", "1/100,1/100", "1/10x", "0.1s"}) EXPECT_FALSE(parse_brackets(bad)) << bad;
+  for (const char* bad : {"", "fast", "1/0", "-1", "0", "1/100,1/100", "1/10x", "0.1s"})
+    EXPECT_FALSE(parse_brackets(bad)) << bad;
 }
 
 TEST(CalibrationPlan, GridNeedsTwoPoints) {
@@ -67,13 +68,27 @@ TEST(CalibrationPlan, JsonRoundTripAndRefusals) {
   };
   const nlohmann::json good = calibration_plan_to_json(p);
   refused(nlohmann::json::array(), "JSON object");
-  auto j = good; j.erase("lens_state"); refused(j, "lens_state");
-  j = good; j["brackets_s"] = nlohmann::json::array(); refused(j, "bracket");
-  j = good; j["brackets_s"] = "fast"; refused(j, "wrong type");
-  j = good; j["points"] = {{1, 2}}; refused(j, "at least two");
-  j = good; j["points"] = {{1}}; refused(j, "[x_mm, y_mm]");
-  j = good; j["level"] = 0; refused(j, "level");
-  j = good; j["max_radius"] = 2; refused(j, "max_radius");
+  auto j = good;
+  j.erase("lens_state");
+  refused(j, "lens_state");
+  j = good;
+  j["brackets_s"] = nlohmann::json::array();
+  refused(j, "bracket");
+  j = good;
+  j["brackets_s"] = "fast";
+  refused(j, "wrong type");
+  j = good;
+  j["points"] = {{1, 2}};
+  refused(j, "at least two");
+  j = good;
+  j["points"] = {{1}};
+  refused(j, "[x_mm, y_mm]");
+  j = good;
+  j["level"] = 0;
+  refused(j, "level");
+  j = good;
+  j["max_radius"] = 2;
+  refused(j, "max_radius");
   EXPECT_DOUBLE_EQ(frames_per_point(*calibration_plan_from_json(good)), 2);
 }
 

@@ -47,7 +47,10 @@ class CatalogTest : public ::testing::TestWithParam<Engine> {
     ASSERT_TRUE(c) << c.error().message;
     cat_.emplace(std::move(*c));
   }
-  void TearDown() override { cat_.reset(); std::filesystem::remove_all(root_); }
+  void TearDown() override {
+    cat_.reset();
+    std::filesystem::remove_all(root_);
+  }
   bool pg() const { return GetParam() == Engine::Postgres; }
 
   CaptureRow capture(RowId scene, std::optional<RowId> deg, const std::string& kind, const std::string& path) {
@@ -246,7 +249,8 @@ TEST(CatalogUpgrade, AnOlderCatalogueIsMigratedByAWriterAndExplainedToAReader) {
     auto writer = Catalog::open(root);
     ASSERT_TRUE(writer) << writer.error().message;
     EXPECT_EQ(*writer->db().query_int("PRAGMA user_version"), embedded_migrations().back().version);
-    EXPECT_EQ(*writer->db().query_int("SELECT count(*) FROM session WHERE operator = 'old'"), 1) << "data survives the upgrade";
+    EXPECT_EQ(*writer->db().query_int("SELECT count(*) FROM session WHERE operator = 'old'"), 1)
+        << "data survives the upgrade";
   }
   EXPECT_TRUE(Catalog::open_read_only(root));
   std::filesystem::remove_all(root);
@@ -278,10 +282,12 @@ TEST_P(PostgresCatalogTest, RigsOnOneServerSeeOnlyTheirOwnRowsAndTheLabSeesAll) 
   EXPECT_EQ(*sb2, 2);
   EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM session"), 1);
   EXPECT_EQ(*b->db().query_int("SELECT count(*) FROM session"), 2);
-  EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM public.session"), 3) << "the shared tables hold every rig's rows";
+  EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM public.session"), 3)
+      << "the shared tables hold every rig's rows";
   EXPECT_FALSE(cat_->add_scene(*sb2, 0, "")) << "rig a cannot hang a scene on rig b's session 2";
   // A rig's view cannot write another rig's uid.
-  auto foreign = cat_->db().prepare("INSERT INTO event(at, kind, rig_uid) VALUES ('2026-01-01T00:00:00Z', 'x', ?1::uuid)");
+  auto foreign =
+      cat_->db().prepare("INSERT INTO event(at, kind, rig_uid) VALUES ('2026-01-01T00:00:00Z', 'x', ?1::uuid)");
   ASSERT_TRUE(foreign);
   foreign->bind(1, *shared::rig_uid(*b));
   EXPECT_FALSE(foreign->run());
@@ -315,7 +321,8 @@ TEST_P(PostgresCatalogTest, AServerRestartIsSurvivedAndATransactionItCutCommitsN
     EXPECT_NE(later.error().message.find("lost inside a transaction"), std::string::npos) << later.error().message;
     auto committed = tx->commit();
     ASSERT_FALSE(committed);
-    EXPECT_NE(committed.error().message.find("nothing of it was committed"), std::string::npos) << committed.error().message;
+    EXPECT_NE(committed.error().message.find("nothing of it was committed"), std::string::npos)
+        << committed.error().message;
   }
   EXPECT_EQ(*cat_->db().query_int("SELECT count(*) FROM scene"), 0);
   EXPECT_TRUE(cat_->add_scene(*session, 0, "")) << "after the rollback the connection works";
@@ -373,7 +380,8 @@ TEST_P(CatalogTest, AFailedStatementLeavesNothingOfItsTransaction) {
     if (pg()) {
       // PostgreSQL aborts the whole transaction at the first error; its COMMIT is a ROLLBACK, reported as one.
       ASSERT_FALSE(committed);
-      EXPECT_NE(committed.error().message.find("nothing was committed"), std::string::npos) << committed.error().message;
+      EXPECT_NE(committed.error().message.find("nothing was committed"), std::string::npos)
+          << committed.error().message;
     } else {
       ASSERT_TRUE(committed) << "SQLite undoes only the failed statement";
     }

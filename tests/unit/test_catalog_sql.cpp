@@ -20,7 +20,8 @@ namespace fs = std::filesystem;
 class CatalogSqlTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    root_ = fs::temp_directory_path() / ("flarerig-sql-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    root_ = fs::temp_directory_path() / ("flarerig-sql-" + std::to_string(::getpid()) + "-" +
+                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(root_);
     fs::create_directories(root_);
     ASSERT_TRUE(Catalog::open(root_));  // the schema
@@ -36,10 +37,12 @@ TEST_F(CatalogSqlTest, OnlyReadingIsAllowed) {
   struct Case {
     std::string sql, says;
   };
-  for (const Case& k : {Case{"VACUUM INTO '" + copy.string() + "'", "it writes"}, Case{"VACUUM", "it writes"},
-                        Case{"ATTACH '" + (root_ / "other.db").string() + "' AS o", "ATTACH '"}, Case{"PRAGMA journal_mode", "PRAGMA journal_mode is refused"},
-                        Case{"PRAGMA writable_schema = 1", "PRAGMA writable_schema"}, Case{"BEGIN", "a transaction statement"},
-                        Case{"DELETE FROM capture", "changes the database"}, Case{"CREATE TEMP TABLE t(x)", "changes the database"}}) {
+  for (const Case& k :
+       {Case{"VACUUM INTO '" + copy.string() + "'", "it writes"}, Case{"VACUUM", "it writes"},
+        Case{"ATTACH '" + (root_ / "other.db").string() + "' AS o", "ATTACH '"},
+        Case{"PRAGMA journal_mode", "PRAGMA journal_mode is refused"},
+        Case{"PRAGMA writable_schema = 1", "PRAGMA writable_schema"}, Case{"BEGIN", "a transaction statement"},
+        Case{"DELETE FROM capture", "changes the database"}, Case{"CREATE TEMP TABLE t(x)", "changes the database"}}) {
     auto r = run_sql(c, k.sql, std::chrono::milliseconds(1000));
     ASSERT_FALSE(r) << k.sql;
     EXPECT_EQ(r.error().code, ErrorCode::BadInput) << k.sql;
@@ -48,10 +51,14 @@ TEST_F(CatalogSqlTest, OnlyReadingIsAllowed) {
   }
   EXPECT_FALSE(fs::exists(copy)) << "VACUUM INTO created a file";
   EXPECT_FALSE(fs::exists(root_ / "other.db"));
-  auto ok = run_sql(c, "WITH RECURSIVE r(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM r WHERE x < 3) SELECT sum(x) AS s, upper('a') AS u FROM r", std::chrono::milliseconds(1000));
+  auto ok = run_sql(c,
+                    "WITH RECURSIVE r(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM r WHERE x < 3) SELECT sum(x) AS s, "
+                    "upper('a') AS u FROM r",
+                    std::chrono::milliseconds(1000));
   ASSERT_TRUE(ok) << ok.error().message;
   EXPECT_EQ(std::get<std::int64_t>(ok->rows[0][0]), 6);
-  EXPECT_TRUE(run_sql(c, "SELECT count(*) FROM capture", std::chrono::milliseconds(1000))) << "the catalogue's tables can be read";
+  EXPECT_TRUE(run_sql(c, "SELECT count(*) FROM capture", std::chrono::milliseconds(1000)))
+      << "the catalogue's tables can be read";
 }
 
 TEST_F(CatalogSqlTest, ASecondStatementIsRefusedNotIgnored) {
@@ -76,13 +83,17 @@ TEST_F(CatalogSqlTest, SizeCapsCoverOneValueAndTheWholeResult) {
   auto big = run_sql(c, "SELECT zeroblob(1000000000)", l);
   ASSERT_FALSE(big);
   EXPECT_EQ(big.error().code, ErrorCode::BadInput);
-  EXPECT_NE(big.error().message.find("larger than 1 MB (--max-mb)"), std::string::npos) << big.error().message;  // #30.7: the option's own name
+  EXPECT_NE(big.error().message.find("larger than 1 MB (--max-mb)"), std::string::npos)
+      << big.error().message;  // #30.7: the option's own name
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(2)) << "refused before a gigabyte is made";
 
   // 2000 rows of 1 KB against a 1 MB cap: the rows before the cap are streamed, then it stops.
   int rows = 0;
-  auto s = stream_sql(c, "WITH RECURSIVE r(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM r WHERE x < 2000) SELECT x, printf('%01000d', x) AS pad FROM r", l,
-                      [](const std::vector<std::string>&) {}, [&](const std::vector<SqlValue>&) { ++rows; });
+  auto s = stream_sql(
+      c,
+      "WITH RECURSIVE r(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM r WHERE x < 2000) SELECT x, printf('%01000d', x) "
+      "AS pad FROM r",
+      l, [](const std::vector<std::string>&) {}, [&](const std::vector<SqlValue>&) { ++rows; });
   ASSERT_FALSE(s);
   EXPECT_EQ(s.error().code, ErrorCode::BadInput);
   EXPECT_NE(s.error().message.find("the result is larger than"), std::string::npos) << s.error().message;
@@ -96,11 +107,13 @@ TEST_F(CatalogSqlTest, TheTimeLimitCoversTheOutput) {
   l.time = std::chrono::milliseconds(200);
   int rows = 0;
   // Each row takes 20 ms to "print" (a slow pipe): the query itself is instant.
-  auto s = stream_sql(c, "WITH RECURSIVE r(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM r WHERE x < 1000) SELECT x FROM r", l,
-                      [](const std::vector<std::string>&) {}, [&](const std::vector<SqlValue>&) {
-                        ++rows;
-                        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-                      });
+  auto s = stream_sql(
+      c, "WITH RECURSIVE r(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM r WHERE x < 1000) SELECT x FROM r", l,
+      [](const std::vector<std::string>&) {},
+      [&](const std::vector<SqlValue>&) {
+        ++rows;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      });
   ASSERT_FALSE(s);
   EXPECT_EQ(s.error().code, ErrorCode::Timeout);
   EXPECT_LT(rows, 100) << "stopped at the limit, not after 1000 rows";
@@ -119,13 +132,15 @@ TEST_F(CatalogSqlTest, NoPointersAndNoFieldsPastTheLimits) {
   const auto t0 = std::chrono::steady_clock::now();
   SqlLimits l;
   l.time = std::chrono::milliseconds(5000);
-  for (const char* sql : {"SELECT printf('%.*c', 2e9, 'x')", "SELECT format('%2000000000d', 1)", "SELECT length(printf('%0*d', 2000000000, 7))"}) {
+  for (const char* sql : {"SELECT printf('%.*c', 2e9, 'x')", "SELECT format('%2000000000d', 1)",
+                          "SELECT length(printf('%0*d', 2000000000, 7))"}) {
     auto r = run_sql(c, sql, l);
     ASSERT_FALSE(r) << sql;
     EXPECT_NE(r.error().message.find("width or precision"), std::string::npos) << r.error().message;
   }
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1));
-  auto fine = run_sql(c, "SELECT printf('%05d|%.3s|%s|%%|%*d', 42, 'abcdef', NULL, 4, 7) AS p, format('%d', 1) AS f", std::chrono::milliseconds(1000));
+  auto fine = run_sql(c, "SELECT printf('%05d|%.3s|%s|%%|%*d', 42, 'abcdef', NULL, 4, 7) AS p, format('%d', 1) AS f",
+                      std::chrono::milliseconds(1000));
   ASSERT_TRUE(fine) << fine.error().message;
   EXPECT_EQ(std::get<std::string>(fine->rows[0][0]), "00042|abc||%|   7");
   EXPECT_EQ(std::get<std::string>(fine->rows[0][1]), "1");

@@ -21,12 +21,16 @@ std::vector<Fields> fields_of(const std::vector<CsvRecord>& records) {
 TEST(Csv, CrlfLineEndingsAsPythonWritesThem) {
   auto r = parse_csv("file,exposure_s,x_px,y_px\r\na.png,0.001,10.5,20\r\n", "p.csv");
   ASSERT_TRUE(r) << r.error().message;
-  EXPECT_EQ(fields_of(*r), (std::vector<Fields>{{"file", "exposure_s", "x_px", "y_px"}, {"a.png", "0.001", "10.5", "20"}}));
+  EXPECT_EQ(fields_of(*r),
+            (std::vector<Fields>{{"file", "exposure_s", "x_px", "y_px"}, {"a.png", "0.001", "10.5", "20"}}));
   EXPECT_EQ((*r)[1].line, 2);
 }
 
 TEST(Csv, Utf8ByteOrderMarkIsNotPartOfTheFirstField) {
-  auto r = parse_csv("\xEF\xBB\xBF" "x_mm,y_mm\n1,2\n", "p.csv");
+  auto r = parse_csv(
+      "\xEF\xBB\xBF"
+      "x_mm,y_mm\n1,2\n",
+      "p.csv");
   ASSERT_TRUE(r);
   EXPECT_EQ((*r)[0].fields[0], "x_mm");
 }
@@ -34,7 +38,8 @@ TEST(Csv, Utf8ByteOrderMarkIsNotPartOfTheFirstField) {
 TEST(Csv, QuotedFieldsWithEscapedQuotesCommasAndLineBreaks) {
   auto r = parse_csv("file,note\n\"a,b.png\",\"say \"\"hi\"\"\"\n\"two\r\nlines\",x\nlast,\"\"\n", "p.csv");
   ASSERT_TRUE(r) << r.error().message;
-  EXPECT_EQ(fields_of(*r), (std::vector<Fields>{{"file", "note"}, {"a,b.png", "say \"hi\""}, {"two\r\nlines", "x"}, {"last", ""}}));
+  EXPECT_EQ(fields_of(*r),
+            (std::vector<Fields>{{"file", "note"}, {"a,b.png", "say \"hi\""}, {"two\r\nlines", "x"}, {"last", ""}}));
   EXPECT_EQ((*r)[3].line, 5) << "a line break inside quotes still counts as a line";
 }
 
@@ -63,14 +68,16 @@ TEST(Csv, BadInputNamesTheLine) {
   ASSERT_TRUE(rows);
   auto n = csv_number((*rows)[2], 1, "p.csv", "y_mm");
   ASSERT_FALSE(n);
-  EXPECT_NE(n.error().message.find("p.csv line 3: y_mm must be a number, got 'abc'"), std::string::npos) << n.error().message;
+  EXPECT_NE(n.error().message.find("p.csv line 3: y_mm must be a number, got 'abc'"), std::string::npos)
+      << n.error().message;
   EXPECT_DOUBLE_EQ(*csv_number((*rows)[1], 0, "p.csv", "x_mm"), 1.0);
   EXPECT_FALSE(csv_number((*rows)[1], 5, "p.csv", "z"));
 }
 
 TEST(Csv, ReadsAFileAndReportsAMissingOne) {
   const auto path = std::filesystem::temp_directory_path() / ("flarerig-csv-" + std::to_string(::getpid()) + ".csv");
-  std::ofstream(path, std::ios::binary) << "\xEF\xBB\xBF" "file,exposure_s\r\n\"a.png\",1\r\n\r\n";
+  std::ofstream(path, std::ios::binary) << "\xEF\xBB\xBF"
+                                           "file,exposure_s\r\n\"a.png\",1\r\n\r\n";
   auto r = read_csv_file(path);
   ASSERT_TRUE(r);
   EXPECT_EQ(fields_of(*r), (std::vector<Fields>{{"file", "exposure_s"}, {"a.png", "1"}}));

@@ -128,7 +128,8 @@ TEST(DatasetTables, SelectColumnsPicksAndOrdersOrNamesTheKnownOnes) {
   auto unknown = select_columns(t, {"a", "shift"});
   ASSERT_FALSE(unknown);
   EXPECT_EQ(unknown.error().code, ErrorCode::BadInput);
-  EXPECT_NE(unknown.error().message.find("no column 'shift'; the columns are: a, b, c"), std::string::npos) << unknown.error().message;
+  EXPECT_NE(unknown.error().message.find("no column 'shift'; the columns are: a, b, c"), std::string::npos)
+      << unknown.error().message;
 }
 
 TEST(DatasetTables, CsvAndJsonShapes) {
@@ -148,7 +149,8 @@ TEST_P(DatasetTest, SqlIsReadOnlyAndTimeLimited) {
   auto write = run_sql(c, "DELETE FROM capture", std::chrono::milliseconds(1000));
   ASSERT_FALSE(write);
   EXPECT_NE(write.error().message.find("read-only"), std::string::npos);
-  auto slow = run_sql(c, "WITH RECURSIVE r(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM r) SELECT count(*) FROM r", std::chrono::milliseconds(100));
+  auto slow = run_sql(c, "WITH RECURSIVE r(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM r) SELECT count(*) FROM r",
+                      std::chrono::milliseconds(100));
   ASSERT_FALSE(slow);
   EXPECT_EQ(slow.error().code, ErrorCode::Timeout);
   auto pair = show_pair(c, 1);
@@ -269,7 +271,8 @@ TEST_P(DatasetTest, EvalScoresPredictionsAndTheBaseline) {
   x.format = "png16";  // the GT's own 16 bits: a perfect linear score
   ASSERT_TRUE(export_pairs(c, x));
   fs::create_directories(pred / "out");
-  for (const auto& e : fs::directory_iterator(pred / "export/gt")) fs::copy_file(e.path(), pred / "out" / e.path().filename());
+  for (const auto& e : fs::directory_iterator(pred / "export/gt"))
+    fs::copy_file(e.path(), pred / "out" / e.path().filename());
   o.baseline = false;
   o.pred = pred / "out";
   auto perfect = evaluate_pairs(c, o);
@@ -306,8 +309,10 @@ TEST(CatalogConcurrency, QueriesRunWhileTheDaemonWrites) {
   auto sessions = query_sessions(*reader);
   ASSERT_TRUE(sessions) << sessions.error().message;
   EXPECT_EQ(sessions->rows.size(), 1u);
-  EXPECT_EQ(*reader->db().query_int("SELECT count(*) FROM scene"), 0) << "the reader sees the last commit, not the open transaction";
-  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1)) << "WAL: the reader is not blocked by the writer";
+  EXPECT_EQ(*reader->db().query_int("SELECT count(*) FROM scene"), 0)
+      << "the reader sees the last commit, not the open transaction";
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1))
+      << "WAL: the reader is not blocked by the writer";
   ASSERT_TRUE(tx->commit());
   EXPECT_EQ(*reader->db().query_int("SELECT count(*) FROM scene"), 1);
   std::filesystem::remove_all(root);

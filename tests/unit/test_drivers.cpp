@@ -68,7 +68,10 @@ struct Pty {
     char name[256];
     if (::openpty(&master, &slave, name, nullptr, nullptr) == 0) path = name;
   }
-  ~Pty() { if (master >= 0) ::close(master); if (slave >= 0) ::close(slave); }
+  ~Pty() {
+    if (master >= 0) ::close(master);
+    if (slave >= 0) ::close(slave);
+  }
 };
 
 TEST(SerialLink, PtyIsRecognisedAndLibserialportRefusesIt) {
@@ -99,7 +102,10 @@ TEST(SerialLink, LinesBothWaysOverAPty) {
   EXPECT_EQ(std::string(buf, 4), "ID?\n");
   // Firmware replies in pieces, with CRLF, and two lines in one write.
   ASSERT_EQ(::write(pty.master, "PSFP 1 ", 7), 7);
-  std::thread later([&] { std::this_thread::sleep_for(20ms); (void)!::write(pty.master, "sim S1\r\nEVT x\n", 14); });
+  std::thread later([&] {
+    std::this_thread::sleep_for(20ms);
+    (void)!::write(pty.master, "sim S1\r\nEVT x\n", 14);
+  });
   auto line = (*link)->read_line(1000ms);
   later.join();
   ASSERT_TRUE(line) << line.error().message;
@@ -158,7 +164,8 @@ TEST(GPhoto2Camera, DirectoryBrowseThroughTheRealLibrary) {
   EXPECT_EQ(std::filesystem::file_size(local), 8192u);
   auto missing = cam.download("/DCIM/100FLARE/NOPE.NEF", dir / "x");
   ASSERT_FALSE(missing);
-  EXPECT_TRUE(missing.error().code == ErrorCode::NotFound || missing.error().code == ErrorCode::Io) << missing.error().describe();
+  EXPECT_TRUE(missing.error().code == ErrorCode::NotFound || missing.error().code == ErrorCode::Io)
+      << missing.error().describe();
   auto shot = cam.capture(dir / ".shot.part");
   ASSERT_FALSE(shot);
   EXPECT_EQ(shot.error().code, ErrorCode::Unsupported) << shot.error().message;
@@ -191,7 +198,7 @@ namespace {
 // A camera body as the capture sequence sees it: scripted trigger results and events; it records
 // what it was asked (downloads, deletes, reconnects).
 struct ScriptedBody : CaptureIo {
-  std::deque<int> trigger_results;             // gphoto2 results of successive triggers
+  std::deque<int> trigger_results;  // gphoto2 results of successive triggers
   std::string first = "/store_00010001/DCIM/100D7500/DSC_0001.JPG";
   std::deque<std::pair<Event, std::string>> events;
   int download_result = 0;
@@ -207,7 +214,10 @@ struct ScriptedBody : CaptureIo {
   }
   int next_event(int, Event& e, std::string& path) override {
     ++drained;
-    if (events.empty()) { e = Event::Timeout; return 0; }
+    if (events.empty()) {
+      e = Event::Timeout;
+      return 0;
+    }
     std::tie(e, path) = events.front();
     events.pop_front();
     return 0;
@@ -256,7 +266,8 @@ TEST(CaptureSequence, BusyForeverIsBusyWithItsRetries) {
 
 TEST(CaptureSequence, RawPlusJpegDownloadsTheRawAndKnowsBoth) {
   ScriptedBody body;
-  body.events = {{CaptureIo::Event::FileAdded, "/store_00010001/DCIM/100D7500/DSC_0001.NEF"}, {CaptureIo::Event::CaptureComplete, ""}};
+  body.events = {{CaptureIo::Event::FileAdded, "/store_00010001/DCIM/100D7500/DSC_0001.NEF"},
+                 {CaptureIo::Event::CaptureComplete, ""}};
   auto r = run_capture_sequence(body, quick(), "/tmp/x");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->primary, "/store_00010001/DCIM/100D7500/DSC_0001.NEF");

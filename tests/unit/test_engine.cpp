@@ -85,8 +85,10 @@ TEST_P(EngineTest, WholeSessionFollowsTheProtocol) {
   EXPECT_EQ(rig.count("SELECT count(*) FROM session WHERE status = 'done' AND ended_at IS NOT NULL"), 1);
   EXPECT_EQ(rig.count("SELECT count(*) FROM session_progress WHERE state = 'done'"), 1);
   // Every pair joins a flare shot to the GT of its own scene.
-  EXPECT_EQ(rig.count("SELECT count(*) FROM pair p JOIN capture g ON g.id = p.gt_capture_id JOIN capture f ON f.id = p.flare_capture_id "
-                      "WHERE g.scene_id = f.scene_id AND g.kind = 'gt'"), 8);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM pair p JOIN capture g ON g.id = p.gt_capture_id JOIN capture f ON f.id = "
+                      "p.flare_capture_id "
+                      "WHERE g.scene_id = f.scene_id AND g.kind = 'gt'"),
+            8);
 }
 
 TEST_P(EngineTest, IllegalTransitionsAreErrorsAndChangeNothing) {
@@ -149,9 +151,12 @@ TEST_P(EngineTest, BumpedShotIsRejectedThenRetakeOrNewGt) {
   // of shot 3 was kept as rejected (never paired) and shot 3 was taken again under the next take.
   EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND status = 'rejected'"), 4);
   EXPECT_EQ(rig.count("SELECT count(*) FROM event WHERE kind = 'shot_invalidated'"), 2);
-  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND seq = 2 AND take = 3 AND status = 'ok'"), 1);
+  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND seq = 2 AND take = 3 AND status = 'ok'"),
+            1);
   EXPECT_EQ(rig.count("SELECT count(*) FROM capture c WHERE kind = 'flare' AND status = 'ok' AND NOT EXISTS "
-                      "(SELECT 1 FROM pair p WHERE p.flare_capture_id = c.id)"), 0) << "no shot is silently accepted";
+                      "(SELECT 1 FROM pair p WHERE p.flare_capture_id = c.id)"),
+            0)
+      << "no shot is silently accepted";
   // Shots after the new GT pair with it; the first shot still pairs with the first GT.
   EXPECT_EQ(rig.count("SELECT count(DISTINCT gt_capture_id) FROM pair WHERE verdict = 'accepted'"), 2);
   EXPECT_EQ(rig.count("SELECT count(*) FROM degradation"), 1);
@@ -297,9 +302,13 @@ TEST_P(EngineTest, ClosingGtChecksTheSceneStayedTheSame) {
   ASSERT_TRUE(e.confirm({}));
   rig.drive();
   EXPECT_EQ(e.state(), EngineState::Done);
-  EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'gt' AND status = 'rejected' AND path LIKE '%gt-closing%'"), 1);
-  EXPECT_EQ(rig.count(pg() ? "SELECT count(*) FROM event WHERE kind = 'closing_gt' AND (payload::json ->> 'scene_unchanged') IN ('false', '0')"
-                            : "SELECT count(*) FROM event WHERE kind = 'closing_gt' AND json_extract(payload, '$.scene_unchanged') = 0"),
+  EXPECT_EQ(
+      rig.count("SELECT count(*) FROM capture WHERE kind = 'gt' AND status = 'rejected' AND path LIKE '%gt-closing%'"),
+      1);
+  EXPECT_EQ(rig.count(pg() ? "SELECT count(*) FROM event WHERE kind = 'closing_gt' AND (payload::json ->> "
+                             "'scene_unchanged') IN ('false', '0')"
+                           : "SELECT count(*) FROM event WHERE kind = 'closing_gt' AND json_extract(payload, "
+                             "'$.scene_unchanged') = 0"),
             1);
 }
 
@@ -320,7 +329,8 @@ TEST_P(EngineTest, PausedAndSuspendedSurviveARestart) {
     auto& e = rig;
     ASSERT_TRUE(e.restore());
     EXPECT_EQ(e.state(), EngineState::Suspended) << "a restart does not pretend the fault cleared";
-    EXPECT_NE(e.status()["fault"].get<std::string>().find("disconnected"), std::string::npos) << "and keeps its reason (#16.2)";
+    EXPECT_NE(e.status()["fault"].get<std::string>().find("disconnected"), std::string::npos)
+        << "and keeps its reason (#16.2)";
     ASSERT_TRUE(e.resume());
     ASSERT_TRUE(e.pause(true));
   }
@@ -351,9 +361,18 @@ TEST_P(EngineTest, ASessionWrittenByThePreviousFormatResumes) {
     ASSERT_TRUE(rig.confirm({"oil", ""}));
     rig.step();  // one flare shot of two
     const auto cursor = rig.status()["cursor"];
-    const nlohmann::json v1_cursor = {{"phase", "shoot"}, {"scene", 0}, {"gt_shot", 1}, {"degradation", 0}, {"shot", 1}, {"take", 1}, {"gt_take", 1},
-                                      {"scene_id", cursor["scene_id"]}, {"gt_capture_id", cursor["gt_capture_id"]},
-                                      {"degradation_id", cursor["degradation_id"]}, {"degradation_kind", "oil"}, {"awaiting_decision", false},
+    const nlohmann::json v1_cursor = {{"phase", "shoot"},
+                                      {"scene", 0},
+                                      {"gt_shot", 1},
+                                      {"degradation", 0},
+                                      {"shot", 1},
+                                      {"take", 1},
+                                      {"gt_take", 1},
+                                      {"scene_id", cursor["scene_id"]},
+                                      {"gt_capture_id", cursor["gt_capture_id"]},
+                                      {"degradation_id", cursor["degradation_id"]},
+                                      {"degradation_kind", "oil"},
+                                      {"awaiting_decision", false},
                                       {"rejected_reason", ""}};
     // Version 1 wrote the plan without a version and the locked settings, every field, as "settings".
     nlohmann::json v1_plan = rig.status()["plan"];
@@ -382,7 +401,7 @@ TEST_P(EngineTest, ASessionWrittenByThePreviousFormatResumes) {
   EXPECT_EQ(rig.state(), EngineState::Done);
   EXPECT_EQ(rig.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND status = 'ok'"), 4);
   EXPECT_EQ(rig.count(pg() ? "SELECT count(*) FROM session_progress WHERE (cursor_json::json ->> 'version')::int = 2"
-                            : "SELECT count(*) FROM session_progress WHERE json_extract(cursor_json, '$.version') = 2"),
+                           : "SELECT count(*) FROM session_progress WHERE json_extract(cursor_json, '$.version') = 2"),
             1);
 }
 
@@ -445,7 +464,8 @@ TEST_P(EngineTest, AbortMarksAnUncheckedShot) {
   ASSERT_TRUE(rig.pause(true));
   ASSERT_TRUE(rig.abort(""));
   EXPECT_EQ(rig.count("SELECT count(*) FROM capture c WHERE kind = 'flare' AND status = 'ok' AND NOT EXISTS "
-                      "(SELECT 1 FROM pair p WHERE p.flare_capture_id = c.id)"), 0);
+                      "(SELECT 1 FROM pair p WHERE p.flare_capture_id = c.id)"),
+            0);
   EXPECT_EQ(rig.count("SELECT count(*) FROM event WHERE kind = 'shot_unchecked'"), 1);
 }
 

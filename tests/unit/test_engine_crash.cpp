@@ -65,8 +65,11 @@ EngineState drive_to_end(EngineRig& r, Kind kind) {
   if (!r.core().open()) {
     // Killed after the session's last commit: it is done already. Killed before the start committed: start.
     if (r.count("SELECT count(*) FROM session") > 0)
-      return r.count("SELECT count(*) FROM session WHERE status = 'done'") > 0 ? EngineState::Done : EngineState::Aborted;
-    auto s = calibration ? r.calibrate(calibration_plan()) : kind == Kind::Multiview ? r.multiview(multiview_plan()) : r.start(capture_plan());
+      return r.count("SELECT count(*) FROM session WHERE status = 'done'") > 0 ? EngineState::Done
+                                                                               : EngineState::Aborted;
+    auto s = calibration               ? r.calibrate(calibration_plan())
+             : kind == Kind::Multiview ? r.multiview(multiview_plan())
+                                       : r.start(capture_plan());
     if (!s) ADD_FAILURE() << s.error().message;
   }
   bool paused_once = false;
@@ -74,15 +77,20 @@ EngineState drive_to_end(EngineRig& r, Kind kind) {
     switch (r.state()) {
       case EngineState::Running:
         r.step();
-        if (kind != Kind::Capture && !paused_once && r.status()["cursor"].value(calibration ? "slot" : "view", 0) == 1) {
+        if (kind != Kind::Capture && !paused_once &&
+            r.status()["cursor"].value(calibration ? "slot" : "view", 0) == 1) {
           paused_once = true;
           (void)r.pause(true);
         }
         continue;
       case EngineState::Suspended:
-      case EngineState::Paused: (void)r.resume(); continue;
-      case EngineState::AwaitingOperator: break;
-      default: continue;
+      case EngineState::Paused:
+        (void)r.resume();
+        continue;
+      case EngineState::AwaitingOperator:
+        break;
+      default:
+        continue;
     }
     const auto st = r.status();
     const std::string prompt = st["prompt"].value("kind", "");
@@ -91,9 +99,12 @@ EngineState drive_to_end(EngineRig& r, Kind kind) {
       (void)r.pause(true);
       continue;
     }
-    if (prompt == "degrade") (void)r.confirm({st["cursor"].value("degradation", 0) == 0 ? "oil" : "dust", "crash test"});
-    else if (prompt == "rejected" || prompt == "undetermined" || prompt == "blurred") (void)r.retake();
-    else (void)r.confirm({});
+    if (prompt == "degrade")
+      (void)r.confirm({st["cursor"].value("degradation", 0) == 0 ? "oil" : "dust", "crash test"});
+    else if (prompt == "rejected" || prompt == "undetermined" || prompt == "blurred")
+      (void)r.retake();
+    else
+      (void)r.confirm({});
   }
   return r.state();
 }
@@ -112,8 +123,11 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
   const Kind kind = on_postgres ? Kind::Capture : GetParam();
   const bool calibration = kind == Kind::Calibration;
   const char* faults = kind == Kind::Capture ? "disconnect@3" : kind == Kind::Multiview ? "blur@2" : "";
-  const fs::path base = fs::temp_directory_path() /
-                        ("flarerig-crash-" + std::to_string(::getpid()) + (calibration ? "-cal" : kind == Kind::Multiview ? "-mv" : on_postgres ? "-pg" : "-cap"));
+  const fs::path base = fs::temp_directory_path() / ("flarerig-crash-" + std::to_string(::getpid()) +
+                                                     (calibration               ? "-cal"
+                                                      : kind == Kind::Multiview ? "-mv"
+                                                      : on_postgres             ? "-pg"
+                                                                                : "-cap"));
   // Each dataset root a rig of its own on the one server (registered by its root on first open).
   std::optional<test::PgServer> server;
   std::string url;
@@ -157,34 +171,45 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
         EXPECT_EQ(end, EngineState::Done) << at;
         EXPECT_EQ(r.count("SELECT count(*) FROM session WHERE status = 'done'"), 1) << at;
         EXPECT_EQ(r.count("SELECT count(*) FROM event WHERE kind = 'aborted'"), 0) << at;
-        if (!on_postgres) EXPECT_EQ(r.count("SELECT count(*) FROM (SELECT 1 FROM pragma_integrity_check WHERE integrity_check <> 'ok')"), 0) << at;
+        if (!on_postgres)
+          EXPECT_EQ(
+              r.count("SELECT count(*) FROM (SELECT 1 FROM pragma_integrity_check WHERE integrity_check <> 'ok')"), 0)
+              << at;
         if (calibration) {
           ok = ok && r.count("SELECT count(*) FROM calibration_frame") == 6 &&
                r.count("SELECT count(DISTINCT point_id || ':' || exposure_idx) FROM calibration_frame") == 6 &&
                r.count("SELECT count(*) FROM calibration_point WHERE log_ncc IS NOT NULL") == 2 &&
-               files_under(root / "calibrations") == 6 + 4;  // 6 frames + similarity.json, heatmap, field curve, contact sheet
+               files_under(root / "calibrations") ==
+                   6 + 4;  // 6 frames + similarity.json, heatmap, field curve, contact sheet
           EXPECT_EQ(r.count("SELECT count(*) FROM calibration_frame"), 6) << at;
           EXPECT_EQ(r.count("SELECT count(DISTINCT point_id || ':' || exposure_idx) FROM calibration_frame"), 6) << at;
           EXPECT_EQ(r.count("SELECT count(*) FROM calibration_point WHERE log_ncc IS NOT NULL"), 2) << at;
         } else if (kind == Kind::Multiview) {
           const auto views = r.count("SELECT count(*) FROM view_capture WHERE accepted = 1");
           const auto distinct = r.count("SELECT count(DISTINCT view_idx) FROM view_capture WHERE accepted = 1");
-          const auto analysed = r.count("SELECT count(*) FROM ghost_analysis g JOIN view_capture v ON v.capture_id = g.capture_id WHERE v.accepted = 1");
-          ok = ok && views == 3 && distinct == 3 && analysed == 3 && r.count("SELECT count(*) FROM view_sequence WHERE reference_capture_id IS NOT NULL") == 1 &&
+          const auto analysed = r.count(
+              "SELECT count(*) FROM ghost_analysis g JOIN view_capture v ON v.capture_id = g.capture_id WHERE "
+              "v.accepted = 1");
+          ok = ok && views == 3 && distinct == 3 && analysed == 3 &&
+               r.count("SELECT count(*) FROM view_sequence WHERE reference_capture_id IS NOT NULL") == 1 &&
                files_under(root / "sessions") == r.count("SELECT count(*) FROM capture");
           EXPECT_EQ(views, 3) << at << ": each view accepted exactly once";
           EXPECT_EQ(distinct, 3) << at;
           EXPECT_EQ(analysed, 3) << at << ": every accepted view has its ghost analysis";
-          EXPECT_EQ(files_under(root / "sessions"), r.count("SELECT count(*) FROM capture")) << at << ": every file has its row";
+          EXPECT_EQ(files_under(root / "sessions"), r.count("SELECT count(*) FROM capture"))
+              << at << ": every file has its row";
         } else {
-          const auto planned = r.count("SELECT count(*) FROM (SELECT DISTINCT degradation_id, seq FROM capture WHERE kind = 'flare' AND status = 'ok') AS planned");
+          const auto planned = r.count(
+              "SELECT count(*) FROM (SELECT DISTINCT degradation_id, seq FROM capture WHERE kind = 'flare' AND status "
+              "= 'ok') AS planned");
           const auto ok_flares = r.count("SELECT count(*) FROM capture WHERE kind = 'flare' AND status = 'ok'");
           ok = ok && planned == 4 && ok_flares == 4 && r.count("SELECT count(*) FROM capture WHERE kind = 'gt'") == 1 &&
                files_under(root / "sessions") == r.count("SELECT count(*) FROM capture");
           EXPECT_EQ(planned, 4) << at;
           EXPECT_EQ(ok_flares, 4) << at << ": each planned shot exactly once";
           EXPECT_EQ(r.count("SELECT count(*) FROM capture WHERE kind = 'gt'"), 1) << at;
-          EXPECT_EQ(files_under(root / "sessions"), r.count("SELECT count(*) FROM capture")) << at << ": every file has its row";
+          EXPECT_EQ(files_under(root / "sessions"), r.count("SELECT count(*) FROM capture"))
+              << at << ": every file has its row";
         }
         // A file the crash left without a row is in quarantine/, with its event.
         const int quarantined = files_under(root / "quarantine");
@@ -197,19 +222,27 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
   }
   fs::remove_all(base);
   std::printf("%s: %d/%d crash points survived (%zu points, every pass)\n",
-              calibration ? "calibration run" : kind == Kind::Multiview ? "multiview sequence" : on_postgres ? "capture session on PostgreSQL" : "capture session", survived, runs,
-              kCrashPoints.size());
+              calibration               ? "calibration run"
+              : kind == Kind::Multiview ? "multiview sequence"
+              : on_postgres             ? "capture session on PostgreSQL"
+                                        : "capture session",
+              survived, runs, kCrashPoints.size());
   EXPECT_EQ(survived, runs);
   EXPECT_GT(runs, 20) << "the sessions pass the crash points many times";
 }
 
-INSTANTIATE_TEST_SUITE_P(Kinds, EveryCrashPoint, ::testing::Values(Kind::Capture, Kind::Calibration, Kind::Multiview, Kind::CaptureOnPostgres),
+INSTANTIATE_TEST_SUITE_P(Kinds, EveryCrashPoint,
+                         ::testing::Values(Kind::Capture, Kind::Calibration, Kind::Multiview, Kind::CaptureOnPostgres),
                          [](const auto& param_info) {
                            switch (param_info.param) {
-                             case Kind::Calibration: return std::string("Calibration");
-                             case Kind::Multiview: return std::string("Multiview");
-                             case Kind::CaptureOnPostgres: return std::string("CaptureOnPostgres");
-                             default: return std::string("Capture");
+                             case Kind::Calibration:
+                               return std::string("Calibration");
+                             case Kind::Multiview:
+                               return std::string("Multiview");
+                             case Kind::CaptureOnPostgres:
+                               return std::string("CaptureOnPostgres");
+                             default:
+                               return std::string("Capture");
                            }
                          });
 

@@ -62,9 +62,10 @@ class Daemon {
       if (server_) server_->broadcast(e);
     });
     socket_ = (root / "d.sock").string();
-    auto s = JsonLineServer::listen(socket_, [this](const std::string& m, const nlohmann::json& p, bool& sub, JsonLineServer::Respond later) {
-      return handle_request(*host_, m, p, sub, std::move(later));
-    });
+    auto s = JsonLineServer::listen(
+        socket_, [this](const std::string& m, const nlohmann::json& p, bool& sub, JsonLineServer::Respond later) {
+          return handle_request(*host_, m, p, sub, std::move(later));
+        });
     server_ = std::make_unique<JsonLineServer>(std::move(*s));
     if (rig_.plate) (void)rig_.plate->open();
     host_->start();
@@ -109,7 +110,8 @@ double slowest_status_ms(Client& c, int n) {
 class EngineHostTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    root_ = fs::temp_directory_path() / ("flarerig-host-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    root_ = fs::temp_directory_path() / ("flarerig-host-" + std::to_string(::getpid()) + "-" +
+                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(root_);
     fs::create_directories(root_);
   }
@@ -158,7 +160,8 @@ TEST_F(EngineHostTest, StatusAnswersDuringAPlateMovePauseNowAndAbortStopIt) {
   Client c(d.socket());
   ASSERT_TRUE(c.connected());
   // Two points 140 mm apart: the sim stage (40 mm/s) needs 3.5 s for the move between them.
-  nlohmann::json plan = {{"lens_state", "oil"}, {"grid_x", 2}, {"grid_y", 1}, {"brackets_s", {0.0001, 0.01}}, {"settle_ms", 0}};
+  nlohmann::json plan = {
+      {"lens_state", "oil"}, {"grid_x", 2}, {"grid_y", 1}, {"brackets_s", {0.0001, 0.01}}, {"settle_ms", 0}};
   ASSERT_TRUE(c.call("calibrate", {{"plan", plan}}).value("ok", false));
   nlohmann::json st;
   for (int i = 0; i < 400; ++i) {
@@ -188,8 +191,10 @@ TEST_F(EngineHostTest, StatusAnswersDuringAPlateMovePauseNowAndAbortStopIt) {
   d.host().stop();
   EXPECT_EQ(d.count("SELECT count(*) FROM calibration_frame"), 3);
   EXPECT_EQ(d.count("SELECT count(*) FROM event WHERE kind = 'paused'"), 1);
-  std::printf("status during a plate move: slowest of 20 round trips %.2f ms; pause --now landed in %.0f ms, abort in %.0f ms\n", worst, pause_ms,
-              abort_ms);
+  std::printf(
+      "status during a plate move: slowest of 20 round trips %.2f ms; pause --now landed in %.0f ms, abort in %.0f "
+      "ms\n",
+      worst, pause_ms, abort_ms);
 }
 
 }  // namespace
@@ -209,7 +214,8 @@ TEST_F(EngineHostTest, AFailedCommitSuspendsAndResumeRecoversWithoutARestart) {
   o.capture_ms = 800;
   Daemon d(root_, o);
   Client c(d.socket());
-  ASSERT_TRUE(c.call("start", {{"plan", {{"operator", "ana"}, {"scenes", 1}, {"degradations", 1}, {"shots", 1}}}}).value("ok", false));
+  ASSERT_TRUE(c.call("start", {{"plan", {{"operator", "ana"}, {"scenes", 1}, {"degradations", 1}, {"shots", 1}}}})
+                  .value("ok", false));
   ASSERT_TRUE(c.call("confirm").value("ok", false));
   ASSERT_TRUE(c.call("confirm").value("ok", false));  // the GT capture starts (800 ms)
   auto other = Database::open(root_ / "catalog.sqlite");

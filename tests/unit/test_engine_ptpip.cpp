@@ -62,7 +62,7 @@ class PtpIpSession : public ::testing::Test {
   static void to_degrade(EngineCore& core) {
     ASSERT_TRUE(core.answer("confirm", nlohmann::json::object()));  // clean
     ASSERT_TRUE(core.answer("confirm", nlohmann::json::object()));  // position
-    while (core.wants_work()) core.step();                           // the GT
+    while (core.wants_work()) core.step();                          // the GT
     ASSERT_TRUE(core.answer("confirm", {{"degradation", "oil"}}));
   }
   std::int64_t count(Catalog& c, const std::string& sql) { return *c.db().query_int(sql); }
@@ -89,7 +89,8 @@ TEST_F(PtpIpSession, FlareShotsAreHandedOverUndecodedAndCatalogedWhole) {
     core.step();
     if (count(*catalog, "SELECT count(*) FROM capture WHERE kind = 'flare'") > before) {
       ++flare_steps;
-      EXPECT_EQ(camera->last_timings().decode_ms, 0.0) << "flare shot " << flare_steps << " was decoded on the capture path";
+      EXPECT_EQ(camera->last_timings().decode_ms, 0.0)
+          << "flare shot " << flare_steps << " was decoded on the capture path";
     }
   }
   ASSERT_EQ(core.state(), EngineState::Done) << core.status().dump();
@@ -111,7 +112,8 @@ TEST_F(PtpIpSession, FlareShotsAreHandedOverUndecodedAndCatalogedWhole) {
     ASSERT_TRUE(img);
     const auto expected = detect_light_sources(to_luminance(img->linear)).size();
     ASSERT_GT(expected, 0u);
-    EXPECT_EQ(count(*catalog, "SELECT count(*) FROM light_source WHERE capture_id = " + std::to_string(id)), static_cast<std::int64_t>(expected));
+    EXPECT_EQ(count(*catalog, "SELECT count(*) FROM light_source WHERE capture_id = " + std::to_string(id)),
+              static_cast<std::int64_t>(expected));
     ++checked;
   }
   EXPECT_EQ(checked, 3);
@@ -129,7 +131,10 @@ TEST_F(PtpIpSession, ARestartBetweenAShotAndItsCheckDecodesThePendingFileFromDis
     core.step();  // shot 1 taken and committed, its check not yet run
     ASSERT_EQ(count(*catalog, "SELECT count(*) FROM capture WHERE kind = 'flare'"), 1);
     ASSERT_EQ(count(*catalog, "SELECT count(*) FROM pair"), 0);
-    ASSERT_EQ(count(*catalog, "SELECT count(*) FROM light_source ls JOIN capture c ON c.id = ls.capture_id WHERE c.kind = 'flare'"), 0);
+    ASSERT_EQ(
+        count(*catalog,
+              "SELECT count(*) FROM light_source ls JOIN capture c ON c.id = ls.capture_id WHERE c.kind = 'flare'"),
+        0);
   }  // the daemon goes away with the shot pending
   auto catalog = Catalog::open(dir_ / "ds");
   ASSERT_TRUE(catalog);
@@ -140,7 +145,10 @@ TEST_F(PtpIpSession, ARestartBetweenAShotAndItsCheckDecodesThePendingFileFromDis
   for (int i = 0; i < 20 && core.wants_work(); ++i) core.step();
   ASSERT_EQ(core.state(), EngineState::Done) << core.status().dump();
   EXPECT_EQ(count(*catalog, "SELECT count(*) FROM pair WHERE verdict = 'accepted'"), 2);
-  EXPECT_EQ(count(*catalog, "SELECT count(DISTINCT ls.capture_id) FROM light_source ls JOIN capture c ON c.id = ls.capture_id WHERE c.kind = 'flare'"), 2);
+  EXPECT_EQ(count(*catalog,
+                  "SELECT count(DISTINCT ls.capture_id) FROM light_source ls JOIN capture c ON c.id = ls.capture_id "
+                  "WHERE c.kind = 'flare'"),
+            2);
 }
 
 }  // namespace

@@ -196,7 +196,8 @@ TEST_F(ExportTest, CropCoversTheWholeFrameAndTheManifestSaysHow) {
   auto m = manifest();
   EXPECT_EQ(m["crop_policy"], "cover");
   EXPECT_EQ(m["entries"][0]["tiles"]["rows"], 3);
-  EXPECT_TRUE(fs::exists(out_ / "gt" / (m["entries"][0]["name"].get<std::string>() + "_y00156_x00284.png"))) << "the last tile is flush with the corner";
+  EXPECT_TRUE(fs::exists(out_ / "gt" / (m["entries"][0]["name"].get<std::string>() + "_y00156_x00284.png")))
+      << "the last tile is flush with the corner";
   o.crop_policy = "drop";
   EXPECT_FALSE(export_pairs(c, o)) << "another policy is another export: --force";
   o.force = true;
@@ -204,12 +205,15 @@ TEST_F(ExportTest, CropCoversTheWholeFrameAndTheManifestSaysHow) {
   ASSERT_TRUE(d) << d.error().message;
   EXPECT_EQ(manifest()["entries"][0]["tiles"]["dropped_right_px"], 84);
   EXPECT_EQ(manifest()["entries"][0]["tiles"]["dropped_bottom_px"], 56);
-  EXPECT_EQ(d->files_removed, 4 * 3 * (12 - 6)) << "the overlapping tiles (gt, input, mask) of the cover export are gone";
-  EXPECT_NE(d->crop_notes[0].find("84 px at the right dropped, 56 px at the bottom dropped"), std::string::npos) << d->crop_notes[0];
+  EXPECT_EQ(d->files_removed, 4 * 3 * (12 - 6))
+      << "the overlapping tiles (gt, input, mask) of the cover export are gone";
+  EXPECT_NE(d->crop_notes[0].find("84 px at the right dropped, 56 px at the bottom dropped"), std::string::npos)
+      << d->crop_notes[0];
   o.crop = 300;
   auto too_big = export_pairs(c, o);
   ASSERT_FALSE(too_big);
-  EXPECT_NE(too_big.error().message.find("larger than the 384x256 frames"), std::string::npos) << too_big.error().message;
+  EXPECT_NE(too_big.error().message.find("larger than the 384x256 frames"), std::string::npos)
+      << too_big.error().message;
 }
 
 }  // namespace

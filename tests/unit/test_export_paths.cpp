@@ -63,11 +63,13 @@ TEST_F(ExportPathsTest, AnImpossibleCropIsAnError) {
   auto r = export_pairs(c, o);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, ErrorCode::BadInput);
-  EXPECT_NE(r.error().message.find("--crop 100000 is larger than the 384x256 frames"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("--crop 100000 is larger than the 384x256 frames"), std::string::npos)
+      << r.error().message;
   o.layout = "pairs-csv";
   auto csv = export_pairs(c, o);
   ASSERT_FALSE(csv) << "pairs-csv would ignore --crop and exit 0";
-  EXPECT_NE(csv.error().message.find("--crop cuts tiles in the flare7k layout"), std::string::npos) << csv.error().message;
+  EXPECT_NE(csv.error().message.find("--crop cuts tiles in the flare7k layout"), std::string::npos)
+      << csv.error().message;
   o.layout = "flare7k";
   o.crop = 0;
   o.stride = 64;

@@ -110,7 +110,8 @@ TEST(FieldPsf, TheSimsFootprintGeometryIsTheFieldFitsGeometry) {
       const cv::Point2d a = footprint_shift(oil, field_tangent(from, frame, optics));
       const cv::Point2d b = footprint_shift(oil, field_tangent(from + dir * r0, frame, optics));
       EXPECT_NEAR(cv::norm(b - a), 2.0, 1e-9) << "footprint radii apart at r0";
-      EXPECT_NEAR(cv::norm(b - a) * PupilGrid{}.size / (2 * PupilGrid{}.oversampling), 128.0, 1e-6) << "pupil samples (64 per radius)";
+      EXPECT_NEAR(cv::norm(b - a) * PupilGrid{}.size / (2 * PupilGrid{}.oversampling), 128.0, 1e-6)
+          << "pupil samples (64 per radius)";
     }
   // The analysis, given a curve whose footprints part at that r0, reports the sim's d.
   std::vector<std::pair<double, double>> curve;
@@ -137,7 +138,8 @@ TEST(FieldPsf, LensSpecsAndTheSimCamera) {
   auto dusty = *lens_from_spec("dust:d=12:glass=20", 5);
   const double e = 20 / (35.0 / 16);
   EXPECT_NEAR(static_cast<double>(dusty.dust.size()), 40 * e * e, 1);
-  for (const char* bad : {"oil:d=", "oil:x=3", "oil:d=-1", "oil:glass=1", "butter:d=3"}) EXPECT_FALSE(lens_from_spec(bad, 1)) << bad;
+  for (const char* bad : {"oil:d=", "oil:x=3", "oil:d=-1", "oil:glass=1", "butter:d=3"})
+    EXPECT_FALSE(lens_from_spec(bad, 1)) << bad;
   // The sim camera renders a field-dependent lens per source: two sources far apart get different PSFs.
   auto world = std::make_shared<SimWorld>();
   world->background = cv::Mat::zeros(683, 1024, CV_32FC3);

@@ -108,7 +108,8 @@ TEST(Flare7kMetrics, MaskedPsnrByTheRegionsAreaAndEvaluatePysConstant) {
   w2(cv::Rect(10, 10, 10, 10)).setTo(1.0);
   pred2(cv::Rect(10, 10, 10, 10)).setTo(cv::Scalar::all(60));
   m = masked_psnr(gt2, pred2, w2);
-  EXPECT_NEAR(m.db, 10 * std::log10(255.0 * 255.0 / 100.0), 1e-10) << "the frame size does not change the region's error";
+  EXPECT_NEAR(m.db, 10 * std::log10(255.0 * 255.0 / 100.0), 1e-10)
+      << "the frame size does not change the region's error";
   EXPECT_NEAR(m.evaluate_py_db - m.db, 10 * std::log10(1024.0 * 683 / (512.0 * 512)), 1e-10) << "+4.26 dB";
   // Fractional weights: (d w)^2 summed, over 3 * sum(w) values.
   w.setTo(0);
@@ -132,7 +133,8 @@ TEST(Predictions, FindWholeFramesFirstElseTheExportsTilesInOrder) {
   const fs::path d = fs::temp_directory_path() / ("flarerig-pred-idx-" + std::to_string(::getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
-  for (const char* f : {"a.png", "a.jpg", "b_y00000_x00512.png", "b_y00000_x00000.png", "b_y00171_x00000.PNG", "c.txt", "b_y1_x1.png"})
+  for (const char* f :
+       {"a.png", "a.jpg", "b_y00000_x00512.png", "b_y00000_x00000.png", "b_y00171_x00000.PNG", "c.txt", "b_y1_x1.png"})
     std::ofstream(d / f) << "x";
   const PredictionIndex idx(d);
   auto a = idx.find("a");
@@ -152,8 +154,11 @@ TEST(Predictions, FindWholeFramesFirstElseTheExportsTilesInOrder) {
 // The sim's own streaks: the same scene through a heavy lens (oil + dust + scratches) and through the same
 // lens without its scratches; the scratches' diffraction is the difference. A true streak pixel is one
 // where that difference is most of the light the flare adds.
-struct StreakScore { int tp = 0, fp = 0, fn = 0; double precision() const { return tp / std::max(1.0, double(tp + fp)); }
-                     double recall() const { return tp / std::max(1.0, double(tp + fn)); } };
+struct StreakScore {
+  int tp = 0, fp = 0, fn = 0;
+  double precision() const { return tp / std::max(1.0, double(tp + fp)); }
+  double recall() const { return tp / std::max(1.0, double(tp + fn)); }
+};
 
 StreakScore score_streaks(const std::string& preset) {
   int tp = 0, fp = 0, fn = 0;
@@ -188,8 +193,9 @@ StreakScore score_streaks(const std::string& preset) {
       double smax = 0, omax = 0;
       cv::minMaxLoc(streak_light, nullptr, &smax);
       cv::minMaxLoc(other_light, nullptr, &omax);
-      std::printf("seed %d: truth %d px, mask %d px, streak light max %.4f, other light max %.4f, sources %d px\n", int(seed), cv::countNonZero(truth),
-                  cv::countNonZero(m.streak), smax, omax, cv::countNonZero(m.sources));
+      std::printf("seed %d: truth %d px, mask %d px, streak light max %.4f, other light max %.4f, sources %d px\n",
+                  int(seed), cv::countNonZero(truth), cv::countNonZero(m.streak), smax, omax,
+                  cv::countNonZero(m.sources));
       cv::Mat vis;
       cv::merge(std::vector<cv::Mat>{m.streak, truth, m.sources / 4}, vis);
       cv::imwrite("/tmp/streak_" + std::to_string(seed) + ".png", vis);
@@ -207,10 +213,13 @@ StreakScore score_streaks(const std::string& preset) {
 TEST(StreakMask, FindsTheSimsScratchStreaksAndLittleElse) {
   for (const char* preset : {"scratch", "heavy"}) {
     const StreakScore s = score_streaks(preset);
-    std::printf("streak mask on the sim, lens %s (3 scenes of 512x384, 5 sources): precision %.3f recall %.3f (%d true, %d false, %d missed px)\n",
-                preset, s.precision(), s.recall(), s.tp, s.fp, s.fn);
+    std::printf(
+        "streak mask on the sim, lens %s (3 scenes of 512x384, 5 sources): precision %.3f recall %.3f (%d true, %d "
+        "false, %d missed px)\n",
+        preset, s.precision(), s.recall(), s.tp, s.fp, s.fn);
     EXPECT_GT(s.tp, 0) << preset;
-    if (std::string(preset) == "scratch") {  // streaks alone: what the mask marks is streak; it keeps their cores, not their faint flanks
+    if (std::string(preset) ==
+        "scratch") {  // streaks alone: what the mask marks is streak; it keeps their cores, not their faint flanks
       EXPECT_GT(s.precision(), 0.9);
       EXPECT_GT(s.recall(), 0.3);
     }

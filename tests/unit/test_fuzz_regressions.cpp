@@ -23,9 +23,10 @@ TEST(FuzzRegressions, EveryKeptInputPasses) {
     bool (*run)(const std::uint8_t*, std::size_t);
   };
   int replayed = 0;
-  for (const Target& t : {Target{"csv", fuzz::csv}, Target{"plan", fuzz::plan}, Target{"utf8", fuzz::utf8}, Target{"image_header", fuzz::image_header},
-                         Target{"request_line", fuzz::request_line}, Target{"grbl_reply", fuzz::grbl_reply},
-                         Target{"psfp_reply", fuzz::psfp_reply}, Target{"ptpip", fuzz::ptpip}}) {
+  for (const Target& t :
+       {Target{"csv", fuzz::csv}, Target{"plan", fuzz::plan}, Target{"utf8", fuzz::utf8},
+        Target{"image_header", fuzz::image_header}, Target{"request_line", fuzz::request_line},
+        Target{"grbl_reply", fuzz::grbl_reply}, Target{"psfp_reply", fuzz::psfp_reply}, Target{"ptpip", fuzz::ptpip}}) {
     ASSERT_TRUE(fs::is_directory(dir / t.name)) << dir / t.name;
     for (const auto& e : fs::directory_iterator(dir / t.name)) {
       std::ifstream in(e.path(), std::ios::binary);
@@ -47,7 +48,8 @@ TEST(FuzzRegressions, ADeeplyNestedRequestIsRefusedWithAReply) {
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().error.code, ErrorCode::BadInput);
   EXPECT_NE(r.error().error.message.find("nested deeper than"), std::string::npos) << r.error().error.message;
-  const std::string ok = "{\"method\":\"ping\",\"id\":" + std::string(kMaxRequestDepth - 1, '[') + std::string(kMaxRequestDepth - 1, ']') + "}";
+  const std::string ok = "{\"method\":\"ping\",\"id\":" + std::string(kMaxRequestDepth - 1, '[') +
+                         std::string(kMaxRequestDepth - 1, ']') + "}";
   auto accepted = parse_request_line(ok);
   ASSERT_TRUE(accepted);
   EXPECT_EQ(accepted->method, "ping");

@@ -48,8 +48,8 @@ SimFrame render(std::uint64_t seed, cv::Point2d decentre, double source_flux = 6
 
 struct Score {
   int known = 0, found = 0;
-  double worst_line_px = 0;         // ghosts of >= 2 % of white
-  double worst_line_faint_px = 0;   // fainter known ghosts (0.3-2 %): their centroids carry more noise
+  double worst_line_px = 0;        // ghosts of >= 2 % of white
+  double worst_line_faint_px = 0;  // fainter known ghosts (0.3-2 %): their centroids carry more noise
   double centre_error_px = 0;
 };
 
@@ -60,7 +60,8 @@ Score score(const SimFrame& f, const GhostAnalysis& a) {
   std::vector<int> detected_of(f.world.sources.size(), -1);
   for (size_t i = 0; i < f.world.sources.size(); ++i)
     for (size_t d = 0; d < a.sources.size(); ++d)
-      if (std::hypot(a.sources[d].x_px - f.world.sources[i].x, a.sources[d].y_px - f.world.sources[i].y) < 3) detected_of[i] = static_cast<int>(d);
+      if (std::hypot(a.sources[d].x_px - f.world.sources[i].x, a.sources[d].y_px - f.world.sources[i].y) < 3)
+        detected_of[i] = static_cast<int>(d);
   for (const auto& t : sim::ghost_truth(f.world)) {
     if (!t.visible || t.radiance < kVisibleContrast) continue;
     ++s.known;
@@ -90,7 +91,8 @@ TEST(GhostAnalysis, DecentredPairsRecallLineDistanceAndCentre) {
     ASSERT_TRUE(a.has_value());
     ASSERT_EQ(a->fit.constraint, CentreConstraint::Point) << a->fit.note;
     const Score s = score(f, *a);
-    EXPECT_LE(s.centre_error_px, 2.0) << "frame " << i << ": fitted " << a->fit.centre << ", true " << f.world.ghost_centre();
+    EXPECT_LE(s.centre_error_px, 2.0) << "frame " << i << ": fitted " << a->fit.centre << ", true "
+                                      << f.world.ghost_centre();
     // The joint model fits c and the shared ratios to 2D positions, not each ghost to its line: measured
     // 1.19-1.78 px worst line distance for the bright ghosts (#15's per-line fit held 1 px).
     EXPECT_LE(s.worst_line_px, 2.0) << "frame " << i;
@@ -136,7 +138,8 @@ GhostCandidate candidate_at(cv::Point2d p, double snr = 50) {
 
 TEST(GhostModel, OneSourceConstrainsTheCentreToItsLine) {
   const cv::Point2d c(530, 320), s(200, 150);
-  std::vector<GhostCandidate> cands{candidate_at(c + 0.55 * (c - s)), candidate_at(c + 1.1 * (c - s)), candidate_at({100, 600}, 10)};
+  std::vector<GhostCandidate> cands{candidate_at(c + 0.55 * (c - s)), candidate_at(c + 1.1 * (c - s)),
+                                    candidate_at({100, 600}, 10)};
   const GhostModelFit fit = fit_ghost_model({s}, cands, {1024, 683});
   ASSERT_EQ(fit.constraint, CentreConstraint::Line) << fit.note;
   EXPECT_LE(ghost_line_distance(c, s, s + fit.line_direction), 0.01);
@@ -149,7 +152,9 @@ TEST(GhostModel, TwoSourcesFixTheCentreExactlyAndOutliersStayUnexplained) {
   std::vector<GhostCandidate> cands;
   for (const auto& s : sources)
     for (double k : {0.55, 1.1, -0.25}) cands.push_back(candidate_at(c + k * (c - s)));
-  for (int i = 0; i < 30; ++i) cands.push_back(candidate_at({static_cast<double>(37 * i % 1000), static_cast<double>(13 * i * i % 680)}, 20));  // scene blobs
+  for (int i = 0; i < 30; ++i)
+    cands.push_back(
+        candidate_at({static_cast<double>(37 * i % 1000), static_cast<double>(13 * i * i % 680)}, 20));  // scene blobs
   const GhostModelFit fit = fit_ghost_model(sources, cands, {1024, 683});
   ASSERT_EQ(fit.constraint, CentreConstraint::Point) << fit.note;
   EXPECT_LE(cv::norm(fit.centre - c), 1e-3);
@@ -163,8 +168,8 @@ TEST(GhostModel, TwoSourcesFixTheCentreExactlyAndOutliersStayUnexplained) {
 }
 
 // Exact ghosts of a lens with three shared ratios about c, for the model alone.
-std::vector<GhostCandidate> family_ghosts(cv::Point2d c, const std::vector<cv::Point2d>& sources, const std::vector<double>& ks, double noise_px = 0,
-                                          std::uint64_t seed = 1) {
+std::vector<GhostCandidate> family_ghosts(cv::Point2d c, const std::vector<cv::Point2d>& sources,
+                                          const std::vector<double>& ks, double noise_px = 0, std::uint64_t seed = 1) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> n(0, noise_px > 0 ? noise_px : 1);
   std::vector<GhostCandidate> out;
@@ -216,7 +221,7 @@ TEST(GhostModel, RatiosAreSharedByEverySource) {
   const cv::Point2d c(490, 365);
   const std::vector<cv::Point2d> sources{{200, 150}, {800, 200}, {300, 560}, {900, 600}};
   auto cands = family_ghosts(c, {sources[0], sources[1], sources[2]}, {0.55, 1.1});
-  cands.push_back(candidate_at(c + 0.55 * (c - sources[3])));    // the fourth source's only visible ghost
+  cands.push_back(candidate_at(c + 0.55 * (c - sources[3])));     // the fourth source's only visible ghost
   cands.push_back(candidate_at(c + 0.8 * (c - sources[0]), 60));  // on a source line, at a ratio no other source has
   add_scene_blobs(cands, 30, 5);
   const GhostModelFit fit = fit_ghost_model(sources, cands, {1024, 683});
@@ -294,9 +299,11 @@ TEST(GhostAnalysis, CityPairsRecallPrecisionAndCentre) {
       // Two near-collinear sources alone: the shared k gives a point, but measured 7.7 px off (sigma
       // 1.1 px, not flagged weak): two families of two ghosts can be matched to the wrong blobs and
       // still agree. Held to what was measured (docs/reflective.md, limits).
-      EXPECT_LE(s.centre_error_px, 10.0) << "seed " << spec.seed << ": fitted " << a->fit.centre << ", true " << f.centre;
+      EXPECT_LE(s.centre_error_px, 10.0) << "seed " << spec.seed << ": fitted " << a->fit.centre << ", true "
+                                         << f.centre;
     } else {
-      EXPECT_LE(s.centre_error_px, 2.0) << "seed " << spec.seed << ": fitted " << a->fit.centre << ", true " << f.centre;
+      EXPECT_LE(s.centre_error_px, 2.0) << "seed " << spec.seed << ": fitted " << a->fit.centre << ", true "
+                                        << f.centre;
       EXPECT_LE(s.centre_error_px, 3 * s.centre_sigma_px + 0.3) << "seed " << spec.seed << ": the sigma is honest";
       EXPECT_FALSE(a->fit.weak) << "seed " << spec.seed << ": " << a->fit.note;
     }
@@ -342,16 +349,22 @@ TEST(GhostAnalysis, IndependentPairsCentreAndHonesty) {
     double level;
     cv::Point2d decentre;
   };
-  const Case cases[] = {{3801, 3, false, 0.03, {20, -15}}, {3811, 4, false, 0.05, {-25, 12}}, {3821, 2, true, 0.05, {15, 20}}, {3831, 6, false, 0.03, {-18, -22}}};
+  const Case cases[] = {{3801, 3, false, 0.03, {20, -15}},
+                        {3811, 4, false, 0.05, {-25, 12}},
+                        {3821, 2, true, 0.05, {15, 20}},
+                        {3831, 6, false, 0.03, {-18, -22}}};
   int known = 0, found = 0, reported = 0, correct = 0, good_centres = 0;
   for (const auto& c : cases) {
-    const testing::KnownFrame f = testing::known_frame_of(independent::make_ghost_frame(testing::independent_spec(c.seed, c.sources, c.collinear, c.level, c.decentre)));
+    const testing::KnownFrame f = testing::known_frame_of(
+        independent::make_ghost_frame(testing::independent_spec(c.seed, c.sources, c.collinear, c.level, c.decentre)));
     auto a = analyze_ghosts_pair(f.ghost_free, f.image);
     ASSERT_TRUE(a.has_value());
     const auto s = testing::score_ghosts(f, *a);
-    std::printf("independent seed %llu: centre %s error %.2f px (sigma %.2f), %d/%d ghosts >= 1 %%, %d/%d reported correct, weak %d: %s\n",
-                static_cast<unsigned long long>(c.seed), to_string(a->fit.constraint), s.centre_error_px, s.centre_sigma_px, s.found_bright, s.known_bright,
-                s.correct, s.reported, s.weak ? 1 : 0, a->fit.note.c_str());
+    std::printf(
+        "independent seed %llu: centre %s error %.2f px (sigma %.2f), %d/%d ghosts >= 1 %%, %d/%d reported correct, "
+        "weak %d: %s\n",
+        static_cast<unsigned long long>(c.seed), to_string(a->fit.constraint), s.centre_error_px, s.centre_sigma_px,
+        s.found_bright, s.known_bright, s.correct, s.reported, s.weak ? 1 : 0, a->fit.note.c_str());
     if (s.point && s.centre_error_px <= 3.0) ++good_centres;
     // A centre far off must say it is weak (measured: 5.3 px and 111 px off, both weak).
     if (s.point && s.centre_error_px > 5.0) {
@@ -403,7 +416,8 @@ TEST(GhostAnalysis, OverlayShowsTheFamiliesWithTheirK) {
   ASSERT_EQ(j["families"].size(), a->fit.families.size());
   EXPECT_NEAR(j["families"][0]["k"].get<double>(), a->fit.families[0].k, 1e-12);
   EXPECT_TRUE(j["centre_sigma_px"].is_number());
-  EXPECT_EQ(j["score"]["explained"].get<int>() + j["score"]["unexplained"].get<int>(), j["score"]["considered"].get<int>());
+  EXPECT_EQ(j["score"]["explained"].get<int>() + j["score"]["unexplained"].get<int>(),
+            j["score"]["considered"].get<int>());
 }
 
 TEST(GhostStore, StoresPerCaptureAndReplacesOnReanalysis) {

@@ -76,14 +76,18 @@ class HardCases : public ::testing::TestWithParam<sim::HardCase> {};
 
 TEST_P(HardCases, NeverTheWrongSureVerdictAndSigmaCoversTheError) {
   const sim::HardCase c = GetParam();
-  struct Shot { double dx, dy; bool moved; };
-  for (const Shot shot : {Shot{0.06, -0.04, false}, Shot{-0.03, 0.12, false}, Shot{0.42, 0.2, true}, Shot{-0.3, -0.35, true}}) {
+  struct Shot {
+    double dx, dy;
+    bool moved;
+  };
+  for (const Shot shot :
+       {Shot{0.06, -0.04, false}, Shot{-0.03, 0.12, false}, Shot{0.42, 0.2, true}, Shot{-0.3, -0.35, true}}) {
     const auto hp = sim::hard_case_pair(c, shot.dx, shot.dy, 31);
     const auto pair = sim::render_pair(hp.spec);
     auto r = check_static(pair.gt, pair.flare);
     ASSERT_TRUE(r) << sim::hard_case_name(c) << ": " << r.error().message;
-    const std::string what = sim::hard_case_name(c) + " at (" + std::to_string(shot.dx) + ", " + std::to_string(shot.dy) + "): " +
-                             to_string(r->motion_verdict) + " " + r->reason;
+    const std::string what = sim::hard_case_name(c) + " at (" + std::to_string(shot.dx) + ", " +
+                             std::to_string(shot.dy) + "): " + to_string(r->motion_verdict) + " " + r->reason;
     if (!std::isfinite(r->sigma_px) && (c == sim::HardCase::HeavyFlare || c == sim::HardCase::FewPhotons)) {
       // Known limits (bench/RESULTS.md): some heavy-flare frames are clipped (nearly) everywhere; in the
       // few-photon frame (~5 e- facades at 512x512, halos over most of it) no band holds more structure than
@@ -106,7 +110,8 @@ TEST_P(HardCases, NeverTheWrongSureVerdictAndSigmaCoversTheError) {
 INSTANTIATE_TEST_SUITE_P(StaticCheck, HardCases, ::testing::ValuesIn(sim::all_hard_cases()),
                          [](const ::testing::TestParamInfo<sim::HardCase>& param) {
                            std::string name;
-                           for (char ch : sim::hard_case_name(param.param)) if (std::isalnum(static_cast<unsigned char>(ch))) name += ch;
+                           for (char ch : sim::hard_case_name(param.param))
+                             if (std::isalnum(static_cast<unsigned char>(ch))) name += ch;
                            return name.substr(0, 40);
                          });
 

@@ -31,7 +31,8 @@ void chunk(std::string& png, const char* type, const std::string& data) {
   put32(png, static_cast<std::uint32_t>(data.size()));
   const std::string body = std::string(type, 4) + data;
   png += body;
-  put32(png, static_cast<std::uint32_t>(::crc32(0, reinterpret_cast<const Bytef*>(body.data()), static_cast<uInt>(body.size()))));
+  put32(png, static_cast<std::uint32_t>(
+                 ::crc32(0, reinterpret_cast<const Bytef*>(body.data()), static_cast<uInt>(body.size()))));
 }
 
 // A PNG whose header says width x height, 16-bit RGB, with a little deflated data after it (the 2.3 MB
@@ -45,7 +46,8 @@ std::string bomb_png(std::uint32_t width, std::uint32_t height) {
   std::string zeros(1 << 20, '\0');
   uLongf n = compressBound(static_cast<uLong>(zeros.size()));
   std::string z(n, '\0');
-  ::compress(reinterpret_cast<Bytef*>(z.data()), &n, reinterpret_cast<const Bytef*>(zeros.data()), static_cast<uLong>(zeros.size()));
+  ::compress(reinterpret_cast<Bytef*>(z.data()), &n, reinterpret_cast<const Bytef*>(zeros.data()),
+             static_cast<uLong>(zeros.size()));
   z.resize(n);
   chunk(png, "IDAT", z);
   chunk(png, "IEND", "");
@@ -55,7 +57,8 @@ std::string bomb_png(std::uint32_t width, std::uint32_t height) {
 class ImageLimitsTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("flarerig-imglim-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() / ("flarerig-imglim-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     ::unsetenv("FLARERIG_MAX_IMAGE_PIXELS");
@@ -136,7 +139,9 @@ TEST_F(ImageLimitsTest, NonFinitePixelsInAFloatTiffAreRefused) {
   auto img = load_linear_image(p);
   ASSERT_FALSE(img);
   EXPECT_EQ(img.error().code, ErrorCode::BadInput);
-  EXPECT_NE(img.error().message.find("has 2 non-finite sample(s) (NaN or infinity), the first at x=7, y=5"), std::string::npos) << img.error().message;
+  EXPECT_NE(img.error().message.find("has 2 non-finite sample(s) (NaN or infinity), the first at x=7, y=5"),
+            std::string::npos)
+      << img.error().message;
 
   write_float_tiff(p, 48, 32, false);
   EXPECT_TRUE(load_linear_image(p)) << "finite floats load";
@@ -149,7 +154,8 @@ TEST_F(ImageLimitsTest, ADirectoryOrADeviceIsNamedAsSuch) {
   EXPECT_NE(d.error().message.find("is a directory, not an image file"), std::string::npos) << d.error().message;
   auto z = load_linear_image("/dev/zero");
   ASSERT_FALSE(z);
-  EXPECT_NE(z.error().message.find("/dev/zero is a character device, not an image file"), std::string::npos) << z.error().message;
+  EXPECT_NE(z.error().message.find("/dev/zero is a character device, not an image file"), std::string::npos)
+      << z.error().message;
   auto missing = load_linear_image(dir_ / "nope.png");
   ASSERT_FALSE(missing);
   EXPECT_EQ(missing.error().code, ErrorCode::NotFound);

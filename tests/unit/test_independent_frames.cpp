@@ -54,7 +54,8 @@ TEST(IndependentFrames, ZeroShiftPairHasIdenticalSceneBesidesTheFlare) {
   int compared = 0;
   for (int y = 0; y < scene.rows; ++y)
     for (int x = 0; x < scene.cols; ++x) {
-      const auto f = p.flare_clean.at<cv::Vec3f>(y, x), g = p.gt_clean.at<cv::Vec3f>(y, x), d = scene.at<cv::Vec3f>(y, x);
+      const auto f = p.flare_clean.at<cv::Vec3f>(y, x), g = p.gt_clean.at<cv::Vec3f>(y, x),
+                 d = scene.at<cv::Vec3f>(y, x);
       if (std::max({f[0], f[1], f[2], g[0], g[1], g[2]}) >= 0.9999f) continue;
       for (int c = 0; c < 3; ++c) worst = std::max(worst, double(std::abs(d[c] - g[c])));
       ++compared;
@@ -79,12 +80,14 @@ TEST(IndependentFrames, HalfPixelShiftMovesLitWindowsByHalfAPixel) {
   const cv::Mat moved = p.flare_clean - p.flare_layer;  // the flare frame's scene alone
   int checked = 0;
   for (const cv::Rect2d& w : p.windows) {
-    cv::Rect r(int(std::floor(w.x)) - 3, int(std::floor(w.y)) - 3, int(std::ceil(w.width)) + 7, int(std::ceil(w.height)) + 7);
+    cv::Rect r(int(std::floor(w.x)) - 3, int(std::floor(w.y)) - 3, int(std::ceil(w.width)) + 7,
+               int(std::ceil(w.height)) + 7);
     if (w.width < 3 || (r & cv::Rect(0, 0, s.width, s.height)) != r) continue;
     bool near_source = false;
     for (const cv::Rect2d& o : p.windows)  // alone in r, blur tails included
       near_source |= &o != &w && (cv::Rect2d(o.x - 3, o.y - 3, o.width + 6, o.height + 6) & cv::Rect2d(r)).area() > 0;
-    for (cv::Point2d src : p.sources) near_source |= std::hypot(src.x - (w.x + w.width / 2), src.y - (w.y + w.height / 2)) < 80;
+    for (cv::Point2d src : p.sources)
+      near_source |= std::hypot(src.x - (w.x + w.width / 2), src.y - (w.y + w.height / 2)) < 80;
     double top = 0;
     cv::minMaxLoc(p.flare_clean(r).reshape(1), nullptr, &top);
     if (near_source || top >= 0.999) continue;
@@ -105,8 +108,9 @@ TEST(IndependentFrames, ShotNoiseVarianceIsMeanTimesGain) {
     cv::Scalar mean, sd;
     cv::meanStdDev(noisy.reshape(1), mean, sd);
     const double var_e = sd[0] * sd[0] * fw * fw, step = fw / (16383 - sensor.black_level_dn);
-    const double expected = electrons + sensor.read_noise_e * sensor.read_noise_e + sensor.row_noise_e * sensor.row_noise_e +
-                            step * step / 12 + std::pow(sensor.prnu * electrons, 2);
+    const double expected = electrons + sensor.read_noise_e * sensor.read_noise_e +
+                            sensor.row_noise_e * sensor.row_noise_e + step * step / 12 +
+                            std::pow(sensor.prnu * electrons, 2);
     EXPECT_NEAR(var_e / expected, 1.0, 0.05) << electrons << " e-";
     EXPECT_NEAR(mean[0] * fw, electrons, 0.02 * electrons + 0.05) << electrons << " e-";
     const cv::Mat var = fi::noise_variance(flat, sensor);

@@ -41,7 +41,9 @@ int connect_to(const std::string& path, int fd = -1) {
   return fd;
 }
 
-bool send_all(int fd, const std::string& s) { return ::send(fd, s.data(), s.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(s.size()); }
+bool send_all(int fd, const std::string& s) {
+  return ::send(fd, s.data(), s.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(s.size());
+}
 
 // Reads one line (blocking, up to timeout_ms); empty on EOF or timeout.
 std::string read_line(int fd, std::string& buf, int timeout_ms = 5000) {
@@ -64,7 +66,8 @@ std::string read_line(int fd, std::string& buf, int timeout_ms = 5000) {
 }
 
 JsonLineServer::Handler ping_handler() {
-  return [](const std::string& method, const nlohmann::json&, bool& subscribe, JsonLineServer::Respond) -> std::optional<Result<nlohmann::json>> {
+  return [](const std::string& method, const nlohmann::json&, bool& subscribe,
+            JsonLineServer::Respond) -> std::optional<Result<nlohmann::json>> {
     if (method == "subscribe") subscribe = true;
     return Result<nlohmann::json>(nlohmann::json{{"pong", method}});
   };
@@ -73,7 +76,8 @@ JsonLineServer::Handler ping_handler() {
 class JsonLineServerTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("flarerig-jls-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() / ("flarerig-jls-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     fs::permissions(dir_, fs::perms::all);  // another uid must reach the socket file (the tests chmod it on purpose)
@@ -98,7 +102,8 @@ TEST_F(JsonLineServerTest, ASubscriberThatStopsReadingDoesNotDelayOthers) {
   const int sleepy = connect_to(socket_);
   ASSERT_GE(sleepy, 0);
   std::string sleepy_buf;
-  ASSERT_TRUE(send_all(sleepy, R"({"id":1,"method":"subscribe"})" "\n"));
+  ASSERT_TRUE(send_all(sleepy, R"({"id":1,"method":"subscribe"})"
+                               "\n"));
   ASSERT_NE(read_line(sleepy, sleepy_buf), "");
 
   // 2.5 MB of events: far more than the socket buffer, less than the per-client cap.
@@ -112,7 +117,8 @@ TEST_F(JsonLineServerTest, ASubscriberThatStopsReadingDoesNotDelayOthers) {
   double worst_ms = 0;
   for (int i = 0; i < 20; ++i) {
     const auto t = Clock::now();
-    ASSERT_TRUE(send_all(other, R"({"id":2,"method":"status"})" "\n"));
+    ASSERT_TRUE(send_all(other, R"({"id":2,"method":"status"})"
+                                "\n"));
     const auto reply = nlohmann::json::parse(read_line(other, other_buf), nullptr, false);
     ASSERT_TRUE(reply.is_object() && reply.value("ok", false)) << reply.dump();
     worst_ms = std::max(worst_ms, std::chrono::duration<double, std::milli>(Clock::now() - t).count());
@@ -131,7 +137,8 @@ TEST_F(JsonLineServerTest, ASubscriberThatStopsReadingDoesNotDelayOthers) {
   // buffers take some of it first, and how much varies (a margin of 8 events was not always enough).
   const int events_past_cap = 2 * static_cast<int>(JsonLineServer::kMaxPendingOut / payload.size()) + 8;
   for (int i = 0; i < events_past_cap; ++i) server->broadcast({{"event", "shot"}, {"n", i}, {"blob", payload}});
-  ASSERT_TRUE(send_all(other, R"({"id":3,"method":"status"})" "\n"));
+  ASSERT_TRUE(send_all(other, R"({"id":3,"method":"status"})"
+                              "\n"));
   EXPECT_NE(read_line(other, other_buf), "");
   int received = 0;
   while (!read_line(sleepy, sleepy_buf, 2000).empty()) ++received;
@@ -177,10 +184,13 @@ TEST_F(JsonLineServerTest, AcceptBacksOffWhenTheFdLimitIsExhausted) {
     }
     // Spinning would be thousands of returns; backing off is two per kAcceptBackoffMs (the wait, then the
     // retry that meets EMFILE again).
-    if (polls > 2 * (1500 / JsonLineServer::kAcceptBackoffMs) + 4) fail_child("poll_once returned " + std::to_string(polls) + " times in 1.5 s: accept spins");
+    if (polls > 2 * (1500 / JsonLineServer::kAcceptBackoffMs) + 4)
+      fail_child("poll_once returned " + std::to_string(polls) + " times in 1.5 s: accept spins");
 
     for (int fd : hogs) ::close(fd);
-    if (!send_all(client, R"({"id":1,"method":"ping"})" "\n")) fail_child("send");
+    if (!send_all(client, R"({"id":1,"method":"ping"})"
+                          "\n"))
+      fail_child("send");
     std::string buf;
     for (int i = 0; i < 40 && buf.find('\n') == std::string::npos; ++i) {
       server->poll_once(50);
@@ -188,7 +198,8 @@ TEST_F(JsonLineServerTest, AcceptBacksOffWhenTheFdLimitIsExhausted) {
       const ssize_t n = ::recv(client, chunk, sizeof chunk, MSG_DONTWAIT);
       if (n > 0) buf.append(chunk, static_cast<size_t>(n));
     }
-    if (buf.find("\"pong\":\"ping\"") == std::string::npos) fail_child("the waiting client was not served once fds were free: '" + buf + "'");
+    if (buf.find("\"pong\":\"ping\"") == std::string::npos)
+      fail_child("the waiting client was not served once fds were free: '" + buf + "'");
     ::_exit(0);
   }
   int status = 0;
@@ -219,7 +230,8 @@ TEST_F(JsonLineServerTest, AnotherUidIsRefusedUnlessInTheAllowedGroup) {
       const int fd = connect_to(socket_);
       if (fd < 0) ::_exit(3);
       std::string buf;
-      (void)send_all(fd, R"({"id":1,"method":"ping"})" "\n");
+      (void)send_all(fd, R"({"id":1,"method":"ping"})"
+                         "\n");
       const std::string line = read_line(fd, buf) + "\n";
       (void)!::write(p[1], line.data(), line.size());
       ::_exit(0);
@@ -253,7 +265,7 @@ TEST_F(JsonLineServerTest, AnotherUidIsRefusedUnlessInTheAllowedGroup) {
   EXPECT_EQ(server->refused_count(), 1u);
 
   ASSERT_TRUE(server->allow_group(kLab));
-  struct stat st{};
+  struct stat st {};
   ASSERT_EQ(::stat(socket_.c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 0777, 0660u);
   EXPECT_EQ(st.st_gid, kLab);

@@ -63,12 +63,15 @@ TEST(ViewRegistration, LayersAutoOnADistantSceneIsTheOneHomography) {
     ASSERT_TRUE(one && autol);
     EXPECT_EQ(autol->layer_count(), 1) << "view " << i;
     EXPECT_TRUE(autol->labels.empty());
-    EXPECT_EQ(cv::norm(cv::Mat(one->view_to_reference), cv::Mat(autol->view_to_reference), cv::NORM_INF), 0.0) << "view " << i;
+    EXPECT_EQ(cv::norm(cv::Mat(one->view_to_reference), cv::Mat(autol->view_to_reference), cv::NORM_INF), 0.0)
+        << "view " << i;
     EXPECT_EQ(one->inliers, autol->inliers);
     // And the warp is cv::warpPerspective's, bit for bit.
     cv::Mat direct;
-    cv::warpPerspective(s.views[i], direct, cv::Mat(one->view_to_reference), ref.size(), cv::INTER_LANCZOS4, cv::BORDER_CONSTANT);
-    EXPECT_EQ(cv::norm(direct, warp_to_reference(s.views[i], *autol, ref.size(), cv::INTER_LANCZOS4), cv::NORM_INF), 0.0);
+    cv::warpPerspective(s.views[i], direct, cv::Mat(one->view_to_reference), ref.size(), cv::INTER_LANCZOS4,
+                        cv::BORDER_CONSTANT);
+    EXPECT_EQ(cv::norm(direct, warp_to_reference(s.views[i], *autol, ref.size(), cv::INTER_LANCZOS4), cv::NORM_INF),
+              0.0);
   }
 }
 
@@ -81,7 +84,8 @@ TEST(ViewRegistration, NearFacadesGetAHomographyAndPixelsOfTheirOwn) {
   // Where the reference (slider 0, pose 0) shows each layer, well inside it (a label may err by its
   // window at a layer's edge, and the far layer behind a facade edge is occluded in some views).
   const auto& near_layer = s.world.layers[1];
-  cv::Mat near_truth = near_layer.alpha(cv::Rect(near_layer.margin_px, 0, size.width, size.height)) > 0.5, far_truth = ~near_truth;
+  cv::Mat near_truth = near_layer.alpha(cv::Rect(near_layer.margin_px, 0, size.width, size.height)) > 0.5,
+          far_truth = ~near_truth;
   const cv::Mat inner = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(25, 25));
   cv::erode(near_truth, near_truth, inner);
   cv::erode(far_truth, far_truth, inner);
@@ -95,7 +99,9 @@ TEST(ViewRegistration, NearFacadesGetAHomographyAndPixelsOfTheirOwn) {
   cv::Scalar mean, sd;
   cv::meanStdDev(grad, mean, sd);
   const cv::Mat textured = grad > mean[0];
-  std::printf("view  layers  shift x (far expected, near expected)          inliers  frame%%   near px labelled near  far px labelled far\n");
+  std::printf(
+      "view  layers  shift x (far expected, near expected)          inliers  frame%%   near px labelled near  far px "
+      "labelled far\n");
   for (size_t i = 0; i < s.views.size(); ++i) {
     if (static_cast<int>(i) == s.reference) continue;
     const cv::Mat view = to_luminance(s.views[i]);
@@ -107,7 +113,10 @@ TEST(ViewRegistration, NearFacadesGetAHomographyAndPixelsOfTheirOwn) {
     ASSERT_EQ(r->layer_count(), 2) << "view " << i << ": the skyline and the facades";
     const cv::Point2d far_e = expected_shift(s, i, far_z), near_e = expected_shift(s, i, near_z);
     // Which found layer is which depth: the nearer expected shift.
-    const size_t near_j = cv::norm(r->layers[1].centre_shift - near_e) < cv::norm(r->layers[0].centre_shift - near_e) ? 1 : 0, far_j = 1 - near_j;
+    const size_t near_j = cv::norm(r->layers[1].centre_shift - near_e) < cv::norm(r->layers[0].centre_shift - near_e)
+                              ? 1
+                              : 0,
+                 far_j = 1 - near_j;
     // The shift of each layer where it is: the skyline at the frame centre (the gap), the facades at the
     // left one's middle (the centre is between the facades: a homography fitted on them extrapolates
     // there). Measured: the skyline 0.09-0.38 px off, the facades 0.1-1.0 px (worst on the left facade
@@ -118,18 +127,23 @@ TEST(ViewRegistration, NearFacadesGetAHomographyAndPixelsOfTheirOwn) {
       return cv::Point2d(q[0] / q[2] - p.x, q[1] / q[2] - p.y);
     };
     const cv::Point2d centre(size.width / 2.0, size.height / 2.0), facade(0.12 * size.width, 0.65 * size.height);
-    const cv::Point2d far_got = shift_at(r->layers[far_j].view_to_reference, centre), near_got = shift_at(r->layers[near_j].view_to_reference, facade);
-    std::printf("      at their pixels: skyline %+.3f %+.3f px off, facades %+.3f %+.3f px off\n", far_got.x - far_e.x, far_got.y - far_e.y,
-                near_got.x - near_e.x, near_got.y - near_e.y);
+    const cv::Point2d far_got = shift_at(r->layers[far_j].view_to_reference, centre),
+                      near_got = shift_at(r->layers[near_j].view_to_reference, facade);
+    std::printf("      at their pixels: skyline %+.3f %+.3f px off, facades %+.3f %+.3f px off\n", far_got.x - far_e.x,
+                far_got.y - far_e.y, near_got.x - near_e.x, near_got.y - near_e.y);
     EXPECT_LT(cv::norm(far_got - far_e), 0.5) << "view " << i << " skyline " << far_got << " vs " << far_e;
     EXPECT_LT(cv::norm(near_got - near_e), 1.2) << "view " << i << " facades " << near_got << " vs " << near_e;
-    const double near_ok = cv::countNonZero((r->labels == static_cast<int>(near_j)) & near_truth) / static_cast<double>(cv::countNonZero(near_truth));
+    const double near_ok = cv::countNonZero((r->labels == static_cast<int>(near_j)) & near_truth) /
+                           static_cast<double>(cv::countNonZero(near_truth));
     const cv::Mat far_scored = far_truth & textured;
-    const double far_ok = cv::countNonZero((r->labels == static_cast<int>(far_j)) & far_scored) / static_cast<double>(cv::countNonZero(far_scored));
+    const double far_ok = cv::countNonZero((r->labels == static_cast<int>(far_j)) & far_scored) /
+                          static_cast<double>(cv::countNonZero(far_scored));
     for (size_t j = 0; j < 2; ++j)
-      std::printf("%4zu  %6d  %-5s%s %8.3f %8.3f (%8.3f, %8.3f)  %7d  %5.1f  %s\n", i, r->layer_count(), j == near_j ? "near" : "far", r->layers[j].ecc_refined ? "+ecc" : "    ", r->layers[j].centre_shift.x,
-                  r->layers[j].centre_shift.y, (j == near_j ? near_e : far_e).x, (j == near_j ? near_e : far_e).y, r->layers[j].inliers,
-                  100 * r->layers[j].frame_fraction, j == 0 ? cv::format("%21.1f%%  %18.1f%%", 100 * near_ok, 100 * far_ok).c_str() : "");
+      std::printf("%4zu  %6d  %-5s%s %8.3f %8.3f (%8.3f, %8.3f)  %7d  %5.1f  %s\n", i, r->layer_count(),
+                  j == near_j ? "near" : "far", r->layers[j].ecc_refined ? "+ecc" : "    ", r->layers[j].centre_shift.x,
+                  r->layers[j].centre_shift.y, (j == near_j ? near_e : far_e).x, (j == near_j ? near_e : far_e).y,
+                  r->layers[j].inliers, 100 * r->layers[j].frame_fraction,
+                  j == 0 ? cv::format("%21.1f%%  %18.1f%%", 100 * near_ok, 100 * far_ok).c_str() : "");
     // Measured 76-89 % of the facades' pixels (their windows are 15-20 px flat rectangles: inside,
     // every warp fits and the dominant skyline keeps them, harmlessly) and 91-99 % of the skyline's
     // textured pixels; a layer labelled at random would hold ~30 % / ~70 %.
@@ -154,14 +168,19 @@ TEST(FusionSimNear, OneHomographyBlursANearLayerAHomographyPerLayerDoesNot) {
   const sim::FusionScore a = sim::score_fusion(s, one->fused), b = sim::score_fusion(s, per_layer->fused);
   sim::SimWorld step = s.world;
   step.slider_mm = near_spec().slider_step_mm;
-  std::printf("near facades (%.0f m, %.0f mm steps: %.2f px parallax per view), V = %zu, lens %s: centre (%.1f, %.1f), %zu ratio(s)\n",
-              s.world.layers[1].depth_m, step.slider_mm, -sim::parallax_px(step, s.world.layers[1].depth_m).x, s.views.size(),
-              per_layer->lens_source.c_str(), per_layer->lens.centre.x, per_layer->lens.centre.y, per_layer->lens.ratios.size());
+  std::printf(
+      "near facades (%.0f m, %.0f mm steps: %.2f px parallax per view), V = %zu, lens %s: centre (%.1f, %.1f), %zu "
+      "ratio(s)\n",
+      s.world.layers[1].depth_m, step.slider_mm, -sim::parallax_px(step, s.world.layers[1].depth_m).x, s.views.size(),
+      per_layer->lens_source.c_str(), per_layer->lens.centre.x, per_layer->lens.centre.y,
+      per_layer->lens.ratios.size());
   std::printf("                 PSNR ghost before -> after   PSNR outside before -> after   residual   ms\n");
-  std::printf("one homography   %8.2f -> %8.2f        %8.2f -> %8.2f          %+.3f   %.0f\n", a.psnr_ghost_before, a.psnr_ghost_after, a.psnr_outside_before,
-              a.psnr_outside_after, a.residual_ghost_energy, one->elapsed_ms);
-  std::printf("per layer        %8.2f -> %8.2f        %8.2f -> %8.2f          %+.3f   %.0f\n", b.psnr_ghost_before, b.psnr_ghost_after, b.psnr_outside_before,
-              b.psnr_outside_after, b.residual_ghost_energy, per_layer->elapsed_ms);
+  std::printf("one homography   %8.2f -> %8.2f        %8.2f -> %8.2f          %+.3f   %.0f\n", a.psnr_ghost_before,
+              a.psnr_ghost_after, a.psnr_outside_before, a.psnr_outside_after, a.residual_ghost_energy,
+              one->elapsed_ms);
+  std::printf("per layer        %8.2f -> %8.2f        %8.2f -> %8.2f          %+.3f   %.0f\n", b.psnr_ghost_before,
+              b.psnr_ghost_after, b.psnr_outside_before, b.psnr_outside_after, b.residual_ghost_energy,
+              per_layer->elapsed_ms);
   {
     // Where the error is: inside each layer, and the band along the facades' edges (occlusion).
     const auto& nl = s.world.layers[1];
@@ -184,9 +203,12 @@ TEST(FusionSimNear, OneHomographyBlursANearLayerAHomographyPerLayerDoesNot) {
     };
     const cv::Mat& refv = s.views[static_cast<size_t>(s.reference)];
     std::printf("outside the ghosts, PSNR   reference   one homography   per layer\n");
-    std::printf("  facades (15 px in)       %8.2f   %14.2f   %9.2f\n", psnr(refv, near_in), psnr(one->fused, near_in), psnr(per_layer->fused, near_in));
-    std::printf("  skyline (15 px in)       %8.2f   %14.2f   %9.2f\n", psnr(refv, far_in), psnr(one->fused, far_in), psnr(per_layer->fused, far_in));
-    std::printf("  30 px band on the edges  %8.2f   %14.2f   %9.2f\n", psnr(refv, band), psnr(one->fused, band), psnr(per_layer->fused, band));
+    std::printf("  facades (15 px in)       %8.2f   %14.2f   %9.2f\n", psnr(refv, near_in), psnr(one->fused, near_in),
+                psnr(per_layer->fused, near_in));
+    std::printf("  skyline (15 px in)       %8.2f   %14.2f   %9.2f\n", psnr(refv, far_in), psnr(one->fused, far_in),
+                psnr(per_layer->fused, far_in));
+    std::printf("  30 px band on the edges  %8.2f   %14.2f   %9.2f\n", psnr(refv, band), psnr(one->fused, band),
+                psnr(per_layer->fused, band));
   }
   for (size_t i = 0; i < s.views.size(); ++i) {
     EXPECT_EQ(one->views[i].registration.layer_count(), 1);

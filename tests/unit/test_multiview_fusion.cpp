@@ -64,9 +64,11 @@ TEST(FusionSim, MedianOfFiveViewsRemovesTheGhostsAndKeepsTheRest) {
   expect_registered(r, 0.05);
   EXPECT_EQ(r.fusion.lens_source, "fitted (point)");
   EXPECT_LT(cv::norm(r.fusion.lens.centre - r.sequence.world.ghost_centre()), 3.0) << r.fusion.lens.centre;
-  EXPECT_GE(r.score.psnr_ghost_after, r.score.psnr_ghost_before + 10) << r.score.psnr_ghost_before << " -> " << r.score.psnr_ghost_after;
+  EXPECT_GE(r.score.psnr_ghost_after, r.score.psnr_ghost_before + 10)
+      << r.score.psnr_ghost_before << " -> " << r.score.psnr_ghost_after;
   EXPECT_LT(std::abs(r.score.residual_ghost_energy), 0.05);
-  EXPECT_GE(r.score.psnr_outside_after, r.score.psnr_outside_before - 0.5) << r.score.psnr_outside_before << " -> " << r.score.psnr_outside_after;
+  EXPECT_GE(r.score.psnr_outside_after, r.score.psnr_outside_before - 0.5)
+      << r.score.psnr_outside_before << " -> " << r.score.psnr_outside_after;
   // Every truth ghost inside the frame is covered by the reference's predicted mask.
   cv::Mat missed = r.sequence.ghost_region & ~r.fusion.reference_mask;
   EXPECT_LT(cv::countNonZero(missed), 0.05 * static_cast<double>(r.score.ghost_pixels));
@@ -128,7 +130,8 @@ TEST(FusionSim, PixelsMaskedInEveryViewKeepTheReferenceWithSupportZero) {
   EXPECT_GT(static_cast<double>(f->unsupported_pixels), 0.2 * disc);
   EXPECT_LT(static_cast<double>(f->unsupported_pixels), disc);
   // Pixels with support keep none of the masked views: outside every mask support is the view count there.
-  EXPECT_EQ(f->support.at<unsigned char>(10 + 0, s.views[0].cols / 2), 3);  // row 10: views 0 and 1 (camera 18 and 9 px up) do not see it
+  EXPECT_EQ(f->support.at<unsigned char>(10 + 0, s.views[0].cols / 2),
+            3);  // row 10: views 0 and 1 (camera 18 and 9 px up) do not see it
 }
 
 // Hard cases: clipped sources stay clipped, a ghost cut by the frame edge goes too, a noisy view does not
@@ -151,14 +154,19 @@ TEST(FusionSim, SaturatedSourcesAndGhostsAtTheFrameEdge) {
     if (!cut || g.radiance < 0.005) continue;
     ++at_edge;
     cv::Mat disc = cv::Mat::zeros(ref.size(), CV_8U);
-    cv::circle(disc, cv::Point(static_cast<int>(g.at.x), static_cast<int>(g.at.y)), static_cast<int>(rr), cv::Scalar(255), cv::FILLED);
+    cv::circle(disc, cv::Point(static_cast<int>(g.at.x), static_cast<int>(g.at.y)), static_cast<int>(rr),
+               cv::Scalar(255), cv::FILLED);
     // The model predicts it though it is cut by the edge: the reference's mask covers its in-frame disc.
     const cv::Mat in_frame = disc & cv::Mat(ref.size(), CV_8U, cv::Scalar(255));
-    EXPECT_GE(cv::countNonZero(in_frame & r.fusion.reference_mask), 0.9 * cv::countNonZero(in_frame)) << "ghost at " << g.at << " k " << g.k;
-    const cv::Mat t = to_luminance(r.sequence.truth), before = to_luminance(ref) - t, after = to_luminance(r.fusion.fused) - t;
-    EXPECT_LT(cv::mean(after, in_frame)[0], 0.35 * cv::mean(before, in_frame)[0]) << "ghost at " << g.at << " k " << g.k;
-    std::printf("edge ghost at (%.0f, %.0f) k %.2f: excess before %.5f, after %.5f, mean support %.2f\n", g.at.x, g.at.y, g.k,
-                cv::mean(before, in_frame)[0], cv::mean(after, in_frame)[0], cv::mean(r.fusion.support, in_frame)[0]);
+    EXPECT_GE(cv::countNonZero(in_frame & r.fusion.reference_mask), 0.9 * cv::countNonZero(in_frame))
+        << "ghost at " << g.at << " k " << g.k;
+    const cv::Mat t = to_luminance(r.sequence.truth), before = to_luminance(ref) - t,
+                  after = to_luminance(r.fusion.fused) - t;
+    EXPECT_LT(cv::mean(after, in_frame)[0], 0.35 * cv::mean(before, in_frame)[0])
+        << "ghost at " << g.at << " k " << g.k;
+    std::printf("edge ghost at (%.0f, %.0f) k %.2f: excess before %.5f, after %.5f, mean support %.2f\n", g.at.x,
+                g.at.y, g.k, cv::mean(before, in_frame)[0], cv::mean(after, in_frame)[0],
+                cv::mean(r.fusion.support, in_frame)[0]);
   }
   EXPECT_GT(at_edge, 0) << "seed 9 must put a visible ghost across the frame edge";
 }
@@ -274,7 +282,8 @@ TEST(FusedGroundTruth, WritesTheFusedViewSupportAndReportUnderTheRoot) {
 TEST(RobustStack, MedianAndTrimmedMeanIgnoreTheOutlierAndCountSupport) {
   std::vector<cv::Mat> images, usable;
   const float values[] = {1, 2, 3, 4, 100};
-  for (float v : values) images.push_back(cv::Mat(2, 2, CV_32FC1, cv::Scalar(v))), usable.push_back(cv::Mat(2, 2, CV_8U, cv::Scalar(255)));
+  for (float v : values)
+    images.push_back(cv::Mat(2, 2, CV_32FC1, cv::Scalar(v))), usable.push_back(cv::Mat(2, 2, CV_8U, cv::Scalar(255)));
   usable[4].at<unsigned char>(0, 0) = 0;  // the outlier is masked at (0, 0)
   const cv::Mat fallback(2, 2, CV_32FC1, cv::Scalar(-1));
   const RobustStack median = robust_stack(images, usable, fallback);

@@ -20,7 +20,8 @@ namespace {
 namespace fs = std::filesystem;
 
 struct TempRoot {
-  fs::path path = fs::temp_directory_path() / ("flarerig-mv-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  fs::path path = fs::temp_directory_path() / ("flarerig-mv-" + std::to_string(::getpid()) + "-" +
+                                               ::testing::UnitTest::GetInstance()->current_test_info()->name());
   TempRoot() { fs::remove_all(path); }
   ~TempRoot() { fs::remove_all(path); }
 };
@@ -36,7 +37,8 @@ MultiviewPlan plan(int views, const std::string& slider, double step_mm = 40) {
 
 std::vector<cv::Point2d> sources_of_view(EngineRig& r, int view_idx) {
   auto st = r.catalog().db().prepare(
-      "SELECT l.x_px, l.y_px FROM light_source l JOIN view_capture v ON v.capture_id = l.capture_id WHERE v.view_idx = ?1 AND v.accepted = 1");
+      "SELECT l.x_px, l.y_px FROM light_source l JOIN view_capture v ON v.capture_id = l.capture_id WHERE v.view_idx = "
+      "?1 AND v.accepted = 1");
   st->bind(1, view_idx);
   std::vector<cv::Point2d> out;
   while (*st->step()) out.push_back({st->column_double(0), st->column_double(1)});
@@ -53,8 +55,12 @@ TEST(MultiviewSession, SimSliderRunsEveryViewAndTheViewsSeeTheParallax) {
   EXPECT_EQ(r.state(), EngineState::Done);
   EXPECT_EQ(r.count("SELECT count(*) FROM capture WHERE kind = 'view' AND status = 'ok'"), 4);
   EXPECT_EQ(r.count("SELECT count(*) FROM view_capture WHERE accepted = 1 AND slider_mm = view_idx * 40.0"), 4);
-  EXPECT_EQ(r.count("SELECT count(*) FROM ghost_analysis g JOIN view_capture v ON v.capture_id = g.capture_id WHERE g.mode = 'image'"), 4);
-  EXPECT_EQ(r.count("SELECT count(*) FROM view_sequence s JOIN view_capture v ON v.capture_id = s.reference_capture_id WHERE v.view_idx = 0"), 1);
+  EXPECT_EQ(r.count("SELECT count(*) FROM ghost_analysis g JOIN view_capture v ON v.capture_id = g.capture_id WHERE "
+                    "g.mode = 'image'"),
+            4);
+  EXPECT_EQ(r.count("SELECT count(*) FROM view_sequence s JOIN view_capture v ON v.capture_id = s.reference_capture_id "
+                    "WHERE v.view_idx = 0"),
+            1);
   EXPECT_EQ(r.count("SELECT count(*) FROM session WHERE status = 'done'"), 1);
   // The near lamps (6 m) move by f t / Z = 497.8 px * 0.12 m / 6 m = 9.96 px between view 1 and view 4;
   // the skyline's (300 m) by 0.2 px.
@@ -64,7 +70,8 @@ TEST(MultiviewSession, SimSliderRunsEveryViewAndTheViewsSeeTheParallax) {
   for (const auto& s : last) {
     double best = 1e9, dx = 0;
     for (const auto& f : first)
-      if (std::abs(f.y - s.y) < 1.5 && std::abs(s.x - f.x) < 20 && std::abs(s.x - f.x) < best) best = std::abs(s.x - f.x), dx = s.x - f.x;
+      if (std::abs(f.y - s.y) < 1.5 && std::abs(s.x - f.x) < 20 && std::abs(s.x - f.x) < best)
+        best = std::abs(s.x - f.x), dx = s.x - f.x;
     if (best > 1e8) continue;
     near_moved += std::abs(dx + 9.96) < 1.0 ? 1 : 0;
     far_stayed += std::abs(dx + 0.2) < 0.5 ? 1 : 0;

@@ -9,8 +9,10 @@ namespace {
 const std::set<std::string, std::less<>> kIds = {"session", "capture", "camera"};
 
 TEST(PgDialect, NumberedAndBarePlaceholdersBecomeDollarsOutsideQuotes) {
-  auto t = to_postgres("SELECT id FROM capture WHERE path = ?2 AND kind = '?1' AND \"odd?name\" = ?1 -- ?9\n AND seq > ?", kIds);
-  EXPECT_EQ(t.text, "SELECT id FROM capture WHERE path = $2 AND kind = '?1' AND \"odd?name\" = $1 -- ?9\n AND seq > $3");
+  auto t = to_postgres(
+      "SELECT id FROM capture WHERE path = ?2 AND kind = '?1' AND \"odd?name\" = ?1 -- ?9\n AND seq > ?", kIds);
+  EXPECT_EQ(t.text,
+            "SELECT id FROM capture WHERE path = $2 AND kind = '?1' AND \"odd?name\" = $1 -- ?9\n AND seq > $3");
   EXPECT_EQ(t.parameters, 3);
   EXPECT_FALSE(t.returns_id);
   EXPECT_EQ(to_postgres("SELECT 'it''s ?' || ?", kIds).text, "SELECT 'it''s ?' || $1");
@@ -31,7 +33,9 @@ TEST(PgDialect, InsertOrIgnoreAndUpsertsKeyOnTheRig) {
   EXPECT_EQ(to_postgres("INSERT OR IGNORE INTO camera(model, serial) VALUES (?1, ?2)", kIds).text,
             "INSERT INTO camera(model, serial) VALUES ($1, $2) ON CONFLICT DO NOTHING RETURNING id");
   EXPECT_EQ(to_postgres("insert into session_progress(session_id, state) VALUES (?1, ?2) "
-                        "ON CONFLICT(session_id) DO UPDATE SET state = excluded.state", kIds).text,
+                        "ON CONFLICT(session_id) DO UPDATE SET state = excluded.state",
+                        kIds)
+                .text,
             "insert into session_progress(session_id, state) VALUES ($1, $2) "
             "ON CONFLICT (rig_uid, session_id) DO UPDATE SET state = excluded.state");
 }

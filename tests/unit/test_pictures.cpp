@@ -40,13 +40,16 @@ TEST(StaticCheckTiles, EveryTileHasItsShiftAndVerdictAndTheCountsAgree) {
 
 TEST(PsfHeatmap, ColoursAreScaledToTheScoresNotAFixedBar) {
   // A lens that keeps its PSF: 0.997 and 0.9999 must not land on one colour.
-  const std::vector<HeatmapPoint> points = {{{400, 60}, 1.0, "reference", true}, {{200, 250}, 0.997, "0.9970", false}, {{600, 250}, 0.9999, "0.9999", false}};
+  const std::vector<HeatmapPoint> points = {
+      {{400, 60}, 1.0, "reference", true}, {{200, 250}, 0.997, "0.9970", false}, {{600, 250}, 0.9999, "0.9999", false}};
   const HeatmapScale s = heatmap_scale_for(points);
   EXPECT_LT(s.low, 0.997);
   EXPECT_GT(s.high, 0.9999);
   EXPECT_LT(s.high - s.low, 0.01) << "the bar spans the data, not 0.8 .. 1.0";
   const Heatmap m = render_similarity_heatmap(points, {800, 400});
-  auto cell = [&](double x, double y) { return m.image.at<cv::Vec3b>(m.plot.y + static_cast<int>(y * m.zoom), m.plot.x + static_cast<int>(x * m.zoom)); };
+  auto cell = [&](double x, double y) {
+    return m.image.at<cv::Vec3b>(m.plot.y + static_cast<int>(y * m.zoom), m.plot.x + static_cast<int>(x * m.zoom));
+  };
   const cv::Vec3b low = cell(150, 350), high = cell(650, 350);
   EXPECT_GT(cv::norm(cv::Vec3d(low) - cv::Vec3d(high)), 150) << "low " << low << " high " << high;
   EXPECT_GT(high[1], 150) << "the highest score takes the light end of viridis";

@@ -102,7 +102,10 @@ TEST(GrblPlate, AlarmDuringAMoveIsAnErrorWithItsMeaning) {
   GrblPlate plate(fw.pty_path(), fast_grbl());
   ASSERT_TRUE(plate.open());
   ASSERT_TRUE(plate.home());
-  std::thread later([&] { std::this_thread::sleep_for(150ms); fw.push_alarm(1); });
+  std::thread later([&] {
+    std::this_thread::sleep_for(150ms);
+    fw.push_alarm(1);
+  });
   auto r = plate.move_to(100, 50);
   later.join();
   ASSERT_FALSE(r);
@@ -116,7 +119,10 @@ TEST(GrblPlate, ResetMidMoveMeansPositionLost) {
   GrblPlate plate(fw.pty_path(), fast_grbl());
   ASSERT_TRUE(plate.open());
   ASSERT_TRUE(plate.home());
-  std::thread later([&] { std::this_thread::sleep_for(150ms); fw.reset_mid_move(); });
+  std::thread later([&] {
+    std::this_thread::sleep_for(150ms);
+    fw.reset_mid_move();
+  });
   auto r = plate.move_to(100, 50);
   later.join();
   ASSERT_FALSE(r);
@@ -256,7 +262,7 @@ TEST(PsfpReplies, OverflowingGridsAndNonFiniteNumbersAreNotAccepted) {
   EXPECT_FALSE(parse_psfp_id("PSFP 1 m s 4x4 nan"));
   EXPECT_FALSE(parse_psfp_id("PSFP 1 m s 4x4 -1"));
   EXPECT_FALSE(parse_psfp_id(" PSFP 1 m s 4x4 1"));  // not a reply line (fuzz-regressions/psfp_reply)
-  EXPECT_FALSE(parse_psfp_position("POS nan 0"));  // would pass move_to's 0.01 mm check
+  EXPECT_FALSE(parse_psfp_position("POS nan 0"));    // would pass move_to's 0.01 mm check
   EXPECT_FALSE(parse_psfp_position("POS 1e999 0"));
   EXPECT_FALSE(parse_psfp_position("POS 1"));
 }
@@ -310,14 +316,20 @@ TEST(PsfpPlate, FaultsStallResetEventsAndLineNoise) {
   fw.push_event("TEMP 41C");  // unsolicited lines are skipped
   fw.inject({0, 1, 1, {}});
   EXPECT_TRUE(plate.set_source(2, 0.5));
-  std::thread stall([&] { std::this_thread::sleep_for(100ms); fw.fault_motion(12); });
+  std::thread stall([&] {
+    std::this_thread::sleep_for(100ms);
+    fw.fault_motion(12);
+  });
   auto r = plate.move_to(100, 80);
   stall.join();
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, ErrorCode::Alarm);
   EXPECT_NE(r.error().message.find("motion fault 12"), std::string::npos);
   ASSERT_TRUE(plate.home()) << "HOME clears the fault";
-  std::thread reset([&] { std::this_thread::sleep_for(100ms); fw.reset_mid_move(); });
+  std::thread reset([&] {
+    std::this_thread::sleep_for(100ms);
+    fw.reset_mid_move();
+  });
   auto lost = plate.move_to(100, 80);
   reset.join();
   ASSERT_FALSE(lost);
@@ -346,8 +358,11 @@ namespace {
 
 struct UsbRig {
   std::shared_ptr<sim::FakeUsbPlateState> state = std::make_shared<sim::FakeUsbPlateState>();
-  UsbPlate plate{[s = state]() -> Result<std::unique_ptr<UsbTransport>> { return std::unique_ptr<UsbTransport>(std::make_unique<sim::FakeUsbPlate>(s)); },
-                 UsbPlate::Options{std::chrono::milliseconds(200), std::chrono::milliseconds(5000), std::chrono::milliseconds(10)}};
+  UsbPlate plate{[s = state]() -> Result<std::unique_ptr<UsbTransport>> {
+                   return std::unique_ptr<UsbTransport>(std::make_unique<sim::FakeUsbPlate>(s));
+                 },
+                 UsbPlate::Options{std::chrono::milliseconds(200), std::chrono::milliseconds(5000),
+                                   std::chrono::milliseconds(10)}};
 };
 
 TEST(UsbPlate, InfoLedsHomingAndMoves) {
@@ -371,7 +386,8 @@ TEST(UsbPlate, InfoLedsHomingAndMoves) {
   ASSERT_TRUE(p);
   EXPECT_NEAR(p->x_mm, 25.5, 1e-3);
   EXPECT_NEAR(p->y_mm, 12.25, 1e-3);
-  EXPECT_GT(std::count(rig.state->requests.begin(), rig.state->requests.end(), usb_plate::kGetStatus), 3) << "arrival is polled";
+  EXPECT_GT(std::count(rig.state->requests.begin(), rig.state->requests.end(), usb_plate::kGetStatus), 3)
+      << "arrival is polled";
   EXPECT_FALSE(rig.plate.move_to(500, 0)) << "outside the travel";
 }
 

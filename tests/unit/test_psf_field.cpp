@@ -82,7 +82,8 @@ void expect_fitted_d(double d) {
     ASSERT_TRUE(f.fitted_d_mm) << f.note;
     EXPECT_TRUE(f.fit_on_pairs) << "all 17 x 16 / 2 pairs are scored";
     EXPECT_EQ(f.fit_samples, 136u);
-    EXPECT_NEAR(*f.fitted_d_mm, d, 0.2 * d) << "seed " << seed << ": knee " << *f.r0_px << " px, floor " << f.floor << ", rms " << f.rms;
+    EXPECT_NEAR(*f.fitted_d_mm, d, 0.2 * d)
+        << "seed " << seed << ": knee " << *f.r0_px << " px, floor " << f.floor << ", rms " << f.rms;
     sum += *f.fitted_d_mm;
     // Where the footprints part: D f / (d pitch).
     const double knee = 35.0 / 8 * 35.0 / (d * kOptics.pixel_pitch_mm(kFrame.width));
@@ -93,8 +94,8 @@ void expect_fitted_d(double d) {
     EXPECT_EQ(js["curve"].size(), 16u);
     EXPECT_EQ(js["fit_samples"].get<size_t>(), 136u);
     EXPECT_GT(js["shift_px_per_deg"].get<double>(), 0);
-    std::printf("d %.0f mm, seed %d: fitted %.2f mm, knee %.0f px (predicted %.0f), radius %.0f px, floor %.4f\n", d, static_cast<int>(seed), *f.fitted_d_mm,
-                *f.r0_px, knee, *f.radius_px, f.floor);
+    std::printf("d %.0f mm, seed %d: fitted %.2f mm, knee %.0f px (predicted %.0f), radius %.0f px, floor %.4f\n", d,
+                static_cast<int>(seed), *f.fitted_d_mm, *f.r0_px, knee, *f.radius_px, f.floor);
   }
   EXPECT_NEAR(sum / 3, d, 0.1 * d) << "the mean fitted d of three draws of the film";
 }
@@ -167,7 +168,8 @@ TEST(PsfField, ACornerBelowTheThresholdIsFlagged) {
   FieldFitOptions strict = sim_optics(), loose = sim_optics();
   strict.threshold = 0.97;
   loose.threshold = 0.9;
-  const FieldFit fs = fit_field_similarity(r->fit.curve, kFrame.width, strict), fl = fit_field_similarity(r->fit.curve, kFrame.width, loose);
+  const FieldFit fs = fit_field_similarity(r->fit.curve, kFrame.width, strict),
+                 fl = fit_field_similarity(r->fit.curve, kFrame.width, loose);
   ASSERT_TRUE(fs.radius_px);
   EXPECT_LT(*fs.radius_px, js["radius_px"].get<double>());
   EXPECT_TRUE(!fl.radius_px || *fl.radius_px > js["radius_px"].get<double>());

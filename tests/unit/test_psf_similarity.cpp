@@ -35,7 +35,9 @@ HdrResult point_source_at_field(sim::FieldPsf& field, double x, double y) {
   sim::SimWorld w;
   w.background = cv::Mat::zeros(683, 1024, CV_32FC3);
   w.sources.push_back({x, y, 1.0, cv::Vec3d(1e4, 1e4, 1e4)});
-  const sim::SourcePsf psf = [&](cv::Point2d p) -> const sim::PsfSet& { return field.at_pixel(p, w.background.size()); };
+  const sim::SourcePsf psf = [&](cv::Point2d p) -> const sim::PsfSet& {
+    return field.at_pixel(p, w.background.size());
+  };
   cv::Mat irr = sim::render_splat(w, field.at_shift({0, 0}), psf, {});
   HdrResult h;
   to_luminance(irr).convertTo(h.radiance, CV_64F);
@@ -82,7 +84,8 @@ TEST(PsfSimilarity, ADifferentPupilOrACleanLensScoresClearlyLower) {
   const PsfPatch same = extract_psf(point_source(oil, 300.2, 200.9), {300, 201}, 60);
   const PsfPatch other = extract_psf(point_source(*sim::lens_preset("dust", 9), 300.2, 200.9), {300, 201}, 60);
   const PsfPatch clean = extract_psf(point_source(*sim::lens_preset("clean", 1), 300.2, 200.9), {300, 201}, 60);
-  const double s_same = compare_psfs(a, same).log_ncc, s_other = compare_psfs(a, other).log_ncc, s_clean = compare_psfs(a, clean).log_ncc;
+  const double s_same = compare_psfs(a, same).log_ncc, s_other = compare_psfs(a, other).log_ncc,
+               s_clean = compare_psfs(a, clean).log_ncc;
   EXPECT_GT(s_same - s_other, 0.05) << s_same << " vs " << s_other;
   EXPECT_GT(s_same - s_clean, 0.05) << s_same << " vs " << s_clean;
 }
@@ -189,8 +192,8 @@ TEST(PsfSimilarity, StreakOrientationFollowsAScratch) {
   ASSERT_TRUE(same.streak_defined && turned.streak_defined);
   EXPECT_LT(same.streak_angle_diff_deg, 3) << same.streak_angle_diff_deg;
   EXPECT_NEAR(turned.streak_angle_diff_deg, 70, 8) << turned.streak_angle_diff_deg;
-  std::printf("streak: clean coherence %.3f, scratch@30 %.3f at %.1f deg, scratch@100 at %.1f deg\n", clean.streak_coherence, s30.streak_coherence,
-              s30.streak_deg, s100.streak_deg);
+  std::printf("streak: clean coherence %.3f, scratch@30 %.3f at %.1f deg, scratch@100 at %.1f deg\n",
+              clean.streak_coherence, s30.streak_coherence, s30.streak_deg, s100.streak_deg);
 }
 
 }  // namespace
@@ -225,7 +228,8 @@ TEST(PsfFieldInput, ADarkFrameIsARateSubtractedFromEveryExposure) {
   cv::Mat background = hdr->radiance.clone();
   cv::circle(background, c, 4, cv::Scalar(0), cv::FILLED);
   cv::minMaxLoc(background, &lo, &hi);
-  EXPECT_LT(std::max(std::abs(lo), std::abs(hi)), 1e-3) << "stray light removed at every exposure, none over-subtracted";
+  EXPECT_LT(std::max(std::abs(lo), std::abs(hi)), 1e-3)
+      << "stray light removed at every exposure, none over-subtracted";
 
   auto none = make_field_point({{cv::Mat(96, 96, CV_32F, cv::Scalar(0)), 0.01}}, {}, std::nullopt, 30);
   ASSERT_TRUE(none);

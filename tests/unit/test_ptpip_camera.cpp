@@ -199,7 +199,8 @@ TEST_F(PtpIp, BusyDuringLockIsRetryableAndNeverHalfApplied) {
     EXPECT_GT(sim_->stats().busy_replies, before) << "the fault happened";
     if (!r) {  // libgphoto2 passed DeviceBusy up (a retryable Busy), or let it pass and read-back caught it
       const bool busy_error = r.error().code == ErrorCode::Busy && r.error().retryable;
-      const bool caught = r.error().code == ErrorCode::Protocol && r.error().message.find("did not keep") != std::string::npos;
+      const bool caught =
+          r.error().code == ErrorCode::Protocol && r.error().message.find("did not keep") != std::string::npos;
       EXPECT_TRUE(busy_error || caught) << r.error().describe();
       sim_->set_faults(PtpIpFaults{});
       ASSERT_TRUE(cam.lock(manual(200 * busy, 0.01, 8)));

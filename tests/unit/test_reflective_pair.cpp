@@ -23,7 +23,8 @@ namespace {
 namespace fs = std::filesystem;
 
 struct TempRoot {
-  fs::path path = fs::temp_directory_path() / ("flarerig-rp-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  fs::path path = fs::temp_directory_path() / ("flarerig-rp-" + std::to_string(::getpid()) + "-" +
+                                               ::testing::UnitTest::GetInstance()->current_test_info()->name());
   TempRoot() { fs::remove_all(path); }
   ~TempRoot() { fs::remove_all(path); }
 };
@@ -63,8 +64,10 @@ TEST(ReflectivePair, ASimSequenceIsFusedAndCataloguedOnce) {
   EXPECT_LE(row.mean_support, 4.0);
   // The slider scene's clean lens shows no ghost lines at this size: no centre, and the row says so.
   EXPECT_EQ(row.centre.has_value(), p->fusion.lens_source != "none") << p->fusion.lens_source;
-  EXPECT_EQ(r.count("SELECT count(*) FROM reflective_pair p JOIN view_capture v ON v.capture_id = p.reference_capture_id "
-                    "WHERE v.view_idx = 2 AND v.accepted = 1 AND p.views_fused = 4"), 1);
+  EXPECT_EQ(
+      r.count("SELECT count(*) FROM reflective_pair p JOIN view_capture v ON v.capture_id = p.reference_capture_id "
+              "WHERE v.view_idx = 2 AND v.accepted = 1 AND p.views_fused = 4"),
+      1);
   EXPECT_EQ(r.count("SELECT count(*) FROM event WHERE kind = 'reflective_pair'"), 1);
   auto fused = load_linear_image(root.path / row.fused_path);
   ASSERT_TRUE(fused);
@@ -122,7 +125,8 @@ TEST(ReflectivePair, BadInputIsRefusedBeforeAnyFileIsWritten) {
   auto out_of_range = catalog_reflective_pair(r.catalog(), 1, 3);
   ASSERT_FALSE(out_of_range);
   EXPECT_EQ(out_of_range.error().code, ErrorCode::BadInput);
-  EXPECT_NE(out_of_range.error().message.find("view 4 is not an accepted view of sequence 1 (views 1 to 3)"), std::string::npos)
+  EXPECT_NE(out_of_range.error().message.find("view 4 is not an accepted view of sequence 1 (views 1 to 3)"),
+            std::string::npos)
       << out_of_range.error().message;
   auto missing = catalog_reflective_pair(r.catalog(), 2, std::nullopt);
   ASSERT_FALSE(missing);
@@ -156,7 +160,8 @@ class CataloguedSimSequence : public ::testing::Test {
     auto seq = create_view_sequence(c, *session, *scene, views_planned, 40, "sim", "{}");
     EXPECT_TRUE(seq) << seq.error().describe();
     for (int i = 0; i < accepted; ++i) {
-      const fs::path rel = fs::path("sessions") / ("s" + std::to_string(*session)) / "views" / ("view-" + std::to_string(i) + ".tiff");
+      const fs::path rel =
+          fs::path("sessions") / ("s" + std::to_string(*session)) / "views" / ("view-" + std::to_string(i) + ".tiff");
       fs::create_directories((root_.path / rel).parent_path());
       EXPECT_TRUE(write_fused_image(root_.path / rel, sequence_.views[static_cast<size_t>(i)]));
       CaptureRow row;
@@ -191,8 +196,10 @@ TEST_F(CataloguedSimSequence, TheCataloguedGroundTruthIsGhostFree) {
   auto fused = load_linear_image(root_.path / p->row.fused_path);
   ASSERT_TRUE(fused);
   const sim::FusionScore score = sim::score_fusion(sequence_, fused->linear);
-  std::printf("catalogued fused GT: PSNR in the ghosts %.1f -> %.1f dB, outside %.1f -> %.1f dB, residual ghost energy %.3f\n",
-              score.psnr_ghost_before, score.psnr_ghost_after, score.psnr_outside_before, score.psnr_outside_after, score.residual_ghost_energy);
+  std::printf(
+      "catalogued fused GT: PSNR in the ghosts %.1f -> %.1f dB, outside %.1f -> %.1f dB, residual ghost energy %.3f\n",
+      score.psnr_ghost_before, score.psnr_ghost_after, score.psnr_outside_before, score.psnr_outside_after,
+      score.residual_ghost_energy);
   EXPECT_GE(score.psnr_ghost_after, score.psnr_ghost_before + 10);
   // 90 % of the ghosts' excess flux gone (measured: 5.7 % left at 512 x 384, 30 px apart; test_multiview_fusion
   // holds 5 % on the larger 1024 x 683 sequence, 45 px apart).
@@ -207,13 +214,15 @@ TEST_F(CataloguedSimSequence, FewerThanThreeAcceptedViewsAreRefused) {
   auto p = catalog_reflective_pair(*catalog_, seq, std::nullopt);
   ASSERT_FALSE(p);
   EXPECT_EQ(p.error().code, ErrorCode::BadInput);
-  EXPECT_NE(p.error().message.find("2 accepted view(s): fusion needs at least 3"), std::string::npos) << p.error().message;
+  EXPECT_NE(p.error().message.find("2 accepted view(s): fusion needs at least 3"), std::string::npos)
+      << p.error().message;
 }
 
 // The row cannot be inserted (a trigger refuses it here): the files the fusion wrote are not left behind.
 TEST_F(CataloguedSimSequence, ARowThatCannotBeInsertedLeavesNoFiles) {
   const RowId seq = catalogue(3, 3);
-  ASSERT_TRUE(catalog_->db().exec("CREATE TEMP TRIGGER refuse BEFORE INSERT ON reflective_pair BEGIN SELECT RAISE(ABORT, 'disk full'); END"));
+  ASSERT_TRUE(catalog_->db().exec(
+      "CREATE TEMP TRIGGER refuse BEFORE INSERT ON reflective_pair BEGIN SELECT RAISE(ABORT, 'disk full'); END"));
   auto p = catalog_reflective_pair(*catalog_, seq, std::nullopt);
   ASSERT_FALSE(p);
   EXPECT_NE(p.error().message.find("disk full"), std::string::npos) << p.error().message;
@@ -229,7 +238,8 @@ TEST_F(CataloguedSimSequence, ARowThatCannotBeInsertedLeavesNoFiles) {
 TEST_F(CataloguedSimSequence, TheSchemaRefusesAReferenceThatIsNotAnAcceptedViewOfTheSequence) {
   const RowId seq = catalogue(3, 3);
   auto st = catalog_->db().prepare(
-      "INSERT INTO reflective_pair(sequence_id, reference_capture_id, view_idx, fused_path, fused_sha256, support_path, support_sha256, "
+      "INSERT INTO reflective_pair(sequence_id, reference_capture_id, view_idx, fused_path, fused_sha256, "
+      "support_path, support_sha256, "
       "report_path, report_sha256, views_fused, estimator, mean_support, unsupported_pixels, created_at) "
       "VALUES (?1, ?2, ?3, 'fused/x.tiff', ?4, 'fused/x.png', ?4, 'fused/x.json', ?4, 3, 'median', 2.5, 0, 'now')");
   ASSERT_TRUE(st);

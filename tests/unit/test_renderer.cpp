@@ -14,7 +14,9 @@
 namespace flarerig::sim {
 namespace {
 
-double relative_l1(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_L1) / cv::norm(b, cv::NORM_L1); }
+double relative_l1(const cv::Mat& a, const cv::Mat& b) {
+  return cv::norm(a, b, cv::NORM_L1) / cv::norm(b, cv::NORM_L1);
+}
 
 SimWorld small_world(const char* lens) {
   SceneOptions o;

@@ -25,7 +25,8 @@ using namespace std::chrono_literals;
 class SerialLockTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("flarerig-lock-" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() / ("flarerig-lock-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     ::setenv("FLARERIG_LOCK_DIR", dir_.c_str(), 1);
@@ -55,8 +56,10 @@ TEST_F(SerialLockTest, TheSecondPlateOnAPortIsRefusedWithTheHoldersPid) {
   auto refused = second.open();
   ASSERT_FALSE(refused);
   EXPECT_EQ(refused.error().code, ErrorCode::Claimed);
-  EXPECT_NE(refused.error().message.find("in use by PID " + std::to_string(::getpid())), std::string::npos) << refused.error().message;
-  EXPECT_TRUE(first.state() == "Alarm" || first.state() == "Idle") << "the holder still talks to its plate: " << first.state();
+  EXPECT_NE(refused.error().message.find("in use by PID " + std::to_string(::getpid())), std::string::npos)
+      << refused.error().message;
+  EXPECT_TRUE(first.state() == "Alarm" || first.state() == "Idle")
+      << "the holder still talks to its plate: " << first.state();
 
   first.close();
   EXPECT_FALSE(fs::exists(lock_file)) << "closing removes the lock file";

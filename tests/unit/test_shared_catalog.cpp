@@ -29,14 +29,18 @@ namespace {
 namespace fs = std::filesystem;
 using shared::SharedCatalog;
 
-const char* kSyncedTables[] = {"camera", "session", "scene", "degradation", "capture", "light_source", "pair", "event", "session_progress"};
+const char* kSyncedTables[] = {"camera",       "session", "scene", "degradation",     "capture",
+                               "light_source", "pair",    "event", "session_progress"};
 
 std::int64_t pg_count(SharedCatalog& s, const std::string& table, const std::string& uid) {
   pqxx::read_transaction tx(s.conn());
-  return tx.exec_params("SELECT count(*) FROM " + tx.quote_name(table) + " WHERE rig_uid = $1::uuid", uid)[0][0].as<std::int64_t>();
+  return tx.exec_params("SELECT count(*) FROM " + tx.quote_name(table) + " WHERE rig_uid = $1::uuid", uid)[0][0]
+      .as<std::int64_t>();
 }
 
-std::int64_t local_count(Catalog& c, const std::string& table) { return *c.db().query_int("SELECT count(*) FROM " + table); }
+std::int64_t local_count(Catalog& c, const std::string& table) {
+  return *c.db().query_int("SELECT count(*) FROM " + table);
+}
 
 class SharedCatalogTest : public ::testing::Test {
  protected:
@@ -81,7 +85,8 @@ TEST_F(SharedCatalogTest, SchemaIsVersionedAndAppliedOnce) {
 
 TEST_F(SharedCatalogTest, RefusesACatalogueFromANewerFlarerig) {
   auto s = fresh();
-  ASSERT_TRUE(s.in_transaction("bump", [](pqxx::work& tx) { tx.exec("INSERT INTO flarerig_schema(version, name) VALUES (999, 'future')"); }));
+  ASSERT_TRUE(s.in_transaction(
+      "bump", [](pqxx::work& tx) { tx.exec("INSERT INTO flarerig_schema(version, name) VALUES (999, 'future')"); }));
   auto again = SharedCatalog::open(url_);
   ASSERT_FALSE(again);
   EXPECT_EQ(again.error().code, ErrorCode::BadInput);
@@ -99,16 +104,26 @@ TEST_F(SharedCatalogTest, KeepsTheIntegrityRulesOfTheSqliteSchema) {
   };
   EXPECT_TRUE(refused("UPDATE event SET kind = 'forged' WHERE rig_uid = $1::uuid")) << "append-only";
   EXPECT_TRUE(refused("DELETE FROM event WHERE rig_uid = $1::uuid")) << "append-only";
-  EXPECT_TRUE(refused("INSERT INTO capture(rig_uid, id, kind, path, sha256, bytes, width, height, captured_at)"
-                      " VALUES ($1::uuid, 9001, 'gt', '/etc/passwd', repeat('a', 64), 1, 1, 1, 'x')")) << "absolute path";
-  EXPECT_TRUE(refused("INSERT INTO capture(rig_uid, id, kind, path, sha256, bytes, width, height, captured_at)"
-                      " VALUES ($1::uuid, 9001, 'gt', 'a/../../b', repeat('a', 64), 1, 1, 1, 'x')")) << "..";
-  EXPECT_TRUE(refused("INSERT INTO capture(rig_uid, id, kind, path, sha256, bytes, width, height, captured_at)"
-                      " VALUES ($1::uuid, 9001, 'flare', 'x.png', repeat('a', 64), 1, 1, 1, 'x')")) << "a flare names its degradation";
-  EXPECT_TRUE(refused("INSERT INTO scene(rig_uid, id, session_id, idx) VALUES ($1::uuid, 9001, 424242, 0)")) << "foreign key";
-  EXPECT_TRUE(refused("INSERT INTO pair(rig_uid, id, gt_capture_id, flare_capture_id, dx_px, dy_px, rotation_deg, confidence,"
-                      " scene_change, settings_match, verdict, checked_at) SELECT rig_uid, 9001, id, id, 0, 0, 0, 0.5, 0, 1, 'accepted', 'x'"
-                      " FROM capture WHERE rig_uid = $1::uuid AND kind = 'gt' LIMIT 1")) << "a pair joins a gt to a flare";
+  EXPECT_TRUE(
+      refused("INSERT INTO capture(rig_uid, id, kind, path, sha256, bytes, width, height, captured_at)"
+              " VALUES ($1::uuid, 9001, 'gt', '/etc/passwd', repeat('a', 64), 1, 1, 1, 'x')"))
+      << "absolute path";
+  EXPECT_TRUE(
+      refused("INSERT INTO capture(rig_uid, id, kind, path, sha256, bytes, width, height, captured_at)"
+              " VALUES ($1::uuid, 9001, 'gt', 'a/../../b', repeat('a', 64), 1, 1, 1, 'x')"))
+      << "..";
+  EXPECT_TRUE(
+      refused("INSERT INTO capture(rig_uid, id, kind, path, sha256, bytes, width, height, captured_at)"
+              " VALUES ($1::uuid, 9001, 'flare', 'x.png', repeat('a', 64), 1, 1, 1, 'x')"))
+      << "a flare names its degradation";
+  EXPECT_TRUE(refused("INSERT INTO scene(rig_uid, id, session_id, idx) VALUES ($1::uuid, 9001, 424242, 0)"))
+      << "foreign key";
+  EXPECT_TRUE(
+      refused("INSERT INTO pair(rig_uid, id, gt_capture_id, flare_capture_id, dx_px, dy_px, rotation_deg, confidence,"
+              " scene_change, settings_match, verdict, checked_at) SELECT rig_uid, 9001, id, id, 0, 0, 0, 0.5, 0, 1, "
+              "'accepted', 'x'"
+              " FROM capture WHERE rig_uid = $1::uuid AND kind = 'gt' LIMIT 1"))
+      << "a pair joins a gt to a flare";
   EXPECT_FALSE(refused("SELECT count(*) FROM event WHERE rig_uid = $1::uuid")) << "the probe itself works";
 }
 
@@ -141,7 +156,9 @@ TEST_F(SharedCatalogTest, SyncCarriesWhatSqliteUpdatesInPlace) {
   EXPECT_EQ(r->tables["capture_status"].written, 1);
   EXPECT_EQ(r->rows_written, 1);
   pqxx::read_transaction tx(s.conn());
-  EXPECT_EQ(tx.exec_params("SELECT status FROM capture WHERE rig_uid = $1::uuid AND id = 2", uid)[0][0].as<std::string>(), "missing");
+  EXPECT_EQ(
+      tx.exec_params("SELECT status FROM capture WHERE rig_uid = $1::uuid AND id = 2", uid)[0][0].as<std::string>(),
+      "missing");
 }
 
 TEST_F(SharedCatalogTest, ACopiedDatasetRootIsNotASecondRig) {
@@ -161,8 +178,9 @@ TEST_F(SharedCatalogTest, ACopiedDatasetRootIsNotASecondRig) {
   moved.moved = true;
   ASSERT_TRUE(shared::sync_catalog(b, s, moved));
   pqxx::read_transaction tx(s.conn());
-  EXPECT_EQ(tx.exec_params("SELECT root FROM rig_root WHERE rig_uid = $1::uuid", *shared::rig_uid(a))[0][0].as<std::string>(),
-            fs::weakly_canonical(copy).string());
+  EXPECT_EQ(
+      tx.exec_params("SELECT root FROM rig_root WHERE rig_uid = $1::uuid", *shared::rig_uid(a))[0][0].as<std::string>(),
+      fs::weakly_canonical(copy).string());
 }
 
 TEST_F(SharedCatalogTest, TwoRigsWithTheSameLocalIdsStayApart) {
@@ -269,7 +287,8 @@ TEST_F(SharedCatalogTest, PairQueriesAnswerAsOnSqlite) {
     auto lj = table_to_json(*local), rj = table_to_json(*remote);
     ASSERT_EQ(lj.size(), rj.size()) << "filter " << i;
     for (size_t k = 0; k < lj.size(); ++k) {
-      for (const char* col : {"pair_id", "degradation", "gt_path", "flare_path", "verdict", "light_sources", "flare_sha256", "captured_at"})
+      for (const char* col : {"pair_id", "degradation", "gt_path", "flare_path", "verdict", "light_sources",
+                              "flare_sha256", "captured_at"})
         EXPECT_EQ(lj[k][col], rj[k][col]) << "filter " << i << " row " << k << " " << col;
       EXPECT_DOUBLE_EQ(lj[k]["shift_px"].get<double>(), rj[k]["shift_px"].get<double>());
       EXPECT_EQ(rj[k]["rig_uid"], uid);
@@ -332,7 +351,9 @@ TEST_F(SharedCatalogTest, ResumesWhereACutSyncStoppedWithoutDuplicates) {
   EXPECT_EQ(resumed->tables["capture"].sent, 2000 - 500) << "started from the resume mark, not from the beginning";
   for (const char* t : kSyncedTables) EXPECT_EQ(pg_count(*s2, t, uid), local_count(c, t)) << t;
   pqxx::read_transaction tx(s2->conn());
-  EXPECT_EQ(tx.exec_params("SELECT count(DISTINCT path) FROM capture WHERE rig_uid = $1::uuid", uid)[0][0].as<std::int64_t>(), 2000);
+  EXPECT_EQ(
+      tx.exec_params("SELECT count(DISTINCT path) FROM capture WHERE rig_uid = $1::uuid", uid)[0][0].as<std::int64_t>(),
+      2000);
 }
 
 TEST_F(SharedCatalogTest, FilesAreCopiedVerifiedAndNotCopiedTwice) {
@@ -379,7 +400,8 @@ TEST_F(SharedCatalogTest, ExportFromTheSharedCatalogueTakesEveryRigsPairsWithChe
   auto b = *Catalog::open_read_only(dir_ / "rig-b");
   ASSERT_TRUE(shared::sync_catalog(a, s));
   ASSERT_TRUE(shared::sync_catalog(b, s));
-  const auto accepted = local_count(a, "pair WHERE verdict = 'accepted'") + local_count(b, "pair WHERE verdict = 'accepted'");
+  const auto accepted =
+      local_count(a, "pair WHERE verdict = 'accepted'") + local_count(b, "pair WHERE verdict = 'accepted'");
   ASSERT_GT(accepted, 2);
   shared::SharedExportOptions o;
   o.export_options.out = dir_ / "export-shared";
@@ -399,7 +421,8 @@ TEST_F(SharedCatalogTest, ExportFromTheSharedCatalogueTakesEveryRigsPairsWithChe
     for (const auto& f : e["files"]) EXPECT_TRUE(fs::exists(o.export_options.out / f.get<std::string>())) << f;
   }
   EXPECT_EQ(static_cast<std::int64_t>(names.size()), accepted) << "names are unique across rigs";
-  EXPECT_EQ(prefixes, (std::set<std::string>{"r" + shared::rig_uid(a)->substr(0, 8) + "_", "r" + shared::rig_uid(b)->substr(0, 8) + "_"}));
+  EXPECT_EQ(prefixes, (std::set<std::string>{"r" + shared::rig_uid(a)->substr(0, 8) + "_",
+                                             "r" + shared::rig_uid(b)->substr(0, 8) + "_"}));
 
   // From a --files store: rig b's files only (--rig), one of them altered, then removed.
   const std::string uid = *shared::rig_uid(b);
@@ -414,7 +437,8 @@ TEST_F(SharedCatalogTest, ExportFromTheSharedCatalogueTakesEveryRigsPairsWithChe
   auto from_store = shared::export_shared_pairs(s, o);
   ASSERT_TRUE(from_store) << from_store.error().message;
   EXPECT_EQ(from_store->pairs, local_count(b, "pair WHERE verdict = 'accepted'"));
-  auto gt = b.db().prepare("SELECT g.path FROM pair p JOIN capture g ON g.id = p.gt_capture_id WHERE p.verdict = 'accepted' LIMIT 1");
+  auto gt = b.db().prepare(
+      "SELECT g.path FROM pair p JOIN capture g ON g.id = p.gt_capture_id WHERE p.verdict = 'accepted' LIMIT 1");
   ASSERT_TRUE(*gt->step());
   const std::string rel = gt->column_text(0);
   { std::ofstream(store / uid / rel, std::ios::app) << "tampered"; }
@@ -440,7 +464,8 @@ TEST_F(SharedCatalogTest, ExportFromTheSharedCatalogueTakesEveryRigsPairsWithChe
 TEST_F(SharedCatalogTest, TheSharedSchemaHasEveryTableAndColumnOfTheSqliteOne) {
   auto s = fresh();
   auto a = *Catalog::open_read_only(dir_ / "rig-a");
-  auto tables = a.db().prepare("SELECT name FROM sqlite_schema WHERE type = 'table' AND name <> 'rig_identity' ORDER BY name");
+  auto tables =
+      a.db().prepare("SELECT name FROM sqlite_schema WHERE type = 'table' AND name <> 'rig_identity' ORDER BY name");
   int checked = 0;
   while (*tables->step()) {
     const std::string table = tables->column_text(0);
@@ -449,7 +474,8 @@ TEST_F(SharedCatalogTest, TheSharedSchemaHasEveryTableAndColumnOfTheSqliteOne) {
     cols->bind(1, table);
     while (*cols->step()) local.insert(cols->column_text(0));
     pqxx::read_transaction tx(s.conn());
-    for (const auto& row : tx.exec_params("SELECT column_name FROM information_schema.columns WHERE table_name = $1", table))
+    for (const auto& row :
+         tx.exec_params("SELECT column_name FROM information_schema.columns WHERE table_name = $1", table))
       remote.insert(row[0].as<std::string>());
     remote.erase("rig_uid");
     EXPECT_EQ(local, remote) << "table " << table;
@@ -468,19 +494,23 @@ TEST_F(SharedCatalogTest, SyncedRowsEqualTheRigsOwnValueForValue) {
     auto local = run_sql(a, std::string("SELECT * FROM ") + t, std::chrono::seconds(10));
     ASSERT_TRUE(local) << local.error().message;
     pqxx::read_transaction tx(s.conn());
-    auto remote = shared::to_table(tx.exec_params("SELECT * FROM " + tx.quote_name(t) + " WHERE rig_uid = $1::uuid", uid));
+    auto remote =
+        shared::to_table(tx.exec_params("SELECT * FROM " + tx.quote_name(t) + " WHERE rig_uid = $1::uuid", uid));
     ASSERT_EQ(local->rows.size(), remote.rows.size()) << t;
     auto lj = table_to_json(*local), rj = table_to_json(remote);
     auto key = [](const nlohmann::json& r) {
       if (r.contains("id")) return std::to_string(r["id"].get<std::int64_t>());
-      if (r.contains("idx")) return std::to_string(r["capture_id"].get<std::int64_t>()) + "/" + std::to_string(r["idx"].get<std::int64_t>());
+      if (r.contains("idx"))
+        return std::to_string(r["capture_id"].get<std::int64_t>()) + "/" + std::to_string(r["idx"].get<std::int64_t>());
       return std::to_string(r["session_id"].get<std::int64_t>());
     };
     std::map<std::string, nlohmann::json> by_key;
     for (const auto& r : rj) by_key[key(r)] = r;
     for (const auto& r : lj) {
       const nlohmann::json& other = by_key[key(r)];
-      for (const auto& [col, v] : r.items()) EXPECT_EQ(v, other.contains(col) ? other[col] : nlohmann::json("(no such column)")) << t << "." << col << " " << key(r);
+      for (const auto& [col, v] : r.items())
+        EXPECT_EQ(v, other.contains(col) ? other[col] : nlohmann::json("(no such column)"))
+            << t << "." << col << " " << key(r);
     }
   }
 }
@@ -502,10 +532,12 @@ TEST_F(SharedCatalogTest, AReflectivePairSyncsAfterItsSequenceAndKeepsItsRule) {
   auto synced = shared::sync_catalog(rig.catalog(), s);
   ASSERT_TRUE(synced) << synced.error().message;
   const std::string uid = *shared::rig_uid(rig.catalog());
-  for (const char* t : {"view_sequence", "view_capture", "reflective_pair"}) EXPECT_EQ(pg_count(s, t, uid), local_count(rig.catalog(), t)) << t;
+  for (const char* t : {"view_sequence", "view_capture", "reflective_pair"})
+    EXPECT_EQ(pg_count(s, t, uid), local_count(rig.catalog(), t)) << t;
   {
     pqxx::read_transaction tx(s.conn());
-    auto row = tx.exec_params("SELECT view_idx, fused_path, fused_sha256, views_fused FROM reflective_pair WHERE rig_uid = $1::uuid", uid);
+    auto row = tx.exec_params(
+        "SELECT view_idx, fused_path, fused_sha256, views_fused FROM reflective_pair WHERE rig_uid = $1::uuid", uid);
     ASSERT_EQ(row.size(), 1u);
     EXPECT_EQ(row[0][0].as<int>(), 1);
     EXPECT_EQ(row[0][1].as<std::string>(), p->row.fused_path);
@@ -513,14 +545,20 @@ TEST_F(SharedCatalogTest, AReflectivePairSyncsAfterItsSequenceAndKeepsItsRule) {
     EXPECT_EQ(row[0][3].as<int>(), 3);
   }
   auto wrong_view = s.in_transaction("probe", [&](pqxx::work& tx) {
-    tx.exec_params("INSERT INTO reflective_pair(rig_uid, id, sequence_id, reference_capture_id, view_idx, fused_path, fused_sha256, support_path,"
-                   " support_sha256, report_path, report_sha256, views_fused, estimator, mean_support, unsupported_pixels, created_at)"
-                   " SELECT rig_uid, 9001, sequence_id, capture_id, view_idx + 1, 'fused/x.tiff', repeat('a', 64), 'fused/x.png', repeat('a', 64),"
-                   " 'fused/x.json', repeat('a', 64), 3, 'median', 2.5, 0, 'x' FROM view_capture WHERE rig_uid = $1::uuid AND view_idx = 0",
-                   uid);
+    tx.exec_params(
+        "INSERT INTO reflective_pair(rig_uid, id, sequence_id, reference_capture_id, view_idx, fused_path, "
+        "fused_sha256, support_path,"
+        " support_sha256, report_path, report_sha256, views_fused, estimator, mean_support, unsupported_pixels, "
+        "created_at)"
+        " SELECT rig_uid, 9001, sequence_id, capture_id, view_idx + 1, 'fused/x.tiff', repeat('a', 64), 'fused/x.png', "
+        "repeat('a', 64),"
+        " 'fused/x.json', repeat('a', 64), 3, 'median', 2.5, 0, 'x' FROM view_capture WHERE rig_uid = $1::uuid AND "
+        "view_idx = 0",
+        uid);
   });
   ASSERT_FALSE(wrong_view) << "the reference is not view 1 of its sequence";
-  EXPECT_NE(wrong_view.error().message.find("accepted view capture of its sequence"), std::string::npos) << wrong_view.error().message;
+  EXPECT_NE(wrong_view.error().message.find("accepted view capture of its sequence"), std::string::npos)
+      << wrong_view.error().message;
   auto again = shared::sync_catalog(rig.catalog(), s);
   ASSERT_TRUE(again) << again.error().message;
   EXPECT_EQ(pg_count(s, "reflective_pair", uid), 1);

@@ -46,17 +46,26 @@ TEST(SharedCatalogConcurrency, FourRigsSyncAtOnceWhileReadersQuery) {
   std::atomic<int> reads{0};
   auto reader = [&] {
     auto s = shared::SharedCatalog::open(url);
-    if (!s) { failed = true; return; }
+    if (!s) {
+      failed = true;
+      return;
+    }
     PairFilter all;
     all.verdict = "all";
     size_t last = 0;
     while (syncing > 0) {
       auto t = shared::query_shared_pairs(*s, all);
-      if (!t) { failed = true; return; }
+      if (!t) {
+        failed = true;
+        return;
+      }
       auto rows = table_to_json(*t);
       std::set<std::pair<std::string, std::int64_t>> keys;
       for (const auto& r : rows) keys.insert(key_of(r));
-      if (keys.size() != rows.size() || rows.size() < last) { failed = true; return; }  // a duplicate, or a row went away
+      if (keys.size() != rows.size() || rows.size() < last) {
+        failed = true;
+        return;
+      }  // a duplicate, or a row went away
       last = rows.size();
       std::lock_guard lock(seen_mutex);
       for (const auto& r : rows) seen[key_of(r)] = r;
@@ -90,7 +99,9 @@ TEST(SharedCatalogConcurrency, FourRigsSyncAtOnceWhileReadersQuery) {
     const std::string uid = *shared::rig_uid(cat);
     pqxx::read_transaction tx(s.conn());
     for (const char* t : {"session", "scene", "degradation", "capture", "light_source", "pair", "event"}) {
-      const auto remote = tx.exec_params("SELECT count(*) FROM " + std::string(t) + " WHERE rig_uid = $1::uuid", uid)[0][0].as<std::int64_t>();
+      const auto remote =
+          tx.exec_params("SELECT count(*) FROM " + std::string(t) + " WHERE rig_uid = $1::uuid", uid)[0][0]
+              .as<std::int64_t>();
       EXPECT_EQ(remote, *cat.db().query_int(std::string("SELECT count(*) FROM ") + t)) << "rig " << i << " " << t;
     }
     pairs_total += *cat.db().query_int("SELECT count(*) FROM pair");
@@ -106,7 +117,8 @@ TEST(SharedCatalogConcurrency, FourRigsSyncAtOnceWhileReadersQuery) {
     EXPECT_EQ(*sha256_file(root / r["gt_path"].get<std::string>()), r["gt_sha256"]);
     EXPECT_EQ(*sha256_file(root / r["flare_path"].get<std::string>()), r["flare_sha256"]);
   }
-  EXPECT_EQ(static_cast<std::int64_t>(seen.size()), pairs_total) << "readers saw no pair that is not in the final catalogue";
+  EXPECT_EQ(static_cast<std::int64_t>(seen.size()), pairs_total)
+      << "readers saw no pair that is not in the final catalogue";
   fs::remove_all(dir);
 }
 

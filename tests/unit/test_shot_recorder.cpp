@@ -15,8 +15,14 @@ class DemoLens : public LensOperator {
  public:
   explicit DemoLens(std::shared_ptr<sim::SimWorld> w) : world_(std::move(w)) {}
   void start_scene(int) override { ++scenes; }
-  void clean_lens() override { world_->lens = *sim::lens_preset("clean", 1); ++cleans; }
-  void apply_degradation(const std::string& kind, int i) override { world_->lens = *sim::lens_preset(kind, 10 + i); applied.push_back(kind); }
+  void clean_lens() override {
+    world_->lens = *sim::lens_preset("clean", 1);
+    ++cleans;
+  }
+  void apply_degradation(const std::string& kind, int i) override {
+    world_->lens = *sim::lens_preset(kind, 10 + i);
+    applied.push_back(kind);
+  }
   int scenes = 0, cleans = 0;
   std::vector<std::string> applied;
 

@@ -44,12 +44,15 @@ std::vector<cv::Point2d> blob_centroids(const cv::Mat& ghosts) {
       acc[static_cast<size_t>(l)] += cv::Point3d(v * x, v * y, v);
     }
   std::vector<cv::Point2d> out;
-  for (int l = 1; l < n; ++l) out.push_back({acc[static_cast<size_t>(l)].x / acc[static_cast<size_t>(l)].z, acc[static_cast<size_t>(l)].y / acc[static_cast<size_t>(l)].z});
+  for (int l = 1; l < n; ++l)
+    out.push_back({acc[static_cast<size_t>(l)].x / acc[static_cast<size_t>(l)].z,
+                   acc[static_cast<size_t>(l)].y / acc[static_cast<size_t>(l)].z});
   return out;
 }
 
 cv::Point2d source_centroid(const cv::Mat& lum, cv::Point2d near) {
-  const cv::Rect win = cv::Rect(static_cast<int>(near.x) - 12, static_cast<int>(near.y) - 12, 25, 25) & cv::Rect(0, 0, lum.cols, lum.rows);
+  const cv::Rect win = cv::Rect(static_cast<int>(near.x) - 12, static_cast<int>(near.y) - 12, 25, 25) &
+                       cv::Rect(0, 0, lum.cols, lum.rows);
   double peak = 0;
   cv::Point at;
   cv::minMaxLoc(lum(win), nullptr, &peak, nullptr, &at);
@@ -108,18 +111,19 @@ TEST(MultiviewSliderScene, GhostsMoveAgainstTheSceneByMinusK) {
   const sim::PsfSet psf = delta_psf();
   const double step_mm = 40;
   const int views = 5;
-  const cv::Rect near_region(static_cast<int>(0.02 * so.size.width), static_cast<int>(0.5 * so.size.height), static_cast<int>(0.2 * so.size.width),
-                             static_cast<int>(0.3 * so.size.height));
+  const cv::Rect near_region(static_cast<int>(0.02 * so.size.width), static_cast<int>(0.5 * so.size.height),
+                             static_cast<int>(0.2 * so.size.width), static_cast<int>(0.3 * so.size.height));
   // The skyline's facades (windows, texture) in the gap between the near ones; the sky above has too
   // little texture for a tenth of a pixel.
-  const cv::Rect far_region(static_cast<int>(0.36 * so.size.width), static_cast<int>(0.45 * so.size.height), static_cast<int>(0.28 * so.size.width),
-                            static_cast<int>(0.36 * so.size.height));
+  const cv::Rect far_region(static_cast<int>(0.36 * so.size.width), static_cast<int>(0.45 * so.size.height),
+                            static_cast<int>(0.28 * so.size.width), static_cast<int>(0.36 * so.size.height));
   // One far source (the one farthest from the centre: its ghosts are clear of it and of each other) and
   // one near lamp, each rendered alone so its ghosts are not confused with another's.
   size_t far_source = 0;
   for (size_t i = 0; i < world.sources.size(); ++i)
-    if (world.sources[i].depth_m > 100 && cv::norm(cv::Point2d(world.sources[i].x, world.sources[i].y) - world.centre()) >
-                                              cv::norm(cv::Point2d(world.sources[far_source].x, world.sources[far_source].y) - world.centre()))
+    if (world.sources[i].depth_m > 100 &&
+        cv::norm(cv::Point2d(world.sources[i].x, world.sources[i].y) - world.centre()) >
+            cv::norm(cv::Point2d(world.sources[far_source].x, world.sources[far_source].y) - world.centre()))
       far_source = i;
   ASSERT_GT(world.sources[far_source].depth_m, 100);
   ASSERT_LT(world.sources.back().depth_m, 10);
@@ -140,7 +144,9 @@ TEST(MultiviewSliderScene, GhostsMoveAgainstTheSceneByMinusK) {
       const cv::Mat ghosts = luminance(sim::render_splat(one, psf, {})) - plain;
       if (which == chosen[0]) scene_views.push_back(plain);
       const auto truth = sim::ghost_truth(one);  // identifies which measured blob is which ghost
-      const cv::Point2d s = source_centroid(plain, truth.empty() ? cv::Point2d{} : cv::Point2d{one.sources[0].x, one.sources[0].y} + sim::parallax_px(one, one.sources[0].depth_m));
+      const cv::Point2d s = source_centroid(plain, truth.empty() ? cv::Point2d{}
+                                                                 : cv::Point2d{one.sources[0].x, one.sources[0].y} +
+                                                                       sim::parallax_px(one, one.sources[0].depth_m));
       const auto blobs = blob_centroids(ghosts);
       std::vector<cv::Point2d> g;
       for (const auto& t : truth) {
@@ -159,11 +165,14 @@ TEST(MultiviewSliderScene, GhostsMoveAgainstTheSceneByMinusK) {
       EXPECT_NEAR(ds.y, 0, 0.05);
       for (size_t j = 0; j < truth.size(); ++j) {
         const auto& spec = one.ghosts[static_cast<size_t>(truth[j].spec)];
-        if (!truth[j].visible || !sim::ghost_truth({s0}, one.ghosts, one.ghost_centre(), so.size)[j].visible) continue;  // cut by the border, on the source
+        if (!truth[j].visible || !sim::ghost_truth({s0}, one.ghosts, one.ghost_centre(), so.size)[j].visible)
+          continue;  // cut by the border, on the source
         ++ghosts_measured;
         const cv::Point2d dg = g[j] - g0[j];
-        std::printf("%4d  %9.0f  %7s  %6s  | %6zu  %5.2f  %9.3f  %8.3f  %12.3f\n", v, one.slider_mm, "", "", which, spec.k, ds.x, dg.x, -spec.k * ds.x);
-        EXPECT_NEAR(dg.x, -spec.k * ds.x, 0.05 + 0.01 * std::abs(ds.x)) << "source " << which << " ghost k " << spec.k << " view " << v;
+        std::printf("%4d  %9.0f  %7s  %6s  | %6zu  %5.2f  %9.3f  %8.3f  %12.3f\n", v, one.slider_mm, "", "", which,
+                    spec.k, ds.x, dg.x, -spec.k * ds.x);
+        EXPECT_NEAR(dg.x, -spec.k * ds.x, 0.05 + 0.01 * std::abs(ds.x))
+            << "source " << which << " ghost k " << spec.k << " view " << v;
         EXPECT_NEAR(dg.y, -spec.k * ds.y, 0.05);
       }
     }

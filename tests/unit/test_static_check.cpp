@@ -29,7 +29,8 @@ TEST(SubpixelShift, RecoversAnExactFourierShiftOfNoise) {
       double ku = u < 64 ? u : u - 128, kv = v < 64 ? v : v - 128;
       double ph = -2 * CV_PI * (ku * dx + kv * dy) / 128;
       cv::Vec2f& c = spec.at<cv::Vec2f>(v, u);
-      c = cv::Vec2f(static_cast<float>(c[0] * std::cos(ph) - c[1] * std::sin(ph)), static_cast<float>(c[0] * std::sin(ph) + c[1] * std::cos(ph)));
+      c = cv::Vec2f(static_cast<float>(c[0] * std::cos(ph) - c[1] * std::sin(ph)),
+                    static_cast<float>(c[0] * std::sin(ph) + c[1] * std::cos(ph)));
     }
   cv::dft(spec, b, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
   const double noise = 1e-3;
@@ -53,7 +54,10 @@ TEST(StaticCheck, IdenticalSceneUnderHeavyFlareIsStatic) {
   EXPECT_TRUE(r->is_static) << r->reason;
 }
 
-struct ShiftCase { double dx, dy, rot, bound; const char* lens; };
+struct ShiftCase {
+  double dx, dy, rot, bound;
+  const char* lens;
+};
 class StaticCheckShift : public ::testing::TestWithParam<ShiftCase> {};
 
 TEST_P(StaticCheckShift, MeasuresCameraMotionUnderFlare) {
@@ -73,8 +77,10 @@ TEST_P(StaticCheckShift, MeasuresCameraMotionUnderFlare) {
 
 INSTANTIATE_TEST_SUITE_P(HardCases, StaticCheckShift,
                          ::testing::Values(ShiftCase{0.05, 0.0, 0, 0.03, "oil"}, ShiftCase{0.3, -0.1, 0, 0.04, "oil"},
-                                           ShiftCase{30.0, -12.0, 0, 0.05, "oil"}, ShiftCase{0.0, 0.0, 0.1, 0.1, "dust"},
-                                           ShiftCase{-0.2, 0.25, 0, 0.05, "fingerprint"}, ShiftCase{0.05, 0.05, 0, 0.08, "heavy"}));
+                                           ShiftCase{30.0, -12.0, 0, 0.05, "oil"},
+                                           ShiftCase{0.0, 0.0, 0.1, 0.1, "dust"},
+                                           ShiftCase{-0.2, 0.25, 0, 0.05, "fingerprint"},
+                                           ShiftCase{0.05, 0.05, 0, 0.08, "heavy"}));
 
 TEST(StaticCheck, NightFrameWithSnrBelowFive) {
   SimPairSpec s;
@@ -138,7 +144,8 @@ TEST(StaticCheck, BadInputIsAnErrorNotAVerdict) {
   auto dark = check_static(a, cv::Mat(256, 256, CV_32FC3, cv::Scalar::all(0)));
   ASSERT_FALSE(dark);
   EXPECT_NE(dark.error().message.find("dark"), std::string::npos);
-  auto flat = check_static(cv::Mat(256, 256, CV_32FC3, cv::Scalar::all(0.2)), cv::Mat(256, 256, CV_32FC3, cv::Scalar::all(0.2)));
+  auto flat = check_static(cv::Mat(256, 256, CV_32FC3, cv::Scalar::all(0.2)),
+                           cv::Mat(256, 256, CV_32FC3, cv::Scalar::all(0.2)));
   ASSERT_FALSE(flat) << "a flat frame has nothing to align";
 }
 

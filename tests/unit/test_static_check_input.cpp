@@ -46,8 +46,10 @@ TEST_F(ReducedDecode, JpegAtHalfAndQuarterSize) {
     // of the colour: a few percent on the coloured half).
     cv::Mat expect;
     cv::resize(to_luminance(full->linear), expect, r->image.linear.size(), 0, 0, cv::INTER_AREA);
-    EXPECT_NEAR(r->image.linear.at<float>(100 / reduce, 60 / reduce), expect.at<float>(100 / reduce, 60 / reduce), 0.02);
-    EXPECT_NEAR(r->image.linear.at<float>(100 / reduce, 500 / reduce), expect.at<float>(100 / reduce, 500 / reduce), 0.02);
+    EXPECT_NEAR(r->image.linear.at<float>(100 / reduce, 60 / reduce), expect.at<float>(100 / reduce, 60 / reduce),
+                0.02);
+    EXPECT_NEAR(r->image.linear.at<float>(100 / reduce, 500 / reduce), expect.at<float>(100 / reduce, 500 / reduce),
+                0.02);
   }
 }
 

@@ -18,7 +18,10 @@
 namespace flarerig {
 namespace {
 
-struct Checked { StaticCheckResult r; double ex, ey, oracle; };
+struct Checked {
+  StaticCheckResult r;
+  double ex, ey, oracle;
+};
 
 // The check on an independent pair (its frames are RGB; the check reads OpenCV's BGR).
 Result<StaticCheckResult> check_pair(const independent::NightPair& p) {
@@ -50,7 +53,8 @@ TEST(SensorNoise, FitsShotAndReadNoiseOfAFrame) {
   rng.fill(texture, cv::RNG::UNIFORM, -0.01, 0.01);
   cv::GaussianBlur(texture, texture, cv::Size(), 4);
   for (int y = 0; y < clean.rows; ++y)
-    for (int x = 0; x < clean.cols; ++x) clean.at<float>(y, x) = 0.01f + 0.79f * x / clean.cols + texture.at<float>(y, x);
+    for (int x = 0; x < clean.cols; ++x)
+      clean.at<float>(y, x) = 0.01f + 0.79f * x / clean.cols + texture.at<float>(y, x);
   for (int y = 0; y < clean.rows; ++y)
     for (int x = 0; x < clean.cols; ++x) {
       const double e = clean.at<float>(y, x) * 200.0;
@@ -72,8 +76,9 @@ TEST(StaticNight, SigmaCoversTheErrorAcrossTheLightSweepOnIndependentFrames) {
     for (std::uint64_t seed : {501, 502})
       for (const auto& t : {cv::Point2d(0, 0), cv::Point2d(0.21, -0.12), cv::Point2d(-0.35, 0.35)}) {
         const Checked c = check_independent(l[0], l[1], t.x, t.y, seed);
-        const std::string what = "light " + std::to_string(l[0]) + " seed " + std::to_string(seed) + " truth (" + std::to_string(t.x) +
-                                 ", " + std::to_string(t.y) + "): " + to_string(c.r.motion_verdict) + " " + c.r.reason;
+        const std::string what = "light " + std::to_string(l[0]) + " seed " + std::to_string(seed) + " truth (" +
+                                 std::to_string(t.x) + ", " + std::to_string(t.y) +
+                                 "): " + to_string(c.r.motion_verdict) + " " + c.r.reason;
         ASSERT_TRUE(std::isfinite(c.r.sigma_px)) << what;
         EXPECT_GT(c.r.crb_px, 0) << what;
         EXPECT_LE(c.r.crb_px, c.r.sigma_px) << "sigma is never below the bound: " << what;
@@ -96,7 +101,8 @@ TEST(StaticNight, TheBoundIsTheFramesOwnAndFollowsTheLight) {
   // unmasked pixels. The check's is larger (fewer pixels; a finite-difference gradient under-reads the
   // sharpest window edges: measured 2-6x, bench/RESULTS.md) and never below the oracle; both grow as the
   // light falls.
-  const Checked bright = check_independent(1.0, 1.0, 0.1, 0.05, 503), dark = check_independent(0.0625, 5.0, 0.1, 0.05, 503);
+  const Checked bright = check_independent(1.0, 1.0, 0.1, 0.05, 503),
+                dark = check_independent(0.0625, 5.0, 0.1, 0.05, 503);
   for (const Checked* c : {&bright, &dark}) {
     EXPECT_GT(c->r.crb_px, c->oracle);
     EXPECT_LT(c->r.crb_px, 10 * c->oracle);
@@ -113,7 +119,8 @@ TEST(StaticNight, TheDarkestFramesSayUndeterminedNeverMoved) {
     const Checked c = check_independent(1.0 / 512, 10.0, 0, 0, seed);
     EXPECT_NE(c.r.motion_verdict, StaticVerdict::Moved) << c.r.reason;
     EXPECT_LT(std::hypot(c.ex, c.ey), 1.0) << "a shift locked onto noise: " << c.r.reason;
-    if (c.r.verdict == StaticVerdict::Undetermined) EXPECT_NE(c.r.advice.find("longer exposure"), std::string::npos) << c.r.advice;
+    if (c.r.verdict == StaticVerdict::Undetermined)
+      EXPECT_NE(c.r.advice.find("longer exposure"), std::string::npos) << c.r.advice;
   }
   // The sim's few-photon frame: ~5 e- on the facades, ~1 e- sky, the frame clipped at black.
   sim::SimPairSpec s;
@@ -123,7 +130,8 @@ TEST(StaticNight, TheDarkestFramesSayUndeterminedNeverMoved) {
   auto r = check_static(p.gt, p.flare);
   ASSERT_TRUE(r) << r.error().message;
   EXPECT_NE(r->motion_verdict, StaticVerdict::Moved) << r->reason;
-  if (r->verdict == StaticVerdict::Undetermined) EXPECT_NE(r->advice.find("longer exposure"), std::string::npos) << r->advice;
+  if (r->verdict == StaticVerdict::Undetermined)
+    EXPECT_NE(r->advice.find("longer exposure"), std::string::npos) << r->advice;
 }
 
 TEST(StaticNight, FlareOverMostOfTheFrameIsNeverASureVerdictOfNoise) {

@@ -44,14 +44,16 @@ TEST(Synth, RpGhostCentroidsLieOnTheSourceCentreLineAtTheirRatios) {
     std::vector<cv::Rect> footprint;
     for (size_t i = 0; i < p.ghosts.size(); ++i) {
       const double half = ((*strip)->ghosts[i].patch.cols / 2.0) * r.scale + 2;
-      footprint.emplace_back(int(std::floor(p.ghosts[i].at.x - half)), int(std::floor(p.ghosts[i].at.y - half)), int(2 * half + 2), int(2 * half + 2));
+      footprint.emplace_back(int(std::floor(p.ghosts[i].at.x - half)), int(std::floor(p.ghosts[i].at.y - half)),
+                             int(2 * half + 2), int(2 * half + 2));
     }
     for (size_t i = 0; i < p.ghosts.size(); ++i) {
       const auto& g = p.ghosts[i];
       ASSERT_TRUE(g.centrosymmetric);
       EXPECT_LT(cv::norm(g.at - (c + g.k * (c - s))), 1e-6);  // the record says what the rule says
       bool alone = (footprint[i] & cv::Rect(0, 0, 512, 512)) == footprint[i];
-      for (size_t j = 0; j < p.ghosts.size(); ++j) alone = alone && (j == i || (footprint[i] & footprint[j]).area() == 0);
+      for (size_t j = 0; j < p.ghosts.size(); ++j)
+        alone = alone && (j == i || (footprint[i] & footprint[j]).area() == 0);
       if (!alone) continue;  // overlapping ghosts (a source near the centre) have no centroid of their own
       cv::Mat y;
       cv::transform(p.reflective(footprint[i]), y, cv::Matx13f(1, 1, 1));
@@ -89,7 +91,8 @@ TEST(Synth, MrpFlaresShareOneTemplateMrFlaresDoNot) {
   for (double r : mrp) EXPECT_GE(r, 0.95);
   int dissimilar = 0;
   for (double r : mr) dissimilar += r < 0.95 ? 1 : 0;
-  EXPECT_GE(dissimilar, static_cast<int>(mr.size()) - 1);  // two draws of one template at one rotation are the rare exception
+  EXPECT_GE(dissimilar,
+            static_cast<int>(mr.size()) - 1);  // two draws of one template at one rotation are the rare exception
 }
 
 TEST(Synth, WithoutLightSourceTheGtHoldsNoSourcePixels) {
@@ -194,7 +197,8 @@ TEST(Synth, MergeJoinsCompleteShardsIntoTheUnshardedManifestAndRefusesAnythingEl
   other.shard_index = 1;
   other.out = fresh_dir("merge_other");
   ASSERT_TRUE(run_synth(other).has_value());
-  fs::copy_file(other.out / "manifest-shard-1-of-3.json", o.out / "manifest-shard-1-of-3.json", fs::copy_options::overwrite_existing);
+  fs::copy_file(other.out / "manifest-shard-1-of-3.json", o.out / "manifest-shard-1-of-3.json",
+                fs::copy_options::overwrite_existing);
   r = merge_shards(o.out);
   ASSERT_FALSE(r.has_value());
   EXPECT_NE(r.error().message.find("seed"), std::string::npos) << r.error().message;
@@ -219,7 +223,8 @@ fs::path tiny_flare7k() {
     cv::imwrite((root / "Scattering_Flare" / "Light_Source" / name).string(), light);
   }
   std::ofstream(root / "Scattering_Flare" / "Compound_Flare" / "broken.png") << "not a png";
-  std::ofstream(root / "Scattering_Flare" / "Light_Source" / "broken.png") << "not a png";  // named, so paired: unreadable at draw time
+  std::ofstream(root / "Scattering_Flare" / "Light_Source" / "broken.png")
+      << "not a png";  // named, so paired: unreadable at draw time
   cv::Mat strip(60, 300, CV_8UC3, cv::Scalar::all(0));
   for (int x : {60, 150, 240}) cv::circle(strip, {x, 30}, 9, cv::Scalar(120, 200, 90), -1, cv::LINE_AA);
   cv::imwrite((root / "Reflective_Flare" / "ghosts.png").string(), strip);
@@ -256,7 +261,8 @@ TEST(Synth, Flare7kFolderTemplatesPlaceCentrosymmetricallyAndSkipBrokenFiles) {
 // error naming the file, or with allow_missing a warning and the flare is never drawn.
 TEST(Synth, TemplateFoldersPairLikeFlare7kAndNameWhatIsMissing) {
   const fs::path root = fresh_dir("f7k_rules");
-  const fs::path compound = root / "Scattering_Flare" / "Compound_Flare", light = root / "Scattering_Flare" / "Light_Source";
+  const fs::path compound = root / "Scattering_Flare" / "Compound_Flare",
+                 light = root / "Scattering_Flare" / "Light_Source";
   fs::create_directories(compound);
   fs::create_directories(light);
   cv::Mat flare(64, 64, CV_8UC3, cv::Scalar::all(0)), source = flare.clone();
@@ -265,7 +271,7 @@ TEST(Synth, TemplateFoldersPairLikeFlare7kAndNameWhatIsMissing) {
   for (const char* n : {"f000.png", "f001.bmp", "f002.png"}) cv::imwrite((compound / n).string(), flare);
   for (const char* n : {"f000.png", "f001.bmp", "f002.png"}) cv::imwrite((light / n).string(), source);
   cv::imwrite((compound / "upper.PNG").string(), flare);  // Flare7K's glob is lower case: never read
-  cv::imwrite((compound / "wide.tiff").string(), flare);   // .tif only
+  cv::imwrite((compound / "wide.tiff").string(), flare);  // .tif only
   auto by_name = open_template_source(root.string(), 16 << 20, true, false);
   ASSERT_TRUE(by_name.has_value()) << by_name.error().message;
   EXPECT_EQ((*by_name)->scattering_count(), 3u) << ".bmp read, .PNG and .tiff left out";

@@ -41,9 +41,11 @@ std::vector<GtRow> accepted_gts(const fs::path& root) {
   std::vector<GtRow> out;
   if (!cat) return out;
   auto st = cat->db().prepare(
-      "SELECT DISTINCT c.id, c.path, c.sha256 FROM pair p JOIN capture c ON c.id = p.gt_capture_id WHERE p.verdict = 'accepted' ORDER BY c.id");
+      "SELECT DISTINCT c.id, c.path, c.sha256 FROM pair p JOIN capture c ON c.id = p.gt_capture_id WHERE p.verdict = "
+      "'accepted' ORDER BY c.id");
   EXPECT_TRUE(st);
-  for (auto r = st->step(); r && *r; r = st->step()) out.push_back({st->column_int(0), st->column_text(1), st->column_text(2)});
+  for (auto r = st->step(); r && *r; r = st->step())
+    out.push_back({st->column_int(0), st->column_text(1), st->column_text(2)});
   return out;
 }
 
@@ -74,7 +76,8 @@ cv::Mat normalised_capture(const fs::path& file, double* scale_out = nullptr) {
   std::vector<float> v(y.begin<float>(), y.end<float>());
   const size_t at = static_cast<size_t>(ExposureLaw::kPercentile * static_cast<double>(v.size()));
   std::nth_element(v.begin(), v.begin() + static_cast<long>(at), v.end());
-  const double scale = std::clamp(ExposureLaw::kTarget / std::max<double>(v[at], ExposureLaw::kFloor), ExposureLaw::kMinScale, ExposureLaw::kMaxScale);
+  const double scale = std::clamp(ExposureLaw::kTarget / std::max<double>(v[at], ExposureLaw::kFloor),
+                                  ExposureLaw::kMinScale, ExposureLaw::kMaxScale);
   if (scale_out) *scale_out = scale;
   cv::Mat out;
   lin.convertTo(out, CV_32FC3, scale);
@@ -121,8 +124,9 @@ TEST_F(SynthBackgrounds, TheCatalogueGivesEachAcceptedGtOnceInCaptureOrderAsNorm
     double scale = 0;
     const cv::Mat expected = normalised_capture(*root_ / gts[i].path, &scale);
     EXPECT_NEAR(bg->record["exposure"]["scale"].get<double>(), scale, 1e-9 * scale);
-    std::printf("catalogue background: capture %lld, P%.0f(Y) = %.5f, mean Y = %.5f, scale %.2f\n", static_cast<long long>(gts[i].id),
-                100 * ExposureLaw::kPercentile, bg->record["exposure"]["percentile_luminance"].get<double>(),
+    std::printf("catalogue background: capture %lld, P%.0f(Y) = %.5f, mean Y = %.5f, scale %.2f\n",
+                static_cast<long long>(gts[i].id), 100 * ExposureLaw::kPercentile,
+                bg->record["exposure"]["percentile_luminance"].get<double>(),
                 cv::mean(to_luminance(load_linear_image(*root_ / gts[i].path)->linear))[0], scale);
     EXPECT_GT(scale, 1.0) << "a night GT is lifted";
     ASSERT_EQ(bg->pixels.type(), CV_32FC3);
@@ -134,8 +138,8 @@ TEST_F(SynthBackgrounds, TheCatalogueGivesEachAcceptedGtOnceInCaptureOrderAsNorm
 // grey, a black one stops at the clamp (six stops), a bright one comes down at most two stops.
 TEST(SynthExposureLaw, TheLitTenthOfAFrameGoesToMiddleGreyWithinTheClamp) {
   cv::Mat night(100, 100, CV_32FC3, cv::Scalar::all(0.002));  // sky
-  night(cv::Rect(0, 0, 100, 15)) = cv::Scalar::all(0.01);      // lit facades: 15 % of the frame
-  night(cv::Rect(0, 0, 2, 2)) = cv::Scalar::all(1.0);           // a lamp core
+  night(cv::Rect(0, 0, 100, 15)) = cv::Scalar::all(0.01);     // lit facades: 15 % of the frame
+  night(cv::Rect(0, 0, 2, 2)) = cv::Scalar::all(1.0);         // a lamp core
   Exposure e = normalising_exposure(night);
   EXPECT_NEAR(e.percentile_luminance, 0.01, 1e-6);
   EXPECT_NEAR(e.scale, 18.0, 1e-3);
@@ -227,7 +231,8 @@ TEST_F(SynthBackgrounds, AFolderOfTheSrgbEncodeComposesAsTheCatalogueDoes) {
   auto folder_options = cat_options, control_options = cat_options;
   folder_options.backgrounds = folder;
   control_options.backgrounds = control;
-  auto from_catalog = open_context(cat_options), from_folder = open_context(folder_options), twice = open_context(control_options);
+  auto from_catalog = open_context(cat_options), from_folder = open_context(folder_options),
+       twice = open_context(control_options);
   ASSERT_TRUE(from_catalog && from_folder && twice);
   for (size_t k = 0; k < 4; ++k) {
     SynthReport report;
@@ -237,7 +242,8 @@ TEST_F(SynthBackgrounds, AFolderOfTheSrgbEncodeComposesAsTheCatalogueDoes) {
     EXPECT_LT(max_abs_diff(a->composed.background, b->composed.background), 2e-4) << "item " << k;
     EXPECT_LT(max_abs_diff(a->composed.input, b->composed.input), 2e-4) << "item " << k;
     EXPECT_LT(max_abs_diff(a->composed.gt, b->composed.gt), 2e-4) << "item " << k;
-    EXPECT_GT(max_abs_diff(a->composed.background, c->composed.background), 0.02) << "item " << k << ": decoding linear pixels again is visibly wrong";
+    EXPECT_GT(max_abs_diff(a->composed.background, c->composed.background), 0.02)
+        << "item " << k << ": decoding linear pixels again is visibly wrong";
     EXPECT_TRUE(report.skipped.empty());
   }
 }
@@ -279,11 +285,15 @@ TEST_F(SynthBackgrounds, AMissingOrChangedGtIsSkippedAndListedTheNextOneStandsIn
     const std::string g = std::to_string(gts[0].id);
     for (const auto& [path, nth] : {std::pair{copy_path, 1}, std::pair{gone_path, 2}}) {
       ASSERT_TRUE(db.exec("CREATE TEMP TABLE t AS SELECT * FROM capture WHERE id = " + g));
-      ASSERT_TRUE(db.exec("UPDATE t SET id = (SELECT max(id) + 1 FROM capture), seq = seq + 100 + " + std::to_string(nth) + ", path = '" + path + "'"));
+      ASSERT_TRUE(db.exec("UPDATE t SET id = (SELECT max(id) + 1 FROM capture), seq = seq + 100 + " +
+                          std::to_string(nth) + ", path = '" + path + "'"));
       ASSERT_TRUE(db.exec("INSERT INTO capture SELECT * FROM t"));
       ASSERT_TRUE(db.exec("DROP TABLE t"));
-      ASSERT_TRUE(db.exec("UPDATE pair SET gt_capture_id = (SELECT max(id) FROM capture) WHERE id = (SELECT id FROM pair WHERE verdict = 'accepted' "
-                          "ORDER BY id LIMIT 1 OFFSET " + std::to_string(nth) + ")"));
+      ASSERT_TRUE(
+          db.exec("UPDATE pair SET gt_capture_id = (SELECT max(id) FROM capture) WHERE id = (SELECT id FROM pair WHERE "
+                  "verdict = 'accepted' "
+                  "ORDER BY id LIMIT 1 OFFSET " +
+                  std::to_string(nth) + ")"));
     }
   }
   const auto three = accepted_gts(root);

@@ -41,7 +41,10 @@ cv::Mat luminance_of_template(const cv::Mat& bgr) {
 cv::Mat extracted_of(const fs::path& root, const nlohmann::json& row) {
   const cv::Mat gt = three(load_linear_image(root / row["gt_path"].get<std::string>())->linear);
   const cv::Mat fl = three(load_linear_image(root / row["flare_path"].get<std::string>())->linear);
-  return extract_added_flare(gt, fl, PairMotion{row["dx_px"].get<double>(), row["dy_px"].get<double>(), row["rotation_deg"].get<double>()}).added;
+  return extract_added_flare(
+             gt, fl,
+             PairMotion{row["dx_px"].get<double>(), row["dy_px"].get<double>(), row["rotation_deg"].get<double>()})
+      .added;
 }
 
 TEST_F(SynthCatalog, TemplatesAreTheFlareMinusGtAroundEachSourceOfAcceptedPairs) {
@@ -56,7 +59,8 @@ TEST_F(SynthCatalog, TemplatesAreTheFlareMinusGtAroundEachSourceOfAcceptedPairs)
   std::map<std::int64_t, nlohmann::json> accepted;
   for (const auto& r : rows) accepted[r["pair_id"].get<std::int64_t>()] = r;
   const std::int64_t sources = *cat->db().query_int(
-      "SELECT count(*) FROM pair p JOIN light_source ls ON ls.capture_id = p.gt_capture_id WHERE p.verdict = 'accepted'");
+      "SELECT count(*) FROM pair p JOIN light_source ls ON ls.capture_id = p.gt_capture_id WHERE p.verdict = "
+      "'accepted'");
   ASSERT_EQ(static_cast<std::int64_t>((*source)->scattering_count()), sources);
   EXPECT_EQ((*source)->reflective_count(), 0u);
 
@@ -96,7 +100,8 @@ TEST_F(SynthCatalog, TemplatesAreTheFlareMinusGtAroundEachSourceOfAcceptedPairs)
     ASSERT_GT(m.m00, 0) << s.id;
     EXPECT_LT(cv::norm(cv::Point2d(m.m10 / m.m00, m.m01 / m.m00) - s.source_at), 1.0) << s.id;
     cv::Mat far(window.size(), CV_8U, cv::Scalar(255));
-    cv::circle(far, cv::Point(cvRound(s.source_at.x), cvRound(s.source_at.y)), cvCeil(3 * detected_radius + 4), cv::Scalar(0), cv::FILLED);
+    cv::circle(far, cv::Point(cvRound(s.source_at.x), cvRound(s.source_at.y)), cvCeil(3 * detected_radius + 4),
+               cv::Scalar(0), cv::FILLED);
     EXPECT_EQ(cv::sum(cv::mean(s.light_source, far))[0], 0.0) << s.id;
   }
   // The sources' shares partition flare - GT: painted back together they never exceed it.
@@ -129,7 +134,8 @@ TEST_F(SynthCatalog, AllTenVariantsRenderFromCatalogTemplatesWithTheirProvenance
       auto made = ctx->make_pair(1, report);
       ASSERT_TRUE(made.has_value());
       const auto& meta = made->meta;
-      ASSERT_TRUE(meta["templates"][0]["id"].get<std::string>().starts_with("catalog:pair:")) << meta["templates"][0].dump();
+      ASSERT_TRUE(meta["templates"][0]["id"].get<std::string>().starts_with("catalog:pair:"))
+          << meta["templates"][0].dump();
       EXPECT_TRUE(meta["templates"][0]["origin"]["pair_id"].is_number_integer());
       EXPECT_EQ(meta["templates"][0]["origin"]["flare"]["sha256"].get<std::string>().size(), 64u);
       const auto& p = made->composed;
@@ -137,8 +143,10 @@ TEST_F(SynthCatalog, AllTenVariantsRenderFromCatalogTemplatesWithTheirProvenance
       EXPECT_GT(cv::countNonZero(p.mask), 0) << to_string(v);
       cv::Mat added;
       cv::transform(cv::Mat(p.gt - p.background), added, cv::Matx13f(1, 1, 1));
-      if (keep) EXPECT_GT(cv::mean(added, p.mask)[0], 0.05) << to_string(v);
-      else EXPECT_EQ(cv::countNonZero(cv::abs(added) > 0), 0) << to_string(v);
+      if (keep)
+        EXPECT_GT(cv::mean(added, p.mask)[0], 0.05) << to_string(v);
+      else
+        EXPECT_EQ(cv::countNonZero(cv::abs(added) > 0), 0) << to_string(v);
       EXPECT_EQ(meta["ghosts"].empty(), v == Variant::Base) << to_string(v);
     }
 }
@@ -195,7 +203,8 @@ TEST(SynthCatalogGhosts, ReflectiveTemplatesAreTheStoredGhostsOfAcceptedPairsPla
         "SELECT count(*) FROM ghost gh JOIN ghost_analysis ga ON ga.capture_id = gh.capture_id "
         "WHERE gh.source_idx IS NOT NULL AND ga.centre_constraint != 'none'");
     auto st = cat->db().prepare(
-        "SELECT DISTINCT ga.capture_id, gh.source_idx FROM ghost gh JOIN ghost_analysis ga ON ga.capture_id = gh.capture_id "
+        "SELECT DISTINCT ga.capture_id, gh.source_idx FROM ghost gh JOIN ghost_analysis ga ON ga.capture_id = "
+        "gh.capture_id "
         "WHERE gh.source_idx IS NOT NULL AND ga.centre_constraint != 'none'");
     ASSERT_TRUE(st);
     for (auto r = st->step(); r && *r; r = st->step()) groups.insert({st->column_int(0), st->column_int(1)});
@@ -242,9 +251,11 @@ TEST(SynthCatalogGhosts, ReflectiveTemplatesAreTheStoredGhostsOfAcceptedPairsPla
       const auto& g = p.ghosts[i];
       EXPECT_LT(cv::norm(g.at - (c + g.k * (c - s))), 1e-6);
       const double half = ((*strip)->ghosts[i].patch.cols / 2.0) * r.scale + 2;
-      const cv::Rect box(int(std::floor(g.at.x - half)), int(std::floor(g.at.y - half)), int(2 * half + 2), int(2 * half + 2));
+      const cv::Rect box(int(std::floor(g.at.x - half)), int(std::floor(g.at.y - half)), int(2 * half + 2),
+                         int(2 * half + 2));
       bool alone = (box & cv::Rect(0, 0, 512, 512)) == box && cv::norm(g.at - s) > 2 * half;
-      for (size_t j = 0; j < p.ghosts.size(); ++j) alone = alone && (j == i || cv::norm(p.ghosts[j].at - g.at) > 2 * half);
+      for (size_t j = 0; j < p.ghosts.size(); ++j)
+        alone = alone && (j == i || cv::norm(p.ghosts[j].at - g.at) > 2 * half);
       if (!alone) continue;
       cv::Mat y;
       cv::transform(p.reflective(box), y, cv::Matx13f(1, 1, 1));
@@ -264,8 +275,10 @@ TEST(SynthCatalogGhosts, ReflectiveTemplatesAreTheStoredGhostsOfAcceptedPairsPla
   };
   // A sprite is what the analysis saw around its detected centre: its light is centred on the placement as
   // well as the detection is (sim ghosts at 384x256 are often in touching pairs the detector splits).
-  std::printf("catalog ghosts: %d isolated placements, light centroid off the source-centre line median %.2f px, off its placement median %.2f px\n",
-              measured, median(line_px), median(placed_px));
+  std::printf(
+      "catalog ghosts: %d isolated placements, light centroid off the source-centre line median %.2f px, off its "
+      "placement median %.2f px\n",
+      measured, median(line_px), median(placed_px));
   // The analysis's own bound for where it puts a ghost is <= 1 px for ghosts of >= 2 % of white and <= 2 px
   // for fainter ones (docs/reflective.md); the sprites here are of both kinds. Measured: 0.94 px over 19
   // placements with the full-frame FFT renderer, 1.01 px over 16 with the low-rank splat (#13 part 4).
@@ -280,7 +293,8 @@ RowId insert_calibration(Catalog& cat, const nlohmann::json& summary) {
   auto session = cat.create_session("ana", "", "{}", std::nullopt, std::nullopt);
   auto run = create_calibration_run(cat, *session, "oil", "{}", {{0, 0}});
   EXPECT_TRUE(tx->commit());
-  EXPECT_TRUE(store_calibration_results(cat, *run, nlohmann::json::array({nlohmann::json::object()}), nlohmann::json::array(), 0.1, summary, "c1"));
+  EXPECT_TRUE(store_calibration_results(cat, *run, nlohmann::json::array({nlohmann::json::object()}),
+                                        nlohmann::json::array(), 0.1, summary, "c1"));
   return *run;
 }
 
@@ -290,10 +304,15 @@ TEST(SynthShare, TheShareRadiusComesFromACalibrationRunsFieldSimilarity) {
   {
     auto cat = Catalog::open(root);
     ASSERT_TRUE(cat);
-    with_radius = insert_calibration(*cat, {{"min_log_ncc", 0.9},
-                                            {"field_similarity", {{"threshold", 0.95}, {"radius_px", 180.0}, {"radius_mm", 2.1},
-                                                                  {"shift_px_per_deg", 12.0}, {"fitted_d_mm", 3.0},
-                                                                  {"curve", nlohmann::json::array({{{"field_px", 0}, {"similarity", 1.0}}})}}}});
+    with_radius =
+        insert_calibration(*cat, {{"min_log_ncc", 0.9},
+                                  {"field_similarity",
+                                   {{"threshold", 0.95},
+                                    {"radius_px", 180.0},
+                                    {"radius_mm", 2.1},
+                                    {"shift_px_per_deg", 12.0},
+                                    {"fitted_d_mm", 3.0},
+                                    {"curve", nlohmann::json::array({{{"field_px", 0}, {"similarity", 1.0}}})}}}});
     unlimited = insert_calibration(*cat, {{"field_similarity", {{"threshold", 0.95}, {"radius_px", nullptr}}}});
     old = insert_calibration(*cat, {{"min_log_ncc", 0.99}});
   }
@@ -370,7 +389,8 @@ TEST(SynthShare, MrpSourcesWithinTheRadiusShareATemplateSourcesBeyondDoNot) {
   for (double r : within) EXPECT_GE(r, 0.95);
   int dissimilar = 0;
   for (double r : beyond) dissimilar += r < 0.95 ? 1 : 0;
-  EXPECT_GE(dissimilar, static_cast<int>(beyond.size()) - 1);  // one template drawn twice at one rotation is the rare exception
+  EXPECT_GE(dissimilar,
+            static_cast<int>(beyond.size()) - 1);  // one template drawn twice at one rotation is the rare exception
 }
 
 }  // namespace

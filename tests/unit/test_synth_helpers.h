@@ -15,7 +15,8 @@
 namespace flarerig::synth::synth_test {
 
 inline std::filesystem::path fresh_dir(const std::string& name) {
-  const std::filesystem::path d = std::filesystem::temp_directory_path() / ("flarerig_synth_" + name + "_" + std::to_string(::getpid()));
+  const std::filesystem::path d =
+      std::filesystem::temp_directory_path() / ("flarerig_synth_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;
@@ -69,7 +70,8 @@ inline double flare_similarity(const ComposedPair& p, const PairPlan& plan, size
 inline bool both_inside(const PairPlan& plan, size_t a, size_t b, int size = 512) {
   const auto in = [&](size_t i) {
     const double r = 24 * plan.sources[i].scale;
-    return plan.sources[i].at.x > r && plan.sources[i].at.y > r && plan.sources[i].at.x < size - r && plan.sources[i].at.y < size - r;
+    return plan.sources[i].at.x > r && plan.sources[i].at.y > r && plan.sources[i].at.x < size - r &&
+           plan.sources[i].at.y < size - r;
   };
   return in(a) && in(b);
 }

@@ -93,7 +93,9 @@ TEST(SynthIsp, AFlareThatRaisesTheMeanPullsTheExposureDownAndTheToneCurveFollows
   EXPECT_GT(mean_abs(c.isp.input, twice), 5 * right + 1e-3);
   // w/oL: the GT is the processed background; the flare output is what the lens added on top of it.
   EXPECT_EQ(cv::countNonZero(cv::Mat(cv::abs(c.isp.gt - c.isp.background)).reshape(1) > 0), 0);
-  EXPECT_EQ(cv::countNonZero(cv::Mat(cv::abs(c.isp.flare - cv::max(c.isp.input - c.isp.background, 0.0))).reshape(1) > 1e-7), 0);
+  EXPECT_EQ(
+      cv::countNonZero(cv::Mat(cv::abs(c.isp.flare - cv::max(c.isp.input - c.isp.background, 0.0))).reshape(1) > 1e-7),
+      0);
 }
 
 TEST(SynthIsp, ADarkFrameLeavesTheExposureAtTheAeLimit) {

@@ -48,7 +48,8 @@ cv::Mat flare_layer() {
       const double a = std::atan2(dy, dx);
       const double streak = 0.06 * std::pow(std::cos(4 * a), 40) * 20 / (20 + r);
       const double v = halo + streak;
-      f.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(1.1 * v), static_cast<float>(v), static_cast<float>(0.85 * v));
+      f.at<cv::Vec3f>(y, x) =
+          cv::Vec3f(static_cast<float>(1.1 * v), static_cast<float>(v), static_cast<float>(0.85 * v));
     }
   return f;
 }
@@ -58,7 +59,9 @@ cv::Mat noisy(const cv::Mat& clean, unsigned seed) {
   std::normal_distribution<float> n(0, 1);
   cv::Mat out = clean.clone();
   for (auto it = out.begin<cv::Vec3f>(); it != out.end<cv::Vec3f>(); ++it)
-    for (int c = 0; c < 3; ++c) (*it)[c] = std::clamp((*it)[c] + n(rng) * static_cast<float>(std::sqrt(kReadVar + kGain * std::max((*it)[c], 0.f))), 0.f, 1.f);
+    for (int c = 0; c < 3; ++c)
+      (*it)[c] = std::clamp(
+          (*it)[c] + n(rng) * static_cast<float>(std::sqrt(kReadVar + kGain * std::max((*it)[c], 0.f))), 0.f, 1.f);
   return out;
 }
 
@@ -71,7 +74,10 @@ cv::Mat moved(const cv::Mat& clean, const PairMotion& m) {
   return out;
 }
 
-struct Pair { cv::Mat gt, flare, truth; PairMotion motion{0.37, -0.21, 0.02}; };
+struct Pair {
+  cv::Mat gt, flare, truth;
+  PairMotion motion{0.37, -0.21, 0.02};
+};
 
 Pair make_pair() {
   Pair p;
@@ -118,11 +124,13 @@ TEST(TemplateExtraction, NoiseInNoSpeckleOut) {
   const Pair p = make_pair();
   const ExtractedFlare e = extract_added_flare(p.gt, p.flare, p.motion);
   EXPECT_TRUE(e.gt_noise.measured);
-  const cv::Mat truth_y = lum(p.truth), got_y = lum(e.added), raw_y = lum(cv::max(align_flare_to_gt(p.flare, p.motion) - p.gt, 0.0));
+  const cv::Mat truth_y = lum(p.truth), got_y = lum(e.added),
+                raw_y = lum(cv::max(align_flare_to_gt(p.flare, p.motion) - p.gt, 0.0));
   // Where the lens added less than a tenth of the noise, a pixel above two of its sigmas is speckle.
   const cv::Mat dark = (truth_y < 0.1 * e.sigma) & interior();
   ASSERT_GT(cv::countNonZero(dark), 20000);
-  const double raw_speckle = cv::countNonZero((raw_y > 2 * e.sigma) & dark) / static_cast<double>(cv::countNonZero(dark));
+  const double raw_speckle =
+      cv::countNonZero((raw_y > 2 * e.sigma) & dark) / static_cast<double>(cv::countNonZero(dark));
   const double speckle = cv::countNonZero((got_y > 2 * e.sigma) & dark) / static_cast<double>(cv::countNonZero(dark));
   EXPECT_GT(raw_speckle, 0.01) << "the raw difference carries both frames' noise";
   EXPECT_LT(speckle, 0.001) << "raw " << raw_speckle;
@@ -152,11 +160,14 @@ TEST(TemplateExtraction, WindowsInTheGtNoneInTheTemplate) {
   ASSERT_GT(cv::countNonZero(structure), 3000);
   cv::Mat on;
   structure.convertTo(on, CV_32F, 1 / 255.0);
-  auto residual = [&](const cv::Mat& added) { return cv::sum(edges(lum(added) - lum(p.truth)).mul(on))[0] / cv::sum(gt_edges.mul(on))[0]; };
+  auto residual = [&](const cv::Mat& added) {
+    return cv::sum(edges(lum(added) - lum(p.truth)).mul(on))[0] / cv::sum(gt_edges.mul(on))[0];
+  };
   const ExtractedFlare aligned = extract_added_flare(p.gt, p.flare, p.motion);
   const ExtractedFlare unaligned = extract_added_flare(p.gt, p.flare, PairMotion{});
   EXPECT_LT(residual(aligned.added), 0.02);
-  EXPECT_GT(residual(unaligned.added), 3 * residual(aligned.added)) << "the stored motion is what takes the windows out";
+  EXPECT_GT(residual(unaligned.added), 3 * residual(aligned.added))
+      << "the stored motion is what takes the windows out";
   // The clipped lamp of the GT is left out and filled, never a hole or a negative.
   EXPECT_GT(cv::countNonZero(aligned.gt_clipped), 20);
   double low = 0;

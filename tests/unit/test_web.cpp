@@ -99,7 +99,7 @@ TEST(WebAccess, TokenFileIsPrivate) {
   auto written = write_token_file(file, "abc");
   ASSERT_TRUE(written);
   EXPECT_EQ(*written, file);
-  struct stat st{};
+  struct stat st {};
   ASSERT_EQ(::stat(file.c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 0777, 0600u);
   std::ifstream in(file);
@@ -207,7 +207,8 @@ TEST_F(WebDataset, AThumbnailThatCannotBeWrittenLeavesNoTmpFile) {
   ASSERT_FALSE(t);
   EXPECT_EQ(t.error().code, ErrorCode::Io);
   std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(thumbnail_dir(root_), ec)) EXPECT_NE(e.path().extension(), ".tmp") << e.path();
+  for (const auto& e : std::filesystem::directory_iterator(thumbnail_dir(root_), ec))
+    EXPECT_NE(e.path().extension(), ".tmp") << e.path();
   EXPECT_TRUE(cache.capture_thumbnail(id)) << "made once there is room";
 }
 
@@ -229,7 +230,7 @@ TEST_F(WebDataset, SessionReportCountsAndInlinesEveryPicture) {
   EXPECT_NE(html->find(std::to_string(rejected) + " rejected"), std::string::npos);
   size_t uris = 0;
   for (size_t at = 0; (at = html->find("src='data:image/jpeg;base64,", at)) != std::string::npos; ++at) ++uris;
-  EXPECT_EQ(uris, 2 * pairs.size());  // GT and flare of every pair, inlined
+  EXPECT_EQ(uris, 2 * pairs.size());                   // GT and flare of every pair, inlined
   EXPECT_EQ(html->find("src='/"), std::string::npos);  // nothing to fetch: one file
   EXPECT_EQ(session_report_html(*cat, 42, &cache).error().code, ErrorCode::NotFound);
 }
@@ -251,7 +252,7 @@ TEST(WebAccess, APlantedTokenFileDoesNotStopTheServer) {
     std::ifstream in(*w);
     std::string line;
     std::getline(in, line);
-    struct stat st{};
+    struct stat st {};
     ::stat(w->c_str(), &st);
     ::_exit(*w != file && line == "abc" && (st.st_mode & 0777) == 0600 && st.st_uid == 65534 ? 0 : 2);
   }
@@ -275,17 +276,19 @@ TEST(WebServer, ApiMirrorsTheHandlerAndStreamsEvents) {
   o.port = 0;
   o.root = dir;
   o.token_file = dir / "token";
-  auto server = HttpServer::start(o, [&](const std::string& method, const nlohmann::json& params, bool&, JsonLineServer::Respond later)
-                                         -> std::optional<Result<nlohmann::json>> {
-    if (method == "status") return nlohmann::json{{"state", "idle"}};
-    if (method == "confirm" && params.contains("note") && !params["note"].is_string()) return fail(ErrorCode::BadInput, "parameter 'note' must be a string");
-    std::lock_guard lock(m);
-    later_threads.emplace_back([later, method, params] {
-      std::this_thread::sleep_for(std::chrono::milliseconds(30));
-      later(nlohmann::json{{"did", method}, {"params", params}});
-    });
-    return std::nullopt;
-  });
+  auto server = HttpServer::start(o,
+                                  [&](const std::string& method, const nlohmann::json& params, bool&,
+                                      JsonLineServer::Respond later) -> std::optional<Result<nlohmann::json>> {
+                                    if (method == "status") return nlohmann::json{{"state", "idle"}};
+                                    if (method == "confirm" && params.contains("note") && !params["note"].is_string())
+                                      return fail(ErrorCode::BadInput, "parameter 'note' must be a string");
+                                    std::lock_guard lock(m);
+                                    later_threads.emplace_back([later, method, params] {
+                                      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+                                      later(nlohmann::json{{"did", method}, {"params", params}});
+                                    });
+                                    return std::nullopt;
+                                  });
   ASSERT_TRUE(server) << server.error().message;
   const std::string token = (*server)->token();
   httplib::Client c("127.0.0.1", (*server)->port());
@@ -299,11 +302,14 @@ TEST(WebServer, ApiMirrorsTheHandlerAndStreamsEvents) {
   EXPECT_EQ(bad->status, 400);
   EXPECT_EQ(nlohmann::json::parse(bad->body)["error"]["message"], "parameter 'note' must be a string");
   // A body nested 1000 deep is refused as the socket refuses such a line (before it becomes a value).
-  auto deep = c.Post("/api/confirm", auth, R"({"note": )" + std::string(1000, '[') + std::string(1000, ']') + "}", "application/json");
+  auto deep = c.Post("/api/confirm", auth, R"({"note": )" + std::string(1000, '[') + std::string(1000, ']') + "}",
+                     "application/json");
   ASSERT_TRUE(deep);
   EXPECT_EQ(deep->status, 400);
-  EXPECT_NE(nlohmann::json::parse(deep->body)["error"]["message"].get<std::string>().find("nested deeper than"), std::string::npos);
-  auto ok = c.Post("/api/pause", auth, R"({"immediate": true})", "application/json");  // answered later, from another thread
+  EXPECT_NE(nlohmann::json::parse(deep->body)["error"]["message"].get<std::string>().find("nested deeper than"),
+            std::string::npos);
+  auto ok =
+      c.Post("/api/pause", auth, R"({"immediate": true})", "application/json");  // answered later, from another thread
   ASSERT_TRUE(ok);
   EXPECT_EQ(ok->status, 200);
   const auto okj = nlohmann::json::parse(ok->body);
@@ -345,7 +351,8 @@ TEST(WebServer, ApiMirrorsTheHandlerAndStreamsEvents) {
 TEST(WebServer, APortServesOneServerOnly) {
   const auto dir = std::filesystem::temp_directory_path() / ("flarerig-port-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
-  auto handler = [](const std::string&, const nlohmann::json&, bool&, JsonLineServer::Respond) -> std::optional<Result<nlohmann::json>> {
+  auto handler = [](const std::string&, const nlohmann::json&, bool&,
+                    JsonLineServer::Respond) -> std::optional<Result<nlohmann::json>> {
     return nlohmann::json{{"state", "idle"}};
   };
   HttpOptions o;

@@ -19,7 +19,10 @@ Status fsync_path(const fs::path& p) {
   return {};
 }
 
-struct Row { std::string path, sha256; std::int64_t bytes = 0; };
+struct Row {
+  std::string path, sha256;
+  std::int64_t bytes = 0;
+};
 
 }  // namespace
 
@@ -37,7 +40,9 @@ Result<FileCopyReport> copy_files(Catalog& local, const std::string& rig_uid, co
     }
   }
   std::error_code ec;
-  if (fs::weakly_canonical(fs::absolute(dest), ec).string().starts_with(fs::weakly_canonical(fs::absolute(local.root())).string() + "/"))
+  if (fs::weakly_canonical(fs::absolute(dest), ec)
+          .string()
+          .starts_with(fs::weakly_canonical(fs::absolute(local.root())).string() + "/"))
     return fail(ErrorCode::BadInput, "--files must not be inside the dataset root");
   FileCopyReport out;
   const fs::path base = dest / rig_uid;
@@ -67,7 +72,8 @@ Result<FileCopyReport> copy_files(Catalog& local, const std::string& rig_uid, co
     }
     auto hash = sha256_file(part);
     if (!hash || *hash != row.sha256) {
-      out.failed.push_back(row.path + ": the copy's SHA-256 is " + (hash ? *hash : hash.error().message) + ", the catalogue's " + row.sha256 +
+      out.failed.push_back(row.path + ": the copy's SHA-256 is " + (hash ? *hash : hash.error().message) +
+                           ", the catalogue's " + row.sha256 +
                            " (the file under the dataset root was altered, or the copy was damaged); not placed");
       fs::remove(part, ec);
       continue;

@@ -9,7 +9,6 @@
 #include <libpq-fe.h>
 #include <sqlite3.h>  // the column type codes Statement::column_type() speaks
 
-
 namespace flarerig::pg {
 namespace {
 
@@ -44,7 +43,8 @@ Error result_error(const pg_result* r, const std::string& fallback) {
 Result<std::unique_ptr<Connection>> Connection::connect(const std::string& url) {
   // Defaults the URL may override: an unreachable server is reported within 10 s, and a dead peer on a
   // TCP connection is noticed within about a minute, not after the kernel's two hours.
-  const char* keys[] = {"connect_timeout", "keepalives", "keepalives_idle", "keepalives_interval", "keepalives_count", "dbname", nullptr};
+  const char* keys[] = {"connect_timeout", "keepalives", "keepalives_idle", "keepalives_interval", "keepalives_count",
+                        "dbname",          nullptr};
   const char* values[] = {"10", "1", "30", "10", "3", url.c_str(), nullptr};
   PGconn* c = PQconnectdbParams(keys, values, /*expand_dbname=*/1);
   if (!c || PQstatus(c) != CONNECTION_OK) {
@@ -53,7 +53,8 @@ Result<std::unique_ptr<Connection>> Connection::connect(const std::string& url) 
     return fail(ErrorCode::Disconnected, "cannot connect to the catalogue's PostgreSQL server: " + msg, true);
   }
   // Notices (e.g. "schema already exists, skipping") are not the operator's business.
-  PQsetNoticeProcessor(c, [](void*, const char*) {}, nullptr);
+  PQsetNoticeProcessor(
+      c, [](void*, const char*) {}, nullptr);
   return std::unique_ptr<Connection>(new Connection(c));
 }
 
@@ -66,8 +67,10 @@ Status Connection::ready() {
   // failed as Disconnected marks it here.
   if (PQstatus(conn_) == CONNECTION_OK && !lost_) {
     if (transaction_lost_)
-      return fail(ErrorCode::Disconnected, "the connection to the catalogue's PostgreSQL server was lost inside a transaction; "
-                                           "nothing of it was committed", true);
+      return fail(ErrorCode::Disconnected,
+                  "the connection to the catalogue's PostgreSQL server was lost inside a transaction; "
+                  "nothing of it was committed",
+                  true);
     return {};
   }
   PQreset(conn_);
@@ -101,12 +104,14 @@ Status Connection::set_session(const std::string& sql) {
 PGresult* Connection::run(const char* sql) {
   PGresult* r = PQexec(conn_, sql);
   const ExecStatusType st = PQresultStatus(r);
-  if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK && result_error(r, message()).code == ErrorCode::Disconnected) lost_ = true;
+  if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK && result_error(r, message()).code == ErrorCode::Disconnected)
+    lost_ = true;
   return r;
 }
 
 Status Connection::begin(bool immediate) {
-  if (in_transaction_) return fail(ErrorCode::Internal, "BEGIN inside a transaction: flarerig's transactions do not nest");
+  if (in_transaction_)
+    return fail(ErrorCode::Internal, "BEGIN inside a transaction: flarerig's transactions do not nest");
   if (auto s = ready(); !s) return s;
   PGresult* r = run("BEGIN");
   const bool ok = PQresultStatus(r) == PGRES_COMMAND_OK;
@@ -145,8 +150,10 @@ Status Connection::commit() {
   if (!in_transaction_) return fail(ErrorCode::Internal, "COMMIT outside a transaction");
   if (transaction_lost_ || lost_ || PQstatus(conn_) != CONNECTION_OK) {
     in_transaction_ = transaction_lost_ = false;
-    return fail(ErrorCode::Disconnected, "COMMIT: the connection to the catalogue's PostgreSQL server was lost inside the "
-                                         "transaction; nothing of it was committed", true);
+    return fail(ErrorCode::Disconnected,
+                "COMMIT: the connection to the catalogue's PostgreSQL server was lost inside the "
+                "transaction; nothing of it was committed",
+                true);
   }
   // The transaction's id if it wrote anything: how to learn a COMMIT's outcome if its reply is lost.
   std::string xid;
@@ -162,7 +169,8 @@ Status Connection::commit() {
     // COMMIT in an aborted transaction "succeeds" as ROLLBACK: the commit did not happen.
     const bool rolled_back = std::strcmp(PQcmdStatus(r), "ROLLBACK") == 0;
     PQclear(r);
-    if (rolled_back) return fail(ErrorCode::Internal, "COMMIT: the server had aborted the transaction; nothing was committed");
+    if (rolled_back)
+      return fail(ErrorCode::Internal, "COMMIT: the server had aborted the transaction; nothing was committed");
     return {};
   }
   Error e = result_error(r, message());
@@ -186,12 +194,16 @@ Status Connection::commit_outcome(const std::string& xid) {
     PQclear(r);
     if (state == "committed") return {};
     if (state == "aborted")
-      return fail(ErrorCode::Disconnected, "COMMIT: the connection to the catalogue's PostgreSQL server was lost at the commit; "
-                                           "the server did not commit it", true);
+      return fail(ErrorCode::Disconnected,
+                  "COMMIT: the connection to the catalogue's PostgreSQL server was lost at the commit; "
+                  "the server did not commit it",
+                  true);
   }
-  return fail(ErrorCode::Internal, "COMMIT: the connection to the catalogue's PostgreSQL server was lost at the commit and the server "
-                                   "cannot be asked whether it committed: restart flarerigd once the server is back (it resumes "
-                                   "from the durable cursor)", false);
+  return fail(ErrorCode::Internal,
+              "COMMIT: the connection to the catalogue's PostgreSQL server was lost at the commit and the server "
+              "cannot be asked whether it committed: restart flarerigd once the server is back (it resumes "
+              "from the durable cursor)",
+              false);
 }
 
 Status Connection::exec(std::string_view sqlite_sql) {
@@ -239,7 +251,11 @@ void Query::slot(int index) {
   }
 }
 
-void Query::bind_int(int index, std::int64_t v) { slot(index); values_[index - 1] = std::to_string(v); types_[index - 1] = kInt8; }
+void Query::bind_int(int index, std::int64_t v) {
+  slot(index);
+  values_[index - 1] = std::to_string(v);
+  types_[index - 1] = kInt8;
+}
 void Query::bind_double(int index, double v) {
   slot(index);
   char buf[40];
@@ -247,8 +263,16 @@ void Query::bind_double(int index, double v) {
   values_[index - 1] = buf;
   types_[index - 1] = kFloat8;
 }
-void Query::bind_text(int index, std::string_view v) { slot(index); values_[index - 1] = std::string(v); types_[index - 1] = kText; }
-void Query::bind_null(int index) { slot(index); values_[index - 1].reset(); types_[index - 1] = 0; }
+void Query::bind_text(int index, std::string_view v) {
+  slot(index);
+  values_[index - 1] = std::string(v);
+  types_[index - 1] = kText;
+}
+void Query::bind_null(int index) {
+  slot(index);
+  values_[index - 1].reset();
+  types_[index - 1] = 0;
+}
 
 Status Query::execute() const {
   if (result_) return {};
@@ -261,7 +285,8 @@ Status Query::execute() const {
   for (size_t i = 0; i < values_.size(); ++i) ptrs[i] = values_[i] ? values_[i]->c_str() : nullptr;
   if (!prepared_name_.empty() && !conn_.prepared_.contains(prepared_name_)) {
     // Parameter types from the statement itself (the columns they go into), as SQLite binds them.
-    PGresult* p = PQprepare(conn_.conn_, prepared_name_.c_str(), sql_.c_str(), static_cast<int>(values_.size()), nullptr);
+    PGresult* p =
+        PQprepare(conn_.conn_, prepared_name_.c_str(), sql_.c_str(), static_cast<int>(values_.size()), nullptr);
     const bool ok = PQresultStatus(p) == PGRES_COMMAND_OK;
     if (!ok) failed_ = result_error(p, conn_.message());
     PQclear(p);
@@ -269,9 +294,10 @@ Status Query::execute() const {
     if (!ok) return std::unexpected(*failed_);
     conn_.prepared_.insert(prepared_name_);
   }
-  result_ = prepared_name_.empty()
-                ? PQexecParams(conn_.conn_, sql_.c_str(), static_cast<int>(values_.size()), types_.data(), ptrs.data(), nullptr, nullptr, 0)
-                : PQexecPrepared(conn_.conn_, prepared_name_.c_str(), static_cast<int>(values_.size()), ptrs.data(), nullptr, nullptr, 0);
+  result_ = prepared_name_.empty() ? PQexecParams(conn_.conn_, sql_.c_str(), static_cast<int>(values_.size()),
+                                                  types_.data(), ptrs.data(), nullptr, nullptr, 0)
+                                   : PQexecPrepared(conn_.conn_, prepared_name_.c_str(),
+                                                    static_cast<int>(values_.size()), ptrs.data(), nullptr, nullptr, 0);
   const ExecStatusType st = PQresultStatus(result_);
   if (st != PGRES_COMMAND_OK && st != PGRES_TUPLES_OK) {
     failed_ = result_error(result_, conn_.message());
@@ -336,10 +362,19 @@ bool Query::column_is_null(int col) const { return !result_ || PQgetisnull(resul
 int Query::column_type(int col) const {
   if (column_is_null(col)) return SQLITE_NULL;
   switch (PQftype(result_, col)) {
-    case kBool: case kInt2: case kInt4: case kInt8: case kOid: return SQLITE_INTEGER;
-    case kFloat4: case kFloat8: return SQLITE_FLOAT;
-    case kNumeric: return std::strpbrk(PQgetvalue(result_, row_, col), ".eEN") ? SQLITE_FLOAT : SQLITE_INTEGER;  // sum(bigint)
-    default: return SQLITE_TEXT;
+    case kBool:
+    case kInt2:
+    case kInt4:
+    case kInt8:
+    case kOid:
+      return SQLITE_INTEGER;
+    case kFloat4:
+    case kFloat8:
+      return SQLITE_FLOAT;
+    case kNumeric:
+      return std::strpbrk(PQgetvalue(result_, row_, col), ".eEN") ? SQLITE_FLOAT : SQLITE_INTEGER;  // sum(bigint)
+    default:
+      return SQLITE_TEXT;
   }
 }
 

@@ -19,7 +19,10 @@ std::string renumber_placeholders(std::string_view in, int& highest) {
       size_t j = i + 1;
       while (j < in.size()) {
         if (in[j] == c) {
-          if (j + 1 < in.size() && in[j + 1] == c) { j += 2; continue; }
+          if (j + 1 < in.size() && in[j + 1] == c) {
+            j += 2;
+            continue;
+          }
           break;
         }
         ++j;
@@ -62,11 +65,14 @@ std::string rewrite_group_concat(std::string s) {
     int depth = 1;
     size_t comma = std::string::npos, close = open;
     for (; close < s.size() && depth > 0; ++close) {
-      if (s[close] == '(') ++depth;
-      else if (s[close] == ')') --depth;
-      else if (s[close] == ',' && depth == 1 && comma == std::string::npos) comma = close;
+      if (s[close] == '(')
+        ++depth;
+      else if (s[close] == ')')
+        --depth;
+      else if (s[close] == ',' && depth == 1 && comma == std::string::npos)
+        comma = close;
     }
-    if (depth != 0) break;  // unbalanced: leave it to the server's error
+    if (depth != 0) break;         // unbalanced: leave it to the server's error
     const size_t end = close - 1;  // the closing ')'
     const std::string arg = s.substr(open, (comma == std::string::npos ? end : comma) - open);
     const std::string sep = comma == std::string::npos ? "','" : s.substr(comma + 1, end - comma - 1);
@@ -94,11 +100,13 @@ TranslatedSql to_postgres(std::string_view sqlite_sql, const std::set<std::strin
   static const std::regex plain(R"(^\s*(BEGIN|COMMIT|ROLLBACK)(\s+TRANSACTION)?\s*$)", std::regex::icase);
   if (std::smatch m; std::regex_match(s, m, plain)) {
     t.text = m[1].str();
-    std::transform(t.text.begin(), t.text.end(), t.text.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+    std::transform(t.text.begin(), t.text.end(), t.text.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
     return t;
   }
 
-  static const std::regex insert_head(R"(^(\s*INSERT\s+)(OR\s+IGNORE\s+)?(INTO\s+)([A-Za-z_][A-Za-z0-9_]*))", std::regex::icase);
+  static const std::regex insert_head(R"(^(\s*INSERT\s+)(OR\s+IGNORE\s+)?(INTO\s+)([A-Za-z_][A-Za-z0-9_]*))",
+                                      std::regex::icase);
   std::smatch m;
   if (std::regex_search(s, m, insert_head)) {
     const bool ignore = m[2].matched;

@@ -41,7 +41,9 @@ std::string canonical_root(const std::filesystem::path& root) {
   return ec ? std::filesystem::absolute(root).string() : p.string();
 }
 
-std::string views_marker() { return fmt::format("flarerig rig views, shared schema {}", shared::shared_schema_version()); }
+std::string views_marker() {
+  return fmt::format("flarerig rig views, shared schema {}", shared::shared_schema_version());
+}
 
 template <typename... Args>
 Result<std::vector<std::vector<std::string>>> rows_of(Database& db, std::string_view sql, const Args&... args) {
@@ -62,10 +64,11 @@ Result<std::vector<std::vector<std::string>>> rows_of(Database& db, std::string_
 
 // The rig's views, sequences and identity, (re)made for the current shared schema.
 Status make_rig_views(Database& db, const std::string& schema, const std::string& uid) {
-  auto columns = rows_of(db,
-                         "SELECT table_name, column_name FROM information_schema.columns WHERE table_schema = 'public'"
-                         " AND table_name IN (SELECT table_name FROM information_schema.columns WHERE table_schema = 'public'"
-                         " AND column_name = 'rig_uid') ORDER BY table_name, ordinal_position");
+  auto columns =
+      rows_of(db,
+              "SELECT table_name, column_name FROM information_schema.columns WHERE table_schema = 'public'"
+              " AND table_name IN (SELECT table_name FROM information_schema.columns WHERE table_schema = 'public'"
+              " AND column_name = 'rig_uid') ORDER BY table_name, ordinal_position");
   if (!columns) return std::unexpected(columns.error());
   std::map<std::string, std::vector<std::string>> tables;
   for (const auto& r : *columns)
@@ -77,25 +80,28 @@ Status make_rig_views(Database& db, const std::string& schema, const std::string
     const bool has_id = std::find(cols.begin(), cols.end(), "id") != cols.end();
     std::string ddl = fmt::format(
         "DROP VIEW IF EXISTS {0}.{1};"
-        "CREATE VIEW {0}.{1} AS SELECT {2}rig_uid FROM public.{1} WHERE rig_uid = '{3}'::uuid WITH CASCADED CHECK OPTION;"
+        "CREATE VIEW {0}.{1} AS SELECT {2}rig_uid FROM public.{1} WHERE rig_uid = '{3}'::uuid WITH CASCADED CHECK "
+        "OPTION;"
         "ALTER VIEW {0}.{1} ALTER COLUMN rig_uid SET DEFAULT '{3}'::uuid;",
         schema, table, list, uid);
     if (has_id)
       ddl += fmt::format(
           "CREATE SEQUENCE IF NOT EXISTS {0}.{1}_id_seq;"
-          "SELECT setval('{0}.{1}_id_seq', coalesce((SELECT max(id) FROM public.{1} WHERE rig_uid = '{2}'::uuid), 0) + 1, false);"
+          "SELECT setval('{0}.{1}_id_seq', coalesce((SELECT max(id) FROM public.{1} WHERE rig_uid = '{2}'::uuid), 0) + "
+          "1, false);"
           "ALTER VIEW {0}.{1} ALTER COLUMN id SET DEFAULT nextval('{0}.{1}_id_seq');",
           schema, table, uid);
-    if (auto s = db.exec(ddl); !s) return fail(s.error().code, "making the rig's view of " + table + ": " + s.error().message);
+    if (auto s = db.exec(ddl); !s)
+      return fail(s.error().code, "making the rig's view of " + table + ": " + s.error().message);
   }
   // SQLite's rig_identity table: here the rig's row of rig_root.
-  if (auto s = db.exec(fmt::format(
-          "DROP VIEW IF EXISTS {0}.rig_identity;"
-          "CREATE VIEW {0}.rig_identity AS SELECT 1::bigint AS id, rig_uid::text AS uid,"
-          " to_char(first_synced_at AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS\"Z\"') AS created_at"
-          " FROM public.rig_root WHERE rig_uid = '{1}'::uuid;"
-          "COMMENT ON SCHEMA {0} IS '{2}'",
-          schema, uid, views_marker()));
+  if (auto s = db.exec(
+          fmt::format("DROP VIEW IF EXISTS {0}.rig_identity;"
+                      "CREATE VIEW {0}.rig_identity AS SELECT 1::bigint AS id, rig_uid::text AS uid,"
+                      " to_char(first_synced_at AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS\"Z\"') AS created_at"
+                      " FROM public.rig_root WHERE rig_uid = '{1}'::uuid;"
+                      "COMMENT ON SCHEMA {0} IS '{2}'",
+                      schema, uid, views_marker()));
       !s)
     return s;
   // Views made again (a schema upgrade) lose their grants: the rig's reader (rig_reader.h) gets them back.
@@ -103,13 +109,17 @@ Status make_rig_views(Database& db, const std::string& schema, const std::string
   auto has_reader = rows_of(db, "SELECT 1 FROM pg_roles WHERE rolname = ?1", reader);
   if (!has_reader) return std::unexpected(has_reader.error());
   if (!has_reader->empty())
-    if (auto s = db.exec(fmt::format("GRANT USAGE ON SCHEMA {0} TO {1}; GRANT SELECT ON ALL TABLES IN SCHEMA {0} TO {1}", schema, reader)); !s) return s;
+    if (auto s = db.exec(fmt::format(
+            "GRANT USAGE ON SCHEMA {0} TO {1}; GRANT SELECT ON ALL TABLES IN SCHEMA {0} TO {1}", schema, reader));
+        !s)
+      return s;
   return {};
 }
 
 Result<Catalog> open_on_postgres(const CatalogLocation& where, bool read_only) {
   if (!shared::is_postgres_url(where.url))
-    return fail(ErrorCode::BadInput, "--catalog takes a postgresql:// URL, not '" + url_without_password(where.url) + "'");
+    return fail(ErrorCode::BadInput,
+                "--catalog takes a postgresql:// URL, not '" + url_without_password(where.url) + "'");
   if (!read_only) {  // the shared schema, migrated (idempotent, safe beside other rigs)
     auto shared = shared::SharedCatalog::open(where.url);
     if (!shared) return std::unexpected(shared.error());
@@ -123,7 +133,9 @@ Result<Catalog> open_on_postgres(const CatalogLocation& where, bool read_only) {
   if (!read_only) {
     if (auto s = rows_of(*db, "SELECT pg_advisory_xact_lock(?1)", kRigViewsLock); !s) return std::unexpected(s.error());
   }
-  auto known = rows_of(*db, "SELECT rig_uid::text FROM rig_root WHERE host = ?1 AND root = ?2 ORDER BY first_synced_at LIMIT 1", host, root);
+  auto known =
+      rows_of(*db, "SELECT rig_uid::text FROM rig_root WHERE host = ?1 AND root = ?2 ORDER BY first_synced_at LIMIT 1",
+              host, root);
   if (!known) {
     if (known.error().message.find("rig_root") != std::string::npos)
       return fail(ErrorCode::NotFound, "no flarerig catalogue on " + url_without_password(where.url) + " yet");
@@ -137,29 +149,36 @@ Result<Catalog> open_on_postgres(const CatalogLocation& where, bool read_only) {
                                                  "with --catalog registers the root on its first open",
                                                  root, host, url_without_password(where.url)));
   } else {
-    auto made = rows_of(*db, "INSERT INTO rig_root(rig_uid, host, root) VALUES (gen_random_uuid(), ?1, ?2) RETURNING rig_uid::text", host, root);
+    auto made = rows_of(
+        *db, "INSERT INTO rig_root(rig_uid, host, root) VALUES (gen_random_uuid(), ?1, ?2) RETURNING rig_uid::text",
+        host, root);
     if (!made) return std::unexpected(made.error());
     uid = (*made)[0][0];
   }
   const std::string schema = "rig_" + std::regex_replace(uid, std::regex("-"), "");
-  auto marker = rows_of(*db, "SELECT coalesce(obj_description(oid, 'pg_namespace'), '') FROM pg_namespace WHERE nspname = ?1", schema);
+  auto marker = rows_of(
+      *db, "SELECT coalesce(obj_description(oid, 'pg_namespace'), '') FROM pg_namespace WHERE nspname = ?1", schema);
   if (!marker) return std::unexpected(marker.error());
   const bool current = !marker->empty() && (*marker)[0][0] == views_marker();
   if (!current) {
     if (read_only)
-      return fail(ErrorCode::BadInput, fmt::format("the catalogue of {} on {} is not ready for this flarerig (its views are "
-                                                   "missing or older): open it once with flarerigd or `flarerig catalog migrate --catalog`",
-                                                   root, url_without_password(where.url)));
+      return fail(ErrorCode::BadInput,
+                  fmt::format("the catalogue of {} on {} is not ready for this flarerig (its views are "
+                              "missing or older): open it once with flarerigd or `flarerig catalog migrate --catalog`",
+                              root, url_without_password(where.url)));
     if (auto s = make_rig_views(*db, schema, uid); !s) return std::unexpected(s.error());
   }
   if (auto s = tx->commit(); !s) return std::unexpected(s.error());
 
-  if (auto s = db->postgres()->set_session(fmt::format("SET search_path = {}, public", schema)); !s) return std::unexpected(s.error());
-  auto with_id = rows_of(*db, "SELECT table_name FROM information_schema.columns WHERE table_schema = ?1 AND column_name = 'id'", schema);
+  if (auto s = db->postgres()->set_session(fmt::format("SET search_path = {}, public", schema)); !s)
+    return std::unexpected(s.error());
+  auto with_id = rows_of(
+      *db, "SELECT table_name FROM information_schema.columns WHERE table_schema = ?1 AND column_name = 'id'", schema);
   if (!with_id) return std::unexpected(with_id.error());
   for (const auto& r : *with_id) db->postgres()->id_tables().insert(r[0]);
   // One writer of this rig at a time, as SQLite's BEGIN IMMEDIATE on catalog.sqlite: the key from its uid.
-  if (!read_only) db->postgres()->set_writer_lock(static_cast<std::int64_t>(std::stoull(schema.substr(4, 15), nullptr, 16)));
+  if (!read_only)
+    db->postgres()->set_writer_lock(static_cast<std::int64_t>(std::stoull(schema.substr(4, 15), nullptr, 16)));
   return Catalog::adopt(std::move(*db), where.root);
 }
 

@@ -80,17 +80,21 @@ Result<RigReader> init_rig_reader(const CatalogLocation& where) {
   // PostgreSQL lets any role write large objects (lo_from_bytea) and NOTIFY even in a read-only
   // transaction: those functions are taken from PUBLIC (flarerig uses neither), which needs a superuser.
   if (!admin_is_super)
-    return fail(ErrorCode::BadInput, "catalog server init needs a superuser in FLARERIG_CATALOG (it takes the large-object writers and "
-                                     "pg_notify from PUBLIC, which read-only transactions do not stop)");
+    return fail(ErrorCode::BadInput,
+                "catalog server init needs a superuser in FLARERIG_CATALOG (it takes the large-object writers and "
+                "pg_notify from PUBLIC, which read-only transactions do not stop)");
   std::vector<std::string> ddl;
-  ddl.push_back("REVOKE EXECUTE ON FUNCTION lo_creat(integer), lo_create(oid), lo_from_bytea(oid, bytea), lo_import(text), "
-                "lo_import(text, oid), lo_put(oid, bigint, bytea), lowrite(integer, bytea), lo_truncate(integer, integer), "
-                "lo_truncate64(integer, bigint), lo_unlink(oid), pg_notify(text, text) FROM PUBLIC");
+  ddl.push_back(
+      "REVOKE EXECUTE ON FUNCTION lo_creat(integer), lo_create(oid), lo_from_bytea(oid, bytea), lo_import(text), "
+      "lo_import(text, oid), lo_put(oid, bigint, bytea), lowrite(integer, bytea), lo_truncate(integer, integer), "
+      "lo_truncate64(integer, bigint), lo_unlink(oid), pg_notify(text, text) FROM PUBLIC");
   if (exists->empty()) ddl.push_back(fmt::format("CREATE ROLE {} LOGIN", r.role));
-  ddl.push_back(fmt::format("ALTER ROLE {} LOGIN NOSUPERUSER NOCREATEDB NOCREATEROLE NOINHERIT NOREPLICATION NOBYPASSRLS "
-                            "CONNECTION LIMIT 4 PASSWORD '{}'", r.role, password));
-  for (const char* setting : {"default_transaction_read_only = on", "statement_timeout = '5s'", "idle_in_transaction_session_timeout = '10s'",
-                              "work_mem = '16MB'"})
+  ddl.push_back(
+      fmt::format("ALTER ROLE {} LOGIN NOSUPERUSER NOCREATEDB NOCREATEROLE NOINHERIT NOREPLICATION NOBYPASSRLS "
+                  "CONNECTION LIMIT 4 PASSWORD '{}'",
+                  r.role, password));
+  for (const char* setting : {"default_transaction_read_only = on", "statement_timeout = '5s'",
+                              "idle_in_transaction_session_timeout = '10s'", "work_mem = '16MB'"})
     ddl.push_back(fmt::format("ALTER ROLE {} SET {}", r.role, setting));
   ddl.push_back(fmt::format("ALTER ROLE {} SET temp_file_limit = '256MB'", r.role));
   ddl.push_back(fmt::format("ALTER ROLE {} SET search_path = {}", r.role, schema));
@@ -106,9 +110,11 @@ Result<RigReader> init_rig_reader(const CatalogLocation& where) {
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0600);
   if (fd < 0) return fail(ErrorCode::Io, "cannot write " + tmp + ": " + std::strerror(errno));
   const std::string line = r.url + "\n";
-  const bool ok = ::fchmod(fd, 0600) == 0 && ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size()) && ::fsync(fd) == 0;
+  const bool ok = ::fchmod(fd, 0600) == 0 &&
+                  ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size()) && ::fsync(fd) == 0;
   ::close(fd);
-  if (!ok || ::rename(tmp.c_str(), r.url_file.c_str()) != 0) return fail(ErrorCode::Io, "cannot write " + r.url_file.string());
+  if (!ok || ::rename(tmp.c_str(), r.url_file.c_str()) != 0)
+    return fail(ErrorCode::Io, "cannot write " + r.url_file.string());
   return r;
 }
 
@@ -117,10 +123,11 @@ Result<std::string> rig_reader_url(const std::filesystem::path& root) {
   std::ifstream in(root / kReaderUrlFile);
   std::string url;
   if (in && std::getline(in, url) && !url.empty()) return url;
-  return fail(ErrorCode::BadInput, fmt::format("`catalog sql` on PostgreSQL runs as the rig's read-only role, and {} has none yet: "
-                                               "the lab's admin runs `flarerig catalog server init --root {}` once (with FLARERIG_CATALOG "
-                                               "naming a superuser), or set FLARERIG_CATALOG_READER",
-                                               root.string(), root.string()));
+  return fail(ErrorCode::BadInput,
+              fmt::format("`catalog sql` on PostgreSQL runs as the rig's read-only role, and {} has none yet: "
+                          "the lab's admin runs `flarerig catalog server init --root {}` once (with FLARERIG_CATALOG "
+                          "naming a superuser), or set FLARERIG_CATALOG_READER",
+                          root.string(), root.string()));
 }
 
 Result<Catalog> open_catalog_as_reader(const std::filesystem::path& root, const std::string& reader_url) {
@@ -131,19 +138,30 @@ Result<Catalog> open_catalog_as_reader(const std::filesystem::path& root, const 
   if (who->empty()) return fail(ErrorCode::BadInput, "catalog sql: cannot tell which role it connected as");
   const std::string role = (*who)[0][0];
   if ((*who)[0][1] == "true" || (*who)[0][1] == "1")
-    return fail(ErrorCode::BadInput, fmt::format("catalog sql refuses to run as {}, a superuser: it connects as the rig's read-only role "
-                                                 "(flarerig catalog server init)", role));
-  auto owns = rows(*db, "SELECT count(*) FROM pg_tables WHERE schemaname = 'public' AND pg_has_role(current_user, tableowner, 'USAGE')");
+    return fail(ErrorCode::BadInput,
+                fmt::format("catalog sql refuses to run as {}, a superuser: it connects as the rig's read-only role "
+                            "(flarerig catalog server init)",
+                            role));
+  auto owns = rows(
+      *db,
+      "SELECT count(*) FROM pg_tables WHERE schemaname = 'public' AND pg_has_role(current_user, tableowner, 'USAGE')");
   if (!owns) return std::unexpected(owns.error());
   if (!owns->empty() && (*owns)[0][0] != "0")
-    return fail(ErrorCode::BadInput, fmt::format("catalog sql refuses to run as {}, which owns the shared catalogue's tables: it connects "
-                                                 "as the rig's read-only role (flarerig catalog server init)", role));
+    return fail(ErrorCode::BadInput,
+                fmt::format("catalog sql refuses to run as {}, which owns the shared catalogue's tables: it connects "
+                            "as the rig's read-only role (flarerig catalog server init)",
+                            role));
   const std::string prefix = "flarerig_read_";
   if (role.rfind(prefix, 0) != 0)
-    return fail(ErrorCode::BadInput, fmt::format("catalog sql runs as a rig's read-only role (flarerig_read_<uid>), not as {}", role));
+    return fail(ErrorCode::BadInput,
+                fmt::format("catalog sql runs as a rig's read-only role (flarerig_read_<uid>), not as {}", role));
   const std::string schema = "rig_" + role.substr(prefix.size());
-  if (auto s = db->postgres()->set_session(fmt::format("SET search_path = {}", schema)); !s) return std::unexpected(s.error());
-  auto with_id = rows(*db, fmt::format("SELECT table_name FROM information_schema.columns WHERE table_schema = '{}' AND column_name = 'id'", schema));
+  if (auto s = db->postgres()->set_session(fmt::format("SET search_path = {}", schema)); !s)
+    return std::unexpected(s.error());
+  auto with_id = rows(
+      *db,
+      fmt::format("SELECT table_name FROM information_schema.columns WHERE table_schema = '{}' AND column_name = 'id'",
+                  schema));
   if (!with_id) return std::unexpected(with_id.error());
   for (const auto& r : *with_id) db->postgres()->id_tables().insert(r[0]);
   return Catalog::adopt(std::move(*db), root);

@@ -9,16 +9,19 @@ bool is_postgres_url(const std::string& s) { return s.starts_with("postgresql://
 
 Error pg_error(const std::exception& e, const std::string& context) {
   if (dynamic_cast<const pqxx::broken_connection*>(&e) || dynamic_cast<const pqxx::in_doubt_error*>(&e))
-    return {ErrorCode::Disconnected, context + ": the connection to the shared catalogue was lost (" + e.what() + ")", true};
+    return {ErrorCode::Disconnected, context + ": the connection to the shared catalogue was lost (" + e.what() + ")",
+            true};
   if (dynamic_cast<const pqxx::integrity_constraint_violation*>(&e) || dynamic_cast<const pqxx::data_exception*>(&e))
     return {ErrorCode::BadInput, context + ": " + e.what(), false};
-  if (const auto* s = dynamic_cast<const pqxx::sql_error*>(&e); s && s->sqlstate().starts_with("57P"))  // admin shutdown
+  if (const auto* s = dynamic_cast<const pqxx::sql_error*>(&e);
+      s && s->sqlstate().starts_with("57P"))  // admin shutdown
     return {ErrorCode::Disconnected, context + ": the shared catalogue server went away (" + e.what() + ")", true};
   return {ErrorCode::Internal, context + ": " + e.what(), false};
 }
 
 Result<SharedCatalog> SharedCatalog::open(const std::string& url) {
-  if (!is_postgres_url(url)) return fail(ErrorCode::BadInput, "a shared catalogue is a postgresql:// URL, not '" + url + "'");
+  if (!is_postgres_url(url))
+    return fail(ErrorCode::BadInput, "a shared catalogue is a postgresql:// URL, not '" + url + "'");
   std::unique_ptr<pqxx::connection> c;
   try {
     c = std::make_unique<pqxx::connection>(url);

@@ -51,9 +51,12 @@ WHERE ($1::text IS NULL OR degradation = $1::text)
 template <typename T>
 std::optional<std::string> param(const std::optional<T>& v) {
   if (!v) return std::nullopt;
-  if constexpr (std::is_same_v<T, std::string>) return *v;
-  else if constexpr (std::is_floating_point_v<T>) return fmt::format("{:.17g}", *v);
-  else return std::to_string(*v);
+  if constexpr (std::is_same_v<T, std::string>)
+    return *v;
+  else if constexpr (std::is_floating_point_v<T>)
+    return fmt::format("{:.17g}", *v);
+  else
+    return std::to_string(*v);
 }
 
 }  // namespace
@@ -70,10 +73,14 @@ Table to_table(const pqxx::result& r) {
     std::vector<SqlValue> out;
     for (int c = 0; c < n; ++c) {
       const auto& f = row[c];
-      if (f.is_null()) out.emplace_back(nullptr);
-      else if (types[c] == 20 || types[c] == 21 || types[c] == 23) out.emplace_back(f.as<std::int64_t>());  // int8, int2, int4
-      else if (types[c] == 700 || types[c] == 701 || types[c] == 1700) out.emplace_back(f.as<double>());    // float4, float8, numeric
-      else out.emplace_back(f.as<std::string>());
+      if (f.is_null())
+        out.emplace_back(nullptr);
+      else if (types[c] == 20 || types[c] == 21 || types[c] == 23)
+        out.emplace_back(f.as<std::int64_t>());  // int8, int2, int4
+      else if (types[c] == 700 || types[c] == 701 || types[c] == 1700)
+        out.emplace_back(f.as<double>());  // float4, float8, numeric
+      else
+        out.emplace_back(f.as<std::string>());
     }
     t.rows.push_back(std::move(out));
   }
@@ -81,16 +88,32 @@ Table to_table(const pqxx::result& r) {
 }
 
 Result<Table> query_shared_pairs(SharedCatalog& shared, const PairFilter& f, const std::optional<std::string>& rig) {
-  static const std::map<std::string, std::string> kSort = {{"id", "pair_id"}, {"shift", "shift_px"}, {"confidence", "confidence"},
-                                                           {"captured_at", "captured_at"}, {"light_sources", "light_sources"}};
+  static const std::map<std::string, std::string> kSort = {{"id", "pair_id"},
+                                                           {"shift", "shift_px"},
+                                                           {"confidence", "confidence"},
+                                                           {"captured_at", "captured_at"},
+                                                           {"light_sources", "light_sources"}};
   auto sort = kSort.find(f.sort);
-  if (sort == kSort.end()) return fail(ErrorCode::BadInput, "sort by id, shift, confidence, captured_at or light_sources, not '" + f.sort + "'");
+  if (sort == kSort.end())
+    return fail(ErrorCode::BadInput,
+                "sort by id, shift, confidence, captured_at or light_sources, not '" + f.sort + "'");
   if (f.verdict != "accepted" && f.verdict != "rejected" && f.verdict != "all")
     return fail(ErrorCode::BadInput, "verdict is accepted, rejected or all, not '" + f.verdict + "'");
   const std::vector<std::optional<std::string>> values = {
-      f.degradation, param(f.session), param(f.scene), f.operator_name, f.camera, f.since, f.until,
-      f.verdict == "all" ? std::nullopt : std::optional<std::string>(f.verdict), param(f.min_shift_px), param(f.max_shift_px),
-      param(f.min_confidence), param(f.min_light_sources), param(f.max_light_sources), rig};
+      f.degradation,
+      param(f.session),
+      param(f.scene),
+      f.operator_name,
+      f.camera,
+      f.since,
+      f.until,
+      f.verdict == "all" ? std::nullopt : std::optional<std::string>(f.verdict),
+      param(f.min_shift_px),
+      param(f.max_shift_px),
+      param(f.min_confidence),
+      param(f.min_light_sources),
+      param(f.max_light_sources),
+      rig};
   std::vector<const char*> ptrs;
   for (const auto& v : values) ptrs.push_back(v ? v->c_str() : nullptr);
   const std::string sql = std::string(kSharedPairs) + " ORDER BY " + sort->second + (f.descending ? " DESC" : " ASC") +

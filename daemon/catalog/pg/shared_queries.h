@@ -10,7 +10,8 @@
 namespace flarerig::shared {
 
 // rig: a rig uid, host name or dataset root path as recorded by `catalog sync`; unset: every rig.
-Result<Table> query_shared_pairs(SharedCatalog& shared, const PairFilter& filter, const std::optional<std::string>& rig = std::nullopt);
+Result<Table> query_shared_pairs(SharedCatalog& shared, const PairFilter& filter,
+                                 const std::optional<std::string>& rig = std::nullopt);
 
 // Turns a libpqxx result into the Table the SQLite queries return (integers, reals, text, nulls).
 Table to_table(const pqxx::result& r);

@@ -383,10 +383,11 @@ constexpr std::int64_t kSchemaLock = 0x464C5247;
 }  // namespace
 
 const std::vector<SharedMigration>& shared_migrations() {
-  static const std::vector<SharedMigration> all = {{1, "shared_0001_init", kInit}, {2, "shared_0002_reflective", kReflective},
-                                                     {3, "shared_0003_pair_order", kPairOrder},
-                                                     {4, "shared_0004_view_captures", kViewCaptures},
-                                                     {5, "shared_0005_reflective_pair", kReflectivePair}};
+  static const std::vector<SharedMigration> all = {{1, "shared_0001_init", kInit},
+                                                   {2, "shared_0002_reflective", kReflective},
+                                                   {3, "shared_0003_pair_order", kPairOrder},
+                                                   {4, "shared_0004_view_captures", kViewCaptures},
+                                                   {5, "shared_0005_reflective_pair", kReflectivePair}};
   return all;
 }
 
@@ -397,12 +398,14 @@ Status migrate_shared(pqxx::connection& conn) {
     pqxx::work tx(conn);
     // Transaction-scoped: released at commit, so rigs syncing at once apply each migration exactly once.
     tx.exec_params("SELECT pg_advisory_xact_lock($1)", kSchemaLock);
-    tx.exec("CREATE TABLE IF NOT EXISTS flarerig_schema (version INTEGER PRIMARY KEY, name TEXT NOT NULL,"
-            " applied_at TIMESTAMPTZ NOT NULL DEFAULT now())");
+    tx.exec(
+        "CREATE TABLE IF NOT EXISTS flarerig_schema (version INTEGER PRIMARY KEY, name TEXT NOT NULL,"
+        " applied_at TIMESTAMPTZ NOT NULL DEFAULT now())");
     const int current = tx.exec("SELECT coalesce(max(version), 0) FROM flarerig_schema")[0][0].as<int>();
     if (current > shared_schema_version())
       return fail(ErrorCode::BadInput, "the shared catalogue has schema version " + std::to_string(current) +
-                                           ", newer than this flarerig (" + std::to_string(shared_schema_version()) + "): use a newer flarerig");
+                                           ", newer than this flarerig (" + std::to_string(shared_schema_version()) +
+                                           "): use a newer flarerig");
     for (const auto& m : shared_migrations()) {
       if (m.version <= current) continue;
       tx.exec(std::string(m.sql));

@@ -66,7 +66,8 @@ Result<SharedStats> shared_stats(SharedCatalog& shared, const std::optional<std:
       r.stats.pairs_accepted = row[7].as<std::int64_t>();
       r.stats.pairs_rejected = row[8].as<std::int64_t>();
       r.stats.bytes = row[9].as<std::int64_t>();
-      for (const char* kind : {"gt", "flare", "dark", "psf"}) r.stats.captures_by_kind[kind] = 0;  // as Catalog::stats() lists them
+      for (const char* kind : {"gt", "flare", "dark", "psf"})
+        r.stats.captures_by_kind[kind] = 0;  // as Catalog::stats() lists them
       index[r.rig_uid] = out.rigs.size();
       out.rigs.push_back(std::move(r));
     }
@@ -77,15 +78,17 @@ Result<SharedStats> shared_stats(SharedCatalog& shared, const std::optional<std:
       if (auto it = index.find(row[0].as<std::string>()); it != index.end())
         out.rigs[it->second].stats.pairs_by_degradation[row[1].as<std::string>()] = row[2].as<std::int64_t>();
     if (rig && out.rigs.empty())
-      for (const auto& row : tx.exec("SELECT host || ':' || root FROM rig_root ORDER BY root")) known.push_back(row[0].as<std::string>());
+      for (const auto& row : tx.exec("SELECT host || ':' || root FROM rig_root ORDER BY root"))
+        known.push_back(row[0].as<std::string>());
   } catch (const std::exception& e) {
     return std::unexpected(pg_error(e, "counting the shared catalogue"));
   }
   if (rig && out.rigs.empty()) {
     std::string list;
     for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-    return fail(ErrorCode::NotFound, "no rig '" + *rig + "' in the shared catalogue (a rig is named by its uid, host or dataset root; " +
-                                         (known.empty() ? std::string("no rig has synced yet") : "its rigs: " + list) + ")");
+    return fail(ErrorCode::NotFound,
+                "no rig '" + *rig + "' in the shared catalogue (a rig is named by its uid, host or dataset root; " +
+                    (known.empty() ? std::string("no rig has synced yet") : "its rigs: " + list) + ")");
   }
   for (const auto& r : out.rigs) add(out.total, r.stats);
   return out;

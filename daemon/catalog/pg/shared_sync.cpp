@@ -30,35 +30,53 @@ constexpr TableSpec kTables[] = {
     {"rig", "id", "id, name, notes", "id", false},
     {"camera", "id", "id, model, serial", "id", true},
     {"lens", "id", "id, model, serial", "id", true},
-    {"session", "id", "id, rig_id, camera_id, lens_id, operator, notes, plan_json, status, abort_reason, started_at, ended_at", "id", false},
+    {"session", "id",
+     "id, rig_id, camera_id, lens_id, operator, notes, plan_json, status, abort_reason, started_at, ended_at", "id",
+     false},
     {"scene", "id", "id, session_id, idx, description", "id", true},
     {"degradation", "id", "id, scene_id, idx, kind, description, applied_at", "id", true},
     {"capture", "id",
-     "id, scene_id, degradation_id, kind, seq, path, sha256, bytes, width, height, iso, shutter_s, aperture_f, focal_length_mm,"
-     " white_balance, camera_serial, captured_at, status, take", "id", true},
+     "id, scene_id, degradation_id, kind, seq, path, sha256, bytes, width, height, iso, shutter_s, aperture_f, "
+     "focal_length_mm,"
+     " white_balance, camera_serial, captured_at, status, take",
+     "id", true},
     {"light_source", "capture_id", "capture_id, idx, x_px, y_px, area_px, peak, saturated", "capture_id, idx", true},
-    {"pair", "id", "id, gt_capture_id, flare_capture_id, dx_px, dy_px, rotation_deg, confidence, scene_change, settings_match, verdict, reason, checked_at",
+    {"pair", "id",
+     "id, gt_capture_id, flare_capture_id, dx_px, dy_px, rotation_deg, confidence, scene_change, settings_match, "
+     "verdict, reason, checked_at",
      "id", true},
     {"event", "id", "id, at, session_id, kind, payload", "id", true},
     {"session_progress", "session_id", "session_id, state, cursor_json, updated_at", "session_id", false},
     {"calibration_run", "id",
-     "id, session_id, lens_state, plan_json, state, cursor_json, homography_json, homography_rms_px, summary_json, report_dir, updated_at", "id", false},
+     "id, session_id, lens_state, plan_json, state, cursor_json, homography_json, homography_rms_px, summary_json, "
+     "report_dir, updated_at",
+     "id", false},
     {"calibration_point", "id",
-     "id, run_id, idx, plate_x_mm, plate_y_mm, x_px, y_px, ok, truncated, clipped, log_ncc, spectrum_ncc, ee50_px, ee80_px, ee95_px,"
-     " ee80_ratio, streak_deg, streak_coherence, reason", "id", false},
+     "id, run_id, idx, plate_x_mm, plate_y_mm, x_px, y_px, ok, truncated, clipped, log_ncc, spectrum_ncc, ee50_px, "
+     "ee80_px, ee95_px,"
+     " ee80_ratio, streak_deg, streak_coherence, reason",
+     "id", false},
     {"calibration_frame", "capture_id", "capture_id, point_id, exposure_idx", "capture_id", true},
     {"ghost_analysis", "capture_id",
-     "capture_id, mode, pair_id, centre_constraint, centre_x_px, centre_y_px, centrosymmetry, rms_line_distance_px, light_sources,"
-     " candidates, ghosts, note, analysed_at", "capture_id", false},
-    {"ghost", "capture_id", "capture_id, idx, x_px, y_px, radius_px, energy, source_idx, source_x_px, source_y_px, k, line_distance_px",
+     "capture_id, mode, pair_id, centre_constraint, centre_x_px, centre_y_px, centrosymmetry, rms_line_distance_px, "
+     "light_sources,"
+     " candidates, ghosts, note, analysed_at",
+     "capture_id", false},
+    {"ghost", "capture_id",
+     "capture_id, idx, x_px, y_px, radius_px, energy, source_idx, source_x_px, source_y_px, k, line_distance_px",
      "capture_id, idx", false},
-    {"view_sequence", "id", "id, session_id, scene_id, views, step_mm, slider, reference_capture_id, plan_json, state, cursor_json, updated_at", "id",
-     false},
-    {"view_capture", "capture_id", "capture_id, sequence_id, view_idx, take, slider_mm, sharpness, accepted", "capture_id", false},
+    {"view_sequence", "id",
+     "id, session_id, scene_id, views, step_mm, slider, reference_capture_id, plan_json, state, cursor_json, "
+     "updated_at",
+     "id", false},
+    {"view_capture", "capture_id", "capture_id, sequence_id, view_idx, take, slider_mm, sharpness, accepted",
+     "capture_id", false},
     // After view_capture: the shared trigger checks the reference is an accepted view of the sequence.
     {"reflective_pair", "id",
-     "id, sequence_id, reference_capture_id, view_idx, fused_path, fused_sha256, support_path, support_sha256, report_path, report_sha256,"
-     " views_fused, estimator, mean_support, unsupported_pixels, centre_x_px, centre_y_px, created_at", "id", true},
+     "id, sequence_id, reference_capture_id, view_idx, fused_path, fused_sha256, support_path, support_sha256, "
+     "report_path, report_sha256,"
+     " views_fused, estimator, mean_support, unsupported_pixels, centre_x_px, centre_y_px, created_at",
+     "id", true},
 };
 
 std::vector<std::string> split_columns(const char* list) {
@@ -87,7 +105,8 @@ std::string upsert_sql(const TableSpec& t) {
   const auto cols = split_columns(t.columns);
   const auto keys = split_columns(t.conflict);
   std::string sql = fmt::format(
-      "INSERT INTO \"{0}\" AS t (rig_uid, {1}) SELECT $1::uuid, {1} FROM json_populate_recordset(NULL::\"{0}\", $2::json)"
+      "INSERT INTO \"{0}\" AS t (rig_uid, {1}) SELECT $1::uuid, {1} FROM json_populate_recordset(NULL::\"{0}\", "
+      "$2::json)"
       " ON CONFLICT (rig_uid, {2}) ",
       t.name, quoted_list(cols), quoted_list(keys));
   if (t.incremental) return sql + "DO NOTHING";
@@ -101,10 +120,14 @@ std::string upsert_sql(const TableSpec& t) {
 }
 
 nlohmann::json to_json(const SqlValue& v) {
-  return std::visit([](const auto& x) -> nlohmann::json {
-    if constexpr (std::is_same_v<std::decay_t<decltype(x)>, std::nullptr_t>) return nullptr;
-    else return x;
-  }, v);
+  return std::visit(
+      [](const auto& x) -> nlohmann::json {
+        if constexpr (std::is_same_v<std::decay_t<decltype(x)>, std::nullptr_t>)
+          return nullptr;
+        else
+          return x;
+      },
+      v);
 }
 
 Result<std::int64_t> local_int(Database& db, const std::string& sql, std::int64_t bound) {
@@ -117,7 +140,8 @@ Result<std::int64_t> local_int(Database& db, const std::string& sql, std::int64_
 }
 
 Result<nlohmann::json> local_rows(Database& db, const TableSpec& t, std::int64_t lo, std::int64_t hi) {
-  auto st = db.prepare(fmt::format("SELECT {} FROM {} WHERE {} > ?1 AND {} <= ?2 ORDER BY {}", t.columns, t.name, t.key, t.key, t.key));
+  auto st = db.prepare(
+      fmt::format("SELECT {} FROM {} WHERE {} > ?1 AND {} <= ?2 ORDER BY {}", t.columns, t.name, t.key, t.key, t.key));
   if (!st) return std::unexpected(st.error());
   st->bind(1, lo).bind(2, hi);
   nlohmann::json rows = nlohmann::json::array();
@@ -162,14 +186,16 @@ Status check_and_record_root(SharedCatalog& shared, const SyncReport& r, bool mo
   });
   if (!s) return s;
   if (prev && !moved && (prev->first != r.host || prev->second != r.root))
-    return fail(ErrorCode::BadInput, fmt::format(
-        "rig {} was synced from {}:{} and this is {}:{}. If the dataset moved, sync again with --moved; if it is a copy of "
-        "that dataset root, it carries that rig's identity and must not be synced as a second rig",
-        r.rig_uid, prev->first, prev->second, r.host, r.root));
+    return fail(ErrorCode::BadInput,
+                fmt::format("rig {} was synced from {}:{} and this is {}:{}. If the dataset moved, sync again with "
+                            "--moved; if it is a copy of "
+                            "that dataset root, it carries that rig's identity and must not be synced as a second rig",
+                            r.rig_uid, prev->first, prev->second, r.host, r.root));
   return shared.in_transaction("recording the rig", [&](pqxx::work& tx) {
-    tx.exec_params("INSERT INTO rig_root(rig_uid, host, root) VALUES ($1::uuid, $2, $3) ON CONFLICT (rig_uid) DO UPDATE"
-                   " SET host = EXCLUDED.host, root = EXCLUDED.root, last_synced_at = now()",
-                   r.rig_uid, r.host, r.root);
+    tx.exec_params(
+        "INSERT INTO rig_root(rig_uid, host, root) VALUES ($1::uuid, $2, $3) ON CONFLICT (rig_uid) DO UPDATE"
+        " SET host = EXCLUDED.host, root = EXCLUDED.root, last_synced_at = now()",
+        r.rig_uid, r.host, r.root);
   });
 }
 
@@ -190,7 +216,8 @@ Result<TableSync> sync_capture_status(Database& db, SharedCatalog& shared, const
   auto s = shared.in_transaction("syncing capture status", [&](pqxx::work& tx) {
     nlohmann::json changes = nlohmann::json::array();
     std::set<std::int64_t> remote_not_ok;
-    for (const auto& row : tx.exec_params("SELECT id, status FROM capture WHERE rig_uid = $1::uuid AND status <> 'ok'", uid)) {
+    for (const auto& row :
+         tx.exec_params("SELECT id, status FROM capture WHERE rig_uid = $1::uuid AND status <> 'ok'", uid)) {
       const auto id = row[0].as<std::int64_t>();
       remote_not_ok.insert(id);
       if (!local.count(id)) changes.push_back({{"id", id}, {"status", "ok"}});
@@ -198,9 +225,10 @@ Result<TableSync> sync_capture_status(Database& db, SharedCatalog& shared, const
     for (const auto& [id, status] : local) changes.push_back({{"id", id}, {"status", status}});
     out.sent = static_cast<std::int64_t>(changes.size());
     if (changes.empty()) return;
-    auto r = tx.exec_params("UPDATE capture c SET status = j.status FROM json_to_recordset($2::json) AS j(id BIGINT, status TEXT)"
-                            " WHERE c.rig_uid = $1::uuid AND c.id = j.id AND c.status IS DISTINCT FROM j.status",
-                            uid, changes.dump());
+    auto r = tx.exec_params(
+        "UPDATE capture c SET status = j.status FROM json_to_recordset($2::json) AS j(id BIGINT, status TEXT)"
+        " WHERE c.rig_uid = $1::uuid AND c.id = j.id AND c.status IS DISTINCT FROM j.status",
+        uid, changes.dump());
     out.written = static_cast<std::int64_t>(r.affected_rows());
   });
   if (!s) return std::unexpected(s.error());
@@ -212,7 +240,8 @@ Result<TableSync> sync_table(Database& db, SharedCatalog& shared, const std::str
   std::int64_t mark = 0;
   if (t.incremental) {
     auto s = shared.in_transaction("reading the resume mark", [&](pqxx::work& tx) {
-      auto r = tx.exec_params("SELECT last_key FROM sync_state WHERE rig_uid = $1::uuid AND table_name = $2", uid, std::string(t.name));
+      auto r = tx.exec_params("SELECT last_key FROM sync_state WHERE rig_uid = $1::uuid AND table_name = $2", uid,
+                              std::string(t.name));
       if (!r.empty()) mark = r[0][0].as<std::int64_t>();
     });
     if (!s) return std::unexpected(s.error());
@@ -220,8 +249,11 @@ Result<TableSync> sync_table(Database& db, SharedCatalog& shared, const std::str
   auto top = db.query_int(fmt::format("SELECT coalesce(max({}), 0) FROM {}", t.key, t.name));
   if (!top) return std::unexpected(top.error());
   if (mark > *top)
-    return fail(ErrorCode::BadInput, fmt::format("the shared catalogue holds {} rows of this rig up to {} {}, but this catalogue ends at {}: "
-                                                 "it is not the catalogue that was synced (a restored backup?)", t.name, t.key, mark, *top));
+    return fail(
+        ErrorCode::BadInput,
+        fmt::format("the shared catalogue holds {} rows of this rig up to {} {}, but this catalogue ends at {}: "
+                    "it is not the catalogue that was synced (a restored backup?)",
+                    t.name, t.key, mark, *top));
   auto total = local_int(db, fmt::format("SELECT count(*) FROM {} WHERE {} > ?1", t.name, t.key), mark);
   if (!total) return std::unexpected(total.error());
   const std::string sql = upsert_sql(t);
@@ -234,9 +266,10 @@ Result<TableSync> sync_table(Database& db, SharedCatalog& shared, const std::str
     auto s = shared.in_transaction(fmt::format("syncing {}", t.name), [&](pqxx::work& tx) {
       if (n > 0) out.written += static_cast<std::int64_t>(tx.exec_params(sql, uid, rows->dump()).affected_rows());
       if (t.incremental)
-        tx.exec_params("INSERT INTO sync_state(rig_uid, table_name, last_key) VALUES ($1::uuid, $2, $3)"
-                       " ON CONFLICT (rig_uid, table_name) DO UPDATE SET last_key = EXCLUDED.last_key",
-                       uid, std::string(t.name), hi);
+        tx.exec_params(
+            "INSERT INTO sync_state(rig_uid, table_name, last_key) VALUES ($1::uuid, $2, $3)"
+            " ON CONFLICT (rig_uid, table_name) DO UPDATE SET last_key = EXCLUDED.last_key",
+            uid, std::string(t.name), hi);
     });
     if (!s) return std::unexpected(s.error());
     out.sent += n;
@@ -248,7 +281,8 @@ Result<TableSync> sync_table(Database& db, SharedCatalog& shared, const std::str
 
 }  // namespace
 
-Result<SyncReport> sync_catalog(Catalog& local, SharedCatalog& shared, const SyncOptions& options, const SyncProgress& progress) {
+Result<SyncReport> sync_catalog(Catalog& local, SharedCatalog& shared, const SyncOptions& options,
+                                const SyncProgress& progress) {
   const auto t0 = std::chrono::steady_clock::now();
   if (options.batch_keys < 1) return fail(ErrorCode::BadInput, "the batch size is at least 1");
   SyncReport report;
@@ -265,7 +299,8 @@ Result<SyncReport> sync_catalog(Catalog& local, SharedCatalog& shared, const Syn
     locked = tx.exec_params("SELECT pg_try_advisory_lock($1, hashtext($2))", kRigLockSpace, *uid)[0][0].as<bool>();
   });
   if (!lock) return std::unexpected(lock.error());
-  if (!locked) return fail(ErrorCode::Busy, "another sync of rig " + *uid + " into this shared catalogue is running", true);
+  if (!locked)
+    return fail(ErrorCode::Busy, "another sync of rig " + *uid + " into this shared catalogue is running", true);
   struct Unlock {
     SharedCatalog& shared;
     const std::string& uid;
