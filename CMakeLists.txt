@@ -36,7 +36,7 @@ endif()
 # Warnings as an INTERFACE target (ccache style): every flarerig target links it.
 add_library(flarerig_warnings INTERFACE)
 target_compile_options(flarerig_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
-  -Wno-sign-conversion $<$<BOOL:${FLARERIG_DEVELOPER}>:-Werror>)
+  -Wno-sign-conversion -Werror=unused-result $<$<BOOL:${FLARERIG_DEVELOPER}>:-Werror>)
 
 find_package(PkgConfig REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d video)
