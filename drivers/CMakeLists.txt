@@ -1,6 +1,6 @@
 # Device interfaces, core value types and the real backends (the only code that includes device libraries).
 add_library(flarerig_core STATIC
-  core/error.cpp core/csv.cpp core/image_io.cpp core/image_limits.cpp core/image_size.cpp core/utf8.cpp core/sha256.cpp core/durable_file.cpp core/crash_point.cpp)
+  core/error.cpp core/csv.cpp core/image_io.cpp core/png_luminance.cpp core/image_limits.cpp core/image_size.cpp core/utf8.cpp core/sha256.cpp core/durable_file.cpp core/crash_point.cpp)
 # libpng / libtiff / libjpeg: image headers read before OpenCV decodes anything (core/image_limits).
 find_package(PNG REQUIRED)
 find_package(TIFF REQUIRED)

@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "drivers/core/image_limits.h"
+#include "drivers/core/png_luminance.h"
 
 namespace flarerig {
 namespace {
@@ -163,6 +164,9 @@ Result<ReducedImage> load_linear_image(const std::filesystem::path& path, const 
   } else if (reduce > 1 && is_jpeg(path)) {
     img = decode_linear(path, reduced_flag(reduce, options.gray));
     left = 1;
+  } else if (options.gray && is_png(path)) {
+    img = load_png_luminance(path);  // row by row: never the whole colour image in memory
+    if (!img && img.error().code == ErrorCode::Unsupported) img = decode_linear(path, cv::IMREAD_UNCHANGED);
   } else {
     img = decode_linear(path, options.gray && is_jpeg(path) ? cv::IMREAD_GRAYSCALE : cv::IMREAD_UNCHANGED);
   }

@@ -21,7 +21,7 @@ Result<LoadedImage> load_linear_image(const std::filesystem::path& path);
 // A reduced decode: the image at 1/reduce of its size (reduce 1, 2, 4 or 8), decoded at that size where
 // the codec can (JPEG: libjpeg's DCT scaling; camera RAW: LibRaw's half_size, 2x2 photosites per pixel,
 // then block means for 4 and 8), otherwise decoded whole and block-averaged. `gray` asks for one
-// luminance channel (JPEG then skips the colour conversion). `reduce` is the factor actually applied
+// luminance channel (JPEG then skips the colour conversion; a PNG is decoded row by row, png_luminance.h). `reduce` is the factor actually applied
 // (1 when the image is smaller than 64 px at the asked factor).
 struct DecodeOptions {
   int reduce = 1;

@@ -7,6 +7,7 @@
 
 #include "drivers/core/durable_file.h"
 #include "drivers/core/image_io.h"
+#include "drivers/core/png_luminance.h"
 #include "drivers/core/sha256.h"
 
 namespace flarerig {
@@ -41,6 +42,56 @@ TEST_F(ImageIo, EightBitIsDecodedFromSrgb) {
     EXPECT_TRUE(back->was_srgb_encoded);
     EXPECT_NEAR(back->linear.at<float>(1, 1), 0.5, 0.01) << f;
   }
+}
+
+// The static check's row-wise PNG luminance is the whole decode's luminance, for every PNG layout
+// OpenCV writes: 8-bit (sRGB) and 16-bit (linear), gray, RGB and RGBA, odd sizes.
+TEST_F(ImageIo, PngLuminanceRowByRowEqualsTheWholeDecode) {
+  cv::RNG rng(3);
+  struct Case {
+    const char* name;
+    int type;
+  };
+  for (const Case c : {Case{"rgb8", CV_8UC3}, Case{"rgb16", CV_16UC3}, Case{"gray8", CV_8UC1}, Case{"gray16", CV_16UC1},
+                       Case{"rgba16", CV_16UC4}, Case{"rgba8", CV_8UC4}}) {
+    cv::Mat img(37, 53, c.type);
+    rng.fill(img, cv::RNG::UNIFORM, 0, CV_MAT_DEPTH(c.type) == CV_8U ? 256 : 65536);
+    const auto path = dir_ / (std::string(c.name) + ".png");
+    ASSERT_TRUE(cv::imwrite(path.string(), img)) << c.name;
+    auto whole = load_linear_image(path);
+    auto rows = load_png_luminance(path);
+    ASSERT_TRUE(whole && rows) << c.name;
+    const cv::Mat expected = to_luminance(whole->linear);
+    ASSERT_EQ(rows->linear.type(), CV_32FC1) << c.name;
+    ASSERT_EQ(rows->linear.size(), expected.size()) << c.name;
+    EXPECT_LT(cv::norm(rows->linear, expected, cv::NORM_INF), 2e-6) << c.name;
+    EXPECT_EQ(rows->source_bit_depth, whole->source_bit_depth) << c.name;
+    EXPECT_EQ(rows->was_srgb_encoded, whole->was_srgb_encoded) << c.name;
+    // The gray decode the static check asks for takes this path and gives the same frame.
+    auto gray = load_linear_image(path, DecodeOptions{1, true});
+    ASSERT_TRUE(gray) << c.name;
+    EXPECT_EQ(cv::norm(gray->image.linear, rows->linear, cv::NORM_INF), 0.0) << c.name;
+  }
+}
+
+TEST_F(ImageIo, PngLuminanceOfATruncatedOrForeignFileIsAClearError) {
+  cv::Mat img(64, 64, CV_16UC3, cv::Scalar(1000, 20000, 40000));
+  std::vector<uchar> bytes;
+  ASSERT_TRUE(cv::imencode(".png", img, bytes));
+  std::ofstream(dir_ / "cut.png", std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size() / 2));
+  auto cut = load_png_luminance(dir_ / "cut.png");
+  ASSERT_FALSE(cut);
+  EXPECT_EQ(cut.error().code, ErrorCode::BadInput);
+  EXPECT_NE(cut.error().message.find("cut.png"), std::string::npos) << cut.error().message;
+  ASSERT_TRUE(cv::imwrite((dir_ / "j.jpg").string(), cv::Mat(8, 8, CV_8UC1, cv::Scalar(9))));
+  auto jpeg = load_png_luminance(dir_ / "j.jpg");
+  ASSERT_FALSE(jpeg);
+  EXPECT_EQ(jpeg.error().code, ErrorCode::BadInput);
+  EXPECT_FALSE(is_png(dir_ / "j.jpg"));
+  auto missing = load_png_luminance(dir_ / "none.png");
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.error().code, ErrorCode::NotFound);
 }
 
 TEST_F(ImageIo, TiffSixteenBit) {
