@@ -415,5 +415,13 @@ rc_c2=0; FLARERIG_ROOT="$PWD" "$bin" export --catalog notaurl --out shared_out >
 check "--root with --catalog: a typed one is refused, \$FLARERIG_ROOT's default gives way" \
   "[ $rc_c1 -eq 2 ] && grep -q 'pick one' cat_both.err && [ $rc_c2 -eq 2 ] && grep -q 'postgresql:// URL' cat_env.err && ! grep -q 'pick one' cat_env.err"
 
+# check-static's memory: the two frames' float luminance (4 B/px each, the PNG decoded row by row) and the
+# check's working set, near 12 B/px in all; before the row-wise decode a 16-bit RGB PNG pair took 24 B/px.
+"$bin" sim render --out mem_gt.png --seed 5 --size 4000x3000 > /dev/null
+"$bin" sim render --out mem_fl.png --seed 5 --lens oil --size 4000x3000 > /dev/null
+peak_kb=$(python3 -c 'import resource, subprocess, sys; subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL); print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)' "$bin" check-static mem_gt.png mem_fl.png)
+echo "check-static 12 MP pair: peak RSS $((peak_kb / 1024)) MB"
+check "check-static on a 12 MP 16-bit pair peaks under 18 MB per MP + 80 MB (was ${peak_kb} KB)" "[ $peak_kb -lt $((12 * 18 * 1024 + 80 * 1024)) ]"
+
 echo "cli: $pass passed, $failed failed"
 [ "$failed" -eq 0 ]
