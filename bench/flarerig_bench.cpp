@@ -97,7 +97,7 @@ struct Row {
   int n = 0;
 };
 
-Row evaluate(const NamedMethod& m, const std::vector<sim::SimPair>& pairs, const std::vector<sim::Pose>& truth) {
+Row evaluate(const NamedMethod& m, const std::vector<sim::SimPair>& pairs, const std::vector<optics::Pose>& truth) {
   const bool verbose = std::getenv("FLARERIG_BENCH_VERBOSE") != nullptr;
   Row r;
   r.method = m.name;
@@ -195,7 +195,7 @@ void bench_static(cv::Size size, const std::string& flare_lens, int n_pairs, boo
   std::mt19937_64 rng(1234);
   std::uniform_real_distribution<double> sub(-0.6, 0.6);
   std::vector<sim::SimPair> pairs;
-  std::vector<sim::Pose> truth;
+  std::vector<optics::Pose> truth;
   const auto t0 = Clock::now();
   for (int i = 0; i < n_pairs; ++i) {
     sim::SimPairSpec s;
@@ -230,7 +230,7 @@ void diagnose() {
         "\n### Fourier-shifted GT (exact shift): estimator alone\n\n| true dx | ours dx | ECC dx "
         "|\n|---:|---:|---:|\n");
     for (double dx : {0.1, 0.2, 0.3, 0.4, 0.7}) {
-      cv::Mat b = sim::translate_band_limited(p.gt, dx, 0);
+      cv::Mat b = optics::translate_band_limited(p.gt, dx, 0);
       auto r = check_static(p.gt, b);
       auto e = ecc(p.gt, b);
       std::printf("| %.2f | %.4f | %.4f |\n", dx, r ? r->dx : -99, e.dx);

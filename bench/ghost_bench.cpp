@@ -12,33 +12,33 @@
 
 #include "daemon/analysis/ghost_analysis.h"
 #include "mocks/sim/multiview_ghosts.h"
-#include "mocks/sim/pupil_psf.h"
-#include "mocks/sim/renderer.h"
-#include "mocks/sim/sensor.h"
+#include "daemon/optics/pupil_psf.h"
+#include "daemon/optics/renderer.h"
+#include "daemon/optics/sensor.h"
 
 namespace flarerig::bench {
 namespace {
 
 struct Frame {
-  sim::SimWorld world;
+  optics::SimWorld world;
   cv::Mat image, ghost_free;
 };
 
 Frame render(std::uint64_t seed, cv::Point2d decentre) {
-  sim::SceneOptions so;
+  optics::SceneOptions so;
   so.seed = seed;
   so.light_sources = 6;
   so.source_flux = 6e4;
   Frame f;
-  f.world = sim::make_night_scene(so);
+  f.world = optics::make_night_scene(so);
   f.world.ghost_centre_offset = decentre;
-  f.world.lens = *sim::lens_preset("clean", seed);
+  f.world.lens = *optics::lens_preset("clean", seed);
   const ExposureSettings es{400, 0.25, 8.0, 35.0, "daylight"};
-  const sim::PsfSet psf = sim::make_psf_set(f.world.lens, {});
-  f.image = sim::expose(sim::render_splat(f.world, psf, {}), es, {}, seed * 7 + 1);
-  sim::SimWorld bare = f.world;
+  const optics::PsfSet psf = optics::make_psf_set(f.world.lens, {});
+  f.image = optics::expose(optics::render_splat(f.world, psf, {}), es, {}, seed * 7 + 1);
+  optics::SimWorld bare = f.world;
   bare.ghosts.clear();
-  f.ghost_free = sim::expose(sim::render_splat(bare, psf, {}), es, {}, seed * 7 + 2);
+  f.ghost_free = optics::expose(optics::render_splat(bare, psf, {}), es, {}, seed * 7 + 2);
   return f;
 }
 

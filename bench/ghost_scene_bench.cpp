@@ -12,10 +12,10 @@
 
 #include "daemon/analysis/ghost_analysis.h"
 #include "mocks/sim/multiview_ghosts.h"
-#include "mocks/sim/pupil_psf.h"
-#include "mocks/sim/renderer.h"
-#include "mocks/sim/sensor.h"
-#include "mocks/sim/slider_scene.h"
+#include "daemon/optics/pupil_psf.h"
+#include "daemon/optics/renderer.h"
+#include "daemon/optics/sensor.h"
+#include "daemon/optics/slider_scene.h"
 #include "tests/support/ghost_frames.h"
 #include "tests/support/independent_frames.h"
 
@@ -147,14 +147,14 @@ void ghost_scene_bench(int frames_per_cell) {
 // Fig. 7b from the analysis itself: V views of the slider scene (near lamps at 6 m, the skyline at
 // 300 m), each view's pair analysed; a ghost's displacement from view 0 against -k x its source's.
 void ghost_flow_bench() {
-  sim::SceneOptions so;
+  optics::SceneOptions so;
   so.seed = 5;
   so.light_sources = 5;
   so.source_flux = 6e4;
-  sim::SimWorld world = sim::make_slider_scene(so, {300, 6, 2, 400});
+  optics::SimWorld world = optics::make_slider_scene(so, {300, 6, 2, 400});
   world.ghost_centre_offset = {22, -15};
-  world.lens = *sim::lens_preset("clean", 5);
-  const sim::PsfSet psf = sim::make_psf_set(world.lens, {});
+  world.lens = *optics::lens_preset("clean", 5);
+  const optics::PsfSet psf = optics::make_psf_set(world.lens, {});
   const ExposureSettings es{400, 0.25, 8.0, 35.0, "daylight"};
   const int views = 5;
   const double step_mm = 40;
@@ -164,15 +164,15 @@ void ghost_flow_bench() {
   };
   std::vector<View> seq;
   for (int v = 0; v < views; ++v) {
-    sim::SimWorld w = world;
+    optics::SimWorld w = world;
     w.slider_mm = v * step_mm;
-    sim::SimWorld bare = w;
+    optics::SimWorld bare = w;
     bare.ghosts.clear();
-    const cv::Mat image = sim::expose(sim::render_splat(w, psf, {}), es, {}, 700 + v);
-    const cv::Mat ghost_free = sim::expose(sim::render_splat(bare, psf, {}), es, {}, 800 + v);
+    const cv::Mat image = optics::expose(optics::render_splat(w, psf, {}), es, {}, 700 + v);
+    const cv::Mat ghost_free = optics::expose(optics::render_splat(bare, psf, {}), es, {}, 800 + v);
     View view;
     for (const auto& s : w.sources)
-      view.truth_sources.push_back(cv::Point2d{s.x, s.y} + sim::parallax_px(w, s.depth_m));
+      view.truth_sources.push_back(cv::Point2d{s.x, s.y} + optics::parallax_px(w, s.depth_m));
     auto a = analyze_ghosts_pair(ghost_free, image);
     if (!a) return;
     view.a = *a;

@@ -9,7 +9,7 @@
 
 #include "daemon/analysis/psf_field.h"
 #include "drivers/core/image_io.h"
-#include "mocks/sim/renderer.h"
+#include "daemon/optics/renderer.h"
 
 namespace flarerig::bench {
 namespace {
@@ -22,8 +22,8 @@ double ms_since(Clock::time_point t) { return std::chrono::duration<double, std:
 void psf_bench() {
   const cv::Size size(1024, 683);
   const int gx = 5, gy = 3, max_stops = 5;
-  const auto lens = *sim::lens_preset("oil", 5);
-  const sim::PsfSet psf = sim::make_psf_set(lens, {});
+  const auto lens = *optics::lens_preset("oil", 5);
+  const optics::PsfSet psf = optics::make_psf_set(lens, {});
   const auto dir = std::filesystem::temp_directory_path() / fmt::format("flarerig-psfbench-{}", ::getpid());
   std::filesystem::create_directories(dir);
   struct Pos {
@@ -34,11 +34,11 @@ void psf_bench() {
   for (int j = 0; j < gy; ++j)
     for (int i = 0; i < gx; ++i) {
       Pos p{{(i + 0.5) * size.width / gx + 0.3, (j + 0.5) * size.height / gy + 0.7}, {}};
-      sim::SimWorld w;
+      optics::SimWorld w;
       w.background = cv::Mat::zeros(size, CV_32FC3);
       w.sources.push_back({p.at.x, p.at.y, 1.0, cv::Vec3d(1e4, 1e4, 1e4)});
       w.lens = lens;
-      const cv::Mat irr = to_luminance(sim::render_splat(w, psf, {}));
+      const cv::Mat irr = to_luminance(optics::render_splat(w, psf, {}));
       for (int k = 0; k < max_stops; ++k) {
         const double t = 1e-5 * std::pow(10.0, k);
         cv::Mat v = cv::min(irr * t, 1.0), q, back;

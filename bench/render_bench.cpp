@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <limits>
 
-#include "mocks/sim/renderer.h"
+#include "daemon/optics/renderer.h"
 
 namespace flarerig::bench {
 namespace {
@@ -50,23 +50,23 @@ void render_bench(const std::vector<cv::Size>& sizes) {
   for (const cv::Size size : sizes) {
     // One world per size; the 6-source world is the first 6 of the 50 (make_night_scene draws the
     // sources after the background, so it is the world make_night_scene would give for 6).
-    sim::SceneOptions so;
+    optics::SceneOptions so;
     so.size = size;
     so.seed = 5;
     so.light_sources = 50;
     std::fprintf(stderr, "  render: %dx%d scene\n", size.width, size.height);
-    const sim::SimWorld world50 = sim::make_night_scene(so);
+    const optics::SimWorld world50 = optics::make_night_scene(so);
     for (const PsfCase& pc : psfs) {
-      sim::PupilGrid grid;
+      optics::PupilGrid grid;
       grid.size = pc.grid;
-      sim::SimWorld world = world50;
-      world.lens = *sim::lens_preset(pc.lens, 5);
-      const sim::PsfSet psf = sim::make_psf_set(world.lens, grid);
+      optics::SimWorld world = world50;
+      world.lens = *optics::lens_preset(pc.lens, 5);
+      const optics::PsfSet psf = optics::make_psf_set(world.lens, grid);
       for (const int n : source_counts) {
         world.sources.assign(world50.sources.begin(), world50.sources.begin() + n);
         cv::Mat ref, fast;
-        const double ref_ms = best_ms(2, ref, [&] { return sim::render_reference(world, psf, {}); });
-        const double fast_ms = best_ms(3, fast, [&] { return sim::render_splat(world, psf, {}); });
+        const double ref_ms = best_ms(2, ref, [&] { return optics::render_reference(world, psf, {}); });
+        const double fast_ms = best_ms(3, fast, [&] { return optics::render_splat(world, psf, {}); });
         std::printf("| %dx%d | %s | %d | %.0f | %.0f | %.1f | %.2e |\n", size.width, size.height, pc.name, n, fast_ms,
                     ref_ms, ref_ms / fast_ms, rel_l1(fast, ref));
         std::fflush(stdout);

@@ -49,7 +49,7 @@ void static_decode_bench(int pairs) {
   std::uniform_real_distribution<double> sub(-0.6, 0.6);
   struct Files {
     std::filesystem::path gt, flare;
-    sim::Pose truth;
+    optics::Pose truth;
   };
   std::vector<Files> files;
   for (int i = 0; i < pairs; ++i) {

@@ -18,15 +18,15 @@
 #include <opencv2/core.hpp>
 
 #include "daemon/analysis/static_check.h"
-#include "mocks/sim/lens_state.h"
-#include "mocks/sim/pupil_psf.h"
+#include "daemon/optics/lens_state.h"
+#include "daemon/optics/pupil_psf.h"
 #include "mocks/sim/sim_pair.h"
 
 namespace flarerig::bench {
 namespace {
 
 // Luminance PSF (Rec. 709 weights over the B, G, R bands), CV_64F, unit sum.
-cv::Mat luminance_psf(const sim::PsfSet& set) {
+cv::Mat luminance_psf(const optics::PsfSet& set) {
   cv::Mat out = cv::Mat::zeros(set.band[0].size(), CV_64F);
   const std::array<double, 3> w = {0.0722, 0.7152, 0.2126};
   for (size_t b = 0; b < 3; ++b) {
@@ -114,8 +114,8 @@ void static_floor_bench() {
       bare.ghosts = false;
       const auto lens_only = cached_pair(bare);
       auto rb = check_static(lens_only.gt, lens_only.flare, o);
-      const cv::Mat gt_psf = luminance_psf(sim::make_psf_set(*sim::lens_preset(s.gt_lens, s.seed), {}));
-      const cv::Mat fl_psf = luminance_psf(sim::make_psf_set(*sim::lens_preset(s.flare_lens, s.seed + 1), {}));
+      const cv::Mat gt_psf = luminance_psf(optics::make_psf_set(*optics::lens_preset(s.gt_lens, s.seed), {}));
+      const cv::Mat fl_psf = luminance_psf(optics::make_psf_set(*optics::lens_preset(s.flare_lens, s.seed + 1), {}));
       std::printf(
           "| %dx%d | %d | %s | %s | %s | %s | %s | %s | %s |\n", f.size.width, f.size.height, i,
           r ? vec({r->dx - s.pose.dx, r->dy - s.pose.dy}).c_str() : "failed",

@@ -18,7 +18,7 @@
 #include "daemon/analysis/psf_field_input.h"
 #include "drivers/core/csv.h"
 #include "drivers/core/image_io.h"
-#include "mocks/sim/renderer.h"
+#include "daemon/optics/renderer.h"
 
 namespace flarerig::cli {
 namespace {
@@ -35,20 +35,20 @@ int run_simulate(const SimArgs& a) {
     return report_error({ErrorCode::BadInput, "--grid wants NxM", false});
   if (std::sscanf(a.size.c_str(), "%dx%d", &w, &h) != 2 || w < 128 || h < 128)
     return report_error({ErrorCode::BadInput, "--size wants WxH", false});
-  auto lens = sim::lens_preset(a.lens, a.seed);
+  auto lens = optics::lens_preset(a.lens, a.seed);
   if (!lens) return report_error(lens.error());
   std::filesystem::create_directories(a.out);
-  const sim::PsfSet psf = sim::make_psf_set(*lens, {});
+  const optics::PsfSet psf = optics::make_psf_set(*lens, {});
   std::ofstream csv(std::filesystem::path(a.out) / "positions.csv");
   csv << "file,exposure_s,x_px,y_px\n";
   for (int j = 0; j < gy; ++j)
     for (int i = 0; i < gx; ++i) {
       const double x = (i + 0.5) * w / gx + 0.3, y = (j + 0.5) * h / gy + 0.7;
-      sim::SimWorld world;
+      optics::SimWorld world;
       world.background = cv::Mat::zeros(h, w, CV_32FC3);
       world.sources.push_back({x, y, 1.0, cv::Vec3d(1e4, 1e4, 1e4)});
       world.lens = *lens;
-      const cv::Mat irr = to_luminance(sim::render_splat(world, psf, {}));
+      const cv::Mat irr = to_luminance(optics::render_splat(world, psf, {}));
       for (int k = 0; k < a.stops; ++k) {
         const double t = 1e-4 * std::pow(10.0, k);
         cv::Mat v = cv::min(irr * t, 1.0), q, back, bgr;

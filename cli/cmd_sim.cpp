@@ -44,21 +44,21 @@ Result<cv::Size> parse_size(const std::string& s) {
 int run_render(const SimRenderArgs& a) {
   auto size = parse_size(a.size);
   if (!size) return report_error(size.error());
-  auto lens = sim::lens_preset(a.lens, a.seed);
+  auto lens = optics::lens_preset(a.lens, a.seed);
   if (!lens) return report_error(lens.error());
-  sim::SceneOptions so;
+  optics::SceneOptions so;
   so.size = *size;
   so.seed = a.seed;
   so.light_sources = a.sources;
   so.brightness = a.brightness;
   so.source_flux = a.source_flux;
-  auto world = std::make_shared<sim::SimWorld>();
+  auto world = std::make_shared<optics::SimWorld>();
   if (!a.background.empty()) {
-    auto w = sim::world_from_background(a.background, so);
+    auto w = optics::world_from_background(a.background, so);
     if (!w) return report_error(w.error());
     *world = std::move(*w);
   } else {
-    *world = sim::make_night_scene(so);
+    *world = optics::make_night_scene(so);
   }
   world->lens = *lens;
   world->ghost_centre_offset = {a.ghost_decentre[0], a.ghost_decentre[1]};
@@ -83,7 +83,7 @@ int run_render(const SimRenderArgs& a) {
         {"iso", a.iso},   {"shutter_s", a.shutter}, {"aperture_f", a.aperture}};
     nlohmann::json src = nlohmann::json::array();
     for (const auto& s : world->sources) {
-      auto p = sim::apply_pose({a.shift[0], a.shift[1], a.rotate}, {s.x, s.y}, world->centre());
+      auto p = optics::apply_pose({a.shift[0], a.shift[1], a.rotate}, {s.x, s.y}, world->centre());
       src.push_back({{"x", p.x}, {"y", p.y}, {"radius", s.radius}, {"flux", {s.flux[0], s.flux[1], s.flux[2]}}});
     }
     j["light_sources"] = src;
@@ -107,7 +107,7 @@ void add_sim_commands(CLI::App& app, Action& action) {
   r->add_option("--noise-seed", args->noise_seed,
                 "Sensor noise seed (default: derived from --out, so two files differ)");
   std::string lens_help = "Lens state:";
-  for (const auto& n : sim::lens_preset_names()) lens_help += " " + n;
+  for (const auto& n : optics::lens_preset_names()) lens_help += " " + n;
   r->add_option("--lens", args->lens, lens_help)->capture_default_str();
   r->add_option("--shift", args->shift,
                 "Camera pose in px: DX DY (the distant scene and its sources move by it, the ghosts move against\n"

@@ -10,6 +10,13 @@ add_dependencies(flarerig_catalog flarerig_schema)
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET GLOBAL libpq)
 target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nlohmann_json::nlohmann_json PRIVATE PkgConfig::LIBPQ flarerig_warnings)
 
+# The optical model (lens state, pupil PSF, field PSF, night scene, renderer, sensor): what the sim camera
+# renders through and what `flarerig synth` and `flarerig psf` draw templates from. Product code: mocks/
+# builds on it, never the other way.
+add_library(flarerig_optics STATIC optics/lens_state.cpp optics/pupil_psf.cpp optics/field_psf.cpp optics/night_scene.cpp
+  optics/renderer.cpp optics/splat_lowrank.cpp optics/slider_scene.cpp optics/sensor.cpp)
+target_link_libraries(flarerig_optics PUBLIC flarerig_core PRIVATE flarerig_warnings)
+
 add_library(flarerig_analysis STATIC
   analysis/light_sources.cpp analysis/subpixel_shift.cpp analysis/scene_change.cpp analysis/static_check.cpp analysis/static_verdict.cpp analysis/reduced_level.cpp analysis/static_check_input.cpp analysis/noise_model.cpp analysis/masked_search.cpp analysis/alignment_block.cpp analysis/pooled_alignment.cpp analysis/static_motion.cpp analysis/defocused_blobs.cpp
   analysis/overlay.cpp analysis/psf_similarity.cpp analysis/psf_field.cpp analysis/psf_field_curve.cpp analysis/psf_field_input.cpp analysis/psf_heatmap.cpp
@@ -53,7 +60,7 @@ target_link_libraries(flarerig_dataset PUBLIC flarerig_catalog flarerig_analysis
 # variants base / r / rp / mr / mrp, composition in linear light with Flare7K's augmentations.
 add_library(flarerig_synth STATIC synth/synth_types.cpp synth/templates_folder.cpp synth/templates_sim.cpp synth/layout.cpp
   synth/templates_catalog.cpp synth/template_extraction.cpp synth/catalog_ghosts.cpp synth/backgrounds_folder.cpp synth/backgrounds_catalog.cpp synth/share_radius.cpp synth/compose.cpp synth/synth_context.cpp synth/synth_run.cpp synth/synth_merge.cpp synth/preview.cpp)
-target_link_libraries(flarerig_synth PUBLIC flarerig_core flarerig_catalog flarerig_shared_catalog flarerig_sim nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
+target_link_libraries(flarerig_synth PUBLIC flarerig_core flarerig_catalog flarerig_shared_catalog flarerig_optics nlohmann_json::nlohmann_json PRIVATE flarerig_warnings)
 
 # flarerigd --http: the operator page (web/, embedded at build time) and the HTTP API over the same handler.
 pkg_check_modules(MICROHTTPD REQUIRED IMPORTED_TARGET libmicrohttpd)

@@ -65,10 +65,10 @@ Result<Rig> make_sim_rig(const SimRigOptions& so) {
   if (so.width < 128 || so.height < 128) return fail(ErrorCode::BadInput, "the sim frame must be at least 128x128");
   auto faults = sim::parse_faults(so.faults);
   if (!faults) return std::unexpected(faults.error());
-  sim::SceneOptions scene;
+  optics::SceneOptions scene;
   scene.size = {so.width, so.height};
   scene.seed = so.seed;
-  auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
+  auto world = std::make_shared<optics::SimWorld>(optics::make_night_scene(scene));
   sim::SimCameraOptions o;
   o.faults = *faults;
   o.capture_ms = so.capture_ms;

@@ -1,7 +1,9 @@
-# Simulated hardware: the physics sim camera (and, later, plate firmware simulators).
+# Simulated hardware: the sim camera, the sim lens operator and slider (doubles of the rig's devices, on
+# the product's optical model, daemon/optics), and the sim pairs and sequences they would shoot, with
+# their truth, for the tests and the bench.
 add_library(flarerig_sim STATIC
-  sim/lens_state.cpp sim/pupil_psf.cpp sim/field_psf.cpp sim/night_scene.cpp sim/renderer.cpp sim/splat_lowrank.cpp sim/sensor.cpp sim/sim_camera.cpp sim/sim_pair.cpp sim/hard_cases.cpp sim/sim_lens_operator.cpp sim/multiview_ghosts.cpp sim/multiview_sequence.cpp sim/slider_scene.cpp sim/sim_slider.cpp)
-target_link_libraries(flarerig_sim PUBLIC flarerig_drivers PRIVATE flarerig_warnings)
+  sim/sim_camera.cpp sim/sim_pair.cpp sim/hard_cases.cpp sim/sim_lens_operator.cpp sim/multiview_ghosts.cpp sim/multiview_sequence.cpp sim/sim_slider.cpp)
+target_link_libraries(flarerig_sim PUBLIC flarerig_optics flarerig_drivers PRIVATE flarerig_warnings)
 
 # Plate firmware simulators behind a pseudo-terminal (the real drivers and line protocols run against them).
 add_library(flarerig_firmware_sim STATIC firmware/pty_firmware.cpp firmware/grbl_firmware.cpp firmware/psfp_firmware.cpp firmware/sim_plate.cpp usb/fake_usb_plate.cpp)

@@ -1,5 +1,5 @@
 // Templates from the project's physics: scattering = a small source disc through the pupil PSF of a
-// degraded lens (mocks/sim/pupil_psf), reflective = the sim's ghost model (tinted blurred discs at ratios k).
+// degraded lens (daemon/optics/pupil_psf), reflective = the sim's ghost model (tinted blurred discs at ratios k).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -10,8 +10,8 @@
 #include "daemon/synth/synth_types.h"
 #include "daemon/synth/templates.h"
 #include "drivers/core/sha256.h"
-#include "mocks/sim/pupil_psf.h"
-#include "mocks/sim/renderer.h"
+#include "daemon/optics/pupil_psf.h"
+#include "daemon/optics/renderer.h"
 
 namespace flarerig::synth {
 namespace {
@@ -41,9 +41,9 @@ cv::Mat soft_disc(int side, cv::Point2d centre, double radius) {
 Result<ScatteringPtr> render_scattering(size_t index) {
   const std::string lens_name = kLenses[index % kLenses.size()];
   const std::uint64_t seed = 1 + index / kLenses.size();
-  auto lens = sim::lens_preset(lens_name, seed);
+  auto lens = optics::lens_preset(lens_name, seed);
   if (!lens) return std::unexpected(lens.error());
-  const sim::PsfSet psf = sim::make_psf_set(*lens, {kPsfGrid, 2.0});
+  const optics::PsfSet psf = optics::make_psf_set(*lens, {kPsfGrid, 2.0});
   const int n = kPsfGrid;
   const cv::Point2d centre(n / 2, n / 2);
   cv::Mat disc = soft_disc(n, centre, kSourceRadiusPx);
@@ -52,7 +52,7 @@ Result<ScatteringPtr> render_scattering(size_t index) {
   cv::Mat light_band;
   cv::GaussianBlur(disc, light_band, cv::Size(), 0.7);
   for (int b = 0; b < 3; ++b) {
-    flare[static_cast<size_t>(b)] = cv::max(sim::fft_convolve(disc, psf.band[static_cast<size_t>(b)]), 0.0);
+    flare[static_cast<size_t>(b)] = cv::max(optics::fft_convolve(disc, psf.band[static_cast<size_t>(b)]), 0.0);
     light[static_cast<size_t>(b)] = light_band.clone();
   }
   cv::Mat compound, light_source;

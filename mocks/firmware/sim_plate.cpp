@@ -39,7 +39,7 @@ Result<CoupledSimPlate> make_coupled_sim_plate(const PlateOptics& optics) {
   CoupledSimPlate out;
   // The camera reads the firmware's own state: what the driver really made the plate do.
   out.sources = [fw, optics] {
-    std::vector<LightSource> lit;
+    std::vector<optics::LightSource> lit;
     const auto [sx, sy] = fw->stage();
     const auto levels = fw->leds();
     const auto& po = fw->options();

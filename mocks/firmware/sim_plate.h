@@ -4,7 +4,7 @@
 #include <memory>
 
 #include "drivers/plate.h"
-#include "mocks/sim/night_scene.h"
+#include "daemon/optics/night_scene.h"
 
 #include <functional>
 #include <vector>
@@ -35,8 +35,8 @@ inline PlateOptics lab_plate_optics(int width, int height) {
 }
 
 struct CoupledSimPlate {
-  std::unique_ptr<Plate> plate;                       // the real PSFP driver on the simulator's pty
-  std::function<std::vector<LightSource>()> sources;  // lit LEDs, for SimCameraOptions::extra_sources
+  std::unique_ptr<Plate> plate;                               // the real PSFP driver on the simulator's pty
+  std::function<std::vector<optics::LightSource>()> sources;  // lit LEDs, for SimCameraOptions::extra_sources
 };
 
 // A sim plate whose lit LEDs appear in the sim camera's frames where the stage has carried them.

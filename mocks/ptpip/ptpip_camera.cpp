@@ -21,8 +21,8 @@
 
 #include "mocks/ptpip/ptp_codec.h"
 #include "mocks/ptpip/ptp_properties.h"
-#include "mocks/sim/lens_state.h"
-#include "mocks/sim/night_scene.h"
+#include "daemon/optics/lens_state.h"
+#include "daemon/optics/night_scene.h"
 #include "mocks/sim/sim_camera.h"
 
 namespace flarerig::ptpip {
@@ -159,7 +159,7 @@ struct PtpIpCamera::Impl {
   std::uint32_t next_handle = 1;
   int image_counter = 0;
   std::vector<QueuedEvent> events;
-  std::shared_ptr<sim::SimWorld> world;
+  std::shared_ptr<optics::SimWorld> world;
   std::unique_ptr<sim::SimCamera> sensor;
 
   Conn* find_event_conn(std::uint32_t session) {
@@ -592,12 +592,12 @@ Result<std::unique_ptr<PtpIpCamera>> PtpIpCamera::start(const PtpIpCameraOptions
   auto impl = std::make_unique<Impl>();
   impl->options = options;
   impl->faults = options.faults;
-  sim::SceneOptions scene;
+  optics::SceneOptions scene;
   scene.size = options.size;
   scene.seed = options.seed;
   scene.source_flux = options.source_flux;
-  impl->world = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
-  auto lens = sim::lens_preset(options.lens, options.seed);
+  impl->world = std::make_shared<optics::SimWorld>(optics::make_night_scene(scene));
+  auto lens = optics::lens_preset(options.lens, options.seed);
   if (!lens) return std::unexpected(lens.error());
   impl->world->lens = *lens;
   sim::SimCameraOptions so;

@@ -3,16 +3,17 @@
 
 #include <cmath>
 
-#include "mocks/sim/slider_scene.h"
+#include "daemon/optics/slider_scene.h"
 
 namespace flarerig::sim {
 
-std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources, const std::vector<GhostSpec>& specs,
-                                    cv::Point2d c, cv::Size size, const std::vector<cv::Vec3d>& fluxes) {
+std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources,
+                                    const std::vector<optics::GhostSpec>& specs, cv::Point2d c, cv::Size size,
+                                    const std::vector<cv::Vec3d>& fluxes) {
   std::vector<GhostTruth> out;
   for (size_t i = 0; i < sources.size(); ++i)
     for (size_t j = 0; j < specs.size(); ++j) {
-      const GhostSpec& g = specs[j];
+      const optics::GhostSpec& g = specs[j];
       double radiance = 0;
       if (i < fluxes.size()) {
         const cv::Vec3d f = fluxes[i];  // B, G, R: Rec. 709 luminance weights
@@ -34,7 +35,7 @@ std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources, con
   return out;
 }
 
-std::vector<GhostTruth> ghost_truth(const SimWorld& world) {
+std::vector<GhostTruth> ghost_truth(const optics::SimWorld& world) {
   std::vector<cv::Point2d> sources;
   std::vector<cv::Vec3d> fluxes;
   for (const auto& s : world.sources)

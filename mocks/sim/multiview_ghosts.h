@@ -5,7 +5,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "mocks/sim/night_scene.h"
+#include "daemon/optics/night_scene.h"
 
 namespace flarerig::sim {
 
@@ -20,10 +20,11 @@ struct GhostTruth {
 };
 
 // Ghosts of sources at `sources` (image positions, with their fluxes if known) through the optical centre `centre`.
-std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources, const std::vector<GhostSpec>& specs,
-                                    cv::Point2d centre, cv::Size size, const std::vector<cv::Vec3d>& fluxes = {});
+std::vector<GhostTruth> ghost_truth(const std::vector<cv::Point2d>& sources,
+                                    const std::vector<optics::GhostSpec>& specs, cv::Point2d centre, cv::Size size,
+                                    const std::vector<cv::Vec3d>& fluxes = {});
 
 // The world's own sources (GT pose, at the world's slider position) and its decentred ghost centre.
-std::vector<GhostTruth> ghost_truth(const SimWorld& world);
+std::vector<GhostTruth> ghost_truth(const optics::SimWorld& world);
 
 }  // namespace flarerig::sim

@@ -7,9 +7,9 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "mocks/sim/pupil_psf.h"
-#include "mocks/sim/sensor.h"
-#include "mocks/sim/slider_scene.h"
+#include "daemon/optics/pupil_psf.h"
+#include "daemon/optics/sensor.h"
+#include "daemon/optics/slider_scene.h"
 
 namespace flarerig::sim {
 namespace {
@@ -35,7 +35,7 @@ double luminance_sum(const cv::Mat& a, const cv::Mat& b, const cv::Mat& region) 
 }  // namespace
 
 SimSequence render_sequence(const SequenceSpec& spec) {
-  SceneOptions so;
+  optics::SceneOptions so;
   so.size = spec.size;
   so.seed = spec.seed;
   so.light_sources = spec.light_sources;
@@ -45,46 +45,46 @@ SimSequence render_sequence(const SequenceSpec& spec) {
   out.reference = spec.reference >= 0 ? spec.reference : spec.views / 2;
   const bool slider = spec.slider_step_mm > 0;
   if (slider) {
-    SliderSceneOptions slider_options;
+    optics::SliderSceneOptions slider_options;
     slider_options.near_depth_m = spec.near_depth_m;
     // The near layer is drawn wide enough for the farthest view from the reference (and a step more).
     slider_options.max_slider_mm = spec.slider_step_mm * (std::max(out.reference, spec.views - 1 - out.reference) + 1);
-    out.world = make_slider_scene(so, slider_options);
+    out.world = optics::make_slider_scene(so, slider_options);
   } else {
-    out.world = make_night_scene(so);
+    out.world = optics::make_night_scene(so);
   }
   out.world.ghost_centre_offset = spec.decentre;
-  out.world.lens = *lens_preset(spec.lens, spec.seed);
+  out.world.lens = *optics::lens_preset(spec.lens, spec.seed);
   out.settings = {400, 0.25, 8.0, 35.0, "daylight"};
-  const PsfSet psf = make_psf_set(out.world.lens, {});
+  const optics::PsfSet psf = optics::make_psf_set(out.world.lens, {});
   for (int i = 0; i < spec.views; ++i) {
     const double dx = (i - out.reference) * spec.step_px;
-    const Pose pose{dx, spec.slope * dx, 0};
-    SensorModel sensor;
+    const optics::Pose pose{dx, spec.slope * dx, 0};
+    optics::SensorModel sensor;
     sensor.noise_scale = spec.noise_scale * (i == spec.noisy_view ? spec.noisy_view_scale : 1.0);
-    SceneFaults f;
+    optics::SceneFaults f;
     f.pose = pose;
     out.poses.push_back(pose);
-    SimWorld at = out.world;
+    optics::SimWorld at = out.world;
     at.slider_mm =
         slider ? (i - out.reference) * spec.slider_step_mm : 0;  // the reference at 0: its truth is the world as made
     out.slider_mm.push_back(at.slider_mm);
-    out.views.push_back(
-        expose(render_splat(at, psf, f), out.settings, sensor, spec.seed * 101 + static_cast<std::uint64_t>(i)));
+    out.views.push_back(optics::expose(optics::render_splat(at, psf, f), out.settings, sensor,
+                                       spec.seed * 101 + static_cast<std::uint64_t>(i)));
   }
-  SimWorld bare = out.world;
+  optics::SimWorld bare = out.world;
   bare.ghosts.clear();
-  SensorModel noiseless;
+  optics::SensorModel noiseless;
   noiseless.noise_scale = 0;
-  SceneFaults ref_pose;
+  optics::SceneFaults ref_pose;
   ref_pose.pose = out.poses[static_cast<size_t>(out.reference)];
-  out.truth = expose(render_splat(bare, psf, ref_pose), out.settings, noiseless, 1);
+  out.truth = optics::expose(optics::render_splat(bare, psf, ref_pose), out.settings, noiseless, 1);
 
   // The reference's ghosts: its posed sources through the decentred centre (every disc reaching the frame).
   std::vector<cv::Point2d> sources;
   std::vector<cv::Vec3d> fluxes;
   for (const auto& s : out.world.sources)
-    sources.push_back(apply_pose(ref_pose.pose, {s.x, s.y}, out.world.centre())), fluxes.push_back(s.flux);
+    sources.push_back(optics::apply_pose(ref_pose.pose, {s.x, s.y}, out.world.centre())), fluxes.push_back(s.flux);
   out.reference_ghosts = ghost_truth(sources, out.world.ghosts, out.world.ghost_centre(), spec.size, fluxes);
   out.ghost_region = cv::Mat::zeros(spec.size, CV_8U);
   for (const auto& g : out.reference_ghosts)

@@ -10,7 +10,7 @@
 
 #include "drivers/core/frame.h"
 #include "mocks/sim/multiview_ghosts.h"
-#include "mocks/sim/renderer.h"
+#include "daemon/optics/renderer.h"
 
 namespace flarerig::sim {
 
@@ -39,11 +39,11 @@ struct SequenceSpec {
 
 struct SimSequence {
   std::vector<cv::Mat> views;  // linear CV_32FC3, 1.0 = white
-  std::vector<Pose> poses;
+  std::vector<optics::Pose> poses;
   std::vector<double> slider_mm;  // per view (0 everywhere without the slider scene; 0 at the reference)
   int reference = 0;
   ExposureSettings settings;
-  SimWorld world;
+  optics::SimWorld world;
   cv::Mat truth;          // the reference view without ghosts, noise-free
   cv::Mat ghost_region;   // CV_8U: the reference's true ghost discs (+2 px)
   cv::Mat scored_region;  // CV_8U: the frame minus an 8 px edge (the sim's DFT shift rings there)

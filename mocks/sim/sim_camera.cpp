@@ -77,7 +77,7 @@ Result<std::vector<ScheduledFault>> parse_faults(const std::string& spec) {
   return out;
 }
 
-SimCamera::SimCamera(std::shared_ptr<SimWorld> world, SimCameraOptions options)
+SimCamera::SimCamera(std::shared_ptr<optics::SimWorld> world, SimCameraOptions options)
     : world_(std::move(world)), options_(std::move(options)) {
   settings_.iso = 400;
   settings_.shutter_s = 0.25;
@@ -93,7 +93,7 @@ void SimCamera::load_state() {
   std::ifstream in(options_.state_file);
   std::string magic;
   int version = 0, shots = 0;
-  Pose pose;
+  optics::Pose pose;
   if (in >> magic >> version >> shots >> pose.dx >> pose.dy >> pose.rotation_deg && magic == "flarerig-sim-camera" &&
       version == 1 && shots >= 0) {
     shots_ = shots;
@@ -144,36 +144,36 @@ Status SimCamera::lock(const ExposureSettings& s) {
 }
 
 std::string SimCamera::psf_key() const {
-  const LensState& lens = world_->lens;
+  const optics::LensState& lens = world_->lens;
   std::ostringstream key;
   key << lens.name << '/' << lens.seed << '/' << settings_.aperture_f << '/' << lens.dust.size() << '/'
       << lens.oil.coverage << '/' << lens.glass.distance_mm << '/' << lens.glass.radius_mm;
   return key.str();
 }
 
-const PsfSet& SimCamera::current_psf() {
+const optics::PsfSet& SimCamera::current_psf() {
   const std::string key = psf_key();
   auto it = psf_cache_.find(key);
   if (it != psf_cache_.end()) return it->second;
   if (world_->lens.glass.field_dependent())
     return psf_cache_.emplace(key, current_field_psf().at_shift({0, 0})).first->second;
-  PupilGrid grid = options_.grid;
+  optics::PupilGrid grid = options_.grid;
   grid.oversampling = options_.grid.oversampling * settings_.aperture_f / 8.0;  // diffraction grows with N
-  return psf_cache_.emplace(key, make_psf_set(world_->lens, grid)).first->second;
+  return psf_cache_.emplace(key, optics::make_psf_set(world_->lens, grid)).first->second;
 }
 
-FieldPsf& SimCamera::current_field_psf() {
+optics::FieldPsf& SimCamera::current_field_psf() {
   const std::string key = psf_key();
   auto it = field_cache_.find(key);
   if (it != field_cache_.end()) return *it->second;
-  PupilGrid grid = options_.grid;
+  optics::PupilGrid grid = options_.grid;
   grid.oversampling = options_.grid.oversampling * settings_.aperture_f / 8.0;
   // The beam's footprint on the glass is the entrance pupil at the locked aperture, f / N across: a source's
   // footprint shift d tan(theta) is a larger part of it at f/16 than at f/4.
-  LensState lens = world_->lens;
-  lens.glass.footprint_radius_mm = FieldOptics{}.focal_length_mm / (2 * settings_.aperture_f);
+  optics::LensState lens = world_->lens;
+  lens.glass.footprint_radius_mm = optics::FieldOptics{}.focal_length_mm / (2 * settings_.aperture_f);
   if (lens.glass.radius_mm < lens.glass.footprint_radius_mm) lens.glass.radius_mm = lens.glass.footprint_radius_mm;
-  return *field_cache_.emplace(key, std::make_unique<FieldPsf>(lens, grid)).first->second;
+  return *field_cache_.emplace(key, std::make_unique<optics::FieldPsf>(lens, grid)).first->second;
 }
 
 Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
@@ -185,7 +185,7 @@ Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   const int shot = ++shots_;
-  SceneFaults faults;
+  optics::SceneFaults faults;
   std::optional<Error> failed;
   for (const auto& f : options_.faults) {
     if (f.at_shot != shot || failed) continue;
@@ -218,25 +218,28 @@ Result<Frame> SimCamera::capture(const std::filesystem::path& download_path) {
   for (const auto& f : options_.faults)
     if (f.at_shot == shot && f.kind == ScheduledFault::Kind::Blur) blur_px = f.blur_px;
   cv::Mat irradiance;
-  const SimWorld* scene = world_.get();
-  SimWorld with_extra;
+  const optics::SimWorld* scene = world_.get();
+  optics::SimWorld with_extra;
   if (options_.extra_sources) {
     with_extra = *world_;  // shares the background pixels; only the source list differs
     for (const auto& s : options_.extra_sources()) with_extra.sources.push_back(s);
     scene = &with_extra;
   }
   if (world_->lens.glass.field_dependent()) {
-    FieldPsf& field = current_field_psf();
+    optics::FieldPsf& field = current_field_psf();
     const cv::Size size = scene->size();
-    const SourcePsf at = [&field, size](cv::Point2d p) -> const PsfSet& { return field.at_pixel(p, size); };
-    irradiance = render_splat(*scene, current_psf(), at, faults, options_.render);
+    const optics::SourcePsf at = [&field, size](cv::Point2d p) -> const optics::PsfSet& {
+      return field.at_pixel(p, size);
+    };
+    irradiance = optics::render_splat(*scene, current_psf(), at, faults, options_.render);
   } else {
-    irradiance = render_splat(*scene, current_psf(), faults, options_.render);
+    irradiance = optics::render_splat(*scene, current_psf(), faults, options_.render);
   }
   if (blur_px > 0) cv::GaussianBlur(irradiance, irradiance, cv::Size(), blur_px, blur_px, cv::BORDER_REFLECT);
   Frame frame;
   const std::uint64_t base = options_.noise_seed ? options_.noise_seed : world_->seed * 7919;
-  frame.linear = expose(irradiance, settings_, options_.sensor, base * 1000003 + static_cast<std::uint64_t>(shot));
+  frame.linear =
+      optics::expose(irradiance, settings_, options_.sensor, base * 1000003 + static_cast<std::uint64_t>(shot));
   frame.path = download_path;
   frame.metadata.exposure = settings_;
   frame.metadata.camera_model = "flarerig SimCam";

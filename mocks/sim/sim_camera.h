@@ -8,11 +8,11 @@
 #include <vector>
 
 #include "drivers/camera.h"
-#include "mocks/sim/field_psf.h"
-#include "mocks/sim/night_scene.h"
-#include "mocks/sim/pupil_psf.h"
-#include "mocks/sim/renderer.h"
-#include "mocks/sim/sensor.h"
+#include "daemon/optics/field_psf.h"
+#include "daemon/optics/night_scene.h"
+#include "daemon/optics/pupil_psf.h"
+#include "daemon/optics/renderer.h"
+#include "daemon/optics/sensor.h"
 
 namespace flarerig::sim {
 
@@ -20,7 +20,7 @@ namespace flarerig::sim {
 struct ScheduledFault {
   enum class Kind { Bump, MovingObject, Flicker, DroppedFrame, Disconnect, Blur } kind;
   int at_shot = 1;
-  Pose bump;             // Bump: the camera stays moved from this shot on
+  optics::Pose bump;     // Bump: the camera stays moved from this shot on
   double flicker = 0.6;  // Flicker: source flux factor for that shot
   double blur_px = 2.5;  // Blur: Gaussian sigma of that shot's image
 };
@@ -30,15 +30,15 @@ struct ScheduledFault {
 Result<std::vector<ScheduledFault>> parse_faults(const std::string& spec);
 
 struct SimCameraOptions {
-  PupilGrid grid;
-  RenderOptions render;
-  SensorModel sensor;
+  optics::PupilGrid grid;
+  optics::RenderOptions render;
+  optics::SensorModel sensor;
   std::vector<ScheduledFault> faults;
   std::string serial = "SIM0001";
   std::uint64_t noise_seed = 0;  // 0: derived from the world seed; the shot number is always mixed in
   // Light sources that are not part of the scene but are in front of the camera at capture time: the
   // point sources of a (simulated) plate. Called for every capture.
-  std::function<std::vector<LightSource>()> extra_sources;
+  std::function<std::vector<optics::LightSource>()> extra_sources;
   // How long a capture takes (exposure + readout + download of a real body); an Interrupt ends the wait.
   int capture_ms = 0;
   // Where the camera keeps its world across restarts (flarerigd: ROOT/.sim/camera.txt): how many shots it
@@ -49,7 +49,7 @@ struct SimCameraOptions {
 
 class SimCamera : public Camera {
  public:
-  SimCamera(std::shared_ptr<SimWorld> world, SimCameraOptions options);
+  SimCamera(std::shared_ptr<optics::SimWorld> world, SimCameraOptions options);
 
   Status open() override;
   void close() override { open_ = false; }
@@ -60,26 +60,26 @@ class SimCamera : public Camera {
   std::string file_extension() const override { return ".png"; }
 
   int shots_taken() const { return shots_; }
-  const Pose& pose() const { return pose_; }
-  SimWorld& world() { return *world_; }
+  const optics::Pose& pose() const { return pose_; }
+  optics::SimWorld& world() { return *world_; }
   // The PSF for the world's current lens state at the current aperture (cached).
-  const PsfSet& current_psf();
+  const optics::PsfSet& current_psf();
   // The field-dependent PSFs of the current lens state (a lens with d > 0) at the current aperture.
-  FieldPsf& current_field_psf();
+  optics::FieldPsf& current_field_psf();
 
  private:
-  std::shared_ptr<SimWorld> world_;
+  std::shared_ptr<optics::SimWorld> world_;
   SimCameraOptions options_;
   ExposureSettings settings_;
-  Pose pose_;
+  optics::Pose pose_;
   bool open_ = false;
   bool disconnected_ = false;
   int shots_ = 0;
   std::string psf_key() const;
   void load_state();
   void save_state() const;
-  std::map<std::string, PsfSet> psf_cache_;
-  std::map<std::string, std::unique_ptr<FieldPsf>> field_cache_;
+  std::map<std::string, optics::PsfSet> psf_cache_;
+  std::map<std::string, std::unique_ptr<optics::FieldPsf>> field_cache_;
 };
 
 }  // namespace flarerig::sim

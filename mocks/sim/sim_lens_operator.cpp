@@ -1,22 +1,23 @@
 #include "mocks/sim/sim_lens_operator.h"
 
-#include "mocks/sim/lens_state.h"
+#include "daemon/optics/lens_state.h"
 
 namespace flarerig::sim {
 
 void SimLensOperator::start_scene(int index) {
-  SceneOptions o = scene_;
+  optics::SceneOptions o = scene_;
   o.seed = scene_.seed + 101 * static_cast<std::uint64_t>(index);
-  const LensState lens = world_->lens;
-  *world_ = make_night_scene(o);
+  const optics::LensState lens = world_->lens;
+  *world_ = optics::make_night_scene(o);
   world_->lens = lens;
 }
 
-void SimLensOperator::clean_lens() { world_->lens = *lens_preset("clean", world_->seed); }
+void SimLensOperator::clean_lens() { world_->lens = *optics::lens_preset("clean", world_->seed); }
 
 void SimLensOperator::apply_degradation(const std::string& kind, int index) {
-  auto lens = lens_preset(kind == "other" ? "heavy" : kind, world_->seed * 13 + static_cast<std::uint64_t>(index));
-  world_->lens = lens ? *lens : *lens_preset("heavy", world_->seed);
+  auto lens =
+      optics::lens_preset(kind == "other" ? "heavy" : kind, world_->seed * 13 + static_cast<std::uint64_t>(index));
+  world_->lens = lens ? *lens : *optics::lens_preset("heavy", world_->seed);
 }
 
 void SimLensOperator::enter_calibration_lab(const std::string& lens_state) {
@@ -24,12 +25,12 @@ void SimLensOperator::enter_calibration_lab(const std::string& lens_state) {
   world_->background = cv::Mat::zeros(world_->background.size(), CV_32FC3);
   world_->sources.clear();
   world_->ghosts.clear();
-  if (auto lens = lens_from_spec(lens_state, 5)) world_->lens = *lens;  // "oil", "oil:d=12", ...
+  if (auto lens = optics::lens_from_spec(lens_state, 5)) world_->lens = *lens;  // "oil", "oil:d=12", ...
 }
 
 void SimLensOperator::leave_calibration_lab() {
   if (!saved_) return;
-  const LensState lens = world_->lens;
+  const optics::LensState lens = world_->lens;
   *world_ = *saved_;
   world_->lens = lens;
   saved_.reset();

@@ -4,13 +4,14 @@
 #include <optional>
 
 #include "drivers/lens_operator.h"
-#include "mocks/sim/night_scene.h"
+#include "daemon/optics/night_scene.h"
 
 namespace flarerig::sim {
 
 class SimLensOperator final : public LensOperator {
  public:
-  SimLensOperator(std::shared_ptr<SimWorld> world, SceneOptions scene) : world_(std::move(world)), scene_(scene) {}
+  SimLensOperator(std::shared_ptr<optics::SimWorld> world, optics::SceneOptions scene)
+      : world_(std::move(world)), scene_(scene) {}
   void start_scene(int index) override;
   void clean_lens() override;
   void apply_degradation(const std::string& kind, int index) override;
@@ -20,9 +21,9 @@ class SimLensOperator final : public LensOperator {
   void leave_calibration_lab() override;
 
  private:
-  std::shared_ptr<SimWorld> world_;
-  SceneOptions scene_;
-  std::optional<SimWorld> saved_;
+  std::shared_ptr<optics::SimWorld> world_;
+  optics::SceneOptions scene_;
+  std::optional<optics::SimWorld> saved_;
 };
 
 }  // namespace flarerig::sim

@@ -3,12 +3,12 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "mocks/sim/pupil_psf.h"
+#include "daemon/optics/pupil_psf.h"
 
 namespace flarerig::sim {
 
 SimPair render_pair(const SimPairSpec& s) {
-  SceneOptions so;
+  optics::SceneOptions so;
   so.size = s.size;
   so.seed = s.seed;
   so.brightness = s.brightness;
@@ -16,7 +16,7 @@ SimPair render_pair(const SimPairSpec& s) {
   so.light_sources = s.light_sources;
   so.repetitive_facade = s.repetitive_facade;
   so.facade_texture = s.facade_texture;
-  SimWorld world = make_night_scene(so);
+  optics::SimWorld world = optics::make_night_scene(so);
   if (!s.ghosts) world.ghosts.clear();
   if (s.textured_region.area() > 0) {
     // One textured region only: everywhere else the scene keeps its light but loses its structure.
@@ -27,19 +27,20 @@ SimPair render_pair(const SimPairSpec& s) {
     world.background = smooth;
   }
   ExposureSettings es{400, 0.25, 8.0, 35.0, "daylight"};
-  SensorModel sensor;
+  optics::SensorModel sensor;
   sensor.noise_scale = s.noise_scale;
   SimPair out;
-  world.lens = *lens_preset(s.gt_lens, s.seed);
-  out.gt = expose(render_splat(world, make_psf_set(world.lens, {}), {}), es, sensor, s.seed * 3 + 1);
-  world.lens = *lens_preset(s.flare_lens, s.seed + 1);
-  SceneFaults f;
+  world.lens = *optics::lens_preset(s.gt_lens, s.seed);
+  out.gt =
+      optics::expose(optics::render_splat(world, optics::make_psf_set(world.lens, {}), {}), es, sensor, s.seed * 3 + 1);
+  world.lens = *optics::lens_preset(s.flare_lens, s.seed + 1);
+  optics::SceneFaults f;
   f.pose = s.pose;
   f.moving_object = s.moving_object;
-  cv::Mat irr = render_splat(world, make_psf_set(world.lens, {}), f);
+  cv::Mat irr = optics::render_splat(world, optics::make_psf_set(world.lens, {}), f);
   if (s.veiling_glare > 0) irr += cv::mean(irr) * s.veiling_glare;
   if (s.exposure_gain != 1.0) irr *= s.exposure_gain;
-  out.flare = expose(irr, es, sensor, s.seed * 3 + 2);
+  out.flare = optics::expose(irr, es, sensor, s.seed * 3 + 2);
   return out;
 }
 

@@ -4,8 +4,8 @@
 
 #include <opencv2/core.hpp>
 
-#include "mocks/sim/renderer.h"
-#include "mocks/sim/sensor.h"
+#include "daemon/optics/renderer.h"
+#include "daemon/optics/sensor.h"
 
 namespace flarerig::sim {
 
@@ -14,7 +14,7 @@ struct SimPairSpec {
   std::uint64_t seed = 11;
   std::string gt_lens = "clean";
   std::string flare_lens = "oil";
-  Pose pose;                // camera motion of the flare frame
+  optics::Pose pose;        // camera motion of the flare frame
   double brightness = 1.0;  // background radiance factor (low = night frames with SNR < 5)
   double source_flux = 2e4;
   int light_sources = 4;

@@ -1,14 +1,14 @@
 // SimSlider: the world becomes the slider scene on open; a move is the camera's translation.
 #include "mocks/sim/sim_slider.h"
 
-#include "mocks/sim/slider_scene.h"
+#include "daemon/optics/slider_scene.h"
 
 namespace flarerig::sim {
 
 Status SimSlider::open() {
   if (world_->layers.empty()) {
-    LensState lens = world_->lens;  // the lens on the camera stays as it is
-    *world_ = make_slider_scene(scene_);
+    optics::LensState lens = world_->lens;  // the lens on the camera stays as it is
+    *world_ = optics::make_slider_scene(scene_);
     world_->lens = lens;
   }
   open_ = true;

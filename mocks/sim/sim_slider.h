@@ -6,13 +6,14 @@
 #include <memory>
 
 #include "drivers/plate.h"
-#include "mocks/sim/night_scene.h"
+#include "daemon/optics/night_scene.h"
 
 namespace flarerig::sim {
 
 class SimSlider final : public Plate {
  public:
-  SimSlider(std::shared_ptr<SimWorld> world, SceneOptions scene) : world_(std::move(world)), scene_(scene) {}
+  SimSlider(std::shared_ptr<optics::SimWorld> world, optics::SceneOptions scene)
+      : world_(std::move(world)), scene_(scene) {}
   Status open() override;
   void close() override { open_ = false; }
   Result<PlateInfo> info() override;
@@ -24,8 +25,8 @@ class SimSlider final : public Plate {
   int moves() const { return moves_; }
 
  private:
-  std::shared_ptr<SimWorld> world_;
-  SceneOptions scene_;
+  std::shared_ptr<optics::SimWorld> world_;
+  optics::SceneOptions scene_;
   bool open_ = false;
   int moves_ = 0;
 };

@@ -7,9 +7,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mocks/sim/multiview_ghosts.h"
-#include "mocks/sim/pupil_psf.h"
-#include "mocks/sim/renderer.h"
-#include "mocks/sim/sensor.h"
+#include "daemon/optics/pupil_psf.h"
+#include "daemon/optics/renderer.h"
+#include "daemon/optics/sensor.h"
 
 namespace flarerig::testing {
 namespace {
@@ -27,15 +27,15 @@ bool inside(cv::Point2d p, cv::Size size, double margin) {
 KnownFrame make_sim_ghost_scene(const SimGhostSceneSpec& spec) {
   std::mt19937_64 rng(spec.seed * 7919 + 3);
   auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
-  sim::SceneOptions so;
+  optics::SceneOptions so;
   so.seed = spec.seed;
   so.light_sources = spec.sources;
   so.source_flux = 6e4;
   so.repetitive_facade = spec.textured;
   so.facade_texture = spec.textured;
-  sim::SimWorld world = sim::make_night_scene(so);
+  optics::SimWorld world = optics::make_night_scene(so);
   world.ghost_centre_offset = spec.decentre;
-  world.lens = *sim::lens_preset("clean", spec.seed);
+  world.lens = *optics::lens_preset("clean", spec.seed);
   const cv::Size size = world.size();
   const cv::Point2d c = world.ghost_centre();
   // Sources: anywhere in the upper 3/4 of the frame, at least 60 px from each other and from the centre;
@@ -65,7 +65,7 @@ KnownFrame make_sim_ghost_scene(const SimGhostSceneSpec& spec) {
   for (auto& s : world.sources)
     s.flux *= 6e4 / luminance(s.flux) * std::pow(10.0, uni(-0.25, 0.25));  // about one luminance flux, any colour
   // Three ghost families: k ~0.55 (greenish), ~1.1 (large, magenta), ~-0.25 (small, the source's side).
-  world.ghosts = sim::default_ghosts();
+  world.ghosts = optics::default_ghosts();
   world.ghosts[0].k = uni(0.42, 0.68);
   world.ghosts[1].k = uni(0.95, 1.25);
   world.ghosts[2].k = uni(-0.34, -0.18);
@@ -74,12 +74,12 @@ KnownFrame make_sim_ghost_scene(const SimGhostSceneSpec& spec) {
     const double level = spec.ghost_level * std::exp(uni(std::log(0.6), std::log(1.6)));
     g.fraction = level * CV_PI * g.radius_px * g.radius_px / (6e4 * luminance(g.tint));
   }
-  const sim::PsfSet psf = sim::make_psf_set(world.lens, {});
+  const optics::PsfSet psf = optics::make_psf_set(world.lens, {});
   KnownFrame f;
-  f.image = sim::expose(sim::render_splat(world, psf, {}), kSettings, {}, spec.seed * 7 + 1);
-  sim::SimWorld bare = world;
+  f.image = optics::expose(optics::render_splat(world, psf, {}), kSettings, {}, spec.seed * 7 + 1);
+  optics::SimWorld bare = world;
   bare.ghosts.clear();
-  f.ghost_free = sim::expose(sim::render_splat(bare, psf, {}), kSettings, {}, spec.seed * 7 + 2);
+  f.ghost_free = optics::expose(optics::render_splat(bare, psf, {}), kSettings, {}, spec.seed * 7 + 2);
   f.centre = c;
   for (const auto& s : world.sources) f.sources.push_back({s.x, s.y});
   for (const auto& t : sim::ghost_truth(world))

@@ -7,7 +7,7 @@
 #include "daemon/backends.h"
 #include "daemon/catalog/catalog_location.h"
 #include "daemon/engine/scripted_session.h"
-#include "mocks/sim/night_scene.h"
+#include "daemon/optics/night_scene.h"
 
 namespace flarerig {
 
@@ -18,7 +18,7 @@ inline Status make_sim_dataset(const CatalogLocation& where, const std::string& 
   SimRigOptions o;
   o.width = 384;
   o.height = 256;
-  o.seed = sim::SceneOptions{}.seed;
+  o.seed = optics::SceneOptions{}.seed;
   o.faults = faults;
   o.plate = false;
   auto rig = make_sim_rig(o);

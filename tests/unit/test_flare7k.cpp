@@ -13,11 +13,11 @@
 #include "daemon/dataset/flare7k_metrics.h"
 #include "daemon/dataset/predictions.h"
 #include "drivers/core/image_io.h"
-#include "mocks/sim/lens_state.h"
-#include "mocks/sim/night_scene.h"
-#include "mocks/sim/pupil_psf.h"
-#include "mocks/sim/renderer.h"
-#include "mocks/sim/sensor.h"
+#include "daemon/optics/lens_state.h"
+#include "daemon/optics/night_scene.h"
+#include "daemon/optics/pupil_psf.h"
+#include "daemon/optics/renderer.h"
+#include "daemon/optics/sensor.h"
 
 namespace flarerig {
 namespace {
@@ -163,23 +163,24 @@ struct StreakScore {
 StreakScore score_streaks(const std::string& preset) {
   int tp = 0, fp = 0, fn = 0;
   for (std::uint64_t seed : {3u, 7u, 11u}) {
-    sim::SceneOptions so;
+    optics::SceneOptions so;
     so.size = {512, 384};
     so.seed = seed;
     so.light_sources = 5;
-    sim::SimWorld world = sim::make_night_scene(so);
+    optics::SimWorld world = optics::make_night_scene(so);
     world.ghosts.clear();
     ExposureSettings es{400, 0.25, 8.0, 35.0, "daylight"};
-    sim::SensorModel sensor;
+    optics::SensorModel sensor;
     sensor.noise_scale = 0;
-    auto render = [&](const sim::LensState& lens) {
+    auto render = [&](const optics::LensState& lens) {
       world.lens = lens;
-      return to_luminance(sim::expose(sim::render_splat(world, sim::make_psf_set(lens, {}), {}), es, sensor, seed));
+      return to_luminance(
+          optics::expose(optics::render_splat(world, optics::make_psf_set(lens, {}), {}), es, sensor, seed));
     };
-    const cv::Mat gt = render(*sim::lens_preset("clean", seed));
-    const sim::LensState heavy = *sim::lens_preset(preset, seed + 1);
+    const cv::Mat gt = render(*optics::lens_preset("clean", seed));
+    const optics::LensState heavy = *optics::lens_preset(preset, seed + 1);
     EXPECT_FALSE(heavy.scratches.empty());
-    sim::LensState unscratched = heavy;
+    optics::LensState unscratched = heavy;
     unscratched.scratches.clear();
     const cv::Mat fl = render(heavy), fl_no_streaks = render(unscratched);
     cv::Mat g, f, f0;

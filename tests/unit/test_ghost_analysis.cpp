@@ -12,9 +12,9 @@
 #include "daemon/analysis/ghost_overlay.h"
 #include "daemon/catalog/ghost_store.h"
 #include "mocks/sim/multiview_ghosts.h"
-#include "mocks/sim/pupil_psf.h"
-#include "mocks/sim/renderer.h"
-#include "mocks/sim/sensor.h"
+#include "daemon/optics/pupil_psf.h"
+#include "daemon/optics/renderer.h"
+#include "daemon/optics/sensor.h"
 #include "tests/support/ghost_frames.h"
 
 namespace flarerig {
@@ -25,24 +25,24 @@ const ExposureSettings kSettings{400, 0.25, 8.0, 35.0, "daylight"};
 constexpr double kVisibleContrast = 0.003;  // ghosts fainter than this (of the white level) are not "known"
 
 struct SimFrame {
-  sim::SimWorld world;
+  optics::SimWorld world;
   cv::Mat image, ghost_free;
 };
 
 SimFrame render(std::uint64_t seed, cv::Point2d decentre, double source_flux = 6e4, int sources = 6) {
-  sim::SceneOptions so;
+  optics::SceneOptions so;
   so.seed = seed;
   so.light_sources = sources;
   so.source_flux = source_flux;
   SimFrame f;
-  f.world = sim::make_night_scene(so);
+  f.world = optics::make_night_scene(so);
   f.world.ghost_centre_offset = decentre;
-  f.world.lens = *sim::lens_preset("clean", seed);
-  const sim::PsfSet psf = sim::make_psf_set(f.world.lens, {});
-  f.image = sim::expose(sim::render_splat(f.world, psf, {}), kSettings, {}, seed * 7 + 1);
-  sim::SimWorld bare = f.world;
+  f.world.lens = *optics::lens_preset("clean", seed);
+  const optics::PsfSet psf = optics::make_psf_set(f.world.lens, {});
+  f.image = optics::expose(optics::render_splat(f.world, psf, {}), kSettings, {}, seed * 7 + 1);
+  optics::SimWorld bare = f.world;
   bare.ghosts.clear();
-  f.ghost_free = sim::expose(sim::render_splat(bare, psf, {}), kSettings, {}, seed * 7 + 2);
+  f.ghost_free = optics::expose(optics::render_splat(bare, psf, {}), kSettings, {}, seed * 7 + 2);
   return f;
 }
 

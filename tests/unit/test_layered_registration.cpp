@@ -13,7 +13,7 @@
 #include "daemon/analysis/view_registration.h"
 #include "drivers/core/image_io.h"
 #include "mocks/sim/multiview_sequence.h"
-#include "mocks/sim/slider_scene.h"
+#include "daemon/optics/slider_scene.h"
 
 namespace flarerig {
 namespace {
@@ -38,9 +38,9 @@ const sim::SimSequence& near_sequence() {
 
 // The centre shift (view -> reference) a layer at `depth_m` has in view i: view(x) = scene(x - pose - parallax).
 cv::Point2d expected_shift(const sim::SimSequence& s, size_t i, double depth_m) {
-  sim::SimWorld at = s.world;
+  optics::SimWorld at = s.world;
   at.slider_mm = s.slider_mm[i];
-  const cv::Point2d p = sim::parallax_px(at, depth_m);
+  const cv::Point2d p = optics::parallax_px(at, depth_m);
   return {-(s.poses[i].dx + p.x), -(s.poses[i].dy + p.y)};
 }
 
@@ -166,13 +166,13 @@ TEST(FusionSimNear, OneHomographyBlursANearLayerAHomographyPerLayerDoesNot) {
   auto one = fuse_views(as_views(s), s.reference, single);
   ASSERT_TRUE(one) << one.error().describe();
   const sim::FusionScore a = sim::score_fusion(s, one->fused), b = sim::score_fusion(s, per_layer->fused);
-  sim::SimWorld step = s.world;
+  optics::SimWorld step = s.world;
   step.slider_mm = near_spec().slider_step_mm;
   std::printf(
       "near facades (%.0f m, %.0f mm steps: %.2f px parallax per view), V = %zu, lens %s: centre (%.1f, %.1f), %zu "
       "ratio(s)\n",
-      s.world.layers[1].depth_m, step.slider_mm, -sim::parallax_px(step, s.world.layers[1].depth_m).x, s.views.size(),
-      per_layer->lens_source.c_str(), per_layer->lens.centre.x, per_layer->lens.centre.y,
+      s.world.layers[1].depth_m, step.slider_mm, -optics::parallax_px(step, s.world.layers[1].depth_m).x,
+      s.views.size(), per_layer->lens_source.c_str(), per_layer->lens.centre.x, per_layer->lens.centre.y,
       per_layer->lens.ratios.size());
   std::printf("                 PSNR ghost before -> after   PSNR outside before -> after   residual   ms\n");
   std::printf("one homography   %8.2f -> %8.2f        %8.2f -> %8.2f          %+.3f   %.0f\n", a.psnr_ghost_before,

@@ -454,11 +454,11 @@ TEST(SimPlate, APointSourceMovedByThePlateAppearsWhereTheStageCarriedIt) {
   auto& plate = *coupled->plate;
   ASSERT_TRUE(plate.open());
   ASSERT_TRUE(plate.home());
-  sim::SceneOptions scene;
+  optics::SceneOptions scene;
   scene.size = {640, 480};
   scene.light_sources = 0;
   scene.brightness = 0.02;  // a dark lab
-  auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene(scene));
+  auto world = std::make_shared<optics::SimWorld>(optics::make_night_scene(scene));
   sim::SimCameraOptions o;
   o.extra_sources = coupled->sources;
   sim::SimCamera cam(world, o);

@@ -8,8 +8,8 @@
 
 #include "daemon/analysis/psf_field.h"
 #include "drivers/core/image_io.h"
-#include "mocks/sim/field_psf.h"
-#include "mocks/sim/renderer.h"
+#include "daemon/optics/field_psf.h"
+#include "daemon/optics/renderer.h"
 #include "mocks/sim/sim_camera.h"
 
 namespace flarerig {
@@ -17,17 +17,19 @@ namespace {
 
 const cv::Size kFrame(1024, 683);
 constexpr int kMaxRadius = 60;
-const sim::FieldOptics kOptics;  // 35 mm on a 36 mm wide sensor: the sim camera
+const optics::FieldOptics kOptics;  // 35 mm on a 36 mm wide sensor: the sim camera
 
 // A point source at `at` in a kFrame-sized image through the field-dependent lens, bracketed like a
 // calibration point (5 exposures 10x apart, clipped, 16-bit), cut to its analysis window.
-FieldPoint field_point(sim::FieldPsf& field, cv::Point2d at) {
+FieldPoint field_point(optics::FieldPsf& field, cv::Point2d at) {
   const cv::Rect win = field_window(at, kFrame, kMaxRadius);
-  sim::SimWorld w;
+  optics::SimWorld w;
   w.background = cv::Mat::zeros(win.size(), CV_32FC3);
   w.sources.push_back({at.x - win.x, at.y - win.y, 1.0, cv::Vec3d(1e4, 1e4, 1e4)});
-  const sim::SourcePsf psf = [&](cv::Point2d) -> const sim::PsfSet& { return field.at_pixel(at, kFrame, kOptics); };
-  const cv::Mat irr = to_luminance(sim::render_splat(w, field.at_shift({0, 0}), psf, {}));
+  const optics::SourcePsf psf = [&](cv::Point2d) -> const optics::PsfSet& {
+    return field.at_pixel(at, kFrame, kOptics);
+  };
+  const cv::Mat irr = to_luminance(optics::render_splat(w, field.at_shift({0, 0}), psf, {}));
   FieldPoint p;
   p.expected = at;
   p.offset = win.tl();
@@ -42,7 +44,7 @@ FieldPoint field_point(sim::FieldPsf& field, cv::Point2d at) {
 }
 
 // The reference at the centre, then points at growing distances along two diagonals and the x axis.
-std::vector<FieldPoint> radial_field(sim::FieldPsf& field) {
+std::vector<FieldPoint> radial_field(optics::FieldPsf& field) {
   const cv::Point2d c(511.8, 341.3);
   std::vector<FieldPoint> pts{field_point(field, c)};
   const cv::Point2d dirs[] = {{1, 0}, {-0.8, 0.6}, {0.8, -0.6}};
@@ -59,10 +61,10 @@ FieldFitOptions sim_optics() {
   return o;
 }
 
-sim::LensState oil_at(double d_mm, std::uint64_t seed = 5) {
-  sim::GlassGeometry g;
+optics::LensState oil_at(double d_mm, std::uint64_t seed = 5) {
+  optics::GlassGeometry g;
   g.distance_mm = d_mm;
-  return *sim::lens_preset("oil", seed, g);
+  return *optics::lens_preset("oil", seed, g);
 }
 
 // The similarity falls at the rate d predicts and the fit finds d again: one calibration (16 points, the
@@ -74,7 +76,7 @@ void expect_fitted_d(double d) {
   double sum = 0;
   const std::uint64_t seeds[] = {1, 2, 3};
   for (std::uint64_t seed : seeds) {
-    sim::FieldPsf field(oil_at(d, seed), {});
+    optics::FieldPsf field(oil_at(d, seed), {});
     auto r = analyze_psf_field(radial_field(field), kFrame, kMaxRadius, {}, sim_optics());
     ASSERT_TRUE(r) << r.error().message;
     const FieldFit& f = r->fit;
@@ -113,14 +115,14 @@ TEST(PsfField, TheSimCamerasFootprintFollowsTheApertureAndTheFitFindsDAtF4AndF16
   for (double n : {4.0, 16.0}) {
     double sum = 0;
     for (std::uint64_t seed : {1, 2, 3}) {
-      auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene({}));
+      auto world = std::make_shared<optics::SimWorld>(optics::make_night_scene({}));
       world->lens = oil_at(d, seed);
       sim::SimCamera camera(world, {});
       ASSERT_TRUE(camera.open());
       ExposureSettings s = *camera.settings();
       s.aperture_f = n;
       ASSERT_TRUE(camera.lock(s));
-      sim::FieldPsf& field = camera.current_field_psf();
+      optics::FieldPsf& field = camera.current_field_psf();
       EXPECT_NEAR(2 * field.lens().glass.footprint_radius_mm, kOptics.focal_length_mm / n, 1e-12);
       FieldFitOptions o = sim_optics();
       o.f_number = n;
@@ -137,7 +139,7 @@ TEST(PsfField, TheSimCamerasFootprintFollowsTheApertureAndTheFitFindsDAtF4AndF16
 }
 
 TEST(PsfField, ContaminationOnTheStopStaysSimilarEverywhere) {
-  sim::FieldPsf field(oil_at(0), {});
+  optics::FieldPsf field(oil_at(0), {});
   auto r = analyze_psf_field(radial_field(field), kFrame, kMaxRadius, {}, sim_optics());
   ASSERT_TRUE(r) << r.error().message;
   for (const auto& [dist, s] : r->fit.curve) EXPECT_GT(s, 0.995) << dist;
@@ -153,7 +155,7 @@ TEST(PsfField, ContaminationOnTheStopStaysSimilarEverywhere) {
 // A filter 6 mm in front of the stop: the footprints still overlap at the corner, yet centre and corner
 // differ below 0.95 — the report says so.
 TEST(PsfField, ACornerBelowTheThresholdIsFlagged) {
-  sim::FieldPsf field(oil_at(6), {});
+  optics::FieldPsf field(oil_at(6), {});
   auto r = analyze_psf_field(radial_field(field), kFrame, kMaxRadius, {}, sim_optics());
   ASSERT_TRUE(r) << r.error().message;
   const auto& js = r->report["summary"]["field_similarity"];

@@ -10,19 +10,19 @@
 #include "daemon/analysis/psf_field_input.h"
 #include "daemon/analysis/psf_similarity.h"
 #include "drivers/core/image_io.h"
-#include "mocks/sim/field_psf.h"
-#include "mocks/sim/renderer.h"
+#include "daemon/optics/field_psf.h"
+#include "daemon/optics/renderer.h"
 
 namespace flarerig {
 namespace {
 
 // Radiance of one point source at (x, y) through `lens`, on a black 1024x683 frame.
-HdrResult point_source(const sim::LensState& lens, double x, double y) {
-  sim::SimWorld w;
+HdrResult point_source(const optics::LensState& lens, double x, double y) {
+  optics::SimWorld w;
   w.background = cv::Mat::zeros(683, 1024, CV_32FC3);
   w.sources.push_back({x, y, 1.0, cv::Vec3d(1e4, 1e4, 1e4)});
   w.lens = lens;
-  cv::Mat irr = sim::render_splat(w, sim::make_psf_set(lens, {}), {});
+  cv::Mat irr = optics::render_splat(w, optics::make_psf_set(lens, {}), {});
   HdrResult h;
   to_luminance(irr).convertTo(h.radiance, CV_64F);
   h.unresolved = cv::Mat::zeros(h.radiance.size(), CV_8U);
@@ -31,14 +31,14 @@ HdrResult point_source(const sim::LensState& lens, double x, double y) {
 
 // The same point source through a field-dependent lens (the oil d mm in front of the stop): each position
 // gets the PSF of its own footprint on the glass.
-HdrResult point_source_at_field(sim::FieldPsf& field, double x, double y) {
-  sim::SimWorld w;
+HdrResult point_source_at_field(optics::FieldPsf& field, double x, double y) {
+  optics::SimWorld w;
   w.background = cv::Mat::zeros(683, 1024, CV_32FC3);
   w.sources.push_back({x, y, 1.0, cv::Vec3d(1e4, 1e4, 1e4)});
-  const sim::SourcePsf psf = [&](cv::Point2d p) -> const sim::PsfSet& {
+  const optics::SourcePsf psf = [&](cv::Point2d p) -> const optics::PsfSet& {
     return field.at_pixel(p, w.background.size());
   };
-  cv::Mat irr = sim::render_splat(w, field.at_shift({0, 0}), psf, {});
+  cv::Mat irr = optics::render_splat(w, field.at_shift({0, 0}), psf, {});
   HdrResult h;
   to_luminance(irr).convertTo(h.radiance, CV_64F);
   h.unresolved = cv::Mat::zeros(h.radiance.size(), CV_8U);
@@ -49,9 +49,9 @@ HdrResult point_source_at_field(sim::FieldPsf& field, double x, double y) {
 // the similarity must say where — high next to the reference, clearly lower across the frame. The
 // extraction still finds every source where it is.
 TEST(PsfSimilarity, AFieldDependentPupilIsSimilarNearbyAndNotAcrossTheFrame) {
-  sim::GlassGeometry g;
+  optics::GlassGeometry g;
   g.distance_mm = 15;
-  sim::FieldPsf field(*sim::lens_preset("oil", 5, g), {});
+  optics::FieldPsf field(*optics::lens_preset("oil", 5, g), {});
   const PsfPatch centre = extract_psf(point_source_at_field(field, 512.3, 341.7), {512, 342}, 60);
   ASSERT_TRUE(centre.ok) << centre.reason;
   EXPECT_FALSE(centre.truncated);
@@ -72,18 +72,18 @@ TEST(PsfSimilarity, AFieldDependentPupilIsSimilarNearbyAndNotAcrossTheFrame) {
   EXPECT_LT(far2, near - 0.02);
   EXPECT_LT(std::max(far1, far2), 0.95) << "across the frame the footprints have parted";
   // The same lens with the oil on the stop: one PSF, similar everywhere.
-  sim::FieldPsf on_stop(*sim::lens_preset("oil", 5), {});
+  optics::FieldPsf on_stop(*optics::lens_preset("oil", 5), {});
   const PsfPatch c0 = extract_psf(point_source_at_field(on_stop, 512.3, 341.7), {512, 342}, 60);
   const PsfPatch f0 = extract_psf(point_source_at_field(on_stop, 900.1, 590.3), {900, 590}, 60);
   EXPECT_GT(compare_psfs(c0, f0).log_ncc, 0.99);
 }
 
 TEST(PsfSimilarity, ADifferentPupilOrACleanLensScoresClearlyLower) {
-  const auto oil = *sim::lens_preset("oil", 5);
+  const auto oil = *optics::lens_preset("oil", 5);
   const PsfPatch a = extract_psf(point_source(oil, 512.3, 341.7), {512, 342}, 60);
   const PsfPatch same = extract_psf(point_source(oil, 300.2, 200.9), {300, 201}, 60);
-  const PsfPatch other = extract_psf(point_source(*sim::lens_preset("dust", 9), 300.2, 200.9), {300, 201}, 60);
-  const PsfPatch clean = extract_psf(point_source(*sim::lens_preset("clean", 1), 300.2, 200.9), {300, 201}, 60);
+  const PsfPatch other = extract_psf(point_source(*optics::lens_preset("dust", 9), 300.2, 200.9), {300, 201}, 60);
+  const PsfPatch clean = extract_psf(point_source(*optics::lens_preset("clean", 1), 300.2, 200.9), {300, 201}, 60);
   const double s_same = compare_psfs(a, same).log_ncc, s_other = compare_psfs(a, other).log_ncc,
                s_clean = compare_psfs(a, clean).log_ncc;
   EXPECT_GT(s_same - s_other, 0.05) << s_same << " vs " << s_other;
@@ -91,7 +91,7 @@ TEST(PsfSimilarity, ADifferentPupilOrACleanLensScoresClearlyLower) {
 }
 
 TEST(PsfSimilarity, BorderTruncationIsFlaggedNotScored) {
-  const auto oil = *sim::lens_preset("oil", 5);
+  const auto oil = *optics::lens_preset("oil", 5);
   const PsfPatch centre = extract_psf(point_source(oil, 512.3, 341.7), {512, 342}, 60);
   const PsfPatch edge = extract_psf(point_source(oil, 14.2, 300.5), {14, 300}, 60);
   ASSERT_TRUE(edge.ok) << edge.reason;
@@ -103,7 +103,7 @@ TEST(PsfSimilarity, BorderTruncationIsFlaggedNotScored) {
 
 // Two sources 30 px apart: the patch of either holds both; it is flagged and not scored, never blended.
 TEST(PsfSimilarity, OverlappingSourcesAreFlaggedNotScored) {
-  const auto oil = *sim::lens_preset("oil", 5);
+  const auto oil = *optics::lens_preset("oil", 5);
   HdrResult two = point_source(oil, 512.3, 341.7);
   two.radiance += point_source(oil, 542.1, 350.2).radiance * 0.5;
   const PsfPatch p = extract_psf(two, {512, 342}, 60);
@@ -118,7 +118,7 @@ TEST(PsfSimilarity, OverlappingSourcesAreFlaggedNotScored) {
   EXPECT_FALSE(s.comparable);
   EXPECT_FALSE(std::isnan(s.log_ncc));
   for (const char* lens : {"clean", "dust", "fingerprint", "scratch", "heavy"}) {
-    const PsfPatch q = extract_psf(point_source(*sim::lens_preset(lens, 5), 512.3, 341.7), {512, 342}, 60);
+    const PsfPatch q = extract_psf(point_source(*optics::lens_preset(lens, 5), 512.3, 341.7), {512, 342}, 60);
     EXPECT_FALSE(q.overlapping) << lens << ": " << q.reason;
   }
 }
@@ -175,12 +175,12 @@ TEST(PsfSimilarity, HdrMergeRecoversSixDecades) {
 // orientation the descriptor must find; a clean (round) pupil has none.
 TEST(PsfSimilarity, StreakOrientationFollowsAScratch) {
   auto scratched = [](double deg) {
-    sim::LensState s = *sim::lens_preset("clean", 1);
+    optics::LensState s = *optics::lens_preset("clean", 1);
     const double a = deg * CV_PI / 180, l = 0.9;  // pupil coordinates: the unit disc
     s.scratches.push_back({-l * std::cos(a), -l * std::sin(a), l * std::cos(a), l * std::sin(a), 0.03});
     return s;
   };
-  const PsfPatch clean = extract_psf(point_source(*sim::lens_preset("clean", 1), 512.3, 341.7), {512, 342}, 60);
+  const PsfPatch clean = extract_psf(point_source(*optics::lens_preset("clean", 1), 512.3, 341.7), {512, 342}, 60);
   const PsfPatch s30 = extract_psf(point_source(scratched(30), 512.3, 341.7), {512, 342}, 60);
   const PsfPatch s30b = extract_psf(point_source(scratched(30), 250.6, 180.2), {251, 180}, 60);
   const PsfPatch s100 = extract_psf(point_source(scratched(100), 512.3, 341.7), {512, 342}, 60);

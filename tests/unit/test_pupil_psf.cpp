@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "mocks/sim/pupil_psf.h"
+#include "daemon/optics/pupil_psf.h"
 
 namespace flarerig::sim {
 namespace {
@@ -19,19 +19,19 @@ double encircled(const cv::Mat& psf, int radius) {
 }
 
 TEST(PupilPsf, ParsevalHoldsToOnePartPerMillion) {
-  for (const auto& name : lens_preset_names()) {
-    auto lens = lens_preset(name, 5);
+  for (const auto& name : optics::lens_preset_names()) {
+    auto lens = optics::lens_preset(name, 5);
     ASSERT_TRUE(lens);
-    cv::Mat pupil = make_pupil(*lens, {}, 540);
+    cv::Mat pupil = optics::make_pupil(*lens, {}, 540);
     const double pupil_energy = cv::norm(pupil, cv::NORM_L2SQR);
-    const double psf_energy = cv::sum(raw_intensity(pupil))[0];
+    const double psf_energy = cv::sum(optics::raw_intensity(pupil))[0];
     const double n2 = static_cast<double>(pupil.total());
     EXPECT_NEAR(psf_energy / (n2 * pupil_energy), 1.0, 1e-6) << name;
   }
 }
 
 TEST(PupilPsf, EveryBandIsEnergyNormalised) {
-  auto set = make_psf_set(*lens_preset("heavy", 2), {});
+  auto set = optics::make_psf_set(*optics::lens_preset("heavy", 2), {});
   for (const auto& b : set.band) {
     EXPECT_NEAR(cv::sum(b)[0], 1.0, 1e-6);
     double mn = 0;
@@ -41,12 +41,12 @@ TEST(PupilPsf, EveryBandIsEnergyNormalised) {
 }
 
 TEST(PupilPsf, TiltedPupilShiftsThePsf) {
-  auto lens = *lens_preset("dust", 3);
-  cv::Mat pupil = make_pupil(lens, {}, 540);
-  cv::Mat psf = psf_from_pupil(pupil);
+  auto lens = *optics::lens_preset("dust", 3);
+  cv::Mat pupil = optics::make_pupil(lens, {}, 540);
+  cv::Mat psf = optics::psf_from_pupil(pupil);
   cv::Mat tilted = pupil.clone();
-  tilt_pupil(tilted, 5, -3);
-  cv::Mat moved = psf_from_pupil(tilted);
+  optics::tilt_pupil(tilted, 5, -3);
+  cv::Mat moved = optics::psf_from_pupil(tilted);
   // Integer tilts shift circularly by exactly (5, -3) pixels.
   double max_diff = 0, max_val = 0;
   const int n = psf.rows;
@@ -60,7 +60,7 @@ TEST(PupilPsf, TiltedPupilShiftsThePsf) {
 }
 
 TEST(PupilPsf, CleanLensIsADiffractionLimitedAiryCore) {
-  auto set = make_psf_set(*lens_preset("clean", 1), {});
+  auto set = optics::make_psf_set(*optics::lens_preset("clean", 1), {});
   const cv::Mat& g = set.band[1];
   cv::Point peak;
   cv::minMaxLoc(g, nullptr, nullptr, nullptr, &peak);
@@ -72,19 +72,19 @@ TEST(PupilPsf, CleanLensIsADiffractionLimitedAiryCore) {
 }
 
 TEST(PupilPsf, DegradationsMoveEnergyIntoTheTails) {
-  const double clean = encircled(make_psf_set(*lens_preset("clean", 1), {}).band[1], 4);
+  const double clean = encircled(optics::make_psf_set(*optics::lens_preset("clean", 1), {}).band[1], 4);
   for (const char* name : {"oil", "dust", "fingerprint", "heavy"}) {
-    const double degraded = encircled(make_psf_set(*lens_preset(name, 1), {}).band[1], 4);
+    const double degraded = encircled(optics::make_psf_set(*optics::lens_preset(name, 1), {}).band[1], 4);
     EXPECT_LT(degraded, clean - 0.01) << name;
   }
-  EXPECT_LT(encircled(make_psf_set(*lens_preset("heavy", 1), {}).band[1], 4),
-            encircled(make_psf_set(*lens_preset("oil", 1), {}).band[1], 4));
+  EXPECT_LT(encircled(optics::make_psf_set(*optics::lens_preset("heavy", 1), {}).band[1], 4),
+            encircled(optics::make_psf_set(*optics::lens_preset("oil", 1), {}).band[1], 4));
 }
 
 TEST(PupilPsf, DegradedPsfIsRegisteredToTheCleanOne) {
   // The sim promises: no camera motion => no image motion, even though oil contains a tilt.
-  auto clean = make_psf_set(*lens_preset("clean", 1), {}).band[1];
-  auto oil = make_psf_set(*lens_preset("oil", 4), {}).band[1];
+  auto clean = optics::make_psf_set(*optics::lens_preset("clean", 1), {}).band[1];
+  auto oil = optics::make_psf_set(*optics::lens_preset("oil", 4), {}).band[1];
   cv::Mat a, b;
   clean.convertTo(a, CV_64F);
   oil.convertTo(b, CV_64F);
@@ -93,7 +93,7 @@ TEST(PupilPsf, DegradedPsfIsRegisteredToTheCleanOne) {
 }
 
 TEST(LensPresets, UnknownNameIsAClearError) {
-  auto l = lens_preset("butter", 1);
+  auto l = optics::lens_preset("butter", 1);
   ASSERT_FALSE(l);
   EXPECT_NE(l.error().message.find("known: clean"), std::string::npos);
 }

@@ -13,21 +13,21 @@ namespace {
 
 class DemoLens : public LensOperator {
  public:
-  explicit DemoLens(std::shared_ptr<sim::SimWorld> w) : world_(std::move(w)) {}
+  explicit DemoLens(std::shared_ptr<optics::SimWorld> w) : world_(std::move(w)) {}
   void start_scene(int) override { ++scenes; }
   void clean_lens() override {
-    world_->lens = *sim::lens_preset("clean", 1);
+    world_->lens = *optics::lens_preset("clean", 1);
     ++cleans;
   }
   void apply_degradation(const std::string& kind, int i) override {
-    world_->lens = *sim::lens_preset(kind, 10 + i);
+    world_->lens = *optics::lens_preset(kind, 10 + i);
     applied.push_back(kind);
   }
   int scenes = 0, cleans = 0;
   std::vector<std::string> applied;
 
  private:
-  std::shared_ptr<sim::SimWorld> world_;
+  std::shared_ptr<optics::SimWorld> world_;
 };
 
 class Recording : public ::testing::Test {
@@ -36,14 +36,14 @@ class Recording : public ::testing::Test {
     root_ = std::filesystem::temp_directory_path() / ("flarerig-rec-" + std::to_string(::getpid()) + "-" +
                                                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove_all(root_);
-    sim::SceneOptions o;
+    optics::SceneOptions o;
     o.size = {512, 384};
     o.seed = 5;
-    world_ = std::make_shared<sim::SimWorld>(sim::make_night_scene(o));
+    world_ = std::make_shared<optics::SimWorld>(optics::make_night_scene(o));
   }
   void TearDown() override { std::filesystem::remove_all(root_); }
   std::filesystem::path root_;
-  std::shared_ptr<sim::SimWorld> world_;
+  std::shared_ptr<optics::SimWorld> world_;
 };
 
 TEST_F(Recording, DurableShotIsHashedAndNeverOverwritten) {

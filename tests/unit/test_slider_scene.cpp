@@ -7,15 +7,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mocks/sim/multiview_ghosts.h"
-#include "mocks/sim/renderer.h"
-#include "mocks/sim/slider_scene.h"
+#include "daemon/optics/renderer.h"
+#include "daemon/optics/slider_scene.h"
 
 namespace flarerig {
 namespace {
 
 // A delta PSF: the rendered image is the scene radiance itself, so positions are measured exactly.
-sim::PsfSet delta_psf() {
-  sim::PsfSet p;
+optics::PsfSet delta_psf() {
+  optics::PsfSet p;
   for (auto& b : p.band) {
     b = cv::Mat(15, 15, CV_32F, cv::Scalar(0));
     b.at<float>(7, 7) = 1;
@@ -77,7 +77,7 @@ double layer_shift_x(const cv::Mat& a, const cv::Mat& b, cv::Rect region) {
   cv::Mat ax;
   cv::Sobel(a, ax, CV_32F, 1, 0, 1, 0.5);  // central difference
   for (int iteration = 0; iteration < 5; ++iteration) {
-    const cv::Mat back = sim::translate_band_limited(b, -d, 0);  // = a(x - e), e = the remaining shift
+    const cv::Mat back = optics::translate_band_limited(b, -d, 0);  // = a(x - e), e = the remaining shift
     const cv::Mat diff = back(region) - a(region);
     d -= cv::sum(diff.mul(ax(region)))[0] / cv::sum(ax(region).mul(ax(region)))[0];
   }
@@ -85,30 +85,30 @@ double layer_shift_x(const cv::Mat& a, const cv::Mat& b, cv::Rect region) {
 }
 
 TEST(MultiviewSliderScene, DefaultWorldHasNoParallax) {
-  sim::SimWorld world = sim::make_night_scene({});
+  optics::SimWorld world = optics::make_night_scene({});
   world.slider_mm = 250;  // no layers, no focal length: the slider changes nothing
-  const sim::PsfSet psf = delta_psf();
-  sim::SimWorld at_zero = world;
+  const optics::PsfSet psf = delta_psf();
+  optics::SimWorld at_zero = world;
   at_zero.slider_mm = 0;
-  EXPECT_EQ(cv::norm(sim::render_splat(world, psf, {}), sim::render_splat(at_zero, psf, {}), cv::NORM_INF), 0.0);
-  EXPECT_EQ(sim::parallax_px(world, 10).x, 0.0);
+  EXPECT_EQ(cv::norm(optics::render_splat(world, psf, {}), optics::render_splat(at_zero, psf, {}), cv::NORM_INF), 0.0);
+  EXPECT_EQ(optics::parallax_px(world, 10).x, 0.0);
 }
 
 TEST(MultiviewSliderScene, CompositeAtZeroIsTheBackground) {
-  const sim::SimWorld world = sim::make_slider_scene({cv::Size(512, 342), 3});
+  const optics::SimWorld world = optics::make_slider_scene({cv::Size(512, 342), 3});
   ASSERT_EQ(world.layers.size(), 2u);
-  EXPECT_LT(cv::norm(sim::composite_layers(world), world.background, cv::NORM_INF), 1e-6);
+  EXPECT_LT(cv::norm(optics::composite_layers(world), world.background, cv::NORM_INF), 1e-6);
 }
 
 // Fig. 7b: per view, the near layer moves by f t / Z_near, the skyline by f t / Z_far (much less); a
 // source moves with its layer and each of its ghosts by -k times that, i.e. against the scene.
 TEST(MultiviewSliderScene, GhostsMoveAgainstTheSceneByMinusK) {
-  sim::SceneOptions so{cv::Size(768, 512), 5};
+  optics::SceneOptions so{cv::Size(768, 512), 5};
   so.light_sources = 8;
-  sim::SimWorld world = sim::make_slider_scene(so, {300, 6, 2, 400});
+  optics::SimWorld world = optics::make_slider_scene(so, {300, 6, 2, 400});
   world.ghost_centre_offset = {14, -9};
   ASSERT_GE(world.sources.size(), 3u);
-  const sim::PsfSet psf = delta_psf();
+  const optics::PsfSet psf = delta_psf();
   const double step_mm = 40;
   const int views = 5;
   const cv::Rect near_region(static_cast<int>(0.02 * so.size.width), static_cast<int>(0.5 * so.size.height),
@@ -132,21 +132,22 @@ TEST(MultiviewSliderScene, GhostsMoveAgainstTheSceneByMinusK) {
   std::vector<cv::Mat> scene_views;
   std::printf("view  slider_mm  near_dx  far_dx  | source  k      source_dx  ghost_dx  -k*source_dx\n");
   for (size_t which : chosen) {
-    sim::SimWorld one = world;
+    optics::SimWorld one = world;
     one.sources = {world.sources[which]};
-    sim::SimWorld no_ghosts = one;
+    optics::SimWorld no_ghosts = one;
     no_ghosts.ghosts.clear();
     cv::Point2d s0;
     std::vector<cv::Point2d> g0;
     for (int v = 0; v < views; ++v) {
       one.slider_mm = no_ghosts.slider_mm = v * step_mm;
-      const cv::Mat plain = luminance(sim::render_splat(no_ghosts, psf, {}));
-      const cv::Mat ghosts = luminance(sim::render_splat(one, psf, {})) - plain;
+      const cv::Mat plain = luminance(optics::render_splat(no_ghosts, psf, {}));
+      const cv::Mat ghosts = luminance(optics::render_splat(one, psf, {})) - plain;
       if (which == chosen[0]) scene_views.push_back(plain);
       const auto truth = sim::ghost_truth(one);  // identifies which measured blob is which ghost
-      const cv::Point2d s = source_centroid(plain, truth.empty() ? cv::Point2d{}
-                                                                 : cv::Point2d{one.sources[0].x, one.sources[0].y} +
-                                                                       sim::parallax_px(one, one.sources[0].depth_m));
+      const cv::Point2d s =
+          source_centroid(plain, truth.empty() ? cv::Point2d{}
+                                               : cv::Point2d{one.sources[0].x, one.sources[0].y} +
+                                                     optics::parallax_px(one, one.sources[0].depth_m));
       const auto blobs = blob_centroids(ghosts);
       std::vector<cv::Point2d> g;
       for (const auto& t : truth) {

@@ -14,7 +14,7 @@ namespace {
 using sim::render_pair;
 using sim::SimPairSpec;
 
-double shift_error(const StaticCheckResult& r, const sim::Pose& p) { return std::hypot(r.dx - p.dx, r.dy - p.dy); }
+double shift_error(const StaticCheckResult& r, const optics::Pose& p) { return std::hypot(r.dx - p.dx, r.dy - p.dy); }
 
 TEST(SubpixelShift, RecoversAnExactFourierShiftOfNoise) {
   // Pure estimator test: b is a shifted exactly (band-limited Fourier shift), no sim involved.

@@ -10,7 +10,7 @@
 
 #include "daemon/analysis/noise_model.h"
 #include "daemon/analysis/static_check.h"
-#include "mocks/sim/lens_state.h"
+#include "daemon/optics/lens_state.h"
 #include "mocks/sim/sim_camera.h"
 #include "mocks/sim/sim_pair.h"
 #include "tests/support/independent_frames.h"
@@ -150,15 +150,15 @@ TEST(StaticNight, FlareOverMostOfTheFrameIsNeverASureVerdictOfNoise) {
 TEST(StaticNight, AStillSimCameraIsNeverPromptedInAHundredFlareShots) {
   // The sim rig at its defaults (1024x683, ISO 400, 1/4 s): a GT through the clean lens, then 100 flare
   // shots through oil of an unmoving camera. Every one must be static: an undetermined shot is a prompt.
-  auto world = std::make_shared<sim::SimWorld>(sim::make_night_scene({}));
-  world->lens = *sim::lens_preset("clean", 1);
+  auto world = std::make_shared<optics::SimWorld>(optics::make_night_scene({}));
+  world->lens = *optics::lens_preset("clean", 1);
   sim::SimCamera cam(world, {});
   ASSERT_TRUE(cam.open());
   const auto dir = std::filesystem::temp_directory_path() / ("flarerig-night-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   auto gt = cam.capture(dir / "gt.png");
   ASSERT_TRUE(gt) << gt.error().message;
-  world->lens = *sim::lens_preset("oil", 2);
+  world->lens = *optics::lens_preset("oil", 2);
   int prompts = 0;
   std::string first;
   for (int i = 0; i < 100; ++i) {

@@ -7,7 +7,7 @@
 
 #include "drivers/core/error.h"
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 
 // Coordinates are in units of the aperture radius, centred on the pupil (|u|,|v| <= 1 inside the aperture).
 struct DustSpeck {
@@ -56,4 +56,4 @@ Result<LensState> lens_preset(const std::string& name, std::uint64_t seed, const
 Result<LensState> lens_from_spec(const std::string& spec, std::uint64_t seed);
 const std::vector<std::string>& lens_preset_names();
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

@@ -11,9 +11,9 @@
 #include <map>
 #include <utility>
 
-#include "mocks/sim/pupil_psf.h"
+#include "daemon/optics/pupil_psf.h"
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 
 // The sim camera's optics: a 35 mm lens on a 36 mm wide (full-frame) sensor, whatever the pixel count.
 struct FieldOptics {
@@ -53,4 +53,4 @@ class FieldPsf {
 // One-off: the PSF set of `lens` at a field angle (draws the glass each call; use FieldPsf for many).
 PsfSet make_psf_set_at_field(const LensState& lens, const PupilGrid& grid, cv::Point2d tan_theta);
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

@@ -8,9 +8,9 @@
 #include <opencv2/core.hpp>
 
 #include "drivers/core/error.h"
-#include "mocks/sim/lens_state.h"
+#include "daemon/optics/lens_state.h"
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 
 // Radiance unit: fraction of sensor full well per second at ISO 100, f/8.
 struct LightSource {
@@ -76,4 +76,4 @@ void draw_moving_object(cv::Mat& background, double area_fraction, cv::Point2d t
 
 std::vector<GhostSpec> default_ghosts();
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

@@ -1,5 +1,5 @@
 // Splat renderer and its full-FFT reference; both share the scene layers and the ghost layer.
-#include "mocks/sim/renderer.h"
+#include "daemon/optics/renderer.h"
 
 #include <algorithm>
 #include <array>
@@ -8,10 +8,10 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "mocks/sim/slider_scene.h"
-#include "mocks/sim/splat_lowrank.h"
+#include "daemon/optics/slider_scene.h"
+#include "daemon/optics/splat_lowrank.h"
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 namespace {
 
 constexpr double kOlpfSigmaPx = 0.5;
@@ -359,4 +359,4 @@ cv::Mat render_reference(const SimWorld& world, const PsfSet& psf, const SceneFa
   return img;
 }
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

@@ -1,5 +1,5 @@
 // Fraunhofer model: the far field of the entrance pupil is its Fourier transform (OpenCV's DFT).
-#include "mocks/sim/pupil_psf.h"
+#include "daemon/optics/pupil_psf.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 namespace {
 
 // Smooth zero-mean unit-variance random field with the given correlation length (in samples).
@@ -356,4 +356,4 @@ PsfSet make_psf_set(const LensState& lens, const std::array<GlassLayer, 3>& laye
   return set;
 }
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

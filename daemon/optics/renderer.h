@@ -8,10 +8,10 @@
 
 #include <opencv2/core.hpp>
 
-#include "mocks/sim/night_scene.h"
-#include "mocks/sim/pupil_psf.h"
+#include "daemon/optics/night_scene.h"
+#include "daemon/optics/pupil_psf.h"
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 
 // Camera pose relative to the GT pose: image = R(rotation) (world - c) + c + (dx, dy).
 struct Pose {
@@ -54,4 +54,4 @@ cv::Mat translate_band_limited(const cv::Mat& image, double dx, double dy);
 // Where a world point lands in the image for a pose.
 cv::Point2d apply_pose(const Pose& pose, cv::Point2d world_point, cv::Point2d centre);
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

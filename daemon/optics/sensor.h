@@ -6,7 +6,7 @@
 
 #include "drivers/core/frame.h"
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 
 struct SensorModel {
   double full_well_e = 30000;  // electrons at saturation, base ISO 100
@@ -22,4 +22,4 @@ cv::Mat expose(const cv::Mat& irradiance, const ExposureSettings& settings, cons
 // Electrons per unit radiance for these settings (shutter, aperture).
 double electrons_per_radiance(const ExposureSettings& settings, const SensorModel& sensor);
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

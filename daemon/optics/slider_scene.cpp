@@ -1,5 +1,5 @@
 // A skyline far away, facades near by, both translated by their parallax for the slider position.
-#include "mocks/sim/slider_scene.h"
+#include "daemon/optics/slider_scene.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,9 +7,9 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "mocks/sim/renderer.h"
+#include "daemon/optics/renderer.h"
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 namespace {
 
 cv::Mat unit_noise(cv::Size size, double sigma, std::uint64_t seed) {
@@ -118,4 +118,4 @@ SimWorld make_slider_scene(const SceneOptions& o, const SliderSceneOptions& so) 
   return world;
 }
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

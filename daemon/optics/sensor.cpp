@@ -1,10 +1,10 @@
 // Photon shot noise (Gaussian approximation of Poisson), read noise, gain, clipping, quantisation.
-#include "mocks/sim/sensor.h"
+#include "daemon/optics/sensor.h"
 
 #include <algorithm>
 #include <cmath>
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 
 double electrons_per_radiance(const ExposureSettings& s, const SensorModel& sensor) {
   const double aperture = 8.0 / std::max(0.5, s.aperture_f);
@@ -33,4 +33,4 @@ cv::Mat expose(const cv::Mat& irradiance, const ExposureSettings& s, const Senso
   return out;
 }
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

@@ -1,9 +1,9 @@
 // Field-dependent PSFs: the footprint d tan(theta) on the glass, cos^4, the cat's eye; cached per pixel.
-#include "mocks/sim/field_psf.h"
+#include "daemon/optics/field_psf.h"
 
 #include <cmath>
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 
 cv::Point2d field_tangent(cv::Point2d p, cv::Size frame, const FieldOptics& optics) {
   const double pitch = optics.pixel_pitch_mm(frame.width);
@@ -55,4 +55,4 @@ PsfSet make_psf_set_at_field(const LensState& lens, const PupilGrid& grid, cv::P
   return FieldPsf(lens, grid).at_angle(tan_theta);
 }
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

@@ -5,9 +5,9 @@
 #pragma once
 #include <opencv2/core.hpp>
 
-#include "mocks/sim/night_scene.h"
+#include "daemon/optics/night_scene.h"
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 
 struct SliderSceneOptions {
   double far_depth_m = 300;  // the skyline (the whole procedural night scene)
@@ -28,4 +28,4 @@ cv::Mat composite_layers(const SimWorld& world);
 // sim camera's 35 mm lens on a 36 mm wide sensor.
 SimWorld make_slider_scene(const SceneOptions& scene, const SliderSceneOptions& slider = {});
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

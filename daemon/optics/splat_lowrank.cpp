@@ -1,5 +1,5 @@
 // Splat fast path: separable full-resolution core + compensated low-resolution tail (splat_lowrank.h).
-#include "mocks/sim/splat_lowrank.h"
+#include "daemon/optics/splat_lowrank.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
@@ -219,4 +219,4 @@ cv::Mat lowrank_convolve(const cv::Mat& bg, const std::vector<SmallSource>& sour
   return out;
 }
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

@@ -1,5 +1,5 @@
 // Procedural night scenes: sky, building silhouettes with window grids, textured ground, street lamps.
-#include "mocks/sim/night_scene.h"
+#include "daemon/optics/night_scene.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 
 #include "drivers/core/image_io.h"
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 namespace {
 
 cv::Mat noise_field(cv::Size size, double sigma, std::uint64_t seed) {
@@ -151,4 +151,4 @@ void draw_moving_object(cv::Mat& background, double area_fraction, cv::Point2d t
   }
 }
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

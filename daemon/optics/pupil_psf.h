@@ -5,9 +5,9 @@
 
 #include <opencv2/core.hpp>
 
-#include "mocks/sim/lens_state.h"
+#include "daemon/optics/lens_state.h"
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 
 struct PupilGrid {
   int size = 256;             // N x N samples (the PSF has the same support)
@@ -63,4 +63,4 @@ PsfSet make_psf_set(const LensState& lens, const std::array<GlassLayer, 3>& laye
 // Fraction of the footprint inside the glass rim (1 unless the cat's eye cuts it).
 double footprint_inside_glass(const LensState& lens, cv::Point2d shift);
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

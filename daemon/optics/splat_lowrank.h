@@ -18,7 +18,7 @@
 
 #include <opencv2/core.hpp>
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 
 struct LowRankOptions {
   int core_radius = 3;      // C's half-width, px
@@ -56,4 +56,4 @@ cv::Mat lowrank_convolve(const cv::Mat& background, const std::vector<SmallSourc
 // Size of the 1/f block-mean image of a frame (padded up to a multiple of f).
 cv::Size lowrank_small_size(cv::Size frame, int factor);
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics

@@ -1,5 +1,5 @@
 // Lens-state presets, reproducible from a seed.
-#include "mocks/sim/lens_state.h"
+#include "daemon/optics/lens_state.h"
 
 #include <charconv>
 #include <cmath>
@@ -7,7 +7,7 @@
 #include <numbers>
 #include <random>
 
-namespace flarerig::sim {
+namespace flarerig::optics {
 
 const std::vector<std::string>& lens_preset_names() {
   static const std::vector<std::string> names = {"clean", "oil", "dust", "fingerprint", "scratch", "heavy"};
@@ -102,4 +102,4 @@ Result<LensState> lens_from_spec(const std::string& spec, std::uint64_t seed) {
   return lens;
 }
 
-}  // namespace flarerig::sim
+}  // namespace flarerig::optics
