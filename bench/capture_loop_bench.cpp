@@ -1,3 +1,4 @@
+#include "bench/bench_must.h"
 #include "bench/capture_loop_bench.h"
 #include "bench/ptpip_sim_process.h"
 
@@ -107,7 +108,7 @@ void capture_loop_bench(bool quick) {
         CaptureRow row;
         row.kind = "psf";
         row.seq = i;
-        (void)commit_shot(*catalog, *shot, row, {});
+        must(commit_shot(*catalog, *shot, row, {}), "commit a shot");
         sum.catalogue += ms_since(t1);
         sum.cpu += thread_cpu_ms() - cpu0;
         if (!analyse) continue;
@@ -121,7 +122,7 @@ void capture_loop_bench(bool quick) {
           auto img = load_linear_image(path);
           const double dec = ms_since(ta);
           const auto tc = Clock::now();
-          if (img) (void)check_static(gt_linear, img->linear, check);
+          if (img) (void)check_static(gt_linear, img->linear, check);  // timed only: the verdict is not measured here
           return std::pair{dec, ms_since(tc)};
         });
       }

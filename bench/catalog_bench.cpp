@@ -1,3 +1,4 @@
+#include "bench/bench_must.h"
 #include "bench/catalog_bench.h"
 
 #include <algorithm>
@@ -48,7 +49,7 @@ double generate(Catalog& cat, int flare_rows, std::mt19937_64& rng) {
       gt.captured_at = fmt::format("2026-{:02d}-{:02d}T12:00:00Z", 1 + (scene_idx / 28) % 12, 1 + scene_idx % 28);
       auto gt_id = cat.insert_capture(gt);
       std::vector<LightSourceRow> ls(static_cast<size_t>(sources(rng)));
-      (void)cat.insert_light_sources(*gt_id, ls);
+      must(cat.insert_light_sources(*gt_id, ls), "insert light sources");
       for (int d = 0; d < 4; ++d) {
         auto deg = cat.add_degradation(*scene, d, kKinds[kind(rng)], "");
         for (int k = 0; k < 25 && written < flare_rows; ++k, ++written) {
@@ -62,12 +63,13 @@ double generate(Catalog& cat, int flare_rows, std::mt19937_64& rng) {
                        dy = shift(rng) * (u(rng) < 0.5 ? -1 : 1);
           const double conf = std::clamp(0.9 - 0.3 * u(rng) * u(rng) - 0.05 * std::hypot(dx, dy), 0.0, 1.0);
           const bool ok = std::hypot(dx, dy) <= 0.25 && conf >= 0.3;
-          (void)cat.insert_pair({*gt_id, *id, dx, dy, 0.0, conf, false, true, ok ? "accepted" : "rejected",
-                                 ok ? "" : "camera moved", "2026-01-01T00:00:00Z"});
+          must(cat.insert_pair({*gt_id, *id, dx, dy, 0.0, conf, false, true, ok ? "accepted" : "rejected",
+                                ok ? "" : "camera moved", "2026-01-01T00:00:00Z"}),
+               "insert a pair");
         }
       }
     }
-    (void)tx->commit();
+    must(tx->commit(), "commit the rows");
   }
   return ms_since(t0);
 }
@@ -217,13 +219,14 @@ void catalog_bench(int flare_rows) {
       r.bytes = static_cast<std::int64_t>(buf.size());
       r.width = r.height = 1;
       r.captured_at = "2026-01-01T00:00:00Z";
-      (void)c->insert_capture(r);
+      must(c->insert_capture(r), "insert a capture");
     }
-    (void)tx->commit();
+    must(tx->commit(), "commit the captures");
   }
   auto c = *Catalog::open_read_only(ds);
   const auto t0 = Clock::now();
-  for (int i = 0; i < 64; ++i) (void)sha256_file(ds / fmt::format("sessions/s0001/scene-01/f{:03d}.png", i));
+  for (int i = 0; i < 64; ++i)
+    must(sha256_file(ds / fmt::format("sessions/s0001/scene-01/f{:03d}.png", i)), "hash a file");
   const double raw_ms = ms_since(t0);
   auto v = verify_dataset(c, std::max(1u, std::thread::hardware_concurrency()));
   std::printf("\n| verify of 64 x 4 MiB files (page cache warm) | MB/s |\n|---|---:|\n");

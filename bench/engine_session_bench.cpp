@@ -68,7 +68,7 @@ double session_ms_per_shot(const std::string& port, const fs::path& root, int sh
   auto fl = load_linear_image(root / path_of("SELECT path FROM capture WHERE kind = 'flare' ORDER BY id DESC LIMIT 1"));
   if (gt && fl) {
     const auto tc = Clock::now();
-    (void)check_static(gt->linear, fl->linear, {});
+    (void)check_static(gt->linear, fl->linear, {});  // timed only: the verdict is not measured here
     *check_ms = ms_since(tc);
   }
   return ms;
@@ -89,9 +89,10 @@ double script_ms_per_shot(const std::string& port, const fs::path& dir, int shot
   for (int i = 0; i < shots; ++i) {
     const std::string name = fmt::format("s{:03d}.jpg", i);
     if (!shoot(name)) return -1;
-    (void)std::system(fmt::format("'{}' check-static '{}/sgt.jpg' '{}/{}' > /dev/null 2>&1", flarerig.string(),
-                                  dir.string(), dir.string(), name)
-                          .c_str());
+    (void)std::system(  // the exit code is the verdict (0/10/11), not what the script's time measures
+        fmt::format("'{}' check-static '{}/sgt.jpg' '{}/{}' > /dev/null 2>&1", flarerig.string(), dir.string(),
+                    dir.string(), name)
+            .c_str());
   }
   return ms_since(t) / shots;
 }

@@ -1,3 +1,4 @@
+#include "bench/bench_must.h"
 #include "bench/psf_bench.h"
 
 #include <chrono>
@@ -45,7 +46,7 @@ void psf_bench() {
         v.convertTo(q, CV_16U, 65535.0);
         q.convertTo(back, CV_32F, 1.0 / 65535.0);
         const auto f = dir / fmt::format("p{}{}-{}.png", j, i, k);
-        (void)write_png16(f, back);
+        must(write_png16(f, back), "write a bracket frame");
         p.files.push_back({f, t});
       }
       field.push_back(p);

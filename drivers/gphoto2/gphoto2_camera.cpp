@@ -161,7 +161,7 @@ Status GPhoto2Camera::open() {
   // Set the capture target on every connect: a body remembers the last one, often "card".
   if (WidgetGuard g; gp_camera_get_single_config(camera_, "capturetarget", &g.w, context_) == GP_OK) {
     if (gp_widget_set_value(g.w, capture_target_.c_str()) >= GP_OK)
-      (void)gp_camera_set_single_config(camera_, "capturetarget", g.w, context_);
+      (void)gp_camera_set_single_config(camera_, "capturetarget", g.w, context_);  // a body without one keeps its own
   }
   return drain_events(50);
 }
@@ -317,7 +317,7 @@ Status GPhoto2Camera::lock(const ExposureSettings& want) {
   for (int attempt = 0; attempt < 3; ++attempt) {
     s = lock_once(want);
     if (s || s.error().code != ErrorCode::Busy) return s;
-    (void)drain_events(100);
+    (void)drain_events(100);  // best effort between tries: the next lock_once reports what is still wrong
     std::this_thread::sleep_for(std::chrono::milliseconds(200 << attempt));
   }
   return s;
@@ -334,7 +334,7 @@ Status GPhoto2Camera::lock_once(const ExposureSettings& want) {
     if (auto s = set_choice_matching(format, {"raw", "nef", "cr2", "cr3", "arw"}, "a RAW image format"); !s) return s;
   // White balance is metadata for RAW: set it when the body has the name, never fail a session over it.
   if (const char* n = first_existing(camera_, context_, kWb))
-    (void)set_choice_matching(n, {lower(want.white_balance)}, "white balance");
+    (void)set_choice_matching(n, {lower(want.white_balance)}, "white balance");  // metadata only, as above
   if (const char* n = first_existing(camera_, context_, kIso))
     if (auto s = write_choice(n, want.iso, parse_number_text, std::to_string(want.iso)); !s) return s;
   if (const char* n = first_existing(camera_, context_, kShutter))
