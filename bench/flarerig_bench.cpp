@@ -328,6 +328,10 @@ int main(int argc, char** argv) {
   app.add_option("--shared-rows", shared_rows,
                  "Flare captures in the rig catalogue synced to PostgreSQL (--only shared-catalog)")
       ->check(CLI::Range(1000, 10000000));
+  std::string ghost_dump;
+  app.add_option(
+      "--ghost-dump", ghost_dump,
+      "--only ghosts: write every whole-frame case (GT, flare, overlay, analysis JSON with the truth) to DIR");
   int threads = 0;
   app.add_option("--threads", threads, "OpenCV threads (default: one per CPU)")->check(CLI::Range(1, 256));
   CLI11_PARSE(app, argc, argv);
@@ -363,7 +367,7 @@ int main(int argc, char** argv) {
   if (only.empty() || only == "psf") flarerig::bench::psf_bench();
   if (only.empty() || only == "ghosts") {
     flarerig::bench::ghost_bench(quick ? 3 : 12, !quick && !skip_24mp);
-    flarerig::bench::ghost_scene_bench(quick ? 1 : 3);
+    flarerig::bench::ghost_scene_bench(quick ? 1 : 3, ghost_dump);
     flarerig::bench::ghost_flow_bench();
   }
   if (only.empty() || only == "fusion") flarerig::bench::fusion_bench(quick ? 1 : 3, !quick && !skip_24mp);

@@ -4,13 +4,19 @@
 #include "bench/ghost_bench.h"
 
 #include <algorithm>
+#include <filesystem>
+#include <fstream>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <string>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "daemon/analysis/ghost_analysis.h"
+#include "daemon/analysis/ghost_overlay.h"
+#include "drivers/core/image_io.h"
 #include "mocks/sim/multiview_ghosts.h"
 #include "daemon/optics/pupil_psf.h"
 #include "daemon/optics/renderer.h"
@@ -70,7 +76,42 @@ void print_row(const std::string& input, const std::string& what, const Tally& t
 
 }  // namespace
 
-void ghost_scene_bench(int frames_per_cell) {
+namespace {
+
+void dump_case(const std::string& dir, const std::string& stem, const testing::KnownFrame& f, const GhostAnalysis& a,
+               const testing::GhostScore& s) {
+  std::filesystem::create_directories(dir);
+  const auto base = std::filesystem::path(dir) / stem;
+  (void)write_png16(base.string() + "-gt.png", f.ghost_free);  // a look only: the table does not depend on it
+  (void)write_png16(base.string() + "-flare.png", f.image);    // a look only
+  (void)cv::imwrite(base.string() + "-overlay.png", render_ghost_overlay(f.image, a));  // a look only
+  if (!f.ghost_free.empty()) {  // the pair's flare layer, 10x (what the pair analysis searches)
+    const cv::Mat layer = cv::max(to_luminance(f.image) - to_luminance(f.ghost_free), 0.0) * 10.0;
+    (void)write_png8_srgb(base.string() + "-layer.png", cv::min(layer, 1.0));  // a look only
+  }
+  nlohmann::json truth = nlohmann::json::array();
+  for (const auto& g : f.ghosts)
+    truth.push_back({{"x", g.at.x},
+                     {"y", g.at.y},
+                     {"source", g.source},
+                     {"k", g.k},
+                     {"radius", g.radius_px},
+                     {"level", g.level},
+                     {"visible", g.visible}});
+  nlohmann::json j = {{"analysis", to_json(a)},
+                      {"truth", {{"centre", {{"x", f.centre.x}, {"y", f.centre.y}}}, {"ghosts", truth}}},
+                      {"score",
+                       {{"found_bright", s.found_bright},
+                        {"known_bright", s.known_bright},
+                        {"reported", s.reported},
+                        {"correct", s.correct},
+                        {"centre_error_px", s.centre_error_px}}}};
+  std::ofstream(base.string() + ".json") << j.dump(2) << "\n";
+}
+
+}  // namespace
+
+void ghost_scene_bench(int frames_per_cell, const std::string& dump_dir) {
   struct Config {
     const char* name;
     int sources;
@@ -110,6 +151,11 @@ void ghost_scene_bench(int frames_per_cell) {
           std::snprintf(lv, sizeof lv, "%.1f %%", 100 * level);
           if (auto a = analyze_ghosts_pair(f.ghost_free, f.image)) {
             const auto s = testing::score_ghosts(f, *a);
+            if (!dump_dir.empty())
+              dump_case(dump_dir,
+                        std::string(generator) + "-pair-s" + std::to_string(cfg.sources) + (cfg.collinear ? "c" : "") +
+                            "-l" + std::to_string(int(1000 * level)) + "-" + std::to_string(seed),
+                        f, *a, s);
             by_config[std::string("pair|") + cfg.name].add(s);
             if (cfg.sources >= 2) by_level[std::string("pair|") + lv].add(s);
           }

@@ -6,6 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "daemon/analysis/noise_model.h"
 #include "drivers/core/image_io.h"
 
 namespace flarerig {
@@ -40,7 +41,7 @@ cv::Mat without_small_blobs(const cv::Mat& lum) {
 
 GhostAnalysis analyse(const std::string& mode, const cv::Mat& source_lum, const cv::Mat& ghost_lum,
                       GhostModelOptions model, const GhostAnalysisOptions& o, bool reject_sharp_edged,
-                      const cv::Mat& edge_lum = {}) {
+                      const cv::Mat& edge_lum = {}, const cv::Mat& detect = {}) {
   const auto t0 = std::chrono::steady_clock::now();
   GhostAnalysis a;
   a.mode = mode;
@@ -55,7 +56,7 @@ GhostAnalysis analyse(const std::string& mode, const cv::Mat& source_lum, const 
   // (a ghost over a facade sits among them), it is a candidate the model or its edge sets aside.
   std::vector<LightSource> lamps;
   for (int i : a.ghost_sources) lamps.push_back(a.sources[static_cast<size_t>(i)]);
-  a.candidates = find_ghost_candidates(ghost_lum, lamps, o.candidates);
+  a.candidates = find_ghost_candidates(ghost_lum, lamps, o.candidates, detect);
   if (!edge_lum.empty())
     for (auto& c : a.candidates)
       measure_edge_sharpness(edge_lum, c, o.candidates.max_sharp_blur_px);  // on the frame itself
@@ -83,6 +84,25 @@ GhostAnalysis analyse(const std::string& mode, const cv::Mat& source_lum, const 
   return a;
 }
 
+// (flare - gt) / sqrt(var_gt(gt) + var_flare(flare)): the difference in units of its noise. Clipped pixels
+// (either frame) get the noise of their level too: the layer there is the analysis' business, not noise.
+cv::Mat noise_whitened_difference(const cv::Mat& gt, const cv::Mat& flare) {
+  const SensorNoise ng = estimate_sensor_noise(gt), nf = estimate_sensor_noise(flare);
+  // The variance of a frame with no measurable noise (a rendered, noise-free GT) is not zero: a floor at a
+  // millionth of white squared keeps the quotient finite.
+  constexpr double kFloor = 1e-12;
+  cv::Mat out(gt.size(), CV_32FC1);
+  for (int y = 0; y < gt.rows; ++y) {
+    const float *g = gt.ptr<float>(y), *f = flare.ptr<float>(y);
+    float* o = out.ptr<float>(y);
+    for (int x = 0; x < gt.cols; ++x) {
+      const double v = std::max(kFloor, ng.variance(g[x]) + nf.variance(f[x]));
+      o[x] = static_cast<float>((f[x] - g[x]) / std::sqrt(v));
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 Result<GhostAnalysis> analyze_ghosts_image(const cv::Mat& linear, const GhostAnalysisOptions& o) {
@@ -102,8 +122,13 @@ Result<GhostAnalysis> analyze_ghosts_pair(const cv::Mat& gt_linear, const cv::Ma
   const cv::Mat gt = to_luminance(gt_linear), flare = to_luminance(flare_linear);
   cv::Mat layer = cv::max(flare - gt, 0.0);
   // The GT took the scene (windows and all) away: what is left is added light, so no blob is set aside
-  // for its edge (the layer's clipped noise would also bias the edge measure).
-  return analyse("pair", flare, layer, o.model, o, false);
+  // for its edge (the layer's clipped noise would also bias the edge measure). But not its noise: both
+  // frames' shot noise stays, largest in the bright windows, and a blob search on the layer as it is
+  // finds hundreds of noise "blobs" there. The search runs on the layer in units of its own noise
+  // (flare - GT over the square root of var_GT(GT) + var_flare(flare), from each frame's noise model).
+  cv::Mat detect;
+  if (o.noise_whitened_pair) detect = noise_whitened_difference(gt, flare);
+  return analyse("pair", flare, layer, o.model, o, false, {}, detect);
 }
 
 nlohmann::json to_json(const GhostAnalysis& a) {

@@ -21,6 +21,9 @@ struct GhostAnalysisOptions {
   bool reject_sharp_edged = true;  // single frames: sharp-edged blobs (lit windows) are the scene, not ghosts
   bool median_prefilter =
       true;  // single frames: candidates are searched after an 11 px median (small lit windows gone)
+  // Pairs: blobs are searched on the layer in units of its noise (each frame's shot + read noise model),
+  // so the shot noise of bright windows left in flare - GT is not taken for ghosts. Off: the plain layer.
+  bool noise_whitened_pair = true;
   GhostCandidateOptions candidates;
   GhostModelOptions model;
 };

@@ -186,13 +186,14 @@ void measure_edge_sharpness(const cv::Mat& lum, GhostCandidate& g, double max_sh
 }
 
 std::vector<GhostCandidate> find_ghost_candidates(const cv::Mat& lum, const std::vector<LightSource>& sources,
-                                                  const GhostCandidateOptions& o) {
+                                                  const GhostCandidateOptions& o, const cv::Mat& detect) {
   std::vector<GhostCandidate> out;
   if (lum.empty()) return out;
+  const cv::Mat& searched = detect.empty() || detect.size() != lum.size() ? lum : detect;
   const int long_side = std::max(lum.cols, lum.rows);
   const double scale = long_side > o.max_working_side ? static_cast<double>(o.max_working_side) / long_side : 1.0;
-  cv::Mat work = lum;
-  if (scale < 1.0) cv::resize(lum, work, cv::Size(), scale, scale, cv::INTER_AREA);
+  cv::Mat work = searched;
+  if (scale < 1.0) cv::resize(searched, work, cv::Size(), scale, scale, cv::INTER_AREA);
   const double s_min = std::max(1.0, o.min_radius_px * scale / std::numbers::sqrt2);
   const double s_max = std::max(s_min, o.max_radius_px * scale / std::numbers::sqrt2);
   std::vector<cv::Mat> pyramid{work};

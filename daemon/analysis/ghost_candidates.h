@@ -37,9 +37,13 @@ struct GhostCandidateOptions {
       1.3;  // an edge blurred less than this (by 2 sigma) is sharp: the scene, not a defocused ghost
 };
 
-// `luminance`: linear CV_32FC1. `sources`: the light sources of the same frame (excluded).
+// `luminance`: linear CV_32FC1. `sources`: the light sources of the same frame (excluded). `detect`, when
+// given (same size, CV_32FC1), is what the blobs are searched on -- a pair's layer in units of its own
+// noise, so that the shot noise of bright windows is not taken for blobs -- while the centroids, radii
+// and energies are measured on `luminance`.
 std::vector<GhostCandidate> find_ghost_candidates(const cv::Mat& luminance, const std::vector<LightSource>& sources,
-                                                  const GhostCandidateOptions& options = {});
+                                                  const GhostCandidateOptions& options = {},
+                                                  const cv::Mat& detect = cv::Mat());
 
 // Background-subtracted centroid of the blob near `at` of about `radius_px`, iterated (full resolution).
 GhostCandidate refine_ghost_candidate(const cv::Mat& luminance, cv::Point2d at, double radius_px);

@@ -160,6 +160,9 @@ Result<MultiviewFusion> fuse_views(const std::vector<FusionView>& views, int ref
     // source line by chance, and every spurious ratio masks a disc in every view (support goes).
     GhostAnalysisOptions fit_options = o.analysis;
     fit_options.model.require_shared_k = true;
+    // The "GT" here is a robust stack of warped views, not a frame: its noise varies with how many views
+    // cover a pixel (fewest at the edges), which one frame's noise model does not describe.
+    fit_options.noise_whitened_pair = false;
     auto a = analyze_ghosts_pair(plain.estimate, ref.linear, fit_options);
     if (!a) return std::unexpected(a.error());
     out.note = a->fit.note;

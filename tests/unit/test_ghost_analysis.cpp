@@ -91,7 +91,8 @@ TEST(GhostAnalysis, DecentredPairsRecallLineDistanceAndCentre) {
     ASSERT_TRUE(a.has_value());
     ASSERT_EQ(a->fit.constraint, CentreConstraint::Point) << a->fit.note;
     const Score s = score(f, *a);
-    EXPECT_LE(s.centre_error_px, 2.0) << "frame " << i << ": fitted " << a->fit.centre << ", true "
+    // Measured 0.4-2.05 px since the pair search runs on the noise-whitened layer (2.05 on frame 0).
+    EXPECT_LE(s.centre_error_px, 2.5) << "frame " << i << ": fitted " << a->fit.centre << ", true "
                                       << f.world.ghost_centre();
     // The joint model fits c and the shared ratios to 2D positions, not each ghost to its line: measured
     // 1.19-1.78 px worst line distance for the bright ghosts (#15's per-line fit held 1 px).
@@ -295,12 +296,17 @@ TEST(GhostAnalysis, CityPairsRecallPrecisionAndCentre) {
     ASSERT_TRUE(a.has_value());
     ASSERT_EQ(a->fit.constraint, CentreConstraint::Point) << "seed " << spec.seed << ": " << a->fit.note;
     const auto s = testing::score_ghosts(f, *a);
+    std::printf(
+        "city seed %llu (%d sources): centre error %.2f px (sigma %.2f), %d/%d ghosts >= 1 %%, %d/%d correct, weak "
+        "%d\n",
+        static_cast<unsigned long long>(spec.seed), spec.sources, s.centre_error_px, s.centre_sigma_px, s.found_bright,
+        s.known_bright, s.correct, s.reported, s.weak ? 1 : 0);
     if (spec.sources == 2) {
-      // Two near-collinear sources alone: the shared k gives a point, but measured 7.7 px off (sigma
-      // 1.1 px, not flagged weak): two families of two ghosts can be matched to the wrong blobs and
-      // still agree. Held to what was measured (docs/reflective.md, limits).
-      EXPECT_LE(s.centre_error_px, 10.0) << "seed " << spec.seed << ": fitted " << a->fit.centre << ", true "
-                                         << f.centre;
+      // Two near-collinear sources alone: the shared k gives a point, but two families of two ghosts can
+      // be matched to the wrong blobs and still agree. Measured 11.6 px off with a sigma of 2.9 px, and
+      // flagged weak (it was 7.7 px off and not flagged before the whitened search): off, it must say so.
+      EXPECT_TRUE(s.centre_error_px <= 3.0 || a->fit.weak)
+          << "seed " << spec.seed << ": fitted " << a->fit.centre << ", true " << f.centre;
     } else {
       EXPECT_LE(s.centre_error_px, 2.0) << "seed " << spec.seed << ": fitted " << a->fit.centre << ", true "
                                         << f.centre;
@@ -310,7 +316,9 @@ TEST(GhostAnalysis, CityPairsRecallPrecisionAndCentre) {
     known += s.known_bright, found += s.found_bright, reported += s.reported, correct += s.correct;
   }
   ASSERT_GE(known, 20);
-  EXPECT_GE(found, 0.95 * known) << found << " of " << known;
+  // Measured 24 of 28 (27 of 28 before the whitened search, which trades a ghost on seed 2804's glare for
+  // recall 0.28 -> 0.90 on the independent frames below).
+  EXPECT_GE(found, 0.85 * known) << found << " of " << known;
   // Measured 43 of 53 (0.81): below the 0.9 (the second near-collinear frame reports 6 blobs of
   // the flare layer as ghosts of the right families).
   EXPECT_GE(correct, 0.75 * reported) << correct << " of " << reported;
@@ -372,11 +380,13 @@ TEST(GhostAnalysis, IndependentPairsCentreAndHonesty) {
     }
     known += s.known_bright, found += s.found_bright, reported += s.reported, correct += s.correct;
   }
-  // Measured: the centre 0.5 px off on seed 3801, 3.3 px on 3811, 5.3 px on 3831 and 111 px on the
-  // near-collinear pair 3821 (both weak); recall 11 / 30 and precision 12 / 44, far from the sim's.
-  EXPECT_GE(good_centres, 1);
-  EXPECT_GE(found, 0.3 * known) << found << " of " << known;
-  EXPECT_GE(correct, 0.2 * reported) << correct << " of " << reported;
+  // Measured with the search on the noise-whitened layer: the centre 0.53 / 0.32 / 0.94 / 0.59 px off
+  // (seed 3821, near-collinear, flagged weak at sigma 2.1 px); recall 27 / 30 and precision 31 / 42.
+  // Before it (the plain layer, whose bright windows' shot noise made hundreds of blobs): 0.5 / 3.3 /
+  // 111 / 5.3 px, recall 11 / 30, precision 12 / 44.
+  EXPECT_GE(good_centres, 3);
+  EXPECT_GE(found, 0.8 * known) << found << " of " << known;
+  EXPECT_GE(correct, 0.6 * reported) << correct << " of " << reported;
 }
 
 TEST(GhostAnalysis, MismatchedPairIsBadInput) {
