@@ -26,7 +26,7 @@
 #include "cli/commands.h"
 #include "daemon/backends.h"
 #include "daemon/catalog/calibration_store.h"
-#include "daemon/engine/calibration_analysis.h"
+#include "daemon/engine/kinds/calibration/calibration_analysis.h"
 #include "daemon/engine/session_start.h"
 #include "drivers/core/csv.h"
 

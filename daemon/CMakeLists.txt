@@ -28,9 +28,13 @@ target_link_libraries(flarerig_backends PUBLIC flarerig_drivers flarerig_sim fla
 # The capture protocol engine (flarerigd runs it; unit tests drive it directly).
 # The engine core, its session kinds (capture, calibration) and the worker that runs it (flarerigd, the
 # standalone calibrate and the demo use it; unit tests drive the core directly).
-add_library(flarerig_engine STATIC engine/plan.cpp engine/capture_protocol.cpp engine/camera_lock.cpp engine/engine_core.cpp
-  engine/capture_kind.cpp engine/capture_shoot.cpp engine/capture_status.cpp engine/calibration_plan.cpp engine/calibration_kind.cpp
-  engine/calibration_analysis.cpp engine/multiview_plan.cpp engine/multiview_kind.cpp engine/session_start.cpp engine/engine_host.cpp engine/scripted_session.cpp engine/reconcile.cpp)
+add_library(flarerig_engine STATIC engine/camera_lock.cpp engine/engine_core.cpp engine/kind_registry.cpp
+  engine/session_start.cpp engine/engine_host.cpp engine/scripted_session.cpp engine/reconcile.cpp engine/kinds/kind_list.cpp
+  engine/kinds/capture/plan.cpp engine/kinds/capture/capture_protocol.cpp engine/kinds/capture/capture_kind.cpp
+  engine/kinds/capture/capture_shoot.cpp engine/kinds/capture/capture_status.cpp engine/kinds/capture/capture_registration.cpp
+  engine/kinds/calibration/calibration_plan.cpp engine/kinds/calibration/calibration_kind.cpp
+  engine/kinds/calibration/calibration_analysis.cpp engine/kinds/calibration/calibration_registration.cpp
+  engine/kinds/multiview/multiview_plan.cpp engine/kinds/multiview/multiview_kind.cpp engine/kinds/multiview/multiview_registration.cpp)
 target_link_libraries(flarerig_engine PUBLIC flarerig_capture flarerig_ghost_store flarerig_backends PRIVATE flarerig_warnings)
 
 # The socket API and the flarerigd binary.

@@ -19,7 +19,7 @@ find_package(TIFF REQUIRED)
 find_package(JPEG REQUIRED)
 find_package(ICU REQUIRED COMPONENTS uc)
 # The code under test, instrumented for coverage; every target links it (fuzz/harnesses.h names them all).
-add_library(fuzz_core STATIC ${root}/drivers/core/csv.cpp ${root}/drivers/core/error.cpp ${root}/daemon/engine/plan.cpp
+add_library(fuzz_core STATIC ${root}/drivers/core/csv.cpp ${root}/drivers/core/error.cpp ${root}/daemon/engine/kinds/capture/plan.cpp
   ${root}/drivers/core/utf8.cpp ${root}/drivers/core/image_limits.cpp ${root}/daemon/api/request_line.cpp
   ${root}/drivers/plate/grbl_replies.cpp ${root}/drivers/plate/psfp_replies.cpp ${root}/mocks/ptpip/ptp_codec.cpp ${root}/mocks/ptpip/ptp_properties.cpp)
 target_include_directories(fuzz_core PUBLIC ${root} ${OpenCV_INCLUDE_DIRS})

@@ -15,7 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "daemon/api/request_line.h"
-#include "daemon/engine/plan.h"
+#include "daemon/engine/kinds/capture/plan.h"
 #include "drivers/core/csv.h"
 #include "drivers/core/image_limits.h"
 #include "drivers/core/utf8.h"

@@ -76,27 +76,20 @@ Result<nlohmann::json> parse_request_params(std::string_view body) {
   return params;
 }
 
-Status check_request_params(const std::string& method, const nlohmann::json& p) {
-  if (method == "ping" || method == "status" || method == "subscribe") return {};
-  if (method == "start" || method == "calibrate" || method == "multiview") {
-    if (!p.contains("plan") || !p["plan"].is_object())
-      return fail(ErrorCode::BadInput, method + " needs a 'plan' object");
-    return {};
-  }
-  if (method == "confirm") {
-    if (auto s = check_string(p, "degradation", false); !s) return s;
-    return check_string(p, "note", false);
-  }
+Status check_request_params(const std::string& method, const nlohmann::json& p, const KindRequestChecks& kinds) {
+  if (method == "ping" || method == "status" || method == "subscribe" || method == "resume") return {};
   if (method == "pause") {
     if (p.contains("immediate") && !p["immediate"].is_boolean())
       return fail(ErrorCode::BadInput, "parameter 'immediate' must be true or false");
     return {};
   }
   if (method == "abort") return check_string(p, "reason", false);
-  if (method == "retake" || method == "skip" || method == "regt" || method == "resume") return {};
-  return fail(ErrorCode::BadInput, "unknown method '" + method +
-                                       "' (status, start, confirm, retake, skip, regt, calibrate, multiview, pause, "
-                                       "resume, abort, subscribe, ping)");
+  for (const auto& [name, check] : kinds)
+    if (name == method) return check ? check(p) : Status{};
+  std::string known = "status";
+  for (const auto& k : kinds) known += ", " + k.first;
+  return fail(ErrorCode::BadInput,
+              "unknown method '" + method + "' (" + known + ", pause, resume, abort, subscribe, ping)");
 }
 
 nlohmann::json error_reply(const nlohmann::json& id, const std::string& code, const std::string& message) {

@@ -6,8 +6,11 @@
 //   reply:   {"id": ..., "ok": true, "result": ...} | {"id": ..., "ok": false, "error": {"code", "message"}}
 #pragma once
 #include <expected>
+#include <functional>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -37,9 +40,14 @@ std::expected<ApiRequest, ApiRequestError> parse_request_line(std::string_view l
 // depth limit and the same errors as a line's "params".
 Result<nlohmann::json> parse_request_params(std::string_view body);
 
-// Whether `params` fit `method` (types of the known parameters); an unknown method is BadInput with the
-// list of methods. status, ping and subscribe take no parameters.
-Status check_request_params(const std::string& method, const nlohmann::json& params);
+// The session kinds' requests and their parameter checks, by method (the engine's kind registry).
+using KindRequestChecks = std::vector<std::pair<std::string, std::function<Status(const nlohmann::json&)>>>;
+
+// Whether `params` fit `method` (types of the known parameters): the engine's own methods here, a
+// kind's by its check in `kinds`; an unknown method is BadInput with the list of methods. status, ping
+// and subscribe take no parameters.
+Status check_request_params(const std::string& method, const nlohmann::json& params,
+                            const KindRequestChecks& kinds = {});
 
 nlohmann::json error_reply(const nlohmann::json& id, const std::string& code, const std::string& message);
 nlohmann::json reply_to(const nlohmann::json& id, const Result<nlohmann::json>& result);

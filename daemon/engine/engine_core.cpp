@@ -140,8 +140,8 @@ void EngineCore::restore(std::unique_ptr<SessionKind> kind, const std::string& p
   }
   devices_ready_ = false;  // the first step (or resume) opens them
   pause_requested_ = durable_cursor.is_object() && durable_cursor.value("pause_requested", false);
-  (void)catalog_.append_event(kind_->session_id(),
-                              kind_->name() == "capture" ? "session_restored" : "calibration_restored",
+  // Best effort: the event only records the restart, the durable record is already the truth.
+  (void)catalog_.append_event(kind_->session_id(), kind_->restored_event(),
                               nlohmann::json{{"state", to_string(state())}, {"cursor", kind_->cursor()}}.dump());
   emit_state({{"restored", true}});
 }

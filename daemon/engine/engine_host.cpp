@@ -1,14 +1,8 @@
 #include "daemon/engine/engine_host.h"
 
-#include "daemon/engine/session_start.h"
+#include "daemon/engine/kind_registry.h"
 
 namespace flarerig {
-
-nlohmann::json daemon_status_of(const nlohmann::json& s) {
-  nlohmann::json out = s;
-  out["calibration"] = s.value("mode", "") == "calibration" ? s : nlohmann::json(nullptr);
-  return out;
-}
 
 EngineHost::EngineHost(Catalog& catalog, Rig& rig, EngineCore::EventSink sink)
     : catalog_(catalog),
@@ -21,7 +15,8 @@ EngineHost::EngineHost(Catalog& catalog, Rig& rig, EngineCore::EventSink sink)
 EngineHost::~EngineHost() { stop(); }
 
 Status EngineHost::restore() {
-  auto s = restore_open_session(core_, catalog_, rig_);
+  KindContext ctx{core_, catalog_, rig_};
+  auto s = restore_open_session(ctx);
   publish();
   return s;
 }
@@ -83,26 +78,15 @@ void EngineHost::publish() {
 
 Result<nlohmann::json> EngineHost::execute(const std::string& method, const nlohmann::json& p) {
   Status s;
-  if (method == "start") {
-    auto plan = plan_from_json(p.value("plan", nlohmann::json()));
-    if (!plan) return std::unexpected(plan.error());
-    s = start_capture(core_, catalog_, rig_, *plan);
-  } else if (method == "calibrate") {
-    auto plan = calibration_plan_from_json(p.value("plan", nlohmann::json()));
-    if (!plan) return std::unexpected(plan.error());
-    s = start_calibration(core_, catalog_, rig_, *plan);
-  } else if (method == "multiview") {
-    auto plan = multiview_plan_from_json(p.value("plan", nlohmann::json()));
-    if (!plan) return std::unexpected(plan.error());
-    s = start_multiview(core_, catalog_, rig_, *plan);
-  } else if (method == "confirm" || method == "retake" || method == "skip" || method == "regt") {
-    s = core_.answer(method, p);
-  } else if (method == "pause") {
+  if (method == "pause") {
     s = core_.pause(p.value("immediate", false));
   } else if (method == "resume") {
     s = core_.resume();
   } else if (method == "abort") {
     s = core_.abort(p.value("reason", ""));
+  } else if (const KindRequest* request = find_kind_request(method)) {
+    KindContext ctx{core_, catalog_, rig_};
+    s = request->handle(ctx, p);
   } else {
     return fail(ErrorCode::BadInput, "unknown method '" + method + "'");
   }

@@ -18,6 +18,7 @@
 
 #include "daemon/backends.h"
 #include "daemon/engine/engine_core.h"
+#include "daemon/engine/kind_registry.h"
 
 namespace flarerig {
 
@@ -34,7 +35,7 @@ class EngineHost {
   void start();      // starts the worker
   void stop();       // interrupts the current step and joins the worker
 
-  // Queues a request (start, calibrate, confirm, retake, skip, regt, pause, resume, abort); `reply` is
+  // Queues a request (pause, resume, abort or a registered kind's: start, calibrate, confirm, ...); `reply` is
   // called on the worker thread with the daemon's status or the error.
   void post(const std::string& method, const nlohmann::json& params, Reply reply);
   nlohmann::json status() const;  // the latest snapshot
@@ -65,9 +66,5 @@ class EngineHost {
   bool stopping_ = false;
   std::thread worker_;
 };
-
-// The daemon's status shape: the engine's, with "calibration" holding the run's when a run is the
-// current session (clients written for the two-engine daemon keep working).
-nlohmann::json daemon_status_of(const nlohmann::json& core_status);
 
 }  // namespace flarerig

@@ -38,7 +38,8 @@ struct Step {
 class SessionKind {
  public:
   virtual ~SessionKind() = default;
-  virtual std::string name() const = 0;  // capture | calibration
+  virtual std::string name() const = 0;  // the kind's registered name (kind_registry.h)
+  virtual std::string restored_event() const { return name() + "_restored"; }  // logged when a restart resumes it
   virtual RowId session_id() const = 0;
   // The kind's durable record (state name + cursor), written inside the caller's transaction.
   virtual Status persist(Catalog& catalog, const std::string& state, const nlohmann::json& cursor) = 0;

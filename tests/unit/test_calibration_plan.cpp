@@ -2,7 +2,7 @@
 // survives the catalogue round trip (the daemon resumes a run from the stored plan).
 #include <gtest/gtest.h>
 
-#include "daemon/engine/calibration_plan.h"
+#include "daemon/engine/kinds/calibration/calibration_plan.h"
 
 namespace flarerig {
 namespace {

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "daemon/catalog/calibration_store.h"
-#include "daemon/engine/calibration_plan.h"
+#include "daemon/engine/kinds/calibration/calibration_plan.h"
 #include "daemon/engine/session_kind.h"
 #include "drivers/camera.h"
 #include "drivers/lens_operator.h"

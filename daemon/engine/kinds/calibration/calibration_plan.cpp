@@ -1,4 +1,4 @@
-#include "daemon/engine/calibration_plan.h"
+#include "daemon/engine/kinds/calibration/calibration_plan.h"
 
 #include <algorithm>
 #include <cstdio>

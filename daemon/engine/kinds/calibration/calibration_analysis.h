@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "daemon/catalog/catalog.h"
-#include "daemon/engine/calibration_plan.h"
+#include "daemon/engine/kinds/calibration/calibration_plan.h"
 
 namespace flarerig {
 

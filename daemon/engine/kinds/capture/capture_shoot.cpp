@@ -8,7 +8,7 @@
 
 #include "daemon/capture/shot_recorder.h"
 #include "daemon/catalog/progress.h"
-#include "daemon/engine/capture_kind.h"
+#include "daemon/engine/kinds/capture/capture_kind.h"
 #include "daemon/analysis/static_check_input.h"
 #include "drivers/core/image_io.h"
 

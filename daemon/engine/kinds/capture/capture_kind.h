@@ -15,7 +15,7 @@
 
 #include "daemon/analysis/light_sources.h"
 #include "daemon/catalog/progress.h"
-#include "daemon/engine/plan.h"
+#include "daemon/engine/kinds/capture/plan.h"
 #include "daemon/engine/session_kind.h"
 #include "drivers/camera.h"
 #include "drivers/lens_operator.h"
@@ -32,6 +32,7 @@ class CaptureKind final : public SessionKind {
                                                       const SessionProgress& open);
 
   std::string name() const override { return "capture"; }
+  std::string restored_event() const override { return "session_restored"; }
   RowId session_id() const override { return session_id_; }
   Status persist(Catalog& catalog, const std::string& state, const nlohmann::json& cursor) override;
   Activity activity() const override { return activity_of(cursor_); }

@@ -3,7 +3,7 @@
 #include <fmt/format.h>
 
 #include "daemon/catalog/rejection_cause.h"
-#include "daemon/engine/capture_kind.h"
+#include "daemon/engine/kinds/capture/capture_kind.h"
 
 namespace flarerig {
 

@@ -2,7 +2,7 @@
 // capture session is made here, as a pure function, so it is always part of the step's committed cursor.
 #include <cmath>
 
-#include "daemon/engine/plan.h"
+#include "daemon/engine/kinds/capture/plan.h"
 
 namespace flarerig {
 namespace {

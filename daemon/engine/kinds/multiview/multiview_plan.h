@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "daemon/engine/plan.h"
+#include "daemon/engine/kinds/capture/plan.h"
 #include "drivers/core/error.h"
 #include "drivers/core/frame.h"
 

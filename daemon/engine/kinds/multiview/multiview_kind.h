@@ -10,7 +10,7 @@
 #include <memory>
 #include <string>
 
-#include "daemon/engine/multiview_plan.h"
+#include "daemon/engine/kinds/multiview/multiview_plan.h"
 #include "daemon/engine/session_kind.h"
 #include "drivers/camera.h"
 #include "drivers/plate.h"

@@ -1,5 +1,5 @@
 // Multi-view plan and cursor <-> JSON, with the reasons a plan is refused.
-#include "daemon/engine/multiview_plan.h"
+#include "daemon/engine/kinds/multiview/multiview_plan.h"
 
 #include "daemon/engine/json_fields.h"
 

@@ -1,5 +1,5 @@
 // The capture kind's start, restore, durable record and the operator's answers.
-#include "daemon/engine/capture_kind.h"
+#include "daemon/engine/kinds/capture/capture_kind.h"
 
 #include <fmt/format.h>
 

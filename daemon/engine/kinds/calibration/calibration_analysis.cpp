@@ -1,4 +1,4 @@
-#include "daemon/engine/calibration_analysis.h"
+#include "daemon/engine/kinds/calibration/calibration_analysis.h"
 
 #include <cmath>
 #include <fstream>

@@ -1,4 +1,4 @@
-#include "daemon/engine/plan.h"
+#include "daemon/engine/kinds/capture/plan.h"
 
 #include <array>
 

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "drivers/core/error.h"
-#include "daemon/engine/plan.h"
+#include "daemon/engine/kinds/capture/plan.h"
 #include "drivers/core/error.h"
 #include "drivers/core/frame.h"
 

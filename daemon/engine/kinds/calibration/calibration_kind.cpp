@@ -1,5 +1,5 @@
 // The calibration kind: start, restore, one frame per step, the analysis as the last step.
-#include "daemon/engine/calibration_kind.h"
+#include "daemon/engine/kinds/calibration/calibration_kind.h"
 
 #include <chrono>
 #include <thread>
@@ -8,7 +8,7 @@
 
 #include "daemon/capture/shot_recorder.h"
 #include "daemon/catalog/progress.h"
-#include "daemon/engine/calibration_analysis.h"
+#include "daemon/engine/kinds/calibration/calibration_analysis.h"
 #include "daemon/engine/camera_lock.h"
 
 namespace flarerig {

@@ -1,6 +1,6 @@
 // The multiview kind: start, restore, one take per step (slider move, settings read back, sharpness,
 // ghost analysis), the operator's confirm between views when nobody motorised the camera.
-#include "daemon/engine/multiview_kind.h"
+#include "daemon/engine/kinds/multiview/multiview_kind.h"
 
 #include <algorithm>
 
