@@ -35,7 +35,7 @@ add_library(flarerig_engine STATIC engine/camera_lock.cpp engine/engine_core.cpp
   engine/kinds/calibration/calibration_plan.cpp engine/kinds/calibration/calibration_kind.cpp
   engine/kinds/calibration/calibration_analysis.cpp engine/kinds/calibration/calibration_registration.cpp
   engine/kinds/multiview/multiview_plan.cpp engine/kinds/multiview/multiview_kind.cpp engine/kinds/multiview/multiview_registration.cpp)
-target_link_libraries(flarerig_engine PUBLIC flarerig_capture flarerig_ghost_store flarerig_backends PRIVATE flarerig_warnings)
+target_link_libraries(flarerig_engine PUBLIC flarerig_capture flarerig_ghost_store flarerig_drivers PRIVATE flarerig_warnings)
 
 # The socket API and the flarerigd binary.
 add_library(flarerig_api STATIC api/json_line_server.cpp api/engine_api.cpp api/request_line.cpp)

@@ -74,6 +74,7 @@ Result<Rig> make_sim_rig(const SimRigOptions& so) {
   o.capture_ms = so.capture_ms;
   o.state_file = so.state_file;
   Rig rig;
+  rig.devices = std::make_shared<const DeviceRegistry>(make_default_registry());
   if (so.plate) {
     // The sim plate stands in front of the sim camera: what the plate driver lights and moves shows up in frames.
     auto coupled = sim::make_coupled_sim_plate(sim::lab_plate_optics(so.width, so.height));
@@ -92,23 +93,24 @@ Result<Rig> make_sim_rig(const SimRigOptions& so) {
 Result<Rig> make_rig(const std::string& camera_spec, const std::string& plate_spec, SimRigOptions so) {
   auto spec = parse_device_spec(camera_spec);
   if (!spec) return std::unexpected(spec.error());
-  const auto registry = make_default_registry();
+  auto registry = std::make_shared<const DeviceRegistry>(make_default_registry());
   if (spec->backend == "sim") {
     if (!spec->argument.empty()) so.faults = spec->argument;
     so.plate = plate_spec.empty() || plate_spec == "sim";
     auto rig = make_sim_rig(so);
     if (!rig || so.plate) return rig;
-    auto p = registry.make_plate(plate_spec);
+    auto p = registry->make_plate(plate_spec);
     if (!p) return std::unexpected(p.error());
     rig->plate = std::move(*p);
     return rig;
   }
   Rig rig;
-  auto c = registry.make_camera(camera_spec);
+  rig.devices = registry;
+  auto c = registry->make_camera(camera_spec);
   if (!c) return std::unexpected(c.error());
   rig.camera = std::move(*c);
   if (!plate_spec.empty()) {
-    auto p = registry.make_plate(plate_spec);
+    auto p = registry->make_plate(plate_spec);
     if (!p) return std::unexpected(p.error());
     rig.plate = std::move(*p);
   }

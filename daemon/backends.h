@@ -9,6 +9,7 @@
 #include "drivers/camera.h"
 #include "drivers/lens_operator.h"
 #include "drivers/plate.h"
+#include "daemon/engine/rig.h"
 #include "drivers/registry.h"
 
 namespace flarerig {
@@ -18,17 +19,7 @@ namespace flarerig {
 // the real PSFP driver).
 DeviceRegistry make_default_registry();
 
-// What an engine drives. On a real rig the lens operator is a no-op (the operator's hands did it); on the
-// sim rig it cleans and degrades the sim lens, and the sim plate's lit LEDs show up in the sim frames.
-struct Rig {
-  std::unique_ptr<Camera> camera;
-  std::unique_ptr<Plate> plate;  // may be null: a rig without a point-source plate
-  std::unique_ptr<Plate>
-      slider;  // the sim rig's camera slider (multi-view sequences, `--slider sim`); null on a real rig
-  std::unique_ptr<LensOperator> lens;
-  std::string description;
-};
-
+// The rig an engine drives (daemon/engine/rig.h): make_sim_rig and make_rig fill in its device factory.
 struct SimRigOptions {
   int width = 1024, height = 683;
   std::uint64_t seed = 7;

@@ -11,10 +11,11 @@ class LensOperator {
   virtual void start_scene(int scene_index) = 0;
   virtual void clean_lens() = 0;
   virtual void apply_degradation(const std::string& kind, int index) = 0;
-  // A calibration run: the scene is a dark lab with the plate in front of the lens, and the lens is in
-  // `lens_state` (a degradation kind, or "clean"). A real rig: the operator set it up; nothing to do.
-  virtual void enter_calibration_lab(const std::string& /*lens_state*/) {}
-  virtual void leave_calibration_lab() {}
+  // A session of `kind` (its registered name) began with the lens in `lens_state` ("" as it is, a
+  // degradation kind, "clean", ...), and ended (done, aborted, or the daemon let it go). A real rig: the
+  // operator set it up; nothing to do. The sim sets its world up for the kind.
+  virtual void session_began(const std::string& /*kind*/, const std::string& /*lens_state*/) {}
+  virtual void session_ended() {}
 };
 
 // A real rig: the operator's hands did it; nothing to simulate.

@@ -16,7 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "daemon/backends.h"
+#include "daemon/engine/rig.h"
 #include "daemon/engine/engine_core.h"
 #include "daemon/engine/kind_registry.h"
 

@@ -11,7 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "daemon/backends.h"
+#include "daemon/engine/rig.h"
 #include "daemon/engine/engine_core.h"
 
 namespace flarerig {

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "daemon/analysis/static_check.h"
-#include "daemon/backends.h"
+#include "daemon/engine/rig.h"
 #include "daemon/catalog/catalog.h"
 
 namespace flarerig {

@@ -55,7 +55,7 @@ class SessionKind {
   virtual Result<Step> work() = 0;
   // An operator's answer (confirm, retake, skip, regt) as a step, decided from the cursor alone.
   virtual Result<Step> answer(const std::string& method, const nlohmann::json& params) = 0;
-  // The session ended (done or aborted): LEDs off, the sim leaves its lab.
+  // The session ended (done or aborted): LEDs off, the lens operator told.
   virtual void on_end() {}
   // Rows an abort writes in its own transaction (a shot committed but never checked is marked so).
   virtual std::function<Status(Catalog&, Step&)> abort_write() { return {}; }

@@ -19,7 +19,8 @@ void SimLensOperator::apply_degradation(const std::string& kind, int index) {
   world_->lens = lens ? *lens : *lens_preset("heavy", world_->seed);
 }
 
-void SimLensOperator::enter_calibration_lab(const std::string& lens_state) {
+void SimLensOperator::session_began(const std::string& kind, const std::string& lens_state) {
+  if (kind != "calibration") return;  // the sim's world model: only a PSF calibration runs in the dark lab
   if (!saved_) saved_ = *world_;
   world_->background = cv::Mat::zeros(world_->background.size(), CV_32FC3);
   world_->sources.clear();
@@ -27,7 +28,7 @@ void SimLensOperator::enter_calibration_lab(const std::string& lens_state) {
   if (auto lens = lens_from_spec(lens_state, 5)) world_->lens = *lens;  // "oil", "oil:d=12", ...
 }
 
-void SimLensOperator::leave_calibration_lab() {
+void SimLensOperator::session_ended() {
   if (!saved_) return;
   const LensState lens = world_->lens;
   *world_ = *saved_;

@@ -14,10 +14,11 @@ class SimLensOperator final : public LensOperator {
   void start_scene(int index) override;
   void clean_lens() override;
   void apply_degradation(const std::string& kind, int index) override;
-  // Black background, no scene sources or ghosts (only the plate's LEDs light the frame); the lens takes
-  // the preset named by lens_state when there is one. leave_calibration_lab() restores the scene.
-  void enter_calibration_lab(const std::string& lens_state) override;
-  void leave_calibration_lab() override;
+  // A calibration run happens in a dark lab: black background, no scene sources or ghosts (only the
+  // plate's LEDs light the frame); the lens takes the preset named by lens_state when there is one.
+  // session_ended() restores the scene.
+  void session_began(const std::string& kind, const std::string& lens_state) override;
+  void session_ended() override;
 
  private:
   std::shared_ptr<SimWorld> world_;

@@ -23,7 +23,7 @@ CalibrationKind::CalibrationKind(Catalog& catalog, Camera& camera, Plate* plate,
       positions_(plan_positions(plan_)) {}
 
 CalibrationKind::~CalibrationKind() {
-  if (in_lab_) lens_.leave_calibration_lab();  // a start that never committed, or a restored run shut down
+  if (lens_session_) lens_.session_ended();  // a start that never committed, or a restored run shut down
 }
 
 std::string CalibrationKind::run_dir() const { return fmt::format("calibrations/c{:04d}", run_id_); }
@@ -52,8 +52,8 @@ Result<std::pair<std::unique_ptr<CalibrationKind>, Step>> CalibrationKind::begin
   std::unique_ptr<CalibrationKind> kind(new CalibrationKind(catalog, camera, plate, lens, plan));
   kind->base_ = apply_request(plan.requested, *current);
   kind->plan_.locked = kind->base_;
-  lens.enter_calibration_lab(plan.lens_state);
-  kind->in_lab_ = true;  // the destructor leaves the lab if this start goes no further
+  lens.session_began(kind->name(), plan.lens_state);
+  kind->lens_session_ = true;  // the destructor ends it if this start goes no further
   if (auto s = kind->prepare_devices(); !s) return std::unexpected(s.error());
   auto camera_id = catalog.ensure_camera(info->model, info->serial);
   if (!camera_id) return std::unexpected(camera_id.error());
@@ -94,8 +94,8 @@ Result<std::unique_ptr<CalibrationKind>> CalibrationKind::restore(Catalog& catal
   kind->run_id_ = open.id;
   kind->session_id_ = open.session_id;
   kind->base_ = plan->locked.value_or(apply_request(plan->requested, ExposureSettings{}));
-  lens.enter_calibration_lab(plan->lens_state);
-  kind->in_lab_ = true;
+  lens.session_began(kind->name(), plan->lens_state);
+  kind->lens_session_ = true;
   return kind;
 }
 
@@ -135,8 +135,8 @@ Result<Step> CalibrationKind::answer(const std::string& method, const nlohmann::
 
 void CalibrationKind::on_end() {
   if (plate_) (void)plate_->set_source(-1, 0);
-  if (in_lab_) lens_.leave_calibration_lab();
-  in_lab_ = false;
+  if (lens_session_) lens_.session_ended();
+  lens_session_ = false;
 }
 
 Result<Step> CalibrationKind::work() {

@@ -62,9 +62,9 @@ class CalibrationKind final : public SessionKind {
   CalibrationCursor cursor_;
   RowId run_id_ = 0, session_id_ = 0;
   ExposureSettings base_;
-  bool positioned_ = false;  // device state: the plate is at positions_[cursor_.point] and settled
-  int lit_ = -1;             // device state: -1 unknown, 0 off, 1 on
-  bool in_lab_ = false;      // the sim lens is in the calibration lab (left on end, or when dropped)
+  bool positioned_ = false;    // device state: the plate is at positions_[cursor_.point] and settled
+  int lit_ = -1;               // device state: -1 unknown, 0 off, 1 on
+  bool lens_session_ = false;  // the lens operator was told the run began (told it ended on end, or when dropped)
   nlohmann::json last_frame_ = nullptr, result_ = nullptr;
 };
 

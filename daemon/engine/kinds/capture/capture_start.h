@@ -1,6 +1,6 @@
 // Starting a capture session from a typed plan (tools and tests; the daemon starts it by request).
 #pragma once
-#include "daemon/backends.h"
+#include "daemon/engine/rig.h"
 #include "daemon/engine/engine_core.h"
 #include "daemon/engine/kinds/capture/plan.h"
 

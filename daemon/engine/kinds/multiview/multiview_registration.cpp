@@ -19,7 +19,9 @@ Result<std::pair<Plate*, std::unique_ptr<Plate>>> slider_for(Rig& rig, const std
                   "--slider sim needs the sim rig (flarerigd --sim); on a real rig use --slider grbl:PORT");
     return std::pair<Plate*, std::unique_ptr<Plate>>{rig.slider.get(), nullptr};
   }
-  auto plate = make_default_registry().make_plate(spec);
+  if (!rig.devices)
+    return fail(ErrorCode::BadInput, "this rig makes no devices: --slider " + spec + " cannot be opened");
+  auto plate = rig.devices->make_plate(spec);
   if (!plate) return std::unexpected(plate.error());
   Plate* p = plate->get();
   return std::pair<Plate*, std::unique_ptr<Plate>>{p, std::move(*plate)};
