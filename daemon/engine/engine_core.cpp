@@ -54,7 +54,7 @@ Result<EngineState> write_step(Catalog& catalog, SessionKind& k, Step& step, std
     next = EngineState::Paused;
     step.log.emplace_back("paused", nlohmann::json::object());
   }
-  nlohmann::json durable = step.cursor;  // the kind's cursor, plus the one decision the core keeps in it
+  nlohmann::json durable = step.cursor.to_json();  // persisted: the kind's cursor, plus the core's one decision
   if (pause_requested && next != EngineState::Paused && next != EngineState::Aborted && next != EngineState::Done)
     durable["pause_requested"] = true;
   if (auto s = k.persist(catalog, persisted_state_name(next), durable); !s) return std::unexpected(s.error());
@@ -141,8 +141,9 @@ void EngineCore::restore(std::unique_ptr<SessionKind> kind, const std::string& p
   devices_ready_ = false;  // the first step (or resume) opens them
   pause_requested_ = durable_cursor.is_object() && durable_cursor.value("pause_requested", false);
   // Best effort: the event only records the restart, the durable record is already the truth.
-  (void)catalog_.append_event(kind_->session_id(), kind_->restored_event(),
-                              nlohmann::json{{"state", to_string(state())}, {"cursor", kind_->cursor()}}.dump());
+  (void)catalog_.append_event(
+      kind_->session_id(), kind_->restored_event(),
+      nlohmann::json{{"state", to_string(state())}, {"cursor", kind_->cursor().to_json()}}.dump());
   emit_state({{"restored", true}});
 }
 

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "daemon/catalog/catalog.h"
+#include "daemon/engine/durable_cursor.h"
 #include "drivers/core/interrupt.h"
 
 namespace flarerig {
@@ -25,14 +26,14 @@ enum class Activity { Operator, Work, Finished };
 // in the ids of the rows it inserted (cursor, log, announce, activity) — persists the cursor, commits,
 // and only then calls adopt() with the committed cursor.
 struct Step {
-  nlohmann::json cursor;                                              // the advanced cursor, as persisted
-  Activity activity = Activity::Work;                                 // of that cursor
-  std::function<Status(Catalog&, Step&)> write;                       // the step's rows, inside the transaction
-  std::vector<std::pair<std::string, nlohmann::json>> log;            // catalogue events of the step
-  std::function<void(const nlohmann::json& committed_cursor)> adopt;  // memory follows the commit
-  std::vector<nlohmann::json> announce;                               // client events, sent after the commit
-  bool boundary = false;                                              // a deferred pause lands here (end of a series)
-  bool shot = false;  // carries a shot: crash points shot-*, else step-*
+  DurableCursor cursor;                                              // the advanced cursor (the kind's struct)
+  Activity activity = Activity::Work;                                // of that cursor
+  std::function<Status(Catalog&, Step&)> write;                      // the step's rows, inside the transaction
+  std::vector<std::pair<std::string, nlohmann::json>> log;           // catalogue events of the step
+  std::function<void(const DurableCursor& committed_cursor)> adopt;  // memory follows the commit
+  std::vector<nlohmann::json> announce;                              // client events, sent after the commit
+  bool boundary = false;                                             // a deferred pause lands here (end of a series)
+  bool shot = false;                                                 // carries a shot: crash points shot-*, else step-*
 };
 
 class SessionKind {
@@ -44,7 +45,7 @@ class SessionKind {
   // The kind's durable record (state name + cursor), written inside the caller's transaction.
   virtual Status persist(Catalog& catalog, const std::string& state, const nlohmann::json& cursor) = 0;
   virtual Activity activity() const = 0;  // of the cursor in memory (= the durable one)
-  virtual nlohmann::json cursor() const = 0;
+  virtual DurableCursor cursor() const = 0;
 
   // Devices: open, lock, home as the cursor needs (after start, restore and a fault); close for a re-open.
   virtual Status prepare_devices() = 0;

@@ -112,5 +112,35 @@ TEST(KindRegistry, ARestoredCaptureSessionKeepsItsEventName) {
   EXPECT_EQ(again.count("SELECT count(*) FROM event WHERE kind = 'session_restored'"), 1);
 }
 
+// The core carries a kind's cursor as the kind's own struct (issue #27 item 2): the kind reads and
+// writes fields, and the JSON form exists only to be persisted.
+TEST(DurableCursor, HoldsTheKindsStructAndPersistsItsOwnForm) {
+  Cursor c;
+  c.scene = 2;
+  c.scene_id = 7;
+  DurableCursor held = c;
+  EXPECT_EQ(held.as<Cursor>().scene_id, 7);
+  held.as<Cursor>().degradation_id = 9;  // what a step's write does with the id it inserted
+  DurableCursor copy = held;             // a copy holds the struct, not a cursor of a cursor
+  EXPECT_EQ(copy.as<Cursor>().degradation_id, 9);
+  EXPECT_EQ(copy.to_json(), held.as<Cursor>().to_json());
+  auto back = Cursor::from_json(held.to_json());
+  ASSERT_TRUE(back);
+  EXPECT_EQ(back->scene, 2);
+  EXPECT_EQ(back->scene_id, 7);
+  EXPECT_EQ(back->degradation_id, 9);
+}
+
+TEST(DurableCursor, TheIdAStepInsertedIsInTheCommittedCursorAndInMemory) {
+  TempRoot root;
+  EngineRig r(root.path, "");
+  ASSERT_TRUE(r.start(capture_plan()));
+  ASSERT_TRUE(r.confirm({}));  // CLEAN: the step inserts the scene row and writes its id into the cursor
+  const auto scene_id = r.count("SELECT id FROM scene");
+  ASSERT_GT(scene_id, 0);
+  EXPECT_EQ(r.status()["cursor"]["scene_id"], scene_id) << "memory";
+  EXPECT_EQ(r.count("SELECT json_extract(cursor_json, '$.scene_id') FROM session_progress"), scene_id) << "durable";
+}
+
 }  // namespace
 }  // namespace flarerig

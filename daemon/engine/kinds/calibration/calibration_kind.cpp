@@ -60,7 +60,7 @@ Result<std::pair<std::unique_ptr<CalibrationKind>, Step>> CalibrationKind::begin
   CalibrationKind* k = kind.get();
   const nlohmann::json plan_json = calibration_plan_to_json(k->plan_);
   Step first;
-  first.cursor = calibration_cursor_to_json({});
+  first.cursor = CalibrationCursor{};
   first.activity = Activity::Work;
   first.write = [k, plan_json, id = *camera_id](Catalog& c, Step&) -> Status {
     const auto& p = k->plan_;
@@ -78,7 +78,7 @@ Result<std::pair<std::unique_ptr<CalibrationKind>, Step>> CalibrationKind::begin
     return {};
   };
   first.log.emplace_back("calibration_started", plan_json);
-  first.adopt = [k](const nlohmann::json& c) { k->cursor_ = *calibration_cursor_from_json(c); };
+  first.adopt = [k](const DurableCursor& c) { k->cursor_ = c.as<CalibrationCursor>(); };
   return std::pair{std::move(kind), std::move(first)};
 }
 
@@ -86,7 +86,7 @@ Result<std::unique_ptr<CalibrationKind>> CalibrationKind::restore(Catalog& catal
                                                                   LensOperator& lens, const CalibrationRunRow& open) {
   auto plan = calibration_plan_from_json(nlohmann::json::parse(open.plan_json, nullptr, false));
   if (!plan) return fail(plan.error().code, "calibration run " + std::to_string(open.id) + ": " + plan.error().message);
-  auto cursor = calibration_cursor_from_json(nlohmann::json::parse(open.cursor_json, nullptr, false));
+  auto cursor = CalibrationCursor::from_json(nlohmann::json::parse(open.cursor_json, nullptr, false));
   if (!cursor)
     return fail(cursor.error().code, "calibration run " + std::to_string(open.id) + ": " + cursor.error().message);
   std::unique_ptr<CalibrationKind> kind(new CalibrationKind(catalog, camera, plate, lens, *plan));
@@ -181,7 +181,7 @@ Result<Step> CalibrationKind::shoot_frame() {
   Step s;
   s.shot = true;
   s.boundary = next.slot == 0;  // a deferred pause lands between grid points
-  s.cursor = calibration_cursor_to_json(next);
+  s.cursor = next;
   s.activity = Activity::Work;
   s.write = [this, c, shot, is_dark, e, exposure_idx, point = *point_id, shown, next](Catalog& cat,
                                                                                       Step& st) -> Status {
@@ -199,8 +199,8 @@ Result<Step> CalibrationKind::shoot_frame() {
     st.announce.push_back({{"event", "calibration_frame"}, {"frame", *shown}, {"progress", progress_of(next)}});
     return {};
   };
-  s.adopt = [this, shown](const nlohmann::json& committed) {
-    cursor_ = *calibration_cursor_from_json(committed);
+  s.adopt = [this, shown](const DurableCursor& committed) {
+    cursor_ = committed.as<CalibrationCursor>();
     if (cursor_.slot == 0) positioned_ = false;
     last_frame_ = *shown;
   };
@@ -224,14 +224,14 @@ Result<Step> CalibrationKind::analyse() {
   next.analysed = true;
   Step s;
   s.boundary = true;
-  s.cursor = calibration_cursor_to_json(next);
+  s.cursor = next;
   s.activity = Activity::Finished;
   s.log.emplace_back(outcome ? "calibration_done" : "calibration_analysis_failed", *result);
   if (outcome)
     s.write = [this, o = *outcome](Catalog& cat, Step&) { return store_calibration_outcome(cat, run_id_, o); };
   s.announce.push_back({{"event", "calibration_done"}, {"result", *result}});
-  s.adopt = [this, result](const nlohmann::json& committed) {
-    cursor_ = *calibration_cursor_from_json(committed);
+  s.adopt = [this, result](const DurableCursor& committed) {
+    cursor_ = committed.as<CalibrationCursor>();
     result_ = *result;
   };
   return s;
@@ -267,7 +267,7 @@ nlohmann::json CalibrationKind::status() const {
   return {{"last_frame", last_frame_},
           {"result", result_},
           {"plan", calibration_plan_to_json(plan_)},
-          {"cursor", calibration_cursor_to_json(cursor_)}};
+          {"cursor", cursor_.to_json()}};
 }
 
 }  // namespace flarerig

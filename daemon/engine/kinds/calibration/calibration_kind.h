@@ -34,7 +34,7 @@ class CalibrationKind final : public SessionKind {
   RowId session_id() const override { return session_id_; }
   Status persist(Catalog& catalog, const std::string& state, const nlohmann::json& cursor) override;
   Activity activity() const override { return cursor_.analysed ? Activity::Finished : Activity::Work; }
-  nlohmann::json cursor() const override { return calibration_cursor_to_json(cursor_); }
+  DurableCursor cursor() const override { return cursor_; }
   Status prepare_devices() override;
   void release_devices() override;
   void watch(const Interrupt* interrupt) override;

@@ -191,4 +191,9 @@ Result<CalibrationCursor> calibration_cursor_from_json(const nlohmann::json& j) 
   return c;
 }
 
+nlohmann::json CalibrationCursor::to_json() const { return calibration_cursor_to_json(*this); }
+Result<CalibrationCursor> CalibrationCursor::from_json(const nlohmann::json& j) {
+  return calibration_cursor_from_json(j);
+}
+
 }  // namespace flarerig

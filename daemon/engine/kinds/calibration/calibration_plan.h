@@ -53,6 +53,9 @@ struct CalibrationCursor {
   int point = 0;          // next grid point
   int slot = 0;           // next frame of that point (0 .. frames_per_point - 1)
   bool analysed = false;  // the analysis step committed (version 2; version 1 ended with the state 'done')
+  // The persisted form (the kind's catalogue row): only the core's commit and restore cross it.
+  nlohmann::json to_json() const;
+  static Result<CalibrationCursor> from_json(const nlohmann::json& j);
 };
 inline constexpr int kCalibrationCursorVersion = 2;
 

@@ -51,7 +51,7 @@ Result<std::pair<std::unique_ptr<CaptureKind>, Step>> CaptureKind::begin(Catalog
   CaptureKind* k = kind.get();
   const nlohmann::json plan_json = plan_to_json(k->plan_);
   Step first;
-  first.cursor = cursor_to_json(Cursor{});
+  first.cursor = Cursor{};
   first.activity = Activity::Operator;
   first.write = [k, plan_json, id = *camera_id](Catalog& c, Step&) -> Status {
     auto session = c.create_session(k->plan_.operator_name, k->plan_.notes, plan_json.dump(), id, std::nullopt);
@@ -60,7 +60,7 @@ Result<std::pair<std::unique_ptr<CaptureKind>, Step>> CaptureKind::begin(Catalog
     return {};
   };
   first.log.emplace_back("session_started", plan_json);
-  first.adopt = [k](const nlohmann::json& c) { k->cursor_ = *cursor_from_json(c); };
+  first.adopt = [k](const DurableCursor& c) { k->cursor_ = c.as<Cursor>(); };
   return std::pair{std::move(kind), std::move(first)};
 }
 
@@ -68,7 +68,7 @@ Result<std::unique_ptr<CaptureKind>> CaptureKind::restore(Catalog& catalog, Came
                                                           const SessionProgress& open) {
   auto plan = plan_from_json(nlohmann::json::parse(open.plan_json, nullptr, false));
   if (!plan) return fail(plan.error().code, fmt::format("session {}: {}", open.session_id, plan.error().message));
-  auto cursor = cursor_from_json(nlohmann::json::parse(open.cursor_json, nullptr, false));
+  auto cursor = Cursor::from_json(nlohmann::json::parse(open.cursor_json, nullptr, false));
   if (!cursor) return fail(cursor.error().code, fmt::format("session {}: {}", open.session_id, cursor.error().message));
   std::unique_ptr<CaptureKind> kind(new CaptureKind(catalog, camera, lens, *plan));
   kind->cursor_ = *cursor;
@@ -106,9 +106,9 @@ Status CaptureKind::load_gt() {
 
 Step CaptureKind::advance_to(const Cursor& next) {
   Step s;
-  s.cursor = cursor_to_json(next);
+  s.cursor = next;
   s.activity = activity_of(next);
-  s.adopt = [this](const nlohmann::json& c) { cursor_ = *cursor_from_json(c); };
+  s.adopt = [this](const DurableCursor& c) { cursor_ = c.as<Cursor>(); };
   return s;
 }
 
@@ -169,7 +169,7 @@ Result<Step> CaptureKind::confirm(const nlohmann::json& params) {
         write = [this, scene = next.scene](Catalog& c, Step& st) -> Status {
           auto id = c.add_scene(session_id_, scene, fmt::format("scene {}", scene + 1));
           if (!id) return std::unexpected(id.error());
-          st.cursor["scene_id"] = *id;
+          st.cursor.as<Cursor>().scene_id = *id;
           return {};
         };
       hands = [this, new_scene, scene = next.scene] {
@@ -207,7 +207,7 @@ Result<Step> CaptureKind::confirm(const nlohmann::json& params) {
                                                                                           Step& st) -> Status {
           auto id = c.add_degradation(scene_id, idx, kind, n);
           if (!id) return std::unexpected(id.error());
-          st.cursor["degradation_id"] = *id;
+          st.cursor.as<Cursor>().degradation_id = *id;
           return {};
         };
       }
@@ -227,8 +227,8 @@ Result<Step> CaptureKind::confirm(const nlohmann::json& params) {
   Step s = advance_to(next);
   s.write = write;
   s.log.emplace_back("confirmed", ev);
-  s.adopt = [this, hands](const nlohmann::json& c) {
-    cursor_ = *cursor_from_json(c);
+  s.adopt = [this, hands](const DurableCursor& c) {
+    cursor_ = c.as<Cursor>();
     if (hands) hands();
   };
   return s;

@@ -36,7 +36,7 @@ class CaptureKind final : public SessionKind {
   RowId session_id() const override { return session_id_; }
   Status persist(Catalog& catalog, const std::string& state, const nlohmann::json& cursor) override;
   Activity activity() const override { return activity_of(cursor_); }
-  nlohmann::json cursor() const override { return cursor_to_json(cursor_); }
+  DurableCursor cursor() const override { return cursor_; }
   Status prepare_devices() override;
   void release_devices() override { camera_.close(); }
   void watch(const Interrupt* interrupt) override { camera_.watch(interrupt); }

@@ -80,7 +80,7 @@ Result<Step> CaptureKind::shoot_gt() {
     auto id = insert_shot_rows(cat, *shot, row, sources);
     if (!id) return std::unexpected(id.error());
     const Cursor next = after_gt_shot(plan_, c, *id);
-    st.cursor = cursor_to_json(next);
+    st.cursor = next;
     st.activity = activity_of(next);
     st.boundary = next.phase != Phase::Gt;
     *shown = {{"kind", "gt"}, {"path", shot->relative_path}, {"capture_id", *id}, {"light_sources", sources.size()}};
@@ -88,8 +88,8 @@ Result<Step> CaptureKind::shoot_gt() {
     st.announce.push_back({{"event", "shot"}, {"shot", *shown}, {"progress", progress_of(next)}});
     return {};
   };
-  s.adopt = [this, c, shot, shown, reference](const nlohmann::json& committed) {
-    cursor_ = *cursor_from_json(committed);
+  s.adopt = [this, c, shot, shown, reference](const DurableCursor& committed) {
+    cursor_ = committed.as<Cursor>();
     if (c.gt_shot == 0) {
       gt_linear_ = reference;
       gt_exposure_ = shot->frame.metadata.exposure;
@@ -221,15 +221,15 @@ Result<Step> CaptureKind::shoot_flare() {
       }
     }
     const Cursor next = after_flare_step(plan_, c, verdict, captured);
-    st.cursor = cursor_to_json(next);
+    st.cursor = next;
     st.activity = activity_of(next);
     st.boundary = next.phase != Phase::Shoot;
     for (const auto& e : *shown)
       st.announce.push_back({{"event", "shot"}, {"shot", e}, {"progress", progress_of(next)}});
     return {};
   };
-  s.adopt = [this, shot, shown](const nlohmann::json& committed) {
-    cursor_ = *cursor_from_json(committed);
+  s.adopt = [this, shot, shown](const DurableCursor& committed) {
+    cursor_ = committed.as<Cursor>();
     // The frame just captured is the next one to check: kept only if the camera handed its pixels over.
     pending_cached_id_ =
         shot && cursor_.pending_capture_id != 0 && !shot->frame.linear.empty() ? cursor_.pending_capture_id : 0;
@@ -285,7 +285,7 @@ Result<Step> CaptureKind::shoot_closing_gt() {
   s.shot = true;
   s.boundary = true;
   const Cursor next = after_closing_gt(plan_, c);
-  s.cursor = cursor_to_json(next);
+  s.cursor = next;
   s.activity = activity_of(next);
   s.write = [this, c, shot, sources, same, verdict, next](Catalog& cat, Step& st) -> Status {
     CaptureRow row;
@@ -301,8 +301,8 @@ Result<Step> CaptureKind::shoot_closing_gt() {
     st.announce.push_back({{"event", "shot"}, {"shot", *verdict}, {"progress", progress_of(next)}});
     return {};
   };
-  s.adopt = [this, verdict](const nlohmann::json& committed) {
-    cursor_ = *cursor_from_json(committed);
+  s.adopt = [this, verdict](const DurableCursor& committed) {
+    cursor_ = committed.as<Cursor>();
     last_shot_ = *verdict;
   };
   return s;

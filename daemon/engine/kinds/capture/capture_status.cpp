@@ -154,7 +154,7 @@ nlohmann::json CaptureKind::summary() const {
 }
 
 nlohmann::json CaptureKind::status() const {
-  nlohmann::json j = {{"plan", plan_to_json(plan_)}, {"cursor", cursor_to_json(cursor_)}, {"last_shot", last_shot_}};
+  nlohmann::json j = {{"plan", plan_to_json(plan_)}, {"cursor", cursor_.to_json()}, {"last_shot", last_shot_}};
   if (cursor_.phase == Phase::Done) j["summary"] = summary();
   return j;
 }

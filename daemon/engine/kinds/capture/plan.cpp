@@ -228,4 +228,7 @@ Result<Cursor> cursor_from_json(const nlohmann::json& j) {
   return c;
 }
 
+nlohmann::json Cursor::to_json() const { return cursor_to_json(*this); }
+Result<Cursor> Cursor::from_json(const nlohmann::json& j) { return cursor_from_json(j); }
+
 }  // namespace flarerig

@@ -74,6 +74,9 @@ struct Cursor {
   // The waiting shot's check could not decide (not a rejection of the shot: of the measurement).
   bool undetermined = false;
   std::string advice;
+  // The persisted form (the kind's catalogue row): only the core's commit and restore cross it.
+  nlohmann::json to_json() const;
+  static Result<Cursor> from_json(const nlohmann::json& j);
 };
 
 // What the static check said of the pending shot.

@@ -33,7 +33,7 @@ Result<std::pair<std::unique_ptr<MultiviewKind>, Step>> MultiviewKind::begin(Cat
   MultiviewKind* k = kind.get();
   const nlohmann::json plan_json = multiview_plan_to_json(k->plan_);
   Step first;
-  first.cursor = multiview_cursor_to_json({});
+  first.cursor = MultiviewCursor{};
   first.activity = Activity::Operator;
   first.write = [k, plan_json, id = *camera_id](Catalog& c, Step&) -> Status {
     const auto& p = k->plan_;
@@ -51,7 +51,7 @@ Result<std::pair<std::unique_ptr<MultiviewKind>, Step>> MultiviewKind::begin(Cat
     return {};
   };
   first.log.emplace_back("multiview_started", plan_json);
-  first.adopt = [k](const nlohmann::json& c) { k->cursor_ = *multiview_cursor_from_json(c); };
+  first.adopt = [k](const DurableCursor& c) { k->cursor_ = c.as<MultiviewCursor>(); };
   return std::pair{std::move(kind), std::move(first)};
 }
 
@@ -60,7 +60,7 @@ Result<std::unique_ptr<MultiviewKind>> MultiviewKind::restore(Catalog& catalog, 
                                                               const MultiviewPlan& plan, RowId sequence_id,
                                                               RowId session_id, RowId scene_id,
                                                               const nlohmann::json& cursor) {
-  auto c = multiview_cursor_from_json(cursor);
+  auto c = MultiviewCursor::from_json(cursor);
   if (!c) return fail(c.error().code, "view sequence " + std::to_string(sequence_id) + ": " + c.error().message);
   std::unique_ptr<MultiviewKind> kind(new MultiviewKind(catalog, camera, slider, std::move(owned_slider), plan));
   kind->cursor_ = *c;
@@ -177,7 +177,7 @@ Result<Step> MultiviewKind::shoot_view() {
   Step s;
   s.shot = true;
   s.boundary = accepted;  // a deferred pause lands between views
-  s.cursor = multiview_cursor_to_json(next);
+  s.cursor = next;
   s.activity = activity_of(next);
   if (!accepted) s.log.emplace_back("view_blurred", shown);
   s.write = [this, c, shot, accepted, sharpness, slider_mm, ghosts, committed_view, next](Catalog& cat,
@@ -202,8 +202,8 @@ Result<Step> MultiviewKind::shoot_view() {
         {{"event", accepted ? "view" : "view_blurred"}, {"view", *committed_view}, {"progress", progress_of(next)}});
     return {};
   };
-  s.adopt = [this, committed_view](const nlohmann::json& committed) {
-    cursor_ = *multiview_cursor_from_json(committed);
+  s.adopt = [this, committed_view](const DurableCursor& committed) {
+    cursor_ = committed.as<MultiviewCursor>();
     last_view_ = *committed_view;
   };
   return s;
@@ -228,11 +228,11 @@ Result<Step> MultiviewKind::answer(const std::string& method, const nlohmann::js
     return fail(ErrorCode::BadInput, "a multiview sequence answers confirm, retake or skip, not '" + method + "'");
   }
   Step s;
-  s.cursor = multiview_cursor_to_json(next);
+  s.cursor = next;
   s.activity = activity_of(next);
   s.log.emplace_back(method == "skip" ? "view_skipped" : "operator_confirmed",
                      nlohmann::json{{"view", cursor_.view + 1}});
-  s.adopt = [this](const nlohmann::json& committed) { cursor_ = *multiview_cursor_from_json(committed); };
+  s.adopt = [this](const DurableCursor& committed) { cursor_ = committed.as<MultiviewCursor>(); };
   return s;
 }
 
@@ -288,7 +288,7 @@ nlohmann::json MultiviewKind::status() const {
   return {{"last_view", last_view_},
           {"view_sequence_id", sequence_id_},
           {"plan", multiview_plan_to_json(plan_)},
-          {"cursor", multiview_cursor_to_json(cursor_)}};
+          {"cursor", cursor_.to_json()}};
 }
 
 }  // namespace flarerig

@@ -87,4 +87,7 @@ Result<MultiviewCursor> multiview_cursor_from_json(const nlohmann::json& j) {
   return c;
 }
 
+nlohmann::json MultiviewCursor::to_json() const { return multiview_cursor_to_json(*this); }
+Result<MultiviewCursor> MultiviewCursor::from_json(const nlohmann::json& j) { return multiview_cursor_from_json(j); }
+
 }  // namespace flarerig

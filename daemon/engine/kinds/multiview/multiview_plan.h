@@ -35,6 +35,9 @@ struct MultiviewCursor {
   int take = 0;                    // next take of that view (a blurred take is kept and shot again)
   bool in_place = false;           // the operator has confirmed the camera is at this view's position
   double reference_sharpness = 0;  // the first view's, once shot
+  // The persisted form (the kind's catalogue row): only the core's commit and restore cross it.
+  nlohmann::json to_json() const;
+  static Result<MultiviewCursor> from_json(const nlohmann::json& j);
 };
 inline constexpr int kMultiviewCursorVersion = 1;
 
