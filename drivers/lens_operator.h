@@ -5,6 +5,10 @@
 
 namespace flarerig {
 
+// What the operator put over the lens: nothing (the scene), the lens cap (no light: dark frames) or a
+// light panel / diffuser (even light: flat frames).
+enum class LensCover { None, Cap, LightPanel };
+
 class LensOperator {
  public:
   virtual ~LensOperator() = default;
@@ -16,6 +20,8 @@ class LensOperator {
   // operator set it up; nothing to do. The sim sets its world up for the kind.
   virtual void session_began(const std::string& /*kind*/, const std::string& /*lens_state*/) {}
   virtual void session_ended() {}
+  // A sensor calibration's prompts: the operator capped the lens, put the light panel on, or took it off.
+  virtual void cover_lens(LensCover /*cover*/) {}
 };
 
 // A real rig: the operator's hands did it; nothing to simulate.

@@ -602,6 +602,7 @@ Result<std::unique_ptr<PtpIpCamera>> PtpIpCamera::start(const PtpIpCameraOptions
   impl->world->lens = *lens;
   sim::SimCameraOptions so;
   so.serial = options.serial;
+  so.sensor = options.sensor;
   impl->sensor = std::make_unique<sim::SimCamera>(impl->world, so);
   if (auto s = impl->sensor->open(); !s) return std::unexpected(s.error());
   if (options.fixed_frame) {
@@ -657,5 +658,7 @@ PtpIpStats PtpIpCamera::stats() const {
   std::lock_guard lock(impl_->mu);
   return impl_->stats;
 }
+
+std::shared_ptr<sim::SimWorld> PtpIpCamera::world() const { return impl_->world; }
 
 }  // namespace flarerig::ptpip

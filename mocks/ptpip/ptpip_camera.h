@@ -19,6 +19,8 @@
 #include <opencv2/core.hpp>
 
 #include "drivers/core/error.h"
+#include "mocks/sim/night_scene.h"
+#include "mocks/sim/sensor.h"
 
 namespace flarerig::ptpip {
 
@@ -50,6 +52,7 @@ struct PtpIpCameraOptions {
   int object_added_ms = 80;
   double download_mb_s = 0;
   PtpIpFaults faults;
+  sim::SensorModel sensor;  // the body's sensor (a pedestal, hot pixels: sensor calibration tests)
 };
 
 struct PtpIpStats {
@@ -68,6 +71,8 @@ class PtpIpCamera {
   std::string gphoto2_port() const { return "ptpip:127.0.0.1:" + std::to_string(port_) + ":" + std::to_string(port_); }
   void set_faults(const PtpIpFaults& faults);
   PtpIpStats stats() const;
+  // The world the body renders: a sim lens operator on it caps the lens or lights the panel.
+  std::shared_ptr<sim::SimWorld> world() const;
   void stop();
 
   struct Impl;

@@ -26,9 +26,16 @@ cv::Mat expose(const cv::Mat& irradiance, const ExposureSettings& s, const Senso
   for (int i = 0; i < n; ++i) {
     double e = std::max(0.0, static_cast<double>(in[i]) * e_per);
     double sigma = std::sqrt(e + sensor.read_noise_e * sensor.read_noise_e);
-    double dn = (e + sensor.noise_scale * sigma * z[i]) * gain / sensor.full_well_e;
+    double dn = (e + sensor.noise_scale * sigma * z[i]) * gain / sensor.full_well_e + sensor.black_level;
     dn = std::clamp(dn, 0.0, 1.0);
     dst[i] = static_cast<float>(std::round(dn * levels) / levels);
+  }
+  const int ch = irradiance.channels();
+  for (const auto& p : sensor.hot_pixels) {
+    if (p.x < 0 || p.y < 0 || p.x >= out.cols || p.y >= out.rows) continue;
+    float* px = out.ptr<float>(p.y) + static_cast<size_t>(p.x) * static_cast<size_t>(ch);
+    for (int c = 0; c < ch; ++c)
+      px[c] = static_cast<float>(std::round(std::min(1.0, px[c] + sensor.hot_pixel_level) * levels) / levels);
   }
   return out;
 }

@@ -62,6 +62,7 @@ class SimCamera : public Camera {
   int shots_taken() const { return shots_; }
   const Pose& pose() const { return pose_; }
   SimWorld& world() { return *world_; }
+  SensorModel& sensor_model() { return options_.sensor; }  // tests: a pedestal, planted hot pixels
   // The PSF for the world's current lens state at the current aperture (cached).
   const PsfSet& current_psf();
   // The field-dependent PSFs of the current lens state (a lens with d > 0) at the current aperture.

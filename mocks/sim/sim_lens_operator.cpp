@@ -36,4 +36,18 @@ void SimLensOperator::session_ended() {
   saved_.reset();
 }
 
+void SimLensOperator::cover_lens(LensCover cover) {
+  if (cover == LensCover::None) {
+    if (uncovered_) *world_ = *uncovered_;
+    uncovered_.reset();
+    return;
+  }
+  if (!uncovered_) uncovered_ = *world_;
+  const double level = cover == LensCover::Cap ? 0.0 : panel_radiance;
+  world_->background = cv::Mat(world_->background.size(), CV_32FC3, cv::Scalar::all(level));
+  world_->sources.clear();
+  world_->ghosts.clear();
+  world_->layers.clear();
+}
+
 }  // namespace flarerig::sim

@@ -19,11 +19,16 @@ class SimLensOperator final : public LensOperator {
   // session_ended() restores the scene.
   void session_began(const std::string& kind, const std::string& lens_state) override;
   void session_ended() override;
+  // The cap: a black world; the light panel: an even one at `panel_radiance` (no sources, no ghosts).
+  // None puts the scene back.
+  void cover_lens(LensCover cover) override;
+  double panel_radiance = 0.3;  // at the sim camera's default ISO 400, 1/4 s, f/8: 0.3 of white
 
  private:
   std::shared_ptr<SimWorld> world_;
   SceneOptions scene_;
   std::optional<SimWorld> saved_;
+  std::optional<SimWorld> uncovered_;  // the world before the cap or the panel
 };
 
 }  // namespace flarerig::sim
