@@ -2,6 +2,7 @@
 // skip, regt, pause, resume, abort, watch.
 #include <cstdio>
 #include <memory>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -24,13 +25,16 @@ struct PlanArgs {
   std::string kind = "capture", slider;
   int views = 5;
   double step_mm = 50, sharpness_ratio = 0.6;
+  // session start --kind sensor
+  int darks = 16;
+  std::vector<double> ladder = {1.0 / 16, 1.0 / 8, 1.0 / 4, 1.0 / 2, 1.0};
 };
 
 void add_multiview_options(CLI::App* cmd, PlanArgs& a) {
   cmd->add_option("--kind", a.kind,
-                  "capture (GT + flare pairs, the default) or multiview (V views of one static scene, for ghosts and "
-                  "reconstruction)")
-      ->check(CLI::IsMember({"capture", "multiview"}))
+                  "capture (GT + flare pairs, the default), multiview (V views of one static scene, for ghosts and "
+                  "reconstruction) or sensor (darks and flats at the locked settings: read noise, gain, hot pixels)")
+      ->check(CLI::IsMember({"capture", "multiview", "sensor"}))
       ->capture_default_str();
   cmd->add_option("--views", a.views,
                   "multiview: views V (at least 3: two views cannot tell a ghost from the scene point it covers)")
@@ -43,6 +47,23 @@ void add_multiview_options(CLI::App* cmd, PlanArgs& a) {
          "--sharpness-ratio", a.sharpness_ratio,
          "multiview: a take less sharp than this fraction of the first view's is kept as blurred and shot again")
       ->capture_default_str();
+  cmd->add_option("--darks", a.darks, "sensor: dark frames (lens capped)")
+      ->check(CLI::Range(2, 256))
+      ->capture_default_str();
+  cmd->add_option("--ladder", a.ladder,
+                  "sensor: flat pairs at these fractions of the locked shutter time (the photon transfer curve)")
+      ->delimiter(',')
+      ->capture_default_str();
+}
+
+// The kinds' plans share the settings request: only what was asked (the daemon locks the camera's own
+// values for the rest).
+nlohmann::json settings_json(const PlanArgs& a);
+
+nlohmann::json sensor_plan_json(const PlanArgs& a) {
+  nlohmann::json p = {{"operator", a.operator_name}, {"notes", a.notes}, {"darks", a.darks}, {"ladder", a.ladder}};
+  if (auto settings = settings_json(a); !settings.empty()) p["settings"] = settings;
+  return p;
 }
 
 nlohmann::json multiview_plan_json(const PlanArgs& a) {
@@ -71,6 +92,14 @@ void add_plan_options(CLI::App* cmd, PlanArgs& a) {
   cmd->add_option("--iso", a.iso, "Lock ISO (default: what the camera is set to)");
   cmd->add_option("--shutter", a.shutter, "Lock shutter time, s (default: what the camera is set to)");
   cmd->add_option("--aperture", a.aperture, "Lock f-number (default: what the camera is set to)");
+}
+
+nlohmann::json settings_json(const PlanArgs& a) {
+  nlohmann::json settings = nlohmann::json::object();
+  if (a.iso) settings["iso"] = a.iso;
+  if (a.shutter > 0) settings["shutter_s"] = a.shutter;
+  if (a.aperture > 0) settings["aperture_f"] = a.aperture;
+  return settings;
 }
 
 nlohmann::json plan_json(const PlanArgs& a) {
@@ -143,11 +172,16 @@ void add_operator_commands(CLI::App& app, Action& action, const DaemonAddress& d
       "  flarerig session start --kind multiview --operator ana --views 7 --slider grbl:/dev/ttyUSB0 --step-mm 30\n"
       "  flarerig confirm                                    # framed (then: moved, after each view)\n"
       "Each view: the exposure lock is read back, the view is checked for blur against the first one (a blurred\n"
-      "take is kept as rejected and shot again), its ghosts are analysed and stored. --scenes/--shots do not apply.");
+      "take is kept as rejected and shot again), its ghosts are analysed and stored. --scenes/--shots do not apply.\n\n"
+      "Sensor calibration (at the night's settings: read noise, gain, hot pixels for the static check):\n"
+      "  flarerig session start --kind sensor --operator ana --darks 16 --ladder 0.0625,0.125,0.25,0.5,1\n"
+      "  flarerig confirm                                    # the lens is capped (darks), then: the panel is on");
   start->callback([&action, &daemon, start_args] {
     action = [&daemon, start_args] {
       if (start_args->kind == "multiview")
         return simple_call(daemon, "multiview", {{"plan", multiview_plan_json(*start_args)}}, start_args->json);
+      if (start_args->kind == "sensor")
+        return simple_call(daemon, "sensor", {{"plan", sensor_plan_json(*start_args)}}, start_args->json);
       return simple_call(daemon, "start", {{"plan", plan_json(*start_args)}}, start_args->json);
     };
   });

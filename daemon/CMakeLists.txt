@@ -34,7 +34,9 @@ add_library(flarerig_engine STATIC engine/camera_lock.cpp engine/engine_core.cpp
   engine/kinds/capture/capture_shoot.cpp engine/kinds/capture/capture_status.cpp engine/kinds/capture/capture_registration.cpp
   engine/kinds/calibration/calibration_plan.cpp engine/kinds/calibration/calibration_kind.cpp
   engine/kinds/calibration/calibration_analysis.cpp engine/kinds/calibration/calibration_registration.cpp
-  engine/kinds/multiview/multiview_plan.cpp engine/kinds/multiview/multiview_kind.cpp engine/kinds/multiview/multiview_registration.cpp)
+  engine/kinds/multiview/multiview_plan.cpp engine/kinds/multiview/multiview_kind.cpp engine/kinds/multiview/multiview_registration.cpp
+  engine/kinds/sensor/sensor_plan.cpp engine/kinds/sensor/sensor_analysis.cpp engine/kinds/sensor/sensor_store.cpp
+  engine/kinds/sensor/sensor_kind.cpp engine/kinds/sensor/sensor_registration.cpp)
 target_link_libraries(flarerig_engine PUBLIC flarerig_capture flarerig_ghost_store flarerig_drivers PRIVATE flarerig_warnings)
 
 # The socket API and the flarerigd binary.

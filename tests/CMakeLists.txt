@@ -7,7 +7,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)  # test_web's HT
 add_executable(flarerig_unit_tests
   unit/test_catalog.cpp unit/test_pupil_psf.cpp unit/test_renderer.cpp unit/test_image_io.cpp
   unit/test_static_check.cpp unit/test_static_check_input.cpp unit/test_hard_cases.cpp unit/test_shot_recorder.cpp unit/test_registry.cpp unit/test_drivers.cpp unit/test_engine.cpp unit/test_plates.cpp unit/test_dataset.cpp unit/test_psf_similarity.cpp unit/test_psf_field.cpp unit/test_field_psf.cpp unit/test_calibration_plan.cpp unit/test_ptpip_camera.cpp unit/test_engine_ptpip.cpp
-  unit/test_engine_crash.cpp unit/test_kind_registry.cpp unit/test_rig_seams.cpp unit/test_engine_host.cpp unit/test_csv.cpp unit/test_export.cpp unit/test_pictures.cpp unit/test_synth.cpp unit/test_synth_catalog.cpp unit/test_template_extraction.cpp unit/test_synth_isp.cpp unit/test_synth_backgrounds.cpp unit/test_flare7k.cpp
+  unit/test_engine_crash.cpp unit/test_kind_registry.cpp unit/test_rig_seams.cpp unit/test_sensor_kind.cpp unit/test_engine_host.cpp unit/test_csv.cpp unit/test_export.cpp unit/test_pictures.cpp unit/test_synth.cpp unit/test_synth_catalog.cpp unit/test_template_extraction.cpp unit/test_synth_isp.cpp unit/test_synth_backgrounds.cpp unit/test_flare7k.cpp
   unit/test_ghost_analysis.cpp unit/test_slider_scene.cpp unit/test_multiview_session.cpp unit/test_multiview_fusion.cpp unit/test_layered_registration.cpp unit/test_reflective_pair.cpp unit/test_independent_frames.cpp unit/test_static_night.cpp unit/test_web.cpp
   unit/test_json_line_server.cpp unit/test_serial_lock.cpp unit/test_image_limits.cpp
   unit/test_catalog_sql.cpp unit/test_export_paths.cpp unit/test_utf8.cpp unit/test_fuzz_regressions.cpp unit/test_rejection_cause.cpp

@@ -17,6 +17,7 @@
 #include "daemon/engine/reconcile.h"
 #include "drivers/core/crash_point.h"
 #include "tests/support/pg_server.h"
+#include "daemon/engine/kinds/sensor/sensor_start.h"
 #include "tests/unit/engine_rig.h"
 
 namespace flarerig {
@@ -54,7 +55,15 @@ MultiviewPlan multiview_plan() {
   return p;
 }
 
-enum class Kind { Capture, Calibration, Multiview, CaptureOnPostgres };
+SensorPlan sensor_plan() {
+  SensorPlan p;
+  p.operator_name = "crash";
+  p.darks = 2;
+  p.ladder = {0.5, 1.0};
+  return p;
+}
+
+enum class Kind { Capture, Calibration, Multiview, CaptureOnPostgres, Sensor };
 
 // Answers every prompt the way an operator would, pausing once and resuming; resumes after faults.
 // Returns the final state.
@@ -69,6 +78,7 @@ EngineState drive_to_end(EngineRig& r, Kind kind) {
                                                                                : EngineState::Aborted;
     auto s = calibration               ? r.calibrate(calibration_plan())
              : kind == Kind::Multiview ? r.multiview(multiview_plan())
+             : kind == Kind::Sensor    ? start_sensor_calibration(r.core(), r.catalog(), r.rig(), sensor_plan())
                                        : r.start(capture_plan());
     if (!s) ADD_FAILURE() << s.error().message;
   }
@@ -78,7 +88,10 @@ EngineState drive_to_end(EngineRig& r, Kind kind) {
       case EngineState::Running:
         r.step();
         if (kind != Kind::Capture && !paused_once &&
-            r.status()["cursor"].value(calibration ? "slot" : "view", 0) == 1) {
+            r.status()["cursor"].value(calibration            ? "slot"
+                                       : kind == Kind::Sensor ? "frame"
+                                                              : "view",
+                                       0) == 1) {
           paused_once = true;
           (void)r.pause(true);
         }
@@ -122,11 +135,13 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
   const bool on_postgres = GetParam() == Kind::CaptureOnPostgres;
   const Kind kind = on_postgres ? Kind::Capture : GetParam();
   const bool calibration = kind == Kind::Calibration;
+  const bool sensor = kind == Kind::Sensor;
   const char* faults = kind == Kind::Capture ? "disconnect@3" : kind == Kind::Multiview ? "blur@2" : "";
   const fs::path base = fs::temp_directory_path() / ("flarerig-crash-" + std::to_string(::getpid()) +
                                                      (calibration               ? "-cal"
                                                       : kind == Kind::Multiview ? "-mv"
                                                       : on_postgres             ? "-pg"
+                                                      : sensor                  ? "-sensor"
                                                                                 : "-cap"));
   // Each dataset root a rig of its own on the one server (registered by its root on first open).
   std::optional<test::PgServer> server;
@@ -184,6 +199,18 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
           EXPECT_EQ(r.count("SELECT count(*) FROM calibration_frame"), 6) << at;
           EXPECT_EQ(r.count("SELECT count(DISTINCT point_id || ':' || exposure_idx) FROM calibration_frame"), 6) << at;
           EXPECT_EQ(r.count("SELECT count(*) FROM calibration_point WHERE log_ncc IS NOT NULL"), 2) << at;
+        } else if (sensor) {
+          const auto frames = r.count("SELECT count(*) FROM sensor_frame");
+          const auto distinct = r.count("SELECT count(DISTINCT kind || ':' || idx) FROM sensor_frame");
+          const auto result =
+              r.count("SELECT count(*) FROM sensor_calibration WHERE state = 'done' AND gain_e_per_unit > 0");
+          ok = ok && frames == 6 && distinct == 6 && result == 1 &&
+               files_under(root / "calibrations") == r.count("SELECT count(*) FROM capture");
+          EXPECT_EQ(frames, 6) << at << ": 2 darks and 2 flat pairs, each exactly once";
+          EXPECT_EQ(distinct, 6) << at;
+          EXPECT_EQ(result, 1) << at << ": the result is stored with the last step";
+          EXPECT_EQ(files_under(root / "calibrations"), r.count("SELECT count(*) FROM capture"))
+              << at << ": every file has its row";
         } else if (kind == Kind::Multiview) {
           const auto views = r.count("SELECT count(*) FROM view_capture WHERE accepted = 1");
           const auto distinct = r.count("SELECT count(DISTINCT view_idx) FROM view_capture WHERE accepted = 1");
@@ -225,6 +252,7 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
               calibration               ? "calibration run"
               : kind == Kind::Multiview ? "multiview sequence"
               : on_postgres             ? "capture session on PostgreSQL"
+              : sensor                  ? "sensor calibration"
                                         : "capture session",
               survived, runs, kCrashPoints.size());
   EXPECT_EQ(survived, runs);
@@ -232,7 +260,8 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Kinds, EveryCrashPoint,
-                         ::testing::Values(Kind::Capture, Kind::Calibration, Kind::Multiview, Kind::CaptureOnPostgres),
+                         ::testing::Values(Kind::Capture, Kind::Calibration, Kind::Multiview, Kind::CaptureOnPostgres,
+                                           Kind::Sensor),
                          [](const auto& param_info) {
                            switch (param_info.param) {
                              case Kind::Calibration:
@@ -241,6 +270,8 @@ INSTANTIATE_TEST_SUITE_P(Kinds, EveryCrashPoint,
                                return std::string("Multiview");
                              case Kind::CaptureOnPostgres:
                                return std::string("CaptureOnPostgres");
+                             case Kind::Sensor:
+                               return std::string("Sensor");
                              default:
                                return std::string("Capture");
                            }

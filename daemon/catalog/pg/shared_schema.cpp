@@ -377,6 +377,50 @@ END $$;
 CREATE TRIGGER reflective_pair_reference BEFORE INSERT ON reflective_pair FOR EACH ROW EXECUTE FUNCTION reflective_pair_reference();
 )SQL";
 
+// schema/0010_sensor.sql: sensor calibrations (darks and flat pairs at one camera's locked settings) and
+// their result; a capture may be a flat.
+constexpr const char* kSensor = R"SQL(
+ALTER TABLE capture DROP CONSTRAINT capture_kind_check;
+ALTER TABLE capture ADD CONSTRAINT capture_kind_check CHECK (kind IN ('gt', 'flare', 'dark', 'psf', 'view', 'flat'));
+
+CREATE TABLE sensor_calibration (
+  rig_uid                 UUID NOT NULL, id BIGINT NOT NULL,
+  session_id              BIGINT NOT NULL,
+  camera_id               BIGINT NOT NULL,
+  iso                     BIGINT NOT NULL CHECK (iso > 0),
+  shutter_s               DOUBLE PRECISION NOT NULL CHECK (shutter_s > 0),
+  aperture_f              DOUBLE PRECISION NOT NULL CHECK (aperture_f > 0),
+  plan_json               TEXT NOT NULL,
+  state                   TEXT NOT NULL CHECK (state IN ('running', 'awaiting_operator', 'paused', 'suspended', 'done', 'aborted')),
+  cursor_json             TEXT NOT NULL DEFAULT '{}',
+  black_level             DOUBLE PRECISION,
+  read_noise              DOUBLE PRECISION CHECK (read_noise >= 0),
+  gain_e_per_unit         DOUBLE PRECISION CHECK (gain_e_per_unit > 0),
+  e_per_dn                DOUBLE PRECISION CHECK (e_per_dn > 0),
+  read_noise_e            DOUBLE PRECISION CHECK (read_noise_e >= 0),
+  luminance_read_variance DOUBLE PRECISION CHECK (luminance_read_variance >= 0),
+  luminance_gain          DOUBLE PRECISION,
+  hot_pixels_json         TEXT,
+  ptc_json                TEXT,
+  updated_at              TEXT NOT NULL,
+  PRIMARY KEY (rig_uid, id), UNIQUE (rig_uid, session_id),
+  FOREIGN KEY (rig_uid, session_id) REFERENCES session(rig_uid, id),
+  FOREIGN KEY (rig_uid, camera_id) REFERENCES camera(rig_uid, id)
+);
+CREATE INDEX sensor_calibration_camera ON sensor_calibration(rig_uid, camera_id, iso);
+
+CREATE TABLE sensor_frame (
+  rig_uid        UUID NOT NULL,
+  capture_id     BIGINT NOT NULL,
+  calibration_id BIGINT NOT NULL,
+  kind           TEXT NOT NULL CHECK (kind IN ('dark', 'flat')),
+  idx            BIGINT NOT NULL CHECK (idx >= 0),
+  PRIMARY KEY (rig_uid, capture_id), UNIQUE (rig_uid, calibration_id, kind, idx),
+  FOREIGN KEY (rig_uid, capture_id) REFERENCES capture(rig_uid, id),
+  FOREIGN KEY (rig_uid, calibration_id) REFERENCES sensor_calibration(rig_uid, id)
+);
+)SQL";
+
 // Any number will do as long as every flarerig uses the same one: "FLRG".
 constexpr std::int64_t kSchemaLock = 0x464C5247;
 
@@ -387,7 +431,8 @@ const std::vector<SharedMigration>& shared_migrations() {
                                                    {2, "shared_0002_reflective", kReflective},
                                                    {3, "shared_0003_pair_order", kPairOrder},
                                                    {4, "shared_0004_view_captures", kViewCaptures},
-                                                   {5, "shared_0005_reflective_pair", kReflectivePair}};
+                                                   {5, "shared_0005_reflective_pair", kReflectivePair},
+                                                   {6, "shared_0006_sensor", kSensor}};
   return all;
 }
 

@@ -77,6 +77,12 @@ constexpr TableSpec kTables[] = {
      "report_path, report_sha256,"
      " views_fused, estimator, mean_support, unsupported_pixels, centre_x_px, centre_y_px, created_at",
      "id", true},
+    {"sensor_calibration", "id",
+     "id, session_id, camera_id, iso, shutter_s, aperture_f, plan_json, state, cursor_json, black_level, read_noise, "
+     "gain_e_per_unit, e_per_dn, read_noise_e, luminance_read_variance, luminance_gain, hot_pixels_json, ptc_json, "
+     "updated_at",
+     "id", false},
+    {"sensor_frame", "capture_id", "capture_id, calibration_id, kind, idx", "capture_id", true},
 };
 
 std::vector<std::string> split_columns(const char* list) {

@@ -9,9 +9,10 @@ namespace flarerig {
 KindRegistration capture_registration();      // kinds/capture/
 KindRegistration calibration_registration();  // kinds/calibration/
 KindRegistration multiview_registration();    // kinds/multiview/
+KindRegistration sensor_registration();       // kinds/sensor/
 
 std::vector<KindRegistration> registered_kinds() {
-  return {capture_registration(), calibration_registration(), multiview_registration()};
+  return {capture_registration(), calibration_registration(), multiview_registration(), sensor_registration()};
 }
 
 }  // namespace flarerig
