@@ -23,7 +23,9 @@ class EngineRig {
   EngineRig(const std::filesystem::path& root, const std::string& faults, bool plate = false, int capture_ms = 0)
       : EngineRig(CatalogLocation{root, ""}, faults, plate, capture_ms) {}
   // where.url: the rig's catalogue on a PostgreSQL server (daemon/catalog/catalog_location.h).
-  EngineRig(const CatalogLocation& where, const std::string& faults, bool plate = false, int capture_ms = 0)
+  // sim_state_on_root: the sim camera keeps its shot count (and so its noise) across restarts, as flarerigd's does.
+  EngineRig(const CatalogLocation& where, const std::string& faults, bool plate = false, int capture_ms = 0,
+            bool sim_state_on_root = false)
       : catalog_(*open_catalog(where)) {
     SimRigOptions o;
     o.width = plate ? 640 : 512;
@@ -32,6 +34,7 @@ class EngineRig {
     o.faults = faults;
     o.plate = plate;
     o.capture_ms = capture_ms;
+    if (sim_state_on_root) o.state_file = where.root / ".sim" / "camera.txt";
     rig_ = std::move(*make_sim_rig(o));
     core_ = std::make_unique<EngineCore>(catalog_, [this](const nlohmann::json& e) { events.push_back(e); });
   }

@@ -163,7 +163,7 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
       ASSERT_GE(child, 0);
       if (child == 0) {
         arm_crash_point(point, n);
-        EngineRig r(CatalogLocation{root, url}, faults, calibration);
+        EngineRig r(CatalogLocation{root, url}, faults, calibration, 0, sensor);
         (void)reconcile_dataset(r.catalog());
         std::_Exit(drive_to_end(r, kind) == EngineState::Done ? 0 : 3);
       }
@@ -177,7 +177,8 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
       ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << point << ":" << n;
       ++runs;
       {
-        EngineRig r(CatalogLocation{root, url}, "", calibration);
+        // A sensor calibration's pairs need noise that differs from frame to frame after the restart too.
+        EngineRig r(CatalogLocation{root, url}, "", calibration, 0, sensor);
         auto report = reconcile_dataset(r.catalog());
         ASSERT_TRUE(report) << report.error().message;
         const EngineState end = drive_to_end(r, kind);

@@ -104,6 +104,9 @@ Result<SensorCalibrationResult> analyse_sensor_frames(const std::vector<cv::Mat>
     return var / pairs;
   };
   const double sigma0 = std::sqrt(dark_read_variance(all));
+  if (!(sigma0 > 0))
+    return fail(ErrorCode::BadInput,
+                "two dark frames of a pair are identical: the camera handed the same frame over twice");
   cv::Mat high_count = cv::Mat::zeros(size, CV_32F);
   for (const auto& d : darks) {
     cv::Mat channel_max;
