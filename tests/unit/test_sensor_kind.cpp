@@ -176,5 +176,36 @@ TEST(SensorKind, RunsEndToEndOnThePtpIpBody) {
   expect_truth(core.status()["result"], {0.01, 3.0 / 30000, 30000.0}, "PTP/IP body");
 }
 
+// The consumer (issue #27 item 4): a capture session on a camera with a sensor calibration at its ISO
+// hands the calibration's luminance noise model to the static check; without one, the check measures.
+TEST(SensorKind, ACaptureSessionChecksWithTheCamerasSensorCalibration) {
+  TempRoot root;
+  EngineRig r(root.path, "");
+  auto* camera = dynamic_cast<sim::SimCamera*>(r.rig().camera.get());
+  ASSERT_NE(camera, nullptr);
+  camera->sensor_model().black_level = 0.01;
+  SessionPlan capture;
+  capture.operator_name = "ana";
+  ASSERT_TRUE(r.start(capture));
+  EXPECT_TRUE(r.status()["sensor_noise"].is_null()) << "no calibration yet: the check measures each frame";
+  ASSERT_TRUE(r.abort("calibrate the sensor first"));
+  ASSERT_TRUE(start_sensor_calibration(r.core(), r.catalog(), r.rig(), plan()));
+  run(r.core());
+  ASSERT_EQ(r.state(), EngineState::Done);
+  const double lum_gain = r.status()["result"]["luminance_gain"];
+  ASSERT_TRUE(r.start(capture));
+  const auto noise = r.status()["sensor_noise"];
+  ASSERT_TRUE(noise.is_object()) << r.status().dump();
+  EXPECT_DOUBLE_EQ(noise["gain"].get<double>(), lum_gain);
+  // Luminance of independent channels: the per-channel slope times sum(w^2) = 0.562 (Rec. 709).
+  EXPECT_NEAR(lum_gain / (4.0 / 30000), 0.562, 0.03);
+  ASSERT_TRUE(r.confirm({}));
+  ASSERT_TRUE(r.confirm({}));
+  r.drive();  // the GT
+  ASSERT_TRUE(r.confirm({"oil", ""}));
+  r.drive();  // the flare shots, checked with the calibration's noise
+  EXPECT_GE(r.count("SELECT count(*) FROM pair"), 1);
+}
+
 }  // namespace
 }  // namespace flarerig

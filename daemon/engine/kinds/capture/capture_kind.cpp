@@ -1,9 +1,12 @@
 // The capture kind's start, restore, durable record and the operator's answers.
 #include "daemon/engine/kinds/capture/capture_kind.h"
 
+#include <algorithm>
+
 #include <fmt/format.h>
 
 #include "daemon/engine/camera_lock.h"
+#include "daemon/engine/kinds/sensor/sensor_store.h"
 #include "drivers/core/image_io.h"
 
 namespace flarerig {
@@ -48,6 +51,7 @@ Result<std::pair<std::unique_ptr<CaptureKind>, Step>> CaptureKind::begin(Catalog
   kind->plan_.locked = settings;
   kind->settings_ = settings;
   kind->settings_checked_ = true;
+  kind->load_sensor_noise();
   CaptureKind* k = kind.get();
   const nlohmann::json plan_json = plan_to_json(k->plan_);
   Step first;
@@ -90,7 +94,31 @@ Status CaptureKind::persist(Catalog& catalog, const std::string& state, const nl
 Status CaptureKind::prepare_devices() {
   if (auto s = open_and_lock(camera_, settings_); !s) return s;
   settings_checked_ = true;
+  load_sensor_noise();
   return {};
+}
+
+void CaptureKind::load_sensor_noise() {
+  sensor_noise_ = {};
+  auto info = camera_.info();
+  if (!info) return;  // the check measures each frame's noise, as without a calibration
+  auto calibration = sensor_calibration_for(catalog_, info->model, info->serial, settings_.iso);
+  if (!calibration || !*calibration) return;
+  const auto& c = **calibration;
+  // Luminance, image units (1.0 = white): var(I) = read + gain * (I - black); below the black level the
+  // read noise alone (SensorNoise follows its table between its ends, the line beyond).
+  sensor_noise_.gain = c.luminance_gain;
+  sensor_noise_.read_variance = std::max(0.0, c.luminance_read_variance - c.luminance_gain * c.black_level);
+  sensor_noise_.table_signal = {c.black_level, 1.0};
+  sensor_noise_.table_variance = {c.luminance_read_variance,
+                                  c.luminance_read_variance + c.luminance_gain * (1.0 - c.black_level)};
+  sensor_noise_.measured = true;
+}
+
+StaticCheckOptions CaptureKind::check_options() const {
+  StaticCheckOptions o = plan_.check;
+  if (!o.sensor_noise.measured && sensor_noise_.measured) o.sensor_noise = sensor_noise_;
+  return o;
 }
 
 Status CaptureKind::load_gt() {

@@ -67,6 +67,10 @@ class CaptureKind final : public SessionKind {
   static Result<cv::Mat> check_input(const std::filesystem::path& file, const cv::Mat& in_memory);
   Step advance_to(const Cursor& next);  // a step with the cursor, its activity and the announcements
   Status load_gt();
+  // The sensor's noise from the newest sensor calibration of this camera at the locked ISO, if any (the
+  // static check then weighs pixels by it instead of measuring each frame's own).
+  void load_sensor_noise();
+  StaticCheckOptions check_options() const;
   nlohmann::json progress_of(const Cursor& c) const;
   std::string scene_dir(const Cursor& c) const;
 
@@ -78,6 +82,7 @@ class CaptureKind final : public SessionKind {
   RowId session_id_ = 0;
   ExposureSettings settings_;      // the locked settings
   bool settings_checked_ = false;  // locked and read back for this GT series
+  SensorNoise sensor_noise_;       // measured = false: no sensor calibration for this camera and ISO
   cv::Mat gt_linear_;              // the series' GT as the check reads it (check_input: luminance)
   ExposureSettings gt_exposure_;
   // The pending shot's pixels when the camera handed them over (the sim), by capture id; otherwise the

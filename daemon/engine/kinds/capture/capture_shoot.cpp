@@ -246,7 +246,7 @@ Result<CaptureKind::PendingCheck> CaptureKind::check_pending(const std::filesyst
   frame = *in;
   PendingCheck out;
   out.sources = detect_light_sources(to_luminance(frame));
-  auto check = check_static(gt_linear_, frame, plan_.check, &gt_exposure_, &exposure);
+  auto check = check_static(gt_linear_, frame, check_options(), &gt_exposure_, &exposure);
   if (check) {
     out.result = std::move(*check);
     return out;
@@ -268,7 +268,7 @@ Result<Step> CaptureKind::shoot_closing_gt() {
   auto shot = std::make_shared<DurableShot>(std::move(*taken));
   auto closing = check_input(shot->frame.path, shot->frame.linear);
   if (!closing) return std::unexpected(closing.error());
-  auto check = check_static(gt_linear_, *closing, plan_.check, &gt_exposure_, &shot->frame.metadata.exposure);
+  auto check = check_static(gt_linear_, *closing, check_options(), &gt_exposure_, &shot->frame.metadata.exposure);
   const bool same = check && check->is_static;
   auto sources = detect_light_sources(to_luminance(shot->frame.linear));
   auto verdict =

@@ -155,6 +155,10 @@ nlohmann::json CaptureKind::summary() const {
 
 nlohmann::json CaptureKind::status() const {
   nlohmann::json j = {{"plan", plan_to_json(plan_)}, {"cursor", cursor_.to_json()}, {"last_shot", last_shot_}};
+  // The noise model the static check weighs by: the camera's sensor calibration, or null (measured per frame).
+  j["sensor_noise"] = sensor_noise_.measured
+                          ? nlohmann::json{{"read_variance", sensor_noise_.read_variance}, {"gain", sensor_noise_.gain}}
+                          : nlohmann::json(nullptr);
   if (cursor_.phase == Phase::Done) j["summary"] = summary();
   return j;
 }
