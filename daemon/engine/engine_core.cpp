@@ -287,7 +287,7 @@ void EngineCore::step() {
 
 nlohmann::json EngineCore::status() const {
   nlohmann::json j = {{"state", to_string(state())},
-                      {"mode", kind_ ? kind_->name() : "capture"},
+                      {"mode", kind_ ? nlohmann::json(kind_->name()) : nlohmann::json(nullptr)},  // idle: no kind
                       {"session_id", kind_ ? nlohmann::json(kind_->session_id()) : nlohmann::json(nullptr)},
                       {"prompt", kind_ ? kind_->prompt(state(), fault_) : nullptr},
                       {"progress", kind_ ? kind_->progress() : nullptr},

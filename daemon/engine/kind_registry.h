@@ -74,7 +74,8 @@ KindRequest answer_request(std::string method, std::function<Status(const nlohma
 // The open session of the dataset, whatever its kind, as it was committed.
 Status restore_open_session(KindContext& ctx);
 
-// The daemon's status: the core's, plus each kind's status_key (its status while it is the session).
+// The daemon's status: the core's, plus each kind's status_key (its status while it is the session);
+// idle, its mode is the first registered kind's.
 nlohmann::json daemon_status_of(const nlohmann::json& core_status);
 
 }  // namespace flarerig
