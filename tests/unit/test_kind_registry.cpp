@@ -47,8 +47,8 @@ TEST(KindRegistry, EveryKindIsRegisteredOnceAndOwnsItsStartRequest) {
     EXPECT_TRUE(k.restore) << k.name;
     EXPECT_EQ(find_kind(k.name), &k);
   }
-  EXPECT_EQ(names, (std::set<std::string>{"capture", "calibration", "multiview"}));
-  for (const char* m : {"start", "calibrate", "multiview", "confirm", "retake", "skip", "regt"})
+  EXPECT_EQ(names, (std::set<std::string>{"capture", "calibration", "multiview", "sensor"}));
+  for (const char* m : {"start", "calibrate", "multiview", "sensor", "confirm", "retake", "skip", "regt"})
     EXPECT_NE(find_kind_request(m), nullptr) << m;
   EXPECT_EQ(find_kind_request("pause"), nullptr) << "pause, resume and abort are the core's";
 }
