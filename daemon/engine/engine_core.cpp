@@ -54,7 +54,7 @@ Result<EngineState> write_step(Catalog& catalog, SessionKind& k, Step& step, std
     next = EngineState::Paused;
     step.log.emplace_back("paused", nlohmann::json::object());
   }
-  nlohmann::json durable = step.cursor;  // the kind's cursor, plus the one decision the core keeps in it
+  nlohmann::json durable = step.cursor.to_json();  // persisted: the kind's cursor, plus the core's one decision
   if (pause_requested && next != EngineState::Paused && next != EngineState::Aborted && next != EngineState::Done)
     durable["pause_requested"] = true;
   if (auto s = k.persist(catalog, persisted_state_name(next), durable); !s) return std::unexpected(s.error());
@@ -140,9 +140,10 @@ void EngineCore::restore(std::unique_ptr<SessionKind> kind, const std::string& p
   }
   devices_ready_ = false;  // the first step (or resume) opens them
   pause_requested_ = durable_cursor.is_object() && durable_cursor.value("pause_requested", false);
-  (void)catalog_.append_event(kind_->session_id(),
-                              kind_->name() == "capture" ? "session_restored" : "calibration_restored",
-                              nlohmann::json{{"state", to_string(state())}, {"cursor", kind_->cursor()}}.dump());
+  // Best effort: the event only records the restart, the durable record is already the truth.
+  (void)catalog_.append_event(
+      kind_->session_id(), kind_->restored_event(),
+      nlohmann::json{{"state", to_string(state())}, {"cursor", kind_->cursor().to_json()}}.dump());
   emit_state({{"restored", true}});
 }
 
@@ -286,7 +287,7 @@ void EngineCore::step() {
 
 nlohmann::json EngineCore::status() const {
   nlohmann::json j = {{"state", to_string(state())},
-                      {"mode", kind_ ? kind_->name() : "capture"},
+                      {"mode", kind_ ? nlohmann::json(kind_->name()) : nlohmann::json(nullptr)},  // idle: no kind
                       {"session_id", kind_ ? nlohmann::json(kind_->session_id()) : nlohmann::json(nullptr)},
                       {"prompt", kind_ ? kind_->prompt(state(), fault_) : nullptr},
                       {"progress", kind_ ? kind_->progress() : nullptr},

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "daemon/catalog/catalog.h"
+#include "daemon/engine/durable_cursor.h"
 #include "drivers/core/interrupt.h"
 
 namespace flarerig {
@@ -25,25 +26,26 @@ enum class Activity { Operator, Work, Finished };
 // in the ids of the rows it inserted (cursor, log, announce, activity) — persists the cursor, commits,
 // and only then calls adopt() with the committed cursor.
 struct Step {
-  nlohmann::json cursor;                                              // the advanced cursor, as persisted
-  Activity activity = Activity::Work;                                 // of that cursor
-  std::function<Status(Catalog&, Step&)> write;                       // the step's rows, inside the transaction
-  std::vector<std::pair<std::string, nlohmann::json>> log;            // catalogue events of the step
-  std::function<void(const nlohmann::json& committed_cursor)> adopt;  // memory follows the commit
-  std::vector<nlohmann::json> announce;                               // client events, sent after the commit
-  bool boundary = false;                                              // a deferred pause lands here (end of a series)
-  bool shot = false;  // carries a shot: crash points shot-*, else step-*
+  DurableCursor cursor;                                              // the advanced cursor (the kind's struct)
+  Activity activity = Activity::Work;                                // of that cursor
+  std::function<Status(Catalog&, Step&)> write;                      // the step's rows, inside the transaction
+  std::vector<std::pair<std::string, nlohmann::json>> log;           // catalogue events of the step
+  std::function<void(const DurableCursor& committed_cursor)> adopt;  // memory follows the commit
+  std::vector<nlohmann::json> announce;                              // client events, sent after the commit
+  bool boundary = false;                                             // a deferred pause lands here (end of a series)
+  bool shot = false;                                                 // carries a shot: crash points shot-*, else step-*
 };
 
 class SessionKind {
  public:
   virtual ~SessionKind() = default;
-  virtual std::string name() const = 0;  // capture | calibration
+  virtual std::string name() const = 0;  // the kind's registered name (kind_registry.h)
+  virtual std::string restored_event() const { return name() + "_restored"; }  // logged when a restart resumes it
   virtual RowId session_id() const = 0;
   // The kind's durable record (state name + cursor), written inside the caller's transaction.
   virtual Status persist(Catalog& catalog, const std::string& state, const nlohmann::json& cursor) = 0;
   virtual Activity activity() const = 0;  // of the cursor in memory (= the durable one)
-  virtual nlohmann::json cursor() const = 0;
+  virtual DurableCursor cursor() const = 0;
 
   // Devices: open, lock, home as the cursor needs (after start, restore and a fault); close for a re-open.
   virtual Status prepare_devices() = 0;
@@ -54,7 +56,7 @@ class SessionKind {
   virtual Result<Step> work() = 0;
   // An operator's answer (confirm, retake, skip, regt) as a step, decided from the cursor alone.
   virtual Result<Step> answer(const std::string& method, const nlohmann::json& params) = 0;
-  // The session ended (done or aborted): LEDs off, the sim leaves its lab.
+  // The session ended (done or aborted): LEDs off, the lens operator told.
   virtual void on_end() {}
   // Rows an abort writes in its own transaction (a shot committed but never checked is marked so).
   virtual std::function<Status(Catalog&, Step&)> abort_write() { return {}; }

@@ -1,5 +1,5 @@
 // Multi-view plan and cursor <-> JSON, with the reasons a plan is refused.
-#include "daemon/engine/multiview_plan.h"
+#include "daemon/engine/kinds/multiview/multiview_plan.h"
 
 #include "daemon/engine/json_fields.h"
 
@@ -86,5 +86,8 @@ Result<MultiviewCursor> multiview_cursor_from_json(const nlohmann::json& j) {
     if (!s) return std::unexpected(s.error());
   return c;
 }
+
+nlohmann::json MultiviewCursor::to_json() const { return multiview_cursor_to_json(*this); }
+Result<MultiviewCursor> MultiviewCursor::from_json(const nlohmann::json& j) { return multiview_cursor_from_json(j); }
 
 }  // namespace flarerig

@@ -3,7 +3,7 @@
 #include <fmt/format.h>
 
 #include "daemon/catalog/rejection_cause.h"
-#include "daemon/engine/capture_kind.h"
+#include "daemon/engine/kinds/capture/capture_kind.h"
 
 namespace flarerig {
 
@@ -154,7 +154,11 @@ nlohmann::json CaptureKind::summary() const {
 }
 
 nlohmann::json CaptureKind::status() const {
-  nlohmann::json j = {{"plan", plan_to_json(plan_)}, {"cursor", cursor_to_json(cursor_)}, {"last_shot", last_shot_}};
+  nlohmann::json j = {{"plan", plan_to_json(plan_)}, {"cursor", cursor_.to_json()}, {"last_shot", last_shot_}};
+  // The noise model the static check weighs by: the camera's sensor calibration, or null (measured per frame).
+  j["sensor_noise"] = sensor_noise_.measured
+                          ? nlohmann::json{{"read_variance", sensor_noise_.read_variance}, {"gain", sensor_noise_.gain}}
+                          : nlohmann::json(nullptr);
   if (cursor_.phase == Phase::Done) j["summary"] = summary();
   return j;
 }

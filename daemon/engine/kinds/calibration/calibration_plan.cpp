@@ -1,4 +1,4 @@
-#include "daemon/engine/calibration_plan.h"
+#include "daemon/engine/kinds/calibration/calibration_plan.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -189,6 +189,11 @@ Result<CalibrationCursor> calibration_cursor_from_json(const nlohmann::json& j) 
     return fail(ErrorCode::Unsupported, "the calibration cursor was written by a newer flarerig");
   if (c.point < 0 || c.slot < 0) return fail(ErrorCode::BadInput, "a calibration cursor cannot be negative");
   return c;
+}
+
+nlohmann::json CalibrationCursor::to_json() const { return calibration_cursor_to_json(*this); }
+Result<CalibrationCursor> CalibrationCursor::from_json(const nlohmann::json& j) {
+  return calibration_cursor_from_json(j);
 }
 
 }  // namespace flarerig

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "daemon/catalog/calibration_store.h"
-#include "daemon/engine/calibration_plan.h"
+#include "daemon/engine/kinds/calibration/calibration_plan.h"
 #include "daemon/engine/session_kind.h"
 #include "drivers/camera.h"
 #include "drivers/lens_operator.h"
@@ -34,7 +34,7 @@ class CalibrationKind final : public SessionKind {
   RowId session_id() const override { return session_id_; }
   Status persist(Catalog& catalog, const std::string& state, const nlohmann::json& cursor) override;
   Activity activity() const override { return cursor_.analysed ? Activity::Finished : Activity::Work; }
-  nlohmann::json cursor() const override { return calibration_cursor_to_json(cursor_); }
+  DurableCursor cursor() const override { return cursor_; }
   Status prepare_devices() override;
   void release_devices() override;
   void watch(const Interrupt* interrupt) override;
@@ -62,9 +62,9 @@ class CalibrationKind final : public SessionKind {
   CalibrationCursor cursor_;
   RowId run_id_ = 0, session_id_ = 0;
   ExposureSettings base_;
-  bool positioned_ = false;  // device state: the plate is at positions_[cursor_.point] and settled
-  int lit_ = -1;             // device state: -1 unknown, 0 off, 1 on
-  bool in_lab_ = false;      // the sim lens is in the calibration lab (left on end, or when dropped)
+  bool positioned_ = false;    // device state: the plate is at positions_[cursor_.point] and settled
+  int lit_ = -1;               // device state: -1 unknown, 0 off, 1 on
+  bool lens_session_ = false;  // the lens operator was told the run began (told it ended on end, or when dropped)
   nlohmann::json last_frame_ = nullptr, result_ = nullptr;
 };
 

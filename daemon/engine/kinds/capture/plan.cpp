@@ -1,4 +1,4 @@
-#include "daemon/engine/plan.h"
+#include "daemon/engine/kinds/capture/plan.h"
 
 #include <array>
 
@@ -227,5 +227,8 @@ Result<Cursor> cursor_from_json(const nlohmann::json& j) {
     return fail(ErrorCode::Protocol, "stored session cursor has a negative index");
   return c;
 }
+
+nlohmann::json Cursor::to_json() const { return cursor_to_json(*this); }
+Result<Cursor> Cursor::from_json(const nlohmann::json& j) { return cursor_from_json(j); }
 
 }  // namespace flarerig

@@ -1,5 +1,5 @@
 // The calibration kind: start, restore, one frame per step, the analysis as the last step.
-#include "daemon/engine/calibration_kind.h"
+#include "daemon/engine/kinds/calibration/calibration_kind.h"
 
 #include <chrono>
 #include <thread>
@@ -8,7 +8,7 @@
 
 #include "daemon/capture/shot_recorder.h"
 #include "daemon/catalog/progress.h"
-#include "daemon/engine/calibration_analysis.h"
+#include "daemon/engine/kinds/calibration/calibration_analysis.h"
 #include "daemon/engine/camera_lock.h"
 
 namespace flarerig {
@@ -23,7 +23,7 @@ CalibrationKind::CalibrationKind(Catalog& catalog, Camera& camera, Plate* plate,
       positions_(plan_positions(plan_)) {}
 
 CalibrationKind::~CalibrationKind() {
-  if (in_lab_) lens_.leave_calibration_lab();  // a start that never committed, or a restored run shut down
+  if (lens_session_) lens_.session_ended();  // a start that never committed, or a restored run shut down
 }
 
 std::string CalibrationKind::run_dir() const { return fmt::format("calibrations/c{:04d}", run_id_); }
@@ -52,15 +52,15 @@ Result<std::pair<std::unique_ptr<CalibrationKind>, Step>> CalibrationKind::begin
   std::unique_ptr<CalibrationKind> kind(new CalibrationKind(catalog, camera, plate, lens, plan));
   kind->base_ = apply_request(plan.requested, *current);
   kind->plan_.locked = kind->base_;
-  lens.enter_calibration_lab(plan.lens_state);
-  kind->in_lab_ = true;  // the destructor leaves the lab if this start goes no further
+  lens.session_began(kind->name(), plan.lens_state);
+  kind->lens_session_ = true;  // the destructor ends it if this start goes no further
   if (auto s = kind->prepare_devices(); !s) return std::unexpected(s.error());
   auto camera_id = catalog.ensure_camera(info->model, info->serial);
   if (!camera_id) return std::unexpected(camera_id.error());
   CalibrationKind* k = kind.get();
   const nlohmann::json plan_json = calibration_plan_to_json(k->plan_);
   Step first;
-  first.cursor = calibration_cursor_to_json({});
+  first.cursor = CalibrationCursor{};
   first.activity = Activity::Work;
   first.write = [k, plan_json, id = *camera_id](Catalog& c, Step&) -> Status {
     const auto& p = k->plan_;
@@ -78,7 +78,7 @@ Result<std::pair<std::unique_ptr<CalibrationKind>, Step>> CalibrationKind::begin
     return {};
   };
   first.log.emplace_back("calibration_started", plan_json);
-  first.adopt = [k](const nlohmann::json& c) { k->cursor_ = *calibration_cursor_from_json(c); };
+  first.adopt = [k](const DurableCursor& c) { k->cursor_ = c.as<CalibrationCursor>(); };
   return std::pair{std::move(kind), std::move(first)};
 }
 
@@ -86,7 +86,7 @@ Result<std::unique_ptr<CalibrationKind>> CalibrationKind::restore(Catalog& catal
                                                                   LensOperator& lens, const CalibrationRunRow& open) {
   auto plan = calibration_plan_from_json(nlohmann::json::parse(open.plan_json, nullptr, false));
   if (!plan) return fail(plan.error().code, "calibration run " + std::to_string(open.id) + ": " + plan.error().message);
-  auto cursor = calibration_cursor_from_json(nlohmann::json::parse(open.cursor_json, nullptr, false));
+  auto cursor = CalibrationCursor::from_json(nlohmann::json::parse(open.cursor_json, nullptr, false));
   if (!cursor)
     return fail(cursor.error().code, "calibration run " + std::to_string(open.id) + ": " + cursor.error().message);
   std::unique_ptr<CalibrationKind> kind(new CalibrationKind(catalog, camera, plate, lens, *plan));
@@ -94,8 +94,8 @@ Result<std::unique_ptr<CalibrationKind>> CalibrationKind::restore(Catalog& catal
   kind->run_id_ = open.id;
   kind->session_id_ = open.session_id;
   kind->base_ = plan->locked.value_or(apply_request(plan->requested, ExposureSettings{}));
-  lens.enter_calibration_lab(plan->lens_state);
-  kind->in_lab_ = true;
+  lens.session_began(kind->name(), plan->lens_state);
+  kind->lens_session_ = true;
   return kind;
 }
 
@@ -135,8 +135,8 @@ Result<Step> CalibrationKind::answer(const std::string& method, const nlohmann::
 
 void CalibrationKind::on_end() {
   if (plate_) (void)plate_->set_source(-1, 0);
-  if (in_lab_) lens_.leave_calibration_lab();
-  in_lab_ = false;
+  if (lens_session_) lens_.session_ended();
+  lens_session_ = false;
 }
 
 Result<Step> CalibrationKind::work() {
@@ -181,7 +181,7 @@ Result<Step> CalibrationKind::shoot_frame() {
   Step s;
   s.shot = true;
   s.boundary = next.slot == 0;  // a deferred pause lands between grid points
-  s.cursor = calibration_cursor_to_json(next);
+  s.cursor = next;
   s.activity = Activity::Work;
   s.write = [this, c, shot, is_dark, e, exposure_idx, point = *point_id, shown, next](Catalog& cat,
                                                                                       Step& st) -> Status {
@@ -199,8 +199,8 @@ Result<Step> CalibrationKind::shoot_frame() {
     st.announce.push_back({{"event", "calibration_frame"}, {"frame", *shown}, {"progress", progress_of(next)}});
     return {};
   };
-  s.adopt = [this, shown](const nlohmann::json& committed) {
-    cursor_ = *calibration_cursor_from_json(committed);
+  s.adopt = [this, shown](const DurableCursor& committed) {
+    cursor_ = committed.as<CalibrationCursor>();
     if (cursor_.slot == 0) positioned_ = false;
     last_frame_ = *shown;
   };
@@ -224,14 +224,14 @@ Result<Step> CalibrationKind::analyse() {
   next.analysed = true;
   Step s;
   s.boundary = true;
-  s.cursor = calibration_cursor_to_json(next);
+  s.cursor = next;
   s.activity = Activity::Finished;
   s.log.emplace_back(outcome ? "calibration_done" : "calibration_analysis_failed", *result);
   if (outcome)
     s.write = [this, o = *outcome](Catalog& cat, Step&) { return store_calibration_outcome(cat, run_id_, o); };
   s.announce.push_back({{"event", "calibration_done"}, {"result", *result}});
-  s.adopt = [this, result](const nlohmann::json& committed) {
-    cursor_ = *calibration_cursor_from_json(committed);
+  s.adopt = [this, result](const DurableCursor& committed) {
+    cursor_ = committed.as<CalibrationCursor>();
     result_ = *result;
   };
   return s;
@@ -267,7 +267,7 @@ nlohmann::json CalibrationKind::status() const {
   return {{"last_frame", last_frame_},
           {"result", result_},
           {"plan", calibration_plan_to_json(plan_)},
-          {"cursor", calibration_cursor_to_json(cursor_)}};
+          {"cursor", cursor_.to_json()}};
 }
 
 }  // namespace flarerig
