@@ -162,8 +162,7 @@ void add_catalog_commands(CLI::App& app, Action& action) {
                              false});
       auto c = open_catalog(where);
       if (!c) return report_error(c.error());
-      auto version =
-          c->db().query_int(where.on_postgres() ? "SELECT max(version) FROM flarerig_schema" : "PRAGMA user_version");
+      auto version = c->db().schema_version();
       if (!version) return report_error(version.error());
       std::printf("%s is at schema version %lld%s\n", where.describe().c_str(), static_cast<long long>(*version),
                   where.on_postgres() ? " (the shared schema; the rig's views made for it)" : "");

@@ -1,12 +1,12 @@
 # Libraries of the daemon that the CLI reuses: catalogue, analysis, capture (and later the flarerigd binary).
 add_library(flarerig_catalog STATIC
-  catalog/sqlite.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp catalog/view_store.cpp catalog/synth_queries.cpp ${FLARERIG_MIGRATIONS_CPP}
-  catalog/pg/pg_connection.cpp catalog/pg/pg_dialect.cpp)
+  catalog/database.cpp catalog/sqlite_database.cpp catalog/sqlite_read_only_query.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp catalog/view_store.cpp catalog/synth_queries.cpp ${FLARERIG_MIGRATIONS_CPP}
+  catalog/pg/pg_connection.cpp catalog/pg/pg_dialect.cpp catalog/pg/pg_database.cpp catalog/pg/pg_read_only_query.cpp)
 # Ghost analyses per capture (the catalogue side of flarerig_analysis's ghost model).
 add_library(flarerig_ghost_store STATIC catalog/ghost_store.cpp catalog/fused_ground_truth.cpp catalog/reflective_pair_store.cpp)
 target_link_libraries(flarerig_ghost_store PUBLIC flarerig_catalog flarerig_analysis PRIVATE flarerig_warnings)
 add_dependencies(flarerig_catalog flarerig_schema)
-# libpq: a rig catalogue on a PostgreSQL server behind the same Database API (catalog/pg/pg_connection.h).
+# libpq: a rig catalogue on a PostgreSQL server behind the same Database API (catalog/pg/pg_database.h).
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET GLOBAL libpq)
 target_link_libraries(flarerig_catalog PUBLIC flarerig_core SQLite::SQLite3 nlohmann_json::nlohmann_json PRIVATE PkgConfig::LIBPQ flarerig_warnings)
 

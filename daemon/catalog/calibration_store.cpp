@@ -5,11 +5,11 @@ namespace {
 
 nlohmann::json column_json(const Statement& st, int col) {
   switch (st.column_type(col)) {
-    case SQLITE_NULL:
+    case ColumnType::Null:
       return nullptr;
-    case SQLITE_INTEGER:
+    case ColumnType::Integer:
       return st.column_int(col);
-    case SQLITE_FLOAT:
+    case ColumnType::Float:
       return st.column_double(col);
     default:
       return st.column_text(col);

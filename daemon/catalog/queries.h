@@ -53,10 +53,7 @@ Result<nlohmann::json> show_pair(Catalog& catalog, RowId id);
 // The time limit covers the whole run, the rows handed to `on_row` (their output) included (Timeout);
 // `max_bytes` caps any one value (SQLite's length limit: zeroblob(1e9) fails at once) and the sum of
 // every value handed on (BadInput naming --max-mb). BLOBs come as text X'hex' (an SQL literal).
-struct SqlLimits {
-  std::chrono::milliseconds time{5000};
-  std::int64_t max_bytes = 64 * 1024 * 1024;
-};
+// (SqlLimits: database.h; each engine implements this as Database::stream_read_only.)
 Status stream_sql(Catalog& catalog, const std::string& sql, const SqlLimits& limits,
                   const std::function<void(const std::vector<std::string>& columns)>& on_columns,
                   const std::function<void(const std::vector<SqlValue>& row)>& on_row);

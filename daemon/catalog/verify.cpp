@@ -28,22 +28,10 @@ Result<VerifyReport> verify_dataset(Catalog& catalog, unsigned threads,
   namespace fs = std::filesystem;
   const auto t0 = std::chrono::steady_clock::now();
   VerifyReport report;
-  // The database itself first: SQLite's own checks. A PostgreSQL server enforces its foreign keys as it
-  // writes and checksums its pages itself; there is nothing for a client to re-check.
-  const bool sqlite = catalog.db().engine() == Database::Engine::Sqlite;
-  for (const char* pragma : {"PRAGMA integrity_check", "PRAGMA foreign_key_check"}) {
-    if (!sqlite) break;
-    auto st = catalog.db().prepare(pragma);
-    if (!st) return std::unexpected(st.error());
-    for (;;) {
-      auto row = st->step();
-      if (!row) return std::unexpected(row.error());
-      if (!*row) break;
-      std::string line;
-      for (int c = 0; c < st->column_count(); ++c) line += (c ? " " : "") + st->column_text(c);
-      if (line != "ok") report.database.push_back(std::string(pragma + 7) + ": " + line);
-    }
-  }
+  // The database itself first: the engine's own checks (Database::integrity_problems).
+  auto problems = catalog.db().integrity_problems();
+  if (!problems) return std::unexpected(problems.error());
+  report.database = std::move(*problems);
   struct Item {
     std::string path, sha;
   };

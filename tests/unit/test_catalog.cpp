@@ -83,7 +83,6 @@ TEST_P(CatalogTest, MigratesFromZeroAndReopensTheSameCatalogue) {
   ASSERT_TRUE(uid) << uid.error().message;
   EXPECT_EQ(uid->size(), 36u);
   if (pg()) {
-    EXPECT_EQ(db.engine(), Database::Engine::Postgres);
     EXPECT_EQ(*db.query_int("SELECT max(version) FROM flarerig_schema"), shared::shared_schema_version());
     ASSERT_TRUE(cat_->create_session("ana", "", "{}", std::nullopt, std::nullopt));
     cat_.reset();

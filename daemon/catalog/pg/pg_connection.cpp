@@ -7,7 +7,6 @@
 #include <unistd.h>
 
 #include <libpq-fe.h>
-#include <sqlite3.h>  // the column type codes Statement::column_type() speaks
 
 namespace flarerig::pg {
 namespace {
@@ -359,22 +358,23 @@ std::string Query::column_text(int col) const {
 
 bool Query::column_is_null(int col) const { return !result_ || PQgetisnull(result_, row_, col); }
 
-int Query::column_type(int col) const {
-  if (column_is_null(col)) return SQLITE_NULL;
+ColumnType Query::column_type(int col) const {
+  if (column_is_null(col)) return ColumnType::Null;
   switch (PQftype(result_, col)) {
     case kBool:
     case kInt2:
     case kInt4:
     case kInt8:
     case kOid:
-      return SQLITE_INTEGER;
+      return ColumnType::Integer;
     case kFloat4:
     case kFloat8:
-      return SQLITE_FLOAT;
+      return ColumnType::Float;
     case kNumeric:
-      return std::strpbrk(PQgetvalue(result_, row_, col), ".eEN") ? SQLITE_FLOAT : SQLITE_INTEGER;  // sum(bigint)
+      return std::strpbrk(PQgetvalue(result_, row_, col), ".eEN") ? ColumnType::Float
+                                                                  : ColumnType::Integer;  // sum(bigint)
     default:
-      return SQLITE_TEXT;
+      return ColumnType::Text;
   }
 }
 

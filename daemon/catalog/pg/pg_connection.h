@@ -1,4 +1,5 @@
-// libpq under Database / Statement (daemon/catalog/sqlite.h) for a rig catalogue on a PostgreSQL server:
+// libpq under the PostgreSQL engine (pg_database.h) of Database / Statement (daemon/catalog/database.h),
+// for a rig catalogue on a PostgreSQL server:
 // one connection, parameters sent typed (int8, float8, text; NULL untyped), results read as text, errors
 // mapped by SQLSTATE onto the same codes SQLite's give (a constraint or trigger -> BadInput, a lost server
 // -> Disconnected, a serialisation failure -> Busy).
@@ -12,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "daemon/catalog/database.h"
 #include "daemon/catalog/pg/pg_dialect.h"
 #include "drivers/core/error.h"
 
@@ -95,7 +97,7 @@ class Query {
   double column_double(int col) const;
   std::string column_text(int col) const;
   bool column_is_null(int col) const;
-  int column_type(int col) const;  // SQLITE_INTEGER / SQLITE_FLOAT / SQLITE_TEXT / SQLITE_NULL
+  ColumnType column_type(int col) const;
   // Before the first step(), these run the statement with the values bound so far (SQLite knows its
   // columns once prepared; PostgreSQL once it has run).
   int column_count() const;

@@ -16,7 +16,7 @@
 #include <fmt/format.h>
 
 #include "daemon/catalog/catalog_location.h"
-#include "daemon/catalog/pg/pg_connection.h"
+#include "daemon/catalog/pg/pg_database.h"
 #include "daemon/catalog/pg/rig_identity.h"
 #include "daemon/catalog/pg/rig_reader.h"
 #include "daemon/catalog/pg/shared_catalog.h"
@@ -170,15 +170,10 @@ Result<Catalog> open_on_postgres(const CatalogLocation& where, bool read_only) {
   }
   if (auto s = tx->commit(); !s) return std::unexpected(s.error());
 
-  if (auto s = db->postgres()->set_session(fmt::format("SET search_path = {}, public", schema)); !s)
-    return std::unexpected(s.error());
-  auto with_id = rows_of(
-      *db, "SELECT table_name FROM information_schema.columns WHERE table_schema = ?1 AND column_name = 'id'", schema);
-  if (!with_id) return std::unexpected(with_id.error());
-  for (const auto& r : *with_id) db->postgres()->id_tables().insert(r[0]);
   // One writer of this rig at a time, as SQLite's BEGIN IMMEDIATE on catalog.sqlite: the key from its uid.
-  if (!read_only)
-    db->postgres()->set_writer_lock(static_cast<std::int64_t>(std::stoull(schema.substr(4, 15), nullptr, 16)));
+  std::optional<std::int64_t> writer_lock;
+  if (!read_only) writer_lock = static_cast<std::int64_t>(std::stoull(schema.substr(4, 15), nullptr, 16));
+  if (auto s = pg::enter_rig_schema(*db, schema, true, writer_lock); !s) return std::unexpected(s.error());
   return Catalog::adopt(std::move(*db), where.root);
 }
 

@@ -12,7 +12,7 @@
 
 #include <fmt/format.h>
 
-#include "daemon/catalog/pg/pg_connection.h"
+#include "daemon/catalog/pg/pg_database.h"
 #include "daemon/catalog/pg/rig_identity.h"
 
 namespace flarerig {
@@ -156,14 +156,7 @@ Result<Catalog> open_catalog_as_reader(const std::filesystem::path& root, const 
     return fail(ErrorCode::BadInput,
                 fmt::format("catalog sql runs as a rig's read-only role (flarerig_read_<uid>), not as {}", role));
   const std::string schema = "rig_" + role.substr(prefix.size());
-  if (auto s = db->postgres()->set_session(fmt::format("SET search_path = {}", schema)); !s)
-    return std::unexpected(s.error());
-  auto with_id = rows(
-      *db,
-      fmt::format("SELECT table_name FROM information_schema.columns WHERE table_schema = '{}' AND column_name = 'id'",
-                  schema));
-  if (!with_id) return std::unexpected(with_id.error());
-  for (const auto& r : *with_id) db->postgres()->id_tables().insert(r[0]);
+  if (auto s = pg::enter_rig_schema(*db, schema, false, std::nullopt); !s) return std::unexpected(s.error());
   return Catalog::adopt(std::move(*db), root);
 }
 
