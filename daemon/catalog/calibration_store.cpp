@@ -1,20 +1,9 @@
 #include "daemon/catalog/calibration_store.h"
 
+#include "daemon/catalog/query_terms.h"
+
 namespace flarerig {
 namespace {
-
-nlohmann::json column_json(const Statement& st, int col) {
-  switch (st.column_type(col)) {
-    case ColumnType::Null:
-      return nullptr;
-    case ColumnType::Integer:
-      return st.column_int(col);
-    case ColumnType::Float:
-      return st.column_double(col);
-    default:
-      return st.column_text(col);
-  }
-}
 
 Result<nlohmann::json> rows_as_json(Statement& st) {
   nlohmann::json out = nlohmann::json::array();
@@ -25,7 +14,7 @@ Result<nlohmann::json> rows_as_json(Statement& st) {
     nlohmann::json r;
     for (int c = 0; c < st.column_count(); ++c) {
       const std::string name = st.column_name(c);
-      nlohmann::json v = column_json(st, c);
+      nlohmann::json v = sql_value_to_json(st.column_value(c));
       if (name.size() > 5 && name.ends_with("_json") && v.is_string()) {
         r[name.substr(0, name.size() - 5)] = nlohmann::json::parse(v.get<std::string>(), nullptr, false);
       } else {

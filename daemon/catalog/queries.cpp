@@ -10,19 +10,10 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "daemon/catalog/query_terms.h"
+
 namespace flarerig {
 namespace {
-
-nlohmann::json to_json(const SqlValue& v) {
-  return std::visit(
-      [](const auto& x) -> nlohmann::json {
-        if constexpr (std::is_same_v<std::decay_t<decltype(x)>, std::nullptr_t>)
-          return nullptr;
-        else
-          return x;
-      },
-      v);
-}
 
 std::string to_text(const SqlValue& v) {
   return std::visit(
@@ -54,10 +45,11 @@ Result<Table> collect(Statement& st) {
   return t;
 }
 
-// One row per pair with everything a filter or a training loader wants.
-constexpr const char* kPairs = R"SQL(
+// The pair rows, written once for both scopes. "@a=b@" marks a join term that a rig's own catalogue does
+// not need and the shared one does (the same rig on both sides: "a.rig_uid = b.rig_uid AND ").
+constexpr const char* kPairRows = R"SQL(
 WITH p AS (
-  SELECT pr.id AS pair_id, s.id AS session_id, s.operator AS operator, sc.id AS scene_id, sc.idx + 1 AS scene,
+  SELECT @rig_columns@pr.id AS pair_id, s.id AS session_id, s.operator AS operator, sc.id AS scene_id, sc.idx + 1 AS scene,
          d.kind AS degradation, d.idx + 1 AS degradation_index, d.description AS degradation_note,
          cam.model AS camera_model, cam.serial AS camera_serial,
          g.id AS gt_capture_id, g.path AS gt_path, f.id AS flare_capture_id, f.path AS flare_path,
@@ -65,18 +57,52 @@ WITH p AS (
          pr.dx_px AS dx_px, pr.dy_px AS dy_px, pr.rotation_deg AS rotation_deg,
          pr.shift_px AS shift_px, pr.confidence AS confidence,
          pr.scene_change AS scene_change, pr.verdict AS verdict, pr.reason AS reason,
-         (SELECT count(*) FROM light_source ls WHERE ls.capture_id = g.id) AS light_sources,
+         (SELECT count(*) FROM light_source ls WHERE @ls=g@ls.capture_id = g.id) AS light_sources,
          g.sha256 AS gt_sha256, f.sha256 AS flare_sha256
   FROM pair pr
-  JOIN capture f ON f.id = pr.flare_capture_id
-  JOIN capture g ON g.id = pr.gt_capture_id
-  JOIN scene sc ON sc.id = f.scene_id
-  JOIN session s ON s.id = sc.session_id
-  JOIN degradation d ON d.id = f.degradation_id
-  LEFT JOIN camera cam ON cam.id = s.camera_id
+  @rig_join@JOIN capture f ON @f=pr@f.id = pr.flare_capture_id
+  JOIN capture g ON @g=pr@g.id = pr.gt_capture_id
+  JOIN scene sc ON @sc=f@sc.id = f.scene_id
+  JOIN session s ON @s=sc@s.id = sc.session_id
+  JOIN degradation d ON @d=f@d.id = f.degradation_id
+  LEFT JOIN camera cam ON @cam=s@cam.id = s.camera_id
 )
-SELECT * FROM p WHERE TRUE
 )SQL";
+
+}  // namespace
+
+std::string pair_rows_sql(PairScope scope) {
+  const bool shared = scope == PairScope::AcrossRigs;
+  std::string out;
+  const std::string_view text = kPairRows;
+  for (size_t i = 0; i < text.size();) {
+    const size_t at = text.find('@', i);
+    if (at == std::string_view::npos) {
+      out.append(text.substr(i));
+      break;
+    }
+    out.append(text.substr(i, at - i));
+    const size_t end = text.find('@', at + 1);
+    const std::string_view mark = text.substr(at + 1, end - at - 1);
+    if (!shared) {
+      // a rig's own catalogue: the mark stands for nothing
+    } else if (mark == "rig_columns") {
+      out += "pr.rig_uid::text AS rig_uid, rr.host AS rig_host, rr.root AS rig_root,\n         ";
+    } else if (mark == "rig_join") {
+      out += "JOIN rig_root rr ON rr.rig_uid = pr.rig_uid\n  ";
+    } else {
+      const size_t eq = mark.find('=');
+      out += fmt::format("{}.rig_uid = {}.rig_uid AND ", mark.substr(0, eq), mark.substr(eq + 1));
+    }
+    i = end + 1;
+  }
+  return out;
+}
+
+namespace {
+
+// Every pair of this catalogue, for filters to follow as " AND ...".
+std::string one_rig_pairs() { return pair_rows_sql(PairScope::OneRig) + "SELECT * FROM p WHERE TRUE\n"; }
 
 }  // namespace
 
@@ -84,7 +110,7 @@ nlohmann::json table_to_json(const Table& t) {
   nlohmann::json out = nlohmann::json::array();
   for (const auto& r : t.rows) {
     nlohmann::json o = nlohmann::json::object();
-    for (size_t c = 0; c < t.columns.size(); ++c) o[t.columns[c]] = to_json(r[c]);
+    for (size_t c = 0; c < t.columns.size(); ++c) o[t.columns[c]] = sql_value_to_json(r[c]);
     out.push_back(std::move(o));
   }
   return out;
@@ -146,7 +172,18 @@ Result<Table> select_columns(const Table& t, const std::vector<std::string>& col
   return out;
 }
 
-Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
+nlohmann::json sql_value_to_json(const SqlValue& v) {
+  return std::visit(
+      [](const auto& x) -> nlohmann::json {
+        if constexpr (std::is_same_v<std::decay_t<decltype(x)>, std::nullptr_t>)
+          return nullptr;
+        else
+          return x;
+      },
+      v);
+}
+
+Result<std::string> pair_sort_column(const PairFilter& f) {
   static const std::map<std::string, std::string> kSort = {{"id", "pair_id"},
                                                            {"shift", "shift_px"},
                                                            {"confidence", "confidence"},
@@ -158,9 +195,15 @@ Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
                 "sort by id, shift, confidence, captured_at or light_sources, not '" + f.sort + "'");
   if (f.verdict != "accepted" && f.verdict != "rejected" && f.verdict != "all")
     return fail(ErrorCode::BadInput, "verdict is accepted, rejected or all, not '" + f.verdict + "'");
+  return sort->second;
+}
+
+Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
+  auto sort = pair_sort_column(f);
+  if (!sort) return std::unexpected(sort.error());
   // Only the filters that are set, each a constant fragment with a bound value (an "?N IS NULL OR ..."
   // form would keep SQLite from using the indexes). The ORDER BY column comes from the fixed map above.
-  std::string sql = kPairs;
+  std::string sql = one_rig_pairs();
   std::vector<std::function<void(Statement&, int)>> binds;
   auto add = [&](const char* fragment, auto value) {
     sql += fragment;
@@ -184,7 +227,7 @@ Result<Table> query_pairs(Catalog& catalog, const PairFilter& f) {
   if (f.min_confidence) add(" AND +confidence >= ?", *f.min_confidence);
   if (f.min_light_sources) add(" AND light_sources >= ?", static_cast<std::int64_t>(*f.min_light_sources));
   if (f.max_light_sources) add(" AND light_sources <= ?", static_cast<std::int64_t>(*f.max_light_sources));
-  sql += " ORDER BY " + sort->second + (f.descending ? " DESC" : " ASC") + ", pair_id" +
+  sql += " ORDER BY " + *sort + (f.descending ? " DESC" : " ASC") + ", pair_id" +
          (f.limit > 0 ? " LIMIT " + std::to_string(f.limit) : "");
   auto st = catalog.db().prepare(sql);
   if (!st) return std::unexpected(st.error());
@@ -290,7 +333,7 @@ static Result<std::string> applied_note(Catalog& catalog, RowId session_id, RowI
 }
 
 Result<nlohmann::json> show_pair(Catalog& catalog, RowId id) {
-  auto st = catalog.db().prepare(std::string(kPairs) + " AND pair_id = ?1");
+  auto st = catalog.db().prepare(one_rig_pairs() + " AND pair_id = ?1");
   if (!st) return std::unexpected(st.error());
   st->bind(1, id);
   auto t = collect(*st);

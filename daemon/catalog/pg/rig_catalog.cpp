@@ -17,6 +17,7 @@
 
 #include "daemon/catalog/catalog_location.h"
 #include "daemon/catalog/pg/pg_database.h"
+#include "daemon/catalog/pg/text_rows.h"
 #include "daemon/catalog/pg/rig_identity.h"
 #include "daemon/catalog/pg/rig_reader.h"
 #include "daemon/catalog/pg/shared_catalog.h"
@@ -45,22 +46,7 @@ std::string views_marker() {
   return fmt::format("flarerig rig views, shared schema {}", shared::shared_schema_version());
 }
 
-template <typename... Args>
-Result<std::vector<std::vector<std::string>>> rows_of(Database& db, std::string_view sql, const Args&... args) {
-  auto st = db.prepare(sql);
-  if (!st) return std::unexpected(st.error());
-  int i = 0;
-  (st->bind(++i, args), ...);
-  std::vector<std::vector<std::string>> out;
-  for (;;) {
-    auto row = st->step();
-    if (!row) return std::unexpected(row.error());
-    if (!*row) return out;
-    std::vector<std::string> r;
-    for (int c = 0; c < st->column_count(); ++c) r.push_back(st->column_text(c));
-    out.push_back(std::move(r));
-  }
-}
+using pg::rows_of;
 
 // The rig's views, sequences and identity, (re)made for the current shared schema.
 Status make_rig_views(Database& db, const std::string& schema, const std::string& uid) {

@@ -14,23 +14,12 @@
 
 #include "daemon/catalog/pg/pg_database.h"
 #include "daemon/catalog/pg/rig_identity.h"
+#include "daemon/catalog/pg/text_rows.h"
 
 namespace flarerig {
 namespace {
 
-Result<std::vector<std::vector<std::string>>> rows(Database& db, std::string_view sql) {
-  auto st = db.prepare(sql);
-  if (!st) return std::unexpected(st.error());
-  std::vector<std::vector<std::string>> out;
-  for (;;) {
-    auto row = st->step();
-    if (!row) return std::unexpected(row.error());
-    if (!*row) return out;
-    std::vector<std::string> r;
-    for (int c = 0; c < st->column_count(); ++c) r.push_back(st->column_text(c));
-    out.push_back(std::move(r));
-  }
-}
+Result<pg::TextRows> rows(Database& db, std::string_view sql) { return pg::rows_of(db, sql); }
 
 std::string random_hex(size_t bytes) {
   std::random_device rd;  // the kernel's getrandom
