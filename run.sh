@@ -10,7 +10,7 @@ packages=(build-essential cmake ninja-build pkg-config
   libgtest-dev libgmock-dev libbenchmark-dev gphoto2 jq faketime
   libmicrohttpd-dev libcpp-httplib-dev chromium nodejs python3
   libpng-dev libtiff-dev libjpeg-dev libicu-dev
-  libpqxx-dev postgresql-15 clang-format
+  libpq-dev postgresql-15 clang-format
   colmap)
 # Only `./run.sh fuzz` needs these (clang 14 cannot compile libstdc++ 12's <expected>).
 fuzz_packages=(clang-16 libclang-rt-16-dev)

@@ -134,7 +134,7 @@ void shared_catalog_bench(int flare_rows) {
   const auto t1 = Clock::now();
   auto again = shared::sync_catalog(local, *shared);
   const double again_s = seconds_since(t1);
-  (void)shared->in_transaction("analyze", [](pqxx::work& tx) { tx.exec("ANALYZE"); });
+  (void)shared->query("analyze", "ANALYZE");  // planner statistics only: the bench runs without them too
 
   // A rig whose catalogue is the server (flarerigd --catalog): the same generator through the same Catalog
   // API, on the rig views of a second database; then the same pair queries through the same code.

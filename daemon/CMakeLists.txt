@@ -1,7 +1,7 @@
 # Libraries of the daemon that the CLI reuses: catalogue, analysis, capture (and later the flarerigd binary).
 add_library(flarerig_catalog STATIC
   catalog/database.cpp catalog/sqlite_database.cpp catalog/sqlite_read_only_query.cpp catalog/migrations.cpp catalog/catalog.cpp catalog/progress.cpp catalog/queries.cpp catalog/verify.cpp catalog/dataset_files.cpp catalog/calibration_store.cpp catalog/view_store.cpp catalog/synth_queries.cpp ${FLARERIG_MIGRATIONS_CPP}
-  catalog/pg/pg_connection.cpp catalog/pg/pg_dialect.cpp catalog/pg/pg_database.cpp catalog/pg/pg_read_only_query.cpp)
+  catalog/pg/pg_connection.cpp catalog/pg/pg_dialect.cpp catalog/pg/pg_database.cpp catalog/pg/pg_read_only_query.cpp catalog/pg/pg_native_query.cpp)
 # Ghost analyses per capture (the catalogue side of flarerig_analysis's ghost model).
 add_library(flarerig_ghost_store STATIC catalog/ghost_store.cpp catalog/fused_ground_truth.cpp catalog/reflective_pair_store.cpp)
 target_link_libraries(flarerig_ghost_store PUBLIC flarerig_catalog flarerig_analysis PRIVATE flarerig_warnings)
@@ -73,12 +73,11 @@ target_link_libraries(flarerig_http PUBLIC flarerig_api flarerig_web_report PkgC
 target_link_libraries(flarerigd PRIVATE flarerig_http)
 
 # The shared (lab) catalogue on PostgreSQL: its schema, `catalog sync` from a rig's SQLite catalogue, pair
-# queries across rigs (docs/lab.md).
-pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET GLOBAL libpqxx)
+# queries across rigs (docs/lab.md). Its SQL runs on flarerig_catalog's libpq connection (pg_native_query.h).
 add_library(flarerig_shared_catalog STATIC catalog/pg/shared_schema.cpp catalog/pg/shared_catalog.cpp catalog/pg/rig_identity.cpp
   catalog/pg/shared_sync.cpp catalog/pg/shared_queries.cpp catalog/pg/shared_stats.cpp catalog/pg/file_copy.cpp
   catalog/pg/rig_catalog.cpp catalog/pg/rig_reader.cpp)
-target_link_libraries(flarerig_shared_catalog PUBLIC flarerig_catalog PkgConfig::PQXX PRIVATE flarerig_warnings)
+target_link_libraries(flarerig_shared_catalog PUBLIC flarerig_catalog PRIVATE PkgConfig::LIBPQ flarerig_warnings)
 # `export --catalog`: the single-root export fed by the shared catalogue's rows.
 add_library(flarerig_shared_export STATIC dataset/export_shared.cpp)
 target_link_libraries(flarerig_shared_export PUBLIC flarerig_shared_catalog flarerig_dataset PRIVATE flarerig_warnings)

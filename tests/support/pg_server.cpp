@@ -5,7 +5,8 @@
 #include <unistd.h>
 
 #include <fmt/format.h>
-#include <pqxx/pqxx>
+
+#include "daemon/catalog/pg/pg_native_query.h"
 
 namespace flarerig::test {
 namespace {
@@ -90,13 +91,10 @@ Status PgServer::stop() {
 }
 
 Result<std::string> PgServer::create_database(const std::string& name) {
-  try {
-    pqxx::connection c(url());
-    pqxx::nontransaction tx(c);
-    tx.exec("CREATE DATABASE " + tx.quote_name(name));
-  } catch (const std::exception& e) {
-    return fail(ErrorCode::Internal, std::string("CREATE DATABASE: ") + e.what());
-  }
+  auto c = pg::Connection::connect(url());
+  if (!c) return fail(ErrorCode::Internal, "CREATE DATABASE: " + c.error().message);
+  if (auto r = pg::run_native(**c, "CREATE DATABASE \"" + name + "\""); !r)
+    return fail(ErrorCode::Internal, "CREATE DATABASE: " + r.error().message);
   return url(name);
 }
 

@@ -33,9 +33,9 @@ const char* kSyncedTables[] = {"camera",       "session", "scene", "degradation"
                                "light_source", "pair",    "event", "session_progress"};
 
 std::int64_t pg_count(SharedCatalog& s, const std::string& table, const std::string& uid) {
-  pqxx::read_transaction tx(s.conn());
-  return tx.exec_params("SELECT count(*) FROM " + tx.quote_name(table) + " WHERE rig_uid = $1::uuid", uid)[0][0]
-      .as<std::int64_t>();
+  auto r = s.query("counting", "SELECT count(*) FROM \"" + table + "\" WHERE rig_uid = $1::uuid", {uid});
+  EXPECT_TRUE(r) << r.error().message;
+  return r ? r->integer(0, 0) : -1;
 }
 
 std::int64_t local_count(Catalog& c, const std::string& table) {
@@ -79,14 +79,14 @@ TEST_F(SharedCatalogTest, SchemaIsVersionedAndAppliedOnce) {
   auto s = fresh();
   auto again = SharedCatalog::open(url_);
   ASSERT_TRUE(again) << again.error().message;
-  pqxx::read_transaction tx(again->conn());
-  EXPECT_EQ(tx.exec("SELECT count(*) FROM flarerig_schema")[0][0].as<int>(), shared::shared_schema_version());
+  auto n = again->query("counting", "SELECT count(*) FROM flarerig_schema");
+  ASSERT_TRUE(n) << n.error().message;
+  EXPECT_EQ(n->integer(0, 0), shared::shared_schema_version());
 }
 
 TEST_F(SharedCatalogTest, RefusesACatalogueFromANewerFlarerig) {
   auto s = fresh();
-  ASSERT_TRUE(s.in_transaction(
-      "bump", [](pqxx::work& tx) { tx.exec("INSERT INTO flarerig_schema(version, name) VALUES (999, 'future')"); }));
+  ASSERT_TRUE(s.query("bump", "INSERT INTO flarerig_schema(version, name) VALUES (999, 'future')"));
   auto again = SharedCatalog::open(url_);
   ASSERT_FALSE(again);
   EXPECT_EQ(again.error().code, ErrorCode::BadInput);
@@ -98,10 +98,7 @@ TEST_F(SharedCatalogTest, KeepsTheIntegrityRulesOfTheSqliteSchema) {
   auto a = *Catalog::open_read_only(dir_ / "rig-a");
   ASSERT_TRUE(shared::sync_catalog(a, s));
   const std::string uid = *shared::rig_uid(a);
-  auto refused = [&](const std::string& sql) {
-    auto r = s.in_transaction("probe", [&](pqxx::work& tx) { tx.exec_params(sql, uid); });
-    return !r;
-  };
+  auto refused = [&](const std::string& sql) { return !s.query("probe", sql, {uid}); };
   EXPECT_TRUE(refused("UPDATE event SET kind = 'forged' WHERE rig_uid = $1::uuid")) << "append-only";
   EXPECT_TRUE(refused("DELETE FROM event WHERE rig_uid = $1::uuid")) << "append-only";
   EXPECT_TRUE(
@@ -155,10 +152,9 @@ TEST_F(SharedCatalogTest, SyncCarriesWhatSqliteUpdatesInPlace) {
   ASSERT_TRUE(r) << r.error().message;
   EXPECT_EQ(r->tables["capture_status"].written, 1);
   EXPECT_EQ(r->rows_written, 1);
-  pqxx::read_transaction tx(s.conn());
-  EXPECT_EQ(
-      tx.exec_params("SELECT status FROM capture WHERE rig_uid = $1::uuid AND id = 2", uid)[0][0].as<std::string>(),
-      "missing");
+  auto status = s.query("reading", "SELECT status FROM capture WHERE rig_uid = $1::uuid AND id = 2", {uid});
+  ASSERT_TRUE(status) << status.error().message;
+  EXPECT_EQ(status->text(0, 0), "missing");
 }
 
 TEST_F(SharedCatalogTest, ACopiedDatasetRootIsNotASecondRig) {
@@ -177,10 +173,9 @@ TEST_F(SharedCatalogTest, ACopiedDatasetRootIsNotASecondRig) {
   shared::SyncOptions moved;
   moved.moved = true;
   ASSERT_TRUE(shared::sync_catalog(b, s, moved));
-  pqxx::read_transaction tx(s.conn());
-  EXPECT_EQ(
-      tx.exec_params("SELECT root FROM rig_root WHERE rig_uid = $1::uuid", *shared::rig_uid(a))[0][0].as<std::string>(),
-      fs::weakly_canonical(copy).string());
+  auto root = s.query("reading", "SELECT root FROM rig_root WHERE rig_uid = $1::uuid", {*shared::rig_uid(a)});
+  ASSERT_TRUE(root) << root.error().message;
+  EXPECT_EQ(root->text(0, 0), fs::weakly_canonical(copy).string());
 }
 
 TEST_F(SharedCatalogTest, TwoRigsWithTheSameLocalIdsStayApart) {
@@ -350,10 +345,9 @@ TEST_F(SharedCatalogTest, ResumesWhereACutSyncStoppedWithoutDuplicates) {
   ASSERT_TRUE(resumed) << resumed.error().message;
   EXPECT_EQ(resumed->tables["capture"].sent, 2000 - 500) << "started from the resume mark, not from the beginning";
   for (const char* t : kSyncedTables) EXPECT_EQ(pg_count(*s2, t, uid), local_count(c, t)) << t;
-  pqxx::read_transaction tx(s2->conn());
-  EXPECT_EQ(
-      tx.exec_params("SELECT count(DISTINCT path) FROM capture WHERE rig_uid = $1::uuid", uid)[0][0].as<std::int64_t>(),
-      2000);
+  auto paths = s2->query("counting", "SELECT count(DISTINCT path) FROM capture WHERE rig_uid = $1::uuid", {uid});
+  ASSERT_TRUE(paths) << paths.error().message;
+  EXPECT_EQ(paths->integer(0, 0), 2000);
 }
 
 TEST_F(SharedCatalogTest, FilesAreCopiedVerifiedAndNotCopiedTwice) {
@@ -473,10 +467,10 @@ TEST_F(SharedCatalogTest, TheSharedSchemaHasEveryTableAndColumnOfTheSqliteOne) {
     auto cols = a.db().prepare("SELECT name FROM pragma_table_xinfo(?1)");
     cols->bind(1, table);
     while (*cols->step()) local.insert(cols->column_text(0));
-    pqxx::read_transaction tx(s.conn());
-    for (const auto& row :
-         tx.exec_params("SELECT column_name FROM information_schema.columns WHERE table_name = $1", table))
-      remote.insert(row[0].as<std::string>());
+    auto names =
+        s.query("reading", "SELECT column_name FROM information_schema.columns WHERE table_name = $1", {table});
+    ASSERT_TRUE(names) << names.error().message;
+    for (size_t i = 0; i < names->rows.size(); ++i) remote.insert(names->text(i, 0));
     remote.erase("rig_uid");
     EXPECT_EQ(local, remote) << "table " << table;
     ++checked;
@@ -493,9 +487,9 @@ TEST_F(SharedCatalogTest, SyncedRowsEqualTheRigsOwnValueForValue) {
   for (const char* t : kSyncedTables) {
     auto local = run_sql(a, std::string("SELECT * FROM ") + t, std::chrono::seconds(10));
     ASSERT_TRUE(local) << local.error().message;
-    pqxx::read_transaction tx(s.conn());
-    auto remote =
-        shared::to_table(tx.exec_params("SELECT * FROM " + tx.quote_name(t) + " WHERE rig_uid = $1::uuid", uid));
+    auto rows = s.query("reading", "SELECT * FROM \"" + std::string(t) + "\" WHERE rig_uid = $1::uuid", {uid});
+    ASSERT_TRUE(rows) << rows.error().message;
+    auto remote = shared::to_table(*rows);
     ASSERT_EQ(local->rows.size(), remote.rows.size()) << t;
     auto lj = table_to_json(*local), rj = table_to_json(remote);
     auto key = [](const nlohmann::json& r) {
@@ -535,27 +529,27 @@ TEST_F(SharedCatalogTest, AReflectivePairSyncsAfterItsSequenceAndKeepsItsRule) {
   for (const char* t : {"view_sequence", "view_capture", "reflective_pair"})
     EXPECT_EQ(pg_count(s, t, uid), local_count(rig.catalog(), t)) << t;
   {
-    pqxx::read_transaction tx(s.conn());
-    auto row = tx.exec_params(
-        "SELECT view_idx, fused_path, fused_sha256, views_fused FROM reflective_pair WHERE rig_uid = $1::uuid", uid);
-    ASSERT_EQ(row.size(), 1u);
-    EXPECT_EQ(row[0][0].as<int>(), 1);
-    EXPECT_EQ(row[0][1].as<std::string>(), p->row.fused_path);
-    EXPECT_EQ(row[0][2].as<std::string>(), p->row.fused_sha256);
-    EXPECT_EQ(row[0][3].as<int>(), 3);
+    auto row = s.query(
+        "reading",
+        "SELECT view_idx, fused_path, fused_sha256, views_fused FROM reflective_pair WHERE rig_uid = $1::uuid", {uid});
+    ASSERT_TRUE(row) << row.error().message;
+    ASSERT_EQ(row->rows.size(), 1u);
+    EXPECT_EQ(row->integer(0, 0), 1);
+    EXPECT_EQ(row->text(0, 1), p->row.fused_path);
+    EXPECT_EQ(row->text(0, 2), p->row.fused_sha256);
+    EXPECT_EQ(row->integer(0, 3), 3);
   }
-  auto wrong_view = s.in_transaction("probe", [&](pqxx::work& tx) {
-    tx.exec_params(
-        "INSERT INTO reflective_pair(rig_uid, id, sequence_id, reference_capture_id, view_idx, fused_path, "
-        "fused_sha256, support_path,"
-        " support_sha256, report_path, report_sha256, views_fused, estimator, mean_support, unsupported_pixels, "
-        "created_at)"
-        " SELECT rig_uid, 9001, sequence_id, capture_id, view_idx + 1, 'fused/x.tiff', repeat('a', 64), 'fused/x.png', "
-        "repeat('a', 64),"
-        " 'fused/x.json', repeat('a', 64), 3, 'median', 2.5, 0, 'x' FROM view_capture WHERE rig_uid = $1::uuid AND "
-        "view_idx = 0",
-        uid);
-  });
+  auto wrong_view = s.query(
+      "probe",
+      "INSERT INTO reflective_pair(rig_uid, id, sequence_id, reference_capture_id, view_idx, fused_path, "
+      "fused_sha256, support_path,"
+      " support_sha256, report_path, report_sha256, views_fused, estimator, mean_support, unsupported_pixels, "
+      "created_at)"
+      " SELECT rig_uid, 9001, sequence_id, capture_id, view_idx + 1, 'fused/x.tiff', repeat('a', 64), 'fused/x.png', "
+      "repeat('a', 64),"
+      " 'fused/x.json', repeat('a', 64), 3, 'median', 2.5, 0, 'x' FROM view_capture WHERE rig_uid = $1::uuid AND "
+      "view_idx = 0",
+      {uid});
   ASSERT_FALSE(wrong_view) << "the reference is not view 1 of its sequence";
   EXPECT_NE(wrong_view.error().message.find("accepted view capture of its sequence"), std::string::npos)
       << wrong_view.error().message;

@@ -97,12 +97,11 @@ TEST(SharedCatalogConcurrency, FourRigsSyncAtOnceWhileReadersQuery) {
     ASSERT_TRUE(reports[i]) << reports[i].error().message;
     auto cat = *Catalog::open_read_only(roots[i]);
     const std::string uid = *shared::rig_uid(cat);
-    pqxx::read_transaction tx(s.conn());
     for (const char* t : {"session", "scene", "degradation", "capture", "light_source", "pair", "event"}) {
-      const auto remote =
-          tx.exec_params("SELECT count(*) FROM " + std::string(t) + " WHERE rig_uid = $1::uuid", uid)[0][0]
-              .as<std::int64_t>();
-      EXPECT_EQ(remote, *cat.db().query_int(std::string("SELECT count(*) FROM ") + t)) << "rig " << i << " " << t;
+      auto counted = s.query("counting", "SELECT count(*) FROM " + std::string(t) + " WHERE rig_uid = $1::uuid", {uid});
+      ASSERT_TRUE(counted) << counted.error().message;
+      EXPECT_EQ(counted->integer(0, 0), *cat.db().query_int(std::string("SELECT count(*) FROM ") + t))
+          << "rig " << i << " " << t;
     }
     pairs_total += *cat.db().query_int("SELECT count(*) FROM pair");
   }

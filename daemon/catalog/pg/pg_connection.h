@@ -1,5 +1,5 @@
 // libpq under the PostgreSQL engine (pg_database.h) of Database / Statement (daemon/catalog/database.h),
-// for a rig catalogue on a PostgreSQL server:
+// for a rig catalogue on a PostgreSQL server, and under the shared catalogue's own SQL (pg_native_query.h):
 // one connection, parameters sent typed (int8, float8, text; NULL untyped), results read as text, errors
 // mapped by SQLSTATE onto the same codes SQLite's give (a constraint or trigger -> BadInput, a lost server
 // -> Disconnected, a serialisation failure -> Busy).
@@ -21,6 +21,11 @@ struct pg_conn;
 struct pg_result;
 
 namespace flarerig::pg {
+
+struct NativeResult;
+class Connection;
+Result<NativeResult> run_native(Connection& c, std::string_view sql,
+                                const std::vector<std::optional<std::string>>& params);
 
 class Connection {
  public:
@@ -51,6 +56,7 @@ class Connection {
 
  private:
   friend class Query;
+  friend Result<NativeResult> run_native(Connection&, std::string_view, const std::vector<std::optional<std::string>>&);
   explicit Connection(pg_conn* c) : conn_(c) {}
   // Before each statement. A lost connection (a server restart, a cut network) is opened again and its
   // session settings replayed, so a daemon resumes without a restart once the server is back. A

@@ -1,46 +1,53 @@
-// Connection, error translation and transactions for the shared catalogue.
+// Connection, errors and transactions for the shared catalogue.
 #include "daemon/catalog/pg/shared_catalog.h"
 
 #include "daemon/catalog/pg/shared_schema.h"
 
 namespace flarerig::shared {
+namespace {
+
+Error in_context(const Error& e, const std::string& context) {
+  return {e.code, context + ": " + e.message, e.retryable};
+}
+
+}  // namespace
 
 bool is_postgres_url(const std::string& s) { return s.starts_with("postgresql://") || s.starts_with("postgres://"); }
-
-Error pg_error(const std::exception& e, const std::string& context) {
-  if (dynamic_cast<const pqxx::broken_connection*>(&e) || dynamic_cast<const pqxx::in_doubt_error*>(&e))
-    return {ErrorCode::Disconnected, context + ": the connection to the shared catalogue was lost (" + e.what() + ")",
-            true};
-  if (dynamic_cast<const pqxx::integrity_constraint_violation*>(&e) || dynamic_cast<const pqxx::data_exception*>(&e))
-    return {ErrorCode::BadInput, context + ": " + e.what(), false};
-  if (const auto* s = dynamic_cast<const pqxx::sql_error*>(&e);
-      s && s->sqlstate().starts_with("57P"))  // admin shutdown
-    return {ErrorCode::Disconnected, context + ": the shared catalogue server went away (" + e.what() + ")", true};
-  return {ErrorCode::Internal, context + ": " + e.what(), false};
-}
 
 Result<SharedCatalog> SharedCatalog::open(const std::string& url) {
   if (!is_postgres_url(url))
     return fail(ErrorCode::BadInput, "a shared catalogue is a postgresql:// URL, not '" + url + "'");
-  std::unique_ptr<pqxx::connection> c;
-  try {
-    c = std::make_unique<pqxx::connection>(url);
-  } catch (const std::exception& e) {
-    return fail(ErrorCode::Disconnected, std::string("cannot connect to the shared catalogue: ") + e.what(), true);
-  }
-  if (auto s = migrate_shared(*c); !s) return std::unexpected(s.error());
-  return SharedCatalog(std::move(c));
+  auto c = pg::Connection::connect(url);
+  if (!c) return fail(ErrorCode::Disconnected, "cannot connect to the shared catalogue: " + c.error().message, true);
+  if (auto s = migrate_shared(**c); !s) return std::unexpected(s.error());
+  return SharedCatalog(std::move(*c));
 }
 
-Status SharedCatalog::in_transaction(const std::string& context, const std::function<void(pqxx::work&)>& f) {
-  try {
-    pqxx::work tx(*conn_);
-    f(tx);
-    tx.commit();
-    return {};
-  } catch (const std::exception& e) {
-    return std::unexpected(pg_error(e, context));
+Status SharedCatalog::in_transaction(const std::string& context, const std::function<Status(SharedTransaction&)>& f) {
+  if (auto s = conn_->exec("BEGIN"); !s) return std::unexpected(in_context(s.error(), context));
+  SharedTransaction tx(*conn_);
+  if (auto s = f(tx); !s) {
+    (void)conn_->exec("ROLLBACK");  // the failure of f is the one to report; a lost connection ends it anyway
+    return std::unexpected(in_context(s.error(), context));
   }
+  if (auto s = conn_->exec("COMMIT"); !s) {
+    (void)conn_->exec("ROLLBACK");  // after a failed COMMIT the transaction is over or aborted: this only closes it
+    return std::unexpected(in_context(s.error(), context));
+  }
+  return {};
+}
+
+Result<pg::NativeResult> SharedCatalog::query(const std::string& context, std::string_view sql,
+                                              const pg::NativeParams& params) {
+  pg::NativeResult out;
+  auto s = in_transaction(context, [&](SharedTransaction& tx) -> Status {
+    auto r = tx.exec(sql, params);
+    if (!r) return std::unexpected(r.error());
+    out = std::move(*r);
+    return {};
+  });
+  if (!s) return std::unexpected(s.error());
+  return out;
 }
 
 }  // namespace flarerig::shared

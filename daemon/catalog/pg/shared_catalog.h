@@ -1,12 +1,12 @@
 // A connection to the shared (lab) catalogue on PostgreSQL: opened from a postgresql:// URL, schema
-// migrated on open, libpqxx exceptions turned into Error values at this boundary.
+// migrated on open; its SQL is PostgreSQL's own, run on the one libpq connection class of the catalogue
+// (pg_connection.h, pg_native_query.h), errors as values.
 #pragma once
 #include <functional>
 #include <memory>
 #include <string>
 
-#include <pqxx/pqxx>
-
+#include "daemon/catalog/pg/pg_native_query.h"
 #include "drivers/core/error.h"
 
 namespace flarerig::shared {
@@ -14,22 +14,33 @@ namespace flarerig::shared {
 // postgresql:// or postgres:// (libpq's URI form; a Unix socket directory goes in ?host=/dir).
 bool is_postgres_url(const std::string& s);
 
-// The error for a libpqxx exception: Disconnected (retryable) for a lost connection, BadInput for a
-// constraint the data broke, Internal otherwise.
-Error pg_error(const std::exception& e, const std::string& context);
+// The statements of one SharedCatalog::in_transaction.
+class SharedTransaction {
+ public:
+  explicit SharedTransaction(pg::Connection& c) : conn_(c) {}
+  Result<pg::NativeResult> exec(std::string_view sql, const pg::NativeParams& params = {}) {
+    return pg::run_native(conn_, sql, params);
+  }
+
+ private:
+  pg::Connection& conn_;
+};
 
 class SharedCatalog {
  public:
   // Connects and applies the shared schema migrations (idempotent; safe while other rigs connect).
   static Result<SharedCatalog> open(const std::string& url);
-  pqxx::connection& conn() { return *conn_; }
+  pg::Connection& conn() { return *conn_; }
 
-  // Runs f(work) in one transaction and commits; any libpqxx exception becomes an Error.
-  Status in_transaction(const std::string& context, const std::function<void(pqxx::work&)>& f);
+  // Runs f in one transaction and commits; a failure of f or of the COMMIT rolls back and comes back with
+  // `context` in front of its message.
+  Status in_transaction(const std::string& context, const std::function<Status(SharedTransaction&)>& f);
+  // One query in a transaction of its own (the rows of one snapshot).
+  Result<pg::NativeResult> query(const std::string& context, std::string_view sql, const pg::NativeParams& params = {});
 
  private:
-  explicit SharedCatalog(std::unique_ptr<pqxx::connection> c) : conn_(std::move(c)) {}
-  std::unique_ptr<pqxx::connection> conn_;
+  explicit SharedCatalog(std::unique_ptr<pg::Connection> c) : conn_(std::move(c)) {}
+  std::unique_ptr<pg::Connection> conn_;
 };
 
 }  // namespace flarerig::shared

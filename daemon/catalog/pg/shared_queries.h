@@ -13,7 +13,7 @@ namespace flarerig::shared {
 Result<Table> query_shared_pairs(SharedCatalog& shared, const PairFilter& filter,
                                  const std::optional<std::string>& rig = std::nullopt);
 
-// Turns a libpqxx result into the Table the SQLite queries return (integers, reals, text, nulls).
-Table to_table(const pqxx::result& r);
+// Turns a PostgreSQL result into the Table the SQLite queries return (integers, reals, text, nulls).
+Table to_table(const pg::NativeResult& r);
 
 }  // namespace flarerig::shared

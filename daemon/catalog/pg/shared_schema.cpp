@@ -4,6 +4,8 @@
 // instr(), PL/pgSQL trigger functions for RAISE(ABORT), a STORED generated column for SQLite's VIRTUAL one.
 #include "daemon/catalog/pg/shared_schema.h"
 
+#include "daemon/catalog/pg/pg_native_query.h"
+
 #include <string>
 
 namespace flarerig::shared {
@@ -393,31 +395,43 @@ const std::vector<SharedMigration>& shared_migrations() {
 
 int shared_schema_version() { return shared_migrations().back().version; }
 
-Status migrate_shared(pqxx::connection& conn) {
-  try {
-    pqxx::work tx(conn);
-    // Transaction-scoped: released at commit, so rigs syncing at once apply each migration exactly once.
-    tx.exec_params("SELECT pg_advisory_xact_lock($1)", kSchemaLock);
-    tx.exec(
-        "CREATE TABLE IF NOT EXISTS flarerig_schema (version INTEGER PRIMARY KEY, name TEXT NOT NULL,"
-        " applied_at TIMESTAMPTZ NOT NULL DEFAULT now())");
-    const int current = tx.exec("SELECT coalesce(max(version), 0) FROM flarerig_schema")[0][0].as<int>();
-    if (current > shared_schema_version())
-      return fail(ErrorCode::BadInput, "the shared catalogue has schema version " + std::to_string(current) +
-                                           ", newer than this flarerig (" + std::to_string(shared_schema_version()) +
-                                           "): use a newer flarerig");
-    for (const auto& m : shared_migrations()) {
-      if (m.version <= current) continue;
-      tx.exec(std::string(m.sql));
-      tx.exec_params("INSERT INTO flarerig_schema(version, name) VALUES ($1, $2)", m.version, std::string(m.name));
-    }
-    tx.commit();
-    return {};
-  } catch (const pqxx::broken_connection& e) {
-    return fail(ErrorCode::Disconnected, std::string("shared catalogue: connection lost: ") + e.what(), true);
-  } catch (const std::exception& e) {
-    return fail(ErrorCode::Internal, std::string("shared catalogue schema: ") + e.what());
+Status migrate_shared(pg::Connection& conn) {
+  const auto schema_error = [](const Error& e) {
+    return Error{e.code, "shared catalogue schema: " + e.message, e.retryable};
+  };
+  if (auto s = conn.exec("BEGIN"); !s) return std::unexpected(schema_error(s.error()));
+  struct RollbackUnlessCommitted {
+    pg::Connection& conn;
+    ~RollbackUnlessCommitted() { (void)conn.exec("ROLLBACK"); }  // a no-op after COMMIT; nothing to report to here
+  } rollback{conn};
+  const auto run = [&](std::string_view sql, const pg::NativeParams& params = {}) -> Result<pg::NativeResult> {
+    auto r = pg::run_native(conn, sql, params);
+    if (!r) return std::unexpected(schema_error(r.error()));
+    return r;
+  };
+  // Transaction-scoped: released at commit, so rigs syncing at once apply each migration exactly once.
+  if (auto r = run("SELECT pg_advisory_xact_lock($1)", {pg::param(kSchemaLock)}); !r) return std::unexpected(r.error());
+  if (auto r = run("CREATE TABLE IF NOT EXISTS flarerig_schema (version INTEGER PRIMARY KEY, name TEXT NOT NULL,"
+                   " applied_at TIMESTAMPTZ NOT NULL DEFAULT now())");
+      !r)
+    return std::unexpected(r.error());
+  auto version = run("SELECT coalesce(max(version), 0) FROM flarerig_schema");
+  if (!version) return std::unexpected(version.error());
+  const auto current = version->integer(0, 0);
+  if (current > shared_schema_version())
+    return fail(ErrorCode::BadInput, "the shared catalogue has schema version " + std::to_string(current) +
+                                         ", newer than this flarerig (" + std::to_string(shared_schema_version()) +
+                                         "): use a newer flarerig");
+  for (const auto& m : shared_migrations()) {
+    if (m.version <= current) continue;
+    if (auto r = run(m.sql); !r) return std::unexpected(r.error());
+    if (auto r = run("INSERT INTO flarerig_schema(version, name) VALUES ($1, $2)",
+                     {pg::param(m.version), pg::param(std::string(m.name))});
+        !r)
+      return std::unexpected(r.error());
   }
+  if (auto s = conn.exec("COMMIT"); !s) return std::unexpected(schema_error(s.error()));
+  return {};
 }
 
 }  // namespace flarerig::shared

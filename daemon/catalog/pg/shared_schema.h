@@ -5,8 +5,7 @@
 #include <string_view>
 #include <vector>
 
-#include <pqxx/pqxx>
-
+#include "daemon/catalog/pg/pg_connection.h"
 #include "drivers/core/error.h"
 
 namespace flarerig::shared {
@@ -21,7 +20,7 @@ struct SharedMigration {
 const std::vector<SharedMigration>& shared_migrations();
 
 // Applies every migration above the database's version; refuses a database from a newer flarerig.
-Status migrate_shared(pqxx::connection& conn);
+Status migrate_shared(pg::Connection& conn);
 
 // The version this flarerig writes and reads.
 int shared_schema_version();

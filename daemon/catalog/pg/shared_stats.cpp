@@ -50,39 +50,45 @@ void add(CatalogStats& into, const CatalogStats& s) {
 Result<SharedStats> shared_stats(SharedCatalog& shared, const std::optional<std::string>& rig) {
   SharedStats out;
   std::vector<std::string> known;
-  try {
-    pqxx::read_transaction tx(shared.conn());  // one snapshot: a sync committing meanwhile is all in or all out
+  auto s = shared.in_transaction("counting the shared catalogue", [&](SharedTransaction& tx) -> Status {
     std::map<std::string, size_t> index;
-    const std::vector<const char*> param = {rig ? rig->c_str() : nullptr};  // nullptr binds NULL: every rig
-    for (const auto& row : tx.exec_params(kRigs, pqxx::prepare::make_dynamic_params(param))) {
+    auto rigs = tx.exec(kRigs, {rig});  // an unset rig binds NULL: every rig
+    if (!rigs) return std::unexpected(rigs.error());
+    for (size_t i = 0; i < rigs->rows.size(); ++i) {
       RigStats r;
-      r.rig_uid = row[0].as<std::string>();
-      r.host = row[1].as<std::string>();
-      r.root = row[2].as<std::string>();
-      r.last_synced_at = row[3].as<std::string>();
-      r.stats.sessions = row[4].as<std::int64_t>();
-      r.stats.scenes = row[5].as<std::int64_t>();
-      r.stats.degradations = row[6].as<std::int64_t>();
-      r.stats.pairs_accepted = row[7].as<std::int64_t>();
-      r.stats.pairs_rejected = row[8].as<std::int64_t>();
-      r.stats.bytes = row[9].as<std::int64_t>();
+      r.rig_uid = rigs->text(i, 0);
+      r.host = rigs->text(i, 1);
+      r.root = rigs->text(i, 2);
+      r.last_synced_at = rigs->text(i, 3);
+      r.stats.sessions = rigs->integer(i, 4);
+      r.stats.scenes = rigs->integer(i, 5);
+      r.stats.degradations = rigs->integer(i, 6);
+      r.stats.pairs_accepted = rigs->integer(i, 7);
+      r.stats.pairs_rejected = rigs->integer(i, 8);
+      r.stats.bytes = rigs->integer(i, 9);
       for (const char* kind : {"gt", "flare", "dark", "psf"})
         r.stats.captures_by_kind[kind] = 0;  // as Catalog::stats() lists them
       index[r.rig_uid] = out.rigs.size();
       out.rigs.push_back(std::move(r));
     }
-    for (const auto& row : tx.exec(kCapturesByKind))
-      if (auto it = index.find(row[0].as<std::string>()); it != index.end())
-        out.rigs[it->second].stats.captures_by_kind[row[1].as<std::string>()] = row[2].as<std::int64_t>();
-    for (const auto& row : tx.exec(kPairsByDegradation))
-      if (auto it = index.find(row[0].as<std::string>()); it != index.end())
-        out.rigs[it->second].stats.pairs_by_degradation[row[1].as<std::string>()] = row[2].as<std::int64_t>();
-    if (rig && out.rigs.empty())
-      for (const auto& row : tx.exec("SELECT host || ':' || root FROM rig_root ORDER BY root"))
-        known.push_back(row[0].as<std::string>());
-  } catch (const std::exception& e) {
-    return std::unexpected(pg_error(e, "counting the shared catalogue"));
-  }
+    auto kinds = tx.exec(kCapturesByKind);
+    if (!kinds) return std::unexpected(kinds.error());
+    for (size_t i = 0; i < kinds->rows.size(); ++i)
+      if (auto it = index.find(kinds->text(i, 0)); it != index.end())
+        out.rigs[it->second].stats.captures_by_kind[kinds->text(i, 1)] = kinds->integer(i, 2);
+    auto pairs = tx.exec(kPairsByDegradation);
+    if (!pairs) return std::unexpected(pairs.error());
+    for (size_t i = 0; i < pairs->rows.size(); ++i)
+      if (auto it = index.find(pairs->text(i, 0)); it != index.end())
+        out.rigs[it->second].stats.pairs_by_degradation[pairs->text(i, 1)] = pairs->integer(i, 2);
+    if (rig && out.rigs.empty()) {
+      auto roots = tx.exec("SELECT host || ':' || root FROM rig_root ORDER BY root");
+      if (!roots) return std::unexpected(roots.error());
+      for (size_t i = 0; i < roots->rows.size(); ++i) known.push_back(roots->text(i, 0));
+    }
+    return {};
+  });
+  if (!s) return std::unexpected(s.error());
   if (rig && out.rigs.empty()) {
     std::string list;
     for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;

@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "daemon/catalog/pg/rig_identity.h"
+#include "daemon/catalog/query_terms.h"
 
 namespace flarerig::shared {
 namespace {
@@ -119,17 +120,6 @@ std::string upsert_sql(const TableSpec& t) {
                            quoted_list(changing, "EXCLUDED."));
 }
 
-nlohmann::json to_json(const SqlValue& v) {
-  return std::visit(
-      [](const auto& x) -> nlohmann::json {
-        if constexpr (std::is_same_v<std::decay_t<decltype(x)>, std::nullptr_t>)
-          return nullptr;
-        else
-          return x;
-      },
-      v);
-}
-
 Result<std::int64_t> local_int(Database& db, const std::string& sql, std::int64_t bound) {
   auto st = db.prepare(sql);
   if (!st) return std::unexpected(st.error());
@@ -150,7 +140,7 @@ Result<nlohmann::json> local_rows(Database& db, const TableSpec& t, std::int64_t
     if (!row) return std::unexpected(row.error());
     if (!*row) break;
     nlohmann::json o = nlohmann::json::object();
-    for (int c = 0; c < st->column_count(); ++c) o[st->column_name(c)] = to_json(st->column_value(c));
+    for (int c = 0; c < st->column_count(); ++c) o[st->column_name(c)] = sql_value_to_json(st->column_value(c));
     rows.push_back(std::move(o));
   }
   return rows;
@@ -180,23 +170,22 @@ constexpr int kRigLockSpace = 0x464C5247;
 
 Status check_and_record_root(SharedCatalog& shared, const SyncReport& r, bool moved) {
   std::optional<std::pair<std::string, std::string>> prev;
-  auto s = shared.in_transaction("reading the rig", [&](pqxx::work& tx) {
-    auto p = tx.exec_params("SELECT host, root FROM rig_root WHERE rig_uid = $1::uuid", r.rig_uid);
-    if (!p.empty()) prev.emplace(p[0][0].as<std::string>(), p[0][1].as<std::string>());
-  });
-  if (!s) return s;
+  auto p = shared.query("reading the rig", "SELECT host, root FROM rig_root WHERE rig_uid = $1::uuid", {r.rig_uid});
+  if (!p) return std::unexpected(p.error());
+  if (!p->empty()) prev.emplace(p->text(0, 0), p->text(0, 1));
   if (prev && !moved && (prev->first != r.host || prev->second != r.root))
     return fail(ErrorCode::BadInput,
                 fmt::format("rig {} was synced from {}:{} and this is {}:{}. If the dataset moved, sync again with "
                             "--moved; if it is a copy of "
                             "that dataset root, it carries that rig's identity and must not be synced as a second rig",
                             r.rig_uid, prev->first, prev->second, r.host, r.root));
-  return shared.in_transaction("recording the rig", [&](pqxx::work& tx) {
-    tx.exec_params(
-        "INSERT INTO rig_root(rig_uid, host, root) VALUES ($1::uuid, $2, $3) ON CONFLICT (rig_uid) DO UPDATE"
-        " SET host = EXCLUDED.host, root = EXCLUDED.root, last_synced_at = now()",
-        r.rig_uid, r.host, r.root);
-  });
+  auto recorded =
+      shared.query("recording the rig",
+                   "INSERT INTO rig_root(rig_uid, host, root) VALUES ($1::uuid, $2, $3) ON CONFLICT (rig_uid) DO UPDATE"
+                   " SET host = EXCLUDED.host, root = EXCLUDED.root, last_synced_at = now()",
+                   {r.rig_uid, r.host, r.root});
+  if (!recorded) return std::unexpected(recorded.error());
+  return {};
 }
 
 // Capture rows change in one way after they are written: their status (ok / rejected / missing).
@@ -213,23 +202,22 @@ Result<TableSync> sync_capture_status(Database& db, SharedCatalog& shared, const
     }
   }
   TableSync out;
-  auto s = shared.in_transaction("syncing capture status", [&](pqxx::work& tx) {
+  auto s = shared.in_transaction("syncing capture status", [&](SharedTransaction& tx) -> Status {
     nlohmann::json changes = nlohmann::json::array();
-    std::set<std::int64_t> remote_not_ok;
-    for (const auto& row :
-         tx.exec_params("SELECT id, status FROM capture WHERE rig_uid = $1::uuid AND status <> 'ok'", uid)) {
-      const auto id = row[0].as<std::int64_t>();
-      remote_not_ok.insert(id);
-      if (!local.count(id)) changes.push_back({{"id", id}, {"status", "ok"}});
-    }
+    auto remote = tx.exec("SELECT id, status FROM capture WHERE rig_uid = $1::uuid AND status <> 'ok'", {uid});
+    if (!remote) return std::unexpected(remote.error());
+    for (size_t i = 0; i < remote->rows.size(); ++i)
+      if (const auto id = remote->integer(i, 0); !local.count(id)) changes.push_back({{"id", id}, {"status", "ok"}});
     for (const auto& [id, status] : local) changes.push_back({{"id", id}, {"status", status}});
     out.sent = static_cast<std::int64_t>(changes.size());
-    if (changes.empty()) return;
-    auto r = tx.exec_params(
+    if (changes.empty()) return {};
+    auto r = tx.exec(
         "UPDATE capture c SET status = j.status FROM json_to_recordset($2::json) AS j(id BIGINT, status TEXT)"
         " WHERE c.rig_uid = $1::uuid AND c.id = j.id AND c.status IS DISTINCT FROM j.status",
-        uid, changes.dump());
-    out.written = static_cast<std::int64_t>(r.affected_rows());
+        {uid, changes.dump()});
+    if (!r) return std::unexpected(r.error());
+    out.written = r->affected;
+    return {};
   });
   if (!s) return std::unexpected(s.error());
   return out;
@@ -239,12 +227,11 @@ Result<TableSync> sync_table(Database& db, SharedCatalog& shared, const std::str
                              const SyncProgress& progress) {
   std::int64_t mark = 0;
   if (t.incremental) {
-    auto s = shared.in_transaction("reading the resume mark", [&](pqxx::work& tx) {
-      auto r = tx.exec_params("SELECT last_key FROM sync_state WHERE rig_uid = $1::uuid AND table_name = $2", uid,
-                              std::string(t.name));
-      if (!r.empty()) mark = r[0][0].as<std::int64_t>();
-    });
-    if (!s) return std::unexpected(s.error());
+    auto r = shared.query("reading the resume mark",
+                          "SELECT last_key FROM sync_state WHERE rig_uid = $1::uuid AND table_name = $2",
+                          {uid, std::string(t.name)});
+    if (!r) return std::unexpected(r.error());
+    if (!r->empty()) mark = r->integer(0, 0);
   }
   auto top = db.query_int(fmt::format("SELECT coalesce(max({}), 0) FROM {}", t.key, t.name));
   if (!top) return std::unexpected(top.error());
@@ -263,13 +250,20 @@ Result<TableSync> sync_table(Database& db, SharedCatalog& shared, const std::str
     auto rows = local_rows(db, t, lo, hi);
     if (!rows) return std::unexpected(rows.error());
     const auto n = static_cast<std::int64_t>(rows->size());
-    auto s = shared.in_transaction(fmt::format("syncing {}", t.name), [&](pqxx::work& tx) {
-      if (n > 0) out.written += static_cast<std::int64_t>(tx.exec_params(sql, uid, rows->dump()).affected_rows());
-      if (t.incremental)
-        tx.exec_params(
+    auto s = shared.in_transaction(fmt::format("syncing {}", t.name), [&](SharedTransaction& tx) -> Status {
+      if (n > 0) {
+        auto w = tx.exec(sql, {uid, rows->dump()});
+        if (!w) return std::unexpected(w.error());
+        out.written += w->affected;
+      }
+      if (t.incremental) {
+        auto m = tx.exec(
             "INSERT INTO sync_state(rig_uid, table_name, last_key) VALUES ($1::uuid, $2, $3)"
             " ON CONFLICT (rig_uid, table_name) DO UPDATE SET last_key = EXCLUDED.last_key",
-            uid, std::string(t.name), hi);
+            {uid, std::string(t.name), pg::param(hi)});
+        if (!m) return std::unexpected(m.error());
+      }
+      return {};
     });
     if (!s) return std::unexpected(s.error());
     out.sent += n;
@@ -294,20 +288,18 @@ Result<SyncReport> sync_catalog(Catalog& local, SharedCatalog& shared, const Syn
   report.root = std::filesystem::weakly_canonical(std::filesystem::absolute(local.root()), ec).string();
   if (ec) report.root = std::filesystem::absolute(local.root()).string();
 
-  bool locked = false;
-  auto lock = shared.in_transaction("locking the rig", [&](pqxx::work& tx) {
-    locked = tx.exec_params("SELECT pg_try_advisory_lock($1, hashtext($2))", kRigLockSpace, *uid)[0][0].as<bool>();
-  });
+  auto lock = shared.query("locking the rig", "SELECT pg_try_advisory_lock($1, hashtext($2))",
+                           {pg::param(kRigLockSpace), *uid});
   if (!lock) return std::unexpected(lock.error());
-  if (!locked)
+  if (!lock->boolean(0, 0))
     return fail(ErrorCode::Busy, "another sync of rig " + *uid + " into this shared catalogue is running", true);
   struct Unlock {
     SharedCatalog& shared;
     const std::string& uid;
     ~Unlock() {
-      (void)shared.in_transaction("unlocking the rig", [&](pqxx::work& tx) {
-        tx.exec_params("SELECT pg_advisory_unlock($1, hashtext($2))", kRigLockSpace, uid);
-      });
+      // A failure here is a lost connection, which releases the session's lock itself.
+      (void)shared.query("unlocking the rig", "SELECT pg_advisory_unlock($1, hashtext($2))",
+                         {pg::param(kRigLockSpace), uid});
     }
   } unlock{shared, *uid};
 
