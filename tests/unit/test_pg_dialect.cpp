@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "daemon/catalog/pg/pg_dialect.h"
+#include "daemon/catalog/query_terms.h"
 
 namespace flarerig::pg {
 namespace {
@@ -66,6 +67,24 @@ TEST(PgDialect, GroupConcatAndBeginImmediate) {
   EXPECT_EQ(to_postgres("SELECT group_concat(lower(kind))", kIds).text, "SELECT string_agg((lower(kind))::text,',')");
   EXPECT_EQ(to_postgres("BEGIN IMMEDIATE", kIds).text, "BEGIN");
   EXPECT_EQ(to_postgres("  begin immediate ; ", kIds).text, "BEGIN");
+}
+
+// The pair rows are written once (query_terms.h): a rig's catalogue gets them without a trace of the rig
+// keys, the shared one with every join also on rig_uid.
+TEST(PairRows, OneTextServesOneRigAndEveryRig) {
+  const std::string one = pair_rows_sql(PairScope::OneRig), all = pair_rows_sql(PairScope::AcrossRigs);
+  EXPECT_EQ(one.find('@'), std::string::npos);
+  EXPECT_EQ(all.find('@'), std::string::npos);
+  EXPECT_EQ(one.find("rig_uid"), std::string::npos);
+  EXPECT_NE(one.find("JOIN capture f ON f.id = pr.flare_capture_id"), std::string::npos);
+  EXPECT_NE(all.find("JOIN capture f ON f.rig_uid = pr.rig_uid AND f.id = pr.flare_capture_id"), std::string::npos);
+  EXPECT_NE(all.find("JOIN rig_root rr ON rr.rig_uid = pr.rig_uid"), std::string::npos);
+  EXPECT_NE(all.find("SELECT pr.rig_uid::text AS rig_uid, rr.host AS rig_host, rr.root AS rig_root,"),
+            std::string::npos);
+  EXPECT_NE(all.find("WHERE ls.rig_uid = g.rig_uid AND ls.capture_id = g.id"), std::string::npos);
+  size_t joins = 0;
+  for (size_t at = all.find(".rig_uid = "); at != std::string::npos; at = all.find(".rig_uid = ", at + 1)) ++joins;
+  EXPECT_EQ(joins, 8u) << all;  // rig_root, 2 captures, scene, session, degradation, camera, light_source
 }
 
 }  // namespace

@@ -54,7 +54,7 @@ Status PostgresDatabase::stream_read_only(const std::string& sql, const SqlLimit
   if (auto s = db.exec(fmt::format("SET statement_timeout = {}", limits.time.count())); !s) return s;
   struct ResetTimeout {
     DatabaseBackend& db;
-    ~ResetTimeout() { (void)db.exec("SET statement_timeout = 0"); }
+    ~ResetTimeout() { (void)db.exec("SET statement_timeout = 0"); }  // a lost connection resets it too
   } reset_timeout{db};
   auto prepared = db.prepare(sql);
   if (!prepared) return std::unexpected(prepared.error());

@@ -157,7 +157,7 @@ class ReadSnapshot {
     return {};
   }
   ~ReadSnapshot() {
-    if (open_) (void)db_.exec("ROLLBACK");
+    if (open_) (void)db_.exec("ROLLBACK");  // a read snapshot: nothing of it to keep or report
   }
 
  private:
@@ -297,9 +297,8 @@ Result<SyncReport> sync_catalog(Catalog& local, SharedCatalog& shared, const Syn
     SharedCatalog& shared;
     const std::string& uid;
     ~Unlock() {
-      // A failure here is a lost connection, which releases the session's lock itself.
-      (void)shared.query("unlocking the rig", "SELECT pg_advisory_unlock($1, hashtext($2))",
-                         {pg::param(kRigLockSpace), uid});
+      const std::string sql = "SELECT pg_advisory_unlock($1, hashtext($2))";
+      (void)shared.query("unlocking", sql, {pg::param(kRigLockSpace), uid});  // fails only if lost: lock gone too
     }
   } unlock{shared, *uid};
 
