@@ -12,25 +12,14 @@
 
 #include <fmt/format.h>
 
-#include "daemon/catalog/pg/pg_connection.h"
+#include "daemon/catalog/pg/pg_database.h"
 #include "daemon/catalog/pg/rig_identity.h"
+#include "daemon/catalog/pg/text_rows.h"
 
 namespace flarerig {
 namespace {
 
-Result<std::vector<std::vector<std::string>>> rows(Database& db, std::string_view sql) {
-  auto st = db.prepare(sql);
-  if (!st) return std::unexpected(st.error());
-  std::vector<std::vector<std::string>> out;
-  for (;;) {
-    auto row = st->step();
-    if (!row) return std::unexpected(row.error());
-    if (!*row) return out;
-    std::vector<std::string> r;
-    for (int c = 0; c < st->column_count(); ++c) r.push_back(st->column_text(c));
-    out.push_back(std::move(r));
-  }
-}
+Result<pg::TextRows> rows(Database& db, std::string_view sql) { return pg::rows_of(db, sql); }
 
 std::string random_hex(size_t bytes) {
   std::random_device rd;  // the kernel's getrandom
@@ -156,14 +145,7 @@ Result<Catalog> open_catalog_as_reader(const std::filesystem::path& root, const 
     return fail(ErrorCode::BadInput,
                 fmt::format("catalog sql runs as a rig's read-only role (flarerig_read_<uid>), not as {}", role));
   const std::string schema = "rig_" + role.substr(prefix.size());
-  if (auto s = db->postgres()->set_session(fmt::format("SET search_path = {}", schema)); !s)
-    return std::unexpected(s.error());
-  auto with_id = rows(
-      *db,
-      fmt::format("SELECT table_name FROM information_schema.columns WHERE table_schema = '{}' AND column_name = 'id'",
-                  schema));
-  if (!with_id) return std::unexpected(with_id.error());
-  for (const auto& r : *with_id) db->postgres()->id_tables().insert(r[0]);
+  if (auto s = pg::enter_rig_schema(*db, schema, false, std::nullopt); !s) return std::unexpected(s.error());
   return Catalog::adopt(std::move(*db), root);
 }
 
