@@ -1,5 +1,6 @@
-// The one place that knows every backend: fills a DeviceRegistry with the real drivers and the sims,
-// and assembles a whole rig (camera + plate + the operator's hands) from one description.
+// The composition roots' shared half (flarerigd's main and the CLI compose rigs with it; the engine never
+// does): the one place that knows every backend, real drivers and sims, in a DeviceRegistry, and that
+// assembles a whole rig (camera + plate + the operator's hands) from one description.
 #pragma once
 #include <filesystem>
 #include <cstdint>

@@ -1,4 +1,4 @@
-#include "daemon/backends.h"
+#include "daemon/compose/backends.h"
 
 #include <memory>
 
