@@ -19,6 +19,7 @@
 #include "tests/support/pg_server.h"
 #include "daemon/engine/kinds/sensor/sensor_start.h"
 #include "tests/unit/engine_rig.h"
+#include "mocks/sim/sim_camera.h"
 
 namespace flarerig {
 namespace {
@@ -61,6 +62,12 @@ SensorPlan sensor_plan() {
   p.darks = 2;
   p.ladder = {0.5, 1.0};
   return p;
+}
+
+// A sensor calibration needs darks with the sensor's pedestal (clipped at zero they are refused): the sim
+// camera's sensor gets one, as a real RAW's has.
+void give_pedestal(EngineRig& r) {
+  if (auto* cam = dynamic_cast<sim::SimCamera*>(r.rig().camera.get())) cam->sensor_model().black_level = 0.01;
 }
 
 enum class Kind { Capture, Calibration, Multiview, CaptureOnPostgres, Sensor };
@@ -164,6 +171,7 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
       if (child == 0) {
         arm_crash_point(point, n);
         EngineRig r(CatalogLocation{root, url}, faults, calibration, 0, sensor);
+        if (sensor) give_pedestal(r);
         (void)reconcile_dataset(r.catalog());
         std::_Exit(drive_to_end(r, kind) == EngineState::Done ? 0 : 3);
       }
@@ -179,6 +187,7 @@ TEST_P(EveryCrashPoint, KilledAnywhereTheSessionStillFinishes) {
       {
         // A sensor calibration's pairs need noise that differs from frame to frame after the restart too.
         EngineRig r(CatalogLocation{root, url}, "", calibration, 0, sensor);
+        if (sensor) give_pedestal(r);
         auto report = reconcile_dataset(r.catalog());
         ASSERT_TRUE(report) << report.error().message;
         const EngineState end = drive_to_end(r, kind);

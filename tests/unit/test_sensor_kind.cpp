@@ -26,6 +26,73 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Synthetic frames with a known sensor, read through the analysis' on-demand interface: a frame at mean m
+// has temporal variance m / gain + read^2 above the black level; one hot pixel sits at white in every frame.
+struct KnownSensor {
+  double black = 0.01, read = 4e-4, gain = 7500;  // gain: electrons per image unit
+  cv::Point hot{40, 30};
+  cv::Mat frame(double mean, std::uint64_t seed) const {
+    cv::Mat f(96, 128, CV_32FC1), n(96, 128, CV_32FC1);
+    cv::RNG rng(seed);
+    rng.fill(n, cv::RNG::NORMAL, 0.0, 1.0);
+    const double sigma = std::sqrt(mean / gain + read * read);
+    f = black + mean + sigma * n;
+    f.at<float>(hot) = 1.0f;
+    return f;
+  }
+};
+
+SensorFrames frames_of(const KnownSensor& k, std::vector<double> flat_means) {
+  SensorFrames in;
+  in.darks = 8;
+  for (size_t j = 0; j < flat_means.size(); ++j) in.flat_shutter_s.push_back(0.01 * static_cast<double>(j + 1));
+  in.dark = [k](int i) -> Result<cv::Mat> { return k.frame(0.0, 100 + static_cast<std::uint64_t>(i)); };
+  in.flat = [k, flat_means](int rung, int which) -> Result<cv::Mat> {
+    return k.frame(flat_means[static_cast<size_t>(rung)], 200 + static_cast<std::uint64_t>(2 * rung + which));
+  };
+  return in;
+}
+
+// Review of #27: one saturated hot pixel used to mark every flat clipped (the brightest pixel decided).
+TEST(SensorAnalysis, AHotPixelAtWhiteDoesNotClipTheFlats) {
+  const KnownSensor k;
+  auto r = analyse_sensor_frames(frames_of(k, {0.05, 0.2, 0.5}));
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(std::count_if(r->ptc.begin(), r->ptc.end(), [](const PtcPoint& p) { return p.used; }), 3);
+  ASSERT_EQ(r->hot_pixels.size(), 1u);
+  EXPECT_EQ(r->hot_pixels[0], k.hot);
+  EXPECT_NEAR(r->read_noise, k.read, 0.05 * k.read);
+  EXPECT_NEAR(r->gain_e_per_unit, k.gain, 0.08 * k.gain);
+  EXPECT_GT(r->luminance_gain, 0);
+}
+
+// Darks whose black level was subtracted (clipped at zero) carry half their noise: refused, with what to do.
+TEST(SensorAnalysis, DarksClippedAtZeroAreRefused) {
+  KnownSensor k;
+  k.black = 0.0;
+  SensorFrames in = frames_of(k, {0.05, 0.2});
+  in.dark = [k](int i) -> Result<cv::Mat> {
+    cv::Mat f = k.frame(0.0, 100 + static_cast<std::uint64_t>(i));
+    return cv::Mat(cv::max(f, 0.0));
+  };
+  auto r = analyse_sensor_frames(in);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("clipped at zero"), std::string::npos) << r.error().message;
+}
+
+// A frame that cannot be read ends the analysis with that frame's error (the kind then ends the run with
+// it: resuming could never get past a lost file).
+TEST(SensorAnalysis, AnUnreadableFrameIsTheAnalysisError) {
+  const KnownSensor k;
+  SensorFrames in = frames_of(k, {0.05, 0.2});
+  in.flat = [](int rung, int) -> Result<cv::Mat> {
+    return fail(ErrorCode::NotFound, "flat " + std::to_string(rung) + " is gone");
+  };
+  auto r = analyse_sensor_frames(in);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::NotFound);
+}
+
 struct TempRoot {
   fs::path path = fs::temp_directory_path() / ("flarerig-sensor-" + std::to_string(::getpid()) + "-" +
                                                ::testing::UnitTest::GetInstance()->current_test_info()->name());

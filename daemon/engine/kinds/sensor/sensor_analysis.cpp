@@ -69,78 +69,128 @@ nlohmann::json SensorCalibrationResult::to_json() const {
           {"ptc", points}};
 }
 
-Result<SensorCalibrationResult> analyse_sensor_frames(const std::vector<cv::Mat>& darks,
-                                                      const std::vector<FlatPair>& flats,
-                                                      const SensorAnalysisOptions& o) {
-  if (darks.size() < 2) return fail(ErrorCode::BadInput, "a sensor calibration needs at least 2 dark frames");
-  if (flats.size() < 2)
+Result<SensorCalibrationResult> analyse_sensor_frames(const SensorFrames& in, const SensorAnalysisOptions& o) {
+  if (in.darks < 2) return fail(ErrorCode::BadInput, "a sensor calibration needs at least 2 dark frames");
+  if (in.flat_shutter_s.size() < 2)
     return fail(ErrorCode::BadInput, "a sensor calibration needs flat pairs at 2 exposures or more");
-  const cv::Size size = darks.front().size();
-  for (const auto& d : darks)
-    if (d.size() != size || d.type() != darks.front().type())
+  auto first = in.dark(0);
+  if (!first) return std::unexpected(first.error());
+  const cv::Size size = first->size();
+  const int type = first->type();
+  auto load_dark = [&](int i) -> Result<cv::Mat> {
+    auto m = i == 0 && !first->empty() ? Result<cv::Mat>(*first) : in.dark(i);
+    if (m && (m->size() != size || m->type() != type))
       return fail(ErrorCode::BadInput, "the dark frames differ in size or type");
-  for (const auto& f : flats)
-    if (f.a.size() != size || f.b.size() != size || f.a.type() != darks.front().type() || f.b.type() != f.a.type())
-      return fail(ErrorCode::BadInput, "a flat frame differs from the darks in size or type");
+    return m;
+  };
   const cv::Rect roi = inner(size, o.border_fraction);
   SensorCalibrationResult r;
+  const cv::Mat all(size, CV_8U, cv::Scalar(255));
 
-  // Black level, then the read noise from dark pairs with every pixel kept, then the hot pixels, then
-  // the read noise again without them.
-  cv::Mat sum = cv::Mat::zeros(size, darks.front().type());
-  for (const auto& d : darks) sum += d;
-  cv::Mat mean_dark = sum / static_cast<double>(darks.size());
+  // Pass 1 over the darks, a pair at a time: their sum (the black level) and the pair variances with
+  // every pixel kept (the read noise that finds the hot pixels).
+  cv::Mat sum = cv::Mat::zeros(size, type);
+  double var_all = 0;
+  int pairs = 0;
+  for (int i = 0; i < in.darks; i += 2) {
+    auto a = load_dark(i);
+    if (!a) return std::unexpected(a.error());
+    sum += *a;
+    if (i + 1 >= in.darks) break;
+    auto b = load_dark(i + 1);
+    if (!b) return std::unexpected(b.error());
+    sum += *b;
+    var_all += pair_variance(*a, *b, all, roi);
+    ++pairs;
+  }
+  *first = cv::Mat();  // dark 0 is read again from here on
+  const cv::Mat mean_dark = sum / static_cast<double>(in.darks);
   {
     cv::Mat flat = mean_dark(roi).clone().reshape(1, 1);
     std::vector<float> v(flat.begin<float>(), flat.end<float>());
     std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
     r.black_level = v[v.size() / 2];
+    const auto zeros = std::count_if(v.begin(), v.end(), [](float x) { return x <= 0.0f; });
+    const double sigma = std::sqrt(var_all / pairs);
+    // Darks clipped at zero (the camera or the RAW developer subtracted the black level) have half their
+    // noise cut off: the read noise would come out ~0.6 of the truth and the hot-pixel line too low.
+    if (sigma > 0 && (r.black_level < 3 * sigma || static_cast<double>(zeros) > 0.01 * static_cast<double>(v.size())))
+      return fail(ErrorCode::BadInput,
+                  "the darks are clipped at zero (black level " + std::to_string(r.black_level) + ", read noise " +
+                      std::to_string(sigma) +
+                      "): their noise is cut in half, so the read noise would be biased low; shoot the darks "
+                      "with the sensor's pedestal kept (RAW without black subtraction)");
   }
-  cv::Mat all(size, CV_8U, cv::Scalar(255));
-  auto dark_read_variance = [&](const cv::Mat& keep) {
-    double var = 0;
-    int pairs = 0;
-    for (size_t i = 0; i + 1 < darks.size(); i += 2, ++pairs) var += pair_variance(darks[i], darks[i + 1], keep, roi);
-    return var / pairs;
-  };
-  const double sigma0 = std::sqrt(dark_read_variance(all));
+  const double sigma0 = std::sqrt(var_all / pairs);
   if (!(sigma0 > 0))
     return fail(ErrorCode::BadInput,
                 "two dark frames of a pair are identical: the camera handed the same frame over twice");
+
+  // Pass 2: how often each pixel stands out; hot when it does in most darks.
   cv::Mat high_count = cv::Mat::zeros(size, CV_32F);
-  for (const auto& d : darks) {
-    cv::Mat channel_max;
-    if (d.channels() == 1) {
-      channel_max = d;
-    } else {
-      std::vector<cv::Mat> ch;
-      cv::split(d, ch);
-      channel_max = ch[0];
-      for (size_t c = 1; c < ch.size(); ++c) channel_max = cv::max(channel_max, ch[c]);
-    }
+  for (int i = 0; i < in.darks; ++i) {
+    auto d = load_dark(i);
+    if (!d) return std::unexpected(d.error());
+    cv::Mat channel_max = d->reshape(1, d->rows * d->cols);
+    cv::reduce(channel_max, channel_max, 1, cv::REDUCE_MAX);
+    channel_max = channel_max.reshape(1, d->rows);
     cv::Mat high = channel_max > r.black_level + o.hot_sigma * sigma0;
     cv::add(high_count, 1.0, high_count, high);
   }
-  cv::Mat hot = high_count >= o.hot_fraction * static_cast<double>(darks.size());
+  cv::Mat hot = high_count >= o.hot_fraction * static_cast<double>(in.darks);
   cv::findNonZero(hot, r.hot_pixels);
   cv::Mat keep;
   cv::dilate(hot, keep, cv::Mat());  // a hot pixel's neighbours are left out too (a demosaic spreads it)
   cv::bitwise_not(keep, keep);
-  const double read_var = dark_read_variance(keep);
-  r.read_noise = std::sqrt(read_var);
 
-  // The photon transfer curve: per exposure, the pair's mean above black and its temporal variance.
-  for (const auto& f : flats) {
+  // Pass 3: the read noise without them, per channel and in luminance (the static check's plane).
+  const bool colour = CV_MAT_CN(type) > 1;
+  double read_var = 0, lum_read_var = 0;
+  for (int i = 0; i + 1 < in.darks; i += 2) {
+    auto a = load_dark(i);
+    if (!a) return std::unexpected(a.error());
+    auto b = load_dark(i + 1);
+    if (!b) return std::unexpected(b.error());
+    read_var += pair_variance(*a, *b, keep, roi);
+    if (colour) lum_read_var += pair_variance(to_luminance(*a), to_luminance(*b), keep, roi);
+  }
+  read_var /= pairs;
+  r.read_noise = std::sqrt(read_var);
+  r.luminance_read_variance = colour ? lum_read_var / pairs : read_var;
+
+  // The photon transfer curve: per exposure, the pair's mean above black and its temporal variance. A rung
+  // is clipped when more than a small fraction of its kept pixels reach the clip level.
+  std::vector<PtcPoint> lum;
+  const double kept_pixels = static_cast<double>(cv::countNonZero(keep(roi)));
+  for (size_t j = 0; j < in.flat_shutter_s.size(); ++j) {
+    auto a = in.flat(static_cast<int>(j), 0);
+    if (!a) return std::unexpected(a.error());
+    auto b = in.flat(static_cast<int>(j), 1);
+    if (!b) return std::unexpected(b.error());
+    if (a->size() != size || b->size() != size || a->type() != type || b->type() != type)
+      return fail(ErrorCode::BadInput, "a flat frame differs from the darks in size or type");
     PtcPoint p;
-    p.shutter_s = f.shutter_s;
-    double amax = 0, bmax = 0;
-    cv::minMaxLoc(f.a(roi).reshape(1), nullptr, &amax);
-    cv::minMaxLoc(f.b(roi).reshape(1), nullptr, &bmax);
-    cv::Mat avg = (f.a + f.b) / 2;
+    p.shutter_s = in.flat_shutter_s[j];
+    double clipped = 0;
+    for (const cv::Mat* f : {&*a, &*b}) {
+      cv::Mat channel_max = f->reshape(1, f->rows * f->cols);
+      cv::reduce(channel_max, channel_max, 1, cv::REDUCE_MAX);
+      channel_max = channel_max.reshape(1, f->rows);
+      cv::Mat at_clip = (channel_max(roi) >= o.clip) & keep(roi);
+      clipped = std::max(clipped, cv::countNonZero(at_clip) / std::max(1.0, kept_pixels));
+    }
+    const cv::Mat avg = (*a + *b) / 2;
     p.mean = masked_stats(avg, keep, roi).first - r.black_level;
-    p.variance = pair_variance(f.a, f.b, keep, roi);
-    p.used = std::max(amax, bmax) < o.clip && p.mean > 3 * r.read_noise && p.variance > 0;
+    p.variance = pair_variance(*a, *b, keep, roi);
+    p.used = clipped <= o.clipped_fraction && p.mean > 3 * r.read_noise && p.variance > 0;
     r.ptc.push_back(p);
+    if (colour && p.used) {
+      const cv::Mat la = to_luminance(*a), lb = to_luminance(*b);
+      PtcPoint q = p;
+      q.mean = masked_stats((la + lb) / 2, keep, roi).first - r.black_level;
+      q.variance = pair_variance(la, lb, keep, roi);
+      lum.push_back(q);
+    }
   }
   if (std::count_if(r.ptc.begin(), r.ptc.end(), [](const PtcPoint& p) { return p.used; }) < 2)
     return fail(ErrorCode::BadInput,
@@ -151,28 +201,9 @@ Result<SensorCalibrationResult> analyse_sensor_frames(const std::vector<cv::Mat>
   r.gain_e_per_unit = 1.0 / r.ptc_slope;
   r.e_per_dn = r.gain_e_per_unit / (std::ldexp(1.0, o.bit_depth) - 1.0);
   r.read_noise_e = r.read_noise * r.gain_e_per_unit;
-
-  // Luminance, the static check's plane: the same two measurements on to_luminance() of every frame.
-  if (darks.front().channels() == 1) {
-    r.luminance_read_variance = read_var;
-    r.luminance_gain = r.ptc_slope;
-  } else {
-    double lv = 0;
-    int pairs = 0;
-    for (size_t i = 0; i + 1 < darks.size(); i += 2, ++pairs)
-      lv += pair_variance(to_luminance(darks[i]), to_luminance(darks[i + 1]), keep, roi);
-    r.luminance_read_variance = lv / pairs;
-    std::vector<PtcPoint> lum;
-    for (size_t i = 0; i < flats.size(); ++i) {
-      PtcPoint p = r.ptc[i];
-      if (!p.used) continue;
-      const cv::Mat la = to_luminance(flats[i].a), lb = to_luminance(flats[i].b);
-      p.mean = masked_stats((la + lb) / 2, keep, roi).first - r.black_level;
-      p.variance = pair_variance(la, lb, keep, roi);
-      lum.push_back(p);
-    }
-    r.luminance_gain = fit_line(lum).second;
-  }
+  r.luminance_gain = colour ? fit_line(lum).second : r.ptc_slope;
+  if (!(r.luminance_gain > 0))
+    return fail(ErrorCode::BadInput, "the flats' luminance variance does not grow with their signal");
   return r;
 }
 

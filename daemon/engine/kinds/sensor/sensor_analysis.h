@@ -3,6 +3,7 @@
 // fixed pattern and any unevenness of the panel), hot pixels, and the same noise model in luminance for
 // the static check. Image units throughout (1.0 = white), converted to electrons and DN at the end.
 #pragma once
+#include <functional>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -33,21 +34,27 @@ struct SensorCalibrationResult {
   nlohmann::json to_json() const;
 };
 
-struct FlatPair {
-  cv::Mat a, b;  // CV_32FC1 or CV_32FC3, linear
-  double shutter_s = 0;
+// The frames, read on demand: a calibration's 20-30 frames never sit in memory together (two at a time;
+// the darks are read three times). A frame that cannot be read ends the analysis with its error.
+struct SensorFrames {
+  int darks = 0;
+  std::vector<double> flat_shutter_s;                        // one flat pair per rung of the ladder
+  std::function<Result<cv::Mat>(int index)> dark;            // CV_32FC1 or CV_32FC3, linear
+  std::function<Result<cv::Mat>(int rung, int which)> flat;  // which: 0 or 1, the pair's two frames
 };
 
 struct SensorAnalysisOptions {
-  double hot_sigma = 8;          // a hot pixel sits this many read-noise sigmas above black ...
-  double hot_fraction = 0.9;     // ... in at least this fraction of the darks
-  double clip = 0.95;            // flats with pixels at or above this are clipped
-  int bit_depth = 16;            // of the frames' DN (e_per_dn)
-  double border_fraction = 0.1;  // left out on each side (lens falloff, PSF edges)
+  double hot_sigma = 8;             // a hot pixel sits this many read-noise sigmas above black ...
+  double hot_fraction = 0.9;        // ... in at least this fraction of the darks
+  double clip = 0.95;               // a flat is clipped when more than clipped_fraction of its pixels reach this
+  double clipped_fraction = 0.001;  // (one hot pixel or the noise's tail does not clip a whole rung)
+  int bit_depth = 16;               // of the frames' DN (e_per_dn)
+  double border_fraction = 0.1;     // left out on each side (lens falloff, PSF edges)
 };
 
-Result<SensorCalibrationResult> analyse_sensor_frames(const std::vector<cv::Mat>& darks,
-                                                      const std::vector<FlatPair>& flats,
+// Errors: BadInput with what to do (too few frames, identical darks, darks clipped at zero, no usable
+// rung), or the error of a frame that could not be read.
+Result<SensorCalibrationResult> analyse_sensor_frames(const SensorFrames& frames,
                                                       const SensorAnalysisOptions& options = {});
 
 }  // namespace flarerig

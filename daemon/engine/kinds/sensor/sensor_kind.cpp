@@ -1,6 +1,8 @@
 // The sensor kind: start, restore, the operator's two confirms, one frame per step, the analysis.
 #include "daemon/engine/kinds/sensor/sensor_kind.h"
 
+#include <array>
+
 #include <fmt/format.h>
 
 #include "daemon/capture/shot_recorder.h"
@@ -179,23 +181,38 @@ Result<Step> SensorKind::shoot() {
 Result<Step> SensorKind::analyse() {
   auto frames = sensor_frames(catalog_, id_);
   if (!frames) return std::unexpected(frames.error());
-  std::vector<cv::Mat> darks;
-  std::vector<FlatPair> flats(plan_.ladder.size());
-  SensorAnalysisOptions options;
-  options.hot_sigma = plan_.hot_sigma;
+  // The frames are read as the analysis needs them (two at a time), never all at once: 26 colour frames of
+  // 24 MP would be 7.5 GB. A frame that cannot be read (lost, or marked missing by reconcile) ends the run
+  // with that reason below, like any failed analysis: resuming could never get past it.
+  std::vector<std::string> dark_paths;
+  std::vector<std::array<std::string, 2>> flat_paths(plan_.ladder.size());
+  SensorFrames in;
   for (const auto& f : *frames) {
-    auto img = load_linear_image(catalog_.root() / f.path);
-    if (!img) return fail(img.error().code, f.path + ": " + img.error().message);
-    if (img->source_bit_depth > 0) options.bit_depth = img->source_bit_depth;
     if (f.kind == "dark") {
-      darks.push_back(img->linear);
-    } else if (f.idx / 2 < static_cast<int>(flats.size())) {
-      auto& pair = flats[static_cast<size_t>(f.idx / 2)];
-      (f.idx % 2 == 0 ? pair.a : pair.b) = img->linear;
-      pair.shutter_s = plan_.locked->shutter_s * plan_.ladder[static_cast<size_t>(f.idx / 2)];
+      dark_paths.push_back(f.path);
+    } else if (f.idx / 2 < static_cast<int>(flat_paths.size())) {
+      flat_paths[static_cast<size_t>(f.idx / 2)][static_cast<size_t>(f.idx % 2)] = f.path;
     }
   }
-  auto outcome = analyse_sensor_frames(darks, flats, options);
+  in.darks = static_cast<int>(dark_paths.size());
+  for (size_t j = 0; j < flat_paths.size(); ++j)
+    if (!flat_paths[j][0].empty() && !flat_paths[j][1].empty())
+      in.flat_shutter_s.push_back(plan_.locked->shutter_s * plan_.ladder[j]);
+  std::erase_if(flat_paths, [](const auto& p) { return p[0].empty() || p[1].empty(); });
+  SensorAnalysisOptions options;
+  options.hot_sigma = plan_.hot_sigma;
+  auto load = [this, &options](const std::string& path) -> Result<cv::Mat> {
+    auto img = load_linear_image(catalog_.root() / path);
+    if (!img) return fail(img.error().code, path + ": " + img.error().message);
+    if (img->source_bit_depth > 0) options.bit_depth = img->source_bit_depth;
+    return std::move(img->linear);
+  };
+  in.dark = [&](int i) { return load(dark_paths[static_cast<size_t>(i)]); };
+  in.flat = [&](int rung, int which) {
+    return load(flat_paths[static_cast<size_t>(rung)][static_cast<size_t>(which)]);
+  };
+  // load() records the frames' bit depth in `options` as it reads them; the analysis uses it last (e_per_dn).
+  auto outcome = analyse_sensor_frames(in, options);
   auto result = std::make_shared<nlohmann::json>();
   // The frames are safe and catalogued either way; a failed analysis ends the run with its reason.
   *result = outcome ? outcome->to_json() : nlohmann::json{{"error", outcome.error().message}};

@@ -47,7 +47,7 @@ Status link_sensor_frame(Catalog& catalog, RowId capture_id, RowId calibration_i
 Result<std::vector<SensorFrameRef>> sensor_frames(Catalog& catalog, RowId calibration_id) {
   auto st = catalog.db().prepare(
       "SELECT f.kind, f.idx, c.path, c.shutter_s FROM sensor_frame f JOIN capture c ON c.id = f.capture_id WHERE "
-      "f.calibration_id = ?1 ORDER BY f.kind, f.idx");
+      "f.calibration_id = ?1 AND c.status = 'ok' ORDER BY f.kind, f.idx");
   if (!st) return std::unexpected(st.error());
   st->bind(1, calibration_id);
   std::vector<SensorFrameRef> out;
