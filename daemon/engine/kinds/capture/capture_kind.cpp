@@ -51,7 +51,7 @@ Result<std::pair<std::unique_ptr<CaptureKind>, Step>> CaptureKind::begin(Catalog
   kind->plan_.locked = settings;
   kind->settings_ = settings;
   kind->settings_checked_ = true;
-  kind->load_sensor_noise();
+  if (auto s = kind->load_sensor_noise(); !s) return std::unexpected(s.error());
   CaptureKind* k = kind.get();
   const nlohmann::json plan_json = plan_to_json(k->plan_);
   Step first;
@@ -94,16 +94,22 @@ Status CaptureKind::persist(Catalog& catalog, const std::string& state, const nl
 Status CaptureKind::prepare_devices() {
   if (auto s = open_and_lock(camera_, settings_); !s) return s;
   settings_checked_ = true;
-  load_sensor_noise();
-  return {};
+  return load_sensor_noise();
 }
 
-void CaptureKind::load_sensor_noise() {
+// The newest finished sensor calibration of this body at this ISO. It is the same after any restart of this
+// session: only one session of a root is open at a time, so none can finish while this one is open. A
+// failure to ask (the body's identity, the catalogue) is an error, never a quiet fallback to per-frame
+// noise: a pending shot must be judged with the same weights before and after a fault.
+Status CaptureKind::load_sensor_noise() {
   sensor_noise_ = {};
   auto info = camera_.info();
-  if (!info) return;  // the check measures each frame's noise, as without a calibration
+  if (!info)
+    return fail(info.error().code, "the camera's identity (for its sensor calibration): " + info.error().message,
+                info.error().retryable);
   auto calibration = sensor_calibration_for(catalog_, info->model, info->serial, settings_.iso);
-  if (!calibration || !*calibration) return;
+  if (!calibration) return std::unexpected(calibration.error());
+  if (!*calibration) return {};  // none: the check measures each frame's noise
   const auto& c = **calibration;
   // Luminance, image units (1.0 = white): var(I) = read + gain * (I - black); below the black level the
   // read noise alone (SensorNoise follows its table between its ends, the line beyond).
@@ -113,6 +119,7 @@ void CaptureKind::load_sensor_noise() {
   sensor_noise_.table_variance = {c.luminance_read_variance,
                                   c.luminance_read_variance + c.luminance_gain * (1.0 - c.black_level)};
   sensor_noise_.measured = true;
+  return {};
 }
 
 StaticCheckOptions CaptureKind::check_options() const {

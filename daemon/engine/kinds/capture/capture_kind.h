@@ -69,7 +69,7 @@ class CaptureKind final : public SessionKind {
   Status load_gt();
   // The sensor's noise from the newest sensor calibration of this camera at the locked ISO, if any (the
   // static check then weighs pixels by it instead of measuring each frame's own).
-  void load_sensor_noise();
+  Status load_sensor_noise();
   StaticCheckOptions check_options() const;
   nlohmann::json progress_of(const Cursor& c) const;
   std::string scene_dir(const Cursor& c) const;
