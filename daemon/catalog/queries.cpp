@@ -244,7 +244,10 @@ Result<Table> query_sessions(Catalog& catalog) {
       " (SELECT count(*) FROM pair p JOIN capture c ON c.id = p.flare_capture_id JOIN scene sc ON sc.id = c.scene_id"
       "   WHERE sc.session_id = s.id AND p.verdict = 'accepted') AS pairs_accepted, s.notes"
       " FROM session s LEFT JOIN camera cam ON cam.id = s.camera_id"
-      " WHERE NOT EXISTS (SELECT 1 FROM calibration_run cr WHERE cr.session_id = s.id) ORDER BY s.id");
+      // Calibration runs (`catalog calibrations`) and sensor calibrations (the sensor_calibration table) are
+      // sessions too, not capture sessions.
+      " WHERE NOT EXISTS (SELECT 1 FROM calibration_run cr WHERE cr.session_id = s.id)"
+      " AND NOT EXISTS (SELECT 1 FROM sensor_calibration sk WHERE sk.session_id = s.id) ORDER BY s.id");
   if (!st) return std::unexpected(st.error());
   return collect(*st);
 }

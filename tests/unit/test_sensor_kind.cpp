@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "daemon/catalog/queries.h"
 #include "daemon/engine/kinds/sensor/sensor_analysis.h"
 #include "daemon/engine/kinds/sensor/sensor_start.h"
 #include "daemon/engine/kinds/sensor/sensor_store.h"
@@ -171,6 +172,10 @@ TEST(SensorKind, RunsToDoneOnTheSimRigAndRecoversTheSensorsTruth) {
   auto other_iso = sensor_calibration_for(r.catalog(), "flarerig SimCam", "SIM0001", 800);
   ASSERT_TRUE(other_iso);
   EXPECT_FALSE(*other_iso) << "another ISO is another gain";
+  // Not a capture session: `catalog sessions` leaves it out (review of #27: it was listed as one).
+  auto sessions = query_sessions(r.catalog());
+  ASSERT_TRUE(sessions);
+  EXPECT_TRUE(sessions->rows.empty()) << sessions->rows.size() << " sessions listed";
 }
 
 TEST(SensorKind, AnOpenSensorCalibrationIsRestoredWhereItStood) {
