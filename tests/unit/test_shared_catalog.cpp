@@ -293,6 +293,28 @@ TEST_F(SharedCatalogTest, PairQueriesAnswerAsOnSqlite) {
 }
 
 // A rig catalogue big enough for many batches; the server is killed in the middle of the capture table.
+// A sync holds its rig's advisory lock in its server session; a reconnect (a lost COMMIT reply is answered
+// by a new session) drops it. Pinned, every later transaction fails instead of going on unlocked (review
+// of #27: libpq reconnects by itself, where libpqxx used to end the sync).
+TEST_F(SharedCatalogTest, APinnedSessionFailsEveryTransactionOnceTheConnectionIsReopened) {
+  auto s = fresh();
+  auto admin = SharedCatalog::open(url_);
+  ASSERT_TRUE(admin) << admin.error().message;
+  s.pin_session();
+  auto pid = s.query("its pid", "SELECT pg_backend_pid()");
+  ASSERT_TRUE(pid) << pid.error().message;
+  auto killed = admin->query("terminating", "SELECT pg_terminate_backend($1::int)",
+                             {pg::param(std::to_string(pid->integer(0, 0)))});
+  ASSERT_TRUE(killed && killed->boolean(0, 0));
+  (void)s.query("the first statement after", "SELECT 1");  // fails on the dead session (or reconnects)
+  auto again = s.query("syncing", "SELECT 1");
+  ASSERT_FALSE(again) << "a transaction ran on a new session, without what the old one held";
+  EXPECT_EQ(again.error().code, ErrorCode::Disconnected);
+  EXPECT_NE(again.error().message.find("re-opened"), std::string::npos) << again.error().message;
+  s.unpin_session();
+  EXPECT_TRUE(s.query("after the sync", "SELECT 1")) << "unpinned, the new session serves";
+}
+
 TEST_F(SharedCatalogTest, ResumesWhereACutSyncStoppedWithoutDuplicates) {
   auto s = fresh();
   const fs::path root = dir_ / "rig-big";

@@ -73,6 +73,7 @@ Status Connection::ready() {
     return {};
   }
   PQreset(conn_);
+  ++server_sessions_;
   lost_ = false;
   prepared_.clear();  // a new server session: its prepared statements are gone
   if (PQstatus(conn_) != CONNECTION_OK)

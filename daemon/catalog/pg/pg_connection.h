@@ -52,6 +52,9 @@ class Connection {
   // parsed and planned once, not on every insert.
   const TranslatedSql& translated(const char* sqlite_sql);
   pg_conn* raw() const { return conn_; }
+  // How many server sessions this connection has opened (1, plus one per reconnect): a session-level
+  // advisory lock or setting taken in one session is gone in the next.
+  std::uint64_t server_sessions() const { return server_sessions_; }
   std::string message() const;
 
  private:
@@ -72,6 +75,7 @@ class Connection {
   std::optional<std::int64_t> writer_lock_;
   std::vector<std::string> session_;
   bool in_transaction_ = false, transaction_lost_ = false, lost_ = false;
+  std::uint64_t server_sessions_ = 1;
   std::int64_t last_insert_id_ = 0;
   std::set<std::string, std::less<>> id_tables_;
   std::map<const char*, TranslatedSql> translated_;

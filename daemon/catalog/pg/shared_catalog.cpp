@@ -23,8 +23,23 @@ Result<SharedCatalog> SharedCatalog::open(const std::string& url) {
   return SharedCatalog(std::move(*c));
 }
 
+Status SharedCatalog::check_pinned(const std::string& context) const {
+  if (pinned_ && conn_->server_sessions() != *pinned_)
+    return fail(ErrorCode::Disconnected,
+                context +
+                    ": the connection to the shared catalogue was re-opened, and the lock its old session "
+                    "held went with it; run it again (what was committed is kept)",
+                true);
+  return {};
+}
+
 Status SharedCatalog::in_transaction(const std::string& context, const std::function<Status(SharedTransaction&)>& f) {
+  if (auto s = check_pinned(context); !s) return s;
   if (auto s = conn_->exec("BEGIN"); !s) return std::unexpected(in_context(s.error(), context));
+  if (auto s = check_pinned(context); !s) {  // BEGIN itself may have re-opened it
+    (void)conn_->exec("ROLLBACK");           // nothing ran in it; the pinned failure is the one to report
+    return s;
+  }
   SharedTransaction tx(*conn_);
   if (auto s = f(tx); !s) {
     (void)conn_->exec("ROLLBACK");  // the failure of f is the one to report; a lost connection ends it anyway

@@ -4,6 +4,7 @@
 #pragma once
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "daemon/catalog/pg/pg_native_query.h"
@@ -31,6 +32,10 @@ class SharedCatalog {
   // Connects and applies the shared schema migrations (idempotent; safe while other rigs connect).
   static Result<SharedCatalog> open(const std::string& url);
   pg::Connection& conn() { return *conn_; }
+  // Pins the current server session: from here on every transaction fails (Disconnected) once the
+  // connection has been re-opened, because what the session held (a sync's advisory lock) went with it.
+  void pin_session() { pinned_ = conn_->server_sessions(); }
+  void unpin_session() { pinned_.reset(); }
 
   // Runs f in one transaction and commits; a failure of f or of the COMMIT rolls back and comes back with
   // `context` in front of its message.
@@ -41,6 +46,8 @@ class SharedCatalog {
  private:
   explicit SharedCatalog(std::unique_ptr<pg::Connection> c) : conn_(std::move(c)) {}
   std::unique_ptr<pg::Connection> conn_;
+  std::optional<std::uint64_t> pinned_;
+  Status check_pinned(const std::string& context) const;
 };
 
 }  // namespace flarerig::shared

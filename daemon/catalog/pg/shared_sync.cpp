@@ -299,12 +299,16 @@ Result<SyncReport> sync_catalog(Catalog& local, SharedCatalog& shared, const Syn
   if (!lock) return std::unexpected(lock.error());
   if (!lock->boolean(0, 0))
     return fail(ErrorCode::Busy, "another sync of rig " + *uid + " into this shared catalogue is running", true);
+  // The lock is the server session's: a reconnect (a lost COMMIT reply, a server restart) drops it, and
+  // every later transaction of this sync then fails instead of going on unlocked.
+  shared.pin_session();
   struct Unlock {
     SharedCatalog& shared;
     const std::string& uid;
     ~Unlock() {
       const std::string sql = "SELECT pg_advisory_unlock($1, hashtext($2))";
       (void)shared.query("unlocking", sql, {pg::param(kRigLockSpace), uid});  // fails only if lost: lock gone too
+      shared.unpin_session();
     }
   } unlock{shared, *uid};
 
