@@ -26,6 +26,8 @@
 #include "cli/commands.h"
 #include "daemon/compose/backends.h"
 #include "daemon/catalog/calibration_store.h"
+#include "daemon/engine/kind_registry.h"
+#include "daemon/engine/kinds/calibration/calibration_kind.h"
 #include "daemon/engine/kinds/calibration/calibration_analysis.h"
 #include "daemon/engine/session_start.h"
 #include "drivers/core/csv.h"
@@ -166,9 +168,13 @@ int run_standalone(const CalibrateArgs& a) {
     if (e.contains("progress")) progress.update(e["progress"]);
   });
   if (auto s = restore_open_session(engine, *catalog, *rig); !s) return report_error(s.error());
-  if (engine.open() && engine.kind()->name() != "calibration")
-    return report_error(
-        {ErrorCode::BadInput, "a capture session of this dataset is still open: finish or abort it first", false});
+  if (engine.open() && !dynamic_cast<const CalibrationKind*>(engine.kind())) {
+    const auto* open = find_kind(engine.kind()->name());
+    return report_error({ErrorCode::BadInput,
+                         "a " + (open ? open->noun : engine.kind()->name()) +
+                             " of this dataset is still open: finish or abort it first",
+                         false});
+  }
   if (engine.open()) {
     std::fprintf(stderr, "calibrate: resuming calibration run %s (state %s); the new options are not used\n",
                  engine.status()["calibration_run_id"].dump().c_str(), to_string(engine.state()).c_str());

@@ -64,8 +64,8 @@ Status restore_open_session(KindContext& ctx) {
 nlohmann::json daemon_status_of(const nlohmann::json& s) {
   nlohmann::json out = s;
   // Idle, the daemon has always said "capture": the first registered kind.
-  if (!s.contains("mode") || s["mode"].is_null()) out["mode"] = session_kinds().front().name;
-  const std::string mode = s["mode"].is_string() ? s["mode"].get<std::string>() : std::string();
+  if (!s.contains("mode") || s.at("mode").is_null()) out["mode"] = session_kinds().front().name;
+  const std::string mode = out["mode"].is_string() ? out["mode"].get<std::string>() : std::string();
   for (const auto& k : session_kinds())
     if (!k.status_key.empty()) out[k.status_key] = mode == k.name ? s : nlohmann::json(nullptr);
   return out;

@@ -11,6 +11,9 @@ const char* kPhases[] = {"cap_lens", "darks", "light_panel", "flats", "analyse",
 
 Result<SensorPlan> sensor_plan_from_json(const nlohmann::json& j) {
   if (!j.is_object()) return fail(ErrorCode::BadInput, "a sensor plan is a JSON object");
+  if (j.contains("version") && j["version"].is_number_integer() && j["version"].get<int>() > kSensorPlanVersion)
+    return fail(ErrorCode::BadInput, "this sensor plan was written by a newer flarerig (plan version " +
+                                         j["version"].dump() + "): upgrade flarerig to resume it");
   SensorPlan p;
   try {
     p.operator_name = j.value("operator", p.operator_name);
@@ -67,6 +70,9 @@ nlohmann::json SensorCursor::to_json() const {
 
 Result<SensorCursor> SensorCursor::from_json(const nlohmann::json& j) {
   if (!j.is_object()) return fail(ErrorCode::BadInput, "a sensor cursor is a JSON object");
+  if (j.contains("version") && j["version"].is_number_integer() && j["version"].get<int>() > kSensorCursorVersion)
+    return fail(ErrorCode::BadInput, "this sensor calibration was written by a newer flarerig (cursor version " +
+                                         j["version"].dump() + "): upgrade flarerig to resume it");
   SensorCursor c;
   const std::string phase = j.value("phase", std::string(kPhases[0]));
   const auto it = std::find(std::begin(kPhases), std::end(kPhases), phase);
