@@ -121,6 +121,12 @@ TEST_F(SharedCatalogTest, KeepsTheIntegrityRulesOfTheSqliteSchema) {
               "'accepted', 'x'"
               " FROM capture WHERE rig_uid = $1::uuid AND kind = 'gt' LIMIT 1"))
       << "a pair joins a gt to a flare";
+  auto sensor = s.query("probe",
+                        "INSERT INTO sensor_frame(rig_uid, capture_id, calibration_id, kind, idx) SELECT rig_uid, id, "
+                        "1, 'dark', 0 FROM capture WHERE rig_uid = $1::uuid AND kind = 'gt' LIMIT 1",
+                        {uid});
+  ASSERT_FALSE(sensor) << "a sensor frame is a capture of its own kind";
+  EXPECT_NE(sensor.error().message.find("sensor frame"), std::string::npos) << sensor.error().message;
   EXPECT_FALSE(refused("SELECT count(*) FROM event WHERE rig_uid = $1::uuid")) << "the probe itself works";
 }
 

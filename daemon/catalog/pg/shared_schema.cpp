@@ -421,6 +421,14 @@ CREATE TABLE sensor_frame (
   FOREIGN KEY (rig_uid, capture_id) REFERENCES capture(rig_uid, id),
   FOREIGN KEY (rig_uid, calibration_id) REFERENCES sensor_calibration(rig_uid, id)
 );
+CREATE FUNCTION sensor_frame_kind() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+  IF (SELECT kind FROM capture WHERE rig_uid = NEW.rig_uid AND id = NEW.capture_id) IS DISTINCT FROM NEW.kind THEN
+    RAISE EXCEPTION 'a sensor frame is a dark or flat capture of its own kind';
+  END IF;
+  RETURN NEW;
+END $$;
+CREATE TRIGGER sensor_frame_kind BEFORE INSERT ON sensor_frame FOR EACH ROW EXECUTE FUNCTION sensor_frame_kind();
 )SQL";
 
 // Any number will do as long as every flarerig uses the same one: "FLRG".
