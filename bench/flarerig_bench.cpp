@@ -332,6 +332,9 @@ int main(int argc, char** argv) {
   app.add_option(
       "--ghost-dump", ghost_dump,
       "--only ghosts: write every whole-frame case (GT, flare, overlay, analysis JSON with the truth) to DIR");
+  bool ghost_plain_layer = false;
+  app.add_flag("--ghost-plain-layer", ghost_plain_layer,
+               "--only ghosts: search pairs on flare - GT as it is, not in units of its noise (the baseline)");
   int threads = 0;
   app.add_option("--threads", threads, "OpenCV threads (default: one per CPU)")->check(CLI::Range(1, 256));
   CLI11_PARSE(app, argc, argv);
@@ -367,7 +370,7 @@ int main(int argc, char** argv) {
   if (only.empty() || only == "psf") flarerig::bench::psf_bench();
   if (only.empty() || only == "ghosts") {
     flarerig::bench::ghost_bench(quick ? 3 : 12, !quick && !skip_24mp);
-    flarerig::bench::ghost_scene_bench(quick ? 1 : 3, ghost_dump);
+    flarerig::bench::ghost_scene_bench(quick ? 1 : 3, ghost_dump, ghost_plain_layer);
     flarerig::bench::ghost_flow_bench();
   }
   if (only.empty() || only == "fusion") flarerig::bench::fusion_bench(quick ? 1 : 3, !quick && !skip_24mp);

@@ -111,7 +111,9 @@ void dump_case(const std::string& dir, const std::string& stem, const testing::K
 
 }  // namespace
 
-void ghost_scene_bench(int frames_per_cell, const std::string& dump_dir) {
+void ghost_scene_bench(int frames_per_cell, const std::string& dump_dir, bool plain_layer) {
+  GhostAnalysisOptions pair_options;
+  pair_options.noise_whitened_pair = !plain_layer;
   struct Config {
     const char* name;
     int sources;
@@ -149,7 +151,7 @@ void ghost_scene_bench(int frames_per_cell, const std::string& dump_dir) {
           }
           char lv[32];
           std::snprintf(lv, sizeof lv, "%.1f %%", 100 * level);
-          if (auto a = analyze_ghosts_pair(f.ghost_free, f.image)) {
+          if (auto a = analyze_ghosts_pair(f.ghost_free, f.image, pair_options)) {
             const auto s = testing::score_ghosts(f, *a);
             if (!dump_dir.empty())
               dump_case(dump_dir,
