@@ -115,7 +115,7 @@ usage: ./run.sh demo|test|bench|build|format|fuzz [--seconds S]|test-sanitized-a
   build  install missing Debian packages and build everything into build/bin/
   fuzz   build the libFuzzer targets (fuzz/, clang, build-fuzz/) and run each for S seconds (default 60)
   test-sanitized-all  every unit test under ASan + UBSan (build-asan/), the long repetitions that test leaves
-         out included: the three crash matrices, every PSF fit, the synth determinism runs, every fusion case
+         out included: the crash matrices (every kind), every PSF fit, the synth determinism runs, every fusion case
   test-cluster  build, start a single-node Slurm (slurm-wlm, munge) here and run flarerig synth as an
          sbatch array; the merged shards must equal one unsharded run byte for byte (opt-in: not in test)
 TXT
