@@ -65,6 +65,7 @@ add_subdirectory(schema)
 add_subdirectory(drivers)
 add_subdirectory(mocks)
 add_subdirectory(daemon)
+add_subdirectory(compose)  # flarerig_backends: every backend and sim, for the composition roots
 add_subdirectory(cli)
 if(FLARERIG_TESTS OR FLARERIG_BENCH)
   add_subdirectory(tests/support)  # flarerig_independent_frames, the independent test-frame generator: tests/ and bench/ link it

@@ -9,7 +9,7 @@
 #include <fmt/format.h>
 
 #include "bench/ptpip_sim_process.h"
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 #include "daemon/capture/shot_recorder.h"
 #include "daemon/engine/session_start.h"
 #include "drivers/core/image_io.h"

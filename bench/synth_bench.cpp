@@ -10,7 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 #include "daemon/engine/scripted_session.h"
 #include "daemon/synth/synth_run.h"
 

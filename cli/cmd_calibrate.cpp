@@ -24,7 +24,7 @@
 #include "daemon/catalog/catalog_location.h"
 #include "cli/client.h"
 #include "cli/commands.h"
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 #include "daemon/catalog/calibration_store.h"
 #include "daemon/engine/kind_registry.h"
 #include "daemon/engine/kinds/calibration/calibration_kind.h"

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 #include "daemon/catalog/catalog_location.h"
 #include "daemon/engine/scripted_session.h"
 

@@ -5,7 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 #ifdef FLARERIG_WITH_GPHOTO2
 #include "drivers/gphoto2/gphoto2_camera.h"
 #endif

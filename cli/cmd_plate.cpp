@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 
 namespace flarerig::cli {
 namespace {

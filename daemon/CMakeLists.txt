@@ -28,11 +28,6 @@ add_library(flarerig_capture STATIC capture/shot_recorder.cpp)
 target_link_libraries(flarerig_capture PUBLIC flarerig_catalog flarerig_analysis flarerig_drivers nlohmann_json::nlohmann_json
   spdlog::spdlog PRIVATE flarerig_warnings)
 
-# Composition (compose/): the registry of real drivers and sims that flarerigd's main and the CLI compose
-# rigs with. Only the composition roots link it: the engine receives the rig.
-add_library(flarerig_backends STATIC compose/backends.cpp)
-target_link_libraries(flarerig_backends PUBLIC flarerig_drivers flarerig_sim flarerig_firmware_sim PRIVATE flarerig_warnings)
-
 # The capture protocol engine (flarerigd runs it; unit tests drive it directly).
 # The engine core, its session kinds (capture, calibration) and the worker that runs it (flarerigd, the
 # standalone calibrate and the demo use it; unit tests drive the core directly).

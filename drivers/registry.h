@@ -21,7 +21,7 @@ Result<DeviceSpec> parse_device_spec(const std::string& spec);
 using CameraFactory = std::function<Result<std::unique_ptr<Camera>>(const std::string& argument)>;
 using PlateFactory = std::function<Result<std::unique_ptr<Plate>>(const std::string& argument)>;
 
-// An explicit map of backends; the program that links the backends fills it (see daemon/compose/backends.h).
+// An explicit map of backends; the program that links the backends fills it (see compose/backends.h).
 class DeviceRegistry {
  public:
   void add_camera(std::string backend, CameraFactory factory);

@@ -18,7 +18,7 @@
 
 #include "daemon/api/engine_api.h"
 #include "daemon/api/json_line_server.h"
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 #include "daemon/catalog/catalog_location.h"
 #include "daemon/engine/engine_host.h"
 #include "daemon/engine/reconcile.h"

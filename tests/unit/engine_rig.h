@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 #include "daemon/catalog/catalog_location.h"
 #include "daemon/engine/engine_core.h"
 #include "daemon/engine/session_start.h"

@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <string>
 
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 #include "daemon/catalog/catalog_location.h"
 #include "daemon/engine/scripted_session.h"
 #include "daemon/optics/night_scene.h"

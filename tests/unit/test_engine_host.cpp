@@ -13,7 +13,7 @@
 
 #include "daemon/api/engine_api.h"
 #include "daemon/api/json_line_server.h"
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 #include "daemon/engine/engine_host.h"
 
 namespace flarerig {

@@ -10,7 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "daemon/analysis/light_sources.h"
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 #include "daemon/engine/engine_core.h"
 #include "daemon/engine/session_start.h"
 #include "drivers/core/image_io.h"

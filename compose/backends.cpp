@@ -1,4 +1,4 @@
-#include "daemon/compose/backends.h"
+#include "compose/backends.h"
 
 #include <memory>
 
