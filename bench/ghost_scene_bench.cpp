@@ -6,12 +6,14 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <string>
 #include <vector>
 
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "daemon/analysis/ghost_analysis.h"
@@ -111,6 +113,58 @@ void dump_case(const std::string& dir, const std::string& stem, const testing::K
 
 }  // namespace
 
+namespace {
+
+// The candidate stage alone, beside OpenCV's own blob detector: how many of a pair's visible ghosts of
+// >= 1 % of white have a candidate within half their radius, and how many candidates a frame yields.
+struct CandidateTally {
+  int known = 0, hit = 0, frames = 0;
+  long candidates = 0;
+  double ms = 0;
+  void add(const testing::KnownFrame& f, const std::vector<cv::Point2d>& at, double elapsed_ms) {
+    ++frames;
+    candidates += static_cast<long>(at.size());
+    ms += elapsed_ms;
+    for (const auto& g : f.ghosts) {
+      if (!g.visible || g.level < 0.01) continue;
+      ++known;
+      for (const auto& c : at)
+        if (cv::norm(c - g.at) < 0.5 * g.radius_px) {
+          ++hit;
+          break;
+        }
+    }
+  }
+};
+
+// cv::SimpleBlobDetector on the pair's layer max(flare - GT, 0) on a square-root tone (a quarter of white
+// fills the 8 bits, as the analysis' own median stage does), bright blobs of 3-80 px radius.
+std::vector<cv::Point2d> opencv_blobs(const testing::KnownFrame& f) {
+  const cv::Mat layer = cv::max(to_luminance(f.image) - to_luminance(f.ghost_free), 0.0);
+  cv::Mat tone, eight;
+  cv::sqrt(layer * 4.0, tone);
+  tone.convertTo(eight, CV_8U, 255.0);
+  cv::SimpleBlobDetector::Params p;
+  p.filterByColor = true;
+  p.blobColor = 255;
+  p.minThreshold = 10;
+  p.maxThreshold = 220;
+  p.thresholdStep = 10;
+  p.filterByArea = true;
+  p.minArea = static_cast<float>(CV_PI * 3 * 3);
+  p.maxArea = static_cast<float>(CV_PI * 80 * 80);
+  p.filterByCircularity = false;
+  p.filterByInertia = false;
+  p.filterByConvexity = false;
+  std::vector<cv::KeyPoint> kp;
+  cv::SimpleBlobDetector::create(p)->detect(eight, kp);
+  std::vector<cv::Point2d> out;
+  for (const auto& k : kp) out.push_back({k.pt.x, k.pt.y});
+  return out;
+}
+
+}  // namespace
+
 void ghost_scene_bench(int frames_per_cell, const std::string& dump_dir, bool plain_layer) {
   GhostAnalysisOptions pair_options;
   pair_options.noise_whitened_pair = !plain_layer;
@@ -129,6 +183,7 @@ void ghost_scene_bench(int frames_per_cell, const std::string& dump_dir, bool pl
   for (const char* generator : {"sim", "independent"}) {
     const bool sim = std::string(generator) == "sim";
     std::map<std::string, Tally> by_config, by_level;
+    CandidateTally ours, opencv;
     std::uint64_t seed = sim ? 2800 : 3800;
     for (const auto& cfg : configs)
       for (double level : levels)
@@ -159,6 +214,13 @@ void ghost_scene_bench(int frames_per_cell, const std::string& dump_dir, bool pl
                             "-l" + std::to_string(int(1000 * level)) + "-" + std::to_string(seed),
                         f, *a, s);
             by_config[std::string("pair|") + cfg.name].add(s);
+            std::vector<cv::Point2d> at;
+            for (const auto& c : a->candidates) at.push_back({c.x_px, c.y_px});
+            ours.add(f, at, a->elapsed_ms);
+            const auto t0 = std::chrono::steady_clock::now();
+            const auto blobs = opencv_blobs(f);
+            opencv.add(f, blobs,
+                       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
             if (cfg.sources >= 2) by_level[std::string("pair|") + lv].add(s);
           }
           if (auto a = analyze_ghosts_image(f.image)) {
@@ -181,6 +243,16 @@ void ghost_scene_bench(int frames_per_cell, const std::string& dump_dir, bool pl
     print_header("sources");
     for (const char* input : {"pair", "single frame"})
       for (const auto& cfg : configs) print_row(input, cfg.name, by_config[std::string(input) + "|" + cfg.name]);
+    std::printf(
+        "\nThe candidate stage on the same pairs, beside OpenCV's blob detector (cv::SimpleBlobDetector on the "
+        "layer max(flare - GT, 0), square-root tone, bright blobs of 3-80 px radius): visible ghosts >= 1 %% of white "
+        "with a candidate within half their radius, and candidates per frame (flarerig's: %s; its time is the whole "
+        "analysis)\n\n| detector | ghosts with a candidate | candidates per frame | ms/frame |\n|---|---|---:|---:|\n",
+        plain_layer ? "plain layer" : "noise-whitened search");
+    for (const auto& [name, t] : {std::pair<const char*, const CandidateTally&>{"flarerig", ours},
+                                  std::pair<const char*, const CandidateTally&>{"cv::SimpleBlobDetector", opencv}})
+      std::printf("| %s | %s | %.0f | %.0f |\n", name, ratio(t.hit, t.known).c_str(),
+                  t.frames ? static_cast<double>(t.candidates) / t.frames : 0.0, t.frames ? t.ms / t.frames : 0.0);
     std::printf("\nThe same frames with >= 2 sources, by ghost level:\n\n");
     print_header("ghost level");
     for (const char* input : {"pair", "single frame"})
